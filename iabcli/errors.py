@@ -1,0 +1,77 @@
+"""Errors that cross the boundary between the library and the command line.
+
+Every error a user can cause by bad input is an :class:`InputError`; it renders as the one line
+``FILE:LINE: key.path: what is wrong (got X, expected Y)`` and the CLI exits with code 2.
+Runtime faults (a solver failure, a lost rig) are :class:`RuntimeFault` (exit 1) and
+:class:`RigFault` (exit 3, raised only after the rig has been vented).
+"""
+
+from __future__ import annotations
+
+EXIT_OK = 0
+EXIT_RUNTIME = 1
+EXIT_INPUT = 2
+EXIT_RIG_FAULT = 3
+
+
+class IabError(Exception):
+    """Base of every error ``iab`` reports without a traceback."""
+
+    exit_code = EXIT_RUNTIME
+
+    def one_line(self) -> str:
+        return str(self)
+
+
+class InputError(IabError, ValueError):
+    """Bad input: a file, a key, a value or an option the user supplied.
+
+    Parameters
+    ----------
+    message
+        What is wrong, ideally ``"... (got X, expected Y)"``.
+    file
+        The file the value came from, or ``None`` for a command-line option.
+    line
+        1-based line in ``file``, or ``None`` when unknown.
+    key
+        Dotted key path (``iabs[3].axis``) or option name (``--pressure``).
+    """
+
+    exit_code = EXIT_INPUT
+
+    def __init__(self, message: str, *, file: str | None = None, line: int | None = None,
+                 key: str | None = None):
+        self.message = message
+        self.file = file
+        self.line = line
+        self.key = key
+        super().__init__(self.one_line())
+
+    def one_line(self) -> str:
+        parts = []
+        if self.file is not None:
+            parts.append(f"{self.file}:{self.line}" if self.line is not None else str(self.file))
+        if self.key:
+            parts.append(self.key)
+        parts.append(self.message)
+        return ": ".join(parts)
+
+    def located(self, *, file: str | None = None, line: int | None = None,
+                key: str | None = None) -> "InputError":
+        """A copy with missing location fields filled in (existing ones win)."""
+        return InputError(self.message, file=self.file or file,
+                          line=self.line if self.line is not None else line,
+                          key=self.key or key)
+
+
+class RuntimeFault(IabError):
+    """A fault at run time that is not the user's input: solver failure, I/O failure."""
+
+    exit_code = EXIT_RUNTIME
+
+
+class RigFault(IabError):
+    """A rig fault; raised after all channels have been vented (exit code 3)."""
+
+    exit_code = EXIT_RIG_FAULT
