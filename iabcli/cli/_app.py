@@ -13,7 +13,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import click
 import numpy as np
 import typer
 from typer.core import TyperGroup
@@ -24,11 +23,11 @@ from ..errors import IabError, InputError
 class IabGroup(TyperGroup):
     """Top-level group: turns every :class:`IabError` into one line on stderr and its exit code."""
 
-    def invoke(self, ctx: click.Context):
+    def invoke(self, ctx):
         try:
             return super().invoke(ctx)
         except IabError as exc:
-            click.echo(f"iab: {exc.one_line()}" if not isinstance(exc, InputError) else exc.one_line(),
+            typer.echo(f"iab: {exc.one_line()}" if not isinstance(exc, InputError) else exc.one_line(),
                        err=True)
             ctx.exit(exc.exit_code)
 
@@ -40,6 +39,8 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # plain click help: stable text for docs/cli.md whatever the terminal
+    rich_markup_mode=None,
     context_settings={"help_option_names": ["-h", "--help"]},
 )
 

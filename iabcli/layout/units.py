@@ -64,26 +64,34 @@ def parse_quantity(value, kind: str) -> float:
     if isinstance(value, (int, float)):
         out = float(value)
     elif isinstance(value, str):
-        text = value.strip()
-        if not text:
-            raise InputError(f"expected {human}, got an empty string")
-        try:
-            q = registry().Quantity(text)
-        except Exception:
-            raise InputError(f"cannot read {value!r} as {human} (expected e.g. a number in {si or 'SI'} "
-                             f"or a value with units)") from None
-        if not isinstance(q, pint.Quantity):
-            out = float(q)
-        else:
-            try:
-                out = float(q.to(si).magnitude) if si else float(q.to("dimensionless").magnitude)
-            except pint.DimensionalityError:
-                raise InputError(f"{value!r} is not {human} (expected units convertible to "
-                                 f"{si or 'a plain number'})") from None
-            except Exception:
-                raise InputError(f"cannot read {value!r} as {human}") from None
+        out = _parse_text(value, si, human)
     else:
         raise InputError(f"expected {human}, got {type(value).__name__} {value!r}")
     if not math.isfinite(out):
-        raise InputError(f"expected a finite {human.split(' ', 1)[1]}, got {value!r}")
+        raise InputError(f"expected a finite value, got {value!r}")
     return out
+
+
+def _parse_text(value: str, si: str, human: str) -> float:
+    text = value.strip()
+    if not text:
+        raise InputError(f"expected {human}, got an empty string")
+    try:
+        # YAML 1.1 reads '3e-2' as a string; a bare number is SI whatever its spelling.
+        return float(text)
+    except ValueError:
+        pass
+    try:
+        q = registry().Quantity(text)
+    except Exception:
+        raise InputError(f"cannot read {value!r} as {human} (expected a number in {si or 'SI'} "
+                         f"or a value with units)") from None
+    if not isinstance(q, pint.Quantity):
+        return float(q)
+    try:
+        return float(q.to(si or "dimensionless").magnitude)
+    except pint.DimensionalityError:
+        raise InputError(f"{value!r} is not {human} (expected units convertible to "
+                         f"{si or 'a plain number'})") from None
+    except Exception:
+        raise InputError(f"cannot read {value!r} as {human}") from None

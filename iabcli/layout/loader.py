@@ -1,0 +1,159 @@
+"""Load and validate a layout file: schema, cross-references, head mesh, line numbers in errors."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import InputError
+from .schema import Layout
+from .validation import validate_model
+from .yamlsource import SourceMap, load_yaml
+
+
+@dataclass(frozen=True)
+class LoadedLayout:
+    """A validated layout with where it came from.
+
+    Attributes
+    ----------
+    layout
+        The validated model (SI floats).
+    path
+        The layout file.
+    sha256
+        Hex SHA-256 of the file's bytes: the hash a schedule carries to tie it to its layout.
+    source
+        Line numbers of the file's keys.
+    mesh_path
+        Absolute path of the head mesh, for a mesh head.
+    """
+
+    layout: Layout
+    path: Path
+    sha256: str
+    source: SourceMap
+    mesh_path: Path | None = None
+
+    def line_of(self, key: str) -> int | None:
+        return self.source.line_of(key)
+
+    def error(self, key: str, message: str) -> InputError:
+        return self.source.error(key, message)
+
+
+def file_sha256(path: str | Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def load_layout(path: str | Path) -> LoadedLayout:
+    """Read, validate and cross-check a layout YAML file.
+
+    Raises
+    ------
+    InputError
+        ``FILE:LINE: key.path: message`` for the first problem found.
+    """
+    path = Path(path)
+    data, source = load_yaml(path)
+    layout = validate_model(Layout, data, source)
+    mesh_path = _check(layout, source, path)
+    return LoadedLayout(layout=layout, path=path, sha256=file_sha256(path), source=source,
+                        mesh_path=mesh_path)
+
+
+def known_material_names(layout: Layout) -> list[str]:
+    from .materials import library_names
+
+    return sorted(set(layout.materials) | set(library_names()))
+
+
+def _check(layout: Layout, src: SourceMap, path: Path) -> Path | None:
+    head = layout.head
+    mesh_path = None
+    if head.shape == "ellipsoid":
+        if head.semi_axes_m is None:
+            raise src.error("head", "missing required key semi_axes (for shape: ellipsoid)")
+        if min(head.semi_axes_m) <= 0:
+            raise src.error("head.semi_axes", f"semi-axes must be positive (got "
+                            f"{list(head.semi_axes_m)} m, expected three lengths > 0)")
+        if head.mesh_path is not None:
+            raise src.error("head.mesh", "a mesh is given but shape is ellipsoid (expected shape: mesh)")
+    else:
+        if head.mesh_path is None:
+            raise src.error("head", "missing required key mesh (for shape: mesh)")
+        if head.semi_axes_m is not None:
+            raise src.error("head.semi_axes", "semi_axes is given but shape is mesh (expected shape: ellipsoid)")
+        mesh_path = (path.parent / head.mesh_path).resolve()
+        _check_mesh(mesh_path, head.mesh_path, src)
+    if head.inertia_kg_m2 is not None:
+        _check_inertia(head.inertia_kg_m2, src)
+
+    if layout.pressure.min_pa > layout.pressure.max_pa:
+        raise src.error("pressure.min", f"minimum pressure above maximum (got {layout.pressure.min_pa:g} Pa > "
+                        f"{layout.pressure.max_pa:g} Pa, expected min <= max)")
+
+    names = known_material_names(layout)
+    for tname, t in layout.iab_types.items():
+        if t.material not in names:
+            raise src.error(f"iab_types.{tname}.material",
+                            f"unknown material {t.material!r} (expected one of: {', '.join(names)})")
+        if t.thickness_m >= t.radius_m:
+            raise src.error(f"iab_types.{tname}.thickness",
+                            f"wall as thick as the disc is wide (got H = {t.thickness_m:g} m, "
+                            f"expected H < radius {t.radius_m:g} m)")
+    for mname, m in layout.materials.items():
+        _check_material(mname, m, src)
+
+    seen_ids: dict[str, int] = {}
+    seen_valves: dict[int, str] = {}
+    for i, iab in enumerate(layout.iabs):
+        if iab.id in seen_ids:
+            raise src.error(f"iabs[{i}].id", f"duplicate IAB id {iab.id!r} (first at iabs[{seen_ids[iab.id]}])")
+        seen_ids[iab.id] = i
+        if iab.type not in layout.iab_types:
+            known = ", ".join(layout.iab_types) or "none defined"
+            raise src.error(f"iabs[{i}].type", f"unknown IAB type {iab.type!r} (expected one of: {known})")
+        if iab.valve in seen_valves:
+            raise src.error(f"iabs[{i}].valve", f"valve {iab.valve} already drives IAB "
+                            f"{seen_valves[iab.valve]!r} (expected one valve per IAB)")
+        seen_valves[iab.valve] = iab.id
+    return mesh_path
+
+
+def _check_material(name, m, src: SourceMap) -> None:
+    from ..mechanics.energies import make_energy
+
+    try:
+        make_energy(m.model, m.params())
+    except ValueError as exc:
+        raise src.error(f"materials.{name}", str(exc)) from None
+
+
+def _check_inertia(inertia, src: SourceMap) -> None:
+    import numpy as np
+
+    mat = np.asarray(inertia, dtype=float)
+    if not np.all(np.isfinite(mat)):
+        raise src.error("head.inertia", "inertia must be finite")
+    if not np.allclose(mat, mat.T, rtol=1e-9, atol=1e-12):
+        raise src.error("head.inertia", "inertia must be symmetric")
+    eig = np.linalg.eigvalsh(mat)
+    if eig.min() <= 0:
+        raise src.error("head.inertia", f"inertia must be positive definite (got eigenvalues "
+                        f"{', '.join(f'{e:.3g}' for e in eig)} kg m^2)")
+    # triangle inequality of principal moments: a real body has I1 + I2 >= I3
+    if eig[0] + eig[1] < eig[2] * (1 - 1e-9):
+        raise src.error("head.inertia", "principal moments violate I1 + I2 >= I3 (not a physical body)")
+
+
+def _check_mesh(mesh_path: Path, written: str, src: SourceMap) -> None:
+    from ..geometry.head import HeadModelError, MeshHead
+
+    if not mesh_path.is_file():
+        raise src.error("head.mesh", f"mesh file not found (got {written!r}, looked for {mesh_path})")
+    try:
+        MeshHead.from_file(mesh_path)
+    except HeadModelError as exc:
+        raise src.error("head.mesh", str(exc)) from None
