@@ -120,10 +120,10 @@ CASES = [
      ("friction: 0.6", 1), "contact.friction", "duplicate key 'friction'"),
     ("unknown-material", _sub("material: dragon-skin-10", "material: unobtainium"), ("unobtainium", 1),
      "iab_types.dome-275.material", None),
-    ("ray-misses", _nth_sub("axis: [", "axis: [1, 0, 0] #", 1), ("axis: [1, 0, 0]", 1), "iabs[0]",
+    ("ray-misses", _nth_sub("axis: [", "axis: [1, 0, 0] #", 1), ("axis: [1, 0, 0]", 1), "iabs[0].axis",
      "IAB 'neck-L' ray misses the head"),
     ("mount-inside", _nth_sub("mount: [", "mount: [0 mm, 0 mm, 0 mm] #", 2), ("mount: [0 mm, 0 mm, 0 mm]", 1),
-     "iabs[1]", "IAB 'neck-R' mount lies inside the head"),
+     "iabs[1].mount", "IAB 'neck-R' mount lies inside the head"),
 ]
 
 

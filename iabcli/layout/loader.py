@@ -154,6 +154,6 @@ def _check_mesh(mesh_path: Path, written: str, src: SourceMap) -> None:
     if not mesh_path.is_file():
         raise src.error("head.mesh", f"mesh file not found (got {written!r}, looked for {mesh_path})")
     try:
-        MeshHead.from_file(mesh_path)
+        MeshHead(mesh_path)
     except HeadModelError as exc:
         raise src.error("head.mesh", str(exc)) from None

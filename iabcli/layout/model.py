@@ -19,7 +19,7 @@ def build_head(loaded: LoadedLayout):
     if head.shape == "ellipsoid":
         return EllipsoidHead(np.asarray(head.semi_axes_m), np.asarray(head.centre_m))
     try:
-        return MeshHead.from_file(loaded.mesh_path, scale=head.mesh_scale)
+        return MeshHead(loaded.mesh_path, scale=head.mesh_scale)
     except HeadModelError as exc:
         raise loaded.error("head.mesh", str(exc)) from None
 
@@ -42,4 +42,6 @@ def build_contacts(loaded: LoadedLayout, head=None):
     try:
         return contacts_from_rays(head, mounts, axes, ids)
     except ContactError as exc:
-        raise loaded.error(f"iabs[{exc.index}]", exc.message) from None
+        # point at the key the user must change: the mount for an inside mount, else the axis
+        field = "mount" if "mount" in exc.reason else "axis"
+        raise loaded.error(f"iabs[{exc.index}].{field}", str(exc)) from None
