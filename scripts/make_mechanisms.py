@@ -103,6 +103,73 @@ def write(path, title, name, description, entries):
     Path(path).write_text(text)
 
 
+# candidate sites for synthesis: (id stem, region, direction of the L site); mid-sagittal sites have x = 0
+CANDIDATE_SITES = [
+    ("neck-low", "neck", (0.40, -0.90, -0.25)),
+    ("neck-high", "neck", (0.50, -0.75, -0.45)),
+    ("occiput-low", "occiput", (0.35, -0.35, -0.85)),
+    ("occiput-high", "occiput", (0.45, 0.00, -0.90)),
+    ("occiput-mid", "occiput", (0.0, -0.20, -1.0)),
+    ("parietal", "parietal", (0.55, 0.35, -0.75)),
+    ("temple-low", "temple", (0.95, 0.05, 0.20)),
+    ("temple-high", "temple", (0.90, 0.40, 0.05)),
+    ("forehead", "forehead", (0.30, 0.55, 0.75)),
+    ("forehead-mid", "forehead", (0.0, 0.50, 0.85)),
+    ("chin", "chin", (0.30, -0.80, 0.50)),
+    ("chin-mid", "chin", (0.0, -0.85, 0.50)),
+    ("vertex", "vertex", (0.25, 0.95, -0.15)),
+    ("vertex-mid", "vertex", (0.0, 1.0, 0.05)),
+]
+
+
+def candidate_sites(standoff=STANDOFF_M):
+    out = []
+    for stem, region, d in CANDIDATE_SITES:
+        sides = [("M", 1.0)] if d[0] == 0.0 else [("L", 1.0), ("R", -1.0)]
+        for side, sign in sides:
+            p, n_out = target(np.array(d) * np.array([sign, 1.0, 1.0]))
+            mount = p + standoff * n_out
+            sid = stem if side == "M" else f"{stem}-{side}"
+            mirror = None if side == "M" else f"{stem}-{'R' if side == 'L' else 'L'}"
+            out.append((sid, region, mount, -n_out, mirror))
+    return out
+
+
+CANDIDATES_TAIL = """\
+count:
+  min: 6
+  max: 10
+sizes:
+  radius: {min: 2.25 cm, max: 3.5 cm}
+  thickness: {min: 2.0 mm, max: 3.0 mm}
+requirements:
+  dofs: [x, y, z, rx, ry, rz]
+  hold: gravity
+  workspace: false
+objective: sigma_min
+keep: 5
+sites:
+"""
+
+
+def write_candidates(path):
+    a, b, c = 100 * SEMI_AXES_M
+    text = HEADER.format(title="Twenty-four candidate IAB sites around an adult head", name="head-24",
+                         description="occiput, neck, parietal, temples, forehead, chin and vertex",
+                         a=a, b=b, c=c, mass=HEAD_MASS_KG)
+    text = text[: text.index("iabs:\n")] + CANDIDATES_TAIL
+    # mid-sagittal x components are exactly zero: print them as such
+    for sid, region, mount, axis, mirror in candidate_sites():
+        if mirror is None:
+            mount = mount * np.array([0.0, 1.0, 1.0])
+            axis = axis * np.array([0.0, 1.0, 1.0])
+        text += (f"  - id: {sid}\n    region: {region}\n    mount: {fmt_vec_mm(mount)}\n"
+                 f"    axis: {fmt_dir(axis)}\n")
+        if mirror:
+            text += f"    mirror: {mirror}\n"
+    Path(path).write_text(text)
+
+
 def main():
     root = Path(__file__).resolve().parent.parent / "mechanisms"
     write(root / "paper-8iab.yaml", "The paper's eight-IAB mechanism (Fig. 4 and its SOFA scene)",
@@ -112,6 +179,8 @@ def main():
           "symmetric-12iab", "left/right pairs at neck, occiput, parietal, temples, forehead and chin",
           iab_entries(["neck", "occiput", "parietal", "temple", "forehead", "chin"], "dome-300"))
     minimal = iab_entries(["occiput", "forehead", "temple"], "dome-300")
+    (root / "candidates").mkdir(exist_ok=True)
+    write_candidates(root / "candidates" / "head-24.yaml")
     write(root / "minimal-6iab.yaml", "A minimal six-IAB mechanism (one IAB per controlled DOF)",
           "minimal-6iab", "left/right pairs at the occiput, the forehead and the temples", minimal)
 

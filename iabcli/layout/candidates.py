@@ -1,0 +1,217 @@
+"""Candidate-site files for mechanism synthesis (DESIGN.md, "Files"; issue: synthesis).
+
+A candidates file has the sections of a layout that every synthesised layout shares (``head``,
+``materials``, ``iab_types``, ``contact``, ``pressure``, ``correction_box``) plus:
+
+- ``sites``: candidate IAB sites — id, anatomical ``region``, ``mount``, ``axis``, ``mirror``
+  (the id of its partner across the mid-sagittal plane, or absent for a site on that plane), and
+  the IAB ``types`` allowed there (default: all);
+- ``count``: the range of IAB numbers to consider;
+- ``sizes``: the disc radius / thickness ranges size synthesis may choose within;
+- ``requirements``: the DOFs to control, whether the head must be held (force closure and/or
+  static feasibility under gravity), the minimum quality, and the correction box;
+- ``objective``: what synthesis ranks layouts by.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from ..errors import InputError
+from .loader import file_sha256
+from .schema import (NAME_PATTERN, CorrectionBox, Contact, Direction, Head, IabType, Material,
+                     Point, PressureLimits, _finite_number, _quantity, _Strict)
+from .validation import validate_model
+from .yamlsource import SourceMap, load_yaml
+
+REGIONS = ("occiput", "neck", "temple", "forehead", "chin", "vertex", "parietal", "cheek", "jaw",
+           "mastoid", "nose-bridge")
+DOF_NAMES = ("x", "y", "z", "rx", "ry", "rz")
+
+
+class Site(_Strict):
+    """A candidate IAB site."""
+
+    id: str = Field(pattern=NAME_PATTERN)
+    region: str = Field(description=f"anatomical region, one of: {', '.join(REGIONS)}")
+    mount_m: Point = Field(alias="mount")
+    axis: Direction
+    mirror: str | None = Field(None, description="id of the mirror-image site (x -> -x), if any")
+    types: list[str] | None = Field(None, description="IAB types allowed here (default: all)")
+
+
+class CountRange(_Strict):
+    min: int = Field(1, ge=1)
+    max: int = Field(ge=1)
+
+
+class Range(_Strict):
+    """A closed interval [lo, hi] of a length."""
+
+    lo_m: _quantity("length", positive=True) = Field(alias="min")
+    hi_m: _quantity("length", positive=True) = Field(alias="max")
+
+
+class Sizes(_Strict):
+    """Ranges size synthesis may choose within (defaults: the paper's 2.75 +- 0.5 cm etc.)."""
+
+    radius: Range = Field(default_factory=lambda: Range(min=0.0225, max=0.035))
+    thickness: Range = Field(default_factory=lambda: Range(min=0.002, max=0.003))
+    standoff: Range | None = Field(None, description="standoff range, if sites may move along their axis")
+
+
+class MinQuality(_Strict):
+    sigma_min_mm: _finite_number(nonnegative=True) = Field(
+        0.0, description="smallest translational singular value of M over the pressure ranges, mm")
+    sigma_min_deg: _finite_number(nonnegative=True) = Field(
+        0.0, description="smallest rotational singular value of M over the pressure ranges, deg")
+
+
+class Requirements(_Strict):
+    dofs: list[Literal["x", "y", "z", "rx", "ry", "rz"]] = Field(
+        default_factory=lambda: list(DOF_NAMES), description="DOFs the layout must control")
+    hold: Literal["closure", "gravity", "both", "none"] = Field(
+        "gravity", description="force closure, static feasibility under gravity within the pressure "
+                               "limits, both, or neither")
+    min_quality: MinQuality = Field(default_factory=MinQuality)
+    correction_box: CorrectionBox | None = Field(
+        None, description="required correction box (default: the file's correction_box)")
+    workspace: bool = Field(False, description="require the correction box to be reachable")
+
+
+class Candidates(_Strict):
+    """A candidates file."""
+
+    name: str = Field(pattern=NAME_PATTERN)
+    description: str | None = None
+    head: Head
+    materials: dict[str, Material] = Field(default_factory=dict)
+    iab_types: dict[str, IabType]
+    contact: Contact = Field(default_factory=Contact)
+    pressure: PressureLimits
+    correction_box: CorrectionBox = Field(default_factory=CorrectionBox)
+    sites: list[Site] = Field(min_length=1)
+    count: CountRange
+    sizes: Sizes = Field(default_factory=Sizes)
+    requirements: Requirements = Field(default_factory=Requirements)
+    objective: Literal["sigma_min", "isotropy", "peak_pressure", "yoshikawa"] = "sigma_min"
+    keep: int = Field(5, ge=1, le=1000, description="how many ranked layouts to write")
+
+
+@dataclass(frozen=True)
+class LoadedCandidates:
+    """A validated candidates file."""
+
+    candidates: Candidates
+    path: Path
+    sha256: str
+    source: SourceMap
+    mesh_path: Path | None = None
+
+    def summary(self) -> str:
+        c = self.candidates
+        regions = sorted({s.region for s in c.sites})
+        return (f"candidates {c.name!r}: {len(c.sites)} sites in {len(regions)} regions "
+                f"({', '.join(regions)}), {c.count.min}-{c.count.max} IABs")
+
+    def error(self, key: str, message: str) -> InputError:
+        return self.source.error(key, message)
+
+
+def load_candidates(path: str | Path) -> LoadedCandidates:
+    """Read, validate and cross-check a candidates file.
+
+    Raises
+    ------
+    InputError
+        ``FILE:LINE: key.path: message`` for the first problem: unknown keys, unknown region,
+        missing or asymmetric mirror partner, empty or inverted ranges, a count range larger than
+        the number of sites, unknown IAB types or materials.
+    """
+    from .loader import _check  # the shared head / material / pressure checks
+
+    path = Path(path)
+    data, source = load_yaml(path)
+    cand = validate_model(Candidates, data, source)
+    src = source
+    ids: dict[str, int] = {}
+    for i, site in enumerate(cand.sites):
+        if site.id in ids:
+            raise src.error(f"sites[{i}].id", f"duplicate site id {site.id!r} (first at sites[{ids[site.id]}])")
+        ids[site.id] = i
+        if site.region not in REGIONS:
+            raise src.error(f"sites[{i}].region",
+                            f"unknown region {site.region!r} (expected one of: {', '.join(REGIONS)})")
+        for t in site.types or []:
+            if t not in cand.iab_types:
+                raise src.error(f"sites[{i}].types", f"unknown IAB type {t!r} (expected one of: "
+                                f"{', '.join(cand.iab_types)})")
+        if site.types is not None and not site.types:
+            raise src.error(f"sites[{i}].types", "empty list of allowed types (expected at least one)")
+    for i, site in enumerate(cand.sites):
+        if site.mirror is None:
+            if abs(site.mount_m[0]) > 1e-6 or abs(site.axis[0]) > 1e-6:
+                raise src.error(f"sites[{i}].mirror", f"site {site.id!r} is off the mid-sagittal plane "
+                                f"(x = {site.mount_m[0]:g} m) but names no mirror partner")
+            continue
+        if site.mirror not in ids:
+            raise src.error(f"sites[{i}].mirror", f"mirror partner {site.mirror!r} is not a site "
+                            f"(expected one of the site ids)")
+        partner = cand.sites[ids[site.mirror]]
+        if partner.mirror != site.id:
+            raise src.error(f"sites[{i}].mirror", f"mirror partner {site.mirror!r} does not name "
+                            f"{site.id!r} back (got {partner.mirror!r})")
+        flip = np.array([-1.0, 1.0, 1.0])
+        if (not np.allclose(np.array(site.mount_m) * flip, partner.mount_m, atol=1e-4)
+                or not np.allclose(np.array(site.axis) * flip, partner.axis, atol=1e-3)):
+            raise src.error(f"sites[{i}].mirror", f"site {site.id!r} and {site.mirror!r} are not mirror "
+                            f"images (expected mount and axis equal with x negated, within 0.1 mm / 1e-3)")
+        if partner.region != site.region:
+            raise src.error(f"sites[{i}].mirror", f"mirror partner {site.mirror!r} is in region "
+                            f"{partner.region!r}, not {site.region!r}")
+    if cand.count.min > cand.count.max:
+        raise src.error("count.min", f"empty count range (got min {cand.count.min} > max {cand.count.max})")
+    if cand.count.max > len(cand.sites):
+        raise src.error("count.max", f"count range larger than the sites (got max {cand.count.max}, "
+                        f"expected at most {len(cand.sites)} sites)")
+    for key in ("radius", "thickness", "standoff"):
+        rng = getattr(cand.sizes, key)
+        if rng is not None and rng.lo_m > rng.hi_m:
+            raise src.error(f"sizes.{key}.min", f"empty range (got min {rng.lo_m:g} m > max {rng.hi_m:g} m)")
+    if cand.sizes.thickness.hi_m >= cand.sizes.radius.lo_m:
+        raise src.error("sizes.thickness.max", "thickness range reaches the radius range "
+                        "(expected thickness < radius)")
+    mesh_path = _check(_as_layout_like(cand), src, path)
+    return LoadedCandidates(candidates=cand, path=path, sha256=file_sha256(path), source=source,
+                            mesh_path=mesh_path)
+
+
+class _LayoutLike:
+    """The sections a candidates file shares with a layout, seen as a layout with no IABs."""
+
+    def __init__(self, cand: Candidates):
+        self.head = cand.head
+        self.materials = cand.materials
+        self.iab_types = cand.iab_types
+        self.pressure = cand.pressure
+        self.iabs = []
+
+
+def _as_layout_like(cand: Candidates):
+    return _LayoutLike(cand)
+
+
+def candidates_json_schema() -> dict:
+    """JSON Schema of the candidates file (YAML key names)."""
+    schema = Candidates.model_json_schema(by_alias=True, mode="validation")
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "iab candidates"
+    return schema
+
+
+__all__ = ["Candidates", "LoadedCandidates", "REGIONS", "Site", "candidates_json_schema", "load_candidates"]
