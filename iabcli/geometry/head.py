@@ -604,39 +604,41 @@ class MeshHead(HeadModel):
         The frame at each (projected) point is (t1, t2, n) with n the interpolated outward
         normal. The vertices within ``curvature_radius_m`` — at least the
         ``_FIT_MIN_POINTS`` nearest — give local coordinates (u, v, w) and are fitted by
-        weighted least squares (weights (1 - (r/R)^2)^2) with the full quartic graph
-        w = sum_{1 <= i+j <= 4} c_ij u^i v^j + c_00. The quadratic part is the osculating
-        quadric; the cubic and quartic terms stop the surface's higher-order shape from
-        biasing it (a plain quadric fit over radius R overestimates a sphere's curvature by
-        ~ (R / radius)^2 / 4). The fitted graph's fundamental forms at the origin give the
-        principal curvatures (sign flipped so that convex is positive).
+        weighted least squares (weights (1 - (r/R)^2)^2) with a polynomial graph
+        w = sum_{i+j <= order} c_ij u^i v^j, order 4 by preference. The quadratic part is the
+        osculating quadric; the cubic and quartic terms stop the surface's higher-order shape
+        from biasing it (a plain quadric fit over radius R overestimates a sphere's curvature
+        by ~ (R / radius)^2 / 4). Where the neighbourhood cannot resolve a quartic (too few
+        distinct rows of vertices, e.g. a structured grid), the fit first takes twice as many
+        neighbours, then drops to a cubic, then to a quadric. The fitted graph's fundamental
+        forms at the origin give the principal curvatures (sign flipped: convex positive).
         """
         closest, _, face = self.closest_points(p)
         n = self._interpolated_normals(closest, face)
         t1, t2 = _tangent_basis(n)
         radius = self.curvature_radius_m
         nb = self._kdtree.query_ball_point(closest, radius)
-        k_min = min(_FIT_MIN_POINTS, len(self._vertices))
-        _, knn = self._kdtree.query(closest, k=k_min)
         m = len(p)
         first = np.empty((m, 2, 2))
         second = np.empty((m, 2, 2))
+        k_min = min(_FIT_MIN_POINTS, len(self._vertices))
         for i in range(m):
-            idx = nb[i] if len(nb[i]) >= k_min else knn[i]
-            rel = self._vertices[idx] - closest[i]
-            u, v, w = rel @ t1[i], rel @ t2[i], rel @ n[i]
-            rho2 = u * u + v * v
-            support2 = max(radius * radius, float(np.max(rho2)) * 1.0001)
-            sw = np.clip(1.0 - rho2 / support2, 0.0, None) + 1e-3  # sqrt of (1 - r^2/R^2)^2
-            # Columns scaled by the support radius keep the normal equations well conditioned.
-            s = np.sqrt(support2)
-            us, vs = u / s, v / s
-            design = np.stack([us * us, us * vs, vs * vs, us, vs, np.ones_like(us),
-                               us**3, us * us * vs, us * vs * vs, vs**3,
-                               us**4, us**3 * vs, us * us * vs * vs, us * vs**3, vs**4], axis=1)
-            coef, *_ = np.linalg.lstsq(design * sw[:, None], w * sw, rcond=None)
-            qa, qb, qc = coef[:3] / (s * s)
-            qd, qe = coef[3:5] / s
+            idx = np.asarray(nb[i], dtype=np.int64)
+            if len(idx) < k_min:
+                idx = self._kdtree.query(closest[i], k=k_min)[1]
+            coef = None
+            attempts = ((idx, 4), (None, 4), (idx, 3), (idx, 2))
+            for sel, order in attempts:
+                if sel is None:
+                    k_big = min(2 * max(len(idx), k_min), len(self._vertices))
+                    sel = self._kdtree.query(closest[i], k=k_big)[1]
+                rel = self._vertices[sel] - closest[i]
+                coef = _fit_graph(rel @ t1[i], rel @ t2[i], rel @ n[i], radius, order)
+                if coef is not None:
+                    break
+            if coef is None:
+                raise HeadModelError("the mesh is too coarse or irregular for a curvature fit here")
+            qa, qb, qc, qd, qe = coef
             wlen = np.sqrt(1.0 + qd * qd + qe * qe)
             first[i] = [[1.0 + qd * qd, qd * qe], [qd * qe, 1.0 + qe * qe]]
             # Graph normal (-d, -e, 1)/W is outward; convex surfaces bend away from it (w < 0).
@@ -658,6 +660,35 @@ class MeshHead(HeadModel):
     @property
     def bounding_radius_m(self) -> float:
         return float(np.max(np.linalg.norm(self._vertices, axis=1)))
+
+
+# Smallest acceptable singular-value ratio of the column-scaled weighted design, per order.
+# Well-spread neighbourhoods give ~1e-2 (order 4), ~3e-2 (3), ~1e-1 (2); aliasing gives << that.
+_FIT_CONDITION = {4: 2e-3, 3: 5e-3, 2: 1e-2}
+
+
+def _fit_graph(u, v, w, radius, order):
+    """Weighted least-squares graph w(u, v) of total degree ``order``; None if ill-conditioned.
+
+    Returns the coefficients (a, b, c, d, e) of a u^2 + b uv + c v^2 + d u + e v, in m^-1
+    (a, b, c) and 1 (d, e).
+    """
+    rho2 = u * u + v * v
+    support2 = max(radius * radius, float(np.max(rho2)) * 1.0001)
+    sw = np.clip(1.0 - rho2 / support2, 0.0, None) + 1e-3  # sqrt of the (1 - r^2/R^2)^2 weight
+    s = np.sqrt(support2)
+    us, vs = u / s, v / s  # scaled columns keep the design well conditioned
+    cols = [us * us, us * vs, vs * vs, us, vs, np.ones_like(us)]
+    for deg in range(3, order + 1):
+        cols += [us ** (deg - j) * vs**j for j in range(deg + 1)]
+    design = np.stack(cols, axis=1) * sw[:, None]
+    if design.shape[0] < design.shape[1] + 3:
+        return None
+    sv = np.linalg.svd(design, compute_uv=False)
+    if not sv[-1] > _FIT_CONDITION[order] * sv[0]:
+        return None
+    coef, *_ = np.linalg.lstsq(design, w * sw, rcond=None)
+    return (coef[0] / support2, coef[1] / support2, coef[2] / support2, coef[3] / s, coef[4] / s)
 
 
 def _count_open_edges(mesh: trimesh.Trimesh) -> int:

@@ -1,0 +1,69 @@
+"""The bundled head-like mesh: generated deterministically, closed, small and head-shaped."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+import trimesh  # noqa: E402
+
+from iabcli.geometry import MeshHead  # noqa: E402
+from iabcli.geometry.head_shape import geodesic_sphere, head_like_mesh  # noqa: E402
+
+REPO = Path(__file__).resolve().parent.parent
+HEAD_MESH = REPO / "mechanisms" / "heads" / "head-small.stl"
+
+
+@pytest.mark.parametrize("f", [1, 2, 5])
+def test_geodesic_sphere_counts_and_closure(f):
+    v, faces = geodesic_sphere(f)
+    assert v.shape == (10 * f * f + 2, 3) and faces.shape == (20 * f * f, 3)
+    np.testing.assert_allclose(np.linalg.norm(v, axis=1), 1.0)
+    mesh = trimesh.Trimesh(v, faces, process=False)
+    assert mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0
+
+
+def test_committed_mesh_is_the_generated_one():
+    assert HEAD_MESH.read_bytes() == head_like_mesh().export(file_type="stl")
+
+
+def test_script_regenerates_identical_bytes(tmp_path):
+    out = tmp_path / "head.stl"
+    subprocess.run([sys.executable, str(REPO / "scripts" / "make_head_mesh.py"), "--out", str(out)],
+                   check=True, capture_output=True)
+    assert out.read_bytes() == HEAD_MESH.read_bytes()
+
+
+def test_bundled_mesh_is_small_closed_and_head_sized():
+    assert HEAD_MESH.stat().st_size < 500_000
+    head = MeshHead(HEAD_MESH)
+    mesh = head.mesh
+    assert mesh.is_watertight and len(mesh.faces) <= 4000
+    lo, hi = mesh.bounds
+    assert hi[0] - lo[0] == pytest.approx(0.15, abs=0.005)  # breadth (x)
+    assert hi[1] == pytest.approx(0.105, abs=0.005)  # vertex
+    assert lo[1] < -0.18  # neck stub below the chin
+    assert lo[2] == pytest.approx(-0.105, abs=0.005)  # occiput
+    # The most anterior point is the nose tip, on the mid-sagittal plane, below the forehead.
+    tip = mesh.vertices[np.argmax(mesh.vertices[:, 2])]
+    assert abs(tip[0]) < 0.005 and -0.05 < tip[1] < 0.0 and tip[2] > 0.105
+    # Adult head + neck stub volume: ~4 litres.
+    assert 3.0e-3 < head.volume_m3 < 5.5e-3
+    assert np.allclose(head.centre_of_volume_m[0], 0.0, atol=1e-9)  # left-right symmetric
+
+
+def test_face_features_make_the_profile_non_convex():
+    """Nose, chin and neck give concave (negative-curvature) regions, unlike an ellipsoid."""
+    head = MeshHead(HEAD_MESH)
+    c = head.principal_curvatures(head.mesh.vertices)
+    assert np.sum(c.k2 < 0) > 50
+    nose_tip = head.mesh.vertices[np.argmax(head.mesh.vertices[:, 2])]
+    k = head.principal_curvatures(nose_tip[None])
+    assert k.k2[0] > 30.0  # the nose tip is sharply convex (radius < ~3 cm)
