@@ -1,0 +1,441 @@
+"""Incompressible hyperelastic strain energies with an optional fibre (ring) term.
+
+Every energy is written as a function of the three principal stretches treated as independent
+variables, ``W(l1, l2, l3)``; incompressibility (``l1 l2 l3 = 1``) enters through the hydrostatic
+pressure of the Cauchy stress ``sigma_i = l_i dW/dl_i - p`` (paper eq 24) or, for membranes and
+spheres, by eliminating one stretch. Axis 1 is the meridian, axis 2 the hoop direction and axis 3
+the thickness (normal) direction of a shell; fibres lie in the tangent plane (1, 2).
+
+Models (parameters in Pa, see :func:`make_energy`):
+
+- ``neo-hookean``: ``W = mu/2 (I1 - 3)``
+- ``mooney-rivlin``: ``W = C10 (I1 - 3) + C01 (I2 - 3)``; the paper's eq 2 writes
+  ``C1/2 (I1 - 3) + C2/2 (I2 - 3)``, i.e. ``C10 = C1/2``, ``C01 = C2/2``, ``mu = 2 (C10 + C01)``
+- ``yeoh``: ``W = C10 (I1-3) + C20 (I1-3)^2 + C30 (I1-3)^3``
+- ``ogden``: ``W = sum_p mu_p/alpha_p (l1^a_p + l2^a_p + l3^a_p - 3)``, ``mu = sum mu_p alpha_p / 2``
+- fibre term (paper eq 3): ``C4/2 (I4 - 1)^2`` when ``I4 > 1`` and zero otherwise (fibres carry no
+  compression), ``I4 = cos^2(g) l1^2 + sin^2(g) l2^2`` for fibres at angle ``g`` from the meridian.
+  Two symmetric families ``+-g`` (the paper's M and M', eq 5) have equal ``I4`` under every
+  deformation used here (principal axes along meridian and hoop), so ``C4`` is the stiffness of
+  the pair together. ``g = 90 deg`` are the hoop rings of the IAB (the CCOARSE property).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "StrainEnergy",
+    "StrainEnergyError",
+    "make_energy",
+    "MODELS",
+    "CHECK_MAX_STRETCH",
+]
+
+MODELS = ("neo-hookean", "mooney-rivlin", "yeoh", "ogden")
+
+#: Largest equibiaxial / planar stretch up to which :func:`make_energy` checks that inflation
+#: pressures stay positive and wall tensions increase. Elastomer IABs rupture well below it.
+CHECK_MAX_STRETCH = 6.0
+
+
+class StrainEnergyError(ValueError):
+    """An invalid strain-energy parameter set (the loader / CLI adds the location)."""
+
+
+def _as_float(name: str, value) -> float:
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise StrainEnergyError(f"{name} must be a number in Pa (got {value!r})") from None
+    if not math.isfinite(out):
+        raise StrainEnergyError(f"{name} must be finite (got {value!r})")
+    return out
+
+
+def _as_list(name: str, value) -> tuple[float, ...]:
+    if isinstance(value, (int, float)):
+        value = [value]
+    try:
+        items = [float(v) for v in value]
+    except (TypeError, ValueError):
+        raise StrainEnergyError(f"{name} must be a list of numbers (got {value!r})") from None
+    if not items or not all(math.isfinite(v) for v in items):
+        raise StrainEnergyError(f"{name} must be a non-empty list of finite numbers (got {value!r})")
+    return tuple(items)
+
+
+@dataclass(frozen=True)
+class StrainEnergy:
+    """An incompressible strain energy ``W(l1, l2, l3)`` plus the fibre term.
+
+    Build it with :func:`make_energy` (which validates it); the constructor does not check.
+
+    Attributes
+    ----------
+    model
+        One of :data:`MODELS`.
+    c1_terms
+        Coefficients ``a_k`` (Pa) of ``sum_k a_k (I1 - 3)^k``, ``k = 1, 2, 3`` (invariant models).
+    c2_terms
+        Coefficient (Pa) of ``(I2 - 3)`` (Mooney–Rivlin ``C01``).
+    ogden_mu, ogden_alpha
+        Ogden coefficients ``mu_p`` (Pa) and exponents ``alpha_p`` (empty for other models).
+    c4_pa
+        Fibre stiffness ``C4`` (Pa); 0 for none.
+    fibre_angle_rad
+        Fibre angle from the meridian (rad); ``pi/2`` = hoop rings.
+    """
+
+    model: str
+    c1_terms: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    c2_terms: float = 0.0
+    ogden_mu: tuple[float, ...] = ()
+    ogden_alpha: tuple[float, ...] = ()
+    c4_pa: float = 0.0
+    fibre_angle_rad: float = math.pi / 2
+    params: dict = field(default_factory=dict, compare=False, hash=False)
+
+    # ---------------------------------------------------------------- scalars
+    @property
+    def shear_modulus_pa(self) -> float:
+        """Initial (small-strain) shear modulus ``mu`` of the matrix (Pa); ``E = 3 mu``."""
+        if self.model == "ogden":
+            return 0.5 * float(sum(m * a for m, a in zip(self.ogden_mu, self.ogden_alpha)))
+        return 2.0 * (self.c1_terms[0] + self.c2_terms)
+
+    @property
+    def fibre_weights(self) -> tuple[float, float]:
+        """``(cos^2 g, sin^2 g)``: the fibre's share of the meridional and hoop stretch."""
+        c = math.cos(self.fibre_angle_rad) ** 2
+        return (c, 1.0 - c)
+
+    def with_fibre(self, c4_pa: float, fibre_angle_rad: float = math.pi / 2) -> "StrainEnergy":
+        """The same matrix with a different fibre term (validated as :func:`make_energy` does)."""
+        out = StrainEnergy(self.model, self.c1_terms, self.c2_terms, self.ogden_mu,
+                           self.ogden_alpha, float(c4_pa), float(fibre_angle_rad), dict(self.params))
+        _validate(out)
+        return out
+
+    # ---------------------------------------------------------------- invariant helpers
+    def _f1(self, x):
+        a1, a2, a3 = self.c1_terms
+        d1 = a1 + 2.0 * a2 * x + 3.0 * a3 * x * x
+        d2 = 2.0 * a2 + 6.0 * a3 * x
+        return d1, d2
+
+    def _fibre(self, i4, scale=1.0):
+        taut = i4 > 1.0
+        h1 = np.where(taut, self.c4_pa * (i4 - 1.0), 0.0) * scale
+        h2 = np.where(taut, self.c4_pa, 0.0) * scale
+        return h1, h2
+
+    # ---------------------------------------------------------------- energy and derivatives
+    def energy(self, l1, l2, l3, fibre_scale=1.0):
+        """Strain energy per unit reference volume (J/m^3) at principal stretches (broadcast)."""
+        l1, l2, l3 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (l1, l2, l3)))
+        if self.model == "ogden":
+            w = sum(m / a * (l1 ** a + l2 ** a + l3 ** a - 3.0)
+                    for m, a in zip(self.ogden_mu, self.ogden_alpha))
+        else:
+            x = l1 ** 2 + l2 ** 2 + l3 ** 2 - 3.0
+            y = l1 ** -2 + l2 ** -2 + l3 ** -2 - 3.0
+            a1, a2, a3 = self.c1_terms
+            w = a1 * x + a2 * x ** 2 + a3 * x ** 3 + self.c2_terms * y
+        if self.c4_pa:
+            m1, m2 = self.fibre_weights
+            i4 = m1 * l1 ** 2 + m2 * l2 ** 2
+            w = w + 0.5 * self.c4_pa * np.where(i4 > 1.0, (i4 - 1.0) ** 2, 0.0) * fibre_scale
+        return w
+
+    def partials(self, l1, l2, l3, fibre_scale=1.0):
+        """First and second partial derivatives of ``W`` in the independent stretches.
+
+        Parameters
+        ----------
+        l1, l2, l3 : array_like
+            Principal stretches (broadcast together), shape ``(...)``.
+        fibre_scale : array_like
+            Multiplier of the fibre term (its local density), broadcast with the stretches.
+
+        Returns
+        -------
+        grad : tuple of 3 ndarray
+            ``(W_1, W_2, W_3)`` in Pa.
+        hess : tuple of 6 ndarray
+            ``(W_11, W_22, W_33, W_12, W_13, W_23)`` in Pa.
+        """
+        ls = [np.asarray(v, dtype=float) for v in np.broadcast_arrays(l1, l2, l3)]
+        zero = np.zeros_like(ls[0])
+        g = [zero.copy(), zero.copy(), zero.copy()]
+        hd = [zero.copy(), zero.copy(), zero.copy()]
+        ho = {(0, 1): zero.copy(), (0, 2): zero.copy(), (1, 2): zero.copy()}
+        if self.model == "ogden":
+            for m, a in zip(self.ogden_mu, self.ogden_alpha):
+                for i in range(3):
+                    g[i] = g[i] + m * ls[i] ** (a - 1.0)
+                    hd[i] = hd[i] + m * (a - 1.0) * ls[i] ** (a - 2.0)
+        else:
+            x = ls[0] ** 2 + ls[1] ** 2 + ls[2] ** 2 - 3.0
+            f1, f2 = self._f1(x)
+            c01 = self.c2_terms
+            for i in range(3):
+                g[i] = 2.0 * f1 * ls[i] - 2.0 * c01 * ls[i] ** -3
+                hd[i] = 4.0 * f2 * ls[i] ** 2 + 2.0 * f1 + 6.0 * c01 * ls[i] ** -4
+            for (i, j) in ho:
+                ho[(i, j)] = 4.0 * f2 * ls[i] * ls[j]
+        if self.c4_pa:
+            m = self.fibre_weights + (0.0,)
+            i4 = m[0] * ls[0] ** 2 + m[1] * ls[1] ** 2
+            h1, h2 = self._fibre(i4, fibre_scale)
+            for i in range(2):
+                g[i] = g[i] + 2.0 * h1 * m[i] * ls[i]
+                hd[i] = hd[i] + 4.0 * h2 * m[i] ** 2 * ls[i] ** 2 + 2.0 * h1 * m[i]
+            ho[(0, 1)] = ho[(0, 1)] + 4.0 * h2 * m[0] * m[1] * ls[0] * ls[1]
+        return tuple(g), (hd[0], hd[1], hd[2], ho[(0, 1)], ho[(0, 2)], ho[(1, 2)])
+
+    def principal_stress_pa(self, l1, l2, l3, hydrostatic_pa=0.0):
+        """Principal Cauchy stresses ``sigma_i = l_i W_i - p`` (Pa), corrected paper eq 25/26.
+
+        Returns a tuple of three arrays broadcast from the inputs.
+        """
+        (w1, w2, w3), _ = self.partials(l1, l2, l3)
+        p = np.asarray(hydrostatic_pa, dtype=float)
+        return (np.asarray(l1) * w1 - p, np.asarray(l2) * w2 - p, np.asarray(l3) * w3 - p)
+
+    # ---------------------------------------------------------------- membrane (plane stress)
+    def membrane_derivatives(self, l1, l2, fibre_scale=1.0):
+        """Derivatives of the plane-stress energy ``Wm(l1, l2) = W(l1, l2, 1/(l1 l2))``.
+
+        Parameters
+        ----------
+        l1, l2 : array_like
+            Meridional and hoop stretch, broadcast together.
+        fibre_scale : array_like
+            Local multiplier of the fibre term.
+
+        Returns
+        -------
+        tuple of 5 ndarray
+            ``(Wm_1, Wm_2, Wm_11, Wm_12, Wm_22)`` in Pa. The Cauchy tensions of a membrane of
+            reference thickness ``H`` are ``t1 = H Wm_1 / l2`` and ``t2 = H Wm_2 / l1`` (N/m).
+        """
+        l1 = np.asarray(l1, dtype=float)
+        l2 = np.asarray(l2, dtype=float)
+        l3 = 1.0 / (l1 * l2)
+        (w1, w2, w3), (w11, w22, w33, w12, w13, w23) = self.partials(l1, l2, l3, fibre_scale)
+        a1 = -l3 / l1  # d l3 / d l1
+        a2 = -l3 / l2
+        m1 = w1 + w3 * a1
+        m2 = w2 + w3 * a2
+        m11 = w11 + 2.0 * w13 * a1 + w33 * a1 * a1 + w3 * 2.0 * l3 / (l1 * l1)
+        m22 = w22 + 2.0 * w23 * a2 + w33 * a2 * a2 + w3 * 2.0 * l3 / (l2 * l2)
+        m12 = w12 + w13 * a2 + w23 * a1 + w33 * a1 * a2 + w3 * l3 / (l1 * l2)
+        return m1, m2, m11, m12, m22
+
+    # ---------------------------------------------------------------- sphere (equibiaxial)
+    def sphere_tension(self, lam):
+        """``dWs/dlam`` for ``Ws(lam) = W(lam, lam, lam^-2)`` (Pa), shape of ``lam``."""
+        lam = np.asarray(lam, dtype=float)
+        return self.sphere_integrand(lam) * (lam ** 3 - 1.0)
+
+    def sphere_tension_derivative(self, lam):
+        """``d^2 Ws / dlam^2`` (Pa), shape of ``lam``."""
+        lam = np.asarray(lam, dtype=float)
+        l3 = lam ** -2
+        (w1, w2, w3), (w11, w22, w33, w12, w13, w23) = self.partials(lam, lam, l3)
+        d3 = -2.0 * lam ** -3
+        return (w11 + w22 + 2.0 * w12 + 2.0 * d3 * (w13 + w23) + d3 * d3 * w33
+                + 6.0 * lam ** -4 * w3)
+
+    def sphere_integrand(self, lam):
+        """``Ws'(lam) / (lam^3 - 1)`` (Pa), the radial-equilibrium integrand, without cancellation.
+
+        The quotient has a removable singularity at ``lam = 1``; each model's factor
+        ``(lam^3 - 1)`` is divided out analytically so the integrand is accurate near 1.
+        """
+        lam = np.asarray(lam, dtype=float)
+        if self.model == "ogden":
+            out = np.zeros_like(lam)
+            ln = np.log(lam)
+            den = np.expm1(3.0 * ln)
+            small = np.abs(ln) < 1e-12
+            for m, a in zip(self.ogden_mu, self.ogden_alpha):
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    ratio = np.where(small, a, np.expm1(3.0 * a * ln) / np.where(small, 1.0, den))
+                out = out + 2.0 * m * lam ** (-2.0 * a - 1.0) * ratio
+        else:
+            inv = 1.0 / lam
+            inv2 = inv * inv
+            a1, a2, a3 = self.c1_terms
+            if a2 or a3:
+                x = 2.0 * lam * lam + inv2 * inv2 - 3.0
+                f1 = a1 + x * (2.0 * a2 + 3.0 * a3 * x)
+            else:
+                f1 = a1
+            out = (lam * lam * lam + 1.0) * (inv2 * inv) * (4.0 * f1 * inv2 + 4.0 * self.c2_terms)
+        if self.c4_pa:
+            # In the equibiaxial state I4 = lam^2 for every fibre angle in the tangent plane.
+            out = out + np.where(lam > 1.0,
+                                 2.0 * self.c4_pa * lam * (lam + 1.0) / (lam ** 2 + lam + 1.0), 0.0)
+        return out
+
+    def describe(self) -> str:
+        """A short human description, e.g. ``yeoh C10=36 kPa C20=250 Pa ...``."""
+        if self.model == "ogden":
+            core = "ogden " + " ".join(f"mu{k + 1}={m:.4g} Pa alpha{k + 1}={a:.4g}"
+                                         for k, (m, a) in enumerate(zip(self.ogden_mu,
+                                                                        self.ogden_alpha)))
+        elif self.model == "neo-hookean":
+            core = f"neo-hookean mu={self.shear_modulus_pa:.4g} Pa"
+        elif self.model == "mooney-rivlin":
+            core = f"mooney-rivlin C10={self.c1_terms[0]:.4g} Pa C01={self.c2_terms:.4g} Pa"
+        else:
+            a1, a2, a3 = self.c1_terms
+            core = f"yeoh C10={a1:.4g} Pa C20={a2:.4g} Pa C30={a3:.4g} Pa"
+        if self.c4_pa:
+            core += f" + fibre C4={self.c4_pa:.4g} Pa at {math.degrees(self.fibre_angle_rad):.4g} deg"
+        return core
+
+
+_KEYS = {
+    "neo-hookean": ({"mu"}, set()),
+    "mooney-rivlin": (set(), {"c10", "c01", "c1", "c2"}),
+    "yeoh": ({"c10"}, {"c20", "c30"}),
+    "ogden": ({"mu", "alpha"}, set()),
+}
+_FIBRE_KEYS = {"c4", "fibre_angle"}
+
+
+def make_energy(model: str, params: dict, *, c4_pa: float | None = None,
+                fibre_angle_rad: float | None = None,
+                check_max_stretch: float = CHECK_MAX_STRETCH) -> StrainEnergy:
+    """Build and validate a strain energy.
+
+    Parameters
+    ----------
+    model
+        ``"neo-hookean"`` (``mu``), ``"mooney-rivlin"`` (``c10``, ``c01``; or the paper's ``c1``,
+        ``c2`` with ``C10 = C1/2``, ``C01 = C2/2``), ``"yeoh"`` (``c10``, optional ``c20``,
+        ``c30``) or ``"ogden"`` (``mu``: list, ``alpha``: list). Case-insensitive keys.
+    params
+        Parameter values in Pa (Ogden exponents dimensionless). May also hold the fibre term
+        ``c4`` (Pa) and ``fibre_angle`` (rad from the meridian; default ``pi/2``, hoop rings).
+    c4_pa, fibre_angle_rad
+        Fibre term given separately (overrides ``params``).
+    check_max_stretch
+        Upper end of the stretch range over which inflation is checked.
+
+    Returns
+    -------
+    StrainEnergy
+
+    Raises
+    ------
+    StrainEnergyError
+        Unknown model or key, missing or non-finite values, non-positive shear modulus, a
+        Mooney–Rivlin ``C01 < 0`` (uniaxial fits; the inflation pressure turns negative), or any
+        set whose equibiaxial or planar wall tension is not positive and increasing for stretches
+        in ``(1, check_max_stretch]`` (a negative or non-monotone inflation pressure before the
+        geometric limit point).
+
+    Notes
+    -----
+    Paper eqs 2–4; docs/model.md "Material".
+    """
+    if not isinstance(model, str) or model.lower() not in MODELS:
+        raise StrainEnergyError(f"unknown material model {model!r} (expected one of "
+                                f"{', '.join(MODELS)})")
+    model = model.lower()
+    if not isinstance(params, dict):
+        raise StrainEnergyError(f"material parameters must be a mapping (got {params!r})")
+    p = {str(k).lower(): v for k, v in params.items()}
+    required, optional = _KEYS[model]
+    unknown = set(p) - required - optional - _FIBRE_KEYS
+    if unknown:
+        allowed = sorted(required | optional | _FIBRE_KEYS)
+        raise StrainEnergyError(f"unknown parameter(s) {', '.join(sorted(unknown))} for {model} "
+                                f"(expected {', '.join(allowed)})")
+    missing = required - set(p)
+    if missing:
+        raise StrainEnergyError(f"{model} needs parameter(s) {', '.join(sorted(missing))}")
+    c4 = _as_float("c4", p.get("c4", 0.0)) if c4_pa is None else _as_float("c4", c4_pa)
+    ang = (_as_float("fibre_angle", p.get("fibre_angle", math.pi / 2)) if fibre_angle_rad is None
+           else _as_float("fibre_angle", fibre_angle_rad))
+    kw: dict = dict(c4_pa=c4, fibre_angle_rad=ang, params=dict(params))
+    if model == "neo-hookean":
+        mu = _as_float("mu", p["mu"])
+        energy = StrainEnergy(model, c1_terms=(mu / 2.0, 0.0, 0.0), **kw)
+    elif model == "mooney-rivlin":
+        has_c = {"c1", "c2"} & set(p)
+        has_ij = {"c10", "c01"} & set(p)
+        if has_c and has_ij:
+            raise StrainEnergyError("give mooney-rivlin either c10, c01 or the paper's c1, c2, "
+                                    "not both")
+        if has_c:
+            if "c1" not in p:
+                raise StrainEnergyError("mooney-rivlin needs c1 (with c2)")
+            c10 = _as_float("c1", p["c1"]) / 2.0
+            c01 = _as_float("c2", p.get("c2", 0.0)) / 2.0
+        else:
+            if "c10" not in p:
+                raise StrainEnergyError("mooney-rivlin needs c10 (and c01)")
+            c10 = _as_float("c10", p["c10"])
+            c01 = _as_float("c01", p.get("c01", 0.0))
+        if c01 < 0.0:
+            lam = (c10 / -c01) ** 0.5 if c10 > 0 else 1.0
+            raise StrainEnergyError(
+                f"mooney-rivlin C01 = {c01:.4g} Pa < 0 (a uniaxial fit) makes the inflation "
+                f"pressure negative above an equibiaxial stretch of {lam:.3g}; use C01 >= 0 or a "
+                f"yeoh/ogden fit")
+        energy = StrainEnergy(model, c1_terms=(c10, 0.0, 0.0), c2_terms=c01, **kw)
+    elif model == "yeoh":
+        energy = StrainEnergy(model, c1_terms=(_as_float("c10", p["c10"]),
+                                               _as_float("c20", p.get("c20", 0.0)),
+                                               _as_float("c30", p.get("c30", 0.0))), **kw)
+    else:
+        mu = _as_list("mu", p["mu"])
+        alpha = _as_list("alpha", p["alpha"])
+        if len(mu) != len(alpha):
+            raise StrainEnergyError(f"ogden mu and alpha must have the same length (got {len(mu)} "
+                                    f"and {len(alpha)})")
+        if any(a == 0.0 for a in alpha):
+            raise StrainEnergyError("ogden alpha values must be non-zero")
+        energy = StrainEnergy(model, ogden_mu=mu, ogden_alpha=alpha, **kw)
+    _validate(energy, check_max_stretch)
+    return energy
+
+
+def _validate(energy: StrainEnergy, max_stretch: float = CHECK_MAX_STRETCH) -> None:
+    mu = energy.shear_modulus_pa
+    if not mu > 0.0:
+        raise StrainEnergyError(f"{energy.model}: the initial shear modulus must be positive "
+                                f"(got {mu:.4g} Pa)")
+    if energy.c4_pa < 0.0:
+        raise StrainEnergyError(f"fibre stiffness c4 must be >= 0 (got {energy.c4_pa:.4g} Pa)")
+    lam = np.linspace(1.0, max_stretch, 2001)[1:]
+    # Equibiaxial (sphere, membrane pole): thin-sphere pressure ~ lam^-2 Ws'(lam) must be positive
+    # and the wall tension Ws' must increase (else the pressure curve dips before its limit point).
+    tension = energy.sphere_tension(lam)
+    bad = np.nonzero(~(tension > 0.0))[0]
+    if bad.size:
+        raise StrainEnergyError(
+            f"{energy.describe()}: inflation pressure is not positive at equibiaxial stretch "
+            f"{lam[bad[0]]:.3g} (expected a positive wall tension up to stretch {max_stretch:g})")
+    slope = energy.sphere_tension_derivative(lam)
+    bad = np.nonzero(~(slope > 0.0))[0]
+    if bad.size:
+        raise StrainEnergyError(
+            f"{energy.describe()}: the equibiaxial wall tension decreases at stretch "
+            f"{lam[bad[0]]:.3g} (material softening makes the inflation curve non-monotone; "
+            f"expected increasing tension up to stretch {max_stretch:g})")
+    # Planar tension (the clamped rim: hoop stretch 1) must also be positive and increasing.
+    m1, _, m11, _, _ = energy.membrane_derivatives(lam, np.ones_like(lam))
+    bad = np.nonzero(~((m1 > 0.0) & (m11 > 0.0)))[0]
+    if bad.size:
+        raise StrainEnergyError(
+            f"{energy.describe()}: planar (strip) tension is not positive and increasing at "
+            f"stretch {lam[bad[0]]:.3g} (expected up to stretch {max_stretch:g})")
