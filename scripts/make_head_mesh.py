@@ -4,8 +4,9 @@
 The shape is defined in :mod:`iabcli.geometry.head_shape` (a smooth union of ellipsoids:
 cranium, face, nose, chin, neck stub; sampled as a radial graph on a geodesic sphere). The
 STL is binary, in metres, in the head frame (+x patient's left, +y superior, +z anterior).
-The output is deterministic: running this script again reproduces the committed file byte
-for byte (tests/test_geometry_head_shape.py checks that).
+The output is deterministic (no randomness): on one machine, reruns are byte-identical, and
+tests/test_geometry_head_shape.py checks that a fresh run matches the committed file (faces
+exactly, vertices to 1 um).
 
 Usage:  python scripts/make_head_mesh.py [--out PATH] [--frequency N]
 """

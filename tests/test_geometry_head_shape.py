@@ -30,15 +30,29 @@ def test_geodesic_sphere_counts_and_closure(f):
     assert mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0
 
 
-def test_committed_mesh_is_the_generated_one():
-    assert HEAD_MESH.read_bytes() == head_like_mesh().export(file_type="stl")
+def same_mesh(a: trimesh.Trimesh, b: trimesh.Trimesh) -> bool:
+    """Equal faces and vertices to 1 um (STL stores float32; libm may differ in the last ulp)."""
+    return (np.array_equal(a.faces, b.faces)
+            and np.allclose(a.vertices, b.vertices, rtol=0.0, atol=1e-6))
 
 
-def test_script_regenerates_identical_bytes(tmp_path):
-    out = tmp_path / "head.stl"
-    subprocess.run([sys.executable, str(REPO / "scripts" / "make_head_mesh.py"), "--out", str(out)],
-                   check=True, capture_output=True)
-    assert out.read_bytes() == HEAD_MESH.read_bytes()
+def load_raw(path: Path) -> trimesh.Trimesh:
+    return trimesh.load(str(path), file_type="stl", process=False)
+
+
+def test_committed_mesh_is_the_generated_one(tmp_path):
+    out = tmp_path / "fresh.stl"
+    out.write_bytes(head_like_mesh().export(file_type="stl"))
+    assert same_mesh(load_raw(out), load_raw(HEAD_MESH))
+
+
+def test_script_regenerates_the_mesh_deterministically(tmp_path):
+    outs = [tmp_path / "a.stl", tmp_path / "b.stl"]
+    for out in outs:
+        subprocess.run([sys.executable, str(REPO / "scripts" / "make_head_mesh.py"), "--out", str(out)],
+                       check=True, capture_output=True)
+    assert outs[0].read_bytes() == outs[1].read_bytes()  # same machine: byte for byte
+    assert same_mesh(load_raw(outs[0]), load_raw(HEAD_MESH))
 
 
 def test_bundled_mesh_is_small_closed_and_head_sized():
