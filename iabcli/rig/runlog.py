@@ -1,0 +1,146 @@
+"""The run log: one JSON object per line, append-only, fsync'd where it matters.
+
+Every record carries ``n`` (its 0-based index in the file), ``event``, ``t_mono`` (seconds of
+``time.monotonic()`` on the host), ``t_run`` (seconds since the run started, same clock) and
+``t_wall`` (UTC wall-clock time, ISO 8601 with microseconds). Commands are written and fsync'd
+*before* their bytes go to the rig, so a crash or power loss can lose an acknowledgement but
+never the record of a command that may have reached the valves.
+
+Unlike every other output of ``iab`` the log is not written atomically (temp file + rename): it
+must survive the process dying mid-run, so it is created exclusively (never overwriting an older
+log) and grows record by record.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+from ..errors import InputError
+
+EVENTS = ("start", "handshake", "plan", "command", "ack", "nak", "timeout", "frame_error", "stale_reply",
+          "link_error", "readback", "hold", "fault", "vent", "summary")
+
+
+def wall_iso(t: float | None = None) -> str:
+    """UTC time ``t`` (``time.time()`` seconds; now by default) as ISO 8601 with a ``Z``."""
+    t = time.time() if t is None else t
+    return datetime.fromtimestamp(t, tz=timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+
+
+def _clean(obj: Any) -> Any:
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if hasattr(obj, "tolist"):
+        return _clean(obj.tolist())
+    return obj
+
+
+class RunLog:
+    """Append-only JSONL log.
+
+    Parameters
+    ----------
+    path
+        The log file; must not exist (``None``: keep the records in memory only, for dry runs
+        and tests).
+    clock
+        Monotonic clock (``time.monotonic``).
+
+    Raises
+    ------
+    InputError
+        If ``path`` exists or cannot be created (key ``--log``).
+    """
+
+    def __init__(self, path: str | os.PathLike | None, *, clock: Callable[[], float] = time.monotonic,
+                 keep: bool = False):
+        self.path = Path(path) if path is not None else None
+        self.clock = clock
+        self.t0 = clock()
+        self.count = 0
+        self.records: list[dict] | None = [] if (keep or path is None) else None
+        self._fh = None
+        if self.path is not None:
+            try:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                self._fh = open(self.path, "xb")
+            except FileExistsError:
+                raise InputError("log file exists (expected a new file: run logs are never overwritten)",
+                                 file=str(self.path), key="--log") from None
+            except OSError as exc:
+                raise InputError(f"cannot create log file ({exc.strerror})", file=str(self.path),
+                                 key="--log") from None
+
+    def write(self, event: str, *, sync: bool = False, **fields: Any) -> dict:
+        """Append one record; with ``sync`` it is on disk (fsync) when this returns."""
+        now = self.clock()
+        rec = {"n": self.count, "event": event, "t_mono": round(now, 6), "t_run": round(now - self.t0, 6),
+               "t_wall": wall_iso()}
+        rec.update(_clean(fields))
+        self.count += 1
+        if self.records is not None:
+            self.records.append(rec)
+        if self._fh is not None:
+            self._fh.write(json.dumps(rec, separators=(",", ":"), allow_nan=False).encode() + b"\n")
+            self._fh.flush()
+            if sync:
+                os.fsync(self._fh.fileno())
+        return rec
+
+    def sync(self) -> None:
+        if self._fh is not None:
+            self._fh.flush()
+            os.fsync(self._fh.fileno())
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self.sync()
+            self._fh.close()
+            self._fh = None
+
+    def __enter__(self) -> "RunLog":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def read_runlog(path: str | os.PathLike) -> list[dict]:
+    """Parse a run log line by line.
+
+    Raises
+    ------
+    InputError
+        ``FILE:LINE: ...`` for a line that is not a JSON object with an ``event``.
+    """
+    return list(iter_runlog(path))
+
+
+def iter_runlog(path: str | os.PathLike) -> Iterator[dict]:
+    path = Path(path)
+    try:
+        fh = path.open("r", encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read run log ({exc.strerror})", file=str(path)) from None
+    with fh:
+        for lineno, line in enumerate(fh, start=1):
+            if not line.endswith("\n"):
+                raise InputError("truncated record (no newline: the run was cut off mid-write)",
+                                 file=str(path), line=lineno)
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError as exc:
+                raise InputError(f"not JSON ({exc.msg})", file=str(path), line=lineno) from None
+            if not isinstance(rec, dict) or "event" not in rec:
+                raise InputError("expected a JSON object with an 'event'", file=str(path), line=lineno)
+            yield rec
