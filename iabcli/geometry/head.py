@@ -21,7 +21,7 @@ breadth 14-16 cm, glabella-opisthocranion length 18-20 cm).
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
