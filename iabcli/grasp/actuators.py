@@ -1,0 +1,101 @@
+"""Actuator-model protocol used by the grasp analysis, and a smooth analytic reference model.
+
+The grasp core needs, per IAB and at pressure ``P`` [Pa] and standoff ``s`` [m] (distance from
+the IAB mount to the head along its axis), the normal contact force and its derivatives. Any
+object with the four vectorised methods of :class:`ActuatorModel` serves (the tabulated membrane
+model of :mod:`iabcli.mechanics.actuator` does).
+
+:class:`AnalyticDomeActuator` is a closed-form stand-in used by tests and benchmarks when the
+membrane model is not wanted: the patch area grows smoothly with the overlap between the free
+dome's apex height and the standoff, and the frictionless membrane carries ``F_n = P · area``
+(DESIGN.md, "Membrane model").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, Sequence
+
+import numpy as np
+
+
+class ActuatorModel(Protocol):
+    """What the grasp analysis needs from one IAB's force model (all vectorised in P and s)."""
+
+    def normal_force_n(self, pressure_pa, standoff_m): ...
+
+    def force_gain_n_per_pa(self, pressure_pa, standoff_m): ...
+
+    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m): ...
+
+    def contact_radius_m(self, pressure_pa, standoff_m): ...
+
+
+def evaluate(actuators: Sequence[ActuatorModel], method: str, pressure_pa, standoff_m
+             ) -> np.ndarray:
+    """Call ``method`` of each contact's actuator: arrays (n,) -> (n,)."""
+    p = np.asarray(pressure_pa, dtype=float)
+    s = np.asarray(standoff_m, dtype=float)
+    return np.array([float(getattr(a, method)(p[i], s[i])) for i, a in enumerate(actuators)])
+
+
+def _softplus(x):
+    return np.logaddexp(0.0, x)
+
+
+def _sigmoid(x):
+    return 0.5 * (1.0 + np.tanh(0.5 * x))
+
+
+@dataclass(frozen=True)
+class AnalyticDomeActuator:
+    """Closed-form IAB contact model (smooth, monotone in P, decreasing in s).
+
+    ``h(P) = h_max (1 − exp(−P/P_h))`` is the free apex height, ``x = (h(P) − s)/δ_c`` the
+    overlap in units of ``δ_c``, ``φ(x) = sp(x)/(1 + sp(x))`` (``sp`` = softplus) the fraction of the
+    disc in contact, area ``A = π a² φ``, ``F_n = P A``, ``c = √(A/π)``.
+
+    Parameters
+    ----------
+    disc_radius_m : float
+        ``a``.
+    max_height_m : float
+        ``h_max``.
+    height_pressure_pa : float
+        ``P_h``.
+    overlap_scale_m : float
+        ``δ_c``.
+    """
+
+    disc_radius_m: float = 0.0275
+    max_height_m: float = 0.03
+    height_pressure_pa: float = 40e3
+    overlap_scale_m: float = 0.004
+
+    def _parts(self, p, s):
+        p = np.asarray(p, dtype=float)
+        s = np.asarray(s, dtype=float)
+        h = self.max_height_m * (1.0 - np.exp(-p / self.height_pressure_pa))
+        dh = self.max_height_m * np.exp(-p / self.height_pressure_pa) / self.height_pressure_pa
+        x = (h - s) / self.overlap_scale_m
+        sp = _softplus(x)
+        phi = sp / (1.0 + sp)
+        dphi = _sigmoid(x) / (1.0 + sp) ** 2
+        area0 = np.pi * self.disc_radius_m ** 2
+        return p, h, dh, phi, dphi, area0
+
+    def normal_force_n(self, pressure_pa, standoff_m):
+        p, _, _, phi, _, a0 = self._parts(pressure_pa, standoff_m)
+        return p * a0 * phi
+
+    def force_gain_n_per_pa(self, pressure_pa, standoff_m):
+        p, _, dh, phi, dphi, a0 = self._parts(pressure_pa, standoff_m)
+        return a0 * phi + p * a0 * dphi * dh / self.overlap_scale_m
+
+    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
+        p, _, _, _, dphi, a0 = self._parts(pressure_pa, standoff_m)
+        return p * a0 * dphi / self.overlap_scale_m
+
+    def contact_radius_m(self, pressure_pa, standoff_m):
+        _, _, _, phi, _, a0 = self._parts(pressure_pa, standoff_m)
+        return np.sqrt(a0 * phi / np.pi)

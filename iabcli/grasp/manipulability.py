@@ -1,0 +1,255 @@
+"""Manipulability of the compliant map ``M`` and of the Plücker lines (DESIGN.md "Grasp").
+
+Pressure scaling: ``δP = D ξ`` with ``‖ξ‖ ≤ 1`` and ``D = diag(ΔP_i)`` (``W = D⁻¹`` in DESIGN.md's
+``‖W δP‖ ≤ 1``); :func:`analyze_contacts <iabcli.grasp.analysis.analyze_contacts>` uses the
+half-range ``ΔP_i = (P_max − P_min)/2``, so a single valve's axis spans its full range once.
+The motion ellipsoid is ``E = {A ξ : ‖ξ‖ ≤ 1}``, ``A = M D`` (6 × n).
+
+- Translational ellipsoid: the projection of ``E`` onto the translation coordinates,
+  ``{A_v ξ}`` with ``A_v = A[0:3]``: every head translation reachable with some accompanying
+  rotation. Its semi-axes and directions are the singular values / left singular vectors of
+  ``A_v`` [m]. Rotational: likewise with ``A_ω = A[3:6]`` [rad].
+- Scalar measures use the commensurate map ``A_s = diag(1/L, 1/L, 1/L, 1, 1, 1) A``
+  (translations divided by the characteristic length L): Yoshikawa ``w = √det(A_s A_sᵀ) = Π σ_i``,
+  the condition number ``σ_max/σ_min`` and ``σ_min``.
+- Force (dual) ellipsoid: the wrench the valves apply to a head held fixed, ``{G S D ξ}``; since
+  ``G S = (G K Gᵀ) M`` it is the motion ellipsoid mapped by the head stiffness.
+- Kinematic manipulability: the Plücker-line matrix ``P`` (n × 6) maps head twists to normal
+  approach speeds; the head twists producible by unit actuator speeds are ``P⁺ ṙ``, ``‖ṙ‖ ≤ 1``,
+  whose scaled semi-axes are ``1/σ_i(P_s)``; twists in 𝒩(P) are not constrained by any normal.
+
+All functions are batched over leading layout axes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .matrix import describe_directions
+
+
+@dataclass(frozen=True)
+class Manipulability:
+    """Ellipsoid and scalar measures, batched over leading axes ``(...)``.
+
+    Attributes
+    ----------
+    translational_semi_axes_m : ndarray, shape (..., 3)
+        Descending.
+    translational_axes : ndarray, shape (..., 3, 3)
+        Columns are the unit directions of the semi-axes.
+    rotational_semi_axes_rad : ndarray, shape (..., 3)
+    rotational_axes : ndarray, shape (..., 3, 3)
+    singular_values : ndarray, shape (..., 6)
+        Of the commensurate map ``A_s`` (dimensionless, rad-equivalent), descending.
+    yoshikawa : ndarray, shape (...)
+    condition_number : ndarray, shape (...)
+        ``inf`` when ``σ_min = 0``.
+    sigma_min : ndarray, shape (...)
+    """
+
+    translational_semi_axes_m: np.ndarray
+    translational_axes: np.ndarray
+    rotational_semi_axes_rad: np.ndarray
+    rotational_axes: np.ndarray
+    singular_values: np.ndarray
+    yoshikawa: np.ndarray
+    condition_number: np.ndarray
+    sigma_min: np.ndarray
+
+    @property
+    def translational_semi_axes_mm(self) -> np.ndarray:
+        return 1e3 * self.translational_semi_axes_m
+
+    @property
+    def rotational_semi_axes_deg(self) -> np.ndarray:
+        return np.degrees(self.rotational_semi_axes_rad)
+
+
+def _scaled(m, pressure_scale_pa):
+    m = np.asarray(m, dtype=float)
+    scale = np.asarray(pressure_scale_pa, dtype=float)
+    return m * scale[..., None, :]
+
+
+def manipulability(m: np.ndarray, pressure_scale_pa, length_m) -> Manipulability:
+    """Manipulability ellipsoids and measures of ``M`` (batched).
+
+    Parameters
+    ----------
+    m : ndarray, shape (..., 6, n)
+        Compliant manipulation map [m/Pa; rad/Pa].
+    pressure_scale_pa : array_like, shape (..., n) or (n,)
+        ``ΔP_i`` [Pa]: the pressure change that counts as one unit of valve effort.
+    length_m : float or array_like, shape (...)
+        Characteristic length [m] for the scalar measures.
+
+    Returns
+    -------
+    Manipulability
+    """
+    a = _scaled(m, pressure_scale_pa)
+    ut, st, _ = np.linalg.svd(a[..., 0:3, :], full_matrices=False)
+    ur, sr, _ = np.linalg.svd(a[..., 3:6, :], full_matrices=False)
+    length = np.asarray(length_m, dtype=float)
+    a_s = a.copy()
+    a_s[..., 0:3, :] /= length[..., None, None]
+    sv = np.linalg.svd(a_s, compute_uv=False)
+    nsv = sv.shape[-1]
+    if nsv < 6:  # fewer valves than DOFs: the missing singular values are zero
+        sv = np.concatenate([sv, np.zeros(sv.shape[:-1] + (6 - nsv,))], axis=-1)
+    smin = sv[..., 5]
+    with np.errstate(divide="ignore"):
+        cond = np.where(smin > 0, sv[..., 0] / np.where(smin > 0, smin, 1.0), np.inf)
+    return Manipulability(_pad3(st), _pad_axes(ut), _pad3(sr), _pad_axes(ur), sv,
+                          np.prod(sv, axis=-1), cond, smin)
+
+
+def _pad3(s):
+    if s.shape[-1] >= 3:
+        return s[..., :3]
+    return np.concatenate([s, np.zeros(s.shape[:-1] + (3 - s.shape[-1],))], axis=-1)
+
+
+def _pad_axes(u):
+    if u.shape[-1] >= 3:
+        return u[..., :3]
+    # Complete the basis so the directions always form a 3 × 3 frame.
+    out = np.zeros(u.shape[:-1] + (3,))
+    out[..., : u.shape[-1]] = u
+    flat = out.reshape(-1, 3, 3)
+    for k in range(flat.shape[0]):
+        q, _ = np.linalg.qr(np.concatenate([flat[k][:, : u.shape[-1]], np.eye(3)], axis=1))
+        flat[k][:, u.shape[-1]:] = q[:, u.shape[-1]:3]
+    return flat.reshape(out.shape)
+
+
+@dataclass(frozen=True)
+class ForceEllipsoid:
+    """The force (dual) ellipsoid ``{G S D ξ : ‖ξ‖ ≤ 1}`` (batched).
+
+    Attributes
+    ----------
+    force_semi_axes_n : ndarray, shape (..., 3)
+    force_axes : ndarray, shape (..., 3, 3)
+    moment_semi_axes_nm : ndarray, shape (..., 3)
+    moment_axes : ndarray, shape (..., 3, 3)
+    """
+
+    force_semi_axes_n: np.ndarray
+    force_axes: np.ndarray
+    moment_semi_axes_nm: np.ndarray
+    moment_axes: np.ndarray
+
+
+def force_ellipsoid(blocked_wrench_map: np.ndarray, pressure_scale_pa) -> ForceEllipsoid:
+    """Projections of the blocked-head wrench ellipsoid; ``G S`` (..., 6, n) [N/Pa; N·m/Pa]."""
+    a = _scaled(blocked_wrench_map, pressure_scale_pa)
+    uf, sf, _ = np.linalg.svd(a[..., 0:3, :], full_matrices=False)
+    um, sm, _ = np.linalg.svd(a[..., 3:6, :], full_matrices=False)
+    return ForceEllipsoid(_pad3(sf), _pad_axes(uf), _pad3(sm), _pad_axes(um))
+
+
+@dataclass(frozen=True)
+class KinematicManipulability:
+    """Manipulability of the Plücker lines of the contact normals (batched).
+
+    Attributes
+    ----------
+    singular_values : ndarray, shape (..., 6)
+        Of ``P_s = P diag(L, L, L, 1, 1, 1) / L`` — i.e. ``P`` acting on ``(v/L; ω)``, divided by
+        ``L`` so it is dimensionless; descending, zero-padded.
+    yoshikawa : ndarray, shape (...)
+        ``√det(P_sᵀ P_s)``.
+    condition_number : ndarray, shape (...)
+    rotational_gain : ndarray, shape (...)
+        Largest rotation [rad] per unit-norm actuator speed vector [m/s]·L, i.e. the largest
+        singular value of the rotational rows of ``P_s⁺``; 0 when all normals pass through the
+        origin.
+    """
+
+    singular_values: np.ndarray
+    yoshikawa: np.ndarray
+    condition_number: np.ndarray
+    rotational_gain: np.ndarray
+
+
+def kinematic_manipulability(plucker: np.ndarray, length_m, rcond: float = 1e-9
+                             ) -> KinematicManipulability:
+    """Kinematic manipulability of the in-parallel mechanism with inverse Jacobian ``P``.
+
+    Parameters
+    ----------
+    plucker : ndarray, shape (..., n, 6)
+        Rows ``(n_iᵀ, (c_i × n_i)ᵀ)`` (:func:`~iabcli.grasp.matrix.plucker_lines`).
+    length_m : float or ndarray (...)
+
+    Returns
+    -------
+    KinematicManipulability
+    """
+    p = np.asarray(plucker, dtype=float)
+    length = np.asarray(length_m, dtype=float)
+    ps = p.copy()
+    ps[..., 3:] /= length[..., None, None]
+    u, s, vt = np.linalg.svd(ps, full_matrices=False)
+    keep = s > rcond * np.maximum(s[..., :1], 1e-300)
+    sinv = np.where(keep, 1.0 / np.where(keep, s, 1.0), 0.0)
+    pinv = (np.swapaxes(vt, -1, -2) * sinv[..., None, :]) @ np.swapaxes(u, -1, -2)  # (...,6,n)
+    rot = np.linalg.svd(pinv[..., 3:6, :], compute_uv=False)[..., 0]
+    nsv = s.shape[-1]
+    if nsv < 6:
+        s = np.concatenate([s, np.zeros(s.shape[:-1] + (6 - nsv,))], axis=-1)
+    s = np.where(s > rcond * np.maximum(s[..., :1], 1e-300), s, 0.0)
+    with np.errstate(divide="ignore"):
+        cond = np.where(s[..., 5] > 0, s[..., 0] / np.where(s[..., 5] > 0, s[..., 5], 1.0),
+                        np.inf)
+    return KinematicManipulability(s, np.prod(s, axis=-1), cond, rot)
+
+
+def uncontrollable_dofs(m: np.ndarray, pressure_scale_pa, length_m: float,
+                        rtol: float = 1e-6) -> tuple[str, ...]:
+    """Names of the head DOFs the valves cannot move (one layout).
+
+    Parameters
+    ----------
+    m : ndarray, shape (6, n)
+    pressure_scale_pa : array_like, shape (n,)
+    length_m : float
+    rtol : float
+        Directions whose commensurate singular value is below ``rtol · σ_max`` count as
+        not controllable.
+
+    Returns
+    -------
+    tuple of str
+        e.g. ``("rotation about y (superior axis): not controllable",)``.
+    """
+    a = _scaled(m, pressure_scale_pa)
+    a = a.copy()
+    a[0:3] /= length_m
+    u, s, _ = np.linalg.svd(a, full_matrices=True)
+    s6 = np.zeros(6)
+    s6[: min(6, s.size)] = s[:6]
+    smax = s6[0] if s6[0] > 0 else 1.0
+    weak = u[:, s6 <= rtol * smax]
+    # back to physical twist coordinates (v; ω) from (v/L; ω)
+    weak = weak.copy()
+    weak[0:3] *= length_m
+    return tuple(f"{name}: not controllable"
+                 for name in describe_directions(weak, length_m, "twist"))
+
+
+def unconstrained_by_normals(plucker: np.ndarray, length_m: float, rtol: float = 1e-9
+                             ) -> tuple[str, ...]:
+    """Head twists that move no contact along its normal (𝒩(P)), named anatomically."""
+    p = np.asarray(plucker, dtype=float).copy()
+    p[:, 3:] /= length_m
+    _, s, vt = np.linalg.svd(p, full_matrices=True)
+    s6 = np.zeros(6)
+    s6[: min(6, s.size)] = s[:6]
+    null = vt[s6 <= rtol * max(s6[0], 1e-300)].T.copy()
+    null[3:] /= length_m
+    return describe_directions(null, length_m, "twist")

@@ -1,0 +1,429 @@
+"""Operating point under gravity (sequential convex programming) and nonlinear head statics.
+
+Operating point (docs/model/grasp.md, "Operating point"). Unknowns: the pressures ``P`` (n) and
+the contact forces ``f`` (contact frames). The normal forces are set by the pressures at the
+nominal pose, ``f_n,i = F_i(P_i, s_i)``; the tangential forces and torsional moments are friction
+reactions, free inside the cones. ``F_i`` is non-linear, so iteration ``k`` solves the convex
+problem with ``F_i`` linearised at ``P^k``:
+
+    minimise   Σ ((P_i − P_mid)/ΔP)² + ε Σ ‖f_t,i‖²/(μ W)² + ρ_e (‖r‖₁/W + Σ e_i/W)
+    subject to f_n,i = F_i(P^k) + F_i'(P^k)(P_i − P_i^k),
+               G f + w_g + r = 0,                       (head equilibrium, elastic slack r)
+               ‖f_t,i‖ ≤ μ (1 − ρ) f_n,i,  |m_n,i| ≤ γ_i (1 − ρ) f_n,i,
+               f_n,i ≥ F_min − e_i,  e ≥ 0,
+               P_min ≤ P ≤ P_max,  |P − P^k| ≤ Δ_k,
+
+(``W`` the head weight, ``ρ`` the required cone margin). Pressures near mid-range leave the most
+authority in both directions. The slacks keep every sub-problem feasible; at convergence
+(``max|P^{k+1} − P^k| < 1e-6 ΔP``) the point is feasible iff they vanish. The trust radius ``Δ_k``
+halves whenever a pressure's step reverses sign (oscillation), which forces convergence.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import cvxpy as cp
+import numpy as np
+from scipy.optimize import root
+from scipy.spatial.transform import Rotation
+
+from .actuators import ActuatorModel, evaluate
+from .matrix import check_model, contact_dim, grasp_matrix, normal_index, WRENCH_NAMES
+
+GRAVITY_M_S2 = 9.80665
+#: Head-frame direction of gravity for a supine patient (IEC 61217: −z).
+GRAVITY_DIRECTION = np.array([0.0, 0.0, -1.0])
+
+
+def gravity_wrench(head_mass_kg: float, com_m=None) -> np.ndarray:
+    """Wrench ``(f [N]; m [N·m])`` of the head's weight about the head origin, shape (6,)."""
+    f = head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
+    c = np.zeros(3) if com_m is None else np.asarray(com_m, dtype=float)
+    return np.concatenate([f, np.cross(c, f)])
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """Pressures and contact forces that hold the head (or why none do).
+
+    Attributes
+    ----------
+    feasible : bool
+    reason : str
+        Empty when feasible; otherwise why no pressures in range hold the head.
+    pressures_pa : ndarray, shape (n,)
+    contact_forces : ndarray, shape (n, m_c)
+        Contact-frame components (f_x, f_y, f_n, m_n) [N, N·m] (per model).
+    normal_forces_n : ndarray, shape (n,)
+        ``F_i(P_i, s_i)`` from the actuator model (exact, not linearised).
+    cone_utilisation : ndarray, shape (n,)
+        ``max(‖f_t‖/(μ f_n), |m_n|/(γ f_n))``; 0 for frictionless contacts.
+    cone_margin : float
+        ``1 − max(cone_utilisation)``.
+    gamma_m : ndarray, shape (n,)
+        Torsional friction lengths used [m].
+    residual_wrench : ndarray, shape (6,)
+        ``G f + w_g`` with the exact normal forces [N; N·m].
+    iterations : int
+    status : str
+    """
+
+    feasible: bool
+    reason: str
+    pressures_pa: np.ndarray
+    contact_forces: np.ndarray
+    normal_forces_n: np.ndarray
+    cone_utilisation: np.ndarray
+    cone_margin: float
+    gamma_m: np.ndarray
+    residual_wrench: np.ndarray
+    iterations: int
+    status: str
+
+    @property
+    def pressures_kpa(self) -> np.ndarray:
+        return self.pressures_pa / 1e3
+
+
+class _OperatingProblem:
+    """The linearised sub-problem, built once with Parameters (DPP)."""
+
+    def __init__(self, g: np.ndarray, model: str, weight_n: float, p_mid: np.ndarray,
+                 p_scale: np.ndarray):
+        n = g.shape[1] // contact_dim(model)
+        mc, ni = contact_dim(model), normal_index(model)
+        self.n, self.mc, self.ni = n, mc, ni
+        self.c0 = cp.Parameter(n)          # F(P^k) − F'(P^k) P^k
+        self.g0 = cp.Parameter(n)
+        self.pk = cp.Parameter(n)
+        self.plo = cp.Parameter(n)
+        self.phi = cp.Parameter(n)
+        self.trust = cp.Parameter(n, nonneg=True)
+        self.mu_eff = cp.Parameter(n, nonneg=True)
+        self.gam_eff = cp.Parameter(n, nonneg=True)
+        self.fmin = cp.Parameter(n)
+        self.wg = cp.Parameter(6)
+        self.p = cp.Variable(n)
+        self.f = cp.Variable((n, mc))
+        self.r = cp.Variable(6)
+        self.e = cp.Variable(n, nonneg=True)
+        fn = self.f[:, ni]
+        w = max(weight_n, 1e-9)
+        rscale = np.ones(6)
+        cons = [fn == self.c0 + cp.multiply(self.g0, self.p),
+                g @ cp.reshape(self.f, (n * mc,), order="C") + self.wg + self.r == 0,
+                self.p >= self.plo, self.p <= self.phi,
+                cp.abs(self.p - self.pk) <= self.trust,
+                fn >= self.fmin - self.e]
+        obj = cp.sum_squares(cp.multiply(self.p - p_mid, 1.0 / p_scale)) * (1.0 / n)
+        if mc > 1:
+            cons.append(cp.SOC(cp.multiply(self.mu_eff, fn), self.f[:, 0:2].T, axis=0))
+            obj += 1e-2 * cp.sum_squares(self.f[:, 0:2]) / (w * w)
+        if mc == 4:
+            cons.append(cp.abs(self.f[:, 3]) <= cp.multiply(self.gam_eff, fn))
+        obj += 1e3 * (cp.norm1(cp.multiply(rscale, self.r)) + cp.sum(self.e)) / w
+        self.problem = cp.Problem(cp.Minimize(obj), cons)
+
+    def solve(self):
+        try:
+            self.problem.solve(solver="CLARABEL")
+        except cp.error.SolverError:
+            self.problem.solve(solver="SCS", eps=1e-9, max_iters=20000)
+        return self.problem.status
+
+
+def _utilisation(f: np.ndarray, model: str, mu: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+    if model == "frictionless":
+        return np.zeros(f.shape[0])
+    fn = np.maximum(f[:, 2], 1e-300)
+    u = np.linalg.norm(f[:, 0:2], axis=1) / np.maximum(mu * fn, 1e-300)
+    if model == "soft-finger":
+        u = np.maximum(u, np.abs(f[:, 3]) / np.maximum(gamma * fn, 1e-300))
+    return np.where(f[:, 2] > 0, u, np.inf)
+
+
+def _scp(prob: _OperatingProblem, g, model, actuators, standoff_m, mu, gamma_m, p_lo, p_hi,
+         p_mid, p_scale, rho, fmin, wg, max_iter):
+    n = prob.n
+    p = np.clip(p_mid, p_lo, p_hi)
+    trust = 0.5 * (p_hi - p_lo) + 1e-9
+    last_step = np.zeros(n)
+    status = "not-run"
+    it = 0
+    gam = gamma_m
+    for it in range(1, max_iter + 1):
+        f0 = evaluate(actuators, "normal_force_n", p, standoff_m)
+        g0 = evaluate(actuators, "force_gain_n_per_pa", p, standoff_m)
+        # Below the touch pressure the gain vanishes; a secant over the trust region lets the
+        # linearisation see that more pressure eventually makes contact.
+        p_up = np.minimum(p + trust, p_hi)
+        sec = (evaluate(actuators, "normal_force_n", p_up, standoff_m) - f0) / np.maximum(
+            p_up - p, 1e-9)
+        g0 = np.where(g0 > 1e-3 * np.maximum(sec, 0), g0, np.maximum(sec, 0.0))
+        if gamma_m is None:
+            gam = 2.0 * mu * evaluate(actuators, "contact_radius_m", p, standoff_m) / 3.0
+        prob.c0.value, prob.g0.value, prob.pk.value = f0 - g0 * p, g0, p
+        prob.plo.value, prob.phi.value, prob.trust.value = p_lo, p_hi, trust
+        prob.mu_eff.value = mu * (1.0 - rho)
+        prob.gam_eff.value = np.asarray(gam) * (1.0 - rho)
+        prob.fmin.value, prob.wg.value = fmin, wg
+        status = prob.solve()
+        if prob.p.value is None:
+            break
+        p_new = np.clip(np.asarray(prob.p.value), p_lo, p_hi)
+        step = p_new - p
+        flip = (step * last_step) < 0
+        trust = np.where(flip, 0.5 * trust, trust)
+        last_step = step
+        p = p_new
+        if np.max(np.abs(step) / p_scale) < 1e-6:
+            break
+    return p, gam, status, it
+
+
+def operating_point(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.ndarray,
+                    model: str, mu: float, gamma_m, actuators: Sequence[ActuatorModel],
+                    p_min_pa, p_max_pa, head_mass_kg: float, com_m=None,
+                    cone_margin: float = 0.2, min_normal_force_n: float = 0.1,
+                    max_iter: int = 60) -> OperatingPoint:
+    """Pressures in ``[P_min, P_max]`` that hold the head at its nominal pose.
+
+    Parameters
+    ----------
+    points_m : ndarray, shape (n, 3)
+        Contact points (head frame) [m].
+    frames : ndarray, shape (n, 3, 3)
+        Contact frames (columns x, y, inward normal).
+    standoff_m : ndarray, shape (n,)
+        Mount-to-contact distances along the IAB axes at the nominal pose [m].
+    model : str
+    mu : float
+    gamma_m : float, ndarray (n,) or None
+        Torsional friction length [m]; ``None``: ``γ = 2μc/3`` from each patch radius.
+    actuators : sequence of ActuatorModel, length n
+    p_min_pa, p_max_pa : float or ndarray (n,)
+        Pressure limits [Pa] (gauge).
+    head_mass_kg : float
+    com_m : ndarray (3,), optional
+        Centre of mass in the head frame [m] (default: the origin).
+    cone_margin : float
+        Required ``ρ``: every contact's cone utilisation ≤ 1 − ρ.
+    min_normal_force_n : float
+        Every IAB must keep at least this normal force (stay in contact) [N].
+
+    Returns
+    -------
+    OperatingPoint
+    """
+    check_model(model)
+    c = np.asarray(points_m, dtype=float)
+    n = c.shape[0]
+    s = np.asarray(standoff_m, dtype=float)
+    g = grasp_matrix(c, frames, model)
+    p_lo = np.broadcast_to(np.asarray(p_min_pa, dtype=float), (n,)).copy()
+    p_hi = np.broadcast_to(np.asarray(p_max_pa, dtype=float), (n,)).copy()
+    mu_v = np.full(n, float(mu))
+    weight = head_mass_kg * GRAVITY_M_S2
+    wg = gravity_wrench(head_mass_kg, com_m)
+    fmin = np.full(n, min_normal_force_n)
+    p_mid = 0.5 * (p_lo + p_hi)
+    p_scale = np.maximum(0.5 * (p_hi - p_lo), 1.0)
+    prob = _OperatingProblem(g, model, weight, p_mid, p_scale)
+    gam_in = None if gamma_m is None else np.broadcast_to(np.asarray(gamma_m, float), (n,))
+    p, gam, status, it = _scp(prob, g, model, actuators, s, mu_v, gam_in, p_lo, p_hi, p_mid,
+                              p_scale, cone_margin, fmin, wg, max_iter)
+    fn_true = evaluate(actuators, "normal_force_n", p, s)
+    mc, ni = contact_dim(model), normal_index(model)
+    if prob.f.value is None:
+        f = np.zeros((n, mc))
+        f[:, ni] = fn_true
+        return OperatingPoint(False, f"solver failed ({status})", p, f, fn_true,
+                              np.full(n, np.nan), float("nan"), np.asarray(gam, float),
+                              np.full(6, np.nan), it, status)
+    f = np.array(prob.f.value)
+    f[:, ni] = fn_true
+    gam = np.asarray(gam, dtype=float) if gam is not None else np.zeros(n)
+    util = _utilisation(f, model, mu_v, gam)
+    resid = g @ f.reshape(-1) + wg
+    tol_f = 1e-4 * max(weight, 1.0)
+    ok_eq = (np.linalg.norm(resid[:3]) <= tol_f and
+             np.linalg.norm(resid[3:]) <= tol_f * max(np.sqrt(np.mean(np.sum(c * c, 1))), 1e-3))
+    ok_contact = bool(np.all(fn_true >= min_normal_force_n * (1 - 1e-3)))
+    ok_cone = bool(np.all(util <= (1.0 - cone_margin) + 1e-4))
+    feasible = ok_eq and ok_contact and ok_cone
+    reason = ""
+    if not feasible:
+        reason = _diagnose(prob, g, model, actuators, s, mu_v, gam_in, p_lo, p_hi, p_mid,
+                           p_scale, cone_margin, fmin, wg, max_iter, resid, fn_true,
+                           min_normal_force_n, ok_eq, ok_contact)
+        # restore the sub-problem to the reported point
+    margin = float(1.0 - np.max(util)) if util.size else float("nan")
+    return OperatingPoint(bool(feasible), reason, p, f, fn_true, util, margin, gam, resid, it,
+                          status)
+
+
+def _diagnose(prob, g, model, actuators, s, mu, gam_in, p_lo, p_hi, p_mid, p_scale, rho, fmin,
+              wg, max_iter, resid, fn_true, fmin_value, ok_eq, ok_contact) -> str:
+    parts = []
+    if not ok_contact:
+        low = np.flatnonzero(fn_true < fmin_value * (1 - 1e-3))
+        parts.append("IAB(s) " + ", ".join(str(i) for i in low) +
+                     f" cannot keep a normal force of {fmin_value:g} N within the pressure limits")
+    if not ok_eq:
+        k = int(np.argmax(np.abs(resid)))
+        parts.append(f"the contacts cannot balance the head weight within the pressure limits "
+                     f"and friction cones (unbalanced {WRENCH_NAMES[k]}: {resid[k]:.3g})")
+    # Which relaxation would help? Re-run the SCP with a looser requirement each time.
+    hints = []
+    if rho > 0:
+        p, gam, _, _ = _scp(prob, g, model, actuators, s, mu, gam_in, p_lo, p_hi, p_mid, p_scale,
+                            0.0, fmin, wg, max_iter)
+        if _slack_free(prob, wg):
+            hints.append(f"holding is possible only with a cone margin below the required {rho:g}")
+    if not hints:
+        p, gam, _, _ = _scp(prob, g, model, actuators, s, mu, gam_in, np.zeros_like(p_lo),
+                            4.0 * p_hi, p_mid, p_scale, rho, fmin, wg, max_iter)
+        if _slack_free(prob, wg):
+            hints.append(f"pressures up to {np.max(p) / 1e3:.1f} kPa (outside "
+                         f"[{np.min(p_lo) / 1e3:.1f}, {np.max(p_hi) / 1e3:.1f}] kPa) would hold it")
+        else:
+            hints.append("no pressures hold it even with the limits relaxed: the layout "
+                         "cannot support the head in this direction")
+    return "; ".join(parts + hints)
+
+
+def _slack_free(prob: _OperatingProblem, wg) -> bool:
+    if prob.r.value is None:
+        return False
+    w = max(np.linalg.norm(wg[:3]), 1.0)
+    return bool(np.sum(np.abs(prob.r.value)) <= 1e-4 * w and np.sum(prob.e.value) <= 1e-4 * w)
+
+
+@dataclass(frozen=True)
+class NonlinearStatics:
+    """Static equilibrium of the rigid head on non-linear IAB contacts (for checking ``M``).
+
+    The head pose is ``u = (d; θ)`` (translation [m], rotation vector [rad]) from the nominal
+    pose. Contact ``i`` moves to ``c_i' = R c_i + d`` with normal ``n_i' = R n_i``; its IAB (mount
+    ``c_i − s_i a_i`` fixed, axis ``a_i``) meets the head's tangent plane at the standoff
+    ``s_i' = n_i'·(c_i' − m_i)/(n_i'·a_i)``. The contact transmits ``F_i(P_i, s_i') n_i'`` plus
+    stuck tangential springs ``R f_t0,i − k_t,i Π_i (c_i' − c_i)`` (``Π_i`` the projector on the new
+    tangent plane) and a torsional spring ``(m_n0,i − k_τ,i n_i·θ) n_i'``; the weight acts at
+    ``R c_com + d``.
+
+    Attributes
+    ----------
+    points_m : ndarray (n, 3)
+    frames : ndarray (n, 3, 3)
+    standoff_m : ndarray (n,)
+    axes : ndarray (n, 3)
+    actuators : sequence of ActuatorModel
+    tangential_stiffness_n_per_m : ndarray (n,)
+    torsional_stiffness_nm_per_rad : ndarray (n,)
+    tangential_preload_n : ndarray (n, 3)
+        Head-frame tangential forces at ``u = 0``.
+    torsional_preload_nm : ndarray (n,)
+    head_mass_kg : float
+    com_m : ndarray (3,)
+    """
+
+    points_m: np.ndarray
+    frames: np.ndarray
+    standoff_m: np.ndarray
+    axes: np.ndarray
+    actuators: tuple
+    tangential_stiffness_n_per_m: np.ndarray
+    torsional_stiffness_nm_per_rad: np.ndarray
+    tangential_preload_n: np.ndarray
+    torsional_preload_nm: np.ndarray
+    head_mass_kg: float
+    com_m: np.ndarray
+
+    def wrench(self, u: np.ndarray, pressures_pa: np.ndarray) -> np.ndarray:
+        """Net wrench on the head at pose ``u`` (6,) and pressures (n,): ``(f [N]; m [N·m])``."""
+        d, th = u[:3], u[3:]
+        rot = Rotation.from_rotvec(th).as_matrix()
+        c = self.points_m
+        nrm = self.frames[:, :, 2]
+        c1 = c @ rot.T + d
+        n1 = nrm @ rot.T
+        mount = c - self.standoff_m[:, None] * self.axes
+        s1 = np.sum(n1 * (c1 - mount), 1) / np.sum(n1 * self.axes, 1)
+        fn = evaluate(self.actuators, "normal_force_n", pressures_pa, s1)
+        disp = c1 - c
+        disp_t = disp - np.sum(disp * n1, 1)[:, None] * n1
+        ft = self.tangential_preload_n @ rot.T - self.tangential_stiffness_n_per_m[:, None] * disp_t
+        force = fn[:, None] * n1 + ft
+        mn = self.torsional_preload_nm - self.torsional_stiffness_nm_per_rad * (nrm @ th)
+        wg_f = self.head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
+        com1 = rot @ self.com_m + d
+        f_tot = force.sum(0) + wg_f
+        m_tot = np.cross(c1, force).sum(0) + (mn[:, None] * n1).sum(0) + np.cross(com1, wg_f)
+        return np.concatenate([f_tot, m_tot])
+
+    def _length(self) -> float:
+        return float(np.sqrt(np.mean(np.sum(self.points_m ** 2, 1))))
+
+    def solve(self, pressures_pa: np.ndarray, u0: np.ndarray | None = None) -> np.ndarray:
+        """Head pose ``u`` (6,) with zero net wrench; raises RuntimeError if not converged."""
+        length = self._length()
+        scale = np.array([1, 1, 1, 1 / length, 1 / length, 1 / length])
+        x0 = np.zeros(6) if u0 is None else np.array(u0, dtype=float)
+        x0[3:] *= length
+        fun = lambda x: scale * self.wrench(np.concatenate([x[:3], x[3:] / length]),
+                                            pressures_pa)
+        sol = root(fun, x0, method="hybr", options={"xtol": 1e-13})
+        if not sol.success and np.max(np.abs(fun(sol.x))) > 1e-9:
+            raise RuntimeError(f"head equilibrium did not converge: {sol.message}")
+        x = sol.x
+        return np.concatenate([x[:3], x[3:] / length])
+
+    def tangent_stiffness(self, u: np.ndarray, pressures_pa: np.ndarray, h: float = 1e-7
+                          ) -> np.ndarray:
+        """``−∂w/∂u`` (6, 6) by central differences: the head stiffness including the
+        geometric terms of the preloads, which ``G K Gᵀ`` omits."""
+        length = self._length()
+        steps = np.array([h, h, h, h / length, h / length, h / length])
+        k = np.zeros((6, 6))
+        for j in range(6):
+            e = np.zeros(6)
+            e[j] = steps[j]
+            k[:, j] = -(self.wrench(u + e, pressures_pa) - self.wrench(u - e, pressures_pa)) / (
+                2 * steps[j])
+        return k
+
+
+def nonlinear_statics(points_m, frames, standoff_m, actuators, model: str,
+                      contact_forces: np.ndarray, stiffness_diag: np.ndarray,
+                      head_mass_kg: float, com_m=None, axes=None) -> NonlinearStatics:
+    """Build :class:`NonlinearStatics` from an operating point and the linear model's ``K``.
+
+    Parameters
+    ----------
+    contact_forces : ndarray, shape (n, m_c)
+        Operating-point contact forces (contact frames); the tangential / torsional parts become
+        the spring preloads.
+    stiffness_diag : ndarray, shape (n·m_c,)
+        ``K`` of :func:`~iabcli.grasp.linear_model.contact_stiffness`.
+    axes : ndarray (n, 3), optional
+        IAB axes (default: the inward normals).
+    """
+    c = np.asarray(points_m, dtype=float)
+    r = np.asarray(frames, dtype=float)
+    n = c.shape[0]
+    mc = contact_dim(model)
+    kb = np.asarray(stiffness_diag, dtype=float).reshape(n, mc)
+    f = np.asarray(contact_forces, dtype=float).reshape(n, mc)
+    if mc > 1:
+        kt, ft_local = kb[:, 0], np.concatenate([f[:, 0:2], np.zeros((n, 1))], 1)
+    else:
+        kt, ft_local = np.zeros(n), np.zeros((n, 3))
+    ktau = kb[:, 3] if mc == 4 else np.zeros(n)
+    mn = f[:, 3] if mc == 4 else np.zeros(n)
+    ft = np.einsum("nij,nj->ni", r, ft_local)
+    ax = r[:, :, 2] if axes is None else np.asarray(axes, dtype=float)
+    return NonlinearStatics(c, r, np.asarray(standoff_m, float), ax, tuple(actuators), kt, ktau,
+                            ft, mn, float(head_mass_kg),
+                            np.zeros(3) if com_m is None else np.asarray(com_m, float))

@@ -1,0 +1,142 @@
+"""Wrench capacity: the largest disturbance the layout resists along each ± axis (DESIGN.md).
+
+The head is held at its nominal pose while the valves re-balance (quasi-static). Along a unit
+direction ``d`` (a unit force [N] or a unit moment [N·m] about the head origin):
+
+    maximise λ ≥ 0  over f, λ
+    subject to G f + w_g + λ d = 0,
+               F_i(P_min, s_i) ≤ f_n,i ≤ F_i(P_max, s_i),      (normal force set by the pressure)
+               ‖f_t,i‖ ≤ μ f_n,i,  |m_n,i| ≤ γ_i f_n,i.
+
+``F_i`` is monotone in ``P`` at fixed standoff, so the pressure box maps to the normal-force box
+exactly (no linearisation). The problem is built once with the direction as a Parameter and
+re-solved for the 12 directions. Infeasible (the head cannot even be held): capacity 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+
+from .matrix import WRENCH_NAMES, contact_dim, normal_index
+
+#: The 12 directions: +x, −x, +y, −y, +z, −z forces, then the same moments.
+DIRECTION_NAMES = tuple(f"{sign}{name}" for name in WRENCH_NAMES for sign in ("+", "−"))
+
+
+@dataclass(frozen=True)
+class WrenchCapacity:
+    """Disturbance capacity along the 12 ± axis directions.
+
+    Attributes
+    ----------
+    direction_names : tuple of str, length 12
+        ``"+force along x (left–right)"``, ``"−force along x …"``, …, moments last.
+    capacity : ndarray, shape (12,)
+        Forces [N] (first 6), moments [N·m] (last 6); 0 where the head cannot be held.
+    head_weight_n : float
+    force_to_weight : ndarray, shape (6,)
+        Force capacities divided by the head weight.
+    worst_force : tuple (str, float)
+    worst_moment : tuple (str, float)
+    worst_overall : tuple (str, float)
+        Smallest of the force capacities / W and moment capacities / (W L) — the direction the
+        layout is weakest in, relative to the head's own load scale.
+    status : tuple of str, length 12
+    """
+
+    direction_names: tuple
+    capacity: np.ndarray
+    head_weight_n: float
+    force_to_weight: np.ndarray
+    worst_force: tuple
+    worst_moment: tuple
+    worst_overall: tuple
+    status: tuple
+
+
+class WrenchCapacityProblem:
+    """Reusable LP/SOCP for the capacity along a direction (Parameters: direction, bounds)."""
+
+    def __init__(self, g: np.ndarray, model: str):
+        mc, ni = contact_dim(model), normal_index(model)
+        n = g.shape[1] // mc
+        self.n, self.mc = n, mc
+        self.d = cp.Parameter(6)
+        self.wg = cp.Parameter(6)
+        self.flo = cp.Parameter(n)
+        self.fhi = cp.Parameter(n)
+        self.mu = cp.Parameter(n, nonneg=True)
+        self.gamma = cp.Parameter(n, nonneg=True)
+        self.f = cp.Variable((n, mc))
+        self.lam = cp.Variable()
+        fn = self.f[:, ni]
+        cons = [g @ cp.reshape(self.f, (n * mc,), order="C") + self.wg + self.lam * self.d == 0,
+                fn >= self.flo, fn <= self.fhi, self.lam >= 0]
+        if mc > 1:
+            cons.append(cp.SOC(cp.multiply(self.mu, fn), self.f[:, 0:2].T, axis=0))
+        if mc == 4:
+            cons.append(cp.abs(self.f[:, 3]) <= cp.multiply(self.gamma, fn))
+        self.problem = cp.Problem(cp.Maximize(self.lam), cons)
+
+    def solve(self, direction, wg, f_lo, f_hi, mu, gamma_m) -> tuple[float, str]:
+        self.d.value = np.asarray(direction, float)
+        self.wg.value = np.asarray(wg, float)
+        self.flo.value = np.asarray(f_lo, float)
+        self.fhi.value = np.asarray(f_hi, float)
+        self.mu.value = np.broadcast_to(np.asarray(mu, float), (self.n,)).copy()
+        self.gamma.value = np.broadcast_to(np.asarray(0.0 if gamma_m is None else gamma_m,
+                                                      float), (self.n,)).copy()
+        try:
+            self.problem.solve(solver="CLARABEL")
+        except cp.error.SolverError as exc:
+            return 0.0, f"solver-error: {exc}"
+        if self.problem.status in ("optimal", "optimal_inaccurate"):
+            return max(float(self.lam.value), 0.0), self.problem.status
+        return 0.0, self.problem.status
+
+
+def wrench_capacity(g: np.ndarray, model: str, normal_force_min_n, normal_force_max_n, mu,
+                    gamma_m, gravity_wrench: np.ndarray, length_m: float) -> WrenchCapacity:
+    """Capacities along the 12 ± axis directions.
+
+    Parameters
+    ----------
+    g : ndarray, shape (6, N)
+    model : str
+    normal_force_min_n, normal_force_max_n : ndarray, shape (n,)
+        Normal forces at ``P_min`` and ``P_max`` (nominal standoffs) [N].
+    mu : float
+    gamma_m : ndarray (n,) or None
+    gravity_wrench : ndarray, shape (6,)
+        The head weight's wrench about the origin (:func:`~.operating.gravity_wrench`).
+    length_m : float
+        For the overall worst-direction comparison.
+
+    Returns
+    -------
+    WrenchCapacity
+    """
+    prob = WrenchCapacityProblem(g, model)
+    lo = np.minimum(normal_force_min_n, normal_force_max_n)
+    hi = np.maximum(normal_force_min_n, normal_force_max_n)
+    cap = np.zeros(12)
+    status = []
+    for k in range(12):
+        d = np.zeros(6)
+        d[k // 2] = 1.0 if k % 2 == 0 else -1.0
+        cap[k], st = prob.solve(d, gravity_wrench, lo, hi, mu, gamma_m)
+        status.append(st)
+    weight = float(np.linalg.norm(gravity_wrench[:3]))
+    ratio = cap[:6] / max(weight, 1e-300)
+    kf = int(np.argmin(cap[:6]))
+    km = 6 + int(np.argmin(cap[6:]))
+    rel = np.concatenate([cap[:6] / max(weight, 1e-300),
+                          cap[6:] / max(weight * length_m, 1e-300)])
+    ko = int(np.argmin(rel))
+    return WrenchCapacity(DIRECTION_NAMES, cap, weight, ratio,
+                          (DIRECTION_NAMES[kf], float(cap[kf])),
+                          (DIRECTION_NAMES[km], float(cap[km])),
+                          (DIRECTION_NAMES[ko], float(cap[ko])), tuple(status))
