@@ -45,3 +45,92 @@ def build_contacts(loaded: LoadedLayout, head=None):
         # point at the key the user must change: the mount for an inside mount, else the axis
         field = "mount" if "mount" in exc.reason else "axis"
         raise loaded.error(f"iabs[{exc.index}].{field}", str(exc)) from None
+
+
+def resolve_material(materials: dict, name: str):
+    """The :class:`~iabcli.layout.schema.Material` called ``name``: the file's own, else the library's."""
+    if name in materials:
+        return materials[name]
+    from .materials import library_material
+
+    return library_material(name)
+
+
+def make_actuator(iab_type, material):
+    """The tabulated actuator force model of one IAB type (built once per type)."""
+    from .materials import actuator_for_type
+
+    return actuator_for_type(iab_type, material)
+
+
+def _head_inertia(loaded_head, head_model):
+    if loaded_head.inertia_kg_m2 is not None:
+        return np.asarray(loaded_head.inertia_kg_m2, dtype=float)
+    return head_model.inertia_tensor(loaded_head.mass_kg)
+
+
+def _mechanism_from(name, ids, mounts, axes, contacts, types, type_names, file_like, head_model, valves):
+    from ..mechanism import Mechanism
+
+    cache: dict[str, object] = {}
+    materials = {}
+    for tname in set(type_names):
+        t = types[tname]
+        materials[tname] = resolve_material(file_like.materials, t.material)
+        cache[tname] = make_actuator(t, materials[tname])
+    box = file_like.correction_box
+    return Mechanism(
+        name=name, ids=tuple(ids), mounts_m=mounts, axes=axes / np.linalg.norm(axes, axis=1, keepdims=True),
+        points_m=contacts.points_m, frames=contacts.frames, standoff_m=contacts.standoff_m,
+        curvatures_per_m=np.column_stack([contacts.k1, contacts.k2]),
+        actuators=tuple(cache[t] for t in type_names),
+        disc_radius_m=np.array([types[t].radius_m for t in type_names]),
+        thickness_m=np.array([types[t].thickness_m for t in type_names]),
+        contact_model=file_like.contact.model, friction=file_like.contact.friction,
+        torsional_friction_m=file_like.contact.torsional_friction_m,
+        p_min_pa=file_like.pressure.min_pa, p_max_pa=file_like.pressure.max_pa,
+        max_rate_pa_s=file_like.pressure.max_rate_pa_s, time_constant_s=file_like.pressure.time_constant_s,
+        head_mass_kg=file_like.head.mass_kg,
+        head_inertia_kg_m2=_head_inertia(file_like.head, head_model),
+        head_com_m=np.asarray(head_model.centre_of_volume_m, dtype=float),
+        correction_box=np.array([box.translation_m] * 3 + [box.rotation_rad] * 3),
+        valves=np.asarray(valves, dtype=int),
+        iab_density_kg_m3=np.array([materials[t].density_kg_m3 for t in type_names]),
+    )
+
+
+def build_mechanism(loaded: LoadedLayout):
+    """The :class:`~iabcli.mechanism.Mechanism` of a layout file (contacts, actuators, limits)."""
+    head = build_head(loaded)
+    contacts = build_contacts(loaded, head)
+    L = loaded.layout
+    ids, mounts, axes = iab_arrays(loaded)
+    return _mechanism_from(L.name, ids, mounts, axes, contacts, L.iab_types, [i.type for i in L.iabs], L,
+                           head, [i.valve for i in L.iabs])
+
+
+def build_site_mechanism(loaded_candidates, type_name: str | None = None):
+    """A mechanism with one IAB at every candidate site (synthesis takes subsets of it).
+
+    Each site gets ``type_name`` (default: the site's first allowed type, else the file's first type).
+    A site whose ray misses the head or whose mount is inside it names its line.
+    """
+    from ..geometry.contacts import ContactError, contacts_from_rays
+    from ..geometry.head import EllipsoidHead, MeshHead
+
+    c = loaded_candidates.candidates
+    head = (EllipsoidHead(np.asarray(c.head.semi_axes_m), np.asarray(c.head.centre_m)) if c.head.shape == "ellipsoid"
+            else MeshHead(loaded_candidates.mesh_path, scale=c.head.mesh_scale))
+    ids = [s.id for s in c.sites]
+    mounts = np.array([s.mount_m for s in c.sites], dtype=float)
+    axes = np.array([s.axis for s in c.sites], dtype=float)
+    try:
+        contacts = contacts_from_rays(head, mounts, axes, ids)
+    except ContactError as exc:
+        field = "mount" if "mount" in exc.reason else "axis"
+        raise loaded_candidates.error(f"sites[{exc.index}].{field}",
+                                      str(exc).replace("IAB", "site", 1)) from None
+    first = next(iter(c.iab_types))
+    type_names = [type_name or (s.types[0] if s.types else first) for s in c.sites]
+    return _mechanism_from(c.name, ids, mounts, axes, contacts, c.iab_types, type_names, c, head,
+                           list(range(len(ids))))
