@@ -1,0 +1,101 @@
+"""Force closure SOCP: hand-derived cases, closed-form margins, reuse and batching."""
+
+import os
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import numpy as np
+import pytest
+
+from grasp_fixtures import paper_like_ellipsoid, sphere_contacts
+from iabcli.grasp.closure import ClosureProblem, force_closure, screen_closure
+from iabcli.grasp.matrix import grasp_matrix
+
+R = 0.09
+
+
+def test_two_antipodal_soft_fingers_are_force_closure_with_full_margin():
+    # The squeeze f_n = 1 at both contacts, no tangential load, lies on the cone axes; with
+    # Σ f_n = 2 the margin t ≤ min f_n = 1, so t = 1.
+    pts, fr = sphere_contacts([[0, 0, 1], [0, 0, -1]], R)
+    r = force_closure(grasp_matrix(pts, fr, "soft-finger"), "soft-finger", 0.5, 0.005)
+    assert r.rank_g == 6 and r.force_closure
+    assert r.margin == pytest.approx(1.0, abs=1e-6)
+    np.testing.assert_allclose(r.internal_force.reshape(2, 4)[:, 2], 1.0, atol=1e-6)
+
+
+def test_two_point_contacts_are_not_closure_rank_five():
+    pts, fr = sphere_contacts([[0, 0, 1], [0, 0, -1]], R)
+    r = force_closure(grasp_matrix(pts, fr, "point-with-friction"), "point-with-friction", 0.5)
+    assert r.rank_g == 5 and not r.force_closure and r.status == "rank-deficient"
+
+
+def test_three_frictionless_contacts_are_not_closure():
+    pts, fr = sphere_contacts(np.eye(3), R)
+    r = force_closure(grasp_matrix(pts, fr, "frictionless"), "frictionless", 0.0)
+    assert not r.force_closure and r.rank_g == 3
+
+
+@pytest.mark.parametrize("alpha_deg, mu", [(20.0, 0.5), (10.0, 0.3), (30.0, 0.5), (40.0, 0.9)])
+def test_tilted_soft_finger_pair_margin_is_one_minus_tan_over_mu(alpha_deg, mu):
+    # Contacts at polar angle α on the upper and lower hemispheres, both in the x–z plane, joined
+    # by a line along z. The squeeze along that line has f_n = 1, |f_t| = tan α per contact, so
+    # tan α ≤ μ (1 − t) gives t = 1 − tan α / μ (the optimum is the symmetric squeeze).
+    a = np.radians(alpha_deg)
+    pts, fr = sphere_contacts([[np.sin(a), 0, np.cos(a)], [np.sin(a), 0, -np.cos(a)]], R)
+    r = force_closure(grasp_matrix(pts, fr, "soft-finger"), "soft-finger", mu, 0.004)
+    expected = 1.0 - np.tan(a) / mu
+    assert r.margin == pytest.approx(expected, abs=1e-6)
+    assert r.force_closure == (expected > 0)
+
+
+def test_problem_is_reusable_and_matches_fresh_builds():
+    rng = np.random.default_rng(5)
+    prob = ClosureProblem(4, "point-with-friction")
+    for _ in range(5):
+        pts, fr = sphere_contacts(rng.normal(size=(4, 3)), R)
+        g = grasp_matrix(pts, fr, "point-with-friction")
+        a = prob.solve(g, 0.4)
+        b = force_closure(g, "point-with-friction", 0.4)
+        assert a.force_closure == b.force_closure
+        if np.isfinite(a.margin):
+            assert a.margin == pytest.approx(b.margin, abs=1e-6)
+
+
+def test_margin_is_unit_independent():
+    pts, fr, _, _ = paper_like_ellipsoid()
+    g_m = grasp_matrix(pts, fr, "soft-finger")
+    g_mm = grasp_matrix(1e3 * pts, fr, "soft-finger")
+    a = force_closure(g_m, "soft-finger", 0.5, 0.01)
+    b = force_closure(g_mm, "soft-finger", 0.5, 10.0)   # γ in the same (mm) unit
+    assert a.force_closure and b.force_closure
+    assert a.margin == pytest.approx(b.margin, abs=1e-6)
+
+
+def test_internal_force_is_in_the_null_space_and_inside_the_cones():
+    pts, fr, _, _ = paper_like_ellipsoid()
+    g = grasp_matrix(pts, fr, "soft-finger")
+    r = force_closure(g, "soft-finger", 0.5, 0.01)
+    f = r.internal_force.reshape(-1, 4)
+    np.testing.assert_allclose(g @ r.internal_force, 0, atol=1e-7)
+    assert np.sum(f[:, 2]) == pytest.approx(len(f), rel=1e-7)
+    assert np.all(np.linalg.norm(f[:, :2], axis=1) <= 0.5 * (f[:, 2] - r.margin) + 1e-7)
+    assert np.all(np.abs(f[:, 3]) <= 0.01 * (f[:, 2] - r.margin) + 1e-7)
+
+
+def test_batched_screen_matches_one_by_one():
+    rng = np.random.default_rng(6)
+    gs = []
+    for k in range(12):
+        n_dirs = rng.normal(size=(3, 3))
+        if k % 3 == 0:
+            n_dirs[1] = -n_dirs[0]          # some antipodal pairs
+        pts, fr = sphere_contacts(n_dirs, R)
+        gs.append(grasp_matrix(pts + rng.normal(scale=0.02, size=(3, 3)), fr,
+                               "point-with-friction"))
+    gs = np.array(gs)
+    scr = screen_closure(gs, "point-with-friction", 0.6)
+    for k in range(len(gs)):
+        one = force_closure(gs[k], "point-with-friction", 0.6)
+        assert scr.rank_g[k] == one.rank_g
+        assert scr.force_closure[k] == one.force_closure
