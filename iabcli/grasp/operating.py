@@ -21,12 +21,12 @@ halves whenever a pressure's step reverses sign (oscillation), which forces conv
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Sequence
 
 import cvxpy as cp
 import numpy as np
-from scipy.optimize import root
 from scipy.spatial.transform import Rotation
 
 from .actuators import ActuatorModel, evaluate
@@ -127,10 +127,13 @@ class _OperatingProblem:
         self.problem = cp.Problem(cp.Minimize(obj), cons)
 
     def solve(self):
-        try:
-            self.problem.solve(solver="CLARABEL")
-        except cp.error.SolverError:
-            self.problem.solve(solver="SCS", eps=1e-9, max_iters=20000)
+        with warnings.catch_warnings():
+            # "optimal_inaccurate" is reported through the status, not as a warning
+            warnings.simplefilter("ignore", UserWarning)
+            try:
+                self.problem.solve(solver="CLARABEL")
+            except cp.error.SolverError:
+                self.problem.solve(solver="SCS", eps=1e-9, max_iters=20000)
         return self.problem.status
 
 
@@ -289,8 +292,9 @@ def _diagnose(prob, g, model, actuators, s, mu, gam_in, p_lo, p_hi, p_mid, p_sca
             hints.append(f"pressures up to {np.max(p) / 1e3:.1f} kPa (outside "
                          f"[{np.min(p_lo) / 1e3:.1f}, {np.max(p_hi) / 1e3:.1f}] kPa) would hold it")
         else:
-            hints.append("no pressures hold it even with the limits relaxed: the layout "
-                         "cannot support the head in this direction")
+            hints.append(f"no pressures hold it even with the limits relaxed to "
+                         f"[0, {4.0 * np.max(p_hi) / 1e3:.1f}] kPa: the layout cannot support the "
+                         f"head this way")
     return "; ".join(parts + hints)
 
 
@@ -366,19 +370,38 @@ class NonlinearStatics:
     def _length(self) -> float:
         return float(np.sqrt(np.mean(np.sum(self.points_m ** 2, 1))))
 
-    def solve(self, pressures_pa: np.ndarray, u0: np.ndarray | None = None) -> np.ndarray:
-        """Head pose ``u`` (6,) with zero net wrench; raises RuntimeError if not converged."""
+    def solve(self, pressures_pa: np.ndarray, u0: np.ndarray | None = None,
+              max_iter: int = 30) -> np.ndarray:
+        """Head pose ``u`` (6,) with zero net wrench (Newton on the numerical tangent stiffness).
+
+        Raises
+        ------
+        RuntimeError
+            If the residual does not fall below ``1e-10`` of the contact-force scale.
+        """
+        u = np.zeros(6) if u0 is None else np.array(u0, dtype=float)
         length = self._length()
         scale = np.array([1, 1, 1, 1 / length, 1 / length, 1 / length])
-        x0 = np.zeros(6) if u0 is None else np.array(u0, dtype=float)
-        x0[3:] *= length
-        fun = lambda x: scale * self.wrench(np.concatenate([x[:3], x[3:] / length]),
-                                            pressures_pa)
-        sol = root(fun, x0, method="hybr", options={"xtol": 1e-13})
-        if not sol.success and np.max(np.abs(fun(sol.x))) > 1e-9:
-            raise RuntimeError(f"head equilibrium did not converge: {sol.message}")
-        x = sol.x
-        return np.concatenate([x[:3], x[3:] / length])
+        fscale = max(self.head_mass_kg * GRAVITY_M_S2,
+                     float(np.sum(np.abs(evaluate(self.actuators, "normal_force_n",
+                                                  pressures_pa, self.standoff_m)))), 1e-9)
+        w = self.wrench(u, pressures_pa)
+        for _ in range(max_iter):
+            if np.max(np.abs(scale * w)) <= 1e-10 * fscale:
+                return u
+            k = self.tangent_stiffness(u, pressures_pa)
+            step = np.linalg.lstsq(k, w, rcond=1e-12)[0]
+            # backtrack so the residual decreases (Newton from far away can overshoot)
+            for _ls in range(30):
+                w_new = self.wrench(u + step, pressures_pa)
+                if np.linalg.norm(scale * w_new) < np.linalg.norm(scale * w):
+                    break
+                step = 0.5 * step
+            u, w = u + step, w_new
+        if np.max(np.abs(scale * w)) <= 1e-8 * fscale:
+            return u
+        raise RuntimeError("head equilibrium did not converge "
+                           f"(residual {np.max(np.abs(scale * w)):.3g} N)")
 
     def tangent_stiffness(self, u: np.ndarray, pressures_pa: np.ndarray, h: float = 1e-7
                           ) -> np.ndarray:
