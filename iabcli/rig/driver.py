@@ -21,6 +21,9 @@ from .runlog import RunLog
 from .transport import LinkError
 
 
+_GARBLED = object()   # an invalid frame arrived where the reply was expected
+
+
 class RigError(Exception):
     """A failed exchange with the rig. ``kind`` names it in logs and summaries."""
 
@@ -157,6 +160,8 @@ class RigSession:
             if first_sent is None:
                 first_sent = t
             reply = self._await_reply(frame, t + self.reply_timeout_s, enforce_error_limit)
+            if reply is _GARBLED:
+                continue            # the answer was damaged in transit: ask again at once
             if reply is None:
                 self.stats.timeouts += 1
                 self.log.write("timeout", seq=frame.seq, verb=frame.verb, attempt=attempt,
@@ -223,6 +228,8 @@ class RigSession:
                     if enforce and self.stats.frame_errors > self.max_frame_errors:
                         raise FrameErrorsExceeded(f"{self.stats.frame_errors} invalid frames from the rig "
                                                   f"(more than the {self.max_frame_errors} allowed)")
+                    if not self._inbox:
+                        return _GARBLED
                 else:
                     self._inbox.append(item)
 

@@ -1,0 +1,119 @@
+"""Beam-hold hook: a gating signal for the treatment machine, as rigid positioners give the linac.
+
+The beam is permitted only while the run plays the schedule and every measured pressure is within
+the hold tolerance of its command. The signal is a state machine that starts in HOLD and emits one
+line per transition (on stdout, flushed at once), and optionally runs a command::
+
+    IAB-BEAM HOLD t_s=0.000 wall=2026-12-12T01:02:03.456789Z reason=start
+    IAB-BEAM RESUME t_s=0.812 wall=2026-12-12T01:02:04.268789Z
+    IAB-BEAM HOLD t_s=3.140 wall=2026-12-12T01:02:06.596789Z reason=tolerance iab=temple-L channel=4 error_kpa=1.31
+    IAB-BEAM HOLD t_s=9.990 wall=... reason=fault detail=link
+    IAB-BEAM HOLD t_s=10.00 wall=... reason=end
+
+Fields after the state are ``key=value`` with no spaces in values; consumers must ignore keys
+they do not know. ``reason`` is one of ``start``, ``tolerance``, ``fault``, ``end``.
+"""
+
+from __future__ import annotations
+
+import os
+import shlex
+import subprocess
+import sys
+from typing import Callable, TextIO
+
+from .runlog import wall_iso
+
+HOLD = "HOLD"
+RESUME = "RESUME"
+PREFIX = "IAB-BEAM"
+
+
+def _value(v) -> str:
+    text = f"{v:.4g}" if isinstance(v, float) else str(v)
+    return text.replace(" ", "_") or "-"
+
+
+def format_hold_line(state: str, t_s: float, wall: str, **fields) -> str:
+    parts = [PREFIX, state, f"t_s={t_s:.3f}", f"wall={wall}"]
+    parts += [f"{k}={_value(v)}" for k, v in fields.items() if v is not None]
+    return " ".join(parts)
+
+
+def parse_hold_line(line: str) -> dict:
+    """Inverse of :func:`format_hold_line`: ``{"state": ..., "t_s": ..., key: value...}``."""
+    tokens = line.strip().split(" ")
+    if len(tokens) < 4 or tokens[0] != PREFIX or tokens[1] not in (HOLD, RESUME):
+        raise ValueError(f"not a beam-hold line: {line!r}")
+    out: dict = {"state": tokens[1]}
+    for tok in tokens[2:]:
+        k, sep, v = tok.partition("=")
+        if not sep:
+            raise ValueError(f"bad field {tok!r} in beam-hold line")
+        out[k] = float(v) if k == "t_s" else v
+    return out
+
+
+class BeamHold:
+    """Emit HOLD/RESUME transitions.
+
+    Parameters
+    ----------
+    stream
+        Where lines go (``sys.stdout``); ``None`` prints nothing.
+    command
+        Shell-style command run (without a shell, not waited for) at every transition, with
+        ``IAB_BEAM_STATE`` (HOLD/RESUME), ``IAB_BEAM_REASON`` and ``IAB_BEAM_T_S`` in its
+        environment. It must return quickly; it is never allowed to delay the playback.
+    on_line
+        Called with each line (the runner logs it).
+    """
+
+    def __init__(self, stream: TextIO | None = None, command: str | None = None,
+                 on_line: Callable[[str, dict], None] | None = None):
+        self.stream = stream
+        self.argv = shlex.split(command) if command else None
+        self.on_line = on_line
+        self.state: str | None = None
+        self.lines: list[str] = []
+        self._children: list[subprocess.Popen] = []
+        self.command_errors: list[str] = []
+
+    @property
+    def held(self) -> bool:
+        return self.state != RESUME
+
+    def _emit(self, state: str, t_s: float, **fields) -> None:
+        line = format_hold_line(state, t_s, wall_iso(), **fields)
+        self.state = state
+        self.lines.append(line)
+        if self.stream is not None:
+            self.stream.write(line + "\n")
+            self.stream.flush()
+        if self.on_line is not None:
+            self.on_line(line, {"state": state, **fields})
+        if self.argv:
+            env = dict(os.environ, IAB_BEAM_STATE=state, IAB_BEAM_REASON=str(fields.get("reason", "")),
+                       IAB_BEAM_T_S=f"{t_s:.3f}")
+            try:
+                self._children.append(subprocess.Popen(self.argv, env=env, stdin=subprocess.DEVNULL,
+                                                       stdout=subprocess.DEVNULL))
+            except OSError as exc:
+                self.command_errors.append(f"{self.argv[0]}: {exc.strerror}")
+                print(f"iab: hold command failed: {self.argv[0]}: {exc.strerror}", file=sys.stderr)
+        self._children = [c for c in self._children if c.poll() is None]
+
+    def hold(self, t_s: float, reason: str, **fields) -> None:
+        if self.state != HOLD:
+            self._emit(HOLD, t_s, reason=reason, **fields)
+
+    def resume(self, t_s: float) -> None:
+        if self.state != RESUME:
+            self._emit(RESUME, t_s)
+
+    def close(self, timeout_s: float = 2.0) -> None:
+        for c in self._children:
+            try:
+                c.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                pass
