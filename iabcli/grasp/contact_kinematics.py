@@ -76,7 +76,7 @@ def surface_forms(chart, u: float, v: float, h: float = 1e-5) -> SurfaceForms:
 
     fu, fv, x, y, nrm = frame_at(u, v)
     metric = np.diag([np.linalg.norm(fu), np.linalg.norm(fv)])
-    hh = 1e3 * h
+    hh = 10.0 * h
     _, _, xu1, _, nu1 = frame_at(u + hh, v)
     _, _, xu0, _, nu0 = frame_at(u - hh, v)
     _, _, xv1, _, nv1 = frame_at(u, v + hh)

@@ -71,14 +71,24 @@ def _max_scale(m, dp_lo, dp_hi, targets):
     """max s s.t. M δP_k = s v_k, δP_k ∈ box for every column v_k of targets (6, K)."""
     n = m.shape[1]
     k = targets.shape[1]
-    a_eq = sp_hstack([block_diag([csr_matrix(m)] * k), csr_matrix(-targets.T.reshape(-1, 1))])
+    # HiGHS treats coefficients ~1e-7 (m/Pa) as noise: scale the pressures by their room and
+    # each equation row by its largest coefficient so the LP is O(1).
+    d = np.maximum(np.maximum(np.abs(dp_lo), np.abs(dp_hi)), 1e-300)
+    md = m * d[None, :]
+    rs = np.max(np.abs(md), axis=1)
+    rs = np.where(rs > 0, 1.0 / np.where(rs > 0, rs, 1.0), 1.0)
+    ms = md * rs[:, None]
+    ts = targets * rs[:, None]
+    tnorm = np.max(np.abs(ts)) if np.max(np.abs(ts)) > 0 else 1.0
+    ts = ts / tnorm
+    a_eq = sp_hstack([block_diag([csr_matrix(ms)] * k), csr_matrix(-ts.T.reshape(-1, 1))])
     c = np.zeros(n * k + 1)
     c[-1] = -1.0
-    bounds = [(dp_lo[j], dp_hi[j]) for _ in range(k) for j in range(n)] + [(0, None)]
+    bounds = [(dp_lo[j] / d[j], dp_hi[j] / d[j]) for _ in range(k) for j in range(n)] + [(0, None)]
     res = linprog(c, A_eq=a_eq, b_eq=np.zeros(6 * k), bounds=bounds, method="highs")
-    if res.status == 3:  # unbounded: the targets are reachable at any scale (cannot happen
-        return np.inf    # for a bounded box unless all targets are zero)
-    return max(float(res.x[-1]), 0.0) if res.status == 0 else 0.0
+    if res.status == 3:  # unbounded: only if every target is zero
+        return np.inf
+    return max(float(res.x[-1]) / tnorm, 0.0) if res.status == 0 else 0.0
 
 
 def workspace(m: np.ndarray, operating_pressures_pa, p_min_pa, p_max_pa,
