@@ -1,0 +1,67 @@
+"""Shared helpers of the rig tests: small layouts and schedules written in tmp_path."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+LAYOUT = """\
+name: {name}
+head:
+  shape: ellipsoid
+  semi_axes: [7.5 cm, 10.0 cm, 9.5 cm]
+  mass: 5 kg
+iab_types:
+  dome:
+    radius: 3.0 cm
+    thickness: 2.5 mm
+    material: dragon-skin-10
+    ring_c4: 1.0 MPa
+pressure:
+  min: {min}
+  max: {max}
+  max_rate: {rate}
+  time_constant: 50 ms
+iabs:
+  - id: left
+    type: dome
+    mount: [38.03 mm, -35.73 mm, -87.55 mm]
+    axis: [-0.52649, 0.29615, 0.79693]
+    valve: {v0}
+  - id: right
+    type: dome
+    mount: [-38.03 mm, -35.73 mm, -87.55 mm]
+    axis: [0.52649, 0.29615, 0.79693]
+    valve: {v1}
+  - id: temple
+    type: dome
+    mount: [83.21 mm, 20.76 mm, 8.37 mm]
+    axis: [-0.98714, -0.14612, -0.06476]
+    valve: {v2}
+"""
+
+IDS = ("left", "right", "temple")
+
+
+def write_layout(tmp_path: Path, *, name="rig-test", min="0 kPa", max="50 kPa", rate="100 kPa/s",
+                 valves=(0, 2, 1), filename="layout.yaml"):
+    from iabcli.layout import load_layout
+
+    path = Path(tmp_path) / filename
+    path.write_text(LAYOUT.format(name=name, min=min, max=max, rate=rate, v0=valves[0], v1=valves[1],
+                                  v2=valves[2]))
+    return load_layout(path)
+
+
+def ramp_schedule(duration_s=0.6, dt=0.01, start_kpa=(10.0, 20.0, 15.0), slope_kpa_s=(10.0, -5.0, 20.0)):
+    """Times (s) and pressures (Pa, (n, 3)): straight ramps from ``start_kpa``."""
+    t = np.round(np.arange(0.0, duration_s + 1e-9, dt), 9)
+    p = 1000.0 * (np.asarray(start_kpa)[None, :] + t[:, None] * np.asarray(slope_kpa_s)[None, :])
+    return t, p
+
+
+def write_sched(tmp_path: Path, loaded, t, p, *, filename="schedule.csv", ids=IDS):
+    from iabcli.layout.schedule import write_schedule
+
+    return write_schedule(Path(tmp_path) / filename, loaded.layout.name, loaded.sha256, t, ids, p)
