@@ -147,3 +147,4 @@ def test_kinematic_manipulability_of_an_octahedral_wrench_closure_layout():
     np.testing.assert_allclose(kin.singular_values, sv, rtol=1e-12)
     assert kin.yoshikawa == pytest.approx(abs(np.linalg.det(ps)), rel=1e-9)
     assert unconstrained_by_normals(plu, length) == ()
+

@@ -119,18 +119,54 @@ def head_compliance(g: np.ndarray, k_diag: np.ndarray, length_m, rcond: float = 
     h = (g * k_diag[..., None, :]) @ np.swapaxes(g, -1, -2)
     d = _twist_scale(length_m)
     hs = d[..., :, None] * h * d[..., None, :]
-    u, s, vt = np.linalg.svd(hs, hermitian=True)
-    keep = s > rcond * s[..., :1]
-    sinv = np.where(keep, 1.0 / np.where(keep, s, 1.0), 0.0)
-    hs_pinv = (np.swapaxes(vt, -1, -2) * sinv[..., None, :]) @ np.swapaxes(u, -1, -2)
+    lam, vec = np.linalg.eigh(hs)                          # H_s is symmetric positive semi-definite
+    keep = lam > rcond * np.max(lam, axis=-1, keepdims=True)
+    linv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
+    hs_pinv = (vec * linv[..., None, :]) @ np.swapaxes(vec, -1, -2)
     comp = d[..., :, None] * hs_pinv * d[..., None, :]
     return h, comp, np.sum(keep, axis=-1)
 
 
 def manipulation_map(g: np.ndarray, k_diag: np.ndarray, s: np.ndarray, length_m) -> np.ndarray:
     """Compliant manipulation map ``M = (G K Gᵀ)⁻¹ G S`` (..., 6, n) [m/Pa, rad/Pa]; batched."""
+    g = np.asarray(g, dtype=float)
+    return _manipulation_from_blocked(g, k_diag, g @ s, length_m)
+
+
+def manipulation_map_from_gains(g: np.ndarray, k_diag: np.ndarray, force_gain_n_per_pa,
+                                model: str, length_m) -> np.ndarray:
+    """:func:`manipulation_map` with ``S`` given by its gains (batched screening fast path).
+
+    ``G S`` is then a column selection of ``G`` (the normal columns) times the gains.
+    """
+    g = np.asarray(g, dtype=float)
+    mc, ni = contact_dim(model), normal_index(model)
+    gs = g[..., :, ni::mc] * np.asarray(force_gain_n_per_pa, dtype=float)[..., None, :]
+    return _manipulation_from_blocked(g, k_diag, gs, length_m)
+
+
+def _manipulation_from_blocked(g, k_diag, gs, length_m):
+    h = (g * k_diag[..., None, :]) @ np.swapaxes(g, -1, -2)
+    d = _twist_scale(length_m)
+    hs = d[..., :, None] * h * d[..., None, :]
+    rhs = d[..., :, None] * gs
+    # Fast path for screening many layouts: Cholesky proves H_s positive definite; layouts whose
+    # factor has a pivot below 1e-5 of the largest (condition ≳ 1e10) or that fail to factor get
+    # the pseudo-inverse of head_compliance instead.
+    try:
+        chol = np.linalg.cholesky(hs)
+        diag = np.diagonal(chol, axis1=-2, axis2=-1)
+        bad = np.min(diag, axis=-1) < 1e-5 * np.max(diag, axis=-1)
+    except np.linalg.LinAlgError:
+        chol, bad = None, np.ones(hs.shape[:-2], dtype=bool)
+    if chol is not None and not np.any(bad):
+        return d[..., :, None] * np.linalg.solve(hs, rhs)
     _, comp, _ = head_compliance(g, k_diag, length_m)
-    return comp @ (g @ s)
+    out = comp @ gs
+    if chol is not None:
+        good = ~bad
+        out[good] = (d[..., :, None] * np.linalg.solve(hs, rhs))[good]
+    return out
 
 
 @dataclass(frozen=True)

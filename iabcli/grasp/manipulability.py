@@ -91,39 +91,37 @@ def manipulability(m: np.ndarray, pressure_scale_pa, length_m) -> Manipulability
     Manipulability
     """
     a = _scaled(m, pressure_scale_pa)
-    ut, st, _ = np.linalg.svd(a[..., 0:3, :], full_matrices=False)
-    ur, sr, _ = np.linalg.svd(a[..., 3:6, :], full_matrices=False)
+    gram = a @ np.swapaxes(a, -1, -2)                          # (..., 6, 6)
+    st, ut = _axes_from_gram(gram[..., 0:3, 0:3])
+    sr, ur = _axes_from_gram(gram[..., 3:6, 3:6])
     length = np.asarray(length_m, dtype=float)
-    a_s = a.copy()
-    a_s[..., 0:3, :] /= length[..., None, None]
-    sv = np.linalg.svd(a_s, compute_uv=False)
-    nsv = sv.shape[-1]
-    if nsv < 6:  # fewer valves than DOFs: the missing singular values are zero
-        sv = np.concatenate([sv, np.zeros(sv.shape[:-1] + (6 - nsv,))], axis=-1)
+    d = np.ones(length.shape + (6,))
+    d[..., 0:3] = 1.0 / length[..., None]
+    sv = _singular_values_from_gram(d[..., :, None] * gram * d[..., None, :])
     smin = sv[..., 5]
     with np.errstate(divide="ignore"):
         cond = np.where(smin > 0, sv[..., 0] / np.where(smin > 0, smin, 1.0), np.inf)
-    return Manipulability(_pad3(st), _pad_axes(ut), _pad3(sr), _pad_axes(ur), sv,
-                          np.prod(sv, axis=-1), cond, smin)
+    return Manipulability(st, ut, sr, ur, sv, np.prod(sv, axis=-1), cond, smin)
 
 
-def _pad3(s):
-    if s.shape[-1] >= 3:
-        return s[..., :3]
-    return np.concatenate([s, np.zeros(s.shape[:-1] + (3 - s.shape[-1],))], axis=-1)
+#: Singular values below this fraction of the largest are reported as exactly zero: the
+#: Gram-matrix eigenvalues used for speed resolve σ only to about √ε·σ_max ≈ 1.5e-8 σ_max.
+ZERO_SV_RTOL = 1e-7
 
 
-def _pad_axes(u):
-    if u.shape[-1] >= 3:
-        return u[..., :3]
-    # Complete the basis so the directions always form a 3 × 3 frame.
-    out = np.zeros(u.shape[:-1] + (3,))
-    out[..., : u.shape[-1]] = u
-    flat = out.reshape(-1, 3, 3)
-    for k in range(flat.shape[0]):
-        q, _ = np.linalg.qr(np.concatenate([flat[k][:, : u.shape[-1]], np.eye(3)], axis=1))
-        flat[k][:, u.shape[-1]:] = q[:, u.shape[-1]:3]
-    return flat.reshape(out.shape)
+def _axes_from_gram(gram3):
+    """Semi-axes (descending) and directions (columns) from a 3 × 3 Gram block."""
+    lam, vec = np.linalg.eigh(gram3)
+    lam, vec = lam[..., ::-1], vec[..., :, ::-1]
+    sv = np.sqrt(np.maximum(lam, 0.0))
+    return np.where(sv > ZERO_SV_RTOL * sv[..., :1], sv, 0.0), vec
+
+
+def _singular_values_from_gram(gram):
+    """Singular values (descending) of a map from its Gram matrix (..., k, k)."""
+    lam = np.linalg.eigvalsh(gram)[..., ::-1]
+    sv = np.sqrt(np.maximum(lam, 0.0))
+    return np.where(sv > ZERO_SV_RTOL * sv[..., :1], sv, 0.0)
 
 
 @dataclass(frozen=True)
@@ -147,9 +145,10 @@ class ForceEllipsoid:
 def force_ellipsoid(blocked_wrench_map: np.ndarray, pressure_scale_pa) -> ForceEllipsoid:
     """Projections of the blocked-head wrench ellipsoid; ``G S`` (..., 6, n) [N/Pa; N·m/Pa]."""
     a = _scaled(blocked_wrench_map, pressure_scale_pa)
-    uf, sf, _ = np.linalg.svd(a[..., 0:3, :], full_matrices=False)
-    um, sm, _ = np.linalg.svd(a[..., 3:6, :], full_matrices=False)
-    return ForceEllipsoid(_pad3(sf), _pad_axes(uf), _pad3(sm), _pad_axes(um))
+    gram = a @ np.swapaxes(a, -1, -2)
+    sf, uf = _axes_from_gram(gram[..., 0:3, 0:3])
+    sm, um = _axes_from_gram(gram[..., 3:6, 3:6])
+    return ForceEllipsoid(sf, uf, sm, um)
 
 
 @dataclass(frozen=True)
@@ -194,15 +193,25 @@ def kinematic_manipulability(plucker: np.ndarray, length_m, rcond: float = 1e-9
     length = np.asarray(length_m, dtype=float)
     ps = p.copy()
     ps[..., 3:] /= length[..., None, None]
-    u, s, vt = np.linalg.svd(ps, full_matrices=False)
-    keep = s > rcond * np.maximum(s[..., :1], 1e-300)
-    sinv = np.where(keep, 1.0 / np.where(keep, s, 1.0), 0.0)
-    pinv = (np.swapaxes(vt, -1, -2) * sinv[..., None, :]) @ np.swapaxes(u, -1, -2)  # (...,6,n)
-    rot = np.linalg.svd(pinv[..., 3:6, :], compute_uv=False)[..., 0]
-    nsv = s.shape[-1]
-    if nsv < 6:
-        s = np.concatenate([s, np.zeros(s.shape[:-1] + (6 - nsv,))], axis=-1)
-    s = np.where(s > rcond * np.maximum(s[..., :1], 1e-300), s, 0.0)
+    ptp = np.swapaxes(ps, -1, -2) @ ps
+    s = _singular_values_from_gram(ptp)
+    keep = s > max(rcond, ZERO_SV_RTOL) * s[..., :1]
+    s = np.where(keep, s, 0.0)
+    full = np.all(keep, axis=-1)
+    # Rotational rows of P⁺: P⁺ P⁺ᵀ = (PᵀP)⁺. Full rank: its rotation block is the inverse of the
+    # Schur complement A_ωω − A_ωv A_vv⁻¹ A_vω, so the gain is 1/√λ_min of that 3 × 3 matrix.
+    rot = np.zeros(s.shape[:-1])
+    if np.any(full):
+        af = ptp[full]
+        schur = af[:, 3:, 3:] - af[:, 3:, :3] @ np.linalg.solve(af[:, :3, :3], af[:, :3, 3:])
+        lmin = np.linalg.eigvalsh(0.5 * (schur + np.swapaxes(schur, -1, -2)))[:, 0]
+        rot[full] = 1.0 / np.sqrt(np.maximum(lmin, 1e-300))
+    if not np.all(full):
+        lam, vec = np.linalg.eigh(ptp[~full])
+        kp = lam > (max(rcond, ZERO_SV_RTOL) ** 2) * lam[:, -1:]
+        linv = np.where(kp, 1.0 / np.where(kp, lam, 1.0), 0.0)
+        pp = (vec * linv[:, None, :]) @ np.swapaxes(vec, -1, -2)
+        rot[~full] = np.sqrt(np.maximum(np.linalg.eigvalsh(pp[:, 3:6, 3:6])[:, -1], 0.0))
     with np.errstate(divide="ignore"):
         cond = np.where(s[..., 5] > 0, s[..., 0] / np.where(s[..., 5] > 0, s[..., 5], 1.0),
                         np.inf)

@@ -133,15 +133,24 @@ def grasp_matrix(points_m: np.ndarray, frames: np.ndarray, model: str) -> np.nda
     """
     c = np.asarray(points_m, dtype=float)
     r = np.asarray(frames, dtype=float)
-    b = selection_matrix(model)
-    # Adjoint-transpose of each contact frame: (..., n, 6, 6).
-    ad = np.zeros(c.shape[:-1] + (6, 6))
-    ad[..., 0:3, 0:3] = r
-    ad[..., 3:6, 3:6] = r
-    ad[..., 3:6, 0:3] = skew(c) @ r
-    gi = ad @ b                                            # (..., n, 6, m_c)
-    n, mc = c.shape[-2], b.shape[1]
-    return np.moveaxis(gi, -3, -2).reshape(c.shape[:-2] + (6, n * mc))
+    m = check_model(model)
+    # G_i = [[R B_f], [ĉ R B_f + R B_m]] with B = [B_f; B_m]; built column by column (the
+    # selections only pick frame columns), which is much cheaper than forming the adjoint.
+    n = c.shape[-2]
+    cols = (0, 1, 2) if m != "frictionless" else (2,)
+    mc = contact_dim(m)
+    out = np.zeros(c.shape[:-2] + (6, n, mc))              # contiguous: reshapes for free
+    ct = np.swapaxes(c, -1, -2)                            # (..., 3, n)
+    for j, col in enumerate(cols):
+        rc = r[..., :, :, col]                             # (..., n, 3)
+        rt = np.swapaxes(rc, -1, -2)                       # (..., 3, n)
+        out[..., 0:3, :, j] = rt
+        out[..., 3, :, j] = ct[..., 1, :] * rt[..., 2, :] - ct[..., 2, :] * rt[..., 1, :]
+        out[..., 4, :, j] = ct[..., 2, :] * rt[..., 0, :] - ct[..., 0, :] * rt[..., 2, :]
+        out[..., 5, :, j] = ct[..., 0, :] * rt[..., 1, :] - ct[..., 1, :] * rt[..., 0, :]
+    if m == "soft-finger":
+        out[..., 3:6, :, 3] = np.swapaxes(r[..., :, :, 2], -1, -2)
+    return out.reshape(c.shape[:-2] + (6, n * mc))
 
 
 def characteristic_length_m(points_m: np.ndarray) -> np.ndarray:
