@@ -1,0 +1,286 @@
+"""Exact tests of the layouts that survive screening: gravity hold (SOCP), force closure (SOCP),
+correction box (LP) and the peak operating pressure (bisection on the hold SOCP).
+
+Gravity hold (docs/synthesis.md, "Exact tests"). Each IAB's normal force is ``F_i(P_i, s_i)``,
+continuous and increasing in ``P_i``, so "some ``P ∈ [P_min, P_max]`` holds the head" is exactly
+"some ``f_n,i ∈ [F_i(P_min), F_i(P_max)]`` (and ≥ the minimum normal force) holds it": the SOCP
+
+    find f   s.t.  G f + w_g = 0,  F_lo,i ≤ f_n,i ≤ F_hi,i,
+                   ‖f_t,i‖ ≤ (1 − ρ) μ f_n,i,   |m_n,i| ≤ (1 − ρ) γ_i f_n,i
+
+(minimising ``Σ ((f_n,i − F_i(P_d))/(F_hi,i − F_lo,i))²`` so the pressures sit near the design
+pressure). The torsional friction length ``γ_i = 2μc(P_i)/3`` grows with the pressure; the SOCP
+with ``γ(P_max)`` is a relaxation (infeasible ⇒ no hold), and a solution whose pressures
+``P_i = F_i⁻¹(f_n,i)`` satisfy ``|m_n,i| ≤ (1 − ρ) γ(P_i) f_n,i`` is a hold. Between the two the
+fixed point ``γ ← γ(P)`` is iterated, then the sequential convex program of
+:func:`iabcli.grasp.operating_point` decides. The problems are cvxpy Parameters (DPP) built once
+per process and subset size and re-solved.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cvxpy as cp
+import numpy as np
+
+from ..grasp.actuators import evaluate
+from ..grasp.closure import ClosureProblem
+from ..grasp.matrix import grasp_matrix
+from ..grasp.workspace import workspace
+from .problem import SiteTables, SynthesisProblem
+from .screening import (CLOSURE_EXACT, FEASIBLE, HOLD_EXACT, UNDECIDED, WORKSPACE_EXACT,
+                        manipulation_maps)
+
+_CACHE: dict = {}
+
+
+class HoldProblem:
+    """Reusable gravity-hold SOCP for ``k`` contacts of one contact model (see module docs)."""
+
+    def __init__(self, k: int, model: str, mc: int):
+        self.k, self.mc = k, mc
+        ni = 2 if mc > 1 else 0
+        self.g = cp.Parameter((6, k * mc))
+        self.wg = cp.Parameter(6)
+        self.lo = cp.Parameter(k)
+        self.hi = cp.Parameter(k)
+        self.centre_scaled = cp.Parameter(k)     # centre / span (keeps the problem DPP)
+        self.inv_span = cp.Parameter(k, nonneg=True)
+        self.mu = cp.Parameter(k, nonneg=True)
+        self.gamma = cp.Parameter(k, nonneg=True)
+        self.tan_weight = cp.Parameter(nonneg=True)
+        self.f = cp.Variable((k, mc))
+        fn = self.f[:, ni]
+        cons = [self.g @ cp.reshape(self.f, (k * mc,), order="C") + self.wg == 0,
+                fn >= self.lo, fn <= self.hi]
+        obj = cp.sum_squares(cp.multiply(self.inv_span, fn) - self.centre_scaled)
+        if mc > 1:
+            cons.append(cp.SOC(cp.multiply(self.mu, fn), self.f[:, 0:2].T, axis=0))
+            obj = obj + self.tan_weight * cp.sum_squares(self.f[:, 0:2])
+        if mc == 4:
+            cons.append(cp.abs(self.f[:, 3]) <= cp.multiply(self.gamma, fn))
+        self.problem = cp.Problem(cp.Minimize(obj), cons)
+
+    def solve(self, g, wg, lo, hi, centre, mu, gamma, weight_n):
+        self.g.value, self.wg.value = g, wg
+        self.lo.value, self.hi.value = lo, np.maximum(hi, lo)
+        self.inv_span.value = 1.0 / np.maximum(hi - lo, 1e-6)
+        self.centre_scaled.value = centre * self.inv_span.value
+        self.mu.value, self.gamma.value = mu, gamma
+        self.tan_weight.value = 1e-2 / max(weight_n, 1e-9) ** 2
+        try:
+            self.problem.solve(solver="CLARABEL")
+        except cp.error.SolverError:
+            return "solver-error", None
+        if self.problem.status in ("optimal", "optimal_inaccurate") and self.f.value is not None:
+            return self.problem.status, np.array(self.f.value)
+        return self.problem.status, None
+
+
+def _cached(key, factory):
+    obj = _CACHE.get(key)
+    if obj is None:
+        if len(_CACHE) > 64:
+            _CACHE.clear()
+        obj = _CACHE[key] = factory()
+    return obj
+
+
+def pressures_for_forces(actuators, standoff_m, forces_n, p_lo, p_hi, iters: int = 60):
+    """Invert ``F_i(P, s_i) = f_i`` for each IAB by bisection on ``[p_lo, p_hi]`` (n,) [Pa]."""
+    f = np.asarray(forces_n, dtype=float)
+    lo = np.full(f.shape, float(p_lo))
+    hi = np.full(f.shape, float(p_hi))
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        above = evaluate(actuators, "normal_force_n", mid, standoff_m) >= f
+        hi = np.where(above, mid, hi)
+        lo = np.where(above, lo, mid)
+    return hi
+
+
+@dataclass(frozen=True)
+class HoldResult:
+    """Outcome of the exact gravity-hold test of one layout.
+
+    Attributes
+    ----------
+    feasible : bool or None
+        ``None`` if undecided.
+    pressures_pa : ndarray (k,)
+        Holding pressures (nan if infeasible).
+    forces : ndarray (k, mc)
+        Contact forces (contact frames) [N, N·m].
+    method : str
+        ``"socp"`` | ``"socp-relaxation"`` (infeasible even with γ(P_max)) | ``"scp"``.
+    """
+
+    feasible: bool | None
+    pressures_pa: np.ndarray
+    forces: np.ndarray
+    method: str
+
+
+def hold_exact(problem: SynthesisProblem, tables: SiteTables, subset, actuators=None,
+               standoff_m=None, p_cap_pa: float | None = None) -> HoldResult:
+    """Exact gravity-hold test of the layout ``subset`` (k,) (see module docs).
+
+    ``p_cap_pa`` lowers the upper pressure limit (peak-pressure bisection).
+    """
+    m = problem.sites
+    req = problem.requirements
+    idx = np.asarray(subset, dtype=int)
+    k, mc = idx.size, tables.mc
+    acts = tuple((m.actuators if actuators is None else actuators)[i] for i in idx)
+    s = (m.standoff_m if standoff_m is None else np.asarray(standoff_m))[idx]
+    hp = _cached(("hold", k, tables.model), lambda: HoldProblem(k, tables.model, mc))
+    g = tables.g_blocks[idx].transpose(1, 0, 2).reshape(6, k * mc)
+    p_hi = tables.p_max_pa if p_cap_pa is None else min(float(p_cap_pa), tables.p_max_pa)
+    f_hi = (tables.f_hi_n[idx] if p_cap_pa is None
+            else evaluate(acts, "normal_force_n", np.full(k, p_hi), s))
+    f_lo = tables.f_lo_n[idx]
+    nan = np.full(k, np.nan)
+    if np.any(f_hi < f_lo - 1e-12):
+        return HoldResult(False, nan, np.zeros((k, mc)), "socp-relaxation")
+    centre = np.clip(evaluate(acts, "normal_force_n", np.full(k, tables.pressure_pa), s), f_lo, f_hi)
+    mu = np.full(k, (1 - req.cone_margin) * m.friction)
+    weight = float(np.linalg.norm(tables.wg[:3]))
+    fixed_gamma = m.torsional_friction_m is not None or mc != 4
+
+    def gamma_at(p):
+        if m.torsional_friction_m is not None:
+            return np.full(k, float(m.torsional_friction_m))
+        return 2.0 * m.friction * evaluate(acts, "contact_radius_m", p, s) / 3.0
+
+    gam = (1 - req.cone_margin) * gamma_at(np.full(k, p_hi))
+    status, f = hp.solve(g, tables.wg, f_lo, f_hi, centre, mu, gam, weight)
+    if f is None:
+        if status in ("infeasible", "infeasible_inaccurate"):
+            return HoldResult(False, nan, np.zeros((k, mc)), "socp-relaxation")
+        return HoldResult(None, nan, np.zeros((k, mc)), f"socp-{status}")
+    for _ in range(4):
+        fn = f[:, 2] if mc > 1 else f[:, 0]
+        p = pressures_for_forces(acts, s, np.clip(fn, f_lo, f_hi), tables.p_min_pa, p_hi)
+        if fixed_gamma:
+            return HoldResult(True, p, f, "socp")
+        gam_p = (1 - req.cone_margin) * gamma_at(p)
+        if np.all(np.abs(f[:, 3]) <= gam_p * fn * (1 + 1e-6) + 1e-9 * max(weight, 1.0)):
+            return HoldResult(True, p, f, "socp")
+        status, f = hp.solve(g, tables.wg, f_lo, f_hi, centre, mu, gam_p * (1 - 1e-6), weight)
+        if f is None:
+            break
+    # Sufficient side: γ(P_min) is the smallest torsional friction any pressure gives.
+    status, f = hp.solve(g, tables.wg, f_lo, f_hi, centre, mu,
+                         (1 - req.cone_margin) * gamma_at(np.full(k, tables.p_min_pa)), weight)
+    if f is not None:
+        fn = f[:, 2]
+        p = pressures_for_forces(acts, s, np.clip(fn, f_lo, f_hi), tables.p_min_pa, p_hi)
+        return HoldResult(True, p, f, "socp")
+    from ..grasp.operating import operating_point
+
+    op = operating_point(tables.points_m[idx], m.frames[idx], s, tables.model, m.friction, None,
+                         acts, tables.p_min_pa, p_hi, m.head_mass_kg, m.head_com_m,
+                         req.cone_margin, req.min_normal_force_n)
+    if op.feasible:
+        return HoldResult(True, op.pressures_pa, op.contact_forces, "scp")
+    return HoldResult(None, nan, np.zeros((k, mc)), "scp")
+
+
+def peak_pressure(problem: SynthesisProblem, tables: SiteTables, subset, lower_pa: float,
+                  actuators=None, standoff_m=None, tol_pa: float = 25.0) -> float:
+    """Smallest peak pressure [Pa] of a gravity hold of ``subset`` (bisection; ``inf`` if none).
+
+    ``lower_pa`` is a known lower bound (from screening).
+    """
+    full = hold_exact(problem, tables, subset, actuators, standoff_m)
+    if not full.feasible:
+        return float("inf")
+    hi = float(np.max(full.pressures_pa))
+    lo = max(float(lower_pa), tables.p_min_pa)
+    if not np.isfinite(lo) or lo > hi:
+        lo = tables.p_min_pa
+    while hi - lo > tol_pa:
+        mid = 0.5 * (lo + hi)
+        r = hold_exact(problem, tables, subset, actuators, standoff_m, p_cap_pa=mid)
+        if r.feasible:
+            hi = min(mid, float(np.max(r.pressures_pa)))
+        else:
+            lo = mid
+    return hi
+
+
+def closure_exact(problem: SynthesisProblem, tables: SiteTables, subset):
+    """Force-closure margin of ``subset`` (grasp core's SOCP, γ at the design pressure)."""
+    idx = np.asarray(subset, dtype=int)
+    k = idx.size
+    cp_ = _cached(("closure", k, tables.model), lambda: ClosureProblem(k, tables.model))
+    g = tables.g_blocks[idx].transpose(1, 0, 2).reshape(6, k * tables.mc)
+    length = float(np.sqrt(np.mean(tables.r2_m2[idx])))
+    gam = tables.gamma_design_m[idx] if tables.mc == 4 else None
+    return cp_.solve(g, problem.sites.friction, gam, length)
+
+
+@dataclass(frozen=True)
+class ExactResult:
+    """Exact classification of one screened layout.
+
+    Attributes
+    ----------
+    status : int
+        ``FEASIBLE`` or the failing test's code (:mod:`.screening`).
+    score : float
+        Ranking key (larger is better) — the objective, or minus the peak pressure [Pa].
+    metrics : dict
+        ``closure_margin``, ``hold_pressures_kpa``, ``peak_pressure_kpa``, ``box_scale``,
+        ``hold_method`` where computed.
+    """
+
+    status: int
+    score: float
+    metrics: dict = field(default_factory=dict)
+
+
+def evaluate_exact(problem: SynthesisProblem, tables: SiteTables, subset, score: float,
+                   actuators=None, standoff_m=None) -> ExactResult:
+    """Run the exact tests the requirements call for on one layout, in cost order."""
+    req = problem.requirements
+    idx = np.asarray(subset, dtype=int)
+    metrics: dict = {}
+    if req.needs_gravity or problem.objective == "peak_pressure":
+        hold = hold_exact(problem, tables, idx, actuators, standoff_m)
+        metrics["hold_method"] = hold.method
+        if hold.feasible:
+            metrics["hold_pressures_kpa"] = (hold.pressures_pa / 1e3).round(4).tolist()
+        elif req.needs_gravity:
+            return ExactResult(HOLD_EXACT if hold.feasible is False else UNDECIDED, score, metrics)
+    if req.needs_closure:
+        cl = closure_exact(problem, tables, idx)
+        metrics["closure_margin"] = float(cl.margin)
+        if not cl.force_closure:
+            return ExactResult(CLOSURE_EXACT, score, metrics)
+    if req.workspace:
+        m, _, _ = manipulation_maps(tables, idx[None, :])
+        ws = workspace(m[0], np.full(idx.size, tables.pressure_pa), tables.p_min_pa,
+                       tables.p_max_pa, req.correction_box)
+        metrics["box_scale"] = float(ws.box_scale)
+        if not ws.fits:
+            return ExactResult(WORKSPACE_EXACT, score, metrics)
+    if problem.objective == "peak_pressure":
+        if "hold_pressures_kpa" in metrics:
+            peak = peak_pressure(problem, tables, idx, -score, actuators, standoff_m)
+        else:
+            peak = float("inf")
+        metrics["peak_pressure_kpa"] = peak / 1e3
+        score = -peak
+    return ExactResult(FEASIBLE, score, metrics)
+
+
+def grasp_of(tables: SiteTables, subset) -> np.ndarray:
+    """The grasp matrix (6, k·mc) of ``subset`` from the per-site blocks."""
+    idx = np.asarray(subset, dtype=int)
+    return tables.g_blocks[idx].transpose(1, 0, 2).reshape(6, idx.size * tables.mc)
+
+
+__all__ = ["HoldProblem", "HoldResult", "ExactResult", "hold_exact", "peak_pressure",
+           "closure_exact", "evaluate_exact", "pressures_for_forces", "grasp_of", "grasp_matrix"]
