@@ -59,3 +59,22 @@ def test_infeasible_layout_still_reports_geometry_and_reason():
     assert not a.operating.feasible and a.operating.reason
     assert a.linear is None and a.manipulability is None and a.workspace is None
     assert a.rank_g == 6 and not a.closure.force_closure
+
+
+def test_summary_is_json_ready_with_the_issue_keys(analysis):
+    import json
+
+    from iabcli.grasp import analysis_summary
+    ids = [f"iab{i}" for i in range(8)]
+    d = json.loads(json.dumps(analysis_summary(analysis, ids)))
+    for key in ("rank_G", "force_closure", "force_closure_margin", "null_space_dim",
+                "grasp_classes", "operating_point", "manipulability", "internal_forces",
+                "wrench_capacity", "workspace"):
+        assert key in d
+    assert set(d["operating_point"]["pressures_kpa"]) == set(ids)
+    assert d["operating_point"]["feasible"] is True
+    for key in ("translational_semi_axes_mm", "rotational_semi_axes_deg", "yoshikawa",
+                "condition_number", "uncontrollable_dofs"):
+        assert key in d["manipulability"]
+    for key in ("controllable_dim", "squeeze_feasible", "squeeze_margin"):
+        assert key in d["internal_forces"]

@@ -5,7 +5,7 @@ Pure numeric: numpy / scipy / cvxpy; SI units; batch axes lead.
 """
 
 from .actuators import ActuatorModel, AnalyticDomeActuator
-from .analysis import GraspAnalysis, analyze_contacts
+from .analysis import GraspAnalysis, analysis_summary, analyze_contacts
 from .closure import ClosureProblem, ClosureResult, force_closure, screen_closure
 from .linear_model import LinearModel, contact_stiffness, actuation_matrix, linear_model, \
     manipulation_map_from_gains, \
@@ -16,7 +16,7 @@ from .matrix import (CONTACT_MODELS, grasp_matrix, grasp_classes, plucker_lines,
 from .operating import operating_point, nonlinear_statics
 
 __all__ = [
-    "ActuatorModel", "AnalyticDomeActuator", "GraspAnalysis", "analyze_contacts",
+    "ActuatorModel", "AnalyticDomeActuator", "GraspAnalysis", "analyze_contacts", "analysis_summary",
     "ClosureProblem", "ClosureResult", "force_closure", "screen_closure", "LinearModel",
     "contact_stiffness", "actuation_matrix", "linear_model", "manipulation_map",
     "manipulation_map_from_gains",
