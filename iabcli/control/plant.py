@@ -1,0 +1,544 @@
+"""The head on its IABs as a mechanical plant: non-linear contact wrench, its derivatives, the
+static pose for given pressures, the potential energy and the head's inertia.
+
+One model serves the schedule generator (relinearised each step) and the simulator, so the two
+agree by construction. docs/model/dynamics.md derives it; the summary:
+
+Pose ``u = (d; θ)`` — translation [m] and rotation vector [rad] of the head from its nominal pose
+(a head point ``x`` moves to ``R(θ) x + d``). Contact ``i`` is attached to the head's material
+point ``c_i`` and keeps the *nominal* spatial contact frame ``(x_i, y_i, n_i)`` (the dome is flat
+on the scale of a correction and its axis does not turn). With ``Δ_i = R c_i + d − c_i``:
+
+* standoff ``s_i' = s_i + n_i·Δ_i / (n_i·a_i)`` (mount-to-head distance along the IAB axis);
+* normal force ``F_i(P_i, s_i') n_i`` from the actuator model (non-linear in ``P`` and ``s``);
+* stuck tangential spring ``f_t0,i − k_t,i (I − n_i n_iᵀ) Δ_i`` (preload from the operating point);
+* torsional spring: moment ``(m_0,i − k_τ,i φ_i) ∇φ_i`` with ``φ_i = n_i·e(R)``,
+  ``e(R) = ½ vee(R − Rᵀ)`` (= ``n_i·θ`` to first order), ``∇φ_i = ½ (tr R · I − Rᵀ) n_i``;
+* gravity ``m g`` (−z) at the head's centre of mass.
+
+Every one of these is the gradient of a potential (:meth:`ContactPlant.potential_energy`), so with
+the dampers off the simulated head conserves energy. The linearisation at ``u = 0`` is the grasp
+core's ``G K Gᵀ`` model (``k_n`` along ``n_i``, ``k_t``, ``k_τ`` from
+:func:`iabcli.grasp.linear_model.contact_stiffness`), plus the geometric stiffness of the preloads.
+
+Dampers (assumption; docs/control.md): stiffness-proportional, ``C_i = β K_i`` on the velocity of
+the contact's material point (and ``β k_τ`` on the spin about ``n_i``), with ``β = 2ζ/ω_1`` so the
+head's slowest elastic mode has damping ratio ``ζ``.
+
+IAB inertia (paper eqs 56/62 made dimensionally consistent, docs/model/dynamics.md): the dome
+material moves with the contact patch, an effective mass ``m_iab,i = ρ π a² H / 3`` (the disc's
+mass weighted by the squared parabolic mode shape ``(1 − r²/a²)``) rigidly attached at ``c_i``.
+It adds inertia, not weight (the dome hangs from its mount).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..grasp.linear_model import contact_stiffness
+from ..grasp.matrix import contact_dim, normal_index, skew
+from ..grasp.operating import GRAVITY_DIRECTION, GRAVITY_M_S2, OperatingPoint, operating_point
+
+#: Fraction of the disc mass that moves with the contact (∫(1 − r²/a²)² dA / (π a²)).
+IAB_MODAL_MASS_FRACTION = 1.0 / 3.0
+#: Default damping ratio of the slowest head mode (assumption; docs/control.md).
+DEFAULT_DAMPING_RATIO = 0.3
+
+
+class PlantError(ValueError):
+    """The layout cannot be modelled as a held head (no operating point, singular stiffness)."""
+
+
+def _rotation_matrix(theta: np.ndarray) -> np.ndarray:
+    """``exp(θ̂)`` (Rodrigues), (3,) -> (3, 3)."""
+    a = float(np.linalg.norm(theta))
+    k = skew(theta)
+    if a < 1e-8:
+        return np.eye(3) + k + 0.5 * k @ k
+    return np.eye(3) + (np.sin(a) / a) * k + ((1.0 - np.cos(a)) / (a * a)) * (k @ k)
+
+
+def left_jacobian(theta: np.ndarray) -> np.ndarray:
+    """SO(3) left Jacobian ``J_l(θ)``: spatial angular velocity ``ω = J_l(θ) θ̇``."""
+    a = float(np.linalg.norm(theta))
+    k = skew(theta)
+    if a < 1e-6:
+        return np.eye(3) + 0.5 * k + (k @ k) / 6.0
+    return (np.eye(3) + ((1.0 - np.cos(a)) / (a * a)) * k
+            + ((a - np.sin(a)) / (a ** 3)) * (k @ k))
+
+
+def left_jacobian_inverse(theta: np.ndarray) -> np.ndarray:
+    """``J_l(θ)⁻¹``: ``θ̇ = J_l⁻¹ ω``."""
+    a = float(np.linalg.norm(theta))
+    k = skew(theta)
+    if a < 1e-6:
+        return np.eye(3) - 0.5 * k + (k @ k) / 12.0
+    c = 1.0 / (a * a) - (1.0 + np.cos(a)) / (2.0 * a * np.sin(a))
+    return np.eye(3) - 0.5 * k + c * (k @ k)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (..., 3) arrays (np.cross is slow on tiny arrays)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def _vee_skew_part(r: np.ndarray) -> np.ndarray:
+    """``e(R) = ½ vee(R − Rᵀ)`` (= sin|θ| θ/|θ|)."""
+    return 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+
+
+class _ActuatorGroups:
+    """Evaluate per-IAB actuator models vectorised over the IABs that share one model object."""
+
+    def __init__(self, actuators):
+        # equal (hashable, e.g. frozen-dataclass) models share one vectorised call
+        groups: dict[object, list[int]] = {}
+        objs: dict[object, object] = {}
+        for i, a in enumerate(actuators):
+            try:
+                key = ("eq", a)
+                hash(key)
+            except TypeError:
+                key = ("id", id(a))
+            groups.setdefault(key, []).append(i)
+            objs.setdefault(key, a)
+        self.groups = [(objs[k], np.array(v, dtype=int)) for k, v in groups.items()]
+        self.n = len(actuators)
+
+    def __call__(self, method: str, pressure_pa, standoff_m) -> np.ndarray:
+        out = np.empty(self.n)
+        for act, idx in self.groups:
+            out[idx] = np.asarray(getattr(act, method)(pressure_pa[idx], standoff_m[idx]),
+                                  dtype=float).reshape(-1)
+        return out
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """Contact forces of every IAB at one pose (elastic parts; contact-frame components).
+
+    Attributes
+    ----------
+    standoff_m : (n,) current standoffs s_i' [m]
+    normal_n : (n,) normal forces F_i [N]
+    tangential_n : (n, 2) tangential force in the nominal contact frame (x, y) [N]
+    torsion_nm : (n,) spring moment about the normal [N·m]
+    """
+
+    standoff_m: np.ndarray
+    normal_n: np.ndarray
+    tangential_n: np.ndarray
+    torsion_nm: np.ndarray
+
+
+@dataclass(frozen=True)
+class PlantLinearisation:
+    """Everything the schedule QP needs at one state ``(u, P)``.
+
+    Attributes
+    ----------
+    wrench : (6,) net wrench ``(f [N]; m [N·m])`` about the head origin (nominal position)
+    dw_du : (6, 6) ``∂w/∂u`` (pose coordinates ``(d; θ)``)
+    dw_dp : (6, n) ``∂w/∂P`` [N/Pa; N·m/Pa]
+    contact : ContactState
+    dcontact_du : (n, 4, 6) derivatives of ``(f_x, f_y, F_n, m_n)`` w.r.t. ``u``
+    dcontact_dp : (n, 4) derivatives of ``(f_x, f_y, F_n, m_n)`` w.r.t. the IAB's own ``P_i``
+    """
+
+    wrench: np.ndarray
+    dw_du: np.ndarray
+    dw_dp: np.ndarray
+    contact: ContactState
+    dcontact_du: np.ndarray
+    dcontact_dp: np.ndarray
+
+    def manipulation(self) -> np.ndarray:
+        """Tangent manipulation map ``−(∂w/∂u)⁻¹ ∂w/∂P`` (6, n) [m/Pa; rad/Pa]."""
+        return -np.linalg.solve(self.dw_du, self.dw_dp)
+
+
+@dataclass(frozen=True)
+class ContactPlant:
+    """The head held by ``n`` IABs (module docs). Build with :func:`build_plant`.
+
+    Attributes
+    ----------
+    ids : tuple of str
+    points_m : (n, 3) contact points c_i (head frame = world frame at the nominal pose) [m]
+    frames : (n, 3, 3) nominal contact frames, columns (x, y, n = inward normal)
+    axes : (n, 3) IAB axes a_i
+    standoff_m : (n,) nominal standoffs s_i [m]
+    axis_cos : (n,) ``n_i·a_i``
+    actuators : tuple of actuator models
+    model : contact model name
+    friction : μ
+    gamma_m : (n,) torsional friction lengths γ_i [m]
+    tangential_stiffness_n_per_m, torsional_stiffness_nm_per_rad : (n,) k_t, k_τ
+    tangential_preload_n : (n, 3) spatial tangential forces at u = 0 [N]
+    torsional_preload_nm : (n,) m_0 [N·m]
+    normal_stiffness_op_n_per_m : (n,) k_n at the operating point (for the dampers) [N/m]
+    damping_beta_s : β [s] (0: dampers off)
+    damping_ratio : ζ of the slowest head mode
+    head_mass_kg, head_com_m (3,), head_inertia_kg_m2 (3, 3) about the head origin
+    iab_mass_kg : (n,) effective moving dome masses [kg]
+    operating_pressures_pa : (n,) P_op
+    p_min_pa, p_max_pa, max_rate_pa_s, time_constant_s : limits and lag of the valves
+    min_normal_force_n : contact floor used by the schedule [N]
+    """
+
+    ids: tuple
+    points_m: np.ndarray
+    frames: np.ndarray
+    axes: np.ndarray
+    standoff_m: np.ndarray
+    axis_cos: np.ndarray
+    actuators: tuple
+    model: str
+    friction: float
+    gamma_m: np.ndarray
+    tangential_stiffness_n_per_m: np.ndarray
+    torsional_stiffness_nm_per_rad: np.ndarray
+    tangential_preload_n: np.ndarray
+    torsional_preload_nm: np.ndarray
+    normal_stiffness_op_n_per_m: np.ndarray
+    damping_beta_s: float
+    damping_ratio: float
+    head_mass_kg: float
+    head_com_m: np.ndarray
+    head_inertia_kg_m2: np.ndarray
+    iab_mass_kg: np.ndarray
+    operating_pressures_pa: np.ndarray
+    p_min_pa: float
+    p_max_pa: float
+    max_rate_pa_s: float
+    time_constant_s: float
+    min_normal_force_n: float
+    _eval: _ActuatorGroups = field(repr=False, compare=False, default=None)
+
+    # -- derived quantities --------------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return len(self.ids)
+
+    @property
+    def normals(self) -> np.ndarray:
+        return self.frames[:, :, 2]
+
+    @property
+    def length_m(self) -> float:
+        """Characteristic length (RMS contact distance from the head origin) [m]."""
+        return float(np.sqrt(np.mean(np.sum(self.points_m ** 2, axis=1))))
+
+    @property
+    def inertial_mass_kg(self) -> float:
+        """Head plus moving dome mass [kg]."""
+        return float(self.head_mass_kg + self.iab_mass_kg.sum())
+
+    @property
+    def inertial_com_m(self) -> np.ndarray:
+        """Centre of the inertial mass (head + domes), head frame [m]."""
+        m = self.inertial_mass_kg
+        return (self.head_mass_kg * self.head_com_m + self.iab_mass_kg @ self.points_m) / m
+
+    @property
+    def inertia_about_com_kg_m2(self) -> np.ndarray:
+        """Inertia of head + domes about :attr:`inertial_com_m`, head axes [kg m²]."""
+        def shift(m, r):
+            return m * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
+        i_o = self.head_inertia_kg_m2 + sum(shift(m, c) for m, c in zip(self.iab_mass_kg,
+                                                                         self.points_m))
+        return i_o - shift(self.inertial_mass_kg, self.inertial_com_m)
+
+    def mass_matrix(self) -> np.ndarray:
+        """6×6 generalised mass at the nominal pose for twists ``(v_origin; ω)`` [kg, kg m, kg m²]."""
+        m, c = self.inertial_mass_kg, self.inertial_com_m
+        i_o = self.inertia_about_com_kg_m2 + m * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
+        out = np.zeros((6, 6))
+        out[:3, :3] = m * np.eye(3)
+        out[:3, 3:] = -m * skew(c)
+        out[3:, :3] = m * skew(c)
+        out[3:, 3:] = i_o
+        return out
+
+    def _k_matrices(self, kn: np.ndarray) -> np.ndarray:
+        """Per-contact translational stiffness ``k_n n nᵀ/(n·a) + k_t Π`` (n, 3, 3)."""
+        nrm = self.normals
+        nn = nrm[:, :, None] * nrm[:, None, :]
+        proj = np.eye(3)[None] - nn
+        return ((kn / self.axis_cos)[:, None, None] * nn
+                + self.tangential_stiffness_n_per_m[:, None, None] * proj)
+
+    # -- forces --------------------------------------------------------------------------------
+    def _kinematics(self, u):
+        u = np.asarray(u, dtype=float)
+        d, th = u[:3], u[3:6]
+        rot = _rotation_matrix(th)
+        r = self.points_m @ rot.T                      # R c_i
+        delta = r + d - self.points_m
+        nrm = self.normals
+        s1 = self.standoff_m + np.sum(nrm * delta, axis=1) / self.axis_cos
+        return d, th, rot, r, delta, s1
+
+    def contact_state(self, u, pressures_pa) -> ContactState:
+        """Elastic contact forces at pose ``u`` (6,) and pressures (n,)."""
+        p = np.asarray(pressures_pa, dtype=float)
+        d, th, rot, r, delta, s1 = self._kinematics(u)
+        fn = self._eval("normal_force_n", p, s1)
+        ft = self._tangential(delta)
+        xy = self.frames[:, :, :2]
+        tang = np.einsum("nij,ni->nj", xy, ft)
+        phi = self.normals @ _vee_skew_part(rot)
+        mn = self.torsional_preload_nm - self.torsional_stiffness_nm_per_rad * phi
+        return ContactState(s1, fn, tang, mn)
+
+    def _tangential(self, delta):
+        nrm = self.normals
+        dt = delta - np.sum(delta * nrm, axis=1)[:, None] * nrm
+        return self.tangential_preload_n - self.tangential_stiffness_n_per_m[:, None] * dt
+
+    def wrench(self, u, pressures_pa, twist=None) -> np.ndarray:
+        """Net wrench on the head ``(f [N]; m [N·m])`` about the nominal head origin.
+
+        Parameters
+        ----------
+        u : (6,) pose ``(d [m]; θ [rad])``
+        pressures_pa : (n,) actual IAB pressures [Pa]
+        twist : (6,) optional ``(v [m/s]; ω [rad/s])`` — velocity of the head origin point and
+            spatial angular velocity; adds the dampers' forces.
+        """
+        return self._forces(u, pressures_pa, twist)[0]
+
+    def _forces(self, u, pressures_pa, twist=None):
+        p = np.asarray(pressures_pa, dtype=float)
+        d, th, rot, r, delta, s1 = self._kinematics(u)
+        nrm = self.normals
+        fn = self._eval("normal_force_n", p, s1)
+        f = fn[:, None] * nrm + self._tangential(delta)
+        e = _vee_skew_part(rot)
+        phi = nrm @ e
+        gphi = 0.5 * (np.trace(rot) * nrm - nrm @ rot)          # rows: ½(tr R I − Rᵀ) n_i
+        mn = self.torsional_preload_nm - self.torsional_stiffness_nm_per_rad * phi
+        if twist is not None and self.damping_beta_s > 0:
+            v, w = np.asarray(twist[:3], float), np.asarray(twist[3:6], float)
+            vel = v[None, :] + _cross(w[None, :], r)
+            kmat = self._k_matrices(self.normal_stiffness_op_n_per_m)
+            f = f - self.damping_beta_s * np.einsum("nij,nj->ni", kmat, vel)
+            mn = mn - self.damping_beta_s * self.torsional_stiffness_nm_per_rad * (gphi @ w)
+        cpt = r + d
+        fg = self.head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
+        com = rot @ self.head_com_m + d
+        force = f.sum(axis=0) + fg
+        moment = (_cross(cpt, f).sum(axis=0) + (mn[:, None] * gphi).sum(axis=0)
+                  + _cross(com, fg))
+        return np.concatenate([force, moment]), (d, th, rot, r, delta, s1, fn, f, e, phi, gphi, mn)
+
+    def linearise(self, u, pressures_pa) -> PlantLinearisation:
+        """Wrench, its analytic derivatives and the contact-force derivatives at ``(u, P)``."""
+        p = np.asarray(pressures_pa, dtype=float)
+        w, (d, th, rot, r, delta, s1, fn, f, e, phi, gphi, mn) = self._forces(u, p)
+        n = self.n
+        nrm = self.normals
+        kn = self._eval("normal_stiffness_n_per_m", p, s1)
+        gain = self._eval("force_gain_n_per_pa", p, s1)
+        kmat = self._k_matrices(kn)
+        # L_i = [I, −r̂_i]: contact-point displacement per world-frame perturbation (δd; δφ)
+        lmat = np.zeros((n, 3, 6))
+        lmat[:, :, :3] = np.eye(3)
+        lmat[:, :, 3:] = -skew(r)
+        df = -np.einsum("nij,njk->nik", kmat, lmat)                    # (n, 3, 6)
+        cpt = r + d
+        dm = (-np.einsum("nij,njk->nik", skew(f), lmat)
+              + np.einsum("nij,njk->nik", skew(cpt), df))
+        ktau = self.torsional_stiffness_nm_per_rad
+        # torsional moment τ_i = mn_i ∇φ_i;  ∂τ/∂φ = −k_τ ∇φ ∇φᵀ + mn (−n eᵀ − ½ Rᵀ n̂)
+        dtau = (-ktau[:, None, None] * gphi[:, :, None] * gphi[:, None, :]
+                + mn[:, None, None] * (-nrm[:, :, None] * e[None, None, :]
+                                       - 0.5 * np.einsum("ji,njk->nik", rot, skew(nrm))))
+        jac = np.zeros((6, 6))
+        jac[:3] = df.sum(axis=0)
+        jac[3:] = dm.sum(axis=0)
+        jac[3:, 3:] += dtau.sum(axis=0)
+        fg = self.head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
+        rc = rot @ self.head_com_m
+        jac[3:, :3] += -skew(fg)
+        jac[3:, 3:] += skew(fg) @ skew(rc)
+        # world perturbation -> rotation-vector coordinates
+        jl = left_jacobian(th)
+        dw_du = jac.copy()
+        dw_du[:, 3:] = jac[:, 3:] @ jl
+        dw_dp = np.zeros((6, n))
+        dw_dp[:3] = (gain[:, None] * nrm).T
+        dw_dp[3:] = (gain[:, None] * _cross(cpt, nrm)).T
+        # contact components (f_x, f_y, F_n, m_n) and their derivatives
+        xy = self.frames[:, :, :2]
+        tang = np.einsum("nij,ni->nj", xy, f)
+        dcon = np.zeros((n, 4, 6))
+        dcon[:, 0:2, :] = np.einsum("nij,nik->njk", xy, df)           # x·δf (x ⊥ n)
+        dcon[:, 2, :] = -(kn / self.axis_cos)[:, None] * np.einsum("ni,nik->nk", nrm, lmat)
+        dcon[:, 3, 3:] = -ktau[:, None] * gphi
+        dcon[:, :, 3:] = dcon[:, :, 3:] @ jl
+        dconp = np.zeros((n, 4))
+        dconp[:, 2] = gain
+        state = ContactState(s1, fn, tang, mn)
+        return PlantLinearisation(w, dw_du, dw_dp, state, dcon, dconp)
+
+    def potential_energy(self, u, pressures_pa) -> float:
+        """Potential of the elastic contacts and gravity at ``u`` for fixed pressures [J].
+
+        ``Σ (n·a) ∫_{s'}^{s} F dσ − f_t0·Δ + ½ k_t |ΠΔ|² + ½ k_τ φ² − m_0 φ`` + ``m g z_com``;
+        zero at the nominal pose. The ``F`` integral is by Gauss–Legendre quadrature (the normal
+        force is smooth in ``s``).
+        """
+        p = np.asarray(pressures_pa, dtype=float)
+        d, th, rot, r, delta, s1 = self._kinematics(u)
+        x, wq = np.polynomial.legendre.leggauss(24)
+        mid, half = 0.5 * (s1 + self.standoff_m), 0.5 * (self.standoff_m - s1)
+        vals = np.array([self._eval("normal_force_n", p, mid + half * xi) for xi in x])
+        v_n = self.axis_cos * half * (wq @ vals)
+        nrm = self.normals
+        dt = delta - np.sum(delta * nrm, axis=1)[:, None] * nrm
+        v_t = (-np.sum(self.tangential_preload_n * delta, axis=1)
+               + 0.5 * self.tangential_stiffness_n_per_m * np.sum(dt * dt, axis=1))
+        phi = nrm @ _vee_skew_part(rot)
+        v_tau = 0.5 * self.torsional_stiffness_nm_per_rad * phi ** 2 - self.torsional_preload_nm * phi
+        com = rot @ self.head_com_m + d
+        v_g = -self.head_mass_kg * GRAVITY_M_S2 * float(GRAVITY_DIRECTION @ (com - self.head_com_m))
+        return float(v_n.sum() + v_t.sum() + v_tau.sum() + v_g)
+
+    # -- statics -------------------------------------------------------------------------------
+    def static_pose(self, pressures_pa, u0=None, tol: float = 1e-11, max_iter: int = 30
+                    ) -> np.ndarray:
+        """Head pose (6,) with zero net wrench at ``pressures_pa`` (Newton from ``u0``).
+
+        Raises
+        ------
+        RuntimeError
+            If Newton's method does not converge (the pressures do not hold the head).
+        """
+        u = np.zeros(6) if u0 is None else np.array(u0, dtype=float)
+        weight = max(self.head_mass_kg * GRAVITY_M_S2, 1e-9)
+        scale = np.array([1, 1, 1, 1 / self.length_m, 1 / self.length_m, 1 / self.length_m])
+        for _ in range(max_iter):
+            lin = self.linearise(u, pressures_pa)
+            res = np.max(np.abs(scale * lin.wrench)) / weight
+            if res < tol:
+                return u
+            step = -np.linalg.solve(lin.dw_du, lin.wrench)
+            # a crude trust region: no step of more than 5 mm / 3 deg
+            big = max(np.max(np.abs(step[:3])) / 5e-3, np.max(np.abs(step[3:])) / 0.05, 1.0)
+            u = u + step / big
+        lin_res = np.max(np.abs(scale * self.wrench(u, pressures_pa))) / weight
+        if lin_res < 1e3 * tol:
+            return u
+        raise RuntimeError(f"static pose did not converge (relative residual {lin_res:.2g})")
+
+    def natural_frequencies_hz(self, pressures_pa=None) -> np.ndarray:
+        """Undamped natural frequencies of the head on its contacts at the nominal pose [Hz]."""
+        p = self.operating_pressures_pa if pressures_pa is None else pressures_pa
+        u = self.static_pose(p)
+        k = -self.linearise(u, p).dw_du
+        k = 0.5 * (k + k.T)
+        from scipy.linalg import eigh
+
+        lam = eigh(k, self.mass_matrix(), eigvals_only=True)
+        return np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi)
+
+
+def build_plant(mechanism, operating: OperatingPoint | None = None, *,
+                damping_ratio: float = DEFAULT_DAMPING_RATIO, cone_margin: float = 0.2,
+                min_normal_force_n: float = 0.5) -> ContactPlant:
+    """The :class:`ContactPlant` of a :class:`~iabcli.mechanism.Mechanism` at its operating point.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+    operating : OperatingPoint, optional
+        Gravity-holding pressures and contact forces (computed with
+        :func:`iabcli.grasp.operating.operating_point` when omitted).
+    damping_ratio : float
+        ζ of the slowest head mode (0: no dampers).
+    cone_margin : float
+        Cone margin required of the operating point (when it is computed here).
+    min_normal_force_n : float
+        Normal-force floor of the schedule's contacts [N].
+
+    Raises
+    ------
+    PlantError
+        No feasible operating point, or a head not held elastically in every direction.
+    """
+    mech = mechanism
+    n = mech.n
+    model = mech.contact_model
+    if operating is None:
+        operating = operating_point(mech.points_m, mech.frames, mech.standoff_m, model,
+                                    mech.friction, mech.torsional_friction_m, mech.actuators,
+                                    mech.p_min_pa, mech.p_max_pa, mech.head_mass_kg,
+                                    mech.head_com_m, cone_margin=cone_margin,
+                                    min_normal_force_n=min(min_normal_force_n, 0.1))
+    if not operating.feasible:
+        raise PlantError(f"no operating point holds the head: {operating.reason}")
+    evaluator = _ActuatorGroups(mech.actuators)
+    p_op = np.asarray(operating.pressures_pa, dtype=float)
+    s = np.asarray(mech.standoff_m, dtype=float)
+    kn = evaluator("normal_stiffness_n_per_m", p_op, s)
+    c = evaluator("contact_radius_m", p_op, s)
+    mc = contact_dim(model)
+    kdiag = contact_stiffness(kn, c, model).reshape(n, mc)
+    f = np.asarray(operating.contact_forces, dtype=float).reshape(n, mc)
+    frames = np.asarray(mech.frames, dtype=float)
+    if mc > 1:
+        kt = kdiag[:, 0]
+        ft = np.einsum("nij,nj->ni", frames[:, :, :2], f[:, 0:2])
+    else:
+        kt, ft = np.zeros(n), np.zeros((n, 3))
+    ktau = kdiag[:, 3] if mc == 4 else np.zeros(n)
+    m0 = f[:, 3] if mc == 4 else np.zeros(n)
+    axes = np.asarray(mech.axes, dtype=float)
+    cosines = np.sum(axes * frames[:, :, 2], axis=1)
+    if np.any(cosines < 0.2):
+        raise PlantError("an IAB axis is nearly tangent to the head (n·a < 0.2)")
+    rho = (np.asarray(mech.iab_density_kg_m3, float) if np.size(mech.iab_density_kg_m3)
+           else np.zeros(n))
+    m_iab = IAB_MODAL_MASS_FRACTION * rho * np.pi * np.asarray(mech.disc_radius_m) ** 2 * \
+        np.asarray(mech.thickness_m)
+    gam = np.asarray(operating.gamma_m, dtype=float) if operating.gamma_m is not None else \
+        np.zeros(n)
+    if mech.torsional_friction_m is not None:
+        gam = np.full(n, float(mech.torsional_friction_m))
+    plant = ContactPlant(
+        ids=tuple(mech.ids), points_m=np.asarray(mech.points_m, float), frames=frames, axes=axes,
+        standoff_m=s, axis_cos=cosines, actuators=tuple(mech.actuators), model=model,
+        friction=float(mech.friction), gamma_m=np.broadcast_to(gam, (n,)).copy(),
+        tangential_stiffness_n_per_m=kt, torsional_stiffness_nm_per_rad=ktau,
+        tangential_preload_n=ft, torsional_preload_nm=m0, normal_stiffness_op_n_per_m=kn,
+        damping_beta_s=0.0, damping_ratio=0.0, head_mass_kg=float(mech.head_mass_kg),
+        head_com_m=np.asarray(mech.head_com_m, float),
+        head_inertia_kg_m2=np.asarray(mech.head_inertia_kg_m2, float), iab_mass_kg=m_iab,
+        operating_pressures_pa=p_op, p_min_pa=float(mech.p_min_pa), p_max_pa=float(mech.p_max_pa),
+        max_rate_pa_s=float(mech.max_rate_pa_s), time_constant_s=float(mech.time_constant_s),
+        min_normal_force_n=float(min_normal_force_n), _eval=evaluator)
+    k = -plant.linearise(np.zeros(6), p_op).dw_du
+    k = 0.5 * (k + k.T)
+    from scipy.linalg import eigh
+
+    lam = eigh(k, plant.mass_matrix(), eigvals_only=True)
+    if lam.min() <= 1e-9 * max(lam.max(), 1e-300):
+        raise PlantError(f"the contacts do not hold the head elastically in every direction "
+                         f"(contact model {model!r}); the simulator needs a stable grasp")
+    return with_damping(plant, damping_ratio)
+
+
+def with_damping(plant: ContactPlant, damping_ratio: float) -> ContactPlant:
+    """The same plant with dampers giving the slowest head mode the damping ratio ``ζ``."""
+    from dataclasses import replace
+
+    if damping_ratio <= 0:
+        return replace(plant, damping_beta_s=0.0, damping_ratio=0.0)
+    w1 = 2 * np.pi * float(np.min(plant.natural_frequencies_hz()))
+    return replace(plant, damping_beta_s=2.0 * damping_ratio / w1, damping_ratio=float(damping_ratio))
