@@ -7,7 +7,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np
 import pytest
 
-from grasp_fixtures import AnalyticDomeActuator, ellipsoid_contacts, paper_like_ellipsoid
+from test_grasp_fixtures import AnalyticDomeActuator, ellipsoid_contacts, paper_like_ellipsoid
 from iabcli.grasp import analyze_contacts
 
 PSI = 6894.757

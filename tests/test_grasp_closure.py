@@ -7,7 +7,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np
 import pytest
 
-from grasp_fixtures import paper_like_ellipsoid, sphere_contacts
+from test_grasp_fixtures import paper_like_ellipsoid, sphere_contacts
 from iabcli.grasp.closure import ClosureProblem, force_closure, screen_closure
 from iabcli.grasp.matrix import grasp_matrix
 

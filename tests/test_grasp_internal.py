@@ -7,7 +7,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np
 import pytest
 
-from grasp_fixtures import paper_like_ellipsoid, sphere_contacts
+from test_grasp_fixtures import paper_like_ellipsoid, sphere_contacts
 from iabcli.grasp.actuators import evaluate
 from iabcli.grasp.internal import controllable_internal_forces, internal_forces
 from iabcli.grasp.linear_model import linear_model

@@ -7,7 +7,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np
 import pytest
 
-from grasp_fixtures import paper_like_ellipsoid, sphere_contacts
+from test_grasp_fixtures import paper_like_ellipsoid, sphere_contacts
 from iabcli.grasp.linear_model import (actuation_matrix, contact_stiffness, head_compliance,
                                        linear_model, manipulation_map)
 from iabcli.grasp.matrix import characteristic_length_m, grasp_matrix
@@ -114,3 +114,28 @@ def test_manipulation_map_is_unit_consistent():
                         gain, 1e3 * c, float(characteristic_length_m(1e3 * pts))).manipulation
     np.testing.assert_allclose(m_mm[:3], 1e3 * m_si[:3], rtol=1e-8)
     np.testing.assert_allclose(m_mm[3:], m_si[3:], rtol=1e-8)
+
+
+from hypothesis import given, settings, strategies as st
+
+
+@settings(derandomize=True, max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2 ** 31 - 1), n=st.integers(6, 10),
+       model=st.sampled_from(["soft-finger", "point-with-friction"]))
+def test_compliant_model_invariants_on_random_layouts(seed, n, model):
+    rng = np.random.default_rng(seed)
+    pts, fr = sphere_contacts(rng.normal(size=(n, 3)), R)
+    pts = pts + rng.normal(scale=0.01, size=pts.shape)    # normals off the centre
+    g = grasp_matrix(pts, fr, model)
+    length = float(characteristic_length_m(pts))
+    lm = linear_model(g, model, rng.uniform(100, 1000, n), rng.uniform(5e-4, 3e-3, n),
+                      rng.uniform(0.005, 0.02, n), length)
+    scale = np.abs(lm.internal_force_map).max()
+    np.testing.assert_allclose(g @ lm.internal_force_map, 0, atol=1e-9 * max(scale, 1e-30))
+    np.testing.assert_allclose(lm.head_stiffness @ lm.manipulation, lm.blocked_wrench_map,
+                               atol=1e-9 * np.abs(lm.blocked_wrench_map).max())
+    # the batched fast path (Cholesky) agrees with the eigen pseudo-inverse of LinearModel
+    m_fast = manipulation_map(g[None], lm.stiffness_diag[None], lm.actuation[None],
+                              np.array([length]))[0]
+    np.testing.assert_allclose(m_fast, lm.manipulation, rtol=1e-7,
+                               atol=1e-9 * np.abs(lm.manipulation).max())

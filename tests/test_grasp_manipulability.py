@@ -7,7 +7,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np
 import pytest
 
-from grasp_fixtures import ellipsoid_contacts, sphere_contacts
+from test_grasp_fixtures import ellipsoid_contacts, sphere_contacts
 from iabcli.grasp.linear_model import linear_model
 from iabcli.grasp.manipulability import (force_ellipsoid, kinematic_manipulability,
                                          manipulability, unconstrained_by_normals,

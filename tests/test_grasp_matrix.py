@@ -7,7 +7,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np
 import pytest
 
-from grasp_fixtures import paper_like_ellipsoid, sphere_contacts, tangent_frame
+from test_grasp_fixtures import paper_like_ellipsoid, sphere_contacts, tangent_frame
 from iabcli.errors import InputError
 from iabcli.grasp.matrix import (CONTACT_MODELS, actuation_jacobian, characteristic_length_m,
                                  contact_dim, describe_directions, grasp_classes, grasp_matrix,

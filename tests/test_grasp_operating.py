@@ -7,7 +7,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np
 import pytest
 
-from grasp_fixtures import ellipsoid_contacts, paper_like_ellipsoid
+from test_grasp_fixtures import ellipsoid_contacts, paper_like_ellipsoid
 from iabcli.grasp.actuators import AnalyticDomeActuator, evaluate
 from iabcli.grasp.linear_model import linear_model
 from iabcli.grasp.matrix import characteristic_length_m, grasp_matrix

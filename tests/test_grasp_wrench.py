@@ -7,7 +7,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np
 import pytest
 
-from grasp_fixtures import sphere_contacts
+from test_grasp_fixtures import sphere_contacts
 from iabcli.grasp.matrix import grasp_matrix
 from iabcli.grasp.operating import GRAVITY_M_S2, gravity_wrench
 from iabcli.grasp.wrench import DIRECTION_NAMES, wrench_capacity

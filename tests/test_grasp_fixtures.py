@@ -1,4 +1,4 @@
-"""Shared test layouts for the grasp tests (sphere heads with analytic contact frames)."""
+"""Shared test layouts for the grasp tests (sphere and ellipsoid heads, analytic frames)."""
 
 from __future__ import annotations
 
@@ -55,3 +55,15 @@ def paper_like_ellipsoid(standoff_m=0.012):
     pts, fr = ellipsoid_contacts(PAPER_LIKE_DIRECTIONS)
     n = len(pts)
     return pts, fr, np.full(n, standoff_m), [AnalyticDomeActuator() for _ in range(n)]
+
+
+# The helpers above are shared by the grasp tests; these check the helpers themselves.
+
+def test_fixture_frames_are_right_handed_with_inward_normals():
+    pts, fr = ellipsoid_contacts(PAPER_LIKE_DIRECTIONS)
+    a = np.array([0.075, 0.10, 0.09])
+    np.testing.assert_allclose(np.sum((pts / a) ** 2, axis=1), 1.0)
+    np.testing.assert_allclose(np.swapaxes(fr, 1, 2) @ fr, np.broadcast_to(np.eye(3), fr.shape),
+                               atol=1e-12)
+    np.testing.assert_allclose(np.linalg.det(fr), 1.0)
+    assert np.all(np.sum(fr[:, :, 2] * pts, axis=1) < 0)      # z points into the head
