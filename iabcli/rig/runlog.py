@@ -23,7 +23,7 @@ from typing import Any, Callable, Iterator
 
 from ..errors import InputError
 
-EVENTS = ("start", "handshake", "plan", "command", "ack", "nak", "timeout", "frame_error", "stale_reply",
+EVENTS = ("start", "handshake", "plan", "precheck", "command", "ack", "nak", "timeout", "frame_error", "stale_reply",
           "link_error", "readback", "hold", "fault", "vent", "summary")
 
 

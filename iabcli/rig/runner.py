@@ -350,6 +350,27 @@ class _Runner:
         self.log.write("plan", sync=True, frames=len(self.plan.frames), ramp_in_s=self.plan.ramp_in_s,
                        duration_s=self.plan.duration_s, channel_ids=list(self.plan.channel_ids))
         self.hb_interval = self.opt.heartbeat_fraction * info.watchdog_ms / 1000.0
+        self._await_vented_start()
+
+    def _await_vented_start(self) -> None:
+        """Before the first SET: every sensor works and reads vented (HELLO vented the rig, but the
+        exhaust takes time, e.g. right after another run). The readback envelope starts at 0."""
+        end = self.clock() + self.opt.vent_confirm_timeout_s
+        while True:
+            self._check_stop()
+            st = self.session.read().status
+            m = np.asarray(st.measured_pa, dtype=float)
+            if np.isnan(m).any():
+                ch = int(np.nonzero(np.isnan(m))[0][0])
+                raise _Stop("sensor", f"pressure sensor failed on {self.plan.channel_label(ch)} before the start")
+            if m.max() <= self.opt.vent_confirm_pa:
+                self.log.write("precheck", sync=True, vented=True, measured_pa=list(st.measured_pa))
+                return
+            if self.clock() >= end:
+                ch = int(np.argmax(m))
+                raise _Stop("rig", f"rig not vented before the start: {self.plan.channel_label(ch)} reads "
+                                   f"{m[ch] / 1000:.3f} kPa after {self.opt.vent_confirm_timeout_s:g} s")
+            self.sleep(0.02)
 
     def _heartbeat(self) -> None:
         ack = self.session.heartbeat()

@@ -1,0 +1,165 @@
+"""Benchmark: paced playback of a 100 Hz schedule to the simulated rig over a TCP socket.
+
+Measures, in one run and against the same rig process:
+
+* ours     -- ``iabcli.rig.runner.run_schedule``: deadline pacing on ``time.monotonic`` (sleep to
+              within 1.5 ms, then spin), commands fsync'd to the run log ahead of their deadline,
+              readback checks, heartbeats;
+* baseline -- the naive loop most rig scripts use: send, wait for the ACK, ``time.sleep(dt)``.
+
+Reported for both: frames per second, send-time jitter against the schedule (|t_sent - t_due|:
+p50 / p99 / max) and inter-frame interval error (|interval - dt|: p99). Plus the link's capacity:
+back-to-back SET round trips per second, unpaced. Target: p99 jitter <= 2 ms.
+
+    python benchmarks/bench_rig.py [--duration 60] [--rate 100] [--layout mechanisms/paper-8iab.yaml]
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from iabcli.layout import load_layout  # noqa: E402
+from iabcli.layout.schedule import read_schedule, write_schedule  # noqa: E402
+from iabcli.rig.driver import RigSession  # noqa: E402
+from iabcli.rig.runlog import RunLog  # noqa: E402
+from iabcli.rig.runner import RunOptions, build_plan, run_schedule  # noqa: E402
+from iabcli.rig.transport import open_transport  # noqa: E402
+
+
+def start_rig() -> tuple[subprocess.Popen, str]:
+    proc = subprocess.Popen([sys.executable, "-m", "iabcli", "rig", "serve", "--watchdog", "500 ms"],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, cwd=REPO)
+    url = proc.stdout.readline().decode().strip()
+    if not url.startswith("socket://"):
+        proc.kill()
+        raise SystemExit(f"rig serve did not print a URL (got {url!r})")
+    return proc, url
+
+
+def make_schedule(loaded, duration_s: float, rate_hz: float, folder: Path):
+    L = loaded.layout
+    ids = [i.id for i in L.iabs]
+    t = np.arange(0.0, duration_s, 1.0 / rate_hz)
+    mid = 0.5 * (L.pressure.min_pa + L.pressure.max_pa)
+    amp = 0.25 * (L.pressure.max_pa - L.pressure.min_pa)
+    f = min(0.2, 0.5 * L.pressure.max_rate_pa_s / (2 * np.pi * amp))     # keep within the rate limit
+    phase = np.linspace(0, 2 * np.pi, len(ids), endpoint=False)
+    p = mid + amp * np.sin(2 * np.pi * f * t[:, None] + phase[None, :])
+    path = write_schedule(folder / "bench.csv", L.name, loaded.sha256, t, ids, p)
+    return read_schedule(path, loaded)
+
+
+def stats_ms(x) -> tuple[float, float, float]:
+    a = 1000 * np.abs(np.asarray(x))
+    return float(np.percentile(a, 50)), float(np.percentile(a, 99)), float(a.max())
+
+
+def run_ours(url, loaded, sched):
+    transport = open_transport(url)
+    log = RunLog(None)
+    session = RigSession(transport, log=log)
+    try:
+        summary = run_schedule(session, loaded, sched, log=log, options=RunOptions())
+    finally:
+        session.close()
+    sets = [r for r in log.records if r["event"] == "ack" and r["verb"] == "SET"]
+    due = [r["due_mono"] for r in log.records if r["event"] == "command" and r["verb"] == "SET" and r["attempt"] == 1]
+    sent = np.array([r["sent_mono"] for r in sets])
+    due = np.array(due[: len(sent)])
+    dt = 1.0 / RATE
+    play = slice(-len(sched.t_s), None)            # the schedule proper, after the ramp-in
+    return {"frames": summary.frames_played, "seconds": float(sent[-1] - sent[0]),
+            "late": (sent - due)[play], "interval_err": np.diff(sent[play]) - dt, "summary": summary}
+
+
+def run_baseline(url, loaded, sched):
+    """Send, wait for the ACK, sleep(dt): what a hand-written loop does."""
+    plan = build_plan(sched, loaded, channels=8, rig_limits_pa=[10 ** 6] * 8)
+    frames = [f for f in plan.frames if f.phase == "schedule"]
+    transport = open_transport(url)
+    session = RigSession(transport, log=RunLog(None))
+    try:
+        session.hello()
+        dt = 1.0 / RATE
+        sent = []
+        t0 = time.monotonic()
+        for fr in frames:
+            session.set(fr.pressures_pa)
+            sent.append(session.last_sent_t)
+            time.sleep(dt)
+        session.vent()
+    finally:
+        session.close()
+    sent = np.array(sent)
+    due = t0 + np.array([f.t_s - frames[0].t_s for f in frames])
+    return {"frames": len(sent), "seconds": float(sent[-1] - sent[0]), "late": sent - due,
+            "interval_err": np.diff(sent) - dt}
+
+
+def capacity(url, n=2000) -> float:
+    session = RigSession(open_transport(url), log=RunLog(None))
+    try:
+        session.hello()
+        p = [20000] * 8
+        t = time.perf_counter()
+        for _ in range(n):
+            session.set(p)
+        rate = n / (time.perf_counter() - t)
+        session.vent()
+    finally:
+        session.close()
+    return rate
+
+
+def main() -> None:
+    global RATE
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=60.0, help="schedule length, s")
+    ap.add_argument("--rate", type=float, default=100.0, help="schedule rate, Hz")
+    ap.add_argument("--layout", default=str(REPO / "mechanisms" / "paper-8iab.yaml"))
+    args = ap.parse_args()
+    RATE = args.rate
+    loaded = load_layout(args.layout)
+    with tempfile.TemporaryDirectory() as tmp:
+        sched = make_schedule(loaded, args.duration, args.rate, Path(tmp))
+        proc, url = start_rig()
+        try:
+            cap = capacity(url)
+            ours = run_ours(url, loaded, sched)
+            base = run_baseline(url, loaded, sched)
+        finally:
+            proc.terminate()
+            proc.wait(timeout=10)
+    print(f"schedule: {len(sched.t_s)} rows x {len(sched.ids)} IABs at {args.rate:g} Hz over {args.duration:g} s; "
+          f"rig: iab rig serve over {url.split('//')[0]}// loopback")
+    print(f"link capacity (unpaced SET round trips): {cap:,.0f} frames/s")
+    rows = []
+    for name, r in (("ours (deadline + spin)", ours), ("baseline (sleep(dt))", base)):
+        p50, p99, mx = stats_ms(r["late"])
+        _, ip99, _ = stats_ms(r["interval_err"])
+        fps = (r["frames"] - 1) / r["seconds"]
+        rows.append((name, fps, p50, p99, mx, ip99))
+        print(f"{name:<24} {fps:8.2f} frames/s   jitter p50 {p50:7.3f} ms  p99 {p99:8.3f} ms  "
+              f"max {mx:9.3f} ms   interval err p99 {ip99:7.3f} ms")
+    s = ours["summary"]
+    print(f"ours: {s.frames_played} frames, {s.retries} retries, {s.crc_errors} CRC errors, "
+          f"{s.frames_skipped} skipped, vent confirmed: {s.vent_confirmed}")
+    print(f"ratio baseline/ours: p99 jitter x{rows[1][3] / max(rows[0][3], 1e-9):,.0f}, "
+          f"interval p99 x{rows[1][5] / max(rows[0][5], 1e-9):,.1f}; target p99 <= 2 ms: "
+          f"{'met' if rows[0][3] <= 2.0 else 'NOT met'}")
+
+
+RATE = 100.0
+
+if __name__ == "__main__":
+    main()
