@@ -1,0 +1,27 @@
+"""Mechanism synthesis: type, number and size synthesis of IAB layouts (docs/synthesis.md).
+
+Pure numeric core (numpy / scipy / cvxpy): a :class:`SynthesisProblem` (candidate sites as a
+:class:`~iabcli.mechanism.Mechanism`, regions, mirror partners, requirements, objective) in,
+frozen result dataclasses out. Progress is a callback ``progress(label, done, total)``.
+"""
+
+from .executors import DaskExecutor, ProcessExecutor, SerialExecutor, default_workers, make_executor
+from .number_synthesis import (Certificate, CountRecord, Layout, NumberSynthesis, count_bound,
+                               number_synthesis)
+from .problem import (DOF_NAMES, HOLD_MODES, OBJECTIVES, Requirements, SiteTables,
+                      SynthesisProblem, mirror_index, mirror_symmetric, site_tables,
+                      sites_mechanism)
+from .run import SynthesisResult, layout_metrics, synthesize
+from .screening import STATUS_NAMES, Screen, screen
+from .size_synthesis import ScaledActuator, SizedLayout, scaled_actuator, size_synthesis
+from .type_synthesis import TypeRow, controllable_subspace, type_synthesis
+
+__all__ = [
+    "DaskExecutor", "ProcessExecutor", "SerialExecutor", "default_workers", "make_executor",
+    "Certificate", "CountRecord", "Layout", "NumberSynthesis", "count_bound", "number_synthesis",
+    "DOF_NAMES", "HOLD_MODES", "OBJECTIVES", "Requirements", "SiteTables", "SynthesisProblem",
+    "mirror_index", "mirror_symmetric", "site_tables", "sites_mechanism", "SynthesisResult",
+    "layout_metrics", "synthesize", "STATUS_NAMES", "Screen", "screen", "ScaledActuator",
+    "SizedLayout", "scaled_actuator", "size_synthesis", "TypeRow", "controllable_subspace",
+    "type_synthesis",
+]
