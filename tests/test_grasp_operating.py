@@ -110,3 +110,29 @@ def test_manipulation_map_matches_finite_differences_of_the_nonlinear_equilibriu
     # within 2 % of the full derivative, and G S is the blocked-head wrench exactly.
     np.testing.assert_allclose(blocked, lm.blocked_wrench_map, atol=1e-6 * np.abs(blocked).max())
     assert np.abs(m_fd - lm.manipulation).max() <= 0.02 * np.abs(m_fd).max()
+
+
+def test_oblique_iab_axes_scale_the_normal_stiffness_consistently(paper_op):
+    # IAB axes tilted 30° from the normals: the non-linear model re-casts the rays along the
+    # axes; the linear model uses k_n = k_s / (n·a).
+    from iabcli.grasp.analysis import normal_contact_stiffness
+    from iabcli.grasp.operating import nonlinear_statics
+    pts, fr, s, acts, op = paper_op
+    tilt = np.radians(30.0)
+    axes = np.cos(tilt) * fr[:, :, 2] + np.sin(tilt) * fr[:, :, 0]
+    p = op.pressures_pa
+    g = grasp_matrix(pts, fr, "soft-finger")
+    length = float(characteristic_length_m(pts))
+    kn = normal_contact_stiffness(evaluate(acts, "normal_stiffness_n_per_m", p, s), fr[:, :, 2],
+                                  axes)
+    np.testing.assert_allclose(kn, evaluate(acts, "normal_stiffness_n_per_m", p, s) /
+                               np.cos(tilt))
+    lm = linear_model(g, "soft-finger", kn, evaluate(acts, "force_gain_n_per_pa", p, s),
+                      evaluate(acts, "contact_radius_m", p, s), length)
+    ns = nonlinear_statics(pts, fr, s, acts, "soft-finger", op.contact_forces, lm.stiffness_diag,
+                           5.0, axes=axes)
+    u0 = ns.solve(p)
+    k_full = ns.tangent_stiffness(u0, p)
+    # agree with G K Gᵀ up to the small geometric terms (0.3 %; without the 1/cos correction
+    # the mismatch is 8 %)
+    assert np.abs(k_full - lm.head_stiffness).max() <= 0.01 * np.abs(lm.head_stiffness).max()

@@ -26,6 +26,28 @@ from .workspace import DEFAULT_CORRECTION_BOX, Workspace, workspace
 from .wrench import WrenchCapacity, wrench_capacity
 
 
+def normal_contact_stiffness(standoff_stiffness_n_per_m, normals, axes=None) -> np.ndarray:
+    """Contact stiffness along the normal from ``k_s = −∂F_n/∂s`` along the IAB axis.
+
+    A normal displacement δ of the head's surface changes the standoff measured along the axis
+    ``a_i`` by ``δ/(n_i·a_i)`` (the ray meets the tangent plane), so ``k_n = k_s/(n_i·a_i)``;
+    equal when the IAB pushes head-on. ``n·a`` is clipped at 0.05 (grazing IABs).
+
+    Parameters
+    ----------
+    standoff_stiffness_n_per_m : ndarray (n,)
+    normals : ndarray (n, 3)
+        Inward normals.
+    axes : ndarray (n, 3), optional
+        IAB axes (unit); head-on when omitted.
+    """
+    k = np.asarray(standoff_stiffness_n_per_m, dtype=float)
+    if axes is None:
+        return k
+    cos = np.sum(np.asarray(normals, float) * np.asarray(axes, float), axis=-1)
+    return k / np.clip(cos, 0.05, 1.0)
+
+
 @dataclass(frozen=True)
 class GraspAnalysis:
     """Everything the grasp core computes for one layout.
@@ -110,7 +132,8 @@ def analyze_contacts(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nd
     com_m : ndarray (3,), optional
         Head centre of mass (head frame) [m]; the origin by default.
     axes : ndarray (n, 3), optional
-        IAB axes (default: the inward normals) — for the grasp classes.
+        IAB axes (default: the inward normals): for the grasp classes and the normal contact
+        stiffness (:func:`normal_contact_stiffness`).
     cone_margin : float
         Required margin of the operating point (utilisation ≤ 1 − margin).
     tangential_ratio, torsion_factor : float
@@ -149,7 +172,8 @@ def analyze_contacts(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nd
     unc: tuple = ()
     if op.feasible:
         p = op.pressures_pa
-        kn = evaluate(actuators, "normal_stiffness_n_per_m", p, s)
+        kn = normal_contact_stiffness(evaluate(actuators, "normal_stiffness_n_per_m", p, s),
+                                      r[:, :, 2], axes)
         gain = evaluate(actuators, "force_gain_n_per_pa", p, s)
         rad = evaluate(actuators, "contact_radius_m", p, s)
         lin = linear_model(g, model, kn, gain, rad, length, tangential_ratio, torsion_factor)
