@@ -39,10 +39,17 @@ def test_crc_matches_bitwise_definition():
         assert P.crc16(data) == bitwise(data)
 
 
-def test_spec_example_frames():
-    # the worked examples of docs/rig-protocol.md
-    assert P.encode(P.hello(0, "1A2B3C4D")) == b"$0 HELLO 1 1A2B3C4D*" + b"%04X" % P.crc16(b"0 HELLO 1 1A2B3C4D") + b"\n"
-    assert P.encode(P.set_pressures(12, [0, 1000, 20000])) == b"$12 SET 0 1000 20000*EEBD\n"
+@pytest.mark.parametrize("frame, wire", [
+    # the test vectors of docs/rig-protocol.md, section 2.1
+    (P.hello(0, "1A2B3C4D"), b"$0 HELLO 1 1A2B3C4D*33B2\n"),
+    (P.set_pressures(12, [0, 1000, 20000]), b"$12 SET 0 1000 20000*EEBD\n"),
+    (P.read(2), b"$2 READ*FADB\n"),
+    (P.vent(5), b"$5 VENT*FA64\n"),
+    (P.nak(6, "SET", "VENTED", "HOST"), b"$6 NAK SET VENTED HOST*66C8\n"),
+])
+def test_spec_test_vectors(frame, wire):
+    assert P.encode(frame) == wire
+    assert P.decode_line(wire[:-1]) == frame
 
 
 @SETTINGS
