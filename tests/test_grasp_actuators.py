@@ -5,6 +5,7 @@ import os
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np
+import pytest
 
 from iabcli.grasp.actuators import AnalyticDomeActuator, evaluate
 
@@ -34,3 +35,40 @@ def test_evaluate_calls_one_actuator_per_contact():
     acts = [AnalyticDomeActuator(), AnalyticDomeActuator(disc_radius_m=0.04)]
     f = evaluate(acts, "normal_force_n", [5e4, 5e4], [0.01, 0.01])
     assert f[1] > f[0] and f.shape == (2,)
+
+
+class _Limited(AnalyticDomeActuator):
+    """The analytic model with a domain: refuses P above 12 psi · (s / 12 mm)."""
+
+    def normal_force_n(self, pressure_pa, standoff_m):
+        if np.any(np.asarray(pressure_pa) > 12 * 6894.757 * np.asarray(standoff_m) / 0.012):
+            raise ValueError("outside the tabulated domain")
+        return super().normal_force_n(pressure_pa, standoff_m)
+
+
+def test_usable_pressure_range_shrinks_to_the_model_domain():
+    from iabcli.grasp.actuators import usable_pressure_range
+    psi = 6894.757
+    lo, hi = usable_pressure_range([_Limited(), AnalyticDomeActuator()], [0.012, 0.012],
+                                   3 * psi, 15 * psi)
+    np.testing.assert_allclose(lo, 3 * psi)
+    assert hi[0] == pytest.approx(12 * psi, rel=1e-9) and hi[1] == 15 * psi
+    lo, hi = usable_pressure_range([_Limited()], [0.001], 3 * psi, 15 * psi)
+    assert np.isnan(lo[0]) and np.isnan(hi[0])
+
+
+def test_analysis_reports_shrunk_limits_and_refuses_unusable_iabs():
+    from test_grasp_fixtures import paper_like_ellipsoid
+    from iabcli.errors import InputError
+    from iabcli.grasp import analyze_contacts
+    psi = 6894.757
+    pts, fr, s, acts = paper_like_ellipsoid()
+    acts = [_Limited()] + acts[1:]
+    a = analyze_contacts(pts, fr, s, "soft-finger", 0.5, None, acts, 3 * psi, 15 * psi, 5.0)
+    assert a.pressure_max_pa[0] == pytest.approx(12 * psi, rel=1e-9)
+    assert a.notes and a.notes[0].startswith("IAB 0: maximum pressure reduced to 82.74 kPa")
+    assert a.operating.pressures_pa[0] <= 12 * psi + 1e-6
+    s2 = s.copy()
+    s2[0] = 0.001
+    with pytest.raises(InputError, match=r"^iabs\[0\]: the actuator model accepts no pressure"):
+        analyze_contacts(pts, fr, s2, "soft-finger", 0.5, None, acts, 3 * psi, 15 * psi, 5.0)

@@ -99,3 +99,61 @@ class AnalyticDomeActuator:
     def contact_radius_m(self, pressure_pa, standoff_m):
         _, _, _, phi, _, a0 = self._parts(pressure_pa, standoff_m)
         return np.sqrt(a0 * phi / np.pi)
+
+
+def _evaluates(act, p: float, s: float) -> bool:
+    try:
+        return bool(np.isfinite(float(act.normal_force_n(p, s))))
+    except ValueError:  # e.g. mechanics.actuator.ActuatorDomainError (a ValueError)
+        return False
+
+
+def usable_pressure_range(actuators: Sequence[ActuatorModel], standoff_m, p_min_pa, p_max_pa,
+                          iterations: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """Per-contact pressure limits shrunk to where each actuator model is defined.
+
+    A tabulated model refuses pressures outside its table and indentations deeper than it
+    solved (``ActuatorDomainError``, a ``ValueError``). Where ``P_max`` (or ``P_min``) is outside
+    the model's domain at the contact's standoff, the limit is moved inwards by bisection to the
+    last pressure the model accepts.
+
+    Parameters
+    ----------
+    actuators : sequence of ActuatorModel, length n
+    standoff_m : ndarray (n,)
+    p_min_pa, p_max_pa : float or ndarray (n,)
+
+    Returns
+    -------
+    lo, hi : ndarray (n,)
+        Usable limits [Pa]; ``lo > hi`` (both NaN) where no pressure in range is accepted.
+    """
+    s = np.asarray(standoff_m, dtype=float)
+    n = s.shape[0]
+    lo = np.broadcast_to(np.asarray(p_min_pa, float), (n,)).copy()
+    hi = np.broadcast_to(np.asarray(p_max_pa, float), (n,)).copy()
+    for i, act in enumerate(actuators):
+        ok_lo, ok_hi = _evaluates(act, lo[i], s[i]), _evaluates(act, hi[i], s[i])
+        if ok_lo and ok_hi:
+            continue
+        if not ok_lo and not ok_hi:
+            mid = 0.5 * (lo[i] + hi[i])
+            if not _evaluates(act, mid, s[i]):
+                lo[i] = hi[i] = np.nan
+                continue
+            a_lo, a_hi = mid, mid
+        else:
+            a_lo = a_hi = lo[i] if ok_lo else hi[i]
+        if not ok_hi:          # largest accepted pressure in [a_hi, hi]
+            good, bad = a_hi, hi[i]
+            for _ in range(iterations):
+                m = 0.5 * (good + bad)
+                good, bad = (m, bad) if _evaluates(act, m, s[i]) else (good, m)
+            hi[i] = good
+        if not ok_lo:          # smallest accepted pressure in [lo, a_lo]
+            good, bad = a_lo, lo[i]
+            for _ in range(iterations):
+                m = 0.5 * (good + bad)
+                good, bad = (m, bad) if _evaluates(act, m, s[i]) else (good, m)
+            lo[i] = good
+    return lo, hi

@@ -12,7 +12,8 @@ from typing import Sequence
 
 import numpy as np
 
-from .actuators import ActuatorModel, evaluate
+from ..errors import InputError
+from .actuators import ActuatorModel, evaluate, usable_pressure_range
 from .closure import ClosureResult, force_closure
 from .internal import InternalForces, internal_forces
 from .linear_model import (TANGENTIAL_RATIO, TORSION_FACTOR, LinearModel, linear_model)
@@ -76,7 +77,11 @@ class GraspAnalysis:
     wrench_capacity : WrenchCapacity
     workspace : Workspace or None
     pressure_scale_pa : ndarray (n,)
-        ``ΔP`` used for the manipulability (half the pressure range).
+        ``ΔP`` used for the manipulability (half the requested pressure range).
+    pressure_min_pa, pressure_max_pa : ndarray (n,)
+        The limits actually used: the requested ones shrunk to the actuator model's domain.
+    notes : tuple of str
+        Why any limit was shrunk.
     """
 
     model: str
@@ -98,6 +103,9 @@ class GraspAnalysis:
     wrench_capacity: WrenchCapacity
     workspace: Workspace | None
     pressure_scale_pa: np.ndarray
+    pressure_min_pa: np.ndarray
+    pressure_max_pa: np.ndarray
+    notes: tuple
 
 
 def analyze_contacts(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.ndarray,
@@ -154,9 +162,23 @@ def analyze_contacts(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nd
     classes = grasp_classes(g, actuation_jacobian(r, model, axes), length)
     ns = grasp_null_space(g, length)
     plu = plucker_lines(c, r[:, :, 2])
-    p_lo = np.broadcast_to(np.asarray(p_min_pa, float), (n,)).copy()
-    p_hi = np.broadcast_to(np.asarray(p_max_pa, float), (n,)).copy()
-    scale = 0.5 * (p_hi - p_lo)
+    p_lo_req = np.broadcast_to(np.asarray(p_min_pa, float), (n,)).copy()
+    p_hi_req = np.broadcast_to(np.asarray(p_max_pa, float), (n,)).copy()
+    p_lo, p_hi = usable_pressure_range(actuators, s, p_lo_req, p_hi_req)
+    notes = []
+    for i in np.flatnonzero(~np.isfinite(p_lo)):
+        notes.append(f"IAB {i}: the actuator model accepts no pressure in the limits at its "
+                     f"standoff {s[i] * 1e3:.1f} mm")
+    for i in np.flatnonzero(np.isfinite(p_hi) & (p_hi < p_hi_req * (1 - 1e-9))):
+        notes.append(f"IAB {i}: maximum pressure reduced to {p_hi[i] / 1e3:.2f} kPa (the "
+                     f"actuator model's domain at standoff {s[i] * 1e3:.1f} mm)")
+    for i in np.flatnonzero(np.isfinite(p_lo) & (p_lo > p_lo_req * (1 + 1e-9))):
+        notes.append(f"IAB {i}: minimum pressure raised to {p_lo[i] / 1e3:.2f} kPa (the "
+                     f"actuator model's domain)")
+    if not np.all(np.isfinite(p_lo)):
+        bad = int(np.flatnonzero(~np.isfinite(p_lo))[0])
+        raise InputError(notes[0].split(": ", 1)[1], key=f"iabs[{bad}]")
+    scale = 0.5 * (p_hi_req - p_lo_req)
 
     op = operating_point(c, r, s, model, mu, gamma_m, actuators, p_lo, p_hi, head_mass_kg,
                          com_m, cone_margin)
@@ -185,7 +207,7 @@ def analyze_contacts(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nd
         ws = workspace(lin.manipulation, p, p_lo, p_hi, correction_box)
     return GraspAnalysis(model, length, g, classes.rank_g, ns, classes, plu, closure, op, lin,
                          man, fel, kin, unc, unconstrained_by_normals(plu, length), internal, cap,
-                         ws, scale)
+                         ws, scale, p_lo, p_hi, tuple(notes))
 
 
 def _names(ids, n):
@@ -222,6 +244,7 @@ def analysis_summary(a: GraspAnalysis, ids=None) -> dict:
         "force_closure_margin": fl(a.closure.margin),
         "null_space_dim": int(a.null_space.shape[1]),
         "grasp_classes": list(a.classes.labels),
+        "notes": list(a.notes),
         "unresisted_dofs": list(a.classes.unresisted),
         "operating_point": {
             "feasible": bool(op.feasible),

@@ -286,9 +286,17 @@ def _diagnose(prob, g, model, actuators, s, mu, gam_in, p_lo, p_hi, p_mid, p_sca
         if _slack_free(prob, wg):
             hints.append(f"holding is possible only with a cone margin below the required {rho:g}")
     if not hints:
-        p, gam, _, _ = _scp(prob, g, model, actuators, s, mu, gam_in, np.zeros_like(p_lo),
-                            4.0 * p_hi, p_mid, p_scale, rho, fmin, wg, max_iter)
-        if _slack_free(prob, wg):
+        try:
+            p, gam, _, _ = _scp(prob, g, model, actuators, s, mu, gam_in, np.zeros_like(p_lo),
+                                4.0 * p_hi, p_mid, p_scale, rho, fmin, wg, max_iter)
+            relaxed_ok = _slack_free(prob, wg)
+        except ValueError:
+            # the actuator model refuses pressures outside its tabulated domain
+            relaxed_ok = None
+        if relaxed_ok is None:
+            hints.append("relaxing the pressure limits leaves the actuator model's domain, so "
+                         "it was not tried")
+        elif relaxed_ok:
             hints.append(f"pressures up to {np.max(p) / 1e3:.1f} kPa (outside "
                          f"[{np.min(p_lo) / 1e3:.1f}, {np.max(p_hi) / 1e3:.1f}] kPa) would hold it")
         else:
