@@ -225,6 +225,8 @@ class StrainEnergy:
         """
         l1 = np.asarray(l1, dtype=float)
         l2 = np.asarray(l2, dtype=float)
+        if self.model != "ogden":
+            return self._membrane_invariant(l1, l2, fibre_scale)
         l3 = 1.0 / (l1 * l2)
         (w1, w2, w3), (w11, w22, w33, w12, w13, w23) = self.partials(l1, l2, l3, fibre_scale)
         a1 = -l3 / l1  # d l3 / d l1
@@ -234,6 +236,49 @@ class StrainEnergy:
         m11 = w11 + 2.0 * w13 * a1 + w33 * a1 * a1 + w3 * 2.0 * l3 / (l1 * l1)
         m22 = w22 + 2.0 * w23 * a2 + w33 * a2 * a2 + w3 * 2.0 * l3 / (l2 * l2)
         m12 = w12 + w13 * a2 + w23 * a1 + w33 * a1 * a2 + w3 * l3 / (l1 * l2)
+        return m1, m2, m11, m12, m22
+
+    def _membrane_invariant(self, l1, l2, fibre_scale):
+        # Same result as the generic chain rule, written in (l1, l2) directly: the membrane
+        # solvers call this in their inner loop, so fewer array operations matter.
+        i1 = 1.0 / l1
+        i2 = 1.0 / l2
+        q = (i1 * i2) ** 2  # l3^2
+        qa, qb = q * i1, q * i2
+        d1 = 2.0 * (l1 - qa)  # dI1/dl1
+        d2 = 2.0 * (l2 - qb)
+        a1, a2, a3 = self.c1_terms
+        if a2 or a3:
+            x = l1 * l1 + l2 * l2 + q - 3.0
+            f1 = a1 + x * (2.0 * a2 + 3.0 * a3 * x)
+            f2 = 2.0 * a2 + 6.0 * a3 * x
+        else:
+            f1, f2 = a1, 0.0
+        m1 = f1 * d1
+        m2 = f1 * d2
+        m11 = f2 * d1 * d1 + f1 * (2.0 + 6.0 * qa * i1)
+        m22 = f2 * d2 * d2 + f1 * (2.0 + 6.0 * qb * i2)
+        m12 = f2 * d1 * d2 + f1 * 4.0 * q * i1 * i2
+        c01 = self.c2_terms
+        if c01:
+            l12 = l1 * l2
+            m1 = m1 + c01 * 2.0 * (l12 * l2 - i1 ** 3)
+            m2 = m2 + c01 * 2.0 * (l12 * l1 - i2 ** 3)
+            m11 = m11 + c01 * (6.0 * i1 ** 4 + 2.0 * l2 * l2)
+            m22 = m22 + c01 * (6.0 * i2 ** 4 + 2.0 * l1 * l1)
+            m12 = m12 + c01 * 4.0 * l12
+        if self.c4_pa:
+            c, s = self.fibre_weights
+            i4 = c * l1 * l1 + s * l2 * l2
+            h1, h2 = self._fibre(i4, fibre_scale)
+            if c:
+                m1 = m1 + 2.0 * h1 * c * l1
+                m11 = m11 + 4.0 * h2 * c * c * l1 * l1 + 2.0 * h1 * c
+            if s:
+                m2 = m2 + 2.0 * h1 * s * l2
+                m22 = m22 + 4.0 * h2 * s * s * l2 * l2 + 2.0 * h1 * s
+            if c and s:
+                m12 = m12 + 4.0 * h2 * c * s * l1 * l2
         return m1, m2, m11, m12, m22
 
     # ---------------------------------------------------------------- sphere (equibiaxial)

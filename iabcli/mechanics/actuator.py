@@ -1,0 +1,485 @@
+"""The IAB as a force actuator: normal force on the head as a function of pressure and standoff.
+
+Convention (docs/conventions.md): the standoff ``s`` is the distance, along the IAB axis, from the
+IAB's base centre (the plane of the flat disc at rest) to the head surface. The head is locally a
+rigid frictionless plane perpendicular to the axis (or a sphere of the local head radius whose
+lowest point is on the axis). The IAB touches once its free apex height ``h(P)`` reaches ``s``;
+before that the force is exactly zero. In contact the membrane follows the head over a patch of
+radius ``c`` and (plane) ``F_n = P pi c^2``.
+
+Two implementations with one interface (all methods broadcast ``pressure_pa`` and ``standoff_m``):
+
+- :class:`MembraneActuator` -- every call solves the membrane boundary-value problem (accurate,
+  slow: use for checks and single operating points);
+- :class:`TabulatedActuator` -- bicubic splines of the solved force on a (pressure, standoff
+  ratio) grid, built once per IAB type; cheap enough for 1e5 evaluations in the hot loops.
+
+Domain: ``P`` in ``[p_min_pa, p_max_pa]`` of the table (gauge), ``s >= u_min h(P)`` where
+``u_min`` is the deepest indentation tabulated (``s/h`` of a patch of ``contact_fraction_max``
+of the disc). Outside it every method raises :class:`ActuatorDomainError` (no extrapolation).
+Inside, the force is C2 in ``P`` and ``s`` while in contact (bicubic), zero out of contact, and
+continuous with a slope jump at first touch ``s = h(P)`` (the physical kink).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property, lru_cache
+
+import numpy as np
+from scipy import interpolate
+
+from .energies import StrainEnergy
+from .membrane import DEFAULT_RING_CORE_FRACTION, ClampedMembrane
+from .sphere import InflationDomainError
+
+__all__ = [
+    "ActuatorDomainError",
+    "ContactState",
+    "MembraneActuator",
+    "TabulatedActuator",
+    "tabulated_actuator",
+    "DEFAULT_PRESSURE_RANGE_PA",
+    "DEFAULT_RING_C4_PA",
+]
+
+PSI = 6894.757293168361
+
+#: Default tabulated pressure range (Pa gauge): 0.3 psi to 20 psi, covering the 3--15 psi band.
+DEFAULT_PRESSURE_RANGE_PA = (0.3 * PSI, 20.0 * PSI)
+
+#: Default ring stiffness C4 (Pa) of the fabric reinforcement. Basis: a non-woven polyester ring
+#: fabric (tensile modulus ~25 MPa), 0.4 mm of the 2.5 mm wall (fraction 0.16), laser-cut rings
+#: covering half of the disc: E_eff ~ 25 MPa x 0.16 x 0.5 = 2 MPa, and the fibre term's
+#: small-strain modulus is 4 C4, so C4 = 0.5 MPa. See docs/model.md, "Membrane model".
+DEFAULT_RING_C4_PA = 5.0e5
+
+
+class ActuatorDomainError(InflationDomainError):
+    """A (pressure, standoff) outside the actuator model's documented domain."""
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """Solved contact states (arrays of the broadcast request shape).
+
+    Attributes
+    ----------
+    pressure_pa, standoff_m
+        The request.
+    normal_force_n
+        Force on the head along the IAB axis (N); 0 out of contact.
+    contact_radius_m
+        Deformed patch radius ``c`` (m); 0 out of contact.
+    pole_stretch, contact_fraction
+        Solution parameters (stretch at the pole; patch reference radius over ``a``).
+    rim_force_n
+        The same force from the clamp reaction (equilibrium check).
+    volume_m3
+        Enclosed volume (m^3).
+    in_contact
+        Boolean mask.
+    """
+
+    pressure_pa: np.ndarray
+    standoff_m: np.ndarray
+    normal_force_n: np.ndarray
+    contact_radius_m: np.ndarray
+    pole_stretch: np.ndarray
+    contact_fraction: np.ndarray
+    rim_force_n: np.ndarray
+    volume_m3: np.ndarray
+    in_contact: np.ndarray
+
+
+def _check_pressure(p, lo, hi):
+    if not np.all(np.isfinite(p)):
+        raise ActuatorDomainError("pressure must be finite")
+    if np.any(p < lo) or np.any(p > hi):
+        bad = float(p[(p < lo) | (p > hi)].flat[0])
+        raise ActuatorDomainError(f"pressure {bad:.6g} Pa is outside the actuator table "
+                                  f"[{lo:.6g}, {hi:.6g}] Pa")
+
+
+class _TableBuilder:
+    """Solves the contact problem on a (pressure, contact fraction) grid in one batch."""
+
+    def __init__(self, membrane: ClampedMembrane, p_lo: float, p_hi: float, khead: float,
+                 n_p: int, n_x: int, x_max: float):
+        self.m = membrane
+        self.khead = khead
+        lim = membrane.limit_point
+        if lim is not None and lim.pressure_pa <= p_hi:
+            raise ActuatorDomainError(
+                f"the IAB snaps through at {lim.pressure_pa:.6g} Pa (pole stretch "
+                f"{lim.stretch:.4g}), below the required maximum pressure {p_hi:.6g} Pa; add ring "
+                f"reinforcement (ring_c4) or lower the pressure range")
+        lam_t, p_t, _, _, _ = membrane.free_branch
+        if p_t[-1] < p_hi:
+            raise ActuatorDomainError(f"free inflation reaches only {p_t[-1]:.6g} Pa within pole "
+                                      f"stretch {lam_t[-1]:.3g}; lower the pressure range")
+        self.p = np.geomspace(p_lo, p_hi, n_p)
+        # clustered towards first touch, where the patch grows fastest
+        self.x = x_max * np.linspace(0.0, 1.0, n_x) ** 1.25
+        free = membrane.free_state(pressure_pa=self.p)
+        self.h = free.apex_height_m
+        self.lam_free = free.pole_stretch
+        self.vol_free = free.volume_m3
+
+    def solve(self):
+        m = self.m
+        P, X = np.meshgrid(self.p, self.x[1:], indexing="ij")
+        lamf = np.broadcast_to(self.lam_free[:, None], P.shape)
+        pbar = (P / m.pressure_scale_pa).ravel()
+        xc = X.ravel()
+        lo = np.full(pbar.size, 1.0 + 1e-9)
+        hi = 1.0 + 1.25 * (lamf.ravel() - 1.0) + 0.02
+        for _ in range(20):
+            g = m._shoot(hi, pbar, xc, self.khead)["residual"]
+            need = g <= 0.0
+            if not np.any(need):
+                break
+            lo = np.where(need, hi, lo)
+            hi = np.where(need, 1.0 + 2.0 * (hi - 1.0), hi)
+        lam, res, (glo, ghi) = m._solve_pole(pbar, xc, self.khead, lo, hi)
+        if np.any(np.abs(res["residual"]) > 1e-7):
+            raise RuntimeError("membrane contact solution did not converge (clamp residual "
+                               f"{float(np.max(np.abs(res['residual']))):.3g})")
+        shape = P.shape
+        a = m.radius_m
+        s = res["height"].reshape(shape) * a
+        force = res["force"].reshape(shape) * m.force_scale_n
+        crad = res["contact_radius"].reshape(shape) * a
+        vol = res["volume"].reshape(shape) * a ** 3
+        rim = res["rim_force"].reshape(shape) * m.force_scale_n
+        lam = lam.reshape(shape)
+        col = lambda v, f: np.concatenate([f[:, None], v], axis=1)  # noqa: E731
+        zeros = np.zeros(self.p.size)
+        return dict(s=col(s, self.h), force=col(force, zeros), crad=col(crad, zeros),
+                    vol=col(vol, self.vol_free), rim=col(rim, zeros),
+                    lam=col(lam, self.lam_free), x=np.broadcast_to(self.x, (self.p.size,
+                                                                             self.x.size)))
+
+
+@dataclass(frozen=True)
+class TabulatedActuator:
+    """Fast actuator model: bicubic splines of the solved contact problem.
+
+    Build with :meth:`build` (or the cached :func:`tabulated_actuator`).
+
+    Attributes
+    ----------
+    p_min_pa, p_max_pa
+        Tabulated pressure range (Pa gauge).
+    u_min
+        Smallest tabulated standoff ratio ``s / h(P)``.
+    max_force_rel_error
+        Largest relative force error measured on the build grid's mid-cells against
+        exact solutions (filled by :meth:`build` when ``self_check``; NaN otherwise).
+    """
+
+    membrane: ClampedMembrane
+    head_radius_m: float
+    p_min_pa: float
+    p_max_pa: float
+    u_min: float
+    _h: interpolate.CubicSpline = field(repr=False)
+    _touch: interpolate.CubicSpline = field(repr=False)
+    _force: interpolate.RectBivariateSpline = field(repr=False)
+    _crad: interpolate.RectBivariateSpline = field(repr=False)
+    _vol: interpolate.RectBivariateSpline = field(repr=False)
+    _lam: interpolate.RectBivariateSpline = field(repr=False)
+    _xc: interpolate.RectBivariateSpline = field(repr=False)
+    grid: dict = field(repr=False, default_factory=dict)
+    max_force_rel_error: float = math.nan
+
+    @classmethod
+    def build(cls, energy: StrainEnergy, radius_m: float, thickness_m: float,
+              ring_c4_pa: float = DEFAULT_RING_C4_PA, *,
+              pressure_range_pa: tuple[float, float] = DEFAULT_PRESSURE_RANGE_PA,
+              head_radius_m: float = math.inf,
+              ring_core_fraction: float = DEFAULT_RING_CORE_FRACTION,
+              n_pressure: int = 16, n_contact: int = 12, contact_fraction_max: float = 0.8,
+              n_standoff: int = 28) -> "TabulatedActuator":
+        """Solve the membrane on a grid and fit the splines (a few seconds).
+
+        Parameters
+        ----------
+        energy
+            Matrix strain energy (its own fibre term is replaced by the rings).
+        radius_m, thickness_m
+            Disc radius and thickness (m).
+        ring_c4_pa
+            Hoop-ring stiffness ``C4`` (Pa); 0 = unreinforced.
+        pressure_range_pa
+            ``(P_min, P_max)`` tabulated (Pa gauge). ``P_max`` must lie below the limit point.
+        head_radius_m
+            Local head radius (``inf`` = plane).
+        n_pressure, n_contact, n_standoff
+            Grid sizes: pressures (geometric), patch fractions solved, standoff ratios resampled.
+        contact_fraction_max
+            Deepest indentation solved (patch reference radius over ``a``).
+
+        Raises
+        ------
+        ActuatorDomainError
+            The IAB snaps through below ``P_max`` or cannot reach it.
+        """
+        p_lo, p_hi = (float(v) for v in pressure_range_pa)
+        if not (0.0 < p_lo < p_hi):
+            raise ActuatorDomainError(f"pressure range must satisfy 0 < min < max (got "
+                                      f"{p_lo:g}, {p_hi:g} Pa)")
+        mem = ClampedMembrane(energy.with_fibre(ring_c4_pa, math.pi / 2), radius_m, thickness_m,
+                              ring_core_fraction=ring_core_fraction, n_log=30, n_lin=100)
+        khead = radius_m / head_radius_m
+        b = _TableBuilder(mem, p_lo, p_hi, khead, n_pressure, n_contact, contact_fraction_max)
+        t = b.solve()
+        u = t["s"] / b.h[:, None]
+        if np.any(np.diff(u, axis=1) >= 0.0):
+            raise RuntimeError("standoff is not monotone in the contact patch size; the table "
+                               "cannot be built for this IAB")
+        u_min = float(np.max(u[:, -1]))
+        ug = u_min + (1.0 - u_min) * (1.0 - np.cos(np.linspace(0.0, np.pi / 2, n_standoff)))
+        # resample each pressure row from the solved patch sizes onto the common u grid
+        fields = {k: np.empty((b.p.size, ug.size)) for k in ("force", "crad", "vol", "lam", "x")}
+        for i in range(b.p.size):
+            ui = u[i, ::-1]
+            for k in fields:
+                fields[k][i] = interpolate.CubicSpline(ui, np.asarray(t[k])[i, ::-1])(ug)
+        lp = np.log(b.p)
+        fs = mem.force_scale_n
+        spl = lambda v: interpolate.RectBivariateSpline(lp, ug, v, kx=3, ky=3)  # noqa: E731
+        h_spline = interpolate.CubicSpline(lp, np.log(b.h))
+        touch = interpolate.CubicSpline(np.log(b.h), lp)
+        return cls(mem, float(head_radius_m), p_lo, p_hi, u_min, h_spline, touch,
+                   spl(fields["force"] / fs), spl(fields["crad"] / radius_m),
+                   spl(fields["vol"] / radius_m ** 3), spl(fields["lam"]), spl(fields["x"]),
+                   grid=dict(pressure_pa=b.p, standoff_ratio=ug, apex_height_m=b.h,
+                             solved_standoff_m=t["s"], solved_force_n=t["force"],
+                             solved_rim_force_n=t["rim"], contact_fraction=b.x))
+
+    # ------------------------------------------------------------------ evaluation helpers
+    def _prep(self, pressure_pa, standoff_m):
+        p, s = np.broadcast_arrays(np.asarray(pressure_pa, dtype=float),
+                                   np.asarray(standoff_m, dtype=float))
+        _check_pressure(p, self.p_min_pa, self.p_max_pa)
+        if not np.all(np.isfinite(s)):
+            raise ActuatorDomainError("standoff must be finite")
+        lp = np.log(p)
+        h = np.exp(self._h(lp))
+        u = s / h
+        if np.any(u < self.u_min):
+            k = np.argmax((u < self.u_min).ravel())
+            raise ActuatorDomainError(
+                f"standoff {float(s.flat[k]):.6g} m at {float(p.flat[k]):.6g} Pa is below the "
+                f"table's deepest indentation ({self.u_min * float(h.flat[k]):.6g} m = "
+                f"{self.u_min:.3f} x free apex height)")
+        return p, s, lp, h, u
+
+    def _ev(self, spline, lp, u, dx=0, dy=0):
+        inside = u < 1.0
+        out = np.zeros(u.shape)
+        if np.any(inside):
+            out[inside] = spline.ev(lp[inside], u[inside], dx=dx, dy=dy)
+        return out
+
+    # ------------------------------------------------------------------ the actuator interface
+    def apex_height_m(self, pressure_pa):
+        """Free apex height ``h(P)`` (m); vectorised."""
+        p = np.asarray(pressure_pa, dtype=float)
+        _check_pressure(p, self.p_min_pa, self.p_max_pa)
+        return np.exp(self._h(np.log(p)))
+
+    def touch_pressure_pa(self, standoff_m):
+        """Pressure (Pa) at which the free apex first reaches the standoff ``s``.
+
+        ``nan`` where ``s`` is outside the heights reached within the tabulated pressure range
+        (below ``h(p_min)`` or above ``h(p_max)``); vectorised.
+        """
+        s = np.asarray(standoff_m, dtype=float)
+        hmin, hmax = float(np.exp(self._h(math.log(self.p_min_pa)))), float(
+            np.exp(self._h(math.log(self.p_max_pa))))
+        ok = (s >= hmin) & (s <= hmax)
+        out = np.full(s.shape, np.nan)
+        if np.any(ok):
+            lp = self._touch(np.log(s[ok]))
+            # polish the inverse spline against the forward one (two Newton steps)
+            for _ in range(2):
+                f = self._h(lp) - np.log(s[ok])
+                lp = lp - f / self._h(lp, 1)
+            out[ok] = np.exp(lp)
+        return out
+
+    def normal_force_n(self, pressure_pa, standoff_m):
+        """Normal force on the head (N), 0 before touching; broadcast over both inputs."""
+        p, s, lp, h, u = self._prep(pressure_pa, standoff_m)
+        return self._ev(self._force, lp, u) * self.membrane.force_scale_n
+
+    def contact_radius_m(self, pressure_pa, standoff_m):
+        """Deformed contact-patch radius ``c`` (m), 0 before touching."""
+        p, s, lp, h, u = self._prep(pressure_pa, standoff_m)
+        return np.maximum(self._ev(self._crad, lp, u), 0.0) * self.membrane.radius_m
+
+    def volume_m3(self, pressure_pa, standoff_m):
+        """Enclosed volume (m^3) at the pressure and standoff (free volume when not touching)."""
+        p, s, lp, h, u = self._prep(pressure_pa, standoff_m)
+        out = self._ev(self._vol, lp, np.minimum(u, 1.0 - 1e-12)) * self.membrane.radius_m ** 3
+        return out
+
+    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
+        """``k_n = -dF_n/ds`` at fixed pressure (N/m), 0 before touching."""
+        p, s, lp, h, u = self._prep(pressure_pa, standoff_m)
+        return -self._ev(self._force, lp, u, dy=1) / h * self.membrane.force_scale_n
+
+    def force_gain_n_per_pa(self, pressure_pa, standoff_m):
+        """``dF_n/dP`` at fixed standoff (N/Pa), 0 before touching."""
+        p, s, lp, h, u = self._prep(pressure_pa, standoff_m)
+        f_lp = self._ev(self._force, lp, u, dx=1)
+        f_u = self._ev(self._force, lp, u, dy=1)
+        dlnh = self._h(lp, 1)
+        # F(ln P, u = s/h(P)):  dF/dP = (F_lnP - F_u u dlnh/dlnP) / P
+        return (f_lp - f_u * u * dlnh) / p * self.membrane.force_scale_n
+
+    def contact_state(self, pressure_pa, standoff_m) -> ContactState:
+        """All tabulated quantities at once (pole stretch and patch fraction interpolated)."""
+        p, s, lp, h, u = self._prep(pressure_pa, standoff_m)
+        fs, a = self.membrane.force_scale_n, self.membrane.radius_m
+        inside = u < 1.0
+        lam = np.where(inside, self._ev(self._lam, lp, u), 0.0)
+        free = ~inside
+        if np.any(free):
+            lam[free] = np.nan  # free states: solve with ClampedMembrane.free_state if needed
+        f = self._ev(self._force, lp, u) * fs
+        return ContactState(p, s, f, np.maximum(self._ev(self._crad, lp, u), 0.0) * a, lam,
+                            np.maximum(self._ev(self._xc, lp, u), 0.0), f,
+                            self._ev(self._vol, lp, np.minimum(u, 1 - 1e-12)) * a ** 3, inside)
+
+
+@lru_cache(maxsize=64)
+def tabulated_actuator(energy: StrainEnergy, radius_m: float, thickness_m: float,
+                       ring_c4_pa: float = DEFAULT_RING_C4_PA,
+                       pressure_range_pa: tuple[float, float] = DEFAULT_PRESSURE_RANGE_PA,
+                       head_radius_m: float = math.inf) -> TabulatedActuator:
+    """Cached :meth:`TabulatedActuator.build` (one table per IAB type and head radius)."""
+    return TabulatedActuator.build(energy, radius_m, thickness_m, ring_c4_pa,
+                                   pressure_range_pa=tuple(pressure_range_pa),
+                                   head_radius_m=head_radius_m)
+
+
+@dataclass(frozen=True)
+class MembraneActuator:
+    """Full actuator model: every evaluation solves the membrane contact problem.
+
+    Contact states are found by a damped 2-D Newton iteration on (pole stretch, patch fraction)
+    with the clamp residual and the standoff as equations, started from a tabulated guess, with
+    a finer integrator than the table's. Derivatives are central differences of solved states
+    (relative step ``1e-4`` in ``P``, ``1e-4 h`` in ``s``).
+    """
+
+    energy: StrainEnergy
+    radius_m: float
+    thickness_m: float
+    ring_c4_pa: float = DEFAULT_RING_C4_PA
+    head_radius_m: float = math.inf
+    ring_core_fraction: float = DEFAULT_RING_CORE_FRACTION
+    n_log: int = 40
+    n_lin: int = 200
+
+    @cached_property
+    def membrane(self) -> ClampedMembrane:
+        return ClampedMembrane(self.energy.with_fibre(self.ring_c4_pa, math.pi / 2), self.radius_m,
+                               self.thickness_m, ring_core_fraction=self.ring_core_fraction,
+                               n_log=self.n_log, n_lin=self.n_lin)
+
+    @cached_property
+    def guide(self) -> TabulatedActuator:
+        """The tabulated model used for starting guesses."""
+        return tabulated_actuator(self.energy, self.radius_m, self.thickness_m, self.ring_c4_pa,
+                                  DEFAULT_PRESSURE_RANGE_PA, self.head_radius_m)
+
+    def free_apex_height_m(self, pressure_pa):
+        """Free apex height (m) at each pressure (exact solve)."""
+        return self.membrane.free_state(pressure_pa=pressure_pa).apex_height_m
+
+    def touch_pressure_pa(self, standoff_m):
+        """Pressure (Pa) at which the free apex height equals ``s`` (exact solve)."""
+        return self.membrane.free_state(apex_height_m=standoff_m).pressure_pa
+
+    def solve(self, pressure_pa, standoff_m) -> ContactState:
+        """Solve contact states for broadcast arrays of pressure and standoff."""
+        p, s = np.broadcast_arrays(np.asarray(pressure_pa, dtype=float),
+                                   np.asarray(standoff_m, dtype=float))
+        shape = p.shape
+        p, s = p.ravel(), s.ravel()
+        m = self.membrane
+        h = self.free_apex_height_m(p)
+        inside = s < h
+        n = p.size
+        out = dict(force=np.zeros(n), crad=np.zeros(n), lam=np.full(n, np.nan), x=np.zeros(n),
+                   rim=np.zeros(n), vol=m.free_state(pressure_pa=p).volume_m3)
+        idx = np.nonzero(inside)[0]
+        if idx.size:
+            g0 = self.guide.contact_state(p[idx], s[idx])
+            lam = g0.pole_stretch.copy()
+            x = np.clip(g0.contact_fraction, 1e-3, 0.95)
+            pbar = p[idx] / m.pressure_scale_pa
+            target = s[idx] / m.radius_m
+            kh = m.radius_m / self.head_radius_m
+            for _ in range(30):
+                dl = 1e-6 * (lam - 1.0) + 1e-9
+                dx = 1e-6
+                k = idx.size
+                r = m._shoot(np.concatenate([lam, lam + dl, lam]), np.tile(pbar, 3),
+                             np.concatenate([x, x, x + dx]), kh)
+                g = r["residual"].reshape(3, k)
+                z = r["height"].reshape(3, k) - target
+                f1, f2 = g[0], z[0]
+                j11, j12 = (g[1] - g[0]) / dl, (g[2] - g[0]) / dx
+                j21, j22 = (z[1] - z[0]) / dl, (z[2] - z[0]) / dx
+                det = j11 * j22 - j12 * j21
+                d_lam = -(j22 * f1 - j12 * f2) / det
+                d_x = -(-j21 * f1 + j11 * f2) / det
+                # damp: keep the pole stretched and the patch inside the disc
+                t = np.ones(k)
+                t = np.where(lam + d_lam < 1.0 + 0.5 * (lam - 1.0), 0.5 * (lam - 1.0) / np.abs(
+                    d_lam), t)
+                t = np.minimum(t, np.where(x + d_x < 0.5 * x, 0.5 * x / np.abs(d_x), 1.0))
+                t = np.minimum(t, np.where(x + d_x > 0.98, (0.98 - x) / np.abs(d_x), 1.0))
+                lam = lam + t * d_lam
+                x = x + t * d_x
+                if np.all((np.abs(f1) < 1e-11) & (np.abs(f2) < 1e-11)):
+                    break
+            r = m._shoot(lam, pbar, x, kh)
+            if np.any(np.abs(r["residual"]) > 1e-8) or np.any(
+                    np.abs(r["height"] - target) > 1e-8):
+                raise RuntimeError("membrane contact solution did not converge")
+            out["force"][idx] = r["force"] * m.force_scale_n
+            out["crad"][idx] = r["contact_radius"] * m.radius_m
+            out["lam"][idx] = lam
+            out["x"][idx] = x
+            out["rim"][idx] = r["rim_force"] * m.force_scale_n
+            out["vol"][idx] = r["volume"] * m.radius_m ** 3
+        rs = lambda v: v.reshape(shape)  # noqa: E731
+        return ContactState(rs(p), rs(s), rs(out["force"]), rs(out["crad"]), rs(out["lam"]),
+                            rs(out["x"]), rs(out["rim"]), rs(out["vol"]), rs(inside))
+
+    def normal_force_n(self, pressure_pa, standoff_m):
+        """Normal force (N), exact solve."""
+        return self.solve(pressure_pa, standoff_m).normal_force_n
+
+    def contact_radius_m(self, pressure_pa, standoff_m):
+        """Contact patch radius (m), exact solve."""
+        return self.solve(pressure_pa, standoff_m).contact_radius_m
+
+    def force_gain_n_per_pa(self, pressure_pa, standoff_m):
+        """``dF/dP`` (N/Pa) by a central difference of exact solves."""
+        p, s = np.broadcast_arrays(np.asarray(pressure_pa, float), np.asarray(standoff_m, float))
+        d = 1e-4 * p
+        return (self.normal_force_n(p + d, s) - self.normal_force_n(p - d, s)) / (2.0 * d)
+
+    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
+        """``-dF/ds`` (N/m) by a central difference of exact solves."""
+        p, s = np.broadcast_arrays(np.asarray(pressure_pa, float), np.asarray(standoff_m, float))
+        d = 1e-4 * np.maximum(s, 1e-4)
+        return -(self.normal_force_n(p, s + d) - self.normal_force_n(p, s - d)) / (2.0 * d)
