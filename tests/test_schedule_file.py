@@ -136,3 +136,19 @@ def test_writer_refuses_bad_arguments(tmp_path, layout):
     with pytest.raises(ValueError):
         write_schedule(tmp_path / "x.csv", "rig-test", layout.sha256, t, ("a", "a", "b"), p)
     assert not (tmp_path / "x.csv").exists()
+
+
+@pytest.mark.parametrize("name", ["minimal-6iab", "paper-8iab", "symmetric-12iab"])
+def test_bundled_example_schedules_match_their_layouts(name):
+    # fails when a bundled layout changes: rerun `python mechanisms/schedules/make_examples.py`
+    from pathlib import Path
+
+    from iabcli.layout import load_layout
+    from iabcli.rig.runner import build_plan
+
+    repo = Path(__file__).resolve().parent.parent
+    loaded = load_layout(repo / "mechanisms" / f"{name}.yaml")
+    s = read_schedule(repo / "mechanisms" / "schedules" / f"{name}-sway.csv", loaded)
+    assert s.ids == tuple(i.id for i in loaded.layout.iabs)
+    plan = build_plan(s, loaded)
+    assert plan.frames[-1].phase == "schedule"

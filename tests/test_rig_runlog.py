@@ -1,0 +1,64 @@
+"""The run log: records, exclusive creation, fsync'd commands, line-by-line parsing."""
+
+import os
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import json
+import math
+
+import pytest
+
+from iabcli.errors import InputError
+from iabcli.rig.runlog import RunLog, read_runlog, wall_iso
+
+
+def test_records_carry_index_and_both_clocks(tmp_path):
+    ticks = iter([10.0, 10.5, 11.25])
+    path = tmp_path / "run.jsonl"
+    with RunLog(path, clock=lambda: next(ticks)) as log:
+        log.write("command", sync=True, seq=1, frame="$1 READ*0000")
+        log.write("ack", seq=1, measured_pa=[1.0, math.nan])
+    recs = read_runlog(path)
+    assert [r["n"] for r in recs] == [0, 1]
+    assert recs[0]["t_mono"] == 10.5 and recs[0]["t_run"] == 0.5 and recs[1]["t_run"] == 1.25
+    assert recs[1]["measured_pa"] == [1.0, None]          # NaN is not JSON: null
+    assert recs[0]["t_wall"].endswith("Z") and "T" in recs[0]["t_wall"]
+
+
+def test_existing_log_is_refused(tmp_path):
+    path = tmp_path / "run.jsonl"
+    path.write_text("old\n")
+    with pytest.raises(InputError) as exc:
+        RunLog(path)
+    assert exc.value.one_line() == f"{path}: --log: log file exists (expected a new file: run logs are never overwritten)"
+    assert path.read_text() == "old\n"
+
+
+def test_records_are_on_disk_as_soon_as_written(tmp_path):
+    path = tmp_path / "run.jsonl"
+    log = RunLog(path)
+    log.write("command", sync=True, seq=3)
+    # another reader sees the complete record before the log is closed
+    assert json.loads(path.read_text())["seq"] == 3
+    log.close()
+
+
+def test_truncated_or_bad_lines_are_located(tmp_path):
+    path = tmp_path / "cut.jsonl"
+    path.write_text('{"event":"start"}\n{"event":"comm')
+    with pytest.raises(InputError, match=r"cut.jsonl:2: truncated record"):
+        read_runlog(path)
+    path.write_text('{"event":"start"}\n[1]\n')
+    with pytest.raises(InputError, match=r":2: expected a JSON object with an 'event'"):
+        read_runlog(path)
+
+
+def test_in_memory_log_for_dry_runs():
+    log = RunLog(None)
+    log.write("x", a=1)
+    assert log.records[0]["a"] == 1
+
+
+def test_wall_iso_format():
+    assert wall_iso(0.0) == "1970-01-01T00:00:00.000000Z"
