@@ -50,14 +50,37 @@ def batched(pts, frames, kn, gain, rad, scale):
     return man, kin
 
 
+def actuator(kind: str):
+    """The tabulated membrane actuator (Dragon Skin 10, 2.75 cm disc) or the analytic stand-in.
+
+    Returns (actuator, standoff_m, pressure band for the batch [Pa], label).
+    """
+    if kind == "tabulated":
+        try:
+            from iabcli.mechanics.actuator import tabulated_actuator
+            from iabcli.mechanics.energies import make_energy
+        except ImportError:
+            kind = "analytic"
+        else:
+            # Yeoh set for Dragon Skin 10 published with SOROTOKI (DESIGN.md "Material").
+            energy = make_energy("yeoh", {"c10": 0.036e6, "c20": 2.5e2, "c30": 2.3e1})
+            t0 = time.perf_counter()
+            act = tabulated_actuator(energy, 0.0275, 0.0025)
+            label = (f"tabulated membrane actuator (table built in "
+                     f"{time.perf_counter() - t0:.1f} s)")
+            return act, 0.03, (8 * PSI, 15 * PSI), label
+    return AnalyticDomeActuator(), 0.012, (3 * PSI, 15 * PSI), "analytic dome actuator"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--layouts", type=int, default=10_000)
+    ap.add_argument("--actuator", choices=("tabulated", "analytic"), default="tabulated")
     args = ap.parse_args()
 
-    act = AnalyticDomeActuator()
+    act, standoff, band, label = actuator(args.actuator)
     pts, fr = ellipsoid_contacts(PAPER_LIKE)
-    s = np.full(8, 0.012)
+    s = np.full(8, standoff)
     analyze_contacts(pts, fr, s, "soft-finger", 0.5, None, [act] * 8, 3 * PSI, 15 * PSI, 5.0)
     reps = 5
     t0 = time.perf_counter()
@@ -65,7 +88,7 @@ def main() -> None:
         a = analyze_contacts(pts, fr, s, "soft-finger", 0.5, None, [act] * 8, 3 * PSI, 15 * PSI,
                              5.0)
     t_full = (time.perf_counter() - t0) / reps
-    print("full analysis of one 8-IAB layout (analytic dome actuator):")
+    print(f"full analysis of one 8-IAB layout ({label}):")
     print(f"  time {1e3 * t_full:.1f} ms   feasible={a.operating.feasible}  "
           f"closure margin={a.closure.margin:.3f}")
     print(f"  translational semi-axes [mm] {np.round(a.manipulability.translational_semi_axes_mm, 2)}"
@@ -76,8 +99,8 @@ def main() -> None:
     dirs = rng.normal(size=(n_lay, 8, 3))
     dirs[..., 2] -= 0.3                                   # bias towards the posterior support
     pts_b, fr_b = ellipsoid_contacts(dirs)
-    p = rng.uniform(3 * PSI, 15 * PSI, (n_lay, 8))
-    sb = np.full((n_lay, 8), 0.012)
+    p = rng.uniform(band[0], band[1], (n_lay, 8))
+    sb = np.full((n_lay, 8), standoff)
     kn = act.normal_stiffness_n_per_m(p, sb)
     gain = act.force_gain_n_per_pa(p, sb)
     rad = act.contact_radius_m(p, sb)
