@@ -91,8 +91,9 @@ def main() -> None:
     print(f"full analysis of one 8-IAB layout ({label}):")
     print(f"  time {1e3 * t_full:.1f} ms   feasible={a.operating.feasible}  "
           f"closure margin={a.closure.margin:.3f}")
-    print(f"  translational semi-axes [mm] {np.round(a.manipulability.translational_semi_axes_mm, 2)}"
-          f"  rotational [deg] {np.round(a.manipulability.rotational_semi_axes_deg, 2)}")
+    man = a.manipulability
+    print(f"  translational semi-axes [mm] {np.round(man.translational_semi_axes_mm, 2)}"
+          f"  rotational [deg] {np.round(man.rotational_semi_axes_deg, 2)}")
 
     rng = np.random.default_rng(0)
     n_lay = args.layouts
@@ -124,7 +125,8 @@ def main() -> None:
     agree = np.allclose(loop_sv, man_b.singular_values, rtol=1e-8, atol=1e-14) and np.allclose(
         loop_t, man_b.translational_semi_axes_m, rtol=1e-8, atol=1e-14)
     print(f"manipulability of {n_lay} layouts (8 soft-finger IABs each):")
-    print(f"  batched numpy   {t_batch:8.3f} s  (best of 3)  ({1e6 * t_batch / n_lay:.1f} µs/layout)")
+    print(f"  batched numpy   {t_batch:8.3f} s  (best of 3) "
+          f"({1e6 * t_batch / n_lay:.1f} µs/layout)")
     print(f"  per-layout loop {t_loop:8.3f} s  ({1e6 * t_loop / n_lay:.1f} µs/layout)")
     print(f"  speed-up {t_loop / t_batch:.1f}x   results agree: {agree}")
 

@@ -5,7 +5,6 @@ import os
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np
-import pytest
 
 from test_grasp_fixtures import paper_like_ellipsoid, sphere_contacts
 from iabcli.grasp.linear_model import (actuation_matrix, contact_stiffness, head_compliance,

@@ -52,8 +52,8 @@ class AnalyticDomeActuator:
     """Closed-form IAB contact model (smooth, monotone in P, decreasing in s).
 
     ``h(P) = h_max (1 − exp(−P/P_h))`` is the free apex height, ``x = (h(P) − s)/δ_c`` the
-    overlap in units of ``δ_c``, ``φ(x) = sp(x)/(1 + sp(x))`` (``sp`` = softplus) the fraction of the
-    disc in contact, area ``A = π a² φ``, ``F_n = P A``, ``c = √(A/π)``.
+    overlap in units of ``δ_c``, ``φ(x) = sp(x)/(1 + sp(x))`` (``sp`` = softplus) the fraction of
+    the disc in contact, area ``A = π a² φ``, ``F_n = P A``, ``c = √(A/π)``.
 
     Parameters
     ----------

@@ -88,7 +88,8 @@ class ClosureProblem:
             cons.append(cp.abs(self.f[:, 3]) <= cp.multiply(self.gamma, fn - self.t))
         self.problem = cp.Problem(cp.Maximize(self.t), cons)
 
-    def solve(self, g: np.ndarray, mu, gamma_m=None, length_m: float | None = None) -> ClosureResult:
+    def solve(self, g: np.ndarray, mu, gamma_m=None,
+              length_m: float | None = None) -> ClosureResult:
         """Force-closure test of one grasp.
 
         Parameters

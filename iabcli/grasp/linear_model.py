@@ -15,7 +15,8 @@ Dome stiffness model (docs/model/grasp.md, "Contact stiffness"): the patch stick
 the dome resists tangential and torsional motion like an incompressible elastic contact of the
 same patch radius ``c`` (Mindlin 1949; Lubkin 1951; Johnson, *Contact Mechanics*, §7.2):
 
-    k_t = κ_t k_n,  κ_t = 2(1 − ν)/(2 − ν) = 2/3 for ν = 1/2  (k_n = 4 G c/(1 − ν), k_t = 8 G c/(2 − ν)),
+    k_t = κ_t k_n,  κ_t = 2(1 − ν)/(2 − ν) = 2/3 for ν = 1/2
+                    (k_n = 4 G c/(1 − ν), k_t = 8 G c/(2 − ν)),
     k_τ = κ_τ k_t c²,  κ_τ = (2/3)(2 − ν) = 1 for ν = 1/2  (k_τ = 16 G c³/3 over k_t = 16 G c/3).
 """
 

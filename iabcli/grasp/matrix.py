@@ -239,7 +239,8 @@ def plucker_lines(points_m: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return np.concatenate([nrm, np.cross(c, nrm)], axis=-1)
 
 
-def actuation_jacobian(frames: np.ndarray, model: str, axes: np.ndarray | None = None) -> np.ndarray:
+def actuation_jacobian(frames: np.ndarray, model: str,
+                       axes: np.ndarray | None = None) -> np.ndarray:
     """Hand Jacobian ``J`` (paper eqs 64–65, 70): actuator rates -> contact twists (contact frame).
 
     Each IAB is a one-input actuator; a unit inflation rate moves its dome along its axis.
@@ -379,7 +380,8 @@ class GraspClasses:
     labels: tuple[str, ...]
 
 
-def grasp_classes(g: np.ndarray, j: np.ndarray, length_m: float, rtol: float = 1e-9) -> GraspClasses:
+def grasp_classes(g: np.ndarray, j: np.ndarray, length_m: float,
+                  rtol: float = 1e-9) -> GraspClasses:
     """Classify a grasp from ``G`` (6, N) and the actuation Jacobian ``J`` (N, n_a).
 
     Notes
