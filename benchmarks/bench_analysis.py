@@ -1,6 +1,7 @@
 """Benchmark the grasp analysis.
 
-1. The full analysis (:func:`iabcli.grasp.analyze_contacts`) of one 8-IAB paper-like layout.
+1. The full analysis (:func:`iabcli.grasp.analyze_contacts`) of one 8-IAB paper-like layout,
+   and the force-closure SOCP re-solved from one built problem vs built afresh each time.
 2. Batched manipulability of 10,000 random 8-IAB layouts (G, K, S, M, ellipsoids, kinematic
    measures in one numpy call per stage) against a per-layout Python loop over the same
    functions, in the same run; the results are compared and the speed-up printed.
@@ -16,6 +17,7 @@ import time
 import numpy as np
 
 from iabcli.grasp import analyze_contacts
+from iabcli.grasp.closure import ClosureProblem, force_closure
 from iabcli.grasp.actuators import AnalyticDomeActuator
 from iabcli.grasp.linear_model import contact_stiffness, manipulation_map_from_gains
 from iabcli.grasp.manipulability import kinematic_manipulability, manipulability
@@ -94,6 +96,23 @@ def main() -> None:
     man = a.manipulability
     print(f"  translational semi-axes [mm] {np.round(man.translational_semi_axes_mm, 2)}"
           f"  rotational [deg] {np.round(man.rotational_semi_axes_deg, 2)}")
+
+    # closure SOCP: one Parameter-ised problem re-solved vs a fresh cvxpy build per layout
+    g = grasp_matrix(pts, fr, "soft-finger")
+    n_cl = 100
+    prob = ClosureProblem(8, "soft-finger")
+    prob.solve(g, 0.5, 0.01)
+    t0 = time.perf_counter()
+    for _ in range(n_cl):
+        prob.solve(g, 0.5, 0.01)
+    t_re = (time.perf_counter() - t0) / n_cl
+    t0 = time.perf_counter()
+    for _ in range(n_cl):
+        force_closure(g, "soft-finger", 0.5, 0.01)
+    t_fresh = (time.perf_counter() - t0) / n_cl
+    print("force-closure SOCP (8 soft fingers):")
+    print(f"  re-solve of a built problem {1e3 * t_re:.2f} ms, fresh build + solve "
+          f"{1e3 * t_fresh:.2f} ms, ratio {t_fresh / t_re:.1f}x")
 
     rng = np.random.default_rng(0)
     n_lay = args.layouts
