@@ -5,13 +5,19 @@ One model serves the schedule generator (relinearised each step) and the simulat
 agree by construction. docs/model/dynamics.md derives it; the summary:
 
 Pose ``u = (d; θ)`` — translation [m] and rotation vector [rad] of the head from its nominal pose
-(a head point ``x`` moves to ``R(θ) x + d``). Contact ``i`` is attached to the head's material
-point ``c_i`` and keeps the *nominal* spatial contact frame ``(x_i, y_i, n_i)`` (the dome is flat
-on the scale of a correction and its axis does not turn). With ``Δ_i = R c_i + d − c_i``:
+(a head point ``x`` moves to ``R(θ) x + d``). Each contact keeps the *nominal* spatial contact frame
+``(x_i, y_i, n_i)``: the dome is flat on the scale of a correction and its axis does not turn, so
+its push stays along ``n_i`` while the head rolls under it. Locally the head is its osculating
+sphere at the contact (radius ``ρ_i = 1/κ_mean``, centre ``o_i = c_i + ρ_i n_i``, a material point
+of the head); the point of the sphere facing the dome moves with ``o_i``. With
+``Δ_i = R c_i + d − c_i`` and ``Δ_i° = R o_i + d − o_i``:
 
-* standoff ``s_i' = s_i + n_i·Δ_i / (n_i·a_i)`` (mount-to-head distance along the IAB axis);
-* normal force ``F_i(P_i, s_i') n_i`` from the actuator model (non-linear in ``P`` and ``s``);
-* stuck tangential spring ``f_t0,i − k_t,i (I − n_i n_iᵀ) Δ_i`` (preload from the operating point);
+* standoff ``s_i' = s_i + n_i·Δ_i° / (n_i·a_i)`` (mount-to-head distance along the IAB axis);
+* normal force ``F_i(P_i, s_i') n_i`` from the actuator model (non-linear in ``P`` and ``s``), its
+  line of action through ``R o_i + d`` (the rolling contact of a sphere: turning the head about
+  ``o_i`` changes nothing);
+* stuck tangential spring ``f_t0,i − k_t,i (I − n_i n_iᵀ) Δ_i`` at the material point
+  ``R c_i + d`` (the patch sticks to the skin; preload from the operating point);
 * torsional spring: moment ``(m_0,i − k_τ,i φ_i) ∇φ_i`` with ``φ_i = n_i·e(R)``,
   ``e(R) = ½ vee(R − Rᵀ)`` (= ``n_i·θ`` to first order), ``∇φ_i = ½ (tr R · I − Rᵀ) n_i``;
 * gravity ``m g`` (−z) at the head's centre of mass.
@@ -19,10 +25,13 @@ on the scale of a correction and its axis does not turn). With ``Δ_i = R c_i + 
 Every one of these is the gradient of a potential (:meth:`ContactPlant.potential_energy`), so with
 the dampers off the simulated head conserves energy. The linearisation at ``u = 0`` is the grasp
 core's ``G K Gᵀ`` model (``k_n`` along ``n_i``, ``k_t``, ``k_τ`` from
-:func:`iabcli.grasp.linear_model.contact_stiffness`), plus the geometric stiffness of the preloads.
+:func:`iabcli.grasp.linear_model.contact_stiffness`; ``k_n/(n·a)`` where the axis is oblique),
+plus the geometric stiffness of the preloads (rolling of the normal forces, turning of the
+tangential and torsional preloads).
 
-Dampers (assumption; docs/control.md): stiffness-proportional, ``C_i = β K_i`` on the velocity of
-the contact's material point (and ``β k_τ`` on the spin about ``n_i``), with ``β = 2ζ/ω_1`` so the
+Dampers (assumption; docs/control.md): stiffness-proportional, ``β k_n/(n·a)`` on the normal and
+``β k_t`` on the tangential velocity of the contact's material point, ``β k_τ`` on the spin about
+``n_i``, with ``β = 2ζ/ω_1`` so the
 head's slowest elastic mode has damping ratio ``ζ``.
 
 IAB inertia (paper eqs 56/62 made dimensionally consistent, docs/model/dynamics.md): the dome
@@ -43,6 +52,8 @@ from ..grasp.operating import GRAVITY_DIRECTION, GRAVITY_M_S2, OperatingPoint, o
 
 #: Fraction of the disc mass that moves with the contact (∫(1 − r²/a²)² dA / (π a²)).
 IAB_MODAL_MASS_FRACTION = 1.0 / 3.0
+#: Largest radius of the osculating sphere used for rolling (flat or concave head regions) [m].
+MAX_ROLLING_RADIUS_M = 0.5
 #: Default damping ratio of the slowest head mode (assumption; docs/control.md).
 DEFAULT_DAMPING_RATIO = 0.3
 
@@ -170,6 +181,7 @@ class ContactPlant:
     ----------
     ids : tuple of str
     points_m : (n, 3) contact points c_i (head frame = world frame at the nominal pose) [m]
+    rolling_centres_m : (n, 3) centres of the osculating spheres ``o_i = c_i + ρ_i n_i`` [m]
     frames : (n, 3, 3) nominal contact frames, columns (x, y, n = inward normal)
     axes : (n, 3) IAB axes a_i
     standoff_m : (n,) nominal standoffs s_i [m]
@@ -193,6 +205,7 @@ class ContactPlant:
 
     ids: tuple
     points_m: np.ndarray
+    rolling_centres_m: np.ndarray
     frames: np.ndarray
     axes: np.ndarray
     standoff_m: np.ndarray
@@ -265,14 +278,6 @@ class ContactPlant:
         out[3:, 3:] = i_o
         return out
 
-    def _k_matrices(self, kn: np.ndarray) -> np.ndarray:
-        """Per-contact translational stiffness ``k_n n nᵀ/(n·a) + k_t Π`` (n, 3, 3)."""
-        nrm = self.normals
-        nn = nrm[:, :, None] * nrm[:, None, :]
-        proj = np.eye(3)[None] - nn
-        return ((kn / self.axis_cos)[:, None, None] * nn
-                + self.tangential_stiffness_n_per_m[:, None, None] * proj)
-
     # -- forces --------------------------------------------------------------------------------
     def _kinematics(self, u):
         u = np.asarray(u, dtype=float)
@@ -280,14 +285,15 @@ class ContactPlant:
         rot = _rotation_matrix(th)
         r = self.points_m @ rot.T                      # R c_i
         delta = r + d - self.points_m
+        ro = self.rolling_centres_m @ rot.T            # R o_i
         nrm = self.normals
-        s1 = self.standoff_m + np.sum(nrm * delta, axis=1) / self.axis_cos
-        return d, th, rot, r, delta, s1
+        s1 = self.standoff_m + np.sum(nrm * (ro + d - self.rolling_centres_m), axis=1) / self.axis_cos
+        return d, th, rot, r, delta, s1, ro
 
     def contact_state(self, u, pressures_pa) -> ContactState:
         """Elastic contact forces at pose ``u`` (6,) and pressures (n,)."""
         p = np.asarray(pressures_pa, dtype=float)
-        d, th, rot, r, delta, s1 = self._kinematics(u)
+        d, th, rot, r, delta, s1, ro = self._kinematics(u)
         fn = self._eval("normal_force_n", p, s1)
         ft = self._tangential(delta)
         xy = self.frames[:, :, :2]
@@ -315,50 +321,61 @@ class ContactPlant:
 
     def _forces(self, u, pressures_pa, twist=None):
         p = np.asarray(pressures_pa, dtype=float)
-        d, th, rot, r, delta, s1 = self._kinematics(u)
+        d, th, rot, r, delta, s1, ro = self._kinematics(u)
         nrm = self.normals
         fn = self._eval("normal_force_n", p, s1)
-        f = fn[:, None] * nrm + self._tangential(delta)
+        fnv = fn[:, None] * nrm                                   # acts at o_i'
+        ftv = self._tangential(delta)                             # acts at c_i'
         e = _vee_skew_part(rot)
         phi = nrm @ e
         gphi = 0.5 * (np.trace(rot) * nrm - nrm @ rot)          # rows: ½(tr R I − Rᵀ) n_i
         mn = self.torsional_preload_nm - self.torsional_stiffness_nm_per_rad * phi
         if twist is not None and self.damping_beta_s > 0:
             v, w = np.asarray(twist[:3], float), np.asarray(twist[3:6], float)
+            # n·(ω × (o − c)) = 0: the normal approach speed is the same at o_i and c_i
             vel = v[None, :] + _cross(w[None, :], r)
-            kmat = self._k_matrices(self.normal_stiffness_op_n_per_m)
-            f = f - self.damping_beta_s * np.einsum("nij,nj->ni", kmat, vel)
-            mn = mn - self.damping_beta_s * self.torsional_stiffness_nm_per_rad * (gphi @ w)
-        cpt = r + d
+            vn = np.sum(vel * nrm, axis=1)
+            beta = self.damping_beta_s
+            fnv = fnv - beta * (self.normal_stiffness_op_n_per_m / self.axis_cos * vn)[:, None] * nrm
+            vt = vel - vn[:, None] * nrm
+            ftv = ftv - beta * self.tangential_stiffness_n_per_m[:, None] * vt
+            mn = mn - beta * self.torsional_stiffness_nm_per_rad * (gphi @ w)
+        opt, cpt = ro + d, r + d
         fg = self.head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
         com = rot @ self.head_com_m + d
-        force = f.sum(axis=0) + fg
-        moment = (_cross(cpt, f).sum(axis=0) + (mn[:, None] * gphi).sum(axis=0)
-                  + _cross(com, fg))
-        return np.concatenate([force, moment]), (d, th, rot, r, delta, s1, fn, f, e, phi, gphi, mn)
+        force = fnv.sum(axis=0) + ftv.sum(axis=0) + fg
+        moment = (_cross(opt, fnv).sum(axis=0) + _cross(cpt, ftv).sum(axis=0)
+                  + (mn[:, None] * gphi).sum(axis=0) + _cross(com, fg))
+        return np.concatenate([force, moment]), (d, th, rot, r, delta, s1, ro, fn, fnv, ftv, e,
+                                                 phi, gphi, mn)
 
     def linearise(self, u, pressures_pa) -> PlantLinearisation:
         """Wrench, its analytic derivatives and the contact-force derivatives at ``(u, P)``."""
         p = np.asarray(pressures_pa, dtype=float)
-        w, (d, th, rot, r, delta, s1, fn, f, e, phi, gphi, mn) = self._forces(u, p)
+        w, (d, th, rot, r, delta, s1, ro, fn, fnv, ftv, e, phi, gphi, mn) = self._forces(u, p)
         n = self.n
         nrm = self.normals
         kn = self._eval("normal_stiffness_n_per_m", p, s1)
         gain = self._eval("force_gain_n_per_pa", p, s1)
-        kmat = self._k_matrices(kn)
-        # L_i = [I, −r̂_i]: contact-point displacement per world-frame perturbation (δd; δφ)
+        nn = nrm[:, :, None] * nrm[:, None, :]
+        kmat_n = (kn / self.axis_cos)[:, None, None] * nn
+        kmat_t = self.tangential_stiffness_n_per_m[:, None, None] * (np.eye(3)[None] - nn)
+        # L = [I, −r̂]: displacement of a head point r per world-frame perturbation (δd; δφ)
         lmat = np.zeros((n, 3, 6))
         lmat[:, :, :3] = np.eye(3)
         lmat[:, :, 3:] = -skew(r)
-        df = -np.einsum("nij,njk->nik", kmat, lmat)                    # (n, 3, 6)
-        cpt = r + d
-        dm = (-np.einsum("nij,njk->nik", skew(f), lmat)
-              + np.einsum("nij,njk->nik", skew(cpt), df))
+        lmat_o = lmat.copy()
+        lmat_o[:, :, 3:] = -skew(ro)
+        dfn = -(kmat_n @ lmat_o)                                      # (n, 3, 6)
+        dft = -(kmat_t @ lmat)
+        df = dfn + dft
+        opt, cpt = ro + d, r + d
+        dm = (skew(opt) @ dfn - skew(fnv) @ lmat_o) + (skew(cpt) @ dft - skew(ftv) @ lmat)
         ktau = self.torsional_stiffness_nm_per_rad
         # torsional moment τ_i = mn_i ∇φ_i;  ∂τ/∂φ = −k_τ ∇φ ∇φᵀ + mn (−n eᵀ − ½ Rᵀ n̂)
         dtau = (-ktau[:, None, None] * gphi[:, :, None] * gphi[:, None, :]
                 + mn[:, None, None] * (-nrm[:, :, None] * e[None, None, :]
-                                       - 0.5 * np.einsum("ji,njk->nik", rot, skew(nrm))))
+                                       - 0.5 * (rot.T @ skew(nrm))))
         jac = np.zeros((6, 6))
         jac[:3] = df.sum(axis=0)
         jac[3:] = dm.sum(axis=0)
@@ -373,13 +390,13 @@ class ContactPlant:
         dw_du[:, 3:] = jac[:, 3:] @ jl
         dw_dp = np.zeros((6, n))
         dw_dp[:3] = (gain[:, None] * nrm).T
-        dw_dp[3:] = (gain[:, None] * _cross(cpt, nrm)).T
+        dw_dp[3:] = (gain[:, None] * _cross(opt, nrm)).T
         # contact components (f_x, f_y, F_n, m_n) and their derivatives
         xy = self.frames[:, :, :2]
-        tang = np.einsum("nij,ni->nj", xy, f)
+        tang = np.einsum("nij,ni->nj", xy, ftv)
         dcon = np.zeros((n, 4, 6))
-        dcon[:, 0:2, :] = np.einsum("nij,nik->njk", xy, df)           # x·δf (x ⊥ n)
-        dcon[:, 2, :] = -(kn / self.axis_cos)[:, None] * np.einsum("ni,nik->nk", nrm, lmat)
+        dcon[:, 0:2, :] = np.swapaxes(xy, 1, 2) @ dft                 # x·δf (x ⊥ n)
+        dcon[:, 2, :] = -(kn / self.axis_cos)[:, None] * (nrm[:, None, :] @ lmat_o)[:, 0, :]
         dcon[:, 3, 3:] = -ktau[:, None] * gphi
         dcon[:, :, 3:] = dcon[:, :, 3:] @ jl
         dconp = np.zeros((n, 4))
@@ -395,7 +412,7 @@ class ContactPlant:
         force is smooth in ``s``).
         """
         p = np.asarray(pressures_pa, dtype=float)
-        d, th, rot, r, delta, s1 = self._kinematics(u)
+        d, th, rot, r, delta, s1, ro = self._kinematics(u)
         x, wq = np.polynomial.legendre.leggauss(24)
         mid, half = 0.5 * (s1 + self.standoff_m), 0.5 * (self.standoff_m - s1)
         vals = np.array([self._eval("normal_force_n", p, mid + half * xi) for xi in x])
@@ -511,8 +528,14 @@ def build_plant(mechanism, operating: OperatingPoint | None = None, *,
         np.zeros(n)
     if mech.torsional_friction_m is not None:
         gam = np.full(n, float(mech.torsional_friction_m))
+    # osculating sphere of the head at each contact (mean curvature), clamped where the head is
+    # flat or concave there (the rolling centre then sits MAX_ROLLING_RADIUS_M inside)
+    kappa = np.mean(np.asarray(mech.curvatures_per_m, dtype=float).reshape(n, 2), axis=1)
+    radius = 1.0 / np.maximum(np.nan_to_num(kappa, nan=0.0), 1.0 / MAX_ROLLING_RADIUS_M)
+    pts = np.asarray(mech.points_m, float)
+    centres = pts + radius[:, None] * frames[:, :, 2]
     plant = ContactPlant(
-        ids=tuple(mech.ids), points_m=np.asarray(mech.points_m, float), frames=frames, axes=axes,
+        ids=tuple(mech.ids), points_m=pts, rolling_centres_m=centres, frames=frames, axes=axes,
         standoff_m=s, axis_cos=cosines, actuators=tuple(mech.actuators), model=model,
         friction=float(mech.friction), gamma_m=np.broadcast_to(gam, (n,)).copy(),
         tangential_stiffness_n_per_m=kt, torsional_stiffness_nm_per_rad=ktau,

@@ -84,8 +84,8 @@ class ScheduleOptions:
     rate_hz: float = 100.0
     position_scale_m: float = 0.5e-3
     angle_scale_rad: float = np.radians(0.5)
-    smoothness_weight: float = 1e-3
-    regularisation_weight: float = 1e-4
+    smoothness_weight: float = 1e-4
+    regularisation_weight: float = 1e-5
     cone_margin: float = 0.1
     cone_facets: int = 8
     slack_weight: float = 1e4
@@ -187,20 +187,22 @@ class ScheduleController:
         m = n + 1 + n * self.rows_per
         self.m = m
         # fixed sparsity: box rows (identity on x_p), σ row, contact rows dense in x_p and σ
+        # OSQP solves in whitened coordinates y = Lᵀ x (H = L Lᵀ): its Hessian is then I and
+        # ADMM's convergence no longer suffers from the tracking term's conditioning; the box
+        # rows become dense (L⁻ᵀ is triangular), so the fixed pattern is dense in x.
         pattern = np.zeros((m, n + 1), dtype=bool)
-        pattern[np.arange(n), np.arange(n)] = True
+        pattern[:n, :n] = True
         pattern[n, n] = True
         pattern[n + 1:, :] = True
         self._a_rows, self._a_cols = _csc_order(pattern)
-        hpat = np.triu(np.ones((n + 1, n + 1), dtype=bool))
-        hpat[:n, n] = False
+        hpat = np.eye(n + 1, dtype=bool)
         self._h_rows, self._h_cols = _csc_order(hpat)
         self.solver = osqp.OSQP()
         data = self._blank()
         self.solver.setup(
-            _csc(data.hessian, self._h_rows, self._h_cols, (n + 1, n + 1)), data.linear,
-            _csc(data.constraints, self._a_rows, self._a_cols, (m, n + 1)), data.lower,
-            data.upper, verbose=False, eps_abs=OSQP_EPS, eps_rel=OSQP_EPS, polish=True, scaling=0,
+            _csc(np.eye(n + 1), self._h_rows, self._h_cols, (n + 1, n + 1)), data.linear,
+            _csc(np.ones((m, n + 1)), self._a_rows, self._a_cols, (m, n + 1)), data.lower,
+            data.upper, verbose=False, eps_abs=OSQP_EPS, eps_rel=OSQP_EPS, polish=True, scaling=10,
             warm_starting=True, max_iter=20000, adaptive_rho=True, check_termination=10)
         p0 = self.p_op if initial_pressures_pa is None else np.asarray(initial_pressures_pa, float)
         self.reset(p0)
@@ -313,14 +315,17 @@ class ScheduleController:
         """Solve the step towards ``target_pose`` (6,) and advance the model by one period."""
         t0 = time.perf_counter()
         data, info = self.step_data(target_pose)
-        self.solver.update(q=data.linear, l=data.lower, u=data.upper,
-                           Px=data.hessian[self._h_rows, self._h_cols],
-                           Ax=data.constraints[self._a_rows, self._a_cols])
+        chol = np.linalg.cholesky(data.hessian)
+        inv_t = np.linalg.inv(chol).T                              # L⁻ᵀ
+        ay = data.constraints @ inv_t
+        self.solver.update(q=inv_t.T @ data.linear, l=data.lower, u=data.upper,
+                           Ax=ay[self._a_rows, self._a_cols])
         res = self.solver.solve()
         status = str(res.info.status)
-        x = np.asarray(res.x, dtype=float)
-        if x.size != self.n + 1 or not np.all(np.isfinite(x)):
+        y = np.asarray(res.x, dtype=float)
+        if y.size != self.n + 1 or not np.all(np.isfinite(y)):
             raise RuntimeError(f"schedule QP failed ({status})")
+        x = inv_t @ y
         result = self._finish(x, data, info, float(res.info.solve_time), status,
                               np.asarray(res.y, dtype=float))
         return StepResult(*result[:-1], time.perf_counter() - t0, status)
