@@ -78,3 +78,15 @@ def test_summary_is_json_ready_with_the_issue_keys(analysis):
         assert key in d["manipulability"]
     for key in ("controllable_dim", "squeeze_feasible", "squeeze_margin"):
         assert key in d["internal_forces"]
+
+
+def test_linearisation_at_an_infeasible_point_on_request():
+    d = np.array([[0.3, 0.2, 1.0], [-0.3, 0.2, 1.0], [0.0, -0.3, 1.0], [0.2, 0.5, 0.8],
+                  [0.0, 0.0, -1.0], [0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]])
+    pts, fr = ellipsoid_contacts(d)
+    # 80 kg "head": too heavy for 3–15 psi, but the linear model is still wanted for a report
+    a = analyze_contacts(pts, fr, np.full(7, 0.012), "soft-finger", 0.5, None,
+                         [AnalyticDomeActuator()] * 7, 3 * PSI, 15 * PSI, 80.0,
+                         linearise_when_infeasible=True)
+    assert not a.operating.feasible and "kPa" in a.operating.reason
+    assert a.linear is not None and a.manipulability is not None and a.workspace is not None

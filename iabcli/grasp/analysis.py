@@ -67,7 +67,7 @@ class GraspAnalysis:
         Uses ``gamma_m`` if given, else γ = 2μc/3 from the operating-point patch radii.
     operating : OperatingPoint
     linear : LinearModel or None
-        ``None`` when the operating point is infeasible (no point to linearise about).
+        ``None`` when the operating point is infeasible (unless ``linearise_when_infeasible``).
     manipulability : Manipulability or None
     force_ellipsoid : ForceEllipsoid or None
     kinematic : KinematicManipulability
@@ -114,7 +114,8 @@ def analyze_contacts(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nd
                      correction_box=DEFAULT_CORRECTION_BOX, com_m=None, axes=None,
                      cone_margin: float = 0.2,
                      tangential_ratio: float = TANGENTIAL_RATIO,
-                     torsion_factor: float = TORSION_FACTOR) -> GraspAnalysis:
+                     torsion_factor: float = TORSION_FACTOR,
+                     linearise_when_infeasible: bool = False) -> GraspAnalysis:
     """Full grasp analysis of ``n`` contacts.
 
     Parameters
@@ -146,6 +147,10 @@ def analyze_contacts(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nd
         Required margin of the operating point (utilisation ≤ 1 − margin).
     tangential_ratio, torsion_factor : float
         Dome stiffness model (:mod:`.linear_model`).
+    linearise_when_infeasible : bool
+        Also build the linear model, manipulability, internal forces and workspace at the
+        best-effort pressures of an infeasible operating point (``operating.feasible`` stays
+        False); by default they are ``None`` then.
 
     Returns
     -------
@@ -192,7 +197,7 @@ def analyze_contacts(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nd
 
     lin = man = fel = internal = ws = None
     unc: tuple = ()
-    if op.feasible:
+    if op.feasible or (linearise_when_infeasible and np.all(np.isfinite(op.pressures_pa))):
         p = op.pressures_pa
         kn = normal_contact_stiffness(evaluate(actuators, "normal_stiffness_n_per_m", p, s),
                                       r[:, :, 2], axes)
