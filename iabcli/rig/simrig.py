@@ -506,7 +506,7 @@ class RigServer:
     """
 
     def __init__(self, rig: SimRig, host: str = "127.0.0.1", port: int = 0,
-                 on_event: Callable[[str], None] | None = None, poll_s: float = 0.002):
+                 on_event: Callable[[str], None] | None = None, poll_s: float = 0.05):
         self.rig = rig
         self._listener = socket.create_server((host, port), backlog=4)
         self._listener.setblocking(False)
