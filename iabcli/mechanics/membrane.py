@@ -671,9 +671,11 @@ def solve_free_bvp(membrane: ClampedMembrane, pressure_pa: float, guess_pole_str
                    *, tol: float = 1e-8):
     """Free inflation at a given pressure by collocation (``scipy.integrate.solve_bvp``).
 
-    A global method (no shooting), independent of the integrators above. Unknown: the profile
-    ``(l1, l2, psi, z)`` on ``[x0, 1]`` with ``x0`` small; boundary conditions: ``l1 = l2`` and the
-    pole series ``psi = p l^2 x0 / (Wm_1 + Wm_2)`` at ``x0``; ``l2 = 1`` and ``z = 0`` at the rim.
+    A global method (no shooting to the rim), independent of the integrators above. Unknowns:
+    the profile ``(l1, l2, psi, z)`` on ``[x0, 1]`` with ``x0 = 1e-3``; boundary conditions:
+    ``l1 = l2`` and the pole series ``psi = p l1 l2 x0 / (Wm_1 + Wm_2)`` at ``x0``; ``l2 = 1`` and
+    ``z = 0`` at the rim. The initial guess is an *unclamped* trial shot at the guessed pole
+    stretch (it misses the rim condition); collocation then enforces the clamp.
 
     Returns
     -------
@@ -681,16 +683,20 @@ def solve_free_bvp(membrane: ClampedMembrane, pressure_pa: float, guess_pole_str
     """
     pbar = pressure_pa / membrane.pressure_scale_pa
     x0 = 1e-3
-    x = np.concatenate([np.geomspace(x0, 0.05, 20, endpoint=False), np.linspace(0.05, 1.0, 80)])
-    lam0 = guess_pole_stretch
-    y = np.zeros((4, x.size))
-    y[0] = lam0 + (1.0 - lam0) * x ** 2
-    y[1] = lam0 + (1.0 - lam0) * x ** 2
-    y[2] = np.arcsin(np.clip(0.5 * x, -1, 1))
-    y[3] = 0.3 * (1.0 - x ** 2)
+    lam0 = float(guess_pole_stretch)
+    trial = membrane._shoot(np.array([lam0]), np.array([pbar]), np.array([0.0]), np.array([0.0]),
+                            profile=True)
+    rows = trial["profile"]
+    xs = np.array([r[0][0] for r in rows])
+    ys = np.array([[r[1][0], r[2][0], r[3][0], r[4][0]] for r in rows]).T
+    if not trial["alive"][0]:
+        raise ValueError("the guessed pole stretch gives a curled trial shot; guess higher")
+    x = np.concatenate([np.geomspace(x0, 0.05, 15, endpoint=False), np.linspace(0.05, 1.0, 60)])
+    y = np.vstack([np.interp(x, xs, row) for row in ys])
+    y[3] = y[3, -1] - y[3]  # height above the rim plane
 
     def fun(xx, yy):
-        l1, l2, psi, z = yy
+        l1, l2, psi, _ = yy
         d = membrane._free_rhs(xx, l1, l2, psi, pbar)
         return np.vstack([d[0], d[1], d[2], -d[3]])
 
@@ -699,7 +705,7 @@ def solve_free_bvp(membrane: ClampedMembrane, pressure_pa: float, guess_pole_str
         return np.array([ya[0] - ya[1], ya[2] - pbar * ya[0] * ya[1] * x0 / float(m1 + m2),
                          yb[1] - 1.0, yb[3]])
 
-    sol = integrate.solve_bvp(fun, bc, x, y, tol=tol, max_nodes=20000)
+    sol = integrate.solve_bvp(fun, bc, x, y, tol=tol, max_nodes=50000)
     if not sol.success:
         raise RuntimeError(f"solve_bvp failed: {sol.message}")
     return float(sol.y[0, 0]), float(sol.y[3, 0] * membrane.radius_m)
