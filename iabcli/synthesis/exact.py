@@ -19,6 +19,7 @@ per process and subset size and re-solved.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 
 import cvxpy as cp
@@ -32,7 +33,9 @@ from .problem import SiteTables, SynthesisProblem
 from .screening import (CLOSURE_EXACT, FEASIBLE, HOLD_EXACT, UNDECIDED, WORKSPACE_EXACT,
                         manipulation_maps)
 
-_CACHE: dict = {}
+# Solver objects hold Parameter values between set-up and solve, so each thread (Dask workers
+# may be threads) has its own.
+_LOCAL = threading.local()
 
 
 class HoldProblem:
@@ -79,11 +82,14 @@ class HoldProblem:
 
 
 def _cached(key, factory):
-    obj = _CACHE.get(key)
+    cache = getattr(_LOCAL, "cache", None)
+    if cache is None:
+        cache = _LOCAL.cache = {}
+    obj = cache.get(key)
     if obj is None:
-        if len(_CACHE) > 64:
-            _CACHE.clear()
-        obj = _CACHE[key] = factory()
+        if len(cache) > 64:
+            cache.clear()
+        obj = cache[key] = factory()
     return obj
 
 

@@ -297,6 +297,9 @@ def _evaluate_count(problem, k, want, executor, prune, progress, stats):
             if pos >= n_surv or found[want - 1][0] >= scores[pos]:
                 break
     found.sort(key=lambda x: (-x[0], x[1]))
+    if progress and n_surv and pos < n_surv:
+        # stopped early: the best layouts are certain; close the bar at what was checked
+        progress(f"{k} IABs: exact checks", pos, pos)
     unchecked = int(weights[pos:].sum())
     feasible = int(sum(f[2] for f in found))
     complete = unchecked == 0

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..grasp.actuators import evaluate
+from ..grasp.analysis import normal_contact_stiffness
 from ..grasp.linear_model import TANGENTIAL_RATIO, TORSION_FACTOR, contact_stiffness
 from ..grasp.matrix import contact_dim, grasp_matrix, normal_index
 from ..grasp.operating import gravity_wrench
@@ -165,6 +166,18 @@ class SynthesisProblem:
     def n(self) -> int:
         return self.sites.n
 
+    def restricted(self, keep) -> "SynthesisProblem":
+        """The same problem on the sites ``keep`` only (a site whose partner is dropped becomes
+        its own mirror, so mirror pruning is then not used for it)."""
+        from dataclasses import replace
+
+        idx = np.asarray(sorted(int(i) for i in keep), dtype=int)
+        pos = {int(i): j for j, i in enumerate(idx)}
+        mirror = np.array([pos.get(int(self.mirror[i]), j) for j, i in enumerate(idx)])
+        return replace(self, sites=self.sites.subset(idx),
+                       regions=tuple(self.regions[i] for i in idx), mirror=mirror,
+                       count_min=min(self.count_min, idx.size), count_max=min(self.count_max, idx.size))
+
     @property
     def pressure_pa(self) -> float:
         """Design (linearisation) pressure [Pa]."""
@@ -305,7 +318,9 @@ def site_tables(problem: SynthesisProblem, actuators=None, standoff_m=None) -> S
     s = m.standoff_m if standoff_m is None else np.asarray(standoff_m, dtype=float)
     n = m.n
     p = np.full(n, problem.pressure_pa)
-    kn = evaluate(acts, "normal_stiffness_n_per_m", p, s)
+    # k_n along the normal from −∂F/∂s along the axis, as the grasp analysis does
+    kn = normal_contact_stiffness(evaluate(acts, "normal_stiffness_n_per_m", p, s),
+                                  np.asarray(m.frames)[:, :, 2], m.axes)
     gain = evaluate(acts, "force_gain_n_per_pa", p, s)
     cpatch = evaluate(acts, "contact_radius_m", p, s)
     pts = np.asarray(m.points_m, dtype=float)
