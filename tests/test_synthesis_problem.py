@@ -19,6 +19,7 @@ import yaml  # noqa: E402
 from iabcli.geometry.contacts import contacts_from_rays  # noqa: E402
 from iabcli.geometry.head import EllipsoidHead  # noqa: E402
 from iabcli.grasp.actuators import AnalyticDomeActuator  # noqa: E402
+from iabcli.grasp.analysis import normal_contact_stiffness  # noqa: E402
 from iabcli.grasp.linear_model import linear_model  # noqa: E402
 from iabcli.grasp.matrix import grasp_matrix  # noqa: E402
 from iabcli.layout.units import parse_quantity  # noqa: E402
@@ -87,6 +88,7 @@ def test_blocks_reproduce_grasp_core_model():
         kn = np.array([a.normal_stiffness_n_per_m(pi, si) for a, pi, si in zip(acts, p, m.standoff_m[sub])])
         gain = np.array([a.force_gain_n_per_pa(pi, si) for a, pi, si in zip(acts, p, m.standoff_m[sub])])
         rad = np.array([a.contact_radius_m(pi, si) for a, pi, si in zip(acts, p, m.standoff_m[sub])])
+        kn = normal_contact_stiffness(kn, m.frames[sub][:, :, 2], m.axes[sub])
         length = float(np.sqrt(np.mean(np.sum(m.points_m[sub] ** 2, 1))))
         lin = linear_model(g, m.contact_model, kn, gain, rad, length)
         mm, rank, _ = manipulation_maps(t, sub[None, :])
