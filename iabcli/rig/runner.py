@@ -73,6 +73,12 @@ class PlannedFrame:
     phase: str                 # "ramp-in" | "schedule"
     row: int | None = None     # 1-based schedule row
     line: int | None = None    # schedule file line
+    t_file_s: float | None = None  # the row's t_s in the schedule file
+
+    def where(self) -> str:
+        if self.row is None:
+            return f"during the ramp-in ({self.t_s:.3f} s into playback)"
+        return f"at row {self.row} (line {self.line}, t_s={self.t_file_s:g})"
 
 
 @dataclass(frozen=True)
@@ -167,7 +173,7 @@ def build_plan(schedule, layout, *, channels: int | None = None, rig_limits_pa=N
     t_rel = t - t[0] + ramp_s
     for r in range(len(t)):
         frames.append(PlannedFrame(float(t_rel[r]), tuple(int(x) for x in wire[r]), "schedule", r + 1,
-                                   schedule.lines[r]))
+                                   schedule.lines[r], float(t[r])))
     return Plan(tuple(frames), channels, tuple(channel_ids), ramp_s, float(t_rel[-1]))
 
 
@@ -434,8 +440,7 @@ class _Runner:
             if failed.size:
                 ch = int(failed[0])
                 self.log.write("readback", seq=pending.frame.seq, ok=False, sensor_failed=[int(c) for c in failed])
-                raise _Stop("sensor", f"pressure sensor failed on {plan.channel_label(ch)} "
-                                      f"(row {fr.row or '-'}, t={fr.t_s:.3f} s)")
+                raise _Stop("sensor", f"pressure sensor failed on {plan.channel_label(ch)} {fr.where()}")
             err_env = np.maximum(0.0, np.maximum(lo_env - meas, meas - hi_env))
             track = np.abs(meas - in_force)
             np.maximum(max_track, track, out=max_track)
@@ -449,8 +454,8 @@ class _Runner:
             if not ok:
                 self._hold("tolerance", iab=plan.channel_ids[worst] or "-", channel=worst,
                            error_kpa=float(err_env[worst]) / 1000)
-                raise _Stop("readback", f"readback out of tolerance on {plan.channel_label(worst)} at row "
-                                        f"{fr.row or '-'} (t={fr.t_s:.3f} s): measured {meas[worst] / 1000:.3f} kPa, "
+                raise _Stop("readback", f"readback out of tolerance on {plan.channel_label(worst)} "
+                                        f"{fr.where()}: measured {meas[worst] / 1000:.3f} kPa, "
                                         f"commanded {lo_env[worst] / 1000:.3f}-{hi_env[worst] / 1000:.3f} kPa "
                                         f"(tolerance {opt.tolerance_pa / 1000:g} kPa)")
             if self.hold is not None:

@@ -613,4 +613,4 @@ def _drain_events(rig: SimRig, _seen: dict = {}) -> Iterable[str]:
         new = rig.events[start:]
         _seen[key] = len(rig.events)
     for e in new:
-        yield f"{e.kind} {e.reason} {e.detail}".strip()
+        yield " ".join(x for x in (e.kind, e.reason, e.detail) if x)
