@@ -565,3 +565,35 @@ def with_damping(plant: ContactPlant, damping_ratio: float) -> ContactPlant:
         return replace(plant, damping_beta_s=0.0, damping_ratio=0.0)
     w1 = 2 * np.pi * float(np.min(plant.natural_frequencies_hz()))
     return replace(plant, damping_beta_s=2.0 * damping_ratio / w1, damping_ratio=float(damping_ratio))
+
+
+@dataclass(frozen=True)
+class ScaledActuator:
+    """An actuator model whose forces (and so gain and stiffness) are ``factor`` times another's:
+    a simulated head whose IABs push harder or softer than the model believes."""
+
+    base: object
+    factor: float
+
+    def normal_force_n(self, pressure_pa, standoff_m):
+        return self.factor * np.asarray(self.base.normal_force_n(pressure_pa, standoff_m))
+
+    def force_gain_n_per_pa(self, pressure_pa, standoff_m):
+        return self.factor * np.asarray(self.base.force_gain_n_per_pa(pressure_pa, standoff_m))
+
+    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
+        return self.factor * np.asarray(self.base.normal_stiffness_n_per_m(pressure_pa, standoff_m))
+
+    def contact_radius_m(self, pressure_pa, standoff_m):
+        return self.base.contact_radius_m(pressure_pa, standoff_m)
+
+
+def with_force_error(plant: ContactPlant, factor: float) -> ContactPlant:
+    """The plant with every IAB's normal force scaled by ``factor`` (the contact springs and
+    preloads of the model are kept): a "true" head for testing the closed loop on model error."""
+    from dataclasses import replace
+
+    if factor == 1.0:
+        return plant
+    acts = tuple(ScaledActuator(a, float(factor)) for a in plant.actuators)
+    return replace(plant, actuators=acts, _eval=_ActuatorGroups(acts))

@@ -1,0 +1,98 @@
+"""Figures of schedules and simulations: target vs predicted pose, errors, pressures vs limits.
+
+Object-oriented matplotlib only (``matplotlib.figure.Figure``; no pyplot state), so figures can
+be made from threads and never open windows.
+"""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+from matplotlib.figure import Figure
+
+_AXES = ("x", "y", "z")
+_COLOURS = ("tab:red", "tab:green", "tab:blue")
+
+
+def tracking_figure(t_s, pose, pressures_pa, p_min_pa: float, p_max_pa: float, ids,
+                    target_t_s=None, target_pose=None, commands_pa=None,
+                    tolerance_mm: float = 0.5, tolerance_deg: float = 0.5,
+                    title: str = "") -> Figure:
+    """Four panels: translation and rotation (predicted solid, target dashed), tracking error
+    against the tolerances, and the IAB pressures against their limits.
+
+    Parameters
+    ----------
+    t_s : (N,) times [s]
+    pose : (N, 6) predicted head pose (m, rad)
+    pressures_pa : (N, n) actual pressures [Pa]
+    p_min_pa, p_max_pa : pressure limits [Pa]
+    ids : IAB ids (legend)
+    target_t_s, target_pose : (M,), (M, 6) optional target trajectory
+    commands_pa : (N, n) optional commanded pressures (dotted)
+    tolerance_mm, tolerance_deg : tolerance lines of the error panel
+    title : figure title
+    """
+    t = np.asarray(t_s, float)
+    pose = np.asarray(pose, float)
+    fig = Figure(figsize=(8.0, 9.0), dpi=110, layout="constrained")
+    axs = fig.subplots(4, 1, sharex=True)
+    have_target = target_pose is not None and target_t_s is not None
+    if have_target:
+        tt = np.asarray(target_t_s, float)
+        tp = np.asarray(target_pose, float)
+    for j in range(3):
+        axs[0].plot(t, 1e3 * pose[:, j], color=_COLOURS[j], label=f"{_AXES[j]} predicted")
+        axs[1].plot(t, np.degrees(pose[:, 3 + j]), color=_COLOURS[j], label=f"r{_AXES[j]} predicted")
+        if have_target:
+            axs[0].plot(tt, 1e3 * tp[:, j], color=_COLOURS[j], ls="--", lw=1, label=f"{_AXES[j]} target")
+            axs[1].plot(tt, np.degrees(tp[:, 3 + j]), color=_COLOURS[j], ls="--", lw=1,
+                        label=f"r{_AXES[j]} target")
+    axs[0].set_ylabel("translation (mm)")
+    axs[1].set_ylabel("rotation (deg)")
+    axs[0].legend(ncol=3, fontsize=7, loc="best")
+    axs[1].legend(ncol=3, fontsize=7, loc="best")
+    if have_target:
+        from ..control.simulate import tracking_errors
+
+        e_mm, e_deg = tracking_errors(t, pose, tt, tp)
+        axs[2].plot(t, e_mm, color="tab:purple", label="translation error (mm)")
+        axs[2].plot(t, e_deg, color="tab:orange", label="rotation error (deg)")
+        axs[2].axhline(tolerance_mm, color="tab:purple", ls=":", lw=1,
+                       label=f"{tolerance_mm:g} mm / {tolerance_deg:g}° tolerance")
+        if tolerance_deg != tolerance_mm:
+            axs[2].axhline(tolerance_deg, color="tab:orange", ls=":", lw=1)
+        axs[2].set_ylabel("error (mm, deg)")
+        axs[2].set_yscale("symlog", linthresh=0.01)
+        axs[2].legend(fontsize=7, loc="best")
+    else:
+        axs[2].plot(t, 1e3 * np.linalg.norm(pose[:, :3], axis=1), color="tab:purple",
+                    label="|translation| (mm)")
+        axs[2].plot(t, np.degrees(np.linalg.norm(pose[:, 3:], axis=1)), color="tab:orange",
+                    label="|rotation| (deg)")
+        axs[2].set_ylabel("motion (mm, deg)")
+        axs[2].legend(fontsize=7, loc="best")
+    p = np.asarray(pressures_pa, float) / 1e3
+    cmap = [f"C{k % 10}" for k in range(p.shape[1])]
+    for k in range(p.shape[1]):
+        axs[3].plot(t, p[:, k], color=cmap[k], lw=1.2, label=str(ids[k]))
+        if commands_pa is not None:
+            axs[3].plot(t, np.asarray(commands_pa, float)[:, k] / 1e3, color=cmap[k], lw=0.6, ls=":")
+    axs[3].axhline(p_min_pa / 1e3, color="k", ls="--", lw=1)
+    axs[3].axhline(p_max_pa / 1e3, color="k", ls="--", lw=1, label="limits")
+    axs[3].set_ylabel("pressure (kPa)")
+    axs[3].set_xlabel("time (s)")
+    axs[3].legend(ncol=5, fontsize=7, loc="best")
+    for ax in axs:
+        ax.grid(True, alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def png_bytes(fig: Figure) -> bytes:
+    """The figure as PNG bytes (write them with :func:`iabcli.fileio.atomic_write_bytes`)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    return buf.getvalue()
