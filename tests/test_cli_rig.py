@@ -340,16 +340,17 @@ def test_sigkill_of_the_host_leaves_the_rig_vented_by_its_watchdog(long_files):
         server.stop()
 
 
-def test_sigterm_of_the_host_vents_and_exits_3(long_files):
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_sigterm_or_ctrl_c_of_the_host_vents_and_exits_3(long_files, sig):
     tmp, layout, sched = long_files
     rig, server = serve()
     try:
         proc = _host(tmp, layout, sched, server.url, tmp / "run.jsonl")
         _wait_for_sets(tmp / "run.jsonl", 40, proc)
-        proc.send_signal(signal.SIGTERM)
+        proc.send_signal(sig)
         _, err = proc.communicate(timeout=10)
         assert proc.returncode == 3, err
-        assert "interrupted by SIGTERM; all channels vented (vent confirmed)" in err.decode()
+        assert f"interrupted by {sig.name}; all channels vented (vent confirmed)" in err.decode()
         recs = read_runlog(tmp / "run.jsonl")
         assert recs[-1]["outcome"] == "interrupted" and recs[-2]["event"] == "vent" and recs[-2]["confirmed"]
         assert rig.state == P.VENTED and rig.reason == "HOST"
@@ -375,6 +376,23 @@ def test_rig_serve_prints_its_url_and_serves():
         _, err = proc.communicate(timeout=10)
     assert proc.returncode == 0, err
     assert b"hello" in err and b"stopped" in err
+
+
+def test_progress_display_draws_on_a_console():
+    import io
+
+    from rich.console import Console
+
+    from iabcli.cli.rig import _ProgressDisplay
+
+    buf = io.StringIO()
+    d = _ProgressDisplay(2.0, enabled=True, console=Console(file=buf, force_terminal=True, width=160))
+    d({"t_s": 1.0, "total_s": 2.0, "phase": "schedule", "frame": 5, "frames": 10, "measured_kpa": [12.5, 0.0],
+       "commanded_kpa": [12.0, 0.0], "channel_ids": ("left", None), "retries": 0, "crc_errors": 0,
+       "jitter_max_ms": 0.1, "held": False})
+    d.stop()
+    text = buf.getvalue()
+    assert "1.00/2.00 s" in text and "left=12.5" in text and "jitter max 0.10 ms" in text
 
 
 def test_rig_serve_refuses_bad_options():

@@ -139,7 +139,7 @@ def _dry_run(plan, json_out: bool, note: str) -> None:
 class _ProgressDisplay:
     """rich progress on stderr: time, bar, pressures, status."""
 
-    def __init__(self, total_s: float, enabled: bool):
+    def __init__(self, total_s: float, enabled: bool, console=None):
         self.progress = None
         if not enabled:
             return
@@ -147,7 +147,8 @@ class _ProgressDisplay:
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
         self.progress = Progress(TextColumn("{task.fields[t]}"), BarColumn(), TimeElapsedColumn(),
-                                 TextColumn("{task.fields[status]}"), console=Console(stderr=True),
+                                 TextColumn("{task.fields[status]}"),
+                                 console=console or Console(stderr=True),
                                  auto_refresh=False, transient=False)
         self.task = self.progress.add_task("run", total=max(total_s, 1e-9), t="", status="handshake")
         self.progress.start()

@@ -489,7 +489,7 @@ class _Runner:
         while True:
             try:
                 ack = session.vent()
-            except RigError as exc:
+            except Exception as exc:  # noqa: BLE001 - whatever failed, report it and stop trying
                 self.log.write("vent", sync=True, acked=s.vent_acked, confirmed=False, error=str(exc))
                 break
             s.vent_acked = True
