@@ -117,7 +117,12 @@ def test_every_injected_fault_vents_and_exits_3(files, fault):
         r = invoke("run-schedule", sched, "--layout", layout.path, "--rig", server.url, "--log", log,
                    "--tolerance", "2 kPa", "--settle", "0.2 s")
         assert r.exit_code == 3, (r.stdout, r.stderr)
-        assert r.stderr.startswith("iab: ") and "all channels vented" in r.stderr
+        assert r.stderr.startswith("iab: ")
+        ending = {"drop:20": "VENT not acknowledged: the rig's watchdog vents it 500 ms after the last command "
+                             "it executed",
+                  "crc:20": "VENT not acknowledged", "stall:20:1.0": "VENT not acknowledged",
+                  "sensor:20:2": "VENT acknowledged, vent not confirmed"}.get(fault, "all channels vented (vent confirmed)")
+        assert ending in r.stderr, r.stderr
         recs = read_runlog(log)                   # parses line by line
         summary = recs[-1]
         assert summary["event"] == "summary" and summary["exit_code"] == 3

@@ -314,3 +314,28 @@ def test_plan_frames_respect_limits_and_rates(data):
     assert np.all(w[:, 3] <= max_pa) and np.all(w >= 0)
     if len(tt) > 1:
         assert np.all(np.abs(np.diff(w[:, 3])) <= rate * (1 + 1e-6) * np.diff(tt) + 1.0)
+
+
+def test_a_failing_log_stops_the_run_but_never_the_vent(tmp_path, layout):
+    t, p = ramp_schedule()
+    sched = read_schedule(write_sched(tmp_path, layout, t, p), layout)
+    clock = FakeClock()
+    rig = SimRig(SimRigConfig(noise_pa=0.0), clock=lambda: clock.t)
+
+    class DiskFull(RunLog):
+        def write(self, event, **kw):
+            if self.count >= 60:
+                raise OSError(28, "No space left on device")
+            return super().write(event, **kw)
+
+    log = DiskFull(None)
+    session = RigSession(SimLink(rig, clock), log=log, clock=clock)
+    with pytest.raises(RigFault, match="internal error: OSError") as exc:
+        run_schedule(session, layout, sched, log=log, clock=clock, sleep=clock.sleep)
+    assert exc.value.summary.vent_acked
+    frames = [P.decode_line(raw[:-1]) for raw in rig.received_frames()]
+    logged = [r["frame"] for r in log.records if r["event"] == "command"]
+    # every SET that reached the rig was logged first; the VENTs went out unlogged
+    assert [P.encode(f).decode().strip() for f in frames if f.verb == "SET"] == \
+        [f for f in logged if " SET " in f]
+    assert frames[-1].verb == "VENT" and rig.state == P.VENTED

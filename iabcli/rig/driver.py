@@ -62,6 +62,7 @@ class SessionStats:
     frame_errors: int = 0
     naks: int = 0
     stale_replies: int = 0
+    log_errors: int = 0
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -122,9 +123,22 @@ class RigSession:
         return pending
 
     def _log_command(self, pending: Pending, attempt: int) -> None:
-        self.log.write("command", sync=True, seq=pending.frame.seq, verb=pending.frame.verb,
-                       attempt=attempt, frame=pending.data.decode("ascii").rstrip("\n"), **pending.extra)
+        try:
+            self.log.write("command", sync=True, seq=pending.frame.seq, verb=pending.frame.verb,
+                           attempt=attempt, frame=pending.data.decode("ascii").rstrip("\n"), **pending.extra)
+        except OSError:
+            # A command that cannot be logged is not sent -- except VENT: venting beats the log.
+            if pending.frame.verb != P.VENT:
+                raise
+            self.stats.log_errors += 1
         pending.logged = True
+
+    def _note(self, event: str, **fields) -> None:
+        """Log what happened on the link; a failing log must not break the exchange."""
+        try:
+            self.log.write(event, **fields)
+        except OSError:
+            self.stats.log_errors += 1
 
     def _next(self) -> int:
         self.seq = P.next_seq(self.seq)
@@ -153,7 +167,7 @@ class RigSession:
                 self.transport.write(wire)
             except LinkError as exc:
                 self.link_dead = True
-                self.log.write("link_error", sync=True, seq=frame.seq, error=str(exc))
+                self._note("link_error", sync=True, seq=frame.seq, error=str(exc))
                 raise LinkLost(str(exc)) from None
             self.stats.transmissions += 1
             self.last_tx_t = t
@@ -164,14 +178,14 @@ class RigSession:
                 continue            # the answer was damaged in transit: ask again at once
             if reply is None:
                 self.stats.timeouts += 1
-                self.log.write("timeout", seq=frame.seq, verb=frame.verb, attempt=attempt,
+                self._note("timeout", seq=frame.seq, verb=frame.verb, attempt=attempt,
                                waited_s=round(self.clock() - t, 6))
                 continue
             rtt = self.clock() - t
             self.last_sent_t = first_sent
             if isinstance(reply, P.Nak):
                 self.stats.naks += 1
-                self.log.write("nak", sync=True, seq=reply.seq, verb=reply.verb, code=reply.code,
+                self._note("nak", sync=True, seq=reply.seq, verb=reply.verb, code=reply.code,
                                code_number=reply.code_number, detail=reply.detail, attempt=attempt,
                                rtt_s=round(rtt, 6))
                 raise NakError(reply)
@@ -184,7 +198,7 @@ class RigSession:
                 h = reply.hello
                 rec.update(version=h.version, firmware=h.firmware, boot_id=h.boot_id, watchdog_ms=h.watchdog_ms,
                            limits_pa=list(h.limits_pa))
-            self.log.write("ack", **rec)
+            self._note("ack", **rec)
             return reply
         raise LinkLost(f"no reply to {frame.verb} (seq {frame.seq}) after {self.retries + 1} attempts "
                        f"of {self.reply_timeout_s:g} s")
@@ -196,15 +210,15 @@ class RigSession:
                 if f.seq != frame.seq:
                     # a late answer to an earlier transmission: never mistaken for this one
                     self.stats.stale_replies += 1
-                    self.log.write("stale_reply", seq=f.seq, verb=f.verb, expected_seq=frame.seq)
+                    self._note("stale_reply", seq=f.seq, verb=f.verb, expected_seq=frame.seq)
                     continue
                 try:
                     reply = P.parse_reply(f)
                 except P.ProtocolError as exc:
-                    self.log.write("frame_error", sync=True, reason="protocol", detail=str(exc))
+                    self._note("frame_error", sync=True, reason="protocol", detail=str(exc))
                     raise ProtocolViolation(f"malformed reply to {frame.verb} (seq {frame.seq}): {exc}") from None
                 if reply.verb != frame.verb:
-                    self.log.write("frame_error", sync=True, reason="protocol",
+                    self._note("frame_error", sync=True, reason="protocol",
                                    detail=f"reply for {reply.verb}, expected {frame.verb}")
                     raise ProtocolViolation(f"reply to seq {frame.seq} acknowledges {reply.verb}, "
                                             f"expected {frame.verb}")
@@ -216,14 +230,14 @@ class RigSession:
                 data = self.transport.read(remaining)
             except LinkError as exc:
                 self.link_dead = True
-                self.log.write("link_error", sync=True, seq=frame.seq, error=str(exc))
+                self._note("link_error", sync=True, seq=frame.seq, error=str(exc))
                 raise LinkLost(str(exc)) from None
             if not data:
                 continue
             for item in self._decoder.feed(data):
                 if isinstance(item, P.FrameError):
                     self.stats.frame_errors += 1
-                    self.log.write("frame_error", reason=item.reason, detail=item.detail,
+                    self._note("frame_error", reason=item.reason, detail=item.detail,
                                    raw=item.raw[:80].decode("ascii", "backslashreplace"))
                     if enforce and self.stats.frame_errors > self.max_frame_errors:
                         raise FrameErrorsExceeded(f"{self.stats.frame_errors} invalid frames from the rig "
@@ -270,7 +284,7 @@ class RigSession:
     def vent(self) -> P.Ack:
         """VENT (never refused by a conforming rig; frame-error limit not enforced)."""
         if self.link_dead:
-            self.log.write("link_error", sync=True, verb=P.VENT, error="link to the rig is down; VENT not sent")
+            self._note("link_error", sync=True, verb=P.VENT, error="link to the rig is down; VENT not sent")
             raise LinkLost("link to the rig is down")
         pending = self.prepare(P.vent(self._next()))
         return self.complete(pending, enforce_error_limit=False)

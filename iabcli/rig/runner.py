@@ -209,6 +209,7 @@ class RunSummary:
     duration_s: float = 0.0
     rig: dict | None = None
     holds: int = 0
+    internal_errors: list = field(default_factory=list)   # log/hold failures met while venting
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -286,6 +287,12 @@ class _Runner:
             if rem > self.opt.spin_s or not spin:
                 self.sleep(min(rem - (self.opt.spin_s if spin else 0.0), 0.01))
 
+    def _safe(self, fn) -> None:
+        try:
+            fn()
+        except Exception as exc:  # noqa: BLE001
+            self.summary.internal_errors.append(f"{type(exc).__name__}: {exc}")
+
     def _hold(self, reason: str, **fields) -> None:
         if self.hold is not None and self.hold.state != "HOLD":
             self.summary.holds += 1
@@ -316,14 +323,21 @@ class _Runner:
                     msg = f"internal error: {type(exc).__name__}: {exc}"
                 s.outcome = "interrupted" if kind == "signal" else "fault"
                 s.fault, s.fault_kind = msg, kind
-                self.log.write("fault", sync=True, kind=kind, message=msg)
-                self._hold("fault", detail=kind)
+                # nothing on the way to the vent may stop it: log and hold failures are swallowed
+                self._safe(lambda: self.log.write("fault", sync=True, kind=kind, message=msg))
+                self._safe(lambda: self._hold("fault", detail=kind))
                 self._vent_and_confirm()
                 s.exit_code = 3
-                self._finish()
-                vent = "vent confirmed" if s.vent_confirmed else (
-                    "vent acknowledged, not confirmed" if s.vent_acked else "vent NOT acknowledged: rely on the rig watchdog")
-                err = RigFault(f"{msg}; all channels vented ({vent})")
+                self._safe(self._finish)
+                if s.vent_confirmed:
+                    vent = "all channels vented (vent confirmed)"
+                elif s.vent_acked:
+                    vent = "VENT acknowledged, vent not confirmed"
+                else:
+                    wd = self.session.info.watchdog_ms if self.session.info else None
+                    vent = "VENT not acknowledged: the rig's watchdog vents it" + (
+                        f" {wd} ms after the last command it executed" if wd else "")
+                err = RigFault(f"{msg}; {vent}")
                 err.summary = s
                 raise err from None
             self._hold("end")
@@ -481,6 +495,9 @@ class _Runner:
         self.summary.max_readback_error_pa = {(ids[c] or f"ch{c}"): round(float(max_env[c]), 1)
                                               for c in range(len(ids)) if ids[c]}
 
+    def _log_safe(self, event: str, **fields) -> None:
+        self._safe(lambda: self.log.write(event, **fields))
+
     def _vent_and_confirm(self) -> None:
         """VENT, then VENT again (always accepted, carries the pressures) until they read low."""
         s, session, opt = self.summary, self.session, self.opt
@@ -490,7 +507,7 @@ class _Runner:
             try:
                 ack = session.vent()
             except Exception as exc:  # noqa: BLE001 - whatever failed, report it and stop trying
-                self.log.write("vent", sync=True, acked=s.vent_acked, confirmed=False, error=str(exc))
+                self._log_safe("vent", sync=True, acked=s.vent_acked, confirmed=False, error=str(exc))
                 break
             s.vent_acked = True
             st = ack.status
@@ -500,18 +517,18 @@ class _Runner:
             low = bool(np.all(m[finite] <= opt.vent_confirm_pa))
             if st.state == P.VENTED and low and finite.all():
                 s.vent_confirmed = True
-                self.log.write("vent", sync=True, acked=True, confirmed=True, measured_pa=last)
+                self._log_safe("vent", sync=True, acked=True, confirmed=True, measured_pa=last)
                 break
             if st.state == P.VENTED and low:
                 # the working sensors read vented; a failed one can never confirm its channel
-                self.log.write("vent", sync=True, acked=True, confirmed=False, measured_pa=last,
+                self._log_safe("vent", sync=True, acked=True, confirmed=False, measured_pa=last,
                                unverifiable_channels=[int(c) for c in np.nonzero(~finite)[0]],
                                error="vented, but a failed sensor cannot confirm its channel")
                 break
             if self.clock() >= deadline:
                 why = "a sensor reads NAN" if not np.all(np.isfinite(m)) else \
                     f"pressures still above {opt.vent_confirm_pa:g} Pa"
-                self.log.write("vent", sync=True, acked=True, confirmed=False, measured_pa=last,
+                self._log_safe("vent", sync=True, acked=True, confirmed=False, measured_pa=last,
                                error=f"not confirmed within {opt.vent_confirm_timeout_s:g} s: {why}")
                 break
             self.sleep(0.02)
