@@ -89,7 +89,7 @@ class ScheduleOptions:
     cone_margin: float = 0.1
     cone_facets: int = 8
     slack_weight: float = 1e4
-    slack_linear_weight: float = 10.0
+    slack_linear_weight: float = 1e3
     report_position_m: float = 0.1e-3
     report_angle_rad: float = np.radians(0.1)
     newton_tolerance_m: float = 20e-6
@@ -202,7 +202,7 @@ class ScheduleController:
         self.solver.setup(
             _csc(np.eye(n + 1), self._h_rows, self._h_cols, (n + 1, n + 1)), data.linear,
             _csc(np.ones((m, n + 1)), self._a_rows, self._a_cols, (m, n + 1)), data.lower,
-            data.upper, verbose=False, eps_abs=OSQP_EPS, eps_rel=OSQP_EPS, polish=True, scaling=10,
+            data.upper, verbose=False, eps_abs=OSQP_EPS, eps_rel=OSQP_EPS, polishing=True, scaling=10,
             warm_starting=True, max_iter=20000, adaptive_rho=True, check_termination=10)
         p0 = self.p_op if initial_pressures_pa is None else np.asarray(initial_pressures_pa, float)
         self.reset(p0)
@@ -320,7 +320,7 @@ class ScheduleController:
         ay = data.constraints @ inv_t
         self.solver.update(q=inv_t.T @ data.linear, l=data.lower, u=data.upper,
                            Ax=ay[self._a_rows, self._a_cols])
-        res = self.solver.solve()
+        res = self.solver.solve(raise_error=False)
         status = str(res.info.status)
         y = np.asarray(res.x, dtype=float)
         if y.size != self.n + 1 or not np.all(np.isfinite(y)):

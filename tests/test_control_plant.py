@@ -1,0 +1,156 @@
+"""The contact plant: analytic derivatives, conservative forces, agreement with the grasp core."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from iabcli.control.plant import (PlantError, build_plant, left_jacobian, left_jacobian_inverse,
+                                  with_damping, with_force_error, _rotation_matrix)
+from iabcli.grasp.actuators import evaluate
+from iabcli.grasp.linear_model import contact_stiffness, linear_model
+from iabcli.grasp.matrix import grasp_matrix
+from iabcli.grasp.operating import nonlinear_statics, operating_point
+
+from test_control_fixtures import ellipsoid_mechanism
+
+RNG = np.random.default_rng(7)
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return build_plant(ellipsoid_mechanism())
+
+
+@pytest.fixture(scope="module")
+def oblique():
+    return build_plant(ellipsoid_mechanism(tilt_axes=True))
+
+
+def _random_state(p, scale=1.0):
+    u = RNG.normal(size=6) * np.r_[[1e-3] * 3, [0.02] * 3] * scale
+    return u, p.operating_pressures_pa + RNG.normal(size=p.n) * 2e3
+
+
+@pytest.mark.parametrize("which", ["plant", "oblique"])
+def test_analytic_derivatives_match_central_differences(which, request):
+    p = request.getfixturevalue(which)
+    u, P = _random_state(p)
+    lin = p.linearise(u, P)
+    h = 1e-7
+    jac = np.column_stack([(p.wrench(u + e, P) - p.wrench(u - e, P)) / (2 * h) for e in h * np.eye(6)])
+    assert np.allclose(lin.dw_du, jac, rtol=0, atol=1e-6 * np.abs(jac).max())
+    jp = np.column_stack([(p.wrench(u, P + e) - p.wrench(u, P - e)) / 2.0 for e in np.eye(p.n)])
+    assert np.allclose(lin.dw_dp, jp, rtol=0, atol=1e-6 * np.abs(jp).max())
+
+    def comp(uu):
+        c = p.contact_state(uu, P)
+        return np.column_stack([c.tangential_n, c.normal_n, c.torsion_nm])
+
+    dc = np.stack([(comp(u + e) - comp(u - e)) / (2 * h) for e in h * np.eye(6)], axis=-1)
+    assert np.allclose(lin.dcontact_du, dc, rtol=0, atol=1e-6 * np.abs(dc).max())
+
+
+@pytest.mark.parametrize("which", ["plant", "oblique"])
+def test_forces_are_the_gradient_of_the_potential(which, request):
+    """Conservative contacts: −∂V/∂u equals the generalised force of the wrench."""
+    p = request.getfixturevalue(which)
+    u, P = _random_state(p, 2.0)
+    h = 1e-7
+    grad = np.array([-(p.potential_energy(u + e, P) - p.potential_energy(u - e, P)) / (2 * h)
+                     for e in h * np.eye(6)])
+    w = p.wrench(u, P)
+    moment_about_head_origin = w[3:] - np.cross(u[:3], w[:3])
+    gen = np.concatenate([w[:3], left_jacobian(u[3:]).T @ moment_about_head_origin])
+    assert np.allclose(grad, gen, rtol=0, atol=1e-6 * np.abs(gen).max())
+
+
+def test_operating_point_holds_the_head_at_the_nominal_pose(plant):
+    u = plant.static_pose(plant.operating_pressures_pa)
+    assert np.max(np.abs(u[:3])) < 1e-9 and np.max(np.abs(u[3:])) < 1e-8
+
+
+def test_linearisation_is_the_grasp_cores_compliant_model():
+    """At u = 0 the stiffness is G K Gᵀ (plus small preload terms) and the manipulation map
+    is (G K Gᵀ)⁻¹ G S, for axes along the normals on a spherical head."""
+    mech = ellipsoid_mechanism(sphere=True)
+    p = build_plant(mech)
+    op = p.operating_pressures_pa
+    kn = evaluate(mech.actuators, "normal_stiffness_n_per_m", op, mech.standoff_m)
+    c = evaluate(mech.actuators, "contact_radius_m", op, mech.standoff_m)
+    gain = evaluate(mech.actuators, "force_gain_n_per_pa", op, mech.standoff_m)
+    g = grasp_matrix(mech.points_m, mech.frames, mech.contact_model)
+    lm = linear_model(g, mech.contact_model, kn, gain, c, 0.09)
+    lin = p.linearise(np.zeros(6), op)
+    assert np.allclose(-lin.dw_du, lm.head_stiffness, rtol=0, atol=1e-3 * np.abs(lm.head_stiffness).max())
+    assert np.allclose(lin.dw_dp, lm.blocked_wrench_map, rtol=1e-9, atol=1e-12)
+    assert np.allclose(lin.manipulation(), lm.manipulation, rtol=0, atol=2e-2 * np.abs(lm.manipulation).max())
+
+
+def test_static_pose_matches_the_grasp_cores_nonlinear_statics_on_a_sphere():
+    mech = ellipsoid_mechanism(sphere=True)
+    p = build_plant(mech)
+    op = operating_point(mech.points_m, mech.frames, mech.standoff_m, mech.contact_model, mech.friction,
+                         None, mech.actuators, mech.p_min_pa, mech.p_max_pa, mech.head_mass_kg,
+                         mech.head_com_m, cone_margin=0.2, min_normal_force_n=0.1)
+    kn = evaluate(mech.actuators, "normal_stiffness_n_per_m", op.pressures_pa, mech.standoff_m)
+    c = evaluate(mech.actuators, "contact_radius_m", op.pressures_pa, mech.standoff_m)
+    ns = nonlinear_statics(mech.points_m, mech.frames, mech.standoff_m, mech.actuators, mech.contact_model,
+                           op.contact_forces, contact_stiffness(kn, c, mech.contact_model),
+                           mech.head_mass_kg, mech.head_com_m, mech.axes)
+    dp = np.array([1, -1, 0.5, 0, -0.5, 1, 0, 0.3]) * 2e3
+    ug = ns.solve(op.pressures_pa + dp)
+    up = p.static_pose(op.pressures_pa + dp)
+    scale = np.r_[1, 1, 1, [p.length_m] * 3]
+    # the two differ only in how tangential / torsional preloads turn with the head
+    assert np.linalg.norm((up - ug) * scale) < 0.01 * np.linalg.norm(ug * scale)
+
+
+def test_rotation_helpers():
+    th = np.array([0.3, -0.2, 0.5])
+    assert np.allclose(left_jacobian(th) @ left_jacobian_inverse(th), np.eye(3), atol=1e-12)
+    # ω̂ = Ṙ Rᵀ with ω = J_l(θ) θ̇
+    thdot = np.array([0.1, 0.4, -0.3])
+    h = 1e-6
+    rdot = (_rotation_matrix(th + h * thdot) - _rotation_matrix(th - h * thdot)) / (2 * h)
+    w_hat = rdot @ _rotation_matrix(th).T
+    w = np.array([w_hat[2, 1], w_hat[0, 2], w_hat[1, 0]])
+    assert np.allclose(w, left_jacobian(th) @ thdot, atol=1e-8)
+    for small in (np.zeros(3), np.full(3, 1e-9)):
+        assert np.allclose(left_jacobian(small), np.eye(3), atol=1e-8)
+        assert np.allclose(_rotation_matrix(small), np.eye(3), atol=1e-8)
+
+
+def test_inertia_includes_the_moving_dome_mass(plant):
+    mech = ellipsoid_mechanism()
+    m_disc = 1070.0 * np.pi * 0.0275 ** 2 * 0.0025
+    assert np.allclose(plant.iab_mass_kg, m_disc / 3)
+    assert np.isclose(plant.inertial_mass_kg, mech.head_mass_kg + 8 * m_disc / 3)
+    mm = plant.mass_matrix()
+    assert np.allclose(mm, mm.T) and np.all(np.linalg.eigvalsh(mm) > 0)
+    # the domes add inertia but no weight: the operating point is unchanged
+    assert np.allclose(plant.wrench(np.zeros(6), plant.operating_pressures_pa), 0, atol=1e-3)
+
+
+def test_damping_ratio_sets_beta_from_the_slowest_mode(plant):
+    f1 = plant.natural_frequencies_hz().min()
+    assert np.isclose(plant.damping_beta_s, 2 * 0.3 / (2 * np.pi * f1))
+    assert with_damping(plant, 0.0).damping_beta_s == 0.0
+
+
+def test_force_error_scales_the_normal_forces(plant):
+    q = with_force_error(plant, 1.1)
+    P = plant.operating_pressures_pa
+    assert np.allclose(q.contact_state(np.zeros(6), P).normal_n,
+                       1.1 * plant.contact_state(np.zeros(6), P).normal_n)
+    assert with_force_error(plant, 1.0) is plant
+
+
+def test_layout_that_does_not_hold_the_head_is_refused():
+    with pytest.raises(PlantError, match="elastically"):
+        build_plant(ellipsoid_mechanism(model="frictionless"))
+    mech = replace(ellipsoid_mechanism(), head_mass_kg=2000.0)
+    with pytest.raises(PlantError, match="no operating point"):
+        build_plant(mech)
