@@ -129,10 +129,11 @@ class HoldResult:
 
 
 def hold_exact(problem: SynthesisProblem, tables: SiteTables, subset, actuators=None,
-               standoff_m=None, p_cap_pa: float | None = None) -> HoldResult:
+               standoff_m=None, p_cap_pa: float | None = None, fallback: bool = True) -> HoldResult:
     """Exact gravity-hold test of the layout ``subset`` (k,) (see module docs).
 
-    ``p_cap_pa`` lowers the upper pressure limit (peak-pressure bisection).
+    ``p_cap_pa`` lowers the upper pressure limit (peak-pressure bisection); ``fallback=False``
+    skips the sequential convex program when the torsion bounds disagree (result ``None``).
     """
     m = problem.sites
     req = problem.requirements
@@ -183,6 +184,8 @@ def hold_exact(problem: SynthesisProblem, tables: SiteTables, subset, actuators=
         fn = f[:, 2]
         p = pressures_for_forces(acts, s, np.clip(fn, f_lo, f_hi), tables.p_min_pa, p_hi)
         return HoldResult(True, p, f, "socp")
+    if not fallback:
+        return HoldResult(None, nan, np.zeros((k, mc)), "socp-undecided")
     from ..grasp.operating import operating_point
 
     op = operating_point(tables.points_m[idx], m.frames[idx], s, tables.model, m.friction, None,
@@ -208,7 +211,8 @@ def peak_pressure(problem: SynthesisProblem, tables: SiteTables, subset, lower_p
         lo = tables.p_min_pa
     while hi - lo > tol_pa:
         mid = 0.5 * (lo + hi)
-        r = hold_exact(problem, tables, subset, actuators, standoff_m, p_cap_pa=mid)
+        # an undecided cap counts as not holding: the peak returned is always a verified hold
+        r = hold_exact(problem, tables, subset, actuators, standoff_m, p_cap_pa=mid, fallback=False)
         if r.feasible:
             hi = min(mid, float(np.max(r.pressures_pa)))
         else:
