@@ -1,0 +1,88 @@
+"""Executors: identical synthesis results in-process, on local processes and on Dask."""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+import pytest
+
+from iabcli.synthesis import (DaskExecutor, ProcessExecutor, SerialExecutor, make_executor,
+                              number_synthesis)
+from test_synthesis_problem import ellipsoid_problem, head24_sites
+
+NAMES = ["occiput-low-L", "occiput-low-R", "forehead-L", "forehead-R", "temple-high-L",
+         "temple-high-R", "chin-L", "chin-R", "neck-high-L", "neck-high-R", "vertex-mid",
+         "forehead-mid", "parietal-L", "parietal-R"]
+
+
+def _problem():
+    ids = head24_sites()[0]
+    return ellipsoid_problem([ids.index(x) for x in NAMES], count=(6, 7), keep=4)
+
+
+def _fingerprint(res):
+    return (res.min_iabs, res.screened, res.exact_checked,
+            [(lay.sites, lay.mirror, lay.score) for lay in res.layouts],
+            [(lay.sites, lay.score) for lay in res.pareto],
+            [r.as_dict() for r in res.certificate.records])
+
+
+@pytest.fixture
+def small_chunks(monkeypatch):
+    # many chunks even for a small problem, so the executors really split the work
+    mod = importlib.import_module("iabcli.synthesis.number_synthesis")  # the function shadows it
+
+    monkeypatch.setattr(mod, "CHUNK_SIZE", 97)
+    monkeypatch.setattr(mod, "EXACT_BATCH", 3)
+    return mod
+
+
+def test_serial_process_and_dask_agree(small_chunks):
+    distributed = pytest.importorskip("distributed")
+    prob = _problem()
+    seen = []
+    ref = number_synthesis(prob, SerialExecutor(), progress=lambda *a: seen.append(a))
+    assert any(label.endswith("screening") for label, _, _ in seen)
+    assert seen[-1][1] <= seen[-1][2]
+    with ProcessExecutor(2) as ex:
+        assert ex.workers == 2
+        local = number_synthesis(prob, ex)
+    assert _fingerprint(local) == _fingerprint(ref)
+    # two threaded workers talking TCP on loopback only
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  protocol="tcp://", host="127.0.0.1",
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        ex = DaskExecutor(client=client)
+        assert ex.workers == 2
+        on_dask = number_synthesis(prob, ex)
+        ex.close()
+    assert _fingerprint(on_dask) == _fingerprint(ref)
+
+
+def test_make_executor_choices():
+    assert isinstance(make_executor(1), SerialExecutor)
+    ex = make_executor(2)
+    assert isinstance(ex, ProcessExecutor) and ex.workers == 2
+    ex.close()
+    # order of results is the task order whatever the completion order
+    with ProcessExecutor(2) as ex:
+        out = ex.map(_square, None, list(range(7)))
+    assert out == [i * i for i in range(7)]
+
+
+def _square(_ctx, x):
+    return x * x
+
+
+def test_process_pool_results_keep_floating_point_identity():
+    # the same chunk screened in a worker process and here gives bit-identical scores
+    mod = importlib.import_module("iabcli.synthesis.number_synthesis")  # the function shadows it
+
+    prob = _problem()
+    task = (6, 0, 500, True)
+    here = mod.screen_chunk(prob, task)
+    with ProcessExecutor(2) as ex:
+        there = ex.map(mod.screen_chunk, prob, [task, task])[1]
+    assert np.array_equal(here.scores, there.scores) and np.array_equal(here.ranks, there.ranks)
