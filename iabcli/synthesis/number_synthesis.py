@@ -316,6 +316,25 @@ def _evaluate_count(problem, k, want, executor, prune, progress, stats):
     return rec, layouts
 
 
+def evaluate_count(problem: SynthesisProblem, k: int, want: int | None = None, executor=None,
+                   progress: Callable[[str, int, int], None] | None = None,
+                   mirror_pruning: bool = True) -> tuple[CountRecord, list[Layout]]:
+    """Classify all ``k``-subsets: screening, then exact checks in score order until the best
+    ``want`` (default ``keep``) feasible layouts are certain or none is left.
+
+    Returns
+    -------
+    (CountRecord, list of Layout)
+    """
+    executor = executor or SerialExecutor()
+    tables = tables_for(problem)
+    prune = bool(mirror_pruning and mirror_symmetric(problem, tables)
+                 and np.any(problem.mirror != np.arange(problem.n)))
+    stats = {"screened": 0, "exact": 0}
+    return _evaluate_count(problem, k, problem.keep if want is None else want, executor, prune,
+                           progress, stats)
+
+
 def number_synthesis(problem: SynthesisProblem, executor=None,
                      progress: Callable[[str, int, int], None] | None = None,
                      tables: SiteTables | None = None, mirror_pruning: bool = True
