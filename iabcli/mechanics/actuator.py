@@ -46,14 +46,16 @@ __all__ = [
 
 PSI = 6894.757293168361
 
-#: Default tabulated pressure range (Pa gauge): 0.3 psi to 20 psi, covering the 3--15 psi band.
-DEFAULT_PRESSURE_RANGE_PA = (0.3 * PSI, 20.0 * PSI)
+#: Default tabulated pressure range (Pa gauge): 0.3 psi to 16 psi, covering the 3--15 psi band.
+DEFAULT_PRESSURE_RANGE_PA = (0.3 * PSI, 16.0 * PSI)
 
-#: Default ring stiffness C4 (Pa) of the fabric reinforcement. Basis: a non-woven polyester ring
-#: fabric (tensile modulus ~25 MPa), 0.4 mm of the 2.5 mm wall (fraction 0.16), laser-cut rings
-#: covering half of the disc: E_eff ~ 25 MPa x 0.16 x 0.5 = 2 MPa, and the fibre term's
-#: small-strain modulus is 4 C4, so C4 = 0.5 MPa. See docs/model.md, "Membrane model".
-DEFAULT_RING_C4_PA = 5.0e5
+#: Default ring stiffness C4 (Pa) of the fabric reinforcement. Basis: a polyester ring fabric
+#: (in-plane tensile modulus ~40 MPa) taking 0.5 mm of the 2.5 mm wall (fraction 0.2), the
+#: laser-cut rings covering half of the disc: E_eff ~ 40 MPa x 0.2 x 0.5 = 4 MPa, and the fibre
+#: term's small-strain modulus is 4 C4, so C4 = 1 MPa (about 14 times the matrix shear modulus).
+#: With it the Dragon Skin 10 IAB of the paper's size has no limit point up to 40 psi, while the
+#: same disc without rings balloons (docs/model.md, "Membrane model").
+DEFAULT_RING_C4_PA = 1.0e6
 
 
 class ActuatorDomainError(InflationDomainError):
@@ -103,22 +105,22 @@ def _check_pressure(p, lo, hi):
 
 
 class _TableBuilder:
-    """Solves the contact problem on a (pressure, contact fraction) grid in one batch."""
+    """Solves the contact problem on a (pressure, contact fraction) grid (collocation sweep)."""
 
-    def __init__(self, membrane: ClampedMembrane, p_lo: float, p_hi: float, khead: float,
+    def __init__(self, membrane: ClampedMembrane, p_lo: float, p_hi: float, head_radius_m: float,
                  n_p: int, n_x: int, x_max: float):
         self.m = membrane
-        self.khead = khead
+        self.head_radius_m = head_radius_m
         lim = membrane.limit_point
         if lim is not None and lim.pressure_pa <= p_hi:
             raise ActuatorDomainError(
                 f"the IAB snaps through at {lim.pressure_pa:.6g} Pa (pole stretch "
                 f"{lim.stretch:.4g}), below the required maximum pressure {p_hi:.6g} Pa; add ring "
                 f"reinforcement (ring_c4) or lower the pressure range")
-        lam_t, p_t, _, _, _ = membrane.free_branch
-        if p_t[-1] < p_hi:
-            raise ActuatorDomainError(f"free inflation reaches only {p_t[-1]:.6g} Pa within pole "
-                                      f"stretch {lam_t[-1]:.3g}; lower the pressure range")
+        top = membrane.free_branch["pressure_pa"][-1]
+        if top < p_hi:
+            raise ActuatorDomainError(f"free inflation is solved only up to {top:.6g} Pa (the IAB "
+                                      f"balloons); lower the pressure range below it")
         self.p = np.geomspace(p_lo, p_hi, n_p)
         # clustered towards first touch, where the patch grows fastest
         self.x = x_max * np.linspace(0.0, 1.0, n_x) ** 1.25
@@ -128,38 +130,13 @@ class _TableBuilder:
         self.vol_free = free.volume_m3
 
     def solve(self):
-        m = self.m
-        P, X = np.meshgrid(self.p, self.x[1:], indexing="ij")
-        lamf = np.broadcast_to(self.lam_free[:, None], P.shape)
-        pbar = (P / m.pressure_scale_pa).ravel()
-        xc = X.ravel()
-        lo = np.full(pbar.size, 1.0 + 1e-9)
-        hi = 1.0 + 1.25 * (lamf.ravel() - 1.0) + 0.02
-        for _ in range(20):
-            g = m._shoot(hi, pbar, xc, self.khead)["residual"]
-            need = g <= 0.0
-            if not np.any(need):
-                break
-            lo = np.where(need, hi, lo)
-            hi = np.where(need, 1.0 + 2.0 * (hi - 1.0), hi)
-        lam, res, (glo, ghi) = m._solve_pole(pbar, xc, self.khead, lo, hi)
-        if np.any(np.abs(res["residual"]) > 1e-7):
-            raise RuntimeError("membrane contact solution did not converge (clamp residual "
-                               f"{float(np.max(np.abs(res['residual']))):.3g})")
-        shape = P.shape
-        a = m.radius_m
-        s = res["height"].reshape(shape) * a
-        force = res["force"].reshape(shape) * m.force_scale_n
-        crad = res["contact_radius"].reshape(shape) * a
-        vol = res["volume"].reshape(shape) * a ** 3
-        rim = res["rim_force"].reshape(shape) * m.force_scale_n
-        lam = lam.reshape(shape)
+        sw = self.m.contact_sweep(self.p, self.x[1:], self.head_radius_m)
         col = lambda v, f: np.concatenate([f[:, None], v], axis=1)  # noqa: E731
         zeros = np.zeros(self.p.size)
-        return dict(s=col(s, self.h), force=col(force, zeros), crad=col(crad, zeros),
-                    vol=col(vol, self.vol_free), rim=col(rim, zeros),
-                    lam=col(lam, self.lam_free), x=np.broadcast_to(self.x, (self.p.size,
-                                                                             self.x.size)))
+        return dict(s=col(sw["standoff_m"], self.h), force=col(sw["normal_force_n"], zeros),
+                    crad=col(sw["contact_radius_m"], zeros), vol=col(sw["volume_m3"], self.vol_free),
+                    rim=col(sw["rim_force_n"], zeros), lam=col(sw["pole_stretch"], self.lam_free),
+                    x=np.broadcast_to(self.x, (self.p.size, self.x.size)))
 
 
 @dataclass(frozen=True)
@@ -200,7 +177,7 @@ class TabulatedActuator:
               pressure_range_pa: tuple[float, float] = DEFAULT_PRESSURE_RANGE_PA,
               head_radius_m: float = math.inf,
               ring_core_fraction: float = DEFAULT_RING_CORE_FRACTION,
-              n_pressure: int = 16, n_contact: int = 12, contact_fraction_max: float = 0.8,
+              n_pressure: int = 16, n_contact: int = 18, contact_fraction_max: float = 0.95,
               n_standoff: int = 28) -> "TabulatedActuator":
         """Solve the membrane on a grid and fit the splines (a few seconds).
 
@@ -231,22 +208,34 @@ class TabulatedActuator:
             raise ActuatorDomainError(f"pressure range must satisfy 0 < min < max (got "
                                       f"{p_lo:g}, {p_hi:g} Pa)")
         mem = ClampedMembrane(energy.with_fibre(ring_c4_pa, math.pi / 2), radius_m, thickness_m,
-                              ring_core_fraction=ring_core_fraction, n_log=30, n_lin=100)
-        khead = radius_m / head_radius_m
-        b = _TableBuilder(mem, p_lo, p_hi, khead, n_pressure, n_contact, contact_fraction_max)
+                              ring_core_fraction=ring_core_fraction)
+        b = _TableBuilder(mem, p_lo, p_hi, head_radius_m, n_pressure, n_contact,
+                          contact_fraction_max)
         t = b.solve()
         u = t["s"] / b.h[:, None]
-        if np.any(np.diff(u, axis=1) >= 0.0):
-            raise RuntimeError("standoff is not monotone in the contact patch size; the table "
+        # Deep indentations where the force stops growing (the pressed patch's hoop stretch
+        # collapses; a real membrane would wrinkle there) are outside the model: each row is
+        # used up to its force maximum and the table's u_min is the shallowest such end.
+        ends = []
+        for i in range(u.shape[0]):
+            f = t["force"][i]
+            j = int(np.argmax(f))
+            if np.any(np.diff(u[i, :j + 1]) >= 0.0):
+                raise RuntimeError("standoff is not monotone in the contact patch size; the "
+                                   "table cannot be built for this IAB")
+            ends.append(j)
+        if min(ends) < 4:
+            raise RuntimeError("the contact force stops growing right after touch; the table "
                                "cannot be built for this IAB")
-        u_min = float(np.max(u[:, -1]))
+        u_min = float(max(u[i, j] for i, j in enumerate(ends)))
         ug = u_min + (1.0 - u_min) * (1.0 - np.cos(np.linspace(0.0, np.pi / 2, n_standoff)))
         # resample each pressure row from the solved patch sizes onto the common u grid
         fields = {k: np.empty((b.p.size, ug.size)) for k in ("force", "crad", "vol", "lam", "x")}
         for i in range(b.p.size):
-            ui = u[i, ::-1]
+            j = ends[i] + 1
+            ui = u[i, :j][::-1]
             for k in fields:
-                fields[k][i] = interpolate.CubicSpline(ui, np.asarray(t[k])[i, ::-1])(ug)
+                fields[k][i] = interpolate.CubicSpline(ui, np.asarray(t[k])[i, :j][::-1])(ug)
         lp = np.log(b.p)
         fs = mem.force_scale_n
         spl = lambda v: interpolate.RectBivariateSpline(lp, ug, v, kx=3, ky=3)  # noqa: E731
@@ -371,10 +360,10 @@ def tabulated_actuator(energy: StrainEnergy, radius_m: float, thickness_m: float
 class MembraneActuator:
     """Full actuator model: every evaluation solves the membrane contact problem.
 
-    Contact states are found by a damped 2-D Newton iteration on (pole stretch, patch fraction)
-    with the clamp residual and the standoff as equations, started from a tabulated guess, with
-    a finer integrator than the table's. Derivatives are central differences of solved states
-    (relative step ``1e-4`` in ``P``, ``1e-4 h`` in ``s``).
+    Contact states come from :meth:`ClampedMembrane.contact_state` (collocation, continuation in
+    the patch size from the free state, then a secant iteration to the standoff) on a mesh twice
+    as fine as the table's. Derivatives are central differences of solved states (relative
+    step ``1e-4`` in ``P`` and ``s``).
     """
 
     energy: StrainEnergy
@@ -383,20 +372,14 @@ class MembraneActuator:
     ring_c4_pa: float = DEFAULT_RING_C4_PA
     head_radius_m: float = math.inf
     ring_core_fraction: float = DEFAULT_RING_CORE_FRACTION
-    n_log: int = 40
-    n_lin: int = 200
+    n_log: int = 80
+    n_lin: int = 320
 
     @cached_property
     def membrane(self) -> ClampedMembrane:
         return ClampedMembrane(self.energy.with_fibre(self.ring_c4_pa, math.pi / 2), self.radius_m,
                                self.thickness_m, ring_core_fraction=self.ring_core_fraction,
                                n_log=self.n_log, n_lin=self.n_lin)
-
-    @cached_property
-    def guide(self) -> TabulatedActuator:
-        """The tabulated model used for starting guesses."""
-        return tabulated_actuator(self.energy, self.radius_m, self.thickness_m, self.ring_c4_pa,
-                                  DEFAULT_PRESSURE_RANGE_PA, self.head_radius_m)
 
     def free_apex_height_m(self, pressure_pa):
         """Free apex height (m) at each pressure (exact solve)."""
@@ -410,59 +393,13 @@ class MembraneActuator:
         """Solve contact states for broadcast arrays of pressure and standoff."""
         p, s = np.broadcast_arrays(np.asarray(pressure_pa, dtype=float),
                                    np.asarray(standoff_m, dtype=float))
-        shape = p.shape
-        p, s = p.ravel(), s.ravel()
-        m = self.membrane
-        h = self.free_apex_height_m(p)
-        inside = s < h
-        n = p.size
-        out = dict(force=np.zeros(n), crad=np.zeros(n), lam=np.full(n, np.nan), x=np.zeros(n),
-                   rim=np.zeros(n), vol=m.free_state(pressure_pa=p).volume_m3)
-        idx = np.nonzero(inside)[0]
-        if idx.size:
-            g0 = self.guide.contact_state(p[idx], s[idx])
-            lam = g0.pole_stretch.copy()
-            x = np.clip(g0.contact_fraction, 1e-3, 0.95)
-            pbar = p[idx] / m.pressure_scale_pa
-            target = s[idx] / m.radius_m
-            kh = m.radius_m / self.head_radius_m
-            for _ in range(30):
-                dl = 1e-6 * (lam - 1.0) + 1e-9
-                dx = 1e-6
-                k = idx.size
-                r = m._shoot(np.concatenate([lam, lam + dl, lam]), np.tile(pbar, 3),
-                             np.concatenate([x, x, x + dx]), kh)
-                g = r["residual"].reshape(3, k)
-                z = r["height"].reshape(3, k) - target
-                f1, f2 = g[0], z[0]
-                j11, j12 = (g[1] - g[0]) / dl, (g[2] - g[0]) / dx
-                j21, j22 = (z[1] - z[0]) / dl, (z[2] - z[0]) / dx
-                det = j11 * j22 - j12 * j21
-                d_lam = -(j22 * f1 - j12 * f2) / det
-                d_x = -(-j21 * f1 + j11 * f2) / det
-                # damp: keep the pole stretched and the patch inside the disc
-                t = np.ones(k)
-                t = np.where(lam + d_lam < 1.0 + 0.5 * (lam - 1.0), 0.5 * (lam - 1.0) / np.abs(
-                    d_lam), t)
-                t = np.minimum(t, np.where(x + d_x < 0.5 * x, 0.5 * x / np.abs(d_x), 1.0))
-                t = np.minimum(t, np.where(x + d_x > 0.98, (0.98 - x) / np.abs(d_x), 1.0))
-                lam = lam + t * d_lam
-                x = x + t * d_x
-                if np.all((np.abs(f1) < 1e-11) & (np.abs(f2) < 1e-11)):
-                    break
-            r = m._shoot(lam, pbar, x, kh)
-            if np.any(np.abs(r["residual"]) > 1e-8) or np.any(
-                    np.abs(r["height"] - target) > 1e-8):
-                raise RuntimeError("membrane contact solution did not converge")
-            out["force"][idx] = r["force"] * m.force_scale_n
-            out["crad"][idx] = r["contact_radius"] * m.radius_m
-            out["lam"][idx] = lam
-            out["x"][idx] = x
-            out["rim"][idx] = r["rim_force"] * m.force_scale_n
-            out["vol"][idx] = r["volume"] * m.radius_m ** 3
-        rs = lambda v: v.reshape(shape)  # noqa: E731
-        return ContactState(rs(p), rs(s), rs(out["force"]), rs(out["crad"]), rs(out["lam"]),
-                            rs(out["x"]), rs(out["rim"]), rs(out["vol"]), rs(inside))
+        try:
+            r = self.membrane.contact_state(p, s, self.head_radius_m)
+        except InflationDomainError as exc:
+            raise ActuatorDomainError(str(exc)) from None
+        return ContactState(p, s, r["normal_force_n"], r["contact_radius_m"], r["pole_stretch"],
+                            r["contact_fraction"], r["rim_force_n"], r["volume_m3"],
+                            r["in_contact"])
 
     def normal_force_n(self, pressure_pa, standoff_m):
         """Normal force (N), exact solve."""

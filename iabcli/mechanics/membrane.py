@@ -237,6 +237,10 @@ class ClampedMembrane:
                                  np.broadcast_arrays(lam0, pbar, xc, khead))
         n = lam0.shape[0]
         alive = np.ones(n, dtype=bool)
+        # A failed shot counts as "rim overshot" (+1) when its stretches blew up and as
+        # "curled short" (-1) when it folded or compressed: that keeps the residual's sign
+        # meaningful for the bracketing solvers.
+        dead_sign = np.full(n, -1.0)
         l1 = lam0.copy()
         l2 = lam0.copy()
         zeta = np.zeros(n)
@@ -266,7 +270,9 @@ class ClampedMembrane:
                        for yy, a1, a2, a3, a4 in zip(y, k1, k2, k3, k4)]
                 ok = has_contact & alive
                 l1, l2, zeta, vol = (np.where(ok, u, yy) for u, yy in zip(upd, y))
-                bad = ok & ~((l1 > 0.05) & (l2 > 0.05) & np.isfinite(l1) & np.isfinite(l2))
+                bad = ok & ~((l1 > 0.05) & (l2 > 0.05) & (l1 < 50.0) & (l2 < 50.0))
+                blown = bad & ~((l1 < 50.0) & (l2 < 50.0))
+                dead_sign = np.where(blown, 1.0, dead_sign)
                 alive &= ~bad
                 l1 = np.where(alive, l1, 1.0)
                 l2 = np.where(alive, l2, 1.0)
@@ -298,7 +304,10 @@ class ClampedMembrane:
             upd = [yy + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
                    for yy, a1, a2, a3, a4 in zip(y, k1, k2, k3, k4)]
             l1, l2, psi, zeta, vol = (np.where(alive, u, yy) for u, yy in zip(upd, y))
-            bad = alive & ~((l1 > 0.05) & (l2 > 0.05) & (np.abs(psi) < _PSI_DEAD) & np.isfinite(l1)
+            blown = alive & ~((l1 < 50.0) & (l2 < 50.0))
+            dead_sign = np.where(blown, 1.0, dead_sign)
+            bad = alive & ~((l1 > 0.05) & (l2 > 0.05) & (l1 < 50.0) & (l2 < 50.0)
+                            & (np.abs(psi) < _PSI_DEAD) & np.isfinite(l1)
                             & np.isfinite(l2) & np.isfinite(psi))
             alive &= ~bad
             l1 = np.where(alive, l1, 1.0)
@@ -308,7 +317,7 @@ class ClampedMembrane:
                 prof.append((xa + h, l1.copy(), l2.copy(), psi.copy(), zeta.copy()))
         m1r, m2r, _, _, _ = self._derivs(l1, l2, np.ones(n))
         t1_rim = m1r / l2
-        residual = np.where(alive, l2 - 1.0, -1.0)
+        residual = np.where(alive, l2 - 1.0, dead_sign)
         force = pbar * np.pi * r_edge ** 2 - 2.0 * np.pi * r_edge * t1_edge * np.sin(
             np.where(has_contact, psi_edge_from(khead, r_edge), 0.0))
         rim_force = pbar * np.pi - 2.0 * np.pi * t1_rim * np.sin(psi)
@@ -450,6 +459,243 @@ class ClampedMembrane:
                 res[k][sel] = res2[k]
         return u, res
 
+    # ---------------------------------------------------------------- batch collocation (global)
+    def _jac3(self, x, l1, l2, psi, pbar):
+        f0 = self._free_rhs(x, l1, l2, psi, pbar)
+        jac = np.empty(l1.shape + (3, 3))
+        for k in range(3):
+            d = 1e-7 * (1.0 if k == 2 else np.maximum(np.abs((l1, l2)[k]), 1.0))
+            args = [l1, l2, psi]
+            args[k] = args[k] + d
+            fk = self._free_rhs(x, *args, pbar)
+            for i in range(3):
+                jac[..., i, k] = (fk[i] - f0[i]) / d
+        return f0, jac
+
+    def _jac2(self, x, l1, l2, khead):
+        f0 = self._contact_rhs(x, l1, l2, khead)
+        jac = np.empty(l1.shape + (2, 2))
+        for k in range(2):
+            d = 1e-7 * np.maximum(np.abs((l1, l2)[k]), 1.0)
+            args = [l1, l2]
+            args[k] = args[k] + d
+            fk = self._contact_rhs(x, *args, khead)
+            for i in range(2):
+                jac[..., i, k] = (fk[i] - f0[i]) / d
+        return f0, jac
+
+    @cached_property
+    def _tc(self):
+        return _graded_nodes(max(self.n_log // 3, 8), max(self.n_lin // 5, 16))
+
+    @cached_property
+    def _tf(self):
+        return _graded_nodes(max(self.n_log // 2, 12), max(self.n_lin // 2, 40))
+
+    def _meshes(self, xc):
+        contact = xc > _EPS
+        x0 = np.where(contact, xc, _EPS)
+        xf = x0[:, None] + (1.0 - x0)[:, None] * self._tf
+        xk = _EPS + (np.maximum(xc, _EPS) - _EPS)[:, None] * self._tc
+        return contact, xk, xf
+
+    def _residual(self, pbar, xc, khead, C, F, with_jac):
+        """Trapezoidal collocation residuals (and banded Jacobian blocks) for a batch."""
+        contact, xk, xf = self._meshes(xc)
+        b = pbar.size
+        fF = self._jac3(xf, F[..., 0], F[..., 1], F[..., 2], pbar[:, None]) if with_jac else (
+            self._free_rhs(xf, F[..., 0], F[..., 1], F[..., 2], pbar[:, None]), None)
+        fK = self._jac2(xk, C[..., 0], C[..., 1], khead[:, None]) if with_jac else (
+            self._contact_rhs(xk, C[..., 0], C[..., 1], khead[:, None]), None)
+        hf = np.diff(xf, axis=1)
+        hk = np.diff(xk, axis=1)
+        fvF = np.stack(fF[0][:3], axis=-1)
+        fvK = np.stack(fK[0][:2], axis=-1)
+        rF = F[:, 1:] - F[:, :-1] - 0.5 * hf[..., None] * (fvF[:, 1:] + fvF[:, :-1])
+        rK = C[:, 1:] - C[:, :-1] - 0.5 * hk[..., None] * (fvK[:, 1:] + fvK[:, :-1])
+        m1, m2, _, _, _ = self._derivs(F[:, 0, 0], F[:, 0, 1], xf[:, 0])
+        psi_series = pbar * F[:, 0, 0] * F[:, 0, 1] * _EPS / (m1 + m2)
+        psi_edge = np.arcsin(np.clip(-khead * xc * C[:, -1, 1], -1.0, 1.0))
+        # free-only problems keep the contact unknowns as slack copies of the pole state
+        bc_pole = C[:, 0, 0] - C[:, 0, 1]
+        j1 = np.where(contact, F[:, 0, 0] - C[:, -1, 0], F[:, 0, 0] - F[:, 0, 1])
+        j2 = np.where(contact, F[:, 0, 1] - C[:, -1, 1], C[:, -1, 0] - F[:, 0, 0])
+        j3 = np.where(contact, F[:, 0, 2] - psi_edge, F[:, 0, 2] - psi_series)
+        rim = F[:, -1, 1] - 1.0
+        # unknown order: C nodes (l1, l2) ..., F nodes (l1, l2, psi) ...
+        # equation order: pole, contact intervals, junction (3), free intervals, rim
+        R = np.concatenate([bc_pole[:, None], rK.reshape(b, -1),
+                            np.stack([j1, j2, j3], axis=1), rF.reshape(b, -1), rim[:, None]],
+                           axis=1)
+        if not with_jac:
+            return R, (fF[0], fK[0], xf, xk, contact)
+        return R, (fF, fK, hf, hk, contact, xc, khead)
+
+    _LOWER, _UPPER = 5, 5
+
+    def _banded(self, parts):
+        (fF, JF), (fK, JK), hf, hk, contact, xc, khead = parts
+        b, nc = JK.shape[:2]
+        nf = JF.shape[1]
+        m = 2 * nc + 3 * nf
+        lo, up = self._LOWER, self._UPPER
+        ab = np.zeros((b, lo + up + 1, m))
+        eye2, eye3 = np.eye(2), np.eye(3)
+
+        def put(rows, cols, vals):
+            # rows, cols: int arrays (k,); vals: (b, k)
+            ab[:, up + rows - cols, cols] += vals
+
+        # pole row 0
+        ones = np.ones(b)
+        put(np.array([0, 0]), np.array([0, 1]), np.stack([ones, -ones], axis=1))
+        f0 = 2 * nc
+        # contact intervals
+        for j in range(nc - 1):
+            r0 = 1 + 2 * j
+            a_left = -eye2 - 0.5 * hk[:, j, None, None] * JK[:, j]
+            a_right = eye2 - 0.5 * hk[:, j, None, None] * JK[:, j + 1]
+            for i in range(2):
+                put(np.full(2, r0 + i), 2 * j + np.arange(2), a_left[:, i, :])
+                put(np.full(2, r0 + i), 2 * (j + 1) + np.arange(2), a_right[:, i, :])
+        # junction rows
+        r = 2 * nc - 1
+        cl = 2 * (nc - 1)
+        cn = np.where(contact, 1.0, 0.0)
+        put(np.array([r, r, r]), np.array([f0, cl, f0 + 1]),
+            np.stack([ones, -cn, -(1 - cn)], axis=1))
+        put(np.array([r + 1, r + 1, r + 1, r + 1]), np.array([f0 + 1, cl + 1, cl, f0]),
+            np.stack([cn, -cn, 1 - cn, -(1 - cn)], axis=1))
+        put(np.array([r + 2]), np.array([f0 + 2]), np.ones((b, 1)))
+        # (the small dependence of the pole series / psi_edge on the stretches is left out of
+        #  the Jacobian: Newton then converges linearly there, the residual stays exact)
+        # free intervals
+        for j in range(nf - 1):
+            r0 = 2 * nc + 2 + 3 * j
+            a_left = -eye3 - 0.5 * hf[:, j, None, None] * JF[:, j]
+            a_right = eye3 - 0.5 * hf[:, j, None, None] * JF[:, j + 1]
+            for i in range(3):
+                put(np.full(3, r0 + i), f0 + 3 * j + np.arange(3), a_left[:, i, :])
+                put(np.full(3, r0 + i), f0 + 3 * (j + 1) + np.arange(3), a_right[:, i, :])
+        put(np.array([m - 1]), np.array([m - 2]), np.ones((b, 1)))
+        # free-only problems: the contact unknowns are slack; pin them to the pole stretch
+        return ab
+
+    def _collocate(self, pbar, xc, khead, C, F, tol=1e-10, maxit=40):
+        """Damped Newton on the collocation equations for a batch, from the guess ``(C, F)``."""
+        from scipy.linalg import solve_banded
+
+        pbar, xc, khead = (np.asarray(v, dtype=float) for v in (pbar, xc, khead))
+        C, F = C.copy(), F.copy()
+        b = pbar.size
+        nc, nf = C.shape[1], F.shape[1]
+        R, parts = self._residual(pbar, xc, khead, C, F, True)
+        norm = np.max(np.abs(R), axis=1)
+        conv = norm < tol
+        for _ in range(maxit):
+            if np.all(conv):
+                break
+            ab = self._banded(parts)
+            step = np.zeros_like(R)
+            for i in np.nonzero(~conv)[0]:
+                try:
+                    step[i] = solve_banded((self._LOWER, self._UPPER), ab[i], R[i],
+                                           check_finite=False)
+                except (np.linalg.LinAlgError, ValueError):
+                    step[i] = np.nan
+            step = np.where(np.isfinite(step), step, 0.0)
+            t = np.where(conv, 0.0, 1.0)
+            for _ls in range(12):
+                zc = C - t[:, None, None] * step[:, :2 * nc].reshape(b, nc, 2)
+                zf = F - t[:, None, None] * step[:, 2 * nc:].reshape(b, nf, 3)
+                with np.errstate(all="ignore"):
+                    Rn, pn = self._residual(pbar, xc, khead, zc, zf, False)
+                nn = np.max(np.abs(Rn), axis=1)
+                ok = np.isfinite(nn) & (nn < norm) & (np.min(zf[..., :2], axis=(1, 2)) > 0.05) & (
+                    np.min(zc, axis=(1, 2)) > 0.05)
+                ok |= conv
+                if np.all(ok):
+                    break
+                t = np.where(ok, t, 0.5 * t)
+            accept = ok & ~conv
+            C = np.where(accept[:, None, None], zc, C)
+            F = np.where(accept[:, None, None], zf, F)
+            R, parts = self._residual(pbar, xc, khead, C, F, True)
+            norm = np.max(np.abs(R), axis=1)
+            conv = norm < tol
+            if not np.any(accept & ~conv) and not np.all(conv):
+                # nothing improved for the remaining members: stop
+                if not np.any(accept):
+                    break
+        return C, F, norm
+
+    def _collocation_outputs(self, pbar, xc, khead, C, F):
+        _, (fF, fK, xf, xk, contact) = self._residual(pbar, xc, khead, C, F, False)
+        hf = np.diff(xf, axis=1)
+        hk = np.diff(xk, axis=1)
+        trap = lambda f, h: np.sum(0.5 * h * (f[:, 1:] + f[:, :-1]), axis=1)  # noqa: E731
+        height = trap(fF[3], hf) + np.where(contact, trap(fK[2], hk), 0.0)
+        volume = trap(fF[4], hf) + np.where(contact, trap(fK[3], hk), 0.0)
+        l2e = np.where(contact, C[:, -1, 1], 1.0)
+        r_edge = np.where(contact, xc * l2e, 0.0)
+        m1e, _, _, _, _ = self._derivs(np.where(contact, C[:, -1, 0], 1.0), l2e,
+                                       np.maximum(xc, _EPS))
+        psi_e = np.arcsin(np.clip(-khead * r_edge, -1.0, 1.0))
+        force = pbar * np.pi * r_edge ** 2 - 2.0 * np.pi * r_edge * (m1e / l2e) * np.sin(psi_e)
+        m1r, _, _, _, _ = self._derivs(F[:, -1, 0], F[:, -1, 1], np.ones_like(pbar))
+        rim_force = pbar * np.pi - 2.0 * np.pi * (m1r / F[:, -1, 1]) * np.sin(F[:, -1, 2])
+        lam0 = np.where(contact, C[:, 0, 0], F[:, 0, 0])
+        return dict(height=height, volume=volume, force=np.where(contact, force, 0.0),
+                    rim_force=rim_force, contact_radius=r_edge, lam0=lam0,
+                    residual=F[:, -1, 1] - 1.0)
+
+    def _guess_free(self, pbar):
+        """A rough free-inflation profile (Foppl-like cap) to start Newton from at low pressure."""
+        b = pbar.size
+        e = self.mu_pa
+        del e
+        h = 0.6 * np.cbrt(pbar / 3.0)  # Hencky-like apex height over a
+        xf = _EPS + (1.0 - _EPS) * self._tf
+        slope = 2.0 * h[:, None] * xf  # |dz/dx| of h (1 - x^2)
+        F = np.empty((b, xf.size, 3))
+        F[..., 0] = np.sqrt(1.0 + slope ** 2) * (1.0 + 0.3 * h[:, None] ** 2 * (1 - xf ** 2))
+        F[..., 1] = 1.0 + 0.3 * h[:, None] ** 2 * (1.0 - xf ** 2)
+        F[..., 2] = np.arctan(slope)
+        C = np.repeat(F[:, :1, :2], self._tc.size, axis=1)
+        return C, F
+
+    @staticmethod
+    def _profile_of(xk, xf, C, F, contact):
+        """(x, l1, l2, psi) of solved profiles on one merged abscissa, for guess transfer."""
+        xs = np.where(contact[:, None], np.concatenate([xk, xf[:, 1:]], axis=1),
+                      np.concatenate([np.repeat(xf[:, :1], xk.shape[1], axis=1), xf[:, 1:]],
+                                     axis=1))
+        l1 = np.concatenate([C[..., 0], F[:, 1:, 0]], axis=1)
+        l2 = np.concatenate([C[..., 1], F[:, 1:, 1]], axis=1)
+        ps = np.concatenate([np.zeros_like(C[..., 0]), F[:, 1:, 2]], axis=1)
+        l1 = np.where(contact[:, None], l1, np.concatenate(
+            [np.repeat(F[:, :1, 0], xk.shape[1], axis=1), F[:, 1:, 0]], axis=1))
+        l2 = np.where(contact[:, None], l2, np.concatenate(
+            [np.repeat(F[:, :1, 1], xk.shape[1], axis=1), F[:, 1:, 1]], axis=1))
+        return xs, l1, l2, ps
+
+    def _transfer(self, prof, xc_new, khead):
+        xs, l1, l2, ps = prof
+        contact, xk, xf = self._meshes(xc_new)
+        b = xc_new.size
+        C = np.empty((b, xk.shape[1], 2))
+        F = np.empty((b, xf.shape[1], 3))
+        for i in range(b):
+            C[i, :, 0] = np.interp(xk[i], xs[i], l1[i])
+            C[i, :, 1] = np.interp(xk[i], xs[i], l2[i])
+            F[i, :, 0] = np.interp(xf[i], xs[i], l1[i])
+            F[i, :, 1] = np.interp(xf[i], xs[i], l2[i])
+            F[i, :, 2] = np.interp(xf[i], xs[i], ps[i])
+        if np.any(contact):
+            F[:, 0, 2] = np.where(contact, np.arcsin(np.clip(-khead * xc_new * C[:, -1, 1], -1, 1)),
+                                  F[:, 0, 2])
+        return C, F
+
     # ---------------------------------------------------------------- public API
     def state_from_pole_stretch(self, pole_stretch, contact_fraction=0.0,
                                 head_radius_m: float = math.inf) -> MembraneState:
@@ -480,143 +726,385 @@ class ClampedMembrane:
                              r(res["volume"] * a ** 3), r(res["contact_radius"] * a), r(xc),
                              r(res["force"] * fs), r(res["rim_force"] * fs), r(res["residual"]))
 
+    #: Pressure scan limit of the free branch (Pa) and stop criteria (apex height / a, lam0).
+    max_scan_pressure_pa: float = 40.0 * 6894.757293168361
+    max_scan_height: float = 12.0
+    max_scan_stretch: float = 8.0
+
     @cached_property
     def free_branch(self):
-        """Tabulated free inflation on the stable branch: ``(lam0, P_pa, h_m, V_m3, states)``.
+        """Free inflation on the stable branch, by pressure continuation of the collocation solver.
 
-        Scans the pole stretch from 1.001 to 4 (60 values); shots that fail to clamp the rim
-        (residual > 1e-7) are dropped. The branch ends at the first pressure maximum.
+        Pressures grow geometrically from ``1e-4 mu H / a`` (steps halved where Newton fails)
+        up to :attr:`max_scan_pressure_pa`, an apex height of ``max_scan_height * a`` or a pole
+        stretch of ``max_scan_stretch``, or until the steps shrink below ``1e-5`` relative: there
+        the branch has reached its limit point (no equilibrium at a higher pressure).
+
+        Returns
+        -------
+        dict
+            ``pressure_pa, pole_stretch, apex_height_m, volume_m3`` (arrays, rising pressure),
+            ``limited`` (True when the scan ended at a limit point) and the solved profiles
+            ``C, F`` (for starting guesses).
         """
-        lam0 = 1.0 + np.geomspace(1e-3, 3.0, 60)
-        st = self.state_from_pole_stretch(lam0)
-        good = np.abs(st.rim_residual) <= 1e-7
-        if good.sum() < 10:
-            raise RuntimeError("free inflation could not be solved for this membrane (shooting "
-                               "failed); try a larger ring_core_fraction")
-        lam0, p = lam0[good], st.pressure_pa[good]
-        h, v = st.apex_height_m[good], st.volume_m3[good]
-        rising = np.diff(p) > 0.0
-        stop = int(np.argmin(rising)) + 1 if not np.all(rising) else p.size
-        return (lam0[:stop], p[:stop], h[:stop], v[:stop], (lam0, p))
+        ps = self.pressure_scale_pa
+        p_end = self.max_scan_pressure_pa / ps
+        pbar = 1e-4
+        zero = np.zeros(1)
+        C, F = self._guess_free(np.array([pbar]))
+        C, F, nrm = self._collocate(np.array([pbar]), zero, zero, C, F)
+        if nrm[0] > 1e-9:
+            raise RuntimeError("free inflation: the collocation solver did not start")
+        rows = []
+        ratio = 1.25
+        limited = False
+        while True:
+            out = self._collocation_outputs(np.array([pbar]), zero, zero, C, F)
+            rows.append((pbar, out["lam0"][0], out["height"][0], out["volume"][0], C[0], F[0]))
+            if pbar >= p_end or out["height"][0] > self.max_scan_height or \
+                    out["lam0"][0] > self.max_scan_stretch:
+                break
+            step = ratio
+            while True:
+                nxt = min(pbar * step, p_end)
+                C2, F2, nrm = self._collocate(np.array([nxt]), zero, zero, C, F, maxit=25)
+                lam_prev = rows[-1][1]
+                ok = nrm[0] <= 1e-9 and C2 is not None and (len(rows) < 2 or
+                                                            F2[0, 0, 0] >= lam_prev - 1e-12)
+                if ok:
+                    break
+                step = 1.0 + 0.5 * (step - 1.0)
+                if step - 1.0 < 1e-5:
+                    limited = True
+                    break
+            if limited:
+                break
+            pbar, C, F = nxt, C2, F2
+            ratio = min(1.25, 1.0 + 2.0 * (step - 1.0))
+        arr = lambda k: np.array([r[k] for r in rows])  # noqa: E731
+        return dict(pressure_pa=arr(0) * ps, pole_stretch=arr(1),
+                    apex_height_m=arr(2) * self.radius_m, volume_m3=arr(3) * self.radius_m ** 3,
+                    limited=limited, C=np.array([r[4] for r in rows]),
+                    F=np.array([r[5] for r in rows]))
 
     @cached_property
     def limit_point(self) -> LimitPoint | None:
-        """The first pressure maximum of free inflation, or ``None`` up to pole stretch 4."""
-        lam_b, _, _, _, (lam_all, p_all) = self.free_branch
-        if lam_b.size == lam_all.size:
-            return None
-        k = lam_b.size - 1
-        if k == 0:
-            return LimitPoint(float(p_all[0]), float(lam_all[0]))
-        lo, hi = lam_all[k - 1], lam_all[min(k + 1, lam_all.size - 1)]
-        fine = np.linspace(lo, hi, 41)
-        st = self.state_from_pole_stretch(fine)
-        pp = np.where(np.abs(st.rim_residual) <= 1e-7, st.pressure_pa, -np.inf)
-        j = int(np.argmax(pp))
-        if 0 < j < fine.size - 1 and np.all(np.isfinite(pp[j - 1:j + 2])):
-            c2, c1, c0 = np.polyfit(fine[j - 1:j + 2] - fine[j], pp[j - 1:j + 2], 2)
-            if c2 < 0:
-                return LimitPoint(float(c0 - c1 * c1 / (4.0 * c2)),
-                                  float(fine[j] - c1 / (2.0 * c2)))
-        return LimitPoint(float(pp[j]), float(fine[j]))
+        """The limit point (pressure maximum) of free inflation, or ``None`` within the scan.
 
-    def free_state(self, *, pressure_pa=None, apex_height_m=None) -> MembraneState:
-        """Free inflation on the stable branch at given pressures or apex heights; vectorised.
+        Located as the pressure where continuation stops (to ~1e-5 relative); see
+        :attr:`free_branch`.
+        """
+        br = self.free_branch
+        if not br["limited"]:
+            return None
+        return LimitPoint(float(br["pressure_pa"][-1]), float(br["pole_stretch"][-1]))
+
+    def _branch_guess(self, pbar):
+        br = self.free_branch
+        pb = br["pressure_pa"] / self.pressure_scale_pa
+        k = np.clip(np.searchsorted(pb, pbar, side="right") - 1, 0, pb.size - 1)
+        return br["C"][k], br["F"][k]
+
+    def _check_free_pressure(self, q):
+        br = self.free_branch
+        if not np.all(np.isfinite(q)) or np.any(q < 0.0):
+            raise InflationDomainError("pressure must be finite and >= 0 (gauge)")
+        top = br["pressure_pa"][-1]
+        if np.any(q > top):
+            worst = float(np.max(q))
+            lim = self.limit_point
+            if lim is not None:
+                raise InflationDomainError(
+                    f"pressure {worst:.6g} Pa is above the membrane's limit point "
+                    f"{lim.pressure_pa:.6g} Pa (pole stretch {lim.stretch:.4g}): it snaps "
+                    f"through, no stable state")
+            raise InflationDomainError(f"pressure {worst:.6g} Pa is beyond the solved range "
+                                       f"(up to {top:.6g} Pa)")
+
+    def _solve_free_at(self, pbar):
+        """Collocation solutions of free inflation for an array of pressures (on the branch)."""
+        pbar = np.asarray(pbar, dtype=float).ravel()
+        C, F = self._branch_guess(pbar)
+        z = np.zeros(pbar.size)
+        C, F, nrm = self._collocate(pbar, z, z, C, F)
+        bad = nrm > 1e-9
+        if np.any(bad):
+            raise RuntimeError(f"free inflation did not converge at {pbar[bad][0] * self.pressure_scale_pa:.6g} Pa")
+        return C, F, self._collocation_outputs(pbar, z, z, C, F)
+
+    def free_state(self, *, pressure_pa=None, apex_height_m=None,
+                   pole_stretch=None) -> MembraneState:
+        """Free inflation on the stable branch at given pressures, apex heights or pole stretches.
+
+        Exactly one of the three (arrays allowed). Solved by collocation started from the
+        tabulated branch (heights and stretches are first inverted on the branch, then polished
+        by a secant iteration in pressure).
 
         Raises
         ------
         InflationDomainError
-            Pressure negative or at/above the limit point (or beyond the scanned range), apex
-            height negative or above the stable branch's reach.
+            Negative/non-finite input, a pressure above the limit point (or the scanned range),
+            a height or stretch beyond the stable branch, a stretch below 1.
         """
-        if (pressure_pa is None) == (apex_height_m is None):
-            raise ValueError("give exactly one of pressure_pa, apex_height_m")
-        lam_t, p_t, h_t, _, _ = self.free_branch
-        lam_t = np.concatenate([[1.0], lam_t])
-        p_t = np.concatenate([[0.0], p_t])
-        h_t = np.concatenate([[0.0], h_t])
+        given = [v is not None for v in (pressure_pa, apex_height_m, pole_stretch)]
+        if sum(given) != 1:
+            raise ValueError("give exactly one of pressure_pa, apex_height_m, pole_stretch")
+        br = self.free_branch
+        ps = self.pressure_scale_pa
         lim = self.limit_point
         if pressure_pa is not None:
             q = np.asarray(pressure_pa, dtype=float)
-            if not np.all(np.isfinite(q)) or np.any(q < 0.0):
-                raise InflationDomainError("pressure must be finite and >= 0 (gauge)")
-            top = lim.pressure_pa if lim is not None else p_t[-1]
-            if np.any(q >= top):
-                worst = float(np.max(q))
-                if lim is not None:
-                    raise InflationDomainError(
-                        f"pressure {worst:.6g} Pa is at or above the membrane's limit point "
-                        f"{lim.pressure_pa:.6g} Pa (pole stretch {lim.stretch:.4g}): it snaps "
-                        f"through, no stable state")
-                raise InflationDomainError(f"pressure {worst:.6g} Pa is beyond the scanned range "
-                                           f"({top:.6g} Pa at pole stretch {lam_t[-1]:.3g})")
-            key, tab = q, p_t
+            self._check_free_pressure(q)
+            target = None
         else:
-            q = np.asarray(apex_height_m, dtype=float)
-            if not np.all(np.isfinite(q)) or np.any(q < 0.0):
-                raise InflationDomainError("apex height must be finite and >= 0")
-            if np.any(q >= h_t[-1]):
+            q = np.asarray(apex_height_m if apex_height_m is not None else pole_stretch, dtype=float)
+            name, tab, floor = (("apex height", br["apex_height_m"], 0.0) if apex_height_m is not None
+                                else ("pole stretch", br["pole_stretch"], 1.0))
+            if not np.all(np.isfinite(q)) or np.any(q < floor):
+                raise InflationDomainError(f"{name} must be finite and >= {floor:g}")
+            if np.any(q > tab[-1]):
                 raise InflationDomainError(
-                    f"apex height {float(np.max(q)):.6g} m is beyond the stable branch (at most "
-                    f"{h_t[-1]:.6g} m" + (" before the limit point)" if lim else ")"))
-            key, tab = q, h_t
+                    f"{name} {float(np.max(q)):.6g} is beyond the stable branch (at most "
+                    f"{tab[-1]:.6g}" + (", the limit point)" if lim is not None else ")"))
+            target = tab
         shape = q.shape
-        flat = key.ravel()
-        zero = flat == 0.0
+        flat = q.ravel()
         n = flat.size
-        out = dict(pbar=np.zeros(n), lam=np.ones(n), height=np.zeros(n), volume=np.zeros(n),
-                   force=np.zeros(n), rim_force=np.zeros(n), contact_radius=np.zeros(n),
+        if target is None:
+            pbar = flat / ps
+        else:
+            pbar = np.interp(flat, target, br["pressure_pa"] / ps)
+        zero = (flat == 0.0) if target is None or apex_height_m is not None else (flat == 1.0)
+        pbar = np.where(zero, 0.0, pbar)
+        out = dict(height=np.zeros(n), volume=np.zeros(n), force=np.zeros(n),
+                   rim_force=np.zeros(n), contact_radius=np.zeros(n), lam0=np.ones(n),
                    residual=np.zeros(n))
         idx = np.nonzero(~zero)[0]
         if idx.size:
-            fk = flat[idx]
-            k = np.clip(np.searchsorted(tab, fk, side="right"), 1, tab.size - 1)
-            lo = np.maximum(lam_t[k - 1], 1.0 + 1e-9)
-            hi = lam_t[k]
-            if pressure_pa is not None:
-                pbar = fk / self.pressure_scale_pa
-                lam, res, _ = self._solve_pole(pbar, 0.0, 0.0, lo, hi)
-                res = dict(res, pbar=pbar)
-            else:
-                target = fk / self.radius_m
+            pb = np.maximum(pbar[idx], br["pressure_pa"][0] / ps)
+            C, F, res = self._solve_free_at(pb)
+            if target is not None:
+                key = "height" if apex_height_m is not None else "lam0"
+                scale = self.radius_m if apex_height_m is not None else 1.0
+                want = flat[idx] / scale
+                p0, f0 = pb, res[key] - want
+                p1 = pb * (1.0 + 1e-3)
+                C1, F1, r1 = self._solve_free_at(p1)
+                f1 = r1[key] - want
+                for _ in range(30):
+                    with np.errstate(divide="ignore", invalid="ignore"):
+                        p2 = np.where(f1 != f0, p1 - f1 * (p1 - p0) / (f1 - f0), p1)
+                    p2 = np.clip(p2, 0.5 * p1, min(1.5 * float(np.max(p1)),
+                                                   br["pressure_pa"][-1] / ps))
+                    C2, F2, r2 = self._solve_free_at(p2)
+                    p0, f0, p1, f1, res = p1, f1, p2, r2[key] - want, r2
+                    if np.all(np.abs(f1) <= 1e-11 * np.maximum(np.abs(want), 1.0)):
+                        break
+                pb = p1
+            pbar[idx] = pb
+            for k in out:
+                out[k][idx] = res[k]
+        return self._state(pbar, out["lam0"], np.zeros(n), out, shape)
 
-                def fun(lam, sub):
-                    p, r = self._solve_pressure(lam, 0.0, 0.0)
-                    return dict(r, pbar=p, residual=r["height"] - target[sub])
+    # ---------------------------------------------------------------- contact by collocation
+    def contact_sweep(self, pressure_pa, contact_fractions, head_radius_m: float = math.inf):
+        """Contact states for every pressure and a rising sequence of patch fractions.
 
-                glo = h_t[k - 1] / self.radius_m - target
-                ghi = h_t[k] / self.radius_m - target
-                lam, res = self._illinois(fun, lo, hi, glo, ghi, 1e-12)
-                res = dict(res)
-                _, r2 = self._solve_pressure(lam, 0.0, 0.0)
-                res = dict(r2, pbar=res["pbar"])
-            out["lam"][idx] = lam
-            for key2 in ("pbar", "height", "volume", "force", "rim_force", "contact_radius"):
-                out[key2][idx] = res[key2]
-            out["residual"][idx] = res["residual"]
-        return self._state(out["pbar"], out["lam"], np.zeros(n), out, shape)
+        Continuation in the patch fraction: each pressure starts from its free solution, each
+        next patch from the previous solution (collocation, vectorised over the pressures).
 
-    def profile(self, pole_stretch: float, pressure_pa: float, contact_fraction: float = 0.0,
-                head_radius_m: float = math.inf) -> MembraneProfile:
-        """The deformed meridian of one solved state (pass the values of a :class:`MembraneState`)."""
-        kh = self.radius_m / head_radius_m
-        res = self._shoot(np.array([pole_stretch]), np.array([pressure_pa / self.pressure_scale_pa]),
-                          np.array([contact_fraction]), np.array([kh]), profile=True)
-        rows = res["profile"]
-        x = np.array([row[0][0] for row in rows])
-        l1 = np.array([row[1][0] for row in rows])
-        l2 = np.array([row[2][0] for row in rows])
-        zeta = np.array([row[4][0] for row in rows])
-        a, hgt = self.radius_m, float(res["height"][0])
+        Parameters
+        ----------
+        pressure_pa : array_like, shape (n,)
+            Pressures on the stable free branch (Pa).
+        contact_fractions : array_like, shape (k,)
+            Increasing patch reference radii over ``a``, in (0, 1).
+        head_radius_m
+            Sphere radius of the head (``inf``: plane).
+
+        Returns
+        -------
+        dict of ndarray, shape (n, k)
+            ``standoff_m, normal_force_n, rim_force_n, contact_radius_m, volume_m3,
+            pole_stretch``, and ``profiles`` (the last solutions, for guesses).
+        """
+        p = np.asarray(pressure_pa, dtype=float).ravel()
+        xs = np.asarray(contact_fractions, dtype=float).ravel()
+        if np.any(np.diff(xs) <= 0) or xs[0] <= _EPS or xs[-1] >= 1.0:
+            raise ValueError("contact fractions must increase within (0, 1)")
+        self._check_free_pressure(p)
+        pbar = p / self.pressure_scale_pa
+        kh = np.full(p.size, self.radius_m / head_radius_m)
+        C, F, _ = self._solve_free_at(pbar)
+        z = np.zeros(p.size)
+        contact, xk, xf = self._meshes(z)
+        prof = self._profile_of(xk, xf, C, F, contact)
+        keys = ("height", "force", "rim_force", "contact_radius", "volume", "lam0")
+        out = {k: np.empty((p.size, xs.size)) for k in keys}
+        x_prev = np.zeros(p.size)
+        for j, x in enumerate(xs):
+            xc = np.full(p.size, x)
+            Cg, Fg = self._transfer(prof, xc, kh)
+            C, F, nrm = self._collocate(pbar, xc, kh, Cg, Fg)
+            bad = nrm > 1e-9
+            if np.any(bad):
+                # halve the patch step for the members that failed
+                xm = np.full(p.size, 0.5 * (x + (xs[j - 1] if j else 0.0)))
+                Cg2, Fg2 = self._transfer(prof, xm, kh)
+                C2, F2, n2 = self._collocate(pbar, xm, kh, Cg2, Fg2)
+                _, xk2, xf2 = self._meshes(xm)
+                prof2 = self._profile_of(xk2, xf2, C2, F2, xm > _EPS)
+                Cg, Fg = self._transfer(prof2, xc, kh)
+                C3, F3, n3 = self._collocate(pbar, xc, kh, Cg, Fg)
+                C = np.where(bad[:, None, None], C3, C)
+                F = np.where(bad[:, None, None], F3, F)
+                nrm = np.where(bad, n3, nrm)
+                if np.any(nrm > 1e-9):
+                    i = int(np.argmax(nrm > 1e-9))
+                    raise RuntimeError(f"membrane contact did not converge at {p[i]:.6g} Pa, "
+                                       f"patch fraction {x:.3g}")
+            res = self._collocation_outputs(pbar, xc, kh, C, F)
+            for k in keys:
+                out[k][:, j] = res[k]
+            contact, xk, xf = self._meshes(xc)
+            prof = self._profile_of(xk, xf, C, F, contact)
+            x_prev = xc
+        del x_prev
+        a = self.radius_m
+        return dict(standoff_m=out["height"] * a, normal_force_n=out["force"] * self.force_scale_n,
+                    rim_force_n=out["rim_force"] * self.force_scale_n,
+                    contact_radius_m=out["contact_radius"] * a, volume_m3=out["volume"] * a ** 3,
+                    pole_stretch=out["lam0"], profiles=prof)
+
+    def contact_state(self, pressure_pa, standoff_m, head_radius_m: float = math.inf,
+                      guess_fraction=None):
+        """Contact states at given pressures and standoffs (vectorised; exact solves).
+
+        Continuation in the patch fraction from the free state until the standoff is passed,
+        then a secant iteration on the patch fraction. Out of contact (``s >= h(P)``) the force
+        is 0.
+
+        Returns
+        -------
+        dict of ndarray (request shape): ``normal_force_n, rim_force_n, contact_radius_m,
+        contact_fraction, pole_stretch, volume_m3, in_contact``.
+        """
+        p, s = np.broadcast_arrays(np.asarray(pressure_pa, dtype=float),
+                                   np.asarray(standoff_m, dtype=float))
+        shape = p.shape
+        p, s = p.ravel().copy(), s.ravel().copy()
+        self._check_free_pressure(p)
+        if not np.all(np.isfinite(s)) or np.any(s <= 0.0):
+            raise InflationDomainError("standoff must be finite and > 0")
+        n = p.size
+        free = self.free_state(pressure_pa=p)
+        inside = s < free.apex_height_m
+        res = dict(normal_force_n=np.zeros(n), rim_force_n=np.zeros(n),
+                   contact_radius_m=np.zeros(n), contact_fraction=np.zeros(n),
+                   pole_stretch=free.pole_stretch.copy(), volume_m3=free.volume_m3.copy(),
+                   in_contact=inside)
+        idx = np.nonzero(inside)[0]
+        if idx.size:
+            pb = p[idx] / self.pressure_scale_pa
+            kh = np.full(idx.size, self.radius_m / head_radius_m)
+            target = s[idx] / self.radius_m
+            C, F, _ = self._solve_free_at(pb)
+            z = np.zeros(idx.size)
+            contact, xk, xf = self._meshes(z)
+            prof = self._profile_of(xk, xf, C, F, contact)
+            x_lo, f_lo = np.zeros(idx.size), free.apex_height_m[idx] / self.radius_m - target
+            prof_lo = prof
+            x_hi = np.full(idx.size, np.nan)
+            f_hi = np.full(idx.size, np.nan)
+            prof_hi = None
+            steps = np.concatenate([np.linspace(0.03, 0.3, 10), np.linspace(0.33, 0.95, 21)])
+            state = {}
+            for x in steps:
+                todo = np.isnan(x_hi)
+                if not np.any(todo):
+                    break
+                xc = np.full(idx.size, x)
+                Cg, Fg = self._transfer(prof_lo, xc, kh)
+                C, F, nrm = self._collocate(pb, xc, kh, Cg, Fg)
+                if np.any(todo & (nrm > 1e-9)):
+                    raise RuntimeError("membrane contact did not converge while growing the patch")
+                out = self._collocation_outputs(pb, xc, kh, C, F)
+                f = out["height"] - target
+                contact, xk, xf = self._meshes(xc)
+                prof_new = self._profile_of(xk, xf, C, F, contact)
+                passed = todo & (f <= 0.0)
+                keep = todo & ~passed
+                x_hi = np.where(passed, x, x_hi)
+                f_hi = np.where(passed, f, f_hi)
+                if prof_hi is None:
+                    prof_hi = tuple(v.copy() for v in prof_new)
+                for a_, b_ in zip(prof_hi, prof_new):
+                    a_[passed] = b_[passed]
+                x_lo = np.where(keep, x, x_lo)
+                f_lo = np.where(keep, f, f_lo)
+                for a_, b_ in zip(prof_lo, prof_new):
+                    a_[keep] = b_[keep]
+            if np.any(np.isnan(x_hi)):
+                raise InflationDomainError("standoff too small: the IAB would be flattened over "
+                                           "more than 95% of its radius")
+            # Illinois on the patch fraction, guesses from the bracketing profile
+            side = np.zeros(idx.size)
+            for _ in range(60):
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    xm = (x_lo * f_hi - x_hi * f_lo) / (f_hi - f_lo)
+                xm = np.where(np.isfinite(xm) & (xm > x_lo) & (xm < x_hi), xm, 0.5 * (x_lo + x_hi))
+                Cg, Fg = self._transfer(prof_lo, xm, kh)
+                C, F, nrm = self._collocate(pb, xm, kh, Cg, Fg)
+                if np.any(nrm > 1e-9):
+                    raise RuntimeError("membrane contact did not converge (patch iteration)")
+                out = self._collocation_outputs(pb, xm, kh, C, F)
+                f = out["height"] - target
+                state = dict(out, xc=xm)
+                if np.all(np.abs(f) <= 1e-12):
+                    break
+                lo_side = f > 0.0
+                f_hi = np.where(lo_side & (side == 1), 0.5 * f_hi, f_hi)
+                f_lo = np.where(~lo_side & (side == -1), 0.5 * f_lo, f_lo)
+                x_lo = np.where(lo_side, xm, x_lo)
+                f_lo = np.where(lo_side, f, f_lo)
+                x_hi = np.where(lo_side, x_hi, xm)
+                f_hi = np.where(lo_side, f_hi, f)
+                side = np.where(lo_side, 1, -1)
+                contact, xk, xf = self._meshes(xm)
+                prof_new = self._profile_of(xk, xf, C, F, contact)
+                for a_, b_ in zip(prof_lo, prof_new):
+                    a_[lo_side] = b_[lo_side]
+                if np.all(np.abs(x_hi - x_lo) <= 1e-13):
+                    break
+            a = self.radius_m
+            res["normal_force_n"][idx] = state["force"] * self.force_scale_n
+            res["rim_force_n"][idx] = state["rim_force"] * self.force_scale_n
+            res["contact_radius_m"][idx] = state["contact_radius"] * a
+            res["contact_fraction"][idx] = state["xc"]
+            res["pole_stretch"][idx] = state["lam0"]
+            res["volume_m3"][idx] = state["volume"] * a ** 3
+        return {k: v.reshape(shape) for k, v in res.items()}
+
+    def free_profile(self, pressure_pa: float) -> MembraneProfile:
+        """The deformed meridian of free inflation at one pressure (collocation nodes)."""
+        self._check_free_pressure(np.array([pressure_pa]))
+        pbar = np.array([max(pressure_pa, self.free_branch["pressure_pa"][0])]) / self.pressure_scale_pa
+        C, F, out = self._solve_free_at(pbar)
+        z = np.zeros(1)
+        _, xk, xf = self._meshes(z)
+        x = xf[0]
+        l1, l2, psi = F[0, :, 0], F[0, :, 1], F[0, :, 2]
+        fz = self._free_rhs(x, l1, l2, psi, pbar[0])[3]
+        drop = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(x) * (fz[1:] + fz[:-1]))])
         m1, m2, _, _, _ = self._derivs(l1, l2, x)
+        a, th = self.radius_m, self.mu_pa * self.thickness_m
         x = np.concatenate([[0.0], x])
         l1 = np.concatenate([[l1[0]], l1])
         l2 = np.concatenate([[l2[0]], l2])
-        zeta = np.concatenate([[0.0], zeta])
+        drop = np.concatenate([[0.0], drop])
         m1 = np.concatenate([[m1[0]], m1])
         m2 = np.concatenate([[m2[0]], m2])
-        th = self.mu_pa * self.thickness_m
-        return MembraneProfile(x * a, x * l2 * a, (hgt - zeta) * a, l1, l2, th * m1 / l2,
+        return MembraneProfile(x * a, x * l2 * a, (drop[-1] - drop) * a, l1, l2, th * m1 / l2,
                                th * m2 / l1)
 
 
