@@ -3,15 +3,15 @@
 Measures, in one run and against the same rig process:
 
 * ours     -- ``iabcli.rig.runner.run_schedule``: deadline pacing on ``time.monotonic`` (sleep to
-              within 1.5 ms, then spin), commands fsync'd to the run log ahead of their deadline,
-              readback checks, heartbeats;
+              within 1.5 ms, then spin), every command fsync'd to a run log file ahead of its
+              deadline, readback checks, heartbeats (``--realtime``: also at SCHED_FIFO);
 * baseline -- the naive loop most rig scripts use: send, wait for the ACK, ``time.sleep(dt)``.
 
 Reported for both: frames per second, send-time jitter against the schedule (|t_sent - t_due|:
 p50 / p99 / max) and inter-frame interval error (|interval - dt|: p99). Plus the link's capacity:
 back-to-back SET round trips per second, unpaced. Target: p99 jitter <= 2 ms.
 
-    python benchmarks/bench_rig.py [--duration 60] [--rate 100] [--layout mechanisms/paper-8iab.yaml]
+    python benchmarks/bench_rig.py [--duration 60] [--rate 100] [--layout mechanisms/paper-8iab.yaml] [--realtime]
 """
 
 from __future__ import annotations
@@ -64,14 +64,15 @@ def stats_ms(x) -> tuple[float, float, float]:
     return float(np.percentile(a, 50)), float(np.percentile(a, 99)), float(a.max())
 
 
-def run_ours(url, loaded, sched):
+def run_ours(url, loaded, sched, log_path: Path):
     transport = open_transport(url)
-    log = RunLog(None)
+    log = RunLog(log_path, keep=True)          # a real file: every command fsync'd, as in a run
     session = RigSession(transport, log=log)
     try:
         summary = run_schedule(session, loaded, sched, log=log, options=RunOptions())
     finally:
         session.close()
+        log.close()
     sets = [r for r in log.records if r["event"] == "ack" and r["verb"] == "SET"]
     due = [r["due_mono"] for r in log.records if r["event"] == "command" and r["verb"] == "SET" and r["attempt"] == 1]
     sent = np.array([r["sent_mono"] for r in sets])
@@ -127,6 +128,7 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=60.0, help="schedule length, s")
     ap.add_argument("--rate", type=float, default=100.0, help="schedule rate, Hz")
     ap.add_argument("--layout", default=str(REPO / "mechanisms" / "paper-8iab.yaml"))
+    ap.add_argument("--realtime", action="store_true", help="also run ours at SCHED_FIFO priority (needs privilege)")
     args = ap.parse_args()
     RATE = args.rate
     loaded = load_layout(args.layout)
@@ -135,7 +137,13 @@ def main() -> None:
         proc, url = start_rig()
         try:
             cap = capacity(url)
-            ours = run_ours(url, loaded, sched)
+            ours = run_ours(url, loaded, sched, Path(tmp) / "run.jsonl")
+            if args.realtime:
+                import os
+
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+                ours_rt = run_ours(url, loaded, sched, Path(tmp) / "run-rt.jsonl")
+                os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
             base = run_baseline(url, loaded, sched)
         finally:
             proc.terminate()
@@ -144,7 +152,10 @@ def main() -> None:
           f"rig: iab rig serve over {url.split('//')[0]}// loopback")
     print(f"link capacity (unpaced SET round trips): {cap:,.0f} frames/s")
     rows = []
-    for name, r in (("ours (deadline + spin)", ours), ("baseline (sleep(dt))", base)):
+    runs = [("ours (deadline + spin)", ours), ("baseline (sleep(dt))", base)]
+    if args.realtime:
+        runs.append(("ours, SCHED_FIFO", ours_rt))
+    for name, r in runs:
         p50, p99, mx = stats_ms(r["late"])
         _, ip99, _ = stats_ms(r["interval_err"])
         fps = (r["frames"] - 1) / r["seconds"]
@@ -155,9 +166,10 @@ def main() -> None:
     print(f"ours: {s.frames_played} frames, {s.retries} retries, {s.crc_errors} CRC errors, "
           f"{s.frames_skipped} skipped, vent confirmed: {s.vent_confirmed}")
     print(f"ratio baseline/ours: p99 jitter x{rows[1][3] / max(rows[0][3], 1e-9):,.0f}, "
-          f"interval p99 x{rows[1][5] / max(rows[0][5], 1e-9):,.1f}; target p99 <= 2 ms: "
-          f"{'met' if rows[0][3] <= 2.0 else 'NOT met'}")
-
+          f"interval p99 x{rows[1][5] / max(rows[0][5], 1e-9):,.1f}")
+    for name, _, _, p99, _, _ in rows:
+        if name.startswith("ours"):
+            print(f"target p99 jitter <= 2 ms, {name}: {'met' if p99 <= 2.0 else 'NOT met'} ({p99:.3f} ms)")
 
 RATE = 100.0
 

@@ -169,6 +169,30 @@ class _ProgressDisplay:
             self.progress.stop()
 
 
+def _enter_realtime():
+    """Best effort SCHED_FIFO for this process; returns what to restore, or None."""
+    import os
+
+    try:
+        old = (os.sched_getscheduler(0), os.sched_getparam(0))
+        prio = min(10, os.sched_get_priority_max(os.SCHED_FIFO))
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+        return old
+    except (AttributeError, OSError) as exc:
+        print(f"iab: --realtime: no real-time priority ({getattr(exc, 'strerror', None) or exc}); "
+              "continuing at normal priority", file=sys.stderr)
+        return None
+
+
+def _leave_realtime(old) -> None:
+    import os
+
+    try:
+        os.sched_setscheduler(0, old[0], old[1])
+    except OSError:
+        pass
+
+
 def _print_summary(s, log_path) -> None:
     lines = [f"run {s.outcome}: {s.frames_played}/{s.frames_planned} frames ({s.frames_skipped} skipped, "
              f"{s.heartbeats} heartbeats) in {s.duration_s:.2f} s; {s.transmissions} transmissions, "
@@ -208,6 +232,10 @@ def run_schedule_cmd(
     sim_fault: list[str] = typer.Option([], "--sim-fault", help="fault for the in-process simulated rig "
                                         "(as rig serve --fault)"),
     sim_seed: int = typer.Option(0, "--sim-seed", help="noise seed of the in-process simulated rig"),
+    vent_threshold: str = typer.Option("1 kPa", "--vent-threshold",
+                                       help="a channel reading at or below this counts as vented"),
+    realtime: bool = typer.Option(False, "--realtime", help="run at real-time (SCHED_FIFO) priority if "
+                                  "permitted: steadier pacing on a loaded machine"),
 ) -> None:
     """Push a pressure schedule to the valve rig, safely, with a full log.
 
@@ -249,8 +277,10 @@ def run_schedule_cmd(
     else:
         plan = build_plan(sched, loaded)
         note = f"rig {rig}: its channels and limits are checked after the handshake"
+    vent_pa = _positive(option_quantity(vent_threshold, "pressure", "--vent-threshold"), "--vent-threshold",
+                        "a pressure")
     options = RunOptions(tolerance_pa=tol, hold_tolerance_pa=hold_tol, settle_s=settle_s, reply_timeout_s=timeout_s,
-                         retries=retries, max_frame_errors=max_crc_errors)
+                         retries=retries, max_frame_errors=max_crc_errors, vent_confirm_pa=vent_pa)
     if dry_run:
         _dry_run(plan, json_out, note)
         return
@@ -287,6 +317,7 @@ def run_schedule_cmd(
             hold = BeamHold(sys.stdout if beam_hold else None, hold_command,
                             on_line=lambda line, f: runlog.write("hold", line=line, **f))
         display = _ProgressDisplay(plan.duration_s, enabled=sys.stderr.isatty() and not json_out)
+        old_policy = _enter_realtime() if realtime else None
         try:
             summary = run_schedule(session, loaded, sched, log=runlog, options=options, hold=hold, progress=display)
         except RigFault as exc:
@@ -301,6 +332,8 @@ def run_schedule_cmd(
         finally:
             display.stop()
             session.close()
+            if old_policy is not None:
+                _leave_realtime(old_policy)
         if json_out:
             print_json({**summary.as_dict(), "log": str(log_path)})
         else:
