@@ -43,8 +43,11 @@ import scipy.sparse as sp
 from ..grasp.operating import GRAVITY_M_S2
 from .plant import ContactPlant
 
-#: OSQP tolerance on the scaled problem (x in half pressure ranges: 1e-6 ≈ 0.04 Pa).
-OSQP_EPS = 1e-6
+#: OSQP tolerance on the scaled problem (x in half pressure ranges: 1e-5 ≈ 0.4 Pa); solution
+#: polishing then solves the active set exactly.
+OSQP_EPS = 1e-5
+OSQP_SETTINGS = dict(verbose=False, eps_abs=OSQP_EPS, eps_rel=OSQP_EPS, polishing=True, scaling=10,
+                     warm_starting=True, max_iter=20000, adaptive_rho=True, check_termination=10)
 
 #: Bits of :attr:`ScheduleResult.limits` (which constraints bound a step).
 LIMIT_PRESSURE = 1
@@ -155,6 +158,11 @@ class ScheduleController:
         Actual (and last commanded) pressures at the start; the operating point by default.
     """
 
+    #: Solve in whitened coordinates (see __init__); False: pass the Hessian to OSQP as it is.
+    whiten = True
+    #: Set OSQP up with the first step's data (True) or with unit placeholders at construction.
+    lazy_setup = False
+
     def __init__(self, plant: ContactPlant, options: ScheduleOptions = ScheduleOptions(),
                  initial_pressures_pa=None):
         import osqp
@@ -195,15 +203,21 @@ class ScheduleController:
         pattern[n, n] = True
         pattern[n + 1:, :] = True
         self._a_rows, self._a_cols = _csc_order(pattern)
-        hpat = np.eye(n + 1, dtype=bool)
+        if self.whiten:
+            hpat = np.eye(n + 1, dtype=bool)
+        else:
+            hpat = np.triu(np.ones((n + 1, n + 1), dtype=bool))
+            hpat[:n, n] = False
         self._h_rows, self._h_cols = _csc_order(hpat)
+        # The QP is scaled by construction (x in half pressure ranges, forces in head weights,
+        # whitened Hessian), so OSQP's own equilibration, computed once from the set-up data and
+        # kept through updates, is computed from unit placeholders of the fixed pattern (nearly
+        # neutral); measured faster than equilibrating on the first step's data (lazy_setup).
         self.solver = osqp.OSQP()
-        data = self._blank()
-        self.solver.setup(
-            _csc(np.eye(n + 1), self._h_rows, self._h_cols, (n + 1, n + 1)), data.linear,
-            _csc(np.ones((m, n + 1)), self._a_rows, self._a_cols, (m, n + 1)), data.lower,
-            data.upper, verbose=False, eps_abs=OSQP_EPS, eps_rel=OSQP_EPS, polishing=True, scaling=10,
-            warm_starting=True, max_iter=20000, adaptive_rho=True, check_termination=10)
+        self._setup_done = False
+        if not self.lazy_setup:
+            self._setup(np.eye(n + 1), np.zeros(n + 1), np.ones((m, n + 1)), self._blank().lower,
+                        self._blank().upper)
         p0 = self.p_op if initial_pressures_pa is None else np.asarray(initial_pressures_pa, float)
         self.reset(p0)
 
@@ -212,8 +226,16 @@ class ScheduleController:
         """Restart from actual = last commanded pressures ``pressures_pa``."""
         self.pressures = np.array(pressures_pa, dtype=float)
         self.command = self.pressures.copy()
+        self._x_prev = self._y_prev = None
         u0 = np.zeros(6) if pose is None else np.asarray(pose, float)
         self.pose = self.plant.static_pose(self.pressures, u0)
+
+    def _setup(self, hy, qy, ay, lower, upper) -> None:
+        n1 = self.n + 1
+        self.solver.setup(_csc(hy, self._h_rows, self._h_cols, (n1, n1)), qy,
+                          _csc(ay, self._a_rows, self._a_cols, ay.shape), lower, upper,
+                          **OSQP_SETTINGS)
+        self._setup_done = True
 
     def _blank(self) -> StepData:
         n, m = self.n, self.m
@@ -315,17 +337,35 @@ class ScheduleController:
         """Solve the step towards ``target_pose`` (6,) and advance the model by one period."""
         t0 = time.perf_counter()
         data, info = self.step_data(target_pose)
-        chol = np.linalg.cholesky(data.hessian)
-        inv_t = np.linalg.inv(chol).T                              # L⁻ᵀ
+        self.last_data = data
+        n1 = self.n + 1
+        if self.whiten:
+            chol = np.linalg.cholesky(data.hessian)
+            inv_t = np.linalg.inv(chol).T                          # L⁻ᵀ
+            hy = np.eye(n1)
+        else:
+            chol = inv_t = np.eye(n1)
+            hy = data.hessian
         ay = data.constraints @ inv_t
-        self.solver.update(q=inv_t.T @ data.linear, l=data.lower, u=data.upper,
-                           Ax=ay[self._a_rows, self._a_cols])
+        if not self._setup_done:
+            self._setup(hy, inv_t.T @ data.linear, ay, data.lower, data.upper)
+        elif self.whiten:
+            self.solver.update(q=inv_t.T @ data.linear, l=data.lower, u=data.upper,
+                               Ax=ay[self._a_rows, self._a_cols])
+        else:
+            self.solver.update(q=data.linear, l=data.lower, u=data.upper,
+                               Px=hy[self._h_rows, self._h_cols], Ax=ay[self._a_rows, self._a_cols])
+        if self._x_prev is not None:
+            # the whitening changes every step: carry the previous solution into the new
+            # coordinates (the duals belong to the same constraint rows and carry over as they are)
+            self.solver.warm_start(x=chol.T @ self._x_prev, y=self._y_prev)
         res = self.solver.solve(raise_error=False)
         status = str(res.info.status)
         y = np.asarray(res.x, dtype=float)
         if y.size != self.n + 1 or not np.all(np.isfinite(y)):
             raise RuntimeError(f"schedule QP failed ({status})")
         x = inv_t @ y
+        self._x_prev, self._y_prev = x, np.asarray(res.y, dtype=float)
         result = self._finish(x, data, info, float(res.info.solve_time), status,
                               np.asarray(res.y, dtype=float))
         return StepResult(*result[:-1], time.perf_counter() - t0, status)
