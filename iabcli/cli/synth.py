@@ -220,7 +220,7 @@ def synth(
     from ..layout.candidates import load_candidates
     from ..report.synthesis_report import synthesis_report
     from ..report.writer import write_report
-    from ..synthesis import make_executor, synthesize
+    from ..synthesis import SiteModelError, make_executor, synthesize
 
     if workers is not None and workers < 1:
         raise InputError(f"must be at least 1 (got {workers})", key="--workers")
@@ -239,6 +239,9 @@ def synth(
         with _Bar(not quiet) as bar:
             result = synthesize(problem, executor, bar, size_top=3 if size_top is None else size_top,
                                 seed=seed)
+    except SiteModelError as exc:
+        # the site's IAB cannot be modelled over the pressure range at its standoff
+        raise loaded.error(f"sites[{exc.index}].mount", str(exc)) from None
     finally:
         executor.close()
 

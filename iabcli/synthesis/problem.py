@@ -199,6 +199,8 @@ class SynthesisProblem:
                        self.objective, self.keep, m.contact_model, m.friction,
                        m.torsional_friction_m, m.p_min_pa, m.p_max_pa, m.head_mass_kg,
                        tuple(m.head_com_m), self.design_pressure_pa)).encode())
+        # the force models too: the same sites with other actuators are another problem
+        h.update(repr(tuple((type(a).__qualname__, repr(a)) for a in m.actuators)).encode())
         return h.hexdigest()[:16]
 
 
@@ -295,6 +297,34 @@ def _support_kappa(points, normals, dirs, length, mu, gamma, model):
     return kappa
 
 
+class SiteModelError(ValueError):
+    """A site's actuator model cannot be evaluated where synthesis needs it.
+
+    Attributes
+    ----------
+    index : int
+        The site.
+    """
+
+    def __init__(self, index: int, site_id: str, message: str):
+        self.index = index
+        self.site_id = site_id
+        super().__init__(f"site {site_id!r}: {message}")
+
+
+def _evaluate_sites(ids, acts, method, p, s):
+    try:
+        return evaluate(acts, method, p, s)
+    except ValueError:
+        for i, a in enumerate(acts):   # find the first site that fails and say why
+            try:
+                float(getattr(a, method)(p[i], s[i]))
+            except ValueError as exc:
+                raise SiteModelError(i, ids[i], f"actuator model fails at {p[i] / 1e3:.1f} kPa, "
+                                     f"standoff {s[i] * 1e3:.2f} mm: {exc}") from None
+        raise
+
+
 def site_tables(problem: SynthesisProblem, actuators=None, standoff_m=None) -> SiteTables:
     """Reduce the candidate sites to per-site screening tables.
 
@@ -319,23 +349,25 @@ def site_tables(problem: SynthesisProblem, actuators=None, standoff_m=None) -> S
     n = m.n
     p = np.full(n, problem.pressure_pa)
     # k_n along the normal from −∂F/∂s along the axis, as the grasp analysis does
-    kn = normal_contact_stiffness(evaluate(acts, "normal_stiffness_n_per_m", p, s),
+    kn = normal_contact_stiffness(_evaluate_sites(m.ids, acts, "normal_stiffness_n_per_m", p, s),
                                   np.asarray(m.frames)[:, :, 2], m.axes)
-    gain = evaluate(acts, "force_gain_n_per_pa", p, s)
-    cpatch = evaluate(acts, "contact_radius_m", p, s)
+    gain = _evaluate_sites(m.ids, acts, "force_gain_n_per_pa", p, s)
+    cpatch = _evaluate_sites(m.ids, acts, "contact_radius_m", p, s)
     pts = np.asarray(m.points_m, dtype=float)
     frames = np.asarray(m.frames, dtype=float)
     g = grasp_matrix(pts[:, None, :], frames[:, None, :, :], model)       # (n, 6, mc)
     k = contact_stiffness(kn[:, None], cpatch[:, None], model).reshape(n, mc)
     h = np.einsum("nik,nk,njk->nij", g, k, g)
     b = g[:, :, ni] * gain[:, None]
-    f_lo = evaluate(acts, "normal_force_n", np.full(n, m.p_min_pa), s)
-    f_hi = evaluate(acts, "normal_force_n", np.full(n, m.p_max_pa), s)
+    f_lo = _evaluate_sites(m.ids, acts, "normal_force_n", np.full(n, m.p_min_pa), s)
+    f_hi = _evaluate_sites(m.ids, acts, "normal_force_n", np.full(n, m.p_max_pa), s)
     fmin = req.min_normal_force_n
     reaches = f_hi >= fmin
     f_lo_eff = np.maximum(f_lo, fmin)
-    gam_lo = _torsion_lengths(m, evaluate(acts, "contact_radius_m", np.full(n, m.p_min_pa), s))
-    gam_hi = _torsion_lengths(m, evaluate(acts, "contact_radius_m", np.full(n, m.p_max_pa), s))
+    gam_lo = _torsion_lengths(m, _evaluate_sites(m.ids, acts, "contact_radius_m",
+                                                 np.full(n, m.p_min_pa), s))
+    gam_hi = _torsion_lengths(m, _evaluate_sites(m.ids, acts, "contact_radius_m",
+                                                 np.full(n, m.p_max_pa), s))
     gam_design = _torsion_lengths(m, cpatch)
     normals = frames[:, :, 2]
     length = float(np.sqrt(np.mean(np.sum(pts * pts, axis=1)))) or 1.0
