@@ -977,7 +977,7 @@ class ClampedMembrane:
                     pole_stretch=out["lam0"], profiles=prof)
 
     def contact_state(self, pressure_pa, standoff_m, head_radius_m: float = math.inf,
-                      guess_fraction=None):
+                      return_solution: bool = False):
         """Contact states at given pressures and standoffs (vectorised; exact solves).
 
         Continuation in the patch fraction from the free state until the standoff is passed,
@@ -1059,7 +1059,7 @@ class ClampedMembrane:
                     raise RuntimeError("membrane contact did not converge (patch iteration)")
                 out = self._collocation_outputs(pb, xm, kh, C, F)
                 f = out["height"] - target
-                state = dict(out, xc=xm)
+                state = dict(out, xc=xm, C=C, F=F)
                 if np.all(np.abs(f) <= 1e-12):
                     break
                 lo_side = f > 0.0
@@ -1083,7 +1083,13 @@ class ClampedMembrane:
             res["contact_fraction"][idx] = state["xc"]
             res["pole_stretch"][idx] = state["lam0"]
             res["volume_m3"][idx] = state["volume"] * a ** 3
-        return {k: v.reshape(shape) for k, v in res.items()}
+            if return_solution:
+                res["_solution"] = (idx, state["xc"], state["C"], state["F"])
+        sol = res.pop("_solution", None)
+        out = {k: v.reshape(shape) for k, v in res.items()}
+        if return_solution:
+            out["_solution"] = sol
+        return out
 
     def free_profile(self, pressure_pa: float) -> MembraneProfile:
         """The deformed meridian of free inflation at one pressure (collocation nodes)."""
