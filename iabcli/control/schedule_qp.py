@@ -194,6 +194,18 @@ class ScheduleController:
         self.nf, self.torsion = nf, torsion
         m = n + 1 + n * self.rows_per
         self.m = m
+        # per IAB: rows (floor, facets, ±torsion) acting on (f_x, f_y, F_n, m_n)
+        cmap = np.zeros((n, self.rows_per, 4))
+        cmap[:, 0, 2] = -1.0
+        for j, c in enumerate(self.facets):
+            cmap[:, 1 + j, :3] = (c[0], c[1], -self.mu_eff)
+        if torsion:
+            for k, sign in enumerate((1.0, -1.0)):
+                cmap[:, 1 + nf + k, 2] = -self.gamma_eff
+                cmap[:, 1 + nf + k, 3] = sign
+        self.row_map = cmap
+        self.row_offset = np.zeros(self.rows_per)
+        self.row_offset[0] = -plant.min_normal_force_n
         # fixed sparsity: box rows (identity on x_p), σ row, contact rows dense in x_p and σ
         # OSQP solves in whitened coordinates y = Lᵀ x (H = L Lᵀ): its Hessian is then I and
         # ADMM's convergence no longer suffers from the tracking term's conditioning; the box
@@ -304,25 +316,11 @@ class ScheduleController:
         dphi_dz[idx, :, idx] += a * lin.dcontact_dp
         e = dphi_dz * s
         phi0 = phi_bar + dphi_dz @ dp0
-        rows, rhs = [], []
+        # all contact rows at once: C_i (f_x, f_y, F_n, m_n) ≤ offset + σ W, rows IAB by IAB
         wn = self.weight_n
-        # floor: F_min − F_n ≤ σ W
-        rows.append(-e[:, 2, :])
-        rhs.append(phi0[:, 2] - self.plant.min_normal_force_n)
-        for c in self.facets:
-            g = c[0] * e[:, 0, :] + c[1] * e[:, 1, :] - self.mu_eff * e[:, 2, :]
-            g0 = c[0] * phi0[:, 0] + c[1] * phi0[:, 1] - self.mu_eff * phi0[:, 2]
-            rows.append(g)
-            rhs.append(-g0)
-        if self.torsion:
-            for sign in (1.0, -1.0):
-                g = sign * e[:, 3, :] - self.gamma_eff[:, None] * e[:, 2, :]
-                g0 = sign * phi0[:, 3] - self.gamma_eff * phi0[:, 2]
-                rows.append(g)
-                rhs.append(-g0)
-        # order the contact rows IAB by IAB (floor, facets, torsion) for readable duals
-        block = np.stack(rows, axis=1).reshape(n * self.rows_per, n) / wn
-        bound = np.stack(rhs, axis=1).reshape(n * self.rows_per) / wn
+        block = (self.row_map @ e).reshape(n * self.rows_per, n) / wn
+        bound = (self.row_offset[None, :] - (self.row_map @ phi0[:, :, None])[:, :, 0]
+                 ).reshape(n * self.rows_per) / wn
         amat = np.zeros((self.m, n + 1))
         amat[idx, idx] = 1.0
         amat[n, n] = 1.0
