@@ -154,3 +154,21 @@ def test_layout_that_does_not_hold_the_head_is_refused():
     mech = replace(ellipsoid_mechanism(), head_mass_kg=2000.0)
     with pytest.raises(PlantError, match="no operating point"):
         build_plant(mech)
+
+
+def test_iab_modal_masses_against_quadrature():
+    from scipy.integrate import quad
+
+    from iabcli.control.plant import disc_modal_mass_kg, sphere_shell_modal_mass_kg
+
+    rho, a, h = 1070.0, 0.0275, 0.0025
+    ref = rho * h * quad(lambda r: (1 - r * r / a / a) ** 2 * 2 * np.pi * r, 0, a)[0]
+    assert np.isclose(disc_modal_mass_kg(rho, a, h), ref)
+    # thick hemisphere A = 20 mm, B = 22 mm inflated to a = 30 mm: ½ m ȧ² = ½ ∫ ρ v² dV
+    A, B, ap = 0.020, 0.022, 0.030
+    b = np.cbrt(ap ** 3 + B ** 3 - A ** 3)
+    ke = 0.5 * rho * quad(lambda r: (ap * ap / r / r) ** 2 * 2 * np.pi * r * r, ap, b)[0]
+    assert np.isclose(0.5 * sphere_shell_modal_mass_kg(rho, A, B, ap), ke)
+    # thin-shell limit: the whole hemisphere's mass moves with the apex
+    thin = sphere_shell_modal_mass_kg(rho, 0.02, 0.02001, 0.02)
+    assert np.isclose(thin, rho * 2 * np.pi * 0.02 ** 2 * 1e-5, rtol=1e-3)

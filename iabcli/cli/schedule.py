@@ -161,7 +161,7 @@ def schedule(
     typer.echo(f"wrote {output}: {record['rows']} rows x {plant.n} IABs at {opts.rate_hz:g} Hz over "
                f"{record['duration_s']:g} s for layout {loaded.layout.name!r}")
     typer.echo(f"  pressures {record['pressure_range_kpa'][0]:.2f}–{record['pressure_range_kpa'][1]:.2f} kPa "
-               f"(limits {plant.p_min_pa / 1e3:g}–{plant.p_max_pa / 1e3:g} kPa)")
+               f"(limits {plant.p_min_pa / 1e3:.4g}–{plant.p_max_pa / 1e3:.4g} kPa)")
     me = record["model_error"]
     typer.echo(f"  model pose vs target: max {me['max_mm']:.3f} mm / {me['max_deg']:.3f} deg, "
                f"p90 {me['p90_mm']:.3f} mm / {me['p90_deg']:.3f} deg")

@@ -58,6 +58,31 @@ MAX_ROLLING_RADIUS_M = 0.5
 DEFAULT_DAMPING_RATIO = 0.3
 
 
+def disc_modal_mass_kg(density_kg_m3, radius_m, thickness_m):
+    """Moving mass of an inflated clamped disc membrane, ``ρ π a² H / 3`` [kg] (broadcasts).
+
+    The membrane's mass is conserved (incompressible); its material moves with the apex speed
+    weighted by the mode shape ``(1 − r²/a²)`` of a clamped membrane, and
+    ``∫₀ᵃ (1 − r²/a²)² 2π r dr = π a²/3``.
+    """
+    return IAB_MODAL_MASS_FRACTION * np.asarray(density_kg_m3, float) * np.pi * \
+        np.asarray(radius_m, float) ** 2 * np.asarray(thickness_m, float)
+
+
+def sphere_shell_modal_mass_kg(density_kg_m3, inner_m, outer_m, apex_m):
+    """Generalised mass of the paper's thick hemispherical shell for its inner radius ``a`` [kg].
+
+    The dimensionally consistent form of the paper's eqs 56/88–95: with incompressible radial
+    motion ``v(ρ) = ȧ a²/ρ²`` through the deformed shell ``a ≤ ρ ≤ b``,
+    ``b³ = a³ + B³ − A³``, the kinetic energy ``½ ∫ ρ_m v² dV`` over the hemisphere is
+    ``½ m(a) ȧ²`` with ``m(a) = 2π ρ_m a⁴ (1/a − 1/b)``. Its dependence on ``a`` gives the
+    Coriolis term ``½ m'(a) ȧ²`` that the paper's ``C_iab`` stands for.
+    """
+    a = np.asarray(apex_m, float)
+    b = np.cbrt(a ** 3 + np.asarray(outer_m, float) ** 3 - np.asarray(inner_m, float) ** 3)
+    return 2.0 * np.pi * np.asarray(density_kg_m3, float) * a ** 4 * (1.0 / a - 1.0 / b)
+
+
 class PlantError(ValueError):
     """The layout cannot be modelled as a held head (no operating point, singular stiffness)."""
 
@@ -522,8 +547,7 @@ def build_plant(mechanism, operating: OperatingPoint | None = None, *,
         raise PlantError("an IAB axis is nearly tangent to the head (n·a < 0.2)")
     rho = (np.asarray(mech.iab_density_kg_m3, float) if np.size(mech.iab_density_kg_m3)
            else np.zeros(n))
-    m_iab = IAB_MODAL_MASS_FRACTION * rho * np.pi * np.asarray(mech.disc_radius_m) ** 2 * \
-        np.asarray(mech.thickness_m)
+    m_iab = disc_modal_mass_kg(rho, mech.disc_radius_m, mech.thickness_m)
     gam = np.asarray(operating.gamma_m, dtype=float) if operating.gamma_m is not None else \
         np.zeros(n)
     if mech.torsional_friction_m is not None:

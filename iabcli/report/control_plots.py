@@ -65,6 +65,7 @@ def tracking_figure(t_s, pose, pressures_pa, p_min_pa: float, p_max_pa: float, i
             axs[2].axhline(tolerance_deg, color="tab:orange", ls=":", lw=1)
         axs[2].set_ylabel("error (mm, deg)")
         axs[2].set_yscale("symlog", linthresh=0.01)
+        axs[2].set_ylim(bottom=0.0)
         axs[2].legend(fontsize=7, loc="best")
     else:
         axs[2].plot(t, 1e3 * np.linalg.norm(pose[:, :3], axis=1), color="tab:purple",
