@@ -1026,6 +1026,19 @@ class ClampedMembrane:
                 xc = np.full(idx.size, x)
                 Cg, Fg = self._transfer(prof_lo, xc, kh)
                 C, F, nrm = self._collocate(pb, xc, kh, Cg, Fg)
+                for _sub in range(4):
+                    fail = todo & (nrm > 1e-9)
+                    if not np.any(fail):
+                        break
+                    # a smaller patch step for the failed members, then retry
+                    xm = np.where(fail, 0.5 * (x_lo + x), x)
+                    Cm, Fm, nm = self._collocate(pb, xm, kh, *self._transfer(prof_lo, xm, kh))
+                    _, xk_m, xf_m = self._meshes(xm)
+                    prof_m = self._profile_of(xk_m, xf_m, Cm, Fm, xm > _EPS)
+                    Cr, Fr, nr = self._collocate(pb, xc, kh, *self._transfer(prof_m, xc, kh))
+                    C = np.where(fail[:, None, None], Cr, C)
+                    F = np.where(fail[:, None, None], Fr, F)
+                    nrm = np.where(fail, nr, nrm)
                 if np.any(todo & (nrm > 1e-9)):
                     raise RuntimeError("membrane contact did not converge while growing the patch")
                 out = self._collocation_outputs(pb, xc, kh, C, F)
