@@ -56,11 +56,19 @@ def resolve_material(materials: dict, name: str):
     return library_material(name)
 
 
-def make_actuator(iab_type, material):
-    """The tabulated actuator force model of one IAB type (built once per type)."""
-    from .materials import actuator_for_type
+def make_actuator(iab_type, material, p_max_pa: float | None = None):
+    """The tabulated actuator force model of one IAB type (built once per type, cached).
 
-    return actuator_for_type(iab_type, material)
+    The table covers the mechanics default range, widened to the layout's maximum pressure.
+    """
+    from ..mechanics.actuator import DEFAULT_PRESSURE_RANGE_PA, tabulated_actuator
+    from .materials import energy_of
+
+    lo, hi = DEFAULT_PRESSURE_RANGE_PA
+    if p_max_pa is not None and p_max_pa > hi:
+        hi = 1.05 * p_max_pa
+    return tabulated_actuator(energy_of(material), iab_type.radius_m, iab_type.thickness_m,
+                              iab_type.ring_c4_pa, (lo, hi))
 
 
 def _head_inertia(loaded_head, head_model):
@@ -69,15 +77,21 @@ def _head_inertia(loaded_head, head_model):
     return head_model.inertia_tensor(loaded_head.mass_kg)
 
 
-def _mechanism_from(name, ids, mounts, axes, contacts, types, type_names, file_like, head_model, valves):
+def _mechanism_from(name, ids, mounts, axes, contacts, types, type_names, file_like, head_model, valves,
+                    source):
     from ..mechanism import Mechanism
+
+    from ..mechanics.sphere import InflationDomainError
 
     cache: dict[str, object] = {}
     materials = {}
-    for tname in set(type_names):
+    for tname in sorted(set(type_names)):
         t = types[tname]
         materials[tname] = resolve_material(file_like.materials, t.material)
-        cache[tname] = make_actuator(t, materials[tname])
+        try:
+            cache[tname] = make_actuator(t, materials[tname], file_like.pressure.max_pa)
+        except InflationDomainError as exc:
+            raise source.error(f"iab_types.{tname}", f"IAB type {tname!r}: {exc}") from None
     box = file_like.correction_box
     return Mechanism(
         name=name, ids=tuple(ids), mounts_m=mounts, axes=axes / np.linalg.norm(axes, axis=1, keepdims=True),
@@ -106,7 +120,7 @@ def build_mechanism(loaded: LoadedLayout):
     L = loaded.layout
     ids, mounts, axes = iab_arrays(loaded)
     return _mechanism_from(L.name, ids, mounts, axes, contacts, L.iab_types, [i.type for i in L.iabs], L,
-                           head, [i.valve for i in L.iabs])
+                           head, [i.valve for i in L.iabs], loaded.source)
 
 
 def build_site_mechanism(loaded_candidates, type_name: str | None = None):
@@ -133,4 +147,4 @@ def build_site_mechanism(loaded_candidates, type_name: str | None = None):
     first = next(iter(c.iab_types))
     type_names = [type_name or (s.types[0] if s.types else first) for s in c.sites]
     return _mechanism_from(c.name, ids, mounts, axes, contacts, c.iab_types, type_names, c, head,
-                           list(range(len(ids))))
+                           list(range(len(ids))), loaded_candidates.source)

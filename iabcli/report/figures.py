@@ -18,6 +18,7 @@ AXIS_LABELS = {
     1: "y: inferior (−) / superior (+)",
     2: "z: posterior (−) / anterior (+)",
 }
+ROT_LABELS = {0: "x (pitch, nodding)", 1: "y (yaw, turning)", 2: "z (roll, tilting)"}
 PLANES = {  # name: (horizontal axis, vertical axis)
     "coronal (x–y)": (0, 1),
     "sagittal (z–y)": (2, 1),
@@ -124,8 +125,12 @@ def ellipsoid_planes(trans_semi_axes_mm: np.ndarray, trans_axes: np.ndarray, rot
             ax.set_aspect("equal")
             ax.axhline(0, color="0.7", linewidth=0.5)
             ax.axvline(0, color="0.7", linewidth=0.5)
-            ax.set_xlabel(f"{AXIS_LABELS[h]}, {unit}", fontsize=8)
-            ax.set_ylabel(f"{AXIS_LABELS[v]}, {unit}", fontsize=8)
+            if unit == "deg":
+                ax.set_xlabel(f"rotation about {ROT_LABELS[h]}, deg", fontsize=8)
+                ax.set_ylabel(f"rotation about {ROT_LABELS[v]}, deg", fontsize=8)
+            else:
+                ax.set_xlabel(f"{AXIS_LABELS[h]}, {unit}", fontsize=8)
+                ax.set_ylabel(f"{AXIS_LABELS[v]}, {unit}", fontsize=8)
             ax.set_title(f"{name}: {plane}", fontsize=9)
     fig.suptitle(title)
     return fig
