@@ -80,7 +80,8 @@ def layout_yaml(loaded, name: str, sites, sized=None, description: str = "") -> 
         if sized is not None:
             base = raw["iab_types"][tname]
             new = f"{site.id}-sized"
-            types[new] = {"radius": _mm(sized.radius_m[j]), "thickness": f"{sized.thickness_m[j] * 1e3:.4f} mm",
+            types[new] = {"radius": _mm(sized.radius_m[j]),
+                          "thickness": f"{sized.thickness_m[j] * 1e3:.4f} mm",
                           "material": base["material"], "ring_c4": base["ring_c4"]}
             tname = new
         iabs.append({"id": site.id, "type": tname, "mount": [_mm(v) for v in mount],
@@ -293,7 +294,8 @@ def _print_summary(result, doc, out_dir) -> None:
     for b in doc["best"]:
         m = b["metrics"]
         echo(f"  rank {b['rank']}: {', '.join(b['sites'])}  "
-             f"{objective_text(result.problem.objective, m['score'])}, sigma_min {m['sigma_trans_mm']:.3g} mm / {m['sigma_rot_deg']:.3g} deg"
+             f"{objective_text(result.problem.objective, m['score'])}, smallest semi-axes "
+             f"{m['sigma_trans_mm']:.3g} mm / {m['sigma_rot_deg']:.3g} deg"
              f"  -> {b['file']}")
     echo(f"report: {out_dir}/index.html")
 

@@ -235,7 +235,8 @@ def synthesis_report(result, site_ids, doc: dict, head_vertices_m, head_faces, e
                       str(b["sized"]["evaluations"]), _rel(b["sized"]["file"])) for b in sized)
         sections.append(Section(
             "Size synthesis",
-            (f"Disc radius in [{problem.radius_range_m[0] * 1e3:.1f}, {problem.radius_range_m[1] * 1e3:.1f}] mm "
+            (f"Disc radius in [{problem.radius_range_m[0] * 1e3:.1f}, "
+             f"{problem.radius_range_m[1] * 1e3:.1f}] mm "
              f"and thickness in [{problem.thickness_range_m[0] * 1e3:.2f}, "
              f"{problem.thickness_range_m[1] * 1e3:.2f}] mm per IAB"
              + (f", standoff in [{problem.standoff_range_m[0] * 1e3:.1f}, "

@@ -8,7 +8,8 @@ frozen result dataclasses out. Progress is a callback ``progress(label, done, to
 from .executors import DaskExecutor, ProcessExecutor, SerialExecutor, default_workers, make_executor
 from .number_synthesis import (Certificate, CountRecord, Layout, NumberSynthesis, count_bound,
                                evaluate_count, number_synthesis)
-from .problem import (DOF_NAMES, HOLD_MODES, OBJECTIVES, Requirements, SiteModelError, SiteTables,
+from .problem import (DOF_NAMES, HOLD_MODES, OBJECTIVES, Requirements, SiteModelError,
+                      SiteTables,
                       SynthesisProblem, mirror_index, mirror_symmetric, site_tables,
                       sites_mechanism)
 from .run import SynthesisResult, layout_metrics, synthesize
@@ -18,8 +19,9 @@ from .type_synthesis import TypeRow, controllable_subspace, type_synthesis
 
 __all__ = [
     "DaskExecutor", "ProcessExecutor", "SerialExecutor", "default_workers", "make_executor",
-    "Certificate", "CountRecord", "Layout", "NumberSynthesis", "count_bound", "evaluate_count", "number_synthesis",
-    "DOF_NAMES", "HOLD_MODES", "OBJECTIVES", "Requirements", "SiteModelError", "SiteTables", "SynthesisProblem",
+    "Certificate", "CountRecord", "Layout", "NumberSynthesis", "count_bound", "evaluate_count",
+    "number_synthesis", "DOF_NAMES", "HOLD_MODES", "OBJECTIVES", "Requirements", "SiteModelError",
+    "SiteTables", "SynthesisProblem",
     "mirror_index", "mirror_symmetric", "site_tables", "sites_mechanism", "SynthesisResult",
     "layout_metrics", "synthesize", "STATUS_NAMES", "Screen", "screen", "ScaledActuator",
     "SizedLayout", "scaled_actuator", "size_synthesis", "TypeRow", "controllable_subspace",
