@@ -405,3 +405,16 @@ def test_rig_serve_refuses_bad_options():
     assert r.exit_code == 2 and r.stderr.strip() == "--fault: bad fault 'drop' (expected drop:N)"
     r = invoke("rig", "serve", "--channels", "40")
     assert r.exit_code == 2 and "channels must be 1..32" in r.stderr
+
+
+def test_realtime_priority_is_restored_or_refused_with_a_warning(capsys):
+    from iabcli.cli.rig import _enter_realtime, _leave_realtime
+
+    before = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority)
+    old = _enter_realtime()
+    if old is None:
+        assert "--realtime: no real-time priority" in capsys.readouterr().err
+    else:
+        assert os.sched_getscheduler(0) == os.SCHED_FIFO
+        _leave_realtime(old)
+    assert (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority) == before

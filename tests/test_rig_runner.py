@@ -339,3 +339,18 @@ def test_a_failing_log_stops_the_run_but_never_the_vent(tmp_path, layout):
     assert [P.encode(f).decode().strip() for f in frames if f.verb == "SET"] == \
         [f for f in logged if " SET " in f]
     assert frames[-1].verb == "VENT" and rig.state == P.VENTED
+
+
+def test_transient_excursions_hold_and_resume_the_beam(tmp_path, layout):
+    t, p = ramp_schedule()
+    sched = read_schedule(write_sched(tmp_path, layout, t, p), layout)
+    hold = BeamHold(None)
+    cfg = SimRigConfig(noise_pa=800.0, seed=7)        # noisy sensor: readings cross 1 kPa now and then
+    s, exc, rig, log = play(layout, sched, rig_cfg=cfg, hold=hold,
+                            options=RunOptions(tolerance_pa=20_000, hold_tolerance_pa=1000))
+    assert exc is None, exc
+    states = [line.split()[1] for line in hold.lines]
+    reasons = [line.split("reason=")[1].split()[0] for line in hold.lines if "reason=" in line]
+    assert states.count("RESUME") >= 2 and "tolerance" in reasons
+    assert all(a != b for a, b in zip(states, states[1:]))        # strictly alternating transitions
+    assert states[-1] == "HOLD" and reasons[-1] == "end"
