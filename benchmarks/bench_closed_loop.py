@@ -5,7 +5,8 @@ simulated tracker (defaults: 30 Hz, 30 ms latency, 0.1 mm / 0.05° noise per axi
 In the same run, the baseline: the open-loop schedule (``iab schedule``) replayed on the same
 simulated head. Both are run twice: with a perfect model, and with the simulated IABs pushing
 ``--model-error`` (default 10 %) harder than the model believes, which is where feedback earns
-its keep. Printed: max / p90 errors and the fraction of time within the tolerances, and the
+its keep. The closed loop gets a 2 s lead-in on the first target (a real session starts the
+correction with the loop settled); errors are measured over the trajectory's own 60 s. Printed: max / p90 errors and the fraction of time within the tolerances, and the
 ratio of the closed-loop to the open-loop fraction.
 
 Run:  python benchmarks/bench_closed_loop.py [--seconds 60] [--model-error 0.1]
@@ -38,6 +39,8 @@ def main(argv=None) -> None:
     ap.add_argument("--seconds", type=float, default=60.0, help="trajectory length used [s]")
     ap.add_argument("--model-error", type=float, default=0.1, help="force error of the simulated IABs")
     ap.add_argument("--feedback-gain", type=float, default=0.15)
+    ap.add_argument("--lead-in", type=float, default=2.0,
+                    help="closed loop settles this long on the first target before the trajectory [s]")
     args = ap.parse_args(argv)
 
     from iabcli.control.closed_loop import TrackerModel, simulate_closed_loop
@@ -72,16 +75,20 @@ def main(argv=None) -> None:
         inside = ol.t_s <= t[-1] + 1e-9
         m_ol = tracking_metrics(ol.t_s[inside], ol.pose[inside], t, pose)
         t0 = time.perf_counter()
-        cl = simulate_closed_loop(plant, t, pose, opts, tracker, args.feedback_gain, true_plant=truth)
+        cl = simulate_closed_loop(plant, t, pose, opts, tracker, args.feedback_gain, true_plant=truth,
+                                  lead_in_s=args.lead_in)
         t_cl = time.perf_counter() - t0
         sim = cl.simulation
-        inside = sim.t_s <= t[-1] + 1e-9
+        inside = (sim.t_s >= t[0] - 1e-9) & (sim.t_s <= t[-1] + 1e-9)
         m_cl = tracking_metrics(sim.t_s[inside], sim.pose[inside], t, pose)
         label = "perfect model" if err == 0 else f"IABs {100 * err:+.0f}% vs model"
         print(_line(f"open loop (baseline), {label}", m_ol, t_ol))
         print(_line(f"closed loop (ours),   {label}", m_cl, t_cl))
-        ratio = m_cl.fraction_within / max(m_ol.fraction_within, 1e-12)
-        print(f"  ratio closed/open fraction within: {ratio:.2f}; median controller step "
+        ratio = (f"{m_cl.fraction_within / m_ol.fraction_within:.2f}" if m_ol.fraction_within > 0
+                 else "inf (open loop never within)")
+        print(f"  ratio closed/open fraction within: {ratio}; closed/open p90 error "
+              f"{m_cl.p90_error_mm / max(m_ol.p90_error_mm, 1e-12):.2f} (mm), "
+              f"{m_cl.p90_error_deg / max(m_ol.p90_error_deg, 1e-12):.2f} (deg); median controller step "
               f"{1e3 * np.median(cl.step_time_s):.3f} ms")
         rows.append((err, m_ol, m_cl))
     print("figure for the note: closed loop on paper-8iab + drift-breathing, "

@@ -91,10 +91,10 @@ def test_linearisation_is_the_grasp_cores_compliant_model():
 
 def test_static_pose_matches_the_grasp_cores_nonlinear_statics_on_a_sphere():
     mech = ellipsoid_mechanism(sphere=True)
-    p = build_plant(mech)
     op = operating_point(mech.points_m, mech.frames, mech.standoff_m, mech.contact_model, mech.friction,
                          None, mech.actuators, mech.p_min_pa, mech.p_max_pa, mech.head_mass_kg,
                          mech.head_com_m, cone_margin=0.2, min_normal_force_n=0.1)
+    p = plant = build_plant(mech, op)
     kn = evaluate(mech.actuators, "normal_stiffness_n_per_m", op.pressures_pa, mech.standoff_m)
     c = evaluate(mech.actuators, "contact_radius_m", op.pressures_pa, mech.standoff_m)
     ns = nonlinear_statics(mech.points_m, mech.frames, mech.standoff_m, mech.actuators, mech.contact_model,

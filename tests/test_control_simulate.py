@@ -52,10 +52,10 @@ def test_steady_state_matches_the_grasp_analysis_equilibrium():
     """On a spherical head the simulator settles where the grasp core's non-linear statics and, to
     first order, its compliant map M δP put the head."""
     mech = ellipsoid_mechanism(sphere=True)
-    plant = build_plant(mech)
     op = operating_point(mech.points_m, mech.frames, mech.standoff_m, mech.contact_model, mech.friction,
                          None, mech.actuators, mech.p_min_pa, mech.p_max_pa, mech.head_mass_kg,
                          mech.head_com_m, cone_margin=0.2, min_normal_force_n=0.1)
+    p = plant = build_plant(mech, op)
     kn = evaluate(mech.actuators, "normal_stiffness_n_per_m", op.pressures_pa, mech.standoff_m)
     c = evaluate(mech.actuators, "contact_radius_m", op.pressures_pa, mech.standoff_m)
     ns = nonlinear_statics(mech.points_m, mech.frames, mech.standoff_m, mech.actuators, mech.contact_model,

@@ -199,6 +199,7 @@ def simulate(
     seed: int = typer.Option(0, "--seed", help="tracker noise seed"),
     feedback_gain: float = typer.Option(0.15, "--feedback-gain", help="closed loop: gain (0, 1] of the pose-offset estimate"),
     model_error: float = typer.Option(0.0, "--model-error", help="closed loop: the simulated IABs push (1 + this) times what the model believes"),
+    lead_in: str = typer.Option("0 s", "--lead-in", help="closed loop: settle this long on the first target before the trajectory"),
     damping_ratio: float = typer.Option(0.3, "--damping-ratio", help="damping ratio of the slowest head mode"),
     tolerance_mm: float = typer.Option(0.5, "--tolerance-mm", help="tolerance of the 'fraction within' figure"),
     tolerance_deg: float = typer.Option(0.5, "--tolerance-deg", help="tolerance of the 'fraction within' figure"),
@@ -265,11 +266,13 @@ def simulate(
             noise_rad=_nonneg(option_quantity(tracker_angle_noise, "angle", "--tracker-angle-noise"),
                               "--tracker-angle-noise"),
             seed=int(seed))
+        lead = _nonneg(option_quantity(lead_in, "time", "--lead-in"), "--lead-in")
         truth = with_force_error(plant, 1.0 + model_error)
         with _Progress("closed loop", sys.stderr.isatty() and not json_out) as bar:
             try:
                 cl = simulate_closed_loop(plant, traj.t_s, traj.pose, ScheduleOptions(rate_hz=rate_hz), tr,
-                                          feedback_gain, true_plant=truth, progress=bar)
+                                          feedback_gain, true_plant=truth, progress=bar,
+                                          lead_in_s=lead)
             except RuntimeError as exc:
                 raise RuntimeFault(f"closed-loop simulation failed: {exc}") from None
         sim = cl.simulation
@@ -277,6 +280,7 @@ def simulate(
             "control_rate_hz": rate_hz, "tracker_rate_hz": tr.rate_hz, "tracker_latency_s": tr.latency_s,
             "tracker_noise_mm": 1e3 * tr.noise_m, "tracker_noise_deg": float(np.degrees(tr.noise_rad)),
             "seed": tr.seed, "feedback_gain": feedback_gain, "model_error": model_error,
+            "lead_in_s": lead,
             "median_step_ms": 1e3 * float(np.median(cl.step_time_s)),
             "limited_by": list(cl.limited_by())}
     else:

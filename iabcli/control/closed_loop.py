@@ -102,6 +102,7 @@ def simulate_closed_loop(plant: ContactPlant, t_traj, pose_traj,
                          tracker: TrackerModel = TrackerModel(), feedback_gain: float = 0.3,
                          true_plant: ContactPlant | None = None,
                          output_rate_hz: float = OUTPUT_RATE_HZ, rtol: float = 1e-7,
+                         lead_in_s: float = 0.0,
                          progress: Callable[[float, float], None] | None = None) -> ClosedLoopResult:
     """Run the schedule QP in closed loop on the simulated head with a simulated tracker.
 
@@ -120,10 +121,17 @@ def simulate_closed_loop(plant: ContactPlant, t_traj, pose_traj,
         The simulated "real" head (default: ``plant``; pass a perturbed one to see how the
         loop copes with model error).
     output_rate_hz, rtol : simulation output rate and integrator tolerance
+    lead_in_s : float
+        Run the loop this long on the first target before the trajectory starts (the loop then
+        starts the trajectory settled, e.g. after removing a model error); the results include
+        the lead-in (times before ``t_traj[0]``).
     progress : callable(t_done, t_total), optional
     """
     t_traj = np.asarray(t_traj, float)
     pose_traj = np.asarray(pose_traj, float)
+    if lead_in_s > 0:
+        t_traj = np.concatenate([[t_traj[0] - lead_in_s], t_traj])
+        pose_traj = np.vstack([pose_traj[:1], pose_traj])
     truth = plant if true_plant is None else true_plant
     ctrl = ScheduleController(plant, options)
     ts = schedule_times(t_traj, options.rate_hz)

@@ -491,8 +491,12 @@ class ContactPlant:
         return np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi)
 
 
+#: Cone margins tried, in order, for the controller's operating point (the first feasible wins).
+OPERATING_CONE_MARGINS = (0.3, 0.2, 0.1)
+
+
 def build_plant(mechanism, operating: OperatingPoint | None = None, *,
-                damping_ratio: float = DEFAULT_DAMPING_RATIO, cone_margin: float = 0.2,
+                damping_ratio: float = DEFAULT_DAMPING_RATIO, cone_margin: float | None = None,
                 min_normal_force_n: float = 0.5) -> ContactPlant:
     """The :class:`ContactPlant` of a :class:`~iabcli.mechanism.Mechanism` at its operating point.
 
@@ -504,8 +508,11 @@ def build_plant(mechanism, operating: OperatingPoint | None = None, *,
         :func:`iabcli.grasp.operating.operating_point` when omitted).
     damping_ratio : float
         ζ of the slowest head mode (0: no dampers).
-    cone_margin : float
-        Cone margin required of the operating point (when it is computed here).
+    cone_margin : float, optional
+        Cone margin required of the operating point (when it is computed here). By default the
+        first feasible of :data:`OPERATING_CONE_MARGINS`: the schedule moves the head away from
+        the operating point with the contacts stuck, so it needs room inside the cones there
+        (the grasp analysis asks 0.2 for feasibility; the controller prefers 0.3).
     min_normal_force_n : float
         Normal-force floor of the schedule's contacts [N].
 
@@ -518,11 +525,15 @@ def build_plant(mechanism, operating: OperatingPoint | None = None, *,
     n = mech.n
     model = mech.contact_model
     if operating is None:
-        operating = operating_point(mech.points_m, mech.frames, mech.standoff_m, model,
-                                    mech.friction, mech.torsional_friction_m, mech.actuators,
-                                    mech.p_min_pa, mech.p_max_pa, mech.head_mass_kg,
-                                    mech.head_com_m, cone_margin=cone_margin,
-                                    min_normal_force_n=min(min_normal_force_n, 0.1))
+        margins = OPERATING_CONE_MARGINS if cone_margin is None else (cone_margin,)
+        for margin in margins:
+            operating = operating_point(mech.points_m, mech.frames, mech.standoff_m, model,
+                                        mech.friction, mech.torsional_friction_m, mech.actuators,
+                                        mech.p_min_pa, mech.p_max_pa, mech.head_mass_kg,
+                                        mech.head_com_m, cone_margin=margin,
+                                        min_normal_force_n=min(min_normal_force_n, 0.1))
+            if operating.feasible:
+                break
     if not operating.feasible:
         raise PlantError(f"no operating point holds the head: {operating.reason}")
     evaluator = _ActuatorGroups(mech.actuators)
