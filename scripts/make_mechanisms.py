@@ -170,6 +170,25 @@ def write_candidates(path):
     Path(path).write_text(text)
 
 
+def mesh_entries(pairs, type_name, standoff=STANDOFF_M):
+    """IABs on the bundled mesh head: cast from far out towards the centre along each direction."""
+    from iabcli.geometry.head import MeshHead
+
+    head = MeshHead(Path(__file__).resolve().parent.parent / "mechanisms" / "heads" / "head-small.stl")
+    out = []
+    valve = 0
+    for site in pairs:
+        for side, sign in (("L", 1.0), ("R", -1.0)):
+            d = np.array(SITES[site]) * np.array([sign, 1.0, 1.0])
+            d /= np.linalg.norm(d)
+            hits = head.ray_cast((0.5 * d)[None, :], (-d)[None, :])
+            p = hits.points_m[0]
+            n_out = hits.normals[0]
+            out.append((f"{site}-{side}", type_name, p + standoff * n_out, -n_out, valve))
+            valve += 1
+    return out
+
+
 def main():
     root = Path(__file__).resolve().parent.parent / "mechanisms"
     write(root / "paper-8iab.yaml", "The paper's eight-IAB mechanism (Fig. 4 and its SOFA scene)",
@@ -179,6 +198,14 @@ def main():
           "symmetric-12iab", "left/right pairs at neck, occiput, parietal, temples, forehead and chin",
           iab_entries(["neck", "occiput", "parietal", "temple", "forehead", "chin"], "dome-300"))
     minimal = iab_entries(["occiput", "forehead", "temple"], "dome-300")
+    write(root / "mesh-8iab.yaml", "The paper's eight sites on the bundled head-like mesh",
+          "mesh-8iab", "left/right pairs at the neck, occiput, forehead and chin of mechanisms/heads/head-small.stl",
+          mesh_entries(["neck", "occiput", "forehead", "chin"], "dome-275"))
+    text = (root / "mesh-8iab.yaml").read_text()
+    a, b, c = 100 * SEMI_AXES_M
+    text = text.replace(f"  shape: ellipsoid\n  semi_axes: [{a:.1f} cm, {b:.1f} cm, {c:.1f} cm]\n",
+                        "  shape: mesh\n  mesh: heads/head-small.stl\n")
+    (root / "mesh-8iab.yaml").write_text(text)
     (root / "candidates").mkdir(exist_ok=True)
     write_candidates(root / "candidates" / "head-24.yaml")
     write(root / "minimal-6iab.yaml", "A minimal six-IAB mechanism (one IAB per controlled DOF)",

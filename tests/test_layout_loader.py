@@ -190,7 +190,7 @@ def test_valid_layout_loads_in_si():
     assert loaded.line_of("iabs[2].valve") == _line_of(BASE, "valve: 2")
 
 
-@pytest.mark.parametrize("name", ["paper-8iab", "symmetric-12iab", "minimal-6iab"])
+@pytest.mark.parametrize("name", ["paper-8iab", "symmetric-12iab", "minimal-6iab", "mesh-8iab"])
 def test_bundled_layouts_check(name):
     result = runner.invoke(app, ["check", str(MECHANISMS / f"{name}.yaml")])
     assert result.exit_code == 0, result.output
