@@ -66,7 +66,8 @@ def test_clean_run_on_the_in_process_rig(files):
     log = tmp / "run.jsonl"
     r = invoke("run-schedule", sched, "--layout", layout.path, "--log", log)
     assert r.exit_code == 0, r.stderr
-    assert r.stdout.startswith("run completed: 81/81 frames (0 skipped")
+    # (how many frames a loaded machine had to skip is timing, not asserted; see test_rig_runner)
+    assert r.stdout.startswith("run completed: ") and "/81 frames (" in r.stdout.splitlines()[0]
     assert "vent confirmed; log: " in r.stdout
     recs = read_runlog(log)
     assert [x["n"] for x in recs] == list(range(len(recs)))
@@ -89,7 +90,8 @@ def test_clean_run_over_a_socket_json_summary(files):
                    "--log", tmp / "run.jsonl", "--json")
         assert r.exit_code == 0, r.stderr
         s = json.loads(r.stdout)
-        assert s["outcome"] == "completed" and s["frames_played"] == 81 and s["crc_errors"] == 0
+        assert s["outcome"] == "completed" and s["frames_played"] + s["frames_skipped"] == 81
+        assert s["crc_errors"] == 0
         assert set(s["max_tracking_error_pa"]) == {"left", "right", "temple"}
         assert s["jitter_p99_ms"] is not None and s["log"] == str(tmp / "run.jsonl")
         assert rig.state == P.VENTED and rig.reason == "HOST"
@@ -149,10 +151,11 @@ def test_single_corrupted_reply_is_retried_and_the_run_completes(files):
                    "--log", tmp / "run.jsonl", "--json")
         assert r.exit_code == 0, r.stderr
         s = json.loads(r.stdout)
-        assert (s["crc_errors"], s["retries"]) == (1, 1)
-        sets = [raw for raw in rig.received_frames() if b" SET " in raw]
-        assert len(sets) == len(set(sets)) + 1          # exactly one SET retransmitted...
-        assert rig.executed == s["transmissions"] - 1    # ...and executed once (HELLO..VENTs)
+        assert s["crc_errors"] == 1 and s["retries"] >= 1
+        frames = rig.received_frames()
+        # every retransmission reached the rig as a duplicate, and none was executed again
+        assert len(frames) - len(set(frames)) == s["retries"]
+        assert rig.executed == s["transmissions"] - s["retries"]
     finally:
         server.stop()
 

@@ -324,3 +324,22 @@ def test_invalid_frames_are_ignored_silently():
     rig.receive(b"$1 READ*0000\ngarbage\n")
     out, _ = rig.take_output()
     assert out == b"" and rig.invalid_frames == 2
+
+
+def test_malformed_vent_still_vents():
+    rig, _ = make()
+    hello(rig)
+    send(rig, P.set_pressures(1, [1000, 0, 0]))
+    r = send(rig, P.Frame(2, P.VENT, ("oops",)))
+    assert isinstance(r, P.Ack) and rig.state == P.VENTED
+
+
+def test_set_checks_come_in_the_documented_order():
+    rig, _ = make(limit_pa=50000)
+    hello(rig)
+    send(rig, P.vent(1))
+    assert (send(rig, P.Frame(2, P.SET, ("1", "2"))).code) == "ARGS"
+    assert (send(rig, P.Frame(3, P.SET, ("1", "x", "2"))).detail) == "1"
+    assert (send(rig, P.set_pressures(4, [1, 2, 60000])).code) == "RANGE"
+    assert (send(rig, P.set_pressures(5, [1, 2, 3])).code) == "VENTED"
+    assert isinstance(send(rig, P.read(6)), P.Ack)

@@ -414,9 +414,7 @@ class SimRig:
             self.watchdog_deadline = now + self.config.watchdog_ms / 1000.0
 
     def _exec_vent(self, frame: P.Frame, now: float) -> None:
-        if frame.fields:
-            self._reply(P.nak(frame.seq, P.VENT, "ARGS"), cache=False)
-            return
+        # VENT is never refused; stray fields are ignored (a malformed VENT still vents)
         self.advance(now)
         self._vent(now, "HOST")
         if self.session and self.last_seq is not None and frame.seq == P.next_seq(self.last_seq):
