@@ -187,3 +187,17 @@ def test_simulate_argument_errors(files):
                                                      "replay has no model to be wrong)")
     r = _run("simulate", layout, tmp / "missing.csv")
     assert r.exit_code == 2 and r.stderr.strip() == f"{tmp / 'missing.csv'}: file not found"
+
+
+def test_schedule_columns_may_come_in_any_order(files):
+    tmp, layout, traj = files
+    out = tmp / "s.csv"
+    assert _run("schedule", layout, traj, "-o", out).exit_code == 0
+    lines = out.read_text().splitlines()
+    rows = [line.split(",") for line in lines[1:]]
+    swapped = [",".join([r[0]] + r[1:][::-1]) for r in rows]
+    other = tmp / "reversed.csv"
+    other.write_text("\n".join([lines[0]] + swapped) + "\n")
+    a = json.loads(_run("simulate", layout, out, "--json").stdout)
+    b = json.loads(_run("simulate", layout, other, "--json").stdout)
+    assert a["final_pose"] == b["final_pose"] and a["peak_translation_mm"] == b["peak_translation_mm"]
