@@ -237,9 +237,7 @@ class ClampedMembrane:
                                  np.broadcast_arrays(lam0, pbar, xc, khead))
         n = lam0.shape[0]
         alive = np.ones(n, dtype=bool)
-        # A failed shot counts as "rim overshot" (+1) when its stretches blew up and as
-        # "curled short" (-1) when it folded or compressed: that keeps the residual's sign
-        # meaningful for the bracketing solvers.
+        # a failed (curled, compressed or blown-up) shot counts as "rim not reached": -1
         dead_sign = np.full(n, -1.0)
         l1 = lam0.copy()
         l2 = lam0.copy()
@@ -271,8 +269,6 @@ class ClampedMembrane:
                 ok = has_contact & alive
                 l1, l2, zeta, vol = (np.where(ok, u, yy) for u, yy in zip(upd, y))
                 bad = ok & ~((l1 > 0.05) & (l2 > 0.05) & (l1 < 50.0) & (l2 < 50.0))
-                blown = bad & ~((l1 < 50.0) & (l2 < 50.0))
-                dead_sign = np.where(blown, 1.0, dead_sign)
                 alive &= ~bad
                 l1 = np.where(alive, l1, 1.0)
                 l2 = np.where(alive, l2, 1.0)
@@ -304,8 +300,6 @@ class ClampedMembrane:
             upd = [yy + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
                    for yy, a1, a2, a3, a4 in zip(y, k1, k2, k3, k4)]
             l1, l2, psi, zeta, vol = (np.where(alive, u, yy) for u, yy in zip(upd, y))
-            blown = alive & ~((l1 < 50.0) & (l2 < 50.0))
-            dead_sign = np.where(blown, 1.0, dead_sign)
             bad = alive & ~((l1 > 0.05) & (l2 > 0.05) & (l1 < 50.0) & (l2 < 50.0)
                             & (np.abs(psi) < _PSI_DEAD) & np.isfinite(l1)
                             & np.isfinite(l2) & np.isfinite(psi))
@@ -1174,15 +1168,16 @@ def shoot_free_scalar(membrane: ClampedMembrane, pole_stretch: float, *, rtol: f
     return pbar * membrane.pressure_scale_pa, sol.y[3, -1] * a, sol.y[4, -1] * a ** 3
 
 
-def solve_free_bvp(membrane: ClampedMembrane, pressure_pa: float, guess_pole_stretch: float,
-                   *, tol: float = 1e-8):
-    """Free inflation at a given pressure by collocation (``scipy.integrate.solve_bvp``).
+def solve_free_bvp(membrane: ClampedMembrane, pressure_pa: float, *, perturb: float = 0.02,
+                   tol: float = 1e-8):
+    """Free inflation at a given pressure by ``scipy.integrate.solve_bvp`` (4th-order collocation
+    with its own adaptive mesh), independent of the solvers above.
 
-    A global method (no shooting to the rim), independent of the integrators above. Unknowns:
-    the profile ``(l1, l2, psi, z)`` on ``[x0, 1]`` with ``x0 = 1e-3``; boundary conditions:
-    ``l1 = l2`` and the pole series ``psi = p l1 l2 x0 / (Wm_1 + Wm_2)`` at ``x0``; ``l2 = 1`` and
-    ``z = 0`` at the rim. The initial guess is an *unclamped* trial shot at the guessed pole
-    stretch (it misses the rim condition); collocation then enforces the clamp.
+    Unknowns: ``(l1, l2, psi, z)`` on ``[x0, 1]``, ``x0 = 1e-3``; boundary conditions ``l1 = l2``
+    and the pole series ``psi = p l1 l2 x0 / (Wm_1 + Wm_2)`` at ``x0``, ``l2 = 1`` and ``z = 0`` at
+    the rim. The initial guess is the trapezoidal-collocation solution distorted by
+    ``perturb`` (stretches scaled by ``1 + perturb``, slopes by ``1 - perturb``), so
+    ``solve_bvp`` must find the equilibrium itself.
 
     Returns
     -------
@@ -1190,17 +1185,16 @@ def solve_free_bvp(membrane: ClampedMembrane, pressure_pa: float, guess_pole_str
     """
     pbar = pressure_pa / membrane.pressure_scale_pa
     x0 = 1e-3
-    lam0 = float(guess_pole_stretch)
-    trial = membrane._shoot(np.array([lam0]), np.array([pbar]), np.array([0.0]), np.array([0.0]),
-                            profile=True)
-    rows = trial["profile"]
-    xs = np.array([r[0][0] for r in rows])
-    ys = np.array([[r[1][0], r[2][0], r[3][0], r[4][0]] for r in rows]).T
-    if not trial["alive"][0]:
-        raise ValueError("the guessed pole stretch gives a curled trial shot; guess higher")
-    x = np.concatenate([np.geomspace(x0, 0.05, 15, endpoint=False), np.linspace(0.05, 1.0, 60)])
-    y = np.vstack([np.interp(x, xs, row) for row in ys])
-    y[3] = y[3, -1] - y[3]  # height above the rim plane
+    C, F, out = membrane._solve_free_at(np.array([pbar]))
+    _, _, xf = membrane._meshes(np.zeros(1))
+    xs = xf[0]
+    fz = membrane._free_rhs(xs, F[0, :, 0], F[0, :, 1], F[0, :, 2], pbar)[3]
+    drop = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(xs) * (fz[1:] + fz[:-1]))])
+    x = np.concatenate([np.geomspace(x0, 0.05, 15, endpoint=False), np.linspace(0.05, 1.0, 80)])
+    y = np.vstack([np.interp(x, xs, F[0, :, 0]) * (1 + perturb),
+                   1.0 + (np.interp(x, xs, F[0, :, 1]) - 1.0) * (1 + perturb),
+                   np.interp(x, xs, F[0, :, 2]) * (1 - perturb),
+                   np.interp(x, xs, drop[-1] - drop) * (1 - perturb)])
 
     def fun(xx, yy):
         l1, l2, psi, _ = yy
@@ -1212,7 +1206,8 @@ def solve_free_bvp(membrane: ClampedMembrane, pressure_pa: float, guess_pole_str
         return np.array([ya[0] - ya[1], ya[2] - pbar * ya[0] * ya[1] * x0 / float(m1 + m2),
                          yb[1] - 1.0, yb[3]])
 
-    sol = integrate.solve_bvp(fun, bc, x, y, tol=tol, max_nodes=50000)
+    with np.errstate(all="ignore"):
+        sol = integrate.solve_bvp(fun, bc, x, y, tol=tol, max_nodes=50000)
     if not sol.success:
         raise RuntimeError(f"solve_bvp failed: {sol.message}")
     return float(sol.y[0, 0]), float(sol.y[3, 0] * membrane.radius_m)

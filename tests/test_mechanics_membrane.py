@@ -1,0 +1,150 @@
+"""Clamped ring-reinforced membrane: three independent solvers, small-deflection limit, equilibrium."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from iabcli.mechanics.energies import make_energy
+from iabcli.mechanics.membrane import (ClampedMembrane, InflationDomainError, foppl_hencky_apex,
+                                       shoot_free_scalar, solve_free_bvp)
+
+PSI = 6894.757293168361
+A, H = 0.0275, 0.0025
+warnings.filterwarnings("ignore", category=RuntimeWarning)
+
+
+@pytest.fixture(scope="module")
+def nh():
+    return ClampedMembrane(make_energy("neo-hookean", {"mu": 7.2e4}), A, H)
+
+
+@pytest.fixture(scope="module")
+def reinforced():
+    from iabcli.layout.materials import material_energy
+
+    return ClampedMembrane(material_energy("dragon-skin-10").with_fibre(1.0e6), A, H)
+
+
+def test_batch_rk4_shooting_matches_adaptive_shooting(nh):
+    lam = np.array([1.02, 1.3, 2.0])
+    st = nh.state_from_pole_stretch(lam)
+    for k, l0 in enumerate(lam):
+        p, h, v = shoot_free_scalar(nh, l0)
+        assert st.pressure_pa[k] == pytest.approx(p, rel=2e-5)
+        assert st.apex_height_m[k] == pytest.approx(h, rel=2e-5)
+        assert st.volume_m3[k] == pytest.approx(v, rel=5e-5)
+
+
+@pytest.fixture(scope="module")
+def mild():
+    from iabcli.layout.materials import material_energy
+
+    return ClampedMembrane(material_energy("dragon-skin-10").with_fibre(2.0e5), A, H)
+
+
+@pytest.mark.parametrize("which", ["nh", "mild"])
+def test_collocation_matches_shooting(which, request):
+    # single shooting is ill-conditioned for stiff rings (sensitivity ~ (1/x_core)^sqrt(C4/mu));
+    # it is the independent check for unreinforced and mildly reinforced discs
+    m = request.getfixturevalue(which)
+    p = np.array([0.5, 1.5]) * PSI if which == "nh" else np.array([3.0, 10.0]) * PSI
+    col = m.free_state(pressure_pa=p)
+    sh = m.state_from_pole_stretch(col.pole_stretch)
+    assert np.all(np.abs(sh.rim_residual) < 1e-8)
+    assert np.allclose(sh.pressure_pa, p, rtol=2e-3)
+    assert np.allclose(sh.apex_height_m, col.apex_height_m, rtol=2e-3)
+
+
+def test_solve_bvp_agrees(nh, reinforced):
+    for m, p in ((nh, 5000.0), (nh, 10000.0), (reinforced, 3 * PSI), (reinforced, 12 * PSI)):
+        st = m.free_state(pressure_pa=np.array([p]))
+        lam, h = solve_free_bvp(m, p)
+        # the trapezoidal collocation is 2nd order: ~1e-4 on the default mesh
+        assert lam == pytest.approx(float(st.pole_stretch[0]), rel=3e-4)
+        assert h == pytest.approx(float(st.apex_height_m[0]), rel=3e-4)
+
+
+def test_hencky_constant_and_small_deflection_limit(nh):
+    # Hencky (1915): w0 = 0.653 a (P a / E h)^(1/3) for nu = 0.3
+    assert foppl_hencky_apex(1.0, 1.0, 1.0, 1.0, 0.3) == pytest.approx(0.653, abs=1e-3)
+    errs = []
+    for lam in (1.0005, 1.001, 1.002):
+        st = nh.state_from_pole_stretch(np.array([lam]))
+        p = float(st.pressure_pa[0])
+        w = foppl_hencky_apex(p, A, H, 3 * 7.2e4, 0.5)  # incompressible: E = 3 mu, nu = 1/2
+        errs.append(abs(float(st.apex_height_m[0]) / w - 1))
+    assert errs[0] < 1e-3
+    assert errs[0] < errs[1] < errs[2]  # converges as the strain vanishes
+
+
+def test_collocation_converges_under_mesh_refinement(reinforced):
+    p = np.array([3.0, 15.0]) * PSI
+    fine = ClampedMembrane(reinforced.energy, A, H, n_log=80, n_lin=320)
+    h1 = reinforced.free_state(pressure_pa=p).apex_height_m
+    h2 = fine.free_state(pressure_pa=p).apex_height_m
+    assert np.allclose(h1, h2, rtol=1e-4)
+
+
+def test_free_equilibrium_rim_reaction_balances_pressure(nh, reinforced):
+    for m, p in ((nh, np.array([2000.0, 8000.0])), (reinforced, np.array([3, 15]) * PSI)):
+        st = m.free_state(pressure_pa=p)
+        # free inflation: the clamp's vertical reaction carries all of P pi a^2
+        assert np.all(np.abs(st.rim_force_n) < 2e-3 * p * np.pi * A ** 2)
+        assert np.all(st.volume_m3 > 0)
+
+
+def test_unreinforced_limit_point_two_ways(nh):
+    lim = nh.limit_point
+    assert lim is not None
+    assert lim.pressure_pa < 3 * PSI  # ~1.78 psi: far below the 3-15 psi band
+    # the pressure maximum over a pole-stretch scan (shooting) gives the same limit
+    lam = np.linspace(1.9, 2.5, 25)
+    p = nh.state_from_pole_stretch(lam).pressure_pa
+    k = int(np.argmax(p))
+    assert 0 < k < lam.size - 1
+    assert lim.pressure_pa == pytest.approx(p[k], rel=2e-4)
+    assert lim.stretch == pytest.approx(lam[k], abs=0.03)
+    with pytest.raises(InflationDomainError, match="above the membrane's limit point"):
+        nh.free_state(pressure_pa=np.array([1.01 * lim.pressure_pa]))
+
+
+def test_ring_reinforced_default_is_stable_to_15psi(reinforced):
+    assert reinforced.limit_point is None
+    br = reinforced.free_branch
+    assert br["pressure_pa"][-1] >= 15 * PSI
+    sel = br["pressure_pa"] <= 15 * PSI
+    assert np.all(np.diff(br["apex_height_m"][sel]) > 0)
+    assert np.all(np.diff(br["pole_stretch"][sel]) > 0)
+
+
+def test_inverse_queries_roundtrip(reinforced):
+    p = np.array([2.0, 7.0, 14.0]) * PSI
+    st = reinforced.free_state(pressure_pa=p)
+    by_h = reinforced.free_state(apex_height_m=st.apex_height_m)
+    by_l = reinforced.free_state(pole_stretch=st.pole_stretch)
+    assert np.allclose(by_h.pressure_pa, p, rtol=1e-8)
+    assert np.allclose(by_l.pressure_pa, p, rtol=1e-8)
+    with pytest.raises(InflationDomainError, match="beyond the stable branch"):
+        reinforced.free_state(apex_height_m=np.array([10.0]))
+    with pytest.raises(InflationDomainError, match="must be finite and >= 0"):
+        reinforced.free_state(pressure_pa=np.array([-1.0]))
+
+
+def test_profile_is_consistent(reinforced):
+    pr = reinforced.free_profile(5 * PSI)
+    st = reinforced.free_state(pressure_pa=np.array([5 * PSI]))
+    assert pr.height_m[0] == pytest.approx(float(st.apex_height_m[0]), rel=1e-9)
+    assert pr.height_m[-1] == pytest.approx(0.0, abs=1e-12)
+    assert pr.radius_m[-1] == pytest.approx(A, rel=1e-9)  # clamped rim
+    assert np.all(pr.meridional_tension_n_per_m > 0)
+
+
+def test_bad_geometry_is_refused():
+    e = make_energy("neo-hookean", {"mu": 7.2e4})
+    with pytest.raises(InflationDomainError, match="thickness must be positive"):
+        ClampedMembrane(e, A, -1e-3)
+    with pytest.raises(InflationDomainError, match="much smaller than the radius"):
+        ClampedMembrane(e, A, 0.03)
