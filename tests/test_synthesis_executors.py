@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -16,9 +17,10 @@ NAMES = ["occiput-low-L", "occiput-low-R", "forehead-L", "forehead-R", "temple-h
          "forehead-mid", "parietal-L", "parietal-R"]
 
 
-def _problem():
+def _problem(mass_kg=5.0):
     ids = head24_sites()[0]
-    return ellipsoid_problem([ids.index(x) for x in NAMES], count=(6, 7), keep=4)
+    prob = ellipsoid_problem([ids.index(x) for x in NAMES], count=(6, 7), keep=4)
+    return replace(prob, sites=replace(prob.sites, head_mass_kg=mass_kg))
 
 
 def _fingerprint(res):
@@ -35,15 +37,17 @@ def small_chunks(monkeypatch):
 
     monkeypatch.setattr(mod, "CHUNK_SIZE", 97)
     monkeypatch.setattr(mod, "EXACT_BATCH", 3)
+    monkeypatch.setattr(mod, "TOP_PER_CHUNK", 1)     # forces the certification pass too
     return mod
 
 
 def test_serial_process_and_dask_agree(small_chunks):
     distributed = pytest.importorskip("distributed")
-    prob = _problem()
+    prob = _problem(mass_kg=62.0)   # few layouts hold such a head: cheap certification passes
     seen = []
     ref = number_synthesis(prob, SerialExecutor(), progress=lambda *a: seen.append(a))
     assert any(label.endswith("screening") for label, _, _ in seen)
+    assert any(label.endswith("certifying") for label, _, _ in seen)
     assert seen[-1][1] <= seen[-1][2]
     with ProcessExecutor(2) as ex:
         assert ex.workers == 2
@@ -81,7 +85,7 @@ def test_process_pool_results_keep_floating_point_identity():
     mod = importlib.import_module("iabcli.synthesis.number_synthesis")  # the function shadows it
 
     prob = _problem()
-    task = (6, 0, 500, True)
+    task = (6, 0, 500, True, 64)
     here = mod.screen_chunk(prob, task)
     with ProcessExecutor(2) as ex:
         there = ex.map(mod.screen_chunk, prob, [task, task])[1]

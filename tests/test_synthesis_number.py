@@ -196,3 +196,25 @@ def test_requirements_beyond_the_reach_of_six_iabs():
     assert sum(r.excluded.get("quality", 0) for r in res.certificate.records) > 0
     with pytest.raises(ValueError):
         Requirements(dofs=(7,))
+
+
+def test_bounded_top_lists_and_certification_pass_change_nothing(monkeypatch):
+    # Chunks return only their best survivor; when that is not enough to be certain, every
+    # chunk checks its own remaining survivors. The result must equal the unbounded run's.
+    import importlib
+
+    mod = importlib.import_module("iabcli.synthesis.number_synthesis")
+    prob = ellipsoid_problem(_select(EIGHT), count=(1, 7), keep=4)
+    prob = replace(prob, sites=replace(prob.sites, head_mass_kg=44.0))
+    ref = number_synthesis(prob)
+    monkeypatch.setattr(mod, "CHUNK_SIZE", 5)
+    monkeypatch.setattr(mod, "TOP_PER_CHUNK", 1)
+    seen = []
+    small = number_synthesis(prob, progress=lambda label, d, t: seen.append(label))
+    assert any(label.endswith("certifying") for label in seen)
+    assert small.min_iabs == ref.min_iabs == 6
+    assert [(lay.sites, lay.score) for lay in small.layouts] == \
+        [(lay.sites, lay.score) for lay in ref.layouts]
+    for a, b in zip(small.certificate.records, ref.certificate.records):
+        if a.complete and b.complete:
+            assert (a.excluded, a.feasible) == (b.excluded, b.feasible)

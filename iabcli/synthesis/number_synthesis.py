@@ -34,6 +34,9 @@ CHUNK_SIZE = 16384
 #: Survivors per exact-check task, and tasks per wave (stopping is decided after each wave).
 EXACT_BATCH = 16
 EXACT_WAVE = 4
+#: Best survivors each screening task returns; the others are
+#: only summarised (count, best score) and, if ever needed, checked inside a certification task.
+TOP_PER_CHUNK = 64
 
 _TABLES: dict = {}
 
@@ -51,18 +54,23 @@ def tables_for(problem: SynthesisProblem) -> SiteTables:
 
 @dataclass(frozen=True)
 class ScreenChunk:
-    """What one screening task returns: weighted status counts and the survivors."""
+    """What one screening task returns: weighted status counts and its best survivors.
+
+    Only the ``top`` best survivors (score, then rank) travel back, so memory stays bounded
+    however large the candidate space; ``cut`` is the best score among the others.
+    """
 
     screened: int
     counts: dict
     ranks: np.ndarray
     scores: np.ndarray
     weights: np.ndarray
+    survivors: int
+    survivor_weight: int
+    cut: float
 
 
-def screen_chunk(problem: SynthesisProblem, task) -> ScreenChunk:
-    """Screening task ``(k, start, stop, prune)``: subsets of colex ranks ``[start, stop)``."""
-    k, start, stop, prune = task
+def _screen_subsets(problem: SynthesisProblem, k, start, stop, prune):
     t = tables_for(problem)
     table = binomial_table(problem.n, k)
     ranks = np.arange(start, stop, dtype=np.int64)
@@ -76,7 +84,47 @@ def screen_chunk(problem: SynthesisProblem, task) -> ScreenChunk:
     counts = {STATUS_NAMES[int(c)]: int(weight[sc.status == c].sum())
               for c in np.unique(sc.status) if c != SURVIVOR}
     keep = sc.status == SURVIVOR
-    return ScreenChunk(int(ranks.size), counts, ranks[keep], sc.score[keep], weight[keep])
+    r, sco, w, sb = ranks[keep], sc.score[keep], weight[keep], subs[keep]
+    order = np.lexsort((r, -sco))
+    return t, int(ranks.size), counts, r[order], sco[order], w[order], sb[order]
+
+
+def screen_chunk(problem: SynthesisProblem, task) -> ScreenChunk:
+    """Screening task ``(k, start, stop, prune, top)``: subsets of colex ranks ``[start, stop)``."""
+    k, start, stop, prune, top = task
+    _, screened, counts, r, sco, w, _ = _screen_subsets(problem, k, start, stop, prune)
+    cut = float(sco[top]) if r.size > top else float("-inf")
+    return ScreenChunk(screened, counts, r[:top], sco[:top], w[:top], int(r.size), int(w.sum()), cut)
+
+
+@dataclass(frozen=True)
+class CertifyChunk:
+    """What one certification task returns: exact verdicts of the survivors past its top list."""
+
+    counts: dict
+    checked: int
+    feasible: list      # (score, rank, weight, metrics) of its best feasible layouts
+    feasible_weight: int
+
+
+def certify_chunk(problem: SynthesisProblem, task) -> CertifyChunk:
+    """Certification task ``(k, start, stop, prune, top, want)``: screen the chunk again and
+    check exactly every survivor after its ``top`` best (those were checked by the caller)."""
+    k, start, stop, prune, top, want = task
+    t, _, _, r, sco, w, sb = _screen_subsets(problem, k, start, stop, prune)
+    counts: dict = {}
+    feas = []
+    fw = 0
+    for j in range(top, r.size):
+        res = evaluate_exact(problem, t, sb[j], float(sco[j]))
+        if res.status == FEASIBLE:
+            feas.append((res.score, int(r[j]), int(w[j]), res.metrics))
+            fw += int(w[j])
+        else:
+            name = STATUS_NAMES[res.status]
+            counts[name] = counts.get(name, 0) + int(w[j])
+    feas.sort(key=lambda x: (-x[0], x[1]))
+    return CertifyChunk(counts, max(0, r.size - top), feas[:want], fw)
 
 
 def exact_chunk(problem: SynthesisProblem, task) -> list[ExactResult]:
@@ -246,7 +294,9 @@ def count_bound(problem: SynthesisProblem, k: int, rank_all: int) -> str | None:
 def _evaluate_count(problem, k, want, executor, prune, progress, stats):
     n = problem.n
     total = comb(n, k)
-    tasks = [(k, a, b, prune) for a, b in chunks(total, CHUNK_SIZE)]
+    top = TOP_PER_CHUNK
+    spans = chunks(total, CHUNK_SIZE)
+    tasks = [(k, a, b, prune, top) for a, b in spans]
     done = [0]
 
     def on_screen(i, r):
@@ -262,20 +312,25 @@ def _evaluate_count(problem, k, want, executor, prune, progress, stats):
         for key, v in p.counts.items():
             excluded[key] = excluded.get(key, 0) + v
     screened = sum(p.screened for p in parts)
+    stats["screened"] += screened
     ranks = np.concatenate([p.ranks for p in parts]) if parts else np.zeros(0, np.int64)
     scores = np.concatenate([p.scores for p in parts]) if parts else np.zeros(0)
     weights = np.concatenate([p.weights for p in parts]) if parts else np.zeros(0, np.int64)
     order = np.lexsort((ranks, -scores))
     ranks, scores, weights = ranks[order], scores[order], weights[order]
-    stats["screened"] += screened
-    found: list[tuple[float, int, int, ExactResult]] = []
+    # best score of any survivor not in the merged lists (each chunk's first left-out one)
+    outside = max((p.cut for p in parts), default=float("-inf"))
+    total_surv_weight = sum(p.survivor_weight for p in parts)
+    found: list[tuple[float, int, int, dict]] = []
+    checked_weight = 0
     pos = 0
-    n_surv = ranks.size
+    n_top = ranks.size
     wave = EXACT_BATCH * EXACT_WAVE
-    if progress and n_surv:
-        progress(f"{k} IABs: exact checks", 0, n_surv)
-    while pos < n_surv:
-        stop = min(pos + wave, n_surv)
+    certain = False
+    if progress and n_top:
+        progress(f"{k} IABs: exact checks", 0, n_top)
+    while pos < n_top:
+        stop = min(pos + wave, n_top)
         batches = [(k, ranks[a:b], scores[a:b]) for a, b in
                    ((a, min(a + EXACT_BATCH, stop)) for a in range(pos, stop, EXACT_BATCH))]
         results = executor.map(exact_chunk, problem, batches)
@@ -283,32 +338,54 @@ def _evaluate_count(problem, k, want, executor, prune, progress, stats):
         for j, r in enumerate(flat):
             w = int(weights[pos + j])
             stats["exact"] += 1
+            checked_weight += w
             if r.status == FEASIBLE:
-                found.append((r.score, int(ranks[pos + j]), w, r))
+                found.append((r.score, int(ranks[pos + j]), w, r.metrics))
             else:
                 name = STATUS_NAMES[r.status]
                 excluded[name] = excluded.get(name, 0) + w
         pos = stop
         if progress:
-            progress(f"{k} IABs: exact checks", pos, n_surv)
-        if len(found) >= want:
-            found.sort(key=lambda x: (-x[0], x[1]))
-            # exact scores never beat the screening score for peak pressure (it is a bound)
-            if pos >= n_surv or found[want - 1][0] >= scores[pos]:
-                break
-    found.sort(key=lambda x: (-x[0], x[1]))
-    if progress and n_surv and pos < n_surv:
+            progress(f"{k} IABs: exact checks", pos, n_top)
+        found.sort(key=lambda x: (-x[0], x[1]))
+        nxt = max(float(scores[pos]) if pos < n_top else float("-inf"), outside)
+        # exact scores never beat the screening score (equal, or a bound for peak pressure)
+        if len(found) >= want and found[want - 1][0] >= nxt:
+            certain = True
+            break
+    if progress and n_top and pos < n_top:
         # stopped early: the best layouts are certain; close the bar at what was checked
         progress(f"{k} IABs: exact checks", pos, pos)
-    unchecked = int(weights[pos:].sum())
-    feasible = int(sum(f[2] for f in found))
+    feasible = sum(f[2] for f in found)
+    unchecked = total_surv_weight - checked_weight
+    if not certain and outside > float("-inf"):
+        # the merged lists ran out: every chunk checks its remaining survivors itself
+        ctasks = [(k, a, b, prune, top, want) for a, b in spans]
+        cdone = [0]
+
+        def on_cert(i, r):
+            cdone[0] += ctasks[i][2] - ctasks[i][1]
+            if progress:
+                progress(f"{k} IABs: certifying", cdone[0], total)
+
+        if progress:
+            progress(f"{k} IABs: certifying", 0, total)
+        cparts = executor.map(certify_chunk, problem, ctasks, on_cert)
+        for c in cparts:
+            for key, v in c.counts.items():
+                excluded[key] = excluded.get(key, 0) + v
+            stats["exact"] += c.checked
+            found.extend(c.feasible)
+            feasible += c.feasible_weight
+        found.sort(key=lambda x: (-x[0], x[1]))
+        unchecked = 0
     complete = unchecked == 0
     table = binomial_table(n, k)
     layouts = []
-    for score, r_, w, res in found:
+    for score, r_, w, metrics in found[:max(want, 1)]:
         sub = tuple(int(x) for x in unrank(np.array([r_]), n, k, table)[0])
         img = tuple(sorted(int(problem.mirror[i]) for i in sub))
-        layouts.append(Layout(sub, img if img != sub else None, float(score), res.metrics))
+        layouts.append(Layout(sub, img if img != sub else None, float(score), metrics))
     rec = CountRecord(k, total, None, screened, excluded, feasible, unchecked, complete,
                       layouts[0] if layouts else None)
     if complete:
