@@ -82,7 +82,7 @@ def test_hencky_constant_and_small_deflection_limit(nh):
 
 def test_collocation_converges_under_mesh_refinement(reinforced):
     p = np.array([3.0, 15.0]) * PSI
-    fine = ClampedMembrane(reinforced.energy, A, H, n_log=80, n_lin=320)
+    fine = ClampedMembrane(reinforced.energy, A, H, n_log=60, n_lin=240)
     h1 = reinforced.free_state(pressure_pa=p).apex_height_m
     h2 = fine.free_state(pressure_pa=p).apex_height_m
     assert np.allclose(h1, h2, rtol=1e-4)

@@ -79,13 +79,13 @@ def read_bench_csv(path: Path):
             if "pressure" not in seen:
                 raise InputError("missing a pressure column (expected pressure_kpa, pressure_pa "
                                  "or pressure_psi)", file=file, line=no, key="header")
-            if "height" not in seen and "force" not in seen:
-                raise InputError("no measurement column (expected apex_height_mm and/or "
-                                 "standoff_mm with force_n)", file=file, line=no, key="header")
             if ("standoff" in seen) != ("force" in seen):
                 missing = "force_n" if "standoff" in seen else "standoff_mm"
                 raise InputError(f"missing column {missing} (standoff and force come together)",
                                  file=file, line=no, key="header")
+            if "height" not in seen and "force" not in seen:
+                raise InputError("no measurement column (expected apex_height_mm and/or "
+                                 "standoff_mm with force_n)", file=file, line=no, key="header")
             continue
         if len(cells) != len(header):
             raise InputError(f"expected {len(header)} cells (got {len(cells)})", file=file,

@@ -56,7 +56,10 @@ def energy_from_options(material: str | None, c10: str | None, c01: str | None, 
         if explicit:
             raise InputError(f"give either --material or constants, not both (got {explicit[0]})",
                              key="--material")
-        mat = library_material(material)
+        try:
+            mat = library_material(material)
+        except InputError as exc:
+            raise exc.located(key="--material") from None
         try:
             return make_energy(mat.model, mat.params(), c4_pa=c4_pa, fibre_angle_rad=angle)
         except ValueError as exc:

@@ -361,7 +361,7 @@ class MembraneActuator:
     """Full actuator model: every evaluation solves the membrane contact problem.
 
     Contact states come from :meth:`ClampedMembrane.contact_state` (collocation, continuation in
-    the patch size from the free state, then a secant iteration to the standoff) on a mesh twice
+    the patch size from the free state, then a secant iteration to the standoff) on a mesh 1.5 times
     as fine as the table's. Derivatives are central differences of solved states (relative
     step ``1e-4`` in ``P`` and ``s``).
     """
@@ -372,8 +372,8 @@ class MembraneActuator:
     ring_c4_pa: float = DEFAULT_RING_C4_PA
     head_radius_m: float = math.inf
     ring_core_fraction: float = DEFAULT_RING_CORE_FRACTION
-    n_log: int = 80
-    n_lin: int = 320
+    n_log: int = 60
+    n_lin: int = 240
 
     @cached_property
     def membrane(self) -> ClampedMembrane:
@@ -410,13 +410,15 @@ class MembraneActuator:
         return self.solve(pressure_pa, standoff_m).contact_radius_m
 
     def force_gain_n_per_pa(self, pressure_pa, standoff_m):
-        """``dF/dP`` (N/Pa) by a central difference of exact solves."""
+        """``dF/dP`` (N/Pa) by a central difference of exact solves (one batch)."""
         p, s = np.broadcast_arrays(np.asarray(pressure_pa, float), np.asarray(standoff_m, float))
         d = 1e-4 * p
-        return (self.normal_force_n(p + d, s) - self.normal_force_n(p - d, s)) / (2.0 * d)
+        f = self.normal_force_n(np.stack([p + d, p - d]), np.stack([s, s]))
+        return (f[0] - f[1]) / (2.0 * d)
 
     def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
-        """``-dF/ds`` (N/m) by a central difference of exact solves."""
+        """``-dF/ds`` (N/m) by a central difference of exact solves (one batch)."""
         p, s = np.broadcast_arrays(np.asarray(pressure_pa, float), np.asarray(standoff_m, float))
         d = 1e-4 * np.maximum(s, 1e-4)
-        return -(self.normal_force_n(p, s + d) - self.normal_force_n(p, s - d)) / (2.0 * d)
+        f = self.normal_force_n(np.stack([p, p]), np.stack([s + d, s - d]))
+        return -(f[0] - f[1]) / (2.0 * d)

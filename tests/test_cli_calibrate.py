@@ -1,0 +1,86 @@
+"""``iab calibrate``: the bundled example bench file, the YAML entry, corrupt CSVs."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from iabcli.cli import app
+
+runner = CliRunner()
+warnings.filterwarnings("ignore", category=RuntimeWarning)
+
+
+def test_example_bench_fit_writes_a_loadable_type(tmp_path, mechanisms):
+    out = tmp_path / "type.yaml"
+    plot = tmp_path / "fit.png"
+    r = runner.invoke(app, ["calibrate", str(mechanisms / "bench" / "dome-275-bench.csv"),
+                            "--type", "dome-275-cal", "-o", str(out), "--plot", str(plot),
+                            "--json"])
+    assert r.exit_code == 0, r.stderr
+    d = json.loads(r.stdout)
+    # generated from Ogden mu = 34767.7 Pa, alpha = 2.8584, C4 = 1 MPa with noise
+    assert d["params"]["mu"][0] == pytest.approx(34767.7, rel=0.06)
+    assert d["params"]["alpha"][0] == pytest.approx(2.8584, rel=0.04)
+    assert d["ring_c4_pa"] == pytest.approx(1.0e6, rel=0.2)
+    assert d["r2_height"] > 0.999 and d["r2_force"] > 0.995
+    assert d["rmse_height_m"] < 0.5e-3 and d["rmse_force_n"] < 3.0
+    assert set(d["std_errors"]) == {"mu", "alpha", "ring_c4"}
+    assert all(v > 0 for v in d["std_errors"].values())
+    assert plot.stat().st_size > 1000
+    doc = yaml.safe_load(out.read_text())
+    from iabcli.layout.schema import IabType, Material
+    from iabcli.mechanics.energies import make_energy
+
+    t = IabType.model_validate(doc["iab_types"]["dome-275-cal"])
+    m = Material.model_validate(doc["materials"][t.material])
+    assert t.radius_m == pytest.approx(0.0275) and t.ring_c4_pa == pytest.approx(d["ring_c4_pa"], rel=1e-5)
+    assert make_energy(m.model, m.params()).shear_modulus_pa > 0
+    assert "dome-275-bench.csv" in m.source
+
+
+@pytest.mark.parametrize("text,message", [
+    ("pressure_kpa,apex_height_mm\n10,abc\n", "{f}:2: apex_height_mm: not a number (got 'abc')"),
+    ("# c\npressure_kpa,height\n", "{f}:2: height: unknown column (expected some of: pressure_kpa, "
+     "pressure_pa, pressure_psi, apex_height_mm, apex_height_m, standoff_mm, standoff_m, force_n)"),
+    ("pressure_kpa,apex_height_mm\n10,5\n20\n", "{f}:3: row: expected 2 cells (got 1)"),
+    ("pressure_kpa,apex_height_mm\n-10,5\n",
+     "{f}:2: pressure_kpa: must be positive (got -10; gauge pressure of the test)"),
+    ("pressure_kpa,apex_height_mm,standoff_mm,force_n\n10,5,,\n20,,10,\n",
+     "{f}:3: force_n: missing (a contact row needs both a standoff and a force)"),
+    ("pressure_kpa,apex_height_mm,standoff_mm,force_n\n10,5,10,3\n",
+     "{f}:2: apex_height_mm: a row holds either an apex height or a standoff and force, not both"),
+    ("pressure_kpa,standoff_mm\n10,5\n",
+     "{f}:1: header: missing column force_n (standoff and force come together)"),
+    ("pressure_kpa,apex_height_mm\n", "{f}:1: header: no measurement rows after the header"),
+    ("# only comments\n", "{f}:1: header: no header line (expected e.g. pressure_kpa,"
+     "apex_height_mm,standoff_mm,force_n)"),
+    ("apex_height_mm\n5\n", "{f}:1: header: missing a pressure column (expected pressure_kpa, "
+     "pressure_pa or pressure_psi)"),
+    ("pressure_kpa,apex_height_mm\n10,5\n", "{f}: 1 measurement rows cannot determine 3 "
+     "parameters (expected at least 4)"),
+])
+def test_corrupt_csv_one_line_exit_2(tmp_path, text, message):
+    f = tmp_path / "bench.csv"
+    f.write_text(text)
+    out = tmp_path / "never.yaml"
+    r = runner.invoke(app, ["calibrate", str(f), "--type", "t", "-o", str(out)])
+    assert r.exit_code == 2
+    assert r.stderr.strip() == message.format(f=str(f))
+    assert not out.exists()
+
+
+def test_missing_file_and_bad_options(tmp_path, mechanisms):
+    r = runner.invoke(app, ["calibrate", str(tmp_path / "none.csv"), "--type", "t"])
+    assert r.exit_code == 2 and r.stderr.strip() == f"{tmp_path / 'none.csv'}: file not found"
+    bench = str(mechanisms / "bench" / "dome-275-bench.csv")
+    r = runner.invoke(app, ["calibrate", bench, "--type", "t", "--model", "gent"])
+    assert r.exit_code == 2
+    assert r.stderr.strip() == ("--model: unknown model 'gent' (expected one of neo-hookean, "
+                                "mooney-rivlin, yeoh, ogden)")
+    r = runner.invoke(app, ["calibrate", bench, "--type", "t", "--thickness", "-1 mm"])
+    assert r.exit_code == 2 and r.stderr.strip() == "--thickness: must be positive (got -1 mm)"
