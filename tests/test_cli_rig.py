@@ -142,6 +142,35 @@ def test_every_injected_fault_vents_and_exits_3(files, fault):
         server.stop()
 
 
+@pytest.mark.parametrize("fault", [None] + list(FAULTS))
+def test_against_iab_rig_serve_process(files, fault):
+    # the same matrix against a real `iab rig serve` process; the rig's own account (stderr)
+    # must show that it ended vented, by our VENT or by its watchdog
+    tmp, layout, sched = files
+    args = [sys.executable, "-m", "iabcli", "rig", "serve", "--watchdog", "300 ms"]
+    if fault:
+        args += ["--fault", fault]
+    rig = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        url = rig.stdout.readline().decode().strip()
+        r = invoke("run-schedule", sched, "--layout", layout.path, "--rig", url, "--log", tmp / "run.jsonl",
+                   "--tolerance", "2 kPa", "--settle", "0.2 s")
+        assert r.exit_code == (3 if fault else 0), (r.stdout, r.stderr)
+        recs = read_runlog(tmp / "run.jsonl")
+        assert recs[-1]["event"] == "summary" and recs[-1]["fault_kind"] == (FAULTS[fault] if fault else None)
+        time.sleep(0.6 if fault in ("drop:20", "stall:20:1.0") else 0.05)   # let a watchdog fire
+    finally:
+        rig.send_signal(signal.SIGTERM)
+        _, err = rig.communicate(timeout=10)
+    events = [line.split("] ", 1)[1] for line in err.decode().splitlines() if "] " in line]
+    vents = [e for e in events if e.startswith("vent")]
+    assert vents, events
+    assert vents[-1].split()[:2] in (["vent", "HOST"], ["vent", "WDOG"]), events
+    if fault:
+        assert any(e.startswith(f"fault {fault.split(':')[0]}") for e in events), events
+    assert events[-1] == "stopped"
+
+
 def test_single_corrupted_reply_is_retried_and_the_run_completes(files):
     tmp, layout, sched = files
     rig, server = serve("crc:20:1")
