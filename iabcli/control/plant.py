@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..grasp.linear_model import contact_stiffness
-from ..grasp.matrix import contact_dim, normal_index, skew
+from ..grasp.matrix import contact_dim, skew
 from ..grasp.operating import GRAVITY_DIRECTION, GRAVITY_M_S2, OperatingPoint, operating_point
 
 #: Fraction of the disc mass that moves with the contact (∫(1 − r²/a²)² dA / (π a²)).
