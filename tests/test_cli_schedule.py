@@ -201,3 +201,17 @@ def test_schedule_columns_may_come_in_any_order(files):
     a = json.loads(_run("simulate", layout, out, "--json").stdout)
     b = json.loads(_run("simulate", layout, other, "--json").stdout)
     assert a["final_pose"] == b["final_pose"] and a["peak_translation_mm"] == b["peak_translation_mm"]
+
+
+def test_layout_that_cannot_hold_the_head_is_an_input_error(files, monkeypatch):
+    from dataclasses import replace
+
+    tmp, layout, traj = files
+    monkeypatch.setattr(layout_model, "build_mechanism",
+                        lambda loaded: replace(analytic_mechanism(loaded), head_mass_kg=2000.0))
+    out = tmp / "s.csv"
+    r = _run("schedule", layout, traj, "-o", out)
+    assert r.exit_code == 2 and not out.exists()
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith(f"{layout}:") and ": iabs: cannot control this layout: no operating point" in lines[0]

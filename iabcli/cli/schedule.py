@@ -58,7 +58,11 @@ def _plant(loaded, damping_ratio: float = 0.3):
     mech = build_mechanism(loaded)
     try:
         return mech, build_plant(mech, damping_ratio=damping_ratio)
-    except PlantError as exc:
+    except InputError:
+        raise
+    except (PlantError, ValueError) as exc:
+        # PlantError: no operating point / no elastic hold; other ValueErrors: the actuator
+        # model's domain (e.g. standoffs the membrane table does not cover)
         raise InputError(f"cannot control this layout: {exc}", file=str(loaded.path),
                          line=loaded.line_of("iabs") if hasattr(loaded, "line_of") else None,
                          key="iabs") from None
@@ -118,7 +122,8 @@ def schedule(
     with _Progress("schedule", sys.stderr.isatty() and not json_out) as bar:
         try:
             res = plan_schedule(plant, traj.t_s, traj.pose, opts, progress=bar)
-        except RuntimeError as exc:
+        except (RuntimeError, ValueError) as exc:
+            # a solver failure, or the model head leaving the actuator model's domain
             raise RuntimeFault(f"schedule failed: {exc}") from None
     write_schedule(output, loaded.layout.name, loaded.sha256, res.t_s, plant.ids, res.commands_pa)
     if plot is not None:
@@ -273,7 +278,7 @@ def simulate(
                 cl = simulate_closed_loop(plant, traj.t_s, traj.pose, ScheduleOptions(rate_hz=rate_hz), tr,
                                           feedback_gain, true_plant=truth, progress=bar,
                                           lead_in_s=lead)
-            except RuntimeError as exc:
+            except (RuntimeError, ValueError) as exc:
                 raise RuntimeFault(f"closed-loop simulation failed: {exc}") from None
         sim = cl.simulation
         record["closed_loop"] = {
@@ -287,7 +292,7 @@ def simulate(
         with _Progress("simulate", sys.stderr.isatty() and not json_out) as bar:
             try:
                 sim = simulate_schedule(plant, sched.t_s, sched.pressures_pa[:, order], progress=bar)
-            except RuntimeError as exc:
+            except (RuntimeError, ValueError) as exc:
                 raise RuntimeFault(f"simulation failed: {exc}") from None
     pose = sim.pose
     record.update({
