@@ -41,9 +41,9 @@ def test_noise_free_data_recover_the_constants():
 
 
 def test_too_few_rows_and_bad_model():
-    data = _synthetic()
-    one = BenchData(data.pressure_pa[:2], data.apex_height_m[:2], data.standoff_m[:2],
-                    data.force_n[:2])
+    nan = np.full(2, np.nan)
+    data = BenchData(np.array([1e4, 2e4]), np.array([0.01, 0.02]), nan, nan)
+    one = data
     with pytest.raises(ValueError, match="2 measurement rows cannot determine 3 parameters"):
         fit_bench(one, 0.0275, 0.0025, model="ogden")
     with pytest.raises(ValueError, match="unknown model 'foo'"):

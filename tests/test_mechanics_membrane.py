@@ -148,3 +148,16 @@ def test_bad_geometry_is_refused():
         ClampedMembrane(e, A, -1e-3)
     with pytest.raises(InflationDomainError, match="much smaller than the radius"):
         ClampedMembrane(e, A, 0.03)
+
+
+def test_unreinforced_dragon_skin_disc_runs_away_below_3psi(reinforced):
+    from iabcli.layout.materials import material_energy
+
+    # Yeoh's C30 stiffening removes the strict limit point of the flat disc, but the bare disc
+    # runs away: its pole stretch goes from ~1.4 at 1.5 psi to ~4 at 3 psi, the ringed one stays
+    # near 1.03
+    bare = ClampedMembrane(material_energy("dragon-skin-10"), A, H)
+    lam = bare.free_state(pressure_pa=np.array([1.5, 3.0]) * PSI).pole_stretch
+    assert lam[0] < 1.6 and lam[1] > 3.5
+    ringed = reinforced.free_state(pressure_pa=np.array([3.0]) * PSI).pole_stretch
+    assert ringed[0] < 1.05
