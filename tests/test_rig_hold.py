@@ -45,9 +45,9 @@ def test_command_gets_state_in_environment(tmp_path):
                       "os.environ['IAB_BEAM_REASON'] + ':' + os.environ['IAB_BEAM_T_S'] + '\\n')\n")
     h = BeamHold(None, command=f"{sys.executable} {script}")
     h.hold(0.0, "start")
-    h.close()
+    h.close(timeout_s=30)
     h.resume(1.5)
-    h.close()
+    h.close(timeout_s=30)
     assert target.read_text().splitlines() == ["HOLD:start:0.000", "RESUME::1.500"]
 
 

@@ -111,7 +111,7 @@ class BeamHold:
         if self.state != RESUME:
             self._emit(RESUME, t_s)
 
-    def close(self, timeout_s: float = 2.0) -> None:
+    def close(self, timeout_s: float = 5.0) -> None:
         for c in self._children:
             try:
                 c.wait(timeout=timeout_s)
