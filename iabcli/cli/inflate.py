@@ -295,7 +295,8 @@ def membrane(
             "in_contact": bool(cs["in_contact"][0]),
             "contact_radius_m": float(cs["contact_radius_m"][0]),
             "normal_force_n": float(f[0]),
-            "normal_stiffness_n_per_m": float(-(f[3] - f[4]) / (2 * ds)) if cs["in_contact"][4] and cs["in_contact"][3] else 0.0,
+            "normal_stiffness_n_per_m": (float(-(f[3] - f[4]) / (2 * ds))
+                                         if cs["in_contact"][3] and cs["in_contact"][4] else 0.0),
             "force_gain_n_per_pa": float((f[1] - f[2]) / (2 * dp)) if cs["in_contact"][0] else 0.0,
             "touch_pressure_pa": _touch(mem, s),
         })

@@ -151,9 +151,9 @@ class TabulatedActuator:
         Tabulated pressure range (Pa gauge).
     u_min
         Smallest tabulated standoff ratio ``s / h(P)``.
-    max_force_rel_error
-        Largest relative force error measured on the build grid's mid-cells against
-        exact solutions (filled by :meth:`build` when ``self_check``; NaN otherwise).
+    equilibrium_rel_error
+        Largest disagreement, over the solved grid, between the force on the head and the
+        clamp's reaction, relative to ``P pi a^2`` (a discretisation check of the solutions).
     """
 
     membrane: ClampedMembrane
@@ -169,7 +169,7 @@ class TabulatedActuator:
     _lam: interpolate.RectBivariateSpline = field(repr=False)
     _xc: interpolate.RectBivariateSpline = field(repr=False)
     grid: dict = field(repr=False, default_factory=dict)
-    max_force_rel_error: float = math.nan
+    equilibrium_rel_error: float = math.nan
 
     @classmethod
     def build(cls, energy: StrainEnergy, radius_m: float, thickness_m: float,
@@ -227,7 +227,8 @@ class TabulatedActuator:
         if min(ends) < 4:
             raise RuntimeError("the contact force stops growing right after touch; the table "
                                "cannot be built for this IAB")
-        u_min = float(max(u[i, j] for i, j in enumerate(ends)))
+        # a head below the base plane (s <= 0) is unphysical even where a sphere could reach it
+        u_min = max(float(max(u[i, j] for i, j in enumerate(ends))), 0.02)
         ug = u_min + (1.0 - u_min) * (1.0 - np.cos(np.linspace(0.0, np.pi / 2, n_standoff)))
         # resample each pressure row from the solved patch sizes onto the common u grid
         fields = {k: np.empty((b.p.size, ug.size)) for k in ("force", "crad", "vol", "lam", "x")}
@@ -246,7 +247,9 @@ class TabulatedActuator:
                    spl(fields["vol"] / radius_m ** 3), spl(fields["lam"]), spl(fields["x"]),
                    grid=dict(pressure_pa=b.p, standoff_ratio=ug, apex_height_m=b.h,
                              solved_standoff_m=t["s"], solved_force_n=t["force"],
-                             solved_rim_force_n=t["rim"], contact_fraction=b.x))
+                             solved_rim_force_n=t["rim"], contact_fraction=b.x),
+                   equilibrium_rel_error=float(np.max(np.abs(t["rim"] - t["force"])
+                                                      / (b.p[:, None] * math.pi * radius_m ** 2))))
 
     # ------------------------------------------------------------------ evaluation helpers
     def _prep(self, pressure_pa, standoff_m):

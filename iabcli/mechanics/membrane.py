@@ -44,7 +44,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy import integrate, interpolate
+from scipy import integrate
 
 from .energies import StrainEnergy
 from .sphere import InflationDomainError, LimitPoint
@@ -823,7 +823,8 @@ class ClampedMembrane:
         C, F, nrm = self._collocate(pbar, z, z, C, F)
         bad = nrm > 1e-9
         if np.any(bad):
-            raise RuntimeError(f"free inflation did not converge at {pbar[bad][0] * self.pressure_scale_pa:.6g} Pa")
+            raise RuntimeError(f"free inflation did not converge at "
+                               f"{pbar[bad][0] * self.pressure_scale_pa:.6g} Pa")
         return C, F, self._collocation_outputs(pbar, z, z, C, F)
 
     def free_state(self, *, pressure_pa=None, apex_height_m=None,
