@@ -116,3 +116,16 @@ def test_membrane_bad_input_one_line_exit_2(extra, message):
     r = run(args)
     assert r.exit_code == 2
     assert r.stderr.strip() == message
+
+
+def test_bare_numbers_are_si():
+    a = json.loads(run(["inflate", "sphere", "--inner-radius", "0.0275", "--outer-radius", "0.03",
+                        "--c10", "36000", "--pressure", "5000", "--json"]).stdout)
+    b = json.loads(run(SPHERE + ["--c10", "36 kPa", "--pressure", "5 kPa", "--json"]).stdout)
+    assert a["inner_stretch"] == pytest.approx(b["inner_stretch"], rel=1e-12)
+
+
+def test_human_summary_mentions_the_limit_point():
+    r = run(SPHERE + ["--material", "dragon-skin-10", "--pressure", "1 psi"])
+    assert r.exit_code == 0
+    assert "limit point   7.9046 kPa (1.146 psi)" in r.stdout
