@@ -215,3 +215,24 @@ def test_layout_that_cannot_hold_the_head_is_an_input_error(files, monkeypatch):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1
     assert lines[0].startswith(f"{layout}:") and ": iabs: cannot control this layout: no operating point" in lines[0]
+
+
+def test_bundled_layout_with_the_membrane_actuator_end_to_end(tmp_path, mechanisms):
+    """No monkeypatching: the bundled layout, its tabulated membrane actuators, a short step."""
+    traj = tmp_path / "short.csv"
+    t = np.round(np.linspace(0.0, 0.3, 16), 6)
+    pose = np.zeros((16, 6))
+    pose[t >= 0.1, 2] = 0.3e-3
+    write_trajectory(traj, t, pose)
+    out = tmp_path / "s.csv"
+    layout = mechanisms / "paper-8iab.yaml"
+    r = _run("schedule", layout, traj, "-o", out, "--json")
+    assert r.exit_code == 0, r.stderr
+    rec = json.loads(r.stdout)
+    assert rec["rows"] == 31 and rec["qp"]["statuses"] == {"solved": 31}
+    assert 20.6e3 < 1e3 * rec["pressure_range_kpa"][0] and 1e3 * rec["pressure_range_kpa"][1] < 103.5e3
+    r = _run("simulate", layout, out, "--trajectory", traj, "--json")
+    assert r.exit_code == 0, r.stderr
+    sim = json.loads(r.stdout)
+    assert sim["tracking"]["max_error_mm"] < 0.5 and not sim["contact_lost"]
+    assert 3.0 < min(sim["natural_frequencies_hz"]) < 30.0
