@@ -185,6 +185,9 @@ def test_simulate_argument_errors(files):
     r = _run("simulate", layout, tmp / "s.csv", "--model-error", "0.1")
     assert r.exit_code == 2 and r.stderr.strip() == ("--model-error: only with --closed-loop (an open-loop "
                                                      "replay has no model to be wrong)")
+    r = _run("simulate", layout, tmp / "s.csv", "--rate", "200 Hz")
+    assert r.exit_code == 2 and r.stderr.strip() == ("--rate: only with --closed-loop (an open-loop replay "
+                                                     "runs at the schedule's rows)")
     r = _run("simulate", layout, tmp / "missing.csv")
     assert r.exit_code == 2 and r.stderr.strip() == f"{tmp / 'missing.csv'}: file not found"
 

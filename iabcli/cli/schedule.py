@@ -227,6 +227,9 @@ def simulate(
         raise InputError(f"must be in (0, 1] (got {feedback_gain:g})", key="--feedback-gain")
     if not -0.9 <= model_error <= 2.0:
         raise InputError(f"must be in [-0.9, 2] (got {model_error:g})", key="--model-error")
+    if rate is not None and not closed_loop:
+        raise InputError("only with --closed-loop (an open-loop replay runs at the schedule's rows)",
+                         key="--rate")
     if model_error != 0.0 and not closed_loop:
         raise InputError("only with --closed-loop (an open-loop replay has no model to be wrong)",
                          key="--model-error")
