@@ -853,14 +853,17 @@ class ClampedMembrane:
             target = None
         else:
             q = np.asarray(apex_height_m if apex_height_m is not None else pole_stretch, dtype=float)
-            name, tab, floor = (("apex height", br["apex_height_m"], 0.0) if apex_height_m is not None
-                                else ("pole stretch", br["pole_stretch"], 1.0))
+            name, tab, floor, unit = (("apex height", br["apex_height_m"], 0.0, " m")
+                                      if apex_height_m is not None
+                                      else ("pole stretch", br["pole_stretch"], 1.0, ""))
             if not np.all(np.isfinite(q)) or np.any(q < floor):
-                raise InflationDomainError(f"{name} must be finite and >= {floor:g}")
+                raise InflationDomainError(f"{name} must be finite and >= {floor:g}{unit}")
             if np.any(q > tab[-1]):
+                where = ("the limit point" if lim is not None else
+                         f"reached at {br['pressure_pa'][-1]:.6g} Pa, the end of the solved range")
                 raise InflationDomainError(
-                    f"{name} {float(np.max(q)):.6g} is beyond the stable branch (at most "
-                    f"{tab[-1]:.6g}" + (", the limit point)" if lim is not None else ")"))
+                    f"{name} {float(np.max(q)):.6g}{unit} is beyond the stable branch (at most "
+                    f"{tab[-1]:.6g}{unit}, {where})")
             target = tab
         shape = q.shape
         flat = q.ravel()
