@@ -41,6 +41,19 @@ def test_example_bench_fit_writes_a_loadable_type(tmp_path, mechanisms):
     assert t.radius_m == pytest.approx(0.0275) and t.ring_c4_pa == pytest.approx(d["ring_c4_pa"], rel=1e-5)
     assert make_energy(m.model, m.params()).shear_modulus_pa > 0
     assert "dome-275-bench.csv" in m.source
+    # the entry drops into a layout
+    from iabcli.layout import load_layout
+
+    lay = yaml.safe_load((mechanisms / "minimal-6iab.yaml").read_text())
+    lay["iab_types"].update(doc["iab_types"])
+    lay.setdefault("materials", {}).update(doc["materials"])
+    for iab in lay["iabs"]:
+        iab["type"] = "dome-275-cal"
+    path = tmp_path / "layout.yaml"
+    path.write_text(yaml.safe_dump(lay, sort_keys=False))
+    loaded = load_layout(path)
+    assert loaded.layout.iab_types["dome-275-cal"].ring_c4_pa == pytest.approx(d["ring_c4_pa"],
+                                                                              rel=1e-5)
 
 
 @pytest.mark.parametrize("text,message", [
