@@ -20,6 +20,7 @@ per process and subset size and re-solved.
 from __future__ import annotations
 
 import threading
+import warnings
 from dataclasses import dataclass, field
 
 import cvxpy as cp
@@ -73,7 +74,9 @@ class HoldProblem:
         self.mu.value, self.gamma.value = mu, gamma
         self.tan_weight.value = 1e-2 / max(weight_n, 1e-9) ** 2
         try:
-            self.problem.solve(solver="CLARABEL")
+            with warnings.catch_warnings():   # inaccurate solutions are verified by the caller
+                warnings.simplefilter("ignore", UserWarning)
+                self.problem.solve(solver="CLARABEL")
         except cp.error.SolverError:
             return "solver-error", None
         if self.problem.status in ("optimal", "optimal_inaccurate") and self.f.value is not None:
@@ -160,30 +163,52 @@ def hold_exact(problem: SynthesisProblem, tables: SiteTables, subset, actuators=
             return np.full(k, float(m.torsional_friction_m))
         return 2.0 * m.friction * evaluate(acts, "contact_radius_m", p, s) / 3.0
 
-    gam = (1 - req.cone_margin) * gamma_at(np.full(k, p_hi))
-    status, f = hp.solve(g, tables.wg, f_lo, f_hi, centre, mu, gam, weight)
-    if f is None:
-        if status in ("infeasible", "infeasible_inaccurate"):
-            return HoldResult(False, nan, np.zeros((k, mc)), "socp-relaxation")
-        return HoldResult(None, nan, np.zeros((k, mc)), f"socp-{status}")
-    for _ in range(4):
+    rho = req.cone_margin
+    length = float(np.sqrt(np.mean(tables.r2_m2[idx])))
+    tol_f = 1e-4 * max(weight, 1.0)
+
+    def verified(f):
+        """Pressures of a solution, if it really holds the head (else None)."""
         fn = f[:, 2] if mc > 1 else f[:, 0]
         p = pressures_for_forces(acts, s, np.clip(fn, f_lo, f_hi), tables.p_min_pa, p_hi)
+        true = evaluate(acts, "normal_force_n", p, s)
+        chk = f.copy()
+        chk[:, 2 if mc > 1 else 0] = true
+        res = g @ chk.reshape(-1) + tables.wg
+        ok = (np.linalg.norm(res[:3]) <= tol_f and np.linalg.norm(res[3:]) <= tol_f * length
+              and np.all(true >= req.min_normal_force_n * (1 - 1e-3)))
+        if mc > 1:
+            ok = ok and np.all(np.linalg.norm(f[:, :2], axis=1)
+                               <= (1 - rho) * m.friction * true * (1 + 1e-4) + 1e-6 * tol_f)
+        if mc == 4:
+            ok = ok and np.all(np.abs(f[:, 3]) <= (1 - rho) * gamma_at(p) * true * (1 + 1e-4)
+                               + 1e-6 * tol_f * length)
+        return (p, chk) if ok else None
+
+    gam = (1 - rho) * gamma_at(np.full(k, p_hi))
+    status, f = hp.solve(g, tables.wg, f_lo, f_hi, centre, mu, gam, weight)
+    if f is None and status == "infeasible":
+        # the relaxation (largest torsional friction) has no solution: certainly no hold
+        return HoldResult(False, nan, np.zeros((k, mc)), "socp-relaxation")
+    for _ in range(4 if f is not None else 0):
+        ok = verified(f)
+        if ok is not None:
+            return HoldResult(True, ok[0], ok[1], "socp")
         if fixed_gamma:
-            return HoldResult(True, p, f, "socp")
-        gam_p = (1 - req.cone_margin) * gamma_at(p)
-        if np.all(np.abs(f[:, 3]) <= gam_p * fn * (1 + 1e-6) + 1e-9 * max(weight, 1.0)):
-            return HoldResult(True, p, f, "socp")
-        status, f = hp.solve(g, tables.wg, f_lo, f_hi, centre, mu, gam_p * (1 - 1e-6), weight)
-        if f is None:
             break
-    # Sufficient side: γ(P_min) is the smallest torsional friction any pressure gives.
-    status, f = hp.solve(g, tables.wg, f_lo, f_hi, centre, mu,
-                         (1 - req.cone_margin) * gamma_at(np.full(k, tables.p_min_pa)), weight)
-    if f is not None:
         fn = f[:, 2]
         p = pressures_for_forces(acts, s, np.clip(fn, f_lo, f_hi), tables.p_min_pa, p_hi)
-        return HoldResult(True, p, f, "socp")
+        status, f = hp.solve(g, tables.wg, f_lo, f_hi, centre, mu,
+                             (1 - rho) * gamma_at(p) * (1 - 1e-6), weight)
+        if f is None:
+            break
+    if mc == 4 and not fixed_gamma:
+        # sufficient side: γ(P_min) is the smallest torsional friction any pressure gives
+        status, f = hp.solve(g, tables.wg, f_lo, f_hi, centre, mu,
+                             (1 - rho) * gamma_at(np.full(k, tables.p_min_pa)), weight)
+        ok = verified(f) if f is not None else None
+        if ok is not None:
+            return HoldResult(True, ok[0], ok[1], "socp")
     if not fallback:
         return HoldResult(None, nan, np.zeros((k, mc)), "socp-undecided")
     from ..grasp.operating import operating_point
@@ -209,6 +234,10 @@ def peak_pressure(problem: SynthesisProblem, tables: SiteTables, subset, lower_p
     lo = max(float(lower_pa), tables.p_min_pa)
     if not np.isfinite(lo) or lo > hi:
         lo = tables.p_min_pa
+    # the lower bound itself is often attained (e.g. every IAB at P_min): then it is exact
+    r = hold_exact(problem, tables, subset, actuators, standoff_m, p_cap_pa=lo, fallback=False)
+    if r.feasible:
+        return min(hi, max(float(np.max(r.pressures_pa)), lo))
     while hi - lo > tol_pa:
         mid = 0.5 * (lo + hi)
         # an undecided cap counts as not holding: the peak returned is always a verified hold

@@ -37,6 +37,8 @@ EXACT_WAVE = 4
 #: Best survivors each screening task returns; the others are
 #: only summarised (count, best score) and, if ever needed, checked inside a certification task.
 TOP_PER_CHUNK = 64
+#: Resolution of the peak-pressure bisection [Pa] (also the tolerance of its ranking).
+PEAK_TOL_PA = 25.0
 
 _TABLES: dict = {}
 
@@ -325,11 +327,17 @@ def _evaluate_count(problem, k, want, executor, prune, progress, stats):
     checked_weight = 0
     pos = 0
     n_top = ranks.size
-    wave = EXACT_BATCH * EXACT_WAVE
     certain = False
+    # resolution of "certain": exact σ-type scores equal their screening scores; peak pressures
+    # are found by bisection to PEAK_TOL_PA
+    slack = PEAK_TOL_PA if problem.objective == "peak_pressure" else 0.0
+    n_wave = 0
     if progress and n_top:
         progress(f"{k} IABs: exact checks", 0, n_top)
     while pos < n_top:
+        # waves grow 16, 32, 64, 64 …: few exact checks when the best are found at once
+        wave = EXACT_BATCH * min(2 ** n_wave, EXACT_WAVE)
+        n_wave += 1
         stop = min(pos + wave, n_top)
         batches = [(k, ranks[a:b], scores[a:b]) for a, b in
                    ((a, min(a + EXACT_BATCH, stop)) for a in range(pos, stop, EXACT_BATCH))]
@@ -350,7 +358,7 @@ def _evaluate_count(problem, k, want, executor, prune, progress, stats):
         found.sort(key=lambda x: (-x[0], x[1]))
         nxt = max(float(scores[pos]) if pos < n_top else float("-inf"), outside)
         # exact scores never beat the screening score (equal, or a bound for peak pressure)
-        if len(found) >= want and found[want - 1][0] >= nxt:
+        if len(found) >= want and found[want - 1][0] >= nxt - slack:
             certain = True
             break
     if progress and n_top and pos < n_top:

@@ -13,8 +13,9 @@ So one IAB's model at ``(a₀, H₀)`` gives every other size (:class:`ScaledAct
 
 The optimiser is :func:`scipy.optimize.minimize` (Powell, bounded, derivative-free) from the
 layout's own sizes and ``starts − 1`` further starts drawn by ``numpy.random.default_rng(seed)``;
-every evaluation runs the screening tests and, when the head must be held, the exact hold SOCP,
-so the returned sizes meet every requirement. Same seed, same answer.
+every evaluation runs the screening tests and, when the head must be held, the exact hold SOCP;
+the point each run returns is then checked with every exact test (closure, correction box) before
+it is accepted, so the returned sizes meet every requirement. Same seed, same answer.
 """
 
 from __future__ import annotations
@@ -131,8 +132,13 @@ class _SizeObjective:
         x = [(v - lo) / max(hi - lo, 1e-300) for v, (lo, hi) in zip(vals, self.ranges)]
         return np.clip(np.concatenate(x), 0.0, 1.0)
 
-    def evaluate(self, r, h, s):
-        """(feasible, score, metrics) of the layout with sizes r, h, s."""
+    def evaluate(self, r, h, s, full: bool = True):
+        """(feasible, score, metrics) of the layout with sizes r, h, s.
+
+        ``full=False`` (inside the optimiser) runs the screening tests and the exact gravity
+        hold only; closure and the workspace LP — the costly exact tests — are run on the
+        points the optimiser returns (``full=True``) before they are accepted.
+        """
         self.evaluations += 1
         acts = tuple(scaled_actuator(b, r0, h0, ri, hi)
                      for b, r0, h0, ri, hi in zip(self.base, self.r0, self.h0, r, h))
@@ -144,14 +150,21 @@ class _SizeObjective:
                 "sigma_rot_deg": float(np.degrees(sc.sigma_rot_rad[0]))}
         if sc.status[0] != SURVIVOR:
             return False, float("-inf"), base
+        problem = self.problem if full else self._cheap
         # exact tests on the sized actuators: the sub-problem's sites carry the nominal models
-        ex = evaluate_exact(self.problem, t, np.arange(self.k), float(sc.score[0]), acts, s)
+        ex = evaluate_exact(problem, t, np.arange(self.k), float(sc.score[0]), acts, s)
         base.update(ex.metrics)
         return ex.status == FEASIBLE, float(ex.score), base
 
+    @property
+    def _cheap(self):
+        req = self.problem.requirements
+        hold = "gravity" if req.needs_gravity else "none"
+        return replace(self.problem, requirements=replace(req, hold=hold, workspace=False))
+
     def __call__(self, x):
         try:
-            feasible, score, _ = self.evaluate(*self.sizes(x))
+            feasible, score, _ = self.evaluate(*self.sizes(x), full=False)
         except ValueError:  # sizes that take the actuator model outside its domain
             return 1e6
         return -score if feasible and np.isfinite(score) else 1e6
@@ -187,9 +200,11 @@ def size_synthesis(problem: SynthesisProblem, subset, seed: int = 0, starts: int
     d = len(obj.ranges) * obj.k
     x_starts = [obj.x_of(r0, h0, s0)] + [rng.uniform(0.0, 1.0, d) for _ in range(max(starts, 1) - 1)]
     best = (score0 if ok0 else float("-inf"), obj.r0, obj.h0, obj.s0, m0)
+    # the peak-pressure objective is a bisection of hold problems: a quarter of the budget
+    budget = int(max_evaluations) // (4 if problem.objective == "peak_pressure" else 1)
     for x0 in x_starts:
         res = minimize(obj, x0, method="Powell", bounds=[(0.0, 1.0)] * d,
-                       options={"maxfev": int(max_evaluations), "xtol": 1e-3, "ftol": 1e-7})
+                       options={"maxfev": max(budget, 10), "xtol": 1e-3, "ftol": 1e-7})
         r, h, s = obj.sizes(res.x)
         try:
             ok, score, metrics = obj.evaluate(r, h, s)
