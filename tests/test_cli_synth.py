@@ -164,3 +164,22 @@ def test_site_outside_the_actuator_model_names_its_line(tmp_path, monkeypatch):
     assert res.stderr.startswith(f"{cand}:{line}: sites[0].mount: site 'neck-high-L': actuator "
                                  "model fails at 103.4 kPa")
     assert not (tmp_path / "x").exists()
+
+
+def test_dask_option_gives_the_same_answer(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    cand = _candidates(tmp_path)
+    args = [str(cand), "--json", "-q", "--size-top", "0"]
+    local = runner.invoke(app, ["synth", *args, "-j", "1", "-o", str(tmp_path / "a")])
+    assert local.exit_code == 0, local.output
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  protocol="tcp://", host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        res = runner.invoke(app, ["synth", *args, "--dask", cluster.scheduler_address,
+                                  "-o", str(tmp_path / "b")])
+    assert res.exit_code == 0, res.output
+    a, b = json.loads(local.stdout), json.loads(res.stdout)
+    assert b["executor"].startswith("Dask cluster at tcp://127.0.0.1:")
+    assert a["min_iabs"] == b["min_iabs"] and a["certificate"] == b["certificate"]
+    assert [x["sites"] for x in a["best"]] == [x["sites"] for x in b["best"]]
+    assert [x["metrics"] for x in a["best"]] == [x["metrics"] for x in b["best"]]
