@@ -746,9 +746,22 @@ class ClampedMembrane:
         pbar = 1e-4
         zero = np.zeros(1)
         C, F = self._guess_free(np.array([pbar]))
-        C, F, nrm = self._collocate(np.array([pbar]), zero, zero, C, F)
+        C2, F2, nrm = self._collocate(np.array([pbar]), zero, zero, C, F)
+        if nrm[0] > 1e-9 and self.energy.c4_pa:
+            # stiff rings: start from the bare disc and raise the ring stiffness step by step
+            for frac in (0.0, 0.03, 0.1, 0.3, 1.0):
+                helper = ClampedMembrane(self.energy.with_fibre(frac * self.energy.c4_pa,
+                                                                self.energy.fibre_angle_rad),
+                                         self.radius_m, self.thickness_m,
+                                         self.ring_core_fraction, self.n_log, self.n_lin)
+                # same dimensionless pressure scale: mu does not depend on the rings
+                C2, F2, nrm = helper._collocate(np.array([pbar]), zero, zero, C, F)
+                if nrm[0] > 1e-9:
+                    break
+                C, F = C2, F2
         if nrm[0] > 1e-9:
             raise RuntimeError("free inflation: the collocation solver did not start")
+        C, F = C2, F2
         rows = []
         ratio = 1.25
         limited = False
