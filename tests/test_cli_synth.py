@@ -136,6 +136,9 @@ def test_bad_options_and_files(tmp_path):
     res = runner.invoke(app, ["synth", str(cand), "--workers", "0"])
     assert res.exit_code == 2
     assert res.stderr.strip() == "--workers: must be at least 1 (got 0)"
+    res = runner.invoke(app, ["synth", str(cand), "--size-top", "-1"])
+    assert res.exit_code == 2
+    assert res.stderr.strip() == "--size-top: must not be negative (got -1)"
     text = cand.read_text().replace("region: chin", "region: elbow", 1)
     bad = tmp_path / "bad.yaml"
     bad.write_text(text)
