@@ -17,7 +17,7 @@ For each count ``k = 1, 2, …``:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from math import comb
 from typing import Callable
 
@@ -26,7 +26,7 @@ import numpy as np
 from .exact import ExactResult, evaluate_exact
 from .executors import SerialExecutor
 from .problem import SiteTables, SynthesisProblem, mirror_symmetric, site_tables
-from .screening import FEASIBLE, STATUS_NAMES, SURVIVOR, UNDECIDED, screen
+from .screening import FEASIBLE, STATUS_NAMES, SURVIVOR, screen
 from .subsets import binomial_table, canonical_mask, chunks, unrank
 
 #: Subsets per screening task (independent of the executor, so results never depend on it).

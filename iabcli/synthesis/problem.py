@@ -23,7 +23,7 @@ import numpy as np
 
 from ..grasp.actuators import evaluate
 from ..grasp.analysis import normal_contact_stiffness
-from ..grasp.linear_model import TANGENTIAL_RATIO, TORSION_FACTOR, contact_stiffness
+from ..grasp.linear_model import contact_stiffness
 from ..grasp.matrix import contact_dim, grasp_matrix, normal_index
 from ..grasp.operating import gravity_wrench
 
