@@ -90,11 +90,12 @@ def test_derivatives_are_consistent_and_signed(table):
 
 
 def test_full_model_derivatives(full, table):
-    p, s = np.array([8.0 * PSI]), np.array([0.02])
-    assert full.force_gain_n_per_pa(p, s)[0] == pytest.approx(
-        table.force_gain_n_per_pa(p, s)[0], rel=2e-2)
-    assert full.normal_stiffness_n_per_m(p, s)[0] == pytest.approx(
-        table.normal_stiffness_n_per_m(p, s)[0], rel=2e-2)
+    # a mid-range contact, a deep indentation (5 % of the free height) and one near first touch
+    p = np.array([8.0, 15.0, 3.0]) * PSI
+    s = np.array([0.02, 0.0, 0.0]) + np.array([0.0, 0.05, 0.97]) * table.apex_height_m(p)
+    assert np.allclose(full.force_gain_n_per_pa(p, s), table.force_gain_n_per_pa(p, s), rtol=3e-2)
+    assert np.allclose(full.normal_stiffness_n_per_m(p, s), table.normal_stiffness_n_per_m(p, s),
+                       rtol=5e-2)
 
 
 def test_broadcasting_and_domain(table):

@@ -123,7 +123,7 @@ class _TableBuilder:
                                       f"balloons); lower the pressure range below it")
         self.p = np.geomspace(p_lo, p_hi, n_p)
         # clustered towards first touch, where the patch grows fastest
-        self.x = x_max * np.linspace(0.0, 1.0, n_x) ** 1.25
+        self.x = x_max * np.linspace(0.0, 1.0, n_x) ** 1.5
         free = membrane.free_state(pressure_pa=self.p)
         self.h = free.apex_height_m
         self.lam_free = free.pole_stretch
@@ -177,8 +177,8 @@ class TabulatedActuator:
               pressure_range_pa: tuple[float, float] = DEFAULT_PRESSURE_RANGE_PA,
               head_radius_m: float = math.inf,
               ring_core_fraction: float = DEFAULT_RING_CORE_FRACTION,
-              n_pressure: int = 16, n_contact: int = 18, contact_fraction_max: float = 0.95,
-              n_standoff: int = 28) -> "TabulatedActuator":
+              n_pressure: int = 16, n_contact: int = 22, contact_fraction_max: float = 0.95,
+              n_standoff: int = 32) -> "TabulatedActuator":
         """Solve the membrane on a grid and fit the splines (a few seconds).
 
         Parameters
@@ -229,7 +229,8 @@ class TabulatedActuator:
                                "cannot be built for this IAB")
         # a head below the base plane (s <= 0) is unphysical even where a sphere could reach it
         u_min = max(float(max(u[i, j] for i, j in enumerate(ends))), 0.02)
-        ug = u_min + (1.0 - u_min) * (1.0 - np.cos(np.linspace(0.0, np.pi / 2, n_standoff)))
+        # Chebyshev-spaced: dense at first touch (u = 1) and at the deepest indentation
+        ug = u_min + (1.0 - u_min) * 0.5 * (1.0 - np.cos(np.linspace(0.0, np.pi, n_standoff)))
         # resample each pressure row from the solved patch sizes onto the common u grid
         fields = {k: np.empty((b.p.size, ug.size)) for k in ("force", "crad", "vol", "lam", "x")}
         for i in range(b.p.size):
