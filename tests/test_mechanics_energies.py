@@ -189,13 +189,13 @@ def test_library_ogden_fit_reproduces_the_tensile_curve():
 
     from iabcli.layout.materials import material_energy
 
-    path = Path("/work/shared/data/materials/dragon-skin-10-medium-tensile.csv")
-    if not path.exists():
-        pytest.skip("tensile data not available")
+    # the repo's unchanged ODbL extract (tests/data/materials/README.md); never skipped
+    path = Path(__file__).parent / "data" / "materials" / "dragon-skin-10-medium-tensile.csv"
     lines = path.read_text().splitlines()
     start = next(i for i, line in enumerate(lines) if line.startswith("Time (s)"))
     d = np.array([[float(v) for v in r.split(";")[:5]] for r in lines[start + 1:]
                   if r.strip() and r.split(";")[0]])
+    assert d.shape == (457, 5)
     lam, nominal = 1 + d[:, 3], d[:, 4] * 1e6
     sel = lam <= 4.0
     e = material_energy("dragon-skin-10-ogden")
