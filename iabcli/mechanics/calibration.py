@@ -1,4 +1,5 @@
-"""Calibration of an IAB type's material and ring stiffness to bench measurements.
+"""Calibration of an IAB type's material and ring stiffness to bench measurements, and of a
+material's strain energy to a uniaxial tensile curve.
 
 Bench data (docs/model/mechanics.md, "Bench CSV"): rows of a gauge pressure with either a free
 apex height (free inflation) or a standoff and the normal force on a plate (contact). The model
@@ -8,6 +9,11 @@ log-space (all positive) by ``scipy.optimize.least_squares``. Residuals are norm
 kind by the RMS of the measured values, so heights and forces weigh alike. Standard errors come
 from the Jacobian at the optimum, ``cov = s^2 (J^T J)^-1`` with ``s^2`` the residual variance
 per degree of freedom, mapped from log-parameters by the delta method.
+
+Tensile data (docs/model/mechanics.md, "Tensile fits"): :func:`fit_uniaxial` fits the constants
+of one strain energy to nominal (engineering) stress against stretch of an incompressible
+uniaxial test, in linear parameter space (Mooney-Rivlin ``C01`` and Yeoh ``C30`` may come out
+negative), and says whether the fitted set is valid for inflation (:func:`make_energy`).
 """
 
 from __future__ import annotations
@@ -18,11 +24,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize
 
-from .energies import StrainEnergy, make_energy
+from .energies import StrainEnergy, StrainEnergyError, make_energy
 from .membrane import ClampedMembrane, DEFAULT_RING_CORE_FRACTION, _EPS
 from .sphere import InflationDomainError
 
-__all__ = ["BenchData", "CalibrationResult", "fit_bench", "FIT_PARAMETERS", "predict_bench"]
+__all__ = ["BenchData", "CalibrationResult", "fit_bench", "FIT_PARAMETERS", "predict_bench",
+           "UniaxialFit", "fit_uniaxial", "uniaxial_nominal_stress_pa", "uniaxial_parameter_names"]
 
 #: Fitted constants per model (the Yeoh and Ogden sets are identifiable from rich data only).
 FIT_PARAMETERS = {
@@ -297,3 +304,292 @@ def fit_bench(data: BenchData, radius_m: float, thickness_m: float, *, model: st
     rf, r2f = _quality(data.force_n, fp)
     return CalibrationResult(model, params, float(c4), std, rh, rf, r2h, r2f, nh, nf,
                              int(sol.nfev), bool(sol.success), str(sol.message), hp, fp, energy)
+
+
+# ---------------------------------------------------------------------------- uniaxial tensile fits
+
+#: Largest number of Ogden terms :func:`fit_uniaxial` fits.
+MAX_OGDEN_TERMS = 3
+
+# Exponent grid for the Ogden starting values: for fixed exponents the moduli enter the stress
+# linearly, so every combination is solved exactly and the best one starts the nonlinear fit.
+_OGDEN_ALPHA_GRID = (-4.0, -2.0, -1.0, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 6.0, 8.0)
+
+
+def uniaxial_parameter_names(model: str, terms: int = 1) -> tuple[str, ...]:
+    """Names of the fitted constants, in the order of :attr:`UniaxialFit.covariance`.
+
+    ``("mu",)``, ``("c10", "c01")``, ``("c10", "c20", "c30")`` or, for an ``n``-term Ogden
+    energy, ``("mu1", ..., "mun", "alpha1", ..., "alphan")``.
+    """
+    if model == "ogden":
+        return (tuple(f"mu{i + 1}" for i in range(terms))
+                + tuple(f"alpha{i + 1}" for i in range(terms)))
+    return {"neo-hookean": ("mu",), "mooney-rivlin": ("c10", "c01"),
+            "yeoh": ("c10", "c20", "c30")}[model]
+
+
+def _unchecked_energy(model: str, x) -> StrainEnergy:
+    """The energy of a parameter vector, without :func:`make_energy`'s inflation checks (a
+    least-squares iterate or a Mooney-Rivlin set with ``C01 < 0`` must still be evaluated)."""
+    x = [float(v) for v in x]
+    if model == "neo-hookean":
+        return StrainEnergy(model, c1_terms=(x[0] / 2.0, 0.0, 0.0))
+    if model == "mooney-rivlin":
+        return StrainEnergy(model, c1_terms=(x[0], 0.0, 0.0), c2_terms=x[1])
+    if model == "yeoh":
+        return StrainEnergy(model, c1_terms=(x[0], x[1], x[2]))
+    n = len(x) // 2
+    return StrainEnergy(model, ogden_mu=tuple(x[:n]), ogden_alpha=tuple(x[n:]))
+
+
+def _params_dict(model: str, x) -> dict:
+    x = [float(v) for v in x]
+    if model == "ogden":
+        n = len(x) // 2
+        return {"mu": x[:n], "alpha": x[n:]}
+    return dict(zip(uniaxial_parameter_names(model), x))
+
+
+def uniaxial_nominal_stress_pa(energy: StrainEnergy, stretch) -> np.ndarray:
+    """Nominal (engineering) stress of incompressible uniaxial tension (Pa).
+
+    Parameters
+    ----------
+    energy
+        The strain energy (its fibre term, if any, acts too).
+    stretch : array_like, shape (...)
+        Axial stretch ``lam > 0`` (1 = undeformed).
+
+    Returns
+    -------
+    ndarray, shape (...)
+        ``P = (sigma_1 - sigma_3) / lam`` with the lateral stretches ``lam2 = lam3 = lam^-1/2``
+        and the lateral faces traction-free (``sigma_3 = 0`` fixes the hydrostatic pressure).
+
+    Notes
+    -----
+    Paper eq 24 (``sigma_i = lam_i dW/dlam_i - p``); docs/model/mechanics.md "Tensile fits".
+    """
+    lam = np.asarray(stretch, dtype=float)
+    lat = lam ** -0.5
+    s1, _, s3 = energy.principal_stress_pa(lam, lat, lat)
+    return (s1 - s3) / lam
+
+
+@dataclass(frozen=True)
+class UniaxialFit:
+    """A strain energy fitted to a uniaxial tensile curve.
+
+    Attributes
+    ----------
+    model
+        Strain-energy model name (``terms`` Ogden terms for ``"ogden"``).
+    params
+        Fitted constants as :func:`make_energy` keys (Pa; Ogden ``mu`` and ``alpha`` lists, the
+        exponents dimensionless).
+    std_errors
+        Standard error of every constant, same keys and shapes as ``params``; ``inf`` when the
+        Jacobian is rank deficient (the curve does not determine the constants).
+    parameter_names
+        Flat names of the fitted constants (:func:`uniaxial_parameter_names`).
+    covariance : ndarray, shape (k, k)
+        Covariance of the constants in ``parameter_names`` order (Pa^2, mixed for Ogden).
+    rmse_pa
+        Root-mean-square stress residual over the fitted points (Pa, unweighted).
+    r2
+        Coefficient of determination over the fitted points (unweighted).
+    n_points
+        Number of points fitted (those with ``stretch <= max_stretch``).
+    stretch_range
+        ``(min, max)`` stretch of the fitted points.
+    valid_for_inflation
+        Whether :func:`make_energy` accepts the set (positive, increasing equibiaxial and planar
+        wall tension up to its check stretch); a uniaxial Mooney-Rivlin fit usually has
+        ``C01 < 0`` and is not.
+    invalid_reason
+        :func:`make_energy`'s message when not valid, else ``None``.
+    energy
+        The validated :class:`StrainEnergy`, or ``None`` when not valid for inflation.
+    terms
+        Number of Ogden terms (1 for the other models).
+    converged, nfev, message
+        ``scipy.optimize.least_squares`` status.
+    """
+
+    model: str
+    params: dict
+    std_errors: dict
+    parameter_names: tuple
+    covariance: np.ndarray
+    rmse_pa: float
+    r2: float
+    n_points: int
+    stretch_range: tuple
+    valid_for_inflation: bool
+    invalid_reason: str | None
+    energy: StrainEnergy | None
+    terms: int
+    converged: bool
+    nfev: int
+    message: str
+
+    def nominal_stress_pa(self, stretch) -> np.ndarray:
+        """The fitted curve at ``stretch`` (shape ``(...)``, Pa), valid for inflation or not."""
+        x = [self.params[k] for k in self.parameter_names] if self.model != "ogden" else \
+            list(self.params["mu"]) + list(self.params["alpha"])
+        return uniaxial_nominal_stress_pa(_unchecked_energy(self.model, x), stretch)
+
+
+def _linear_columns(model: str, lam, alphas=None) -> np.ndarray:
+    """Stress of each unit constant (the stress is linear in the moduli), shape ``(n, k)``."""
+    if model == "ogden":
+        return np.stack([uniaxial_nominal_stress_pa(StrainEnergy("ogden", ogden_mu=(1.0,),
+                                                                 ogden_alpha=(a,)), lam)
+                         for a in alphas], axis=-1)
+    k = len(uniaxial_parameter_names(model))
+    return np.stack([uniaxial_nominal_stress_pa(_unchecked_energy(model, np.eye(k)[i]), lam)
+                     for i in range(k)], axis=-1)
+
+
+def _ogden_starts(lam, y, sw, terms, keep=3):
+    """The ``keep`` best exponent combinations of the grid, moduli by non-negative least
+    squares on ``sign(alpha_p) mu_p`` (every term stable, see :func:`fit_uniaxial`)."""
+    import itertools
+
+    found = []
+    for alphas in itertools.combinations(_OGDEN_ALPHA_GRID, terms):
+        sign = np.sign(alphas)
+        A = _linear_columns("ogden", lam, alphas) * sw[:, None] * sign
+        c, res = optimize.nnls(A, y * sw)
+        # least_squares needs a strictly feasible start: lift moduli that sit on their bound
+        c = np.maximum(c, 1e-3 * max(float(c.max()), 1.0))
+        found.append((res, tuple(alphas), np.concatenate([sign * c, alphas])))
+    found.sort(key=lambda t: (t[0], t[1]))
+    return [f[2] for f in found[:keep]]
+
+
+def _ogden_bounds(x0):
+    n = x0.size // 2
+    sign = np.sign(x0[n:])
+    lo = np.concatenate([np.where(sign > 0, 0.0, -np.inf), np.where(sign > 0, 1e-3, -40.0)])
+    hi = np.concatenate([np.where(sign > 0, np.inf, 0.0), np.where(sign > 0, 40.0, -1e-3)])
+    return lo, hi
+
+
+def fit_uniaxial(stretch, nominal_stress_pa, model: str, *, max_stretch: float | None = None,
+                 weights=None, terms: int = 1) -> UniaxialFit:
+    """Least-squares fit of a strain energy to an incompressible uniaxial tensile curve.
+
+    Parameters
+    ----------
+    stretch : array_like, shape (n,)
+        Axial stretch ``lam = 1 + engineering strain`` of each point (> 0).
+    nominal_stress_pa : array_like, shape (n,)
+        Measured nominal (engineering) stress, force over undeformed area (Pa).
+    model
+        ``"neo-hookean"``, ``"mooney-rivlin"``, ``"yeoh"`` or ``"ogden"``.
+    max_stretch
+        Fit only the points with ``stretch <= max_stretch`` (default: all).
+    weights : array_like, shape (n,), optional
+        Non-negative weights ``w_i`` of the squared residuals (default 1).
+    terms
+        Number of Ogden terms, 1 to :data:`MAX_OGDEN_TERMS` (only for ``"ogden"``).
+
+    Returns
+    -------
+    UniaxialFit
+
+    Raises
+    ------
+    ValueError
+        Unknown model, bad ``terms``, mismatched or non-finite arrays, a stretch <= 0, negative
+        weights, or fewer fitted points than constants + 1.
+
+    Notes
+    -----
+    Model stress: :func:`uniaxial_nominal_stress_pa` (paper eq 24). Minimises
+    ``sum_i w_i (P(lam_i) - P_i)^2`` with ``scipy.optimize.least_squares`` (TRF), started at the
+    exact linear least-squares solution (invariant models: the stress is linear in the
+    constants) or at the best Ogden exponent combination of a grid. Every Ogden term is kept
+    stable, ``mu_p alpha_p > 0`` (bounds on the moduli, the exponents keep the sign they start
+    with): unconstrained multi-term fits of one curve otherwise drift into pairs of huge
+    cancelling terms that fit the data and mean nothing. Standard errors:
+    ``cov = s^2 (J^T W J)^-1``, ``s^2 = sum w r^2 / (n - k)``, ``J`` the Jacobian at the optimum.
+    Validity for inflation: :func:`make_energy` on the fitted set.
+    """
+    if model not in FIT_PARAMETERS:
+        raise ValueError(f"unknown model {model!r} (expected one of {', '.join(FIT_PARAMETERS)})")
+    if model == "ogden":
+        if not (isinstance(terms, (int, np.integer)) and 1 <= terms <= MAX_OGDEN_TERMS):
+            raise ValueError(f"ogden terms must be 1 to {MAX_OGDEN_TERMS} (got {terms!r})")
+    elif terms != 1:
+        raise ValueError(f"terms applies to ogden only (got {terms} for {model})")
+    lam_all = np.asarray(stretch, dtype=float)
+    y_all = np.asarray(nominal_stress_pa, dtype=float)
+    if lam_all.ndim != 1 or lam_all.shape != y_all.shape:
+        raise ValueError(f"stretch and stress must be 1-D arrays of one length (got shapes "
+                         f"{lam_all.shape} and {y_all.shape})")
+    if not (np.all(np.isfinite(lam_all)) and np.all(np.isfinite(y_all))):
+        raise ValueError("stretch and stress must be finite")
+    if np.any(lam_all <= 0):
+        raise ValueError(f"stretch must be positive (got {float(lam_all.min()):.6g})")
+    w_all = np.ones_like(lam_all) if weights is None else np.asarray(weights, dtype=float)
+    if w_all.shape != lam_all.shape or not np.all(np.isfinite(w_all)) or np.any(w_all < 0):
+        raise ValueError("weights must be finite, non-negative and one per point")
+    sel = np.ones(lam_all.shape, bool) if max_stretch is None else lam_all <= float(max_stretch)
+    sel &= w_all > 0
+    lam, y, w = lam_all[sel], y_all[sel], w_all[sel]
+    names = uniaxial_parameter_names(model, int(terms))
+    k = len(names)
+    if lam.size < k + 1:
+        limit = "" if max_stretch is None else f" up to stretch {float(max_stretch):g}"
+        raise ValueError(f"{lam.size} points{limit} cannot determine {k} constants of {model} "
+                         f"(expected at least {k + 1})")
+    sw = np.sqrt(w)
+    if model == "ogden":
+        starts = _ogden_starts(lam, y, sw, int(terms), keep=1 if terms == 1 else 3)
+    else:
+        A = _linear_columns(model, lam) * sw[:, None]
+        starts = [np.linalg.lstsq(A, y * sw, rcond=None)[0]]
+
+    def residuals(x):
+        r = sw * (uniaxial_nominal_stress_pa(_unchecked_energy(model, x), lam) - y)
+        return np.where(np.isfinite(r), r, 1e30)
+
+    sol = None
+    for x0 in starts:
+        # Parameters differ by orders of magnitude (moduli in Pa, exponents ~1): scale them.
+        scale = np.where(np.abs(x0) > 0, np.abs(x0), 1.0)
+        bounds = _ogden_bounds(x0) if model == "ogden" else (-np.inf, np.inf)
+        with np.errstate(over="ignore", invalid="ignore"):
+            trial = optimize.least_squares(residuals, x0, jac="3-point", x_scale=scale,
+                                           method="trf", bounds=bounds, xtol=1e-12, ftol=1e-12,
+                                           gtol=1e-12, max_nfev=2000)
+        if sol is None or trial.cost < sol.cost:
+            sol, sol_scale = trial, scale
+    x = sol.x
+    dof = max(lam.size - k, 1)
+    s2 = float(np.sum(sol.fun ** 2)) / dof
+    # Invert in the scaled parameters u = x / scale (J_u = J_x diag(scale)): well conditioned.
+    # A (numerically) rank-deficient Jacobian means the data do not determine the constants
+    # (e.g. two Ogden terms with coincident exponents): their standard errors are infinite.
+    Js = sol.jac * sol_scale
+    sv = np.linalg.svd(Js, compute_uv=False)
+    if sv.size and sv.min() > 1e-9 * sv.max():
+        cov = np.linalg.inv(Js.T @ Js) * s2 * np.outer(sol_scale, sol_scale)
+    else:
+        cov = np.full((k, k), np.inf)
+    se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    pred = uniaxial_nominal_stress_pa(_unchecked_energy(model, x), lam)
+    rmse, r2 = _quality(y, pred)
+    params = _params_dict(model, x)
+    std = _params_dict(model, se)
+    try:
+        energy = make_energy(model, params)
+        valid, reason = True, None
+    except StrainEnergyError as exc:
+        energy, valid, reason = None, False, str(exc)
+    return UniaxialFit(model, params, std, names, cov, rmse, r2, int(lam.size),
+                       (float(lam.min()), float(lam.max())), valid, reason, energy, int(terms),
+                       bool(sol.success), int(sol.nfev), str(sol.message))
