@@ -2,8 +2,10 @@
 
 Sites: the 20 left/right sites of the bundled head-24 candidate set (the four mid-sagittal sites
 dropped) on its ellipsoid head; requirements: all six DOFs and holding the 5 kg head under
-gravity within 3–15 psi; objective σ_min. Actuators: the analytic dome model (the synthesis
-machinery is what is measured; the tabulated membrane model is evaluated only once per site).
+gravity within 3–15 psi; objective σ_min. Actuators: the analytic dome model, or with
+``--membrane`` the tabulated membrane model (standoffs 16 mm, inside its table); either way the
+force model is evaluated once per site for the screening, so the synthesis machinery is what is
+measured.
 
 Measured in the same run:
 
@@ -16,7 +18,7 @@ Measured in the same run:
 
 Per-layout times and the speed-up are printed; the sample's verdicts are compared with ours.
 
-Run:  python benchmarks/bench_synth.py [--sample N] [--workers N]
+Run:  python benchmarks/bench_synth.py [--sample N] [--workers N] [--membrane]
 """
 
 from __future__ import annotations
@@ -51,16 +53,29 @@ from iabcli.synthesis.subsets import binomial_table, unrank  # noqa: E402
 K = 8
 
 
-def problem_20() -> SynthesisProblem:
+def membrane_actuator():
+    """The tabulated membrane model of head-24's dome-275 type (Dragon Skin 10, rings)."""
+    from iabcli.layout.model import make_actuator, resolve_material
+    from iabcli.layout.schema import IabType
+
+    t = IabType(radius="2.75 cm", thickness="2.5 mm", material="dragon-skin-10", ring_c4="1 MPa")
+    return make_actuator(t, resolve_material({}, t.material), 103421.0)
+
+
+def problem_20(membrane: bool = False) -> SynthesisProblem:
     d = yaml.safe_load((ROOT / "mechanisms" / "candidates" / "head-24.yaml").read_text())
     sites = [s for s in d["sites"] if s.get("mirror")]           # the 20 paired sites
     ids = [s["id"] for s in sites]
     mounts = np.array([[parse_quantity(v, "length") for v in s["mount"]] for s in sites])
     axes = np.array([s["axis"] for s in sites], dtype=float)
+    if membrane:
+        # 16 mm standoff: 10 mm is deeper than the membrane table reaches at 15 psi
+        mounts = mounts - 0.006 * axes
     head = EllipsoidHead(np.array([0.075, 0.10, 0.095]), np.zeros(3))
     c = contacts_from_rays(head, mounts, axes, ids)
-    mech = sites_mechanism(c.points_m, c.frames, c.standoff_m,
-                           [AnalyticDomeActuator() for _ in ids], ids, mounts_m=mounts, axes=axes)
+    act = membrane_actuator() if membrane else AnalyticDomeActuator()
+    mech = sites_mechanism(c.points_m, c.frames, c.standoff_m, [act for _ in ids], ids,
+                           mounts_m=mounts, axes=axes)
     return SynthesisProblem(mech, tuple(s["region"] for s in sites), mirror_index(c.points_m, 1e-4),
                             K, K, Requirements(), "sigma_min", 5)
 
@@ -100,8 +115,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sample", type=int, default=60, help="layouts in the naive-loop sample")
     ap.add_argument("--workers", type=int, default=default_workers())
+    ap.add_argument("--membrane", action="store_true",
+                    help="use the tabulated membrane actuator (16 mm standoffs) instead of the "
+                         "analytic dome")
     args = ap.parse_args()
-    problem = problem_20()
+    problem = problem_20(args.membrane)
     total = comb(problem.n, K)
     print(f"number synthesis over all {K}-subsets of {problem.n} sites: {total:,} layouts "
           f"(requirements: 6 DOFs, gravity hold; objective sigma_min)")
