@@ -139,3 +139,132 @@ def test_junk_bench_files_give_input_errors_only(tmp_path_factory, junk):
     except InputError as exc:
         line = exc.one_line()
         assert line.startswith(str(f)) and "\n" not in line
+
+
+# ---------------------------------------------------------------------------- tensile mode
+from pathlib import Path  # noqa: E402
+
+TENSILE = Path(__file__).parent / "data" / "materials"
+DS10 = TENSILE / "dragon-skin-10-medium-tensile.csv"
+ECO = TENSILE / "ecoflex-00-30-tensile.csv"
+
+
+def test_tensile_yeoh_fit_writes_a_material_a_layout_can_use(tmp_path, mechanisms):
+    out = tmp_path / "mat.yaml"
+    plot = tmp_path / "fit.png"
+    r = runner.invoke(app, ["calibrate", "--tensile", str(ECO), "--model", "yeoh",
+                            "--max-strain", "6", "--name", "eco-cal", "-o", str(out),
+                            "--plot", str(plot), "--json"])
+    assert r.exit_code == 0, r.stderr
+    d = json.loads(r.stdout)
+    # the values measured in tests/test_mechanics_calibration.py (same fit)
+    assert d["params"]["c10"] == pytest.approx(7954.5029, abs=0.1)
+    assert d["params"]["c20"] == pytest.approx(86.650796, abs=0.005)
+    assert d["params"]["c30"] == pytest.approx(-0.1780470, abs=1e-4)
+    assert d["std_errors"]["c10"] == pytest.approx(10.442, rel=1e-3)
+    assert d["r2"] > 0.9999 and d["n_points"] == 262 and d["n_rows"] == 705
+    assert d["valid_for_inflation"] is True and d["invalid_reason"] is None
+    assert d["format"] == "srmd" and d["max_strain"] == 6.0 and d["output"] == str(out)
+    assert d["tensile_sha256"].startswith("34c00bcc55c401e2")
+    assert plot.stat().st_size > 1000
+    doc = yaml.safe_load(out.read_text())
+    assert list(doc) == ["materials"] and list(doc["materials"]) == ["eco-cal"]
+    from iabcli.layout.schema import Material
+
+    m = Material.model_validate(doc["materials"]["eco-cal"])
+    assert m.model == "yeoh" and m.c10 == pytest.approx(7954.5029, rel=1e-5)
+    assert "ecoflex-00-30-tensile.csv" in m.source and "engineering strain <= 6" in m.source
+    assert "fit_uniaxial" in m.source and "ODbL" in m.source and "c30 = -0.178047" in m.source
+    from iabcli.layout import load_layout
+
+    lay = yaml.safe_load((mechanisms / "minimal-6iab.yaml").read_text())
+    lay.setdefault("materials", {}).update(doc["materials"])
+    for t in lay["iab_types"].values():
+        t["material"] = "eco-cal"
+    path = tmp_path / "layout.yaml"
+    path.write_text(yaml.safe_dump(lay, sort_keys=False))
+    loaded = load_layout(path)
+    assert loaded.layout.materials["eco-cal"].params()["c20"] == pytest.approx(86.6508)
+
+
+def test_tensile_ogden_text_report_and_default_name(tmp_path):
+    r = runner.invoke(app, ["calibrate", "--tensile", str(DS10), "--max-strain", "3"])
+    assert r.exit_code == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0] == (f"fitted ogden to {DS10} (131 of 457 points, stretch 1.045 to 4)")
+    assert lines[1].split() == ["mu", "34767.7", "Pa", "+-", "529"]
+    assert lines[2].split() == ["alpha", "2.8584", "+-", "0.0125"]
+    assert lines[3] == "  nominal stress: RMSE 6.044 kPa, R^2 0.99787"
+    assert lines[4] == "  valid for inflation: yes"
+    doc = yaml.safe_load("\n".join(lines[6:]))
+    mat = doc["materials"]["dragon-skin-10-medium-tensile-ogden"]
+    # the bundled dragon-skin-10-ogden constants
+    assert mat["mu"] == [34767.7] and mat["alpha"] == [2.8584] and mat["density"] == 1070.0
+    # a plain CSV with two Ogden terms
+    lam = [1.0 + 0.1 * i for i in range(1, 40)]
+    from iabcli.mechanics.calibration import uniaxial_nominal_stress_pa
+    from iabcli.mechanics.energies import make_energy
+
+    e = make_energy("ogden", {"mu": [30000.0, 150.0], "alpha": [2.0, 6.0]})
+    f = tmp_path / "my-curve.csv"
+    f.write_text("stretch,nominal_stress_kpa\n" + "".join(
+        f"{x!r},{float(uniaxial_nominal_stress_pa(e, x)) / 1e3!r}\n" for x in lam))
+    r = runner.invoke(app, ["calibrate", "--tensile", str(f), "--terms", "2", "--json"])
+    assert r.exit_code == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["material"] == "my-curve-ogden2" and d["format"] == "csv" and d["terms"] == 2
+    got = sorted(zip(d["params"]["alpha"], d["params"]["mu"]))
+    assert got[0] == pytest.approx((2.0, 30000.0), rel=1e-5)
+    assert got[1] == pytest.approx((6.0, 150.0), rel=1e-4)
+
+
+def test_tensile_mooney_rivlin_is_reported_invalid_and_nothing_is_written(tmp_path):
+    out = tmp_path / "never.yaml"
+    plot = tmp_path / "never.png"
+    r = runner.invoke(app, ["calibrate", "--tensile", str(DS10), "--model", "mooney-rivlin",
+                            "--max-strain", "3", "-o", str(out), "--plot", str(plot), "--json"])
+    assert r.exit_code == 2
+    d = json.loads(r.stdout)
+    assert d["params"]["c01"] < 0 and d["valid_for_inflation"] is False and d["output"] is None
+    assert d["invalid_reason"].startswith("mooney-rivlin C01 = -8.328e+04 Pa < 0")
+    assert r.stderr.strip() == (f"{DS10}: --model: the mooney-rivlin fit is invalid for "
+                                f"inflation, no entry written: {d['invalid_reason']}")
+    assert not out.exists() and not plot.exists()
+    r = runner.invoke(app, ["calibrate", "--tensile", str(DS10), "--model", "mooney-rivlin"])
+    assert r.exit_code == 2 and "  valid for inflation: no" in r.stdout
+    assert "materials:" not in r.stdout
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--tensile", "{d}", "--model", "gent"], "--model: unknown model 'gent' (expected one of "
+     "neo-hookean, mooney-rivlin, yeoh, ogden)"),
+    (["--tensile", "{d}", "--model", "yeoh", "--terms", "2"],
+     "--terms: only for --model ogden (got --model yeoh)"),
+    (["--tensile", "{d}", "--terms", "4"], "--terms: must be 1 to 3 (got 4)"),
+    (["--tensile", "{d}", "--max-strain", "-1"], "--max-strain: must be positive (got -1)"),
+    (["--tensile", "{d}", "--max-strain", "0.05"], "{d}: 1 points up to stretch 1.05 cannot "
+     "determine 2 constants of ogden (expected at least 3)"),
+    (["--tensile", "{d}", "--name", "bad name"], "--name: not a valid material name (got "
+     "'bad name', expected letters, digits, '_.+-')"),
+    (["--tensile", "{d}", "--type", "t"], "--type: only with a bench CSV (tensile mode fits the "
+     "matrix alone; name its entry with --name)"),
+    (["--tensile", "{d}", "--plot", "x.gif"], "--plot: unsupported plot format '.gif' (expected "
+     ".png, .pdf or .svg)"),
+    (["{d}", "--tensile", "{d}"], "--tensile: give either a bench CSV argument or --tensile "
+     "FILE, not both"),
+    ([], "BENCH: missing a bench CSV argument (or --tensile FILE for a tensile curve)"),
+    (["{b}"], "--type: required with a bench CSV (the IAB type entry to write)"),
+    (["{b}", "--type", "t", "--max-strain", "3"], "--max-strain: only with --tensile FILE"),
+    (["--tensile", "{missing}"], "{missing}: file not found"),
+    (["--tensile", "{bad}"], "{bad}:2: nominal_stress_kpa: not a number (got 'x')"),
+])
+def test_tensile_bad_input_one_line_exit_2(tmp_path, mechanisms, args, message):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("stretch,nominal_stress_kpa\n1.5,x\n")
+    names = {"d": str(DS10), "b": str(mechanisms / "bench" / "dome-275-bench.csv"),
+             "missing": str(tmp_path / "none.csv"), "bad": str(bad)}
+    out = tmp_path / "never.yaml"
+    r = runner.invoke(app, ["calibrate", *[a.format(**names) for a in args], "-o", str(out)])
+    assert r.exit_code == 2, r.stdout
+    assert r.stderr.strip() == message.format(**names)
+    assert not out.exists()
