@@ -142,6 +142,10 @@ def test_sphere_integrand_has_no_cancellation_near_one():
     ("mooney-rivlin", {"c10": 5.0e4, "c01": -1.0e4},
      "mooney-rivlin C01 = -1e+04 Pa < 0 (a uniaxial fit) makes the inflation pressure negative "
      "above an equibiaxial stretch of 2.24; use C01 >= 0 or a yeoh/ogden fit"),
+    # the uniaxial MR fit of Dragon Skin 10 (tests/data/materials): |C01| > C10, negative from the start
+    ("mooney-rivlin", {"c10": 75692.0, "c01": -83282.0},
+     "mooney-rivlin C01 = -8.328e+04 Pa < 0 (a uniaxial fit) makes the inflation pressure negative "
+     "at every stretch (C10 + C01 < 0); use C01 >= 0 or a yeoh/ogden fit"),
     ("yeoh", {"c10": 3.0e4, "c20": -3.0e3},
      "yeoh C10=3e+04 Pa C20=-3000 Pa C30=0 Pa: inflation pressure is not positive at equibiaxial "
      "stretch 1.99 (expected a positive wall tension up to stretch 6)"),

@@ -431,11 +431,13 @@ def make_energy(model: str, params: dict, *, c4_pa: float | None = None,
             c10 = _as_float("c10", p["c10"])
             c01 = _as_float("c01", p.get("c01", 0.0))
         if c01 < 0.0:
-            lam = (c10 / -c01) ** 0.5 if c10 > 0 else 1.0
+            # equibiaxial wall tension ~ (lam - lam^-5)(C10 + C01 lam^2): negative beyond this stretch
+            lam = (c10 / -c01) ** 0.5 if c10 > 0 else 0.0
+            where = (f"above an equibiaxial stretch of {lam:.3g}" if lam > 1.0
+                     else "at every stretch (C10 + C01 < 0)")
             raise StrainEnergyError(
                 f"mooney-rivlin C01 = {c01:.4g} Pa < 0 (a uniaxial fit) makes the inflation "
-                f"pressure negative above an equibiaxial stretch of {lam:.3g}; use C01 >= 0 or a "
-                f"yeoh/ogden fit")
+                f"pressure negative {where}; use C01 >= 0 or a yeoh/ogden fit")
         energy = StrainEnergy(model, c1_terms=(c10, 0.0, 0.0), c2_terms=c01, **kw)
     elif model == "yeoh":
         energy = StrainEnergy(model, c1_terms=(_as_float("c10", p["c10"]),
