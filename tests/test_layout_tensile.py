@@ -98,10 +98,10 @@ def test_missing_and_binary_files(tmp_path):
     f.write_bytes(b"stretch,nominal_stress_kpa\n\xff\xfe\n")
     with pytest.raises(InputError) as exc:
         read_tensile_csv(f)
-    assert exc.value.one_line() == f"{f}:2: file: not UTF-8 text (expected a CSV file)"
+    assert exc.value.one_line() == f"{f}:2: not UTF-8 text (expected a tensile CSV)"
     with pytest.raises(InputError) as exc:
         read_tensile_csv(tmp_path)
-    assert exc.value.one_line().startswith(f"{tmp_path}: cannot read the tensile file")
+    assert exc.value.one_line() == f"{tmp_path}: is a directory (expected a tensile CSV)"
 
 
 _num = st.floats(0.01, 50.0, allow_nan=False, allow_infinity=False)

@@ -29,6 +29,7 @@ import numpy as np
 import typer
 
 from ..errors import InputError
+from ..layout.textfile import read_text_file
 from ._app import app, option_quantity, print_json
 
 PSI_PA = 6894.757293168361
@@ -53,12 +54,7 @@ def read_bench_csv(path: Path):
     from ..mechanics.calibration import BenchData
 
     file = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("file not found", file=file) from None
-    except (IsADirectoryError, UnicodeDecodeError, PermissionError) as exc:
-        raise InputError(f"cannot read the bench file ({type(exc).__name__})", file=file) from None
+    text = read_text_file(path, "a bench CSV")
     lines = text.splitlines()
     header_line = None
     header: list[str] = []

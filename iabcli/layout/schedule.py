@@ -29,6 +29,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import InputError
+from .textfile import read_text_file
 from ..fileio import atomic_write_text
 
 HEADER_RE = re.compile(r"#\s*layout:\s*(?P<name>\S+)\s+sha256:(?P<hash>[0-9a-fA-F]{64})\s*")
@@ -94,14 +95,7 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
     """
     path = Path(path)
     file = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("file not found", file=file) from None
-    except UnicodeDecodeError:
-        raise InputError("not UTF-8 text (expected a schedule CSV)", file=file, line=1) from None
-    except OSError as exc:
-        raise InputError(f"cannot read file ({exc.strerror})", file=file) from None
+    text = read_text_file(path, "a schedule CSV")
     lines = text.splitlines()
     if not lines:
         raise InputError("empty file (expected '# layout: NAME sha256:HASH' then a t_s,... header)",

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from .textfile import read_text_file
 
 __all__ = ["TensileCurve", "read_tensile_csv", "STRAIN_COLUMNS", "STRESS_COLUMNS",
            "SRMD_STRAIN_COLUMN", "SRMD_STRESS_COLUMN"]
@@ -114,26 +115,14 @@ def read_tensile_csv(path) -> TensileCurve:
         unknown or missing column, a cell that is not a finite number, a stretch <= 0, no data).
     """
     file = str(path)
-    try:
-        raw = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise InputError("file not found", file=file) from None
-    except (IsADirectoryError, PermissionError) as exc:
-        raise InputError(f"cannot read the tensile file ({type(exc).__name__})",
-                         file=file) from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = raw[:exc.start].count(b"\n") + 1
-        raise InputError("not UTF-8 text (expected a CSV file)", file=file, line=line,
-                         key="file") from None
+    text = read_text_file(path, "a tensile CSV")
     lines = text.splitlines()
     first = next(((no, ln) for no, ln in enumerate(lines, start=1)
                   if ln.strip() and not ln.lstrip().startswith("#")), None)
     if first is None:
         raise InputError("no header line (expected e.g. stretch,nominal_stress_kpa or the Soft "
                          "Robotics Materials Database format)", file=file, line=1, key="header")
-    digest = hashlib.sha256(raw).hexdigest()
+    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
     if ";" in first[1]:
         lam, stress, nos, meta, cols = _read_srmd(lines, file)
         fmt = "srmd"

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from .textfile import read_text_file
 from ..fileio import atomic_write_text
 
 AXES = ("t", "x", "y", "z", "rx", "ry", "rz")
@@ -76,14 +77,7 @@ def load_trajectory(path: str | Path) -> Trajectory:
     """
     path = Path(path)
     file = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("file not found", file=file) from None
-    except UnicodeDecodeError:
-        raise InputError("not UTF-8 text", file=file) from None
-    except OSError as exc:
-        raise InputError(f"cannot read file ({exc.strerror})", file=file) from None
+    text = read_text_file(path, "a trajectory CSV")
     header = None
     rows: list[list[float]] = []
     lines: list[int] = []

@@ -13,6 +13,7 @@ from pathlib import Path
 import yaml
 
 from ..errors import InputError
+from .textfile import read_text_file
 
 
 def key_path(parts) -> str:
@@ -93,18 +94,7 @@ def load_yaml(path: str | Path, *, text: str | None = None):
     """
     file = str(path)
     if text is None:
-        try:
-            raw = Path(path).read_bytes()
-        except FileNotFoundError:
-            raise InputError("file not found", file=file) from None
-        except IsADirectoryError:
-            raise InputError("is a directory, expected a YAML file", file=file) from None
-        except OSError as exc:
-            raise InputError(f"cannot read file ({exc.strerror})", file=file) from None
-        try:
-            text = raw.decode("utf-8")
-        except UnicodeDecodeError as exc:
-            raise InputError(f"not UTF-8 text (byte {exc.start})", file=file) from None
+        text = read_text_file(path, "a YAML file")
     try:
         node = yaml.compose(text, Loader=yaml.SafeLoader)
     except yaml.MarkedYAMLError as exc:
