@@ -24,8 +24,8 @@ from pydantic import Field
 
 from ..errors import InputError
 from .loader import file_sha256
-from .schema import (NAME_PATTERN, CorrectionBox, Contact, Direction, Head, IabType, Material,
-                     Point, PressureLimits, _finite_number, _quantity, _Strict)
+from .schema import (NAME_PATTERN, CorrectionBox, Direction, MechanismSections, Point, _finite_number,
+                     _quantity, _Strict)
 from .validation import validate_model
 from .yamlsource import SourceMap, load_yaml
 
@@ -84,17 +84,9 @@ class Requirements(_Strict):
     workspace: bool = Field(False, description="require the correction box to be reachable")
 
 
-class Candidates(_Strict):
-    """A candidates file."""
+class Candidates(MechanismSections):
+    """A candidates file: the sections a layout has, with candidate sites instead of IABs."""
 
-    name: str = Field(pattern=NAME_PATTERN)
-    description: str | None = None
-    head: Head
-    materials: dict[str, Material] = Field(default_factory=dict)
-    iab_types: dict[str, IabType]
-    contact: Contact = Field(default_factory=Contact)
-    pressure: PressureLimits
-    correction_box: CorrectionBox = Field(default_factory=CorrectionBox)
     sites: list[Site] = Field(min_length=1)
     count: CountRange
     sizes: Sizes = Field(default_factory=Sizes)
@@ -186,24 +178,9 @@ def load_candidates(path: str | Path) -> LoadedCandidates:
     if cand.sizes.thickness.hi_m >= cand.sizes.radius.lo_m:
         raise src.error("sizes.thickness.max", "thickness range reaches the radius range "
                         "(expected thickness < radius)")
-    mesh_path = _check(_as_layout_like(cand), src, path)
+    mesh_path = _check(cand, src, path)
     return LoadedCandidates(candidates=cand, path=path, sha256=file_sha256(path), source=source,
                             mesh_path=mesh_path)
-
-
-class _LayoutLike:
-    """The sections a candidates file shares with a layout, seen as a layout with no IABs."""
-
-    def __init__(self, cand: Candidates):
-        self.head = cand.head
-        self.materials = cand.materials
-        self.iab_types = cand.iab_types
-        self.pressure = cand.pressure
-        self.iabs = []
-
-
-def _as_layout_like(cand: Candidates):
-    return _LayoutLike(cand)
 
 
 def candidates_json_schema() -> dict:

@@ -108,7 +108,7 @@ def _check(layout: Layout, src: SourceMap, path: Path) -> Path | None:
 
     seen_ids: dict[str, int] = {}
     seen_valves: dict[int, str] = {}
-    for i, iab in enumerate(layout.iabs):
+    for i, iab in enumerate(getattr(layout, "iabs", ())):  # a candidates file has sites instead
         if iab.id in seen_ids:
             raise src.error(f"iabs[{i}].id", f"duplicate IAB id {iab.id!r} (first at iabs[{seen_ids[iab.id]}])")
         seen_ids[iab.id] = i

@@ -201,8 +201,9 @@ class Iab(_Strict):
     valve: int = Field(ge=0, le=255, description="valve channel")
 
 
-class Layout(_Strict):
-    """A layout file: the head, the IAB designs, the contact and pressure models, and the IABs."""
+class MechanismSections(_Strict):
+    """The sections every layout shares with a candidates file: head, IAB designs, contact and
+    pressure models, and the required correction box."""
 
     name: str = Field(pattern=NAME_PATTERN)
     description: str | None = None
@@ -212,6 +213,11 @@ class Layout(_Strict):
     contact: Contact = Field(default_factory=Contact)
     pressure: PressureLimits
     correction_box: CorrectionBox = Field(default_factory=CorrectionBox)
+
+
+class Layout(MechanismSections):
+    """A layout file: the shared sections plus the IABs."""
+
     iabs: list[Iab] = Field(min_length=1)
 
 
