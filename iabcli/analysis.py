@@ -29,7 +29,7 @@ def analyze_mechanism(mech: Mechanism) -> LayoutAnalysis:
     grasp = analyze_contacts(
         mech.points_m, mech.frames, mech.standoff_m, mech.contact_model, mech.friction,
         mech.torsional_friction_m, mech.actuators, mech.p_min_pa, mech.p_max_pa, mech.head_mass_kg,
-        correction_box=mech.correction_box, com_m=mech.head_com_m, axes=mech.axes)
+        correction_box=mech.correction_box, com_m=mech.head_com_m, axes=mech.axes, ids=mech.ids)
     return LayoutAnalysis(mechanism=mech, grasp=grasp)
 
 

@@ -118,3 +118,21 @@ def test_bad_layout_exit_2_no_report(tmp_path):
     assert result.exit_code == 2
     assert result.stderr.startswith(f"{path}:")
     assert not out.exists()
+
+
+def test_infeasible_operating_point_names_the_iab(tmp_path):
+    """An IAB too far from the head to touch within the pressure limits makes holding infeasible."""
+    lines = (MECHANISMS / "paper-8iab.yaml").read_text().splitlines()
+    i = next(k for k, line in enumerate(lines) if "id: chin-R" in line)
+    assert lines[i + 2].lstrip().startswith("mount:")
+    lines[i + 2] = "    mount: [-150 mm, -150 mm, 100 mm]"
+    path = tmp_path / "far.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    result = runner.invoke(app, ["analyze", str(path), "--json"])
+    assert result.exit_code == 0, result.output
+    d = json.loads(result.stdout)
+    assert d["operating_point"]["feasible"] is False
+    assert "IAB(s) 'chin-R' cannot keep a normal force" in d["operating_point"]["reason"]
+    assert d["manipulability"] is None
+    text = runner.invoke(app, ["analyze", str(path)]).stdout
+    assert "operating point: INFEASIBLE — IAB(s) 'chin-R' cannot keep a normal force" in text

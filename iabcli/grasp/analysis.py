@@ -115,7 +115,7 @@ def analyze_contacts(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nd
                      cone_margin: float = 0.2,
                      tangential_ratio: float = TANGENTIAL_RATIO,
                      torsion_factor: float = TORSION_FACTOR,
-                     linearise_when_infeasible: bool = False) -> GraspAnalysis:
+                     linearise_when_infeasible: bool = False, ids=None) -> GraspAnalysis:
     """Full grasp analysis of ``n`` contacts.
 
     Parameters
@@ -151,6 +151,8 @@ def analyze_contacts(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nd
         Also build the linear model, manipulability, internal forces and workspace at the
         best-effort pressures of an infeasible operating point (``operating.feasible`` stays
         False); by default they are ``None`` then.
+    ids : sequence of str, optional
+        IAB names, used in messages (an infeasible operating point names its IABs).
 
     Returns
     -------
@@ -186,7 +188,7 @@ def analyze_contacts(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nd
     scale = 0.5 * (p_hi_req - p_lo_req)
 
     op = operating_point(c, r, s, model, mu, gamma_m, actuators, p_lo, p_hi, head_mass_kg,
-                         com_m, cone_margin)
+                         com_m, cone_margin, ids=ids)
     gam = op.gamma_m if gamma_m is None else np.broadcast_to(np.asarray(gamma_m, float), (n,))
     closure = force_closure(g, model, mu, gam if model == "soft-finger" else None, length)
     kin = kinematic_manipulability(plu, length)

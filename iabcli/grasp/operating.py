@@ -190,7 +190,7 @@ def operating_point(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nda
                     model: str, mu: float, gamma_m, actuators: Sequence[ActuatorModel],
                     p_min_pa, p_max_pa, head_mass_kg: float, com_m=None,
                     cone_margin: float = 0.2, min_normal_force_n: float = 0.1,
-                    max_iter: int = 60) -> OperatingPoint:
+                    max_iter: int = 60, ids=None) -> OperatingPoint:
     """Pressures in ``[P_min, P_max]`` that hold the head at its nominal pose.
 
     Parameters
@@ -215,6 +215,10 @@ def operating_point(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nda
         Required ``ρ``: every contact's cone utilisation ≤ 1 − ρ.
     min_normal_force_n : float
         Every IAB must keep at least this normal force (stay in contact) [N].
+    max_iter : int
+        Sequential-convex iterations at most.
+    ids : sequence of str, optional
+        IAB names for the infeasibility reason (indices otherwise).
 
     Returns
     -------
@@ -260,7 +264,7 @@ def operating_point(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nda
     if not feasible:
         reason = _diagnose(prob, g, model, actuators, s, mu_v, gam_in, p_lo, p_hi, p_mid,
                            p_scale, cone_margin, fmin, wg, max_iter, resid, fn_true,
-                           min_normal_force_n, ok_eq, ok_contact)
+                           min_normal_force_n, ok_eq, ok_contact, ids)
         # restore the sub-problem to the reported point
     margin = float(1.0 - np.max(util)) if util.size else float("nan")
     return OperatingPoint(bool(feasible), reason, p, f, fn_true, util, margin, gam, resid, it,
@@ -268,11 +272,12 @@ def operating_point(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nda
 
 
 def _diagnose(prob, g, model, actuators, s, mu, gam_in, p_lo, p_hi, p_mid, p_scale, rho, fmin,
-              wg, max_iter, resid, fn_true, fmin_value, ok_eq, ok_contact) -> str:
+              wg, max_iter, resid, fn_true, fmin_value, ok_eq, ok_contact, ids=None) -> str:
     parts = []
     if not ok_contact:
         low = np.flatnonzero(fn_true < fmin_value * (1 - 1e-3))
-        parts.append("IAB(s) " + ", ".join(str(i) for i in low) +
+        names = [repr(ids[i]) if ids is not None else str(i) for i in low]
+        parts.append("IAB(s) " + ", ".join(names) +
                      f" cannot keep a normal force of {fmin_value:g} N within the pressure limits")
     if not ok_eq:
         k = int(np.argmax(np.abs(resid)))
