@@ -43,6 +43,16 @@ _COLUMNS = {
 }
 
 
+
+def _check_outputs(out, plot) -> None:
+    """Refuse output paths that cannot be written, before any work is done."""
+    for p, opt in ((out, "--output"), (plot, "--plot")):
+        if p is not None and p.exists() and p.is_dir():
+            raise InputError("is a directory (expected a file path)", key=opt)
+    if plot is not None and plot.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise InputError(f"unsupported plot format {plot.suffix!r} (expected .png, .pdf or .svg)",
+                         key="--plot")
+
 def read_bench_csv(path: Path):
     """Parse and validate a bench CSV into :class:`~iabcli.mechanics.calibration.BenchData`.
 
@@ -125,8 +135,8 @@ def read_bench_csv(path: Path):
         fcol = next((c for c in header if _COLUMNS[c][0] == "force"), "force_n")
         has_h, has_s, has_f = (not math.isnan(v) for v in (h, s, f))
         if has_h and (has_s or has_f):
-            raise InputError(f"a row holds either an apex height or a standoff and force, not "
-                             f"both", file=file, line=no, key=hcol)
+            raise InputError("a row holds either an apex height or a standoff and force, not "
+                             "both", file=file, line=no, key=hcol)
         if has_s != has_f:
             raise InputError("missing (a contact row needs both a standoff and a force)",
                              file=file, line=no, key=fcol if has_s else scol)
@@ -226,12 +236,7 @@ def _calibrate_bench(bench, type_name, out, radius, thickness, model, ring_c4, f
                          f"--fix-ring for an unreinforced IAB)", key="--ring-c4")
     if c4 < 0:
         raise InputError(f"must not be negative (got {ring_c4})", key="--ring-c4")
-    for p, opt in ((out, "--output"), (plot, "--plot")):
-        if p is not None and p.exists() and p.is_dir():
-            raise InputError("is a directory (expected a file path)", key=opt)
-    if plot is not None and plot.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise InputError(f"unsupported plot format {plot.suffix!r} (expected .png, .pdf or .svg)",
-                         key="--plot")
+    _check_outputs(out, plot)
     data = read_bench_csv(bench)
     try:
         res = fit_bench(data, a, h, model=model, ring_c4_pa=c4, fit_ring=not fix_ring)
@@ -395,12 +400,7 @@ def _calibrate_tensile(path: Path, model, max_strain, terms, name, density, out,
     rho = option_quantity(density, "density", "--density")
     if not rho > 0:
         raise InputError(f"must be positive (got {density})", key="--density")
-    for p, opt in ((out, "--output"), (plot, "--plot")):
-        if p is not None and p.exists() and p.is_dir():
-            raise InputError("is a directory (expected a file path)", key=opt)
-    if plot is not None and plot.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise InputError(f"unsupported plot format {plot.suffix!r} (expected .png, .pdf or .svg)",
-                         key="--plot")
+    _check_outputs(out, plot)
     curve = read_tensile_csv(path)
     max_stretch = None if strain_cap is None else 1.0 + strain_cap
     try:

@@ -228,7 +228,6 @@ def simulate_schedule(plant: ContactPlant, t_s, commands_pa, *, initial_pressure
     states[0] = y
     nfev = 0
     t_prev = t_start
-    j = 1
     for t_next in edges:
         if t_next <= t_prev:
             continue
