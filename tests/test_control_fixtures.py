@@ -67,6 +67,27 @@ def ellipsoid_mechanism(model: str = "soft-finger", standoff_m: float = 0.012, m
         iab_density_kg_m3=np.full(n, 1070.0))
 
 
+def sphere_plant_and_statics():
+    """Operating point, contact plant and the grasp core's non-linear statics of the spherical-head
+    fixture: the two independent equilibrium models the control tests compare."""
+    from iabcli.control.plant import build_plant
+    from iabcli.grasp.actuators import evaluate
+    from iabcli.grasp.linear_model import contact_stiffness
+    from iabcli.grasp.operating import nonlinear_statics, operating_point
+
+    mech = ellipsoid_mechanism(sphere=True)
+    op = operating_point(mech.points_m, mech.frames, mech.standoff_m, mech.contact_model, mech.friction,
+                         None, mech.actuators, mech.p_min_pa, mech.p_max_pa, mech.head_mass_kg,
+                         mech.head_com_m, cone_margin=0.2, min_normal_force_n=0.1)
+    plant = build_plant(mech, op)
+    kn = evaluate(mech.actuators, "normal_stiffness_n_per_m", op.pressures_pa, mech.standoff_m)
+    c = evaluate(mech.actuators, "contact_radius_m", op.pressures_pa, mech.standoff_m)
+    ns = nonlinear_statics(mech.points_m, mech.frames, mech.standoff_m, mech.actuators, mech.contact_model,
+                           op.contact_forces, contact_stiffness(kn, c, mech.contact_model),
+                           mech.head_mass_kg, mech.head_com_m, mech.axes)
+    return op, plant, ns
+
+
 def test_fixture_frames_are_orthonormal_and_inward():
     m = ellipsoid_mechanism()
     for f, p in zip(m.frames, m.points_m):

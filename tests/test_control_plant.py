@@ -10,11 +10,10 @@ import pytest
 from iabcli.control.plant import (PlantError, build_plant, left_jacobian, left_jacobian_inverse,
                                   with_damping, with_force_error, _rotation_matrix)
 from iabcli.grasp.actuators import evaluate
-from iabcli.grasp.linear_model import contact_stiffness, linear_model
+from iabcli.grasp.linear_model import linear_model
 from iabcli.grasp.matrix import grasp_matrix
-from iabcli.grasp.operating import nonlinear_statics, operating_point
 
-from test_control_fixtures import ellipsoid_mechanism
+from test_control_fixtures import ellipsoid_mechanism, sphere_plant_and_statics
 
 RNG = np.random.default_rng(7)
 
@@ -90,16 +89,7 @@ def test_linearisation_is_the_grasp_cores_compliant_model():
 
 
 def test_static_pose_matches_the_grasp_cores_nonlinear_statics_on_a_sphere():
-    mech = ellipsoid_mechanism(sphere=True)
-    op = operating_point(mech.points_m, mech.frames, mech.standoff_m, mech.contact_model, mech.friction,
-                         None, mech.actuators, mech.p_min_pa, mech.p_max_pa, mech.head_mass_kg,
-                         mech.head_com_m, cone_margin=0.2, min_normal_force_n=0.1)
-    p = plant = build_plant(mech, op)
-    kn = evaluate(mech.actuators, "normal_stiffness_n_per_m", op.pressures_pa, mech.standoff_m)
-    c = evaluate(mech.actuators, "contact_radius_m", op.pressures_pa, mech.standoff_m)
-    ns = nonlinear_statics(mech.points_m, mech.frames, mech.standoff_m, mech.actuators, mech.contact_model,
-                           op.contact_forces, contact_stiffness(kn, c, mech.contact_model),
-                           mech.head_mass_kg, mech.head_com_m, mech.axes)
+    op, p, ns = sphere_plant_and_statics()
     dp = np.array([1, -1, 0.5, 0, -0.5, 1, 0, 0.3]) * 2e3
     ug = ns.solve(op.pressures_pa + dp)
     up = p.static_pose(op.pressures_pa + dp)

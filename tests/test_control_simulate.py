@@ -10,11 +10,8 @@ from iabcli.control.plant import build_plant, with_damping
 from iabcli.control.schedule_qp import plan_schedule
 from iabcli.control.simulate import (HeadDynamics, PressureHistory, integrate, simulate_schedule,
                                      tracking_metrics)
-from iabcli.grasp.actuators import evaluate
-from iabcli.grasp.linear_model import contact_stiffness
-from iabcli.grasp.operating import nonlinear_statics, operating_point
 
-from test_control_fixtures import ellipsoid_mechanism
+from test_control_fixtures import ellipsoid_mechanism, sphere_plant_and_statics
 
 
 @pytest.fixture(scope="module")
@@ -51,16 +48,7 @@ def test_damped_head_settles_to_the_static_equilibrium(plant):
 def test_steady_state_matches_the_grasp_analysis_equilibrium():
     """On a spherical head the simulator settles where the grasp core's non-linear statics and, to
     first order, its compliant map M δP put the head."""
-    mech = ellipsoid_mechanism(sphere=True)
-    op = operating_point(mech.points_m, mech.frames, mech.standoff_m, mech.contact_model, mech.friction,
-                         None, mech.actuators, mech.p_min_pa, mech.p_max_pa, mech.head_mass_kg,
-                         mech.head_com_m, cone_margin=0.2, min_normal_force_n=0.1)
-    p = plant = build_plant(mech, op)
-    kn = evaluate(mech.actuators, "normal_stiffness_n_per_m", op.pressures_pa, mech.standoff_m)
-    c = evaluate(mech.actuators, "contact_radius_m", op.pressures_pa, mech.standoff_m)
-    ns = nonlinear_statics(mech.points_m, mech.frames, mech.standoff_m, mech.actuators, mech.contact_model,
-                           op.contact_forces, contact_stiffness(kn, c, mech.contact_model),
-                           mech.head_mass_kg, mech.head_com_m, mech.axes)
+    op, plant, ns = sphere_plant_and_statics()
     dp = np.array([1, -1, 0.5, 0, -0.5, 1, 0, 0.3]) * 1e3
     sim = simulate_schedule(plant, np.array([0.0]), (op.pressures_pa + dp)[None, :], t_end_s=1.5)
     scale = np.r_[1, 1, 1, [plant.length_m] * 3]

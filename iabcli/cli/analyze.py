@@ -13,14 +13,23 @@ PSI_PA = 6894.757293168361
 
 
 def run_analysis(layout: Path | None):
-    """Load, build and analyse a layout (the bundled default when ``layout`` is None)."""
+    """Load, build and analyse a layout (the bundled default when ``layout`` is None).
+
+    Returns the loaded layout, the :class:`~iabcli.analysis.LayoutAnalysis` and its JSON record
+    (what ``iab analyze --json`` prints and the report stores as ``metrics.json``)."""
     from ..analysis import analyze_mechanism
     from ..bundled import default_layout
     from ..layout import load_layout
     from ..layout.model import build_mechanism
 
+    from ..analysis import analysis_record
+
     loaded = load_layout(layout if layout is not None else default_layout())
-    return loaded, analyze_mechanism(build_mechanism(loaded))
+    result = analyze_mechanism(build_mechanism(loaded))
+    record = analysis_record(result)
+    record["layout_file"] = str(loaded.path)
+    record["layout_sha256"] = loaded.sha256
+    return loaded, result, record
 
 
 @app.command()
@@ -30,12 +39,7 @@ def analyze(
 ) -> None:
     """Contacts, grasp matrix, force closure, operating point, manipulability, internal forces,
     wrench capacity and workspace of a layout."""
-    from ..analysis import analysis_record
-
-    loaded, result = run_analysis(layout)
-    record = analysis_record(result)
-    record["layout_file"] = str(loaded.path)
-    record["layout_sha256"] = loaded.sha256
+    _, _, record = run_analysis(layout)
     if json_out:
         print_json(record)
         return
@@ -113,16 +117,12 @@ def manipulability_report(
     json_out: bool = typer.Option(False, "--json", help="print the metrics JSON on stdout"),
 ) -> None:
     """Write a self-contained report (index.html, report.md, metrics.json, PNG figures)."""
-    from ..analysis import analysis_record
     from ..layout.model import build_head
     from ..report.manipulability_report import build_report
     from ..report.writer import write_report
     from ._app import to_json
 
-    loaded, result = run_analysis(layout)
-    record = analysis_record(result)
-    record["layout_file"] = str(loaded.path)
-    record["layout_sha256"] = loaded.sha256
+    loaded, result, record = run_analysis(layout)
     metrics = to_json(record)
     report = build_report(result, record, build_head(loaded), metrics)
     out_dir = write_report(report, out if out is not None else Path("reports") / result.mechanism.name)

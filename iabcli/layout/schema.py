@@ -38,6 +38,17 @@ def _quantity(kind: str, *, positive: bool = False, nonnegative: bool = False):
     return Annotated[float, BeforeValidator(parse), WithJsonSchema(schema)]
 
 
+def _parse_items(values, kind: str, label: str) -> list[float]:
+    """Each value in SI; an error names the position (``component 1: ...``)."""
+    out = []
+    for i, v in enumerate(values):
+        try:
+            out.append(parse_quantity(v, kind))
+        except ValueError as exc:
+            raise ValueError(f"{label} {i}: {exc}") from None
+    return out
+
+
 def _vector(kind: str, *, unit_direction: bool = False):
     si, human = KINDS[kind]
 
@@ -46,12 +57,7 @@ def _vector(kind: str, *, unit_direction: bool = False):
             raise ValueError(f"expected a list of 3 values, got {value!r}")
         if len(value) != 3:
             raise ValueError(f"expected 3 values, got {len(value)}")
-        out = []
-        for i, v in enumerate(value):
-            try:
-                out.append(parse_quantity(v, kind))
-            except ValueError as exc:
-                raise ValueError(f"component {i}: {exc}") from None
+        out = _parse_items(value, kind, "component")
         if unit_direction:
             norm = math.sqrt(sum(c * c for c in out))
             if not norm > 1e-12:
@@ -75,13 +81,7 @@ def _scalar_or_list(kind: str):
         if isinstance(value, (list, tuple)):
             if not value:
                 raise ValueError(f"expected {human} or a non-empty list of them, got []")
-            out = []
-            for i, v in enumerate(value):
-                try:
-                    out.append(parse_quantity(v, kind))
-                except ValueError as exc:
-                    raise ValueError(f"item {i}: {exc}") from None
-            return out
+            return _parse_items(value, kind, "item")
         return parse_quantity(value, kind)
 
     schema = {"anyOf": [{"type": "number"}, {"type": "string"}, {"type": "array"}],

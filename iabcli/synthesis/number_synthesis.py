@@ -293,26 +293,34 @@ def count_bound(problem: SynthesisProblem, k: int, rank_all: int) -> str | None:
     return None
 
 
+def _map_chunks(executor, fn, problem, tasks, label, total, progress, excluded: dict):
+    """Run ``fn`` on every chunk ``(k, start, stop, ...)``, report progress in subsets, and add
+    each chunk's exclusion counts to ``excluded``."""
+    done = [0]
+
+    def on_done(i, _result):
+        done[0] += tasks[i][2] - tasks[i][1]
+        if progress:
+            progress(label, done[0], total)
+
+    if progress:
+        progress(label, 0, total)
+    parts = executor.map(fn, problem, tasks, on_done)
+    for part in parts:
+        for key, v in part.counts.items():
+            excluded[key] = excluded.get(key, 0) + v
+    return parts
+
+
 def _evaluate_count(problem, k, want, executor, prune, progress, stats):
     n = problem.n
     total = comb(n, k)
     top = TOP_PER_CHUNK
     spans = chunks(total, CHUNK_SIZE)
     tasks = [(k, a, b, prune, top) for a, b in spans]
-    done = [0]
-
-    def on_screen(i, r):
-        done[0] += tasks[i][2] - tasks[i][1]
-        if progress:
-            progress(f"{k} IABs: screening", done[0], total)
-
-    if progress:
-        progress(f"{k} IABs: screening", 0, total)
-    parts = executor.map(screen_chunk, problem, tasks, on_screen)
     excluded: dict = {}
-    for p in parts:
-        for key, v in p.counts.items():
-            excluded[key] = excluded.get(key, 0) + v
+    parts = _map_chunks(executor, screen_chunk, problem, tasks, f"{k} IABs: screening", total,
+                        progress, excluded)
     screened = sum(p.screened for p in parts)
     stats["screened"] += screened
     ranks = np.concatenate([p.ranks for p in parts]) if parts else np.zeros(0, np.int64)
@@ -369,19 +377,9 @@ def _evaluate_count(problem, k, want, executor, prune, progress, stats):
     if not certain and outside > float("-inf"):
         # the merged lists ran out: every chunk checks its remaining survivors itself
         ctasks = [(k, a, b, prune, top, want) for a, b in spans]
-        cdone = [0]
-
-        def on_cert(i, r):
-            cdone[0] += ctasks[i][2] - ctasks[i][1]
-            if progress:
-                progress(f"{k} IABs: certifying", cdone[0], total)
-
-        if progress:
-            progress(f"{k} IABs: certifying", 0, total)
-        cparts = executor.map(certify_chunk, problem, ctasks, on_cert)
+        cparts = _map_chunks(executor, certify_chunk, problem, ctasks, f"{k} IABs: certifying", total,
+                             progress, excluded)
         for c in cparts:
-            for key, v in c.counts.items():
-                excluded[key] = excluded.get(key, 0) + v
             stats["exact"] += c.checked
             found.extend(c.feasible)
             feasible += c.feasible_weight
