@@ -17,24 +17,33 @@ import time
 import numpy as np
 
 from iabcli.grasp import analyze_contacts
-from iabcli.grasp.closure import ClosureProblem, force_closure
 from iabcli.grasp.actuators import AnalyticDomeActuator
+from iabcli.grasp.closure import ClosureProblem, force_closure
 from iabcli.grasp.linear_model import contact_stiffness, manipulation_map_from_gains
 from iabcli.grasp.manipulability import kinematic_manipulability, manipulability
 from iabcli.grasp.matrix import characteristic_length_m, grasp_matrix, plucker_lines
 
 PSI = 6894.757
 SEMI_AXES = np.array([0.075, 0.10, 0.09])
-PAPER_LIKE = np.array([
-    [0.35, 0.25, -0.90], [-0.35, 0.25, -0.90], [0.55, -0.60, -0.55], [-0.55, -0.60, -0.55],
-    [0.30, 0.55, 0.78], [-0.30, 0.55, 0.78], [0.80, -0.45, 0.40], [-0.80, -0.45, 0.40]])
+PAPER_LIKE = np.array(
+    [
+        [0.35, 0.25, -0.90],
+        [-0.35, 0.25, -0.90],
+        [0.55, -0.60, -0.55],
+        [-0.55, -0.60, -0.55],
+        [0.30, 0.55, 0.78],
+        [-0.30, 0.55, 0.78],
+        [0.80, -0.45, 0.40],
+        [-0.80, -0.45, 0.40],
+    ]
+)
 
 
 def ellipsoid_contacts(directions):
     """Points and inward-normal frames on the ellipsoid head, batched (..., n, 3)."""
     d = directions / np.linalg.norm(directions, axis=-1, keepdims=True)
     pts = d / np.sqrt(np.sum((d / SEMI_AXES) ** 2, axis=-1, keepdims=True))
-    nrm = -pts / SEMI_AXES ** 2
+    nrm = -pts / SEMI_AXES**2
     nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
     helper = np.where(np.abs(nrm[..., :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
     x = np.cross(helper, nrm)
@@ -45,8 +54,9 @@ def ellipsoid_contacts(directions):
 def batched(pts, frames, kn, gain, rad, scale):
     g = grasp_matrix(pts, frames, "soft-finger")
     length = characteristic_length_m(pts)
-    m = manipulation_map_from_gains(g, contact_stiffness(kn, rad, "soft-finger"), gain,
-                                    "soft-finger", length)
+    m = manipulation_map_from_gains(
+        g, contact_stiffness(kn, rad, "soft-finger"), gain, "soft-finger", length
+    )
     man = manipulability(m, scale, length)
     kin = kinematic_manipulability(plucker_lines(pts, frames[..., 2]), length)
     return man, kin
@@ -68,8 +78,7 @@ def actuator(kind: str):
             energy = make_energy("yeoh", {"c10": 0.036e6, "c20": 2.5e2, "c30": 2.3e1})
             t0 = time.perf_counter()
             act = tabulated_actuator(energy, 0.0275, 0.0025)
-            label = (f"tabulated membrane actuator (table built in "
-                     f"{time.perf_counter() - t0:.1f} s)")
+            label = f"tabulated membrane actuator (table built in {time.perf_counter() - t0:.1f} s)"
             return act, 0.03, (8 * PSI, 15 * PSI), label
     return AnalyticDomeActuator(), 0.012, (3 * PSI, 15 * PSI), "analytic dome actuator"
 
@@ -87,15 +96,20 @@ def main() -> None:
     reps = 5
     t0 = time.perf_counter()
     for _ in range(reps):
-        a = analyze_contacts(pts, fr, s, "soft-finger", 0.5, None, [act] * 8, 3 * PSI, 15 * PSI,
-                             5.0)
+        a = analyze_contacts(
+            pts, fr, s, "soft-finger", 0.5, None, [act] * 8, 3 * PSI, 15 * PSI, 5.0
+        )
     t_full = (time.perf_counter() - t0) / reps
     print(f"full analysis of one 8-IAB layout ({label}):")
-    print(f"  time {1e3 * t_full:.1f} ms   feasible={a.operating.feasible}  "
-          f"closure margin={a.closure.margin:.3f}")
+    print(
+        f"  time {1e3 * t_full:.1f} ms   feasible={a.operating.feasible}  "
+        f"closure margin={a.closure.margin:.3f}"
+    )
     man = a.manipulability
-    print(f"  translational semi-axes [mm] {np.round(man.translational_semi_axes_mm, 2)}"
-          f"  rotational [deg] {np.round(man.rotational_semi_axes_deg, 2)}")
+    print(
+        f"  translational semi-axes [mm] {np.round(man.translational_semi_axes_mm, 2)}"
+        f"  rotational [deg] {np.round(man.rotational_semi_axes_deg, 2)}"
+    )
 
     # closure SOCP: one Parameter-ised problem re-solved vs a fresh cvxpy build per layout
     g = grasp_matrix(pts, fr, "soft-finger")
@@ -111,13 +125,15 @@ def main() -> None:
         force_closure(g, "soft-finger", 0.5, 0.01)
     t_fresh = (time.perf_counter() - t0) / n_cl
     print("force-closure SOCP (8 soft fingers):")
-    print(f"  re-solve of a built problem {1e3 * t_re:.2f} ms, fresh build + solve "
-          f"{1e3 * t_fresh:.2f} ms, ratio {t_fresh / t_re:.1f}x")
+    print(
+        f"  re-solve of a built problem {1e3 * t_re:.2f} ms, fresh build + solve "
+        f"{1e3 * t_fresh:.2f} ms, ratio {t_fresh / t_re:.1f}x"
+    )
 
     rng = np.random.default_rng(0)
     n_lay = args.layouts
     dirs = rng.normal(size=(n_lay, 8, 3))
-    dirs[..., 2] -= 0.3                                   # bias towards the posterior support
+    dirs[..., 2] -= 0.3  # bias towards the posterior support
     pts_b, fr_b = ellipsoid_contacts(dirs)
     p = rng.uniform(band[0], band[1], (n_lay, 8))
     sb = np.full((n_lay, 8), standoff)
@@ -126,26 +142,28 @@ def main() -> None:
     rad = act.contact_radius_m(p, sb)
     scale = np.full(8, 6 * PSI)
 
-    batched(pts_b, fr_b, kn, gain, rad, scale)           # warm-up (allocation, page faults)
+    batched(pts_b, fr_b, kn, gain, rad, scale)  # warm-up (allocation, page faults)
     t_batch = np.inf
     for _ in range(3):
         t0 = time.perf_counter()
-        man_b, kin_b = batched(pts_b, fr_b, kn, gain, rad, scale)
+        man_b, _kin_b = batched(pts_b, fr_b, kn, gain, rad, scale)
         t_batch = min(t_batch, time.perf_counter() - t0)
 
     t0 = time.perf_counter()
     loop_sv = np.zeros((n_lay, 6))
     loop_t = np.zeros((n_lay, 3))
     for k in range(n_lay):
-        man, kin = batched(pts_b[k], fr_b[k], kn[k], gain[k], rad[k], scale)
+        man, _kin = batched(pts_b[k], fr_b[k], kn[k], gain[k], rad[k], scale)
         loop_sv[k] = man.singular_values
         loop_t[k] = man.translational_semi_axes_m
     t_loop = time.perf_counter() - t0
     agree = np.allclose(loop_sv, man_b.singular_values, rtol=1e-8, atol=1e-14) and np.allclose(
-        loop_t, man_b.translational_semi_axes_m, rtol=1e-8, atol=1e-14)
+        loop_t, man_b.translational_semi_axes_m, rtol=1e-8, atol=1e-14
+    )
     print(f"manipulability of {n_lay} layouts (8 soft-finger IABs each):")
-    print(f"  batched numpy   {t_batch:8.3f} s  (best of 3) "
-          f"({1e6 * t_batch / n_lay:.1f} µs/layout)")
+    print(
+        f"  batched numpy   {t_batch:8.3f} s  (best of 3) ({1e6 * t_batch / n_lay:.1f} µs/layout)"
+    )
     print(f"  per-layout loop {t_loop:8.3f} s  ({1e6 * t_loop / n_lay:.1f} µs/layout)")
     print(f"  speed-up {t_loop / t_batch:.1f}x   results agree: {agree}")
 

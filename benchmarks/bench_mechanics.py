@@ -38,11 +38,20 @@ def bench_sphere(rng):
     t_vec = time.perf_counter() - t0
     sub = p[:200]
     t0 = time.perf_counter()
-    ref = np.array([optimize.brentq(lambda v, q=q: sphere_pressure_quad(e, 0.0275, 0.03, v) - q,
-                                    1.0, shell.limit_point.stretch, xtol=1e-14, rtol=1e-13)
-                    for q in sub])
+    ref = np.array(
+        [
+            optimize.brentq(
+                lambda v, q=q: sphere_pressure_quad(e, 0.0275, 0.03, v) - q,
+                1.0,
+                shell.limit_point.stretch,
+                xtol=1e-14,
+                rtol=1e-13,
+            )
+            for q in sub
+        ]
+    )
     t_loop = (time.perf_counter() - t0) / sub.size * N
-    err = float(np.max(np.abs(lam[:sub.size] - ref) / ref))
+    err = float(np.max(np.abs(lam[: sub.size] - ref) / ref))
     return t_vec, t_loop, err
 
 
@@ -69,13 +78,17 @@ def bench_actuator(rng):
 def main() -> None:
     rng = np.random.default_rng(12345)
     t_vec, t_loop, err = bench_sphere(rng)
-    print(f"sphere P->stretch, {N} inversions: vectorised {t_vec:.3f} s, scalar brentq+quad loop "
-          f"{t_loop:.1f} s (extrapolated from 200), ratio {t_loop / t_vec:.0f}x, "
-          f"max rel. difference {err:.1e}")
+    print(
+        f"sphere P->stretch, {N} inversions: vectorised {t_vec:.3f} s, scalar brentq+quad loop "
+        f"{t_loop:.1f} s (extrapolated from 200), ratio {t_loop / t_vec:.0f}x, "
+        f"max rel. difference {err:.1e}"
+    )
     t_build, t_vec, t_loop, err, frac = bench_actuator(rng)
-    print(f"tabulated actuator, {N} force evaluations ({100 * frac:.0f}% in contact): vectorised "
-          f"{t_vec:.3f} s, scalar loop {t_loop:.1f} s (extrapolated from 2000), ratio "
-          f"{t_loop / t_vec:.0f}x, max difference {err:.1e} N; table built in {t_build:.1f} s")
+    print(
+        f"tabulated actuator, {N} force evaluations ({100 * frac:.0f}% in contact): vectorised "
+        f"{t_vec:.3f} s, scalar loop {t_loop:.1f} s (extrapolated from 2000), ratio "
+        f"{t_loop / t_vec:.0f}x, max difference {err:.1e} N; table built in {t_build:.1f} s"
+    )
 
 
 if __name__ == "__main__":

@@ -37,8 +37,12 @@ from iabcli.rig.transport import open_transport  # noqa: E402
 
 
 def start_rig() -> tuple[subprocess.Popen, str]:
-    proc = subprocess.Popen([sys.executable, "-m", "iabcli", "rig", "serve", "--watchdog", "500 ms"],
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, cwd=REPO)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "iabcli", "rig", "serve", "--watchdog", "500 ms"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        cwd=REPO,
+    )
     url = proc.stdout.readline().decode().strip()
     if not url.startswith("socket://"):
         proc.kill()
@@ -52,7 +56,7 @@ def make_schedule(loaded, duration_s: float, rate_hz: float, folder: Path):
     t = np.arange(0.0, duration_s, 1.0 / rate_hz)
     mid = 0.5 * (L.pressure.min_pa + L.pressure.max_pa)
     amp = 0.25 * (L.pressure.max_pa - L.pressure.min_pa)
-    f = min(0.2, 0.5 * L.pressure.max_rate_pa_s / (2 * np.pi * amp))     # keep within the rate limit
+    f = min(0.2, 0.5 * L.pressure.max_rate_pa_s / (2 * np.pi * amp))  # keep within the rate limit
     phase = np.linspace(0, 2 * np.pi, len(ids), endpoint=False)
     p = mid + amp * np.sin(2 * np.pi * f * t[:, None] + phase[None, :])
     path = write_schedule(folder / "bench.csv", L.name, loaded.sha256, t, ids, p)
@@ -66,7 +70,7 @@ def stats_ms(x) -> tuple[float, float, float]:
 
 def run_ours(url, loaded, sched, log_path: Path):
     transport = open_transport(url)
-    log = RunLog(log_path, keep=True)          # a real file: every command fsync'd, as in a run
+    log = RunLog(log_path, keep=True)  # a real file: every command fsync'd, as in a run
     session = RigSession(transport, log=log)
     try:
         summary = run_schedule(session, loaded, sched, log=log, options=RunOptions())
@@ -74,18 +78,27 @@ def run_ours(url, loaded, sched, log_path: Path):
         session.close()
         log.close()
     sets = [r for r in log.records if r["event"] == "ack" and r["verb"] == "SET"]
-    due = [r["due_mono"] for r in log.records if r["event"] == "command" and r["verb"] == "SET" and r["attempt"] == 1]
+    due = [
+        r["due_mono"]
+        for r in log.records
+        if r["event"] == "command" and r["verb"] == "SET" and r["attempt"] == 1
+    ]
     sent = np.array([r["sent_mono"] for r in sets])
     due = np.array(due[: len(sent)])
     dt = 1.0 / RATE
-    play = slice(-len(sched.t_s), None)            # the schedule proper, after the ramp-in
-    return {"frames": summary.frames_played, "seconds": float(sent[-1] - sent[0]),
-            "late": (sent - due)[play], "interval_err": np.diff(sent[play]) - dt, "summary": summary}
+    play = slice(-len(sched.t_s), None)  # the schedule proper, after the ramp-in
+    return {
+        "frames": summary.frames_played,
+        "seconds": float(sent[-1] - sent[0]),
+        "late": (sent - due)[play],
+        "interval_err": np.diff(sent[play]) - dt,
+        "summary": summary,
+    }
 
 
 def run_baseline(url, loaded, sched):
     """Send, wait for the ACK, sleep(dt): what a hand-written loop does."""
-    plan = build_plan(sched, loaded, channels=8, rig_limits_pa=[10 ** 6] * 8)
+    plan = build_plan(sched, loaded, channels=8, rig_limits_pa=[10**6] * 8)
     frames = [f for f in plan.frames if f.phase == "schedule"]
     transport = open_transport(url)
     session = RigSession(transport, log=RunLog(None))
@@ -103,8 +116,12 @@ def run_baseline(url, loaded, sched):
         session.close()
     sent = np.array(sent)
     due = t0 + np.array([f.t_s - frames[0].t_s for f in frames])
-    return {"frames": len(sent), "seconds": float(sent[-1] - sent[0]), "late": sent - due,
-            "interval_err": np.diff(sent) - dt}
+    return {
+        "frames": len(sent),
+        "seconds": float(sent[-1] - sent[0]),
+        "late": sent - due,
+        "interval_err": np.diff(sent) - dt,
+    }
 
 
 def capacity(url, n=2000) -> float:
@@ -128,7 +145,11 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=60.0, help="schedule length, s")
     ap.add_argument("--rate", type=float, default=100.0, help="schedule rate, Hz")
     ap.add_argument("--layout", default=str(REPO / "mechanisms" / "paper-8iab.yaml"))
-    ap.add_argument("--realtime", action="store_true", help="also run ours at SCHED_FIFO priority (needs privilege)")
+    ap.add_argument(
+        "--realtime",
+        action="store_true",
+        help="also run ours at SCHED_FIFO priority (needs privilege)",
+    )
     args = ap.parse_args()
     RATE = args.rate
     loaded = load_layout(args.layout)
@@ -148,8 +169,10 @@ def main() -> None:
         finally:
             proc.terminate()
             proc.wait(timeout=10)
-    print(f"schedule: {len(sched.t_s)} rows x {len(sched.ids)} IABs at {args.rate:g} Hz over {args.duration:g} s; "
-          f"rig: iab rig serve over {url.split('//')[0]}// loopback")
+    print(
+        f"schedule: {len(sched.t_s)} rows x {len(sched.ids)} IABs at {args.rate:g} Hz over {args.duration:g} s; "
+        f"rig: iab rig serve over {url.split('//')[0]}// loopback"
+    )
     print(f"link capacity (unpaced SET round trips): {cap:,.0f} frames/s")
     rows = []
     runs = [("ours (deadline + spin)", ours), ("baseline (sleep(dt))", base)]
@@ -160,16 +183,25 @@ def main() -> None:
         _, ip99, _ = stats_ms(r["interval_err"])
         fps = (r["frames"] - 1) / r["seconds"]
         rows.append((name, fps, p50, p99, mx, ip99))
-        print(f"{name:<24} {fps:8.2f} frames/s   jitter p50 {p50:7.3f} ms  p99 {p99:8.3f} ms  "
-              f"max {mx:9.3f} ms   interval err p99 {ip99:7.3f} ms")
+        print(
+            f"{name:<24} {fps:8.2f} frames/s   jitter p50 {p50:7.3f} ms  p99 {p99:8.3f} ms  "
+            f"max {mx:9.3f} ms   interval err p99 {ip99:7.3f} ms"
+        )
     s = ours["summary"]
-    print(f"ours: {s.frames_played} frames, {s.retries} retries, {s.crc_errors} CRC errors, "
-          f"{s.frames_skipped} skipped, vent confirmed: {s.vent_confirmed}")
-    print(f"ratio baseline/ours: p99 jitter x{rows[1][3] / max(rows[0][3], 1e-9):,.0f}, "
-          f"interval p99 x{rows[1][5] / max(rows[0][5], 1e-9):,.1f}")
+    print(
+        f"ours: {s.frames_played} frames, {s.retries} retries, {s.crc_errors} CRC errors, "
+        f"{s.frames_skipped} skipped, vent confirmed: {s.vent_confirmed}"
+    )
+    print(
+        f"ratio baseline/ours: p99 jitter x{rows[1][3] / max(rows[0][3], 1e-9):,.0f}, "
+        f"interval p99 x{rows[1][5] / max(rows[0][5], 1e-9):,.1f}"
+    )
     for name, _, _, p99, _, _ in rows:
         if name.startswith("ours"):
-            print(f"target p99 jitter <= 2 ms, {name}: {'met' if p99 <= 2.0 else 'NOT met'} ({p99:.3f} ms)")
+            print(
+                f"target p99 jitter <= 2 ms, {name}: {'met' if p99 <= 2.0 else 'NOT met'} ({p99:.3f} ms)"
+            )
+
 
 RATE = 100.0
 

@@ -45,9 +45,16 @@ from iabcli.grasp.manipulability import manipulability  # noqa: E402
 from iabcli.grasp.matrix import grasp_matrix  # noqa: E402
 from iabcli.grasp.operating import gravity_wrench  # noqa: E402
 from iabcli.layout.units import parse_quantity  # noqa: E402
-from iabcli.synthesis import (ProcessExecutor, Requirements, SerialExecutor,  # noqa: E402
-                              SynthesisProblem, default_workers, evaluate_count, mirror_index,
-                              sites_mechanism)
+from iabcli.synthesis import (
+    ProcessExecutor,
+    Requirements,
+    SerialExecutor,
+    SynthesisProblem,
+    default_workers,
+    evaluate_count,
+    mirror_index,
+    sites_mechanism,
+)
 from iabcli.synthesis.subsets import binomial_table, unrank  # noqa: E402
 
 K = 8
@@ -64,7 +71,7 @@ def membrane_actuator():
 
 def problem_20(membrane: bool = False) -> SynthesisProblem:
     d = yaml.safe_load((ROOT / "mechanisms" / "candidates" / "head-24.yaml").read_text())
-    sites = [s for s in d["sites"] if s.get("mirror")]           # the 20 paired sites
+    sites = [s for s in d["sites"] if s.get("mirror")]  # the 20 paired sites
     ids = [s["id"] for s in sites]
     mounts = np.array([[parse_quantity(v, "length") for v in s["mount"]] for s in sites])
     axes = np.array([s["axis"] for s in sites], dtype=float)
@@ -74,10 +81,19 @@ def problem_20(membrane: bool = False) -> SynthesisProblem:
     head = EllipsoidHead(np.array([0.075, 0.10, 0.095]), np.zeros(3))
     c = contacts_from_rays(head, mounts, axes, ids)
     act = membrane_actuator() if membrane else AnalyticDomeActuator()
-    mech = sites_mechanism(c.points_m, c.frames, c.standoff_m, [act for _ in ids], ids,
-                           mounts_m=mounts, axes=axes)
-    return SynthesisProblem(mech, tuple(s["region"] for s in sites), mirror_index(c.points_m, 1e-4),
-                            K, K, Requirements(), "sigma_min", 5)
+    mech = sites_mechanism(
+        c.points_m, c.frames, c.standoff_m, [act for _ in ids], ids, mounts_m=mounts, axes=axes
+    )
+    return SynthesisProblem(
+        mech,
+        tuple(s["region"] for s in sites),
+        mirror_index(c.points_m, 1e-4),
+        K,
+        K,
+        Requirements(),
+        "sigma_min",
+        5,
+    )
 
 
 def naive_layout(problem: SynthesisProblem, sub) -> tuple[bool, bool]:
@@ -89,11 +105,18 @@ def naive_layout(problem: SynthesisProblem, sub) -> tuple[bool, bool]:
     acts = [m.actuators[i] for i in sub]
     g = grasp_matrix(pts, frames, m.contact_model)
     p = np.full(k, problem.pressure_pa)
-    kn = normal_contact_stiffness(evaluate(acts, "normal_stiffness_n_per_m", p, s),
-                                  frames[:, :, 2], m.axes[sub])
-    length = float(np.sqrt(np.mean(np.sum(pts ** 2, 1))))
-    lin = linear_model(g, m.contact_model, kn, evaluate(acts, "force_gain_n_per_pa", p, s),
-                       evaluate(acts, "contact_radius_m", p, s), length)
+    kn = normal_contact_stiffness(
+        evaluate(acts, "normal_stiffness_n_per_m", p, s), frames[:, :, 2], m.axes[sub]
+    )
+    length = float(np.sqrt(np.mean(np.sum(pts**2, 1))))
+    lin = linear_model(
+        g,
+        m.contact_model,
+        kn,
+        evaluate(acts, "force_gain_n_per_pa", p, s),
+        evaluate(acts, "contact_radius_m", p, s),
+        length,
+    )
     man = manipulability(lin.manipulation, np.full(k, 0.5 * (m.p_max_pa - m.p_min_pa)), length)
     full_rank = bool(man.singular_values[5] > 1e-6 * man.singular_values[0])
     # one cvxpy problem, built and solved for this layout
@@ -102,10 +125,13 @@ def naive_layout(problem: SynthesisProblem, sub) -> tuple[bool, bool]:
     f_hi = evaluate(acts, "normal_force_n", np.full(k, m.p_max_pa), s)
     gam = 2 * m.friction * evaluate(acts, "contact_radius_m", np.full(k, m.p_max_pa), s) / 3
     f = cp.Variable((k, 4))
-    cons = [g @ cp.reshape(f, (4 * k,), order="C") + gravity_wrench(m.head_mass_kg) == 0,
-            f[:, 2] >= f_lo, f[:, 2] <= f_hi,
-            cp.SOC((1 - rho) * m.friction * f[:, 2], f[:, 0:2].T, axis=0),
-            cp.abs(f[:, 3]) <= (1 - rho) * cp.multiply(gam, f[:, 2])]
+    cons = [
+        g @ cp.reshape(f, (4 * k,), order="C") + gravity_wrench(m.head_mass_kg) == 0,
+        f[:, 2] >= f_lo,
+        f[:, 2] <= f_hi,
+        cp.SOC((1 - rho) * m.friction * f[:, 2], f[:, 0:2].T, axis=0),
+        cp.abs(f[:, 3]) <= (1 - rho) * cp.multiply(gam, f[:, 2]),
+    ]
     prob = cp.Problem(cp.Minimize(cp.sum_squares(f[:, 2] - 0.5 * (f_lo + f_hi))), cons)
     prob.solve(solver="CLARABEL")
     return full_rank, prob.status in ("optimal", "optimal_inaccurate")
@@ -115,19 +141,25 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sample", type=int, default=60, help="layouts in the naive-loop sample")
     ap.add_argument("--workers", type=int, default=default_workers())
-    ap.add_argument("--membrane", action="store_true",
-                    help="use the tabulated membrane actuator (16 mm standoffs) instead of the "
-                         "analytic dome")
+    ap.add_argument(
+        "--membrane",
+        action="store_true",
+        help="use the tabulated membrane actuator (16 mm standoffs) instead of the analytic dome",
+    )
     args = ap.parse_args()
     problem = problem_20(args.membrane)
     total = comb(problem.n, K)
-    print(f"number synthesis over all {K}-subsets of {problem.n} sites: {total:,} layouts "
-          f"(requirements: 6 DOFs, gravity hold; objective sigma_min)")
+    print(
+        f"number synthesis over all {K}-subsets of {problem.n} sites: {total:,} layouts "
+        f"(requirements: 6 DOFs, gravity hold; objective sigma_min)"
+    )
 
     runs = {}
-    for label, workers, prune in (("ours, all cores", args.workers, False),
-                                  ("ours, 1 core", 1, False),
-                                  ("ours, all cores, mirror pruning", args.workers, True)):
+    for label, workers, prune in (
+        ("ours, all cores", args.workers, False),
+        ("ours, 1 core", 1, False),
+        ("ours, all cores, mirror pruning", args.workers, True),
+    ):
         ex = ProcessExecutor(workers) if workers > 1 else SerialExecutor()
         with ex:
             if workers > 1:  # start the pool outside the timing (a one-off cost per run)
@@ -136,19 +168,24 @@ def main() -> None:
             rec, layouts = evaluate_count(problem, K, executor=ex, mirror_pruning=prune)
             dt = time.perf_counter() - t0
         runs[label] = (dt, rec, layouts)
-        print(f"  {label:<34} {dt:7.2f} s  ({dt / total * 1e6:7.2f} µs/layout; "
-              f"{rec.screened:,} screened, {sum(rec.excluded.values()):,} excluded, "
-              f"{rec.feasible} feasible found, {rec.unchecked:,} survivors left unchecked)")
+        print(
+            f"  {label:<34} {dt:7.2f} s  ({dt / total * 1e6:7.2f} µs/layout; "
+            f"{rec.screened:,} screened, {sum(rec.excluded.values()):,} excluded, "
+            f"{rec.feasible} feasible found, {rec.unchecked:,} survivors left unchecked)"
+        )
     base = runs["ours, all cores"]
     assert [lay.sites for lay in runs["ours, 1 core"][2]] == [lay.sites for lay in base[2]]
     ids = problem.sites.ids
-    print("  best layout:", ", ".join(ids[i] for i in base[2][0].sites),
-          f"(sigma_min {base[2][0].score:.5f})")
+    print(
+        "  best layout:",
+        ", ".join(ids[i] for i in base[2][0].sites),
+        f"(sigma_min {base[2][0].score:.5f})",
+    )
 
     rng = np.random.default_rng(0)
     ranks = rng.choice(total, size=args.sample, replace=False)
     subs = unrank(ranks, problem.n, K, binomial_table(problem.n, K))
-    naive_layout(problem, subs[0])          # warm-up (imports, solver start)
+    naive_layout(problem, subs[0])  # warm-up (imports, solver start)
     t0 = time.perf_counter()
     verdicts = [naive_layout(problem, s) for s in subs]
     naive_dt = (time.perf_counter() - t0) / len(subs)
@@ -159,19 +196,27 @@ def main() -> None:
 
     t = tables_for(problem)
     sc = screen(problem, t, subs)
-    ours = [(bool(st != 1), bool(st == SURVIVOR and hold_exact(problem, t, s).feasible))
-            for st, s in zip(sc.status, subs)]
-    agree = sum(a == b for a, b in zip(ours, verdicts))
+    ours = [
+        (bool(st != 1), bool(st == SURVIVOR and hold_exact(problem, t, s).feasible))
+        for st, s in zip(sc.status, subs, strict=False)
+    ]
+    agree = sum(a == b for a, b in zip(ours, verdicts, strict=False))
     ours_dt = base[0] / total
-    print(f"straightforward loop (G, K, S, M, manipulability, one cvxpy hold problem per layout): "
-          f"{naive_dt * 1e3:.2f} ms/layout on a sample of {len(subs)} "
-          f"(projected {naive_dt * total / 60:.1f} min for all {total:,})")
+    print(
+        f"straightforward loop (G, K, S, M, manipulability, one cvxpy hold problem per layout): "
+        f"{naive_dt * 1e3:.2f} ms/layout on a sample of {len(subs)} "
+        f"(projected {naive_dt * total / 60:.1f} min for all {total:,})"
+    )
     print(f"verdicts on the sample agree: {agree}/{len(subs)}")
-    print(f"per-layout speed-up: {naive_dt / ours_dt:.0f}x (all cores), "
-          f"{naive_dt / (runs['ours, 1 core'][0] / total):.0f}x (1 core)")
-    print(f"total for {total:,} layouts: {base[0]:.2f} s (limit 60 s) -> "
-          f"{'PASS' if base[0] <= 60 else 'FAIL'}; speed-up >= 100x -> "
-          f"{'PASS' if naive_dt / ours_dt >= 100 else 'FAIL'}")
+    print(
+        f"per-layout speed-up: {naive_dt / ours_dt:.0f}x (all cores), "
+        f"{naive_dt / (runs['ours, 1 core'][0] / total):.0f}x (1 core)"
+    )
+    print(
+        f"total for {total:,} layouts: {base[0]:.2f} s (limit 60 s) -> "
+        f"{'PASS' if base[0] <= 60 else 'FAIL'}; speed-up >= 100x -> "
+        f"{'PASS' if naive_dt / ours_dt >= 100 else 'FAIL'}"
+    )
 
 
 def _noop(_ctx, _x):

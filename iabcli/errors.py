@@ -40,8 +40,14 @@ class InputError(IabError, ValueError):
 
     exit_code = EXIT_INPUT
 
-    def __init__(self, message: str, *, file: str | None = None, line: int | None = None,
-                 key: str | None = None):
+    def __init__(
+        self,
+        message: str,
+        *,
+        file: str | None = None,
+        line: int | None = None,
+        key: str | None = None,
+    ):
         self.message = message
         self.file = file
         self.line = line
@@ -57,12 +63,16 @@ class InputError(IabError, ValueError):
         parts.append(self.message)
         return ": ".join(parts)
 
-    def located(self, *, file: str | None = None, line: int | None = None,
-                key: str | None = None) -> "InputError":
+    def located(
+        self, *, file: str | None = None, line: int | None = None, key: str | None = None
+    ) -> InputError:
         """A copy with missing location fields filled in (existing ones win)."""
-        return InputError(self.message, file=self.file or file,
-                          line=self.line if self.line is not None else line,
-                          key=self.key or key)
+        return InputError(
+            self.message,
+            file=self.file or file,
+            line=self.line if self.line is not None else line,
+            key=self.key or key,
+        )
 
 
 class RuntimeFault(IabError):

@@ -75,13 +75,23 @@ class Mechanism:
         """(n, 3) inward unit normals of the head at the contacts."""
         return self.frames[:, :, 2]
 
-    def subset(self, index) -> "Mechanism":
+    def subset(self, index) -> Mechanism:
         """The mechanism made of the IABs at ``index`` (a sequence of positions)."""
         idx = np.asarray(index, dtype=int)
         return replace(
-            self, ids=tuple(self.ids[i] for i in idx), mounts_m=self.mounts_m[idx], axes=self.axes[idx],
-            points_m=self.points_m[idx], frames=self.frames[idx], standoff_m=self.standoff_m[idx],
-            curvatures_per_m=self.curvatures_per_m[idx], actuators=tuple(self.actuators[i] for i in idx),
-            disc_radius_m=self.disc_radius_m[idx], thickness_m=self.thickness_m[idx],
+            self,
+            ids=tuple(self.ids[i] for i in idx),
+            mounts_m=self.mounts_m[idx],
+            axes=self.axes[idx],
+            points_m=self.points_m[idx],
+            frames=self.frames[idx],
+            standoff_m=self.standoff_m[idx],
+            curvatures_per_m=self.curvatures_per_m[idx],
+            actuators=tuple(self.actuators[i] for i in idx),
+            disc_radius_m=self.disc_radius_m[idx],
+            thickness_m=self.thickness_m[idx],
             valves=self.valves[idx] if self.valves.size else self.valves,
-            iab_density_kg_m3=self.iab_density_kg_m3[idx] if self.iab_density_kg_m3.size else self.iab_density_kg_m3)
+            iab_density_kg_m3=self.iab_density_kg_m3[idx]
+            if self.iab_density_kg_m3.size
+            else self.iab_density_kg_m3,
+        )

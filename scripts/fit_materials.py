@@ -29,8 +29,10 @@ sys.path.insert(0, str(REPO))
 from iabcli.layout.tensile import read_tensile_csv  # noqa: E402
 from iabcli.mechanics.calibration import fit_uniaxial  # noqa: E402
 
-FILES = {"dragon-skin-10": "dragon-skin-10-medium-tensile.csv",
-         "ecoflex-00-30": "ecoflex-00-30-tensile.csv"}
+FILES = {
+    "dragon-skin-10": "dragon-skin-10-medium-tensile.csv",
+    "ecoflex-00-30": "ecoflex-00-30-tensile.csv",
+}
 
 #: The fits behind the bundled library entries: entry -> (data file, model, max engineering strain).
 BUNDLED_FITS = {
@@ -45,8 +47,7 @@ REPORTED_FITS = (("ogden", 3.0), ("yeoh", 6.0), ("mooney-rivlin", 3.0))
 def fit_file(path: Path, model: str, max_strain: float):
     """``fit_uniaxial`` of one database file up to an engineering strain."""
     curve = read_tensile_csv(path)
-    return fit_uniaxial(curve.stretch, curve.nominal_stress_pa, model,
-                        max_stretch=1.0 + max_strain)
+    return fit_uniaxial(curve.stretch, curve.nominal_stress_pa, model, max_stretch=1.0 + max_strain)
 
 
 def _flat(params: dict) -> dict:
@@ -74,8 +75,9 @@ def check_library(folder: Path, rel: float = 1e-4) -> list[str]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folder", nargs="?", default=str(REPO / "tests" / "data" / "materials"))
-    ap.add_argument("--check", action="store_true",
-                    help="exit 1 unless the bundled constants are reproduced")
+    ap.add_argument(
+        "--check", action="store_true", help="exit 1 unless the bundled constants are reproduced"
+    )
     args = ap.parse_args(argv)
     folder = Path(args.folder)
     for name, fname in FILES.items():
@@ -84,8 +86,10 @@ def main(argv=None) -> int:
             se = _flat(fit.std_errors)
             vals = ", ".join(f"{k} = {v:.6g} +- {se[k]:.2g}" for k, v in _flat(fit.params).items())
             valid = "valid" if fit.valid_for_inflation else "INVALID for inflation"
-            print(f"{name:15s} {model:13s} strain<={emax:g} n={fit.n_points:3d}  [{vals}]  "
-                  f"RMSE {fit.rmse_pa / 1e3:.2f} kPa  R2 {fit.r2:.5f}  {valid}")
+            print(
+                f"{name:15s} {model:13s} strain<={emax:g} n={fit.n_points:3d}  [{vals}]  "
+                f"RMSE {fit.rmse_pa / 1e3:.2f} kPa  R2 {fit.r2:.5f}  {valid}"
+            )
     if args.check:
         problems = check_library(folder)
         for p in problems:

@@ -35,7 +35,9 @@ def stl_bytes(frequency: int = 14) -> bytes:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output STL path")
-    parser.add_argument("--frequency", type=int, default=14, help="geodesic frequency (faces = 20 f^2)")
+    parser.add_argument(
+        "--frequency", type=int, default=14, help="geodesic frequency (faces = 20 f^2)"
+    )
     args = parser.parse_args(argv)
     data = stl_bytes(args.frequency)
     atomic_write_bytes(args.out, data)

@@ -11,7 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-SEMI_AXES_M = np.array([0.075, 0.100, 0.095])  # x left-right, y superior-inferior, z anterior-posterior
+SEMI_AXES_M = np.array(
+    [0.075, 0.100, 0.095]
+)  # x left-right, y superior-inferior, z anterior-posterior
 HEAD_MASS_KG = 5.0
 STANDOFF_M = 0.010
 
@@ -95,11 +97,14 @@ iabs:
 
 def write(path, title, name, description, entries):
     a, b, c = 100 * SEMI_AXES_M
-    text = HEADER.format(title=title, name=name, description=description, a=a, b=b, c=c,
-                         mass=HEAD_MASS_KG)
+    text = HEADER.format(
+        title=title, name=name, description=description, a=a, b=b, c=c, mass=HEAD_MASS_KG
+    )
     for iab_id, tname, mount, axis, valve in entries:
-        text += (f"  - id: {iab_id}\n    type: {tname}\n    mount: {fmt_vec_mm(mount)}\n"
-                 f"    axis: {fmt_dir(axis)}\n    valve: {valve}\n")
+        text += (
+            f"  - id: {iab_id}\n    type: {tname}\n    mount: {fmt_vec_mm(mount)}\n"
+            f"    axis: {fmt_dir(axis)}\n    valve: {valve}\n"
+        )
     Path(path).write_text(text)
 
 
@@ -154,17 +159,25 @@ sites:
 
 def write_candidates(path):
     a, b, c = 100 * SEMI_AXES_M
-    text = HEADER.format(title="Twenty-four candidate IAB sites around an adult head", name="head-24",
-                         description="occiput, neck, parietal, temples, forehead, chin and vertex",
-                         a=a, b=b, c=c, mass=HEAD_MASS_KG)
+    text = HEADER.format(
+        title="Twenty-four candidate IAB sites around an adult head",
+        name="head-24",
+        description="occiput, neck, parietal, temples, forehead, chin and vertex",
+        a=a,
+        b=b,
+        c=c,
+        mass=HEAD_MASS_KG,
+    )
     text = text[: text.index("iabs:\n")] + CANDIDATES_TAIL
     # mid-sagittal x components are exactly zero: print them as such
     for sid, region, mount, axis, mirror in candidate_sites():
         if mirror is None:
             mount = mount * np.array([0.0, 1.0, 1.0])
             axis = axis * np.array([0.0, 1.0, 1.0])
-        text += (f"  - id: {sid}\n    region: {region}\n    mount: {fmt_vec_mm(mount)}\n"
-                 f"    axis: {fmt_dir(axis)}\n")
+        text += (
+            f"  - id: {sid}\n    region: {region}\n    mount: {fmt_vec_mm(mount)}\n"
+            f"    axis: {fmt_dir(axis)}\n"
+        )
         if mirror:
             text += f"    mirror: {mirror}\n"
     Path(path).write_text(text)
@@ -174,7 +187,9 @@ def mesh_entries(pairs, type_name, standoff=STANDOFF_M):
     """IABs on the bundled mesh head: cast from far out towards the centre along each direction."""
     from iabcli.geometry.head import MeshHead
 
-    head = MeshHead(Path(__file__).resolve().parent.parent / "mechanisms" / "heads" / "head-small.stl")
+    head = MeshHead(
+        Path(__file__).resolve().parent.parent / "mechanisms" / "heads" / "head-small.stl"
+    )
     out = []
     valve = 0
     for site in pairs:
@@ -191,25 +206,44 @@ def mesh_entries(pairs, type_name, standoff=STANDOFF_M):
 
 def main():
     root = Path(__file__).resolve().parent.parent / "mechanisms"
-    write(root / "paper-8iab.yaml", "The paper's eight-IAB mechanism (Fig. 4 and its SOFA scene)",
-          "paper-8iab", "left/right pairs at the neck, the occipital skull base, the forehead and the chin",
-          iab_entries(["neck", "occiput", "forehead", "chin"], "dome-275"))
-    write(root / "symmetric-12iab.yaml", "A mirror-symmetric twelve-IAB mechanism",
-          "symmetric-12iab", "left/right pairs at neck, occiput, parietal, temples, forehead and chin",
-          iab_entries(["neck", "occiput", "parietal", "temple", "forehead", "chin"], "dome-300"))
+    write(
+        root / "paper-8iab.yaml",
+        "The paper's eight-IAB mechanism (Fig. 4 and its SOFA scene)",
+        "paper-8iab",
+        "left/right pairs at the neck, the occipital skull base, the forehead and the chin",
+        iab_entries(["neck", "occiput", "forehead", "chin"], "dome-275"),
+    )
+    write(
+        root / "symmetric-12iab.yaml",
+        "A mirror-symmetric twelve-IAB mechanism",
+        "symmetric-12iab",
+        "left/right pairs at neck, occiput, parietal, temples, forehead and chin",
+        iab_entries(["neck", "occiput", "parietal", "temple", "forehead", "chin"], "dome-300"),
+    )
     minimal = iab_entries(["occiput", "forehead", "temple"], "dome-300")
-    write(root / "mesh-8iab.yaml", "The paper's eight sites on the bundled head-like mesh",
-          "mesh-8iab", "left/right pairs at the neck, occiput, forehead and chin of mechanisms/heads/head-small.stl",
-          mesh_entries(["neck", "occiput", "forehead", "chin"], "dome-275"))
+    write(
+        root / "mesh-8iab.yaml",
+        "The paper's eight sites on the bundled head-like mesh",
+        "mesh-8iab",
+        "left/right pairs at the neck, occiput, forehead and chin of mechanisms/heads/head-small.stl",
+        mesh_entries(["neck", "occiput", "forehead", "chin"], "dome-275"),
+    )
     text = (root / "mesh-8iab.yaml").read_text()
     a, b, c = 100 * SEMI_AXES_M
-    text = text.replace(f"  shape: ellipsoid\n  semi_axes: [{a:.1f} cm, {b:.1f} cm, {c:.1f} cm]\n",
-                        "  shape: mesh\n  mesh: heads/head-small.stl\n")
+    text = text.replace(
+        f"  shape: ellipsoid\n  semi_axes: [{a:.1f} cm, {b:.1f} cm, {c:.1f} cm]\n",
+        "  shape: mesh\n  mesh: heads/head-small.stl\n",
+    )
     (root / "mesh-8iab.yaml").write_text(text)
     (root / "candidates").mkdir(exist_ok=True)
     write_candidates(root / "candidates" / "head-24.yaml")
-    write(root / "minimal-6iab.yaml", "A minimal six-IAB mechanism (one IAB per controlled DOF)",
-          "minimal-6iab", "left/right pairs at the occiput, the forehead and the temples", minimal)
+    write(
+        root / "minimal-6iab.yaml",
+        "A minimal six-IAB mechanism (one IAB per controlled DOF)",
+        "minimal-6iab",
+        "left/right pairs at the occiput, the forehead and the temples",
+        minimal,
+    )
 
 
 if __name__ == "__main__":

@@ -44,17 +44,30 @@ iabs:
 IDS = ("left", "right", "temple")
 
 
-def write_layout(tmp_path: Path, *, name="rig-test", min="0 kPa", max="50 kPa", rate="100 kPa/s",
-                 valves=(0, 2, 1), filename="layout.yaml"):
+def write_layout(
+    tmp_path: Path,
+    *,
+    name="rig-test",
+    min="0 kPa",
+    max="50 kPa",
+    rate="100 kPa/s",
+    valves=(0, 2, 1),
+    filename="layout.yaml",
+):
     from iabcli.layout import load_layout
 
     path = Path(tmp_path) / filename
-    path.write_text(LAYOUT.format(name=name, min=min, max=max, rate=rate, v0=valves[0], v1=valves[1],
-                                  v2=valves[2]))
+    path.write_text(
+        LAYOUT.format(
+            name=name, min=min, max=max, rate=rate, v0=valves[0], v1=valves[1], v2=valves[2]
+        )
+    )
     return load_layout(path)
 
 
-def ramp_schedule(duration_s=0.6, dt=0.01, start_kpa=(10.0, 20.0, 15.0), slope_kpa_s=(10.0, -5.0, 20.0)):
+def ramp_schedule(
+    duration_s=0.6, dt=0.01, start_kpa=(10.0, 20.0, 15.0), slope_kpa_s=(10.0, -5.0, 20.0)
+):
     """Times (s) and pressures (Pa, (n, 3)): straight ramps from ``start_kpa``."""
     t = np.round(np.arange(0.0, duration_s + 1e-9, dt), 9)
     p = 1000.0 * (np.asarray(start_kpa)[None, :] + t[:, None] * np.asarray(slope_kpa_s)[None, :])

@@ -6,11 +6,10 @@ import json
 
 import numpy as np
 import pytest
+from conftest import MECHANISMS
 from typer.testing import CliRunner
 
 from iabcli.cli import app
-
-from conftest import MECHANISMS
 
 runner = CliRunner()
 
@@ -24,13 +23,29 @@ def paper_json():
 
 def test_json_keys_issue_2_and_4(paper_json):
     d = paper_json
-    for key in ("contacts", "rank_G", "force_closure", "force_closure_margin", "null_space_dim", "grasp_classes",
-                "operating_point", "manipulability", "internal_forces", "wrench_capacity", "workspace"):
+    for key in (
+        "contacts",
+        "rank_G",
+        "force_closure",
+        "force_closure_margin",
+        "null_space_dim",
+        "grasp_classes",
+        "operating_point",
+        "manipulability",
+        "internal_forces",
+        "wrench_capacity",
+        "workspace",
+    ):
         assert key in d
     for key in ("pressures_kpa", "contact_forces_n", "feasible"):
         assert key in d["operating_point"]
-    for key in ("translational_semi_axes_mm", "rotational_semi_axes_deg", "yoshikawa", "condition_number",
-                "uncontrollable_dofs"):
+    for key in (
+        "translational_semi_axes_mm",
+        "rotational_semi_axes_deg",
+        "yoshikawa",
+        "condition_number",
+        "uncontrollable_dofs",
+    ):
         assert key in d["manipulability"]
     for key in ("controllable_dim", "squeeze_feasible", "squeeze_margin"):
         assert key in d["internal_forces"]
@@ -42,12 +57,14 @@ def test_contacts_lie_on_the_rays_and_the_ellipsoid(paper_json):
 
     L = load_layout(MECHANISMS / "paper-8iab.yaml").layout
     semi = np.array(L.head.semi_axes_m)
-    for iab, c in zip(L.iabs, paper_json["contacts"]):
+    for iab, c in zip(L.iabs, paper_json["contacts"], strict=False):
         p = np.array(c["point_m"])
         # on the ellipsoid surface
         assert np.sum((p / semi) ** 2) == pytest.approx(1.0, abs=1e-8)
         # on the ray mount + s axis
-        np.testing.assert_allclose(np.array(iab.mount_m) + c["standoff_m"] * np.array(iab.axis), p, atol=1e-8)
+        np.testing.assert_allclose(
+            np.array(iab.mount_m) + c["standoff_m"] * np.array(iab.axis), p, atol=1e-8
+        )
         # inward normal = -gradient direction
         n = -(p / semi**2) / np.linalg.norm(p / semi**2)
         np.testing.assert_allclose(c["normal"], n, atol=1e-8)
@@ -92,11 +109,23 @@ def test_human_summary_default_layout():
 
 def test_report_files_and_metrics_match_analyze(tmp_path, paper_json):
     out = tmp_path / "rep"
-    result = runner.invoke(app, ["manipulability", "report", str(MECHANISMS / "paper-8iab.yaml"), "-o", str(out)])
+    result = runner.invoke(
+        app, ["manipulability", "report", str(MECHANISMS / "paper-8iab.yaml"), "-o", str(out)]
+    )
     assert result.exit_code == 0, result.output
-    for name in ("index.html", "report.md", "metrics.json", "layout-3d.png", "ellipsoids-3d.png",
-                 "ellipsoids-planes.png", "singular-values.png", "contact-forces.png", "pressures.png",
-                 "wrench-capacity.png", "workspace.png"):
+    for name in (
+        "index.html",
+        "report.md",
+        "metrics.json",
+        "layout-3d.png",
+        "ellipsoids-3d.png",
+        "ellipsoids-planes.png",
+        "singular-values.png",
+        "contact-forces.png",
+        "pressures.png",
+        "wrench-capacity.png",
+        "workspace.png",
+    ):
         path = out / name
         assert path.is_file(), name
         assert path.stat().st_size > 5000, name
@@ -106,7 +135,7 @@ def test_report_files_and_metrics_match_analyze(tmp_path, paper_json):
     assert metrics == paper_json
     html = (out / "index.html").read_text()
     assert html.count("data:image/png;base64,") == 8
-    assert "src=\"http" not in html  # self-contained
+    assert 'src="http' not in html  # self-contained
 
 
 def test_bad_layout_exit_2_no_report(tmp_path):

@@ -18,9 +18,20 @@ warnings.filterwarnings("ignore", category=RuntimeWarning)
 def test_example_bench_fit_writes_a_loadable_type(tmp_path, mechanisms):
     out = tmp_path / "type.yaml"
     plot = tmp_path / "fit.png"
-    r = runner.invoke(app, ["calibrate", str(mechanisms / "bench" / "dome-275-bench.csv"),
-                            "--type", "dome-275-cal", "-o", str(out), "--plot", str(plot),
-                            "--json"])
+    r = runner.invoke(
+        app,
+        [
+            "calibrate",
+            str(mechanisms / "bench" / "dome-275-bench.csv"),
+            "--type",
+            "dome-275-cal",
+            "-o",
+            str(out),
+            "--plot",
+            str(plot),
+            "--json",
+        ],
+    )
     assert r.exit_code == 0, r.stderr
     d = json.loads(r.stdout)
     # generated from Ogden mu = 34767.7 Pa, alpha = 2.8584, C4 = 1 MPa with noise
@@ -38,7 +49,9 @@ def test_example_bench_fit_writes_a_loadable_type(tmp_path, mechanisms):
 
     t = IabType.model_validate(doc["iab_types"]["dome-275-cal"])
     m = Material.model_validate(doc["materials"][t.material])
-    assert t.radius_m == pytest.approx(0.0275) and t.ring_c4_pa == pytest.approx(d["ring_c4_pa"], rel=1e-5)
+    assert t.radius_m == pytest.approx(0.0275) and t.ring_c4_pa == pytest.approx(
+        d["ring_c4_pa"], rel=1e-5
+    )
     assert make_energy(m.model, m.params()).shear_modulus_pa > 0
     assert "dome-275-bench.csv" in m.source
     # the entry drops into a layout
@@ -52,31 +65,57 @@ def test_example_bench_fit_writes_a_loadable_type(tmp_path, mechanisms):
     path = tmp_path / "layout.yaml"
     path.write_text(yaml.safe_dump(lay, sort_keys=False))
     loaded = load_layout(path)
-    assert loaded.layout.iab_types["dome-275-cal"].ring_c4_pa == pytest.approx(d["ring_c4_pa"],
-                                                                              rel=1e-5)
+    assert loaded.layout.iab_types["dome-275-cal"].ring_c4_pa == pytest.approx(
+        d["ring_c4_pa"], rel=1e-5
+    )
 
 
-@pytest.mark.parametrize("text,message", [
-    ("pressure_kpa,apex_height_mm\n10,abc\n", "{f}:2: apex_height_mm: not a number (got 'abc')"),
-    ("# c\npressure_kpa,height\n", "{f}:2: height: unknown column (expected some of: pressure_kpa, "
-     "pressure_pa, pressure_psi, apex_height_mm, apex_height_m, standoff_mm, standoff_m, force_n)"),
-    ("pressure_kpa,apex_height_mm\n10,5\n20\n", "{f}:3: row: expected 2 cells (got 1)"),
-    ("pressure_kpa,apex_height_mm\n-10,5\n",
-     "{f}:2: pressure_kpa: must be positive (got -10; gauge pressure of the test)"),
-    ("pressure_kpa,apex_height_mm,standoff_mm,force_n\n10,5,,\n20,,10,\n",
-     "{f}:3: force_n: missing (a contact row needs both a standoff and a force)"),
-    ("pressure_kpa,apex_height_mm,standoff_mm,force_n\n10,5,10,3\n",
-     "{f}:2: apex_height_mm: a row holds either an apex height or a standoff and force, not both"),
-    ("pressure_kpa,standoff_mm\n10,5\n",
-     "{f}:1: header: missing column force_n (standoff and force come together)"),
-    ("pressure_kpa,apex_height_mm\n", "{f}:1: header: no measurement rows after the header"),
-    ("# only comments\n", "{f}:1: header: no header line (expected e.g. pressure_kpa,"
-     "apex_height_mm,standoff_mm,force_n)"),
-    ("apex_height_mm\n5\n", "{f}:1: header: missing a pressure column (expected pressure_kpa, "
-     "pressure_pa or pressure_psi)"),
-    ("pressure_kpa,apex_height_mm\n10,5\n", "{f}: 1 measurement rows cannot determine 3 "
-     "parameters (expected at least 4)"),
-])
+@pytest.mark.parametrize(
+    "text,message",
+    [
+        (
+            "pressure_kpa,apex_height_mm\n10,abc\n",
+            "{f}:2: apex_height_mm: not a number (got 'abc')",
+        ),
+        (
+            "# c\npressure_kpa,height\n",
+            "{f}:2: height: unknown column (expected some of: pressure_kpa, "
+            "pressure_pa, pressure_psi, apex_height_mm, apex_height_m, standoff_mm, standoff_m, force_n)",
+        ),
+        ("pressure_kpa,apex_height_mm\n10,5\n20\n", "{f}:3: row: expected 2 cells (got 1)"),
+        (
+            "pressure_kpa,apex_height_mm\n-10,5\n",
+            "{f}:2: pressure_kpa: must be positive (got -10; gauge pressure of the test)",
+        ),
+        (
+            "pressure_kpa,apex_height_mm,standoff_mm,force_n\n10,5,,\n20,,10,\n",
+            "{f}:3: force_n: missing (a contact row needs both a standoff and a force)",
+        ),
+        (
+            "pressure_kpa,apex_height_mm,standoff_mm,force_n\n10,5,10,3\n",
+            "{f}:2: apex_height_mm: a row holds either an apex height or a standoff and force, not both",
+        ),
+        (
+            "pressure_kpa,standoff_mm\n10,5\n",
+            "{f}:1: header: missing column force_n (standoff and force come together)",
+        ),
+        ("pressure_kpa,apex_height_mm\n", "{f}:1: header: no measurement rows after the header"),
+        (
+            "# only comments\n",
+            "{f}:1: header: no header line (expected e.g. pressure_kpa,"
+            "apex_height_mm,standoff_mm,force_n)",
+        ),
+        (
+            "apex_height_mm\n5\n",
+            "{f}:1: header: missing a pressure column (expected pressure_kpa, "
+            "pressure_pa or pressure_psi)",
+        ),
+        (
+            "pressure_kpa,apex_height_mm\n10,5\n",
+            "{f}: 1 measurement rows cannot determine 3 parameters (expected at least 4)",
+        ),
+    ],
+)
 def test_corrupt_csv_one_line_exit_2(tmp_path, text, message):
     f = tmp_path / "bench.csv"
     f.write_text(text)
@@ -93,8 +132,9 @@ def test_missing_file_and_bad_options(tmp_path, mechanisms):
     bench = str(mechanisms / "bench" / "dome-275-bench.csv")
     r = runner.invoke(app, ["calibrate", bench, "--type", "t", "--model", "gent"])
     assert r.exit_code == 2
-    assert r.stderr.strip() == ("--model: unknown model 'gent' (expected one of neo-hookean, "
-                                "mooney-rivlin, yeoh, ogden)")
+    assert r.stderr.strip() == (
+        "--model: unknown model 'gent' (expected one of neo-hookean, mooney-rivlin, yeoh, ogden)"
+    )
     r = runner.invoke(app, ["calibrate", bench, "--type", "t", "--thickness", "-1 mm"])
     assert r.exit_code == 2 and r.stderr.strip() == "--thickness: must be positive (got -1 mm)"
 
@@ -109,8 +149,13 @@ _num = st.floats(0.01, 500.0, allow_nan=False, allow_infinity=False)
 
 
 @settings(derandomize=True, max_examples=60, deadline=None)
-@given(st.lists(st.one_of(st.tuples(st.just("h"), _num, _num),
-                          st.tuples(st.just("f"), _num, _num, _num)), min_size=1, max_size=12))
+@given(
+    st.lists(
+        st.one_of(st.tuples(st.just("h"), _num, _num), st.tuples(st.just("f"), _num, _num, _num)),
+        min_size=1,
+        max_size=12,
+    )
+)
 def test_valid_bench_rows_roundtrip(tmp_path_factory, rows):
     lines = ["# generated", "pressure_kpa,apex_height_mm,standoff_mm,force_n"]
     for r in rows:
@@ -152,9 +197,25 @@ ECO = TENSILE / "ecoflex-00-30-tensile.csv"
 def test_tensile_yeoh_fit_writes_a_material_a_layout_can_use(tmp_path, mechanisms):
     out = tmp_path / "mat.yaml"
     plot = tmp_path / "fit.png"
-    r = runner.invoke(app, ["calibrate", "--tensile", str(ECO), "--model", "yeoh",
-                            "--max-strain", "6", "--name", "eco-cal", "-o", str(out),
-                            "--plot", str(plot), "--json"])
+    r = runner.invoke(
+        app,
+        [
+            "calibrate",
+            "--tensile",
+            str(ECO),
+            "--model",
+            "yeoh",
+            "--max-strain",
+            "6",
+            "--name",
+            "eco-cal",
+            "-o",
+            str(out),
+            "--plot",
+            str(plot),
+            "--json",
+        ],
+    )
     assert r.exit_code == 0, r.stderr
     d = json.loads(r.stdout)
     # the values measured in tests/test_mechanics_calibration.py (same fit)
@@ -207,13 +268,15 @@ def test_tensile_ogden_text_report_and_default_name(tmp_path):
 
     e = make_energy("ogden", {"mu": [30000.0, 150.0], "alpha": [2.0, 6.0]})
     f = tmp_path / "my-curve.csv"
-    f.write_text("stretch,nominal_stress_kpa\n" + "".join(
-        f"{x!r},{float(uniaxial_nominal_stress_pa(e, x)) / 1e3!r}\n" for x in lam))
+    f.write_text(
+        "stretch,nominal_stress_kpa\n"
+        + "".join(f"{x!r},{float(uniaxial_nominal_stress_pa(e, x)) / 1e3!r}\n" for x in lam)
+    )
     r = runner.invoke(app, ["calibrate", "--tensile", str(f), "--terms", "2", "--json"])
     assert r.exit_code == 0, r.stderr
     d = json.loads(r.stdout)
     assert d["material"] == "my-curve-ogden2" and d["format"] == "csv" and d["terms"] == 2
-    got = sorted(zip(d["params"]["alpha"], d["params"]["mu"]))
+    got = sorted(zip(d["params"]["alpha"], d["params"]["mu"], strict=False))
     assert got[0] == pytest.approx((2.0, 30000.0), rel=1e-5)
     assert got[1] == pytest.approx((6.0, 150.0), rel=1e-4)
 
@@ -221,48 +284,89 @@ def test_tensile_ogden_text_report_and_default_name(tmp_path):
 def test_tensile_mooney_rivlin_is_reported_invalid_and_nothing_is_written(tmp_path):
     out = tmp_path / "never.yaml"
     plot = tmp_path / "never.png"
-    r = runner.invoke(app, ["calibrate", "--tensile", str(DS10), "--model", "mooney-rivlin",
-                            "--max-strain", "3", "-o", str(out), "--plot", str(plot), "--json"])
+    r = runner.invoke(
+        app,
+        [
+            "calibrate",
+            "--tensile",
+            str(DS10),
+            "--model",
+            "mooney-rivlin",
+            "--max-strain",
+            "3",
+            "-o",
+            str(out),
+            "--plot",
+            str(plot),
+            "--json",
+        ],
+    )
     assert r.exit_code == 2
     d = json.loads(r.stdout)
     assert d["params"]["c01"] < 0 and d["valid_for_inflation"] is False and d["output"] is None
     assert d["invalid_reason"].startswith("mooney-rivlin C01 = -8.328e+04 Pa < 0")
-    assert r.stderr.strip() == (f"{DS10}: --model: the mooney-rivlin fit is invalid for "
-                                f"inflation, no entry written: {d['invalid_reason']}")
+    assert r.stderr.strip() == (
+        f"{DS10}: --model: the mooney-rivlin fit is invalid for "
+        f"inflation, no entry written: {d['invalid_reason']}"
+    )
     assert not out.exists() and not plot.exists()
     r = runner.invoke(app, ["calibrate", "--tensile", str(DS10), "--model", "mooney-rivlin"])
     assert r.exit_code == 2 and "  valid for inflation: no" in r.stdout
     assert "materials:" not in r.stdout
 
 
-@pytest.mark.parametrize("args,message", [
-    (["--tensile", "{d}", "--model", "gent"], "--model: unknown model 'gent' (expected one of "
-     "neo-hookean, mooney-rivlin, yeoh, ogden)"),
-    (["--tensile", "{d}", "--model", "yeoh", "--terms", "2"],
-     "--terms: only for --model ogden (got --model yeoh)"),
-    (["--tensile", "{d}", "--terms", "4"], "--terms: must be 1 to 3 (got 4)"),
-    (["--tensile", "{d}", "--max-strain", "-1"], "--max-strain: must be positive (got -1)"),
-    (["--tensile", "{d}", "--max-strain", "0.05"], "{d}: 1 points up to stretch 1.05 cannot "
-     "determine 2 constants of ogden (expected at least 3)"),
-    (["--tensile", "{d}", "--name", "bad name"], "--name: not a valid material name (got "
-     "'bad name', expected letters, digits, '_.+-')"),
-    (["--tensile", "{d}", "--type", "t"], "--type: only with a bench CSV (tensile mode fits the "
-     "matrix alone; name its entry with --name)"),
-    (["--tensile", "{d}", "--plot", "x.gif"], "--plot: unsupported plot format '.gif' (expected "
-     ".png, .pdf or .svg)"),
-    (["{d}", "--tensile", "{d}"], "--tensile: give either a bench CSV argument or --tensile "
-     "FILE, not both"),
-    ([], "BENCH: missing a bench CSV argument (or --tensile FILE for a tensile curve)"),
-    (["{b}"], "--type: required with a bench CSV (the IAB type entry to write)"),
-    (["{b}", "--type", "t", "--max-strain", "3"], "--max-strain: only with --tensile FILE"),
-    (["--tensile", "{missing}"], "{missing}: file not found"),
-    (["--tensile", "{bad}"], "{bad}:2: nominal_stress_kpa: not a number (got 'x')"),
-])
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (
+            ["--tensile", "{d}", "--model", "gent"],
+            "--model: unknown model 'gent' (expected one of "
+            "neo-hookean, mooney-rivlin, yeoh, ogden)",
+        ),
+        (
+            ["--tensile", "{d}", "--model", "yeoh", "--terms", "2"],
+            "--terms: only for --model ogden (got --model yeoh)",
+        ),
+        (["--tensile", "{d}", "--terms", "4"], "--terms: must be 1 to 3 (got 4)"),
+        (["--tensile", "{d}", "--max-strain", "-1"], "--max-strain: must be positive (got -1)"),
+        (
+            ["--tensile", "{d}", "--max-strain", "0.05"],
+            "{d}: 1 points up to stretch 1.05 cannot "
+            "determine 2 constants of ogden (expected at least 3)",
+        ),
+        (
+            ["--tensile", "{d}", "--name", "bad name"],
+            "--name: not a valid material name (got 'bad name', expected letters, digits, '_.+-')",
+        ),
+        (
+            ["--tensile", "{d}", "--type", "t"],
+            "--type: only with a bench CSV (tensile mode fits the "
+            "matrix alone; name its entry with --name)",
+        ),
+        (
+            ["--tensile", "{d}", "--plot", "x.gif"],
+            "--plot: unsupported plot format '.gif' (expected .png, .pdf or .svg)",
+        ),
+        (
+            ["{d}", "--tensile", "{d}"],
+            "--tensile: give either a bench CSV argument or --tensile FILE, not both",
+        ),
+        ([], "BENCH: missing a bench CSV argument (or --tensile FILE for a tensile curve)"),
+        (["{b}"], "--type: required with a bench CSV (the IAB type entry to write)"),
+        (["{b}", "--type", "t", "--max-strain", "3"], "--max-strain: only with --tensile FILE"),
+        (["--tensile", "{missing}"], "{missing}: file not found"),
+        (["--tensile", "{bad}"], "{bad}:2: nominal_stress_kpa: not a number (got 'x')"),
+    ],
+)
 def test_tensile_bad_input_one_line_exit_2(tmp_path, mechanisms, args, message):
     bad = tmp_path / "bad.csv"
     bad.write_text("stretch,nominal_stress_kpa\n1.5,x\n")
-    names = {"d": str(DS10), "b": str(mechanisms / "bench" / "dome-275-bench.csv"),
-             "missing": str(tmp_path / "none.csv"), "bad": str(bad)}
+    names = {
+        "d": str(DS10),
+        "b": str(mechanisms / "bench" / "dome-275-bench.csv"),
+        "missing": str(tmp_path / "none.csv"),
+        "bad": str(bad),
+    }
     out = tmp_path / "never.yaml"
     r = runner.invoke(app, ["calibrate", *[a.format(**names) for a in args], "-o", str(out)])
     assert r.exit_code == 2, r.stdout

@@ -1,9 +1,9 @@
 """docs/cli.md is generated from --help and must not go stale."""
 
+from conftest import REPO
+
 from iabcli.cli import app
 from iabcli.cli._docs import cli_markdown
-
-from conftest import REPO
 
 
 def test_cli_md_is_current():

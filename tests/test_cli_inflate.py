@@ -23,48 +23,97 @@ def run(args):
 
 
 def test_sphere_json_from_pressure_and_stretch(tmp_path):
-    r = run(SPHERE + ["--c10", "36 kPa", "--pressure", "0.8 psi", "--json",
-                      "--plot", str(tmp_path / "p.png")])
+    r = run(
+        [
+            *SPHERE,
+            "--c10",
+            "36 kPa",
+            "--pressure",
+            "0.8 psi",
+            "--json",
+            "--plot",
+            str(tmp_path / "p.png"),
+        ]
+    )
     assert r.exit_code == 0, r.stderr
     d = json.loads(r.stdout)
-    assert {"pressure_pa", "inner_stretch", "outer_stretch", "apex_rise_m", "limit_pressure_pa",
-            "limit_inner_stretch"} <= set(d)
+    assert {
+        "pressure_pa",
+        "inner_stretch",
+        "outer_stretch",
+        "apex_rise_m",
+        "limit_pressure_pa",
+        "limit_inner_stretch",
+    } <= set(d)
     assert d["pressure_pa"] == pytest.approx(0.8 * PSI)
     assert d["apex_rise_m"] == pytest.approx(0.03 * (d["outer_stretch"] - 1))
     assert d["limit_pressure_pa"] > d["pressure_pa"]
     assert (tmp_path / "p.png").stat().st_size > 1000
-    back = json.loads(run(SPHERE + ["--c10", "36000", "--inner-stretch", str(d["inner_stretch"]),
-                                    "--json"]).stdout)
+    back = json.loads(
+        run(
+            [*SPHERE, "--c10", "36000", "--inner-stretch", str(d["inner_stretch"]), "--json"]
+        ).stdout
+    )
     assert back["pressure_pa"] == pytest.approx(d["pressure_pa"], rel=1e-9)
 
 
 def test_sphere_without_limit_reports_null():
-    r = run(SPHERE + ["--material", "dragon-skin-10", "--c4", "1 MPa", "--fibre-angle", "90 deg",
-                      "--pressure", "15 psi", "--json"])
+    r = run(
+        [
+            *SPHERE,
+            "--material",
+            "dragon-skin-10",
+            "--c4",
+            "1 MPa",
+            "--fibre-angle",
+            "90 deg",
+            "--pressure",
+            "15 psi",
+            "--json",
+        ]
+    )
     assert r.exit_code == 0, r.stderr
     d = json.loads(r.stdout)
     assert d["limit_pressure_pa"] is None and d["limit_inner_stretch"] is None
 
 
-@pytest.mark.parametrize("extra,message", [
-    (["--c10", "36e3", "--pressure", "2 psi"],
-     "--pressure: pressure 13789.5 Pa is at or above the limit point 7758.39 Pa (inner stretch "
-     "1.422): the shell snaps through, no stable state"),
-    (["--c10", "36e3", "--inner-stretch", "0.9"], "--inner-stretch: must be >= 1 (inflation only; got 0.9)"),
-    (["--c10", "36e3", "--c01", "-1e3", "--inner-stretch", "1.2"],
-     "--c01: mooney-rivlin C01 = -1000 Pa < 0 (a uniaxial fit) makes the inflation pressure "
-     "negative above an equibiaxial stretch of 6; use C01 >= 0 or a yeoh/ogden fit"),
-    (["--material", "unobtainium", "--pressure", "1 psi"],
-     "--material: unknown material 'unobtainium' (expected one of: dragon-skin-10, "
-     "dragon-skin-10-ogden, ecoflex-00-30)"),
-    (["--c10", "36e3", "--pressure", "1 psi", "--inner-stretch", "1.1"],
-     "--pressure: give exactly one of --inner-stretch | --pressure (got --inner-stretch, "
-     "--pressure)"),
-    (["--c10", "36e3", "--pressure", "-1 psi"],
-     "--pressure: must not be negative (got -1 psi; pressures are gauge)"),
-    (["--c10", "36e3", "--pressure", "1 m"],
-     "--pressure: '1 m' is not a pressure (expected units convertible to Pa)"),
-])
+@pytest.mark.parametrize(
+    "extra,message",
+    [
+        (
+            ["--c10", "36e3", "--pressure", "2 psi"],
+            "--pressure: pressure 13789.5 Pa is at or above the limit point 7758.39 Pa (inner stretch "
+            "1.422): the shell snaps through, no stable state",
+        ),
+        (
+            ["--c10", "36e3", "--inner-stretch", "0.9"],
+            "--inner-stretch: must be >= 1 (inflation only; got 0.9)",
+        ),
+        (
+            ["--c10", "36e3", "--c01", "-1e3", "--inner-stretch", "1.2"],
+            "--c01: mooney-rivlin C01 = -1000 Pa < 0 (a uniaxial fit) makes the inflation pressure "
+            "negative above an equibiaxial stretch of 6; use C01 >= 0 or a yeoh/ogden fit",
+        ),
+        (
+            ["--material", "unobtainium", "--pressure", "1 psi"],
+            "--material: unknown material 'unobtainium' (expected one of: dragon-skin-10, "
+            "dragon-skin-10-ogden, ecoflex-00-30)",
+        ),
+        (
+            ["--c10", "36e3", "--pressure", "1 psi", "--inner-stretch", "1.1"],
+            "--pressure: give exactly one of --inner-stretch | --pressure (got --inner-stretch, "
+            "--pressure)",
+        ),
+        (
+            ["--c10", "36e3", "--pressure", "-1 psi"],
+            "--pressure: must not be negative (got -1 psi; pressures are gauge)",
+        ),
+        (
+            ["--c10", "36e3", "--pressure", "1 m"],
+            "--pressure: '1 m' is not a pressure (expected units convertible to Pa)",
+        ),
+    ],
+)
 def test_sphere_bad_input_one_line_exit_2(extra, message):
     r = run(SPHERE + extra)
     assert r.exit_code == 2
@@ -72,60 +121,125 @@ def test_sphere_bad_input_one_line_exit_2(extra, message):
 
 
 def test_sphere_inner_not_below_outer():
-    r = run(["inflate", "sphere", "--inner-radius", "3 cm", "--outer-radius", "2 cm", "--c10", "1e4",
-             "--pressure", "1 kPa"])
+    r = run(
+        [
+            "inflate",
+            "sphere",
+            "--inner-radius",
+            "3 cm",
+            "--outer-radius",
+            "2 cm",
+            "--c10",
+            "1e4",
+            "--pressure",
+            "1 kPa",
+        ]
+    )
     assert r.exit_code == 2
-    assert r.stderr.strip() == ("--outer-radius: outer radius must exceed the inner radius (got "
-                                "2 cm <= 3 cm)")
+    assert r.stderr.strip() == (
+        "--outer-radius: outer radius must exceed the inner radius (got 2 cm <= 3 cm)"
+    )
 
 
 def test_membrane_with_standoff_json(tmp_path):
-    r = run(MEMBRANE + ["--material", "dragon-skin-10", "--pressure", "6 psi", "--standoff",
-                        "2 cm", "--json", "--plot", str(tmp_path / "m.png")])
+    r = run(
+        [
+            *MEMBRANE,
+            "--material",
+            "dragon-skin-10",
+            "--pressure",
+            "6 psi",
+            "--standoff",
+            "2 cm",
+            "--json",
+            "--plot",
+            str(tmp_path / "m.png"),
+        ]
+    )
     assert r.exit_code == 0, r.stderr
     d = json.loads(r.stdout)
-    for k in ("pressure_pa", "pole_stretch", "apex_height_m", "limit_pressure_pa",
-              "contact_radius_m", "normal_force_n", "normal_stiffness_n_per_m",
-              "force_gain_n_per_pa"):
+    for k in (
+        "pressure_pa",
+        "pole_stretch",
+        "apex_height_m",
+        "limit_pressure_pa",
+        "contact_radius_m",
+        "normal_force_n",
+        "normal_stiffness_n_per_m",
+        "force_gain_n_per_pa",
+    ):
         assert k in d
     assert d["limit_pressure_pa"] is None
     assert d["ring_c4_pa"] == pytest.approx(1e6)
-    assert d["normal_force_n"] == pytest.approx(d["pressure_pa"] * math.pi * d["contact_radius_m"] ** 2,
-                                                rel=2e-3)
+    assert d["normal_force_n"] == pytest.approx(
+        d["pressure_pa"] * math.pi * d["contact_radius_m"] ** 2, rel=2e-3
+    )
     assert d["normal_stiffness_n_per_m"] > 0 and d["force_gain_n_per_pa"] > 0
     assert (tmp_path / "m.png").exists()
     # the same state by apex height
-    r2 = run(MEMBRANE + ["--material", "dragon-skin-10", "--apex-height", str(d["apex_height_m"]),
-                         "--json"])
+    r2 = run(
+        [
+            *MEMBRANE,
+            "--material",
+            "dragon-skin-10",
+            "--apex-height",
+            str(d["apex_height_m"]),
+            "--json",
+        ]
+    )
     assert json.loads(r2.stdout)["pressure_pa"] == pytest.approx(d["pressure_pa"], rel=1e-8)
 
 
-@pytest.mark.parametrize("extra,message", [
-    (["--material", "dragon-skin-10", "--pressure", "3 psi", "--thickness", "-2 mm"],
-     "--thickness: must be positive (got -2 mm)"),
-    (["--c10", "36e3", "--ring-c4", "0", "--pressure", "3 psi"],
-     "--pressure: pressure 20684.3 Pa is above the membrane's limit point 12300 Pa (pole stretch "
-     "2.187): it snaps through, no stable state"),
-    (["--material", "dragon-skin-10", "--pole-stretch", "0.5"],
-     "--pole-stretch: must be >= 1 (inflation only; got 0.5)"),
-])
+@pytest.mark.parametrize(
+    "extra,message",
+    [
+        (
+            ["--material", "dragon-skin-10", "--pressure", "3 psi", "--thickness", "-2 mm"],
+            "--thickness: must be positive (got -2 mm)",
+        ),
+        (
+            ["--c10", "36e3", "--ring-c4", "0", "--pressure", "3 psi"],
+            "--pressure: pressure 20684.3 Pa is above the membrane's limit point 12300 Pa (pole stretch "
+            "2.187): it snaps through, no stable state",
+        ),
+        (
+            ["--material", "dragon-skin-10", "--pole-stretch", "0.5"],
+            "--pole-stretch: must be >= 1 (inflation only; got 0.5)",
+        ),
+    ],
+)
 def test_membrane_bad_input_one_line_exit_2(extra, message):
     args = MEMBRANE + extra
     if "--thickness" in extra:
-        args = ["inflate", "membrane", "--radius", "2.75 cm"] + extra
+        args = ["inflate", "membrane", "--radius", "2.75 cm", *extra]
     r = run(args)
     assert r.exit_code == 2
     assert r.stderr.strip() == message
 
 
 def test_bare_numbers_are_si():
-    a = json.loads(run(["inflate", "sphere", "--inner-radius", "0.0275", "--outer-radius", "0.03",
-                        "--c10", "36000", "--pressure", "5000", "--json"]).stdout)
-    b = json.loads(run(SPHERE + ["--c10", "36 kPa", "--pressure", "5 kPa", "--json"]).stdout)
+    a = json.loads(
+        run(
+            [
+                "inflate",
+                "sphere",
+                "--inner-radius",
+                "0.0275",
+                "--outer-radius",
+                "0.03",
+                "--c10",
+                "36000",
+                "--pressure",
+                "5000",
+                "--json",
+            ]
+        ).stdout
+    )
+    b = json.loads(run([*SPHERE, "--c10", "36 kPa", "--pressure", "5 kPa", "--json"]).stdout)
     assert a["inner_stretch"] == pytest.approx(b["inner_stretch"], rel=1e-12)
 
 
 def test_human_summary_mentions_the_limit_point():
-    r = run(SPHERE + ["--material", "dragon-skin-10", "--pressure", "1 psi"])
+    r = run([*SPHERE, "--material", "dragon-skin-10", "--pressure", "1 psi"])
     assert r.exit_code == 0
     assert "limit point   7.9046 kPa (1.146 psi)" in r.stdout

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+from rig_fixtures import ramp_schedule, write_layout, write_sched
 from typer.testing import CliRunner
 
 from iabcli.cli import app
@@ -19,7 +20,6 @@ from iabcli.rig import protocol as P
 from iabcli.rig.hold import parse_hold_line
 from iabcli.rig.runlog import read_runlog
 from iabcli.rig.simrig import RigServer, SimRig, SimRigConfig, parse_fault
-from rig_fixtures import ramp_schedule, write_layout, write_sched
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -77,7 +77,11 @@ def test_clean_run_on_the_in_process_rig(files):
     assert cmds[0]["verb"] == "HELLO" and cmds[-1]["verb"] == "VENT"
     # each command is logged before its acknowledgement
     for c in cmds:
-        acks = [x for x in recs if x["event"] == "ack" and x["seq"] == c["seq"] and x["verb"] == c["verb"]]
+        acks = [
+            x
+            for x in recs
+            if x["event"] == "ack" and x["seq"] == c["seq"] and x["verb"] == c["verb"]
+        ]
         assert acks and acks[0]["n"] > c["n"]
 
 
@@ -85,8 +89,17 @@ def test_clean_run_over_a_socket_json_summary(files):
     tmp, layout, sched = files
     rig, server = serve()
     try:
-        r = invoke("run-schedule", sched, "--layout", layout.path, "--rig", server.url,
-                   "--log", tmp / "run.jsonl", "--json")
+        r = invoke(
+            "run-schedule",
+            sched,
+            "--layout",
+            layout.path,
+            "--rig",
+            server.url,
+            "--log",
+            tmp / "run.jsonl",
+            "--json",
+        )
         assert r.exit_code == 0, r.stderr
         s = json.loads(r.stdout)
         assert s["outcome"] == "completed" and s["frames_played"] + s["frames_skipped"] == 81
@@ -94,7 +107,9 @@ def test_clean_run_over_a_socket_json_summary(files):
         assert set(s["max_tracking_error_pa"]) == {"left", "right", "temple"}
         assert s["jitter_p99_ms"] is not None and s["log"] == str(tmp / "run.jsonl")
         assert rig.state == P.VENTED and rig.reason == "HOST"
-        assert [raw.decode().strip() for raw in rig.received_frames()] == commands(read_runlog(tmp / "run.jsonl"))
+        assert [raw.decode().strip() for raw in rig.received_frames()] == commands(
+            read_runlog(tmp / "run.jsonl")
+        )
     finally:
         server.stop()
 
@@ -115,16 +130,31 @@ def test_every_injected_fault_vents_and_exits_3(files, fault):
     log = tmp / "run.jsonl"
     rig, server = serve(fault)
     try:
-        r = invoke("run-schedule", sched, "--layout", layout.path, "--rig", server.url, "--log", log,
-                   "--tolerance", "2 kPa", "--settle", "0.2 s")
+        r = invoke(
+            "run-schedule",
+            sched,
+            "--layout",
+            layout.path,
+            "--rig",
+            server.url,
+            "--log",
+            log,
+            "--tolerance",
+            "2 kPa",
+            "--settle",
+            "0.2 s",
+        )
         assert r.exit_code == 3, (r.stdout, r.stderr)
         assert r.stderr.startswith("iab: ")
-        ending = {"drop:20": "VENT not acknowledged: the rig's watchdog vents it 500 ms after the last command "
-                             "it executed",
-                  "crc:20": "VENT not acknowledged", "stall:20:1.0": "VENT not acknowledged",
-                  "sensor:20:2": "VENT acknowledged, vent not confirmed"}.get(fault, "all channels vented (vent confirmed)")
+        ending = {
+            "drop:20": "VENT not acknowledged: the rig's watchdog vents it 500 ms after the last command "
+            "it executed",
+            "crc:20": "VENT not acknowledged",
+            "stall:20:1.0": "VENT not acknowledged",
+            "sensor:20:2": "VENT acknowledged, vent not confirmed",
+        }.get(fault, "all channels vented (vent confirmed)")
         assert ending in r.stderr, r.stderr
-        recs = read_runlog(log)                   # parses line by line
+        recs = read_runlog(log)  # parses line by line
         summary = recs[-1]
         assert summary["event"] == "summary" and summary["exit_code"] == 3
         assert summary["fault_kind"] == FAULTS[fault], summary["fault"]
@@ -142,7 +172,7 @@ def test_every_injected_fault_vents_and_exits_3(files, fault):
         server.stop()
 
 
-@pytest.mark.parametrize("fault", [None] + list(FAULTS))
+@pytest.mark.parametrize("fault", [None, *list(FAULTS)])
 def test_against_iab_rig_serve_process(files, fault):
     # the same matrix against a real `iab rig serve` process; the rig's own account (stderr)
     # must show that it ended vented, by our VENT or by its watchdog
@@ -153,12 +183,26 @@ def test_against_iab_rig_serve_process(files, fault):
     rig = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
         url = rig.stdout.readline().decode().strip()
-        r = invoke("run-schedule", sched, "--layout", layout.path, "--rig", url, "--log", tmp / "run.jsonl",
-                   "--tolerance", "2 kPa", "--settle", "0.2 s")
+        r = invoke(
+            "run-schedule",
+            sched,
+            "--layout",
+            layout.path,
+            "--rig",
+            url,
+            "--log",
+            tmp / "run.jsonl",
+            "--tolerance",
+            "2 kPa",
+            "--settle",
+            "0.2 s",
+        )
         assert r.exit_code == (3 if fault else 0), (r.stdout, r.stderr)
         recs = read_runlog(tmp / "run.jsonl")
-        assert recs[-1]["event"] == "summary" and recs[-1]["fault_kind"] == (FAULTS[fault] if fault else None)
-        time.sleep(0.6 if fault in ("drop:20", "stall:20:1.0") else 0.05)   # let a watchdog fire
+        assert recs[-1]["event"] == "summary" and recs[-1]["fault_kind"] == (
+            FAULTS[fault] if fault else None
+        )
+        time.sleep(0.6 if fault in ("drop:20", "stall:20:1.0") else 0.05)  # let a watchdog fire
     finally:
         rig.send_signal(signal.SIGTERM)
         _, err = rig.communicate(timeout=10)
@@ -175,8 +219,17 @@ def test_single_corrupted_reply_is_retried_and_the_run_completes(files):
     tmp, layout, sched = files
     rig, server = serve("crc:20:1")
     try:
-        r = invoke("run-schedule", sched, "--layout", layout.path, "--rig", server.url,
-                   "--log", tmp / "run.jsonl", "--json")
+        r = invoke(
+            "run-schedule",
+            sched,
+            "--layout",
+            layout.path,
+            "--rig",
+            server.url,
+            "--log",
+            tmp / "run.jsonl",
+            "--json",
+        )
         assert r.exit_code == 0, r.stderr
         s = json.loads(r.stdout)
         assert s["crc_errors"] == 1 and s["retries"] >= 1
@@ -189,36 +242,59 @@ def test_single_corrupted_reply_is_retried_and_the_run_completes(files):
 
 
 BAD = {
-    "column": ("t_s,left,right,temple,chin\n0,1,1,1,1\n", "S:2: chin: unknown IAB column 'chin' (expected one of: "
-                                                         "left, right, temple)"),
-    "limit": ("t_s,left,right,temple\n0,1,1,1\n1,1,62,1\n", "S:4: right: row 2: pressure above the layout's "
-                                                           "maximum (got 62 kPa, expected <= 50 kPa)"),
-    "ramp": ("t_s,left,right,temple\n0,1,1,1\n0.1,1,1,12\n", "S:4: temple: row 2: ramp too steep from line 3 "
-                                                            "(got 110 kPa/s, expected <= 100 kPa/s)"),
-    "time": ("t_s,left,right,temple\n0,1,1,1\n0.5,1,1,1\n0.4,1,1,1\n",
-             "S:5: t_s: row 3: time does not increase (got t_s=0.4 after t_s=0.5 on line 4, expected > 0.5)"),
+    "column": (
+        "t_s,left,right,temple,chin\n0,1,1,1,1\n",
+        "S:2: chin: unknown IAB column 'chin' (expected one of: left, right, temple)",
+    ),
+    "limit": (
+        "t_s,left,right,temple\n0,1,1,1\n1,1,62,1\n",
+        "S:4: right: row 2: pressure above the layout's maximum (got 62 kPa, expected <= 50 kPa)",
+    ),
+    "ramp": (
+        "t_s,left,right,temple\n0,1,1,1\n0.1,1,1,12\n",
+        "S:4: temple: row 2: ramp too steep from line 3 (got 110 kPa/s, expected <= 100 kPa/s)",
+    ),
+    "time": (
+        "t_s,left,right,temple\n0,1,1,1\n0.5,1,1,1\n0.4,1,1,1\n",
+        "S:5: t_s: row 3: time does not increase (got t_s=0.4 after t_s=0.5 on line 4, expected > 0.5)",
+    ),
 }
 
 
-@pytest.mark.parametrize("kind", list(BAD) + ["hash"])
+@pytest.mark.parametrize("kind", [*list(BAD), "hash"])
 def test_bad_schedules_are_refused_before_the_rig_is_touched(files, kind):
     tmp, layout, _ = files
     path = tmp / "bad.csv"
     digest = "f" * 64 if kind == "hash" else layout.sha256
-    body = BAD.get(kind, BAD["column"])[0].replace("chin", "temple").replace(",temple,temple", ",temple") \
-        if kind == "hash" else BAD[kind][0]
+    body = (
+        BAD.get(kind, BAD["column"])[0]
+        .replace("chin", "temple")
+        .replace(",temple,temple", ",temple")
+        if kind == "hash"
+        else BAD[kind][0]
+    )
     if kind == "hash":
         body = "t_s,left,right,temple\n0,1,1,1\n"
     path.write_text(f"# layout: rig-test sha256:{digest}\n" + body)
     rig, server = serve()
     try:
-        r = invoke("run-schedule", path, "--layout", layout.path, "--rig", server.url, "--log", tmp / "x.jsonl")
+        r = invoke(
+            "run-schedule",
+            path,
+            "--layout",
+            layout.path,
+            "--rig",
+            server.url,
+            "--log",
+            tmp / "x.jsonl",
+        )
         assert r.exit_code == 2
         line = r.stderr.strip().replace(str(path), "S")
         assert "\n" not in line
         if kind == "hash":
-            assert line.startswith("S:1: layout: schedule was made for layout 'rig-test' sha256:ffffffffffff..., "
-                                   "but ")
+            assert line.startswith(
+                "S:1: layout: schedule was made for layout 'rig-test' sha256:ffffffffffff..., but "
+            )
         else:
             assert line == BAD[kind][1]
         assert server.connections == 0 and rig.valid_frames == 0
@@ -231,10 +307,21 @@ def test_schedule_above_the_rig_limit_is_refused_after_hello_only(files):
     tmp, layout, sched = files
     rig, server = serve(limit_pa=18_000)
     try:
-        r = invoke("run-schedule", sched, "--layout", layout.path, "--rig", server.url, "--log", tmp / "run.jsonl")
+        r = invoke(
+            "run-schedule",
+            sched,
+            "--layout",
+            layout.path,
+            "--rig",
+            server.url,
+            "--log",
+            tmp / "run.jsonl",
+        )
         assert r.exit_code == 2, r.stderr
-        assert r.stderr.strip().endswith("right: row 1: pressure above the rig's limit for channel 2 "
-                                         "(got 20 kPa, expected <= 18 kPa)")
+        assert r.stderr.strip().endswith(
+            "right: row 1: pressure above the rig's limit for channel 2 "
+            "(got 20 kPa, expected <= 18 kPa)"
+        )
         verbs = [P.decode_line(raw[:-1]).verb for raw in rig.received_frames()]
         assert verbs[0] == "HELLO" and "SET" not in verbs and rig.state == P.VENTED
     finally:
@@ -242,8 +329,8 @@ def test_schedule_above_the_rig_limit_is_refused_after_hello_only(files):
 
 
 def test_dry_run_prints_frames_and_sends_nothing(files):
-    tmp, layout, sched = files
-    rig, server = serve()
+    _tmp, layout, sched = files
+    _rig, server = serve()
     try:
         r = invoke("run-schedule", sched, "--layout", layout.path, "--rig", server.url, "--dry-run")
         assert r.exit_code == 0, r.stderr
@@ -254,47 +341,72 @@ def test_dry_run_prints_frames_and_sends_nothing(files):
         assert body[0].split()[1] == "handshake" and "HELLO" in body[0]
         assert body[-1].split()[1] == "vent" and "VENT" in body[-1]
         assert len(body) == 1 + 81 + 1
-        assert "SET 0 15000 20000" not in r.stdout           # 3 valves wide: 0..2
+        assert "SET 0 15000 20000" not in r.stdout  # 3 valves wide: 0..2
         assert "$81 SET 16000 27000 17000*" in r.stdout
         assert server.connections == 0 and frames
         j = invoke("run-schedule", sched, "--layout", layout.path, "--dry-run", "--json")
         d = json.loads(j.stdout)
         assert d["dry_run"] and d["channels"] == 8 and len(d["frames"]) == 83
         for f in d["frames"]:
-            P.decode_line(f["frame"].encode())                 # every printed frame is valid
+            P.decode_line(f["frame"].encode())  # every printed frame is valid
     finally:
         server.stop()
 
 
 def test_beam_hold_lines_on_stdout(files):
     tmp, layout, sched = files
-    r = invoke("run-schedule", sched, "--layout", layout.path, "--log", tmp / "run.jsonl", "--beam-hold")
+    r = invoke(
+        "run-schedule", sched, "--layout", layout.path, "--log", tmp / "run.jsonl", "--beam-hold"
+    )
     assert r.exit_code == 0, r.stderr
     holds = [parse_hold_line(ln) for ln in r.stdout.splitlines() if ln.startswith("IAB-BEAM")]
-    assert [(h["state"], h.get("reason")) for h in holds] == [("HOLD", "start"), ("RESUME", None), ("HOLD", "end")]
-    assert holds[1]["t_s"] >= 0.2                     # not before the ramp-in is over
+    assert [(h["state"], h.get("reason")) for h in holds] == [
+        ("HOLD", "start"),
+        ("RESUME", None),
+        ("HOLD", "end"),
+    ]
+    assert holds[1]["t_s"] >= 0.2  # not before the ramp-in is over
     logged = [x for x in read_runlog(tmp / "run.jsonl") if x["event"] == "hold"]
-    assert [x["line"] for x in logged] == [ln for ln in r.stdout.splitlines() if ln.startswith("IAB-BEAM")]
+    assert [x["line"] for x in logged] == [
+        ln for ln in r.stdout.splitlines() if ln.startswith("IAB-BEAM")
+    ]
 
 
 def test_hold_command_runs_with_environment(files):
     tmp, layout, sched = files
     out = tmp / "holds.txt"
     script = tmp / "hook.py"
-    script.write_text("import os\nwith open(%r, 'a') as f:\n    f.write(os.environ['IAB_BEAM_STATE'] + ' ' + "
-                      "os.environ['IAB_BEAM_REASON'] + '\\n')\n" % str(out))
-    r = invoke("run-schedule", sched, "--layout", layout.path, "--log", tmp / "run.jsonl", "--json",
-               "--hold-command", f"{sys.executable} {script}")
+    script.write_text(
+        f"import os\nwith open({str(out)!r}, 'a') as f:\n    f.write(os.environ['IAB_BEAM_STATE'] + ' ' + "
+        "os.environ['IAB_BEAM_REASON'] + '\\n')\n"
+    )
+    r = invoke(
+        "run-schedule",
+        sched,
+        "--layout",
+        layout.path,
+        "--log",
+        tmp / "run.jsonl",
+        "--json",
+        "--hold-command",
+        f"{sys.executable} {script}",
+    )
     assert r.exit_code == 0, r.stderr
     assert sorted(out.read_text().splitlines()) == sorted(["HOLD start", "RESUME ", "HOLD end"])
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--json", "--beam-hold"], "--beam-hold: --beam-hold prints on stdout, which --json reserves for the summary"),
-    (["--tolerance", "-1 kPa"], "--tolerance: expected a tolerance > 0 (got -1000.0)"),
-    (["--rig", "bogus://x"], "--rig: cannot use rig URL 'bogus://x'"),
-    (["--sim-fault", "melt:1"], "--fault: unknown fault 'melt'"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (
+            ["--json", "--beam-hold"],
+            "--beam-hold: --beam-hold prints on stdout, which --json reserves for the summary",
+        ),
+        (["--tolerance", "-1 kPa"], "--tolerance: expected a tolerance > 0 (got -1000.0)"),
+        (["--rig", "bogus://x"], "--rig: cannot use rig URL 'bogus://x'"),
+        (["--sim-fault", "melt:1"], "--fault: unknown fault 'melt'"),
+    ],
+)
 def test_bad_options(files, args, message):
     tmp, layout, sched = files
     r = invoke("run-schedule", sched, "--layout", layout.path, "--log", tmp / "o.jsonl", *args)
@@ -308,7 +420,10 @@ def test_existing_log_is_never_overwritten(files):
     log.write_text("precious\n")
     r = invoke("run-schedule", sched, "--layout", layout.path, "--log", log)
     assert r.exit_code == 2
-    assert r.stderr.strip() == f"{log}: --log: log file exists (expected a new file: run logs are never overwritten)"
+    assert (
+        r.stderr.strip()
+        == f"{log}: --log: log file exists (expected a new file: run logs are never overwritten)"
+    )
     assert log.read_text() == "precious\n"
 
 
@@ -320,8 +435,16 @@ def test_unreachable_rig_exits_1_nothing_sent(files):
     s.bind(("127.0.0.1", 0))
     port = s.getsockname()[1]
     s.close()
-    r = invoke("run-schedule", sched, "--layout", layout.path, "--rig", f"socket://127.0.0.1:{port}",
-               "--log", tmp / "run.jsonl")
+    r = invoke(
+        "run-schedule",
+        sched,
+        "--layout",
+        layout.path,
+        "--rig",
+        f"socket://127.0.0.1:{port}",
+        "--log",
+        tmp / "run.jsonl",
+    )
     assert r.exit_code == 1 and "(nothing was sent)" in r.stderr
 
 
@@ -330,9 +453,24 @@ def test_unreachable_rig_exits_1_nothing_sent(files):
 
 
 def _host(tmp, layout, sched, url, log):
-    return subprocess.Popen([sys.executable, "-m", "iabcli", "run-schedule", str(sched), "--layout",
-                             str(layout.path), "--rig", url, "--log", str(log)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp)
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "iabcli",
+            "run-schedule",
+            str(sched),
+            "--layout",
+            str(layout.path),
+            "--rig",
+            url,
+            "--log",
+            str(log),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=tmp,
+    )
 
 
 def _wait_for_sets(log, n, proc, timeout_s=30.0):
@@ -369,7 +507,11 @@ def test_sigkill_of_the_host_leaves_the_rig_vented_by_its_watchdog(long_files):
         # the watchdog fired its timeout after the last command the rig executed
         assert vent.t == pytest.approx(last_exec + 0.3, abs=1e-6)
         assert rig.state == P.VENTED and max(rig.setpoint_pa) == 0
-        recs = read_runlog(tmp / "run.jsonl") if (tmp / "run.jsonl").read_text().endswith("\n") else None
+        recs = (
+            read_runlog(tmp / "run.jsonl")
+            if (tmp / "run.jsonl").read_text().endswith("\n")
+            else None
+        )
         if recs is not None:
             assert recs[-1]["event"] != "summary"
     finally:
@@ -388,15 +530,22 @@ def test_sigterm_or_ctrl_c_of_the_host_vents_and_exits_3(long_files, sig):
         assert proc.returncode == 3, err
         assert f"interrupted by {sig.name}; all channels vented (vent confirmed)" in err.decode()
         recs = read_runlog(tmp / "run.jsonl")
-        assert recs[-1]["outcome"] == "interrupted" and recs[-2]["event"] == "vent" and recs[-2]["confirmed"]
+        assert (
+            recs[-1]["outcome"] == "interrupted"
+            and recs[-2]["event"] == "vent"
+            and recs[-2]["confirmed"]
+        )
         assert rig.state == P.VENTED and rig.reason == "HOST"
     finally:
         server.stop()
 
 
 def test_rig_serve_prints_its_url_and_serves():
-    proc = subprocess.Popen([sys.executable, "-m", "iabcli", "rig", "serve", "--channels", "4",
-                             "--watchdog", "250 ms"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "iabcli", "rig", "serve", "--channels", "4", "--watchdog", "250 ms"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     try:
         url = proc.stdout.readline().decode().strip()
         assert url.startswith("socket://127.0.0.1:")
@@ -422,10 +571,25 @@ def test_progress_display_draws_on_a_console():
     from iabcli.cli.rig import _ProgressDisplay
 
     buf = io.StringIO()
-    d = _ProgressDisplay(2.0, enabled=True, console=Console(file=buf, force_terminal=True, width=160))
-    d({"t_s": 1.0, "total_s": 2.0, "phase": "schedule", "frame": 5, "frames": 10, "measured_kpa": [12.5, 0.0],
-       "commanded_kpa": [12.0, 0.0], "channel_ids": ("left", None), "retries": 0, "crc_errors": 0,
-       "jitter_max_ms": 0.1, "held": False})
+    d = _ProgressDisplay(
+        2.0, enabled=True, console=Console(file=buf, force_terminal=True, width=160)
+    )
+    d(
+        {
+            "t_s": 1.0,
+            "total_s": 2.0,
+            "phase": "schedule",
+            "frame": 5,
+            "frames": 10,
+            "measured_kpa": [12.5, 0.0],
+            "commanded_kpa": [12.0, 0.0],
+            "channel_ids": ("left", None),
+            "retries": 0,
+            "crc_errors": 0,
+            "jitter_max_ms": 0.1,
+            "held": False,
+        }
+    )
     d.stop()
     text = buf.getvalue()
     assert "1.00/2.00 s" in text and "left=12.5" in text and "jitter max 0.10 ms" in text

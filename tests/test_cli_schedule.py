@@ -33,16 +33,31 @@ def analytic_mechanism(loaded) -> Mechanism:
     n = len(ids)
     act = AnalyticDomeActuator()
     return Mechanism(
-        name=L.name, ids=tuple(ids), mounts_m=mounts, axes=axes, points_m=con.points_m, frames=con.frames,
-        standoff_m=con.standoff_m, curvatures_per_m=np.column_stack([con.k1, con.k2]),
-        actuators=tuple(act for _ in range(n)), disc_radius_m=np.full(n, 0.0275),
-        thickness_m=np.full(n, 0.0025), contact_model=L.contact.model, friction=L.contact.friction,
-        torsional_friction_m=L.contact.torsional_friction_m, p_min_pa=L.pressure.min_pa,
-        p_max_pa=L.pressure.max_pa, max_rate_pa_s=L.pressure.max_rate_pa_s,
-        time_constant_s=L.pressure.time_constant_s, head_mass_kg=L.head.mass_kg,
-        head_inertia_kg_m2=head.inertia_tensor(L.head.mass_kg), head_com_m=head.centre_of_volume_m,
-        correction_box=np.r_[[5e-3] * 3, [np.radians(3)] * 3], valves=np.arange(n),
-        iab_density_kg_m3=np.full(n, 1070.0))
+        name=L.name,
+        ids=tuple(ids),
+        mounts_m=mounts,
+        axes=axes,
+        points_m=con.points_m,
+        frames=con.frames,
+        standoff_m=con.standoff_m,
+        curvatures_per_m=np.column_stack([con.k1, con.k2]),
+        actuators=tuple(act for _ in range(n)),
+        disc_radius_m=np.full(n, 0.0275),
+        thickness_m=np.full(n, 0.0025),
+        contact_model=L.contact.model,
+        friction=L.contact.friction,
+        torsional_friction_m=L.contact.torsional_friction_m,
+        p_min_pa=L.pressure.min_pa,
+        p_max_pa=L.pressure.max_pa,
+        max_rate_pa_s=L.pressure.max_rate_pa_s,
+        time_constant_s=L.pressure.time_constant_s,
+        head_mass_kg=L.head.mass_kg,
+        head_inertia_kg_m2=head.inertia_tensor(L.head.mass_kg),
+        head_com_m=head.centre_of_volume_m,
+        correction_box=np.r_[[5e-3] * 3, [np.radians(3)] * 3],
+        valves=np.arange(n),
+        iab_density_kg_m3=np.full(n, 1070.0),
+    )
 
 
 @pytest.fixture
@@ -72,7 +87,7 @@ def test_schedule_writes_a_valid_schedule_and_reports(files):
     from iabcli.layout import load_layout
 
     loaded = load_layout(layout)
-    sched = read_schedule(out, loaded)           # hash, columns, limits and ramps all checked
+    sched = read_schedule(out, loaded)  # hash, columns, limits and ramps all checked
     assert rec["rows"] == len(sched.t_s) == 61 and rec["layout_sha256"] == loaded.sha256
     assert set(sched.ids) == {i.id for i in loaded.layout.iabs}
     assert rec["qp"]["statuses"] == {"solved": 61}
@@ -100,13 +115,29 @@ def test_simulate_open_and_closed_loop(files):
     assert r.exit_code == 0, r.stderr
     rec = json.loads(r.stdout)
     tr = rec["tracking"]
-    for key in ("max_error_mm", "p90_error_mm", "max_error_deg", "p90_error_deg", "fraction_within"):
+    for key in (
+        "max_error_mm",
+        "p90_error_mm",
+        "max_error_deg",
+        "p90_error_deg",
+        "fraction_within",
+    ):
         assert key in tr and tr[key] is not None
     assert tr["max_error_mm"] < 0.5 and tr["fraction_within"] == 1.0
     assert rec["mode"] == "open-loop" and not rec["contact_lost"]
     assert (tmp / "sim.png").stat().st_size > 10000
-    r = _run("simulate", layout, "--trajectory", traj, "--closed-loop", "--json", "--seed", "2",
-             "--tracker-rate", "50 Hz")
+    r = _run(
+        "simulate",
+        layout,
+        "--trajectory",
+        traj,
+        "--closed-loop",
+        "--json",
+        "--seed",
+        "2",
+        "--tracker-rate",
+        "50 Hz",
+    )
     assert r.exit_code == 0, r.stderr
     rec = json.loads(r.stdout)
     assert rec["mode"] == "closed-loop" and rec["closed_loop"]["tracker_rate_hz"] == 50.0
@@ -132,18 +163,29 @@ def test_schedule_of_another_layout_is_refused(files):
     assert r.exit_code == 2 and r.stdout == ""
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1
-    assert lines[0].startswith(f"{out}:1: layout: schedule was made for layout 'paper-8iab' sha256:")
+    assert lines[0].startswith(
+        f"{out}:1: layout: schedule was made for layout 'paper-8iab' sha256:"
+    )
     assert "regenerate the schedule" in lines[0]
 
 
-@pytest.mark.parametrize("body, message", [
-    ("t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg\n0,0,0,0,0,0,0\n0.5,0,0,0,0,0,0\n0.2,0,0,0,0,0,0\n",
-     "TRAJ:4: t_s: time not increasing (got 0.2 after 0.5)"),
-    ("t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg\n0,0,0,0,0,0,0\n0.5,0,nan,0,0,0,0\n",
-     "TRAJ:3: y_mm: not finite (got 'nan')"),
-    ("t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg\n0,0,0,0,0,0\n",
-     "TRAJ:1: header: missing column(s) rz (expected t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg)"),
-])
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        (
+            "t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg\n0,0,0,0,0,0,0\n0.5,0,0,0,0,0,0\n0.2,0,0,0,0,0,0\n",
+            "TRAJ:4: t_s: time not increasing (got 0.2 after 0.5)",
+        ),
+        (
+            "t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg\n0,0,0,0,0,0,0\n0.5,0,nan,0,0,0,0\n",
+            "TRAJ:3: y_mm: not finite (got 'nan')",
+        ),
+        (
+            "t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg\n0,0,0,0,0,0\n",
+            "TRAJ:1: header: missing column(s) rz (expected t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg)",
+        ),
+    ],
+)
 def test_bad_trajectories_get_one_line_and_exit_2(files, body, message):
     tmp, layout, _ = files
     bad = tmp / "bad.csv"
@@ -155,11 +197,17 @@ def test_bad_trajectories_get_one_line_and_exit_2(files, body, message):
     assert not out.exists()
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--rate", "0 Hz"], "--rate: must be a rate in (0, 10000] (got 0.0)"),
-    (["--rate", "fast"], None),
-    (["--position-tolerance", "-1 mm"], "--position-tolerance: must be a length > 0 (got -0.001)"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--rate", "0 Hz"], "--rate: must be a rate in (0, 10000] (got 0.0)"),
+        (["--rate", "fast"], None),
+        (
+            ["--position-tolerance", "-1 mm"],
+            "--position-tolerance: must be a length > 0 (got -0.001)",
+        ),
+    ],
+)
 def test_bad_schedule_options(files, args, message):
     tmp, layout, traj = files
     r = _run("schedule", layout, traj, "-o", tmp / "s.csv", *args)
@@ -175,19 +223,25 @@ def test_simulate_argument_errors(files):
     tmp, layout, traj = files
     r = _run("simulate", layout)
     assert r.exit_code == 2
-    assert r.stderr.strip() == ("SCHEDULE: missing SCHEDULE (expected a schedule CSV, or --closed-loop "
-                                "with --trajectory)")
+    assert r.stderr.strip() == (
+        "SCHEDULE: missing SCHEDULE (expected a schedule CSV, or --closed-loop with --trajectory)"
+    )
     r = _run("simulate", layout, "--closed-loop")
     assert r.exit_code == 2
-    assert r.stderr.strip() == "--trajectory: --closed-loop needs --trajectory (the target the controller tracks)"
+    assert (
+        r.stderr.strip()
+        == "--trajectory: --closed-loop needs --trajectory (the target the controller tracks)"
+    )
     r = _run("simulate", layout, "--trajectory", traj, "--closed-loop", "--feedback-gain", "0")
     assert r.exit_code == 2 and r.stderr.strip() == "--feedback-gain: must be in (0, 1] (got 0)"
     r = _run("simulate", layout, tmp / "s.csv", "--model-error", "0.1")
-    assert r.exit_code == 2 and r.stderr.strip() == ("--model-error: only with --closed-loop (an open-loop "
-                                                     "replay has no model to be wrong)")
+    assert r.exit_code == 2 and r.stderr.strip() == (
+        "--model-error: only with --closed-loop (an open-loop replay has no model to be wrong)"
+    )
     r = _run("simulate", layout, tmp / "s.csv", "--rate", "200 Hz")
-    assert r.exit_code == 2 and r.stderr.strip() == ("--rate: only with --closed-loop (an open-loop replay "
-                                                     "runs at the schedule's rows)")
+    assert r.exit_code == 2 and r.stderr.strip() == (
+        "--rate: only with --closed-loop (an open-loop replay runs at the schedule's rows)"
+    )
     r = _run("simulate", layout, tmp / "missing.csv")
     assert r.exit_code == 2 and r.stderr.strip() == f"{tmp / 'missing.csv'}: file not found"
 
@@ -198,26 +252,34 @@ def test_schedule_columns_may_come_in_any_order(files):
     assert _run("schedule", layout, traj, "-o", out).exit_code == 0
     lines = out.read_text().splitlines()
     rows = [line.split(",") for line in lines[1:]]
-    swapped = [",".join([r[0]] + r[1:][::-1]) for r in rows]
+    swapped = [",".join([r[0], *r[1:][::-1]]) for r in rows]
     other = tmp / "reversed.csv"
-    other.write_text("\n".join([lines[0]] + swapped) + "\n")
+    other.write_text("\n".join([lines[0], *swapped]) + "\n")
     a = json.loads(_run("simulate", layout, out, "--json").stdout)
     b = json.loads(_run("simulate", layout, other, "--json").stdout)
-    assert a["final_pose"] == b["final_pose"] and a["peak_translation_mm"] == b["peak_translation_mm"]
+    assert (
+        a["final_pose"] == b["final_pose"] and a["peak_translation_mm"] == b["peak_translation_mm"]
+    )
 
 
 def test_layout_that_cannot_hold_the_head_is_an_input_error(files, monkeypatch):
     from dataclasses import replace
 
     tmp, layout, traj = files
-    monkeypatch.setattr(layout_model, "build_mechanism",
-                        lambda loaded: replace(analytic_mechanism(loaded), head_mass_kg=2000.0))
+    monkeypatch.setattr(
+        layout_model,
+        "build_mechanism",
+        lambda loaded: replace(analytic_mechanism(loaded), head_mass_kg=2000.0),
+    )
     out = tmp / "s.csv"
     r = _run("schedule", layout, traj, "-o", out)
     assert r.exit_code == 2 and not out.exists()
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1
-    assert lines[0].startswith(f"{layout}:") and ": iabs: cannot control this layout: no operating point" in lines[0]
+    assert (
+        lines[0].startswith(f"{layout}:")
+        and ": iabs: cannot control this layout: no operating point" in lines[0]
+    )
 
 
 def test_bundled_layout_with_the_membrane_actuator_end_to_end(tmp_path, mechanisms):
@@ -233,7 +295,9 @@ def test_bundled_layout_with_the_membrane_actuator_end_to_end(tmp_path, mechanis
     assert r.exit_code == 0, r.stderr
     rec = json.loads(r.stdout)
     assert rec["rows"] == 31 and rec["qp"]["statuses"] == {"solved": 31}
-    assert 20.6e3 < 1e3 * rec["pressure_range_kpa"][0] and 1e3 * rec["pressure_range_kpa"][1] < 103.5e3
+    assert (
+        1e3 * rec["pressure_range_kpa"][0] > 20.6e3 and 1e3 * rec["pressure_range_kpa"][1] < 103.5e3
+    )
     r = _run("simulate", layout, out, "--trajectory", traj, "--json")
     assert r.exit_code == 0, r.stderr
     sim = json.loads(r.stdout)

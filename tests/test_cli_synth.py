@@ -11,28 +11,39 @@ import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-from pathlib import Path  # noqa: E402
+from pathlib import Path
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-import yaml  # noqa: E402
-from typer.testing import CliRunner  # noqa: E402
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
 
-from iabcli.cli import app  # noqa: E402
-from iabcli.grasp.actuators import AnalyticDomeActuator  # noqa: E402
+from iabcli.cli import app
+from iabcli.grasp.actuators import AnalyticDomeActuator
 
 runner = CliRunner()
 HEAD24 = Path(__file__).resolve().parent.parent / "mechanisms" / "candidates" / "head-24.yaml"
-TEN = ["occiput-low-L", "occiput-low-R", "forehead-L", "forehead-R", "temple-high-L",
-       "temple-high-R", "chin-L", "chin-R", "neck-high-L", "neck-high-R"]
+TEN = [
+    "occiput-low-L",
+    "occiput-low-R",
+    "forehead-L",
+    "forehead-R",
+    "temple-high-L",
+    "temple-high-R",
+    "chin-L",
+    "chin-R",
+    "neck-high-L",
+    "neck-high-R",
+]
 
 
 @pytest.fixture(autouse=True)
 def analytic_actuators(monkeypatch):
     import iabcli.layout.model as model
 
-    monkeypatch.setattr(model, "make_actuator",
-                        lambda t, m, *a, **k: AnalyticDomeActuator(disc_radius_m=t.radius_m))
+    monkeypatch.setattr(
+        model, "make_actuator", lambda t, m, *a, **k: AnalyticDomeActuator(disc_radius_m=t.radius_m)
+    )
 
 
 def _candidates(tmp_path, names=TEN, name="ten", **changes) -> Path:
@@ -51,14 +62,15 @@ def _candidates(tmp_path, names=TEN, name="ten", **changes) -> Path:
 def test_json_report_and_layout_files(tmp_path):
     cand = _candidates(tmp_path)
     out = tmp_path / "rep"
-    res = runner.invoke(app, ["synth", str(cand), "-j", "1", "-o", str(out), "--json",
-                              "--size-top", "1", "-q"])
+    res = runner.invoke(
+        app, ["synth", str(cand), "-j", "1", "-o", str(out), "--json", "--size-top", "1", "-q"]
+    )
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)
     for key in ("types", "min_iabs", "certificate", "best", "evaluated", "elapsed_s"):
         assert key in doc
     assert doc["min_iabs"] == 6
-    assert len(doc["types"]) == 2 ** 5 - 1            # occiput, forehead, temple, chin, neck
+    assert len(doc["types"]) == 2**5 - 1  # occiput, forehead, temple, chin, neck
     assert [c["count"] for c in doc["certificate"]["counts"]][:5] == [1, 2, 3, 4, 5]
     assert all(c["bound"] for c in doc["certificate"]["counts"][:5])
     assert len(doc["best"]) == 2
@@ -69,8 +81,13 @@ def test_json_report_and_layout_files(tmp_path):
     for f in ("index.html", "report.md", "metrics.json", "pareto.png", "layout-rank1.png"):
         assert (out / f).is_file(), f
     md = (out / "report.md").read_text()
-    for heading in ("## Type synthesis", "## Number synthesis and certificate",
-                    "## Quality vs IAB count", "## Ranked layouts (6 IABs)", "## Size synthesis"):
+    for heading in (
+        "## Type synthesis",
+        "## Number synthesis and certificate",
+        "## Quality vs IAB count",
+        "## Ranked layouts (6 IABs)",
+        "## Size synthesis",
+    ):
         assert heading in md
     assert json.loads((out / "metrics.json").read_text())["min_iabs"] == 6
 
@@ -85,7 +102,9 @@ def test_json_report_and_layout_files(tmp_path):
     assert mech.n == 6
     sized = load_layout(doc["best"][0]["sized"]["file"])
     radii = [sized.layout.iab_types[i.type].radius_m for i in sized.layout.iabs]
-    np.testing.assert_allclose(radii, np.array(doc["best"][0]["sized"]["radius_mm"]) / 1e3, atol=1e-6)
+    np.testing.assert_allclose(
+        radii, np.array(doc["best"][0]["sized"]["radius_mm"]) / 1e3, atol=1e-6
+    )
     check = runner.invoke(app, ["check", doc["best"][0]["file"], doc["best"][0]["sized"]["file"]])
     assert check.exit_code == 0, check.output
 
@@ -115,20 +134,41 @@ def test_sphere_report_says_rotation_is_not_controllable(tmp_path):
             continue
         u = -np.array(s["axis"], float)
         mount = u * 0.1
-        sites.append(dict(s, mount=[f"{v * 1e3:.4f} mm" for v in mount],
-                          axis=[round(float(v), 8) for v in -u]))
-    path = _candidates(tmp_path, name="sphere", head=d["head"], sites=sites,
-                       requirements={"hold": "none"})
-    res = runner.invoke(app, ["synth", str(path), "-j", "1", "-o", str(tmp_path / "r"), "--json",
-                              "-q", "--size-top", "0"])
+        sites.append(
+            dict(
+                s, mount=[f"{v * 1e3:.4f} mm" for v in mount], axis=[round(float(v), 8) for v in -u]
+            )
+        )
+    path = _candidates(
+        tmp_path, name="sphere", head=d["head"], sites=sites, requirements={"hold": "none"}
+    )
+    res = runner.invoke(
+        app,
+        [
+            "synth",
+            str(path),
+            "-j",
+            "1",
+            "-o",
+            str(tmp_path / "r"),
+            "--json",
+            "-q",
+            "--size-top",
+            "0",
+        ],
+    )
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)
     assert doc["min_iabs"] is None and doc["best"] == []
     assert "span only 3 directions" in doc["certificate"]["global_bound"]
     md = (tmp_path / "r" / "report.md").read_text()
-    sentence = md[md.index("Not controllable by any number of IABs at these sites:"):].split("\n")[0]
-    assert sentence.endswith("rotation about x (left–right axis); rotation about y (superior axis); "
-                             "rotation about z (anterior axis).")
+    sentence = md[md.index("Not controllable by any number of IABs at these sites:") :].split("\n")[
+        0
+    ]
+    assert sentence.endswith(
+        "rotation about x (left–right axis); rotation about y (superior axis); "
+        "rotation about z (anterior axis)."
+    )
 
 
 def test_bad_options_and_files(tmp_path):
@@ -164,8 +204,9 @@ def test_site_outside_the_actuator_model_names_its_line(tmp_path, monkeypatch):
     res = runner.invoke(app, ["synth", str(cand), "-q", "-o", str(tmp_path / "x")])
     assert res.exit_code == 2
     line = next(i for i, s in enumerate(cand.read_text().splitlines(), 1) if "mount:" in s)
-    assert res.stderr.startswith(f"{cand}:{line}: sites[0].mount: site 'neck-high-L': actuator "
-                                 "model fails at 103.4 kPa")
+    assert res.stderr.startswith(
+        f"{cand}:{line}: sites[0].mount: site 'neck-high-L': actuator model fails at 103.4 kPa"
+    )
     assert not (tmp_path / "x").exists()
 
 
@@ -175,11 +216,17 @@ def test_dask_option_gives_the_same_answer(tmp_path):
     args = [str(cand), "--json", "-q", "--size-top", "0"]
     local = runner.invoke(app, ["synth", *args, "-j", "1", "-o", str(tmp_path / "a")])
     assert local.exit_code == 0, local.output
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  protocol="tcp://", host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
-        res = runner.invoke(app, ["synth", *args, "--dask", cluster.scheduler_address,
-                                  "-o", str(tmp_path / "b")])
+    with distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=False,
+        protocol="tcp://",
+        host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:
+        res = runner.invoke(
+            app, ["synth", *args, "--dask", cluster.scheduler_address, "-o", str(tmp_path / "b")]
+        )
     assert res.exit_code == 0, res.output
     a, b = json.loads(local.stdout), json.loads(res.stdout)
     assert b["executor"].startswith("Dask cluster at tcp://127.0.0.1:")

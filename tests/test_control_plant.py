@@ -6,14 +6,20 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from test_control_fixtures import ellipsoid_mechanism, sphere_plant_and_statics
 
-from iabcli.control.plant import (PlantError, build_plant, left_jacobian, left_jacobian_inverse,
-                                  with_damping, with_force_error, _rotation_matrix)
+from iabcli.control.plant import (
+    PlantError,
+    _rotation_matrix,
+    build_plant,
+    left_jacobian,
+    left_jacobian_inverse,
+    with_damping,
+    with_force_error,
+)
 from iabcli.grasp.actuators import evaluate
 from iabcli.grasp.linear_model import linear_model
 from iabcli.grasp.matrix import grasp_matrix
-
-from test_control_fixtures import ellipsoid_mechanism, sphere_plant_and_statics
 
 RNG = np.random.default_rng(7)
 
@@ -39,7 +45,9 @@ def test_analytic_derivatives_match_central_differences(which, request):
     u, P = _random_state(p)
     lin = p.linearise(u, P)
     h = 1e-7
-    jac = np.column_stack([(p.wrench(u + e, P) - p.wrench(u - e, P)) / (2 * h) for e in h * np.eye(6)])
+    jac = np.column_stack(
+        [(p.wrench(u + e, P) - p.wrench(u - e, P)) / (2 * h) for e in h * np.eye(6)]
+    )
     assert np.allclose(lin.dw_du, jac, rtol=0, atol=1e-6 * np.abs(jac).max())
     jp = np.column_stack([(p.wrench(u, P + e) - p.wrench(u, P - e)) / 2.0 for e in np.eye(p.n)])
     assert np.allclose(lin.dw_dp, jp, rtol=0, atol=1e-6 * np.abs(jp).max())
@@ -58,8 +66,12 @@ def test_forces_are_the_gradient_of_the_potential(which, request):
     p = request.getfixturevalue(which)
     u, P = _random_state(p, 2.0)
     h = 1e-7
-    grad = np.array([-(p.potential_energy(u + e, P) - p.potential_energy(u - e, P)) / (2 * h)
-                     for e in h * np.eye(6)])
+    grad = np.array(
+        [
+            -(p.potential_energy(u + e, P) - p.potential_energy(u - e, P)) / (2 * h)
+            for e in h * np.eye(6)
+        ]
+    )
     w = p.wrench(u, P)
     moment_about_head_origin = w[3:] - np.cross(u[:3], w[:3])
     gen = np.concatenate([w[:3], left_jacobian(u[3:]).T @ moment_about_head_origin])
@@ -83,9 +95,13 @@ def test_linearisation_is_the_grasp_cores_compliant_model():
     g = grasp_matrix(mech.points_m, mech.frames, mech.contact_model)
     lm = linear_model(g, mech.contact_model, kn, gain, c, 0.09)
     lin = p.linearise(np.zeros(6), op)
-    assert np.allclose(-lin.dw_du, lm.head_stiffness, rtol=0, atol=1e-3 * np.abs(lm.head_stiffness).max())
+    assert np.allclose(
+        -lin.dw_du, lm.head_stiffness, rtol=0, atol=1e-3 * np.abs(lm.head_stiffness).max()
+    )
     assert np.allclose(lin.dw_dp, lm.blocked_wrench_map, rtol=1e-9, atol=1e-12)
-    assert np.allclose(lin.manipulation(), lm.manipulation, rtol=0, atol=2e-2 * np.abs(lm.manipulation).max())
+    assert np.allclose(
+        lin.manipulation(), lm.manipulation, rtol=0, atol=2e-2 * np.abs(lm.manipulation).max()
+    )
 
 
 def test_static_pose_matches_the_grasp_cores_nonlinear_statics_on_a_sphere():
@@ -115,7 +131,7 @@ def test_rotation_helpers():
 
 def test_inertia_includes_the_moving_dome_mass(plant):
     mech = ellipsoid_mechanism()
-    m_disc = 1070.0 * np.pi * 0.0275 ** 2 * 0.0025
+    m_disc = 1070.0 * np.pi * 0.0275**2 * 0.0025
     assert np.allclose(plant.iab_mass_kg, m_disc / 3)
     assert np.isclose(plant.inertial_mass_kg, mech.head_mass_kg + 8 * m_disc / 3)
     mm = plant.mass_matrix()
@@ -133,8 +149,9 @@ def test_damping_ratio_sets_beta_from_the_slowest_mode(plant):
 def test_force_error_scales_the_normal_forces(plant):
     q = with_force_error(plant, 1.1)
     P = plant.operating_pressures_pa
-    assert np.allclose(q.contact_state(np.zeros(6), P).normal_n,
-                       1.1 * plant.contact_state(np.zeros(6), P).normal_n)
+    assert np.allclose(
+        q.contact_state(np.zeros(6), P).normal_n, 1.1 * plant.contact_state(np.zeros(6), P).normal_n
+    )
     assert with_force_error(plant, 1.0) is plant
 
 
@@ -156,9 +173,9 @@ def test_iab_modal_masses_against_quadrature():
     assert np.isclose(disc_modal_mass_kg(rho, a, h), ref)
     # thick hemisphere A = 20 mm, B = 22 mm inflated to a = 30 mm: ½ m ȧ² = ½ ∫ ρ v² dV
     A, B, ap = 0.020, 0.022, 0.030
-    b = np.cbrt(ap ** 3 + B ** 3 - A ** 3)
+    b = np.cbrt(ap**3 + B**3 - A**3)
     ke = 0.5 * rho * quad(lambda r: (ap * ap / r / r) ** 2 * 2 * np.pi * r * r, ap, b)[0]
     assert np.isclose(0.5 * sphere_shell_modal_mass_kg(rho, A, B, ap), ke)
     # thin-shell limit: the whole hemisphere's mass moves with the apex
     thin = sphere_shell_modal_mass_kg(rho, 0.02, 0.02001, 0.02)
-    assert np.isclose(thin, rho * 2 * np.pi * 0.02 ** 2 * 1e-5, rtol=1e-3)
+    assert np.isclose(thin, rho * 2 * np.pi * 0.02**2 * 1e-5, rtol=1e-3)

@@ -6,13 +6,21 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from test_control_fixtures import ellipsoid_mechanism
 
 from iabcli.control.plant import build_plant
-from iabcli.control.schedule_qp import (ScheduleController, ScheduleOptions, interpolate_pose,
-                                        limit_names, plan_schedule, pose_error, schedule_times,
-                                        solve_step_cvxpy, LIMIT_RATE, LIMIT_FORCE_FLOOR)
-
-from test_control_fixtures import ellipsoid_mechanism
+from iabcli.control.schedule_qp import (
+    LIMIT_FORCE_FLOOR,
+    LIMIT_RATE,
+    ScheduleController,
+    ScheduleOptions,
+    interpolate_pose,
+    limit_names,
+    plan_schedule,
+    pose_error,
+    schedule_times,
+    solve_step_cvxpy,
+)
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +74,7 @@ def test_commands_respect_the_pressure_and_rate_limits_and_misses_are_reported(p
     first = res.unreachable[0]
     assert first.t_start_s == 0.0 and np.isclose(first.max_error_mm, 4.0)
     assert "pressure-rate limit" in first.limited_by
-    assert res.error_mm[-1] < 1e-3                    # reached once the ramp is done
+    assert res.error_mm[-1] < 1e-3  # reached once the ramp is done
     assert res.limits[0] & LIMIT_RATE
 
 
@@ -86,8 +94,10 @@ def test_normal_force_floor_holds_up_to_the_linearisation_error(plant):
     f_op = plant.contact_state(np.zeros(6), plant.operating_pressures_pa).normal_n
     floor = replace(plant, min_normal_force_n=float(f_op.min()) - 2.0)
     res = plan_schedule(floor, *_hold(np.r_[3e-3, 0, 0, 0, 0, 0], 1.0))
-    fmin = min(floor.contact_state(u, p).normal_n.min()
-               for u, p in zip(res.model_pose, res.model_pressures_pa))
+    fmin = min(
+        floor.contact_state(u, p).normal_n.min()
+        for u, p in zip(res.model_pose, res.model_pressures_pa, strict=False)
+    )
     assert fmin >= floor.min_normal_force_n - 0.5
     assert any("normal-force floor" in s.limited_by for s in res.unreachable)
     assert np.any(res.limits & LIMIT_FORCE_FLOOR)
@@ -98,7 +108,7 @@ def test_osqp_step_matches_a_cvxpy_solution_of_the_same_qp(plant):
     target = np.r_[1e-3, -0.5e-3, 0.2e-3, 0.005, 0.01, -0.004]
     data, _ = ctrl.step_data(target)
     x = solve_step_cvxpy(data)
-    z_ref = np.clip(ctrl.p_op + ctrl.p_scale * x[:plant.n], plant.p_min_pa, plant.p_max_pa)
+    z_ref = np.clip(ctrl.p_op + ctrl.p_scale * x[: plant.n], plant.p_min_pa, plant.p_max_pa)
     res = ctrl.step(target)
     assert np.allclose(res.command_pa, z_ref, rtol=0, atol=1e-3 * ctrl.p_scale)
 
@@ -118,5 +128,7 @@ def test_limit_names_and_time_helpers():
     assert np.allclose(ts, [0, 0.25, 0.5, 0.75, 1.0])
     pose = interpolate_pose(np.array([0.0, 1.0]), np.array([np.zeros(6), np.ones(6)]), [0.5, 2.0])
     assert np.allclose(pose, [[0.5] * 6, [1.0] * 6])
-    mm, deg = pose_error(np.r_[1e-3, 0, 0, 0, 0, np.radians(2)], np.r_[0, 0, 0, 0, 0, np.radians(0.5)])
+    mm, deg = pose_error(
+        np.r_[1e-3, 0, 0, 0, 0, np.radians(2)], np.r_[0, 0, 0, 0, 0, np.radians(0.5)]
+    )
     assert np.isclose(mm[0], 1.0) and np.isclose(deg[0], 1.5)

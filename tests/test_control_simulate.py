@@ -5,13 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from test_control_fixtures import ellipsoid_mechanism, sphere_plant_and_statics
 
 from iabcli.control.plant import build_plant, with_damping
 from iabcli.control.schedule_qp import plan_schedule
-from iabcli.control.simulate import (HeadDynamics, PressureHistory, integrate, simulate_schedule,
-                                     tracking_metrics)
-
-from test_control_fixtures import ellipsoid_mechanism, sphere_plant_and_statics
+from iabcli.control.simulate import (
+    HeadDynamics,
+    PressureHistory,
+    integrate,
+    simulate_schedule,
+    tracking_metrics,
+)
 
 
 @pytest.fixture(scope="module")
@@ -23,8 +27,9 @@ def test_undamped_head_conserves_energy(plant):
     free = with_damping(plant, 0.0)
     dyn = HeadDynamics(free)
     p = free.operating_pressures_pa
-    y0 = dyn.initial_state(np.r_[0.5e-3, -0.3e-3, 0.2e-3, 0.01, -0.005, 0.008],
-                           np.r_[1e-3, 0, 0, 0, 0.01, 0])
+    y0 = dyn.initial_state(
+        np.r_[0.5e-3, -0.3e-3, 0.2e-3, 0.01, -0.005, 0.008], np.r_[1e-3, 0, 0, 0, 0.01, 0]
+    )
     sol = integrate(dyn, y0, 0.0, 0.5, lambda t: p, method="DOP853", rtol=1e-11)
     energy = np.array([dyn.energy(y, p) for y in sol.y.T[::10]])
     swing = max(np.ptp([dyn.kinetic_energy(y) for y in sol.y.T[::10]]), 1e-300)
@@ -67,8 +72,9 @@ def test_pressure_history_is_the_exact_first_order_lag():
         k = int(np.searchsorted(t, tt, side="right")) - 1
         return (z[k] - p) / 0.05
 
-    ref = solve_ivp(rhs, (0.0, 0.4), [0.0, 1e3], rtol=1e-10, atol=1e-6, max_step=1e-3,
-                    dense_output=True)
+    ref = solve_ivp(
+        rhs, (0.0, 0.4), [0.0, 1e3], rtol=1e-10, atol=1e-6, max_step=1e-3, dense_output=True
+    )
     for tt in (0.0, 0.05, 0.1, 0.17, 0.25, 0.33, 0.4):
         assert np.allclose(hist.at(tt), ref.sol(tt), rtol=0, atol=1e-2)
     assert np.allclose(hist.at(-1.0), [0.0, 1e3])
@@ -95,8 +101,8 @@ def test_replayed_schedule_tracks_its_trajectory(plant):
 def test_tracking_metrics_on_known_errors():
     t = np.linspace(0, 1, 11)
     pose = np.zeros((11, 6))
-    pose[:, 0] = np.linspace(0, 1e-3, 11)            # 0 ... 1 mm translation error
-    pose[:, 5] = np.radians(0.2)                      # 0.2 deg rotation error everywhere
+    pose[:, 0] = np.linspace(0, 1e-3, 11)  # 0 ... 1 mm translation error
+    pose[:, 5] = np.radians(0.2)  # 0.2 deg rotation error everywhere
     met = tracking_metrics(t, pose, t, np.zeros((11, 6)))
     assert np.isclose(met.max_error_mm, 1.0) and np.isclose(met.p90_error_mm, 0.9)
     assert np.isclose(met.max_error_deg, 0.2)

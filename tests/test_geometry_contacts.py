@@ -6,14 +6,14 @@ import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-from pathlib import Path  # noqa: E402
+from pathlib import Path
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-from hypothesis import given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from iabcli.geometry import (  # noqa: E402
+from iabcli.geometry import (
     DEFAULT_HEAD_SEMI_AXES_M,
     ON_SURFACE_TOLERANCE_M,
     ContactError,
@@ -29,13 +29,28 @@ HEAD_MESH = Path(__file__).resolve().parent.parent / "mechanisms" / "heads" / "h
 
 # Eight sites like the paper's Fig. 4 (neck, occiput, forehead, chin; left/right), as directions
 # from the head origin: the contact is where that direction meets the head.
-SITE_DIRECTIONS = np.array([
-    [0.55, -0.75, -0.35], [-0.55, -0.75, -0.35],    # neck-L, neck-R (infero-lateral)
-    [0.40, -0.35, -0.85], [-0.40, -0.35, -0.85],    # occiput-L/R (skull base)
-    [0.35, 0.55, 0.75], [-0.35, 0.55, 0.75],        # forehead-L/R
-    [0.30, -0.70, 0.65], [-0.30, -0.70, 0.65],      # chin-L/R
-])
-SITE_IDS = ["neck-L", "neck-R", "occiput-L", "occiput-R", "forehead-L", "forehead-R", "chin-L", "chin-R"]
+SITE_DIRECTIONS = np.array(
+    [
+        [0.55, -0.75, -0.35],
+        [-0.55, -0.75, -0.35],  # neck-L, neck-R (infero-lateral)
+        [0.40, -0.35, -0.85],
+        [-0.40, -0.35, -0.85],  # occiput-L/R (skull base)
+        [0.35, 0.55, 0.75],
+        [-0.35, 0.55, 0.75],  # forehead-L/R
+        [0.30, -0.70, 0.65],
+        [-0.30, -0.70, 0.65],  # chin-L/R
+    ]
+)
+SITE_IDS = [
+    "neck-L",
+    "neck-R",
+    "occiput-L",
+    "occiput-R",
+    "forehead-L",
+    "forehead-R",
+    "chin-L",
+    "chin-R",
+]
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +81,9 @@ def realistic_layout(head, standoffs_m, tilt_deg=5.0, seed=0):
 
 def assert_frames_valid(c):
     r = c.frames
-    np.testing.assert_allclose(np.swapaxes(r, 1, 2) @ r, np.broadcast_to(np.eye(3), r.shape), atol=1e-12)
+    np.testing.assert_allclose(
+        np.swapaxes(r, 1, 2) @ r, np.broadcast_to(np.eye(3), r.shape), atol=1e-12
+    )
     np.testing.assert_allclose(np.linalg.det(r), 1.0, atol=1e-12)
     np.testing.assert_allclose(r[:, :, 2], c.normals, atol=1e-15)
 
@@ -76,7 +93,9 @@ def test_head_on_layout_on_ellipsoid_is_exact(ellipsoid):
     surf, n, mounts, _ = realistic_layout(ellipsoid, s)
     c = contacts_from_rays(ellipsoid, mounts, -n, SITE_IDS)
     assert c.ids == tuple(SITE_IDS) and len(c) == 8
-    np.testing.assert_allclose(c.points_m, surf, atol=1e-12)  # normal line meets the surface at surf
+    np.testing.assert_allclose(
+        c.points_m, surf, atol=1e-12
+    )  # normal line meets the surface at surf
     np.testing.assert_allclose(c.standoff_m, s, atol=1e-12)
     np.testing.assert_allclose(c.normals, -n, atol=1e-12)
     np.testing.assert_allclose(c.axis_normal_cos, 1.0, atol=1e-12)
@@ -116,19 +135,27 @@ def test_tangent_x_is_superior_axis_projection(ellipsoid):
     c = contacts_from_rays(ellipsoid, mounts, -n, SITE_IDS)
     ey = np.array([0.0, 1.0, 0.0])
     proj = ey - (c.normals @ ey)[:, None] * c.normals
-    np.testing.assert_allclose(c.frames[:, :, 0], proj / np.linalg.norm(proj, axis=1, keepdims=True), atol=1e-12)
-    np.testing.assert_allclose(c.frames[:, :, 1], np.cross(c.normals, c.frames[:, :, 0]), atol=1e-12)
+    np.testing.assert_allclose(
+        c.frames[:, :, 0], proj / np.linalg.norm(proj, axis=1, keepdims=True), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        c.frames[:, :, 1], np.cross(c.normals, c.frames[:, :, 0]), atol=1e-12
+    )
 
 
 def test_frame_at_the_vertex_falls_back_to_left_axis(ellipsoid):
     c = contacts_from_rays(ellipsoid, [[0.0, 0.13, 0.0]], [[0.0, -1.0, 0.0]], ["vertex"])
     # z = inward normal (0, -1, 0) is parallel to +y, so x = +x and y = z x x = +z.
-    np.testing.assert_allclose(c.frames[0], np.column_stack([[1, 0, 0], [0, 0, 1], [0, -1, 0]]), atol=1e-15)
+    np.testing.assert_allclose(
+        c.frames[0], np.column_stack([[1, 0, 0], [0, 0, 1], [0, -1, 0]]), atol=1e-15
+    )
     assert c.standoff_m[0] == pytest.approx(0.03)
 
 
 @settings(derandomize=True, max_examples=200)
-@given(st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3).filter(lambda v: np.linalg.norm(v) > 1e-3))
+@given(
+    st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3).filter(lambda v: np.linalg.norm(v) > 1e-3)
+)
 def test_contact_frames_are_rotations_with_z_normal(v):
     z = np.asarray(v) / np.linalg.norm(v)
     r = contact_frames(z)
@@ -138,7 +165,7 @@ def test_contact_frames_are_rotations_with_z_normal(v):
 
 
 def test_curvature_forms_have_the_principal_curvatures(ellipsoid):
-    _, n, mounts, axes = realistic_layout(ellipsoid, np.full(8, 0.03), tilt_deg=8.0)
+    _, _n, mounts, axes = realistic_layout(ellipsoid, np.full(8, 0.03), tilt_deg=8.0)
     c = contacts_from_rays(ellipsoid, mounts, axes, SITE_IDS)
     k = np.linalg.eigvalsh(c.curvature_forms)
     np.testing.assert_allclose(k[:, 1], c.k1, rtol=1e-12)
@@ -160,7 +187,7 @@ def test_contacts_are_read_only(ellipsoid):
 @pytest.mark.parametrize("head_name", ["ellipsoid", "mesh_head"])
 def test_ray_that_misses_names_the_iab(request, head_name):
     head = request.getfixturevalue(head_name)
-    _, n, mounts, axes = realistic_layout(head, np.full(8, 0.03))
+    _, _n, mounts, axes = realistic_layout(head, np.full(8, 0.03))
     axes[0] = -axes[0]  # neck-L now points away from the head
     axes[3] = -axes[3]
     with pytest.raises(ContactError) as info:
@@ -192,9 +219,11 @@ def test_mount_on_the_surface_is_refused(ellipsoid):
 
 
 def test_zero_axis_is_refused(ellipsoid):
-    _, n, mounts, axes = realistic_layout(ellipsoid, np.full(8, 0.03))
+    _, _n, mounts, axes = realistic_layout(ellipsoid, np.full(8, 0.03))
     axes[4] = 0.0
-    with pytest.raises(ContactError, match=r"^IAB 'forehead-L' axis must be a finite non-zero vector$"):
+    with pytest.raises(
+        ContactError, match=r"^IAB 'forehead-L' axis must be a finite non-zero vector$"
+    ):
         contacts_from_rays(ellipsoid, mounts, axes, SITE_IDS)
 
 

@@ -6,17 +6,17 @@ import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-import trimesh  # noqa: E402
+import numpy as np
+import pytest
+import trimesh
 
-from iabcli.geometry import (  # noqa: E402
+from iabcli.geometry import (
     DEFAULT_HEAD_SEMI_AXES_M,
     EllipsoidHead,
     HeadModelError,
     MeshHead,
 )
-from iabcli.geometry.head import _fit_graph  # noqa: E402
+from iabcli.geometry.head import _fit_graph
 
 AXES = np.array(DEFAULT_HEAD_SEMI_AXES_M)
 
@@ -54,7 +54,7 @@ def test_ellipsoid_ray_cast_matches_closed_form_quadratic():
     directions = targets - origins
     hits = head.ray_cast(origins, directions)
     hit_count = 0
-    for o, d, hit, t in zip(origins, directions, hits.hit, hits.t_m):
+    for o, d, hit, t in zip(origins, directions, hits.hit, hits.t_m, strict=False):
         u = d / np.linalg.norm(d)
         q = (o - centre) / AXES
         w = u / AXES
@@ -174,7 +174,9 @@ def test_ellipsoid_contains_volume_inertia_bounding_radius():
         head.inertia_tensor(0.0)
 
 
-@pytest.mark.parametrize("axes", [[0.1, 0.1], [0.1, -0.1, 0.1], [0.1, 0.0, 0.1], [np.nan, 0.1, 0.1]])
+@pytest.mark.parametrize(
+    "axes", [[0.1, 0.1], [0.1, -0.1, 0.1], [0.1, 0.0, 0.1], [np.nan, 0.1, 0.1]]
+)
 def test_bad_ellipsoid_is_refused(axes):
     with pytest.raises(HeadModelError, match="semi-axes"):
         EllipsoidHead(axes)
@@ -211,7 +213,9 @@ def test_non_watertight_mesh_is_refused(tmp_path):
     mesh.update_faces(np.arange(len(mesh.faces)) != 7)  # punch a hole
     path = tmp_path / "holey.stl"
     mesh.export(path)
-    with pytest.raises(HeadModelError, match=r"is not watertight \(3 boundary or non-manifold edges\)"):
+    with pytest.raises(
+        HeadModelError, match=r"is not watertight \(3 boundary or non-manifold edges\)"
+    ):
         MeshHead(path)
     with pytest.raises(HeadModelError, match=r"^mesh is not watertight"):
         MeshHead(mesh)
@@ -264,7 +268,9 @@ def test_mesh_ray_cast_on_icosphere_within_facet_depth(sphere_meshes, sub):
 def test_mesh_ray_misses_and_exits(sphere_meshes):
     r, heads = sphere_meshes
     head = heads[3]
-    hits = head.ray_cast([[0.0, 2 * r, 2 * r], [0.0, 0.0, 0.0]], [[0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
+    hits = head.ray_cast(
+        [[0.0, 2 * r, 2 * r], [0.0, 0.0, 0.0]], [[0.0, 0.0, -1.0], [1.0, 0.0, 0.0]]
+    )
     assert hits.hit.tolist() == [False, True]
     assert hits.t_m[0] == np.inf and np.isnan(hits.points_m[0]).all()
     assert hits.t_m[1] == pytest.approx(r, abs=facet_depth(head.mesh, r))
@@ -326,8 +332,14 @@ def test_torus_curvature_signs_convex_positive():
     head = MeshHead(trimesh.creation.torus(big, small, major_sections=96, minor_sections=48))
     v = np.linspace(0, 2 * np.pi, 13)[:-1]
     phi = 0.3
-    p = np.stack([(big + small * np.cos(v)) * np.cos(phi), (big + small * np.cos(v)) * np.sin(phi),
-                  small * np.sin(v)], axis=1)
+    p = np.stack(
+        [
+            (big + small * np.cos(v)) * np.cos(phi),
+            (big + small * np.cos(v)) * np.sin(phi),
+            small * np.sin(v),
+        ],
+        axis=1,
+    )
     c = head.principal_curvatures(p)
     np.testing.assert_allclose(c.k1, 1 / small, rtol=2e-2)
     np.testing.assert_allclose(c.k2, np.cos(v) / (big + small * np.cos(v)), atol=0.1)
@@ -349,7 +361,9 @@ def test_mesh_inertia_and_bounding_radius(sphere_meshes):
     head = heads[4]
     m = 4.5
     # Solid sphere: 2/5 m R^2 on the diagonal; the inscribed mesh is a little smaller.
-    np.testing.assert_allclose(head.inertia_tensor(m), 0.4 * m * r * r * np.eye(3), rtol=5e-3, atol=1e-9)
+    np.testing.assert_allclose(
+        head.inertia_tensor(m), 0.4 * m * r * r * np.eye(3), rtol=5e-3, atol=1e-9
+    )
     assert head.bounding_radius_m == pytest.approx(r, rel=1e-12)
     shifted = trimesh.creation.icosphere(subdivisions=4, radius=r)
     c = np.array([0.01, 0.02, 0.0])
@@ -364,4 +378,6 @@ def test_ellipsoid_mesh_mass_properties_match_closed_form():
     mesh.apply_scale(AXES)
     head, exact = MeshHead(mesh), EllipsoidHead(AXES)
     assert head.volume_m3 == pytest.approx(exact.volume_m3, rel=5e-3)
-    np.testing.assert_allclose(head.inertia_tensor(5.0), exact.inertia_tensor(5.0), rtol=1e-2, atol=1e-6)
+    np.testing.assert_allclose(
+        head.inertia_tensor(5.0), exact.inertia_tensor(5.0), rtol=1e-2, atol=1e-6
+    )

@@ -6,16 +6,16 @@ import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-from pathlib import Path  # noqa: E402
+import subprocess
+import sys
+from pathlib import Path
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-import trimesh  # noqa: E402
+import numpy as np
+import pytest
+import trimesh
 
-from iabcli.geometry import MeshHead  # noqa: E402
-from iabcli.geometry.head_shape import geodesic_sphere, head_like_mesh  # noqa: E402
+from iabcli.geometry import MeshHead
+from iabcli.geometry.head_shape import geodesic_sphere, head_like_mesh
 
 REPO = Path(__file__).resolve().parent.parent
 HEAD_MESH = REPO / "mechanisms" / "heads" / "head-small.stl"
@@ -32,8 +32,9 @@ def test_geodesic_sphere_counts_and_closure(f):
 
 def same_mesh(a: trimesh.Trimesh, b: trimesh.Trimesh) -> bool:
     """Equal faces and vertices to 1 um (STL stores float32; libm may differ in the last ulp)."""
-    return (np.array_equal(a.faces, b.faces)
-            and np.allclose(a.vertices, b.vertices, rtol=0.0, atol=1e-6))
+    return np.array_equal(a.faces, b.faces) and np.allclose(
+        a.vertices, b.vertices, rtol=0.0, atol=1e-6
+    )
 
 
 def load_raw(path: Path) -> trimesh.Trimesh:
@@ -49,8 +50,11 @@ def test_committed_mesh_is_the_generated_one(tmp_path):
 def test_script_regenerates_the_mesh_deterministically(tmp_path):
     outs = [tmp_path / "a.stl", tmp_path / "b.stl"]
     for out in outs:
-        subprocess.run([sys.executable, str(REPO / "scripts" / "make_head_mesh.py"), "--out", str(out)],
-                       check=True, capture_output=True)
+        subprocess.run(
+            [sys.executable, str(REPO / "scripts" / "make_head_mesh.py"), "--out", str(out)],
+            check=True,
+            capture_output=True,
+        )
     assert outs[0].read_bytes() == outs[1].read_bytes()  # same machine: byte for byte
     assert same_mesh(load_raw(outs[0]), load_raw(HEAD_MESH))
 

@@ -19,8 +19,9 @@ def test_analytic_derivatives_match_finite_differences():
     dfds = (a.normal_force_n(p, s + hs) - a.normal_force_n(p, s - hs)) / (2 * hs)
     np.testing.assert_allclose(a.force_gain_n_per_pa(p, s), dfdp, rtol=1e-6)
     np.testing.assert_allclose(a.normal_stiffness_n_per_m(p, s), -dfds, rtol=1e-5)
-    np.testing.assert_allclose(np.pi * a.contact_radius_m(p, s) ** 2 * p, a.normal_force_n(p, s),
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        np.pi * a.contact_radius_m(p, s) ** 2 * p, a.normal_force_n(p, s), rtol=1e-12
+    )
 
 
 def test_force_rises_with_pressure_and_falls_with_standoff():
@@ -48,9 +49,11 @@ class _Limited(AnalyticDomeActuator):
 
 def test_usable_pressure_range_shrinks_to_the_model_domain():
     from iabcli.grasp.actuators import usable_pressure_range
+
     psi = 6894.757
-    lo, hi = usable_pressure_range([_Limited(), AnalyticDomeActuator()], [0.012, 0.012],
-                                   3 * psi, 15 * psi)
+    lo, hi = usable_pressure_range(
+        [_Limited(), AnalyticDomeActuator()], [0.012, 0.012], 3 * psi, 15 * psi
+    )
     np.testing.assert_allclose(lo, 3 * psi)
     assert hi[0] == pytest.approx(12 * psi, rel=1e-9) and hi[1] == 15 * psi
     lo, hi = usable_pressure_range([_Limited()], [0.001], 3 * psi, 15 * psi)
@@ -59,11 +62,13 @@ def test_usable_pressure_range_shrinks_to_the_model_domain():
 
 def test_analysis_reports_shrunk_limits_and_refuses_unusable_iabs():
     from test_grasp_fixtures import paper_like_ellipsoid
+
     from iabcli.errors import InputError
     from iabcli.grasp import analyze_contacts
+
     psi = 6894.757
     pts, fr, s, acts = paper_like_ellipsoid()
-    acts = [_Limited()] + acts[1:]
+    acts = [_Limited(), *acts[1:]]
     a = analyze_contacts(pts, fr, s, "soft-finger", 0.5, None, acts, 3 * psi, 15 * psi, 5.0)
     assert a.pressure_max_pa[0] == pytest.approx(12 * psi, rel=1e-9)
     assert a.notes and a.notes[0].startswith("IAB 0: maximum pressure reduced to 82.74 kPa")

@@ -6,8 +6,8 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np
 import pytest
-
 from test_grasp_fixtures import AnalyticDomeActuator, ellipsoid_contacts, paper_like_ellipsoid
+
 from iabcli.grasp import analyze_contacts
 
 PSI = 6894.757
@@ -54,8 +54,18 @@ def test_mirror_symmetric_layout_through_the_whole_pipeline(analysis):
 def test_infeasible_layout_still_reports_geometry_and_reason():
     d = np.array([[0.3, 0.2, 1.0], [-0.3, 0.2, 1.0], [0.0, -0.3, 1.0], [0.2, 0.5, 0.8]])
     pts, fr = ellipsoid_contacts(d)
-    a = analyze_contacts(pts, fr, np.full(4, 0.012), "point-with-friction", 0.5, None,
-                         [AnalyticDomeActuator()] * 4, 3 * PSI, 15 * PSI, 5.0)
+    a = analyze_contacts(
+        pts,
+        fr,
+        np.full(4, 0.012),
+        "point-with-friction",
+        0.5,
+        None,
+        [AnalyticDomeActuator()] * 4,
+        3 * PSI,
+        15 * PSI,
+        5.0,
+    )
     assert not a.operating.feasible and a.operating.reason
     assert a.linear is None and a.manipulability is None and a.workspace is None
     assert a.rank_g == 6 and not a.closure.force_closure
@@ -65,28 +75,62 @@ def test_summary_is_json_ready_with_the_issue_keys(analysis):
     import json
 
     from iabcli.grasp import analysis_summary
+
     ids = [f"iab{i}" for i in range(8)]
     d = json.loads(json.dumps(analysis_summary(analysis, ids)))
-    for key in ("rank_G", "force_closure", "force_closure_margin", "null_space_dim",
-                "grasp_classes", "operating_point", "manipulability", "internal_forces",
-                "wrench_capacity", "workspace"):
+    for key in (
+        "rank_G",
+        "force_closure",
+        "force_closure_margin",
+        "null_space_dim",
+        "grasp_classes",
+        "operating_point",
+        "manipulability",
+        "internal_forces",
+        "wrench_capacity",
+        "workspace",
+    ):
         assert key in d
     assert set(d["operating_point"]["pressures_kpa"]) == set(ids)
     assert d["operating_point"]["feasible"] is True
-    for key in ("translational_semi_axes_mm", "rotational_semi_axes_deg", "yoshikawa",
-                "condition_number", "uncontrollable_dofs"):
+    for key in (
+        "translational_semi_axes_mm",
+        "rotational_semi_axes_deg",
+        "yoshikawa",
+        "condition_number",
+        "uncontrollable_dofs",
+    ):
         assert key in d["manipulability"]
     for key in ("controllable_dim", "squeeze_feasible", "squeeze_margin"):
         assert key in d["internal_forces"]
 
 
 def test_linearisation_at_an_infeasible_point_on_request():
-    d = np.array([[0.3, 0.2, 1.0], [-0.3, 0.2, 1.0], [0.0, -0.3, 1.0], [0.2, 0.5, 0.8],
-                  [0.0, 0.0, -1.0], [0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]])
+    d = np.array(
+        [
+            [0.3, 0.2, 1.0],
+            [-0.3, 0.2, 1.0],
+            [0.0, -0.3, 1.0],
+            [0.2, 0.5, 0.8],
+            [0.0, 0.0, -1.0],
+            [0.5, 0.0, 0.0],
+            [-0.5, 0.0, 0.0],
+        ]
+    )
     pts, fr = ellipsoid_contacts(d)
     # 80 kg "head": too heavy for 3–15 psi, but the linear model is still wanted for a report
-    a = analyze_contacts(pts, fr, np.full(7, 0.012), "soft-finger", 0.5, None,
-                         [AnalyticDomeActuator()] * 7, 3 * PSI, 15 * PSI, 80.0,
-                         linearise_when_infeasible=True)
+    a = analyze_contacts(
+        pts,
+        fr,
+        np.full(7, 0.012),
+        "soft-finger",
+        0.5,
+        None,
+        [AnalyticDomeActuator()] * 7,
+        3 * PSI,
+        15 * PSI,
+        80.0,
+        linearise_when_infeasible=True,
+    )
     assert not a.operating.feasible and "kPa" in a.operating.reason
     assert a.linear is not None and a.manipulability is not None and a.workspace is not None

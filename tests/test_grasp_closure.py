@@ -6,8 +6,8 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np
 import pytest
-
 from test_grasp_fixtures import paper_like_ellipsoid, sphere_contacts
+
 from iabcli.grasp.closure import ClosureProblem, force_closure, screen_closure
 from iabcli.grasp.matrix import grasp_matrix
 
@@ -67,7 +67,7 @@ def test_margin_is_unit_independent():
     g_m = grasp_matrix(pts, fr, "soft-finger")
     g_mm = grasp_matrix(1e3 * pts, fr, "soft-finger")
     a = force_closure(g_m, "soft-finger", 0.5, 0.01)
-    b = force_closure(g_mm, "soft-finger", 0.5, 10.0)   # γ in the same (mm) unit
+    b = force_closure(g_mm, "soft-finger", 0.5, 10.0)  # γ in the same (mm) unit
     assert a.force_closure and b.force_closure
     assert a.margin == pytest.approx(b.margin, abs=1e-6)
 
@@ -89,10 +89,11 @@ def test_batched_screen_matches_one_by_one():
     for k in range(12):
         n_dirs = rng.normal(size=(3, 3))
         if k % 3 == 0:
-            n_dirs[1] = -n_dirs[0]          # some antipodal pairs
+            n_dirs[1] = -n_dirs[0]  # some antipodal pairs
         pts, fr = sphere_contacts(n_dirs, R)
-        gs.append(grasp_matrix(pts + rng.normal(scale=0.02, size=(3, 3)), fr,
-                               "point-with-friction"))
+        gs.append(
+            grasp_matrix(pts + rng.normal(scale=0.02, size=(3, 3)), fr, "point-with-friction")
+        )
     gs = np.array(gs)
     scr = screen_closure(gs, "point-with-friction", 0.6)
     for k in range(len(gs)):

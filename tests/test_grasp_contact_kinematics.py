@@ -8,9 +8,15 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from iabcli.grasp.contact_kinematics import (contact_rates, plane_forms, r_psi,
-                                             rolling_speed_ratio, sphere_chart, sphere_forms,
-                                             surface_forms)
+from iabcli.grasp.contact_kinematics import (
+    contact_rates,
+    plane_forms,
+    r_psi,
+    rolling_speed_ratio,
+    sphere_chart,
+    sphere_forms,
+    surface_forms,
+)
 
 
 def test_r_psi_is_a_symmetric_involution():
@@ -52,7 +58,7 @@ def _contact_coordinates(ra, rb, centre_b, rot_b):
     the fixed sphere A at the origin, in the charts of sphere_chart."""
     d = centre_b / np.linalg.norm(centre_b)
     ua, va = np.arctan2(d[1], d[0]), np.arcsin(d[2])
-    db = rot_b.T @ (-d)                       # B's contact direction in B's body frame
+    db = rot_b.T @ (-d)  # B's contact direction in B's body frame
     ub, vb = np.arctan2(db[1], db[0]), np.arcsin(db[2])
     fa = sphere_forms(ra, ua, va).frame
     fb = rot_b @ sphere_forms(rb, ub, vb).frame
@@ -78,7 +84,7 @@ def test_contact_rates_match_rigid_motion_of_two_spheres():
         v_loc = np.array([*rng.normal(scale=0.01, size=2), 0.0])
         w_loc = rng.normal(scale=0.5, size=3)
         v, w = fa.frame @ v_loc, fa.frame @ w_loc
-        p = ra * d                                # contact point (world)
+        p = ra * d  # contact point (world)
 
         def pose(t):
             r_t = Rotation.from_rotvec(w * t).as_matrix() @ rot

@@ -25,12 +25,18 @@ def sphere_contacts(directions, radius_m=0.09):
 
 
 #: A paper-like 8-IAB layout (left/right pairs at the neck, occiput, forehead and chin sides).
-PAPER_LIKE_DIRECTIONS = np.array([
-    [0.35, 0.25, -0.90], [-0.35, 0.25, -0.90],     # occipital skull base (posterior, below)
-    [0.55, -0.60, -0.55], [-0.55, -0.60, -0.55],   # neck
-    [0.30, 0.55, 0.78], [-0.30, 0.55, 0.78],       # forehead
-    [0.80, -0.45, 0.40], [-0.80, -0.45, 0.40],     # chin / jaw sides
-])
+PAPER_LIKE_DIRECTIONS = np.array(
+    [
+        [0.35, 0.25, -0.90],
+        [-0.35, 0.25, -0.90],  # occipital skull base (posterior, below)
+        [0.55, -0.60, -0.55],
+        [-0.55, -0.60, -0.55],  # neck
+        [0.30, 0.55, 0.78],
+        [-0.30, 0.55, 0.78],  # forehead
+        [0.80, -0.45, 0.40],
+        [-0.80, -0.45, 0.40],  # chin / jaw sides
+    ]
+)
 
 
 def paper_like(radius_m=0.09, standoff_m=0.012):
@@ -46,7 +52,7 @@ def ellipsoid_contacts(directions, semi_axes_m=(0.075, 0.10, 0.09)):
     d = d / np.linalg.norm(d, axis=1, keepdims=True)
     t = 1.0 / np.sqrt(np.sum((d / a) ** 2, axis=1))
     pts = d * t[:, None]
-    out = pts / a ** 2
+    out = pts / a**2
     out /= np.linalg.norm(out, axis=1, keepdims=True)
     return pts, np.array([tangent_frame(-u) for u in out])
 
@@ -59,11 +65,13 @@ def paper_like_ellipsoid(standoff_m=0.012):
 
 # The helpers above are shared by the grasp tests; these check the helpers themselves.
 
+
 def test_fixture_frames_are_right_handed_with_inward_normals():
     pts, fr = ellipsoid_contacts(PAPER_LIKE_DIRECTIONS)
     a = np.array([0.075, 0.10, 0.09])
     np.testing.assert_allclose(np.sum((pts / a) ** 2, axis=1), 1.0)
-    np.testing.assert_allclose(np.swapaxes(fr, 1, 2) @ fr, np.broadcast_to(np.eye(3), fr.shape),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        np.swapaxes(fr, 1, 2) @ fr, np.broadcast_to(np.eye(3), fr.shape), atol=1e-12
+    )
     np.testing.assert_allclose(np.linalg.det(fr), 1.0)
-    assert np.all(np.sum(fr[:, :, 2] * pts, axis=1) < 0)      # z points into the head
+    assert np.all(np.sum(fr[:, :, 2] * pts, axis=1) < 0)  # z points into the head

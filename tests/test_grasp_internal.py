@@ -6,8 +6,8 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np
 import pytest
-
 from test_grasp_fixtures import paper_like_ellipsoid, sphere_contacts
+
 from iabcli.grasp.actuators import evaluate
 from iabcli.grasp.internal import controllable_internal_forces, internal_forces
 from iabcli.grasp.linear_model import linear_model
@@ -25,31 +25,51 @@ def paper_case():
     g = grasp_matrix(pts, fr, "soft-finger")
     length = float(characteristic_length_m(pts))
     p = op.pressures_pa
-    lm = linear_model(g, "soft-finger", evaluate(acts, "normal_stiffness_n_per_m", p, s),
-                      evaluate(acts, "force_gain_n_per_pa", p, s),
-                      evaluate(acts, "contact_radius_m", p, s), length)
-    res = internal_forces(g, "soft-finger", lm.internal_force_map, op.contact_forces, p, P_MIN,
-                          P_MAX, 0.5, op.gamma_m, length)
+    lm = linear_model(
+        g,
+        "soft-finger",
+        evaluate(acts, "normal_stiffness_n_per_m", p, s),
+        evaluate(acts, "force_gain_n_per_pa", p, s),
+        evaluate(acts, "contact_radius_m", p, s),
+        length,
+    )
+    res = internal_forces(
+        g,
+        "soft-finger",
+        lm.internal_force_map,
+        op.contact_forces,
+        p,
+        P_MIN,
+        P_MAX,
+        0.5,
+        op.gamma_m,
+        length,
+    )
     return g, op, lm, res
 
 
 def test_controllable_internal_forces_are_internal(paper_case):
-    g, op, lm, res = paper_case
+    g, _op, _lm, res = paper_case
     assert res.null_space_dim == 32 - 6
-    assert res.controllable_dim == 8           # every valve changes the internal force
+    assert res.controllable_dim == 8  # every valve changes the internal force
     np.testing.assert_allclose(g @ res.controllable_basis, 0, atol=1e-10)
     # range(E) ⊂ 𝒩(G): projecting onto the null-space basis changes nothing
     ns = res.null_space_basis
-    np.testing.assert_allclose(ns @ (ns.T @ res.controllable_basis), res.controllable_basis,
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        ns @ (ns.T @ res.controllable_basis), res.controllable_basis, atol=1e-9
+    )
 
 
 def test_best_squeeze_is_at_least_the_operating_margin_and_respects_limits(paper_case):
-    g, op, lm, res = paper_case
+    g, op, _lm, res = paper_case
     f0 = op.contact_forces
     # δP = 0 is feasible, so t* ≥ min_i min(f_n − ‖f_t‖/μ, f_n − |m_n|/γ).
-    t0 = np.min(np.minimum(f0[:, 2] - np.linalg.norm(f0[:, :2], axis=1) / 0.5,
-                           f0[:, 2] - np.abs(f0[:, 3]) / op.gamma_m))
+    t0 = np.min(
+        np.minimum(
+            f0[:, 2] - np.linalg.norm(f0[:, :2], axis=1) / 0.5,
+            f0[:, 2] - np.abs(f0[:, 3]) / op.gamma_m,
+        )
+    )
     assert res.squeeze_feasible and res.squeeze_margin_n >= t0 - 1e-6
     assert np.all(res.squeeze_pressures_pa >= P_MIN - 1e-3)
     assert np.all(res.squeeze_pressures_pa <= P_MAX + 1e-3)
@@ -81,7 +101,6 @@ def test_six_axis_frictionless_squeeze_in_closed_form():
     lm = linear_model(g, "frictionless", np.full(6, 500.0), gain, np.zeros(6), r)
     f0 = np.full((6, 1), 10.0)
     p0 = np.full(6, 5e4)
-    res = internal_forces(g, "frictionless", lm.internal_force_map, f0, p0, 2e4, 1e5, 0.0, None,
-                          r)
+    res = internal_forces(g, "frictionless", lm.internal_force_map, f0, p0, 2e4, 1e5, 0.0, None, r)
     assert res.controllable_dim == 3
     assert res.squeeze_margin_n == pytest.approx(10.0 + 1e-3 * 5e4, rel=1e-6)

@@ -6,12 +6,16 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np
 import pytest
-
 from test_grasp_fixtures import ellipsoid_contacts, sphere_contacts
+
 from iabcli.grasp.linear_model import linear_model
-from iabcli.grasp.manipulability import (force_ellipsoid, kinematic_manipulability,
-                                         manipulability, unconstrained_by_normals,
-                                         uncontrollable_dofs)
+from iabcli.grasp.manipulability import (
+    force_ellipsoid,
+    kinematic_manipulability,
+    manipulability,
+    unconstrained_by_normals,
+    uncontrollable_dofs,
+)
 from iabcli.grasp.matrix import characteristic_length_m, grasp_matrix, plucker_lines
 
 R = 0.09
@@ -23,8 +27,9 @@ def _lm(pts, fr, model="soft-finger", kn=None, gain=None, c=None):
     kn = np.full(n, 400.0) if kn is None else kn
     gain = np.full(n, 2e-3) if gain is None else gain
     c = np.full(n, 0.01) if c is None else c
-    return linear_model(grasp_matrix(pts, fr, model), model, kn, gain, c,
-                        float(characteristic_length_m(pts)))
+    return linear_model(
+        grasp_matrix(pts, fr, model), model, kn, gain, c, float(characteristic_length_m(pts))
+    )
 
 
 @pytest.mark.parametrize("kn, gain, dp", [(400.0, 2e-3, 4e4), (1500.0, 1e-3, 1e4)])
@@ -40,14 +45,16 @@ def test_six_axis_translational_semi_axes_in_closed_form(kn, gain, dp):
     lm = _lm(pts, fr, kn=np.full(6, kn), gain=np.full(6, gain))
     man = manipulability(lm.manipulation, np.full(6, dp), R)
     kt = 2 / 3 * kn
-    np.testing.assert_allclose(man.translational_semi_axes_m,
-                               np.sqrt(2) * gain * dp / (2 * kn + 4 * kt), rtol=1e-10)
+    np.testing.assert_allclose(
+        man.translational_semi_axes_m, np.sqrt(2) * gain * dp / (2 * kn + 4 * kt), rtol=1e-10
+    )
     np.testing.assert_allclose(man.rotational_semi_axes_rad, 0, atol=1e-15)
     assert man.condition_number == np.inf
     assert set(uncontrollable_dofs(lm.manipulation, np.full(6, dp), R)) == {
         "rotation about x (left–right axis): not controllable",
         "rotation about y (superior axis): not controllable",
-        "rotation about z (anterior axis): not controllable"}
+        "rotation about z (anterior axis): not controllable",
+    }
 
 
 def test_normals_through_the_centre_give_zero_rotational_manipulability():
@@ -135,8 +142,10 @@ def test_force_ellipsoid_of_six_axis_contacts():
 
 def test_kinematic_manipulability_of_an_octahedral_wrench_closure_layout():
     # Six lines along ±axes with offsets that make P invertible; compare with numpy directly.
-    pts = np.array([[0, 0.05, 0], [0, 0, 0.05], [0.05, 0, 0], [0, -0.05, 0], [0, 0, -0.05],
-                    [-0.05, 0, 0]], float) + 0.09 * np.vstack([np.eye(3), -np.eye(3)])
+    pts = np.array(
+        [[0, 0.05, 0], [0, 0, 0.05], [0.05, 0, 0], [0, -0.05, 0], [0, 0, -0.05], [-0.05, 0, 0]],
+        float,
+    ) + 0.09 * np.vstack([np.eye(3), -np.eye(3)])
     nrm = -np.vstack([np.eye(3), -np.eye(3)])
     plu = plucker_lines(pts, nrm)
     length = float(characteristic_length_m(pts))
@@ -147,4 +156,3 @@ def test_kinematic_manipulability_of_an_octahedral_wrench_closure_layout():
     np.testing.assert_allclose(kin.singular_values, sv, rtol=1e-12)
     assert kin.yoshikawa == pytest.approx(abs(np.linalg.det(ps)), rel=1e-9)
     assert unconstrained_by_normals(plu, length) == ()
-

@@ -6,13 +6,23 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np
 import pytest
-
 from test_grasp_fixtures import paper_like_ellipsoid, sphere_contacts, tangent_frame
+
 from iabcli.errors import InputError
-from iabcli.grasp.matrix import (CONTACT_MODELS, actuation_jacobian, characteristic_length_m,
-                                 contact_dim, describe_directions, grasp_classes, grasp_matrix,
-                                 grasp_null_space, grasp_rank, plucker_lines, selection_matrix,
-                                 unresisted_twists)
+from iabcli.grasp.matrix import (
+    CONTACT_MODELS,
+    actuation_jacobian,
+    characteristic_length_m,
+    contact_dim,
+    describe_directions,
+    grasp_classes,
+    grasp_matrix,
+    grasp_null_space,
+    grasp_rank,
+    plucker_lines,
+    selection_matrix,
+    unresisted_twists,
+)
 
 R = 0.09
 
@@ -21,7 +31,7 @@ def _wrench_brute(points, frames, model, f):
     """Second method: sum the contact forces and moments explicitly."""
     mc = contact_dim(model)
     w = np.zeros(6)
-    for c, r, fi in zip(points, frames, f.reshape(-1, mc)):
+    for c, r, fi in zip(points, frames, f.reshape(-1, mc), strict=False):
         if model == "frictionless":
             force, mn = fi[0] * r[:, 2], 0.0
         else:
@@ -47,7 +57,7 @@ def test_unknown_model_is_an_input_error():
 def test_grasp_matrix_matches_explicit_sum_of_forces_and_moments(model):
     rng = np.random.default_rng(1)
     pts, fr = sphere_contacts(rng.normal(size=(5, 3)), R)
-    pts = pts + rng.normal(scale=0.01, size=pts.shape)   # not through the centre
+    pts = pts + rng.normal(scale=0.01, size=pts.shape)  # not through the centre
     g = grasp_matrix(pts, fr, model)
     f = rng.normal(size=g.shape[1])
     np.testing.assert_allclose(g @ f, _wrench_brute(pts, fr, model, f), atol=1e-12)
@@ -78,8 +88,10 @@ def test_ten_frictionless_contacts_on_a_sphere_have_rank_three():
     g = grasp_matrix(pts, fr, "frictionless")
     assert grasp_rank(g, R) == 3
     assert set(describe_directions(unresisted_twists(g, R), R)) == {
-        "rotation about x (left–right axis)", "rotation about y (superior axis)",
-        "rotation about z (anterior axis)"}
+        "rotation about x (left–right axis)",
+        "rotation about y (superior axis)",
+        "rotation about z (anterior axis)",
+    }
 
 
 def test_null_space_of_three_equatorial_point_contacts_is_the_pairwise_squeezes():
@@ -110,7 +122,8 @@ def test_rank_does_not_depend_on_the_length_unit():
         g_m = grasp_matrix(pts, fr, model)
         g_mm = grasp_matrix(1e3 * pts, fr, model)
         assert grasp_rank(g_m, characteristic_length_m(pts)) == grasp_rank(
-            g_mm, characteristic_length_m(1e3 * pts))
+            g_mm, characteristic_length_m(1e3 * pts)
+        )
 
 
 def test_plucker_rows_give_the_normal_approach_speed():
@@ -119,29 +132,33 @@ def test_plucker_rows_give_the_normal_approach_speed():
     nrm = rng.normal(size=(6, 3))
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
     v, w = rng.normal(size=3), rng.normal(size=3)
-    speed = np.sum(nrm * (v + np.cross(w, pts)), axis=1)   # n·(velocity of the head point)
+    speed = np.sum(nrm * (v + np.cross(w, pts)), axis=1)  # n·(velocity of the head point)
     np.testing.assert_allclose(plucker_lines(pts, nrm) @ np.concatenate([v, w]), speed)
     # the frictionless grasp matrix has the Plücker lines as columns
     fr = np.array([tangent_frame(u) for u in nrm])
-    np.testing.assert_allclose(grasp_matrix(pts, fr, "frictionless"), plucker_lines(pts, nrm).T,
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        grasp_matrix(pts, fr, "frictionless"), plucker_lines(pts, nrm).T, atol=1e-12
+    )
 
 
 def test_grasp_classes():
     pts, fr, _, _ = paper_like_ellipsoid()
     length = float(characteristic_length_m(pts))
-    soft = grasp_classes(grasp_matrix(pts, fr, "soft-finger"),
-                         actuation_jacobian(fr, "soft-finger"), length)
+    soft = grasp_classes(
+        grasp_matrix(pts, fr, "soft-finger"), actuation_jacobian(fr, "soft-finger"), length
+    )
     assert soft.rank_g == 6 and soft.null_space_dim == 26
     assert soft.labels == ("graspable", "defective", "hyperstatic")
     # 32 force components, 8 actuated normals, rank 6: 𝒩(G) ∩ 𝒩(Jᵀ) has dim ≥ 26 − 8 = 18
     assert soft.hyperstatic_dim >= 18
-    fl = grasp_classes(grasp_matrix(pts, fr, "frictionless"),
-                       actuation_jacobian(fr, "frictionless"), length)
+    fl = grasp_classes(
+        grasp_matrix(pts, fr, "frictionless"), actuation_jacobian(fr, "frictionless"), length
+    )
     assert fl.labels == ("graspable",) and not fl.hyperstatic and not fl.defective
     p3, f3 = sphere_contacts(np.eye(3), R)
-    three = grasp_classes(grasp_matrix(p3, f3, "frictionless"),
-                          actuation_jacobian(f3, "frictionless"), R)
+    three = grasp_classes(
+        grasp_matrix(p3, f3, "frictionless"), actuation_jacobian(f3, "frictionless"), R
+    )
     assert three.labels == ("indeterminate",) and three.rank_g == 3
     assert len(three.unresisted) == 3
 

@@ -6,13 +6,12 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np
 import pytest
-
 from test_grasp_fixtures import ellipsoid_contacts, paper_like_ellipsoid
+
 from iabcli.grasp.actuators import AnalyticDomeActuator, evaluate
 from iabcli.grasp.linear_model import linear_model
 from iabcli.grasp.matrix import characteristic_length_m, grasp_matrix
-from iabcli.grasp.operating import (GRAVITY_M_S2, gravity_wrench, nonlinear_statics,
-                                    operating_point)
+from iabcli.grasp.operating import GRAVITY_M_S2, gravity_wrench, nonlinear_statics, operating_point
 
 PSI = 6894.757
 P_MIN, P_MAX = 3 * PSI, 15 * PSI
@@ -21,8 +20,13 @@ P_MIN, P_MAX = 3 * PSI, 15 * PSI
 @pytest.fixture(scope="module")
 def paper_op():
     pts, fr, s, acts = paper_like_ellipsoid()
-    return pts, fr, s, acts, operating_point(pts, fr, s, "soft-finger", 0.5, None, acts, P_MIN,
-                                             P_MAX, 5.0)
+    return (
+        pts,
+        fr,
+        s,
+        acts,
+        operating_point(pts, fr, s, "soft-finger", 0.5, None, acts, P_MIN, P_MAX, 5.0),
+    )
 
 
 def test_gravity_wrench_of_an_offset_centre_of_mass():
@@ -35,15 +39,18 @@ def test_paper_like_layout_holds_a_5_kg_head_within_3_to_15_psi(paper_op):
     assert op.feasible, op.reason
     assert np.all(op.pressures_pa >= P_MIN - 1e-6) and np.all(op.pressures_pa <= P_MAX + 1e-6)
     # exact (non-linearised) normal forces, in equilibrium with the weight
-    np.testing.assert_allclose(op.normal_forces_n, evaluate(acts, "normal_force_n",
-                                                            op.pressures_pa, s))
+    np.testing.assert_allclose(
+        op.normal_forces_n, evaluate(acts, "normal_force_n", op.pressures_pa, s)
+    )
     g = grasp_matrix(pts, fr, "soft-finger")
-    np.testing.assert_allclose(g @ op.contact_forces.reshape(-1) + gravity_wrench(5.0), 0,
-                               atol=1e-3)
+    np.testing.assert_allclose(
+        g @ op.contact_forces.reshape(-1) + gravity_wrench(5.0), 0, atol=1e-3
+    )
     assert np.max(op.cone_utilisation) <= 0.8 + 1e-4
     assert op.cone_margin == pytest.approx(1 - np.max(op.cone_utilisation))
-    np.testing.assert_allclose(op.gamma_m, 2 * 0.5 * evaluate(acts, "contact_radius_m",
-                                                              op.pressures_pa, s) / 3, rtol=1e-6)
+    np.testing.assert_allclose(
+        op.gamma_m, 2 * 0.5 * evaluate(acts, "contact_radius_m", op.pressures_pa, s) / 3, rtol=1e-6
+    )
 
 
 def test_given_torsional_friction_is_used(paper_op):
@@ -59,18 +66,20 @@ def test_contacts_only_on_the_anterior_side_cannot_hold_a_supine_head():
     d = np.array([[0.3, 0.2, 1.0], [-0.3, 0.2, 1.0], [0.0, -0.3, 1.0], [0.2, 0.5, 0.8]])
     pts, fr = ellipsoid_contacts(d)
     acts = [AnalyticDomeActuator()] * 4
-    op = operating_point(pts, fr, np.full(4, 0.012), "point-with-friction", 0.5, None, acts,
-                         P_MIN, P_MAX, 5.0)
+    op = operating_point(
+        pts, fr, np.full(4, 0.012), "point-with-friction", 0.5, None, acts, P_MIN, P_MAX, 5.0
+    )
     assert not op.feasible
     assert "cannot balance the head weight" in op.reason
     assert "even with the limits relaxed" in op.reason
 
 
 def test_too_low_a_pressure_limit_is_reported(paper_op):
-    pts, fr, s, acts, _ = paper_op
+    pts, fr, _s, acts, _ = paper_op
     # Far standoffs: at 1 psi the domes barely touch, so the weight cannot be carried.
-    op = operating_point(pts, fr, np.full(8, 0.028), "soft-finger", 0.5, None, acts, 0.0,
-                         1 * PSI, 5.0)
+    op = operating_point(
+        pts, fr, np.full(8, 0.028), "soft-finger", 0.5, None, acts, 0.0, 1 * PSI, 5.0
+    )
     assert not op.feasible
     assert "pressures up to" in op.reason or "cannot keep a normal force" in op.reason
 
@@ -88,13 +97,19 @@ def test_manipulation_map_matches_finite_differences_of_the_nonlinear_equilibriu
     p = op.pressures_pa
     g = grasp_matrix(pts, fr, "soft-finger")
     length = float(characteristic_length_m(pts))
-    lm = linear_model(g, "soft-finger", evaluate(acts, "normal_stiffness_n_per_m", p, s),
-                      evaluate(acts, "force_gain_n_per_pa", p, s),
-                      evaluate(acts, "contact_radius_m", p, s), length)
-    ns = nonlinear_statics(pts, fr, s, acts, "soft-finger", op.contact_forces, lm.stiffness_diag,
-                           5.0)
+    lm = linear_model(
+        g,
+        "soft-finger",
+        evaluate(acts, "normal_stiffness_n_per_m", p, s),
+        evaluate(acts, "force_gain_n_per_pa", p, s),
+        evaluate(acts, "contact_radius_m", p, s),
+        length,
+    )
+    ns = nonlinear_statics(
+        pts, fr, s, acts, "soft-finger", op.contact_forces, lm.stiffness_diag, 5.0
+    )
     u0 = ns.solve(p)
-    assert np.max(np.abs(u0[:3])) < 1e-6      # the operating point is an equilibrium already
+    assert np.max(np.abs(u0[:3])) < 1e-6  # the operating point is an equilibrium already
     dp = 200.0
     m_fd = np.zeros((6, 8))
     blocked = np.zeros((6, 8))
@@ -117,20 +132,28 @@ def test_oblique_iab_axes_scale_the_normal_stiffness_consistently(paper_op):
     # axes; the linear model uses k_n = k_s / (n·a).
     from iabcli.grasp.analysis import normal_contact_stiffness
     from iabcli.grasp.operating import nonlinear_statics
+
     pts, fr, s, acts, op = paper_op
     tilt = np.radians(30.0)
     axes = np.cos(tilt) * fr[:, :, 2] + np.sin(tilt) * fr[:, :, 0]
     p = op.pressures_pa
     g = grasp_matrix(pts, fr, "soft-finger")
     length = float(characteristic_length_m(pts))
-    kn = normal_contact_stiffness(evaluate(acts, "normal_stiffness_n_per_m", p, s), fr[:, :, 2],
-                                  axes)
-    np.testing.assert_allclose(kn, evaluate(acts, "normal_stiffness_n_per_m", p, s) /
-                               np.cos(tilt))
-    lm = linear_model(g, "soft-finger", kn, evaluate(acts, "force_gain_n_per_pa", p, s),
-                      evaluate(acts, "contact_radius_m", p, s), length)
-    ns = nonlinear_statics(pts, fr, s, acts, "soft-finger", op.contact_forces, lm.stiffness_diag,
-                           5.0, axes=axes)
+    kn = normal_contact_stiffness(
+        evaluate(acts, "normal_stiffness_n_per_m", p, s), fr[:, :, 2], axes
+    )
+    np.testing.assert_allclose(kn, evaluate(acts, "normal_stiffness_n_per_m", p, s) / np.cos(tilt))
+    lm = linear_model(
+        g,
+        "soft-finger",
+        kn,
+        evaluate(acts, "force_gain_n_per_pa", p, s),
+        evaluate(acts, "contact_radius_m", p, s),
+        length,
+    )
+    ns = nonlinear_statics(
+        pts, fr, s, acts, "soft-finger", op.contact_forces, lm.stiffness_diag, 5.0, axes=axes
+    )
     u0 = ns.solve(p)
     k_full = ns.tangent_stiffness(u0, p)
     # agree with G K Gᵀ up to the small geometric terms (0.3 %; without the 1/cos correction

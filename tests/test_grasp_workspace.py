@@ -22,8 +22,9 @@ def test_diagonal_map_reach_and_box_fit():
     np.testing.assert_allclose(ws.axis_reach[1::2], down, rtol=1e-9)
     np.testing.assert_allclose(ws.support_reach, ws.axis_reach, rtol=1e-9)
     # box: 5 mm vs 3 mm downward reach in translation → scale 0.6, limited by the − directions
-    assert ws.box_scale == pytest.approx(min(3e-3 / 5e-3, np.radians(1.71887) / np.radians(3)),
-                                         rel=1e-4)
+    assert ws.box_scale == pytest.approx(
+        min(3e-3 / 5e-3, np.radians(1.71887) / np.radians(3)), rel=1e-4
+    )
     assert not ws.fits
     assert "−translation along x (left–right)" in ws.limiting
     ws_small = workspace(m, p0, 2e4, 1e5, (0.002, 0.002, 0.002, 0.01, 0.01, 0.01))
@@ -41,7 +42,7 @@ def test_support_function_matches_lp_and_is_batched():
             e = np.zeros(6)
             e[j // 2] = 1.0 if j % 2 == 0 else -1.0
             # costs scaled to O(1): HiGHS drops coefficients ~1e-7 as noise
-            res = linprog(-1e7 * (e @ m[k]), bounds=list(zip(lo, hi)), method="highs")
+            res = linprog(-1e7 * (e @ m[k]), bounds=list(zip(lo, hi, strict=False)), method="highs")
             assert sr[k, j] == pytest.approx(-res.fun / 1e7, rel=1e-9)
 
 
@@ -65,8 +66,9 @@ def test_box_scale_is_the_largest_fitting_fraction():
     verts = np.array(np.meshgrid(*[[-1, 1]] * 6, indexing="ij")).reshape(6, -1).T * box
 
     def reachable(v):
-        res = linprog(np.zeros(8), A_eq=m * 4e4 / 1e-3, b_eq=v / 1e-3, bounds=[(-1, 1)] * 8,
-                      method="highs")
+        res = linprog(
+            np.zeros(8), A_eq=m * 4e4 / 1e-3, b_eq=v / 1e-3, bounds=[(-1, 1)] * 8, method="highs"
+        )
         return res.status == 0
 
     assert all(reachable(s * (1 - 1e-6) * v) for v in verts)

@@ -6,8 +6,8 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np
 import pytest
-
 from test_grasp_fixtures import sphere_contacts
+
 from iabcli.grasp.matrix import grasp_matrix
 from iabcli.grasp.operating import GRAVITY_M_S2, gravity_wrench
 from iabcli.grasp.wrench import DIRECTION_NAMES, wrench_capacity
@@ -23,11 +23,20 @@ def test_frictionless_force_capacity_in_closed_form():
     pts, fr = sphere_contacts(AXES6, R)
     mass = 2.0
     w = mass * GRAVITY_M_S2
-    cap = wrench_capacity(grasp_matrix(pts, fr, "frictionless"), "frictionless",
-                          np.full(6, F_LO), np.full(6, F_HI), 0.0, None, gravity_wrench(mass), R)
+    cap = wrench_capacity(
+        grasp_matrix(pts, fr, "frictionless"),
+        "frictionless",
+        np.full(6, F_LO),
+        np.full(6, F_HI),
+        0.0,
+        None,
+        gravity_wrench(mass),
+        R,
+    )
     span = F_HI - F_LO
-    np.testing.assert_allclose(cap.capacity[:6], [span, span, span, span, span + w, span - w],
-                               rtol=1e-6)
+    np.testing.assert_allclose(
+        cap.capacity[:6], [span, span, span, span, span + w, span - w], rtol=1e-6
+    )
     np.testing.assert_allclose(cap.capacity[6:], 0.0, atol=1e-6)
     assert cap.worst_force[0] == DIRECTION_NAMES[5]
     assert cap.head_weight_n == pytest.approx(w)
@@ -39,16 +48,32 @@ def test_soft_finger_moment_capacity_about_z_in_closed_form():
     # polar contacts give their torsion γ f_n, all at F_hi: 4 R μ F_hi + 2 γ F_hi.
     pts, fr = sphere_contacts(AXES6, R)
     mu, gamma = 0.4, 0.006
-    cap = wrench_capacity(grasp_matrix(pts, fr, "soft-finger"), "soft-finger", np.full(6, F_LO),
-                          np.full(6, F_HI), mu, np.full(6, gamma), np.zeros(6), R)
+    cap = wrench_capacity(
+        grasp_matrix(pts, fr, "soft-finger"),
+        "soft-finger",
+        np.full(6, F_LO),
+        np.full(6, F_HI),
+        mu,
+        np.full(6, gamma),
+        np.zeros(6),
+        R,
+    )
     expected = 4 * R * mu * F_HI + 2 * gamma * F_HI
     assert cap.capacity[10] == pytest.approx(expected, rel=1e-6)
     assert cap.capacity[11] == pytest.approx(expected, rel=1e-6)
 
 
 def test_a_head_that_cannot_be_held_has_zero_capacity():
-    pts, fr = sphere_contacts(AXES6[:3], R)      # only +x, +y, +z contacts
-    cap = wrench_capacity(grasp_matrix(pts, fr, "frictionless"), "frictionless",
-                          np.full(3, F_LO), np.full(3, F_HI), 0.0, None, gravity_wrench(5.0), R)
+    pts, fr = sphere_contacts(AXES6[:3], R)  # only +x, +y, +z contacts
+    cap = wrench_capacity(
+        grasp_matrix(pts, fr, "frictionless"),
+        "frictionless",
+        np.full(3, F_LO),
+        np.full(3, F_HI),
+        0.0,
+        None,
+        gravity_wrench(5.0),
+        R,
+    )
     np.testing.assert_allclose(cap.capacity, 0.0)
     assert all(s == "infeasible" for s in cap.status)

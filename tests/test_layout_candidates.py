@@ -5,12 +5,11 @@ from __future__ import annotations
 import json
 
 import pytest
+from conftest import MECHANISMS
 from typer.testing import CliRunner
 
 from iabcli.cli import app
 from iabcli.layout.candidates import REGIONS, load_candidates
-
-from conftest import MECHANISMS
 
 runner = CliRunner()
 BASE_PATH = MECHANISMS / "candidates" / "head-24.yaml"
@@ -26,7 +25,9 @@ def test_bundled_candidates():
     loaded = load_candidates(BASE_PATH)
     c = loaded.candidates
     assert len(c.sites) >= 24
-    assert {"occiput", "neck", "temple", "forehead", "chin", "vertex"} <= {s.region for s in c.sites}
+    assert {"occiput", "neck", "temple", "forehead", "chin", "vertex"} <= {
+        s.region for s in c.sites
+    }
     by_id = {s.id: s for s in c.sites}
     for s in c.sites:
         if s.mirror:
@@ -38,22 +39,62 @@ def test_bundled_candidates():
 
 
 BAD = [
-    ("mirror-missing", ("mirror: neck-low-R", "mirror: neck-low-X"), ("mirror: neck-low-X", 1), "sites[0].mirror",
-     "mirror partner 'neck-low-X' is not a site (expected one of the site ids)"),
-    ("region-unknown", ("region: chin", "region: elbow"), ("region: elbow", 1), None,
-     f"unknown region 'elbow' (expected one of: {', '.join(REGIONS)})"),
-    ("count-empty", ("  min: 6\n  max: 10", "  min: 9\n  max: 7"), ("min: 9", 1), "count.min",
-     "empty count range (got min 9 > max 7)"),
-    ("count-too-large", ("  max: 10\nsizes", "  max: 30\nsizes"), ("max: 30", 1), "count.max",
-     "count range larger than the sites (got max 30, expected at most 24 sites)"),
-    ("radius-range-empty", ("radius: {min: 2.25 cm, max: 3.5 cm}", "radius: {min: 3.5 cm, max: 2.25 cm}"),
-     ("radius: {min: 3.5 cm", 1), "sizes.radius.min", "empty range (got min 0.035 m > max 0.0225 m)"),
-    ("unknown-key", ("objective: sigma_min", "objective: sigma_min\nfavourite: 3"), ("favourite", 1), "favourite",
-     None),
-    ("unknown-objective", ("objective: sigma_min", "objective: beauty"), ("objective: beauty", 1), "objective",
-     None),
-    ("unknown-dof", ("dofs: [x, y, z, rx, ry, rz]", "dofs: [x, y, w]"), ("dofs: [x, y, w]", 1),
-     "requirements.dofs[2]", None),
+    (
+        "mirror-missing",
+        ("mirror: neck-low-R", "mirror: neck-low-X"),
+        ("mirror: neck-low-X", 1),
+        "sites[0].mirror",
+        "mirror partner 'neck-low-X' is not a site (expected one of the site ids)",
+    ),
+    (
+        "region-unknown",
+        ("region: chin", "region: elbow"),
+        ("region: elbow", 1),
+        None,
+        f"unknown region 'elbow' (expected one of: {', '.join(REGIONS)})",
+    ),
+    (
+        "count-empty",
+        ("  min: 6\n  max: 10", "  min: 9\n  max: 7"),
+        ("min: 9", 1),
+        "count.min",
+        "empty count range (got min 9 > max 7)",
+    ),
+    (
+        "count-too-large",
+        ("  max: 10\nsizes", "  max: 30\nsizes"),
+        ("max: 30", 1),
+        "count.max",
+        "count range larger than the sites (got max 30, expected at most 24 sites)",
+    ),
+    (
+        "radius-range-empty",
+        ("radius: {min: 2.25 cm, max: 3.5 cm}", "radius: {min: 3.5 cm, max: 2.25 cm}"),
+        ("radius: {min: 3.5 cm", 1),
+        "sizes.radius.min",
+        "empty range (got min 0.035 m > max 0.0225 m)",
+    ),
+    (
+        "unknown-key",
+        ("objective: sigma_min", "objective: sigma_min\nfavourite: 3"),
+        ("favourite", 1),
+        "favourite",
+        None,
+    ),
+    (
+        "unknown-objective",
+        ("objective: sigma_min", "objective: beauty"),
+        ("objective: beauty", 1),
+        "objective",
+        None,
+    ),
+    (
+        "unknown-dof",
+        ("dofs: [x, y, z, rx, ry, rz]", "dofs: [x, y, w]"),
+        ("dofs: [x, y, w]", 1),
+        "requirements.dofs[2]",
+        None,
+    ),
 ]
 
 

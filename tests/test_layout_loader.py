@@ -7,6 +7,7 @@ import re
 
 import numpy as np
 import pytest
+from conftest import MECHANISMS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
@@ -14,8 +15,6 @@ from typer.testing import CliRunner
 from iabcli.cli import app
 from iabcli.errors import InputError
 from iabcli.layout import load_layout
-
-from conftest import MECHANISMS
 
 BASE = (MECHANISMS / "paper-8iab.yaml").read_text()
 runner = CliRunner()
@@ -44,7 +43,7 @@ def _nth_sub(old: str, new: str, nth: int):
         idx = -1
         for _ in range(nth):
             idx = text.index(old, idx + 1)
-        return text[:idx] + new + text[idx + len(old):]
+        return text[:idx] + new + text[idx + len(old) :]
 
     return f
 
@@ -69,67 +68,189 @@ endsolid open
 
 # (case id, mutation, marker of the offending line (nth occurrence), key, message)
 CASES = [
-    ("unknown-top-key", lambda t: t + "colour: red\n", ("colour:", 1), "colour",
-     "unknown key (expected one of: name, description, head, materials, iab_types, contact, pressure, "
-     "correction_box, iabs)"),
-    ("unknown-nested-key", _sub("  friction: 0.5", "  friction: 0.5\n  stickiness: 2"),
-     ("stickiness", 1), "contact.stickiness",
-     "unknown key (expected one of: model, friction, torsional_friction)"),
-    ("duplicate-id", _sub("id: neck-R", "id: neck-L"), ("id: neck-L", 2), "iabs[1].id",
-     "duplicate IAB id 'neck-L' (first at iabs[0])"),
-    ("shared-valve", _sub("valve: 1\n", "valve: 0\n"), ("valve: 0", 2), "iabs[1].valve",
-     "valve 0 already drives IAB 'neck-L' (expected one valve per IAB)"),
-    ("zero-axis", _nth_sub("axis: [", "axis: [0, 0, 0] #", 1), ("axis: [0, 0, 0]", 1), "iabs[0].axis",
-     "must be a non-zero direction (got [0, 0, 0])"),
-    ("nan-axis", _nth_sub("axis: [", "axis: [.nan, 0, 1] #", 3), ("axis: [.nan", 1), "iabs[2].axis",
-     "component 0: expected a finite value, got nan"),
-    ("inf-mount", _nth_sub("mount: [", "mount: [.inf, 0, 1] #", 2), ("mount: [.inf", 1), "iabs[1].mount",
-     "component 0: expected a finite value, got inf"),
-    ("negative-radius", _sub("radius: 2.75 cm", "radius: -2.75 cm"), ("radius: -2.75 cm", 1),
-     "iab_types.dome-275.radius", "must be positive (got '-2.75 cm', expected a length > 0)"),
-    ("negative-thickness", _sub("thickness: 2.5 mm", "thickness: -1 mm"), ("thickness: -1 mm", 1),
-     "iab_types.dome-275.thickness", "must be positive (got '-1 mm', expected a length > 0)"),
-    ("min-above-max", _sub("min: 3 psi", "min: 20 psi"), ("min: 20 psi", 1), "pressure.min",
-     "minimum pressure above maximum (got 137895 Pa > 103421 Pa, expected min <= max)"),
-    ("wrong-units", _sub("mass: 5 kg", "mass: 5 m"), ("mass: 5 m", 1), "head.mass",
-     "'5 m' is not a mass (expected units convertible to kg)"),
-    ("unparsable-quantity", _sub("max: 15 psi", "max: fifteen psi"), ("max: fifteen", 1), "pressure.max",
-     "cannot read 'fifteen psi' as a pressure (expected a number in Pa or a value with units)"),
-    ("unknown-type", _sub("type: dome-275\n", "type: dome-999\n"), ("dome-999", 1), "iabs[0].type",
-     "unknown IAB type 'dome-999' (expected one of: dome-275, dome-300)"),
-    ("unknown-contact-model", _sub("model: soft-finger", "model: sticky"), ("model: sticky", 1),
-     "contact.model",
-     "unknown value (got 'sticky', expected 'soft-finger', 'point-with-friction' or 'frictionless')"),
-    ("negative-valve", _sub("valve: 3\n", "valve: -1\n"), ("valve: -1", 1), "iabs[3].valve",
-     "out of range (got -1, expected >= 0)"),
-    ("short-mount", _nth_sub("mount: [", "mount: [1 cm, 2 cm] #", 1), ("mount: [1 cm, 2 cm]", 1),
-     "iabs[0].mount", "expected 3 values, got 2"),
-    ("negative-friction", _sub("friction: 0.5", "friction: -0.1"), ("friction: -0.1", 1), "contact.friction",
-     "must not be negative (got -0.1, expected a number >= 0)"),
-    ("thick-wall", _sub("thickness: 2.5 mm", "thickness: 3 cm"), ("thickness: 3 cm", 1),
-     "iab_types.dome-275.thickness",
-     "wall as thick as the disc is wide (got H = 0.03 m, expected H < radius 0.0275 m)"),
+    (
+        "unknown-top-key",
+        lambda t: t + "colour: red\n",
+        ("colour:", 1),
+        "colour",
+        "unknown key (expected one of: name, description, head, materials, iab_types, contact, pressure, "
+        "correction_box, iabs)",
+    ),
+    (
+        "unknown-nested-key",
+        _sub("  friction: 0.5", "  friction: 0.5\n  stickiness: 2"),
+        ("stickiness", 1),
+        "contact.stickiness",
+        "unknown key (expected one of: model, friction, torsional_friction)",
+    ),
+    (
+        "duplicate-id",
+        _sub("id: neck-R", "id: neck-L"),
+        ("id: neck-L", 2),
+        "iabs[1].id",
+        "duplicate IAB id 'neck-L' (first at iabs[0])",
+    ),
+    (
+        "shared-valve",
+        _sub("valve: 1\n", "valve: 0\n"),
+        ("valve: 0", 2),
+        "iabs[1].valve",
+        "valve 0 already drives IAB 'neck-L' (expected one valve per IAB)",
+    ),
+    (
+        "zero-axis",
+        _nth_sub("axis: [", "axis: [0, 0, 0] #", 1),
+        ("axis: [0, 0, 0]", 1),
+        "iabs[0].axis",
+        "must be a non-zero direction (got [0, 0, 0])",
+    ),
+    (
+        "nan-axis",
+        _nth_sub("axis: [", "axis: [.nan, 0, 1] #", 3),
+        ("axis: [.nan", 1),
+        "iabs[2].axis",
+        "component 0: expected a finite value, got nan",
+    ),
+    (
+        "inf-mount",
+        _nth_sub("mount: [", "mount: [.inf, 0, 1] #", 2),
+        ("mount: [.inf", 1),
+        "iabs[1].mount",
+        "component 0: expected a finite value, got inf",
+    ),
+    (
+        "negative-radius",
+        _sub("radius: 2.75 cm", "radius: -2.75 cm"),
+        ("radius: -2.75 cm", 1),
+        "iab_types.dome-275.radius",
+        "must be positive (got '-2.75 cm', expected a length > 0)",
+    ),
+    (
+        "negative-thickness",
+        _sub("thickness: 2.5 mm", "thickness: -1 mm"),
+        ("thickness: -1 mm", 1),
+        "iab_types.dome-275.thickness",
+        "must be positive (got '-1 mm', expected a length > 0)",
+    ),
+    (
+        "min-above-max",
+        _sub("min: 3 psi", "min: 20 psi"),
+        ("min: 20 psi", 1),
+        "pressure.min",
+        "minimum pressure above maximum (got 137895 Pa > 103421 Pa, expected min <= max)",
+    ),
+    (
+        "wrong-units",
+        _sub("mass: 5 kg", "mass: 5 m"),
+        ("mass: 5 m", 1),
+        "head.mass",
+        "'5 m' is not a mass (expected units convertible to kg)",
+    ),
+    (
+        "unparsable-quantity",
+        _sub("max: 15 psi", "max: fifteen psi"),
+        ("max: fifteen", 1),
+        "pressure.max",
+        "cannot read 'fifteen psi' as a pressure (expected a number in Pa or a value with units)",
+    ),
+    (
+        "unknown-type",
+        _sub("type: dome-275\n", "type: dome-999\n"),
+        ("dome-999", 1),
+        "iabs[0].type",
+        "unknown IAB type 'dome-999' (expected one of: dome-275, dome-300)",
+    ),
+    (
+        "unknown-contact-model",
+        _sub("model: soft-finger", "model: sticky"),
+        ("model: sticky", 1),
+        "contact.model",
+        "unknown value (got 'sticky', expected 'soft-finger', 'point-with-friction' or 'frictionless')",
+    ),
+    (
+        "negative-valve",
+        _sub("valve: 3\n", "valve: -1\n"),
+        ("valve: -1", 1),
+        "iabs[3].valve",
+        "out of range (got -1, expected >= 0)",
+    ),
+    (
+        "short-mount",
+        _nth_sub("mount: [", "mount: [1 cm, 2 cm] #", 1),
+        ("mount: [1 cm, 2 cm]", 1),
+        "iabs[0].mount",
+        "expected 3 values, got 2",
+    ),
+    (
+        "negative-friction",
+        _sub("friction: 0.5", "friction: -0.1"),
+        ("friction: -0.1", 1),
+        "contact.friction",
+        "must not be negative (got -0.1, expected a number >= 0)",
+    ),
+    (
+        "thick-wall",
+        _sub("thickness: 2.5 mm", "thickness: 3 cm"),
+        ("thickness: 3 cm", 1),
+        "iab_types.dome-275.thickness",
+        "wall as thick as the disc is wide (got H = 0.03 m, expected H < radius 0.0275 m)",
+    ),
     ("missing-mass", _sub("  mass: 5 kg\n", ""), ("head:", 1), "head.mass", "missing required key"),
-    ("empty-iabs", lambda t: t[: t.index("iabs:")] + "iabs: []\n", ("iabs: []", 1), "iabs",
-     "too few items (got 0, expected at least 1)"),
-    ("bad-id", _sub("id: chin-R", "id: chin R!"), ("id: chin R!", 1), "iabs[7].id",
-     "invalid name (got 'chin R!', expected letters, digits and _ . + - starting with a letter or digit)"),
-    ("valve-not-integer", _sub("valve: 2\n", "valve: two\n"), ("valve: two", 1), "iabs[2].valve",
-     "expected a whole number, got 'two'"),
-    ("duplicate-yaml-key", _sub("  friction: 0.5", "  friction: 0.5\n  friction: 0.6"),
-     ("friction: 0.6", 1), "contact.friction", "duplicate key 'friction'"),
-    ("unknown-material", _sub("material: dragon-skin-10", "material: unobtainium"), ("unobtainium", 1),
-     "iab_types.dome-275.material", None),
-    ("ray-misses", _nth_sub("axis: [", "axis: [1, 0, 0] #", 1), ("axis: [1, 0, 0]", 1), "iabs[0].axis",
-     "IAB 'neck-L' ray misses the head"),
-    ("mount-inside", _nth_sub("mount: [", "mount: [0 mm, 0 mm, 0 mm] #", 2), ("mount: [0 mm, 0 mm, 0 mm]", 1),
-     "iabs[1].mount", "IAB 'neck-R' mount lies inside the head"),
+    (
+        "empty-iabs",
+        lambda t: t[: t.index("iabs:")] + "iabs: []\n",
+        ("iabs: []", 1),
+        "iabs",
+        "too few items (got 0, expected at least 1)",
+    ),
+    (
+        "bad-id",
+        _sub("id: chin-R", "id: chin R!"),
+        ("id: chin R!", 1),
+        "iabs[7].id",
+        "invalid name (got 'chin R!', expected letters, digits and _ . + - starting with a letter or digit)",
+    ),
+    (
+        "valve-not-integer",
+        _sub("valve: 2\n", "valve: two\n"),
+        ("valve: two", 1),
+        "iabs[2].valve",
+        "expected a whole number, got 'two'",
+    ),
+    (
+        "duplicate-yaml-key",
+        _sub("  friction: 0.5", "  friction: 0.5\n  friction: 0.6"),
+        ("friction: 0.6", 1),
+        "contact.friction",
+        "duplicate key 'friction'",
+    ),
+    (
+        "unknown-material",
+        _sub("material: dragon-skin-10", "material: unobtainium"),
+        ("unobtainium", 1),
+        "iab_types.dome-275.material",
+        None,
+    ),
+    (
+        "ray-misses",
+        _nth_sub("axis: [", "axis: [1, 0, 0] #", 1),
+        ("axis: [1, 0, 0]", 1),
+        "iabs[0].axis",
+        "IAB 'neck-L' ray misses the head",
+    ),
+    (
+        "mount-inside",
+        _nth_sub("mount: [", "mount: [0 mm, 0 mm, 0 mm] #", 2),
+        ("mount: [0 mm, 0 mm, 0 mm]", 1),
+        "iabs[1].mount",
+        "IAB 'neck-R' mount lies inside the head",
+    ),
 ]
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
 def test_malformed_layout_one_line_exit_2(tmp_path, case):
-    name, mutate, (marker, nth), key, message = case
+    _name, mutate, (marker, nth), key, message = case
     text = mutate(BASE)
     path = tmp_path / "layout.yaml"
     path.write_text(text)
@@ -162,8 +283,10 @@ def test_missing_mesh_and_open_mesh(tmp_path):
     result = runner.invoke(app, ["check", str(path)])
     assert result.exit_code == 2
     line = _line_of(missing, "mesh: nothere.stl")
-    assert result.stderr == (f"{path}:{line}: head.mesh: mesh file not found (got 'nothere.stl', "
-                             f"looked for {tmp_path / 'nothere.stl'})\n")
+    assert result.stderr == (
+        f"{path}:{line}: head.mesh: mesh file not found (got 'nothere.stl', "
+        f"looked for {tmp_path / 'nothere.stl'})\n"
+    )
 
     (tmp_path / "open.stl").write_text(OPEN_BOX_STL)
     opened = BASE.replace(head, "head:\n  shape: mesh\n  mesh: open.stl\n")
@@ -223,14 +346,31 @@ def mutated_layouts(draw):
             lines.insert(i, lines[i])
         elif op == "value" and ":" in lines[i]:
             k, _, _ = lines[i].partition(":")
-            junk = draw(st.sampled_from(["", "-1", "1e400", ".nan", "[1, 2]", "{a: 1}", "'x'", "0 psi",
-                                          "3 kg", "[0, 0, 0]", "true", "~", "[1 mm, 2 mm, nan mm]"]))
+            junk = draw(
+                st.sampled_from(
+                    [
+                        "",
+                        "-1",
+                        "1e400",
+                        ".nan",
+                        "[1, 2]",
+                        "{a: 1}",
+                        "'x'",
+                        "0 psi",
+                        "3 kg",
+                        "[0, 0, 0]",
+                        "true",
+                        "~",
+                        "[1 mm, 2 mm, nan mm]",
+                    ]
+                )
+            )
             lines[i] = f"{k}: {junk}\n"
         elif op == "garble":
             line = lines[i]
             j = draw(st.integers(0, max(len(line) - 1, 0)))
             ch = draw(st.sampled_from(list(":[]{}-#'\"\t ,&*!|>%@`")))
-            lines[i] = line[:j] + ch + line[j + 1:]
+            lines[i] = line[:j] + ch + line[j + 1 :]
         elif op == "indent":
             lines[i] = "  " + lines[i]
         if not lines:
@@ -238,15 +378,21 @@ def mutated_layouts(draw):
     return "".join(lines)
 
 
-@settings(max_examples=60, derandomize=True, deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=60,
+    derandomize=True,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
 @given(text=mutated_layouts())
 def test_mutations_never_traceback(tmp_path, text):
     path = tmp_path / "m.yaml"
     path.write_text(text)
     result = runner.invoke(app, ["check", str(path)])
     assert result.exit_code in (0, 2), (result.exit_code, result.output, result.exception)
-    assert result.exception is None or isinstance(result.exception, SystemExit), repr(result.exception)
+    assert result.exception is None or isinstance(result.exception, SystemExit), repr(
+        result.exception
+    )
     if result.exit_code == 2:
         assert result.stderr.count("\n") == 1
         assert result.stderr.startswith(f"{path}")

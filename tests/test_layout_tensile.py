@@ -28,15 +28,20 @@ def test_database_files_read_the_engineering_columns():
     assert c.sha256 == "01cbda9d2aabe7bd32aa16f0464ece700ab5872a8e225948c9a3fa91f00cbbf2"
     e = read_tensile_csv(DATA / "ecoflex-00-30-tensile.csv")
     assert e.stretch.size == 705 and e.metadata["Material"] == "EcoFlex30"
-    assert e.stretch[-1] == pytest.approx(17.06818) and e.nominal_stress_pa[-1] == pytest.approx(1.35949e6)
+    assert e.stretch[-1] == pytest.approx(17.06818) and e.nominal_stress_pa[-1] == pytest.approx(
+        1.35949e6
+    )
 
 
-@pytest.mark.parametrize("header,rows,lam,pa", [
-    ("stretch,nominal_stress_kpa", ["1.0,0", "1.5,12.5"], [1.0, 1.5], [0.0, 12500.0]),
-    ("engineering_strain,engineering_stress_mpa", ["0.5,0.1"], [1.5], [1e5]),
-    ("engineering_strain_percent,nominal_stress_psi", ["250,2"], [3.5], [2 * PSI_PA]),
-    ("Nominal_Stress_Pa, Stretch", ["7, 2"], [2.0], [7.0]),
-])
+@pytest.mark.parametrize(
+    "header,rows,lam,pa",
+    [
+        ("stretch,nominal_stress_kpa", ["1.0,0", "1.5,12.5"], [1.0, 1.5], [0.0, 12500.0]),
+        ("engineering_strain,engineering_stress_mpa", ["0.5,0.1"], [1.5], [1e5]),
+        ("engineering_strain_percent,nominal_stress_psi", ["250,2"], [3.5], [2 * PSI_PA]),
+        ("Nominal_Stress_Pa, Stretch", ["7, 2"], [2.0], [7.0]),
+    ],
+)
 def test_plain_csv_columns_and_units(tmp_path, header, rows, lam, pa):
     f = tmp_path / "curve.csv"
     f.write_text("# a comment\n\n" + header + "\n" + "\n".join(rows) + "\n")
@@ -47,41 +52,85 @@ def test_plain_csv_columns_and_units(tmp_path, header, rows, lam, pa):
     assert list(c.line) == list(range(4, 4 + len(rows)))
 
 
-SRMD_HEAD = ("PARAMETER;INFO;URL;;\nMaterial;X;;;\n;;;;\n"
-             "Time (s);True Strain;True Stress (MPa);Engineering Strain;Engineering Stress (MPa)\n")
+SRMD_HEAD = (
+    "PARAMETER;INFO;URL;;\nMaterial;X;;;\n;;;;\n"
+    "Time (s);True Strain;True Stress (MPa);Engineering Strain;Engineering Stress (MPa)\n"
+)
 
 
-@pytest.mark.parametrize("text,message", [
-    ("stretch,nominal_stress_kpa\n1.2,abc\n", "{f}:2: nominal_stress_kpa: not a number (got 'abc')"),
-    ("stretch,stress\n", "{f}:1: stress: unknown column (expected one of stretch, "
-     "engineering_strain, engineering_strain_percent and one of nominal_stress_pa|kpa|mpa|psi or "
-     "engineering_stress_pa|kpa|mpa|psi)"),
-    ("nominal_stress_kpa\n1\n", "{f}:1: header: missing a strain column (expected one of "
-     "stretch, engineering_strain, engineering_strain_percent)"),
-    ("stretch,engineering_strain,nominal_stress_kpa\n", "{f}:1: header: more than one strain "
-     "column (expected one of stretch, engineering_strain, engineering_strain_percent)"),
-    ("stretch\n1\n", "{f}:1: header: missing a stress column (expected e.g. nominal_stress_kpa)"),
-    ("stretch,nominal_stress_kpa\n1.2,3\n1.3\n", "{f}:3: row: expected 2 cells (got 1)"),
-    ("stretch,nominal_stress_kpa\n-1.2,3\n", "{f}:2: stretch: must be positive (got -1.2; the "
-     "stretch must be positive)"),
-    ("engineering_strain,nominal_stress_kpa\n-1,3\n", "{f}:2: engineering_strain: must be > -1 "
-     "(got -1; the stretch must be positive)"),
-    ("stretch,nominal_stress_kpa\n1.2,inf\n", "{f}:2: nominal_stress_kpa: must be finite (got 'inf')"),
-    ("stretch,nominal_stress_kpa\n1.2,\n", "{f}:2: nominal_stress_kpa: missing (empty cell)"),
-    ("# c\nstretch,nominal_stress_kpa\n", "{f}:2: header: no data rows after the header"),
-    ("# only a comment\n", "{f}:1: header: no header line (expected e.g. stretch,"
-     "nominal_stress_kpa or the Soft Robotics Materials Database format)"),
-    ("PARAMETER;INFO\nMaterial;X\n", "{f}:2: header: no column header line (expected a row "
-     "starting 'Time (s);True Strain;...' with 'Engineering Strain' and 'Engineering Stress (MPa)')"),
-    ("PARAMETER;INFO\nTime (s);True Strain;Engineering Strain\n", "{f}:2: header: missing column "
-     "'Engineering Stress (MPa)' (got 'Time (s);True Strain;Engineering Strain')"),
-    (SRMD_HEAD + "0.1;0.1;0.1;0.1;0.01\n0.2;0.2;0.2;x;0.02\n",
-     "{f}:6: Engineering Strain: not a number (got 'x')"),
-    (SRMD_HEAD + "0.1;0.1;0.1\n", "{f}:5: row: expected at least 5 ';'-separated cells (got 3)"),
-    (SRMD_HEAD + "0.1;0.1;0.1;-2;0.01\n", "{f}:5: Engineering Strain: must be > -1 (got -2; "
-     "stretch = 1 + strain must be positive)"),
-    (SRMD_HEAD + ";;;;\n", "{f}:4: header: no data rows after the column header"),
-])
+@pytest.mark.parametrize(
+    "text,message",
+    [
+        (
+            "stretch,nominal_stress_kpa\n1.2,abc\n",
+            "{f}:2: nominal_stress_kpa: not a number (got 'abc')",
+        ),
+        (
+            "stretch,stress\n",
+            "{f}:1: stress: unknown column (expected one of stretch, "
+            "engineering_strain, engineering_strain_percent and one of nominal_stress_pa|kpa|mpa|psi or "
+            "engineering_stress_pa|kpa|mpa|psi)",
+        ),
+        (
+            "nominal_stress_kpa\n1\n",
+            "{f}:1: header: missing a strain column (expected one of "
+            "stretch, engineering_strain, engineering_strain_percent)",
+        ),
+        (
+            "stretch,engineering_strain,nominal_stress_kpa\n",
+            "{f}:1: header: more than one strain "
+            "column (expected one of stretch, engineering_strain, engineering_strain_percent)",
+        ),
+        (
+            "stretch\n1\n",
+            "{f}:1: header: missing a stress column (expected e.g. nominal_stress_kpa)",
+        ),
+        ("stretch,nominal_stress_kpa\n1.2,3\n1.3\n", "{f}:3: row: expected 2 cells (got 1)"),
+        (
+            "stretch,nominal_stress_kpa\n-1.2,3\n",
+            "{f}:2: stretch: must be positive (got -1.2; the stretch must be positive)",
+        ),
+        (
+            "engineering_strain,nominal_stress_kpa\n-1,3\n",
+            "{f}:2: engineering_strain: must be > -1 (got -1; the stretch must be positive)",
+        ),
+        (
+            "stretch,nominal_stress_kpa\n1.2,inf\n",
+            "{f}:2: nominal_stress_kpa: must be finite (got 'inf')",
+        ),
+        ("stretch,nominal_stress_kpa\n1.2,\n", "{f}:2: nominal_stress_kpa: missing (empty cell)"),
+        ("# c\nstretch,nominal_stress_kpa\n", "{f}:2: header: no data rows after the header"),
+        (
+            "# only a comment\n",
+            "{f}:1: header: no header line (expected e.g. stretch,"
+            "nominal_stress_kpa or the Soft Robotics Materials Database format)",
+        ),
+        (
+            "PARAMETER;INFO\nMaterial;X\n",
+            "{f}:2: header: no column header line (expected a row "
+            "starting 'Time (s);True Strain;...' with 'Engineering Strain' and 'Engineering Stress (MPa)')",
+        ),
+        (
+            "PARAMETER;INFO\nTime (s);True Strain;Engineering Strain\n",
+            "{f}:2: header: missing column "
+            "'Engineering Stress (MPa)' (got 'Time (s);True Strain;Engineering Strain')",
+        ),
+        (
+            SRMD_HEAD + "0.1;0.1;0.1;0.1;0.01\n0.2;0.2;0.2;x;0.02\n",
+            "{f}:6: Engineering Strain: not a number (got 'x')",
+        ),
+        (
+            SRMD_HEAD + "0.1;0.1;0.1\n",
+            "{f}:5: row: expected at least 5 ';'-separated cells (got 3)",
+        ),
+        (
+            SRMD_HEAD + "0.1;0.1;0.1;-2;0.01\n",
+            "{f}:5: Engineering Strain: must be > -1 (got -2; "
+            "stretch = 1 + strain must be positive)",
+        ),
+        (SRMD_HEAD + ";;;;\n", "{f}:4: header: no data rows after the column header"),
+    ],
+)
 def test_bad_files_one_line_with_file_line_column(tmp_path, text, message):
     f = tmp_path / "curve.csv"
     f.write_text(text)
@@ -108,8 +157,10 @@ _num = st.floats(0.01, 50.0, allow_nan=False, allow_infinity=False)
 
 
 @settings(derandomize=True, max_examples=50, deadline=None)
-@given(st.lists(st.tuples(_num, st.floats(-1e3, 1e3, allow_nan=False)), min_size=1, max_size=15),
-       st.booleans())
+@given(
+    st.lists(st.tuples(_num, st.floats(-1e3, 1e3, allow_nan=False)), min_size=1, max_size=15),
+    st.booleans(),
+)
 def test_valid_curves_roundtrip(tmp_path_factory, rows, srmd):
     f = tmp_path_factory.mktemp("t") / "curve.csv"
     if srmd:
@@ -117,13 +168,16 @@ def test_valid_curves_roundtrip(tmp_path_factory, rows, srmd):
         f.write_text(SRMD_HEAD + body)
         first = 5
     else:
-        f.write_text("stretch,nominal_stress_kpa\n" + "".join(f"{lam!r},{p!r}\n" for lam, p in rows))
+        f.write_text(
+            "stretch,nominal_stress_kpa\n" + "".join(f"{lam!r},{p!r}\n" for lam, p in rows)
+        )
         first = 2
     c = read_tensile_csv(f)
     np.testing.assert_allclose(c.stretch, [r[0] for r in rows], rtol=1e-12, atol=1e-14)
     scale = 1e3
-    np.testing.assert_allclose(c.nominal_stress_pa, [r[1] * scale for r in rows], rtol=1e-12,
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        c.nominal_stress_pa, [r[1] * scale for r in rows], rtol=1e-12, atol=1e-9
+    )
     assert list(c.line) == list(range(first, first + len(rows)))
 
 

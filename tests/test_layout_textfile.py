@@ -1,9 +1,9 @@
 """Reading input files: missing, directory, non-UTF-8 (with the bad byte's line), BOM."""
 
+import pytest
+
 from iabcli.errors import InputError
 from iabcli.layout.textfile import read_text_file
-
-import pytest
 
 
 def test_text_bom_and_errors(tmp_path):

@@ -6,12 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from conftest import MECHANISMS
 from typer.testing import CliRunner
 
 from iabcli.cli import app
 from iabcli.layout.trajectory import load_trajectory, write_trajectory
-
-from conftest import MECHANISMS
 
 runner = CliRunner()
 GOOD = "t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg\n0,0,0,0,0,0,0\n0.5,1,0,0,0,0,0\n1.0,2,0,0,0,1,0\n"
@@ -30,7 +29,9 @@ def test_round_trip_si(tmp_path):
 
 def test_other_units_and_column_order(tmp_path):
     path = tmp_path / "t.csv"
-    path.write_text("rz_rad,t_ms,x_m,y_cm,z_mm,rx_deg,ry_deg\n0.01,0,0.001,0.1,1,90,0\n0.02,500,0,0,0,0,0\n")
+    path.write_text(
+        "rz_rad,t_ms,x_m,y_cm,z_mm,rx_deg,ry_deg\n0.01,0,0.001,0.1,1,90,0\n0.02,500,0,0,0,0,0\n"
+    )
     traj = load_trajectory(path)
     np.testing.assert_allclose(traj.t_s, [0.0, 0.5])
     np.testing.assert_allclose(traj.pose[0], [0.001, 0.001, 0.001, math.pi / 2, 0, 0.01])
@@ -46,16 +47,44 @@ def test_bundled_trajectories(name):
 
 
 BAD = [
-    ("backwards", GOOD.replace("1.0,2", "0.4,2"), 4, "t_s", "time not increasing (got 0.4 after 0.5)"),
+    (
+        "backwards",
+        GOOD.replace("1.0,2", "0.4,2"),
+        4,
+        "t_s",
+        "time not increasing (got 0.4 after 0.5)",
+    ),
     ("nan", GOOD.replace("0.5,1", "0.5,nan"), 3, "x_mm", "not finite (got 'nan')"),
     ("text", GOOD.replace("0.5,1", "0.5,one"), 3, "x_mm", "not a number (got 'one')"),
-    ("missing-col", GOOD.replace(",rz_deg", "").replace(",0\n", "\n"), 1, "header",
-     "missing column(s) rz (expected t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg)"),
-    ("bad-unit", GOOD.replace("x_mm", "x_in"), 1, "x_in", "unknown unit 'in' for x (expected one of: m, cm, mm)"),
-    ("unknown-col", GOOD.replace("rz_deg", "w_deg"), 1, "w_deg",
-     "unknown column 'w_deg' (expected t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg, with units s|ms, m|cm|mm, rad|deg)"),
+    (
+        "missing-col",
+        GOOD.replace(",rz_deg", "").replace(",0\n", "\n"),
+        1,
+        "header",
+        "missing column(s) rz (expected t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg)",
+    ),
+    (
+        "bad-unit",
+        GOOD.replace("x_mm", "x_in"),
+        1,
+        "x_in",
+        "unknown unit 'in' for x (expected one of: m, cm, mm)",
+    ),
+    (
+        "unknown-col",
+        GOOD.replace("rz_deg", "w_deg"),
+        1,
+        "w_deg",
+        "unknown column 'w_deg' (expected t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg, with units s|ms, m|cm|mm, rad|deg)",
+    ),
     ("short-row", GOOD.replace("0.5,1,0,0,0,0,0", "0.5,1,0"), 3, "row", "expected 7 values, got 3"),
-    ("empty", "", 1, None, "empty file (expected a header t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg)"),
+    (
+        "empty",
+        "",
+        1,
+        None,
+        "empty file (expected a header t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg)",
+    ),
 ]
 
 

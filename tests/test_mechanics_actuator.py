@@ -8,8 +8,13 @@ import warnings
 import numpy as np
 import pytest
 
-from iabcli.mechanics.actuator import (DEFAULT_RING_C4_PA, ActuatorDomainError, MembraneActuator,
-                                       TabulatedActuator, tabulated_actuator)
+from iabcli.mechanics.actuator import (
+    DEFAULT_RING_C4_PA,
+    ActuatorDomainError,
+    MembraneActuator,
+    TabulatedActuator,
+    tabulated_actuator,
+)
 from iabcli.mechanics.energies import make_energy
 
 PSI = 6894.757293168361
@@ -53,11 +58,11 @@ def test_force_is_pressure_times_patch_area_and_clamp_equilibrium(table):
     p = g["pressure_pa"][:, None]
     f = g["solved_force_n"]
     # the clamp's reaction gives the same force (vertical equilibrium of the whole membrane)
-    assert np.max(np.abs(g["solved_rim_force_n"] - f) / (p * math.pi * A ** 2)) < 3e-3
+    assert np.max(np.abs(g["solved_rim_force_n"] - f) / (p * math.pi * A**2)) < 3e-3
     pp = np.array([4.0, 10.0]) * PSI
     s = 0.5 * table.apex_height_m(pp)
     c = table.contact_radius_m(pp, s)
-    assert np.allclose(table.normal_force_n(pp, s), pp * math.pi * c ** 2, rtol=2e-3)
+    assert np.allclose(table.normal_force_n(pp, s), pp * math.pi * c**2, rtol=2e-3)
 
 
 def test_tabulated_matches_full_solution(table, full):
@@ -71,8 +76,11 @@ def test_tabulated_matches_full_solution(table, full):
     assert np.allclose(table.contact_radius_m(p, s), ref.contact_radius_m, rtol=5e-3)
     # the full solution also satisfies the clamp equilibrium
     assert np.allclose(ref.rim_force_n, ref.normal_force_n, rtol=2e-3)
-    assert np.allclose(full.touch_pressure_pa(np.array([0.02])),
-                       table.touch_pressure_pa(np.array([0.02])), rtol=2e-3)
+    assert np.allclose(
+        full.touch_pressure_pa(np.array([0.02])),
+        table.touch_pressure_pa(np.array([0.02])),
+        rtol=2e-3,
+    )
 
 
 def test_derivatives_are_consistent_and_signed(table):
@@ -94,8 +102,9 @@ def test_full_model_derivatives(full, table):
     p = np.array([8.0, 15.0, 3.0]) * PSI
     s = np.array([0.02, 0.0, 0.0]) + np.array([0.0, 0.05, 0.97]) * table.apex_height_m(p)
     assert np.allclose(full.force_gain_n_per_pa(p, s), table.force_gain_n_per_pa(p, s), rtol=3e-2)
-    assert np.allclose(full.normal_stiffness_n_per_m(p, s), table.normal_stiffness_n_per_m(p, s),
-                       rtol=5e-2)
+    assert np.allclose(
+        full.normal_stiffness_n_per_m(p, s), table.normal_stiffness_n_per_m(p, s), rtol=5e-2
+    )
 
 
 def test_broadcasting_and_domain(table):
@@ -122,5 +131,5 @@ def test_sphere_head_contact_force_by_cap_equilibrium(full):
     m = full.membrane
     r = m.contact_state(np.array([6.0 * PSI]), np.array([0.02]), head_radius_m=0.08)
     f, c = float(r["normal_force_n"][0]), float(r["contact_radius_m"][0])
-    assert f > 6.0 * PSI * math.pi * c ** 2
+    assert f > 6.0 * PSI * math.pi * c**2
     assert f == pytest.approx(float(r["rim_force_n"][0]), rel=3e-3)

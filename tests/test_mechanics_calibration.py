@@ -18,20 +18,33 @@ def _synthetic():
     p_h = np.array([2.0, 5.0, 9.0]) * PSI
     p_f = np.array([4.0, 9.0]) * PSI
     n_h, n_f = p_h.size, p_f.size
-    d = BenchData(np.concatenate([p_h, p_f]),
-                  np.concatenate([np.zeros(n_h), np.full(n_f, np.nan)]),
-                  np.concatenate([np.full(n_h, np.nan), np.full(n_f, 0.012)]),
-                  np.concatenate([np.full(n_h, np.nan), np.zeros(n_f)]))
+    d = BenchData(
+        np.concatenate([p_h, p_f]),
+        np.concatenate([np.zeros(n_h), np.full(n_f, np.nan)]),
+        np.concatenate([np.full(n_h, np.nan), np.full(n_f, 0.012)]),
+        np.concatenate([np.full(n_h, np.nan), np.zeros(n_f)]),
+    )
     truth = make_energy("ogden", {"mu": [34767.7], "alpha": [2.8584]})
     h, f = predict_bench(d, truth, 0.0275, 0.0025, 1.0e6)
-    return BenchData(d.pressure_pa, np.where(d.is_height, h, np.nan), d.standoff_m,
-                     np.where(d.is_force, f, np.nan))
+    return BenchData(
+        d.pressure_pa,
+        np.where(d.is_height, h, np.nan),
+        d.standoff_m,
+        np.where(d.is_force, f, np.nan),
+    )
 
 
 def test_noise_free_data_recover_the_constants():
     data = _synthetic()
-    res = fit_bench(data, 0.0275, 0.0025, model="ogden", initial={"mu": 3.0e4, "alpha": 2.6},
-                    ring_c4_pa=1.0e6, fit_ring=False)
+    res = fit_bench(
+        data,
+        0.0275,
+        0.0025,
+        model="ogden",
+        initial={"mu": 3.0e4, "alpha": 2.6},
+        ring_c4_pa=1.0e6,
+        fit_ring=False,
+    )
     assert res.success
     assert res.params["mu"][0] == pytest.approx(34767.7, rel=1e-4)
     assert res.params["alpha"][0] == pytest.approx(2.8584, rel=1e-4)
@@ -58,8 +71,12 @@ import importlib.util  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from iabcli.layout.tensile import read_tensile_csv  # noqa: E402
-from iabcli.mechanics.calibration import (UniaxialFit, fit_uniaxial,  # noqa: E402
-                                          uniaxial_nominal_stress_pa, uniaxial_parameter_names)
+from iabcli.mechanics.calibration import (
+    UniaxialFit,
+    fit_uniaxial,
+    uniaxial_nominal_stress_pa,
+    uniaxial_parameter_names,
+)
 from iabcli.mechanics.energies import StrainEnergy  # noqa: E402
 
 DATA = Path(__file__).parent / "data" / "materials"
@@ -79,19 +96,54 @@ def _flat(d):
 # (file, model, max engineering strain) -> measured constants {name: (value, standard error)},
 # R^2, points, valid for inflation. Measured with fit_uniaxial (scripts/fit_materials.py).
 MEASURED = [
-    (DS10, "ogden", 3.0, {"mu": (34767.72, 528.686), "alpha": (2.8583987, 0.0125111)},
-     0.997867, 131, True),
-    (DS10, "yeoh", 6.0, {"c10": (35186.118, 378.823), "c20": (870.7466, 16.2499),
-                         "c30": (-6.947781, 0.206634)}, 0.998286, 263, False),
-    (ECO, "ogden", 3.0, {"mu": (12277.473, 75.7530), "alpha": (2.3512710, 0.00513225)},
-     0.999435, 130, True),
-    (ECO, "yeoh", 6.0, {"c10": (7954.5029, 10.44213), "c20": (86.650796, 0.447920),
-                        "c30": (-0.1780470, 0.00569573)}, 0.999963, 262, True),
+    (
+        DS10,
+        "ogden",
+        3.0,
+        {"mu": (34767.72, 528.686), "alpha": (2.8583987, 0.0125111)},
+        0.997867,
+        131,
+        True,
+    ),
+    (
+        DS10,
+        "yeoh",
+        6.0,
+        {"c10": (35186.118, 378.823), "c20": (870.7466, 16.2499), "c30": (-6.947781, 0.206634)},
+        0.998286,
+        263,
+        False,
+    ),
+    (
+        ECO,
+        "ogden",
+        3.0,
+        {"mu": (12277.473, 75.7530), "alpha": (2.3512710, 0.00513225)},
+        0.999435,
+        130,
+        True,
+    ),
+    (
+        ECO,
+        "yeoh",
+        6.0,
+        {
+            "c10": (7954.5029, 10.44213),
+            "c20": (86.650796, 0.447920),
+            "c30": (-0.1780470, 0.00569573),
+        },
+        0.999963,
+        262,
+        True,
+    ),
 ]
 
 
-@pytest.mark.parametrize("path,model,emax,expected,r2,n,valid", MEASURED,
-                         ids=[f"{p.stem[:8]}-{m}" for p, m, *_ in MEASURED])
+@pytest.mark.parametrize(
+    "path,model,emax,expected,r2,n,valid",
+    MEASURED,
+    ids=[f"{p.stem[:8]}-{m}" for p, m, *_ in MEASURED],
+)
 def test_real_tensile_curves_fit_with_measured_constants(path, model, emax, expected, r2, n, valid):
     lam, stress = _curve(path)
     fit = fit_uniaxial(lam, stress, model, max_stretch=1.0 + emax)
@@ -135,7 +187,8 @@ def test_mooney_rivlin_fit_to_dragon_skin_has_negative_c01_and_is_invalid_for_in
 
 def _script():
     spec = importlib.util.spec_from_file_location(
-        "fit_materials", Path(__file__).parent.parent / "scripts" / "fit_materials.py")
+        "fit_materials", Path(__file__).parent.parent / "scripts" / "fit_materials.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -165,12 +218,16 @@ def test_bundled_library_constants_are_reproduced_by_fit_uniaxial():
 def test_uniaxial_stress_matches_closed_forms_and_the_energy_derivative():
     lam = np.linspace(0.6, 6.0, 41)
     closed = {
-        ("neo-hookean", (7.2e4,)): lambda p: p[0] * (lam - lam ** -2),
-        ("mooney-rivlin", (3e4, 5e3)): lambda p: 2 * (lam - lam ** -2) * (p[0] + p[1] / lam),
-        ("yeoh", (3.6e4, 250.0, 23.0)): lambda p: 2 * (lam - lam ** -2) * (
-            p[0] + 2 * p[1] * (lam ** 2 + 2 / lam - 3) + 3 * p[2] * (lam ** 2 + 2 / lam - 3) ** 2),
+        ("neo-hookean", (7.2e4,)): lambda p: p[0] * (lam - lam**-2),
+        ("mooney-rivlin", (3e4, 5e3)): lambda p: 2 * (lam - lam**-2) * (p[0] + p[1] / lam),
+        ("yeoh", (3.6e4, 250.0, 23.0)): lambda p: (
+            2
+            * (lam - lam**-2)
+            * (p[0] + 2 * p[1] * (lam**2 + 2 / lam - 3) + 3 * p[2] * (lam**2 + 2 / lam - 3) ** 2)
+        ),
         ("ogden", (3.5e4, 1e3, 2.8, -1.5)): lambda p: sum(
-            m * (lam ** (a - 1) - lam ** (-a / 2 - 1)) for m, a in ((p[0], p[2]), (p[1], p[3]))),
+            m * (lam ** (a - 1) - lam ** (-a / 2 - 1)) for m, a in ((p[0], p[2]), (p[1], p[3]))
+        ),
     }
     for (model, p), ref in closed.items():
         if model == "ogden":
@@ -185,7 +242,7 @@ def test_uniaxial_stress_matches_closed_forms_and_the_energy_derivative():
         np.testing.assert_allclose(got, ref(p), rtol=1e-10, atol=1e-6)
         # second method: nominal stress = d/dlam of W along the uniaxial path
         h = 1e-6
-        w = lambda x: e.energy(x, x ** -0.5, x ** -0.5)  # noqa: E731
+        w = lambda x: e.energy(x, x**-0.5, x**-0.5)  # noqa: E731
         np.testing.assert_allclose(got, (w(lam + h) - w(lam - h)) / (2 * h), rtol=1e-5, atol=1e-3)
 
 
@@ -229,8 +286,7 @@ def test_standard_errors_match_the_scatter_of_repeated_fits():
     clean = uniaxial_nominal_stress_pa(make_energy("ogden", truth), lam)
     rng = np.random.default_rng(7)
     sigma = 500.0
-    fits = [fit_uniaxial(lam, clean + rng.normal(0.0, sigma, lam.size), "ogden")
-            for _ in range(60)]
+    fits = [fit_uniaxial(lam, clean + rng.normal(0.0, sigma, lam.size), "ogden") for _ in range(60)]
     est = np.array([[f.params["mu"][0], f.params["alpha"][0]] for f in fits])
     reported = np.array([[f.std_errors["mu"][0], f.std_errors["alpha"][0]] for f in fits])
     scatter = est.std(axis=0, ddof=1)
@@ -257,7 +313,7 @@ def test_multi_term_ogden_fits_and_unidentifiable_terms_get_infinite_errors():
     assert two.r2 > one.r2 and two.rmse_pa < 0.8 * one.rmse_pa
     assert len(two.params["mu"]) == 2 and all(np.isfinite(two.std_errors["mu"]))
     # Ogden stability of every term: mu_p alpha_p > 0
-    assert all(m * a > 0 for m, a in zip(two.params["mu"], two.params["alpha"]))
+    assert all(m * a > 0 for m, a in zip(two.params["mu"], two.params["alpha"], strict=False))
     assert two.valid_for_inflation
     # Dragon Skin up to strain 3 holds one term only: the second coincides, errors are infinite
     lam, stress = _curve(DS10)
@@ -268,7 +324,7 @@ def test_multi_term_ogden_fits_and_unidentifiable_terms_get_infinite_errors():
 
 def test_uniaxial_fit_input_errors():
     lam = np.linspace(1.1, 3.0, 10)
-    p = 1e4 * (lam - lam ** -2)
+    p = 1e4 * (lam - lam**-2)
     with pytest.raises(ValueError, match="unknown model 'gent'"):
         fit_uniaxial(lam, p, "gent")
     with pytest.raises(ValueError, match=r"ogden terms must be 1 to 3 \(got 4\)"):
@@ -283,6 +339,9 @@ def test_uniaxial_fit_input_errors():
         fit_uniaxial(lam, np.r_[p[:-1], np.nan], "yeoh")
     with pytest.raises(ValueError, match="weights must be finite"):
         fit_uniaxial(lam, p, "yeoh", weights=-np.ones(10))
-    with pytest.raises(ValueError, match=r"2 points up to stretch 1.4 cannot determine 3 "
-                                         r"constants of yeoh \(expected at least 4\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"2 points up to stretch 1.4 cannot determine 3 "
+        r"constants of yeoh \(expected at least 4\)",
+    ):
         fit_uniaxial(lam, p, "yeoh", max_stretch=1.4)

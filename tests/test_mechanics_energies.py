@@ -57,54 +57,69 @@ def test_membrane_and_sphere_derivatives(model, params):
         assert m2 == pytest.approx((wm(l1, l2 + eps) - wm(l1, l2 - eps)) / (2 * eps), rel=1e-6)
         d = lambda k, a, b: e.membrane_derivatives(a, b)[k]  # noqa: E731
         assert m11 == pytest.approx((d(0, l1 + eps, l2) - d(0, l1 - eps, l2)) / (2 * eps), rel=1e-5)
-        assert m12 == pytest.approx((d(0, l1, l2 + eps) - d(0, l1, l2 - eps)) / (2 * eps), rel=1e-5,
-                                    abs=1e-3)
+        assert m12 == pytest.approx(
+            (d(0, l1, l2 + eps) - d(0, l1, l2 - eps)) / (2 * eps), rel=1e-5, abs=1e-3
+        )
         assert m22 == pytest.approx((d(1, l1, l2 + eps) - d(1, l1, l2 - eps)) / (2 * eps), rel=1e-5)
     lam = np.array([1.05, 1.6, 3.0])
 
     def ws(v):
-        return e.energy(v, v, v ** -2)
+        return e.energy(v, v, v**-2)
 
-    assert np.allclose(e.sphere_tension(lam), (ws(lam + eps) - ws(lam - eps)) / (2 * eps), rtol=1e-6)
-    assert np.allclose(e.sphere_tension_derivative(lam),
-                       (e.sphere_tension(lam + eps) - e.sphere_tension(lam - eps)) / (2 * eps),
-                       rtol=1e-6)
+    assert np.allclose(
+        e.sphere_tension(lam), (ws(lam + eps) - ws(lam - eps)) / (2 * eps), rtol=1e-6
+    )
+    assert np.allclose(
+        e.sphere_tension_derivative(lam),
+        (e.sphere_tension(lam + eps) - e.sphere_tension(lam - eps)) / (2 * eps),
+        rtol=1e-6,
+    )
 
 
 @settings(derandomize=True, max_examples=60, deadline=None)
 @given(st.floats(0.6, 3.0), st.floats(0.6, 3.0), st.floats(0.0, 1.0), st.floats(0.0, math.pi))
 def test_fast_membrane_path_equals_generic_chain_rule(l1, l2, w, angle):
-    e = make_energy("yeoh", {"c10": 3.6e4, "c20": 250.0, "c30": 23.0}, c4_pa=1e6,
-                    fibre_angle_rad=angle)
-    e = make_energy("mooney-rivlin", {"c10": 3e4, "c01": 2e3}, c4_pa=1e6, fibre_angle_rad=angle) \
-        if l1 > 2.5 else e
+    e = make_energy(
+        "yeoh", {"c10": 3.6e4, "c20": 250.0, "c30": 23.0}, c4_pa=1e6, fibre_angle_rad=angle
+    )
+    e = (
+        make_energy("mooney-rivlin", {"c10": 3e4, "c01": 2e3}, c4_pa=1e6, fibre_angle_rad=angle)
+        if l1 > 2.5
+        else e
+    )
     fast = e._membrane_invariant(np.array(l1), np.array(l2), w)
     l3 = 1.0 / (l1 * l2)
     (w1, w2, w3), (w11, w22, w33, w12, w13, w23) = e.partials(l1, l2, l3, w)
     a1, a2 = -l3 / l1, -l3 / l2
-    slow = (w1 + w3 * a1, w2 + w3 * a2,
-            w11 + 2 * w13 * a1 + w33 * a1 * a1 + w3 * 2 * l3 / l1 ** 2,
-            w12 + w13 * a2 + w23 * a1 + w33 * a1 * a2 + w3 * l3 / (l1 * l2),
-            w22 + 2 * w23 * a2 + w33 * a2 * a2 + w3 * 2 * l3 / l2 ** 2)
+    slow = (
+        w1 + w3 * a1,
+        w2 + w3 * a2,
+        w11 + 2 * w13 * a1 + w33 * a1 * a1 + w3 * 2 * l3 / l1**2,
+        w12 + w13 * a2 + w23 * a1 + w33 * a1 * a2 + w3 * l3 / (l1 * l2),
+        w22 + 2 * w23 * a2 + w33 * a2 * a2 + w3 * 2 * l3 / l2**2,
+    )
     scale = max(abs(float(s)) for s in slow)
-    for f, s in zip(fast, slow):
+    for f, s in zip(fast, slow, strict=False):
         assert abs(float(f) - float(s)) <= 1e-12 * scale
 
 
-@pytest.mark.parametrize("model,params,mu", [
-    ("neo-hookean", {"mu": 7.2e4}, 7.2e4),
-    ("mooney-rivlin", {"c10": 3.0e4, "c01": 5.0e3}, 7.0e4),
-    ("mooney-rivlin", {"c1": 6.0e4, "c2": 1.0e4}, 7.0e4),
-    ("yeoh", {"c10": 3.6e4, "c20": 250.0}, 7.2e4),
-    ("ogden", {"mu": [3.4767e4], "alpha": [2.8584]}, 0.5 * 3.4767e4 * 2.8584),
-])
+@pytest.mark.parametrize(
+    "model,params,mu",
+    [
+        ("neo-hookean", {"mu": 7.2e4}, 7.2e4),
+        ("mooney-rivlin", {"c10": 3.0e4, "c01": 5.0e3}, 7.0e4),
+        ("mooney-rivlin", {"c1": 6.0e4, "c2": 1.0e4}, 7.0e4),
+        ("yeoh", {"c10": 3.6e4, "c20": 250.0}, 7.2e4),
+        ("ogden", {"mu": [3.4767e4], "alpha": [2.8584]}, 0.5 * 3.4767e4 * 2.8584),
+    ],
+)
 def test_small_strain_uniaxial_modulus_is_three_mu(model, params, mu):
     e = make_energy(model, params)
     assert e.shear_modulus_pa == pytest.approx(mu, rel=1e-12)
     eps = 1e-6
     lam = 1.0 + eps
     # uniaxial: sigma_2 = sigma_3 = 0 fixes the hydrostatic pressure
-    s1, s2, s3 = e.principal_stress_pa(lam, lam ** -0.5, lam ** -0.5, 0.0)
+    s1, s2, _s3 = e.principal_stress_pa(lam, lam**-0.5, lam**-0.5, 0.0)
     assert float(s1 - s2) / eps == pytest.approx(3.0 * mu, rel=1e-5)
 
 
@@ -125,7 +140,7 @@ def test_fibre_term_acts_only_in_tension():
     l3 = 1 / (l1 * l2)
     s_f = fib.principal_stress_pa(l1, l2, l3)
     s_i = iso.principal_stress_pa(l1, l2, l3)
-    assert float(s_f[1] - s_i[1]) == pytest.approx(2e6 * (l2 ** 2 - 1) * l2 ** 2, rel=1e-12)
+    assert float(s_f[1] - s_i[1]) == pytest.approx(2e6 * (l2**2 - 1) * l2**2, rel=1e-12)
     assert float(s_f[0] - s_i[0]) == pytest.approx(0.0, abs=1e-9)
 
 
@@ -138,26 +153,51 @@ def test_sphere_integrand_has_no_cancellation_near_one():
     assert float(nh.sphere_integrand(1.0)) == pytest.approx(4 * 7e4, rel=1e-15)
 
 
-@pytest.mark.parametrize("model,params,message", [
-    ("mooney-rivlin", {"c10": 5.0e4, "c01": -1.0e4},
-     "mooney-rivlin C01 = -1e+04 Pa < 0 (a uniaxial fit) makes the inflation pressure negative "
-     "above an equibiaxial stretch of 2.24; use C01 >= 0 or a yeoh/ogden fit"),
-    # the uniaxial MR fit of Dragon Skin 10 (tests/data/materials): |C01| > C10, negative from the start
-    ("mooney-rivlin", {"c10": 75692.0, "c01": -83282.0},
-     "mooney-rivlin C01 = -8.328e+04 Pa < 0 (a uniaxial fit) makes the inflation pressure negative "
-     "at every stretch (C10 + C01 < 0); use C01 >= 0 or a yeoh/ogden fit"),
-    ("yeoh", {"c10": 3.0e4, "c20": -3.0e3},
-     "yeoh C10=3e+04 Pa C20=-3000 Pa C30=0 Pa: inflation pressure is not positive at equibiaxial "
-     "stretch 1.99 (expected a positive wall tension up to stretch 6)"),
-    ("neo-hookean", {"mu": -1.0}, "neo-hookean: the initial shear modulus must be positive (got -1 Pa)"),
-    ("neo-hookean", {"mu": 1.0, "c10": 2.0},
-     "unknown parameter(s) c10 for neo-hookean (expected c4, fibre_angle, mu)"),
-    ("yeoh", {"c20": 1.0}, "yeoh needs parameter(s) c10"),
-    ("ogden", {"mu": [1e4, 2e3], "alpha": [2.0]},
-     "ogden mu and alpha must have the same length (got 2 and 1)"),
-    ("arruda", {"mu": 1.0},
-     "unknown material model 'arruda' (expected one of neo-hookean, mooney-rivlin, yeoh, ogden)"),
-])
+@pytest.mark.parametrize(
+    "model,params,message",
+    [
+        (
+            "mooney-rivlin",
+            {"c10": 5.0e4, "c01": -1.0e4},
+            "mooney-rivlin C01 = -1e+04 Pa < 0 (a uniaxial fit) makes the inflation pressure negative "
+            "above an equibiaxial stretch of 2.24; use C01 >= 0 or a yeoh/ogden fit",
+        ),
+        # the uniaxial MR fit of Dragon Skin 10 (tests/data/materials): |C01| > C10, negative from the start
+        (
+            "mooney-rivlin",
+            {"c10": 75692.0, "c01": -83282.0},
+            "mooney-rivlin C01 = -8.328e+04 Pa < 0 (a uniaxial fit) makes the inflation pressure negative "
+            "at every stretch (C10 + C01 < 0); use C01 >= 0 or a yeoh/ogden fit",
+        ),
+        (
+            "yeoh",
+            {"c10": 3.0e4, "c20": -3.0e3},
+            "yeoh C10=3e+04 Pa C20=-3000 Pa C30=0 Pa: inflation pressure is not positive at equibiaxial "
+            "stretch 1.99 (expected a positive wall tension up to stretch 6)",
+        ),
+        (
+            "neo-hookean",
+            {"mu": -1.0},
+            "neo-hookean: the initial shear modulus must be positive (got -1 Pa)",
+        ),
+        (
+            "neo-hookean",
+            {"mu": 1.0, "c10": 2.0},
+            "unknown parameter(s) c10 for neo-hookean (expected c4, fibre_angle, mu)",
+        ),
+        ("yeoh", {"c20": 1.0}, "yeoh needs parameter(s) c10"),
+        (
+            "ogden",
+            {"mu": [1e4, 2e3], "alpha": [2.0]},
+            "ogden mu and alpha must have the same length (got 2 and 1)",
+        ),
+        (
+            "arruda",
+            {"mu": 1.0},
+            "unknown material model 'arruda' (expected one of neo-hookean, mooney-rivlin, yeoh, ogden)",
+        ),
+    ],
+)
 def test_invalid_sets_are_refused_with_a_clear_message(model, params, message):
     with pytest.raises(StrainEnergyError) as exc:
         make_energy(model, params)
@@ -197,8 +237,13 @@ def test_library_ogden_fit_reproduces_the_tensile_curve():
     path = Path(__file__).parent / "data" / "materials" / "dragon-skin-10-medium-tensile.csv"
     lines = path.read_text().splitlines()
     start = next(i for i, line in enumerate(lines) if line.startswith("Time (s)"))
-    d = np.array([[float(v) for v in r.split(";")[:5]] for r in lines[start + 1:]
-                  if r.strip() and r.split(";")[0]])
+    d = np.array(
+        [
+            [float(v) for v in r.split(";")[:5]]
+            for r in lines[start + 1 :]
+            if r.strip() and r.split(";")[0]
+        ]
+    )
     assert d.shape == (457, 5)
     lam, nominal = 1 + d[:, 3], d[:, 4] * 1e6
     sel = lam <= 4.0

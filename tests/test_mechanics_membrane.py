@@ -8,8 +8,13 @@ import numpy as np
 import pytest
 
 from iabcli.mechanics.energies import make_energy
-from iabcli.mechanics.membrane import (ClampedMembrane, InflationDomainError, foppl_hencky_apex,
-                                       shoot_free_scalar, solve_free_bvp)
+from iabcli.mechanics.membrane import (
+    ClampedMembrane,
+    InflationDomainError,
+    foppl_hencky_apex,
+    shoot_free_scalar,
+    solve_free_bvp,
+)
 
 PSI = 6894.757293168361
 A, H = 0.0275, 0.0025
@@ -92,7 +97,7 @@ def test_free_equilibrium_rim_reaction_balances_pressure(nh, reinforced):
     for m, p in ((nh, np.array([2000.0, 8000.0])), (reinforced, np.array([3, 15]) * PSI)):
         st = m.free_state(pressure_pa=p)
         # free inflation: the clamp's vertical reaction carries all of P pi a^2
-        assert np.all(np.abs(st.rim_force_n) < 2e-3 * p * np.pi * A ** 2)
+        assert np.all(np.abs(st.rim_force_n) < 2e-3 * p * np.pi * A**2)
         assert np.all(st.volume_m3 > 0)
 
 

@@ -7,19 +7,23 @@ import pytest
 from scipy import optimize
 
 from iabcli.mechanics.energies import make_energy
-from iabcli.mechanics.sphere import (InflationDomainError, SphereShell, sphere_pressure_quad,
-                                     thin_sphere_pressure_pa)
+from iabcli.mechanics.sphere import (
+    InflationDomainError,
+    SphereShell,
+    sphere_pressure_quad,
+    thin_sphere_pressure_pa,
+)
 
 PSI = 6894.757293168361
 MU = 7.2e4
 
 
 def nh_closed(mu, la, lb):
-    return 2 * mu * (1 / lb - 1 / la + (lb ** -4 - la ** -4) / 4)
+    return 2 * mu * (1 / lb - 1 / la + (lb**-4 - la**-4) / 4)
 
 
 def mr_closed(c10, c01, la, lb):
-    f = lambda v: 4 * c10 * (-1 / v - v ** -4 / 4) + 4 * c01 * (v - v ** -2 / 2)  # noqa: E731
+    f = lambda v: 4 * c10 * (-1 / v - v**-4 / 4) + 4 * c01 * (v - v**-2 / 2)  # noqa: E731
     return f(la) - f(lb)
 
 
@@ -44,7 +48,8 @@ def test_adaptive_quadrature_agrees():
     s = SphereShell(e, 0.0275, 0.03)
     for la in (1.02, 1.4, 2.5):
         assert float(s.pressure_pa(la)) == pytest.approx(
-            sphere_pressure_quad(e, 0.0275, 0.03, la), rel=1e-10)
+            sphere_pressure_quad(e, 0.0275, 0.03, la), rel=1e-10
+        )
 
 
 def test_thin_shell_limit():
@@ -64,21 +69,24 @@ def test_neo_hookean_thin_sphere_limit_point():
     assert lim.stretch == pytest.approx(7 ** (1 / 6), rel=1e-4)
     # P_max = 2 mu (H/R) (lam^-1 - lam^-7) at lam = 7^(1/6)
     l7 = 7 ** (1 / 6)
-    assert lim.pressure_pa == pytest.approx(2 * MU * 1e-5 * (1 / l7 - l7 ** -7), rel=1e-4)
+    assert lim.pressure_pa == pytest.approx(2 * MU * 1e-5 * (1 / l7 - l7**-7), rel=1e-4)
 
 
 def test_mooney_rivlin_limit_point_vanishes_above_critical_ratio():
     # thin sphere: dP/dlam = 0  <=>  C01/C10 = (lam^6 - 7)/(lam^8 + 5 lam^2); critical = its max
-    g = lambda v: (v ** 6 - 7) / (v ** 8 + 5 * v ** 2)  # noqa: E731
-    res = optimize.minimize_scalar(lambda v: -g(v), bounds=(1.0, 5.0), method="bounded",
-                                   options={"xatol": 1e-12})
+    g = lambda v: (v**6 - 7) / (v**8 + 5 * v**2)  # noqa: E731
+    res = optimize.minimize_scalar(
+        lambda v: -g(v), bounds=(1.0, 5.0), method="bounded", options={"xatol": 1e-12}
+    )
     beta = -res.fun
     assert beta == pytest.approx(0.2143, abs=1e-3)
     c10 = 3.0e4
-    below = SphereShell(make_energy("mooney-rivlin", {"c10": c10, "c01": 0.97 * beta * c10}),
-                        1.0, 1.0001)
-    above = SphereShell(make_energy("mooney-rivlin", {"c10": c10, "c01": 1.03 * beta * c10}),
-                        1.0, 1.0001)
+    below = SphereShell(
+        make_energy("mooney-rivlin", {"c10": c10, "c01": 0.97 * beta * c10}), 1.0, 1.0001
+    )
+    above = SphereShell(
+        make_energy("mooney-rivlin", {"c10": c10, "c01": 1.03 * beta * c10}), 1.0, 1.0001
+    )
     assert below.limit_point is not None
     assert above.limit_point is None
     assert np.all(np.diff(above.pressure_pa(np.linspace(1.0, 10.0, 2000))) > 0)
@@ -140,8 +148,10 @@ def test_unreinforced_dragon_skin_snaps_far_below_3psi_reinforced_is_stable():
 
 def test_fibre_angle_does_not_matter_for_the_sphere():
     e = make_energy("neo-hookean", {"mu": MU})
-    p = [float(SphereShell(e.with_fibre(5e5, ang), 0.02, 0.025).pressure_pa(1.3))
-         for ang in (0.0, 0.5, np.pi / 2)]
+    p = [
+        float(SphereShell(e.with_fibre(5e5, ang), 0.02, 0.025).pressure_pa(1.3))
+        for ang in (0.0, 0.5, np.pi / 2)
+    ]
     assert p[0] == pytest.approx(p[1], rel=1e-14) and p[1] == pytest.approx(p[2], rel=1e-14)
 
 

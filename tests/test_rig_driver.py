@@ -58,9 +58,9 @@ def test_retry_resends_identical_bytes_with_the_same_seq():
     s.seq = 41
     ack = s.read()
     assert ack.seq == 42
-    frames = [w for w in s.transport.written]
+    frames = list(s.transport.written)
     assert frames[0] == P.encode(P.read(42))
-    assert frames[1] == frames[2] == b"\n" + P.encode(P.read(42))     # LF flushes a partial line
+    assert frames[1] == frames[2] == b"\n" + P.encode(P.read(42))  # LF flushes a partial line
     assert (s.stats.retries, s.stats.timeouts, s.stats.transmissions) == (2, 2, 3)
 
 
@@ -68,7 +68,9 @@ def test_every_transmission_is_logged_before_it_is_sent():
     s = session([silent, ack_read])
     order = []
     real_write = s.transport.write
-    s.log.write = (lambda f: (lambda event, **kw: (order.append(event), f(event, **kw))[1]))(s.log.write)
+    s.log.write = (lambda f: lambda event, **kw: (order.append(event), f(event, **kw))[1])(
+        s.log.write
+    )
     s.transport.write = lambda data: (order.append("WIRE"), real_write(data))
     s.read()
     assert order == ["command", "WIRE", "timeout", "command", "WIRE", "ack"]
@@ -96,7 +98,9 @@ def test_too_many_invalid_frames_fault_the_session():
 
 def test_stale_reply_with_another_seq_is_never_taken_for_the_answer():
     def stale_then_good(frame):
-        return P.encode(P.ack_status(frame.seq - 1, frame.verb, P.Status(1, P.ACTIVE, "NONE", (0.0,)))) + ack_read(frame)
+        return P.encode(
+            P.ack_status(frame.seq - 1, frame.verb, P.Status(1, P.ACTIVE, "NONE", (0.0,)))
+        ) + ack_read(frame)
 
     s = session([stale_then_good])
     s.seq = 5
@@ -147,7 +151,7 @@ def test_lost_reply_is_recovered_without_applying_twice():
             s.hello()
             ack = s.set([5000, 6000])
             assert ack.verb == P.SET and s.stats.retries == 1 and s.stats.frame_errors == 1
-            assert rig.executed == 2           # HELLO + one SET, not two
+            assert rig.executed == 2  # HELLO + one SET, not two
             sets = [raw for raw in rig.received_frames() if b" SET " in raw]
             assert len(sets) == 2 and sets[0] == sets[1]
         finally:

@@ -13,10 +13,19 @@ from iabcli.rig.hold import BeamHold, format_hold_line, parse_hold_line
 
 
 def test_line_format_round_trips():
-    line = format_hold_line("HOLD", 3.14159, "2026-12-12T01:02:03.000000Z", reason="tolerance", iab="temple-L",
-                            channel=4, error_kpa=1.23456)
-    assert line == ("IAB-BEAM HOLD t_s=3.142 wall=2026-12-12T01:02:03.000000Z reason=tolerance iab=temple-L "
-                    "channel=4 error_kpa=1.235")
+    line = format_hold_line(
+        "HOLD",
+        3.14159,
+        "2026-12-12T01:02:03.000000Z",
+        reason="tolerance",
+        iab="temple-L",
+        channel=4,
+        error_kpa=1.23456,
+    )
+    assert line == (
+        "IAB-BEAM HOLD t_s=3.142 wall=2026-12-12T01:02:03.000000Z reason=tolerance iab=temple-L "
+        "channel=4 error_kpa=1.235"
+    )
     d = parse_hold_line(line)
     assert d["state"] == "HOLD" and d["t_s"] == 3.142 and d["iab"] == "temple-L"
     with pytest.raises(ValueError):
@@ -41,8 +50,10 @@ def test_only_transitions_are_emitted_and_flushed():
 def test_command_gets_state_in_environment(tmp_path):
     target = tmp_path / "got.txt"
     script = tmp_path / "hook.py"
-    script.write_text(f"import os\nopen({str(target)!r}, 'a').write(os.environ['IAB_BEAM_STATE'] + ':' + "
-                      "os.environ['IAB_BEAM_REASON'] + ':' + os.environ['IAB_BEAM_T_S'] + '\\n')\n")
+    script.write_text(
+        f"import os\nopen({str(target)!r}, 'a').write(os.environ['IAB_BEAM_STATE'] + ':' + "
+        "os.environ['IAB_BEAM_REASON'] + ':' + os.environ['IAB_BEAM_T_S'] + '\\n')\n"
+    )
     h = BeamHold(None, command=f"{sys.executable} {script}")
     h.hold(0.0, "start")
     h.close(timeout_s=30)

@@ -14,8 +14,9 @@ from iabcli.rig import protocol as P
 field_chars = st.sampled_from([chr(c) for c in range(0x21, 0x7F) if chr(c) not in "$*"])
 fields = st.text(field_chars, min_size=1, max_size=32)
 verbs = st.text(st.sampled_from("ABCDEFGHIJKLMNOPQRSTUVWXYZ"), min_size=1, max_size=12)
-frames = st.builds(P.Frame, st.integers(0, P.SEQ_MODULUS - 1), verbs,
-                   st.lists(fields, max_size=12).map(tuple))
+frames = st.builds(
+    P.Frame, st.integers(0, P.SEQ_MODULUS - 1), verbs, st.lists(fields, max_size=12).map(tuple)
+)
 
 SETTINGS = settings(derandomize=True, max_examples=300, deadline=None)
 
@@ -39,14 +40,17 @@ def test_crc_matches_bitwise_definition():
         assert P.crc16(data) == bitwise(data)
 
 
-@pytest.mark.parametrize("frame, wire", [
-    # the test vectors of docs/rig-protocol.md, section 2.1
-    (P.hello(0, "1A2B3C4D"), b"$0 HELLO 1 1A2B3C4D*33B2\n"),
-    (P.set_pressures(12, [0, 1000, 20000]), b"$12 SET 0 1000 20000*EEBD\n"),
-    (P.read(2), b"$2 READ*FADB\n"),
-    (P.vent(5), b"$5 VENT*FA64\n"),
-    (P.nak(6, "SET", "VENTED", "HOST"), b"$6 NAK SET VENTED HOST*66C8\n"),
-])
+@pytest.mark.parametrize(
+    "frame, wire",
+    [
+        # the test vectors of docs/rig-protocol.md, section 2.1
+        (P.hello(0, "1A2B3C4D"), b"$0 HELLO 1 1A2B3C4D*33B2\n"),
+        (P.set_pressures(12, [0, 1000, 20000]), b"$12 SET 0 1000 20000*EEBD\n"),
+        (P.read(2), b"$2 READ*FADB\n"),
+        (P.vent(5), b"$5 VENT*FA64\n"),
+        (P.nak(6, "SET", "VENTED", "HOST"), b"$6 NAK SET VENTED HOST*66C8\n"),
+    ],
+)
 def test_spec_test_vectors(frame, wire):
     assert P.encode(frame) == wire
     assert P.decode_line(wire[:-1]) == frame
@@ -67,9 +71,9 @@ def test_any_single_corrupted_byte_is_detected(frame, data):
     line = P.encode(frame)
     i = data.draw(st.integers(0, len(line) - 1), label="index")
     new = data.draw(st.integers(0, 255).filter(lambda b: b != line[i]), label="byte")
-    bad = line[:i] + bytes([new]) + line[i + 1:]
+    bad = line[:i] + bytes([new]) + line[i + 1 :]
     dec = P.Decoder()
-    out = dec.feed(bad) + dec.feed(b"\n")   # a following LF ends whatever the corruption left open
+    out = dec.feed(bad) + dec.feed(b"\n")  # a following LF ends whatever the corruption left open
     got = [x for x in out if isinstance(x, P.Frame)]
     if i == len(line) - 1 and new == P.CR:
         # LF turned into CR: the frame is intact and is still delivered, unchanged, once the
@@ -93,7 +97,7 @@ def test_resynchronises_after_garbage(garbage, good):
     dec = P.Decoder()
     out = dec.feed(garbage + b"\n" + b"".join(P.encode(f) for f in good))
     got = [x for x in out if isinstance(x, P.Frame)]
-    assert got[-len(good):] == good
+    assert got[-len(good) :] == good
 
 
 @SETTINGS
@@ -104,7 +108,7 @@ def test_decoder_is_independent_of_chunking(good, data):
     dec = P.Decoder()
     got = []
     prev = 0
-    for c in cuts + [len(stream)]:
+    for c in [*cuts, len(stream)]:
         got += dec.feed(stream[prev:c])
         prev = c
     assert got == good
@@ -126,17 +130,20 @@ def test_overlong_line_is_discarded_once_and_stream_recovers():
     assert [x for x in out if isinstance(x, P.Frame)] == [P.read(5)]
 
 
-@pytest.mark.parametrize("line, reason", [
-    (b"12 READ*0000", "syntax"),              # no '$'
-    (b"$12 READ*00", "syntax"),               # short CRC
-    (b"$12 READ*abcd", "syntax"),             # lower-case hex
-    (b"$012 READ*0000", "syntax"),            # leading zero in seq
-    (b"$65536 READ*0000", "syntax"),          # seq out of range
-    (b"$12 read*0000", "syntax"),             # lower-case verb
-    (b"$12  READ*0000", "syntax"),            # double space
-    (b"$12 READ $x*0000", "syntax"),          # '$' inside
-    (b"$12 READ*0000", "crc"),
-])
+@pytest.mark.parametrize(
+    "line, reason",
+    [
+        (b"12 READ*0000", "syntax"),  # no '$'
+        (b"$12 READ*00", "syntax"),  # short CRC
+        (b"$12 READ*abcd", "syntax"),  # lower-case hex
+        (b"$012 READ*0000", "syntax"),  # leading zero in seq
+        (b"$65536 READ*0000", "syntax"),  # seq out of range
+        (b"$12 read*0000", "syntax"),  # lower-case verb
+        (b"$12  READ*0000", "syntax"),  # double space
+        (b"$12 READ $x*0000", "syntax"),  # '$' inside
+        (b"$12 READ*0000", "crc"),
+    ],
+)
 def test_decode_rejects(line, reason):
     with pytest.raises(P.FrameError) as exc:
         P.decode_line(line)
@@ -144,8 +151,13 @@ def test_decode_rejects(line, reason):
 
 
 def test_encode_refuses_unrepresentable_frames():
-    for bad in (P.Frame(70000, "READ"), P.Frame(1, "read"), P.Frame(1, "SET", ("a b",)),
-                P.Frame(1, "SET", ("x*",)), P.Frame(1, "SET", ("",))):
+    for bad in (
+        P.Frame(70000, "READ"),
+        P.Frame(1, "read"),
+        P.Frame(1, "SET", ("a b",)),
+        P.Frame(1, "SET", ("x*",)),
+        P.Frame(1, "SET", ("",)),
+    ):
         with pytest.raises(ValueError):
             P.encode(bad)
     with pytest.raises(TypeError):
@@ -167,15 +179,18 @@ def test_status_and_hello_replies_parse():
     assert (nak.code, nak.detail, nak.code_number) == ("RANGE", "3", 3)
 
 
-@pytest.mark.parametrize("fields", [
-    ("SET", "1", "ACTIVE", "NONE", "3", "1", "2"),      # count says 3, carries 2
-    ("SET", "x", "ACTIVE", "NONE", "1", "1"),           # bad uptime
-    ("SET", "1", "BOGUS", "NONE", "1", "1"),            # bad state
-    ("SET", "1", "ACTIVE", "NONE", "1", "1.5"),         # non-integer pressure
-    ("HELLO", "1", "fw", "0", "500", "2", "100"),       # one limit for two channels
-    ("FOO", "1"),
-    (),
-])
+@pytest.mark.parametrize(
+    "fields",
+    [
+        ("SET", "1", "ACTIVE", "NONE", "3", "1", "2"),  # count says 3, carries 2
+        ("SET", "x", "ACTIVE", "NONE", "1", "1"),  # bad uptime
+        ("SET", "1", "BOGUS", "NONE", "1", "1"),  # bad state
+        ("SET", "1", "ACTIVE", "NONE", "1", "1.5"),  # non-integer pressure
+        ("HELLO", "1", "fw", "0", "500", "2", "100"),  # one limit for two channels
+        ("FOO", "1"),
+        (),
+    ],
+)
 def test_malformed_acks_are_protocol_errors(fields):
     with pytest.raises(P.ProtocolError):
         P.parse_reply(P.Frame(1, P.ACK, fields))

@@ -22,7 +22,7 @@ def test_records_carry_index_and_both_clocks(tmp_path):
     recs = read_runlog(path)
     assert [r["n"] for r in recs] == [0, 1]
     assert recs[0]["t_mono"] == 10.5 and recs[0]["t_run"] == 0.5 and recs[1]["t_run"] == 1.25
-    assert recs[1]["measured_pa"] == [1.0, None]          # NaN is not JSON: null
+    assert recs[1]["measured_pa"] == [1.0, None]  # NaN is not JSON: null
     assert recs[0]["t_wall"].endswith("Z") and "T" in recs[0]["t_wall"]
 
 
@@ -31,7 +31,10 @@ def test_existing_log_is_refused(tmp_path):
     path.write_text("old\n")
     with pytest.raises(InputError) as exc:
         RunLog(path)
-    assert exc.value.one_line() == f"{path}: --log: log file exists (expected a new file: run logs are never overwritten)"
+    assert (
+        exc.value.one_line()
+        == f"{path}: --log: log file exists (expected a new file: run logs are never overwritten)"
+    )
     assert path.read_text() == "old\n"
 
 

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from rig_fixtures import ramp_schedule, write_layout, write_sched
 
 from iabcli.errors import InputError, RigFault
 from iabcli.layout.schedule import read_schedule
@@ -24,7 +25,6 @@ from iabcli.rig.hold import BeamHold
 from iabcli.rig.runlog import RunLog
 from iabcli.rig.runner import RunOptions, build_plan, run_schedule
 from iabcli.rig.simrig import Fault, SimRig, SimRigConfig
-from rig_fixtures import ramp_schedule, write_layout, write_sched
 
 
 class FakeClock:
@@ -32,7 +32,7 @@ class FakeClock:
         self.t = 1000.0
 
     def __call__(self):
-        self.t += 2e-6          # every look at the clock costs a little time, as a real one does
+        self.t += 2e-6  # every look at the clock costs a little time, as a real one does
         return self.t
 
     def sleep(self, dt):
@@ -55,7 +55,7 @@ class SimLink:
         if not out:
             self.clock.t += timeout_s
             self.rig.service(self.clock.t)
-            out, drop = self.rig.take_output()
+            out, _drop = self.rig.take_output()
         return out
 
     def close(self):
@@ -65,21 +65,36 @@ class SimLink:
 def play(layout, schedule, *, rig_cfg=None, options=RunOptions(), hold=None, on_sleep=None):
     clock = FakeClock()
     rig = SimRig(rig_cfg or SimRigConfig(noise_pa=10.0), clock=lambda: clock.t)
-    session = RigSession(SimLink(rig, clock), log=RunLog(None), clock=clock,
-                         reply_timeout_s=options.reply_timeout_s, retries=options.retries,
-                         max_frame_errors=options.max_frame_errors)
+    session = RigSession(
+        SimLink(rig, clock),
+        log=RunLog(None),
+        clock=clock,
+        reply_timeout_s=options.reply_timeout_s,
+        retries=options.retries,
+        max_frame_errors=options.max_frame_errors,
+    )
     sleep = clock.sleep
     if on_sleep is not None:
+
         def sleep(dt):
             on_sleep(clock.t)
             clock.sleep(dt)
+
     try:
-        summary = run_schedule(session, layout, schedule, log=session.log, options=options, hold=hold,
-                               clock=clock, sleep=sleep)
+        summary = run_schedule(
+            session,
+            layout,
+            schedule,
+            log=session.log,
+            options=options,
+            hold=hold,
+            clock=clock,
+            sleep=sleep,
+        )
         exc = None
     except RigFault as e:
         summary, exc = e.summary, e
-    except InputError as e:              # refused against the rig's limits after HELLO
+    except InputError as e:  # refused against the rig's limits after HELLO
         summary, exc = None, e
     return summary, exc, rig, session.log.records
 
@@ -106,9 +121,9 @@ def test_plan_ramps_in_from_vented_at_the_layout_rate(tmp_path, layout):
     # first row peaks at 20 kPa on 'right' (valve 2); 100 kPa/s -> 0.2 s of ramp at 10 ms
     assert len(ramp) == 20 and plan.ramp_in_s == pytest.approx(0.2)
     assert ramp[0].pressures_pa == (0,) * 8
-    first = [f for f in plan.frames if f.phase == "schedule"][0]
+    first = next(f for f in plan.frames if f.phase == "schedule")
     assert first.t_s == pytest.approx(0.2) and first.row == 1 and first.line == 3
-    assert first.pressures_pa[:3] == (10000, 15000, 20000)        # valves 0, 1, 2 = left, temple, right
+    assert first.pressures_pa[:3] == (10000, 15000, 20000)  # valves 0, 1, 2 = left, temple, right
     w = np.array([f.pressures_pa for f in plan.frames], dtype=float)
     tt = np.array([f.t_s for f in plan.frames])
     assert np.all(np.abs(np.diff(w, axis=0)) <= 100_000 * np.diff(tt)[:, None] + 1)
@@ -121,8 +136,10 @@ def test_plan_refuses_pressure_above_the_rig_limit_naming_row_and_column(tmp_pat
     sched = read_schedule(path, layout)
     with pytest.raises(InputError) as exc:
         build_plan(sched, layout, channels=8, rig_limits_pa=[50000, 50000, 18000] + [50000] * 5)
-    assert exc.value.one_line() == (f"{path}:3: right: row 1: pressure above the rig's limit for channel 2 "
-                                    "(got 20 kPa, expected <= 18 kPa)")
+    assert exc.value.one_line() == (
+        f"{path}:3: right: row 1: pressure above the rig's limit for channel 2 "
+        "(got 20 kPa, expected <= 18 kPa)"
+    )
 
 
 def test_plan_refuses_a_valve_the_rig_does_not_have(tmp_path):
@@ -132,7 +149,8 @@ def test_plan_refuses_a_valve_the_rig_does_not_have(tmp_path):
     with pytest.raises(InputError) as exc:
         build_plan(sched, layout, channels=8, rig_limits_pa=[50000] * 8)
     assert exc.value.one_line().endswith(
-        "iabs[2].valve: IAB 'temple' uses valve channel 9 but the rig has 8 channels (0..7)")
+        "iabs[2].valve: IAB 'temple' uses valve channel 9 but the rig has 8 channels (0..7)"
+    )
     assert exc.value.line is not None
 
 
@@ -158,17 +176,18 @@ def test_clean_run_plays_every_frame_and_ends_vented(tmp_path, layout):
     last_cmd = [r for r in log if r["event"] == "command"][-1]
     assert last_cmd["verb"] == "VENT"
     # the frames the rig received are exactly the commands logged, in order
-    assert [raw.decode().strip() for raw in rig.received_frames()] == \
-        [r["frame"] for r in log if r["event"] == "command"]
+    assert [raw.decode().strip() for raw in rig.received_frames()] == [
+        r["frame"] for r in log if r["event"] == "command"
+    ]
 
 
 def test_heartbeats_keep_a_sparse_schedule_alive(tmp_path, layout):
     t = np.array([0.0, 1.0, 2.0])
     p = np.full((3, 3), 10000.0)
     sched = read_schedule(write_sched(tmp_path, layout, t, p), layout)
-    s, exc, rig, log = play(layout, sched, rig_cfg=SimRigConfig(watchdog_ms=200, noise_pa=0.0))
+    s, exc, rig, _log = play(layout, sched, rig_cfg=SimRigConfig(watchdog_ms=200, noise_pa=0.0))
     assert exc is None, exc
-    assert s.heartbeats >= 0.9 * 2.0 / 0.05        # every quarter watchdog (50 ms) for 2 s
+    assert s.heartbeats >= 0.9 * 2.0 / 0.05  # every quarter watchdog (50 ms) for 2 s
     times = np.array([t for t, _ in rig.received])
     assert np.diff(times).max() < 0.06
     assert not [e for e in rig.events if e.reason == "WDOG"]
@@ -178,7 +197,9 @@ def test_stuck_valve_faults_on_readback_and_vents(tmp_path, layout):
     t, p = ramp_schedule(duration_s=1.5, slope_kpa_s=(20.0, 0.0, 0.0))
     sched = read_schedule(write_sched(tmp_path, layout, t, p), layout)
     cfg = SimRigConfig(noise_pa=0.0, faults=(Fault("stuck", 40, channel=0),))
-    s, exc, rig, log = play(layout, sched, rig_cfg=cfg, options=RunOptions(tolerance_pa=2000, settle_s=0.2))
+    s, exc, rig, log = play(
+        layout, sched, rig_cfg=cfg, options=RunOptions(tolerance_pa=2000, settle_s=0.2)
+    )
     assert isinstance(exc, RigFault) and exc.exit_code == 3
     assert s.fault_kind == "readback"
     assert "readback out of tolerance on IAB 'left' (channel 0)" in s.fault
@@ -190,8 +211,10 @@ def test_failed_sensor_faults_and_vent_is_reported_unverifiable(tmp_path, layout
     t, p = ramp_schedule()
     sched = read_schedule(write_sched(tmp_path, layout, t, p), layout)
     cfg = SimRigConfig(noise_pa=0.0, faults=(Fault("sensor", 30, channel=1),))
-    s, exc, rig, log = play(layout, sched, rig_cfg=cfg)
-    assert s.fault_kind == "sensor" and "pressure sensor failed on IAB 'temple' (channel 1)" in s.fault
+    s, _exc, _rig, log = play(layout, sched, rig_cfg=cfg)
+    assert (
+        s.fault_kind == "sensor" and "pressure sensor failed on IAB 'temple' (channel 1)" in s.fault
+    )
     assert s.vent_acked and not s.vent_confirmed
     vent = [r for r in log if r["event"] == "vent"][-1]
     assert vent["unverifiable_channels"] == [1]
@@ -208,9 +231,13 @@ def test_sigterm_mid_run_vents_and_exits_3(tmp_path, layout):
             os.kill(os.getpid(), signal.SIGTERM)
 
     old = signal.getsignal(signal.SIGTERM)
-    s, exc, rig, log = play(layout, sched, on_sleep=on_sleep)
-    assert signal.getsignal(signal.SIGTERM) is old          # handler restored
-    assert isinstance(exc, RigFault) and s.outcome == "interrupted" and s.fault == "interrupted by SIGTERM"
+    s, exc, rig, _log = play(layout, sched, on_sleep=on_sleep)
+    assert signal.getsignal(signal.SIGTERM) is old  # handler restored
+    assert (
+        isinstance(exc, RigFault)
+        and s.outcome == "interrupted"
+        and s.fault == "interrupted by SIGTERM"
+    )
     assert s.vent_confirmed and rig.state == P.VENTED
     assert 0 < s.frames_played < s.frames_planned
 
@@ -219,19 +246,25 @@ def test_beam_hold_transitions(tmp_path, layout):
     t, p = ramp_schedule()
     sched = read_schedule(write_sched(tmp_path, layout, t, p), layout)
     hold = BeamHold(None)
-    s, exc, rig, log = play(layout, sched, hold=hold)
-    states = [line.split()[1] + ":" + (line.split("reason=")[1].split()[0] if "reason=" in line else "")
-              for line in hold.lines]
+    _s, _exc, _rig, log = play(layout, sched, hold=hold)
+    states = [
+        line.split()[1] + ":" + (line.split("reason=")[1].split()[0] if "reason=" in line else "")
+        for line in hold.lines
+    ]
     assert states[0] == "HOLD:start" and states[1] == "RESUME:" and states[-1] == "HOLD:end"
-    assert [r for r in log if r["event"] == "hold"] == []      # logging is the CLI's on_line hook
+    assert [r for r in log if r["event"] == "hold"] == []  # logging is the CLI's on_line hook
 
 
 # ---------------------------------------------------------------------------------------------
 # Property: over random schedules, valid or not, nothing outside the limits ever reaches the rig.
 
 
-@settings(derandomize=True, max_examples=60, deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@settings(
+    derandomize=True,
+    max_examples=60,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
 @given(st.data())
 def test_nothing_above_the_limits_is_ever_sent(tmp_path_factory, data):
     tmp = tmp_path_factory.mktemp("prop")
@@ -255,14 +288,14 @@ def test_nothing_above_the_limits_is_ever_sent(tmp_path_factory, data):
         sched = read_schedule(path, layout)
     except InputError:
         invalid.append(1)
-        return                          # refused before any rig exists: nothing sent
+        return  # refused before any rig exists: nothing sent
     cfg = SimRigConfig(noise_pa=0.0, limit_pa=rig_limit, watchdog_ms=10_000)
-    s, exc, rig, log = play(layout, sched, rig_cfg=cfg)
+    _s, exc, rig, _log = play(layout, sched, rig_cfg=cfg)
     sets = sent_sets(rig)
     if isinstance(exc, InputError):
         refused.append(1)
         assert sets.size == 0 and "above the rig's limit" in str(exc)
-        assert rig.state == P.VENTED           # HELLO, then VENT: nothing else
+        assert rig.state == P.VENTED  # HELLO, then VENT: nothing else
         return
     played.append(1)
     assert exc is None, exc
@@ -290,27 +323,44 @@ def test_plan_frames_respect_limits_and_rates(data):
     rate = data.draw(st.floats(1_000, 500_000))
     dt = data.draw(st.floats(0.002, 0.2))
     t = np.arange(n) * dt
-    p = np.clip(data.draw(st.floats(min_pa, max_pa)) + np.cumsum(
-        np.asarray(data.draw(st.lists(st.floats(-1, 1), min_size=n, max_size=n))) * rate * dt), min_pa, max_pa)
+    p = np.clip(
+        data.draw(st.floats(min_pa, max_pa))
+        + np.cumsum(
+            np.asarray(data.draw(st.lists(st.floats(-1, 1), min_size=n, max_size=n))) * rate * dt
+        ),
+        min_pa,
+        max_pa,
+    )
 
     layout = L()
     layout.path = "layout.yaml"
     layout.line_of = lambda key: None
     layout.layout = L()
     layout.layout.pressure = L()
-    layout.layout.pressure.min_pa, layout.layout.pressure.max_pa, layout.layout.pressure.max_rate_pa_s = \
-        min_pa, max_pa, rate
+    (
+        layout.layout.pressure.min_pa,
+        layout.layout.pressure.max_pa,
+        layout.layout.pressure.max_rate_pa_s,
+    ) = min_pa, max_pa, rate
     iab = L()
     iab.id, iab.valve = "a", 3
     layout.layout.iabs = [iab]
     sched = L()
-    sched.path, sched.ids, sched.t_s, sched.pressures_pa, sched.lines = None, ("a",), t, p[:, None], tuple(range(n))
-    plan = build_plan(sched, layout, channels=6, rig_limits_pa=[10 ** 6] * 6)
+    sched.path, sched.ids, sched.t_s, sched.pressures_pa, sched.lines = (
+        None,
+        ("a",),
+        t,
+        p[:, None],
+        tuple(range(n)),
+    )
+    plan = build_plan(sched, layout, channels=6, rig_limits_pa=[10**6] * 6)
     w = np.array([f.pressures_pa for f in plan.frames], dtype=float)
     tt = np.array([f.t_s for f in plan.frames])
     assert w.shape[1] == 6 and np.all(w[:, [0, 1, 2, 4, 5]] == 0)
     sched_rows = np.array([f.phase == "schedule" for f in plan.frames])
-    assert np.all(w[sched_rows, 3] <= math.floor(max_pa + 1e-9)) and np.all(w[sched_rows, 3] >= math.ceil(min_pa - 1e-9))
+    assert np.all(w[sched_rows, 3] <= math.floor(max_pa + 1e-9)) and np.all(
+        w[sched_rows, 3] >= math.ceil(min_pa - 1e-9)
+    )
     assert np.all(w[:, 3] <= max_pa) and np.all(w >= 0)
     if len(tt) > 1:
         assert np.all(np.abs(np.diff(w[:, 3])) <= rate * (1 + 1e-6) * np.diff(tt) + 1.0)
@@ -336,8 +386,9 @@ def test_a_failing_log_stops_the_run_but_never_the_vent(tmp_path, layout):
     frames = [P.decode_line(raw[:-1]) for raw in rig.received_frames()]
     logged = [r["frame"] for r in log.records if r["event"] == "command"]
     # every SET that reached the rig was logged first; the VENTs went out unlogged
-    assert [P.encode(f).decode().strip() for f in frames if f.verb == "SET"] == \
-        [f for f in logged if " SET " in f]
+    assert [P.encode(f).decode().strip() for f in frames if f.verb == "SET"] == [
+        f for f in logged if " SET " in f
+    ]
     assert frames[-1].verb == "VENT" and rig.state == P.VENTED
 
 
@@ -345,12 +396,19 @@ def test_transient_excursions_hold_and_resume_the_beam(tmp_path, layout):
     t, p = ramp_schedule()
     sched = read_schedule(write_sched(tmp_path, layout, t, p), layout)
     hold = BeamHold(None)
-    cfg = SimRigConfig(noise_pa=800.0, seed=7)        # noisy sensor: readings cross 1 kPa now and then
-    s, exc, rig, log = play(layout, sched, rig_cfg=cfg, hold=hold,
-                            options=RunOptions(tolerance_pa=20_000, hold_tolerance_pa=1000))
+    cfg = SimRigConfig(noise_pa=800.0, seed=7)  # noisy sensor: readings cross 1 kPa now and then
+    _s, exc, _rig, _log = play(
+        layout,
+        sched,
+        rig_cfg=cfg,
+        hold=hold,
+        options=RunOptions(tolerance_pa=20_000, hold_tolerance_pa=1000),
+    )
     assert exc is None, exc
     states = [line.split()[1] for line in hold.lines]
     reasons = [line.split("reason=")[1].split()[0] for line in hold.lines if "reason=" in line]
     assert states.count("RESUME") >= 2 and "tolerance" in reasons
-    assert all(a != b for a, b in zip(states, states[1:]))        # strictly alternating transitions
+    assert all(
+        a != b for a, b in zip(states, states[1:], strict=False)
+    )  # strictly alternating transitions
     assert states[-1] == "HOLD" and reasons[-1] == "end"

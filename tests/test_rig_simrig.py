@@ -30,7 +30,7 @@ def make(**kw):
 
 def send(rig, frame):
     rig.receive(P.encode(frame))
-    out, drop = rig.take_output()
+    out, _drop = rig.take_output()
     if not out:
         return None
     dec = P.Decoder()
@@ -73,7 +73,7 @@ def test_set_is_atomic_and_range_checked():
     hello(rig)
     r = send(rig, P.set_pressures(1, [1000, 60000, 2000]))
     assert isinstance(r, P.Nak) and (r.code, r.detail) == ("RANGE", "1")
-    assert rig.setpoint_pa.tolist() == [0, 0, 0]        # nothing applied
+    assert rig.setpoint_pa.tolist() == [0, 0, 0]  # nothing applied
     r = send(rig, P.set_pressures(2, [1000, 2000]))
     assert isinstance(r, P.Nak) and r.code == "ARGS"
     r = send(rig, P.set_pressures(3, [1000, 50000, 2000]))
@@ -91,9 +91,9 @@ def test_sequence_rules_and_retry_dedupe():
     # a retry of the same frame gets the cached reply (same uptime and noise sample) and
     # is not executed again
     assert again == first and rig.executed == executed
-    r = send(rig, P.set_pressures(1, [20000, 0, 0]))          # same seq, different body
+    r = send(rig, P.set_pressures(1, [20000, 0, 0]))  # same seq, different body
     assert isinstance(r, P.Nak) and (r.code, r.detail) == ("SEQ", "2")
-    r = send(rig, P.read(5))                                  # a gap
+    r = send(rig, P.read(5))  # a gap
     assert isinstance(r, P.Nak) and (r.code, r.detail) == ("SEQ", "2")
     assert rig.setpoint_pa[0] == 10000
     r = send(rig, P.read(2))
@@ -123,7 +123,7 @@ def test_watchdog_vents_latches_and_needs_a_new_hello():
     clock.t += 0.199
     rig.service()
     assert rig.state == P.ACTIVE
-    send(rig, P.heartbeat(2))                 # feeds the watchdog
+    send(rig, P.heartbeat(2))  # feeds the watchdog
     clock.t += 0.15
     rig.service()
     assert rig.state == P.ACTIVE
@@ -131,10 +131,10 @@ def test_watchdog_vents_latches_and_needs_a_new_hello():
     rig.service()
     assert (rig.state, rig.reason) == (P.VENTED, "WDOG")
     vent = [e for e in rig.events if e.kind == "vent"][-1]
-    assert vent.t == pytest.approx(100.0 + 0.199 + 0.2)        # fired at its deadline
+    assert vent.t == pytest.approx(100.0 + 0.199 + 0.2)  # fired at its deadline
     r = send(rig, P.set_pressures(3, [1000, 0, 0]))
     assert isinstance(r, P.Nak) and (r.code, r.detail) == ("VENTED", "WDOG")
-    r = send(rig, P.read(4))                                    # still readable
+    r = send(rig, P.read(4))  # still readable
     assert isinstance(r, P.Ack) and r.status.reason == "WDOG"
     hello(rig)
     assert isinstance(send(rig, P.set_pressures(1, [1000, 0, 0])), P.Ack)
@@ -146,7 +146,7 @@ def test_nak_does_not_feed_the_watchdog():
     send(rig, P.set_pressures(1, [1000, 0, 0]))
     for _ in range(5):
         clock.t += 0.03
-        send(rig, P.read(9))               # out of order: NAK SEQ
+        send(rig, P.read(9))  # out of order: NAK SEQ
     rig.service()
     assert rig.reason == "WDOG"
 
@@ -185,7 +185,7 @@ def test_slew_limit_then_exponential():
     send(rig, P.set_pressures(1, [40000, 0, 0]))
     clock.t += 0.1
     rig.service()
-    assert rig.pressure_pa[0] == pytest.approx(10000.0)       # still on the slew limit
+    assert rig.pressure_pa[0] == pytest.approx(10000.0)  # still on the slew limit
     # linear until the error is slew*tau = 5 kPa, i.e. for 0.35 s, then exponential
     clock.t += 0.25 + 0.1
     rig.service()
@@ -198,13 +198,13 @@ def test_supply_and_relief_limits():
     send(rig, P.set_pressures(1, [45000, 0, 0]))
     clock.t += 2.0
     rig.service()
-    assert rig.pressure_pa[0] == pytest.approx(30000)          # supply limited
+    assert rig.pressure_pa[0] == pytest.approx(30000)  # supply limited
     rig2, clock2 = make(limit_pa=50000, relief_pa=20000, max_slew_pa_s=1e9)
     hello(rig2)
     send(rig2, P.set_pressures(1, [45000, 0, 0]))
     clock2.t += 2.0
     rig2.service()
-    assert rig2.pressure_pa[0] == pytest.approx(20000)         # relief valve
+    assert rig2.pressure_pa[0] == pytest.approx(20000)  # relief valve
 
 
 def test_vent_drains_with_exhaust_time_constant():
@@ -222,7 +222,7 @@ def test_vent_drains_with_exhaust_time_constant():
 
 def test_sensor_noise_is_seeded():
     def readings(seed):
-        rig, clock = make(noise_pa=25.0, seed=seed)
+        rig, _clock = make(noise_pa=25.0, seed=seed)
         hello(rig)
         return [send(rig, P.read(i)).status.measured_pa for i in range(1, 6)]
 
@@ -237,7 +237,7 @@ def test_fault_crc_corrupts_the_chosen_replies():
     hello(rig)
     r = send(rig, P.read(1))
     assert isinstance(r, P.FrameError) and r.reason == "crc"
-    assert isinstance(send(rig, P.read(1)), P.Ack)           # the retry gets the cached reply intact
+    assert isinstance(send(rig, P.read(1)), P.Ack)  # the retry gets the cached reply intact
 
 
 def test_fault_stall_holds_input_while_the_watchdog_runs():
@@ -251,7 +251,7 @@ def test_fault_stall_holds_input_while_the_watchdog_runs():
     clock.t += 0.4
     rig.service()
     out, _ = rig.take_output()
-    assert P.parse_reply(P.decode_line(out[:-1])).verb == P.READ      # answered after the stall
+    assert P.parse_reply(P.decode_line(out[:-1])).verb == P.READ  # answered after the stall
 
 
 def test_fault_drop_requests_link_drop():
@@ -263,7 +263,9 @@ def test_fault_drop_requests_link_drop():
 
 
 def test_fault_stuck_valve_and_failed_sensor():
-    rig, clock = make(max_slew_pa_s=1e9, faults=(Fault("stuck", 3, channel=0), Fault("sensor", 3, channel=2)))
+    rig, clock = make(
+        max_slew_pa_s=1e9, faults=(Fault("stuck", 3, channel=0), Fault("sensor", 3, channel=2))
+    )
     hello(rig)
     send(rig, P.set_pressures(1, [10000, 10000, 10000]))
     clock.t += 0.5
@@ -271,12 +273,12 @@ def test_fault_stuck_valve_and_failed_sensor():
     assert math.isnan(r.status.measured_pa[2])
     clock.t += 0.5
     rig.service()
-    assert rig.pressure_pa[0] == pytest.approx(10000, rel=1e-3)      # stuck
+    assert rig.pressure_pa[0] == pytest.approx(10000, rel=1e-3)  # stuck
     assert rig.pressure_pa[1] == pytest.approx(30000, rel=1e-3)
     send(rig, P.vent(3))
     clock.t += 0.5
     rig.service()
-    assert rig.pressure_pa.max() < 10                                 # the exhaust still works
+    assert rig.pressure_pa.max() < 10  # the exhaust still works
 
 
 def test_fault_reboot_vents_forgets_session_and_is_silent():
@@ -286,33 +288,45 @@ def test_fault_reboot_vents_forgets_session_and_is_silent():
     send(rig, P.set_pressures(1, [10000, 0, 0]))
     assert send(rig, P.read(2)) is None
     assert rig.boot_id != old and not rig.session and rig.setpoint_pa.max() == 0
-    assert send(rig, P.read(2)) is None                 # still booting
+    assert send(rig, P.read(2)) is None  # still booting
     clock.t += 0.25
     r = send(rig, P.read(2))
     assert isinstance(r, P.Nak) and r.code == "NOSESSION"
 
 
-@pytest.mark.parametrize("text, fault", [
-    ("drop:5", Fault("drop", 5)),
-    ("crc:3", Fault("crc", 3)),
-    ("crc:3:2", Fault("crc", 3, count=2)),
-    ("stall:4:0.5", Fault("stall", 4, seconds=0.5)),
-    ("stuck:2:1", Fault("stuck", 2, channel=1)),
-    ("sensor:2", Fault("sensor", 2)),
-    ("reboot:9", Fault("reboot", 9)),
-])
+@pytest.mark.parametrize(
+    "text, fault",
+    [
+        ("drop:5", Fault("drop", 5)),
+        ("crc:3", Fault("crc", 3)),
+        ("crc:3:2", Fault("crc", 3, count=2)),
+        ("stall:4:0.5", Fault("stall", 4, seconds=0.5)),
+        ("stuck:2:1", Fault("stuck", 2, channel=1)),
+        ("sensor:2", Fault("sensor", 2)),
+        ("reboot:9", Fault("reboot", 9)),
+    ],
+)
 def test_parse_fault(text, fault):
     assert parse_fault(text) == fault
     assert parse_fault(fault.describe()) == fault
 
 
-@pytest.mark.parametrize("text, message", [
-    ("melt:3", "unknown fault 'melt' (expected one of drop, crc, stall, stuck, sensor, reboot)"),
-    ("drop", "bad fault 'drop' (expected drop:N)"),
-    ("drop:0", "bad frame count in fault 'drop:0' (expected N >= 1)"),
-    ("stall:2:-1", "bad argument in fault 'stall:2:-1' (expected a positive number of seconds)"),
-    ("stuck:2:x", "bad argument in fault 'stuck:2:x' (expected a channel >= 0)"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        (
+            "melt:3",
+            "unknown fault 'melt' (expected one of drop, crc, stall, stuck, sensor, reboot)",
+        ),
+        ("drop", "bad fault 'drop' (expected drop:N)"),
+        ("drop:0", "bad frame count in fault 'drop:0' (expected N >= 1)"),
+        (
+            "stall:2:-1",
+            "bad argument in fault 'stall:2:-1' (expected a positive number of seconds)",
+        ),
+        ("stuck:2:x", "bad argument in fault 'stuck:2:x' (expected a channel >= 0)"),
+    ],
+)
 def test_parse_fault_errors(text, message):
     with pytest.raises(ValueError) as exc:
         parse_fault(text)

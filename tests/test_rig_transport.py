@@ -19,7 +19,7 @@ def test_loop_url_echoes_bytes():
     try:
         t.write(b"$1 READ*ABCD\n")
         assert t.read(0.5) == b"$1 READ*ABCD\n"
-        assert t.read(0.01) == b""            # timeout: nothing
+        assert t.read(0.01) == b""  # timeout: nothing
     finally:
         t.close()
 
@@ -55,7 +55,7 @@ def test_second_connection_is_refused_while_one_is_open():
         try:
             s = socket.create_connection((server.host, server.port), timeout=1.0)
             s.settimeout(1.0)
-            assert s.recv(10) == b""          # closed by the rig at once
+            assert s.recv(10) == b""  # closed by the rig at once
             s.close()
         finally:
             first.close()
@@ -72,7 +72,7 @@ def test_unreachable_rig_is_a_link_error():
     s = socket.socket()
     s.bind(("127.0.0.1", 0))
     port = s.getsockname()[1]
-    s.close()                                 # nothing listens there now
+    s.close()  # nothing listens there now
     with pytest.raises(LinkError):
         open_transport(f"socket://127.0.0.1:{port}")
     with pytest.raises(LinkError):

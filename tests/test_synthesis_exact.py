@@ -5,17 +5,28 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+from test_synthesis_problem import ellipsoid_problem, head24_sites
 
 from iabcli.grasp.actuators import evaluate
 from iabcli.grasp.closure import force_closure
 from iabcli.grasp.operating import gravity_wrench
 from iabcli.synthesis import site_tables
-from iabcli.synthesis.exact import (closure_exact, grasp_of, hold_exact, peak_pressure,
-                                    pressures_for_forces)
-from test_synthesis_problem import ellipsoid_problem, head24_sites
+from iabcli.synthesis.exact import (
+    closure_exact,
+    grasp_of,
+    hold_exact,
+    peak_pressure,
+    pressures_for_forces,
+)
 
-SIX = ["occiput-low-L", "occiput-low-R", "forehead-L", "forehead-R", "temple-high-L",
-       "temple-high-R"]
+SIX = [
+    "occiput-low-L",
+    "occiput-low-R",
+    "forehead-L",
+    "forehead-R",
+    "temple-high-L",
+    "temple-high-R",
+]
 
 
 def _six():
@@ -30,16 +41,20 @@ def test_hold_pressures_balance_the_head_within_limits_and_cones():
     sub = np.arange(6)
     r = hold_exact(prob, t, sub)
     assert r.feasible and r.method == "socp"
-    assert np.all(r.pressures_pa >= m.p_min_pa - 1e-6) and np.all(r.pressures_pa <= m.p_max_pa + 1e-6)
+    assert np.all(r.pressures_pa >= m.p_min_pa - 1e-6) and np.all(
+        r.pressures_pa <= m.p_max_pa + 1e-6
+    )
     fn = evaluate(m.actuators, "normal_force_n", r.pressures_pa, m.standoff_m)
-    np.testing.assert_allclose(fn, r.forces[:, 2], rtol=1e-6)        # P really gives f_n
+    np.testing.assert_allclose(fn, r.forces[:, 2], rtol=1e-6)  # P really gives f_n
     f = r.forces.copy()
     f[:, 2] = fn
     resid = grasp_of(t, sub) @ f.reshape(-1) + gravity_wrench(m.head_mass_kg)
     assert np.linalg.norm(resid[:3]) < 1e-4 * 49 and np.linalg.norm(resid[3:]) < 1e-5 * 49
     rho = prob.requirements.cone_margin
     assert np.all(np.linalg.norm(f[:, :2], axis=1) <= (1 - rho) * m.friction * fn * (1 + 1e-5))
-    gam = 2 * m.friction * evaluate(m.actuators, "contact_radius_m", r.pressures_pa, m.standoff_m) / 3
+    gam = (
+        2 * m.friction * evaluate(m.actuators, "contact_radius_m", r.pressures_pa, m.standoff_m) / 3
+    )
     assert np.all(np.abs(f[:, 3]) <= (1 - rho) * gam * fn * (1 + 1e-5) + 1e-9)
 
 
@@ -55,8 +70,9 @@ def test_pressures_for_forces_inverts_the_actuator():
     m = prob.sites
     p = np.linspace(25e3, 95e3, 6)
     f = evaluate(m.actuators, "normal_force_n", p, m.standoff_m)
-    np.testing.assert_allclose(pressures_for_forces(m.actuators, m.standoff_m, f, m.p_min_pa,
-                                                    m.p_max_pa), p, rtol=1e-9)
+    np.testing.assert_allclose(
+        pressures_for_forces(m.actuators, m.standoff_m, f, m.p_min_pa, m.p_max_pa), p, rtol=1e-9
+    )
 
 
 def test_peak_pressure_is_the_smallest_cap_that_holds():
@@ -74,8 +90,13 @@ def test_closure_matches_the_grasp_core():
     t = site_tables(prob)
     for sub in (np.arange(6), np.array([0, 1]), np.array([0, 2, 4])):
         mine = closure_exact(prob, t, sub)
-        ref = force_closure(grasp_of(t, sub), "soft-finger", prob.sites.friction,
-                            t.gamma_design_m[sub], float(np.sqrt(np.mean(t.r2_m2[sub]))))
+        ref = force_closure(
+            grasp_of(t, sub),
+            "soft-finger",
+            prob.sites.friction,
+            t.gamma_design_m[sub],
+            float(np.sqrt(np.mean(t.r2_m2[sub]))),
+        )
         assert mine.force_closure == ref.force_closure
         if np.isfinite(ref.margin):
             np.testing.assert_allclose(mine.margin, ref.margin, atol=1e-6)

@@ -7,14 +7,32 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
-from iabcli.synthesis import (DaskExecutor, ProcessExecutor, SerialExecutor, make_executor,
-                              number_synthesis)
 from test_synthesis_problem import ellipsoid_problem, head24_sites
 
-NAMES = ["occiput-low-L", "occiput-low-R", "forehead-L", "forehead-R", "temple-high-L",
-         "temple-high-R", "chin-L", "chin-R", "neck-high-L", "neck-high-R", "vertex-mid",
-         "forehead-mid", "parietal-L", "parietal-R"]
+from iabcli.synthesis import (
+    DaskExecutor,
+    ProcessExecutor,
+    SerialExecutor,
+    make_executor,
+    number_synthesis,
+)
+
+NAMES = [
+    "occiput-low-L",
+    "occiput-low-R",
+    "forehead-L",
+    "forehead-R",
+    "temple-high-L",
+    "temple-high-R",
+    "chin-L",
+    "chin-R",
+    "neck-high-L",
+    "neck-high-R",
+    "vertex-mid",
+    "forehead-mid",
+    "parietal-L",
+    "parietal-R",
+]
 
 
 def _problem(mass_kg=5.0):
@@ -24,10 +42,14 @@ def _problem(mass_kg=5.0):
 
 
 def _fingerprint(res):
-    return (res.min_iabs, res.screened, res.exact_checked,
-            [(lay.sites, lay.mirror, lay.score) for lay in res.layouts],
-            [(lay.sites, lay.score) for lay in res.pareto],
-            [r.as_dict() for r in res.certificate.records])
+    return (
+        res.min_iabs,
+        res.screened,
+        res.exact_checked,
+        [(lay.sites, lay.mirror, lay.score) for lay in res.layouts],
+        [(lay.sites, lay.score) for lay in res.pareto],
+        [r.as_dict() for r in res.certificate.records],
+    )
 
 
 @pytest.fixture
@@ -37,13 +59,13 @@ def small_chunks(monkeypatch):
 
     monkeypatch.setattr(mod, "CHUNK_SIZE", 97)
     monkeypatch.setattr(mod, "EXACT_BATCH", 3)
-    monkeypatch.setattr(mod, "TOP_PER_CHUNK", 1)     # forces the certification pass too
+    monkeypatch.setattr(mod, "TOP_PER_CHUNK", 1)  # forces the certification pass too
     return mod
 
 
 def test_serial_process_and_dask_agree(small_chunks):
     distributed = pytest.importorskip("distributed")
-    prob = _problem(mass_kg=62.0)   # few layouts hold such a head: cheap certification passes
+    prob = _problem(mass_kg=62.0)  # few layouts hold such a head: cheap certification passes
     seen = []
     ref = number_synthesis(prob, SerialExecutor(), progress=lambda *a: seen.append(a))
     assert any(label.endswith("screening") for label, _, _ in seen)
@@ -54,10 +76,17 @@ def test_serial_process_and_dask_agree(small_chunks):
         local = number_synthesis(prob, ex)
     assert _fingerprint(local) == _fingerprint(ref)
     # two threaded workers talking TCP on loopback only
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  protocol="tcp://", host="127.0.0.1",
-                                  dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
+    with (
+        distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=False,
+            protocol="tcp://",
+            host="127.0.0.1",
+            dashboard_address=None,
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
         ex = DaskExecutor(client=client)
         assert ex.workers == 2
         on_dask = number_synthesis(prob, ex)

@@ -7,14 +7,20 @@ from dataclasses import replace
 
 import numpy as np
 import scipy.linalg
+from test_synthesis_problem import ellipsoid_problem
 
 from iabcli.grasp.manipulability import manipulability
 from iabcli.grasp.workspace import workspace
 from iabcli.synthesis import Requirements, screen, site_tables
 from iabcli.synthesis.exact import hold_exact
-from iabcli.synthesis.screening import (DOFS, HOLD_BOUND, SURVIVOR, WORKSPACE_BOUND,
-                                        manipulation_maps, peak_pressure_lower_bound)
-from test_synthesis_problem import ellipsoid_problem
+from iabcli.synthesis.screening import (
+    DOFS,
+    HOLD_BOUND,
+    SURVIVOR,
+    WORKSPACE_BOUND,
+    manipulation_maps,
+    peak_pressure_lower_bound,
+)
 
 
 def _random_subsets(n, k, count, seed=1):
@@ -82,15 +88,22 @@ def test_hold_bound_never_excludes_a_layout_that_holds():
 
 
 def test_workspace_bound_is_necessary_for_the_lp():
-    req = Requirements(hold="none", workspace=True,
-                       correction_box=np.array([0.01] * 3 + [np.radians(5.0)] * 3))
+    req = Requirements(
+        hold="none", workspace=True, correction_box=np.array([0.01] * 3 + [np.radians(5.0)] * 3)
+    )
     prob = ellipsoid_problem(count=(6, 7), requirements=req)
     t = site_tables(prob)
     subs = _random_subsets(prob.n, 7, 40, seed=4)
     sc = screen(prob, t, subs)
     m, _, _ = manipulation_maps(t, subs)
-    fits = np.array([workspace(m[j], np.full(7, t.pressure_pa), t.p_min_pa, t.p_max_pa,
-                               req.correction_box).fits for j in range(len(subs))])
+    fits = np.array(
+        [
+            workspace(
+                m[j], np.full(7, t.pressure_pa), t.p_min_pa, t.p_max_pa, req.correction_box
+            ).fits
+            for j in range(len(subs))
+        ]
+    )
     assert not np.any(fits & (sc.status == WORKSPACE_BOUND))
     assert 0 < np.sum(sc.status == WORKSPACE_BOUND) < len(subs)
 

@@ -6,10 +6,17 @@ from itertools import combinations
 from math import comb
 
 import numpy as np
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from iabcli.synthesis.subsets import (binomial_table, canonical_mask, chunks, mirror_subsets,
-                                      rank, unrank)
+from iabcli.synthesis.subsets import (
+    binomial_table,
+    canonical_mask,
+    chunks,
+    mirror_subsets,
+    rank,
+    unrank,
+)
 
 
 @settings(derandomize=True, max_examples=40, deadline=None)

@@ -27,8 +27,10 @@ class IabGroup(TyperGroup):
         try:
             return super().invoke(ctx)
         except IabError as exc:
-            typer.echo(f"iab: {exc.one_line()}" if not isinstance(exc, InputError) else exc.one_line(),
-                       err=True)
+            typer.echo(
+                f"iab: {exc.one_line()}" if not isinstance(exc, InputError) else exc.one_line(),
+                err=True,
+            )
             ctx.exit(exc.exit_code)
 
 

@@ -6,9 +6,14 @@ import typer
 
 
 def _walk(cmd, path: list[str], parent):
-    ctx = cmd.context_class(cmd, info_name=path[-1], parent=parent, terminal_width=100,
-                        help_option_names=["-h", "--help"],
-                        max_content_width=100)
+    ctx = cmd.context_class(
+        cmd,
+        info_name=path[-1],
+        parent=parent,
+        terminal_width=100,
+        help_option_names=["-h", "--help"],
+        max_content_width=100,
+    )
     yield path, cmd, ctx
     if hasattr(cmd, "list_commands"):
         for name in cmd.list_commands(ctx):
@@ -20,8 +25,12 @@ def _walk(cmd, path: list[str], parent):
 def cli_markdown(app: typer.Typer) -> str:
     """Markdown with the help text of ``iab`` and of every sub-command, in tree order."""
     root = typer.main.get_command(app)
-    out = ["# `iab` command reference", "",
-           "Generated from `--help` by `python scripts/make_cli_docs.py`; a test fails when it is stale.", ""]
+    out = [
+        "# `iab` command reference",
+        "",
+        "Generated from `--help` by `python scripts/make_cli_docs.py`; a test fails when it is stale.",
+        "",
+    ]
     for path, cmd, ctx in _walk(root, ["iab"], None):
         out.append(f"## `{' '.join(path)}`")
         out.append("")

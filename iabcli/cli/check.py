@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -13,8 +12,10 @@ from ._app import app, print_json
 
 @app.command()
 def check(
-    files: list[Path] = typer.Argument(..., help="layout / candidates (.yaml), trajectory / schedule (.csv) files"),
-    layout: Optional[Path] = typer.Option(None, "--layout", help="layout to check schedules against"),
+    files: list[Path] = typer.Argument(
+        ..., help="layout / candidates (.yaml), trajectory / schedule (.csv) files"
+    ),
+    layout: Path | None = typer.Option(None, "--layout", help="layout to check schedules against"),
     json_out: bool = typer.Option(False, "--json", help="machine-readable result on stdout"),
 ) -> None:
     """Validate input files: schema, units, cross-references and geometry.

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 import typer
@@ -34,18 +33,28 @@ def problem_from_candidates(loaded):
     r = c.requirements
     box = r.correction_box or c.correction_box
     req = Requirements(
-        dofs=tuple(DOF_INDEX[d] for d in r.dofs), hold=r.hold,
+        dofs=tuple(DOF_INDEX[d] for d in r.dofs),
+        hold=r.hold,
         min_sigma_m=r.min_quality.sigma_min_mm * 1e-3,
-        min_sigma_rad=math.radians(r.min_quality.sigma_min_deg), workspace=r.workspace,
-        correction_box=np.array([box.translation_m] * 3 + [box.rotation_rad] * 3))
+        min_sigma_rad=math.radians(r.min_quality.sigma_min_deg),
+        workspace=r.workspace,
+        correction_box=np.array([box.translation_m] * 3 + [box.rotation_rad] * 3),
+    )
     sz = c.sizes
     return SynthesisProblem(
-        sites=sites, regions=tuple(s.region for s in c.sites), mirror=mirror,
-        count_min=c.count.min, count_max=c.count.max, requirements=req, objective=c.objective,
-        keep=c.keep, radius_range_m=(sz.radius.lo_m, sz.radius.hi_m),
+        sites=sites,
+        regions=tuple(s.region for s in c.sites),
+        mirror=mirror,
+        count_min=c.count.min,
+        count_max=c.count.max,
+        requirements=req,
+        objective=c.objective,
+        keep=c.keep,
+        radius_range_m=(sz.radius.lo_m, sz.radius.hi_m),
         thickness_range_m=(sz.thickness.lo_m, sz.thickness.hi_m),
         standoff_range_m=(sz.standoff.lo_m, sz.standoff.hi_m) if sz.standoff else None,
-        name=c.name)
+        name=c.name,
+    )
 
 
 def _mm(v: float) -> str:
@@ -65,8 +74,7 @@ def layout_yaml(loaded, name: str, sites, sized=None, description: str = "") -> 
     head = dict(raw["head"])
     if c.head.shape == "mesh" and loaded.mesh_path is not None:
         head["mesh"] = str(Path(loaded.mesh_path).resolve())  # the layout lives elsewhere
-    out = {"name": name, "description": description or f"synthesised from {c.name}",
-           "head": head}
+    out = {"name": name, "description": description or f"synthesised from {c.name}", "head": head}
     if raw.get("materials"):
         out["materials"] = raw["materials"]
     types = dict(raw["iab_types"])
@@ -80,12 +88,22 @@ def layout_yaml(loaded, name: str, sites, sized=None, description: str = "") -> 
         if sized is not None:
             base = raw["iab_types"][tname]
             new = f"{site.id}-sized"
-            types[new] = {"radius": _mm(sized.radius_m[j]),
-                          "thickness": f"{sized.thickness_m[j] * 1e3:.4f} mm",
-                          "material": base["material"], "ring_c4": base["ring_c4"]}
+            types[new] = {
+                "radius": _mm(sized.radius_m[j]),
+                "thickness": f"{sized.thickness_m[j] * 1e3:.4f} mm",
+                "material": base["material"],
+                "ring_c4": base["ring_c4"],
+            }
             tname = new
-        iabs.append({"id": site.id, "type": tname, "mount": [_mm(v) for v in mount],
-                     "axis": [round(float(v), 6) for v in axis], "valve": j})
+        iabs.append(
+            {
+                "id": site.id,
+                "type": tname,
+                "mount": [_mm(v) for v in mount],
+                "axis": [round(float(v), 6) for v in axis],
+                "valve": j,
+            }
+        )
     if sized is not None:
         # standoff s → mount moved along the axis (towards the head for a smaller standoff)
         base_s = _site_standoffs(loaded, sites)
@@ -99,8 +117,10 @@ def layout_yaml(loaded, name: str, sites, sized=None, description: str = "") -> 
         if key in raw:
             out[key] = raw[key]
     out["iabs"] = iabs
-    header = (f"# Layout synthesised by `iab synth` from {Path(loaded.path).name} "
-              f"(sha256 {loaded.sha256[:12]})\n")
+    header = (
+        f"# Layout synthesised by `iab synth` from {Path(loaded.path).name} "
+        f"(sha256 {loaded.sha256[:12]})\n"
+    )
     return header + yaml.safe_dump(out, sort_keys=False, allow_unicode=True, width=100)
 
 
@@ -127,12 +147,24 @@ class _Bar:
     def __enter__(self):
         if self.enabled:
             from rich.console import Console
-            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                                       TimeElapsedColumn, TimeRemainingColumn)
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
 
-            self.progress = Progress(TextColumn("{task.description:<26}"), BarColumn(),
-                                     MofNCompleteColumn(), TimeElapsedColumn(), TextColumn("ETA"),
-                                     TimeRemainingColumn(), console=Console(stderr=True))
+            self.progress = Progress(
+                TextColumn("{task.description:<26}"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TimeElapsedColumn(),
+                TextColumn("ETA"),
+                TimeRemainingColumn(),
+                console=Console(stderr=True),
+            )
             self.progress.__enter__()
         return self
 
@@ -168,48 +200,72 @@ def synthesis_json(result, site_ids, files: dict, sized_files: dict, out_dir) ->
     num = result.number
     best = []
     for rank, lay in enumerate(num.layouts, 1):
-        entry = {"rank": rank, "sites": [site_ids[i] for i in lay.sites],
-                 "mirror": [site_ids[i] for i in lay.mirror] if lay.mirror else None,
-                 "metrics": layout_metrics(result.problem, lay),
-                 "file": str(files[("rank", rank)])}
+        entry = {
+            "rank": rank,
+            "sites": [site_ids[i] for i in lay.sites],
+            "mirror": [site_ids[i] for i in lay.mirror] if lay.mirror else None,
+            "metrics": layout_metrics(result.problem, lay),
+            "file": str(files[("rank", rank)]),
+        }
         if rank - 1 < len(result.sized):
             s = result.sized[rank - 1]
-            entry["sized"] = {"file": str(sized_files[rank]),
-                              "radius_mm": (s.radius_m * 1e3).round(3).tolist(),
-                              "thickness_mm": (s.thickness_m * 1e3).round(4).tolist(),
-                              "standoff_mm": (s.standoff_m * 1e3).round(3).tolist(),
-                              "score_before": s.score_before, "score_after": s.score_after,
-                              "metrics": s.metrics, "evaluations": s.evaluations, "seed": s.seed}
+            entry["sized"] = {
+                "file": str(sized_files[rank]),
+                "radius_mm": (s.radius_m * 1e3).round(3).tolist(),
+                "thickness_mm": (s.thickness_m * 1e3).round(4).tolist(),
+                "standoff_mm": (s.standoff_m * 1e3).round(3).tolist(),
+                "score_before": s.score_before,
+                "score_after": s.score_after,
+                "metrics": s.metrics,
+                "evaluations": s.evaluations,
+                "seed": s.seed,
+            }
         best.append(entry)
-    pareto = [{"count": len(p.sites), "sites": [site_ids[i] for i in p.sites],
-               "metrics": layout_metrics(result.problem, p),
-               "file": str(files[("pareto", len(p.sites))])} for p in num.pareto]
+    pareto = [
+        {
+            "count": len(p.sites),
+            "sites": [site_ids[i] for i in p.sites],
+            "metrics": layout_metrics(result.problem, p),
+            "file": str(files[("pareto", len(p.sites))]),
+        }
+        for p in num.pareto
+    ]
     return {
-        "candidates": result.problem.name, "objective": result.problem.objective,
+        "candidates": result.problem.name,
+        "objective": result.problem.objective,
         "types": [t.as_dict(site_ids) for t in result.types],
         "min_iabs": num.min_iabs,
         "certificate": num.certificate.as_dict(site_ids),
-        "best": best, "pareto": pareto,
-        "evaluated": int(result.evaluated), "screened": int(num.screened),
-        "exact_checked": int(num.exact_checked), "elapsed_s": round(result.elapsed_s, 3),
-        "executor": result.executor, "report": str(out_dir),
+        "best": best,
+        "pareto": pareto,
+        "evaluated": int(result.evaluated),
+        "screened": int(num.screened),
+        "exact_checked": int(num.exact_checked),
+        "elapsed_s": round(result.elapsed_s, 3),
+        "executor": result.executor,
+        "report": str(out_dir),
     }
 
 
 @app.command()
 def synth(
-    candidates: Optional[Path] = typer.Argument(
-        None, help="candidates file (.yaml); default: the bundled head-24 set"),
-    workers: Optional[int] = typer.Option(
-        None, "--workers", "-j", help="local worker processes (default: all cores; 1 = in-process)"),
-    dask: Optional[str] = typer.Option(
-        None, "--dask", help="run the chunks on the Dask scheduler at ADDRESS (tcp://HOST:PORT)"),
-    output: Optional[Path] = typer.Option(
-        None, "--output", "-o", help="report folder (default: reports/synth-<name>)"),
+    candidates: Path | None = typer.Argument(
+        None, help="candidates file (.yaml); default: the bundled head-24 set"
+    ),
+    workers: int | None = typer.Option(
+        None, "--workers", "-j", help="local worker processes (default: all cores; 1 = in-process)"
+    ),
+    dask: str | None = typer.Option(
+        None, "--dask", help="run the chunks on the Dask scheduler at ADDRESS (tcp://HOST:PORT)"
+    ),
+    output: Path | None = typer.Option(
+        None, "--output", "-o", help="report folder (default: reports/synth-<name>)"
+    ),
     json_out: bool = typer.Option(False, "--json", help="machine-readable result on stdout"),
     seed: int = typer.Option(0, "--seed", help="seed of the size-synthesis optimiser"),
-    size_top: Optional[int] = typer.Option(
-        None, "--size-top", help="size-synthesise the best N layouts (default: 3; 0 = none)"),
+    size_top: int | None = typer.Option(
+        None, "--size-top", help="size-synthesise the best N layouts (default: 3; 0 = none)"
+    ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
 ) -> None:
     """Type, number and size synthesis of IAB layouts from candidate sites.
@@ -238,8 +294,9 @@ def synth(
         raise RuntimeFault(f"cannot reach the Dask scheduler at {dask}: {exc}") from None
     try:
         with _Bar(not quiet) as bar:
-            result = synthesize(problem, executor, bar, size_top=3 if size_top is None else size_top,
-                                seed=seed)
+            result = synthesize(
+                problem, executor, bar, size_top=3 if size_top is None else size_top, seed=seed
+            )
     except SiteModelError as exc:
         # the site's IAB cannot be modelled over the pressure range at its standoff
         raise loaded.error(f"sites[{exc.index}].mount", str(exc)) from None
@@ -250,22 +307,33 @@ def synth(
     num = result.number
     for rank, lay in enumerate(num.layouts, 1):
         rel = f"layouts/{problem.name}-{len(lay.sites)}iab-rank{rank}.yaml"
-        extra[rel] = layout_yaml(loaded, f"{problem.name}-{len(lay.sites)}iab-rank{rank}", lay.sites,
-                                 description=f"rank {rank} of {len(lay.sites)}-IAB layouts "
-                                             f"({problem.objective} {lay.score:.4g})").encode()
+        extra[rel] = layout_yaml(
+            loaded,
+            f"{problem.name}-{len(lay.sites)}iab-rank{rank}",
+            lay.sites,
+            description=f"rank {rank} of {len(lay.sites)}-IAB layouts "
+            f"({problem.objective} {lay.score:.4g})",
+        ).encode()
         files[("rank", rank)] = out_dir / rel
         if rank - 1 < len(result.sized):
             s = result.sized[rank - 1]
             rel_s = f"layouts/{problem.name}-{len(lay.sites)}iab-rank{rank}-sized.yaml"
-            extra[rel_s] = layout_yaml(loaded, f"{problem.name}-{len(lay.sites)}iab-rank{rank}-sized",
-                                       lay.sites, sized=s,
-                                       description=f"rank {rank}, sizes chosen by size synthesis "
-                                                   f"(seed {s.seed})").encode()
+            extra[rel_s] = layout_yaml(
+                loaded,
+                f"{problem.name}-{len(lay.sites)}iab-rank{rank}-sized",
+                lay.sites,
+                sized=s,
+                description=f"rank {rank}, sizes chosen by size synthesis (seed {s.seed})",
+            ).encode()
             sized_files[rank] = out_dir / rel_s
     for p in num.pareto:
         rel = f"layouts/{problem.name}-{len(p.sites)}iab-best.yaml"
-        extra[rel] = layout_yaml(loaded, f"{problem.name}-{len(p.sites)}iab-best", p.sites,
-                                 description=f"best {len(p.sites)}-IAB layout").encode()
+        extra[rel] = layout_yaml(
+            loaded,
+            f"{problem.name}-{len(p.sites)}iab-best",
+            p.sites,
+            description=f"best {len(p.sites)}-IAB layout",
+        ).encode()
         files[("pareto", len(p.sites))] = out_dir / rel
     doc = synthesis_json(result, site_ids, files, sized_files, out_dir)
     verts, faces = _head_surface(loaded)
@@ -287,17 +355,21 @@ def objective_text(objective: str, score: float) -> str:
 def _print_summary(result, doc, out_dir) -> None:
     num = result.number
     echo = typer.echo
-    echo(f"candidates {result.problem.name}: {result.problem.n} sites, objective "
-         f"{result.problem.objective}; {doc['evaluated']} layouts evaluated in "
-         f"{doc['elapsed_s']:.1f} s ({result.executor})")
+    echo(
+        f"candidates {result.problem.name}: {result.problem.n} sites, objective "
+        f"{result.problem.objective}; {doc['evaluated']} layouts evaluated in "
+        f"{doc['elapsed_s']:.1f} s ({result.executor})"
+    )
     echo(num.certificate.statement)
     for b in doc["best"]:
         m = b["metrics"]
-        echo(f"  rank {b['rank']}: {', '.join(b['sites'])}  "
-             f"{objective_text(result.problem.objective, m['score'])}, smallest semi-axes "
-             f"{m['sigma_trans_mm']:.3g} mm / {m['sigma_rot_deg']:.3g} deg"
-             f"  -> {b['file']}")
+        echo(
+            f"  rank {b['rank']}: {', '.join(b['sites'])}  "
+            f"{objective_text(result.problem.objective, m['score'])}, smallest semi-axes "
+            f"{m['sigma_trans_mm']:.3g} mm / {m['sigma_rot_deg']:.3g} deg"
+            f"  -> {b['file']}"
+        )
     echo(f"report: {out_dir}/index.html")
 
 
-__all__ = ["synth", "problem_from_candidates", "layout_yaml", "synthesis_json"]
+__all__ = ["layout_yaml", "problem_from_candidates", "synth", "synthesis_json"]

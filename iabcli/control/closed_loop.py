@@ -18,17 +18,29 @@ at which model errors are corrected. The true head is the full dynamic simulatio
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .plant import ContactPlant
-from .schedule_qp import (ScheduleController, ScheduleOptions, interpolate_pose, schedule_times,
-                          limit_names, pose_error)
-from .simulate import (HeadDynamics, OUTPUT_RATE_HZ, PressureHistory, SimulationResult, _result,
-                       integrate)
+from .schedule_qp import (
+    ScheduleController,
+    ScheduleOptions,
+    interpolate_pose,
+    limit_names,
+    pose_error,
+    schedule_times,
+)
+from .simulate import (
+    OUTPUT_RATE_HZ,
+    HeadDynamics,
+    PressureHistory,
+    SimulationResult,
+    _result,
+    integrate,
+)
 
 
 @dataclass(frozen=True)
@@ -97,13 +109,19 @@ def _noisy(pose: np.ndarray, rng, tracker: TrackerModel) -> np.ndarray:
     return out
 
 
-def simulate_closed_loop(plant: ContactPlant, t_traj, pose_traj,
-                         options: ScheduleOptions = ScheduleOptions(),
-                         tracker: TrackerModel = TrackerModel(), feedback_gain: float = 0.3,
-                         true_plant: ContactPlant | None = None,
-                         output_rate_hz: float = OUTPUT_RATE_HZ, rtol: float = 1e-7,
-                         lead_in_s: float = 0.0,
-                         progress: Callable[[float, float], None] | None = None) -> ClosedLoopResult:
+def simulate_closed_loop(
+    plant: ContactPlant,
+    t_traj,
+    pose_traj,
+    options: ScheduleOptions = ScheduleOptions(),
+    tracker: TrackerModel = TrackerModel(),
+    feedback_gain: float = 0.3,
+    true_plant: ContactPlant | None = None,
+    output_rate_hz: float = OUTPUT_RATE_HZ,
+    rtol: float = 1e-7,
+    lead_in_s: float = 0.0,
+    progress: Callable[[float, float], None] | None = None,
+) -> ClosedLoopResult:
     """Run the schedule QP in closed loop on the simulated head with a simulated tracker.
 
     Parameters
@@ -139,8 +157,10 @@ def simulate_closed_loop(plant: ContactPlant, t_traj, pose_traj,
     t_end = float(ts[-1] + dt)
     targets_next = interpolate_pose(t_traj, pose_traj, ts + dt)
     rng = np.random.default_rng(tracker.seed)
-    t_meas_all = ts[0] + np.arange(int(np.floor((t_end - ts[0]) * tracker.rate_hz + 1e-9)) + 1) \
-        / tracker.rate_hz
+    t_meas_all = (
+        ts[0]
+        + np.arange(int(np.floor((t_end - ts[0]) * tracker.rate_hz + 1e-9)) + 1) / tracker.rate_hz
+    )
     dyn = HeadDynamics(truth)
     p_true = truth.operating_pressures_pa.copy()
     y = dyn.initial_state(truth.static_pose(p_true))
@@ -154,9 +174,9 @@ def simulate_closed_loop(plant: ContactPlant, t_traj, pose_traj,
     merr_mm, merr_deg = np.zeros(nt), np.zeros(nt)
     limits = np.zeros(nt, dtype=int)
     solve_t, step_t = np.zeros(nt), np.zeros(nt)
-    model_t, model_pose = [], []        # the controller's model pose history (for û(t_j))
+    model_t, model_pose = [], []  # the controller's model pose history (for û(t_j))
     meas_t, meas = [], []
-    pending: list[tuple[float, float, np.ndarray]] = []     # (deliver at, sampled at, value)
+    pending: list[tuple[float, float, np.ndarray]] = []  # (deliver at, sampled at, value)
     b = np.zeros(6)
     j_meas = 0
     nfev = 0
@@ -199,6 +219,18 @@ def simulate_closed_loop(plant: ContactPlant, t_traj, pose_traj,
             progress(t1 - ts[0], t_end - ts[0])
     full = PressureHistory(ts, cmds, truth.operating_pressures_pa, truth.time_constant_s)
     sim = _result(truth, dyn, t_out, states, full, nfev)
-    return ClosedLoopResult(sim, ts, cmds, np.array(meas_t), np.array(meas).reshape(-1, 6), dist,
-                            merr_mm, merr_deg, limits, solve_t, step_t, tracker,
-                            float(feedback_gain))
+    return ClosedLoopResult(
+        sim,
+        ts,
+        cmds,
+        np.array(meas_t),
+        np.array(meas).reshape(-1, 6),
+        dist,
+        merr_mm,
+        merr_deg,
+        limits,
+        solve_t,
+        step_t,
+        tracker,
+        float(feedback_gain),
+    )

@@ -65,8 +65,13 @@ def disc_modal_mass_kg(density_kg_m3, radius_m, thickness_m):
     weighted by the mode shape ``(1 − r²/a²)`` of a clamped membrane, and
     ``∫₀ᵃ (1 − r²/a²)² 2π r dr = π a²/3``.
     """
-    return IAB_MODAL_MASS_FRACTION * np.asarray(density_kg_m3, float) * np.pi * \
-        np.asarray(radius_m, float) ** 2 * np.asarray(thickness_m, float)
+    return (
+        IAB_MODAL_MASS_FRACTION
+        * np.asarray(density_kg_m3, float)
+        * np.pi
+        * np.asarray(radius_m, float) ** 2
+        * np.asarray(thickness_m, float)
+    )
 
 
 def sphere_shell_modal_mass_kg(density_kg_m3, inner_m, outer_m, apex_m):
@@ -79,8 +84,8 @@ def sphere_shell_modal_mass_kg(density_kg_m3, inner_m, outer_m, apex_m):
     Coriolis term ``½ m'(a) ȧ²`` that the paper's ``C_iab`` stands for.
     """
     a = np.asarray(apex_m, float)
-    b = np.cbrt(a ** 3 + np.asarray(outer_m, float) ** 3 - np.asarray(inner_m, float) ** 3)
-    return 2.0 * np.pi * np.asarray(density_kg_m3, float) * a ** 4 * (1.0 / a - 1.0 / b)
+    b = np.cbrt(a**3 + np.asarray(outer_m, float) ** 3 - np.asarray(inner_m, float) ** 3)
+    return 2.0 * np.pi * np.asarray(density_kg_m3, float) * a**4 * (1.0 / a - 1.0 / b)
 
 
 class PlantError(ValueError):
@@ -102,8 +107,7 @@ def left_jacobian(theta: np.ndarray) -> np.ndarray:
     k = skew(theta)
     if a < 1e-6:
         return np.eye(3) + 0.5 * k + (k @ k) / 6.0
-    return (np.eye(3) + ((1.0 - np.cos(a)) / (a * a)) * k
-            + ((a - np.sin(a)) / (a ** 3)) * (k @ k))
+    return np.eye(3) + ((1.0 - np.cos(a)) / (a * a)) * k + ((a - np.sin(a)) / (a**3)) * (k @ k)
 
 
 def left_jacobian_inverse(theta: np.ndarray) -> np.ndarray:
@@ -149,8 +153,9 @@ class _ActuatorGroups:
     def __call__(self, method: str, pressure_pa, standoff_m) -> np.ndarray:
         out = np.empty(self.n)
         for act, idx in self.groups:
-            out[idx] = np.asarray(getattr(act, method)(pressure_pa[idx], standoff_m[idx]),
-                                  dtype=float).reshape(-1)
+            out[idx] = np.asarray(
+                getattr(act, method)(pressure_pa[idx], standoff_m[idx]), dtype=float
+            ).reshape(-1)
         return out
 
 
@@ -270,7 +275,7 @@ class ContactPlant:
     @property
     def length_m(self) -> float:
         """Characteristic length (RMS contact distance from the head origin) [m]."""
-        return float(np.sqrt(np.mean(np.sum(self.points_m ** 2, axis=1))))
+        return float(np.sqrt(np.mean(np.sum(self.points_m**2, axis=1))))
 
     @property
     def inertial_mass_kg(self) -> float:
@@ -286,10 +291,13 @@ class ContactPlant:
     @property
     def inertia_about_com_kg_m2(self) -> np.ndarray:
         """Inertia of head + domes about :attr:`inertial_com_m`, head axes [kg m²]."""
+
         def shift(m, r):
             return m * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
-        i_o = self.head_inertia_kg_m2 + sum(shift(m, c) for m, c in zip(self.iab_mass_kg,
-                                                                         self.points_m))
+
+        i_o = self.head_inertia_kg_m2 + sum(
+            shift(m, c) for m, c in zip(self.iab_mass_kg, self.points_m, strict=False)
+        )
         return i_o - shift(self.inertial_mass_kg, self.inertial_com_m)
 
     def mass_matrix(self) -> np.ndarray:
@@ -308,17 +316,20 @@ class ContactPlant:
         u = np.asarray(u, dtype=float)
         d, th = u[:3], u[3:6]
         rot = _rotation_matrix(th)
-        r = self.points_m @ rot.T                      # R c_i
+        r = self.points_m @ rot.T  # R c_i
         delta = r + d - self.points_m
-        ro = self.rolling_centres_m @ rot.T            # R o_i
+        ro = self.rolling_centres_m @ rot.T  # R o_i
         nrm = self.normals
-        s1 = self.standoff_m + np.sum(nrm * (ro + d - self.rolling_centres_m), axis=1) / self.axis_cos
+        s1 = (
+            self.standoff_m
+            + np.sum(nrm * (ro + d - self.rolling_centres_m), axis=1) / self.axis_cos
+        )
         return d, th, rot, r, delta, s1, ro
 
     def contact_state(self, u, pressures_pa) -> ContactState:
         """Elastic contact forces at pose ``u`` (6,) and pressures (n,)."""
         p = np.asarray(pressures_pa, dtype=float)
-        d, th, rot, r, delta, s1, ro = self._kinematics(u)
+        _d, _th, rot, _r, delta, s1, _ro = self._kinematics(u)
         fn = self._eval("normal_force_n", p, s1)
         ft = self._tangential(delta)
         xy = self.frames[:, :, :2]
@@ -349,11 +360,11 @@ class ContactPlant:
         d, th, rot, r, delta, s1, ro = self._kinematics(u)
         nrm = self.normals
         fn = self._eval("normal_force_n", p, s1)
-        fnv = fn[:, None] * nrm                                   # acts at o_i'
-        ftv = self._tangential(delta)                             # acts at c_i'
+        fnv = fn[:, None] * nrm  # acts at o_i'
+        ftv = self._tangential(delta)  # acts at c_i'
         e = _vee_skew_part(rot)
         phi = nrm @ e
-        gphi = 0.5 * (np.trace(rot) * nrm - nrm @ rot)          # rows: ½(tr R I − Rᵀ) n_i
+        gphi = 0.5 * (np.trace(rot) * nrm - nrm @ rot)  # rows: ½(tr R I − Rᵀ) n_i
         mn = self.torsional_preload_nm - self.torsional_stiffness_nm_per_rad * phi
         if twist is not None and self.damping_beta_s > 0:
             v, w = np.asarray(twist[:3], float), np.asarray(twist[3:6], float)
@@ -361,7 +372,9 @@ class ContactPlant:
             vel = v[None, :] + _cross(w[None, :], r)
             vn = np.sum(vel * nrm, axis=1)
             beta = self.damping_beta_s
-            fnv = fnv - beta * (self.normal_stiffness_op_n_per_m / self.axis_cos * vn)[:, None] * nrm
+            fnv = (
+                fnv - beta * (self.normal_stiffness_op_n_per_m / self.axis_cos * vn)[:, None] * nrm
+            )
             vt = vel - vn[:, None] * nrm
             ftv = ftv - beta * self.tangential_stiffness_n_per_m[:, None] * vt
             mn = mn - beta * self.torsional_stiffness_nm_per_rad * (gphi @ w)
@@ -369,15 +382,33 @@ class ContactPlant:
         fg = self.head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
         com = rot @ self.head_com_m + d
         force = fnv.sum(axis=0) + ftv.sum(axis=0) + fg
-        moment = (_cross(opt, fnv).sum(axis=0) + _cross(cpt, ftv).sum(axis=0)
-                  + (mn[:, None] * gphi).sum(axis=0) + _cross(com, fg))
-        return np.concatenate([force, moment]), (d, th, rot, r, delta, s1, ro, fn, fnv, ftv, e,
-                                                 phi, gphi, mn)
+        moment = (
+            _cross(opt, fnv).sum(axis=0)
+            + _cross(cpt, ftv).sum(axis=0)
+            + (mn[:, None] * gphi).sum(axis=0)
+            + _cross(com, fg)
+        )
+        return np.concatenate([force, moment]), (
+            d,
+            th,
+            rot,
+            r,
+            delta,
+            s1,
+            ro,
+            fn,
+            fnv,
+            ftv,
+            e,
+            phi,
+            gphi,
+            mn,
+        )
 
     def linearise(self, u, pressures_pa) -> PlantLinearisation:
         """Wrench, its analytic derivatives and the contact-force derivatives at ``(u, P)``."""
         p = np.asarray(pressures_pa, dtype=float)
-        w, (d, th, rot, r, delta, s1, ro, fn, fnv, ftv, e, phi, gphi, mn) = self._forces(u, p)
+        w, (d, th, rot, r, _delta, s1, ro, fn, fnv, ftv, e, _phi, gphi, mn) = self._forces(u, p)
         n = self.n
         nrm = self.normals
         kn = self._eval("normal_stiffness_n_per_m", p, s1)
@@ -391,16 +422,16 @@ class ContactPlant:
         lmat[:, :, 3:] = -skew(r)
         lmat_o = lmat.copy()
         lmat_o[:, :, 3:] = -skew(ro)
-        dfn = -(kmat_n @ lmat_o)                                      # (n, 3, 6)
+        dfn = -(kmat_n @ lmat_o)  # (n, 3, 6)
         dft = -(kmat_t @ lmat)
         df = dfn + dft
         opt, cpt = ro + d, r + d
         dm = (skew(opt) @ dfn - skew(fnv) @ lmat_o) + (skew(cpt) @ dft - skew(ftv) @ lmat)
         ktau = self.torsional_stiffness_nm_per_rad
         # torsional moment τ_i = mn_i ∇φ_i;  ∂τ/∂φ = −k_τ ∇φ ∇φᵀ + mn (−n eᵀ − ½ Rᵀ n̂)
-        dtau = (-ktau[:, None, None] * gphi[:, :, None] * gphi[:, None, :]
-                + mn[:, None, None] * (-nrm[:, :, None] * e[None, None, :]
-                                       - 0.5 * (rot.T @ skew(nrm))))
+        dtau = -ktau[:, None, None] * gphi[:, :, None] * gphi[:, None, :] + mn[:, None, None] * (
+            -nrm[:, :, None] * e[None, None, :] - 0.5 * (rot.T @ skew(nrm))
+        )
         jac = np.zeros((6, 6))
         jac[:3] = df.sum(axis=0)
         jac[3:] = dm.sum(axis=0)
@@ -420,7 +451,7 @@ class ContactPlant:
         xy = self.frames[:, :, :2]
         tang = np.einsum("nij,ni->nj", xy, ftv)
         dcon = np.zeros((n, 4, 6))
-        dcon[:, 0:2, :] = np.swapaxes(xy, 1, 2) @ dft                 # x·δf (x ⊥ n)
+        dcon[:, 0:2, :] = np.swapaxes(xy, 1, 2) @ dft  # x·δf (x ⊥ n)
         dcon[:, 2, :] = -(kn / self.axis_cos)[:, None] * (nrm[:, None, :] @ lmat_o)[:, 0, :]
         dcon[:, 3, 3:] = -ktau[:, None] * gphi
         dcon[:, :, 3:] = dcon[:, :, 3:] @ jl
@@ -437,24 +468,26 @@ class ContactPlant:
         force is smooth in ``s``).
         """
         p = np.asarray(pressures_pa, dtype=float)
-        d, th, rot, r, delta, s1, ro = self._kinematics(u)
+        d, _th, rot, _r, delta, s1, _ro = self._kinematics(u)
         x, wq = np.polynomial.legendre.leggauss(24)
         mid, half = 0.5 * (s1 + self.standoff_m), 0.5 * (self.standoff_m - s1)
         vals = np.array([self._eval("normal_force_n", p, mid + half * xi) for xi in x])
         v_n = self.axis_cos * half * (wq @ vals)
         nrm = self.normals
         dt = delta - np.sum(delta * nrm, axis=1)[:, None] * nrm
-        v_t = (-np.sum(self.tangential_preload_n * delta, axis=1)
-               + 0.5 * self.tangential_stiffness_n_per_m * np.sum(dt * dt, axis=1))
+        v_t = -np.sum(
+            self.tangential_preload_n * delta, axis=1
+        ) + 0.5 * self.tangential_stiffness_n_per_m * np.sum(dt * dt, axis=1)
         phi = nrm @ _vee_skew_part(rot)
-        v_tau = 0.5 * self.torsional_stiffness_nm_per_rad * phi ** 2 - self.torsional_preload_nm * phi
+        v_tau = 0.5 * self.torsional_stiffness_nm_per_rad * phi**2 - self.torsional_preload_nm * phi
         com = rot @ self.head_com_m + d
         v_g = -self.head_mass_kg * GRAVITY_M_S2 * float(GRAVITY_DIRECTION @ (com - self.head_com_m))
         return float(v_n.sum() + v_t.sum() + v_tau.sum() + v_g)
 
     # -- statics -------------------------------------------------------------------------------
-    def static_pose(self, pressures_pa, u0=None, tol: float = 1e-11, max_iter: int = 30
-                    ) -> np.ndarray:
+    def static_pose(
+        self, pressures_pa, u0=None, tol: float = 1e-11, max_iter: int = 30
+    ) -> np.ndarray:
         """Head pose (6,) with zero net wrench at ``pressures_pa`` (Newton from ``u0``).
 
         Raises
@@ -495,9 +528,14 @@ class ContactPlant:
 OPERATING_CONE_MARGINS = (0.3, 0.2, 0.1)
 
 
-def build_plant(mechanism, operating: OperatingPoint | None = None, *,
-                damping_ratio: float = DEFAULT_DAMPING_RATIO, cone_margin: float | None = None,
-                min_normal_force_n: float = 0.5) -> ContactPlant:
+def build_plant(
+    mechanism,
+    operating: OperatingPoint | None = None,
+    *,
+    damping_ratio: float = DEFAULT_DAMPING_RATIO,
+    cone_margin: float | None = None,
+    min_normal_force_n: float = 0.5,
+) -> ContactPlant:
     """The :class:`ContactPlant` of a :class:`~iabcli.mechanism.Mechanism` at its operating point.
 
     Parameters
@@ -527,11 +565,21 @@ def build_plant(mechanism, operating: OperatingPoint | None = None, *,
     if operating is None:
         margins = OPERATING_CONE_MARGINS if cone_margin is None else (cone_margin,)
         for margin in margins:
-            operating = operating_point(mech.points_m, mech.frames, mech.standoff_m, model,
-                                        mech.friction, mech.torsional_friction_m, mech.actuators,
-                                        mech.p_min_pa, mech.p_max_pa, mech.head_mass_kg,
-                                        mech.head_com_m, cone_margin=margin,
-                                        min_normal_force_n=min(min_normal_force_n, 0.1))
+            operating = operating_point(
+                mech.points_m,
+                mech.frames,
+                mech.standoff_m,
+                model,
+                mech.friction,
+                mech.torsional_friction_m,
+                mech.actuators,
+                mech.p_min_pa,
+                mech.p_max_pa,
+                mech.head_mass_kg,
+                mech.head_com_m,
+                cone_margin=margin,
+                min_normal_force_n=min(min_normal_force_n, 0.1),
+            )
             if operating.feasible:
                 break
     if not operating.feasible:
@@ -556,11 +604,15 @@ def build_plant(mechanism, operating: OperatingPoint | None = None, *,
     cosines = np.sum(axes * frames[:, :, 2], axis=1)
     if np.any(cosines < 0.2):
         raise PlantError("an IAB axis is nearly tangent to the head (n·a < 0.2)")
-    rho = (np.asarray(mech.iab_density_kg_m3, float) if np.size(mech.iab_density_kg_m3)
-           else np.zeros(n))
+    rho = (
+        np.asarray(mech.iab_density_kg_m3, float)
+        if np.size(mech.iab_density_kg_m3)
+        else np.zeros(n)
+    )
     m_iab = disc_modal_mass_kg(rho, mech.disc_radius_m, mech.thickness_m)
-    gam = np.asarray(operating.gamma_m, dtype=float) if operating.gamma_m is not None else \
-        np.zeros(n)
+    gam = (
+        np.asarray(operating.gamma_m, dtype=float) if operating.gamma_m is not None else np.zeros(n)
+    )
     if mech.torsional_friction_m is not None:
         gam = np.full(n, float(mech.torsional_friction_m))
     # osculating sphere of the head at each contact (mean curvature), clamped where the head is
@@ -570,25 +622,46 @@ def build_plant(mechanism, operating: OperatingPoint | None = None, *,
     pts = np.asarray(mech.points_m, float)
     centres = pts + radius[:, None] * frames[:, :, 2]
     plant = ContactPlant(
-        ids=tuple(mech.ids), points_m=pts, rolling_centres_m=centres, frames=frames, axes=axes,
-        standoff_m=s, axis_cos=cosines, actuators=tuple(mech.actuators), model=model,
-        friction=float(mech.friction), gamma_m=np.broadcast_to(gam, (n,)).copy(),
-        tangential_stiffness_n_per_m=kt, torsional_stiffness_nm_per_rad=ktau,
-        tangential_preload_n=ft, torsional_preload_nm=m0, normal_stiffness_op_n_per_m=kn,
-        damping_beta_s=0.0, damping_ratio=0.0, head_mass_kg=float(mech.head_mass_kg),
+        ids=tuple(mech.ids),
+        points_m=pts,
+        rolling_centres_m=centres,
+        frames=frames,
+        axes=axes,
+        standoff_m=s,
+        axis_cos=cosines,
+        actuators=tuple(mech.actuators),
+        model=model,
+        friction=float(mech.friction),
+        gamma_m=np.broadcast_to(gam, (n,)).copy(),
+        tangential_stiffness_n_per_m=kt,
+        torsional_stiffness_nm_per_rad=ktau,
+        tangential_preload_n=ft,
+        torsional_preload_nm=m0,
+        normal_stiffness_op_n_per_m=kn,
+        damping_beta_s=0.0,
+        damping_ratio=0.0,
+        head_mass_kg=float(mech.head_mass_kg),
         head_com_m=np.asarray(mech.head_com_m, float),
-        head_inertia_kg_m2=np.asarray(mech.head_inertia_kg_m2, float), iab_mass_kg=m_iab,
-        operating_pressures_pa=p_op, p_min_pa=float(mech.p_min_pa), p_max_pa=float(mech.p_max_pa),
-        max_rate_pa_s=float(mech.max_rate_pa_s), time_constant_s=float(mech.time_constant_s),
-        min_normal_force_n=float(min_normal_force_n), _eval=evaluator)
+        head_inertia_kg_m2=np.asarray(mech.head_inertia_kg_m2, float),
+        iab_mass_kg=m_iab,
+        operating_pressures_pa=p_op,
+        p_min_pa=float(mech.p_min_pa),
+        p_max_pa=float(mech.p_max_pa),
+        max_rate_pa_s=float(mech.max_rate_pa_s),
+        time_constant_s=float(mech.time_constant_s),
+        min_normal_force_n=float(min_normal_force_n),
+        _eval=evaluator,
+    )
     k = -plant.linearise(np.zeros(6), p_op).dw_du
     k = 0.5 * (k + k.T)
     from scipy.linalg import eigh
 
     lam = eigh(k, plant.mass_matrix(), eigvals_only=True)
     if lam.min() <= 1e-9 * max(lam.max(), 1e-300):
-        raise PlantError(f"the contacts do not hold the head elastically in every direction "
-                         f"(contact model {model!r}); the simulator needs a stable grasp")
+        raise PlantError(
+            f"the contacts do not hold the head elastically in every direction "
+            f"(contact model {model!r}); the simulator needs a stable grasp"
+        )
     return with_damping(plant, damping_ratio)
 
 
@@ -599,7 +672,9 @@ def with_damping(plant: ContactPlant, damping_ratio: float) -> ContactPlant:
     if damping_ratio <= 0:
         return replace(plant, damping_beta_s=0.0, damping_ratio=0.0)
     w1 = 2 * np.pi * float(np.min(plant.natural_frequencies_hz()))
-    return replace(plant, damping_beta_s=2.0 * damping_ratio / w1, damping_ratio=float(damping_ratio))
+    return replace(
+        plant, damping_beta_s=2.0 * damping_ratio / w1, damping_ratio=float(damping_ratio)
+    )
 
 
 @dataclass(frozen=True)

@@ -34,8 +34,8 @@ against its target (mm, deg) and which constraints were active.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
@@ -46,8 +46,17 @@ from .plant import ContactPlant
 #: OSQP tolerance on the scaled problem (x in half pressure ranges: 1e-5 ≈ 0.4 Pa); solution
 #: polishing then solves the active set exactly.
 OSQP_EPS = 1e-5
-OSQP_SETTINGS = dict(verbose=False, eps_abs=OSQP_EPS, eps_rel=OSQP_EPS, polishing=True, scaling=10,
-                     warm_starting=True, max_iter=20000, adaptive_rho=True, check_termination=10)
+OSQP_SETTINGS = {
+    "verbose": False,
+    "eps_abs": OSQP_EPS,
+    "eps_rel": OSQP_EPS,
+    "polishing": True,
+    "scaling": 10,
+    "warm_starting": True,
+    "max_iter": 20000,
+    "adaptive_rho": True,
+    "check_termination": 10,
+}
 
 #: Bits of :attr:`ScheduleResult.limits` (which constraints bound a step).
 LIMIT_PRESSURE = 1
@@ -55,9 +64,13 @@ LIMIT_RATE = 2
 LIMIT_FORCE_FLOOR = 4
 LIMIT_FRICTION = 8
 LIMIT_TORSION = 16
-LIMIT_NAMES = {LIMIT_PRESSURE: "pressure limit", LIMIT_RATE: "pressure-rate limit",
-               LIMIT_FORCE_FLOOR: "normal-force floor", LIMIT_FRICTION: "friction cone",
-               LIMIT_TORSION: "torsional friction"}
+LIMIT_NAMES = {
+    LIMIT_PRESSURE: "pressure limit",
+    LIMIT_RATE: "pressure-rate limit",
+    LIMIT_FORCE_FLOOR: "normal-force floor",
+    LIMIT_FRICTION: "friction cone",
+    LIMIT_TORSION: "torsional friction",
+}
 
 
 def limit_names(mask: int) -> tuple[str, ...]:
@@ -163,8 +176,12 @@ class ScheduleController:
     #: Set OSQP up with the first step's data (True) or with unit placeholders at construction.
     lazy_setup = False
 
-    def __init__(self, plant: ContactPlant, options: ScheduleOptions = ScheduleOptions(),
-                 initial_pressures_pa=None):
+    def __init__(
+        self,
+        plant: ContactPlant,
+        options: ScheduleOptions = ScheduleOptions(),
+        initial_pressures_pa=None,
+    ):
         import osqp
 
         self.plant = plant
@@ -180,8 +197,9 @@ class ScheduleController:
         self.rate_step = rate * self.dt if np.isfinite(rate) and rate > 0 else np.inf
         self.smooth_scale = self.rate_step if np.isfinite(self.rate_step) else self.p_scale
         self.weight_n = max(plant.head_mass_kg * GRAVITY_M_S2, 1e-9)
-        self.w = np.concatenate([np.full(3, 1.0 / options.position_scale_m),
-                                 np.full(3, 1.0 / options.angle_scale_rad)])
+        self.w = np.concatenate(
+            [np.full(3, 1.0 / options.position_scale_m), np.full(3, 1.0 / options.angle_scale_rad)]
+        )
         friction = plant.model != "frictionless"
         torsion = plant.model == "soft-finger"
         nf = int(options.cone_facets) if friction else 0
@@ -213,7 +231,7 @@ class ScheduleController:
         pattern = np.zeros((m, n + 1), dtype=bool)
         pattern[:n, :n] = True
         pattern[n, n] = True
-        pattern[n + 1:, :] = True
+        pattern[n + 1 :, :] = True
         self._a_rows, self._a_cols = _csc_order(pattern)
         if self.whiten:
             hpat = np.eye(n + 1, dtype=bool)
@@ -228,8 +246,13 @@ class ScheduleController:
         self.solver = osqp.OSQP()
         self._setup_done = False
         if not self.lazy_setup:
-            self._setup(np.eye(n + 1), np.zeros(n + 1), np.ones((m, n + 1)), self._blank().lower,
-                        self._blank().upper)
+            self._setup(
+                np.eye(n + 1),
+                np.zeros(n + 1),
+                np.ones((m, n + 1)),
+                self._blank().lower,
+                self._blank().upper,
+            )
         p0 = self.p_op if initial_pressures_pa is None else np.asarray(initial_pressures_pa, float)
         self.reset(p0)
 
@@ -244,9 +267,14 @@ class ScheduleController:
 
     def _setup(self, hy, qy, ay, lower, upper) -> None:
         n1 = self.n + 1
-        self.solver.setup(_csc(hy, self._h_rows, self._h_cols, (n1, n1)), qy,
-                          _csc(ay, self._a_rows, self._a_cols, ay.shape), lower, upper,
-                          **OSQP_SETTINGS)
+        self.solver.setup(
+            _csc(hy, self._h_rows, self._h_cols, (n1, n1)),
+            qy,
+            _csc(ay, self._a_rows, self._a_cols, ay.shape),
+            lower,
+            upper,
+            **OSQP_SETTINGS,
+        )
         self._setup_done = True
 
     def _blank(self) -> StepData:
@@ -255,8 +283,8 @@ class ScheduleController:
         a = np.zeros((m, n + 1))
         a[np.arange(n), np.arange(n)] = 1.0
         a[n, n] = 1.0
-        a[n + 1:, :n] = 1.0       # placeholders: the structure, values set every step
-        a[n + 1:, n] = -1.0
+        a[n + 1 :, :n] = 1.0  # placeholders: the structure, values set every step
+        a[n + 1 :, n] = -1.0
         lo = np.concatenate([-np.ones(n), [0.0], np.full(m - n - 1, -np.inf)])
         hi = np.concatenate([np.ones(n), [np.inf], np.zeros(m - n - 1)])
         return StepData(h, np.zeros(n + 1), a, lo, hi)
@@ -283,8 +311,8 @@ class ScheduleController:
             lin, correction = self.relinearise()
         n, a = self.n, self.alpha
         s = self.p_scale
-        man = lin.manipulation()                                   # (6, n)
-        dp0 = self.p_op - self.pressures                           # z = s x + P_op
+        man = lin.manipulation()  # (6, n)
+        dp0 = self.p_op - self.pressures  # z = s x + P_op
         at = a * (self.w[:, None] * man) * s
         bt = self.w * (np.asarray(target_pose, float) - self.pose - a * man @ dp0)
         ws = self.opt.smoothness_weight * (s / self.smooth_scale) ** 2
@@ -304,14 +332,14 @@ class ScheduleController:
         hi_r = self.command + self.rate_step
         lo = np.maximum(lo_p, lo_r)
         hi = np.minimum(hi_p, hi_r)
-        lo = np.minimum(lo, hi)      # a command outside the limits: step back towards them
+        lo = np.minimum(lo, hi)  # a command outside the limits: step back towards them
         # contact components at the next step: φ = φ0 + E x
-        dcu = lin.dcontact_du                                      # (n, 4, 6)
+        dcu = lin.dcontact_du  # (n, 4, 6)
         con = lin.contact
         phi_bar = np.column_stack([con.tangential_n, con.normal_n, con.torsion_nm])
         if correction is not None:
             phi_bar = phi_bar + dcu @ correction
-        dphi_dz = a * (dcu @ man)                                  # (n, 4, n)
+        dphi_dz = a * (dcu @ man)  # (n, 4, n)
         idx = np.arange(n)
         dphi_dz[idx, :, idx] += a * lin.dcontact_dp
         e = dphi_dz * s
@@ -319,16 +347,17 @@ class ScheduleController:
         # all contact rows at once: C_i (f_x, f_y, F_n, m_n) ≤ offset + σ W, rows IAB by IAB
         wn = self.weight_n
         block = (self.row_map @ e).reshape(n * self.rows_per, n) / wn
-        bound = (self.row_offset[None, :] - (self.row_map @ phi0[:, :, None])[:, :, 0]
-                 ).reshape(n * self.rows_per) / wn
+        bound = (self.row_offset[None, :] - (self.row_map @ phi0[:, :, None])[:, :, 0]).reshape(
+            n * self.rows_per
+        ) / wn
         amat = np.zeros((self.m, n + 1))
         amat[idx, idx] = 1.0
         amat[n, n] = 1.0
-        amat[n + 1:, :n] = block
-        amat[n + 1:, n] = -1.0
+        amat[n + 1 :, :n] = block
+        amat[n + 1 :, n] = -1.0
         lower = np.concatenate([(lo - self.p_op) / s, [0.0], np.full(n * self.rows_per, -np.inf)])
         upper = np.concatenate([(hi - self.p_op) / s, [np.inf], bound])
-        info = dict(lin=lin, lo=lo, hi=hi, lo_p=lo_p, hi_p=hi_p, man=man, dp0=dp0)
+        info = {"lin": lin, "lo": lo, "hi": hi, "lo_p": lo_p, "hi_p": hi_p, "man": man, "dp0": dp0}
         return StepData(h, q, amat, lower, upper), info
 
     def step(self, target_pose) -> StepResult:
@@ -339,7 +368,7 @@ class ScheduleController:
         n1 = self.n + 1
         if self.whiten:
             chol = np.linalg.cholesky(data.hessian)
-            inv_t = np.linalg.inv(chol).T                          # L⁻ᵀ
+            inv_t = np.linalg.inv(chol).T  # L⁻ᵀ
             hy = np.eye(n1)
         else:
             chol = inv_t = np.eye(n1)
@@ -348,11 +377,20 @@ class ScheduleController:
         if not self._setup_done:
             self._setup(hy, inv_t.T @ data.linear, ay, data.lower, data.upper)
         elif self.whiten:
-            self.solver.update(q=inv_t.T @ data.linear, l=data.lower, u=data.upper,
-                               Ax=ay[self._a_rows, self._a_cols])
+            self.solver.update(
+                q=inv_t.T @ data.linear,
+                l=data.lower,
+                u=data.upper,
+                Ax=ay[self._a_rows, self._a_cols],
+            )
         else:
-            self.solver.update(q=data.linear, l=data.lower, u=data.upper,
-                               Px=hy[self._h_rows, self._h_cols], Ax=ay[self._a_rows, self._a_cols])
+            self.solver.update(
+                q=data.linear,
+                l=data.lower,
+                u=data.upper,
+                Px=hy[self._h_rows, self._h_cols],
+                Ax=ay[self._a_rows, self._a_cols],
+            )
         if self._x_prev is not None:
             # the whitening changes every step: carry the previous solution into the new
             # coordinates (the duals belong to the same constraint rows and carry over as they are)
@@ -364,8 +402,9 @@ class ScheduleController:
             raise RuntimeError(f"schedule QP failed ({status})")
         x = inv_t @ y
         self._x_prev, self._y_prev = x, np.asarray(res.y, dtype=float)
-        result = self._finish(x, data, info, float(res.info.solve_time), status,
-                              np.asarray(res.y, dtype=float))
+        result = self._finish(
+            x, data, info, float(res.info.solve_time), status, np.asarray(res.y, dtype=float)
+        )
         return StepResult(*result[:-1], time.perf_counter() - t0, status)
 
     def _finish(self, x, data, info, solve_time, status, duals):
@@ -377,21 +416,25 @@ class ScheduleController:
         tol = 1e-6 * s
         mask = 0
         at_lo, at_hi = z <= info["lo"] + tol, z >= info["hi"] - tol
-        if np.any((at_lo & (info["lo"] <= info["lo_p"] + tol)) |
-                  (at_hi & (info["hi"] >= info["hi_p"] - tol))):
+        if np.any(
+            (at_lo & (info["lo"] <= info["lo_p"] + tol))
+            | (at_hi & (info["hi"] >= info["hi_p"] - tol))
+        ):
             mask |= LIMIT_PRESSURE
-        if np.any((at_lo & (info["lo"] > info["lo_p"] + tol)) |
-                  (at_hi & (info["hi"] < info["hi_p"] - tol))):
+        if np.any(
+            (at_lo & (info["lo"] > info["lo_p"] + tol))
+            | (at_hi & (info["hi"] < info["hi_p"] - tol))
+        ):
             mask |= LIMIT_RATE
         # contact rows: active when the dual is non-negligible or the row is at its bound
-        arow = data.constraints[n + 1:] @ x
-        act = (arow >= data.upper[n + 1:] - 1e-6) | (np.abs(duals[n + 1:]) > 1e-6)
+        arow = data.constraints[n + 1 :] @ x
+        act = (arow >= data.upper[n + 1 :] - 1e-6) | (np.abs(duals[n + 1 :]) > 1e-6)
         act = act.reshape(n, self.rows_per)
         if np.any(act[:, 0]):
             mask |= LIMIT_FORCE_FLOOR
-        if self.nf and np.any(act[:, 1:1 + self.nf]):
+        if self.nf and np.any(act[:, 1 : 1 + self.nf]):
             mask |= LIMIT_FRICTION
-        if self.torsion and np.any(act[:, 1 + self.nf:]):
+        if self.torsion and np.any(act[:, 1 + self.nf :]):
             mask |= LIMIT_TORSION
         self.command = z
         self.pressures = self.pressures + a * (z - self.pressures)
@@ -409,8 +452,9 @@ def _csc(dense: np.ndarray, rows, cols, shape) -> sp.csc_matrix:
     indptr = np.zeros(shape[1] + 1, dtype=np.int64)
     np.add.at(indptr, cols + 1, 1)
     indptr = np.cumsum(indptr)
-    return sp.csc_matrix((dense[rows, cols].astype(float), rows.astype(np.int64), indptr),
-                         shape=shape)
+    return sp.csc_matrix(
+        (dense[rows, cols].astype(float), rows.astype(np.int64), indptr), shape=shape
+    )
 
 
 def solve_step_cvxpy(data: StepData, solver: str = "CLARABEL") -> np.ndarray:
@@ -517,8 +561,13 @@ def schedule_times(t_traj, rate_hz: float) -> np.ndarray:
     return t0 + dt * np.arange(k + 1)
 
 
-def plan_schedule(plant: ContactPlant, t_traj, pose_traj, options: ScheduleOptions = ScheduleOptions(),
-                  progress: Callable[[int, int], None] | None = None) -> ScheduleResult:
+def plan_schedule(
+    plant: ContactPlant,
+    t_traj,
+    pose_traj,
+    options: ScheduleOptions = ScheduleOptions(),
+    progress: Callable[[int, int], None] | None = None,
+) -> ScheduleResult:
     """The pressure schedule that makes the model head follow a trajectory.
 
     Parameters
@@ -562,10 +611,30 @@ def plan_schedule(plant: ContactPlant, t_traj, pose_traj, options: ScheduleOptio
     err_mm, err_deg = pose_error(mpose, targets)
     # a step's miss is caused by the QP of the step before it
     cause = np.concatenate([[0], limits[:-1]])
-    spans = unreachable_spans(ts, err_mm, err_deg, cause, 1e3 * options.report_position_m,
-                              np.degrees(options.report_angle_rad))
-    return ScheduleResult(ts, cmd, pres, mpose, targets, err_mm, err_deg, limits, slack, solve_t,
-                          step_t, spans, statuses, options)
+    spans = unreachable_spans(
+        ts,
+        err_mm,
+        err_deg,
+        cause,
+        1e3 * options.report_position_m,
+        np.degrees(options.report_angle_rad),
+    )
+    return ScheduleResult(
+        ts,
+        cmd,
+        pres,
+        mpose,
+        targets,
+        err_mm,
+        err_deg,
+        limits,
+        slack,
+        solve_t,
+        step_t,
+        spans,
+        statuses,
+        options,
+    )
 
 
 def unreachable_spans(t, err_mm, err_deg, limits, tol_mm, tol_deg) -> tuple:
@@ -581,8 +650,15 @@ def unreachable_spans(t, err_mm, err_deg, limits, tol_mm, tol_deg) -> tuple:
         j = k
         while j + 1 < nt and bad[j + 1]:
             j += 1
-        mask = int(np.bitwise_or.reduce(limits[k:j + 1])) if j >= k else 0
-        spans.append(UnreachableSpan(float(t[k]), float(t[j]), float(err_mm[k:j + 1].max()),
-                                     float(err_deg[k:j + 1].max()), limit_names(mask)))
+        mask = int(np.bitwise_or.reduce(limits[k : j + 1])) if j >= k else 0
+        spans.append(
+            UnreachableSpan(
+                float(t[k]),
+                float(t[j]),
+                float(err_mm[k : j + 1].max()),
+                float(err_deg[k : j + 1].max()),
+                limit_names(mask),
+            )
+        )
         k = j + 1
     return tuple(spans)

@@ -18,8 +18,8 @@ integrator sees only the mechanics; it is stopped at every row so no command edg
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -152,19 +152,37 @@ class HeadDynamics:
 
 def _atol(plant: ContactPlant) -> np.ndarray:
     lm = plant.length_m
-    return np.concatenate([np.full(3, 1e-9), np.full(3, 1e-9 / lm), np.full(3, 1e-8),
-                           np.full(3, 1e-8 / lm)])
+    return np.concatenate(
+        [np.full(3, 1e-9), np.full(3, 1e-9 / lm), np.full(3, 1e-8), np.full(3, 1e-8 / lm)]
+    )
 
 
-def integrate(dynamics: HeadDynamics, y0, t0: float, t1: float, pressure_at: Callable,
-              t_eval=None, method: str = "RK45", rtol: float = 1e-7, max_step: float = np.inf):
+def integrate(
+    dynamics: HeadDynamics,
+    y0,
+    t0: float,
+    t1: float,
+    pressure_at: Callable,
+    t_eval=None,
+    method: str = "RK45",
+    rtol: float = 1e-7,
+    max_step: float = np.inf,
+):
     """Integrate the head from ``y0`` at ``t0`` to ``t1`` with pressures ``pressure_at(t)``.
 
     Returns the ``solve_ivp`` solution (dense output on); raises RuntimeError if it fails.
     """
-    sol = solve_ivp(lambda t, y: dynamics.rhs(t, y, pressure_at(t)), (t0, t1), y0, method=method,
-                    t_eval=t_eval, rtol=rtol, atol=_atol(dynamics.plant), max_step=max_step,
-                    dense_output=True)
+    sol = solve_ivp(
+        lambda t, y: dynamics.rhs(t, y, pressure_at(t)),
+        (t0, t1),
+        y0,
+        method=method,
+        t_eval=t_eval,
+        rtol=rtol,
+        atol=_atol(dynamics.plant),
+        max_step=max_step,
+        dense_output=True,
+    )
     if not sol.success:
         raise RuntimeError(f"simulation failed at t = {sol.t[-1]:.4g} s: {sol.message}")
     return sol
@@ -181,14 +199,24 @@ def contact_loads(plant: ContactPlant, pose, pressures_pa):
     else:
         util = np.linalg.norm(con.tangential_n, axis=1) / (plant.friction * safe)
         if plant.model == "soft-finger":
-            util = np.maximum(util, np.abs(con.torsion_nm) / (np.maximum(plant.gamma_m, 1e-300) * safe))
+            util = np.maximum(
+                util, np.abs(con.torsion_nm) / (np.maximum(plant.gamma_m, 1e-300) * safe)
+            )
     return fn, np.where(pos, util, np.inf)
 
 
-def simulate_schedule(plant: ContactPlant, t_s, commands_pa, *, initial_pressures_pa=None,
-                      t_end_s: float | None = None, output_rate_hz: float = OUTPUT_RATE_HZ,
-                      method: str = "RK45", rtol: float = 1e-7,
-                      progress: Callable[[float, float], None] | None = None) -> SimulationResult:
+def simulate_schedule(
+    plant: ContactPlant,
+    t_s,
+    commands_pa,
+    *,
+    initial_pressures_pa=None,
+    t_end_s: float | None = None,
+    output_rate_hz: float = OUTPUT_RATE_HZ,
+    method: str = "RK45",
+    rtol: float = 1e-7,
+    progress: Callable[[float, float], None] | None = None,
+) -> SimulationResult:
     """Simulate the head under a pressure schedule.
 
     Parameters
@@ -212,8 +240,11 @@ def simulate_schedule(plant: ContactPlant, t_s, commands_pa, *, initial_pressure
     """
     t_s = np.asarray(t_s, dtype=float)
     z = np.asarray(commands_pa, dtype=float)
-    p0 = plant.operating_pressures_pa if initial_pressures_pa is None else \
-        np.asarray(initial_pressures_pa, float)
+    p0 = (
+        plant.operating_pressures_pa
+        if initial_pressures_pa is None
+        else np.asarray(initial_pressures_pa, float)
+    )
     hist = PressureHistory(t_s, z, p0, plant.time_constant_s)
     dt_row = float(np.median(np.diff(t_s))) if t_s.size > 1 else 1.0 / output_rate_hz
     t_end = float(t_s[-1] + dt_row) if t_end_s is None else float(t_end_s)
@@ -251,7 +282,7 @@ def _result(plant, dyn, t_out, states, hist, nfev) -> SimulationResult:
     cmd = np.zeros((n_out, plant.n))
     fn = np.zeros((n_out, plant.n))
     util = np.zeros((n_out, plant.n))
-    for i, (t, y) in enumerate(zip(t_out, states)):
+    for i, (t, y) in enumerate(zip(t_out, states, strict=False)):
         pose[i], twist[i] = dyn.split(y)
         pres[i] = hist.at(t)
         cmd[i] = hist.command_at(t)
@@ -304,16 +335,23 @@ def tracking_errors(t_s, pose, t_traj, pose_traj):
     return pose_error(pose, target)
 
 
-def tracking_metrics(t_s, pose, t_traj, pose_traj, tolerance_mm: float = 0.5,
-                     tolerance_deg: float = 0.5) -> TrackingMetrics:
+def tracking_metrics(
+    t_s, pose, t_traj, pose_traj, tolerance_mm: float = 0.5, tolerance_deg: float = 0.5
+) -> TrackingMetrics:
     """:class:`TrackingMetrics` of poses (N, 6) at uniform times ``t_s`` against a trajectory."""
     e_mm, e_deg = tracking_errors(t_s, pose, t_traj, pose_traj)
     ok_mm, ok_deg = e_mm <= tolerance_mm, e_deg <= tolerance_deg
     return TrackingMetrics(
-        max_error_mm=float(e_mm.max()), p90_error_mm=float(np.percentile(e_mm, 90)),
-        max_error_deg=float(e_deg.max()), p90_error_deg=float(np.percentile(e_deg, 90)),
-        rms_error_mm=float(np.sqrt(np.mean(e_mm ** 2))),
-        rms_error_deg=float(np.sqrt(np.mean(e_deg ** 2))),
-        fraction_within=float(np.mean(ok_mm & ok_deg)), fraction_within_mm=float(np.mean(ok_mm)),
-        fraction_within_deg=float(np.mean(ok_deg)), tolerance_mm=float(tolerance_mm),
-        tolerance_deg=float(tolerance_deg), samples=int(e_mm.size))
+        max_error_mm=float(e_mm.max()),
+        p90_error_mm=float(np.percentile(e_mm, 90)),
+        max_error_deg=float(e_deg.max()),
+        p90_error_deg=float(np.percentile(e_deg, 90)),
+        rms_error_mm=float(np.sqrt(np.mean(e_mm**2))),
+        rms_error_deg=float(np.sqrt(np.mean(e_deg**2))),
+        fraction_within=float(np.mean(ok_mm & ok_deg)),
+        fraction_within_mm=float(np.mean(ok_mm)),
+        fraction_within_deg=float(np.mean(ok_deg)),
+        tolerance_mm=float(tolerance_mm),
+        tolerance_deg=float(tolerance_deg),
+        samples=int(e_mm.size),
+    )

@@ -18,22 +18,22 @@ normals nearly perpendicular to it, so x is well conditioned and points "up the 
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
 from .head import HeadModel, _frozen
 
 __all__ = [
+    "ON_SURFACE_TOLERANCE_M",
     "ContactError",
     "Contacts",
-    "SiteStatus",
     "SiteContacts",
+    "SiteStatus",
     "contact_frames",
-    "site_contacts",
     "contacts_from_rays",
-    "ON_SURFACE_TOLERANCE_M",
+    "site_contacts",
 ]
 
 #: A mount closer than this to the head surface (along its axis) counts as lying on it, m.
@@ -109,7 +109,7 @@ def contact_frames(inward_normals: np.ndarray) -> np.ndarray:
         xn[weak] = np.linalg.norm(x[weak], axis=1)
     x /= xn[:, None]
     y = np.cross(z, x)
-    return np.stack([x, y, z], axis=2).reshape(shape + (3, 3))
+    return np.stack([x, y, z], axis=2).reshape((*shape, 3, 3))
 
 
 @dataclass(frozen=True)
@@ -216,8 +216,10 @@ class Contacts:
         xy = self.frames[:, :, :2]  # (n, 3, 2)
         e1 = np.einsum("nij,ni->nj", xy, self.d1)
         e2 = np.einsum("nij,ni->nj", xy, self.d2)
-        return (self.k1[:, None, None] * e1[:, :, None] * e1[:, None, :]
-                + self.k2[:, None, None] * e2[:, :, None] * e2[:, None, :])
+        return (
+            self.k1[:, None, None] * e1[:, :, None] * e1[:, None, :]
+            + self.k2[:, None, None] * e2[:, :, None] * e2[:, None, :]
+        )
 
 
 def site_contacts(head: HeadModel, mounts_m: np.ndarray, axes: np.ndarray) -> SiteContacts:
@@ -241,7 +243,9 @@ def site_contacts(head: HeadModel, mounts_m: np.ndarray, axes: np.ndarray) -> Si
     mounts = np.asarray(mounts_m, dtype=float)
     ax = np.asarray(axes, dtype=float)
     if mounts.shape[-1:] != (3,) or ax.shape != mounts.shape:
-        raise ValueError(f"mounts_m and axes must both have shape (..., 3), got {mounts.shape} and {ax.shape}")
+        raise ValueError(
+            f"mounts_m and axes must both have shape (..., 3), got {mounts.shape} and {ax.shape}"
+        )
     shape = mounts.shape[:-1]
     o = mounts.reshape(-1, 3)
     d = ax.reshape(-1, 3)
@@ -292,10 +296,18 @@ def site_contacts(head: HeadModel, mounts_m: np.ndarray, axes: np.ndarray) -> Si
         return _frozen(a.reshape(shape + tail))
 
     return SiteContacts(
-        status=out(status), mounts_m=out(o.copy(), (3,)), axes=out(unit, (3,)),
-        points_m=out(points, (3,)), normals=out(normals, (3,)), frames=out(frames, (3, 3)),
-        standoff_m=out(standoff), axis_normal_cos=out(cosines), k1=out(k1), k2=out(k2),
-        d1=out(d1, (3,)), d2=out(d2, (3,)),
+        status=out(status),
+        mounts_m=out(o.copy(), (3,)),
+        axes=out(unit, (3,)),
+        points_m=out(points, (3,)),
+        normals=out(normals, (3,)),
+        frames=out(frames, (3, 3)),
+        standoff_m=out(standoff),
+        axis_normal_cos=out(cosines),
+        k1=out(k1),
+        k2=out(k2),
+        d1=out(d1, (3,)),
+        d2=out(d2, (3,)),
     )
 
 
@@ -331,7 +343,12 @@ def contacts_from_rays(
     mounts = np.asarray(mounts_m, dtype=float)
     ax = np.asarray(axes, dtype=float)
     ids = tuple(str(i) for i in ids)
-    if mounts.ndim != 2 or mounts.shape[1] != 3 or ax.shape != mounts.shape or len(ids) != len(mounts):
+    if (
+        mounts.ndim != 2
+        or mounts.shape[1] != 3
+        or ax.shape != mounts.shape
+        or len(ids) != len(mounts)
+    ):
         raise ValueError(
             f"need mounts_m (n, 3), axes (n, 3) and n ids; got {mounts.shape}, {ax.shape}, {len(ids)} ids"
         )
@@ -341,7 +358,16 @@ def contacts_from_rays(
         i = int(bad[0])
         raise ContactError(i, ids[i], _REASONS[SiteStatus(int(sites.status[i]))])
     return Contacts(
-        ids=ids, mounts_m=sites.mounts_m, axes=sites.axes, points_m=sites.points_m,
-        normals=sites.normals, frames=sites.frames, standoff_m=sites.standoff_m,
-        axis_normal_cos=sites.axis_normal_cos, k1=sites.k1, k2=sites.k2, d1=sites.d1, d2=sites.d2,
+        ids=ids,
+        mounts_m=sites.mounts_m,
+        axes=sites.axes,
+        points_m=sites.points_m,
+        normals=sites.normals,
+        frames=sites.frames,
+        standoff_m=sites.standoff_m,
+        axis_normal_cos=sites.axis_normal_cos,
+        k1=sites.k1,
+        k2=sites.k2,
+        d1=sites.d1,
+        d2=sites.d2,
     )

@@ -21,23 +21,23 @@ breadth 14-16 cm, glabella-opisthocranion length 18-20 cm).
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 import scipy.spatial
 import trimesh
 
 __all__ = [
-    "DEFAULT_HEAD_SEMI_AXES_M",
     "DEFAULT_HEAD_CENTRE_M",
-    "HeadModelError",
-    "RayHits",
+    "DEFAULT_HEAD_SEMI_AXES_M",
     "Curvatures",
-    "HeadModel",
     "EllipsoidHead",
+    "HeadModel",
+    "HeadModelError",
     "MeshHead",
+    "RayHits",
 ]
 
 #: Adult head as an ellipsoid, semi-axes (x left-right, y superior-inferior, z anterior-posterior), m.
@@ -184,16 +184,18 @@ class HeadModel:
         o, shape = _as_points(origins_m, "origins_m")
         d, dshape = _as_points(directions, "directions")
         if dshape != shape:
-            o, d = (x.reshape(-1, 3) for x in np.broadcast_arrays(o.reshape(shape + (3,)),
-                                                                   d.reshape(dshape + (3,))))
+            o, d = (
+                x.reshape(-1, 3)
+                for x in np.broadcast_arrays(o.reshape((*shape, 3)), d.reshape((*dshape, 3)))
+            )
             shape = np.broadcast_shapes(shape, dshape)
         d = _unit(d, "directions")
         hit, t, p, n = self._ray_cast(o, d)
         return RayHits(
             hit=_frozen(hit.reshape(shape)),
             t_m=_frozen(t.reshape(shape)),
-            points_m=_frozen(p.reshape(shape + (3,))),
-            normals=_frozen(n.reshape(shape + (3,))),
+            points_m=_frozen(p.reshape((*shape, 3))),
+            normals=_frozen(n.reshape((*shape, 3))),
         )
 
     def contains(self, points_m: np.ndarray) -> np.ndarray:
@@ -225,7 +227,7 @@ class HeadModel:
         ndarray, shape (..., 3)
         """
         p, shape = _as_points(points_m, "points_m")
-        return self._normals(p).reshape(shape + (3,))
+        return self._normals(p).reshape((*shape, 3))
 
     def principal_curvatures(self, points_m: np.ndarray) -> Curvatures:
         """Principal curvatures (convex-positive, 1/m) and directions at surface points.
@@ -243,13 +245,13 @@ class HeadModel:
         p, shape = _as_points(points_m, "points_m")
         if len(p) == 0:
             z = np.zeros(shape)
-            return Curvatures(z, z.copy(), np.zeros(shape + (3,)), np.zeros(shape + (3,)))
+            return Curvatures(z, z.copy(), np.zeros((*shape, 3)), np.zeros((*shape, 3)))
         k1, k2, d1, d2 = self._curvatures(p)
         return Curvatures(
             k1=_frozen(k1.reshape(shape)),
             k2=_frozen(k2.reshape(shape)),
-            d1=_frozen(d1.reshape(shape + (3,))),
-            d2=_frozen(d2.reshape(shape + (3,))),
+            d1=_frozen(d1.reshape((*shape, 3))),
+            d2=_frozen(d2.reshape((*shape, 3))),
         )
 
     @property
@@ -329,7 +331,9 @@ class EllipsoidHead(HeadModel):
         a = np.asarray(semi_axes_m, dtype=float)
         c = np.asarray(centre_m, dtype=float)
         if a.shape != (3,) or not np.all(np.isfinite(a)) or np.any(a <= 0.0):
-            raise HeadModelError(f"ellipsoid semi-axes must be 3 positive lengths, got {a.tolist()}")
+            raise HeadModelError(
+                f"ellipsoid semi-axes must be 3 positive lengths, got {a.tolist()}"
+            )
         if c.shape != (3,) or not np.all(np.isfinite(c)):
             raise HeadModelError(f"ellipsoid centre must be 3 finite coordinates, got {c.tolist()}")
         self.semi_axes_m = _frozen(a)
@@ -456,7 +460,9 @@ class MeshHead(HeadModel):
             if not isinstance(mesh, trimesh.Trimesh):
                 raise HeadModelError(f"{label} does not contain a single triangle mesh")
         else:
-            raise HeadModelError(f"a mesh head needs a trimesh.Trimesh or a file path, got {type(source).__name__}")
+            raise HeadModelError(
+                f"a mesh head needs a trimesh.Trimesh or a file path, got {type(source).__name__}"
+            )
         scale = float(scale)
         if not np.isfinite(scale) or scale <= 0.0:
             raise HeadModelError(f"mesh scale must be positive, got {scale}")
@@ -512,7 +518,7 @@ class MeshHead(HeadModel):
         eps = 1e-10
         chunk = max(1, _PAIR_BUDGET // max(1, len(v0)))
         for s in range(0, n_rays, chunk):
-            oc, dc = o[s:s + chunk, None, :], d[s:s + chunk, None, :]
+            oc, dc = o[s : s + chunk, None, :], d[s : s + chunk, None, :]
             pvec = np.cross(dc, e2[None])
             det = np.sum(e1[None] * pvec, axis=2)
             ok = np.abs(det) > 1e-300
@@ -525,8 +531,8 @@ class MeshHead(HeadModel):
             good = ok & (u >= -eps) & (v >= -eps) & (u + v <= 1.0 + eps) & (t > 0.0)
             t = np.where(good, t, np.inf)
             idx = np.argmin(t, axis=1)
-            t_best[s:s + chunk] = t[np.arange(len(idx)), idx]
-            f_best[s:s + chunk] = np.where(np.isfinite(t_best[s:s + chunk]), idx, -1)
+            t_best[s : s + chunk] = t[np.arange(len(idx)), idx]
+            f_best[s : s + chunk] = np.where(np.isfinite(t_best[s : s + chunk]), idx, -1)
         hit = f_best >= 0
         p = np.full((n_rays, 3), np.nan)
         n = np.full((n_rays, 3), np.nan)
@@ -564,13 +570,17 @@ class MeshHead(HeadModel):
         out = np.empty(len(p))
         chunk = max(1, _PAIR_BUDGET // max(1, len(self._faces)))
         for s in range(0, len(p), chunk):
-            rel = self._tri[None, :, :, :] - p[s:s + chunk, None, None, :]  # (c, F, 3, 3)
+            rel = self._tri[None, :, :, :] - p[s : s + chunk, None, None, :]  # (c, F, 3, 3)
             a, b, c = rel[:, :, 0], rel[:, :, 1], rel[:, :, 2]
             la, lb, lc = (np.linalg.norm(x, axis=2) for x in (a, b, c))
             num = np.sum(a * np.cross(b, c), axis=2)
-            den = (la * lb * lc + np.sum(a * b, axis=2) * lc + np.sum(a * c, axis=2) * lb
-                   + np.sum(b * c, axis=2) * la)
-            out[s:s + chunk] = np.sum(2.0 * np.arctan2(num, den), axis=1) / (4.0 * np.pi)
+            den = (
+                la * lb * lc
+                + np.sum(a * b, axis=2) * lc
+                + np.sum(a * c, axis=2) * lb
+                + np.sum(b * c, axis=2) * la
+            )
+            out[s : s + chunk] = np.sum(2.0 * np.arctan2(num, den), axis=1) / (4.0 * np.pi)
         return out.reshape(shape)
 
     # -- surface queries -----------------------------------------------------------------------

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-__all__ = ["HEAD_SHAPE_PARTS", "BLEND_RADIUS_M", "geodesic_sphere", "head_like_mesh"]
+__all__ = ["BLEND_RADIUS_M", "HEAD_SHAPE_PARTS", "geodesic_sphere", "head_like_mesh"]
 
 #: (name, centre (3,) m, semi-axes (3,) m) of the blended ellipsoids.
 HEAD_SHAPE_PARTS: tuple[tuple[str, tuple[float, float, float], tuple[float, float, float]], ...] = (
@@ -113,7 +113,7 @@ def head_like_mesh(frequency: int = 14) -> trimesh.Trimesh:
     """
     directions, faces = geodesic_sphere(frequency)
     r_max, step = 0.30, 0.00025
-    radii = np.arange(1, int(round(r_max / step)) + 1) * step  # (s,)
+    radii = np.arange(1, round(r_max / step) + 1) * step  # (s,)
     field = _head_field(directions[:, None, :] * radii[None, :, None])  # (n, s)
     inside = field < 0.0
     if not np.all(inside[:, 0]) or np.any(inside[:, -1]):

@@ -7,20 +7,50 @@ Pure numeric: numpy / scipy / cvxpy; SI units; batch axes lead.
 from .actuators import ActuatorModel, AnalyticDomeActuator
 from .analysis import GraspAnalysis, analysis_summary, analyze_contacts
 from .closure import ClosureProblem, ClosureResult, force_closure, screen_closure
-from .linear_model import LinearModel, contact_stiffness, actuation_matrix, linear_model, \
-    manipulation_map_from_gains, \
-    manipulation_map
-from .manipulability import manipulability, kinematic_manipulability, force_ellipsoid
-from .matrix import (CONTACT_MODELS, grasp_matrix, grasp_classes, plucker_lines,
-                     selection_matrix, describe_directions)
-from .operating import operating_point, nonlinear_statics
+from .linear_model import (
+    LinearModel,
+    actuation_matrix,
+    contact_stiffness,
+    linear_model,
+    manipulation_map,
+    manipulation_map_from_gains,
+)
+from .manipulability import force_ellipsoid, kinematic_manipulability, manipulability
+from .matrix import (
+    CONTACT_MODELS,
+    describe_directions,
+    grasp_classes,
+    grasp_matrix,
+    plucker_lines,
+    selection_matrix,
+)
+from .operating import nonlinear_statics, operating_point
 
 __all__ = [
-    "ActuatorModel", "AnalyticDomeActuator", "GraspAnalysis", "analyze_contacts", "analysis_summary",
-    "ClosureProblem", "ClosureResult", "force_closure", "screen_closure", "LinearModel",
-    "contact_stiffness", "actuation_matrix", "linear_model", "manipulation_map",
+    "CONTACT_MODELS",
+    "ActuatorModel",
+    "AnalyticDomeActuator",
+    "ClosureProblem",
+    "ClosureResult",
+    "GraspAnalysis",
+    "LinearModel",
+    "actuation_matrix",
+    "analysis_summary",
+    "analyze_contacts",
+    "contact_stiffness",
+    "describe_directions",
+    "force_closure",
+    "force_ellipsoid",
+    "grasp_classes",
+    "grasp_matrix",
+    "kinematic_manipulability",
+    "linear_model",
+    "manipulability",
+    "manipulation_map",
     "manipulation_map_from_gains",
-    "manipulability", "kinematic_manipulability", "force_ellipsoid", "CONTACT_MODELS",
-    "grasp_matrix", "grasp_classes", "plucker_lines", "selection_matrix", "describe_directions",
-    "operating_point", "nonlinear_statics",
+    "nonlinear_statics",
+    "operating_point",
+    "plucker_lines",
+    "screen_closure",
+    "selection_matrix",
 ]

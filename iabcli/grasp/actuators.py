@@ -13,8 +13,9 @@ dome's apex height and the standoff, and the frictionless membrane carries ``F_n
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol, Sequence
+from typing import Protocol
 
 import numpy as np
 
@@ -31,8 +32,9 @@ class ActuatorModel(Protocol):
     def contact_radius_m(self, pressure_pa, standoff_m): ...
 
 
-def evaluate(actuators: Sequence[ActuatorModel], method: str, pressure_pa, standoff_m
-             ) -> np.ndarray:
+def evaluate(
+    actuators: Sequence[ActuatorModel], method: str, pressure_pa, standoff_m
+) -> np.ndarray:
     """Call ``method`` of each contact's actuator: arrays (n,) -> (n,)."""
     p = np.asarray(pressure_pa, dtype=float)
     s = np.asarray(standoff_m, dtype=float)
@@ -81,7 +83,7 @@ class AnalyticDomeActuator:
         sp = _softplus(x)
         phi = sp / (1.0 + sp)
         dphi = _sigmoid(x) / (1.0 + sp) ** 2
-        area0 = np.pi * self.disc_radius_m ** 2
+        area0 = np.pi * self.disc_radius_m**2
         return p, h, dh, phi, dphi, area0
 
     def normal_force_n(self, pressure_pa, standoff_m):
@@ -108,8 +110,9 @@ def _evaluates(act, p: float, s: float) -> bool:
         return False
 
 
-def usable_pressure_range(actuators: Sequence[ActuatorModel], standoff_m, p_min_pa, p_max_pa,
-                          iterations: int = 40) -> tuple[np.ndarray, np.ndarray]:
+def usable_pressure_range(
+    actuators: Sequence[ActuatorModel], standoff_m, p_min_pa, p_max_pa, iterations: int = 40
+) -> tuple[np.ndarray, np.ndarray]:
     """Per-contact pressure limits shrunk to where each actuator model is defined.
 
     A tabulated model refuses pressures outside its table and indentations deeper than it
@@ -144,13 +147,13 @@ def usable_pressure_range(actuators: Sequence[ActuatorModel], standoff_m, p_min_
             a_lo, a_hi = mid, mid
         else:
             a_lo = a_hi = lo[i] if ok_lo else hi[i]
-        if not ok_hi:          # largest accepted pressure in [a_hi, hi]
+        if not ok_hi:  # largest accepted pressure in [a_hi, hi]
             good, bad = a_hi, hi[i]
             for _ in range(iterations):
                 m = 0.5 * (good + bad)
                 good, bad = (m, bad) if _evaluates(act, m, s[i]) else (good, m)
             hi[i] = good
-        if not ok_lo:          # smallest accepted pressure in [lo, a_lo]
+        if not ok_lo:  # smallest accepted pressure in [lo, a_lo]
             good, bad = a_lo, lo[i]
             for _ in range(iterations):
                 m = 0.5 * (good + bad)

@@ -7,8 +7,8 @@ gravity → linearised compliant model at that point → manipulability (complia
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -16,12 +16,27 @@ from ..errors import InputError
 from .actuators import ActuatorModel, evaluate, usable_pressure_range
 from .closure import ClosureResult, force_closure
 from .internal import InternalForces, internal_forces
-from .linear_model import (TANGENTIAL_RATIO, TORSION_FACTOR, LinearModel, linear_model)
-from .manipulability import (ForceEllipsoid, KinematicManipulability, Manipulability,
-                             force_ellipsoid, kinematic_manipulability, manipulability,
-                             unconstrained_by_normals, uncontrollable_dofs)
-from .matrix import (GraspClasses, actuation_jacobian, characteristic_length_m, check_model,
-                     grasp_classes, grasp_matrix, grasp_null_space, plucker_lines)
+from .linear_model import TANGENTIAL_RATIO, TORSION_FACTOR, LinearModel, linear_model
+from .manipulability import (
+    ForceEllipsoid,
+    KinematicManipulability,
+    Manipulability,
+    force_ellipsoid,
+    kinematic_manipulability,
+    manipulability,
+    unconstrained_by_normals,
+    uncontrollable_dofs,
+)
+from .matrix import (
+    GraspClasses,
+    actuation_jacobian,
+    characteristic_length_m,
+    check_model,
+    grasp_classes,
+    grasp_matrix,
+    grasp_null_space,
+    plucker_lines,
+)
 from .operating import OperatingPoint, gravity_wrench, operating_point
 from .workspace import DEFAULT_CORRECTION_BOX, Workspace, workspace
 from .wrench import WrenchCapacity, wrench_capacity
@@ -108,14 +123,26 @@ class GraspAnalysis:
     notes: tuple
 
 
-def analyze_contacts(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.ndarray,
-                     model: str, mu: float, gamma_m, actuators: Sequence[ActuatorModel],
-                     p_min_pa, p_max_pa, head_mass_kg: float,
-                     correction_box=DEFAULT_CORRECTION_BOX, com_m=None, axes=None,
-                     cone_margin: float = 0.2,
-                     tangential_ratio: float = TANGENTIAL_RATIO,
-                     torsion_factor: float = TORSION_FACTOR,
-                     linearise_when_infeasible: bool = False, ids=None) -> GraspAnalysis:
+def analyze_contacts(
+    points_m: np.ndarray,
+    frames: np.ndarray,
+    standoff_m: np.ndarray,
+    model: str,
+    mu: float,
+    gamma_m,
+    actuators: Sequence[ActuatorModel],
+    p_min_pa,
+    p_max_pa,
+    head_mass_kg: float,
+    correction_box=DEFAULT_CORRECTION_BOX,
+    com_m=None,
+    axes=None,
+    cone_margin: float = 0.2,
+    tangential_ratio: float = TANGENTIAL_RATIO,
+    torsion_factor: float = TORSION_FACTOR,
+    linearise_when_infeasible: bool = False,
+    ids=None,
+) -> GraspAnalysis:
     """Full grasp analysis of ``n`` contacts.
 
     Parameters
@@ -174,21 +201,40 @@ def analyze_contacts(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nd
     p_lo, p_hi = usable_pressure_range(actuators, s, p_lo_req, p_hi_req)
     notes = []
     for i in np.flatnonzero(~np.isfinite(p_lo)):
-        notes.append(f"IAB {i}: the actuator model accepts no pressure in the limits at its "
-                     f"standoff {s[i] * 1e3:.1f} mm")
+        notes.append(
+            f"IAB {i}: the actuator model accepts no pressure in the limits at its "
+            f"standoff {s[i] * 1e3:.1f} mm"
+        )
     for i in np.flatnonzero(np.isfinite(p_hi) & (p_hi < p_hi_req * (1 - 1e-9))):
-        notes.append(f"IAB {i}: maximum pressure reduced to {p_hi[i] / 1e3:.2f} kPa (the "
-                     f"actuator model's domain at standoff {s[i] * 1e3:.1f} mm)")
+        notes.append(
+            f"IAB {i}: maximum pressure reduced to {p_hi[i] / 1e3:.2f} kPa (the "
+            f"actuator model's domain at standoff {s[i] * 1e3:.1f} mm)"
+        )
     for i in np.flatnonzero(np.isfinite(p_lo) & (p_lo > p_lo_req * (1 + 1e-9))):
-        notes.append(f"IAB {i}: minimum pressure raised to {p_lo[i] / 1e3:.2f} kPa (the "
-                     f"actuator model's domain)")
+        notes.append(
+            f"IAB {i}: minimum pressure raised to {p_lo[i] / 1e3:.2f} kPa (the "
+            f"actuator model's domain)"
+        )
     if not np.all(np.isfinite(p_lo)):
         bad = int(np.flatnonzero(~np.isfinite(p_lo))[0])
         raise InputError(notes[0].split(": ", 1)[1], key=f"iabs[{bad}]")
     scale = 0.5 * (p_hi_req - p_lo_req)
 
-    op = operating_point(c, r, s, model, mu, gamma_m, actuators, p_lo, p_hi, head_mass_kg,
-                         com_m, cone_margin, ids=ids)
+    op = operating_point(
+        c,
+        r,
+        s,
+        model,
+        mu,
+        gamma_m,
+        actuators,
+        p_lo,
+        p_hi,
+        head_mass_kg,
+        com_m,
+        cone_margin,
+        ids=ids,
+    )
     gam = op.gamma_m if gamma_m is None else np.broadcast_to(np.asarray(gamma_m, float), (n,))
     closure = force_closure(g, model, mu, gam if model == "soft-finger" else None, length)
     kin = kinematic_manipulability(plu, length)
@@ -201,20 +247,43 @@ def analyze_contacts(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nd
     unc: tuple = ()
     if op.feasible or (linearise_when_infeasible and np.all(np.isfinite(op.pressures_pa))):
         p = op.pressures_pa
-        kn = normal_contact_stiffness(evaluate(actuators, "normal_stiffness_n_per_m", p, s),
-                                      r[:, :, 2], axes)
+        kn = normal_contact_stiffness(
+            evaluate(actuators, "normal_stiffness_n_per_m", p, s), r[:, :, 2], axes
+        )
         gain = evaluate(actuators, "force_gain_n_per_pa", p, s)
         rad = evaluate(actuators, "contact_radius_m", p, s)
         lin = linear_model(g, model, kn, gain, rad, length, tangential_ratio, torsion_factor)
         man = manipulability(lin.manipulation, scale, length)
         fel = force_ellipsoid(lin.blocked_wrench_map, scale)
         unc = uncontrollable_dofs(lin.manipulation, scale, length)
-        internal = internal_forces(g, model, lin.internal_force_map, op.contact_forces, p, p_lo,
-                                   p_hi, mu, gam, length)
+        internal = internal_forces(
+            g, model, lin.internal_force_map, op.contact_forces, p, p_lo, p_hi, mu, gam, length
+        )
         ws = workspace(lin.manipulation, p, p_lo, p_hi, correction_box)
-    return GraspAnalysis(model, length, g, classes.rank_g, ns, classes, plu, closure, op, lin,
-                         man, fel, kin, unc, unconstrained_by_normals(plu, length), internal, cap,
-                         ws, scale, p_lo, p_hi, tuple(notes))
+    return GraspAnalysis(
+        model,
+        length,
+        g,
+        classes.rank_g,
+        ns,
+        classes,
+        plu,
+        closure,
+        op,
+        lin,
+        man,
+        fel,
+        kin,
+        unc,
+        unconstrained_by_normals(plu, length),
+        internal,
+        cap,
+        ws,
+        scale,
+        p_lo,
+        p_hi,
+        tuple(notes),
+    )
 
 
 def _names(ids, n):
@@ -256,11 +325,16 @@ def analysis_summary(a: GraspAnalysis, ids=None) -> dict:
         "operating_point": {
             "feasible": bool(op.feasible),
             "reason": op.reason,
-            "pressures_kpa": dict(zip(names, (op.pressures_pa / 1e3).round(4).tolist())),
-            "contact_forces_n": dict(zip(names, [row.round(5).tolist()
-                                                 for row in op.contact_forces])),
-            "normal_forces_n": dict(zip(names, op.normal_forces_n.round(5).tolist())),
-            "cone_utilisation": dict(zip(names, [fl(u) for u in op.cone_utilisation])),
+            "pressures_kpa": dict(
+                zip(names, (op.pressures_pa / 1e3).round(4).tolist(), strict=False)
+            ),
+            "contact_forces_n": dict(
+                zip(names, [row.round(5).tolist() for row in op.contact_forces], strict=False)
+            ),
+            "normal_forces_n": dict(zip(names, op.normal_forces_n.round(5).tolist(), strict=False)),
+            "cone_utilisation": dict(
+                zip(names, [fl(u) for u in op.cone_utilisation], strict=False)
+            ),
             "cone_margin": fl(op.cone_margin),
         },
         "manipulability": None,
@@ -269,10 +343,11 @@ def analysis_summary(a: GraspAnalysis, ids=None) -> dict:
             "directions": list(a.wrench_capacity.direction_names),
             "capacity": a.wrench_capacity.capacity.round(5).tolist(),
             "head_weight_n": fl(a.wrench_capacity.head_weight_n),
-            "worst_force": [a.wrench_capacity.worst_force[0],
-                            fl(a.wrench_capacity.worst_force[1])],
-            "worst_moment": [a.wrench_capacity.worst_moment[0],
-                             fl(a.wrench_capacity.worst_moment[1])],
+            "worst_force": [a.wrench_capacity.worst_force[0], fl(a.wrench_capacity.worst_force[1])],
+            "worst_moment": [
+                a.wrench_capacity.worst_moment[0],
+                fl(a.wrench_capacity.worst_moment[1]),
+            ],
             "worst_overall": a.wrench_capacity.worst_overall[0],
         },
         "workspace": None,
@@ -304,8 +379,9 @@ def analysis_summary(a: GraspAnalysis, ids=None) -> dict:
             "controllable_dim": int(i.controllable_dim),
             "squeeze_feasible": bool(i.squeeze_feasible),
             "squeeze_margin": fl(i.squeeze_margin_n),
-            "squeeze_pressures_kpa": dict(zip(names, (i.squeeze_pressures_pa / 1e3).round(4)
-                                              .tolist())),
+            "squeeze_pressures_kpa": dict(
+                zip(names, (i.squeeze_pressures_pa / 1e3).round(4).tolist(), strict=False)
+            ),
             "controllable_closure_margin": fl(i.controllable_closure_margin),
         }
     if a.workspace is not None:

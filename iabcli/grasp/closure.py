@@ -80,16 +80,21 @@ class ClosureProblem:
         self.f = cp.Variable((n, mc), name="f")
         self.t = cp.Variable(name="t")
         fn = self.f[:, 2] if mc > 1 else self.f[:, 0]
-        cons = [self.g @ cp.reshape(self.f, (n * mc,), order="C") == 0,
-                cp.sum(fn) == n, fn - self.t >= 0, self.t >= -1]
+        cons = [
+            self.g @ cp.reshape(self.f, (n * mc,), order="C") == 0,
+            cp.sum(fn) == n,
+            fn - self.t >= 0,
+            self.t >= -1,
+        ]
         if mc > 1:
             cons.append(cp.SOC(cp.multiply(self.mu, fn - self.t), self.f[:, 0:2].T, axis=0))
         if mc == 4:
             cons.append(cp.abs(self.f[:, 3]) <= cp.multiply(self.gamma, fn - self.t))
         self.problem = cp.Problem(cp.Maximize(self.t), cons)
 
-    def solve(self, g: np.ndarray, mu, gamma_m=None,
-              length_m: float | None = None) -> ClosureResult:
+    def solve(
+        self, g: np.ndarray, mu, gamma_m=None, length_m: float | None = None
+    ) -> ClosureResult:
         """Force-closure test of one grasp.
 
         Parameters
@@ -112,8 +117,9 @@ class ClosureProblem:
             length_m = _length_from_g(g, self.mc)
         rank = int(grasp_rank(g, length_m))
         if rank < 6:
-            return ClosureResult(False, float("nan"), rank, np.zeros(self.n * self.mc),
-                                 "rank-deficient")
+            return ClosureResult(
+                False, float("nan"), rank, np.zeros(self.n * self.mc), "rank-deficient"
+            )
         self.g.value = g
         self.mu.value = np.broadcast_to(np.asarray(mu, dtype=float), (self.n,)).copy()
         gam = 0.0 if gamma_m is None else gamma_m
@@ -123,8 +129,9 @@ class ClosureProblem:
         try:
             self.problem.solve(solver=self.solver)
         except cp.error.SolverError as exc:  # numerical trouble is reported, not raised
-            return ClosureResult(False, float("nan"), rank, np.zeros(self.n * self.mc),
-                                 f"solver-error: {exc}")
+            return ClosureResult(
+                False, float("nan"), rank, np.zeros(self.n * self.mc), f"solver-error: {exc}"
+            )
         status = self.problem.status
         if status in ("optimal", "optimal_inaccurate"):
             t = float(self.t.value)
@@ -149,8 +156,14 @@ def _per_layout(value, n_lay: int, n: int) -> np.ndarray:
     return np.broadcast_to(a, (n_lay, n))
 
 
-def force_closure(g: np.ndarray, model: str, mu, gamma_m=None, length_m: float | None = None,
-                  solver: str = "CLARABEL") -> ClosureResult:
+def force_closure(
+    g: np.ndarray,
+    model: str,
+    mu,
+    gamma_m=None,
+    length_m: float | None = None,
+    solver: str = "CLARABEL",
+) -> ClosureResult:
     """One-shot force-closure test (builds a :class:`ClosureProblem`).
 
     Parameters
@@ -189,8 +202,14 @@ class ClosureScreen:
     margin: np.ndarray
 
 
-def screen_closure(g: np.ndarray, model: str, mu, gamma_m=None, length_m=None,
-                   problem: ClosureProblem | None = None) -> ClosureScreen:
+def screen_closure(
+    g: np.ndarray,
+    model: str,
+    mu,
+    gamma_m=None,
+    length_m=None,
+    problem: ClosureProblem | None = None,
+) -> ClosureScreen:
     """Closure of many layouts: a batched numpy rank test, then the SOCP only where rank G = 6.
 
     Parameters

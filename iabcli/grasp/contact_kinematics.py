@@ -67,6 +67,7 @@ def surface_forms(chart, u: float, v: float, h: float = 1e-5) -> SurfaceForms:
 
     The normal is ``x × y`` (the chart's orientation must make it outward).
     """
+
     def frame_at(a, b):
         fu = (chart(a + h, b) - chart(a - h, b)) / (2 * h)
         fv = (chart(a, b + h) - chart(a, b - h)) / (2 * h)
@@ -91,8 +92,10 @@ def surface_forms(chart, u: float, v: float, h: float = 1e-5) -> SurfaceForms:
 
 def sphere_chart(radius_m: float):
     """Chart ``f(u, v) = r (cos u cos v, sin u cos v, sin v)`` (u longitude, v latitude)."""
+
     def f(u, v):
         return radius_m * np.array([np.cos(u) * np.cos(v), np.sin(u) * np.cos(v), np.sin(v)])
+
     return f
 
 
@@ -103,15 +106,18 @@ def sphere_forms(radius_m: float, u: float, v: float) -> SurfaceForms:
     x = np.array([-su, cu, 0.0])
     y = np.array([-cu * sv, -su * sv, cv])
     n = np.array([cu * cv, su * cv, sv])
-    return SurfaceForms(np.diag([radius_m * cv, radius_m]), np.eye(2) / radius_m,
-                        np.array([np.tan(v) / radius_m, 0.0]), np.column_stack([x, y, n]),
-                        radius_m * n)
+    return SurfaceForms(
+        np.diag([radius_m * cv, radius_m]),
+        np.eye(2) / radius_m,
+        np.array([np.tan(v) / radius_m, 0.0]),
+        np.column_stack([x, y, n]),
+        radius_m * n,
+    )
 
 
 def plane_forms(u: float, v: float) -> SurfaceForms:
     """Forms of the plane chart ``f(u, v) = (u, v, 0)``: ``M = I``, ``K = 0``, ``T = 0``."""
-    return SurfaceForms(np.eye(2), np.zeros((2, 2)), np.zeros(2), np.eye(3),
-                        np.array([u, v, 0.0]))
+    return SurfaceForms(np.eye(2), np.zeros((2, 2)), np.zeros(2), np.eye(3), np.array([u, v, 0.0]))
 
 
 @dataclass(frozen=True)
@@ -164,8 +170,9 @@ def contact_rates(a: SurfaceForms, b: SurfaceForms, psi: float, v, omega) -> Con
     arc_a = np.linalg.solve(rel, wt + kb @ vt)
     arc_b = rp @ np.linalg.solve(rel, wt - a.curvature @ vt)
     psi_dot = -w[2] + float(a.torsion @ arc_a) + float(b.torsion @ arc_b)
-    return ContactRates(np.linalg.solve(a.metric, arc_a), np.linalg.solve(b.metric, arc_b),
-                        psi_dot, arc_a, arc_b)
+    return ContactRates(
+        np.linalg.solve(a.metric, arc_a), np.linalg.solve(b.metric, arc_b), psi_dot, arc_a, arc_b
+    )
 
 
 def rolling_speed_ratio(radius_a_m: float, radius_b_m: float) -> float:

@@ -77,9 +77,18 @@ def controllable_internal_forces(internal_force_map: np.ndarray, rtol: float = 1
     return u[:, :r].copy(), r
 
 
-def internal_forces(g: np.ndarray, model: str, internal_force_map: np.ndarray,
-                    operating_forces: np.ndarray, operating_pressures_pa: np.ndarray,
-                    p_min_pa, p_max_pa, mu: float, gamma_m, length_m: float) -> InternalForces:
+def internal_forces(
+    g: np.ndarray,
+    model: str,
+    internal_force_map: np.ndarray,
+    operating_forces: np.ndarray,
+    operating_pressures_pa: np.ndarray,
+    p_min_pa,
+    p_max_pa,
+    mu: float,
+    gamma_m,
+    length_m: float,
+) -> InternalForces:
     """Null space, controllable internal forces, best squeeze and controllable closure.
 
     Parameters
@@ -104,7 +113,7 @@ def internal_forces(g: np.ndarray, model: str, internal_force_map: np.ndarray,
     """
     mc, ni = contact_dim(model), normal_index(model)
     e = np.asarray(internal_force_map, dtype=float)
-    big_n, n = e.shape
+    _big_n, n = e.shape
     scale = np.ones(6)
     scale[3:] = 1.0 / length_m
     ns = null_space(g * scale[:, None])
@@ -119,8 +128,9 @@ def internal_forces(g: np.ndarray, model: str, internal_force_map: np.ndarray,
     t = cp.Variable()
     f = cp.reshape(f0.reshape(-1) + e @ dp, (n, mc), order="C")
     fn = f[:, ni]
-    prob = cp.Problem(cp.Maximize(t), [dp >= lo, dp <= hi] +
-                      _cone_constraints(f, fn, t, mu, gam, mc))
+    prob = cp.Problem(
+        cp.Maximize(t), [dp >= lo, dp <= hi, *_cone_constraints(f, fn, t, mu, gam, mc)]
+    )
     _solve(prob)
     if prob.status in ("optimal", "optimal_inaccurate"):
         margin = float(t.value)
@@ -134,13 +144,16 @@ def internal_forces(g: np.ndarray, model: str, internal_force_map: np.ndarray,
     t2 = cp.Variable()
     f2 = cp.reshape(e @ x, (n, mc), order="C")
     fn2 = f2[:, ni]
-    prob2 = cp.Problem(cp.Maximize(t2), [cp.sum(fn2) == n, t2 >= -1] +
-                       _cone_constraints(f2, fn2, t2, mu, gam, mc))
+    prob2 = cp.Problem(
+        cp.Maximize(t2), [cp.sum(fn2) == n, t2 >= -1, *_cone_constraints(f2, fn2, t2, mu, gam, mc)]
+    )
     _solve(prob2)
-    cmargin = float(t2.value) if prob2.status in ("optimal", "optimal_inaccurate") else float(
-        "-inf")
-    return InternalForces(ns, ns.shape[1], cb, cdim, bool(margin > 1e-9), margin, p0 + dpv, fv,
-                          cmargin, status)
+    cmargin = (
+        float(t2.value) if prob2.status in ("optimal", "optimal_inaccurate") else float("-inf")
+    )
+    return InternalForces(
+        ns, ns.shape[1], cb, cdim, bool(margin > 1e-9), margin, p0 + dpv, fv, cmargin, status
+    )
 
 
 def _solve(prob: cp.Problem) -> None:

@@ -34,9 +34,13 @@ TANGENTIAL_RATIO = 2.0 / 3.0
 TORSION_FACTOR = 1.0
 
 
-def contact_stiffness(normal_stiffness_n_per_m, contact_radius_m, model: str,
-                      tangential_ratio: float = TANGENTIAL_RATIO,
-                      torsion_factor: float = TORSION_FACTOR) -> np.ndarray:
+def contact_stiffness(
+    normal_stiffness_n_per_m,
+    contact_radius_m,
+    model: str,
+    tangential_ratio: float = TANGENTIAL_RATIO,
+    torsion_factor: float = TORSION_FACTOR,
+) -> np.ndarray:
     """Diagonal of the stacked contact stiffness ``K`` from the dome model.
 
     Parameters
@@ -65,7 +69,7 @@ def contact_stiffness(normal_stiffness_n_per_m, contact_radius_m, model: str,
     else:
         contact_dim(model)
         blocks = kn[..., None]
-    return blocks.reshape(kn.shape[:-1] + (-1,))
+    return blocks.reshape((*kn.shape[:-1], -1))
 
 
 def actuation_matrix(force_gain_n_per_pa, model: str) -> np.ndarray:
@@ -84,7 +88,7 @@ def actuation_matrix(force_gain_n_per_pa, model: str) -> np.ndarray:
     gain = np.asarray(force_gain_n_per_pa, dtype=float)
     n = gain.shape[-1]
     mc, ni = contact_dim(model), normal_index(model)
-    s = np.zeros(gain.shape[:-1] + (n * mc, n))
+    s = np.zeros((*gain.shape[:-1], n * mc, n))
     idx = np.arange(n)
     s[..., idx * mc + ni, idx] = gain
     return s
@@ -92,7 +96,7 @@ def actuation_matrix(force_gain_n_per_pa, model: str) -> np.ndarray:
 
 def _twist_scale(length_m) -> np.ndarray:
     length = np.asarray(length_m, dtype=float)
-    d = np.ones(length.shape + (6,))
+    d = np.ones((*length.shape, 6))
     d[..., 3:] = 1.0 / length[..., None]
     return d
 
@@ -120,7 +124,7 @@ def head_compliance(g: np.ndarray, k_diag: np.ndarray, length_m, rcond: float = 
     h = (g * k_diag[..., None, :]) @ np.swapaxes(g, -1, -2)
     d = _twist_scale(length_m)
     hs = d[..., :, None] * h * d[..., None, :]
-    lam, vec = np.linalg.eigh(hs)                          # H_s is symmetric positive semi-definite
+    lam, vec = np.linalg.eigh(hs)  # H_s is symmetric positive semi-definite
     keep = lam > rcond * np.max(lam, axis=-1, keepdims=True)
     linv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
     hs_pinv = (vec * linv[..., None, :]) @ np.swapaxes(vec, -1, -2)
@@ -134,8 +138,9 @@ def manipulation_map(g: np.ndarray, k_diag: np.ndarray, s: np.ndarray, length_m)
     return _manipulation_from_blocked(g, k_diag, g @ s, length_m)
 
 
-def manipulation_map_from_gains(g: np.ndarray, k_diag: np.ndarray, force_gain_n_per_pa,
-                                model: str, length_m) -> np.ndarray:
+def manipulation_map_from_gains(
+    g: np.ndarray, k_diag: np.ndarray, force_gain_n_per_pa, model: str, length_m
+) -> np.ndarray:
     """:func:`manipulation_map` with ``S`` given by its gains (batched screening fast path).
 
     ``G S`` is then a column selection of ``G`` (the normal columns) times the gains.
@@ -207,10 +212,16 @@ class LinearModel:
     unresisted: tuple[str, ...]
 
 
-def linear_model(g: np.ndarray, model: str, normal_stiffness_n_per_m, force_gain_n_per_pa,
-                 contact_radius_m, length_m: float,
-                 tangential_ratio: float = TANGENTIAL_RATIO,
-                 torsion_factor: float = TORSION_FACTOR) -> LinearModel:
+def linear_model(
+    g: np.ndarray,
+    model: str,
+    normal_stiffness_n_per_m,
+    force_gain_n_per_pa,
+    contact_radius_m,
+    length_m: float,
+    tangential_ratio: float = TANGENTIAL_RATIO,
+    torsion_factor: float = TORSION_FACTOR,
+) -> LinearModel:
     """Build ``K``, ``S``, ``M``, the head compliance and the internal-force map of one layout.
 
     Parameters
@@ -227,8 +238,9 @@ def linear_model(g: np.ndarray, model: str, normal_stiffness_n_per_m, force_gain
     -------
     LinearModel
     """
-    k = contact_stiffness(normal_stiffness_n_per_m, contact_radius_m, model, tangential_ratio,
-                          torsion_factor)
+    k = contact_stiffness(
+        normal_stiffness_n_per_m, contact_radius_m, model, tangential_ratio, torsion_factor
+    )
     s = actuation_matrix(force_gain_n_per_pa, model)
     h, comp, rank = head_compliance(g, k, length_m)
     gs = g @ s

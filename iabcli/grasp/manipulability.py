@@ -91,11 +91,11 @@ def manipulability(m: np.ndarray, pressure_scale_pa, length_m) -> Manipulability
     Manipulability
     """
     a = _scaled(m, pressure_scale_pa)
-    gram = a @ np.swapaxes(a, -1, -2)                          # (..., 6, 6)
+    gram = a @ np.swapaxes(a, -1, -2)  # (..., 6, 6)
     st, ut = _axes_from_gram(gram[..., 0:3, 0:3])
     sr, ur = _axes_from_gram(gram[..., 3:6, 3:6])
     length = np.asarray(length_m, dtype=float)
-    d = np.ones(length.shape + (6,))
+    d = np.ones((*length.shape, 6))
     d[..., 0:3] = 1.0 / length[..., None]
     sv = _singular_values_from_gram(d[..., :, None] * gram * d[..., None, :])
     smin = sv[..., 5]
@@ -175,8 +175,9 @@ class KinematicManipulability:
     rotational_gain: np.ndarray
 
 
-def kinematic_manipulability(plucker: np.ndarray, length_m, rcond: float = 1e-9
-                             ) -> KinematicManipulability:
+def kinematic_manipulability(
+    plucker: np.ndarray, length_m, rcond: float = 1e-9
+) -> KinematicManipulability:
     """Kinematic manipulability of the in-parallel mechanism with inverse Jacobian ``P``.
 
     Parameters
@@ -213,13 +214,13 @@ def kinematic_manipulability(plucker: np.ndarray, length_m, rcond: float = 1e-9
         pp = (vec * linv[:, None, :]) @ np.swapaxes(vec, -1, -2)
         rot[~full] = np.sqrt(np.maximum(np.linalg.eigvalsh(pp[:, 3:6, 3:6])[:, -1], 0.0))
     with np.errstate(divide="ignore"):
-        cond = np.where(s[..., 5] > 0, s[..., 0] / np.where(s[..., 5] > 0, s[..., 5], 1.0),
-                        np.inf)
+        cond = np.where(s[..., 5] > 0, s[..., 0] / np.where(s[..., 5] > 0, s[..., 5], 1.0), np.inf)
     return KinematicManipulability(s, np.prod(s, axis=-1), cond, rot)
 
 
-def uncontrollable_dofs(m: np.ndarray, pressure_scale_pa, length_m: float,
-                        rtol: float = 1e-6) -> tuple[str, ...]:
+def uncontrollable_dofs(
+    m: np.ndarray, pressure_scale_pa, length_m: float, rtol: float = 1e-6
+) -> tuple[str, ...]:
     """Names of the head DOFs the valves cannot move (one layout).
 
     Parameters
@@ -247,12 +248,14 @@ def uncontrollable_dofs(m: np.ndarray, pressure_scale_pa, length_m: float,
     # back to physical twist coordinates (v; ω) from (v/L; ω)
     weak = weak.copy()
     weak[0:3] *= length_m
-    return tuple(f"{name}: not controllable"
-                 for name in describe_directions(weak, length_m, "twist"))
+    return tuple(
+        f"{name}: not controllable" for name in describe_directions(weak, length_m, "twist")
+    )
 
 
-def unconstrained_by_normals(plucker: np.ndarray, length_m: float, rtol: float = 1e-9
-                             ) -> tuple[str, ...]:
+def unconstrained_by_normals(
+    plucker: np.ndarray, length_m: float, rtol: float = 1e-9
+) -> tuple[str, ...]:
     """Head twists that move no contact along its normal (𝒩(P)), named anatomically."""
     p = np.asarray(plucker, dtype=float).copy()
     p[:, 3:] /= length_m

@@ -47,8 +47,10 @@ _AXIS_WORDS = ("x (left–right)", "y (superior–inferior)", "z (anterior–pos
 def check_model(model: str) -> str:
     """Return ``model`` if it is a known contact model, else raise :class:`InputError`."""
     if model not in CONTACT_MODELS:
-        raise InputError(f"unknown contact model (got {model!r}, expected one of "
-                         f"{', '.join(CONTACT_MODELS)})", key="contact.model")
+        raise InputError(
+            f"unknown contact model (got {model!r}, expected one of {', '.join(CONTACT_MODELS)})",
+            key="contact.model",
+        )
     return model
 
 
@@ -98,7 +100,7 @@ def selection_matrix(model: str) -> np.ndarray:
 def skew(v: np.ndarray) -> np.ndarray:
     """Cross-product matrices ``v̂`` with ``v̂ w = v × w``; shape (..., 3) -> (..., 3, 3)."""
     v = np.asarray(v, dtype=float)
-    out = np.zeros(v.shape[:-1] + (3, 3))
+    out = np.zeros((*v.shape[:-1], 3, 3))
     out[..., 0, 1] = -v[..., 2]
     out[..., 0, 2] = v[..., 1]
     out[..., 1, 0] = v[..., 2]
@@ -139,18 +141,18 @@ def grasp_matrix(points_m: np.ndarray, frames: np.ndarray, model: str) -> np.nda
     n = c.shape[-2]
     cols = (0, 1, 2) if m != "frictionless" else (2,)
     mc = contact_dim(m)
-    out = np.zeros(c.shape[:-2] + (6, n, mc))              # contiguous: reshapes for free
-    ct = np.swapaxes(c, -1, -2)                            # (..., 3, n)
+    out = np.zeros((*c.shape[:-2], 6, n, mc))  # contiguous: reshapes for free
+    ct = np.swapaxes(c, -1, -2)  # (..., 3, n)
     for j, col in enumerate(cols):
-        rc = r[..., :, :, col]                             # (..., n, 3)
-        rt = np.swapaxes(rc, -1, -2)                       # (..., 3, n)
+        rc = r[..., :, :, col]  # (..., n, 3)
+        rt = np.swapaxes(rc, -1, -2)  # (..., 3, n)
         out[..., 0:3, :, j] = rt
         out[..., 3, :, j] = ct[..., 1, :] * rt[..., 2, :] - ct[..., 2, :] * rt[..., 1, :]
         out[..., 4, :, j] = ct[..., 2, :] * rt[..., 0, :] - ct[..., 0, :] * rt[..., 2, :]
         out[..., 5, :, j] = ct[..., 0, :] * rt[..., 1, :] - ct[..., 1, :] * rt[..., 0, :]
     if m == "soft-finger":
         out[..., 3:6, :, 3] = np.swapaxes(r[..., :, :, 2], -1, -2)
-    return out.reshape(c.shape[:-2] + (6, n * mc))
+    return out.reshape((*c.shape[:-2], 6, n * mc))
 
 
 def characteristic_length_m(points_m: np.ndarray) -> np.ndarray:
@@ -165,7 +167,7 @@ def characteristic_length_m(points_m: np.ndarray) -> np.ndarray:
 
 def _wrench_scaling(length_m) -> np.ndarray:
     length = np.asarray(length_m, dtype=float)
-    s = np.ones(length.shape + (6,))
+    s = np.ones((*length.shape, 6))
     s[..., 3:] = 1.0 / np.maximum(length, 1e-300)[..., None]
     return s
 
@@ -193,7 +195,7 @@ def grasp_rank(g: np.ndarray, length_m, rtol: float = 1e-9) -> np.ndarray:
 def null_space(a: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
     """Orthonormal basis of the null space of ``a`` (shape (r, N)) -> (N, N − rank)."""
     a = np.asarray(a, dtype=float)
-    u, s, vt = np.linalg.svd(a)
+    _u, s, vt = np.linalg.svd(a)
     tol = rtol * (s[0] if s.size else 0.0)
     rank = int(np.sum(s > tol))
     return vt[rank:].T.copy()
@@ -212,7 +214,7 @@ def unresisted_twists(g: np.ndarray, length_m: float, rtol: float = 1e-9) -> np.
     """
     s = _wrench_scaling(length_m)
     # Gᵀ ξ = 0 with ξ = (v; ω);  scaled wrench rows ↔ scaled twist (v/L... ) is the same scaling.
-    basis = null_space((g * s[:, None]).T, rtol)     # in the dual (scaled-wrench) coordinates
+    basis = null_space((g * s[:, None]).T, rtol)  # in the dual (scaled-wrench) coordinates
     # If Gs = S G with S = diag(1, 1/L), then Gsᵀ η = 0 ⇔ Gᵀ (S η) = 0.
     twist = s[:, None] * basis
     return twist
@@ -239,8 +241,9 @@ def plucker_lines(points_m: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return np.concatenate([nrm, np.cross(c, nrm)], axis=-1)
 
 
-def actuation_jacobian(frames: np.ndarray, model: str,
-                       axes: np.ndarray | None = None) -> np.ndarray:
+def actuation_jacobian(
+    frames: np.ndarray, model: str, axes: np.ndarray | None = None
+) -> np.ndarray:
     """Hand Jacobian ``J`` (paper eqs 64–65, 70): actuator rates -> contact twists (contact frame).
 
     Each IAB is a one-input actuator; a unit inflation rate moves its dome along its axis.
@@ -262,17 +265,18 @@ def actuation_jacobian(frames: np.ndarray, model: str,
     a = r[:, :, 2] if axes is None else np.asarray(axes, dtype=float)
     b = selection_matrix(model)
     mc = b.shape[1]
-    local = np.einsum("nji,nj->ni", r, a)                  # R_iᵀ a_i, (n, 3)
+    local = np.einsum("nji,nj->ni", r, a)  # R_iᵀ a_i, (n, 3)
     twist = np.concatenate([local, np.zeros((n, 3))], axis=1)
-    blocks = twist @ b                                     # (n, m_c)
+    blocks = twist @ b  # (n, m_c)
     j = np.zeros((n * mc, n))
     for i in range(n):
-        j[i * mc:(i + 1) * mc, i] = blocks[i]
+        j[i * mc : (i + 1) * mc, i] = blocks[i]
     return j
 
 
-def describe_directions(basis: np.ndarray, length_m: float, kind: str = "twist",
-                        tol: float = 1e-6) -> tuple[str, ...]:
+def describe_directions(
+    basis: np.ndarray, length_m: float, kind: str = "twist", tol: float = 1e-6
+) -> tuple[str, ...]:
     """Name the directions spanned by ``basis`` in anatomical words.
 
     Parameters
@@ -317,8 +321,11 @@ def describe_directions(basis: np.ndarray, length_m: float, kind: str = "twist",
         rest = u[:, sv > 1e-6]
     else:
         rest = q
-    lin, ang = ("translation along", "rotation about") if kind == "twist" else ("force along",
-                                                                                "moment about")
+    lin, ang = (
+        ("translation along", "rotation about")
+        if kind == "twist"
+        else ("force along", "moment about")
+    )
     for k in range(rest.shape[1]):
         v = rest[:, k]
         t, w = v[:3], v[3:]
@@ -380,8 +387,9 @@ class GraspClasses:
     labels: tuple[str, ...]
 
 
-def grasp_classes(g: np.ndarray, j: np.ndarray, length_m: float,
-                  rtol: float = 1e-9) -> GraspClasses:
+def grasp_classes(
+    g: np.ndarray, j: np.ndarray, length_m: float, rtol: float = 1e-9
+) -> GraspClasses:
     """Classify a grasp from ``G`` (6, N) and the actuation Jacobian ``J`` (N, n_a).
 
     Notes
@@ -400,14 +408,25 @@ def grasp_classes(g: np.ndarray, j: np.ndarray, length_m: float,
     jt = j.T / max(np.linalg.norm(j), 1e-300) * max(np.linalg.norm(gs), 1e-300)
     hyper = null_space(np.vstack([gs, jt]), rtol).shape[1]
     labels = []
-    flags = dict(graspable=ng > 0, indeterminate=rank < 6, redundant=jn > 0, defective=jtn > 0,
-                 hyperstatic=hyper > 0)
+    flags = {
+        "graspable": ng > 0,
+        "indeterminate": rank < 6,
+        "redundant": jn > 0,
+        "defective": jtn > 0,
+        "hyperstatic": hyper > 0,
+    }
     for k in ("graspable", "indeterminate", "redundant", "defective", "hyperstatic"):
         if flags[k]:
             labels.append(k)
-    return GraspClasses(rank_g=rank, null_space_dim=ng, graspable=flags["graspable"],
-                        indeterminate=flags["indeterminate"],
-                        unresisted=describe_directions(nt, length_m, "twist"),
-                        redundant=flags["redundant"], defective=flags["defective"],
-                        hyperstatic=flags["hyperstatic"], hyperstatic_dim=hyper,
-                        labels=tuple(labels))
+    return GraspClasses(
+        rank_g=rank,
+        null_space_dim=ng,
+        graspable=flags["graspable"],
+        indeterminate=flags["indeterminate"],
+        unresisted=describe_directions(nt, length_m, "twist"),
+        redundant=flags["redundant"],
+        defective=flags["defective"],
+        hyperstatic=flags["hyperstatic"],
+        hyperstatic_dim=hyper,
+        labels=tuple(labels),
+    )

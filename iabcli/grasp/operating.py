@@ -22,15 +22,15 @@ halves whenever a pressure's step reverses sign (oscillation), which forces conv
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import cvxpy as cp
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .actuators import ActuatorModel, evaluate
-from .matrix import check_model, contact_dim, grasp_matrix, normal_index, WRENCH_NAMES
+from .matrix import WRENCH_NAMES, check_model, contact_dim, grasp_matrix, normal_index
 
 GRAVITY_M_S2 = 9.80665
 #: Head-frame direction of gravity for a supine patient (IEC 61217: −z).
@@ -90,12 +90,13 @@ class OperatingPoint:
 class _OperatingProblem:
     """The linearised sub-problem, built once with Parameters (DPP)."""
 
-    def __init__(self, g: np.ndarray, model: str, weight_n: float, p_mid: np.ndarray,
-                 p_scale: np.ndarray):
+    def __init__(
+        self, g: np.ndarray, model: str, weight_n: float, p_mid: np.ndarray, p_scale: np.ndarray
+    ):
         n = g.shape[1] // contact_dim(model)
         mc, ni = contact_dim(model), normal_index(model)
         self.n, self.mc, self.ni = n, mc, ni
-        self.c0 = cp.Parameter(n)          # F(P^k) − F'(P^k) P^k
+        self.c0 = cp.Parameter(n)  # F(P^k) − F'(P^k) P^k
         self.g0 = cp.Parameter(n)
         self.pk = cp.Parameter(n)
         self.plo = cp.Parameter(n)
@@ -112,11 +113,14 @@ class _OperatingProblem:
         fn = self.f[:, ni]
         w = max(weight_n, 1e-9)
         rscale = np.ones(6)
-        cons = [fn == self.c0 + cp.multiply(self.g0, self.p),
-                g @ cp.reshape(self.f, (n * mc,), order="C") + self.wg + self.r == 0,
-                self.p >= self.plo, self.p <= self.phi,
-                cp.abs(self.p - self.pk) <= self.trust,
-                fn >= self.fmin - self.e]
+        cons = [
+            fn == self.c0 + cp.multiply(self.g0, self.p),
+            g @ cp.reshape(self.f, (n * mc,), order="C") + self.wg + self.r == 0,
+            self.p >= self.plo,
+            self.p <= self.phi,
+            cp.abs(self.p - self.pk) <= self.trust,
+            fn >= self.fmin - self.e,
+        ]
         obj = cp.sum_squares(cp.multiply(self.p - p_mid, 1.0 / p_scale)) * (1.0 / n)
         if mc > 1:
             cons.append(cp.SOC(cp.multiply(self.mu_eff, fn), self.f[:, 0:2].T, axis=0))
@@ -147,8 +151,23 @@ def _utilisation(f: np.ndarray, model: str, mu: np.ndarray, gamma: np.ndarray) -
     return np.where(f[:, 2] > 0, u, np.inf)
 
 
-def _scp(prob: _OperatingProblem, g, model, actuators, standoff_m, mu, gamma_m, p_lo, p_hi,
-         p_mid, p_scale, rho, fmin, wg, max_iter):
+def _scp(
+    prob: _OperatingProblem,
+    g,
+    model,
+    actuators,
+    standoff_m,
+    mu,
+    gamma_m,
+    p_lo,
+    p_hi,
+    p_mid,
+    p_scale,
+    rho,
+    fmin,
+    wg,
+    max_iter,
+):
     n = prob.n
     p = np.clip(p_mid, p_lo, p_hi)
     trust = 0.5 * (p_hi - p_lo) + 1e-9
@@ -163,7 +182,8 @@ def _scp(prob: _OperatingProblem, g, model, actuators, standoff_m, mu, gamma_m, 
         # linearisation see that more pressure eventually makes contact.
         p_up = np.minimum(p + trust, p_hi)
         sec = (evaluate(actuators, "normal_force_n", p_up, standoff_m) - f0) / np.maximum(
-            p_up - p, 1e-9)
+            p_up - p, 1e-9
+        )
         g0 = np.where(g0 > 1e-3 * np.maximum(sec, 0), g0, np.maximum(sec, 0.0))
         if gamma_m is None:
             gam = 2.0 * mu * evaluate(actuators, "contact_radius_m", p, standoff_m) / 3.0
@@ -186,11 +206,23 @@ def _scp(prob: _OperatingProblem, g, model, actuators, standoff_m, mu, gamma_m, 
     return p, gam, status, it
 
 
-def operating_point(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.ndarray,
-                    model: str, mu: float, gamma_m, actuators: Sequence[ActuatorModel],
-                    p_min_pa, p_max_pa, head_mass_kg: float, com_m=None,
-                    cone_margin: float = 0.2, min_normal_force_n: float = 0.1,
-                    max_iter: int = 60, ids=None) -> OperatingPoint:
+def operating_point(
+    points_m: np.ndarray,
+    frames: np.ndarray,
+    standoff_m: np.ndarray,
+    model: str,
+    mu: float,
+    gamma_m,
+    actuators: Sequence[ActuatorModel],
+    p_min_pa,
+    p_max_pa,
+    head_mass_kg: float,
+    com_m=None,
+    cone_margin: float = 0.2,
+    min_normal_force_n: float = 0.1,
+    max_iter: int = 60,
+    ids=None,
+) -> OperatingPoint:
     """Pressures in ``[P_min, P_max]`` that hold the head at its nominal pose.
 
     Parameters
@@ -239,75 +271,184 @@ def operating_point(points_m: np.ndarray, frames: np.ndarray, standoff_m: np.nda
     p_scale = np.maximum(0.5 * (p_hi - p_lo), 1.0)
     prob = _OperatingProblem(g, model, weight, p_mid, p_scale)
     gam_in = None if gamma_m is None else np.broadcast_to(np.asarray(gamma_m, float), (n,))
-    p, gam, status, it = _scp(prob, g, model, actuators, s, mu_v, gam_in, p_lo, p_hi, p_mid,
-                              p_scale, cone_margin, fmin, wg, max_iter)
+    p, gam, status, it = _scp(
+        prob,
+        g,
+        model,
+        actuators,
+        s,
+        mu_v,
+        gam_in,
+        p_lo,
+        p_hi,
+        p_mid,
+        p_scale,
+        cone_margin,
+        fmin,
+        wg,
+        max_iter,
+    )
     fn_true = evaluate(actuators, "normal_force_n", p, s)
     mc, ni = contact_dim(model), normal_index(model)
     if prob.f.value is None:
         f = np.zeros((n, mc))
         f[:, ni] = fn_true
-        return OperatingPoint(False, f"solver failed ({status})", p, f, fn_true,
-                              np.full(n, np.nan), float("nan"), np.asarray(gam, float),
-                              np.full(6, np.nan), it, status)
+        return OperatingPoint(
+            False,
+            f"solver failed ({status})",
+            p,
+            f,
+            fn_true,
+            np.full(n, np.nan),
+            float("nan"),
+            np.asarray(gam, float),
+            np.full(6, np.nan),
+            it,
+            status,
+        )
     f = np.array(prob.f.value)
     f[:, ni] = fn_true
     gam = np.asarray(gam, dtype=float) if gam is not None else np.zeros(n)
     util = _utilisation(f, model, mu_v, gam)
     resid = g @ f.reshape(-1) + wg
     tol_f = 1e-4 * max(weight, 1.0)
-    ok_eq = (np.linalg.norm(resid[:3]) <= tol_f and
-             np.linalg.norm(resid[3:]) <= tol_f * max(np.sqrt(np.mean(np.sum(c * c, 1))), 1e-3))
+    ok_eq = np.linalg.norm(resid[:3]) <= tol_f and np.linalg.norm(resid[3:]) <= tol_f * max(
+        np.sqrt(np.mean(np.sum(c * c, 1))), 1e-3
+    )
     ok_contact = bool(np.all(fn_true >= min_normal_force_n * (1 - 1e-3)))
     ok_cone = bool(np.all(util <= (1.0 - cone_margin) + 1e-4))
     feasible = ok_eq and ok_contact and ok_cone
     reason = ""
     if not feasible:
-        reason = _diagnose(prob, g, model, actuators, s, mu_v, gam_in, p_lo, p_hi, p_mid,
-                           p_scale, cone_margin, fmin, wg, max_iter, resid, fn_true,
-                           min_normal_force_n, ok_eq, ok_contact, ids)
+        reason = _diagnose(
+            prob,
+            g,
+            model,
+            actuators,
+            s,
+            mu_v,
+            gam_in,
+            p_lo,
+            p_hi,
+            p_mid,
+            p_scale,
+            cone_margin,
+            fmin,
+            wg,
+            max_iter,
+            resid,
+            fn_true,
+            min_normal_force_n,
+            ok_eq,
+            ok_contact,
+            ids,
+        )
         # restore the sub-problem to the reported point
     margin = float(1.0 - np.max(util)) if util.size else float("nan")
-    return OperatingPoint(bool(feasible), reason, p, f, fn_true, util, margin, gam, resid, it,
-                          status)
+    return OperatingPoint(
+        bool(feasible), reason, p, f, fn_true, util, margin, gam, resid, it, status
+    )
 
 
-def _diagnose(prob, g, model, actuators, s, mu, gam_in, p_lo, p_hi, p_mid, p_scale, rho, fmin,
-              wg, max_iter, resid, fn_true, fmin_value, ok_eq, ok_contact, ids=None) -> str:
+def _diagnose(
+    prob,
+    g,
+    model,
+    actuators,
+    s,
+    mu,
+    gam_in,
+    p_lo,
+    p_hi,
+    p_mid,
+    p_scale,
+    rho,
+    fmin,
+    wg,
+    max_iter,
+    resid,
+    fn_true,
+    fmin_value,
+    ok_eq,
+    ok_contact,
+    ids=None,
+) -> str:
     parts = []
     if not ok_contact:
         low = np.flatnonzero(fn_true < fmin_value * (1 - 1e-3))
         names = [repr(ids[i]) if ids is not None else str(i) for i in low]
-        parts.append("IAB(s) " + ", ".join(names) +
-                     f" cannot keep a normal force of {fmin_value:g} N within the pressure limits")
+        parts.append(
+            "IAB(s) "
+            + ", ".join(names)
+            + f" cannot keep a normal force of {fmin_value:g} N within the pressure limits"
+        )
     if not ok_eq:
         k = int(np.argmax(np.abs(resid)))
-        parts.append(f"the contacts cannot balance the head weight within the pressure limits "
-                     f"and friction cones (unbalanced {WRENCH_NAMES[k]}: {resid[k]:.3g})")
+        parts.append(
+            f"the contacts cannot balance the head weight within the pressure limits "
+            f"and friction cones (unbalanced {WRENCH_NAMES[k]}: {resid[k]:.3g})"
+        )
     # Which relaxation would help? Re-run the SCP with a looser requirement each time.
     hints = []
     if rho > 0:
-        p, gam, _, _ = _scp(prob, g, model, actuators, s, mu, gam_in, p_lo, p_hi, p_mid, p_scale,
-                            0.0, fmin, wg, max_iter)
+        p, gam, _, _ = _scp(
+            prob,
+            g,
+            model,
+            actuators,
+            s,
+            mu,
+            gam_in,
+            p_lo,
+            p_hi,
+            p_mid,
+            p_scale,
+            0.0,
+            fmin,
+            wg,
+            max_iter,
+        )
         if _slack_free(prob, wg):
             hints.append(f"holding is possible only with a cone margin below the required {rho:g}")
     if not hints:
         try:
-            p, gam, _, _ = _scp(prob, g, model, actuators, s, mu, gam_in, np.zeros_like(p_lo),
-                                4.0 * p_hi, p_mid, p_scale, rho, fmin, wg, max_iter)
+            p, _gam, _, _ = _scp(
+                prob,
+                g,
+                model,
+                actuators,
+                s,
+                mu,
+                gam_in,
+                np.zeros_like(p_lo),
+                4.0 * p_hi,
+                p_mid,
+                p_scale,
+                rho,
+                fmin,
+                wg,
+                max_iter,
+            )
             relaxed_ok = _slack_free(prob, wg)
         except ValueError:
             # the actuator model refuses pressures outside its tabulated domain
             relaxed_ok = None
         if relaxed_ok is None:
-            hints.append("relaxing the pressure limits leaves the actuator model's domain, so "
-                         "it was not tried")
+            hints.append(
+                "relaxing the pressure limits leaves the actuator model's domain, so "
+                "it was not tried"
+            )
         elif relaxed_ok:
-            hints.append(f"pressures up to {np.max(p) / 1e3:.1f} kPa (outside "
-                         f"[{np.min(p_lo) / 1e3:.1f}, {np.max(p_hi) / 1e3:.1f}] kPa) would hold it")
+            hints.append(
+                f"pressures up to {np.max(p) / 1e3:.1f} kPa (outside "
+                f"[{np.min(p_lo) / 1e3:.1f}, {np.max(p_hi) / 1e3:.1f}] kPa) would hold it"
+            )
         else:
-            hints.append(f"no pressures hold it even with the limits relaxed to "
-                         f"[0, {4.0 * np.max(p_hi) / 1e3:.1f}] kPa: the layout cannot support the "
-                         f"head this way")
+            hints.append(
+                f"no pressures hold it even with the limits relaxed to "
+                f"[0, {4.0 * np.max(p_hi) / 1e3:.1f}] kPa: the layout cannot support the "
+                f"head this way"
+            )
     return "; ".join(parts + hints)
 
 
@@ -381,10 +522,11 @@ class NonlinearStatics:
         return np.concatenate([f_tot, m_tot])
 
     def _length(self) -> float:
-        return float(np.sqrt(np.mean(np.sum(self.points_m ** 2, 1))))
+        return float(np.sqrt(np.mean(np.sum(self.points_m**2, 1))))
 
-    def solve(self, pressures_pa: np.ndarray, u0: np.ndarray | None = None,
-              max_iter: int = 30) -> np.ndarray:
+    def solve(
+        self, pressures_pa: np.ndarray, u0: np.ndarray | None = None, max_iter: int = 30
+    ) -> np.ndarray:
         """Head pose ``u`` (6,) with zero net wrench (Newton on the numerical tangent stiffness).
 
         Raises
@@ -395,9 +537,17 @@ class NonlinearStatics:
         u = np.zeros(6) if u0 is None else np.array(u0, dtype=float)
         length = self._length()
         scale = np.array([1, 1, 1, 1 / length, 1 / length, 1 / length])
-        fscale = max(self.head_mass_kg * GRAVITY_M_S2,
-                     float(np.sum(np.abs(evaluate(self.actuators, "normal_force_n",
-                                                  pressures_pa, self.standoff_m)))), 1e-9)
+        fscale = max(
+            self.head_mass_kg * GRAVITY_M_S2,
+            float(
+                np.sum(
+                    np.abs(
+                        evaluate(self.actuators, "normal_force_n", pressures_pa, self.standoff_m)
+                    )
+                )
+            ),
+            1e-9,
+        )
         w = self.wrench(u, pressures_pa)
         for _ in range(max_iter):
             if np.max(np.abs(scale * w)) <= 1e-10 * fscale:
@@ -413,11 +563,13 @@ class NonlinearStatics:
             u, w = u + step, w_new
         if np.max(np.abs(scale * w)) <= 1e-8 * fscale:
             return u
-        raise RuntimeError("head equilibrium did not converge "
-                           f"(residual {np.max(np.abs(scale * w)):.3g} N)")
+        raise RuntimeError(
+            f"head equilibrium did not converge (residual {np.max(np.abs(scale * w)):.3g} N)"
+        )
 
-    def tangent_stiffness(self, u: np.ndarray, pressures_pa: np.ndarray, h: float = 1e-7
-                          ) -> np.ndarray:
+    def tangent_stiffness(
+        self, u: np.ndarray, pressures_pa: np.ndarray, h: float = 1e-7
+    ) -> np.ndarray:
         """``−∂w/∂u`` (6, 6) by central differences: the head stiffness including the
         geometric terms of the preloads, which ``G K Gᵀ`` omits."""
         length = self._length()
@@ -427,13 +579,23 @@ class NonlinearStatics:
             e = np.zeros(6)
             e[j] = steps[j]
             k[:, j] = -(self.wrench(u + e, pressures_pa) - self.wrench(u - e, pressures_pa)) / (
-                2 * steps[j])
+                2 * steps[j]
+            )
         return k
 
 
-def nonlinear_statics(points_m, frames, standoff_m, actuators, model: str,
-                      contact_forces: np.ndarray, stiffness_diag: np.ndarray,
-                      head_mass_kg: float, com_m=None, axes=None) -> NonlinearStatics:
+def nonlinear_statics(
+    points_m,
+    frames,
+    standoff_m,
+    actuators,
+    model: str,
+    contact_forces: np.ndarray,
+    stiffness_diag: np.ndarray,
+    head_mass_kg: float,
+    com_m=None,
+    axes=None,
+) -> NonlinearStatics:
     """Build :class:`NonlinearStatics` from an operating point and the linear model's ``K``.
 
     Parameters
@@ -460,6 +622,16 @@ def nonlinear_statics(points_m, frames, standoff_m, actuators, model: str,
     mn = f[:, 3] if mc == 4 else np.zeros(n)
     ft = np.einsum("nij,nj->ni", r, ft_local)
     ax = r[:, :, 2] if axes is None else np.asarray(axes, dtype=float)
-    return NonlinearStatics(c, r, np.asarray(standoff_m, float), ax, tuple(actuators), kt, ktau,
-                            ft, mn, float(head_mass_kg),
-                            np.zeros(3) if com_m is None else np.asarray(com_m, float))
+    return NonlinearStatics(
+        c,
+        r,
+        np.asarray(standoff_m, float),
+        ax,
+        tuple(actuators),
+        kt,
+        ktau,
+        ft,
+        mn,
+        float(head_mass_kg),
+        np.zeros(3) if com_m is None else np.asarray(com_m, float),
+    )

@@ -19,7 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linprog
-from scipy.sparse import block_diag, csr_matrix, hstack as sp_hstack
+from scipy.sparse import block_diag, csr_matrix
+from scipy.sparse import hstack as sp_hstack
 
 from .matrix import TWIST_NAMES
 
@@ -64,7 +65,7 @@ def support_reach(m: np.ndarray, dp_lo: np.ndarray, dp_hi: np.ndarray) -> np.nda
     hi = np.asarray(dp_hi, dtype=float)[..., None, :]
     plus = np.maximum(m * lo, m * hi).sum(-1)
     minus = np.maximum(-m * lo, -m * hi).sum(-1)
-    return np.stack([plus, minus], axis=-1).reshape(m.shape[:-2] + (12,))
+    return np.stack([plus, minus], axis=-1).reshape((*m.shape[:-2], 12))
 
 
 def _max_scale(m, dp_lo, dp_hi, targets):
@@ -91,8 +92,9 @@ def _max_scale(m, dp_lo, dp_hi, targets):
     return max(float(res.x[-1]) / tnorm, 0.0) if res.status == 0 else 0.0
 
 
-def workspace(m: np.ndarray, operating_pressures_pa, p_min_pa, p_max_pa,
-              correction_box=DEFAULT_CORRECTION_BOX) -> Workspace:
+def workspace(
+    m: np.ndarray, operating_pressures_pa, p_min_pa, p_max_pa, correction_box=DEFAULT_CORRECTION_BOX
+) -> Workspace:
     """Reachable corrections and the required-box test.
 
     Parameters
@@ -124,7 +126,15 @@ def workspace(m: np.ndarray, operating_pressures_pa, p_min_pa, p_max_pa,
     active = half > 0
     verts = np.unique((signs * half[:, None]).T, axis=0).T if np.any(active) else np.zeros((6, 1))
     scale = _max_scale(m, lo, hi, verts) if np.any(active) else np.inf
-    limiting = tuple(AXIS_DIRECTION_NAMES[k] for k in range(12)
-                     if axis[k] < half[k // 2] * (1 - 1e-9))
-    return Workspace(AXIS_DIRECTION_NAMES, axis, support_reach(m, lo, hi), half, float(scale),
-                     bool(scale >= 1.0 - 1e-9), limiting)
+    limiting = tuple(
+        AXIS_DIRECTION_NAMES[k] for k in range(12) if axis[k] < half[k // 2] * (1 - 1e-9)
+    )
+    return Workspace(
+        AXIS_DIRECTION_NAMES,
+        axis,
+        support_reach(m, lo, hi),
+        half,
+        float(scale),
+        bool(scale >= 1.0 - 1e-9),
+        limiting,
+    )

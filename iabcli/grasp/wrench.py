@@ -73,8 +73,12 @@ class WrenchCapacityProblem:
         self.f = cp.Variable((n, mc))
         self.lam = cp.Variable()
         fn = self.f[:, ni]
-        cons = [g @ cp.reshape(self.f, (n * mc,), order="C") + self.wg + self.lam * self.d == 0,
-                fn >= self.flo, fn <= self.fhi, self.lam >= 0]
+        cons = [
+            g @ cp.reshape(self.f, (n * mc,), order="C") + self.wg + self.lam * self.d == 0,
+            fn >= self.flo,
+            fn <= self.fhi,
+            self.lam >= 0,
+        ]
         if mc > 1:
             cons.append(cp.SOC(cp.multiply(self.mu, fn), self.f[:, 0:2].T, axis=0))
         if mc == 4:
@@ -87,8 +91,9 @@ class WrenchCapacityProblem:
         self.flo.value = np.asarray(f_lo, float)
         self.fhi.value = np.asarray(f_hi, float)
         self.mu.value = np.broadcast_to(np.asarray(mu, float), (self.n,)).copy()
-        self.gamma.value = np.broadcast_to(np.asarray(0.0 if gamma_m is None else gamma_m,
-                                                      float), (self.n,)).copy()
+        self.gamma.value = np.broadcast_to(
+            np.asarray(0.0 if gamma_m is None else gamma_m, float), (self.n,)
+        ).copy()
         try:
             self.problem.solve(solver="CLARABEL")
         except cp.error.SolverError as exc:
@@ -98,8 +103,16 @@ class WrenchCapacityProblem:
         return 0.0, self.problem.status
 
 
-def wrench_capacity(g: np.ndarray, model: str, normal_force_min_n, normal_force_max_n, mu,
-                    gamma_m, gravity_wrench: np.ndarray, length_m: float) -> WrenchCapacity:
+def wrench_capacity(
+    g: np.ndarray,
+    model: str,
+    normal_force_min_n,
+    normal_force_max_n,
+    mu,
+    gamma_m,
+    gravity_wrench: np.ndarray,
+    length_m: float,
+) -> WrenchCapacity:
     """Capacities along the 12 ± axis directions.
 
     Parameters
@@ -133,10 +146,15 @@ def wrench_capacity(g: np.ndarray, model: str, normal_force_min_n, normal_force_
     ratio = cap[:6] / max(weight, 1e-300)
     kf = int(np.argmin(cap[:6]))
     km = 6 + int(np.argmin(cap[6:]))
-    rel = np.concatenate([cap[:6] / max(weight, 1e-300),
-                          cap[6:] / max(weight * length_m, 1e-300)])
+    rel = np.concatenate([cap[:6] / max(weight, 1e-300), cap[6:] / max(weight * length_m, 1e-300)])
     ko = int(np.argmin(rel))
-    return WrenchCapacity(DIRECTION_NAMES, cap, weight, ratio,
-                          (DIRECTION_NAMES[kf], float(cap[kf])),
-                          (DIRECTION_NAMES[km], float(cap[km])),
-                          (DIRECTION_NAMES[ko], float(cap[ko])), tuple(status))
+    return WrenchCapacity(
+        DIRECTION_NAMES,
+        cap,
+        weight,
+        ratio,
+        (DIRECTION_NAMES[kf], float(cap[kf])),
+        (DIRECTION_NAMES[km], float(cap[km])),
+        (DIRECTION_NAMES[ko], float(cap[ko])),
+        tuple(status),
+    )

@@ -3,4 +3,4 @@
 from .loader import LoadedLayout, file_sha256, load_layout
 from .schema import Layout, layout_json_schema
 
-__all__ = ["LoadedLayout", "Layout", "file_sha256", "layout_json_schema", "load_layout"]
+__all__ = ["Layout", "LoadedLayout", "file_sha256", "layout_json_schema", "load_layout"]

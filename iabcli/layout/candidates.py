@@ -24,13 +24,32 @@ from pydantic import Field
 
 from ..errors import InputError
 from .loader import file_sha256
-from .schema import (NAME_PATTERN, CorrectionBox, Direction, MechanismSections, Point, _finite_number,
-                     _quantity, _Strict)
+from .schema import (
+    NAME_PATTERN,
+    CorrectionBox,
+    Direction,
+    MechanismSections,
+    Point,
+    _finite_number,
+    _quantity,
+    _Strict,
+)
 from .validation import validate_model
 from .yamlsource import SourceMap, load_yaml
 
-REGIONS = ("occiput", "neck", "temple", "forehead", "chin", "vertex", "parietal", "cheek", "jaw",
-           "mastoid", "nose-bridge")
+REGIONS = (
+    "occiput",
+    "neck",
+    "temple",
+    "forehead",
+    "chin",
+    "vertex",
+    "parietal",
+    "cheek",
+    "jaw",
+    "mastoid",
+    "nose-bridge",
+)
 DOF_NAMES = ("x", "y", "z", "rx", "ry", "rz")
 
 
@@ -62,25 +81,33 @@ class Sizes(_Strict):
 
     radius: Range = Field(default_factory=lambda: Range(min=0.0225, max=0.035))
     thickness: Range = Field(default_factory=lambda: Range(min=0.002, max=0.003))
-    standoff: Range | None = Field(None, description="standoff range, if sites may move along their axis")
+    standoff: Range | None = Field(
+        None, description="standoff range, if sites may move along their axis"
+    )
 
 
 class MinQuality(_Strict):
     sigma_min_mm: _finite_number(nonnegative=True) = Field(
-        0.0, description="smallest translational singular value of M over the pressure ranges, mm")
+        0.0, description="smallest translational singular value of M over the pressure ranges, mm"
+    )
     sigma_min_deg: _finite_number(nonnegative=True) = Field(
-        0.0, description="smallest rotational singular value of M over the pressure ranges, deg")
+        0.0, description="smallest rotational singular value of M over the pressure ranges, deg"
+    )
 
 
 class Requirements(_Strict):
     dofs: list[Literal["x", "y", "z", "rx", "ry", "rz"]] = Field(
-        default_factory=lambda: list(DOF_NAMES), description="DOFs the layout must control")
+        default_factory=lambda: list(DOF_NAMES), description="DOFs the layout must control"
+    )
     hold: Literal["closure", "gravity", "both", "none"] = Field(
-        "gravity", description="force closure, static feasibility under gravity within the pressure "
-                               "limits, both, or neither")
+        "gravity",
+        description="force closure, static feasibility under gravity within the pressure "
+        "limits, both, or neither",
+    )
     min_quality: MinQuality = Field(default_factory=MinQuality)
     correction_box: CorrectionBox | None = Field(
-        None, description="required correction box (default: the file's correction_box)")
+        None, description="required correction box (default: the file's correction_box)"
+    )
     workspace: bool = Field(False, description="require the correction box to be reachable")
 
 
@@ -108,8 +135,10 @@ class LoadedCandidates:
     def summary(self) -> str:
         c = self.candidates
         regions = sorted({s.region for s in c.sites})
-        return (f"candidates {c.name!r}: {len(c.sites)} sites in {len(regions)} regions "
-                f"({', '.join(regions)}), {c.count.min}-{c.count.max} IABs")
+        return (
+            f"candidates {c.name!r}: {len(c.sites)} sites in {len(regions)} regions "
+            f"({', '.join(regions)}), {c.count.min}-{c.count.max} IABs"
+        )
 
     def error(self, key: str, message: str) -> InputError:
         return self.source.error(key, message)
@@ -134,53 +163,86 @@ def load_candidates(path: str | Path) -> LoadedCandidates:
     ids: dict[str, int] = {}
     for i, site in enumerate(cand.sites):
         if site.id in ids:
-            raise src.error(f"sites[{i}].id", f"duplicate site id {site.id!r} (first at sites[{ids[site.id]}])")
+            raise src.error(
+                f"sites[{i}].id", f"duplicate site id {site.id!r} (first at sites[{ids[site.id]}])"
+            )
         ids[site.id] = i
         if site.region not in REGIONS:
-            raise src.error(f"sites[{i}].region",
-                            f"unknown region {site.region!r} (expected one of: {', '.join(REGIONS)})")
+            raise src.error(
+                f"sites[{i}].region",
+                f"unknown region {site.region!r} (expected one of: {', '.join(REGIONS)})",
+            )
         for t in site.types or []:
             if t not in cand.iab_types:
-                raise src.error(f"sites[{i}].types", f"unknown IAB type {t!r} (expected one of: "
-                                f"{', '.join(cand.iab_types)})")
+                raise src.error(
+                    f"sites[{i}].types",
+                    f"unknown IAB type {t!r} (expected one of: {', '.join(cand.iab_types)})",
+                )
         if site.types is not None and not site.types:
-            raise src.error(f"sites[{i}].types", "empty list of allowed types (expected at least one)")
+            raise src.error(
+                f"sites[{i}].types", "empty list of allowed types (expected at least one)"
+            )
     for i, site in enumerate(cand.sites):
         if site.mirror is None:
             if abs(site.mount_m[0]) > 1e-6 or abs(site.axis[0]) > 1e-6:
-                raise src.error(f"sites[{i}].mirror", f"site {site.id!r} is off the mid-sagittal plane "
-                                f"(x = {site.mount_m[0]:g} m) but names no mirror partner")
+                raise src.error(
+                    f"sites[{i}].mirror",
+                    f"site {site.id!r} is off the mid-sagittal plane "
+                    f"(x = {site.mount_m[0]:g} m) but names no mirror partner",
+                )
             continue
         if site.mirror not in ids:
-            raise src.error(f"sites[{i}].mirror", f"mirror partner {site.mirror!r} is not a site "
-                            f"(expected one of the site ids)")
+            raise src.error(
+                f"sites[{i}].mirror",
+                f"mirror partner {site.mirror!r} is not a site (expected one of the site ids)",
+            )
         partner = cand.sites[ids[site.mirror]]
         if partner.mirror != site.id:
-            raise src.error(f"sites[{i}].mirror", f"mirror partner {site.mirror!r} does not name "
-                            f"{site.id!r} back (got {partner.mirror!r})")
+            raise src.error(
+                f"sites[{i}].mirror",
+                f"mirror partner {site.mirror!r} does not name "
+                f"{site.id!r} back (got {partner.mirror!r})",
+            )
         flip = np.array([-1.0, 1.0, 1.0])
-        if (not np.allclose(np.array(site.mount_m) * flip, partner.mount_m, atol=1e-4)
-                or not np.allclose(np.array(site.axis) * flip, partner.axis, atol=1e-3)):
-            raise src.error(f"sites[{i}].mirror", f"site {site.id!r} and {site.mirror!r} are not mirror "
-                            f"images (expected mount and axis equal with x negated, within 0.1 mm / 1e-3)")
+        if not np.allclose(
+            np.array(site.mount_m) * flip, partner.mount_m, atol=1e-4
+        ) or not np.allclose(np.array(site.axis) * flip, partner.axis, atol=1e-3):
+            raise src.error(
+                f"sites[{i}].mirror",
+                f"site {site.id!r} and {site.mirror!r} are not mirror "
+                f"images (expected mount and axis equal with x negated, within 0.1 mm / 1e-3)",
+            )
         if partner.region != site.region:
-            raise src.error(f"sites[{i}].mirror", f"mirror partner {site.mirror!r} is in region "
-                            f"{partner.region!r}, not {site.region!r}")
+            raise src.error(
+                f"sites[{i}].mirror",
+                f"mirror partner {site.mirror!r} is in region "
+                f"{partner.region!r}, not {site.region!r}",
+            )
     if cand.count.min > cand.count.max:
-        raise src.error("count.min", f"empty count range (got min {cand.count.min} > max {cand.count.max})")
+        raise src.error(
+            "count.min", f"empty count range (got min {cand.count.min} > max {cand.count.max})"
+        )
     if cand.count.max > len(cand.sites):
-        raise src.error("count.max", f"count range larger than the sites (got max {cand.count.max}, "
-                        f"expected at most {len(cand.sites)} sites)")
+        raise src.error(
+            "count.max",
+            f"count range larger than the sites (got max {cand.count.max}, "
+            f"expected at most {len(cand.sites)} sites)",
+        )
     for key in ("radius", "thickness", "standoff"):
         rng = getattr(cand.sizes, key)
         if rng is not None and rng.lo_m > rng.hi_m:
-            raise src.error(f"sizes.{key}.min", f"empty range (got min {rng.lo_m:g} m > max {rng.hi_m:g} m)")
+            raise src.error(
+                f"sizes.{key}.min", f"empty range (got min {rng.lo_m:g} m > max {rng.hi_m:g} m)"
+            )
     if cand.sizes.thickness.hi_m >= cand.sizes.radius.lo_m:
-        raise src.error("sizes.thickness.max", "thickness range reaches the radius range "
-                        "(expected thickness < radius)")
+        raise src.error(
+            "sizes.thickness.max",
+            "thickness range reaches the radius range (expected thickness < radius)",
+        )
     mesh_path = _check(cand, src, path)
-    return LoadedCandidates(candidates=cand, path=path, sha256=file_sha256(path), source=source,
-                            mesh_path=mesh_path)
+    return LoadedCandidates(
+        candidates=cand, path=path, sha256=file_sha256(path), source=source, mesh_path=mesh_path
+    )
 
 
 def candidates_json_schema() -> dict:
@@ -191,4 +253,11 @@ def candidates_json_schema() -> dict:
     return schema
 
 
-__all__ = ["Candidates", "LoadedCandidates", "REGIONS", "Site", "candidates_json_schema", "load_candidates"]
+__all__ = [
+    "REGIONS",
+    "Candidates",
+    "LoadedCandidates",
+    "Site",
+    "candidates_json_schema",
+    "load_candidates",
+]

@@ -40,11 +40,16 @@ def detect_kind(path: Path) -> str:
         return "schedule" if first.lstrip().startswith("# layout:") else "trajectory"
     if not path.exists():
         raise InputError("file not found", file=str(path))
-    raise InputError(f"unknown file type {suffix or '(none)'!r} (expected .yaml/.yml for layouts and "
-                     f"candidates, .csv for trajectories and schedules)", file=str(path))
+    raise InputError(
+        f"unknown file type {suffix or '(none)'!r} (expected .yaml/.yml for layouts and "
+        f"candidates, .csv for trajectories and schedules)",
+        file=str(path),
+    )
 
 
-def check_file(path: str | Path, *, kind: str | None = None, layout_path: str | Path | None = None) -> CheckResult:
+def check_file(
+    path: str | Path, *, kind: str | None = None, layout_path: str | Path | None = None
+) -> CheckResult:
     """Validate one input file completely (schema, cross-references, geometry).
 
     Raises
@@ -61,9 +66,13 @@ def check_file(path: str | Path, *, kind: str | None = None, layout_path: str | 
         loaded = load_layout(path)
         contacts = build_contacts(loaded)
         L = loaded.layout
-        return CheckResult(path, kind, f"layout {L.name!r}: {len(L.iabs)} IABs on a {L.head.shape} head, "
-                           f"standoffs {1000 * contacts.standoff_m.min():.1f}-"
-                           f"{1000 * contacts.standoff_m.max():.1f} mm")
+        return CheckResult(
+            path,
+            kind,
+            f"layout {L.name!r}: {len(L.iabs)} IABs on a {L.head.shape} head, "
+            f"standoffs {1000 * contacts.standoff_m.min():.1f}-"
+            f"{1000 * contacts.standoff_m.max():.1f} mm",
+        )
     if kind == "candidates":
         from .candidates import load_candidates
 
@@ -73,7 +82,9 @@ def check_file(path: str | Path, *, kind: str | None = None, layout_path: str | 
         from .trajectory import load_trajectory
 
         traj = load_trajectory(path)
-        return CheckResult(path, kind, f"trajectory: {len(traj.t_s)} poses over {traj.t_s[-1] - traj.t_s[0]:g} s")
+        return CheckResult(
+            path, kind, f"trajectory: {len(traj.t_s)} poses over {traj.t_s[-1] - traj.t_s[0]:g} s"
+        )
     if kind == "schedule":
         from .schedule import check_schedule_file
 

@@ -59,8 +59,9 @@ def load_layout(path: str | Path) -> LoadedLayout:
     data, source = load_yaml(path)
     layout = validate_model(Layout, data, source)
     mesh_path = _check(layout, source, path)
-    return LoadedLayout(layout=layout, path=path, sha256=file_sha256(path), source=source,
-                        mesh_path=mesh_path)
+    return LoadedLayout(
+        layout=layout, path=path, sha256=file_sha256(path), source=source, mesh_path=mesh_path
+    )
 
 
 def known_material_names(layout: Layout) -> list[str]:
@@ -76,33 +77,47 @@ def _check(layout: Layout, src: SourceMap, path: Path) -> Path | None:
         if head.semi_axes_m is None:
             raise src.error("head", "missing required key semi_axes (for shape: ellipsoid)")
         if min(head.semi_axes_m) <= 0:
-            raise src.error("head.semi_axes", f"semi-axes must be positive (got "
-                            f"{list(head.semi_axes_m)} m, expected three lengths > 0)")
+            raise src.error(
+                "head.semi_axes",
+                f"semi-axes must be positive (got "
+                f"{list(head.semi_axes_m)} m, expected three lengths > 0)",
+            )
         if head.mesh_path is not None:
-            raise src.error("head.mesh", "a mesh is given but shape is ellipsoid (expected shape: mesh)")
+            raise src.error(
+                "head.mesh", "a mesh is given but shape is ellipsoid (expected shape: mesh)"
+            )
     else:
         if head.mesh_path is None:
             raise src.error("head", "missing required key mesh (for shape: mesh)")
         if head.semi_axes_m is not None:
-            raise src.error("head.semi_axes", "semi_axes is given but shape is mesh (expected shape: ellipsoid)")
+            raise src.error(
+                "head.semi_axes", "semi_axes is given but shape is mesh (expected shape: ellipsoid)"
+            )
         mesh_path = (path.parent / head.mesh_path).resolve()
         _check_mesh(mesh_path, head.mesh_path, src)
     if head.inertia_kg_m2 is not None:
         _check_inertia(head.inertia_kg_m2, src)
 
     if layout.pressure.min_pa > layout.pressure.max_pa:
-        raise src.error("pressure.min", f"minimum pressure above maximum (got {layout.pressure.min_pa:g} Pa > "
-                        f"{layout.pressure.max_pa:g} Pa, expected min <= max)")
+        raise src.error(
+            "pressure.min",
+            f"minimum pressure above maximum (got {layout.pressure.min_pa:g} Pa > "
+            f"{layout.pressure.max_pa:g} Pa, expected min <= max)",
+        )
 
     names = known_material_names(layout)
     for tname, t in layout.iab_types.items():
         if t.material not in names:
-            raise src.error(f"iab_types.{tname}.material",
-                            f"unknown material {t.material!r} (expected one of: {', '.join(names)})")
+            raise src.error(
+                f"iab_types.{tname}.material",
+                f"unknown material {t.material!r} (expected one of: {', '.join(names)})",
+            )
         if t.thickness_m >= t.radius_m:
-            raise src.error(f"iab_types.{tname}.thickness",
-                            f"wall as thick as the disc is wide (got H = {t.thickness_m:g} m, "
-                            f"expected H < radius {t.radius_m:g} m)")
+            raise src.error(
+                f"iab_types.{tname}.thickness",
+                f"wall as thick as the disc is wide (got H = {t.thickness_m:g} m, "
+                f"expected H < radius {t.radius_m:g} m)",
+            )
     for mname, m in layout.materials.items():
         _check_material(mname, m, src)
 
@@ -110,14 +125,21 @@ def _check(layout: Layout, src: SourceMap, path: Path) -> Path | None:
     seen_valves: dict[int, str] = {}
     for i, iab in enumerate(getattr(layout, "iabs", ())):  # a candidates file has sites instead
         if iab.id in seen_ids:
-            raise src.error(f"iabs[{i}].id", f"duplicate IAB id {iab.id!r} (first at iabs[{seen_ids[iab.id]}])")
+            raise src.error(
+                f"iabs[{i}].id", f"duplicate IAB id {iab.id!r} (first at iabs[{seen_ids[iab.id]}])"
+            )
         seen_ids[iab.id] = i
         if iab.type not in layout.iab_types:
             known = ", ".join(layout.iab_types) or "none defined"
-            raise src.error(f"iabs[{i}].type", f"unknown IAB type {iab.type!r} (expected one of: {known})")
+            raise src.error(
+                f"iabs[{i}].type", f"unknown IAB type {iab.type!r} (expected one of: {known})"
+            )
         if iab.valve in seen_valves:
-            raise src.error(f"iabs[{i}].valve", f"valve {iab.valve} already drives IAB "
-                            f"{seen_valves[iab.valve]!r} (expected one valve per IAB)")
+            raise src.error(
+                f"iabs[{i}].valve",
+                f"valve {iab.valve} already drives IAB "
+                f"{seen_valves[iab.valve]!r} (expected one valve per IAB)",
+            )
         seen_valves[iab.valve] = iab.id
     return mesh_path
 
@@ -141,18 +163,25 @@ def _check_inertia(inertia, src: SourceMap) -> None:
         raise src.error("head.inertia", "inertia must be symmetric")
     eig = np.linalg.eigvalsh(mat)
     if eig.min() <= 0:
-        raise src.error("head.inertia", f"inertia must be positive definite (got eigenvalues "
-                        f"{', '.join(f'{e:.3g}' for e in eig)} kg m^2)")
+        raise src.error(
+            "head.inertia",
+            f"inertia must be positive definite (got eigenvalues "
+            f"{', '.join(f'{e:.3g}' for e in eig)} kg m^2)",
+        )
     # triangle inequality of principal moments: a real body has I1 + I2 >= I3
     if eig[0] + eig[1] < eig[2] * (1 - 1e-9):
-        raise src.error("head.inertia", "principal moments violate I1 + I2 >= I3 (not a physical body)")
+        raise src.error(
+            "head.inertia", "principal moments violate I1 + I2 >= I3 (not a physical body)"
+        )
 
 
 def _check_mesh(mesh_path: Path, written: str, src: SourceMap) -> None:
     from ..geometry.head import HeadModelError, MeshHead
 
     if not mesh_path.is_file():
-        raise src.error("head.mesh", f"mesh file not found (got {written!r}, looked for {mesh_path})")
+        raise src.error(
+            "head.mesh", f"mesh file not found (got {written!r}, looked for {mesh_path})"
+        )
     try:
         MeshHead(mesh_path)
     except HeadModelError as exc:

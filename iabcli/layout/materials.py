@@ -15,8 +15,14 @@ from importlib import resources
 
 from ..errors import InputError
 
-__all__ = ["library_material", "library_names", "energy_of", "material_energy",
-           "actuator_for_type", "LIBRARY_FILE"]
+__all__ = [
+    "LIBRARY_FILE",
+    "actuator_for_type",
+    "energy_of",
+    "library_material",
+    "library_names",
+    "material_energy",
+]
 
 LIBRARY_FILE = "materials.yaml"
 
@@ -114,11 +120,22 @@ def actuator_for_type(iab_type, material, *, head_radius_m: float = math.inf, fu
         ``True``: the solved :class:`~iabcli.mechanics.actuator.MembraneActuator`; else the cached
         :class:`~iabcli.mechanics.actuator.TabulatedActuator`.
     """
-    from ..mechanics.actuator import MembraneActuator, tabulated_actuator, DEFAULT_PRESSURE_RANGE_PA
+    from ..mechanics.actuator import DEFAULT_PRESSURE_RANGE_PA, MembraneActuator, tabulated_actuator
 
     energy = energy_of(material)
     if full:
-        return MembraneActuator(energy, iab_type.radius_m, iab_type.thickness_m, iab_type.ring_c4_pa,
-                                head_radius_m=head_radius_m)
-    return tabulated_actuator(energy, iab_type.radius_m, iab_type.thickness_m, iab_type.ring_c4_pa,
-                              DEFAULT_PRESSURE_RANGE_PA, head_radius_m)
+        return MembraneActuator(
+            energy,
+            iab_type.radius_m,
+            iab_type.thickness_m,
+            iab_type.ring_c4_pa,
+            head_radius_m=head_radius_m,
+        )
+    return tabulated_actuator(
+        energy,
+        iab_type.radius_m,
+        iab_type.thickness_m,
+        iab_type.ring_c4_pa,
+        DEFAULT_PRESSURE_RANGE_PA,
+        head_radius_m,
+    )

@@ -67,8 +67,9 @@ def make_actuator(iab_type, material, p_max_pa: float | None = None):
     lo, hi = DEFAULT_PRESSURE_RANGE_PA
     if p_max_pa is not None and p_max_pa > hi:
         hi = 1.05 * p_max_pa
-    return tabulated_actuator(energy_of(material), iab_type.radius_m, iab_type.thickness_m,
-                              iab_type.ring_c4_pa, (lo, hi))
+    return tabulated_actuator(
+        energy_of(material), iab_type.radius_m, iab_type.thickness_m, iab_type.ring_c4_pa, (lo, hi)
+    )
 
 
 def _head_inertia(loaded_head, head_model):
@@ -77,11 +78,11 @@ def _head_inertia(loaded_head, head_model):
     return head_model.inertia_tensor(loaded_head.mass_kg)
 
 
-def _mechanism_from(name, ids, mounts, axes, contacts, types, type_names, file_like, head_model, valves,
-                    source):
-    from ..mechanism import Mechanism
-
+def _mechanism_from(
+    name, ids, mounts, axes, contacts, types, type_names, file_like, head_model, valves, source
+):
     from ..mechanics.sphere import InflationDomainError
+    from ..mechanism import Mechanism
 
     cache: dict[str, object] = {}
     materials = {}
@@ -94,16 +95,24 @@ def _mechanism_from(name, ids, mounts, axes, contacts, types, type_names, file_l
             raise source.error(f"iab_types.{tname}", f"IAB type {tname!r}: {exc}") from None
     box = file_like.correction_box
     return Mechanism(
-        name=name, ids=tuple(ids), mounts_m=mounts, axes=axes / np.linalg.norm(axes, axis=1, keepdims=True),
-        points_m=contacts.points_m, frames=contacts.frames, standoff_m=contacts.standoff_m,
+        name=name,
+        ids=tuple(ids),
+        mounts_m=mounts,
+        axes=axes / np.linalg.norm(axes, axis=1, keepdims=True),
+        points_m=contacts.points_m,
+        frames=contacts.frames,
+        standoff_m=contacts.standoff_m,
         curvatures_per_m=np.column_stack([contacts.k1, contacts.k2]),
         actuators=tuple(cache[t] for t in type_names),
         disc_radius_m=np.array([types[t].radius_m for t in type_names]),
         thickness_m=np.array([types[t].thickness_m for t in type_names]),
-        contact_model=file_like.contact.model, friction=file_like.contact.friction,
+        contact_model=file_like.contact.model,
+        friction=file_like.contact.friction,
         torsional_friction_m=file_like.contact.torsional_friction_m,
-        p_min_pa=file_like.pressure.min_pa, p_max_pa=file_like.pressure.max_pa,
-        max_rate_pa_s=file_like.pressure.max_rate_pa_s, time_constant_s=file_like.pressure.time_constant_s,
+        p_min_pa=file_like.pressure.min_pa,
+        p_max_pa=file_like.pressure.max_pa,
+        max_rate_pa_s=file_like.pressure.max_rate_pa_s,
+        time_constant_s=file_like.pressure.time_constant_s,
         head_mass_kg=file_like.head.mass_kg,
         head_inertia_kg_m2=_head_inertia(file_like.head, head_model),
         head_com_m=np.asarray(head_model.centre_of_volume_m, dtype=float),
@@ -119,8 +128,19 @@ def build_mechanism(loaded: LoadedLayout):
     contacts = build_contacts(loaded, head)
     L = loaded.layout
     ids, mounts, axes = iab_arrays(loaded)
-    return _mechanism_from(L.name, ids, mounts, axes, contacts, L.iab_types, [i.type for i in L.iabs], L,
-                           head, [i.valve for i in L.iabs], loaded.source)
+    return _mechanism_from(
+        L.name,
+        ids,
+        mounts,
+        axes,
+        contacts,
+        L.iab_types,
+        [i.type for i in L.iabs],
+        L,
+        head,
+        [i.valve for i in L.iabs],
+        loaded.source,
+    )
 
 
 def build_site_mechanism(loaded_candidates, type_name: str | None = None):
@@ -133,8 +153,11 @@ def build_site_mechanism(loaded_candidates, type_name: str | None = None):
     from ..geometry.head import EllipsoidHead, MeshHead
 
     c = loaded_candidates.candidates
-    head = (EllipsoidHead(np.asarray(c.head.semi_axes_m), np.asarray(c.head.centre_m)) if c.head.shape == "ellipsoid"
-            else MeshHead(loaded_candidates.mesh_path, scale=c.head.mesh_scale))
+    head = (
+        EllipsoidHead(np.asarray(c.head.semi_axes_m), np.asarray(c.head.centre_m))
+        if c.head.shape == "ellipsoid"
+        else MeshHead(loaded_candidates.mesh_path, scale=c.head.mesh_scale)
+    )
     ids = [s.id for s in c.sites]
     mounts = np.array([s.mount_m for s in c.sites], dtype=float)
     axes = np.array([s.axis for s in c.sites], dtype=float)
@@ -142,9 +165,21 @@ def build_site_mechanism(loaded_candidates, type_name: str | None = None):
         contacts = contacts_from_rays(head, mounts, axes, ids)
     except ContactError as exc:
         field = "mount" if "mount" in exc.reason else "axis"
-        raise loaded_candidates.error(f"sites[{exc.index}].{field}",
-                                      str(exc).replace("IAB", "site", 1)) from None
+        raise loaded_candidates.error(
+            f"sites[{exc.index}].{field}", str(exc).replace("IAB", "site", 1)
+        ) from None
     first = next(iter(c.iab_types))
     type_names = [type_name or (s.types[0] if s.types else first) for s in c.sites]
-    return _mechanism_from(c.name, ids, mounts, axes, contacts, c.iab_types, type_names, c, head,
-                           list(range(len(ids))), loaded_candidates.source)
+    return _mechanism_from(
+        c.name,
+        ids,
+        mounts,
+        axes,
+        contacts,
+        c.iab_types,
+        type_names,
+        c,
+        head,
+        list(range(len(ids))),
+        loaded_candidates.source,
+    )

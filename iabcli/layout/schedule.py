@@ -22,15 +22,15 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
 from ..errors import InputError
-from .textfile import read_text_file
 from ..fileio import atomic_write_text
+from .textfile import read_text_file
 
 HEADER_RE = re.compile(r"#\s*layout:\s*(?P<name>\S+)\s+sha256:(?P<hash>[0-9a-fA-F]{64})\s*")
 ID_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
@@ -98,56 +98,97 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
     text = read_text_file(path, "a schedule CSV")
     lines = text.splitlines()
     if not lines:
-        raise InputError("empty file (expected '# layout: NAME sha256:HASH' then a t_s,... header)",
-                         file=file, line=1, key="layout")
+        raise InputError(
+            "empty file (expected '# layout: NAME sha256:HASH' then a t_s,... header)",
+            file=file,
+            line=1,
+            key="layout",
+        )
     m = HEADER_RE.fullmatch(lines[0].strip())
     if not m:
-        raise InputError(f"first line must be '# layout: NAME sha256:HASH' (got {lines[0][:60]!r})",
-                         file=file, line=1, key="layout")
+        raise InputError(
+            f"first line must be '# layout: NAME sha256:HASH' (got {lines[0][:60]!r})",
+            file=file,
+            line=1,
+            key="layout",
+        )
     name, digest = m["name"], m["hash"].lower()
     if layout is not None:
         lname = layout.layout.name
         if digest != layout.sha256.lower():
-            raise InputError(f"schedule was made for layout {name!r} sha256:{digest[:12]}..., but "
-                             f"{layout.path} ({lname!r}) has sha256:{layout.sha256[:12]}... (expected "
-                             f"the hash of the layout it was made for; regenerate the schedule)",
-                             file=file, line=1, key="layout")
+            raise InputError(
+                f"schedule was made for layout {name!r} sha256:{digest[:12]}..., but "
+                f"{layout.path} ({lname!r}) has sha256:{layout.sha256[:12]}... (expected "
+                f"the hash of the layout it was made for; regenerate the schedule)",
+                file=file,
+                line=1,
+                key="layout",
+            )
         if name != lname:
-            raise InputError(f"schedule names layout {name!r} but the layout file is {lname!r}",
-                             file=file, line=1, key="layout")
+            raise InputError(
+                f"schedule names layout {name!r} but the layout file is {lname!r}",
+                file=file,
+                line=1,
+                key="layout",
+            )
 
     # header: the first non-blank, non-comment line after line 1
     idx = 1
     while idx < len(lines) and (not lines[idx].strip() or lines[idx].lstrip().startswith("#")):
         idx += 1
     if idx >= len(lines):
-        raise InputError("no header (expected 't_s,<iab id>,...')", file=file, line=idx + 1, key="t_s")
+        raise InputError(
+            "no header (expected 't_s,<iab id>,...')", file=file, line=idx + 1, key="t_s"
+        )
     header_line = idx + 1
     cols = [c.strip() for c in lines[idx].split(",")]
     if cols[0] != "t_s":
-        raise InputError(f"first column must be 't_s' (got {cols[0]!r})", file=file, line=header_line,
-                         key=cols[0] or "column 1")
+        raise InputError(
+            f"first column must be 't_s' (got {cols[0]!r})",
+            file=file,
+            line=header_line,
+            key=cols[0] or "column 1",
+        )
     ids = cols[1:]
     if not ids:
-        raise InputError("no IAB columns (expected 't_s,<iab id>,...')", file=file, line=header_line, key="t_s")
+        raise InputError(
+            "no IAB columns (expected 't_s,<iab id>,...')", file=file, line=header_line, key="t_s"
+        )
     known = [iab.id for iab in layout.layout.iabs] if layout is not None else None
     seen: set[str] = set()
     for c, col in enumerate(ids, start=2):
         if not ID_RE.fullmatch(col):
-            raise InputError(f"bad column name {col!r} (expected an IAB id)", file=file, line=header_line,
-                             key=col or f"column {c}")
+            raise InputError(
+                f"bad column name {col!r} (expected an IAB id)",
+                file=file,
+                line=header_line,
+                key=col or f"column {c}",
+            )
         if col in seen:
-            raise InputError(f"duplicate column {col!r} (expected each IAB once)", file=file,
-                             line=header_line, key=col)
+            raise InputError(
+                f"duplicate column {col!r} (expected each IAB once)",
+                file=file,
+                line=header_line,
+                key=col,
+            )
         seen.add(col)
         if known is not None and col not in known:
-            raise InputError(f"unknown IAB column {col!r} (expected one of: {', '.join(known)})", file=file,
-                             line=header_line, key=col)
+            raise InputError(
+                f"unknown IAB column {col!r} (expected one of: {', '.join(known)})",
+                file=file,
+                line=header_line,
+                key=col,
+            )
     if known is not None:
         for k in known:
             if k not in seen:
-                raise InputError(f"no column for IAB {k!r} (expected one per IAB of layout "
-                                 f"{layout.layout.name!r})", file=file, line=header_line, key=k)
+                raise InputError(
+                    f"no column for IAB {k!r} (expected one per IAB of layout "
+                    f"{layout.layout.name!r})",
+                    file=file,
+                    line=header_line,
+                    key=k,
+                )
 
     if layout is not None:
         p_min, p_max, rate = _layout_limits(layout)
@@ -166,48 +207,83 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
         fields = [f.strip() for f in raw.split(",")]
         if len(fields) != n_cols:
             key = cols[len(fields)] if len(fields) < n_cols else f"column {n_cols + 1}"
-            raise InputError(f"row {r}: expected {n_cols} values (t_s and {len(ids)} IABs), got {len(fields)}",
-                             file=file, line=lineno, key=key)
+            raise InputError(
+                f"row {r}: expected {n_cols} values (t_s and {len(ids)} IABs), got {len(fields)}",
+                file=file,
+                line=lineno,
+                key=key,
+            )
         values = []
-        for col, f in zip(cols, fields):
+        for col, f in zip(cols, fields, strict=False):
             try:
                 v = float(f)
             except ValueError:
                 what = "a time in s" if col == "t_s" else "a gauge pressure in kPa"
-                raise InputError(f"row {r}: not a number (got {f!r}, expected {what})", file=file,
-                                 line=lineno, key=col) from None
+                raise InputError(
+                    f"row {r}: not a number (got {f!r}, expected {what})",
+                    file=file,
+                    line=lineno,
+                    key=col,
+                ) from None
             if not math.isfinite(v):
-                raise InputError(f"row {r}: not finite (got {f!r})", file=file, line=lineno, key=col)
+                raise InputError(
+                    f"row {r}: not finite (got {f!r})", file=file, line=lineno, key=col
+                )
             values.append(v)
         t = values[0]
         p = [1000.0 * v for v in values[1:]]
         if times and not t > times[-1]:
-            raise InputError(f"row {r}: time does not increase (got t_s={t:g} after t_s={times[-1]:g} on "
-                             f"line {row_lines[-1]}, expected > {times[-1]:g})", file=file, line=lineno,
-                             key="t_s")
-        for col, v in zip(ids, p):
+            raise InputError(
+                f"row {r}: time does not increase (got t_s={t:g} after t_s={times[-1]:g} on "
+                f"line {row_lines[-1]}, expected > {times[-1]:g})",
+                file=file,
+                line=lineno,
+                key="t_s",
+            )
+        for col, v in zip(ids, p, strict=False):
             if v < p_min - REL_SLACK * max(1.0, abs(p_min)):
                 bound = "the layout's minimum" if layout is not None else "0 (gauge)"
-                raise InputError(f"row {r}: pressure below {bound} (got {_fmt_kpa(v)}, expected >= "
-                                 f"{_fmt_kpa(p_min)})", file=file, line=lineno, key=col)
+                raise InputError(
+                    f"row {r}: pressure below {bound} (got {_fmt_kpa(v)}, expected >= "
+                    f"{_fmt_kpa(p_min)})",
+                    file=file,
+                    line=lineno,
+                    key=col,
+                )
             if v > p_max * (1 + REL_SLACK):
-                raise InputError(f"row {r}: pressure above the layout's maximum (got {_fmt_kpa(v)}, "
-                                 f"expected <= {_fmt_kpa(p_max)})", file=file, line=lineno, key=col)
+                raise InputError(
+                    f"row {r}: pressure above the layout's maximum (got {_fmt_kpa(v)}, "
+                    f"expected <= {_fmt_kpa(p_max)})",
+                    file=file,
+                    line=lineno,
+                    key=col,
+                )
         if rows and math.isfinite(rate):
             dt = t - times[-1]
-            for col, v, v0 in zip(ids, p, rows[-1]):
+            for col, v, v0 in zip(ids, p, rows[-1], strict=False):
                 r_pa_s = abs(v - v0) / dt
                 if r_pa_s > rate * (1 + 1e-6):
-                    raise InputError(f"row {r}: ramp too steep from line {row_lines[-1]} (got "
-                                     f"{r_pa_s / 1000:.4g} kPa/s, expected <= {rate / 1000:.4g} kPa/s)",
-                                     file=file, line=lineno, key=col)
+                    raise InputError(
+                        f"row {r}: ramp too steep from line {row_lines[-1]} (got "
+                        f"{r_pa_s / 1000:.4g} kPa/s, expected <= {rate / 1000:.4g} kPa/s)",
+                        file=file,
+                        line=lineno,
+                        key=col,
+                    )
         times.append(t)
         rows.append(p)
         row_lines.append(lineno)
     if not rows:
         raise InputError("no rows after the header", file=file, line=header_line, key="t_s")
-    return Schedule(name, digest, tuple(ids), np.array(times, dtype=float),
-                    np.array(rows, dtype=float).reshape(len(rows), len(ids)), tuple(row_lines), path)
+    return Schedule(
+        name,
+        digest,
+        tuple(ids),
+        np.array(times, dtype=float),
+        np.array(rows, dtype=float).reshape(len(rows), len(ids)),
+        tuple(row_lines),
+        path,
+    )
 
 
 def check_schedule_file(path: str | Path, layout_path: str | Path | None = None) -> str:
@@ -219,10 +295,15 @@ def check_schedule_file(path: str | Path, layout_path: str | Path | None = None)
         layout = load_layout(layout_path)
     s = read_schedule(path, layout)
     peak = float(s.pressures_pa.max()) if s.pressures_pa.size else 0.0
-    where = f"checked against {layout_path}" if layout is not None else \
-        "not checked against a layout (pass --layout)"
-    return (f"schedule for {s.layout_name!r}: {len(s.t_s)} rows x {len(s.ids)} IABs over "
-            f"{s.duration_s:g} s, peak {peak / 1000:.4g} kPa; {where}")
+    where = (
+        f"checked against {layout_path}"
+        if layout is not None
+        else "not checked against a layout (pass --layout)"
+    )
+    return (
+        f"schedule for {s.layout_name!r}: {len(s.t_s)} rows x {len(s.ids)} IABs over "
+        f"{s.duration_s:g} s, peak {peak / 1000:.4g} kPa; {where}"
+    )
 
 
 def _num(v: float) -> str:
@@ -231,8 +312,14 @@ def _num(v: float) -> str:
     return "0" if text in ("0.0", "-0.0") else text
 
 
-def write_schedule(path: str | Path, layout_name: str, layout_sha256: str, times_s: Sequence[float],
-                   ids: Sequence[str], pressures_pa) -> Path:
+def write_schedule(
+    path: str | Path,
+    layout_name: str,
+    layout_sha256: str,
+    times_s: Sequence[float],
+    ids: Sequence[str],
+    pressures_pa,
+) -> Path:
     """Write a schedule CSV atomically.
 
     Parameters
@@ -268,6 +355,6 @@ def write_schedule(path: str | Path, layout_name: str, layout_sha256: str, times
     if np.any(np.diff(t) <= 0):
         raise ValueError("times must be strictly increasing")
     out = [f"# layout: {layout_name} sha256:{layout_sha256.lower()}", ",".join(["t_s", *ids])]
-    for ti, row in zip(t, p):
+    for ti, row in zip(t, p, strict=False):
         out.append(",".join([_num(ti), *(_num(v / 1000.0) for v in row)]))
     return atomic_write_text(path, "\n".join(out) + "\n")

@@ -50,7 +50,7 @@ def _parse_items(values, kind: str, label: str) -> list[float]:
 
 
 def _vector(kind: str, *, unit_direction: bool = False):
-    si, human = KINDS[kind]
+    _si, human = KINDS[kind]
 
     def parse(value: Any) -> tuple[float, float, float]:
         if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
@@ -66,16 +66,21 @@ def _vector(kind: str, *, unit_direction: bool = False):
         return tuple(out)
 
     schema = {
-        "type": "array", "minItems": 3, "maxItems": 3,
+        "type": "array",
+        "minItems": 3,
+        "maxItems": 3,
         "items": {"anyOf": [{"type": "number"}, {"type": "string"}]},
-        "description": (f"3-vector of {human}s in the head frame" if not unit_direction
-                        else "direction in the head frame (normalised on load)"),
+        "description": (
+            f"3-vector of {human}s in the head frame"
+            if not unit_direction
+            else "direction in the head frame (normalised on load)"
+        ),
     }
     return Annotated[tuple[float, float, float], BeforeValidator(parse), WithJsonSchema(schema)]
 
 
 def _scalar_or_list(kind: str):
-    si, human = KINDS[kind]
+    _si, human = KINDS[kind]
 
     def parse(value: Any):
         if isinstance(value, (list, tuple)):
@@ -84,8 +89,10 @@ def _scalar_or_list(kind: str):
             return _parse_items(value, kind, "item")
         return parse_quantity(value, kind)
 
-    schema = {"anyOf": [{"type": "number"}, {"type": "string"}, {"type": "array"}],
-              "description": f"{human} (or a list, for Ogden terms)"}
+    schema = {
+        "anyOf": [{"type": "number"}, {"type": "string"}, {"type": "array"}],
+        "description": f"{human} (or a list, for Ogden terms)",
+    }
     return Annotated[Any, BeforeValidator(parse), WithJsonSchema(schema)]
 
 
@@ -109,27 +116,36 @@ Direction = _vector("dimensionless", unit_direction=True)
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True,
-                              str_strip_whitespace=True)
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, populate_by_name=True, str_strip_whitespace=True
+    )
 
 
 class Head(_Strict):
     """The head: an ellipsoid or a triangle mesh, with its mass."""
 
     shape: Literal["ellipsoid", "mesh"] = Field(description="head model")
-    semi_axes_m: Point | None = Field(None, alias="semi_axes",
-                                      description="ellipsoid semi-axes along x, y, z")
-    centre_m: Point = Field((0.0, 0.0, 0.0), alias="centre",
-                            description="ellipsoid centre in the head frame")
-    mesh_path: str | None = Field(None, alias="mesh",
-                                  description="mesh file (STL, OBJ, PLY), relative to the layout file")
+    semi_axes_m: Point | None = Field(
+        None, alias="semi_axes", description="ellipsoid semi-axes along x, y, z"
+    )
+    centre_m: Point = Field(
+        (0.0, 0.0, 0.0), alias="centre", description="ellipsoid centre in the head frame"
+    )
+    mesh_path: str | None = Field(
+        None, alias="mesh", description="mesh file (STL, OBJ, PLY), relative to the layout file"
+    )
     mesh_scale: _finite_number(positive=True) = Field(
-        1.0, description="factor from mesh units to metres (0.001 for a mesh in mm)")
+        1.0, description="factor from mesh units to metres (0.001 for a mesh in mm)"
+    )
     mass_kg: Mass = Field(alias="mass")
-    inertia_kg_m2: tuple[tuple[float, float, float], tuple[float, float, float],
-                         tuple[float, float, float]] | None = Field(
-        None, alias="inertia",
-        description="3x3 inertia about the head origin in kg m^2; default: uniform density")
+    inertia_kg_m2: (
+        tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
+        | None
+    ) = Field(
+        None,
+        alias="inertia",
+        description="3x3 inertia about the head origin in kg m^2; default: uniform density",
+    )
 
 
 class Material(_Strict):
@@ -137,8 +153,11 @@ class Material(_Strict):
 
     model: Literal["neo-hookean", "mooney-rivlin", "yeoh", "ogden"]
     mu: _scalar_or_list("pressure") | None = Field(
-        None, description="neo-Hookean shear modulus; Ogden moduli mu_p (a list)")
-    alpha: _scalar_or_list("dimensionless") | None = Field(None, description="Ogden exponents alpha_p")
+        None, description="neo-Hookean shear modulus; Ogden moduli mu_p (a list)"
+    )
+    alpha: _scalar_or_list("dimensionless") | None = Field(
+        None, description="Ogden exponents alpha_p"
+    )
     c1: Pressure | None = Field(None, description="paper's Mooney-Rivlin C1 (= 2 C10)")
     c2: Pressure | None = Field(None, description="paper's Mooney-Rivlin C2 (= 2 C01)")
     c10: Pressure | None = None
@@ -161,7 +180,8 @@ class IabType(_Strict):
     thickness_m: Length = Field(alias="thickness", description="wall thickness H")
     material: str = Field(description="a name in `materials` or in the bundled material library")
     ring_c4_pa: NonNegativePressure = Field(
-        alias="ring_c4", description="hoop ring (fabric) stiffness C4; 0 for an unreinforced IAB")
+        alias="ring_c4", description="hoop ring (fabric) stiffness C4; 0 for an unreinforced IAB"
+    )
 
 
 class Contact(_Strict):
@@ -170,8 +190,10 @@ class Contact(_Strict):
     model: Literal["soft-finger", "point-with-friction", "frictionless"] = "soft-finger"
     friction: _finite_number(nonnegative=True) = Field(0.5, description="Coulomb friction mu")
     torsional_friction_m: _quantity("length", nonnegative=True) | None = Field(
-        None, alias="torsional_friction",
-        description="torsional friction length gamma; default 2 mu c / 3 from the patch radius c")
+        None,
+        alias="torsional_friction",
+        description="torsional friction length gamma; default 2 mu c / 3 from the patch radius c",
+    )
 
 
 class PressureLimits(_Strict):
@@ -180,8 +202,9 @@ class PressureLimits(_Strict):
     min_pa: NonNegativePressure = Field(alias="min")
     max_pa: PositivePressure = Field(alias="max")
     max_rate_pa_s: PressureRate = Field(alias="max_rate", description="largest |dP/dt| commanded")
-    time_constant_s: Time = Field(0.05, alias="time_constant",
-                                  description="first-order pneumatic lag of a valve")
+    time_constant_s: Time = Field(
+        0.05, alias="time_constant", description="first-order pneumatic lag of a valve"
+    )
 
 
 class CorrectionBox(_Strict):

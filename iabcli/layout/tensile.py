@@ -31,18 +31,28 @@ import numpy as np
 from ..errors import InputError
 from .textfile import read_text_file
 
-__all__ = ["TensileCurve", "read_tensile_csv", "STRAIN_COLUMNS", "STRESS_COLUMNS",
-           "SRMD_STRAIN_COLUMN", "SRMD_STRESS_COLUMN"]
+__all__ = [
+    "SRMD_STRAIN_COLUMN",
+    "SRMD_STRESS_COLUMN",
+    "STRAIN_COLUMNS",
+    "STRESS_COLUMNS",
+    "TensileCurve",
+    "read_tensile_csv",
+]
 
 PSI_PA = 6894.757293168361
 
 #: Plain-CSV strain columns: name -> (scale, offset) with ``stretch = offset + scale * value``.
-STRAIN_COLUMNS = {"stretch": (1.0, 0.0), "engineering_strain": (1.0, 1.0),
-                  "engineering_strain_percent": (0.01, 1.0)}
+STRAIN_COLUMNS = {
+    "stretch": (1.0, 0.0),
+    "engineering_strain": (1.0, 1.0),
+    "engineering_strain_percent": (0.01, 1.0),
+}
 _STRESS_UNITS = {"pa": 1.0, "kpa": 1e3, "mpa": 1e6, "psi": PSI_PA}
 #: Plain-CSV stress columns: name -> factor to Pa (nominal = engineering stress).
-STRESS_COLUMNS = {f"{kind}_stress_{u}": f for kind in ("nominal", "engineering")
-                  for u, f in _STRESS_UNITS.items()}
+STRESS_COLUMNS = {
+    f"{kind}_stress_{u}": f for kind in ("nominal", "engineering") for u, f in _STRESS_UNITS.items()
+}
 
 SRMD_FIRST_COLUMN = "Time (s)"
 SRMD_STRAIN_COLUMN = "Engineering Strain"
@@ -117,11 +127,22 @@ def read_tensile_csv(path) -> TensileCurve:
     file = str(path)
     text = read_text_file(path, "a tensile CSV")
     lines = text.splitlines()
-    first = next(((no, ln) for no, ln in enumerate(lines, start=1)
-                  if ln.strip() and not ln.lstrip().startswith("#")), None)
+    first = next(
+        (
+            (no, ln)
+            for no, ln in enumerate(lines, start=1)
+            if ln.strip() and not ln.lstrip().startswith("#")
+        ),
+        None,
+    )
     if first is None:
-        raise InputError("no header line (expected e.g. stretch,nominal_stress_kpa or the Soft "
-                         "Robotics Materials Database format)", file=file, line=1, key="header")
+        raise InputError(
+            "no header line (expected e.g. stretch,nominal_stress_kpa or the Soft "
+            "Robotics Materials Database format)",
+            file=file,
+            line=1,
+            key="header",
+        )
     digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
     if ";" in first[1]:
         lam, stress, nos, meta, cols = _read_srmd(lines, file)
@@ -129,8 +150,16 @@ def read_tensile_csv(path) -> TensileCurve:
     else:
         lam, stress, nos, cols = _read_plain(lines, file)
         meta, fmt = {}, "csv"
-    return TensileCurve(np.asarray(lam, float), np.asarray(stress, float),
-                        np.asarray(nos, dtype=int), file, fmt, digest, meta, cols)
+    return TensileCurve(
+        np.asarray(lam, float),
+        np.asarray(stress, float),
+        np.asarray(nos, dtype=int),
+        file,
+        fmt,
+        digest,
+        meta,
+        cols,
+    )
 
 
 def _read_srmd(lines, file):
@@ -145,8 +174,12 @@ def _read_srmd(lines, file):
                 header_no = no
                 for name in (SRMD_STRAIN_COLUMN, SRMD_STRESS_COLUMN):
                     if name not in cells:
-                        raise InputError(f"missing column {name!r} (got {';'.join(cells)!r})",
-                                         file=file, line=no, key="header")
+                        raise InputError(
+                            f"missing column {name!r} (got {';'.join(cells)!r})",
+                            file=file,
+                            line=no,
+                            key="header",
+                        )
                     idx[name] = cells.index(name)
             elif cells[0] and cells[0] != "PARAMETER":
                 meta[cells[0]] = cells[1] if len(cells) > 1 else ""
@@ -155,24 +188,37 @@ def _read_srmd(lines, file):
             continue
         width = max(idx.values()) + 1
         if len(cells) < width:
-            raise InputError(f"expected at least {width} ';'-separated cells (got {len(cells)})",
-                             file=file, line=no, key="row")
+            raise InputError(
+                f"expected at least {width} ';'-separated cells (got {len(cells)})",
+                file=file,
+                line=no,
+                key="row",
+            )
         strain = _number(cells[idx[SRMD_STRAIN_COLUMN]], file, no, SRMD_STRAIN_COLUMN)
         if not strain > -1.0:
-            raise InputError(f"must be > -1 (got {strain:g}; stretch = 1 + strain must be "
-                             f"positive)", file=file, line=no, key=SRMD_STRAIN_COLUMN)
+            raise InputError(
+                f"must be > -1 (got {strain:g}; stretch = 1 + strain must be positive)",
+                file=file,
+                line=no,
+                key=SRMD_STRAIN_COLUMN,
+            )
         s = _number(cells[idx[SRMD_STRESS_COLUMN]], file, no, SRMD_STRESS_COLUMN)
         lam.append(1.0 + strain)
         stress.append(s * 1e6)
         nos.append(no)
     if header_no is None:
-        raise InputError(f"no column header line (expected a row starting "
-                         f"'{SRMD_FIRST_COLUMN};True Strain;...' with {SRMD_STRAIN_COLUMN!r} and "
-                         f"{SRMD_STRESS_COLUMN!r})", file=file, line=len(lines) or 1,
-                         key="header")
+        raise InputError(
+            f"no column header line (expected a row starting "
+            f"'{SRMD_FIRST_COLUMN};True Strain;...' with {SRMD_STRAIN_COLUMN!r} and "
+            f"{SRMD_STRESS_COLUMN!r})",
+            file=file,
+            line=len(lines) or 1,
+            key="header",
+        )
     if not lam:
-        raise InputError("no data rows after the column header", file=file, line=header_no,
-                         key="header")
+        raise InputError(
+            "no data rows after the column header", file=file, line=header_no, key="header"
+        )
     return lam, stress, nos, meta, (SRMD_STRAIN_COLUMN, SRMD_STRESS_COLUMN)
 
 
@@ -191,38 +237,60 @@ def _read_plain(lines, file):
             stress_cols = [c for c in header if c in STRESS_COLUMNS]
             for c in header:
                 if c not in STRAIN_COLUMNS and c not in STRESS_COLUMNS:
-                    raise InputError(f"unknown column (expected one of "
-                                     f"{', '.join(STRAIN_COLUMNS)} and one of "
-                                     f"nominal_stress_pa|kpa|mpa|psi or "
-                                     f"engineering_stress_pa|kpa|mpa|psi)",
-                                     file=file, line=no, key=c or "(empty)")
+                    raise InputError(
+                        f"unknown column (expected one of "
+                        f"{', '.join(STRAIN_COLUMNS)} and one of "
+                        f"nominal_stress_pa|kpa|mpa|psi or "
+                        f"engineering_stress_pa|kpa|mpa|psi)",
+                        file=file,
+                        line=no,
+                        key=c or "(empty)",
+                    )
             if len(strain_cols) != 1:
-                what = "missing a strain column" if not strain_cols else "more than one strain column"
-                raise InputError(f"{what} (expected one of {', '.join(STRAIN_COLUMNS)})",
-                                 file=file, line=no, key="header")
+                what = (
+                    "missing a strain column" if not strain_cols else "more than one strain column"
+                )
+                raise InputError(
+                    f"{what} (expected one of {', '.join(STRAIN_COLUMNS)})",
+                    file=file,
+                    line=no,
+                    key="header",
+                )
             if len(stress_cols) != 1:
-                what = "missing a stress column" if not stress_cols else "more than one stress column"
-                raise InputError(f"{what} (expected e.g. nominal_stress_kpa)", file=file,
-                                 line=no, key="header")
+                what = (
+                    "missing a stress column" if not stress_cols else "more than one stress column"
+                )
+                raise InputError(
+                    f"{what} (expected e.g. nominal_stress_kpa)", file=file, line=no, key="header"
+                )
             i_strain, i_stress = header.index(strain_cols[0]), header.index(stress_cols[0])
             continue
         if len(cells) != len(header):
-            raise InputError(f"expected {len(header)} cells (got {len(cells)})", file=file,
-                             line=no, key="row")
+            raise InputError(
+                f"expected {len(header)} cells (got {len(cells)})", file=file, line=no, key="row"
+            )
         sname, pname = header[i_strain], header[i_stress]
         v = _number(cells[i_strain], file, no, sname)
         scale, offset = STRAIN_COLUMNS[sname]
         stretch = offset + scale * v
         if not stretch > 0:
-            expect = "positive" if sname == "stretch" else "> -1" if offset == 1 and scale == 1 \
+            expect = (
+                "positive"
+                if sname == "stretch"
+                else "> -1"
+                if offset == 1 and scale == 1
                 else "> -100"
-            raise InputError(f"must be {expect} (got {cells[i_strain]}; the stretch must be "
-                             f"positive)", file=file, line=no, key=sname)
+            )
+            raise InputError(
+                f"must be {expect} (got {cells[i_strain]}; the stretch must be positive)",
+                file=file,
+                line=no,
+                key=sname,
+            )
         p = _number(cells[i_stress], file, no, pname)
         lam.append(stretch)
         stress.append(p * STRESS_COLUMNS[pname])
         nos.append(no)
     if not lam:
-        raise InputError("no data rows after the header", file=file, line=header_no,
-                         key="header")
+        raise InputError("no data rows after the header", file=file, line=header_no, key="header")
     return lam, stress, nos, (header[i_strain], header[i_stress])

@@ -31,9 +31,11 @@ def read_text_file(path: str | Path, what: str) -> str:
     except IsADirectoryError:
         raise InputError(f"is a directory (expected {what})", file=file) from None
     except OSError as exc:
-        raise InputError(f"cannot read file ({exc.strerror or type(exc).__name__})", file=file) from None
+        raise InputError(
+            f"cannot read file ({exc.strerror or type(exc).__name__})", file=file
+        ) from None
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        line = raw[:exc.start].count(b"\n") + 1
+        line = raw[: exc.start].count(b"\n") + 1
         raise InputError(f"not UTF-8 text (expected {what})", file=file, line=line) from None

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .textfile import read_text_file
 from ..fileio import atomic_write_text
+from .textfile import read_text_file
 
 AXES = ("t", "x", "y", "z", "rx", "ry", "rz")
 _UNITS = {
@@ -51,18 +51,31 @@ def _parse_header(fields: list[str], file: str, line: int) -> list[float]:
     for col, name in enumerate(names):
         axis, _, unit = name.rpartition("_")
         if axis not in _UNITS:
-            raise InputError(f"unknown column {name!r} (expected {CANONICAL_HEADER}, with units "
-                             f"s|ms, m|cm|mm, rad|deg)", file=file, line=line, key=name or f"column {col + 1}")
+            raise InputError(
+                f"unknown column {name!r} (expected {CANONICAL_HEADER}, with units "
+                f"s|ms, m|cm|mm, rad|deg)",
+                file=file,
+                line=line,
+                key=name or f"column {col + 1}",
+            )
         if unit not in _UNITS[axis]:
-            raise InputError(f"unknown unit {unit!r} for {axis} (expected one of: "
-                             f"{', '.join(_UNITS[axis])})", file=file, line=line, key=name)
+            raise InputError(
+                f"unknown unit {unit!r} for {axis} (expected one of: {', '.join(_UNITS[axis])})",
+                file=file,
+                line=line,
+                key=name,
+            )
         if axis in scale:
             raise InputError(f"duplicate column for {axis}", file=file, line=line, key=name)
         scale[axis] = (col, _UNITS[axis][unit])
     missing = [a for a in AXES if a not in scale]
     if missing:
-        raise InputError(f"missing column(s) {', '.join(missing)} (expected {CANONICAL_HEADER})",
-                         file=file, line=line, key="header")
+        raise InputError(
+            f"missing column(s) {', '.join(missing)} (expected {CANONICAL_HEADER})",
+            file=file,
+            line=line,
+            key="header",
+        )
     return [scale[a] for a in AXES]
 
 
@@ -87,21 +100,34 @@ def load_trajectory(path: str | Path) -> Trajectory:
             names = [f.strip() for f in fields]
             continue
         if len(fields) != len(names):
-            raise InputError(f"expected {len(names)} values, got {len(fields)}", file=file, line=lineno,
-                             key="row")
+            raise InputError(
+                f"expected {len(names)} values, got {len(fields)}",
+                file=file,
+                line=lineno,
+                key="row",
+            )
         values = []
-        for (col, factor), axis in zip(header, AXES):
+        for (col, factor), axis in zip(header, AXES, strict=False):
             raw = fields[col].strip()
             try:
                 v = float(raw)
             except ValueError:
-                raise InputError(f"not a number (got {raw!r})", file=file, line=lineno, key=names[col]) from None
+                raise InputError(
+                    f"not a number (got {raw!r})", file=file, line=lineno, key=names[col]
+                ) from None
             if not math.isfinite(v):
-                raise InputError(f"not finite (got {raw!r})", file=file, line=lineno, key=names[col])
+                raise InputError(
+                    f"not finite (got {raw!r})", file=file, line=lineno, key=names[col]
+                )
             values.append(v * factor)
         if rows and values[0] <= rows[-1][0]:
-            raise InputError(f"time not increasing (got {fields[header[0][0]].strip()} after "
-                             f"{rows[-1][0] / header[0][1]:g})", file=file, line=lineno, key=names[header[0][0]])
+            raise InputError(
+                f"time not increasing (got {fields[header[0][0]].strip()} after "
+                f"{rows[-1][0] / header[0][1]:g})",
+                file=file,
+                line=lineno,
+                key=names[header[0][0]],
+            )
         rows.append(values)
         lines.append(lineno)
     if header is None:
@@ -119,7 +145,9 @@ def _rows(text: str):
         yield lineno, next(csv.reader([line]))
 
 
-def write_trajectory(path: str | Path, t_s: np.ndarray, pose: np.ndarray, comment: str | None = None) -> Path:
+def write_trajectory(
+    path: str | Path, t_s: np.ndarray, pose: np.ndarray, comment: str | None = None
+) -> Path:
     """Write a trajectory CSV in the canonical units (s, mm, deg), atomically."""
     t_s = np.asarray(t_s, float)
     pose = np.asarray(pose, float)
@@ -127,7 +155,7 @@ def write_trajectory(path: str | Path, t_s: np.ndarray, pose: np.ndarray, commen
     if comment:
         lines += [f"# {c}" for c in comment.splitlines()]
     lines.append(CANONICAL_HEADER)
-    for t, p in zip(t_s, pose):
+    for t, p in zip(t_s, pose, strict=False):
         mm = 1e3 * p[:3]
         deg = np.degrees(p[3:])
         lines.append(",".join([f"{t:.6f}"] + [f"{v:.6f}" for v in mm] + [f"{v:.6f}" for v in deg]))

@@ -84,14 +84,17 @@ def _parse_text(value: str, si: str, human: str) -> float:
     try:
         q = registry().Quantity(text)
     except Exception:
-        raise InputError(f"cannot read {value!r} as {human} (expected a number in {si or 'SI'} "
-                         f"or a value with units)") from None
+        raise InputError(
+            f"cannot read {value!r} as {human} (expected a number in {si or 'SI'} "
+            f"or a value with units)"
+        ) from None
     if not isinstance(q, pint.Quantity):
         return float(q)
     try:
         return float(q.to(si or "dimensionless").magnitude)
     except pint.DimensionalityError:
-        raise InputError(f"{value!r} is not {human} (expected units convertible to "
-                         f"{si or 'a plain number'})") from None
+        raise InputError(
+            f"{value!r} is not {human} (expected units convertible to {si or 'a plain number'})"
+        ) from None
     except Exception:
         raise InputError(f"cannot read {value!r} as {human}") from None

@@ -83,12 +83,18 @@ def _message(err: dict, root: type[BaseModel]) -> str:
         ctx = err.get("ctx", {})
         return f"too many items (got {ctx.get('actual_length')}, expected at most {ctx.get('max_length')})"
     if kind == "string_pattern_mismatch":
-        return (f"invalid name (got {_short(got)}, expected letters, digits and _ . + - "
-                f"starting with a letter or digit)")
+        return (
+            f"invalid name (got {_short(got)}, expected letters, digits and _ . + - "
+            f"starting with a letter or digit)"
+        )
     if kind in ("greater_than_equal", "less_than_equal", "greater_than", "less_than"):
         ctx = err.get("ctx", {})
-        bound = {"greater_than_equal": ">=", "less_than_equal": "<=", "greater_than": ">",
-                 "less_than": "<"}[kind]
+        bound = {
+            "greater_than_equal": ">=",
+            "less_than_equal": "<=",
+            "greater_than": ">",
+            "less_than": "<",
+        }[kind]
         limit = next(iter(ctx.values()), "?")
         return f"out of range (got {_short(got)}, expected {bound} {limit})"
     return f"{err['msg']} (got {_short(got)})"
@@ -108,5 +114,6 @@ def validate_model(model: type[BaseModel], data: dict, source: SourceMap):
             path = key_path(loc)
             located.append((source.line_of(path) or 0, path, err))
         line, path, err = min(located, key=lambda t: (t[0], t[1]))
-        raise InputError(_message(err, model), file=source.file, line=line or None,
-                         key=path or None) from None
+        raise InputError(
+            _message(err, model), file=source.file, line=line or None, key=path or None
+        ) from None

@@ -54,12 +54,20 @@ def _construct(node, parts, lines: dict[str, int], file: str):
         out = {}
         for knode, vnode in node.value:
             if not isinstance(knode, yaml.ScalarNode):
-                raise InputError("mapping keys must be plain names", file=file,
-                                 line=knode.start_mark.line + 1, key=key_path(parts) or None)
+                raise InputError(
+                    "mapping keys must be plain names",
+                    file=file,
+                    line=knode.start_mark.line + 1,
+                    key=key_path(parts) or None,
+                )
             key = knode.value
             if key in out:
-                raise InputError(f"duplicate key {key!r}", file=file, line=knode.start_mark.line + 1,
-                                 key=key_path([*parts, key]))
+                raise InputError(
+                    f"duplicate key {key!r}",
+                    file=file,
+                    line=knode.start_mark.line + 1,
+                    key=key_path([*parts, key]),
+                )
             lines[key_path([*parts, key])] = knode.start_mark.line + 1
             out[key] = _construct(vnode, [*parts, key], lines, file)
         return out
@@ -111,9 +119,13 @@ def load_yaml(path: str | Path, *, text: str | None = None):
         data = _construct(node, [], lines, file)
     except yaml.constructor.ConstructorError as exc:
         mark = exc.problem_mark
-        raise InputError(f"invalid YAML value: {exc.problem}", file=file,
-                         line=mark.line + 1 if mark else None) from None
+        raise InputError(
+            f"invalid YAML value: {exc.problem}", file=file, line=mark.line + 1 if mark else None
+        ) from None
     if not isinstance(data, dict):
-        raise InputError(f"expected a YAML mapping at the top level, got {type(data).__name__}",
-                         file=file, line=1)
+        raise InputError(
+            f"expected a YAML mapping at the top level, got {type(data).__name__}",
+            file=file,
+            line=1,
+        )
     return data, SourceMap(file=file, lines=lines)

@@ -10,8 +10,12 @@ docs/model/mechanics.md.
 - :mod:`.calibration` -- :func:`fit_bench`: material and rings from bench data
 """
 
-from .actuator import (ActuatorDomainError, MembraneActuator, TabulatedActuator,  # noqa: F401
-                       tabulated_actuator)
+from .actuator import (
+    ActuatorDomainError,
+    MembraneActuator,
+    TabulatedActuator,  # noqa: F401
+    tabulated_actuator,
+)
 from .energies import StrainEnergy, StrainEnergyError, make_energy  # noqa: F401
 from .membrane import ClampedMembrane  # noqa: F401
 from .sphere import InflationDomainError, SphereShell  # noqa: F401

@@ -35,13 +35,13 @@ from .membrane import DEFAULT_RING_CORE_FRACTION, ClampedMembrane
 from .sphere import InflationDomainError
 
 __all__ = [
+    "DEFAULT_PRESSURE_RANGE_PA",
+    "DEFAULT_RING_C4_PA",
     "ActuatorDomainError",
     "ContactState",
     "MembraneActuator",
     "TabulatedActuator",
     "tabulated_actuator",
-    "DEFAULT_PRESSURE_RANGE_PA",
-    "DEFAULT_RING_C4_PA",
 ]
 
 PSI = 6894.757293168361
@@ -100,15 +100,24 @@ def _check_pressure(p, lo, hi):
         raise ActuatorDomainError("pressure must be finite")
     if np.any(p < lo) or np.any(p > hi):
         bad = float(p[(p < lo) | (p > hi)].flat[0])
-        raise ActuatorDomainError(f"pressure {bad:.6g} Pa is outside the actuator table "
-                                  f"[{lo:.6g}, {hi:.6g}] Pa")
+        raise ActuatorDomainError(
+            f"pressure {bad:.6g} Pa is outside the actuator table [{lo:.6g}, {hi:.6g}] Pa"
+        )
 
 
 class _TableBuilder:
     """Solves the contact problem on a (pressure, contact fraction) grid (collocation sweep)."""
 
-    def __init__(self, membrane: ClampedMembrane, p_lo: float, p_hi: float, head_radius_m: float,
-                 n_p: int, n_x: int, x_max: float):
+    def __init__(
+        self,
+        membrane: ClampedMembrane,
+        p_lo: float,
+        p_hi: float,
+        head_radius_m: float,
+        n_p: int,
+        n_x: int,
+        x_max: float,
+    ):
         self.m = membrane
         self.head_radius_m = head_radius_m
         lim = membrane.limit_point
@@ -116,11 +125,14 @@ class _TableBuilder:
             raise ActuatorDomainError(
                 f"the IAB snaps through at {lim.pressure_pa:.6g} Pa (pole stretch "
                 f"{lim.stretch:.4g}), below the required maximum pressure {p_hi:.6g} Pa; add ring "
-                f"reinforcement (ring_c4) or lower the pressure range")
+                f"reinforcement (ring_c4) or lower the pressure range"
+            )
         top = membrane.free_branch["pressure_pa"][-1]
         if top < p_hi:
-            raise ActuatorDomainError(f"free inflation is solved only up to {top:.6g} Pa (the IAB "
-                                      f"balloons); lower the pressure range below it")
+            raise ActuatorDomainError(
+                f"free inflation is solved only up to {top:.6g} Pa (the IAB "
+                f"balloons); lower the pressure range below it"
+            )
         self.p = np.geomspace(p_lo, p_hi, n_p)
         # clustered towards first touch, where the patch grows fastest
         self.x = x_max * np.linspace(0.0, 1.0, n_x) ** 1.5
@@ -133,10 +145,15 @@ class _TableBuilder:
         sw = self.m.contact_sweep(self.p, self.x[1:], self.head_radius_m)
         col = lambda v, f: np.concatenate([f[:, None], v], axis=1)  # noqa: E731
         zeros = np.zeros(self.p.size)
-        return dict(s=col(sw["standoff_m"], self.h), force=col(sw["normal_force_n"], zeros),
-                    crad=col(sw["contact_radius_m"], zeros), vol=col(sw["volume_m3"], self.vol_free),
-                    rim=col(sw["rim_force_n"], zeros), lam=col(sw["pole_stretch"], self.lam_free),
-                    x=np.broadcast_to(self.x, (self.p.size, self.x.size)))
+        return {
+            "s": col(sw["standoff_m"], self.h),
+            "force": col(sw["normal_force_n"], zeros),
+            "crad": col(sw["contact_radius_m"], zeros),
+            "vol": col(sw["volume_m3"], self.vol_free),
+            "rim": col(sw["rim_force_n"], zeros),
+            "lam": col(sw["pole_stretch"], self.lam_free),
+            "x": np.broadcast_to(self.x, (self.p.size, self.x.size)),
+        }
 
 
 @dataclass(frozen=True)
@@ -172,13 +189,21 @@ class TabulatedActuator:
     equilibrium_rel_error: float = math.nan
 
     @classmethod
-    def build(cls, energy: StrainEnergy, radius_m: float, thickness_m: float,
-              ring_c4_pa: float = DEFAULT_RING_C4_PA, *,
-              pressure_range_pa: tuple[float, float] = DEFAULT_PRESSURE_RANGE_PA,
-              head_radius_m: float = math.inf,
-              ring_core_fraction: float = DEFAULT_RING_CORE_FRACTION,
-              n_pressure: int = 16, n_contact: int = 22, contact_fraction_max: float = 0.95,
-              n_standoff: int = 32) -> "TabulatedActuator":
+    def build(
+        cls,
+        energy: StrainEnergy,
+        radius_m: float,
+        thickness_m: float,
+        ring_c4_pa: float = DEFAULT_RING_C4_PA,
+        *,
+        pressure_range_pa: tuple[float, float] = DEFAULT_PRESSURE_RANGE_PA,
+        head_radius_m: float = math.inf,
+        ring_core_fraction: float = DEFAULT_RING_CORE_FRACTION,
+        n_pressure: int = 16,
+        n_contact: int = 22,
+        contact_fraction_max: float = 0.95,
+        n_standoff: int = 32,
+    ) -> TabulatedActuator:
         """Solve the membrane on a grid and fit the splines (a few seconds).
 
         Parameters
@@ -205,12 +230,18 @@ class TabulatedActuator:
         """
         p_lo, p_hi = (float(v) for v in pressure_range_pa)
         if not (0.0 < p_lo < p_hi):
-            raise ActuatorDomainError(f"pressure range must satisfy 0 < min < max (got "
-                                      f"{p_lo:g}, {p_hi:g} Pa)")
-        mem = ClampedMembrane(energy.with_fibre(ring_c4_pa, math.pi / 2), radius_m, thickness_m,
-                              ring_core_fraction=ring_core_fraction)
-        b = _TableBuilder(mem, p_lo, p_hi, head_radius_m, n_pressure, n_contact,
-                          contact_fraction_max)
+            raise ActuatorDomainError(
+                f"pressure range must satisfy 0 < min < max (got {p_lo:g}, {p_hi:g} Pa)"
+            )
+        mem = ClampedMembrane(
+            energy.with_fibre(ring_c4_pa, math.pi / 2),
+            radius_m,
+            thickness_m,
+            ring_core_fraction=ring_core_fraction,
+        )
+        b = _TableBuilder(
+            mem, p_lo, p_hi, head_radius_m, n_pressure, n_contact, contact_fraction_max
+        )
         t = b.solve()
         u = t["s"] / b.h[:, None]
         # Deep indentations where the force stops growing (the pressed patch's hoop stretch
@@ -220,13 +251,17 @@ class TabulatedActuator:
         for i in range(u.shape[0]):
             f = t["force"][i]
             j = int(np.argmax(f))
-            if np.any(np.diff(u[i, :j + 1]) >= 0.0):
-                raise RuntimeError("standoff is not monotone in the contact patch size; the "
-                                   "table cannot be built for this IAB")
+            if np.any(np.diff(u[i, : j + 1]) >= 0.0):
+                raise RuntimeError(
+                    "standoff is not monotone in the contact patch size; the "
+                    "table cannot be built for this IAB"
+                )
             ends.append(j)
         if min(ends) < 4:
-            raise RuntimeError("the contact force stops growing right after touch; the table "
-                               "cannot be built for this IAB")
+            raise RuntimeError(
+                "the contact force stops growing right after touch; the table "
+                "cannot be built for this IAB"
+            )
         # a head below the base plane (s <= 0) is unphysical even where a sphere could reach it
         u_min = max(float(max(u[i, j] for i, j in enumerate(ends))), 0.02)
         # Chebyshev-spaced: dense at first touch (u = 1) and at the deepest indentation
@@ -243,19 +278,38 @@ class TabulatedActuator:
         spl = lambda v: interpolate.RectBivariateSpline(lp, ug, v, kx=3, ky=3)  # noqa: E731
         h_spline = interpolate.CubicSpline(lp, np.log(b.h))
         touch = interpolate.CubicSpline(np.log(b.h), lp)
-        return cls(mem, float(head_radius_m), p_lo, p_hi, u_min, h_spline, touch,
-                   spl(fields["force"] / fs), spl(fields["crad"] / radius_m),
-                   spl(fields["vol"] / radius_m ** 3), spl(fields["lam"]), spl(fields["x"]),
-                   grid=dict(pressure_pa=b.p, standoff_ratio=ug, apex_height_m=b.h,
-                             solved_standoff_m=t["s"], solved_force_n=t["force"],
-                             solved_rim_force_n=t["rim"], contact_fraction=b.x),
-                   equilibrium_rel_error=float(np.max(np.abs(t["rim"] - t["force"])
-                                                      / (b.p[:, None] * math.pi * radius_m ** 2))))
+        return cls(
+            mem,
+            float(head_radius_m),
+            p_lo,
+            p_hi,
+            u_min,
+            h_spline,
+            touch,
+            spl(fields["force"] / fs),
+            spl(fields["crad"] / radius_m),
+            spl(fields["vol"] / radius_m**3),
+            spl(fields["lam"]),
+            spl(fields["x"]),
+            grid={
+                "pressure_pa": b.p,
+                "standoff_ratio": ug,
+                "apex_height_m": b.h,
+                "solved_standoff_m": t["s"],
+                "solved_force_n": t["force"],
+                "solved_rim_force_n": t["rim"],
+                "contact_fraction": b.x,
+            },
+            equilibrium_rel_error=float(
+                np.max(np.abs(t["rim"] - t["force"]) / (b.p[:, None] * math.pi * radius_m**2))
+            ),
+        )
 
     # ------------------------------------------------------------------ evaluation helpers
     def _prep(self, pressure_pa, standoff_m):
-        p, s = np.broadcast_arrays(np.asarray(pressure_pa, dtype=float),
-                                   np.asarray(standoff_m, dtype=float))
+        p, s = np.broadcast_arrays(
+            np.asarray(pressure_pa, dtype=float), np.asarray(standoff_m, dtype=float)
+        )
         _check_pressure(p, self.p_min_pa, self.p_max_pa)
         if not np.all(np.isfinite(s)):
             raise ActuatorDomainError("standoff must be finite")
@@ -267,7 +321,8 @@ class TabulatedActuator:
             raise ActuatorDomainError(
                 f"standoff {float(s.flat[k]):.6g} m at {float(p.flat[k]):.6g} Pa is below the "
                 f"table's deepest indentation ({self.u_min * float(h.flat[k]):.6g} m = "
-                f"{self.u_min:.3f} x free apex height)")
+                f"{self.u_min:.3f} x free apex height)"
+            )
         return p, s, lp, h, u
 
     def _ev(self, spline, lp, u, dx=0, dy=0):
@@ -291,8 +346,10 @@ class TabulatedActuator:
         (below ``h(p_min)`` or above ``h(p_max)``); vectorised.
         """
         s = np.asarray(standoff_m, dtype=float)
-        hmin, hmax = float(np.exp(self._h(math.log(self.p_min_pa)))), float(
-            np.exp(self._h(math.log(self.p_max_pa))))
+        hmin, hmax = (
+            float(np.exp(self._h(math.log(self.p_min_pa)))),
+            float(np.exp(self._h(math.log(self.p_max_pa)))),
+        )
         ok = (s >= hmin) & (s <= hmax)
         out = np.full(s.shape, np.nan)
         if np.any(ok):
@@ -306,28 +363,28 @@ class TabulatedActuator:
 
     def normal_force_n(self, pressure_pa, standoff_m):
         """Normal force on the head (N), 0 before touching; broadcast over both inputs."""
-        p, s, lp, h, u = self._prep(pressure_pa, standoff_m)
+        _p, _s, lp, _h, u = self._prep(pressure_pa, standoff_m)
         return self._ev(self._force, lp, u) * self.membrane.force_scale_n
 
     def contact_radius_m(self, pressure_pa, standoff_m):
         """Deformed contact-patch radius ``c`` (m), 0 before touching."""
-        p, s, lp, h, u = self._prep(pressure_pa, standoff_m)
+        _p, _s, lp, _h, u = self._prep(pressure_pa, standoff_m)
         return np.maximum(self._ev(self._crad, lp, u), 0.0) * self.membrane.radius_m
 
     def volume_m3(self, pressure_pa, standoff_m):
         """Enclosed volume (m^3) at the pressure and standoff (free volume when not touching)."""
-        p, s, lp, h, u = self._prep(pressure_pa, standoff_m)
-        out = self._ev(self._vol, lp, np.minimum(u, 1.0 - 1e-12)) * self.membrane.radius_m ** 3
+        _p, _s, lp, _h, u = self._prep(pressure_pa, standoff_m)
+        out = self._ev(self._vol, lp, np.minimum(u, 1.0 - 1e-12)) * self.membrane.radius_m**3
         return out
 
     def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
         """``k_n = -dF_n/ds`` at fixed pressure (N/m), 0 before touching."""
-        p, s, lp, h, u = self._prep(pressure_pa, standoff_m)
+        _p, _s, lp, h, u = self._prep(pressure_pa, standoff_m)
         return -self._ev(self._force, lp, u, dy=1) / h * self.membrane.force_scale_n
 
     def force_gain_n_per_pa(self, pressure_pa, standoff_m):
         """``dF_n/dP`` at fixed standoff (N/Pa), 0 before touching."""
-        p, s, lp, h, u = self._prep(pressure_pa, standoff_m)
+        p, _s, lp, _h, u = self._prep(pressure_pa, standoff_m)
         f_lp = self._ev(self._force, lp, u, dx=1)
         f_u = self._ev(self._force, lp, u, dy=1)
         dlnh = self._h(lp, 1)
@@ -336,7 +393,7 @@ class TabulatedActuator:
 
     def contact_state(self, pressure_pa, standoff_m) -> ContactState:
         """All tabulated quantities at once (pole stretch and patch fraction interpolated)."""
-        p, s, lp, h, u = self._prep(pressure_pa, standoff_m)
+        p, s, lp, _h, u = self._prep(pressure_pa, standoff_m)
         fs, a = self.membrane.force_scale_n, self.membrane.radius_m
         inside = u < 1.0
         lam = np.where(inside, self._ev(self._lam, lp, u), 0.0)
@@ -344,20 +401,37 @@ class TabulatedActuator:
         if np.any(free):
             lam[free] = np.nan  # free states: solve with ClampedMembrane.free_state if needed
         f = self._ev(self._force, lp, u) * fs
-        return ContactState(p, s, f, np.maximum(self._ev(self._crad, lp, u), 0.0) * a, lam,
-                            np.maximum(self._ev(self._xc, lp, u), 0.0), f,
-                            self._ev(self._vol, lp, np.minimum(u, 1 - 1e-12)) * a ** 3, inside)
+        return ContactState(
+            p,
+            s,
+            f,
+            np.maximum(self._ev(self._crad, lp, u), 0.0) * a,
+            lam,
+            np.maximum(self._ev(self._xc, lp, u), 0.0),
+            f,
+            self._ev(self._vol, lp, np.minimum(u, 1 - 1e-12)) * a**3,
+            inside,
+        )
 
 
 @lru_cache(maxsize=64)
-def tabulated_actuator(energy: StrainEnergy, radius_m: float, thickness_m: float,
-                       ring_c4_pa: float = DEFAULT_RING_C4_PA,
-                       pressure_range_pa: tuple[float, float] = DEFAULT_PRESSURE_RANGE_PA,
-                       head_radius_m: float = math.inf) -> TabulatedActuator:
+def tabulated_actuator(
+    energy: StrainEnergy,
+    radius_m: float,
+    thickness_m: float,
+    ring_c4_pa: float = DEFAULT_RING_C4_PA,
+    pressure_range_pa: tuple[float, float] = DEFAULT_PRESSURE_RANGE_PA,
+    head_radius_m: float = math.inf,
+) -> TabulatedActuator:
     """Cached :meth:`TabulatedActuator.build` (one table per IAB type and head radius)."""
-    return TabulatedActuator.build(energy, radius_m, thickness_m, ring_c4_pa,
-                                   pressure_range_pa=tuple(pressure_range_pa),
-                                   head_radius_m=head_radius_m)
+    return TabulatedActuator.build(
+        energy,
+        radius_m,
+        thickness_m,
+        ring_c4_pa,
+        pressure_range_pa=tuple(pressure_range_pa),
+        head_radius_m=head_radius_m,
+    )
 
 
 @dataclass(frozen=True)
@@ -381,9 +455,14 @@ class MembraneActuator:
 
     @cached_property
     def membrane(self) -> ClampedMembrane:
-        return ClampedMembrane(self.energy.with_fibre(self.ring_c4_pa, math.pi / 2), self.radius_m,
-                               self.thickness_m, ring_core_fraction=self.ring_core_fraction,
-                               n_log=self.n_log, n_lin=self.n_lin)
+        return ClampedMembrane(
+            self.energy.with_fibre(self.ring_c4_pa, math.pi / 2),
+            self.radius_m,
+            self.thickness_m,
+            ring_core_fraction=self.ring_core_fraction,
+            n_log=self.n_log,
+            n_lin=self.n_lin,
+        )
 
     def free_apex_height_m(self, pressure_pa):
         """Free apex height (m) at each pressure (exact solve)."""
@@ -395,15 +474,24 @@ class MembraneActuator:
 
     def solve(self, pressure_pa, standoff_m) -> ContactState:
         """Solve contact states for broadcast arrays of pressure and standoff."""
-        p, s = np.broadcast_arrays(np.asarray(pressure_pa, dtype=float),
-                                   np.asarray(standoff_m, dtype=float))
+        p, s = np.broadcast_arrays(
+            np.asarray(pressure_pa, dtype=float), np.asarray(standoff_m, dtype=float)
+        )
         try:
             r = self.membrane.contact_state(p, s, self.head_radius_m)
         except InflationDomainError as exc:
             raise ActuatorDomainError(str(exc)) from None
-        return ContactState(p, s, r["normal_force_n"], r["contact_radius_m"], r["pole_stretch"],
-                            r["contact_fraction"], r["rim_force_n"], r["volume_m3"],
-                            r["in_contact"])
+        return ContactState(
+            p,
+            s,
+            r["normal_force_n"],
+            r["contact_radius_m"],
+            r["pole_stretch"],
+            r["contact_fraction"],
+            r["rim_force_n"],
+            r["volume_m3"],
+            r["in_contact"],
+        )
 
     def normal_force_n(self, pressure_pa, standoff_m):
         """Normal force (N), exact solve."""

@@ -25,11 +25,20 @@ import numpy as np
 from scipy import optimize
 
 from .energies import StrainEnergy, StrainEnergyError, make_energy
-from .membrane import ClampedMembrane, DEFAULT_RING_CORE_FRACTION, _EPS
+from .membrane import _EPS, DEFAULT_RING_CORE_FRACTION, ClampedMembrane
 from .sphere import InflationDomainError
 
-__all__ = ["BenchData", "CalibrationResult", "fit_bench", "FIT_PARAMETERS", "predict_bench",
-           "UniaxialFit", "fit_uniaxial", "uniaxial_nominal_stress_pa", "uniaxial_parameter_names"]
+__all__ = [
+    "FIT_PARAMETERS",
+    "BenchData",
+    "CalibrationResult",
+    "UniaxialFit",
+    "fit_bench",
+    "fit_uniaxial",
+    "predict_bench",
+    "uniaxial_nominal_stress_pa",
+    "uniaxial_parameter_names",
+]
 
 #: Fitted constants per model (the Yeoh and Ogden sets are identifiable from rich data only).
 FIT_PARAMETERS = {
@@ -111,7 +120,7 @@ class CalibrationResult:
 
 
 def _energy(model: str, names, values) -> StrainEnergy:
-    p = dict(zip(names, values))
+    p = dict(zip(names, values, strict=False))
     if model == "ogden":
         p = {"mu": [p["mu"]], "alpha": [p["alpha"]]}
     return make_energy(model, p)
@@ -130,9 +139,15 @@ class _Forward:
 
     def membrane(self, energy, c4):
         top = float(np.nanmax(self.d.pressure_pa))
-        return ClampedMembrane(energy.with_fibre(c4), self.a, self.h, ring_core_fraction=self.core,
-                               n_log=self.mesh[0], n_lin=self.mesh[1],
-                               max_scan_pressure_pa=1.05 * top)
+        return ClampedMembrane(
+            energy.with_fibre(c4),
+            self.a,
+            self.h,
+            ring_core_fraction=self.core,
+            n_log=self.mesh[0],
+            n_lin=self.mesh[1],
+            max_scan_pressure_pa=1.05 * top,
+        )
 
     def predict(self, energy, c4):
         d = self.d
@@ -193,7 +208,7 @@ class _Forward:
         r = m.contact_state(p, s, return_solution=True)
         if not np.all(r["in_contact"]):
             raise InflationDomainError("a force row's standoff is above the free apex height")
-        idx, xc, C, F = r["_solution"]
+        _idx, xc, C, F = r["_solution"]
         self.cache_contact = (xc, C, F)
         return r["normal_force_n"]
 
@@ -203,24 +218,41 @@ def _quality(meas, pred):
     if not np.any(ok):
         return math.nan, math.nan
     e = pred[ok] - meas[ok]
-    rmse = float(np.sqrt(np.mean(e ** 2)))
+    rmse = float(np.sqrt(np.mean(e**2)))
     ss = float(np.sum((meas[ok] - meas[ok].mean()) ** 2))
-    r2 = 1.0 - float(np.sum(e ** 2)) / ss if ss > 0 else math.nan
+    r2 = 1.0 - float(np.sum(e**2)) / ss if ss > 0 else math.nan
     return rmse, r2
 
 
-def predict_bench(data: BenchData, energy: StrainEnergy, radius_m: float, thickness_m: float,
-                  ring_c4_pa: float, *, ring_core_fraction: float = DEFAULT_RING_CORE_FRACTION,
-                  mesh=(24, 96)):
+def predict_bench(
+    data: BenchData,
+    energy: StrainEnergy,
+    radius_m: float,
+    thickness_m: float,
+    ring_c4_pa: float,
+    *,
+    ring_core_fraction: float = DEFAULT_RING_CORE_FRACTION,
+    mesh=(24, 96),
+):
     """Model apex heights and forces at the bench rows: ``(height_m, force_n)`` (NaN elsewhere)."""
-    return _Forward(data, radius_m, thickness_m, ring_core_fraction, mesh).predict(energy,
-                                                                                   ring_c4_pa)
+    return _Forward(data, radius_m, thickness_m, ring_core_fraction, mesh).predict(
+        energy, ring_c4_pa
+    )
 
 
-def fit_bench(data: BenchData, radius_m: float, thickness_m: float, *, model: str = "neo-hookean",
-              initial: dict | None = None, ring_c4_pa: float = 1.0e6, fit_ring: bool = True,
-              ring_core_fraction: float = DEFAULT_RING_CORE_FRACTION, mesh=(24, 96),
-              max_nfev: int = 60) -> CalibrationResult:
+def fit_bench(
+    data: BenchData,
+    radius_m: float,
+    thickness_m: float,
+    *,
+    model: str = "neo-hookean",
+    initial: dict | None = None,
+    ring_c4_pa: float = 1.0e6,
+    fit_ring: bool = True,
+    ring_core_fraction: float = DEFAULT_RING_CORE_FRACTION,
+    mesh=(24, 96),
+    max_nfev: int = 60,
+) -> CalibrationResult:
     """Least-squares fit of the membrane model to bench data.
 
     Parameters
@@ -246,25 +278,33 @@ def fit_bench(data: BenchData, radius_m: float, thickness_m: float, *, model: st
     if model not in FIT_PARAMETERS:
         raise ValueError(f"unknown model {model!r} (expected one of {', '.join(FIT_PARAMETERS)})")
     names = list(FIT_PARAMETERS[model])
-    defaults = {"mu": 7.2e4 if model == "neo-hookean" else 3.5e4, "alpha": 2.8, "c10": 3.6e4,
-                "c01": 3.0e3, "c20": 2.5e2, "c30": 2.3e1}
+    defaults = {
+        "mu": 7.2e4 if model == "neo-hookean" else 3.5e4,
+        "alpha": 2.8,
+        "c10": 3.6e4,
+        "c01": 3.0e3,
+        "c20": 2.5e2,
+        "c30": 2.3e1,
+    }
     start = {k: float((initial or {}).get(k, defaults[k])) for k in names}
     if any(not v > 0 for v in start.values()):
         raise ValueError("starting constants must be positive (they are fitted in log-space)")
     n_par = len(names) + (1 if fit_ring else 0)
     nh, nf = int(data.is_height.sum()), int(data.is_force.sum())
     if nh + nf < n_par + 1:
-        raise ValueError(f"{nh + nf} measurement rows cannot determine {n_par} parameters "
-                         f"(expected at least {n_par + 1})")
+        raise ValueError(
+            f"{nh + nf} measurement rows cannot determine {n_par} parameters "
+            f"(expected at least {n_par + 1})"
+        )
     fwd = _Forward(data, radius_m, thickness_m, ring_core_fraction, mesh)
-    scale_h = float(np.sqrt(np.nanmean(data.apex_height_m ** 2))) if nh else 1.0
-    scale_f = float(np.sqrt(np.nanmean(data.force_n ** 2))) if nf else 1.0
+    scale_h = float(np.sqrt(np.nanmean(data.apex_height_m**2))) if nh else 1.0
+    scale_f = float(np.sqrt(np.nanmean(data.force_n**2))) if nf else 1.0
     theta0 = np.log([start[k] for k in names] + ([ring_c4_pa] if fit_ring else []))
     big = 1e3
 
     def unpack(theta):
         vals = np.exp(theta)
-        energy = _energy(model, names, vals[:len(names)])
+        energy = _energy(model, names, vals[: len(names)])
         c4 = float(vals[-1]) if fit_ring else ring_c4_pa
         return energy, c4
 
@@ -274,21 +314,28 @@ def fit_bench(data: BenchData, radius_m: float, thickness_m: float, *, model: st
             hp, fp = fwd.predict(energy, c4)
         except (ValueError, RuntimeError):
             return np.full(nh + nf, big)
-        r = np.concatenate([(hp[data.is_height] - data.apex_height_m[data.is_height]) / scale_h,
-                            (fp[data.is_force] - data.force_n[data.is_force]) / scale_f])
+        r = np.concatenate(
+            [
+                (hp[data.is_height] - data.apex_height_m[data.is_height]) / scale_h,
+                (fp[data.is_force] - data.force_n[data.is_force]) / scale_f,
+            ]
+        )
         return np.where(np.isfinite(r), r, big)
 
     r0 = residuals(theta0)
     if np.all(r0 == big):
-        raise ValueError("the model cannot be evaluated at the starting parameters (snap-through "
-                         "or no contact); give other starting constants")
-    sol = optimize.least_squares(residuals, theta0, method="trf", x_scale=1.0, diff_step=1e-4,
-                                 max_nfev=max_nfev)
+        raise ValueError(
+            "the model cannot be evaluated at the starting parameters (snap-through "
+            "or no contact); give other starting constants"
+        )
+    sol = optimize.least_squares(
+        residuals, theta0, method="trf", x_scale=1.0, diff_step=1e-4, max_nfev=max_nfev
+    )
     energy, c4 = unpack(sol.x)
     hp, fp = fwd.predict(energy, c4)
     m = nh + nf
     dof = max(m - n_par, 1)
-    s2 = float(np.sum(sol.fun ** 2)) / dof
+    s2 = float(np.sum(sol.fun**2)) / dof
     try:
         cov = np.linalg.inv(sol.jac.T @ sol.jac) * s2
         se_log = np.sqrt(np.clip(np.diag(cov), 0.0, None))
@@ -296,14 +343,30 @@ def fit_bench(data: BenchData, radius_m: float, thickness_m: float, *, model: st
         se_log = np.full(n_par, np.inf)
     vals = np.exp(sol.x)
     keys = names + (["ring_c4"] if fit_ring else [])
-    std = {k: float(v * e) for k, v, e in zip(keys, vals, se_log)}
-    params = dict(zip(names, (float(v) for v in vals[:len(names)])))
+    std = {k: float(v * e) for k, v, e in zip(keys, vals, se_log, strict=False)}
+    params = dict(zip(names, (float(v) for v in vals[: len(names)]), strict=False))
     if model == "ogden":
         params = {"mu": [params["mu"]], "alpha": [params["alpha"]]}
     rh, r2h = _quality(data.apex_height_m, hp)
     rf, r2f = _quality(data.force_n, fp)
-    return CalibrationResult(model, params, float(c4), std, rh, rf, r2h, r2f, nh, nf,
-                             int(sol.nfev), bool(sol.success), str(sol.message), hp, fp, energy)
+    return CalibrationResult(
+        model,
+        params,
+        float(c4),
+        std,
+        rh,
+        rf,
+        r2h,
+        r2f,
+        nh,
+        nf,
+        int(sol.nfev),
+        bool(sol.success),
+        str(sol.message),
+        hp,
+        fp,
+        energy,
+    )
 
 
 # ---------------------------------------------------------------------------- uniaxial tensile fits
@@ -323,10 +386,12 @@ def uniaxial_parameter_names(model: str, terms: int = 1) -> tuple[str, ...]:
     energy, ``("mu1", ..., "mun", "alpha1", ..., "alphan")``.
     """
     if model == "ogden":
-        return (tuple(f"mu{i + 1}" for i in range(terms))
-                + tuple(f"alpha{i + 1}" for i in range(terms)))
-    return {"neo-hookean": ("mu",), "mooney-rivlin": ("c10", "c01"),
-            "yeoh": ("c10", "c20", "c30")}[model]
+        return tuple(f"mu{i + 1}" for i in range(terms)) + tuple(
+            f"alpha{i + 1}" for i in range(terms)
+        )
+    return {"neo-hookean": ("mu",), "mooney-rivlin": ("c10", "c01"), "yeoh": ("c10", "c20", "c30")}[
+        model
+    ]
 
 
 def _unchecked_energy(model: str, x) -> StrainEnergy:
@@ -348,7 +413,7 @@ def _params_dict(model: str, x) -> dict:
     if model == "ogden":
         n = len(x) // 2
         return {"mu": x[:n], "alpha": x[n:]}
-    return dict(zip(uniaxial_parameter_names(model), x))
+    return dict(zip(uniaxial_parameter_names(model), x, strict=False))
 
 
 def uniaxial_nominal_stress_pa(energy: StrainEnergy, stretch) -> np.ndarray:
@@ -372,7 +437,7 @@ def uniaxial_nominal_stress_pa(energy: StrainEnergy, stretch) -> np.ndarray:
     Paper eq 24 (``sigma_i = lam_i dW/dlam_i - p``); docs/model/mechanics.md "Tensile fits".
     """
     lam = np.asarray(stretch, dtype=float)
-    lat = lam ** -0.5
+    lat = lam**-0.5
     s1, _, s3 = energy.principal_stress_pa(lam, lat, lat)
     return (s1 - s3) / lam
 
@@ -436,20 +501,31 @@ class UniaxialFit:
 
     def nominal_stress_pa(self, stretch) -> np.ndarray:
         """The fitted curve at ``stretch`` (shape ``(...)``, Pa), valid for inflation or not."""
-        x = [self.params[k] for k in self.parameter_names] if self.model != "ogden" else \
-            list(self.params["mu"]) + list(self.params["alpha"])
+        x = (
+            [self.params[k] for k in self.parameter_names]
+            if self.model != "ogden"
+            else list(self.params["mu"]) + list(self.params["alpha"])
+        )
         return uniaxial_nominal_stress_pa(_unchecked_energy(self.model, x), stretch)
 
 
 def _linear_columns(model: str, lam, alphas=None) -> np.ndarray:
     """Stress of each unit constant (the stress is linear in the moduli), shape ``(n, k)``."""
     if model == "ogden":
-        return np.stack([uniaxial_nominal_stress_pa(StrainEnergy("ogden", ogden_mu=(1.0,),
-                                                                 ogden_alpha=(a,)), lam)
-                         for a in alphas], axis=-1)
+        return np.stack(
+            [
+                uniaxial_nominal_stress_pa(
+                    StrainEnergy("ogden", ogden_mu=(1.0,), ogden_alpha=(a,)), lam
+                )
+                for a in alphas
+            ],
+            axis=-1,
+        )
     k = len(uniaxial_parameter_names(model))
-    return np.stack([uniaxial_nominal_stress_pa(_unchecked_energy(model, np.eye(k)[i]), lam)
-                     for i in range(k)], axis=-1)
+    return np.stack(
+        [uniaxial_nominal_stress_pa(_unchecked_energy(model, np.eye(k)[i]), lam) for i in range(k)],
+        axis=-1,
+    )
 
 
 def _ogden_starts(lam, y, sw, terms, keep=3):
@@ -477,8 +553,15 @@ def _ogden_bounds(x0):
     return lo, hi
 
 
-def fit_uniaxial(stretch, nominal_stress_pa, model: str, *, max_stretch: float | None = None,
-                 weights=None, terms: int = 1) -> UniaxialFit:
+def fit_uniaxial(
+    stretch,
+    nominal_stress_pa,
+    model: str,
+    *,
+    max_stretch: float | None = None,
+    weights=None,
+    terms: int = 1,
+) -> UniaxialFit:
     """Least-squares fit of a strain energy to an incompressible uniaxial tensile curve.
 
     Parameters
@@ -528,8 +611,10 @@ def fit_uniaxial(stretch, nominal_stress_pa, model: str, *, max_stretch: float |
     lam_all = np.asarray(stretch, dtype=float)
     y_all = np.asarray(nominal_stress_pa, dtype=float)
     if lam_all.ndim != 1 or lam_all.shape != y_all.shape:
-        raise ValueError(f"stretch and stress must be 1-D arrays of one length (got shapes "
-                         f"{lam_all.shape} and {y_all.shape})")
+        raise ValueError(
+            f"stretch and stress must be 1-D arrays of one length (got shapes "
+            f"{lam_all.shape} and {y_all.shape})"
+        )
     if not (np.all(np.isfinite(lam_all)) and np.all(np.isfinite(y_all))):
         raise ValueError("stretch and stress must be finite")
     if np.any(lam_all <= 0):
@@ -544,8 +629,10 @@ def fit_uniaxial(stretch, nominal_stress_pa, model: str, *, max_stretch: float |
     k = len(names)
     if lam.size < k + 1:
         limit = "" if max_stretch is None else f" up to stretch {float(max_stretch):g}"
-        raise ValueError(f"{lam.size} points{limit} cannot determine {k} constants of {model} "
-                         f"(expected at least {k + 1})")
+        raise ValueError(
+            f"{lam.size} points{limit} cannot determine {k} constants of {model} "
+            f"(expected at least {k + 1})"
+        )
     sw = np.sqrt(w)
     if model == "ogden":
         starts = _ogden_starts(lam, y, sw, int(terms), keep=1 if terms == 1 else 3)
@@ -563,14 +650,23 @@ def fit_uniaxial(stretch, nominal_stress_pa, model: str, *, max_stretch: float |
         scale = np.where(np.abs(x0) > 0, np.abs(x0), 1.0)
         bounds = _ogden_bounds(x0) if model == "ogden" else (-np.inf, np.inf)
         with np.errstate(over="ignore", invalid="ignore"):
-            trial = optimize.least_squares(residuals, x0, jac="3-point", x_scale=scale,
-                                           method="trf", bounds=bounds, xtol=1e-12, ftol=1e-12,
-                                           gtol=1e-12, max_nfev=2000)
+            trial = optimize.least_squares(
+                residuals,
+                x0,
+                jac="3-point",
+                x_scale=scale,
+                method="trf",
+                bounds=bounds,
+                xtol=1e-12,
+                ftol=1e-12,
+                gtol=1e-12,
+                max_nfev=2000,
+            )
         if sol is None or trial.cost < sol.cost:
             sol, sol_scale = trial, scale
     x = sol.x
     dof = max(lam.size - k, 1)
-    s2 = float(np.sum(sol.fun ** 2)) / dof
+    s2 = float(np.sum(sol.fun**2)) / dof
     # Invert in the scaled parameters u = x / scale (J_u = J_x diag(scale)): well conditioned.
     # A (numerically) rank-deficient Jacobian means the data do not determine the constants
     # (e.g. two Ogden terms with coincident exponents): their standard errors are infinite.
@@ -590,6 +686,21 @@ def fit_uniaxial(stretch, nominal_stress_pa, model: str, *, max_stretch: float |
         valid, reason = True, None
     except StrainEnergyError as exc:
         energy, valid, reason = None, False, str(exc)
-    return UniaxialFit(model, params, std, names, cov, rmse, r2, int(lam.size),
-                       (float(lam.min()), float(lam.max())), valid, reason, energy, int(terms),
-                       bool(sol.success), int(sol.nfev), str(sol.message))
+    return UniaxialFit(
+        model,
+        params,
+        std,
+        names,
+        cov,
+        rmse,
+        r2,
+        int(lam.size),
+        (float(lam.min()), float(lam.max())),
+        valid,
+        reason,
+        energy,
+        int(terms),
+        bool(sol.success),
+        int(sol.nfev),
+        str(sol.message),
+    )

@@ -28,11 +28,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = [
+    "CHECK_MAX_STRETCH",
+    "MODELS",
     "StrainEnergy",
     "StrainEnergyError",
     "make_energy",
-    "MODELS",
-    "CHECK_MAX_STRETCH",
 ]
 
 MODELS = ("neo-hookean", "mooney-rivlin", "yeoh", "ogden")
@@ -64,7 +64,9 @@ def _as_list(name: str, value) -> tuple[float, ...]:
     except (TypeError, ValueError):
         raise StrainEnergyError(f"{name} must be a list of numbers (got {value!r})") from None
     if not items or not all(math.isfinite(v) for v in items):
-        raise StrainEnergyError(f"{name} must be a non-empty list of finite numbers (got {value!r})")
+        raise StrainEnergyError(
+            f"{name} must be a non-empty list of finite numbers (got {value!r})"
+        )
     return tuple(items)
 
 
@@ -104,7 +106,9 @@ class StrainEnergy:
     def shear_modulus_pa(self) -> float:
         """Initial (small-strain) shear modulus ``mu`` of the matrix (Pa); ``E = 3 mu``."""
         if self.model == "ogden":
-            return 0.5 * float(sum(m * a for m, a in zip(self.ogden_mu, self.ogden_alpha)))
+            return 0.5 * float(
+                sum(m * a for m, a in zip(self.ogden_mu, self.ogden_alpha, strict=False))
+            )
         return 2.0 * (self.c1_terms[0] + self.c2_terms)
 
     @property
@@ -113,10 +117,18 @@ class StrainEnergy:
         c = math.cos(self.fibre_angle_rad) ** 2
         return (c, 1.0 - c)
 
-    def with_fibre(self, c4_pa: float, fibre_angle_rad: float = math.pi / 2) -> "StrainEnergy":
+    def with_fibre(self, c4_pa: float, fibre_angle_rad: float = math.pi / 2) -> StrainEnergy:
         """The same matrix with a different fibre term (validated as :func:`make_energy` does)."""
-        out = StrainEnergy(self.model, self.c1_terms, self.c2_terms, self.ogden_mu,
-                           self.ogden_alpha, float(c4_pa), float(fibre_angle_rad), dict(self.params))
+        out = StrainEnergy(
+            self.model,
+            self.c1_terms,
+            self.c2_terms,
+            self.ogden_mu,
+            self.ogden_alpha,
+            float(c4_pa),
+            float(fibre_angle_rad),
+            dict(self.params),
+        )
         _validate(out)
         return out
 
@@ -138,16 +150,18 @@ class StrainEnergy:
         """Strain energy per unit reference volume (J/m^3) at principal stretches (broadcast)."""
         l1, l2, l3 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (l1, l2, l3)))
         if self.model == "ogden":
-            w = sum(m / a * (l1 ** a + l2 ** a + l3 ** a - 3.0)
-                    for m, a in zip(self.ogden_mu, self.ogden_alpha))
+            w = sum(
+                m / a * (l1**a + l2**a + l3**a - 3.0)
+                for m, a in zip(self.ogden_mu, self.ogden_alpha, strict=False)
+            )
         else:
-            x = l1 ** 2 + l2 ** 2 + l3 ** 2 - 3.0
-            y = l1 ** -2 + l2 ** -2 + l3 ** -2 - 3.0
+            x = l1**2 + l2**2 + l3**2 - 3.0
+            y = l1**-2 + l2**-2 + l3**-2 - 3.0
             a1, a2, a3 = self.c1_terms
-            w = a1 * x + a2 * x ** 2 + a3 * x ** 3 + self.c2_terms * y
+            w = a1 * x + a2 * x**2 + a3 * x**3 + self.c2_terms * y
         if self.c4_pa:
             m1, m2 = self.fibre_weights
-            i4 = m1 * l1 ** 2 + m2 * l2 ** 2
+            i4 = m1 * l1**2 + m2 * l2**2
             w = w + 0.5 * self.c4_pa * np.where(i4 > 1.0, (i4 - 1.0) ** 2, 0.0) * fibre_scale
         return w
 
@@ -174,7 +188,7 @@ class StrainEnergy:
         hd = [zero.copy(), zero.copy(), zero.copy()]
         ho = {(0, 1): zero.copy(), (0, 2): zero.copy(), (1, 2): zero.copy()}
         if self.model == "ogden":
-            for m, a in zip(self.ogden_mu, self.ogden_alpha):
+            for m, a in zip(self.ogden_mu, self.ogden_alpha, strict=False):
                 for i in range(3):
                     g[i] = g[i] + m * ls[i] ** (a - 1.0)
                     hd[i] = hd[i] + m * (a - 1.0) * ls[i] ** (a - 2.0)
@@ -185,10 +199,10 @@ class StrainEnergy:
             for i in range(3):
                 g[i] = 2.0 * f1 * ls[i] - 2.0 * c01 * ls[i] ** -3
                 hd[i] = 4.0 * f2 * ls[i] ** 2 + 2.0 * f1 + 6.0 * c01 * ls[i] ** -4
-            for (i, j) in ho:
+            for i, j in ho:
                 ho[(i, j)] = 4.0 * f2 * ls[i] * ls[j]
         if self.c4_pa:
-            m = self.fibre_weights + (0.0,)
+            m = (*self.fibre_weights, 0.0)
             i4 = m[0] * ls[0] ** 2 + m[1] * ls[1] ** 2
             h1, h2 = self._fibre(i4, fibre_scale)
             for i in range(2):
@@ -262,10 +276,10 @@ class StrainEnergy:
         c01 = self.c2_terms
         if c01:
             l12 = l1 * l2
-            m1 = m1 + c01 * 2.0 * (l12 * l2 - i1 ** 3)
-            m2 = m2 + c01 * 2.0 * (l12 * l1 - i2 ** 3)
-            m11 = m11 + c01 * (6.0 * i1 ** 4 + 2.0 * l2 * l2)
-            m22 = m22 + c01 * (6.0 * i2 ** 4 + 2.0 * l1 * l1)
+            m1 = m1 + c01 * 2.0 * (l12 * l2 - i1**3)
+            m2 = m2 + c01 * 2.0 * (l12 * l1 - i2**3)
+            m11 = m11 + c01 * (6.0 * i1**4 + 2.0 * l2 * l2)
+            m22 = m22 + c01 * (6.0 * i2**4 + 2.0 * l1 * l1)
             m12 = m12 + c01 * 4.0 * l12
         if self.c4_pa:
             c, s = self.fibre_weights
@@ -285,16 +299,15 @@ class StrainEnergy:
     def sphere_tension(self, lam):
         """``dWs/dlam`` for ``Ws(lam) = W(lam, lam, lam^-2)`` (Pa), shape of ``lam``."""
         lam = np.asarray(lam, dtype=float)
-        return self.sphere_integrand(lam) * (lam ** 3 - 1.0)
+        return self.sphere_integrand(lam) * (lam**3 - 1.0)
 
     def sphere_tension_derivative(self, lam):
         """``d^2 Ws / dlam^2`` (Pa), shape of ``lam``."""
         lam = np.asarray(lam, dtype=float)
-        l3 = lam ** -2
-        (w1, w2, w3), (w11, w22, w33, w12, w13, w23) = self.partials(lam, lam, l3)
-        d3 = -2.0 * lam ** -3
-        return (w11 + w22 + 2.0 * w12 + 2.0 * d3 * (w13 + w23) + d3 * d3 * w33
-                + 6.0 * lam ** -4 * w3)
+        l3 = lam**-2
+        (_w1, _w2, w3), (w11, w22, w33, w12, w13, w23) = self.partials(lam, lam, l3)
+        d3 = -2.0 * lam**-3
+        return w11 + w22 + 2.0 * w12 + 2.0 * d3 * (w13 + w23) + d3 * d3 * w33 + 6.0 * lam**-4 * w3
 
     def sphere_integrand(self, lam):
         """``Ws'(lam) / (lam^3 - 1)`` (Pa), the radial-equilibrium integrand, without cancellation.
@@ -308,7 +321,7 @@ class StrainEnergy:
             ln = np.log(lam)
             den = np.expm1(3.0 * ln)
             small = np.abs(ln) < 1e-12
-            for m, a in zip(self.ogden_mu, self.ogden_alpha):
+            for m, a in zip(self.ogden_mu, self.ogden_alpha, strict=False):
                 with np.errstate(invalid="ignore", divide="ignore"):
                     ratio = np.where(small, a, np.expm1(3.0 * a * ln) / np.where(small, 1.0, den))
                 out = out + 2.0 * m * lam ** (-2.0 * a - 1.0) * ratio
@@ -324,16 +337,18 @@ class StrainEnergy:
             out = (lam * lam * lam + 1.0) * (inv2 * inv) * (4.0 * f1 * inv2 + 4.0 * self.c2_terms)
         if self.c4_pa:
             # In the equibiaxial state I4 = lam^2 for every fibre angle in the tangent plane.
-            out = out + np.where(lam > 1.0,
-                                 2.0 * self.c4_pa * lam * (lam + 1.0) / (lam ** 2 + lam + 1.0), 0.0)
+            out = out + np.where(
+                lam > 1.0, 2.0 * self.c4_pa * lam * (lam + 1.0) / (lam**2 + lam + 1.0), 0.0
+            )
         return out
 
     def describe(self) -> str:
         """A short human description, e.g. ``yeoh C10=36 kPa C20=250 Pa ...``."""
         if self.model == "ogden":
-            core = "ogden " + " ".join(f"mu{k + 1}={m:.4g} Pa alpha{k + 1}={a:.4g}"
-                                         for k, (m, a) in enumerate(zip(self.ogden_mu,
-                                                                        self.ogden_alpha)))
+            core = "ogden " + " ".join(
+                f"mu{k + 1}={m:.4g} Pa alpha{k + 1}={a:.4g}"
+                for k, (m, a) in enumerate(zip(self.ogden_mu, self.ogden_alpha, strict=False))
+            )
         elif self.model == "neo-hookean":
             core = f"neo-hookean mu={self.shear_modulus_pa:.4g} Pa"
         elif self.model == "mooney-rivlin":
@@ -342,7 +357,9 @@ class StrainEnergy:
             a1, a2, a3 = self.c1_terms
             core = f"yeoh C10={a1:.4g} Pa C20={a2:.4g} Pa C30={a3:.4g} Pa"
         if self.c4_pa:
-            core += f" + fibre C4={self.c4_pa:.4g} Pa at {math.degrees(self.fibre_angle_rad):.4g} deg"
+            core += (
+                f" + fibre C4={self.c4_pa:.4g} Pa at {math.degrees(self.fibre_angle_rad):.4g} deg"
+            )
         return core
 
 
@@ -355,9 +372,14 @@ _KEYS = {
 _FIBRE_KEYS = {"c4", "fibre_angle"}
 
 
-def make_energy(model: str, params: dict, *, c4_pa: float | None = None,
-                fibre_angle_rad: float | None = None,
-                check_max_stretch: float = CHECK_MAX_STRETCH) -> StrainEnergy:
+def make_energy(
+    model: str,
+    params: dict,
+    *,
+    c4_pa: float | None = None,
+    fibre_angle_rad: float | None = None,
+    check_max_stretch: float = CHECK_MAX_STRETCH,
+) -> StrainEnergy:
     """Build and validate a strain energy.
 
     Parameters
@@ -392,8 +414,9 @@ def make_energy(model: str, params: dict, *, c4_pa: float | None = None,
     Paper eqs 2–4; docs/model.md "Material".
     """
     if not isinstance(model, str) or model.lower() not in MODELS:
-        raise StrainEnergyError(f"unknown material model {model!r} (expected one of "
-                                f"{', '.join(MODELS)})")
+        raise StrainEnergyError(
+            f"unknown material model {model!r} (expected one of {', '.join(MODELS)})"
+        )
     model = model.lower()
     if not isinstance(params, dict):
         raise StrainEnergyError(f"material parameters must be a mapping (got {params!r})")
@@ -402,15 +425,20 @@ def make_energy(model: str, params: dict, *, c4_pa: float | None = None,
     unknown = set(p) - required - optional - _FIBRE_KEYS
     if unknown:
         allowed = sorted(required | optional | _FIBRE_KEYS)
-        raise StrainEnergyError(f"unknown parameter(s) {', '.join(sorted(unknown))} for {model} "
-                                f"(expected {', '.join(allowed)})")
+        raise StrainEnergyError(
+            f"unknown parameter(s) {', '.join(sorted(unknown))} for {model} "
+            f"(expected {', '.join(allowed)})"
+        )
     missing = required - set(p)
     if missing:
         raise StrainEnergyError(f"{model} needs parameter(s) {', '.join(sorted(missing))}")
     c4 = _as_float("c4", p.get("c4", 0.0)) if c4_pa is None else _as_float("c4", c4_pa)
-    ang = (_as_float("fibre_angle", p.get("fibre_angle", math.pi / 2)) if fibre_angle_rad is None
-           else _as_float("fibre_angle", fibre_angle_rad))
-    kw: dict = dict(c4_pa=c4, fibre_angle_rad=ang, params=dict(params))
+    ang = (
+        _as_float("fibre_angle", p.get("fibre_angle", math.pi / 2))
+        if fibre_angle_rad is None
+        else _as_float("fibre_angle", fibre_angle_rad)
+    )
+    kw: dict = {"c4_pa": c4, "fibre_angle_rad": ang, "params": dict(params)}
     if model == "neo-hookean":
         mu = _as_float("mu", p["mu"])
         energy = StrainEnergy(model, c1_terms=(mu / 2.0, 0.0, 0.0), **kw)
@@ -418,8 +446,9 @@ def make_energy(model: str, params: dict, *, c4_pa: float | None = None,
         has_c = {"c1", "c2"} & set(p)
         has_ij = {"c10", "c01"} & set(p)
         if has_c and has_ij:
-            raise StrainEnergyError("give mooney-rivlin either c10, c01 or the paper's c1, c2, "
-                                    "not both")
+            raise StrainEnergyError(
+                "give mooney-rivlin either c10, c01 or the paper's c1, c2, not both"
+            )
         if has_c:
             if "c1" not in p:
                 raise StrainEnergyError("mooney-rivlin needs c1 (with c2)")
@@ -433,22 +462,33 @@ def make_energy(model: str, params: dict, *, c4_pa: float | None = None,
         if c01 < 0.0:
             # equibiaxial wall tension ~ (lam - lam^-5)(C10 + C01 lam^2): negative beyond this stretch
             lam = (c10 / -c01) ** 0.5 if c10 > 0 else 0.0
-            where = (f"above an equibiaxial stretch of {lam:.3g}" if lam > 1.0
-                     else "at every stretch (C10 + C01 < 0)")
+            where = (
+                f"above an equibiaxial stretch of {lam:.3g}"
+                if lam > 1.0
+                else "at every stretch (C10 + C01 < 0)"
+            )
             raise StrainEnergyError(
                 f"mooney-rivlin C01 = {c01:.4g} Pa < 0 (a uniaxial fit) makes the inflation "
-                f"pressure negative {where}; use C01 >= 0 or a yeoh/ogden fit")
+                f"pressure negative {where}; use C01 >= 0 or a yeoh/ogden fit"
+            )
         energy = StrainEnergy(model, c1_terms=(c10, 0.0, 0.0), c2_terms=c01, **kw)
     elif model == "yeoh":
-        energy = StrainEnergy(model, c1_terms=(_as_float("c10", p["c10"]),
-                                               _as_float("c20", p.get("c20", 0.0)),
-                                               _as_float("c30", p.get("c30", 0.0))), **kw)
+        energy = StrainEnergy(
+            model,
+            c1_terms=(
+                _as_float("c10", p["c10"]),
+                _as_float("c20", p.get("c20", 0.0)),
+                _as_float("c30", p.get("c30", 0.0)),
+            ),
+            **kw,
+        )
     else:
         mu = _as_list("mu", p["mu"])
         alpha = _as_list("alpha", p["alpha"])
         if len(mu) != len(alpha):
-            raise StrainEnergyError(f"ogden mu and alpha must have the same length (got {len(mu)} "
-                                    f"and {len(alpha)})")
+            raise StrainEnergyError(
+                f"ogden mu and alpha must have the same length (got {len(mu)} and {len(alpha)})"
+            )
         if any(a == 0.0 for a in alpha):
             raise StrainEnergyError("ogden alpha values must be non-zero")
         energy = StrainEnergy(model, ogden_mu=mu, ogden_alpha=alpha, **kw)
@@ -459,8 +499,9 @@ def make_energy(model: str, params: dict, *, c4_pa: float | None = None,
 def _validate(energy: StrainEnergy, max_stretch: float = CHECK_MAX_STRETCH) -> None:
     mu = energy.shear_modulus_pa
     if not mu > 0.0:
-        raise StrainEnergyError(f"{energy.model}: the initial shear modulus must be positive "
-                                f"(got {mu:.4g} Pa)")
+        raise StrainEnergyError(
+            f"{energy.model}: the initial shear modulus must be positive (got {mu:.4g} Pa)"
+        )
     if energy.c4_pa < 0.0:
         raise StrainEnergyError(f"fibre stiffness c4 must be >= 0 (got {energy.c4_pa:.4g} Pa)")
     lam = np.linspace(1.0, max_stretch, 2001)[1:]
@@ -471,18 +512,21 @@ def _validate(energy: StrainEnergy, max_stretch: float = CHECK_MAX_STRETCH) -> N
     if bad.size:
         raise StrainEnergyError(
             f"{energy.describe()}: inflation pressure is not positive at equibiaxial stretch "
-            f"{lam[bad[0]]:.3g} (expected a positive wall tension up to stretch {max_stretch:g})")
+            f"{lam[bad[0]]:.3g} (expected a positive wall tension up to stretch {max_stretch:g})"
+        )
     slope = energy.sphere_tension_derivative(lam)
     bad = np.nonzero(~(slope > 0.0))[0]
     if bad.size:
         raise StrainEnergyError(
             f"{energy.describe()}: the equibiaxial wall tension decreases at stretch "
             f"{lam[bad[0]]:.3g} (material softening makes the inflation curve non-monotone; "
-            f"expected increasing tension up to stretch {max_stretch:g})")
+            f"expected increasing tension up to stretch {max_stretch:g})"
+        )
     # Planar tension (the clamped rim: hoop stretch 1) must also be positive and increasing.
     m1, _, m11, _, _ = energy.membrane_derivatives(lam, np.ones_like(lam))
     bad = np.nonzero(~((m1 > 0.0) & (m11 > 0.0)))[0]
     if bad.size:
         raise StrainEnergyError(
             f"{energy.describe()}: planar (strip) tension is not positive and increasing at "
-            f"stretch {lam[bad[0]]:.3g} (expected up to stretch {max_stretch:g})")
+            f"stretch {lam[bad[0]]:.3g} (expected up to stretch {max_stretch:g})"
+        )

@@ -50,13 +50,13 @@ from .energies import StrainEnergy
 from .sphere import InflationDomainError, LimitPoint
 
 __all__ = [
-    "ClampedMembrane",
-    "MembraneState",
-    "MembraneProfile",
     "DEFAULT_RING_CORE_FRACTION",
+    "ClampedMembrane",
+    "MembraneProfile",
+    "MembraneState",
+    "foppl_hencky_apex",
     "shoot_free_scalar",
     "solve_free_bvp",
-    "foppl_hencky_apex",
 ]
 
 #: Radius (fraction of the disc radius) of the unreinforced centre of the ring pattern.
@@ -164,10 +164,14 @@ class ClampedMembrane:
         for name in ("radius_m", "thickness_m"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
-                raise InflationDomainError(f"{name.replace('_m', '')} must be positive (got {v:g} m)")
+                raise InflationDomainError(
+                    f"{name.replace('_m', '')} must be positive (got {v:g} m)"
+                )
         if self.thickness_m >= self.radius_m:
-            raise InflationDomainError(f"thickness {self.thickness_m:g} m must be much smaller than "
-                                       f"the radius {self.radius_m:g} m (membrane model)")
+            raise InflationDomainError(
+                f"thickness {self.thickness_m:g} m must be much smaller than "
+                f"the radius {self.radius_m:g} m (membrane model)"
+            )
         if not (0.0 < self.ring_core_fraction < 1.0):
             raise InflationDomainError("ring_core_fraction must be in (0, 1)")
 
@@ -196,7 +200,7 @@ class ClampedMembrane:
 
     def fibre_density(self, x):
         """Ring density at reference radius fraction ``x`` (0 at the pole, -> 1 outside the core)."""
-        return -np.expm1(-(np.asarray(x, dtype=float) / self.ring_core_fraction) ** 2)
+        return -np.expm1(-((np.asarray(x, dtype=float) / self.ring_core_fraction) ** 2))
 
     def _derivs(self, l1, l2, x):
         w = self.fibre_density(x) if self.energy.c4_pa else 1.0
@@ -233,8 +237,9 @@ class ClampedMembrane:
         for a plane) are 1-D arrays of one length ``B``. Returns a dict of end values (and the
         node-wise profile when ``profile``).
         """
-        lam0, pbar, xc, khead = (np.asarray(v, dtype=float) for v in
-                                 np.broadcast_arrays(lam0, pbar, xc, khead))
+        lam0, pbar, xc, khead = (
+            np.asarray(v, dtype=float) for v in np.broadcast_arrays(lam0, pbar, xc, khead)
+        )
         n = lam0.shape[0]
         alive = np.ones(n, dtype=bool)
         # a failed (curled, compressed or blown-up) shot counts as "rim not reached": -1
@@ -264,23 +269,35 @@ class ClampedMembrane:
                 k2 = f(xa_safe + 0.5 * h, y[0] + 0.5 * h * k1[0], y[1] + 0.5 * h * k1[1])
                 k3 = f(xa_safe + 0.5 * h, y[0] + 0.5 * h * k2[0], y[1] + 0.5 * h * k2[1])
                 k4 = f(xa_safe + h, y[0] + h * k3[0], y[1] + h * k3[1])
-                upd = [yy + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-                       for yy, a1, a2, a3, a4 in zip(y, k1, k2, k3, k4)]
+                upd = [
+                    yy + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+                    for yy, a1, a2, a3, a4 in zip(y, k1, k2, k3, k4, strict=False)
+                ]
                 ok = has_contact & alive
-                l1, l2, zeta, vol = (np.where(ok, u, yy) for u, yy in zip(upd, y))
+                l1, l2, zeta, vol = (np.where(ok, u, yy) for u, yy in zip(upd, y, strict=False))
                 bad = ok & ~((l1 > 0.05) & (l2 > 0.05) & (l1 < 50.0) & (l2 < 50.0))
                 alive &= ~bad
                 l1 = np.where(alive, l1, 1.0)
                 l2 = np.where(alive, l2, 1.0)
                 if profile:
-                    prof.append((xa + h, l1.copy(), l2.copy(),
-                                 np.arcsin(np.clip(-khead * (xa + h) * l2, -1, 1)), zeta.copy()))
+                    prof.append(
+                        (
+                            xa + h,
+                            l1.copy(),
+                            l2.copy(),
+                            np.arcsin(np.clip(-khead * (xa + h) * l2, -1, 1)),
+                            zeta.copy(),
+                        )
+                    )
         # contact edge quantities
         x_edge = np.where(has_contact, xc, _EPS)
         m1e, m2e, _, _, _ = self._derivs(l1, l2, x_edge)
         r_edge = np.where(has_contact, xc * l2, 0.0)
-        psi = np.where(has_contact, np.arcsin(np.clip(-khead * r_edge, -1.0, 1.0)),
-                       pbar * lam0 ** 2 * _EPS / (m1e + m2e))
+        psi = np.where(
+            has_contact,
+            np.arcsin(np.clip(-khead * r_edge, -1.0, 1.0)),
+            pbar * lam0**2 * _EPS / (m1e + m2e),
+        )
         t1_edge = np.where(has_contact, m1e / l2, 0.0)
         # free part
         xi = self._xi
@@ -291,34 +308,50 @@ class ClampedMembrane:
             h = span * (xi[k + 1] - xi[k])
             y = (l1, l2, psi, zeta, vol)
             k1 = self._free_rhs(xa, l1, l2, psi, pbar)
-            y2 = [yy + 0.5 * h * kk for yy, kk in zip(y, k1)]
+            y2 = [yy + 0.5 * h * kk for yy, kk in zip(y, k1, strict=False)]
             k2 = self._free_rhs(xa + 0.5 * h, y2[0], y2[1], y2[2], pbar)
-            y3 = [yy + 0.5 * h * kk for yy, kk in zip(y, k2)]
+            y3 = [yy + 0.5 * h * kk for yy, kk in zip(y, k2, strict=False)]
             k3 = self._free_rhs(xa + 0.5 * h, y3[0], y3[1], y3[2], pbar)
-            y4 = [yy + h * kk for yy, kk in zip(y, k3)]
+            y4 = [yy + h * kk for yy, kk in zip(y, k3, strict=False)]
             k4 = self._free_rhs(xa + h, y4[0], y4[1], y4[2], pbar)
-            upd = [yy + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-                   for yy, a1, a2, a3, a4 in zip(y, k1, k2, k3, k4)]
-            l1, l2, psi, zeta, vol = (np.where(alive, u, yy) for u, yy in zip(upd, y))
-            bad = alive & ~((l1 > 0.05) & (l2 > 0.05) & (l1 < 50.0) & (l2 < 50.0)
-                            & (np.abs(psi) < _PSI_DEAD) & np.isfinite(l1)
-                            & np.isfinite(l2) & np.isfinite(psi))
+            upd = [
+                yy + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+                for yy, a1, a2, a3, a4 in zip(y, k1, k2, k3, k4, strict=False)
+            ]
+            l1, l2, psi, zeta, vol = (np.where(alive, u, yy) for u, yy in zip(upd, y, strict=False))
+            bad = alive & ~(
+                (l1 > 0.05)
+                & (l2 > 0.05)
+                & (l1 < 50.0)
+                & (l2 < 50.0)
+                & (np.abs(psi) < _PSI_DEAD)
+                & np.isfinite(l1)
+                & np.isfinite(l2)
+                & np.isfinite(psi)
+            )
             alive &= ~bad
             l1 = np.where(alive, l1, 1.0)
             l2 = np.where(alive, l2, 1.0)
             psi = np.where(alive, psi, 0.0)
             if profile:
                 prof.append((xa + h, l1.copy(), l2.copy(), psi.copy(), zeta.copy()))
-        m1r, m2r, _, _, _ = self._derivs(l1, l2, np.ones(n))
+        m1r, _m2r, _, _, _ = self._derivs(l1, l2, np.ones(n))
         t1_rim = m1r / l2
         residual = np.where(alive, l2 - 1.0, dead_sign)
-        force = pbar * np.pi * r_edge ** 2 - 2.0 * np.pi * r_edge * t1_edge * np.sin(
-            np.where(has_contact, psi_edge_from(khead, r_edge), 0.0))
+        force = pbar * np.pi * r_edge**2 - 2.0 * np.pi * r_edge * t1_edge * np.sin(
+            np.where(has_contact, psi_edge_from(khead, r_edge), 0.0)
+        )
         rim_force = pbar * np.pi - 2.0 * np.pi * t1_rim * np.sin(psi)
-        out = dict(residual=residual, alive=alive, height=zeta, volume=vol + np.pi * 0.0,
-                   force=np.where(has_contact, force, 0.0),
-                   rim_force=np.where(alive, rim_force, np.nan), contact_radius=r_edge,
-                   psi_rim=psi)
+        out = {
+            "residual": residual,
+            "alive": alive,
+            "height": zeta,
+            "volume": vol + np.pi * 0.0,
+            "force": np.where(has_contact, force, 0.0),
+            "rim_force": np.where(alive, rim_force, np.nan),
+            "contact_radius": r_edge,
+            "psi_rim": psi,
+        }
         if profile:
             out["profile"] = prof
         return out
@@ -338,8 +371,11 @@ class ClampedMembrane:
             a, b, ga, gb = lo[active], hi[active], glo[active], ghi[active]
             with np.errstate(divide="ignore", invalid="ignore"):
                 cand = (a * gb - b * ga) / (gb - ga)
-            cand = np.where(np.isfinite(cand) & (cand > np.minimum(a, b))
-                            & (cand < np.maximum(a, b)), cand, 0.5 * (a + b))
+            cand = np.where(
+                np.isfinite(cand) & (cand > np.minimum(a, b)) & (cand < np.maximum(a, b)),
+                cand,
+                0.5 * (a + b),
+            )
             res = fun(cand, active)
             g = res["residual"]
             for key, val in res.items():
@@ -362,8 +398,9 @@ class ClampedMembrane:
 
     def _solve_pressure(self, lam0, xc, khead):
         """Dimensionless pressure that clamps the rim, for given pole stretch and contact radius."""
-        lam0, xc, khead = (np.asarray(v, dtype=float).ravel() for v in
-                           np.broadcast_arrays(lam0, xc, khead))
+        lam0, xc, khead = (
+            np.asarray(v, dtype=float).ravel() for v in np.broadcast_arrays(lam0, xc, khead)
+        )
         n = lam0.size
         lo = np.zeros(n)
         glo = self._shoot(lam0, lo, xc, khead)["residual"]
@@ -386,8 +423,9 @@ class ClampedMembrane:
 
     def _solve_pole(self, pbar, xc, khead, lo, hi):
         """Pole stretch in the bracket ``[lo, hi]`` that clamps the rim at given pressure."""
-        pbar, xc, khead, lo, hi = (np.asarray(v, dtype=float).ravel() for v in
-                                   np.broadcast_arrays(pbar, xc, khead, lo, hi))
+        pbar, xc, khead, lo, hi = (
+            np.asarray(v, dtype=float).ravel() for v in np.broadcast_arrays(pbar, xc, khead, lo, hi)
+        )
         glo = self._shoot(lo, pbar, xc, khead)["residual"]
         ghi = self._shoot(hi, pbar, xc, khead)["residual"]
 
@@ -456,7 +494,7 @@ class ClampedMembrane:
     # ---------------------------------------------------------------- batch collocation (global)
     def _jac3(self, x, l1, l2, psi, pbar):
         f0 = self._free_rhs(x, l1, l2, psi, pbar)
-        jac = np.empty(l1.shape + (3, 3))
+        jac = np.empty((*l1.shape, 3, 3))
         for k in range(3):
             d = 1e-7 * (1.0 if k == 2 else np.maximum(np.abs((l1, l2)[k]), 1.0))
             args = [l1, l2, psi]
@@ -468,7 +506,7 @@ class ClampedMembrane:
 
     def _jac2(self, x, l1, l2, khead):
         f0 = self._contact_rhs(x, l1, l2, khead)
-        jac = np.empty(l1.shape + (2, 2))
+        jac = np.empty((*l1.shape, 2, 2))
         for k in range(2):
             d = 1e-7 * np.maximum(np.abs((l1, l2)[k]), 1.0)
             args = [l1, l2]
@@ -497,10 +535,16 @@ class ClampedMembrane:
         """Trapezoidal collocation residuals (and banded Jacobian blocks) for a batch."""
         contact, xk, xf = self._meshes(xc)
         b = pbar.size
-        fF = self._jac3(xf, F[..., 0], F[..., 1], F[..., 2], pbar[:, None]) if with_jac else (
-            self._free_rhs(xf, F[..., 0], F[..., 1], F[..., 2], pbar[:, None]), None)
-        fK = self._jac2(xk, C[..., 0], C[..., 1], khead[:, None]) if with_jac else (
-            self._contact_rhs(xk, C[..., 0], C[..., 1], khead[:, None]), None)
+        fF = (
+            self._jac3(xf, F[..., 0], F[..., 1], F[..., 2], pbar[:, None])
+            if with_jac
+            else (self._free_rhs(xf, F[..., 0], F[..., 1], F[..., 2], pbar[:, None]), None)
+        )
+        fK = (
+            self._jac2(xk, C[..., 0], C[..., 1], khead[:, None])
+            if with_jac
+            else (self._contact_rhs(xk, C[..., 0], C[..., 1], khead[:, None]), None)
+        )
         hf = np.diff(xf, axis=1)
         hk = np.diff(xk, axis=1)
         fvF = np.stack(fF[0][:3], axis=-1)
@@ -518,9 +562,16 @@ class ClampedMembrane:
         rim = F[:, -1, 1] - 1.0
         # unknown order: C nodes (l1, l2) ..., F nodes (l1, l2, psi) ...
         # equation order: pole, contact intervals, junction (3), free intervals, rim
-        R = np.concatenate([bc_pole[:, None], rK.reshape(b, -1),
-                            np.stack([j1, j2, j3], axis=1), rF.reshape(b, -1), rim[:, None]],
-                           axis=1)
+        R = np.concatenate(
+            [
+                bc_pole[:, None],
+                rK.reshape(b, -1),
+                np.stack([j1, j2, j3], axis=1),
+                rF.reshape(b, -1),
+                rim[:, None],
+            ],
+            axis=1,
+        )
         if not with_jac:
             return R, (fF[0], fK[0], xf, xk, contact)
         return R, (fF, fK, hf, hk, contact, xc, khead)
@@ -528,7 +579,7 @@ class ClampedMembrane:
     _LOWER, _UPPER = 5, 5
 
     def _banded(self, parts):
-        (fF, JF), (fK, JK), hf, hk, contact, xc, khead = parts
+        (_fF, JF), (_fK, JK), hf, hk, contact, _xc, _khead = parts
         b, nc = JK.shape[:2]
         nf = JF.shape[1]
         m = 2 * nc + 3 * nf
@@ -556,10 +607,16 @@ class ClampedMembrane:
         r = 2 * nc - 1
         cl = 2 * (nc - 1)
         cn = np.where(contact, 1.0, 0.0)
-        put(np.array([r, r, r]), np.array([f0, cl, f0 + 1]),
-            np.stack([ones, -cn, -(1 - cn)], axis=1))
-        put(np.array([r + 1, r + 1, r + 1, r + 1]), np.array([f0 + 1, cl + 1, cl, f0]),
-            np.stack([cn, -cn, 1 - cn, -(1 - cn)], axis=1))
+        put(
+            np.array([r, r, r]),
+            np.array([f0, cl, f0 + 1]),
+            np.stack([ones, -cn, -(1 - cn)], axis=1),
+        )
+        put(
+            np.array([r + 1, r + 1, r + 1, r + 1]),
+            np.array([f0 + 1, cl + 1, cl, f0]),
+            np.stack([cn, -cn, 1 - cn, -(1 - cn)], axis=1),
+        )
         put(np.array([r + 2]), np.array([f0 + 2]), np.ones((b, 1)))
         # (the small dependence of the pole series / psi_edge on the stretches is left out of
         #  the Jacobian: Newton then converges linearly there, the residual stays exact)
@@ -593,20 +650,25 @@ class ClampedMembrane:
             step = np.zeros_like(R)
             for i in np.nonzero(~conv)[0]:
                 try:
-                    step[i] = solve_banded((self._LOWER, self._UPPER), ab[i], R[i],
-                                           check_finite=False)
+                    step[i] = solve_banded(
+                        (self._LOWER, self._UPPER), ab[i], R[i], check_finite=False
+                    )
                 except (np.linalg.LinAlgError, ValueError):
                     step[i] = np.nan
             step = np.where(np.isfinite(step), step, 0.0)
             t = np.where(conv, 0.0, 1.0)
             for _ls in range(12):
-                zc = C - t[:, None, None] * step[:, :2 * nc].reshape(b, nc, 2)
-                zf = F - t[:, None, None] * step[:, 2 * nc:].reshape(b, nf, 3)
+                zc = C - t[:, None, None] * step[:, : 2 * nc].reshape(b, nc, 2)
+                zf = F - t[:, None, None] * step[:, 2 * nc :].reshape(b, nf, 3)
                 with np.errstate(all="ignore"):
-                    Rn, pn = self._residual(pbar, xc, khead, zc, zf, False)
+                    Rn, _pn = self._residual(pbar, xc, khead, zc, zf, False)
                 nn = np.max(np.abs(Rn), axis=1)
-                ok = np.isfinite(nn) & (nn < norm) & (np.min(zf[..., :2], axis=(1, 2)) > 0.05) & (
-                    np.min(zc, axis=(1, 2)) > 0.05)
+                ok = (
+                    np.isfinite(nn)
+                    & (nn < norm)
+                    & (np.min(zf[..., :2], axis=(1, 2)) > 0.05)
+                    & (np.min(zc, axis=(1, 2)) > 0.05)
+                )
                 ok |= conv
                 if np.all(ok):
                     break
@@ -632,16 +694,23 @@ class ClampedMembrane:
         volume = trap(fF[4], hf) + np.where(contact, trap(fK[3], hk), 0.0)
         l2e = np.where(contact, C[:, -1, 1], 1.0)
         r_edge = np.where(contact, xc * l2e, 0.0)
-        m1e, _, _, _, _ = self._derivs(np.where(contact, C[:, -1, 0], 1.0), l2e,
-                                       np.maximum(xc, _EPS))
+        m1e, _, _, _, _ = self._derivs(
+            np.where(contact, C[:, -1, 0], 1.0), l2e, np.maximum(xc, _EPS)
+        )
         psi_e = np.arcsin(np.clip(-khead * r_edge, -1.0, 1.0))
-        force = pbar * np.pi * r_edge ** 2 - 2.0 * np.pi * r_edge * (m1e / l2e) * np.sin(psi_e)
+        force = pbar * np.pi * r_edge**2 - 2.0 * np.pi * r_edge * (m1e / l2e) * np.sin(psi_e)
         m1r, _, _, _, _ = self._derivs(F[:, -1, 0], F[:, -1, 1], np.ones_like(pbar))
         rim_force = pbar * np.pi - 2.0 * np.pi * (m1r / F[:, -1, 1]) * np.sin(F[:, -1, 2])
         lam0 = np.where(contact, C[:, 0, 0], F[:, 0, 0])
-        return dict(height=height, volume=volume, force=np.where(contact, force, 0.0),
-                    rim_force=rim_force, contact_radius=r_edge, lam0=lam0,
-                    residual=F[:, -1, 1] - 1.0)
+        return {
+            "height": height,
+            "volume": volume,
+            "force": np.where(contact, force, 0.0),
+            "rim_force": rim_force,
+            "contact_radius": r_edge,
+            "lam0": lam0,
+            "residual": F[:, -1, 1] - 1.0,
+        }
 
     def _guess_free(self, pbar):
         """A rough free-inflation profile (Foppl-like cap) to start Newton from at low pressure."""
@@ -652,8 +721,8 @@ class ClampedMembrane:
         xf = _EPS + (1.0 - _EPS) * self._tf
         slope = 2.0 * h[:, None] * xf  # |dz/dx| of h (1 - x^2)
         F = np.empty((b, xf.size, 3))
-        F[..., 0] = np.sqrt(1.0 + slope ** 2) * (1.0 + 0.3 * h[:, None] ** 2 * (1 - xf ** 2))
-        F[..., 1] = 1.0 + 0.3 * h[:, None] ** 2 * (1.0 - xf ** 2)
+        F[..., 0] = np.sqrt(1.0 + slope**2) * (1.0 + 0.3 * h[:, None] ** 2 * (1 - xf**2))
+        F[..., 1] = 1.0 + 0.3 * h[:, None] ** 2 * (1.0 - xf**2)
         F[..., 2] = np.arctan(slope)
         C = np.repeat(F[:, :1, :2], self._tc.size, axis=1)
         return C, F
@@ -661,16 +730,24 @@ class ClampedMembrane:
     @staticmethod
     def _profile_of(xk, xf, C, F, contact):
         """(x, l1, l2, psi) of solved profiles on one merged abscissa, for guess transfer."""
-        xs = np.where(contact[:, None], np.concatenate([xk, xf[:, 1:]], axis=1),
-                      np.concatenate([np.repeat(xf[:, :1], xk.shape[1], axis=1), xf[:, 1:]],
-                                     axis=1))
+        xs = np.where(
+            contact[:, None],
+            np.concatenate([xk, xf[:, 1:]], axis=1),
+            np.concatenate([np.repeat(xf[:, :1], xk.shape[1], axis=1), xf[:, 1:]], axis=1),
+        )
         l1 = np.concatenate([C[..., 0], F[:, 1:, 0]], axis=1)
         l2 = np.concatenate([C[..., 1], F[:, 1:, 1]], axis=1)
         ps = np.concatenate([np.zeros_like(C[..., 0]), F[:, 1:, 2]], axis=1)
-        l1 = np.where(contact[:, None], l1, np.concatenate(
-            [np.repeat(F[:, :1, 0], xk.shape[1], axis=1), F[:, 1:, 0]], axis=1))
-        l2 = np.where(contact[:, None], l2, np.concatenate(
-            [np.repeat(F[:, :1, 1], xk.shape[1], axis=1), F[:, 1:, 1]], axis=1))
+        l1 = np.where(
+            contact[:, None],
+            l1,
+            np.concatenate([np.repeat(F[:, :1, 0], xk.shape[1], axis=1), F[:, 1:, 0]], axis=1),
+        )
+        l2 = np.where(
+            contact[:, None],
+            l2,
+            np.concatenate([np.repeat(F[:, :1, 1], xk.shape[1], axis=1), F[:, 1:, 1]], axis=1),
+        )
         return xs, l1, l2, ps
 
     def _transfer(self, prof, xc_new, khead):
@@ -686,13 +763,15 @@ class ClampedMembrane:
             F[i, :, 1] = np.interp(xf[i], xs[i], l2[i])
             F[i, :, 2] = np.interp(xf[i], xs[i], ps[i])
         if np.any(contact):
-            F[:, 0, 2] = np.where(contact, np.arcsin(np.clip(-khead * xc_new * C[:, -1, 1], -1, 1)),
-                                  F[:, 0, 2])
+            F[:, 0, 2] = np.where(
+                contact, np.arcsin(np.clip(-khead * xc_new * C[:, -1, 1], -1, 1)), F[:, 0, 2]
+            )
         return C, F
 
     # ---------------------------------------------------------------- public API
-    def state_from_pole_stretch(self, pole_stretch, contact_fraction=0.0,
-                                head_radius_m: float = math.inf) -> MembraneState:
+    def state_from_pole_stretch(
+        self, pole_stretch, contact_fraction=0.0, head_radius_m: float = math.inf
+    ) -> MembraneState:
         """Solve for the pressure given the pole stretch (and contact extent); vectorised.
 
         Parameters
@@ -710,15 +789,28 @@ class ClampedMembrane:
         shape = np.broadcast(lam0, np.asarray(contact_fraction)).shape
         kh = self.radius_m / head_radius_m
         p, res = self._solve_pressure(lam0, contact_fraction, kh)
-        return self._state(p, np.broadcast_to(lam0, shape).ravel(),
-                           np.broadcast_to(contact_fraction, shape).ravel(), res, shape)
+        return self._state(
+            p,
+            np.broadcast_to(lam0, shape).ravel(),
+            np.broadcast_to(contact_fraction, shape).ravel(),
+            res,
+            shape,
+        )
 
     def _state(self, pbar, lam0, xc, res, shape) -> MembraneState:
         ps, fs, a = self.pressure_scale_pa, self.force_scale_n, self.radius_m
         r = lambda v: np.asarray(v, dtype=float).reshape(shape)  # noqa: E731
-        return MembraneState(r(pbar * ps), r(lam0), r(res["height"] * a),
-                             r(res["volume"] * a ** 3), r(res["contact_radius"] * a), r(xc),
-                             r(res["force"] * fs), r(res["rim_force"] * fs), r(res["residual"]))
+        return MembraneState(
+            r(pbar * ps),
+            r(lam0),
+            r(res["height"] * a),
+            r(res["volume"] * a**3),
+            r(res["contact_radius"] * a),
+            r(xc),
+            r(res["force"] * fs),
+            r(res["rim_force"] * fs),
+            r(res["residual"]),
+        )
 
     #: Pressure scan limit of the free branch (Pa) and stop criteria (apex height / a, lam0).
     max_scan_pressure_pa: float = 40.0 * 6894.757293168361
@@ -750,10 +842,14 @@ class ClampedMembrane:
         if nrm[0] > 1e-9 and self.energy.c4_pa:
             # stiff rings: start from the bare disc and raise the ring stiffness step by step
             for frac in (0.0, 0.03, 0.1, 0.3, 1.0):
-                helper = ClampedMembrane(self.energy.with_fibre(frac * self.energy.c4_pa,
-                                                                self.energy.fibre_angle_rad),
-                                         self.radius_m, self.thickness_m,
-                                         self.ring_core_fraction, self.n_log, self.n_lin)
+                helper = ClampedMembrane(
+                    self.energy.with_fibre(frac * self.energy.c4_pa, self.energy.fibre_angle_rad),
+                    self.radius_m,
+                    self.thickness_m,
+                    self.ring_core_fraction,
+                    self.n_log,
+                    self.n_lin,
+                )
                 # same dimensionless pressure scale: mu does not depend on the rings
                 C2, F2, nrm = helper._collocate(np.array([pbar]), zero, zero, C, F)
                 if nrm[0] > 1e-9:
@@ -768,16 +864,22 @@ class ClampedMembrane:
         while True:
             out = self._collocation_outputs(np.array([pbar]), zero, zero, C, F)
             rows.append((pbar, out["lam0"][0], out["height"][0], out["volume"][0], C[0], F[0]))
-            if pbar >= p_end or out["height"][0] > self.max_scan_height or \
-                    out["lam0"][0] > self.max_scan_stretch:
+            if (
+                pbar >= p_end
+                or out["height"][0] > self.max_scan_height
+                or out["lam0"][0] > self.max_scan_stretch
+            ):
                 break
             step = ratio
             while True:
                 nxt = min(pbar * step, p_end)
                 C2, F2, nrm = self._collocate(np.array([nxt]), zero, zero, C, F, maxit=25)
                 lam_prev = rows[-1][1]
-                ok = nrm[0] <= 1e-9 and C2 is not None and (len(rows) < 2 or
-                                                            F2[0, 0, 0] >= lam_prev - 1e-12)
+                ok = (
+                    nrm[0] <= 1e-9
+                    and C2 is not None
+                    and (len(rows) < 2 or F2[0, 0, 0] >= lam_prev - 1e-12)
+                )
                 if ok:
                     break
                 step = 1.0 + 0.5 * (step - 1.0)
@@ -789,10 +891,15 @@ class ClampedMembrane:
             pbar, C, F = nxt, C2, F2
             ratio = min(1.25, 1.0 + 2.0 * (step - 1.0))
         arr = lambda k: np.array([r[k] for r in rows])  # noqa: E731
-        return dict(pressure_pa=arr(0) * ps, pole_stretch=arr(1),
-                    apex_height_m=arr(2) * self.radius_m, volume_m3=arr(3) * self.radius_m ** 3,
-                    limited=limited, C=np.array([r[4] for r in rows]),
-                    F=np.array([r[5] for r in rows]))
+        return {
+            "pressure_pa": arr(0) * ps,
+            "pole_stretch": arr(1),
+            "apex_height_m": arr(2) * self.radius_m,
+            "volume_m3": arr(3) * self.radius_m**3,
+            "limited": limited,
+            "C": np.array([r[4] for r in rows]),
+            "F": np.array([r[5] for r in rows]),
+        }
 
     @cached_property
     def limit_point(self) -> LimitPoint | None:
@@ -824,9 +931,11 @@ class ClampedMembrane:
                 raise InflationDomainError(
                     f"pressure {worst:.6g} Pa is above the membrane's limit point "
                     f"{lim.pressure_pa:.6g} Pa (pole stretch {lim.stretch:.4g}): it snaps "
-                    f"through, no stable state")
-            raise InflationDomainError(f"pressure {worst:.6g} Pa is beyond the solved range "
-                                       f"(up to {top:.6g} Pa)")
+                    f"through, no stable state"
+                )
+            raise InflationDomainError(
+                f"pressure {worst:.6g} Pa is beyond the solved range (up to {top:.6g} Pa)"
+            )
 
     def _solve_free_at(self, pbar):
         """Collocation solutions of free inflation for an array of pressures (on the branch)."""
@@ -836,12 +945,14 @@ class ClampedMembrane:
         C, F, nrm = self._collocate(pbar, z, z, C, F)
         bad = nrm > 1e-9
         if np.any(bad):
-            raise RuntimeError(f"free inflation did not converge at "
-                               f"{pbar[bad][0] * self.pressure_scale_pa:.6g} Pa")
+            raise RuntimeError(
+                f"free inflation did not converge at {pbar[bad][0] * self.pressure_scale_pa:.6g} Pa"
+            )
         return C, F, self._collocation_outputs(pbar, z, z, C, F)
 
-    def free_state(self, *, pressure_pa=None, apex_height_m=None,
-                   pole_stretch=None) -> MembraneState:
+    def free_state(
+        self, *, pressure_pa=None, apex_height_m=None, pole_stretch=None
+    ) -> MembraneState:
         """Free inflation on the stable branch at given pressures, apex heights or pole stretches.
 
         Exactly one of the three (arrays allowed). Solved by collocation started from the
@@ -865,18 +976,26 @@ class ClampedMembrane:
             self._check_free_pressure(q)
             target = None
         else:
-            q = np.asarray(apex_height_m if apex_height_m is not None else pole_stretch, dtype=float)
-            name, tab, floor, unit = (("apex height", br["apex_height_m"], 0.0, " m")
-                                      if apex_height_m is not None
-                                      else ("pole stretch", br["pole_stretch"], 1.0, ""))
+            q = np.asarray(
+                apex_height_m if apex_height_m is not None else pole_stretch, dtype=float
+            )
+            name, tab, floor, unit = (
+                ("apex height", br["apex_height_m"], 0.0, " m")
+                if apex_height_m is not None
+                else ("pole stretch", br["pole_stretch"], 1.0, "")
+            )
             if not np.all(np.isfinite(q)) or np.any(q < floor):
                 raise InflationDomainError(f"{name} must be finite and >= {floor:g}{unit}")
             if np.any(q > tab[-1]):
-                where = ("the limit point" if lim is not None else
-                         f"reached at {br['pressure_pa'][-1]:.6g} Pa, the end of the solved range")
+                where = (
+                    "the limit point"
+                    if lim is not None
+                    else f"reached at {br['pressure_pa'][-1]:.6g} Pa, the end of the solved range"
+                )
                 raise InflationDomainError(
                     f"{name} {float(np.max(q)):.6g}{unit} is beyond the stable branch (at most "
-                    f"{tab[-1]:.6g}{unit}, {where})")
+                    f"{tab[-1]:.6g}{unit}, {where})"
+                )
             target = tab
         shape = q.shape
         flat = q.ravel()
@@ -887,27 +1006,34 @@ class ClampedMembrane:
             pbar = np.interp(flat, target, br["pressure_pa"] / ps)
         zero = (flat == 0.0) if target is None or apex_height_m is not None else (flat == 1.0)
         pbar = np.where(zero, 0.0, pbar)
-        out = dict(height=np.zeros(n), volume=np.zeros(n), force=np.zeros(n),
-                   rim_force=np.zeros(n), contact_radius=np.zeros(n), lam0=np.ones(n),
-                   residual=np.zeros(n))
+        out = {
+            "height": np.zeros(n),
+            "volume": np.zeros(n),
+            "force": np.zeros(n),
+            "rim_force": np.zeros(n),
+            "contact_radius": np.zeros(n),
+            "lam0": np.ones(n),
+            "residual": np.zeros(n),
+        }
         idx = np.nonzero(~zero)[0]
         if idx.size:
             pb = np.maximum(pbar[idx], br["pressure_pa"][0] / ps)
-            C, F, res = self._solve_free_at(pb)
+            _C, _F, res = self._solve_free_at(pb)
             if target is not None:
                 key = "height" if apex_height_m is not None else "lam0"
                 scale = self.radius_m if apex_height_m is not None else 1.0
                 want = flat[idx] / scale
                 p0, f0 = pb, res[key] - want
                 p1 = pb * (1.0 + 1e-3)
-                C1, F1, r1 = self._solve_free_at(p1)
+                _C1, _F1, r1 = self._solve_free_at(p1)
                 f1 = r1[key] - want
                 for _ in range(30):
                     with np.errstate(divide="ignore", invalid="ignore"):
                         p2 = np.where(f1 != f0, p1 - f1 * (p1 - p0) / (f1 - f0), p1)
-                    p2 = np.clip(p2, 0.5 * p1, min(1.5 * float(np.max(p1)),
-                                                   br["pressure_pa"][-1] / ps))
-                    C2, F2, r2 = self._solve_free_at(p2)
+                    p2 = np.clip(
+                        p2, 0.5 * p1, min(1.5 * float(np.max(p1)), br["pressure_pa"][-1] / ps)
+                    )
+                    _C2, _F2, r2 = self._solve_free_at(p2)
                     p0, f0, p1, f1, res = p1, f1, p2, r2[key] - want, r2
                     if np.all(np.abs(f1) <= 1e-11 * np.maximum(np.abs(want), 1.0)):
                         break
@@ -962,7 +1088,7 @@ class ClampedMembrane:
                 # halve the patch step for the members that failed
                 xm = np.full(p.size, 0.5 * (x + (xs[j - 1] if j else 0.0)))
                 Cg2, Fg2 = self._transfer(prof, xm, kh)
-                C2, F2, n2 = self._collocate(pbar, xm, kh, Cg2, Fg2)
+                C2, F2, _n2 = self._collocate(pbar, xm, kh, Cg2, Fg2)
                 _, xk2, xf2 = self._meshes(xm)
                 prof2 = self._profile_of(xk2, xf2, C2, F2, xm > _EPS)
                 Cg, Fg = self._transfer(prof2, xc, kh)
@@ -972,8 +1098,10 @@ class ClampedMembrane:
                 nrm = np.where(bad, n3, nrm)
                 if np.any(nrm > 1e-9):
                     i = int(np.argmax(nrm > 1e-9))
-                    raise RuntimeError(f"membrane contact did not converge at {p[i]:.6g} Pa, "
-                                       f"patch fraction {x:.3g}")
+                    raise RuntimeError(
+                        f"membrane contact did not converge at {p[i]:.6g} Pa, "
+                        f"patch fraction {x:.3g}"
+                    )
             res = self._collocation_outputs(pbar, xc, kh, C, F)
             for k in keys:
                 out[k][:, j] = res[k]
@@ -982,13 +1110,23 @@ class ClampedMembrane:
             x_prev = xc
         del x_prev
         a = self.radius_m
-        return dict(standoff_m=out["height"] * a, normal_force_n=out["force"] * self.force_scale_n,
-                    rim_force_n=out["rim_force"] * self.force_scale_n,
-                    contact_radius_m=out["contact_radius"] * a, volume_m3=out["volume"] * a ** 3,
-                    pole_stretch=out["lam0"], profiles=prof)
+        return {
+            "standoff_m": out["height"] * a,
+            "normal_force_n": out["force"] * self.force_scale_n,
+            "rim_force_n": out["rim_force"] * self.force_scale_n,
+            "contact_radius_m": out["contact_radius"] * a,
+            "volume_m3": out["volume"] * a**3,
+            "pole_stretch": out["lam0"],
+            "profiles": prof,
+        }
 
-    def contact_state(self, pressure_pa, standoff_m, head_radius_m: float = math.inf,
-                      return_solution: bool = False):
+    def contact_state(
+        self,
+        pressure_pa,
+        standoff_m,
+        head_radius_m: float = math.inf,
+        return_solution: bool = False,
+    ):
         """Contact states at given pressures and standoffs (vectorised; exact solves).
 
         Continuation in the patch fraction from the free state until the standoff is passed,
@@ -1000,8 +1138,9 @@ class ClampedMembrane:
         dict of ndarray (request shape): ``normal_force_n, rim_force_n, contact_radius_m,
         contact_fraction, pole_stretch, volume_m3, in_contact``.
         """
-        p, s = np.broadcast_arrays(np.asarray(pressure_pa, dtype=float),
-                                   np.asarray(standoff_m, dtype=float))
+        p, s = np.broadcast_arrays(
+            np.asarray(pressure_pa, dtype=float), np.asarray(standoff_m, dtype=float)
+        )
         shape = p.shape
         p, s = p.ravel().copy(), s.ravel().copy()
         self._check_free_pressure(p)
@@ -1010,10 +1149,15 @@ class ClampedMembrane:
         n = p.size
         free = self.free_state(pressure_pa=p)
         inside = s < free.apex_height_m
-        res = dict(normal_force_n=np.zeros(n), rim_force_n=np.zeros(n),
-                   contact_radius_m=np.zeros(n), contact_fraction=np.zeros(n),
-                   pole_stretch=free.pole_stretch.copy(), volume_m3=free.volume_m3.copy(),
-                   in_contact=inside)
+        res = {
+            "normal_force_n": np.zeros(n),
+            "rim_force_n": np.zeros(n),
+            "contact_radius_m": np.zeros(n),
+            "contact_fraction": np.zeros(n),
+            "pole_stretch": free.pole_stretch.copy(),
+            "volume_m3": free.volume_m3.copy(),
+            "in_contact": inside,
+        }
         idx = np.nonzero(inside)[0]
         if idx.size:
             pb = p[idx] / self.pressure_scale_pa
@@ -1043,7 +1187,7 @@ class ClampedMembrane:
                         break
                     # a smaller patch step for the failed members, then retry
                     xm = np.where(fail, 0.5 * (x_lo + x), x)
-                    Cm, Fm, nm = self._collocate(pb, xm, kh, *self._transfer(prof_lo, xm, kh))
+                    Cm, Fm, _nm = self._collocate(pb, xm, kh, *self._transfer(prof_lo, xm, kh))
                     _, xk_m, xf_m = self._meshes(xm)
                     prof_m = self._profile_of(xk_m, xf_m, Cm, Fm, xm > _EPS)
                     Cr, Fr, nr = self._collocate(pb, xc, kh, *self._transfer(prof_m, xc, kh))
@@ -1062,15 +1206,17 @@ class ClampedMembrane:
                 f_hi = np.where(passed, f, f_hi)
                 if prof_hi is None:
                     prof_hi = tuple(v.copy() for v in prof_new)
-                for a_, b_ in zip(prof_hi, prof_new):
+                for a_, b_ in zip(prof_hi, prof_new, strict=False):
                     a_[passed] = b_[passed]
                 x_lo = np.where(keep, x, x_lo)
                 f_lo = np.where(keep, f, f_lo)
-                for a_, b_ in zip(prof_lo, prof_new):
+                for a_, b_ in zip(prof_lo, prof_new, strict=False):
                     a_[keep] = b_[keep]
             if np.any(np.isnan(x_hi)):
-                raise InflationDomainError("standoff too small: the IAB would be flattened over "
-                                           "more than 95% of its radius")
+                raise InflationDomainError(
+                    "standoff too small: the IAB would be flattened over "
+                    "more than 95% of its radius"
+                )
             # Illinois on the patch fraction, guesses from the bracketing profile
             side = np.zeros(idx.size)
             for _ in range(60):
@@ -1096,7 +1242,7 @@ class ClampedMembrane:
                 side = np.where(lo_side, 1, -1)
                 contact, xk, xf = self._meshes(xm)
                 prof_new = self._profile_of(xk, xf, C, F, contact)
-                for a_, b_ in zip(prof_lo, prof_new):
+                for a_, b_ in zip(prof_lo, prof_new, strict=False):
                     a_[lo_side] = b_[lo_side]
                 if np.all(np.abs(x_hi - x_lo) <= 1e-13):
                     break
@@ -1106,7 +1252,7 @@ class ClampedMembrane:
             res["contact_radius_m"][idx] = state["contact_radius"] * a
             res["contact_fraction"][idx] = state["xc"]
             res["pole_stretch"][idx] = state["lam0"]
-            res["volume_m3"][idx] = state["volume"] * a ** 3
+            res["volume_m3"][idx] = state["volume"] * a**3
             if return_solution:
                 res["_solution"] = (idx, state["xc"], state["C"], state["F"])
         sol = res.pop("_solution", None)
@@ -1118,10 +1264,13 @@ class ClampedMembrane:
     def free_profile(self, pressure_pa: float) -> MembraneProfile:
         """The deformed meridian of free inflation at one pressure (collocation nodes)."""
         self._check_free_pressure(np.array([pressure_pa]))
-        pbar = np.array([max(pressure_pa, self.free_branch["pressure_pa"][0])]) / self.pressure_scale_pa
-        C, F, out = self._solve_free_at(pbar)
+        pbar = (
+            np.array([max(pressure_pa, self.free_branch["pressure_pa"][0])])
+            / self.pressure_scale_pa
+        )
+        _C, F, _out = self._solve_free_at(pbar)
         z = np.zeros(1)
-        _, xk, xf = self._meshes(z)
+        _, _xk, xf = self._meshes(z)
         x = xf[0]
         l1, l2, psi = F[0, :, 0], F[0, :, 1], F[0, :, 2]
         fz = self._free_rhs(x, l1, l2, psi, pbar[0])[3]
@@ -1134,8 +1283,9 @@ class ClampedMembrane:
         drop = np.concatenate([[0.0], drop])
         m1 = np.concatenate([[m1[0]], m1])
         m2 = np.concatenate([[m2[0]], m2])
-        return MembraneProfile(x * a, x * l2 * a, (drop[-1] - drop) * a, l1, l2, th * m1 / l2,
-                               th * m2 / l1)
+        return MembraneProfile(
+            x * a, x * l2 * a, (drop[-1] - drop) * a, l1, l2, th * m1 / l2, th * m2 / l1
+        )
 
 
 def psi_edge_from(khead, r_edge):
@@ -1158,20 +1308,28 @@ def shoot_free_scalar(membrane: ClampedMembrane, pole_stretch: float, *, rtol: f
     lam0 = float(pole_stretch)
 
     def rhs(x, y, pbar):
-        l1, l2, psi, z, v = y
+        l1, l2, psi, _z, _v = y
         d = membrane._free_rhs(x, np.array(l1), np.array(l2), np.array(psi), pbar)
         return [float(t) for t in d]
 
     def run(pbar):
         m1, m2, _, _, _ = membrane._derivs(np.array(lam0), np.array(lam0), np.array(_EPS))
-        psi0 = pbar * lam0 ** 2 * _EPS / float(m1 + m2)
+        psi0 = pbar * lam0**2 * _EPS / float(m1 + m2)
 
         def curl(x, y, pbar):
             return min(y[0] - 0.05, y[1] - 0.05, 3.0 - abs(y[2]))
 
         curl.terminal = True
-        sol = integrate.solve_ivp(rhs, (_EPS, 1.0), [lam0, lam0, psi0, 0.0, 0.0], method="DOP853",
-                                  rtol=rtol, atol=rtol * 1e-2, args=(pbar,), events=curl)
+        sol = integrate.solve_ivp(
+            rhs,
+            (_EPS, 1.0),
+            [lam0, lam0, psi0, 0.0, 0.0],
+            method="DOP853",
+            rtol=rtol,
+            atol=rtol * 1e-2,
+            args=(pbar,),
+            events=curl,
+        )
         if sol.status == 1:
             return -1.0, sol
         return sol.y[1, -1] - 1.0, sol
@@ -1182,11 +1340,12 @@ def shoot_free_scalar(membrane: ClampedMembrane, pole_stretch: float, *, rtol: f
     pbar = optimize.brentq(lambda p: run(p)[0], 0.0, hi, xtol=1e-14, rtol=1e-13)
     _, sol = run(pbar)
     a = membrane.radius_m
-    return pbar * membrane.pressure_scale_pa, sol.y[3, -1] * a, sol.y[4, -1] * a ** 3
+    return pbar * membrane.pressure_scale_pa, sol.y[3, -1] * a, sol.y[4, -1] * a**3
 
 
-def solve_free_bvp(membrane: ClampedMembrane, pressure_pa: float, *, perturb: float = 0.02,
-                   tol: float = 1e-8):
+def solve_free_bvp(
+    membrane: ClampedMembrane, pressure_pa: float, *, perturb: float = 0.02, tol: float = 1e-8
+):
     """Free inflation at a given pressure by ``scipy.integrate.solve_bvp`` (4th-order collocation
     with its own adaptive mesh), independent of the solvers above.
 
@@ -1202,16 +1361,20 @@ def solve_free_bvp(membrane: ClampedMembrane, pressure_pa: float, *, perturb: fl
     """
     pbar = pressure_pa / membrane.pressure_scale_pa
     x0 = 1e-3
-    C, F, out = membrane._solve_free_at(np.array([pbar]))
+    _C, F, _out = membrane._solve_free_at(np.array([pbar]))
     _, _, xf = membrane._meshes(np.zeros(1))
     xs = xf[0]
     fz = membrane._free_rhs(xs, F[0, :, 0], F[0, :, 1], F[0, :, 2], pbar)[3]
     drop = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(xs) * (fz[1:] + fz[:-1]))])
     x = np.concatenate([np.geomspace(x0, 0.05, 15, endpoint=False), np.linspace(0.05, 1.0, 80)])
-    y = np.vstack([np.interp(x, xs, F[0, :, 0]) * (1 + perturb),
-                   1.0 + (np.interp(x, xs, F[0, :, 1]) - 1.0) * (1 + perturb),
-                   np.interp(x, xs, F[0, :, 2]) * (1 - perturb),
-                   np.interp(x, xs, drop[-1] - drop) * (1 - perturb)])
+    y = np.vstack(
+        [
+            np.interp(x, xs, F[0, :, 0]) * (1 + perturb),
+            1.0 + (np.interp(x, xs, F[0, :, 1]) - 1.0) * (1 + perturb),
+            np.interp(x, xs, F[0, :, 2]) * (1 - perturb),
+            np.interp(x, xs, drop[-1] - drop) * (1 - perturb),
+        ]
+    )
 
     def fun(xx, yy):
         l1, l2, psi, _ = yy
@@ -1220,8 +1383,9 @@ def solve_free_bvp(membrane: ClampedMembrane, pressure_pa: float, *, perturb: fl
 
     def bc(ya, yb):
         m1, m2, _, _, _ = membrane._derivs(np.array(ya[0]), np.array(ya[1]), np.array(x0))
-        return np.array([ya[0] - ya[1], ya[2] - pbar * ya[0] * ya[1] * x0 / float(m1 + m2),
-                         yb[1] - 1.0, yb[3]])
+        return np.array(
+            [ya[0] - ya[1], ya[2] - pbar * ya[0] * ya[1] * x0 / float(m1 + m2), yb[1] - 1.0, yb[3]]
+        )
 
     with np.errstate(all="ignore"):
         sol = integrate.solve_bvp(fun, bc, x, y, tol=tol, max_nodes=50000)
@@ -1230,8 +1394,13 @@ def solve_free_bvp(membrane: ClampedMembrane, pressure_pa: float, *, perturb: fl
     return float(sol.y[0, 0]), float(sol.y[3, 0] * membrane.radius_m)
 
 
-def foppl_hencky_apex(pressure_pa: float, radius_m: float, thickness_m: float,
-                      youngs_modulus_pa: float, poisson: float = 0.5) -> float:
+def foppl_hencky_apex(
+    pressure_pa: float,
+    radius_m: float,
+    thickness_m: float,
+    youngs_modulus_pa: float,
+    poisson: float = 0.5,
+) -> float:
     """Small-deflection (Föppl–Hencky) apex deflection of a clamped circular membrane (m).
 
     Solves the Föppl membrane equations for the radial stress resultant ``N`` by shooting::
@@ -1245,6 +1414,7 @@ def foppl_hencky_apex(pressure_pa: float, radius_m: float, thickness_m: float,
     from scipy import optimize
 
     q = 1.0  # dimensionless: r in units of a, N in units of (E h q^2 a^2 / 4 ...)
+
     # Non-dimensionalise: r = a x, N = E h (P a/(E h))^(2/3) n(x), w = a (P a/(E h))^(1/3) omega
     # -> x d/dx[(1/x) d(x^2 n)/dx] = -(1/2) (x/(2 n))^2 ,  omega' = -x/(2 n)
     def rhs(x, y):
@@ -1255,8 +1425,9 @@ def foppl_hencky_apex(pressure_pa: float, radius_m: float, thickness_m: float,
 
     def run(n0):
         x0 = 1e-6
-        sol = integrate.solve_ivp(rhs, (x0, 1.0), [n0, 2.0 * n0], rtol=1e-12, atol=1e-14,
-                                  dense_output=True)
+        sol = integrate.solve_ivp(
+            rhs, (x0, 1.0), [n0, 2.0 * n0], rtol=1e-12, atol=1e-14, dense_output=True
+        )
         n1, m1 = sol.y[:, -1]
         # hoop strain at rim: N_theta - nu N_r = 0 with N_theta = d(x n)/dx = m - n
         return (m1 - n1) - poisson * n1, sol
@@ -1268,5 +1439,8 @@ def foppl_hencky_apex(pressure_pa: float, radius_m: float, thickness_m: float,
     n = sol.sol(xs)[0]
     omega0 = integrate.trapezoid(xs / (2.0 * n), xs)
     del q
-    return float(omega0 * radius_m * (pressure_pa * radius_m / (youngs_modulus_pa * thickness_m))
-                 ** (1.0 / 3.0))
+    return float(
+        omega0
+        * radius_m
+        * (pressure_pa * radius_m / (youngs_modulus_pa * thickness_m)) ** (1.0 / 3.0)
+    )

@@ -24,9 +24,9 @@ from .energies import StrainEnergy
 
 __all__ = [
     "InflationDomainError",
+    "LimitPoint",
     "SphereShell",
     "SphereState",
-    "LimitPoint",
     "sphere_pressure_quad",
     "thin_sphere_pressure_pa",
 ]
@@ -39,6 +39,7 @@ def _gauss_rule(half_width):
     # half-width <= 1 gives a Bernstein-ellipse ratio >= 4.4 and 16 nodes reach round-off.
     hmax = float(np.max(np.abs(half_width))) if np.size(half_width) else 0.0
     return _GL_RULES[16] if hmax <= 1.0 else _GL_RULES[64]
+
 
 #: Largest inner stretch the sphere model considers (beyond it any elastomer has ruptured).
 MAX_INNER_STRETCH = 100.0
@@ -107,8 +108,9 @@ class SphereShell:
         if not (math.isfinite(a) and a > 0.0):
             raise InflationDomainError(f"inner radius must be positive (got {a:g} m)")
         if not (math.isfinite(b) and b > a):
-            raise InflationDomainError(f"outer radius must exceed the inner radius (got {b:g} m "
-                                       f"<= {a:g} m)")
+            raise InflationDomainError(
+                f"outer radius must exceed the inner radius (got {b:g} m <= {a:g} m)"
+            )
 
     # ----------------------------------------------------------------- forward model
     @property
@@ -118,7 +120,7 @@ class SphereShell:
     def outer_stretch(self, inner_stretch):
         """``lam_b = b/B`` from ``lam_a = a/A`` by incompressibility (eq 31); shape of input."""
         la = np.asarray(inner_stretch, dtype=float)
-        return np.cbrt(1.0 + (la ** 3 - 1.0) * self._ratio3)
+        return np.cbrt(1.0 + (la**3 - 1.0) * self._ratio3)
 
     def pressure_pa(self, inner_stretch):
         """Inflation pressure (Pa) at inner stretch ``lam_a >= 1``; any shape, vectorised.
@@ -145,7 +147,7 @@ class SphereShell:
         """``dP/dlam_a`` (Pa), exact derivative of the integral (Leibniz rule); vectorised."""
         la = np.asarray(inner_stretch, dtype=float)
         lb = self.outer_stretch(la)
-        dlb = la ** 2 * self._ratio3 / lb ** 2
+        dlb = la**2 * self._ratio3 / lb**2
         g = self.energy.sphere_integrand
         return g(la) - g(lb) * dlb
 
@@ -175,7 +177,7 @@ class SphereShell:
         lb = float(self.outer_stretch(la))
         big_r = np.linspace(self.inner_radius_m, self.outer_radius_m, n)
         a = la * self.inner_radius_m
-        r = np.cbrt(big_r ** 3 + a ** 3 - self.inner_radius_m ** 3)
+        r = np.cbrt(big_r**3 + a**3 - self.inner_radius_m**3)
         lam = r / big_r
         # sigma_rr(lam) = -int_{lam_b}^{lam} Ws'/(lam^3-1): same quadrature in ln(lam).
         xa, xb = np.log(lam), math.log(lb)
@@ -203,8 +205,9 @@ class SphereShell:
         if not idx.size:
             return None
         i = int(idx[0])
-        root = optimize.brentq(lambda v: float(self.dpressure_dstretch(v)), la[i], la[i + 1],
-                               xtol=1e-14, rtol=1e-14)
+        root = optimize.brentq(
+            lambda v: float(self.dpressure_dstretch(v)), la[i], la[i + 1], xtol=1e-14, rtol=1e-14
+        )
         return LimitPoint(float(self.pressure_pa(root)), float(root))
 
     @cached_property
@@ -251,15 +254,19 @@ class SphereShell:
                 raise InflationDomainError(
                     f"pressure {worst:.6g} Pa is at or above the limit point {lim.pressure_pa:.6g} "
                     f"Pa (inner stretch {lim.stretch:.4g}): the shell snaps through, no stable "
-                    f"state")
-            raise InflationDomainError(f"pressure {worst:.6g} Pa is beyond the model's range "
-                                       f"({pmax:.6g} Pa at inner stretch {MAX_INNER_STRETCH:g})")
+                    f"state"
+                )
+            raise InflationDomainError(
+                f"pressure {worst:.6g} Pa is beyond the model's range "
+                f"({pmax:.6g} Pa at inner stretch {MAX_INNER_STRETCH:g})"
+            )
         k = np.clip(np.searchsorted(p_tab, p, side="right"), 1, p_tab.size - 1)
         lo, hi = la_tab[k - 1], la_tab[k]
         plo, phi = p_tab[k - 1], p_tab[k]
         lam = lo + (hi - lo) * (p - plo) / np.where(phi > plo, phi - plo, 1.0)
-        flat_lam, flat_lo, flat_hi, flat_p = (v.reshape(-1).copy() for v in
-                                              np.broadcast_arrays(lam, lo, hi, p))
+        flat_lam, flat_lo, flat_hi, flat_p = (
+            v.reshape(-1).copy() for v in np.broadcast_arrays(lam, lo, hi, p)
+        )
         active = np.nonzero(flat_p > 0.0)[0]
         for _ in range(60):
             if not active.size:
@@ -294,24 +301,32 @@ class SphereShell:
             p = np.asarray(pressure_pa, dtype=float)
             la = self.inner_stretch(p)
         lb = self.outer_stretch(la)
-        return SphereState(p, la, lb, la * self.inner_radius_m, lb * self.outer_radius_m,
-                           self.outer_radius_m * (lb - 1.0))
+        return SphereState(
+            p,
+            la,
+            lb,
+            la * self.inner_radius_m,
+            lb * self.outer_radius_m,
+            self.outer_radius_m * (lb - 1.0),
+        )
 
 
-def sphere_pressure_quad(energy: StrainEnergy, inner_radius_m: float, outer_radius_m: float,
-                         inner_stretch: float) -> float:
+def sphere_pressure_quad(
+    energy: StrainEnergy, inner_radius_m: float, outer_radius_m: float, inner_stretch: float
+) -> float:
     """Scalar reference: the same integral by adaptive ``scipy.integrate.quad`` in ``lam``.
 
     A second, independent quadrature used by tests and as the benchmark's baseline.
     """
     la = float(inner_stretch)
-    lb = float(np.cbrt(1.0 + (la ** 3 - 1.0) * (inner_radius_m / outer_radius_m) ** 3))
-    val, _ = integrate.quad(lambda v: float(energy.sphere_integrand(v)), lb, la,
-                            epsabs=0.0, epsrel=1e-12, limit=200)
+    lb = float(np.cbrt(1.0 + (la**3 - 1.0) * (inner_radius_m / outer_radius_m) ** 3))
+    val, _ = integrate.quad(
+        lambda v: float(energy.sphere_integrand(v)), lb, la, epsabs=0.0, epsrel=1e-12, limit=200
+    )
     return val
 
 
 def thin_sphere_pressure_pa(energy: StrainEnergy, thickness_over_radius: float, stretch):
     """Thin-shell limit ``P = (H/R) lam^-2 Ws'(lam)`` (Pa); vectorised over ``stretch``."""
     lam = np.asarray(stretch, dtype=float)
-    return thickness_over_radius * energy.sphere_tension(lam) / lam ** 2
+    return thickness_over_radius * energy.sphere_tension(lam) / lam**2

@@ -15,10 +15,20 @@ _AXES = ("x", "y", "z")
 _COLOURS = ("tab:red", "tab:green", "tab:blue")
 
 
-def tracking_figure(t_s, pose, pressures_pa, p_min_pa: float, p_max_pa: float, ids,
-                    target_t_s=None, target_pose=None, commands_pa=None,
-                    tolerance_mm: float = 0.5, tolerance_deg: float = 0.5,
-                    title: str = "") -> Figure:
+def tracking_figure(
+    t_s,
+    pose,
+    pressures_pa,
+    p_min_pa: float,
+    p_max_pa: float,
+    ids,
+    target_t_s=None,
+    target_pose=None,
+    commands_pa=None,
+    tolerance_mm: float = 0.5,
+    tolerance_deg: float = 0.5,
+    title: str = "",
+) -> Figure:
     """Four panels: translation and rotation (predicted solid, target dashed), tracking error
     against the tolerances, and the IAB pressures against their limits.
 
@@ -44,11 +54,21 @@ def tracking_figure(t_s, pose, pressures_pa, p_min_pa: float, p_max_pa: float, i
         tp = np.asarray(target_pose, float)
     for j in range(3):
         axs[0].plot(t, 1e3 * pose[:, j], color=_COLOURS[j], label=f"{_AXES[j]} predicted")
-        axs[1].plot(t, np.degrees(pose[:, 3 + j]), color=_COLOURS[j], label=f"r{_AXES[j]} predicted")
+        axs[1].plot(
+            t, np.degrees(pose[:, 3 + j]), color=_COLOURS[j], label=f"r{_AXES[j]} predicted"
+        )
         if have_target:
-            axs[0].plot(tt, 1e3 * tp[:, j], color=_COLOURS[j], ls="--", lw=1, label=f"{_AXES[j]} target")
-            axs[1].plot(tt, np.degrees(tp[:, 3 + j]), color=_COLOURS[j], ls="--", lw=1,
-                        label=f"r{_AXES[j]} target")
+            axs[0].plot(
+                tt, 1e3 * tp[:, j], color=_COLOURS[j], ls="--", lw=1, label=f"{_AXES[j]} target"
+            )
+            axs[1].plot(
+                tt,
+                np.degrees(tp[:, 3 + j]),
+                color=_COLOURS[j],
+                ls="--",
+                lw=1,
+                label=f"r{_AXES[j]} target",
+            )
     axs[0].set_ylabel("translation (mm)")
     axs[1].set_ylabel("rotation (deg)")
     axs[0].legend(ncol=3, fontsize=7, loc="best")
@@ -59,8 +79,13 @@ def tracking_figure(t_s, pose, pressures_pa, p_min_pa: float, p_max_pa: float, i
         e_mm, e_deg = tracking_errors(t, pose, tt, tp)
         axs[2].plot(t, e_mm, color="tab:purple", label="translation error (mm)")
         axs[2].plot(t, e_deg, color="tab:orange", label="rotation error (deg)")
-        axs[2].axhline(tolerance_mm, color="tab:purple", ls=":", lw=1,
-                       label=f"{tolerance_mm:g} mm / {tolerance_deg:g}° tolerance")
+        axs[2].axhline(
+            tolerance_mm,
+            color="tab:purple",
+            ls=":",
+            lw=1,
+            label=f"{tolerance_mm:g} mm / {tolerance_deg:g}° tolerance",
+        )
         if tolerance_deg != tolerance_mm:
             axs[2].axhline(tolerance_deg, color="tab:orange", ls=":", lw=1)
         axs[2].set_ylabel("error (mm, deg)")
@@ -68,10 +93,18 @@ def tracking_figure(t_s, pose, pressures_pa, p_min_pa: float, p_max_pa: float, i
         axs[2].set_ylim(bottom=0.0)
         axs[2].legend(fontsize=7, loc="best")
     else:
-        axs[2].plot(t, 1e3 * np.linalg.norm(pose[:, :3], axis=1), color="tab:purple",
-                    label="|translation| (mm)")
-        axs[2].plot(t, np.degrees(np.linalg.norm(pose[:, 3:], axis=1)), color="tab:orange",
-                    label="|rotation| (deg)")
+        axs[2].plot(
+            t,
+            1e3 * np.linalg.norm(pose[:, :3], axis=1),
+            color="tab:purple",
+            label="|translation| (mm)",
+        )
+        axs[2].plot(
+            t,
+            np.degrees(np.linalg.norm(pose[:, 3:], axis=1)),
+            color="tab:orange",
+            label="|rotation| (deg)",
+        )
         axs[2].set_ylabel("motion (mm, deg)")
         axs[2].legend(fontsize=7, loc="best")
     p = np.asarray(pressures_pa, float) / 1e3
@@ -79,7 +112,9 @@ def tracking_figure(t_s, pose, pressures_pa, p_min_pa: float, p_max_pa: float, i
     for k in range(p.shape[1]):
         axs[3].plot(t, p[:, k], color=cmap[k], lw=1.2, label=str(ids[k]))
         if commands_pa is not None:
-            axs[3].plot(t, np.asarray(commands_pa, float)[:, k] / 1e3, color=cmap[k], lw=0.6, ls=":")
+            axs[3].plot(
+                t, np.asarray(commands_pa, float)[:, k] / 1e3, color=cmap[k], lw=0.6, ls=":"
+            )
     axs[3].axhline(p_min_pa / 1e3, color="k", ls="--", lw=1)
     axs[3].axhline(p_max_pa / 1e3, color="k", ls="--", lw=1, label="limits")
     axs[3].set_ylabel("pressure (kPa)")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import io
 
 import numpy as np
+
 # Figure objects without pyplot: no global state, no display needed, safe in threads
 from matplotlib.figure import Figure
 
@@ -31,23 +32,47 @@ def _new(figsize=(6.4, 4.8)) -> Figure:
     return Figure(figsize=figsize, dpi=110, layout="constrained")
 
 
-def layout_3d(head_vertices_m: np.ndarray, head_faces: np.ndarray, mounts_m: np.ndarray,
-              points_m: np.ndarray, normals: np.ndarray, ids: list[str], title: str) -> Figure:
+def layout_3d(
+    head_vertices_m: np.ndarray,
+    head_faces: np.ndarray,
+    mounts_m: np.ndarray,
+    points_m: np.ndarray,
+    normals: np.ndarray,
+    ids: list[str],
+    title: str,
+) -> Figure:
     """The head surface, each IAB's mount and contact point, and the contact normals (mm)."""
     fig = _new((7.5, 6.5))
     ax = fig.add_subplot(projection="3d")
     v = 1e3 * np.asarray(head_vertices_m)
-    ax.plot_trisurf(v[:, 0], v[:, 2], v[:, 1], triangles=np.asarray(head_faces), color="#f2d5c4",
-                    alpha=0.35, linewidth=0.1, edgecolor="#c9a38f")
+    ax.plot_trisurf(
+        v[:, 0],
+        v[:, 2],
+        v[:, 1],
+        triangles=np.asarray(head_faces),
+        color="#f2d5c4",
+        alpha=0.35,
+        linewidth=0.1,
+        edgecolor="#c9a38f",
+    )
     m = 1e3 * np.asarray(mounts_m)
     p = 1e3 * np.asarray(points_m)
     n = np.asarray(normals)
     ax.scatter(m[:, 0], m[:, 2], m[:, 1], color="tab:blue", s=30, label="IAB mount (base centre)")
     ax.scatter(p[:, 0], p[:, 2], p[:, 1], color="tab:red", s=18, label="contact point")
     arrow = 25.0
-    ax.quiver(p[:, 0] - arrow * n[:, 0], p[:, 2] - arrow * n[:, 2], p[:, 1] - arrow * n[:, 1],
-              n[:, 0], n[:, 2], n[:, 1], length=arrow, color="tab:green", linewidth=1.2,
-              label="contact normal (push direction)")
+    ax.quiver(
+        p[:, 0] - arrow * n[:, 0],
+        p[:, 2] - arrow * n[:, 2],
+        p[:, 1] - arrow * n[:, 1],
+        n[:, 0],
+        n[:, 2],
+        n[:, 1],
+        length=arrow,
+        color="tab:green",
+        linewidth=1.2,
+        label="contact normal (push direction)",
+    )
     for i, name in enumerate(ids):
         ax.text(m[i, 0], m[i, 2], m[i, 1], f" {name}", fontsize=7)
     ax.set_xlabel("x, mm (left +)")
@@ -70,20 +95,34 @@ def _ellipsoid_surface(semi_axes: np.ndarray, axes: np.ndarray, n: int = 30):
     return sphere @ (np.asarray(axes) * np.asarray(semi_axes)).T
 
 
-def ellipsoids_3d(trans_semi_axes_mm: np.ndarray, trans_axes: np.ndarray, rot_semi_axes_deg: np.ndarray,
-                  rot_axes: np.ndarray, title: str) -> Figure:
+def ellipsoids_3d(
+    trans_semi_axes_mm: np.ndarray,
+    trans_axes: np.ndarray,
+    rot_semi_axes_deg: np.ndarray,
+    rot_axes: np.ndarray,
+    title: str,
+) -> Figure:
     """The translational (mm) and rotational (deg) manipulability ellipsoids in 3-D.
 
     ``*_axes`` are ``(3, 3)`` with the principal directions as columns (head frame).
     """
     fig = _new((10, 4.8))
     for k, (semi, axes, unit, name) in enumerate(
-            [(trans_semi_axes_mm, trans_axes, "mm", "translation"),
-             (rot_semi_axes_deg, rot_axes, "deg", "rotation")]):
+        [
+            (trans_semi_axes_mm, trans_axes, "mm", "translation"),
+            (rot_semi_axes_deg, rot_axes, "deg", "rotation"),
+        ]
+    ):
         ax = fig.add_subplot(1, 2, k + 1, projection="3d")
         pts = _ellipsoid_surface(semi, axes)
-        ax.plot_surface(pts[..., 0], pts[..., 2], pts[..., 1], color="tab:blue" if k == 0 else "tab:orange",
-                        alpha=0.35, linewidth=0)
+        ax.plot_surface(
+            pts[..., 0],
+            pts[..., 2],
+            pts[..., 1],
+            color="tab:blue" if k == 0 else "tab:orange",
+            alpha=0.35,
+            linewidth=0,
+        )
         for j in range(3):
             d = np.asarray(axes)[:, j] * semi[j]
             ax.plot([-d[0], d[0]], [-d[2], d[2]], [-d[1], d[1]], color="k", linewidth=1)
@@ -95,20 +134,30 @@ def ellipsoids_3d(trans_semi_axes_mm: np.ndarray, trans_axes: np.ndarray, rot_se
         ax.set_xlabel(f"x, {unit} (left +)")
         ax.set_ylabel(f"z, {unit} (anterior +)")
         ax.set_zlabel(f"y, {unit} (superior +)")
-        ax.set_title(f"{name} ellipsoid, semi-axes " + ", ".join(f"{s:.3g}" for s in semi) + f" {unit}",
-                     fontsize=9)
+        ax.set_title(
+            f"{name} ellipsoid, semi-axes " + ", ".join(f"{s:.3g}" for s in semi) + f" {unit}",
+            fontsize=9,
+        )
     fig.suptitle(title)
     return fig
 
 
-def ellipsoid_planes(trans_semi_axes_mm: np.ndarray, trans_axes: np.ndarray, rot_semi_axes_deg: np.ndarray,
-                     rot_axes: np.ndarray, title: str) -> Figure:
+def ellipsoid_planes(
+    trans_semi_axes_mm: np.ndarray,
+    trans_axes: np.ndarray,
+    rot_semi_axes_deg: np.ndarray,
+    rot_axes: np.ndarray,
+    title: str,
+) -> Figure:
     """Sections of both ellipsoids' projections on the coronal, sagittal and axial planes."""
     fig = _new((11, 7))
     t = np.linspace(0, 2 * np.pi, 200)
     for row, (semi, axes, unit, name, colour) in enumerate(
-            [(trans_semi_axes_mm, trans_axes, "mm", "translation", "tab:blue"),
-             (rot_semi_axes_deg, rot_axes, "deg", "rotation", "tab:orange")]):
+        [
+            (trans_semi_axes_mm, trans_axes, "mm", "translation", "tab:blue"),
+            (rot_semi_axes_deg, rot_axes, "deg", "rotation", "tab:orange"),
+        ]
+    ):
         shape = np.asarray(axes) * np.asarray(semi)  # columns: semi-axis vectors
         for col, (plane, (h, v)) in enumerate(PLANES.items()):
             ax = fig.add_subplot(2, 3, 3 * row + col + 1)
@@ -139,8 +188,9 @@ def ellipsoid_planes(trans_semi_axes_mm: np.ndarray, trans_axes: np.ndarray, rot
 def singular_values(sigma_trans_mm: np.ndarray, sigma_rot_deg: np.ndarray, title: str) -> Figure:
     """Bar chart of the translational (mm) and rotational (deg) singular values."""
     fig = _new((8, 4))
-    for k, (vals, unit, colour) in enumerate([(sigma_trans_mm, "mm", "tab:blue"),
-                                              (sigma_rot_deg, "deg", "tab:orange")]):
+    for k, (vals, unit, colour) in enumerate(
+        [(sigma_trans_mm, "mm", "tab:blue"), (sigma_rot_deg, "deg", "tab:orange")]
+    ):
         ax = fig.add_subplot(1, 2, k + 1)
         idx = np.arange(1, len(vals) + 1)
         ax.bar(idx, vals, color=colour)
@@ -148,13 +198,15 @@ def singular_values(sigma_trans_mm: np.ndarray, sigma_rot_deg: np.ndarray, title
         ax.set_xlabel("principal direction (largest first)")
         ax.set_ylabel(f"semi-axis, {unit}")
         ax.set_title(("translational" if k == 0 else "rotational") + " manipulability", fontsize=9)
-        for i, v in zip(idx, vals):
+        for i, v in zip(idx, vals, strict=False):
             ax.text(i, v, f"{v:.3g}", ha="center", va="bottom", fontsize=8)
     fig.suptitle(title)
     return fig
 
 
-def contact_forces(ids: list[str], normal_forces_n: np.ndarray, utilisation: np.ndarray, title: str) -> Figure:
+def contact_forces(
+    ids: list[str], normal_forces_n: np.ndarray, utilisation: np.ndarray, title: str
+) -> Figure:
     """Normal force per IAB (N) and its friction-cone utilisation (0 = pure push, 1 = sliding)."""
     fig = _new((9, 4))
     x = np.arange(len(ids))
@@ -176,7 +228,9 @@ def contact_forces(ids: list[str], normal_forces_n: np.ndarray, utilisation: np.
     return fig
 
 
-def pressures(ids: list[str], pressures_kpa: np.ndarray, p_min_kpa: float, p_max_kpa: float, title: str) -> Figure:
+def pressures(
+    ids: list[str], pressures_kpa: np.ndarray, p_min_kpa: float, p_max_kpa: float, title: str
+) -> Figure:
     """Operating pressure per IAB against the pressure limits (kPa, with psi on the right)."""
     fig = _new((7, 4))
     ax = fig.add_subplot()
@@ -194,8 +248,9 @@ def pressures(ids: list[str], pressures_kpa: np.ndarray, p_min_kpa: float, p_max
     return fig
 
 
-def wrench_capacity(labels: list[str], capacity: np.ndarray, units: list[str], weight_n: float,
-                    title: str) -> Figure:
+def wrench_capacity(
+    labels: list[str], capacity: np.ndarray, units: list[str], weight_n: float, title: str
+) -> Figure:
     """Largest resisted disturbance along each ± axis: forces (N) and moments (N·m)."""
     fig = _new((10, 4))
     cap = np.asarray(capacity, float)
@@ -208,7 +263,9 @@ def wrench_capacity(labels: list[str], capacity: np.ndarray, units: list[str], w
         ax.set_xticks(x, [labels[i] for i in sel], rotation=45, ha="right", fontsize=8)
         ax.set_ylabel(f"largest resisted disturbance, {unit}")
         if k == 0:
-            ax.axhline(weight_n, color="tab:red", linestyle="--", label=f"head weight {weight_n:.1f} N")
+            ax.axhline(
+                weight_n, color="tab:red", linestyle="--", label=f"head weight {weight_n:.1f} N"
+            )
             ax.legend(fontsize=8)
         ax.set_title("forces" if k == 0 else "moments about the head origin", fontsize=9)
     fig.suptitle(title)

@@ -22,7 +22,9 @@ def head_surface(head) -> tuple[np.ndarray, np.ndarray]:
     u = np.linspace(0, 2 * np.pi, nu, endpoint=False)
     v = np.linspace(0, np.pi, nv + 1)
     uu, vv = np.meshgrid(u, v)
-    pts = np.stack([np.cos(uu) * np.sin(vv), np.cos(vv), np.sin(uu) * np.sin(vv)], axis=-1).reshape(-1, 3)
+    pts = np.stack([np.cos(uu) * np.sin(vv), np.cos(vv), np.sin(uu) * np.sin(vv)], axis=-1).reshape(
+        -1, 3
+    )
     # axes order (x, y, z): the polar axis of the UV sphere is y (superior)
     verts = pts * np.asarray(head.semi_axes_m) + np.asarray(head.centre_m)
     faces = []
@@ -58,49 +60,118 @@ def build_report(result, record: dict, head, metrics_json: str) -> Report:
     sections = []
 
     verts, faces = head_surface(head)
-    fig_layout = Figure("layout-3d.png", figures.save_png(figures.layout_3d(
-        verts, faces, mech.mounts_m, mech.points_m, mech.normals, ids, f"{name}: IABs around the head")),
+    fig_layout = Figure(
+        "layout-3d.png",
+        figures.save_png(
+            figures.layout_3d(
+                verts,
+                faces,
+                mech.mounts_m,
+                mech.points_m,
+                mech.normals,
+                ids,
+                f"{name}: IABs around the head",
+            )
+        ),
         "Layout in 3-D: head surface, IAB mounts (blue), contact points (red) and contact normals "
-        "(green arrows, the direction each IAB pushes). Head frame IEC 61217: x left, y superior, z anterior.")
+        "(green arrows, the direction each IAB pushes). Head frame IEC 61217: x left, y superior, z anterior.",
+    )
     contact_rows = tuple(
-        (c["id"], str(c["valve"]), ", ".join(f"{1e3 * v:.1f}" for v in c["point_m"]),
-         ", ".join(f"{v:.3f}" for v in c["normal"]), f"{1e3 * c['standoff_m']:.1f}")
-        for c in record["contacts"])
-    sections.append(Section(
-        "Layout and contacts",
-        (f"{mech.n} IABs, contact model {mech.contact_model}, friction μ = {mech.friction:g}, "
-         f"pressure limits {mech.p_min_pa / 1e3:.1f}–{mech.p_max_pa / 1e3:.1f} kPa "
-         f"({mech.p_min_pa / PSI_PA:.1f}–{mech.p_max_pa / PSI_PA:.1f} psi), head mass {mech.head_mass_kg:g} kg.",),
-        (Table(("IAB", "valve", "contact point (mm)", "inward normal", "standoff (mm)"), contact_rows),),
-        (fig_layout,)))
+        (
+            c["id"],
+            str(c["valve"]),
+            ", ".join(f"{1e3 * v:.1f}" for v in c["point_m"]),
+            ", ".join(f"{v:.3f}" for v in c["normal"]),
+            f"{1e3 * c['standoff_m']:.1f}",
+        )
+        for c in record["contacts"]
+    )
+    sections.append(
+        Section(
+            "Layout and contacts",
+            (
+                f"{mech.n} IABs, contact model {mech.contact_model}, friction μ = {mech.friction:g}, "
+                f"pressure limits {mech.p_min_pa / 1e3:.1f}–{mech.p_max_pa / 1e3:.1f} kPa "
+                f"({mech.p_min_pa / PSI_PA:.1f}–{mech.p_max_pa / PSI_PA:.1f} psi), head mass {mech.head_mass_kg:g} kg.",
+            ),
+            (
+                Table(
+                    ("IAB", "valve", "contact point (mm)", "inward normal", "standoff (mm)"),
+                    contact_rows,
+                ),
+            ),
+            (fig_layout,),
+        )
+    )
 
-    sections.append(Section(
-        "Grasp matrix and force closure",
-        (f"rank G = {record['rank_G']}, dim 𝒩(G) = {record['null_space_dim']}; grasp classes: "
-         f"{', '.join(record['grasp_classes']) or 'none'}.",
-         ("Unresisted head motions: " + "; ".join(record["unresisted_dofs"]) + ".") if record["unresisted_dofs"]
-         else "Every head motion is resisted by some contact (rank 6).",
-         f"Force closure: {'yes' if record['force_closure'] else 'no'} (margin "
-         f"{_fmt(record['force_closure_margin'])}; normalisation in docs/model.md)."),
-    ))
+    sections.append(
+        Section(
+            "Grasp matrix and force closure",
+            (
+                f"rank G = {record['rank_G']}, dim 𝒩(G) = {record['null_space_dim']}; grasp classes: "
+                f"{', '.join(record['grasp_classes']) or 'none'}.",
+                ("Unresisted head motions: " + "; ".join(record["unresisted_dofs"]) + ".")
+                if record["unresisted_dofs"]
+                else "Every head motion is resisted by some contact (rank 6).",
+                f"Force closure: {'yes' if record['force_closure'] else 'no'} (margin "
+                f"{_fmt(record['force_closure_margin'])}; normalisation in docs/model.md).",
+            ),
+        )
+    )
 
     op = record["operating_point"]
     op_figs = []
     if op["feasible"]:
         p_kpa = np.array([op["pressures_kpa"][i] for i in ids])
-        op_figs.append(Figure("pressures.png", figures.save_png(figures.pressures(
-            ids, p_kpa, mech.p_min_pa / 1e3, mech.p_max_pa / 1e3, f"{name}: operating pressures")),
-            "Operating pressure of each IAB (holding the head against gravity) against the pressure limits."))
+        op_figs.append(
+            Figure(
+                "pressures.png",
+                figures.save_png(
+                    figures.pressures(
+                        ids,
+                        p_kpa,
+                        mech.p_min_pa / 1e3,
+                        mech.p_max_pa / 1e3,
+                        f"{name}: operating pressures",
+                    )
+                ),
+                "Operating pressure of each IAB (holding the head against gravity) against the pressure limits.",
+            )
+        )
         fn = np.array([op["normal_forces_n"][i] for i in ids])
-        util = np.array([np.nan if op["cone_utilisation"][i] is None else op["cone_utilisation"][i] for i in ids])
-        op_figs.append(Figure("contact-forces.png", figures.save_png(figures.contact_forces(
-            ids, fn, util, f"{name}: contact forces")),
-            "Normal force of each IAB and its friction-cone utilisation (1 = on the point of slipping)."))
-        rows = tuple((i, f"{op['pressures_kpa'][i]:.2f}", f"{1e3 * op['pressures_kpa'][i] / PSI_PA:.2f}",
-                      f"{op['normal_forces_n'][i]:.2f}", _fmt(op["cone_utilisation"][i], ".2f")) for i in ids)
-        text = (f"Pressures within the limits hold the {mech.head_mass_kg:g} kg head against gravity with every "
-                f"contact inside its friction cone by the margin {_fmt(op['cone_margin'], '.2f')}.",)
-        tables = (Table(("IAB", "pressure (kPa)", "pressure (psi)", "normal force (N)", "cone utilisation"), rows),)
+        util = np.array(
+            [
+                np.nan if op["cone_utilisation"][i] is None else op["cone_utilisation"][i]
+                for i in ids
+            ]
+        )
+        op_figs.append(
+            Figure(
+                "contact-forces.png",
+                figures.save_png(figures.contact_forces(ids, fn, util, f"{name}: contact forces")),
+                "Normal force of each IAB and its friction-cone utilisation (1 = on the point of slipping).",
+            )
+        )
+        rows = tuple(
+            (
+                i,
+                f"{op['pressures_kpa'][i]:.2f}",
+                f"{1e3 * op['pressures_kpa'][i] / PSI_PA:.2f}",
+                f"{op['normal_forces_n'][i]:.2f}",
+                _fmt(op["cone_utilisation"][i], ".2f"),
+            )
+            for i in ids
+        )
+        text = (
+            f"Pressures within the limits hold the {mech.head_mass_kg:g} kg head against gravity with every "
+            f"contact inside its friction cone by the margin {_fmt(op['cone_margin'], '.2f')}.",
+        )
+        tables = (
+            Table(
+                ("IAB", "pressure (kPa)", "pressure (psi)", "normal force (N)", "cone utilisation"),
+                rows,
+            ),
+        )
     else:
         text = (f"No pressures within the limits hold the head: {op['reason']}",)
         tables = ()
@@ -114,73 +185,157 @@ def build_report(result, record: dict, head, metrics_json: str) -> Report:
         t_axes = np.asarray(m.translational_axes)
         r_axes = np.asarray(m.rotational_axes)
         figs = (
-            Figure("ellipsoids-3d.png", figures.save_png(figures.ellipsoids_3d(
-                t_mm, t_axes, r_deg, r_axes, f"{name}: manipulability ellipsoids")),
+            Figure(
+                "ellipsoids-3d.png",
+                figures.save_png(
+                    figures.ellipsoids_3d(
+                        t_mm, t_axes, r_deg, r_axes, f"{name}: manipulability ellipsoids"
+                    )
+                ),
                 "Translational (mm) and rotational (deg) manipulability ellipsoids: the head corrections "
-                "reached when each pressure moves by up to half its range from the operating point."),
-            Figure("ellipsoids-planes.png", figures.save_png(figures.ellipsoid_planes(
-                t_mm, t_axes, r_deg, r_axes, f"{name}: ellipsoids in the anatomical planes")),
-                "Projections of both ellipsoids on the coronal, sagittal and axial planes."),
-            Figure("singular-values.png", figures.save_png(figures.singular_values(
-                t_mm, r_deg, f"{name}: principal semi-axes")),
-                "Principal semi-axes of the translational and rotational ellipsoids."),
+                "reached when each pressure moves by up to half its range from the operating point.",
+            ),
+            Figure(
+                "ellipsoids-planes.png",
+                figures.save_png(
+                    figures.ellipsoid_planes(
+                        t_mm, t_axes, r_deg, r_axes, f"{name}: ellipsoids in the anatomical planes"
+                    )
+                ),
+                "Projections of both ellipsoids on the coronal, sagittal and axial planes.",
+            ),
+            Figure(
+                "singular-values.png",
+                figures.save_png(
+                    figures.singular_values(t_mm, r_deg, f"{name}: principal semi-axes")
+                ),
+                "Principal semi-axes of the translational and rotational ellipsoids.",
+            ),
         )
-        para = (f"Translational semi-axes {', '.join(f'{v:.3g}' for v in t_mm)} mm; rotational "
-                f"{', '.join(f'{v:.3g}' for v in r_deg)} deg. Yoshikawa measure {_fmt(man['yoshikawa'])}, "
-                f"condition number {_fmt(man['condition_number'])}, smallest singular value "
-                f"{_fmt(man['sigma_min'])}.",
-                ("Not controllable: " + "; ".join(man["uncontrollable_dofs"]) + ".") if man["uncontrollable_dofs"]
-                else "All six DOFs are controllable.",
-                f"Force (dual) ellipsoid semi-axes: {', '.join(f'{v:.3g}' for v in man['force_semi_axes_n'])} N; "
-                f"moments {', '.join(f'{v:.3g}' for v in man['moment_semi_axes_nm'])} N·m.",
-                "Kinematic (Plücker-line) singular values of the contact normals: "
-                + ", ".join(f"{v:.3g}" for v in record["kinematic"]["singular_values"]) + ".")
+        para = (
+            f"Translational semi-axes {', '.join(f'{v:.3g}' for v in t_mm)} mm; rotational "
+            f"{', '.join(f'{v:.3g}' for v in r_deg)} deg. Yoshikawa measure {_fmt(man['yoshikawa'])}, "
+            f"condition number {_fmt(man['condition_number'])}, smallest singular value "
+            f"{_fmt(man['sigma_min'])}.",
+            ("Not controllable: " + "; ".join(man["uncontrollable_dofs"]) + ".")
+            if man["uncontrollable_dofs"]
+            else "All six DOFs are controllable.",
+            f"Force (dual) ellipsoid semi-axes: {', '.join(f'{v:.3g}' for v in man['force_semi_axes_n'])} N; "
+            f"moments {', '.join(f'{v:.3g}' for v in man['moment_semi_axes_nm'])} N·m.",
+            "Kinematic (Plücker-line) singular values of the contact normals: "
+            + ", ".join(f"{v:.3g}" for v in record["kinematic"]["singular_values"])
+            + ".",
+        )
         sections.append(Section("Manipulability", para, (), figs))
     else:
-        sections.append(Section("Manipulability", ("Not computed: there is no feasible operating point to "
-                                                   "linearise about.",)))
+        sections.append(
+            Section(
+                "Manipulability",
+                ("Not computed: there is no feasible operating point to linearise about.",),
+            )
+        )
 
     intf = record["internal_forces"]
     if intf is not None:
-        sections.append(Section("Internal forces", (
-            f"dim 𝒩(G) = {intf['null_space_dim']}; the pressures control {intf['controllable_dim']} of them. "
-            f"A squeeze that keeps every contact inside its cone within the pressure limits is "
-            f"{'feasible' if intf['squeeze_feasible'] else 'infeasible'} (best margin "
-            f"{_fmt(intf['squeeze_margin'])} N).",),
-            (Table(("IAB", "squeeze pressure (kPa)"),
-                   tuple((i, f"{intf['squeeze_pressures_kpa'][i]:.2f}") for i in ids)),)))
+        sections.append(
+            Section(
+                "Internal forces",
+                (
+                    f"dim 𝒩(G) = {intf['null_space_dim']}; the pressures control {intf['controllable_dim']} of them. "
+                    f"A squeeze that keeps every contact inside its cone within the pressure limits is "
+                    f"{'feasible' if intf['squeeze_feasible'] else 'infeasible'} (best margin "
+                    f"{_fmt(intf['squeeze_margin'])} N).",
+                ),
+                (
+                    Table(
+                        ("IAB", "squeeze pressure (kPa)"),
+                        tuple((i, f"{intf['squeeze_pressures_kpa'][i]:.2f}") for i in ids),
+                    ),
+                ),
+            )
+        )
 
     w = record["wrench_capacity"]
     units = ["N" if d.lstrip("+−-").startswith("force") else "N·m" for d in w["directions"]]
-    sections.append(Section(
-        "Wrench capacity",
-        (f"Largest disturbance resisted along each ± axis within the pressure limits and friction cones. "
-         f"Worst force direction: {w['worst_force'][0]} ({_fmt(w['worst_force'][1])} N, "
-         f"{_fmt(w['worst_force'][1] / w['head_weight_n'] if w['worst_force'][1] else None)} × the head's "
-         f"weight {w['head_weight_n']:.1f} N); worst moment: {w['worst_moment'][0]} ({_fmt(w['worst_moment'][1])} N·m).",),
-        (Table(("direction", "capacity", "unit"),
-               tuple((d, _fmt(c), u) for d, c, u in zip(w["directions"], w["capacity"], units))),),
-        (Figure("wrench-capacity.png", figures.save_png(figures.wrench_capacity(
-            [d for d in w["directions"]], np.asarray(w["capacity"], float), units, w["head_weight_n"],
-            f"{name}: wrench capacity")), "Wrench capacity along the 12 ± axis directions against the head weight."),)))
+    sections.append(
+        Section(
+            "Wrench capacity",
+            (
+                f"Largest disturbance resisted along each ± axis within the pressure limits and friction cones. "
+                f"Worst force direction: {w['worst_force'][0]} ({_fmt(w['worst_force'][1])} N, "
+                f"{_fmt(w['worst_force'][1] / w['head_weight_n'] if w['worst_force'][1] else None)} × the head's "
+                f"weight {w['head_weight_n']:.1f} N); worst moment: {w['worst_moment'][0]} ({_fmt(w['worst_moment'][1])} N·m).",
+            ),
+            (
+                Table(
+                    ("direction", "capacity", "unit"),
+                    tuple(
+                        (d, _fmt(c), u)
+                        for d, c, u in zip(w["directions"], w["capacity"], units, strict=False)
+                    ),
+                ),
+            ),
+            (
+                Figure(
+                    "wrench-capacity.png",
+                    figures.save_png(
+                        figures.wrench_capacity(
+                            list(w["directions"]),
+                            np.asarray(w["capacity"], float),
+                            units,
+                            w["head_weight_n"],
+                            f"{name}: wrench capacity",
+                        )
+                    ),
+                    "Wrench capacity along the 12 ± axis directions against the head weight.",
+                ),
+            ),
+        )
+    )
 
     ws = record["workspace"]
     if ws is not None:
         reach = np.asarray(ws["axis_reach_mm_or_deg"], float)
         box = np.concatenate([1e3 * mech.correction_box[:3], np.degrees(mech.correction_box[3:])])
-        sections.append(Section(
-            "Workspace",
-            (f"Head corrections reachable within the pressure limits (linearised). The required box "
-             f"±{box[0]:g} mm, ±{box[3]:g}° {'fits' if ws['fits'] else 'does NOT fit'}: "
-             f"{100 * ws['box_scale']:.1f}% of it is reachable"
-             + (f", limited by {', '.join(ws['limiting'])}." if not ws["fits"] else "."),),
-            (Table(("direction", "reach"), tuple((d, f"{r:.3g}") for d, r in zip(ws["directions"], reach))),),
-            (Figure("workspace.png", figures.save_png(figures.workspace(
-                reach[1::2], reach[0::2], box, f"{name}: reach against the required correction box")),
-                "Reach along each DOF in both directions (mm, deg) against the required correction box (red)."),)))
+        sections.append(
+            Section(
+                "Workspace",
+                (
+                    f"Head corrections reachable within the pressure limits (linearised). The required box "
+                    f"±{box[0]:g} mm, ±{box[3]:g}° {'fits' if ws['fits'] else 'does NOT fit'}: "
+                    f"{100 * ws['box_scale']:.1f}% of it is reachable"
+                    + (f", limited by {', '.join(ws['limiting'])}." if not ws["fits"] else "."),
+                ),
+                (
+                    Table(
+                        ("direction", "reach"),
+                        tuple(
+                            (d, f"{r:.3g}") for d, r in zip(ws["directions"], reach, strict=False)
+                        ),
+                    ),
+                ),
+                (
+                    Figure(
+                        "workspace.png",
+                        figures.save_png(
+                            figures.workspace(
+                                reach[1::2],
+                                reach[0::2],
+                                box,
+                                f"{name}: reach against the required correction box",
+                            )
+                        ),
+                        "Reach along each DOF in both directions (mm, deg) against the required correction box (red).",
+                    ),
+                ),
+            )
+        )
 
     if record.get("notes"):
         sections.append(Section("Notes", tuple(record["notes"])))
-    return Report(title=f"Manipulability report: {name}",
-                  subtitle=f"Layout {record.get('layout_file', '')} (sha256 {record.get('layout_sha256', '')[:12]}…)",
-                  sections=tuple(sections), metrics_json=metrics_json)
+    return Report(
+        title=f"Manipulability report: {name}",
+        subtitle=f"Layout {record.get('layout_file', '')} (sha256 {record.get('layout_sha256', '')[:12]}…)",
+        sections=tuple(sections),
+        metrics_json=metrics_json,
+    )

@@ -25,11 +25,13 @@ def ellipsoid_mesh(semi_axes_m, centre_m=(0.0, 0.0, 0.0), n: int = 24):
     th = np.linspace(0.0, np.pi, n + 1)[1:-1]
     ph = np.linspace(0.0, 2 * np.pi, 2 * n, endpoint=False)
     t, p = np.meshgrid(th, ph, indexing="ij")
-    ring = np.stack([np.sin(t) * np.cos(p), np.cos(t), np.sin(t) * np.sin(p)], axis=-1).reshape(-1, 3)
+    ring = np.stack([np.sin(t) * np.cos(p), np.cos(t), np.sin(t) * np.sin(p)], axis=-1).reshape(
+        -1, 3
+    )
     verts = np.vstack([[0.0, 1.0, 0.0], ring, [0.0, -1.0, 0.0]]) * a + np.asarray(centre_m, float)
     m = 2 * n
     faces = []
-    for j in range(m):                       # caps
+    for j in range(m):  # caps
         faces.append([0, 1 + j, 1 + (j + 1) % m])
         base = 1 + (th.size - 1) * m
         faces.append([len(verts) - 1, base + (j + 1) % m, base + j])
@@ -60,18 +62,29 @@ def pareto_figure(pareto: list[dict], objective: str, title: str):
     else:
         label = f"best {objective}"
     ax.plot(counts, vals, "o-", color="tab:blue")
-    for c, v in zip(counts, vals):
-        ax.annotate(f"{v:.3g}", (c, v), textcoords="offset points", xytext=(0, 6), ha="center",
-                    fontsize=8)
+    for c, v in zip(counts, vals, strict=False):
+        ax.annotate(
+            f"{v:.3g}", (c, v), textcoords="offset points", xytext=(0, 6), ha="center", fontsize=8
+        )
     ax.set_xlabel("number of IABs")
     ax.set_ylabel(label)
     ax.set_xticks(counts)
     ax.set_title("quality vs IAB count (best layout per count)", fontsize=9)
     ax2 = fig.add_subplot(1, 2, 2)
-    ax2.plot(counts, [p["metrics"]["sigma_trans_mm"] for p in pareto], "s-", color="tab:green",
-             label="smallest translational semi-axis, mm")
-    ax2.plot(counts, [p["metrics"]["sigma_rot_deg"] for p in pareto], "^-", color="tab:orange",
-             label="smallest rotational semi-axis, deg")
+    ax2.plot(
+        counts,
+        [p["metrics"]["sigma_trans_mm"] for p in pareto],
+        "s-",
+        color="tab:green",
+        label="smallest translational semi-axis, mm",
+    )
+    ax2.plot(
+        counts,
+        [p["metrics"]["sigma_rot_deg"] for p in pareto],
+        "^-",
+        color="tab:orange",
+        label="smallest rotational semi-axis, deg",
+    )
     ax2.set_xlabel("number of IABs")
     ax2.set_xticks(counts)
     ax2.set_ylabel("semi-axis (mm or deg)")
@@ -85,22 +98,41 @@ def _requirements_text(problem) -> str:
     from ..synthesis import DOF_NAMES
 
     r = problem.requirements
-    parts = [f"controllable DOFs: {', '.join(DOF_NAMES[d] for d in r.dofs)}",
-             f"hold: {r.hold}" + (f" (cone margin {r.cone_margin:g}, ≥ {r.min_normal_force_n:g} N "
-                                  "per IAB)" if r.needs_gravity else "")]
+    parts = [
+        f"controllable DOFs: {', '.join(DOF_NAMES[d] for d in r.dofs)}",
+        f"hold: {r.hold}"
+        + (
+            f" (cone margin {r.cone_margin:g}, ≥ {r.min_normal_force_n:g} N per IAB)"
+            if r.needs_gravity
+            else ""
+        ),
+    ]
     if r.min_sigma_m or r.min_sigma_rad:
-        parts.append(f"minimum quality {r.min_sigma_m * 1e3:g} mm / {np.degrees(r.min_sigma_rad):g} deg")
+        parts.append(
+            f"minimum quality {r.min_sigma_m * 1e3:g} mm / {np.degrees(r.min_sigma_rad):g} deg"
+        )
     if r.workspace:
         box = r.correction_box
         parts.append(f"correction box ±{box[0] * 1e3:g} mm / ±{np.degrees(box[3]):g} deg reachable")
     m = problem.sites
-    parts.append(f"pressures {m.p_min_pa / 1e3:.1f}–{m.p_max_pa / 1e3:.1f} kPa, design pressure "
-                 f"{problem.pressure_pa / 1e3:.1f} kPa; counts {problem.count_min}–{problem.count_max}")
+    parts.append(
+        f"pressures {m.p_min_pa / 1e3:.1f}–{m.p_max_pa / 1e3:.1f} kPa, design pressure "
+        f"{problem.pressure_pa / 1e3:.1f} kPa; counts {problem.count_min}–{problem.count_max}"
+    )
     return "; ".join(parts) + "."
 
 
-def synthesis_report(result, site_ids, doc: dict, head_vertices_m, head_faces, extra_files: dict,
-                     source: str, metrics_json: str, drawn: int = 3) -> Report:
+def synthesis_report(
+    result,
+    site_ids,
+    doc: dict,
+    head_vertices_m,
+    head_faces,
+    extra_files: dict,
+    source: str,
+    metrics_json: str,
+    drawn: int = 3,
+) -> Report:
     """The :class:`~iabcli.report.writer.Report` of a synthesis.
 
     Parameters
@@ -137,34 +169,64 @@ def synthesis_report(result, site_ids, doc: dict, head_vertices_m, head_faces, e
     ]
     if result.types:
         full = result.types[-1]
-        missing = [d for d in (problem.requirements.dofs) if
-                   ("x", "y", "z", "rx", "ry", "rz")[d] not in full.controllable]
+        missing = [
+            d
+            for d in (problem.requirements.dofs)
+            if ("x", "y", "z", "rx", "ry", "rz")[d] not in full.controllable
+        ]
         if missing:
             from ..grasp.matrix import TWIST_NAMES
 
             summary.append(
                 f"All {problem.n} sites together control only: {', '.join(full.subspace) or 'nothing'} "
                 f"(rank {full.rank}). Not controllable by any number of IABs at these sites: "
-                + "; ".join(TWIST_NAMES[d] for d in missing) + ".")
+                + "; ".join(TWIST_NAMES[d] for d in missing)
+                + "."
+            )
     sections = [Section("Summary", tuple(summary))]
 
     if result.types:
-        rows = tuple((t.label, str(len(t.sites)), str(t.rank),
-                      ", ".join(t.controllable) or "none", "; ".join(t.subspace) or "—",
-                      "yes" if t.meets_dofs else "no",
-                      (f"yes ({t.closure_margin:.3f})" if t.closure else "no"),
-                      {True: "yes", False: "no", None: "undecided"}[t.gravity_hold])
-                     for t in result.types)
-        sections.append(Section(
-            "Type synthesis",
-            ("Each type is a combination of regions, represented by an IAB at every candidate site "
-             "of those regions. Mirror partners share a region, so each type is its own mirror "
-             "image (types are listed up to mirror symmetry). The controllable twist subspace is "
-             "the range of M; 'controllable' lists the head DOFs the valves can move along on "
-             "their own. Closure: force closure margin of the SOCP; gravity: pressures within the "
-             "limits hold the head.",),
-            (Table(("type", "sites", "rank", "controllable", "controllable twist subspace",
-                    "meets DOFs", "force closure", "gravity hold"), rows),)))
+        rows = tuple(
+            (
+                t.label,
+                str(len(t.sites)),
+                str(t.rank),
+                ", ".join(t.controllable) or "none",
+                "; ".join(t.subspace) or "—",
+                "yes" if t.meets_dofs else "no",
+                (f"yes ({t.closure_margin:.3f})" if t.closure else "no"),
+                {True: "yes", False: "no", None: "undecided"}[t.gravity_hold],
+            )
+            for t in result.types
+        )
+        sections.append(
+            Section(
+                "Type synthesis",
+                (
+                    "Each type is a combination of regions, represented by an IAB at every candidate site "
+                    "of those regions. Mirror partners share a region, so each type is its own mirror "
+                    "image (types are listed up to mirror symmetry). The controllable twist subspace is "
+                    "the range of M; 'controllable' lists the head DOFs the valves can move along on "
+                    "their own. Closure: force closure margin of the SOCP; gravity: pressures within the "
+                    "limits hold the head.",
+                ),
+                (
+                    Table(
+                        (
+                            "type",
+                            "sites",
+                            "rank",
+                            "controllable",
+                            "controllable twist subspace",
+                            "meets DOFs",
+                            "force closure",
+                            "gravity hold",
+                        ),
+                        rows,
+                    ),
+                ),
+            )
+        )
 
     crow = []
     for r in cert.records:
@@ -172,82 +234,197 @@ def synthesis_report(result, site_ids, doc: dict, head_vertices_m, head_faces, e
             how = f"bound: {r.bound}"
         else:
             how = "; ".join(f"{k}: {v}" for k, v in sorted(r.excluded.items()) if v) or "—"
-        crow.append((str(r.count), str(r.subsets), str(r.screened) if not r.bound else "0", how,
-                     str(r.feasible), str(r.unchecked), "yes" if r.complete else "no"))
+        crow.append(
+            (
+                str(r.count),
+                str(r.subsets),
+                str(r.screened) if not r.bound else "0",
+                how,
+                str(r.feasible),
+                str(r.unchecked),
+                "yes" if r.complete else "no",
+            )
+        )
     legend = tuple(f"{k}: {v}." for k, v in STATUS_WORDS.items())
-    sections.append(Section(
-        "Number synthesis and certificate",
-        (cert.statement,
-         "Per count: subsets C(n, k); how many were evaluated (mirror images paired when the "
-         "problem is mirror symmetric: each evaluated subset also stands for its image); how "
-         "many each test excluded (images counted); how many meet the requirements; survivors "
-         "not checked once the best were certain. A count is certified impossible when it is "
-         "complete with no feasible subset.") + legend,
-        (Table(("IABs", "subsets", "evaluated", "excluded by", "feasible", "unchecked",
-                "complete"), tuple(crow)),)))
+    sections.append(
+        Section(
+            "Number synthesis and certificate",
+            (
+                cert.statement,
+                "Per count: subsets C(n, k); how many were evaluated (mirror images paired when the "
+                "problem is mirror symmetric: each evaluated subset also stands for its image); how "
+                "many each test excluded (images counted); how many meet the requirements; survivors "
+                "not checked once the best were certain. A count is certified impossible when it is "
+                "complete with no feasible subset.",
+                *legend,
+            ),
+            (
+                Table(
+                    (
+                        "IABs",
+                        "subsets",
+                        "evaluated",
+                        "excluded by",
+                        "feasible",
+                        "unchecked",
+                        "complete",
+                    ),
+                    tuple(crow),
+                ),
+            ),
+        )
+    )
 
     if doc["pareto"]:
-        fig = pareto_figure(doc["pareto"], problem.objective, f"{problem.name}: quality vs IAB count")
-        sections.append(Section(
-            "Quality vs IAB count",
-            ("The best layout at each count from the smallest feasible one to the count range's "
-             "maximum (Pareto front of quality against IAB count).",),
-            (Table(("IABs", "objective", "σ trans, mm", "σ rot, deg", "sites", "file"),
-                   tuple((str(p["count"]), objective_text(problem.objective, p["metrics"]["score"]),
-                          f"{p['metrics']['sigma_trans_mm']:.3g}", f"{p['metrics']['sigma_rot_deg']:.3g}",
-                          ", ".join(p["sites"]), _rel(p["file"])) for p in doc["pareto"])),),
-            (Figure("pareto.png", save_png(fig), "Quality vs number of IABs"),)))
+        fig = pareto_figure(
+            doc["pareto"], problem.objective, f"{problem.name}: quality vs IAB count"
+        )
+        sections.append(
+            Section(
+                "Quality vs IAB count",
+                (
+                    "The best layout at each count from the smallest feasible one to the count range's "
+                    "maximum (Pareto front of quality against IAB count).",
+                ),
+                (
+                    Table(
+                        ("IABs", "objective", "σ trans, mm", "σ rot, deg", "sites", "file"),
+                        tuple(
+                            (
+                                str(p["count"]),
+                                objective_text(problem.objective, p["metrics"]["score"]),
+                                f"{p['metrics']['sigma_trans_mm']:.3g}",
+                                f"{p['metrics']['sigma_rot_deg']:.3g}",
+                                ", ".join(p["sites"]),
+                                _rel(p["file"]),
+                            )
+                            for p in doc["pareto"]
+                        ),
+                    ),
+                ),
+                (Figure("pareto.png", save_png(fig), "Quality vs number of IABs"),),
+            )
+        )
 
     if doc["best"]:
         rows = []
         for b in doc["best"]:
             m = b["metrics"]
-            rows.append((str(b["rank"]), ", ".join(b["sites"]),
-                         objective_text(problem.objective, m["score"]),
-                         f"{m['sigma_trans_mm']:.3g}", f"{m['sigma_rot_deg']:.3g}",
-                         f"{m['isotropy']:.3g}",
-                         ", ".join(f"{p:.1f}" for p in m.get("hold_pressures_kpa", [])) or "—",
-                         ", ".join(b["mirror"]) if b["mirror"] else "(self-mirrored)",
-                         _rel(b["file"])))
+            rows.append(
+                (
+                    str(b["rank"]),
+                    ", ".join(b["sites"]),
+                    objective_text(problem.objective, m["score"]),
+                    f"{m['sigma_trans_mm']:.3g}",
+                    f"{m['sigma_rot_deg']:.3g}",
+                    f"{m['isotropy']:.3g}",
+                    ", ".join(f"{p:.1f}" for p in m.get("hold_pressures_kpa", [])) or "—",
+                    ", ".join(b["mirror"]) if b["mirror"] else "(self-mirrored)",
+                    _rel(b["file"]),
+                )
+            )
         figs = []
         m_all = problem.sites
         for b in doc["best"][:drawn]:
             idx = [site_ids.index(s) for s in b["sites"]]
-            fig = layout_3d(head_vertices_m, head_faces, m_all.mounts_m[idx], m_all.points_m[idx],
-                            m_all.normals[idx], [site_ids[i] for i in idx],
-                            f"rank {b['rank']}: {len(idx)} IABs")
-            figs.append(Figure(f"layout-rank{b['rank']}.png", save_png(fig),
-                               f"Rank {b['rank']} layout: mounts, contact points and push directions"))
-        sections.append(Section(
-            f"Ranked layouts ({num.min_iabs} IABs)",
-            ("Metrics at the design pressure; holding pressures from the gravity-hold SOCP. Each "
-             "layout's mirror image is equally good.",),
-            (Table(("rank", "sites", "objective", "σ trans, mm", "σ rot, deg", "isotropy",
-                    "hold pressures, kPa", "mirror image", "file"), tuple(rows)),),
-            tuple(figs)))
+            fig = layout_3d(
+                head_vertices_m,
+                head_faces,
+                m_all.mounts_m[idx],
+                m_all.points_m[idx],
+                m_all.normals[idx],
+                [site_ids[i] for i in idx],
+                f"rank {b['rank']}: {len(idx)} IABs",
+            )
+            figs.append(
+                Figure(
+                    f"layout-rank{b['rank']}.png",
+                    save_png(fig),
+                    f"Rank {b['rank']} layout: mounts, contact points and push directions",
+                )
+            )
+        sections.append(
+            Section(
+                f"Ranked layouts ({num.min_iabs} IABs)",
+                (
+                    "Metrics at the design pressure; holding pressures from the gravity-hold SOCP. Each "
+                    "layout's mirror image is equally good.",
+                ),
+                (
+                    Table(
+                        (
+                            "rank",
+                            "sites",
+                            "objective",
+                            "σ trans, mm",
+                            "σ rot, deg",
+                            "isotropy",
+                            "hold pressures, kPa",
+                            "mirror image",
+                            "file",
+                        ),
+                        tuple(rows),
+                    ),
+                ),
+                tuple(figs),
+            )
+        )
     sized = [b for b in doc["best"] if "sized" in b]
     if sized:
-        rows = tuple((str(b["rank"]), ", ".join(f"{v:.1f}" for v in b["sized"]["radius_mm"]),
-                      ", ".join(f"{v:.2f}" for v in b["sized"]["thickness_mm"]),
-                      ", ".join(f"{v:.1f}" for v in b["sized"]["standoff_mm"]),
-                      objective_text(problem.objective, b["sized"]["score_before"]),
-                      objective_text(problem.objective, b["sized"]["score_after"]),
-                      str(b["sized"]["evaluations"]), _rel(b["sized"]["file"])) for b in sized)
-        sections.append(Section(
-            "Size synthesis",
-            (f"Disc radius in [{problem.radius_range_m[0] * 1e3:.1f}, "
-             f"{problem.radius_range_m[1] * 1e3:.1f}] mm "
-             f"and thickness in [{problem.thickness_range_m[0] * 1e3:.2f}, "
-             f"{problem.thickness_range_m[1] * 1e3:.2f}] mm per IAB"
-             + (f", standoff in [{problem.standoff_range_m[0] * 1e3:.1f}, "
-                f"{problem.standoff_range_m[1] * 1e3:.1f}] mm" if problem.standoff_range_m else "")
-             + "; actuator models of other sizes by membrane similarity; seeded Powell search; "
-               "every accepted point meets all requirements.",),
-            (Table(("rank", "radius, mm", "thickness, mm", "standoff, mm", "objective before",
-                    "objective after", "evaluations", "file"), rows),)))
-    return Report(f"Synthesis: {problem.name}",
-                  f"iab synth — {problem.n} candidate sites, objective {problem.objective}",
-                  tuple(sections), metrics_json, dict(extra_files))
+        rows = tuple(
+            (
+                str(b["rank"]),
+                ", ".join(f"{v:.1f}" for v in b["sized"]["radius_mm"]),
+                ", ".join(f"{v:.2f}" for v in b["sized"]["thickness_mm"]),
+                ", ".join(f"{v:.1f}" for v in b["sized"]["standoff_mm"]),
+                objective_text(problem.objective, b["sized"]["score_before"]),
+                objective_text(problem.objective, b["sized"]["score_after"]),
+                str(b["sized"]["evaluations"]),
+                _rel(b["sized"]["file"]),
+            )
+            for b in sized
+        )
+        sections.append(
+            Section(
+                "Size synthesis",
+                (
+                    f"Disc radius in [{problem.radius_range_m[0] * 1e3:.1f}, "
+                    f"{problem.radius_range_m[1] * 1e3:.1f}] mm "
+                    f"and thickness in [{problem.thickness_range_m[0] * 1e3:.2f}, "
+                    f"{problem.thickness_range_m[1] * 1e3:.2f}] mm per IAB"
+                    + (
+                        f", standoff in [{problem.standoff_range_m[0] * 1e3:.1f}, "
+                        f"{problem.standoff_range_m[1] * 1e3:.1f}] mm"
+                        if problem.standoff_range_m
+                        else ""
+                    )
+                    + "; actuator models of other sizes by membrane similarity; seeded Powell search; "
+                    "every accepted point meets all requirements.",
+                ),
+                (
+                    Table(
+                        (
+                            "rank",
+                            "radius, mm",
+                            "thickness, mm",
+                            "standoff, mm",
+                            "objective before",
+                            "objective after",
+                            "evaluations",
+                            "file",
+                        ),
+                        rows,
+                    ),
+                ),
+            )
+        )
+    return Report(
+        f"Synthesis: {problem.name}",
+        f"iab synth — {problem.n} candidate sites, objective {problem.objective}",
+        tuple(sections),
+        metrics_json,
+        dict(extra_files),
+    )
 
 
 def _rel(path: str) -> str:

@@ -83,7 +83,7 @@ def render_markdown(report: Report) -> str:
         for p in s.paragraphs:
             out += [p, ""]
         for t in s.tables:
-            out += _md_table(t) + [""]
+            out += [*_md_table(t), ""]
         for f in s.figures:
             out += [f"![{f.caption}]({f.name})", "", f"*{f.caption}*", ""]
     return "\n".join(out)
@@ -91,15 +91,23 @@ def render_markdown(report: Report) -> str:
 
 def render_html(report: Report) -> str:
     e = html.escape
-    out = ["<!DOCTYPE html>", "<html lang=\"en\"><head><meta charset=\"utf-8\">",
-           f"<title>{e(report.title)}</title><style>{_CSS}</style></head><body>",
-           f"<h1>{e(report.title)}</h1>", f"<p class=\"subtitle\">{e(report.subtitle)}</p>"]
+    out = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        f"<title>{e(report.title)}</title><style>{_CSS}</style></head><body>",
+        f"<h1>{e(report.title)}</h1>",
+        f'<p class="subtitle">{e(report.subtitle)}</p>',
+    ]
     for s in report.sections:
         out.append(f"<h2>{e(s.heading)}</h2>")
         for p in s.paragraphs:
             out.append(f"<p>{e(p)}</p>")
         for t in s.tables:
-            out.append("<table><thead><tr>" + "".join(f"<th>{e(h)}</th>" for h in t.header) + "</tr></thead><tbody>")
+            out.append(
+                "<table><thead><tr>"
+                + "".join(f"<th>{e(h)}</th>" for h in t.header)
+                + "</tr></thead><tbody>"
+            )
             for row in t.rows:
                 out.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")
             out.append("</tbody></table>")
@@ -107,8 +115,10 @@ def render_html(report: Report) -> str:
                 out.append(f"<p><em>{e(t.caption)}</em></p>")
         for f in s.figures:
             data = base64.b64encode(f.png).decode("ascii")
-            out.append(f"<figure><img alt=\"{e(f.caption)}\" src=\"data:image/png;base64,{data}\">"
-                       f"<figcaption>{e(f.caption)}</figcaption></figure>")
+            out.append(
+                f'<figure><img alt="{e(f.caption)}" src="data:image/png;base64,{data}">'
+                f"<figcaption>{e(f.caption)}</figcaption></figure>"
+            )
     out.append("</body></html>")
     return "\n".join(out)
 

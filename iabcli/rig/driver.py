@@ -13,15 +13,14 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 from . import protocol as P
 from .runlog import RunLog
 from .transport import LinkError
 
-
-_GARBLED = object()   # an invalid frame arrived where the reply was expected
+_GARBLED = object()  # an invalid frame arrived where the reply was expected
 
 
 class RigError(Exception):
@@ -96,8 +95,16 @@ class RigSession:
         :class:`FrameErrorsExceeded`.
     """
 
-    def __init__(self, transport, *, log: RunLog | None = None, reply_timeout_s: float = 0.1,
-                 retries: int = 3, max_frame_errors: int = 3, clock: Callable[[], float] = time.monotonic):
+    def __init__(
+        self,
+        transport,
+        *,
+        log: RunLog | None = None,
+        reply_timeout_s: float = 0.1,
+        retries: int = 3,
+        max_frame_errors: int = 3,
+        clock: Callable[[], float] = time.monotonic,
+    ):
         self.transport = transport
         self.log = log if log is not None else RunLog(None)
         self.reply_timeout_s = reply_timeout_s
@@ -108,7 +115,7 @@ class RigSession:
         self.seq = 0
         self.info: P.HelloInfo | None = None
         self.last_tx_t = -float("inf")
-        self.last_sent_t = -float("inf")     # first transmission of the last completed command
+        self.last_sent_t = -float("inf")  # first transmission of the last completed command
         self._decoder = P.Decoder()
         self._inbox: list[P.Frame] = []
         self.link_dead = False
@@ -124,8 +131,15 @@ class RigSession:
 
     def _log_command(self, pending: Pending, attempt: int) -> None:
         try:
-            self.log.write("command", sync=True, seq=pending.frame.seq, verb=pending.frame.verb,
-                           attempt=attempt, frame=pending.data.decode("ascii").rstrip("\n"), **pending.extra)
+            self.log.write(
+                "command",
+                sync=True,
+                seq=pending.frame.seq,
+                verb=pending.frame.verb,
+                attempt=attempt,
+                frame=pending.data.decode("ascii").rstrip("\n"),
+                **pending.extra,
+            )
         except OSError:
             # A command that cannot be logged is not sent -- except VENT: venting beats the log.
             if pending.frame.verb != P.VENT:
@@ -175,33 +189,63 @@ class RigSession:
                 first_sent = t
             reply = self._await_reply(frame, t + self.reply_timeout_s, enforce_error_limit)
             if reply is _GARBLED:
-                continue            # the answer was damaged in transit: ask again at once
+                continue  # the answer was damaged in transit: ask again at once
             if reply is None:
                 self.stats.timeouts += 1
-                self._note("timeout", seq=frame.seq, verb=frame.verb, attempt=attempt,
-                               waited_s=round(self.clock() - t, 6))
+                self._note(
+                    "timeout",
+                    seq=frame.seq,
+                    verb=frame.verb,
+                    attempt=attempt,
+                    waited_s=round(self.clock() - t, 6),
+                )
                 continue
             rtt = self.clock() - t
             self.last_sent_t = first_sent
             if isinstance(reply, P.Nak):
                 self.stats.naks += 1
-                self._note("nak", sync=True, seq=reply.seq, verb=reply.verb, code=reply.code,
-                               code_number=reply.code_number, detail=reply.detail, attempt=attempt,
-                               rtt_s=round(rtt, 6))
+                self._note(
+                    "nak",
+                    sync=True,
+                    seq=reply.seq,
+                    verb=reply.verb,
+                    code=reply.code,
+                    code_number=reply.code_number,
+                    detail=reply.detail,
+                    attempt=attempt,
+                    rtt_s=round(rtt, 6),
+                )
                 raise NakError(reply)
-            rec = {"seq": reply.seq, "verb": reply.verb, "attempt": attempt, "rtt_s": round(rtt, 6),
-                   "sent_mono": round(first_sent, 6)}
+            rec = {
+                "seq": reply.seq,
+                "verb": reply.verb,
+                "attempt": attempt,
+                "rtt_s": round(rtt, 6),
+                "sent_mono": round(first_sent, 6),
+            }
             if reply.status is not None:
                 s = reply.status
-                rec.update(uptime_ms=s.uptime_ms, state=s.state, reason=s.reason, measured_pa=list(s.measured_pa))
+                rec.update(
+                    uptime_ms=s.uptime_ms,
+                    state=s.state,
+                    reason=s.reason,
+                    measured_pa=list(s.measured_pa),
+                )
             if reply.hello is not None:
                 h = reply.hello
-                rec.update(version=h.version, firmware=h.firmware, boot_id=h.boot_id, watchdog_ms=h.watchdog_ms,
-                           limits_pa=list(h.limits_pa))
+                rec.update(
+                    version=h.version,
+                    firmware=h.firmware,
+                    boot_id=h.boot_id,
+                    watchdog_ms=h.watchdog_ms,
+                    limits_pa=list(h.limits_pa),
+                )
             self._note("ack", **rec)
             return reply
-        raise LinkLost(f"no reply to {frame.verb} (seq {frame.seq}) after {self.retries + 1} attempts "
-                       f"of {self.reply_timeout_s:g} s")
+        raise LinkLost(
+            f"no reply to {frame.verb} (seq {frame.seq}) after {self.retries + 1} attempts "
+            f"of {self.reply_timeout_s:g} s"
+        )
 
     def _await_reply(self, frame: P.Frame, deadline: float, enforce: bool) -> P.Ack | P.Nak | None:
         while True:
@@ -216,12 +260,19 @@ class RigSession:
                     reply = P.parse_reply(f)
                 except P.ProtocolError as exc:
                     self._note("frame_error", sync=True, reason="protocol", detail=str(exc))
-                    raise ProtocolViolation(f"malformed reply to {frame.verb} (seq {frame.seq}): {exc}") from None
+                    raise ProtocolViolation(
+                        f"malformed reply to {frame.verb} (seq {frame.seq}): {exc}"
+                    ) from None
                 if reply.verb != frame.verb:
-                    self._note("frame_error", sync=True, reason="protocol",
-                                   detail=f"reply for {reply.verb}, expected {frame.verb}")
-                    raise ProtocolViolation(f"reply to seq {frame.seq} acknowledges {reply.verb}, "
-                                            f"expected {frame.verb}")
+                    self._note(
+                        "frame_error",
+                        sync=True,
+                        reason="protocol",
+                        detail=f"reply for {reply.verb}, expected {frame.verb}",
+                    )
+                    raise ProtocolViolation(
+                        f"reply to seq {frame.seq} acknowledges {reply.verb}, expected {frame.verb}"
+                    )
                 return reply
             remaining = deadline - self.clock()
             if remaining <= 0:
@@ -237,11 +288,17 @@ class RigSession:
             for item in self._decoder.feed(data):
                 if isinstance(item, P.FrameError):
                     self.stats.frame_errors += 1
-                    self._note("frame_error", reason=item.reason, detail=item.detail,
-                                   raw=item.raw[:80].decode("ascii", "backslashreplace"))
+                    self._note(
+                        "frame_error",
+                        reason=item.reason,
+                        detail=item.detail,
+                        raw=item.raw[:80].decode("ascii", "backslashreplace"),
+                    )
                     if enforce and self.stats.frame_errors > self.max_frame_errors:
-                        raise FrameErrorsExceeded(f"{self.stats.frame_errors} invalid frames from the rig "
-                                                  f"(more than the {self.max_frame_errors} allowed)")
+                        raise FrameErrorsExceeded(
+                            f"{self.stats.frame_errors} invalid frames from the rig "
+                            f"(more than the {self.max_frame_errors} allowed)"
+                        )
                     if not self._inbox:
                         return _GARBLED
                 else:
@@ -257,15 +314,17 @@ class RigSession:
         nonce = os.urandom(4).hex().upper()
         self.seq = 0
         try:
-            self.transport.write(b"\n")           # end any partial line the rig holds
+            self.transport.write(b"\n")  # end any partial line the rig holds
         except LinkError as exc:
             self.link_dead = True
             raise LinkLost(str(exc)) from None
         ack = self.command(P.hello(self.seq, nonce))
         info = ack.hello
         if info is None or info.version != P.PROTOCOL_VERSION:
-            raise ProtocolViolation(f"rig speaks protocol version {getattr(info, 'version', '?')}, "
-                                    f"expected {P.PROTOCOL_VERSION}")
+            raise ProtocolViolation(
+                f"rig speaks protocol version {getattr(info, 'version', '?')}, "
+                f"expected {P.PROTOCOL_VERSION}"
+            )
         self.info = info
         return info
 
@@ -284,7 +343,9 @@ class RigSession:
     def vent(self) -> P.Ack:
         """VENT (never refused by a conforming rig; frame-error limit not enforced)."""
         if self.link_dead:
-            self._note("link_error", sync=True, verb=P.VENT, error="link to the rig is down; VENT not sent")
+            self._note(
+                "link_error", sync=True, verb=P.VENT, error="link to the rig is down; VENT not sent"
+            )
             raise LinkLost("link to the rig is down")
         pending = self.prepare(P.vent(self._next()))
         return self.complete(pending, enforce_error_limit=False)

@@ -16,11 +16,13 @@ they do not know. ``reason`` is one of ``start``, ``tolerance``, ``fault``, ``en
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shlex
 import subprocess
 import sys
-from typing import Callable, TextIO
+from collections.abc import Callable
+from typing import TextIO
 
 from .runlog import wall_iso
 
@@ -69,8 +71,12 @@ class BeamHold:
         Called with each line (the runner logs it).
     """
 
-    def __init__(self, stream: TextIO | None = None, command: str | None = None,
-                 on_line: Callable[[str, dict], None] | None = None):
+    def __init__(
+        self,
+        stream: TextIO | None = None,
+        command: str | None = None,
+        on_line: Callable[[str, dict], None] | None = None,
+    ):
         self.stream = stream
         self.argv = shlex.split(command) if command else None
         self.on_line = on_line
@@ -93,11 +99,18 @@ class BeamHold:
         if self.on_line is not None:
             self.on_line(line, {"state": state, **fields})
         if self.argv:
-            env = dict(os.environ, IAB_BEAM_STATE=state, IAB_BEAM_REASON=str(fields.get("reason", "")),
-                       IAB_BEAM_T_S=f"{t_s:.3f}")
+            env = dict(
+                os.environ,
+                IAB_BEAM_STATE=state,
+                IAB_BEAM_REASON=str(fields.get("reason", "")),
+                IAB_BEAM_T_S=f"{t_s:.3f}",
+            )
             try:
-                self._children.append(subprocess.Popen(self.argv, env=env, stdin=subprocess.DEVNULL,
-                                                       stdout=subprocess.DEVNULL))
+                self._children.append(
+                    subprocess.Popen(
+                        self.argv, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL
+                    )
+                )
             except OSError as exc:
                 self.command_errors.append(f"{self.argv[0]}: {exc.strerror}")
                 print(f"iab: hold command failed: {self.argv[0]}: {exc.strerror}", file=sys.stderr)
@@ -113,7 +126,5 @@ class BeamHold:
 
     def close(self, timeout_s: float = 5.0) -> None:
         for c in self._children:
-            try:
+            with contextlib.suppress(subprocess.TimeoutExpired):
                 c.wait(timeout=timeout_s)
-            except subprocess.TimeoutExpired:
-                pass

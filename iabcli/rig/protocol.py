@@ -17,16 +17,16 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence, Union
 
 PROTOCOL_VERSION = 1
-MAX_LINE_BYTES = 512          # including '$', '*', CRC and the terminating LF
+MAX_LINE_BYTES = 512  # including '$', '*', CRC and the terminating LF
 MAX_CHANNELS = 32
 MAX_FIELDS = 40
 MAX_FIELD_BYTES = 32
 SEQ_MODULUS = 65536
-MAX_PRESSURE_PA = 999_999     # the widest value a pressure field may carry (6 digits)
+MAX_PRESSURE_PA = 999_999  # the widest value a pressure field may carry (6 digits)
 
 START = 0x24  # '$'
 CRC_MARK = 0x2A  # '*'
@@ -54,14 +54,14 @@ REASONS = ("NONE", "HOST", "WDOG", "FAULT")
 
 # NAK error codes: wire name -> numeric code (the number is for firmware enums and logs)
 NAK_CODES: dict[str, int] = {
-    "VERB": 1,       # unknown command verb
-    "ARGS": 2,       # wrong number or format of fields
-    "RANGE": 3,      # a value outside its allowed range (detail: 0-based channel index)
-    "SEQ": 4,        # sequence number out of order (detail: the sequence number expected)
+    "VERB": 1,  # unknown command verb
+    "ARGS": 2,  # wrong number or format of fields
+    "RANGE": 3,  # a value outside its allowed range (detail: 0-based channel index)
+    "SEQ": 4,  # sequence number out of order (detail: the sequence number expected)
     "NOSESSION": 5,  # no HELLO since boot
-    "VENTED": 6,     # SET refused: the rig is latched vented (detail: the vent reason)
-    "VERSION": 7,    # unsupported protocol version (detail: highest version supported)
-    "INTERNAL": 8,   # rig-internal failure; the rig has vented
+    "VENTED": 6,  # SET refused: the rig is latched vented (detail: the vent reason)
+    "VERSION": 7,  # unsupported protocol version (detail: highest version supported)
+    "INTERNAL": 8,  # rig-internal failure; the rig has vented
 }
 
 _SEQ_RE = re.compile(rb"0|[1-9][0-9]{0,4}")
@@ -141,7 +141,9 @@ def encode(frame: Frame) -> bytes:
         raise ValueError(f"too many fields ({len(frame.fields)} > {MAX_FIELDS})")
     for f in frame.fields:
         if not _FIELD_RE.fullmatch(f.encode("ascii", "replace")):
-            raise ValueError(f"bad field {f!r} (expected 1-32 printable ASCII characters, no space, '$' or '*')")
+            raise ValueError(
+                f"bad field {f!r} (expected 1-32 printable ASCII characters, no space, '$' or '*')"
+            )
     body = frame.body()
     line = b"$" + body + b"*" + b"%04X" % crc16(body) + b"\n"
     if len(line) > MAX_LINE_BYTES:
@@ -179,8 +181,14 @@ def decode_line(line: bytes) -> Frame:
         if not _FIELD_RE.fullmatch(tok):
             raise FrameError("syntax", "bad field", raw)
     if crc16(body) != int(crc_text, 16):
-        raise FrameError("crc", f"CRC mismatch (frame says {crc_text.decode()}, body gives {crc16(body):04X})", raw)
-    return Frame(int(tokens[0]), tokens[1].decode("ascii"), tuple(t.decode("ascii") for t in tokens[2:]))
+        raise FrameError(
+            "crc",
+            f"CRC mismatch (frame says {crc_text.decode()}, body gives {crc16(body):04X})",
+            raw,
+        )
+    return Frame(
+        int(tokens[0]), tokens[1].decode("ascii"), tuple(t.decode("ascii") for t in tokens[2:])
+    )
 
 
 class Decoder:
@@ -196,16 +204,21 @@ class Decoder:
         self.frames = 0
         self.errors = 0
 
-    def feed(self, data: bytes) -> list[Union[Frame, FrameError]]:
-        out: list[Union[Frame, FrameError]] = []
+    def feed(self, data: bytes) -> list[Frame | FrameError]:
+        out: list[Frame | FrameError] = []
         self._buf.extend(data)
         while True:
             i = self._buf.find(b"\n")
             if i < 0:
                 if len(self._buf) >= MAX_LINE_BYTES:
                     if not self._overlong:
-                        out.append(FrameError("length", f"line exceeds {MAX_LINE_BYTES} bytes",
-                                              bytes(self._buf[:64])))
+                        out.append(
+                            FrameError(
+                                "length",
+                                f"line exceeds {MAX_LINE_BYTES} bytes",
+                                bytes(self._buf[:64]),
+                            )
+                        )
                         self.errors += 1
                     self._overlong = True
                     self._buf.clear()
@@ -301,8 +314,15 @@ class HelloInfo:
         return len(self.limits_pa)
 
     def fields(self) -> tuple[str, ...]:
-        return (HELLO, str(self.version), self.firmware, self.boot_id, str(self.watchdog_ms),
-                str(self.channels), *(str(x) for x in self.limits_pa))
+        return (
+            HELLO,
+            str(self.version),
+            self.firmware,
+            self.boot_id,
+            str(self.watchdog_ms),
+            str(self.channels),
+            *(str(x) for x in self.limits_pa),
+        )
 
 
 @dataclass(frozen=True)
@@ -318,7 +338,7 @@ class Status:
     measured_pa: tuple[float, ...]
 
     def fields(self, verb: str) -> tuple[str, ...]:
-        meas = tuple("NAN" if math.isnan(m) else str(int(round(m))) for m in self.measured_pa)
+        meas = tuple("NAN" if math.isnan(m) else str(round(m)) for m in self.measured_pa)
         return (verb, str(self.uptime_ms), self.state, self.reason, str(len(meas)), *meas)
 
 
@@ -389,7 +409,9 @@ def parse_reply(frame: Frame) -> Ack | Nak:
         limits = tuple(parse_int(x, "limit") for x in f[6:])
         if watchdog_ms <= 0 or any(x <= 0 for x in limits):
             raise ProtocolError("HELLO ACK with a non-positive watchdog or pressure limit")
-        return Ack(frame.seq, verb, hello=HelloInfo(version, firmware, boot_id, watchdog_ms, limits))
+        return Ack(
+            frame.seq, verb, hello=HelloInfo(version, firmware, boot_id, watchdog_ms, limits)
+        )
     if verb in (SET, READ, VENT, HEARTBEAT):
         if len(f) < 5:
             raise ProtocolError(f"short {verb} ACK {f!r}")
@@ -401,7 +423,9 @@ def parse_reply(frame: Frame) -> Ack | Nak:
             raise ProtocolError(f"bad state/reason {state!r}/{reason!r}")
         n = parse_int(f[4], "channels")
         if not (1 <= n <= MAX_CHANNELS) or len(f) != 5 + n:
-            raise ProtocolError(f"{verb} ACK reports {n} channels but carries {len(f) - 5} pressures")
+            raise ProtocolError(
+                f"{verb} ACK reports {n} channels but carries {len(f) - 5} pressures"
+            )
         meas = tuple(parse_measured(x, "pressure") for x in f[5:])
         return Ack(frame.seq, verb, status=Status(uptime, state, reason, meas))
     raise ProtocolError(f"ACK of unknown verb {verb!r}")

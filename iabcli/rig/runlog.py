@@ -17,20 +17,37 @@ import json
 import math
 import os
 import time
-from datetime import datetime, timezone
+from collections.abc import Callable, Iterator
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any
 
 from ..errors import InputError
 
-EVENTS = ("start", "handshake", "plan", "precheck", "command", "ack", "nak", "timeout", "frame_error", "stale_reply",
-          "link_error", "readback", "hold", "fault", "vent", "summary")
+EVENTS = (
+    "start",
+    "handshake",
+    "plan",
+    "precheck",
+    "command",
+    "ack",
+    "nak",
+    "timeout",
+    "frame_error",
+    "stale_reply",
+    "link_error",
+    "readback",
+    "hold",
+    "fault",
+    "vent",
+    "summary",
+)
 
 
 def wall_iso(t: float | None = None) -> str:
     """UTC time ``t`` (``time.time()`` seconds; now by default) as ISO 8601 with a ``Z``."""
     t = time.time() if t is None else t
-    return datetime.fromtimestamp(t, tz=timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+    return datetime.fromtimestamp(t, tz=UTC).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
 
 
 def _clean(obj: Any) -> Any:
@@ -62,8 +79,13 @@ class RunLog:
         If ``path`` exists or cannot be created (key ``--log``).
     """
 
-    def __init__(self, path: str | os.PathLike | None, *, clock: Callable[[], float] = time.monotonic,
-                 keep: bool = False):
+    def __init__(
+        self,
+        path: str | os.PathLike | None,
+        *,
+        clock: Callable[[], float] = time.monotonic,
+        keep: bool = False,
+    ):
         self.path = Path(path) if path is not None else None
         self.clock = clock
         self.t0 = clock()
@@ -75,17 +97,26 @@ class RunLog:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
                 self._fh = open(self.path, "xb")
             except FileExistsError:
-                raise InputError("log file exists (expected a new file: run logs are never overwritten)",
-                                 file=str(self.path), key="--log") from None
+                raise InputError(
+                    "log file exists (expected a new file: run logs are never overwritten)",
+                    file=str(self.path),
+                    key="--log",
+                ) from None
             except OSError as exc:
-                raise InputError(f"cannot create log file ({exc.strerror})", file=str(self.path),
-                                 key="--log") from None
+                raise InputError(
+                    f"cannot create log file ({exc.strerror})", file=str(self.path), key="--log"
+                ) from None
 
     def write(self, event: str, *, sync: bool = False, **fields: Any) -> dict:
         """Append one record; with ``sync`` it is on disk (fsync) when this returns."""
         now = self.clock()
-        rec = {"n": self.count, "event": event, "t_mono": round(now, 6), "t_run": round(now - self.t0, 6),
-               "t_wall": wall_iso()}
+        rec = {
+            "n": self.count,
+            "event": event,
+            "t_mono": round(now, 6),
+            "t_run": round(now - self.t0, 6),
+            "t_wall": wall_iso(),
+        }
         rec.update(_clean(fields))
         self.count += 1
         if self.records is not None:
@@ -108,7 +139,7 @@ class RunLog:
             self._fh.close()
             self._fh = None
 
-    def __enter__(self) -> "RunLog":
+    def __enter__(self) -> RunLog:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -135,12 +166,17 @@ def iter_runlog(path: str | os.PathLike) -> Iterator[dict]:
     with fh:
         for lineno, line in enumerate(fh, start=1):
             if not line.endswith("\n"):
-                raise InputError("truncated record (no newline: the run was cut off mid-write)",
-                                 file=str(path), line=lineno)
+                raise InputError(
+                    "truncated record (no newline: the run was cut off mid-write)",
+                    file=str(path),
+                    line=lineno,
+                )
             try:
                 rec = json.loads(line)
             except json.JSONDecodeError as exc:
                 raise InputError(f"not JSON ({exc.msg})", file=str(path), line=lineno) from None
             if not isinstance(rec, dict) or "event" not in rec:
-                raise InputError("expected a JSON object with an 'event'", file=str(path), line=lineno)
+                raise InputError(
+                    "expected a JSON object with an 'event'", file=str(path), line=lineno
+                )
             yield rec

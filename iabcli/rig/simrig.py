@@ -15,14 +15,15 @@ how often the server polls.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import selectors
 import socket
 import threading
 import time
 from collections import deque
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
-from typing import Callable, Iterable
 
 import numpy as np
 
@@ -51,8 +52,12 @@ class Fault:
     seconds: float = 2.0
 
     def describe(self) -> str:
-        extra = {"crc": f":{self.count}" if self.count is not None else "", "stall": f":{self.seconds:g}",
-                 "stuck": f":{self.channel}", "sensor": f":{self.channel}"}.get(self.kind, "")
+        extra = {
+            "crc": f":{self.count}" if self.count is not None else "",
+            "stall": f":{self.seconds:g}",
+            "stuck": f":{self.channel}",
+            "sensor": f":{self.channel}",
+        }.get(self.kind, "")
         return f"{self.kind}:{self.after}{extra}"
 
 
@@ -73,12 +78,16 @@ def parse_fault(text: str) -> Fault:
         raise ValueError(f"unknown fault {parts[0]!r} (expected one of {', '.join(FAULT_KINDS)})")
     takes_arg = kind in ("crc", "stall", "stuck", "sensor")
     if len(parts) < 2 or len(parts) > (3 if takes_arg else 2):
-        form = f"{kind}:N" + ({"crc": "[:COUNT]", "stall": "[:SECONDS]"}.get(kind, "[:CHANNEL]") if takes_arg else "")
+        form = f"{kind}:N" + (
+            {"crc": "[:COUNT]", "stall": "[:SECONDS]"}.get(kind, "[:CHANNEL]") if takes_arg else ""
+        )
         raise ValueError(f"bad fault {text!r} (expected {form})")
     try:
         after = int(parts[1])
     except ValueError:
-        raise ValueError(f"bad frame count in fault {text!r} (expected an integer N >= 1)") from None
+        raise ValueError(
+            f"bad frame count in fault {text!r} (expected an integer N >= 1)"
+        ) from None
     if after < 1:
         raise ValueError(f"bad frame count in fault {text!r} (expected N >= 1)")
     fault = Fault(kind, after)
@@ -93,9 +102,13 @@ def parse_fault(text: str) -> Fault:
                 value = int(parts[2])
                 if value < (1 if kind == "crc" else 0):
                     raise ValueError
-                fault = replace(fault, count=value) if kind == "crc" else replace(fault, channel=value)
+                fault = (
+                    replace(fault, count=value) if kind == "crc" else replace(fault, channel=value)
+                )
         except ValueError:
-            what = {"stall": "a positive number of seconds", "crc": "a count >= 1"}.get(kind, "a channel >= 0")
+            what = {"stall": "a positive number of seconds", "crc": "a count >= 1"}.get(
+                kind, "a channel >= 0"
+            )
             raise ValueError(f"bad argument in fault {text!r} (expected {what})") from None
     return fault
 
@@ -110,8 +123,8 @@ class SimRigConfig:
     time_constant_s: float = 0.05
     vent_time_constant_s: float = 0.03
     max_slew_pa_s: float = 400_000.0
-    supply_pa: float | None = None        # default 1.2 x limit
-    relief_pa: float | None = None        # default: the limit
+    supply_pa: float | None = None  # default 1.2 x limit
+    relief_pa: float | None = None  # default: the limit
     noise_pa: float = 20.0
     seed: int = 0
     boot_s: float = 0.2
@@ -127,7 +140,9 @@ class SimRigConfig:
             raise ValueError("watchdog must be positive")
         for f in self.faults:
             if f.kind in ("stuck", "sensor") and f.channel >= self.channels:
-                raise ValueError(f"fault {f.describe()}: channel {f.channel} outside 0..{self.channels - 1}")
+                raise ValueError(
+                    f"fault {f.describe()}: channel {f.channel} outside 0..{self.channels - 1}"
+                )
 
 
 @dataclass
@@ -135,7 +150,7 @@ class RigEvent:
     """Something the rig did, for inspection by tests and the ``rig serve`` console."""
 
     t: float
-    kind: str            # vent | hello | reboot | fault | drop | session
+    kind: str  # vent | hello | reboot | fault | drop | session
     reason: str = ""
     detail: str = ""
 
@@ -146,31 +161,37 @@ class SimRig:
     Thread-safety: callers serialise access (the server holds :attr:`lock`).
     """
 
-    def __init__(self, config: SimRigConfig = SimRigConfig(), clock: Callable[[], float] = time.monotonic):
+    def __init__(
+        self, config: SimRigConfig = SimRigConfig(), clock: Callable[[], float] = time.monotonic
+    ):
         self.config = config
         self.clock = clock
         self.lock = threading.RLock()
         n = config.channels
         self.limits_pa = (int(config.limit_pa),) * n
-        self.supply_pa = float(config.supply_pa if config.supply_pa is not None else 1.2 * config.limit_pa)
-        self.relief_pa = float(config.relief_pa if config.relief_pa is not None else config.limit_pa)
+        self.supply_pa = float(
+            config.supply_pa if config.supply_pa is not None else 1.2 * config.limit_pa
+        )
+        self.relief_pa = float(
+            config.relief_pa if config.relief_pa is not None else config.limit_pa
+        )
         self._rng = np.random.default_rng(config.seed)
         self.pressure_pa = np.zeros(n)
         self.setpoint_pa = np.zeros(n)
         self.stuck = np.zeros(n, dtype=bool)
         self.sensor_failed = np.zeros(n, dtype=bool)
         self.events: list[RigEvent] = []
-        self.received: deque[tuple[float, bytes]] = deque(maxlen=200_000)   # valid frames, raw line
+        self.received: deque[tuple[float, bytes]] = deque(maxlen=200_000)  # valid frames, raw line
         self.valid_frames = 0
         self.invalid_frames = 0
         self.executed = 0
-        self._held = bytearray()          # received, not yet processed (held while stalled)
+        self._held = bytearray()  # received, not yet processed (held while stalled)
         self._discarding = False
         self._resume_frame: P.Frame | None = None
         self._boots = 0
         self._out: list[bytes] = []
         self._drop = False
-        self._crc_left: int | None = 0     # replies still to corrupt (None = all)
+        self._crc_left: int | None = 0  # replies still to corrupt (None = all)
         self._stalled_until = -math.inf
         self._booting_until = -math.inf
         self._t = clock()
@@ -196,7 +217,7 @@ class SimRig:
         was = self.state
         self.setpoint_pa[:] = 0.0
         self.state = state
-        if was != P.VENTED:                      # a latched vent keeps its first cause
+        if was != P.VENTED:  # a latched vent keeps its first cause
             self.reason = reason if state == P.VENTED else "NONE"
         self.watchdog_deadline = math.inf if state == P.VENTED else self.watchdog_deadline
         if state == P.VENTED and (was != P.VENTED or reason != "HOST"):
@@ -243,7 +264,11 @@ class SimRig:
         self.pressure_pa = new
 
     def measured(self) -> tuple[float, ...]:
-        noise = self._rng.normal(0.0, self.config.noise_pa, self.pressure_pa.shape) if self.config.noise_pa > 0 else 0.0
+        noise = (
+            self._rng.normal(0.0, self.config.noise_pa, self.pressure_pa.shape)
+            if self.config.noise_pa > 0
+            else 0.0
+        )
         m = np.round(self.pressure_pa + noise)
         m = np.where(self.sensor_failed, np.nan, m)
         return tuple(float(x) for x in m)
@@ -252,8 +277,13 @@ class SimRig:
         return P.Status(self.uptime_ms(now), self.state, self.reason, self.measured())
 
     def hello_info(self) -> P.HelloInfo:
-        return P.HelloInfo(P.PROTOCOL_VERSION, self.config.firmware, self.boot_id, self.config.watchdog_ms,
-                           self.limits_pa)
+        return P.HelloInfo(
+            P.PROTOCOL_VERSION,
+            self.config.firmware,
+            self.boot_id,
+            self.config.watchdog_ms,
+            self.limits_pa,
+        )
 
     # -- I/O ---------------------------------------------------------------------------------
 
@@ -262,7 +292,7 @@ class SimRig:
         with self.lock:
             now = self.clock() if now is None else now
             if now < self._booting_until:
-                return            # a booting rig hears nothing
+                return  # a booting rig hears nothing
             self._held.extend(data)
             self.service(now)
 
@@ -314,8 +344,11 @@ class SimRig:
 
     def next_wakeup(self, now: float) -> float:
         with self.lock:
-            return min(self.watchdog_deadline, self._stalled_until if self._stalled_until > now else math.inf,
-                       self._booting_until if self._booting_until > now else math.inf)
+            return min(
+                self.watchdog_deadline,
+                self._stalled_until if self._stalled_until > now else math.inf,
+                self._booting_until if self._booting_until > now else math.inf,
+            )
 
     def _check_watchdog(self, now: float) -> None:
         if self.session and self.state != P.VENTED and now >= self.watchdog_deadline:
@@ -376,7 +409,7 @@ class SimRig:
         self.received.append((now, raw))
         if self._trigger_faults(now):
             if now < self._stalled_until:
-                self._resume_frame = frame     # processed when the stall ends
+                self._resume_frame = frame  # processed when the stall ends
             return
         self._process(frame, now)
 
@@ -394,9 +427,11 @@ class SimRig:
             return
         if frame.seq == self.last_seq:
             if body == self._last_body and self._last_reply is not None:
-                self._send(self._last_reply)      # a retry: same answer, not executed again
+                self._send(self._last_reply)  # a retry: same answer, not executed again
             else:
-                self._reply(P.nak(frame.seq, verb, "SEQ", str(P.next_seq(self.last_seq))), cache=False)
+                self._reply(
+                    P.nak(frame.seq, verb, "SEQ", str(P.next_seq(self.last_seq))), cache=False
+                )
             return
         if frame.seq != P.next_seq(self.last_seq):
             self._reply(P.nak(frame.seq, verb, "SEQ", str(P.next_seq(self.last_seq))), cache=False)
@@ -427,11 +462,21 @@ class SimRig:
         self.last_executed_t = now
 
     def _exec_hello(self, frame: P.Frame, body: bytes, now: float) -> None:
-        if self.session and frame.seq == self.last_seq and body == self._last_body and self._last_reply:
+        if (
+            self.session
+            and frame.seq == self.last_seq
+            and body == self._last_body
+            and self._last_reply
+        ):
             self._send(self._last_reply)
             return
         f = frame.fields
-        if len(f) != 2 or not f[0].isdigit() or not all(c in "0123456789ABCDEF" for c in f[1]) or len(f[1]) > 8:
+        if (
+            len(f) != 2
+            or not f[0].isdigit()
+            or not all(c in "0123456789ABCDEF" for c in f[1])
+            or len(f[1]) > 8
+        ):
             self._reply(P.nak(frame.seq, P.HELLO, "ARGS"), cache=False)
             return
         if int(f[0]) != P.PROTOCOL_VERSION:
@@ -467,7 +512,7 @@ class SimRig:
             if self.state == P.VENTED:
                 return P.nak(seq, verb, "VENTED", self.reason)
             self.advance(now)
-            status = self.status(now)           # measured before the new setpoints act
+            status = self.status(now)  # measured before the new setpoints act
             self.setpoint_pa[:] = values
             self.state = P.ACTIVE
             self._feed_watchdog(now)
@@ -485,11 +530,17 @@ class SimRig:
     def snapshot(self) -> dict:
         with self.lock:
             self.service()
-            return {"state": self.state, "reason": self.reason, "session": self.session,
-                    "pressure_pa": self.pressure_pa.tolist(), "setpoint_pa": self.setpoint_pa.tolist(),
-                    "valid_frames": self.valid_frames, "invalid_frames": self.invalid_frames,
-                    "boot_id": self.boot_id,
-                    "events": [(e.t, e.kind, e.reason, e.detail) for e in self.events]}
+            return {
+                "state": self.state,
+                "reason": self.reason,
+                "session": self.session,
+                "pressure_pa": self.pressure_pa.tolist(),
+                "setpoint_pa": self.setpoint_pa.tolist(),
+                "valid_frames": self.valid_frames,
+                "invalid_frames": self.invalid_frames,
+                "boot_id": self.boot_id,
+                "events": [(e.t, e.kind, e.reason, e.detail) for e in self.events],
+            }
 
     def received_frames(self) -> list[bytes]:
         with self.lock:
@@ -503,8 +554,14 @@ class RigServer:
     has one controlling host, as a serial line has one end.
     """
 
-    def __init__(self, rig: SimRig, host: str = "127.0.0.1", port: int = 0,
-                 on_event: Callable[[str], None] | None = None, poll_s: float = 0.05):
+    def __init__(
+        self,
+        rig: SimRig,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        on_event: Callable[[str], None] | None = None,
+        poll_s: float = 0.05,
+    ):
         self.rig = rig
         self._listener = socket.create_server((host, port), backlog=4)
         self._listener.setblocking(False)
@@ -521,7 +578,7 @@ class RigServer:
         host = f"[{self.host}]" if ":" in self.host else self.host
         return f"socket://{host}:{self.port}"
 
-    def start(self) -> "RigServer":
+    def start(self) -> RigServer:
         self._thread = threading.Thread(target=self.serve_forever, name="iab-sim-rig", daemon=True)
         self._thread.start()
         return self
@@ -531,7 +588,7 @@ class RigServer:
         if self._thread is not None:
             self._thread.join(timeout=2.0)
 
-    def __enter__(self) -> "RigServer":
+    def __enter__(self) -> RigServer:
         return self.start()
 
     def __exit__(self, *exc) -> None:
@@ -539,14 +596,10 @@ class RigServer:
 
     def _close_client(self, sel: selectors.BaseSelector, why: str) -> None:
         if self._client is not None:
-            try:
+            with contextlib.suppress(KeyError, ValueError):
                 sel.unregister(self._client)
-            except (KeyError, ValueError):
-                pass
-            try:
+            with contextlib.suppress(OSError):
                 self._client.close()
-            except OSError:
-                pass
             self._client = None
             self._on_event(f"connection closed ({why})")
 

@@ -8,6 +8,8 @@ rules live in :mod:`iabcli.rig.driver`.
 
 from __future__ import annotations
 
+import contextlib
+
 import serial
 
 from ..errors import InputError
@@ -40,11 +42,15 @@ class SerialTransport:
     def __init__(self, url: str, *, baudrate: int = 115200, write_timeout_s: float = 0.5):
         self.url = url
         try:
-            self._ser = serial.serial_for_url(url, baudrate=baudrate, timeout=0,
-                                              write_timeout=write_timeout_s, do_not_open=True)
+            self._ser = serial.serial_for_url(
+                url, baudrate=baudrate, timeout=0, write_timeout=write_timeout_s, do_not_open=True
+            )
         except ValueError as exc:
-            raise InputError(f"cannot use rig URL {url!r} ({exc}; expected a device path, "
-                             "socket://HOST:PORT or loop://)", key="--rig") from None
+            raise InputError(
+                f"cannot use rig URL {url!r} ({exc}; expected a device path, "
+                "socket://HOST:PORT or loop://)",
+                key="--rig",
+            ) from None
         try:
             self._ser.open()
         except (serial.SerialException, OSError, ValueError) as exc:
@@ -78,10 +84,8 @@ class SerialTransport:
             raise LinkError(f"read from {self.url} failed: {exc}") from None
 
     def reset_input(self) -> None:
-        try:
+        with contextlib.suppress(serial.SerialException, OSError):
             self._ser.reset_input_buffer()
-        except (serial.SerialException, OSError):
-            pass
 
     def close(self) -> None:
         ser = self._ser
@@ -89,20 +93,15 @@ class SerialTransport:
         if sock is not None:
             # pyserial's socket close sleeps 0.3 s "for quick reconnects"; close the socket
             # ourselves so that ending a run is prompt.
-            try:
+            with contextlib.suppress(OSError):
                 sock.close()
-            except OSError:
-                pass
             ser._socket = None
             ser.is_open = False
             return
-        try:
+        with contextlib.suppress(serial.SerialException, OSError):
             ser.close()
-        except (serial.SerialException, OSError):
-            pass
 
 
 def open_transport(url: str, **kwargs) -> SerialTransport:
     """Open ``url`` (see :class:`SerialTransport`)."""
     return SerialTransport(url, **kwargs)
-

@@ -6,24 +6,68 @@ frozen result dataclasses out. Progress is a callback ``progress(label, done, to
 """
 
 from .executors import DaskExecutor, ProcessExecutor, SerialExecutor, default_workers, make_executor
-from .number_synthesis import (Certificate, CountRecord, Layout, NumberSynthesis, count_bound,
-                               evaluate_count, number_synthesis)
-from .problem import (DOF_NAMES, HOLD_MODES, OBJECTIVES, Requirements, SiteModelError,
-                      SiteTables,
-                      SynthesisProblem, mirror_index, mirror_symmetric, site_tables,
-                      sites_mechanism)
+from .number_synthesis import (
+    Certificate,
+    CountRecord,
+    Layout,
+    NumberSynthesis,
+    count_bound,
+    evaluate_count,
+    number_synthesis,
+)
+from .problem import (
+    DOF_NAMES,
+    HOLD_MODES,
+    OBJECTIVES,
+    Requirements,
+    SiteModelError,
+    SiteTables,
+    SynthesisProblem,
+    mirror_index,
+    mirror_symmetric,
+    site_tables,
+    sites_mechanism,
+)
 from .run import SynthesisResult, layout_metrics, synthesize
 from .screening import STATUS_NAMES, Screen, screen
 from .size_synthesis import ScaledActuator, SizedLayout, scaled_actuator, size_synthesis
 from .type_synthesis import TypeRow, controllable_subspace, type_synthesis
 
 __all__ = [
-    "DaskExecutor", "ProcessExecutor", "SerialExecutor", "default_workers", "make_executor",
-    "Certificate", "CountRecord", "Layout", "NumberSynthesis", "count_bound", "evaluate_count",
-    "number_synthesis", "DOF_NAMES", "HOLD_MODES", "OBJECTIVES", "Requirements", "SiteModelError",
-    "SiteTables", "SynthesisProblem",
-    "mirror_index", "mirror_symmetric", "site_tables", "sites_mechanism", "SynthesisResult",
-    "layout_metrics", "synthesize", "STATUS_NAMES", "Screen", "screen", "ScaledActuator",
-    "SizedLayout", "scaled_actuator", "size_synthesis", "TypeRow", "controllable_subspace",
+    "DOF_NAMES",
+    "HOLD_MODES",
+    "OBJECTIVES",
+    "STATUS_NAMES",
+    "Certificate",
+    "CountRecord",
+    "DaskExecutor",
+    "Layout",
+    "NumberSynthesis",
+    "ProcessExecutor",
+    "Requirements",
+    "ScaledActuator",
+    "Screen",
+    "SerialExecutor",
+    "SiteModelError",
+    "SiteTables",
+    "SizedLayout",
+    "SynthesisProblem",
+    "SynthesisResult",
+    "TypeRow",
+    "controllable_subspace",
+    "count_bound",
+    "default_workers",
+    "evaluate_count",
+    "layout_metrics",
+    "make_executor",
+    "mirror_index",
+    "mirror_symmetric",
+    "number_synthesis",
+    "scaled_actuator",
+    "screen",
+    "site_tables",
+    "sites_mechanism",
+    "size_synthesis",
+    "synthesize",
     "type_synthesis",
 ]

@@ -31,8 +31,14 @@ from ..grasp.closure import ClosureProblem
 from ..grasp.matrix import grasp_matrix
 from ..grasp.workspace import workspace
 from .problem import SiteTables, SynthesisProblem
-from .screening import (CLOSURE_EXACT, FEASIBLE, HOLD_EXACT, UNDECIDED, WORKSPACE_EXACT,
-                        manipulation_maps)
+from .screening import (
+    CLOSURE_EXACT,
+    FEASIBLE,
+    HOLD_EXACT,
+    UNDECIDED,
+    WORKSPACE_EXACT,
+    manipulation_maps,
+)
 
 # Solver objects hold Parameter values between set-up and solve, so each thread (Dask workers
 # may be threads) has its own.
@@ -49,15 +55,18 @@ class HoldProblem:
         self.wg = cp.Parameter(6)
         self.lo = cp.Parameter(k)
         self.hi = cp.Parameter(k)
-        self.centre_scaled = cp.Parameter(k)     # centre / span (keeps the problem DPP)
+        self.centre_scaled = cp.Parameter(k)  # centre / span (keeps the problem DPP)
         self.inv_span = cp.Parameter(k, nonneg=True)
         self.mu = cp.Parameter(k, nonneg=True)
         self.gamma = cp.Parameter(k, nonneg=True)
         self.tan_weight = cp.Parameter(nonneg=True)
         self.f = cp.Variable((k, mc))
         fn = self.f[:, ni]
-        cons = [self.g @ cp.reshape(self.f, (k * mc,), order="C") + self.wg == 0,
-                fn >= self.lo, fn <= self.hi]
+        cons = [
+            self.g @ cp.reshape(self.f, (k * mc,), order="C") + self.wg == 0,
+            fn >= self.lo,
+            fn <= self.hi,
+        ]
         obj = cp.sum_squares(cp.multiply(self.inv_span, fn) - self.centre_scaled)
         if mc > 1:
             cons.append(cp.SOC(cp.multiply(self.mu, fn), self.f[:, 0:2].T, axis=0))
@@ -74,7 +83,7 @@ class HoldProblem:
         self.mu.value, self.gamma.value = mu, gamma
         self.tan_weight.value = 1e-2 / max(weight_n, 1e-9) ** 2
         try:
-            with warnings.catch_warnings():   # inaccurate solutions are verified by the caller
+            with warnings.catch_warnings():  # inaccurate solutions are verified by the caller
                 warnings.simplefilter("ignore", UserWarning)
                 self.problem.solve(solver="CLARABEL")
         except cp.error.SolverError:
@@ -131,8 +140,15 @@ class HoldResult:
     method: str
 
 
-def hold_exact(problem: SynthesisProblem, tables: SiteTables, subset, actuators=None,
-               standoff_m=None, p_cap_pa: float | None = None, fallback: bool = True) -> HoldResult:
+def hold_exact(
+    problem: SynthesisProblem,
+    tables: SiteTables,
+    subset,
+    actuators=None,
+    standoff_m=None,
+    p_cap_pa: float | None = None,
+    fallback: bool = True,
+) -> HoldResult:
     """Exact gravity-hold test of the layout ``subset`` (k,) (see module docs).
 
     ``p_cap_pa`` lowers the upper pressure limit (peak-pressure bisection); ``fallback=False``
@@ -147,13 +163,18 @@ def hold_exact(problem: SynthesisProblem, tables: SiteTables, subset, actuators=
     hp = _cached(("hold", k, tables.model), lambda: HoldProblem(k, tables.model, mc))
     g = tables.g_blocks[idx].transpose(1, 0, 2).reshape(6, k * mc)
     p_hi = tables.p_max_pa if p_cap_pa is None else min(float(p_cap_pa), tables.p_max_pa)
-    f_hi = (tables.f_hi_n[idx] if p_cap_pa is None
-            else evaluate(acts, "normal_force_n", np.full(k, p_hi), s))
+    f_hi = (
+        tables.f_hi_n[idx]
+        if p_cap_pa is None
+        else evaluate(acts, "normal_force_n", np.full(k, p_hi), s)
+    )
     f_lo = tables.f_lo_n[idx]
     nan = np.full(k, np.nan)
     if np.any(f_hi < f_lo - 1e-12):
         return HoldResult(False, nan, np.zeros((k, mc)), "socp-relaxation")
-    centre = np.clip(evaluate(acts, "normal_force_n", np.full(k, tables.pressure_pa), s), f_lo, f_hi)
+    centre = np.clip(
+        evaluate(acts, "normal_force_n", np.full(k, tables.pressure_pa), s), f_lo, f_hi
+    )
     mu = np.full(k, (1 - req.cone_margin) * m.friction)
     weight = float(np.linalg.norm(tables.wg[:3]))
     fixed_gamma = m.torsional_friction_m is not None or mc != 4
@@ -175,14 +196,21 @@ def hold_exact(problem: SynthesisProblem, tables: SiteTables, subset, actuators=
         chk = f.copy()
         chk[:, 2 if mc > 1 else 0] = true
         res = g @ chk.reshape(-1) + tables.wg
-        ok = (np.linalg.norm(res[:3]) <= tol_f and np.linalg.norm(res[3:]) <= tol_f * length
-              and np.all(true >= req.min_normal_force_n * (1 - 1e-3)))
+        ok = (
+            np.linalg.norm(res[:3]) <= tol_f
+            and np.linalg.norm(res[3:]) <= tol_f * length
+            and np.all(true >= req.min_normal_force_n * (1 - 1e-3))
+        )
         if mc > 1:
-            ok = ok and np.all(np.linalg.norm(f[:, :2], axis=1)
-                               <= (1 - rho) * m.friction * true * (1 + 1e-4) + 1e-6 * tol_f)
+            ok = ok and np.all(
+                np.linalg.norm(f[:, :2], axis=1)
+                <= (1 - rho) * m.friction * true * (1 + 1e-4) + 1e-6 * tol_f
+            )
         if mc == 4:
-            ok = ok and np.all(np.abs(f[:, 3]) <= (1 - rho) * gamma_at(p) * true * (1 + 1e-4)
-                               + 1e-6 * tol_f * length)
+            ok = ok and np.all(
+                np.abs(f[:, 3])
+                <= (1 - rho) * gamma_at(p) * true * (1 + 1e-4) + 1e-6 * tol_f * length
+            )
         return (p, chk) if ok else None
 
     gam = (1 - rho) * gamma_at(np.full(k, p_hi))
@@ -198,14 +226,23 @@ def hold_exact(problem: SynthesisProblem, tables: SiteTables, subset, actuators=
             break
         fn = f[:, 2]
         p = pressures_for_forces(acts, s, np.clip(fn, f_lo, f_hi), tables.p_min_pa, p_hi)
-        status, f = hp.solve(g, tables.wg, f_lo, f_hi, centre, mu,
-                             (1 - rho) * gamma_at(p) * (1 - 1e-6), weight)
+        status, f = hp.solve(
+            g, tables.wg, f_lo, f_hi, centre, mu, (1 - rho) * gamma_at(p) * (1 - 1e-6), weight
+        )
         if f is None:
             break
     if mc == 4 and not fixed_gamma:
         # sufficient side: γ(P_min) is the smallest torsional friction any pressure gives
-        status, f = hp.solve(g, tables.wg, f_lo, f_hi, centre, mu,
-                             (1 - rho) * gamma_at(np.full(k, tables.p_min_pa)), weight)
+        status, f = hp.solve(
+            g,
+            tables.wg,
+            f_lo,
+            f_hi,
+            centre,
+            mu,
+            (1 - rho) * gamma_at(np.full(k, tables.p_min_pa)),
+            weight,
+        )
         ok = verified(f) if f is not None else None
         if ok is not None:
             return HoldResult(True, ok[0], ok[1], "socp")
@@ -213,16 +250,35 @@ def hold_exact(problem: SynthesisProblem, tables: SiteTables, subset, actuators=
         return HoldResult(None, nan, np.zeros((k, mc)), "socp-undecided")
     from ..grasp.operating import operating_point
 
-    op = operating_point(tables.points_m[idx], m.frames[idx], s, tables.model, m.friction, None,
-                         acts, tables.p_min_pa, p_hi, m.head_mass_kg, m.head_com_m,
-                         req.cone_margin, req.min_normal_force_n)
+    op = operating_point(
+        tables.points_m[idx],
+        m.frames[idx],
+        s,
+        tables.model,
+        m.friction,
+        None,
+        acts,
+        tables.p_min_pa,
+        p_hi,
+        m.head_mass_kg,
+        m.head_com_m,
+        req.cone_margin,
+        req.min_normal_force_n,
+    )
     if op.feasible:
         return HoldResult(True, op.pressures_pa, op.contact_forces, "scp")
     return HoldResult(None, nan, np.zeros((k, mc)), "scp")
 
 
-def peak_pressure(problem: SynthesisProblem, tables: SiteTables, subset, lower_pa: float,
-                  actuators=None, standoff_m=None, tol_pa: float = 25.0) -> float:
+def peak_pressure(
+    problem: SynthesisProblem,
+    tables: SiteTables,
+    subset,
+    lower_pa: float,
+    actuators=None,
+    standoff_m=None,
+    tol_pa: float = 25.0,
+) -> float:
     """Smallest peak pressure [Pa] of a gravity hold of ``subset`` (bisection; ``inf`` if none).
 
     ``lower_pa`` is a known lower bound (from screening).
@@ -280,8 +336,14 @@ class ExactResult:
     metrics: dict = field(default_factory=dict)
 
 
-def evaluate_exact(problem: SynthesisProblem, tables: SiteTables, subset, score: float,
-                   actuators=None, standoff_m=None) -> ExactResult:
+def evaluate_exact(
+    problem: SynthesisProblem,
+    tables: SiteTables,
+    subset,
+    score: float,
+    actuators=None,
+    standoff_m=None,
+) -> ExactResult:
     """Run the exact tests the requirements call for on one layout, in cost order."""
     req = problem.requirements
     idx = np.asarray(subset, dtype=int)
@@ -300,8 +362,13 @@ def evaluate_exact(problem: SynthesisProblem, tables: SiteTables, subset, score:
             return ExactResult(CLOSURE_EXACT, score, metrics)
     if req.workspace:
         m, _, _ = manipulation_maps(tables, idx[None, :])
-        ws = workspace(m[0], np.full(idx.size, tables.pressure_pa), tables.p_min_pa,
-                       tables.p_max_pa, req.correction_box)
+        ws = workspace(
+            m[0],
+            np.full(idx.size, tables.pressure_pa),
+            tables.p_min_pa,
+            tables.p_max_pa,
+            req.correction_box,
+        )
         metrics["box_scale"] = float(ws.box_scale)
         if not ws.fits:
             return ExactResult(WORKSPACE_EXACT, score, metrics)
@@ -321,5 +388,15 @@ def grasp_of(tables: SiteTables, subset) -> np.ndarray:
     return tables.g_blocks[idx].transpose(1, 0, 2).reshape(6, idx.size * tables.mc)
 
 
-__all__ = ["HoldProblem", "HoldResult", "ExactResult", "hold_exact", "peak_pressure",
-           "closure_exact", "evaluate_exact", "pressures_for_forces", "grasp_of", "grasp_matrix"]
+__all__ = [
+    "ExactResult",
+    "HoldProblem",
+    "HoldResult",
+    "closure_exact",
+    "evaluate_exact",
+    "grasp_matrix",
+    "grasp_of",
+    "hold_exact",
+    "peak_pressure",
+    "pressures_for_forces",
+]

@@ -12,8 +12,8 @@ local processes and scattered once to a Dask cluster.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from typing import Callable, Sequence
 
 
 def default_workers() -> int:
@@ -30,7 +30,9 @@ class SerialExecutor:
     workers = 1
     description = "in-process"
 
-    def map(self, fn: Callable, context, tasks: Sequence, on_result: Callable | None = None) -> list:
+    def map(
+        self, fn: Callable, context, tasks: Sequence, on_result: Callable | None = None
+    ) -> list:
         out = []
         for i, task in enumerate(tasks):
             r = fn(context, task)
@@ -102,13 +104,17 @@ class DaskExecutor(SerialExecutor):
         try:
             from distributed import Client
         except ImportError as exc:  # pragma: no cover - depends on the environment
-            raise RuntimeError("--dask needs the optional dependency dask[distributed] "
-                               "(pip install 'dask[distributed]')") from exc
+            raise RuntimeError(
+                "--dask needs the optional dependency dask[distributed] "
+                "(pip install 'dask[distributed]')"
+            ) from exc
         self._own = client is None
         self.client = client if client is not None else Client(address, timeout="20s")
         info = self.client.scheduler_info()
         self.workers = max(1, len(info.get("workers", {})))
-        self.description = f"Dask cluster at {self.client.scheduler.address} ({self.workers} workers)"
+        self.description = (
+            f"Dask cluster at {self.client.scheduler.address} ({self.workers} workers)"
+        )
         self._scattered: tuple | None = None
 
     def map(self, fn, context, tasks, on_result=None):

@@ -17,9 +17,9 @@ For each count ``k = 1, 2, …``:
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from math import comb
-from typing import Callable
 
 import numpy as np
 
@@ -83,8 +83,11 @@ def _screen_subsets(problem: SynthesisProblem, k, start, stop, prune):
     else:
         weight = np.ones(ranks.size, dtype=np.int64)
     sc = screen(problem, t, subs)
-    counts = {STATUS_NAMES[int(c)]: int(weight[sc.status == c].sum())
-              for c in np.unique(sc.status) if c != SURVIVOR}
+    counts = {
+        STATUS_NAMES[int(c)]: int(weight[sc.status == c].sum())
+        for c in np.unique(sc.status)
+        if c != SURVIVOR
+    }
     keep = sc.status == SURVIVOR
     r, sco, w, sb = ranks[keep], sc.score[keep], weight[keep], subs[keep]
     order = np.lexsort((r, -sco))
@@ -96,7 +99,9 @@ def screen_chunk(problem: SynthesisProblem, task) -> ScreenChunk:
     k, start, stop, prune, top = task
     _, screened, counts, r, sco, w, _ = _screen_subsets(problem, k, start, stop, prune)
     cut = float(sco[top]) if r.size > top else float("-inf")
-    return ScreenChunk(screened, counts, r[:top], sco[:top], w[:top], int(r.size), int(w.sum()), cut)
+    return ScreenChunk(
+        screened, counts, r[:top], sco[:top], w[:top], int(r.size), int(w.sum()), cut
+    )
 
 
 @dataclass(frozen=True)
@@ -105,7 +110,7 @@ class CertifyChunk:
 
     counts: dict
     checked: int
-    feasible: list      # (score, rank, weight, metrics) of its best feasible layouts
+    feasible: list  # (score, rank, weight, metrics) of its best feasible layouts
     feasible_weight: int
 
 
@@ -134,7 +139,7 @@ def exact_chunk(problem: SynthesisProblem, task) -> list[ExactResult]:
     k, ranks, scores = task
     t = tables_for(problem)
     subs = unrank(np.asarray(ranks), problem.n, k, binomial_table(problem.n, k))
-    return [evaluate_exact(problem, t, s, float(sc)) for s, sc in zip(subs, scores)]
+    return [evaluate_exact(problem, t, s, float(sc)) for s, sc in zip(subs, scores, strict=False)]
 
 
 @dataclass(frozen=True)
@@ -193,12 +198,22 @@ class CountRecord:
     best: Layout | None = None
 
     def as_dict(self, site_ids=None) -> dict:
-        d = {"count": self.count, "subsets": self.subsets, "bound": self.bound,
-             "screened": self.screened, "excluded": dict(self.excluded),
-             "feasible": self.feasible, "unchecked": self.unchecked, "complete": self.complete}
+        d = {
+            "count": self.count,
+            "subsets": self.subsets,
+            "bound": self.bound,
+            "screened": self.screened,
+            "excluded": dict(self.excluded),
+            "feasible": self.feasible,
+            "unchecked": self.unchecked,
+            "complete": self.complete,
+        }
         if self.best is not None:
-            d["best_sites"] = ([site_ids[i] for i in self.best.sites] if site_ids is not None
-                               else list(self.best.sites))
+            d["best_sites"] = (
+                [site_ids[i] for i in self.best.sites]
+                if site_ids is not None
+                else list(self.best.sites)
+            )
             d["best_score"] = self.best.score
         return d
 
@@ -227,9 +242,13 @@ class Certificate:
     statement: str
 
     def as_dict(self, site_ids=None) -> dict:
-        return {"min_iabs": self.min_iabs, "global_bound": self.global_bound,
-                "mirror_pruning": self.mirror_pruning, "statement": self.statement,
-                "counts": [r.as_dict(site_ids) for r in self.records]}
+        return {
+            "min_iabs": self.min_iabs,
+            "global_bound": self.global_bound,
+            "mirror_pruning": self.mirror_pruning,
+            "statement": self.statement,
+            "counts": [r.as_dict(site_ids) for r in self.records],
+        }
 
 
 @dataclass(frozen=True)
@@ -276,18 +295,23 @@ def count_bound(problem: SynthesisProblem, k: int, rank_all: int) -> str | None:
     req = problem.requirements
     nd = len(req.dofs)
     if k < nd:
-        return (f"each IAB is one pressure input, so M (6×{k}) has rank ≤ {k} < {nd} "
-                f"required DOFs")
+        return f"each IAB is one pressure input, so M (6×{k}) has rank ≤ {k} < {nd} required DOFs"
     if rank_all < nd:
-        return (f"the actuation wrenches of all {problem.n} sites span only {rank_all} "
-                f"directions < {nd} required DOFs")
+        return (
+            f"the actuation wrenches of all {problem.n} sites span only {rank_all} "
+            f"directions < {nd} required DOFs"
+        )
     model = problem.sites.contact_model
     if req.needs_closure and model == "frictionless" and k < 7:
-        return ("force closure with frictionless contacts needs at least 7 contacts in 3-D "
-                "(Mishra, Schwartz & Sharir 1987)")
+        return (
+            "force closure with frictionless contacts needs at least 7 contacts in 3-D "
+            "(Mishra, Schwartz & Sharir 1987)"
+        )
     if req.needs_closure and model == "point-with-friction" and k < 3:
-        return ("force closure with point contacts with friction needs at least 3 contacts "
-                "(two cannot resist a moment about the line joining them)")
+        return (
+            "force closure with point contacts with friction needs at least 3 contacts "
+            "(two cannot resist a moment about the line joining them)"
+        )
     if req.needs_closure and k < 2:
         return "one contact cannot be in force closure (rank G ≤ 4 < 6)"
     return None
@@ -319,8 +343,9 @@ def _evaluate_count(problem, k, want, executor, prune, progress, stats):
     spans = chunks(total, CHUNK_SIZE)
     tasks = [(k, a, b, prune, top) for a, b in spans]
     excluded: dict = {}
-    parts = _map_chunks(executor, screen_chunk, problem, tasks, f"{k} IABs: screening", total,
-                        progress, excluded)
+    parts = _map_chunks(
+        executor, screen_chunk, problem, tasks, f"{k} IABs: screening", total, progress, excluded
+    )
     screened = sum(p.screened for p in parts)
     stats["screened"] += screened
     ranks = np.concatenate([p.ranks for p in parts]) if parts else np.zeros(0, np.int64)
@@ -344,11 +369,13 @@ def _evaluate_count(problem, k, want, executor, prune, progress, stats):
         progress(f"{k} IABs: exact checks", 0, n_top)
     while pos < n_top:
         # waves grow 16, 32, 64, 64 …: few exact checks when the best are found at once
-        wave = EXACT_BATCH * min(2 ** n_wave, EXACT_WAVE)
+        wave = EXACT_BATCH * min(2**n_wave, EXACT_WAVE)
         n_wave += 1
         stop = min(pos + wave, n_top)
-        batches = [(k, ranks[a:b], scores[a:b]) for a, b in
-                   ((a, min(a + EXACT_BATCH, stop)) for a in range(pos, stop, EXACT_BATCH))]
+        batches = [
+            (k, ranks[a:b], scores[a:b])
+            for a, b in ((a, min(a + EXACT_BATCH, stop)) for a in range(pos, stop, EXACT_BATCH))
+        ]
         results = executor.map(exact_chunk, problem, batches)
         flat = [r for part in results for r in part]
         for j, r in enumerate(flat):
@@ -377,8 +404,16 @@ def _evaluate_count(problem, k, want, executor, prune, progress, stats):
     if not certain and outside > float("-inf"):
         # the merged lists ran out: every chunk checks its remaining survivors itself
         ctasks = [(k, a, b, prune, top, want) for a, b in spans]
-        cparts = _map_chunks(executor, certify_chunk, problem, ctasks, f"{k} IABs: certifying", total,
-                             progress, excluded)
+        cparts = _map_chunks(
+            executor,
+            certify_chunk,
+            problem,
+            ctasks,
+            f"{k} IABs: certifying",
+            total,
+            progress,
+            excluded,
+        )
         for c in cparts:
             stats["exact"] += c.checked
             found.extend(c.feasible)
@@ -388,20 +423,34 @@ def _evaluate_count(problem, k, want, executor, prune, progress, stats):
     complete = unchecked == 0
     table = binomial_table(n, k)
     layouts = []
-    for score, r_, w, metrics in found[:max(want, 1)]:
+    for score, r_, w, metrics in found[: max(want, 1)]:
         sub = tuple(int(x) for x in unrank(np.array([r_]), n, k, table)[0])
         img = tuple(sorted(int(problem.mirror[i]) for i in sub))
         layouts.append(Layout(sub, img if img != sub else None, float(score), metrics))
-    rec = CountRecord(k, total, None, screened, excluded, feasible, unchecked, complete,
-                      layouts[0] if layouts else None)
+    rec = CountRecord(
+        k,
+        total,
+        None,
+        screened,
+        excluded,
+        feasible,
+        unchecked,
+        complete,
+        layouts[0] if layouts else None,
+    )
     if complete:
         assert sum(excluded.values()) + feasible == total, "certificate does not add up"
     return rec, layouts
 
 
-def evaluate_count(problem: SynthesisProblem, k: int, want: int | None = None, executor=None,
-                   progress: Callable[[str, int, int], None] | None = None,
-                   mirror_pruning: bool = True) -> tuple[CountRecord, list[Layout]]:
+def evaluate_count(
+    problem: SynthesisProblem,
+    k: int,
+    want: int | None = None,
+    executor=None,
+    progress: Callable[[str, int, int], None] | None = None,
+    mirror_pruning: bool = True,
+) -> tuple[CountRecord, list[Layout]]:
     """Classify all ``k``-subsets: screening, then exact checks in score order until the best
     ``want`` (default ``keep``) feasible layouts are certain or none is left.
 
@@ -411,17 +460,24 @@ def evaluate_count(problem: SynthesisProblem, k: int, want: int | None = None, e
     """
     executor = executor or SerialExecutor()
     tables = tables_for(problem)
-    prune = bool(mirror_pruning and mirror_symmetric(problem, tables)
-                 and np.any(problem.mirror != np.arange(problem.n)))
+    prune = bool(
+        mirror_pruning
+        and mirror_symmetric(problem, tables)
+        and np.any(problem.mirror != np.arange(problem.n))
+    )
     stats = {"screened": 0, "exact": 0}
-    return _evaluate_count(problem, k, problem.keep if want is None else want, executor, prune,
-                           progress, stats)
+    return _evaluate_count(
+        problem, k, problem.keep if want is None else want, executor, prune, progress, stats
+    )
 
 
-def number_synthesis(problem: SynthesisProblem, executor=None,
-                     progress: Callable[[str, int, int], None] | None = None,
-                     tables: SiteTables | None = None, mirror_pruning: bool = True
-                     ) -> NumberSynthesis:
+def number_synthesis(
+    problem: SynthesisProblem,
+    executor=None,
+    progress: Callable[[str, int, int], None] | None = None,
+    tables: SiteTables | None = None,
+    mirror_pruning: bool = True,
+) -> NumberSynthesis:
     """Smallest IAB count meeting the requirements, its best layouts and the certificate.
 
     Parameters
@@ -442,8 +498,11 @@ def number_synthesis(problem: SynthesisProblem, executor=None,
     t0 = time.perf_counter()
     executor = executor or SerialExecutor()
     tables = tables or tables_for(problem)
-    prune = bool(mirror_pruning and mirror_symmetric(problem, tables)
-                 and np.any(problem.mirror != np.arange(problem.n)))
+    prune = bool(
+        mirror_pruning
+        and mirror_symmetric(problem, tables)
+        and np.any(problem.mirror != np.arange(problem.n))
+    )
     rank_all = plucker_rank(tables)
     nd = len(problem.requirements.dofs)
     global_bound = None
@@ -457,8 +516,11 @@ def number_synthesis(problem: SynthesisProblem, executor=None,
     for k in range(1, problem.count_max + 1):
         bound = count_bound(problem, k, rank_all)
         if bound is not None:
-            records.append(CountRecord(k, comb(problem.n, k), bound, 0, {"bound": comb(problem.n, k)},
-                                       0, 0, True))
+            records.append(
+                CountRecord(
+                    k, comb(problem.n, k), bound, 0, {"bound": comb(problem.n, k)}, 0, 0, True
+                )
+            )
             continue
         if min_k is not None and k < problem.count_min:
             continue
@@ -468,13 +530,20 @@ def number_synthesis(problem: SynthesisProblem, executor=None,
         if layouts:
             if min_k is None:
                 min_k = k
-                best_layouts = layouts[:problem.keep]
+                best_layouts = layouts[: problem.keep]
             pareto.append(layouts[0])
     statement = _statement(problem, min_k, records, global_bound, prune)
     cert = Certificate(min_k, tuple(records), global_bound, prune, statement)
-    return NumberSynthesis(min_k, tuple(best_layouts), tuple(pareto), cert,
-                           stats["screened"] + stats["exact"], stats["screened"], stats["exact"],
-                           time.perf_counter() - t0)
+    return NumberSynthesis(
+        min_k,
+        tuple(best_layouts),
+        tuple(pareto),
+        cert,
+        stats["screened"] + stats["exact"],
+        stats["screened"],
+        stats["exact"],
+        time.perf_counter() - t0,
+    )
 
 
 def _statement(problem, min_k, records, global_bound, prune) -> str:
@@ -485,12 +554,16 @@ def _statement(problem, min_k, records, global_bound, prune) -> str:
             parts.append(f"{r.count}: none of the {r.subsets} subsets ({r.bound})")
         else:
             ex = ", ".join(f"{v} by {k}" for k, v in sorted(r.excluded.items()) if v)
-            parts.append(f"{r.count}: all {r.subsets} subsets examined "
-                         f"({r.screened} evaluated{' with mirror images paired' if prune else ''}); "
-                         f"excluded {ex}")
-    head = (f"The smallest number of IABs meeting the requirements is {min_k}."
-            if min_k is not None else
-            f"No layout of up to {problem.count_max} IABs meets the requirements.")
+            parts.append(
+                f"{r.count}: all {r.subsets} subsets examined "
+                f"({r.screened} evaluated{' with mirror images paired' if prune else ''}); "
+                f"excluded {ex}"
+            )
+    head = (
+        f"The smallest number of IABs meeting the requirements is {min_k}."
+        if min_k is not None
+        else f"No layout of up to {problem.count_max} IABs meets the requirements."
+    )
     if global_bound:
         head += f" No number of IABs can: {global_bound}."
     return head + (" Smaller counts — " + "; ".join(parts) + "." if parts else "")

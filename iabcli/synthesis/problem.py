@@ -80,7 +80,8 @@ class Requirements:
     min_sigma_rad: float = 0.0
     workspace: bool = False
     correction_box: np.ndarray = field(
-        default_factory=lambda: np.array([0.005] * 3 + [np.radians(3.0)] * 3))
+        default_factory=lambda: np.array([0.005] * 3 + [np.radians(3.0)] * 3)
+    )
     cone_margin: float = 0.2
     min_normal_force_n: float = 0.1
 
@@ -89,7 +90,7 @@ class Requirements:
             raise ValueError(f"hold must be one of {HOLD_MODES}, got {self.hold!r}")
         if not self.dofs or any(d not in range(6) for d in self.dofs):
             raise ValueError(f"dofs must be a non-empty subset of 0..5, got {self.dofs!r}")
-        object.__setattr__(self, "dofs", tuple(sorted(set(int(d) for d in self.dofs))))
+        object.__setattr__(self, "dofs", tuple(sorted({int(d) for d in self.dofs})))
 
     @property
     def needs_gravity(self) -> bool:
@@ -151,8 +152,12 @@ class SynthesisProblem:
     def __post_init__(self):
         n = self.sites.n
         mirror = np.asarray(self.mirror, dtype=int)
-        if mirror.shape != (n,) or np.any(mirror < 0) or np.any(mirror >= n) or np.any(
-                mirror[mirror] != np.arange(n)):
+        if (
+            mirror.shape != (n,)
+            or np.any(mirror < 0)
+            or np.any(mirror >= n)
+            or np.any(mirror[mirror] != np.arange(n))
+        ):
             raise ValueError("mirror must be an involution on the site indices")
         object.__setattr__(self, "mirror", mirror)
         if len(self.regions) != n:
@@ -166,7 +171,7 @@ class SynthesisProblem:
     def n(self) -> int:
         return self.sites.n
 
-    def restricted(self, keep) -> "SynthesisProblem":
+    def restricted(self, keep) -> SynthesisProblem:
         """The same problem on the sites ``keep`` only (a site whose partner is dropped becomes
         its own mirror, so mirror pruning is then not used for it)."""
         from dataclasses import replace
@@ -174,31 +179,64 @@ class SynthesisProblem:
         idx = np.asarray(sorted(int(i) for i in keep), dtype=int)
         pos = {int(i): j for j, i in enumerate(idx)}
         mirror = np.array([pos.get(int(self.mirror[i]), j) for j, i in enumerate(idx)])
-        return replace(self, sites=self.sites.subset(idx),
-                       regions=tuple(self.regions[i] for i in idx), mirror=mirror,
-                       count_min=min(self.count_min, idx.size), count_max=min(self.count_max, idx.size))
+        return replace(
+            self,
+            sites=self.sites.subset(idx),
+            regions=tuple(self.regions[i] for i in idx),
+            mirror=mirror,
+            count_min=min(self.count_min, idx.size),
+            count_max=min(self.count_max, idx.size),
+        )
 
     @property
     def pressure_pa(self) -> float:
         """Design (linearisation) pressure [Pa]."""
         m = self.sites
-        return (0.5 * (m.p_min_pa + m.p_max_pa) if self.design_pressure_pa is None
-                else float(self.design_pressure_pa))
+        return (
+            0.5 * (m.p_min_pa + m.p_max_pa)
+            if self.design_pressure_pa is None
+            else float(self.design_pressure_pa)
+        )
 
     @property
     def key(self) -> str:
         """A fingerprint of the problem (workers cache solver objects under it)."""
         m = self.sites
         h = hashlib.sha256()
-        for a in (m.points_m, m.frames, m.standoff_m, m.disc_radius_m, m.thickness_m,
-                  self.mirror, self.requirements.correction_box):
+        for a in (
+            m.points_m,
+            m.frames,
+            m.standoff_m,
+            m.disc_radius_m,
+            m.thickness_m,
+            self.mirror,
+            self.requirements.correction_box,
+        ):
             h.update(np.ascontiguousarray(a, dtype=float).tobytes())
-        h.update(repr((self.regions, self.count_min, self.count_max, self.requirements.dofs,
-                       self.requirements.hold, self.requirements.min_sigma_m,
-                       self.requirements.min_sigma_rad, self.requirements.workspace,
-                       self.objective, self.keep, m.contact_model, m.friction,
-                       m.torsional_friction_m, m.p_min_pa, m.p_max_pa, m.head_mass_kg,
-                       tuple(m.head_com_m), self.design_pressure_pa)).encode())
+        h.update(
+            repr(
+                (
+                    self.regions,
+                    self.count_min,
+                    self.count_max,
+                    self.requirements.dofs,
+                    self.requirements.hold,
+                    self.requirements.min_sigma_m,
+                    self.requirements.min_sigma_rad,
+                    self.requirements.workspace,
+                    self.objective,
+                    self.keep,
+                    m.contact_model,
+                    m.friction,
+                    m.torsional_friction_m,
+                    m.p_min_pa,
+                    m.p_max_pa,
+                    m.head_mass_kg,
+                    tuple(m.head_com_m),
+                    self.design_pressure_pa,
+                )
+            ).encode()
+        )
         # the force models too: the same sites with other actuators are another problem
         h.update(repr(tuple((type(a).__qualname__, repr(a)) for a in m.actuators)).encode())
         return h.hexdigest()[:16]
@@ -283,10 +321,10 @@ def _torsion_lengths(mech, c_patch: np.ndarray) -> np.ndarray:
 
 def _support_kappa(points, normals, dirs, length, mu, gamma, model):
     """``max_{f∈cone, f_n=1} uᵀ (f; c×f + m_n n)`` per site and direction: (n, U)."""
-    a = dirs[:, :3]                         # force part
-    b = dirs[:, 3:] / length                # moment part (commensurate u = (a; b/L))
+    a = dirs[:, :3]  # force part
+    b = dirs[:, 3:] / length  # moment part (commensurate u = (a; b/L))
     # uᵀ(f; c×f) = f·(a + b×c)
-    v = a[None, :, :] + np.cross(b[None, :, :], points[:, None, :])      # (n, U, 3)
+    v = a[None, :, :] + np.cross(b[None, :, :], points[:, None, :])  # (n, U, 3)
     vn = np.einsum("nuj,nj->nu", v, normals)
     kappa = vn.copy()
     if model != "frictionless":
@@ -316,12 +354,16 @@ def _evaluate_sites(ids, acts, method, p, s):
     try:
         return evaluate(acts, method, p, s)
     except ValueError:
-        for i, a in enumerate(acts):   # find the first site that fails and say why
+        for i, a in enumerate(acts):  # find the first site that fails and say why
             try:
                 float(getattr(a, method)(p[i], s[i]))
             except ValueError as exc:
-                raise SiteModelError(i, ids[i], f"actuator model fails at {p[i] / 1e3:.1f} kPa, "
-                                     f"standoff {s[i] * 1e3:.2f} mm: {exc}") from None
+                raise SiteModelError(
+                    i,
+                    ids[i],
+                    f"actuator model fails at {p[i] / 1e3:.1f} kPa, "
+                    f"standoff {s[i] * 1e3:.2f} mm: {exc}",
+                ) from None
         raise
 
 
@@ -349,13 +391,16 @@ def site_tables(problem: SynthesisProblem, actuators=None, standoff_m=None) -> S
     n = m.n
     p = np.full(n, problem.pressure_pa)
     # k_n along the normal from −∂F/∂s along the axis, as the grasp analysis does
-    kn = normal_contact_stiffness(_evaluate_sites(m.ids, acts, "normal_stiffness_n_per_m", p, s),
-                                  np.asarray(m.frames)[:, :, 2], m.axes)
+    kn = normal_contact_stiffness(
+        _evaluate_sites(m.ids, acts, "normal_stiffness_n_per_m", p, s),
+        np.asarray(m.frames)[:, :, 2],
+        m.axes,
+    )
     gain = _evaluate_sites(m.ids, acts, "force_gain_n_per_pa", p, s)
     cpatch = _evaluate_sites(m.ids, acts, "contact_radius_m", p, s)
     pts = np.asarray(m.points_m, dtype=float)
     frames = np.asarray(m.frames, dtype=float)
-    g = grasp_matrix(pts[:, None, :], frames[:, None, :, :], model)       # (n, 6, mc)
+    g = grasp_matrix(pts[:, None, :], frames[:, None, :, :], model)  # (n, 6, mc)
     k = contact_stiffness(kn[:, None], cpatch[:, None], model).reshape(n, mc)
     h = np.einsum("nik,nk,njk->nij", g, k, g)
     b = g[:, :, ni] * gain[:, None]
@@ -364,32 +409,63 @@ def site_tables(problem: SynthesisProblem, actuators=None, standoff_m=None) -> S
     fmin = req.min_normal_force_n
     reaches = f_hi >= fmin
     f_lo_eff = np.maximum(f_lo, fmin)
-    gam_lo = _torsion_lengths(m, _evaluate_sites(m.ids, acts, "contact_radius_m",
-                                                 np.full(n, m.p_min_pa), s))
-    gam_hi = _torsion_lengths(m, _evaluate_sites(m.ids, acts, "contact_radius_m",
-                                                 np.full(n, m.p_max_pa), s))
+    gam_lo = _torsion_lengths(
+        m, _evaluate_sites(m.ids, acts, "contact_radius_m", np.full(n, m.p_min_pa), s)
+    )
+    gam_hi = _torsion_lengths(
+        m, _evaluate_sites(m.ids, acts, "contact_radius_m", np.full(n, m.p_max_pa), s)
+    )
     gam_design = _torsion_lengths(m, cpatch)
     normals = frames[:, :, 2]
     length = float(np.sqrt(np.mean(np.sum(pts * pts, axis=1)))) or 1.0
     dirs = bound_directions()
     rho = req.cone_margin
     mu = np.full(n, m.friction)
-    kap = _support_kappa(pts, normals, dirs, length, (1 - rho) * mu,
-                         (1 - rho) * np.maximum(gam_hi, gam_lo), model)
+    kap = _support_kappa(
+        pts, normals, dirs, length, (1 - rho) * mu, (1 - rho) * np.maximum(gam_hi, gam_lo), model
+    )
     support = np.where(kap > 0, f_hi[:, None] * kap, f_lo_eff[:, None] * kap)
     support = np.where(reaches[:, None], support, -np.inf)
     wg = gravity_wrench(m.head_mass_kg, m.head_com_m)
     wg_s = np.concatenate([wg[:3], wg[3:] / length])
     rhs = -(dirs @ wg_s)
     kap0 = _support_kappa(pts, normals, dirs, length, mu, gam_design, model)
-    return SiteTables(model, mc, pts, normals, np.sum(pts * pts, axis=1), g, k, h, b, gain, kn,
-                      cpatch, f_lo_eff, f_hi, reaches, gam_lo, gam_hi, gam_design, support, rhs,
-                      kap0, length, wg, float(problem.pressure_pa), float(m.p_min_pa),
-                      float(m.p_max_pa))
+    return SiteTables(
+        model,
+        mc,
+        pts,
+        normals,
+        np.sum(pts * pts, axis=1),
+        g,
+        k,
+        h,
+        b,
+        gain,
+        kn,
+        cpatch,
+        f_lo_eff,
+        f_hi,
+        reaches,
+        gam_lo,
+        gam_hi,
+        gam_design,
+        support,
+        rhs,
+        kap0,
+        length,
+        wg,
+        float(problem.pressure_pa),
+        float(m.p_min_pa),
+        float(m.p_max_pa),
+    )
 
 
-def mirror_symmetric(problem: SynthesisProblem, tables: SiteTables | None = None,
-                     atol_m: float = 1e-6, rtol: float = 1e-6) -> bool:
+def mirror_symmetric(
+    problem: SynthesisProblem,
+    tables: SiteTables | None = None,
+    atol_m: float = 1e-6,
+    rtol: float = 1e-6,
+) -> bool:
     """Whether the whole problem is invariant under the mirror x → −x with the site pairing.
 
     Pruning by mirror symmetry is only used when this holds: each site's contact point, normal,
@@ -420,12 +496,27 @@ def mirror_symmetric(problem: SynthesisProblem, tables: SiteTables | None = None
     return bool(all(checks))
 
 
-def sites_mechanism(points_m, frames, standoff_m, actuators, ids=None, *, mounts_m=None,
-                    axes=None, contact_model: str = "soft-finger", friction: float = 0.5,
-                    torsional_friction_m: float | None = None, p_min_pa: float = 20684.0,
-                    p_max_pa: float = 103421.0, head_mass_kg: float = 5.0, head_com_m=None,
-                    disc_radius_m=0.0275, thickness_m=0.0025, correction_box=None,
-                    name: str = "sites"):
+def sites_mechanism(
+    points_m,
+    frames,
+    standoff_m,
+    actuators,
+    ids=None,
+    *,
+    mounts_m=None,
+    axes=None,
+    contact_model: str = "soft-finger",
+    friction: float = 0.5,
+    torsional_friction_m: float | None = None,
+    p_min_pa: float = 20684.0,
+    p_max_pa: float = 103421.0,
+    head_mass_kg: float = 5.0,
+    head_com_m=None,
+    disc_radius_m=0.0275,
+    thickness_m=0.0025,
+    correction_box=None,
+    name: str = "sites",
+):
     """A :class:`~iabcli.mechanism.Mechanism` with one IAB per candidate site, from arrays.
 
     Parameters
@@ -446,20 +537,37 @@ def sites_mechanism(points_m, frames, standoff_m, actuators, ids=None, *, mounts
     nrm = fr[:, :, 2]
     ax = nrm.copy() if axes is None else np.asarray(axes, dtype=float)
     mounts = pts - s[:, None] * ax if mounts_m is None else np.asarray(mounts_m, dtype=float)
-    box = (np.array([0.005] * 3 + [np.radians(3.0)] * 3) if correction_box is None
-           else np.asarray(correction_box, dtype=float))
+    box = (
+        np.array([0.005] * 3 + [np.radians(3.0)] * 3)
+        if correction_box is None
+        else np.asarray(correction_box, dtype=float)
+    )
     return Mechanism(
-        name=name, ids=tuple(ids) if ids is not None else tuple(f"s{i}" for i in range(n)),
-        mounts_m=mounts, axes=ax, points_m=pts, frames=fr, standoff_m=s,
-        curvatures_per_m=np.zeros((n, 2)), actuators=tuple(actuators),
+        name=name,
+        ids=tuple(ids) if ids is not None else tuple(f"s{i}" for i in range(n)),
+        mounts_m=mounts,
+        axes=ax,
+        points_m=pts,
+        frames=fr,
+        standoff_m=s,
+        curvatures_per_m=np.zeros((n, 2)),
+        actuators=tuple(actuators),
         disc_radius_m=np.broadcast_to(np.asarray(disc_radius_m, float), (n,)).copy(),
         thickness_m=np.broadcast_to(np.asarray(thickness_m, float), (n,)).copy(),
-        contact_model=contact_model, friction=float(friction),
-        torsional_friction_m=torsional_friction_m, p_min_pa=float(p_min_pa),
-        p_max_pa=float(p_max_pa), max_rate_pa_s=68947.6, time_constant_s=0.05,
-        head_mass_kg=float(head_mass_kg), head_inertia_kg_m2=np.eye(3) * 0.02,
+        contact_model=contact_model,
+        friction=float(friction),
+        torsional_friction_m=torsional_friction_m,
+        p_min_pa=float(p_min_pa),
+        p_max_pa=float(p_max_pa),
+        max_rate_pa_s=68947.6,
+        time_constant_s=0.05,
+        head_mass_kg=float(head_mass_kg),
+        head_inertia_kg_m2=np.eye(3) * 0.02,
         head_com_m=np.zeros(3) if head_com_m is None else np.asarray(head_com_m, float),
-        correction_box=box, valves=np.arange(n), iab_density_kg_m3=np.full(n, 1070.0))
+        correction_box=box,
+        valves=np.arange(n),
+        iab_density_kg_m3=np.full(n, 1070.0),
+    )
 
 
 def mirror_index(points_m, atol_m: float = 1e-6) -> np.ndarray:

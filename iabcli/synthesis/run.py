@@ -4,8 +4,8 @@ best layouts (:func:`synthesize`)."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -53,19 +53,30 @@ def layout_metrics(problem: SynthesisProblem, layout: Layout) -> dict:
     """Screening measures (design pressure) of a layout merged with its exact metrics."""
     t = tables_for(problem)
     sc = screen(problem, t, np.asarray(layout.sites)[None, :])
-    out = {"rank": int(sc.rank[0]), "sigma_min": float(sc.sigma_min[0]),
-           "isotropy": float(sc.isotropy[0]), "yoshikawa": float(sc.yoshikawa[0]),
-           "sigma_trans_mm": float(sc.sigma_trans_m[0] * 1e3),
-           "sigma_rot_deg": float(np.degrees(sc.sigma_rot_rad[0])),
-           "objective": problem.objective, "score": layout.score}
+    out = {
+        "rank": int(sc.rank[0]),
+        "sigma_min": float(sc.sigma_min[0]),
+        "isotropy": float(sc.isotropy[0]),
+        "yoshikawa": float(sc.yoshikawa[0]),
+        "sigma_trans_mm": float(sc.sigma_trans_m[0] * 1e3),
+        "sigma_rot_deg": float(np.degrees(sc.sigma_rot_rad[0])),
+        "objective": problem.objective,
+        "score": layout.score,
+    }
     out.update(layout.metrics)
     return out
 
 
-def synthesize(problem: SynthesisProblem, executor=None,
-               progress: Callable[[str, int, int], None] | None = None,
-               size_top: int | None = None, seed: int = 0, size_starts: int = 3,
-               size_evaluations: int = 400, types: bool = True) -> SynthesisResult:
+def synthesize(
+    problem: SynthesisProblem,
+    executor=None,
+    progress: Callable[[str, int, int], None] | None = None,
+    size_top: int | None = None,
+    seed: int = 0,
+    size_starts: int = 3,
+    size_evaluations: int = 400,
+    types: bool = True,
+) -> SynthesisResult:
     """Type, number and size synthesis of ``problem``.
 
     Parameters
@@ -93,9 +104,22 @@ def synthesize(problem: SynthesisProblem, executor=None,
     top = len(num.layouts) if size_top is None else min(int(size_top), len(num.layouts))
     sized = []
     for j, lay in enumerate(num.layouts[:top]):
-        sized.append(size_synthesis(problem, lay.sites, seed=seed + j, starts=size_starts,
-                                    max_evaluations=size_evaluations))
+        sized.append(
+            size_synthesis(
+                problem,
+                lay.sites,
+                seed=seed + j,
+                starts=size_starts,
+                max_evaluations=size_evaluations,
+            )
+        )
         if progress:
             progress("size synthesis", j + 1, top)
-    return SynthesisResult(problem, rows, num, tuple(sized), time.perf_counter() - t0,
-                           getattr(executor, "description", "in-process"))
+    return SynthesisResult(
+        problem,
+        rows,
+        num,
+        tuple(sized),
+        time.perf_counter() - t0,
+        getattr(executor, "description", "in-process"),
+    )

@@ -50,7 +50,7 @@ STATUS_WORDS = {
     "dofs": "a required DOF is outside the range of M (rank test, numpy)",
     "quality": "manipulability below min_quality (numpy)",
     "hold-bound": "cannot balance gravity along some wrench direction even at the pressure "
-                  "limits (support-function bound, numpy)",
+    "limits (support-function bound, numpy)",
     "closure-bound": "some wrench direction no contact can push along (numpy)",
     "workspace-bound": "correction box beyond the zonotope's support along an axis (numpy)",
     "hold-socp": "no contact forces within the pressure limits and cones hold the head (SOCP)",
@@ -94,7 +94,7 @@ class Screen:
 
 
 def _twist_scale(length):
-    d = np.ones(length.shape + (6,))
+    d = np.ones((*length.shape, 6))
     d[..., 3:] = 1.0 / length[..., None]
     return d
 
@@ -103,7 +103,7 @@ def manipulation_maps(tables: SiteTables, subsets: np.ndarray):
     """``M`` (L, 6, k) [m/Pa; rad/Pa], the head stiffness rank (L,) and the length (L,) [m]."""
     idx = np.asarray(subsets)
     h = tables.h_blocks[idx].sum(axis=1)
-    gs = np.swapaxes(tables.b_cols[idx], 1, 2)                  # (L, 6, k)
+    gs = np.swapaxes(tables.b_cols[idx], 1, 2)  # (L, 6, k)
     length = np.sqrt(tables.r2_m2[idx].mean(axis=1))
     d = _twist_scale(length)
     hs = d[:, :, None] * h * d[:, None, :]
@@ -144,10 +144,16 @@ def measures(m: np.ndarray, length: np.ndarray, dp_pa: float, dofs: tuple[int, .
         dofs_ok = rank == 6
         st = _sv_from_gram(a[:, :3, :])[:, -1]
         sr = _sv_from_gram(a[:, 3:, :])[:, -1]
-        return dict(rank=rank, dofs_ok=dofs_ok, sv=sv, sigma_trans_m=st, sigma_rot_rad=sr)
+        return {
+            "rank": rank,
+            "dofs_ok": dofs_ok,
+            "sv": sv,
+            "sigma_trans_m": st,
+            "sigma_rot_rad": sr,
+        }
     gram = a_s @ np.swapaxes(a_s, 1, 2)
     lam, u = np.linalg.eigh(gram)
-    keep = lam > (RANK_RTOL ** 2) * np.maximum(lam[:, -1:], 1e-300)
+    keep = lam > (RANK_RTOL**2) * np.maximum(lam[:, -1:], 1e-300)
     rank = keep.sum(axis=1)
     proj = np.einsum("lik,lk,ljk->lij", u, keep.astype(float), u)
     diag = np.diagonal(proj, axis1=1, axis2=2)[:, list(dofs)]
@@ -157,13 +163,14 @@ def measures(m: np.ndarray, length: np.ndarray, dp_pa: float, dofs: tuple[int, .
     k = a.shape[2]
     _, s_o, vt = np.linalg.svd(a_s[:, other, :], full_matrices=True)
     w = np.zeros((n_lay, k))
-    w[:, :s_o.shape[1]] = s_o > RANK_RTOL * np.maximum(
-        np.linalg.norm(a_s, axis=(1, 2))[:, None], 1e-300)
+    w[:, : s_o.shape[1]] = s_o > RANK_RTOL * np.maximum(
+        np.linalg.norm(a_s, axis=(1, 2))[:, None], 1e-300
+    )
     proj_null = np.eye(k)[None] - np.einsum("lik,li,lij->lkj", vt, w, vt)
     sv = _sv_from_gram(a_s[:, list(dofs), :] @ proj_null)
     st = _sv_from_gram(a[:, trans, :] @ proj_null)[:, -1] if trans else np.full(n_lay, np.inf)
     sr = _sv_from_gram(a[:, rot, :] @ proj_null)[:, -1] if rot else np.full(n_lay, np.inf)
-    return dict(rank=rank, dofs_ok=dofs_ok, sv=sv, sigma_trans_m=st, sigma_rot_rad=sr)
+    return {"rank": rank, "dofs_ok": dofs_ok, "sv": sv, "sigma_trans_m": st, "sigma_rot_rad": sr}
 
 
 def objective_values(sv: np.ndarray) -> dict[str, np.ndarray]:
@@ -171,7 +178,7 @@ def objective_values(sv: np.ndarray) -> dict[str, np.ndarray]:
     smin = sv[:, -1]
     smax = sv[:, 0]
     iso = np.where(smax > 0, smin / np.where(smax > 0, smax, 1.0), 0.0)
-    return dict(sigma_min=smin, isotropy=iso, yoshikawa=np.prod(sv, axis=1))
+    return {"sigma_min": smin, "isotropy": iso, "yoshikawa": np.prod(sv, axis=1)}
 
 
 def screen(problem: SynthesisProblem, tables: SiteTables, subsets: np.ndarray) -> Screen:
@@ -205,13 +212,14 @@ def screen(problem: SynthesisProblem, tables: SiteTables, subsets: np.ndarray) -
         pending[hit] = False
 
     fail(meas["dofs_ok"], DOFS)
-    quality_ok = ((meas["sigma_trans_m"] >= req.min_sigma_m * (1 - 1e-12))
-                  & (meas["sigma_rot_rad"] >= req.min_sigma_rad * (1 - 1e-12)))
+    quality_ok = (meas["sigma_trans_m"] >= req.min_sigma_m * (1 - 1e-12)) & (
+        meas["sigma_rot_rad"] >= req.min_sigma_rad * (1 - 1e-12)
+    )
     fail(quality_ok, QUALITY)
     weight = float(np.linalg.norm(tables.wg[:3]))
     tol = 1e-9 * (weight + 1.0)
     if req.needs_gravity:
-        total = tables.hold_support[idx].sum(axis=1)                  # (L, U)
+        total = tables.hold_support[idx].sum(axis=1)  # (L, U)
         fail(np.all(total >= tables.hold_rhs[None, :] - tol, axis=1), HOLD_BOUND)
     if req.needs_closure:
         reach = tables.closure_kappa[idx].max(axis=1)
@@ -219,23 +227,32 @@ def screen(problem: SynthesisProblem, tables: SiteTables, subsets: np.ndarray) -
     if req.workspace:
         lo = np.full(idx.shape[1], tables.p_min_pa - tables.pressure_pa)
         hi = np.full(idx.shape[1], tables.p_max_pa - tables.pressure_pa)
-        reach = support_reach(m, lo, hi)                                # (L, 12)
+        reach = support_reach(m, lo, hi)  # (L, 12)
         need = np.repeat(req.correction_box, 2)
         fail(np.all(reach >= need[None, :] * (1 - 1e-9), axis=1), WORKSPACE_BOUND)
     if problem.objective == "peak_pressure":
         score = -peak_pressure_lower_bound(problem, tables, idx)
     else:
         score = obj[problem.objective].copy()
-    return Screen(status, meas["rank"], obj["sigma_min"], obj["isotropy"], obj["yoshikawa"],
-                  meas["sigma_trans_m"], meas["sigma_rot_rad"], score)
+    return Screen(
+        status,
+        meas["rank"],
+        obj["sigma_min"],
+        obj["isotropy"],
+        obj["yoshikawa"],
+        meas["sigma_trans_m"],
+        meas["sigma_rot_rad"],
+        score,
+    )
 
 
 #: Pressure levels of the peak-pressure lower bound.
 PEAK_LEVELS = 24
 
 
-def peak_level_supports(problem: SynthesisProblem, tables: SiteTables, actuators=None,
-                        standoff_m=None):
+def peak_level_supports(
+    problem: SynthesisProblem, tables: SiteTables, actuators=None, standoff_m=None
+):
     """Hold supports with the pressure capped at each level: levels (T,), supports (n, T, U)."""
     from ..grasp.actuators import evaluate
     from .problem import _support_kappa, bound_directions
@@ -246,22 +263,29 @@ def peak_level_supports(problem: SynthesisProblem, tables: SiteTables, actuators
     levels = np.linspace(tables.p_min_pa, tables.p_max_pa, PEAK_LEVELS + 1)
     dirs = bound_directions()
     rho = problem.requirements.cone_margin
-    kap = _support_kappa(tables.points_m, tables.normals, dirs, tables.length_scale_m,
-                         (1 - rho) * np.full(m.n, m.friction),
-                         (1 - rho) * np.maximum(tables.gamma_hi_m, tables.gamma_lo_m),
-                         tables.model)
+    kap = _support_kappa(
+        tables.points_m,
+        tables.normals,
+        dirs,
+        tables.length_scale_m,
+        (1 - rho) * np.full(m.n, m.friction),
+        (1 - rho) * np.maximum(tables.gamma_hi_m, tables.gamma_lo_m),
+        tables.model,
+    )
     out = np.empty((m.n, levels.size, dirs.shape[0]))
     for j, t in enumerate(levels):
         f_t = evaluate(acts, "normal_force_n", np.full(m.n, t), s)
         ok = f_t >= problem.requirements.min_normal_force_n
-        sup = np.where(kap > 0, np.maximum(f_t, tables.f_lo_n)[:, None] * kap,
-                       tables.f_lo_n[:, None] * kap)
+        sup = np.where(
+            kap > 0, np.maximum(f_t, tables.f_lo_n)[:, None] * kap, tables.f_lo_n[:, None] * kap
+        )
         out[:, j, :] = np.where(ok[:, None], sup, -np.inf)
     return levels, out
 
 
-def peak_pressure_lower_bound(problem: SynthesisProblem, tables: SiteTables,
-                              subsets: np.ndarray) -> np.ndarray:
+def peak_pressure_lower_bound(
+    problem: SynthesisProblem, tables: SiteTables, subsets: np.ndarray
+) -> np.ndarray:
     """A lower bound (L,) of the smallest peak pressure [Pa] that holds each layout.
 
     If the support bound fails with every pressure capped at level ``t_j``, no hold has a peak
@@ -275,8 +299,8 @@ def peak_pressure_lower_bound(problem: SynthesisProblem, tables: SiteTables,
     levels, sup = cache
     weight = float(np.linalg.norm(tables.wg[:3]))
     tol = 1e-9 * (weight + 1.0)
-    tot = sup[subsets].sum(axis=1)                                      # (L, T, U)
-    ok = np.all(tot >= tables.hold_rhs[None, None, :] - tol, axis=2)    # (L, T)
+    tot = sup[subsets].sum(axis=1)  # (L, T, U)
+    ok = np.all(tot >= tables.hold_rhs[None, None, :] - tol, axis=2)  # (L, T)
     first = np.where(ok.any(axis=1), np.argmax(ok, axis=1), levels.size)
     lb = np.where(first == 0, levels[0], levels[np.maximum(first - 1, 0)])
     return np.where(first >= levels.size, np.inf, lb)

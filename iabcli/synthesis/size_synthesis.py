@@ -70,10 +70,12 @@ def scaled_actuator(base, base_radius_m, base_thickness_m, radius_m, thickness_m
     if hasattr(base, "scaled"):
         return base.scaled(radius_m, thickness_m)
     if isinstance(base, ScaledActuator):
-        return ScaledActuator(base.base, base.base_radius_m, base.base_thickness_m, radius_m,
-                              thickness_m)
-    return ScaledActuator(base, float(base_radius_m), float(base_thickness_m), float(radius_m),
-                          float(thickness_m))
+        return ScaledActuator(
+            base.base, base.base_radius_m, base.base_thickness_m, radius_m, thickness_m
+        )
+    return ScaledActuator(
+        base, float(base_radius_m), float(base_thickness_m), float(radius_m), float(thickness_m)
+    )
 
 
 @dataclass(frozen=True)
@@ -109,8 +111,14 @@ class _SizeObjective:
         self.idx = np.asarray(subset, dtype=int)
         sub = problem.sites.subset(self.idx)
         k = self.idx.size
-        self.problem = replace(problem, sites=sub, regions=tuple(problem.regions[i] for i in self.idx),
-                               mirror=np.arange(k), count_min=1, count_max=k)
+        self.problem = replace(
+            problem,
+            sites=sub,
+            regions=tuple(problem.regions[i] for i in self.idx),
+            mirror=np.arange(k),
+            count_min=1,
+            count_max=k,
+        )
         self.base = sub.actuators
         self.r0, self.h0, self.s0 = sub.disc_radius_m, sub.thickness_m, sub.standoff_m
         self.ranges = [problem.radius_range_m, problem.thickness_range_m]
@@ -122,14 +130,16 @@ class _SizeObjective:
 
     def sizes(self, x):
         x = np.clip(np.asarray(x, float).reshape(len(self.ranges), self.k), 0.0, 1.0)
-        vals = [lo + xi * (hi - lo) for xi, (lo, hi) in zip(x, self.ranges)]
+        vals = [lo + xi * (hi - lo) for xi, (lo, hi) in zip(x, self.ranges, strict=False)]
         r, h = vals[0], vals[1]
         s = vals[2] if self.sized_standoff else self.s0
         return r, h, s
 
     def x_of(self, r, h, s):
         vals = [r, h] + ([s] if self.sized_standoff else [])
-        x = [(v - lo) / max(hi - lo, 1e-300) for v, (lo, hi) in zip(vals, self.ranges)]
+        x = [
+            (v - lo) / max(hi - lo, 1e-300) for v, (lo, hi) in zip(vals, self.ranges, strict=False)
+        ]
         return np.clip(np.concatenate(x), 0.0, 1.0)
 
     def evaluate(self, r, h, s, full: bool = True):
@@ -140,14 +150,19 @@ class _SizeObjective:
         points the optimiser returns (``full=True``) before they are accepted.
         """
         self.evaluations += 1
-        acts = tuple(scaled_actuator(b, r0, h0, ri, hi)
-                     for b, r0, h0, ri, hi in zip(self.base, self.r0, self.h0, r, h))
+        acts = tuple(
+            scaled_actuator(b, r0, h0, ri, hi)
+            for b, r0, h0, ri, hi in zip(self.base, self.r0, self.h0, r, h, strict=False)
+        )
         t = site_tables(self.problem, actuators=acts, standoff_m=s)
         sc = screen(self.problem, t, np.arange(self.k)[None, :])
-        base = {"sigma_min": float(sc.sigma_min[0]), "isotropy": float(sc.isotropy[0]),
-                "yoshikawa": float(sc.yoshikawa[0]),
-                "sigma_trans_mm": float(sc.sigma_trans_m[0] * 1e3),
-                "sigma_rot_deg": float(np.degrees(sc.sigma_rot_rad[0]))}
+        base = {
+            "sigma_min": float(sc.sigma_min[0]),
+            "isotropy": float(sc.isotropy[0]),
+            "yoshikawa": float(sc.yoshikawa[0]),
+            "sigma_trans_mm": float(sc.sigma_trans_m[0] * 1e3),
+            "sigma_rot_deg": float(np.degrees(sc.sigma_rot_rad[0])),
+        }
         if sc.status[0] != SURVIVOR:
             return False, float("-inf"), base
         problem = self.problem if full else self._cheap
@@ -170,8 +185,9 @@ class _SizeObjective:
         return -score if feasible and np.isfinite(score) else 1e6
 
 
-def size_synthesis(problem: SynthesisProblem, subset, seed: int = 0, starts: int = 3,
-                   max_evaluations: int = 600) -> SizedLayout:
+def size_synthesis(
+    problem: SynthesisProblem, subset, seed: int = 0, starts: int = 3, max_evaluations: int = 600
+) -> SizedLayout:
     """Choose sizes for the layout ``subset`` (k,) to maximise the objective (module docs).
 
     Parameters
@@ -198,13 +214,20 @@ def size_synthesis(problem: SynthesisProblem, subset, seed: int = 0, starts: int
     ok0, score0, m0 = obj.evaluate(obj.r0, obj.h0, obj.s0)
     rng = np.random.default_rng(seed)
     d = len(obj.ranges) * obj.k
-    x_starts = [obj.x_of(r0, h0, s0)] + [rng.uniform(0.0, 1.0, d) for _ in range(max(starts, 1) - 1)]
+    x_starts = [obj.x_of(r0, h0, s0)] + [
+        rng.uniform(0.0, 1.0, d) for _ in range(max(starts, 1) - 1)
+    ]
     best = (score0 if ok0 else float("-inf"), obj.r0, obj.h0, obj.s0, m0)
     # the peak-pressure objective is a bisection of hold problems: a quarter of the budget
     budget = int(max_evaluations) // (4 if problem.objective == "peak_pressure" else 1)
     for x0 in x_starts:
-        res = minimize(obj, x0, method="Powell", bounds=[(0.0, 1.0)] * d,
-                       options={"maxfev": max(budget, 10), "xtol": 1e-3, "ftol": 1e-7})
+        res = minimize(
+            obj,
+            x0,
+            method="Powell",
+            bounds=[(0.0, 1.0)] * d,
+            options={"maxfev": max(budget, 10), "xtol": 1e-3, "ftol": 1e-7},
+        )
         r, h, s = obj.sizes(res.x)
         try:
             ok, score, metrics = obj.evaluate(r, h, s)
@@ -213,6 +236,14 @@ def size_synthesis(problem: SynthesisProblem, subset, seed: int = 0, starts: int
         if ok and score > best[0] + 1e-15:
             best = (score, r, h, s, metrics)
     score, r, h, s, metrics = best
-    return SizedLayout(tuple(int(i) for i in obj.idx), np.asarray(r, float), np.asarray(h, float),
-                       np.asarray(s, float), float(score0) if ok0 else float("-inf"),
-                       float(score), metrics, obj.evaluations, int(seed))
+    return SizedLayout(
+        tuple(int(i) for i in obj.idx),
+        np.asarray(r, float),
+        np.asarray(h, float),
+        np.asarray(s, float),
+        float(score0) if ok0 else float("-inf"),
+        float(score),
+        metrics,
+        obj.evaluations,
+        int(seed),
+    )

@@ -32,7 +32,7 @@ def unrank(ranks: np.ndarray, n: int, k: int, table: np.ndarray | None = None) -
     t = binomial_table(n, k) if table is None else table
     out = np.empty((r.size, k), dtype=np.int64)
     for i in range(k, 0, -1):
-        col = t[:, i]   # nondecreasing in c
+        col = t[:, i]  # nondecreasing in c
         c = np.searchsorted(col, r, side="right") - 1
         out[:, i - 1] = c
         r -= col[c]
@@ -53,8 +53,9 @@ def mirror_subsets(subsets: np.ndarray, mirror: np.ndarray) -> np.ndarray:
     return np.sort(np.asarray(mirror)[subsets], axis=1)
 
 
-def canonical_mask(subsets: np.ndarray, ranks: np.ndarray, mirror: np.ndarray,
-                   table: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def canonical_mask(
+    subsets: np.ndarray, ranks: np.ndarray, mirror: np.ndarray, table: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Which subsets are canonical, and each canonical subset's orbit size (1 or 2).
 
     Returns

@@ -69,12 +69,18 @@ class TypeRow:
         return f"{self.label if len(self.regions) > 1 else self.label + ' only'}: {dofs}{more}"
 
     def as_dict(self, site_ids=None) -> dict:
-        return {"regions": list(self.regions), "summary": self.summary,
-                "sites": [site_ids[i] for i in self.sites] if site_ids else list(self.sites),
-                "rank": self.rank, "controllable": list(self.controllable),
-                "subspace": list(self.subspace), "meets_dofs": self.meets_dofs,
-                "closure": self.closure, "closure_margin": self.closure_margin,
-                "gravity_hold": self.gravity_hold}
+        return {
+            "regions": list(self.regions),
+            "summary": self.summary,
+            "sites": [site_ids[i] for i in self.sites] if site_ids else list(self.sites),
+            "rank": self.rank,
+            "controllable": list(self.controllable),
+            "subspace": list(self.subspace),
+            "meets_dofs": self.meets_dofs,
+            "closure": self.closure,
+            "closure_margin": self.closure_margin,
+            "gravity_hold": self.gravity_hold,
+        }
 
 
 def controllable_subspace(tables: SiteTables, subset, dp_pa: float):
@@ -86,18 +92,19 @@ def controllable_subspace(tables: SiteTables, subset, dp_pa: float):
     a_s[:3] /= length[0]
     u, s, _ = np.linalg.svd(a_s, full_matrices=True)
     s6 = np.zeros(6)
-    s6[:min(6, s.size)] = s[:6]
+    s6[: min(6, s.size)] = s[:6]
     keep = s6 > RANK_RTOL * max(s6[0], 1e-300)
     basis_s = u[:, keep]
     proj = basis_s @ basis_s.T
     ctrl = tuple(DOF_NAMES[j] for j in range(6) if proj[j, j] >= 1.0 - 1e-6)
     basis = basis_s.copy()
-    basis[:3] *= length[0]            # back to (v [m]; ω [rad])
+    basis[:3] *= length[0]  # back to (v [m]; ω [rad])
     return int(keep.sum()), ctrl, basis, float(length[0])
 
 
-def type_synthesis(problem: SynthesisProblem, tables: SiteTables | None = None,
-                   progress=None) -> tuple[TypeRow, ...]:
+def type_synthesis(
+    problem: SynthesisProblem, tables: SiteTables | None = None, progress=None
+) -> tuple[TypeRow, ...]:
     """Every non-empty combination of the candidate regions, as a :class:`TypeRow`.
 
     Returns
@@ -118,9 +125,19 @@ def type_synthesis(problem: SynthesisProblem, tables: SiteTables | None = None,
         need = {DOF_NAMES[d] for d in req.dofs}
         cl = closure_exact(problem, t, sites) if len(sites) >= 2 else None
         hold = hold_exact(problem, t, sites)
-        rows.append(TypeRow(tuple(combo), sites, rank, ctrl, tuple(names), need <= set(ctrl),
-                            bool(cl.force_closure) if cl else False,
-                            float(cl.margin) if cl else float("nan"), hold.feasible))
+        rows.append(
+            TypeRow(
+                tuple(combo),
+                sites,
+                rank,
+                ctrl,
+                tuple(names),
+                need <= set(ctrl),
+                bool(cl.force_closure) if cl else False,
+                float(cl.margin) if cl else float("nan"),
+                hold.feasible,
+            )
+        )
         if progress:
             progress("type synthesis", j + 1, len(combos))
     return tuple(rows)

@@ -29,10 +29,16 @@ def example(name: str, duration_s: float = 10.0, rate_hz: float = 20.0) -> Path:
     lo, hi = L.pressure.min_pa, L.pressure.max_pa
     t = np.round(np.arange(0.0, duration_s + 1e-9, 1.0 / rate_hz), 6)
     phase = np.pi * np.arange(len(L.iabs))
-    p = lo + 0.4 * (hi - lo) + 0.15 * (hi - lo) * np.sin(2 * np.pi * 0.1 * t[:, None] + phase[None, :])
-    p = np.round(p, -1)             # 10 Pa steps: readable, still far inside the limits
+    p = (
+        lo
+        + 0.4 * (hi - lo)
+        + 0.15 * (hi - lo) * np.sin(2 * np.pi * 0.1 * t[:, None] + phase[None, :])
+    )
+    p = np.round(p, -1)  # 10 Pa steps: readable, still far inside the limits
     assert np.abs(np.diff(p, axis=0)).max() * rate_hz < L.pressure.max_rate_pa_s
-    return write_schedule(HERE / f"{name}-sway.csv", L.name, loaded.sha256, t, [i.id for i in L.iabs], p)
+    return write_schedule(
+        HERE / f"{name}-sway.csv", L.name, loaded.sha256, t, [i.id for i in L.iabs], p
+    )
 
 
 if __name__ == "__main__":
