@@ -39,6 +39,10 @@ class Mechanism:
     correction_box : (6,) required half-widths: 3 translations (m) and 3 rotations (rad)
     valves : (n,) valve channel of each IAB
     iab_density_kg_m3 : (n,) elastomer density (for the IAB inertia terms), kg/m^3
+    actuated : (n,) bool, True for a pressure-driven IAB, False for a passive support (headrest,
+        cushion) whose ``actuators[i]`` force model ignores pressure; empty means all actuated
+    support_area_m2 : (n,) nominal contact area of a passive support, m^2 (NaN for IABs); empty
+        means none
     """
 
     name: str
@@ -65,10 +69,19 @@ class Mechanism:
     correction_box: np.ndarray
     valves: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
     iab_density_kg_m3: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    actuated: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    support_area_m2: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def n(self) -> int:
         return len(self.ids)
+
+    @property
+    def actuated_mask(self) -> np.ndarray:
+        """(n,) bool: which contacts take a pressure input (all of them unless supports exist)."""
+        if self.actuated.size:
+            return np.asarray(self.actuated, dtype=bool)
+        return np.ones(self.n, dtype=bool)
 
     @property
     def normals(self) -> np.ndarray:
@@ -94,4 +107,8 @@ class Mechanism:
             iab_density_kg_m3=self.iab_density_kg_m3[idx]
             if self.iab_density_kg_m3.size
             else self.iab_density_kg_m3,
+            actuated=self.actuated[idx] if self.actuated.size else self.actuated,
+            support_area_m2=self.support_area_m2[idx]
+            if self.support_area_m2.size
+            else self.support_area_m2,
         )
