@@ -1,29 +1,68 @@
-"""The analysis of one mechanism: contacts plus the full grasp analysis (``iab analyze``).
+"""The analysis of one layout (``iab analyze``): :func:`analyze_layout` and its frozen result.
 
-Pure: a :class:`~iabcli.mechanism.Mechanism` in, a frozen :class:`LayoutAnalysis` out, and
-:func:`analysis_record` turning it into the JSON-ready dictionary that ``iab analyze --json`` prints
-and the report's ``metrics.json`` stores.
+:func:`analyze_layout` takes a layout file (or a built :class:`~iabcli.mechanism.Mechanism`) and
+returns a :class:`LayoutAnalysis`; :meth:`LayoutAnalysis.as_record` is the one place the JSON
+record that ``iab analyze --json`` prints and the report's ``metrics.json`` stores is assembled.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from .grasp.analysis import GraspAnalysis, analysis_summary, analyze_contacts
+from .grasp.analysis import GraspAnalysis, analyze_contacts
 from .mechanism import Mechanism
+
+__all__ = ["LayoutAnalysis", "analyze_layout", "analyze_mechanism"]
 
 
 @dataclass(frozen=True)
 class LayoutAnalysis:
-    """A mechanism and its grasp analysis at the nominal pose."""
+    """A mechanism and its grasp analysis at the nominal pose.
+
+    Attributes
+    ----------
+    mechanism : Mechanism
+    grasp : GraspAnalysis
+    loaded : LoadedLayout or None
+        The layout file it came from (``None`` for a mechanism built in code).
+    """
 
     mechanism: Mechanism
     grasp: GraspAnalysis
+    loaded: Any = None
+
+    def as_record(self) -> dict[str, Any]:
+        """JSON-ready record: ``layout``, ``contacts``, the grasp record, ``limits`` and, for a
+        layout file, ``layout_file`` and ``layout_sha256``."""
+        mech = self.mechanism
+        contacts = [
+            {
+                "id": mech.ids[i],
+                "point_m": np.round(mech.points_m[i], 9).tolist(),
+                "normal": np.round(mech.normals[i], 9).tolist(),
+                "standoff_m": round(float(mech.standoff_m[i]), 9),
+                "valve": int(mech.valves[i]) if mech.valves.size else i,
+            }
+            for i in range(mech.n)
+        ]
+        out: dict[str, Any] = {"layout": mech.name, "contacts": contacts}
+        out.update(self.grasp.as_record(mech.ids))
+        out["limits"] = {
+            "p_min_kpa": mech.p_min_pa / 1e3,
+            "p_max_kpa": mech.p_max_pa / 1e3,
+            "head_mass_kg": mech.head_mass_kg,
+        }
+        if self.loaded is not None:
+            out["layout_file"] = str(self.loaded.path)
+            out["layout_sha256"] = self.loaded.sha256
+        return out
 
 
-def analyze_mechanism(mech: Mechanism) -> LayoutAnalysis:
+def analyze_mechanism(mech: Mechanism, loaded: Any = None) -> LayoutAnalysis:
     """Contacts, G, closure, operating point under gravity, linear model, manipulability,
     internal forces, wrench capacity and workspace of ``mech`` (see :func:`analyze_contacts`)."""
     grasp = analyze_contacts(
@@ -42,27 +81,19 @@ def analyze_mechanism(mech: Mechanism) -> LayoutAnalysis:
         axes=mech.axes,
         ids=mech.ids,
     )
-    return LayoutAnalysis(mechanism=mech, grasp=grasp)
+    return LayoutAnalysis(mechanism=mech, grasp=grasp, loaded=loaded)
 
 
-def analysis_record(result: LayoutAnalysis) -> dict:
-    """JSON-ready record: ``layout``, ``contacts`` and the keys of :func:`analysis_summary`."""
-    mech = result.mechanism
-    contacts = [
-        {
-            "id": mech.ids[i],
-            "point_m": np.round(mech.points_m[i], 9).tolist(),
-            "normal": np.round(mech.normals[i], 9).tolist(),
-            "standoff_m": round(float(mech.standoff_m[i]), 9),
-            "valve": int(mech.valves[i]) if mech.valves.size else i,
-        }
-        for i in range(mech.n)
-    ]
-    out = {"layout": mech.name, "contacts": contacts}
-    out.update(analysis_summary(result.grasp, mech.ids))
-    out["limits"] = {
-        "p_min_kpa": mech.p_min_pa / 1e3,
-        "p_max_kpa": mech.p_max_pa / 1e3,
-        "head_mass_kg": mech.head_mass_kg,
-    }
-    return out
+def analyze_layout(source: str | Path | Mechanism | None = None) -> LayoutAnalysis:
+    """The full analysis of a layout file, a built mechanism, or (``None``) the bundled default.
+
+    Bad input in a file raises :class:`~iabcli.errors.InputError` naming its line.
+    """
+    if isinstance(source, Mechanism):
+        return analyze_mechanism(source)
+    from .bundled import default_layout
+    from .layout import load_layout
+    from .layout.model import build_mechanism
+
+    loaded = load_layout(Path(source) if source is not None else default_layout())
+    return analyze_mechanism(build_mechanism(loaded), loaded)

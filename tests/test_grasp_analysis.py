@@ -74,10 +74,8 @@ def test_infeasible_layout_still_reports_geometry_and_reason():
 def test_summary_is_json_ready_with_the_issue_keys(analysis):
     import json
 
-    from iabcli.grasp import analysis_summary
-
     ids = [f"iab{i}" for i in range(8)]
-    d = json.loads(json.dumps(analysis_summary(analysis, ids)))
+    d = json.loads(json.dumps(analysis.as_record(ids)))
     for key in (
         "rank_G",
         "force_closure",

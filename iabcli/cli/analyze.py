@@ -11,24 +11,6 @@ from ._app import app, print_json
 PSI_PA = 6894.757293168361
 
 
-def run_analysis(layout: Path | None):
-    """Load, build and analyse a layout (the bundled default when ``layout`` is None).
-
-    Returns the loaded layout, the :class:`~iabcli.analysis.LayoutAnalysis` and its JSON record
-    (what ``iab analyze --json`` prints and the report stores as ``metrics.json``)."""
-    from ..analysis import analysis_record, analyze_mechanism
-    from ..bundled import default_layout
-    from ..layout import load_layout
-    from ..layout.model import build_mechanism
-
-    loaded = load_layout(layout if layout is not None else default_layout())
-    result = analyze_mechanism(build_mechanism(loaded))
-    record = analysis_record(result)
-    record["layout_file"] = str(loaded.path)
-    record["layout_sha256"] = loaded.sha256
-    return loaded, result, record
-
-
 @app.command()
 def analyze(
     layout: Path | None = typer.Argument(
@@ -38,7 +20,9 @@ def analyze(
 ) -> None:
     """Contacts, grasp matrix, force closure, operating point, manipulability, internal forces,
     wrench capacity and workspace of a layout."""
-    _, _, record = run_analysis(layout)
+    from ..analysis import analyze_layout
+
+    record = analyze_layout(layout).as_record()
     if json_out:
         print_json(record)
         return
@@ -133,7 +117,7 @@ def summary_text(rec: dict) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["analyze", "run_analysis", "summary_text"]
+__all__ = ["analyze", "summary_text"]
 
 
 manipulability_app = typer.Typer(help="Manipulability of a layout.", no_args_is_help=True)
@@ -151,14 +135,15 @@ def manipulability_report(
     json_out: bool = typer.Option(False, "--json", help="print the metrics JSON on stdout"),
 ) -> None:
     """Write a self-contained report (index.html, report.md, metrics.json, PNG figures)."""
+    from ..analysis import analyze_layout
     from ..layout.model import build_head
     from ..report.manipulability_report import build_report
     from ..report.writer import write_report
     from ._app import to_json
 
-    loaded, result, record = run_analysis(layout)
-    metrics = to_json(record)
-    report = build_report(result, record, build_head(loaded), metrics)
+    result = analyze_layout(layout)
+    record = result.as_record()
+    report = build_report(result, record, build_head(result.loaded), to_json(record))
     out_dir = write_report(
         report, out if out is not None else Path("reports") / result.mechanism.name
     )

@@ -8,132 +8,12 @@ ranked layouts as YAML files that ``iab analyze`` loads unchanged.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
-import numpy as np
 import typer
 
 from ..errors import InputError, RuntimeFault
 from ._app import app, print_json, to_json
-
-DOF_INDEX = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
-
-
-def problem_from_candidates(loaded):
-    """The :class:`~iabcli.synthesis.SynthesisProblem` of a validated candidates file."""
-    from ..layout.model import build_site_mechanism
-    from ..synthesis import Requirements, SynthesisProblem
-
-    c = loaded.candidates
-    sites = build_site_mechanism(loaded)
-    ids = [s.id for s in c.sites]
-    pos = {sid: i for i, sid in enumerate(ids)}
-    mirror = np.array([pos[s.mirror] if s.mirror else i for i, s in enumerate(c.sites)])
-    r = c.requirements
-    box = r.correction_box or c.correction_box
-    req = Requirements(
-        dofs=tuple(DOF_INDEX[d] for d in r.dofs),
-        hold=r.hold,
-        min_sigma_m=r.min_quality.sigma_min_mm * 1e-3,
-        min_sigma_rad=math.radians(r.min_quality.sigma_min_deg),
-        workspace=r.workspace,
-        correction_box=np.array([box.translation_m] * 3 + [box.rotation_rad] * 3),
-    )
-    sz = c.sizes
-    return SynthesisProblem(
-        sites=sites,
-        regions=tuple(s.region for s in c.sites),
-        mirror=mirror,
-        count_min=c.count.min,
-        count_max=c.count.max,
-        requirements=req,
-        objective=c.objective,
-        keep=c.keep,
-        radius_range_m=(sz.radius.lo_m, sz.radius.hi_m),
-        thickness_range_m=(sz.thickness.lo_m, sz.thickness.hi_m),
-        standoff_range_m=(sz.standoff.lo_m, sz.standoff.hi_m) if sz.standoff else None,
-        name=c.name,
-    )
-
-
-def _mm(v: float) -> str:
-    return f"{v * 1e3:.3f} mm"
-
-
-def layout_yaml(loaded, name: str, sites, sized=None, description: str = "") -> str:
-    """YAML text of a layout: the candidates file's shared sections plus ``iabs``.
-
-    ``sized`` (a :class:`~iabcli.synthesis.SizedLayout`) gives each IAB its own type with the
-    chosen radius and thickness, and moves its mount along its axis to the chosen standoff.
-    """
-    import yaml
-
-    c = loaded.candidates
-    raw = yaml.safe_load(Path(loaded.path).read_text(encoding="utf-8"))
-    head = dict(raw["head"])
-    if c.head.shape == "mesh" and loaded.mesh_path is not None:
-        head["mesh"] = str(Path(loaded.mesh_path).resolve())  # the layout lives elsewhere
-    out = {"name": name, "description": description or f"synthesised from {c.name}", "head": head}
-    if raw.get("materials"):
-        out["materials"] = raw["materials"]
-    types = dict(raw["iab_types"])
-    first = next(iter(c.iab_types))
-    iabs = []
-    for j, i in enumerate(sites):
-        site = c.sites[i]
-        tname = site.types[0] if site.types else first
-        mount = np.array(site.mount_m, dtype=float)
-        axis = np.array(site.axis, dtype=float)
-        if sized is not None:
-            base = raw["iab_types"][tname]
-            new = f"{site.id}-sized"
-            types[new] = {
-                "radius": _mm(sized.radius_m[j]),
-                "thickness": f"{sized.thickness_m[j] * 1e3:.4f} mm",
-                "material": base["material"],
-                "ring_c4": base["ring_c4"],
-            }
-            tname = new
-        iabs.append(
-            {
-                "id": site.id,
-                "type": tname,
-                "mount": [_mm(v) for v in mount],
-                "axis": [round(float(v), 6) for v in axis],
-                "valve": j,
-            }
-        )
-    if sized is not None:
-        # standoff s → mount moved along the axis (towards the head for a smaller standoff)
-        base_s = _site_standoffs(loaded, sites)
-        for j, entry in enumerate(iabs):
-            delta = float(base_s[j] - sized.standoff_m[j])
-            if abs(delta) > 1e-9:
-                m = np.array(c.sites[sites[j]].mount_m) + delta * np.array(c.sites[sites[j]].axis)
-                entry["mount"] = [_mm(v) for v in m]
-    out["iab_types"] = types
-    for key in ("contact", "pressure", "correction_box"):
-        if key in raw:
-            out[key] = raw[key]
-    out["iabs"] = iabs
-    header = (
-        f"# Layout synthesised by `iab synth` from {Path(loaded.path).name} "
-        f"(sha256 {loaded.sha256[:12]})\n"
-    )
-    return header + yaml.safe_dump(out, sort_keys=False, allow_unicode=True, width=100)
-
-
-_STANDOFFS: dict = {}
-
-
-def _site_standoffs(loaded, sites):
-    key = loaded.sha256
-    if key not in _STANDOFFS:
-        from ..layout.model import build_site_mechanism
-
-        _STANDOFFS[key] = build_site_mechanism(loaded).standoff_m
-    return _STANDOFFS[key][np.asarray(sites)]
 
 
 class _Bar:
@@ -180,73 +60,6 @@ class _Bar:
             self.progress.__exit__(*exc)
 
 
-def _head_surface(loaded):
-    """Vertices (m) and faces of the head for the layout drawings."""
-    c = loaded.candidates
-    if c.head.shape == "mesh":
-        from ..geometry.head import MeshHead
-
-        mesh = MeshHead(loaded.mesh_path, scale=c.head.mesh_scale).mesh
-        return np.asarray(mesh.vertices), np.asarray(mesh.faces)
-    from ..report.synthesis_report import ellipsoid_mesh
-
-    return ellipsoid_mesh(np.asarray(c.head.semi_axes_m), np.asarray(c.head.centre_m))
-
-
-def synthesis_json(result, site_ids, files: dict, sized_files: dict, out_dir) -> dict:
-    """The ``--json`` document (also the report's metrics.json)."""
-    from ..synthesis import layout_metrics
-
-    num = result.number
-    best = []
-    for rank, lay in enumerate(num.layouts, 1):
-        entry = {
-            "rank": rank,
-            "sites": [site_ids[i] for i in lay.sites],
-            "mirror": [site_ids[i] for i in lay.mirror] if lay.mirror else None,
-            "metrics": layout_metrics(result.problem, lay),
-            "file": str(files[("rank", rank)]),
-        }
-        if rank - 1 < len(result.sized):
-            s = result.sized[rank - 1]
-            entry["sized"] = {
-                "file": str(sized_files[rank]),
-                "radius_mm": (s.radius_m * 1e3).round(3).tolist(),
-                "thickness_mm": (s.thickness_m * 1e3).round(4).tolist(),
-                "standoff_mm": (s.standoff_m * 1e3).round(3).tolist(),
-                "score_before": s.score_before,
-                "score_after": s.score_after,
-                "metrics": s.metrics,
-                "evaluations": s.evaluations,
-                "seed": s.seed,
-            }
-        best.append(entry)
-    pareto = [
-        {
-            "count": len(p.sites),
-            "sites": [site_ids[i] for i in p.sites],
-            "metrics": layout_metrics(result.problem, p),
-            "file": str(files[("pareto", len(p.sites))]),
-        }
-        for p in num.pareto
-    ]
-    return {
-        "candidates": result.problem.name,
-        "objective": result.problem.objective,
-        "types": [t.as_dict(site_ids) for t in result.types],
-        "min_iabs": num.min_iabs,
-        "certificate": num.certificate.as_dict(site_ids),
-        "best": best,
-        "pareto": pareto,
-        "evaluated": int(result.evaluated),
-        "screened": int(num.screened),
-        "exact_checked": int(num.exact_checked),
-        "elapsed_s": round(result.elapsed_s, 3),
-        "executor": result.executor,
-        "report": str(out_dir),
-    }
-
-
 @app.command()
 def synth(
     candidates: Path | None = typer.Argument(
@@ -273,76 +86,44 @@ def synth(
     Writes the report folder (index.html, report.md, metrics.json, figures) and the ranked
     layouts as YAML files (layouts/*.yaml) that `iab analyze` loads unchanged.
     """
-    from ..bundled import default_candidates
-    from ..layout.candidates import load_candidates
     from ..report.synthesis_report import synthesis_report
     from ..report.writer import write_report
-    from ..synthesis import SiteModelError, make_executor, synthesize
+    from ..synthesis import make_executor
+    from ..synthesis.workflow import synthesize_candidates
 
     if workers is not None and workers < 1:
         raise InputError(f"must be at least 1 (got {workers})", key="--workers")
     if size_top is not None and size_top < 0:
         raise InputError(f"must not be negative (got {size_top})", key="--size-top")
-    path = candidates if candidates is not None else default_candidates()
-    loaded = load_candidates(path)
-    problem = problem_from_candidates(loaded)
-    site_ids = list(problem.sites.ids)
-    out_dir = output if output is not None else Path("reports") / f"synth-{problem.name}"
     try:
         executor = make_executor(workers, dask)
     except (OSError, TimeoutError, RuntimeError) as exc:
         raise RuntimeFault(f"cannot reach the Dask scheduler at {dask}: {exc}") from None
     try:
         with _Bar(not quiet) as bar:
-            result = synthesize(
-                problem, executor, bar, size_top=3 if size_top is None else size_top, seed=seed
+            run = synthesize_candidates(
+                candidates, executor, bar, 3 if size_top is None else size_top, seed, output
             )
-    except SiteModelError as exc:
-        # the site's IAB cannot be modelled over the pressure range at its standoff
-        raise loaded.error(f"sites[{exc.index}].mount", str(exc)) from None
     finally:
         executor.close()
-
-    files, sized_files, extra = {}, {}, {}
-    num = result.number
-    for rank, lay in enumerate(num.layouts, 1):
-        rel = f"layouts/{problem.name}-{len(lay.sites)}iab-rank{rank}.yaml"
-        extra[rel] = layout_yaml(
-            loaded,
-            f"{problem.name}-{len(lay.sites)}iab-rank{rank}",
-            lay.sites,
-            description=f"rank {rank} of {len(lay.sites)}-IAB layouts "
-            f"({problem.objective} {lay.score:.4g})",
-        ).encode()
-        files[("rank", rank)] = out_dir / rel
-        if rank - 1 < len(result.sized):
-            s = result.sized[rank - 1]
-            rel_s = f"layouts/{problem.name}-{len(lay.sites)}iab-rank{rank}-sized.yaml"
-            extra[rel_s] = layout_yaml(
-                loaded,
-                f"{problem.name}-{len(lay.sites)}iab-rank{rank}-sized",
-                lay.sites,
-                sized=s,
-                description=f"rank {rank}, sizes chosen by size synthesis (seed {s.seed})",
-            ).encode()
-            sized_files[rank] = out_dir / rel_s
-    for p in num.pareto:
-        rel = f"layouts/{problem.name}-{len(p.sites)}iab-best.yaml"
-        extra[rel] = layout_yaml(
-            loaded,
-            f"{problem.name}-{len(p.sites)}iab-best",
-            p.sites,
-            description=f"best {len(p.sites)}-IAB layout",
-        ).encode()
-        files[("pareto", len(p.sites))] = out_dir / rel
-    doc = synthesis_json(result, site_ids, files, sized_files, out_dir)
-    verts, faces = _head_surface(loaded)
-    report = synthesis_report(result, site_ids, doc, verts, faces, extra, str(path), to_json(doc))
-    write_report(report, out_dir)
+    doc = run.as_record()
+    verts, faces = run.head_surface()
+    extra = {rel: text.encode() for rel, text in run.layout_files}
+    report = synthesis_report(
+        run.result,
+        list(run.result.problem.sites.ids),
+        doc,
+        verts,
+        faces,
+        extra,
+        str(run.loaded.path),
+        to_json(doc),
+    )
+    write_report(report, run.out_dir)
     if json_out:
         print_json(doc)
         return
-    _print_summary(result, doc, out_dir)
+    _print_summary(run.result, doc, run.out_dir)
 
 
 def objective_text(objective: str, score: float) -> str:
@@ -372,4 +153,4 @@ def _print_summary(result, doc, out_dir) -> None:
     echo(f"report: {out_dir}/index.html")
 
 
-__all__ = ["layout_yaml", "problem_from_candidates", "synth", "synthesis_json"]
+__all__ = ["synth"]

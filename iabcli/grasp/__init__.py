@@ -5,7 +5,7 @@ Pure numeric: numpy / scipy / cvxpy; SI units; batch axes lead.
 """
 
 from .actuators import ActuatorModel, AnalyticDomeActuator
-from .analysis import GraspAnalysis, analysis_summary, analyze_contacts
+from .analysis import GraspAnalysis, analyze_contacts
 from .closure import ClosureProblem, ClosureResult, force_closure, screen_closure
 from .linear_model import (
     LinearModel,
@@ -35,7 +35,6 @@ __all__ = [
     "GraspAnalysis",
     "LinearModel",
     "actuation_matrix",
-    "analysis_summary",
     "analyze_contacts",
     "contact_stiffness",
     "describe_directions",

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -121,6 +122,115 @@ class GraspAnalysis:
     pressure_min_pa: np.ndarray
     pressure_max_pa: np.ndarray
     notes: tuple
+
+    def as_record(self, ids: Sequence[str] | None = None) -> dict[str, Any]:
+        """Plain-Python (JSON-ready) record with the keys of issue 2 item 6 / issue 4 item 8.
+
+        Parameters
+        ----------
+        ids : sequence of str, optional
+            IAB ids in contact order (indices otherwise).
+
+        Returns
+        -------
+        dict
+            ``rank_G``, ``force_closure``, ``force_closure_margin``, ``null_space_dim``,
+            ``grasp_classes``, ``operating_point``, ``manipulability``, ``internal_forces``,
+            ``wrench_capacity``, ``workspace`` (floats in the units their key names).
+        """
+        op = self.operating
+        n = op.pressures_pa.shape[0]
+        names = list(ids) if ids is not None else [str(i) for i in range(n)]
+        fl = _fl
+
+        out = {
+            "rank_G": int(self.rank_g),
+            "force_closure": bool(self.closure.force_closure),
+            "force_closure_margin": fl(self.closure.margin),
+            "null_space_dim": int(self.null_space.shape[1]),
+            "grasp_classes": list(self.classes.labels),
+            "notes": list(self.notes),
+            "unresisted_dofs": list(self.classes.unresisted),
+            "operating_point": {
+                "feasible": bool(op.feasible),
+                "reason": op.reason,
+                "pressures_kpa": dict(
+                    zip(names, (op.pressures_pa / 1e3).round(4).tolist(), strict=False)
+                ),
+                "contact_forces_n": dict(
+                    zip(names, [row.round(5).tolist() for row in op.contact_forces], strict=False)
+                ),
+                "normal_forces_n": dict(
+                    zip(names, op.normal_forces_n.round(5).tolist(), strict=False)
+                ),
+                "cone_utilisation": dict(
+                    zip(names, [fl(u) for u in op.cone_utilisation], strict=False)
+                ),
+                "cone_margin": fl(op.cone_margin),
+            },
+            "manipulability": None,
+            "internal_forces": None,
+            "wrench_capacity": {
+                "directions": list(self.wrench_capacity.direction_names),
+                "capacity": self.wrench_capacity.capacity.round(5).tolist(),
+                "head_weight_n": fl(self.wrench_capacity.head_weight_n),
+                "worst_force": [
+                    self.wrench_capacity.worst_force[0],
+                    fl(self.wrench_capacity.worst_force[1]),
+                ],
+                "worst_moment": [
+                    self.wrench_capacity.worst_moment[0],
+                    fl(self.wrench_capacity.worst_moment[1]),
+                ],
+                "worst_overall": self.wrench_capacity.worst_overall[0],
+            },
+            "workspace": None,
+            "kinematic": {
+                "singular_values": self.kinematic.singular_values.round(8).tolist(),
+                "yoshikawa": fl(self.kinematic.yoshikawa),
+                "unconstrained_by_normals": list(self.unconstrained_by_normals),
+            },
+        }
+        if self.manipulability is not None:
+            m = self.manipulability
+            out["manipulability"] = {
+                "translational_semi_axes_mm": m.translational_semi_axes_mm.round(6).tolist(),
+                "translational_axes": m.translational_axes.T.round(6).tolist(),
+                "rotational_semi_axes_deg": m.rotational_semi_axes_deg.round(6).tolist(),
+                "rotational_axes": m.rotational_axes.T.round(6).tolist(),
+                "singular_values": m.singular_values.round(10).tolist(),
+                "yoshikawa": fl(m.yoshikawa),
+                "condition_number": fl(m.condition_number),
+                "sigma_min": fl(m.sigma_min),
+                "uncontrollable_dofs": list(self.uncontrollable_dofs),
+                "force_semi_axes_n": self.force_ellipsoid.force_semi_axes_n.round(6).tolist(),
+                "moment_semi_axes_nm": self.force_ellipsoid.moment_semi_axes_nm.round(6).tolist(),
+            }
+        if self.internal is not None:
+            i = self.internal
+            out["internal_forces"] = {
+                "null_space_dim": int(i.null_space_dim),
+                "controllable_dim": int(i.controllable_dim),
+                "squeeze_feasible": bool(i.squeeze_feasible),
+                "squeeze_margin": fl(i.squeeze_margin_n),
+                "squeeze_pressures_kpa": dict(
+                    zip(names, (i.squeeze_pressures_pa / 1e3).round(4).tolist(), strict=False)
+                ),
+                "controllable_closure_margin": fl(i.controllable_closure_margin),
+            }
+        if self.workspace is not None:
+            w = self.workspace
+            reach = w.axis_reach.copy()
+            reach[:6] *= 1e3
+            reach[6:] = np.degrees(reach[6:])
+            out["workspace"] = {
+                "directions": list(w.direction_names),
+                "axis_reach_mm_or_deg": reach.round(6).tolist(),
+                "box_scale": fl(w.box_scale),
+                "fits": bool(w.fits),
+                "limiting": list(w.limiting),
+            }
+        return out
 
 
 def analyze_contacts(
@@ -286,114 +396,6 @@ def analyze_contacts(
     )
 
 
-def _names(ids, n):
-    return list(ids) if ids is not None else [str(i) for i in range(n)]
-
-
-def analysis_summary(a: GraspAnalysis, ids=None) -> dict:
-    """Plain-Python (JSON-ready) summary with the keys of issue 2 item 6 / issue 4 item 8.
-
-    Parameters
-    ----------
-    a : GraspAnalysis
-    ids : sequence of str, optional
-        IAB ids in contact order (indices otherwise).
-
-    Returns
-    -------
-    dict
-        ``rank_G``, ``force_closure``, ``force_closure_margin``, ``null_space_dim``,
-        ``grasp_classes``, ``operating_point``, ``manipulability``, ``internal_forces``,
-        ``wrench_capacity``, ``workspace`` (floats in the units their key names).
-    """
-    op = a.operating
-    n = op.pressures_pa.shape[0]
-    names = _names(ids, n)
-
-    def fl(x):
-        x = float(x)
-        return x if np.isfinite(x) else None
-
-    out = {
-        "rank_G": int(a.rank_g),
-        "force_closure": bool(a.closure.force_closure),
-        "force_closure_margin": fl(a.closure.margin),
-        "null_space_dim": int(a.null_space.shape[1]),
-        "grasp_classes": list(a.classes.labels),
-        "notes": list(a.notes),
-        "unresisted_dofs": list(a.classes.unresisted),
-        "operating_point": {
-            "feasible": bool(op.feasible),
-            "reason": op.reason,
-            "pressures_kpa": dict(
-                zip(names, (op.pressures_pa / 1e3).round(4).tolist(), strict=False)
-            ),
-            "contact_forces_n": dict(
-                zip(names, [row.round(5).tolist() for row in op.contact_forces], strict=False)
-            ),
-            "normal_forces_n": dict(zip(names, op.normal_forces_n.round(5).tolist(), strict=False)),
-            "cone_utilisation": dict(
-                zip(names, [fl(u) for u in op.cone_utilisation], strict=False)
-            ),
-            "cone_margin": fl(op.cone_margin),
-        },
-        "manipulability": None,
-        "internal_forces": None,
-        "wrench_capacity": {
-            "directions": list(a.wrench_capacity.direction_names),
-            "capacity": a.wrench_capacity.capacity.round(5).tolist(),
-            "head_weight_n": fl(a.wrench_capacity.head_weight_n),
-            "worst_force": [a.wrench_capacity.worst_force[0], fl(a.wrench_capacity.worst_force[1])],
-            "worst_moment": [
-                a.wrench_capacity.worst_moment[0],
-                fl(a.wrench_capacity.worst_moment[1]),
-            ],
-            "worst_overall": a.wrench_capacity.worst_overall[0],
-        },
-        "workspace": None,
-        "kinematic": {
-            "singular_values": a.kinematic.singular_values.round(8).tolist(),
-            "yoshikawa": fl(a.kinematic.yoshikawa),
-            "unconstrained_by_normals": list(a.unconstrained_by_normals),
-        },
-    }
-    if a.manipulability is not None:
-        m = a.manipulability
-        out["manipulability"] = {
-            "translational_semi_axes_mm": m.translational_semi_axes_mm.round(6).tolist(),
-            "translational_axes": m.translational_axes.T.round(6).tolist(),
-            "rotational_semi_axes_deg": m.rotational_semi_axes_deg.round(6).tolist(),
-            "rotational_axes": m.rotational_axes.T.round(6).tolist(),
-            "singular_values": m.singular_values.round(10).tolist(),
-            "yoshikawa": fl(m.yoshikawa),
-            "condition_number": fl(m.condition_number),
-            "sigma_min": fl(m.sigma_min),
-            "uncontrollable_dofs": list(a.uncontrollable_dofs),
-            "force_semi_axes_n": a.force_ellipsoid.force_semi_axes_n.round(6).tolist(),
-            "moment_semi_axes_nm": a.force_ellipsoid.moment_semi_axes_nm.round(6).tolist(),
-        }
-    if a.internal is not None:
-        i = a.internal
-        out["internal_forces"] = {
-            "null_space_dim": int(i.null_space_dim),
-            "controllable_dim": int(i.controllable_dim),
-            "squeeze_feasible": bool(i.squeeze_feasible),
-            "squeeze_margin": fl(i.squeeze_margin_n),
-            "squeeze_pressures_kpa": dict(
-                zip(names, (i.squeeze_pressures_pa / 1e3).round(4).tolist(), strict=False)
-            ),
-            "controllable_closure_margin": fl(i.controllable_closure_margin),
-        }
-    if a.workspace is not None:
-        w = a.workspace
-        reach = w.axis_reach.copy()
-        reach[:6] *= 1e3
-        reach[6:] = np.degrees(reach[6:])
-        out["workspace"] = {
-            "directions": list(w.direction_names),
-            "axis_reach_mm_or_deg": reach.round(6).tolist(),
-            "box_scale": fl(w.box_scale),
-            "fits": bool(w.fits),
-            "limiting": list(w.limiting),
-        }
-    return out
+def _fl(x: Any) -> float | None:
+    v = float(x)
+    return v if np.isfinite(v) else None
