@@ -7,7 +7,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np
 import pytest
 
-from iabcli.grasp.actuators import AnalyticDomeActuator, evaluate
+from iabcli.grasp.actuators import AnalyticDomeActuator, normal_forces_n
 
 
 def test_analytic_derivatives_match_finite_differences():
@@ -34,7 +34,7 @@ def test_force_rises_with_pressure_and_falls_with_standoff():
 
 def test_evaluate_calls_one_actuator_per_contact():
     acts = [AnalyticDomeActuator(), AnalyticDomeActuator(disc_radius_m=0.04)]
-    f = evaluate(acts, "normal_force_n", [5e4, 5e4], [0.01, 0.01])
+    f = normal_forces_n(acts, [5e4, 5e4], [0.01, 0.01])
     assert f[1] > f[0] and f.shape == (2,)
 
 
@@ -77,3 +77,31 @@ def test_analysis_reports_shrunk_limits_and_refuses_unusable_iabs():
     s2[0] = 0.001
     with pytest.raises(InputError, match=r"^iabs\[0\]: the actuator model accepts no pressure"):
         analyze_contacts(pts, fr, s2, "soft-finger", 0.5, None, acts, 3 * psi, 15 * psi, 5.0)
+
+
+def test_typed_evaluators_take_leading_batch_axes():
+    from iabcli.grasp.actuators import (
+        contact_radii_m,
+        evaluate,
+        force_gains_n_per_pa,
+        normal_forces_n,
+        normal_stiffnesses_n_per_m,
+    )
+
+    acts = [AnalyticDomeActuator(), AnalyticDomeActuator(disc_radius_m=0.03)]
+    p = np.array([[20e3, 30e3], [40e3, 50e3], [60e3, 70e3]])
+    s = np.array([0.012, 0.015])
+    for fn, name in (
+        (normal_forces_n, "normal_force_n"),
+        (force_gains_n_per_pa, "force_gain_n_per_pa"),
+        (normal_stiffnesses_n_per_m, "normal_stiffness_n_per_m"),
+        (contact_radii_m, "contact_radius_m"),
+    ):
+        out = fn(acts, p, s)
+        assert out.shape == (3, 2)
+        want = [[getattr(a, name)(p[b, i], s[i]) for i, a in enumerate(acts)] for b in range(3)]
+        np.testing.assert_allclose(out, want, rtol=1e-14)
+        with pytest.warns(DeprecationWarning):
+            np.testing.assert_allclose(evaluate(acts, name, p[0], s), out[0], rtol=1e-14)
+    with pytest.raises(ValueError, match="last axis of 2 contacts"):
+        normal_forces_n(acts, np.ones(3), np.ones(3))

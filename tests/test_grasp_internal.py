@@ -8,7 +8,11 @@ import numpy as np
 import pytest
 from test_grasp_fixtures import paper_like_ellipsoid, sphere_contacts
 
-from iabcli.grasp.actuators import evaluate
+from iabcli.grasp.actuators import (
+    contact_radii_m,
+    force_gains_n_per_pa,
+    normal_stiffnesses_n_per_m,
+)
 from iabcli.grasp.internal import controllable_internal_forces, internal_forces
 from iabcli.grasp.linear_model import linear_model
 from iabcli.grasp.matrix import characteristic_length_m, grasp_matrix
@@ -28,9 +32,9 @@ def paper_case():
     lm = linear_model(
         g,
         "soft-finger",
-        evaluate(acts, "normal_stiffness_n_per_m", p, s),
-        evaluate(acts, "force_gain_n_per_pa", p, s),
-        evaluate(acts, "contact_radius_m", p, s),
+        normal_stiffnesses_n_per_m(acts, p, s),
+        force_gains_n_per_pa(acts, p, s),
+        contact_radii_m(acts, p, s),
         length,
     )
     res = internal_forces(

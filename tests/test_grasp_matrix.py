@@ -48,9 +48,14 @@ def test_selection_matrix_shapes_and_rank(model):
     assert np.linalg.matrix_rank(b) == contact_dim(model)
 
 
-def test_unknown_model_is_an_input_error():
-    with pytest.raises(InputError, match="unknown contact model"):
+def test_unknown_model_is_a_domain_error_without_a_file_key():
+    from iabcli.errors import IabError
+    from iabcli.grasp.contact_model import ContactModel, UnknownContactModelError
+
+    with pytest.raises(UnknownContactModelError, match="unknown contact model") as info:
         selection_matrix("sticky")
+    assert isinstance(info.value, IabError) and not isinstance(info.value, InputError)
+    assert ContactModel("soft-finger") == "soft-finger" and ContactModel.SOFT_FINGER.dim == 4
 
 
 @pytest.mark.parametrize("model", CONTACT_MODELS)

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 from test_synthesis_problem import ellipsoid_problem, head24_sites
 
-from iabcli.grasp.actuators import evaluate
+from iabcli.grasp.actuators import contact_radii_m, normal_forces_n
 from iabcli.grasp.closure import force_closure
 from iabcli.grasp.operating import gravity_wrench
 from iabcli.synthesis import site_tables
@@ -44,7 +44,7 @@ def test_hold_pressures_balance_the_head_within_limits_and_cones():
     assert np.all(r.pressures_pa >= m.p_min_pa - 1e-6) and np.all(
         r.pressures_pa <= m.p_max_pa + 1e-6
     )
-    fn = evaluate(m.actuators, "normal_force_n", r.pressures_pa, m.standoff_m)
+    fn = normal_forces_n(m.actuators, r.pressures_pa, m.standoff_m)
     np.testing.assert_allclose(fn, r.forces[:, 2], rtol=1e-6)  # P really gives f_n
     f = r.forces.copy()
     f[:, 2] = fn
@@ -53,7 +53,7 @@ def test_hold_pressures_balance_the_head_within_limits_and_cones():
     rho = prob.requirements.cone_margin
     assert np.all(np.linalg.norm(f[:, :2], axis=1) <= (1 - rho) * m.friction * fn * (1 + 1e-5))
     gam = (
-        2 * m.friction * evaluate(m.actuators, "contact_radius_m", r.pressures_pa, m.standoff_m) / 3
+        2 * m.friction * contact_radii_m(m.actuators, r.pressures_pa, m.standoff_m) / 3
     )
     assert np.all(np.abs(f[:, 3]) <= (1 - rho) * gam * fn * (1 + 1e-5) + 1e-9)
 
@@ -69,7 +69,7 @@ def test_pressures_for_forces_inverts_the_actuator():
     prob = _six()
     m = prob.sites
     p = np.linspace(25e3, 95e3, 6)
-    f = evaluate(m.actuators, "normal_force_n", p, m.standoff_m)
+    f = normal_forces_n(m.actuators, p, m.standoff_m)
     np.testing.assert_allclose(
         pressures_for_forces(m.actuators, m.standoff_m, f, m.p_min_pa, m.p_max_pa), p, rtol=1e-9
     )

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from ..grasp.contact_model import ContactModel
 from ..grasp.operating import GRAVITY_M_S2
 from .plant import ContactPlant
 
@@ -200,8 +201,8 @@ class ScheduleController:
         self.w = np.concatenate(
             [np.full(3, 1.0 / options.position_scale_m), np.full(3, 1.0 / options.angle_scale_rad)]
         )
-        friction = plant.model != "frictionless"
-        torsion = plant.model == "soft-finger"
+        friction = plant.model != ContactModel.FRICTIONLESS
+        torsion = plant.model == ContactModel.SOFT_FINGER
         nf = int(options.cone_facets) if friction else 0
         ang = (np.arange(nf) + 0.5) * 2 * np.pi / max(nf, 1)
         self.facets = np.column_stack([np.cos(ang), np.sin(ang)])

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ..grasp.contact_model import ContactModel
 from .plant import ContactPlant, _rotation_matrix, left_jacobian_inverse
 from .schedule_qp import pose_error
 
@@ -194,11 +195,11 @@ def contact_loads(plant: ContactPlant, pose, pressures_pa):
     fn = con.normal_n
     pos = fn > 0
     safe = np.where(pos, fn, 1.0)
-    if plant.model == "frictionless":
+    if plant.model == ContactModel.FRICTIONLESS:
         util = np.zeros(plant.n)
     else:
         util = np.linalg.norm(con.tangential_n, axis=1) / (plant.friction * safe)
-        if plant.model == "soft-finger":
+        if plant.model == ContactModel.SOFT_FINGER:
             util = np.maximum(
                 util, np.abs(con.torsion_nm) / (np.maximum(plant.gamma_m, 1e-300) * safe)
             )

@@ -7,6 +7,7 @@ Pure numeric: numpy / scipy / cvxpy; SI units; batch axes lead.
 from .actuators import ActuatorModel, AnalyticDomeActuator
 from .analysis import GraspAnalysis, analyze_contacts
 from .closure import ClosureProblem, ClosureResult, force_closure, screen_closure
+from .contact_model import ContactModel, UnknownContactModelError, check_model
 from .linear_model import (
     LinearModel,
     actuation_matrix,
@@ -32,10 +33,13 @@ __all__ = [
     "AnalyticDomeActuator",
     "ClosureProblem",
     "ClosureResult",
+    "ContactModel",
     "GraspAnalysis",
     "LinearModel",
+    "UnknownContactModelError",
     "actuation_matrix",
     "analyze_contacts",
+    "check_model",
     "contact_stiffness",
     "describe_directions",
     "force_closure",

@@ -13,11 +13,15 @@ dome's apex height and the standoff, and the frictionless membrane carries ``F_n
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
 
 
 class ActuatorModel(Protocol):
@@ -32,13 +36,78 @@ class ActuatorModel(Protocol):
     def contact_radius_m(self, pressure_pa, standoff_m): ...
 
 
+def _each(
+    actuators: Sequence[ActuatorModel], method: str, pressure_pa: ArrayLike, standoff_m: ArrayLike
+) -> FloatArray:
+    p, s = np.broadcast_arrays(np.asarray(pressure_pa, float), np.asarray(standoff_m, float))
+    if p.shape[-1:] != (len(actuators),):
+        raise ValueError(f"expected a last axis of {len(actuators)} contacts, got shape {p.shape}")
+    cols = [
+        np.broadcast_to(np.asarray(getattr(a, method)(p[..., i], s[..., i]), float), p.shape[:-1])
+        for i, a in enumerate(actuators)
+    ]
+    return np.stack(cols, axis=-1)
+
+
+def normal_forces_n(
+    actuators: Sequence[ActuatorModel], pressure_pa: ArrayLike, standoff_m: ArrayLike
+) -> FloatArray:
+    """Normal contact force ``F_i(P_i, s_i)`` of every contact.
+
+    Parameters
+    ----------
+    actuators : sequence of n ActuatorModel
+    pressure_pa, standoff_m : (..., n) arrays
+        Gauge pressures [Pa] and standoffs [m] (broadcast together; the last axis is the contact).
+
+    Returns
+    -------
+    (..., n) array, N
+    """
+    return _each(actuators, "normal_force_n", pressure_pa, standoff_m)
+
+
+def force_gains_n_per_pa(
+    actuators: Sequence[ActuatorModel], pressure_pa: ArrayLike, standoff_m: ArrayLike
+) -> FloatArray:
+    """``∂F_i/∂P_i`` of every contact, (..., n) in N/Pa (arguments as :func:`normal_forces_n`)."""
+    return _each(actuators, "force_gain_n_per_pa", pressure_pa, standoff_m)
+
+
+def normal_stiffnesses_n_per_m(
+    actuators: Sequence[ActuatorModel], pressure_pa: ArrayLike, standoff_m: ArrayLike
+) -> FloatArray:
+    """``−∂F_i/∂s_i`` of every contact, (..., n) in N/m (arguments as :func:`normal_forces_n`)."""
+    return _each(actuators, "normal_stiffness_n_per_m", pressure_pa, standoff_m)
+
+
+def contact_radii_m(
+    actuators: Sequence[ActuatorModel], pressure_pa: ArrayLike, standoff_m: ArrayLike
+) -> FloatArray:
+    """Contact patch radius of every contact, (..., n) in m (arguments as :func:`normal_forces_n`)."""
+    return _each(actuators, "contact_radius_m", pressure_pa, standoff_m)
+
+
+_TYPED = {
+    "normal_force_n": normal_forces_n,
+    "force_gain_n_per_pa": force_gains_n_per_pa,
+    "normal_stiffness_n_per_m": normal_stiffnesses_n_per_m,
+    "contact_radius_m": contact_radii_m,
+}
+
+
 def evaluate(
-    actuators: Sequence[ActuatorModel], method: str, pressure_pa, standoff_m
-) -> np.ndarray:
-    """Call ``method`` of each contact's actuator: arrays (n,) -> (n,)."""
-    p = np.asarray(pressure_pa, dtype=float)
-    s = np.asarray(standoff_m, dtype=float)
-    return np.array([float(getattr(a, method)(p[i], s[i])) for i, a in enumerate(actuators)])
+    actuators: Sequence[ActuatorModel], method: str, pressure_pa: ArrayLike, standoff_m: ArrayLike
+) -> FloatArray:
+    """Deprecated: call :func:`normal_forces_n`, :func:`force_gains_n_per_pa`,
+    :func:`normal_stiffnesses_n_per_m` or :func:`contact_radii_m` instead."""
+    warnings.warn(
+        "grasp.actuators.evaluate(actuators, method, ...) is deprecated; use the typed "
+        "functions (normal_forces_n, force_gains_n_per_pa, ...)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    return _TYPED[method](actuators, pressure_pa, standoff_m)
 
 
 def _softplus(x):

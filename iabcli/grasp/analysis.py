@@ -14,8 +14,16 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from .actuators import ActuatorModel, evaluate, usable_pressure_range
+from .actuators import (
+    ActuatorModel,
+    contact_radii_m,
+    force_gains_n_per_pa,
+    normal_forces_n,
+    normal_stiffnesses_n_per_m,
+    usable_pressure_range,
+)
 from .closure import ClosureResult, force_closure
+from .contact_model import ContactModel
 from .internal import InternalForces, internal_forces
 from .linear_model import TANGENTIAL_RATIO, TORSION_FACTOR, LinearModel, linear_model
 from .manipulability import (
@@ -346,22 +354,22 @@ def analyze_contacts(
         ids=ids,
     )
     gam = op.gamma_m if gamma_m is None else np.broadcast_to(np.asarray(gamma_m, float), (n,))
-    closure = force_closure(g, model, mu, gam if model == "soft-finger" else None, length)
+    closure = force_closure(
+        g, model, mu, gam if model == ContactModel.SOFT_FINGER else None, length
+    )
     kin = kinematic_manipulability(plu, length)
     wg = gravity_wrench(head_mass_kg, com_m)
-    f_lo = evaluate(actuators, "normal_force_n", p_lo, s)
-    f_hi = evaluate(actuators, "normal_force_n", p_hi, s)
+    f_lo = normal_forces_n(actuators, p_lo, s)
+    f_hi = normal_forces_n(actuators, p_hi, s)
     cap = wrench_capacity(g, model, f_lo, f_hi, mu, gam, wg, length)
 
     lin = man = fel = internal = ws = None
     unc: tuple = ()
     if op.feasible or (linearise_when_infeasible and np.all(np.isfinite(op.pressures_pa))):
         p = op.pressures_pa
-        kn = normal_contact_stiffness(
-            evaluate(actuators, "normal_stiffness_n_per_m", p, s), r[:, :, 2], axes
-        )
-        gain = evaluate(actuators, "force_gain_n_per_pa", p, s)
-        rad = evaluate(actuators, "contact_radius_m", p, s)
+        kn = normal_contact_stiffness(normal_stiffnesses_n_per_m(actuators, p, s), r[:, :, 2], axes)
+        gain = force_gains_n_per_pa(actuators, p, s)
+        rad = contact_radii_m(actuators, p, s)
         lin = linear_model(g, model, kn, gain, rad, length, tangential_ratio, torsion_factor)
         man = manipulability(lin.manipulation, scale, length)
         fel = force_ellipsoid(lin.blocked_wrench_map, scale)

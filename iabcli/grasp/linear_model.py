@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .contact_model import ContactModel
 from .matrix import contact_dim, describe_directions, normal_index
 
 #: Tangential-to-normal stiffness ratio of an incompressible (ν = 1/2) stuck contact (Mindlin).
@@ -62,9 +63,9 @@ def contact_stiffness(
     kn = np.asarray(normal_stiffness_n_per_m, dtype=float)
     c = np.broadcast_to(np.asarray(contact_radius_m, dtype=float), kn.shape)
     kt = tangential_ratio * kn
-    if model == "soft-finger":
+    if model == ContactModel.SOFT_FINGER:
         blocks = np.stack([kt, kt, kn, torsion_factor * kt * c * c], axis=-1)
-    elif model == "point-with-friction":
+    elif model == ContactModel.POINT_WITH_FRICTION:
         blocks = np.stack([kt, kt, kn], axis=-1)
     else:
         contact_dim(model)

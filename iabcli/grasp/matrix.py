@@ -20,9 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from .contact_model import ContactModel, check_model
 
-CONTACT_MODELS = ("soft-finger", "point-with-friction", "frictionless")
+#: The contact model names, in :class:`ContactModel` order.
+CONTACT_MODELS = tuple(m.value for m in ContactModel)
 
 #: Anatomical names of the six head-frame twist / wrench coordinates (IEC 61217).
 TWIST_NAMES = (
@@ -41,27 +42,23 @@ WRENCH_NAMES = (
     "moment about y (superior axis)",
     "moment about z (anterior axis)",
 )
+
+
+def _fmt_vec(x: np.ndarray) -> str:
+    return "(" + ", ".join(f"{c:.2f}" for c in x) + ")"
+
+
 _AXIS_WORDS = ("x (left–right)", "y (superior–inferior)", "z (anterior–posterior)")
-
-
-def check_model(model: str) -> str:
-    """Return ``model`` if it is a known contact model, else raise :class:`InputError`."""
-    if model not in CONTACT_MODELS:
-        raise InputError(
-            f"unknown contact model (got {model!r}, expected one of {', '.join(CONTACT_MODELS)})",
-            key="contact.model",
-        )
-    return model
 
 
 def contact_dim(model: str) -> int:
     """Number of force components ``m_c`` transmitted by one contact of ``model``."""
-    return {"soft-finger": 4, "point-with-friction": 3, "frictionless": 1}[check_model(model)]
+    return check_model(model).dim
 
 
 def normal_index(model: str) -> int:
     """Index of the normal force ``f_n`` inside one contact's force block."""
-    return {"soft-finger": 2, "point-with-friction": 2, "frictionless": 0}[check_model(model)]
+    return check_model(model).normal_index
 
 
 def selection_matrix(model: str) -> np.ndarray:
@@ -84,11 +81,11 @@ def selection_matrix(model: str) -> np.ndarray:
     the normal is ``e_z``, so ``B = [[I_3, 0], [0, e_z]]``.
     """
     m = check_model(model)
-    if m == "soft-finger":
+    if m == ContactModel.SOFT_FINGER:
         b = np.zeros((6, 4))
         b[0:3, 0:3] = np.eye(3)
         b[5, 3] = 1.0
-    elif m == "point-with-friction":
+    elif m == ContactModel.POINT_WITH_FRICTION:
         b = np.zeros((6, 3))
         b[0:3, 0:3] = np.eye(3)
     else:
@@ -139,7 +136,7 @@ def grasp_matrix(points_m: np.ndarray, frames: np.ndarray, model: str) -> np.nda
     # G_i = [[R B_f], [ĉ R B_f + R B_m]] with B = [B_f; B_m]; built column by column (the
     # selections only pick frame columns), which is much cheaper than forming the adjoint.
     n = c.shape[-2]
-    cols = (0, 1, 2) if m != "frictionless" else (2,)
+    cols = (0, 1, 2) if m != ContactModel.FRICTIONLESS else (2,)
     mc = contact_dim(m)
     out = np.zeros((*c.shape[:-2], 6, n, mc))  # contiguous: reshapes for free
     ct = np.swapaxes(c, -1, -2)  # (..., 3, n)
@@ -150,7 +147,7 @@ def grasp_matrix(points_m: np.ndarray, frames: np.ndarray, model: str) -> np.nda
         out[..., 3, :, j] = ct[..., 1, :] * rt[..., 2, :] - ct[..., 2, :] * rt[..., 1, :]
         out[..., 4, :, j] = ct[..., 2, :] * rt[..., 0, :] - ct[..., 0, :] * rt[..., 2, :]
         out[..., 5, :, j] = ct[..., 0, :] * rt[..., 1, :] - ct[..., 1, :] * rt[..., 0, :]
-    if m == "soft-finger":
+    if m == ContactModel.SOFT_FINGER:
         out[..., 3:6, :, 3] = np.swapaxes(r[..., :, :, 2], -1, -2)
     return out.reshape((*c.shape[:-2], 6, n * mc))
 
@@ -332,13 +329,12 @@ def describe_directions(
         nt, nw = np.linalg.norm(t), np.linalg.norm(w)
         sign = 1.0 if (v[np.argmax(np.abs(v))] >= 0) else -1.0
         t, w = sign * t, sign * w
-        fmt = lambda x: "(" + ", ".join(f"{c:.2f}" for c in x) + ")"
         if nw < 1e-6 * max(nt, 1e-300):
-            out.append(f"{lin} {fmt(t / nt)}")
+            out.append(f"{lin} {_fmt_vec(t / nt)}")
         elif nt < 1e-6 * nw:
-            out.append(f"{ang} {fmt(w / nw)}")
+            out.append(f"{ang} {_fmt_vec(w / nw)}")
         else:
-            out.append(f"screw: {lin} {fmt(t / nt)} with {ang} {fmt(w / nw)}")
+            out.append(f"screw: {lin} {_fmt_vec(t / nt)} with {ang} {_fmt_vec(w / nw)}")
     return tuple(out)
 
 

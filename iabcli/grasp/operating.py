@@ -29,7 +29,8 @@ import cvxpy as cp
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .actuators import ActuatorModel, evaluate
+from .actuators import ActuatorModel, contact_radii_m, force_gains_n_per_pa, normal_forces_n
+from .contact_model import ContactModel
 from .matrix import WRENCH_NAMES, check_model, contact_dim, grasp_matrix, normal_index
 
 GRAVITY_M_S2 = 9.80665
@@ -142,11 +143,11 @@ class _OperatingProblem:
 
 
 def _utilisation(f: np.ndarray, model: str, mu: np.ndarray, gamma: np.ndarray) -> np.ndarray:
-    if model == "frictionless":
+    if model == ContactModel.FRICTIONLESS:
         return np.zeros(f.shape[0])
     fn = np.maximum(f[:, 2], 1e-300)
     u = np.linalg.norm(f[:, 0:2], axis=1) / np.maximum(mu * fn, 1e-300)
-    if model == "soft-finger":
+    if model == ContactModel.SOFT_FINGER:
         u = np.maximum(u, np.abs(f[:, 3]) / np.maximum(gamma * fn, 1e-300))
     return np.where(f[:, 2] > 0, u, np.inf)
 
@@ -175,18 +176,16 @@ def _scp(
     status = "not-run"
     it = 0
     gam = gamma_m
-    for it in range(1, max_iter + 1):
-        f0 = evaluate(actuators, "normal_force_n", p, standoff_m)
-        g0 = evaluate(actuators, "force_gain_n_per_pa", p, standoff_m)
+    for it in range(1, max_iter + 1):  # noqa: B007 (the count is returned)
+        f0 = normal_forces_n(actuators, p, standoff_m)
+        g0 = force_gains_n_per_pa(actuators, p, standoff_m)
         # Below the touch pressure the gain vanishes; a secant over the trust region lets the
         # linearisation see that more pressure eventually makes contact.
         p_up = np.minimum(p + trust, p_hi)
-        sec = (evaluate(actuators, "normal_force_n", p_up, standoff_m) - f0) / np.maximum(
-            p_up - p, 1e-9
-        )
+        sec = (normal_forces_n(actuators, p_up, standoff_m) - f0) / np.maximum(p_up - p, 1e-9)
         g0 = np.where(g0 > 1e-3 * np.maximum(sec, 0), g0, np.maximum(sec, 0.0))
         if gamma_m is None:
-            gam = 2.0 * mu * evaluate(actuators, "contact_radius_m", p, standoff_m) / 3.0
+            gam = 2.0 * mu * contact_radii_m(actuators, p, standoff_m) / 3.0
         prob.c0.value, prob.g0.value, prob.pk.value = f0 - g0 * p, g0, p
         prob.plo.value, prob.phi.value, prob.trust.value = p_lo, p_hi, trust
         prob.mu_eff.value = mu * (1.0 - rho)
@@ -288,7 +287,7 @@ def operating_point(
         wg,
         max_iter,
     )
-    fn_true = evaluate(actuators, "normal_force_n", p, s)
+    fn_true = normal_forces_n(actuators, p, s)
     mc, ni = contact_dim(model), normal_index(model)
     if prob.f.value is None:
         f = np.zeros((n, mc))
@@ -391,7 +390,7 @@ def _diagnose(
     # Which relaxation would help? Re-run the SCP with a looser requirement each time.
     hints = []
     if rho > 0:
-        p, gam, _, _ = _scp(
+        _scp(
             prob,
             g,
             model,
@@ -509,7 +508,7 @@ class NonlinearStatics:
         n1 = nrm @ rot.T
         mount = c - self.standoff_m[:, None] * self.axes
         s1 = np.sum(n1 * (c1 - mount), 1) / np.sum(n1 * self.axes, 1)
-        fn = evaluate(self.actuators, "normal_force_n", pressures_pa, s1)
+        fn = normal_forces_n(self.actuators, pressures_pa, s1)
         disp = c1 - c
         disp_t = disp - np.sum(disp * n1, 1)[:, None] * n1
         ft = self.tangential_preload_n @ rot.T - self.tangential_stiffness_n_per_m[:, None] * disp_t
@@ -539,13 +538,7 @@ class NonlinearStatics:
         scale = np.array([1, 1, 1, 1 / length, 1 / length, 1 / length])
         fscale = max(
             self.head_mass_kg * GRAVITY_M_S2,
-            float(
-                np.sum(
-                    np.abs(
-                        evaluate(self.actuators, "normal_force_n", pressures_pa, self.standoff_m)
-                    )
-                )
-            ),
+            float(np.sum(np.abs(normal_forces_n(self.actuators, pressures_pa, self.standoff_m)))),
             1e-9,
         )
         w = self.wrench(u, pressures_pa)

@@ -81,6 +81,7 @@ def _head_inertia(loaded_head, head_model):
 def _mechanism_from(
     name, ids, mounts, axes, contacts, types, type_names, file_like, head_model, valves, source
 ):
+    from ..grasp.contact_model import ContactModel
     from ..mechanics.sphere import InflationDomainError
     from ..mechanism import Mechanism
 
@@ -106,7 +107,7 @@ def _mechanism_from(
         actuators=tuple(cache[t] for t in type_names),
         disc_radius_m=np.array([types[t].radius_m for t in type_names]),
         thickness_m=np.array([types[t].thickness_m for t in type_names]),
-        contact_model=file_like.contact.model,
+        contact_model=ContactModel(file_like.contact.model),
         friction=file_like.contact.friction,
         torsional_friction_m=file_like.contact.torsional_friction_m,
         p_min_pa=file_like.pressure.min_pa,

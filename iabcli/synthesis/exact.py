@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import cvxpy as cp
 import numpy as np
 
-from ..grasp.actuators import evaluate
+from ..grasp.actuators import contact_radii_m, normal_forces_n
 from ..grasp.closure import ClosureProblem
 from ..grasp.matrix import grasp_matrix
 from ..grasp.workspace import workspace
@@ -112,7 +112,7 @@ def pressures_for_forces(actuators, standoff_m, forces_n, p_lo, p_hi, iters: int
     hi = np.full(f.shape, float(p_hi))
     for _ in range(iters):
         mid = 0.5 * (lo + hi)
-        above = evaluate(actuators, "normal_force_n", mid, standoff_m) >= f
+        above = normal_forces_n(actuators, mid, standoff_m) >= f
         hi = np.where(above, mid, hi)
         lo = np.where(above, lo, mid)
     return hi
@@ -163,18 +163,12 @@ def hold_exact(
     hp = _cached(("hold", k, tables.model), lambda: HoldProblem(k, tables.model, mc))
     g = tables.g_blocks[idx].transpose(1, 0, 2).reshape(6, k * mc)
     p_hi = tables.p_max_pa if p_cap_pa is None else min(float(p_cap_pa), tables.p_max_pa)
-    f_hi = (
-        tables.f_hi_n[idx]
-        if p_cap_pa is None
-        else evaluate(acts, "normal_force_n", np.full(k, p_hi), s)
-    )
+    f_hi = tables.f_hi_n[idx] if p_cap_pa is None else normal_forces_n(acts, np.full(k, p_hi), s)
     f_lo = tables.f_lo_n[idx]
     nan = np.full(k, np.nan)
     if np.any(f_hi < f_lo - 1e-12):
         return HoldResult(False, nan, np.zeros((k, mc)), "socp-relaxation")
-    centre = np.clip(
-        evaluate(acts, "normal_force_n", np.full(k, tables.pressure_pa), s), f_lo, f_hi
-    )
+    centre = np.clip(normal_forces_n(acts, np.full(k, tables.pressure_pa), s), f_lo, f_hi)
     mu = np.full(k, (1 - req.cone_margin) * m.friction)
     weight = float(np.linalg.norm(tables.wg[:3]))
     fixed_gamma = m.torsional_friction_m is not None or mc != 4
@@ -182,7 +176,7 @@ def hold_exact(
     def gamma_at(p):
         if m.torsional_friction_m is not None:
             return np.full(k, float(m.torsional_friction_m))
-        return 2.0 * m.friction * evaluate(acts, "contact_radius_m", p, s) / 3.0
+        return 2.0 * m.friction * contact_radii_m(acts, p, s) / 3.0
 
     rho = req.cone_margin
     length = float(np.sqrt(np.mean(tables.r2_m2[idx])))
@@ -192,7 +186,7 @@ def hold_exact(
         """Pressures of a solution, if it really holds the head (else None)."""
         fn = f[:, 2] if mc > 1 else f[:, 0]
         p = pressures_for_forces(acts, s, np.clip(fn, f_lo, f_hi), tables.p_min_pa, p_hi)
-        true = evaluate(acts, "normal_force_n", p, s)
+        true = normal_forces_n(acts, p, s)
         chk = f.copy()
         chk[:, 2 if mc > 1 else 0] = true
         res = g @ chk.reshape(-1) + tables.wg

@@ -23,6 +23,7 @@ from math import comb
 
 import numpy as np
 
+from ..grasp.contact_model import ContactModel
 from .exact import ExactResult, evaluate_exact
 from .executors import SerialExecutor
 from .problem import SiteTables, SynthesisProblem, mirror_symmetric, site_tables
@@ -302,12 +303,12 @@ def count_bound(problem: SynthesisProblem, k: int, rank_all: int) -> str | None:
             f"directions < {nd} required DOFs"
         )
     model = problem.sites.contact_model
-    if req.needs_closure and model == "frictionless" and k < 7:
+    if req.needs_closure and model == ContactModel.FRICTIONLESS and k < 7:
         return (
             "force closure with frictionless contacts needs at least 7 contacts in 3-D "
             "(Mishra, Schwartz & Sharir 1987)"
         )
-    if req.needs_closure and model == "point-with-friction" and k < 3:
+    if req.needs_closure and model == ContactModel.POINT_WITH_FRICTION and k < 3:
         return (
             "force closure with point contacts with friction needs at least 3 contacts "
             "(two cannot resist a moment about the line joining them)"
@@ -423,7 +424,7 @@ def _evaluate_count(problem, k, want, executor, prune, progress, stats):
     complete = unchecked == 0
     table = binomial_table(n, k)
     layouts = []
-    for score, r_, w, metrics in found[: max(want, 1)]:
+    for score, r_, _w, metrics in found[: max(want, 1)]:
         sub = tuple(int(x) for x in unrank(np.array([r_]), n, k, table)[0])
         img = tuple(sorted(int(problem.mirror[i]) for i in sub))
         layouts.append(Layout(sub, img if img != sub else None, float(score), metrics))

@@ -254,7 +254,7 @@ def peak_level_supports(
     problem: SynthesisProblem, tables: SiteTables, actuators=None, standoff_m=None
 ):
     """Hold supports with the pressure capped at each level: levels (T,), supports (n, T, U)."""
-    from ..grasp.actuators import evaluate
+    from ..grasp.actuators import normal_forces_n
     from .problem import _support_kappa, bound_directions
 
     m = problem.sites
@@ -274,7 +274,7 @@ def peak_level_supports(
     )
     out = np.empty((m.n, levels.size, dirs.shape[0]))
     for j, t in enumerate(levels):
-        f_t = evaluate(acts, "normal_force_n", np.full(m.n, t), s)
+        f_t = normal_forces_n(acts, np.full(m.n, t), s)
         ok = f_t >= problem.requirements.min_normal_force_n
         sup = np.where(
             kap > 0, np.maximum(f_t, tables.f_lo_n)[:, None] * kap, tables.f_lo_n[:, None] * kap
