@@ -172,3 +172,49 @@ def test_describe_directions_names_mixed_directions():
     names = describe_directions(np.array([[1.0, 0, 0, 0, 0, 0], [0, 0, 0, 0, 1, 1]]).T, 0.1)
     assert names[0] == "translation along x (left–right)"
     assert names[1] == "rotation about (0.00, 0.71, 0.71)"
+
+
+def test_names_never_outnumber_the_dimensions():
+    """A rotation subspace tilted by 1e-5 towards translation (what the SVD of a layout whose
+    normals all pass through the centre returns) is still named as 3 directions, not 6."""
+    from iabcli.grasp.matrix import describe_directions
+
+    b = np.zeros((6, 3))
+    b[3, 0] = b[4, 1] = b[5, 2] = 1.0
+    b[0, 0], b[1, 1], b[2, 2] = 3e-5, -2e-5, 1e-5
+    names = describe_directions(b, 0.09)
+    assert names == (
+        "rotation about x (left–right axis)",
+        "rotation about y (superior axis)",
+        "rotation about z (anterior axis)",
+    )
+    rng = np.random.default_rng(4)
+    for d in range(1, 7):
+        basis = rng.normal(size=(6, d))
+        basis[:, 0] = 0.0
+        basis[3, 0] = 1.0  # one coordinate axis plus random directions
+        assert len(describe_directions(basis + 1e-5 * rng.normal(size=(6, d)), 0.09)) == d
+
+
+def test_sphere_held_by_four_antipodal_pairs_through_its_centre():
+    """Issue 13 item 7: every normal passes through the centre, so no valve makes a moment: the
+    manipulation map has rank 3 and exactly the three rotations are named, while the three
+    translational semi-axes are non-zero."""
+    from iabcli.grasp.actuators import AnalyticDomeActuator
+    from iabcli.grasp.analysis import analyze_contacts
+
+    d = np.array([[1.0, 0.2, 0.1], [0.1, 1.0, -0.3], [-0.2, 0.3, 1.0], [0.6, -0.6, 0.5]])
+    pts, fr = sphere_contacts(np.vstack([d, -d]), R)
+    a = analyze_contacts(
+        pts, fr, np.full(8, 0.012), "soft-finger", 0.5, None,
+        [AnalyticDomeActuator() for _ in range(8)], 20e3, 100e3, 0.0,
+        linearise_when_infeasible=True,
+    )  # fmt: skip
+    assert a.manipulability is not None
+    assert np.linalg.matrix_rank(a.linear.manipulation, tol=1e-9 * R) == 3
+    assert np.all(a.manipulability.translational_semi_axes_mm > 1e-3)
+    assert set(a.uncontrollable_dofs) == {
+        "rotation about x (left–right axis): not controllable",
+        "rotation about y (superior axis): not controllable",
+        "rotation about z (anterior axis): not controllable",
+    }

@@ -311,11 +311,16 @@ def describe_directions(
         if np.linalg.norm(q.T @ e) >= 1.0 - tol:
             out.append(names[j])
             found.append(e)
+    dim = q.shape[1]
     if found:
+        # What is left of the subspace once the named axes are removed has dimension
+        # dim − k exactly: keep that many leading singular directions of the residue. A
+        # threshold would also count the √tol-sized residues each nearly-contained axis leaves,
+        # and name more directions than the subspace has.
+        out, found = out[:dim], found[:dim]
         f = np.array(found).T
-        rest = q - f @ (f.T @ q)
-        u, sv, _ = np.linalg.svd(rest, full_matrices=False)
-        rest = u[:, sv > 1e-6]
+        u, _, _ = np.linalg.svd(q - f @ (f.T @ q), full_matrices=False)
+        rest = u[:, : dim - len(found)]
     else:
         rest = q
     lin, ang = (
