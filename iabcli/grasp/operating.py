@@ -24,6 +24,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 
 import cvxpy as cp
 import numpy as np
@@ -32,6 +33,7 @@ from scipy.spatial.transform import Rotation
 from .actuators import ActuatorModel, contact_radii_m, force_gains_n_per_pa, normal_forces_n
 from .contact_model import ContactModel
 from .matrix import WRENCH_NAMES, check_model, contact_dim, grasp_matrix, normal_index
+from .skin import skin_pressures_pa
 
 GRAVITY_M_S2 = 9.80665
 #: Head-frame direction of gravity for a supine patient (IEC 61217: −z).
@@ -43,6 +45,19 @@ def gravity_wrench(head_mass_kg: float, com_m=None) -> np.ndarray:
     f = head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
     c = np.zeros(3) if com_m is None else np.asarray(com_m, dtype=float)
     return np.concatenate([f, np.cross(c, f)])
+
+
+class HoldObjective(StrEnum):
+    """What the operating point minimises among the pressures that hold the head.
+
+    ``peak-skin-pressure`` (the gentlest hold: the largest skin pressure over the contacts),
+    ``total-squeeze`` (``Σ F_n``), or ``mid-range`` (pressures nearest the middle of their
+    ranges: the most authority both ways, but not gentle; the first version's objective).
+    """
+
+    PEAK_SKIN_PRESSURE = "peak-skin-pressure"
+    TOTAL_SQUEEZE = "total-squeeze"
+    MID_RANGE = "mid-range"
 
 
 @dataclass(frozen=True)
@@ -69,6 +84,11 @@ class OperatingPoint:
         ``G f + w_g`` with the exact normal forces [N; N·m].
     iterations : int
     status : str
+    pose_contact_forces : ndarray (K, n, m_c) or None
+        Contact forces in every required pose (the first is ``contact_forces``).
+    skin_pressure_pa : ndarray (n,) or None
+        Skin pressure at every contact (:func:`~iabcli.grasp.skin.skin_pressures_pa`) [Pa].
+    objective : HoldObjective
     """
 
     feasible: bool
@@ -82,6 +102,14 @@ class OperatingPoint:
     residual_wrench: np.ndarray
     iterations: int
     status: str
+    pose_contact_forces: np.ndarray | None = None
+    skin_pressure_pa: np.ndarray | None = None
+    objective: HoldObjective = HoldObjective.MID_RANGE
+
+    @property
+    def squeeze_n(self) -> float:
+        """``Σ F_n`` over the contacts [N]."""
+        return float(np.sum(self.normal_forces_n))
 
     @property
     def pressures_kpa(self) -> np.ndarray:
@@ -89,10 +117,23 @@ class OperatingPoint:
 
 
 class _OperatingProblem:
-    """The linearised sub-problem, built once with Parameters (DPP)."""
+    """The linearised sub-problem, built once with Parameters (DPP).
+
+    One set of pressures (and so of normal forces) holds the head in every pose ``k``; each pose
+    has its own friction reactions ``f_k`` and elastic slack ``r_k``.
+    """
 
     def __init__(
-        self, g: np.ndarray, model: str, weight_n: float, p_mid: np.ndarray, p_scale: np.ndarray
+        self,
+        g: np.ndarray,
+        model: str,
+        weight_n: float,
+        p_mid: np.ndarray,
+        p_scale: np.ndarray,
+        n_poses: int = 1,
+        objective: str = HoldObjective.MID_RANGE,
+        skin_area_m2: np.ndarray | None = None,
+        p_low: np.ndarray | None = None,
     ):
         n = g.shape[1] // contact_dim(model)
         mc, ni = contact_dim(model), normal_index(model)
@@ -106,30 +147,60 @@ class _OperatingProblem:
         self.mu_eff = cp.Parameter(n, nonneg=True)
         self.gam_eff = cp.Parameter(n, nonneg=True)
         self.fmin = cp.Parameter(n)
-        self.wg = cp.Parameter(6)
+        self.wgs = [cp.Parameter(6) for _ in range(n_poses)]
         self.p = cp.Variable(n)
-        self.f = cp.Variable((n, mc))
-        self.r = cp.Variable(6)
+        self.fs = [cp.Variable((n, mc)) for _ in range(n_poses)]
+        self.rs = [cp.Variable(6) for _ in range(n_poses)]
+        self.f, self.r, self.wg = self.fs[0], self.rs[0], self.wgs[0]
         self.e = cp.Variable(n, nonneg=True)
+        # The first pose's normal forces are the variables the linearisation pins (the other
+        # poses share them: one set of pressures holds the head in every pose).
         fn = self.f[:, ni]
         w = max(weight_n, 1e-9)
-        rscale = np.ones(6)
-        cons = [
-            fn == self.c0 + cp.multiply(self.g0, self.p),
-            g @ cp.reshape(self.f, (n * mc,), order="C") + self.wg + self.r == 0,
+        cons = [fn == self.c0 + cp.multiply(self.g0, self.p)]
+        cons_p = [
             self.p >= self.plo,
             self.p <= self.phi,
             cp.abs(self.p - self.pk) <= self.trust,
             fn >= self.fmin - self.e,
         ]
-        obj = cp.sum_squares(cp.multiply(self.p - p_mid, 1.0 / p_scale)) * (1.0 / n)
-        if mc > 1:
-            cons.append(cp.SOC(cp.multiply(self.mu_eff, fn), self.f[:, 0:2].T, axis=0))
-            obj += 1e-2 * cp.sum_squares(self.f[:, 0:2]) / (w * w)
-        if mc == 4:
-            cons.append(cp.abs(self.f[:, 3]) <= cp.multiply(self.gam_eff, fn))
-        obj += 1e3 * (cp.norm1(cp.multiply(rscale, self.r)) + cp.sum(self.e)) / w
-        self.problem = cp.Problem(cp.Minimize(obj), cons)
+        obj = self._objective(objective, fn, w, p_mid, p_scale, skin_area_m2, p_low)
+        more = self.skin_cons
+        cone = []
+        for k, (f, r, wg) in enumerate(zip(self.fs, self.rs, self.wgs, strict=True)):
+            if k:
+                cons.append(f[:, ni] == fn)
+            cons.append(g @ cp.reshape(f, (n * mc,), order="C") + wg + r == 0)
+            if mc > 1:
+                cone.append(cp.SOC(cp.multiply(self.mu_eff, fn), f[:, 0:2].T, axis=0))
+                obj += 1e-2 * cp.sum_squares(f[:, 0:2]) / (w * w) / n_poses
+            if mc == 4:
+                cone.append(cp.abs(f[:, 3]) <= cp.multiply(self.gam_eff, fn))
+        cons = cons + cons_p + cone
+        slack = sum(cp.norm1(r) for r in self.rs[1:]) + cp.norm1(self.r) + cp.sum(self.e)
+        obj += 1e3 * slack / w
+        self.problem = cp.Problem(cp.Minimize(obj), cons + more)
+
+    def _objective(self, objective, fn, w, p_mid, p_scale, area, p_low):
+        n = self.n
+        self.skin_cons = []
+        if objective == HoldObjective.MID_RANGE:
+            return cp.sum_squares(cp.multiply(self.p - p_mid, 1.0 / p_scale)) * (1.0 / n)
+        lo = p_mid - p_scale if p_low is None else p_low
+        # A small pull towards the floor makes the optimum unique (many pressure sets share
+        # the same peak) without trading any of the objective for it.
+        reg = 1e-3 * cp.sum_squares(cp.multiply(self.p - lo, 1.0 / p_scale)) * (1.0 / n)
+        if objective == HoldObjective.TOTAL_SQUEEZE:
+            return cp.sum(fn) / w + reg
+        iab = np.ones(n, bool) if area is None else ~np.isfinite(area)
+        ref = float(np.max(np.where(iab, p_mid + p_scale, 1.0)))
+        t = cp.Variable()
+        # skin pressure: the gauge pressure for an IAB, F_n / area for a passive support
+        cons = [t >= self.p[i] for i in np.flatnonzero(iab)]
+        if area is not None:
+            cons += [t >= fn[i] / area[i] for i in np.flatnonzero(~iab)]
+        self.skin_cons = cons
+        return t / ref + reg
 
     def solve(self):
         with warnings.catch_warnings():
@@ -190,7 +261,9 @@ def _scp(
         prob.plo.value, prob.phi.value, prob.trust.value = p_lo, p_hi, trust
         prob.mu_eff.value = mu * (1.0 - rho)
         prob.gam_eff.value = np.asarray(gam) * (1.0 - rho)
-        prob.fmin.value, prob.wg.value = fmin, wg
+        prob.fmin.value = fmin
+        for par, w in zip(prob.wgs, np.atleast_2d(wg), strict=True):
+            par.value = w
         status = prob.solve()
         if prob.p.value is None:
             break
@@ -221,6 +294,9 @@ def operating_point(
     min_normal_force_n: float = 0.1,
     max_iter: int = 60,
     ids=None,
+    objective: str = HoldObjective.MID_RANGE,
+    gravity_wrenches: np.ndarray | None = None,
+    skin_area_m2: np.ndarray | None = None,
 ) -> OperatingPoint:
     """Pressures in ``[P_min, P_max]`` that hold the head at its nominal pose.
 
@@ -250,6 +326,15 @@ def operating_point(
         Sequential-convex iterations at most.
     ids : sequence of str, optional
         IAB names for the infeasibility reason (indices otherwise).
+    objective : HoldObjective
+        What to minimise among the holding pressures (default: mid-range, for callers that
+        need the first version's point; the analysis asks for the gentlest hold).
+    gravity_wrenches : ndarray (K, 6), optional
+        The weight's wrench in every pose the same pressures must hold (default: supine, from
+        ``head_mass_kg`` and ``com_m``); the first is the nominal pose reported.
+    skin_area_m2 : ndarray (n,), optional
+        Contact area of each passive support (NaN for an IAB, whose skin pressure is its gauge
+        pressure); used by the peak-skin-pressure objective.
 
     Returns
     -------
@@ -264,11 +349,16 @@ def operating_point(
     p_hi = np.broadcast_to(np.asarray(p_max_pa, dtype=float), (n,)).copy()
     mu_v = np.full(n, float(mu))
     weight = head_mass_kg * GRAVITY_M_S2
-    wg = gravity_wrench(head_mass_kg, com_m)
+    wgs = (
+        np.atleast_2d(gravity_wrench(head_mass_kg, com_m))
+        if gravity_wrenches is None
+        else np.atleast_2d(np.asarray(gravity_wrenches, dtype=float))
+    )
     fmin = np.full(n, min_normal_force_n)
     p_mid = 0.5 * (p_lo + p_hi)
     p_scale = np.maximum(0.5 * (p_hi - p_lo), 1.0)
-    prob = _OperatingProblem(g, model, weight, p_mid, p_scale)
+    area = None if skin_area_m2 is None else np.asarray(skin_area_m2, dtype=float)
+    prob = _OperatingProblem(g, model, weight, p_mid, p_scale, len(wgs), objective, area, p_lo)
     gam_in = None if gamma_m is None else np.broadcast_to(np.asarray(gamma_m, float), (n,))
     p, gam, status, it = _scp(
         prob,
@@ -284,7 +374,7 @@ def operating_point(
         p_scale,
         cone_margin,
         fmin,
-        wg,
+        wgs,
         max_iter,
     )
     fn_true = normal_forces_n(actuators, p, s)
@@ -305,14 +395,18 @@ def operating_point(
             it,
             status,
         )
-    f = np.array(prob.f.value)
-    f[:, ni] = fn_true
+    fk = np.array([np.array(v.value) for v in prob.fs])
+    fk[:, :, ni] = fn_true
+    f = fk[0]
     gam = np.asarray(gam, dtype=float) if gam is not None else np.zeros(n)
-    util = _utilisation(f, model, mu_v, gam)
-    resid = g @ f.reshape(-1) + wg
+    util = np.max([_utilisation(x, model, mu_v, gam) for x in fk], axis=0)
+    resids = np.einsum("ij,kj->ki", g, fk.reshape(len(fk), -1)) + wgs
+    resid = resids[0]
     tol_f = 1e-4 * max(weight, 1.0)
-    ok_eq = np.linalg.norm(resid[:3]) <= tol_f and np.linalg.norm(resid[3:]) <= tol_f * max(
-        np.sqrt(np.mean(np.sum(c * c, 1))), 1e-3
+    tol_m = tol_f * max(np.sqrt(np.mean(np.sum(c * c, 1))), 1e-3)
+    ok_eq = bool(
+        np.all(np.linalg.norm(resids[:, :3], axis=1) <= tol_f)
+        and np.all(np.linalg.norm(resids[:, 3:], axis=1) <= tol_m)
     )
     ok_contact = bool(np.all(fn_true >= min_normal_force_n * (1 - 1e-3)))
     ok_cone = bool(np.all(util <= (1.0 - cone_margin) + 1e-4))
@@ -333,9 +427,9 @@ def operating_point(
             p_scale,
             cone_margin,
             fmin,
-            wg,
+            wgs,
             max_iter,
-            resid,
+            resids[int(np.argmax(np.abs(resids).max(axis=1)))],
             fn_true,
             min_normal_force_n,
             ok_eq,
@@ -345,7 +439,20 @@ def operating_point(
         # restore the sub-problem to the reported point
     margin = float(1.0 - np.max(util)) if util.size else float("nan")
     return OperatingPoint(
-        bool(feasible), reason, p, f, fn_true, util, margin, gam, resid, it, status
+        bool(feasible),
+        reason,
+        p,
+        f,
+        fn_true,
+        util,
+        margin,
+        gam,
+        resid,
+        it,
+        status,
+        pose_contact_forces=fk,
+        skin_pressure_pa=skin_pressures_pa(p, fn_true, area),
+        objective=HoldObjective(objective),
     )
 
 
@@ -452,10 +559,11 @@ def _diagnose(
 
 
 def _slack_free(prob: _OperatingProblem, wg) -> bool:
-    if prob.r.value is None:
+    if any(r.value is None for r in prob.rs):
         return False
-    w = max(np.linalg.norm(wg[:3]), 1.0)
-    return bool(np.sum(np.abs(prob.r.value)) <= 1e-4 * w and np.sum(prob.e.value) <= 1e-4 * w)
+    w = max(float(np.linalg.norm(np.atleast_2d(wg)[0, :3])), 1.0)
+    slack = sum(float(np.sum(np.abs(r.value))) for r in prob.rs)
+    return bool(slack <= 1e-4 * w and np.sum(prob.e.value) <= 1e-4 * w)
 
 
 @dataclass(frozen=True)

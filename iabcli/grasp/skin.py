@@ -8,26 +8,30 @@ gas pressure; the patch model's accuracy is that of the tabulated actuator). A p
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
-from ..mechanism import Mechanism
+if TYPE_CHECKING:
+    from ..mechanism import Mechanism
 
-__all__ = ["skin_pressure_pa"]
+__all__ = ["skin_pressure_pa", "skin_pressures_pa"]
 
 
-def skin_pressure_pa(
-    mech: Mechanism, pressure_pa: np.ndarray, normal_force_n: np.ndarray
-) -> np.ndarray:
+def skin_pressures_pa(
+    pressure_pa: ArrayLike, normal_force_n: ArrayLike, support_area_m2: ArrayLike | None = None
+) -> NDArray[np.float64]:
     """Sustained contact pressure on the skin at every contact.
 
     Parameters
     ----------
-    mech : Mechanism
-        The layout (``actuated`` tells IABs from passive supports).
     pressure_pa : (..., n) array
         IAB gauge pressures, Pa (ignored for passive supports).
     normal_force_n : (..., n) array
-        Normal contact forces, N (used for passive supports).
+        Normal contact forces, N.
+    support_area_m2 : (n,) array, optional
+        Contact area of each passive support, m²; NaN (or ``None`` for all) marks an IAB.
 
     Returns
     -------
@@ -41,11 +45,31 @@ def skin_pressure_pa(
     """
     p = np.asarray(pressure_pa, dtype=float)
     f = np.asarray(normal_force_n, dtype=float)
+    out = np.where(f > 0.0, np.clip(p, 0.0, None), 0.0)
+    if support_area_m2 is None:
+        return out
+    area = np.asarray(support_area_m2, dtype=float)
+    support = np.isfinite(area)
+    return np.where(support, np.clip(f, 0.0, None) / np.where(support, area, 1.0), out)
+
+
+def skin_pressure_pa(
+    mech: Mechanism, pressure_pa: ArrayLike, normal_force_n: ArrayLike
+) -> NDArray[np.float64]:
+    """:func:`skin_pressures_pa` of a mechanism (``actuated_mask`` tells IABs from supports).
+
+    Parameters
+    ----------
+    mech : Mechanism
+    pressure_pa, normal_force_n : (..., n) arrays
+        Pa, N.
+
+    Returns
+    -------
+    (..., n) array, Pa
+    """
     act = mech.actuated_mask
-    touching = f > 0.0
-    out = np.where(touching, np.clip(p, 0.0, None), 0.0)
-    if not act.all():
-        area = np.asarray(mech.support_area_m2, dtype=float)
-        area = np.where(act, 1.0, area)
-        out = np.where(act, out, np.clip(f, 0.0, None) / area)
-    return out
+    if act.all():
+        return skin_pressures_pa(pressure_pa, normal_force_n)
+    area = np.where(act, np.nan, np.asarray(mech.support_area_m2, dtype=float))
+    return skin_pressures_pa(pressure_pa, normal_force_n, area)
