@@ -46,7 +46,9 @@ from .matrix import (
     grasp_null_space,
     plucker_lines,
 )
-from .operating import OperatingPoint, gravity_wrench, operating_point
+from .operating import OperatingPoint, gravity_wrench, nonlinear_statics, operating_point
+from .requirements import ClinicalRequirements, Verdict, judge, pose_gravity_wrenches
+from .trusted_workspace import BoxReach, BoxVerification, reachable_box, verify_box
 from .workspace import DEFAULT_CORRECTION_BOX, Workspace, workspace
 from .wrench import WrenchCapacity, wrench_capacity
 
@@ -106,6 +108,13 @@ class GraspAnalysis:
         The limits actually used: the requested ones shrunk to the actuator model's domain.
     notes : tuple of str
         Why any limit was shrunk.
+    requirements : ClinicalRequirements or None
+        What the verdict judges against (``None``: the first version's analysis, no verdict).
+    reach : BoxReach or None
+        The reachable fraction of the required box with every hold constraint.
+    verification : BoxVerification or None
+        Its vertices checked on the nonlinear contact model.
+    verdict : Verdict or None
     """
 
     model: str
@@ -130,6 +139,10 @@ class GraspAnalysis:
     pressure_min_pa: np.ndarray
     pressure_max_pa: np.ndarray
     notes: tuple
+    requirements: ClinicalRequirements | None = None
+    reach: BoxReach | None = None
+    verification: BoxVerification | None = None
+    verdict: Verdict | None = None
 
     def as_record(self, ids: Sequence[str] | None = None) -> dict[str, Any]:
         """Plain-Python (JSON-ready) record with the keys of issue 2 item 6 / issue 4 item 8.
@@ -260,6 +273,9 @@ def analyze_contacts(
     torsion_factor: float = TORSION_FACTOR,
     linearise_when_infeasible: bool = False,
     ids=None,
+    requirements: ClinicalRequirements | None = None,
+    actuated=None,
+    support_area_m2=None,
 ) -> GraspAnalysis:
     """Full grasp analysis of ``n`` contacts.
 
@@ -298,6 +314,14 @@ def analyze_contacts(
         False); by default they are ``None`` then.
     ids : sequence of str, optional
         IAB names, used in messages (an infeasible operating point names its IABs).
+    requirements : ClinicalRequirements, optional
+        Hold by its objective in all its poses with its cone margin and force floor, compute the
+        trusted reach of its box, verify it on the nonlinear model and judge (``verdict``);
+        without it, the first version's mid-range hold and no verdict.
+    actuated : (n,) bool, optional
+        False for a passive support: no pressure input (its limits collapse to 0).
+    support_area_m2 : (n,), optional
+        Contact area of each passive support (NaN for IABs) [m²].
 
     Returns
     -------
@@ -314,8 +338,12 @@ def analyze_contacts(
     classes = grasp_classes(g, actuation_jacobian(r, model, axes), length)
     ns = grasp_null_space(g, length)
     plu = plucker_lines(c, r[:, :, 2])
-    p_lo_req = np.broadcast_to(np.asarray(p_min_pa, float), (n,)).copy()
-    p_hi_req = np.broadcast_to(np.asarray(p_max_pa, float), (n,)).copy()
+    act = np.ones(n, bool) if actuated is None else np.asarray(actuated, bool)
+    p_lo_req = np.where(act, np.broadcast_to(np.asarray(p_min_pa, float), (n,)), 0.0)
+    p_hi_req = np.where(act, np.broadcast_to(np.asarray(p_max_pa, float), (n,)), 0.0)
+    area = None
+    if support_area_m2 is not None and not act.all():
+        area = np.where(act, np.nan, np.asarray(support_area_m2, float))
     p_lo, p_hi = usable_pressure_range(actuators, s, p_lo_req, p_hi_req)
     notes = []
     for i in np.flatnonzero(~np.isfinite(p_lo)):
@@ -338,21 +366,19 @@ def analyze_contacts(
         raise InputError(notes[0].split(": ", 1)[1], key=f"iabs[{bad}]")
     scale = 0.5 * (p_hi_req - p_lo_req)
 
+    hold: dict[str, Any] = {"ids": ids}
+    if requirements is not None:
+        cone_margin = requirements.cone_margin
+        hold.update(
+            min_normal_force_n=requirements.min_normal_force_n,
+            objective=requirements.objective,
+            gravity_wrenches=pose_gravity_wrenches(requirements, head_mass_kg, com_m),
+            skin_area_m2=area,
+        )
     op = operating_point(
-        c,
-        r,
-        s,
-        model,
-        mu,
-        gamma_m,
-        actuators,
-        p_lo,
-        p_hi,
-        head_mass_kg,
-        com_m,
-        cone_margin,
-        ids=ids,
-    )
+        c, r, s, model, mu, gamma_m, actuators, p_lo, p_hi, head_mass_kg, com_m, cone_margin,
+        **hold,
+    )  # fmt: skip
     gam = op.gamma_m if gamma_m is None else np.broadcast_to(np.asarray(gamma_m, float), (n,))
     closure = force_closure(
         g, model, mu, gam if model == ContactModel.SOFT_FINGER else None, length
@@ -378,6 +404,12 @@ def analyze_contacts(
             g, model, lin.internal_force_map, op.contact_forces, p, p_lo, p_hi, mu, gam, length
         )
         ws = workspace(lin.manipulation, p, p_lo, p_hi, correction_box)
+    extra: dict[str, Any] = {}
+    if requirements is not None:
+        extra = _judged(
+            requirements, op, lin, c, r, s, axes, actuators, model, mu, gam, p_lo, p_hi,
+            head_mass_kg, com_m, act, ids,
+        )  # fmt: skip
     return GraspAnalysis(
         model,
         length,
@@ -401,7 +433,30 @@ def analyze_contacts(
         p_lo,
         p_hi,
         tuple(notes),
+        **extra,
     )
+
+
+def _judged(req, op, lin, c, r, s, axes, actuators, model, mu, gam, p_lo, p_hi, mass, com, act,
+            ids) -> dict[str, Any]:  # fmt: skip
+    """Trusted reach, its nonlinear verification and the verdict (see :func:`analyze_contacts`)."""
+    reach = verification = None
+    if lin is not None:
+        reach = reachable_box(
+            lin.manipulation, lin.internal_force_map, op.contact_forces, model, mu, gam,
+            op.pressures_pa, p_lo, p_hi, req.box_minus, req.box_plus, act,
+            req.skin_pressure_max_pa, req.min_normal_force_n,
+        )  # fmt: skip
+        statics = nonlinear_statics(
+            c, r, s, actuators, model, op.contact_forces, lin.stiffness_diag, mass, com, axes
+        )
+        frac = min(reach.fraction, 1.0)
+        verification = None if frac <= 0 else verify_box(
+            statics, frac, reach.vertices, reach.pressures_pa, reach.p_lo_pa, reach.p_hi_pa, mu,
+            act, op.pressures_pa,
+        )  # fmt: skip
+    verdict = judge(req, op, lin, reach, verification, mass, ids)
+    return {"requirements": req, "reach": reach, "verification": verification, "verdict": verdict}
 
 
 def _fl(x: Any) -> float | None:

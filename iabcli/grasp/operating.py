@@ -606,8 +606,11 @@ class NonlinearStatics:
     head_mass_kg: float
     com_m: np.ndarray
 
-    def wrench(self, u: np.ndarray, pressures_pa: np.ndarray) -> np.ndarray:
-        """Net wrench on the head at pose ``u`` (6,) and pressures (n,): ``(f [N]; m [N·m])``."""
+    def contact_loads(
+        self, u: np.ndarray, pressures_pa: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Contact loads at pose ``u``: normal forces (n,) [N], tangential forces (n, 3) [N],
+        torsional moments (n,) [N·m], the moved contact points (n, 3) and normals (n, 3)."""
         d, th = u[:3], u[3:]
         rot = Rotation.from_rotvec(th).as_matrix()
         c = self.points_m
@@ -620,8 +623,27 @@ class NonlinearStatics:
         disp = c1 - c
         disp_t = disp - np.sum(disp * n1, 1)[:, None] * n1
         ft = self.tangential_preload_n @ rot.T - self.tangential_stiffness_n_per_m[:, None] * disp_t
-        force = fn[:, None] * n1 + ft
         mn = self.torsional_preload_nm - self.torsional_stiffness_nm_per_rad * (nrm @ th)
+        return fn, ft, mn, c1, n1
+
+    def pressure_jacobian(self, u: np.ndarray, pressures_pa: np.ndarray) -> np.ndarray:
+        """``∂w/∂P`` (6, n) at pose ``u``: each pressure adds ``F_i'(P_i, s_i') (n_i'; c_i' × n_i')``
+        (the stuck tangential springs do not depend on pressure)."""
+        d, th = u[:3], u[3:]
+        rot = Rotation.from_rotvec(th).as_matrix()
+        c1 = self.points_m @ rot.T + d
+        n1 = self.frames[:, :, 2] @ rot.T
+        mount = self.points_m - self.standoff_m[:, None] * self.axes
+        s1 = np.sum(n1 * (c1 - mount), 1) / np.sum(n1 * self.axes, 1)
+        gain = force_gains_n_per_pa(self.actuators, pressures_pa, s1)
+        return np.concatenate([n1.T, np.cross(c1, n1).T], axis=0) * gain[None, :]
+
+    def wrench(self, u: np.ndarray, pressures_pa: np.ndarray) -> np.ndarray:
+        """Net wrench on the head at pose ``u`` (6,) and pressures (n,): ``(f [N]; m [N·m])``."""
+        fn, ft, mn, c1, n1 = self.contact_loads(u, pressures_pa)
+        rot = Rotation.from_rotvec(u[3:]).as_matrix()
+        d = u[:3]
+        force = fn[:, None] * n1 + ft
         wg_f = self.head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
         com1 = rot @ self.com_m + d
         f_tot = force.sum(0) + wg_f
