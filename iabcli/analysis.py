@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from .grasp.analysis import GraspAnalysis, analyze_contacts
+from .grasp.requirements import DEFAULT_REQUIREMENTS
 from .mechanism import Mechanism
 
 __all__ = ["LayoutAnalysis", "analyze_layout", "analyze_mechanism"]
@@ -46,6 +47,7 @@ class LayoutAnalysis:
                 "normal": np.round(mech.normals[i], 9).tolist(),
                 "standoff_m": round(float(mech.standoff_m[i]), 9),
                 "valve": int(mech.valves[i]) if mech.valves.size else i,
+                "kind": "iab" if mech.actuated_mask[i] else "support",
             }
             for i in range(mech.n)
         ]
@@ -80,6 +82,9 @@ def analyze_mechanism(mech: Mechanism, loaded: Any = None) -> LayoutAnalysis:
         com_m=mech.head_com_m,
         axes=mech.axes,
         ids=mech.ids,
+        requirements=mech.requirements if mech.requirements is not None else DEFAULT_REQUIREMENTS,
+        actuated=mech.actuated_mask,
+        support_area_m2=mech.support_area_m2 if mech.support_area_m2.size else None,
     )
     return LayoutAnalysis(mechanism=mech, grasp=grasp, loaded=loaded)
 

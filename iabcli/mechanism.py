@@ -6,6 +6,7 @@ built directly from arrays in tests and synthesis.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -43,6 +44,9 @@ class Mechanism:
         cushion) whose ``actuators[i]`` force model ignores pressure; empty means all actuated
     support_area_m2 : (n,) nominal contact area of a passive support, m^2 (NaN for IABs); empty
         means none
+    requirements : ClinicalRequirements or None
+        What the clinic needs of this layout (:mod:`iabcli.grasp.requirements`); ``None``: the
+        bundled defaults
     """
 
     name: str
@@ -71,6 +75,7 @@ class Mechanism:
     iab_density_kg_m3: np.ndarray = field(default_factory=lambda: np.zeros(0))
     actuated: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     support_area_m2: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    requirements: Any = None
 
     @property
     def n(self) -> int:

@@ -244,6 +244,47 @@ def main():
         "left/right pairs at the occiput, the forehead and the temples",
         minimal,
     )
+    write_headrest(root)
+
+
+#: A foam headrest under the occiput carries the head's weight; the IABs only correct (issue 13).
+HEADREST = """\
+supports:
+  - id: headrest
+    kind: headrest
+    mount: [0.00 mm, 0.00 mm, -110.00 mm]
+    axis: [0.0, 0.0, 1.0]
+    area: 80 cm^2
+    stiffness: 10 kN/m
+    indentation: 4.5 mm
+requirements:
+  correction_box: {translation: 3 mm, rotation: 2 deg}
+  skin_pressure_max: 10 kPa
+"""
+
+
+def write_headrest(root):
+    """The paper's eight sites with a headrest and a 1 psi pressure floor (below the skin limit)."""
+    path = root / "headrest-8iab.yaml"
+    write(
+        path,
+        "The paper's eight IABs with a foam headrest carrying the head",
+        "headrest-8iab",
+        "a headrest under the occiput; left/right IAB pairs at the neck, occiput, forehead and chin",
+        iab_entries(["neck", "occiput", "forehead", "chin"], "dome-275"),
+    )
+    text = path.read_text().replace("  min: 3 psi\n", "  min: 1 psi\n")
+    text = text.replace("iabs:\n", HEADREST + "iabs:\n")
+    path.write_text(text)
+    cand = root / "candidates" / "head-24-headrest.yaml"
+    text = (root / "candidates" / "head-24.yaml").read_text()
+    text = text.replace("name: head-24\n", "name: head-24-headrest\n")
+    text = text.replace("  min: 3 psi\n", "  min: 1 psi\n")
+    text = text.replace("# Twenty-four candidate IAB sites", "# Twenty-four candidate IAB sites and a headrest")
+    head, tail = text.split("count:\n", 1)
+    tail = tail.replace("requirements:\n", "requirements:\n  skin_pressure_max: 10 kPa\n")
+    support = HEADREST[: HEADREST.index("requirements:")]
+    cand.write_text(head + support + "count:\n" + tail)
 
 
 if __name__ == "__main__":

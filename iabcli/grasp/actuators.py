@@ -16,7 +16,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -229,3 +229,60 @@ def usable_pressure_range(
                 good, bad = (m, bad) if _evaluates(act, m, s[i]) else (good, m)
             lo[i] = good
     return lo, hi
+
+
+@dataclass(frozen=True)
+class PassiveSupport:
+    """Force model of a passive support (headrest, cushion): the actuator protocol with no
+    pressure input.
+
+    The support's surface sits ``free_height_m`` from its mount along its axis; the head
+    indents it by ``δ = free_height_m − s`` at standoff ``s``, and it pushes back with the
+    force–indentation curve ``F(δ)`` (piecewise linear through ``(0, 0)`` and the table points,
+    extended with the last slope; 0 for ``δ ≤ 0``). A linear support is the table
+    ``[(0, 0), (1 m, k)]``.
+
+    Attributes
+    ----------
+    free_height_m : float
+    indentation_m, force_n : tuple of float
+        Table points (increasing indentation, non-decreasing force), without ``(0, 0)``.
+    radius_m : float
+        Radius of the contact patch (``√(area/π)``), m.
+    """
+
+    free_height_m: float
+    indentation_m: tuple[float, ...]
+    force_n: tuple[float, ...]
+    radius_m: float
+
+    def _curve(self, standoff_m: Any) -> tuple[FloatArray, FloatArray]:
+        x = np.concatenate([[0.0], self.indentation_m])
+        f = np.concatenate([[0.0], self.force_n])
+        d = self.free_height_m - np.asarray(standoff_m, dtype=float)
+        slope_end = (f[-1] - f[-2]) / (x[-1] - x[-2])
+        force = np.where(d > x[-1], f[-1] + slope_end * (d - x[-1]), np.interp(d, x, f))
+        k = np.searchsorted(x, np.clip(d, 0.0, None), side="right") - 1
+        slopes = np.diff(f) / np.diff(x)
+        slope = np.where(d > 0, slopes[np.clip(k, 0, slopes.size - 1)], 0.0)
+        return np.where(d > 0, force, 0.0), slope
+
+    def normal_force_n(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
+        p = np.asarray(pressure_pa, dtype=float)
+        return np.broadcast_to(
+            self._curve(standoff_m)[0], np.broadcast_shapes(p.shape, np.shape(standoff_m))
+        ).copy()
+
+    def force_gain_n_per_pa(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
+        return np.zeros(np.broadcast_shapes(np.shape(pressure_pa), np.shape(standoff_m)))
+
+    def normal_stiffness_n_per_m(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
+        p = np.asarray(pressure_pa, dtype=float)
+        return np.broadcast_to(
+            self._curve(standoff_m)[1], np.broadcast_shapes(p.shape, np.shape(standoff_m))
+        ).copy()
+
+    def contact_radius_m(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
+        return np.full(
+            np.broadcast_shapes(np.shape(pressure_pa), np.shape(standoff_m)), self.radius_m
+        )

@@ -251,6 +251,48 @@ class GraspAnalysis:
                 "fits": bool(w.fits),
                 "limiting": list(w.limiting),
             }
+        if self.requirements is not None:
+            out["operating_point"].update(self._hold_record(names))
+            out["requirements"] = self._requirements_record()
+        return out
+
+    def _hold_record(self, names: list[str]) -> dict[str, Any]:
+        op = self.operating
+        skin = op.skin_pressure_pa if op.skin_pressure_pa is not None else op.pressures_pa
+        return {
+            "objective": str(op.objective),
+            "skin_pressure_kpa": dict(zip(names, (skin / 1e3).round(4).tolist(), strict=True)),
+            "squeeze_n": round(op.squeeze_n, 5),
+        }
+
+    def _requirements_record(self) -> dict[str, Any]:
+        assert self.requirements is not None and self.verdict is not None
+        out: dict[str, Any] = {"asked": self.requirements.as_record()}
+        out.update(self.verdict.as_record())
+        out["statement"] = self.verdict.statement()
+        r = self.reach
+        if r is not None:
+
+            def both(v: np.ndarray) -> list[float]:
+                return [*(v[:3] * 1e3).round(6).tolist(), *np.degrees(v[3:]).round(6).tolist()]
+
+            out["reach"] = {
+                "fraction": _fl(r.fraction),
+                "limited_by": r.limited_by,
+                "axis_minus_mm_or_deg": both(r.axis_minus),
+                "axis_plus_mm_or_deg": both(r.axis_plus),
+                "fraction_without": {k: _fl(v) for k, v in r.relaxed.items()},
+            }
+        v = self.verification
+        if v is not None:
+            out["verification"] = {
+                "fraction": _fl(v.fraction),
+                "vertices": int(v.reached.size),
+                "reached": int(np.sum(v.reached)),
+                "max_pose_error_mm": _fl(np.max(v.pose_error[:, 0]) * 1e3),
+                "max_pose_error_deg": _fl(np.degrees(np.max(v.pose_error[:, 1]))),
+                "max_cone_utilisation": _fl(np.max(v.cone_utilisation)),
+            }
         return out
 
 

@@ -138,6 +138,7 @@ class _OperatingProblem:
         n = g.shape[1] // contact_dim(model)
         mc, ni = contact_dim(model), normal_index(model)
         self.n, self.mc, self.ni = n, mc, ni
+        self.objective = HoldObjective(objective)
         self.c0 = cp.Parameter(n)  # F(P^k) − F'(P^k) P^k
         self.g0 = cp.Parameter(n)
         self.pk = cp.Parameter(n)
@@ -194,13 +195,13 @@ class _OperatingProblem:
             return cp.sum(fn) / w + reg
         iab = np.ones(n, bool) if area is None else ~np.isfinite(area)
         ref = float(np.max(np.where(iab, p_mid + p_scale, 1.0)))
-        t = cp.Variable()
+        t = cp.Variable()  # peak skin pressure / ref (O(1) for the solver)
         # skin pressure: the gauge pressure for an IAB, F_n / area for a passive support
-        cons = [t >= self.p[i] for i in np.flatnonzero(iab)]
+        cons = [t >= self.p[i] / ref for i in np.flatnonzero(iab)]
         if area is not None:
-            cons += [t >= fn[i] / area[i] for i in np.flatnonzero(~iab)]
+            cons += [t >= fn[i] / (area[i] * ref) for i in np.flatnonzero(~iab)]
         self.skin_cons = cons
-        return t / ref + reg
+        return t + reg
 
     def solve(self):
         with warnings.catch_warnings():
@@ -243,6 +244,7 @@ def _scp(
     n = prob.n
     p = np.clip(p_mid, p_lo, p_hi)
     trust = 0.5 * (p_hi - p_lo) + 1e-9
+    trust0 = trust.copy()
     last_step = np.zeros(n)
     status = "not-run"
     it = 0
@@ -270,7 +272,11 @@ def _scp(
         p_new = np.clip(np.asarray(prob.p.value), p_lo, p_hi)
         step = p_new - p
         flip = (step * last_step) < 0
-        trust = np.where(flip, 0.5 * trust, trust)
+        # halve on a reversal (oscillation), grow back after a steady step: a solver hiccup
+        # early on must not leave the trust region too small to reach the optimum
+        # (the first version's mid-range hold keeps its shrink-only rule, so its points stay)
+        grow = 1.0 if prob.objective == HoldObjective.MID_RANGE else 1.5
+        trust = np.where(flip, 0.5 * trust, np.minimum(grow * trust, trust0))
         last_step = step
         p = p_new
         if np.max(np.abs(step) / p_scale) < 1e-6:

@@ -24,9 +24,9 @@ from pydantic import Field
 
 from ..errors import InputError
 from .loader import file_sha256
+from .requirements import RequirementsBlock
 from .schema import (
     NAME_PATTERN,
-    CorrectionBox,
     Direction,
     MechanismSections,
     Point,
@@ -95,7 +95,10 @@ class MinQuality(_Strict):
     )
 
 
-class Requirements(_Strict):
+class Requirements(RequirementsBlock):
+    """The clinical requirements (:class:`~.requirements.RequirementsBlock`) plus what number
+    synthesis screens by."""
+
     dofs: list[Literal["x", "y", "z", "rx", "ry", "rz"]] = Field(
         default_factory=lambda: list(DOF_NAMES), description="DOFs the layout must control"
     )
@@ -105,9 +108,6 @@ class Requirements(_Strict):
         "limits, both, or neither",
     )
     min_quality: MinQuality = Field(default_factory=MinQuality)
-    correction_box: CorrectionBox | None = Field(
-        None, description="required correction box (default: the file's correction_box)"
-    )
     workspace: bool = Field(False, description="require the correction box to be reachable")
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .loader import LoadedLayout
+from .supports import with_supports
 
 
 def build_head(loaded: LoadedLayout):
@@ -120,6 +121,7 @@ def _mechanism_from(
         correction_box=np.array([box.translation_m] * 3 + [box.rotation_rad] * 3),
         valves=np.asarray(valves, dtype=int),
         iab_density_kg_m3=np.array([materials[t].density_kg_m3 for t in type_names]),
+        requirements=file_like.requirements.to_core(),
     )
 
 
@@ -129,7 +131,7 @@ def build_mechanism(loaded: LoadedLayout):
     contacts = build_contacts(loaded, head)
     L = loaded.layout
     ids, mounts, axes = iab_arrays(loaded)
-    return _mechanism_from(
+    mech = _mechanism_from(
         L.name,
         ids,
         mounts,
@@ -142,6 +144,7 @@ def build_mechanism(loaded: LoadedLayout):
         [i.valve for i in L.iabs],
         loaded.source,
     )
+    return with_supports(mech, L.supports, head, loaded.source)
 
 
 def build_site_mechanism(loaded_candidates, type_name: str | None = None):

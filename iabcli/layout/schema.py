@@ -15,6 +15,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, WithJsonSchema
 
+from .requirements import RequirementsBlock
+from .supports import SupportSpec
 from .units import KINDS, parse_quantity
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$"
@@ -236,6 +238,13 @@ class MechanismSections(_Strict):
     contact: Contact = Field(default_factory=Contact)
     pressure: PressureLimits
     correction_box: CorrectionBox = Field(default_factory=CorrectionBox)
+    requirements: RequirementsBlock = Field(
+        default_factory=RequirementsBlock,
+        description="what the clinic needs (docs/requirements.md)",
+    )
+    supports: list[SupportSpec] = Field(
+        default_factory=list, description="passive supports: headrest, cushion"
+    )
 
 
 class Layout(MechanismSections):

@@ -34,14 +34,19 @@ def problem_from_candidates(loaded: Any) -> SynthesisProblem:
     pos = {sid: i for i, sid in enumerate(ids)}
     mirror = np.array([pos[s.mirror] if s.mirror else i for i, s in enumerate(c.sites)])
     r = c.requirements
-    box = r.correction_box or c.correction_box
+    if r.correction_box is not None:
+        minus, plus = r.correction_box.minus_plus()
+        half = np.maximum(minus, plus)
+    else:
+        box = c.correction_box
+        half = np.array([box.translation_m] * 3 + [box.rotation_rad] * 3)
     req = Requirements(
         dofs=tuple(DOF_INDEX[d] for d in r.dofs),
         hold=r.hold,
         min_sigma_m=r.min_quality.sigma_min_mm * 1e-3,
         min_sigma_rad=math.radians(r.min_quality.sigma_min_deg),
         workspace=r.workspace,
-        correction_box=np.array([box.translation_m] * 3 + [box.rotation_rad] * 3),
+        correction_box=half,
     )
     sz = c.sizes
     return SynthesisProblem(
