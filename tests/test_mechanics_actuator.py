@@ -130,6 +130,6 @@ def test_sphere_head_contact_force_by_cap_equilibrium(full):
     # against a sphere the membrane wraps the head: F = P pi c^2 - 2 pi c t1 sin(psi_c) > P pi c^2
     m = full.membrane
     r = m.contact_state(np.array([6.0 * PSI]), np.array([0.02]), head_radius_m=0.08)
-    f, c = float(r["normal_force_n"][0]), float(r["contact_radius_m"][0])
+    f, c = float(r.normal_force_n[0]), float(r.contact_radius_m[0])
     assert f > 6.0 * PSI * math.pi * c**2
-    assert f == pytest.approx(float(r["rim_force_n"][0]), rel=3e-3)
+    assert f == pytest.approx(float(r.rim_force_n[0]), rel=3e-3)

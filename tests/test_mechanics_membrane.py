@@ -8,15 +8,11 @@ import numpy as np
 import pytest
 
 from iabcli.mechanics.energies import make_energy
-from iabcli.mechanics.membrane import (
-    ClampedMembrane,
-    InflationDomainError,
-    foppl_hencky_apex,
-    shoot_free_scalar,
-    solve_free_bvp,
-)
+from iabcli.mechanics.errors import InflationDomainError
+from iabcli.mechanics.membrane import ClampedMembrane
+from iabcli.mechanics.reference import foppl_hencky_apex, shoot_free_scalar, solve_free_bvp
+from iabcli.units import PSI_PA as PSI
 
-PSI = 6894.757293168361
 A, H = 0.0275, 0.0025
 warnings.filterwarnings("ignore", category=RuntimeWarning)
 
@@ -119,10 +115,10 @@ def test_unreinforced_limit_point_two_ways(nh):
 def test_ring_reinforced_default_is_stable_to_15psi(reinforced):
     assert reinforced.limit_point is None
     br = reinforced.free_branch
-    assert br["pressure_pa"][-1] >= 15 * PSI
-    sel = br["pressure_pa"] <= 15 * PSI
-    assert np.all(np.diff(br["apex_height_m"][sel]) > 0)
-    assert np.all(np.diff(br["pole_stretch"][sel]) > 0)
+    assert br.pressure_pa[-1] >= 15 * PSI
+    sel = br.pressure_pa <= 15 * PSI
+    assert np.all(np.diff(br.apex_height_m[sel]) > 0)
+    assert np.all(np.diff(br.pole_stretch[sel]) > 0)
 
 
 def test_inverse_queries_roundtrip(reinforced):

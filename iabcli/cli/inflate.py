@@ -275,7 +275,8 @@ def membrane(
     import numpy as np
 
     from ..mechanics.actuator import DEFAULT_RING_C4_PA
-    from ..mechanics.membrane import ClampedMembrane, InflationDomainError
+    from ..mechanics.errors import InflationDomainError
+    from ..mechanics.membrane import ClampedMembrane
 
     a = _positive(radius, "length", "--radius")
     h_wall = _positive(thickness, "length", "--thickness")
@@ -341,20 +342,20 @@ def membrane(
             cs = mem.contact_state(pts_p, pts_s)
         except InflationDomainError as exc:
             raise InputError(str(exc), key="--standoff") from None
-        f = cs["normal_force_n"]
+        f = cs.normal_force_n
         rec.update(
             {
                 "standoff_m": s,
-                "in_contact": bool(cs["in_contact"][0]),
-                "contact_radius_m": float(cs["contact_radius_m"][0]),
+                "in_contact": bool(cs.in_contact[0]),
+                "contact_radius_m": float(cs.contact_radius_m[0]),
                 "normal_force_n": float(f[0]),
                 "normal_stiffness_n_per_m": (
                     float(-(f[3] - f[4]) / (2 * ds))
-                    if cs["in_contact"][3] and cs["in_contact"][4]
+                    if cs.in_contact[3] and cs.in_contact[4]
                     else 0.0
                 ),
                 "force_gain_n_per_pa": float((f[1] - f[2]) / (2 * dp))
-                if cs["in_contact"][0]
+                if cs.in_contact[0]
                 else 0.0,
                 "touch_pressure_pa": _touch(mem, s),
             }
@@ -398,7 +399,7 @@ def membrane(
 def _touch(mem, s: float):
     import numpy as np
 
-    from ..mechanics.membrane import InflationDomainError
+    from ..mechanics.errors import InflationDomainError
 
     try:
         return float(mem.free_state(apex_height_m=np.array([s])).pressure_pa[0])
@@ -414,7 +415,7 @@ def _plot_membrane(mem, rec, path: Path) -> None:
 
     br = mem.free_branch
     fig, ax = plt.subplots(figsize=(6, 4))
-    ax.plot(1e3 * br["apex_height_m"], br["pressure_pa"] / 1e3, label="free inflation")
+    ax.plot(1e3 * br.apex_height_m, br.pressure_pa / 1e3, label="free inflation")
     ax.plot([1e3 * rec["apex_height_m"]], [rec["pressure_pa"] / 1e3], "o", label="state")
     if rec["limit_pressure_pa"] is not None:
         ax.axhline(rec["limit_pressure_pa"] / 1e3, ls="--", color="gray", label="limit pressure")

@@ -30,9 +30,10 @@ from functools import cached_property, lru_cache
 import numpy as np
 from scipy import interpolate
 
+from ..units import PSI_PA
 from .energies import StrainEnergy
-from .membrane import DEFAULT_RING_CORE_FRACTION, ClampedMembrane
-from .sphere import InflationDomainError
+from .errors import InflationDomainError, SolverError
+from .membrane import DEFAULT_RING_CORE_FRACTION, ClampedMembrane, ContactState, GasVolume
 
 __all__ = [
     "DEFAULT_PRESSURE_RANGE_PA",
@@ -44,10 +45,8 @@ __all__ = [
     "tabulated_actuator",
 ]
 
-PSI = 6894.757293168361
-
 #: Default tabulated pressure range (Pa gauge): 0.3 psi to 16 psi, covering the 3--15 psi band.
-DEFAULT_PRESSURE_RANGE_PA = (0.3 * PSI, 16.0 * PSI)
+DEFAULT_PRESSURE_RANGE_PA = (0.3 * PSI_PA, 16.0 * PSI_PA)
 
 #: Default ring stiffness C4 (Pa) of the fabric reinforcement. Basis: a polyester ring fabric
 #: (in-plane tensile modulus ~40 MPa) taking 0.5 mm of the 2.5 mm wall (fraction 0.2), the
@@ -60,39 +59,6 @@ DEFAULT_RING_C4_PA = 1.0e6
 
 class ActuatorDomainError(InflationDomainError):
     """A (pressure, standoff) outside the actuator model's documented domain."""
-
-
-@dataclass(frozen=True)
-class ContactState:
-    """Solved contact states (arrays of the broadcast request shape).
-
-    Attributes
-    ----------
-    pressure_pa, standoff_m
-        The request.
-    normal_force_n
-        Force on the head along the IAB axis (N); 0 out of contact.
-    contact_radius_m
-        Deformed patch radius ``c`` (m); 0 out of contact.
-    pole_stretch, contact_fraction
-        Solution parameters (stretch at the pole; patch reference radius over ``a``).
-    rim_force_n
-        The same force from the clamp reaction (equilibrium check).
-    volume_m3
-        Enclosed volume (m^3).
-    in_contact
-        Boolean mask.
-    """
-
-    pressure_pa: np.ndarray
-    standoff_m: np.ndarray
-    normal_force_n: np.ndarray
-    contact_radius_m: np.ndarray
-    pole_stretch: np.ndarray
-    contact_fraction: np.ndarray
-    rim_force_n: np.ndarray
-    volume_m3: np.ndarray
-    in_contact: np.ndarray
 
 
 def _check_pressure(p, lo, hi):
@@ -127,7 +93,7 @@ class _TableBuilder:
                 f"{lim.stretch:.4g}), below the required maximum pressure {p_hi:.6g} Pa; add ring "
                 f"reinforcement (ring_c4) or lower the pressure range"
             )
-        top = membrane.free_branch["pressure_pa"][-1]
+        top = membrane.free_branch.pressure_pa[-1]
         if top < p_hi:
             raise ActuatorDomainError(
                 f"free inflation is solved only up to {top:.6g} Pa (the IAB "
@@ -146,12 +112,12 @@ class _TableBuilder:
         col = lambda v, f: np.concatenate([f[:, None], v], axis=1)  # noqa: E731
         zeros = np.zeros(self.p.size)
         return {
-            "s": col(sw["standoff_m"], self.h),
-            "force": col(sw["normal_force_n"], zeros),
-            "crad": col(sw["contact_radius_m"], zeros),
-            "vol": col(sw["volume_m3"], self.vol_free),
-            "rim": col(sw["rim_force_n"], zeros),
-            "lam": col(sw["pole_stretch"], self.lam_free),
+            "s": col(sw.standoff_m, self.h),
+            "force": col(sw.normal_force_n, zeros),
+            "crad": col(sw.contact_radius_m, zeros),
+            "vol": col(sw.volume_m3, self.vol_free),
+            "rim": col(sw.rim_force_n, zeros),
+            "lam": col(sw.pole_stretch, self.lam_free),
             "x": np.broadcast_to(self.x, (self.p.size, self.x.size)),
         }
 
@@ -252,13 +218,13 @@ class TabulatedActuator:
             f = t["force"][i]
             j = int(np.argmax(f))
             if np.any(np.diff(u[i, : j + 1]) >= 0.0):
-                raise RuntimeError(
+                raise SolverError(
                     "standoff is not monotone in the contact patch size; the "
                     "table cannot be built for this IAB"
                 )
             ends.append(j)
         if min(ends) < 4:
-            raise RuntimeError(
+            raise SolverError(
                 "the contact force stops growing right after touch; the table "
                 "cannot be built for this IAB"
             )
@@ -271,8 +237,8 @@ class TabulatedActuator:
         for i in range(b.p.size):
             j = ends[i] + 1
             ui = u[i, :j][::-1]
-            for k in fields:
-                fields[k][i] = interpolate.CubicSpline(ui, np.asarray(t[k])[i, :j][::-1])(ug)
+            for k, row in fields.items():
+                row[i] = interpolate.CubicSpline(ui, np.asarray(t[k])[i, :j][::-1])(ug)
         lp = np.log(b.p)
         fs = mem.force_scale_n
         spl = lambda v: interpolate.RectBivariateSpline(lp, ug, v, kx=3, ky=3)  # noqa: E731
@@ -377,6 +343,36 @@ class TabulatedActuator:
         out = self._ev(self._vol, lp, np.minimum(u, 1.0 - 1e-12)) * self.membrane.radius_m**3
         return out
 
+    def gas_volume(self, pressure_pa, standoff_m) -> GasVolume:
+        """Enclosed gas volume and its pressure derivative at fixed standoff (tabulated).
+
+        Parameters
+        ----------
+        pressure_pa, standoff_m : array_like
+            Broadcast together; the standoff may exceed the free apex height (then the volume is
+            the free volume ``V(P)``).
+
+        Returns
+        -------
+        GasVolume
+            ``volume_m3`` and ``dvolume_dpressure_m3_per_pa`` (m^3/Pa) of the broadcast shape.
+
+        Notes
+        -----
+        With the table's variables ``V(ln P, u)``, ``u = s / h(P)``: in contact
+        ``dV/dP = (V_lnP - V_u u dln h/dln P) / P``; free (``u >= 1``, the ``u = 1`` column)
+        ``dV/dP = V_lnP / P``. Same interface as :meth:`ClampedMembrane.gas_volume`.
+        """
+        p, s, lp, _h, u = self._prep(pressure_pa, standoff_m)
+        a3 = self.membrane.radius_m**3
+        inside = u < 1.0
+        uc = np.minimum(u, 1.0 - 1e-12)
+        v = self._vol.ev(lp, uc) * a3
+        v_lp = self._vol.ev(lp, uc, dx=1) * a3
+        v_u = np.where(inside, self._vol.ev(lp, uc, dy=1), 0.0) * a3
+        dv = (v_lp - v_u * u * self._h(lp, 1)) / p
+        return GasVolume(p, s, np.asarray(v), np.asarray(dv), inside)
+
     def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
         """``k_n = -dF_n/ds`` at fixed pressure (N/m), 0 before touching."""
         _p, _s, lp, h, u = self._prep(pressure_pa, standoff_m)
@@ -478,20 +474,9 @@ class MembraneActuator:
             np.asarray(pressure_pa, dtype=float), np.asarray(standoff_m, dtype=float)
         )
         try:
-            r = self.membrane.contact_state(p, s, self.head_radius_m)
+            return self.membrane.contact_state(p, s, self.head_radius_m)
         except InflationDomainError as exc:
             raise ActuatorDomainError(str(exc)) from None
-        return ContactState(
-            p,
-            s,
-            r["normal_force_n"],
-            r["contact_radius_m"],
-            r["pole_stretch"],
-            r["contact_fraction"],
-            r["rim_force_n"],
-            r["volume_m3"],
-            r["in_contact"],
-        )
 
     def normal_force_n(self, pressure_pa, standoff_m):
         """Normal force (N), exact solve."""

@@ -25,8 +25,9 @@ import numpy as np
 from scipy import optimize
 
 from .energies import StrainEnergy, StrainEnergyError, make_energy
+from .errors import InflationDomainError, SolverError
 from .membrane import _EPS, DEFAULT_RING_CORE_FRACTION, ClampedMembrane
-from .sphere import InflationDomainError
+from .numerics import FloatArray
 
 __all__ = [
     "FIT_PARAMETERS",
@@ -162,55 +163,71 @@ class _Forward:
             fp[jf] = self._contact(m, d.pressure_pa[jf], d.standoff_m[jf])
         return hp, fp
 
-    def _free(self, m, p):
+    def _free(self, m: ClampedMembrane, p: FloatArray) -> FloatArray:
         pbar = p / m.pressure_scale_pa
         z = np.zeros(p.size)
         if self.cache_free is not None:
             C, F, nrm = m._collocate(pbar, z, z, *self.cache_free)
             if np.all(nrm <= 1e-9):
                 self.cache_free = (C, F)
-                return m._collocation_outputs(pbar, z, z, C, F)["height"] * m.radius_m
+                out: FloatArray = m._outputs(pbar, z, z, C, F).height * m.radius_m
+                return out
         st = m.free_state(pressure_pa=p)  # full continuation (raises above a limit point)
-        C, F, _ = m._solve_free_at(pbar)
+        C, F, _ = m.solve_free(pbar)
         self.cache_free = (C, F)
         return st.apex_height_m
 
-    def _contact(self, m, p, s):
+    def _contact(self, m: ClampedMembrane, p: FloatArray, s: FloatArray) -> FloatArray:
         pbar = p / m.pressure_scale_pa
         kh = np.zeros(p.size)
         target = s / m.radius_m
         if self.cache_contact is not None:
-            xc, C, F = self.cache_contact
             try:
-                x0 = xc.copy()
-                C0, F0, n0 = m._collocate(pbar, x0, kh, C, F)
-                if np.all(n0 <= 1e-9):
-                    f0 = m._collocation_outputs(pbar, x0, kh, C0, F0)["height"] - target
-                    x1 = np.clip(x0 * (1.0 + 1e-3) + 1e-4, _EPS * 10, 0.97)
-                    for _ in range(12):
-                        contact, xk, xf = m._meshes(x0)
-                        prof = m._profile_of(xk, xf, C0, F0, contact)
-                        Cg, Fg = m._transfer(prof, x1, kh)
-                        C1, F1, n1 = m._collocate(pbar, x1, kh, Cg, Fg)
-                        if np.any(n1 > 1e-9):
-                            raise RuntimeError
-                        out = m._collocation_outputs(pbar, x1, kh, C1, F1)
-                        f1 = out["height"] - target
-                        if np.all(np.abs(f1) <= 1e-9):
-                            self.cache_contact = (x1, C1, F1)
-                            return out["force"] * m.force_scale_n
-                        with np.errstate(divide="ignore", invalid="ignore"):
-                            x2 = np.where(f1 != f0, x1 - f1 * (x1 - x0) / (f1 - f0), x1)
-                        x2 = np.clip(np.where(np.isfinite(x2), x2, x1), 0.5 * x1, 0.97)
-                        x0, f0, C0, F0, x1 = x1, f1, C1, F1, x2
-            except (RuntimeError, ValueError):
-                pass
-        r = m.contact_state(p, s, return_solution=True)
-        if not np.all(r["in_contact"]):
+                got = self._contact_secant(m, pbar, kh, target, *self.cache_contact)
+            except (SolverError, ValueError):
+                got = None
+            if got is not None:
+                return got
+        r = m.contact_state(p, s)
+        if not np.all(r.in_contact) or r.warm_start is None:
             raise InflationDomainError("a force row's standoff is above the free apex height")
-        _idx, xc, C, F = r["_solution"]
-        self.cache_contact = (xc, C, F)
-        return r["normal_force_n"]
+        w = r.warm_start
+        self.cache_contact = (w.contact_fraction, w.nodes_contact, w.nodes_free)
+        return r.normal_force_n
+
+    def _contact_secant(
+        self,
+        m: ClampedMembrane,
+        pbar: FloatArray,
+        kh: FloatArray,
+        target: FloatArray,
+        xc: FloatArray,
+        C: FloatArray,
+        F: FloatArray,
+    ) -> FloatArray | None:
+        """Forces from the previous parameter set's solutions by a secant iteration on the
+        patch fraction (``None`` when it does not converge: the caller solves from scratch)."""
+        x0 = xc.copy()
+        C0, F0, n0 = m._collocate(pbar, x0, kh, C, F)
+        if not np.all(n0 <= 1e-9):
+            return None
+        f0 = m._outputs(pbar, x0, kh, C0, F0).height - target
+        x1 = np.clip(x0 * (1.0 + 1e-3) + 1e-4, _EPS * 10, 0.97)
+        for _ in range(12):
+            C1, F1, n1 = m._solve_contact_from(m._profile_at(x0, C0, F0), pbar, x1, kh)
+            if np.any(n1 > 1e-9):
+                return None
+            out = m._outputs(pbar, x1, kh, C1, F1)
+            f1 = out.height - target
+            if np.all(np.abs(f1) <= 1e-9):
+                self.cache_contact = (x1, C1, F1)
+                force: FloatArray = out.force * m.force_scale_n
+                return force
+            with np.errstate(divide="ignore", invalid="ignore"):
+                x2 = np.where(f1 != f0, x1 - f1 * (x1 - x0) / (f1 - f0), x1)
+            x2 = np.clip(np.where(np.isfinite(x2), x2, x1), 0.5 * x1, 0.97)
+            x0, f0, C0, F0, x1 = x1, f1, C1, F1, x2
+        return None
 
 
 def _quality(meas, pred):

@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import MechanicsError
+
 __all__ = [
     "CHECK_MAX_STRETCH",
     "MODELS",
@@ -42,7 +44,7 @@ MODELS = ("neo-hookean", "mooney-rivlin", "yeoh", "ogden")
 CHECK_MAX_STRETCH = 6.0
 
 
-class StrainEnergyError(ValueError):
+class StrainEnergyError(MechanicsError):
     """An invalid strain-energy parameter set (the loader / CLI adds the location)."""
 
 

@@ -21,6 +21,7 @@ import numpy as np
 from scipy import integrate, optimize
 
 from .energies import StrainEnergy
+from .errors import InflationDomainError
 
 __all__ = [
     "InflationDomainError",
@@ -43,10 +44,6 @@ def _gauss_rule(half_width):
 
 #: Largest inner stretch the sphere model considers (beyond it any elastomer has ruptured).
 MAX_INNER_STRETCH = 100.0
-
-
-class InflationDomainError(ValueError):
-    """A request outside the model's domain (above the limit point, stretch < 1, ...)."""
 
 
 @dataclass(frozen=True)
