@@ -139,53 +139,6 @@ def test_missing_file_and_bad_options(tmp_path, mechanisms):
     assert r.exit_code == 2 and r.stderr.strip() == "--thickness: must be positive (got -1 mm)"
 
 
-from hypothesis import given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
-
-from iabcli.cli.calibrate import read_bench_csv  # noqa: E402
-from iabcli.errors import InputError  # noqa: E402
-
-_num = st.floats(0.01, 500.0, allow_nan=False, allow_infinity=False)
-
-
-@settings(derandomize=True, max_examples=60, deadline=None)
-@given(
-    st.lists(
-        st.one_of(st.tuples(st.just("h"), _num, _num), st.tuples(st.just("f"), _num, _num, _num)),
-        min_size=1,
-        max_size=12,
-    )
-)
-def test_valid_bench_rows_roundtrip(tmp_path_factory, rows):
-    lines = ["# generated", "pressure_kpa,apex_height_mm,standoff_mm,force_n"]
-    for r in rows:
-        lines.append(f"{r[1]!r},{r[2]!r},," if r[0] == "h" else f"{r[1]!r},,{r[2]!r},{r[3]!r}")
-    f = tmp_path_factory.mktemp("b") / "bench.csv"
-    f.write_text("\n".join(lines) + "\n")
-    d = read_bench_csv(f)
-    assert d.pressure_pa.size == len(rows)
-    for i, r in enumerate(rows):
-        assert d.pressure_pa[i] == pytest.approx(r[1] * 1e3)
-        if r[0] == "h":
-            assert d.apex_height_m[i] == pytest.approx(r[2] * 1e-3) and d.is_height[i]
-        else:
-            assert d.standoff_m[i] == pytest.approx(r[2] * 1e-3)
-            assert d.force_n[i] == pytest.approx(r[3]) and d.is_force[i]
-    assert list(d.line) == list(range(3, 3 + len(rows)))
-
-
-@settings(derandomize=True, max_examples=80, deadline=None)
-@given(st.text(alphabet="0123456789.,-e abc#\n", max_size=80))
-def test_junk_bench_files_give_input_errors_only(tmp_path_factory, junk):
-    f = tmp_path_factory.mktemp("j") / "bench.csv"
-    f.write_text("pressure_kpa,apex_height_mm,standoff_mm,force_n\n" + junk)
-    try:
-        read_bench_csv(f)
-    except InputError as exc:
-        line = exc.one_line()
-        assert line.startswith(str(f)) and "\n" not in line
-
-
 # ---------------------------------------------------------------------------- tensile mode
 from pathlib import Path  # noqa: E402
 

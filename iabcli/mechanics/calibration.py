@@ -25,15 +25,20 @@ import numpy as np
 from scipy import optimize
 
 from .energies import StrainEnergy, StrainEnergyError, make_energy
-from .errors import InflationDomainError, SolverError
+from .errors import CalibrationError, InflationDomainError, SolverError
 from .membrane import _EPS, DEFAULT_RING_CORE_FRACTION, ClampedMembrane
 from .numerics import FloatArray
 
 __all__ = [
     "FIT_PARAMETERS",
+    "MAX_OGDEN_TERMS",
+    "BenchCalibration",
     "BenchData",
     "CalibrationResult",
+    "TensileCalibration",
     "UniaxialFit",
+    "calibrate_bench",
+    "calibrate_tensile",
     "fit_bench",
     "fit_uniaxial",
     "predict_bench",
@@ -293,7 +298,9 @@ def fit_bench(
         Unknown model, too few rows, or a starting set the model cannot evaluate.
     """
     if model not in FIT_PARAMETERS:
-        raise ValueError(f"unknown model {model!r} (expected one of {', '.join(FIT_PARAMETERS)})")
+        raise CalibrationError(
+            f"unknown model {model!r} (expected one of {', '.join(FIT_PARAMETERS)})"
+        )
     names = list(FIT_PARAMETERS[model])
     defaults = {
         "mu": 7.2e4 if model == "neo-hookean" else 3.5e4,
@@ -305,11 +312,11 @@ def fit_bench(
     }
     start = {k: float((initial or {}).get(k, defaults[k])) for k in names}
     if any(not v > 0 for v in start.values()):
-        raise ValueError("starting constants must be positive (they are fitted in log-space)")
+        raise CalibrationError("starting constants must be positive (they are fitted in log-space)")
     n_par = len(names) + (1 if fit_ring else 0)
     nh, nf = int(data.is_height.sum()), int(data.is_force.sum())
     if nh + nf < n_par + 1:
-        raise ValueError(
+        raise CalibrationError(
             f"{nh + nf} measurement rows cannot determine {n_par} parameters "
             f"(expected at least {n_par + 1})"
         )
@@ -341,7 +348,7 @@ def fit_bench(
 
     r0 = residuals(theta0)
     if np.all(r0 == big):
-        raise ValueError(
+        raise CalibrationError(
             "the model cannot be evaluated at the starting parameters (snap-through "
             "or no contact); give other starting constants"
         )
@@ -619,26 +626,28 @@ def fit_uniaxial(
     Validity for inflation: :func:`make_energy` on the fitted set.
     """
     if model not in FIT_PARAMETERS:
-        raise ValueError(f"unknown model {model!r} (expected one of {', '.join(FIT_PARAMETERS)})")
+        raise CalibrationError(
+            f"unknown model {model!r} (expected one of {', '.join(FIT_PARAMETERS)})"
+        )
     if model == "ogden":
         if not (isinstance(terms, (int, np.integer)) and 1 <= terms <= MAX_OGDEN_TERMS):
-            raise ValueError(f"ogden terms must be 1 to {MAX_OGDEN_TERMS} (got {terms!r})")
+            raise CalibrationError(f"ogden terms must be 1 to {MAX_OGDEN_TERMS} (got {terms!r})")
     elif terms != 1:
-        raise ValueError(f"terms applies to ogden only (got {terms} for {model})")
+        raise CalibrationError(f"terms applies to ogden only (got {terms} for {model})")
     lam_all = np.asarray(stretch, dtype=float)
     y_all = np.asarray(nominal_stress_pa, dtype=float)
     if lam_all.ndim != 1 or lam_all.shape != y_all.shape:
-        raise ValueError(
+        raise CalibrationError(
             f"stretch and stress must be 1-D arrays of one length (got shapes "
             f"{lam_all.shape} and {y_all.shape})"
         )
     if not (np.all(np.isfinite(lam_all)) and np.all(np.isfinite(y_all))):
-        raise ValueError("stretch and stress must be finite")
+        raise CalibrationError("stretch and stress must be finite")
     if np.any(lam_all <= 0):
-        raise ValueError(f"stretch must be positive (got {float(lam_all.min()):.6g})")
+        raise CalibrationError(f"stretch must be positive (got {float(lam_all.min()):.6g})")
     w_all = np.ones_like(lam_all) if weights is None else np.asarray(weights, dtype=float)
     if w_all.shape != lam_all.shape or not np.all(np.isfinite(w_all)) or np.any(w_all < 0):
-        raise ValueError("weights must be finite, non-negative and one per point")
+        raise CalibrationError("weights must be finite, non-negative and one per point")
     sel = np.ones(lam_all.shape, bool) if max_stretch is None else lam_all <= float(max_stretch)
     sel &= w_all > 0
     lam, y, w = lam_all[sel], y_all[sel], w_all[sel]
@@ -646,7 +655,7 @@ def fit_uniaxial(
     k = len(names)
     if lam.size < k + 1:
         limit = "" if max_stretch is None else f" up to stretch {float(max_stretch):g}"
-        raise ValueError(
+        raise CalibrationError(
             f"{lam.size} points{limit} cannot determine {k} constants of {model} "
             f"(expected at least {k + 1})"
         )
@@ -720,4 +729,188 @@ def fit_uniaxial(
         bool(sol.success),
         int(sol.nfev),
         str(sol.message),
+    )
+
+
+# ---------------------------------------------------------------------------- workflows
+@dataclass(frozen=True)
+class BenchCalibration:
+    """The result of :func:`calibrate_bench` (the ``iab calibrate BENCH.csv`` workflow).
+
+    Attributes
+    ----------
+    type_name
+        Name of the IAB type the fit describes.
+    source_file, source_sha256
+        Provenance of the bench data (as given by the caller; recorded, not read).
+    radius_m, thickness_m
+        The tested IAB's disc radius and wall thickness (m).
+    ring_fitted
+        Whether the ring stiffness was fitted (else held at its start value).
+    fit
+        The least-squares result.
+    data
+        The bench measurements fitted.
+    """
+
+    type_name: str
+    source_file: str
+    source_sha256: str
+    radius_m: float
+    thickness_m: float
+    ring_fitted: bool
+    fit: CalibrationResult
+    data: BenchData
+
+    def as_record(self, output: str | None = None) -> dict[str, object]:
+        """The JSON record of ``iab calibrate`` (``output``: the entry file written, if any)."""
+        res = self.fit
+        return {
+            "type": self.type_name,
+            "bench_file": self.source_file,
+            "bench_sha256": self.source_sha256,
+            "radius_m": self.radius_m,
+            "thickness_m": self.thickness_m,
+            "model": res.model,
+            "params": res.params,
+            "ring_c4_pa": res.ring_c4_pa,
+            "ring_fitted": self.ring_fitted,
+            "std_errors": res.std_errors,
+            "n_height": res.n_height,
+            "n_force": res.n_force,
+            "rmse_height_m": res.rmse_height_m,
+            "rmse_force_n": res.rmse_force_n,
+            "r2_height": res.r2_height,
+            "r2_force": res.r2_force,
+            "evaluations": res.nfev,
+            "converged": res.success,
+            "message": res.message,
+            "output": output,
+        }
+
+
+def calibrate_bench(
+    data: BenchData,
+    type_name: str,
+    radius_m: float,
+    thickness_m: float,
+    *,
+    model: str = "ogden",
+    ring_c4_pa: float = 1.0e6,
+    fit_ring: bool = True,
+    source_file: str = "",
+    source_sha256: str = "",
+) -> BenchCalibration:
+    """Fit an IAB type's material and rings to bench data (:func:`fit_bench`) and package it.
+
+    Raises
+    ------
+    CalibrationError
+        Too few rows, an unknown model, or a start the model cannot evaluate.
+    SolverError
+        The membrane solver fails at the fitted parameters.
+    """
+    res = fit_bench(
+        data, radius_m, thickness_m, model=model, ring_c4_pa=ring_c4_pa, fit_ring=fit_ring
+    )
+    return BenchCalibration(
+        type_name, source_file, source_sha256, radius_m, thickness_m, fit_ring, res, data
+    )
+
+
+@dataclass(frozen=True)
+class TensileCalibration:
+    """The result of :func:`calibrate_tensile` (the ``iab calibrate --tensile`` workflow).
+
+    Attributes
+    ----------
+    material_name
+        Name of the materials entry the fit describes.
+    source_file, source_sha256, source_format, source_columns, n_rows
+        Provenance of the curve (as given by the caller; recorded, not read).
+    max_strain
+        Engineering-strain cap of the fitted points, or ``None`` (all points).
+    fit
+        The least-squares result.
+    stretch, nominal_stress_pa : ndarray, shape (n_rows,)
+        The whole curve (fitted and not).
+    """
+
+    material_name: str
+    source_file: str
+    source_sha256: str
+    source_format: str
+    source_columns: tuple[str, ...]
+    n_rows: int
+    max_strain: float | None
+    fit: UniaxialFit
+    stretch: FloatArray
+    nominal_stress_pa: FloatArray
+
+    def as_record(self, output: str | None = None) -> dict[str, object]:
+        """The JSON record of ``iab calibrate --tensile`` (``output``: the entry written)."""
+        fit = self.fit
+        return {
+            "material": self.material_name,
+            "tensile_file": self.source_file,
+            "tensile_sha256": self.source_sha256,
+            "format": self.source_format,
+            "columns": list(self.source_columns),
+            "model": fit.model,
+            "terms": fit.terms,
+            "params": fit.params,
+            "std_errors": fit.std_errors,
+            "max_strain": self.max_strain,
+            "stretch_range": list(fit.stretch_range),
+            "n_points": fit.n_points,
+            "n_rows": self.n_rows,
+            "rmse_pa": fit.rmse_pa,
+            "r2": fit.r2,
+            "valid_for_inflation": fit.valid_for_inflation,
+            "invalid_reason": fit.invalid_reason,
+            "evaluations": fit.nfev,
+            "converged": fit.converged,
+            "message": fit.message,
+            "output": output if fit.valid_for_inflation else None,
+        }
+
+
+def calibrate_tensile(
+    stretch: FloatArray,
+    nominal_stress_pa: FloatArray,
+    material_name: str,
+    *,
+    model: str = "ogden",
+    terms: int = 1,
+    max_strain: float | None = None,
+    source_file: str = "",
+    source_sha256: str = "",
+    source_format: str = "plain",
+    source_columns: tuple[str, ...] = (),
+) -> TensileCalibration:
+    """Fit a strain energy to a uniaxial curve (:func:`fit_uniaxial`) and package it.
+
+    Raises
+    ------
+    CalibrationError
+        Unknown model, bad ``terms``, or too few points below the strain cap.
+    """
+    fit = fit_uniaxial(
+        stretch,
+        nominal_stress_pa,
+        model,
+        max_stretch=None if max_strain is None else 1.0 + max_strain,
+        terms=terms,
+    )
+    return TensileCalibration(
+        material_name,
+        source_file,
+        source_sha256,
+        source_format,
+        tuple(source_columns),
+        int(np.asarray(stretch).size),
+        max_strain,
+        fit,
+        np.asarray(stretch, dtype=float),
+        np.asarray(nominal_stress_pa, dtype=float),
     )

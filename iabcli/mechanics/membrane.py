@@ -1318,7 +1318,7 @@ class ClampedMembrane:
         p, s = p.ravel().copy(), s.ravel().copy()
         self.check_free_pressure(p)
         if not np.all(np.isfinite(s)) or np.any(s <= 0.0):
-            raise InflationDomainError("standoff must be finite and > 0")
+            raise InflationDomainError("standoff must be finite and > 0", quantity="standoff")
         n = p.size
         free = self.free_state(pressure_pa=p)
         inside = s < free.apex_height_m
@@ -1389,7 +1389,8 @@ class ClampedMembrane:
                 a_[keep] = b_[keep]
         if np.any(np.isnan(x_hi)):
             raise InflationDomainError(
-                "standoff too small: the IAB would be flattened over more than 95% of its radius"
+                "standoff too small: the IAB would be flattened over more than 95% of its radius",
+                quantity="standoff",
             )
         # Illinois on the patch fraction, every member iterated until all have converged;
         # guesses from the profile on the bracket's small-patch side

@@ -288,7 +288,7 @@ class SphereShell:
     def state(self, *, pressure_pa=None, inner_stretch=None) -> SphereState:
         """The inflated state for a pressure or an inner stretch (exactly one; arrays ok)."""
         if (pressure_pa is None) == (inner_stretch is None):
-            raise ValueError("give exactly one of pressure_pa, inner_stretch")
+            raise InflationDomainError("give exactly one of pressure_pa, inner_stretch")
         if inner_stretch is not None:
             la = np.asarray(inner_stretch, dtype=float)
             if not np.all(np.isfinite(la)) or np.any(la < 1.0):
