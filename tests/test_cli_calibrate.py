@@ -325,3 +325,31 @@ def test_tensile_bad_input_one_line_exit_2(tmp_path, mechanisms, args, message):
     assert r.exit_code == 2, r.stdout
     assert r.stderr.strip() == message.format(**names)
     assert not out.exists()
+
+
+def test_bench_fit_solver_failure_is_one_line(monkeypatch, mechanisms):
+    # the membrane solver fails at the fitted parameters (after a short least-squares run)
+    from iabcli.mechanics import calibration
+    from iabcli.mechanics.errors import SolverError
+
+    real_lsq = calibration.optimize.least_squares
+    done = []
+
+    def short_lsq(*args, **kw):
+        out = real_lsq(*args, **{**kw, "max_nfev": 1})
+        done.append(True)
+        return out
+
+    real_predict = calibration._Forward.predict
+
+    def predict(self, energy, c4):
+        if done:
+            raise SolverError("membrane contact did not converge (patch iteration)")
+        return real_predict(self, energy, c4)
+
+    monkeypatch.setattr(calibration.optimize, "least_squares", short_lsq)
+    monkeypatch.setattr(calibration._Forward, "predict", predict)
+    bench = str(mechanisms / "bench" / "dome-275-bench.csv")
+    r = runner.invoke(app, ["calibrate", bench, "--type", "t", "--json"])
+    assert r.exit_code == 1 and r.stdout == ""
+    assert r.stderr.strip() == "iab: membrane contact did not converge (patch iteration)"

@@ -6,6 +6,7 @@ import json
 import math
 import warnings
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -243,3 +244,74 @@ def test_human_summary_mentions_the_limit_point():
     r = run([*SPHERE, "--material", "dragon-skin-10", "--pressure", "1 psi"])
     assert r.exit_code == 0
     assert "limit point   7.9046 kPa (1.146 psi)" in r.stdout
+
+
+# ---------------------------------------------------------------------------- solver failures
+# Every mechanics solver the inflate commands use, driven to failure: one line "iab: ...",
+# exit 1, no traceback (issue 12).
+def _one_line_runtime_fault(r, starts):
+    assert r.exit_code == 1, (r.exit_code, r.stdout, r.stderr)
+    err = r.stderr.strip()
+    assert "\n" not in err and "Traceback" not in err and r.stdout == ""
+    assert err.startswith(f"iab: {starts}"), err
+
+
+def test_soft_disc_with_stiff_rings_fails_in_one_line():
+    r = run(
+        [
+            "inflate",
+            "membrane",
+            "--radius",
+            "1",
+            "--thickness",
+            "0.01",
+            "--c10",
+            "0.5",
+            "--pole-stretch",
+            "1.2",
+        ]
+    )
+    _one_line_runtime_fault(r, "free inflation: the collocation solver did not start")
+
+
+def _failing_newton(monkeypatch, fails):
+    """Make ClampedMembrane's collocation Newton report no convergence where ``fails(pbar, xc,
+    maxit)`` says so (the solution is returned unchanged, the residual norm infinite)."""
+    from iabcli.mechanics.membrane import ClampedMembrane
+
+    real = ClampedMembrane._collocate
+
+    def collocate(self, pbar, xc, khead, C, F, tol=1e-10, maxit=40):
+        C2, F2, nrm = real(self, pbar, xc, khead, C, F, tol, maxit)
+        bad = fails(np.asarray(pbar, float), np.asarray(xc, float), maxit)
+        return C2, F2, np.where(bad, np.inf, nrm)
+
+    monkeypatch.setattr(ClampedMembrane, "_collocate", collocate)
+
+
+CONTACT = [*MEMBRANE, "--material", "dragon-skin-10", "--pressure", "6 psi", "--standoff", "2 cm"]
+
+
+def test_free_solve_failure_is_one_line(monkeypatch):
+    # the branch scan (maxit 25) and its start (tiny pressure) succeed; the solve at 6 psi fails
+    _failing_newton(monkeypatch, lambda p, x, it: (it == 40) & (p > 1e-3) & (x == 0))
+    _one_line_runtime_fault(run(CONTACT), "free inflation did not converge at 41368.5 Pa")
+
+
+def test_patch_growth_failure_is_one_line(monkeypatch):
+    _failing_newton(monkeypatch, lambda p, x, it: x > 0)
+    _one_line_runtime_fault(
+        run(CONTACT), "membrane contact did not converge while growing the patch at 41368.5 Pa"
+    )
+
+
+def test_patch_iteration_failure_is_one_line(monkeypatch):
+    steps = np.concatenate([np.linspace(0.03, 0.3, 10), np.linspace(0.33, 0.95, 21)])
+    grid = np.concatenate([steps, 0.5 * (steps[1:] + steps[:-1]), [0.5 * steps[0]]])
+
+    def fails(p, x, it):
+        on_grid = np.isclose(x[:, None], grid[None, :], rtol=0, atol=1e-12).any(axis=1)
+        return (x > 0) & ~on_grid
+
+    _failing_newton(monkeypatch, fails)
+    _one_line_runtime_fault(run(CONTACT), "membrane contact did not converge (patch iteration)")

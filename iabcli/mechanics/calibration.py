@@ -220,7 +220,7 @@ class _Forward:
         x1 = np.clip(x0 * (1.0 + 1e-3) + 1e-4, _EPS * 10, 0.97)
         for _ in range(12):
             C1, F1, n1 = m._solve_contact_from(m._profile_at(x0, C0, F0), pbar, x1, kh)
-            if np.any(n1 > 1e-9):
+            if not np.all(n1 <= 1e-9):
                 return None
             out = m._outputs(pbar, x1, kh, C1, F1)
             f1 = out.height - target

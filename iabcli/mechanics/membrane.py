@@ -974,7 +974,7 @@ class ClampedMembrane:
         zero = np.zeros(1)
         C, F = self._guess_free(np.array([pbar]))
         C2, F2, nrm = self._collocate(np.array([pbar]), zero, zero, C, F)
-        if nrm[0] > _NEWTON_TOL and self.energy.c4_pa:
+        if not nrm[0] <= _NEWTON_TOL and self.energy.c4_pa:
             # stiff rings: start from the bare disc and raise the ring stiffness step by step
             for frac in (0.0, 0.03, 0.1, 0.3, 1.0):
                 helper = replace(
@@ -985,10 +985,10 @@ class ClampedMembrane:
                 )
                 # same dimensionless pressure scale: mu does not depend on the rings
                 C2, F2, nrm = helper._collocate(np.array([pbar]), zero, zero, C, F)
-                if nrm[0] > _NEWTON_TOL:
+                if not nrm[0] <= _NEWTON_TOL:
                     break
                 C, F = C2, F2
-        if nrm[0] > _NEWTON_TOL:
+        if not nrm[0] <= _NEWTON_TOL:
             raise SolverError(
                 "free inflation: the collocation solver did not start (the material is too "
                 "soft for the ring stiffness, or the disc too thin)"
@@ -1097,7 +1097,7 @@ class ClampedMembrane:
         C, F = self._branch_guess(pb) if guess is None else guess
         z = np.zeros(pb.size)
         C, F, nrm = self._collocate(pb, z, z, C, F)
-        bad = nrm > _NEWTON_TOL
+        bad = ~(nrm <= _NEWTON_TOL)
         if np.any(bad):
             raise SolverError(
                 f"free inflation did not converge at {pb[bad][0] * self.pressure_scale_pa:.6g} Pa"
@@ -1222,7 +1222,7 @@ class ClampedMembrane:
         half step first (continuation in the patch fraction)."""
         xc = np.full(pbar.size, x)
         C, F, nrm = self._solve_contact_from(prof, pbar, xc, kh)
-        fail = todo & (nrm > _NEWTON_TOL)
+        fail = todo & ~(nrm <= _NEWTON_TOL)
         if np.any(fail):
             xm = np.where(fail, 0.5 * (_f(x_prev) + x), x)
             Cm, Fm, _nm = self._solve_contact_from(prof, pbar, xm, kh)
@@ -1230,7 +1230,7 @@ class ClampedMembrane:
             C = np.where(fail[:, None, None], Cr, C)
             F = np.where(fail[:, None, None], Fr, F)
             nrm = np.where(fail, nr, nrm)
-        bad = todo & (nrm > _NEWTON_TOL)
+        bad = todo & ~(nrm <= _NEWTON_TOL)
         if np.any(bad):
             i = int(np.argmax(bad))
             raise SolverError(
@@ -1400,7 +1400,7 @@ class ClampedMembrane:
         for _ in range(60):
             xm = illinois_candidate(x_lo, x_hi, f_lo, f_hi)
             C, F, nrm = self._solve_contact_from(prof_lo, pb, xm, kh)
-            if np.any(nrm > _NEWTON_TOL):
+            if not np.all(nrm <= _NEWTON_TOL):
                 raise SolverError("membrane contact did not converge (patch iteration)")
             res = self._outputs(pb, xm, kh, C, F)
             f = res.height - target
