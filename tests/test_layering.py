@@ -35,7 +35,7 @@ def _imports(path: Path) -> list[tuple[int, str]]:
     """Every imported module of ``path`` as an absolute dotted name, with its line."""
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
     rel = path.relative_to(PACKAGE.parent).with_suffix("")
-    package = list(rel.parts[:-1]) if rel.name != "__init__" else list(rel.parts[:-1])
+    package = list(rel.parts[:-1])  # a module and a package __init__ both live in their folder
     out: list[tuple[int, str]] = []
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -104,7 +104,9 @@ def _packages() -> list[Path]:
     return sorted(p for p in PACKAGE.rglob("__init__.py"))
 
 
-@pytest.mark.parametrize("init", _packages(), ids=lambda p: str(p.parent.relative_to(PACKAGE.parent)))
+@pytest.mark.parametrize(
+    "init", _packages(), ids=lambda p: str(p.parent.relative_to(PACKAGE.parent))
+)
 def test_every_package_declares_all(init):
     tree = ast.parse(init.read_text(encoding="utf-8"))
     names = [
