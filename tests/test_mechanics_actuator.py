@@ -30,8 +30,11 @@ def energy():
 
 
 @pytest.fixture(scope="module")
-def table(energy):
-    return tabulated_actuator(energy, A, H, DEFAULT_RING_C4_PA)
+def table(energy, tmp_path_factory):
+    # the on-disk table cache goes to a private folder (tests never touch the user's cache)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("IAB_CACHE_DIR", str(tmp_path_factory.mktemp("cache")))
+        return tabulated_actuator(energy, A, H, DEFAULT_RING_C4_PA)
 
 
 @pytest.fixture(scope="module")
@@ -133,3 +136,16 @@ def test_sphere_head_contact_force_by_cap_equilibrium(full):
     f, c = float(r.normal_force_n[0]), float(r.contact_radius_m[0])
     assert f > 6.0 * PSI * math.pi * c**2
     assert f == pytest.approx(float(r.rim_force_n[0]), rel=3e-3)
+
+
+def test_tabulated_gas_volume_matches_finite_differences_of_the_table(table):
+    p = np.array([3.0, 6.0, 12.0]) * PSI
+    h = table.apex_height_m(p)
+    for s in (0.8 * h, 2.0 * h):  # in contact, and free
+        g = table.gas_volume(p, s)
+        d = 1e-5 * p
+        fd = (table.volume_m3(p + d, s) - table.volume_m3(p - d, s)) / (2 * d)
+        np.testing.assert_allclose(g.dvolume_dpressure_m3_per_pa, fd, rtol=1e-5)
+        np.testing.assert_allclose(g.volume_m3, table.volume_m3(p, s), rtol=1e-14)
+    assert np.all(table.gas_volume(p, 0.8 * h).in_contact)
+    assert not np.any(table.gas_volume(p, 2.0 * h).in_contact)

@@ -10,7 +10,12 @@ import pytest
 from iabcli.mechanics.energies import make_energy
 from iabcli.mechanics.errors import InflationDomainError
 from iabcli.mechanics.membrane import ClampedMembrane
-from iabcli.mechanics.reference import foppl_hencky_apex, shoot_free_scalar, solve_free_bvp
+from iabcli.mechanics.reference import (
+    foppl_hencky_apex,
+    foppl_hencky_volume,
+    shoot_free_scalar,
+    solve_free_bvp,
+)
 from iabcli.units import PSI_PA as PSI
 
 A, H = 0.0275, 0.0025
@@ -162,3 +167,51 @@ def test_unreinforced_dragon_skin_disc_runs_away_below_3psi(reinforced):
     assert lam[0] < 1.6 and lam[1] > 3.5
     ringed = reinforced.free_state(pressure_pa=np.array([3.0]) * PSI).pole_stretch
     assert ringed[0] < 1.05
+
+
+# ---------------------------------------------------------------------------- gas volume
+def test_free_gas_volume_and_compliance_in_the_small_deflection_limit(nh):
+    # Föppl–Hencky: V ~ P^(1/3), so dV/dP = V / (3 P); E = 3 mu, nu = 1/2 (incompressible)
+    ev, ed = [], []
+    for lam in (1.0005, 1.002):
+        p = float(nh.state_from_pole_stretch(np.array([lam])).pressure_pa[0])
+        g = nh.gas_volume(np.array([p]))
+        v_ref = foppl_hencky_volume(p, A, H, 3 * 7.2e4, 0.5)
+        ev.append(abs(float(g.volume_m3[0]) / v_ref - 1))
+        ed.append(abs(float(g.dvolume_dpressure_m3_per_pa[0]) * 3 * p / v_ref - 1))
+        assert not g.in_contact[0]
+    assert ev[0] < 2e-3 and ed[0] < 5e-3
+    assert ev[0] < ev[1] and ed[0] < ed[1]  # converges as the strain vanishes
+
+
+def test_free_gas_volume_equals_the_profile_integral(reinforced):
+    # independent: V = pi int r^2 dz over the deformed meridian (trapezoid on the profile nodes)
+    for p in (3 * PSI, 12 * PSI):
+        prof = reinforced.free_profile(p)
+        r, z = prof.radius_m, prof.height_m
+        v_prof = float(np.sum(np.pi * 0.5 * (r[1:] ** 2 + r[:-1] ** 2) * -np.diff(z)))
+        g = reinforced.gas_volume(np.array([p]))
+        assert float(g.volume_m3[0]) == pytest.approx(v_prof, rel=2e-3)
+
+
+def test_contact_gas_volume_is_continuous_at_touch_and_smaller_when_pressed(reinforced):
+    p = np.array([6 * PSI])
+    free = reinforced.gas_volume(p)
+    h = float(reinforced.free_state(pressure_pa=p).apex_height_m[0])
+    near = reinforced.gas_volume(p, np.array([h * (1 - 1e-4)]))
+    pressed = reinforced.gas_volume(p, np.array([0.7 * h]))
+    assert near.in_contact[0] and pressed.in_contact[0]
+    assert float(near.volume_m3[0]) == pytest.approx(float(free.volume_m3[0]), rel=1e-3)
+    assert float(pressed.volume_m3[0]) < float(near.volume_m3[0])
+    # compliance at fixed standoff: smaller than free (the head takes part of the bulge), > 0
+    assert (
+        0
+        < float(pressed.dvolume_dpressure_m3_per_pa[0])
+        < float(free.dvolume_dpressure_m3_per_pa[0])
+    )
+    # and equal to a wider central difference of exact contact volumes (O(d^2) agreement)
+    s = np.array([0.7 * h, 0.7 * h])
+    v = reinforced.contact_state(np.array([p[0] * 1.01, p[0] * 0.99]), s).volume_m3
+    assert float(pressed.dvolume_dpressure_m3_per_pa[0]) == pytest.approx(
+        (v[0] - v[1]) / (0.02 * p[0]), rel=2e-3
+    )

@@ -34,6 +34,7 @@ from ..units import PSI_PA
 from .energies import StrainEnergy
 from .errors import InflationDomainError, SolverError
 from .membrane import DEFAULT_RING_CORE_FRACTION, ClampedMembrane, ContactState, GasVolume
+from .table_cache import TableStore, default_store, table_key
 
 __all__ = [
     "DEFAULT_PRESSURE_RANGE_PA",
@@ -169,8 +170,10 @@ class TabulatedActuator:
         n_contact: int = 22,
         contact_fraction_max: float = 0.95,
         n_standoff: int = 32,
+        store: TableStore | None = None,
     ) -> TabulatedActuator:
-        """Solve the membrane on a grid and fit the splines (a few seconds).
+        """Solve the membrane on a grid and fit the splines (a few seconds), or load the solved
+        grid from ``store`` (:mod:`.table_cache`) when it holds this table.
 
         Parameters
         ----------
@@ -188,6 +191,9 @@ class TabulatedActuator:
             Grid sizes: pressures (geometric), patch fractions solved, standoff ratios resampled.
         contact_fraction_max
             Deepest indentation solved (patch reference radius over ``a``).
+        store
+            Where solved grids are kept (``None``: always solve). A stored grid gives a table
+            that evaluates bit-identically to a freshly solved one.
 
         Raises
         ------
@@ -205,70 +211,55 @@ class TabulatedActuator:
             thickness_m,
             ring_core_fraction=ring_core_fraction,
         )
-        b = _TableBuilder(
-            mem, p_lo, p_hi, head_radius_m, n_pressure, n_contact, contact_fraction_max
+        key = table_key(
+            {
+                "energy": _energy_key(mem.energy),
+                "radius_m": float(radius_m),
+                "thickness_m": float(thickness_m),
+                "pressure_range_pa": (p_lo, p_hi),
+                "head_radius_m": float(head_radius_m),
+                "ring_core_fraction": float(ring_core_fraction),
+                "grid": (n_pressure, n_contact, float(contact_fraction_max), n_standoff),
+            }
         )
-        t = b.solve()
-        u = t["s"] / b.h[:, None]
-        # Deep indentations where the force stops growing (the pressed patch's hoop stretch
-        # collapses; a real membrane would wrinkle there) are outside the model: each row is
-        # used up to its force maximum and the table's u_min is the shallowest such end.
-        ends = []
-        for i in range(u.shape[0]):
-            f = t["force"][i]
-            j = int(np.argmax(f))
-            if np.any(np.diff(u[i, : j + 1]) >= 0.0):
-                raise SolverError(
-                    "standoff is not monotone in the contact patch size; the "
-                    "table cannot be built for this IAB"
-                )
-            ends.append(j)
-        if min(ends) < 4:
-            raise SolverError(
-                "the contact force stops growing right after touch; the table "
-                "cannot be built for this IAB"
+        arrays = store.load(key) if store is not None else None
+        if arrays is None or not _complete(arrays):
+            arrays = _solve_table(
+                mem,
+                p_lo,
+                p_hi,
+                head_radius_m,
+                n_pressure,
+                n_contact,
+                contact_fraction_max,
+                n_standoff,
             )
-        # a head below the base plane (s <= 0) is unphysical even where a sphere could reach it
-        u_min = max(float(max(u[i, j] for i, j in enumerate(ends))), 0.02)
-        # Chebyshev-spaced: dense at first touch (u = 1) and at the deepest indentation
-        ug = u_min + (1.0 - u_min) * 0.5 * (1.0 - np.cos(np.linspace(0.0, np.pi, n_standoff)))
-        # resample each pressure row from the solved patch sizes onto the common u grid
-        fields = {k: np.empty((b.p.size, ug.size)) for k in ("force", "crad", "vol", "lam", "x")}
-        for i in range(b.p.size):
-            j = ends[i] + 1
-            ui = u[i, :j][::-1]
-            for k, row in fields.items():
-                row[i] = interpolate.CubicSpline(ui, np.asarray(t[k])[i, :j][::-1])(ug)
-        lp = np.log(b.p)
-        fs = mem.force_scale_n
+            if store is not None:
+                store.save(key, arrays)
+        return cls._from_arrays(mem, float(head_radius_m), arrays)
+
+    @classmethod
+    def _from_arrays(
+        cls, mem: ClampedMembrane, head_radius_m: float, t: dict[str, np.ndarray]
+    ) -> TabulatedActuator:
+        """The splines of a solved grid (:func:`_solve_table`)."""
+        lp, ug = t["log_pressure"], t["standoff_ratio"]
         spl = lambda v: interpolate.RectBivariateSpline(lp, ug, v, kx=3, ky=3)  # noqa: E731
-        h_spline = interpolate.CubicSpline(lp, np.log(b.h))
-        touch = interpolate.CubicSpline(np.log(b.h), lp)
         return cls(
             mem,
-            float(head_radius_m),
-            p_lo,
-            p_hi,
-            u_min,
-            h_spline,
-            touch,
-            spl(fields["force"] / fs),
-            spl(fields["crad"] / radius_m),
-            spl(fields["vol"] / radius_m**3),
-            spl(fields["lam"]),
-            spl(fields["x"]),
-            grid={
-                "pressure_pa": b.p,
-                "standoff_ratio": ug,
-                "apex_height_m": b.h,
-                "solved_standoff_m": t["s"],
-                "solved_force_n": t["force"],
-                "solved_rim_force_n": t["rim"],
-                "contact_fraction": b.x,
-            },
-            equilibrium_rel_error=float(
-                np.max(np.abs(t["rim"] - t["force"]) / (b.p[:, None] * math.pi * radius_m**2))
-            ),
+            head_radius_m,
+            float(t["pressure_range_pa"][0]),
+            float(t["pressure_range_pa"][1]),
+            float(t["u_min"][0]),
+            interpolate.CubicSpline(lp, t["log_apex_height"]),
+            interpolate.CubicSpline(t["log_apex_height"], lp),
+            spl(t["force"]),
+            spl(t["contact_radius"]),
+            spl(t["volume"]),
+            spl(t["pole_stretch"]),
+            spl(t["contact_fraction"]),
+            grid={k[5:]: t[k] for k in _GRID_KEYS},
+            equilibrium_rel_error=float(t["equilibrium_rel_error"][0]),
         )
 
     # ------------------------------------------------------------------ evaluation helpers
@@ -410,6 +401,119 @@ class TabulatedActuator:
         )
 
 
+#: Keys of the stored grid that :attr:`TabulatedActuator.grid` exposes (without ``grid_``).
+_GRID_KEYS = (
+    "grid_pressure_pa",
+    "grid_standoff_ratio",
+    "grid_apex_height_m",
+    "grid_solved_standoff_m",
+    "grid_solved_force_n",
+    "grid_solved_rim_force_n",
+    "grid_contact_fraction",
+)
+_TABLE_KEYS = (
+    "pressure_range_pa",
+    "u_min",
+    "log_pressure",
+    "standoff_ratio",
+    "log_apex_height",
+    "force",
+    "contact_radius",
+    "volume",
+    "pole_stretch",
+    "contact_fraction",
+    "equilibrium_rel_error",
+    *_GRID_KEYS,
+)
+
+
+def _complete(arrays: dict[str, np.ndarray]) -> bool:
+    return all(k in arrays for k in _TABLE_KEYS)
+
+
+def _energy_key(energy: StrainEnergy) -> tuple:
+    return (
+        energy.model,
+        energy.c1_terms,
+        energy.c2_terms,
+        energy.ogden_mu,
+        energy.ogden_alpha,
+        energy.c4_pa,
+        energy.fibre_angle_rad,
+    )
+
+
+def _solve_table(
+    mem: ClampedMembrane,
+    p_lo: float,
+    p_hi: float,
+    head_radius_m: float,
+    n_pressure: int,
+    n_contact: int,
+    contact_fraction_max: float,
+    n_standoff: int,
+) -> dict[str, np.ndarray]:
+    """Solve the contact problem on the grid and resample it on the standoff-ratio grid; the
+    arrays (dimensionless fields) from which :meth:`TabulatedActuator._from_arrays` fits the
+    splines."""
+    radius_m = mem.radius_m
+    b = _TableBuilder(mem, p_lo, p_hi, head_radius_m, n_pressure, n_contact, contact_fraction_max)
+    t = b.solve()
+    u = t["s"] / b.h[:, None]
+    # Deep indentations where the force stops growing (the pressed patch's hoop stretch
+    # collapses; a real membrane would wrinkle there) are outside the model: each row is
+    # used up to its force maximum and the table's u_min is the shallowest such end.
+    ends = []
+    for i in range(u.shape[0]):
+        f = t["force"][i]
+        j = int(np.argmax(f))
+        if np.any(np.diff(u[i, : j + 1]) >= 0.0):
+            raise SolverError(
+                "standoff is not monotone in the contact patch size; the "
+                "table cannot be built for this IAB"
+            )
+        ends.append(j)
+    if min(ends) < 4:
+        raise SolverError(
+            "the contact force stops growing right after touch; the table "
+            "cannot be built for this IAB"
+        )
+    # a head below the base plane (s <= 0) is unphysical even where a sphere could reach it
+    u_min = max(float(max(u[i, j] for i, j in enumerate(ends))), 0.02)
+    # Chebyshev-spaced: dense at first touch (u = 1) and at the deepest indentation
+    ug = u_min + (1.0 - u_min) * 0.5 * (1.0 - np.cos(np.linspace(0.0, np.pi, n_standoff)))
+    # resample each pressure row from the solved patch sizes onto the common u grid
+    fields = {k: np.empty((b.p.size, ug.size)) for k in ("force", "crad", "vol", "lam", "x")}
+    for i in range(b.p.size):
+        j = ends[i] + 1
+        ui = u[i, :j][::-1]
+        for k, row in fields.items():
+            row[i] = interpolate.CubicSpline(ui, np.asarray(t[k])[i, :j][::-1])(ug)
+    fs = mem.force_scale_n
+    return {
+        "pressure_range_pa": np.array([p_lo, p_hi]),
+        "u_min": np.array([u_min]),
+        "log_pressure": np.log(b.p),
+        "standoff_ratio": ug,
+        "log_apex_height": np.log(b.h),
+        "force": fields["force"] / fs,
+        "contact_radius": fields["crad"] / radius_m,
+        "volume": fields["vol"] / radius_m**3,
+        "pole_stretch": fields["lam"],
+        "contact_fraction": fields["x"],
+        "equilibrium_rel_error": np.array(
+            [np.max(np.abs(t["rim"] - t["force"]) / (b.p[:, None] * math.pi * radius_m**2))]
+        ),
+        "grid_pressure_pa": b.p,
+        "grid_standoff_ratio": ug,
+        "grid_apex_height_m": b.h,
+        "grid_solved_standoff_m": t["s"],
+        "grid_solved_force_n": t["force"],
+        "grid_solved_rim_force_n": t["rim"],
+        "grid_contact_fraction": b.x,
+    }
+
+
 @lru_cache(maxsize=64)
 def tabulated_actuator(
     energy: StrainEnergy,
@@ -419,7 +523,8 @@ def tabulated_actuator(
     pressure_range_pa: tuple[float, float] = DEFAULT_PRESSURE_RANGE_PA,
     head_radius_m: float = math.inf,
 ) -> TabulatedActuator:
-    """Cached :meth:`TabulatedActuator.build` (one table per IAB type and head radius)."""
+    """Cached :meth:`TabulatedActuator.build` (one table per IAB type and head radius): in
+    memory for the process, on disk across runs (:func:`.table_cache.default_store`)."""
     return TabulatedActuator.build(
         energy,
         radius_m,
@@ -427,6 +532,7 @@ def tabulated_actuator(
         ring_c4_pa,
         pressure_range_pa=tuple(pressure_range_pa),
         head_radius_m=head_radius_m,
+        store=default_store(),
     )
 
 

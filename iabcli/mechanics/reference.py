@@ -5,7 +5,8 @@ method, so agreement checks the production solvers:
 
 - :func:`shoot_free_scalar` -- adaptive shooting (``solve_ivp`` DOP853 + ``brentq``), one state;
 - :func:`solve_free_bvp` -- ``scipy.integrate.solve_bvp`` with its own adaptive mesh;
-- :func:`foppl_hencky_apex` -- the Föppl--Hencky small-deflection apex height.
+- :func:`foppl_hencky_apex`, :func:`foppl_hencky_volume` -- the Föppl--Hencky small-deflection
+  apex height and enclosed volume.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from .errors import SolverError
 from .membrane import _EPS, ClampedMembrane
 from .numerics import FloatArray
 
-__all__ = ["foppl_hencky_apex", "shoot_free_scalar", "solve_free_bvp"]
+__all__ = ["foppl_hencky_apex", "foppl_hencky_volume", "shoot_free_scalar", "solve_free_bvp"]
 
 
 def shoot_free_scalar(
@@ -119,24 +120,16 @@ def solve_free_bvp(
     return float(sol.y[0, 0]), float(sol.y[3, 0] * membrane.radius_m)
 
 
-def foppl_hencky_apex(
-    pressure_pa: float,
-    radius_m: float,
-    thickness_m: float,
-    youngs_modulus_pa: float,
-    poisson: float = 0.5,
-) -> float:
-    """Small-deflection (Föppl–Hencky) apex deflection of a clamped circular membrane (m).
+def _foppl_hencky_shape(poisson: float) -> tuple[FloatArray, FloatArray]:
+    """Dimensionless Föppl--Hencky deflection ``omega(x)`` on ``x`` in ``[1e-6, 1]`` (4001 nodes).
 
-    Non-dimensionalised with ``r = a x``, ``N = E h (P a/(E h))^(2/3) n(x)`` and
-    ``w = a (P a/(E h))^(1/3) omega(x)``, the Föppl membrane equations become::
+    With ``r = a x``, ``N = E h (P a/(E h))^(2/3) n(x)`` and ``w = a (P a/(E h))^(1/3) omega(x)``
+    the Föppl membrane equations become::
 
         x d/dx[(1/x) d(x^2 n)/dx] = -(1/2) (x/(2 n))^2,    omega' = -x/(2 n)
 
     regular at the centre, with zero hoop strain at the rim, ``(x n)' - nu n = 0``. Solved by
-    shooting on ``n(0)``; ``omega(0)`` integrates from the rim. Independent of the finite-strain
-    model; its limit as ``P -> 0`` (Hencky 1915: ``w0 = A(nu) a (P a / E h)^(1/3)``,
-    ``A(0.3) = 0.662``).
+    shooting on ``n(0)``; ``omega`` integrates from the rim (``omega(1) = 0``).
     """
 
     def rhs(x: float, y: FloatArray) -> list[float]:
@@ -157,10 +150,44 @@ def foppl_hencky_apex(
     n0 = float(optimize.brentq(lambda v: run(v)[0], 0.05, 5.0, xtol=1e-14))
     _, sol = run(n0)
     xs = np.linspace(1e-6, 1.0, 4001)
-    n = sol.sol(xs)[0]  # type: ignore[attr-defined]
-    omega0 = float(integrate.trapezoid(xs / (2.0 * n), xs))
-    return float(
-        omega0
-        * radius_m
-        * (pressure_pa * radius_m / (youngs_modulus_pa * thickness_m)) ** (1.0 / 3.0)
-    )
+    slope = xs / (2.0 * sol.sol(xs)[0])  # type: ignore[attr-defined]
+    # omega(x) = int_x^1 t / (2 n(t)) dt (trapezoid from the rim inwards)
+    seg = 0.5 * np.diff(xs) * (slope[1:] + slope[:-1])
+    omega = np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
+    return xs, omega
+
+
+def foppl_hencky_apex(
+    pressure_pa: float,
+    radius_m: float,
+    thickness_m: float,
+    youngs_modulus_pa: float,
+    poisson: float = 0.5,
+) -> float:
+    """Small-deflection (Föppl–Hencky) apex deflection of a clamped circular membrane (m).
+
+    ``w0 = omega(0) a (P a / E h)^(1/3)`` (:func:`_foppl_hencky_shape`). Independent of the
+    finite-strain model; its limit as ``P -> 0`` (Hencky 1915: ``w0 = A(nu) a (P a / E h)^(1/3)``,
+    ``A(0.3) = 0.662``).
+    """
+    _xs, omega = _foppl_hencky_shape(poisson)
+    scale = (pressure_pa * radius_m / (youngs_modulus_pa * thickness_m)) ** (1.0 / 3.0)
+    return float(omega[0] * radius_m * scale)
+
+
+def foppl_hencky_volume(
+    pressure_pa: float,
+    radius_m: float,
+    thickness_m: float,
+    youngs_modulus_pa: float,
+    poisson: float = 0.5,
+) -> float:
+    """Small-deflection (Föppl–Hencky) volume under a clamped circular membrane (m^3).
+
+    ``V = 2 pi a^3 (P a / E h)^(1/3) int_0^1 omega(x) x dx`` (:func:`_foppl_hencky_shape`);
+    so ``V ~ P^(1/3)`` and ``dV/dP = V / (3 P)`` in this limit.
+    """
+    xs, omega = _foppl_hencky_shape(poisson)
+    moment = float(integrate.trapezoid(omega * xs, xs))
+    scale = (pressure_pa * radius_m / (youngs_modulus_pa * thickness_m)) ** (1.0 / 3.0)
+    return 2.0 * np.pi * radius_m**3 * scale * moment
