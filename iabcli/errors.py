@@ -85,3 +85,11 @@ class RigFault(IabError):
     """A rig fault; raised after all channels have been vented (exit code 3)."""
 
     exit_code = EXIT_RIG_FAULT
+
+
+class RigError(RuntimeFault):
+    """A failed exchange with the valve rig: the link, a frame, the protocol or the peer.
+
+    Raised by ``iabcli.rig`` without file or option names; the runner vents the rig and turns it
+    into a :class:`RigFault` (exit 3). Met before anything was sent it is a runtime failure.
+    """

@@ -22,7 +22,7 @@ import shlex
 import subprocess
 import sys
 from collections.abc import Callable
-from typing import TextIO
+from typing import Any, TextIO
 
 from .runlog import wall_iso
 
@@ -31,23 +31,23 @@ RESUME = "RESUME"
 PREFIX = "IAB-BEAM"
 
 
-def _value(v) -> str:
+def _value(v: object) -> str:
     text = f"{v:.4g}" if isinstance(v, float) else str(v)
     return text.replace(" ", "_") or "-"
 
 
-def format_hold_line(state: str, t_s: float, wall: str, **fields) -> str:
+def format_hold_line(state: str, t_s: float, wall: str, **fields: object) -> str:
     parts = [PREFIX, state, f"t_s={t_s:.3f}", f"wall={wall}"]
     parts += [f"{k}={_value(v)}" for k, v in fields.items() if v is not None]
     return " ".join(parts)
 
 
-def parse_hold_line(line: str) -> dict:
+def parse_hold_line(line: str) -> dict[str, object]:
     """Inverse of :func:`format_hold_line`: ``{"state": ..., "t_s": ..., key: value...}``."""
     tokens = line.strip().split(" ")
     if len(tokens) < 4 or tokens[0] != PREFIX or tokens[1] not in (HOLD, RESUME):
         raise ValueError(f"not a beam-hold line: {line!r}")
-    out: dict = {"state": tokens[1]}
+    out: dict[str, object] = {"state": tokens[1]}
     for tok in tokens[2:]:
         k, sep, v = tok.partition("=")
         if not sep:
@@ -75,21 +75,21 @@ class BeamHold:
         self,
         stream: TextIO | None = None,
         command: str | None = None,
-        on_line: Callable[[str, dict], None] | None = None,
-    ):
+        on_line: Callable[[str, dict[str, Any]], object] | None = None,
+    ) -> None:
         self.stream = stream
         self.argv = shlex.split(command) if command else None
         self.on_line = on_line
         self.state: str | None = None
         self.lines: list[str] = []
-        self._children: list[subprocess.Popen] = []
+        self._children: list[subprocess.Popen[bytes]] = []
         self.command_errors: list[str] = []
 
     @property
     def held(self) -> bool:
         return self.state != RESUME
 
-    def _emit(self, state: str, t_s: float, **fields) -> None:
+    def _emit(self, state: str, t_s: float, **fields: object) -> None:
         line = format_hold_line(state, t_s, wall_iso(), **fields)
         self.state = state
         self.lines.append(line)
@@ -116,7 +116,7 @@ class BeamHold:
                 print(f"iab: hold command failed: {self.argv[0]}: {exc.strerror}", file=sys.stderr)
         self._children = [c for c in self._children if c.poll() is None]
 
-    def hold(self, t_s: float, reason: str, **fields) -> None:
+    def hold(self, t_s: float, reason: str, **fields: object) -> None:
         if self.state != HOLD:
             self._emit(HOLD, t_s, reason=reason, **fields)
 

@@ -13,6 +13,7 @@ log) and grows record by record.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -20,7 +21,7 @@ import time
 from collections.abc import Callable, Iterator
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 from ..errors import InputError
 
@@ -41,7 +42,12 @@ EVENTS = (
     "fault",
     "vent",
     "summary",
+    "challenge",
 )
+
+
+class LogFileError(InputError):
+    """The run log cannot be created or written before the run (nothing was sent)."""
 
 
 def wall_iso(t: float | None = None) -> str:
@@ -76,38 +82,37 @@ class RunLog:
     Raises
     ------
     InputError
-        If ``path`` exists or cannot be created (key ``--log``).
+        If ``path`` exists or cannot be created (no key: the caller names its option).
     """
 
     def __init__(
         self,
-        path: str | os.PathLike | None,
+        path: str | os.PathLike[str] | None,
         *,
         clock: Callable[[], float] = time.monotonic,
         keep: bool = False,
-    ):
+    ) -> None:
         self.path = Path(path) if path is not None else None
         self.clock = clock
         self.t0 = clock()
         self.count = 0
-        self.records: list[dict] | None = [] if (keep or path is None) else None
-        self._fh = None
+        self.records: list[dict[str, Any]] | None = [] if (keep or path is None) else None
+        self._fh: BinaryIO | None = None
         if self.path is not None:
             try:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
-                self._fh = open(self.path, "xb")
+                self._fh = open(self.path, "xb")  # noqa: SIM115 - open for the whole run
             except FileExistsError:
-                raise InputError(
+                raise LogFileError(
                     "log file exists (expected a new file: run logs are never overwritten)",
                     file=str(self.path),
-                    key="--log",
                 ) from None
             except OSError as exc:
-                raise InputError(
-                    f"cannot create log file ({exc.strerror})", file=str(self.path), key="--log"
+                raise LogFileError(
+                    f"cannot create log file ({exc.strerror})", file=str(self.path)
                 ) from None
 
-    def write(self, event: str, *, sync: bool = False, **fields: Any) -> dict:
+    def write(self, event: str, *, sync: bool = False, **fields: Any) -> dict[str, Any]:
         """Append one record; with ``sync`` it is on disk (fsync) when this returns."""
         now = self.clock()
         rec = {
@@ -134,19 +139,59 @@ class RunLog:
             os.fsync(self._fh.fileno())
 
     def close(self) -> None:
-        if self._fh is not None:
-            self.sync()
-            self._fh.close()
-            self._fh = None
+        """Flush, fsync and close; never raises (a full disk was already reported by a write)."""
+        fh, self._fh = self._fh, None
+        if fh is not None:
+            with contextlib.suppress(OSError):
+                fh.flush()
+                os.fsync(fh.fileno())
+            with contextlib.suppress(OSError):
+                fh.close()
 
     def __enter__(self) -> RunLog:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
 
-def read_runlog(path: str | os.PathLike) -> list[dict]:
+def open_run_log(
+    path: str | os.PathLike[str], header: dict[str, Any], *, min_free_bytes: int = 1 << 20
+) -> RunLog:
+    """Create the run log and write its ``start`` record, fsync'd: a log that cannot be created,
+    lacks ``min_free_bytes`` of free space or cannot take its first record is refused before
+    anything is sent to the rig.
+
+    Raises
+    ------
+    InputError
+        Naming the log file.
+    """
+    log = RunLog(path)
+    assert log.path is not None
+    try:
+        st = os.statvfs(log.path.parent)
+        free = st.f_bavail * st.f_frsize
+        if free < min_free_bytes:
+            raise LogFileError(
+                f"not enough free space for the run log ({free / 1e6:.2f} MB free, the run "
+                f"needs about {min_free_bytes / 1e6:.2f} MB)",
+                file=str(log.path),
+            )
+        log.write("start", sync=True, **header)
+    except InputError:
+        log.close()
+        raise
+    except OSError as exc:
+        log.close()
+        raise LogFileError(
+            f"cannot write the run log ({exc.strerror or exc}); nothing was sent",
+            file=str(log.path),
+        ) from None
+    return log
+
+
+def read_runlog(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
     """Parse a run log line by line.
 
     Raises
@@ -157,7 +202,7 @@ def read_runlog(path: str | os.PathLike) -> list[dict]:
     return list(iter_runlog(path))
 
 
-def iter_runlog(path: str | os.PathLike) -> Iterator[dict]:
+def iter_runlog(path: str | os.PathLike[str]) -> Iterator[dict[str, Any]]:
     path = Path(path)
     try:
         fh = path.open("r", encoding="utf-8")

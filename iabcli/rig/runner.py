@@ -1,14 +1,17 @@
 """Play a pressure schedule on a rig: pre-checks, handshake, paced playback, readback, vent on fault.
 
-Order of a run (``docs/rig.md``):
+:func:`run_schedule` is the ``iab run-schedule`` workflow (files in, a frozen
+:class:`RunResult` out); :func:`run_session` plays on an already opened session. Order of a run
+(``docs/rig.md``):
 
 1. :func:`build_plan` turns a validated schedule into wire frames (integer Pa per rig channel)
    and refuses, as :class:`~iabcli.errors.InputError`, anything the rig must not be sent: a
    valve the rig lacks, a pressure above the layout's or the rig's limit, rows closer than the
    runner can pace. A ramp-in from the vented state to the first row, at the layout's maximum
    rate, is prepended.
-2. :func:`run_schedule` performs the HELLO handshake (which vents the rig), re-plans against the
-   channels and limits the rig reports, and plays the frames at their times on
+2. The v2 handshake (HELLO / CHALLENGE / AUTH with the shared key) opens a session bound to the
+   link, carrying the layout's limits, which the rig then enforces too; the plan is re-checked
+   against the effective limits the rig reports, and the runner plays the frames at their times on
    ``time.monotonic`` (sleep to within ``spin_s`` of the deadline, then spin), with a HEARTBEAT
    whenever the link would otherwise be idle for a quarter of the watchdog timeout.
 3. Each ACK carries the measured pressures. A channel whose reading leaves the command envelope
@@ -21,21 +24,31 @@ Order of a run (``docs/rig.md``):
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
 import signal
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from types import FrameType
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
+import numpy.typing as npt
 
-from ..errors import InputError, RigFault
+from ..errors import InputError, RigError, RigFault
 from . import protocol as P
-from .driver import RigError, RigSession
+from .driver import LogFailed, RigSession
 from .hold import BeamHold
 from .runlog import RunLog
+
+if TYPE_CHECKING:
+    from ..layout.loader import LoadedLayout
+    from ..layout.schedule import Schedule
 
 MIN_ROW_INTERVAL_S = 0.001
 
@@ -97,11 +110,11 @@ class Plan:
 
 
 def build_plan(
-    schedule,
-    layout,
+    schedule: Schedule,
+    layout: LoadedLayout,
     *,
     channels: int | None = None,
-    rig_limits_pa=None,
+    rig_limits_pa: Sequence[int] | None = None,
     ramp_dt_s: float | None = None,
 ) -> Plan:
     """The frames a run will send, checked against the layout (and the rig, when known).
@@ -113,8 +126,9 @@ def build_plan(
     layout
         The loaded layout (valve channels, pressure limits).
     channels, rig_limits_pa
-        What the rig reported in HELLO; ``None`` before the handshake (then the frames are as
-        wide as the highest valve channel + 1 and only the layout's limits apply).
+        The session's channel count and the effective limits the rig reported in ACK AUTH;
+        ``None`` before the handshake (then the frames are as wide as the highest valve channel
+        + 1 and only the layout's limits apply).
 
     Raises
     ------
@@ -139,7 +153,7 @@ def build_plan(
             )
     if channels > P.MAX_CHANNELS:
         raise InputError(
-            f"valve channel {channels - 1} beyond protocol v1's {P.MAX_CHANNELS} channels",
+            f"valve channel {channels - 1} beyond the protocol's {P.MAX_CHANNELS} channels",
             file=str(layout.path),
             key="iabs",
         )
@@ -178,7 +192,7 @@ def build_plan(
         if bad.size:
             r = int(bad[0])
             raise InputError(
-                f"row {r + 1}: pressure beyond what protocol v1 carries (got "
+                f"row {r + 1}: pressure beyond what the protocol carries (got "
                 f"{wire[r, ch] / 1000:.4g} kPa)",
                 file=file,
                 line=schedule.lines[r],
@@ -231,14 +245,33 @@ def build_plan(
     return Plan(tuple(frames), channels, tuple(channel_ids), ramp_s, float(t_rel[-1]))
 
 
+def session_limits(layout: LoadedLayout, channels: int) -> P.SessionLimits:
+    """The limits the host asks the rig to enforce: the layout's maximum pressure on every
+    channel (rounded down to whole Pa) and its maximum rate (rounded down to whole Pa/s)."""
+    pr = layout.layout.pressure
+    lim = max(1, min(P.MAX_PRESSURE_PA, math.floor(float(pr.max_pa) + 1e-9)))
+    rate = max(1, min(P.MAX_RATE_PA_S, math.floor(float(pr.max_rate_pa_s) + 1e-9)))
+    return P.SessionLimits((lim,) * channels, rate)
+
+
 # --------------------------------------------------------------------------------------------
 
 
-@dataclass
-class RunSummary:
-    """What a run did; also the last record of its log."""
+class Outcome:
+    """Run outcomes (strings in the log and the JSON summary)."""
 
-    outcome: str = "not started"  # completed | fault | interrupted
+    NOT_STARTED = "not started"
+    COMPLETED = "completed"
+    FAULT = "fault"
+    INTERRUPTED = "interrupted"
+    REFUSED = "refused"
+
+
+@dataclass
+class _Tally:
+    """What a run did so far (mutable; frozen into a :class:`RunSummary` at the end)."""
+
+    outcome: str = Outcome.NOT_STARTED
     fault: str | None = None
     fault_kind: str | None = None
     exit_code: int = 0
@@ -255,22 +288,64 @@ class RunSummary:
     jitter_p50_ms: float | None = None
     jitter_p99_ms: float | None = None
     jitter_max_ms: float | None = None
-    max_tracking_error_pa: dict = field(
-        default_factory=dict
-    )  # |measured - command in force| per IAB
-    max_readback_error_pa: dict = field(
-        default_factory=dict
-    )  # distance outside the envelope per IAB
+    max_tracking_error_pa: dict[str, float] = field(default_factory=dict)
+    max_readback_error_pa: dict[str, float] = field(default_factory=dict)
     vent_acked: bool = False
     vent_confirmed: bool = False
-    vent_measured_pa: list | None = None
+    vent_measured_pa: list[float] | None = None
     duration_s: float = 0.0
-    rig: dict | None = None
+    rig: dict[str, Any] | None = None
     holds: int = 0
-    internal_errors: list = field(default_factory=list)  # log/hold failures met while venting
+    internal_errors: list[str] = field(default_factory=list)
+    log_error: str | None = None
+    unlogged_frames: list[str] = field(default_factory=list)
 
-    def as_dict(self) -> dict:
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What a run did; also the last record of its log (when the log still works).
+
+    ``unlogged_frames``: frames sent after the run log failed (VENTs only), so that nothing sent
+    goes unrecorded: the caller reports them.
+    """
+
+    outcome: str
+    fault: str | None
+    fault_kind: str | None
+    exit_code: int
+    frames_planned: int
+    frames_played: int
+    frames_skipped: int
+    heartbeats: int
+    transmissions: int
+    retries: int
+    timeouts: int
+    crc_errors: int
+    naks: int
+    stale_replies: int
+    jitter_p50_ms: float | None
+    jitter_p99_ms: float | None
+    jitter_max_ms: float | None
+    max_tracking_error_pa: dict[str, float]
+    max_readback_error_pa: dict[str, float]
+    vent_acked: bool
+    vent_confirmed: bool
+    vent_measured_pa: list[float] | None
+    duration_s: float
+    rig: dict[str, Any] | None
+    holds: int
+    internal_errors: list[str]
+    log_error: str | None
+    unlogged_frames: list[str]
+
+    @classmethod
+    def of(cls, tally: _Tally) -> RunSummary:
+        return cls(**{f.name: getattr(tally, f.name) for f in fields(_Tally)})
+
+    def as_record(self) -> dict[str, Any]:
         return asdict(self)
+
+    as_dict = as_record
 
 
 class _Stop(Exception):
@@ -284,42 +359,47 @@ class _Stop(Exception):
 class _Signals:
     """SIGINT/SIGTERM set a flag that the playback loop polls (never an exception mid-I/O)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.received: str | None = None
-        self._old: dict = {}
+        self._old: dict[int, Any] = {}
 
-    def __enter__(self):
+    def __enter__(self) -> _Signals:
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self._old[sig] = signal.signal(sig, self._handler)
         return self
 
-    def _handler(self, signum, _frame):
+    def _handler(self, signum: int, _frame: FrameType | None) -> None:
         self.received = signal.Signals(signum).name
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         for sig, old in self._old.items():
             signal.signal(sig, old)
 
 
-def _percentile(values: list[float], q: float) -> float | None:
-    return float(np.percentile(np.asarray(values), q)) if values else None
+def _percentile(values: list[float], q: float) -> float:
+    return float(np.percentile(np.asarray(values), q))
+
+
+FloatArray = npt.NDArray[np.float64]
 
 
 class _Runner:
     def __init__(
         self,
         session: RigSession,
-        layout,
-        schedule,
+        key: bytes,
+        layout: LoadedLayout,
+        schedule: Schedule,
         log: RunLog,
         options: RunOptions,
         hold: BeamHold | None,
-        progress: Callable[[dict], None] | None,
+        progress: Callable[[dict[str, Any]], None] | None,
         clock: Callable[[], float],
         sleep: Callable[[float], None],
     ):
         self.session = session
+        self.key = key
         self.layout = layout
         self.schedule = schedule
         self.log = log
@@ -328,16 +408,31 @@ class _Runner:
         self.progress = progress
         self.clock = clock
         self.sleep = sleep
-        self.summary = RunSummary()
+        self.summary = _Tally()
         self.signals = _Signals()
         self.jitter: list[float] = []
         self.t_run0 = clock()
         self.plan: Plan | None = None
+        self.hb_interval = math.inf
 
     # -- helpers -----------------------------------------------------------------------------
 
     def _t(self) -> float:
         return self.clock() - self.t_run0
+
+    def _log(self, event: str, **fields: Any) -> None:
+        """A run-log record the run depends on: a failing log stops the run (LogFailed)."""
+        if self.session.log_failed is not None:
+            raise LogFailed(f"run log write failed ({self.session.log_failed})")
+        try:
+            self.log.write(event, **fields)
+        except OSError as exc:
+            self.session.log_failed = f"{exc.strerror or exc}"
+            raise LogFailed(f"run log write failed ({self.session.log_failed})") from None
+
+    def _log_safe(self, event: str, **fields: Any) -> None:
+        if self.session.log_failed is None:
+            self._safe(lambda: self.log.write(event, **fields))
 
     def _check_stop(self) -> None:
         if self.signals.received:
@@ -354,16 +449,31 @@ class _Runner:
             if rem > self.opt.spin_s or not spin:
                 self.sleep(min(rem - (self.opt.spin_s if spin else 0.0), 0.01))
 
-    def _safe(self, fn) -> None:
+    def _safe(self, fn: Callable[[], object]) -> None:
         try:
             fn()
         except Exception as exc:  # noqa: BLE001
+            if isinstance(exc, OSError) and self.session.log_failed is None:
+                self.session.log_failed = f"{exc.strerror or exc}"
             self.summary.internal_errors.append(f"{type(exc).__name__}: {exc}")
 
-    def _hold(self, reason: str, **fields) -> None:
+    def _hold(self, reason: str, **fields: Any) -> None:
         if self.hold is not None and self.hold.state != "HOLD":
             self.summary.holds += 1
             self.hold.hold(self._t(), reason, **fields)
+
+    def _vent_phrase(self) -> str:
+        s = self.summary
+        if s.vent_confirmed:
+            return "all channels vented (vent confirmed)"
+        if s.vent_acked:
+            return "VENT acknowledged, vent not confirmed"
+        if self.session.info is None:
+            return "no session was opened, so no SET was sent (the rig stays vented)"
+        return (
+            "VENT not acknowledged: the rig vents on link loss, or after its "
+            f"{self.session.info.watchdog_ms} ms watchdog"
+        )
 
     # -- the run -----------------------------------------------------------------------------
 
@@ -375,78 +485,72 @@ class _Runner:
                 self._handshake()
                 self._play()
             except InputError:
-                # refused after HELLO (which vents) and before any SET: vent for certainty, exit 2
-                self.summary.outcome, self.summary.exit_code = "refused", 2
+                # refused after the handshake (which vents) and before any SET: exit 2
+                s.outcome, s.exit_code = Outcome.REFUSED, 2
                 self._vent_and_confirm()
-                self._finish()
+                self._safe(self._finish)
                 raise
             except (RigError, _Stop, KeyboardInterrupt, Exception) as exc:  # noqa: BLE001 - vent on anything
-                kind = getattr(exc, "kind", "internal")
-                if isinstance(exc, KeyboardInterrupt):
-                    kind, msg = "signal", "interrupted by SIGINT"
-                elif isinstance(exc, (RigError, _Stop)):
-                    msg = str(exc)
-                else:
-                    msg = f"internal error: {type(exc).__name__}: {exc}"
-                s.outcome = "interrupted" if kind == "signal" else "fault"
-                s.fault, s.fault_kind = msg, kind
-                # nothing on the way to the vent may stop it: log and hold failures are swallowed
-                self._safe(lambda: self.log.write("fault", sync=True, kind=kind, message=msg))
-                self._safe(lambda: self._hold("fault", detail=kind))
-                self._vent_and_confirm()
-                s.exit_code = 3
-                self._safe(self._finish)
-                if s.vent_confirmed:
-                    vent = "all channels vented (vent confirmed)"
-                elif s.vent_acked:
-                    vent = "VENT acknowledged, vent not confirmed"
-                else:
-                    wd = self.session.info.watchdog_ms if self.session.info else None
-                    vent = "VENT not acknowledged: the rig's watchdog vents it" + (
-                        f" {wd} ms after the last command it executed" if wd else ""
-                    )
-                err = RigFault(f"{msg}; {vent}")
-                err.summary = s
-                raise err from None
+                self._fault(exc)
             self._hold("end")
             self._vent_and_confirm()
             if not s.vent_confirmed:
                 s.outcome, s.fault, s.fault_kind, s.exit_code = (
-                    "fault",
+                    Outcome.FAULT,
                     "vent not confirmed at the end",
                     "vent",
                     3,
                 )
-                self._finish()
+                self._safe(self._finish)
                 err = RigFault(
                     "schedule played, but the vent at the end was not confirmed "
                     f"(measured {s.vent_measured_pa})"
                 )
-                err.summary = s
+                err.summary = RunSummary.of(s)  # type: ignore[attr-defined]
                 raise err
-            s.outcome = "completed"
-            self._finish()
-            return s
+            s.outcome = Outcome.COMPLETED
+            self._safe(self._finish)
+            summary = RunSummary.of(s)
+            if s.log_error is not None:
+                err = RigFault(f"run log write failed ({s.log_error}) after the schedule played")
+                err.summary = summary  # type: ignore[attr-defined]
+                raise err
+            return summary
+
+    def _fault(self, exc: BaseException) -> None:
+        s = self.summary
+        kind = str(getattr(exc, "kind", "internal"))
+        if isinstance(exc, KeyboardInterrupt):
+            kind, msg = "signal", "interrupted by SIGINT"
+        elif isinstance(exc, (RigError, _Stop)):
+            msg = str(exc)
+        else:
+            msg = f"internal error: {type(exc).__name__}: {exc}"
+        s.outcome = Outcome.INTERRUPTED if kind == "signal" else Outcome.FAULT
+        s.fault, s.fault_kind = msg, kind
+        # nothing on the way to the vent may stop it: log and hold failures are swallowed
+        self._log_safe("fault", sync=True, kind=kind, message=msg)
+        self._safe(lambda: self._hold("fault", detail=kind))
+        self._vent_and_confirm()
+        s.exit_code = 3
+        self._safe(self._finish)
+        err = RigFault(f"{msg}; {self._vent_phrase()}")
+        err.summary = RunSummary.of(s)  # type: ignore[attr-defined]
+        raise err from None
 
     def _handshake(self) -> None:
-        info = self.session.hello()
-        self.log.write(
-            "handshake",
-            sync=True,
-            version=info.version,
-            firmware=info.firmware,
-            boot_id=info.boot_id,
-            watchdog_ms=info.watchdog_ms,
-            channels=info.channels,
-            limits_pa=list(info.limits_pa),
-        )
+        need = build_plan(self.schedule, self.layout, ramp_dt_s=self.opt.ramp_dt_s).channels
+        limits = session_limits(self.layout, need)
+        info = self.session.authenticate(self.key, limits)
         self.summary.rig = {
             "firmware": info.firmware,
             "boot_id": info.boot_id,
             "watchdog_ms": info.watchdog_ms,
             "channels": info.channels,
             "limits_pa": list(info.limits_pa),
+            "rate_pa_s": info.rate_pa_s,
         }
+        self._log("handshake", sync=True, version=P.PROTOCOL_VERSION, **self.summary.rig)
         try:
             self.plan = build_plan(
                 self.schedule,
@@ -456,8 +560,8 @@ class _Runner:
                 ramp_dt_s=self.opt.ramp_dt_s,
             )
         except InputError:
-            # Nothing but HELLO (which vents) has been sent: refuse as bad input, exit 2.
-            self.log.write(
+            # Nothing but the handshake (which vents) has been sent: refuse as bad input, exit 2.
+            self._log_safe(
                 "fault",
                 sync=True,
                 kind="input",
@@ -465,7 +569,7 @@ class _Runner:
             )
             raise
         self.summary.frames_planned = len(self.plan.frames)
-        self.log.write(
+        self._log(
             "plan",
             sync=True,
             frames=len(self.plan.frames),
@@ -477,50 +581,71 @@ class _Runner:
         self._await_vented_start()
 
     def _await_vented_start(self) -> None:
-        """Before the first SET: every sensor works and reads vented (HELLO vented the rig, but the
-        exhaust takes time, e.g. right after another run). The readback envelope starts at 0."""
+        """Before the first SET: every sensor works and reads vented (the handshake vented the
+        rig, but the exhaust takes time, e.g. right after another run)."""
+        plan = self.plan
+        assert plan is not None
         end = self.clock() + self.opt.vent_confirm_timeout_s
         while True:
             self._check_stop()
             st = self.session.read().status
+            assert st is not None
             m = np.asarray(st.measured_pa, dtype=float)
             if np.isnan(m).any():
                 ch = int(np.nonzero(np.isnan(m))[0][0])
                 raise _Stop(
-                    "sensor",
-                    f"pressure sensor failed on {self.plan.channel_label(ch)} before the start",
+                    "sensor", f"pressure sensor failed on {plan.channel_label(ch)} before the start"
                 )
             if m.max() <= self.opt.vent_confirm_pa:
-                self.log.write("precheck", sync=True, vented=True, measured_pa=list(st.measured_pa))
+                self._log("precheck", sync=True, vented=True, measured_pa=list(st.measured_pa))
                 return
             if self.clock() >= end:
                 ch = int(np.argmax(m))
                 raise _Stop(
                     "rig",
-                    f"rig not vented before the start: {self.plan.channel_label(ch)} reads "
+                    f"rig not vented before the start: {plan.channel_label(ch)} reads "
                     f"{m[ch] / 1000:.3f} kPa after {self.opt.vent_confirm_timeout_s:g} s",
                 )
             self.sleep(0.02)
 
     def _heartbeat(self) -> None:
-        ack = self.session.heartbeat()
+        st = self.session.heartbeat().status
+        assert st is not None
         self.summary.heartbeats += 1
-        if ack.status.state == P.VENTED:
-            raise _Stop("rig", f"rig reports VENTED ({ack.status.reason}) during the run")
+        if st.state == P.State.VENTED:
+            raise _Stop("rig", f"rig reports VENTED ({st.reason}) during the run")
+
+    def _idle_until(self, due: float) -> None:
+        """Idle until just before ``due``, keeping the watchdog fed."""
+        session, opt = self.session, self.opt
+        while True:
+            self._check_stop()
+            now = self.clock()
+            if due - now <= opt.prelog_s:
+                return
+            if now - session.last_tx_t >= self.hb_interval:
+                self._heartbeat()
+                continue
+            self.sleep(
+                max(
+                    0.0,
+                    min(due - opt.prelog_s - now, session.last_tx_t + self.hb_interval - now, 0.01),
+                )
+            )
 
     def _play(self) -> None:
         plan, opt, s, session = self.plan, self.opt, self.summary, self.session
+        assert plan is not None
         frames = plan.frames
         n = len(frames)
         channels = plan.channels
         # commands in force: (time sent, vector); starts with the vented state
-        history: deque[tuple[float, np.ndarray]] = deque([(-math.inf, np.zeros(channels))])
-        in_force = np.zeros(channels)
-        max_track = np.zeros(channels)
-        max_env = np.zeros(channels)
+        history: deque[tuple[float, FloatArray]] = deque([(-math.inf, np.zeros(channels))])
+        self.in_force: FloatArray = np.zeros(channels)
+        self.max_track: FloatArray = np.zeros(channels)
+        self.max_env: FloatArray = np.zeros(channels)
         t0 = self.clock() + opt.start_delay_s
-        self.t_play0 = t0
-        last_progress = -math.inf
+        self.last_progress = -math.inf
         k = 0
         while k < n:
             now = self.clock()
@@ -529,25 +654,7 @@ class _Runner:
                 s.frames_skipped += 1
             fr = frames[k]
             due = t0 + fr.t_s
-            # idle until just before the deadline, keeping the watchdog fed
-            while True:
-                self._check_stop()
-                now = self.clock()
-                if due - now <= opt.prelog_s:
-                    break
-                if now - session.last_tx_t >= self.hb_interval:
-                    self._heartbeat()
-                    continue
-                self.sleep(
-                    max(
-                        0.0,
-                        min(
-                            due - opt.prelog_s - now,
-                            session.last_tx_t + self.hb_interval - now,
-                            0.01,
-                        ),
-                    )
-                )
+            self._idle_until(due)
             pending = session.prepare_set(
                 fr.pressures_pa,
                 phase=fr.phase,
@@ -561,115 +668,119 @@ class _Runner:
             late = session.last_sent_t - due
             self.jitter.append(late)
             s.frames_played += 1
-            st = ack.status
-            cmd = np.asarray(fr.pressures_pa, dtype=float)
-            # readback: the reading was taken as this SET arrived, under the commands before it
-            meas = np.asarray(st.measured_pa, dtype=float)
-            if meas.shape != (channels,):
-                raise _Stop("protocol", f"rig reported {meas.size} pressures, expected {channels}")
+            assert ack.status is not None
             now = self.clock()
             while len(history) > 1 and history[1][0] <= now - opt.settle_s:
                 history.popleft()
             window = np.array([v for _, v in history])
-            lo_env, hi_env = window.min(axis=0), window.max(axis=0)
+            cmd = np.asarray(fr.pressures_pa, dtype=float)
             history.append((session.last_sent_t, cmd))
-            if st.state != P.ACTIVE:
-                raise _Stop(
-                    "rig", f"rig reports {st.state} ({st.reason}) after SET seq {pending.frame.seq}"
-                )
-            failed = np.nonzero(np.isnan(meas))[0]
-            if failed.size:
-                ch = int(failed[0])
-                self.log.write(
-                    "readback",
-                    seq=pending.frame.seq,
-                    ok=False,
-                    sensor_failed=[int(c) for c in failed],
-                )
-                raise _Stop(
-                    "sensor", f"pressure sensor failed on {plan.channel_label(ch)} {fr.where()}"
-                )
-            err_env = np.maximum(0.0, np.maximum(lo_env - meas, meas - hi_env))
-            track = np.abs(meas - in_force)
-            np.maximum(max_track, track, out=max_track)
-            np.maximum(max_env, err_env, out=max_env)
-            in_force = cmd
-            worst = int(np.argmax(err_env))
-            ok = bool(err_env[worst] <= opt.tolerance_pa)
-            self.log.write(
-                "readback",
-                seq=pending.frame.seq,
-                ok=ok,
-                late_s=round(late, 6),
-                error_pa=[round(float(e)) for e in err_env],
-            )
-            self._record_max(max_track, max_env)
-            if not ok:
-                self._hold(
-                    "tolerance",
-                    iab=plan.channel_ids[worst] or "-",
-                    channel=worst,
-                    error_kpa=float(err_env[worst]) / 1000,
-                )
-                raise _Stop(
-                    "readback",
-                    f"readback out of tolerance on {plan.channel_label(worst)} "
-                    f"{fr.where()}: measured {meas[worst] / 1000:.3f} kPa, "
-                    f"commanded {lo_env[worst] / 1000:.3f}-{hi_env[worst] / 1000:.3f} kPa "
-                    f"(tolerance {opt.tolerance_pa / 1000:g} kPa)",
-                )
-            if self.hold is not None:
-                if err_env[worst] > opt.hold_tol:
-                    self._hold(
-                        "tolerance",
-                        iab=plan.channel_ids[worst] or "-",
-                        channel=worst,
-                        error_kpa=float(err_env[worst]) / 1000,
-                    )
-                elif fr.phase == "schedule" and self.hold.held:
-                    self.hold.resume(self._t())
+            self._readback(fr, pending.frame.seq, ack.status, window, cmd, late)
             if (
                 self.progress is not None
-                and now - last_progress >= 0.2
+                and now - self.last_progress >= 0.2
                 and k + 1 < n
                 and t0 + frames[k + 1].t_s - self.clock() > 0.004
             ):
-                last_progress = now
-                self.progress(
-                    {
-                        "t_s": fr.t_s,
-                        "total_s": plan.duration_s,
-                        "phase": fr.phase,
-                        "frame": k + 1,
-                        "frames": n,
-                        "measured_kpa": [float(m) / 1000 for m in meas],
-                        "commanded_kpa": [float(c) / 1000 for c in cmd],
-                        "channel_ids": plan.channel_ids,
-                        "retries": session.stats.retries,
-                        "crc_errors": session.stats.frame_errors,
-                        "jitter_max_ms": 1000 * max(self.jitter),
-                        "held": bool(self.hold and self.hold.held),
-                    }
-                )
+                self.last_progress = now
+                self._report(fr, k, n, ack.status, cmd)
             k += 1
 
-    def _record_max(self, max_track, max_env) -> None:
-        ids = self.plan.channel_ids
+    def _readback(
+        self,
+        fr: PlannedFrame,
+        seq: int,
+        st: P.Status,
+        window: FloatArray,
+        cmd: FloatArray,
+        late: float,
+    ) -> None:
+        """Judge the reading in a SET's ACK against the envelope of commands in force."""
+        plan, opt = self.plan, self.opt
+        assert plan is not None
+        meas = np.asarray(st.measured_pa, dtype=float)
+        if meas.shape != (plan.channels,):
+            raise _Stop("protocol", f"rig reported {meas.size} pressures, expected {plan.channels}")
+        failed = np.nonzero(np.isnan(meas))[0]
+        if failed.size:
+            ch = int(failed[0])
+            self._log_safe("readback", seq=seq, ok=False, sensor_failed=[int(c) for c in failed])
+            raise _Stop(
+                "sensor", f"pressure sensor failed on {plan.channel_label(ch)} {fr.where()}"
+            )
+        if st.state != P.State.ACTIVE:
+            raise _Stop("rig", f"rig reports {st.state} ({st.reason}) after SET seq {seq}")
+        lo_env, hi_env = window.min(axis=0), window.max(axis=0)
+        err_env = np.maximum(0.0, np.maximum(lo_env - meas, meas - hi_env))
+        np.maximum(self.max_track, np.abs(meas - self.in_force), out=self.max_track)
+        np.maximum(self.max_env, err_env, out=self.max_env)
+        self.in_force = cmd
+        worst = int(np.argmax(err_env))
+        ok = bool(err_env[worst] <= opt.tolerance_pa)
+        self._log(
+            "readback",
+            seq=seq,
+            ok=ok,
+            late_s=round(late, 6),
+            error_pa=[round(float(e)) for e in err_env],
+        )
+        self._record_max()
+        where = {
+            "iab": plan.channel_ids[worst] or "-",
+            "channel": worst,
+            "error_kpa": float(err_env[worst]) / 1000,
+        }
+        if not ok:
+            self._hold("tolerance", **where)
+            raise _Stop(
+                "readback",
+                f"readback out of tolerance on {plan.channel_label(worst)} "
+                f"{fr.where()}: measured {meas[worst] / 1000:.3f} kPa, "
+                f"commanded {lo_env[worst] / 1000:.3f}-{hi_env[worst] / 1000:.3f} kPa "
+                f"(tolerance {opt.tolerance_pa / 1000:g} kPa)",
+            )
+        if self.hold is not None:
+            if err_env[worst] > opt.hold_tol:
+                self._hold("tolerance", **where)
+            elif fr.phase == "schedule" and self.hold.held:
+                self.hold.resume(self._t())
+
+    def _report(self, fr: PlannedFrame, k: int, n: int, st: P.Status, cmd: FloatArray) -> None:
+        plan = self.plan
+        assert plan is not None and self.progress is not None
+        self.progress(
+            {
+                "t_s": fr.t_s,
+                "total_s": plan.duration_s,
+                "phase": fr.phase,
+                "frame": k + 1,
+                "frames": n,
+                "measured_kpa": [float(m) / 1000 for m in st.measured_pa],
+                "commanded_kpa": [float(c) / 1000 for c in cmd],
+                "channel_ids": plan.channel_ids,
+                "retries": self.session.stats.retries,
+                "crc_errors": self.session.stats.frame_errors,
+                "jitter_max_ms": 1000 * max(self.jitter),
+                "held": bool(self.hold and self.hold.held),
+            }
+        )
+
+    def _record_max(self) -> None:
+        plan = self.plan
+        assert plan is not None
+        ids = plan.channel_ids
         self.summary.max_tracking_error_pa = {
-            (ids[c] or f"ch{c}"): round(float(max_track[c]), 1) for c in range(len(ids)) if ids[c]
+            str(ids[c]): round(float(self.max_track[c]), 1) for c in range(len(ids)) if ids[c]
         }
         self.summary.max_readback_error_pa = {
-            (ids[c] or f"ch{c}"): round(float(max_env[c]), 1) for c in range(len(ids)) if ids[c]
+            str(ids[c]): round(float(self.max_env[c]), 1) for c in range(len(ids)) if ids[c]
         }
-
-    def _log_safe(self, event: str, **fields) -> None:
-        self._safe(lambda: self.log.write(event, **fields))
 
     def _vent_and_confirm(self) -> None:
         """VENT, then VENT again (always accepted, carries the pressures) until they read low."""
         s, session, opt = self.summary, self.session, self.opt
         deadline = self.clock() + opt.vent_confirm_timeout_s
-        last = None
+        last: list[float] | None = None
         while True:
             try:
                 ack = session.vent()
@@ -680,15 +791,16 @@ class _Runner:
                 break
             s.vent_acked = True
             st = ack.status
+            assert st is not None
             last = list(st.measured_pa)
             m = np.asarray(st.measured_pa, dtype=float)
             finite = np.isfinite(m)
             low = bool(np.all(m[finite] <= opt.vent_confirm_pa))
-            if st.state == P.VENTED and low and finite.all():
+            if st.state == P.State.VENTED and low and finite.all():
                 s.vent_confirmed = True
                 self._log_safe("vent", sync=True, acked=True, confirmed=True, measured_pa=last)
                 break
-            if st.state == P.VENTED and low:
+            if st.state == P.State.VENTED and low:
                 # the working sensors read vented; a failed one can never confirm its channel
                 self._log_safe(
                     "vent",
@@ -727,30 +839,350 @@ class _Runner:
         s.jitter_p99_ms = None if not j else round(_percentile(j, 99), 4)
         s.jitter_max_ms = None if not j else round(max(j), 4)
         s.duration_s = round(self._t(), 4)
-        self.log.write("summary", sync=True, **s.as_dict())
+        s.log_error = self.session.log_failed
+        s.unlogged_frames = list(self.session.unlogged)
         if self.hold is not None:
-            self.hold.close()
+            self._safe(self.hold.close)
+        if s.log_error is None:
+            self.log.write("summary", sync=True, **asdict(s))
+        s.log_error = self.session.log_failed
 
 
-def run_schedule(
+def run_session(
     session: RigSession,
-    layout,
-    schedule,
+    key: bytes,
+    layout: LoadedLayout,
+    schedule: Schedule,
     *,
     log: RunLog,
     options: RunOptions = RunOptions(),
     hold: BeamHold | None = None,
-    progress: Callable[[dict], None] | None = None,
+    progress: Callable[[dict[str, Any]], None] | None = None,
     clock: Callable[[], float] = time.monotonic,
     sleep: Callable[[float], None] = time.sleep,
 ) -> RunSummary:
-    """Handshake, play ``schedule`` on the rig behind ``session``, vent; return the summary.
+    """Authenticate on ``session`` with ``key``, play ``schedule``, vent; return the summary.
 
     Raises
     ------
     InputError
-        If the rig's channels or limits refuse the schedule (only HELLO, which vents, was sent).
+        If the rig's effective limits refuse the schedule (only the handshake, which vents, was
+        sent).
     RigFault
-        After venting, on any fault or signal (``exc.summary`` holds the :class:`RunSummary`).
+        After venting, on any fault, log failure or signal (``exc.summary``: the
+        :class:`RunSummary`).
     """
-    return _Runner(session, layout, schedule, log, options, hold, progress, clock, sleep).run()
+    runner = _Runner(session, key, layout, schedule, log, options, hold, progress, clock, sleep)
+    return runner.run()
+
+
+# --------------------------------------------------------------------------------------------
+# The ``iab run-schedule`` workflow
+
+DEFAULT_SIM_LIMIT_PA = 120_000
+LOG_BYTES_PER_FRAME = 1200  # command + ack + readback records, with room to spare
+LOG_MIN_FREE_BYTES = 1 << 20
+
+
+@dataclass(frozen=True)
+class PreparedRun:
+    """Inputs loaded and checked, the plan built: everything before anything is sent."""
+
+    schedule_path: Path
+    layout_path: Path
+    layout: LoadedLayout
+    schedule: Schedule
+    plan: Plan
+    rig_url: str | None  # None: an in-process simulated rig
+    sim_config: Any  # SimRigConfig of the in-process rig, or None
+    note: str
+
+
+def prepare_run(
+    schedule_path: Path,
+    layout_path: Path,
+    *,
+    rig_url: str | None,
+    sim_faults: Sequence[Any] = (),
+    sim_seed: int = 0,
+) -> PreparedRun:
+    """Load the layout and schedule, check them, and plan the frames.
+
+    Raises
+    ------
+    InputError
+        Any bad input (file, line, key).
+    """
+    from ..layout import load_layout
+    from ..layout.schedule import read_schedule
+    from .simrig import SimRigConfig
+
+    loaded = load_layout(layout_path)
+    sched = read_schedule(schedule_path, loaded)
+    need = build_plan(sched, loaded).channels
+    if rig_url is not None:
+        plan = build_plan(sched, loaded)
+        return PreparedRun(
+            schedule_path,
+            layout_path,
+            loaded,
+            sched,
+            plan,
+            rig_url,
+            None,
+            f"rig {rig_url}: the session limits are the layout's; the rig's are checked after AUTH",
+        )
+    pr = loaded.layout.pressure
+    cfg = SimRigConfig(
+        channels=max(8, need),
+        limit_pa=max(DEFAULT_SIM_LIMIT_PA, math.ceil(float(pr.max_pa))),
+        watchdog_ms=500,
+        time_constant_s=float(pr.time_constant_s),
+        seed=sim_seed,
+        faults=tuple(sim_faults),
+    )
+    plan = build_plan(sched, loaded, channels=need, rig_limits_pa=[cfg.limit_pa] * need)
+    note = f"in-process simulated rig ({cfg.channels} channels, limit {cfg.limit_pa / 1000:g} kPa)"
+    return PreparedRun(schedule_path, layout_path, loaded, sched, plan, None, cfg, note)
+
+
+@dataclass(frozen=True)
+class DryRun:
+    """The frames a run would send (bodies; CRCs and MACs depend on the session's nonces)."""
+
+    note: str
+    channels: int
+    channel_ids: tuple[str | None, ...]
+    ramp_in_s: float
+    frames: tuple[tuple[float, str, int | None, str], ...]  # (t_s, phase, row, frame)
+
+    def as_record(self) -> dict[str, Any]:
+        return {
+            "dry_run": True,
+            "note": self.note,
+            "channels": self.channels,
+            "channel_ids": list(self.channel_ids),
+            "ramp_in_s": self.ramp_in_s,
+            "frames": [
+                {"t_s": t, "phase": ph, "row": r, "frame": f} for t, ph, r, f in self.frames
+            ],
+        }
+
+    def text(self) -> str:
+        out = [
+            f"# dry run: nothing sent. {self.note}",
+            f"# {self.channels} channels: "
+            + ", ".join(f"{c}={i or '-'}" for c, i in enumerate(self.channel_ids)),
+            f"# ramp-in from vented: {self.ramp_in_s:g} s; nonces, tag and MACs are fresh in a real "
+            "run; HEARTBEATs are added whenever the link would idle for a quarter of the watchdog",
+            f"{'t_s':>10}  {'phase':<9} {'row':>5}  frame",
+        ]
+        for t, ph, r, f in self.frames:
+            out.append(f"{t:>10.3f}  {ph:<9} {r if r is not None else '':>5}  {f}")
+        return "\n".join(out) + "\n"
+
+
+def dry_run(prepared: PreparedRun) -> DryRun:
+    """What :func:`run_schedule` would send, without connecting to anything."""
+    plan = prepared.plan
+    lim = session_limits(prepared.layout, plan.channels)
+    auth_fields = " ".join(str(x) for x in (lim.channels, *lim.limits_pa, lim.rate_pa_s))
+    frames: list[tuple[float, str, int | None, str]] = [
+        (0.0, "handshake", None, f"$0 HELLO {P.PROTOCOL_VERSION} <host nonce>*<CRC>"),
+        (0.0, "handshake", None, f"$1 AUTH {auth_fields} <tag>*<CRC>"),
+    ]
+    seq = 2
+    for fr in plan.frames:
+        body = P.set_pressures(seq, list(fr.pressures_pa)).body().decode()
+        frames.append((round(fr.t_s, 6), fr.phase, fr.row, f"${body}*<MAC>"))
+        seq += 1
+    frames.append((round(plan.duration_s, 6), "vent", None, f"${seq} VENT*<MAC>"))
+    return DryRun(prepared.note, plan.channels, plan.channel_ids, plan.ramp_in_s, tuple(frames))
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """The outcome of :func:`run_schedule`: the summary and where the log is."""
+
+    summary: RunSummary
+    log_path: str
+
+    def as_record(self) -> dict[str, Any]:
+        return {**self.summary.as_record(), "log": self.log_path}
+
+
+def default_log_path(schedule_path: Path) -> Path:
+    from datetime import UTC, datetime
+
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S%fZ")
+    return Path("reports") / "runs" / f"{schedule_path.stem}-{stamp}.jsonl"
+
+
+@contextlib.contextmanager
+def _rig_link(
+    prepared: PreparedRun, key_path: Path | None, baudrate: int
+) -> Iterator[tuple[Any, bytes]]:
+    """(transport, key) to the rig: the given URL with the key file, or an in-process rig."""
+    from .keyfile import load_key
+    from .transport import open_transport
+
+    if prepared.rig_url is not None:
+        key = load_key(key_path)
+        transport = open_transport(prepared.rig_url, baudrate=baudrate)
+        try:
+            yield transport, key
+        finally:
+            transport.close()
+        return
+    from .simrig import serving
+
+    key = os.urandom(32)  # the in-process rig and this host share an ephemeral key
+    with serving(prepared.sim_config, key) as server:
+        transport = open_transport(server.url)
+        try:
+            yield transport, key
+        finally:
+            transport.close()
+
+
+def run_schedule(
+    prepared: PreparedRun,
+    *,
+    key_path: Path | None = None,
+    log_path: Path | None = None,
+    options: RunOptions = RunOptions(),
+    baudrate: int = 115200,
+    beam_hold: TextIO | None = None,
+    hold_command: str | None = None,
+    progress: Callable[[dict[str, Any]], None] | None = None,
+) -> RunResult:
+    """Play a prepared schedule on its rig with a full log: the ``iab run-schedule`` workflow.
+
+    Before anything is sent: the key is loaded (rig URL given), the log is created, checked for
+    free space and its first record fsync'd; failures are :class:`InputError` (exit 2).
+
+    Raises
+    ------
+    InputError
+        Key file, log file or free space (before anything is sent), or the schedule against the
+        rig's effective limits (after the handshake only).
+    LinkError
+        The link cannot be opened (nothing was sent).
+    RigFault
+        After venting, on any fault (``exc.result``: the :class:`RunResult`).
+    """
+    from .runlog import open_run_log
+
+    path = log_path if log_path is not None else default_log_path(prepared.schedule_path)
+    header = {
+        "schedule": str(prepared.schedule_path),
+        "layout": str(prepared.layout_path),
+        "layout_sha256": prepared.layout.sha256,
+        "rig": prepared.rig_url or "in-process simulated rig",
+        "protocol": P.PROTOCOL_VERSION,
+        "options": asdict(options),
+        "rows": len(prepared.schedule.t_s),
+        "ids": list(prepared.schedule.ids),
+    }
+    if prepared.rig_url is not None:
+        from .keyfile import load_key
+
+        load_key(key_path)  # refuse a bad key before the log exists
+    need = LOG_MIN_FREE_BYTES + LOG_BYTES_PER_FRAME * len(prepared.plan.frames)
+    runlog = open_run_log(path, header, min_free_bytes=need)
+    try:
+        with _rig_link(prepared, key_path, baudrate) as (transport, key):
+            session = RigSession(
+                transport,
+                log=runlog,
+                reply_timeout_s=options.reply_timeout_s,
+                retries=options.retries,
+                max_frame_errors=options.max_frame_errors,
+            )
+            hold = None
+            if beam_hold is not None or hold_command:
+                hold = BeamHold(
+                    beam_hold,
+                    hold_command,
+                    on_line=lambda line, f: runlog.write("hold", line=line, **f),
+                )
+            try:
+                summary = run_session(
+                    session,
+                    key,
+                    prepared.layout,
+                    prepared.schedule,
+                    log=runlog,
+                    options=options,
+                    hold=hold,
+                    progress=progress,
+                )
+            except RigFault as exc:
+                s = getattr(exc, "summary", None)
+                if s is not None:
+                    exc.result = RunResult(s, str(path))  # type: ignore[attr-defined]
+                raise
+            return RunResult(summary, str(path))
+    finally:
+        runlog.close()
+
+
+@contextlib.contextmanager
+def realtime_priority(enabled: bool, warn: Callable[[str], None]) -> Iterator[None]:
+    """Best-effort SCHED_FIFO for this process while the block runs."""
+    old = None
+    if enabled:
+        try:
+            old = (os.sched_getscheduler(0), os.sched_getparam(0))
+            prio = min(10, os.sched_get_priority_max(os.SCHED_FIFO))
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+        except (AttributeError, OSError) as exc:
+            old = None
+            warn(
+                f"no real-time priority ({getattr(exc, 'strerror', None) or exc}); "
+                "continuing at normal priority"
+            )
+    try:
+        yield
+    finally:
+        if old is not None:
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(0, old[0], old[1])
+
+
+def progress_text(snap: dict[str, Any]) -> str:
+    """One status line for a progress display (from the runner's progress callback)."""
+    pairs = [
+        f"{i}={m:.1f}" for i, m in zip(snap["channel_ids"], snap["measured_kpa"], strict=False) if i
+    ][:8]
+    flag = "HOLD " if snap["held"] else ""
+    return (
+        f"{flag}{snap['phase']} kPa {' '.join(pairs)} | retries {snap['retries']} "
+        f"crc {snap['crc_errors']} jitter max {snap['jitter_max_ms']:.2f} ms"
+    )
+
+
+def summary_text(s: RunSummary, log_path: str) -> str:
+    """The human summary ``iab run-schedule`` prints."""
+    lines = [
+        f"run {s.outcome}: {s.frames_played}/{s.frames_planned} frames ({s.frames_skipped} "
+        f"skipped, {s.heartbeats} heartbeats) in {s.duration_s:.2f} s; {s.transmissions} "
+        f"transmissions, {s.retries} retries, {s.crc_errors} CRC/MAC errors, {s.naks} NAKs"
+    ]
+    if s.jitter_p99_ms is not None:
+        lines.append(
+            f"timing jitter: p50 {s.jitter_p50_ms:.3f} ms, p99 {s.jitter_p99_ms:.3f} ms, "
+            f"max {s.jitter_max_ms:.3f} ms"
+        )
+    if s.max_tracking_error_pa:
+        lines.append(
+            "max tracking error (kPa): "
+            + ", ".join(f"{k} {v / 1000:.2f}" for k, v in s.max_tracking_error_pa.items())
+        )
+    vent = (
+        "confirmed"
+        if s.vent_confirmed
+        else ("acknowledged, not confirmed" if s.vent_acked else "NOT acknowledged")
+    )
+    lines.append(f"vent {vent}; log: {log_path}")
+    return "\n".join(lines) + "\n"

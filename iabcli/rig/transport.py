@@ -9,14 +9,25 @@ rules live in :mod:`iabcli.rig.driver`.
 from __future__ import annotations
 
 import contextlib
+from typing import Protocol
 
 import serial
 
-from ..errors import InputError
+from ..errors import InputError, RigError
 
 
-class LinkError(ConnectionError):
+class LinkError(RigError, ConnectionError):
     """The link to the rig failed (cannot open, disconnected, write timed out)."""
+
+
+class Transport(Protocol):
+    """What the host session needs from a link."""
+
+    def write(self, data: bytes) -> None: ...
+
+    def read(self, timeout_s: float) -> bytes: ...
+
+    def close(self) -> None: ...
 
 
 class SerialTransport:
@@ -34,12 +45,12 @@ class SerialTransport:
     Raises
     ------
     InputError
-        If the URL's scheme is unknown (key ``--rig``).
+        If the URL's scheme is unknown (no key: the caller names its option).
     LinkError
         If the port cannot be opened.
     """
 
-    def __init__(self, url: str, *, baudrate: int = 115200, write_timeout_s: float = 0.5):
+    def __init__(self, url: str, *, baudrate: int = 115200, write_timeout_s: float = 0.5) -> None:
         self.url = url
         try:
             self._ser = serial.serial_for_url(
@@ -48,8 +59,7 @@ class SerialTransport:
         except ValueError as exc:
             raise InputError(
                 f"cannot use rig URL {url!r} ({exc}; expected a device path, "
-                "socket://HOST:PORT or loop://)",
-                key="--rig",
+                "socket://HOST:PORT or loop://)"
             ) from None
         try:
             self._ser.open()
@@ -75,11 +85,11 @@ class SerialTransport:
         """Whatever bytes arrive within ``timeout_s`` (at least one, or ``b""`` on timeout)."""
         try:
             self._set_timeout(max(0.0, timeout_s))
-            first = self._ser.read(1)
+            first = bytes(self._ser.read(1))
             if not first:
                 return b""
             self._set_timeout(0)
-            return first + self._ser.read(4096)
+            return first + bytes(self._ser.read(4096))
         except (serial.SerialException, OSError) as exc:
             raise LinkError(f"read from {self.url} failed: {exc}") from None
 
@@ -102,6 +112,8 @@ class SerialTransport:
             ser.close()
 
 
-def open_transport(url: str, **kwargs) -> SerialTransport:
+def open_transport(
+    url: str, *, baudrate: int = 115200, write_timeout_s: float = 0.5
+) -> SerialTransport:
     """Open ``url`` (see :class:`SerialTransport`)."""
-    return SerialTransport(url, **kwargs)
+    return SerialTransport(url, baudrate=baudrate, write_timeout_s=write_timeout_s)
