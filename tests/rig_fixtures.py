@@ -78,3 +78,54 @@ def write_sched(tmp_path: Path, loaded, t, p, *, filename="schedule.csv", ids=ID
     from iabcli.layout.schedule import write_schedule
 
     return write_schedule(Path(tmp_path) / filename, loaded.layout.name, loaded.sha256, t, ids, p)
+
+
+KEY = bytes(range(32))  # the spec's published test key
+
+
+class FakeClock:
+    """A clock that advances only when slept on (and by 2 us per look, as a real one does)."""
+
+    def __init__(self):
+        self.t = 1000.0
+
+    def __call__(self):
+        self.t += 2e-6
+        return self.t
+
+    def sleep(self, dt):
+        self.t += max(dt, 1e-6)
+
+
+class DirectLink:
+    """A transport straight into one link of a SimRig, on a fake clock."""
+
+    def __init__(self, rig, clock):
+        self.rig, self.clock = rig, clock
+        self.link = rig.open_link("direct", closeable=False, now=clock.t)
+        self.closed = False
+
+    def _take(self):
+        out = self.rig.take_output().get(self.link, (b"", None))
+        return out[0]
+
+    def write(self, data):
+        self.rig.receive(self.link, data, self.clock.t)
+
+    def read(self, timeout_s):
+        self.rig.service(self.clock.t)
+        out = self._take()
+        if not out:
+            self.clock.t += timeout_s
+            self.rig.service(self.clock.t)
+            out = self._take()
+        return out
+
+    def close(self):
+        self.closed = True
+
+
+def frame_body(raw):
+    """(seq, verb, fields) of a raw frame line, without checking its CRC/MAC."""
+    tokens = raw.rstrip(b"\r\n")[1:].rsplit(b"*", 1)[0].decode().split(" ")
+    return int(tokens[0]), tokens[1], tokens[2:]

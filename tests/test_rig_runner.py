@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from rig_fixtures import ramp_schedule, write_layout, write_sched
+from rig_fixtures import KEY, DirectLink, FakeClock, frame_body, ramp_schedule, write_layout, write_sched
 
 from iabcli.errors import InputError, RigFault
 from iabcli.layout.schedule import read_schedule
@@ -23,50 +23,15 @@ from iabcli.rig import protocol as P
 from iabcli.rig.driver import RigSession
 from iabcli.rig.hold import BeamHold
 from iabcli.rig.runlog import RunLog
-from iabcli.rig.runner import RunOptions, build_plan, run_schedule
-from iabcli.rig.simrig import Fault, SimRig, SimRigConfig
-
-
-class FakeClock:
-    def __init__(self):
-        self.t = 1000.0
-
-    def __call__(self):
-        self.t += 2e-6  # every look at the clock costs a little time, as a real one does
-        return self.t
-
-    def sleep(self, dt):
-        self.t += max(dt, 1e-6)
-
-
-class SimLink:
-    """Transport straight into a SimRig on the fake clock."""
-
-    def __init__(self, rig, clock):
-        self.rig, self.clock = rig, clock
-        self.closed = False
-
-    def write(self, data):
-        self.rig.receive(data, self.clock.t)
-
-    def read(self, timeout_s):
-        self.rig.service(self.clock.t)
-        out, drop = self.rig.take_output()
-        if not out:
-            self.clock.t += timeout_s
-            self.rig.service(self.clock.t)
-            out, _drop = self.rig.take_output()
-        return out
-
-    def close(self):
-        self.closed = True
+from iabcli.rig.runner import RunOptions, build_plan, run_session
+from iabcli.rig.simrig import Fault, FaultKind, SimRig, SimRigConfig
 
 
 def play(layout, schedule, *, rig_cfg=None, options=RunOptions(), hold=None, on_sleep=None):
     clock = FakeClock()
-    rig = SimRig(rig_cfg or SimRigConfig(noise_pa=10.0), clock=lambda: clock.t)
+    rig = SimRig(rig_cfg or SimRigConfig(noise_pa=10.0), KEY, clock=lambda: clock.t)
     session = RigSession(
-        SimLink(rig, clock),
+        DirectLink(rig, clock),
         log=RunLog(None),
         clock=clock,
         reply_timeout_s=options.reply_timeout_s,
@@ -81,8 +46,9 @@ def play(layout, schedule, *, rig_cfg=None, options=RunOptions(), hold=None, on_
             clock.sleep(dt)
 
     try:
-        summary = run_schedule(
+        summary = run_session(
             session,
+            KEY,
             layout,
             schedule,
             log=session.log,
@@ -94,17 +60,17 @@ def play(layout, schedule, *, rig_cfg=None, options=RunOptions(), hold=None, on_
         exc = None
     except RigFault as e:
         summary, exc = e.summary, e
-    except InputError as e:  # refused against the rig's limits after HELLO
+    except InputError as e:  # refused against the rig's limits after the handshake
         summary, exc = None, e
     return summary, exc, rig, session.log.records
 
 
 def sent_sets(rig):
     out = []
-    for raw in rig.received_frames():
-        f = P.decode_line(raw[:-1])
-        if f.verb == P.SET:
-            out.append([int(x) for x in f.fields])
+    for _, raw in rig.received:
+        _seq, verb, fields = frame_body(raw)
+        if verb == "SET":
+            out.append([int(x) for x in fields])
     return np.array(out)
 
 
@@ -168,17 +134,20 @@ def test_clean_run_plays_every_frame_and_ends_vented(tmp_path, layout):
     s, exc, rig, log = play(layout, sched)
     assert exc is None and s.outcome == "completed" and s.exit_code == 0
     assert s.frames_played == s.frames_planned == 20 + 61 and s.frames_skipped == 0
-    assert s.vent_confirmed and rig.state == P.VENTED and rig.reason == "HOST"
+    assert s.vent_confirmed and rig.state == P.State.VENTED and rig.reason == "HOST"
     assert s.max_readback_error_pa["left"] < 500
     assert set(s.max_tracking_error_pa) == {"left", "right", "temple"}
     events = [r["event"] for r in log]
     assert events[-2:] == ["vent", "summary"]
     last_cmd = [r for r in log if r["event"] == "command"][-1]
     assert last_cmd["verb"] == "VENT"
-    # the frames the rig received are exactly the commands logged, in order
-    assert [raw.decode().strip() for raw in rig.received_frames()] == [
-        r["frame"] for r in log if r["event"] == "command"
+    # the frames the rig received in the session are exactly the commands logged, in order
+    assert [raw.decode().strip() for _, raw in rig.received] == [
+        r["frame"] for r in log if r["event"] == "command" and r["verb"] not in ("HELLO", "AUTH")
     ]
+    assert [r["verb"] for r in log if r["event"] == "command"][:2] == ["HELLO", "AUTH"]
+    # the session carried the layout's limits (50 kPa, 100 kPa/s), tighter than the rig's
+    assert s.rig["limits_pa"] == [50000] * 3 and s.rig["rate_pa_s"] == 100_000
 
 
 def test_heartbeats_keep_a_sparse_schedule_alive(tmp_path, layout):
@@ -190,27 +159,27 @@ def test_heartbeats_keep_a_sparse_schedule_alive(tmp_path, layout):
     assert s.heartbeats >= 0.9 * 2.0 / 0.05  # every quarter watchdog (50 ms) for 2 s
     times = np.array([t for t, _ in rig.received])
     assert np.diff(times).max() < 0.06
-    assert not [e for e in rig.events if e.reason == "WDOG"]
+    assert not [e for e in rig.events if e.reason == "WATCHDOG"]
 
 
 def test_stuck_valve_faults_on_readback_and_vents(tmp_path, layout):
     t, p = ramp_schedule(duration_s=1.5, slope_kpa_s=(20.0, 0.0, 0.0))
     sched = read_schedule(write_sched(tmp_path, layout, t, p), layout)
-    cfg = SimRigConfig(noise_pa=0.0, faults=(Fault("stuck", 40, channel=0),))
+    cfg = SimRigConfig(noise_pa=0.0, faults=(Fault(FaultKind.STUCK, 40, channel=0),))
     s, exc, rig, log = play(
         layout, sched, rig_cfg=cfg, options=RunOptions(tolerance_pa=2000, settle_s=0.2)
     )
     assert isinstance(exc, RigFault) and exc.exit_code == 3
     assert s.fault_kind == "readback"
     assert "readback out of tolerance on IAB 'left' (channel 0)" in s.fault
-    assert s.vent_confirmed and rig.state == P.VENTED
+    assert s.vent_confirmed and rig.state == P.State.VENTED
     assert [r for r in log if r["event"] == "command"][-1]["verb"] == "VENT"
 
 
 def test_failed_sensor_faults_and_vent_is_reported_unverifiable(tmp_path, layout):
     t, p = ramp_schedule()
     sched = read_schedule(write_sched(tmp_path, layout, t, p), layout)
-    cfg = SimRigConfig(noise_pa=0.0, faults=(Fault("sensor", 30, channel=1),))
+    cfg = SimRigConfig(noise_pa=0.0, faults=(Fault(FaultKind.SENSOR, 30, channel=1),))
     s, _exc, _rig, log = play(layout, sched, rig_cfg=cfg)
     assert (
         s.fault_kind == "sensor" and "pressure sensor failed on IAB 'temple' (channel 1)" in s.fault
@@ -238,7 +207,7 @@ def test_sigterm_mid_run_vents_and_exits_3(tmp_path, layout):
         and s.outcome == "interrupted"
         and s.fault == "interrupted by SIGTERM"
     )
-    assert s.vent_confirmed and rig.state == P.VENTED
+    assert s.vent_confirmed and rig.state == P.State.VENTED
     assert 0 < s.frames_played < s.frames_planned
 
 
@@ -295,7 +264,7 @@ def test_nothing_above_the_limits_is_ever_sent(tmp_path_factory, data):
     if isinstance(exc, InputError):
         refused.append(1)
         assert sets.size == 0 and "above the rig's limit" in str(exc)
-        assert rig.state == P.VENTED  # HELLO, then VENT: nothing else
+        assert rig.state == P.State.VENTED  # the handshake, then VENT: nothing else
         return
     played.append(1)
     assert exc is None, exc
@@ -366,11 +335,11 @@ def test_plan_frames_respect_limits_and_rates(data):
         assert np.all(np.abs(np.diff(w[:, 3])) <= rate * (1 + 1e-6) * np.diff(tt) + 1.0)
 
 
-def test_a_failing_log_stops_the_run_but_never_the_vent(tmp_path, layout):
+def test_a_failing_log_stops_the_run_vents_and_records_every_frame_sent(tmp_path, layout):
     t, p = ramp_schedule()
     sched = read_schedule(write_sched(tmp_path, layout, t, p), layout)
     clock = FakeClock()
-    rig = SimRig(SimRigConfig(noise_pa=0.0), clock=lambda: clock.t)
+    rig = SimRig(SimRigConfig(noise_pa=0.0), KEY, clock=lambda: clock.t)
 
     class DiskFull(RunLog):
         def write(self, event, **kw):
@@ -379,17 +348,19 @@ def test_a_failing_log_stops_the_run_but_never_the_vent(tmp_path, layout):
             return super().write(event, **kw)
 
     log = DiskFull(None)
-    session = RigSession(SimLink(rig, clock), log=log, clock=clock)
-    with pytest.raises(RigFault, match="internal error: OSError") as exc:
-        run_schedule(session, layout, sched, log=log, clock=clock, sleep=clock.sleep)
-    assert exc.value.summary.vent_acked
-    frames = [P.decode_line(raw[:-1]) for raw in rig.received_frames()]
-    logged = [r["frame"] for r in log.records if r["event"] == "command"]
-    # every SET that reached the rig was logged first; the VENTs went out unlogged
-    assert [P.encode(f).decode().strip() for f in frames if f.verb == "SET"] == [
-        f for f in logged if " SET " in f
-    ]
-    assert frames[-1].verb == "VENT" and rig.state == P.VENTED
+    session = RigSession(DirectLink(rig, clock), log=log, clock=clock)
+    with pytest.raises(RigFault) as exc:
+        run_session(session, KEY, layout, sched, log=log, clock=clock, sleep=clock.sleep)
+    s = exc.value.summary
+    assert str(exc.value).startswith("run log write failed (No space left on device)")
+    assert str(exc.value).endswith("all channels vented (vent confirmed)")
+    assert s.vent_confirmed and s.log_error == "No space left on device"
+    sent = [raw.decode().strip() for _, raw in rig.received]
+    logged = [r["frame"] for r in log.records if r["event"] == "command"][2:]  # after HELLO/AUTH
+    # nothing sent goes unrecorded: every frame is in the log or reported as sent unlogged
+    assert sent == logged + s.unlogged_frames
+    assert s.unlogged_frames and all(" VENT*" in f for f in s.unlogged_frames)
+    assert rig.state == P.State.VENTED
 
 
 def test_transient_excursions_hold_and_resume_the_beam(tmp_path, layout):

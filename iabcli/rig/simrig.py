@@ -390,8 +390,10 @@ class SimRig:
         return tuple(float(x) for x in m)
 
     def status(self, now: float) -> P.Status:
+        """The status block: the session's N channels (all channels outside a session)."""
         state = self.state if self.state is not None else P.State.IDLE
-        return P.Status(self.uptime_ms(now), state, self.reason, self.measured())
+        n = self.session.limits.channels if self.session is not None else self.config.channels
+        return P.Status(self.uptime_ms(now), state, self.reason, self.measured()[:n])
 
     def _guard_limits(self) -> FloatArray:
         lim = np.asarray(self.limits_pa, dtype=float)
