@@ -33,7 +33,7 @@ def test_existing_log_is_refused(tmp_path):
         RunLog(path)
     assert (
         exc.value.one_line()
-        == f"{path}: --log: log file exists (expected a new file: run logs are never overwritten)"
+        == f"{path}: log file exists (expected a new file: run logs are never overwritten)"
     )
     assert path.read_text() == "old\n"
 
@@ -65,3 +65,42 @@ def test_in_memory_log_for_dry_runs():
 
 def test_wall_iso_format():
     assert wall_iso(0.0) == "1970-01-01T00:00:00.000000Z"
+
+
+def test_open_run_log_writes_the_start_record_fsynced(tmp_path):
+    from iabcli.rig.runlog import open_run_log
+
+    log = open_run_log(tmp_path / "r.jsonl", {"rows": 3})
+    log.close()
+    recs = read_runlog(tmp_path / "r.jsonl")
+    assert [r["event"] for r in recs] == ["start"] and recs[0]["rows"] == 3
+
+
+def test_open_run_log_refuses_too_little_free_space(tmp_path):
+    from iabcli.rig.runlog import LogFileError, open_run_log
+
+    with pytest.raises(LogFileError, match=r"not enough free space for the run log"):
+        open_run_log(tmp_path / "r.jsonl", {}, min_free_bytes=1 << 62)
+
+
+def test_open_run_log_refuses_a_log_that_cannot_take_its_first_record(tmp_path, monkeypatch):
+    from iabcli.rig.runlog import LogFileError, open_run_log
+
+    def full(self, event, **kw):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(RunLog, "write", full)
+    with pytest.raises(LogFileError) as exc:
+        open_run_log(tmp_path / "r.jsonl", {})
+    assert exc.value.one_line() == (
+        f"{tmp_path / 'r.jsonl'}: cannot write the run log (No space left on device); "
+        "nothing was sent"
+    )
+
+
+def test_close_never_raises(tmp_path):
+    log = RunLog(tmp_path / "r.jsonl")
+    log.write("start")
+    log._fh.close()  # the file is gone underneath: flush/fsync fail
+    log.close()
+    log.close()

@@ -10,8 +10,11 @@ import pytest
 
 from iabcli.errors import InputError
 from iabcli.rig import protocol as P
+from iabcli.errors import RigError
 from iabcli.rig.simrig import RigServer, SimRig, SimRigConfig
 from iabcli.rig.transport import LinkError, open_transport
+
+KEY = bytes(range(32))
 
 
 def test_loop_url_echoes_bytes():
@@ -25,38 +28,38 @@ def test_loop_url_echoes_bytes():
 
 
 def test_socket_url_reaches_the_simulated_rig():
-    with RigServer(SimRig(SimRigConfig(channels=2))) as server:
+    with RigServer(SimRig(SimRigConfig(channels=2), KEY)) as server:
         assert server.url.startswith("socket://127.0.0.1:")
         t = open_transport(server.url)
         try:
-            t.write(P.encode(P.hello(0, "AB")))
+            t.write(P.encode(P.hello("00112233445566778899AABBCCDDEEFF")))
             data = b""
             while not data.endswith(b"\n"):
                 chunk = t.read(1.0)
                 assert chunk, "no reply"
                 data += chunk
-            ack = P.parse_reply(P.decode_line(data[:-1]))
-            assert ack.hello.channels == 2
+            assert P.is_nonce(P.parse_challenge(P.decode_line(data[:-1])))
         finally:
             t.close()
 
 
 def test_server_binds_loopback_by_default():
-    server = RigServer(SimRig())
+    server = RigServer(SimRig(SimRigConfig(), KEY))
     try:
         assert server.host == "127.0.0.1"
     finally:
         server._listener.close()
 
 
-def test_second_connection_is_refused_while_one_is_open():
-    with RigServer(SimRig()) as server:
+def test_several_links_are_accepted_and_silent_ones_closed_after_the_auth_timeout():
+    with RigServer(SimRig(SimRigConfig(auth_timeout_s=0.3), KEY)) as server:
         first = open_transport(server.url)
         try:
-            s = socket.create_connection((server.host, server.port), timeout=1.0)
-            s.settimeout(1.0)
-            assert s.recv(10) == b""  # closed by the rig at once
+            s = socket.create_connection((server.host, server.port), timeout=2.0)
+            s.settimeout(2.0)
+            assert s.recv(10) == b""  # closed by the rig after 0.3 s, having said nothing
             s.close()
+            assert server.connections == 2
         finally:
             first.close()
 
@@ -64,8 +67,8 @@ def test_second_connection_is_refused_while_one_is_open():
 def test_unknown_scheme_is_an_input_error():
     with pytest.raises(InputError) as exc:
         open_transport("bogus://x")
-    assert exc.value.key == "--rig"
-    assert "cannot use rig URL 'bogus://x'" in exc.value.one_line()
+    assert exc.value.key is None  # the CLI names its option
+    assert exc.value.one_line().startswith("cannot use rig URL 'bogus://x'")
 
 
 def test_unreachable_rig_is_a_link_error():
@@ -73,14 +76,15 @@ def test_unreachable_rig_is_a_link_error():
     s.bind(("127.0.0.1", 0))
     port = s.getsockname()[1]
     s.close()  # nothing listens there now
-    with pytest.raises(LinkError):
+    with pytest.raises(LinkError) as exc:
         open_transport(f"socket://127.0.0.1:{port}")
+    assert isinstance(exc.value, RigError)
     with pytest.raises(LinkError):
         open_transport("/dev/nonexistent-iab-tty")
 
 
 def test_read_after_peer_closes_is_a_link_error():
-    rig = SimRig()
+    rig = SimRig(SimRigConfig(), KEY)
     with RigServer(rig) as server:
         t = open_transport(server.url)
         server.stop()

@@ -142,10 +142,10 @@ class RunLog:
         """Flush, fsync and close; never raises (a full disk was already reported by a write)."""
         fh, self._fh = self._fh, None
         if fh is not None:
-            with contextlib.suppress(OSError):
+            with contextlib.suppress(OSError, ValueError):
                 fh.flush()
                 os.fsync(fh.fileno())
-            with contextlib.suppress(OSError):
+            with contextlib.suppress(OSError, ValueError):
                 fh.close()
 
     def __enter__(self) -> RunLog:
