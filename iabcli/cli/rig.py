@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import typer
 
@@ -50,33 +50,54 @@ def _stderr(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
+_O = typer.Option
+FAULT_HELP = (
+    "inject a fault: drop:N, crc:N[:COUNT], stall:N[:SECONDS], stuck:N[:CHANNEL], "
+    "sensor:N[:CHANNEL], reboot:N, surge:N[:CHANNEL]; or an attack: squat:N[:SECONDS], "
+    "replay:N, stranger:N (N: the N-th valid frame)"
+)
+HostO = Annotated[str, _O("--host", help="address to bind (loopback unless told otherwise)")]
+PortO = Annotated[int, _O("--port", help="TCP port (0: any free port)")]
+ChannelsO = Annotated[int, _O("--channels", help="number of valve channels")]
+LimitO = Annotated[str, _O("--limit", help="the rig's own per-channel pressure limit")]
+WatchdogO = Annotated[
+    str, _O("--watchdog", help="vent and end the session after this long without a command")
+]
+TauO = Annotated[str, _O("--time-constant", help="first-order regulator lag")]
+NoiseO = Annotated[str, _O("--noise", help="sensor noise (standard deviation)")]
+SeedO = Annotated[int, _O("--seed", help="seed of the sensor noise")]
+KeyO = Annotated[Path | None, _O("--key-file", help=KEY_HELP + "; created 0600 if missing")]
+FaultO = Annotated[list[str], _O("--fault", help=FAULT_HELP)]
+JsonO = Annotated[bool, _O("--json", help="print the URL as JSON")]
+
+
+def _announce(info: Any, cfg: Any, json_out: bool) -> None:
+    """The URL on stdout (or JSON), then what is served on stderr."""
+    print_json(info.as_record()) if json_out else print(info.url, flush=True)
+    sys.stdout.flush()
+    if not info.loopback:
+        _stderr(f"WARNING: listening on {info.url}, not loopback: anyone who can reach it can try")
+    faults = ", ".join(info.faults) or "none"
+    _stderr(
+        f"simulated rig: {cfg.channels} channels, limit {cfg.limit_pa / 1000:g} kPa, watchdog "
+        f"{cfg.watchdog_ms} ms, key {'created' if info.key_created else 'loaded'} "
+        f"({info.key_file}), faults: {faults}"
+    )
+
+
 @rig_app.command("serve")
 def serve(
-    host: str = typer.Option(
-        "127.0.0.1", "--host", help="address to bind (loopback unless told otherwise)"
-    ),
-    port: int = typer.Option(0, "--port", help="TCP port (0: any free port)"),
-    channels: int = typer.Option(8, "--channels", help="number of valve channels"),
-    limit: str = typer.Option(
-        "120 kPa", "--limit", help="the rig's own per-channel pressure limit"
-    ),
-    watchdog: str = typer.Option(
-        "500 ms", "--watchdog", help="vent and end the session after this long without a command"
-    ),
-    time_constant: str = typer.Option("50 ms", "--time-constant", help="first-order regulator lag"),
-    noise: str = typer.Option("20 Pa", "--noise", help="sensor noise (standard deviation)"),
-    seed: int = typer.Option(0, "--seed", help="seed of the sensor noise"),
-    key_file: Path | None = typer.Option(
-        None, "--key-file", help=KEY_HELP + "; created 0600 if missing"
-    ),
-    fault: list[str] = typer.Option(
-        [],
-        "--fault",
-        help="inject a fault: drop:N, crc:N[:COUNT], stall:N[:SECONDS], stuck:N[:CHANNEL], "
-        "sensor:N[:CHANNEL], reboot:N, surge:N[:CHANNEL]; or an attack: squat:N[:SECONDS], "
-        "replay:N, stranger:N (N: the N-th valid frame)",
-    ),
-    json_out: bool = typer.Option(False, "--json", help="print the URL as JSON"),
+    host: HostO = "127.0.0.1",
+    port: PortO = 0,
+    channels: ChannelsO = 8,
+    limit: LimitO = "120 kPa",
+    watchdog: WatchdogO = "500 ms",
+    time_constant: TauO = "50 ms",
+    noise: NoiseO = "20 Pa",
+    seed: SeedO = 0,
+    key_file: KeyO = None,
+    fault: FaultO = [],  # noqa: B006 - typer's option default, never mutated
+    json_out: JsonO = False,
 ) -> None:
     """Serve a simulated valve rig on TCP. Prints its URL (socket://HOST:PORT) on stdout, then
     logs links, sessions, vents (cause, UTC time) and faults on stderr until Ctrl-C or SIGTERM."""
@@ -102,20 +123,6 @@ def serve(
         raise InputError(
             str(exc), key="--channels" if "channel" in str(exc) else "--fault"
         ) from None
-
-    def ready(info: Any) -> None:
-        print_json(info.as_record()) if json_out else print(info.url, flush=True)
-        sys.stdout.flush()
-        if not info.loopback:
-            _stderr(
-                f"WARNING: listening on {host}, not loopback: anyone who can reach it can try the rig"
-            )
-        made = "created" if info.key_created else "loaded"
-        _stderr(
-            f"simulated rig: {cfg.channels} channels, limit {cfg.limit_pa / 1000:g} kPa, watchdog "
-            f"{cfg.watchdog_ms} ms, key {made} ({info.key_file}), faults: {', '.join(info.faults) or 'none'}"
-        )
-
     done = threading.Event()
     old = {s: signal.signal(s, lambda *_: done.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -124,7 +131,7 @@ def serve(
             key_file,
             host=host,
             port=port,
-            on_ready=ready,
+            on_ready=lambda info: _announce(info, cfg, json_out),
             on_event=lambda e: _stderr(format_event(e)),
             stop=done,
         )

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import typer
 
@@ -16,102 +16,129 @@ from ..errors import InputError, RigFault
 from ._app import app, print_json
 from .rig import KEY_HELP, _faults, _q, _stderr
 
-
-@app.command("run-schedule")
-def run_schedule_cmd(
-    schedule: Path = typer.Argument(
-        ..., help="schedule CSV (# layout: NAME sha256:HASH, t_s, one kPa column per IAB)"
-    ),
-    layout: Path = typer.Option(..., "--layout", help="the layout the schedule was made for"),
-    rig: str | None = typer.Option(
-        None,
+_O = typer.Option
+Sched = Annotated[
+    Path,
+    typer.Argument(help="schedule CSV (# layout: NAME sha256:HASH, t_s, one kPa column per IAB)"),
+]
+LayoutO = Annotated[Path, _O("--layout", help="the layout the schedule was made for")]
+RigO = Annotated[
+    str | None,
+    _O(
         "--rig",
-        help="pyserial URL: /dev/ttyUSB0, /dev/pts/N, socket://127.0.0.1:PORT (default: an in-process simulated rig)",
+        help="pyserial URL: /dev/ttyUSB0, /dev/pts/N, socket://127.0.0.1:PORT "
+        "(default: an in-process simulated rig)",
     ),
-    key_file: Path | None = typer.Option(None, "--key-file", help=KEY_HELP + "; with --rig"),
-    log: Path | None = typer.Option(
-        None,
+]
+KeyO = Annotated[Path | None, _O("--key-file", help=KEY_HELP + "; with --rig")]
+LogO = Annotated[
+    Path | None,
+    _O(
         "--log",
         help="run log JSONL (must not exist; default reports/runs/<schedule>-<UTC time>.jsonl)",
     ),
-    dry_run: bool = typer.Option(
-        False, "--dry-run", help="check everything, print the frames, send nothing"
-    ),
-    json_out: bool = typer.Option(
-        False, "--json", help="summary as JSON on stdout (no progress display)"
-    ),
-    tolerance: str = typer.Option(
-        "3 kPa", "--tolerance", help="readback error that faults the run"
-    ),
-    hold_tolerance: str | None = typer.Option(
-        None, "--hold-tolerance", help="readback error that holds the beam (default tolerance/2)"
-    ),
-    settle: str = typer.Option("0.3 s", "--settle", help="how far a reading may lag the commands"),
-    reply_timeout: str = typer.Option("100 ms", "--reply-timeout", help="wait for each reply"),
-    retries: int = typer.Option(
-        3, "--retries", min=0, help="retransmissions (same sequence number) after a timeout"
-    ),
-    max_crc_errors: int = typer.Option(
-        3, "--max-crc-errors", min=0, help="invalid frames (CRC or MAC) tolerated before faulting"
-    ),
-    beam_hold: bool = typer.Option(
-        False, "--beam-hold", help="print IAB-BEAM HOLD/RESUME lines on stdout"
-    ),
-    hold_command: str | None = typer.Option(
-        None, "--hold-command", help="command to run at every HOLD/RESUME (env IAB_BEAM_STATE, ...)"
-    ),
-    baudrate: int = typer.Option(115200, "--baudrate", help="for serial devices"),
-    sim_fault: list[str] = typer.Option(
-        [], "--sim-fault", help="fault for the in-process simulated rig (as rig serve --fault)"
-    ),
-    sim_seed: int = typer.Option(
-        0, "--sim-seed", help="noise seed of the in-process simulated rig"
-    ),
-    vent_threshold: str = typer.Option(
-        "1 kPa", "--vent-threshold", help="a channel reading at or below this counts as vented"
-    ),
-    realtime: bool = typer.Option(
-        False,
+]
+DryO = Annotated[bool, _O("--dry-run", help="check everything, print the frames, send nothing")]
+JsonO = Annotated[bool, _O("--json", help="summary as JSON on stdout (no progress display)")]
+TolO = Annotated[str, _O("--tolerance", help="readback error that faults the run")]
+HoldTolO = Annotated[
+    str | None,
+    _O("--hold-tolerance", help="readback error that holds the beam (default tolerance/2)"),
+]
+SettleO = Annotated[str, _O("--settle", help="how far a reading may lag the commands")]
+ReplyO = Annotated[str, _O("--reply-timeout", help="wait for each reply")]
+RetriesO = Annotated[
+    int, _O("--retries", min=0, help="retransmissions (same sequence number) after a timeout")
+]
+CrcO = Annotated[
+    int, _O("--max-crc-errors", min=0, help="invalid frames (CRC or MAC) tolerated before faulting")
+]
+BeamO = Annotated[bool, _O("--beam-hold", help="print IAB-BEAM HOLD/RESUME lines on stdout")]
+HoldCmdO = Annotated[
+    str | None,
+    _O("--hold-command", help="command to run at every HOLD/RESUME (env IAB_BEAM_STATE, ...)"),
+]
+BaudO = Annotated[int, _O("--baudrate", help="for serial devices")]
+SimFaultO = Annotated[
+    list[str],
+    _O("--sim-fault", help="fault for the in-process simulated rig (as rig serve --fault)"),
+]
+SimSeedO = Annotated[int, _O("--sim-seed", help="noise seed of the in-process simulated rig")]
+VentO = Annotated[
+    str, _O("--vent-threshold", help="a channel reading at or below this counts as vented")
+]
+RtO = Annotated[
+    bool,
+    _O(
         "--realtime",
-        help="run at real-time (SCHED_FIFO) priority if permitted: steadier pacing on a loaded machine",
+        help="run at real-time (SCHED_FIFO) priority if permitted: steadier pacing on a "
+        "loaded machine",
     ),
+]
+
+
+def _check_combinations(
+    json_out: bool, beam_hold: bool, rig: str | None, faults: list[str]
 ) -> None:
-    """Push a pressure schedule to the valve rig, safely, with a full log.
-
-    Everything is checked before a frame is sent (hash, channels, limits, ramps, time, key, log
-    space); the session is authenticated (protocol v2) and carries the layout's limits, which the
-    rig enforces too. On any fault, Ctrl-C or SIGTERM all channels are vented; exit code 3.
-    """
-    from ..rig import runner as R
-
     if json_out and beam_hold:
         raise InputError(
-            "--beam-hold prints on stdout, which --json reserves for the summary (use --hold-command, or drop --json)",
+            "--beam-hold prints on stdout, which --json reserves for the summary "
+            "(use --hold-command, or drop --json)",
             key="--beam-hold",
         )
-    if rig is not None and sim_fault:
+    if rig is not None and faults:
         raise InputError(
             "--sim-fault applies to the in-process simulated rig only (drop --rig)",
             key="--sim-fault",
         )
+
+
+@app.command("run-schedule")
+def run_schedule_cmd(
+    schedule: Sched,
+    layout: LayoutO,
+    rig: RigO = None,
+    key_file: KeyO = None,
+    log: LogO = None,
+    dry_run: DryO = False,
+    json_out: JsonO = False,
+    tolerance: TolO = "3 kPa",
+    hold_tolerance: HoldTolO = None,
+    settle: SettleO = "0.3 s",
+    reply_timeout: ReplyO = "100 ms",
+    retries: RetriesO = 3,
+    max_crc_errors: CrcO = 3,
+    beam_hold: BeamO = False,
+    hold_command: HoldCmdO = None,
+    baudrate: BaudO = 115200,
+    sim_fault: SimFaultO = [],  # noqa: B006 - typer's option default, never mutated
+    sim_seed: SimSeedO = 0,
+    vent_threshold: VentO = "1 kPa",
+    realtime: RtO = False,
+) -> None:
+    """Push a pressure schedule to the valve rig, safely, with a full log.
+
+    Everything is checked before a frame is sent (hash, channels, limits, ramps, time, key, log
+    space); the authenticated session carries the layout's limits, which the rig enforces too.
+    On any fault, Ctrl-C or SIGTERM all channels are vented; exit code 3.
+    """
+    from ..rig import runner as R
+
+    _check_combinations(json_out, beam_hold, rig, sim_fault)
+    hold_tol = (
+        None if hold_tolerance is None else _q(hold_tolerance, "pressure", "--hold-tolerance")
+    )
     options = R.RunOptions(
         tolerance_pa=_q(tolerance, "pressure", "--tolerance"),
-        hold_tolerance_pa=None
-        if hold_tolerance is None
-        else _q(hold_tolerance, "pressure", "--hold-tolerance"),
+        hold_tolerance_pa=hold_tol,
         settle_s=_q(settle, "time", "--settle", positive=False),
         reply_timeout_s=_q(reply_timeout, "time", "--reply-timeout"),
         retries=retries,
         max_frame_errors=max_crc_errors,
         vent_confirm_pa=_q(vent_threshold, "pressure", "--vent-threshold"),
     )
-    prepared = R.prepare_run(
-        schedule,
-        layout,
-        rig_url=rig,
-        sim_faults=_faults(sim_fault, "--sim-fault"),
-        sim_seed=sim_seed,
-    )
+    faults = _faults(sim_fault, "--sim-fault")
+    prepared = R.prepare_run(schedule, layout, rig_url=rig, sim_faults=faults, sim_seed=sim_seed)
     if dry_run:
         d = R.dry_run(prepared)
         print_json(d.as_record()) if json_out else sys.stdout.write(d.text())
@@ -133,15 +160,15 @@ def _run(
     from ..rig import runner as R
     from ..rig.keyfile import KeyFileError
     from ..rig.runlog import LogFileError
+    from ._rig_progress import RunProgress
 
     def show(result: Any) -> None:
-        print_json(result.as_record()) if json_out else sys.stdout.write(
-            R.summary_text(result.summary, result.log_path)
-        )
+        text = R.summary_text(result.summary, result.log_path)
+        print_json(result.as_record()) if json_out else sys.stdout.write(text)
         for frame in result.summary.unlogged_frames:
             _stderr(f"iab: sent after the run log failed (not in the log): {frame}")
 
-    display = _Progress(prepared.plan.duration_s, enabled=sys.stderr.isatty() and not json_out)
+    display = RunProgress(prepared.plan.duration_s, enabled=sys.stderr.isatty() and not json_out)
     try:
         with R.realtime_priority(realtime, lambda m: _stderr(f"iab: --realtime: {m}")):
             result = R.run_schedule(
@@ -158,6 +185,8 @@ def _run(
         raise exc.located(key="--key-file") from None
     except LogFileError as exc:
         raise exc.located(key="--log") from None
+    except InputError as exc:
+        raise exc.located(key="--rig") if exc.file is None and exc.key is None else exc from None
     except RigFault as exc:
         display.stop()
         if getattr(exc, "result", None) is not None:
@@ -166,37 +195,3 @@ def _run(
     finally:
         display.stop()
     show(result)
-
-
-class _Progress:
-    """rich progress on stderr (time, bar, status line from the runner)."""
-
-    def __init__(self, total_s: float, enabled: bool):
-        self.progress: Any = None
-        if enabled:
-            from rich.console import Console
-            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-            cols = (
-                TextColumn("{task.fields[t]}"),
-                BarColumn(),
-                TimeElapsedColumn(),
-                TextColumn("{task.fields[status]}"),
-            )
-            self.progress = Progress(*cols, console=Console(stderr=True), auto_refresh=False)
-            self.task = self.progress.add_task(
-                "run", total=max(total_s, 1e-9), t="", status="handshake"
-            )
-            self.progress.start()
-
-    def __call__(self, snap: dict[str, Any]) -> None:
-        from ..rig.runner import progress_text
-
-        if self.progress is not None:
-            t = f"{snap['t_s']:7.2f}/{snap['total_s']:.2f} s"
-            self.progress.update(self.task, completed=snap["t_s"], t=t, status=progress_text(snap))
-            self.progress.refresh()
-
-    def stop(self) -> None:
-        if self.progress is not None:
-            self.progress.stop()

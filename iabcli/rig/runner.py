@@ -1024,11 +1024,14 @@ def _rig_link(
 ) -> Iterator[tuple[Any, bytes]]:
     """(transport, key) to the rig: the given URL with the key file, or an in-process rig."""
     from .keyfile import load_key
-    from .transport import open_transport
+    from .transport import LinkError, open_transport
 
     if prepared.rig_url is not None:
         key = load_key(key_path)
-        transport = open_transport(prepared.rig_url, baudrate=baudrate)
+        try:
+            transport = open_transport(prepared.rig_url, baudrate=baudrate)
+        except LinkError as exc:
+            raise LinkError(f"{exc} (nothing was sent)") from None
         try:
             yield transport, key
         finally:
