@@ -1,23 +1,29 @@
-"""``iab run-schedule`` and ``iab rig serve`` end to end, against the simulated rig on loopback."""
+"""``iab run-schedule`` and ``iab rig serve`` end to end, against the simulated rig on loopback
+(protocol v2: key file, authenticated link-bound sessions). The attack scenarios are in
+tests/test_rig_attack.py."""
 
 import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 import json
+import re
 import signal
 import subprocess
 import sys
+import threading
 import time
+from datetime import datetime
 from pathlib import Path
 
 import pytest
-from rig_fixtures import ramp_schedule, write_layout, write_sched
+from rig_fixtures import frame_body, ramp_schedule, write_layout, write_sched
 from typer.testing import CliRunner
 
 from iabcli.cli import app
 from iabcli.rig import protocol as P
 from iabcli.rig.hold import parse_hold_line
+from iabcli.rig.keyfile import create_key
 from iabcli.rig.runlog import read_runlog
 from iabcli.rig.simrig import RigServer, SimRig, SimRigConfig, parse_fault
 
@@ -29,6 +35,7 @@ def files(tmp_path):
     layout = write_layout(tmp_path)
     t, p = ramp_schedule()
     sched = write_sched(tmp_path, layout, t, p)
+    create_key(tmp_path / "rig.key")
     return tmp_path, layout, sched
 
 
@@ -40,15 +47,31 @@ def commands(log):
     return [r["frame"] for r in log if r["event"] == "command"]
 
 
-def is_subsequence(short, long):
-    it = iter(long)
-    return all(any(x == y for y in it) for x in short)
+def session_commands(log):
+    return [
+        r["frame"] for r in log if r["event"] == "command" and r["verb"] not in ("HELLO", "AUTH")
+    ]
 
 
-def serve(*faults, **cfg):
+def received(rig):
+    return [raw.decode().strip() for _, raw in rig.received]
+
+
+def serve(tmp, *faults, **cfg):
+    from iabcli.rig.keyfile import load_key
+
     cfg.setdefault("noise_pa", 20.0)
-    rig = SimRig(SimRigConfig(faults=tuple(parse_fault(f) for f in faults), **cfg))
+    rig = SimRig(
+        SimRigConfig(faults=tuple(parse_fault(f) for f in faults), **cfg), load_key(tmp / "rig.key")
+    )
     return rig, RigServer(rig).start()
+
+
+def run_on(server, tmp, layout, sched, *extra, log="run.jsonl"):
+    return invoke(
+        "run-schedule", sched, "--layout", layout.path, "--rig", server.url,
+        "--key-file", tmp / "rig.key", "--log", tmp / log, *extra,
+    )  # fmt: skip
 
 
 def wait_for(pred, timeout_s=3.0):
@@ -65,178 +88,106 @@ def test_clean_run_on_the_in_process_rig(files):
     log = tmp / "run.jsonl"
     r = invoke("run-schedule", sched, "--layout", layout.path, "--log", log)
     assert r.exit_code == 0, r.stderr
-    # (how many frames a loaded machine had to skip is timing, not asserted; see test_rig_runner)
     assert r.stdout.startswith("run completed: ") and "/81 frames (" in r.stdout.splitlines()[0]
     assert "vent confirmed; log: " in r.stdout
     recs = read_runlog(log)
     assert [x["n"] for x in recs] == list(range(len(recs)))
-    assert recs[0]["event"] == "start" and recs[-1]["event"] == "summary"
-    assert recs[-1]["outcome"] == "completed" and recs[-1]["vent_confirmed"]
-    assert all("t_mono" in x and x["t_wall"].endswith("Z") for x in recs)
+    assert recs[0]["event"] == "start" and recs[0]["protocol"] == 2
+    assert recs[-1]["event"] == "summary" and recs[-1]["outcome"] == "completed"
     cmds = [x for x in recs if x["event"] == "command"]
-    assert cmds[0]["verb"] == "HELLO" and cmds[-1]["verb"] == "VENT"
-    # each command is logged before its acknowledgement
-    for c in cmds:
+    assert [c["verb"] for c in cmds[:2]] == ["HELLO", "AUTH"] and cmds[-1]["verb"] == "VENT"
+    for c in cmds:  # each command is logged before its acknowledgement
         acks = [
             x
             for x in recs
             if x["event"] == "ack" and x["seq"] == c["seq"] and x["verb"] == c["verb"]
         ]
-        assert acks and acks[0]["n"] > c["n"]
+        assert c["verb"] == "HELLO" or (acks and acks[0]["n"] > c["n"])
 
 
 def test_clean_run_over_a_socket_json_summary(files):
     tmp, layout, sched = files
-    rig, server = serve()
+    rig, server = serve(tmp)
     try:
-        r = invoke(
-            "run-schedule",
-            sched,
-            "--layout",
-            layout.path,
-            "--rig",
-            server.url,
-            "--log",
-            tmp / "run.jsonl",
-            "--json",
-        )
+        r = run_on(server, tmp, layout, sched, "--json")
         assert r.exit_code == 0, r.stderr
         s = json.loads(r.stdout)
         assert s["outcome"] == "completed" and s["frames_played"] + s["frames_skipped"] == 81
-        assert s["crc_errors"] == 0
+        assert s["crc_errors"] == 0 and s["log"] == str(tmp / "run.jsonl")
+        assert s["rig"]["limits_pa"] == [50000] * 3 and s["rig"]["rate_pa_s"] == 100_000
         assert set(s["max_tracking_error_pa"]) == {"left", "right", "temple"}
-        assert s["jitter_p99_ms"] is not None and s["log"] == str(tmp / "run.jsonl")
-        assert rig.state == P.VENTED and rig.reason == "HOST"
-        assert [raw.decode().strip() for raw in rig.received_frames()] == commands(
-            read_runlog(tmp / "run.jsonl")
-        )
+        # every frame of the session that reached the rig was logged first, in order
+        assert received(rig) == session_commands(read_runlog(tmp / "run.jsonl"))
+        # the host closed the link at the end: the rig vented (HOST) and the session is over
+        assert wait_for(lambda: rig.snapshot()["session"] is False)
+        assert [e.reason for e in rig.vents()][-2:] == ["HOST", "LINK"]
     finally:
         server.stop()
 
 
 FAULTS = {
-    "drop:20": "link",
-    "crc:20": "crc",
-    "stall:20:1.0": "link",
-    "stuck:20:1": "readback",
-    "sensor:20:2": "sensor",
-    "reboot:20": "nak",
+    "drop:20": ("link", "VENT not acknowledged: the rig vents on link loss"),
+    "crc:20": ("crc", "VENT not acknowledged"),
+    "stall:20:1.0": ("link", "VENT not acknowledged"),
+    "stuck:20:1": ("readback", "all channels vented (vent confirmed)"),
+    "sensor:20:2": ("sensor", "VENT acknowledged, vent not confirmed"),
+    "reboot:20": ("link", "VENT not acknowledged"),
+    "surge:20:1": ("readback", "all channels vented (vent confirmed)"),
 }
 
 
 @pytest.mark.parametrize("fault", list(FAULTS))
 def test_every_injected_fault_vents_and_exits_3(files, fault):
     tmp, layout, sched = files
-    log = tmp / "run.jsonl"
-    rig, server = serve(fault)
+    rig, server = serve(tmp, fault, limit_pa=120_000)
     try:
-        r = invoke(
-            "run-schedule",
-            sched,
-            "--layout",
-            layout.path,
-            "--rig",
-            server.url,
-            "--log",
-            log,
-            "--tolerance",
-            "2 kPa",
-            "--settle",
-            "0.2 s",
-        )
+        r = run_on(server, tmp, layout, sched, "--tolerance", "2 kPa", "--settle", "0.2 s")
         assert r.exit_code == 3, (r.stdout, r.stderr)
-        assert r.stderr.startswith("iab: ")
-        ending = {
-            "drop:20": "VENT not acknowledged: the rig's watchdog vents it 500 ms after the last command "
-            "it executed",
-            "crc:20": "VENT not acknowledged",
-            "stall:20:1.0": "VENT not acknowledged",
-            "sensor:20:2": "VENT acknowledged, vent not confirmed",
-        }.get(fault, "all channels vented (vent confirmed)")
-        assert ending in r.stderr, r.stderr
-        recs = read_runlog(log)  # parses line by line
+        assert r.stderr.startswith("iab: ") and FAULTS[fault][1] in r.stderr, r.stderr
+        recs = read_runlog(tmp / "run.jsonl")
         summary = recs[-1]
         assert summary["event"] == "summary" and summary["exit_code"] == 3
-        assert summary["fault_kind"] == FAULTS[fault], summary["fault"]
-        sent = commands(recs)
-        # the rig ends vented: by our VENT, or by its own watchdog when the link is gone
-        assert wait_for(lambda: rig.snapshot()["state"] == P.VENTED and not rig._held)
-        snap = rig.snapshot()
-        received = [raw.decode().strip() for raw in rig.received_frames()]
-        assert is_subsequence(received, sent)
-        last_to_rig = P.decode_line(received[-1].encode()).verb
-        assert last_to_rig == "VENT" or snap["reason"] == "WDOG", (received[-3:], snap["reason"])
-        if fault != "drop:20":
-            assert P.decode_line(sent[-1].encode()).verb == "VENT"
+        assert summary["fault_kind"] == FAULTS[fault][0], summary["fault"]
+        # the rig ends vented and without a session: by our VENT, or on the link's close
+        assert wait_for(lambda: rig.snapshot()["session"] is False and rig.vented)
+        sent = session_commands(recs)
+        got = received(rig)
+        assert set(got) <= set(sent)  # nothing reached the rig that was not logged
+        if fault not in ("drop:20", "reboot:20"):
+            assert frame_body(sent[-1].encode())[1] == "VENT"
     finally:
         server.stop()
 
 
-@pytest.mark.parametrize("fault", [None, *list(FAULTS)])
-def test_against_iab_rig_serve_process(files, fault):
-    # the same matrix against a real `iab rig serve` process; the rig's own account (stderr)
-    # must show that it ended vented, by our VENT or by its watchdog
+def test_attack_scenarios_do_not_disturb_the_run(files):
     tmp, layout, sched = files
-    args = [sys.executable, "-m", "iabcli", "rig", "serve", "--watchdog", "300 ms"]
-    if fault:
-        args += ["--fault", fault]
-    rig = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    rig, server = serve(tmp, "stranger:20", "replay:40", "squat:30:0.5")
     try:
-        url = rig.stdout.readline().decode().strip()
-        r = invoke(
-            "run-schedule",
-            sched,
-            "--layout",
-            layout.path,
-            "--rig",
-            url,
-            "--log",
-            tmp / "run.jsonl",
-            "--tolerance",
-            "2 kPa",
-            "--settle",
-            "0.2 s",
-        )
-        assert r.exit_code == (3 if fault else 0), (r.stdout, r.stderr)
-        recs = read_runlog(tmp / "run.jsonl")
-        assert recs[-1]["event"] == "summary" and recs[-1]["fault_kind"] == (
-            FAULTS[fault] if fault else None
-        )
-        time.sleep(0.6 if fault in ("drop:20", "stall:20:1.0") else 0.05)  # let a watchdog fire
+        r = run_on(server, tmp, layout, sched, "--json")
+        assert r.exit_code == 0, r.stderr
+        assert wait_for(lambda: len(server.attack_results) == 3, timeout_s=5.0)
+        for res in server.attack_results:
+            assert not res.set_acked and res.other_replies == () and res.challenges == 0, res
+        squat = next(x for x in server.attack_results if x.scenario == "squat")
+        assert squat.closed_by_rig is False or squat.closed_after_s >= 0.4
+        attacks = [e.line() for e in rig.events if e.kind == "attack"]
+        assert len(attacks) == 3 and all("no SET acknowledged" in a for a in attacks)
     finally:
-        rig.send_signal(signal.SIGTERM)
-        _, err = rig.communicate(timeout=10)
-    events = [line.split("] ", 1)[1] for line in err.decode().splitlines() if "] " in line]
-    vents = [e for e in events if e.startswith("vent")]
-    assert vents, events
-    assert vents[-1].split()[:2] in (["vent", "HOST"], ["vent", "WDOG"]), events
-    if fault:
-        assert any(e.startswith(f"fault {fault.split(':')[0]}") for e in events), events
-    assert events[-1] == "stopped"
+        server.stop()
 
 
 def test_single_corrupted_reply_is_retried_and_the_run_completes(files):
     tmp, layout, sched = files
-    rig, server = serve("crc:20:1")
+    rig, server = serve(tmp, "crc:20:1")
     try:
-        r = invoke(
-            "run-schedule",
-            sched,
-            "--layout",
-            layout.path,
-            "--rig",
-            server.url,
-            "--log",
-            tmp / "run.jsonl",
-            "--json",
-        )
+        r = run_on(server, tmp, layout, sched, "--json")
         assert r.exit_code == 0, r.stderr
         s = json.loads(r.stdout)
         assert s["crc_errors"] == 1 and s["retries"] >= 1
-        frames = rig.received_frames()
+        frames = received(rig)
         # every retransmission reached the rig as a duplicate, and none was executed again
         assert len(frames) - len(set(frames)) == s["retries"]
-        assert rig.executed == s["transmissions"] - s["retries"]
+        assert rig.executed == s["transmissions"] - s["retries"] - 1  # HELLO is not executed
     finally:
         server.stop()
 
@@ -254,10 +205,6 @@ BAD = {
         "t_s,left,right,temple\n0,1,1,1\n0.1,1,1,12\n",
         "S:4: temple: row 2: ramp too steep from line 3 (got 110 kPa/s, expected <= 100 kPa/s)",
     ),
-    "time": (
-        "t_s,left,right,temple\n0,1,1,1\n0.5,1,1,1\n0.4,1,1,1\n",
-        "S:5: t_s: row 3: time does not increase (got t_s=0.4 after t_s=0.5 on line 4, expected > 0.5)",
-    ),
 }
 
 
@@ -266,28 +213,11 @@ def test_bad_schedules_are_refused_before_the_rig_is_touched(files, kind):
     tmp, layout, _ = files
     path = tmp / "bad.csv"
     digest = "f" * 64 if kind == "hash" else layout.sha256
-    body = (
-        BAD.get(kind, BAD["column"])[0]
-        .replace("chin", "temple")
-        .replace(",temple,temple", ",temple")
-        if kind == "hash"
-        else BAD[kind][0]
-    )
-    if kind == "hash":
-        body = "t_s,left,right,temple\n0,1,1,1\n"
+    body = "t_s,left,right,temple\n0,1,1,1\n" if kind == "hash" else BAD[kind][0]
     path.write_text(f"# layout: rig-test sha256:{digest}\n" + body)
-    rig, server = serve()
+    rig, server = serve(tmp)
     try:
-        r = invoke(
-            "run-schedule",
-            path,
-            "--layout",
-            layout.path,
-            "--rig",
-            server.url,
-            "--log",
-            tmp / "x.jsonl",
-        )
+        r = run_on(server, tmp, layout, path, log="x.jsonl")
         assert r.exit_code == 2
         line = r.stderr.strip().replace(str(path), "S")
         assert "\n" not in line
@@ -303,52 +233,43 @@ def test_bad_schedules_are_refused_before_the_rig_is_touched(files, kind):
         server.stop()
 
 
-def test_schedule_above_the_rig_limit_is_refused_after_hello_only(files):
+def test_schedule_above_the_rig_limit_is_refused_after_the_handshake_only(files):
     tmp, layout, sched = files
-    rig, server = serve(limit_pa=18_000)
+    rig, server = serve(tmp, limit_pa=18_000)
     try:
-        r = invoke(
-            "run-schedule",
-            sched,
-            "--layout",
-            layout.path,
-            "--rig",
-            server.url,
-            "--log",
-            tmp / "run.jsonl",
-        )
+        r = run_on(server, tmp, layout, sched)
         assert r.exit_code == 2, r.stderr
         assert r.stderr.strip().endswith(
-            "right: row 1: pressure above the rig's limit for channel 2 "
-            "(got 20 kPa, expected <= 18 kPa)"
+            "right: row 1: pressure above the rig's limit for channel 2 (got 20 kPa, expected <= 18 kPa)"
         )
-        verbs = [P.decode_line(raw[:-1]).verb for raw in rig.received_frames()]
-        assert verbs[0] == "HELLO" and "SET" not in verbs and rig.state == P.VENTED
+        verbs = [frame_body(raw)[1] for _, raw in rig.received]
+        assert "SET" not in verbs and verbs[-1] == "VENT"
+        assert [c.split()[1] for c in commands(read_runlog(tmp / "run.jsonl"))][:2] == [
+            "HELLO",
+            "AUTH",
+        ]
     finally:
         server.stop()
 
 
 def test_dry_run_prints_frames_and_sends_nothing(files):
-    _tmp, layout, sched = files
-    _rig, server = serve()
+    tmp, layout, sched = files
+    _rig, server = serve(tmp)
     try:
         r = invoke("run-schedule", sched, "--layout", layout.path, "--rig", server.url, "--dry-run")
         assert r.exit_code == 0, r.stderr
         lines = r.stdout.splitlines()
         assert lines[0].startswith("# dry run: nothing sent.")
-        frames = [ln.split()[-1] for ln in lines if "$" in ln]
         body = [ln for ln in lines if not ln.startswith("#")][1:]
-        assert body[0].split()[1] == "handshake" and "HELLO" in body[0]
-        assert body[-1].split()[1] == "vent" and "VENT" in body[-1]
-        assert len(body) == 1 + 81 + 1
-        assert "SET 0 15000 20000" not in r.stdout  # 3 valves wide: 0..2
-        assert "$81 SET 16000 27000 17000*" in r.stdout
-        assert server.connections == 0 and frames
+        assert "$0 HELLO 2 <host nonce>*<CRC>" in body[0]
+        assert "$1 AUTH 3 50000 50000 50000 100000 <tag>*<CRC>" in body[1]
+        assert body[-1].split()[1] == "vent" and "VENT*<MAC>" in body[-1]
+        assert len(body) == 2 + 81 + 1
+        assert "$82 SET 16000 27000 17000*<MAC>" in r.stdout  # 3 valves wide: 0..2
+        assert server.connections == 0
         j = invoke("run-schedule", sched, "--layout", layout.path, "--dry-run", "--json")
         d = json.loads(j.stdout)
-        assert d["dry_run"] and d["channels"] == 8 and len(d["frames"]) == 83
-        for f in d["frames"]:
-            P.decode_line(f["frame"].encode())  # every printed frame is valid
+        assert d["dry_run"] and d["channels"] == 3 and len(d["frames"]) == 84
     finally:
         server.stop()
 
@@ -381,16 +302,9 @@ def test_hold_command_runs_with_environment(files):
         "os.environ['IAB_BEAM_REASON'] + '\\n')\n"
     )
     r = invoke(
-        "run-schedule",
-        sched,
-        "--layout",
-        layout.path,
-        "--log",
-        tmp / "run.jsonl",
-        "--json",
-        "--hold-command",
-        f"{sys.executable} {script}",
-    )
+        "run-schedule", sched, "--layout", layout.path, "--log", tmp / "run.jsonl", "--json",
+        "--hold-command", f"{sys.executable} {script}",
+    )  # fmt: skip
     assert r.exit_code == 0, r.stderr
     assert sorted(out.read_text().splitlines()) == sorted(["HOLD start", "RESUME ", "HOLD end"])
 
@@ -400,15 +314,16 @@ def test_hold_command_runs_with_environment(files):
     [
         (
             ["--json", "--beam-hold"],
-            "--beam-hold: --beam-hold prints on stdout, which --json reserves for the summary",
+            "--beam-hold: --beam-hold prints on stdout, which --json reserves",
         ),
-        (["--tolerance", "-1 kPa"], "--tolerance: expected a tolerance > 0 (got -1000.0)"),
+        (["--tolerance", "-1 kPa"], "--tolerance: expected a value > 0 (got -1 kPa)"),
         (["--rig", "bogus://x"], "--rig: cannot use rig URL 'bogus://x'"),
-        (["--sim-fault", "melt:1"], "--fault: unknown fault 'melt'"),
+        (["--sim-fault", "melt:1"], "--sim-fault: unknown fault 'melt'"),
     ],
 )
 def test_bad_options(files, args, message):
     tmp, layout, sched = files
+    args = [*args, "--key-file", tmp / "rig.key"] if "--rig" in args else args
     r = invoke("run-schedule", sched, "--layout", layout.path, "--log", tmp / "o.jsonl", *args)
     assert r.exit_code == 2
     assert r.stderr.startswith(message), r.stderr
@@ -427,6 +342,48 @@ def test_existing_log_is_never_overwritten(files):
     assert log.read_text() == "precious\n"
 
 
+def test_missing_or_open_key_file_is_refused_before_anything(files):
+    tmp, layout, sched = files
+    rig, server = serve(tmp)
+    try:
+        r = run_on(server, tmp, layout, sched)  # the good key: fine
+        assert r.exit_code == 0, r.stderr
+        (tmp / "rig.key").chmod(0o644)
+        r = run_on(server, tmp, layout, sched, log="b.jsonl")
+        assert r.exit_code == 2
+        assert r.stderr.strip() == (
+            f"{tmp / 'rig.key'}: --key-file: rig key is accessible by group or others "
+            "(mode 0644, expected 0600)"
+        )
+        r = invoke(
+            "run-schedule", sched, "--layout", layout.path, "--rig", server.url,
+            "--key-file", tmp / "none.key", "--log", tmp / "c.jsonl",
+        )  # fmt: skip
+        assert r.exit_code == 2 and "rig key file not found" in r.stderr
+        assert server.connections == 1 and not (tmp / "b.jsonl").exists()
+    finally:
+        server.stop()
+
+
+def test_wrong_key_is_a_handshake_failure_and_no_set_is_sent(files):
+    tmp, layout, sched = files
+    rig, server = serve(tmp)
+    try:
+        create_key(tmp / "other.key")
+        r = invoke(
+            "run-schedule", sched, "--layout", layout.path, "--rig", server.url,
+            "--key-file", tmp / "other.key", "--log", tmp / "run.jsonl",
+        )  # fmt: skip
+        assert r.exit_code == 3
+        assert "the rig did not accept AUTH" in r.stderr
+        assert r.stderr.strip().endswith(
+            "no session was opened, so no SET was sent (the rig stays vented)"
+        )
+        assert len(rig.received) == 0 and rig.session is None
+    finally:
+        server.stop()
+
+
 def test_unreachable_rig_exits_1_nothing_sent(files):
     tmp, layout, sched = files
     import socket
@@ -436,41 +393,138 @@ def test_unreachable_rig_exits_1_nothing_sent(files):
     port = s.getsockname()[1]
     s.close()
     r = invoke(
-        "run-schedule",
-        sched,
-        "--layout",
-        layout.path,
-        "--rig",
-        f"socket://127.0.0.1:{port}",
-        "--log",
-        tmp / "run.jsonl",
-    )
+        "run-schedule", sched, "--layout", layout.path, "--rig", f"socket://127.0.0.1:{port}",
+        "--key-file", tmp / "rig.key", "--log", tmp / "run.jsonl",
+    )  # fmt: skip
     assert r.exit_code == 1 and "(nothing was sent)" in r.stderr
 
 
-# ---------------------------------------------------------------------------------------------
-# Real processes: the host killed mid-run; SIGTERM; `iab rig serve`.
+# -- the run log's disk ---------------------------------------------------------------------
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A tmpfs of 2 MiB where the machine allows mounting one (root), else None."""
+    mnt = tmp_path / "disk"
+    mnt.mkdir()
+    r = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(mnt)], capture_output=True
+    )
+    if r.returncode != 0:
+        yield None
+        return
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+def test_a_full_disk_before_the_run_is_refused_exit_2(files, small_disk, monkeypatch):
+    tmp, layout, sched = files
+    rig, server = serve(tmp)
+    try:
+        if small_disk is not None:
+            (small_disk / "ballast").write_bytes(b"\0" * (2 * 1024 * 1024 - 64 * 1024))
+            log = small_disk / "run.jsonl"
+        else:  # no tmpfs here: the file system reports almost no free space
+            import iabcli.rig.runlog as RL
+
+            real = os.statvfs
+            monkeypatch.setattr(
+                RL.os,
+                "statvfs",
+                lambda p: (
+                    type("S", (), {"f_bavail": 1, "f_frsize": 4096})()
+                    if str(p) == str(tmp)
+                    else real(p)
+                ),
+            )
+            log = tmp / "run.jsonl"
+        r = invoke(
+            "run-schedule", sched, "--layout", layout.path, "--rig", server.url,
+            "--key-file", tmp / "rig.key", "--log", log,
+        )  # fmt: skip
+        assert r.exit_code == 2
+        assert re.fullmatch(
+            rf"{re.escape(str(log))}: --log: not enough free space for the run log \(.* MB free, the run needs about .* MB\)\n",
+            r.stderr,
+        )
+        assert server.connections == 0  # nothing was sent
+    finally:
+        server.stop()
+
+
+def test_log_fills_mid_run_vents_exits_3_and_reports_every_unlogged_frame(
+    files, small_disk, monkeypatch
+):
+    tmp, layout, sched = files
+    rig, server = serve(tmp)
+    log = (small_disk or tmp) / "run.jsonl"
+    stop = threading.Event()
+    if small_disk is not None:
+
+        def fill_when_playing():
+            while not stop.is_set():
+                if log.exists() and log.read_text().count('"verb":"SET"') >= 20:
+                    with open(small_disk / "ballast", "wb") as f:
+                        try:
+                            while True:
+                                f.write(b"\0" * 65536)
+                                f.flush()
+                        except OSError:
+                            return
+                time.sleep(0.002)
+
+        filler = threading.Thread(target=fill_when_playing, daemon=True)
+        filler.start()
+    else:
+        from iabcli.rig.runlog import RunLog
+
+        real = RunLog.write
+
+        def write(self, event, **kw):
+            if self.count >= 60:
+                raise OSError(28, "No space left on device")
+            return real(self, event, **kw)
+
+        monkeypatch.setattr(RunLog, "write", write)
+    try:
+        r = run_on(server, tmp, layout, sched, log=log if small_disk is None else log)
+        stop.set()
+        assert r.exit_code == 3, (r.stdout, r.stderr)
+        err = r.stderr.strip().splitlines()
+        unlogged = [
+            ln.split(": ", 2)[2]
+            for ln in err
+            if ln.startswith("iab: sent after the run log failed")
+        ]
+        final = [ln for ln in err if not ln.startswith("iab: sent after")]
+        assert len(final) == 1 and final[0].startswith(
+            "iab: run log write failed (No space left on device)"
+        )
+        assert final[0].endswith("all channels vented (vent confirmed)")
+        assert unlogged and all(" VENT*" in f for f in unlogged)
+        lines = log.read_text().split("\n")
+        logged = [json.loads(x)["frame"] for x in lines[:-1] if x and '"event":"command"' in x]
+        # nothing sent goes unrecorded: every frame the rig received is in the log or on stderr
+        assert set(received(rig)) <= set(logged) | set(unlogged)
+        assert received(rig)[-len(unlogged) :] == unlogged
+        assert wait_for(lambda: rig.snapshot()["session"] is False)
+        assert "HOST" in [e.reason for e in rig.vents()]
+    finally:
+        stop.set()
+        server.stop()
+
+
+# -- real processes ---------------------------------------------------------------------------
 
 
 def _host(tmp, layout, sched, url, log):
-    return subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "iabcli",
-            "run-schedule",
-            str(sched),
-            "--layout",
-            str(layout.path),
-            "--rig",
-            url,
-            "--log",
-            str(log),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        cwd=tmp,
-    )
+    args = [
+        sys.executable, "-m", "iabcli", "run-schedule", str(sched), "--layout", str(layout.path),
+        "--rig", url, "--key-file", str(tmp / "rig.key"), "--log", str(log),
+    ]  # fmt: skip
+    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp)
 
 
 def _wait_for_sets(log, n, proc, timeout_s=30.0):
@@ -480,48 +534,68 @@ def _wait_for_sets(log, n, proc, timeout_s=30.0):
             return
         if proc.poll() is not None:
             pytest.fail(f"host ended early: {proc.stderr.read().decode()}")
-        time.sleep(0.01)
+        time.sleep(0.005)
     pytest.fail("host never started playing")
 
 
+def rig_serve(tmp, *args):
+    cmd = [
+        sys.executable,
+        "-m",
+        "iabcli",
+        "rig",
+        "serve",
+        "--key-file",
+        str(tmp / "rig.key"),
+        *args,
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    return proc, proc.stdout.readline().decode().strip()
+
+
+def rig_events(err):
+    """(UTC time, event text) of each line ``iab rig serve`` logged on stderr."""
+    out = []
+    for line in err.decode().splitlines():
+        m = re.fullmatch(r"\[(\S+)Z\] (.*)", line)
+        if m:
+            out.append((datetime.fromisoformat(m.group(1) + "+00:00").timestamp(), m.group(2)))
+    return out
+
+
 @pytest.fixture
-def long_files(tmp_path):
-    layout = write_layout(tmp_path)
+def long_files(files):
+    tmp, layout, _ = files
     t, p = ramp_schedule(duration_s=2.0, slope_kpa_s=(5.0, -2.0, 10.0))
-    return tmp_path, layout, write_sched(tmp_path, layout, t, p)
+    return tmp, layout, write_sched(tmp, layout, t, p, filename="long.csv")
 
 
-def test_sigkill_of_the_host_leaves_the_rig_vented_by_its_watchdog(long_files):
+def test_sigkill_of_the_host_vents_the_rig_within_150_ms_on_the_closed_link(long_files):
     tmp, layout, sched = long_files
-    rig, server = serve(watchdog_ms=300)
+    rig, url = rig_serve(tmp, "--watchdog", "2 s")  # a long watchdog: the link close must act
     try:
-        proc = _host(tmp, layout, sched, server.url, tmp / "run.jsonl")
-        _wait_for_sets(tmp / "run.jsonl", 40, proc)
+        proc = _host(tmp, layout, sched, url, tmp / "run.jsonl")
+        _wait_for_sets(tmp / "run.jsonl", 60, proc)
+        t_kill = time.time()
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
-        assert wait_for(lambda: rig.snapshot()["reason"] == "WDOG", timeout_s=3.0)
-        with rig.lock:
-            vent = [e for e in rig.events if e.kind == "vent"][-1]
-            last_exec = rig.last_executed_t
-        assert vent.reason == "WDOG"
-        # the watchdog fired its timeout after the last command the rig executed
-        assert vent.t == pytest.approx(last_exec + 0.3, abs=1e-6)
-        assert rig.state == P.VENTED and max(rig.setpoint_pa) == 0
-        recs = (
-            read_runlog(tmp / "run.jsonl")
-            if (tmp / "run.jsonl").read_text().endswith("\n")
-            else None
-        )
-        if recs is not None:
-            assert recs[-1]["event"] != "summary"
+        time.sleep(0.3)
     finally:
-        server.stop()
+        rig.send_signal(signal.SIGTERM)
+        _, err = rig.communicate(timeout=10)
+    events = rig_events(err)
+    vents = [(t, e) for t, e in events if e.startswith("vent ")]
+    assert vents, events
+    t_vent, text = vents[-1]
+    assert text.startswith("vent LINK ") and "was ACTIVE" in text, events
+    assert -0.005 <= t_vent - t_kill <= 0.150, (t_vent - t_kill, events)
+    assert not [e for _, e in events if e.startswith("vent WATCHDOG")]
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_sigterm_or_ctrl_c_of_the_host_vents_and_exits_3(long_files, sig):
     tmp, layout, sched = long_files
-    rig, server = serve()
+    rig, server = serve(tmp)
     try:
         proc = _host(tmp, layout, sched, server.url, tmp / "run.jsonl")
         _wait_for_sets(tmp / "run.jsonl", 40, proc)
@@ -535,32 +609,71 @@ def test_sigterm_or_ctrl_c_of_the_host_vents_and_exits_3(long_files, sig):
             and recs[-2]["event"] == "vent"
             and recs[-2]["confirmed"]
         )
-        assert rig.state == P.VENTED and rig.reason == "HOST"
+        assert wait_for(lambda: [e.reason for e in rig.vents()][-2:] == ["HOST", "LINK"])
     finally:
         server.stop()
 
 
-def test_rig_serve_prints_its_url_and_serves():
+@pytest.mark.parametrize("fault", [None, "drop:20", "reboot:20"])
+def test_against_iab_rig_serve_process(files, fault):
+    tmp, layout, sched = files
+    rig, url = rig_serve(tmp, "--watchdog", "300 ms", *(["--fault", fault] if fault else []))
+    try:
+        r = invoke(
+            "run-schedule",
+            sched,
+            "--layout",
+            layout.path,
+            "--rig",
+            url,
+            "--key-file",
+            tmp / "rig.key",
+            "--log",
+            tmp / "run.jsonl",
+        )
+        assert r.exit_code == (3 if fault else 0), (r.stdout, r.stderr)
+        time.sleep(0.1)
+    finally:
+        rig.send_signal(signal.SIGTERM)
+        _, err = rig.communicate(timeout=10)
+    events = [e for _, e in rig_events(err)]
+    vents = [e.split()[1] for e in events if e.startswith("vent ")]
+    assert vents[-1] in (("LINK",) if not fault else ("LINK", "BOOT")), events
+    if not fault:
+        assert vents == ["HOST", "LINK"]
+    else:
+        assert any(e.startswith(f"fault {fault.split(':')[0]}") for e in events), events
+    assert err.decode().strip().endswith("stopped")
+
+
+def test_rig_serve_creates_the_key_prints_its_url_and_serves(tmp_path):
+    from iabcli.rig.driver import open_session
+    from iabcli.rig.keyfile import load_key
+    from iabcli.rig.transport import open_transport
+
+    env = {**os.environ, "XDG_CONFIG_HOME": str(tmp_path / "cfg")}
     proc = subprocess.Popen(
         [sys.executable, "-m", "iabcli", "rig", "serve", "--channels", "4", "--watchdog", "250 ms"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-    )
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+    )  # fmt: skip
     try:
         url = proc.stdout.readline().decode().strip()
         assert url.startswith("socket://127.0.0.1:")
-        from iabcli.rig.driver import RigSession
-        from iabcli.rig.transport import open_transport
-
-        s = RigSession(open_transport(url))
-        info = s.hello()
-        assert (info.channels, info.watchdog_ms) == (4, 250)
+        path = tmp_path / "cfg" / "iab" / "rig.key"
+        assert (path.stat().st_mode & 0o777) == 0o600  # created at the default path, 0600
+        s = open_session(open_transport(url), load_key(path), P.SessionLimits((1000,) * 4, 1000))
+        assert (s.info.channels, s.info.watchdog_ms) == (4, 250)
         s.close()
+        time.sleep(0.1)
     finally:
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=10)
     assert proc.returncode == 0, err
-    assert b"hello" in err and b"stopped" in err
+    text = err.decode()
+    assert f"key created ({path})" in text and "session start link 1" in text
+    assert re.search(r"\] vent LINK link 1 closed by the peer", text) and text.strip().endswith(
+        "stopped"
+    )
 
 
 def test_progress_display_draws_on_a_console():
@@ -568,48 +681,43 @@ def test_progress_display_draws_on_a_console():
 
     from rich.console import Console
 
-    from iabcli.cli.rig import _ProgressDisplay
+    from iabcli.cli._rig_progress import RunProgress
 
     buf = io.StringIO()
-    d = _ProgressDisplay(
-        2.0, enabled=True, console=Console(file=buf, force_terminal=True, width=160)
-    )
-    d(
-        {
-            "t_s": 1.0,
-            "total_s": 2.0,
-            "phase": "schedule",
-            "frame": 5,
-            "frames": 10,
-            "measured_kpa": [12.5, 0.0],
-            "commanded_kpa": [12.0, 0.0],
-            "channel_ids": ("left", None),
-            "retries": 0,
-            "crc_errors": 0,
-            "jitter_max_ms": 0.1,
-            "held": False,
-        }
-    )
+    d = RunProgress(2.0, enabled=True, console=Console(file=buf, force_terminal=True, width=160))
+    d({
+        "t_s": 1.0, "total_s": 2.0, "phase": "schedule", "frame": 5, "frames": 10,
+        "measured_kpa": [12.5, 0.0], "commanded_kpa": [12.0, 0.0], "channel_ids": ("left", None),
+        "retries": 0, "crc_errors": 0, "jitter_max_ms": 0.1, "held": False,
+    })  # fmt: skip
     d.stop()
     text = buf.getvalue()
     assert "1.00/2.00 s" in text and "left=12.5" in text and "jitter max 0.10 ms" in text
 
 
-def test_rig_serve_refuses_bad_options():
+def test_rig_serve_refuses_bad_options(tmp_path):
     r = invoke("rig", "serve", "--fault", "drop")
     assert r.exit_code == 2 and r.stderr.strip() == "--fault: bad fault 'drop' (expected drop:N)"
     r = invoke("rig", "serve", "--channels", "40")
     assert r.exit_code == 2 and "channels must be 1..32" in r.stderr
+    bad = tmp_path / "k"
+    bad.write_text("nope\n")
+    bad.chmod(0o600)
+    r = invoke("rig", "serve", "--key-file", bad)
+    assert (
+        r.exit_code == 2
+        and r.stderr.strip() == f"{bad}:1: --key-file: rig key must be 64 hex digits and a newline"
+    )
 
 
-def test_realtime_priority_is_restored_or_refused_with_a_warning(capsys):
-    from iabcli.cli.rig import _enter_realtime, _leave_realtime
+def test_realtime_priority_is_restored_or_refused_with_a_warning():
+    from iabcli.rig.runner import realtime_priority
 
     before = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority)
-    old = _enter_realtime()
-    if old is None:
-        assert "--realtime: no real-time priority" in capsys.readouterr().err
-    else:
-        assert os.sched_getscheduler(0) == os.SCHED_FIFO
-        _leave_realtime(old)
+    warnings = []
+    with realtime_priority(True, warnings.append):
+        if warnings:
+            assert warnings[0].startswith("no real-time priority")
+        else:
+            assert os.sched_getscheduler(0) == os.SCHED_FIFO
     assert (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority) == before

@@ -123,7 +123,9 @@ def test_a_reply_reflected_back_or_under_another_key_is_refused():
 
 def test_stale_reply_with_another_seq_is_never_taken_for_the_answer():
     def stale_then_good(frame):
-        old = P.ack_status(frame.seq - 1, frame.verb, P.Status(1, P.State.ACTIVE, P.VentReason.NONE, (0.0,)))
+        old = P.ack_status(
+            frame.seq - 1, frame.verb, P.Status(1, P.State.ACTIVE, P.VentReason.NONE, (0.0,))
+        )
         return P.encode(old, KS, P.Sender.RIG) + ack_read(frame)
 
     s = session([stale_then_good])
@@ -150,7 +152,10 @@ class FailingLog(RunLog):
 
 
 def test_after_a_log_failure_only_vent_is_sent_and_every_vent_is_kept():
-    s = session([ack_read, lambda f: P.encode(status(f, P.State.VENTED), KS, P.Sender.RIG)] * 3, log=FailingLog(2))
+    s = session(
+        [ack_read, lambda f: P.encode(status(f, P.State.VENTED), KS, P.Sender.RIG)] * 3,
+        log=FailingLog(2),
+    )
     s.read()  # command + ack records: the log is now full
     with pytest.raises(LogFailed, match="No space left on device"):
         s.set([1000])

@@ -294,7 +294,9 @@ def test_seq_grammar_and_limits():
         P.decode_line(line, key, P.Sender.HOST)
     body = b"01 READ"  # leading zero
     with pytest.raises(P.FrameError):
-        P.decode_line(b"$" + body + b"*" + P.frame_mac(key, P.Sender.HOST, body), key, P.Sender.HOST)
+        P.decode_line(
+            b"$" + body + b"*" + P.frame_mac(key, P.Sender.HOST, body), key, P.Sender.HOST
+        )
 
 
 def test_a_mac_verb_without_a_key_cannot_be_encoded():

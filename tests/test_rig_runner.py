@@ -15,7 +15,15 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from rig_fixtures import KEY, DirectLink, FakeClock, frame_body, ramp_schedule, write_layout, write_sched
+from rig_fixtures import (
+    KEY,
+    DirectLink,
+    FakeClock,
+    frame_body,
+    ramp_schedule,
+    write_layout,
+    write_sched,
+)
 
 from iabcli.errors import InputError, RigFault
 from iabcli.layout.schedule import read_schedule

@@ -95,7 +95,9 @@ def test_handshake_reports_effective_limits_and_vents():
     rig, _ = make(channels=4, limit_pa=70000, watchdog_ms=250, rate_limit_pa_s=50_000)
     h = Host(rig)
     info = h.open(P.SessionLimits((60000, 80000, 70000, 10000), 90_000))
-    assert info == P.SessionInfo("iab-sim-2.0", rig.boot_id, 250, (60000, 70000, 70000, 10000), 50_000)
+    assert info == P.SessionInfo(
+        "iab-sim-2.0", rig.boot_id, 250, (60000, 70000, 70000, 10000), 50_000
+    )
     assert rig.session is not None and rig.state == P.State.IDLE and rig.vented
 
 
@@ -558,7 +560,10 @@ def test_parse_fault(text, fault):
         ),
         ("drop", "bad fault 'drop' (expected drop:N)"),
         ("drop:0", "bad frame count in fault 'drop:0' (expected N >= 1)"),
-        ("stall:2:-1", "bad argument in fault 'stall:2:-1' (expected a positive number of seconds)"),
+        (
+            "stall:2:-1",
+            "bad argument in fault 'stall:2:-1' (expected a positive number of seconds)",
+        ),
         ("stuck:2:x", "bad argument in fault 'stuck:2:x' (expected a channel >= 0)"),
     ],
 )

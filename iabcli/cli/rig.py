@@ -7,7 +7,9 @@ A thin shell: options are parsed here and named in errors; the work is
 from __future__ import annotations
 
 import math
+import signal
 import sys
+import threading
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -101,14 +103,12 @@ def serve(
 ) -> None:
     """Serve a simulated valve rig on TCP. Prints its URL (socket://HOST:PORT) on stdout, then
     logs links, sessions, vents (cause, UTC time) and faults on stderr until Ctrl-C or SIGTERM."""
-    import signal
-    import threading
-
     from ..rig.simrig import SimRigConfig, format_event
     from ..rig.simrig import serve as serve_rig
 
     if not (0 <= port <= 65535):
         raise InputError(f"expected a port in 0..65535 (got {port})", key="--port")
+    faults = _faults(fault, "--fault")
     try:
         cfg = SimRigConfig(
             channels=channels,
@@ -117,8 +117,10 @@ def serve(
             time_constant_s=_q(time_constant, "time", "--time-constant"),
             noise_pa=_q(noise, "pressure", "--noise", positive=False),
             seed=seed,
-            faults=_faults(fault, "--fault"),
+            faults=faults,
         )
+    except InputError:
+        raise
     except ValueError as exc:
         raise InputError(
             str(exc), key="--channels" if "channel" in str(exc) else "--fault"

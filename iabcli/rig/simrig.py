@@ -313,19 +313,22 @@ class SimRig:
         """Open every exhaust valve now; latch VENTED (first cause kept) or end the session."""
         self.advance(now)
         was_pressurised = self.state == P.State.ACTIVE
+        was_vented = self.state == P.State.VENTED
         self.setpoint_pa[:] = 0.0
         if self.state != P.State.VENTED:
             self.reason = reason
         self.state = P.State.VENTED
         self.watchdog_deadline = math.inf
         peak = float(np.max(self.pressure_pa)) if self.pressure_pa.size else 0.0
-        self._event(
-            now,
-            "vent",
-            reason,
-            f"{detail + '; ' if detail else ''}{'was ACTIVE' if was_pressurised else 'was not pressurising'}, "
-            f"peak {peak / 1000:.1f} kPa",
-        )
+        if not was_vented or end_session:  # a VENT repeated to confirm is not a new vent
+            self._event(
+                now,
+                "vent",
+                reason,
+                f"{detail + '; ' if detail else ''}"
+                f"{'was ACTIVE' if was_pressurised else 'was not pressurising'}, "
+                f"peak {peak / 1000:.1f} kPa",
+            )
         if end_session and self.session is not None:
             self._event(now, "session", "end", f"link {self.session.link}")
             self.session = None
