@@ -344,7 +344,7 @@ def test_existing_log_is_never_overwritten(files):
 
 def test_missing_or_open_key_file_is_refused_before_anything(files):
     tmp, layout, sched = files
-    rig, server = serve(tmp)
+    _rig, server = serve(tmp)
     try:
         r = run_on(server, tmp, layout, sched)  # the good key: fine
         assert r.exit_code == 0, r.stderr
@@ -408,7 +408,9 @@ def small_disk(tmp_path):
     mnt = tmp_path / "disk"
     mnt.mkdir()
     r = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(mnt)], capture_output=True
+        ["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(mnt)],
+        capture_output=True,
+        check=False,
     )
     if r.returncode != 0:
         yield None
@@ -416,12 +418,12 @@ def small_disk(tmp_path):
     try:
         yield mnt
     finally:
-        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+        subprocess.run(["umount", "-l", str(mnt)], capture_output=True, check=False)
 
 
 def test_a_full_disk_before_the_run_is_refused_exit_2(files, small_disk, monkeypatch):
     tmp, layout, sched = files
-    rig, server = serve(tmp)
+    _rig, server = serve(tmp)
     try:
         if small_disk is not None:
             (small_disk / "ballast").write_bytes(b"\0" * (2 * 1024 * 1024 - 64 * 1024))
@@ -489,7 +491,7 @@ def test_log_fills_mid_run_vents_exits_3_and_reports_every_unlogged_frame(
 
         monkeypatch.setattr(RunLog, "write", write)
     try:
-        r = run_on(server, tmp, layout, sched, log=log if small_disk is None else log)
+        r = run_on(server, tmp, layout, sched, log=log)
         stop.set()
         assert r.exit_code == 3, (r.stdout, r.stderr)
         err = r.stderr.strip().splitlines()

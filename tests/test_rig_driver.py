@@ -190,9 +190,11 @@ def test_handshake_and_commands_against_the_simulated_rig():
 
 
 def test_a_rig_with_another_key_is_not_authenticated():
-    with serving(SimRigConfig(channels=4), bytes(32)) as srv:
-        with pytest.raises(HandshakeFailed, match="did not accept AUTH"):
-            live(srv.url, reply_timeout_s=0.05, retries=1)
+    with (
+        serving(SimRigConfig(channels=4), bytes(32)) as srv,
+        pytest.raises(HandshakeFailed, match="did not accept AUTH"),
+    ):
+        live(srv.url, reply_timeout_s=0.05, retries=1)
 
 
 def test_an_impostor_rig_cannot_fake_the_ack_auth():

@@ -10,6 +10,8 @@ from pathlib import Path
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
+import contextlib
+
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -73,6 +75,7 @@ def test_spec_vectors_are_up_to_date():
         [sys.executable, str(ROOT / "scripts" / "make_protocol_vectors.py"), "--check"],
         capture_output=True,
         text=True,
+        check=False,
     )
     assert r.returncode == 0, r.stderr
 
@@ -236,10 +239,8 @@ def test_replay_window_same_seq_other_body_is_stale():
 def test_resynchronises_after_garbage(garbage, good, key):
     wires = []
     for f in good:
-        try:
+        with contextlib.suppress(ValueError):
             wires.append((f, P.encode(f, key, P.Sender.RIG)))
-        except ValueError:
-            pass
     dec = P.Decoder(key, P.Sender.RIG)
     out = dec.feed(garbage + b"\n" + b"".join(w for _, w in wires))
     got = [x for x in out if isinstance(x, P.Frame)]
@@ -251,10 +252,8 @@ def test_resynchronises_after_garbage(garbage, good, key):
 def test_decoder_is_independent_of_chunking(good, key, data):
     wires = []
     for f in good:
-        try:
+        with contextlib.suppress(ValueError):
             wires.append((f, P.encode(f, key, P.Sender.RIG)))
-        except ValueError:
-            pass
     stream = b"".join(w for _, w in wires)
     cuts = sorted(data.draw(st.lists(st.integers(0, len(stream)), max_size=8), label="cuts"))
     dec = P.Decoder(key, P.Sender.RIG)

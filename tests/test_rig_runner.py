@@ -8,6 +8,7 @@ import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
+import itertools
 import math
 import signal
 
@@ -387,7 +388,5 @@ def test_transient_excursions_hold_and_resume_the_beam(tmp_path, layout):
     states = [line.split()[1] for line in hold.lines]
     reasons = [line.split("reason=")[1].split()[0] for line in hold.lines if "reason=" in line]
     assert states.count("RESUME") >= 2 and "tolerance" in reasons
-    assert all(
-        a != b for a, b in zip(states, states[1:], strict=False)
-    )  # strictly alternating transitions
+    assert all(a != b for a, b in itertools.pairwise(states))  # strictly alternating transitions
     assert states[-1] == "HOLD" and reasons[-1] == "end"

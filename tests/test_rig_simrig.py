@@ -140,7 +140,7 @@ def test_commands_without_a_session_get_silence():
 def test_wrong_key_auth_is_silent_and_three_close_the_link():
     rig, _ = make()
     h = Host(rig, key=bytes(32))
-    for i in range(3):
+    for _i in range(3):
         rn = h.hello()
         assert rn is not None
         assert h.auth(rn) is None
@@ -486,7 +486,7 @@ def test_fault_drop_closes_the_link_and_the_rig_vents():
 
 
 def test_fault_reboot_vents_ends_the_session_and_is_silent():
-    rig, clock = make(faults=(Fault(FaultKind.REBOOT, 4),), boot_s=0.2)
+    rig, _clock = make(faults=(Fault(FaultKind.REBOOT, 4),), boot_s=0.2)
     h = Host(rig)
     h.open()
     h.send(P.set_pressures(h.next(), [1000, 0, 0]))
@@ -574,7 +574,7 @@ def test_parse_fault_errors(text, message):
 
 
 def test_config_refuses_a_fault_channel_the_rig_lacks():
-    with pytest.raises(ValueError, match="channel 5 outside 0..2"):
+    with pytest.raises(ValueError, match=r"channel 5 outside 0\.\.2"):
         SimRigConfig(channels=3, faults=(Fault(FaultKind.SURGE, 1, channel=5),))
 
 

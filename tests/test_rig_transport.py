@@ -8,9 +8,8 @@ import socket
 
 import pytest
 
-from iabcli.errors import InputError
+from iabcli.errors import InputError, RigError
 from iabcli.rig import protocol as P
-from iabcli.errors import RigError
 from iabcli.rig.simrig import RigServer, SimRig, SimRigConfig
 from iabcli.rig.transport import LinkError, open_transport
 

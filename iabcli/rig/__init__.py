@@ -1,3 +1,18 @@
-"""The valve rig: protocol v1 (``protocol``), byte transports (``transport``), the host session
-(``driver``), the simulated rig (``simrig``), schedule playback (``runner``), the run log
-(``runlog``) and the beam-hold hook (``hold``). Normative spec: ``docs/rig-protocol.md``."""
+"""The valve rig: protocol v2 framing and MACs (``protocol``), authentication (``auth``), the
+shared key file (``keyfile``), byte transports (``transport``), the host session (``driver``),
+the simulated rig (``simrig``) and attack scenarios against it (``attack``), schedule playback
+(``runner``), the run log (``runlog``) and the beam-hold hook (``hold``).
+Normative spec: ``docs/rig-protocol.md``."""
+
+__all__ = [
+    "attack",
+    "auth",
+    "driver",
+    "hold",
+    "keyfile",
+    "protocol",
+    "runlog",
+    "runner",
+    "simrig",
+    "transport",
+]
