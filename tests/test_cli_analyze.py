@@ -104,7 +104,11 @@ def test_human_summary_default_layout():
     assert result.exit_code == 0, result.output
     assert result.stdout.startswith("layout 'paper-8iab'")
     assert "force closure: yes" in result.stdout
-    assert "operating point (holds the 5 kg head against gravity):" in result.stdout
+    assert "operating point (peak skin pressure; holds the 5 kg head):" in result.stdout
+    # the verdict table: every requirement with pass/FAIL, and the overall statement
+    for row in ("sustained skin pressure", "squeeze Σ F_n / weight", "correction box fraction"):
+        assert row in result.stdout
+    assert "does NOT meet the requirements: sustained skin pressure 30" in result.stdout
 
 
 def test_report_files_and_metrics_match_analyze(tmp_path, paper_json):

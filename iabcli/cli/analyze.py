@@ -33,67 +33,72 @@ def _fmt(x, spec=".3g"):
     return "—" if x is None else format(x, spec)
 
 
-def summary_text(rec: dict) -> str:
-    """The human summary of an analysis record."""
-    lines = [f"layout {rec['layout']!r} ({rec['layout_file']})", ""]
+def _contacts(rec: dict) -> list[str]:
+    lines = [f"layout {rec['layout']!r} ({rec.get('layout_file', '')})", ""]
     lines.append(
-        f"{'IAB':<14}{'valve':>5}  {'contact point (mm)':<28}{'normal':<26}{'standoff':>9}"
+        f"{'contact':<14}{'valve':>5}  {'contact point (mm)':<28}{'normal':<26}{'standoff':>9}"
     )
     for c in rec["contacts"]:
         p = ", ".join(f"{1e3 * v:6.1f}" for v in c["point_m"])
         n = ", ".join(f"{v:6.3f}" for v in c["normal"])
-        lines.append(f"{c['id']:<14}{c['valve']:>5}  {p:<28}{n:<26}{1e3 * c['standoff_m']:7.1f} mm")
-    lines.append("")
-    lines.append(
+        valve = c["valve"] if c.get("kind", "iab") == "iab" else "—"
+        lines.append(f"{c['id']:<14}{valve:>5}  {p:<28}{n:<26}{1e3 * c['standoff_m']:7.1f} mm")
+    lines += [
+        "",
         f"grasp matrix: rank {rec['rank_G']}, null space dim {rec['null_space_dim']}, "
-        f"classes: {', '.join(rec['grasp_classes']) or 'none'}"
-    )
+        f"classes: {', '.join(rec['grasp_classes']) or 'none'}",
+    ]
     if rec["unresisted_dofs"]:
         lines.append(f"  unresisted: {'; '.join(rec['unresisted_dofs'])}")
     lines.append(
         f"force closure: {'yes' if rec['force_closure'] else 'no'} "
         f"(margin {_fmt(rec['force_closure_margin'])})"
     )
+    return lines
+
+
+def _hold(rec: dict) -> list[str]:
     op = rec["operating_point"]
-    lines.append("")
-    if op["feasible"]:
+    if not op["feasible"]:
+        return ["", f"operating point: INFEASIBLE — {op['reason']}"]
+    how = op.get("objective", "mid-range").replace("-", " ")
+    lines = [
+        "",
+        f"operating point ({how}; holds the {rec['limits']['head_mass_kg']:g} kg head):",
+    ]
+    skin = op.get("skin_pressure_kpa", {})
+    for name, kpa in op["pressures_kpa"].items():
+        cone = _fmt(op["cone_utilisation"][name], ".2f")
         lines.append(
-            f"operating point (holds the {rec['limits']['head_mass_kg']:g} kg head against gravity):"
+            f"  {name:<14}{kpa:8.2f} kPa ({1e3 * kpa / PSI_PA:5.2f} psi)  "
+            f"F_n {op['normal_forces_n'][name]:7.2f} N  skin {skin.get(name, kpa):6.2f} kPa  "
+            f"cone {cone}"
         )
-        for name, kpa in op["pressures_kpa"].items():
-            lines.append(
-                f"  {name:<14}{kpa:8.2f} kPa ({1e3 * kpa / PSI_PA:5.2f} psi)  "
-                f"F_n {op['normal_forces_n'][name]:7.2f} N  cone {_fmt(op['cone_utilisation'][name], '.2f')}"
-            )
-    else:
-        lines.append(f"operating point: INFEASIBLE — {op['reason']}")
-    m = rec["manipulability"]
-    lines.append("")
+    return lines
+
+
+def _quality(rec: dict) -> list[str]:
+    m, lines = rec["manipulability"], [""]
     if m is not None:
-        lines.append("manipulability over the pressure ranges:")
+        t = ", ".join(f"{v:.3g}" for v in m["translational_semi_axes_mm"])
+        r = ", ".join(f"{v:.3g}" for v in m["rotational_semi_axes_deg"])
+        lines += [
+            "manipulability over the pressure ranges (local, linear):",
+            f"  translation semi-axes: {t} mm",
+            f"  rotation semi-axes:    {r} deg",
+            f"  Yoshikawa {_fmt(m['yoshikawa'])}, condition number "
+            f"{_fmt(m['condition_number'])}, sigma_min {_fmt(m['sigma_min'])}",
+        ]
+        unc = m["uncontrollable_dofs"]
         lines.append(
-            "  translation semi-axes: "
-            + ", ".join(f"{v:.3g}" for v in m["translational_semi_axes_mm"])
-            + " mm"
+            "  not controllable: " + "; ".join(unc) if unc else "  all six DOFs controllable"
         )
-        lines.append(
-            "  rotation semi-axes:    "
-            + ", ".join(f"{v:.3g}" for v in m["rotational_semi_axes_deg"])
-            + " deg"
-        )
-        lines.append(
-            f"  Yoshikawa {_fmt(m['yoshikawa'])}, condition number {_fmt(m['condition_number'])}, "
-            f"sigma_min {_fmt(m['sigma_min'])}"
-        )
-        if m["uncontrollable_dofs"]:
-            lines.append("  not controllable: " + "; ".join(m["uncontrollable_dofs"]))
-        else:
-            lines.append("  all six DOFs controllable")
     i = rec["internal_forces"]
     if i is not None:
         lines.append(
-            f"internal forces: null space dim {i['null_space_dim']}, controllable dim {i['controllable_dim']}, "
-            f"squeeze {'feasible' if i['squeeze_feasible'] else 'infeasible'} "
+            f"internal forces: null space dim {i['null_space_dim']}, controllable dim "
+            f"{i['controllable_dim']}, squeeze "
+            f"{'feasible' if i['squeeze_feasible'] else 'infeasible'} "
             f"(margin {_fmt(i['squeeze_margin'])} N)"
         )
     w = rec["wrench_capacity"]
@@ -104,17 +109,46 @@ def summary_text(rec: dict) -> str:
     )
     ws = rec["workspace"]
     if ws is not None:
-        lines.append(
-            f"workspace: required correction box {'fits' if ws['fits'] else 'does NOT fit'} "
-            f"(scale {_fmt(ws['box_scale'])}"
-            + (
-                f"; limited by {', '.join(ws['limiting'])}"
-                if ws["limiting"] and not ws["fits"]
-                else ""
-            )
-            + ")"
+        why = (
+            f"; limited by {', '.join(ws['limiting'])}" if ws["limiting"] and not ws["fits"] else ""
         )
-    return "\n".join(lines)
+        lines.append(
+            f"workspace (linear, pressure limits only): the layout's correction box "
+            f"{'fits' if ws['fits'] else 'does NOT fit'} (scale {_fmt(ws['box_scale'])}{why})"
+        )
+    return lines
+
+
+def _requirements(rec: dict) -> list[str]:
+    req = rec.get("requirements")
+    if req is None:
+        return []
+    lines = [
+        "",
+        "requirements (the correction box reach includes the skin limit and the friction cones,",
+        "which the manipulability ellipsoid above does not):",
+        f"{'requirement':<52}{'value':>10}{'limit':>11} {'unit':<12}{'':<5} limited by",
+    ]
+    for r in req["rows"]:
+        cmp_ = "≥" if r["comparison"] == ">=" else "≤"
+        lines.append(
+            f"{r['requirement']:<52}{_fmt(r['value'], '10.3g')}{cmp_:>3}{_fmt(r['limit'], '8.3g')} "
+            f"{r['unit']:<12}{'pass' if r['passed'] else 'FAIL':<5} {r['limited_by']}"
+        )
+    v = req.get("verification")
+    if v is not None:
+        lines.append(
+            f"verified on the nonlinear contact model: {v['reached']} of {v['vertices']} box "
+            f"vertices at {_fmt(v['fraction'])} × the box (pose error ≤ "
+            f"{_fmt(v['max_pose_error_mm'])} mm / {_fmt(v['max_pose_error_deg'])} deg)"
+        )
+    lines.append(req["statement"])
+    return lines
+
+
+def summary_text(rec: dict) -> str:
+    """The human summary of an analysis record."""
+    return "\n".join(_contacts(rec) + _hold(rec) + _quality(rec) + _requirements(rec))
 
 
 __all__ = ["analyze", "summary_text"]
