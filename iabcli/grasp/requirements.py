@@ -37,9 +37,10 @@ FloatArray = NDArray[np.float64]
 def gravity_direction(couch_pitch_rad: float, couch_roll_rad: float) -> FloatArray:
     """Head-frame direction of gravity with the couch tilted (IEC 61217 head frame, supine).
 
-    Pitch turns the couch about the patient's left–right axis x (head end up for a positive
-    pitch), roll about the superior axis y. The head is fixed to the couch, so in its frame
-    gravity turns the other way: ``ĝ = R_y(−roll) R_x(−pitch) (0, 0, −1)``.
+    Both are right-handed rotations of the couch: pitch about the patient's left–right axis x
+    (head end up for a positive pitch), roll about the superior axis y (the patient's left side
+    down for a positive roll). The head is fixed to the couch, so in its frame gravity turns
+    the other way: ``ĝ = R_y(−roll) R_x(−pitch) (0, 0, −1)``.
 
     Returns
     -------

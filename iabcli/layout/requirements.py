@@ -174,7 +174,7 @@ class PoseSpec(_Strict):
 
     name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
     couch_pitch_rad: Tilt = Field(0.0, alias="couch_pitch", description="about x, head end up > 0")
-    couch_roll_rad: Tilt = Field(0.0, alias="couch_roll", description="about y, left side up > 0")
+    couch_roll_rad: Tilt = Field(0.0, alias="couch_roll", description="about y, left side down > 0")
 
 
 def _pose(value: Any) -> Any:
