@@ -38,6 +38,8 @@ __all__ = ["BoxReach", "BoxVerification", "reachable_box", "verify_box"]
 
 FloatArray = NDArray[np.float64]
 FACETS = 8
+#: Weight of the pull towards the linear model's pressures in the nonlinear search.
+REGULARISE = 1e-3
 #: Schedule tolerance a vertex must be reached within (m, rad).
 POSE_TOLERANCE = (1e-4, math.radians(0.1))
 
@@ -368,11 +370,19 @@ def verify_box(
 
         x0 = np.clip((np.asarray(start_pressures_pa[j], float)[act] - lo) / scale, 0.0, 1.0)
         try:
+            # Among the pressures that hold the head at the vertex (8 unknowns, 6 equations),
+            # the small second block picks the one nearest the linear model's, which meets the
+            # floor and the cones: the search is not free to wander to a slipping solution.
             sol = least_squares(
-                lambda x, u=u: wscale * statics.wrench(u, full(x)),
+                lambda x, u=u, x0=x0: np.concatenate(
+                    [wscale * statics.wrench(u, full(x)), REGULARISE * (x - x0)]
+                ),
                 x0,
-                jac=lambda x, u=u: (
-                    wscale[:, None] * statics.pressure_jacobian(u, full(x))[:, act] * scale
+                jac=lambda x, u=u: np.vstack(
+                    [
+                        wscale[:, None] * statics.pressure_jacobian(u, full(x))[:, act] * scale,
+                        REGULARISE * np.eye(x.size),
+                    ]
                 ),
                 bounds=(0.0, 1.0),
                 xtol=1e-12,
@@ -382,7 +392,7 @@ def verify_box(
             )
             p = full(sol.x)
             press[j] = p
-            if np.max(np.abs(sol.fun)) > 1e-4:  # the operating point's own tolerance
+            if np.max(np.abs(sol.fun[:6])) > 1e-4:  # the operating point's own tolerance
                 continue  # no pressures in range hold the head there
             util[j] = _utilisation(statics, u, p, mu)
             got = statics.solve(p, u0=np.zeros(6))

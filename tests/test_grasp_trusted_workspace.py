@@ -1,0 +1,80 @@
+"""The trusted workspace: every claimed box vertex is reached on the nonlinear contact model
+(the equilibrium the simulator uses), and a box 20 % larger is not."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_grasp_fixtures import paper_like_ellipsoid
+
+from iabcli.grasp.analysis import analyze_contacts
+from iabcli.grasp.operating import HoldObjective, nonlinear_statics
+from iabcli.grasp.requirements import ClinicalRequirements
+from iabcli.grasp.trusted_workspace import reachable_box, verify_box
+
+
+@pytest.fixture(scope="module")
+def analysed():
+    pts, fr, s, acts = paper_like_ellipsoid()
+    # the mid-range hold leaves authority both ways (at the gentlest hold the IABs sit on their
+    # floor and the box shrinks to nothing: the trade-off the report's curve shows)
+    req = ClinicalRequirements(
+        skin_pressure_max_pa=80e3, cone_margin=0.3, objective=HoldObjective.MID_RANGE
+    )
+    a = analyze_contacts(
+        pts, fr, s, "soft-finger", 0.5, None, acts, 20e3, 100e3, 5.0, requirements=req
+    )
+    statics = nonlinear_statics(
+        pts, fr, s, acts, "soft-finger", a.operating.contact_forces, a.linear.stiffness_diag, 5.0
+    )
+    return a, statics
+
+
+def test_claimed_box_is_reached_on_the_nonlinear_model(analysed):
+    a, _ = analysed
+    assert a.reach is not None and 0.01 < a.reach.fraction < 1.0
+    v = a.verification
+    assert v is not None and v.fraction == pytest.approx(a.reach.fraction)
+    assert v.reached.all(), v.pose_error
+    assert np.max(v.pose_error[:, 0]) <= 1e-4 and np.max(v.cone_utilisation) <= 1.0
+    lo, hi = a.reach.p_lo_pa, a.reach.p_hi_pa
+    assert np.all(v.pressures_pa >= lo - 1e-6) and np.all(v.pressures_pa <= hi + 1e-6)
+    assert np.all(hi <= 80e3 + 1e-6)  # the skin limit caps the IABs' pressures
+
+
+def test_a_box_20_percent_larger_is_not_reached(analysed):
+    a, statics = analysed
+    r = a.reach
+    big = verify_box(
+        statics, 1.2 * r.fraction, r.vertices, r.pressures_pa, r.p_lo_pa, r.p_hi_pa, 0.5
+    )
+    assert not big.all_reached
+
+
+def test_pure_axis_reach_bounds_the_box_and_relaxing_a_limit_never_shrinks_it(analysed):
+    a, _ = analysed
+    r = a.reach
+    need_minus, need_plus = a.requirements.box_minus, a.requirements.box_plus
+    # the box fraction cannot exceed any axis's own fraction
+    axis_frac = np.minimum(r.axis_minus / need_minus, r.axis_plus / need_plus)
+    assert r.fraction <= np.min(axis_frac) * (1 + 1e-6)
+    for relaxed in r.relaxed.values():
+        assert relaxed >= r.fraction * (1 - 1e-6)
+
+
+def test_an_unconstrained_lp_matches_the_first_versions_workspace():
+    """With no skin limit, no cones (frictionless) and a symmetric box the reach LP is the
+    first version's box scale (an independent implementation of the same LP)."""
+    from iabcli.grasp.workspace import workspace
+
+    rng = np.random.default_rng(3)
+    m = rng.normal(size=(6, 8)) * 1e-7
+    p0 = np.full(8, 50e3)
+    box = np.array([0.003] * 3 + [0.03] * 3)
+    f0 = np.zeros((8, 1))
+    f0[:, 0] = 100.0  # frictionless: only the normal-force floor, far away
+    r = reachable_box(
+        m, np.zeros((8, 8)), f0, "frictionless", 0.5, np.zeros(8), p0, 20e3, 100e3, box, box
+    )
+    ws = workspace(m, p0, 20e3, 100e3, box)
+    assert r.fraction == pytest.approx(ws.box_scale, rel=1e-6)
