@@ -36,7 +36,15 @@ import math
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, WithJsonSchema, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    WithJsonSchema,
+    field_validator,
+    model_validator,
+)
 
 from .units import KINDS, parse_quantity
 
@@ -88,9 +96,8 @@ def _with_units(kind: str):
 
     def one(value: Any) -> float:
         if not isinstance(value, str) or _is_bare_number(value):
-            raise ValueError(
-                f"needs units (got {value!r}, expected {human} such as '3 mm' or '2 deg')"
-            )
+            example = "'3 mm'" if kind == "length" else "'2 deg'"
+            raise ValueError(f"needs units (got {value!r}, expected {human} such as {example})")
         out = parse_quantity(value, kind)
         if out < 0:
             raise ValueError(f"must not be negative (got {value!r})")
@@ -210,6 +217,14 @@ class HoldingSpec(_Strict):
     cone_margin: _finite_number(nonnegative=True) = Field(
         0.2, description="friction-cone utilisation at most 1 - margin"
     )
+
+    @field_validator("cone_margin")
+    @classmethod
+    def _below_one(cls, value: float) -> float:
+        if value >= 1.0:
+            raise ValueError(f"must be below 1 (got {value:g}: no friction left to hold with)")
+        return value
+
     min_normal_force_n: _quantity("force", positive=True) = Field(0.1, alias="min_normal_force")
 
 
@@ -231,10 +246,6 @@ class RequirementsBlock(_Strict):
 
     @model_validator(mode="after")
     def _check(self) -> RequirementsBlock:
-        if self.holding.cone_margin >= 1.0:
-            raise ValueError(
-                f"holding.cone_margin must be below 1 (got {self.holding.cone_margin:g})"
-            )
         names = [p.name for p in self.poses]
         if len(set(names)) != len(names):
             raise ValueError(f"duplicate pose names in {names}")

@@ -19,11 +19,13 @@ friction; its skin pressure is its force over its area.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import replace
 from typing import Annotated, Any, Literal
 
 import numpy as np
+import pint
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, WithJsonSchema, model_validator
 
 from .units import parse_quantity, registry
@@ -58,7 +60,7 @@ def _area(value: Any) -> float:
     elif isinstance(value, str):
         try:
             out = float(registry().Quantity(value).to("m**2").magnitude)
-        except Exception:
+        except (pint.PintError, ValueError, TypeError, AttributeError, AssertionError):
             raise ValueError(
                 f"cannot read {value!r} as an area (expected e.g. '60 cm^2')"
             ) from None
@@ -93,9 +95,9 @@ def _table(value: Any) -> tuple[tuple[float, float], ...]:
         rows.append((parse_quantity(row[0], "length"), parse_quantity(row[1], "force")))
     x = [r[0] for r in rows]
     f = [r[1] for r in rows]
-    if x[0] <= 0 or any(b <= a for a, b in zip(x, x[1:], strict=False)):
+    if x[0] <= 0 or any(b <= a for a, b in itertools.pairwise(x)):
         raise ValueError("indentations must be positive and increasing")
-    if f[0] < 0 or any(b < a for a, b in zip(f, f[1:], strict=False)):
+    if f[0] < 0 or any(b < a for a, b in itertools.pairwise(f)):
         raise ValueError("forces must be non-negative and non-decreasing")
     return tuple(rows)
 
