@@ -64,7 +64,7 @@ def test_headrest_layout_builds_a_passive_contact():
         ),
         (
             "    stiffness: -1 kN/m\n    indentation: 4 mm\n",
-            6,
+            5,
             "supports[0].stiffness: must be positive (got '-1 kN/m')",
         ),
     ],
