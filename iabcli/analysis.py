@@ -64,9 +64,10 @@ class LayoutAnalysis:
         return out
 
 
-def analyze_mechanism(mech: Mechanism, loaded: Any = None) -> LayoutAnalysis:
+def analyze_mechanism(mech: Mechanism, loaded: Any = None, verify: bool = True) -> LayoutAnalysis:
     """Contacts, G, closure, operating point under gravity, linear model, manipulability,
-    internal forces, wrench capacity and workspace of ``mech`` (see :func:`analyze_contacts`)."""
+    internal forces, wrench capacity, workspace and the requirements verdict of ``mech`` (see
+    :func:`analyze_contacts`; ``verify`` checks the claimed box on the nonlinear model)."""
     grasp = analyze_contacts(
         mech.points_m,
         mech.frames,
@@ -85,6 +86,7 @@ def analyze_mechanism(mech: Mechanism, loaded: Any = None) -> LayoutAnalysis:
         requirements=mech.requirements if mech.requirements is not None else DEFAULT_REQUIREMENTS,
         actuated=mech.actuated_mask,
         support_area_m2=mech.support_area_m2 if mech.support_area_m2.size else None,
+        verify=verify,
     )
     return LayoutAnalysis(mechanism=mech, grasp=grasp, loaded=loaded)
 

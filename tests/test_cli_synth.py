@@ -117,7 +117,15 @@ def test_default_is_the_bundled_set_and_summary(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     res = runner.invoke(app, ["synth", "-j", "2", "--size-top", "0"])
     assert res.exit_code == 0, res.output
-    assert "The smallest number of IABs meeting the requirements is 6." in res.stdout
+    assert (
+        "The smallest number of IABs passing the screening tests (DOFs, hold, quality) is 6."
+        in res.stdout
+    )
+    # the clinical verdict: "meets the requirements" only when every requirement passes
+    assert "clinical requirements" in res.stdout
+    # a 3 psi floor presses the skin with 20.7 kPa: no design can meet the 10 kPa limit
+    assert "no design meets the requirements; best (" in res.stdout
+    assert "a skin-pressure limit of" in res.stdout
     assert "rank 1:" in res.stdout
     assert (tmp_path / "reports" / "synth-bundled-stand-in" / "index.html").is_file()
     # the progress bar (with an ETA) goes to stderr, never to stdout

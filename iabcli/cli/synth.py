@@ -150,6 +150,19 @@ def _print_summary(result, doc, out_dir) -> None:
             f"{m['sigma_trans_mm']:.3g} mm / {m['sigma_rot_deg']:.3g} deg"
             f"  -> {b['file']}"
         )
+    req = doc.get("requirements")
+    if req is not None:
+        echo("clinical requirements (box fraction, peak skin pressure, squeeze, sigma_min):")
+        for d in req["designs"]:
+            sig = "—" if d["sigma_min"] is None else f"{d['sigma_min']:.3g}"
+            echo(
+                f"  {d['label']:<14}{'pass' if d['meets_requirements'] else 'FAIL'}  box "
+                f"{d['box_fraction']:.3g}, skin {d['peak_skin_pressure_kpa']:.3g} kPa, squeeze "
+                f"{d['squeeze_ratio']:.3g} x, sigma_min {sig}"
+            )
+        for note in req["on_bounds"]:
+            echo(f"  on a bound: {note}")
+        echo(req["statement"])
     echo(f"report: {out_dir}/index.html")
 
 

@@ -318,6 +318,7 @@ def analyze_contacts(
     requirements: ClinicalRequirements | None = None,
     actuated=None,
     support_area_m2=None,
+    verify: bool = True,
 ) -> GraspAnalysis:
     """Full grasp analysis of ``n`` contacts.
 
@@ -364,6 +365,9 @@ def analyze_contacts(
         False for a passive support: no pressure input (its limits collapse to 0).
     support_area_m2 : (n,), optional
         Contact area of each passive support (NaN for IABs) [m²].
+    verify : bool
+        Check the claimed box on the nonlinear model (the costly part of the verdict; synthesis
+        ranks without it and verifies its best design).
 
     Returns
     -------
@@ -450,7 +454,7 @@ def analyze_contacts(
     if requirements is not None:
         extra = _judged(
             requirements, op, lin, c, r, s, axes, actuators, model, mu, gam, p_lo, p_hi,
-            head_mass_kg, com_m, act, ids,
+            head_mass_kg, com_m, act, ids, verify,
         )  # fmt: skip
     return GraspAnalysis(
         model,
@@ -480,7 +484,7 @@ def analyze_contacts(
 
 
 def _judged(req, op, lin, c, r, s, axes, actuators, model, mu, gam, p_lo, p_hi, mass, com, act,
-            ids) -> dict[str, Any]:  # fmt: skip
+            ids, verify=True) -> dict[str, Any]:  # fmt: skip
     """Trusted reach, its nonlinear verification and the verdict (see :func:`analyze_contacts`)."""
     reach = verification = None
     if lin is not None:
@@ -493,7 +497,7 @@ def _judged(req, op, lin, c, r, s, axes, actuators, model, mu, gam, p_lo, p_hi, 
             c, r, s, actuators, model, op.contact_forces, lin.stiffness_diag, mass, com, axes
         )
         frac = min(reach.fraction, 1.0)
-        verification = None if frac <= 0 else verify_box(
+        verification = None if frac <= 0 or not verify else verify_box(
             statics, frac, reach.vertices, reach.pressures_pa, reach.p_lo_pa, reach.p_hi_pa, mu,
             act, op.pressures_pa,
         )  # fmt: skip

@@ -160,7 +160,8 @@ class _Lp:
         if res.status != 0:
             return 0.0, np.zeros((k, n))
         x = np.asarray(res.x)
-        return max(float(x[-1]) / tn, 0.0), x[:-1].reshape(k, n) * self.d[None, :]
+        # + 0.0: a zero reach is reported as 0, not −0
+        return max(float(x[-1]) / tn, 0.0) + 0.0, x[:-1].reshape(k, n) * self.d[None, :]
 
 
 def _bounds(

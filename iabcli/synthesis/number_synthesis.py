@@ -561,9 +561,10 @@ def _statement(problem, min_k, records, global_bound, prune) -> str:
                 f"excluded {ex}"
             )
     head = (
-        f"The smallest number of IABs meeting the requirements is {min_k}."
+        f"The smallest number of IABs passing the screening tests (DOFs, hold, quality) is {min_k}."
         if min_k is not None
-        else f"No layout of up to {problem.count_max} IABs meets the requirements."
+        else f"No layout of up to {problem.count_max} IABs passes the screening tests (DOFs, "
+        f"hold, quality)."
     )
     if global_bound:
         head += f" No number of IABs can: {global_bound}."

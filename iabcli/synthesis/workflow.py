@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from .clinical import ClinicalRanking, rank_designs, sized_mechanism
 from .problem import Requirements, SiteModelError, SynthesisProblem
 from .run import SynthesisResult, layout_metrics, synthesize
 
@@ -77,12 +78,15 @@ class SynthesisRun:
         Where the report (and ``layouts/``) goes; recorded in the JSON, not written here.
     layout_files : tuple of (str, str)
         ``(relative path, YAML text)`` of every written layout, ranked, sized and best per count.
+    clinical : ClinicalRanking or None
+        The designs judged and ranked by the clinical requirements.
     """
 
     loaded: Any
     result: SynthesisResult
     out_dir: Path
     layout_files: tuple[tuple[str, str], ...]
+    clinical: ClinicalRanking | None = None
 
     def _path(self, kind: str, value: int) -> str:
         name, n = self.result.problem.name, None
@@ -145,6 +149,7 @@ class SynthesisRun:
             "elapsed_s": round(result.elapsed_s, 3),
             "executor": result.executor,
             "report": str(self.out_dir),
+            "requirements": None if self.clinical is None else self.clinical.as_record(site_ids),
         }
 
     def head_surface(self) -> tuple[np.ndarray, np.ndarray]:
@@ -197,6 +202,7 @@ def synthesize_candidates(
     size_top: int = 3,
     seed: int = 0,
     out_dir: str | Path | None = None,
+    judge: bool = True,
 ) -> SynthesisRun:
     """Type, number and size synthesis of a candidates file (default: the bundled set).
 
@@ -212,6 +218,8 @@ def synthesize_candidates(
         Seed of the size-synthesis optimiser.
     out_dir : path, optional
         The report folder the record names (default ``reports/synth-<name>``).
+    judge : bool
+        Judge and rank the written designs by the clinical requirements (:mod:`.clinical`).
 
     Raises
     ------
@@ -233,4 +241,38 @@ def synthesize_candidates(
         # the site's IAB cannot be modelled over the pressure range at its standoff
         raise loaded.error(f"sites[{exc.index}].mount", str(exc)) from None
     out = Path(out_dir) if out_dir is not None else Path("reports") / f"synth-{problem.name}"
-    return SynthesisRun(loaded, result, out, _layout_files(loaded, result))
+    clinical = judge_designs(loaded, result, progress) if judge else None
+    return SynthesisRun(loaded, result, out, _layout_files(loaded, result), clinical)
+
+
+def judge_designs(
+    loaded: Any, result: SynthesisResult, progress: Callable[[str, int, int], None] | None = None
+) -> ClinicalRanking | None:
+    """Every design the synthesis wrote (ranked, sized, best per count), with the candidate
+    set's passive supports, judged and ranked by the clinical requirements."""
+    from ..geometry.head import EllipsoidHead, MeshHead
+    from ..layout.supports import with_supports
+
+    problem, num = result.problem, result.number
+    designs = []
+    for rank, lay in enumerate(num.layouts, 1):
+        designs.append((f"rank {rank}", tuple(lay.sites), problem.sites.subset(lay.sites)))
+        if rank - 1 < len(result.sized):
+            s = result.sized[rank - 1]
+            designs.append((f"rank {rank} sized", tuple(lay.sites), sized_mechanism(problem, s)))
+    for p in num.pareto:
+        if all(tuple(p.sites) != d[1] for d in designs):
+            designs.append((f"best {len(p.sites)}", tuple(p.sites), problem.sites.subset(p.sites)))
+    if not designs:
+        return None
+    c = loaded.candidates
+    head = (
+        EllipsoidHead(np.asarray(c.head.semi_axes_m), np.asarray(c.head.centre_m))
+        if c.head.shape == "ellipsoid"
+        else MeshHead(loaded.mesh_path, scale=c.head.mesh_scale)
+    )
+
+    def add(mech: Any) -> Any:
+        return with_supports(mech, c.supports, head, loaded.source)
+
+    return rank_designs(problem, designs, add, result.sized, progress)
