@@ -17,7 +17,13 @@ from .grasp.analysis import GraspAnalysis, analyze_contacts
 from .grasp.requirements import DEFAULT_REQUIREMENTS
 from .mechanism import Mechanism
 
-__all__ = ["LayoutAnalysis", "analyze_layout", "analyze_mechanism"]
+__all__ = [
+    "LayoutAnalysis",
+    "TradeoffPoint",
+    "analyze_layout",
+    "analyze_mechanism",
+    "hold_tradeoff",
+]
 
 
 @dataclass(frozen=True)
@@ -104,3 +110,63 @@ def analyze_layout(source: str | Path | Mechanism | None = None) -> LayoutAnalys
 
     loaded = load_layout(Path(source) if source is not None else default_layout())
     return analyze_mechanism(build_mechanism(loaded), loaded)
+
+
+@dataclass(frozen=True)
+class TradeoffPoint:
+    """One hold on the gentleness–authority curve (:func:`hold_tradeoff`).
+
+    ``floor_fraction`` raises every IAB's pressure floor that far from its floor towards mid
+    range; ``box_fraction`` is the trusted reach without the skin limit (the skin pressure is the
+    other axis of the trade-off), ``peak_skin_kpa`` and ``squeeze`` those of the hold.
+    """
+
+    floor_fraction: float
+    squeeze: float
+    peak_skin_kpa: float
+    box_fraction: float
+
+
+def hold_tradeoff(mech: Mechanism, levels: int = 4) -> tuple[TradeoffPoint, ...]:
+    """Gentleness against correction authority: the gentlest hold with the IABs' pressure floor
+    raised step by step towards mid range, and the box fraction each hold can reach."""
+    from dataclasses import replace as _replace
+
+    import numpy as _np
+
+    from .grasp.trusted_workspace import reachable_box
+
+    base = mech.requirements if mech.requirements is not None else DEFAULT_REQUIREMENTS
+    req = _replace(base, skin_pressure_max_pa=_np.inf)
+    act = mech.actuated_mask
+    out = []
+    for a in _np.linspace(0.0, 1.0, levels):
+        floor = mech.p_min_pa + a * 0.5 * (mech.p_max_pa - mech.p_min_pa)
+        g = analyze_contacts(
+            mech.points_m, mech.frames, mech.standoff_m, mech.contact_model, mech.friction,
+            mech.torsional_friction_m, mech.actuators, _np.where(act, floor, 0.0), mech.p_max_pa,
+            mech.head_mass_kg, correction_box=mech.correction_box, com_m=mech.head_com_m,
+            axes=mech.axes, ids=mech.ids, requirements=req, actuated=act,
+            support_area_m2=mech.support_area_m2 if mech.support_area_m2.size else None,
+            verify=False,
+        )  # fmt: skip
+        op = g.operating
+        if not op.feasible or g.linear is None:
+            continue
+        # the raised floor shapes the hold only: corrections may still use the real floor
+        reach = reachable_box(
+            g.linear.manipulation, g.linear.internal_force_map, op.contact_forces,
+            mech.contact_model, mech.friction, op.gamma_m, op.pressures_pa,
+            _np.where(act, mech.p_min_pa, 0.0), _np.where(act, mech.p_max_pa, 0.0),
+            req.box_minus, req.box_plus, act, None, req.min_normal_force_n,
+        )  # fmt: skip
+        skin = op.skin_pressure_pa if op.skin_pressure_pa is not None else op.pressures_pa
+        out.append(
+            TradeoffPoint(
+                float(a),
+                op.squeeze_n / (mech.head_mass_kg * 9.80665),
+                float(_np.max(skin)) / 1e3,
+                reach.fraction,
+            )
+        )
+    return tuple(out)

@@ -169,7 +169,7 @@ def manipulability_report(
     json_out: bool = typer.Option(False, "--json", help="print the metrics JSON on stdout"),
 ) -> None:
     """Write a self-contained report (index.html, report.md, metrics.json, PNG figures)."""
-    from ..analysis import analyze_layout
+    from ..analysis import analyze_layout, hold_tradeoff
     from ..layout.model import build_head
     from ..report.manipulability_report import build_report
     from ..report.writer import write_report
@@ -177,7 +177,8 @@ def manipulability_report(
 
     result = analyze_layout(layout)
     record = result.as_record()
-    report = build_report(result, record, build_head(result.loaded), to_json(record))
+    curve = hold_tradeoff(result.mechanism)
+    report = build_report(result, record, build_head(result.loaded), to_json(record), curve)
     out_dir = write_report(
         report, out if out is not None else Path("reports") / result.mechanism.name
     )

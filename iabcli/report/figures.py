@@ -297,3 +297,18 @@ def save_png(fig: Figure) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     return buf.getvalue()
+
+
+def tradeoff(squeeze: np.ndarray, box: np.ndarray, skin_kpa: np.ndarray, title: str) -> Figure:
+    """Squeeze (Σ F_n / weight) against the reachable box fraction, labelled by skin pressure."""
+    fig = _new()
+    ax = fig.add_subplot(111)
+    ax.plot(squeeze, box, "o-")
+    for x, y, p in zip(squeeze, box, skin_kpa, strict=True):
+        ax.annotate(f"{p:.0f} kPa", (x, y), textcoords="offset points", xytext=(5, 5), fontsize=8)
+    ax.axhline(1.0, color="r", lw=0.8, ls="--")
+    ax.set_xlabel("squeeze Σ F_n / head weight")
+    ax.set_ylabel("reachable fraction of the correction box")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    return fig

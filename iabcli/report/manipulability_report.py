@@ -40,7 +40,109 @@ def _fmt(x, spec=".3g"):
     return "—" if x is None else format(x, spec)
 
 
-def build_report(result, record: dict, head, metrics_json: str) -> Report:
+def _verdict_section(req: dict) -> Section:
+    rows = tuple(
+        (
+            r["requirement"],
+            _fmt(r["value"]),
+            f"{'≥' if r['comparison'] == '>=' else '≤'} {_fmt(r['limit'])}",
+            r["unit"],
+            "pass" if r["passed"] else "FAIL",
+            r["limited_by"],
+        )
+        for r in req["rows"]
+    )
+    v = req.get("verification")
+    text = [req["statement"] + "."]
+    if v is not None:
+        text.append(
+            f"The claimed box ({_fmt(v['fraction'])} × the asked one) was checked on the nonlinear "
+            f"contact model at all {v['vertices']} vertices: {v['reached']} reached (pose error ≤ "
+            f"{_fmt(v['max_pose_error_mm'])} mm / {_fmt(v['max_pose_error_deg'])}°, friction "
+            f"utilisation ≤ {_fmt(v['max_cone_utilisation'])})."
+        )
+    table = Table(("requirement", "value", "limit", "unit", "verdict", "limited by"), rows)
+    return Section("Requirements", tuple(text), (table,))
+
+
+def _reach_section(result, record: dict) -> Section | None:
+    g, req = result.grasp, record["requirements"]
+    if g.linear is None or g.reach is None or record["workspace"] is None:
+        return None
+    m = g.linear.manipulation * g.pressure_scale_pa[None, :]
+    extent = np.sqrt(np.sum(m * m, axis=1))  # half-extent of the ellipsoid along each axis
+    conv = np.array([1e3] * 3 + [np.degrees(1.0)] * 3)
+    lin = np.asarray(record["workspace"]["axis_reach_mm_or_deg"], float)
+    r = g.reach
+    ask_m, ask_p = g.requirements.box_minus * conv, g.requirements.box_plus * conv
+    names = ("x (mm)", "y (mm)", "z (mm)", "rx (deg)", "ry (deg)", "rz (deg)")
+    rows = tuple(
+        (
+            names[i],
+            f"±{extent[i] * conv[i]:.3g}",
+            f"−{lin[2 * i + 1]:.3g} / +{lin[2 * i]:.3g}",
+            f"−{r.axis_minus[i] * conv[i]:.3g} / +{r.axis_plus[i] * conv[i]:.3g}",
+            f"−{ask_m[i]:.3g} / +{ask_p[i]:.3g}",
+        )
+        for i in range(6)
+    )
+    text = (
+        "Three views of reach, in the same units. The manipulability ellipsoid is local and "
+        "linear: the head motion of every pressure change within ± half the pressure ranges, "
+        "about the hold, with no limit on the contacts. The linear workspace adds the pressure "
+        "limits. The trusted reach adds the skin-pressure limit, the friction cones and the "
+        "normal-force floor, and its box is verified vertex by vertex on the nonlinear contact "
+        f"model. Trusted box fraction {_fmt(req['reach']['fraction'])}, limited by "
+        f"{req['reach']['limited_by']}.",
+    )
+    table = Table(("axis", "ellipsoid", "linear reach (limits)", "trusted reach", "required"), rows)
+    return Section("Ellipsoid against verified reach", text, (table,))
+
+
+def _tradeoff_section(name: str, tradeoff) -> Section | None:
+    if not tradeoff:
+        return None
+    sq = np.array([t.squeeze for t in tradeoff])
+    box = np.array([t.box_fraction for t in tradeoff])
+    skin = np.array([t.peak_skin_kpa for t in tradeoff])
+    rows = tuple(
+        (
+            f"{t.floor_fraction:.2f}",
+            f"{t.squeeze:.3g}",
+            f"{t.peak_skin_kpa:.3g}",
+            f"{t.box_fraction:.3g}",
+        )
+        for t in tradeoff
+    )
+    fig = Figure(
+        "tradeoff.png",
+        figures.save_png(figures.tradeoff(sq, box, skin, f"{name}: gentleness against authority")),
+        "Squeeze against the reachable box fraction (skin limit lifted; the labels give each "
+        "hold's peak skin pressure).",
+    )
+    return Section(
+        "Gentleness against correction authority",
+        (
+            "The gentlest hold with the IABs' pressure floor raised step by step towards mid "
+            "range: a harsher hold leaves more pressure room and friction reserve for corrections.",
+        ),
+        (Table(("floor raised", "squeeze ×W", "peak skin kPa", "box fraction"), rows),),
+        (fig,),
+    )
+
+
+def _requirements_sections(result, record: dict, tradeoff) -> list[Section]:
+    req = record.get("requirements")
+    if req is None:
+        return []
+    out = [_verdict_section(req)]
+    for s in (_reach_section(result, record), _tradeoff_section(result.mechanism.name, tradeoff)):
+        if s is not None:
+            out.append(s)
+    return out
+
+
+def build_report(result, record: dict, head, metrics_json: str, tradeoff=()) -> Report:
     """Assemble the report of one analysed layout.
 
     Parameters
@@ -52,6 +154,8 @@ def build_report(result, record: dict, head, metrics_json: str) -> Report:
         For drawing the head surface.
     metrics_json : str
         The JSON text stored as ``metrics.json`` (identical to ``iab analyze --json``).
+    tradeoff : sequence of TradeoffPoint
+        :func:`iabcli.analysis.hold_tradeoff` of the layout (the gentleness curve).
     """
     mech = result.mechanism
     g = result.grasp
@@ -331,6 +435,7 @@ def build_report(result, record: dict, head, metrics_json: str) -> Report:
             )
         )
 
+    sections += _requirements_sections(result, record, tradeoff)
     if record.get("notes"):
         sections.append(Section("Notes", tuple(record["notes"])))
     return Report(
