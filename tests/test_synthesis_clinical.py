@@ -57,7 +57,7 @@ def test_relaxations_name_the_value_that_would_pass():
     assert "floor (20.7 kPa) must stay below the limit" in out[0]
     assert out[1].startswith("a correction box 0.5 × the asked one (±1.5 mm / ±1 deg")
     none = _relaxations(_entry("y", 5.0, 0.0), req, 5e3)
-    assert none == ["no correction is reachable from this hold (friction cones)"]
+    assert none[0].startswith("no correction is reachable from this hold (friction cones)")
 
 
 def test_sizes_on_their_bounds_are_named():

@@ -165,8 +165,11 @@ def _relaxations(best: ClinicalEntry, req: ClinicalRequirements, p_min_pa: float
             )
         elif r.requirement.startswith("squeeze"):
             out.append(f"a squeeze limit of {r.value:.3g} × the weight (asked {r.limit:.3g})")
-        elif r.requirement.startswith("correction box") and r.value <= 0:
-            out.append(f"no correction is reachable from this hold ({r.limited_by})")
+        elif r.requirement.startswith("correction box") and r.value < 1e-3:
+            out.append(
+                f"no correction is reachable from this hold ({r.limited_by}): a larger cone "
+                f"margin, a softer support or more pressure room above the floor"
+            )
         elif r.requirement.startswith("correction box"):
             frac = max(r.value, 0.0)
             t = 1e3 * float(np.max(req.box_half_widths[:3])) * frac
