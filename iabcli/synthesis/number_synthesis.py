@@ -20,6 +20,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from math import comb
+from typing import Any
 
 import numpy as np
 
@@ -199,7 +200,7 @@ class CountRecord:
     best: Layout | None = None
 
     def as_dict(self, site_ids=None) -> dict:
-        d = {
+        d: dict[str, Any] = {
             "count": self.count,
             "subsets": self.subsets,
             "bound": self.bound,

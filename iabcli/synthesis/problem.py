@@ -32,6 +32,7 @@ from ..grasp.contact_model import ContactModel
 from ..grasp.linear_model import contact_stiffness
 from ..grasp.matrix import contact_dim, grasp_matrix, normal_index
 from ..grasp.operating import gravity_wrench
+from ..mechanism import Mechanism
 
 DOF_NAMES = ("x", "y", "z", "rx", "ry", "rz")
 HOLD_MODES = ("closure", "gravity", "both", "none")
@@ -141,7 +142,7 @@ class SynthesisProblem:
     name : str
     """
 
-    sites: object
+    sites: Mechanism
     regions: tuple[str, ...]
     mirror: np.ndarray
     count_min: int

@@ -122,9 +122,10 @@ class _SizeObjective:
         self.base = sub.actuators
         self.r0, self.h0, self.s0 = sub.disc_radius_m, sub.thickness_m, sub.standoff_m
         self.ranges = [problem.radius_range_m, problem.thickness_range_m]
-        self.sized_standoff = problem.standoff_range_m is not None
-        if self.sized_standoff:
-            self.ranges.append(problem.standoff_range_m)
+        standoff_range = problem.standoff_range_m
+        self.sized_standoff = standoff_range is not None
+        if standoff_range is not None:
+            self.ranges.append(standoff_range)
         self.k = k
         self.evaluations = 0
 
