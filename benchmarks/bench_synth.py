@@ -38,7 +38,13 @@ sys.path.insert(0, str(ROOT))
 
 from iabcli.geometry.contacts import contacts_from_rays  # noqa: E402
 from iabcli.geometry.head import EllipsoidHead  # noqa: E402
-from iabcli.grasp.actuators import AnalyticDomeActuator, evaluate  # noqa: E402
+from iabcli.grasp.actuators import (  # noqa: E402
+    AnalyticDomeActuator,
+    contact_radii_m,
+    force_gains_n_per_pa,
+    normal_forces_n,
+    normal_stiffnesses_n_per_m,
+)
 from iabcli.grasp.analysis import normal_contact_stiffness  # noqa: E402
 from iabcli.grasp.linear_model import linear_model  # noqa: E402
 from iabcli.grasp.manipulability import manipulability  # noqa: E402
@@ -106,24 +112,24 @@ def naive_layout(problem: SynthesisProblem, sub) -> tuple[bool, bool]:
     g = grasp_matrix(pts, frames, m.contact_model)
     p = np.full(k, problem.pressure_pa)
     kn = normal_contact_stiffness(
-        evaluate(acts, "normal_stiffness_n_per_m", p, s), frames[:, :, 2], m.axes[sub]
+        normal_stiffnesses_n_per_m(acts, p, s), frames[:, :, 2], m.axes[sub]
     )
     length = float(np.sqrt(np.mean(np.sum(pts**2, 1))))
     lin = linear_model(
         g,
         m.contact_model,
         kn,
-        evaluate(acts, "force_gain_n_per_pa", p, s),
-        evaluate(acts, "contact_radius_m", p, s),
+        force_gains_n_per_pa(acts, p, s),
+        contact_radii_m(acts, p, s),
         length,
     )
     man = manipulability(lin.manipulation, np.full(k, 0.5 * (m.p_max_pa - m.p_min_pa)), length)
     full_rank = bool(man.singular_values[5] > 1e-6 * man.singular_values[0])
     # one cvxpy problem, built and solved for this layout
     rho = problem.requirements.cone_margin
-    f_lo = np.maximum(evaluate(acts, "normal_force_n", np.full(k, m.p_min_pa), s), 0.1)
-    f_hi = evaluate(acts, "normal_force_n", np.full(k, m.p_max_pa), s)
-    gam = 2 * m.friction * evaluate(acts, "contact_radius_m", np.full(k, m.p_max_pa), s) / 3
+    f_lo = np.maximum(normal_forces_n(acts, np.full(k, m.p_min_pa), s), 0.1)
+    f_hi = normal_forces_n(acts, np.full(k, m.p_max_pa), s)
+    gam = 2 * m.friction * contact_radii_m(acts, np.full(k, m.p_max_pa), s) / 3
     f = cp.Variable((k, 4))
     cons = [
         g @ cp.reshape(f, (4 * k,), order="C") + gravity_wrench(m.head_mass_kg) == 0,
