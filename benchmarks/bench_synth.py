@@ -51,7 +51,7 @@ from iabcli.grasp.manipulability import manipulability  # noqa: E402
 from iabcli.grasp.matrix import grasp_matrix  # noqa: E402
 from iabcli.grasp.operating import gravity_wrench  # noqa: E402
 from iabcli.layout.units import parse_quantity  # noqa: E402
-from iabcli.synthesis import (
+from iabcli.synthesis import (  # noqa: E402
     ProcessExecutor,
     Requirements,
     SerialExecutor,
