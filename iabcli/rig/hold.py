@@ -17,6 +17,7 @@ they do not know. ``reason`` is one of ``start``, ``tolerance``, ``fault``, ``en
 from __future__ import annotations
 
 import contextlib
+import enum
 import os
 import shlex
 import subprocess
@@ -26,8 +27,25 @@ from typing import Any, TextIO
 
 from .runlog import wall_iso
 
-HOLD = "HOLD"
-RESUME = "RESUME"
+
+class BeamState(enum.StrEnum):
+    """The gating signal's states."""
+
+    HOLD = "HOLD"
+    RESUME = "RESUME"
+
+
+class HoldReason(enum.StrEnum):
+    """Why the beam is held."""
+
+    START = "start"
+    TOLERANCE = "tolerance"
+    FAULT = "fault"
+    END = "end"
+
+
+HOLD = BeamState.HOLD
+RESUME = BeamState.RESUME
 PREFIX = "IAB-BEAM"
 
 

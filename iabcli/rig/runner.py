@@ -25,6 +25,7 @@
 from __future__ import annotations
 
 import contextlib
+import enum
 import math
 import os
 import signal
@@ -43,7 +44,7 @@ import numpy.typing as npt
 from ..errors import InputError, RigError, RigFault
 from . import protocol as P
 from .driver import LogFailed, RigSession
-from .hold import BeamHold
+from .hold import BeamHold, BeamState, HoldReason
 from .runlog import RunLog
 
 if TYPE_CHECKING:
@@ -79,13 +80,20 @@ class RunOptions:
         return min(h, self.tolerance_pa)
 
 
+class Phase(enum.StrEnum):
+    """Where a planned frame belongs."""
+
+    RAMP_IN = "ramp-in"
+    SCHEDULE = "schedule"
+
+
 @dataclass(frozen=True)
 class PlannedFrame:
     """One SET to send: time from playback start (s), integer Pa per rig channel, provenance."""
 
     t_s: float
     pressures_pa: tuple[int, ...]
-    phase: str  # "ramp-in" | "schedule"
+    phase: Phase
     row: int | None = None  # 1-based schedule row
     line: int | None = None  # schedule file line
     t_file_s: float | None = None  # the row's t_s in the schedule file
@@ -226,7 +234,7 @@ def build_plan(
                 PlannedFrame(
                     k * dt,
                     tuple(int(x) for x in np.rint(first * (k / n)).astype(np.int64)),
-                    "ramp-in",
+                    Phase.RAMP_IN,
                 )
             )
         ramp_s = n * dt
@@ -236,7 +244,7 @@ def build_plan(
             PlannedFrame(
                 float(t_rel[r]),
                 tuple(int(x) for x in wire[r]),
-                "schedule",
+                Phase.SCHEDULE,
                 r + 1,
                 schedule.lines[r],
                 float(t[r]),
@@ -257,7 +265,7 @@ def session_limits(layout: LoadedLayout, channels: int) -> P.SessionLimits:
 # --------------------------------------------------------------------------------------------
 
 
-class Outcome:
+class Outcome(enum.StrEnum):
     """Run outcomes (strings in the log and the JSON summary)."""
 
     NOT_STARTED = "not started"
@@ -271,7 +279,7 @@ class Outcome:
 class _Tally:
     """What a run did so far (mutable; frozen into a :class:`RunSummary` at the end)."""
 
-    outcome: str = Outcome.NOT_STARTED
+    outcome: Outcome = Outcome.NOT_STARTED
     fault: str | None = None
     fault_kind: str | None = None
     exit_code: int = 0
@@ -309,7 +317,7 @@ class RunSummary:
     goes unrecorded: the caller reports them.
     """
 
-    outcome: str
+    outcome: Outcome
     fault: str | None
     fault_kind: str | None
     exit_code: int
@@ -457,8 +465,8 @@ class _Runner:
                 self.session.log_failed = f"{exc.strerror or exc}"
             self.summary.internal_errors.append(f"{type(exc).__name__}: {exc}")
 
-    def _hold(self, reason: str, **fields: Any) -> None:
-        if self.hold is not None and self.hold.state != "HOLD":
+    def _hold(self, reason: HoldReason, **fields: Any) -> None:
+        if self.hold is not None and self.hold.state != BeamState.HOLD:
             self.summary.holds += 1
             self.hold.hold(self._t(), reason, **fields)
 
@@ -480,7 +488,7 @@ class _Runner:
     def run(self) -> RunSummary:
         s = self.summary
         with self.signals:
-            self._hold("start")
+            self._hold(HoldReason.START)
             try:
                 self._handshake()
                 self._play()
@@ -492,7 +500,7 @@ class _Runner:
                 raise
             except (RigError, _Stop, KeyboardInterrupt, Exception) as exc:  # noqa: BLE001 - vent on anything
                 self._fault(exc)
-            self._hold("end")
+            self._hold(HoldReason.END)
             self._vent_and_confirm()
             if not s.vent_confirmed:
                 s.outcome, s.fault, s.fault_kind, s.exit_code = (
@@ -530,7 +538,7 @@ class _Runner:
         s.fault, s.fault_kind = msg, kind
         # nothing on the way to the vent may stop it: log and hold failures are swallowed
         self._log_safe("fault", sync=True, kind=kind, message=msg)
-        self._safe(lambda: self._hold("fault", detail=kind))
+        self._safe(lambda: self._hold(HoldReason.FAULT, detail=kind))
         self._vent_and_confirm()
         s.exit_code = 3
         self._safe(self._finish)
@@ -731,7 +739,7 @@ class _Runner:
             "error_kpa": float(err_env[worst]) / 1000,
         }
         if not ok:
-            self._hold("tolerance", **where)
+            self._hold(HoldReason.TOLERANCE, **where)
             raise _Stop(
                 "readback",
                 f"readback out of tolerance on {plan.channel_label(worst)} "
@@ -741,8 +749,8 @@ class _Runner:
             )
         if self.hold is not None:
             if err_env[worst] > opt.hold_tol:
-                self._hold("tolerance", **where)
-            elif fr.phase == "schedule" and self.hold.held:
+                self._hold(HoldReason.TOLERANCE, **where)
+            elif fr.phase == Phase.SCHEDULE and self.hold.held:
                 self.hold.resume(self._t())
 
     def _report(self, fr: PlannedFrame, k: int, n: int, st: P.Status, cmd: FloatArray) -> None:
