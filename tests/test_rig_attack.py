@@ -157,3 +157,53 @@ def test_a_set_above_the_session_limit_is_refused_by_the_rig(rig):
         s.vent()
     finally:
         s.close()
+
+
+def test_a_half_closed_link_vents_the_rig_at_once(tmp_path):
+    import re
+    import socket
+    import time
+    from datetime import datetime
+
+    key, _ = create_key(tmp_path / "rig.key")
+    cmd = [sys.executable, "-m", "iabcli", "rig", "serve", "--watchdog", "2 s"]
+    proc = subprocess.Popen(
+        [*cmd, "--key-file", str(tmp_path / "rig.key")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    try:
+        url = proc.stdout.readline().decode().strip()
+        s = open_session(open_transport(url), key, P.SessionLimits((50_000,) * 3, 100_000))
+        s.set([20_000, 20_000, 20_000])
+        t_fin = time.time()
+        s.transport._ser._socket.shutdown(socket.SHUT_WR)  # FIN: end of input, socket still open
+        time.sleep(0.3)
+        s.close()
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=10)
+    vents = re.findall(r"^\[(\S+)Z\] (vent \S+)", err.decode(), flags=re.M)
+    assert vents and vents[0][1] == "vent LINK", err.decode()
+    t_vent = datetime.fromisoformat(vents[0][0] + "+00:00").timestamp()
+    assert -0.005 <= t_vent - t_fin <= 0.150
+
+
+def test_flooding_a_stalled_rig_does_not_grow_its_memory():
+
+    from iabcli.rig.simrig import Fault, FaultKind, SimRigConfig, serving
+
+    key = bytes(range(32))
+    cfg = SimRigConfig(channels=3, faults=(Fault(FaultKind.STALL, 3, seconds=3.0),))
+    with serving(cfg, key) as srv:
+        s = open_session(open_transport(srv.url), key, P.SessionLimits((50_000,) * 3, 100_000))
+        sock = s.transport._ser._socket
+        sock.settimeout(10.0)
+        sock.sendall(b"\n" + P.encode(P.read(2), s.session_key))  # frame 3: the firmware hangs
+        chunk = b"x" * 1_000_000
+        peak = 0
+        for _ in range(50):  # 50 MB while it is stalled
+            sock.sendall(chunk)
+            peak = max(peak, srv.rig.buffered_bytes())
+        assert peak <= P.MAX_BUFFER_BYTES
+        s.close()
