@@ -25,7 +25,6 @@ from iabcli.rig import attack
 from iabcli.rig import protocol as P
 from iabcli.rig.driver import NakError, open_session
 from iabcli.rig.keyfile import create_key
-from iabcli.rig.runlog import read_runlog
 from iabcli.rig.runner import session_limits
 from iabcli.rig.transport import open_transport
 
@@ -52,17 +51,22 @@ def rig(tmp_path):
     state["stderr"] = err.decode()
 
 
-def host_run(r, log="run.jsonl", *extra):
-    args = [
-        sys.executable, "-m", "iabcli", "run-schedule", str(r["sched"]),
-        "--layout", str(r["layout"].path), "--rig", r["url"],
-        "--key-file", str(r["tmp"] / "rig.key"), "--log", str(r["tmp"] / log), "--json", *extra,
-    ]  # fmt: skip
-    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=r["tmp"])
+def cli_run(r, log):
+    """The same run in this process (no interpreter start-up)."""
+    from typer.testing import CliRunner
+
+    from iabcli.cli import app
+
+    args = ["run-schedule", r["sched"], "--layout", r["layout"].path, "--rig", r["url"], "--json"]
+    args += ["--key-file", r["tmp"] / "rig.key", "--log", r["tmp"] / log]
+    return CliRunner().invoke(app, [str(a) for a in args])
 
 
 def logged_frames(path):
-    return [x["frame"].encode() + b"\n" for x in read_runlog(path) if x["event"] == "command"]
+    """The frames a run log recorded (complete records only: the run may still be writing)."""
+    lines = path.read_text().split("\n")[:-1]
+    recs = [json.loads(x) for x in lines]
+    return [x["frame"].encode() + b"\n" for x in recs if x["event"] == "command"]
 
 
 def assert_learned_nothing(res, *, session_active):
@@ -81,15 +85,13 @@ def test_stranger_before_a_run_gets_only_a_challenge_and_is_closed(rig):
 
 def test_strangers_and_replays_during_a_run_learn_nothing_and_change_nothing(rig, tmp_path):
     # a first run, whose log an attacker can read: its frames are replayed later
-    first = host_run(rig, "first.jsonl")
-    out, err = first.communicate(timeout=60)
-    assert first.returncode == 0, err
+    first = cli_run(rig, "first.jsonl")
+    assert first.exit_code == 0, first.stderr
     old_frames = logged_frames(tmp_path / "first.jsonl")
     assert any(b" SET " in f for f in old_frames)
 
-    proc = host_run(rig, "run.jsonl")
     results = []
-    started = threading.Event()
+    started, done = threading.Event(), threading.Event()
 
     def attacker():
         import time
@@ -97,25 +99,31 @@ def test_strangers_and_replays_during_a_run_learn_nothing_and_change_nothing(rig
         # wait until the second run is playing, then attack while it is
         path = tmp_path / "run.jsonl"
         while not (path.exists() and path.read_text().count('"verb":"SET"') >= 10):
-            if proc.poll() is not None:
+            if done.is_set():
                 return
             time.sleep(0.005)
         started.set()
-        results.append(("stranger", attack.stranger(rig["url"], channels=3)))
-        results.append(("replay", attack.replay(rig["url"], old_frames)))
         live = [f for f in logged_frames(path) if b" SET " in f][-5:]
-        results.append(("replay-live", attack.replay(rig["url"], live)))
+        for name, fn in (
+            ("stranger", lambda: attack.stranger(rig["url"], channels=3)),
+            ("replay-live", lambda: attack.replay(rig["url"], live)),
+            ("replay-old", lambda: attack.replay(rig["url"], old_frames)),
+        ):
+            res = fn()
+            results.append((name, res, not done.is_set()))  # was the run still going?
 
     th = threading.Thread(target=attacker)
     th.start()
-    out, err = proc.communicate(timeout=60)
+    r = cli_run(rig, "run.jsonl")
+    done.set()
     th.join(timeout=30)
     assert started.is_set() and len(results) == 3
-    assert proc.returncode == 0, err  # the run was not disturbed
-    summary = json.loads(out)
+    assert r.exit_code == 0, r.stderr  # the run was not disturbed
+    summary = json.loads(r.stdout)
     assert summary["outcome"] == "completed" and summary["stale_replies"] == 0
-    for _, res in results:
-        assert_learned_nothing(res, session_active=True)
+    assert results[0][2], "the run ended before the stranger was done: no attack during a run"
+    for _, res, during in results:
+        assert_learned_nothing(res, session_active=during)
 
     # after the run: the old session's frames are worthless too
     after = attack.replay(rig["url"], logged_frames(tmp_path / "run.jsonl"))
@@ -126,19 +134,18 @@ def test_strangers_and_replays_during_a_run_learn_nothing_and_change_nothing(rig
 def test_a_silent_squatter_does_not_keep_the_real_host_out(rig):
     squatters = []
     threads = [
-        threading.Thread(target=lambda: squatters.append(attack.squat(rig["url"], 3.0)))
+        threading.Thread(target=lambda: squatters.append(attack.squat(rig["url"], 1.6)))
         for _ in range(3)
     ]
     for t in threads:
         t.start()
-    proc = host_run(rig)
-    out, err = proc.communicate(timeout=60)
+    r = cli_run(rig, "run.jsonl")
     for t in threads:
         t.join(timeout=10)
-    assert proc.returncode == 0, err
-    assert json.loads(out)["outcome"] == "completed"
+    assert r.exit_code == 0, r.stderr
+    assert json.loads(r.stdout)["outcome"] == "completed"
     for s in squatters:
-        assert s.closed_by_rig and 0.9 <= s.closed_after_s <= 2.0, s  # dropped after 1 s
+        assert s.closed_by_rig and 0.9 <= s.closed_after_s <= 1.6, s  # dropped after 1 s
         assert s.learned_nothing
 
 

@@ -583,3 +583,15 @@ def test_invalid_frames_are_ignored_silently():
     h = Host(rig)
     assert h.raw(b"$1 READ*0000\ngarbage\n") == b""
     assert rig.invalid_frames == 2
+
+
+def test_watchdog_also_ends_a_vented_session_left_silent():
+    rig, clock = make(watchdog_ms=200)
+    h = Host(rig)
+    h.open()
+    h.send(P.vent(h.next()))
+    clock.t += 0.25
+    rig.service()
+    h.output()
+    assert rig.session is None and h.closed == "watchdog: session ended"
+    assert Host(rig).open() is not None  # the rig is free for the next controller

@@ -318,7 +318,6 @@ class SimRig:
         if self.state != P.State.VENTED:
             self.reason = reason
         self.state = P.State.VENTED
-        self.watchdog_deadline = math.inf
         peak = float(np.max(self.pressure_pa)) if self.pressure_pa.size else 0.0
         if not was_vented or end_session:  # a VENT repeated to confirm is not a new vent
             self._event(
@@ -329,6 +328,8 @@ class SimRig:
                 f"{'was ACTIVE' if was_pressurised else 'was not pressurising'}, "
                 f"peak {peak / 1000:.1f} kPa",
             )
+        if end_session:
+            self.watchdog_deadline = math.inf
         if end_session and self.session is not None:
             self._event(now, "session", "end", f"link {self.session.link}")
             self.session = None
@@ -407,11 +408,8 @@ class SimRig:
 
     def _safety(self, now: float) -> None:
         """The firmware's control-cycle checks: watchdog, sensor, over-pressure."""
-        if (
-            self.session is not None
-            and self.state != P.State.VENTED
-            and now >= self.watchdog_deadline
-        ):
+        if self.session is not None and now >= self.watchdog_deadline:
+            # also when latched VENTED: a silent host must not hold the rig's only session
             fire = self.watchdog_deadline
             link = self._links.get(self.session.link)
             self._vent(
@@ -724,8 +722,7 @@ class SimRig:
     def _feed_watchdog(self, now: float) -> None:
         self.executed += 1
         self.last_executed_t = now
-        if self.state != P.State.VENTED:
-            self.watchdog_deadline = now + self.config.watchdog_ms / 1000.0
+        self.watchdog_deadline = now + self.config.watchdog_ms / 1000.0
 
     def _execute(self, frame: P.Frame, now: float) -> P.Frame:
         s = self.session
