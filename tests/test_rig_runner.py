@@ -390,3 +390,22 @@ def test_transient_excursions_hold_and_resume_the_beam(tmp_path, layout):
     assert states.count("RESUME") >= 2 and "tolerance" in reasons
     assert all(a != b for a, b in itertools.pairwise(states))  # strictly alternating transitions
     assert states[-1] == "HOLD" and reasons[-1] == "end"
+
+
+def test_workflow_prepare_dry_run_and_run_on_the_in_process_rig(tmp_path, layout):
+    from iabcli.rig.runner import RunResult, dry_run, prepare_run, run_schedule
+
+    t, p = ramp_schedule()
+    path = write_sched(tmp_path, layout, t, p)
+    prepared = prepare_run(path, layout.path, rig_url=None)
+    d = dry_run(prepared)
+    rec = d.as_record()
+    assert rec["channels"] == 3 and len(rec["frames"]) == 2 + 81 + 1
+    assert rec["frames"][1]["frame"] == "$1 AUTH 3 50000 50000 50000 100000 <tag>*<CRC>"
+    result = run_schedule(prepared, log_path=tmp_path / "run.jsonl")
+    assert isinstance(result, RunResult)
+    r = result.as_record()
+    assert r["outcome"] == "completed" and r["vent_confirmed"] and r["log"].endswith("run.jsonl")
+    assert r["unlogged_frames"] == [] and r["log_error"] is None
+    with pytest.raises(AttributeError):
+        result.summary.outcome = "x"  # frozen

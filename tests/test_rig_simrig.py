@@ -595,3 +595,24 @@ def test_watchdog_also_ends_a_vented_session_left_silent():
     h.output()
     assert rig.session is None and h.closed == "watchdog: session ended"
     assert Host(rig).open() is not None  # the rig is free for the next controller
+
+
+def test_serve_workflow_creates_the_key_and_stops(tmp_path):
+    import stat
+    import threading
+
+    from iabcli.rig.keyfile import load_key
+    from iabcli.rig.simrig import serve
+
+    infos, events, stop = [], [], threading.Event()
+
+    def ready(info):
+        infos.append(info)
+        stop.set()
+
+    path = tmp_path / "cfg" / "rig.key"
+    serve(SimRigConfig(channels=2), path, on_ready=ready, on_event=events.append, stop=stop)
+    info = infos[0]
+    assert info.key_created and info.loopback and info.url.startswith("socket://127.0.0.1:")
+    assert stat.S_IMODE(path.stat().st_mode) == 0o600 and len(load_key(path)) == 32
+    assert info.as_record()["channels"] == 2
