@@ -159,8 +159,8 @@ def test_every_injected_fault_vents_and_exits_3(files, fault):
         server.stop()
 
 
-def test_attack_scenarios_do_not_disturb_the_run(files):
-    tmp, layout, sched = files
+def test_attack_scenarios_do_not_disturb_the_run(long_files):
+    tmp, layout, sched = long_files  # 2 s of playback: the attacks end well before the run
     rig, server = serve(tmp, "stranger:20", "replay:40", "squat:30:0.5")
     try:
         r = run_on(server, tmp, layout, sched, "--json")
