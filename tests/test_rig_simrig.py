@@ -616,3 +616,18 @@ def test_serve_workflow_creates_the_key_and_stops(tmp_path):
     assert info.key_created and info.loopback and info.url.startswith("socket://127.0.0.1:")
     assert stat.S_IMODE(path.stat().st_mode) == 0o600 and len(load_key(path)) == 32
     assert info.as_record()["channels"] == 2
+
+
+def test_a_crowd_of_squatters_evicts_its_oldest_never_the_newcomer():
+    rig, clock = make()
+    squatters = []
+    for _ in range(20):
+        clock.t += 0.001
+        squatters.append(Host(rig))
+    for s in squatters:
+        s.output()
+    closed = [s for s in squatters if s.closed]
+    assert len(closed) == 4 and all(s.closed.startswith("evicted") for s in closed)
+    assert closed == squatters[:4]  # the oldest ones
+    host = Host(rig)  # the real host, arriving last, is served
+    assert host.open() is not None

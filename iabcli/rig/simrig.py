@@ -38,6 +38,7 @@ from .runlog import wall_iso
 
 AUTH_TIMEOUT_S = 1.0
 MAX_BAD_AUTH = 3
+MAX_PREAUTH_LINKS = 16  # more unauthenticated links than this: the oldest is closed
 OVERPRESSURE_MARGIN_PA = 5000.0
 OVERPRESSURE_HOLD_S = 0.05
 CONTROL_PERIOD_S = 0.005  # how often the firmware's safety checks run while pressurised
@@ -460,6 +461,16 @@ class SimRig:
             now = self.clock() if now is None else now
             link = _Link(self._next_link, now, closeable, peer)
             self._next_link += 1
+            waiting = [
+                lk
+                for lk in self._links.values()
+                if lk.close is None and (self.session is None or self.session.link != lk.id)
+            ]
+            if len(waiting) >= MAX_PREAUTH_LINKS:
+                # evict the oldest, never refuse the newest: a flood of squatters cannot keep
+                # the real host out, it can only race it through its few-ms handshake
+                oldest = min(waiting, key=lambda lk: lk.opened_t)
+                oldest.close = f"evicted: more than {MAX_PREAUTH_LINKS} unauthenticated links"
             self._links[link.id] = link
             self._event(now, "link", "open", f"link {link.id} {peer}".strip())
             return link.id
