@@ -91,3 +91,45 @@ def test_read_after_peer_closes_is_a_link_error():
             for _ in range(50):
                 t.read(0.05)
         t.close()
+
+
+def test_a_pty_serial_port_reaches_a_rig_on_a_link_that_never_closes():
+    """The host over a real serial device path (a pty), as with firmware on /dev/ttyACM0."""
+    import os
+    import pty
+    import select
+    import threading
+    import tty
+
+    from iabcli.rig.driver import open_session
+
+    master, slave = pty.openpty()
+    tty.setraw(master)
+    rig = SimRig(SimRigConfig(channels=2, noise_pa=0.0), KEY)
+    link = rig.open_link("serial", closeable=False)
+    stop = threading.Event()
+
+    def serve():
+        while not stop.is_set():
+            r, _, _ = select.select([master], [], [], 0.005)
+            if r:
+                rig.receive(link, os.read(master, 4096))
+            rig.service()
+            out = rig.take_output().get(link, (b"", None))[0]
+            if out:
+                os.write(master, out)
+
+    th = threading.Thread(target=serve, daemon=True)
+    th.start()
+    try:
+        s = open_session(
+            open_transport(os.ttyname(slave)), KEY, P.SessionLimits((40_000, 40_000), 100_000)
+        )
+        assert s.set([1000, 2000]).status.state == P.State.ACTIVE
+        assert s.vent().status.state == P.State.VENTED
+        s.close()
+    finally:
+        stop.set()
+        th.join(timeout=2)
+        os.close(master)
+        os.close(slave)
