@@ -327,6 +327,7 @@ def test_bad_options(files, args, message):
     r = invoke("run-schedule", sched, "--layout", layout.path, "--log", tmp / "o.jsonl", *args)
     assert r.exit_code == 2
     assert r.stderr.startswith(message), r.stderr
+    assert not (tmp / "o.jsonl").exists()  # refused before a log exists
 
 
 def test_existing_log_is_never_overwritten(files):

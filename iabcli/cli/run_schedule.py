@@ -1,8 +1,5 @@
-"""``iab run-schedule``: push a pressure schedule to the valve rig (protocol v2).
-
-A thin shell over :func:`iabcli.rig.runner.prepare_run` / :func:`~iabcli.rig.runner.run_schedule`:
-options are parsed here and named in errors.
-"""
+"""``iab run-schedule``: a thin shell over :func:`iabcli.rig.runner.prepare_run` and
+:func:`~iabcli.rig.runner.run_schedule` (options are parsed here and named in errors)."""
 
 from __future__ import annotations
 
@@ -91,6 +88,13 @@ def _check_combinations(
             "--sim-fault applies to the in-process simulated rig only (drop --rig)",
             key="--sim-fault",
         )
+    if rig is not None:
+        from ..rig.transport import check_url
+
+        try:
+            check_url(rig)
+        except InputError as exc:
+            raise exc.located(key="--rig") from None
 
 
 @app.command("run-schedule")
@@ -185,8 +189,6 @@ def _run(
         raise exc.located(key="--key-file") from None
     except LogFileError as exc:
         raise exc.located(key="--log") from None
-    except InputError as exc:
-        raise exc.located(key="--rig") if exc.file is None and exc.key is None else exc from None
     except RigFault as exc:
         display.stop()
         if getattr(exc, "result", None) is not None:

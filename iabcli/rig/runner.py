@@ -765,6 +765,9 @@ def prepare_run(
     sched = read_schedule(schedule_path, loaded)
     need = build_plan(sched, loaded).channels
     if rig_url is not None:
+        from .transport import check_url
+
+        check_url(rig_url)  # a URL that cannot work is refused before a log exists
         plan = build_plan(sched, loaded)
         return PreparedRun(
             schedule_path,

@@ -50,7 +50,14 @@ class SerialTransport:
         If the port cannot be opened.
     """
 
-    def __init__(self, url: str, *, baudrate: int = 115200, write_timeout_s: float = 0.5) -> None:
+    def __init__(
+        self,
+        url: str,
+        *,
+        baudrate: int = 115200,
+        write_timeout_s: float = 0.5,
+        _check_only: bool = False,
+    ) -> None:
         self.url = url
         try:
             self._ser = serial.serial_for_url(
@@ -61,6 +68,8 @@ class SerialTransport:
                 f"cannot use rig URL {url!r} ({exc}; expected a device path, "
                 "socket://HOST:PORT or loop://)"
             ) from None
+        if _check_only:
+            return
         try:
             self._ser.open()
         except (serial.SerialException, OSError, ValueError) as exc:
@@ -110,6 +119,17 @@ class SerialTransport:
             return
         with contextlib.suppress(serial.SerialException, OSError):
             ser.close()
+
+
+def check_url(url: str) -> None:
+    """Refuse a URL pyserial cannot use, without opening anything.
+
+    Raises
+    ------
+    InputError
+        If the URL's scheme is unknown (no key: the caller names its option).
+    """
+    SerialTransport(url, _check_only=True)
 
 
 def open_transport(
