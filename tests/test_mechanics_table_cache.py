@@ -148,6 +148,10 @@ def test_key_depends_on_parameters_package_and_format(monkeypatch):
     monkeypatch.undo()
     monkeypatch.setattr(table_cache, "_package_version", lambda: "999")
     assert table_key(base) != k
+    monkeypatch.undo()
+    assert table_key(base) == k
+    monkeypatch.setattr(table_cache, "_source_digest", lambda: "edited solver")
+    assert table_key(base) != k  # edited table code never reads an old table
 
 
 def test_cache_directory_honours_the_environment(monkeypatch, tmp_path):

@@ -4,7 +4,10 @@ Building a membrane actuator table solves the contact problem on a grid (seconds
 ``iab analyze`` of a layout needs the same few tables. A table is a pure function of its
 parameters and of the code, so it is stored under a key hashing both:
 
-    key = sha256(canonical parameters, package version, TABLE_FORMAT_VERSION)
+    key = sha256(canonical parameters, package version, TABLE_FORMAT_VERSION, source digest)
+
+where the source digest hashes the modules that compute a table (so an edited solver never
+reads a table the old code solved, even before the package version changes);
 
 in ``$IAB_CACHE_DIR`` or else the user's cache directory (``platformdirs.user_cache_dir("iab")``,
 subfolder ``tables``), one ``<key>.npz`` per table (numpy arrays only, no pickles). Loading a
@@ -67,11 +70,38 @@ def _package_version() -> str:
         return "unknown"
 
 
+#: The modules whose code determines a solved table (the key changes when any of them does).
+_TABLE_SOURCES = ("actuator.py", "membrane.py", "numerics.py", "energies.py", "table_cache.py")
+
+
+def _source_digest() -> str:
+    """SHA-256 of the table-computing modules' source bytes (read once per process)."""
+    global _SOURCE_DIGEST  # noqa: PLW0603 - a per-process memo of immutable source bytes
+    if _SOURCE_DIGEST is None:
+        h = hashlib.sha256()
+        here = Path(__file__).resolve().parent
+        for name in _TABLE_SOURCES:
+            try:
+                h.update(name.encode() + b"\0" + (here / name).read_bytes())
+            except OSError:
+                h.update(name.encode() + b"\0missing")
+        _SOURCE_DIGEST = h.hexdigest()
+    return _SOURCE_DIGEST
+
+
+_SOURCE_DIGEST: str | None = None
+
+
 def table_key(params: Mapping[str, object]) -> str:
-    """Hex SHA-256 of the canonical parameters (floats by ``repr``: exact), the package version
-    and :data:`TABLE_FORMAT_VERSION`."""
+    """Hex SHA-256 of the canonical parameters (floats by ``repr``: exact), the package version,
+    :data:`TABLE_FORMAT_VERSION` and the digest of the table-computing source."""
     canon = {k: repr(v) for k, v in sorted(params.items())}
-    doc = {"params": canon, "package": _package_version(), "format": TABLE_FORMAT_VERSION}
+    doc = {
+        "params": canon,
+        "package": _package_version(),
+        "format": TABLE_FORMAT_VERSION,
+        "source": _source_digest(),
+    }
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
