@@ -78,7 +78,9 @@ def _announce(info: Any, cfg: Any, json_out: bool) -> None:
     print_json(info.as_record()) if json_out else print(info.url, flush=True)
     sys.stdout.flush()
     if not info.loopback:
-        _stderr(f"WARNING: listening on {info.url}, not loopback: anyone who can reach it can try")
+        _stderr(
+            f"WARNING: listening on {info.url}, not loopback: anyone who can reach it can attempt to authenticate"
+        )
     faults = ", ".join(info.faults) or "none"
     _stderr(
         f"simulated rig: {cfg.channels} channels, limit {cfg.limit_pa / 1000:g} kPa, watchdog "
