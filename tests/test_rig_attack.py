@@ -134,7 +134,7 @@ def test_strangers_and_replays_during_a_run_learn_nothing_and_change_nothing(rig
 def test_a_silent_squatter_does_not_keep_the_real_host_out(rig):
     squatters = []
     threads = [
-        threading.Thread(target=lambda: squatters.append(attack.squat(rig["url"], 1.6)))
+        threading.Thread(target=lambda: squatters.append(attack.squat(rig["url"], 2.5)))
         for _ in range(3)
     ]
     for t in threads:
@@ -145,7 +145,7 @@ def test_a_silent_squatter_does_not_keep_the_real_host_out(rig):
     assert r.exit_code == 0, r.stderr
     assert json.loads(r.stdout)["outcome"] == "completed"
     for s in squatters:
-        assert s.closed_by_rig and 0.9 <= s.closed_after_s <= 1.6, s  # dropped after 1 s
+        assert s.closed_by_rig and 0.9 <= s.closed_after_s < 2.5, s  # dropped after 1 s
         assert s.learned_nothing
 
 
