@@ -159,8 +159,8 @@ def test_every_injected_fault_vents_and_exits_3(files, fault):
         server.stop()
 
 
-def test_attack_scenarios_do_not_disturb_the_run(files):
-    tmp, layout, sched = files
+def test_attack_scenarios_do_not_disturb_the_run(long_files):
+    tmp, layout, sched = long_files  # 2 s of playback: the attacks end well before the run
     rig, server = serve(tmp, "stranger:20", "replay:40", "squat:30:0.5")
     try:
         r = run_on(server, tmp, layout, sched, "--json")
@@ -327,6 +327,7 @@ def test_bad_options(files, args, message):
     r = invoke("run-schedule", sched, "--layout", layout.path, "--log", tmp / "o.jsonl", *args)
     assert r.exit_code == 2
     assert r.stderr.startswith(message), r.stderr
+    assert not (tmp / "o.jsonl").exists()  # refused before a log exists
 
 
 def test_existing_log_is_never_overwritten(files):
