@@ -129,6 +129,7 @@ def test_report_files_and_metrics_match_analyze(tmp_path, paper_json):
         "pressures.png",
         "wrench-capacity.png",
         "workspace.png",
+        "tradeoff.png",
     ):
         path = out / name
         assert path.is_file(), name
@@ -138,7 +139,14 @@ def test_report_files_and_metrics_match_analyze(tmp_path, paper_json):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics == paper_json
     html = (out / "index.html").read_text()
-    assert html.count("data:image/png;base64,") == 8
+    assert html.count("data:image/png;base64,") == 9
+    md = (out / "report.md").read_text()
+    for heading in (
+        "## Requirements",
+        "## Ellipsoid against verified reach",
+        "## Gentleness against correction authority",
+    ):
+        assert heading in md
     assert 'src="http' not in html  # self-contained
 
 
