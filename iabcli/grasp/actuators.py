@@ -27,13 +27,13 @@ FloatArray = NDArray[np.float64]
 class ActuatorModel(Protocol):
     """What the grasp analysis needs from one IAB's force model (all vectorised in P and s)."""
 
-    def normal_force_n(self, pressure_pa, standoff_m): ...
+    def normal_force_n(self, pressure_pa: Any, standoff_m: Any) -> Any: ...
 
-    def force_gain_n_per_pa(self, pressure_pa, standoff_m): ...
+    def force_gain_n_per_pa(self, pressure_pa: Any, standoff_m: Any) -> Any: ...
 
-    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m): ...
+    def normal_stiffness_n_per_m(self, pressure_pa: Any, standoff_m: Any) -> Any: ...
 
-    def contact_radius_m(self, pressure_pa, standoff_m): ...
+    def contact_radius_m(self, pressure_pa: Any, standoff_m: Any) -> Any: ...
 
 
 def _each(
@@ -110,11 +110,11 @@ def evaluate(
     return _TYPED[method](actuators, pressure_pa, standoff_m)
 
 
-def _softplus(x):
+def _softplus(x: FloatArray) -> FloatArray:
     return np.logaddexp(0.0, x)
 
 
-def _sigmoid(x):
+def _sigmoid(x: FloatArray) -> FloatArray:
     return 0.5 * (1.0 + np.tanh(0.5 * x))
 
 
@@ -143,7 +143,9 @@ class AnalyticDomeActuator:
     height_pressure_pa: float = 40e3
     overlap_scale_m: float = 0.004
 
-    def _parts(self, p, s):
+    def _parts(
+        self, p: Any, s: Any
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, float]:
         p = np.asarray(p, dtype=float)
         s = np.asarray(s, dtype=float)
         h = self.max_height_m * (1.0 - np.exp(-p / self.height_pressure_pa))
@@ -155,24 +157,24 @@ class AnalyticDomeActuator:
         area0 = np.pi * self.disc_radius_m**2
         return p, h, dh, phi, dphi, area0
 
-    def normal_force_n(self, pressure_pa, standoff_m):
+    def normal_force_n(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
         p, _, _, phi, _, a0 = self._parts(pressure_pa, standoff_m)
         return p * a0 * phi
 
-    def force_gain_n_per_pa(self, pressure_pa, standoff_m):
+    def force_gain_n_per_pa(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
         p, _, dh, phi, dphi, a0 = self._parts(pressure_pa, standoff_m)
         return a0 * phi + p * a0 * dphi * dh / self.overlap_scale_m
 
-    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
+    def normal_stiffness_n_per_m(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
         p, _, _, _, dphi, a0 = self._parts(pressure_pa, standoff_m)
         return p * a0 * dphi / self.overlap_scale_m
 
-    def contact_radius_m(self, pressure_pa, standoff_m):
+    def contact_radius_m(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
         _, _, _, phi, _, a0 = self._parts(pressure_pa, standoff_m)
         return np.sqrt(a0 * phi / np.pi)
 
 
-def _evaluates(act, p: float, s: float) -> bool:
+def _evaluates(act: ActuatorModel, p: float, s: float) -> bool:
     try:
         return bool(np.isfinite(float(act.normal_force_n(p, s))))
     except ValueError:  # e.g. mechanics.actuator.ActuatorDomainError (a ValueError)
@@ -180,8 +182,12 @@ def _evaluates(act, p: float, s: float) -> bool:
 
 
 def usable_pressure_range(
-    actuators: Sequence[ActuatorModel], standoff_m, p_min_pa, p_max_pa, iterations: int = 40
-) -> tuple[np.ndarray, np.ndarray]:
+    actuators: Sequence[ActuatorModel],
+    standoff_m: ArrayLike,
+    p_min_pa: ArrayLike,
+    p_max_pa: ArrayLike,
+    iterations: int = 40,
+) -> tuple[FloatArray, FloatArray]:
     """Per-contact pressure limits shrunk to where each actuator model is defined.
 
     A tabulated model refuses pressures outside its table and indentations deeper than it

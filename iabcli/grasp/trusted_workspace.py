@@ -100,7 +100,16 @@ class _Lp:
         self.d = np.maximum(np.maximum(np.abs(dp_lo), np.abs(dp_hi)), 1.0)
         self.a_ub, self.b_ub = self._cone_rows(f_int, f0, model, mu, gamma_m, fmin_n, cones)
 
-    def _cone_rows(self, f_int, f0, model, mu, gamma, fmin_n, cones):
+    def _cone_rows(
+        self,
+        f_int: FloatArray,
+        f0: FloatArray,
+        model: ContactModel,
+        mu: float,
+        gamma: FloatArray,
+        fmin_n: float,
+        cones: bool,
+    ) -> tuple[FloatArray, FloatArray]:
         n, mc = self.n, model.dim
         ni = model.normal_index
         f0 = f0.reshape(n, mc)
