@@ -280,7 +280,9 @@ def write_headrest(root):
     text = (root / "candidates" / "head-24.yaml").read_text()
     text = text.replace("name: head-24\n", "name: head-24-headrest\n")
     text = text.replace("  min: 3 psi\n", "  min: 1 psi\n")
-    text = text.replace("# Twenty-four candidate IAB sites", "# Twenty-four candidate IAB sites and a headrest")
+    text = text.replace(
+        "# Twenty-four candidate IAB sites", "# Twenty-four candidate IAB sites and a headrest"
+    )
     head, tail = text.split("count:\n", 1)
     tail = tail.replace("requirements:\n", "requirements:\n  skin_pressure_max: 10 kPa\n")
     support = HEADREST[: HEADREST.index("requirements:")]

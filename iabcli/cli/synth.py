@@ -86,8 +86,6 @@ def synth(
     Writes the report folder (index.html, report.md, metrics.json, figures) and the ranked
     layouts as YAML files (layouts/*.yaml) that `iab analyze` loads unchanged.
     """
-    from ..report.synthesis_report import synthesis_report
-    from ..report.writer import write_report
     from ..synthesis import make_executor
     from ..synthesis.workflow import synthesize_candidates
 
@@ -106,24 +104,27 @@ def synth(
             )
     finally:
         executor.close()
-    doc = run.as_record()
-    verts, faces = run.head_surface()
-    extra = {rel: text.encode() for rel, text in run.layout_files}
-    report = synthesis_report(
-        run.result,
-        list(run.result.problem.sites.ids),
-        doc,
-        verts,
-        faces,
-        extra,
-        str(run.loaded.path),
-        to_json(doc),
-    )
-    write_report(report, run.out_dir)
+    doc = _write_report(run)
     if json_out:
         print_json(doc)
         return
     _print_summary(run.result, doc, run.out_dir)
+
+
+def _write_report(run) -> dict:
+    """Write the run's report folder; return its JSON record."""
+    from ..report.synthesis_report import synthesis_report
+    from ..report.writer import write_report
+
+    doc = run.as_record()
+    verts, faces = run.head_surface()
+    extra = {rel: text.encode() for rel, text in run.layout_files}
+    ids = list(run.result.problem.sites.ids)
+    report = synthesis_report(
+        run.result, ids, doc, verts, faces, extra, str(run.loaded.path), to_json(doc)
+    )
+    write_report(report, run.out_dir)
+    return doc
 
 
 def objective_text(objective: str, score: float) -> str:
