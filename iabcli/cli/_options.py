@@ -1,8 +1,8 @@
 """Options and option parsing shared by the mechanics commands (``iab inflate``, ``iab calibrate``).
 
-- the material options block (``--material`` or explicit constants) of both inflate commands and
-  :func:`energy_from_options`, which turns them into a strain energy;
-- :func:`positive_quantity`, :func:`one_of`: option checks whose errors name the option;
+- the options of ``iab calibrate`` (module constants ``CAL_*``); the material options block of
+  the inflate commands is :mod:`._material`;
+- :func:`quantity`, :func:`positive_quantity`, :func:`optional_positive`, :func:`one_of`: option checks whose errors name the option;
 - :func:`check_outputs`, :func:`write_plot`: output paths refused before any work, plots written
   atomically.
 
@@ -11,59 +11,98 @@ Heavy libraries are imported inside the functions (``iab --help`` stays fast).
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import typer
 
 from ..errors import InputError
 from ._app import option_quantity
 
-if TYPE_CHECKING:
-    from ..mechanics.energies import StrainEnergy
-
 __all__ = [
-    "C01",
-    "C10",
-    "C20",
-    "C30",
     "JSON",
-    "MATERIAL",
     "PLOT",
     "check_outputs",
-    "energy_from_options",
+    "disc_geometry",
     "located_domain_error",
     "model_ok",
     "name_ok",
     "one_of",
+    "optional_positive",
     "positive_quantity",
+    "quantity",
     "write_plot",
 ]
 
-MATERIAL = typer.Option(None, "--material", help="bundled material name (e.g. dragon-skin-10)")
-C10 = typer.Option(None, "--c10", help="C10 (Pa); with --c01: Mooney-Rivlin")
-C01 = typer.Option(None, "--c01", help="Mooney-Rivlin C01 >= 0 (Pa)")
-C20 = typer.Option(None, "--c20", help="Yeoh C20 (Pa)")
-C30 = typer.Option(None, "--c30", help="Yeoh C30 (Pa)")
 PLOT = typer.Option(None, "--plot", help="write the pressure curve (PNG/PDF/SVG)")
 JSON = typer.Option(False, "--json", help="machine-readable result on stdout")
 
 _PLOT_FORMATS = (".png", ".pdf", ".svg")
 
+# ``iab calibrate``
+CAL_BENCH = typer.Argument(None, help="bench measurements CSV (bench mode)")
+CAL_TYPE_NAME = typer.Option(
+    None, "--type", help="name of the IAB type entry to write (bench mode)"
+)
+CAL_OUT = typer.Option(None, "-o", "--output", help="write the iab_types / materials entry (YAML)")
+CAL_RADIUS = typer.Option("2.75 cm", "--radius", help="disc radius of the tested IAB")
+CAL_THICKNESS = typer.Option("2.5 mm", "--thickness", help="wall thickness of the tested IAB")
+CAL_MODEL = typer.Option(
+    "ogden", "--model", help="matrix model to fit: neo-hookean | mooney-rivlin | yeoh | ogden"
+)
+CAL_RING_C4 = typer.Option("1 MPa", "--ring-c4", help="ring stiffness: start value (or fixed)")
+CAL_FIX_RING = typer.Option(False, "--fix-ring", help="keep --ring-c4 fixed (fit the matrix only)")
+CAL_DENSITY = typer.Option("1070 kg/m^3", "--density", help="elastomer density for the entry")
+CAL_TENSILE = typer.Option(
+    None,
+    "--tensile",
+    help="tensile mode: fit --model to this uniaxial curve (Soft Robotics "
+    "Materials Database export or stretch,nominal_stress_kpa CSV)",
+)
+CAL_MAX_STRAIN = typer.Option(
+    None,
+    "--max-strain",
+    help="tensile mode: fit points up to this engineering strain (default: all)",
+)
+CAL_TERMS = typer.Option(
+    None, "--terms", help="tensile mode: number of Ogden terms, 1-3 [default: 1]"
+)
+CAL_NAME = typer.Option(
+    None, "--name", help="tensile mode: material entry name [default: FILE-MODEL]"
+)
+CAL_PLOT = typer.Option(None, "--plot", help="data against model (PNG/PDF/SVG)")
 
-def positive_quantity(
-    value: str | None, kind: str, option: str, *, required: bool = True
-) -> float | None:
-    """The option's value in SI, refused unless positive (``None`` when absent and optional)."""
+
+def quantity(value: str, kind: str, option: str) -> float:
+    """The option's (given) value in SI; errors name the option."""
     out = option_quantity(value, kind, option)
-    if out is None:
-        if required:
-            raise InputError("missing (expected a value)", key=option)
-        return None
+    assert out is not None  # a given value parses to a number or raises
+    return out
+
+
+def positive_quantity(value: str, kind: str, option: str) -> float:
+    """The option's value in SI, refused unless positive."""
+    out = quantity(value, kind, option)
     if not out > 0.0:
         raise InputError(f"must be positive (got {value})", key=option)
     return out
+
+
+def optional_positive(value: str | None, kind: str, option: str) -> float | None:
+    """As :func:`positive_quantity`, ``None`` when the option is absent."""
+    return None if value is None else positive_quantity(value, kind, option)
+
+
+def disc_geometry(radius: str, thickness: str) -> tuple[float, float]:
+    """``(radius_m, thickness_m)`` of a disc IAB from ``--radius`` and ``--thickness``."""
+    a = positive_quantity(radius, "length", "--radius")
+    h = positive_quantity(thickness, "length", "--thickness")
+    if h >= a:
+        raise InputError(
+            f"wall as thick as the disc is wide (got {thickness}, expected < radius {radius})",
+            key="--thickness",
+        )
+    return a, h
 
 
 def one_of(options: dict[str, object]) -> str:
@@ -101,68 +140,6 @@ def located_domain_error(exc: Exception, options: dict[str, str], default: str) 
     quantity at fault (``options``: quantity -> option; ``default`` when unknown)."""
     quantity = getattr(exc, "quantity", None)
     return InputError(str(exc), key=options.get(quantity or "", default))
-
-
-def energy_from_options(
-    material: str | None,
-    c10: str | None,
-    c01: str | None,
-    c20: str | None,
-    c30: str | None,
-    c4: str | None,
-    fibre_angle: str | None,
-) -> StrainEnergy:
-    """The strain energy from ``--material`` or the explicit constants (InputError if invalid)."""
-    from ..layout.materials import library_material
-    from ..mechanics.energies import make_energy
-
-    consts = {"c10": c10, "c01": c01, "c20": c20, "c30": c30}
-    explicit = [f"--{k}" for k, v in consts.items() if v is not None]
-    c4_pa = option_quantity(c4, "pressure", "--c4") if c4 is not None else 0.0
-    if c4_pa < 0.0:
-        raise InputError(f"must not be negative (got {c4})", key="--c4")
-    angle = math.pi / 2
-    if fibre_angle is not None:
-        angle = option_quantity(fibre_angle, "angle", "--fibre-angle")
-        if not 0.0 <= angle <= math.pi:
-            raise InputError(
-                f"fibre angle {fibre_angle} is outside [0, pi] rad (bare numbers are "
-                f"radians; write e.g. '90 deg')",
-                key="--fibre-angle",
-            )
-    if material is not None:
-        if explicit:
-            raise InputError(
-                f"give either --material or constants, not both (got {explicit[0]})",
-                key="--material",
-            )
-        try:
-            mat = library_material(material)
-        except InputError as exc:
-            raise exc.located(key="--material") from None
-        try:
-            return make_energy(mat.model, mat.params(), c4_pa=c4_pa, fibre_angle_rad=angle)
-        except ValueError as exc:  # a StrainEnergyError
-            raise InputError(str(exc), key="--material") from None
-    if c10 is None:
-        raise InputError(
-            "give --material NAME or the constants --c10 [--c01 | --c20 --c30]",
-            key="--c10" if explicit else "--material",
-        )
-    vals = {k: option_quantity(v, "pressure", f"--{k}") for k, v in consts.items() if v is not None}
-    if ("c20" in vals or "c30" in vals) and "c01" in vals:
-        raise InputError(
-            "--c01 (Mooney-Rivlin) and --c20/--c30 (Yeoh) cannot be combined", key="--c01"
-        )
-    model = "yeoh" if ("c20" in vals or "c30" in vals) else "mooney-rivlin"
-    try:
-        return make_energy(model, vals, c4_pa=c4_pa, fibre_angle_rad=angle)
-    except ValueError as exc:  # a StrainEnergyError
-        msg = str(exc)
-        key = next(
-            (f"--{k}" for k in ("c01", "c20", "c30") if k.upper() in msg and k in vals), "--c10"
-        )
-        raise InputError(msg, key=key) from None
 
 
 def name_ok(name: str, what: str, option: str) -> None:

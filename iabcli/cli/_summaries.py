@@ -4,6 +4,7 @@ each turns the command's JSON record into the lines it prints (mm, kPa and psi f
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -17,7 +18,7 @@ def _psi(pa: float) -> str:
     return f"{pa / 1e3:.5g} kPa ({pa / PSI_PA:.4g} psi)"
 
 
-def sphere_lines(rec: dict) -> list[str]:
+def sphere_lines(rec: dict[str, Any]) -> list[str]:
     """The human-readable summary of ``iab inflate sphere``."""
     lines: list[str] = []
     a, b = rec["inner_radius_m"], rec["outer_radius_m"]
@@ -37,7 +38,7 @@ def sphere_lines(rec: dict) -> list[str]:
     return lines
 
 
-def membrane_lines(rec: dict) -> list[str]:
+def membrane_lines(rec: dict[str, Any]) -> list[str]:
     """The human-readable summary of ``iab inflate membrane``."""
     lines: list[str] = []
     lines.append(
@@ -74,7 +75,7 @@ def membrane_lines(rec: dict) -> list[str]:
     return lines
 
 
-def bench_lines(rec: dict, bench: Path) -> list[str]:
+def bench_lines(rec: dict[str, Any], bench: Path) -> list[str]:
     """The human-readable summary of ``iab calibrate BENCH.csv``."""
     std = rec["std_errors"]
     lines = [
@@ -101,7 +102,7 @@ def bench_lines(rec: dict, bench: Path) -> list[str]:
     return lines
 
 
-def tensile_lines(rec: dict) -> list[str]:
+def tensile_lines(rec: dict[str, Any]) -> list[str]:
     """The human-readable summary of ``iab calibrate --tensile``."""
     from ..layout.entries import fitted_parameter_rows
 
@@ -122,7 +123,11 @@ def tensile_lines(rec: dict) -> list[str]:
 
 
 def emit_entry(
-    rec: dict, yaml_text: str | None, out: Path | None, json_out: bool, lines: list
+    rec: dict[str, Any],
+    yaml_text: str | None,
+    out: Path | None,
+    json_out: bool,
+    lines: list[str],
 ) -> None:
     """Write the YAML entry (when there is one and ``out`` is given), then print the JSON
     record or the summary lines followed by the entry (or where it was written)."""

@@ -1,67 +1,35 @@
-"""``iab calibrate BENCH.csv --type NAME``: fit an IAB type's material and rings to bench data;
-``iab calibrate --tensile CURVE.csv --model M``: fit a material to a uniaxial tensile curve.
-
-The bench CSV format is :mod:`iabcli.layout.bench_csv`, the tensile formats
-:mod:`iabcli.layout.tensile`; the fits are :func:`iabcli.mechanics.calibration.calibrate_bench`
-and :func:`~iabcli.mechanics.calibration.calibrate_tensile`, the YAML entries
-:mod:`iabcli.layout.entries` and the plots :mod:`iabcli.report.calibration_plots`.
-"""
+"""``iab calibrate BENCH.csv --type NAME`` (material and rings from bench data) and ``iab
+calibrate --tensile CURVE.csv`` (a material from a tensile curve): parse, call
+:func:`~iabcli.mechanics.calibration.calibrate_bench` / ``calibrate_tensile``, write the entry
+(:mod:`iabcli.layout.entries`) and plot (:mod:`iabcli.report.calibration_plots`), print."""
 
 from __future__ import annotations
 
 import re
 from pathlib import Path
 
-import typer
-
 from ..errors import InputError
 from . import _options as o
-from ._app import app, option_quantity
+from ._app import app
 from ._summaries import bench_lines, emit_entry, tensile_lines
-
-_BENCH = typer.Argument(None, help="bench measurements CSV (bench mode)")
-_TYPE_NAME = typer.Option(None, "--type", help="name of the IAB type entry to write (bench mode)")
-_OUT = typer.Option(None, "-o", "--output", help="write the iab_types / materials entry (YAML)")
-_RADIUS = typer.Option("2.75 cm", "--radius", help="disc radius of the tested IAB")
-_THICKNESS = typer.Option("2.5 mm", "--thickness", help="wall thickness of the tested IAB")
-_MODEL = typer.Option(
-    "ogden", "--model", help="matrix model to fit: neo-hookean | mooney-rivlin | yeoh | ogden"
-)
-_RING_C4 = typer.Option("1 MPa", "--ring-c4", help="ring stiffness: start value (or fixed)")
-_FIX_RING = typer.Option(False, "--fix-ring", help="keep --ring-c4 fixed (fit the matrix only)")
-_DENSITY = typer.Option("1070 kg/m^3", "--density", help="elastomer density for the entry")
-_TENSILE = typer.Option(
-    None,
-    "--tensile",
-    help="tensile mode: fit --model to this uniaxial curve (Soft Robotics "
-    "Materials Database export or stretch,nominal_stress_kpa CSV)",
-)
-_MAX_STRAIN = typer.Option(
-    None,
-    "--max-strain",
-    help="tensile mode: fit points up to this engineering strain (default: all)",
-)
-_TERMS = typer.Option(None, "--terms", help="tensile mode: number of Ogden terms, 1-3 [default: 1]")
-_NAME = typer.Option(None, "--name", help="tensile mode: material entry name [default: FILE-MODEL]")
-_PLOT = typer.Option(None, "--plot", help="data against model (PNG/PDF/SVG)")
 
 
 @app.command()
 def calibrate(
-    bench: Path | None = _BENCH,
-    type_name: str | None = _TYPE_NAME,
-    out: Path | None = _OUT,
-    radius: str = _RADIUS,
-    thickness: str = _THICKNESS,
-    model: str = _MODEL,
-    ring_c4: str = _RING_C4,
-    fix_ring: bool = _FIX_RING,
-    density: str = _DENSITY,
-    tensile: Path | None = _TENSILE,
-    max_strain: str | None = _MAX_STRAIN,
-    terms: int | None = _TERMS,
-    name: str | None = _NAME,
-    plot: Path | None = _PLOT,
+    bench: Path | None = o.CAL_BENCH,
+    type_name: str | None = o.CAL_TYPE_NAME,
+    out: Path | None = o.CAL_OUT,
+    radius: str = o.CAL_RADIUS,
+    thickness: str = o.CAL_THICKNESS,
+    model: str = o.CAL_MODEL,
+    ring_c4: str = o.CAL_RING_C4,
+    fix_ring: bool = o.CAL_FIX_RING,
+    density: str = o.CAL_DENSITY,
+    tensile: Path | None = o.CAL_TENSILE,
+    max_strain: str | None = o.CAL_MAX_STRAIN,
+    terms: int | None = o.CAL_TERMS,
+    name: str | None = o.CAL_NAME,
+    plot: Path | None = o.CAL_PLOT,
     json_out: bool = o.JSON,
 ) -> None:
     """Fit the membrane model (matrix constants and ring stiffness) to bench measurements by least
@@ -85,8 +53,8 @@ def calibrate(
         raise InputError(
             "missing a bench CSV argument (or --tensile FILE for a tensile curve)", key="BENCH"
         )
-    for val, opt in ((max_strain, "--max-strain"), (terms, "--terms"), (name, "--name")):
-        if val is not None:
+    for given, opt in ((max_strain, "--max-strain"), (terms, "--terms"), (name, "--name")):
+        if given is not None:
             raise InputError("only with --tensile FILE", key=opt)
     if type_name is None:
         raise InputError("required with a bench CSV (the IAB type entry to write)", key="--type")
@@ -96,8 +64,18 @@ def calibrate(
 
 
 def _bench(
-    bench, type_name, out, radius, thickness, model, ring_c4, fix_ring, density, plot, json_out
-):
+    bench: Path,
+    type_name: str,
+    out: Path | None,
+    radius: str,
+    thickness: str,
+    model: str,
+    ring_c4: str,
+    fix_ring: bool,
+    density: str,
+    plot: Path | None,
+    json_out: bool,
+) -> None:
     import hashlib
 
     from ..layout.bench_csv import read_bench_csv
@@ -108,15 +86,9 @@ def _bench(
 
     o.name_ok(type_name, "type", "--type")
     o.model_ok(model)
-    a = o.positive_quantity(radius, "length", "--radius")
-    h = o.positive_quantity(thickness, "length", "--thickness")
-    c4 = option_quantity(ring_c4, "pressure", "--ring-c4")
+    a, h = o.disc_geometry(radius, thickness)
+    c4 = o.quantity(ring_c4, "pressure", "--ring-c4")
     rho = o.positive_quantity(density, "density", "--density")
-    if h >= a:
-        raise InputError(
-            f"wall as thick as the disc is wide (got {thickness}, expected < radius {radius})",
-            key="--thickness",
-        )
     if not c4 > 0 and not fix_ring:
         raise InputError(
             f"the start value must be positive to fit it (got {ring_c4}; use "
@@ -148,7 +120,17 @@ def _bench(
     emit_entry(rec, bench_entry_yaml(rec, rho), out, json_out, bench_lines(rec, bench))
 
 
-def _tensile(path: Path, model, max_strain, terms, name, density, out, plot, json_out) -> None:
+def _tensile(
+    path: Path,
+    model: str,
+    max_strain: str | None,
+    terms: int | None,
+    name: str | None,
+    density: str,
+    out: Path | None,
+    plot: Path | None,
+    json_out: bool,
+) -> None:
     from ..layout.entries import tensile_entry_yaml
     from ..layout.tensile import read_tensile_csv
     from ..mechanics.calibration import MAX_OGDEN_TERMS, calibrate_tensile
@@ -161,7 +143,7 @@ def _tensile(path: Path, model, max_strain, terms, name, density, out, plot, jso
     n_terms = 1 if terms is None else terms
     if not 1 <= n_terms <= MAX_OGDEN_TERMS:
         raise InputError(f"must be 1 to {MAX_OGDEN_TERMS} (got {n_terms})", key="--terms")
-    cap = o.positive_quantity(max_strain, "dimensionless", "--max-strain", required=False)
+    cap = o.optional_positive(max_strain, "dimensionless", "--max-strain")
     stem = re.sub(r"[^A-Za-z0-9_.+-]+", "-", Path(path).stem).strip("-_.+") or "material"
     many = f"{n_terms}" if model == "ogden" and n_terms > 1 else ""
     entry = name if name is not None else f"{stem}-{model}{many}"

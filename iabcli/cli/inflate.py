@@ -13,6 +13,7 @@ from pathlib import Path
 import typer
 
 from ..errors import InputError
+from . import _material as m
 from . import _options as o
 from ._app import app, option_quantity, print_json
 from ._summaries import membrane_lines, sphere_lines
@@ -43,11 +44,11 @@ def sphere(
         ..., "--inner-radius", help="reference inner radius A (e.g. '2.75 cm')"
     ),
     outer_radius: str = typer.Option(..., "--outer-radius", help="reference outer radius B > A"),
-    material: str | None = o.MATERIAL,
-    c10: str | None = o.C10,
-    c01: str | None = o.C01,
-    c20: str | None = o.C20,
-    c30: str | None = o.C30,
+    material: str | None = m.MATERIAL,
+    c10: str | None = m.C10,
+    c01: str | None = m.C01,
+    c20: str | None = m.C20,
+    c30: str | None = m.C30,
     c4: str | None = typer.Option(None, "--c4", help="fibre stiffness C4 (Pa), tension only"),
     fibre_angle: str | None = typer.Option(
         None, "--fibre-angle", help="fibre angle from the meridian (rad or '30 deg')"
@@ -72,7 +73,7 @@ def sphere(
         )
     which = o.one_of({"--inner-stretch": inner_stretch, "--pressure": pressure})
     o.check_outputs(plot=plot)
-    energy = o.energy_from_options(material, c10, c01, c20, c30, c4, fibre_angle)
+    energy = m.energy_from_options(material, c10, c01, c20, c30, c4, fibre_angle)
     lam = _stretch(inner_stretch, "--inner-stretch")
     p = _gauge(pressure, "pressure", "--pressure", "; pressures are gauge")
     try:
@@ -91,11 +92,11 @@ def sphere(
 def membrane(
     radius: str = typer.Option(..., "--radius", help="disc radius a (e.g. '2.75 cm')"),
     thickness: str = typer.Option(..., "--thickness", help="wall thickness H (e.g. '2.5 mm')"),
-    material: str | None = o.MATERIAL,
-    c10: str | None = o.C10,
-    c01: str | None = o.C01,
-    c20: str | None = o.C20,
-    c30: str | None = o.C30,
+    material: str | None = m.MATERIAL,
+    c10: str | None = m.C10,
+    c01: str | None = m.C01,
+    c20: str | None = m.C20,
+    c30: str | None = m.C30,
     ring_c4: str | None = typer.Option(
         None, "--ring-c4", help="hoop ring stiffness C4 (Pa; 0 = none; default 1 MPa)"
     ),
@@ -117,20 +118,14 @@ def membrane(
     from ..mechanics.inflation import inflate_membrane
     from ..report.inflation_plots import membrane_curve_figure
 
-    a = o.positive_quantity(radius, "length", "--radius")
-    h_wall = o.positive_quantity(thickness, "length", "--thickness")
-    if h_wall >= a:
-        raise InputError(
-            f"wall as thick as the disc is wide (got {thickness}, expected < radius {radius})",
-            key="--thickness",
-        )
+    a, h_wall = o.disc_geometry(radius, thickness)
     which = o.one_of(
         {"--pole-stretch": pole_stretch, "--pressure": pressure, "--apex-height": apex_height}
     )
-    s = o.positive_quantity(standoff, "length", "--standoff", required=False)
+    s = o.optional_positive(standoff, "length", "--standoff")
     o.check_outputs(plot=plot)
     c4 = _gauge(ring_c4, "pressure", "--ring-c4")
-    energy = o.energy_from_options(material, c10, c01, c20, c30, None, None).with_fibre(
+    energy = m.energy_from_options(material, c10, c01, c20, c30, None, None).with_fibre(
         DEFAULT_RING_C4_PA if c4 is None else c4
     )
     lam = _stretch(pole_stretch, "--pole-stretch")

@@ -16,6 +16,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+from pathlib import Path
 
 import numpy as np
 
@@ -49,7 +50,7 @@ def read_bench_csv(path: str | os.PathLike[str]) -> BenchData:
         ``FILE:LINE: column: what is wrong`` for the first problem found.
     """
     file = str(path)
-    text = read_text_file(path, "a bench CSV")
+    text = read_text_file(Path(path), "a bench CSV")
     lines = text.splitlines()
     header_line = None
     header: list[str] = []
@@ -62,7 +63,7 @@ def read_bench_csv(path: str | os.PathLike[str]) -> BenchData:
         if header_line is None:
             header_line = no
             header = [c.strip().lower() for c in cells]
-            seen = {}
+            seen: dict[str, str] = {}
             for c in header:
                 if c not in _COLUMNS:
                     raise InputError(

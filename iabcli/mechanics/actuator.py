@@ -31,9 +31,10 @@ import numpy as np
 from scipy import interpolate
 
 from ..units import PSI_PA
-from .energies import StrainEnergy
+from .energies import ArrayIn, StrainEnergy
 from .errors import InflationDomainError, SolverError
 from .membrane import DEFAULT_RING_CORE_FRACTION, ClampedMembrane, ContactState, GasVolume
+from .numerics import FloatArray
 from .table_cache import TableStore, default_store, table_key
 
 __all__ = [
@@ -62,7 +63,7 @@ class ActuatorDomainError(InflationDomainError):
     """A (pressure, standoff) outside the actuator model's documented domain."""
 
 
-def _check_pressure(p, lo, hi):
+def _check_pressure(p: FloatArray, lo: float, hi: float) -> None:
     if not np.all(np.isfinite(p)):
         raise ActuatorDomainError("pressure must be finite")
     if np.any(p < lo) or np.any(p > hi):
@@ -108,9 +109,12 @@ class _TableBuilder:
         self.lam_free = free.pole_stretch
         self.vol_free = free.volume_m3
 
-    def solve(self):
+    def solve(self) -> dict[str, FloatArray]:
         sw = self.m.contact_sweep(self.p, self.x[1:], self.head_radius_m)
-        col = lambda v, f: np.concatenate([f[:, None], v], axis=1)  # noqa: E731
+
+        def col(v: FloatArray, f: FloatArray) -> FloatArray:
+            return np.concatenate([f[:, None], v], axis=1)
+
         zeros = np.zeros(self.p.size)
         return {
             "s": col(sw.standoff_m, self.h),
@@ -152,7 +156,7 @@ class TabulatedActuator:
     _vol: interpolate.RectBivariateSpline = field(repr=False)
     _lam: interpolate.RectBivariateSpline = field(repr=False)
     _xc: interpolate.RectBivariateSpline = field(repr=False)
-    grid: dict = field(repr=False, default_factory=dict)
+    grid: dict[str, FloatArray] = field(repr=False, default_factory=dict)
     equilibrium_rel_error: float = math.nan
 
     @classmethod
@@ -244,7 +248,10 @@ class TabulatedActuator:
     ) -> TabulatedActuator:
         """The splines of a solved grid (:func:`_solve_table`)."""
         lp, ug = t["log_pressure"], t["standoff_ratio"]
-        spl = lambda v: interpolate.RectBivariateSpline(lp, ug, v, kx=3, ky=3)  # noqa: E731
+
+        def spl(v: FloatArray) -> interpolate.RectBivariateSpline:
+            return interpolate.RectBivariateSpline(lp, ug, v, kx=3, ky=3)
+
         return cls(
             mem,
             head_radius_m,
@@ -263,7 +270,9 @@ class TabulatedActuator:
         )
 
     # ------------------------------------------------------------------ evaluation helpers
-    def _prep(self, pressure_pa, standoff_m):
+    def _prep(
+        self, pressure_pa: ArrayIn, standoff_m: ArrayIn
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         p, s = np.broadcast_arrays(
             np.asarray(pressure_pa, dtype=float), np.asarray(standoff_m, dtype=float)
         )
@@ -282,7 +291,14 @@ class TabulatedActuator:
             )
         return p, s, lp, h, u
 
-    def _ev(self, spline, lp, u, dx=0, dy=0):
+    def _ev(
+        self,
+        spline: interpolate.RectBivariateSpline,
+        lp: FloatArray,
+        u: FloatArray,
+        dx: int = 0,
+        dy: int = 0,
+    ) -> FloatArray:
         inside = u < 1.0
         out = np.zeros(u.shape)
         if np.any(inside):
@@ -290,13 +306,14 @@ class TabulatedActuator:
         return out
 
     # ------------------------------------------------------------------ the actuator interface
-    def apex_height_m(self, pressure_pa):
+    def apex_height_m(self, pressure_pa: ArrayIn) -> FloatArray:
         """Free apex height ``h(P)`` (m); vectorised."""
         p = np.asarray(pressure_pa, dtype=float)
         _check_pressure(p, self.p_min_pa, self.p_max_pa)
-        return np.exp(self._h(np.log(p)))
+        out: FloatArray = np.exp(self._h(np.log(p)))
+        return out
 
-    def touch_pressure_pa(self, standoff_m):
+    def touch_pressure_pa(self, standoff_m: ArrayIn) -> FloatArray:
         """Pressure (Pa) at which the free apex first reaches the standoff ``s``.
 
         ``nan`` where ``s`` is outside the heights reached within the tabulated pressure range
@@ -318,23 +335,23 @@ class TabulatedActuator:
             out[ok] = np.exp(lp)
         return out
 
-    def normal_force_n(self, pressure_pa, standoff_m):
+    def normal_force_n(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> FloatArray:
         """Normal force on the head (N), 0 before touching; broadcast over both inputs."""
         _p, _s, lp, _h, u = self._prep(pressure_pa, standoff_m)
         return self._ev(self._force, lp, u) * self.membrane.force_scale_n
 
-    def contact_radius_m(self, pressure_pa, standoff_m):
+    def contact_radius_m(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> FloatArray:
         """Deformed contact-patch radius ``c`` (m), 0 before touching."""
         _p, _s, lp, _h, u = self._prep(pressure_pa, standoff_m)
         return np.maximum(self._ev(self._crad, lp, u), 0.0) * self.membrane.radius_m
 
-    def volume_m3(self, pressure_pa, standoff_m):
+    def volume_m3(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> FloatArray:
         """Enclosed volume (m^3) at the pressure and standoff (free volume when not touching)."""
         _p, _s, lp, _h, u = self._prep(pressure_pa, standoff_m)
         out = self._ev(self._vol, lp, np.minimum(u, 1.0 - 1e-12)) * self.membrane.radius_m**3
         return out
 
-    def gas_volume(self, pressure_pa, standoff_m) -> GasVolume:
+    def gas_volume(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> GasVolume:
         """Enclosed gas volume and its pressure derivative at fixed standoff (tabulated).
 
         Parameters
@@ -364,21 +381,22 @@ class TabulatedActuator:
         dv = (v_lp - v_u * u * self._h(lp, 1)) / p
         return GasVolume(p, s, np.asarray(v), np.asarray(dv), inside)
 
-    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
+    def normal_stiffness_n_per_m(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> FloatArray:
         """``k_n = -dF_n/ds`` at fixed pressure (N/m), 0 before touching."""
         _p, _s, lp, h, u = self._prep(pressure_pa, standoff_m)
         return -self._ev(self._force, lp, u, dy=1) / h * self.membrane.force_scale_n
 
-    def force_gain_n_per_pa(self, pressure_pa, standoff_m):
+    def force_gain_n_per_pa(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> FloatArray:
         """``dF_n/dP`` at fixed standoff (N/Pa), 0 before touching."""
         p, _s, lp, _h, u = self._prep(pressure_pa, standoff_m)
         f_lp = self._ev(self._force, lp, u, dx=1)
         f_u = self._ev(self._force, lp, u, dy=1)
         dlnh = self._h(lp, 1)
         # F(ln P, u = s/h(P)):  dF/dP = (F_lnP - F_u u dlnh/dlnP) / P
-        return (f_lp - f_u * u * dlnh) / p * self.membrane.force_scale_n
+        out: FloatArray = (f_lp - f_u * u * dlnh) / p * self.membrane.force_scale_n
+        return out
 
-    def contact_state(self, pressure_pa, standoff_m) -> ContactState:
+    def contact_state(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> ContactState:
         """All tabulated quantities at once (pole stretch and patch fraction interpolated)."""
         p, s, lp, _h, u = self._prep(pressure_pa, standoff_m)
         fs, a = self.membrane.force_scale_n, self.membrane.radius_m
@@ -431,7 +449,7 @@ def _complete(arrays: dict[str, np.ndarray]) -> bool:
     return all(k in arrays for k in _TABLE_KEYS)
 
 
-def _energy_key(energy: StrainEnergy) -> tuple:
+def _energy_key(energy: StrainEnergy) -> tuple[object, ...]:
     return (
         energy.model,
         energy.c1_terms,
@@ -530,7 +548,7 @@ def tabulated_actuator(
         radius_m,
         thickness_m,
         ring_c4_pa,
-        pressure_range_pa=tuple(pressure_range_pa),
+        pressure_range_pa=(float(pressure_range_pa[0]), float(pressure_range_pa[1])),
         head_radius_m=head_radius_m,
         store=default_store(),
     )
@@ -566,15 +584,15 @@ class MembraneActuator:
             n_lin=self.n_lin,
         )
 
-    def free_apex_height_m(self, pressure_pa):
+    def free_apex_height_m(self, pressure_pa: ArrayIn) -> FloatArray:
         """Free apex height (m) at each pressure (exact solve)."""
         return self.membrane.free_state(pressure_pa=pressure_pa).apex_height_m
 
-    def touch_pressure_pa(self, standoff_m):
+    def touch_pressure_pa(self, standoff_m: ArrayIn) -> FloatArray:
         """Pressure (Pa) at which the free apex height equals ``s`` (exact solve)."""
         return self.membrane.free_state(apex_height_m=standoff_m).pressure_pa
 
-    def solve(self, pressure_pa, standoff_m) -> ContactState:
+    def solve(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> ContactState:
         """Solve contact states for broadcast arrays of pressure and standoff."""
         p, s = np.broadcast_arrays(
             np.asarray(pressure_pa, dtype=float), np.asarray(standoff_m, dtype=float)
@@ -584,24 +602,26 @@ class MembraneActuator:
         except InflationDomainError as exc:
             raise ActuatorDomainError(str(exc)) from None
 
-    def normal_force_n(self, pressure_pa, standoff_m):
+    def normal_force_n(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> FloatArray:
         """Normal force (N), exact solve."""
         return self.solve(pressure_pa, standoff_m).normal_force_n
 
-    def contact_radius_m(self, pressure_pa, standoff_m):
+    def contact_radius_m(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> FloatArray:
         """Contact patch radius (m), exact solve."""
         return self.solve(pressure_pa, standoff_m).contact_radius_m
 
-    def force_gain_n_per_pa(self, pressure_pa, standoff_m):
+    def force_gain_n_per_pa(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> FloatArray:
         """``dF/dP`` (N/Pa) by a central difference of exact solves (one batch)."""
         p, s = np.broadcast_arrays(np.asarray(pressure_pa, float), np.asarray(standoff_m, float))
         d = 1e-4 * p
         f = self.normal_force_n(np.stack([p + d, p - d]), np.stack([s, s]))
-        return (f[0] - f[1]) / (2.0 * d)
+        out: FloatArray = (f[0] - f[1]) / (2.0 * d)
+        return out
 
-    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
+    def normal_stiffness_n_per_m(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> FloatArray:
         """``-dF/ds`` (N/m) by a central difference of exact solves (one batch)."""
         p, s = np.broadcast_arrays(np.asarray(pressure_pa, float), np.asarray(standoff_m, float))
         d = 1e-4 * np.maximum(s, 1e-4)
         f = self.normal_force_n(np.stack([p, p]), np.stack([s + d, s - d]))
-        return -(f[0] - f[1]) / (2.0 * d)
+        out: FloatArray = -(f[0] - f[1]) / (2.0 * d)
+        return out

@@ -20,14 +20,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy import optimize
 
-from .energies import StrainEnergy, StrainEnergyError, make_energy
+from .energies import ArrayIn, StrainEnergy, StrainEnergyError, make_energy
 from .errors import CalibrationError, InflationDomainError, SolverError
 from .membrane import _EPS, DEFAULT_RING_CORE_FRACTION, ClampedMembrane
 from .numerics import FloatArray
+
+BoolArray = NDArray[np.bool_]
 
 __all__ = [
     "FIT_PARAMETERS",
@@ -71,19 +75,23 @@ class BenchData:
         Source line of each row (for messages), or 0.
     """
 
-    pressure_pa: np.ndarray
-    apex_height_m: np.ndarray
-    standoff_m: np.ndarray
-    force_n: np.ndarray
-    line: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    pressure_pa: FloatArray
+    apex_height_m: FloatArray
+    standoff_m: FloatArray
+    force_n: FloatArray
+    line: NDArray[Any] = field(default_factory=lambda: np.zeros(0, dtype=int))
 
     @property
-    def is_height(self) -> np.ndarray:
-        return np.isfinite(self.apex_height_m)
+    def is_height(self) -> BoolArray:
+        """Rows that measured a free apex height."""
+        out: BoolArray = np.isfinite(self.apex_height_m)
+        return out
 
     @property
-    def is_force(self) -> np.ndarray:
-        return np.isfinite(self.force_n)
+    def is_force(self) -> BoolArray:
+        """Rows that measured a contact force."""
+        out: BoolArray = np.isfinite(self.force_n)
+        return out
 
 
 @dataclass(frozen=True)
@@ -108,9 +116,9 @@ class CalibrationResult:
     """
 
     model: str
-    params: dict
+    params: dict[str, Any]
     ring_c4_pa: float
-    std_errors: dict
+    std_errors: dict[str, float]
     rmse_height_m: float
     rmse_force_n: float
     r2_height: float
@@ -125,8 +133,8 @@ class CalibrationResult:
     energy: StrainEnergy
 
 
-def _energy(model: str, names, values) -> StrainEnergy:
-    p = dict(zip(names, values, strict=False))
+def _energy(model: str, names: list[str], values: FloatArray) -> StrainEnergy:
+    p: dict[str, Any] = dict(zip(names, values, strict=False))
     if model == "ogden":
         p = {"mu": [p["mu"]], "alpha": [p["alpha"]]}
     return make_energy(model, p)
@@ -135,15 +143,22 @@ def _energy(model: str, names, values) -> StrainEnergy:
 class _Forward:
     """Membrane predictions at the bench rows, warm-started from the previous parameter set."""
 
-    def __init__(self, data: BenchData, radius_m, thickness_m, core, mesh):
+    def __init__(
+        self,
+        data: BenchData,
+        radius_m: float,
+        thickness_m: float,
+        core: float,
+        mesh: tuple[int, int],
+    ) -> None:
         self.d = data
         self.a, self.h = radius_m, thickness_m
         self.core = core
         self.mesh = mesh
-        self.cache_free = None
-        self.cache_contact = None
+        self.cache_free: tuple[FloatArray, FloatArray] | None = None
+        self.cache_contact: tuple[FloatArray, FloatArray, FloatArray] | None = None
 
-    def membrane(self, energy, c4):
+    def membrane(self, energy: StrainEnergy, c4: float) -> ClampedMembrane:
         top = float(np.nanmax(self.d.pressure_pa))
         return ClampedMembrane(
             energy.with_fibre(c4),
@@ -155,7 +170,7 @@ class _Forward:
             max_scan_pressure_pa=1.05 * top,
         )
 
-    def predict(self, energy, c4):
+    def predict(self, energy: StrainEnergy, c4: float) -> tuple[FloatArray, FloatArray]:
         d = self.d
         m = self.membrane(energy, c4)
         hp = np.full(d.pressure_pa.size, np.nan)
@@ -235,7 +250,7 @@ class _Forward:
         return None
 
 
-def _quality(meas, pred):
+def _quality(meas: FloatArray, pred: FloatArray) -> tuple[float, float]:
     ok = np.isfinite(meas)
     if not np.any(ok):
         return math.nan, math.nan
@@ -254,8 +269,8 @@ def predict_bench(
     ring_c4_pa: float,
     *,
     ring_core_fraction: float = DEFAULT_RING_CORE_FRACTION,
-    mesh=(24, 96),
-):
+    mesh: tuple[int, int] = (24, 96),
+) -> tuple[FloatArray, FloatArray]:
     """Model apex heights and forces at the bench rows: ``(height_m, force_n)`` (NaN elsewhere)."""
     return _Forward(data, radius_m, thickness_m, ring_core_fraction, mesh).predict(
         energy, ring_c4_pa
@@ -268,11 +283,11 @@ def fit_bench(
     thickness_m: float,
     *,
     model: str = "neo-hookean",
-    initial: dict | None = None,
+    initial: dict[str, float] | None = None,
     ring_c4_pa: float = 1.0e6,
     fit_ring: bool = True,
     ring_core_fraction: float = DEFAULT_RING_CORE_FRACTION,
-    mesh=(24, 96),
+    mesh: tuple[int, int] = (24, 96),
     max_nfev: int = 60,
 ) -> CalibrationResult:
     """Least-squares fit of the membrane model to bench data.
@@ -326,13 +341,13 @@ def fit_bench(
     theta0 = np.log([start[k] for k in names] + ([ring_c4_pa] if fit_ring else []))
     big = 1e3
 
-    def unpack(theta):
+    def unpack(theta: FloatArray) -> tuple[StrainEnergy, float]:
         vals = np.exp(theta)
         energy = _energy(model, names, vals[: len(names)])
         c4 = float(vals[-1]) if fit_ring else ring_c4_pa
         return energy, c4
 
-    def residuals(theta):
+    def residuals(theta: FloatArray) -> FloatArray:
         try:
             energy, c4 = unpack(theta)
             hp, fp = fwd.predict(energy, c4)
@@ -368,7 +383,7 @@ def fit_bench(
     vals = np.exp(sol.x)
     keys = names + (["ring_c4"] if fit_ring else [])
     std = {k: float(v * e) for k, v, e in zip(keys, vals, se_log, strict=False)}
-    params = dict(zip(names, (float(v) for v in vals[: len(names)]), strict=False))
+    params: dict[str, Any] = dict(zip(names, (float(v) for v in vals[: len(names)]), strict=False))
     if model == "ogden":
         params = {"mu": [params["mu"]], "alpha": [params["alpha"]]}
     rh, r2h = _quality(data.apex_height_m, hp)
@@ -418,29 +433,29 @@ def uniaxial_parameter_names(model: str, terms: int = 1) -> tuple[str, ...]:
     ]
 
 
-def _unchecked_energy(model: str, x) -> StrainEnergy:
+def _unchecked_energy(model: str, x: NDArray[Any] | list[float]) -> StrainEnergy:
     """The energy of a parameter vector, without :func:`make_energy`'s inflation checks (a
     least-squares iterate or a Mooney-Rivlin set with ``C01 < 0`` must still be evaluated)."""
-    x = [float(v) for v in x]
+    v = [float(t) for t in x]
     if model == "neo-hookean":
-        return StrainEnergy(model, c1_terms=(x[0] / 2.0, 0.0, 0.0))
+        return StrainEnergy(model, c1_terms=(v[0] / 2.0, 0.0, 0.0))
     if model == "mooney-rivlin":
-        return StrainEnergy(model, c1_terms=(x[0], 0.0, 0.0), c2_terms=x[1])
+        return StrainEnergy(model, c1_terms=(v[0], 0.0, 0.0), c2_terms=v[1])
     if model == "yeoh":
-        return StrainEnergy(model, c1_terms=(x[0], x[1], x[2]))
-    n = len(x) // 2
-    return StrainEnergy(model, ogden_mu=tuple(x[:n]), ogden_alpha=tuple(x[n:]))
+        return StrainEnergy(model, c1_terms=(v[0], v[1], v[2]))
+    n = len(v) // 2
+    return StrainEnergy(model, ogden_mu=tuple(v[:n]), ogden_alpha=tuple(v[n:]))
 
 
-def _params_dict(model: str, x) -> dict:
-    x = [float(v) for v in x]
+def _params_dict(model: str, x: NDArray[Any] | list[float]) -> dict[str, Any]:
+    v = [float(t) for t in x]
     if model == "ogden":
-        n = len(x) // 2
-        return {"mu": x[:n], "alpha": x[n:]}
-    return dict(zip(uniaxial_parameter_names(model), x, strict=False))
+        n = len(v) // 2
+        return {"mu": v[:n], "alpha": v[n:]}
+    return dict(zip(uniaxial_parameter_names(model), v, strict=False))
 
 
-def uniaxial_nominal_stress_pa(energy: StrainEnergy, stretch) -> np.ndarray:
+def uniaxial_nominal_stress_pa(energy: StrainEnergy, stretch: ArrayIn) -> FloatArray:
     """Nominal (engineering) stress of incompressible uniaxial tension (Pa).
 
     Parameters
@@ -463,7 +478,8 @@ def uniaxial_nominal_stress_pa(energy: StrainEnergy, stretch) -> np.ndarray:
     lam = np.asarray(stretch, dtype=float)
     lat = lam**-0.5
     s1, _, s3 = energy.principal_stress_pa(lam, lat, lat)
-    return (s1 - s3) / lam
+    out: FloatArray = (s1 - s3) / lam
+    return out
 
 
 @dataclass(frozen=True)
@@ -507,14 +523,14 @@ class UniaxialFit:
     """
 
     model: str
-    params: dict
-    std_errors: dict
-    parameter_names: tuple
+    params: dict[str, Any]
+    std_errors: dict[str, Any]
+    parameter_names: tuple[str, ...]
     covariance: np.ndarray
     rmse_pa: float
     r2: float
     n_points: int
-    stretch_range: tuple
+    stretch_range: tuple[float, float]
     valid_for_inflation: bool
     invalid_reason: str | None
     energy: StrainEnergy | None
@@ -523,7 +539,7 @@ class UniaxialFit:
     nfev: int
     message: str
 
-    def nominal_stress_pa(self, stretch) -> np.ndarray:
+    def nominal_stress_pa(self, stretch: ArrayIn) -> FloatArray:
         """The fitted curve at ``stretch`` (shape ``(...)``, Pa), valid for inflation or not."""
         x = (
             [self.params[k] for k in self.parameter_names]
@@ -533,7 +549,9 @@ class UniaxialFit:
         return uniaxial_nominal_stress_pa(_unchecked_energy(self.model, x), stretch)
 
 
-def _linear_columns(model: str, lam, alphas=None) -> np.ndarray:
+def _linear_columns(
+    model: str, lam: FloatArray, alphas: tuple[float, ...] | None = None
+) -> FloatArray:
     """Stress of each unit constant (the stress is linear in the moduli), shape ``(n, k)``."""
     if model == "ogden":
         return np.stack(
@@ -541,7 +559,7 @@ def _linear_columns(model: str, lam, alphas=None) -> np.ndarray:
                 uniaxial_nominal_stress_pa(
                     StrainEnergy("ogden", ogden_mu=(1.0,), ogden_alpha=(a,)), lam
                 )
-                for a in alphas
+                for a in alphas or ()
             ],
             axis=-1,
         )
@@ -552,7 +570,9 @@ def _linear_columns(model: str, lam, alphas=None) -> np.ndarray:
     )
 
 
-def _ogden_starts(lam, y, sw, terms, keep=3):
+def _ogden_starts(
+    lam: FloatArray, y: FloatArray, sw: FloatArray, terms: int, keep: int = 3
+) -> list[FloatArray]:
     """The ``keep`` best exponent combinations of the grid, moduli by non-negative least
     squares on ``sign(alpha_p) mu_p`` (every term stable, see :func:`fit_uniaxial`)."""
     import itertools
@@ -569,7 +589,7 @@ def _ogden_starts(lam, y, sw, terms, keep=3):
     return [f[2] for f in found[:keep]]
 
 
-def _ogden_bounds(x0):
+def _ogden_bounds(x0: FloatArray) -> tuple[FloatArray, FloatArray]:
     n = x0.size // 2
     sign = np.sign(x0[n:])
     lo = np.concatenate([np.where(sign > 0, 0.0, -np.inf), np.where(sign > 0, 1e-3, -40.0)])
@@ -578,12 +598,12 @@ def _ogden_bounds(x0):
 
 
 def fit_uniaxial(
-    stretch,
-    nominal_stress_pa,
+    stretch: ArrayIn,
+    nominal_stress_pa: ArrayIn,
     model: str,
     *,
     max_stretch: float | None = None,
-    weights=None,
+    weights: ArrayIn | None = None,
     terms: int = 1,
 ) -> UniaxialFit:
     """Least-squares fit of a strain energy to an incompressible uniaxial tensile curve.
@@ -666,11 +686,12 @@ def fit_uniaxial(
         A = _linear_columns(model, lam) * sw[:, None]
         starts = [np.linalg.lstsq(A, y * sw, rcond=None)[0]]
 
-    def residuals(x):
+    def residuals(x: FloatArray) -> FloatArray:
         r = sw * (uniaxial_nominal_stress_pa(_unchecked_energy(model, x), lam) - y)
         return np.where(np.isfinite(r), r, 1e30)
 
-    sol = None
+    sol: Any = None
+    sol_scale = np.ones(0)
     for x0 in starts:
         # Parameters differ by orders of magnitude (moduli in Pa, exponents ~1): scale them.
         scale = np.where(np.abs(x0) > 0, np.abs(x0), 1.0)

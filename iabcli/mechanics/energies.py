@@ -24,10 +24,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .errors import MechanicsError
+
+FloatArray = NDArray[np.float64]
+#: Numeric input: an array (any real dtype) or a scalar.
+ArrayIn = NDArray[Any] | float
 
 __all__ = [
     "CHECK_MAX_STRETCH",
@@ -48,9 +54,9 @@ class StrainEnergyError(MechanicsError):
     """An invalid strain-energy parameter set (the loader / CLI adds the location)."""
 
 
-def _as_float(name: str, value) -> float:
+def _as_float(name: str, value: object) -> float:
     try:
-        out = float(value)
+        out = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         raise StrainEnergyError(f"{name} must be a number in Pa (got {value!r})") from None
     if not math.isfinite(out):
@@ -58,11 +64,11 @@ def _as_float(name: str, value) -> float:
     return out
 
 
-def _as_list(name: str, value) -> tuple[float, ...]:
+def _as_list(name: str, value: object) -> tuple[float, ...]:
     if isinstance(value, (int, float)):
         value = [value]
     try:
-        items = [float(v) for v in value]
+        items = [float(v) for v in value]  # type: ignore[attr-defined]
     except (TypeError, ValueError):
         raise StrainEnergyError(f"{name} must be a list of numbers (got {value!r})") from None
     if not items or not all(math.isfinite(v) for v in items):
@@ -101,7 +107,7 @@ class StrainEnergy:
     ogden_alpha: tuple[float, ...] = ()
     c4_pa: float = 0.0
     fibre_angle_rad: float = math.pi / 2
-    params: dict = field(default_factory=dict, compare=False, hash=False)
+    params: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
 
     # ---------------------------------------------------------------- scalars
     @property
@@ -135,24 +141,28 @@ class StrainEnergy:
         return out
 
     # ---------------------------------------------------------------- invariant helpers
-    def _f1(self, x):
+    def _f1(self, x: FloatArray) -> tuple[FloatArray, FloatArray]:
         a1, a2, a3 = self.c1_terms
         d1 = a1 + 2.0 * a2 * x + 3.0 * a3 * x * x
         d2 = 2.0 * a2 + 6.0 * a3 * x
         return d1, d2
 
-    def _fibre(self, i4, scale=1.0):
+    def _fibre(self, i4: FloatArray, scale: ArrayIn = 1.0) -> tuple[FloatArray, FloatArray]:
         taut = i4 > 1.0
-        h1 = np.where(taut, self.c4_pa * (i4 - 1.0), 0.0) * scale
-        h2 = np.where(taut, self.c4_pa, 0.0) * scale
+        sc = np.asarray(scale, dtype=float)
+        h1 = np.where(taut, self.c4_pa * (i4 - 1.0), 0.0) * sc
+        h2 = np.where(taut, self.c4_pa, 0.0) * sc
         return h1, h2
 
     # ---------------------------------------------------------------- energy and derivatives
-    def energy(self, l1, l2, l3, fibre_scale=1.0):
+    def energy(
+        self, l1: ArrayIn, l2: ArrayIn, l3: ArrayIn, fibre_scale: ArrayIn = 1.0
+    ) -> FloatArray:
         """Strain energy per unit reference volume (J/m^3) at principal stretches (broadcast)."""
         l1, l2, l3 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (l1, l2, l3)))
+        w: FloatArray
         if self.model == "ogden":
-            w = sum(
+            w = np.zeros(l1.shape) + sum(
                 m / a * (l1**a + l2**a + l3**a - 3.0)
                 for m, a in zip(self.ogden_mu, self.ogden_alpha, strict=False)
             )
@@ -167,7 +177,9 @@ class StrainEnergy:
             w = w + 0.5 * self.c4_pa * np.where(i4 > 1.0, (i4 - 1.0) ** 2, 0.0) * fibre_scale
         return w
 
-    def partials(self, l1, l2, l3, fibre_scale=1.0):
+    def partials(
+        self, l1: ArrayIn, l2: ArrayIn, l3: ArrayIn, fibre_scale: ArrayIn = 1.0
+    ) -> tuple[tuple[FloatArray, ...], tuple[FloatArray, ...]]:
         """First and second partial derivatives of ``W`` in the independent stretches.
 
         Parameters
@@ -204,16 +216,18 @@ class StrainEnergy:
             for i, j in ho:
                 ho[(i, j)] = 4.0 * f2 * ls[i] * ls[j]
         if self.c4_pa:
-            m = (*self.fibre_weights, 0.0)
-            i4 = m[0] * ls[0] ** 2 + m[1] * ls[1] ** 2
+            fw: tuple[float, float, float] = (*self.fibre_weights, 0.0)
+            i4 = fw[0] * ls[0] ** 2 + fw[1] * ls[1] ** 2
             h1, h2 = self._fibre(i4, fibre_scale)
             for i in range(2):
-                g[i] = g[i] + 2.0 * h1 * m[i] * ls[i]
-                hd[i] = hd[i] + 4.0 * h2 * m[i] ** 2 * ls[i] ** 2 + 2.0 * h1 * m[i]
-            ho[(0, 1)] = ho[(0, 1)] + 4.0 * h2 * m[0] * m[1] * ls[0] * ls[1]
+                g[i] = g[i] + 2.0 * h1 * fw[i] * ls[i]
+                hd[i] = hd[i] + 4.0 * h2 * fw[i] ** 2 * ls[i] ** 2 + 2.0 * h1 * fw[i]
+            ho[(0, 1)] = ho[(0, 1)] + 4.0 * h2 * fw[0] * fw[1] * ls[0] * ls[1]
         return tuple(g), (hd[0], hd[1], hd[2], ho[(0, 1)], ho[(0, 2)], ho[(1, 2)])
 
-    def principal_stress_pa(self, l1, l2, l3, hydrostatic_pa=0.0):
+    def principal_stress_pa(
+        self, l1: ArrayIn, l2: ArrayIn, l3: ArrayIn, hydrostatic_pa: ArrayIn = 0.0
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Principal Cauchy stresses ``sigma_i = l_i W_i - p`` (Pa), corrected paper eq 25/26.
 
         Returns a tuple of three arrays broadcast from the inputs.
@@ -223,7 +237,9 @@ class StrainEnergy:
         return (np.asarray(l1) * w1 - p, np.asarray(l2) * w2 - p, np.asarray(l3) * w3 - p)
 
     # ---------------------------------------------------------------- membrane (plane stress)
-    def membrane_derivatives(self, l1, l2, fibre_scale=1.0):
+    def membrane_derivatives(
+        self, l1: ArrayIn, l2: ArrayIn, fibre_scale: ArrayIn = 1.0
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         """Derivatives of the plane-stress energy ``Wm(l1, l2) = W(l1, l2, 1/(l1 l2))``.
 
         Parameters
@@ -239,10 +255,11 @@ class StrainEnergy:
             ``(Wm_1, Wm_2, Wm_11, Wm_12, Wm_22)`` in Pa. The Cauchy tensions of a membrane of
             reference thickness ``H`` are ``t1 = H Wm_1 / l2`` and ``t2 = H Wm_2 / l1`` (N/m).
         """
-        l1 = np.asarray(l1, dtype=float)
-        l2 = np.asarray(l2, dtype=float)
+        a = np.asarray(l1, dtype=float)
+        b = np.asarray(l2, dtype=float)
         if self.model != "ogden":
-            return self._membrane_invariant(l1, l2, fibre_scale)
+            return self._membrane_invariant(a, b, fibre_scale)
+        l1, l2 = a, b
         l3 = 1.0 / (l1 * l2)
         (w1, w2, w3), (w11, w22, w33, w12, w13, w23) = self.partials(l1, l2, l3, fibre_scale)
         a1 = -l3 / l1  # d l3 / d l1
@@ -254,7 +271,9 @@ class StrainEnergy:
         m12 = w12 + w13 * a2 + w23 * a1 + w33 * a1 * a2 + w3 * l3 / (l1 * l2)
         return m1, m2, m11, m12, m22
 
-    def _membrane_invariant(self, l1, l2, fibre_scale):
+    def _membrane_invariant(
+        self, l1: FloatArray, l2: FloatArray, fibre_scale: ArrayIn
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         # Same result as the generic chain rule, written in (l1, l2) directly: the membrane
         # solvers call this in their inner loop, so fewer array operations matter.
         i1 = 1.0 / l1
@@ -264,6 +283,8 @@ class StrainEnergy:
         d1 = 2.0 * (l1 - qa)  # dI1/dl1
         d2 = 2.0 * (l2 - qb)
         a1, a2, a3 = self.c1_terms
+        f1: FloatArray | float
+        f2: FloatArray | float
         if a2 or a3:
             x = l1 * l1 + l2 * l2 + q - 3.0
             f1 = a1 + x * (2.0 * a2 + 3.0 * a3 * x)
@@ -298,12 +319,12 @@ class StrainEnergy:
         return m1, m2, m11, m12, m22
 
     # ---------------------------------------------------------------- sphere (equibiaxial)
-    def sphere_tension(self, lam):
+    def sphere_tension(self, lam: ArrayIn) -> FloatArray:
         """``dWs/dlam`` for ``Ws(lam) = W(lam, lam, lam^-2)`` (Pa), shape of ``lam``."""
         lam = np.asarray(lam, dtype=float)
         return self.sphere_integrand(lam) * (lam**3 - 1.0)
 
-    def sphere_tension_derivative(self, lam):
+    def sphere_tension_derivative(self, lam: ArrayIn) -> FloatArray:
         """``d^2 Ws / dlam^2`` (Pa), shape of ``lam``."""
         lam = np.asarray(lam, dtype=float)
         l3 = lam**-2
@@ -311,7 +332,7 @@ class StrainEnergy:
         d3 = -2.0 * lam**-3
         return w11 + w22 + 2.0 * w12 + 2.0 * d3 * (w13 + w23) + d3 * d3 * w33 + 6.0 * lam**-4 * w3
 
-    def sphere_integrand(self, lam):
+    def sphere_integrand(self, lam: ArrayIn) -> FloatArray:
         """``Ws'(lam) / (lam^3 - 1)`` (Pa), the radial-equilibrium integrand, without cancellation.
 
         The quotient has a removable singularity at ``lam = 1``; each model's factor
@@ -331,6 +352,7 @@ class StrainEnergy:
             inv = 1.0 / lam
             inv2 = inv * inv
             a1, a2, a3 = self.c1_terms
+            f1: FloatArray | float
             if a2 or a3:
                 x = 2.0 * lam * lam + inv2 * inv2 - 3.0
                 f1 = a1 + x * (2.0 * a2 + 3.0 * a3 * x)
@@ -376,7 +398,7 @@ _FIBRE_KEYS = {"c4", "fibre_angle"}
 
 def make_energy(
     model: str,
-    params: dict,
+    params: dict[str, Any],
     *,
     c4_pa: float | None = None,
     fibre_angle_rad: float | None = None,
@@ -440,10 +462,10 @@ def make_energy(
         if fibre_angle_rad is None
         else _as_float("fibre_angle", fibre_angle_rad)
     )
-    kw: dict = {"c4_pa": c4, "fibre_angle_rad": ang, "params": dict(params)}
+    kw: dict[str, Any] = {"c4_pa": c4, "fibre_angle_rad": ang, "params": dict(params)}
     if model == "neo-hookean":
-        mu = _as_float("mu", p["mu"])
-        energy = StrainEnergy(model, c1_terms=(mu / 2.0, 0.0, 0.0), **kw)
+        mu_nh = _as_float("mu", p["mu"])
+        energy = StrainEnergy(model, c1_terms=(mu_nh / 2.0, 0.0, 0.0), **kw)
     elif model == "mooney-rivlin":
         has_c = {"c1", "c2"} & set(p)
         has_ij = {"c10", "c01"} & set(p)

@@ -414,7 +414,12 @@ class ClampedMembrane:
 
     # ---------------------------------------------------------------- the ODE right-hand sides
     def free_rhs(
-        self, x: FloatArray, l1: FloatArray, l2: FloatArray, psi: FloatArray, pbar: ArrayLike
+        self,
+        x: FloatArray,
+        l1: FloatArray,
+        l2: FloatArray,
+        psi: FloatArray,
+        pbar: FloatArray | float,
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         """Dimensionless free-part right-hand side ``d(l1, l2, psi, drop, volume)/dx``.
 
@@ -431,7 +436,7 @@ class ClampedMembrane:
         return dl1, dl2, dpsi, dz, dv
 
     def contact_rhs(
-        self, x: FloatArray, l1: FloatArray, l2: FloatArray, khead: ArrayLike
+        self, x: FloatArray, l1: FloatArray, l2: FloatArray, khead: FloatArray | float
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Dimensionless contact-part right-hand side ``d(l1, l2, drop, volume)/dx`` (the
         meridian follows a sphere of curvature ``khead = a/R``; 0 = plane)."""
@@ -1137,7 +1142,7 @@ class ClampedMembrane:
             self.check_free_pressure(q)
             target = None
         else:
-            q = _f(apex_height_m if apex_height_m is not None else pole_stretch)
+            q = _f(apex_height_m if apex_height_m is not None else pole_stretch)  # type: ignore[arg-type]
             name, tab, floor, unit = (
                 ("apex height", br.apex_height_m, 0.0, " m")
                 if apex_height_m is not None

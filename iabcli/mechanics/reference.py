@@ -190,4 +190,4 @@ def foppl_hencky_volume(
     xs, omega = _foppl_hencky_shape(poisson)
     moment = float(integrate.trapezoid(omega * xs, xs))
     scale = (pressure_pa * radius_m / (youngs_modulus_pa * thickness_m)) ** (1.0 / 3.0)
-    return 2.0 * np.pi * radius_m**3 * scale * moment
+    return float(2.0 * np.pi * radius_m**3 * scale * moment)

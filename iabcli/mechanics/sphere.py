@@ -20,7 +20,7 @@ from functools import cached_property
 import numpy as np
 from scipy import integrate, optimize
 
-from .energies import StrainEnergy
+from .energies import ArrayIn, FloatArray, StrainEnergy
 from .errors import InflationDomainError
 
 __all__ = [
@@ -35,7 +35,7 @@ __all__ = [
 _GL_RULES = {n: np.polynomial.legendre.leggauss(n) for n in (16, 64)}
 
 
-def _gauss_rule(half_width):
+def _gauss_rule(half_width: FloatArray | float) -> tuple[FloatArray, FloatArray]:
     # Nearest singularities of the ln-lam integrand sit at Im x = +-2 pi/3 (or further), so a
     # half-width <= 1 gives a Bernstein-ellipse ratio >= 4.4 and 16 nodes reach round-off.
     hmax = float(np.max(np.abs(half_width))) if np.size(half_width) else 0.0
@@ -76,12 +76,12 @@ class SphereState:
         Rise of the outer apex above its rest position, ``b - B`` (m).
     """
 
-    pressure_pa: np.ndarray
-    inner_stretch: np.ndarray
-    outer_stretch: np.ndarray
-    inner_radius_m: np.ndarray
-    outer_radius_m: np.ndarray
-    apex_rise_m: np.ndarray
+    pressure_pa: FloatArray
+    inner_stretch: FloatArray
+    outer_stretch: FloatArray
+    inner_radius_m: FloatArray
+    outer_radius_m: FloatArray
+    apex_rise_m: FloatArray
 
 
 @dataclass(frozen=True)
@@ -100,7 +100,7 @@ class SphereShell:
     inner_radius_m: float
     outer_radius_m: float
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         a, b = self.inner_radius_m, self.outer_radius_m
         if not (math.isfinite(a) and a > 0.0):
             raise InflationDomainError(f"inner radius must be positive (got {a:g} m)")
@@ -114,12 +114,12 @@ class SphereShell:
     def _ratio3(self) -> float:
         return (self.inner_radius_m / self.outer_radius_m) ** 3
 
-    def outer_stretch(self, inner_stretch):
+    def outer_stretch(self, inner_stretch: ArrayIn) -> FloatArray:
         """``lam_b = b/B`` from ``lam_a = a/A`` by incompressibility (eq 31); shape of input."""
         la = np.asarray(inner_stretch, dtype=float)
         return np.cbrt(1.0 + (la**3 - 1.0) * self._ratio3)
 
-    def pressure_pa(self, inner_stretch):
+    def pressure_pa(self, inner_stretch: ArrayIn) -> FloatArray:
         """Inflation pressure (Pa) at inner stretch ``lam_a >= 1``; any shape, vectorised.
 
         Notes
@@ -138,9 +138,10 @@ class SphereShell:
         x = mid[..., None] + half[..., None] * nodes
         lam = np.exp(x)
         f = self.energy.sphere_integrand(lam) * lam
-        return half * (f @ weights)
+        out: FloatArray = half * (f @ weights)
+        return out
 
-    def dpressure_dstretch(self, inner_stretch):
+    def dpressure_dstretch(self, inner_stretch: ArrayIn) -> FloatArray:
         """``dP/dlam_a`` (Pa), exact derivative of the integral (Leibniz rule); vectorised."""
         la = np.asarray(inner_stretch, dtype=float)
         lb = self.outer_stretch(la)
@@ -148,11 +149,13 @@ class SphereShell:
         g = self.energy.sphere_integrand
         return g(la) - g(lb) * dlb
 
-    def apex_rise_m(self, inner_stretch):
+    def apex_rise_m(self, inner_stretch: ArrayIn) -> FloatArray:
         """Outer apex rise ``b - B`` (m) at the given inner stretch."""
         return self.outer_radius_m * (self.outer_stretch(inner_stretch) - 1.0)
 
-    def wall_stress(self, inner_stretch: float, n: int = 51):
+    def wall_stress(
+        self, inner_stretch: float, n: int = 51
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Cauchy stresses through the wall (the corrected eq 26), for one inner stretch.
 
         Parameters
@@ -188,7 +191,7 @@ class SphereShell:
 
     # ----------------------------------------------------------------- limit point and inverse
     @cached_property
-    def _scan(self):
+    def _scan(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         x = np.linspace(0.0, math.log(MAX_INNER_STRETCH), 4001)[1:]
         la = np.exp(x)
         return la, self.pressure_pa(la), self.dpressure_dstretch(la)
@@ -208,7 +211,7 @@ class SphereShell:
         return LimitPoint(float(self.pressure_pa(root)), float(root))
 
     @cached_property
-    def _branch(self):
+    def _branch(self) -> tuple[FloatArray, FloatArray]:
         la, p, _ = self._scan
         lim = self.limit_point
         if lim is not None:
@@ -221,7 +224,7 @@ class SphereShell:
             la, p = la[keep], p[keep]
         return np.concatenate([[1.0], la]), np.concatenate([[0.0], p])
 
-    def inner_stretch(self, pressure_pa):
+    def inner_stretch(self, pressure_pa: ArrayIn) -> FloatArray:
         """Inner stretch on the stable (first, rising) branch for each pressure; vectorised.
 
         Parameters
@@ -285,7 +288,9 @@ class SphereShell:
         lam = flat_lam.reshape(np.shape(lam))
         return np.where(p == 0.0, 1.0, lam)
 
-    def state(self, *, pressure_pa=None, inner_stretch=None) -> SphereState:
+    def state(
+        self, *, pressure_pa: ArrayIn | None = None, inner_stretch: ArrayIn | None = None
+    ) -> SphereState:
         """The inflated state for a pressure or an inner stretch (exactly one; arrays ok)."""
         if (pressure_pa is None) == (inner_stretch is None):
             raise InflationDomainError("give exactly one of pressure_pa, inner_stretch")
@@ -320,10 +325,13 @@ def sphere_pressure_quad(
     val, _ = integrate.quad(
         lambda v: float(energy.sphere_integrand(v)), lb, la, epsabs=0.0, epsrel=1e-12, limit=200
     )
-    return val
+    return float(val)
 
 
-def thin_sphere_pressure_pa(energy: StrainEnergy, thickness_over_radius: float, stretch):
+def thin_sphere_pressure_pa(
+    energy: StrainEnergy, thickness_over_radius: float, stretch: ArrayIn
+) -> FloatArray:
     """Thin-shell limit ``P = (H/R) lam^-2 Ws'(lam)`` (Pa); vectorised over ``stretch``."""
     lam = np.asarray(stretch, dtype=float)
-    return thickness_over_radius * energy.sphere_tension(lam) / lam**2
+    out: FloatArray = thickness_over_radius * energy.sphere_tension(lam) / lam**2
+    return out

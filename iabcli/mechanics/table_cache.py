@@ -113,7 +113,8 @@ class DiskTableStore:
             return  # cannot write the cache: run without it
         try:
             with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, **{k: np.asarray(v, dtype=float) for k, v in arrays.items()})
+                data = {k: np.asarray(v, dtype=float) for k, v in arrays.items()}
+                np.savez(fh, **data)  # type: ignore[arg-type]
                 fh.flush()
                 os.fsync(fh.fileno())
             os.replace(tmp, self.path(key))

@@ -5,7 +5,7 @@ writes it (atomically)."""
 from __future__ import annotations
 
 import io
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -20,7 +20,7 @@ __all__ = ["PLOT_FORMATS", "bench_fit_figure", "figure_bytes", "tensile_fit_figu
 PLOT_FORMATS = (".png", ".pdf", ".svg")
 
 
-def _pyplot():
+def _pyplot() -> Any:
     import matplotlib
 
     matplotlib.use("Agg")
