@@ -5,6 +5,9 @@
    adaptive ``quad`` integral.
 2. 100,000 tabulated actuator force evaluations at random (P, s): one vectorised call vs a
    per-item loop over the same table.
+3. The actuator table of the paper's IAB: loaded from the on-disk cache (a fresh temporary
+   store, :mod:`iabcli.mechanics.table_cache`) vs solved, with the largest difference of the
+   two tables' forces (0 expected: the cache is exact).
 
 Each baseline is timed on a subsample and extrapolated per item. Run:
 ``python benchmarks/bench_mechanics.py``.
@@ -21,9 +24,9 @@ from scipy import optimize
 from iabcli.layout.materials import material_energy
 from iabcli.mechanics.actuator import DEFAULT_RING_C4_PA, tabulated_actuator
 from iabcli.mechanics.sphere import SphereShell, sphere_pressure_quad
+from iabcli.units import PSI_PA as PSI
 
 warnings.filterwarnings("ignore", category=RuntimeWarning)
-PSI = 6894.757293168361
 N = 100_000
 
 
@@ -75,6 +78,27 @@ def bench_actuator(rng):
     return t_build, t_vec, t_loop, err, float(np.mean(f > 0))
 
 
+def bench_table_cache(rng):
+    import tempfile
+
+    from iabcli.mechanics.actuator import TabulatedActuator
+    from iabcli.mechanics.table_cache import DiskTableStore
+
+    e = material_energy("dragon-skin-10")
+    with tempfile.TemporaryDirectory() as tmp:
+        store = DiskTableStore(tmp)
+        t0 = time.perf_counter()
+        solved = TabulatedActuator.build(e, 0.0275, 0.0025, DEFAULT_RING_C4_PA, store=store)
+        t_solve = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        loaded = TabulatedActuator.build(e, 0.0275, 0.0025, DEFAULT_RING_C4_PA, store=store)
+        t_load = time.perf_counter() - t0
+    p = rng.uniform(3.0, 15.0, 10_000) * PSI
+    s = rng.uniform(0.5, 1.1, p.size) * solved.apex_height_m(p)
+    diff = float(np.max(np.abs(solved.normal_force_n(p, s) - loaded.normal_force_n(p, s))))
+    return t_solve, t_load, diff
+
+
 def main() -> None:
     rng = np.random.default_rng(12345)
     t_vec, t_loop, err = bench_sphere(rng)
@@ -88,6 +112,11 @@ def main() -> None:
         f"tabulated actuator, {N} force evaluations ({100 * frac:.0f}% in contact): vectorised "
         f"{t_vec:.3f} s, scalar loop {t_loop:.1f} s (extrapolated from 2000), ratio "
         f"{t_loop / t_vec:.0f}x, max difference {err:.1e} N; table built in {t_build:.1f} s"
+    )
+    t_solve, t_load, diff = bench_table_cache(rng)
+    print(
+        f"actuator table: loaded from the disk cache in {t_load:.3f} s, solved in {t_solve:.2f} s, "
+        f"ratio {t_solve / t_load:.0f}x, max force difference {diff:.1e} N"
     )
 
 

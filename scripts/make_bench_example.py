@@ -20,8 +20,8 @@ import numpy as np
 from iabcli.fileio import atomic_write_text
 from iabcli.mechanics.calibration import BenchData, predict_bench
 from iabcli.mechanics.energies import make_energy
+from iabcli.units import PSI_PA as PSI
 
-PSI = 6894.757293168361
 TRUE_MU_PA = 34767.7
 TRUE_ALPHA = 2.8584
 TRUE_RING_C4_PA = 1.0e6
