@@ -10,7 +10,7 @@ dragon-skin-10:
   density: 1070
   source: >-
     SOROTOKI (B. Caasenbrood, github.com/BJCaasenbrood/SorotokiCode) Dragon Skin 10 Yeoh preset
-    C10 = 0.036, C20 = 2.5e-4, C30 = 2.3e-5 MPa (as given in DESIGN.md); density: Smooth-On
+    C10 = 0.036, C20 = 2.5e-4, C30 = 2.3e-5 MPa (the toolbox's preset values); density: Smooth-On
     Dragon Skin 10 technical bulletin, specific gravity 1.07.
 dragon-skin-10-ogden:
   model: ogden
