@@ -71,7 +71,7 @@ import importlib.util  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from iabcli.layout.tensile import read_tensile_csv  # noqa: E402
-from iabcli.mechanics.calibration import (
+from iabcli.mechanics.calibration import (  # noqa: E402
     UniaxialFit,
     fit_uniaxial,
     uniaxial_nominal_stress_pa,
@@ -242,7 +242,7 @@ def test_uniaxial_stress_matches_closed_forms_and_the_energy_derivative():
         np.testing.assert_allclose(got, ref(p), rtol=1e-10, atol=1e-6)
         # second method: nominal stress = d/dlam of W along the uniaxial path
         h = 1e-6
-        w = lambda x: e.energy(x, x**-0.5, x**-0.5)  # noqa: E731
+        w = lambda x, e=e: e.energy(x, x**-0.5, x**-0.5)  # noqa: E731
         np.testing.assert_allclose(got, (w(lam + h) - w(lam - h)) / (2 * h), rtol=1e-5, atol=1e-3)
 
 

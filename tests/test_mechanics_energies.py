@@ -39,7 +39,9 @@ def test_partials_match_finite_differences(model, params, angle):
     h = np.zeros((3, 3))
     h[0, 0], h[1, 1], h[2, 2], h[0, 1], h[0, 2], h[1, 2] = hess
     h = h + np.triu(h, 1).T
-    num_h = np.array([_num_grad(lambda a, b, c: e.partials(a, b, c)[0][i], x) for i in range(3)])
+    num_h = np.array(
+        [_num_grad(lambda a, b, c, i=i: e.partials(a, b, c)[0][i], x) for i in range(3)]
+    )
     assert np.allclose(h, num_h, rtol=1e-6, atol=1e-3)
 
 
@@ -207,7 +209,7 @@ def test_invalid_sets_are_refused_with_a_clear_message(model, params, message):
 
 def test_uniaxial_mooney_rivlin_fit_of_dragon_skin_is_refused():
     # the tensile-curve MR fit (scripts/fit_materials.py): C10 = 75.7 kPa, C01 = -83.3 kPa
-    with pytest.raises(StrainEnergyError, match="C01 .* < 0"):
+    with pytest.raises(StrainEnergyError, match=r"C01 .* < 0"):
         make_energy("mooney-rivlin", {"c10": 75692.0, "c01": -83281.9})
 
 
