@@ -36,6 +36,7 @@ FILES = {
 
 #: The fits behind the bundled library entries: entry -> (data file, model, max engineering strain).
 BUNDLED_FITS = {
+    "dragon-skin-10": ("dragon-skin-10-medium-tensile.csv", "ogden", 3.0),
     "dragon-skin-10-ogden": ("dragon-skin-10-medium-tensile.csv", "ogden", 3.0),
     "ecoflex-00-30": ("ecoflex-00-30-tensile.csv", "yeoh", 6.0),
 }

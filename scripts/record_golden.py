@@ -40,7 +40,10 @@ _ECOFLEX = "tests/data/materials/ecoflex-00-30-tensile.csv"
 GOLDEN: dict[str, Golden] = {
     # --- mechanics: inflate
     "inflate-sphere-ds10-pressure": Golden(
-        (*_SPHERE, "--material", "dragon-skin-10", "--pressure", "1 psi", "--json")
+        (*_SPHERE, "--material", "dragon-skin-10", "--pressure", "0.5 psi", "--json")
+    ),
+    "inflate-sphere-ds10-sorotoki-pressure": Golden(
+        (*_SPHERE, "--material", "dragon-skin-10-sorotoki", "--pressure", "1 psi", "--json")
     ),
     "inflate-sphere-mooney-stretch": Golden(
         (*_SPHERE, "--c10", "36 kPa", "--c01", "3 kPa", "--inner-stretch", "1.4", "--json")

@@ -98,7 +98,7 @@ def test_sphere_without_limit_reports_null():
         (
             ["--material", "unobtainium", "--pressure", "1 psi"],
             "--material: unknown material 'unobtainium' (expected one of: dragon-skin-10, "
-            "dragon-skin-10-ogden, ecoflex-00-30)",
+            "dragon-skin-10-ogden, dragon-skin-10-sorotoki, ecoflex-00-30)",
         ),
         (
             ["--c10", "36e3", "--pressure", "1 psi", "--inner-stretch", "1.1"],
@@ -241,8 +241,10 @@ def test_bare_numbers_are_si():
 
 
 def test_human_summary_mentions_the_limit_point():
-    r = run([*SPHERE, "--material", "dragon-skin-10", "--pressure", "1 psi"])
+    r = run([*SPHERE, "--material", "dragon-skin-10", "--pressure", "0.5 psi"])
     assert r.exit_code == 0
+    assert "limit point   5.5594 kPa (0.8063 psi)" in r.stdout
+    r = run([*SPHERE, "--material", "dragon-skin-10-sorotoki", "--pressure", "1 psi"])
     assert "limit point   7.9046 kPa (1.146 psi)" in r.stdout
 
 

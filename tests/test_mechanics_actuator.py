@@ -26,7 +26,9 @@ warnings.filterwarnings("ignore", category=RuntimeWarning)
 def energy():
     from iabcli.layout.materials import material_energy
 
-    return material_energy("dragon-skin-10")
+    # the table's accuracy bounds below were established on the SOROTOKI Yeoh set (the default
+    # until the measured-curve Ogden fit replaced it); they test the table, not the material
+    return material_energy("dragon-skin-10-sorotoki")
 
 
 @pytest.fixture(scope="module")

@@ -199,7 +199,7 @@ def test_bundled_library_constants_are_reproduced_by_fit_uniaxial():
 
     script = _script()
     assert script.check_library(DATA) == []
-    assert set(script.BUNDLED_FITS) == {"dragon-skin-10-ogden", "ecoflex-00-30"}
+    assert set(script.BUNDLED_FITS) == {"dragon-skin-10", "dragon-skin-10-ogden", "ecoflex-00-30"}
     for entry, (fname, model, emax) in script.BUNDLED_FITS.items():
         lam, stress = _curve(DATA / fname)
         fit = fit_uniaxial(lam, stress, model, max_stretch=1.0 + emax)

@@ -217,15 +217,24 @@ def test_material_library_entries_are_valid_and_sourced():
     from iabcli.layout.materials import library_material, library_names, material_energy
 
     names = library_names()
-    assert {"dragon-skin-10", "dragon-skin-10-ogden", "ecoflex-00-30"} <= set(names)
+    assert {
+        "dragon-skin-10",
+        "dragon-skin-10-ogden",
+        "dragon-skin-10-sorotoki",
+        "ecoflex-00-30",
+    } <= set(names)
     for name in names:
         m = library_material(name)
         assert m.source and len(m.source) > 40
         assert m.density_kg_m3 == pytest.approx(1070.0)
         assert material_energy(name).shear_modulus_pa > 0
+    # the default is the fit to the measured curve; the former default keeps its own name
     ds = material_energy("dragon-skin-10")
-    assert ds.c1_terms == pytest.approx((36000.0, 250.0, 23.0))
-    assert ds.shear_modulus_pa == pytest.approx(72000.0)
+    assert ds == material_energy("dragon-skin-10-ogden")
+    assert ds.shear_modulus_pa == pytest.approx(0.5 * 34767.7 * 2.8584)
+    old = material_energy("dragon-skin-10-sorotoki")
+    assert old.c1_terms == pytest.approx((36000.0, 250.0, 23.0))
+    assert old.shear_modulus_pa == pytest.approx(72000.0)
     with pytest.raises(Exception, match="unknown material 'nope'"):
         library_material("nope")
 

@@ -31,7 +31,9 @@ def nh():
 def reinforced():
     from iabcli.layout.materials import material_energy
 
-    return ClampedMembrane(material_energy("dragon-skin-10").with_fibre(1.0e6), A, H)
+    # the solver checks below were set up on the SOROTOKI Yeoh set (the default until the
+    # measured-curve Ogden fit replaced it); they test the solvers, not the material
+    return ClampedMembrane(material_energy("dragon-skin-10-sorotoki").with_fibre(1.0e6), A, H)
 
 
 def test_batch_rk4_shooting_matches_adaptive_shooting(nh):
@@ -48,7 +50,7 @@ def test_batch_rk4_shooting_matches_adaptive_shooting(nh):
 def mild():
     from iabcli.layout.materials import material_energy
 
-    return ClampedMembrane(material_energy("dragon-skin-10").with_fibre(2.0e5), A, H)
+    return ClampedMembrane(material_energy("dragon-skin-10-sorotoki").with_fibre(2.0e5), A, H)
 
 
 @pytest.mark.parametrize("which", ["nh", "mild"])
@@ -162,7 +164,7 @@ def test_unreinforced_dragon_skin_disc_runs_away_below_3psi(reinforced):
     # Yeoh's C30 stiffening removes the strict limit point of the flat disc, but the bare disc
     # runs away: its pole stretch goes from ~1.4 at 1.5 psi to ~4 at 3 psi, the ringed one stays
     # near 1.03
-    bare = ClampedMembrane(material_energy("dragon-skin-10"), A, H)
+    bare = ClampedMembrane(material_energy("dragon-skin-10-sorotoki"), A, H)
     lam = bare.free_state(pressure_pa=np.array([1.5, 3.0]) * PSI).pole_stretch
     assert lam[0] < 1.6 and lam[1] > 3.5
     ringed = reinforced.free_state(pressure_pa=np.array([3.0]) * PSI).pole_stretch
