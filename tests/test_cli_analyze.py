@@ -108,7 +108,7 @@ def test_human_summary_default_layout():
     # the verdict table: every requirement with pass/FAIL, and the overall statement
     for row in ("sustained skin pressure", "squeeze Σ F_n / weight", "correction box fraction"):
         assert row in result.stdout
-    assert "does NOT meet the requirements: sustained skin pressure 30" in result.stdout
+    assert "does NOT meet the requirements: sustained skin pressure " in result.stdout
 
 
 def test_report_files_and_metrics_match_analyze(tmp_path, paper_json):

@@ -298,7 +298,7 @@ def operating_point(
     com_m=None,
     cone_margin: float = 0.2,
     min_normal_force_n: float = 0.1,
-    max_iter: int = 60,
+    max_iter: int | None = None,
     ids=None,
     objective: str = HoldObjective.MID_RANGE,
     gravity_wrenches: np.ndarray | None = None,
@@ -328,8 +328,9 @@ def operating_point(
         Required ``ρ``: every contact's cone utilisation ≤ 1 − ρ.
     min_normal_force_n : float
         Every IAB must keep at least this normal force (stay in contact) [N].
-    max_iter : int
-        Sequential-convex iterations at most.
+    max_iter : int, optional
+        Sequential-convex iterations at most (default 60 for the mid-range hold, 150 for the
+        gentlest ones, whose trust region regrows and needs more steps to settle).
     ids : sequence of str, optional
         IAB names for the infeasibility reason (indices otherwise).
     objective : HoldObjective
@@ -347,6 +348,8 @@ def operating_point(
     OperatingPoint
     """
     check_model(model)
+    if max_iter is None:
+        max_iter = 60 if HoldObjective(objective) == HoldObjective.MID_RANGE else 150
     c = np.asarray(points_m, dtype=float)
     n = c.shape[0]
     s = np.asarray(standoff_m, dtype=float)
