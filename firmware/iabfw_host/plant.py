@@ -39,7 +39,7 @@ class Plant:
         max_flow_pa_s: float = 400_000.0,
         noise_pa: float = 20.0,
         seed: int = 0,
-        fill_time_constant_s: float = 0.08,
+        fill_time_constant_s: float = 0.5,  # a solenoid pair with a flow restrictor
     ):
         self.n = channels
         self.p = [0.0] * channels
@@ -48,6 +48,7 @@ class Plant:
         self.exhaust_open = [True] * channels
         self.fill_on = [False] * channels  # solenoid pairs
         self.pair_exhaust_on = [False] * channels
+        self.regulated = [True] * channels  # False: a solenoid pair, no regulator
         self.stuck = [False] * channels
         self.sensor_failed = [False] * channels
         self.leak_tau = [math.inf] * channels
@@ -86,10 +87,11 @@ class Plant:
             u = min(self.u[i], self.supply)
             for _ in range(steps):
                 dp = 0.0
-                reg = (u - p) / self.tau_r
-                reg = max(-self.flow, min(self.flow, reg))
-                if reg < 0 or self.supply_open[i]:
-                    dp += reg
+                if self.regulated[i]:
+                    reg = (u - p) / self.tau_r
+                    reg = max(-self.flow, min(self.flow, reg))
+                    if reg < 0 or self.supply_open[i]:
+                        dp += reg
                 if self.fill_on[i] and self.supply_open[i]:
                     dp += (self.supply - p) / self.tau_f
                 if self.pair_exhaust_on[i]:
@@ -147,6 +149,7 @@ class SimManifold:
 class SimPair:
     def __init__(self, plant: Plant, i: int):
         self.plant, self.i = plant, i
+        plant.regulated[i] = False
 
     def fill(self, on: bool) -> None:
         self.plant.fill_on[self.i] = bool(on) and not self.plant.stuck[self.i]
@@ -162,6 +165,7 @@ def make_hal(plant: Plant, kind: str = "proportional") -> Hal:
         if kind == "proportional":
             chans.append(ProportionalChannel(SimRegulator(plant, i), SimSensor(plant, i), i))
         elif kind == "pair":
+            plant.regulated[i] = False
             chans.append(SolenoidPairChannel(SimPair(plant, i), SimSensor(plant, i), i))
         else:
             raise ValueError(f"unknown channel kind {kind!r} (expected proportional or pair)")
