@@ -11,10 +11,9 @@ Any exception vents and resets (the reset path is the tested one: it vents by ha
 
 import time
 
+import config
 import machine
 import micropython
-
-import config
 from iabfw import FIRMWARE_ID
 from iabfw.board import load_key, make_hal, vent_pins_low
 from iabfw.compat import ticks_add, ticks_diff, ticks_ms

@@ -16,9 +16,9 @@ sys.path.append(str(REPO / "firmware"))
 
 from iabfw import codec as C  # noqa: E402
 from iabfw import controller as ctl_mod  # noqa: E402
+from iabfw.compat import TICKS_MAX, ticks_add  # noqa: E402
 from iabfw.controller import Controller  # noqa: E402
 from iabfw.hal import Hal, ProportionalChannel  # noqa: E402
-from iabfw.compat import TICKS_MAX, ticks_add  # noqa: E402
 
 SPEC = (REPO / "docs" / "rig-protocol.md").read_text()
 VECTORS = SPEC.split("<!-- vectors:begin", 1)[1].split("<!-- vectors:end -->", 1)[0]
@@ -192,7 +192,7 @@ def test_auth_checks_and_effective_limits(rig):
 
 
 def test_bad_auths_are_silent_and_three_forget_the_challenge():
-    c, _, _, events, = make()[:4]
+    c, _, _, events = make()
     link = c.add_link("serial")
     for attempt in range(3):
         c.receive(link, crc_frame(f"0 HELLO 2 {HN}"), attempt)
@@ -332,7 +332,7 @@ def test_link_close_vents_at_once(rig):
 
 
 def test_overpressure_vents_after_50_ms_whatever_the_host_says(rig):
-    c, devs, vents, events, link = rig
+    c, devs, vents, _, link = rig
     ks, _ = handshake(c, link)  # eff_lim_2 = 80 kPa
     c.receive(link, host_mac(ks, "2 SET 1000 1000 80000 1000"), 0)
     devs[2].p = 85001.0  # > 80 kPa + 5 kPa margin
@@ -353,7 +353,7 @@ def test_overpressure_vents_after_50_ms_whatever_the_host_says(rig):
 
 
 def test_failed_sensor_while_active_vents(rig):
-    c, devs, vents, _, link = rig
+    c, devs, _, _, link = rig
     ks, _ = handshake(c, link)
     c.receive(link, host_mac(ks, "2 SET 1000 1000 1000 1000"), 0)
     c.take_output(link)
@@ -366,7 +366,7 @@ def test_failed_sensor_while_active_vents(rig):
 
 
 def test_fewer_host_channels_keep_the_rest_vented():
-    c, devs, vents, _ = make()
+    c, _, vents, _ = make()
     link = c.add_link("serial")
     ks, ack = handshake(c, link, n=2, lims=(50000, 50000))
     assert ack.startswith(b"$1 ACK AUTH iab-sim-2.0 00000000 500 2 50000 50000 20000*")

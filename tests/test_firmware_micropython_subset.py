@@ -17,7 +17,9 @@ REPO = Path(__file__).resolve().parent.parent
 FW = REPO / "firmware"
 sys.path.append(str(FW))
 
-BOARD_FILES = sorted((FW / "iabfw").glob("*.py")) + [FW / n for n in ("config.py", "boot.py", "main.py")]
+BOARD_FILES = sorted((FW / "iabfw").glob("*.py")) + [
+    FW / n for n in ("config.py", "boot.py", "main.py")
+]
 
 # modules MicroPython (rp2, esp32) provides, plus micropython-lib's usb-device-cdc
 ALLOWED_MODULES = {

@@ -1,3 +1,4 @@
+# ruff: noqa: UP031 - %-formatting on purpose: MicroPython ports differ in f-string support
 """Build the HAL from ``config.py`` (``make_hal`` needs MicroPython's ``machine``).
 
 ``check_config`` and ``pin_roles`` are pure and run on the host too: the tests check every
@@ -47,8 +48,8 @@ def pin_roles(cfg):
             use(ch["exhaust"], "ch%d exhaust" % i)
         if cfg.SENSOR == "adc":
             use(ch["adc"], "ch%d adc" % i)
-    for pin in vents:
-        use(pin, "vent " + ",".join([str(i) for i in vents[pin]]))
+    for pin, chans in vents.items():
+        use(pin, "vent " + ",".join([str(i) for i in chans]))
     return roles
 
 
@@ -94,7 +95,7 @@ def check_config(cfg):
 
 def make_hal(cfg):
     """The HAL for ``cfg`` on the board (vented on return: every vent valve open)."""
-    from machine import ADC, I2C, PWM, Pin  # noqa: PLC0415 (MicroPython only)
+    from machine import ADC, I2C, PWM, Pin
 
     errors = check_config(cfg)
     if errors:
@@ -143,7 +144,7 @@ def make_hal(cfg):
 
 def vent_pins_low(cfg):
     """Drive every vent GPIO to its de-energised level at once (``boot.py``: before anything)."""
-    from machine import Pin  # noqa: PLC0415
+    from machine import Pin
 
     board = cfg.PINS[cfg.BOARD]
     for ch in board["channels"]:
@@ -154,7 +155,7 @@ def vent_pins_low(cfg):
 
 def load_key(path):
     """The 32-byte key from ``path`` (64 hex digits + LF), or None if missing or malformed."""
-    import binascii  # noqa: PLC0415
+    import binascii
 
     try:
         with open(path) as f:

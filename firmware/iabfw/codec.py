@@ -129,11 +129,8 @@ def is_decimal(s):
 def _is_field(tok):
     if not 1 <= len(tok) <= MAX_FIELD:
         return False
-    for c in tok:
-        # printable, no space, no '$' (0x24), no '*' (0x2A)
-        if c < 0x21 or c > 0x7E or c == 0x24 or c == 0x2A:
-            return False
-    return True
+    # printable, no space, no '$' (0x24), no '*' (0x2A)
+    return all(0x21 <= c <= 0x7E and c not in (0x24, 0x2A) for c in tok)
 
 
 def parse_seq(tok):

@@ -1,3 +1,4 @@
+# ruff: noqa: UP031 - %-formatting on purpose: MicroPython ports differ in f-string support
 """Rig protocol v2, controller side: handshake, sessions, limits, watchdog and every vent.
 
 Normative text: ``docs/rig-protocol.md`` (section numbers below refer to it). The controller owns
@@ -320,7 +321,12 @@ class Controller:
         s = Session(link, mac, n, eff_lim, eff_rate, body, ticks_add(now, self.watchdog_ms))
         self.session = s
         self.hal.vent()  # IDLE: every channel vented
-        words = [b"1 ACK AUTH", self.firmware, self.boot_id.encode(), str(self.watchdog_ms).encode()]
+        words = [
+            b"1 ACK AUTH",
+            self.firmware,
+            self.boot_id.encode(),
+            str(self.watchdog_ms).encode(),
+        ]
         words.append(str(n).encode())
         for v in eff_lim:
             words.append(str(v).encode())
@@ -355,7 +361,7 @@ class Controller:
         executed = True
         if verb == b"SET":
             text, executed = self._set(s, f, now)
-        elif verb == b"READ" or verb == b"HEARTBEAT":
+        elif verb in (b"READ", b"HEARTBEAT"):
             if f:
                 text, executed = "NAK " + verb.decode() + " ARGS", False
             else:
@@ -402,7 +408,7 @@ class Controller:
             if m is None:
                 words.append("NAN")
             else:
-                words.append(str(max(-MAX_PRESSURE, min(MAX_PRESSURE, int(round(m))))))
+                words.append(str(max(-MAX_PRESSURE, min(MAX_PRESSURE, round(m)))))
         return " ".join(words)
 
     # -- control cycle -----------------------------------------------------------------------
@@ -418,8 +424,7 @@ class Controller:
     def step(self, now):
         """One control cycle: sample, watchdog, sensor and over-pressure guards, drive outputs."""
         dt = ticks_diff(now, self._last)
-        if dt < 0:
-            dt = 0
+        dt = max(dt, 0)
         self._last = now
         self.uptime_ms = (self.uptime_ms + dt) & 0xFFFFFFFF
         meas = self.hal.read()
@@ -433,9 +438,13 @@ class Controller:
             ch = link.challenge
             if ch is not None and not self._fresh(ch, now):
                 link.challenge = None
-            if link.closable and s is None and link.opened is not None:
-                if ticks_diff(now, link.opened) >= self.auth_timeout_ms:
-                    link.close_requested = True  # unauthenticated too long (§5 of the design)
+            if (
+                link.closable
+                and s is None
+                and link.opened is not None
+                and ticks_diff(now, link.opened) >= self.auth_timeout_ms
+            ):
+                link.close_requested = True  # unauthenticated for too long
         if s is not None and s.state == ACTIVE:
             for i in range(s.n):
                 if meas[i] is None:

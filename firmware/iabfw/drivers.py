@@ -195,7 +195,7 @@ class AbpI2cSensor:
     def convert(self, raw):
         status = raw[0] >> 6
         counts = ((raw[0] & 0x3F) << 8) | raw[1]
-        if status == 3 or status == 1:
+        if status in (1, 3):
             return None
         if status == 2:
             self._stale += 1

@@ -1,3 +1,4 @@
+# ruff: noqa: UP031 - %-formatting on purpose: MicroPython ports differ in f-string support
 """Links to the host on the board: a UART, or a second USB CDC interface (MicroPython only).
 
 Each link has ``name``, ``read()`` (available bytes or b""), ``write(data)`` (non-blocking: what
@@ -9,7 +10,7 @@ cannot (a UART).
 
 class UartLink:
     def __init__(self, spec):
-        from machine import UART, Pin  # noqa: PLC0415
+        from machine import UART, Pin
 
         self.name = "uart%d" % spec["id"]
         self.uart = UART(
@@ -35,8 +36,8 @@ class CdcLink:
     """A dedicated USB CDC port (micropython-lib ``usb-device-cdc``) next to the REPL's."""
 
     def __init__(self):
-        import usb.device  # noqa: PLC0415
-        from usb.device.cdc import CDCInterface  # noqa: PLC0415
+        import usb.device
+        from usb.device.cdc import CDCInterface
 
         self.name = "usbcdc"
         self.cdc = CDCInterface()

@@ -74,7 +74,9 @@ def parse_fault(text: str) -> Fault:
         if after < 1:
             raise ValueError
     except ValueError:
-        raise ValueError(f"bad frame count in fault {text!r} (expected an integer N >= 1)") from None
+        raise ValueError(
+            f"bad frame count in fault {text!r} (expected an integer N >= 1)"
+        ) from None
     fault = Fault(kind, after)
     if len(parts) == 3:
         try:
