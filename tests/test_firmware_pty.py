@@ -268,8 +268,8 @@ def test_failed_sensor_vents_with_reason_sensor():
         rig.stop()
 
 
-def test_runaway_regulator_is_caught_by_the_rig_side_over_pressure_vent():
-    rig = rig_with("runaway:8:0", noise_pa=0.0)
+def test_surging_regulator_is_caught_by_the_rig_side_over_pressure_vent():
+    rig = rig_with("surge:8:0", noise_pa=0.0)
     host = Host(rig.path)
     try:
         host.handshake(lims=(40000, 40000, 40000))
@@ -337,6 +337,22 @@ def test_garbage_is_bounded_and_the_line_resynchronises():
         host.ser.write(b"\n")  # the LF ends the discarded line
         assert host.command("HEARTBEAT")[1] == "ACK"
         assert rig.link.lines.pending == 0 and rig.ctl.session.state == "IDLE"
+    finally:
+        host.close()
+        rig.stop()
+
+
+@pytest.mark.parametrize("attack", ["stranger:10", "replay:10"])
+def test_injected_stranger_and_replay_execute_nothing(attack):
+    rig = rig_with(attack, watchdog_ms=2000)
+    host = Host(rig.path)
+    try:
+        host.handshake()
+        hold(host, (20000, 20000, 20000), 0.4)
+        assert ("fault", attack.split(":")[0]) in [(e.kind, e.reason) for e in rig.events]
+        assert rig.ctl.session is not None and rig.ctl.state() == ("ACTIVE", "NONE")
+        assert max(rig.plant.u) <= 20000 and rig.ctl.discarded >= 5
+        assert host.command("READ")[1] == "ACK"
     finally:
         host.close()
         rig.stop()

@@ -16,8 +16,12 @@ Faults (``KIND:N[:ARG]``, triggered by the N-th frame that passes the firmware's
 ``crc:N[:COUNT]`` corrupt the check of COUNT replies (all if omitted); ``stall:N[:SECONDS]`` the
 interpreter hangs: outputs stay as they were until the simulated ``machine.WDT`` resets the board
 (``wdt_ms``), which vents; ``reboot`` reset now; ``stuck:N[:CH]`` a regulator freezes;
-``sensor:N[:CH]`` a sensor fails; ``runaway:N[:CH]`` a regulator drives full supply pressure
-whatever it is told (the rig-side over-pressure vent must catch it).
+``sensor:N[:CH]`` a sensor fails; ``surge:N[:CH]`` a regulator fails open and drives full supply
+pressure whatever it is told (the rig-side over-pressure vent must catch it); ``stranger`` a
+second process opens the same line and sends, without the key, guessed MACs, CRC-only and v1
+commands and an AUTH without a challenge; ``replay`` it re-sends the host's earlier frames. (A
+stranger's HELLO on a serial line is indistinguishable from the host restarting: it vents,
+reason NEWSESSION; ``tests/test_firmware_pty.py`` covers that case.)
 """
 
 from __future__ import annotations
@@ -39,9 +43,9 @@ from iabfw.controller import Controller
 
 from .plant import Plant, make_hal
 
-FAULT_KINDS = ("drop", "crc", "stall", "reboot", "stuck", "sensor", "runaway")
+FAULT_KINDS = ("drop", "crc", "stall", "reboot", "stuck", "sensor", "surge", "stranger", "replay")
 _ARG = {"crc": "COUNT", "stall": "SECONDS", "stuck": "CHANNEL", "sensor": "CHANNEL"}
-_ARG["runaway"] = "CHANNEL"
+_ARG["surge"] = "CHANNEL"
 
 
 @dataclass(frozen=True)
@@ -129,7 +133,7 @@ class PtyRigConfig:
         if not 1 <= self.channels <= 32:
             raise ValueError(f"channels must be 1..32 (got {self.channels})")
         for f in self.faults:
-            if f.kind in ("stuck", "sensor", "runaway") and f.channel >= self.channels:
+            if f.kind in ("stuck", "sensor", "surge") and f.channel >= self.channels:
                 raise ValueError(
                     f"fault {f.describe()}: channel {f.channel} outside 0..{self.channels - 1}"
                 )
@@ -302,9 +306,35 @@ class PtyRig:
                 self.plant.stuck[f.channel] = True
             elif f.kind == "sensor":
                 self.plant.sensor_failed[f.channel] = True
-            elif f.kind == "runaway":
+            elif f.kind == "surge":
                 self.plant.u[f.channel] = self.plant.supply
                 self.plant.stuck[f.channel] = True
+            elif f.kind in ("stranger", "replay"):
+                self._attack(f.kind)
+
+    def _attack(self, kind: str) -> None:
+        """Another process on the same line, without the key: nothing it sends may execute."""
+        if kind == "replay":
+            old = list(self.received)[:-1]  # MAC'd commands only (a HELLO would vent, see above)
+            frames = [ln for ln in old if b" AUTH " not in ln and b" HELLO " not in ln][:8]
+            junk = b"".join(b"\n" + ln + b"\n" for ln in frames)
+        else:
+            n = self.config.channels
+            sets = " ".join(["99999"] * n)
+            junk = b"".join(
+                [
+                    b"\n$999 SET " + sets.encode() + b"*" + b"0" * 32 + b"\n",
+                    b"\n$1000 VENT*" + b"F" * 32 + b"\n",
+                    b"\n$5 READ*FADB\n",
+                    b"\n$0 HELLO 1 1A2B3C4D*33B2\n",
+                    b"\n$1 AUTH 1 1000 1000 " + b"0" * 64 + b"*0000\n",
+                ]
+            )
+        fd = os.open(self.path, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+        try:
+            os.write(fd, junk)
+        finally:
+            os.close(fd)  # the host still holds the line open: no hang-up
 
     def serve_forever(self) -> None:
         cfg = self.config
