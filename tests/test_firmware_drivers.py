@@ -238,3 +238,13 @@ def test_key_loading(tmp_path):
     (tmp_path / "bad").write_text("zz" * 32)
     assert board.load_key(str(tmp_path / "bad")) is None
     assert board.load_key(str(tmp_path / "missing")) is None
+
+
+def test_pin_table_in_the_docs_is_generated_from_the_config():
+    spec = importlib.util.spec_from_file_location(
+        "fw_figures", REPO / "scripts" / "make_firmware_figures.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    doc = (REPO / "docs" / "firmware.md").read_text()
+    assert mod.render(doc, load_config()) == doc
