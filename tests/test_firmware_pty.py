@@ -3,6 +3,7 @@ driven through pyserial by a minimal host written here from the spec (``hmac``/`
 the fault matrix as the firmware sees it (link loss, host SIGKILL, stranger, over-limit SET,
 stuck valve, failed sensor, runaway regulator, hung interpreter, silence, garbage)."""
 
+import contextlib
 import hashlib
 import hmac
 import os
@@ -370,3 +371,40 @@ def test_fault_syntax():
             parse_fault(bad)
     with pytest.raises(ValueError, match=r"channel 5 outside 0\.\.2"):
         PtyRigConfig(channels=3, faults=(parse_fault("sensor:1:5"),))
+
+
+# ---------------------------------------------------------------------------------------------
+# The same checks against a real board (skipped unless IAB_FIRMWARE_DEVICE names its protocol
+# port; see docs/firmware.md). They use only low pressures and end vented.
+
+
+@pytest.fixture
+def board():
+    device = os.environ.get("IAB_FIRMWARE_DEVICE")
+    if not device:
+        pytest.skip("no board: set IAB_FIRMWARE_DEVICE=/dev/ttyACM1 (docs/firmware.md)")
+    key = bytes.fromhex(os.environ.get("IAB_FIRMWARE_KEY", KEY.hex()))
+    host = Host(device, key=key)
+    yield host
+    with contextlib.suppress(Exception):
+        host.command("VENT")
+    host.close()
+
+
+def test_board_session_limits_and_vent(board):
+    ack = board.handshake(n=1, lims=(5000,), rate=20000)
+    assert ack is not None, "no ACK AUTH: wrong key, or not the protocol port"
+    assert board.command("SET 5001")[1:] == ["NAK", "SET", "RANGE", "0"]
+    hold(board, (3000,), 1.0)
+    _, _, m = status(board.command("READ"))
+    assert abs(m[0] - 3000) < 1000
+    assert status(board.command("VENT"))[:2] == ("VENTED", "HOST")
+    assert wait_for(lambda: status(board.command("READ"))[2][0] < 500, 2.0)
+
+
+def test_board_silence_fires_the_watchdog(board):
+    ack = board.handshake(n=1, lims=(5000,), rate=20000)
+    watchdog_s = int(ack[5]) / 1000
+    board.command("SET 2000")
+    time.sleep(watchdog_s + 0.1)
+    assert board.command("READ") is None  # the session ended vented; K_s forgotten
