@@ -36,6 +36,7 @@ import tty
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 
 from iabfw import FIRMWARE_ID
 from iabfw.compat import ticks_ms
@@ -108,9 +109,16 @@ class RigEvent:
     kind: str  # vent | session | auth | fault | link | boot | stopped
     reason: str = ""
     detail: str = ""
+    wall: float = field(default_factory=time.time)
 
     def text(self) -> str:
         return " ".join(x for x in (self.kind, self.reason, self.detail) if x)
+
+
+def format_event(e: RigEvent) -> str:
+    """``[2026-12-12T04:05:06.123456Z] vent LINK ...``, as ``iab rig serve`` logs its events."""
+    stamp = datetime.fromtimestamp(e.wall, UTC).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+    return f"[{stamp}] {e.text()}"
 
 
 @dataclass
@@ -403,3 +411,72 @@ class PtyRig:
             return False
         time.sleep(max(0.0, length))
         return True
+
+
+@dataclass(frozen=True)
+class ServeInfo:
+    """What :func:`serve` reports before serving: the device path first."""
+
+    path: str
+    channels: int
+    limit_pa: int
+    watchdog_ms: int
+    wdt_ms: int
+    faults: tuple[str, ...]
+    key_file: str
+    key_created: bool
+
+    def as_record(self) -> dict:
+        return {
+            "device": self.path,
+            "channels": self.channels,
+            "limit_pa": self.limit_pa,
+            "watchdog_ms": self.watchdog_ms,
+            "wdt_ms": self.wdt_ms,
+            "faults": list(self.faults),
+            "key_file": self.key_file,
+            "key_created": self.key_created,
+        }
+
+
+def serve(
+    config: PtyRigConfig,
+    key_path: os.PathLike[str] | str | None,
+    *,
+    on_ready: Callable[[ServeInfo], None],
+    on_event: Callable[[RigEvent], None],
+    stop: threading.Event,
+) -> None:
+    """The ``iab rig serve --firmware`` workflow: the key (created 0600 if missing, shared with
+    ``iab run-schedule``), the firmware on a fresh pty, serve until ``stop``.
+
+    Raises
+    ------
+    iabcli.rig.keyfile.KeyFileError
+        If the key file cannot be read or created.
+    """
+    from pathlib import Path
+
+    from iabcli.rig.keyfile import create_key, default_key_path
+
+    path = Path(key_path) if key_path is not None else default_key_path()
+    key, created = create_key(path)
+    rig = PtyRig(key, config, on_event=on_event)
+    on_ready(
+        ServeInfo(
+            rig.path,
+            config.channels,
+            config.limit_pa,
+            config.watchdog_ms,
+            config.wdt_ms or config.watchdog_ms,
+            tuple(f.describe() for f in config.faults),
+            str(path),
+            created,
+        )
+    )
+    rig.start()
+    try:
+        while not stop.wait(0.2):
+            pass
+    finally:
+        rig.stop()
