@@ -151,7 +151,7 @@ class Controller:
         self.frames_ok = 0  # frames that passed grammar and check (fault-injection trigger)
         self.discarded = 0
         self.vents = 0
-        self.trace = None  # a list-like to record every verified frame (host tests)
+        self.on_frame = None  # called with each verified line before it acts (host tests)
         self._vent_all(now, BOOT, "boot")
 
     # -- links -------------------------------------------------------------------------------
@@ -236,8 +236,8 @@ class Controller:
             self._discard(link)
             return
         self.frames_ok += 1
-        if self.trace is not None:
-            self.trace.append(line)
+        if self.on_frame is not None:
+            self.on_frame(line)
         if verb == b"HELLO":
             self._on_hello(link, body, tokens, now)
         elif verb == b"AUTH":
@@ -402,6 +402,7 @@ class Controller:
 
     def _status(self, verb, state, reason):
         s = self.session
+        self.meas = self.hal.read()  # fresh: the host's readback check sees the sensors now
         words = ["ACK", verb, str(self.uptime_ms & 0xFFFFFFFF), state, reason, str(s.n)]
         for i in range(s.n):
             m = self.meas[i]

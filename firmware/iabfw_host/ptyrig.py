@@ -203,9 +203,14 @@ class PtyRig:
             firmware=FIRMWARE_ID + "-pty",
             log=self._log,
         )
-        self.ctl.trace = self.received
+        self.ctl.on_frame = self._on_frame
         self.link = self.ctl.add_link(self.path)
         self._base_frames = self._frames_total
+
+    def _on_frame(self, line: bytes) -> None:
+        # a fault takes effect before the frame that triggers it acts, as in iab rig serve
+        self.received.append(line)
+        self._trigger(time.monotonic())
 
     def _log(self, _now_ms: int, kind: str, reason: str = "", detail: str = "") -> None:
         self._event(RigEvent(time.monotonic(), kind, reason, detail))
@@ -372,7 +377,6 @@ class PtyRig:
                     self.plant.advance(time.monotonic())
                     if data and not self._cut:
                         self.ctl.receive(self.link, data, tick)
-                        self._trigger(time.monotonic())
                     if self.link_up and (hup or data is None):
                         self.link_up = False
                         self._event(RigEvent(time.monotonic(), "link", "DOWN", "host closed"))

@@ -71,6 +71,9 @@ SeedO = Annotated[int, _O("--seed", help="seed of the sensor noise")]
 KeyO = Annotated[Path | None, _O("--key-file", help=KEY_HELP + "; created 0600 if missing")]
 FaultO = Annotated[list[str], _O("--fault", help=FAULT_HELP)]
 JsonO = Annotated[bool, _O("--json", help="print the URL as JSON")]
+FirmwareO = Annotated[
+    bool, _O("--firmware", help="serve the reference firmware (firmware/) on a pty instead")
+]
 
 
 def _announce(info: Any, cfg: Any, json_out: bool) -> None:
@@ -100,9 +103,16 @@ def serve(
     key_file: KeyO = None,
     fault: FaultO = [],  # noqa: B006 - typer's option default, never mutated
     json_out: JsonO = False,
+    firmware: FirmwareO = False,
 ) -> None:
     """Serve a simulated valve rig on TCP. Prints its URL (socket://HOST:PORT) on stdout, then
-    logs links, sessions, vents (cause, UTC time) and faults on stderr until Ctrl-C or SIGTERM."""
+    logs links, sessions, vents (cause, UTC time) and faults on stderr until Ctrl-C or SIGTERM.
+    With --firmware: the reference firmware's own code on a pty; prints /dev/pts/N."""
+    if firmware:
+        from .rig_firmware import serve_firmware
+
+        args = (channels, limit, watchdog, time_constant, noise, seed, key_file, fault, json_out)
+        return serve_firmware(host, port, *args)
     from ..rig.simrig import SimRigConfig, format_event
     from ..rig.simrig import serve as serve_rig
 

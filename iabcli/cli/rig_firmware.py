@@ -1,0 +1,152 @@
+"""``iab rig serve --firmware`` (the reference firmware behind a pty) and ``iab rig probe URL``.
+
+Thin shells: the work is :func:`iabfw_host.ptyrig.serve` (the firmware's own controller from
+``firmware/``, on a simulated plant) and :func:`iabcli.rig.probe.probe_rig`.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import threading
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from ..errors import InputError, RuntimeFault
+from ._app import print_json
+from .rig import KEY_HELP, _q, _stderr, rig_app
+
+FIRMWARE_DIR = Path(__file__).resolve().parents[2] / "firmware"
+
+
+def firmware_host() -> Any:
+    """The host side of ``firmware/`` (``iabfw_host.ptyrig``), importable from a source tree."""
+    if not (FIRMWARE_DIR / "iabfw_host" / "ptyrig.py").is_file():
+        raise RuntimeFault(
+            f"the firmware sources are not at {FIRMWARE_DIR} (--firmware needs a source checkout)"
+        )
+    if str(FIRMWARE_DIR) not in sys.path:
+        sys.path.append(str(FIRMWARE_DIR))  # appended: it never shadows an installed module
+    from iabfw_host import ptyrig
+
+    return ptyrig
+
+
+def serve_firmware(
+    host: str,
+    port: int,
+    channels: int,
+    limit: str,
+    watchdog: str,
+    time_constant: str,
+    noise: str,
+    seed: int,
+    key_file: Path | None,
+    faults: list[str],
+    json_out: bool,
+) -> None:
+    """``iab rig serve --firmware``: the device path on stdout, then events on stderr."""
+    if host != "127.0.0.1" or port != 0:
+        raise InputError("--firmware serves on a pty, not on TCP", key="--host/--port")
+    ptyrig = firmware_host()
+    try:
+        cfg = ptyrig.PtyRigConfig(
+            channels=channels,
+            limit_pa=round(_q(limit, "pressure", "--limit")),
+            watchdog_ms=round(1000 * _q(watchdog, "time", "--watchdog")),
+            time_constant_s=_q(time_constant, "time", "--time-constant"),
+            noise_pa=_q(noise, "pressure", "--noise", positive=False),
+            seed=seed,
+            faults=tuple(ptyrig.parse_fault(f) for f in faults),
+        )
+    except ValueError as exc:
+        key = "--channels" if "channels must" in str(exc) else "--fault"
+        raise InputError(str(exc), key=key) from None
+
+    def ready(info: Any) -> None:
+        print_json(info.as_record()) if json_out else print(info.path, flush=True)
+        sys.stdout.flush()
+        _stderr(
+            f"reference firmware on {info.path}: {cfg.channels} channels, limit "
+            f"{cfg.limit_pa / 1000:g} kPa, watchdog {cfg.watchdog_ms} ms, machine.WDT "
+            f"{info.wdt_ms} ms, key {'created' if info.key_created else 'loaded'} "
+            f"({info.key_file}), faults: {', '.join(info.faults) or 'none'}"
+        )
+
+    done = threading.Event()
+    old = {s: signal.signal(s, lambda *_: done.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        ptyrig.serve(
+            cfg,
+            key_file,
+            on_ready=ready,
+            on_event=lambda e: _stderr(ptyrig.format_event(e)),
+            stop=done,
+        )
+    except InputError as exc:
+        raise exc.located(key="--key-file") from None
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+    _stderr("stopped")
+
+
+_O = typer.Option
+UrlA = Annotated[str, typer.Argument(help="pyserial URL: /dev/ttyACM1, /dev/pts/N, socket://...")]
+ChannelsO = Annotated[
+    int, _O("--channels", min=1, max=32, help="channels to authenticate for (the rig never says)")
+]
+KeyO = Annotated[Path | None, _O("--key-file", help=KEY_HELP)]
+ReadsO = Annotated[int, _O("--reads", min=1, help="READs before the vent (round-trip times)")]
+VentO = Annotated[str, _O("--vent-threshold", help="a reading at or below this counts as vented")]
+BaudO = Annotated[int, _O("--baudrate", help="for serial devices")]
+JsonO = Annotated[bool, _O("--json", help="the result as JSON")]
+
+
+def _kpa(values: tuple[float, ...]) -> str:
+    return " ".join("NAN" if math.isnan(v) else f"{v / 1000:.2f}" for v in values)
+
+
+@rig_app.command("probe")
+def probe(
+    url: UrlA,
+    channels: ChannelsO = 8,
+    key_file: KeyO = None,
+    reads: ReadsO = 5,
+    vent_threshold: VentO = "1 kPa",
+    baudrate: BaudO = 115200,
+    json_out: JsonO = False,
+) -> None:
+    """Connect to a rig, authenticate, print its identity, channels, limits and measured
+    pressures, then vent it and confirm (for a lab's first bring-up; never sends a SET)."""
+    from ..errors import RigError
+    from ..rig.keyfile import load_key
+    from ..rig.probe import probe_rig
+
+    threshold = _q(vent_threshold, "pressure", "--vent-threshold", positive=False)
+    try:
+        key = load_key(key_file)
+    except InputError as exc:
+        raise exc.located(key="--key-file") from None
+    try:
+        res = probe_rig(
+            url, key, channels, reads=reads, vent_threshold_pa=threshold, baudrate=baudrate
+        )
+    except RigError as exc:
+        raise RuntimeFault(f"probe of {url} failed: {exc}") from None
+    if json_out:
+        print_json(res.as_record())
+        return
+    rtt = sorted(res.rtt_ms)[len(res.rtt_ms) // 2]
+    print(f"rig: {res.firmware}, boot {res.boot_id}, at {url}")
+    print(
+        f"channels: {res.channels}; watchdog {res.watchdog_ms} ms; rate limit {res.rate_pa_s} Pa/s"
+    )
+    print(f"limits (kPa): {_kpa(tuple(float(x) for x in res.limits_pa))}")
+    print(f"measured (kPa): {_kpa(res.measured_pa)}; state {res.state} {res.reason}")
+    print(f"round trip: median {rtt:.2f} ms over {len(res.rtt_ms)} READs")
+    verdict = "vent confirmed" if res.vent_confirmed else "VENT acknowledged, vent NOT confirmed"
+    print(f"vented: {res.vent_state} {res.vent_reason}; {_kpa(res.vented_pa)} kPa; {verdict}")
