@@ -17,6 +17,10 @@ p50 / p99 / max) and inter-frame interval error (|interval - dt|: p99). Plus the
 same run. Target: p99 jitter <= 2 ms at 100 Hz.
 
     python benchmarks/bench_rig.py [--duration 60] [--rate 100] [--layout mechanisms/paper-8iab.yaml] [--realtime]
+                                   [--rig pty]
+
+``--rig pty`` runs the same measurements against ``iab rig serve --firmware``: the reference
+firmware's own controller behind a pseudo-terminal, driven through pyserial as a board would be.
 """
 
 from __future__ import annotations
@@ -47,15 +51,15 @@ KEY: bytes = b""
 RIG_CMD = (sys.executable, "-m", "iabcli", "rig", "serve", "--watchdog", "500 ms")
 
 
-def start_rig(key_file: Path) -> tuple[subprocess.Popen, str]:
+def start_rig(key_file: Path, firmware: bool = False) -> tuple[subprocess.Popen, str]:
     proc = subprocess.Popen(
-        [*RIG_CMD, "--key-file", str(key_file)],
+        [*RIG_CMD, *(["--firmware"] if firmware else []), "--key-file", str(key_file)],
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         cwd=REPO,
     )
     url = proc.stdout.readline().decode().strip()
-    if not url.startswith("socket://"):
+    if not url.startswith("/dev/" if firmware else "socket://"):
         proc.kill()
         raise SystemExit(f"rig serve did not print a URL (got {url!r})")
     return proc, url
@@ -193,6 +197,12 @@ def main() -> None:
         action="store_true",
         help="also run ours at SCHED_FIFO priority (needs privilege)",
     )
+    ap.add_argument(
+        "--rig",
+        choices=("serve", "pty"),
+        default="serve",
+        help="serve: iab rig serve on TCP; pty: the reference firmware on a pty",
+    )
     args = ap.parse_args()
     RATE = args.rate
     loaded = load_layout(args.layout)
@@ -201,7 +211,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         KEY, _ = create_key(Path(tmp) / "rig.key")
         sched = make_schedule(loaded, args.duration, args.rate, Path(tmp))
-        proc, url = start_rig(Path(tmp) / "rig.key")
+        proc, url = start_rig(Path(tmp) / "rig.key", firmware=args.rig == "pty")
         try:
             cap = capacity(url, loaded)
             ours = run_ours(url, loaded, sched, Path(tmp) / "run.jsonl")
@@ -219,7 +229,11 @@ def main() -> None:
             proc.wait(timeout=10)
     print(
         f"schedule: {len(sched.t_s)} rows x {len(sched.ids)} IABs at {args.rate:g} Hz over {args.duration:g} s; "
-        f"rig: iab rig serve over {url.split('//')[0]}// loopback"
+        + (
+            f"rig: iab rig serve --firmware (the firmware's controller) on the pty {url}"
+            if args.rig == "pty"
+            else f"rig: iab rig serve over {url.split('//')[0]}// loopback"
+        )
     )
     print(f"link capacity (unpaced authenticated SET round trips): {cap:,.0f} frames/s")
     print(
