@@ -329,7 +329,7 @@ def bench_block(seconds: float) -> str:
         run = subprocess.run(cmd, capture_output=True, text=True, check=True, cwd=REPO)
         out += [f"$ python benchmarks/bench_rig.py --rig {rig} --duration {seconds:g}"]
         out += [f"# load average before the run: {load:.2f} on {os.cpu_count()} CPUs"]
-        out += run.stdout.strip().splitlines() + [""]
+        out += [*run.stdout.strip().splitlines(), ""]
     head = (
         f"Measured on {platform.machine()} Linux, Python {platform.python_version()}, "
         "the two runs one after the other on the same machine (a shared machine: the load "
