@@ -44,10 +44,10 @@ def test_probe_over_the_firmware_pty(key):
         lines = r.stdout.splitlines()
         assert lines[0] == f"rig: iab-fw-1.0-pty, boot {rig.ctl.boot_id}, at {rig.path}"
         assert lines[1] == "channels: 4; watchdog 500 ms; rate limit 150000 Pa/s"
-        assert lines[2] == "limits (kPa): 90.00 90.00 90.00 90.00"  # the rig's own
-        assert lines[3] == "measured (kPa): 0.00 0.00 0.00 0.00; state IDLE NONE"
+        assert lines[2] == "limits (Pa): 90000 90000 90000 90000"  # the rig's own
+        assert lines[3] == "measured (Pa): 0 0 0 0; state IDLE NONE"
         assert lines[4].startswith("round trip: median ") and lines[4].endswith(" over 5 READs")
-        assert lines[5] == "vented: VENTED HOST; 0.00 0.00 0.00 0.00 kPa; vent confirmed"
+        assert lines[5] == "vented: VENTED HOST; 0 0 0 0 Pa; vent confirmed"
         events = [(e.kind, e.reason) for e in rig.events]
         assert ("session", "AUTH") in events and ("vent", "HOST") in events
         assert max(rig.plant.u) == 0  # never a SET

@@ -106,8 +106,8 @@ BaudO = Annotated[int, _O("--baudrate", help="for serial devices")]
 JsonO = Annotated[bool, _O("--json", help="the result as JSON")]
 
 
-def _kpa(values: tuple[float, ...]) -> str:
-    return " ".join("NAN" if math.isnan(v) else f"{v / 1000:.2f}" for v in values)
+def _pa(values: tuple[float, ...]) -> str:
+    return " ".join("NAN" if math.isnan(v) else str(round(v)) for v in values)
 
 
 @rig_app.command("probe")
@@ -145,8 +145,8 @@ def probe(
     print(
         f"channels: {res.channels}; watchdog {res.watchdog_ms} ms; rate limit {res.rate_pa_s} Pa/s"
     )
-    print(f"limits (kPa): {_kpa(tuple(float(x) for x in res.limits_pa))}")
-    print(f"measured (kPa): {_kpa(res.measured_pa)}; state {res.state} {res.reason}")
+    print(f"limits (Pa): {_pa(tuple(float(x) for x in res.limits_pa))}")
+    print(f"measured (Pa): {_pa(res.measured_pa)}; state {res.state} {res.reason}")
     print(f"round trip: median {rtt:.2f} ms over {len(res.rtt_ms)} READs")
     verdict = "vent confirmed" if res.vent_confirmed else "VENT acknowledged, vent NOT confirmed"
-    print(f"vented: {res.vent_state} {res.vent_reason}; {_kpa(res.vented_pa)} kPa; {verdict}")
+    print(f"vented: {res.vent_state} {res.vent_reason}; {_pa(res.vented_pa)} Pa; {verdict}")
