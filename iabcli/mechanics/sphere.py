@@ -21,6 +21,7 @@ import numpy as np
 from scipy import integrate, optimize
 
 from .energies import StrainEnergy
+from .errors import InflationDomainError
 
 __all__ = [
     "InflationDomainError",
@@ -43,10 +44,6 @@ def _gauss_rule(half_width):
 
 #: Largest inner stretch the sphere model considers (beyond it any elastomer has ruptured).
 MAX_INNER_STRETCH = 100.0
-
-
-class InflationDomainError(ValueError):
-    """A request outside the model's domain (above the limit point, stretch < 1, ...)."""
 
 
 @dataclass(frozen=True)
@@ -291,7 +288,7 @@ class SphereShell:
     def state(self, *, pressure_pa=None, inner_stretch=None) -> SphereState:
         """The inflated state for a pressure or an inner stretch (exactly one; arrays ok)."""
         if (pressure_pa is None) == (inner_stretch is None):
-            raise ValueError("give exactly one of pressure_pa, inner_stretch")
+            raise InflationDomainError("give exactly one of pressure_pa, inner_stretch")
         if inner_stretch is not None:
             la = np.asarray(inner_stretch, dtype=float)
             if not np.all(np.isfinite(la)) or np.any(la < 1.0):
