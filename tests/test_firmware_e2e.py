@@ -214,3 +214,20 @@ def test_rig_serve_firmware_process(files, fault):
     expect = "vent SENSOR" if fault else "vent HOST"
     assert any(v.startswith(expect) for v in vents), events
     assert proc.returncode == 0 and lines[-1] == "stopped"
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["--port", "5"], "--host/--port: --firmware serves on a pty, not on TCP"),
+        (["--host", "0.0.0.0"], "--host/--port: --firmware serves on a pty, not on TCP"),
+        (["--fault", "melt:1"], "--fault: unknown fault 'melt' (expected one of drop, crc, "
+         "stall, reboot, stuck, sensor, surge, stranger, replay)"),
+        (["--fault", "sensor:1:9"], "--fault: fault sensor:1:9: channel 9 outside 0..7"),
+        (["--channels", "40"], "--channels: channels must be 1..32 (got 40)"),
+        (["--watchdog", "0 ms"], "--watchdog: expected a value > 0 (got 0 ms)"),
+    ],
+)  # fmt: skip
+def test_rig_serve_firmware_refuses_bad_options(args, message):
+    r = invoke("rig", "serve", "--firmware", *args)
+    assert r.exit_code == 2 and r.stderr.strip() == message and r.stdout == ""

@@ -62,6 +62,8 @@ def serve_firmware(
             seed=seed,
             faults=tuple(ptyrig.parse_fault(f) for f in faults),
         )
+    except InputError:
+        raise
     except ValueError as exc:
         key = "--channels" if "channels must" in str(exc) else "--fault"
         raise InputError(str(exc), key=key) from None
