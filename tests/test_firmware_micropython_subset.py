@@ -154,3 +154,36 @@ def test_firmware_modules_import_with_only_allowed_modules(monkeypatch):
     assert compat.ticks_diff(compat.ticks_add(compat.TICKS_MAX, 5), compat.TICKS_MAX) == 5
     assert compat.ticks_diff(3, compat.TICKS_MAX) == 4
     assert len(compat.urandom(16)) == 16
+
+
+@pytest.mark.parametrize("path", BOARD_FILES, ids=lambda p: p.name)
+def test_board_file_compiles_with_micropythons_own_compiler(path, tmp_path):
+    """mpy-cross is MicroPython's compiler (the one that builds frozen modules): a construct
+    MicroPython's grammar lacks is a SyntaxError here, whatever CPython accepts."""
+    import subprocess
+
+    pytest.importorskip("mpy_cross")
+    out = tmp_path / (path.stem + ".mpy")
+    run = subprocess.run(
+        [sys.executable, "-m", "mpy_cross", "-o", str(out), str(path)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert run.returncode == 0, run.stderr
+    assert out.read_bytes()[:1] == b"M"  # an .mpy file's magic byte
+
+
+def test_micropythons_compiler_rejects_what_it_lacks(tmp_path):
+    import subprocess
+
+    pytest.importorskip("mpy_cross")
+    bad = tmp_path / "bad.py"
+    bad.write_text("match 1:\n    case 1:\n        pass\n")
+    run = subprocess.run(
+        [sys.executable, "-m", "mpy_cross", "-o", str(tmp_path / "b.mpy"), str(bad)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert run.returncode != 0 and "SyntaxError" in run.stderr
