@@ -10,6 +10,8 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.append(str(REPO / "firmware"))
@@ -385,3 +387,53 @@ def test_clock_wrap_does_not_fire_or_block_the_watchdog():
     assert c.session is not None and not vents[0].opened
     c.step(ticks_add(t0, 500))
     assert c.session is None and c.uptime_ms == 500
+
+
+# -- property tests: nothing a peer without the key sends moves a valve ------------------------
+
+_lines = st.one_of(
+    st.binary(max_size=80),
+    st.builds(
+        lambda seq, verb, fields: (
+            f"${seq} {verb} {' '.join(fields)}*".encode()
+            + C.crc_text(f"{seq} {verb} {' '.join(fields)}".encode())
+        ),
+        st.integers(0, 20),
+        st.sampled_from(["SET", "READ", "VENT", "HEARTBEAT", "AUTH", "HELLO", "CHALLENGE"]),
+        st.lists(st.from_regex(r"[0-9A-F]{1,64}", fullmatch=True), max_size=6),
+    ),
+)
+
+
+@settings(max_examples=150, deadline=None, derandomize=True)
+@given(st.lists(_lines, max_size=12))
+def test_without_the_key_only_challenges_come_back_and_no_valve_moves(lines):
+    c, devs, vents, _ = make()
+    link = c.add_link("serial")
+    for i, line in enumerate(lines):
+        c.receive(link, line + b"\n", i)
+        c.step(i)
+        out = c.take_output(link)
+        for reply in out.splitlines():
+            assert re.fullmatch(rb"\$0 CHALLENGE 2 [0-9A-F]{32}\*[0-9A-F]{4}", reply), reply
+        assert c.session is None and all(v.opened for v in vents)
+        assert all(d.cmd == 0.0 for d in devs)
+
+
+@settings(max_examples=150, deadline=None, derandomize=True)
+@given(st.integers(0, 200), st.integers(0, 255))
+def test_a_corrupted_command_in_a_session_is_never_executed(pos, value):
+    c = make()[0]
+    link = c.add_link("serial")
+    ks, _ = handshake(c, link)
+    good = host_mac(ks, "2 SET 20000 20000 20000 20000")
+    i = pos % (len(good) - 1)  # any byte but the final LF
+    if good[i] == value:
+        return
+    bad = good[:i] + bytes([value]) + good[i + 1 :]
+    c.receive(link, bad + b"\n", 1)  # a corrupted LF still ends at the one we add
+    c.step(2)
+    out = c.take_output(link)
+    assert out == b"" and c.session.target == [0.0] * 4 and c.session.state == "IDLE"
+    c.receive(link, good, 3)  # the intact frame still executes afterwards
+    assert b"ACK SET" in c.take_output(link) and c.session.state == "ACTIVE"
