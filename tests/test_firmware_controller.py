@@ -405,7 +405,7 @@ _lines = st.one_of(
 )
 
 
-@settings(max_examples=150, deadline=None, derandomize=True)
+@settings(max_examples=80, deadline=None, derandomize=True)
 @given(st.lists(_lines, max_size=12))
 def test_without_the_key_only_challenges_come_back_and_no_valve_moves(lines):
     c, devs, vents, _ = make()

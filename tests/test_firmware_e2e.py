@@ -182,7 +182,7 @@ def test_sigkill_of_the_host_vents_on_the_hang_up(tmp_path):
         rig.stop()
 
 
-@pytest.mark.parametrize("fault", [None, "sensor:20:2"])
+@pytest.mark.parametrize("fault", ["sensor:20:2"])  # the clean run is covered in-process above
 def test_rig_serve_firmware_process(files, fault):
     tmp, layout, sched = files
     args = [sys.executable, "-m", "iabcli", "rig", "serve", "--firmware", "--watchdog", "300 ms",

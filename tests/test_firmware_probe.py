@@ -60,7 +60,10 @@ def test_probe_reports_a_failed_sensor_and_an_unconfirmed_vent(key):
     try:
         res = probe_rig(rig.path, load_key(key), 4, reads=2, vent_timeout_s=0.2)
         assert str(res.measured_pa[2]) == "nan" and res.vent_confirmed is False
-        r = invoke("rig", "probe", rig.path, "--channels", 4, "--key-file", key, "--json")
+        r = invoke(
+            "rig", "probe", rig.path, "--channels", 4, "--key-file", key, "--json",
+            "--vent-timeout", "0.2 s",
+        )  # fmt: skip
         rec = json.loads(r.stdout)
         assert r.exit_code == 0 and rec["measured_pa"][2] is None
         assert rec["vent_confirmed"] is False and rec["boot_id"] == rig.ctl.boot_id

@@ -104,6 +104,7 @@ ChannelsO = Annotated[
 KeyO = Annotated[Path | None, _O("--key-file", help=KEY_HELP)]
 ReadsO = Annotated[int, _O("--reads", min=1, help="READs before the vent (round-trip times)")]
 VentO = Annotated[str, _O("--vent-threshold", help="a reading at or below this counts as vented")]
+VentTimeO = Annotated[str, _O("--vent-timeout", help="how long to wait for the vent to confirm")]
 BaudO = Annotated[int, _O("--baudrate", help="for serial devices")]
 JsonO = Annotated[bool, _O("--json", help="the result as JSON")]
 
@@ -119,6 +120,7 @@ def probe(
     key_file: KeyO = None,
     reads: ReadsO = 5,
     vent_threshold: VentO = "1 kPa",
+    vent_timeout: VentTimeO = "2 s",
     baudrate: BaudO = 115200,
     json_out: JsonO = False,
 ) -> None:
@@ -129,13 +131,20 @@ def probe(
     from ..rig.probe import probe_rig
 
     threshold = _q(vent_threshold, "pressure", "--vent-threshold", positive=False)
+    timeout_s = _q(vent_timeout, "time", "--vent-timeout")
     try:
         key = load_key(key_file)
     except InputError as exc:
         raise exc.located(key="--key-file") from None
     try:
         res = probe_rig(
-            url, key, channels, reads=reads, vent_threshold_pa=threshold, baudrate=baudrate
+            url,
+            key,
+            channels,
+            reads=reads,
+            vent_threshold_pa=threshold,
+            vent_timeout_s=timeout_s,
+            baudrate=baudrate,
         )
     except RigError as exc:
         raise RuntimeFault(f"probe of {url} failed: {exc}") from None
