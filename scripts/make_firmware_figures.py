@@ -141,7 +141,7 @@ def wiring(cfg, path: Path) -> None:
         1.0,
         2.6,
         2.6,
-        f"{n} x IRLZ44N low side",
+        f"{2 * n} x AO3400A low side",
         ["gate 100 R, 10 k pull-down", "1N5819 flyback per coil", "coils at 24 V"],
         "#e5dcf3",
     )
@@ -163,7 +163,7 @@ def wiring(cfg, path: Path) -> None:
         [
             "NO exhaust solenoid (vents",
             "when unpowered) + NC supply",
-            "solenoid, both on one MOSFET",
+            "solenoid, one MOSFET each",
         ],
         "#f3d5d5",
     )
