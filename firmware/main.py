@@ -1,7 +1,7 @@
 """The valve controller's main loop on the board (MicroPython).
 
-1. Build the HAL (vented), read the key; hold the maintenance pin low at reset to stop here with
-   the REPL available and no watchdog.
+1. Hold the maintenance pin low at reset to stop here, vented, with the REPL available and no
+   watchdog. Otherwise build the HAL (vented) and read the key.
 2. Zero the sensors after ``SENSOR_ZERO_MS`` vented, start ``machine.WDT(WDT_MS)``.
 3. Loop: read the link, feed the controller, run the control cycle every ``CONTROL_PERIOD_MS``,
    write replies, feed the WDT. A hung loop stops feeding it and the reset vents (boot.py).
@@ -38,10 +38,10 @@ def maintenance(board):
 
 def run():
     board = config.PINS[config.BOARD]
-    hal = make_hal(config)
-    if maintenance(board):
-        print("maintenance boot: vented, no watchdog; EVENTS holds the last events")
+    if maintenance(board):  # before anything that could fail: the way back to the REPL
+        print("maintenance boot: vented (boot.py), no watchdog; EVENTS holds the last events")
         return
+    hal = make_hal(config)
     key = load_key(config.KEY_FILE)
     wdt = machine.WDT(timeout=config.WDT_MS)
     if key is None:
