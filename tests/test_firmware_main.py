@@ -29,8 +29,8 @@ DRIVER = textwrap.dedent(
             if value is not None:
                 self.value(value)
         def value(self, v=None):
-            if v is None:
-                return 1  # the maintenance pin reads high (pulled up): a normal boot
+            if v is None:  # the maintenance pin: pulled up (normal boot) or held low
+                return 0 if SCRIPT == "maintenance" else 1
             log["pins"].setdefault(str(self.id), []).append(v)
 
     class I2C:
@@ -213,3 +213,10 @@ def test_usb_dtr_drop_vents_at_once(tmp_path):
     # DTR dropped right after the READ: vented within 0.2 s, long before the 500 ms watchdog
     for p in ("10", "11"):
         assert 1 in log["pins"][p] and log["at_0.2s"][p] == 0
+
+
+def test_maintenance_boot_stays_vented_without_the_watchdog(tmp_path):
+    log, stdout = run_main(tmp_path, "uart", script="maintenance")
+    assert log["wdt"] is None and log["reset"] == 0 and log["out"] == ""
+    assert "maintenance boot" in stdout
+    assert all(v == [0] for v in log["pins"].values())  # only boot.py's vent levels
