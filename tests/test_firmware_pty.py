@@ -1,7 +1,7 @@
 """The firmware's controller behind a real pseudo-terminal (firmware/iabfw_host/ptyrig.py),
 driven through pyserial by a minimal host written here from the spec (``hmac``/``hashlib``):
 the fault matrix as the firmware sees it (link loss, host SIGKILL, stranger, over-limit SET,
-stuck valve, failed sensor, runaway regulator, hung interpreter, silence, garbage)."""
+stuck valve, failed sensor, surging regulator, hung interpreter, silence, garbage)."""
 
 import contextlib
 import hashlib
