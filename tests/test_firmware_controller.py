@@ -226,6 +226,23 @@ def test_closable_link_is_closed_after_three_bad_auths_and_when_unauthenticated_
     assert squat.close_requested
 
 
+def test_auth_timeout_applies_beside_a_session_and_restarts_when_a_session_ends():
+    c = make()[0]
+    host = c.add_link("tcp-host", closable=True, now=0)
+    ks, _ = handshake(c, host, t=0)
+    squat = c.add_link("tcp-squat", closable=True, now=100)
+    for t in range(0, 1200, 100):
+        c.receive(host, host_mac(ks, f"{2 + t} HEARTBEAT"), t)
+        c.step(t)
+    assert squat.close_requested and not host.close_requested  # the session's link stays
+    c.receive(host, crc_frame("0 HELLO 2 " + "5" * 32), 1200)  # the host starts over
+    assert c.session is None and c.take_output(host).count(b"CHALLENGE") == 1
+    c.step(1300)
+    assert not host.close_requested  # a fresh second to authenticate again
+    c.step(2200)
+    assert host.close_requested
+
+
 def test_set_rules_atomic_range_vented(rig):
     c, devs, vents, _, link = rig
     ks, _ = handshake(c, link)

@@ -209,8 +209,10 @@ class Controller:
             self._event(now, "session", reason, "ended (already vented " + s.reason + ")")
             self.hal.vent()
         self.session = None
-        if s.link.closable and reason == WATCHDOG:
-            s.link.close_requested = True
+        if s.link.closable:
+            s.link.opened = now  # unauthenticated again: a new AUTH timeout starts
+            if reason == WATCHDOG:
+                s.link.close_requested = True
 
     # -- receiving ---------------------------------------------------------------------------
 
@@ -441,7 +443,7 @@ class Controller:
                 link.challenge = None
             if (
                 link.closable
-                and s is None
+                and (s is None or s.link is not link)
                 and link.opened is not None
                 and ticks_diff(now, link.opened) >= self.auth_timeout_ms
             ):
