@@ -35,7 +35,7 @@ REGULATOR_FULL_SCALE_PA = 100000  # the pressure at full-scale DAC/PWM output (S
 
 # sensors: "abp" (Honeywell ABP I2C, gauge), "mprls" (Honeywell MPRLS I2C, absolute), "adc"
 SENSOR = "abp"
-SENSOR_RANGE_PA = (0, 103421)  # 0..15 psi
+SENSOR_RANGE_PA = (0, 206843)  # 0..30 psi: limit + over-pressure margin must read in range
 
 STATUS_LED = "LED"  # the Pico's on-board LED (None: no LED)
 
@@ -71,5 +71,5 @@ PINS = {
 # I2C device addresses per channel
 MCP4728_ADDR = 0x60  # one quad DAC: channel i is DAC output i
 MCP4725_ADDRS = (0x60, 0x61, 0x62, 0x63)  # MCP4725A0 (A0 low/high) and MCP4725A1
-ABP_ADDRS = (0x28, 0x38, 0x48, 0x58)  # ABP...2A3, ...3A3, ...4A3, ...5A3: one bus, no mux
+ABP_ADDRS = (0x28, 0x38, 0x48, 0x58)  # ABP...030PG2A3 ... 030PG5A3: one bus, no mux
 MPRLS_ADDR = 0x18  # fixed: one MPRLS per bus, so "mprls" needs a TCA9548A mux or one channel

@@ -176,8 +176,8 @@ def wiring(cfg, path: Path) -> None:
         2.3,
         f"{n} x Honeywell ABP I2C",
         [
-            "ABPDANN015PG2A3 ... 5A3",
-            "0-15 psi gauge, 3.3 V",
+            "ABPDANN030PG2A3 ... 5A3",
+            "0-30 psi gauge, 3.3 V",
             "addr " + " ".join(f"0x{a:02X}" for a in cfg.ABP_ADDRS[:n]),
         ],
         "#dde8f5",

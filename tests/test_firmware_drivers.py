@@ -201,6 +201,7 @@ def test_shipped_config_is_valid():
     cfg = load_config()
     assert board.check_config(cfg) == []
     assert len(cfg.LIMITS_PA) == cfg.CHANNELS and max(cfg.LIMITS_PA) <= 103421
+    assert max(cfg.LIMITS_PA) + cfg.OVERPRESSURE_MARGIN_PA < cfg.SENSOR_RANGE_PA[1]
 
 
 COMBOS = list(itertools.product(board.BOARDS, board.REGULATORS, ("abp", "adc"), board.LINKS))
@@ -230,6 +231,8 @@ def test_config_problems_are_named():
     assert board.check_config(cfg) == ["pin 14 serves maintenance and ch0 fill"]
     cfg.CONTROL_PERIOD_MS = 20
     assert "CONTROL_PERIOD_MS must be <= 10 (over-pressure check)" in board.check_config(cfg)
+    cfg.SENSOR_RANGE_PA = (0, 103421)  # a 15 psi sensor cannot see 103.4 kPa + 5 kPa
+    assert any("over-pressure cannot be measured" in e for e in board.check_config(cfg))
 
 
 def test_key_loading(tmp_path):

@@ -186,9 +186,9 @@ def test_main_boots_vented_serves_a_session_and_vents_on_silence(tmp_path, link)
     fields = out[1].split("*")[0].split()
     assert fields[5:] == ["500", "2", "40000", "40000", "50000"]
     assert out[2].startswith("$2 ACK SET ") and " ACTIVE NONE 2 " in out[2]
-    # the ABP reads 40 counts above 0x0666: 40 * 103421 / (0x3999 - 0x0666) = 315.8 Pa
+    # the ABP reads 40 counts above 0x0666: 40 * 206843 / (0x3999 - 0x0666) = 631.2 Pa
     assert out[3].startswith("$3 ACK READ ")
-    assert out[3].split("*")[0].split()[6:9] == ["2", "316", "316"]
+    assert out[3].split("*")[0].split()[6:9] == ["2", "631", "631"]
     # the two session channels were driven (vent pins high) and still are 0.2 s into the
     # silence; by 0.8 s the 500 ms watchdog has vented them (low), before the crash path
     for p in ("10", "11"):

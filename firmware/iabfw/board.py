@@ -75,6 +75,11 @@ def check_config(cfg):
     for lim in cfg.LIMITS_PA:
         if not 0 < lim <= 999999:
             errors.append("LIMITS_PA: each limit in 1..999999 Pa")
+    if max(cfg.LIMITS_PA) + cfg.OVERPRESSURE_MARGIN_PA >= cfg.SENSOR_RANGE_PA[1]:
+        errors.append(
+            "LIMITS_PA + OVERPRESSURE_MARGIN_PA must be below the sensor's full scale "
+            "(SENSOR_RANGE_PA), or an over-pressure cannot be measured"
+        )
     if cfg.SENSOR == "mprls" and cfg.CHANNELS > 1:
         errors.append("SENSOR mprls: one MPRLS per bus (fixed address 0x18)")
     if cfg.CONTROL_PERIOD_MS > 10:

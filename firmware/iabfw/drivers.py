@@ -170,7 +170,7 @@ class AnalogSensor:
 
 
 class AbpI2cSensor:
-    """Honeywell ABP series digital sensor on I2C (e.g. ABPDANN015PG2A3: 0-15 psi gauge, addr
+    """Honeywell ABP series digital sensor on I2C (e.g. ABPDANN030PG2A3: 0-30 psi gauge, addr
     0x28, 3.3 V).
 
     Two bytes: status in bits 15-14 (0 normal, 1 command mode, 2 stale data, 3 diagnostic fault),
