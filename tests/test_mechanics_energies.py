@@ -39,7 +39,9 @@ def test_partials_match_finite_differences(model, params, angle):
     h = np.zeros((3, 3))
     h[0, 0], h[1, 1], h[2, 2], h[0, 1], h[0, 2], h[1, 2] = hess
     h = h + np.triu(h, 1).T
-    num_h = np.array([_num_grad(lambda a, b, c: e.partials(a, b, c)[0][i], x) for i in range(3)])
+    num_h = np.array(
+        [_num_grad(lambda a, b, c, i=i: e.partials(a, b, c)[0][i], x) for i in range(3)]
+    )
     assert np.allclose(h, num_h, rtol=1e-6, atol=1e-3)
 
 
@@ -207,7 +209,7 @@ def test_invalid_sets_are_refused_with_a_clear_message(model, params, message):
 
 def test_uniaxial_mooney_rivlin_fit_of_dragon_skin_is_refused():
     # the tensile-curve MR fit (scripts/fit_materials.py): C10 = 75.7 kPa, C01 = -83.3 kPa
-    with pytest.raises(StrainEnergyError, match="C01 .* < 0"):
+    with pytest.raises(StrainEnergyError, match=r"C01 .* < 0"):
         make_energy("mooney-rivlin", {"c10": 75692.0, "c01": -83281.9})
 
 
@@ -215,15 +217,24 @@ def test_material_library_entries_are_valid_and_sourced():
     from iabcli.layout.materials import library_material, library_names, material_energy
 
     names = library_names()
-    assert {"dragon-skin-10", "dragon-skin-10-ogden", "ecoflex-00-30"} <= set(names)
+    assert {
+        "dragon-skin-10",
+        "dragon-skin-10-ogden",
+        "dragon-skin-10-sorotoki",
+        "ecoflex-00-30",
+    } <= set(names)
     for name in names:
         m = library_material(name)
         assert m.source and len(m.source) > 40
         assert m.density_kg_m3 == pytest.approx(1070.0)
         assert material_energy(name).shear_modulus_pa > 0
+    # the default is the fit to the measured curve; the former default keeps its own name
     ds = material_energy("dragon-skin-10")
-    assert ds.c1_terms == pytest.approx((36000.0, 250.0, 23.0))
-    assert ds.shear_modulus_pa == pytest.approx(72000.0)
+    assert ds == material_energy("dragon-skin-10-ogden")
+    assert ds.shear_modulus_pa == pytest.approx(0.5 * 34767.7 * 2.8584)
+    old = material_energy("dragon-skin-10-sorotoki")
+    assert old.c1_terms == pytest.approx((36000.0, 250.0, 23.0))
+    assert old.shear_modulus_pa == pytest.approx(72000.0)
     with pytest.raises(Exception, match="unknown material 'nope'"):
         library_material("nope")
 
