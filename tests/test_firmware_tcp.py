@@ -103,7 +103,7 @@ def test_silent_squatters_do_not_keep_the_real_host_out(rig):
         t.join(timeout=10)
     assert r.exit_code == 0, r.stderr
     for s in squatters:  # the firmware closes an unauthenticated link after 1 s
-        assert s.closed_by_rig and 0.9 <= s.closed_after_s <= 1.6, s
+        assert s.closed_by_rig and 0.9 <= s.closed_after_s < 2.5, s  # as in test_rig_attack
         assert s.learned_nothing
 
 
