@@ -52,9 +52,7 @@ def test_hold_pressures_balance_the_head_within_limits_and_cones():
     assert np.linalg.norm(resid[:3]) < 1e-4 * 49 and np.linalg.norm(resid[3:]) < 1e-5 * 49
     rho = prob.requirements.cone_margin
     assert np.all(np.linalg.norm(f[:, :2], axis=1) <= (1 - rho) * m.friction * fn * (1 + 1e-5))
-    gam = (
-        2 * m.friction * contact_radii_m(m.actuators, r.pressures_pa, m.standoff_m) / 3
-    )
+    gam = 2 * m.friction * contact_radii_m(m.actuators, r.pressures_pa, m.standoff_m) / 3
     assert np.all(np.abs(f[:, 3]) <= (1 - rho) * gam * fn * (1 + 1e-5) + 1e-9)
 
 
