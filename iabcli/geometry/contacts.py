@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .arrays import BoolArray, FloatArray
 from .head import HeadModel, _frozen
 
 __all__ = [
@@ -156,9 +157,10 @@ class SiteContacts:
     d2: np.ndarray
 
     @property
-    def ok(self) -> np.ndarray:
+    def ok(self) -> BoolArray:
         """Boolean mask of sites with a valid contact, shape B."""
-        return self.status == SiteStatus.OK
+        ok: BoolArray = self.status == SiteStatus.OK
+        return ok
 
 
 @dataclass(frozen=True)
@@ -207,7 +209,7 @@ class Contacts:
         return len(self.ids)
 
     @property
-    def curvature_forms(self) -> np.ndarray:
+    def curvature_forms(self) -> FloatArray:
         """Head curvature form in each contact frame's tangent basis (x, y), shape (n, 2, 2), 1/m.
 
         K_i = sum_j k_j (e_j e_j^T) with e_j the principal directions expressed in (x_i, y_i);
@@ -216,10 +218,11 @@ class Contacts:
         xy = self.frames[:, :, :2]  # (n, 3, 2)
         e1 = np.einsum("nij,ni->nj", xy, self.d1)
         e2 = np.einsum("nij,ni->nj", xy, self.d2)
-        return (
+        forms: FloatArray = (
             self.k1[:, None, None] * e1[:, :, None] * e1[:, None, :]
             + self.k2[:, None, None] * e2[:, :, None] * e2[:, None, :]
         )
+        return forms
 
 
 def site_contacts(head: HeadModel, mounts_m: np.ndarray, axes: np.ndarray) -> SiteContacts:

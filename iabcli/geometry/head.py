@@ -24,10 +24,14 @@ import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 import scipy.spatial
 import trimesh
+from numpy.typing import ArrayLike, NDArray
+
+from .arrays import BoolArray, FloatArray, IntArray
 
 __all__ = [
     "DEFAULT_HEAD_CENTRE_M",
@@ -50,12 +54,14 @@ _PAIR_BUDGET = 400_000
 # A quartic graph has 15 coefficients; 24 points keep the local fit over-determined.
 _FIT_MIN_POINTS = 24
 
+_Scalar = TypeVar("_Scalar", bound=np.generic)
+
 
 class HeadModelError(ValueError):
     """A head model cannot be built (bad dimensions, unreadable or non-watertight mesh)."""
 
 
-def _frozen(a: np.ndarray) -> np.ndarray:
+def _frozen(a: NDArray[_Scalar]) -> NDArray[_Scalar]:
     a = np.ascontiguousarray(a)
     a.setflags(write=False)
     return a
@@ -68,11 +74,12 @@ def _as_points(points: np.ndarray, name: str = "points") -> tuple[np.ndarray, tu
     return p.reshape(-1, 3), p.shape[:-1]
 
 
-def _unit(v: np.ndarray, name: str) -> np.ndarray:
+def _unit(v: FloatArray, name: str) -> FloatArray:
     norm = np.linalg.norm(v, axis=-1, keepdims=True)
     if not np.all(np.isfinite(norm)) or np.any(norm == 0.0):
         raise ValueError(f"{name} must be finite and non-zero")
-    return v / norm
+    unit: FloatArray = v / norm
+    return unit
 
 
 def _tangent_basis(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -287,7 +294,8 @@ class HeadModel:
         c = self.centre_of_volume_m
         shift = np.dot(c, c) * np.eye(3) - np.outer(c, c)
         inertia = mass_kg * (self._inertia_about_centroid_per_kg() + shift)
-        return 0.5 * (inertia + inertia.T)
+        symmetric: FloatArray = 0.5 * (inertia + inertia.T)
+        return symmetric
 
     @property
     def bounding_radius_m(self) -> float:
@@ -295,16 +303,20 @@ class HeadModel:
         raise NotImplementedError
 
     # -- subclass hooks on flat (n, 3) arrays -------------------------------------------------
-    def _ray_cast(self, o, d):  # pragma: no cover - abstract
+    def _ray_cast(
+        self, o: FloatArray, d: FloatArray
+    ) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _contains(self, p):  # pragma: no cover - abstract
+    def _contains(self, p: FloatArray) -> BoolArray:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _normals(self, p):  # pragma: no cover - abstract
+    def _normals(self, p: FloatArray) -> FloatArray:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _curvatures(self, p):  # pragma: no cover - abstract
+    def _curvatures(
+        self, p: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:  # pragma: no cover - abstract
         raise NotImplementedError
 
 
@@ -327,7 +339,11 @@ class EllipsoidHead(HeadModel):
     first mapped radially about the centre onto the surface.
     """
 
-    def __init__(self, semi_axes_m=DEFAULT_HEAD_SEMI_AXES_M, centre_m=DEFAULT_HEAD_CENTRE_M):
+    def __init__(
+        self,
+        semi_axes_m: ArrayLike = DEFAULT_HEAD_SEMI_AXES_M,
+        centre_m: ArrayLike = DEFAULT_HEAD_CENTRE_M,
+    ) -> None:
         a = np.asarray(semi_axes_m, dtype=float)
         c = np.asarray(centre_m, dtype=float)
         if a.shape != (3,) or not np.all(np.isfinite(a)) or np.any(a <= 0.0):
@@ -342,7 +358,9 @@ class EllipsoidHead(HeadModel):
     def __repr__(self) -> str:
         return f"EllipsoidHead(semi_axes_m={self.semi_axes_m.tolist()}, centre_m={self.centre_m.tolist()})"
 
-    def _ray_cast(self, o, d):
+    def _ray_cast(
+        self, o: FloatArray, d: FloatArray
+    ) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:
         a, c = self.semi_axes_m, self.centre_m
         oo = (o - c) / a
         dd = d / a
@@ -367,25 +385,28 @@ class EllipsoidHead(HeadModel):
             n[hit] = self._gradient_normals(p[hit])
         return hit, t, p, n
 
-    def _contains(self, p):
+    def _contains(self, p: FloatArray) -> BoolArray:
         q = (p - self.centre_m) / self.semi_axes_m
-        return np.sum(q * q, axis=1) < 1.0
+        inside: BoolArray = np.sum(q * q, axis=1) < 1.0
+        return inside
 
-    def _project(self, p):
+    def _project(self, p: FloatArray) -> FloatArray:
         rel = p - self.centre_m
         scale = np.sqrt(np.sum((rel / self.semi_axes_m) ** 2, axis=1))
         if np.any(scale == 0.0):
             raise ValueError("the ellipsoid centre has no surface projection")
-        return self.centre_m + rel / scale[:, None]
+        on_surface: FloatArray = self.centre_m + rel / scale[:, None]
+        return on_surface
 
-    def _gradient_normals(self, p):
+    def _gradient_normals(self, p: FloatArray) -> FloatArray:
         g = (p - self.centre_m) / self.semi_axes_m**2
-        return g / np.linalg.norm(g, axis=1, keepdims=True)
+        unit: FloatArray = g / np.linalg.norm(g, axis=1, keepdims=True)
+        return unit
 
-    def _normals(self, p):
+    def _normals(self, p: FloatArray) -> FloatArray:
         return self._gradient_normals(self._project(p))
 
-    def _curvatures(self, p):
+    def _curvatures(self, p: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         s = self._project(p)
         g = 2.0 * (s - self.centre_m) / self.semi_axes_m**2
         gnorm = np.linalg.norm(g, axis=1)
@@ -444,7 +465,13 @@ class MeshHead(HeadModel):
     :meth:`principal_curvatures` and docs/model/geometry.md.
     """
 
-    def __init__(self, source, *, scale: float = 1.0, curvature_radius_m: float | None = None):
+    def __init__(
+        self,
+        source: trimesh.Trimesh | str | os.PathLike[str],
+        *,
+        scale: float = 1.0,
+        curvature_radius_m: float | None = None,
+    ) -> None:
         label = "mesh"
         if isinstance(source, trimesh.Trimesh):
             mesh = source.copy()
@@ -507,7 +534,9 @@ class MeshHead(HeadModel):
         return f"MeshHead({len(self._faces)} faces, volume={self._volume:.6g} m^3)"
 
     # -- ray casting ---------------------------------------------------------------------------
-    def _ray_cast(self, o, d):
+    def _ray_cast(
+        self, o: FloatArray, d: FloatArray
+    ) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:
         n_rays = len(o)
         t_best = np.full(n_rays, np.inf)
         f_best = np.full(n_rays, -1, dtype=np.int64)
@@ -541,16 +570,17 @@ class MeshHead(HeadModel):
             n[hit] = self._interpolated_normals(p[hit], f_best[hit])
         return hit, t_best, p, n
 
-    def _interpolated_normals(self, p, faces):
+    def _interpolated_normals(self, p: FloatArray, faces: IntArray) -> FloatArray:
         bary = trimesh.triangles.points_to_barycentric(self._tri[faces], p)
         bary = np.clip(bary, 0.0, 1.0)
         bary /= np.sum(bary, axis=1, keepdims=True)
         vn = self._vertex_normals[self._faces[faces]]  # (n, 3, 3)
         n = np.einsum("nk,nkj->nj", bary, vn)
-        return n / np.linalg.norm(n, axis=1, keepdims=True)
+        unit: FloatArray = n / np.linalg.norm(n, axis=1, keepdims=True)
+        return unit
 
     # -- inside test ---------------------------------------------------------------------------
-    def _contains(self, p):
+    def _contains(self, p: FloatArray) -> BoolArray:
         return self.winding_number(p) > 0.5
 
     def winding_number(self, points_m: np.ndarray) -> np.ndarray:
@@ -604,11 +634,11 @@ class MeshHead(HeadModel):
         closest, dist, face = trimesh.proximity.closest_point(self.mesh, p)
         return np.asarray(closest, float), np.asarray(dist, float), np.asarray(face, np.int64)
 
-    def _normals(self, p):
+    def _normals(self, p: FloatArray) -> FloatArray:
         closest, _, face = self.closest_points(p)
         return self._interpolated_normals(closest, face)
 
-    def _curvatures(self, p):
+    def _curvatures(self, p: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Local polynomial-graph fit over nearby vertices (see :meth:`principal_curvatures`).
 
         The frame at each (projected) point is (t1, t2, n) with n the interpolated outward
@@ -677,7 +707,9 @@ class MeshHead(HeadModel):
 _FIT_CONDITION = {4: 2e-3, 3: 5e-3, 2: 1e-2}
 
 
-def _fit_graph(u, v, w, radius, order):
+def _fit_graph(
+    u: FloatArray, v: FloatArray, w: FloatArray, radius: float, order: int
+) -> tuple[float, float, float, float, float] | None:
     """Weighted least-squares graph w(u, v) of total degree ``order``; None if ill-conditioned.
 
     Returns the coefficients (a, b, c, d, e) of a u^2 + b uv + c v^2 + d u + e v, in m^-1

@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
+from .arrays import FloatArray
+
 __all__ = ["BLEND_RADIUS_M", "HEAD_SHAPE_PARTS", "geodesic_sphere", "head_like_mesh"]
 
 #: (name, centre (3,) m, semi-axes (3,) m) of the blended ellipsoids.
@@ -79,17 +81,18 @@ def geodesic_sphere(frequency: int) -> tuple[np.ndarray, np.ndarray]:
     return directions, faces
 
 
-def _head_field(points: np.ndarray) -> np.ndarray:
+def _head_field(points: FloatArray) -> FloatArray:
     """Smooth-union distance estimate (m) of the parts: < 0 inside; shape (...,)."""
-    d = []
-    for _, c, a in HEAD_SHAPE_PARTS:
-        a = np.asarray(a)
+    parts = []
+    for _, c, semi_axes in HEAD_SHAPE_PARTS:
+        a = np.asarray(semi_axes)
         q = np.linalg.norm((points - np.asarray(c)) / a, axis=-1)
-        d.append((q - 1.0) * a.min())
-    d = np.stack(d, axis=-1)
+        parts.append((q - 1.0) * a.min())
+    d = np.stack(parts, axis=-1)
     k = BLEND_RADIUS_M
     dmin = d.min(axis=-1)
-    return dmin - k * np.log(np.sum(np.exp(-(d - dmin[..., None]) / k), axis=-1))
+    field: FloatArray = dmin - k * np.log(np.sum(np.exp(-(d - dmin[..., None]) / k), axis=-1))
+    return field
 
 
 def head_like_mesh(frequency: int = 14) -> trimesh.Trimesh:
