@@ -12,8 +12,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InputError
+from ..geometry.arrays import BoolArray, FloatArray
 from .actuators import (
     ActuatorModel,
     contact_radii_m,
@@ -53,7 +55,9 @@ from .workspace import DEFAULT_CORRECTION_BOX, Workspace, workspace
 from .wrench import WrenchCapacity, wrench_capacity
 
 
-def normal_contact_stiffness(standoff_stiffness_n_per_m, normals, axes=None) -> np.ndarray:
+def normal_contact_stiffness(
+    standoff_stiffness_n_per_m: ArrayLike, normals: ArrayLike, axes: ArrayLike | None = None
+) -> FloatArray:
     """Contact stiffness along the normal from ``k_s = −∂F_n/∂s`` along the IAB axis.
 
     A normal displacement δ of the head's surface changes the standoff measured along the axis
@@ -72,7 +76,8 @@ def normal_contact_stiffness(standoff_stiffness_n_per_m, normals, axes=None) -> 
     if axes is None:
         return k
     cos = np.sum(np.asarray(normals, float) * np.asarray(axes, float), axis=-1)
-    return k / np.clip(cos, 0.05, 1.0)
+    kn: FloatArray = k / np.clip(cos, 0.05, 1.0)
+    return kn
 
 
 @dataclass(frozen=True)
@@ -130,15 +135,15 @@ class GraspAnalysis:
     manipulability: Manipulability | None
     force_ellipsoid: ForceEllipsoid | None
     kinematic: KinematicManipulability
-    uncontrollable_dofs: tuple
-    unconstrained_by_normals: tuple
+    uncontrollable_dofs: tuple[str, ...]
+    unconstrained_by_normals: tuple[str, ...]
     internal: InternalForces | None
     wrench_capacity: WrenchCapacity
     workspace: Workspace | None
     pressure_scale_pa: np.ndarray
     pressure_min_pa: np.ndarray
     pressure_max_pa: np.ndarray
-    notes: tuple
+    notes: tuple[str, ...]
     requirements: ClinicalRequirements | None = None
     reach: BoxReach | None = None
     verification: BoxVerification | None = None
@@ -164,7 +169,22 @@ class GraspAnalysis:
         names = list(ids) if ids is not None else [str(i) for i in range(n)]
         fl = _fl
 
-        out = {
+        operating: dict[str, Any] = {
+            "feasible": bool(op.feasible),
+            "reason": op.reason,
+            "pressures_kpa": dict(
+                zip(names, (op.pressures_pa / 1e3).round(4).tolist(), strict=False)
+            ),
+            "contact_forces_n": dict(
+                zip(names, [row.round(5).tolist() for row in op.contact_forces], strict=False)
+            ),
+            "normal_forces_n": dict(zip(names, op.normal_forces_n.round(5).tolist(), strict=False)),
+            "cone_utilisation": dict(
+                zip(names, [fl(u) for u in op.cone_utilisation], strict=False)
+            ),
+            "cone_margin": fl(op.cone_margin),
+        }
+        out: dict[str, Any] = {
             "rank_G": int(self.rank_g),
             "force_closure": bool(self.closure.force_closure),
             "force_closure_margin": fl(self.closure.margin),
@@ -172,23 +192,7 @@ class GraspAnalysis:
             "grasp_classes": list(self.classes.labels),
             "notes": list(self.notes),
             "unresisted_dofs": list(self.classes.unresisted),
-            "operating_point": {
-                "feasible": bool(op.feasible),
-                "reason": op.reason,
-                "pressures_kpa": dict(
-                    zip(names, (op.pressures_pa / 1e3).round(4).tolist(), strict=False)
-                ),
-                "contact_forces_n": dict(
-                    zip(names, [row.round(5).tolist() for row in op.contact_forces], strict=False)
-                ),
-                "normal_forces_n": dict(
-                    zip(names, op.normal_forces_n.round(5).tolist(), strict=False)
-                ),
-                "cone_utilisation": dict(
-                    zip(names, [fl(u) for u in op.cone_utilisation], strict=False)
-                ),
-                "cone_margin": fl(op.cone_margin),
-            },
+            "operating_point": operating,
             "manipulability": None,
             "internal_forces": None,
             "wrench_capacity": {
@@ -214,6 +218,8 @@ class GraspAnalysis:
         }
         if self.manipulability is not None:
             m = self.manipulability
+            fe = self.force_ellipsoid
+            assert fe is not None  # built together with the manipulability
             out["manipulability"] = {
                 "translational_semi_axes_mm": m.translational_semi_axes_mm.round(6).tolist(),
                 "translational_axes": m.translational_axes.T.round(6).tolist(),
@@ -224,8 +230,8 @@ class GraspAnalysis:
                 "condition_number": fl(m.condition_number),
                 "sigma_min": fl(m.sigma_min),
                 "uncontrollable_dofs": list(self.uncontrollable_dofs),
-                "force_semi_axes_n": self.force_ellipsoid.force_semi_axes_n.round(6).tolist(),
-                "moment_semi_axes_nm": self.force_ellipsoid.moment_semi_axes_nm.round(6).tolist(),
+                "force_semi_axes_n": fe.force_semi_axes_n.round(6).tolist(),
+                "moment_semi_axes_nm": fe.moment_semi_axes_nm.round(6).tolist(),
             }
         if self.internal is not None:
             i = self.internal
@@ -252,7 +258,7 @@ class GraspAnalysis:
                 "limiting": list(w.limiting),
             }
         if self.requirements is not None:
-            out["operating_point"].update(self._hold_record(names))
+            operating.update(self._hold_record(names))
             out["requirements"] = self._requirements_record()
         return out
 
@@ -302,22 +308,22 @@ def analyze_contacts(
     standoff_m: np.ndarray,
     model: str,
     mu: float,
-    gamma_m,
+    gamma_m: ArrayLike | None,
     actuators: Sequence[ActuatorModel],
-    p_min_pa,
-    p_max_pa,
+    p_min_pa: ArrayLike,
+    p_max_pa: ArrayLike,
     head_mass_kg: float,
-    correction_box=DEFAULT_CORRECTION_BOX,
-    com_m=None,
-    axes=None,
+    correction_box: ArrayLike = DEFAULT_CORRECTION_BOX,
+    com_m: ArrayLike | None = None,
+    axes: ArrayLike | None = None,
     cone_margin: float = 0.2,
     tangential_ratio: float = TANGENTIAL_RATIO,
     torsion_factor: float = TORSION_FACTOR,
     linearise_when_infeasible: bool = False,
-    ids=None,
+    ids: Sequence[str] | None = None,
     requirements: ClinicalRequirements | None = None,
-    actuated=None,
-    support_area_m2=None,
+    actuated: ArrayLike | None = None,
+    support_area_m2: ArrayLike | None = None,
     verify: bool = True,
 ) -> GraspAnalysis:
     """Full grasp analysis of ``n`` contacts.
@@ -436,7 +442,7 @@ def analyze_contacts(
     cap = wrench_capacity(g, model, f_lo, f_hi, mu, gam, wg, length)
 
     lin = man = fel = internal = ws = None
-    unc: tuple = ()
+    unc: tuple[str, ...] = ()
     if op.feasible or (linearise_when_infeasible and np.all(np.isfinite(op.pressures_pa))):
         p = op.pressures_pa
         kn = normal_contact_stiffness(normal_stiffnesses_n_per_m(actuators, p, s), r[:, :, 2], axes)
@@ -483,14 +489,35 @@ def analyze_contacts(
     )
 
 
-def _judged(req, op, lin, c, r, s, axes, actuators, model, mu, gam, p_lo, p_hi, mass, com, act,
-            ids, verify=True) -> dict[str, Any]:  # fmt: skip
+def _judged(
+    req: ClinicalRequirements,
+    op: OperatingPoint,
+    lin: LinearModel | None,
+    c: FloatArray,
+    r: FloatArray,
+    s: FloatArray,
+    axes: ArrayLike | None,
+    actuators: Sequence[ActuatorModel],
+    model: str,
+    mu: float,
+    gam: FloatArray,
+    p_lo: FloatArray,
+    p_hi: FloatArray,
+    mass: float,
+    com: ArrayLike | None,
+    act: BoolArray,
+    ids: Sequence[str] | None,
+    verify: bool = True,
+) -> dict[str, Any]:
     """Trusted reach, its nonlinear verification and the verdict (see :func:`analyze_contacts`)."""
     reach = verification = None
+    # trusted_workspace annotates its boolean ``actuated`` mask as FloatArray (it converts with
+    # np.asarray(actuated, bool)); the ignores go once that annotation is BoolArray.
     if lin is not None:
         reach = reachable_box(
             lin.manipulation, lin.internal_force_map, op.contact_forces, model, mu, gam,
-            op.pressures_pa, p_lo, p_hi, req.box_minus, req.box_plus, act,
+            op.pressures_pa, p_lo, p_hi, req.box_minus, req.box_plus,
+            act,  # type: ignore[arg-type]
             req.skin_pressure_max_pa, req.min_normal_force_n,
         )  # fmt: skip
         statics = nonlinear_statics(
@@ -499,7 +526,8 @@ def _judged(req, op, lin, c, r, s, axes, actuators, model, mu, gam, p_lo, p_hi, 
         frac = min(reach.fraction, 1.0)
         verification = None if frac <= 0 or not verify else verify_box(
             statics, frac, reach.vertices, reach.pressures_pa, reach.p_lo_pa, reach.p_hi_pa, mu,
-            act, op.pressures_pa,
+            act,  # type: ignore[arg-type]
+            op.pressures_pa,
         )  # fmt: skip
     verdict = judge(req, op, lin, reach, verification, mass, ids)
     return {"requirements": req, "reach": reach, "verification": verification, "verdict": verdict}

@@ -21,7 +21,9 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ..geometry.arrays import BoolArray, FloatArray, IntArray
 from .matrix import check_model, contact_dim, grasp_rank
 
 #: Margins at or below this count as "on the cone boundary" (not closure).
@@ -68,7 +70,7 @@ class ClosureProblem:
         cvxpy solver name (default CLARABEL).
     """
 
-    def __init__(self, n_contacts: int, model: str, solver: str = "CLARABEL"):
+    def __init__(self, n_contacts: int, model: str, solver: str = "CLARABEL") -> None:
         self.model = check_model(model)
         self.n = int(n_contacts)
         self.mc = contact_dim(model)
@@ -93,7 +95,11 @@ class ClosureProblem:
         self.problem = cp.Problem(cp.Maximize(self.t), cons)
 
     def solve(
-        self, g: np.ndarray, mu, gamma_m=None, length_m: float | None = None
+        self,
+        g: ArrayLike,
+        mu: ArrayLike,
+        gamma_m: ArrayLike | None = None,
+        length_m: float | None = None,
     ) -> ClosureResult:
         """Force-closure test of one grasp.
 
@@ -112,15 +118,15 @@ class ClosureProblem:
         -------
         ClosureResult
         """
-        g = np.asarray(g, dtype=float)
+        gf = np.asarray(g, dtype=float)
         if length_m is None:
-            length_m = _length_from_g(g, self.mc)
-        rank = int(grasp_rank(g, length_m))
+            length_m = _length_from_g(gf, self.mc)
+        rank = int(grasp_rank(gf, length_m))
         if rank < 6:
             return ClosureResult(
                 False, float("nan"), rank, np.zeros(self.n * self.mc), "rank-deficient"
             )
-        self.g.value = g
+        self.g.value = gf
         self.mu.value = np.broadcast_to(np.asarray(mu, dtype=float), (self.n,)).copy()
         gam = 0.0 if gamma_m is None else gamma_m
         if self.mc == 4 and gamma_m is None:
@@ -149,7 +155,7 @@ def _length_from_g(g: np.ndarray, mc: int) -> float:
     return arm if arm > 0 else 1.0
 
 
-def _per_layout(value, n_lay: int, n: int) -> np.ndarray:
+def _per_layout(value: ArrayLike, n_lay: int, n: int) -> FloatArray:
     a = np.asarray(value, dtype=float)
     if a.ndim < 2:
         a = np.broadcast_to(a, (n,))
@@ -157,10 +163,10 @@ def _per_layout(value, n_lay: int, n: int) -> np.ndarray:
 
 
 def force_closure(
-    g: np.ndarray,
+    g: FloatArray,
     model: str,
-    mu,
-    gamma_m=None,
+    mu: ArrayLike,
+    gamma_m: ArrayLike | None = None,
     length_m: float | None = None,
     solver: str = "CLARABEL",
 ) -> ClosureResult:
@@ -197,17 +203,17 @@ class ClosureScreen:
         ``nan`` where the SOCP was skipped (rank < 6).
     """
 
-    rank_g: np.ndarray
-    force_closure: np.ndarray
-    margin: np.ndarray
+    rank_g: IntArray
+    force_closure: BoolArray
+    margin: FloatArray
 
 
 def screen_closure(
-    g: np.ndarray,
+    g: ArrayLike,
     model: str,
-    mu,
-    gamma_m=None,
-    length_m=None,
+    mu: ArrayLike,
+    gamma_m: ArrayLike | None = None,
+    length_m: ArrayLike | None = None,
     problem: ClosureProblem | None = None,
 ) -> ClosureScreen:
     """Closure of many layouts: a batched numpy rank test, then the SOCP only where rank G = 6.
@@ -225,20 +231,20 @@ def screen_closure(
     -------
     ClosureScreen
     """
-    g = np.asarray(g, dtype=float)
-    n_lay = g.shape[0]
+    gs = np.asarray(g, dtype=float)
+    n_lay = gs.shape[0]
     mc = contact_dim(model)
-    n = g.shape[2] // mc
+    n = gs.shape[2] // mc
     if length_m is None:
-        length_m = np.array([_length_from_g(gi, mc) for gi in g])
-    length_m = np.broadcast_to(np.asarray(length_m, dtype=float), (n_lay,))
-    ranks = grasp_rank(g, length_m)
+        length_m = np.array([_length_from_g(gi, mc) for gi in gs])
+    lengths = np.broadcast_to(np.asarray(length_m, dtype=float), (n_lay,))
+    ranks = grasp_rank(gs, lengths)
     prob = problem or ClosureProblem(n, model)
     mu_b = _per_layout(mu, n_lay, n)
     gam_b = _per_layout(0.0 if gamma_m is None else gamma_m, n_lay, n)
     fc = np.zeros(n_lay, dtype=bool)
     margin = np.full(n_lay, np.nan)
     for k in np.flatnonzero(ranks == 6):
-        r = prob.solve(g[k], mu_b[k], gam_b[k], float(length_m[k]))
+        r = prob.solve(gs[k], mu_b[k], gam_b[k], float(lengths[k]))
         fc[k], margin[k] = r.force_closure, r.margin
     return ClosureScreen(ranks, fc, margin)

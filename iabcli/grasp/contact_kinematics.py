@@ -27,8 +27,18 @@ and are checked numerically against rigid-body motion of two spheres.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+from ..geometry.arrays import FloatArray
+
+
+class Chart(Protocol):
+    """An orthogonal surface chart ``f(u, v)``: chart coordinates -> point, shape (3,) [m]."""
+
+    def __call__(self, u: float, v: float, /) -> FloatArray: ...
 
 
 def r_psi(psi: float) -> np.ndarray:
@@ -62,13 +72,15 @@ class SurfaceForms:
     point: np.ndarray
 
 
-def surface_forms(chart, u: float, v: float, h: float = 1e-5) -> SurfaceForms:
+def surface_forms(chart: Chart, u: float, v: float, h: float = 1e-5) -> SurfaceForms:
     """Forms of an orthogonal chart ``chart(u, v) -> (3,)`` by central differences.
 
     The normal is ``x × y`` (the chart's orientation must make it outward).
     """
 
-    def frame_at(a, b):
+    def frame_at(
+        a: float, b: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         fu = (chart(a + h, b) - chart(a - h, b)) / (2 * h)
         fv = (chart(a, b + h) - chart(a, b - h)) / (2 * h)
         x = fu / np.linalg.norm(fu)
@@ -90,11 +102,14 @@ def surface_forms(chart, u: float, v: float, h: float = 1e-5) -> SurfaceForms:
     return SurfaceForms(metric, k, t, np.column_stack([x, y, nrm]), chart(u, v))
 
 
-def sphere_chart(radius_m: float):
+def sphere_chart(radius_m: float) -> Chart:
     """Chart ``f(u, v) = r (cos u cos v, sin u cos v, sin v)`` (u longitude, v latitude)."""
 
-    def f(u, v):
-        return radius_m * np.array([np.cos(u) * np.cos(v), np.sin(u) * np.cos(v), np.sin(v)])
+    def f(u: float, v: float, /) -> FloatArray:
+        point: FloatArray = radius_m * np.array(
+            [np.cos(u) * np.cos(v), np.sin(u) * np.cos(v), np.sin(v)]
+        )
+        return point
 
     return f
 
@@ -143,7 +158,9 @@ class ContactRates:
     arc_rate_b: np.ndarray
 
 
-def contact_rates(a: SurfaceForms, b: SurfaceForms, psi: float, v, omega) -> ContactRates:
+def contact_rates(
+    a: SurfaceForms, b: SurfaceForms, psi: float, v: ArrayLike, omega: ArrayLike
+) -> ContactRates:
     """Montana's equations of contact (see module docs).
 
     Parameters
@@ -160,12 +177,12 @@ def contact_rates(a: SurfaceForms, b: SurfaceForms, psi: float, v, omega) -> Con
     -------
     ContactRates
     """
-    v = np.asarray(v, dtype=float)
+    vel = np.asarray(v, dtype=float)
     w = np.asarray(omega, dtype=float)
     rp = r_psi(psi)
     kb = rp @ b.curvature @ rp
     rel = a.curvature + kb
-    vt = v[0:2]
+    vt = vel[0:2]
     wt = np.array([w[1], -w[0]])
     arc_a = np.linalg.solve(rel, wt + kb @ vt)
     arc_b = rp @ np.linalg.solve(rel, wt - a.curvature @ vt)

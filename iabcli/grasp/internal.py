@@ -22,7 +22,9 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ..geometry.arrays import FloatArray
 from .matrix import contact_dim, normal_index, null_space
 
 
@@ -60,7 +62,14 @@ class InternalForces:
     status: str
 
 
-def _cone_constraints(f, fn, t, mu, gamma, mc):
+def _cone_constraints(
+    f: cp.Expression,
+    fn: cp.Expression,
+    t: cp.Expression,
+    mu: float,
+    gamma: FloatArray,
+    mc: int,
+) -> list[cp.Constraint]:
     cons = [fn - t >= 0]
     if mc > 1:
         cons.append(cp.SOC(mu * (fn - t), f[:, 0:2].T, axis=0))
@@ -69,7 +78,9 @@ def _cone_constraints(f, fn, t, mu, gamma, mc):
     return cons
 
 
-def controllable_internal_forces(internal_force_map: np.ndarray, rtol: float = 1e-9):
+def controllable_internal_forces(
+    internal_force_map: ArrayLike, rtol: float = 1e-9
+) -> tuple[FloatArray, int]:
     """Orthonormal basis (N, r) of range(E) and its dimension ``r``."""
     e = np.asarray(internal_force_map, dtype=float)
     u, s, _ = np.linalg.svd(e, full_matrices=False)
@@ -83,10 +94,10 @@ def internal_forces(
     internal_force_map: np.ndarray,
     operating_forces: np.ndarray,
     operating_pressures_pa: np.ndarray,
-    p_min_pa,
-    p_max_pa,
+    p_min_pa: ArrayLike,
+    p_max_pa: ArrayLike,
     mu: float,
-    gamma_m,
+    gamma_m: ArrayLike | None,
     length_m: float,
 ) -> InternalForces:
     """Null space, controllable internal forces, best squeeze and controllable closure.

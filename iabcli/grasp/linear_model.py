@@ -25,7 +25,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ..geometry.arrays import FloatArray, IntArray
 from .contact_model import ContactModel
 from .matrix import contact_dim, describe_directions, normal_index
 
@@ -36,12 +38,12 @@ TORSION_FACTOR = 1.0
 
 
 def contact_stiffness(
-    normal_stiffness_n_per_m,
-    contact_radius_m,
+    normal_stiffness_n_per_m: ArrayLike,
+    contact_radius_m: ArrayLike,
     model: str,
     tangential_ratio: float = TANGENTIAL_RATIO,
     torsion_factor: float = TORSION_FACTOR,
-) -> np.ndarray:
+) -> FloatArray:
     """Diagonal of the stacked contact stiffness ``K`` from the dome model.
 
     Parameters
@@ -73,7 +75,7 @@ def contact_stiffness(
     return blocks.reshape((*kn.shape[:-1], -1))
 
 
-def actuation_matrix(force_gain_n_per_pa, model: str) -> np.ndarray:
+def actuation_matrix(force_gain_n_per_pa: ArrayLike, model: str) -> FloatArray:
     """Actuation matrix ``S = ∂f/∂P`` with the gain on each contact's normal component.
 
     Parameters
@@ -95,14 +97,16 @@ def actuation_matrix(force_gain_n_per_pa, model: str) -> np.ndarray:
     return s
 
 
-def _twist_scale(length_m) -> np.ndarray:
+def _twist_scale(length_m: ArrayLike) -> FloatArray:
     length = np.asarray(length_m, dtype=float)
     d = np.ones((*length.shape, 6))
     d[..., 3:] = 1.0 / length[..., None]
     return d
 
 
-def head_compliance(g: np.ndarray, k_diag: np.ndarray, length_m, rcond: float = 1e-10):
+def head_compliance(
+    g: FloatArray, k_diag: FloatArray, length_m: ArrayLike, rcond: float = 1e-10
+) -> tuple[FloatArray, FloatArray, IntArray]:
     """Head stiffness ``H = G K Gᵀ`` and compliance ``H⁺``; batched.
 
     Parameters
@@ -129,30 +133,39 @@ def head_compliance(g: np.ndarray, k_diag: np.ndarray, length_m, rcond: float = 
     keep = lam > rcond * np.max(lam, axis=-1, keepdims=True)
     linv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
     hs_pinv = (vec * linv[..., None, :]) @ np.swapaxes(vec, -1, -2)
-    comp = d[..., :, None] * hs_pinv * d[..., None, :]
-    return h, comp, np.sum(keep, axis=-1)
+    comp: FloatArray = d[..., :, None] * hs_pinv * d[..., None, :]
+    rank: IntArray = np.sum(keep, axis=-1)
+    return h, comp, rank
 
 
-def manipulation_map(g: np.ndarray, k_diag: np.ndarray, s: np.ndarray, length_m) -> np.ndarray:
+def manipulation_map(
+    g: FloatArray, k_diag: FloatArray, s: FloatArray, length_m: ArrayLike
+) -> FloatArray:
     """Compliant manipulation map ``M = (G K Gᵀ)⁻¹ G S`` (..., 6, n) [m/Pa, rad/Pa]; batched."""
-    g = np.asarray(g, dtype=float)
-    return _manipulation_from_blocked(g, k_diag, g @ s, length_m)
+    gf = np.asarray(g, dtype=float)
+    return _manipulation_from_blocked(gf, k_diag, gf @ s, length_m)
 
 
 def manipulation_map_from_gains(
-    g: np.ndarray, k_diag: np.ndarray, force_gain_n_per_pa, model: str, length_m
-) -> np.ndarray:
+    g: FloatArray,
+    k_diag: FloatArray,
+    force_gain_n_per_pa: ArrayLike,
+    model: str,
+    length_m: ArrayLike,
+) -> FloatArray:
     """:func:`manipulation_map` with ``S`` given by its gains (batched screening fast path).
 
     ``G S`` is then a column selection of ``G`` (the normal columns) times the gains.
     """
-    g = np.asarray(g, dtype=float)
+    gf = np.asarray(g, dtype=float)
     mc, ni = contact_dim(model), normal_index(model)
-    gs = g[..., :, ni::mc] * np.asarray(force_gain_n_per_pa, dtype=float)[..., None, :]
-    return _manipulation_from_blocked(g, k_diag, gs, length_m)
+    gs = gf[..., :, ni::mc] * np.asarray(force_gain_n_per_pa, dtype=float)[..., None, :]
+    return _manipulation_from_blocked(gf, k_diag, gs, length_m)
 
 
-def _manipulation_from_blocked(g, k_diag, gs, length_m):
+def _manipulation_from_blocked(
+    g: FloatArray, k_diag: FloatArray, gs: FloatArray, length_m: ArrayLike
+) -> FloatArray:
     h = (g * k_diag[..., None, :]) @ np.swapaxes(g, -1, -2)
     d = _twist_scale(length_m)
     hs = d[..., :, None] * h * d[..., None, :]
@@ -164,13 +177,15 @@ def _manipulation_from_blocked(g, k_diag, gs, length_m):
         chol = np.linalg.cholesky(hs)
         diag = np.diagonal(chol, axis1=-2, axis2=-1)
         bad = np.min(diag, axis=-1) < 1e-5 * np.max(diag, axis=-1)
+        factored = True
     except np.linalg.LinAlgError:
-        chol, bad = None, np.ones(hs.shape[:-2], dtype=bool)
-    if chol is not None and not np.any(bad):
-        return d[..., :, None] * np.linalg.solve(hs, rhs)
+        factored, bad = False, np.ones(hs.shape[:-2], dtype=bool)
+    if factored and not np.any(bad):
+        solved: FloatArray = d[..., :, None] * np.linalg.solve(hs, rhs)
+        return solved
     _, comp, _ = head_compliance(g, k_diag, length_m)
     out = comp @ gs
-    if chol is not None:
+    if factored:
         good = ~bad
         out[good] = (d[..., :, None] * np.linalg.solve(hs, rhs))[good]
     return out
@@ -214,11 +229,11 @@ class LinearModel:
 
 
 def linear_model(
-    g: np.ndarray,
+    g: FloatArray,
     model: str,
-    normal_stiffness_n_per_m,
-    force_gain_n_per_pa,
-    contact_radius_m,
+    normal_stiffness_n_per_m: ArrayLike,
+    force_gain_n_per_pa: ArrayLike,
+    contact_radius_m: ArrayLike,
     length_m: float,
     tangential_ratio: float = TANGENTIAL_RATIO,
     torsion_factor: float = TORSION_FACTOR,

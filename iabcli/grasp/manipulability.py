@@ -26,7 +26,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ..geometry.arrays import FloatArray
 from .matrix import describe_directions
 
 
@@ -60,21 +62,26 @@ class Manipulability:
     sigma_min: np.ndarray
 
     @property
-    def translational_semi_axes_mm(self) -> np.ndarray:
-        return 1e3 * self.translational_semi_axes_m
+    def translational_semi_axes_mm(self) -> FloatArray:
+        semi_axes_mm: FloatArray = 1e3 * self.translational_semi_axes_m
+        return semi_axes_mm
 
     @property
-    def rotational_semi_axes_deg(self) -> np.ndarray:
-        return np.degrees(self.rotational_semi_axes_rad)
+    def rotational_semi_axes_deg(self) -> FloatArray:
+        semi_axes_deg: FloatArray = np.degrees(self.rotational_semi_axes_rad)
+        return semi_axes_deg
 
 
-def _scaled(m, pressure_scale_pa):
-    m = np.asarray(m, dtype=float)
+def _scaled(m: ArrayLike, pressure_scale_pa: ArrayLike) -> FloatArray:
+    mf = np.asarray(m, dtype=float)
     scale = np.asarray(pressure_scale_pa, dtype=float)
-    return m * scale[..., None, :]
+    scaled: FloatArray = mf * scale[..., None, :]
+    return scaled
 
 
-def manipulability(m: np.ndarray, pressure_scale_pa, length_m) -> Manipulability:
+def manipulability(
+    m: FloatArray, pressure_scale_pa: ArrayLike, length_m: ArrayLike
+) -> Manipulability:
     """Manipulability ellipsoids and measures of ``M`` (batched).
 
     Parameters
@@ -109,7 +116,7 @@ def manipulability(m: np.ndarray, pressure_scale_pa, length_m) -> Manipulability
 ZERO_SV_RTOL = 1e-7
 
 
-def _axes_from_gram(gram3):
+def _axes_from_gram(gram3: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Semi-axes (descending) and directions (columns) from a 3 × 3 Gram block."""
     lam, vec = np.linalg.eigh(gram3)
     lam, vec = lam[..., ::-1], vec[..., :, ::-1]
@@ -117,7 +124,7 @@ def _axes_from_gram(gram3):
     return np.where(sv > ZERO_SV_RTOL * sv[..., :1], sv, 0.0), vec
 
 
-def _singular_values_from_gram(gram):
+def _singular_values_from_gram(gram: FloatArray) -> FloatArray:
     """Singular values (descending) of a map from its Gram matrix (..., k, k)."""
     lam = np.linalg.eigvalsh(gram)[..., ::-1]
     sv = np.sqrt(np.maximum(lam, 0.0))
@@ -142,7 +149,7 @@ class ForceEllipsoid:
     moment_axes: np.ndarray
 
 
-def force_ellipsoid(blocked_wrench_map: np.ndarray, pressure_scale_pa) -> ForceEllipsoid:
+def force_ellipsoid(blocked_wrench_map: FloatArray, pressure_scale_pa: ArrayLike) -> ForceEllipsoid:
     """Projections of the blocked-head wrench ellipsoid; ``G S`` (..., 6, n) [N/Pa; N·m/Pa]."""
     a = _scaled(blocked_wrench_map, pressure_scale_pa)
     gram = a @ np.swapaxes(a, -1, -2)
@@ -176,7 +183,7 @@ class KinematicManipulability:
 
 
 def kinematic_manipulability(
-    plucker: np.ndarray, length_m, rcond: float = 1e-9
+    plucker: FloatArray, length_m: ArrayLike, rcond: float = 1e-9
 ) -> KinematicManipulability:
     """Kinematic manipulability of the in-parallel mechanism with inverse Jacobian ``P``.
 
@@ -219,7 +226,7 @@ def kinematic_manipulability(
 
 
 def uncontrollable_dofs(
-    m: np.ndarray, pressure_scale_pa, length_m: float, rtol: float = 1e-6
+    m: FloatArray, pressure_scale_pa: ArrayLike, length_m: float, rtol: float = 1e-6
 ) -> tuple[str, ...]:
     """Names of the head DOFs the valves cannot move (one layout).
 

@@ -19,8 +19,34 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ..geometry.arrays import FloatArray, IntArray
 from .contact_model import ContactModel, check_model
+
+# check_model is re-exported: closure, analysis and operating import it from here.
+__all__ = [
+    "CONTACT_MODELS",
+    "TWIST_NAMES",
+    "WRENCH_NAMES",
+    "GraspClasses",
+    "actuation_jacobian",
+    "axis_words",
+    "characteristic_length_m",
+    "check_model",
+    "contact_dim",
+    "describe_directions",
+    "grasp_classes",
+    "grasp_matrix",
+    "grasp_null_space",
+    "grasp_rank",
+    "normal_index",
+    "null_space",
+    "plucker_lines",
+    "selection_matrix",
+    "skew",
+    "unresisted_twists",
+]
 
 #: The contact model names, in :class:`ContactModel` order.
 CONTACT_MODELS = tuple(m.value for m in ContactModel)
@@ -159,17 +185,18 @@ def characteristic_length_m(points_m: np.ndarray) -> np.ndarray:
     condition numbers do not depend on the unit of length.
     """
     c = np.asarray(points_m, dtype=float)
-    return np.sqrt(np.mean(np.sum(c * c, axis=-1), axis=-1))
+    rms: FloatArray = np.sqrt(np.mean(np.sum(c * c, axis=-1), axis=-1))
+    return rms
 
 
-def _wrench_scaling(length_m) -> np.ndarray:
+def _wrench_scaling(length_m: ArrayLike) -> FloatArray:
     length = np.asarray(length_m, dtype=float)
     s = np.ones((*length.shape, 6))
     s[..., 3:] = 1.0 / np.maximum(length, 1e-300)[..., None]
     return s
 
 
-def grasp_rank(g: np.ndarray, length_m, rtol: float = 1e-9) -> np.ndarray:
+def grasp_rank(g: FloatArray, length_m: ArrayLike, rtol: float = 1e-9) -> IntArray:
     """Rank of ``G`` with moments scaled by ``1/length_m``; batched over leading axes.
 
     Parameters
@@ -186,7 +213,8 @@ def grasp_rank(g: np.ndarray, length_m, rtol: float = 1e-9) -> np.ndarray:
     """
     gs = g * _wrench_scaling(length_m)[..., :, None]
     sv = np.linalg.svd(gs, compute_uv=False)
-    return np.sum(sv > rtol * np.maximum(sv[..., :1], 1e-300), axis=-1)
+    rank: IntArray = np.sum(sv > rtol * np.maximum(sv[..., :1], 1e-300), axis=-1)
+    return rank
 
 
 def null_space(a: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
@@ -213,7 +241,7 @@ def unresisted_twists(g: np.ndarray, length_m: float, rtol: float = 1e-9) -> np.
     # Gᵀ ξ = 0 with ξ = (v; ω);  scaled wrench rows ↔ scaled twist (v/L... ) is the same scaling.
     basis = null_space((g * s[:, None]).T, rtol)  # in the dual (scaled-wrench) coordinates
     # If Gs = S G with S = diag(1, 1/L), then Gsᵀ η = 0 ⇔ Gᵀ (S η) = 0.
-    twist = s[:, None] * basis
+    twist: FloatArray = s[:, None] * basis
     return twist
 
 
@@ -238,9 +266,7 @@ def plucker_lines(points_m: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return np.concatenate([nrm, np.cross(c, nrm)], axis=-1)
 
 
-def actuation_jacobian(
-    frames: np.ndarray, model: str, axes: np.ndarray | None = None
-) -> np.ndarray:
+def actuation_jacobian(frames: np.ndarray, model: str, axes: ArrayLike | None = None) -> np.ndarray:
     """Hand Jacobian ``J`` (paper eqs 64–65, 70): actuator rates -> contact twists (contact frame).
 
     Each IAB is a one-input actuator; a unit inflation rate moves its dome along its axis.
@@ -331,7 +357,7 @@ def describe_directions(
     for k in range(rest.shape[1]):
         v = rest[:, k]
         t, w = v[:3], v[3:]
-        nt, nw = np.linalg.norm(t), np.linalg.norm(w)
+        nt, nw = float(np.linalg.norm(t)), float(np.linalg.norm(w))
         sign = 1.0 if (v[np.argmax(np.abs(v))] >= 0) else -1.0
         t, w = sign * t, sign * w
         if nw < 1e-6 * max(nt, 1e-300):

@@ -18,10 +18,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.optimize import linprog
 from scipy.sparse import block_diag, csr_matrix
 from scipy.sparse import hstack as sp_hstack
 
+from ..geometry.arrays import FloatArray
 from .matrix import TWIST_NAMES
 
 AXIS_DIRECTION_NAMES = tuple(f"{sign}{name}" for name in TWIST_NAMES for sign in ("+", "−"))
@@ -49,13 +51,13 @@ class Workspace:
         Axis directions whose pure reach is below the required half-width.
     """
 
-    direction_names: tuple
-    axis_reach: np.ndarray
-    support_reach: np.ndarray
-    required_half_widths: np.ndarray
+    direction_names: tuple[str, ...]
+    axis_reach: FloatArray
+    support_reach: FloatArray
+    required_half_widths: FloatArray
     box_scale: float
     fits: bool
-    limiting: tuple
+    limiting: tuple[str, ...]
 
 
 def support_reach(m: np.ndarray, dp_lo: np.ndarray, dp_hi: np.ndarray) -> np.ndarray:
@@ -68,7 +70,7 @@ def support_reach(m: np.ndarray, dp_lo: np.ndarray, dp_hi: np.ndarray) -> np.nda
     return np.stack([plus, minus], axis=-1).reshape((*m.shape[:-2], 12))
 
 
-def _max_scale(m, dp_lo, dp_hi, targets):
+def _max_scale(m: FloatArray, dp_lo: FloatArray, dp_hi: FloatArray, targets: FloatArray) -> float:
     """max s s.t. M δP_k = s v_k, δP_k ∈ box for every column v_k of targets (6, K)."""
     n = m.shape[1]
     k = targets.shape[1]
@@ -93,7 +95,11 @@ def _max_scale(m, dp_lo, dp_hi, targets):
 
 
 def workspace(
-    m: np.ndarray, operating_pressures_pa, p_min_pa, p_max_pa, correction_box=DEFAULT_CORRECTION_BOX
+    m: FloatArray,
+    operating_pressures_pa: ArrayLike,
+    p_min_pa: ArrayLike,
+    p_max_pa: ArrayLike,
+    correction_box: ArrayLike = DEFAULT_CORRECTION_BOX,
 ) -> Workspace:
     """Reachable corrections and the required-box test.
 

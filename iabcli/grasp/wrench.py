@@ -19,7 +19,9 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ..geometry.arrays import FloatArray
 from .matrix import WRENCH_NAMES, contact_dim, normal_index
 
 #: The 12 directions: +x, −x, +y, −y, +z, −z forces, then the same moments.
@@ -47,20 +49,20 @@ class WrenchCapacity:
     status : tuple of str, length 12
     """
 
-    direction_names: tuple
-    capacity: np.ndarray
+    direction_names: tuple[str, ...]
+    capacity: FloatArray
     head_weight_n: float
-    force_to_weight: np.ndarray
-    worst_force: tuple
-    worst_moment: tuple
-    worst_overall: tuple
-    status: tuple
+    force_to_weight: FloatArray
+    worst_force: tuple[str, float]
+    worst_moment: tuple[str, float]
+    worst_overall: tuple[str, float]
+    status: tuple[str, ...]
 
 
 class WrenchCapacityProblem:
     """Reusable LP/SOCP for the capacity along a direction (Parameters: direction, bounds)."""
 
-    def __init__(self, g: np.ndarray, model: str):
+    def __init__(self, g: FloatArray, model: str) -> None:
         mc, ni = contact_dim(model), normal_index(model)
         n = g.shape[1] // mc
         self.n, self.mc = n, mc
@@ -85,7 +87,15 @@ class WrenchCapacityProblem:
             cons.append(cp.abs(self.f[:, 3]) <= cp.multiply(self.gamma, fn))
         self.problem = cp.Problem(cp.Maximize(self.lam), cons)
 
-    def solve(self, direction, wg, f_lo, f_hi, mu, gamma_m) -> tuple[float, str]:
+    def solve(
+        self,
+        direction: ArrayLike,
+        wg: ArrayLike,
+        f_lo: ArrayLike,
+        f_hi: ArrayLike,
+        mu: ArrayLike,
+        gamma_m: ArrayLike | None,
+    ) -> tuple[float, str]:
         self.d.value = np.asarray(direction, float)
         self.wg.value = np.asarray(wg, float)
         self.flo.value = np.asarray(f_lo, float)
@@ -104,13 +114,13 @@ class WrenchCapacityProblem:
 
 
 def wrench_capacity(
-    g: np.ndarray,
+    g: FloatArray,
     model: str,
-    normal_force_min_n,
-    normal_force_max_n,
-    mu,
-    gamma_m,
-    gravity_wrench: np.ndarray,
+    normal_force_min_n: ArrayLike,
+    normal_force_max_n: ArrayLike,
+    mu: ArrayLike,
+    gamma_m: ArrayLike | None,
+    gravity_wrench: FloatArray,
     length_m: float,
 ) -> WrenchCapacity:
     """Capacities along the 12 ± axis directions.
