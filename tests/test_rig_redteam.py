@@ -174,6 +174,34 @@ def test_the_rigs_event_record_is_bounded_under_a_connection_storm():
     assert len(rig.events_since(0)) == len(rig.events)  # older ones are gone, not replayed
 
 
+def test_a_stuck_event_log_does_not_stall_the_rig():
+    # Hole: the server loop wrote each event to the log itself (stderr of `iab rig serve`); a
+    # log reader that stops reading (a full pipe) blocked the loop: no replies, no watchdog,
+    # no vent on link loss. (The flood test above hit it: its stderr pipe is never read.)
+    gate = threading.Event()
+    seen = []
+
+    def stuck(e):
+        gate.wait(20)
+        seen.append(e)
+
+    with serving(SimRigConfig(channels=3, watchdog_ms=200), KEY, on_event=stuck) as srv:
+        s = open_session(open_transport(srv.url), KEY, LIMITS)
+        for _ in range(2 * MAX_EVENTS // 100):  # more events than the queue holds
+            c = socket.create_connection(_address(srv.url), timeout=2)
+            c.sendall(b"$0 HELLO 1 X*0000\n" * 3)
+            c.close()
+            s.read()
+        s.set([1000, 1000, 1000])
+        s.close()  # the link closes: the rig vents at once, log or no log
+        end = time.monotonic() + 5
+        while srv.rig.snapshot()["session"] and time.monotonic() < end:
+            time.sleep(0.01)
+        assert [e.reason for e in srv.rig.vents()] == ["LINK"]
+        gate.set()
+    assert seen and seen[0].kind == "link"
+
+
 def test_a_dead_server_loop_ends_rig_serve_with_exit_1(tmp_path, monkeypatch):
     # Hole: any exception in the server thread left `iab rig serve` running with no server.
     from iabcli.rig import simrig
@@ -184,7 +212,9 @@ def test_a_dead_server_loop_ends_rig_serve_with_exit_1(tmp_path, monkeypatch):
     monkeypatch.setattr(simrig.RigServer, "_accept", boom)
     stop = threading.Event()
     ready = []
-    with pytest.raises(RuntimeError, match="rig server stopped: RuntimeError: injected"):
+    from iabcli.errors import RuntimeFault
+
+    with pytest.raises(RuntimeFault, match="rig server stopped: RuntimeError: injected"):
         th = threading.Timer(5.0, stop.set)
         th.start()
         try:
@@ -284,7 +314,7 @@ def test_seq_exhaustion_still_leaves_seqs_for_the_vent():
     rig = SimRig(SimRigConfig(channels=3, noise_pa=0.0), KEY, clock=clock)
     s = open_session(DirectLink(rig, clock), KEY, LIMITS, clock=clock)
     s.seq = P.SEQ_MAX - VENT_SEQ_RESERVE - 1
-    assert s.set([1000, 1000, 1000]).status.state == P.State.IDLE  # measured before it acts
+    assert s.set([1000, 1000, 1000]).status.state == P.State.ACTIVE
     with pytest.raises(ProtocolViolation, match="sequence numbers"):
         s.read()
     for _ in range(VENT_SEQ_RESERVE):

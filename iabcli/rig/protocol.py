@@ -312,6 +312,11 @@ class LineSplitter:
         """Bytes buffered."""
         return len(self._buf)
 
+    @property
+    def ready(self) -> bool:
+        """True if :meth:`next_line` has something to do (a complete or an overlong line)."""
+        return b"\n" in self._buf or len(self._buf) >= MAX_LINE_BYTES
+
 
 class Decoder:
     """Incremental receiver: feed bytes, get verified frames and framing errors in order.

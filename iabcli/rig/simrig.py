@@ -20,6 +20,7 @@ import contextlib
 import enum
 import math
 import os
+import queue
 import selectors
 import socket
 import threading
@@ -42,6 +43,9 @@ MAX_PREAUTH_LINKS = 16  # more unauthenticated links than this: the oldest is cl
 OVERPRESSURE_MARGIN_PA = 5000.0
 OVERPRESSURE_HOLD_S = 0.05
 CONTROL_PERIOD_S = 0.005  # how often the firmware's safety checks run while pressurised
+MAX_EVENTS = 4096  # events kept in memory (older ones were already logged by the server)
+PREAUTH_LINES_PER_PASS = 4  # lines of a pre-auth link parsed per firmware pass (HELLO, AUTH)
+ACCEPT_PAUSE_S = 0.05  # no descriptor for a new connection and nothing to evict: wait this long
 
 
 class FaultKind(enum.StrEnum):
@@ -274,7 +278,9 @@ class SimRig:
         self.surging = np.zeros(n, dtype=bool)
         self.sensor_failed = np.zeros(n, dtype=bool)
         self._over_since: list[float | None] = [None] * n
-        self.events: list[RigEvent] = []
+        # bounded: a connection storm must not grow the rig's memory; event_count numbers them
+        self.events: deque[RigEvent] = deque(maxlen=MAX_EVENTS)
+        self.event_count = 0
         self.received: deque[tuple[float, bytes]] = deque(maxlen=100_000)  # controller frames
         self.valid_frames = 0
         self.invalid_frames = 0
@@ -309,6 +315,13 @@ class SimRig:
 
     def _event(self, now: float, kind: str, reason: str = "", detail: str = "") -> None:
         self.events.append(RigEvent(now, kind, reason, detail, time.time() - (self.clock() - now)))
+        self.event_count += 1
+
+    def events_since(self, count: int) -> list[RigEvent]:
+        """The events after the first ``count`` (those still held: at most ``MAX_EVENTS``)."""
+        with self.lock:
+            new = self.event_count - count
+            return list(self.events)[-new:] if new > 0 else []
 
     def _vent(self, now: float, reason: P.VentReason, end_session: bool, detail: str = "") -> None:
         """Open every exhaust valve now; latch VENTED (first cause kept) or end the session."""
@@ -475,6 +488,13 @@ class SimRig:
             self._event(now, "link", "open", f"link {link.id} {peer}".strip())
             return link.id
 
+    def oldest_preauth_link(self) -> int | None:
+        """The unauthenticated link open longest (the one to evict), or ``None``."""
+        with self.lock:
+            own = self.session.link if self.session is not None else None
+            waiting = [lk for lk in self._links.values() if lk.id != own and lk.closeable]
+            return min(waiting, key=lambda lk: lk.opened_t).id if waiting else None
+
     def close_link(self, link_id: int, why: str = "closed", now: float | None = None) -> None:
         """The link is gone (closed, errored, half-closed): vent at once if it held the session."""
         with self.lock:
@@ -507,11 +527,23 @@ class SimRig:
                 (lid, frame), self._resume = self._resume, None
                 if lid in self._links:
                     self._process(self._links[lid], frame, now)
-            for link in list(self._links.values()):
-                while not self._busy(now) and link.close is None and link.id in self._links:
+            # the controller's link first and without a budget; a pre-auth link needs only a
+            # HELLO and an AUTH, so it gets a few lines per pass (the rest stays buffered,
+            # bounded): a flood of garbage from strangers cannot starve the session
+            own = self.session.link if self.session is not None else None
+            links = sorted(self._links.values(), key=lambda lk: lk.id != own)
+            for link in links:
+                budget = math.inf if link.id == own else PREAUTH_LINES_PER_PASS
+                while (
+                    budget > 0
+                    and not self._busy(now)
+                    and link.close is None
+                    and link.id in self._links
+                ):
                     line = link.lines.next_line()
                     if line is None:
                         break
+                    budget -= 1
                     self._on_line(link, line, now)
 
     def _busy(self, now: float) -> bool:
@@ -547,6 +579,8 @@ class SimRig:
             )
             if self.state == P.State.ACTIVE or any(s is not None for s in self._over_since):
                 t = min(t, now + CONTROL_PERIOD_S)
+            if not self._busy(now) and any(lk.lines.ready for lk in self._links.values()):
+                t = now  # lines left over by a pass's per-link budget
             return t
 
     def buffered_bytes(self) -> int:
@@ -828,6 +862,11 @@ class RigServer:
         self.connections = 0
         self.attack_results: list[Any] = []
         self._attack_threads: list[threading.Thread] = []
+        self._accept_paused_until: float | None = None
+        self._events: queue.Queue[RigEvent | None] = queue.Queue(maxsize=MAX_EVENTS)
+        self.events_dropped = 0
+        self._logger = threading.Thread(target=self._emit, name="iab-sim-rig-log", daemon=True)
+        self.error: BaseException | None = None  # why serve_forever ended, if not by stop()
 
     @property
     def url(self) -> str:
@@ -835,6 +874,7 @@ class RigServer:
         return f"socket://{host}:{self.port}"
 
     def start(self) -> RigServer:
+        self._logger.start()
         self._thread = threading.Thread(target=self.serve_forever, name="iab-sim-rig", daemon=True)
         self._thread.start()
         return self
@@ -845,6 +885,11 @@ class RigServer:
             self._thread.join(timeout=2.0)
         for t in self._attack_threads:
             t.join(timeout=3.0)
+        if self._logger.is_alive():
+            # the last events (the final vents) are flushed unless the log itself is stuck
+            with contextlib.suppress(queue.Full):
+                self._events.put(None, timeout=1.0)
+            self._logger.join(timeout=2.0)
 
     def __enter__(self) -> RigServer:
         return self.start()
@@ -865,6 +910,17 @@ class RigServer:
         try:
             conn, addr = self._listener.accept()
         except (BlockingIOError, InterruptedError):
+            return
+        except OSError as exc:
+            # EMFILE, ENFILE, ENOBUFS, ECONNABORTED...: never fatal. Free a descriptor by
+            # evicting the oldest unauthenticated link (never the session's); with nothing to
+            # evict, stop listening briefly rather than spin on a readable listener.
+            lid = self.rig.oldest_preauth_link()
+            if lid is not None:
+                self._close(sel, lid, f"evicted: cannot accept ({exc.strerror or exc})")
+            elif self._accept_paused_until is None:
+                sel.unregister(self._listener)
+                self._accept_paused_until = self.rig.clock() + ACCEPT_PAUSE_S
             return
         conn.setblocking(False)
         conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
@@ -889,12 +945,23 @@ class RigServer:
         t.start()
 
     def serve_forever(self) -> None:
+        """Serve until :meth:`stop`; an unexpected error ends it (links closed, so the rig
+        vents) and is kept in :attr:`error` for :func:`serve` to report."""
+        try:
+            self._serve()
+        except Exception as exc:  # noqa: BLE001 - reported by serve(), not a thread traceback
+            self.error = exc
+
+    def _serve(self) -> None:
         sel = selectors.DefaultSelector()
         sel.register(self._listener, selectors.EVENT_READ, None)
         rig = self.rig
         try:
             while not self._stop.is_set():
                 now = rig.clock()
+                if self._accept_paused_until is not None and now >= self._accept_paused_until:
+                    sel.register(self._listener, selectors.EVENT_READ, None)
+                    self._accept_paused_until = None
                 timeout = max(0.0, min(self._poll_s, rig.next_wakeup(now) - now))
                 for key, _ in sel.select(timeout):
                     if key.data is None:
@@ -939,11 +1006,34 @@ class RigServer:
             self._listener.close()
 
     def _drain(self) -> None:
+        """Hand new events to the logger thread: the rig's loop never waits for its log (a
+        stalled stderr must not stall the watchdog); when the queue is full, events are
+        dropped and counted."""
         with self.rig.lock:
-            new = self.rig.events[self._seen :]
-            self._seen = len(self.rig.events)
+            new = self.rig.events_since(self._seen)
+            self._seen = self.rig.event_count
         for e in new:
+            try:
+                self._events.put_nowait(e)
+            except queue.Full:
+                self.events_dropped += 1
+
+    def _emit(self) -> None:
+        dropped = 0
+        while True:
+            e = self._events.get()
+            if e is None:
+                return
+            if self.events_dropped != dropped:
+                n, dropped = self.events_dropped - dropped, self.events_dropped
+                self._call(RigEvent(e.t, "log", "dropped", f"{n} events (the log was too slow)"))
+            self._call(e)
+
+    def _call(self, e: RigEvent) -> None:
+        try:
             self._on_event(e)
+        except Exception:  # noqa: BLE001, S110 - a failing log must not stop the logger
+            pass
 
 
 def format_event(e: RigEvent) -> str:
@@ -1037,4 +1127,8 @@ def serve(
             )
         )
         while not stop.wait(0.2):
-            pass
+            if server.error is not None:
+                from ..errors import RuntimeFault
+
+                exc = server.error
+                raise RuntimeFault(f"rig server stopped: {type(exc).__name__}: {exc}")
