@@ -19,7 +19,15 @@ import threading
 import time
 
 import pytest
-from rig_fixtures import KEY, DirectLink, FakeClock, ramp_schedule, write_layout, write_sched
+from rig_fixtures import (
+    KEY,
+    DirectLink,
+    FakeClock,
+    frame_body,
+    ramp_schedule,
+    write_layout,
+    write_sched,
+)
 
 from iabcli.rig import auth as A
 from iabcli.rig import protocol as P
@@ -352,8 +360,10 @@ def test_sighup_of_the_host_and_signals_during_its_vent_still_vent_and_exit_3(tm
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=10)
         assert proc.returncode == 3, err
-        assert err.decode().strip().endswith(
-            "interrupted by SIGHUP; all channels vented (vent confirmed)"
+        assert (
+            err.decode()
+            .strip()
+            .endswith("interrupted by SIGHUP; all channels vented (vent confirmed)")
         )
         recs = read_runlog(log)
         assert recs[-1]["outcome"] == "interrupted" and recs[-2]["confirmed"]
@@ -388,8 +398,8 @@ def test_a_signal_during_the_handshake_vents_and_sends_no_set(tmp_path):
     session = RigSession(link, clock=clock)
     with RunLog(tmp_path / "run.jsonl") as log, pytest.raises(RigFault, match="SIGHUP"):
         run_session(session, KEY, layout, schedule, log=log, clock=clock, sleep=clock.sleep)
-    verbs = [raw.split(b" ")[1] for _, raw in rig.received]
-    assert b"SET" not in verbs and verbs[-1] == b"VENT", verbs
+    verbs = [frame_body(raw)[1] for _, raw in rig.received]
+    assert "SET" not in verbs and verbs[-1] == "VENT", verbs
     assert signal.getsignal(signal.SIGHUP) is signal.SIG_DFL  # restored
 
 

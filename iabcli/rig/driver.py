@@ -88,6 +88,10 @@ class Pending:
 
 _GARBLED = object()  # an invalid frame arrived where the reply was expected
 
+# Seqs kept back for VENT: ordinary commands stop this far below SEQ_MAX, so that a session that
+# runs out of seqs can still vent and confirm (a confirmation repeats VENT every 20 ms).
+VENT_SEQ_RESERVE = 16
+
 
 class RigSession:
     """Talk protocol v2 over a transport (use :func:`open_session` to authenticate).
@@ -304,6 +308,11 @@ class RigSession:
             if not data:
                 continue
             for item in self._decoder.feed(data):
+                if isinstance(item, P.Frame) and not _is_reply_to(item, frame):
+                    # a CRC-only frame (HELLO/CHALLENGE/AUTH: anyone can make one, a reflected
+                    # host frame is one) where only a CHALLENGE or a MAC'd reply can answer:
+                    # invalid, as a reply whose MAC fails (spec section 10)
+                    item = P.FrameError("check", f"{item.verb} cannot answer {frame.verb}")
                 if isinstance(item, P.FrameError):
                     self.stats.frame_errors += 1
                     self._note(
@@ -394,8 +403,8 @@ class RigSession:
 
     # -- commands ----------------------------------------------------------------------------
 
-    def _next(self) -> int:
-        if self.seq >= P.SEQ_MAX:
+    def _next(self, *, vent: bool = False) -> int:
+        if self.seq >= P.SEQ_MAX - (0 if vent else VENT_SEQ_RESERVE):
             raise ProtocolViolation("sequence numbers exhausted: start a new session")
         self.seq += 1
         return self.seq
@@ -419,10 +428,20 @@ class RigSession:
             raise LinkLost("link to the rig is down")
         if self.session_key is None:
             raise LinkLost("no session with the rig (nothing to vent: no SET was sent)")
-        return self.complete(self.prepare(P.vent(self._next())), enforce_error_limit=False)
+        return self.complete(
+            self.prepare(P.vent(self._next(vent=True))), enforce_error_limit=False
+        )
 
     def close(self) -> None:
         self.transport.close()
+
+
+def _is_reply_to(reply: P.Frame, command: P.Frame) -> bool:
+    """Whether ``reply``'s kind can answer ``command``: a CHALLENGE answers a HELLO, and only a
+    MAC'd frame (verified by the decoder) answers anything else."""
+    if command.verb == P.Verb.HELLO:
+        return reply.verb == P.Verb.CHALLENGE
+    return reply.authenticated
 
 
 def open_session(

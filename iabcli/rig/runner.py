@@ -17,7 +17,7 @@
 3. Each ACK carries the measured pressures. A channel whose reading leaves the command envelope
    (the band of commands in force during the last ``settle_s``, widened by ``tolerance_pa``) is
    a fault; leaving ``hold_tolerance_pa`` holds the beam.
-4. On any fault, Ctrl-C or SIGTERM, and at the end of the schedule, all channels are vented and
+4. On any fault, Ctrl-C, SIGTERM or SIGHUP, and at the end of the schedule, all channels are vented and
    the vent is confirmed by reading the pressures down; faults then raise
    :class:`~iabcli.errors.RigFault` (exit code 3).
 """
@@ -200,8 +200,14 @@ class _Stop(Exception):
         super().__init__(message)
 
 
+_STOP_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+
+
 class _Signals:
-    """SIGINT/SIGTERM set a flag that the playback loop polls (never an exception mid-I/O)."""
+    """SIGINT, SIGTERM and SIGHUP (the operator's terminal closing) set a flag that the run
+    polls (never an exception mid-I/O): each one ends the run with a vent, like a fault."""
 
     def __init__(self) -> None:
         self.received: str | None = None
@@ -209,12 +215,13 @@ class _Signals:
 
     def __enter__(self) -> _Signals:
         if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
+            for sig in _STOP_SIGNALS:
                 self._old[sig] = signal.signal(sig, self._handler)
         return self
 
     def _handler(self, signum: int, _frame: FrameType | None) -> None:
-        self.received = signal.Signals(signum).name
+        if self.received is None:  # the first one names the interruption
+            self.received = signal.Signals(signum).name
 
     def __exit__(self, *exc: object) -> None:
         for sig, old in self._old.items():
