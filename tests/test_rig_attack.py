@@ -29,26 +29,43 @@ from iabcli.rig.runner import session_limits
 from iabcli.rig.transport import open_transport
 
 
-@pytest.fixture
-def rig(tmp_path):
-    """A real ``iab rig serve`` (limit 120 kPa, above the layout's 50) and the files of a run."""
-    key, _ = create_key(tmp_path / "rig.key")
-    layout = write_layout(tmp_path)
+@pytest.fixture(scope="module")
+def rig_process(tmp_path_factory):
+    """One real ``iab rig serve`` for the module (limit 120 kPa, above the layout's 50; a 2 s
+    watchdog, so that a vent on link loss is never the watchdog's), its stderr read as it comes.
+
+    Sharing it is part of the test: each test's sessions must end cleanly for the next test's
+    host to get in, exactly as successive runs on one rig do."""
+    tmp = tmp_path_factory.mktemp("rig")
+    key, _ = create_key(tmp / "rig.key")
+    layout = write_layout(tmp)
     t, p = ramp_schedule(duration_s=1.5, slope_kpa_s=(5.0, -2.0, 10.0))
-    sched = write_sched(tmp_path, layout, t, p)
+    sched = write_sched(tmp, layout, t, p)
     cmd = [sys.executable, "-m", "iabcli", "rig", "serve", "--limit", "120 kPa"]
     proc = subprocess.Popen(
-        [*cmd, "--key-file", str(tmp_path / "rig.key")],
+        [*cmd, "--watchdog", "2 s", "--key-file", str(tmp / "rig.key")],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
     url = proc.stdout.readline().decode().strip()
     assert url.startswith("socket://127.0.0.1:")
-    state = {"url": url, "key": key, "tmp": tmp_path, "layout": layout, "sched": sched}
-    yield state
+    lines = []
+    reader = threading.Thread(
+        target=lambda: lines.extend(iter(proc.stderr.readline, b"")), daemon=True
+    )
+    reader.start()
+    state = {"url": url, "key": key, "tmp": tmp, "layout": layout, "sched": sched}
+    yield state, lines
     proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=10)
-    state["stderr"] = err.decode()
+    proc.wait(timeout=10)
+    reader.join(timeout=5)
+    assert lines[-1].strip() == b"stopped", lines[-5:]
+
+
+@pytest.fixture
+def rig(rig_process, tmp_path):
+    state, lines = rig_process
+    return {**state, "logs": tmp_path, "stderr_lines": lines}
 
 
 def cli_run(r, log):
@@ -58,7 +75,7 @@ def cli_run(r, log):
     from iabcli.cli import app
 
     args = ["run-schedule", r["sched"], "--layout", r["layout"].path, "--rig", r["url"], "--json"]
-    args += ["--key-file", r["tmp"] / "rig.key", "--log", r["tmp"] / log]
+    args += ["--key-file", r["tmp"] / "rig.key", "--log", r["logs"] / log]
     return CliRunner().invoke(app, [str(a) for a in args])
 
 
@@ -120,7 +137,10 @@ def test_strangers_and_replays_during_a_run_learn_nothing_and_change_nothing(rig
     assert started.is_set() and len(results) == 3
     assert r.exit_code == 0, r.stderr  # the run was not disturbed
     summary = json.loads(r.stdout)
-    assert summary["outcome"] == "completed" and summary["stale_replies"] == 0
+    # not disturbed: completed; a stale reply can only be the late answer to a retry (a loaded
+    # machine), never a frame from the attacker
+    assert summary["outcome"] == "completed"
+    assert summary["stale_replies"] <= summary["retries"]
     assert results[0][2], "the run ended before the stranger was done: no attack during a run"
     for _, res, during in results:
         assert_learned_nothing(res, session_active=during)
@@ -166,32 +186,24 @@ def test_a_set_above_the_session_limit_is_refused_by_the_rig(rig):
         s.close()
 
 
-def test_a_half_closed_link_vents_the_rig_at_once(tmp_path):
+def test_a_half_closed_link_vents_the_rig_at_once(rig):
     import re
     import socket
     import time
     from datetime import datetime
 
-    key, _ = create_key(tmp_path / "rig.key")
-    cmd = [sys.executable, "-m", "iabcli", "rig", "serve", "--watchdog", "2 s"]
-    proc = subprocess.Popen(
-        [*cmd, "--key-file", str(tmp_path / "rig.key")],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
+    s = open_session(
+        open_transport(rig["url"]), rig["key"], P.SessionLimits((50_000,) * 3, 100_000)
     )
-    try:
-        url = proc.stdout.readline().decode().strip()
-        s = open_session(open_transport(url), key, P.SessionLimits((50_000,) * 3, 100_000))
-        s.set([20_000, 20_000, 20_000])
-        t_fin = time.time()
-        s.transport._ser._socket.shutdown(socket.SHUT_WR)  # FIN: end of input, socket still open
-        time.sleep(0.3)
-        s.close()
-    finally:
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=10)
-    vents = re.findall(r"^\[(\S+)Z\] (vent \S+)", err.decode(), flags=re.M)
-    assert vents and vents[0][1] == "vent LINK", err.decode()
+    s.set([20_000, 20_000, 20_000])
+    seen = len(rig["stderr_lines"])
+    t_fin = time.time()
+    s.transport._ser._socket.shutdown(socket.SHUT_WR)  # FIN: end of input, socket still open
+    time.sleep(0.3)
+    s.close()
+    err = b"".join(rig["stderr_lines"][seen:]).decode()
+    vents = re.findall(r"^\[(\S+)Z\] (vent \S+)", err, flags=re.M)
+    assert vents and vents[0][1] == "vent LINK", err
     t_vent = datetime.fromisoformat(vents[0][0] + "+00:00").timestamp()
     assert -0.005 <= t_vent - t_fin <= 0.150
 

@@ -6,6 +6,7 @@ The attacks that held from the start (and are covered by tests/test_rig_attack.p
 tests/test_rig_simrig.py and tests/test_rig_protocol.py) are listed in docs/rig.md.
 """
 
+import contextlib
 import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
@@ -229,10 +230,7 @@ def test_a_dead_server_loop_ends_rig_serve_with_exit_1(tmp_path, monkeypatch):
             simrig.serve(
                 SimRigConfig(channels=3),
                 tmp_path / "rig.key",
-                on_ready=lambda info: (
-                    ready.append(info),
-                    socket.create_connection(_address(info.url), timeout=1).close(),
-                ),
+                on_ready=lambda info: (ready.append(info), _poke(info.url)),
                 on_event=lambda e: None,
                 stop=stop,
             )
@@ -242,6 +240,11 @@ def test_a_dead_server_loop_ends_rig_serve_with_exit_1(tmp_path, monkeypatch):
 
 
 # -- the host -----------------------------------------------------------------------------------
+
+
+def _poke(url):
+    with contextlib.suppress(OSError):  # the listener may already be gone
+        socket.create_connection(_address(url), timeout=1).close()
 
 
 class Injecting:
