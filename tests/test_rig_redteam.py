@@ -31,11 +31,11 @@ from rig_fixtures import (
 )
 
 from iabcli.rig import auth as A
+from iabcli.rig import driver, simrig
 from iabcli.rig import protocol as P
 from iabcli.rig.driver import ProtocolViolation, open_session
 from iabcli.rig.keyfile import KeyFileError, create_key, load_key
 from iabcli.rig.runlog import read_runlog
-from iabcli.rig import driver, simrig
 from iabcli.rig.simrig import MAX_PREAUTH_LINKS, SimRig, SimRigConfig, serving
 from iabcli.rig.transport import open_transport
 
@@ -55,7 +55,10 @@ def _serve_process(tmp_path, *args, nofile=None):
 
     cmd = [sys.executable, "-m", "iabcli", "rig", "serve", "--key-file", str(tmp_path / "rig.key")]
     proc = subprocess.Popen(
-        [*cmd, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=limit
+        [*cmd, *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        preexec_fn=limit,  # noqa: PLW1509
     )
     url = proc.stdout.readline().decode().strip()
     assert url.startswith("socket://127.0.0.1:"), proc.stderr.read().decode()
@@ -427,7 +430,7 @@ def test_a_fifo_at_the_key_path_is_refused_without_blocking(tmp_path):
 def _try(fn, *args):
     try:
         return fn(*args)
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:
         return exc
 
 
@@ -453,9 +456,9 @@ def test_a_key_in_a_directory_others_can_write_is_refused(tmp_path):
     path = d / "rig.key"
     create_key(path)
     os.chmod(d, 0o777)
-    with pytest.raises(KeyFileError, match="directory .* writable by group or others"):
+    with pytest.raises(KeyFileError, match=r"directory .* writable by group or others"):
         load_key(path)
-    with pytest.raises(KeyFileError, match="directory .* writable by group or others"):
+    with pytest.raises(KeyFileError, match=r"directory .* writable by group or others"):
         create_key(d / "new.key")
     assert not (d / "new.key").exists()
     os.chmod(d, 0o1777)  # sticky, like /tmp: others cannot replace our file

@@ -428,9 +428,7 @@ class RigSession:
             raise LinkLost("link to the rig is down")
         if self.session_key is None:
             raise LinkLost("no session with the rig (nothing to vent: no SET was sent)")
-        return self.complete(
-            self.prepare(P.vent(self._next(vent=True))), enforce_error_limit=False
-        )
+        return self.complete(self.prepare(P.vent(self._next(vent=True))), enforce_error_limit=False)
 
     def close(self) -> None:
         self.transport.close()

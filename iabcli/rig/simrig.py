@@ -1030,10 +1030,8 @@ class RigServer:
             self._call(e)
 
     def _call(self, e: RigEvent) -> None:
-        try:
+        with contextlib.suppress(Exception):  # a failing log must not stop the logger
             self._on_event(e)
-        except Exception:  # noqa: BLE001, S110 - a failing log must not stop the logger
-            pass
 
 
 def format_event(e: RigEvent) -> str:
