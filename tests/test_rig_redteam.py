@@ -494,3 +494,96 @@ def test_a_half_written_key_is_never_read(tmp_path, monkeypatch):
     assert created and seen == [False]
     assert load_key(path) == key
     assert [p.name for p in tmp_path.iterdir()] == ["rig.key"]  # no temporary left behind
+
+
+# -- held from the start (kept as regression tests) ---------------------------------------------
+
+
+def _session_on_a_class_rig(limit_pa=120_000):
+    clock = FakeClock()
+    rig = SimRig(SimRigConfig(channels=3, noise_pa=0.0, limit_pa=limit_pa), KEY, clock=clock)
+    link = DirectLink(rig, clock)
+    return rig, link, open_session(link, KEY, LIMITS, clock=clock)
+
+
+def _raw_command(s, seq, verb, *fields):
+    body = " ".join([str(seq), verb, *fields]).encode()
+    return b"$" + body + b"*" + P.frame_mac(s.session_key, P.Sender.HOST, body) + b"\n"
+
+
+def _exchange(rig, link, data):
+    rig.receive(link.link, data, link.clock.t)
+    return link._take()
+
+
+@pytest.mark.parametrize(
+    ("fields", "nak"),
+    [
+        (("1000",) * 4, "ARGS 3"),  # N + 1 fields
+        (("1000",) * 2, "ARGS 3"),
+        (("-1", "0", "0"), "RANGE 0"),
+        (("0", "50001", "0"), "RANGE 1"),  # the session's limit, below the rig's 120 kPa
+        (("0", "0", "999999"), "RANGE 2"),
+        (("0", "0", "1000000"), "ARGS 2"),  # 7 digits: not a protocol pressure
+        (("NAN", "0", "0"), "ARGS 0"),
+        (("0", "inf", "0"), "ARGS 1"),
+        (("0", "0", "-inf"), "ARGS 2"),
+        (("+5", "0", "0"), "ARGS 0"),
+        (("1e3", "0", "0"), "ARGS 0"),
+        (("0x10", "0", "0"), "ARGS 0"),
+        (("07", "0", "0"), "ARGS 0"),
+        (("1.5", "0", "0"), "ARGS 0"),
+        (("1000", "1000", "1_000"), "ARGS 2"),
+    ],
+)
+def test_malformed_or_out_of_range_set_fields_are_nakked_and_nothing_applied(fields, nak):
+    rig, link, s = _session_on_a_class_rig()
+    out = _exchange(rig, link, _raw_command(s, 2, "SET", *fields))
+    assert out.startswith(b"$2 NAK SET " + nak.encode() + b"*"), out
+    assert rig.setpoint_pa.tolist() == [0.0] * 3 and rig.state == P.State.IDLE
+
+
+@pytest.mark.parametrize(
+    "mangle",
+    [
+        lambda f: f.lower().replace(b"read", b"READ"),  # lower-case hex digits
+        lambda f: f[:-9] + b"\n",  # truncated MAC
+        lambda f: f[:-1] + b" \n",  # trailing space
+        lambda f: f[:-1] + b"\r\r\n",  # two CRs
+        lambda f: b" " + f,  # leading space
+        lambda f: f.replace(b" READ", b"  READ"),  # doubled space (MAC recomputed below)
+        lambda f: f.replace(b"*", b"**"),
+        lambda f: f[: f.index(b"*") + 1] + b"%04X\n" % P.crc16(f[1 : f.index(b"*")]),  # CRC
+    ],
+    ids=["lower", "truncated", "trailing-space", "cr-cr", "leading-space", "space", "star", "crc"],
+)
+def test_mac_tricks_are_discarded_silently(mangle):
+    rig, link, s = _session_on_a_class_rig()
+    good = _raw_command(s, 2, "READ")
+    bad = mangle(good)
+    if b"  READ" in bad:
+        body = b"2  READ"
+        bad = b"$" + body + b"*" + P.frame_mac(s.session_key, P.Sender.HOST, body) + b"\n"
+    assert _exchange(rig, link, bad) == b""
+    assert _exchange(rig, link, good).startswith(b"$2 ACK READ ")  # the real one still works
+
+
+def test_seq_at_the_top_of_its_range_and_beyond():
+    rig, link, s = _session_on_a_class_rig()
+    top = P.SEQ_MAX
+    assert _exchange(rig, link, _raw_command(s, top + 1, "READ")) == b""  # not a valid frame
+    assert _exchange(rig, link, _raw_command(s, top, "READ")).startswith(b"$%d ACK" % top)
+    assert _exchange(rig, link, _raw_command(s, top, "READ")).startswith(b"$%d ACK" % top)
+    for seq in (top - 1, 2, 0):
+        assert _exchange(rig, link, _raw_command(s, seq, "VENT")) == b""  # stale: silence
+    assert rig.state == P.State.IDLE
+
+
+def test_a_host_frame_reflected_to_the_host_or_a_rig_frame_replayed_to_the_rig_is_refused():
+    rig, link, s = _session_on_a_class_rig()
+    host_frame = _raw_command(s, 2, "READ")
+    with pytest.raises(P.FrameError, match="MAC mismatch"):
+        P.decode_line(host_frame[:-1], s.session_key, P.Sender.RIG)  # as the host sees it
+    reply = _exchange(rig, link, host_frame)
+    assert _exchange(rig, link, reply.replace(b"$2 ACK", b"$3 ACK")) == b""
+    assert _exchange(rig, link, reply) == b""  # a rig frame sent to the rig: wrong direction
