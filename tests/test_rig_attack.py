@@ -226,3 +226,40 @@ def test_flooding_a_stalled_rig_does_not_grow_its_memory():
             peak = max(peak, srv.rig.buffered_bytes())
         assert peak <= P.MAX_BUFFER_BYTES
         s.close()
+
+
+def test_a_second_host_with_the_key_cannot_take_over_a_running_session(rig):
+    # One controller at a time, even for a holder of the key: its HELLO is ignored while the
+    # session runs, so it fails its handshake and the run is not disturbed.
+    from iabcli.rig.driver import HandshakeFailed
+
+    outcome = []
+    done = threading.Event()
+
+    def second_host():
+        import time
+
+        path = rig["logs"] / "run.jsonl"
+        while not (path.exists() and path.read_text().count('"verb":"SET"') >= 10):
+            if done.is_set():
+                return
+            time.sleep(0.005)
+        try:
+            s = open_session(
+                open_transport(rig["url"]), rig["key"], session_limits(rig["layout"], 3)
+            )
+        except HandshakeFailed as exc:
+            outcome.append(("refused", str(exc), not done.is_set()))
+        else:
+            s.close()
+            outcome.append(("opened", "", not done.is_set()))
+
+    th = threading.Thread(target=second_host)
+    th.start()
+    r = cli_run(rig, "run.jsonl")
+    done.set()
+    th.join(timeout=30)
+    assert r.exit_code == 0, r.stderr
+    assert json.loads(r.stdout)["outcome"] == "completed"
+    assert outcome and outcome[0][0] == "refused" and "no CHALLENGE" in outcome[0][1], outcome
+    assert outcome[0][2], "the run ended before the second host tried"
