@@ -33,7 +33,7 @@ REPO = Path(__file__).resolve().parent.parent
 @pytest.fixture
 def files(tmp_path):
     layout = write_layout(tmp_path)
-    t, p = ramp_schedule()
+    t, p = ramp_schedule(duration_s=0.35)  # short: each run plays in real time
     sched = write_sched(tmp_path, layout, t, p)
     create_key(tmp_path / "rig.key")
     return tmp_path, layout, sched
@@ -88,7 +88,7 @@ def test_clean_run_on_the_in_process_rig(files):
     log = tmp / "run.jsonl"
     r = invoke("run-schedule", sched, "--layout", layout.path, "--log", log)
     assert r.exit_code == 0, r.stderr
-    assert r.stdout.startswith("run completed: ") and "/81 frames (" in r.stdout.splitlines()[0]
+    assert r.stdout.startswith("run completed: ") and "/56 frames (" in r.stdout.splitlines()[0]
     assert "vent confirmed; log: " in r.stdout
     recs = read_runlog(log)
     assert [x["n"] for x in recs] == list(range(len(recs)))
@@ -112,7 +112,9 @@ def test_clean_run_over_a_socket_json_summary(files):
         r = run_on(server, tmp, layout, sched, "--json")
         assert r.exit_code == 0, r.stderr
         s = json.loads(r.stdout)
-        assert s["outcome"] == "completed" and s["frames_played"] + s["frames_skipped"] == 81
+        assert (
+            s["outcome"] == "completed" and s["frames_played"] + s["frames_skipped"] == 56
+        )  # 36 rows + 20 ramp-in
         assert s["crc_errors"] == 0 and s["log"] == str(tmp / "run.jsonl")
         assert s["rig"]["limits_pa"] == [50000] * 3 and s["rig"]["rate_pa_s"] == 100_000
         assert set(s["max_tracking_error_pa"]) == {"left", "right", "temple"}
@@ -264,12 +266,12 @@ def test_dry_run_prints_frames_and_sends_nothing(files):
         assert "$0 HELLO 2 <host nonce>*<CRC>" in body[0]
         assert "$1 AUTH 3 50000 50000 50000 100000 <tag>*<CRC>" in body[1]
         assert body[-1].split()[1] == "vent" and "VENT*<MAC>" in body[-1]
-        assert len(body) == 2 + 81 + 1
-        assert "$82 SET 16000 27000 17000*<MAC>" in r.stdout  # 3 valves wide: 0..2
+        assert len(body) == 2 + 56 + 1
+        assert "$57 SET 13500 22000 18250*<MAC>" in r.stdout  # 3 valves wide: 0..2
         assert server.connections == 0
         j = invoke("run-schedule", sched, "--layout", layout.path, "--dry-run", "--json")
         d = json.loads(j.stdout)
-        assert d["dry_run"] and d["channels"] == 3 and len(d["frames"]) == 84
+        assert d["dry_run"] and d["channels"] == 3 and len(d["frames"]) == 59
     finally:
         server.stop()
 
@@ -578,7 +580,7 @@ def test_sigkill_of_the_host_vents_the_rig_within_150_ms_on_the_closed_link(long
     rig, url = rig_serve(tmp, "--watchdog", "2 s")  # a long watchdog: the link close must act
     try:
         proc = _host(tmp, layout, sched, url, tmp / "run.jsonl")
-        _wait_for_sets(tmp / "run.jsonl", 60, proc)
+        _wait_for_sets(tmp / "run.jsonl", 25, proc)
         t_kill = time.time()
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
@@ -601,7 +603,7 @@ def test_sigterm_or_ctrl_c_of_the_host_vents_and_exits_3(long_files, sig):
     rig, server = serve(tmp)
     try:
         proc = _host(tmp, layout, sched, server.url, tmp / "run.jsonl")
-        _wait_for_sets(tmp / "run.jsonl", 40, proc)
+        _wait_for_sets(tmp / "run.jsonl", 20, proc)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=10)
         assert proc.returncode == 3, err
