@@ -153,9 +153,10 @@ def test_a_garbage_flood_on_unauthenticated_links_does_not_starve_the_session(tm
     assert vents == ["HOST", "LINK"], err[-3000:]
 
 
-def test_unauthenticated_input_costs_a_bounded_amount_of_work_per_pass():
-    # The same hole, measured: how many garbage lines the rig parses before it answers the
-    # controller, with every pre-auth slot full of buffered garbage.
+@pytest.mark.parametrize("junk", [b"$\n", P.encode(P.hello("AB" * 16))], ids=["garbage", "hello"])
+def test_unauthenticated_input_costs_a_bounded_amount_of_work_per_pass(junk):
+    # The same hole, measured: how many lines (garbage, or a storm of valid HELLOs) the rig
+    # parses before it answers the controller, with every pre-auth slot full of them.
     clock = FakeClock()
     rig = SimRig(SimRigConfig(channels=3, noise_pa=0.0), KEY, clock=clock)
     link = DirectLink(rig, clock)
@@ -163,12 +164,12 @@ def test_unauthenticated_input_costs_a_bounded_amount_of_work_per_pass():
     others = [rig.open_link("stranger", now=clock.t) for _ in range(MAX_PREAUTH_LINKS)]
     for lid in others:
         with rig.lock:
-            rig._links[lid].lines.feed(b"$\n" * 2048)  # buffered, not yet processed
-    before = rig.invalid_frames
+            rig._links[lid].lines.feed(junk * (P.MAX_BUFFER_BYTES // len(junk)))  # buffered
+    before = rig.invalid_frames + rig.valid_frames
     pending = s.prepare(P.read(s._next()))
     rig.receive(link.link, pending.data, clock.t)  # one pass of the firmware
     assert link._take().startswith(b"$%d ACK READ " % pending.frame.seq)
-    assert rig.invalid_frames - before <= MAX_PREAUTH_LINKS * 8
+    assert rig.invalid_frames + rig.valid_frames - before <= 1 + MAX_PREAUTH_LINKS * 8
 
 
 def test_the_rigs_event_record_is_bounded_under_a_connection_storm():
@@ -212,6 +213,20 @@ def test_a_stuck_event_log_does_not_stall_the_rig():
         assert [e.reason for e in srv.rig.vents()] == ["LINK"]
         gate.set()
     assert seen and seen[0].kind == "link"
+
+
+def test_a_failing_event_log_does_not_stop_the_rig():
+    # A log that raises (stderr closed: EPIPE) must cost log lines, not the rig.
+    def broken(e):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    with serving(SimRigConfig(channels=3), KEY, on_event=broken) as srv:
+        s = open_session(open_transport(srv.url), KEY, LIMITS)
+        s.set([1000, 1000, 1000])
+        assert s.read().status.state == P.State.ACTIVE
+        s.vent()
+        s.close()
+        assert srv.error is None
 
 
 def test_a_dead_server_loop_ends_rig_serve_with_exit_1(tmp_path, monkeypatch):
