@@ -41,6 +41,8 @@ def rig_process(tmp_path_factory):
     layout = write_layout(tmp)
     t, p = ramp_schedule(duration_s=1.5, slope_kpa_s=(5.0, -2.0, 10.0))
     sched = write_sched(tmp, layout, t, p)
+    t, p = ramp_schedule(duration_s=0.3, slope_kpa_s=(5.0, -2.0, 10.0))
+    short = write_sched(tmp, layout, t, p, filename="short.csv")  # when no attack must overlap
     cmd = [sys.executable, "-m", "iabcli", "rig", "serve", "--limit", "120 kPa"]
     proc = subprocess.Popen(
         [*cmd, "--watchdog", "2 s", "--key-file", str(tmp / "rig.key")],
@@ -54,7 +56,7 @@ def rig_process(tmp_path_factory):
         target=lambda: lines.extend(iter(proc.stderr.readline, b"")), daemon=True
     )
     reader.start()
-    state = {"url": url, "key": key, "tmp": tmp, "layout": layout, "sched": sched}
+    state = {"url": url, "key": key, "tmp": tmp, "layout": layout, "sched": sched, "short": short}
     yield state, lines
     proc.send_signal(signal.SIGTERM)
     proc.wait(timeout=10)
@@ -68,13 +70,13 @@ def rig(rig_process, tmp_path):
     return {**state, "logs": tmp_path, "stderr_lines": lines}
 
 
-def cli_run(r, log):
+def cli_run(r, log, sched="sched"):
     """The same run in this process (no interpreter start-up)."""
     from typer.testing import CliRunner
 
     from iabcli.cli import app
 
-    args = ["run-schedule", r["sched"], "--layout", r["layout"].path, "--rig", r["url"], "--json"]
+    args = ["run-schedule", r[sched], "--layout", r["layout"].path, "--rig", r["url"], "--json"]
     args += ["--key-file", r["tmp"] / "rig.key", "--log", r["logs"] / log]
     return CliRunner().invoke(app, [str(a) for a in args])
 
@@ -102,7 +104,7 @@ def test_stranger_before_a_run_gets_only_a_challenge_and_is_closed(rig):
 
 def test_strangers_and_replays_during_a_run_learn_nothing_and_change_nothing(rig, tmp_path):
     # a first run, whose log an attacker can read: its frames are replayed later
-    first = cli_run(rig, "first.jsonl")
+    first = cli_run(rig, "first.jsonl", "short")
     assert first.exit_code == 0, first.stderr
     old_frames = logged_frames(tmp_path / "first.jsonl")
     assert any(b" SET " in f for f in old_frames)
@@ -159,7 +161,7 @@ def test_a_silent_squatter_does_not_keep_the_real_host_out(rig):
     ]
     for t in threads:
         t.start()
-    r = cli_run(rig, "run.jsonl")
+    r = cli_run(rig, "run.jsonl", "short")  # the squatters connected first: they hold slots
     for t in threads:
         t.join(timeout=10)
     assert r.exit_code == 0, r.stderr
