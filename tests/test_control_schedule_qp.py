@@ -80,7 +80,8 @@ def test_commands_respect_the_pressure_and_rate_limits_and_misses_are_reported(p
 
 def test_pressure_limit_is_reported_not_clipped_silently(plant):
     op = plant.operating_pressures_pa
-    narrow = replace(plant, p_min_pa=float(op.min()) - 1e3, p_max_pa=float(op.max()) + 1e3)
+    mech = replace(plant.mechanism, p_min_pa=float(op.min()) - 1e3, p_max_pa=float(op.max()) + 1e3)
+    narrow = replace(plant, mechanism=mech)
     target = np.r_[0, 0, 3e-3, 0, 0, 0]
     res = plan_schedule(narrow, *_hold(target, 1.0))
     assert res.commands_pa.max() <= narrow.p_max_pa and res.commands_pa.min() >= narrow.p_min_pa

@@ -42,13 +42,15 @@ It adds inertia, not weight (the dome hangs from its mount).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..errors import IabError
 from ..grasp.linear_model import contact_stiffness
 from ..grasp.matrix import contact_dim, skew
 from ..grasp.operating import GRAVITY_DIRECTION, GRAVITY_M_S2, OperatingPoint, operating_point
+from ..mechanism import Mechanism
 
 #: Fraction of the disc mass that moves with the contact (∫(1 − r²/a²)² dA / (π a²)).
 IAB_MODAL_MASS_FRACTION = 1.0 / 3.0
@@ -88,8 +90,10 @@ def sphere_shell_modal_mass_kg(density_kg_m3, inner_m, outer_m, apex_m):
     return 2.0 * np.pi * np.asarray(density_kg_m3, float) * a**4 * (1.0 / a - 1.0 / b)
 
 
-class PlantError(ValueError):
-    """The layout cannot be modelled as a held head (no operating point, singular stiffness)."""
+class PlantError(IabError, ValueError):
+    """The layout cannot be modelled as a held head (no operating point, singular stiffness).
+
+    Raised without a file or key: the layout boundary attaches them."""
 
 
 def _rotation_matrix(theta: np.ndarray) -> np.ndarray:
@@ -132,16 +136,19 @@ def _vee_skew_part(r: np.ndarray) -> np.ndarray:
     return 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
 
 
-class _ActuatorGroups:
-    """Evaluate per-IAB actuator models vectorised over the IABs that share one model object."""
+class ActuatorEvaluator:
+    """Per-IAB actuator models evaluated vectorised over the IABs that share one model object.
+
+    The one actuator evaluator of the control core: typed methods, arrays ``(n,) -> (n,)``.
+    Equal (hashable, e.g. frozen-dataclass) models share one vectorised call.
+    """
 
     def __init__(self, actuators):
-        # equal (hashable, e.g. frozen-dataclass) models share one vectorised call
         groups: dict[object, list[int]] = {}
         objs: dict[object, object] = {}
         for i, a in enumerate(actuators):
             try:
-                key = ("eq", a)
+                key: object = ("eq", a)
                 hash(key)
             except TypeError:
                 key = ("id", id(a))
@@ -150,13 +157,28 @@ class _ActuatorGroups:
         self.groups = [(objs[k], np.array(v, dtype=int)) for k, v in groups.items()]
         self.n = len(actuators)
 
-    def __call__(self, method: str, pressure_pa, standoff_m) -> np.ndarray:
+    def _each(self, pick, pressure_pa, standoff_m) -> np.ndarray:
         out = np.empty(self.n)
+        p, s = np.asarray(pressure_pa, float), np.asarray(standoff_m, float)
         for act, idx in self.groups:
-            out[idx] = np.asarray(
-                getattr(act, method)(pressure_pa[idx], standoff_m[idx]), dtype=float
-            ).reshape(-1)
+            out[idx] = np.asarray(pick(act)(p[idx], s[idx]), dtype=float).reshape(-1)
         return out
+
+    def normal_force_n(self, pressure_pa, standoff_m) -> np.ndarray:
+        """Normal forces F_i(P_i, s_i) (n,) [N]."""
+        return self._each(lambda a: a.normal_force_n, pressure_pa, standoff_m)
+
+    def force_gain_n_per_pa(self, pressure_pa, standoff_m) -> np.ndarray:
+        """∂F_i/∂P_i (n,) [N/Pa]."""
+        return self._each(lambda a: a.force_gain_n_per_pa, pressure_pa, standoff_m)
+
+    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m) -> np.ndarray:
+        """−∂F_i/∂s_i (n,) [N/m]."""
+        return self._each(lambda a: a.normal_stiffness_n_per_m, pressure_pa, standoff_m)
+
+    def contact_radius_m(self, pressure_pa, standoff_m) -> np.ndarray:
+        """Contact patch radii (n,) [m]."""
+        return self._each(lambda a: a.contact_radius_m, pressure_pa, standoff_m)
 
 
 @dataclass(frozen=True)
@@ -205,20 +227,18 @@ class PlantLinearisation:
 
 @dataclass(frozen=True)
 class ContactPlant:
-    """The head held by ``n`` IABs (module docs). Build with :func:`build_plant`.
+    """The head held by the ``n`` contacts of a :class:`~iabcli.mechanism.Mechanism` (module
+    docs). Build with :func:`build_plant`.
+
+    The layout's own data (contacts, frames, axes, standoffs, actuators, contact model, head
+    inertia, pressure limits and valve lag) are read from :attr:`mechanism`; the plant adds what
+    the dynamics derive from it at the operating point.
 
     Attributes
     ----------
-    ids : tuple of str
-    points_m : (n, 3) contact points c_i (head frame = world frame at the nominal pose) [m]
+    mechanism : Mechanism
     rolling_centres_m : (n, 3) centres of the osculating spheres ``o_i = c_i + ρ_i n_i`` [m]
-    frames : (n, 3, 3) nominal contact frames, columns (x, y, n = inward normal)
-    axes : (n, 3) IAB axes a_i
-    standoff_m : (n,) nominal standoffs s_i [m]
     axis_cos : (n,) ``n_i·a_i``
-    actuators : tuple of actuator models
-    model : contact model name
-    friction : μ
     gamma_m : (n,) torsional friction lengths γ_i [m]
     tangential_stiffness_n_per_m, torsional_stiffness_nm_per_rad : (n,) k_t, k_τ
     tangential_preload_n : (n, 3) spatial tangential forces at u = 0 [N]
@@ -226,23 +246,14 @@ class ContactPlant:
     normal_stiffness_op_n_per_m : (n,) k_n at the operating point (for the dampers) [N/m]
     damping_beta_s : β [s] (0: dampers off)
     damping_ratio : ζ of the slowest head mode
-    head_mass_kg, head_com_m (3,), head_inertia_kg_m2 (3, 3) about the head origin
     iab_mass_kg : (n,) effective moving dome masses [kg]
     operating_pressures_pa : (n,) P_op
-    p_min_pa, p_max_pa, max_rate_pa_s, time_constant_s : limits and lag of the valves
     min_normal_force_n : contact floor used by the schedule [N]
     """
 
-    ids: tuple
-    points_m: np.ndarray
+    mechanism: Mechanism
     rolling_centres_m: np.ndarray
-    frames: np.ndarray
-    axes: np.ndarray
-    standoff_m: np.ndarray
     axis_cos: np.ndarray
-    actuators: tuple
-    model: str
-    friction: float
     gamma_m: np.ndarray
     tangential_stiffness_n_per_m: np.ndarray
     torsional_stiffness_nm_per_rad: np.ndarray
@@ -251,17 +262,82 @@ class ContactPlant:
     normal_stiffness_op_n_per_m: np.ndarray
     damping_beta_s: float
     damping_ratio: float
-    head_mass_kg: float
-    head_com_m: np.ndarray
-    head_inertia_kg_m2: np.ndarray
     iab_mass_kg: np.ndarray
     operating_pressures_pa: np.ndarray
-    p_min_pa: float
-    p_max_pa: float
-    max_rate_pa_s: float
-    time_constant_s: float
     min_normal_force_n: float
-    _eval: _ActuatorGroups = field(repr=False, compare=False, default=None)
+    actuators_eval: ActuatorEvaluator = field(repr=False, compare=False)
+
+    # -- the mechanism's data ------------------------------------------------------------------
+    @property
+    def ids(self) -> tuple[str, ...]:
+        return tuple(self.mechanism.ids)
+
+    @property
+    def points_m(self) -> np.ndarray:
+        """(n, 3) contact points c_i (head frame = world frame at the nominal pose) [m]."""
+        return self.mechanism.points_m
+
+    @property
+    def frames(self) -> np.ndarray:
+        """(n, 3, 3) nominal contact frames, columns (x, y, n = inward normal)."""
+        return self.mechanism.frames
+
+    @property
+    def axes(self) -> np.ndarray:
+        return self.mechanism.axes
+
+    @property
+    def standoff_m(self) -> np.ndarray:
+        """(n,) nominal standoffs s_i [m]."""
+        return self.mechanism.standoff_m
+
+    @property
+    def actuators(self) -> tuple:
+        return tuple(self.mechanism.actuators)
+
+    @property
+    def model(self) -> str:
+        """Contact model name (``soft-finger``, ``point-with-friction``, ``frictionless``)."""
+        return str(self.mechanism.contact_model)
+
+    @property
+    def friction(self) -> float:
+        return float(self.mechanism.friction)
+
+    @property
+    def head_mass_kg(self) -> float:
+        return float(self.mechanism.head_mass_kg)
+
+    @property
+    def head_com_m(self) -> np.ndarray:
+        return np.asarray(self.mechanism.head_com_m, float)
+
+    @property
+    def head_inertia_kg_m2(self) -> np.ndarray:
+        """(3, 3) head inertia about the head origin [kg m²]."""
+        return np.asarray(self.mechanism.head_inertia_kg_m2, float)
+
+    @property
+    def p_min_pa(self) -> float:
+        return float(self.mechanism.p_min_pa)
+
+    @property
+    def p_max_pa(self) -> float:
+        return float(self.mechanism.p_max_pa)
+
+    @property
+    def max_rate_pa_s(self) -> float:
+        return float(self.mechanism.max_rate_pa_s)
+
+    @property
+    def time_constant_s(self) -> float:
+        """First-order lag of a valve [s]."""
+        return float(self.mechanism.time_constant_s)
+
+    @property
+    def actuated_mask(self) -> np.ndarray:
+        """(n,) bool: contacts with a pressure input (False: passive supports)."""
+        return self.mechanism.actuated_mask
 
     # -- derived quantities --------------------------------------------------------------------
     @property
@@ -330,7 +406,7 @@ class ContactPlant:
         """Elastic contact forces at pose ``u`` (6,) and pressures (n,)."""
         p = np.asarray(pressures_pa, dtype=float)
         _d, _th, rot, _r, delta, s1, _ro = self._kinematics(u)
-        fn = self._eval("normal_force_n", p, s1)
+        fn = self.actuators_eval.normal_force_n(p, s1)
         ft = self._tangential(delta)
         xy = self.frames[:, :, :2]
         tang = np.einsum("nij,ni->nj", xy, ft)
@@ -359,7 +435,7 @@ class ContactPlant:
         p = np.asarray(pressures_pa, dtype=float)
         d, th, rot, r, delta, s1, ro = self._kinematics(u)
         nrm = self.normals
-        fn = self._eval("normal_force_n", p, s1)
+        fn = self.actuators_eval.normal_force_n(p, s1)
         fnv = fn[:, None] * nrm  # acts at o_i'
         ftv = self._tangential(delta)  # acts at c_i'
         e = _vee_skew_part(rot)
@@ -411,8 +487,9 @@ class ContactPlant:
         w, (d, th, rot, r, _delta, s1, ro, fn, fnv, ftv, e, _phi, gphi, mn) = self._forces(u, p)
         n = self.n
         nrm = self.normals
-        kn = self._eval("normal_stiffness_n_per_m", p, s1)
-        gain = self._eval("force_gain_n_per_pa", p, s1)
+        kn = self.actuators_eval.normal_stiffness_n_per_m(p, s1)
+        # a passive support's force model ignores pressure: no pressure input there
+        gain = np.where(self.actuated_mask, self.actuators_eval.force_gain_n_per_pa(p, s1), 0.0)
         nn = nrm[:, :, None] * nrm[:, None, :]
         kmat_n = (kn / self.axis_cos)[:, None, None] * nn
         kmat_t = self.tangential_stiffness_n_per_m[:, None, None] * (np.eye(3)[None] - nn)
@@ -471,7 +548,7 @@ class ContactPlant:
         d, _th, rot, _r, delta, s1, _ro = self._kinematics(u)
         x, wq = np.polynomial.legendre.leggauss(24)
         mid, half = 0.5 * (s1 + self.standoff_m), 0.5 * (self.standoff_m - s1)
-        vals = np.array([self._eval("normal_force_n", p, mid + half * xi) for xi in x])
+        vals = np.array([self.actuators_eval.normal_force_n(p, mid + half * xi) for xi in x])
         v_n = self.axis_cos * half * (wq @ vals)
         nrm = self.normals
         dt = delta - np.sum(delta * nrm, axis=1)[:, None] * nrm
@@ -584,11 +661,11 @@ def build_plant(
                 break
     if not operating.feasible:
         raise PlantError(f"no operating point holds the head: {operating.reason}")
-    evaluator = _ActuatorGroups(mech.actuators)
+    evaluator = ActuatorEvaluator(mech.actuators)
     p_op = np.asarray(operating.pressures_pa, dtype=float)
     s = np.asarray(mech.standoff_m, dtype=float)
-    kn = evaluator("normal_stiffness_n_per_m", p_op, s)
-    c = evaluator("contact_radius_m", p_op, s)
+    kn = evaluator.normal_stiffness_n_per_m(p_op, s)
+    c = evaluator.contact_radius_m(p_op, s)
     mc = contact_dim(model)
     kdiag = contact_stiffness(kn, c, model).reshape(n, mc)
     f = np.asarray(operating.contact_forces, dtype=float).reshape(n, mc)
@@ -622,16 +699,9 @@ def build_plant(
     pts = np.asarray(mech.points_m, float)
     centres = pts + radius[:, None] * frames[:, :, 2]
     plant = ContactPlant(
-        ids=tuple(mech.ids),
-        points_m=pts,
+        mechanism=mech,
         rolling_centres_m=centres,
-        frames=frames,
-        axes=axes,
-        standoff_m=s,
         axis_cos=cosines,
-        actuators=tuple(mech.actuators),
-        model=model,
-        friction=float(mech.friction),
         gamma_m=np.broadcast_to(gam, (n,)).copy(),
         tangential_stiffness_n_per_m=kt,
         torsional_stiffness_nm_per_rad=ktau,
@@ -640,17 +710,10 @@ def build_plant(
         normal_stiffness_op_n_per_m=kn,
         damping_beta_s=0.0,
         damping_ratio=0.0,
-        head_mass_kg=float(mech.head_mass_kg),
-        head_com_m=np.asarray(mech.head_com_m, float),
-        head_inertia_kg_m2=np.asarray(mech.head_inertia_kg_m2, float),
         iab_mass_kg=m_iab,
         operating_pressures_pa=p_op,
-        p_min_pa=float(mech.p_min_pa),
-        p_max_pa=float(mech.p_max_pa),
-        max_rate_pa_s=float(mech.max_rate_pa_s),
-        time_constant_s=float(mech.time_constant_s),
         min_normal_force_n=float(min_normal_force_n),
-        _eval=evaluator,
+        actuators_eval=evaluator,
     )
     k = -plant.linearise(np.zeros(6), p_op).dw_du
     k = 0.5 * (k + k.T)
@@ -667,8 +730,6 @@ def build_plant(
 
 def with_damping(plant: ContactPlant, damping_ratio: float) -> ContactPlant:
     """The same plant with dampers giving the slowest head mode the damping ratio ``ζ``."""
-    from dataclasses import replace
-
     if damping_ratio <= 0:
         return replace(plant, damping_beta_s=0.0, damping_ratio=0.0)
     w1 = 2 * np.pi * float(np.min(plant.natural_frequencies_hz()))
@@ -700,10 +761,15 @@ class ScaledActuator:
 
 def with_force_error(plant: ContactPlant, factor: float) -> ContactPlant:
     """The plant with every IAB's normal force scaled by ``factor`` (the contact springs and
-    preloads of the model are kept): a "true" head for testing the closed loop on model error."""
-    from dataclasses import replace
+    preloads of the model are kept): a "true" head for testing the closed loop on model error.
 
-    if factor == 1.0:
+    ``factor`` is a scalar (every IAB alike) or an (n,) array (one factor per IAB)."""
+    factors = np.broadcast_to(np.asarray(factor, dtype=float), (plant.n,))
+    if np.all(factors == 1.0):
         return plant
-    acts = tuple(ScaledActuator(a, float(factor)) for a in plant.actuators)
-    return replace(plant, actuators=acts, _eval=_ActuatorGroups(acts))
+    acts = tuple(
+        ScaledActuator(a, float(f)) if act else a
+        for a, f, act in zip(plant.actuators, factors, plant.actuated_mask, strict=True)
+    )
+    mech = replace(plant.mechanism, actuators=acts)
+    return replace(plant, mechanism=mech, actuators_eval=ActuatorEvaluator(acts))

@@ -333,6 +333,9 @@ class ScheduleController:
         lo = np.maximum(lo_p, lo_r)
         hi = np.minimum(hi_p, hi_r)
         lo = np.minimum(lo, hi)  # a command outside the limits: step back towards them
+        # a passive support has no pressure input: its "command" stays where it is
+        passive = ~self.plant.actuated_mask
+        lo[passive] = hi[passive] = self.command[passive]
         # contact components at the next step: φ = φ0 + E x
         dcu = lin.dcontact_du  # (n, 4, 6)
         con = lin.contact
