@@ -127,6 +127,46 @@ def tracking_figure(
     return fig
 
 
+def schedule_figure(run, target_t_s, target_pose) -> Figure:
+    """:func:`tracking_figure` of a planned schedule (:class:`~iabcli.control.runs.ScheduleRun`):
+    the model pose against the target and the modelled pressures against the limits."""
+    res, plant = run.result, run.plant
+    return tracking_figure(
+        res.t_s,
+        res.model_pose,
+        res.model_pressures_pa,
+        plant.p_min_pa,
+        plant.p_max_pa,
+        plant.ids,
+        target_t_s,
+        target_pose,
+        res.commands_pa,
+        run.tolerance_mm,
+        run.tolerance_deg,
+        title=f"schedule for {plant.mechanism.name}: model pose vs target",
+    )
+
+
+def simulation_figure(run, title: str = "") -> Figure:
+    """:func:`tracking_figure` of a simulated run (:class:`~iabcli.control.runs.SimulationRun`)."""
+    sim, plant = run.simulation, run.plant
+    tt, tp = (None, None) if run.target is None else run.target
+    return tracking_figure(
+        sim.t_s,
+        sim.pose,
+        sim.pressures_pa,
+        plant.p_min_pa,
+        plant.p_max_pa,
+        plant.ids,
+        tt,
+        tp,
+        sim.commands_pa,
+        run.tolerance_mm,
+        run.tolerance_deg,
+        title=title,
+    )
+
+
 def png_bytes(fig: Figure) -> bytes:
     """The figure as PNG bytes (write them with :func:`iabcli.fileio.atomic_write_bytes`)."""
     buf = io.BytesIO()

@@ -1,0 +1,428 @@
+"""Workflows of the ``schedule`` and ``simulate`` commands: one call each, frozen results.
+
+:func:`plan_schedule_file` plans the pressure schedule of a loaded mechanism along a loaded
+trajectory; :func:`simulate_run` predicts the head's motion open loop (a schedule replayed) or in
+closed loop (the controller fed by a simulated tracker). Both take loaded objects and options
+(no file I/O here) and return a frozen result whose :meth:`as_record` is the JSON record the CLI
+prints and whose :meth:`summary_lines` is its text. Provenance (layout name, file, hash,
+trajectory and schedule paths) is passed in as plain strings and copied into the record.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+
+from ..errors import IabError
+from ..mechanism import Mechanism
+from .plant import ContactPlant, PlantError, build_plant
+from .schedule_qp import ScheduleOptions, ScheduleResult, limit_names, plan_schedule
+
+__all__ = [
+    "ClosedLoopSettings",
+    "NoOverlapError",
+    "ScheduleRun",
+    "SimulationMode",
+    "SimulationRun",
+    "plan_schedule_file",
+    "simulate_run",
+]
+
+
+class SimulationMode(StrEnum):
+    """How ``simulate`` drives the head."""
+
+    OPEN_LOOP = "open-loop"
+    CLOSED_LOOP = "closed-loop"
+
+
+class NoOverlapError(IabError, ValueError):
+    """The target trajectory and the simulated times do not overlap."""
+
+
+Progress = Callable[[float, float], None]
+
+
+def _plant(mechanism: Mechanism, damping_ratio: float = 0.3) -> ContactPlant:
+    """The plant; an actuator model's domain error while building it is a PlantError."""
+    try:
+        return build_plant(mechanism, damping_ratio=damping_ratio)
+    except PlantError:
+        raise
+    except ValueError as exc:  # e.g. standoffs the membrane table does not cover
+        raise PlantError(str(exc)) from None
+
+
+def _span_record(sp) -> dict:
+    return {
+        "t_start_s": sp.t_start_s,
+        "t_end_s": sp.t_end_s,
+        "max_error_mm": sp.max_error_mm,
+        "max_error_deg": sp.max_error_deg,
+        "limited_by": list(sp.limited_by),
+    }
+
+
+@dataclass(frozen=True)
+class ScheduleRun:
+    """A planned schedule with its plant and provenance (:func:`plan_schedule_file`).
+
+    Attributes
+    ----------
+    plant : ContactPlant
+    result : ScheduleResult
+    source : provenance strings (``layout``, ``layout_file``, ``layout_sha256``, ``trajectory``,
+        ``schedule``) copied into the record
+    """
+
+    plant: ContactPlant
+    result: ScheduleResult
+    source: Mapping[str, str | None] = field(default_factory=dict)
+
+    @property
+    def tolerance_mm(self) -> float:
+        return 1e3 * self.result.options.report_position_m
+
+    @property
+    def tolerance_deg(self) -> float:
+        return float(np.degrees(self.result.options.report_angle_rad))
+
+    def missed_rows(self) -> np.ndarray:
+        """Indices of the rows whose model pose misses the target by more than the tolerance."""
+        res = self.result
+        return np.flatnonzero(
+            (res.error_mm > self.tolerance_mm) | (res.error_deg > self.tolerance_deg)
+        )
+
+    def as_record(self) -> dict:
+        """The JSON record of ``iab schedule --json`` (SI-derived units in the key names)."""
+        res, plant = self.result, self.plant
+        cause = np.concatenate([[0], res.limits[:-1]])
+        return {
+            **self.source,
+            "rows": int(res.t_s.size),
+            "rate_hz": res.options.rate_hz,
+            "duration_s": float(res.t_s[-1] - res.t_s[0]),
+            "operating_pressures_kpa": dict(
+                zip(plant.ids, (plant.operating_pressures_pa / 1e3).tolist(), strict=True)
+            ),
+            "pressure_range_kpa": [
+                float(res.commands_pa.min() / 1e3),
+                float(res.commands_pa.max() / 1e3),
+            ],
+            "limits_kpa": [plant.p_min_pa / 1e3, plant.p_max_pa / 1e3],
+            "model_error": {
+                "max_mm": float(res.error_mm.max()),
+                "max_deg": float(res.error_deg.max()),
+                "p90_mm": float(np.percentile(res.error_mm, 90)),
+                "p90_deg": float(np.percentile(res.error_deg, 90)),
+            },
+            "tolerance": {"mm": self.tolerance_mm, "deg": self.tolerance_deg},
+            "reachable": not res.unreachable,
+            "unreachable": [_span_record(s) for s in res.unreachable],
+            "unreachable_steps": [
+                {
+                    "t_s": float(res.t_s[k]),
+                    "error_mm": float(res.error_mm[k]),
+                    "error_deg": float(res.error_deg[k]),
+                    "limited_by": list(limit_names(int(cause[k]))),
+                }
+                for k in self.missed_rows()
+            ],
+            "max_contact_slack_n": float(res.slack_n.max()),
+            "qp": {
+                "median_solve_ms": 1e3 * float(np.median(res.solve_time_s)),
+                "median_step_ms": 1e3 * float(np.median(res.step_time_s)),
+                "max_step_ms": 1e3 * float(res.step_time_s.max()),
+                "statuses": res.statuses,
+            },
+        }
+
+    def summary_lines(self) -> list[str]:
+        """The text report of ``iab schedule``."""
+        rec, res, plant = self.as_record(), self.result, self.plant
+        tol_mm, tol_deg = self.tolerance_mm, self.tolerance_deg
+        lo, hi = rec["pressure_range_kpa"]
+        me = rec["model_error"]
+        out = [
+            f"wrote {rec.get('schedule')}: {rec['rows']} rows x {plant.n} IABs at "
+            f"{rec['rate_hz']:g} Hz over {rec['duration_s']:g} s for layout {rec.get('layout')!r}",
+            f"  pressures {lo:.2f}–{hi:.2f} kPa "
+            f"(limits {plant.p_min_pa / 1e3:.4g}–{plant.p_max_pa / 1e3:.4g} kPa)",
+            f"  model pose vs target: max {me['max_mm']:.3f} mm / {me['max_deg']:.3f} deg, "
+            f"p90 {me['p90_mm']:.3f} mm / {me['p90_deg']:.3f} deg",
+            f"  QP: median {rec['qp']['median_solve_ms']:.3f} ms solve, "
+            f"{rec['qp']['median_step_ms']:.3f} ms per step",
+        ]
+        if not res.unreachable:
+            return [*out, f"  every target reached within {tol_mm:g} mm / {tol_deg:g} deg"]
+        out.append(
+            f"  {len(self.missed_rows())} of {res.t_s.size} rows miss their target by more than "
+            f"{tol_mm:g} mm / {tol_deg:g} deg:"
+        )
+        for s in res.unreachable[:20]:
+            why = ", ".join(s.limited_by) or "tracking/smoothness trade-off"
+            out.append(
+                f"    t = {s.t_start_s:.3f}–{s.t_end_s:.3f} s: up to {s.max_error_mm:.3f} mm / "
+                f"{s.max_error_deg:.3f} deg off (limited by {why})"
+            )
+        if len(res.unreachable) > 20:
+            out.append(f"    ... {len(res.unreachable) - 20} more spans (see --json)")
+        return out
+
+
+def plan_schedule_file(
+    mechanism: Mechanism,
+    t_traj,
+    pose_traj,
+    options: ScheduleOptions = ScheduleOptions(),
+    *,
+    source: Mapping[str, str | None] | None = None,
+    progress: Progress | None = None,
+) -> ScheduleRun:
+    """Plan the schedule of a loaded layout along a loaded trajectory (``iab schedule``).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+    t_traj, pose_traj : (N,), (N, 6) target trajectory [s; m, rad]
+    options : ScheduleOptions
+    source : provenance strings for the record
+    progress : callable(done, total), optional
+
+    Raises
+    ------
+    PlantError
+        The layout holds no head (no operating point, no elastic hold).
+    RuntimeError, ValueError
+        The solver failed or the model left the actuator model's domain.
+    """
+    plant = _plant(mechanism)
+    res = plan_schedule(plant, t_traj, pose_traj, options, progress=progress)
+    return ScheduleRun(plant, res, dict(source or {}))
+
+
+@dataclass(frozen=True)
+class ClosedLoopSettings:
+    """Options of a closed-loop run (:func:`simulate_run`).
+
+    Attributes
+    ----------
+    rate_hz : control rate [Hz]
+    tracker : TrackerModel
+    feedback_gain : κ of the pose-offset estimate
+    model_error : the simulated IABs push (1 + this) times what the model believes
+    lead_in_s : settle this long on the first target before the trajectory [s]
+    """
+
+    rate_hz: float = 100.0
+    tracker: object = None
+    feedback_gain: float = 0.15
+    model_error: float = 0.0
+    lead_in_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class SimulationRun:
+    """A simulated run (:func:`simulate_run`).
+
+    Attributes
+    ----------
+    mode : SimulationMode
+    plant : ContactPlant (the controller's model)
+    simulation : SimulationResult (the true head)
+    metrics : TrackingMetrics or None (no trajectory)
+    target : (t (M,), pose (M, 6)) or None
+    closed_loop : ClosedLoopResult or None
+    settings : ClosedLoopSettings or None
+    damping_ratio, tolerance_mm, tolerance_deg
+    source : provenance strings
+    """
+
+    mode: SimulationMode
+    plant: ContactPlant
+    simulation: object
+    metrics: object
+    target: tuple | None
+    closed_loop: object
+    settings: ClosedLoopSettings | None
+    damping_ratio: float
+    tolerance_mm: float
+    tolerance_deg: float
+    source: Mapping[str, str | None] = field(default_factory=dict)
+
+    def as_record(self) -> dict:
+        """The JSON record of ``iab simulate --json``."""
+        plant, sim = self.plant, self.simulation
+        rec: dict = {
+            **self.source,
+            "mode": str(self.mode),
+            "natural_frequencies_hz": plant.natural_frequencies_hz().tolist(),
+            "damping_ratio": self.damping_ratio,
+            "time_constant_s": plant.time_constant_s,
+        }
+        if self.closed_loop is not None and self.settings is not None:
+            cl, st, tr = self.closed_loop, self.settings, self.settings.tracker
+            rec["closed_loop"] = {
+                "control_rate_hz": st.rate_hz,
+                "tracker_rate_hz": tr.rate_hz,
+                "tracker_latency_s": tr.latency_s,
+                "tracker_noise_mm": 1e3 * tr.noise_m,
+                "tracker_noise_deg": float(np.degrees(tr.noise_rad)),
+                "seed": tr.seed,
+                "feedback_gain": st.feedback_gain,
+                "model_error": st.model_error,
+                "lead_in_s": st.lead_in_s,
+                "median_step_ms": 1e3 * float(np.median(cl.step_time_s)),
+                "limited_by": list(cl.limited_by()),
+            }
+        pose = sim.pose
+        rec.update(
+            {
+                "duration_s": float(sim.t_s[-1] - sim.t_s[0]),
+                "samples": int(sim.t_s.size),
+                "peak_translation_mm": float(1e3 * np.max(np.linalg.norm(pose[:, :3], axis=1))),
+                "peak_rotation_deg": float(np.degrees(np.max(np.linalg.norm(pose[:, 3:], axis=1)))),
+                "final_pose": {
+                    "translation_mm": (1e3 * pose[-1, :3]).tolist(),
+                    "rotation_deg": np.degrees(pose[-1, 3:]).tolist(),
+                },
+                "min_normal_force_n": float(sim.normal_force_n.min()),
+                "max_cone_utilisation": float(np.max(sim.cone_utilisation)),
+                "contact_lost": bool(np.any(sim.normal_force_n <= 0)),
+                "pressure_range_kpa": [
+                    float(sim.pressures_pa.min() / 1e3),
+                    float(sim.pressures_pa.max() / 1e3),
+                ],
+                "tracking": None if self.metrics is None else self.metrics.as_dict(),
+            }
+        )
+        return rec
+
+    def summary_lines(self) -> list[str]:
+        """The text report of ``iab simulate``."""
+        rec = self.as_record()
+        closed = self.mode is SimulationMode.CLOSED_LOOP
+        what = "closed loop" if closed else f"schedule {rec.get('schedule')}"
+        f_hz = rec["natural_frequencies_hz"]
+        lo, hi = rec["pressure_range_kpa"]
+        out = [
+            f"simulated {rec['duration_s']:g} s of {what} on layout {rec.get('layout')!r} "
+            f"(head modes {min(f_hz):.1f}–{max(f_hz):.1f} Hz, damping ratio "
+            f"{self.damping_ratio:g})",
+            f"  peak motion {rec['peak_translation_mm']:.3f} mm / "
+            f"{rec['peak_rotation_deg']:.3f} deg; pressures {lo:.2f}–{hi:.2f} kPa",
+            f"  contacts: min normal force {rec['min_normal_force_n']:.2f} N, max cone "
+            f"utilisation {rec['max_cone_utilisation']:.2f}"
+            + ("  CONTACT LOST" if rec["contact_lost"] else ""),
+        ]
+        m = self.metrics
+        if m is not None:
+            out += [
+                f"  tracking error: max {m.max_error_mm:.3f} mm / {m.max_error_deg:.3f} deg, "
+                f"p90 {m.p90_error_mm:.3f} mm / {m.p90_error_deg:.3f} deg",
+                f"  within {self.tolerance_mm:g} mm and {self.tolerance_deg:g} deg: "
+                f"{100 * m.fraction_within:.1f}% of the time "
+                f"({100 * m.fraction_within_mm:.1f}% / {100 * m.fraction_within_deg:.1f}%)",
+            ]
+        if closed:
+            c = rec["closed_loop"]
+            out.append(
+                f"  closed loop at {c['control_rate_hz']:g} Hz on a {c['tracker_rate_hz']:g} Hz "
+                f"tracker ({1e3 * c['tracker_latency_s']:g} ms latency, noise "
+                f"{c['tracker_noise_mm']:g} mm / {c['tracker_noise_deg']:g} deg), median "
+                f"controller step {c['median_step_ms']:.3f} ms"
+            )
+        return out
+
+
+def simulate_run(
+    mechanism: Mechanism,
+    mode: SimulationMode,
+    *,
+    schedule: tuple | None = None,
+    target: tuple | None = None,
+    settings: ClosedLoopSettings | None = None,
+    damping_ratio: float = 0.3,
+    tolerance_mm: float = 0.5,
+    tolerance_deg: float = 0.5,
+    source: Mapping[str, str | None] | None = None,
+    progress: Progress | None = None,
+) -> SimulationRun:
+    """Simulate the head of a loaded layout (``iab simulate``).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+    mode : SimulationMode
+    schedule : (t (N,) [s], pressures (N, n) [Pa] in the mechanism's IAB order), open loop
+    target : (t (M,) [s], pose (M, 6) [m, rad]), required in closed loop
+    settings : ClosedLoopSettings, closed loop
+    damping_ratio : ζ of the slowest head mode
+    tolerance_mm, tolerance_deg : tolerances of the "fraction within" figures
+    source : provenance strings for the record
+    progress : callable(done, total), optional
+
+    Raises
+    ------
+    PlantError
+        The layout holds no head.
+    NoOverlapError
+        The target does not overlap the simulated times (open loop).
+    RuntimeError, ValueError
+        The integration or a controller step failed.
+    """
+    from .simulate import simulate_schedule, tracking_metrics
+
+    plant = _plant(mechanism, damping_ratio)
+    cl = None
+    if mode is SimulationMode.CLOSED_LOOP:
+        from .closed_loop import simulate_closed_loop
+        from .plant import with_force_error
+
+        if target is None or settings is None:
+            raise ValueError("closed loop needs a target trajectory and settings")
+        cl = simulate_closed_loop(
+            plant,
+            target[0],
+            target[1],
+            ScheduleOptions(rate_hz=settings.rate_hz),
+            settings.tracker,
+            settings.feedback_gain,
+            true_plant=with_force_error(plant, 1.0 + settings.model_error),
+            progress=progress,
+            lead_in_s=settings.lead_in_s,
+        )
+        sim = cl.simulation
+    else:
+        if schedule is None:
+            raise ValueError("open loop needs a schedule")
+        sim = simulate_schedule(plant, schedule[0], schedule[1], progress=progress)
+    metrics = None
+    if target is not None:
+        t_traj, pose_traj = np.asarray(target[0], float), np.asarray(target[1], float)
+        inside = (sim.t_s >= t_traj[0] - 1e-9) & (sim.t_s <= t_traj[-1] + 1e-9)
+        if not np.any(inside):
+            raise NoOverlapError(
+                f"trajectory covers {t_traj[0]:g}–{t_traj[-1]:g} s but the schedule "
+                f"{sim.t_s[0]:g}–{sim.t_s[-1]:g} s (expected overlapping times)"
+            )
+        metrics = tracking_metrics(
+            sim.t_s[inside], sim.pose[inside], t_traj, pose_traj, tolerance_mm, tolerance_deg
+        )
+    return SimulationRun(
+        mode,
+        plant,
+        sim,
+        metrics,
+        target,
+        cl,
+        settings,
+        float(damping_ratio),
+        float(tolerance_mm),
+        float(tolerance_deg),
+        dict(source or {}),
+    )
