@@ -20,11 +20,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .plant import ContactPlant
+from .pneumatics import PneumaticParameters
 from .schedule_qp import (
     ScheduleController,
     ScheduleOptions,
@@ -39,6 +41,7 @@ from .simulate import (
     PressureHistory,
     SimulationResult,
     _result,
+    contact_loads,
     integrate,
 )
 
@@ -81,6 +84,10 @@ class ClosedLoopResult:
     solve_time_s, step_time_s : (K,)
     tracker : TrackerModel
     feedback_gain : κ
+    beam_on : (N,) bool on the simulation's output grid: the beam gate (on while the latest
+        delivered measurement is within the gate tolerances of its target)
+    gate_mm, gate_deg : the gate's tolerances
+    integrator : "exponential" (the coupled plant, fixed step) or "rk45" (the reference)
     """
 
     simulation: SimulationResult
@@ -96,6 +103,10 @@ class ClosedLoopResult:
     step_time_s: np.ndarray
     tracker: TrackerModel
     feedback_gain: float
+    beam_on: np.ndarray | None = None
+    gate_mm: float = 0.5
+    gate_deg: float = 0.5
+    integrator: str = "rk45"
 
     def limited_by(self) -> tuple[str, ...]:
         return limit_names(int(np.bitwise_or.reduce(self.limits)) if self.limits.size else 0)
@@ -107,6 +118,35 @@ def _noisy(pose: np.ndarray, rng, tracker: TrackerModel) -> np.ndarray:
     noise = Rotation.from_rotvec(rng.normal(0.0, tracker.noise_rad, 3))
     out[3:] = (noise * Rotation.from_rotvec(pose[3:])).as_rotvec()
     return out
+
+
+class Integrator(StrEnum):
+    """How the true head is integrated in closed loop."""
+
+    EXPONENTIAL = "exponential"  # the coupled plant with its pneumatic chain, fixed step
+    RK45 = "rk45"  # the reference: solve_ivp on the first-order valve plant
+
+
+def patient_wrench(plant: ContactPlant, t_s, pose, t_eval):
+    """The wrench (K, 6) the patient must exert so that the head held at the operating pressures
+    would move along ``pose(t)``: ``M ü − K u − D u̇`` with the plant's static stiffness
+    ``K = ∂w/∂u`` and damper matrix ``D = ∂w/∂ξ`` at the operating point (docs/pneumatics.md,
+    "Patient motion"). Sampled at ``t_eval`` (uniform) from the motion interpolated there."""
+    t_eval = np.asarray(t_eval, float)
+    motion = interpolate_pose(np.asarray(t_s, float), np.asarray(pose, float), t_eval)
+    h = float(t_eval[1] - t_eval[0]) if t_eval.size > 1 else 1.0
+    vel = np.gradient(motion, h, axis=0)
+    accel = np.gradient(vel, h, axis=0)
+    p = plant.operating_pressures_pa
+    u0 = plant.static_pose(p)
+    k = plant.linearise(u0, p).dw_du
+    w0 = plant.wrench(u0, p, np.zeros(6))
+    d = np.zeros((6, 6))
+    for j in range(6):
+        e = np.zeros(6)
+        e[j] = 1e-3
+        d[:, j] = (plant.wrench(u0, p, e) - w0) / 1e-3
+    return accel @ plant.mass_matrix().T - motion @ k.T - vel @ d.T
 
 
 def simulate_closed_loop(
@@ -121,6 +161,13 @@ def simulate_closed_loop(
     rtol: float = 1e-7,
     lead_in_s: float = 0.0,
     progress: Callable[[float, float], None] | None = None,
+    *,
+    pneumatics: PneumaticParameters | None = None,
+    patient_motion: tuple | None = None,
+    hysteresis_pa: float = 0.0,
+    gate_mm: float = 0.5,
+    gate_deg: float = 0.5,
+    integrator: Integrator = Integrator.EXPONENTIAL,
 ) -> ClosedLoopResult:
     """Run the schedule QP in closed loop on the simulated head with a simulated tracker.
 
@@ -138,12 +185,22 @@ def simulate_closed_loop(
     true_plant : ContactPlant, optional
         The simulated "real" head (default: ``plant``; pass a perturbed one to see how the
         loop copes with model error).
-    output_rate_hz, rtol : simulation output rate and integrator tolerance
+    output_rate_hz, rtol : simulation output rate and (RK45) integrator tolerance
     lead_in_s : float
         Run the loop this long on the first target before the trajectory starts (the loop then
         starts the trajectory settled, e.g. after removing a model error); the results include
         the lead-in (times before ``t_traj[0]``).
     progress : callable(t_done, t_total), optional
+    pneumatics : PneumaticParameters, optional
+        The true head's pneumatic chain (default: the first-order valve lag alone).
+    patient_motion : (t (M,), pose (M, 6)), optional
+        The head's own motion, unknown to the controller (:func:`patient_wrench`).
+    hysteresis_pa : float
+        Play between each bladder's pressure and the pressure its force follows [Pa].
+    gate_mm, gate_deg : beam-gate tolerances on the delivered measurements
+    integrator : Integrator
+        EXPONENTIAL (the coupled plant, :class:`~iabcli.control.coupled.CoupledHead`) or RK45
+        (the reference: first-order valves only, no patient motion, no hysteresis).
     """
     t_traj = np.asarray(t_traj, float)
     pose_traj = np.asarray(pose_traj, float)
@@ -161,13 +218,21 @@ def simulate_closed_loop(
         ts[0]
         + np.arange(int(np.floor((t_end - ts[0]) * tracker.rate_hz + 1e-9)) + 1) / tracker.rate_hz
     )
-    dyn = HeadDynamics(truth)
-    p_true = truth.operating_pressures_pa.copy()
-    y = dyn.initial_state(truth.static_pose(p_true))
-    n_out = int(np.floor((t_end - ts[0]) * output_rate_hz + 1e-9)) + 1
-    t_out = ts[0] + np.arange(n_out) / output_rate_hz
-    states = np.zeros((n_out, 12))
-    states[0] = y
+    if Integrator(integrator) is Integrator.RK45:
+        if patient_motion is not None or hysteresis_pa > 0:
+            raise ValueError("the RK45 reference has no patient motion and no hysteresis")
+        true_head = _Rk45Head(truth, rtol, output_rate_hz, ts[0])
+    else:
+        true_head = _ExponentialHead(
+            truth,
+            pneumatics or PneumaticParameters.first_order(),
+            dt,
+            output_rate_hz,
+            hysteresis_pa,
+            patient_motion,
+            ts[0],
+            t_end,
+        )
     nt = ts.size
     cmds = np.zeros((nt, plant.n))
     dist = np.zeros((nt, 6))
@@ -177,14 +242,17 @@ def simulate_closed_loop(
     model_t, model_pose = [], []  # the controller's model pose history (for û(t_j))
     meas_t, meas = [], []
     pending: list[tuple[float, float, np.ndarray]] = []  # (deliver at, sampled at, value)
+    gate_t, gate_ok = [ts[0]], [False]  # beam held until the first measurement is in
     b = np.zeros(6)
     j_meas = 0
-    nfev = 0
     for k in range(nt):
         tk = ts[k]
         # deliver the measurements that have arrived by t_k
         while pending and pending[0][0] <= tk + 1e-12:
-            _, tj, yj = pending.pop(0)
+            t_arr, tj, yj = pending.pop(0)
+            e_mm, e_deg = pose_error(yj, interpolate_pose(t_traj, pose_traj, [tj])[0])
+            gate_t.append(t_arr)
+            gate_ok.append(bool(e_mm[0] <= gate_mm and e_deg[0] <= gate_deg))
             if model_t:
                 uhat = interpolate_pose(np.array(model_t), np.array(model_pose), [tj])[0]
                 b = b + feedback_gain * ((yj - uhat) - b)
@@ -196,29 +264,22 @@ def simulate_closed_loop(
         merr_mm[k], merr_deg[k] = err[0][0], err[1][0]
         cmds[k], limits[k] = r.command_pa, r.limits
         solve_t[k], step_t[k] = r.solve_time_s, r.step_time_s
-        # the true head over [t_k, t_k+1) under the held command
         t1 = float(ts[k + 1]) if k + 1 < nt else t_end
-        hist = PressureHistory([tk], r.command_pa[None, :], p_true, truth.time_constant_s)
-        sol = integrate(dyn, y, tk, t1, hist.at, rtol=rtol)
-        nfev += sol.nfev
-        sel = (t_out > tk) & (t_out <= t1)
-        if np.any(sel):
-            states[sel] = sol.sol(t_out[sel]).T
+        true_head.advance(tk, t1, r.command_pa)
         while j_meas < t_meas_all.size and t_meas_all[j_meas] <= t1 + 1e-12:
             tj = float(t_meas_all[j_meas])
             if tj >= tk - 1e-12:
-                uj, _ = dyn.split(sol.sol(tj) if tj > tk else y)
-                yj = _noisy(uj, rng, tracker)
+                yj = _noisy(true_head.pose_at(tj), rng, tracker)
                 meas_t.append(tj)
                 meas.append(yj)
                 pending.append((tj + tracker.latency_s, tj, yj))
             j_meas += 1
-        y = sol.y[:, -1]
-        p_true = hist.at(t1)
         if progress is not None and (k % 25 == 0 or k == nt - 1):
             progress(t1 - ts[0], t_end - ts[0])
-    full = PressureHistory(ts, cmds, truth.operating_pressures_pa, truth.time_constant_s)
-    sim = _result(truth, dyn, t_out, states, full, nfev)
+    sim = true_head.result(ts, cmds)
+    # the gate at each output time: the state set by the latest delivery at or before it
+    which = np.searchsorted(np.array(gate_t), sim.t_s, side="right") - 1
+    beam_on = np.array(gate_ok)[np.maximum(which, 0)]
     return ClosedLoopResult(
         sim,
         ts,
@@ -233,4 +294,108 @@ def simulate_closed_loop(
         step_t,
         tracker,
         float(feedback_gain),
+        beam_on,
+        float(gate_mm),
+        float(gate_deg),
+        str(Integrator(integrator)),
     )
+
+
+class _Rk45Head:
+    """The reference true head: solve_ivp (RK45) period by period on first-order valves."""
+
+    def __init__(self, truth: ContactPlant, rtol: float, output_rate_hz: float, t0: float):
+        self.truth, self.rtol, self.rate, self.t0 = truth, rtol, output_rate_hz, t0
+        self.dyn = HeadDynamics(truth)
+        self.p = truth.operating_pressures_pa.copy()
+        self.y = self.dyn.initial_state(truth.static_pose(self.p))
+        self.t_out: list[float] = [t0]
+        self.states: list[np.ndarray] = [self.y]
+        self.nfev = 0
+        self.sol = None
+        self.t_start = t0
+
+    def advance(self, tk: float, t1: float, command_pa) -> None:
+        hist = PressureHistory([tk], command_pa[None, :], self.p, self.truth.time_constant_s)
+        sol = integrate(self.dyn, self.y, tk, t1, hist.at, rtol=self.rtol)
+        self.nfev += sol.nfev
+        k0 = int(np.floor((tk - self.t0) * self.rate + 1e-9)) + 1
+        k1 = int(np.floor((t1 - self.t0) * self.rate + 1e-9))
+        for kk in range(k0, k1 + 1):
+            tt = self.t0 + kk / self.rate
+            if tk < tt <= t1:
+                self.t_out.append(tt)
+                self.states.append(sol.sol(tt))
+        self.sol, self.t_start, self.y0 = sol, tk, self.y
+        self.y = sol.y[:, -1]
+        self.p = hist.at(t1)
+
+    def pose_at(self, t: float) -> np.ndarray:
+        y = self.sol.sol(t) if t > self.t_start else self.y0
+        return self.dyn.split(y)[0]
+
+    def result(self, ts, cmds) -> SimulationResult:
+        full = PressureHistory(
+            ts, cmds, self.truth.operating_pressures_pa, self.truth.time_constant_s
+        )
+        t_out = np.array(self.t_out)
+        return _result(self.truth, self.dyn, t_out, np.array(self.states), full, self.nfev)
+
+
+class _ExponentialHead:
+    """The coupled true head (:class:`~iabcli.control.coupled.CoupledHead`), fixed steps of the
+    control period split to the output rate; outputs at every step."""
+
+    def __init__(self, truth, params, dt, output_rate_hz, hysteresis_pa, patient, t0, t_end):
+        from .coupled import CoupledHead
+
+        self.nsub = max(1, int(np.ceil(dt * output_rate_hz - 1e-9)))
+        self.h = dt / self.nsub
+        self.head = CoupledHead(truth, params, self.h, hysteresis_pa=hysteresis_pa)
+        self.truth = truth
+        self.x = self.head.initial_state()
+        self.t_out: list[float] = [t0]
+        self.states: list[np.ndarray] = [self.x]
+        self.commands: list[np.ndarray] = [truth.operating_pressures_pa.copy()]
+        self.t0 = t0
+        self.wrench = None
+        if patient is not None:
+            grid = t0 + self.h * np.arange(int(np.ceil((t_end - t0) / self.h)) + 2)
+            self.wrench = patient_wrench(truth, patient[0], patient[1], grid)
+
+    def advance(self, tk: float, t1: float, command_pa) -> None:
+        t = tk
+        for _ in range(self.nsub):
+            if t >= t1 - 1e-12:
+                break
+            w = None
+            if self.wrench is not None:
+                w = self.wrench[min(round((t - self.t0) / self.h), len(self.wrench) - 1)]
+            self.x = self.head.step(t, self.x, command_pa, w)
+            t = t + self.h
+            self.t_out.append(t)
+            self.states.append(self.x)
+            self.commands.append(np.asarray(command_pa, float).copy())
+
+    def pose_at(self, t: float) -> np.ndarray:
+        k = int(np.searchsorted(self.t_out, t, side="right")) - 1
+        k = min(max(k, 0), len(self.t_out) - 2) if len(self.t_out) > 1 else 0
+        if len(self.t_out) == 1:
+            return self.head.dyn.split(self.states[0][:12])[0]
+        ta, tb = self.t_out[k], self.t_out[k + 1]
+        a = (t - ta) / (tb - ta)
+        y = (1 - a) * self.states[k][:12] + a * self.states[k + 1][:12]
+        return self.head.dyn.split(y)[0]
+
+    def result(self, ts, cmds) -> SimulationResult:
+        t_out = np.array(self.t_out)
+        x = np.array(self.states)
+        n, m = self.truth.n, len(t_out)
+        pose, twist = np.zeros((m, 6)), np.zeros((m, 6))
+        pres, fn, util = np.zeros((m, n)), np.zeros((m, n)), np.zeros((m, n))
+        for i in range(m):
+            pose[i], twist[i] = self.head.dyn.split(x[i, :12])
+            pres[i] = self.head.pressures(x[i])
+            fn[i], util[i] = contact_loads(self.truth, pose[i], pres[i])
+        evals = self.head.rhs_evaluations
+        return SimulationResult(t_out, pose, twist, pres, np.array(self.commands), fn, util, evals)

@@ -123,11 +123,15 @@ class HeadDynamics:
         v = y[6:9] - np.cross(w, rot @ self.com)
         return u, np.concatenate([v, w])
 
-    def rhs(self, t, y, pressures_pa):
+    def rhs(self, t, y, pressures_pa, external_wrench=None):
+        """``ẏ`` (12,) at state ``y`` under IAB pressures (n,) and an optional external wrench
+        ``(f [N]; m [N·m])`` about the head origin (the patient's own push)."""
         u, xi = self.split(y)
         rot = _rotation_matrix(u[3:])
         w = y[9:12]
         wrench = self.plant.wrench(u, pressures_pa, xi)
+        if external_wrench is not None:
+            wrench = wrench + external_wrench
         f = wrench[:3]
         pc = rot @ self.com + u[:3]
         mc = wrench[3:] - np.cross(pc, f)

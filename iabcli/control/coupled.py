@@ -1,0 +1,284 @@
+"""The true head for simulation: rigid-body mechanics coupled to each channel's pneumatic chain,
+integrated with a fixed-step exponential integrator suited to the stiff plant.
+
+State ``x = (y (12), p_r (m), line (m · 2N))``: the head state of
+:class:`~iabcli.control.simulate.HeadDynamics`, the regulator output pressures of the ``m``
+actuated channels and their lumped lines (:class:`~iabcli.control.pneumatics.PneumaticLine`;
+the last node of each line is its bladder). Passive supports have no channel. The right-hand
+side (docs/pneumatics.md):
+
+    ẏ = head dynamics under the bladder pressures P and the external (patient) wrench,
+    ṗ_r = clip((clip(z, 0, p_supply) − p_r)/τ, ±ṗ_max),
+    ẋ_line = A_line x_line + b_in p_r − b_flow A ṡ        (A ṡ: the dome's own volume rate).
+
+**Integrator.** Exponential Euler with a frozen Jacobian (Hochbruck & Ostermann 2010, exponential
+Rosenbrock-type methods): ``x_{k+1} = x_k + h φ₁(hJ) f(x_k)``, ``φ₁(z) = (eᶻ − 1)/z``. The
+linear part (line acoustics, trapped-gas stiffness, contact springs and dampers) is integrated
+exactly whatever its stiffness, so the step ``h`` is set by the commands and outputs (the control
+period), not by the 10–100 Hz line and head modes; only the non-linearity of the contacts is
+first order in ``h``. ``J`` is the analytic linearisation of the coupled plant (the plant's
+``∂w/∂u``, ``∂w/∂P``, the damper matrix and the rigid-body kinematics), refreshed every
+``refresh_s`` or when the pressures or pose have moved since (fixed points are exact whatever
+``J``: ``f(x) = 0`` is a fixed point of the step).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm, lu_factor, lu_solve, matrix_balance
+
+from ..grasp.matrix import skew
+from .plant import ContactPlant, _rotation_matrix, left_jacobian_inverse
+from .pneumatics import ATMOSPHERE_PA, PneumaticLine, PneumaticParameters
+from .simulate import HeadDynamics
+
+__all__ = ["CoupledHead", "bladder_gas"]
+
+#: Re-linearise the coupled plant when a bladder pressure moved more than this since [Pa].
+REFRESH_PRESSURE_PA = 2e3
+#: ... or the head more than this [m] (rotations scaled by the contact distance).
+REFRESH_POSE_M = 0.3e-3
+
+
+def bladder_gas(plant: ContactPlant, pressures_pa, standoff_m=None):
+    """Gas volume ``V`` [m³] and wall compliance ``∂V/∂P`` [m³/Pa] of each dome, (n,) each.
+
+    From the actuator model's ``volume_m3(P, s)`` when it has one (the membrane table; central
+    differences in P), else a paraboloid filling the standoff (``V = π a² s/2``, ``∂V/∂P = 0``).
+    """
+    p = np.asarray(pressures_pa, float)
+    s = plant.standoff_m if standoff_m is None else np.asarray(standoff_m, float)
+    vol, dvdp = np.empty(plant.n), np.zeros(plant.n)
+    radius = np.asarray(plant.mechanism.disc_radius_m, float)
+    for i, act in enumerate(plant.actuators):
+        f = getattr(act, "volume_m3", None)
+        if f is None:
+            vol[i] = 0.5 * np.pi * radius[i] ** 2 * s[i]
+            continue
+        dp = max(1e-3 * p[i], 50.0)
+        vol[i] = float(np.asarray(f(p[i : i + 1], s[i : i + 1])).ravel()[0])
+        hi = float(np.asarray(f(p[i : i + 1] + dp, s[i : i + 1])).ravel()[0])
+        lo = float(np.asarray(f(p[i : i + 1] - dp, s[i : i + 1])).ravel()[0])
+        dvdp[i] = max((hi - lo) / (2 * dp), 0.0)
+    return vol, dvdp
+
+
+@dataclass
+class _Jacobian:
+    phi1_h: np.ndarray  # h φ1(hJ)
+    pressures: np.ndarray
+    pose: np.ndarray
+    t: float
+
+
+class CoupledHead:
+    """The head on its contacts with a pneumatic chain per actuated channel (module docs).
+
+    Parameters
+    ----------
+    plant : ContactPlant
+        The true head (model errors already applied).
+    params : PneumaticParameters
+    step_s : fixed step h [s]
+    hysteresis_pa : width of a play (backlash) between each bladder's pressure and the pressure
+        its force model sees (0: none) [Pa]
+    refresh_s : longest time between Jacobian refreshes [s]
+    """
+
+    def __init__(
+        self,
+        plant: ContactPlant,
+        params: PneumaticParameters,
+        step_s: float,
+        *,
+        hysteresis_pa: float = 0.0,
+        refresh_s: float = 0.1,
+    ):
+        self.plant, self.params, self.h = plant, params, float(step_s)
+        self.dyn = HeadDynamics(plant)
+        self.idx = np.flatnonzero(plant.actuated_mask)
+        m = self.m = self.idx.size
+        p_op = plant.operating_pressures_pa
+        vol, dvdp = bladder_gas(plant, p_op)
+        self.volume_m3, self.dvdp_m3_pa = vol, dvdp
+        n_poly = params.polytropic_index
+        p_abs = p_op + ATMOSPHERE_PA
+        self.bladder_compliance = vol / (n_poly * p_abs) + dvdp
+        self.nseg = params.segments if params.line_length_m > 0 else 0
+        self.tau = max(plant.time_constant_s, 1e-4)
+        area = np.pi * (0.5 * params.line_bore_m) ** 2
+        v_down = vol[self.idx] + area * params.line_length_m
+        self.rate_limit = n_poly * ATMOSPHERE_PA * params.regulator_flow_m3_s / v_down
+        self.dim = 12 + m + 2 * m * self.nseg
+        # the pneumatic block (constant): regulator lag, lines
+        npn = m + 2 * m * self.nseg
+        a_pn = np.zeros((npn, npn))
+        a_pn[:m, :m] = -np.eye(m) / self.tau
+        self.flow_in = np.zeros((npn, m))  # ∂(line)/∂(A ṡ)
+        self.lines = []
+        for k, i in enumerate(self.idx):
+            if not self.nseg:
+                continue
+            line = PneumaticLine(params, p_abs[i], self.bladder_compliance[i])
+            self.lines.append(line)
+            a, b = line.state_space()
+            sl = slice(m + 2 * self.nseg * k, m + 2 * self.nseg * (k + 1))
+            a_pn[sl, sl] = a
+            a_pn[sl, k] = b[:, 0]
+            self.flow_in[sl, k] = b[:, 1]
+        self.a_pn = a_pn
+        self.bladder_rows = (
+            12 + m + 2 * self.nseg * np.arange(m) + 2 * self.nseg - 1
+            if self.nseg
+            else 12 + np.arange(m)
+        )
+        self.gain = plant.actuators_eval.force_gain_n_per_pa(p_op, plant.standoff_m)[self.idx]
+        self.hysteresis_pa = float(hysteresis_pa)
+        self.play = p_op[self.idx].copy()
+        self.damping = self._damping_matrix()
+        self.refresh_s = float(refresh_s)
+        self._jac: _Jacobian | None = None
+        self._scale: np.ndarray | None = None
+        self.refreshes = 0
+        self.rhs_evaluations = 0
+
+    # -- state ---------------------------------------------------------------------------------
+    def initial_state(self, pressures_pa=None) -> np.ndarray:
+        """At rest in the static pose of ``pressures_pa`` (default: the operating point), every
+        channel settled at its pressure."""
+        p = self.plant.operating_pressures_pa if pressures_pa is None else pressures_pa
+        p = np.asarray(p, float)
+        x = np.zeros(self.dim)
+        x[:12] = self.dyn.initial_state(self.plant.static_pose(p))
+        pa = p[self.idx]
+        x[12 : 12 + self.m] = pa
+        for k in range(self.m if self.nseg else 0):
+            base = 12 + self.m + 2 * self.nseg * k
+            x[base + self.nseg : base + 2 * self.nseg] = pa[k]
+        self.play = pa.copy()
+        return x
+
+    def pressures(self, x) -> np.ndarray:
+        """Bladder pressures (n,) [Pa] (passive supports: their operating value)."""
+        p = self.plant.operating_pressures_pa.copy()
+        p[self.idx] = x[self.bladder_rows]
+        return p
+
+    def _force_pressures(self, x) -> np.ndarray:
+        p = self.pressures(x)
+        if self.hysteresis_pa > 0:
+            p[self.idx] = self.play
+        return p
+
+    def standoff_rate(self, y) -> np.ndarray:
+        """``ṡ`` (n,) of every contact [m/s] (the dome's axis-wise approach rate)."""
+        u, xi = self.dyn.split(y)
+        rot = _rotation_matrix(u[3:])
+        ro = self.plant.rolling_centres_m @ rot.T
+        vel = xi[:3][None, :] + np.cross(xi[3:][None, :], ro)
+        return np.sum(vel * self.plant.normals, axis=1) / self.plant.axis_cos
+
+    # -- right-hand side -----------------------------------------------------------------------
+    def rhs(self, t, x, command_pa, external_wrench=None) -> np.ndarray:
+        """``ẋ`` at ``x`` under valve commands (n,) [Pa] and an external wrench (6,)."""
+        self.rhs_evaluations += 1
+        m = self.m
+        out = np.empty(self.dim)
+        y = x[:12]
+        out[:12] = self.dyn.rhs(t, y, self._force_pressures(x), external_wrench)
+        target = np.clip(np.asarray(command_pa, float)[self.idx], 0.0, self.params.supply_pa)
+        pr = x[12 : 12 + m]
+        rate = np.clip((target - pr) / self.tau, -self.rate_limit, self.rate_limit)
+        pn = self.a_pn @ x[12:]
+        pn[:m] = rate
+        if self.nseg and self.params.gas_stiffness:
+            pn += self.flow_in @ (self.gain * self.standoff_rate(y)[self.idx])
+        out[12:] = pn
+        return out
+
+    def _damping_matrix(self) -> np.ndarray:
+        """``∂w/∂ξ`` (6, 6) at the operating point (the dampers are linear in the twist)."""
+        plant, p = self.plant, self.plant.operating_pressures_pa
+        u = plant.static_pose(p)
+        w0 = plant.wrench(u, p, np.zeros(6))
+        out = np.zeros((6, 6))
+        for j in range(6):
+            e = np.zeros(6)
+            e[j] = 1e-3
+            out[:, j] = (plant.wrench(u, p, e) - w0) / 1e-3
+        return out
+
+    def jacobian(self, x) -> np.ndarray:
+        """Analytic linearisation ``∂ẋ/∂x`` of the coupled plant at ``x`` (module docs)."""
+        plant, dyn = self.plant, self.dyn
+        y = x[:12]
+        u = y[:6]
+        p = self._force_pressures(x)
+        lin = plant.linearise(u, p)
+        self.gain = lin.dcontact_dp[self.idx, 2]
+        rot = _rotation_matrix(u[3:])
+        rc = rot @ dyn.com
+        pc = rc + u[:3]
+        iw = rot @ dyn.inertia @ rot.T
+        to_twist = np.eye(6)  # ξ = T (v_c, ω): v = v_c + rc × ω
+        to_twist[:3, 3:] = skew(rc)
+        acc = np.zeros((6, 6))  # (f, m_O) -> (v̇_c, ω̇)
+        acc[:3, :3] = np.eye(3) / dyn.mass
+        iwi = np.linalg.inv(iw)
+        acc[3:, :3] = -iwi @ skew(pc)
+        acc[3:, 3:] = iwi
+        jac = np.zeros((self.dim, self.dim))
+        jac[0:3, 6:9] = np.eye(3)
+        jac[0:3, 9:12] = skew(rc)
+        jac[3:6, 9:12] = left_jacobian_inverse(u[3:])
+        jac[6:12, 0:6] = acc @ lin.dw_du
+        jac[6:12, 6:12] = acc @ self.damping @ to_twist
+        jac[6:12, self.bladder_rows] = (acc @ lin.dw_dp)[:, self.idx]
+        jac[12:, 12:] = self.a_pn
+        if self.nseg and self.params.gas_stiffness:
+            ro = plant.rolling_centres_m @ rot.T
+            nrm = plant.normals
+            # ṡ_i = [n_i, (R o_i) × n_i]·ξ / (n·a)
+            srow = np.hstack([nrm, np.cross(ro, nrm)]) / plant.axis_cos[:, None]
+            ds = srow[self.idx] @ to_twist
+            jac[12:, 6:12] = self.flow_in @ (self.gain[:, None] * ds)
+        return jac
+
+    def _refresh(self, t, x) -> _Jacobian:
+        jac = self.jacobian(x)
+        if self._scale is None:
+            # pressures [Pa], flows [m³/s] and poses differ by 10 orders of magnitude: a diagonal
+            # similarity (found once; the pattern does not change) keeps expm's norm honest
+            _, (self._scale, _perm) = matrix_balance(jac, permute=False, separate=True)
+        d = self._scale
+        jb = jac * (1.0 / d)[:, None] * d[None, :]
+        phi = expm(self.h * jb)
+        # h φ1(hJ) = J⁻¹ (e^{hJ} − I), in the balanced coordinates and back
+        phi1_h = lu_solve(lu_factor(jb), phi - np.eye(self.dim))
+        self.refreshes += 1
+        return _Jacobian(
+            phi1_h * d[:, None] * (1.0 / d)[None, :], self.pressures(x), x[:6].copy(), float(t)
+        )
+
+    def _stale(self, t, x) -> bool:
+        j = self._jac
+        if j is None or t - j.t >= self.refresh_s - 1e-12:
+            return True
+        dp = np.max(np.abs(self.pressures(x) - j.pressures))
+        du = x[:6] - j.pose
+        move = np.max(np.abs(du[:3])) + self.plant.length_m * np.max(np.abs(du[3:]))
+        return bool(dp > REFRESH_PRESSURE_PA or move > REFRESH_POSE_M)
+
+    def step(self, t, x, command_pa, external_wrench=None) -> np.ndarray:
+        """One exponential-Euler step of length ``h`` from ``(t, x)``."""
+        if self._stale(t, x):
+            self._jac = self._refresh(t, x)
+        assert self._jac is not None
+        xn = x + self._jac.phi1_h @ self.rhs(t, x, command_pa, external_wrench)
+        if self.hysteresis_pa > 0:
+            half = 0.5 * self.hysteresis_pa
+            pb = xn[self.bladder_rows]
+            self.play = np.clip(self.play, pb - half, pb + half)
+        return xn
