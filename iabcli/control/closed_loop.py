@@ -392,10 +392,10 @@ class _ExponentialHead:
         x = np.array(self.states)
         n, m = self.truth.n, len(t_out)
         pose, twist = np.zeros((m, 6)), np.zeros((m, 6))
-        pres, fn, util = np.zeros((m, n)), np.zeros((m, n)), np.zeros((m, n))
+        pres = np.zeros((m, n))
         for i in range(m):
             pose[i], twist[i] = self.head.dyn.split(x[i, :12])
             pres[i] = self.head.pressures(x[i])
-            fn[i], util[i] = contact_loads(self.truth, pose[i], pres[i])
+        fn, util = contact_loads(self.truth, pose, pres)
         evals = self.head.rhs_evaluations
         return SimulationResult(t_out, pose, twist, pres, np.array(self.commands), fn, util, evals)

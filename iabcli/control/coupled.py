@@ -30,14 +30,14 @@ import numpy as np
 from scipy.linalg import expm, lu_factor, lu_solve, matrix_balance
 
 from ..grasp.matrix import skew
-from .plant import ContactPlant, _rotation_matrix, left_jacobian_inverse
+from .plant import ContactPlant, _cross, _rotation_matrix, left_jacobian_inverse
 from .pneumatics import ATMOSPHERE_PA, PneumaticLine, PneumaticParameters
 from .simulate import HeadDynamics
 
 __all__ = ["CoupledHead", "bladder_gas"]
 
 #: Re-linearise the coupled plant when a bladder pressure moved more than this since [Pa].
-REFRESH_PRESSURE_PA = 2e3
+REFRESH_PRESSURE_PA = 5e3
 #: ... or the head more than this [m] (rotations scaled by the contact distance).
 REFRESH_POSE_M = 0.3e-3
 
@@ -94,7 +94,7 @@ class CoupledHead:
         step_s: float,
         *,
         hysteresis_pa: float = 0.0,
-        refresh_s: float = 0.1,
+        refresh_s: float = 0.25,
     ):
         self.plant, self.params, self.h = plant, params, float(step_s)
         self.dyn = HeadDynamics(plant)
@@ -177,7 +177,7 @@ class CoupledHead:
         u, xi = self.dyn.split(y)
         rot = _rotation_matrix(u[3:])
         ro = self.plant.rolling_centres_m @ rot.T
-        vel = xi[:3][None, :] + np.cross(xi[3:][None, :], ro)
+        vel = xi[:3][None, :] + _cross(xi[3:][None, :], ro)
         return np.sum(vel * self.plant.normals, axis=1) / self.plant.axis_cos
 
     # -- right-hand side -----------------------------------------------------------------------
@@ -241,7 +241,7 @@ class CoupledHead:
             ro = plant.rolling_centres_m @ rot.T
             nrm = plant.normals
             # ṡ_i = [n_i, (R o_i) × n_i]·ξ / (n·a)
-            srow = np.hstack([nrm, np.cross(ro, nrm)]) / plant.axis_cos[:, None]
+            srow = np.hstack([nrm, _cross(ro, nrm)]) / plant.axis_cos[:, None]
             ds = srow[self.idx] @ to_twist
             jac[12:, 6:12] = self.flow_in @ (self.gain[:, None] * ds)
         return jac

@@ -128,7 +128,11 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise cross product of (..., 3) arrays (np.cross is slow on tiny arrays)."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
 
 
 def _vee_skew_part(r: np.ndarray) -> np.ndarray:
@@ -146,7 +150,11 @@ class ActuatorEvaluator:
     def __init__(self, actuators):
         groups: dict[object, list[int]] = {}
         objs: dict[object, object] = {}
+        self.factor = np.ones(len(actuators))
         for i, a in enumerate(actuators):
+            # a force-scaled model shares the vectorised call of its base model
+            if isinstance(a, ScaledActuator):
+                a, self.factor[i] = a.base, a.factor
             try:
                 key: object = ("eq", a)
                 hash(key)
@@ -156,13 +164,24 @@ class ActuatorEvaluator:
             objs.setdefault(key, a)
         self.groups = [(objs[k], np.array(v, dtype=int)) for k, v in groups.items()]
         self.n = len(actuators)
+        self.scaled = bool(np.any(self.factor != 1.0))
 
-    def _each(self, pick, pressure_pa, standoff_m) -> np.ndarray:
-        out = np.empty(self.n)
+    def _each(self, pick, pressure_pa, standoff_m, scale: bool = True) -> np.ndarray:
         p, s = np.asarray(pressure_pa, float), np.asarray(standoff_m, float)
+        if p.size != self.n:  # (K n,): K poses' worth, IAB-major within each
+            shape = p.shape
+            p2, s2 = p.reshape(-1, self.n), s.reshape(-1, self.n)
+            out2 = np.empty_like(p2)
+            for act, idx in self.groups:
+                val = pick(act)(p2[:, idx].ravel(), s2[:, idx].ravel())
+                out2[:, idx] = np.asarray(val, dtype=float).reshape(-1, idx.size)
+            if scale and self.scaled:
+                out2 = out2 * self.factor
+            return out2.reshape(shape)
+        out = np.empty(self.n)
         for act, idx in self.groups:
             out[idx] = np.asarray(pick(act)(p[idx], s[idx]), dtype=float).reshape(-1)
-        return out
+        return out * self.factor if scale and self.scaled else out
 
     def normal_force_n(self, pressure_pa, standoff_m) -> np.ndarray:
         """Normal forces F_i(P_i, s_i) (n,) [N]."""
@@ -178,7 +197,7 @@ class ActuatorEvaluator:
 
     def contact_radius_m(self, pressure_pa, standoff_m) -> np.ndarray:
         """Contact patch radii (n,) [m]."""
-        return self._each(lambda a: a.contact_radius_m, pressure_pa, standoff_m)
+        return self._each(lambda a: a.contact_radius_m, pressure_pa, standoff_m, scale=False)
 
 
 @dataclass(frozen=True)
@@ -412,6 +431,37 @@ class ContactPlant:
         tang = np.einsum("nij,ni->nj", xy, ft)
         phi = self.normals @ _vee_skew_part(rot)
         mn = self.torsional_preload_nm - self.torsional_stiffness_nm_per_rad * phi
+        return ContactState(s1, fn, tang, mn)
+
+    def contact_states(self, poses, pressures_pa) -> ContactState:
+        """:meth:`contact_state` of many poses at once: poses (N, 6), pressures (N, n) ->
+        fields with a leading axis N (one actuator call for all of them)."""
+        from scipy.spatial.transform import Rotation
+
+        u = np.atleast_2d(np.asarray(poses, float))
+        p = np.atleast_2d(np.asarray(pressures_pa, float))
+        rot = Rotation.from_rotvec(u[:, 3:]).as_matrix()  # (N, 3, 3)
+        d = u[:, None, :3]
+        r = np.einsum("kij,nj->kni", rot, self.points_m)
+        ro = np.einsum("kij,nj->kni", rot, self.rolling_centres_m)
+        nrm = self.normals
+        s1 = self.standoff_m + np.sum(nrm * (ro + d - self.rolling_centres_m), axis=2) / (
+            self.axis_cos
+        )
+        fn = self.actuators_eval.normal_force_n(p.ravel(), s1.ravel()).reshape(s1.shape)
+        delta = r + d - self.points_m
+        dt = delta - np.sum(delta * nrm, axis=2)[:, :, None] * nrm
+        ft = self.tangential_preload_n - self.tangential_stiffness_n_per_m[:, None] * dt
+        tang = np.einsum("nij,kni->knj", self.frames[:, :, :2], ft)
+        e = 0.5 * np.stack(
+            [
+                rot[:, 2, 1] - rot[:, 1, 2],
+                rot[:, 0, 2] - rot[:, 2, 0],
+                rot[:, 1, 0] - rot[:, 0, 1],
+            ],
+            axis=1,
+        )
+        mn = self.torsional_preload_nm - self.torsional_stiffness_nm_per_rad * (e @ nrm.T)
         return ContactState(s1, fn, tang, mn)
 
     def _tangential(self, delta):

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .plant import ContactPlant, _rotation_matrix, left_jacobian_inverse
+from .plant import ContactPlant, _cross, _rotation_matrix, left_jacobian_inverse
 from .schedule_qp import pose_error
 
 #: Default output rate of simulated trajectories [Hz].
@@ -120,7 +120,7 @@ class HeadDynamics:
         u = y[:6]
         rot = _rotation_matrix(u[3:])
         w = y[9:12]
-        v = y[6:9] - np.cross(w, rot @ self.com)
+        v = y[6:9] - _cross(w, rot @ self.com)
         return u, np.concatenate([v, w])
 
     def rhs(self, t, y, pressures_pa, external_wrench=None):
@@ -134,9 +134,9 @@ class HeadDynamics:
             wrench = wrench + external_wrench
         f = wrench[:3]
         pc = rot @ self.com + u[:3]
-        mc = wrench[3:] - np.cross(pc, f)
+        mc = wrench[3:] - _cross(pc, f)
         iw = rot @ self.inertia @ rot.T
-        wdot = np.linalg.solve(iw, mc - np.cross(w, iw @ w))
+        wdot = np.linalg.solve(iw, mc - _cross(w, iw @ w))
         out = np.empty(12)
         out[0:3] = xi[:3]
         out[3:6] = left_jacobian_inverse(u[3:]) @ w
@@ -193,18 +193,23 @@ def integrate(
 
 
 def contact_loads(plant: ContactPlant, pose, pressures_pa):
-    """Normal forces (n,) and cone utilisations (n,) at one pose (elastic forces)."""
-    con = plant.contact_state(pose, pressures_pa)
-    fn = con.normal_n
+    """Normal forces and cone utilisations at poses (..., 6), pressures (..., n) -> (..., n)
+    each (elastic forces; all poses in one batched evaluation)."""
+    pose = np.asarray(pose, float)
+    con = plant.contact_states(pose.reshape(-1, 6), np.reshape(pressures_pa, (-1, plant.n)))
+    shape = (*pose.shape[:-1], plant.n)
+    fn = con.normal_n.reshape(shape)
     pos = fn > 0
     safe = np.where(pos, fn, 1.0)
+    tang = con.tangential_n.reshape((*shape, 2))
+    torsion = con.torsion_nm.reshape(shape)
     if plant.model == "frictionless":
-        util = np.zeros(plant.n)
+        util = np.zeros(shape)
     else:
-        util = np.linalg.norm(con.tangential_n, axis=1) / (plant.friction * safe)
+        util = np.linalg.norm(tang, axis=-1) / (plant.friction * safe)
         if plant.model == "soft-finger":
             util = np.maximum(
-                util, np.abs(con.torsion_nm) / (np.maximum(plant.gamma_m, 1e-300) * safe)
+                util, np.abs(torsion) / (np.maximum(plant.gamma_m, 1e-300) * safe)
             )
     return fn, np.where(pos, util, np.inf)
 
@@ -284,13 +289,11 @@ def _result(plant, dyn, t_out, states, hist, nfev) -> SimulationResult:
     twist = np.zeros((n_out, 6))
     pres = np.zeros((n_out, plant.n))
     cmd = np.zeros((n_out, plant.n))
-    fn = np.zeros((n_out, plant.n))
-    util = np.zeros((n_out, plant.n))
     for i, (t, y) in enumerate(zip(t_out, states, strict=False)):
         pose[i], twist[i] = dyn.split(y)
         pres[i] = hist.at(t)
         cmd[i] = hist.command_at(t)
-        fn[i], util[i] = contact_loads(plant, pose[i], pres[i])
+    fn, util = contact_loads(plant, pose, pres)
     return SimulationResult(t_out, pose, twist, pres, cmd, fn, util, int(nfev))
 
 
