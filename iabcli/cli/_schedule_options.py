@@ -37,7 +37,21 @@ CLOSED = typer.Option(
     False, "--closed-loop", help="run the schedule QP as feedback on simulated tracker measurements"
 )
 CL_RATE = typer.Option(
-    None, "--rate", help="closed-loop control rate (default: the schedule's row rate, else 100 Hz)"
+    None, "--rate", help="closed-loop control rate (default: the schedule's row rate, else 50 Hz)"
+)
+PATIENT = typer.Option(
+    None,
+    "--patient-motion",
+    help="closed loop: trajectory CSV of the head's own motion, unknown to the controller",
+)
+GAIN_SD = typer.Option(
+    0.0, "--gain-error-sd", help="closed loop: std of random per-IAB force-gain errors (seeded)"
+)
+DAMP_ERR = typer.Option(0.0, "--damping-error", help="closed loop: relative error of the damping")
+FRIC_ERR = typer.Option(0.0, "--friction-error", help="closed loop: relative error of friction")
+HYST = typer.Option("0 kPa", "--hysteresis", help="closed loop: bladder pressure hysteresis width")
+FIRST_ORDER = typer.Option(
+    False, "--first-order-valves", help="no tubing and no gas: the valves' first-order lag only"
 )
 TR_RATE = typer.Option("30 Hz", "--tracker-rate", help="tracker sample rate")
 TR_LAT = typer.Option("30 ms", "--tracker-latency", help="delay from sample to controller")
@@ -103,6 +117,8 @@ def check_simulate(opts: dict) -> None:
         for given, opt, why in (
             (opts["rate"] is not None, "--rate", "an open-loop replay runs at the schedule's rows"),
             (error != 0.0, "--model-error", "an open-loop replay has no model to be wrong"),
+            (opts["gain_error_sd"] != 0.0, "--gain-error-sd", "an open-loop replay has no model"),
+            (opts["patient_motion"] is not None, "--patient-motion", "nothing would react"),
         ):
             if given:
                 raise InputError(f"only with --closed-loop ({why})", key=opt)
@@ -116,15 +132,39 @@ def check_simulate(opts: dict) -> None:
             "missing SCHEDULE (expected a schedule CSV, or --closed-loop with --trajectory)",
             key="SCHEDULE",
         )
-    if opts["closed_loop"] and opts["trajectory"] is None:
+    if opts["closed_loop"] and opts["trajectory"] is None and opts["patient_motion"] is None:
         raise InputError(
-            "--closed-loop needs --trajectory (the target the controller tracks)",
+            "--closed-loop needs --trajectory (the target the controller tracks) or "
+            "--patient-motion (the motion it must hold the head against)",
             key="--trajectory",
         )
+    for key, lo, hi in (
+        ("gain_error_sd", 0.0, 0.5),
+        ("damping_error", -0.9, 0.9),
+        ("friction_error", -0.9, 0.9),
+    ):
+        if not lo <= opts[key] <= hi:
+            raise InputError(
+                f"must be in [{lo:g}, {hi:g}] (got {opts[key]:g})",
+                key="--" + key.replace("_", "-"),
+            )
+
+
+def pneumatics(loaded, first_order: bool):
+    """The layout's pneumatic chain (its section or the defaults), or the first-order plant."""
+    from ..control.pneumatics import PneumaticParameters
+    from ..layout.pneumatics import pneumatic_parameters
+
+    if first_order:
+        return PneumaticParameters.first_order()
+    return pneumatic_parameters(getattr(loaded.layout, "pneumatics", None))
 
 
 def schedule_table(sched, ids):
-    """``(t_s, pressures (N, n))`` of a read schedule with its columns in the order ``ids``."""
+    """``(t_s, pressures (N, n))`` of a read schedule with its columns in the order ``ids``
+    (None without a schedule)."""
+    if sched is None:
+        return None
     return sched.t_s, sched.pressures_pa[:, [sched.ids.index(i) for i in ids]]
 
 
@@ -140,7 +180,7 @@ def closed_loop_settings(sched, opts: dict):
     elif sched is not None and sched.t_s.size > 1:
         control_hz = 1.0 / float(np.median(np.diff(sched.t_s)))
     else:
-        control_hz = 100.0
+        control_hz = 50.0
     tracker = TrackerModel(
         rate_hz=rate_hz(opts["tracker_rate"], "--tracker-rate"),
         latency_s=quantity(opts["tracker_latency"], "time", "--tracker-latency"),
@@ -149,8 +189,24 @@ def closed_loop_settings(sched, opts: dict):
         seed=int(opts["seed"]),
     )
     lead_s = quantity(opts["lead_in"], "time", "--lead-in")
+    motion = None
+    if opts["patient_motion"] is not None:
+        from ..layout.trajectory import load_trajectory
+
+        pm = load_trajectory(opts["patient_motion"])
+        motion = (pm.t_s, pm.pose)
     return ClosedLoopSettings(
-        control_hz, tracker, opts["feedback_gain"], opts["model_error"], lead_s
+        control_hz,
+        tracker,
+        opts["feedback_gain"],
+        opts["model_error"],
+        lead_s,
+        gain_error_sd=opts["gain_error_sd"],
+        damping_error=opts["damping_error"],
+        friction_error=opts["friction_error"],
+        hysteresis_pa=quantity(opts["hysteresis"], "pressure", "--hysteresis"),
+        patient_motion=motion,
+        model_seed=int(opts["seed"]),
     )
 
 

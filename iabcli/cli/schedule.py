@@ -83,13 +83,18 @@ def simulate(
     damping_ratio: float = o.DAMPING,
     tolerance_mm: float = o.TOL_MM,
     tolerance_deg: float = o.TOL_DEG,
+    patient_motion: Path | None = o.PATIENT,
+    gain_error_sd: float = o.GAIN_SD,
+    damping_error: float = o.DAMP_ERR,
+    friction_error: float = o.FRIC_ERR,
+    hysteresis: str = o.HYST,
+    first_order_valves: bool = o.FIRST_ORDER,
 ) -> None:
-    """Time-domain prediction of the head's motion under a schedule.
+    """Time-domain prediction of the head's motion under a schedule, or in closed loop.
 
-    The head is a rigid body on the IABs' non-linear contact forces with gravity, contact
-    dampers, a first-order pneumatic lag per valve and the domes' moving mass (scipy solve_ivp).
-    With --trajectory, reports max/p90 translation and rotation errors and the fraction of time
-    within 0.5 mm and 0.5 deg."""
+    A rigid head on the IABs' non-linear contacts, each IAB fed by a regulator through its
+    tubing (the layout's pneumatics: section) with the domes' trapped gas. Reports errors
+    against --trajectory; in closed loop also the beam gate's hold fraction and accuracy."""
     opts = dict(locals())
     from ..control.runs import SimulationMode, simulate_run
     from ..layout import load_layout
@@ -103,21 +108,19 @@ def simulate(
     sched = read_schedule(schedule_file, loaded) if schedule_file is not None else None
     traj = load_trajectory(trajectory) if trajectory is not None else None
     mech = build_mechanism(loaded)
-    table = None if sched is None else o.schedule_table(sched, mech.ids)
     settings = o.closed_loop_settings(sched, opts) if closed_loop else None
     mode = SimulationMode.CLOSED_LOOP if closed_loop else SimulationMode.OPEN_LOOP
     src = _source(loaded, schedule=schedule_file, trajectory=None if traj is None else traj.path)
     target = None if traj is None else (traj.t_s, traj.pose)
-    kw = {"schedule": table, "target": target, "settings": settings, "source": src}
+    kw = {"schedule": o.schedule_table(sched, mech.ids), "target": target, "settings": settings}
+    kw |= {"source": src, "pneumatics": o.pneumatics(loaded, first_order_valves)}
     kw |= {k: opts[k] for k in ("damping_ratio", "tolerance_mm", "tolerance_deg")}
-    what = "closed-loop simulation" if closed_loop else "simulation"
     run = o.execute(
         loaded,
         str(mode).replace("-", " "),
         json_out,
-        what,
+        f"{'closed-loop ' * closed_loop}simulation",
         lambda bar: simulate_run(mech, mode, progress=bar, **kw),
         None if traj is None else traj.path,
     )
-    title = f"{mode} simulation of {mech.name}"
-    o.emit(run, plot, json_out, lambda: simulation_figure(run, title))
+    o.emit(run, plot, json_out, lambda: simulation_figure(run, f"{mode} simulation of {mech.name}"))

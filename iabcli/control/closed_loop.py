@@ -25,6 +25,7 @@ from enum import StrEnum
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from .coupled import ExponentialHead
 from .plant import ContactPlant
 from .pneumatics import PneumaticParameters
 from .schedule_qp import (
@@ -41,7 +42,6 @@ from .simulate import (
     PressureHistory,
     SimulationResult,
     _result,
-    contact_loads,
     integrate,
 )
 
@@ -127,28 +127,6 @@ class Integrator(StrEnum):
     RK45 = "rk45"  # the reference: solve_ivp on the first-order valve plant
 
 
-def patient_wrench(plant: ContactPlant, t_s, pose, t_eval):
-    """The wrench (K, 6) the patient must exert so that the head held at the operating pressures
-    would move along ``pose(t)``: ``M ü − K u − D u̇`` with the plant's static stiffness
-    ``K = ∂w/∂u`` and damper matrix ``D = ∂w/∂ξ`` at the operating point (docs/pneumatics.md,
-    "Patient motion"). Sampled at ``t_eval`` (uniform) from the motion interpolated there."""
-    t_eval = np.asarray(t_eval, float)
-    motion = interpolate_pose(np.asarray(t_s, float), np.asarray(pose, float), t_eval)
-    h = float(t_eval[1] - t_eval[0]) if t_eval.size > 1 else 1.0
-    vel = np.gradient(motion, h, axis=0)
-    accel = np.gradient(vel, h, axis=0)
-    p = plant.operating_pressures_pa
-    u0 = plant.static_pose(p)
-    k = plant.linearise(u0, p).dw_du
-    w0 = plant.wrench(u0, p, np.zeros(6))
-    d = np.zeros((6, 6))
-    for j in range(6):
-        e = np.zeros(6)
-        e[j] = 1e-3
-        d[:, j] = (plant.wrench(u0, p, e) - w0) / 1e-3
-    return accel @ plant.mass_matrix().T - motion @ k.T - vel @ d.T
-
-
 def simulate_closed_loop(
     plant: ContactPlant,
     t_traj,
@@ -223,7 +201,7 @@ def simulate_closed_loop(
             raise ValueError("the RK45 reference has no patient motion and no hysteresis")
         true_head = _Rk45Head(truth, rtol, output_rate_hz, ts[0])
     else:
-        true_head = _ExponentialHead(
+        true_head = ExponentialHead(
             truth,
             pneumatics or PneumaticParameters.first_order(),
             dt,
@@ -340,62 +318,3 @@ class _Rk45Head:
         )
         t_out = np.array(self.t_out)
         return _result(self.truth, self.dyn, t_out, np.array(self.states), full, self.nfev)
-
-
-class _ExponentialHead:
-    """The coupled true head (:class:`~iabcli.control.coupled.CoupledHead`), fixed steps of the
-    control period split to the output rate; outputs at every step."""
-
-    def __init__(self, truth, params, dt, output_rate_hz, hysteresis_pa, patient, t0, t_end):
-        from .coupled import CoupledHead
-
-        self.nsub = max(1, int(np.ceil(dt * output_rate_hz - 1e-9)))
-        self.h = dt / self.nsub
-        self.head = CoupledHead(truth, params, self.h, hysteresis_pa=hysteresis_pa)
-        self.truth = truth
-        self.x = self.head.initial_state()
-        self.t_out: list[float] = [t0]
-        self.states: list[np.ndarray] = [self.x]
-        self.commands: list[np.ndarray] = [truth.operating_pressures_pa.copy()]
-        self.t0 = t0
-        self.wrench = None
-        if patient is not None:
-            grid = t0 + self.h * np.arange(int(np.ceil((t_end - t0) / self.h)) + 2)
-            self.wrench = patient_wrench(truth, patient[0], patient[1], grid)
-
-    def advance(self, tk: float, t1: float, command_pa) -> None:
-        t = tk
-        for _ in range(self.nsub):
-            if t >= t1 - 1e-12:
-                break
-            w = None
-            if self.wrench is not None:
-                w = self.wrench[min(round((t - self.t0) / self.h), len(self.wrench) - 1)]
-            self.x = self.head.step(t, self.x, command_pa, w)
-            t = t + self.h
-            self.t_out.append(t)
-            self.states.append(self.x)
-            self.commands.append(np.asarray(command_pa, float).copy())
-
-    def pose_at(self, t: float) -> np.ndarray:
-        k = int(np.searchsorted(self.t_out, t, side="right")) - 1
-        k = min(max(k, 0), len(self.t_out) - 2) if len(self.t_out) > 1 else 0
-        if len(self.t_out) == 1:
-            return self.head.dyn.split(self.states[0][:12])[0]
-        ta, tb = self.t_out[k], self.t_out[k + 1]
-        a = (t - ta) / (tb - ta)
-        y = (1 - a) * self.states[k][:12] + a * self.states[k + 1][:12]
-        return self.head.dyn.split(y)[0]
-
-    def result(self, ts, cmds) -> SimulationResult:
-        t_out = np.array(self.t_out)
-        x = np.array(self.states)
-        n, m = self.truth.n, len(t_out)
-        pose, twist = np.zeros((m, 6)), np.zeros((m, 6))
-        pres = np.zeros((m, n))
-        for i in range(m):
-            pose[i], twist[i] = self.head.dyn.split(x[i, :12])
-            pres[i] = self.head.pressures(x[i])
-        fn, util = contact_loads(self.truth, pose, pres)
-        evals = self.head.rhs_evaluations
-        return SimulationResult(t_out, pose, twist, pres, np.array(self.commands), fn, util, evals)

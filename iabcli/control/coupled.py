@@ -32,9 +32,10 @@ from scipy.linalg import expm, lu_factor, lu_solve, matrix_balance
 from ..grasp.matrix import skew
 from .plant import ContactPlant, _cross, _rotation_matrix, left_jacobian_inverse
 from .pneumatics import ATMOSPHERE_PA, PneumaticLine, PneumaticParameters
-from .simulate import HeadDynamics
+from .schedule_qp import interpolate_pose
+from .simulate import HeadDynamics, SimulationResult, contact_loads
 
-__all__ = ["CoupledHead", "bladder_gas"]
+__all__ = ["CoupledHead", "ExponentialHead", "bladder_gas", "patient_wrench", "simulate_commands"]
 
 #: Re-linearise the coupled plant when a bladder pressure moved more than this since [Pa].
 REFRESH_PRESSURE_PA = 5e3
@@ -282,3 +283,119 @@ class CoupledHead:
             pb = xn[self.bladder_rows]
             self.play = np.clip(self.play, pb - half, pb + half)
         return xn
+
+
+def patient_wrench(plant: ContactPlant, t_s, pose, t_eval):
+    """The wrench (K, 6) the patient must exert so that the head held at the operating pressures
+    would move along ``pose(t)``: ``M ü − K u − D u̇`` with the plant's static stiffness
+    ``K = ∂w/∂u`` and damper matrix ``D = ∂w/∂ξ`` at the operating point (docs/pneumatics.md,
+    "Patient motion"). Sampled at ``t_eval`` (uniform) from the motion interpolated there."""
+    t_eval = np.asarray(t_eval, float)
+    motion = interpolate_pose(np.asarray(t_s, float), np.asarray(pose, float), t_eval)
+    h = float(t_eval[1] - t_eval[0]) if t_eval.size > 1 else 1.0
+    vel = np.gradient(motion, h, axis=0)
+    accel = np.gradient(vel, h, axis=0)
+    p = plant.operating_pressures_pa
+    u0 = plant.static_pose(p)
+    k = plant.linearise(u0, p).dw_du
+    w0 = plant.wrench(u0, p, np.zeros(6))
+    d = np.zeros((6, 6))
+    for j in range(6):
+        e = np.zeros(6)
+        e[j] = 1e-3
+        d[:, j] = (plant.wrench(u0, p, e) - w0) / 1e-3
+    return accel @ plant.mass_matrix().T - motion @ k.T - vel @ d.T
+
+
+class ExponentialHead:
+    """The coupled true head driven command period by command period: fixed steps of the period
+    ``dt`` split to the output rate, an output at every step (the simulators' common driver).
+
+    Parameters
+    ----------
+    truth : ContactPlant
+    params : PneumaticParameters
+    dt : command period [s]
+    output_rate_hz : least output rate [Hz]
+    hysteresis_pa : bladder play [Pa]
+    patient : (t (M,), pose (M, 6)) or None, the patient's own motion (:func:`patient_wrench`)
+    t0, t_end : simulated span [s]
+    """
+
+    def __init__(self, truth, params, dt, output_rate_hz, hysteresis_pa, patient, t0, t_end):
+        self.nsub = max(1, int(np.ceil(dt * output_rate_hz - 1e-9)))
+        self.h = dt / self.nsub
+        self.head = CoupledHead(truth, params, self.h, hysteresis_pa=hysteresis_pa)
+        self.truth = truth
+        self.x = self.head.initial_state()
+        self.t_out: list[float] = [t0]
+        self.states: list[np.ndarray] = [self.x]
+        self.commands: list[np.ndarray] = [truth.operating_pressures_pa.copy()]
+        self.t0 = t0
+        self.wrench = None
+        if patient is not None:
+            grid = t0 + self.h * np.arange(int(np.ceil((t_end - t0) / self.h)) + 2)
+            self.wrench = patient_wrench(truth, patient[0], patient[1], grid)
+
+    def advance(self, tk: float, t1: float, command_pa) -> None:
+        t = tk
+        for _ in range(self.nsub):
+            if t >= t1 - 1e-12:
+                break
+            w = None
+            if self.wrench is not None:
+                w = self.wrench[min(round((t - self.t0) / self.h), len(self.wrench) - 1)]
+            self.x = self.head.step(t, self.x, command_pa, w)
+            t = t + self.h
+            self.t_out.append(t)
+            self.states.append(self.x)
+            self.commands.append(np.asarray(command_pa, float).copy())
+
+    def pose_at(self, t: float) -> np.ndarray:
+        k = int(np.searchsorted(self.t_out, t, side="right")) - 1
+        k = min(max(k, 0), len(self.t_out) - 2) if len(self.t_out) > 1 else 0
+        if len(self.t_out) == 1:
+            return self.head.dyn.split(self.states[0][:12])[0]
+        ta, tb = self.t_out[k], self.t_out[k + 1]
+        a = (t - ta) / (tb - ta)
+        y = (1 - a) * self.states[k][:12] + a * self.states[k + 1][:12]
+        return self.head.dyn.split(y)[0]
+
+    def result(self, ts, cmds) -> SimulationResult:
+        t_out = np.array(self.t_out)
+        x = np.array(self.states)
+        n, m = self.truth.n, len(t_out)
+        pose, twist = np.zeros((m, 6)), np.zeros((m, 6))
+        pres = np.zeros((m, n))
+        for i in range(m):
+            pose[i], twist[i] = self.head.dyn.split(x[i, :12])
+            pres[i] = self.head.pressures(x[i])
+        fn, util = contact_loads(self.truth, pose, pres)
+        evals = self.head.rhs_evaluations
+        return SimulationResult(t_out, pose, twist, pres, np.array(self.commands), fn, util, evals)
+
+
+def simulate_commands(
+    truth: ContactPlant,
+    t_s,
+    commands_pa,
+    params: PneumaticParameters,
+    *,
+    t_end_s: float | None = None,
+    output_rate_hz: float = 100.0,
+    progress=None,
+) -> SimulationResult:
+    """Open-loop replay of a schedule (rows held, (N,), (N, n) [s, Pa]) on the coupled head
+    from rest at the operating point; outputs at every step."""
+    t_s = np.asarray(t_s, float)
+    z = np.asarray(commands_pa, float)
+    dt = float(np.median(np.diff(t_s))) if t_s.size > 1 else 1.0 / output_rate_hz
+    t_end = float(t_s[-1] + dt) if t_end_s is None else float(t_end_s)
+    head = ExponentialHead(truth, params, dt, output_rate_hz, 0.0, None, float(t_s[0]), t_end)
+    edges = np.append(t_s, t_end)
+    for k in range(t_s.size):
+        if edges[k + 1] > edges[k]:
+            head.advance(float(edges[k]), float(edges[k + 1]), z[k])
+        if progress is not None and (k % 50 == 0 or k == t_s.size - 1):
+            progress(edges[k + 1] - t_s[0], t_end - t_s[0])
+    return head.result(t_s, z)

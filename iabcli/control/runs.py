@@ -19,6 +19,7 @@ import numpy as np
 from ..errors import IabError
 from ..mechanism import Mechanism
 from .plant import ContactPlant, PlantError, build_plant
+from .pneumatics import PneumaticParameters
 from .schedule_qp import ScheduleOptions, ScheduleResult, limit_names, plan_schedule
 
 __all__ = [
@@ -37,6 +38,25 @@ class SimulationMode(StrEnum):
 
     OPEN_LOOP = "open-loop"
     CLOSED_LOOP = "closed-loop"
+
+
+#: Sustained skin-pressure limit the reports compare with [Pa]: ischaemia is expected above
+#: about 50 mmHg (docs/references.md, "Tissue and contact pressure").
+SKIN_PRESSURE_LIMIT_PA = 6.7e3
+
+
+def skin_pressure_record(plant: ContactPlant, pressures_pa, normal_force_n) -> dict:
+    """Peak skin pressure per contact [kPa] over a history ((N, n) each) and the limit."""
+    from ..grasp.skin import skin_pressure_pa
+
+    skin = skin_pressure_pa(plant.mechanism, pressures_pa, normal_force_n)
+    peak = np.max(np.atleast_2d(skin), axis=0) / 1e3
+    return {
+        "peak_kpa": dict(zip(plant.ids, peak.tolist(), strict=True)),
+        "max_kpa": float(peak.max()),
+        "limit_kpa": SKIN_PRESSURE_LIMIT_PA / 1e3,
+        "within_limit": bool(peak.max() <= SKIN_PRESSURE_LIMIT_PA / 1e3),
+    }
 
 
 class NoOverlapError(IabError, ValueError):
@@ -133,6 +153,11 @@ class ScheduleRun:
                 for k in self.missed_rows()
             ],
             "max_contact_slack_n": float(res.slack_n.max()),
+            "skin_pressure": skin_pressure_record(
+                plant,
+                res.model_pressures_pa,
+                plant.contact_states(res.model_pose, res.model_pressures_pa).normal_n,
+            ),
             "qp": {
                 "median_solve_ms": 1e3 * float(np.median(res.solve_time_s)),
                 "median_step_ms": 1e3 * float(np.median(res.step_time_s)),
@@ -216,13 +241,45 @@ class ClosedLoopSettings:
     feedback_gain : κ of the pose-offset estimate
     model_error : the simulated IABs push (1 + this) times what the model believes
     lead_in_s : settle this long on the first target before the trajectory [s]
+    gain_error_sd : standard deviation of independent per-IAB force-gain errors (seeded by
+        ``model_seed``) on top of ``model_error``
+    damping_error, friction_error : relative errors of the true head's damping and friction
+    hysteresis_pa : bladder play of the true head [Pa]
+    patient_motion : (t (M,), pose (M, 6)) the head's own motion, or None
+    model_seed : seed of the per-IAB errors
     """
 
-    rate_hz: float = 100.0
+    rate_hz: float = 50.0
     tracker: object = None
     feedback_gain: float = 0.15
     model_error: float = 0.0
     lead_in_s: float = 0.0
+    gain_error_sd: float = 0.0
+    damping_error: float = 0.0
+    friction_error: float = 0.0
+    hysteresis_pa: float = 0.0
+    patient_motion: tuple | None = None
+    model_seed: int = 0
+
+    def force_factors(self, n: int) -> np.ndarray:
+        """(n,) true/model force ratios: ``(1 + model_error)(1 + gain_error_sd · N(0, 1))``."""
+        rng = np.random.default_rng(self.model_seed)
+        per_iab = 1.0 + self.gain_error_sd * rng.standard_normal(n)
+        return (1.0 + self.model_error) * np.clip(per_iab, 0.1, None)
+
+    def true_plant(self, plant: ContactPlant) -> ContactPlant:
+        """The simulated head: the model with these errors."""
+        from dataclasses import replace
+
+        from .plant import with_damping, with_force_error
+
+        truth = with_force_error(plant, self.force_factors(plant.n))
+        if self.friction_error:
+            mech = replace(truth.mechanism, friction=plant.friction * (1 + self.friction_error))
+            truth = replace(truth, mechanism=mech)
+        if self.damping_error:
+            truth = with_damping(truth, plant.damping_ratio * (1 + self.damping_error))
+        return truth
 
 
 @dataclass(frozen=True)
@@ -240,6 +297,8 @@ class SimulationRun:
     settings : ClosedLoopSettings or None
     damping_ratio, tolerance_mm, tolerance_deg
     source : provenance strings
+    pneumatics : PneumaticParameters of the true head
+    cpu_s : CPU time of the simulation [s]
     """
 
     mode: SimulationMode
@@ -253,6 +312,29 @@ class SimulationRun:
     tolerance_mm: float
     tolerance_deg: float
     source: Mapping[str, str | None] = field(default_factory=dict)
+    pneumatics: PneumaticParameters = field(default_factory=PneumaticParameters)
+    cpu_s: float = 0.0
+
+    def tracking_record(self) -> dict | None:
+        """Tracking metrics; in closed loop with the beam gate's figures added."""
+        if self.metrics is None:
+            return None
+        rec = self.metrics.as_dict()
+        cl = self.closed_loop
+        if cl is not None and cl.beam_on is not None:
+            from .simulate import tracking_errors
+
+            sim = self.simulation
+            tt, tp = self.target
+            inside = (sim.t_s >= tt[0] - 1e-9) & (sim.t_s <= tt[-1] + 1e-9)
+            e_mm, e_deg = tracking_errors(sim.t_s[inside], sim.pose[inside], tt, tp)
+            on = cl.beam_on[inside]
+            ok = (e_mm <= self.tolerance_mm) & (e_deg <= self.tolerance_deg)
+            rec["beam_hold_fraction"] = float(1.0 - on.mean())
+            rec["beam_on_fraction_within"] = float(ok[on].mean()) if on.any() else None
+            rec["beam_on_max_error_mm"] = float(e_mm[on].max()) if on.any() else None
+            rec["beam_on_max_error_deg"] = float(e_deg[on].max()) if on.any() else None
+        return rec
 
     def as_record(self) -> dict:
         """The JSON record of ``iab simulate --json``."""
@@ -278,7 +360,28 @@ class SimulationRun:
                 "lead_in_s": st.lead_in_s,
                 "median_step_ms": 1e3 * float(np.median(cl.step_time_s)),
                 "limited_by": list(cl.limited_by()),
+                "gain_error_sd": st.gain_error_sd,
+                "force_factors": st.force_factors(plant.n).tolist(),
+                "damping_error": st.damping_error,
+                "friction_error": st.friction_error,
+                "hysteresis_kpa": st.hysteresis_pa / 1e3,
+                "patient_motion": st.patient_motion is not None,
+                "integrator": cl.integrator,
             }
+        pn = self.pneumatics
+        rec["pneumatics"] = {
+            "line_length_m": pn.line_length_m,
+            "line_bore_m": pn.line_bore_m,
+            "supply_kpa": pn.supply_pa / 1e3,
+            "regulator_flow_l_min": pn.regulator_flow_m3_s * 60e3,
+            "polytropic_index": pn.polytropic_index,
+            "gas_stiffness": pn.gas_stiffness,
+            "line_segments": pn.segments,
+        }
+        rec["cpu_s"] = self.cpu_s
+        rec["realtime_factor"] = (
+            float(sim.t_s[-1] - sim.t_s[0]) / self.cpu_s if self.cpu_s > 0 else None
+        )
         pose = sim.pose
         rec.update(
             {
@@ -297,7 +400,8 @@ class SimulationRun:
                     float(sim.pressures_pa.min() / 1e3),
                     float(sim.pressures_pa.max() / 1e3),
                 ],
-                "tracking": None if self.metrics is None else self.metrics.as_dict(),
+                "skin_pressure": skin_pressure_record(plant, sim.pressures_pa, sim.normal_force_n),
+                "tracking": self.tracking_record(),
             }
         )
         return rec
@@ -328,6 +432,18 @@ class SimulationRun:
                 f"{100 * m.fraction_within:.1f}% of the time "
                 f"({100 * m.fraction_within_mm:.1f}% / {100 * m.fraction_within_deg:.1f}%)",
             ]
+        tr = rec["tracking"]
+        if tr is not None and "beam_hold_fraction" in tr:
+            within = tr["beam_on_fraction_within"]
+            out.append(
+                f"  beam gate: held {100 * tr['beam_hold_fraction']:.1f}% of the time; beam on "
+                + ("never" if within is None else f"{100 * within:.1f}% within tolerance")
+            )
+        sk = rec["skin_pressure"]
+        out.append(
+            f"  skin pressure: max {sk['max_kpa']:.1f} kPa (limit {sk['limit_kpa']:.1f} kPa)"
+            + ("" if sk["within_limit"] else "  ABOVE LIMIT")
+        )
         if closed:
             c = rec["closed_loop"]
             out.append(
@@ -349,6 +465,7 @@ def simulate_run(
     damping_ratio: float = 0.3,
     tolerance_mm: float = 0.5,
     tolerance_deg: float = 0.5,
+    pneumatics: PneumaticParameters | None = None,
     source: Mapping[str, str | None] | None = None,
     progress: Progress | None = None,
 ) -> SimulationRun:
@@ -362,6 +479,7 @@ def simulate_run(
     target : (t (M,) [s], pose (M, 6) [m, rad]), required in closed loop
     settings : ClosedLoopSettings, closed loop
     damping_ratio : ζ of the slowest head mode
+    pneumatics : the true head's pneumatic chain (default: :class:`PneumaticParameters`'s)
     tolerance_mm, tolerance_deg : tolerances of the "fraction within" figures
     source : provenance strings for the record
     progress : callable(done, total), optional
@@ -375,16 +493,23 @@ def simulate_run(
     RuntimeError, ValueError
         The integration or a controller step failed.
     """
-    from .simulate import simulate_schedule, tracking_metrics
+    import time
 
+    from .coupled import simulate_commands
+    from .simulate import tracking_metrics
+
+    pneu = PneumaticParameters() if pneumatics is None else pneumatics
     plant = _plant(mechanism, damping_ratio)
     cl = None
+    cpu0 = time.process_time()
     if mode is SimulationMode.CLOSED_LOOP:
         from .closed_loop import simulate_closed_loop
-        from .plant import with_force_error
 
-        if target is None or settings is None:
-            raise ValueError("closed loop needs a target trajectory and settings")
+        if settings is None or (target is None and settings.patient_motion is None):
+            raise ValueError("closed loop needs a target trajectory or patient motion")
+        if target is None:  # hold the operating point's pose while the patient moves
+            t_pm = np.asarray(settings.patient_motion[0], float)
+            target = (np.array([t_pm[0], t_pm[-1]]), np.zeros((2, 6)))
         cl = simulate_closed_loop(
             plant,
             target[0],
@@ -392,15 +517,21 @@ def simulate_run(
             ScheduleOptions(rate_hz=settings.rate_hz),
             settings.tracker,
             settings.feedback_gain,
-            true_plant=with_force_error(plant, 1.0 + settings.model_error),
+            true_plant=settings.true_plant(plant),
             progress=progress,
             lead_in_s=settings.lead_in_s,
+            pneumatics=pneu,
+            patient_motion=settings.patient_motion,
+            hysteresis_pa=settings.hysteresis_pa,
+            gate_mm=tolerance_mm,
+            gate_deg=tolerance_deg,
         )
         sim = cl.simulation
     else:
         if schedule is None:
             raise ValueError("open loop needs a schedule")
-        sim = simulate_schedule(plant, schedule[0], schedule[1], progress=progress)
+        sim = simulate_commands(plant, schedule[0], schedule[1], pneu, progress=progress)
+    cpu = time.process_time() - cpu0
     metrics = None
     if target is not None:
         t_traj, pose_traj = np.asarray(target[0], float), np.asarray(target[1], float)
@@ -425,4 +556,6 @@ def simulate_run(
         float(tolerance_mm),
         float(tolerance_deg),
         dict(source or {}),
+        pneu,
+        float(cpu),
     )

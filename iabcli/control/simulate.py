@@ -208,9 +208,7 @@ def contact_loads(plant: ContactPlant, pose, pressures_pa):
     else:
         util = np.linalg.norm(tang, axis=-1) / (plant.friction * safe)
         if plant.model == "soft-finger":
-            util = np.maximum(
-                util, np.abs(torsion) / (np.maximum(plant.gamma_m, 1e-300) * safe)
-            )
+            util = np.maximum(util, np.abs(torsion) / (np.maximum(plant.gamma_m, 1e-300) * safe))
     return fn, np.where(pos, util, np.inf)
 
 

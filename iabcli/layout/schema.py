@@ -242,6 +242,7 @@ class Layout(MechanismSections):
     """A layout file: the shared sections plus the IABs."""
 
     iabs: list[Iab] = Field(min_length=1)
+    pneumatics: PneumaticsSection | None = None  # valve-to-IAB chain (layout/pneumatics.py)
 
 
 def layout_json_schema() -> dict:
@@ -250,3 +251,8 @@ def layout_json_schema() -> dict:
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     schema["title"] = "iab layout"
     return schema
+
+
+from .pneumatics import PneumaticsSection  # noqa: E402  (it builds on the types above)
+
+Layout.model_rebuild()
