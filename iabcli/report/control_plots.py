@@ -28,6 +28,9 @@ def tracking_figure(
     tolerance_mm: float = 0.5,
     tolerance_deg: float = 0.5,
     title: str = "",
+    beam_on=None,
+    skin_pressure_pa=None,
+    skin_limit_pa: float | None = None,
 ) -> Figure:
     """Four panels: translation and rotation (predicted solid, target dashed), tracking error
     against the tolerances, and the IAB pressures against their limits.
@@ -43,11 +46,15 @@ def tracking_figure(
     commands_pa : (N, n) optional commanded pressures (dotted)
     tolerance_mm, tolerance_deg : tolerance lines of the error panel
     title : figure title
+    beam_on : (N,) bool, optional — the beam gate; hold intervals are shaded on every panel
+    skin_pressure_pa : (N, n) optional skin pressure per contact (a fifth panel, with
+        ``skin_limit_pa``)
     """
     t = np.asarray(t_s, float)
     pose = np.asarray(pose, float)
-    fig = Figure(figsize=(8.0, 9.0), dpi=110, layout="constrained")
-    axs = fig.subplots(4, 1, sharex=True)
+    panels = 5 if skin_pressure_pa is not None else 4
+    fig = Figure(figsize=(8.0, 2.25 * panels), dpi=110, layout="constrained")
+    axs = fig.subplots(panels, 1, sharex=True)
     have_target = target_pose is not None and target_t_s is not None
     if have_target:
         tt = np.asarray(target_t_s, float)
@@ -79,6 +86,7 @@ def tracking_figure(
         e_mm, e_deg = tracking_errors(t, pose, tt, tp)
         axs[2].plot(t, e_mm, color="tab:purple", label="translation error (mm)")
         axs[2].plot(t, e_deg, color="tab:orange", label="rotation error (deg)")
+        axs[2].axhspan(0.0, min(tolerance_mm, tolerance_deg), color="tab:green", alpha=0.08)
         axs[2].axhline(
             tolerance_mm,
             color="tab:purple",
@@ -118,13 +126,36 @@ def tracking_figure(
     axs[3].axhline(p_min_pa / 1e3, color="k", ls="--", lw=1)
     axs[3].axhline(p_max_pa / 1e3, color="k", ls="--", lw=1, label="limits")
     axs[3].set_ylabel("pressure (kPa)")
-    axs[3].set_xlabel("time (s)")
     axs[3].legend(ncol=5, fontsize=7, loc="best")
+    if skin_pressure_pa is not None:
+        sk = np.asarray(skin_pressure_pa, float) / 1e3
+        for k in range(sk.shape[1]):
+            axs[4].plot(t, sk[:, k], color=cmap[k], lw=1.0, label=str(ids[k]))
+        if skin_limit_pa is not None:
+            axs[4].axhline(skin_limit_pa / 1e3, color="tab:red", ls="--", lw=1, label="limit")
+        axs[4].set_ylabel("skin pressure (kPa)")
+        axs[4].set_ylim(bottom=0.0)
+        axs[4].legend(ncol=5, fontsize=7, loc="best")
+    axs[-1].set_xlabel("time (s)")
+    if beam_on is not None:
+        _shade_holds(axs, t, np.asarray(beam_on, bool))
     for ax in axs:
         ax.grid(True, alpha=0.3)
     if title:
         fig.suptitle(title)
     return fig
+
+
+def _shade_holds(axs, t, beam_on) -> None:
+    """Shade the intervals where the beam is held (grey) on every panel."""
+    held = ~beam_on
+    if not held.any():
+        return
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], held.astype(int), [0]])))
+    for k, (a, b) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
+        t0, t1 = t[a], t[min(b, t.size - 1)]
+        for ax in axs:
+            ax.axvspan(t0, t1, color="0.5", alpha=0.2, lw=0, label="beam hold" if k == 0 else None)
 
 
 def schedule_figure(run, target_t_s, target_pose) -> Figure:
@@ -148,9 +179,16 @@ def schedule_figure(run, target_t_s, target_pose) -> Figure:
 
 
 def simulation_figure(run, title: str = "") -> Figure:
-    """:func:`tracking_figure` of a simulated run (:class:`~iabcli.control.runs.SimulationRun`)."""
+    """:func:`tracking_figure` of a simulated run (:class:`~iabcli.control.runs.SimulationRun`):
+    pose against target, error against the tolerance band with beam-hold intervals shaded,
+    pressures against their limits, skin pressure against its limit."""
+    from ..control.runs import SKIN_PRESSURE_LIMIT_PA
+    from ..grasp.skin import skin_pressure_pa
+
     sim, plant = run.simulation, run.plant
     tt, tp = (None, None) if run.target is None else run.target
+    cl = run.closed_loop
+    skin = skin_pressure_pa(plant.mechanism, sim.pressures_pa, sim.normal_force_n)
     return tracking_figure(
         sim.t_s,
         sim.pose,
@@ -164,6 +202,9 @@ def simulation_figure(run, title: str = "") -> Figure:
         run.tolerance_mm,
         run.tolerance_deg,
         title=title,
+        beam_on=None if cl is None else cl.beam_on,
+        skin_pressure_pa=skin,
+        skin_limit_pa=SKIN_PRESSURE_LIMIT_PA,
     )
 
 
