@@ -67,3 +67,84 @@ def test_tracker_rate_latency_and_seeded_noise(plant):
         plant, t, pose, opts, TrackerModel(seed=4, rate_hz=20.0, latency_s=0.05)
     )
     assert not np.array_equal(a.measurements, c.measurements)
+
+
+def _ramp(t, t0, width):
+    u = np.clip((t - t0) / width, 0.0, 1.0)
+    return u * u * (3 - 2 * u)
+
+
+def test_observer_removes_a_constant_unknown_offset_to_the_tracker_noise(plant):
+    """The patient pushes the head 0.3 mm / 0.2° off and stays there (unknown to the
+    controller, through 5 m lines, 15 Hz / 150 ms tracker): the disturbance estimate brings the
+    head back to within the tracker noise, where holding the pressures would leave the offset."""
+    from iabcli.control.pneumatics import PneumaticParameters
+
+    t = np.linspace(0.0, 4.0, 401)
+    motion = np.zeros((t.size, 6))
+    motion[:, 0] = 0.3e-3 * _ramp(t, 0.2, 0.3)
+    motion[:, 4] = np.radians(0.2) * _ramp(t, 0.2, 0.3)
+    tr = TrackerModel(rate_hz=15.0, latency_s=0.15, noise_m=0.1e-3, noise_rad=np.radians(0.05))
+    hold = np.array([0.0, 4.0]), np.zeros((2, 6))
+    cl = simulate_closed_loop(
+        plant,
+        *hold,
+        ScheduleOptions(rate_hz=50.0),
+        tr,
+        0.15,
+        pneumatics=PneumaticParameters(),
+        patient_motion=(t, motion),
+    )
+    sim = cl.simulation
+    late = sim.t_s >= 3.0
+    mean_offset = np.abs(sim.pose[late].mean(axis=0))
+    assert np.all(mean_offset[:3] < tr.noise_m)
+    assert np.all(mean_offset[3:] < tr.noise_rad)
+    # the same push with the controller blind (no feedback) leaves the head off by the offset
+    blind = simulate_closed_loop(
+        plant,
+        *hold,
+        ScheduleOptions(rate_hz=50.0),
+        tr,
+        1e-9,
+        pneumatics=PneumaticParameters(),
+        patient_motion=(t, motion),
+    )
+    off = blind.simulation.pose[blind.simulation.t_s >= 3.0].mean(axis=0)
+    assert off[0] > 0.2e-3
+
+
+def test_a_cough_triggers_a_beam_hold_within_the_latency_plus_one_step(plant):
+    """A fast 5 mm excursion: the beam gate (0.5 mm / 0.5° on the delivered measurements) holds
+    the beam no later than the tracker latency plus one tracker sample plus one control step
+    after the true error first leaves the tolerance."""
+    from iabcli.control.pneumatics import PneumaticParameters
+
+    t = np.linspace(0.0, 3.0, 301)
+    motion = np.zeros((t.size, 6))
+    shape = np.where(t < 1.5, 0.0, np.exp(-np.maximum(t - 1.6, 0.0) / 0.4))
+    shape = np.minimum(shape, _ramp(t, 1.5, 0.1))
+    motion[:, 1] = 3e-3 * shape
+    motion[:, 2] = 4e-3 * shape
+    tr = TrackerModel(rate_hz=15.0, latency_s=0.15, noise_m=0.05e-3, noise_rad=np.radians(0.02))
+    rate = 50.0
+    cl = simulate_closed_loop(
+        plant,
+        np.array([0.0, 3.0]),
+        np.zeros((2, 6)),
+        ScheduleOptions(rate_hz=rate),
+        tr,
+        0.15,
+        pneumatics=PneumaticParameters(),
+        patient_motion=(t, motion),
+    )
+    sim = cl.simulation
+    e_mm = 1e3 * np.linalg.norm(sim.pose[:, :3], axis=1)
+    e_deg = np.degrees(np.linalg.norm(sim.pose[:, 3:], axis=1))
+    out = (e_mm > 0.5) | (e_deg > 0.5)
+    before = (sim.t_s > 0.5) & (sim.t_s < 1.5)
+    assert cl.beam_on[before].all() and not out[before].any()
+    t_out = sim.t_s[np.flatnonzero(out & (sim.t_s >= 1.5))[0]]
+    t_hold = sim.t_s[np.flatnonzero(~cl.beam_on & (sim.t_s >= 1.5))[0]]
+    assert tr.latency_s - 0.02 <= t_hold - t_out <= tr.latency_s + 1 / tr.rate_hz + 1 / rate
+    assert 1e3 * np.abs(sim.pose[:, 1:3]).max() > 2.0  # the excursion happened

@@ -66,6 +66,28 @@ def bladder_gas(plant: ContactPlant, pressures_pa, standoff_m=None):
     return vol, dvdp
 
 
+def _phi1_h(jac: np.ndarray, h: float) -> np.ndarray:
+    """``h φ1(hJ) = J⁻¹ (e^{hJ} − I)``; through the augmented exponential
+    ``exp([[hJ, hI], [0, 0]])`` (top-right block) where ``J`` is singular (closed valves
+    conserve the trapped gas: a zero eigenvalue)."""
+    import warnings
+
+    from scipy.linalg import LinAlgWarning
+
+    dim = jac.shape[0]
+    phi = expm(h * jac)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LinAlgWarning)  # singular J: handled below
+        lu, piv = lu_factor(jac, check_finite=False)
+    diag = np.abs(np.diag(lu))
+    if diag.min() > 1e-10 * diag.max():
+        return lu_solve((lu, piv), phi - np.eye(dim))
+    aug = np.zeros((2 * dim, 2 * dim))
+    aug[:dim, :dim] = h * jac
+    aug[:dim, dim:] = h * np.eye(dim)
+    return expm(aug)[:dim, dim:]
+
+
 @dataclass
 class _Jacobian:
     phi1_h: np.ndarray  # h φ1(hJ)
@@ -86,6 +108,7 @@ class CoupledHead:
     hysteresis_pa : width of a play (backlash) between each bladder's pressure and the pressure
         its force model sees (0: none) [Pa]
     refresh_s : longest time between Jacobian refreshes [s]
+    valves_closed : no flow through any valve: the gas in each line and bladder is trapped
     """
 
     def __init__(
@@ -96,6 +119,7 @@ class CoupledHead:
         *,
         hysteresis_pa: float = 0.0,
         refresh_s: float = 0.25,
+        valves_closed: bool = False,
     ):
         self.plant, self.params, self.h = plant, params, float(step_s)
         self.dyn = HeadDynamics(plant)
@@ -125,6 +149,9 @@ class CoupledHead:
             line = PneumaticLine(params, p_abs[i], self.bladder_compliance[i])
             self.lines.append(line)
             a, b = line.state_space()
+            if valves_closed:  # the first section carries no flow
+                a[0, :] = 0.0
+                b[0, 0] = 0.0
             sl = slice(m + 2 * self.nseg * k, m + 2 * self.nseg * (k + 1))
             a_pn[sl, sl] = a
             a_pn[sl, k] = b[:, 0]
@@ -255,9 +282,7 @@ class CoupledHead:
             _, (self._scale, _perm) = matrix_balance(jac, permute=False, separate=True)
         d = self._scale
         jb = jac * (1.0 / d)[:, None] * d[None, :]
-        phi = expm(self.h * jb)
-        # h φ1(hJ) = J⁻¹ (e^{hJ} − I), in the balanced coordinates and back
-        phi1_h = lu_solve(lu_factor(jb), phi - np.eye(self.dim))
+        phi1_h = _phi1_h(jb, self.h)
         self.refreshes += 1
         return _Jacobian(
             phi1_h * d[:, None] * (1.0 / d)[None, :], self.pressures(x), x[:6].copy(), float(t)
