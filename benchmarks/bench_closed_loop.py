@@ -1,15 +1,19 @@
-"""The figure for the note: how much of the time the head stays within 0.5 mm and 0.5° on the
-bundled paper-8iab layout following the bundled drift-breathing trajectory, closed loop on a
-simulated tracker (defaults: 30 Hz, 30 ms latency, 0.1 mm / 0.05° noise per axis, seed 0).
+"""Speed and agreement of the closed-loop simulator: the new one (the coupled head with its
+pneumatic chain, fixed-step exponential integrator; :mod:`iabcli.control.coupled`) against the
+current one (solve_ivp RK45 period by period on first-order valves), in the same run, on the
+bundled paper-8iab layout following the bundled drift-breathing trajectory.
 
-In the same run, the baseline: the open-loop schedule (``iab schedule``) replayed on the same
-simulated head. Both are run twice: with a perfect model, and with the simulated IABs pushing
-``--model-error`` (default 10 %) harder than the model believes, which is where feedback earns
-its keep. The closed loop gets a 2 s lead-in on the first target (a real session starts the
-correction with the loop settled); errors are measured over the trajectory's own 60 s. Printed: max / p90 errors and the fraction of time within the tolerances, and the
-ratio of the closed-loop to the open-loop fraction.
+1. Agreement, short case: both simulators on the same first-order plant (the new one with line
+   length 0 and gas stiffness off), same controller, tracker and noise: the largest difference of
+   the true head's pose, and the fraction-within figures of both.
+2. Speed on the same span: CPU seconds per simulated second of each; their ratio.
+3. The issue's speed figure: ``--seconds`` (60) simulated with the defaults (5 m line, 15 Hz
+   tracker, 150 ms latency, ±20 % per-IAB gain errors, seed 0): CPU time and the ratio to real
+   time (target: >= 10).
 
-Run:  python benchmarks/bench_closed_loop.py [--seconds 60] [--model-error 0.1]
+CPU time is the process's (time.process_time), BLAS limited to one thread (threadpoolctl).
+
+Run:  python benchmarks/bench_closed_loop.py [--seconds 60] [--short 6]
 """
 
 from __future__ import annotations
@@ -28,101 +32,83 @@ sys.path.insert(0, str(HERE.parent))
 from bench_schedule import REPO, paper_mechanism  # noqa: E402
 
 
-def _line(name, m, seconds):
-    return (
-        f"{name:<34} max {m.max_error_mm:6.3f} mm / {m.max_error_deg:6.3f} deg   p90 "
-        f"{m.p90_error_mm:6.3f} mm / {m.p90_error_deg:6.3f} deg   within 0.5 mm & 0.5 deg "
-        f"{100 * m.fraction_within:6.2f}%   ({seconds:.0f} s wall)"
+def _run(plant, t, pose, settings, **kw):
+    from iabcli.control.closed_loop import simulate_closed_loop
+
+    t0 = time.process_time()
+    cl = simulate_closed_loop(
+        plant,
+        t,
+        pose,
+        settings.schedule_options(),
+        settings.tracker,
+        settings.feedback_gain,
+        true_plant=settings.true_plant(plant),
+        lead_in_s=settings.lead_in_s,
+        **kw,
     )
+    return cl, time.process_time() - t0
+
+
+def _within(cl, t, pose, tol_mm=0.5, tol_deg=0.5):
+    from iabcli.control.simulate import tracking_metrics
+
+    sim = cl.simulation
+    inside = (sim.t_s >= t[0] - 1e-9) & (sim.t_s <= t[-1] + 1e-9)
+    return tracking_metrics(sim.t_s[inside], sim.pose[inside], t, pose, tol_mm, tol_deg)
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=60.0, help="trajectory length used [s]")
-    ap.add_argument(
-        "--model-error", type=float, default=0.1, help="force error of the simulated IABs"
-    )
-    ap.add_argument("--feedback-gain", type=float, default=0.15)
-    ap.add_argument(
-        "--lead-in",
-        type=float,
-        default=2.0,
-        help="closed loop settles this long on the first target before the trajectory [s]",
-    )
+    ap.add_argument("--seconds", type=float, default=60.0, help="span of the speed figure [s]")
+    ap.add_argument("--short", type=float, default=6.0, help="span of the comparison [s]")
     args = ap.parse_args(argv)
+    from threadpoolctl import threadpool_limits
 
-    from iabcli.control.closed_loop import TrackerModel, simulate_closed_loop
-    from iabcli.control.plant import build_plant, with_force_error
-    from iabcli.control.schedule_qp import ScheduleOptions, plan_schedule
-    from iabcli.control.simulate import simulate_schedule, tracking_metrics
+    from iabcli.control.closed_loop import Integrator, TrackerModel
+    from iabcli.control.plant import build_plant
+    from iabcli.control.pneumatics import PneumaticParameters
+    from iabcli.control.runs import ClosedLoopSettings
     from iabcli.layout.trajectory import load_trajectory
 
     _, mech, what = paper_mechanism()
     plant = build_plant(mech)
     traj = load_trajectory(REPO / "mechanisms" / "trajectories" / "drift-breathing.csv")
-    keep = traj.t_s <= args.seconds
-    t, pose = traj.t_s[keep], traj.pose[keep]
-    opts = ScheduleOptions()
-    tracker = TrackerModel()
-    print(
-        f"layout: {what}; trajectory drift-breathing, {t[-1] - t[0]:g} s; control {opts.rate_hz:g} Hz; "
-        f"tracker {tracker.rate_hz:g} Hz, {1e3 * tracker.latency_s:g} ms, noise "
-        f"{1e3 * tracker.noise_m:g} mm / {np.degrees(tracker.noise_rad):g} deg; feedback gain "
-        f"{args.feedback_gain:g}; head modes {plant.natural_frequencies_hz().min():.1f}–"
-        f"{plant.natural_frequencies_hz().max():.1f} Hz"
-    )
-    t0 = time.perf_counter()
-    sched = plan_schedule(plant, t, pose, opts)
-    print(
-        f"schedule: {sched.t_s.size} rows in {time.perf_counter() - t0:.1f} s, "
-        f"{len(sched.unreachable)} unreachable spans"
-    )
-    rows = []
-    for err in (0.0, args.model_error):
-        truth = with_force_error(plant, 1.0 + err)
-        t0 = time.perf_counter()
-        ol = simulate_schedule(
-            truth, sched.t_s, sched.commands_pa, initial_pressures_pa=plant.operating_pressures_pa
-        )
-        t_ol = time.perf_counter() - t0
-        inside = ol.t_s <= t[-1] + 1e-9
-        m_ol = tracking_metrics(ol.t_s[inside], ol.pose[inside], t, pose)
-        t0 = time.perf_counter()
-        cl = simulate_closed_loop(
-            plant,
-            t,
-            pose,
-            opts,
-            tracker,
-            args.feedback_gain,
-            true_plant=truth,
-            lead_in_s=args.lead_in,
-        )
-        t_cl = time.perf_counter() - t0
-        sim = cl.simulation
-        inside = (sim.t_s >= t[0] - 1e-9) & (sim.t_s <= t[-1] + 1e-9)
-        m_cl = tracking_metrics(sim.t_s[inside], sim.pose[inside], t, pose)
-        label = "perfect model" if err == 0 else f"IABs {100 * err:+.0f}% vs model"
-        print(_line(f"open loop (baseline), {label}", m_ol, t_ol))
-        print(_line(f"closed loop (ours),   {label}", m_cl, t_cl))
-        ratio = (
-            f"{m_cl.fraction_within / m_ol.fraction_within:.2f}"
-            if m_ol.fraction_within > 0
-            else "inf (open loop never within)"
+    print(f"layout: {what}; trajectory drift-breathing")
+    with threadpool_limits(1):
+        keep = traj.t_s <= args.short
+        t, pose = traj.t_s[keep], traj.pose[keep]
+        same = ClosedLoopSettings(rate_hz=50.0, tracker=TrackerModel(), gain_error_sd=0.0)
+        old, cpu_old = _run(plant, t, pose, same, integrator=Integrator.RK45)
+        new, cpu_new = _run(plant, t, pose, same, pneumatics=PneumaticParameters.first_order())
+        dev = np.abs(old.simulation.pose - new.simulation.pose)
+        span = float(t[-1] - t[0])
+        print(
+            f"1. agreement over {span:g} s (first-order valves, 50 Hz control, 30 Hz tracker): "
+            f"max |pose difference| {1e6 * dev[:, :3].max():.2f} um / "
+            f"{np.degrees(dev[:, 3:].max()):.5f} deg; within 0.5 mm & 0.5 deg: current "
+            f"{100 * _within(old, t, pose).fraction_within:.2f}%, new "
+            f"{100 * _within(new, t, pose).fraction_within:.2f}%"
         )
         print(
-            f"  ratio closed/open fraction within: {ratio}; closed/open p90 error "
-            f"{m_cl.p90_error_mm / max(m_ol.p90_error_mm, 1e-12):.2f} (mm), "
-            f"{m_cl.p90_error_deg / max(m_ol.p90_error_deg, 1e-12):.2f} (deg); median controller step "
-            f"{1e3 * np.median(cl.step_time_s):.3f} ms"
+            f"2. speed over {span:g} s: current (RK45) {cpu_old / span:.3f} s CPU per simulated s, "
+            f"new {cpu_new / span:.3f}; new is {cpu_old / cpu_new:.1f}x faster"
         )
-        rows.append((err, m_ol, m_cl))
-    print(
-        "figure for the note: closed loop on paper-8iab + drift-breathing, "
-        f"{100 * rows[0][2].fraction_within:.1f}% of the time within 0.5 mm and 0.5 deg "
-        f"(perfect model), {100 * rows[1][2].fraction_within:.1f}% with {100 * args.model_error:.0f}% "
-        "force error"
-    )
+        keep = traj.t_s <= args.seconds
+        t, pose = traj.t_s[keep], traj.pose[keep]
+        tracker = TrackerModel(rate_hz=15.0, latency_s=0.150)
+        full = ClosedLoopSettings(rate_hz=50.0, tracker=tracker, gain_error_sd=0.2, lead_in_s=2.0)
+        cl, cpu = _run(plant, t, pose, full, pneumatics=PneumaticParameters())
+        simulated = float(cl.simulation.t_s[-1] - cl.simulation.t_s[0])
+        m5, m4 = _within(cl, t, pose), _within(cl, t, pose, 0.4, 0.2)
+        print(
+            f"3. defaults (5 m line, 15 Hz / 150 ms tracker, +-20 % gain errors, seed 0, 2 s "
+            f"lead-in): {simulated:g} s simulated in {cpu:.2f} s CPU = {simulated / cpu:.1f}x "
+            f"real time (current simulator, extrapolated: "
+            f"{simulated * cpu_old / span:.1f} s CPU = {span / cpu_old:.2f}x real time); "
+            f"within 0.5 mm & 0.5 deg {100 * m5.fraction_within:.2f}%, 0.4 mm & 0.2 deg "
+            f"{100 * m4.fraction_within:.2f}%"
+        )
 
 
 if __name__ == "__main__":

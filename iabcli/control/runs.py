@@ -261,6 +261,11 @@ class ClosedLoopSettings:
     patient_motion: tuple | None = None
     model_seed: int = 0
 
+    def schedule_options(self) -> ScheduleOptions:
+        """The controller's QP: at ``rate_hz``, its linearisation reused while the model moved
+        less than 2 kPa / 50 µm (the measurements correct the model; 3× fewer plant calls)."""
+        return ScheduleOptions(rate_hz=self.rate_hz, relinearise_pa=2e3, relinearise_m=50e-6)
+
     def force_factors(self, n: int) -> np.ndarray:
         """(n,) true/model force ratios: ``(1 + model_error)(1 + gain_error_sd · N(0, 1))``."""
         rng = np.random.default_rng(self.model_seed)
@@ -514,7 +519,7 @@ def simulate_run(
             plant,
             target[0],
             target[1],
-            ScheduleOptions(rate_hz=settings.rate_hz),
+            settings.schedule_options(),
             settings.tracker,
             settings.feedback_gain,
             true_plant=settings.true_plant(plant),

@@ -95,6 +95,10 @@ class ScheduleOptions:
     report_position_m, report_angle_rad : a step whose model pose misses its target by more is
         reported as unreachable (with the constraints that bound it)
     newton_tolerance_m : re-linearise within a step when Newton moves the pose more than this
+    relinearise_pa, relinearise_m : reuse the last evaluated linearisation (updated to first
+        order in the pose and pressure changes) while the model's pressures moved less than
+        ``relinearise_pa`` and its pose less than ``relinearise_m`` since (0: evaluate the plant
+        every step, the schedule's default; the closed loop, corrected by measurements, reuses)
     """
 
     rate_hz: float = 100.0
@@ -109,6 +113,8 @@ class ScheduleOptions:
     report_position_m: float = 0.1e-3
     report_angle_rad: float = np.radians(0.1)
     newton_tolerance_m: float = 20e-6
+    relinearise_pa: float = 0.0
+    relinearise_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -262,6 +268,7 @@ class ScheduleController:
         self.pressures = np.array(pressures_pa, dtype=float)
         self.command = self.pressures.copy()
         self._x_prev = self._y_prev = None
+        self._last_lin = None
         u0 = np.zeros(6) if pose is None else np.asarray(pose, float)
         self.pose = self.plant.static_pose(self.pressures, u0)
 
@@ -290,10 +297,24 @@ class ScheduleController:
         return StepData(h, np.zeros(n + 1), a, lo, hi)
 
     # -- one step ------------------------------------------------------------------------------
+    def _linearisation(self):
+        """The plant's linearisation at the model's (pose, pressures): evaluated, or the last
+        evaluated one carried to first order while both moved less than the options allow."""
+        opt, last = self.opt, getattr(self, "_last_lin", None)
+        if last is not None and opt.relinearise_pa > 0:
+            lin0, u0, p0 = last
+            du, dp = self.pose - u0, self.pressures - p0
+            move = np.max(np.abs(du[:3])) + self.plant.length_m * np.max(np.abs(du[3:]))
+            if np.max(np.abs(dp)) < opt.relinearise_pa and move < opt.relinearise_m:
+                return _carried(lin0, du, dp)
+        lin = self.plant.linearise(self.pose, self.pressures)
+        self._last_lin = (lin, self.pose.copy(), self.pressures.copy())
+        return lin
+
     def relinearise(self):
         """Newton-correct the model pose at the current pressures and linearise there."""
         plant = self.plant
-        lin = plant.linearise(self.pose, self.pressures)
+        lin = self._linearisation()
         for _ in range(4):
             step = -np.linalg.solve(lin.dw_du, lin.wrench)
             big = max(np.max(np.abs(step[:3])) / 5e-3, np.max(np.abs(step[3:])) / 0.05, 1.0)
@@ -302,7 +323,7 @@ class ScheduleController:
             if size <= self.opt.newton_tolerance_m and big == 1.0:
                 # the Jacobians at the old pose serve; the contact state moves to first order
                 return lin, step
-            lin = plant.linearise(self.pose, self.pressures)
+            lin = self._linearisation()
         return lin, np.zeros(6)
 
     def step_data(self, target_pose, lin=None, correction=None) -> tuple[StepData, dict]:
@@ -442,6 +463,23 @@ class ScheduleController:
         self.command = z
         self.pressures = self.pressures + a * (z - self.pressures)
         return (z, predicted, model_pose, self.pressures.copy(), slack, mask, solve_time, 0.0)
+
+
+def _carried(lin, du, dp):
+    """A linearisation moved to first order by a pose change ``du`` (6,) and pressure change
+    ``dp`` (n,): wrench and contact state updated, derivatives kept."""
+    from .plant import ContactState, PlantLinearisation
+
+    con = lin.contact
+    dphi = lin.dcontact_du @ du + lin.dcontact_dp * dp[:, None]  # (n, 4)
+    state = ContactState(
+        con.standoff_m,
+        con.normal_n + dphi[:, 2],
+        con.tangential_n + dphi[:, 0:2],
+        con.torsion_nm + dphi[:, 3],
+    )
+    wrench = lin.wrench + lin.dw_du @ du + lin.dw_dp @ dp
+    return PlantLinearisation(wrench, lin.dw_du, lin.dw_dp, state, lin.dcontact_du, lin.dcontact_dp)
 
 
 def _csc_order(pattern: np.ndarray):
