@@ -23,7 +23,15 @@ from iabcli.cli import app
 GOLDEN = Path(__file__).resolve().parent / "golden"
 LAYOUT = "mechanisms/paper-8iab.yaml"
 #: keys whose values are wall-clock times or temporary paths
-VOLATILE = {"median_solve_ms", "median_step_ms", "max_step_ms", "schedule", "plot"}
+VOLATILE = {
+    "median_solve_ms",
+    "median_step_ms",
+    "max_step_ms",
+    "schedule",
+    "plot",
+    "cpu_s",
+    "realtime_factor",
+}
 
 CASES = {
     "schedule-step": ["schedule", LAYOUT, "mechanisms/trajectories/step.csv", "-o", "{tmp}/s.csv"],

@@ -127,6 +127,22 @@ class Integrator(StrEnum):
     RK45 = "rk45"  # the reference: solve_ivp on the first-order valve plant
 
 
+def beam_gate(
+    measurement_t_s, measurements, latency_s, t_traj, pose_traj, t_out, gate_mm, gate_deg
+) -> np.ndarray:
+    """The beam gate (N,) bool at times ``t_out``: on while the latest measurement delivered
+    (sampled at ``t_j``, delivered ``latency_s`` later) is within ``gate_mm`` and ``gate_deg`` of
+    the target at ``t_j``; held before the first delivery."""
+    tj = np.asarray(measurement_t_s, float)
+    if tj.size == 0:
+        return np.zeros(np.size(t_out), bool)
+    target = interpolate_pose(np.asarray(t_traj, float), np.asarray(pose_traj, float), tj)
+    e_mm, e_deg = pose_error(np.asarray(measurements, float).reshape(-1, 6), target)
+    ok = (e_mm <= gate_mm) & (e_deg <= gate_deg)
+    k = np.searchsorted(tj + latency_s, np.asarray(t_out, float) + 1e-12, side="right") - 1
+    return np.where(k >= 0, ok[np.maximum(k, 0)], False)
+
+
 def simulate_closed_loop(
     plant: ContactPlant,
     t_traj,
@@ -220,17 +236,13 @@ def simulate_closed_loop(
     model_t, model_pose = [], []  # the controller's model pose history (for û(t_j))
     meas_t, meas = [], []
     pending: list[tuple[float, float, np.ndarray]] = []  # (deliver at, sampled at, value)
-    gate_t, gate_ok = [ts[0]], [False]  # beam held until the first measurement is in
     b = np.zeros(6)
     j_meas = 0
     for k in range(nt):
         tk = ts[k]
         # deliver the measurements that have arrived by t_k
         while pending and pending[0][0] <= tk + 1e-12:
-            t_arr, tj, yj = pending.pop(0)
-            e_mm, e_deg = pose_error(yj, interpolate_pose(t_traj, pose_traj, [tj])[0])
-            gate_t.append(t_arr)
-            gate_ok.append(bool(e_mm[0] <= gate_mm and e_deg[0] <= gate_deg))
+            _, tj, yj = pending.pop(0)
             if model_t:
                 uhat = interpolate_pose(np.array(model_t), np.array(model_pose), [tj])[0]
                 b = b + feedback_gain * ((yj - uhat) - b)
@@ -255,9 +267,9 @@ def simulate_closed_loop(
         if progress is not None and (k % 25 == 0 or k == nt - 1):
             progress(t1 - ts[0], t_end - ts[0])
     sim = true_head.result(ts, cmds)
-    # the gate at each output time: the state set by the latest delivery at or before it
-    which = np.searchsorted(np.array(gate_t), sim.t_s, side="right") - 1
-    beam_on = np.array(gate_ok)[np.maximum(which, 0)]
+    beam_on = beam_gate(
+        meas_t, meas, tracker.latency_s, t_traj, pose_traj, sim.t_s, gate_mm, gate_deg
+    )
     return ClosedLoopResult(
         sim,
         ts,
