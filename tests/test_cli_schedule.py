@@ -228,10 +228,22 @@ def test_simulate_argument_errors(files):
     )
     r = _run("simulate", layout, "--closed-loop")
     assert r.exit_code == 2
-    assert (
-        r.stderr.strip()
-        == "--trajectory: --closed-loop needs --trajectory (the target the controller tracks)"
+    assert r.stderr.strip() == (
+        "--trajectory: --closed-loop needs --trajectory (the target the controller tracks) or "
+        "--patient-motion (the motion it must hold the head against)"
     )
+    r = _run("simulate", layout, tmp / "s.csv", "--gain-error-sd", "0.1")
+    assert r.exit_code == 2 and r.stderr.strip() == (
+        "--gain-error-sd: only with --closed-loop (an open-loop replay has no model)"
+    )
+    r = _run("simulate", layout, "--trajectory", traj, "--closed-loop", "--gain-error-sd", "0.7")
+    assert r.exit_code == 2 and r.stderr.strip() == "--gain-error-sd: must be in [0, 0.5] (got 0.7)"
+    r = _run("simulate", layout, "--trajectory", traj, "--closed-loop", "--damping-error", "-1")
+    assert r.exit_code == 2 and r.stderr.strip() == (
+        "--damping-error: must be in [-0.9, 0.9] (got -1)"
+    )
+    r = _run("simulate", layout, "--closed-loop", "--patient-motion", tmp / "none.csv")
+    assert r.exit_code == 2 and r.stderr.strip() == f"{tmp / 'none.csv'}: file not found"
     r = _run("simulate", layout, "--trajectory", traj, "--closed-loop", "--feedback-gain", "0")
     assert r.exit_code == 2 and r.stderr.strip() == "--feedback-gain: must be in (0, 1] (got 0)"
     r = _run("simulate", layout, tmp / "s.csv", "--model-error", "0.1")
@@ -303,3 +315,45 @@ def test_bundled_layout_with_the_membrane_actuator_end_to_end(tmp_path, mechanis
     sim = json.loads(r.stdout)
     assert sim["tracking"]["max_error_mm"] < 0.5 and not sim["contact_lost"]
     assert 3.0 < min(sim["natural_frequencies_hz"]) < 30.0
+
+
+def test_closed_loop_patient_motion_reports_the_beam_gate(files):
+    """--patient-motion without a trajectory: the loop holds the operating pose; the record
+    carries the beam-gate figures, the pneumatics and the skin pressure per contact."""
+    tmp, layout, _traj = files
+    pm = tmp / "pm.csv"
+    t = np.round(np.linspace(0.0, 1.6, 81), 6)
+    pose = np.zeros((81, 6))
+    pose[t >= 0.8, 2] = 1.0e-3  # a 1 mm step of the patient: the gate must hold
+    write_trajectory(pm, t, pose)
+    r = _run(
+        "simulate", layout, "--closed-loop", "--patient-motion", pm, "--gain-error-sd", "0.1",
+        "--tracker-rate", "15 Hz", "--tracker-latency", "150 ms", "--lead-in", "1.5 s", "--json",
+    )  # fmt: skip
+    assert r.exit_code == 0, r.stderr
+    rec = json.loads(r.stdout)
+    tr = rec["tracking"]
+    assert 0.0 < tr["beam_hold_fraction"] < 1.0
+    assert 0.0 <= tr["beam_on_fraction_within"] <= 1.0
+    assert rec["closed_loop"]["patient_motion"] is True
+    assert rec["closed_loop"]["gain_error_sd"] == 0.1
+    assert len(rec["closed_loop"]["force_factors"]) == 8
+    assert rec["pneumatics"]["line_length_m"] == 5.0
+    skin = rec["skin_pressure"]
+    assert len(skin["peak_kpa"]) == 8
+    assert skin["max_kpa"] == max(skin["peak_kpa"].values())
+    # a membrane presses the skin with its gauge pressure: the peak is the largest pressure
+    assert skin["max_kpa"] == pytest.approx(rec["pressure_range_kpa"][1], rel=1e-9)
+
+
+def test_first_order_valves_match_the_no_line_plant(files):
+    """--first-order-valves: no line, no gas; the record says so."""
+    tmp, layout, traj = files
+    out = tmp / "s.csv"
+    assert _run("schedule", layout, traj, "-o", out).exit_code == 0
+    r = _run("simulate", layout, out, "--first-order-valves", "--json")
+    assert r.exit_code == 0, r.stderr
+    rec = json.loads(r.stdout)
+    assert rec["pneumatics"]["line_length_m"] == 0.0
+    assert rec["pneumatics"]["gas_stiffness"] is False
+    assert rec["tracking"] is None

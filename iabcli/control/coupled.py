@@ -46,14 +46,22 @@ REFRESH_POSE_M = 0.3e-3
 def bladder_gas(plant: ContactPlant, pressures_pa, standoff_m=None):
     """Gas volume ``V`` [m³] and wall compliance ``∂V/∂P`` [m³/Pa] of each dome, (n,) each.
 
-    From the actuator model's ``volume_m3(P, s)`` when it has one (the membrane table; central
-    differences in P), else a paraboloid filling the standoff (``V = π a² s/2``, ``∂V/∂P = 0``).
+    From the actuator model's ``gas_volume(P, s)`` (the membrane model's volume and dV/dP) or
+    ``volume_m3(P, s)`` (central differences in P) when it has one, else a paraboloid filling the
+    standoff (``V = π a² s/2``, ``∂V/∂P = 0``: a rigid-walled dome).
     """
     p = np.asarray(pressures_pa, float)
     s = plant.standoff_m if standoff_m is None else np.asarray(standoff_m, float)
     vol, dvdp = np.empty(plant.n), np.zeros(plant.n)
     radius = np.asarray(plant.mechanism.disc_radius_m, float)
     for i, act in enumerate(plant.actuators):
+        act = getattr(act, "base", act)  # a force-scaled model has its base's gas
+        gas = getattr(act, "gas_volume", None)
+        if gas is not None:
+            g = gas(p[i : i + 1], s[i : i + 1])
+            vol[i] = float(np.ravel(g.volume_m3)[0])
+            dvdp[i] = max(float(np.ravel(g.dvolume_dpressure_m3_per_pa)[0]), 0.0)
+            continue
         f = getattr(act, "volume_m3", None)
         if f is None:
             vol[i] = 0.5 * np.pi * radius[i] ** 2 * s[i]
