@@ -74,7 +74,7 @@ CASES = [
         ("colour:", 1),
         "colour",
         "unknown key (expected one of: name, description, head, materials, iab_types, contact, pressure, "
-        "correction_box, iabs)",
+        "correction_box, iabs, pneumatics)",
     ),
     (
         "unknown-nested-key",

@@ -16,6 +16,7 @@ from .closed_loop import (
 from .coupled import CoupledHead, bladder_gas, patient_wrench, simulate_commands
 from .plant import (
     ContactPlant,
+    ControlFault,
     PlantError,
     build_plant,
     disc_modal_mass_kg,
@@ -56,6 +57,7 @@ __all__ = [
     "ClosedLoopResult",
     "ClosedLoopSettings",
     "ContactPlant",
+    "ControlFault",
     "CoupledHead",
     "HeadDynamics",
     "Integrator",

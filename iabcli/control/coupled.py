@@ -30,7 +30,7 @@ import numpy as np
 from scipy.linalg import expm, lu_factor, lu_solve, matrix_balance
 
 from ..grasp.matrix import skew
-from .plant import ContactPlant, _cross, _rotation_matrix, left_jacobian_inverse
+from .plant import ContactPlant, ControlFault, _cross, _rotation_matrix, left_jacobian_inverse
 from .pneumatics import ATMOSPHERE_PA, PneumaticLine, PneumaticParameters
 from .schedule_qp import interpolate_pose
 from .simulate import HeadDynamics, SimulationResult, contact_loads
@@ -311,6 +311,8 @@ class CoupledHead:
             self._jac = self._refresh(t, x)
         assert self._jac is not None
         xn = x + self._jac.phi1_h @ self.rhs(t, x, command_pa, external_wrench)
+        if not np.all(np.isfinite(xn)):
+            raise ControlFault(f"the coupled head diverged at t = {t + self.h:.4g} s")
         if self.hysteresis_pa > 0:
             half = 0.5 * self.hysteresis_pa
             pb = xn[self.bladder_rows]

@@ -46,7 +46,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..errors import IabError
+from ..errors import IabError, RuntimeFault
 from ..grasp.linear_model import contact_stiffness
 from ..grasp.matrix import contact_dim, skew
 from ..grasp.operating import GRAVITY_DIRECTION, GRAVITY_M_S2, OperatingPoint, operating_point
@@ -88,6 +88,11 @@ def sphere_shell_modal_mass_kg(density_kg_m3, inner_m, outer_m, apex_m):
     a = np.asarray(apex_m, float)
     b = np.cbrt(a**3 + np.asarray(outer_m, float) ** 3 - np.asarray(inner_m, float) ** 3)
     return 2.0 * np.pi * np.asarray(density_kg_m3, float) * a**4 * (1.0 / a - 1.0 / b)
+
+
+class ControlFault(RuntimeFault, RuntimeError):
+    """A numeric failure of the control core at run time (a solver or integrator that did not
+    converge); a RuntimeError too, so callers that only know the standard library catch it."""
 
 
 class PlantError(IabError, ValueError):
@@ -619,7 +624,7 @@ class ContactPlant:
 
         Raises
         ------
-        RuntimeError
+        ControlFault
             If Newton's method does not converge (the pressures do not hold the head).
         """
         u = np.zeros(6) if u0 is None else np.array(u0, dtype=float)
@@ -637,7 +642,7 @@ class ContactPlant:
         lin_res = np.max(np.abs(scale * self.wrench(u, pressures_pa))) / weight
         if lin_res < 1e3 * tol:
             return u
-        raise RuntimeError(f"static pose did not converge (relative residual {lin_res:.2g})")
+        raise ControlFault(f"static pose did not converge (relative residual {lin_res:.2g})")
 
     def natural_frequencies_hz(self, pressures_pa=None) -> np.ndarray:
         """Undamped natural frequencies of the head on its contacts at the nominal pose [Hz]."""

@@ -41,7 +41,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..grasp.operating import GRAVITY_M_S2
-from .plant import ContactPlant
+from .plant import ContactPlant, ControlFault
 
 #: OSQP tolerance on the scaled problem (x in half pressure ranges: 1e-5 ≈ 0.4 Pa); solution
 #: polishing then solves the active set exactly.
@@ -423,7 +423,7 @@ class ScheduleController:
         status = str(res.info.status)
         y = np.asarray(res.x, dtype=float)
         if y.size != self.n + 1 or not np.all(np.isfinite(y)):
-            raise RuntimeError(f"schedule QP failed ({status})")
+            raise ControlFault(f"schedule QP failed ({status})")
         x = inv_t @ y
         self._x_prev, self._y_prev = x, np.asarray(res.y, dtype=float)
         result = self._finish(
@@ -515,7 +515,7 @@ def solve_step_cvxpy(data: StepData, solver: str = "CLARABEL") -> np.ndarray:
     prob = cp.Problem(cp.Minimize(0.5 * cp.quad_form(x, cp.psd_wrap(h)) + data.linear @ x), cons)
     prob.solve(solver=solver)
     if x.value is None:
-        raise RuntimeError(f"cvxpy baseline failed ({prob.status})")
+        raise ControlFault(f"cvxpy baseline failed ({prob.status})")
     return np.asarray(x.value, dtype=float)
 
 

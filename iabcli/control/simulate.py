@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .plant import ContactPlant, _cross, _rotation_matrix, left_jacobian_inverse
+from .plant import ContactPlant, ControlFault, _cross, _rotation_matrix, left_jacobian_inverse
 from .schedule_qp import pose_error
 
 #: Default output rate of simulated trajectories [Hz].
@@ -174,7 +174,7 @@ def integrate(
 ):
     """Integrate the head from ``y0`` at ``t0`` to ``t1`` with pressures ``pressure_at(t)``.
 
-    Returns the ``solve_ivp`` solution (dense output on); raises RuntimeError if it fails.
+    Returns the ``solve_ivp`` solution (dense output on); raises ControlFault if it fails.
     """
     sol = solve_ivp(
         lambda t, y: dynamics.rhs(t, y, pressure_at(t)),
@@ -188,7 +188,7 @@ def integrate(
         dense_output=True,
     )
     if not sol.success:
-        raise RuntimeError(f"simulation failed at t = {sol.t[-1]:.4g} s: {sol.message}")
+        raise ControlFault(f"integration failed at t = {sol.t[-1]:.4g} s: {sol.message}")
     return sol
 
 
