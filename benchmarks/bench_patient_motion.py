@@ -5,8 +5,9 @@ For paper-8iab with the defaults (5 m line, 4 mm bore; 15 Hz tracker, 150 ms lat
 gain errors), on each bundled patient-motion file (mechanisms/patient-motion/): the fraction of
 beam-on time within 0.5 mm / 0.5 deg and within 0.4 mm / 0.2 deg (the beam gated on the
 delivered measurements at the same tolerance), the beam-hold fraction, and the largest error
-(all of the time, and while the beam is on). Baseline in the same run: the same head with the
-pressures held at the operating point (feedback off), gated the same way.
+(all of the time, and while the beam is on), for the per-step QP and for the MPC over the
+chain's delay. Baseline in the same run: the same head with the pressures held at the operating
+point (feedback off), gated the same way.
 
 Run:  python benchmarks/bench_patient_motion.py [--files cough swallow ...]
 """
@@ -82,7 +83,11 @@ def main(argv=None) -> None:
         motion = load_trajectory(REPO / "mechanisms" / "patient-motion" / f"{name}.csv")
         t_hold = np.array([motion.t_s[0], motion.t_s[-1]])
         pose_hold = np.zeros((2, 6))
-        for label, gain in (("ours", settings.feedback_gain), ("held P", 1e-9)):
+        for label, gain, kind in (
+            ("QP", settings.feedback_gain, "qp"),
+            ("MPC", settings.feedback_gain, "mpc"),
+            ("held P", 1e-9, "qp"),
+        ):
             t0 = time.process_time()
             with threadpool_limits(1):
                 cl = simulate_closed_loop(
@@ -96,6 +101,7 @@ def main(argv=None) -> None:
                     lead_in_s=settings.lead_in_s,
                     pneumatics=PneumaticParameters(),
                     patient_motion=(motion.t_s, motion.pose),
+                    controller=kind,
                 )
             cpu = time.process_time() - t0
             a = _figures(cl, t_hold, pose_hold, *TOLERANCES[0])

@@ -50,6 +50,9 @@ GAIN_SD = typer.Option(
 DAMP_ERR = typer.Option(0.0, "--damping-error", help="closed loop: relative error of the damping")
 FRIC_ERR = typer.Option(0.0, "--friction-error", help="closed loop: relative error of friction")
 HYST = typer.Option("0 kPa", "--hysteresis", help="closed loop: bladder pressure hysteresis width")
+CONTROLLER = typer.Option(
+    "qp", "--controller", help="closed loop: qp (per-step QP) or mpc (MPC over the line's delay)"
+)
 FIRST_ORDER = typer.Option(
     False, "--first-order-valves", help="no tubing and no gas: the valves' first-order lag only"
 )
@@ -127,6 +130,8 @@ def check_simulate(opts: dict) -> None:
         (opts["tolerance_deg"], "--tolerance-deg"),
     ):
         positive(val, opt, "a tolerance")
+    if opts["controller"] not in ("qp", "mpc"):
+        raise InputError(f"must be qp or mpc (got {opts['controller']!r})", key="--controller")
     if not opts["closed_loop"] and opts["schedule_file"] is None:
         raise InputError(
             "missing SCHEDULE (expected a schedule CSV, or --closed-loop with --trajectory)",
@@ -207,6 +212,7 @@ def closed_loop_settings(sched, opts: dict):
         hysteresis_pa=quantity(opts["hysteresis"], "pressure", "--hysteresis"),
         patient_motion=motion,
         model_seed=int(opts["seed"]),
+        controller=opts["controller"],
     )
 
 

@@ -89,12 +89,12 @@ def simulate(
     friction_error: float = o.FRIC_ERR,
     hysteresis: str = o.HYST,
     first_order_valves: bool = o.FIRST_ORDER,
+    controller: str = o.CONTROLLER,
 ) -> None:
     """Time-domain prediction of the head's motion under a schedule, or in closed loop.
 
-    A rigid head on the IABs' non-linear contacts, each IAB fed by a regulator through its
-    tubing (the layout's pneumatics: section) with the domes' trapped gas. Reports errors
-    against --trajectory; in closed loop also the beam gate's hold fraction and accuracy."""
+    A rigid head on the IABs' contacts, fed through regulators, tubing (the layout's pneumatics:
+    section) and the domes' gas. Errors against --trajectory; closed loop: the beam gate too."""
     opts = dict(locals())
     from ..control.runs import SimulationMode, simulate_run
     from ..layout import load_layout

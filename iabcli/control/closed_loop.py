@@ -127,6 +127,13 @@ class Integrator(StrEnum):
     RK45 = "rk45"  # the reference: solve_ivp on the first-order valve plant
 
 
+class Controller(StrEnum):
+    """Which controller closes the loop."""
+
+    QP = "qp"  # the per-step schedule QP (contact constraints, first-order valve model)
+    MPC = "mpc"  # the receding-horizon MPC over the pneumatic chain (iabcli.control.mpc)
+
+
 def beam_gate(
     measurement_t_s, measurements, latency_s, t_traj, pose_traj, t_out, gate_mm, gate_deg
 ) -> np.ndarray:
@@ -162,6 +169,7 @@ def simulate_closed_loop(
     gate_mm: float = 0.5,
     gate_deg: float = 0.5,
     integrator: Integrator = Integrator.EXPONENTIAL,
+    controller: Controller = Controller.QP,
 ) -> ClosedLoopResult:
     """Run the schedule QP in closed loop on the simulated head with a simulated tracker.
 
@@ -195,6 +203,9 @@ def simulate_closed_loop(
     integrator : Integrator
         EXPONENTIAL (the coupled plant, :class:`~iabcli.control.coupled.CoupledHead`) or RK45
         (the reference: first-order valves only, no patient motion, no hysteresis).
+    controller : Controller
+        QP (the per-step schedule QP) or MPC (:class:`~iabcli.control.mpc.DelayMpc` over the
+        chain ``pneumatics``, which it knows).
     """
     t_traj = np.asarray(t_traj, float)
     pose_traj = np.asarray(pose_traj, float)
@@ -202,7 +213,13 @@ def simulate_closed_loop(
         t_traj = np.concatenate([[t_traj[0] - lead_in_s], t_traj])
         pose_traj = np.vstack([pose_traj[:1], pose_traj])
     truth = plant if true_plant is None else true_plant
-    ctrl = ScheduleController(plant, options)
+    use_mpc = Controller(controller) is Controller.MPC
+    if use_mpc:
+        from .mpc import DelayMpc
+
+        ctrl = DelayMpc(plant, pneumatics or PneumaticParameters.first_order(), options)
+    else:
+        ctrl = ScheduleController(plant, options)
     ts = schedule_times(t_traj, options.rate_hz)
     dt = ctrl.dt
     t_end = float(ts[-1] + dt)
@@ -248,7 +265,11 @@ def simulate_closed_loop(
                 b = b + feedback_gain * ((yj - uhat) - b)
         dist[k] = b
         model_t.append(tk)
-        r = ctrl.step(targets_next[k] - b)
+        if use_mpc:
+            ahead = tk + dt * np.arange(1, ctrl.h + 1)
+            r = ctrl.step(interpolate_pose(t_traj, pose_traj, ahead) - b)
+        else:
+            r = ctrl.step(targets_next[k] - b)
         model_pose.append(r.model_pose)
         err = pose_error(r.model_pose, interpolate_pose(t_traj, pose_traj, [tk])[0] - b)
         merr_mm[k], merr_deg[k] = err[0][0], err[1][0]

@@ -247,6 +247,7 @@ class ClosedLoopSettings:
     hysteresis_pa : bladder play of the true head [Pa]
     patient_motion : (t (M,), pose (M, 6)) the head's own motion, or None
     model_seed : seed of the per-IAB errors
+    controller : "qp" (the per-step schedule QP) or "mpc" (the MPC over the pneumatic chain)
     """
 
     rate_hz: float = 50.0
@@ -260,6 +261,7 @@ class ClosedLoopSettings:
     hysteresis_pa: float = 0.0
     patient_motion: tuple | None = None
     model_seed: int = 0
+    controller: str = "qp"
 
     def schedule_options(self) -> ScheduleOptions:
         """The controller's QP: at ``rate_hz``, its linearisation reused while the model moved
@@ -372,6 +374,7 @@ class SimulationRun:
                 "hysteresis_kpa": st.hysteresis_pa / 1e3,
                 "patient_motion": st.patient_motion is not None,
                 "integrator": cl.integrator,
+                "controller": str(st.controller),
             }
         pn = self.pneumatics
         rec["pneumatics"] = {
@@ -530,6 +533,7 @@ def simulate_run(
             hysteresis_pa=settings.hysteresis_pa,
             gate_mm=tolerance_mm,
             gate_deg=tolerance_deg,
+            controller=settings.controller,
         )
         sim = cl.simulation
     else:
