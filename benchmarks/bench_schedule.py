@@ -31,6 +31,7 @@ sys.path.insert(0, str(REPO))
 def paper_mechanism():
     """(mechanism, description): the real paper-8iab build, else its contacts + analytic domes."""
     from iabcli.control.plant import build_plant
+    from iabcli.errors import IabError
     from iabcli.layout import load_layout
     from iabcli.layout import model as lm
 
@@ -39,7 +40,7 @@ def paper_mechanism():
         mech = lm.build_mechanism(loaded)
         build_plant(mech)
         return loaded, mech, "paper-8iab (membrane actuator model)"
-    except Exception as exc:  # the membrane model is optional for this benchmark
+    except (ImportError, ValueError, RuntimeError, IabError) as exc:  # the membrane is optional
         from iabcli.grasp.actuators import AnalyticDomeActuator
         from iabcli.mechanism import Mechanism
 
