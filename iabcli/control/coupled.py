@@ -35,7 +35,14 @@ from .pneumatics import ATMOSPHERE_PA, PneumaticLine, PneumaticParameters
 from .schedule_qp import interpolate_pose
 from .simulate import HeadDynamics, SimulationResult, contact_loads
 
-__all__ = ["CoupledHead", "ExponentialHead", "bladder_gas", "patient_wrench", "simulate_commands"]
+__all__ = [
+    "CoupledHead",
+    "ExponentialHead",
+    "bladder_gas",
+    "coupled_modes_hz",
+    "patient_wrench",
+    "simulate_commands",
+]
 
 #: Re-linearise the coupled plant when a bladder pressure moved more than this since [Pa].
 REFRESH_PRESSURE_PA = 5e3
@@ -72,6 +79,14 @@ def bladder_gas(plant: ContactPlant, pressures_pa, standoff_m=None):
         lo = float(np.asarray(f(p[i : i + 1] - dp, s[i : i + 1])).ravel()[0])
         dvdp[i] = max((hi - lo) / (2 * dp), 0.0)
     return vol, dvdp
+
+
+def coupled_modes_hz(plant: ContactPlant, params: PneumaticParameters) -> np.ndarray:
+    """Frequencies [Hz] of the oscillatory modes of the coupled head (mechanics + chains) at the
+    operating point, ascending: the imaginary eigenvalues of its Jacobian, as damped ``|λ|/2π``."""
+    head = CoupledHead(plant, params, 0.01)
+    ev = np.linalg.eigvals(head.jacobian(head.initial_state()))
+    return np.sort(np.abs(ev[np.imag(ev) > 1e-6])) / (2 * np.pi)
 
 
 def _phi1_h(jac: np.ndarray, h: float) -> np.ndarray:

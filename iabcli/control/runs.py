@@ -377,6 +377,9 @@ class SimulationRun:
                 "controller": str(st.controller),
             }
         pn = self.pneumatics
+        from .coupled import coupled_modes_hz
+
+        rec["coupled_modes_hz"] = coupled_modes_hz(plant, pn)[:12].tolist()
         rec["pneumatics"] = {
             "line_length_m": pn.line_length_m,
             "line_bore_m": pn.line_bore_m,
@@ -421,10 +424,11 @@ class SimulationRun:
         what = "closed loop" if closed else f"schedule {rec.get('schedule')}"
         f_hz = rec["natural_frequencies_hz"]
         lo, hi = rec["pressure_range_kpa"]
+        c_hz = rec["coupled_modes_hz"] or [float("nan")]
         out = [
             f"simulated {rec['duration_s']:g} s of {what} on layout {rec.get('layout')!r} "
-            f"(head modes {min(f_hz):.1f}–{max(f_hz):.1f} Hz, damping ratio "
-            f"{self.damping_ratio:g})",
+            f"(head modes {min(f_hz):.1f}–{max(f_hz):.1f} Hz at held pressures, lowest "
+            f"{min(c_hz):.1f} Hz with the pneumatic chain; damping ratio {self.damping_ratio:g})",
             f"  peak motion {rec['peak_translation_mm']:.3f} mm / "
             f"{rec['peak_rotation_deg']:.3f} deg; pressures {lo:.2f}–{hi:.2f} kPa",
             f"  contacts: min normal force {rec['min_normal_force_n']:.2f} N, max cone "
