@@ -38,6 +38,7 @@ from .runlog import wall_iso
 
 AUTH_TIMEOUT_S = 1.0
 MAX_BAD_AUTH = 3
+MAX_PREAUTH_LINKS = 16  # more unauthenticated links than this: the oldest is closed
 OVERPRESSURE_MARGIN_PA = 5000.0
 OVERPRESSURE_HOLD_S = 0.05
 CONTROL_PERIOD_S = 0.005  # how often the firmware's safety checks run while pressurised
@@ -318,7 +319,6 @@ class SimRig:
         if self.state != P.State.VENTED:
             self.reason = reason
         self.state = P.State.VENTED
-        self.watchdog_deadline = math.inf
         peak = float(np.max(self.pressure_pa)) if self.pressure_pa.size else 0.0
         if not was_vented or end_session:  # a VENT repeated to confirm is not a new vent
             self._event(
@@ -329,6 +329,8 @@ class SimRig:
                 f"{'was ACTIVE' if was_pressurised else 'was not pressurising'}, "
                 f"peak {peak / 1000:.1f} kPa",
             )
+        if end_session:
+            self.watchdog_deadline = math.inf
         if end_session and self.session is not None:
             self._event(now, "session", "end", f"link {self.session.link}")
             self.session = None
@@ -407,11 +409,8 @@ class SimRig:
 
     def _safety(self, now: float) -> None:
         """The firmware's control-cycle checks: watchdog, sensor, over-pressure."""
-        if (
-            self.session is not None
-            and self.state != P.State.VENTED
-            and now >= self.watchdog_deadline
-        ):
+        if self.session is not None and now >= self.watchdog_deadline:
+            # also when latched VENTED: a silent host must not hold the rig's only session
             fire = self.watchdog_deadline
             link = self._links.get(self.session.link)
             self._vent(
@@ -462,6 +461,16 @@ class SimRig:
             now = self.clock() if now is None else now
             link = _Link(self._next_link, now, closeable, peer)
             self._next_link += 1
+            waiting = [
+                lk
+                for lk in self._links.values()
+                if lk.close is None and (self.session is None or self.session.link != lk.id)
+            ]
+            if len(waiting) >= MAX_PREAUTH_LINKS:
+                # evict the oldest, never refuse the newest: a flood of squatters cannot keep
+                # the real host out, it can only race it through its few-ms handshake
+                oldest = min(waiting, key=lambda lk: lk.opened_t)
+                oldest.close = f"evicted: more than {MAX_PREAUTH_LINKS} unauthenticated links"
             self._links[link.id] = link
             self._event(now, "link", "open", f"link {link.id} {peer}".strip())
             return link.id
@@ -724,8 +733,7 @@ class SimRig:
     def _feed_watchdog(self, now: float) -> None:
         self.executed += 1
         self.last_executed_t = now
-        if self.state != P.State.VENTED:
-            self.watchdog_deadline = now + self.config.watchdog_ms / 1000.0
+        self.watchdog_deadline = now + self.config.watchdog_ms / 1000.0
 
     def _execute(self, frame: P.Frame, now: float) -> P.Frame:
         s = self.session
