@@ -21,11 +21,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .coupled import ExponentialHead
+from .mpc import DelayMpc
 from .plant import ContactPlant
 from .pneumatics import PneumaticParameters
 from .schedule_qp import (
@@ -214,9 +216,8 @@ def simulate_closed_loop(
         pose_traj = np.vstack([pose_traj[:1], pose_traj])
     truth = plant if true_plant is None else true_plant
     use_mpc = Controller(controller) is Controller.MPC
+    ctrl: ScheduleController | DelayMpc
     if use_mpc:
-        from .mpc import DelayMpc
-
         ctrl = DelayMpc(plant, pneumatics or PneumaticParameters.first_order(), options)
     else:
         ctrl = ScheduleController(plant, options)
@@ -229,6 +230,7 @@ def simulate_closed_loop(
         ts[0]
         + np.arange(int(np.floor((t_end - ts[0]) * tracker.rate_hz + 1e-9)) + 1) / tracker.rate_hz
     )
+    true_head: _Rk45Head | ExponentialHead
     if Integrator(integrator) is Integrator.RK45:
         if patient_motion is not None or hysteresis_pa > 0:
             raise ValueError("the RK45 reference has no patient motion and no hysteresis")
@@ -250,8 +252,11 @@ def simulate_closed_loop(
     merr_mm, merr_deg = np.zeros(nt), np.zeros(nt)
     limits = np.zeros(nt, dtype=int)
     solve_t, step_t = np.zeros(nt), np.zeros(nt)
-    model_t, model_pose = [], []  # the controller's model pose history (for û(t_j))
-    meas_t, meas = [], []
+    # the controller's model pose history (for û(t_j)), and the delivered measurements
+    model_t: list[float] = []
+    model_pose: list[np.ndarray] = []
+    meas_t: list[float] = []
+    meas: list[np.ndarray] = []
     pending: list[tuple[float, float, np.ndarray]] = []  # (deliver at, sampled at, value)
     b = np.zeros(6)
     j_meas = 0
@@ -265,7 +270,7 @@ def simulate_closed_loop(
                 b = b + feedback_gain * ((yj - uhat) - b)
         dist[k] = b
         model_t.append(tk)
-        if use_mpc:
+        if isinstance(ctrl, DelayMpc):
             ahead = tk + dt * np.arange(1, ctrl.h + 1)
             r = ctrl.step(interpolate_pose(t_traj, pose_traj, ahead) - b)
         else:
@@ -323,7 +328,7 @@ class _Rk45Head:
         self.t_out: list[float] = [t0]
         self.states: list[np.ndarray] = [self.y]
         self.nfev = 0
-        self.sol = None
+        self.sol: Any = None  # the last period's solve_ivp solution (dense output)
         self.t_start = t0
 
     def advance(self, tk: float, t1: float, command_pa) -> None:

@@ -714,8 +714,9 @@ def build_plant(
             )
             if operating.feasible:
                 break
-    if not operating.feasible:
-        raise PlantError(f"no operating point holds the head: {operating.reason}")
+    if operating is None or not operating.feasible:
+        why = "none computed" if operating is None else operating.reason
+        raise PlantError(f"no operating point holds the head: {why}")
     evaluator = ActuatorEvaluator(mech.actuators)
     p_op = np.asarray(operating.pressures_pa, dtype=float)
     s = np.asarray(mech.standoff_m, dtype=float)
@@ -814,7 +815,7 @@ class ScaledActuator:
         return self.base.contact_radius_m(pressure_pa, standoff_m)
 
 
-def with_force_error(plant: ContactPlant, factor: float) -> ContactPlant:
+def with_force_error(plant: ContactPlant, factor: float | np.ndarray) -> ContactPlant:
     """The plant with every IAB's normal force scaled by ``factor`` (the contact springs and
     preloads of the model are kept): a "true" head for testing the closed loop on model error.
 

@@ -18,9 +18,11 @@ import numpy as np
 
 from ..errors import IabError
 from ..mechanism import Mechanism
+from .closed_loop import ClosedLoopResult, TrackerModel
 from .plant import ContactPlant, PlantError, build_plant
 from .pneumatics import PneumaticParameters
 from .schedule_qp import ScheduleOptions, ScheduleResult, limit_names, plan_schedule
+from .simulate import SimulationResult, TrackingMetrics
 
 __all__ = [
     "ClosedLoopSettings",
@@ -251,7 +253,7 @@ class ClosedLoopSettings:
     """
 
     rate_hz: float = 50.0
-    tracker: object = None
+    tracker: TrackerModel = field(default_factory=TrackerModel)
     feedback_gain: float = 0.15
     model_error: float = 0.0
     lead_in_s: float = 0.0
@@ -310,10 +312,10 @@ class SimulationRun:
 
     mode: SimulationMode
     plant: ContactPlant
-    simulation: object
-    metrics: object
+    simulation: SimulationResult
+    metrics: TrackingMetrics | None
     target: tuple | None
-    closed_loop: object
+    closed_loop: ClosedLoopResult | None
     settings: ClosedLoopSettings | None
     damping_ratio: float
     tolerance_mm: float
@@ -328,7 +330,7 @@ class SimulationRun:
             return None
         rec = self.metrics.as_dict()
         cl = self.closed_loop
-        if cl is not None and cl.beam_on is not None:
+        if cl is not None and cl.beam_on is not None and self.target is not None:
             from .simulate import tracking_errors
 
             sim = self.simulation
@@ -515,12 +517,13 @@ def simulate_run(
     cl = None
     cpu0 = time.process_time()
     if mode is SimulationMode.CLOSED_LOOP:
-        from .closed_loop import simulate_closed_loop
+        from .closed_loop import Controller, simulate_closed_loop
 
         if settings is None or (target is None and settings.patient_motion is None):
             raise ValueError("closed loop needs a target trajectory or patient motion")
         if target is None:  # hold the operating point's pose while the patient moves
-            t_pm = np.asarray(settings.patient_motion[0], float)
+            assert settings.patient_motion is not None
+            t_pm = np.asarray(settings.patient_motion[0], dtype=float)
             target = (np.array([t_pm[0], t_pm[-1]]), np.zeros((2, 6)))
         cl = simulate_closed_loop(
             plant,
@@ -537,7 +540,7 @@ def simulate_run(
             hysteresis_pa=settings.hysteresis_pa,
             gate_mm=tolerance_mm,
             gate_deg=tolerance_deg,
-            controller=settings.controller,
+            controller=Controller(settings.controller),
         )
         sim = cl.simulation
     else:

@@ -267,7 +267,8 @@ class ScheduleController:
         """Restart from actual = last commanded pressures ``pressures_pa``."""
         self.pressures = np.array(pressures_pa, dtype=float)
         self.command = self.pressures.copy()
-        self._x_prev = self._y_prev = None
+        self._x_prev: np.ndarray | None = None
+        self._y_prev: np.ndarray | None = None
         self._last_lin = None
         u0 = np.zeros(6) if pose is None else np.asarray(pose, float)
         self.pose = self.plant.static_pose(self.pressures, u0)
@@ -429,7 +430,18 @@ class ScheduleController:
         result = self._finish(
             x, data, info, float(res.info.solve_time), status, np.asarray(res.y, dtype=float)
         )
-        return StepResult(*result[:-1], time.perf_counter() - t0, status)
+        z, predicted, model_pose, pressures, slack, mask, solve_time, _ = result
+        return StepResult(
+            z,
+            predicted,
+            model_pose,
+            pressures,
+            slack,
+            mask,
+            solve_time,
+            time.perf_counter() - t0,
+            status,
+        )
 
     def _finish(self, x, data, info, solve_time, status, duals):
         n, s, a = self.n, self.p_scale, self.alpha

@@ -20,6 +20,10 @@ from pydantic import Field
 from ..control.pneumatics import PneumaticParameters
 from .schema import Length, NonNegativePressure, _quantity, _Strict
 
+# the schema's quantity types are Annotated aliases built at run time (pydantic reads them;
+# mypy cannot), as in layout/schema.py
+NonNegativeLength = _quantity("length", nonnegative=True)
+
 __all__ = ["PneumaticsSection", "pneumatic_parameters"]
 
 _DEFAULT = PneumaticParameters()
@@ -28,13 +32,13 @@ _DEFAULT = PneumaticParameters()
 class PneumaticsSection(_Strict):
     """Tubing, regulator and gas of the valve channels (defaults: docs/pneumatics.md)."""
 
-    line_length_m: _quantity("length", nonnegative=True) = Field(
+    line_length_m: NonNegativeLength = Field(  # type: ignore[valid-type]
         _DEFAULT.line_length_m, alias="line_length", description="tubing length valve to IAB"
     )
-    line_bore_m: Length = Field(
+    line_bore_m: Length = Field(  # type: ignore[valid-type]
         _DEFAULT.line_bore_m, alias="line_bore", description="tubing inner diameter"
     )
-    supply_pa: NonNegativePressure = Field(
+    supply_pa: NonNegativePressure = Field(  # type: ignore[valid-type]
         _DEFAULT.supply_pa, alias="supply", description="regulator supply pressure (gauge)"
     )
     regulator_flow_l_min: float = Field(
