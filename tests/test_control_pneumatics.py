@@ -77,3 +77,26 @@ def test_trapped_gas_stiffness_is_the_polytropic_piston_law():
     # a compliant wall (∂V/∂P > 0) softens it: the gas's and the wall's compliances add
     soft = trapped_gas_stiffness_n_per_m(area, vol, vol / (n * P_ABS), P_ABS, n)
     assert soft == pytest.approx(0.5 * k_fd, rel=1e-6)
+
+
+def test_series_tissue_solves_the_implicit_contact_and_softens_it_in_series():
+    """F = F_dome(P, s + F/k): the solved force satisfies it, and the tissue-compliant contact's
+    stiffness and force gain (central differences) are the series values k_n k/(k_n + k) and
+    (∂F/∂P) k/(k_n + k)."""
+    from iabcli.control.pneumatics import TissueCompliantActuator
+    from iabcli.grasp.actuators import AnalyticDomeActuator
+
+    dome = AnalyticDomeActuator()
+    k = 8e3
+    act = TissueCompliantActuator(dome, k)
+    p, s = np.array([60e3]), np.array([0.012])
+    f = act.normal_force_n(p, s)
+    assert f[0] > 0
+    assert f == pytest.approx(dome.normal_force_n(p, s + f / k), rel=1e-9)
+    ds, dp = 1e-7, 1.0
+    k_fd = -(act.normal_force_n(p, s + ds) - act.normal_force_n(p, s - ds)) / (2 * ds)
+    g_fd = (act.normal_force_n(p + dp, s) - act.normal_force_n(p - dp, s)) / (2 * dp)
+    kn = dome.normal_stiffness_n_per_m(p, s + f / k)
+    assert act.normal_stiffness_n_per_m(p, s) == pytest.approx(kn * k / (kn + k), rel=1e-6)
+    assert act.normal_stiffness_n_per_m(p, s) == pytest.approx(k_fd, rel=1e-4)
+    assert act.force_gain_n_per_pa(p, s) == pytest.approx(g_fd, rel=1e-4)

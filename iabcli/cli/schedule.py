@@ -49,12 +49,15 @@ def schedule(
     traj = load_trajectory(trajectory)
     mech = build_mechanism(loaded)
     src = _source(loaded, trajectory=traj.path, schedule=output)
+    pneu = o.pneumatics(loaded, False)
     run = o.execute(
         loaded,
         "schedule",
         json_out,
         "schedule",
-        lambda bar: plan_schedule_file(mech, traj.t_s, traj.pose, opts, source=src, progress=bar),
+        lambda bar: plan_schedule_file(
+            mech, traj.t_s, traj.pose, opts, source=src, progress=bar, pneumatics=pneu
+        ),
     )
     res = run.result
     write_schedule(output, mech.name, loaded.sha256, res.t_s, run.plant.ids, res.commands_pa)

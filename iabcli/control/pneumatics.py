@@ -35,6 +35,7 @@ __all__ = [
     "ATMOSPHERE_PA",
     "PneumaticLine",
     "PneumaticParameters",
+    "TissueCompliantActuator",
     "ladder_response",
     "line_response",
     "trapped_gas_stiffness_n_per_m",
@@ -69,6 +70,7 @@ class PneumaticParameters:
     segments : lumped sections of the line model
     resistance : "nichols" (resistance of the dissipative line at its first resonance) or
         "steady" (Poiseuille)
+    tissue_stiffness_n_per_m : scalp tissue in series with every contact [N/m] (None: rigid)
     """
 
     line_length_m: float = 5.0
@@ -79,6 +81,7 @@ class PneumaticParameters:
     gas_stiffness: bool = True
     segments: int = 4
     resistance: str = "nichols"
+    tissue_stiffness_n_per_m: float | None = None
 
     @classmethod
     def first_order(cls) -> PneumaticParameters:
@@ -254,3 +257,57 @@ def trapped_gas_stiffness_n_per_m(
     """
     c_b = np.asarray(volume_m3, float) / (polytropic_index * np.asarray(p_abs_pa, float))
     return np.asarray(gain_m2, float) ** 2 / (c_b + np.asarray(dvdp_m3_pa, float))
+
+
+@dataclass(frozen=True)
+class TissueCompliantActuator:
+    """An actuator model pressing through scalp tissue of stiffness ``k`` in series.
+
+    The tissue compresses by ``δ = F/k``, so the dome meets the skin at the standoff ``s + δ``
+    and ``F = F_dome(P, s + F/k)``, solved by Newton's method (``∂F_dome/∂s = −k_n``). Its
+    stiffness is the series ``k_n k/(k_n + k)`` and its force gain ``(∂F/∂P) k/(k_n + k)``.
+
+    Attributes
+    ----------
+    base : the dome's actuator model
+    tissue_stiffness_n_per_m : k [N/m]
+    """
+
+    base: object
+    tissue_stiffness_n_per_m: float
+
+    def _solve(self, pressure_pa, standoff_m):
+        p = np.asarray(pressure_pa, float)
+        s = np.asarray(standoff_m, float)
+        k = self.tissue_stiffness_n_per_m
+        base = self.base
+        f = np.asarray(base.normal_force_n(p, s), float)
+        for _ in range(8):
+            s_dome = s + np.maximum(f, 0.0) / k
+            g = f - np.asarray(base.normal_force_n(p, s_dome), float)
+            kn = np.asarray(base.normal_stiffness_n_per_m(p, s_dome), float)
+            f = f - g / (1.0 + kn / k)
+            if np.all(np.abs(g) <= 1e-10 * np.maximum(np.abs(f), 1.0)):
+                break
+        s_dome = s + np.maximum(f, 0.0) / k
+        return np.maximum(f, 0.0), s_dome
+
+    def normal_force_n(self, pressure_pa, standoff_m):
+        return self._solve(pressure_pa, standoff_m)[0]
+
+    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
+        _, s_dome = self._solve(pressure_pa, standoff_m)
+        kn = np.asarray(self.base.normal_stiffness_n_per_m(pressure_pa, s_dome), float)
+        k = self.tissue_stiffness_n_per_m
+        return kn * k / (kn + k)
+
+    def force_gain_n_per_pa(self, pressure_pa, standoff_m):
+        _, s_dome = self._solve(pressure_pa, standoff_m)
+        kn = np.asarray(self.base.normal_stiffness_n_per_m(pressure_pa, s_dome), float)
+        g = np.asarray(self.base.force_gain_n_per_pa(pressure_pa, s_dome), float)
+        k = self.tissue_stiffness_n_per_m
+        return g * k / (kn + k)
+
+    def contact_radius_m(self, pressure_pa, standoff_m):
+        _, s_dome = self._solve(pressure_pa, standoff_m)
+        return self.base.contact_radius_m(pressure_pa, s_dome)

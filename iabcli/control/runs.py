@@ -68,6 +68,19 @@ class NoOverlapError(IabError, ValueError):
 Progress = Callable[[float, float], None]
 
 
+def with_tissue(mechanism: Mechanism, params: PneumaticParameters | None) -> Mechanism:
+    """The mechanism pressing through series scalp tissue when ``params`` asks for it."""
+    from dataclasses import replace
+
+    from .pneumatics import TissueCompliantActuator
+
+    k = None if params is None else params.tissue_stiffness_n_per_m
+    if not k:
+        return mechanism
+    acts = tuple(TissueCompliantActuator(a, float(k)) for a in mechanism.actuators)
+    return replace(mechanism, actuators=acts)
+
+
 def _plant(mechanism: Mechanism, damping_ratio: float = 0.3) -> ContactPlant:
     """The plant; an actuator model's domain error while building it is a PlantError."""
     try:
@@ -209,6 +222,7 @@ def plan_schedule_file(
     *,
     source: Mapping[str, str | None] | None = None,
     progress: Progress | None = None,
+    pneumatics: PneumaticParameters | None = None,
 ) -> ScheduleRun:
     """Plan the schedule of a loaded layout along a loaded trajectory (``iab schedule``).
 
@@ -219,6 +233,7 @@ def plan_schedule_file(
     options : ScheduleOptions
     source : provenance strings for the record
     progress : callable(done, total), optional
+    pneumatics : the layout's pneumatics (only its series tissue stiffness matters here)
 
     Raises
     ------
@@ -227,7 +242,7 @@ def plan_schedule_file(
     RuntimeError, ValueError
         The solver failed or the model left the actuator model's domain.
     """
-    plant = _plant(mechanism)
+    plant = _plant(with_tissue(mechanism, pneumatics))
     res = plan_schedule(plant, t_traj, pose_traj, options, progress=progress)
     return ScheduleRun(plant, res, dict(source or {}))
 
@@ -390,6 +405,7 @@ class SimulationRun:
             "polytropic_index": pn.polytropic_index,
             "gas_stiffness": pn.gas_stiffness,
             "line_segments": pn.segments,
+            "tissue_stiffness_n_per_m": pn.tissue_stiffness_n_per_m,
         }
         rec["cpu_s"] = self.cpu_s
         rec["realtime_factor"] = (
@@ -513,7 +529,7 @@ def simulate_run(
     from .simulate import tracking_metrics
 
     pneu = PneumaticParameters() if pneumatics is None else pneumatics
-    plant = _plant(mechanism, damping_ratio)
+    plant = _plant(with_tissue(mechanism, pneu), damping_ratio)
     cl = None
     cpu0 = time.process_time()
     if mode is SimulationMode.CLOSED_LOOP:

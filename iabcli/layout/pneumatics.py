@@ -11,6 +11,7 @@ outside an MR-linac bore, 5 m of 4 mm bore tubing from each to its IAB::
       polytropic_index: 1.4   # 1.4 adiabatic, 1.0 isothermal
       gas_stiffness: true     # the domes' gas follows their motion (trapped-gas stiffness)
       line_segments: 4        # lumped sections of the line model
+      tissue_stiffness: 20 kN/m  # scalp tissue in series with each contact (default: none)
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from .schema import Length, NonNegativePressure, _quantity, _Strict
 # the schema's quantity types are Annotated aliases built at run time (pydantic reads them;
 # mypy cannot), as in layout/schema.py
 NonNegativeLength = _quantity("length", nonnegative=True)
+Stiffness = _quantity("stiffness", positive=True)
 
 __all__ = ["PneumaticsSection", "pneumatic_parameters"]
 
@@ -55,6 +57,9 @@ class PneumaticsSection(_Strict):
     line_segments: int = Field(
         _DEFAULT.segments, ge=1, le=12, description="lumped sections of the line model"
     )
+    tissue_stiffness_n_per_m: Stiffness | None = Field(  # type: ignore[valid-type]
+        None, alias="tissue_stiffness", description="scalp tissue in series with each contact"
+    )
 
 
 def pneumatic_parameters(section: PneumaticsSection | None) -> PneumaticParameters:
@@ -70,4 +75,5 @@ def pneumatic_parameters(section: PneumaticsSection | None) -> PneumaticParamete
         polytropic_index=section.polytropic_index,
         gas_stiffness=section.gas_stiffness,
         segments=section.line_segments,
+        tissue_stiffness_n_per_m=section.tissue_stiffness_n_per_m,
     )
