@@ -46,7 +46,7 @@ def _run(plant, t, pose, settings, **kw):
         pose,
         settings.schedule_options(),
         settings.tracker,
-        settings.feedback_gain,
+        settings.gain,
         true_plant=settings.true_plant(plant),
         lead_in_s=settings.lead_in_s,
         **kw,

@@ -2,7 +2,8 @@
 
 For paper-8iab with the defaults (5 m line, 4 mm bore; 15 Hz tracker, 150 ms latency, 0.1 mm /
 0.05 deg noise; ±20 % per-IAB force-gain errors, seed 0; 50 Hz control; 2 s lead-in to settle the
-gain errors), on each bundled patient-motion file (mechanisms/patient-motion/): the fraction of
+gain errors; feedback gain 0.3 = 4.5/s at 15 Hz), on each bundled patient-motion file
+(mechanisms/patient-motion/): the fraction of
 beam-on time within 0.5 mm / 0.5 deg and within 0.4 mm / 0.2 deg (the beam gated on the
 delivered measurements at the same tolerance), the beam-hold fraction, and the largest error
 (all of the time, and while the beam is on), for the per-step QP and for the MPC over the
@@ -84,8 +85,8 @@ def main(argv=None) -> None:
         t_hold = np.array([motion.t_s[0], motion.t_s[-1]])
         pose_hold = np.zeros((2, 6))
         for label, gain, kind in (
-            ("QP", settings.feedback_gain, "qp"),
-            ("MPC", settings.feedback_gain, "mpc"),
+            ("QP", settings.gain, "qp"),
+            ("MPC", settings.gain, "mpc"),
             ("held P", 1e-9, "qp"),
         ):
             t0 = time.process_time()

@@ -62,7 +62,9 @@ TR_NOISE = typer.Option("0.1 mm", "--tracker-noise", help="translation noise (st
 TR_ANG = typer.Option("0.05 deg", "--tracker-angle-noise", help="rotation noise (std per axis)")
 SEED = typer.Option(0, "--seed", help="tracker noise seed")
 GAIN = typer.Option(
-    0.15, "--feedback-gain", help="closed loop: gain (0, 1] of the pose-offset estimate"
+    None,
+    "--feedback-gain",
+    help="closed loop: gain (0, 1] of the pose-offset estimate (default 4.5 / tracker rate in Hz)",
 )
 MODEL_ERR = typer.Option(
     0.0,
@@ -112,7 +114,7 @@ def check_simulate(opts: dict) -> None:
     damping, gain, error = opts["damping_ratio"], opts["feedback_gain"], opts["model_error"]
     if not 0.0 <= damping <= 10.0:
         raise InputError(f"must be in [0, 10] (got {damping:g})", key="--damping-ratio")
-    if not 0.0 < gain <= 1.0:
+    if gain is not None and not 0.0 < gain <= 1.0:
         raise InputError(f"must be in (0, 1] (got {gain:g})", key="--feedback-gain")
     if not -0.9 <= error <= 2.0:
         raise InputError(f"must be in [-0.9, 2] (got {error:g})", key="--model-error")

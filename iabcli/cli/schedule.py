@@ -80,7 +80,7 @@ def simulate(
     tracker_noise: str = o.TR_NOISE,
     tracker_angle_noise: str = o.TR_ANG,
     seed: int = o.SEED,
-    feedback_gain: float = o.GAIN,
+    feedback_gain: float | None = o.GAIN,
     model_error: float = o.MODEL_ERR,
     lead_in: str = o.LEAD,
     damping_ratio: float = o.DAMPING,

@@ -42,6 +42,11 @@ class SimulationMode(StrEnum):
     CLOSED_LOOP = "closed-loop"
 
 
+#: Default correction rate κ·f_tracker of the disturbance estimate [1/s] (κ = 0.15 on a 30 Hz
+#: tracker, the former default; on a 15 Hz tracker κ = 0.3 keeps the same time constant, and
+#: bench_patient_motion measured it better than 0.15 and 0.5 there).
+CORRECTION_RATE_PER_S = 4.5
+
 #: Sustained skin-pressure limit the reports compare with [Pa]: ischaemia is expected above
 #: about 50 mmHg (docs/references.md, "Tissue and contact pressure").
 SKIN_PRESSURE_LIMIT_PA = 6.7e3
@@ -255,7 +260,8 @@ class ClosedLoopSettings:
     ----------
     rate_hz : control rate [Hz]
     tracker : TrackerModel
-    feedback_gain : κ of the pose-offset estimate
+    feedback_gain : κ of the pose-offset estimate; None: :data:`CORRECTION_RATE_PER_S` divided
+        by the tracker rate (0.15 at 30 Hz, 0.3 at 15 Hz: the same correction per second)
     model_error : the simulated IABs push (1 + this) times what the model believes
     lead_in_s : settle this long on the first target before the trajectory [s]
     gain_error_sd : standard deviation of independent per-IAB force-gain errors (seeded by
@@ -269,7 +275,7 @@ class ClosedLoopSettings:
 
     rate_hz: float = 50.0
     tracker: TrackerModel = field(default_factory=TrackerModel)
-    feedback_gain: float = 0.15
+    feedback_gain: float | None = None
     model_error: float = 0.0
     lead_in_s: float = 0.0
     gain_error_sd: float = 0.0
@@ -279,6 +285,13 @@ class ClosedLoopSettings:
     patient_motion: tuple | None = None
     model_seed: int = 0
     controller: str = "qp"
+
+    @property
+    def gain(self) -> float:
+        """κ in use (module docs of :mod:`iabcli.control.closed_loop`)."""
+        if self.feedback_gain is not None:
+            return float(self.feedback_gain)
+        return float(min(1.0, CORRECTION_RATE_PER_S / self.tracker.rate_hz))
 
     def schedule_options(self) -> ScheduleOptions:
         """The controller's QP: at ``rate_hz``, its linearisation reused while the model moved
@@ -379,7 +392,7 @@ class SimulationRun:
                 "tracker_noise_mm": 1e3 * tr.noise_m,
                 "tracker_noise_deg": float(np.degrees(tr.noise_rad)),
                 "seed": tr.seed,
-                "feedback_gain": st.feedback_gain,
+                "feedback_gain": st.gain,
                 "model_error": st.model_error,
                 "lead_in_s": st.lead_in_s,
                 "median_step_ms": 1e3 * float(np.median(cl.step_time_s)),
@@ -547,7 +560,7 @@ def simulate_run(
             target[1],
             settings.schedule_options(),
             settings.tracker,
-            settings.feedback_gain,
+            settings.gain,
             true_plant=settings.true_plant(plant),
             progress=progress,
             lead_in_s=settings.lead_in_s,
