@@ -42,6 +42,7 @@ It adds inertia, not weight (the dome hangs from its mount).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -101,40 +102,50 @@ class PlantError(IabError, ValueError):
     Raised without a file or key: the layout boundary attaches them."""
 
 
+_I3 = np.eye(3)
+
+
+def _skew3(v) -> np.ndarray:
+    """``v̂`` of one (3,) vector (the grasp core's ``skew`` is batched; this is the hot path)."""
+    x, y, z = float(v[0]), float(v[1]), float(v[2])
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
 def _rotation_matrix(theta: np.ndarray) -> np.ndarray:
     """``exp(θ̂)`` (Rodrigues), (3,) -> (3, 3)."""
-    a = float(np.linalg.norm(theta))
-    k = skew(theta)
+    a = math.sqrt(float(np.dot(theta, theta)))  # = np.linalg.norm, bit for bit
+    k = _skew3(theta)
     if a < 1e-8:
-        return np.eye(3) + k + 0.5 * k @ k
-    return np.eye(3) + (np.sin(a) / a) * k + ((1.0 - np.cos(a)) / (a * a)) * (k @ k)
+        return _I3 + k + 0.5 * k @ k
+    return _I3 + (np.sin(a) / a) * k + ((1.0 - np.cos(a)) / (a * a)) * (k @ k)
 
 
 def left_jacobian(theta: np.ndarray) -> np.ndarray:
     """SO(3) left Jacobian ``J_l(θ)``: spatial angular velocity ``ω = J_l(θ) θ̇``."""
-    a = float(np.linalg.norm(theta))
-    k = skew(theta)
+    a = math.sqrt(float(np.dot(theta, theta)))  # = np.linalg.norm, bit for bit
+    k = _skew3(theta)
     if a < 1e-6:
-        return np.eye(3) + 0.5 * k + (k @ k) / 6.0
-    return np.eye(3) + ((1.0 - np.cos(a)) / (a * a)) * k + ((a - np.sin(a)) / (a**3)) * (k @ k)
+        return _I3 + 0.5 * k + (k @ k) / 6.0
+    return _I3 + ((1.0 - np.cos(a)) / (a * a)) * k + ((a - np.sin(a)) / (a**3)) * (k @ k)
 
 
 def left_jacobian_inverse(theta: np.ndarray) -> np.ndarray:
     """``J_l(θ)⁻¹``: ``θ̇ = J_l⁻¹ ω``."""
-    a = float(np.linalg.norm(theta))
-    k = skew(theta)
+    a = math.sqrt(float(np.dot(theta, theta)))  # = np.linalg.norm, bit for bit
+    k = _skew3(theta)
     if a < 1e-6:
-        return np.eye(3) - 0.5 * k + (k @ k) / 12.0
+        return _I3 - 0.5 * k + (k @ k) / 12.0
     c = 1.0 / (a * a) - (1.0 + np.cos(a)) / (2.0 * a * np.sin(a))
-    return np.eye(3) - 0.5 * k + c * (k @ k)
+    return _I3 - 0.5 * k + c * (k @ k)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise cross product of (..., 3) arrays (np.cross is slow on tiny arrays)."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a1 * b2 - a2 * b1
+    c0 = a1 * b2 - a2 * b1
+    out = np.empty((*np.shape(c0), 3))
+    out[..., 0] = c0
     out[..., 1] = a2 * b0 - a0 * b2
     out[..., 2] = a0 * b1 - a1 * b0
     return out

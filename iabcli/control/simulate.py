@@ -106,6 +106,7 @@ class HeadDynamics:
         self.mass = plant.inertial_mass_kg
         self.com = plant.inertial_com_m
         self.inertia = plant.inertia_about_com_kg_m2
+        self.inertia_inv = np.linalg.inv(self.inertia)
 
     def initial_state(self, pose=None, twist=None) -> np.ndarray:
         """State (12,) for a pose ``(d; θ)`` and a twist ``(v_origin; ω)`` (default: at rest)."""
@@ -136,7 +137,8 @@ class HeadDynamics:
         pc = rot @ self.com + u[:3]
         mc = wrench[3:] - _cross(pc, f)
         iw = rot @ self.inertia @ rot.T
-        wdot = np.linalg.solve(iw, mc - _cross(w, iw @ w))
+        # Ĩ_w⁻¹ = R Ĩ⁻¹ Rᵀ: two products instead of a 3×3 solve (the hot path)
+        wdot = rot @ (self.inertia_inv @ (rot.T @ (mc - _cross(w, iw @ w))))
         out = np.empty(12)
         out[0:3] = xi[:3]
         out[3:6] = left_jacobian_inverse(u[3:]) @ w
