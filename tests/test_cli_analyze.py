@@ -93,10 +93,16 @@ def test_paper_layout_holds_the_head_in_equilibrium(paper_json):
 
 
 def test_mirror_symmetry_of_the_paper_layout(paper_json):
-    """Left/right mirror pairs get equal pressures (the layout is symmetric in x -> -x)."""
+    """The layout is symmetric in x -> -x. The gentlest hold minimises the peak skin pressure,
+    so the pairs at the peak are equal; below the peak the optimum is flat (only a 1e-3 pull
+    to the floor separates solutions), so the other pairs agree only to a few per cent."""
     p = paper_json["operating_point"]["pressures_kpa"]
+    peak = max(p.values())
     for name in ("neck", "occiput", "forehead", "chin"):
-        assert p[f"{name}-L"] == pytest.approx(p[f"{name}-R"], rel=1e-3)
+        left, right = p[f"{name}-L"], p[f"{name}-R"]
+        if max(left, right) >= peak * (1 - 1e-4):
+            assert left == pytest.approx(right, rel=1e-3)
+        assert left == pytest.approx(right, rel=0.05)
 
 
 def test_human_summary_default_layout():
@@ -104,7 +110,11 @@ def test_human_summary_default_layout():
     assert result.exit_code == 0, result.output
     assert result.stdout.startswith("layout 'paper-8iab'")
     assert "force closure: yes" in result.stdout
-    assert "operating point (holds the 5 kg head against gravity):" in result.stdout
+    assert "operating point (peak skin pressure; holds the 5 kg head):" in result.stdout
+    # the verdict table: every requirement with pass/FAIL, and the overall statement
+    for row in ("sustained skin pressure", "squeeze Σ F_n / weight", "correction box fraction"):
+        assert row in result.stdout
+    assert "does NOT meet the requirements: sustained skin pressure " in result.stdout
 
 
 def test_report_files_and_metrics_match_analyze(tmp_path, paper_json):
@@ -125,6 +135,7 @@ def test_report_files_and_metrics_match_analyze(tmp_path, paper_json):
         "pressures.png",
         "wrench-capacity.png",
         "workspace.png",
+        "tradeoff.png",
     ):
         path = out / name
         assert path.is_file(), name
@@ -134,7 +145,14 @@ def test_report_files_and_metrics_match_analyze(tmp_path, paper_json):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics == paper_json
     html = (out / "index.html").read_text()
-    assert html.count("data:image/png;base64,") == 8
+    assert html.count("data:image/png;base64,") == 9
+    md = (out / "report.md").read_text()
+    for heading in (
+        "## Requirements",
+        "## Ellipsoid against verified reach",
+        "## Gentleness against correction authority",
+    ):
+        assert heading in md
     assert 'src="http' not in html  # self-contained
 
 

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ..grasp.contact_model import ContactModel
 from .plant import ContactPlant, ControlFault, _cross, _rotation_matrix, left_jacobian_inverse
 from .schedule_qp import pose_error
 
@@ -205,11 +206,11 @@ def contact_loads(plant: ContactPlant, pose, pressures_pa):
     safe = np.where(pos, fn, 1.0)
     tang = con.tangential_n.reshape((*shape, 2))
     torsion = con.torsion_nm.reshape(shape)
-    if plant.model == "frictionless":
+    if plant.model == ContactModel.FRICTIONLESS:
         util = np.zeros(shape)
     else:
         util = np.linalg.norm(tang, axis=-1) / (plant.friction * safe)
-        if plant.model == "soft-finger":
+        if plant.model == ContactModel.SOFT_FINGER:
             util = np.maximum(util, np.abs(torsion) / (np.maximum(plant.gamma_m, 1e-300) * safe))
     return fn, np.where(pos, util, np.inf)
 

@@ -24,13 +24,16 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import StrEnum
 
 import cvxpy as cp
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .actuators import ActuatorModel, evaluate
+from .actuators import ActuatorModel, contact_radii_m, force_gains_n_per_pa, normal_forces_n
+from .contact_model import ContactModel
 from .matrix import WRENCH_NAMES, check_model, contact_dim, grasp_matrix, normal_index
+from .skin import skin_pressures_pa
 
 GRAVITY_M_S2 = 9.80665
 #: Head-frame direction of gravity for a supine patient (IEC 61217: −z).
@@ -42,6 +45,19 @@ def gravity_wrench(head_mass_kg: float, com_m=None) -> np.ndarray:
     f = head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
     c = np.zeros(3) if com_m is None else np.asarray(com_m, dtype=float)
     return np.concatenate([f, np.cross(c, f)])
+
+
+class HoldObjective(StrEnum):
+    """What the operating point minimises among the pressures that hold the head.
+
+    ``peak-skin-pressure`` (the gentlest hold: the largest skin pressure over the contacts),
+    ``total-squeeze`` (``Σ F_n``), or ``mid-range`` (pressures nearest the middle of their
+    ranges: the most authority both ways, but not gentle; the first version's objective).
+    """
+
+    PEAK_SKIN_PRESSURE = "peak-skin-pressure"
+    TOTAL_SQUEEZE = "total-squeeze"
+    MID_RANGE = "mid-range"
 
 
 @dataclass(frozen=True)
@@ -68,6 +84,11 @@ class OperatingPoint:
         ``G f + w_g`` with the exact normal forces [N; N·m].
     iterations : int
     status : str
+    pose_contact_forces : ndarray (K, n, m_c) or None
+        Contact forces in every required pose (the first is ``contact_forces``).
+    skin_pressure_pa : ndarray (n,) or None
+        Skin pressure at every contact (:func:`~iabcli.grasp.skin.skin_pressures_pa`) [Pa].
+    objective : HoldObjective
     """
 
     feasible: bool
@@ -81,6 +102,14 @@ class OperatingPoint:
     residual_wrench: np.ndarray
     iterations: int
     status: str
+    pose_contact_forces: np.ndarray | None = None
+    skin_pressure_pa: np.ndarray | None = None
+    objective: HoldObjective = HoldObjective.MID_RANGE
+
+    @property
+    def squeeze_n(self) -> float:
+        """``Σ F_n`` over the contacts [N]."""
+        return float(np.sum(self.normal_forces_n))
 
     @property
     def pressures_kpa(self) -> np.ndarray:
@@ -88,14 +117,28 @@ class OperatingPoint:
 
 
 class _OperatingProblem:
-    """The linearised sub-problem, built once with Parameters (DPP)."""
+    """The linearised sub-problem, built once with Parameters (DPP).
+
+    One set of pressures (and so of normal forces) holds the head in every pose ``k``; each pose
+    has its own friction reactions ``f_k`` and elastic slack ``r_k``.
+    """
 
     def __init__(
-        self, g: np.ndarray, model: str, weight_n: float, p_mid: np.ndarray, p_scale: np.ndarray
+        self,
+        g: np.ndarray,
+        model: str,
+        weight_n: float,
+        p_mid: np.ndarray,
+        p_scale: np.ndarray,
+        n_poses: int = 1,
+        objective: str = HoldObjective.MID_RANGE,
+        skin_area_m2: np.ndarray | None = None,
+        p_low: np.ndarray | None = None,
     ):
         n = g.shape[1] // contact_dim(model)
         mc, ni = contact_dim(model), normal_index(model)
         self.n, self.mc, self.ni = n, mc, ni
+        self.objective = HoldObjective(objective)
         self.c0 = cp.Parameter(n)  # F(P^k) − F'(P^k) P^k
         self.g0 = cp.Parameter(n)
         self.pk = cp.Parameter(n)
@@ -105,30 +148,60 @@ class _OperatingProblem:
         self.mu_eff = cp.Parameter(n, nonneg=True)
         self.gam_eff = cp.Parameter(n, nonneg=True)
         self.fmin = cp.Parameter(n)
-        self.wg = cp.Parameter(6)
+        self.wgs = [cp.Parameter(6) for _ in range(n_poses)]
         self.p = cp.Variable(n)
-        self.f = cp.Variable((n, mc))
-        self.r = cp.Variable(6)
+        self.fs = [cp.Variable((n, mc)) for _ in range(n_poses)]
+        self.rs = [cp.Variable(6) for _ in range(n_poses)]
+        self.f, self.r, self.wg = self.fs[0], self.rs[0], self.wgs[0]
         self.e = cp.Variable(n, nonneg=True)
+        # The first pose's normal forces are the variables the linearisation pins (the other
+        # poses share them: one set of pressures holds the head in every pose).
         fn = self.f[:, ni]
         w = max(weight_n, 1e-9)
-        rscale = np.ones(6)
-        cons = [
-            fn == self.c0 + cp.multiply(self.g0, self.p),
-            g @ cp.reshape(self.f, (n * mc,), order="C") + self.wg + self.r == 0,
+        cons = [fn == self.c0 + cp.multiply(self.g0, self.p)]
+        cons_p = [
             self.p >= self.plo,
             self.p <= self.phi,
             cp.abs(self.p - self.pk) <= self.trust,
             fn >= self.fmin - self.e,
         ]
-        obj = cp.sum_squares(cp.multiply(self.p - p_mid, 1.0 / p_scale)) * (1.0 / n)
-        if mc > 1:
-            cons.append(cp.SOC(cp.multiply(self.mu_eff, fn), self.f[:, 0:2].T, axis=0))
-            obj += 1e-2 * cp.sum_squares(self.f[:, 0:2]) / (w * w)
-        if mc == 4:
-            cons.append(cp.abs(self.f[:, 3]) <= cp.multiply(self.gam_eff, fn))
-        obj += 1e3 * (cp.norm1(cp.multiply(rscale, self.r)) + cp.sum(self.e)) / w
-        self.problem = cp.Problem(cp.Minimize(obj), cons)
+        obj = self._objective(objective, fn, w, p_mid, p_scale, skin_area_m2, p_low)
+        more = self.skin_cons
+        cone = []
+        for k, (f, r, wg) in enumerate(zip(self.fs, self.rs, self.wgs, strict=True)):
+            if k:
+                cons.append(f[:, ni] == fn)
+            cons.append(g @ cp.reshape(f, (n * mc,), order="C") + wg + r == 0)
+            if mc > 1:
+                cone.append(cp.SOC(cp.multiply(self.mu_eff, fn), f[:, 0:2].T, axis=0))
+                obj += 1e-2 * cp.sum_squares(f[:, 0:2]) / (w * w) / n_poses
+            if mc == 4:
+                cone.append(cp.abs(f[:, 3]) <= cp.multiply(self.gam_eff, fn))
+        cons = cons + cons_p + cone
+        slack = sum(cp.norm1(r) for r in self.rs[1:]) + cp.norm1(self.r) + cp.sum(self.e)
+        obj += 1e3 * slack / w
+        self.problem = cp.Problem(cp.Minimize(obj), cons + more)
+
+    def _objective(self, objective, fn, w, p_mid, p_scale, area, p_low):
+        n = self.n
+        self.skin_cons = []
+        if objective == HoldObjective.MID_RANGE:
+            return cp.sum_squares(cp.multiply(self.p - p_mid, 1.0 / p_scale)) * (1.0 / n)
+        lo = p_mid - p_scale if p_low is None else p_low
+        # A small pull towards the floor makes the optimum unique (many pressure sets share
+        # the same peak) without trading any of the objective for it.
+        reg = 1e-3 * cp.sum_squares(cp.multiply(self.p - lo, 1.0 / p_scale)) * (1.0 / n)
+        if objective == HoldObjective.TOTAL_SQUEEZE:
+            return cp.sum(fn) / w + reg
+        iab = np.ones(n, bool) if area is None else ~np.isfinite(area)
+        ref = float(np.max(np.where(iab, p_mid + p_scale, 1.0)))
+        t = cp.Variable()  # peak skin pressure / ref (O(1) for the solver)
+        # skin pressure: the gauge pressure for an IAB, F_n / area for a passive support
+        cons = [t >= self.p[i] / ref for i in np.flatnonzero(iab)]
+        if area is not None:
+            cons += [t >= fn[i] / (area[i] * ref) for i in np.flatnonzero(~iab)]
+        self.skin_cons = cons
+        return t + reg
 
     def solve(self):
         with warnings.catch_warnings():
@@ -142,11 +215,11 @@ class _OperatingProblem:
 
 
 def _utilisation(f: np.ndarray, model: str, mu: np.ndarray, gamma: np.ndarray) -> np.ndarray:
-    if model == "frictionless":
+    if model == ContactModel.FRICTIONLESS:
         return np.zeros(f.shape[0])
     fn = np.maximum(f[:, 2], 1e-300)
     u = np.linalg.norm(f[:, 0:2], axis=1) / np.maximum(mu * fn, 1e-300)
-    if model == "soft-finger":
+    if model == ContactModel.SOFT_FINGER:
         u = np.maximum(u, np.abs(f[:, 3]) / np.maximum(gamma * fn, 1e-300))
     return np.where(f[:, 2] > 0, u, np.inf)
 
@@ -171,34 +244,39 @@ def _scp(
     n = prob.n
     p = np.clip(p_mid, p_lo, p_hi)
     trust = 0.5 * (p_hi - p_lo) + 1e-9
+    trust0 = trust.copy()
     last_step = np.zeros(n)
     status = "not-run"
     it = 0
     gam = gamma_m
-    for it in range(1, max_iter + 1):
-        f0 = evaluate(actuators, "normal_force_n", p, standoff_m)
-        g0 = evaluate(actuators, "force_gain_n_per_pa", p, standoff_m)
+    for it in range(1, max_iter + 1):  # noqa: B007 (the count is returned)
+        f0 = normal_forces_n(actuators, p, standoff_m)
+        g0 = force_gains_n_per_pa(actuators, p, standoff_m)
         # Below the touch pressure the gain vanishes; a secant over the trust region lets the
         # linearisation see that more pressure eventually makes contact.
         p_up = np.minimum(p + trust, p_hi)
-        sec = (evaluate(actuators, "normal_force_n", p_up, standoff_m) - f0) / np.maximum(
-            p_up - p, 1e-9
-        )
+        sec = (normal_forces_n(actuators, p_up, standoff_m) - f0) / np.maximum(p_up - p, 1e-9)
         g0 = np.where(g0 > 1e-3 * np.maximum(sec, 0), g0, np.maximum(sec, 0.0))
         if gamma_m is None:
-            gam = 2.0 * mu * evaluate(actuators, "contact_radius_m", p, standoff_m) / 3.0
+            gam = 2.0 * mu * contact_radii_m(actuators, p, standoff_m) / 3.0
         prob.c0.value, prob.g0.value, prob.pk.value = f0 - g0 * p, g0, p
         prob.plo.value, prob.phi.value, prob.trust.value = p_lo, p_hi, trust
         prob.mu_eff.value = mu * (1.0 - rho)
         prob.gam_eff.value = np.asarray(gam) * (1.0 - rho)
-        prob.fmin.value, prob.wg.value = fmin, wg
+        prob.fmin.value = fmin
+        for par, w in zip(prob.wgs, np.atleast_2d(wg), strict=True):
+            par.value = w
         status = prob.solve()
         if prob.p.value is None:
             break
         p_new = np.clip(np.asarray(prob.p.value), p_lo, p_hi)
         step = p_new - p
         flip = (step * last_step) < 0
-        trust = np.where(flip, 0.5 * trust, trust)
+        # halve on a reversal (oscillation), grow back after a steady step: a solver hiccup
+        # early on must not leave the trust region too small to reach the optimum
+        # (the first version's mid-range hold keeps its shrink-only rule, so its points stay)
+        grow = 1.0 if prob.objective == HoldObjective.MID_RANGE else 1.5
+        trust = np.where(flip, 0.5 * trust, np.minimum(grow * trust, trust0))
         last_step = step
         p = p_new
         if np.max(np.abs(step) / p_scale) < 1e-6:
@@ -220,8 +298,11 @@ def operating_point(
     com_m=None,
     cone_margin: float = 0.2,
     min_normal_force_n: float = 0.1,
-    max_iter: int = 60,
+    max_iter: int | None = None,
     ids=None,
+    objective: str = HoldObjective.MID_RANGE,
+    gravity_wrenches: np.ndarray | None = None,
+    skin_area_m2: np.ndarray | None = None,
 ) -> OperatingPoint:
     """Pressures in ``[P_min, P_max]`` that hold the head at its nominal pose.
 
@@ -247,16 +328,28 @@ def operating_point(
         Required ``ρ``: every contact's cone utilisation ≤ 1 − ρ.
     min_normal_force_n : float
         Every IAB must keep at least this normal force (stay in contact) [N].
-    max_iter : int
-        Sequential-convex iterations at most.
+    max_iter : int, optional
+        Sequential-convex iterations at most (default 60 for the mid-range hold, 150 for the
+        gentlest ones, whose trust region regrows and needs more steps to settle).
     ids : sequence of str, optional
         IAB names for the infeasibility reason (indices otherwise).
+    objective : HoldObjective
+        What to minimise among the holding pressures (default: mid-range, for callers that
+        need the first version's point; the analysis asks for the gentlest hold).
+    gravity_wrenches : ndarray (K, 6), optional
+        The weight's wrench in every pose the same pressures must hold (default: supine, from
+        ``head_mass_kg`` and ``com_m``); the first is the nominal pose reported.
+    skin_area_m2 : ndarray (n,), optional
+        Contact area of each passive support (NaN for an IAB, whose skin pressure is its gauge
+        pressure); used by the peak-skin-pressure objective.
 
     Returns
     -------
     OperatingPoint
     """
     check_model(model)
+    if max_iter is None:
+        max_iter = 60 if HoldObjective(objective) == HoldObjective.MID_RANGE else 150
     c = np.asarray(points_m, dtype=float)
     n = c.shape[0]
     s = np.asarray(standoff_m, dtype=float)
@@ -265,11 +358,16 @@ def operating_point(
     p_hi = np.broadcast_to(np.asarray(p_max_pa, dtype=float), (n,)).copy()
     mu_v = np.full(n, float(mu))
     weight = head_mass_kg * GRAVITY_M_S2
-    wg = gravity_wrench(head_mass_kg, com_m)
+    wgs = (
+        np.atleast_2d(gravity_wrench(head_mass_kg, com_m))
+        if gravity_wrenches is None
+        else np.atleast_2d(np.asarray(gravity_wrenches, dtype=float))
+    )
     fmin = np.full(n, min_normal_force_n)
     p_mid = 0.5 * (p_lo + p_hi)
     p_scale = np.maximum(0.5 * (p_hi - p_lo), 1.0)
-    prob = _OperatingProblem(g, model, weight, p_mid, p_scale)
+    area = None if skin_area_m2 is None else np.asarray(skin_area_m2, dtype=float)
+    prob = _OperatingProblem(g, model, weight, p_mid, p_scale, len(wgs), objective, area, p_lo)
     gam_in = None if gamma_m is None else np.broadcast_to(np.asarray(gamma_m, float), (n,))
     p, gam, status, it = _scp(
         prob,
@@ -285,10 +383,10 @@ def operating_point(
         p_scale,
         cone_margin,
         fmin,
-        wg,
+        wgs,
         max_iter,
     )
-    fn_true = evaluate(actuators, "normal_force_n", p, s)
+    fn_true = normal_forces_n(actuators, p, s)
     mc, ni = contact_dim(model), normal_index(model)
     if prob.f.value is None:
         f = np.zeros((n, mc))
@@ -306,14 +404,18 @@ def operating_point(
             it,
             status,
         )
-    f = np.array(prob.f.value)
-    f[:, ni] = fn_true
+    fk = np.array([np.array(v.value) for v in prob.fs])
+    fk[:, :, ni] = fn_true
+    f = fk[0]
     gam = np.asarray(gam, dtype=float) if gam is not None else np.zeros(n)
-    util = _utilisation(f, model, mu_v, gam)
-    resid = g @ f.reshape(-1) + wg
+    util = np.max([_utilisation(x, model, mu_v, gam) for x in fk], axis=0)
+    resids = np.einsum("ij,kj->ki", g, fk.reshape(len(fk), -1)) + wgs
+    resid = resids[0]
     tol_f = 1e-4 * max(weight, 1.0)
-    ok_eq = np.linalg.norm(resid[:3]) <= tol_f and np.linalg.norm(resid[3:]) <= tol_f * max(
-        np.sqrt(np.mean(np.sum(c * c, 1))), 1e-3
+    tol_m = tol_f * max(np.sqrt(np.mean(np.sum(c * c, 1))), 1e-3)
+    ok_eq = bool(
+        np.all(np.linalg.norm(resids[:, :3], axis=1) <= tol_f)
+        and np.all(np.linalg.norm(resids[:, 3:], axis=1) <= tol_m)
     )
     ok_contact = bool(np.all(fn_true >= min_normal_force_n * (1 - 1e-3)))
     ok_cone = bool(np.all(util <= (1.0 - cone_margin) + 1e-4))
@@ -334,9 +436,9 @@ def operating_point(
             p_scale,
             cone_margin,
             fmin,
-            wg,
+            wgs,
             max_iter,
-            resid,
+            resids[int(np.argmax(np.abs(resids).max(axis=1)))],
             fn_true,
             min_normal_force_n,
             ok_eq,
@@ -346,7 +448,20 @@ def operating_point(
         # restore the sub-problem to the reported point
     margin = float(1.0 - np.max(util)) if util.size else float("nan")
     return OperatingPoint(
-        bool(feasible), reason, p, f, fn_true, util, margin, gam, resid, it, status
+        bool(feasible),
+        reason,
+        p,
+        f,
+        fn_true,
+        util,
+        margin,
+        gam,
+        resid,
+        it,
+        status,
+        pose_contact_forces=fk,
+        skin_pressure_pa=skin_pressures_pa(p, fn_true, area),
+        objective=HoldObjective(objective),
     )
 
 
@@ -391,7 +506,7 @@ def _diagnose(
     # Which relaxation would help? Re-run the SCP with a looser requirement each time.
     hints = []
     if rho > 0:
-        p, gam, _, _ = _scp(
+        _scp(
             prob,
             g,
             model,
@@ -453,10 +568,11 @@ def _diagnose(
 
 
 def _slack_free(prob: _OperatingProblem, wg) -> bool:
-    if prob.r.value is None:
+    if any(r.value is None for r in prob.rs):
         return False
-    w = max(np.linalg.norm(wg[:3]), 1.0)
-    return bool(np.sum(np.abs(prob.r.value)) <= 1e-4 * w and np.sum(prob.e.value) <= 1e-4 * w)
+    w = max(float(np.linalg.norm(np.atleast_2d(wg)[0, :3])), 1.0)
+    slack = sum(float(np.sum(np.abs(r.value))) for r in prob.rs)
+    return bool(slack <= 1e-4 * w and np.sum(prob.e.value) <= 1e-4 * w)
 
 
 @dataclass(frozen=True)
@@ -499,8 +615,11 @@ class NonlinearStatics:
     head_mass_kg: float
     com_m: np.ndarray
 
-    def wrench(self, u: np.ndarray, pressures_pa: np.ndarray) -> np.ndarray:
-        """Net wrench on the head at pose ``u`` (6,) and pressures (n,): ``(f [N]; m [N·m])``."""
+    def contact_loads(
+        self, u: np.ndarray, pressures_pa: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Contact loads at pose ``u``: normal forces (n,) [N], tangential forces (n, 3) [N],
+        torsional moments (n,) [N·m], the moved contact points (n, 3) and normals (n, 3)."""
         d, th = u[:3], u[3:]
         rot = Rotation.from_rotvec(th).as_matrix()
         c = self.points_m
@@ -509,12 +628,31 @@ class NonlinearStatics:
         n1 = nrm @ rot.T
         mount = c - self.standoff_m[:, None] * self.axes
         s1 = np.sum(n1 * (c1 - mount), 1) / np.sum(n1 * self.axes, 1)
-        fn = evaluate(self.actuators, "normal_force_n", pressures_pa, s1)
+        fn = normal_forces_n(self.actuators, pressures_pa, s1)
         disp = c1 - c
         disp_t = disp - np.sum(disp * n1, 1)[:, None] * n1
         ft = self.tangential_preload_n @ rot.T - self.tangential_stiffness_n_per_m[:, None] * disp_t
-        force = fn[:, None] * n1 + ft
         mn = self.torsional_preload_nm - self.torsional_stiffness_nm_per_rad * (nrm @ th)
+        return fn, ft, mn, c1, n1
+
+    def pressure_jacobian(self, u: np.ndarray, pressures_pa: np.ndarray) -> np.ndarray:
+        """``∂w/∂P`` (6, n) at pose ``u``: each pressure adds ``F_i'(P_i, s_i') (n_i'; c_i' × n_i')``
+        (the stuck tangential springs do not depend on pressure)."""
+        d, th = u[:3], u[3:]
+        rot = Rotation.from_rotvec(th).as_matrix()
+        c1 = self.points_m @ rot.T + d
+        n1 = self.frames[:, :, 2] @ rot.T
+        mount = self.points_m - self.standoff_m[:, None] * self.axes
+        s1 = np.sum(n1 * (c1 - mount), 1) / np.sum(n1 * self.axes, 1)
+        gain = force_gains_n_per_pa(self.actuators, pressures_pa, s1)
+        return np.concatenate([n1.T, np.cross(c1, n1).T], axis=0) * gain[None, :]
+
+    def wrench(self, u: np.ndarray, pressures_pa: np.ndarray) -> np.ndarray:
+        """Net wrench on the head at pose ``u`` (6,) and pressures (n,): ``(f [N]; m [N·m])``."""
+        fn, ft, mn, c1, n1 = self.contact_loads(u, pressures_pa)
+        rot = Rotation.from_rotvec(u[3:]).as_matrix()
+        d = u[:3]
+        force = fn[:, None] * n1 + ft
         wg_f = self.head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
         com1 = rot @ self.com_m + d
         f_tot = force.sum(0) + wg_f
@@ -539,13 +677,7 @@ class NonlinearStatics:
         scale = np.array([1, 1, 1, 1 / length, 1 / length, 1 / length])
         fscale = max(
             self.head_mass_kg * GRAVITY_M_S2,
-            float(
-                np.sum(
-                    np.abs(
-                        evaluate(self.actuators, "normal_force_n", pressures_pa, self.standoff_m)
-                    )
-                )
-            ),
+            float(np.sum(np.abs(normal_forces_n(self.actuators, pressures_pa, self.standoff_m)))),
             1e-9,
         )
         w = self.wrench(u, pressures_pa)

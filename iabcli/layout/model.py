@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .loader import LoadedLayout
+from .supports import with_supports
 
 
 def build_head(loaded: LoadedLayout):
@@ -81,6 +82,7 @@ def _head_inertia(loaded_head, head_model):
 def _mechanism_from(
     name, ids, mounts, axes, contacts, types, type_names, file_like, head_model, valves, source
 ):
+    from ..grasp.contact_model import ContactModel
     from ..mechanics.sphere import InflationDomainError
     from ..mechanism import Mechanism
 
@@ -106,7 +108,7 @@ def _mechanism_from(
         actuators=tuple(cache[t] for t in type_names),
         disc_radius_m=np.array([types[t].radius_m for t in type_names]),
         thickness_m=np.array([types[t].thickness_m for t in type_names]),
-        contact_model=file_like.contact.model,
+        contact_model=ContactModel(file_like.contact.model),
         friction=file_like.contact.friction,
         torsional_friction_m=file_like.contact.torsional_friction_m,
         p_min_pa=file_like.pressure.min_pa,
@@ -119,6 +121,7 @@ def _mechanism_from(
         correction_box=np.array([box.translation_m] * 3 + [box.rotation_rad] * 3),
         valves=np.asarray(valves, dtype=int),
         iab_density_kg_m3=np.array([materials[t].density_kg_m3 for t in type_names]),
+        requirements=file_like.requirements.to_core(),
     )
 
 
@@ -128,7 +131,7 @@ def build_mechanism(loaded: LoadedLayout):
     contacts = build_contacts(loaded, head)
     L = loaded.layout
     ids, mounts, axes = iab_arrays(loaded)
-    return _mechanism_from(
+    mech = _mechanism_from(
         L.name,
         ids,
         mounts,
@@ -141,6 +144,7 @@ def build_mechanism(loaded: LoadedLayout):
         [i.valve for i in L.iabs],
         loaded.source,
     )
+    return with_supports(mech, L.supports, head, loaded.source)
 
 
 def build_site_mechanism(loaded_candidates, type_name: str | None = None):
