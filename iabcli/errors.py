@@ -8,6 +8,8 @@ Runtime faults (a solver failure, a lost rig) are :class:`RuntimeFault` (exit 1)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 EXIT_OK = 0
 EXIT_RUNTIME = 1
 EXIT_INPUT = 2
@@ -21,6 +23,10 @@ class IabError(Exception):
 
     def one_line(self) -> str:
         return str(self)
+
+    def lines(self) -> list[str]:
+        """What the CLI prints: one line, or one per problem for :class:`InputErrors`."""
+        return [self.one_line()]
 
 
 class InputError(IabError, ValueError):
@@ -73,6 +79,53 @@ class InputError(IabError, ValueError):
             line=self.line if self.line is not None else line,
             key=self.key or key,
         )
+
+
+class InputErrors(InputError):
+    """Several problems of one input, reported together, one line each.
+
+    Behaves as its first error (``one_line``, ``file``, ``line``, ``key``) for callers that want
+    one line; :meth:`lines` lists up to :attr:`MAX_SHOWN` of them and a count line.
+    """
+
+    MAX_SHOWN = 20
+
+    def __init__(self, errors: Sequence[InputError]):
+        if not errors:
+            raise ValueError("InputErrors needs at least one error")
+        self.errors: tuple[InputError, ...] = tuple(errors)
+        first = self.errors[0]
+        super().__init__(first.message, file=first.file, line=first.line, key=first.key)
+
+    @classmethod
+    def of(cls, errors: Sequence[InputError]) -> InputError:
+        """The single error itself, or all of them as one :class:`InputErrors`."""
+        flat: list[InputError] = []
+        for e in errors:
+            flat.extend(e.errors if isinstance(e, InputErrors) else (e,))
+        return flat[0] if len(flat) == 1 else cls(flat)
+
+    def lines(self) -> list[str]:
+        n = len(self.errors)
+        out = [e.one_line() for e in self.errors[: self.MAX_SHOWN]]
+        where = f"{self.file}: " if self.file is not None else ""
+        shown = f" (first {self.MAX_SHOWN} shown)" if n > self.MAX_SHOWN else ""
+        out.append(f"{where}{n} errors{shown}")
+        return out
+
+
+def sorted_errors(errors: Sequence[InputError]) -> list[InputError]:
+    """``errors`` flattened and in file order (line, then key)."""
+    flat: list[InputError] = []
+    for e in errors:
+        flat.extend(e.errors if isinstance(e, InputErrors) else (e,))
+    return sorted(flat, key=lambda e: (e.line or 0, e.key or ""))
+
+
+def raise_all(errors: Sequence[InputError]) -> None:
+    """Raise the collected ``errors`` in file order (one, or all together); none: do nothing."""
+    if errors:
+        raise InputErrors.of(sorted_errors(errors))
 
 
 class RuntimeFault(IabError):

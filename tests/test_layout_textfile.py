@@ -15,7 +15,7 @@ def test_text_bom_and_errors(tmp_path):
     assert exc.value.one_line() == f"{tmp_path / 'missing.csv'}: file not found"
     with pytest.raises(InputError) as exc:
         read_text_file(tmp_path, "a CSV")
-    assert exc.value.one_line() == f"{tmp_path}: is a directory (expected a CSV)"
+    assert exc.value.one_line() == f"{tmp_path}: is a folder, not a regular file (expected a CSV)"
     f.write_bytes(b"ok\nok\n\xff\xfe\n")
     with pytest.raises(InputError) as exc:
         read_text_file(f, "a CSV")

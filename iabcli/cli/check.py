@@ -18,10 +18,11 @@ def check(
     layout: Path | None = typer.Option(None, "--layout", help="layout to check schedules against"),
     json_out: bool = typer.Option(False, "--json", help="machine-readable result on stdout"),
 ) -> None:
-    """Validate input files: schema, units, cross-references and geometry.
+    """Validate input files exactly as the commands that read them would.
 
-    Every problem is one line FILE:LINE: key: message on stderr; the exit code is 2 if any file
-    is invalid.
+    Layouts, candidate sets, trajectories, schedules, bench and tensile CSVs (recognised from
+    their content). Every problem is one line FILE:LINE: key: message on stderr; the exit code
+    is 2 if any file is invalid.
     """
     from ..layout.files import check_file
 
@@ -31,10 +32,13 @@ def check(
             res = check_file(path, layout_path=layout)
         except InputError as exc:
             failed = True
-            typer.echo(exc.one_line(), err=True)
-            results.append({"file": str(path), "ok": False, "error": exc.one_line()})
+            lines = exc.lines()
+            typer.echo("\n".join(lines), err=True)
+            results.append(
+                {"file": str(path), "ok": False, "error": exc.one_line(), "errors": lines}
+            )
             continue
-        results.append({"file": str(path), "ok": True, "kind": res.kind, "summary": res.summary})
+        results.append(res.as_record())
         if not json_out:
             typer.echo(f"{path}: ok ({res.summary})")
     if json_out:

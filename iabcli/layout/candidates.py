@@ -22,8 +22,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from ..errors import InputError
-from .loader import file_sha256
+from ..errors import InputError, raise_all, sorted_errors
 from .schema import (
     NAME_PATTERN,
     CorrectionBox,
@@ -34,8 +33,9 @@ from .schema import (
     _quantity,
     _Strict,
 )
+from .textfile import InputKind
 from .validation import validate_model
-from .yamlsource import SourceMap, load_yaml
+from .yamlsource import SourceMap
 
 REGIONS = (
     "occiput",
@@ -154,94 +154,129 @@ def load_candidates(path: str | Path) -> LoadedCandidates:
         missing or asymmetric mirror partner, empty or inverted ranges, a count range larger than
         the number of sites, unknown IAB types or materials.
     """
-    from .loader import _check  # the shared head / material / pressure checks
+    from .loader import _check, read_yaml_input  # the shared head / material / pressure checks
 
     path = Path(path)
-    data, source = load_yaml(path)
+    data, source, sha256 = read_yaml_input(path, InputKind.CANDIDATES)
     cand = validate_model(Candidates, data, source)
     src = source
+    errs: list[InputError] = []
     ids: dict[str, int] = {}
     for i, site in enumerate(cand.sites):
         if site.id in ids:
-            raise src.error(
-                f"sites[{i}].id", f"duplicate site id {site.id!r} (first at sites[{ids[site.id]}])"
+            errs.append(
+                src.error(
+                    f"sites[{i}].id",
+                    f"duplicate site id {site.id!r} (first at sites[{ids[site.id]}])",
+                )
             )
-        ids[site.id] = i
+        ids.setdefault(site.id, i)
         if site.region not in REGIONS:
-            raise src.error(
-                f"sites[{i}].region",
-                f"unknown region {site.region!r} (expected one of: {', '.join(REGIONS)})",
+            errs.append(
+                src.error(
+                    f"sites[{i}].region",
+                    f"unknown region {site.region!r} (expected one of: {', '.join(REGIONS)})",
+                )
             )
         for t in site.types or []:
             if t not in cand.iab_types:
-                raise src.error(
-                    f"sites[{i}].types",
-                    f"unknown IAB type {t!r} (expected one of: {', '.join(cand.iab_types)})",
+                errs.append(
+                    src.error(
+                        f"sites[{i}].types",
+                        f"unknown IAB type {t!r} (expected one of: {', '.join(cand.iab_types)})",
+                    )
                 )
         if site.types is not None and not site.types:
-            raise src.error(
-                f"sites[{i}].types", "empty list of allowed types (expected at least one)"
+            errs.append(
+                src.error(
+                    f"sites[{i}].types", "empty list of allowed types (expected at least one)"
+                )
             )
     for i, site in enumerate(cand.sites):
         if site.mirror is None:
             if abs(site.mount_m[0]) > 1e-6 or abs(site.axis[0]) > 1e-6:
-                raise src.error(
-                    f"sites[{i}].mirror",
-                    f"site {site.id!r} is off the mid-sagittal plane "
-                    f"(x = {site.mount_m[0]:g} m) but names no mirror partner",
+                errs.append(
+                    src.error(
+                        f"sites[{i}].mirror",
+                        f"site {site.id!r} is off the mid-sagittal plane "
+                        f"(x = {site.mount_m[0]:g} m) but names no mirror partner",
+                    )
                 )
             continue
         if site.mirror not in ids:
-            raise src.error(
-                f"sites[{i}].mirror",
-                f"mirror partner {site.mirror!r} is not a site (expected one of the site ids)",
+            errs.append(
+                src.error(
+                    f"sites[{i}].mirror",
+                    f"mirror partner {site.mirror!r} is not a site (expected one of the site ids)",
+                )
             )
+            continue
         partner = cand.sites[ids[site.mirror]]
         if partner.mirror != site.id:
-            raise src.error(
-                f"sites[{i}].mirror",
-                f"mirror partner {site.mirror!r} does not name "
-                f"{site.id!r} back (got {partner.mirror!r})",
+            errs.append(
+                src.error(
+                    f"sites[{i}].mirror",
+                    f"mirror partner {site.mirror!r} does not name "
+                    f"{site.id!r} back (got {partner.mirror!r})",
+                )
             )
+            continue
         flip = np.array([-1.0, 1.0, 1.0])
         if not np.allclose(
             np.array(site.mount_m) * flip, partner.mount_m, atol=1e-4
         ) or not np.allclose(np.array(site.axis) * flip, partner.axis, atol=1e-3):
-            raise src.error(
-                f"sites[{i}].mirror",
-                f"site {site.id!r} and {site.mirror!r} are not mirror "
-                f"images (expected mount and axis equal with x negated, within 0.1 mm / 1e-3)",
+            errs.append(
+                src.error(
+                    f"sites[{i}].mirror",
+                    f"site {site.id!r} and {site.mirror!r} are not mirror "
+                    f"images (expected mount and axis equal with x negated, within 0.1 mm / 1e-3)",
+                )
             )
         if partner.region != site.region:
-            raise src.error(
-                f"sites[{i}].mirror",
-                f"mirror partner {site.mirror!r} is in region "
-                f"{partner.region!r}, not {site.region!r}",
+            errs.append(
+                src.error(
+                    f"sites[{i}].mirror",
+                    f"mirror partner {site.mirror!r} is in region "
+                    f"{partner.region!r}, not {site.region!r}",
+                )
             )
     if cand.count.min > cand.count.max:
-        raise src.error(
-            "count.min", f"empty count range (got min {cand.count.min} > max {cand.count.max})"
+        errs.append(
+            src.error(
+                "count.min", f"empty count range (got min {cand.count.min} > max {cand.count.max})"
+            )
         )
     if cand.count.max > len(cand.sites):
-        raise src.error(
-            "count.max",
-            f"count range larger than the sites (got max {cand.count.max}, "
-            f"expected at most {len(cand.sites)} sites)",
+        errs.append(
+            src.error(
+                "count.max",
+                f"count range larger than the sites (got max {cand.count.max}, "
+                f"expected at most {len(cand.sites)} sites)",
+            )
         )
     for key in ("radius", "thickness", "standoff"):
         rng = getattr(cand.sizes, key)
         if rng is not None and rng.lo_m > rng.hi_m:
-            raise src.error(
-                f"sizes.{key}.min", f"empty range (got min {rng.lo_m:g} m > max {rng.hi_m:g} m)"
+            errs.append(
+                src.error(
+                    f"sizes.{key}.min", f"empty range (got min {rng.lo_m:g} m > max {rng.hi_m:g} m)"
+                )
             )
     if cand.sizes.thickness.hi_m >= cand.sizes.radius.lo_m:
-        raise src.error(
-            "sizes.thickness.max",
-            "thickness range reaches the radius range (expected thickness < radius)",
+        errs.append(
+            src.error(
+                "sizes.thickness.max",
+                "thickness range reaches the radius range (expected thickness < radius)",
+            )
         )
-    mesh_path = _check(cand, src, path)
+    try:
+        mesh_path = _check(cand, src, path)
+    except InputError as exc:
+        errs.append(exc)
+        mesh_path = None
+    raise_all(sorted_errors(errs))
     return LoadedCandidates(
-        candidates=cand, path=path, sha256=file_sha256(path), source=source, mesh_path=mesh_path
+        candidates=cand, path=path, sha256=sha256, source=source, mesh_path=mesh_path
     )
 
 

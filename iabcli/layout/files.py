@@ -1,4 +1,11 @@
-"""Which kind of input file a path is, and the one-call validation behind ``iab check``."""
+"""Which kind of input file a path is, and the one-call validation behind ``iab check``.
+
+``check_file`` runs the same loaders the commands run, so ``iab check`` accepts exactly what the
+commands accept: a layout is loaded and built into a mechanism as ``iab analyze`` builds it, a
+candidate set as ``iab synth`` reads it, a schedule read against its layout as ``iab
+run-schedule`` reads it, a trajectory as ``iab schedule`` reads it, bench and tensile CSVs as
+``iab calibrate`` reads them.
+"""
 
 from __future__ import annotations
 
@@ -6,8 +13,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputError
+from .kinds import sniff_csv, sniff_yaml
+from .textfile import InputKind, read_input_text
 
-KINDS = ("layout", "candidates", "trajectory", "schedule")
+__all__ = ["KINDS", "CheckResult", "check_file", "detect_kind"]
+
+KINDS = tuple(
+    k
+    for k in InputKind
+    if k not in (InputKind.MATERIALS, InputKind.MESH, InputKind.TEXT)
+)
 
 
 @dataclass(frozen=True)
@@ -15,78 +30,101 @@ class CheckResult:
     """What ``iab check`` learned about one valid file."""
 
     path: Path
-    kind: str
+    kind: InputKind
     summary: str
 
+    def as_record(self) -> dict[str, object]:
+        return {"file": str(self.path), "ok": True, "kind": str(self.kind), "summary": self.summary}
 
-def detect_kind(path: Path) -> str:
-    """Guess a file's kind from its extension and first line/keys."""
+
+def detect_kind(path: Path) -> InputKind:
+    """A file's kind from its extension and its top-level keys (YAML) or header (CSV)."""
     suffix = path.suffix.lower()
     if suffix in (".yaml", ".yml"):
         from .yamlsource import load_yaml
 
-        data, _ = load_yaml(path)
-        if "sites" in data:
-            return "candidates"
-        return "layout"
-    if suffix == ".csv":
-        try:
-            with path.open("r", encoding="utf-8", errors="replace") as fh:
-                first = fh.readline()
-        except FileNotFoundError:
-            raise InputError("file not found", file=str(path)) from None
-        except OSError as exc:
-            raise InputError(f"cannot read file ({exc.strerror})", file=str(path)) from None
-        return "schedule" if first.lstrip().startswith("# layout:") else "trajectory"
-    if not path.exists():
-        raise InputError("file not found", file=str(path))
+        # sniff only; the real load below reads the file again as its kind
+        data, _ = load_yaml(path, kind=InputKind.MATERIALS)
+        return sniff_yaml(data) or InputKind.LAYOUT
+    if suffix in (".csv", ".txt", ".tsv"):
+        text = read_input_text(path, InputKind.SCHEDULE)
+        found = sniff_csv(text)
+        if found is None:
+            raise InputError(
+                "cannot tell what kind of CSV this is (expected a schedule starting "
+                "'# layout: NAME sha256:HASH', a trajectory with header t_s,x_mm,..., a bench "
+                "CSV with pressure_kpa, or a tensile CSV with stretch,nominal_stress_kpa)",
+                file=str(path),
+                line=1,
+            )
+        return found
+    read_input_text(path, InputKind.TEXT)  # a missing file or a FIFO says so first
     raise InputError(
         f"unknown file type {suffix or '(none)'!r} (expected .yaml/.yml for layouts and "
-        f"candidates, .csv for trajectories and schedules)",
+        f"candidates, .csv for trajectories, schedules, bench and tensile data)",
         file=str(path),
     )
 
 
+def _check_layout(path: Path) -> str:
+    from .loader import load_layout
+    from .model import build_mechanism
+
+    loaded = load_layout(path)
+    mech = build_mechanism(loaded)
+    L = loaded.layout
+    return (
+        f"layout {L.name!r}: {len(L.iabs)} IABs on a {L.head.shape} head, "
+        f"standoffs {1000 * mech.standoff_m.min():.1f}-{1000 * mech.standoff_m.max():.1f} mm"
+    )
+
+
+def _check_bench(path: Path) -> str:
+    try:
+        from .bench_csv import read_bench_csv  # type: ignore[import-not-found,unused-ignore]
+    except ImportError:  # before the bench reader moved into layout/
+        from ..cli.calibrate import read_bench_csv
+    data = read_bench_csv(path)
+    n = len(getattr(data, "pressure_pa", ()))
+    return f"bench CSV: {n} rows"
+
+
 def check_file(
-    path: str | Path, *, kind: str | None = None, layout_path: str | Path | None = None
+    path: str | Path, *, kind: InputKind | None = None, layout_path: str | Path | None = None
 ) -> CheckResult:
-    """Validate one input file completely (schema, cross-references, geometry).
+    """Validate one input file completely, through the loaders the commands use.
 
     Raises
     ------
     InputError
-        The first problem, as ``FILE:LINE: key: message``.
+        Every problem found, as ``FILE:LINE: key: message`` lines.
     """
     path = Path(path)
     kind = kind or detect_kind(path)
-    if kind == "layout":
-        from .loader import load_layout
-        from .model import build_contacts
-
-        loaded = load_layout(path)
-        contacts = build_contacts(loaded)
-        L = loaded.layout
-        return CheckResult(
-            path,
-            kind,
-            f"layout {L.name!r}: {len(L.iabs)} IABs on a {L.head.shape} head, "
-            f"standoffs {1000 * contacts.standoff_m.min():.1f}-"
-            f"{1000 * contacts.standoff_m.max():.1f} mm",
-        )
-    if kind == "candidates":
+    if kind == InputKind.LAYOUT:
+        return CheckResult(path, kind, _check_layout(path))
+    if kind == InputKind.CANDIDATES:
         from .candidates import load_candidates
 
-        loaded = load_candidates(path)
-        return CheckResult(path, kind, loaded.summary())
-    if kind == "trajectory":
+        return CheckResult(path, kind, load_candidates(path).summary())
+    if kind == InputKind.TRAJECTORY:
         from .trajectory import load_trajectory
 
         traj = load_trajectory(path)
         return CheckResult(
             path, kind, f"trajectory: {len(traj.t_s)} poses over {traj.t_s[-1] - traj.t_s[0]:g} s"
         )
-    if kind == "schedule":
+    if kind == InputKind.SCHEDULE:
         from .schedule import check_schedule_file
 
         return CheckResult(path, kind, check_schedule_file(path, layout_path))
-    raise InputError(f"unknown kind {kind!r} (expected one of: {', '.join(KINDS)})", key="--kind")
+    if kind == InputKind.TENSILE_CSV:
+        from .tensile import read_tensile_csv
+
+        curve = read_tensile_csv(path)
+        return CheckResult(path, kind, f"tensile curve: {len(curve.stretch)} points")
+    if kind == InputKind.BENCH_CSV:
+        return CheckResult(path, kind, _check_bench(path))
+    raise InputError(
+        f"unknown kind {kind!r} (expected one of: {', '.join(map(str, KINDS))})", key="--kind"
+    )

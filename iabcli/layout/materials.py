@@ -30,12 +30,13 @@ LIBRARY_FILE = "materials.yaml"
 @lru_cache(maxsize=1)
 def _library():
     from .schema import Material
+    from .textfile import InputKind
     from .validation import validate_model
     from .yamlsource import load_yaml
 
     path = resources.files("iabcli.data").joinpath(LIBRARY_FILE)
     text = path.read_text(encoding="utf-8")
-    data, source = load_yaml(str(path), text=text)
+    data, source = load_yaml(str(path), text=text, kind=InputKind.MATERIALS)
     if not isinstance(data, dict):
         raise InputError("the material library must be a mapping of names", file=str(path))
     out = {}

@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import difflib
 import typing
-from typing import Any
+from typing import Any, TypeVar
 
 from pydantic import BaseModel, ValidationError
 
-from ..errors import InputError
+from ..errors import InputError, InputErrors
 from .yamlsource import SourceMap, key_path
+
+__all__ = ["validate_model", "validation_errors"]
+
+M = TypeVar("M", bound=BaseModel)
 
 
 def _unwrap(annotation):
@@ -100,20 +105,77 @@ def _message(err: dict, root: type[BaseModel]) -> str:
     return f"{err['msg']} (got {_short(got)})"
 
 
-def validate_model(model: type[BaseModel], data: dict, source: SourceMap):
-    """Validate ``data`` against ``model``; the first error (by line) becomes an InputError."""
+def _locate(errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    out = []
+    for err in errors:
+        # union branches add tags such as 'function-before[...]' to the location
+        loc = tuple(p for p in err["loc"] if isinstance(p, int) or "[" not in str(p))
+        out.append({**err, "loc": loc})
+    return out
+
+
+def _typo_messages(errors: list[dict[str, Any]], root: type[BaseModel]) -> dict[int, str | None]:
+    """Messages for unknown keys that look like typos, by error index (``None``: drop the error).
+
+    An unknown key close to a missing required key beside it is named as its likely misspelling
+    and the missing-key error is dropped; otherwise an unknown key close to an allowed key gets a
+    suggestion.
+    """
+    missing: dict[tuple[Any, ...], dict[str, int]] = {}
+    for i, err in enumerate(errors):
+        if err["type"] == "missing" and err["loc"]:
+            missing.setdefault(err["loc"][:-1], {})[str(err["loc"][-1])] = i
+    out: dict[int, str | None] = {}
+    for i, err in enumerate(errors):
+        if err["type"] != "extra_forbidden" or not err["loc"]:
+            continue
+        parent, key = err["loc"][:-1], str(err["loc"][-1])
+        candidates = missing.get(parent, {})
+        close = difflib.get_close_matches(key, list(candidates), n=1, cutoff=0.6)
+        if close:
+            out[i] = f"unknown key; did you mean {close[0]}?"
+            out[candidates.pop(close[0])] = None
+            continue
+        model = _model_at(root, parent)
+        allowed = _allowed_keys(model) if model else []
+        close = difflib.get_close_matches(key, allowed, n=1, cutoff=0.75)
+        if close:
+            out[i] = (
+                f"unknown key; did you mean {close[0]}? (expected one of: {', '.join(allowed)})"
+            )
+    return out
+
+
+def validation_errors(
+    exc: ValidationError, model: type[BaseModel], source: SourceMap
+) -> list[InputError]:
+    """Every problem pydantic found, as located one-line errors in file order."""
+    errors = _locate(exc.errors(include_url=False))
+    typos = _typo_messages(errors, model)
+    located: dict[tuple[int, str, str], InputError] = {}
+    for i, err in enumerate(errors):
+        if i in typos and typos[i] is None:
+            continue
+        message = typos.get(i) or _message(err, model)
+        path = key_path(err["loc"])
+        line = source.line_of(path)
+        located.setdefault(
+            (line or 0, path, message),
+            InputError(message, file=source.file, line=line or None, key=path or None),
+        )
+    return [located[k] for k in sorted(located)]
+
+
+def validate_model(model: type[M], data: dict[str, Any], source: SourceMap) -> M:
+    """Validate ``data`` against ``model``.
+
+    Raises
+    ------
+    InputError
+        Every problem, in file order (an :class:`~iabcli.errors.InputErrors` when there are
+        several), each as ``FILE:LINE: key.path: message``.
+    """
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        errors = exc.errors(include_url=False)
-        located = []
-        for err in errors:
-            # union branches add tags such as 'function-before[...]' to the location
-            loc = tuple(p for p in err["loc"] if isinstance(p, int) or "[" not in str(p))
-            err = {**err, "loc": loc}
-            path = key_path(loc)
-            located.append((source.line_of(path) or 0, path, err))
-        line, path, err = min(located, key=lambda t: (t[0], t[1]))
-        raise InputError(
-            _message(err, model), file=source.file, line=line or None, key=path or None
-        ) from None
+        raise InputErrors.of(validation_errors(exc, model, source)) from None
