@@ -108,12 +108,15 @@ def test_bad_candidates(tmp_path, case):
     result = runner.invoke(app, ["check", str(path)])
     assert result.exit_code == 2, result.output
     line = _line(text, marker, nth)
-    assert result.stderr.startswith(f"{path}:{line}: ")
+    lines = result.stderr.splitlines()
+    if len(lines) > 1:  # every problem listed, then a count line
+        assert lines[-1] == f"{path}: {len(lines) - 1} errors"
+    first = lines[0]
+    assert first.startswith(f"{path}:{line}: ")
     if key:
-        assert result.stderr.startswith(f"{path}:{line}: {key}: ")
+        assert first.startswith(f"{path}:{line}: {key}: ")
     if message:
-        assert result.stderr.endswith(message + "\n")
-    assert result.stderr.count("\n") == 1
+        assert first.endswith(message)
 
 
 def test_mirror_not_reciprocal(tmp_path):

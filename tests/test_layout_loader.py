@@ -394,8 +394,9 @@ def test_mutations_never_traceback(tmp_path, text):
         result.exception
     )
     if result.exit_code == 2:
-        assert result.stderr.count("\n") == 1
-        assert result.stderr.startswith(f"{path}")
+        lines = result.stderr.splitlines()
+        assert all(line.startswith(f"{path}") for line in lines)
+        assert len(lines) == 1 or lines[-1] == f"{path}: {len(lines) - 1} errors"
 
 
 def test_load_layout_raises_input_error(tmp_path):

@@ -49,6 +49,8 @@ def detect_kind(path: Path) -> InputKind:
     if suffix in (".csv", ".txt", ".tsv"):
         text = read_input_text(path, InputKind.SCHEDULE)
         found = sniff_csv(text)
+        if found is None and (not text.strip() or text.lstrip().lower().startswith("t")):
+            found = InputKind.TRAJECTORY  # its reader names what the header lacks
         if found is None:
             raise InputError(
                 "cannot tell what kind of CSV this is (expected a schedule starting "

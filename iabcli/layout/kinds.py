@@ -56,8 +56,8 @@ def sniff_csv(text: str) -> InputKind | None:
         return InputKind.BENCH_CSV
     if cols[0] in _TENSILE_MARKERS or any(c.endswith(("_stress_kpa", "_stress_mpa")) for c in cols):
         return InputKind.TENSILE_CSV
-    axes = {c.rpartition("_")[0] for c in cols}
-    if cols[0] in ("t_s", "t_ms") and len(cols) > 1 and axes <= _TRAJECTORY_AXES:
+    axes = {c.rpartition("_")[0] for c in cols[1:]}
+    if cols[0] in ("t_s", "t_ms") and axes & (_TRAJECTORY_AXES - {"t"}):
         return InputKind.TRAJECTORY
     if cols[0] == "t_s":
         return InputKind.SCHEDULE  # IAB-id columns; its '# layout:' line is missing
