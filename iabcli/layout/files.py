@@ -19,9 +19,7 @@ from .textfile import InputKind, read_input_text
 __all__ = ["KINDS", "CheckResult", "check_file", "detect_kind"]
 
 KINDS = tuple(
-    k
-    for k in InputKind
-    if k not in (InputKind.MATERIALS, InputKind.MESH, InputKind.TEXT)
+    k for k in InputKind if k not in (InputKind.MATERIALS, InputKind.MESH, InputKind.TEXT)
 )
 
 

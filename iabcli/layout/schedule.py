@@ -1,4 +1,4 @@
-"""Schedule CSV files: the gauge pressure of every IAB over time (DESIGN.md, "Files").
+"""Schedule CSV files: the gauge pressure of every IAB over time.
 
 ::
 
@@ -16,6 +16,10 @@ may touch a rig: the hash, the columns, strictly increasing finite times, finite
 the layout's ``pressure.min``/``pressure.max``, and every ramp between consecutive rows within
 ``pressure.max_rate``. The first violation is one :class:`~iabcli.errors.InputError` naming the
 file, line, column and row.
+
+Times are read as decimals and held in integer microseconds (``Schedule.t_us``), so that "rows at
+least 1 ms apart" and "time increases" are exact comparisons: a row written as ``128.004`` after
+``128.003`` is 1000 us later, not 0.99999999998 ms. Times finer than 1 us are rounded to it.
 """
 
 from __future__ import annotations
@@ -23,20 +27,24 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
 from ..fileio import atomic_write_text
-from .textfile import read_text_file
+from .kinds import expect_kind, sniff_csv
+from .textfile import InputKind, read_input_text
+from .units import parse_time_us
 
 HEADER_RE = re.compile(r"#\s*layout:\s*(?P<name>\S+)\s+sha256:(?P<hash>[0-9a-fA-F]{64})\s*")
 ID_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
 # Relative slack on the rate and limit checks, so that a schedule written at exactly the limit
 # (then printed in decimal and read back) is not refused for a rounding error.
 REL_SLACK = 1e-9
+#: Closest two rows may be: the runner cannot pace frames faster than 1 kHz.
+MIN_ROW_INTERVAL_US = 1000
 
 
 @dataclass(frozen=True)
@@ -52,6 +60,7 @@ class Schedule:
     pressures_pa : (n, k) gauge pressures, Pa
     lines : (n,) 1-based file line of each row (for error messages)
     path : the file it came from, if any
+    t_us : (n,) the same times in integer microseconds, int64 (exact, for interval checks)
     """
 
     layout_name: str
@@ -61,6 +70,7 @@ class Schedule:
     pressures_pa: np.ndarray
     lines: tuple[int, ...]
     path: Path | None = None
+    t_us: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def duration_s(self) -> float:
@@ -95,7 +105,7 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
     """
     path = Path(path)
     file = str(path)
-    text = read_text_file(path, "a schedule CSV")
+    text = read_input_text(path, InputKind.SCHEDULE)
     lines = text.splitlines()
     if not lines:
         raise InputError(
@@ -106,6 +116,7 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
         )
     m = HEADER_RE.fullmatch(lines[0].strip())
     if not m:
+        expect_kind(sniff_csv(text), InputKind.SCHEDULE, file)
         raise InputError(
             f"first line must be '# layout: NAME sha256:HASH' (got {lines[0][:60]!r})",
             file=file,
@@ -196,6 +207,7 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
         p_min, p_max, rate = 0.0, math.inf, math.inf
     n_cols = len(ids) + 1
     times: list[float] = []
+    times_us: list[int] = []
     rows: list[list[float]] = []
     row_lines: list[int] = []
     for i in range(idx + 1, len(lines)):
@@ -213,6 +225,7 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
                 line=lineno,
                 key=key,
             )
+        t_us = _time_us(fields[0], r, file, lineno)
         values = []
         for col, f in zip(cols, fields, strict=False):
             try:
@@ -230,12 +243,20 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
                     f"row {r}: not finite (got {f!r})", file=file, line=lineno, key=col
                 )
             values.append(v)
-        t = values[0]
+        t = t_us / 1e6
         p = [1000.0 * v for v in values[1:]]
-        if times and not t > times[-1]:
+        if times_us and not t_us > times_us[-1]:
             raise InputError(
-                f"row {r}: time does not increase (got t_s={t:g} after t_s={times[-1]:g} on "
-                f"line {row_lines[-1]}, expected > {times[-1]:g})",
+                f"row {r}: time does not increase (got t_s={fields[0]} after t_s="
+                f"{times[-1]:g} on line {row_lines[-1]}, expected > {times[-1]:g})",
+                file=file,
+                line=lineno,
+                key="t_s",
+            )
+        if times_us and t_us - times_us[-1] < MIN_ROW_INTERVAL_US:
+            raise InputError(
+                f"row {r}: rows {(t_us - times_us[-1]) / 1000:g} ms apart (expected >= "
+                f"{MIN_ROW_INTERVAL_US / 1000:g} ms: the runner cannot pace faster)",
                 file=file,
                 line=lineno,
                 key="t_s",
@@ -259,7 +280,7 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
                     key=col,
                 )
         if rows and math.isfinite(rate):
-            dt = t - times[-1]
+            dt = (t_us - times_us[-1]) / 1e6
             for col, v, v0 in zip(ids, p, rows[-1], strict=False):
                 r_pa_s = abs(v - v0) / dt
                 if r_pa_s > rate * (1 + 1e-6):
@@ -271,6 +292,7 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
                         key=col,
                     )
         times.append(t)
+        times_us.append(t_us)
         rows.append(p)
         row_lines.append(lineno)
     if not rows:
@@ -283,7 +305,16 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
         np.array(rows, dtype=float).reshape(len(rows), len(ids)),
         tuple(row_lines),
         path,
+        np.array(times_us, dtype=np.int64),
     )
+
+
+def _time_us(text: str, row: int, file: str, line: int) -> int:
+    """A schedule time in integer microseconds, from its decimal text (exact, not via float)."""
+    try:
+        return parse_time_us(text)
+    except InputError as exc:
+        raise InputError(f"row {row}: {exc.message}", file=file, line=line, key="t_s") from None
 
 
 def check_schedule_file(path: str | Path, layout_path: str | Path | None = None) -> str:

@@ -6,7 +6,9 @@ YAML values and command-line options may carry units as strings (``"2.75 cm"``, 
 
 from __future__ import annotations
 
+import decimal
 import math
+import re
 from functools import lru_cache
 
 import pint
@@ -29,6 +31,17 @@ KINDS: dict[str, tuple[str, str]] = {
     "inertia": ("kg*m**2", "a moment of inertia"),
     "dimensionless": ("", "a number"),
 }
+
+
+# A number, then a product of unit names with small integer powers ("2.75 cm", "10 psi/s",
+# "1070 kg/m**3", "3 deg"). Anything else is refused before pint sees it: pint evaluates
+# arithmetic, and '9**9**9 m' would never finish.
+_UNIT_NAME = r"[A-Za-z_\u00b0\u00b5\u03bc\u2126%][A-Za-z0-9_\u00b0\u00b5\u03bc\u2126%]{0,23}"
+_UNIT_POWER = r"(?:\s*(?:\*\*|\^)\s*-?[1-4])?"
+_QUANTITY_RE = re.compile(
+    r"(?P<number>[+-]?(?:\d{1,30}(?:\.\d{0,30})?|\.\d{1,30})(?:[eE][+-]?\d{1,3})?)\s*"
+    rf"(?P<unit>{_UNIT_NAME}{_UNIT_POWER}(?:\s*[*/ ]\s*{_UNIT_NAME}{_UNIT_POWER}){{0,4}})"
+)
 
 
 @lru_cache(maxsize=1)
@@ -81,20 +94,66 @@ def _parse_text(value: str, si: str, human: str) -> float:
         return float(text)
     except ValueError:
         pass
-    try:
-        q = registry().Quantity(text)
-    except Exception:
+    m = _QUANTITY_RE.fullmatch(text)
+    if m is None:
         raise InputError(
             f"cannot read {value!r} as {human} (expected a number in {si or 'SI'} "
-            f"or a value with units)"
+            f"or a number and a unit, such as '2.75 cm')"
+        )
+    number = float(m["number"])
+    try:
+        # pint evaluates unit expressions; only a plain unit product reaches it (see _QUANTITY_RE)
+        q = registry().Quantity(number, m["unit"])
+    except Exception:  # noqa: BLE001 - pint raises many unrelated types for an unknown unit
+        raise InputError(
+            f"cannot read {value!r} as {human} (unknown unit {m['unit']!r}; expected units "
+            f"convertible to {si or 'a plain number'})"
         ) from None
-    if not isinstance(q, pint.Quantity):
-        return float(q)
     try:
         return float(q.to(si or "dimensionless").magnitude)
     except pint.DimensionalityError:
         raise InputError(
             f"{value!r} is not {human} (expected units convertible to {si or 'a plain number'})"
         ) from None
-    except Exception:
+    except Exception:  # noqa: BLE001 - as above: pint's conversion errors share no base
         raise InputError(f"cannot read {value!r} as {human}") from None
+
+
+#: Largest |time| a schedule or trajectory row may carry (about 11.5 days), in microseconds.
+MAX_TIME_US = 10**12
+
+
+def parse_time_us(text: str, unit_us: int = 1_000_000) -> int:
+    """A time written in decimal (``"128.004"``) as integer microseconds, exactly.
+
+    Parameters
+    ----------
+    text
+        The decimal text of the time.
+    unit_us
+        Microseconds per unit of ``text`` (1,000,000 for seconds, 1000 for milliseconds).
+
+    Returns
+    -------
+    int
+        The time in microseconds, rounded half-even to 1 us.
+
+    Raises
+    ------
+    InputError
+        Not a number, not finite, or beyond +-:data:`MAX_TIME_US` (no location; callers add it).
+    """
+    try:
+        d = decimal.Decimal(text.strip())
+    except decimal.InvalidOperation:
+        raise InputError(f"not a number (got {text!r}, expected a time)") from None
+    if not d.is_finite():
+        raise InputError(f"not finite (got {text!r})")
+    limit_s = MAX_TIME_US // 10**6
+    # look at the exponent first: 1e999999999 must not become a huge integer
+    if d.adjusted() > 15:
+        raise InputError(f"time out of range (got {text!r}, expected |t| <= {limit_s:,} s)")
+    us = int((d * unit_us).to_integral_value(rounding=decimal.ROUND_HALF_EVEN))
+    if abs(us) > MAX_TIME_US:
+        raise InputError(f"time out of range (got {text!r}, expected |t| <= {limit_s:,} s)")
+    return us
