@@ -98,7 +98,7 @@ def _parse_text(value: str, si: str, human: str) -> float:
     if m is None:
         raise InputError(
             f"cannot read {value!r} as {human} (expected a number in {si or 'SI'} "
-            f"or a number and a unit, such as '2.75 cm')"
+            f"or a value with units)"
         )
     number = float(m["number"])
     try:
