@@ -29,7 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .textfile import read_text_file
+from .kinds import expect_kind, sniff_csv
+from .textfile import InputKind, read_input_text
 
 __all__ = [
     "SRMD_STRAIN_COLUMN",
@@ -125,7 +126,8 @@ def read_tensile_csv(path) -> TensileCurve:
         unknown or missing column, a cell that is not a finite number, a stretch <= 0, no data).
     """
     file = str(path)
-    text = read_text_file(path, "a tensile CSV")
+    text = read_input_text(path, InputKind.TENSILE_CSV)
+    expect_kind(sniff_csv(text), InputKind.TENSILE_CSV, file)
     lines = text.splitlines()
     first = next(
         (

@@ -1,8 +1,13 @@
-"""Trajectory CSV files: the desired head-pose correction over time (DESIGN.md, "Files").
+"""Trajectory CSV files: the desired head-pose correction over time.
 
 ``t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg`` — a translation and a rotation vector of the head from
 its nominal pose. Each header names its unit: time in ``s`` or ``ms``, translations in ``m``,
 ``cm`` or ``mm``, rotations in ``rad`` or ``deg``. Lines starting with ``#`` are comments.
+
+Times are compared in integer microseconds (as schedules are). A correction is small: a
+translation beyond :data:`MAX_TRANSLATION_M` or a rotation beyond :data:`MAX_ROTATION_RAD` is bad
+input (most often millimetres written under an ``_m`` header), refused with the row's line rather
+than handed to the schedule solver.
 """
 
 from __future__ import annotations
@@ -16,7 +21,9 @@ import numpy as np
 
 from ..errors import InputError
 from ..fileio import atomic_write_text
-from .textfile import read_text_file
+from .kinds import expect_kind, sniff_csv
+from .textfile import InputKind, read_input_text
+from .units import parse_time_us
 
 AXES = ("t", "x", "y", "z", "rx", "ry", "rz")
 _UNITS = {
@@ -27,6 +34,11 @@ _UNITS = {
 _UNITS["y"] = _UNITS["z"] = _UNITS["x"]
 _UNITS["ry"] = _UNITS["rz"] = _UNITS["rx"]
 CANONICAL_HEADER = "t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg,rz_deg"
+#: Largest head translation a trajectory may ask for on any axis (a head correction is mm-sized).
+MAX_TRANSLATION_M = 0.1
+#: Largest rotation-vector component a trajectory may ask for.
+MAX_ROTATION_RAD = math.radians(90.0)
+_UNIT_US = {"s": 1_000_000, "ms": 1000}
 
 
 @dataclass(frozen=True)
@@ -90,10 +102,12 @@ def load_trajectory(path: str | Path) -> Trajectory:
     """
     path = Path(path)
     file = str(path)
-    text = read_text_file(path, "a trajectory CSV")
+    text = read_input_text(path, InputKind.TRAJECTORY)
+    expect_kind(sniff_csv(text), InputKind.TRAJECTORY, file)
     header = None
     rows: list[list[float]] = []
     lines: list[int] = []
+    times_us: list[int] = []
     for lineno, fields in _rows(text):
         if header is None:
             header = _parse_header(fields, file, lineno)
@@ -106,8 +120,14 @@ def load_trajectory(path: str | Path) -> Trajectory:
                 line=lineno,
                 key="row",
             )
-        values = []
-        for (col, factor), axis in zip(header, AXES, strict=False):
+        t_col = header[0][0]
+        t_unit = names[t_col].rpartition("_")[2]
+        try:
+            t_us = parse_time_us(fields[t_col], _UNIT_US[t_unit])
+        except InputError as exc:
+            raise exc.located(file=file, line=lineno, key=names[t_col]) from None
+        values = [t_us / 1e6]
+        for (col, factor), axis in zip(header[1:], AXES[1:], strict=True):
             raw = fields[col].strip()
             try:
                 v = float(raw)
@@ -119,15 +139,17 @@ def load_trajectory(path: str | Path) -> Trajectory:
                 raise InputError(
                     f"not finite (got {raw!r})", file=file, line=lineno, key=names[col]
                 )
+            _check_range(v * factor, axis, raw, file, lineno, names[col])
             values.append(v * factor)
-        if rows and values[0] <= rows[-1][0]:
+        if times_us and t_us <= times_us[-1]:
             raise InputError(
-                f"time not increasing (got {fields[header[0][0]].strip()} after "
+                f"time not increasing (got {fields[t_col].strip()} after "
                 f"{rows[-1][0] / header[0][1]:g})",
                 file=file,
                 line=lineno,
-                key=names[header[0][0]],
+                key=names[t_col],
             )
+        times_us.append(t_us)
         rows.append(values)
         lines.append(lineno)
     if header is None:
@@ -136,6 +158,27 @@ def load_trajectory(path: str | Path) -> Trajectory:
         raise InputError("no poses after the header (expected at least one row)", file=file)
     arr = np.array(rows, dtype=float)
     return Trajectory(t_s=arr[:, 0], pose=arr[:, 1:], path=path)
+
+
+def _check_range(value: float, axis: str, raw: str, file: str, line: int, key: str) -> None:
+    if axis in ("x", "y", "z") and abs(value) > MAX_TRANSLATION_M:
+        raise InputError(
+            f"translation out of range (got {raw} = {value:g} m, expected |{axis}| <= "
+            f"{1000 * MAX_TRANSLATION_M:g} mm"
+            + ("; millimetres need an _mm header)" if key.endswith("_m") else ")"),
+            file=file,
+            line=line,
+            key=key,
+        )
+    if axis in ("rx", "ry", "rz") and abs(value) > MAX_ROTATION_RAD:
+        raise InputError(
+            f"rotation out of range (got {raw} = {math.degrees(value):.4g} deg, expected "
+            f"|{axis}| <= {math.degrees(MAX_ROTATION_RAD):g} deg"
+            + ("; degrees need a _deg header)" if key.endswith("_rad") else ")"),
+            file=file,
+            line=line,
+            key=key,
+        )
 
 
 def _rows(text: str):
