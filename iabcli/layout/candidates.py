@@ -26,11 +26,12 @@ from ..errors import InputError, raise_all, sorted_errors
 from .schema import (
     NAME_PATTERN,
     CorrectionBox,
+    Count,
     Direction,
+    Length,
     MechanismSections,
     Point,
     _finite_number,
-    _quantity,
     _Strict,
 )
 from .textfile import InputKind
@@ -65,15 +66,15 @@ class Site(_Strict):
 
 
 class CountRange(_Strict):
-    min: int = Field(1, ge=1)
-    max: int = Field(ge=1)
+    min: Count = 1
+    max: Count
 
 
 class Range(_Strict):
     """A closed interval [lo, hi] of a length."""
 
-    lo_m: _quantity("length", positive=True) = Field(alias="min")
-    hi_m: _quantity("length", positive=True) = Field(alias="max")
+    lo_m: Length = Field(alias="min")
+    hi_m: Length = Field(alias="max")
 
 
 class Sizes(_Strict):
@@ -87,10 +88,10 @@ class Sizes(_Strict):
 
 
 class MinQuality(_Strict):
-    sigma_min_mm: _finite_number(nonnegative=True) = Field(
+    sigma_min_mm: _finite_number(nonnegative=True, upper=1e6) = Field(
         0.0, description="smallest translational singular value of M over the pressure ranges, mm"
     )
-    sigma_min_deg: _finite_number(nonnegative=True) = Field(
+    sigma_min_deg: _finite_number(nonnegative=True, upper=1e6) = Field(
         0.0, description="smallest rotational singular value of M over the pressure ranges, deg"
     )
 
@@ -119,7 +120,7 @@ class Candidates(MechanismSections):
     sizes: Sizes = Field(default_factory=Sizes)
     requirements: Requirements = Field(default_factory=Requirements)
     objective: Literal["sigma_min", "isotropy", "peak_pressure", "yoshikawa"] = "sigma_min"
-    keep: int = Field(5, ge=1, le=1000, description="how many ranked layouts to write")
+    keep: Count = Field(5, description="how many ranked layouts to write")
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,13 @@
-"""The layout file as a pydantic schema (DESIGN.md, "Files").
+"""The layout file as a pydantic schema.
 
 YAML keys are the user's names (``radius``, ``mount``); the validated model holds SI floats under
 names that carry their unit (``radius_m``, ``mount_m``). Quantities may be written with units
 (``"2.75 cm"``, ``"15 psi"``); bare numbers are SI. Unknown keys are refused everywhere.
+
+Every quantity has a physical range (the ``*_MAX`` constants below): finite, of the right sign,
+and no larger than a head manipulator can mean (a 100 kg head, a 1 m disc, a pressure the valve
+protocol can carry). ``iab check`` and every command validate through this one schema, so a value
+check accepts is one the numerics can use.
 
 Checks that need more than one field (duplicate ids, shared valves, references between sections,
 mesh files) live in :mod:`iabcli.layout.loader`, which knows the line of every key.
@@ -15,21 +20,75 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, WithJsonSchema
 
+from ..rig import protocol
 from .units import KINDS, parse_quantity
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$"
 
+# Physical ranges (SI). Generous for any real head manipulator; their job is to refuse values no
+# solver can use (1e308 kg, 1e12 psi) with a line naming the key, not a traceback later.
+LENGTH_MAX_M = 1.0  # any length or coordinate in the head frame
+MASS_MAX_KG = 100.0
+PRESSURE_MAX_PA = float(protocol.MAX_PRESSURE_PA)  # the widest pressure the valve protocol carries
+MODULUS_MAX_PA = 1e10  # material constants and ring stiffness
+PRESSURE_RATE_MAX_PA_S = 1e7
+TIME_CONSTANT_MAX_S = 10.0
+DENSITY_MAX_KG_M3 = 25_000.0
+INERTIA_MAX_KG_M2 = 100.0
+FRICTION_MAX = 10.0
+ANGLE_MAX_RAD = math.pi
+VALVE_MAX = protocol.MAX_CHANNELS - 1  # the highest channel protocol v1 addresses
 
-def _quantity(kind: str, *, positive: bool = False, nonnegative: bool = False):
+
+def _g(x: float) -> str:
+    return f"{x:g}"
+
+
+def _range_check(
+    out: float,
+    value: Any,
+    kind: str,
+    *,
+    positive: bool,
+    nonnegative: bool,
+    upper: float | None,
+    magnitude: float | None,
+) -> float:
+    si, human = KINDS[kind]
+    unit = f" {si}" if si else ""
+    if positive and not out > 0:
+        raise ValueError(f"must be positive (got {value!r}, expected {human} > 0)")
+    if nonnegative and out < 0:
+        raise ValueError(f"must not be negative (got {value!r}, expected {human} >= 0)")
+    if upper is not None and out > upper:
+        raise ValueError(f"out of range (got {value!r}, expected {human} <= {_g(upper)}{unit})")
+    if magnitude is not None and abs(out) > magnitude:
+        raise ValueError(
+            f"out of range (got {value!r}, expected {human} within +-{_g(magnitude)}{unit})"
+        )
+    return out
+
+
+def _quantity(
+    kind: str,
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+    upper: float | None = None,
+    magnitude: float | None = None,
+):
     si, human = KINDS[kind]
 
     def parse(value: Any) -> float:
-        out = parse_quantity(value, kind)
-        if positive and not out > 0:
-            raise ValueError(f"must be positive (got {value!r}, expected {human} > 0)")
-        if nonnegative and out < 0:
-            raise ValueError(f"must not be negative (got {value!r}, expected {human} >= 0)")
-        return out
+        return _range_check(
+            parse_quantity(value, kind),
+            value,
+            kind,
+            positive=positive,
+            nonnegative=nonnegative,
+            upper=upper,
+            magnitude=magnitude,
+        )
 
     schema = {
         "anyOf": [{"type": "number"}, {"type": "string"}],
@@ -38,18 +97,28 @@ def _quantity(kind: str, *, positive: bool = False, nonnegative: bool = False):
     return Annotated[float, BeforeValidator(parse), WithJsonSchema(schema)]
 
 
-def _parse_items(values, kind: str, label: str) -> list[float]:
+def _parse_items(values, kind: str, label: str, magnitude: float | None = None) -> list[float]:
     """Each value in SI; an error names the position (``component 1: ...``)."""
     out = []
     for i, v in enumerate(values):
         try:
-            out.append(parse_quantity(v, kind))
+            out.append(
+                _range_check(
+                    parse_quantity(v, kind),
+                    v,
+                    kind,
+                    positive=False,
+                    nonnegative=False,
+                    upper=None,
+                    magnitude=magnitude,
+                )
+            )
         except ValueError as exc:
             raise ValueError(f"{label} {i}: {exc}") from None
     return out
 
 
-def _vector(kind: str, *, unit_direction: bool = False):
+def _vector(kind: str, *, unit_direction: bool = False, magnitude: float | None = None):
     _si, human = KINDS[kind]
 
     def parse(value: Any) -> tuple[float, float, float]:
@@ -57,7 +126,7 @@ def _vector(kind: str, *, unit_direction: bool = False):
             raise ValueError(f"expected a list of 3 values, got {value!r}")
         if len(value) != 3:
             raise ValueError(f"expected 3 values, got {len(value)}")
-        out = _parse_items(value, kind, "component")
+        out = _parse_items(value, kind, "component", magnitude)
         if unit_direction:
             norm = math.sqrt(sum(c * c for c in out))
             if not norm > 1e-12:
@@ -79,15 +148,17 @@ def _vector(kind: str, *, unit_direction: bool = False):
     return Annotated[tuple[float, float, float], BeforeValidator(parse), WithJsonSchema(schema)]
 
 
-def _scalar_or_list(kind: str):
+def _scalar_or_list(kind: str, magnitude: float):
     _si, human = KINDS[kind]
 
     def parse(value: Any):
         if isinstance(value, (list, tuple)):
             if not value:
                 raise ValueError(f"expected {human} or a non-empty list of them, got []")
-            return _parse_items(value, kind, "item")
-        return parse_quantity(value, kind)
+            if len(value) > 16:
+                raise ValueError(f"too many items (got {len(value)}, expected at most 16)")
+            return _parse_items(value, kind, "item", magnitude)
+        return _parse_items([value], kind, "value", magnitude)[0]
 
     schema = {
         "anyOf": [{"type": "number"}, {"type": "string"}, {"type": "array"}],
@@ -96,23 +167,30 @@ def _scalar_or_list(kind: str):
     return Annotated[Any, BeforeValidator(parse), WithJsonSchema(schema)]
 
 
-def _finite_number(*, positive: bool = False, nonnegative: bool = False):
-    return _quantity("dimensionless", positive=positive, nonnegative=nonnegative)
+def _finite_number(
+    *, positive: bool = False, nonnegative: bool = False, upper: float | None = None
+):
+    return _quantity("dimensionless", positive=positive, nonnegative=nonnegative, upper=upper)
 
 
-Length = _quantity("length", positive=True)
-LengthAny = _quantity("length")
-Pressure = _quantity("pressure")
-PositivePressure = _quantity("pressure", positive=True)
-NonNegativePressure = _quantity("pressure", nonnegative=True)
-PressureRate = _quantity("pressure_rate", positive=True)
-Mass = _quantity("mass", positive=True)
-Time = _quantity("time", positive=True)
-Angle = _quantity("angle")
-NonNegativeAngle = _quantity("angle", nonnegative=True)
-Density = _quantity("density", positive=True)
-Point = _vector("length")
-Direction = _vector("dimensionless", unit_direction=True)
+Length = _quantity("length", positive=True, upper=LENGTH_MAX_M)
+NonNegativeLength = _quantity("length", nonnegative=True, upper=LENGTH_MAX_M)
+LengthAny = _quantity("length", magnitude=LENGTH_MAX_M)
+Pressure = _quantity("pressure", magnitude=MODULUS_MAX_PA)  # a material constant
+Modulus = _quantity("pressure", nonnegative=True, upper=MODULUS_MAX_PA)
+PositivePressure = _quantity("pressure", positive=True, upper=PRESSURE_MAX_PA)
+NonNegativePressure = _quantity("pressure", nonnegative=True, upper=PRESSURE_MAX_PA)
+PressureRate = _quantity("pressure_rate", positive=True, upper=PRESSURE_RATE_MAX_PA_S)
+Mass = _quantity("mass", positive=True, upper=MASS_MAX_KG)
+Time = _quantity("time", positive=True, upper=TIME_CONSTANT_MAX_S)
+Angle = _quantity("angle", magnitude=ANGLE_MAX_RAD)
+NonNegativeAngle = _quantity("angle", nonnegative=True, upper=ANGLE_MAX_RAD)
+Density = _quantity("density", positive=True, upper=DENSITY_MAX_KG_M3)
+InertiaEntry = _quantity("inertia", magnitude=INERTIA_MAX_KG_M2)
+Point = _vector("length", magnitude=LENGTH_MAX_M)
+Direction = _vector("dimensionless", unit_direction=True, magnitude=1e6)
+Valve = Annotated[int, Field(strict=True, ge=0, le=VALVE_MAX)]
+Count = Annotated[int, Field(strict=True, ge=1, le=1000)]
 
 
 class _Strict(BaseModel):
@@ -134,12 +212,16 @@ class Head(_Strict):
     mesh_path: str | None = Field(
         None, alias="mesh", description="mesh file (STL, OBJ, PLY), relative to the layout file"
     )
-    mesh_scale: _finite_number(positive=True) = Field(
+    mesh_scale: _finite_number(positive=True, upper=1000.0) = Field(
         1.0, description="factor from mesh units to metres (0.001 for a mesh in mm)"
     )
     mass_kg: Mass = Field(alias="mass")
     inertia_kg_m2: (
-        tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
+        tuple[
+            tuple[InertiaEntry, InertiaEntry, InertiaEntry],
+            tuple[InertiaEntry, InertiaEntry, InertiaEntry],
+            tuple[InertiaEntry, InertiaEntry, InertiaEntry],
+        ]
         | None
     ) = Field(
         None,
@@ -152,10 +234,10 @@ class Material(_Strict):
     """A hyperelastic material: model, constants (Pa), density and the constants' source."""
 
     model: Literal["neo-hookean", "mooney-rivlin", "yeoh", "ogden"]
-    mu: _scalar_or_list("pressure") | None = Field(
+    mu: _scalar_or_list("pressure", MODULUS_MAX_PA) | None = Field(
         None, description="neo-Hookean shear modulus; Ogden moduli mu_p (a list)"
     )
-    alpha: _scalar_or_list("dimensionless") | None = Field(
+    alpha: _scalar_or_list("dimensionless", 100.0) | None = Field(
         None, description="Ogden exponents alpha_p"
     )
     c1: Pressure | None = Field(None, description="paper's Mooney-Rivlin C1 (= 2 C10)")
@@ -179,7 +261,7 @@ class IabType(_Strict):
     radius_m: Length = Field(alias="radius", description="disc radius a")
     thickness_m: Length = Field(alias="thickness", description="wall thickness H")
     material: str = Field(description="a name in `materials` or in the bundled material library")
-    ring_c4_pa: NonNegativePressure = Field(
+    ring_c4_pa: Modulus = Field(
         alias="ring_c4", description="hoop ring (fabric) stiffness C4; 0 for an unreinforced IAB"
     )
 
@@ -188,8 +270,10 @@ class Contact(_Strict):
     """Contact model between an IAB dome and the head (eqs 32-33)."""
 
     model: Literal["soft-finger", "point-with-friction", "frictionless"] = "soft-finger"
-    friction: _finite_number(nonnegative=True) = Field(0.5, description="Coulomb friction mu")
-    torsional_friction_m: _quantity("length", nonnegative=True) | None = Field(
+    friction: _finite_number(nonnegative=True, upper=FRICTION_MAX) = Field(
+        0.5, description="Coulomb friction mu"
+    )
+    torsional_friction_m: NonNegativeLength | None = Field(
         None,
         alias="torsional_friction",
         description="torsional friction length gamma; default 2 mu c / 3 from the patch radius c",
@@ -210,7 +294,7 @@ class PressureLimits(_Strict):
 class CorrectionBox(_Strict):
     """The head corrections the layout must reach: +-translation on each axis, +-rotation about each."""
 
-    translation_m: _quantity("length", nonnegative=True) = Field(0.005, alias="translation")
+    translation_m: NonNegativeLength = Field(0.005, alias="translation")
     rotation_rad: NonNegativeAngle = Field(math.radians(3.0), alias="rotation")
 
 
@@ -221,7 +305,7 @@ class Iab(_Strict):
     type: str
     mount_m: Point = Field(alias="mount", description="base centre in the head frame")
     axis: Direction = Field(description="inflation direction, towards the head")
-    valve: int = Field(ge=0, le=255, description="valve channel")
+    valve: Valve = Field(description="valve channel (a whole number, 0 to 31)")
 
 
 class MechanismSections(_Strict):
