@@ -3,35 +3,121 @@
 Each command lives in a module of this package named for its concept (``check``, ``analyze``,
 ``inflate``, ``rig`` ...) and registers itself on :data:`app`. A command loads and validates its
 input, makes one library call, and prints or writes the result. Errors the user can cause are
-:class:`~iabcli.errors.InputError` and end as one line on stderr with exit code 2.
+:class:`~iabcli.errors.InputError` and end as one line on stderr with exit code 2; every other
+failure ends as one line too (see :class:`IabGroup`), never as a traceback. This module imports
+no numerical library, so ``iab --help`` stays fast.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
-import numpy as np
 import typer
 from typer.core import TyperGroup
 
-from ..errors import IabError, InputError
+try:  # recent typer vendors click as typer._click
+    from typer._click.exceptions import ClickException, UsageError
+except ImportError:  # pragma: no cover - older typer runs on click itself
+    from click.exceptions import ClickException, UsageError  # type: ignore[assignment]
+
+from ..errors import EXIT_INPUT, EXIT_RUNTIME, IabError, InputError
+
+DEBUG_ENV = "IAB_DEBUG"
+_MAX_MESSAGE = 300
+
+
+def _one_line(text: object) -> str:
+    """``text`` on one line, shortened: messages from libraries may span many."""
+    line = " ".join(str(text).split())
+    return line if len(line) <= _MAX_MESSAGE else line[: _MAX_MESSAGE - 3] + "..."
+
+
+def _solver_failure(exc: BaseException) -> str | None:
+    """What failed, for exceptions of the numerical libraries and our numerics; else ``None``.
+
+    Modules are looked up in ``sys.modules`` rather than imported: an exception of a library
+    that was never imported cannot be one of its exceptions, and ``iab --help`` stays fast.
+    """
+    cvxpy_error = getattr(sys.modules.get("cvxpy.error"), "SolverError", None)
+    if cvxpy_error is not None and isinstance(exc, cvxpy_error):
+        return "the convex solver failed"
+    np_linalg = sys.modules.get("numpy.linalg")
+    if np_linalg is not None and isinstance(exc, np_linalg.LinAlgError):
+        return "a linear-algebra step failed"
+    sp_arpack = sys.modules.get("scipy.sparse.linalg")
+    arpack_error = getattr(sp_arpack, "ArpackNoConvergence", None)
+    if arpack_error is not None and isinstance(exc, arpack_error):
+        return "an eigenvalue solver did not converge"
+    if isinstance(exc, RecursionError | NotImplementedError):
+        return None
+    module = type(exc).__module__ or ""
+    if module.split(".")[0] in ("scipy", "cvxpy", "numpy", "osqp", "ecos", "clarabel", "scs"):
+        return "a numerical solver failed"
+    if isinstance(exc, RuntimeError | ArithmeticError):
+        return "a numerical step failed"
+    return None
+
+
+def _fail(message: str, code: int) -> NoReturn:
+    typer.echo(message, err=True)
+    raise typer.Exit(code)
+
+
+def _usage_error(exc: UsageError) -> NoReturn:
+    """A usage error as one line and a pointer to ``--help`` (click prints usage text)."""
+    path = exc.ctx.command_path if exc.ctx is not None else "iab"
+    _fail(f"{path}: {_one_line(exc.format_message())} (see '{path} --help')", EXIT_INPUT)
 
 
 class IabGroup(TyperGroup):
-    """Top-level group: turns every :class:`IabError` into one line on stderr and its exit code."""
+    """Top-level group: every error ends as one line on stderr with its exit code.
 
-    def invoke(self, ctx):
+    - :class:`~iabcli.errors.IabError`: its line(s) (every problem of a bad file, one a line);
+      exit 2 for bad input, 1 for runtime faults, 3 for rig faults;
+    - a failure of a numerical library (cvxpy, numpy, scipy) or of our numerics
+      (``RuntimeError``): ``iab: <what failed>: <message>``, exit 1;
+    - anything else: ``iab: internal error: <type>: <message> (set IAB_DEBUG=1 for the
+      traceback)``, exit 1; with ``IAB_DEBUG=1`` the exception propagates with its traceback;
+    - a usage error: one line naming the command and pointing at its ``--help``, exit 2.
+    """
+
+    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
+        try:
+            return super().parse_args(ctx, args)
+        except UsageError as exc:
+            _usage_error(exc)
+
+    def invoke(self, ctx: Any) -> Any:
         try:
             return super().invoke(ctx)
+        except (typer.Exit, typer.Abort):
+            raise
+        except UsageError as exc:
+            _usage_error(exc)
+        except ClickException:
+            raise
+        except InputError as exc:
+            _fail("\n".join(exc.lines()), exc.exit_code)
         except IabError as exc:
-            typer.echo(
-                f"iab: {exc.one_line()}" if not isinstance(exc, InputError) else exc.one_line(),
-                err=True,
+            _fail("\n".join(f"iab: {line}" for line in exc.lines()), exc.exit_code)
+        except Exception as exc:
+            if os.environ.get(DEBUG_ENV):
+                raise
+            what = _solver_failure(exc)
+            detail = _one_line(exc) or type(exc).__name__
+            if what is not None:
+                _fail(f"iab: {what}: {detail}", EXIT_RUNTIME)
+            if isinstance(exc, MemoryError):
+                _fail("iab: out of memory", EXIT_RUNTIME)
+            _fail(
+                f"iab: internal error: {type(exc).__name__}: {detail} "
+                f"(set {DEBUG_ENV}=1 for the traceback)",
+                EXIT_RUNTIME,
             )
-            ctx.exit(exc.exit_code)
 
 
 app = typer.Typer(
@@ -39,7 +125,7 @@ app = typer.Typer(
     name="iab",
     help="Analysis, synthesis and safe control of in-parallel soft pneumatic head manipulators.",
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,
     pretty_exceptions_enable=False,
     # plain click help: stable text for docs/cli.md whatever the terminal
     rich_markup_mode=None,
@@ -47,7 +133,40 @@ app = typer.Typer(
 )
 
 
+def package_version() -> str:
+    """The installed package's version (from its metadata)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("iab")
+    except PackageNotFoundError:  # running from a source tree that is not installed
+        from .. import __version__
+
+        return __version__
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"iab {package_version()}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(
+        False,
+        "--version",
+        callback=_print_version,
+        is_eager=True,
+        help="Print the version and exit.",
+    ),
+) -> None:
+    """Analysis, synthesis and safe control of in-parallel soft pneumatic head manipulators."""
+
+
 def _jsonable(obj: Any) -> Any:
+    import numpy as np
+
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, (np.floating,)):
@@ -63,8 +182,9 @@ def _jsonable(obj: Any) -> Any:
 
 def to_json(obj: Any) -> str:
     """JSON text of ``obj`` (numpy arrays and scalars allowed); NaN/inf become ``null``."""
+    import numpy as np
 
-    def clean(o):
+    def clean(o: Any) -> Any:
         if isinstance(o, float) and not np.isfinite(o):
             return None
         if isinstance(o, dict):
@@ -97,7 +217,7 @@ def option_quantity(value: str | None, kind: str, option: str) -> float | None:
         raise exc.located(key=option) from None
 
 
-def _maybe_number(text: str):
+def _maybe_number(text: str) -> float | str:
     try:
         return float(text)
     except ValueError:
