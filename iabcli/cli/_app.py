@@ -135,14 +135,9 @@ app = typer.Typer(
 
 def package_version() -> str:
     """The installed package's version (from its metadata)."""
-    from importlib.metadata import PackageNotFoundError, version
+    from .. import __version__
 
-    try:
-        return version("iab")
-    except PackageNotFoundError:  # running from a source tree that is not installed
-        from .. import __version__
-
-        return __version__
+    return __version__
 
 
 def _print_version(value: bool) -> None:

@@ -42,10 +42,11 @@ def detect_kind(path: Path) -> InputKind:
         from .yamlsource import load_yaml
 
         # sniff only; the real load below reads the file again as its kind
-        data, _ = load_yaml(path, kind=InputKind.MATERIALS)
+        text = read_input_text(path, InputKind.LAYOUT, "a layout or a candidate set")
+        data, _ = load_yaml(path, text=text, kind=InputKind.TEXT)
         return sniff_yaml(data) or InputKind.LAYOUT
     if suffix in (".csv", ".txt", ".tsv"):
-        text = read_input_text(path, InputKind.SCHEDULE)
+        text = read_input_text(path, InputKind.SCHEDULE, "a CSV file")
         found = sniff_csv(text)
         if found is None and (not text.strip() or text.lstrip().lower().startswith("t")):
             found = InputKind.TRAJECTORY  # its reader names what the header lacks
