@@ -67,9 +67,26 @@ def _fail(message: str, code: int) -> NoReturn:
     raise typer.Exit(code)
 
 
-def _usage_error(exc: UsageError) -> NoReturn:
+def _command_path(root: Any, args: list[str]) -> str:
+    """``iab inflate membrane`` from the words of a command line that name (sub)commands."""
+    words, cmd = [root.name or "iab"], root
+    for arg in args:
+        sub = getattr(cmd, "commands", {}).get(arg)
+        if sub is None:
+            break
+        words.append(arg)
+        cmd = sub
+    return " ".join(words)
+
+
+def _usage_error(exc: UsageError, root: Any = None, args: list[str] | None = None) -> NoReturn:
     """A usage error as one line and a pointer to ``--help`` (click prints usage text)."""
-    path = exc.ctx.command_path if exc.ctx is not None else "iab"
+    if exc.ctx is not None:
+        path = exc.ctx.command_path
+    elif root is not None:  # some parser errors carry no context: find it from the words
+        path = _command_path(root, args or [])
+    else:
+        path = "iab"
     _fail(f"{path}: {_one_line(exc.format_message())} (see '{path} --help')", EXIT_INPUT)
 
 
@@ -86,10 +103,11 @@ class IabGroup(TyperGroup):
     """
 
     def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
+        ctx.meta["iab.args"] = list(args)
         try:
             return super().parse_args(ctx, args)
         except UsageError as exc:
-            _usage_error(exc)
+            _usage_error(exc, self, [])
 
     def invoke(self, ctx: Any) -> Any:
         try:
@@ -97,7 +115,7 @@ class IabGroup(TyperGroup):
         except (typer.Exit, typer.Abort):
             raise
         except UsageError as exc:
-            _usage_error(exc)
+            _usage_error(exc, self, ctx.meta.get("iab.args", []))
         except ClickException:
             raise
         except InputError as exc:
