@@ -150,7 +150,10 @@ def test_missing_and_binary_files(tmp_path):
     assert exc.value.one_line() == f"{f}:2: not UTF-8 text (expected a tensile CSV)"
     with pytest.raises(InputError) as exc:
         read_tensile_csv(tmp_path)
-    assert exc.value.one_line() == f"{tmp_path}: is a folder, not a regular file (expected a tensile CSV)"
+    assert (
+        exc.value.one_line()
+        == f"{tmp_path}: is a folder, not a regular file (expected a tensile CSV)"
+    )
 
 
 _num = st.floats(0.01, 50.0, allow_nan=False, allow_infinity=False)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field
@@ -31,7 +31,7 @@ from .schema import (
     Length,
     MechanismSections,
     Point,
-    _finite_number,
+    Quality,
     _Strict,
 )
 from .textfile import InputKind
@@ -51,7 +51,8 @@ REGIONS = (
     "mastoid",
     "nose-bridge",
 )
-DOF_NAMES = ("x", "y", "z", "rx", "ry", "rz")
+Dof = Literal["x", "y", "z", "rx", "ry", "rz"]
+DOF_NAMES: tuple[Dof, ...] = ("x", "y", "z", "rx", "ry", "rz")
 
 
 class Site(_Strict):
@@ -88,16 +89,16 @@ class Sizes(_Strict):
 
 
 class MinQuality(_Strict):
-    sigma_min_mm: _finite_number(nonnegative=True, upper=1e6) = Field(
+    sigma_min_mm: Quality = Field(
         0.0, description="smallest translational singular value of M over the pressure ranges, mm"
     )
-    sigma_min_deg: _finite_number(nonnegative=True, upper=1e6) = Field(
+    sigma_min_deg: Quality = Field(
         0.0, description="smallest rotational singular value of M over the pressure ranges, deg"
     )
 
 
 class Requirements(_Strict):
-    dofs: list[Literal["x", "y", "z", "rx", "ry", "rz"]] = Field(
+    dofs: list[Dof] = Field(
         default_factory=lambda: list(DOF_NAMES), description="DOFs the layout must control"
     )
     hold: Literal["closure", "gravity", "both", "none"] = Field(
@@ -105,7 +106,7 @@ class Requirements(_Strict):
         description="force closure, static feasibility under gravity within the pressure "
         "limits, both, or neither",
     )
-    min_quality: MinQuality = Field(default_factory=MinQuality)
+    min_quality: MinQuality = Field(default_factory=lambda: MinQuality.model_validate({}))
     correction_box: CorrectionBox | None = Field(
         None, description="required correction box (default: the file's correction_box)"
     )
@@ -117,8 +118,8 @@ class Candidates(MechanismSections):
 
     sites: list[Site] = Field(min_length=1)
     count: CountRange
-    sizes: Sizes = Field(default_factory=Sizes)
-    requirements: Requirements = Field(default_factory=Requirements)
+    sizes: Sizes = Field(default_factory=lambda: Sizes.model_validate({}))
+    requirements: Requirements = Field(default_factory=lambda: Requirements.model_validate({}))
     objective: Literal["sigma_min", "isotropy", "peak_pressure", "yoshikawa"] = "sigma_min"
     keep: Count = Field(5, description="how many ranked layouts to write")
 
@@ -281,7 +282,7 @@ def load_candidates(path: str | Path) -> LoadedCandidates:
     )
 
 
-def candidates_json_schema() -> dict:
+def candidates_json_schema() -> dict[str, Any]:
     """JSON Schema of the candidates file (YAML key names)."""
     schema = Candidates.model_json_schema(by_alias=True, mode="validation")
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"

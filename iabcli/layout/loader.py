@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, raise_all
-from .schema import Layout, Material
+from .schema import Layout, Material, MechanismSections
 from .textfile import InputKind, decode_text, read_input_bytes
 from .validation import validate_model
 from .yamlsource import SourceMap, load_yaml
@@ -73,13 +73,13 @@ def load_layout(path: str | Path) -> LoadedLayout:
     return LoadedLayout(layout=layout, path=path, sha256=sha256, source=source, mesh_path=mesh_path)
 
 
-def known_material_names(layout: Layout) -> list[str]:
+def known_material_names(layout: MechanismSections) -> list[str]:
     from .materials import library_names
 
     return sorted(set(layout.materials) | set(library_names()))
 
 
-def _check(layout: Layout, src: SourceMap, path: Path) -> Path | None:
+def _check(layout: MechanismSections, src: SourceMap, path: Path) -> Path | None:
     """Checks that span fields; every problem is collected and raised together."""
     errs: list[InputError] = []
     mesh_path = _check_head(layout, src, path, errs)
@@ -115,7 +115,9 @@ def _check(layout: Layout, src: SourceMap, path: Path) -> Path | None:
     return mesh_path
 
 
-def _check_head(layout: Layout, src: SourceMap, path: Path, errs: list[InputError]) -> Path | None:
+def _check_head(
+    layout: MechanismSections, src: SourceMap, path: Path, errs: list[InputError]
+) -> Path | None:
     head = layout.head
     if head.shape == "ellipsoid":
         if head.semi_axes_m is None:
@@ -158,7 +160,7 @@ def _check_head(layout: Layout, src: SourceMap, path: Path, errs: list[InputErro
     return mesh_path
 
 
-def _check_iabs(layout: Layout, src: SourceMap, errs: list[InputError]) -> None:
+def _check_iabs(layout: MechanismSections, src: SourceMap, errs: list[InputError]) -> None:
     seen_ids: dict[str, int] = {}
     seen_valves: dict[int, str] = {}
     for i, iab in enumerate(getattr(layout, "iabs", ())):  # a candidates file has sites instead

@@ -12,8 +12,14 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 from importlib import resources
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
+
+if TYPE_CHECKING:
+    from ..mechanics.energies import StrainEnergy
+    from .schema import IabType, Material
+    from .yamlsource import SourceMap
 
 __all__ = [
     "LIBRARY_FILE",
@@ -28,7 +34,7 @@ LIBRARY_FILE = "materials.yaml"
 
 
 @lru_cache(maxsize=1)
-def _library():
+def _library() -> dict[str, Material]:
     from .schema import Material
     from .textfile import InputKind
     from .validation import validate_model
@@ -39,7 +45,7 @@ def _library():
     data, source = load_yaml(str(path), text=text, kind=InputKind.MATERIALS)
     if not isinstance(data, dict):
         raise InputError("the material library must be a mapping of names", file=str(path))
-    out = {}
+    out: dict[str, Material] = {}
     for name, entry in data.items():
         mat = validate_model(Material, entry, _Prefixed(source, name))
         _check(mat, source, name)
@@ -50,18 +56,18 @@ def _library():
 class _Prefixed:
     """A SourceMap view whose key paths are prefixed with the library entry's name."""
 
-    def __init__(self, source, name):
+    def __init__(self, source: SourceMap, name: str):
         self._source, self._name = source, name
         self.file = source.file
 
-    def line_of(self, path):
+    def line_of(self, path: str) -> int | None:
         return self._source.line_of(f"{self._name}.{path}" if path else self._name)
 
-    def error(self, path, message):
+    def error(self, path: str, message: str) -> InputError:
         return self._source.error(f"{self._name}.{path}" if path else self._name, message)
 
 
-def _check(mat, source, name):
+def _check(mat: Material, source: SourceMap, name: str) -> None:
     from ..mechanics.energies import make_energy
 
     try:
@@ -75,7 +81,7 @@ def library_names() -> list[str]:
     return sorted(_library())
 
 
-def library_material(name: str):
+def library_material(name: str) -> Material:
     """The bundled :class:`~iabcli.layout.schema.Material` called ``name``.
 
     Raises
@@ -89,7 +95,7 @@ def library_material(name: str):
     return lib[name]
 
 
-def energy_of(material, *, key: str | None = None):
+def energy_of(material: Material, *, key: str | None = None) -> StrainEnergy:
     """:class:`~iabcli.mechanics.energies.StrainEnergy` of a schema Material (InputError on a bad set)."""
     from ..mechanics.energies import make_energy
 
@@ -99,14 +105,16 @@ def energy_of(material, *, key: str | None = None):
         raise InputError(str(exc), key=key) from None
 
 
-def material_energy(name: str, materials: dict | None = None):
+def material_energy(name: str, materials: dict[str, Material] | None = None) -> StrainEnergy:
     """Strain energy of the material ``name``: a layout's own ``materials`` first, then the library."""
     if materials and name in materials:
         return energy_of(materials[name], key=f"materials.{name}")
     return energy_of(library_material(name), key=name)
 
 
-def actuator_for_type(iab_type, material, *, head_radius_m: float = math.inf, full: bool = False):
+def actuator_for_type(
+    iab_type: IabType, material: Material, *, head_radius_m: float = math.inf, full: bool = False
+) -> Any:
     """The actuator force model of a layout IAB type.
 
     Parameters

@@ -29,6 +29,7 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -37,6 +38,9 @@ from ..fileio import atomic_write_text
 from .kinds import expect_kind, sniff_csv
 from .textfile import InputKind, read_input_text
 from .units import parse_time_us
+
+if TYPE_CHECKING:
+    from .loader import LoadedLayout
 
 HEADER_RE = re.compile(r"#\s*layout:\s*(?P<name>\S+)\s+sha256:(?P<hash>[0-9a-fA-F]{64})\s*")
 ID_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
@@ -81,12 +85,12 @@ def _fmt_kpa(pa: float) -> str:
     return f"{pa / 1000:.4g} kPa"
 
 
-def _layout_limits(layout) -> tuple[float, float, float]:
+def _layout_limits(layout: LoadedLayout) -> tuple[float, float, float]:
     p = layout.layout.pressure
     return float(p.min_pa), float(p.max_pa), float(p.max_rate_pa_s)
 
 
-def read_schedule(path: str | Path, layout=None) -> Schedule:
+def read_schedule(path: str | Path, layout: LoadedLayout | None = None) -> Schedule:
     """Read a schedule CSV; with ``layout`` (a loaded layout) validate it completely against it.
 
     Parameters
@@ -190,7 +194,7 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
                 line=header_line,
                 key=col,
             )
-    if known is not None:
+    if known is not None and layout is not None:
         for k in known:
             if k not in seen:
                 raise InputError(
@@ -349,7 +353,7 @@ def write_schedule(
     layout_sha256: str,
     times_s: Sequence[float],
     ids: Sequence[str],
-    pressures_pa,
+    pressures_pa: Any,
 ) -> Path:
     """Write a schedule CSV atomically.
 

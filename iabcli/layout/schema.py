@@ -16,7 +16,7 @@ mesh files) live in :mod:`iabcli.layout.loader`, which knows the line of every k
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal, TypeAlias
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, WithJsonSchema
 
@@ -76,7 +76,7 @@ def _quantity(
     nonnegative: bool = False,
     upper: float | None = None,
     magnitude: float | None = None,
-):
+) -> Any:
     si, human = KINDS[kind]
 
     def parse(value: Any) -> float:
@@ -97,7 +97,9 @@ def _quantity(
     return Annotated[float, BeforeValidator(parse), WithJsonSchema(schema)]
 
 
-def _parse_items(values, kind: str, label: str, magnitude: float | None = None) -> list[float]:
+def _parse_items(
+    values: list[Any] | tuple[Any, ...], kind: str, label: str, magnitude: float | None = None
+) -> list[float]:
     """Each value in SI; an error names the position (``component 1: ...``)."""
     out = []
     for i, v in enumerate(values):
@@ -118,7 +120,7 @@ def _parse_items(values, kind: str, label: str, magnitude: float | None = None) 
     return out
 
 
-def _vector(kind: str, *, unit_direction: bool = False, magnitude: float | None = None):
+def _vector(kind: str, *, unit_direction: bool = False, magnitude: float | None = None) -> Any:
     _si, human = KINDS[kind]
 
     def parse(value: Any) -> tuple[float, float, float]:
@@ -132,7 +134,7 @@ def _vector(kind: str, *, unit_direction: bool = False, magnitude: float | None 
             if not norm > 1e-12:
                 raise ValueError(f"must be a non-zero direction (got {value!r})")
             out = [c / norm for c in out]
-        return tuple(out)
+        return (out[0], out[1], out[2])
 
     schema = {
         "type": "array",
@@ -148,10 +150,10 @@ def _vector(kind: str, *, unit_direction: bool = False, magnitude: float | None 
     return Annotated[tuple[float, float, float], BeforeValidator(parse), WithJsonSchema(schema)]
 
 
-def _scalar_or_list(kind: str, magnitude: float):
+def _scalar_or_list(kind: str, magnitude: float) -> Any:
     _si, human = KINDS[kind]
 
-    def parse(value: Any):
+    def parse(value: Any) -> float | list[float]:
         if isinstance(value, (list, tuple)):
             if not value:
                 raise ValueError(f"expected {human} or a non-empty list of them, got []")
@@ -169,26 +171,56 @@ def _scalar_or_list(kind: str, magnitude: float):
 
 def _finite_number(
     *, positive: bool = False, nonnegative: bool = False, upper: float | None = None
-):
+) -> Any:
     return _quantity("dimensionless", positive=positive, nonnegative=nonnegative, upper=upper)
 
 
-Length = _quantity("length", positive=True, upper=LENGTH_MAX_M)
-NonNegativeLength = _quantity("length", nonnegative=True, upper=LENGTH_MAX_M)
-LengthAny = _quantity("length", magnitude=LENGTH_MAX_M)
-Pressure = _quantity("pressure", magnitude=MODULUS_MAX_PA)  # a material constant
-Modulus = _quantity("pressure", nonnegative=True, upper=MODULUS_MAX_PA)
-PositivePressure = _quantity("pressure", positive=True, upper=PRESSURE_MAX_PA)
-NonNegativePressure = _quantity("pressure", nonnegative=True, upper=PRESSURE_MAX_PA)
-PressureRate = _quantity("pressure_rate", positive=True, upper=PRESSURE_RATE_MAX_PA_S)
-Mass = _quantity("mass", positive=True, upper=MASS_MAX_KG)
-Time = _quantity("time", positive=True, upper=TIME_CONSTANT_MAX_S)
-Angle = _quantity("angle", magnitude=ANGLE_MAX_RAD)
-NonNegativeAngle = _quantity("angle", nonnegative=True, upper=ANGLE_MAX_RAD)
-Density = _quantity("density", positive=True, upper=DENSITY_MAX_KG_M3)
-InertiaEntry = _quantity("inertia", magnitude=INERTIA_MAX_KG_M2)
-Point = _vector("length", magnitude=LENGTH_MAX_M)
-Direction = _vector("dimensionless", unit_direction=True, magnitude=1e6)
+# The quantity types. mypy sees the plain Python types; pydantic sees the annotated parsers
+# (a type built by a function call is not a static type).
+if TYPE_CHECKING:
+    Length: TypeAlias = float
+    NonNegativeLength: TypeAlias = float
+    LengthAny: TypeAlias = float
+    Pressure: TypeAlias = float
+    Modulus: TypeAlias = float
+    PositivePressure: TypeAlias = float
+    NonNegativePressure: TypeAlias = float
+    PressureRate: TypeAlias = float
+    Mass: TypeAlias = float
+    Time: TypeAlias = float
+    Angle: TypeAlias = float
+    NonNegativeAngle: TypeAlias = float
+    Density: TypeAlias = float
+    InertiaEntry: TypeAlias = float
+    MeshScale: TypeAlias = float
+    Friction: TypeAlias = float
+    Quality: TypeAlias = float
+    Point: TypeAlias = tuple[float, float, float]
+    Direction: TypeAlias = tuple[float, float, float]
+    Moduli: TypeAlias = float | list[float]
+    Exponents: TypeAlias = float | list[float]
+else:
+    Length = _quantity("length", positive=True, upper=LENGTH_MAX_M)
+    NonNegativeLength = _quantity("length", nonnegative=True, upper=LENGTH_MAX_M)
+    LengthAny = _quantity("length", magnitude=LENGTH_MAX_M)
+    Pressure = _quantity("pressure", magnitude=MODULUS_MAX_PA)  # a material constant
+    Modulus = _quantity("pressure", nonnegative=True, upper=MODULUS_MAX_PA)
+    PositivePressure = _quantity("pressure", positive=True, upper=PRESSURE_MAX_PA)
+    NonNegativePressure = _quantity("pressure", nonnegative=True, upper=PRESSURE_MAX_PA)
+    PressureRate = _quantity("pressure_rate", positive=True, upper=PRESSURE_RATE_MAX_PA_S)
+    Mass = _quantity("mass", positive=True, upper=MASS_MAX_KG)
+    Time = _quantity("time", positive=True, upper=TIME_CONSTANT_MAX_S)
+    Angle = _quantity("angle", magnitude=ANGLE_MAX_RAD)
+    NonNegativeAngle = _quantity("angle", nonnegative=True, upper=ANGLE_MAX_RAD)
+    Density = _quantity("density", positive=True, upper=DENSITY_MAX_KG_M3)
+    InertiaEntry = _quantity("inertia", magnitude=INERTIA_MAX_KG_M2)
+    MeshScale = _finite_number(positive=True, upper=1000.0)
+    Friction = _finite_number(nonnegative=True, upper=FRICTION_MAX)
+    Quality = _finite_number(nonnegative=True, upper=1e6)
+    Point = _vector("length", magnitude=LENGTH_MAX_M)
+    Direction = _vector("dimensionless", unit_direction=True, magnitude=1e6)
+    Moduli = _scalar_or_list("pressure", MODULUS_MAX_PA)
+    Exponents = _scalar_or_list("dimensionless", 100.0)
 Valve = Annotated[int, Field(strict=True, ge=0, le=VALVE_MAX)]
 Count = Annotated[int, Field(strict=True, ge=1, le=1000)]
 
@@ -212,7 +244,7 @@ class Head(_Strict):
     mesh_path: str | None = Field(
         None, alias="mesh", description="mesh file (STL, OBJ, PLY), relative to the layout file"
     )
-    mesh_scale: _finite_number(positive=True, upper=1000.0) = Field(
+    mesh_scale: MeshScale = Field(
         1.0, description="factor from mesh units to metres (0.001 for a mesh in mm)"
     )
     mass_kg: Mass = Field(alias="mass")
@@ -234,12 +266,10 @@ class Material(_Strict):
     """A hyperelastic material: model, constants (Pa), density and the constants' source."""
 
     model: Literal["neo-hookean", "mooney-rivlin", "yeoh", "ogden"]
-    mu: _scalar_or_list("pressure", MODULUS_MAX_PA) | None = Field(
+    mu: Moduli | None = Field(
         None, description="neo-Hookean shear modulus; Ogden moduli mu_p (a list)"
     )
-    alpha: _scalar_or_list("dimensionless", 100.0) | None = Field(
-        None, description="Ogden exponents alpha_p"
-    )
+    alpha: Exponents | None = Field(None, description="Ogden exponents alpha_p")
     c1: Pressure | None = Field(None, description="paper's Mooney-Rivlin C1 (= 2 C10)")
     c2: Pressure | None = Field(None, description="paper's Mooney-Rivlin C2 (= 2 C01)")
     c10: Pressure | None = None
@@ -270,9 +300,7 @@ class Contact(_Strict):
     """Contact model between an IAB dome and the head (eqs 32-33)."""
 
     model: Literal["soft-finger", "point-with-friction", "frictionless"] = "soft-finger"
-    friction: _finite_number(nonnegative=True, upper=FRICTION_MAX) = Field(
-        0.5, description="Coulomb friction mu"
-    )
+    friction: Friction = Field(0.5, description="Coulomb friction mu")
     torsional_friction_m: NonNegativeLength | None = Field(
         None,
         alias="torsional_friction",
@@ -317,9 +345,9 @@ class MechanismSections(_Strict):
     head: Head
     materials: dict[str, Material] = Field(default_factory=dict)
     iab_types: dict[str, IabType]
-    contact: Contact = Field(default_factory=Contact)
+    contact: Contact = Field(default_factory=lambda: Contact.model_validate({}))
     pressure: PressureLimits
-    correction_box: CorrectionBox = Field(default_factory=CorrectionBox)
+    correction_box: CorrectionBox = Field(default_factory=lambda: CorrectionBox.model_validate({}))
 
 
 class Layout(MechanismSections):
@@ -328,7 +356,7 @@ class Layout(MechanismSections):
     iabs: list[Iab] = Field(min_length=1)
 
 
-def layout_json_schema() -> dict:
+def layout_json_schema() -> dict[str, Any]:
     """JSON Schema of the layout file (YAML key names), for editors."""
     schema = Layout.model_json_schema(by_alias=True, mode="validation")
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..errors import InputError
 from .kinds import expect_kind, sniff_csv
-from .textfile import InputKind, read_input_text
+from .textfile import InputKind, decode_text, read_input_bytes
 
 __all__ = [
     "SRMD_STRAIN_COLUMN",
@@ -90,8 +90,8 @@ class TensileCurve:
     path: str
     format: str
     sha256: str
-    metadata: dict = field(default_factory=dict)
-    columns: tuple = ()
+    metadata: dict[str, str] = field(default_factory=dict)
+    columns: tuple[str, ...] = ()
 
 
 def _number(cell: str, file: str, no: int, key: str) -> float:
@@ -107,7 +107,7 @@ def _number(cell: str, file: str, no: int, key: str) -> float:
     return v
 
 
-def read_tensile_csv(path) -> TensileCurve:
+def read_tensile_csv(path: str | Path) -> TensileCurve:
     """Read a tensile curve in the SRMD or the plain CSV format (detected from the file).
 
     Parameters
@@ -126,7 +126,8 @@ def read_tensile_csv(path) -> TensileCurve:
         unknown or missing column, a cell that is not a finite number, a stretch <= 0, no data).
     """
     file = str(path)
-    text = read_input_text(path, InputKind.TENSILE_CSV)
+    raw = read_input_bytes(path, InputKind.TENSILE_CSV)
+    text = decode_text(raw, file, InputKind.TENSILE_CSV.article)
     expect_kind(sniff_csv(text), InputKind.TENSILE_CSV, file)
     lines = text.splitlines()
     first = next(
@@ -145,13 +146,13 @@ def read_tensile_csv(path) -> TensileCurve:
             line=1,
             key="header",
         )
-    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    digest = hashlib.sha256(raw).hexdigest()
     if ";" in first[1]:
         lam, stress, nos, meta, cols = _read_srmd(lines, file)
         fmt = "srmd"
     else:
         lam, stress, nos, cols = _read_plain(lines, file)
-        meta, fmt = {}, "csv"
+        meta, fmt = {}, "csv"  # a plain CSV carries no metadata block
     return TensileCurve(
         np.asarray(lam, float),
         np.asarray(stress, float),
@@ -164,11 +165,15 @@ def read_tensile_csv(path) -> TensileCurve:
     )
 
 
-def _read_srmd(lines, file):
-    meta: dict = {}
+def _read_srmd(
+    lines: list[str], file: str
+) -> tuple[list[float], list[float], list[int], dict[str, str], tuple[str, str]]:
+    meta: dict[str, str] = {}
     header_no = None
-    idx: dict = {}
-    lam, stress, nos = [], [], []
+    idx: dict[str, int] = {}
+    lam: list[float] = []
+    stress: list[float] = []
+    nos: list[int] = []
     for no, ln in enumerate(lines, start=1):
         cells = [c.strip() for c in ln.split(";")]
         if header_no is None:
@@ -224,10 +229,14 @@ def _read_srmd(lines, file):
     return lam, stress, nos, meta, (SRMD_STRAIN_COLUMN, SRMD_STRESS_COLUMN)
 
 
-def _read_plain(lines, file):
-    header = None
+def _read_plain(
+    lines: list[str], file: str
+) -> tuple[list[float], list[float], list[int], tuple[str, str]]:
+    header: list[str] | None = None
     header_no = None
-    lam, stress, nos = [], [], []
+    lam: list[float] = []
+    stress: list[float] = []
+    nos: list[int] = []
     for no, ln in enumerate(lines, start=1):
         if not ln.strip() or ln.lstrip().startswith("#"):
             continue
@@ -295,4 +304,5 @@ def _read_plain(lines, file):
         nos.append(no)
     if not lam:
         raise InputError("no data rows after the header", file=file, line=header_no, key="header")
+    assert header is not None  # rows were read, so the header was
     return lam, stress, nos, (header[i_strain], header[i_stress])

@@ -198,9 +198,7 @@ def decode_text(raw: bytes, file: str, what: str) -> str:
         raise InputError(f"not UTF-8 text (expected {what})", file=file, line=line) from None
 
 
-def read_input_text(
-    path: str | os.PathLike[str], kind: InputKind, what: str | None = None
-) -> str:
+def read_input_text(path: str | os.PathLike[str], kind: InputKind, what: str | None = None) -> str:
     """The UTF-8 text of an input file, bounded and checked (see the module docstring).
 
     ``what`` names the expected file in messages (default ``kind.article``).

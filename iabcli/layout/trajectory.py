@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -57,9 +58,10 @@ class Trajectory:
     path: Path | None = None
 
 
-def _parse_header(fields: list[str], file: str, line: int) -> list[float]:
+def _parse_header(fields: list[str], file: str, line: int) -> list[tuple[int, float]]:
+    """(column index, factor to SI) of each axis of :data:`AXES`, in that order."""
     names = [f.strip() for f in fields]
-    scale = {}
+    scale: dict[str, tuple[int, float]] = {}
     for col, name in enumerate(names):
         axis, _, unit = name.rpartition("_")
         if axis not in _UNITS:
@@ -104,7 +106,8 @@ def load_trajectory(path: str | Path) -> Trajectory:
     file = str(path)
     text = read_input_text(path, InputKind.TRAJECTORY)
     expect_kind(sniff_csv(text), InputKind.TRAJECTORY, file)
-    header = None
+    header: list[tuple[int, float]] | None = None
+    names: list[str] = []
     rows: list[list[float]] = []
     lines: list[int] = []
     times_us: list[int] = []
@@ -181,7 +184,7 @@ def _check_range(value: float, axis: str, raw: str, file: str, line: int, key: s
         )
 
 
-def _rows(text: str):
+def _rows(text: str) -> Iterator[tuple[int, list[str]]]:
     for lineno, line in enumerate(text.splitlines(), start=1):
         if not line.strip() or line.lstrip().startswith("#"):
             continue

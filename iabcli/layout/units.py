@@ -45,12 +45,11 @@ _QUANTITY_RE = re.compile(
 
 
 @lru_cache(maxsize=1)
-def registry() -> pint.UnitRegistry:
-    ureg = pint.UnitRegistry(autoconvert_offset_to_baseunit=True)
-    return ureg
+def registry() -> pint.UnitRegistry:  # type: ignore[type-arg]
+    return pint.UnitRegistry(autoconvert_offset_to_baseunit=True)
 
 
-def parse_quantity(value, kind: str) -> float:
+def parse_quantity(value: object, kind: str) -> float:
     """Return ``value`` in SI units of ``kind``.
 
     Parameters

@@ -4,19 +4,28 @@ from __future__ import annotations
 
 import difflib
 import typing
-from typing import Any, TypeVar
+from typing import Any, Protocol, TypeVar
 
 from pydantic import BaseModel, ValidationError
 
 from ..errors import InputError, InputErrors
-from .yamlsource import SourceMap, key_path
+from .yamlsource import key_path
 
 __all__ = ["validate_model", "validation_errors"]
 
 M = TypeVar("M", bound=BaseModel)
 
 
-def _unwrap(annotation):
+class Locator(Protocol):
+    """Where keys are in a file: a :class:`~iabcli.layout.yamlsource.SourceMap` or a view of one."""
+
+    @property
+    def file(self) -> str: ...
+
+    def line_of(self, path: str) -> int | None: ...
+
+
+def _unwrap(annotation: Any) -> type[BaseModel] | None:
     """Model class inside Optional / list / dict annotations, or None."""
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         return annotation
@@ -27,8 +36,8 @@ def _unwrap(annotation):
     return None
 
 
-def _model_at(root: type[BaseModel], loc: tuple) -> type[BaseModel] | None:
-    model = root
+def _model_at(root: type[BaseModel], loc: tuple[Any, ...]) -> type[BaseModel] | None:
+    model: type[BaseModel] | None = root
     for part in loc:
         if isinstance(part, int) or model is None:
             continue
@@ -53,7 +62,7 @@ def _short(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _message(err: dict, root: type[BaseModel]) -> str:
+def _message(err: dict[str, Any], root: type[BaseModel]) -> str:
     kind = err["type"]
     loc = tuple(err["loc"])
     got = err.get("input")
@@ -147,10 +156,10 @@ def _typo_messages(errors: list[dict[str, Any]], root: type[BaseModel]) -> dict[
 
 
 def validation_errors(
-    exc: ValidationError, model: type[BaseModel], source: SourceMap
+    exc: ValidationError, model: type[BaseModel], source: Locator
 ) -> list[InputError]:
     """Every problem pydantic found, as located one-line errors in file order."""
-    errors = _locate(exc.errors(include_url=False))
+    errors = _locate([dict(e) for e in exc.errors(include_url=False)])
     typos = _typo_messages(errors, model)
     located: dict[tuple[int, str, str], InputError] = {}
     for i, err in enumerate(errors):
@@ -166,7 +175,7 @@ def validation_errors(
     return [located[k] for k in sorted(located)]
 
 
-def validate_model(model: type[M], data: dict[str, Any], source: SourceMap) -> M:
+def validate_model(model: type[M], data: Any, source: Locator) -> M:
     """Validate ``data`` against ``model``.
 
     Raises

@@ -25,6 +25,7 @@ import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from ..errors import InputError
 from ..fileio import atomic_write_bytes
@@ -154,7 +155,7 @@ def render_html(report: Report) -> str:
     return "\n".join(out)
 
 
-def _marker(path: Path) -> dict | None:
+def _marker(path: Path) -> dict[str, Any] | None:
     """The JSON stamp of a report folder ``iab`` wrote, or ``None``."""
     from ..layout.textfile import describe_non_regular
 
@@ -171,12 +172,12 @@ def _marker(path: Path) -> dict | None:
     return stamp
 
 
-def is_report_dir(path: str | os.PathLike) -> bool:
+def is_report_dir(path: str | os.PathLike[str]) -> bool:
     """True if ``path`` is a folder holding the marker of a report ``iab`` wrote."""
     return Path(path).is_dir() and _marker(Path(path)) is not None
 
 
-def check_report_dir(out_dir: str | os.PathLike, *, force: bool = False) -> Path:
+def check_report_dir(out_dir: str | os.PathLike[str], *, force: bool = False) -> Path:
     """Refuse an output folder a report may not be written to (see the module docstring).
 
     Commands call this before their computation, so a refusal comes before any work.
@@ -297,7 +298,7 @@ def _write_into(files: dict[str, bytes], out_dir: Path) -> None:
     atomic_write_bytes(out_dir / MARKER, _stamp(files))
 
 
-def write_report(report: Report, out_dir: str | os.PathLike, *, force: bool = False) -> Path:
+def write_report(report: Report, out_dir: str | os.PathLike[str], *, force: bool = False) -> Path:
     """Write the report folder; returns its path.
 
     Parameters
