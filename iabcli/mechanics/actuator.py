@@ -30,9 +30,11 @@ from functools import cached_property, lru_cache
 import numpy as np
 from scipy import interpolate
 
+from ..units import PSI_PA
 from .energies import StrainEnergy
-from .membrane import DEFAULT_RING_CORE_FRACTION, ClampedMembrane
-from .sphere import InflationDomainError
+from .errors import InflationDomainError, SolverError
+from .membrane import DEFAULT_RING_CORE_FRACTION, ClampedMembrane, ContactState, GasVolume
+from .table_cache import TableStore, default_store, table_key
 
 __all__ = [
     "DEFAULT_PRESSURE_RANGE_PA",
@@ -44,10 +46,8 @@ __all__ = [
     "tabulated_actuator",
 ]
 
-PSI = 6894.757293168361
-
 #: Default tabulated pressure range (Pa gauge): 0.3 psi to 16 psi, covering the 3--15 psi band.
-DEFAULT_PRESSURE_RANGE_PA = (0.3 * PSI, 16.0 * PSI)
+DEFAULT_PRESSURE_RANGE_PA = (0.3 * PSI_PA, 16.0 * PSI_PA)
 
 #: Default ring stiffness C4 (Pa) of the fabric reinforcement. Basis: a polyester ring fabric
 #: (in-plane tensile modulus ~40 MPa) taking 0.5 mm of the 2.5 mm wall (fraction 0.2), the
@@ -60,39 +60,6 @@ DEFAULT_RING_C4_PA = 1.0e6
 
 class ActuatorDomainError(InflationDomainError):
     """A (pressure, standoff) outside the actuator model's documented domain."""
-
-
-@dataclass(frozen=True)
-class ContactState:
-    """Solved contact states (arrays of the broadcast request shape).
-
-    Attributes
-    ----------
-    pressure_pa, standoff_m
-        The request.
-    normal_force_n
-        Force on the head along the IAB axis (N); 0 out of contact.
-    contact_radius_m
-        Deformed patch radius ``c`` (m); 0 out of contact.
-    pole_stretch, contact_fraction
-        Solution parameters (stretch at the pole; patch reference radius over ``a``).
-    rim_force_n
-        The same force from the clamp reaction (equilibrium check).
-    volume_m3
-        Enclosed volume (m^3).
-    in_contact
-        Boolean mask.
-    """
-
-    pressure_pa: np.ndarray
-    standoff_m: np.ndarray
-    normal_force_n: np.ndarray
-    contact_radius_m: np.ndarray
-    pole_stretch: np.ndarray
-    contact_fraction: np.ndarray
-    rim_force_n: np.ndarray
-    volume_m3: np.ndarray
-    in_contact: np.ndarray
 
 
 def _check_pressure(p, lo, hi):
@@ -127,7 +94,7 @@ class _TableBuilder:
                 f"{lim.stretch:.4g}), below the required maximum pressure {p_hi:.6g} Pa; add ring "
                 f"reinforcement (ring_c4) or lower the pressure range"
             )
-        top = membrane.free_branch["pressure_pa"][-1]
+        top = membrane.free_branch.pressure_pa[-1]
         if top < p_hi:
             raise ActuatorDomainError(
                 f"free inflation is solved only up to {top:.6g} Pa (the IAB "
@@ -146,12 +113,12 @@ class _TableBuilder:
         col = lambda v, f: np.concatenate([f[:, None], v], axis=1)  # noqa: E731
         zeros = np.zeros(self.p.size)
         return {
-            "s": col(sw["standoff_m"], self.h),
-            "force": col(sw["normal_force_n"], zeros),
-            "crad": col(sw["contact_radius_m"], zeros),
-            "vol": col(sw["volume_m3"], self.vol_free),
-            "rim": col(sw["rim_force_n"], zeros),
-            "lam": col(sw["pole_stretch"], self.lam_free),
+            "s": col(sw.standoff_m, self.h),
+            "force": col(sw.normal_force_n, zeros),
+            "crad": col(sw.contact_radius_m, zeros),
+            "vol": col(sw.volume_m3, self.vol_free),
+            "rim": col(sw.rim_force_n, zeros),
+            "lam": col(sw.pole_stretch, self.lam_free),
             "x": np.broadcast_to(self.x, (self.p.size, self.x.size)),
         }
 
@@ -203,8 +170,10 @@ class TabulatedActuator:
         n_contact: int = 22,
         contact_fraction_max: float = 0.95,
         n_standoff: int = 32,
+        store: TableStore | None = None,
     ) -> TabulatedActuator:
-        """Solve the membrane on a grid and fit the splines (a few seconds).
+        """Solve the membrane on a grid and fit the splines (a few seconds), or load the solved
+        grid from ``store`` (:mod:`.table_cache`) when it holds this table.
 
         Parameters
         ----------
@@ -222,6 +191,9 @@ class TabulatedActuator:
             Grid sizes: pressures (geometric), patch fractions solved, standoff ratios resampled.
         contact_fraction_max
             Deepest indentation solved (patch reference radius over ``a``).
+        store
+            Where solved grids are kept (``None``: always solve). A stored grid gives a table
+            that evaluates bit-identically to a freshly solved one.
 
         Raises
         ------
@@ -239,70 +211,55 @@ class TabulatedActuator:
             thickness_m,
             ring_core_fraction=ring_core_fraction,
         )
-        b = _TableBuilder(
-            mem, p_lo, p_hi, head_radius_m, n_pressure, n_contact, contact_fraction_max
+        key = table_key(
+            {
+                "energy": _energy_key(mem.energy),
+                "radius_m": float(radius_m),
+                "thickness_m": float(thickness_m),
+                "pressure_range_pa": (p_lo, p_hi),
+                "head_radius_m": float(head_radius_m),
+                "ring_core_fraction": float(ring_core_fraction),
+                "grid": (n_pressure, n_contact, float(contact_fraction_max), n_standoff),
+            }
         )
-        t = b.solve()
-        u = t["s"] / b.h[:, None]
-        # Deep indentations where the force stops growing (the pressed patch's hoop stretch
-        # collapses; a real membrane would wrinkle there) are outside the model: each row is
-        # used up to its force maximum and the table's u_min is the shallowest such end.
-        ends = []
-        for i in range(u.shape[0]):
-            f = t["force"][i]
-            j = int(np.argmax(f))
-            if np.any(np.diff(u[i, : j + 1]) >= 0.0):
-                raise RuntimeError(
-                    "standoff is not monotone in the contact patch size; the "
-                    "table cannot be built for this IAB"
-                )
-            ends.append(j)
-        if min(ends) < 4:
-            raise RuntimeError(
-                "the contact force stops growing right after touch; the table "
-                "cannot be built for this IAB"
+        arrays = store.load(key) if store is not None else None
+        if arrays is None or not _complete(arrays):
+            arrays = _solve_table(
+                mem,
+                p_lo,
+                p_hi,
+                head_radius_m,
+                n_pressure,
+                n_contact,
+                contact_fraction_max,
+                n_standoff,
             )
-        # a head below the base plane (s <= 0) is unphysical even where a sphere could reach it
-        u_min = max(float(max(u[i, j] for i, j in enumerate(ends))), 0.02)
-        # Chebyshev-spaced: dense at first touch (u = 1) and at the deepest indentation
-        ug = u_min + (1.0 - u_min) * 0.5 * (1.0 - np.cos(np.linspace(0.0, np.pi, n_standoff)))
-        # resample each pressure row from the solved patch sizes onto the common u grid
-        fields = {k: np.empty((b.p.size, ug.size)) for k in ("force", "crad", "vol", "lam", "x")}
-        for i in range(b.p.size):
-            j = ends[i] + 1
-            ui = u[i, :j][::-1]
-            for k in fields:
-                fields[k][i] = interpolate.CubicSpline(ui, np.asarray(t[k])[i, :j][::-1])(ug)
-        lp = np.log(b.p)
-        fs = mem.force_scale_n
+            if store is not None:
+                store.save(key, arrays)
+        return cls._from_arrays(mem, float(head_radius_m), arrays)
+
+    @classmethod
+    def _from_arrays(
+        cls, mem: ClampedMembrane, head_radius_m: float, t: dict[str, np.ndarray]
+    ) -> TabulatedActuator:
+        """The splines of a solved grid (:func:`_solve_table`)."""
+        lp, ug = t["log_pressure"], t["standoff_ratio"]
         spl = lambda v: interpolate.RectBivariateSpline(lp, ug, v, kx=3, ky=3)  # noqa: E731
-        h_spline = interpolate.CubicSpline(lp, np.log(b.h))
-        touch = interpolate.CubicSpline(np.log(b.h), lp)
         return cls(
             mem,
-            float(head_radius_m),
-            p_lo,
-            p_hi,
-            u_min,
-            h_spline,
-            touch,
-            spl(fields["force"] / fs),
-            spl(fields["crad"] / radius_m),
-            spl(fields["vol"] / radius_m**3),
-            spl(fields["lam"]),
-            spl(fields["x"]),
-            grid={
-                "pressure_pa": b.p,
-                "standoff_ratio": ug,
-                "apex_height_m": b.h,
-                "solved_standoff_m": t["s"],
-                "solved_force_n": t["force"],
-                "solved_rim_force_n": t["rim"],
-                "contact_fraction": b.x,
-            },
-            equilibrium_rel_error=float(
-                np.max(np.abs(t["rim"] - t["force"]) / (b.p[:, None] * math.pi * radius_m**2))
-            ),
+            head_radius_m,
+            float(t["pressure_range_pa"][0]),
+            float(t["pressure_range_pa"][1]),
+            float(t["u_min"][0]),
+            interpolate.CubicSpline(lp, t["log_apex_height"]),
+            interpolate.CubicSpline(t["log_apex_height"], lp),
+            spl(t["force"]),
+            spl(t["contact_radius"]),
+            spl(t["volume"]),
+            spl(t["pole_stretch"]),
+            spl(t["contact_fraction"]),
+            grid={k[5:]: t[k] for k in _GRID_KEYS},
+            equilibrium_rel_error=float(t["equilibrium_rel_error"][0]),
         )
 
     # ------------------------------------------------------------------ evaluation helpers
@@ -377,6 +334,36 @@ class TabulatedActuator:
         out = self._ev(self._vol, lp, np.minimum(u, 1.0 - 1e-12)) * self.membrane.radius_m**3
         return out
 
+    def gas_volume(self, pressure_pa, standoff_m) -> GasVolume:
+        """Enclosed gas volume and its pressure derivative at fixed standoff (tabulated).
+
+        Parameters
+        ----------
+        pressure_pa, standoff_m : array_like
+            Broadcast together; the standoff may exceed the free apex height (then the volume is
+            the free volume ``V(P)``).
+
+        Returns
+        -------
+        GasVolume
+            ``volume_m3`` and ``dvolume_dpressure_m3_per_pa`` (m^3/Pa) of the broadcast shape.
+
+        Notes
+        -----
+        With the table's variables ``V(ln P, u)``, ``u = s / h(P)``: in contact
+        ``dV/dP = (V_lnP - V_u u dln h/dln P) / P``; free (``u >= 1``, the ``u = 1`` column)
+        ``dV/dP = V_lnP / P``. Same interface as :meth:`ClampedMembrane.gas_volume`.
+        """
+        p, s, lp, _h, u = self._prep(pressure_pa, standoff_m)
+        a3 = self.membrane.radius_m**3
+        inside = u < 1.0
+        uc = np.minimum(u, 1.0 - 1e-12)
+        v = self._vol.ev(lp, uc) * a3
+        v_lp = self._vol.ev(lp, uc, dx=1) * a3
+        v_u = np.where(inside, self._vol.ev(lp, uc, dy=1), 0.0) * a3
+        dv = (v_lp - v_u * u * self._h(lp, 1)) / p
+        return GasVolume(p, s, np.asarray(v), np.asarray(dv), inside)
+
     def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
         """``k_n = -dF_n/ds`` at fixed pressure (N/m), 0 before touching."""
         _p, _s, lp, h, u = self._prep(pressure_pa, standoff_m)
@@ -414,6 +401,119 @@ class TabulatedActuator:
         )
 
 
+#: Keys of the stored grid that :attr:`TabulatedActuator.grid` exposes (without ``grid_``).
+_GRID_KEYS = (
+    "grid_pressure_pa",
+    "grid_standoff_ratio",
+    "grid_apex_height_m",
+    "grid_solved_standoff_m",
+    "grid_solved_force_n",
+    "grid_solved_rim_force_n",
+    "grid_contact_fraction",
+)
+_TABLE_KEYS = (
+    "pressure_range_pa",
+    "u_min",
+    "log_pressure",
+    "standoff_ratio",
+    "log_apex_height",
+    "force",
+    "contact_radius",
+    "volume",
+    "pole_stretch",
+    "contact_fraction",
+    "equilibrium_rel_error",
+    *_GRID_KEYS,
+)
+
+
+def _complete(arrays: dict[str, np.ndarray]) -> bool:
+    return all(k in arrays for k in _TABLE_KEYS)
+
+
+def _energy_key(energy: StrainEnergy) -> tuple:
+    return (
+        energy.model,
+        energy.c1_terms,
+        energy.c2_terms,
+        energy.ogden_mu,
+        energy.ogden_alpha,
+        energy.c4_pa,
+        energy.fibre_angle_rad,
+    )
+
+
+def _solve_table(
+    mem: ClampedMembrane,
+    p_lo: float,
+    p_hi: float,
+    head_radius_m: float,
+    n_pressure: int,
+    n_contact: int,
+    contact_fraction_max: float,
+    n_standoff: int,
+) -> dict[str, np.ndarray]:
+    """Solve the contact problem on the grid and resample it on the standoff-ratio grid; the
+    arrays (dimensionless fields) from which :meth:`TabulatedActuator._from_arrays` fits the
+    splines."""
+    radius_m = mem.radius_m
+    b = _TableBuilder(mem, p_lo, p_hi, head_radius_m, n_pressure, n_contact, contact_fraction_max)
+    t = b.solve()
+    u = t["s"] / b.h[:, None]
+    # Deep indentations where the force stops growing (the pressed patch's hoop stretch
+    # collapses; a real membrane would wrinkle there) are outside the model: each row is
+    # used up to its force maximum and the table's u_min is the shallowest such end.
+    ends = []
+    for i in range(u.shape[0]):
+        f = t["force"][i]
+        j = int(np.argmax(f))
+        if np.any(np.diff(u[i, : j + 1]) >= 0.0):
+            raise SolverError(
+                "standoff is not monotone in the contact patch size; the "
+                "table cannot be built for this IAB"
+            )
+        ends.append(j)
+    if min(ends) < 4:
+        raise SolverError(
+            "the contact force stops growing right after touch; the table "
+            "cannot be built for this IAB"
+        )
+    # a head below the base plane (s <= 0) is unphysical even where a sphere could reach it
+    u_min = max(float(max(u[i, j] for i, j in enumerate(ends))), 0.02)
+    # Chebyshev-spaced: dense at first touch (u = 1) and at the deepest indentation
+    ug = u_min + (1.0 - u_min) * 0.5 * (1.0 - np.cos(np.linspace(0.0, np.pi, n_standoff)))
+    # resample each pressure row from the solved patch sizes onto the common u grid
+    fields = {k: np.empty((b.p.size, ug.size)) for k in ("force", "crad", "vol", "lam", "x")}
+    for i in range(b.p.size):
+        j = ends[i] + 1
+        ui = u[i, :j][::-1]
+        for k, row in fields.items():
+            row[i] = interpolate.CubicSpline(ui, np.asarray(t[k])[i, :j][::-1])(ug)
+    fs = mem.force_scale_n
+    return {
+        "pressure_range_pa": np.array([p_lo, p_hi]),
+        "u_min": np.array([u_min]),
+        "log_pressure": np.log(b.p),
+        "standoff_ratio": ug,
+        "log_apex_height": np.log(b.h),
+        "force": fields["force"] / fs,
+        "contact_radius": fields["crad"] / radius_m,
+        "volume": fields["vol"] / radius_m**3,
+        "pole_stretch": fields["lam"],
+        "contact_fraction": fields["x"],
+        "equilibrium_rel_error": np.array(
+            [np.max(np.abs(t["rim"] - t["force"]) / (b.p[:, None] * math.pi * radius_m**2))]
+        ),
+        "grid_pressure_pa": b.p,
+        "grid_standoff_ratio": ug,
+        "grid_apex_height_m": b.h,
+        "grid_solved_standoff_m": t["s"],
+        "grid_solved_force_n": t["force"],
+        "grid_solved_rim_force_n": t["rim"],
+        "grid_contact_fraction": b.x,
+    }
+
+
 @lru_cache(maxsize=64)
 def tabulated_actuator(
     energy: StrainEnergy,
@@ -423,7 +523,8 @@ def tabulated_actuator(
     pressure_range_pa: tuple[float, float] = DEFAULT_PRESSURE_RANGE_PA,
     head_radius_m: float = math.inf,
 ) -> TabulatedActuator:
-    """Cached :meth:`TabulatedActuator.build` (one table per IAB type and head radius)."""
+    """Cached :meth:`TabulatedActuator.build` (one table per IAB type and head radius): in
+    memory for the process, on disk across runs (:func:`.table_cache.default_store`)."""
     return TabulatedActuator.build(
         energy,
         radius_m,
@@ -431,6 +532,7 @@ def tabulated_actuator(
         ring_c4_pa,
         pressure_range_pa=tuple(pressure_range_pa),
         head_radius_m=head_radius_m,
+        store=default_store(),
     )
 
 
@@ -478,20 +580,9 @@ class MembraneActuator:
             np.asarray(pressure_pa, dtype=float), np.asarray(standoff_m, dtype=float)
         )
         try:
-            r = self.membrane.contact_state(p, s, self.head_radius_m)
+            return self.membrane.contact_state(p, s, self.head_radius_m)
         except InflationDomainError as exc:
             raise ActuatorDomainError(str(exc)) from None
-        return ContactState(
-            p,
-            s,
-            r["normal_force_n"],
-            r["contact_radius_m"],
-            r["pole_stretch"],
-            r["contact_fraction"],
-            r["rim_force_n"],
-            r["volume_m3"],
-            r["in_contact"],
-        )
 
     def normal_force_n(self, pressure_pa, standoff_m):
         """Normal force (N), exact solve."""
