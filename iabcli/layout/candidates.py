@@ -1,4 +1,4 @@
-"""Candidate-site files for mechanism synthesis (DESIGN.md, "Files"; issue: synthesis).
+"""Candidate-site files for mechanism synthesis.
 
 A candidates file has the sections of a layout that every synthesised layout shares (``head``,
 ``materials``, ``iab_types``, ``contact``, ``pressure``, ``correction_box``) plus:
