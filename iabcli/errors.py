@@ -3,12 +3,30 @@
 Every error a user can cause by bad input is an :class:`InputError`; it renders as the one line
 ``FILE:LINE: key.path: what is wrong (got X, expected Y)`` and the CLI exits with code 2.
 Runtime faults (a solver failure, a lost rig) are :class:`RuntimeFault` (exit 1) and
-:class:`RigFault` (exit 3, raised only after the rig has been vented).
+:class:`RigFault` (exit 3, raised only after the rig has been vented). The numeric core raises
+:class:`DomainError` (no location); the boundary attaches file, line and key. Every class here
+derives from :class:`IabError`, which the CLI turns into its line(s) and exit code.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+
+__all__ = [
+    "EXIT_INPUT",
+    "EXIT_OK",
+    "EXIT_RIG_FAULT",
+    "EXIT_RUNTIME",
+    "DomainError",
+    "IabError",
+    "InputError",
+    "InputErrors",
+    "RigError",
+    "RigFault",
+    "RuntimeFault",
+    "raise_all",
+    "sorted_errors",
+]
 
 EXIT_OK = 0
 EXIT_RUNTIME = 1
@@ -126,6 +144,17 @@ def raise_all(errors: Sequence[InputError]) -> None:
     """Raise the collected ``errors`` in file order (one, or all together); none: do nothing."""
     if errors:
         raise InputErrors.of(sorted_errors(errors))
+
+
+class DomainError(IabError, ValueError):
+    """A value the numeric core cannot use, raised without any file, line, key or option.
+
+    The core knows no file keys: it raises this (or a subclass) with what is wrong; the boundary
+    (``layout/``, ``cli/``) turns it into an :class:`InputError` naming where the value came from
+    (``InputError(str(exc), file=..., line=..., key=...)``). Uncaught, it is bad input (exit 2).
+    """
+
+    exit_code = EXIT_INPUT
 
 
 class RuntimeFault(IabError):

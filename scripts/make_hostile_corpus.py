@@ -587,6 +587,24 @@ def _csv_cases(root: Path) -> list[Case]:
             [str(bench)],
         )
     )
+    cases.append(
+        Case(
+            "trajectory-as-bench",
+            ["calibrate", "{root}/trajectory.csv", "--type", "t"],
+            2,
+            re.escape(f"{traj}:1: this is a trajectory, not a bench CSV"),
+            [str(traj)],
+        )
+    )
+    cases.append(
+        Case(
+            "schedule-as-bench",
+            ["calibrate", "{root}/good-schedule.csv", "--type", "t"],
+            2,
+            re.escape(f"{good}:1: this is a schedule, not a bench CSV"),
+            [str(good)],
+        )
+    )
     return cases
 
 

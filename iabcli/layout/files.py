@@ -81,13 +81,10 @@ def _check_layout(path: Path) -> str:
 
 
 def _check_bench(path: Path) -> str:
-    try:
-        from .bench_csv import read_bench_csv  # type: ignore[import-not-found,unused-ignore]
-    except ImportError:  # before the bench reader moved into layout/
-        from ..cli.calibrate import read_bench_csv
+    from .bench_csv import read_bench_csv
+
     data = read_bench_csv(path)
-    n = len(getattr(data, "pressure_pa", ()))
-    return f"bench CSV: {n} rows"
+    return f"bench CSV: {len(data.pressure_pa)} rows"
 
 
 def check_file(

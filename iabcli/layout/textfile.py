@@ -207,6 +207,12 @@ def read_input_text(path: str | os.PathLike[str], kind: InputKind, what: str | N
     return decode_text(read_input_bytes(path, kind, what), str(path), what)
 
 
+_CSV_KINDS = (
+    InputKind.TRAJECTORY,
+    InputKind.SCHEDULE,
+    InputKind.BENCH_CSV,
+    InputKind.TENSILE_CSV,
+)
 _KIND_OF_WHAT = {k.article: k for k in InputKind}
 _KIND_OF_WHAT.update(
     {
@@ -221,7 +227,13 @@ def read_text_file(path: str | Path, what: str) -> str:
     """UTF-8 text of an input file, for callers that name the kind in words (``"a bench CSV"``).
 
     Same checks and caps as :func:`read_input_text`; an unknown ``what`` gets the cap of
-    :attr:`InputKind.TEXT` and is named as written.
+    :attr:`InputKind.TEXT` and is named as written. A CSV recognised as another kind than
+    ``what`` is refused, naming both (``this is a schedule, not a bench CSV``).
     """
     kind = _KIND_OF_WHAT.get(what, InputKind.TEXT)
-    return decode_text(read_input_bytes(path, kind, what), str(path), what)
+    text = decode_text(read_input_bytes(path, kind, what), str(path), what)
+    if kind in _CSV_KINDS:
+        from .kinds import expect_kind, sniff_csv
+
+        expect_kind(sniff_csv(text), kind, str(path))
+    return text
