@@ -17,7 +17,6 @@ import enum
 import errno
 import os
 import stat
-from pathlib import Path
 
 from ..errors import InputError
 
@@ -223,7 +222,7 @@ _KIND_OF_WHAT.update(
 )
 
 
-def read_text_file(path: str | Path, what: str) -> str:
+def read_text_file(path: str | os.PathLike[str], what: str) -> str:
     """UTF-8 text of an input file, for callers that name the kind in words (``"a bench CSV"``).
 
     Same checks and caps as :func:`read_input_text`; an unknown ``what`` gets the cap of
