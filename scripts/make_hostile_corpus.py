@@ -571,7 +571,7 @@ def _csv_cases(root: Path) -> list[Case]:
             ],
             2,
             re.escape(
-                f"{big}: file too large (got 200.0 MiB, expected at most 128.0 MiB for a schedule)"
+                f"{big}: file too large (got 200.0 MiB, expected at most 64.0 MiB for a schedule)"
             ),
             [str(big)],
         )

@@ -258,11 +258,12 @@ def test_check_agrees_with_run_schedule(tmp_path, text):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="rig/runner.py build_plan compares float times (np.diff(t) < 0.001): rows written "
-    "128.003 and 128.004 are 0.99999999998 ms apart in binary; it should compare "
-    "np.diff(schedule.t_us) with 1000 us (the schedule reader already does)",
+    reason="rig/runner.py build_plan compares float times (np.diff(t) < 0.001), so rows written "
+    "128.003 and 128.004 (0.99999999998 ms apart in binary) are refused by run-schedule and so "
+    "by check, which calls build_plan; comparing np.diff(schedule.t_us) with 1000 us (the reader "
+    "already gives exact microseconds) accepts them",
 )
-def test_rows_exactly_1ms_apart_agree(tmp_path):
+def test_rows_exactly_1ms_apart_are_accepted(tmp_path):
     from iabcli.layout.loader import file_sha256
 
     rows = [f"{128 + k / 1000:.3f}," + ",".join(["30"] * 8) for k in range(11)]

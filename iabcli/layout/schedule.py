@@ -17,13 +17,15 @@ the layout's ``pressure.min``/``pressure.max``, and every ramp between consecuti
 ``pressure.max_rate``. The first violation is one :class:`~iabcli.errors.InputError` naming the
 file, line, column and row.
 
-Times are read as decimals and held in integer microseconds (``Schedule.t_us``), so that "rows at
-least 1 ms apart" and "time increases" are exact comparisons: a row written as ``128.004`` after
-``128.003`` is 1000 us later, not 0.99999999998 ms. Times finer than 1 us are rounded to it.
+Times are read as decimals and held in integer microseconds (``Schedule.t_us``), so that "time
+increases" and the runner's "rows at least 1 ms apart" can be exact comparisons: a row written as
+``128.004`` after ``128.003`` is 1000 us later, not 0.99999999998 ms. Times finer than 1 us are
+rounded to it.
 """
 
 from __future__ import annotations
 
+import array
 import math
 import re
 from collections.abc import Sequence
@@ -47,8 +49,6 @@ ID_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
 # Relative slack on the rate and limit checks, so that a schedule written at exactly the limit
 # (then printed in decimal and read back) is not refused for a rounding error.
 REL_SLACK = 1e-9
-#: Closest two rows may be: the runner cannot pace frames faster than 1 kHz.
-MIN_ROW_INTERVAL_US = 1000
 
 
 @dataclass(frozen=True)
@@ -210,16 +210,17 @@ def read_schedule(path: str | Path, layout: LoadedLayout | None = None) -> Sched
     else:
         p_min, p_max, rate = 0.0, math.inf, math.inf
     n_cols = len(ids) + 1
-    times: list[float] = []
-    times_us: list[int] = []
-    rows: list[list[float]] = []
-    row_lines: list[int] = []
+    # flat typed arrays: 8 bytes a value, so a file at the size cap stays within memory
+    times_us = array.array("q")
+    flat = array.array("d")
+    prev: list[float] = []
+    row_lines = array.array("q")
     for i in range(idx + 1, len(lines)):
         raw = lines[i].strip()
         if not raw or raw.startswith("#"):
             continue
         lineno = i + 1
-        r = len(rows) + 1
+        r = len(row_lines) + 1
         fields = [f.strip() for f in raw.split(",")]
         if len(fields) != n_cols:
             key = cols[len(fields)] if len(fields) < n_cols else f"column {n_cols + 1}"
@@ -247,20 +248,12 @@ def read_schedule(path: str | Path, layout: LoadedLayout | None = None) -> Sched
                     f"row {r}: not finite (got {f!r})", file=file, line=lineno, key=col
                 )
             values.append(v)
-        t = t_us / 1e6
         p = [1000.0 * v for v in values[1:]]
         if times_us and not t_us > times_us[-1]:
             raise InputError(
                 f"row {r}: time does not increase (got t_s={fields[0]} after t_s="
-                f"{times[-1]:g} on line {row_lines[-1]}, expected > {times[-1]:g})",
-                file=file,
-                line=lineno,
-                key="t_s",
-            )
-        if times_us and t_us - times_us[-1] < MIN_ROW_INTERVAL_US:
-            raise InputError(
-                f"row {r}: rows {(t_us - times_us[-1]) / 1000:g} ms apart (expected >= "
-                f"{MIN_ROW_INTERVAL_US / 1000:g} ms: the runner cannot pace faster)",
+                f"{times_us[-1] / 1e6:g} on line {row_lines[-1]}, expected > "
+                f"{times_us[-1] / 1e6:g})",
                 file=file,
                 line=lineno,
                 key="t_s",
@@ -283,9 +276,9 @@ def read_schedule(path: str | Path, layout: LoadedLayout | None = None) -> Sched
                     line=lineno,
                     key=col,
                 )
-        if rows and math.isfinite(rate):
+        if prev and math.isfinite(rate):
             dt = (t_us - times_us[-1]) / 1e6
-            for col, v, v0 in zip(ids, p, rows[-1], strict=False):
+            for col, v, v0 in zip(ids, p, prev, strict=False):
                 r_pa_s = abs(v - v0) / dt
                 if r_pa_s > rate * (1 + 1e-6):
                     raise InputError(
@@ -295,21 +288,21 @@ def read_schedule(path: str | Path, layout: LoadedLayout | None = None) -> Sched
                         line=lineno,
                         key=col,
                     )
-        times.append(t)
         times_us.append(t_us)
-        rows.append(p)
+        flat.extend(p)
+        prev = p
         row_lines.append(lineno)
-    if not rows:
+    if not row_lines:
         raise InputError("no rows after the header", file=file, line=header_line, key="t_s")
     return Schedule(
         name,
         digest,
         tuple(ids),
-        np.array(times, dtype=float),
-        np.array(rows, dtype=float).reshape(len(rows), len(ids)),
+        np.frombuffer(times_us, dtype=np.int64) / 1e6,
+        np.frombuffer(flat, dtype=float).reshape(len(row_lines), len(ids)).copy(),
         tuple(row_lines),
         path,
-        np.array(times_us, dtype=np.int64),
+        np.frombuffer(times_us, dtype=np.int64).copy(),
     )
 
 
@@ -329,6 +322,12 @@ def check_schedule_file(path: str | Path, layout_path: str | Path | None = None)
 
         layout = load_layout(layout_path)
     s = read_schedule(path, layout)
+    if layout is not None:
+        # what run-schedule checks beyond the file itself (row spacing the runner can pace,
+        # channels and pressures the valve protocol carries): the same call, the same lines
+        from ..rig.runner import build_plan
+
+        build_plan(s, layout)
     peak = float(s.pressures_pa.max()) if s.pressures_pa.size else 0.0
     where = (
         f"checked against {layout_path}"

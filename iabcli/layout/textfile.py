@@ -53,13 +53,13 @@ _MiB = 1 << 20
 
 #: Largest file accepted per kind, in bytes. A real layout is a few kB; the caps leave room for
 #: generous hand-written files while bounding time and memory (a 1,000,000-row schedule of 8 IABs
-#: is about 60 MB).
+#: is about 30 MB; the reader keeps values in flat 8-byte arrays).
 SIZE_CAPS: dict[InputKind, int] = {
     InputKind.LAYOUT: 1 * _MiB,
     InputKind.CANDIDATES: 1 * _MiB,
     InputKind.MATERIALS: 1 * _MiB,
     InputKind.TRAJECTORY: 64 * _MiB,
-    InputKind.SCHEDULE: 128 * _MiB,
+    InputKind.SCHEDULE: 64 * _MiB,
     InputKind.BENCH_CSV: 16 * _MiB,
     InputKind.TENSILE_CSV: 16 * _MiB,
     InputKind.MESH: 256 * _MiB,
