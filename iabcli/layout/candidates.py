@@ -90,15 +90,17 @@ class Sizes(_Strict):
 
 class MinQuality(_Strict):
     sigma_min_mm: Quality = Field(
-        0.0, description="smallest translational singular value of M over the pressure ranges, mm"
+        default=0.0,
+        description="smallest translational singular value of M over the pressure ranges, mm",
     )
     sigma_min_deg: Quality = Field(
-        0.0, description="smallest rotational singular value of M over the pressure ranges, deg"
+        default=0.0,
+        description="smallest rotational singular value of M over the pressure ranges, deg",
     )
 
 
 class Requirements(_Strict):
-    dofs: list[Dof] = Field(
+    dofs: list[Literal["x", "y", "z", "rx", "ry", "rz"]] = Field(
         default_factory=lambda: list(DOF_NAMES), description="DOFs the layout must control"
     )
     hold: Literal["closure", "gravity", "both", "none"] = Field(
@@ -106,7 +108,7 @@ class Requirements(_Strict):
         description="force closure, static feasibility under gravity within the pressure "
         "limits, both, or neither",
     )
-    min_quality: MinQuality = Field(default_factory=lambda: MinQuality.model_validate({}))
+    min_quality: MinQuality = Field(default_factory=MinQuality)
     correction_box: CorrectionBox | None = Field(
         None, description="required correction box (default: the file's correction_box)"
     )

@@ -300,9 +300,9 @@ class Contact(_Strict):
     """Contact model between an IAB dome and the head (eqs 32-33)."""
 
     model: Literal["soft-finger", "point-with-friction", "frictionless"] = "soft-finger"
-    friction: Friction = Field(0.5, description="Coulomb friction mu")
+    friction: Friction = Field(default=0.5, description="Coulomb friction mu")
     torsional_friction_m: NonNegativeLength | None = Field(
-        None,
+        default=None,
         alias="torsional_friction",
         description="torsional friction length gamma; default 2 mu c / 3 from the patch radius c",
     )
@@ -322,8 +322,8 @@ class PressureLimits(_Strict):
 class CorrectionBox(_Strict):
     """The head corrections the layout must reach: +-translation on each axis, +-rotation about each."""
 
-    translation_m: NonNegativeLength = Field(0.005, alias="translation")
-    rotation_rad: NonNegativeAngle = Field(math.radians(3.0), alias="rotation")
+    translation_m: NonNegativeLength = Field(default=0.005, alias="translation")
+    rotation_rad: NonNegativeAngle = Field(default=math.radians(3.0), alias="rotation")
 
 
 class Iab(_Strict):
@@ -345,9 +345,9 @@ class MechanismSections(_Strict):
     head: Head
     materials: dict[str, Material] = Field(default_factory=dict)
     iab_types: dict[str, IabType]
-    contact: Contact = Field(default_factory=lambda: Contact.model_validate({}))
+    contact: Contact = Field(default_factory=Contact)
     pressure: PressureLimits
-    correction_box: CorrectionBox = Field(default_factory=lambda: CorrectionBox.model_validate({}))
+    correction_box: CorrectionBox = Field(default_factory=CorrectionBox)
 
 
 class Layout(MechanismSections):
