@@ -328,6 +328,48 @@ def _layout_cases(root: Path) -> list[Case]:
         "  shape: mesh\n  mesh: mesh-is-a-folder.stl\n",
     )
     bad("mesh-folder", mesh, "head.mesh", r"mesh path is a folder, not a file", "mesh: mesh-is")
+    os.mkfifo(root / "mesh-fifo.stl")
+    mesh_fifo = _replace(
+        base,
+        "  shape: ellipsoid\n  semi_axes: [7.5 cm, 10.0 cm, 9.5 cm]\n",
+        "  shape: mesh\n  mesh: mesh-fifo.stl\n",
+    )
+    bad(
+        "mesh-fifo",
+        mesh_fifo,
+        "head.mesh",
+        r"mesh path is a named pipe \(FIFO\), not a file",
+        "mesh: mesh-fifo",
+    )
+    with (root / "mesh-huge.stl").open("wb") as fh:
+        fh.truncate(300 * MiB)
+    mesh_huge = _replace(
+        base,
+        "  shape: ellipsoid\n  semi_axes: [7.5 cm, 10.0 cm, 9.5 cm]\n",
+        "  shape: mesh\n  mesh: mesh-huge.stl\n",
+    )
+    bad(
+        "mesh-huge",
+        mesh_huge,
+        "head.mesh",
+        r"mesh file too large \(got 300.0 MiB",
+        "mesh: mesh-huge",
+    )
+    cand_bool = _replace(BASE_CANDIDATES.read_text(), "  max: 10\n", "  max: true\n")
+    path = root / "count-true.yaml"
+    path.write_text(cand_bool)
+    cases.append(
+        Case(
+            "candidates-count-true",
+            ["check", "{root}/count-true.yaml"],
+            2,
+            re.escape(
+                f"{path}:{_layout_line(cand_bool, 'max: true')}: count.max: expected a whole "
+                "number, got True"
+            ),
+            [str(path), "count.max"],
+        )
+    )
     # the wrong kind of file
     cands = root / "candidates.yaml"
     cands.write_text(BASE_CANDIDATES.read_text())
