@@ -2,7 +2,7 @@
 
 ``check_file`` runs the same loaders the commands run, so ``iab check`` accepts exactly what the
 commands accept: a layout is loaded and built into a mechanism as ``iab analyze`` builds it, a
-candidate set as ``iab synth`` reads it, a schedule read against its layout as ``iab
+candidate set loaded and built into its site mechanism as ``iab synth`` starts, a schedule read against its layout as ``iab
 run-schedule`` reads it, a trajectory as ``iab schedule`` reads it, bench and tensile CSVs as
 ``iab calibrate`` reads them.
 """
@@ -103,8 +103,11 @@ def check_file(
         return CheckResult(path, kind, _check_layout(path))
     if kind == InputKind.CANDIDATES:
         from .candidates import load_candidates
+        from .model import build_site_mechanism
 
-        return CheckResult(path, kind, load_candidates(path).summary())
+        loaded = load_candidates(path)
+        build_site_mechanism(loaded)  # synthesis starts here: every site's ray and actuator
+        return CheckResult(path, kind, loaded.summary())
     if kind == InputKind.TRAJECTORY:
         from .trajectory import load_trajectory
 
