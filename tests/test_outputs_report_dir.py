@@ -111,6 +111,15 @@ def test_fake_marker_is_not_trusted(tmp_path):
         check_report_dir(d)
 
 
+def test_hostile_marker_is_not_trusted(tmp_path):
+    d = tmp_path / "d"
+    d.mkdir()
+    (d / MARKER).write_text("[" * 100_000 + "]" * 100_000)
+    (d / "x").write_text("x")
+    with pytest.raises(InputError):
+        check_report_dir(d)
+
+
 def test_marker_cannot_delete_outside_the_folder(tmp_path):
     d = tmp_path / "r"
     write_report(_report(), d)

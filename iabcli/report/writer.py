@@ -165,7 +165,7 @@ def _marker(path: Path) -> dict[str, Any] | None:
         if describe_non_regular(st.st_mode) is not None or st.st_size > _MARKER_MAX_BYTES:
             return None
         stamp = json.loads(marker.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):  # deeply nested JSON: not a stamp we wrote
         return None
     if not isinstance(stamp, dict) or stamp.get("tool") != "iab":
         return None
