@@ -14,7 +14,18 @@ for _mod in sorted(m.name for m in pkgutil.iter_modules(__path__) if not m.name.
 
 
 def main() -> None:
-    """Console-script entry point."""
+    """Console-script entry point.
+
+    Library warnings (numpy's overflow notes and the like) are not shown: a failure is one line
+    on stderr, and a result is what the command prints. ``IAB_DEBUG=1`` shows them.
+    """
+    import os
+    import warnings
+
+    from ._app import DEBUG_ENV
+
+    if not os.environ.get(DEBUG_ENV):
+        warnings.simplefilter("ignore")
     app()
 
 
