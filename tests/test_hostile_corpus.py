@@ -4,7 +4,8 @@ in bounded time and memory.
 
 The corpus is generated into a temporary folder. Its cases run in two worker processes (in
 parallel), each under RLIMIT_AS = 1.5 GB and a per-case alarm; a few cases also run as real
-``iab`` processes with the same limits.
+``iab`` processes with the same limits. The corpus runs once per test session (one test checks
+every case and lists all failures), so it costs the same under pytest-xdist.
 """
 
 from __future__ import annotations
@@ -15,7 +16,6 @@ import os
 import re
 import subprocess
 import sys
-import tempfile
 from dataclasses import asdict
 
 import pytest
@@ -95,33 +95,40 @@ def corpus_run(tmp_path_factory):
     return root, {c.name: c for c in cases}, results
 
 
-def _case_names() -> list[str]:
-    with tempfile.TemporaryDirectory() as d:
-        return [c.name for c in corpus.make_corpus(d)]
-
-
-NAMES = _case_names()
-
-
-def test_corpus_is_large_enough():
-    assert len(NAMES) >= 60
-
-
-@pytest.mark.parametrize("name", NAMES)
-def test_hostile_case(corpus_run, name):
-    _root, cases, results = corpus_run
-    case, res = cases[name], results[name]
-    assert res["exception"] is None, res["exception"]
-    assert res["exit_code"] == case.exit_code, res
-    assert "Traceback" not in res["stderr"]
+def _failures(case, res) -> list[str]:
+    """What is wrong with one case's answer (empty: it answered as it must)."""
+    if res["exception"] is not None:
+        return [f"raised {res['exception']}"]
+    bad = []
+    if res["exit_code"] != case.exit_code:
+        bad.append(f"exit {res['exit_code']}, expected {case.exit_code}")
+    if "Traceback" in res["stderr"]:
+        bad.append("traceback on stderr")
+    if res["stdout"] != "":
+        bad.append(f"partial output on stdout: {res['stdout'][:80]!r}")
     lines = res["stderr"].splitlines()
-    assert len(lines) == case.lines, lines
-    assert re.match(case.first_line, lines[0]), (case.first_line, lines[0])
-    for text in case.contains:
-        assert text in lines[0], (text, lines[0])
-    if case.lines > 1:
-        assert re.fullmatch(r".+: \d+ errors( \(first 20 shown\))?", lines[-1]), lines[-1]
-    assert res["stdout"] == ""  # no partial output
+    if len(lines) != case.lines:
+        bad.append(f"{len(lines)} stderr lines, expected {case.lines}: {lines[:3]}")
+    if not lines:
+        return bad
+    if not re.match(case.first_line, lines[0]):
+        bad.append(f"first line {lines[0]!r} does not match {case.first_line!r}")
+    bad += [f"{text!r} not named in {lines[0]!r}" for text in case.contains if text not in lines[0]]
+    if case.lines > 1 and not re.fullmatch(r".+: \d+ errors( \(first 20 shown\))?", lines[-1]):
+        bad.append(f"no count line: {lines[-1]!r}")
+    return bad
+
+
+def test_every_case_is_refused_with_its_line(corpus_run):
+    """One test for the whole corpus (run once, in two limited workers), every failure listed."""
+    _root, cases, results = corpus_run
+    assert len(cases) >= 70
+    assert set(results) == set(cases)
+    failures = {name: _failures(cases[name], results[name]) for name in cases}
+    failures = {k: v for k, v in failures.items() if v}
+    assert not failures, "\n".join(f"{k}: {'; '.join(v)}" for k, v in failures.items())
+    slowest = max(r["seconds"] for r in results.values())
+    assert slowest < CASE_TIMEOUT_S
 
 
 REAL = ["fifo-layout", "dev-zero-analyze", "alias-bomb-analyze", "20MB-layout-analyze"]
