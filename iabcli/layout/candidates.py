@@ -52,6 +52,8 @@ REGIONS = (
     "nose-bridge",
 )
 Dof = Literal["x", "y", "z", "rx", "ry", "rz"]
+#: Most candidate sites a file may list (synthesis enumerates subsets of them).
+MAX_SITES = 256
 DOF_NAMES: tuple[Dof, ...] = ("x", "y", "z", "rx", "ry", "rz")
 
 
@@ -165,6 +167,12 @@ def load_candidates(path: str | Path) -> LoadedCandidates:
     cand = validate_model(Candidates, data, source)
     src = source
     errs: list[InputError] = []
+    if len(cand.sites) > MAX_SITES:
+        errs.append(
+            src.error(
+                "sites", f"too many sites (got {len(cand.sites)}, expected at most {MAX_SITES})"
+            )
+        )
     ids: dict[str, int] = {}
     for i, site in enumerate(cand.sites):
         if site.id in ids:

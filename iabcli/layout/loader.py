@@ -13,6 +13,10 @@ from .textfile import InputKind, decode_text, read_input_bytes
 from .validation import validate_model
 from .yamlsource import SourceMap, load_yaml
 
+#: Most IAB types and materials a layout or candidate set may define.
+MAX_IAB_TYPES = 64
+MAX_MATERIALS = 64
+
 
 @dataclass(frozen=True)
 class LoadedLayout:
@@ -82,6 +86,15 @@ def known_material_names(layout: MechanismSections) -> list[str]:
 def _check(layout: MechanismSections, src: SourceMap, path: Path) -> Path | None:
     """Checks that span fields; every problem is collected and raised together."""
     errs: list[InputError] = []
+    for key, items, most in (
+        ("iab_types", layout.iab_types, MAX_IAB_TYPES),
+        ("materials", layout.materials, MAX_MATERIALS),
+    ):
+        if len(items) > most:
+            # each type used needs an actuator table: bound the work a file can ask for
+            errs.append(
+                src.error(key, f"too many entries (got {len(items)}, expected at most {most})")
+            )
     mesh_path = _check_head(layout, src, path, errs)
     if layout.pressure.min_pa > layout.pressure.max_pa:
         errs.append(
