@@ -328,6 +328,18 @@ def _layout_cases(root: Path) -> list[Case]:
         "  shape: mesh\n  mesh: mesh-is-a-folder.stl\n",
     )
     bad("mesh-folder", mesh, "head.mesh", r"mesh path is a folder, not a file", "mesh: mesh-is")
+    types = "".join(
+        f"  t{i}:\n    radius: {2 + i / 100} cm\n    thickness: 2.5 mm\n"
+        f"    material: dragon-skin-10\n    ring_c4: 1.0 MPa\n"
+        for i in range(100)
+    )
+    bad(
+        "100-iab-types",
+        _replace(base, "iab_types:\n", "iab_types:\n" + types),
+        "iab_types",
+        r"too many entries \(got 102, expected at most 64\)",
+        "iab_types:",
+    )
     os.mkfifo(root / "mesh-fifo.stl")
     mesh_fifo = _replace(
         base,
