@@ -583,3 +583,51 @@ def test_invalid_frames_are_ignored_silently():
     h = Host(rig)
     assert h.raw(b"$1 READ*0000\ngarbage\n") == b""
     assert rig.invalid_frames == 2
+
+
+def test_watchdog_also_ends_a_vented_session_left_silent():
+    rig, clock = make(watchdog_ms=200)
+    h = Host(rig)
+    h.open()
+    h.send(P.vent(h.next()))
+    clock.t += 0.25
+    rig.service()
+    h.output()
+    assert rig.session is None and h.closed == "watchdog: session ended"
+    assert Host(rig).open() is not None  # the rig is free for the next controller
+
+
+def test_serve_workflow_creates_the_key_and_stops(tmp_path):
+    import stat
+    import threading
+
+    from iabcli.rig.keyfile import load_key
+    from iabcli.rig.simrig import serve
+
+    infos, events, stop = [], [], threading.Event()
+
+    def ready(info):
+        infos.append(info)
+        stop.set()
+
+    path = tmp_path / "cfg" / "rig.key"
+    serve(SimRigConfig(channels=2), path, on_ready=ready, on_event=events.append, stop=stop)
+    info = infos[0]
+    assert info.key_created and info.loopback and info.url.startswith("socket://127.0.0.1:")
+    assert stat.S_IMODE(path.stat().st_mode) == 0o600 and len(load_key(path)) == 32
+    assert info.as_record()["channels"] == 2
+
+
+def test_a_crowd_of_squatters_evicts_its_oldest_never_the_newcomer():
+    rig, clock = make()
+    squatters = []
+    for _ in range(20):
+        clock.t += 0.001
+        squatters.append(Host(rig))
+    for s in squatters:
+        s.output()
+    closed = [s for s in squatters if s.closed]
+    assert len(closed) == 4 and all(s.closed.startswith("evicted") for s in closed)
+    assert closed == squatters[:4]  # the oldest ones
+    host = Host(rig)  # the real host, arriving last, is served
+    assert host.open() is not None
