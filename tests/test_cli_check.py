@@ -13,13 +13,13 @@ runner = CliRunner()
 LAYOUT = MECHANISMS / "paper-8iab.yaml"
 BUNDLED = [
     (LAYOUT, "layout", "layout 'paper-8iab': 8 IABs on a ellipsoid head"),
-    (MECHANISMS / "candidates" / "head-24.yaml", "candidate set", "candidates 'head-24'"),
+    (MECHANISMS / "candidates" / "head-24.yaml", "candidates", "candidates 'head-24'"),
     (MECHANISMS / "trajectories" / "step.csv", "trajectory", "trajectory: 201 poses over 4 s"),
     (MECHANISMS / "schedules" / "paper-8iab-sway.csv", "schedule", "schedule for 'paper-8iab'"),
-    (MECHANISMS / "bench" / "dome-275-bench.csv", "bench CSV", "bench CSV: 20 rows"),
+    (MECHANISMS / "bench" / "dome-275-bench.csv", "bench-csv", "bench CSV: 20 rows"),
     (
         REPO / "tests" / "data" / "materials" / "ecoflex-00-30-tensile.csv",
-        "tensile CSV",
+        "tensile-csv",
         "tensile curve: ",
     ),
 ]

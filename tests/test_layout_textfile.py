@@ -34,7 +34,7 @@ def test_conventions_doc_states_the_code_bounds():
 
     doc = (REPO / "docs" / "conventions.md").read_text()
     table = dict(re.findall(r"^  \| ([A-Za-z ]+) \| (\d+) MiB \|$", doc, re.M))
-    expected = {k.value: str(v >> 20) for k, v in SIZE_CAPS.items() if k != InputKind.TEXT}
+    expected = {k.label: str(v >> 20) for k, v in SIZE_CAPS.items() if k != InputKind.TEXT}
     assert table == expected
     assert f"at most {MAX_NODES:,} values" in doc
     assert f"at most {MAX_DEPTH} levels" in doc

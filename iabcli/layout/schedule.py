@@ -325,7 +325,7 @@ def check_schedule_file(path: str | Path, layout_path: str | Path | None = None)
     if layout is not None:
         # what run-schedule checks beyond the file itself (row spacing the runner can pace,
         # channels and pressures the valve protocol carries): the same call, the same lines
-        from ..rig.runner import build_plan
+        from ..rig.plan import build_plan
 
         build_plan(s, layout)
     peak = float(s.pressures_pa.max()) if s.pressures_pa.size else 0.0

@@ -31,23 +31,40 @@ __all__ = [
 
 
 class InputKind(enum.StrEnum):
-    """The kinds of input file; the value is how messages name them."""
+    """The kinds of input file; the value is the name records use, :attr:`label` what messages say."""
 
     LAYOUT = "layout"
-    CANDIDATES = "candidate set"
+    CANDIDATES = "candidates"
     TRAJECTORY = "trajectory"
     SCHEDULE = "schedule"
-    BENCH_CSV = "bench CSV"
-    TENSILE_CSV = "tensile CSV"
-    MATERIALS = "material library"
-    MESH = "head mesh"
-    TEXT = "text file"
+    BENCH_CSV = "bench-csv"
+    TENSILE_CSV = "tensile-csv"
+    MATERIALS = "materials"
+    MESH = "mesh"
+    TEXT = "text"
+
+    @property
+    def label(self) -> str:
+        """``"candidate set"``, ``"bench CSV"``: the kind in words."""
+        return _LABELS[self]
 
     @property
     def article(self) -> str:
         """``"a layout"``, ``"a tensile CSV"``."""
-        return f"a {self.value}"
+        return f"a {self.label}"
 
+
+_LABELS = {
+    InputKind.LAYOUT: "layout",
+    InputKind.CANDIDATES: "candidate set",
+    InputKind.TRAJECTORY: "trajectory",
+    InputKind.SCHEDULE: "schedule",
+    InputKind.BENCH_CSV: "bench CSV",
+    InputKind.TENSILE_CSV: "tensile CSV",
+    InputKind.MATERIALS: "material library",
+    InputKind.MESH: "head mesh",
+    InputKind.TEXT: "text file",
+}
 
 _MiB = 1 << 20
 
