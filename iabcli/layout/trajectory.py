@@ -12,6 +12,7 @@ than handed to the schedule solver.
 
 from __future__ import annotations
 
+import array
 import csv
 import math
 from collections.abc import Iterator
@@ -108,9 +109,9 @@ def load_trajectory(path: str | Path) -> Trajectory:
     expect_kind(sniff_csv(text), InputKind.TRAJECTORY, file)
     header: list[tuple[int, float]] | None = None
     names: list[str] = []
-    rows: list[list[float]] = []
-    lines: list[int] = []
-    times_us: list[int] = []
+    # flat 8-byte arrays: a file at the size cap stays well within memory
+    flat = array.array("d")
+    times_us = array.array("q")
     for lineno, fields in _rows(text):
         if header is None:
             header = _parse_header(fields, file, lineno)
@@ -147,19 +148,18 @@ def load_trajectory(path: str | Path) -> Trajectory:
         if times_us and t_us <= times_us[-1]:
             raise InputError(
                 f"time not increasing (got {fields[t_col].strip()} after "
-                f"{rows[-1][0] / header[0][1]:g})",
+                f"{times_us[-1] / 1e6 / header[0][1]:g})",
                 file=file,
                 line=lineno,
                 key=names[t_col],
             )
         times_us.append(t_us)
-        rows.append(values)
-        lines.append(lineno)
+        flat.extend(values)
     if header is None:
         raise InputError(f"empty file (expected a header {CANONICAL_HEADER})", file=file, line=1)
-    if not rows:
+    if not times_us:
         raise InputError("no poses after the header (expected at least one row)", file=file)
-    arr = np.array(rows, dtype=float)
+    arr = np.frombuffer(flat, dtype=float).reshape(len(times_us), len(AXES)).copy()
     return Trajectory(t_s=arr[:, 0], pose=arr[:, 1:], path=path)
 
 
