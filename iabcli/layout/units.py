@@ -101,21 +101,40 @@ def _parse_text(value: str, si: str, human: str) -> float:
         )
     number = float(m["number"])
     try:
-        # pint evaluates unit expressions; only a plain unit product reaches it (see _QUANTITY_RE)
-        q = registry().Quantity(number, m["unit"])
-    except Exception:  # noqa: BLE001 - pint raises many unrelated types for an unknown unit
+        factor = _unit_factor(m["unit"], si or "dimensionless")
+    except _UnknownUnit:
         raise InputError(
             f"cannot read {value!r} as {human} (unknown unit {m['unit']!r}; expected units "
             f"convertible to {si or 'a plain number'})"
         ) from None
-    try:
-        return float(q.to(si or "dimensionless").magnitude)
     except pint.DimensionalityError:
         raise InputError(
             f"{value!r} is not {human} (expected units convertible to {si or 'a plain number'})"
         ) from None
+    return number * factor
+
+
+class _UnknownUnit(Exception):
+    pass
+
+
+@lru_cache(maxsize=512)
+def _unit_factor(unit: str, si: str) -> float:
+    """SI value of one ``unit`` (cached: pint is slow, and a file repeats a few units).
+
+    Every unit of :data:`KINDS` converts by a factor (no offset units such as degC are kinds).
+    """
+    try:
+        # pint evaluates unit expressions; only a plain unit product reaches it (see _QUANTITY_RE)
+        q = registry().Quantity(1.0, unit)
+    except Exception:  # noqa: BLE001 - pint raises many unrelated types for an unknown unit
+        raise _UnknownUnit(unit) from None
+    try:
+        return float(q.to(si).magnitude)
+    except pint.DimensionalityError:
+        raise
     except Exception:  # noqa: BLE001 - as above: pint's conversion errors share no base
-        raise InputError(f"cannot read {value!r} as {human}") from None
+        raise _UnknownUnit(unit) from None
 
 
 #: Largest |time| a schedule or trajectory row may carry (about 11.5 days), in microseconds.
