@@ -198,6 +198,13 @@ def test_usage_error_is_one_line(argv, line):
     assert res.stderr == line + "\n"
 
 
+@pytest.mark.parametrize("argv", [[], ["inflate"], ["manipulability"]])
+def test_a_group_without_a_command_shows_its_help(argv):
+    res = runner.invoke(app, argv)
+    assert res.exit_code == 2  # click's convention for a missing command
+    assert "Usage: iab" in res.output and "Commands:" in res.output
+
+
 def test_shell_completion_is_offered():
     res = runner.invoke(app, ["--help"])
     assert "--install-completion" in res.stdout and "--show-completion" in res.stdout

@@ -80,7 +80,12 @@ def _command_path(root: Any, args: list[str]) -> str:
 
 
 def _usage_error(exc: UsageError, root: Any = None, args: list[str] | None = None) -> NoReturn:
-    """A usage error as one line and a pointer to ``--help`` (click prints usage text)."""
+    """A usage error as one line and a pointer to ``--help`` (click prints usage text).
+
+    A group called without a command shows its help, as click does (not an error line).
+    """
+    if type(exc).__name__ == "NoArgsIsHelpError":
+        raise exc
     if exc.ctx is not None:
         path = exc.ctx.command_path
     elif root is not None:  # some parser errors carry no context: find it from the words
