@@ -37,15 +37,15 @@ class CheckResult:
 
 def detect_kind(path: Path) -> InputKind:
     """A file's kind from its extension and its top-level keys (YAML) or header (CSV)."""
+    from .yamlsource import load_yaml
+
     suffix = path.suffix.lower()
     if suffix in (".yaml", ".yml"):
-        from .yamlsource import load_yaml
-
         # sniff only; the real load below reads the file again as its kind
         text = read_input_text(path, InputKind.LAYOUT, "a layout or a candidate set")
         data, _ = load_yaml(path, text=text, kind=InputKind.TEXT)
         return sniff_yaml(data) or InputKind.LAYOUT
-    if suffix in (".csv", ".txt", ".tsv"):
+    if suffix == ".csv":
         text = read_input_text(path, InputKind.SCHEDULE, "a CSV file")
         found = sniff_csv(text)
         if found is None and (not text.strip() or text.lstrip().lower().startswith("t")):
@@ -59,11 +59,23 @@ def detect_kind(path: Path) -> InputKind:
                 line=1,
             )
         return found
-    read_input_text(path, InputKind.TEXT)  # a missing file or a FIFO says so first
+    # another extension: the commands read it by content, so check does too
+    text = read_input_text(path, InputKind.LAYOUT, "a layout, candidate set or CSV file")
+    found = sniff_csv(text)
+    if found is not None:
+        return found
+    try:
+        data, _ = load_yaml(path, text=text, kind=InputKind.TEXT)
+    except InputError:
+        data = {}
+    found = sniff_yaml(data)
+    if found is not None:
+        return found
     raise InputError(
-        f"unknown file type {suffix or '(none)'!r} (expected .yaml/.yml for layouts and "
-        f"candidates, .csv for trajectories, schedules, bench and tensile data)",
+        f"cannot tell what kind of file this is (extension {suffix or '(none)'!r}; expected a "
+        f"layout or candidate set in YAML, or a schedule, trajectory, bench or tensile CSV)",
         file=str(path),
+        line=1,
     )
 
 
