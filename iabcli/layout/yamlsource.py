@@ -189,9 +189,7 @@ class _Builder:
         self.lines.setdefault(key_path(self._child_parts(line)), line)
         tag = event.tag
         if tag is None or tag == "!":
-            tag = self._resolver.resolve(  # type: ignore[no-untyped-call]
-                yaml.ScalarNode, event.value, event.implicit
-            )
+            tag = self._resolver.resolve(yaml.ScalarNode, event.value, event.implicit)
         node = yaml.ScalarNode(tag, event.value, event.start_mark, event.end_mark, event.style)
         try:
             value = self._scalars.construct_object(node, deep=True)
