@@ -598,6 +598,17 @@ def _csv_cases(root: Path) -> list[Case]:
             [str(xm), "x_m"],
         )
     )
+    huge = root / "huge-cell.csv"
+    huge.write_text(BASE_TRAJECTORY.read_text().replace("0.000000", "1" * 200_000, 1))
+    cases.append(
+        Case(
+            "trajectory-200KB-cell",
+            ["check", "{root}/huge-cell.csv"],
+            2,
+            re.escape(f"{huge}:3: unreadable CSV line (field larger than field limit"),
+            [str(huge)],
+        )
+    )
     nul = root / "nul-trajectory.csv"
     nul.write_bytes(BASE_TRAJECTORY.read_bytes().replace(b"0.000000", b"0.0\x00", 1))
     cases.append(

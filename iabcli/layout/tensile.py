@@ -20,7 +20,6 @@ Bad files raise :class:`~iabcli.errors.InputError` as ``FILE:LINE: column: what 
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import math
 from dataclasses import dataclass, field
@@ -30,7 +29,7 @@ import numpy as np
 
 from ..errors import InputError
 from .kinds import expect_kind, sniff_csv
-from .textfile import InputKind, decode_text, read_input_bytes
+from .textfile import InputKind, csv_cells, decode_text, read_input_bytes
 
 __all__ = [
     "SRMD_STRAIN_COLUMN",
@@ -240,7 +239,7 @@ def _read_plain(
     for no, ln in enumerate(lines, start=1):
         if not ln.strip() or ln.lstrip().startswith("#"):
             continue
-        cells = [c.strip() for c in next(csv.reader([ln]))]
+        cells = [c.strip() for c in csv_cells(ln, file, no)]
         if header is None:
             header_no = no
             header = [c.lower() for c in cells]

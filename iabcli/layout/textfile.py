@@ -13,6 +13,7 @@ libraries, head meshes) is read through :func:`read_input_bytes` / :func:`read_i
 
 from __future__ import annotations
 
+import csv
 import enum
 import errno
 import os
@@ -23,6 +24,7 @@ from ..errors import InputError
 __all__ = [
     "SIZE_CAPS",
     "InputKind",
+    "csv_cells",
     "describe_non_regular",
     "read_input_bytes",
     "read_input_text",
@@ -253,3 +255,17 @@ def read_text_file(path: str | os.PathLike[str], what: str) -> str:
 
         expect_kind(sniff_csv(text), kind, str(path))
     return text
+
+
+def csv_cells(line: str, file: str, line_no: int, delimiter: str = ",") -> list[str]:
+    """The cells of one CSV line, or one :class:`InputError` naming the line.
+
+    :mod:`csv` raises its own error for a cell longer than its field limit (128 KiB) or a stray
+    quote; neither is a traceback here.
+    """
+    try:
+        return next(csv.reader([line], delimiter=delimiter))
+    except csv.Error as exc:
+        raise InputError(f"unreadable CSV line ({exc})", file=file, line=line_no) from None
+    except StopIteration:
+        return []

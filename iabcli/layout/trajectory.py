@@ -13,7 +13,6 @@ than handed to the schedule solver.
 from __future__ import annotations
 
 import array
-import csv
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -24,7 +23,7 @@ import numpy as np
 from ..errors import InputError
 from ..fileio import atomic_write_text
 from .kinds import expect_kind, sniff_csv
-from .textfile import InputKind, read_input_text
+from .textfile import InputKind, csv_cells, read_input_text
 from .units import parse_time_us
 
 AXES = ("t", "x", "y", "z", "rx", "ry", "rz")
@@ -112,7 +111,7 @@ def load_trajectory(path: str | Path) -> Trajectory:
     # flat 8-byte arrays: a file at the size cap stays well within memory
     flat = array.array("d")
     times_us = array.array("q")
-    for lineno, fields in _rows(text):
+    for lineno, fields in _rows(text, file):
         if header is None:
             header = _parse_header(fields, file, lineno)
             names = [f.strip() for f in fields]
@@ -184,11 +183,11 @@ def _check_range(value: float, axis: str, raw: str, file: str, line: int, key: s
         )
 
 
-def _rows(text: str) -> Iterator[tuple[int, list[str]]]:
+def _rows(text: str, file: str) -> Iterator[tuple[int, list[str]]]:
     for lineno, line in enumerate(text.splitlines(), start=1):
         if not line.strip() or line.lstrip().startswith("#"):
             continue
-        yield lineno, next(csv.reader([line]))
+        yield lineno, csv_cells(line, file, lineno)
 
 
 def write_trajectory(
