@@ -74,7 +74,12 @@ def parse_quantity(value: object, kind: str) -> float:
     if isinstance(value, bool):
         raise InputError(f"expected {human}, got {value!r}")
     if isinstance(value, (int, float)):
-        out = float(value)
+        try:
+            out = float(value)
+        except OverflowError:  # an integer beyond any float
+            raise InputError(
+                f"expected a finite value, got an integer of {len(str(value))} digits"
+            ) from None
     elif isinstance(value, str):
         out = _parse_text(value, si, human)
     else:

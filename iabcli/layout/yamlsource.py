@@ -195,8 +195,8 @@ class _Builder:
             value = self._scalars.construct_object(node, deep=True)
         except yaml.constructor.ConstructorError as exc:
             raise self._error(f"invalid YAML value: {exc.problem}", line) from None
-        except ValueError as exc:  # e.g. an impossible timestamp
-            raise self._error(f"invalid YAML value: {exc}", line) from None
+        except ValueError as exc:  # an impossible timestamp, an integer of 5000 digits
+            raise self._error(f"invalid YAML value: {str(exc).split(';')[0]}", line) from None
         if event.anchor is not None:
             self.anchors[event.anchor] = _Anchored(value, 1, 0)
         self._add(value, 0, line)
