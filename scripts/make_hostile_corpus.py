@@ -202,6 +202,20 @@ def _layout_cases(root: Path) -> list[Case]:
         command="analyze --json",
     )
     bad(
+        "mass-4000-digits",
+        _replace(base, "mass: 5 kg", "mass: 1" + "0" * 4000),
+        "head.mass",
+        r"expected a finite value, got an integer of 4001 digits",
+        "mass: 1000",
+    )
+    bad(
+        "mass-5000-digits",
+        _replace(base, "mass: 5 kg", "mass: 1" + "0" * 5000),
+        "",
+        r"invalid YAML value: Exceeds the limit \(4300 digits\)",
+        "mass: 1000",
+    )
+    bad(
         "valve-true",
         _replace(base, "valve: 1\n", "valve: true\n"),
         "iabs[1].valve",
