@@ -111,10 +111,7 @@ def test_report_with_force_adds_beside_the_users_file(tmp_path):
     assert res.exit_code == 0, res.output
     assert (d / "thesis.txt").read_text() == "my thesis"
     assert (d / "index.html").is_file() and (d / ".iab-report").is_file()
-    # a second report into the now-marked folder still keeps the user's file
-    res = runner.invoke(app, ["manipulability", "report", str(LAYOUT), "-o", str(d)])
-    assert res.exit_code == 0, res.output
-    assert (d / "thesis.txt").read_text() == "my thesis"
+    # (rewriting a marked folder keeps the user's file too: tests/test_outputs_report_dir.py)
 
 
 def test_report_over_a_file_is_refused(tmp_path):

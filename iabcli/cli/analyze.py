@@ -7,6 +7,7 @@ from pathlib import Path
 import typer
 
 from ._app import app, print_json
+from ._options_common import FORCE_OPTION
 
 PSI_PA = 6894.757293168361
 
@@ -149,18 +150,21 @@ def manipulability_report(
         None, "-o", "--out", help="output folder (default: reports/<layout name>/)"
     ),
     json_out: bool = typer.Option(False, "--json", help="print the metrics JSON on stdout"),
+    force: bool = FORCE_OPTION,
 ) -> None:
     """Write a self-contained report (index.html, report.md, metrics.json, PNG figures)."""
     from ..layout.model import build_head
     from ..report.manipulability_report import build_report
-    from ..report.writer import write_report
+    from ..report.writer import check_report_dir, write_report
     from ._app import to_json
 
+    if out is not None:
+        check_report_dir(out, force=force)  # refuse before the work, not after
     loaded, result, record = run_analysis(layout)
     metrics = to_json(record)
     report = build_report(result, record, build_head(loaded), metrics)
     out_dir = write_report(
-        report, out if out is not None else Path("reports") / result.mechanism.name
+        report, out if out is not None else Path("reports") / result.mechanism.name, force=force
     )
     if json_out:
         print_json(record)

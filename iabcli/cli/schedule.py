@@ -142,11 +142,15 @@ def schedule(
     model cannot reach are reported with how far off they are; nothing is clipped silently.
     """
     from ..control.schedule_qp import limit_names, plan_schedule
+    from ..fileio import check_output_file
     from ..layout import load_layout
     from ..layout.schedule import write_schedule
     from ..layout.trajectory import load_trajectory
 
     opts = _options(rate, position_tolerance, angle_tolerance)
+    for out_path in (output, plot):  # refuse a folder in the way before the work, not after
+        if out_path is not None:
+            check_output_file(out_path)
     loaded = load_layout(layout)
     traj = load_trajectory(trajectory)
     _mech, plant = _plant(loaded)
@@ -327,10 +331,13 @@ def simulate(
     within 0.5 mm and 0.5 deg.
     """
     from ..control.simulate import simulate_schedule, tracking_metrics
+    from ..fileio import check_output_file
     from ..layout import load_layout
     from ..layout.schedule import read_schedule
     from ..layout.trajectory import load_trajectory
 
+    if plot is not None:
+        check_output_file(plot)  # refuse a folder in the way before the work, not after
     if not 0.0 <= damping_ratio <= 10.0:
         raise InputError(f"must be in [0, 10] (got {damping_ratio:g})", key="--damping-ratio")
     if not 0.0 < feedback_gain <= 1.0:

@@ -16,6 +16,7 @@ import typer
 
 from ..errors import InputError, RuntimeFault
 from ._app import app, print_json, to_json
+from ._options_common import FORCE_OPTION
 
 DOF_INDEX = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
 
@@ -267,6 +268,7 @@ def synth(
         None, "--size-top", help="size-synthesise the best N layouts (default: 3; 0 = none)"
     ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
+    force: bool = FORCE_OPTION,
 ) -> None:
     """Type, number and size synthesis of IAB layouts from candidate sites.
 
@@ -276,13 +278,15 @@ def synth(
     from ..bundled import default_candidates
     from ..layout.candidates import load_candidates
     from ..report.synthesis_report import synthesis_report
-    from ..report.writer import write_report
+    from ..report.writer import check_report_dir, write_report
     from ..synthesis import SiteModelError, make_executor, synthesize
 
     if workers is not None and workers < 1:
         raise InputError(f"must be at least 1 (got {workers})", key="--workers")
     if size_top is not None and size_top < 0:
         raise InputError(f"must not be negative (got {size_top})", key="--size-top")
+    if output is not None:
+        check_report_dir(output, force=force)  # refuse before minutes of work, not after
     path = candidates if candidates is not None else default_candidates()
     loaded = load_candidates(path)
     problem = problem_from_candidates(loaded)
@@ -338,7 +342,7 @@ def synth(
     doc = synthesis_json(result, site_ids, files, sized_files, out_dir)
     verts, faces = _head_surface(loaded)
     report = synthesis_report(result, site_ids, doc, verts, faces, extra, str(path), to_json(doc))
-    write_report(report, out_dir)
+    write_report(report, out_dir, force=force)
     if json_out:
         print_json(doc)
         return
