@@ -73,4 +73,6 @@ def test_unknown_csv_and_extension(tmp_path):
     txt.write_text("{}")
     res = runner.invoke(app, ["check", str(txt)])
     assert res.exit_code == 2
-    assert res.stderr.startswith(f"{txt}:1: cannot tell what kind of file this is (extension '.json'")
+    assert res.stderr.startswith(
+        f"{txt}:1: cannot tell what kind of file this is (extension '.json'"
+    )
