@@ -9,12 +9,21 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
-from .actuators import ActuatorModel, evaluate, usable_pressure_range
+from .actuators import (
+    ActuatorModel,
+    contact_radii_m,
+    force_gains_n_per_pa,
+    normal_forces_n,
+    normal_stiffnesses_n_per_m,
+    usable_pressure_range,
+)
 from .closure import ClosureResult, force_closure
+from .contact_model import ContactModel
 from .internal import InternalForces, internal_forces
 from .linear_model import TANGENTIAL_RATIO, TORSION_FACTOR, LinearModel, linear_model
 from .manipulability import (
@@ -37,7 +46,9 @@ from .matrix import (
     grasp_null_space,
     plucker_lines,
 )
-from .operating import OperatingPoint, gravity_wrench, operating_point
+from .operating import OperatingPoint, gravity_wrench, nonlinear_statics, operating_point
+from .requirements import ClinicalRequirements, Verdict, judge, pose_gravity_wrenches
+from .trusted_workspace import BoxReach, BoxVerification, reachable_box, verify_box
 from .workspace import DEFAULT_CORRECTION_BOX, Workspace, workspace
 from .wrench import WrenchCapacity, wrench_capacity
 
@@ -97,6 +108,13 @@ class GraspAnalysis:
         The limits actually used: the requested ones shrunk to the actuator model's domain.
     notes : tuple of str
         Why any limit was shrunk.
+    requirements : ClinicalRequirements or None
+        What the verdict judges against (``None``: the first version's analysis, no verdict).
+    reach : BoxReach or None
+        The reachable fraction of the required box with every hold constraint.
+    verification : BoxVerification or None
+        Its vertices checked on the nonlinear contact model.
+    verdict : Verdict or None
     """
 
     model: str
@@ -121,6 +139,161 @@ class GraspAnalysis:
     pressure_min_pa: np.ndarray
     pressure_max_pa: np.ndarray
     notes: tuple
+    requirements: ClinicalRequirements | None = None
+    reach: BoxReach | None = None
+    verification: BoxVerification | None = None
+    verdict: Verdict | None = None
+
+    def as_record(self, ids: Sequence[str] | None = None) -> dict[str, Any]:
+        """Plain-Python (JSON-ready) record with the keys of issue 2 item 6 / issue 4 item 8.
+
+        Parameters
+        ----------
+        ids : sequence of str, optional
+            IAB ids in contact order (indices otherwise).
+
+        Returns
+        -------
+        dict
+            ``rank_G``, ``force_closure``, ``force_closure_margin``, ``null_space_dim``,
+            ``grasp_classes``, ``operating_point``, ``manipulability``, ``internal_forces``,
+            ``wrench_capacity``, ``workspace`` (floats in the units their key names).
+        """
+        op = self.operating
+        n = op.pressures_pa.shape[0]
+        names = list(ids) if ids is not None else [str(i) for i in range(n)]
+        fl = _fl
+
+        out = {
+            "rank_G": int(self.rank_g),
+            "force_closure": bool(self.closure.force_closure),
+            "force_closure_margin": fl(self.closure.margin),
+            "null_space_dim": int(self.null_space.shape[1]),
+            "grasp_classes": list(self.classes.labels),
+            "notes": list(self.notes),
+            "unresisted_dofs": list(self.classes.unresisted),
+            "operating_point": {
+                "feasible": bool(op.feasible),
+                "reason": op.reason,
+                "pressures_kpa": dict(
+                    zip(names, (op.pressures_pa / 1e3).round(4).tolist(), strict=False)
+                ),
+                "contact_forces_n": dict(
+                    zip(names, [row.round(5).tolist() for row in op.contact_forces], strict=False)
+                ),
+                "normal_forces_n": dict(
+                    zip(names, op.normal_forces_n.round(5).tolist(), strict=False)
+                ),
+                "cone_utilisation": dict(
+                    zip(names, [fl(u) for u in op.cone_utilisation], strict=False)
+                ),
+                "cone_margin": fl(op.cone_margin),
+            },
+            "manipulability": None,
+            "internal_forces": None,
+            "wrench_capacity": {
+                "directions": list(self.wrench_capacity.direction_names),
+                "capacity": self.wrench_capacity.capacity.round(5).tolist(),
+                "head_weight_n": fl(self.wrench_capacity.head_weight_n),
+                "worst_force": [
+                    self.wrench_capacity.worst_force[0],
+                    fl(self.wrench_capacity.worst_force[1]),
+                ],
+                "worst_moment": [
+                    self.wrench_capacity.worst_moment[0],
+                    fl(self.wrench_capacity.worst_moment[1]),
+                ],
+                "worst_overall": self.wrench_capacity.worst_overall[0],
+            },
+            "workspace": None,
+            "kinematic": {
+                "singular_values": self.kinematic.singular_values.round(8).tolist(),
+                "yoshikawa": fl(self.kinematic.yoshikawa),
+                "unconstrained_by_normals": list(self.unconstrained_by_normals),
+            },
+        }
+        if self.manipulability is not None:
+            m = self.manipulability
+            out["manipulability"] = {
+                "translational_semi_axes_mm": m.translational_semi_axes_mm.round(6).tolist(),
+                "translational_axes": m.translational_axes.T.round(6).tolist(),
+                "rotational_semi_axes_deg": m.rotational_semi_axes_deg.round(6).tolist(),
+                "rotational_axes": m.rotational_axes.T.round(6).tolist(),
+                "singular_values": m.singular_values.round(10).tolist(),
+                "yoshikawa": fl(m.yoshikawa),
+                "condition_number": fl(m.condition_number),
+                "sigma_min": fl(m.sigma_min),
+                "uncontrollable_dofs": list(self.uncontrollable_dofs),
+                "force_semi_axes_n": self.force_ellipsoid.force_semi_axes_n.round(6).tolist(),
+                "moment_semi_axes_nm": self.force_ellipsoid.moment_semi_axes_nm.round(6).tolist(),
+            }
+        if self.internal is not None:
+            i = self.internal
+            out["internal_forces"] = {
+                "null_space_dim": int(i.null_space_dim),
+                "controllable_dim": int(i.controllable_dim),
+                "squeeze_feasible": bool(i.squeeze_feasible),
+                "squeeze_margin": fl(i.squeeze_margin_n),
+                "squeeze_pressures_kpa": dict(
+                    zip(names, (i.squeeze_pressures_pa / 1e3).round(4).tolist(), strict=False)
+                ),
+                "controllable_closure_margin": fl(i.controllable_closure_margin),
+            }
+        if self.workspace is not None:
+            w = self.workspace
+            reach = w.axis_reach.copy()
+            reach[:6] *= 1e3
+            reach[6:] = np.degrees(reach[6:])
+            out["workspace"] = {
+                "directions": list(w.direction_names),
+                "axis_reach_mm_or_deg": reach.round(6).tolist(),
+                "box_scale": fl(w.box_scale),
+                "fits": bool(w.fits),
+                "limiting": list(w.limiting),
+            }
+        if self.requirements is not None:
+            out["operating_point"].update(self._hold_record(names))
+            out["requirements"] = self._requirements_record()
+        return out
+
+    def _hold_record(self, names: list[str]) -> dict[str, Any]:
+        op = self.operating
+        skin = op.skin_pressure_pa if op.skin_pressure_pa is not None else op.pressures_pa
+        return {
+            "objective": str(op.objective),
+            "skin_pressure_kpa": dict(zip(names, (skin / 1e3).round(4).tolist(), strict=True)),
+            "squeeze_n": round(op.squeeze_n, 5),
+        }
+
+    def _requirements_record(self) -> dict[str, Any]:
+        assert self.requirements is not None and self.verdict is not None
+        out: dict[str, Any] = {"asked": self.requirements.as_record()}
+        out.update(self.verdict.as_record())
+        out["statement"] = self.verdict.statement()
+        r = self.reach
+        if r is not None:
+
+            def both(v: np.ndarray) -> list[float]:
+                return [*(v[:3] * 1e3).round(6).tolist(), *np.degrees(v[3:]).round(6).tolist()]
+
+            out["reach"] = {
+                "fraction": _fl(r.fraction),
+                "limited_by": r.limited_by,
+                "axis_minus_mm_or_deg": both(r.axis_minus),
+                "axis_plus_mm_or_deg": both(r.axis_plus),
+                "fraction_without": {k: _fl(v) for k, v in r.relaxed.items()},
+            }
+        v = self.verification
+        if v is not None:
+            out["verification"] = {
+                "fraction": _fl(v.fraction),
+                "vertices": int(v.reached.size),
+                "reached": int(np.sum(v.reached)),
+                "max_pose_error_mm": _fl(np.max(v.pose_error[:, 0]) * 1e3),
+                "max_pose_error_deg": _fl(np.degrees(np.max(v.pose_error[:, 1]))),
+                "max_cone_utilisation": _fl(np.max(v.cone_utilisation)),
+            }
+        return out
 
 
 def analyze_contacts(
@@ -142,6 +315,10 @@ def analyze_contacts(
     torsion_factor: float = TORSION_FACTOR,
     linearise_when_infeasible: bool = False,
     ids=None,
+    requirements: ClinicalRequirements | None = None,
+    actuated=None,
+    support_area_m2=None,
+    verify: bool = True,
 ) -> GraspAnalysis:
     """Full grasp analysis of ``n`` contacts.
 
@@ -180,6 +357,17 @@ def analyze_contacts(
         False); by default they are ``None`` then.
     ids : sequence of str, optional
         IAB names, used in messages (an infeasible operating point names its IABs).
+    requirements : ClinicalRequirements, optional
+        Hold by its objective in all its poses with its cone margin and force floor, compute the
+        trusted reach of its box, verify it on the nonlinear model and judge (``verdict``);
+        without it, the first version's mid-range hold and no verdict.
+    actuated : (n,) bool, optional
+        False for a passive support: no pressure input (its limits collapse to 0).
+    support_area_m2 : (n,), optional
+        Contact area of each passive support (NaN for IABs) [m²].
+    verify : bool
+        Check the claimed box on the nonlinear model (the costly part of the verdict; synthesis
+        ranks without it and verifies its best design).
 
     Returns
     -------
@@ -196,8 +384,12 @@ def analyze_contacts(
     classes = grasp_classes(g, actuation_jacobian(r, model, axes), length)
     ns = grasp_null_space(g, length)
     plu = plucker_lines(c, r[:, :, 2])
-    p_lo_req = np.broadcast_to(np.asarray(p_min_pa, float), (n,)).copy()
-    p_hi_req = np.broadcast_to(np.asarray(p_max_pa, float), (n,)).copy()
+    act = np.ones(n, bool) if actuated is None else np.asarray(actuated, bool)
+    p_lo_req = np.where(act, np.broadcast_to(np.asarray(p_min_pa, float), (n,)), 0.0)
+    p_hi_req = np.where(act, np.broadcast_to(np.asarray(p_max_pa, float), (n,)), 0.0)
+    area = None
+    if support_area_m2 is not None and not act.all():
+        area = np.where(act, np.nan, np.asarray(support_area_m2, float))
     p_lo, p_hi = usable_pressure_range(actuators, s, p_lo_req, p_hi_req)
     notes = []
     for i in np.flatnonzero(~np.isfinite(p_lo)):
@@ -220,38 +412,36 @@ def analyze_contacts(
         raise InputError(notes[0].split(": ", 1)[1], key=f"iabs[{bad}]")
     scale = 0.5 * (p_hi_req - p_lo_req)
 
+    hold: dict[str, Any] = {"ids": ids}
+    if requirements is not None:
+        cone_margin = requirements.cone_margin
+        hold.update(
+            min_normal_force_n=requirements.min_normal_force_n,
+            objective=requirements.objective,
+            gravity_wrenches=pose_gravity_wrenches(requirements, head_mass_kg, com_m),
+            skin_area_m2=area,
+        )
     op = operating_point(
-        c,
-        r,
-        s,
-        model,
-        mu,
-        gamma_m,
-        actuators,
-        p_lo,
-        p_hi,
-        head_mass_kg,
-        com_m,
-        cone_margin,
-        ids=ids,
-    )
+        c, r, s, model, mu, gamma_m, actuators, p_lo, p_hi, head_mass_kg, com_m, cone_margin,
+        **hold,
+    )  # fmt: skip
     gam = op.gamma_m if gamma_m is None else np.broadcast_to(np.asarray(gamma_m, float), (n,))
-    closure = force_closure(g, model, mu, gam if model == "soft-finger" else None, length)
+    closure = force_closure(
+        g, model, mu, gam if model == ContactModel.SOFT_FINGER else None, length
+    )
     kin = kinematic_manipulability(plu, length)
     wg = gravity_wrench(head_mass_kg, com_m)
-    f_lo = evaluate(actuators, "normal_force_n", p_lo, s)
-    f_hi = evaluate(actuators, "normal_force_n", p_hi, s)
+    f_lo = normal_forces_n(actuators, p_lo, s)
+    f_hi = normal_forces_n(actuators, p_hi, s)
     cap = wrench_capacity(g, model, f_lo, f_hi, mu, gam, wg, length)
 
     lin = man = fel = internal = ws = None
     unc: tuple = ()
     if op.feasible or (linearise_when_infeasible and np.all(np.isfinite(op.pressures_pa))):
         p = op.pressures_pa
-        kn = normal_contact_stiffness(
-            evaluate(actuators, "normal_stiffness_n_per_m", p, s), r[:, :, 2], axes
-        )
-        gain = evaluate(actuators, "force_gain_n_per_pa", p, s)
-        rad = evaluate(actuators, "contact_radius_m", p, s)
+        kn = normal_contact_stiffness(normal_stiffnesses_n_per_m(actuators, p, s), r[:, :, 2], axes)
+        gain = force_gains_n_per_pa(actuators, p, s)
+        rad = contact_radii_m(actuators, p, s)
         lin = linear_model(g, model, kn, gain, rad, length, tangential_ratio, torsion_factor)
         man = manipulability(lin.manipulation, scale, length)
         fel = force_ellipsoid(lin.blocked_wrench_map, scale)
@@ -260,6 +450,12 @@ def analyze_contacts(
             g, model, lin.internal_force_map, op.contact_forces, p, p_lo, p_hi, mu, gam, length
         )
         ws = workspace(lin.manipulation, p, p_lo, p_hi, correction_box)
+    extra: dict[str, Any] = {}
+    if requirements is not None:
+        extra = _judged(
+            requirements, op, lin, c, r, s, axes, actuators, model, mu, gam, p_lo, p_hi,
+            head_mass_kg, com_m, act, ids, verify,
+        )  # fmt: skip
     return GraspAnalysis(
         model,
         length,
@@ -283,117 +479,32 @@ def analyze_contacts(
         p_lo,
         p_hi,
         tuple(notes),
+        **extra,
     )
 
 
-def _names(ids, n):
-    return list(ids) if ids is not None else [str(i) for i in range(n)]
+def _judged(req, op, lin, c, r, s, axes, actuators, model, mu, gam, p_lo, p_hi, mass, com, act,
+            ids, verify=True) -> dict[str, Any]:  # fmt: skip
+    """Trusted reach, its nonlinear verification and the verdict (see :func:`analyze_contacts`)."""
+    reach = verification = None
+    if lin is not None:
+        reach = reachable_box(
+            lin.manipulation, lin.internal_force_map, op.contact_forces, model, mu, gam,
+            op.pressures_pa, p_lo, p_hi, req.box_minus, req.box_plus, act,
+            req.skin_pressure_max_pa, req.min_normal_force_n,
+        )  # fmt: skip
+        statics = nonlinear_statics(
+            c, r, s, actuators, model, op.contact_forces, lin.stiffness_diag, mass, com, axes
+        )
+        frac = min(reach.fraction, 1.0)
+        verification = None if frac <= 0 or not verify else verify_box(
+            statics, frac, reach.vertices, reach.pressures_pa, reach.p_lo_pa, reach.p_hi_pa, mu,
+            act, op.pressures_pa,
+        )  # fmt: skip
+    verdict = judge(req, op, lin, reach, verification, mass, ids)
+    return {"requirements": req, "reach": reach, "verification": verification, "verdict": verdict}
 
 
-def analysis_summary(a: GraspAnalysis, ids=None) -> dict:
-    """Plain-Python (JSON-ready) summary with the keys of issue 2 item 6 / issue 4 item 8.
-
-    Parameters
-    ----------
-    a : GraspAnalysis
-    ids : sequence of str, optional
-        IAB ids in contact order (indices otherwise).
-
-    Returns
-    -------
-    dict
-        ``rank_G``, ``force_closure``, ``force_closure_margin``, ``null_space_dim``,
-        ``grasp_classes``, ``operating_point``, ``manipulability``, ``internal_forces``,
-        ``wrench_capacity``, ``workspace`` (floats in the units their key names).
-    """
-    op = a.operating
-    n = op.pressures_pa.shape[0]
-    names = _names(ids, n)
-
-    def fl(x):
-        x = float(x)
-        return x if np.isfinite(x) else None
-
-    out = {
-        "rank_G": int(a.rank_g),
-        "force_closure": bool(a.closure.force_closure),
-        "force_closure_margin": fl(a.closure.margin),
-        "null_space_dim": int(a.null_space.shape[1]),
-        "grasp_classes": list(a.classes.labels),
-        "notes": list(a.notes),
-        "unresisted_dofs": list(a.classes.unresisted),
-        "operating_point": {
-            "feasible": bool(op.feasible),
-            "reason": op.reason,
-            "pressures_kpa": dict(
-                zip(names, (op.pressures_pa / 1e3).round(4).tolist(), strict=False)
-            ),
-            "contact_forces_n": dict(
-                zip(names, [row.round(5).tolist() for row in op.contact_forces], strict=False)
-            ),
-            "normal_forces_n": dict(zip(names, op.normal_forces_n.round(5).tolist(), strict=False)),
-            "cone_utilisation": dict(
-                zip(names, [fl(u) for u in op.cone_utilisation], strict=False)
-            ),
-            "cone_margin": fl(op.cone_margin),
-        },
-        "manipulability": None,
-        "internal_forces": None,
-        "wrench_capacity": {
-            "directions": list(a.wrench_capacity.direction_names),
-            "capacity": a.wrench_capacity.capacity.round(5).tolist(),
-            "head_weight_n": fl(a.wrench_capacity.head_weight_n),
-            "worst_force": [a.wrench_capacity.worst_force[0], fl(a.wrench_capacity.worst_force[1])],
-            "worst_moment": [
-                a.wrench_capacity.worst_moment[0],
-                fl(a.wrench_capacity.worst_moment[1]),
-            ],
-            "worst_overall": a.wrench_capacity.worst_overall[0],
-        },
-        "workspace": None,
-        "kinematic": {
-            "singular_values": a.kinematic.singular_values.round(8).tolist(),
-            "yoshikawa": fl(a.kinematic.yoshikawa),
-            "unconstrained_by_normals": list(a.unconstrained_by_normals),
-        },
-    }
-    if a.manipulability is not None:
-        m = a.manipulability
-        out["manipulability"] = {
-            "translational_semi_axes_mm": m.translational_semi_axes_mm.round(6).tolist(),
-            "translational_axes": m.translational_axes.T.round(6).tolist(),
-            "rotational_semi_axes_deg": m.rotational_semi_axes_deg.round(6).tolist(),
-            "rotational_axes": m.rotational_axes.T.round(6).tolist(),
-            "singular_values": m.singular_values.round(10).tolist(),
-            "yoshikawa": fl(m.yoshikawa),
-            "condition_number": fl(m.condition_number),
-            "sigma_min": fl(m.sigma_min),
-            "uncontrollable_dofs": list(a.uncontrollable_dofs),
-            "force_semi_axes_n": a.force_ellipsoid.force_semi_axes_n.round(6).tolist(),
-            "moment_semi_axes_nm": a.force_ellipsoid.moment_semi_axes_nm.round(6).tolist(),
-        }
-    if a.internal is not None:
-        i = a.internal
-        out["internal_forces"] = {
-            "null_space_dim": int(i.null_space_dim),
-            "controllable_dim": int(i.controllable_dim),
-            "squeeze_feasible": bool(i.squeeze_feasible),
-            "squeeze_margin": fl(i.squeeze_margin_n),
-            "squeeze_pressures_kpa": dict(
-                zip(names, (i.squeeze_pressures_pa / 1e3).round(4).tolist(), strict=False)
-            ),
-            "controllable_closure_margin": fl(i.controllable_closure_margin),
-        }
-    if a.workspace is not None:
-        w = a.workspace
-        reach = w.axis_reach.copy()
-        reach[:6] *= 1e3
-        reach[6:] = np.degrees(reach[6:])
-        out["workspace"] = {
-            "directions": list(w.direction_names),
-            "axis_reach_mm_or_deg": reach.round(6).tolist(),
-            "box_scale": fl(w.box_scale),
-            "fits": bool(w.fits),
-            "limiting": list(w.limiting),
-        }
-    return out
+def _fl(x: Any) -> float | None:
+    v = float(x)
+    return v if np.isfinite(v) else None

@@ -20,9 +20,11 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from math import comb
+from typing import Any
 
 import numpy as np
 
+from ..grasp.contact_model import ContactModel
 from .exact import ExactResult, evaluate_exact
 from .executors import SerialExecutor
 from .problem import SiteTables, SynthesisProblem, mirror_symmetric, site_tables
@@ -198,7 +200,7 @@ class CountRecord:
     best: Layout | None = None
 
     def as_dict(self, site_ids=None) -> dict:
-        d = {
+        d: dict[str, Any] = {
             "count": self.count,
             "subsets": self.subsets,
             "bound": self.bound,
@@ -302,12 +304,12 @@ def count_bound(problem: SynthesisProblem, k: int, rank_all: int) -> str | None:
             f"directions < {nd} required DOFs"
         )
     model = problem.sites.contact_model
-    if req.needs_closure and model == "frictionless" and k < 7:
+    if req.needs_closure and model == ContactModel.FRICTIONLESS and k < 7:
         return (
             "force closure with frictionless contacts needs at least 7 contacts in 3-D "
             "(Mishra, Schwartz & Sharir 1987)"
         )
-    if req.needs_closure and model == "point-with-friction" and k < 3:
+    if req.needs_closure and model == ContactModel.POINT_WITH_FRICTION and k < 3:
         return (
             "force closure with point contacts with friction needs at least 3 contacts "
             "(two cannot resist a moment about the line joining them)"
@@ -423,7 +425,7 @@ def _evaluate_count(problem, k, want, executor, prune, progress, stats):
     complete = unchecked == 0
     table = binomial_table(n, k)
     layouts = []
-    for score, r_, w, metrics in found[: max(want, 1)]:
+    for score, r_, _w, metrics in found[: max(want, 1)]:
         sub = tuple(int(x) for x in unrank(np.array([r_]), n, k, table)[0])
         img = tuple(sorted(int(problem.mirror[i]) for i in sub))
         layouts.append(Layout(sub, img if img != sub else None, float(score), metrics))
@@ -560,9 +562,10 @@ def _statement(problem, min_k, records, global_bound, prune) -> str:
                 f"excluded {ex}"
             )
     head = (
-        f"The smallest number of IABs meeting the requirements is {min_k}."
+        f"The smallest number of IABs passing the screening tests (DOFs, hold, quality) is {min_k}."
         if min_k is not None
-        else f"No layout of up to {problem.count_max} IABs meets the requirements."
+        else f"No layout of up to {problem.count_max} IABs passes the screening tests (DOFs, "
+        f"hold, quality)."
     )
     if global_bound:
         head += f" No number of IABs can: {global_bound}."
