@@ -39,12 +39,16 @@ def schedule(
     model cannot reach are reported with how far off they are; nothing is clipped silently.
     """
     from ..control.runs import plan_schedule_file
+    from ..fileio import check_output_file
     from ..layout import load_layout
     from ..layout.model import build_mechanism
     from ..layout.schedule import write_schedule
     from ..layout.trajectory import load_trajectory
 
     opts = o.schedule_options(rate, position_tolerance, angle_tolerance)
+    for out_path in (output, plot):  # refuse a folder in the way before the work, not after
+        if out_path is not None:
+            check_output_file(out_path)
     loaded = load_layout(layout)
     traj = load_trajectory(trajectory)
     mech = build_mechanism(loaded)
@@ -100,6 +104,7 @@ def simulate(
     section) and the domes' gas. Errors against --trajectory; closed loop: the beam gate too."""
     opts = dict(locals())
     from ..control.runs import SimulationMode, simulate_run
+    from ..fileio import check_output_file
     from ..layout import load_layout
     from ..layout.model import build_mechanism
     from ..layout.schedule import read_schedule
@@ -107,6 +112,8 @@ def simulate(
     from ..report.control_plots import simulation_figure
 
     o.check_simulate(opts)
+    if plot is not None:
+        check_output_file(plot)  # refuse a folder in the way before the work, not after
     loaded = load_layout(layout)
     sched = read_schedule(schedule_file, loaded) if schedule_file is not None else None
     traj = load_trajectory(trajectory) if trajectory is not None else None
