@@ -74,7 +74,7 @@ CASES = [
         ("colour:", 1),
         "colour",
         "unknown key (expected one of: name, description, head, materials, iab_types, contact, pressure, "
-        "correction_box, requirements, supports, iabs)",
+        "correction_box, requirements, supports, iabs, pneumatics)",
     ),
     (
         "unknown-nested-key",
@@ -394,8 +394,9 @@ def test_mutations_never_traceback(tmp_path, text):
         result.exception
     )
     if result.exit_code == 2:
-        assert result.stderr.count("\n") == 1
-        assert result.stderr.startswith(f"{path}")
+        lines = result.stderr.splitlines()
+        assert all(line.startswith(f"{path}") for line in lines)
+        assert len(lines) == 1 or lines[-1] == f"{path}: {len(lines) - 1} errors"
 
 
 def test_load_layout_raises_input_error(tmp_path):

@@ -20,11 +20,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from enum import StrEnum
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from .coupled import ExponentialHead
+from .mpc import DelayMpc
 from .plant import ContactPlant
+from .pneumatics import PneumaticParameters
 from .schedule_qp import (
     ScheduleController,
     ScheduleOptions,
@@ -81,6 +86,10 @@ class ClosedLoopResult:
     solve_time_s, step_time_s : (K,)
     tracker : TrackerModel
     feedback_gain : κ
+    beam_on : (N,) bool on the simulation's output grid: the beam gate (on while the latest
+        delivered measurement is within the gate tolerances of its target)
+    gate_mm, gate_deg : the gate's tolerances
+    integrator : "exponential" (the coupled plant, fixed step) or "rk45" (the reference)
     """
 
     simulation: SimulationResult
@@ -96,6 +105,10 @@ class ClosedLoopResult:
     step_time_s: np.ndarray
     tracker: TrackerModel
     feedback_gain: float
+    beam_on: np.ndarray | None = None
+    gate_mm: float = 0.5
+    gate_deg: float = 0.5
+    integrator: str = "rk45"
 
     def limited_by(self) -> tuple[str, ...]:
         return limit_names(int(np.bitwise_or.reduce(self.limits)) if self.limits.size else 0)
@@ -107,6 +120,36 @@ def _noisy(pose: np.ndarray, rng, tracker: TrackerModel) -> np.ndarray:
     noise = Rotation.from_rotvec(rng.normal(0.0, tracker.noise_rad, 3))
     out[3:] = (noise * Rotation.from_rotvec(pose[3:])).as_rotvec()
     return out
+
+
+class Integrator(StrEnum):
+    """How the true head is integrated in closed loop."""
+
+    EXPONENTIAL = "exponential"  # the coupled plant with its pneumatic chain, fixed step
+    RK45 = "rk45"  # the reference: solve_ivp on the first-order valve plant
+
+
+class Controller(StrEnum):
+    """Which controller closes the loop."""
+
+    QP = "qp"  # the per-step schedule QP (contact constraints, first-order valve model)
+    MPC = "mpc"  # the receding-horizon MPC over the pneumatic chain (iabcli.control.mpc)
+
+
+def beam_gate(
+    measurement_t_s, measurements, latency_s, t_traj, pose_traj, t_out, gate_mm, gate_deg
+) -> np.ndarray:
+    """The beam gate (N,) bool at times ``t_out``: on while the latest measurement delivered
+    (sampled at ``t_j``, delivered ``latency_s`` later) is within ``gate_mm`` and ``gate_deg`` of
+    the target at ``t_j``; held before the first delivery."""
+    tj = np.asarray(measurement_t_s, float)
+    if tj.size == 0:
+        return np.zeros(np.size(t_out), bool)
+    target = interpolate_pose(np.asarray(t_traj, float), np.asarray(pose_traj, float), tj)
+    e_mm, e_deg = pose_error(np.asarray(measurements, float).reshape(-1, 6), target)
+    ok = (e_mm <= gate_mm) & (e_deg <= gate_deg)
+    k = np.searchsorted(tj + latency_s, np.asarray(t_out, float) + 1e-12, side="right") - 1
+    return np.where(k >= 0, ok[np.maximum(k, 0)], False)
 
 
 def simulate_closed_loop(
@@ -121,6 +164,14 @@ def simulate_closed_loop(
     rtol: float = 1e-7,
     lead_in_s: float = 0.0,
     progress: Callable[[float, float], None] | None = None,
+    *,
+    pneumatics: PneumaticParameters | None = None,
+    patient_motion: tuple | None = None,
+    hysteresis_pa: float = 0.0,
+    gate_mm: float = 0.5,
+    gate_deg: float = 0.5,
+    integrator: Integrator = Integrator.EXPONENTIAL,
+    controller: Controller = Controller.QP,
 ) -> ClosedLoopResult:
     """Run the schedule QP in closed loop on the simulated head with a simulated tracker.
 
@@ -138,12 +189,25 @@ def simulate_closed_loop(
     true_plant : ContactPlant, optional
         The simulated "real" head (default: ``plant``; pass a perturbed one to see how the
         loop copes with model error).
-    output_rate_hz, rtol : simulation output rate and integrator tolerance
+    output_rate_hz, rtol : simulation output rate and (RK45) integrator tolerance
     lead_in_s : float
         Run the loop this long on the first target before the trajectory starts (the loop then
         starts the trajectory settled, e.g. after removing a model error); the results include
         the lead-in (times before ``t_traj[0]``).
     progress : callable(t_done, t_total), optional
+    pneumatics : PneumaticParameters, optional
+        The true head's pneumatic chain (default: the first-order valve lag alone).
+    patient_motion : (t (M,), pose (M, 6)), optional
+        The head's own motion, unknown to the controller (:func:`patient_wrench`).
+    hysteresis_pa : float
+        Play between each bladder's pressure and the pressure its force follows [Pa].
+    gate_mm, gate_deg : beam-gate tolerances on the delivered measurements
+    integrator : Integrator
+        EXPONENTIAL (the coupled plant, :class:`~iabcli.control.coupled.CoupledHead`) or RK45
+        (the reference: first-order valves only, no patient motion, no hysteresis).
+    controller : Controller
+        QP (the per-step schedule QP) or MPC (:class:`~iabcli.control.mpc.DelayMpc` over the
+        chain ``pneumatics``, which it knows).
     """
     t_traj = np.asarray(t_traj, float)
     pose_traj = np.asarray(pose_traj, float)
@@ -151,7 +215,12 @@ def simulate_closed_loop(
         t_traj = np.concatenate([[t_traj[0] - lead_in_s], t_traj])
         pose_traj = np.vstack([pose_traj[:1], pose_traj])
     truth = plant if true_plant is None else true_plant
-    ctrl = ScheduleController(plant, options)
+    use_mpc = Controller(controller) is Controller.MPC
+    ctrl: ScheduleController | DelayMpc
+    if use_mpc:
+        ctrl = DelayMpc(plant, pneumatics or PneumaticParameters.first_order(), options)
+    else:
+        ctrl = ScheduleController(plant, options)
     ts = schedule_times(t_traj, options.rate_hz)
     dt = ctrl.dt
     t_end = float(ts[-1] + dt)
@@ -161,25 +230,36 @@ def simulate_closed_loop(
         ts[0]
         + np.arange(int(np.floor((t_end - ts[0]) * tracker.rate_hz + 1e-9)) + 1) / tracker.rate_hz
     )
-    dyn = HeadDynamics(truth)
-    p_true = truth.operating_pressures_pa.copy()
-    y = dyn.initial_state(truth.static_pose(p_true))
-    n_out = int(np.floor((t_end - ts[0]) * output_rate_hz + 1e-9)) + 1
-    t_out = ts[0] + np.arange(n_out) / output_rate_hz
-    states = np.zeros((n_out, 12))
-    states[0] = y
+    true_head: _Rk45Head | ExponentialHead
+    if Integrator(integrator) is Integrator.RK45:
+        if patient_motion is not None or hysteresis_pa > 0:
+            raise ValueError("the RK45 reference has no patient motion and no hysteresis")
+        true_head = _Rk45Head(truth, rtol, output_rate_hz, ts[0])
+    else:
+        true_head = ExponentialHead(
+            truth,
+            pneumatics or PneumaticParameters.first_order(),
+            dt,
+            output_rate_hz,
+            hysteresis_pa,
+            patient_motion,
+            ts[0],
+            t_end,
+        )
     nt = ts.size
     cmds = np.zeros((nt, plant.n))
     dist = np.zeros((nt, 6))
     merr_mm, merr_deg = np.zeros(nt), np.zeros(nt)
     limits = np.zeros(nt, dtype=int)
     solve_t, step_t = np.zeros(nt), np.zeros(nt)
-    model_t, model_pose = [], []  # the controller's model pose history (for û(t_j))
-    meas_t, meas = [], []
+    # the controller's model pose history (for û(t_j)), and the delivered measurements
+    model_t: list[float] = []
+    model_pose: list[np.ndarray] = []
+    meas_t: list[float] = []
+    meas: list[np.ndarray] = []
     pending: list[tuple[float, float, np.ndarray]] = []  # (deliver at, sampled at, value)
     b = np.zeros(6)
     j_meas = 0
-    nfev = 0
     for k in range(nt):
         tk = ts[k]
         # deliver the measurements that have arrived by t_k
@@ -190,35 +270,32 @@ def simulate_closed_loop(
                 b = b + feedback_gain * ((yj - uhat) - b)
         dist[k] = b
         model_t.append(tk)
-        r = ctrl.step(targets_next[k] - b)
+        if isinstance(ctrl, DelayMpc):
+            ahead = tk + dt * np.arange(1, ctrl.h + 1)
+            r = ctrl.step(interpolate_pose(t_traj, pose_traj, ahead) - b)
+        else:
+            r = ctrl.step(targets_next[k] - b)
         model_pose.append(r.model_pose)
         err = pose_error(r.model_pose, interpolate_pose(t_traj, pose_traj, [tk])[0] - b)
         merr_mm[k], merr_deg[k] = err[0][0], err[1][0]
         cmds[k], limits[k] = r.command_pa, r.limits
         solve_t[k], step_t[k] = r.solve_time_s, r.step_time_s
-        # the true head over [t_k, t_k+1) under the held command
         t1 = float(ts[k + 1]) if k + 1 < nt else t_end
-        hist = PressureHistory([tk], r.command_pa[None, :], p_true, truth.time_constant_s)
-        sol = integrate(dyn, y, tk, t1, hist.at, rtol=rtol)
-        nfev += sol.nfev
-        sel = (t_out > tk) & (t_out <= t1)
-        if np.any(sel):
-            states[sel] = sol.sol(t_out[sel]).T
+        true_head.advance(tk, t1, r.command_pa)
         while j_meas < t_meas_all.size and t_meas_all[j_meas] <= t1 + 1e-12:
             tj = float(t_meas_all[j_meas])
             if tj >= tk - 1e-12:
-                uj, _ = dyn.split(sol.sol(tj) if tj > tk else y)
-                yj = _noisy(uj, rng, tracker)
+                yj = _noisy(true_head.pose_at(tj), rng, tracker)
                 meas_t.append(tj)
                 meas.append(yj)
                 pending.append((tj + tracker.latency_s, tj, yj))
             j_meas += 1
-        y = sol.y[:, -1]
-        p_true = hist.at(t1)
         if progress is not None and (k % 25 == 0 or k == nt - 1):
             progress(t1 - ts[0], t_end - ts[0])
-    full = PressureHistory(ts, cmds, truth.operating_pressures_pa, truth.time_constant_s)
-    sim = _result(truth, dyn, t_out, states, full, nfev)
+    sim = true_head.result(ts, cmds)
+    beam_on = beam_gate(
+        meas_t, meas, tracker.latency_s, t_traj, pose_traj, sim.t_s, gate_mm, gate_deg
+    )
     return ClosedLoopResult(
         sim,
         ts,
@@ -233,4 +310,49 @@ def simulate_closed_loop(
         step_t,
         tracker,
         float(feedback_gain),
+        beam_on,
+        float(gate_mm),
+        float(gate_deg),
+        str(Integrator(integrator)),
     )
+
+
+class _Rk45Head:
+    """The reference true head: solve_ivp (RK45) period by period on first-order valves."""
+
+    def __init__(self, truth: ContactPlant, rtol: float, output_rate_hz: float, t0: float):
+        self.truth, self.rtol, self.rate, self.t0 = truth, rtol, output_rate_hz, t0
+        self.dyn = HeadDynamics(truth)
+        self.p = truth.operating_pressures_pa.copy()
+        self.y = self.dyn.initial_state(truth.static_pose(self.p))
+        self.t_out: list[float] = [t0]
+        self.states: list[np.ndarray] = [self.y]
+        self.nfev = 0
+        self.sol: Any = None  # the last period's solve_ivp solution (dense output)
+        self.t_start = t0
+
+    def advance(self, tk: float, t1: float, command_pa) -> None:
+        hist = PressureHistory([tk], command_pa[None, :], self.p, self.truth.time_constant_s)
+        sol = integrate(self.dyn, self.y, tk, t1, hist.at, rtol=self.rtol)
+        self.nfev += sol.nfev
+        k0 = int(np.floor((tk - self.t0) * self.rate + 1e-9)) + 1
+        k1 = int(np.floor((t1 - self.t0) * self.rate + 1e-9))
+        for kk in range(k0, k1 + 1):
+            tt = self.t0 + kk / self.rate
+            if tk < tt <= t1:
+                self.t_out.append(tt)
+                self.states.append(sol.sol(tt))
+        self.sol, self.t_start, self.y0 = sol, tk, self.y
+        self.y = sol.y[:, -1]
+        self.p = hist.at(t1)
+
+    def pose_at(self, t: float) -> np.ndarray:
+        y = self.sol.sol(t) if t > self.t_start else self.y0
+        return self.dyn.split(y)[0]
+
+    def result(self, ts, cmds) -> SimulationResult:
+        full = PressureHistory(
+            ts, cmds, self.truth.operating_pressures_pa, self.truth.time_constant_s
+        )
+        t_out = np.array(self.t_out)
+        return _result(self.truth, self.dyn, t_out, np.array(self.states), full, self.nfev)

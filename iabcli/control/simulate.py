@@ -25,7 +25,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..grasp.contact_model import ContactModel
-from .plant import ContactPlant, _rotation_matrix, left_jacobian_inverse
+from .plant import ContactPlant, ControlFault, _cross, _rotation_matrix, left_jacobian_inverse
 from .schedule_qp import pose_error
 
 #: Default output rate of simulated trajectories [Hz].
@@ -107,6 +107,7 @@ class HeadDynamics:
         self.mass = plant.inertial_mass_kg
         self.com = plant.inertial_com_m
         self.inertia = plant.inertia_about_com_kg_m2
+        self.inertia_inv = np.linalg.inv(self.inertia)
 
     def initial_state(self, pose=None, twist=None) -> np.ndarray:
         """State (12,) for a pose ``(d; θ)`` and a twist ``(v_origin; ω)`` (default: at rest)."""
@@ -121,19 +122,24 @@ class HeadDynamics:
         u = y[:6]
         rot = _rotation_matrix(u[3:])
         w = y[9:12]
-        v = y[6:9] - np.cross(w, rot @ self.com)
+        v = y[6:9] - _cross(w, rot @ self.com)
         return u, np.concatenate([v, w])
 
-    def rhs(self, t, y, pressures_pa):
+    def rhs(self, t, y, pressures_pa, external_wrench=None):
+        """``ẏ`` (12,) at state ``y`` under IAB pressures (n,) and an optional external wrench
+        ``(f [N]; m [N·m])`` about the head origin (the patient's own push)."""
         u, xi = self.split(y)
         rot = _rotation_matrix(u[3:])
         w = y[9:12]
         wrench = self.plant.wrench(u, pressures_pa, xi)
+        if external_wrench is not None:
+            wrench = wrench + external_wrench
         f = wrench[:3]
         pc = rot @ self.com + u[:3]
-        mc = wrench[3:] - np.cross(pc, f)
+        mc = wrench[3:] - _cross(pc, f)
         iw = rot @ self.inertia @ rot.T
-        wdot = np.linalg.solve(iw, mc - np.cross(w, iw @ w))
+        # Ĩ_w⁻¹ = R Ĩ⁻¹ Rᵀ: two products instead of a 3×3 solve (the hot path)
+        wdot = rot @ (self.inertia_inv @ (rot.T @ (mc - _cross(w, iw @ w))))
         out = np.empty(12)
         out[0:3] = xi[:3]
         out[3:6] = left_jacobian_inverse(u[3:]) @ w
@@ -171,7 +177,7 @@ def integrate(
 ):
     """Integrate the head from ``y0`` at ``t0`` to ``t1`` with pressures ``pressure_at(t)``.
 
-    Returns the ``solve_ivp`` solution (dense output on); raises RuntimeError if it fails.
+    Returns the ``solve_ivp`` solution (dense output on); raises ControlFault if it fails.
     """
     sol = solve_ivp(
         lambda t, y: dynamics.rhs(t, y, pressure_at(t)),
@@ -185,24 +191,27 @@ def integrate(
         dense_output=True,
     )
     if not sol.success:
-        raise RuntimeError(f"simulation failed at t = {sol.t[-1]:.4g} s: {sol.message}")
+        raise ControlFault(f"integration failed at t = {sol.t[-1]:.4g} s: {sol.message}")
     return sol
 
 
 def contact_loads(plant: ContactPlant, pose, pressures_pa):
-    """Normal forces (n,) and cone utilisations (n,) at one pose (elastic forces)."""
-    con = plant.contact_state(pose, pressures_pa)
-    fn = con.normal_n
+    """Normal forces and cone utilisations at poses (..., 6), pressures (..., n) -> (..., n)
+    each (elastic forces; all poses in one batched evaluation)."""
+    pose = np.asarray(pose, float)
+    con = plant.contact_states(pose.reshape(-1, 6), np.reshape(pressures_pa, (-1, plant.n)))
+    shape = (*pose.shape[:-1], plant.n)
+    fn = con.normal_n.reshape(shape)
     pos = fn > 0
     safe = np.where(pos, fn, 1.0)
+    tang = con.tangential_n.reshape((*shape, 2))
+    torsion = con.torsion_nm.reshape(shape)
     if plant.model == ContactModel.FRICTIONLESS:
-        util = np.zeros(plant.n)
+        util = np.zeros(shape)
     else:
-        util = np.linalg.norm(con.tangential_n, axis=1) / (plant.friction * safe)
+        util = np.linalg.norm(tang, axis=-1) / (plant.friction * safe)
         if plant.model == ContactModel.SOFT_FINGER:
-            util = np.maximum(
-                util, np.abs(con.torsion_nm) / (np.maximum(plant.gamma_m, 1e-300) * safe)
-            )
+            util = np.maximum(util, np.abs(torsion) / (np.maximum(plant.gamma_m, 1e-300) * safe))
     return fn, np.where(pos, util, np.inf)
 
 
@@ -281,13 +290,11 @@ def _result(plant, dyn, t_out, states, hist, nfev) -> SimulationResult:
     twist = np.zeros((n_out, 6))
     pres = np.zeros((n_out, plant.n))
     cmd = np.zeros((n_out, plant.n))
-    fn = np.zeros((n_out, plant.n))
-    util = np.zeros((n_out, plant.n))
     for i, (t, y) in enumerate(zip(t_out, states, strict=False)):
         pose[i], twist[i] = dyn.split(y)
         pres[i] = hist.at(t)
         cmd[i] = hist.command_at(t)
-        fn[i], util[i] = contact_loads(plant, pose[i], pres[i])
+    fn, util = contact_loads(plant, pose, pres)
     return SimulationResult(t_out, pose, twist, pres, cmd, fn, util, int(nfev))
 
 

@@ -1,4 +1,4 @@
-"""Schedule CSV files: the gauge pressure of every IAB over time (DESIGN.md, "Files").
+"""Schedule CSV files: the gauge pressure of every IAB over time.
 
 ::
 
@@ -16,21 +16,33 @@ may touch a rig: the hash, the columns, strictly increasing finite times, finite
 the layout's ``pressure.min``/``pressure.max``, and every ramp between consecutive rows within
 ``pressure.max_rate``. The first violation is one :class:`~iabcli.errors.InputError` naming the
 file, line, column and row.
+
+Times are read as decimals and held in integer microseconds (``Schedule.t_us``), so that "time
+increases" and the runner's "rows at least 1 ms apart" can be exact comparisons: a row written as
+``128.004`` after ``128.003`` is 1000 us later, not 0.99999999998 ms. Times finer than 1 us are
+rounded to it.
 """
 
 from __future__ import annotations
 
+import array
 import math
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import InputError
 from ..fileio import atomic_write_text
-from .textfile import read_text_file
+from .kinds import expect_kind, sniff_csv
+from .textfile import InputKind, read_input_text
+from .units import parse_time_us
+
+if TYPE_CHECKING:
+    from .loader import LoadedLayout
 
 HEADER_RE = re.compile(r"#\s*layout:\s*(?P<name>\S+)\s+sha256:(?P<hash>[0-9a-fA-F]{64})\s*")
 ID_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
@@ -52,6 +64,7 @@ class Schedule:
     pressures_pa : (n, k) gauge pressures, Pa
     lines : (n,) 1-based file line of each row (for error messages)
     path : the file it came from, if any
+    t_us : (n,) the same times in integer microseconds, int64 (exact, for interval checks)
     """
 
     layout_name: str
@@ -61,6 +74,7 @@ class Schedule:
     pressures_pa: np.ndarray
     lines: tuple[int, ...]
     path: Path | None = None
+    t_us: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def duration_s(self) -> float:
@@ -71,12 +85,12 @@ def _fmt_kpa(pa: float) -> str:
     return f"{pa / 1000:.4g} kPa"
 
 
-def _layout_limits(layout) -> tuple[float, float, float]:
+def _layout_limits(layout: LoadedLayout) -> tuple[float, float, float]:
     p = layout.layout.pressure
     return float(p.min_pa), float(p.max_pa), float(p.max_rate_pa_s)
 
 
-def read_schedule(path: str | Path, layout=None) -> Schedule:
+def read_schedule(path: str | Path, layout: LoadedLayout | None = None) -> Schedule:
     """Read a schedule CSV; with ``layout`` (a loaded layout) validate it completely against it.
 
     Parameters
@@ -95,7 +109,7 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
     """
     path = Path(path)
     file = str(path)
-    text = read_text_file(path, "a schedule CSV")
+    text = read_input_text(path, InputKind.SCHEDULE)
     lines = text.splitlines()
     if not lines:
         raise InputError(
@@ -106,6 +120,7 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
         )
     m = HEADER_RE.fullmatch(lines[0].strip())
     if not m:
+        expect_kind(sniff_csv(text), InputKind.SCHEDULE, file)
         raise InputError(
             f"first line must be '# layout: NAME sha256:HASH' (got {lines[0][:60]!r})",
             file=file,
@@ -179,7 +194,7 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
                 line=header_line,
                 key=col,
             )
-    if known is not None:
+    if known is not None and layout is not None:
         for k in known:
             if k not in seen:
                 raise InputError(
@@ -195,15 +210,17 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
     else:
         p_min, p_max, rate = 0.0, math.inf, math.inf
     n_cols = len(ids) + 1
-    times: list[float] = []
-    rows: list[list[float]] = []
-    row_lines: list[int] = []
+    # flat typed arrays: 8 bytes a value, so a file at the size cap stays within memory
+    times_us = array.array("q")
+    flat = array.array("d")
+    prev: list[float] = []
+    row_lines = array.array("q")
     for i in range(idx + 1, len(lines)):
         raw = lines[i].strip()
         if not raw or raw.startswith("#"):
             continue
         lineno = i + 1
-        r = len(rows) + 1
+        r = len(row_lines) + 1
         fields = [f.strip() for f in raw.split(",")]
         if len(fields) != n_cols:
             key = cols[len(fields)] if len(fields) < n_cols else f"column {n_cols + 1}"
@@ -213,6 +230,7 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
                 line=lineno,
                 key=key,
             )
+        t_us = _time_us(fields[0], r, file, lineno)
         values = []
         for col, f in zip(cols, fields, strict=False):
             try:
@@ -230,12 +248,12 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
                     f"row {r}: not finite (got {f!r})", file=file, line=lineno, key=col
                 )
             values.append(v)
-        t = values[0]
         p = [1000.0 * v for v in values[1:]]
-        if times and not t > times[-1]:
+        if times_us and not t_us > times_us[-1]:
             raise InputError(
-                f"row {r}: time does not increase (got t_s={t:g} after t_s={times[-1]:g} on "
-                f"line {row_lines[-1]}, expected > {times[-1]:g})",
+                f"row {r}: time does not increase (got t_s={fields[0]} after t_s="
+                f"{times_us[-1] / 1e6:g} on line {row_lines[-1]}, expected > "
+                f"{times_us[-1] / 1e6:g})",
                 file=file,
                 line=lineno,
                 key="t_s",
@@ -258,9 +276,9 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
                     line=lineno,
                     key=col,
                 )
-        if rows and math.isfinite(rate):
-            dt = t - times[-1]
-            for col, v, v0 in zip(ids, p, rows[-1], strict=False):
+        if prev and math.isfinite(rate):
+            dt = (t_us - times_us[-1]) / 1e6
+            for col, v, v0 in zip(ids, p, prev, strict=False):
                 r_pa_s = abs(v - v0) / dt
                 if r_pa_s > rate * (1 + 1e-6):
                     raise InputError(
@@ -270,20 +288,30 @@ def read_schedule(path: str | Path, layout=None) -> Schedule:
                         line=lineno,
                         key=col,
                     )
-        times.append(t)
-        rows.append(p)
+        times_us.append(t_us)
+        flat.extend(p)
+        prev = p
         row_lines.append(lineno)
-    if not rows:
+    if not row_lines:
         raise InputError("no rows after the header", file=file, line=header_line, key="t_s")
     return Schedule(
         name,
         digest,
         tuple(ids),
-        np.array(times, dtype=float),
-        np.array(rows, dtype=float).reshape(len(rows), len(ids)),
+        np.frombuffer(times_us, dtype=np.int64) / 1e6,
+        np.frombuffer(flat, dtype=float).reshape(len(row_lines), len(ids)).copy(),
         tuple(row_lines),
         path,
+        np.frombuffer(times_us, dtype=np.int64).copy(),
     )
+
+
+def _time_us(text: str, row: int, file: str, line: int) -> int:
+    """A schedule time in integer microseconds, from its decimal text (exact, not via float)."""
+    try:
+        return parse_time_us(text)
+    except InputError as exc:
+        raise InputError(f"row {row}: {exc.message}", file=file, line=line, key="t_s") from None
 
 
 def check_schedule_file(path: str | Path, layout_path: str | Path | None = None) -> str:
@@ -294,6 +322,12 @@ def check_schedule_file(path: str | Path, layout_path: str | Path | None = None)
 
         layout = load_layout(layout_path)
     s = read_schedule(path, layout)
+    if layout is not None:
+        # what run-schedule checks beyond the file itself (row spacing the runner can pace,
+        # channels and pressures the valve protocol carries): the same call, the same lines
+        from ..rig.plan import build_plan
+
+        build_plan(s, layout)
     peak = float(s.pressures_pa.max()) if s.pressures_pa.size else 0.0
     where = (
         f"checked against {layout_path}"
@@ -318,7 +352,7 @@ def write_schedule(
     layout_sha256: str,
     times_s: Sequence[float],
     ids: Sequence[str],
-    pressures_pa,
+    pressures_pa: Any,
 ) -> Path:
     """Write a schedule CSV atomically.
 

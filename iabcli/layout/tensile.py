@@ -20,7 +20,6 @@ Bad files raise :class:`~iabcli.errors.InputError` as ``FILE:LINE: column: what 
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import math
 from dataclasses import dataclass, field
@@ -29,7 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .textfile import read_text_file
+from .kinds import expect_kind, sniff_csv
+from .textfile import InputKind, csv_cells, decode_text, read_input_bytes
 
 __all__ = [
     "SRMD_STRAIN_COLUMN",
@@ -89,8 +89,8 @@ class TensileCurve:
     path: str
     format: str
     sha256: str
-    metadata: dict = field(default_factory=dict)
-    columns: tuple = ()
+    metadata: dict[str, str] = field(default_factory=dict)
+    columns: tuple[str, ...] = ()
 
 
 def _number(cell: str, file: str, no: int, key: str) -> float:
@@ -106,7 +106,7 @@ def _number(cell: str, file: str, no: int, key: str) -> float:
     return v
 
 
-def read_tensile_csv(path) -> TensileCurve:
+def read_tensile_csv(path: str | Path) -> TensileCurve:
     """Read a tensile curve in the SRMD or the plain CSV format (detected from the file).
 
     Parameters
@@ -125,7 +125,9 @@ def read_tensile_csv(path) -> TensileCurve:
         unknown or missing column, a cell that is not a finite number, a stretch <= 0, no data).
     """
     file = str(path)
-    text = read_text_file(path, "a tensile CSV")
+    raw = read_input_bytes(path, InputKind.TENSILE_CSV)
+    text = decode_text(raw, file, InputKind.TENSILE_CSV.article)
+    expect_kind(sniff_csv(text), InputKind.TENSILE_CSV, file)
     lines = text.splitlines()
     first = next(
         (
@@ -143,13 +145,13 @@ def read_tensile_csv(path) -> TensileCurve:
             line=1,
             key="header",
         )
-    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    digest = hashlib.sha256(raw).hexdigest()
     if ";" in first[1]:
         lam, stress, nos, meta, cols = _read_srmd(lines, file)
         fmt = "srmd"
     else:
         lam, stress, nos, cols = _read_plain(lines, file)
-        meta, fmt = {}, "csv"
+        meta, fmt = {}, "csv"  # a plain CSV carries no metadata block
     return TensileCurve(
         np.asarray(lam, float),
         np.asarray(stress, float),
@@ -162,11 +164,15 @@ def read_tensile_csv(path) -> TensileCurve:
     )
 
 
-def _read_srmd(lines, file):
-    meta: dict = {}
+def _read_srmd(
+    lines: list[str], file: str
+) -> tuple[list[float], list[float], list[int], dict[str, str], tuple[str, str]]:
+    meta: dict[str, str] = {}
     header_no = None
-    idx: dict = {}
-    lam, stress, nos = [], [], []
+    idx: dict[str, int] = {}
+    lam: list[float] = []
+    stress: list[float] = []
+    nos: list[int] = []
     for no, ln in enumerate(lines, start=1):
         cells = [c.strip() for c in ln.split(";")]
         if header_no is None:
@@ -222,14 +228,18 @@ def _read_srmd(lines, file):
     return lam, stress, nos, meta, (SRMD_STRAIN_COLUMN, SRMD_STRESS_COLUMN)
 
 
-def _read_plain(lines, file):
-    header = None
+def _read_plain(
+    lines: list[str], file: str
+) -> tuple[list[float], list[float], list[int], tuple[str, str]]:
+    header: list[str] | None = None
     header_no = None
-    lam, stress, nos = [], [], []
+    lam: list[float] = []
+    stress: list[float] = []
+    nos: list[int] = []
     for no, ln in enumerate(lines, start=1):
         if not ln.strip() or ln.lstrip().startswith("#"):
             continue
-        cells = [c.strip() for c in next(csv.reader([ln]))]
+        cells = [c.strip() for c in csv_cells(ln, file, no)]
         if header is None:
             header_no = no
             header = [c.lower() for c in cells]
@@ -293,4 +303,5 @@ def _read_plain(lines, file):
         nos.append(no)
     if not lam:
         raise InputError("no data rows after the header", file=file, line=header_no, key="header")
+    assert header is not None  # rows were read, so the header was
     return lam, stress, nos, (header[i_strain], header[i_stress])
