@@ -65,7 +65,9 @@ class _Strict(BaseModel):
     )
 
 
-def _quantity(kind: str, *, positive: bool = False, nonnegative: bool = False) -> Any:
+def _quantity_parser(
+    kind: str, *, positive: bool = False, nonnegative: bool = False
+) -> BeforeValidator:
     """A quantity in SI (units optional, bare numbers SI), refused when not positive / negative."""
     _si, human = KINDS[kind]
 
@@ -77,12 +79,40 @@ def _quantity(kind: str, *, positive: bool = False, nonnegative: bool = False) -
             raise ValueError(f"must not be negative (got {value!r}, expected {human} >= 0)")
         return out
 
-    schema = {"anyOf": [{"type": "number"}, {"type": "string"}], "description": human}
-    return Annotated[float, BeforeValidator(parse), WithJsonSchema(schema)]
+    return BeforeValidator(parse)
 
 
-def _finite_number(*, positive: bool = False, nonnegative: bool = False) -> Any:
-    return _quantity("dimensionless", positive=positive, nonnegative=nonnegative)
+def _quantity_schema(kind: str) -> WithJsonSchema:
+    return WithJsonSchema(
+        {"anyOf": [{"type": "number"}, {"type": "string"}], "description": KINDS[kind][1]}
+    )
+
+
+# Field types spelled as aliases (not built by a call in the annotation) so mypy can read them.
+NonNegativeForce = Annotated[
+    float, _quantity_parser("force", nonnegative=True), _quantity_schema("force")
+]
+PositiveForce = Annotated[
+    float, _quantity_parser("force", positive=True), _quantity_schema("force")
+]
+NonNegativeMoment = Annotated[
+    float, _quantity_parser("moment", nonnegative=True), _quantity_schema("moment")
+]
+PositiveLength = Annotated[
+    float, _quantity_parser("length", positive=True), _quantity_schema("length")
+]
+PositiveAngle = Annotated[
+    float, _quantity_parser("angle", positive=True), _quantity_schema("angle")
+]
+PositivePressure = Annotated[
+    float, _quantity_parser("pressure", positive=True), _quantity_schema("pressure")
+]
+NonNegativeNumber = Annotated[
+    float, _quantity_parser("dimensionless", nonnegative=True), _quantity_schema("dimensionless")
+]
+PositiveNumber = Annotated[
+    float, _quantity_parser("dimensionless", positive=True), _quantity_schema("dimensionless")
+]
 
 
 #: Poses that may be named without angles.
@@ -90,7 +120,7 @@ NAMED_POSES = {"supine": (0.0, 0.0)}
 MAX_TILT_DEG = 30.0
 
 
-def _with_units(kind: str):
+def _pair_parser(kind: str) -> BeforeValidator:
     """A non-negative quantity that must carry its units (``"3 mm"``, not ``3``)."""
     _si, human = KINDS[kind]
 
@@ -113,11 +143,16 @@ def _with_units(kind: str):
         v = one(value)
         return v, v
 
-    schema = {
-        "anyOf": [{"type": "string"}, {"type": "array", "minItems": 2, "maxItems": 2}],
-        "description": f"{human} with units, ± or [minus, plus]",
-    }
-    return Annotated[tuple[float, float], BeforeValidator(parse), WithJsonSchema(schema)]
+    return BeforeValidator(parse)
+
+
+def _pair_schema(kind: str) -> WithJsonSchema:
+    return WithJsonSchema(
+        {
+            "anyOf": [{"type": "string"}, {"type": "array", "minItems": 2, "maxItems": 2}],
+            "description": f"{KINDS[kind][1]} with units, ± or [minus, plus]",
+        }
+    )
 
 
 def _is_bare_number(text: str) -> bool:
@@ -128,8 +163,8 @@ def _is_bare_number(text: str) -> bool:
     return True
 
 
-LengthPair = _with_units("length")
-AnglePair = _with_units("angle")
+LengthPair = Annotated[tuple[float, float], _pair_parser("length"), _pair_schema("length")]
+AnglePair = Annotated[tuple[float, float], _pair_parser("angle"), _pair_schema("angle")]
 
 
 class BoxSpec(_Strict):
@@ -141,8 +176,8 @@ class BoxSpec(_Strict):
     rx: AnglePair | None = None
     ry: AnglePair | None = None
     rz: AnglePair | None = None
-    translation: LengthPair | None = Field(None, description="the same on x, y and z")
-    rotation: AnglePair | None = Field(None, description="the same on rx, ry and rz")
+    translation: LengthPair | None = Field(default=None, description="the same on x, y and z")
+    rotation: AnglePair | None = Field(default=None, description="the same on rx, ry and rz")
 
     @model_validator(mode="after")
     def _one_form(self) -> BoxSpec:
@@ -180,8 +215,12 @@ class PoseSpec(_Strict):
     """A head pose to hold: a couch tilt."""
 
     name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
-    couch_pitch_rad: Tilt = Field(0.0, alias="couch_pitch", description="about x, head end up > 0")
-    couch_roll_rad: Tilt = Field(0.0, alias="couch_roll", description="about y, left side down > 0")
+    couch_pitch_rad: Tilt = Field(
+        default=0.0, alias="couch_pitch", description="about x, head end up > 0"
+    )
+    couch_roll_rad: Tilt = Field(
+        default=0.0, alias="couch_roll", description="about y, left side down > 0"
+    )
 
 
 def _pose(value: Any) -> Any:
@@ -202,20 +241,18 @@ Pose = Annotated[PoseSpec, BeforeValidator(_pose)]
 class StiffnessSpec(_Strict):
     """Holding-stiffness floor: a disturbance and the largest displacement it may cause."""
 
-    force_n: _quantity("force", nonnegative=True) = Field(5.0, alias="force")
-    moment_nm: _quantity("moment", nonnegative=True) = Field(0.25, alias="moment")
-    max_translation_m: _quantity("length", positive=True) = Field(1e-3, alias="max_translation")
-    max_rotation_rad: _quantity("angle", positive=True) = Field(
-        math.radians(1.0), alias="max_rotation"
-    )
+    force_n: NonNegativeForce = Field(default=5.0, alias="force")
+    moment_nm: NonNegativeMoment = Field(default=0.25, alias="moment")
+    max_translation_m: PositiveLength = Field(default=1e-3, alias="max_translation")
+    max_rotation_rad: PositiveAngle = Field(default=math.radians(1.0), alias="max_rotation")
 
 
 class HoldingSpec(_Strict):
     """How the operating point holds the head."""
 
     objective: Literal["peak-skin-pressure", "total-squeeze", "mid-range"] = "peak-skin-pressure"
-    cone_margin: _finite_number(nonnegative=True) = Field(
-        0.2, description="friction-cone utilisation at most 1 - margin"
+    cone_margin: NonNegativeNumber = Field(
+        default=0.2, description="friction-cone utilisation at most 1 - margin"
     )
 
     @field_validator("cone_margin")
@@ -225,21 +262,21 @@ class HoldingSpec(_Strict):
             raise ValueError(f"must be below 1 (got {value:g}: no friction left to hold with)")
         return value
 
-    min_normal_force_n: _quantity("force", positive=True) = Field(0.1, alias="min_normal_force")
+    min_normal_force_n: PositiveForce = Field(default=0.1, alias="min_normal_force")
 
 
 class RequirementsBlock(_Strict):
     """What the clinic needs (defaults: the bundled requirements, docs/requirements.md)."""
 
     correction_box: BoxSpec | None = Field(
-        None, description="required corrections (default ±3 mm / ±2 deg on every axis)"
+        default=None, description="required corrections (default ±3 mm / ±2 deg on every axis)"
     )
     poses: list[Pose] = Field(default_factory=lambda: [PoseSpec(name="supine")], min_length=1)
-    skin_pressure_max_pa: _quantity("pressure", positive=True) = Field(
-        10e3, alias="skin_pressure_max", description="sustained skin pressure limit"
+    skin_pressure_max_pa: PositivePressure = Field(
+        default=10e3, alias="skin_pressure_max", description="sustained skin pressure limit"
     )
-    squeeze_max: _finite_number(positive=True) = Field(
-        3.0, description="largest total normal force over the head weight"
+    squeeze_max: PositiveNumber = Field(
+        default=3.0, description="largest total normal force over the head weight"
     )
     stiffness: StiffnessSpec = Field(default_factory=StiffnessSpec)
     holding: HoldingSpec = Field(default_factory=HoldingSpec)

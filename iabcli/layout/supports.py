@@ -40,18 +40,23 @@ class _Strict(BaseModel):
     )
 
 
-def _positive(kind: str) -> Any:
+def _positive_parser(kind: str) -> BeforeValidator:
     def parse(value: Any) -> float:
         out = parse_quantity(value, kind)
         if not out > 0:
             raise ValueError(f"must be positive (got {value!r})")
         return out
 
-    return Annotated[
-        float,
-        BeforeValidator(parse),
-        WithJsonSchema({"anyOf": [{"type": "number"}, {"type": "string"}], "description": kind}),
-    ]
+    return BeforeValidator(parse)
+
+
+def _positive_schema(kind: str) -> WithJsonSchema:
+    return WithJsonSchema({"anyOf": [{"type": "number"}, {"type": "string"}], "description": kind})
+
+
+# Field types spelled as aliases (not built by a call in the annotation) so mypy can read them.
+PositiveLength = Annotated[float, _positive_parser("length"), _positive_schema("length")]
+PositiveStiffness = Annotated[float, _positive_parser("stiffness"), _positive_schema("stiffness")]
 
 
 def _area(value: Any) -> float:
@@ -125,8 +130,8 @@ class SupportSpec(_Strict):
     area_m2: Annotated[float, BeforeValidator(_area), WithJsonSchema(_json("an area"))] | None = (
         Field(None, alias="area")
     )
-    radius_m: _positive("length") | None = Field(None, alias="radius")
-    stiffness_n_per_m: _positive("stiffness") | None = Field(None, alias="stiffness")
+    radius_m: PositiveLength | None = Field(None, alias="radius")
+    stiffness_n_per_m: PositiveStiffness | None = Field(None, alias="stiffness")
     force_indentation: (
         Annotated[
             tuple[tuple[float, float], ...],
@@ -135,7 +140,7 @@ class SupportSpec(_Strict):
         ]
         | None
     ) = Field(None, description="measured force–indentation curve")
-    indentation_m: _positive("length") = Field(alias="indentation")
+    indentation_m: PositiveLength = Field(alias="indentation")
 
     @model_validator(mode="after")
     def _one_of_each(self) -> SupportSpec:

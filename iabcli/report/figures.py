@@ -198,7 +198,7 @@ def singular_values(sigma_trans_mm: np.ndarray, sigma_rot_deg: np.ndarray, title
         ax.set_xlabel("principal direction (largest first)")
         ax.set_ylabel(f"semi-axis, {unit}")
         ax.set_title(("translational" if k == 0 else "rotational") + " manipulability", fontsize=9)
-        for i, v in zip(idx, vals, strict=False):
+        for i, v in enumerate(vals, start=1):  # i: the bar's x position (idx above)
             ax.text(i, v, f"{v:.3g}", ha="center", va="bottom", fontsize=8)
     fig.suptitle(title)
     return fig
@@ -241,7 +241,10 @@ def pressures(
     ax.set_xticks(x, ids, rotation=45, ha="right", fontsize=8)
     ax.set_ylabel("gauge pressure, kPa")
     ax.set_ylim(0, p_max_kpa * 1.15)
-    sec = ax.secondary_yaxis("right", functions=(lambda k: k / 6.894757, lambda p: p * 6.894757))
+    sec = ax.secondary_yaxis(
+        "right",
+        functions=(lambda k: np.asarray(k) / 6.894757, lambda p: np.asarray(p) * 6.894757),
+    )
     sec.set_ylabel("psi")
     ax.legend(fontsize=8, loc="upper left")
     ax.set_title(title)

@@ -270,7 +270,7 @@ def build_report(result, record: dict, head, metrics_json: str, tradeoff=()) -> 
             f"Pressures within the limits hold the {mech.head_mass_kg:g} kg head against gravity with every "
             f"contact inside its friction cone by the margin {_fmt(op['cone_margin'], '.2f')}.",
         )
-        tables = (
+        tables: tuple[Table, ...] = (
             Table(
                 ("IAB", "pressure (kPa)", "pressure (psi)", "normal force (N)", "cone utilisation"),
                 rows,

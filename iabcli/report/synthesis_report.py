@@ -307,10 +307,10 @@ def synthesis_report(
         )
 
     if doc["best"]:
-        rows = []
+        best_rows: list[tuple[str, ...]] = []
         for b in doc["best"]:
             m = b["metrics"]
-            rows.append(
+            best_rows.append(
                 (
                     str(b["rank"]),
                     ", ".join(b["sites"]),
@@ -363,7 +363,7 @@ def synthesis_report(
                             "mirror image",
                             "file",
                         ),
-                        tuple(rows),
+                        tuple(best_rows),
                     ),
                 ),
                 tuple(figs),
