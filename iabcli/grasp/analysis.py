@@ -124,11 +124,11 @@ class GraspAnalysis:
 
     model: str
     length_m: float
-    grasp_matrix: np.ndarray
+    grasp_matrix: FloatArray
     rank_g: int
-    null_space: np.ndarray
+    null_space: FloatArray
     classes: GraspClasses
-    plucker: np.ndarray
+    plucker: FloatArray
     closure: ClosureResult
     operating: OperatingPoint
     linear: LinearModel | None
@@ -140,9 +140,9 @@ class GraspAnalysis:
     internal: InternalForces | None
     wrench_capacity: WrenchCapacity
     workspace: Workspace | None
-    pressure_scale_pa: np.ndarray
-    pressure_min_pa: np.ndarray
-    pressure_max_pa: np.ndarray
+    pressure_scale_pa: FloatArray
+    pressure_min_pa: FloatArray
+    pressure_max_pa: FloatArray
     notes: tuple[str, ...]
     requirements: ClinicalRequirements | None = None
     reach: BoxReach | None = None
@@ -279,7 +279,7 @@ class GraspAnalysis:
         r = self.reach
         if r is not None:
 
-            def both(v: np.ndarray) -> list[float]:
+            def both(v: FloatArray) -> list[float]:
                 return [*(v[:3] * 1e3).round(6).tolist(), *np.degrees(v[3:]).round(6).tolist()]
 
             out["reach"] = {
@@ -303,9 +303,9 @@ class GraspAnalysis:
 
 
 def analyze_contacts(
-    points_m: np.ndarray,
-    frames: np.ndarray,
-    standoff_m: np.ndarray,
+    points_m: FloatArray,
+    frames: FloatArray,
+    standoff_m: FloatArray,
     model: str,
     mu: float,
     gamma_m: ArrayLike | None,

@@ -51,7 +51,7 @@ class ClosureResult:
     force_closure: bool
     margin: float
     rank_g: int
-    internal_force: np.ndarray
+    internal_force: FloatArray
     status: str
 
 
@@ -146,7 +146,7 @@ class ClosureProblem:
         return ClosureResult(False, float("-inf"), rank, np.zeros(self.n * self.mc), status)
 
 
-def _length_from_g(g: np.ndarray, mc: int) -> float:
+def _length_from_g(g: FloatArray, mc: int) -> float:
     # Only a scale for the rank test: the RMS moment arm of the force columns of G.
     force_cols = [j for j in range(g.shape[1]) if mc != 4 or j % 4 != 3]
     num = np.sum(g[3:, force_cols] ** 2)

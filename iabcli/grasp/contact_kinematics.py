@@ -41,7 +41,7 @@ class Chart(Protocol):
     def __call__(self, u: float, v: float, /) -> FloatArray: ...
 
 
-def r_psi(psi: float) -> np.ndarray:
+def r_psi(psi: float) -> FloatArray:
     """``R_ψ`` (2, 2), see module docs."""
     c, s = np.cos(psi), np.sin(psi)
     return np.array([[c, -s], [-s, -c]])
@@ -65,11 +65,11 @@ class SurfaceForms:
     point : ndarray (3,)
     """
 
-    metric: np.ndarray
-    curvature: np.ndarray
-    torsion: np.ndarray
-    frame: np.ndarray
-    point: np.ndarray
+    metric: FloatArray
+    curvature: FloatArray
+    torsion: FloatArray
+    frame: FloatArray
+    point: FloatArray
 
 
 def surface_forms(chart: Chart, u: float, v: float, h: float = 1e-5) -> SurfaceForms:
@@ -151,11 +151,11 @@ class ContactRates:
     arc_rate_b : ndarray (2,)
     """
 
-    alpha_a_dot: np.ndarray
-    alpha_b_dot: np.ndarray
+    alpha_a_dot: FloatArray
+    alpha_b_dot: FloatArray
     psi_dot: float
-    arc_rate_a: np.ndarray
-    arc_rate_b: np.ndarray
+    arc_rate_a: FloatArray
+    arc_rate_b: FloatArray
 
 
 def contact_rates(
@@ -187,9 +187,9 @@ def contact_rates(
     arc_a = np.linalg.solve(rel, wt + kb @ vt)
     arc_b = rp @ np.linalg.solve(rel, wt - a.curvature @ vt)
     psi_dot = -w[2] + float(a.torsion @ arc_a) + float(b.torsion @ arc_b)
-    return ContactRates(
-        np.linalg.solve(a.metric, arc_a), np.linalg.solve(b.metric, arc_b), psi_dot, arc_a, arc_b
-    )
+    alpha_a_dot = np.asarray(np.linalg.solve(a.metric, arc_a), dtype=float)
+    alpha_b_dot = np.asarray(np.linalg.solve(b.metric, arc_b), dtype=float)
+    return ContactRates(alpha_a_dot, alpha_b_dot, psi_dot, arc_a, arc_b)
 
 
 def rolling_speed_ratio(radius_a_m: float, radius_b_m: float) -> float:

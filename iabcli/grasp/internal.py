@@ -50,14 +50,14 @@ class InternalForces:
     status : str
     """
 
-    null_space_basis: np.ndarray
+    null_space_basis: FloatArray
     null_space_dim: int
-    controllable_basis: np.ndarray
+    controllable_basis: FloatArray
     controllable_dim: int
     squeeze_feasible: bool
     squeeze_margin_n: float
-    squeeze_pressures_pa: np.ndarray
-    squeeze_forces: np.ndarray
+    squeeze_pressures_pa: FloatArray
+    squeeze_forces: FloatArray
     controllable_closure_margin: float
     status: str
 
@@ -89,11 +89,11 @@ def controllable_internal_forces(
 
 
 def internal_forces(
-    g: np.ndarray,
+    g: FloatArray,
     model: str,
-    internal_force_map: np.ndarray,
-    operating_forces: np.ndarray,
-    operating_pressures_pa: np.ndarray,
+    internal_force_map: FloatArray,
+    operating_forces: FloatArray,
+    operating_pressures_pa: FloatArray,
     p_min_pa: ArrayLike,
     p_max_pa: ArrayLike,
     mu: float,

@@ -217,13 +217,13 @@ class LinearModel:
         Twists with no elastic restoring wrench.
     """
 
-    stiffness_diag: np.ndarray
-    actuation: np.ndarray
-    head_stiffness: np.ndarray
-    head_compliance: np.ndarray
-    manipulation: np.ndarray
-    internal_force_map: np.ndarray
-    blocked_wrench_map: np.ndarray
+    stiffness_diag: FloatArray
+    actuation: FloatArray
+    head_stiffness: FloatArray
+    head_compliance: FloatArray
+    manipulation: FloatArray
+    internal_force_map: FloatArray
+    blocked_wrench_map: FloatArray
     stiffness_rank: int
     unresisted: tuple[str, ...]
 

@@ -52,14 +52,14 @@ class Manipulability:
     sigma_min : ndarray, shape (...)
     """
 
-    translational_semi_axes_m: np.ndarray
-    translational_axes: np.ndarray
-    rotational_semi_axes_rad: np.ndarray
-    rotational_axes: np.ndarray
-    singular_values: np.ndarray
-    yoshikawa: np.ndarray
-    condition_number: np.ndarray
-    sigma_min: np.ndarray
+    translational_semi_axes_m: FloatArray
+    translational_axes: FloatArray
+    rotational_semi_axes_rad: FloatArray
+    rotational_axes: FloatArray
+    singular_values: FloatArray
+    yoshikawa: FloatArray
+    condition_number: FloatArray
+    sigma_min: FloatArray
 
     @property
     def translational_semi_axes_mm(self) -> FloatArray:
@@ -143,10 +143,10 @@ class ForceEllipsoid:
     moment_axes : ndarray, shape (..., 3, 3)
     """
 
-    force_semi_axes_n: np.ndarray
-    force_axes: np.ndarray
-    moment_semi_axes_nm: np.ndarray
-    moment_axes: np.ndarray
+    force_semi_axes_n: FloatArray
+    force_axes: FloatArray
+    moment_semi_axes_nm: FloatArray
+    moment_axes: FloatArray
 
 
 def force_ellipsoid(blocked_wrench_map: FloatArray, pressure_scale_pa: ArrayLike) -> ForceEllipsoid:
@@ -176,10 +176,10 @@ class KinematicManipulability:
         origin.
     """
 
-    singular_values: np.ndarray
-    yoshikawa: np.ndarray
-    condition_number: np.ndarray
-    rotational_gain: np.ndarray
+    singular_values: FloatArray
+    yoshikawa: FloatArray
+    condition_number: FloatArray
+    rotational_gain: FloatArray
 
 
 def kinematic_manipulability(
@@ -261,7 +261,7 @@ def uncontrollable_dofs(
 
 
 def unconstrained_by_normals(
-    plucker: np.ndarray, length_m: float, rtol: float = 1e-9
+    plucker: FloatArray, length_m: float, rtol: float = 1e-9
 ) -> tuple[str, ...]:
     """Head twists that move no contact along its normal (𝒩(P)), named anatomically."""
     p = np.asarray(plucker, dtype=float).copy()

@@ -70,7 +70,7 @@ WRENCH_NAMES = (
 )
 
 
-def _fmt_vec(x: np.ndarray) -> str:
+def _fmt_vec(x: FloatArray) -> str:
     return "(" + ", ".join(f"{c:.2f}" for c in x) + ")"
 
 
@@ -87,7 +87,7 @@ def normal_index(model: str) -> int:
     return check_model(model).normal_index
 
 
-def selection_matrix(model: str) -> np.ndarray:
+def selection_matrix(model: str) -> FloatArray:
     """Selection matrix ``B_i`` of a contact model (paper eq 32, 66).
 
     Parameters
@@ -120,7 +120,7 @@ def selection_matrix(model: str) -> np.ndarray:
     return b
 
 
-def skew(v: np.ndarray) -> np.ndarray:
+def skew(v: FloatArray) -> FloatArray:
     """Cross-product matrices ``v̂`` with ``v̂ w = v × w``; shape (..., 3) -> (..., 3, 3)."""
     v = np.asarray(v, dtype=float)
     out = np.zeros((*v.shape[:-1], 3, 3))
@@ -133,7 +133,7 @@ def skew(v: np.ndarray) -> np.ndarray:
     return out
 
 
-def grasp_matrix(points_m: np.ndarray, frames: np.ndarray, model: str) -> np.ndarray:
+def grasp_matrix(points_m: FloatArray, frames: FloatArray, model: str) -> FloatArray:
     """Grasp matrix ``G`` mapping contact forces to the head wrench (paper eqs 66–67).
 
     Parameters
@@ -178,7 +178,7 @@ def grasp_matrix(points_m: np.ndarray, frames: np.ndarray, model: str) -> np.nda
     return out.reshape((*c.shape[:-2], 6, n * mc))
 
 
-def characteristic_length_m(points_m: np.ndarray) -> np.ndarray:
+def characteristic_length_m(points_m: FloatArray) -> FloatArray:
     """RMS distance of the contacts from the head origin [m]; shape (..., n, 3) -> (...).
 
     Used to make wrenches ``(f; m/L)`` and twists ``(v/L; ω)`` commensurate, so that ranks and
@@ -217,7 +217,7 @@ def grasp_rank(g: FloatArray, length_m: ArrayLike, rtol: float = 1e-9) -> IntArr
     return rank
 
 
-def null_space(a: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
+def null_space(a: FloatArray, rtol: float = 1e-9) -> FloatArray:
     """Orthonormal basis of the null space of ``a`` (shape (r, N)) -> (N, N − rank)."""
     a = np.asarray(a, dtype=float)
     _u, s, vt = np.linalg.svd(a)
@@ -226,12 +226,12 @@ def null_space(a: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
     return vt[rank:].T.copy()
 
 
-def grasp_null_space(g: np.ndarray, length_m: float, rtol: float = 1e-9) -> np.ndarray:
+def grasp_null_space(g: FloatArray, length_m: float, rtol: float = 1e-9) -> FloatArray:
     """Orthonormal basis of 𝒩(G) (the internal forces, paper §VI-A); (6, N) -> (N, N − rank)."""
     return null_space(g * _wrench_scaling(length_m)[:, None], rtol)
 
 
-def unresisted_twists(g: np.ndarray, length_m: float, rtol: float = 1e-9) -> np.ndarray:
+def unresisted_twists(g: FloatArray, length_m: float, rtol: float = 1e-9) -> FloatArray:
     """Basis of 𝒩(Gᵀ) as physical twists ``(v [m/s]; ω [rad/s])``, shape (6, d).
 
     These head motions move no contact coordinate; no contact force can resist them.
@@ -245,7 +245,7 @@ def unresisted_twists(g: np.ndarray, length_m: float, rtol: float = 1e-9) -> np.
     return twist
 
 
-def plucker_lines(points_m: np.ndarray, normals: np.ndarray) -> np.ndarray:
+def plucker_lines(points_m: FloatArray, normals: FloatArray) -> FloatArray:
     """Plücker lines of the contact normals: rows ``(n_iᵀ, (c_i × n_i)ᵀ)``.
 
     Parameters
@@ -266,7 +266,7 @@ def plucker_lines(points_m: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return np.concatenate([nrm, np.cross(c, nrm)], axis=-1)
 
 
-def actuation_jacobian(frames: np.ndarray, model: str, axes: ArrayLike | None = None) -> np.ndarray:
+def actuation_jacobian(frames: FloatArray, model: str, axes: ArrayLike | None = None) -> FloatArray:
     """Hand Jacobian ``J`` (paper eqs 64–65, 70): actuator rates -> contact twists (contact frame).
 
     Each IAB is a one-input actuator; a unit inflation rate moves its dome along its axis.
@@ -298,7 +298,7 @@ def actuation_jacobian(frames: np.ndarray, model: str, axes: ArrayLike | None = 
 
 
 def describe_directions(
-    basis: np.ndarray, length_m: float, kind: str = "twist", tol: float = 1e-6
+    basis: FloatArray, length_m: float, kind: str = "twist", tol: float = 1e-6
 ) -> tuple[str, ...]:
     """Name the directions spanned by ``basis`` in anatomical words.
 
@@ -415,7 +415,7 @@ class GraspClasses:
 
 
 def grasp_classes(
-    g: np.ndarray, j: np.ndarray, length_m: float, rtol: float = 1e-9
+    g: FloatArray, j: FloatArray, length_m: float, rtol: float = 1e-9
 ) -> GraspClasses:
     """Classify a grasp from ``G`` (6, N) and the actuation Jacobian ``J`` (N, n_a).
 
@@ -432,7 +432,7 @@ def grasp_classes(
     jn = null_space(j, rtol).shape[1]
     jtn = null_space(j.T, rtol).shape[1]
     gs = g * _wrench_scaling(length_m)[:, None]
-    jt = j.T / max(np.linalg.norm(j), 1e-300) * max(np.linalg.norm(gs), 1e-300)
+    jt = j.T / max(float(np.linalg.norm(j)), 1e-300) * max(float(np.linalg.norm(gs)), 1e-300)
     hyper = null_space(np.vstack([gs, jt]), rtol).shape[1]
     labels = []
     flags = {

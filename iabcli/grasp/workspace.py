@@ -60,7 +60,7 @@ class Workspace:
     limiting: tuple[str, ...]
 
 
-def support_reach(m: np.ndarray, dp_lo: np.ndarray, dp_hi: np.ndarray) -> np.ndarray:
+def support_reach(m: FloatArray, dp_lo: FloatArray, dp_hi: FloatArray) -> FloatArray:
     """Support function of ``Z`` along the 12 ± axes; batched: (..., 6, n) -> (..., 12)."""
     m = np.asarray(m, dtype=float)
     lo = np.asarray(dp_lo, dtype=float)[..., None, :]
