@@ -22,8 +22,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from .arrays import BoolArray, FloatArray
+from .arrays import BoolArray, FloatArray, IntArray
 from .head import HeadModel, _frozen
 
 __all__ = [
@@ -85,7 +86,7 @@ _REASONS = {
 }
 
 
-def contact_frames(inward_normals: np.ndarray) -> np.ndarray:
+def contact_frames(inward_normals: ArrayLike) -> FloatArray:
     """Contact frames from inward normals (deterministic tangent choice, see module doc).
 
     Parameters
@@ -143,18 +144,18 @@ class SiteContacts:
         Unit principal directions (tangent to the head).
     """
 
-    status: np.ndarray
-    mounts_m: np.ndarray
-    axes: np.ndarray
-    points_m: np.ndarray
-    normals: np.ndarray
-    frames: np.ndarray
-    standoff_m: np.ndarray
-    axis_normal_cos: np.ndarray
-    k1: np.ndarray
-    k2: np.ndarray
-    d1: np.ndarray
-    d2: np.ndarray
+    status: IntArray
+    mounts_m: FloatArray
+    axes: FloatArray
+    points_m: FloatArray
+    normals: FloatArray
+    frames: FloatArray
+    standoff_m: FloatArray
+    axis_normal_cos: FloatArray
+    k1: FloatArray
+    k2: FloatArray
+    d1: FloatArray
+    d2: FloatArray
 
     @property
     def ok(self) -> BoolArray:
@@ -193,17 +194,17 @@ class Contacts:
     """
 
     ids: tuple[str, ...]
-    mounts_m: np.ndarray
-    axes: np.ndarray
-    points_m: np.ndarray
-    normals: np.ndarray
-    frames: np.ndarray
-    standoff_m: np.ndarray
-    axis_normal_cos: np.ndarray
-    k1: np.ndarray
-    k2: np.ndarray
-    d1: np.ndarray
-    d2: np.ndarray
+    mounts_m: FloatArray
+    axes: FloatArray
+    points_m: FloatArray
+    normals: FloatArray
+    frames: FloatArray
+    standoff_m: FloatArray
+    axis_normal_cos: FloatArray
+    k1: FloatArray
+    k2: FloatArray
+    d1: FloatArray
+    d2: FloatArray
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -225,7 +226,7 @@ class Contacts:
         return forms
 
 
-def site_contacts(head: HeadModel, mounts_m: np.ndarray, axes: np.ndarray) -> SiteContacts:
+def site_contacts(head: HeadModel, mounts_m: ArrayLike, axes: ArrayLike) -> SiteContacts:
     """Cast the rays of many sites onto the head at once; failures are reported, not raised.
 
     Parameters
@@ -295,11 +296,11 @@ def site_contacts(head: HeadModel, mounts_m: np.ndarray, axes: np.ndarray) -> Si
             curv = head.principal_curvatures(points[idx])
             k1[idx], k2[idx], d1[idx], d2[idx] = curv.k1, curv.k2, curv.d1, curv.d2
 
-    def out(a: np.ndarray, tail: tuple[int, ...] = ()) -> np.ndarray:
+    def out(a: FloatArray, tail: tuple[int, ...] = ()) -> FloatArray:
         return _frozen(a.reshape(shape + tail))
 
     return SiteContacts(
-        status=out(status),
+        status=_frozen(status.reshape(shape)),
         mounts_m=out(o.copy(), (3,)),
         axes=out(unit, (3,)),
         points_m=out(points, (3,)),
@@ -315,7 +316,7 @@ def site_contacts(head: HeadModel, mounts_m: np.ndarray, axes: np.ndarray) -> Si
 
 
 def contacts_from_rays(
-    head: HeadModel, mounts_m: np.ndarray, axes: np.ndarray, ids: Sequence[str]
+    head: HeadModel, mounts_m: ArrayLike, axes: ArrayLike, ids: Sequence[str]
 ) -> Contacts:
     """Contacts of one layout's IABs with the head.
 

@@ -67,7 +67,7 @@ def _frozen(a: NDArray[_Scalar]) -> NDArray[_Scalar]:
     return a
 
 
-def _as_points(points: np.ndarray, name: str = "points") -> tuple[np.ndarray, tuple[int, ...]]:
+def _as_points(points: ArrayLike, name: str = "points") -> tuple[FloatArray, tuple[int, ...]]:
     p = np.asarray(points, dtype=float)
     if p.ndim == 0 or p.shape[-1] != 3:
         raise ValueError(f"{name} must have shape (..., 3), got {p.shape}")
@@ -82,7 +82,7 @@ def _unit(v: FloatArray, name: str) -> FloatArray:
     return unit
 
 
-def _tangent_basis(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _tangent_basis(normals: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Any orthonormal tangent pair (t1, t2) with (t1, t2, n) right-handed; shapes (n, 3)."""
     # Pick the coordinate axis least aligned with n, so the cross product is well conditioned.
     helper = np.zeros_like(normals)
@@ -94,8 +94,8 @@ def _tangent_basis(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _principal_from_forms(
-    first: np.ndarray, second: np.ndarray, t1: np.ndarray, t2: np.ndarray, n_out: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    first: FloatArray, second: FloatArray, t1: FloatArray, t2: FloatArray, n_out: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Principal curvatures/directions from the fundamental forms in a tangent basis.
 
     ``first`` (n, 2, 2) is the metric and ``second`` (n, 2, 2) the convex-positive second
@@ -134,10 +134,10 @@ class RayHits:
     Unpacks as ``hit, t_m, points_m, normals = head.ray_cast(o, d)``.
     """
 
-    hit: np.ndarray
-    t_m: np.ndarray
-    points_m: np.ndarray
-    normals: np.ndarray
+    hit: BoolArray
+    t_m: FloatArray
+    points_m: FloatArray
+    normals: FloatArray
 
     def __iter__(self) -> Iterator[np.ndarray]:
         return iter((self.hit, self.t_m, self.points_m, self.normals))
@@ -157,12 +157,12 @@ class Curvatures:
     Unpacks as ``k1, k2, d1, d2 = head.principal_curvatures(p)``.
     """
 
-    k1: np.ndarray
-    k2: np.ndarray
-    d1: np.ndarray
-    d2: np.ndarray
+    k1: FloatArray
+    k2: FloatArray
+    d1: FloatArray
+    d2: FloatArray
 
-    def __iter__(self) -> Iterator[np.ndarray]:
+    def __iter__(self) -> Iterator[FloatArray]:
         return iter((self.k1, self.k2, self.d1, self.d2))
 
 
@@ -173,7 +173,7 @@ class HeadModel:
     arrays with the same leading shape.
     """
 
-    def ray_cast(self, origins_m: np.ndarray, directions: np.ndarray) -> RayHits:
+    def ray_cast(self, origins_m: ArrayLike, directions: ArrayLike) -> RayHits:
         """First intersection (t > 0) of each ray ``origin + t * unit(direction)``.
 
         Parameters
@@ -205,7 +205,7 @@ class HeadModel:
             normals=_frozen(n.reshape((*shape, 3))),
         )
 
-    def contains(self, points_m: np.ndarray) -> np.ndarray:
+    def contains(self, points_m: ArrayLike) -> BoolArray:
         """Whether each point lies strictly inside the head.
 
         Parameters
@@ -220,7 +220,7 @@ class HeadModel:
         p, shape = _as_points(points_m, "points_m")
         return self._contains(p).reshape(shape)
 
-    def normals(self, points_m: np.ndarray) -> np.ndarray:
+    def normals(self, points_m: ArrayLike) -> FloatArray:
         """Outward unit surface normals at surface points.
 
         Parameters
@@ -236,7 +236,7 @@ class HeadModel:
         p, shape = _as_points(points_m, "points_m")
         return self._normals(p).reshape((*shape, 3))
 
-    def principal_curvatures(self, points_m: np.ndarray) -> Curvatures:
+    def principal_curvatures(self, points_m: ArrayLike) -> Curvatures:
         """Principal curvatures (convex-positive, 1/m) and directions at surface points.
 
         Parameters
@@ -267,14 +267,14 @@ class HeadModel:
         raise NotImplementedError
 
     @property
-    def centre_of_volume_m(self) -> np.ndarray:
+    def centre_of_volume_m(self) -> FloatArray:
         """Centroid of the enclosed volume (centre of mass at uniform density), shape (3,), m."""
         raise NotImplementedError
 
-    def _inertia_about_centroid_per_kg(self) -> np.ndarray:
+    def _inertia_about_centroid_per_kg(self) -> FloatArray:
         raise NotImplementedError
 
-    def inertia_tensor(self, mass_kg: float) -> np.ndarray:
+    def inertia_tensor(self, mass_kg: float) -> FloatArray:
         """Inertia tensor of the solid head at uniform density, about the head origin.
 
         Parameters
@@ -423,10 +423,10 @@ class EllipsoidHead(HeadModel):
         return float(4.0 / 3.0 * np.pi * np.prod(self.semi_axes_m))
 
     @property
-    def centre_of_volume_m(self) -> np.ndarray:
+    def centre_of_volume_m(self) -> FloatArray:
         return self.centre_m.copy()
 
-    def _inertia_about_centroid_per_kg(self) -> np.ndarray:
+    def _inertia_about_centroid_per_kg(self) -> FloatArray:
         a2 = self.semi_axes_m**2
         return np.diag([a2[1] + a2[2], a2[0] + a2[2], a2[0] + a2[1]]) / 5.0
 
@@ -583,7 +583,7 @@ class MeshHead(HeadModel):
     def _contains(self, p: FloatArray) -> BoolArray:
         return self.winding_number(p) > 0.5
 
-    def winding_number(self, points_m: np.ndarray) -> np.ndarray:
+    def winding_number(self, points_m: ArrayLike) -> FloatArray:
         """Generalised winding number of the closed mesh about each point.
 
         Parameters
@@ -614,7 +614,7 @@ class MeshHead(HeadModel):
         return out.reshape(shape)
 
     # -- surface queries -----------------------------------------------------------------------
-    def closest_points(self, points_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def closest_points(self, points_m: ArrayLike) -> tuple[FloatArray, FloatArray, IntArray]:
         """Nearest surface point of each point.
 
         Parameters
@@ -691,10 +691,10 @@ class MeshHead(HeadModel):
         return self._volume
 
     @property
-    def centre_of_volume_m(self) -> np.ndarray:
+    def centre_of_volume_m(self) -> FloatArray:
         return self._centroid.copy()
 
-    def _inertia_about_centroid_per_kg(self) -> np.ndarray:
+    def _inertia_about_centroid_per_kg(self) -> FloatArray:
         return self._inertia_per_kg
 
     @property
