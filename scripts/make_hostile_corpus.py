@@ -413,7 +413,8 @@ def _layout_cases(root: Path) -> list[Case]:
     cases.append(
         Case(
             "layout-as-candidates",
-            ["synth", "{root}/layout.yaml"],
+            # -q: synth opens its progress bar (a blank stderr line) before it reads the file
+            ["synth", "-q", "{root}/layout.yaml"],
             2,
             re.escape(f"{lay}:1: this is a layout, not a candidate set"),
             [str(lay)],
