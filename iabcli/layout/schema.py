@@ -351,7 +351,7 @@ class MechanismSections(_Strict):
     pressure: PressureLimits
     correction_box: CorrectionBox = Field(default_factory=CorrectionBox)
     requirements: RequirementsBlock = Field(
-        default_factory=RequirementsBlock,
+        default_factory=lambda: RequirementsBlock.model_validate({}),
         description="what the clinic needs (docs/requirements.md)",
     )
     supports: list[SupportSpec] = Field(
