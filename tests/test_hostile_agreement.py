@@ -256,13 +256,6 @@ def test_check_agrees_with_run_schedule(tmp_path, text):
         assert run.stderr == check.stderr
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="rig/runner.py build_plan compares float times (np.diff(t) < 0.001), so rows written "
-    "128.003 and 128.004 (0.99999999998 ms apart in binary) are refused by run-schedule and so "
-    "by check, which calls build_plan; comparing np.diff(schedule.t_us) with 1000 us (the reader "
-    "already gives exact microseconds) accepts them",
-)
 def test_rows_exactly_1ms_apart_are_accepted(tmp_path):
     from iabcli.layout.loader import file_sha256
 

@@ -149,8 +149,14 @@ def build_plan(
                 key=iid,
             )
     dts = np.diff(t)
-    if dts.size and dts.min() < MIN_ROW_INTERVAL_S:
-        r = int(np.argmin(dts)) + 1
+    # Compared in whole microseconds (the reader's exact times): rows written 128.003 and
+    # 128.004 are 1 ms apart, though their binary floats differ by 0.99999999998 ms.
+    t_us = np.asarray(getattr(schedule, "t_us", ()), dtype=np.int64)
+    if t_us.shape != t.shape:  # a schedule built in memory: its float times, rounded to 1 us
+        t_us = np.round(t * 1e6).astype(np.int64)
+    dts_us = np.diff(t_us)
+    if dts_us.size and dts_us.min() < round(MIN_ROW_INTERVAL_S * 1e6):
+        r = int(np.argmin(dts_us)) + 1
         raise InputError(
             f"row {r + 1}: rows {1000 * dts[r - 1]:.3g} ms apart (expected >= "
             f"{1000 * MIN_ROW_INTERVAL_S:g} ms: the runner cannot pace faster)",
