@@ -4,7 +4,7 @@ Run from anywhere: ``python scripts/record_golden.py [NAME ...]`` (default: ever
 entry of :data:`GOLDEN` is ``name -> Golden(argv, rtol, atol)``; the command runs in-process
 through typer's CliRunner with the repository root as working directory (so the paths inside
 the records are the relative ones below) and its stdout JSON, exit code and argv are written to
-``tests/golden/<name>.json``. Other areas add their commands to the table and record them; a
+``tests/golden/mechanics/<name>.json``. Other areas add their commands to the table and record them; a
 re-recording changes behaviour on purpose and says so in its commit message.
 """
 
@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
-GOLDEN_DIR = REPO / "tests" / "golden"
+GOLDEN_DIR = REPO / "tests" / "golden" / "mechanics"
 
 
 @dataclass(frozen=True)

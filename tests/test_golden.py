@@ -1,6 +1,6 @@
 """Behaviour unchanged: the bundled example commands print what tests/golden/ recorded.
 
-Each ``tests/golden/<name>.json`` (written by ``scripts/record_golden.py``) holds the argv, the
+Each ``tests/golden/mechanics/<name>.json`` (written by ``scripts/record_golden.py``) holds the argv, the
 exit code, stderr and the JSON on stdout of one command. The command runs again here from the
 repository root and its JSON must match: same keys, lengths, strings and booleans, numbers
 within the recorded ``rtol``/``atol`` (``|a - b| <= atol + rtol |b|``).
@@ -18,7 +18,7 @@ from typer.testing import CliRunner
 from iabcli.cli import app
 
 REPO = Path(__file__).resolve().parent.parent
-GOLDEN = sorted((REPO / "tests" / "golden").glob("*.json"))
+GOLDEN = sorted((REPO / "tests" / "golden" / "mechanics").glob("*.json"))
 
 
 def mismatches(got, want, rtol: float, atol: float, path: str = "$") -> list[str]:

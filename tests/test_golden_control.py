@@ -1,7 +1,7 @@
 """Recorded outputs of ``iab schedule --json`` and ``iab simulate --json`` on the bundled files.
 
 Behaviour must not change silently: each case runs the real command on the bundled paper-8iab
-layout and compares every JSON value with tests/golden/<case>.json (floats within a relative
+layout and compares every JSON value with tests/golden/control/<case>.json (floats within a relative
 1e-6 / absolute 1e-9 tolerance; wall-clock timings and temporary paths are left out). A change of
 behaviour that is meant regenerates the files in a commit of its own, saying why:
 
@@ -20,7 +20,7 @@ from typer.testing import CliRunner
 
 from iabcli.cli import app
 
-GOLDEN = Path(__file__).resolve().parent / "golden"
+GOLDEN = Path(__file__).resolve().parent / "golden" / "control"
 LAYOUT = "mechanisms/paper-8iab.yaml"
 #: keys whose values are wall-clock times or temporary paths
 VOLATILE = {

@@ -21,7 +21,7 @@ import pytest
 from typer.testing import CliRunner
 
 ROOT = Path(__file__).resolve().parent.parent
-GOLDEN = Path(__file__).resolve().parent / "golden"
+GOLDEN = Path(__file__).resolve().parent / "golden" / "grasp"
 LAYOUTS = sorted((ROOT / "mechanisms").glob("*.yaml"))
 CANDIDATES = Path(__file__).resolve().parent / "data" / "golden-ten.yaml"
 #: keys whose values depend on the run (time, machine, output folder), not on the model
