@@ -13,7 +13,6 @@ apex_height_m``, ``standoff_mm | standoff_m``, ``force_n``. Empty cell = not mea
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 from pathlib import Path
@@ -23,7 +22,7 @@ import numpy as np
 from ..errors import InputError
 from ..mechanics.calibration import BenchData
 from ..units import KPA_PA, MM_M, PSI_PA
-from .textfile import read_text_file
+from .textfile import csv_cells, read_text_file
 
 __all__ = ["BENCH_COLUMNS", "read_bench_csv"]
 
@@ -59,7 +58,7 @@ def read_bench_csv(path: str | os.PathLike[str]) -> BenchData:
         stripped = raw.strip()
         if not stripped or stripped.startswith("#"):
             continue
-        cells = next(csv.reader([raw]))
+        cells = csv_cells(raw, file, no)
         if header_line is None:
             header_line = no
             header = [c.strip().lower() for c in cells]

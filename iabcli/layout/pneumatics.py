@@ -16,50 +16,10 @@ outside an MR-linac bore, 5 m of 4 mm bore tubing from each to its IAB::
 
 from __future__ import annotations
 
-from pydantic import Field
-
 from ..control.pneumatics import PneumaticParameters
-from .schema import Length, NonNegativePressure, _quantity, _Strict
-
-# the schema's quantity types are Annotated aliases built at run time (pydantic reads them;
-# mypy cannot), as in layout/schema.py
-NonNegativeLength = _quantity("length", nonnegative=True)
-Stiffness = _quantity("stiffness", positive=True)
+from .schema import PneumaticsSection
 
 __all__ = ["PneumaticsSection", "pneumatic_parameters"]
-
-_DEFAULT = PneumaticParameters()
-
-
-class PneumaticsSection(_Strict):
-    """Tubing, regulator and gas of the valve channels (defaults: docs/pneumatics.md)."""
-
-    line_length_m: NonNegativeLength = Field(  # type: ignore[valid-type]
-        _DEFAULT.line_length_m, alias="line_length", description="tubing length valve to IAB"
-    )
-    line_bore_m: Length = Field(  # type: ignore[valid-type]
-        _DEFAULT.line_bore_m, alias="line_bore", description="tubing inner diameter"
-    )
-    supply_pa: NonNegativePressure = Field(  # type: ignore[valid-type]
-        _DEFAULT.supply_pa, alias="supply", description="regulator supply pressure (gauge)"
-    )
-    regulator_flow_l_min: float = Field(
-        _DEFAULT.regulator_flow_m3_s * 60e3,
-        gt=0,
-        description="largest standard (ANR) volume flow of a regulator, L/min",
-    )
-    polytropic_index: float = Field(
-        _DEFAULT.polytropic_index, ge=1.0, le=1.67, description="n of the gas (1.4 adiabatic)"
-    )
-    gas_stiffness: bool = Field(
-        _DEFAULT.gas_stiffness, description="the domes' gas volume follows their motion"
-    )
-    line_segments: int = Field(
-        _DEFAULT.segments, ge=1, le=12, description="lumped sections of the line model"
-    )
-    tissue_stiffness_n_per_m: Stiffness | None = Field(  # type: ignore[valid-type]
-        None, alias="tissue_stiffness", description="scalp tissue in series with each contact"
-    )
 
 
 def pneumatic_parameters(section: PneumaticsSection | None) -> PneumaticParameters:

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal, TypeAlias
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, WithJsonSchema
 
+from ..control.pneumatics import PneumaticParameters
 from ..rig import protocol
 from .requirements import RequirementsBlock
 from .supports import SupportSpec
@@ -195,6 +196,7 @@ if TYPE_CHECKING:
     Density: TypeAlias = float
     InertiaEntry: TypeAlias = float
     MeshScale: TypeAlias = float
+    Stiffness: TypeAlias = float
     Friction: TypeAlias = float
     Quality: TypeAlias = float
     Point: TypeAlias = tuple[float, float, float]
@@ -217,6 +219,7 @@ else:
     Density = _quantity("density", positive=True, upper=DENSITY_MAX_KG_M3)
     InertiaEntry = _quantity("inertia", magnitude=INERTIA_MAX_KG_M2)
     MeshScale = _finite_number(positive=True, upper=1000.0)
+    Stiffness = _quantity("stiffness", positive=True, upper=1e9)  # N/m; steel-on-steel is ~1e9
     Friction = _finite_number(nonnegative=True, upper=FRICTION_MAX)
     Quality = _finite_number(nonnegative=True, upper=1e6)
     Point = _vector("length", magnitude=LENGTH_MAX_M)
@@ -374,6 +377,49 @@ def layout_json_schema() -> dict[str, Any]:
     return schema
 
 
-from .pneumatics import PneumaticsSection  # noqa: E402  (it builds on the types above)
+# --- the pneumatics: section (tubing, regulator, gas; defaults in docs/pneumatics.md) ---------
+# Defined here, not in layout/pneumatics.py, so that the schema never imports a module that
+# imports the schema (importing either first then works).
+
+
+_DEFAULT = PneumaticParameters()
+
+
+class PneumaticsSection(_Strict):
+    """Tubing, regulator and gas of the valve channels (defaults: docs/pneumatics.md)."""
+
+    line_length_m: NonNegativeLength = Field(
+        _DEFAULT.line_length_m, alias="line_length", description="tubing length valve to IAB"
+    )
+    line_bore_m: Length = Field(
+        _DEFAULT.line_bore_m, alias="line_bore", description="tubing inner diameter"
+    )
+    supply_pa: NonNegativePressure = Field(
+        _DEFAULT.supply_pa, alias="supply", description="regulator supply pressure (gauge)"
+    )
+    regulator_flow_l_min: float = Field(
+        _DEFAULT.regulator_flow_m3_s * 60e3,
+        gt=0,
+        le=10_000,  # beyond any proportional regulator; also refuses inf
+        allow_inf_nan=False,
+        description="largest standard (ANR) volume flow of a regulator, L/min",
+    )
+    polytropic_index: float = Field(
+        _DEFAULT.polytropic_index,
+        ge=1.0,
+        le=1.67,
+        allow_inf_nan=False,
+        description="n of the gas (1.4 adiabatic)",
+    )
+    gas_stiffness: bool = Field(
+        _DEFAULT.gas_stiffness, description="the domes' gas volume follows their motion"
+    )
+    line_segments: int = Field(
+        _DEFAULT.segments, ge=1, le=12, description="lumped sections of the line model"
+    )
+    tissue_stiffness_n_per_m: Stiffness | None = Field(
+        None, alias="tissue_stiffness", description="scalp tissue in series with each contact"
+    )
+
 
 Layout.model_rebuild()
