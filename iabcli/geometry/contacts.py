@@ -2,7 +2,7 @@
 
 An IAB with base centre ``mount`` and unit inflation direction ``axis`` touches the head where
 the ray ``mount + s * axis`` (s > 0) first meets the surface. There we report the contact
-point, the *inward* unit normal (the direction the IAB pushes, DESIGN.md "Contact frame"), a
+point, the *inward* unit normal (the direction the IAB pushes, docs/conventions.md, "Contacts"), a
 contact frame, the standoff s and the head's principal curvatures.
 
 Contact frame (deterministic tangent choice)

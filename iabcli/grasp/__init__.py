@@ -1,5 +1,5 @@
 """Grasp core: G, closure, compliant model, manipulability, internal forces, wrench capacity,
-workspace and contact kinematics (DESIGN.md "The model"; docs/model/grasp.md).
+workspace and contact kinematics (docs/architecture.md, "Modelling decisions"; docs/model/grasp.md).
 
 Pure numeric: numpy / scipy / cvxpy; SI units; batch axes lead.
 """

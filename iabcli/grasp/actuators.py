@@ -8,7 +8,7 @@ model of :mod:`iabcli.mechanics.actuator` does).
 :class:`AnalyticDomeActuator` is a closed-form stand-in used by tests and benchmarks when the
 membrane model is not wanted: the patch area grows smoothly with the overlap between the free
 dome's apex height and the standoff, and the frictionless membrane carries ``F_n = P · area``
-(DESIGN.md, "Membrane model").
+(docs/architecture.md, "Modelling decisions": membrane).
 """
 
 from __future__ import annotations

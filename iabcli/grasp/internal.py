@@ -1,4 +1,4 @@
-"""Internal forces: 𝒩(G), the controllable internal forces and the best squeeze (DESIGN.md).
+"""Internal forces: 𝒩(G), the controllable internal forces and the best squeeze.
 
 The internal-force map ``E = (I − K Gᵀ (G K Gᵀ)⁻¹ G) S`` (:mod:`.linear_model`) gives the contact
 force change produced by a pressure change after the head has re-settled; ``G E = 0``, so its

@@ -1,4 +1,4 @@
-"""Linearised compliant grasp model at an operating point (DESIGN.md "Grasp"; paper eqs 67–73).
+"""Linearised compliant grasp model at an operating point (docs/architecture.md, "Modelling decisions": grasp; paper eqs 67–73).
 
 Each contact ``i`` is a spring between the head and its IAB with stiffness
 ``K_i = diag(k_t, k_t, k_n, k_τ)`` (soft finger; ``diag(k_t, k_t, k_n)`` for point with friction,

@@ -1,6 +1,6 @@
-"""Manipulability of the compliant map ``M`` and of the Plücker lines (DESIGN.md "Grasp").
+"""Manipulability of the compliant map ``M`` and of the Plücker lines (docs/architecture.md, "Modelling decisions": grasp).
 
-Pressure scaling: ``δP = D ξ`` with ``‖ξ‖ ≤ 1`` and ``D = diag(ΔP_i)`` (``W = D⁻¹`` in DESIGN.md's
+Pressure scaling: ``δP = D ξ`` with ``‖ξ‖ ≤ 1`` and ``D = diag(ΔP_i)`` (``W = D⁻¹`` in docs/architecture.md's
 ``‖W δP‖ ≤ 1``); :func:`analyze_contacts <iabcli.grasp.analysis.analyze_contacts>` uses the
 half-range ``ΔP_i = (P_max − P_min)/2``, so a single valve's axis spans its full range once.
 The motion ellipsoid is ``E = {A ξ : ‖ξ‖ ≤ 1}``, ``A = M D`` (6 × n).

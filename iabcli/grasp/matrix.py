@@ -1,6 +1,6 @@
 """Grasp matrix, selection matrices, Plücker lines and grasp classes (paper eqs 32, 66–71).
 
-Conventions (DESIGN.md): head frame with origin at the head reference point; wrenches are
+Conventions (docs/conventions.md): head frame with origin at the head reference point; wrenches are
 ``(f; m)`` with moments about that origin, twists ``(v; ω)``. Contact frame ``i`` is given by the
 columns of ``frames[i]`` = (x tangent, y tangent, z = inward normal); its contact force is expressed
 in that frame, with components per contact model:
@@ -259,7 +259,7 @@ def plucker_lines(points_m: FloatArray, normals: FloatArray) -> FloatArray:
     -------
     ndarray, shape (..., n, 6)
         The inverse Jacobian of the in-parallel mechanism: the normal approach speed of contact
-        ``i`` under a head twist ``(v; ω)`` is ``row_i · (v; ω)`` (DESIGN.md, The model: Grasp).
+        ``i`` under a head twist ``(v; ω)`` is ``row_i · (v; ω)`` (docs/architecture.md, "Modelling decisions": grasp).
     """
     c = np.asarray(points_m, dtype=float)
     nrm = np.asarray(normals, dtype=float)

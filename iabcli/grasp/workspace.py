@@ -1,4 +1,4 @@
-"""Workspace: head corrections reachable within the pressure limits (linearised; DESIGN.md).
+"""Workspace: head corrections reachable within the pressure limits (linearised; docs/model/grasp.md).
 
 With ``δu = M δP`` and ``δP ∈ B_P = [P_min − P⁰, P_max − P⁰]`` the reachable set is the zonotope
 ``Z = M B_P`` (6-D). Reported:

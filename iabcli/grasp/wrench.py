@@ -1,4 +1,4 @@
-"""Wrench capacity: the largest disturbance the layout resists along each ± axis (DESIGN.md).
+"""Wrench capacity: the largest disturbance the layout resists along each ± axis.
 
 The head is held at its nominal pose while the valves re-balance (quasi-static). Along a unit
 direction ``d`` (a unit force [N] or a unit moment [N·m] about the head origin):
