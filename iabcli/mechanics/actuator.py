@@ -102,8 +102,12 @@ class _TableBuilder:
                 f"balloons); lower the pressure range below it"
             )
         self.p = np.geomspace(p_lo, p_hi, n_p)
-        # clustered towards first touch, where the patch grows fastest
-        self.x = x_max * np.linspace(0.0, 1.0, n_x) ** 1.5
+        # Graded at both ends: towards first touch, where the patch grows fastest, and towards
+        # the deepest indentation, where the force saturates (F(u) bends sharply, so the
+        # stiffness -dF/ds is small and a coarse end spacing made its relative error ~30 %).
+        # g(t) = 1 - (1 - t^1.5)^1.5 ~ 1.5 t^1.5 at touch and has g'(1) = 0 at the deep end.
+        t = np.linspace(0.0, 1.0, n_x)
+        self.x = x_max * (1.0 - (1.0 - t**1.5) ** 1.5)
         free = membrane.free_state(pressure_pa=self.p)
         self.h = free.apex_height_m
         self.lam_free = free.pole_stretch
@@ -170,10 +174,10 @@ class TabulatedActuator:
         pressure_range_pa: tuple[float, float] = DEFAULT_PRESSURE_RANGE_PA,
         head_radius_m: float = math.inf,
         ring_core_fraction: float = DEFAULT_RING_CORE_FRACTION,
-        n_pressure: int = 16,
-        n_contact: int = 22,
+        n_pressure: int = 24,
+        n_contact: int = 26,
         contact_fraction_max: float = 0.95,
-        n_standoff: int = 32,
+        n_standoff: int = 48,
         store: TableStore | None = None,
     ) -> TabulatedActuator:
         """Solve the membrane on a grid and fit the splines (a few seconds), or load the solved

@@ -48,7 +48,7 @@ __all__ = [
 ]
 
 #: Version of the stored table layout; bump it when the arrays or their meaning change.
-TABLE_FORMAT_VERSION = 1
+TABLE_FORMAT_VERSION = 2
 
 Arrays = dict[str, NDArray[np.float64]]
 
