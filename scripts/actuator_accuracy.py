@@ -15,7 +15,6 @@ largest stiffness (it vanishes where the force peaks, at the deep end). Run: ``p
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 import warnings
