@@ -22,13 +22,13 @@ A, H = 0.0275, 0.0025
 warnings.filterwarnings("ignore", category=RuntimeWarning)
 
 
-@pytest.fixture(scope="module")
-def energy():
+@pytest.fixture(scope="module", params=["dragon-skin-10", "dragon-skin-10-sorotoki"])
+def energy(request):
     from iabcli.layout.materials import material_energy
 
-    # the table's accuracy bounds below were established on the SOROTOKI Yeoh set (the default
-    # until the measured-curve Ogden fit replaced it); they test the table, not the material
-    return material_energy("dragon-skin-10-sorotoki")
+    # the default (measured-curve Ogden fit, shear modulus 49.7 kPa) and the former, stiffer
+    # SOROTOKI Yeoh set (72 kPa): the table must meet its documented accuracy on both
+    return material_energy(request.param)
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +53,7 @@ def test_zero_force_before_touching(table):
     assert np.all(table.contact_radius_m(p, 2.0 * h) == 0.0)
     assert np.all(table.normal_force_n(p, 0.95 * h) > 0.0)
     # the touch pressure inverts the free apex height
-    s = np.array([0.01, 0.03, 0.06])
+    s = table.apex_height_m(np.array([1.0, 5.0, 12.0]) * PSI)
     tp = table.touch_pressure_pa(s)
     assert np.allclose(table.apex_height_m(tp), s, rtol=1e-10)
 
@@ -70,24 +70,6 @@ def test_force_is_pressure_times_patch_area_and_clamp_equilibrium(table):
     assert np.allclose(table.normal_force_n(pp, s), pp * math.pi * c**2, rtol=2e-3)
 
 
-def test_tabulated_matches_full_solution(table, full):
-    p = np.array([3.0, 6.0, 11.0, 15.0]) * PSI
-    s = np.array([0.010, 0.020, 0.015, 0.040])
-    ref = full.solve(p, s)
-    assert np.all(ref.in_contact)
-    f_tab = table.normal_force_n(p, s)
-    rel = np.abs(f_tab - ref.normal_force_n) / ref.normal_force_n
-    assert np.all(rel < 5e-3), rel
-    assert np.allclose(table.contact_radius_m(p, s), ref.contact_radius_m, rtol=5e-3)
-    # the full solution also satisfies the clamp equilibrium
-    assert np.allclose(ref.rim_force_n, ref.normal_force_n, rtol=2e-3)
-    assert np.allclose(
-        full.touch_pressure_pa(np.array([0.02])),
-        table.touch_pressure_pa(np.array([0.02])),
-        rtol=2e-3,
-    )
-
-
 def test_derivatives_are_consistent_and_signed(table):
     rng = np.random.default_rng(7)
     p = rng.uniform(3.0, 15.0, 200) * PSI
@@ -102,14 +84,52 @@ def test_derivatives_are_consistent_and_signed(table):
     assert np.all(gain > 0) and np.all(k > 0)
 
 
-def test_full_model_derivatives(full, table):
-    # a mid-range contact, a deep indentation (5 % of the free height) and one near first touch
-    p = np.array([8.0, 15.0, 3.0]) * PSI
-    s = np.array([0.02, 0.0, 0.0]) + np.array([0.0, 0.05, 0.97]) * table.apex_height_m(p)
-    assert np.allclose(full.force_gain_n_per_pa(p, s), table.force_gain_n_per_pa(p, s), rtol=3e-2)
-    assert np.allclose(
-        full.normal_stiffness_n_per_m(p, s), table.normal_stiffness_n_per_m(p, s), rtol=5e-2
-    )
+def test_documented_accuracy_against_the_full_solution(table, full):
+    # Deep indentation (the former grid's worst case: 9 % stiffness error on the default),
+    # mid-range and near first touch, at grid (16 psi) and off-grid pressures, against the full
+    # solution (1.5 times finer mesh): force <= 0.5 % up to u = 0.9 and <= 1 % within 3 % of
+    # first touch (where F -> 0 and the two meshes resolve the small patch differently),
+    # stiffness <= 2.5 %, gain and patch radius <= 3 % / 0.5 %.
+    p = np.array([15.0, 16.0, 12.5, 6.0, 2.2, 0.5, 3.0]) * PSI
+    u = np.array([0.05, table.u_min + 0.01, 0.3, 0.6, 0.15, 0.9, 0.97])
+    s = u * table.apex_height_m(p)
+    # one batch of full solves: the points and their central-difference neighbours (the same
+    # relative steps as MembraneActuator.force_gain_n_per_pa / normal_stiffness_n_per_m)
+    dp, ds = 1e-4 * p, 1e-4 * s
+    ref = full.solve(np.stack([p, p + dp, p - dp, p, p]), np.stack([s, s, s, s + ds, s - ds]))
+    fb = ref.normal_force_n
+    gain_ref = (fb[1] - fb[2]) / (2 * dp)
+    k_ref = -(fb[3] - fb[4]) / (2 * ds)
+    assert np.all(ref.in_contact)
+    f_tab = table.normal_force_n(p, s)
+    f_ref = fb[0]
+    np.testing.assert_allclose(f_tab[:-1], f_ref[:-1], rtol=5e-3)
+    np.testing.assert_allclose(f_tab[-1], f_ref[-1], rtol=1e-2)
+    np.testing.assert_allclose(table.normal_stiffness_n_per_m(p, s), k_ref, rtol=2.5e-2)
+    np.testing.assert_allclose(table.force_gain_n_per_pa(p, s), gain_ref, rtol=3e-2)
+    np.testing.assert_allclose(table.contact_radius_m(p, s), ref.contact_radius_m[0], rtol=5e-3)
+    # the full solution satisfies the clamp equilibrium (to 3e-3 of P pi a^2)
+    assert np.max(np.abs(ref.rim_force_n[0] - f_ref) / (p * math.pi * A**2)) < 3e-3
+    st = table.apex_height_m(np.array([4.0]) * PSI)
+    np.testing.assert_allclose(full.touch_pressure_pa(st), table.touch_pressure_pa(st), rtol=2e-3)
+
+
+def test_domain_edges_are_inside_and_beyond_them_raises(table):
+    lo, hi = table.p_min_pa, table.p_max_pa
+    p = np.array([lo, hi])
+    h = table.apex_height_m(p)
+    deep = table.u_min * (1.0 + 1e-9) * h
+    f = table.normal_force_n(p, deep)
+    k = table.normal_stiffness_n_per_m(p, deep)
+    assert np.all(np.isfinite(f)) and np.all(f > 0.0) and np.all(np.isfinite(k))
+    for bad_p in (lo * (1.0 - 1e-9), hi * (1.0 + 1e-9)):
+        with pytest.raises(ActuatorDomainError, match="outside the actuator table"):
+            table.normal_force_n(bad_p, 1.0)
+        with pytest.raises(ActuatorDomainError, match="outside the actuator table"):
+            table.normal_stiffness_n_per_m(bad_p, 1.0)
+    for q, hq in zip(p, h, strict=True):
+        with pytest.raises(ActuatorDomainError, match="deepest indentation"):
+            table.force_gain_n_per_pa(q, table.u_min * (1.0 - 1e-6) * hq)
 
 
 def test_broadcasting_and_domain(table):
