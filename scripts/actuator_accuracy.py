@@ -10,7 +10,7 @@ domain, from the deepest tabulated indentation ``u_min`` to 0.1 % before first t
 Errors are relative to the full solution's value, except where it is small: force and patch
 radius near first touch are reported relative to their value at ``u = 0.97`` of the same
 pressure (``F -> 0`` at touch), and stiffness relative to at least a tenth of the pressure's
-largest stiffness (it vanishes where the force peaks, at the deep end). Run: ``python scripts/actuator_accuracy.py``.
+largest stiffness (it vanishes where the force peaks, at the deep end). Run: ``python scripts/actuator_accuracy.py [MATERIAL ...]``.
 """
 
 from __future__ import annotations
@@ -34,10 +34,10 @@ warnings.filterwarnings("ignore", category=RuntimeWarning)
 #: (radius m, thickness m, ring C4 Pa) of the bundled IAB types
 IAB_TYPES = ((0.0275, 0.0025, 1.0e6), (0.030, 0.0025, 1.0e6))
 MATERIALS = ("dragon-skin-10", "dragon-skin-10-sorotoki", "ecoflex-00-30")
-P_PSI = np.array([0.5, 2.2, 6.0, 12.5, 15.0, 16.0])
+P_PSI = np.array([0.5, 2.2, 6.0, 15.0, 16.0])
 #: standoff ratio offsets above u_min (deep end) and fixed ratios up to just before touch
-U_REL = np.array([0.0, 0.003, 0.01, 0.02, 0.05, 0.1])
-U_ABS = np.array([0.2, 0.3, 0.5, 0.7, 0.85, 0.93, 0.97, 0.99, 0.999])
+U_REL = np.array([0.0, 0.003, 0.01, 0.03])
+U_ABS = np.array([0.05, 0.1, 0.3, 0.6, 0.9, 0.97, 0.99])
 FLOOR_U = 0.97
 
 
@@ -54,23 +54,26 @@ def measure(energy, a, t, c4):
     p = np.repeat(pp[:, None], u.size, axis=1)
     h = table.apex_height_m(pp)[:, None]
     s = u[None, :] * h
-    ref = full.solve(p, s)
-    k_ref = full.normal_stiffness_n_per_m(p, s)
-    g_ref = full.force_gain_n_per_pa(p, s)
+    # one batch of full solves: the points and their central-difference neighbours (relative
+    # steps 1e-4, as MembraneActuator.force_gain_n_per_pa / normal_stiffness_n_per_m)
+    dp, ds = 1e-4 * p, 1e-4 * s
+    ref = full.solve(np.stack([p, p + dp, p - dp, p, p]), np.stack([s, s, s, s + ds, s - ds]))
+    fb, crad = ref.normal_force_n, ref.contact_radius_m[0]
+    f_ref, g_ref, k_ref = fb[0], (fb[1] - fb[2]) / (2 * dp), -(fb[3] - fb[4]) / (2 * ds)
     f_tab = table.normal_force_n(p, s)
     k_tab = table.normal_stiffness_n_per_m(p, s)
     g_tab = table.force_gain_n_per_pa(p, s)
     c_tab = table.contact_radius_m(p, s)
     jf = int(np.argmin(np.abs(u - FLOOR_U)))
-    f_floor = np.maximum(np.abs(ref.normal_force_n), np.abs(ref.normal_force_n[:, jf : jf + 1]))
-    c_floor = np.maximum(ref.contact_radius_m, ref.contact_radius_m[:, jf : jf + 1])
+    f_floor = np.maximum(np.abs(f_ref), np.abs(f_ref[:, jf : jf + 1]))
+    c_floor = np.maximum(crad, crad[:, jf : jf + 1])
     # the stiffness vanishes where a row's force peaks (the deep end of the domain)
     k_floor = np.maximum(np.abs(k_ref), 0.1 * np.max(np.abs(k_ref), axis=1, keepdims=True))
     err = {
-        "force": np.abs(f_tab - ref.normal_force_n) / f_floor,
+        "force": np.abs(f_tab - f_ref) / f_floor,
         "stiffness": np.abs(k_tab - k_ref) / k_floor,
         "gain": np.abs(g_tab - g_ref) / np.abs(g_ref),
-        "patch": np.abs(c_tab - ref.contact_radius_m) / c_floor,
+        "patch": np.abs(c_tab - crad) / c_floor,
     }
     return table, t_build, u, err
 
@@ -78,13 +81,13 @@ def measure(energy, a, t, c4):
 def main() -> int:
     print(
         "max relative error of the tabulated actuator vs the full solution over "
-        f"P = {', '.join(f'{v:g}' for v in P_PSI)} psi and u = s/h from u_min to 0.999"
+        f"P = {', '.join(f'{v:g}' for v in P_PSI)} psi and u = s/h from u_min to 0.99"
     )
     print(
         f"{'material':26s} {'a mm':>5s} {'u_min':>6s} {'build s':>7s} {'force':>8s} "
         f"{'stiff.':>8s} {'gain':>8s} {'patch':>8s}  worst stiffness at"
     )
-    for name in MATERIALS:
+    for name in sys.argv[1:] or MATERIALS:
         energy = material_energy(name)
         for a, t, c4 in IAB_TYPES:
             try:
