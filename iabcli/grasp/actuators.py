@@ -13,39 +13,108 @@ dome's apex height and the standoff, and the frictionless membrane carries ``F_n
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
 
 
 class ActuatorModel(Protocol):
     """What the grasp analysis needs from one IAB's force model (all vectorised in P and s)."""
 
-    def normal_force_n(self, pressure_pa, standoff_m): ...
+    def normal_force_n(self, pressure_pa: Any, standoff_m: Any) -> Any: ...
 
-    def force_gain_n_per_pa(self, pressure_pa, standoff_m): ...
+    def force_gain_n_per_pa(self, pressure_pa: Any, standoff_m: Any) -> Any: ...
 
-    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m): ...
+    def normal_stiffness_n_per_m(self, pressure_pa: Any, standoff_m: Any) -> Any: ...
 
-    def contact_radius_m(self, pressure_pa, standoff_m): ...
+    def contact_radius_m(self, pressure_pa: Any, standoff_m: Any) -> Any: ...
+
+
+def _each(
+    actuators: Sequence[ActuatorModel], method: str, pressure_pa: ArrayLike, standoff_m: ArrayLike
+) -> FloatArray:
+    p, s = np.broadcast_arrays(np.asarray(pressure_pa, float), np.asarray(standoff_m, float))
+    if p.shape[-1:] != (len(actuators),):
+        raise ValueError(f"expected a last axis of {len(actuators)} contacts, got shape {p.shape}")
+    cols = [
+        np.broadcast_to(np.asarray(getattr(a, method)(p[..., i], s[..., i]), float), p.shape[:-1])
+        for i, a in enumerate(actuators)
+    ]
+    return np.stack(cols, axis=-1)
+
+
+def normal_forces_n(
+    actuators: Sequence[ActuatorModel], pressure_pa: ArrayLike, standoff_m: ArrayLike
+) -> FloatArray:
+    """Normal contact force ``F_i(P_i, s_i)`` of every contact.
+
+    Parameters
+    ----------
+    actuators : sequence of n ActuatorModel
+    pressure_pa, standoff_m : (..., n) arrays
+        Gauge pressures [Pa] and standoffs [m] (broadcast together; the last axis is the contact).
+
+    Returns
+    -------
+    (..., n) array, N
+    """
+    return _each(actuators, "normal_force_n", pressure_pa, standoff_m)
+
+
+def force_gains_n_per_pa(
+    actuators: Sequence[ActuatorModel], pressure_pa: ArrayLike, standoff_m: ArrayLike
+) -> FloatArray:
+    """``∂F_i/∂P_i`` of every contact, (..., n) in N/Pa (arguments as :func:`normal_forces_n`)."""
+    return _each(actuators, "force_gain_n_per_pa", pressure_pa, standoff_m)
+
+
+def normal_stiffnesses_n_per_m(
+    actuators: Sequence[ActuatorModel], pressure_pa: ArrayLike, standoff_m: ArrayLike
+) -> FloatArray:
+    """``−∂F_i/∂s_i`` of every contact, (..., n) in N/m (arguments as :func:`normal_forces_n`)."""
+    return _each(actuators, "normal_stiffness_n_per_m", pressure_pa, standoff_m)
+
+
+def contact_radii_m(
+    actuators: Sequence[ActuatorModel], pressure_pa: ArrayLike, standoff_m: ArrayLike
+) -> FloatArray:
+    """Contact patch radius of every contact, (..., n) in m (arguments as :func:`normal_forces_n`)."""
+    return _each(actuators, "contact_radius_m", pressure_pa, standoff_m)
+
+
+_TYPED = {
+    "normal_force_n": normal_forces_n,
+    "force_gain_n_per_pa": force_gains_n_per_pa,
+    "normal_stiffness_n_per_m": normal_stiffnesses_n_per_m,
+    "contact_radius_m": contact_radii_m,
+}
 
 
 def evaluate(
-    actuators: Sequence[ActuatorModel], method: str, pressure_pa, standoff_m
-) -> np.ndarray:
-    """Call ``method`` of each contact's actuator: arrays (n,) -> (n,)."""
-    p = np.asarray(pressure_pa, dtype=float)
-    s = np.asarray(standoff_m, dtype=float)
-    return np.array([float(getattr(a, method)(p[i], s[i])) for i, a in enumerate(actuators)])
+    actuators: Sequence[ActuatorModel], method: str, pressure_pa: ArrayLike, standoff_m: ArrayLike
+) -> FloatArray:
+    """Deprecated: call :func:`normal_forces_n`, :func:`force_gains_n_per_pa`,
+    :func:`normal_stiffnesses_n_per_m` or :func:`contact_radii_m` instead."""
+    warnings.warn(
+        "grasp.actuators.evaluate(actuators, method, ...) is deprecated; use the typed "
+        "functions (normal_forces_n, force_gains_n_per_pa, ...)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    return _TYPED[method](actuators, pressure_pa, standoff_m)
 
 
-def _softplus(x):
+def _softplus(x: FloatArray) -> FloatArray:
     return np.logaddexp(0.0, x)
 
 
-def _sigmoid(x):
+def _sigmoid(x: FloatArray) -> FloatArray:
     return 0.5 * (1.0 + np.tanh(0.5 * x))
 
 
@@ -74,7 +143,9 @@ class AnalyticDomeActuator:
     height_pressure_pa: float = 40e3
     overlap_scale_m: float = 0.004
 
-    def _parts(self, p, s):
+    def _parts(
+        self, p: Any, s: Any
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, float]:
         p = np.asarray(p, dtype=float)
         s = np.asarray(s, dtype=float)
         h = self.max_height_m * (1.0 - np.exp(-p / self.height_pressure_pa))
@@ -86,24 +157,24 @@ class AnalyticDomeActuator:
         area0 = np.pi * self.disc_radius_m**2
         return p, h, dh, phi, dphi, area0
 
-    def normal_force_n(self, pressure_pa, standoff_m):
+    def normal_force_n(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
         p, _, _, phi, _, a0 = self._parts(pressure_pa, standoff_m)
         return p * a0 * phi
 
-    def force_gain_n_per_pa(self, pressure_pa, standoff_m):
+    def force_gain_n_per_pa(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
         p, _, dh, phi, dphi, a0 = self._parts(pressure_pa, standoff_m)
         return a0 * phi + p * a0 * dphi * dh / self.overlap_scale_m
 
-    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
+    def normal_stiffness_n_per_m(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
         p, _, _, _, dphi, a0 = self._parts(pressure_pa, standoff_m)
         return p * a0 * dphi / self.overlap_scale_m
 
-    def contact_radius_m(self, pressure_pa, standoff_m):
+    def contact_radius_m(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
         _, _, _, phi, _, a0 = self._parts(pressure_pa, standoff_m)
         return np.sqrt(a0 * phi / np.pi)
 
 
-def _evaluates(act, p: float, s: float) -> bool:
+def _evaluates(act: ActuatorModel, p: float, s: float) -> bool:
     try:
         return bool(np.isfinite(float(act.normal_force_n(p, s))))
     except ValueError:  # e.g. mechanics.actuator.ActuatorDomainError (a ValueError)
@@ -111,8 +182,12 @@ def _evaluates(act, p: float, s: float) -> bool:
 
 
 def usable_pressure_range(
-    actuators: Sequence[ActuatorModel], standoff_m, p_min_pa, p_max_pa, iterations: int = 40
-) -> tuple[np.ndarray, np.ndarray]:
+    actuators: Sequence[ActuatorModel],
+    standoff_m: ArrayLike,
+    p_min_pa: ArrayLike,
+    p_max_pa: ArrayLike,
+    iterations: int = 40,
+) -> tuple[FloatArray, FloatArray]:
     """Per-contact pressure limits shrunk to where each actuator model is defined.
 
     A tabulated model refuses pressures outside its table and indentations deeper than it
@@ -160,3 +235,60 @@ def usable_pressure_range(
                 good, bad = (m, bad) if _evaluates(act, m, s[i]) else (good, m)
             lo[i] = good
     return lo, hi
+
+
+@dataclass(frozen=True)
+class PassiveSupport:
+    """Force model of a passive support (headrest, cushion): the actuator protocol with no
+    pressure input.
+
+    The support's surface sits ``free_height_m`` from its mount along its axis; the head
+    indents it by ``δ = free_height_m − s`` at standoff ``s``, and it pushes back with the
+    force–indentation curve ``F(δ)`` (piecewise linear through ``(0, 0)`` and the table points,
+    extended with the last slope; 0 for ``δ ≤ 0``). A linear support is the table
+    ``[(0, 0), (1 m, k)]``.
+
+    Attributes
+    ----------
+    free_height_m : float
+    indentation_m, force_n : tuple of float
+        Table points (increasing indentation, non-decreasing force), without ``(0, 0)``.
+    radius_m : float
+        Radius of the contact patch (``√(area/π)``), m.
+    """
+
+    free_height_m: float
+    indentation_m: tuple[float, ...]
+    force_n: tuple[float, ...]
+    radius_m: float
+
+    def _curve(self, standoff_m: Any) -> tuple[FloatArray, FloatArray]:
+        x = np.concatenate([[0.0], self.indentation_m])
+        f = np.concatenate([[0.0], self.force_n])
+        d = self.free_height_m - np.asarray(standoff_m, dtype=float)
+        slope_end = (f[-1] - f[-2]) / (x[-1] - x[-2])
+        force = np.where(d > x[-1], f[-1] + slope_end * (d - x[-1]), np.interp(d, x, f))
+        k = np.searchsorted(x, np.clip(d, 0.0, None), side="right") - 1
+        slopes = np.diff(f) / np.diff(x)
+        slope = np.where(d > 0, slopes[np.clip(k, 0, slopes.size - 1)], 0.0)
+        return np.where(d > 0, force, 0.0), slope
+
+    def normal_force_n(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
+        p = np.asarray(pressure_pa, dtype=float)
+        return np.broadcast_to(
+            self._curve(standoff_m)[0], np.broadcast_shapes(p.shape, np.shape(standoff_m))
+        ).copy()
+
+    def force_gain_n_per_pa(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
+        return np.zeros(np.broadcast_shapes(np.shape(pressure_pa), np.shape(standoff_m)))
+
+    def normal_stiffness_n_per_m(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
+        p = np.asarray(pressure_pa, dtype=float)
+        return np.broadcast_to(
+            self._curve(standoff_m)[1], np.broadcast_shapes(p.shape, np.shape(standoff_m))
+        ).copy()
+
+    def contact_radius_m(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
+        return np.full(
+            np.broadcast_shapes(np.shape(pressure_pa), np.shape(standoff_m)), self.radius_m
+        )
