@@ -149,7 +149,11 @@ class _OperatingProblem:
         self.gam_eff = cp.Parameter(n, nonneg=True)
         self.fmin = cp.Parameter(n)
         self.wgs = [cp.Parameter(6) for _ in range(n_poses)]
-        self.p = cp.Variable(n)
+        # pressures enter scaled to O(1) (P = P_mid + ΔP x): in pascals the sub-problem is
+        # badly conditioned and the interior-point solver stops "inaccurate", which made the
+        # sequential iteration wander and crawl
+        self.x = cp.Variable(n)
+        self.p = p_mid + cp.multiply(p_scale, self.x)
         self.fs = [cp.Variable((n, mc)) for _ in range(n_poses)]
         self.rs = [cp.Variable(6) for _ in range(n_poses)]
         self.f, self.r, self.wg = self.fs[0], self.rs[0], self.wgs[0]
