@@ -46,9 +46,17 @@ def test_a_box_20_percent_larger_is_not_reached(analysed):
     a, statics = analysed
     r = a.reach
     big = verify_box(
-        statics, 1.2 * r.fraction, r.vertices, r.pressures_pa, r.p_lo_pa, r.p_hi_pa, 0.5
-    )
+        statics, 1.2 * r.fraction, r.vertices, r.pressures_pa, r.p_lo_pa, r.p_hi_pa, 0.5,
+        stop_on_failure=True,
+    )  # fmt: skip
     assert not big.all_reached
+    # the early stop refutes exactly where the full check does
+    first = int(np.argmin(big.reached))
+    full = verify_box(
+        statics, 1.2 * r.fraction, r.vertices[:, : first + 1], r.pressures_pa[: first + 1],
+        r.p_lo_pa, r.p_hi_pa, 0.5,
+    )  # fmt: skip
+    assert full.reached[:first].all() and not full.reached[first]
 
 
 def test_pure_axis_reach_bounds_the_box_and_relaxing_a_limit_never_shrinks_it(analysed):

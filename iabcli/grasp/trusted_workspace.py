@@ -173,6 +173,10 @@ class _Lp:
         return max(float(x[-1]) / tn, 0.0) + 0.0, x[:-1].reshape(k, n) * self.d[None, :]
 
 
+#: Reach scales below this are the interior-point solver's noise (a box of 1e-14 × the asked one).
+SCALE_TOL = 1e-9
+
+
 def _bounds(
     p0: FloatArray,
     p_lo: FloatArray,
@@ -186,6 +190,11 @@ def _bounds(
     lo = np.where(actuated, np.minimum(p_lo, p0), p0)
     hi = np.where(actuated, np.maximum(hi, p0), p0)
     return lo, hi
+
+
+def _snap(scale: float) -> float:
+    """A reach scale below the LP's own tolerance is no reach: report 0, not solver noise."""
+    return 0.0 if scale < SCALE_TOL else float(scale)
 
 
 def reachable_box(
@@ -252,14 +261,15 @@ def reachable_box(
     pick = np.array(np.meshgrid(*[[0, 1]] * 6, indexing="ij")).reshape(6, -1)
     verts = np.unique(np.where(pick == 1, plus[:, None], -minus[:, None]).T, axis=0).T
     frac, dp = full.max_scale(verts)
+    frac = _snap(frac)
     axis = np.zeros(12)
     for k in range(12):
         e = np.zeros((6, 1))
         e[k // 2, 0] = 1.0 if k % 2 == 0 else -1.0
-        axis[k] = full.max_scale(e)[0]
+        axis[k] = _snap(full.max_scale(e)[0])
     relaxed = {
-        "friction cones": lp((lo, hi), cones=False).max_scale(verts)[0],
-        "skin-pressure limit": lp(_bounds(p0, p_lo, p_hi, act, None)).max_scale(verts)[0],
+        "friction cones": _snap(lp((lo, hi), cones=False).max_scale(verts)[0]),
+        "skin-pressure limit": _snap(lp(_bounds(p0, p_lo, p_hi, act, None)).max_scale(verts)[0]),
     }
     name, best = max(relaxed.items(), key=lambda kv: kv[1])
     limited = name if best > frac * (1 + 1e-6) + 1e-12 else "pressure limits"
@@ -328,6 +338,7 @@ def verify_box(
     mu: float,
     actuated: FloatArray | None = None,
     operating_pressures_pa: FloatArray | None = None,
+    stop_on_failure: bool = False,
 ) -> BoxVerification:
     """Check every vertex of ``fraction × vertices`` on the nonlinear model (module notes).
 
@@ -348,6 +359,9 @@ def verify_box(
         Passive supports keep their (ignored) pressure.
     operating_pressures_pa : (n,), optional
         Where passive supports sit (default: the start).
+    stop_on_failure : bool
+        Stop at the first vertex not reached (enough to refute a claim); the vertices after it
+        are reported not reached (unchecked, so never claimed).
 
     Returns
     -------
@@ -367,6 +381,8 @@ def verify_box(
     err = np.full((k, 2), np.inf)
     util = np.full(k, np.inf)
     for j in range(k):
+        if stop_on_failure and j and not reached[j - 1]:
+            break  # the previous vertex refutes the claim (every path that fails leaves False)
         u = targets[:, j]
         base = np.asarray(
             start_pressures_pa[j] if operating_pressures_pa is None else operating_pressures_pa,
