@@ -25,14 +25,15 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Any
 
 import cvxpy as cp
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .actuators import ActuatorModel, contact_radii_m, force_gains_n_per_pa, normal_forces_n
-from .contact_model import ContactModel
-from .matrix import WRENCH_NAMES, check_model, contact_dim, grasp_matrix, normal_index
+from .contact_model import ContactModel, check_model
+from .matrix import WRENCH_NAMES, contact_dim, grasp_matrix, normal_index
 from .skin import skin_pressures_pa
 
 GRAVITY_M_S2 = 9.80665
@@ -40,7 +41,7 @@ GRAVITY_M_S2 = 9.80665
 GRAVITY_DIRECTION = np.array([0.0, 0.0, -1.0])
 
 
-def gravity_wrench(head_mass_kg: float, com_m=None) -> np.ndarray:
+def gravity_wrench(head_mass_kg: float, com_m: Any = None) -> np.ndarray:
     """Wrench ``(f [N]; m [N·m])`` of the head's weight about the head origin, shape (6,)."""
     f = head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
     c = np.zeros(3) if com_m is None else np.asarray(com_m, dtype=float)
@@ -186,7 +187,16 @@ class _OperatingProblem:
         obj += 1e3 * slack / w
         self.problem = cp.Problem(cp.Minimize(obj), cons + more)
 
-    def _objective(self, objective, fn, w, p_mid, p_scale, area, p_low):
+    def _objective(
+        self,
+        objective: str,
+        fn: Any,
+        w: float,
+        p_mid: np.ndarray,
+        p_scale: np.ndarray,
+        area: np.ndarray | None,
+        p_low: np.ndarray | None,
+    ) -> Any:
         n = self.n
         self.skin_cons = []
         if objective == HoldObjective.MID_RANGE:
@@ -207,7 +217,7 @@ class _OperatingProblem:
         self.skin_cons = cons
         return t + reg
 
-    def solve(self):
+    def solve(self) -> str:
         with warnings.catch_warnings():
             # "optimal_inaccurate" is reported through the status, not as a warning
             warnings.simplefilter("ignore", UserWarning)
@@ -215,7 +225,7 @@ class _OperatingProblem:
                 self.problem.solve(solver="CLARABEL")
             except cp.error.SolverError:
                 self.problem.solve(solver="SCS", eps=1e-9, max_iters=20000)
-        return self.problem.status
+        return str(self.problem.status)
 
 
 def _utilisation(f: np.ndarray, model: str, mu: np.ndarray, gamma: np.ndarray) -> np.ndarray:
@@ -230,21 +240,21 @@ def _utilisation(f: np.ndarray, model: str, mu: np.ndarray, gamma: np.ndarray) -
 
 def _scp(
     prob: _OperatingProblem,
-    g,
-    model,
-    actuators,
-    standoff_m,
-    mu,
-    gamma_m,
-    p_lo,
-    p_hi,
-    p_mid,
-    p_scale,
-    rho,
-    fmin,
-    wg,
-    max_iter,
-):
+    g: Any,
+    model: Any,
+    actuators: Any,
+    standoff_m: Any,
+    mu: Any,
+    gamma_m: Any,
+    p_lo: Any,
+    p_hi: Any,
+    p_mid: Any,
+    p_scale: Any,
+    rho: Any,
+    fmin: Any,
+    wg: Any,
+    max_iter: Any,
+) -> tuple[np.ndarray, Any, str, int]:
     n = prob.n
     p = np.clip(p_mid, p_lo, p_hi)
     trust = 0.5 * (p_hi - p_lo) + 1e-9
@@ -294,16 +304,16 @@ def operating_point(
     standoff_m: np.ndarray,
     model: str,
     mu: float,
-    gamma_m,
+    gamma_m: Any,
     actuators: Sequence[ActuatorModel],
-    p_min_pa,
-    p_max_pa,
+    p_min_pa: Any,
+    p_max_pa: Any,
     head_mass_kg: float,
-    com_m=None,
+    com_m: Any = None,
     cone_margin: float = 0.2,
     min_normal_force_n: float = 0.1,
     max_iter: int | None = None,
-    ids=None,
+    ids: Any = None,
     objective: str = HoldObjective.MID_RANGE,
     gravity_wrenches: np.ndarray | None = None,
     skin_area_m2: np.ndarray | None = None,
@@ -470,27 +480,27 @@ def operating_point(
 
 
 def _diagnose(
-    prob,
-    g,
-    model,
-    actuators,
-    s,
-    mu,
-    gam_in,
-    p_lo,
-    p_hi,
-    p_mid,
-    p_scale,
-    rho,
-    fmin,
-    wg,
-    max_iter,
-    resid,
-    fn_true,
-    fmin_value,
-    ok_eq,
-    ok_contact,
-    ids=None,
+    prob: _OperatingProblem,
+    g: Any,
+    model: Any,
+    actuators: Any,
+    s: Any,
+    mu: Any,
+    gam_in: Any,
+    p_lo: Any,
+    p_hi: Any,
+    p_mid: Any,
+    p_scale: Any,
+    rho: Any,
+    fmin: Any,
+    wg: Any,
+    max_iter: Any,
+    resid: Any,
+    fn_true: Any,
+    fmin_value: Any,
+    ok_eq: Any,
+    ok_contact: Any,
+    ids: Any = None,
 ) -> str:
     parts = []
     if not ok_contact:
@@ -571,7 +581,7 @@ def _diagnose(
     return "; ".join(parts + hints)
 
 
-def _slack_free(prob: _OperatingProblem, wg) -> bool:
+def _slack_free(prob: _OperatingProblem, wg: Any) -> bool:
     if any(r.value is None for r in prob.rs):
         return False
     w = max(float(np.linalg.norm(np.atleast_2d(wg)[0, :3])), 1.0)
@@ -611,7 +621,7 @@ class NonlinearStatics:
     frames: np.ndarray
     standoff_m: np.ndarray
     axes: np.ndarray
-    actuators: tuple
+    actuators: tuple[Any, ...]
     tangential_stiffness_n_per_m: np.ndarray
     torsional_stiffness_nm_per_rad: np.ndarray
     tangential_preload_n: np.ndarray
@@ -721,16 +731,16 @@ class NonlinearStatics:
 
 
 def nonlinear_statics(
-    points_m,
-    frames,
-    standoff_m,
-    actuators,
+    points_m: Any,
+    frames: Any,
+    standoff_m: Any,
+    actuators: Any,
     model: str,
     contact_forces: np.ndarray,
     stiffness_diag: np.ndarray,
     head_mass_kg: float,
-    com_m=None,
-    axes=None,
+    com_m: Any = None,
+    axes: Any = None,
 ) -> NonlinearStatics:
     """Build :class:`NonlinearStatics` from an operating point and the linear model's ``K``.
 
