@@ -14,6 +14,7 @@ import typer
 
 from ..errors import InputError, RuntimeFault
 from ._app import app, print_json, to_json
+from ._options_common import FORCE_OPTION
 
 
 class _Bar:
@@ -80,12 +81,14 @@ def synth(
         None, "--size-top", help="size-synthesise the best N layouts (default: 3; 0 = none)"
     ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
+    force: bool = FORCE_OPTION,
 ) -> None:
     """Type, number and size synthesis of IAB layouts from candidate sites.
 
     Writes the report folder (index.html, report.md, metrics.json, figures) and the ranked
     layouts as YAML files (layouts/*.yaml) that `iab analyze` loads unchanged.
     """
+    from ..report.writer import check_report_dir
     from ..synthesis import make_executor
     from ..synthesis.workflow import synthesize_candidates
 
@@ -93,6 +96,8 @@ def synth(
         raise InputError(f"must be at least 1 (got {workers})", key="--workers")
     if size_top is not None and size_top < 0:
         raise InputError(f"must not be negative (got {size_top})", key="--size-top")
+    if output is not None:
+        check_report_dir(output, force=force)  # refuse before minutes of work, not after
     try:
         executor = make_executor(workers, dask)
     except (OSError, TimeoutError, RuntimeError) as exc:
@@ -104,14 +109,14 @@ def synth(
             )
     finally:
         executor.close()
-    doc = _write_report(run)
+    doc = _write_report(run, force)
     if json_out:
         print_json(doc)
         return
     _print_summary(run.result, doc, run.out_dir)
 
 
-def _write_report(run) -> dict:
+def _write_report(run, force: bool = False) -> dict:
     """Write the run's report folder; return its JSON record."""
     from ..report.synthesis_report import synthesis_report
     from ..report.writer import write_report
@@ -123,7 +128,7 @@ def _write_report(run) -> dict:
     report = synthesis_report(
         run.result, ids, doc, verts, faces, extra, str(run.loaded.path), to_json(doc)
     )
-    write_report(report, run.out_dir)
+    write_report(report, run.out_dir, force=force)
     return doc
 
 

@@ -42,13 +42,16 @@ It adds inertia, not weight (the dome hangs from its mount).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..errors import IabError, RuntimeFault
 from ..grasp.linear_model import contact_stiffness
 from ..grasp.matrix import contact_dim, skew
 from ..grasp.operating import GRAVITY_DIRECTION, GRAVITY_M_S2, OperatingPoint, operating_point
+from ..mechanism import Mechanism
 
 #: Fraction of the disc mass that moves with the contact (∫(1 − r²/a²)² dA / (π a²)).
 IAB_MODAL_MASS_FRACTION = 1.0 / 3.0
@@ -88,43 +91,64 @@ def sphere_shell_modal_mass_kg(density_kg_m3, inner_m, outer_m, apex_m):
     return 2.0 * np.pi * np.asarray(density_kg_m3, float) * a**4 * (1.0 / a - 1.0 / b)
 
 
-class PlantError(ValueError):
-    """The layout cannot be modelled as a held head (no operating point, singular stiffness)."""
+class ControlFault(RuntimeFault, RuntimeError):
+    """A numeric failure of the control core at run time (a solver or integrator that did not
+    converge); a RuntimeError too, so callers that only know the standard library catch it."""
+
+
+class PlantError(IabError, ValueError):
+    """The layout cannot be modelled as a held head (no operating point, singular stiffness).
+
+    Raised without a file or key: the layout boundary attaches them."""
+
+
+_I3 = np.eye(3)
+
+
+def _skew3(v) -> np.ndarray:
+    """``v̂`` of one (3,) vector (the grasp core's ``skew`` is batched; this is the hot path)."""
+    x, y, z = float(v[0]), float(v[1]), float(v[2])
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 def _rotation_matrix(theta: np.ndarray) -> np.ndarray:
     """``exp(θ̂)`` (Rodrigues), (3,) -> (3, 3)."""
-    a = float(np.linalg.norm(theta))
-    k = skew(theta)
+    a = math.sqrt(float(np.dot(theta, theta)))  # = np.linalg.norm, bit for bit
+    k = _skew3(theta)
     if a < 1e-8:
-        return np.eye(3) + k + 0.5 * k @ k
-    return np.eye(3) + (np.sin(a) / a) * k + ((1.0 - np.cos(a)) / (a * a)) * (k @ k)
+        return _I3 + k + 0.5 * k @ k
+    return _I3 + (np.sin(a) / a) * k + ((1.0 - np.cos(a)) / (a * a)) * (k @ k)
 
 
 def left_jacobian(theta: np.ndarray) -> np.ndarray:
     """SO(3) left Jacobian ``J_l(θ)``: spatial angular velocity ``ω = J_l(θ) θ̇``."""
-    a = float(np.linalg.norm(theta))
-    k = skew(theta)
+    a = math.sqrt(float(np.dot(theta, theta)))  # = np.linalg.norm, bit for bit
+    k = _skew3(theta)
     if a < 1e-6:
-        return np.eye(3) + 0.5 * k + (k @ k) / 6.0
-    return np.eye(3) + ((1.0 - np.cos(a)) / (a * a)) * k + ((a - np.sin(a)) / (a**3)) * (k @ k)
+        return _I3 + 0.5 * k + (k @ k) / 6.0
+    return _I3 + ((1.0 - np.cos(a)) / (a * a)) * k + ((a - np.sin(a)) / (a**3)) * (k @ k)
 
 
 def left_jacobian_inverse(theta: np.ndarray) -> np.ndarray:
     """``J_l(θ)⁻¹``: ``θ̇ = J_l⁻¹ ω``."""
-    a = float(np.linalg.norm(theta))
-    k = skew(theta)
+    a = math.sqrt(float(np.dot(theta, theta)))  # = np.linalg.norm, bit for bit
+    k = _skew3(theta)
     if a < 1e-6:
-        return np.eye(3) - 0.5 * k + (k @ k) / 12.0
+        return _I3 - 0.5 * k + (k @ k) / 12.0
     c = 1.0 / (a * a) - (1.0 + np.cos(a)) / (2.0 * a * np.sin(a))
-    return np.eye(3) - 0.5 * k + c * (k @ k)
+    return _I3 - 0.5 * k + c * (k @ k)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise cross product of (..., 3) arrays (np.cross is slow on tiny arrays)."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    c0 = a1 * b2 - a2 * b1
+    out = np.empty((*np.shape(c0), 3))
+    out[..., 0] = c0
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
 
 
 def _vee_skew_part(r: np.ndarray) -> np.ndarray:
@@ -132,16 +156,23 @@ def _vee_skew_part(r: np.ndarray) -> np.ndarray:
     return 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
 
 
-class _ActuatorGroups:
-    """Evaluate per-IAB actuator models vectorised over the IABs that share one model object."""
+class ActuatorEvaluator:
+    """Per-IAB actuator models evaluated vectorised over the IABs that share one model object.
+
+    The one actuator evaluator of the control core: typed methods, arrays ``(n,) -> (n,)``.
+    Equal (hashable, e.g. frozen-dataclass) models share one vectorised call.
+    """
 
     def __init__(self, actuators):
-        # equal (hashable, e.g. frozen-dataclass) models share one vectorised call
         groups: dict[object, list[int]] = {}
         objs: dict[object, object] = {}
+        self.factor = np.ones(len(actuators))
         for i, a in enumerate(actuators):
+            # a force-scaled model shares the vectorised call of its base model
+            if isinstance(a, ScaledActuator):
+                a, self.factor[i] = a.base, a.factor
             try:
-                key = ("eq", a)
+                key: object = ("eq", a)
                 hash(key)
             except TypeError:
                 key = ("id", id(a))
@@ -149,14 +180,40 @@ class _ActuatorGroups:
             objs.setdefault(key, a)
         self.groups = [(objs[k], np.array(v, dtype=int)) for k, v in groups.items()]
         self.n = len(actuators)
+        self.scaled = bool(np.any(self.factor != 1.0))
 
-    def __call__(self, method: str, pressure_pa, standoff_m) -> np.ndarray:
+    def _each(self, pick, pressure_pa, standoff_m, scale: bool = True) -> np.ndarray:
+        p, s = np.asarray(pressure_pa, float), np.asarray(standoff_m, float)
+        if p.size != self.n:  # (K n,): K poses' worth, IAB-major within each
+            shape = p.shape
+            p2, s2 = p.reshape(-1, self.n), s.reshape(-1, self.n)
+            out2 = np.empty_like(p2)
+            for act, idx in self.groups:
+                val = pick(act)(p2[:, idx].ravel(), s2[:, idx].ravel())
+                out2[:, idx] = np.asarray(val, dtype=float).reshape(-1, idx.size)
+            if scale and self.scaled:
+                out2 = out2 * self.factor
+            return out2.reshape(shape)
         out = np.empty(self.n)
         for act, idx in self.groups:
-            out[idx] = np.asarray(
-                getattr(act, method)(pressure_pa[idx], standoff_m[idx]), dtype=float
-            ).reshape(-1)
-        return out
+            out[idx] = np.asarray(pick(act)(p[idx], s[idx]), dtype=float).reshape(-1)
+        return out * self.factor if scale and self.scaled else out
+
+    def normal_force_n(self, pressure_pa, standoff_m) -> np.ndarray:
+        """Normal forces F_i(P_i, s_i) (n,) [N]."""
+        return self._each(lambda a: a.normal_force_n, pressure_pa, standoff_m)
+
+    def force_gain_n_per_pa(self, pressure_pa, standoff_m) -> np.ndarray:
+        """∂F_i/∂P_i (n,) [N/Pa]."""
+        return self._each(lambda a: a.force_gain_n_per_pa, pressure_pa, standoff_m)
+
+    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m) -> np.ndarray:
+        """−∂F_i/∂s_i (n,) [N/m]."""
+        return self._each(lambda a: a.normal_stiffness_n_per_m, pressure_pa, standoff_m)
+
+    def contact_radius_m(self, pressure_pa, standoff_m) -> np.ndarray:
+        """Contact patch radii (n,) [m]."""
+        return self._each(lambda a: a.contact_radius_m, pressure_pa, standoff_m, scale=False)
 
 
 @dataclass(frozen=True)
@@ -205,20 +262,18 @@ class PlantLinearisation:
 
 @dataclass(frozen=True)
 class ContactPlant:
-    """The head held by ``n`` IABs (module docs). Build with :func:`build_plant`.
+    """The head held by the ``n`` contacts of a :class:`~iabcli.mechanism.Mechanism` (module
+    docs). Build with :func:`build_plant`.
+
+    The layout's own data (contacts, frames, axes, standoffs, actuators, contact model, head
+    inertia, pressure limits and valve lag) are read from :attr:`mechanism`; the plant adds what
+    the dynamics derive from it at the operating point.
 
     Attributes
     ----------
-    ids : tuple of str
-    points_m : (n, 3) contact points c_i (head frame = world frame at the nominal pose) [m]
+    mechanism : Mechanism
     rolling_centres_m : (n, 3) centres of the osculating spheres ``o_i = c_i + ρ_i n_i`` [m]
-    frames : (n, 3, 3) nominal contact frames, columns (x, y, n = inward normal)
-    axes : (n, 3) IAB axes a_i
-    standoff_m : (n,) nominal standoffs s_i [m]
     axis_cos : (n,) ``n_i·a_i``
-    actuators : tuple of actuator models
-    model : contact model name
-    friction : μ
     gamma_m : (n,) torsional friction lengths γ_i [m]
     tangential_stiffness_n_per_m, torsional_stiffness_nm_per_rad : (n,) k_t, k_τ
     tangential_preload_n : (n, 3) spatial tangential forces at u = 0 [N]
@@ -226,23 +281,14 @@ class ContactPlant:
     normal_stiffness_op_n_per_m : (n,) k_n at the operating point (for the dampers) [N/m]
     damping_beta_s : β [s] (0: dampers off)
     damping_ratio : ζ of the slowest head mode
-    head_mass_kg, head_com_m (3,), head_inertia_kg_m2 (3, 3) about the head origin
     iab_mass_kg : (n,) effective moving dome masses [kg]
     operating_pressures_pa : (n,) P_op
-    p_min_pa, p_max_pa, max_rate_pa_s, time_constant_s : limits and lag of the valves
     min_normal_force_n : contact floor used by the schedule [N]
     """
 
-    ids: tuple
-    points_m: np.ndarray
+    mechanism: Mechanism
     rolling_centres_m: np.ndarray
-    frames: np.ndarray
-    axes: np.ndarray
-    standoff_m: np.ndarray
     axis_cos: np.ndarray
-    actuators: tuple
-    model: str
-    friction: float
     gamma_m: np.ndarray
     tangential_stiffness_n_per_m: np.ndarray
     torsional_stiffness_nm_per_rad: np.ndarray
@@ -251,17 +297,82 @@ class ContactPlant:
     normal_stiffness_op_n_per_m: np.ndarray
     damping_beta_s: float
     damping_ratio: float
-    head_mass_kg: float
-    head_com_m: np.ndarray
-    head_inertia_kg_m2: np.ndarray
     iab_mass_kg: np.ndarray
     operating_pressures_pa: np.ndarray
-    p_min_pa: float
-    p_max_pa: float
-    max_rate_pa_s: float
-    time_constant_s: float
     min_normal_force_n: float
-    _eval: _ActuatorGroups = field(repr=False, compare=False, default=None)
+    actuators_eval: ActuatorEvaluator = field(repr=False, compare=False)
+
+    # -- the mechanism's data ------------------------------------------------------------------
+    @property
+    def ids(self) -> tuple[str, ...]:
+        return tuple(self.mechanism.ids)
+
+    @property
+    def points_m(self) -> np.ndarray:
+        """(n, 3) contact points c_i (head frame = world frame at the nominal pose) [m]."""
+        return self.mechanism.points_m
+
+    @property
+    def frames(self) -> np.ndarray:
+        """(n, 3, 3) nominal contact frames, columns (x, y, n = inward normal)."""
+        return self.mechanism.frames
+
+    @property
+    def axes(self) -> np.ndarray:
+        return self.mechanism.axes
+
+    @property
+    def standoff_m(self) -> np.ndarray:
+        """(n,) nominal standoffs s_i [m]."""
+        return self.mechanism.standoff_m
+
+    @property
+    def actuators(self) -> tuple:
+        return tuple(self.mechanism.actuators)
+
+    @property
+    def model(self) -> str:
+        """Contact model name (``soft-finger``, ``point-with-friction``, ``frictionless``)."""
+        return str(self.mechanism.contact_model)
+
+    @property
+    def friction(self) -> float:
+        return float(self.mechanism.friction)
+
+    @property
+    def head_mass_kg(self) -> float:
+        return float(self.mechanism.head_mass_kg)
+
+    @property
+    def head_com_m(self) -> np.ndarray:
+        return np.asarray(self.mechanism.head_com_m, float)
+
+    @property
+    def head_inertia_kg_m2(self) -> np.ndarray:
+        """(3, 3) head inertia about the head origin [kg m²]."""
+        return np.asarray(self.mechanism.head_inertia_kg_m2, float)
+
+    @property
+    def p_min_pa(self) -> float:
+        return float(self.mechanism.p_min_pa)
+
+    @property
+    def p_max_pa(self) -> float:
+        return float(self.mechanism.p_max_pa)
+
+    @property
+    def max_rate_pa_s(self) -> float:
+        return float(self.mechanism.max_rate_pa_s)
+
+    @property
+    def time_constant_s(self) -> float:
+        """First-order lag of a valve [s]."""
+        return float(self.mechanism.time_constant_s)
+
+    @property
+    def actuated_mask(self) -> np.ndarray:
+        """(n,) bool: contacts with a pressure input (False: passive supports)."""
+        return self.mechanism.actuated_mask
 
     # -- derived quantities --------------------------------------------------------------------
     @property
@@ -330,12 +441,43 @@ class ContactPlant:
         """Elastic contact forces at pose ``u`` (6,) and pressures (n,)."""
         p = np.asarray(pressures_pa, dtype=float)
         _d, _th, rot, _r, delta, s1, _ro = self._kinematics(u)
-        fn = self._eval("normal_force_n", p, s1)
+        fn = self.actuators_eval.normal_force_n(p, s1)
         ft = self._tangential(delta)
         xy = self.frames[:, :, :2]
         tang = np.einsum("nij,ni->nj", xy, ft)
         phi = self.normals @ _vee_skew_part(rot)
         mn = self.torsional_preload_nm - self.torsional_stiffness_nm_per_rad * phi
+        return ContactState(s1, fn, tang, mn)
+
+    def contact_states(self, poses, pressures_pa) -> ContactState:
+        """:meth:`contact_state` of many poses at once: poses (N, 6), pressures (N, n) ->
+        fields with a leading axis N (one actuator call for all of them)."""
+        from scipy.spatial.transform import Rotation
+
+        u = np.atleast_2d(np.asarray(poses, float))
+        p = np.atleast_2d(np.asarray(pressures_pa, float))
+        rot = Rotation.from_rotvec(u[:, 3:]).as_matrix()  # (N, 3, 3)
+        d = u[:, None, :3]
+        r = np.einsum("kij,nj->kni", rot, self.points_m)
+        ro = np.einsum("kij,nj->kni", rot, self.rolling_centres_m)
+        nrm = self.normals
+        s1 = self.standoff_m + np.sum(nrm * (ro + d - self.rolling_centres_m), axis=2) / (
+            self.axis_cos
+        )
+        fn = self.actuators_eval.normal_force_n(p.ravel(), s1.ravel()).reshape(s1.shape)
+        delta = r + d - self.points_m
+        dt = delta - np.sum(delta * nrm, axis=2)[:, :, None] * nrm
+        ft = self.tangential_preload_n - self.tangential_stiffness_n_per_m[:, None] * dt
+        tang = np.einsum("nij,kni->knj", self.frames[:, :, :2], ft)
+        e = 0.5 * np.stack(
+            [
+                rot[:, 2, 1] - rot[:, 1, 2],
+                rot[:, 0, 2] - rot[:, 2, 0],
+                rot[:, 1, 0] - rot[:, 0, 1],
+            ],
+            axis=1,
+        )
+        mn = self.torsional_preload_nm - self.torsional_stiffness_nm_per_rad * (e @ nrm.T)
         return ContactState(s1, fn, tang, mn)
 
     def _tangential(self, delta):
@@ -359,7 +501,7 @@ class ContactPlant:
         p = np.asarray(pressures_pa, dtype=float)
         d, th, rot, r, delta, s1, ro = self._kinematics(u)
         nrm = self.normals
-        fn = self._eval("normal_force_n", p, s1)
+        fn = self.actuators_eval.normal_force_n(p, s1)
         fnv = fn[:, None] * nrm  # acts at o_i'
         ftv = self._tangential(delta)  # acts at c_i'
         e = _vee_skew_part(rot)
@@ -411,8 +553,9 @@ class ContactPlant:
         w, (d, th, rot, r, _delta, s1, ro, fn, fnv, ftv, e, _phi, gphi, mn) = self._forces(u, p)
         n = self.n
         nrm = self.normals
-        kn = self._eval("normal_stiffness_n_per_m", p, s1)
-        gain = self._eval("force_gain_n_per_pa", p, s1)
+        kn = self.actuators_eval.normal_stiffness_n_per_m(p, s1)
+        # a passive support's force model ignores pressure: no pressure input there
+        gain = np.where(self.actuated_mask, self.actuators_eval.force_gain_n_per_pa(p, s1), 0.0)
         nn = nrm[:, :, None] * nrm[:, None, :]
         kmat_n = (kn / self.axis_cos)[:, None, None] * nn
         kmat_t = self.tangential_stiffness_n_per_m[:, None, None] * (np.eye(3)[None] - nn)
@@ -471,7 +614,7 @@ class ContactPlant:
         d, _th, rot, _r, delta, s1, _ro = self._kinematics(u)
         x, wq = np.polynomial.legendre.leggauss(24)
         mid, half = 0.5 * (s1 + self.standoff_m), 0.5 * (self.standoff_m - s1)
-        vals = np.array([self._eval("normal_force_n", p, mid + half * xi) for xi in x])
+        vals = np.array([self.actuators_eval.normal_force_n(p, mid + half * xi) for xi in x])
         v_n = self.axis_cos * half * (wq @ vals)
         nrm = self.normals
         dt = delta - np.sum(delta * nrm, axis=1)[:, None] * nrm
@@ -492,7 +635,7 @@ class ContactPlant:
 
         Raises
         ------
-        RuntimeError
+        ControlFault
             If Newton's method does not converge (the pressures do not hold the head).
         """
         u = np.zeros(6) if u0 is None else np.array(u0, dtype=float)
@@ -510,7 +653,7 @@ class ContactPlant:
         lin_res = np.max(np.abs(scale * self.wrench(u, pressures_pa))) / weight
         if lin_res < 1e3 * tol:
             return u
-        raise RuntimeError(f"static pose did not converge (relative residual {lin_res:.2g})")
+        raise ControlFault(f"static pose did not converge (relative residual {lin_res:.2g})")
 
     def natural_frequencies_hz(self, pressures_pa=None) -> np.ndarray:
         """Undamped natural frequencies of the head on its contacts at the nominal pose [Hz]."""
@@ -582,13 +725,14 @@ def build_plant(
             )
             if operating.feasible:
                 break
-    if not operating.feasible:
-        raise PlantError(f"no operating point holds the head: {operating.reason}")
-    evaluator = _ActuatorGroups(mech.actuators)
+    if operating is None or not operating.feasible:
+        why = "none computed" if operating is None else operating.reason
+        raise PlantError(f"no operating point holds the head: {why}")
+    evaluator = ActuatorEvaluator(mech.actuators)
     p_op = np.asarray(operating.pressures_pa, dtype=float)
     s = np.asarray(mech.standoff_m, dtype=float)
-    kn = evaluator("normal_stiffness_n_per_m", p_op, s)
-    c = evaluator("contact_radius_m", p_op, s)
+    kn = evaluator.normal_stiffness_n_per_m(p_op, s)
+    c = evaluator.contact_radius_m(p_op, s)
     mc = contact_dim(model)
     kdiag = contact_stiffness(kn, c, model).reshape(n, mc)
     f = np.asarray(operating.contact_forces, dtype=float).reshape(n, mc)
@@ -622,16 +766,9 @@ def build_plant(
     pts = np.asarray(mech.points_m, float)
     centres = pts + radius[:, None] * frames[:, :, 2]
     plant = ContactPlant(
-        ids=tuple(mech.ids),
-        points_m=pts,
+        mechanism=mech,
         rolling_centres_m=centres,
-        frames=frames,
-        axes=axes,
-        standoff_m=s,
         axis_cos=cosines,
-        actuators=tuple(mech.actuators),
-        model=model,
-        friction=float(mech.friction),
         gamma_m=np.broadcast_to(gam, (n,)).copy(),
         tangential_stiffness_n_per_m=kt,
         torsional_stiffness_nm_per_rad=ktau,
@@ -640,17 +777,10 @@ def build_plant(
         normal_stiffness_op_n_per_m=kn,
         damping_beta_s=0.0,
         damping_ratio=0.0,
-        head_mass_kg=float(mech.head_mass_kg),
-        head_com_m=np.asarray(mech.head_com_m, float),
-        head_inertia_kg_m2=np.asarray(mech.head_inertia_kg_m2, float),
         iab_mass_kg=m_iab,
         operating_pressures_pa=p_op,
-        p_min_pa=float(mech.p_min_pa),
-        p_max_pa=float(mech.p_max_pa),
-        max_rate_pa_s=float(mech.max_rate_pa_s),
-        time_constant_s=float(mech.time_constant_s),
         min_normal_force_n=float(min_normal_force_n),
-        _eval=evaluator,
+        actuators_eval=evaluator,
     )
     k = -plant.linearise(np.zeros(6), p_op).dw_du
     k = 0.5 * (k + k.T)
@@ -667,8 +797,6 @@ def build_plant(
 
 def with_damping(plant: ContactPlant, damping_ratio: float) -> ContactPlant:
     """The same plant with dampers giving the slowest head mode the damping ratio ``ζ``."""
-    from dataclasses import replace
-
     if damping_ratio <= 0:
         return replace(plant, damping_beta_s=0.0, damping_ratio=0.0)
     w1 = 2 * np.pi * float(np.min(plant.natural_frequencies_hz()))
@@ -698,12 +826,17 @@ class ScaledActuator:
         return self.base.contact_radius_m(pressure_pa, standoff_m)
 
 
-def with_force_error(plant: ContactPlant, factor: float) -> ContactPlant:
+def with_force_error(plant: ContactPlant, factor: float | np.ndarray) -> ContactPlant:
     """The plant with every IAB's normal force scaled by ``factor`` (the contact springs and
-    preloads of the model are kept): a "true" head for testing the closed loop on model error."""
-    from dataclasses import replace
+    preloads of the model are kept): a "true" head for testing the closed loop on model error.
 
-    if factor == 1.0:
+    ``factor`` is a scalar (every IAB alike) or an (n,) array (one factor per IAB)."""
+    factors = np.broadcast_to(np.asarray(factor, dtype=float), (plant.n,))
+    if np.all(factors == 1.0):
         return plant
-    acts = tuple(ScaledActuator(a, float(factor)) for a in plant.actuators)
-    return replace(plant, actuators=acts, _eval=_ActuatorGroups(acts))
+    acts = tuple(
+        ScaledActuator(a, float(f)) if act else a
+        for a, f, act in zip(plant.actuators, factors, plant.actuated_mask, strict=True)
+    )
+    mech = replace(plant.mechanism, actuators=acts)
+    return replace(plant, mechanism=mech, actuators_eval=ActuatorEvaluator(acts))

@@ -24,10 +24,14 @@ import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 import scipy.spatial
 import trimesh
+from numpy.typing import ArrayLike, NDArray
+
+from .arrays import BoolArray, FloatArray, IntArray
 
 __all__ = [
     "DEFAULT_HEAD_CENTRE_M",
@@ -50,32 +54,35 @@ _PAIR_BUDGET = 400_000
 # A quartic graph has 15 coefficients; 24 points keep the local fit over-determined.
 _FIT_MIN_POINTS = 24
 
+_Scalar = TypeVar("_Scalar", bound=np.generic)
+
 
 class HeadModelError(ValueError):
     """A head model cannot be built (bad dimensions, unreadable or non-watertight mesh)."""
 
 
-def _frozen(a: np.ndarray) -> np.ndarray:
+def _frozen(a: NDArray[_Scalar]) -> NDArray[_Scalar]:
     a = np.ascontiguousarray(a)
     a.setflags(write=False)
     return a
 
 
-def _as_points(points: np.ndarray, name: str = "points") -> tuple[np.ndarray, tuple[int, ...]]:
+def _as_points(points: ArrayLike, name: str = "points") -> tuple[FloatArray, tuple[int, ...]]:
     p = np.asarray(points, dtype=float)
     if p.ndim == 0 or p.shape[-1] != 3:
         raise ValueError(f"{name} must have shape (..., 3), got {p.shape}")
     return p.reshape(-1, 3), p.shape[:-1]
 
 
-def _unit(v: np.ndarray, name: str) -> np.ndarray:
+def _unit(v: FloatArray, name: str) -> FloatArray:
     norm = np.linalg.norm(v, axis=-1, keepdims=True)
     if not np.all(np.isfinite(norm)) or np.any(norm == 0.0):
         raise ValueError(f"{name} must be finite and non-zero")
-    return v / norm
+    unit: FloatArray = v / norm
+    return unit
 
 
-def _tangent_basis(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _tangent_basis(normals: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Any orthonormal tangent pair (t1, t2) with (t1, t2, n) right-handed; shapes (n, 3)."""
     # Pick the coordinate axis least aligned with n, so the cross product is well conditioned.
     helper = np.zeros_like(normals)
@@ -87,8 +94,8 @@ def _tangent_basis(normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _principal_from_forms(
-    first: np.ndarray, second: np.ndarray, t1: np.ndarray, t2: np.ndarray, n_out: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    first: FloatArray, second: FloatArray, t1: FloatArray, t2: FloatArray, n_out: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Principal curvatures/directions from the fundamental forms in a tangent basis.
 
     ``first`` (n, 2, 2) is the metric and ``second`` (n, 2, 2) the convex-positive second
@@ -127,10 +134,10 @@ class RayHits:
     Unpacks as ``hit, t_m, points_m, normals = head.ray_cast(o, d)``.
     """
 
-    hit: np.ndarray
-    t_m: np.ndarray
-    points_m: np.ndarray
-    normals: np.ndarray
+    hit: BoolArray
+    t_m: FloatArray
+    points_m: FloatArray
+    normals: FloatArray
 
     def __iter__(self) -> Iterator[np.ndarray]:
         return iter((self.hit, self.t_m, self.points_m, self.normals))
@@ -150,12 +157,12 @@ class Curvatures:
     Unpacks as ``k1, k2, d1, d2 = head.principal_curvatures(p)``.
     """
 
-    k1: np.ndarray
-    k2: np.ndarray
-    d1: np.ndarray
-    d2: np.ndarray
+    k1: FloatArray
+    k2: FloatArray
+    d1: FloatArray
+    d2: FloatArray
 
-    def __iter__(self) -> Iterator[np.ndarray]:
+    def __iter__(self) -> Iterator[FloatArray]:
         return iter((self.k1, self.k2, self.d1, self.d2))
 
 
@@ -166,7 +173,7 @@ class HeadModel:
     arrays with the same leading shape.
     """
 
-    def ray_cast(self, origins_m: np.ndarray, directions: np.ndarray) -> RayHits:
+    def ray_cast(self, origins_m: ArrayLike, directions: ArrayLike) -> RayHits:
         """First intersection (t > 0) of each ray ``origin + t * unit(direction)``.
 
         Parameters
@@ -198,7 +205,7 @@ class HeadModel:
             normals=_frozen(n.reshape((*shape, 3))),
         )
 
-    def contains(self, points_m: np.ndarray) -> np.ndarray:
+    def contains(self, points_m: ArrayLike) -> BoolArray:
         """Whether each point lies strictly inside the head.
 
         Parameters
@@ -213,7 +220,7 @@ class HeadModel:
         p, shape = _as_points(points_m, "points_m")
         return self._contains(p).reshape(shape)
 
-    def normals(self, points_m: np.ndarray) -> np.ndarray:
+    def normals(self, points_m: ArrayLike) -> FloatArray:
         """Outward unit surface normals at surface points.
 
         Parameters
@@ -229,7 +236,7 @@ class HeadModel:
         p, shape = _as_points(points_m, "points_m")
         return self._normals(p).reshape((*shape, 3))
 
-    def principal_curvatures(self, points_m: np.ndarray) -> Curvatures:
+    def principal_curvatures(self, points_m: ArrayLike) -> Curvatures:
         """Principal curvatures (convex-positive, 1/m) and directions at surface points.
 
         Parameters
@@ -260,14 +267,14 @@ class HeadModel:
         raise NotImplementedError
 
     @property
-    def centre_of_volume_m(self) -> np.ndarray:
+    def centre_of_volume_m(self) -> FloatArray:
         """Centroid of the enclosed volume (centre of mass at uniform density), shape (3,), m."""
         raise NotImplementedError
 
-    def _inertia_about_centroid_per_kg(self) -> np.ndarray:
+    def _inertia_about_centroid_per_kg(self) -> FloatArray:
         raise NotImplementedError
 
-    def inertia_tensor(self, mass_kg: float) -> np.ndarray:
+    def inertia_tensor(self, mass_kg: float) -> FloatArray:
         """Inertia tensor of the solid head at uniform density, about the head origin.
 
         Parameters
@@ -287,7 +294,8 @@ class HeadModel:
         c = self.centre_of_volume_m
         shift = np.dot(c, c) * np.eye(3) - np.outer(c, c)
         inertia = mass_kg * (self._inertia_about_centroid_per_kg() + shift)
-        return 0.5 * (inertia + inertia.T)
+        symmetric: FloatArray = 0.5 * (inertia + inertia.T)
+        return symmetric
 
     @property
     def bounding_radius_m(self) -> float:
@@ -295,16 +303,20 @@ class HeadModel:
         raise NotImplementedError
 
     # -- subclass hooks on flat (n, 3) arrays -------------------------------------------------
-    def _ray_cast(self, o, d):  # pragma: no cover - abstract
+    def _ray_cast(
+        self, o: FloatArray, d: FloatArray
+    ) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _contains(self, p):  # pragma: no cover - abstract
+    def _contains(self, p: FloatArray) -> BoolArray:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _normals(self, p):  # pragma: no cover - abstract
+    def _normals(self, p: FloatArray) -> FloatArray:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _curvatures(self, p):  # pragma: no cover - abstract
+    def _curvatures(
+        self, p: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:  # pragma: no cover - abstract
         raise NotImplementedError
 
 
@@ -327,7 +339,11 @@ class EllipsoidHead(HeadModel):
     first mapped radially about the centre onto the surface.
     """
 
-    def __init__(self, semi_axes_m=DEFAULT_HEAD_SEMI_AXES_M, centre_m=DEFAULT_HEAD_CENTRE_M):
+    def __init__(
+        self,
+        semi_axes_m: ArrayLike = DEFAULT_HEAD_SEMI_AXES_M,
+        centre_m: ArrayLike = DEFAULT_HEAD_CENTRE_M,
+    ) -> None:
         a = np.asarray(semi_axes_m, dtype=float)
         c = np.asarray(centre_m, dtype=float)
         if a.shape != (3,) or not np.all(np.isfinite(a)) or np.any(a <= 0.0):
@@ -342,7 +358,9 @@ class EllipsoidHead(HeadModel):
     def __repr__(self) -> str:
         return f"EllipsoidHead(semi_axes_m={self.semi_axes_m.tolist()}, centre_m={self.centre_m.tolist()})"
 
-    def _ray_cast(self, o, d):
+    def _ray_cast(
+        self, o: FloatArray, d: FloatArray
+    ) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:
         a, c = self.semi_axes_m, self.centre_m
         oo = (o - c) / a
         dd = d / a
@@ -367,25 +385,28 @@ class EllipsoidHead(HeadModel):
             n[hit] = self._gradient_normals(p[hit])
         return hit, t, p, n
 
-    def _contains(self, p):
+    def _contains(self, p: FloatArray) -> BoolArray:
         q = (p - self.centre_m) / self.semi_axes_m
-        return np.sum(q * q, axis=1) < 1.0
+        inside: BoolArray = np.sum(q * q, axis=1) < 1.0
+        return inside
 
-    def _project(self, p):
+    def _project(self, p: FloatArray) -> FloatArray:
         rel = p - self.centre_m
         scale = np.sqrt(np.sum((rel / self.semi_axes_m) ** 2, axis=1))
         if np.any(scale == 0.0):
             raise ValueError("the ellipsoid centre has no surface projection")
-        return self.centre_m + rel / scale[:, None]
+        on_surface: FloatArray = self.centre_m + rel / scale[:, None]
+        return on_surface
 
-    def _gradient_normals(self, p):
+    def _gradient_normals(self, p: FloatArray) -> FloatArray:
         g = (p - self.centre_m) / self.semi_axes_m**2
-        return g / np.linalg.norm(g, axis=1, keepdims=True)
+        unit: FloatArray = g / np.linalg.norm(g, axis=1, keepdims=True)
+        return unit
 
-    def _normals(self, p):
+    def _normals(self, p: FloatArray) -> FloatArray:
         return self._gradient_normals(self._project(p))
 
-    def _curvatures(self, p):
+    def _curvatures(self, p: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         s = self._project(p)
         g = 2.0 * (s - self.centre_m) / self.semi_axes_m**2
         gnorm = np.linalg.norm(g, axis=1)
@@ -402,10 +423,10 @@ class EllipsoidHead(HeadModel):
         return float(4.0 / 3.0 * np.pi * np.prod(self.semi_axes_m))
 
     @property
-    def centre_of_volume_m(self) -> np.ndarray:
+    def centre_of_volume_m(self) -> FloatArray:
         return self.centre_m.copy()
 
-    def _inertia_about_centroid_per_kg(self) -> np.ndarray:
+    def _inertia_about_centroid_per_kg(self) -> FloatArray:
         a2 = self.semi_axes_m**2
         return np.diag([a2[1] + a2[2], a2[0] + a2[2], a2[0] + a2[1]]) / 5.0
 
@@ -444,7 +465,13 @@ class MeshHead(HeadModel):
     :meth:`principal_curvatures` and docs/model/geometry.md.
     """
 
-    def __init__(self, source, *, scale: float = 1.0, curvature_radius_m: float | None = None):
+    def __init__(
+        self,
+        source: trimesh.Trimesh | str | os.PathLike[str],
+        *,
+        scale: float = 1.0,
+        curvature_radius_m: float | None = None,
+    ) -> None:
         label = "mesh"
         if isinstance(source, trimesh.Trimesh):
             mesh = source.copy()
@@ -507,7 +534,9 @@ class MeshHead(HeadModel):
         return f"MeshHead({len(self._faces)} faces, volume={self._volume:.6g} m^3)"
 
     # -- ray casting ---------------------------------------------------------------------------
-    def _ray_cast(self, o, d):
+    def _ray_cast(
+        self, o: FloatArray, d: FloatArray
+    ) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:
         n_rays = len(o)
         t_best = np.full(n_rays, np.inf)
         f_best = np.full(n_rays, -1, dtype=np.int64)
@@ -541,19 +570,20 @@ class MeshHead(HeadModel):
             n[hit] = self._interpolated_normals(p[hit], f_best[hit])
         return hit, t_best, p, n
 
-    def _interpolated_normals(self, p, faces):
+    def _interpolated_normals(self, p: FloatArray, faces: IntArray) -> FloatArray:
         bary = trimesh.triangles.points_to_barycentric(self._tri[faces], p)
         bary = np.clip(bary, 0.0, 1.0)
         bary /= np.sum(bary, axis=1, keepdims=True)
         vn = self._vertex_normals[self._faces[faces]]  # (n, 3, 3)
         n = np.einsum("nk,nkj->nj", bary, vn)
-        return n / np.linalg.norm(n, axis=1, keepdims=True)
+        unit: FloatArray = n / np.linalg.norm(n, axis=1, keepdims=True)
+        return unit
 
     # -- inside test ---------------------------------------------------------------------------
-    def _contains(self, p):
+    def _contains(self, p: FloatArray) -> BoolArray:
         return self.winding_number(p) > 0.5
 
-    def winding_number(self, points_m: np.ndarray) -> np.ndarray:
+    def winding_number(self, points_m: ArrayLike) -> FloatArray:
         """Generalised winding number of the closed mesh about each point.
 
         Parameters
@@ -584,7 +614,7 @@ class MeshHead(HeadModel):
         return out.reshape(shape)
 
     # -- surface queries -----------------------------------------------------------------------
-    def closest_points(self, points_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def closest_points(self, points_m: ArrayLike) -> tuple[FloatArray, FloatArray, IntArray]:
         """Nearest surface point of each point.
 
         Parameters
@@ -604,11 +634,11 @@ class MeshHead(HeadModel):
         closest, dist, face = trimesh.proximity.closest_point(self.mesh, p)
         return np.asarray(closest, float), np.asarray(dist, float), np.asarray(face, np.int64)
 
-    def _normals(self, p):
+    def _normals(self, p: FloatArray) -> FloatArray:
         closest, _, face = self.closest_points(p)
         return self._interpolated_normals(closest, face)
 
-    def _curvatures(self, p):
+    def _curvatures(self, p: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Local polynomial-graph fit over nearby vertices (see :meth:`principal_curvatures`).
 
         The frame at each (projected) point is (t1, t2, n) with n the interpolated outward
@@ -661,10 +691,10 @@ class MeshHead(HeadModel):
         return self._volume
 
     @property
-    def centre_of_volume_m(self) -> np.ndarray:
+    def centre_of_volume_m(self) -> FloatArray:
         return self._centroid.copy()
 
-    def _inertia_about_centroid_per_kg(self) -> np.ndarray:
+    def _inertia_about_centroid_per_kg(self) -> FloatArray:
         return self._inertia_per_kg
 
     @property
@@ -677,7 +707,9 @@ class MeshHead(HeadModel):
 _FIT_CONDITION = {4: 2e-3, 3: 5e-3, 2: 1e-2}
 
 
-def _fit_graph(u, v, w, radius, order):
+def _fit_graph(
+    u: FloatArray, v: FloatArray, w: FloatArray, radius: float, order: int
+) -> tuple[float, float, float, float, float] | None:
     """Weighted least-squares graph w(u, v) of total degree ``order``; None if ill-conditioned.
 
     Returns the coefficients (a, b, c, d, e) of a u^2 + b uv + c v^2 + d u + e v, in m^-1

@@ -27,11 +27,21 @@ and are checked numerically against rigid-body motion of two spheres.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+from ..geometry.arrays import FloatArray
 
 
-def r_psi(psi: float) -> np.ndarray:
+class Chart(Protocol):
+    """An orthogonal surface chart ``f(u, v)``: chart coordinates -> point, shape (3,) [m]."""
+
+    def __call__(self, u: float, v: float, /) -> FloatArray: ...
+
+
+def r_psi(psi: float) -> FloatArray:
     """``R_ψ`` (2, 2), see module docs."""
     c, s = np.cos(psi), np.sin(psi)
     return np.array([[c, -s], [-s, -c]])
@@ -55,20 +65,22 @@ class SurfaceForms:
     point : ndarray (3,)
     """
 
-    metric: np.ndarray
-    curvature: np.ndarray
-    torsion: np.ndarray
-    frame: np.ndarray
-    point: np.ndarray
+    metric: FloatArray
+    curvature: FloatArray
+    torsion: FloatArray
+    frame: FloatArray
+    point: FloatArray
 
 
-def surface_forms(chart, u: float, v: float, h: float = 1e-5) -> SurfaceForms:
+def surface_forms(chart: Chart, u: float, v: float, h: float = 1e-5) -> SurfaceForms:
     """Forms of an orthogonal chart ``chart(u, v) -> (3,)`` by central differences.
 
     The normal is ``x × y`` (the chart's orientation must make it outward).
     """
 
-    def frame_at(a, b):
+    def frame_at(
+        a: float, b: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         fu = (chart(a + h, b) - chart(a - h, b)) / (2 * h)
         fv = (chart(a, b + h) - chart(a, b - h)) / (2 * h)
         x = fu / np.linalg.norm(fu)
@@ -90,11 +102,14 @@ def surface_forms(chart, u: float, v: float, h: float = 1e-5) -> SurfaceForms:
     return SurfaceForms(metric, k, t, np.column_stack([x, y, nrm]), chart(u, v))
 
 
-def sphere_chart(radius_m: float):
+def sphere_chart(radius_m: float) -> Chart:
     """Chart ``f(u, v) = r (cos u cos v, sin u cos v, sin v)`` (u longitude, v latitude)."""
 
-    def f(u, v):
-        return radius_m * np.array([np.cos(u) * np.cos(v), np.sin(u) * np.cos(v), np.sin(v)])
+    def f(u: float, v: float, /) -> FloatArray:
+        point: FloatArray = radius_m * np.array(
+            [np.cos(u) * np.cos(v), np.sin(u) * np.cos(v), np.sin(v)]
+        )
+        return point
 
     return f
 
@@ -136,14 +151,16 @@ class ContactRates:
     arc_rate_b : ndarray (2,)
     """
 
-    alpha_a_dot: np.ndarray
-    alpha_b_dot: np.ndarray
+    alpha_a_dot: FloatArray
+    alpha_b_dot: FloatArray
     psi_dot: float
-    arc_rate_a: np.ndarray
-    arc_rate_b: np.ndarray
+    arc_rate_a: FloatArray
+    arc_rate_b: FloatArray
 
 
-def contact_rates(a: SurfaceForms, b: SurfaceForms, psi: float, v, omega) -> ContactRates:
+def contact_rates(
+    a: SurfaceForms, b: SurfaceForms, psi: float, v: ArrayLike, omega: ArrayLike
+) -> ContactRates:
     """Montana's equations of contact (see module docs).
 
     Parameters
@@ -160,19 +177,19 @@ def contact_rates(a: SurfaceForms, b: SurfaceForms, psi: float, v, omega) -> Con
     -------
     ContactRates
     """
-    v = np.asarray(v, dtype=float)
+    vel = np.asarray(v, dtype=float)
     w = np.asarray(omega, dtype=float)
     rp = r_psi(psi)
     kb = rp @ b.curvature @ rp
     rel = a.curvature + kb
-    vt = v[0:2]
+    vt = vel[0:2]
     wt = np.array([w[1], -w[0]])
     arc_a = np.linalg.solve(rel, wt + kb @ vt)
     arc_b = rp @ np.linalg.solve(rel, wt - a.curvature @ vt)
     psi_dot = -w[2] + float(a.torsion @ arc_a) + float(b.torsion @ arc_b)
-    return ContactRates(
-        np.linalg.solve(a.metric, arc_a), np.linalg.solve(b.metric, arc_b), psi_dot, arc_a, arc_b
-    )
+    alpha_a_dot = np.asarray(np.linalg.solve(a.metric, arc_a), dtype=float)
+    alpha_b_dot = np.asarray(np.linalg.solve(b.metric, arc_b), dtype=float)
+    return ContactRates(alpha_a_dot, alpha_b_dot, psi_dot, arc_a, arc_b)
 
 
 def rolling_speed_ratio(radius_a_m: float, radius_b_m: float) -> float:

@@ -19,8 +19,34 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ..geometry.arrays import FloatArray, IntArray
 from .contact_model import ContactModel, check_model
+
+# check_model is re-exported: closure, analysis and operating import it from here.
+__all__ = [
+    "CONTACT_MODELS",
+    "TWIST_NAMES",
+    "WRENCH_NAMES",
+    "GraspClasses",
+    "actuation_jacobian",
+    "axis_words",
+    "characteristic_length_m",
+    "check_model",
+    "contact_dim",
+    "describe_directions",
+    "grasp_classes",
+    "grasp_matrix",
+    "grasp_null_space",
+    "grasp_rank",
+    "normal_index",
+    "null_space",
+    "plucker_lines",
+    "selection_matrix",
+    "skew",
+    "unresisted_twists",
+]
 
 #: The contact model names, in :class:`ContactModel` order.
 CONTACT_MODELS = tuple(m.value for m in ContactModel)
@@ -44,7 +70,7 @@ WRENCH_NAMES = (
 )
 
 
-def _fmt_vec(x: np.ndarray) -> str:
+def _fmt_vec(x: FloatArray) -> str:
     return "(" + ", ".join(f"{c:.2f}" for c in x) + ")"
 
 
@@ -61,7 +87,7 @@ def normal_index(model: str) -> int:
     return check_model(model).normal_index
 
 
-def selection_matrix(model: str) -> np.ndarray:
+def selection_matrix(model: str) -> FloatArray:
     """Selection matrix ``B_i`` of a contact model (paper eq 32, 66).
 
     Parameters
@@ -94,7 +120,7 @@ def selection_matrix(model: str) -> np.ndarray:
     return b
 
 
-def skew(v: np.ndarray) -> np.ndarray:
+def skew(v: FloatArray) -> FloatArray:
     """Cross-product matrices ``v̂`` with ``v̂ w = v × w``; shape (..., 3) -> (..., 3, 3)."""
     v = np.asarray(v, dtype=float)
     out = np.zeros((*v.shape[:-1], 3, 3))
@@ -107,7 +133,7 @@ def skew(v: np.ndarray) -> np.ndarray:
     return out
 
 
-def grasp_matrix(points_m: np.ndarray, frames: np.ndarray, model: str) -> np.ndarray:
+def grasp_matrix(points_m: FloatArray, frames: FloatArray, model: str) -> FloatArray:
     """Grasp matrix ``G`` mapping contact forces to the head wrench (paper eqs 66–67).
 
     Parameters
@@ -152,24 +178,25 @@ def grasp_matrix(points_m: np.ndarray, frames: np.ndarray, model: str) -> np.nda
     return out.reshape((*c.shape[:-2], 6, n * mc))
 
 
-def characteristic_length_m(points_m: np.ndarray) -> np.ndarray:
+def characteristic_length_m(points_m: FloatArray) -> FloatArray:
     """RMS distance of the contacts from the head origin [m]; shape (..., n, 3) -> (...).
 
     Used to make wrenches ``(f; m/L)`` and twists ``(v/L; ω)`` commensurate, so that ranks and
     condition numbers do not depend on the unit of length.
     """
     c = np.asarray(points_m, dtype=float)
-    return np.sqrt(np.mean(np.sum(c * c, axis=-1), axis=-1))
+    rms: FloatArray = np.sqrt(np.mean(np.sum(c * c, axis=-1), axis=-1))
+    return rms
 
 
-def _wrench_scaling(length_m) -> np.ndarray:
+def _wrench_scaling(length_m: ArrayLike) -> FloatArray:
     length = np.asarray(length_m, dtype=float)
     s = np.ones((*length.shape, 6))
     s[..., 3:] = 1.0 / np.maximum(length, 1e-300)[..., None]
     return s
 
 
-def grasp_rank(g: np.ndarray, length_m, rtol: float = 1e-9) -> np.ndarray:
+def grasp_rank(g: FloatArray, length_m: ArrayLike, rtol: float = 1e-9) -> IntArray:
     """Rank of ``G`` with moments scaled by ``1/length_m``; batched over leading axes.
 
     Parameters
@@ -186,10 +213,11 @@ def grasp_rank(g: np.ndarray, length_m, rtol: float = 1e-9) -> np.ndarray:
     """
     gs = g * _wrench_scaling(length_m)[..., :, None]
     sv = np.linalg.svd(gs, compute_uv=False)
-    return np.sum(sv > rtol * np.maximum(sv[..., :1], 1e-300), axis=-1)
+    rank: IntArray = np.sum(sv > rtol * np.maximum(sv[..., :1], 1e-300), axis=-1)
+    return rank
 
 
-def null_space(a: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
+def null_space(a: FloatArray, rtol: float = 1e-9) -> FloatArray:
     """Orthonormal basis of the null space of ``a`` (shape (r, N)) -> (N, N − rank)."""
     a = np.asarray(a, dtype=float)
     _u, s, vt = np.linalg.svd(a)
@@ -198,12 +226,12 @@ def null_space(a: np.ndarray, rtol: float = 1e-9) -> np.ndarray:
     return vt[rank:].T.copy()
 
 
-def grasp_null_space(g: np.ndarray, length_m: float, rtol: float = 1e-9) -> np.ndarray:
+def grasp_null_space(g: FloatArray, length_m: float, rtol: float = 1e-9) -> FloatArray:
     """Orthonormal basis of 𝒩(G) (the internal forces, paper §VI-A); (6, N) -> (N, N − rank)."""
     return null_space(g * _wrench_scaling(length_m)[:, None], rtol)
 
 
-def unresisted_twists(g: np.ndarray, length_m: float, rtol: float = 1e-9) -> np.ndarray:
+def unresisted_twists(g: FloatArray, length_m: float, rtol: float = 1e-9) -> FloatArray:
     """Basis of 𝒩(Gᵀ) as physical twists ``(v [m/s]; ω [rad/s])``, shape (6, d).
 
     These head motions move no contact coordinate; no contact force can resist them.
@@ -213,11 +241,11 @@ def unresisted_twists(g: np.ndarray, length_m: float, rtol: float = 1e-9) -> np.
     # Gᵀ ξ = 0 with ξ = (v; ω);  scaled wrench rows ↔ scaled twist (v/L... ) is the same scaling.
     basis = null_space((g * s[:, None]).T, rtol)  # in the dual (scaled-wrench) coordinates
     # If Gs = S G with S = diag(1, 1/L), then Gsᵀ η = 0 ⇔ Gᵀ (S η) = 0.
-    twist = s[:, None] * basis
+    twist: FloatArray = s[:, None] * basis
     return twist
 
 
-def plucker_lines(points_m: np.ndarray, normals: np.ndarray) -> np.ndarray:
+def plucker_lines(points_m: FloatArray, normals: FloatArray) -> FloatArray:
     """Plücker lines of the contact normals: rows ``(n_iᵀ, (c_i × n_i)ᵀ)``.
 
     Parameters
@@ -238,9 +266,7 @@ def plucker_lines(points_m: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return np.concatenate([nrm, np.cross(c, nrm)], axis=-1)
 
 
-def actuation_jacobian(
-    frames: np.ndarray, model: str, axes: np.ndarray | None = None
-) -> np.ndarray:
+def actuation_jacobian(frames: FloatArray, model: str, axes: ArrayLike | None = None) -> FloatArray:
     """Hand Jacobian ``J`` (paper eqs 64–65, 70): actuator rates -> contact twists (contact frame).
 
     Each IAB is a one-input actuator; a unit inflation rate moves its dome along its axis.
@@ -272,7 +298,7 @@ def actuation_jacobian(
 
 
 def describe_directions(
-    basis: np.ndarray, length_m: float, kind: str = "twist", tol: float = 1e-6
+    basis: FloatArray, length_m: float, kind: str = "twist", tol: float = 1e-6
 ) -> tuple[str, ...]:
     """Name the directions spanned by ``basis`` in anatomical words.
 
@@ -331,7 +357,7 @@ def describe_directions(
     for k in range(rest.shape[1]):
         v = rest[:, k]
         t, w = v[:3], v[3:]
-        nt, nw = np.linalg.norm(t), np.linalg.norm(w)
+        nt, nw = float(np.linalg.norm(t)), float(np.linalg.norm(w))
         sign = 1.0 if (v[np.argmax(np.abs(v))] >= 0) else -1.0
         t, w = sign * t, sign * w
         if nw < 1e-6 * max(nt, 1e-300):
@@ -389,7 +415,7 @@ class GraspClasses:
 
 
 def grasp_classes(
-    g: np.ndarray, j: np.ndarray, length_m: float, rtol: float = 1e-9
+    g: FloatArray, j: FloatArray, length_m: float, rtol: float = 1e-9
 ) -> GraspClasses:
     """Classify a grasp from ``G`` (6, N) and the actuation Jacobian ``J`` (N, n_a).
 
@@ -406,7 +432,7 @@ def grasp_classes(
     jn = null_space(j, rtol).shape[1]
     jtn = null_space(j.T, rtol).shape[1]
     gs = g * _wrench_scaling(length_m)[:, None]
-    jt = j.T / max(np.linalg.norm(j), 1e-300) * max(np.linalg.norm(gs), 1e-300)
+    jt = j.T / max(float(np.linalg.norm(j)), 1e-300) * max(float(np.linalg.norm(gs)), 1e-300)
     hyper = null_space(np.vstack([gs, jt]), rtol).shape[1]
     labels = []
     flags = {

@@ -1,4 +1,4 @@
-"""Candidate-site files for mechanism synthesis (DESIGN.md, "Files"; issue: synthesis).
+"""Candidate-site files for mechanism synthesis.
 
 A candidates file has the sections of a layout that every synthesised layout shares (``head``,
 ``materials``, ``iab_types``, ``contact``, ``pressure``, ``correction_box``) plus:
@@ -17,25 +17,26 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field
 
-from ..errors import InputError
-from .loader import file_sha256
+from ..errors import InputError, raise_all, sorted_errors
 from .requirements import RequirementsBlock
 from .schema import (
     NAME_PATTERN,
+    Count,
     Direction,
+    Length,
     MechanismSections,
     Point,
-    _finite_number,
-    _quantity,
+    Quality,
     _Strict,
 )
+from .textfile import InputKind
 from .validation import validate_model
-from .yamlsource import SourceMap, load_yaml
+from .yamlsource import SourceMap
 
 REGIONS = (
     "occiput",
@@ -50,7 +51,10 @@ REGIONS = (
     "mastoid",
     "nose-bridge",
 )
-DOF_NAMES = ("x", "y", "z", "rx", "ry", "rz")
+Dof = Literal["x", "y", "z", "rx", "ry", "rz"]
+#: Most candidate sites a file may list (synthesis enumerates subsets of them).
+MAX_SITES = 256
+DOF_NAMES: tuple[Dof, ...] = ("x", "y", "z", "rx", "ry", "rz")
 
 
 class Site(_Strict):
@@ -65,15 +69,15 @@ class Site(_Strict):
 
 
 class CountRange(_Strict):
-    min: int = Field(1, ge=1)
-    max: int = Field(ge=1)
+    min: Count = 1
+    max: Count
 
 
 class Range(_Strict):
     """A closed interval [lo, hi] of a length."""
 
-    lo_m: _quantity("length", positive=True) = Field(alias="min")
-    hi_m: _quantity("length", positive=True) = Field(alias="max")
+    lo_m: Length = Field(alias="min")
+    hi_m: Length = Field(alias="max")
 
 
 class Sizes(_Strict):
@@ -87,11 +91,13 @@ class Sizes(_Strict):
 
 
 class MinQuality(_Strict):
-    sigma_min_mm: _finite_number(nonnegative=True) = Field(
-        0.0, description="smallest translational singular value of M over the pressure ranges, mm"
+    sigma_min_mm: Quality = Field(
+        default=0.0,
+        description="smallest translational singular value of M over the pressure ranges, mm",
     )
-    sigma_min_deg: _finite_number(nonnegative=True) = Field(
-        0.0, description="smallest rotational singular value of M over the pressure ranges, deg"
+    sigma_min_deg: Quality = Field(
+        default=0.0,
+        description="smallest rotational singular value of M over the pressure ranges, deg",
     )
 
 
@@ -116,10 +122,10 @@ class Candidates(MechanismSections):
 
     sites: list[Site] = Field(min_length=1)
     count: CountRange
-    sizes: Sizes = Field(default_factory=Sizes)
-    requirements: Requirements = Field(default_factory=Requirements)
+    sizes: Sizes = Field(default_factory=lambda: Sizes.model_validate({}))
+    requirements: Requirements = Field(default_factory=lambda: Requirements.model_validate({}))
     objective: Literal["sigma_min", "isotropy", "peak_pressure", "yoshikawa"] = "sigma_min"
-    keep: int = Field(5, ge=1, le=1000, description="how many ranked layouts to write")
+    keep: Count = Field(5, description="how many ranked layouts to write")
 
 
 @dataclass(frozen=True)
@@ -154,98 +160,139 @@ def load_candidates(path: str | Path) -> LoadedCandidates:
         missing or asymmetric mirror partner, empty or inverted ranges, a count range larger than
         the number of sites, unknown IAB types or materials.
     """
-    from .loader import _check  # the shared head / material / pressure checks
+    from .loader import _check, read_yaml_input  # the shared head / material / pressure checks
 
     path = Path(path)
-    data, source = load_yaml(path)
+    data, source, sha256 = read_yaml_input(path, InputKind.CANDIDATES)
     cand = validate_model(Candidates, data, source)
     src = source
+    errs: list[InputError] = []
+    if len(cand.sites) > MAX_SITES:
+        errs.append(
+            src.error(
+                "sites", f"too many sites (got {len(cand.sites)}, expected at most {MAX_SITES})"
+            )
+        )
     ids: dict[str, int] = {}
     for i, site in enumerate(cand.sites):
         if site.id in ids:
-            raise src.error(
-                f"sites[{i}].id", f"duplicate site id {site.id!r} (first at sites[{ids[site.id]}])"
+            errs.append(
+                src.error(
+                    f"sites[{i}].id",
+                    f"duplicate site id {site.id!r} (first at sites[{ids[site.id]}])",
+                )
             )
-        ids[site.id] = i
+        ids.setdefault(site.id, i)
         if site.region not in REGIONS:
-            raise src.error(
-                f"sites[{i}].region",
-                f"unknown region {site.region!r} (expected one of: {', '.join(REGIONS)})",
+            errs.append(
+                src.error(
+                    f"sites[{i}].region",
+                    f"unknown region {site.region!r} (expected one of: {', '.join(REGIONS)})",
+                )
             )
         for t in site.types or []:
             if t not in cand.iab_types:
-                raise src.error(
-                    f"sites[{i}].types",
-                    f"unknown IAB type {t!r} (expected one of: {', '.join(cand.iab_types)})",
+                errs.append(
+                    src.error(
+                        f"sites[{i}].types",
+                        f"unknown IAB type {t!r} (expected one of: {', '.join(cand.iab_types)})",
+                    )
                 )
         if site.types is not None and not site.types:
-            raise src.error(
-                f"sites[{i}].types", "empty list of allowed types (expected at least one)"
+            errs.append(
+                src.error(
+                    f"sites[{i}].types", "empty list of allowed types (expected at least one)"
+                )
             )
     for i, site in enumerate(cand.sites):
         if site.mirror is None:
             if abs(site.mount_m[0]) > 1e-6 or abs(site.axis[0]) > 1e-6:
-                raise src.error(
-                    f"sites[{i}].mirror",
-                    f"site {site.id!r} is off the mid-sagittal plane "
-                    f"(x = {site.mount_m[0]:g} m) but names no mirror partner",
+                errs.append(
+                    src.error(
+                        f"sites[{i}].mirror",
+                        f"site {site.id!r} is off the mid-sagittal plane "
+                        f"(x = {site.mount_m[0]:g} m) but names no mirror partner",
+                    )
                 )
             continue
         if site.mirror not in ids:
-            raise src.error(
-                f"sites[{i}].mirror",
-                f"mirror partner {site.mirror!r} is not a site (expected one of the site ids)",
+            errs.append(
+                src.error(
+                    f"sites[{i}].mirror",
+                    f"mirror partner {site.mirror!r} is not a site (expected one of the site ids)",
+                )
             )
+            continue
         partner = cand.sites[ids[site.mirror]]
         if partner.mirror != site.id:
-            raise src.error(
-                f"sites[{i}].mirror",
-                f"mirror partner {site.mirror!r} does not name "
-                f"{site.id!r} back (got {partner.mirror!r})",
+            errs.append(
+                src.error(
+                    f"sites[{i}].mirror",
+                    f"mirror partner {site.mirror!r} does not name "
+                    f"{site.id!r} back (got {partner.mirror!r})",
+                )
             )
+            continue
         flip = np.array([-1.0, 1.0, 1.0])
         if not np.allclose(
             np.array(site.mount_m) * flip, partner.mount_m, atol=1e-4
         ) or not np.allclose(np.array(site.axis) * flip, partner.axis, atol=1e-3):
-            raise src.error(
-                f"sites[{i}].mirror",
-                f"site {site.id!r} and {site.mirror!r} are not mirror "
-                f"images (expected mount and axis equal with x negated, within 0.1 mm / 1e-3)",
+            errs.append(
+                src.error(
+                    f"sites[{i}].mirror",
+                    f"site {site.id!r} and {site.mirror!r} are not mirror "
+                    f"images (expected mount and axis equal with x negated, within 0.1 mm / 1e-3)",
+                )
             )
         if partner.region != site.region:
-            raise src.error(
-                f"sites[{i}].mirror",
-                f"mirror partner {site.mirror!r} is in region "
-                f"{partner.region!r}, not {site.region!r}",
+            errs.append(
+                src.error(
+                    f"sites[{i}].mirror",
+                    f"mirror partner {site.mirror!r} is in region "
+                    f"{partner.region!r}, not {site.region!r}",
+                )
             )
     if cand.count.min > cand.count.max:
-        raise src.error(
-            "count.min", f"empty count range (got min {cand.count.min} > max {cand.count.max})"
+        errs.append(
+            src.error(
+                "count.min", f"empty count range (got min {cand.count.min} > max {cand.count.max})"
+            )
         )
     if cand.count.max > len(cand.sites):
-        raise src.error(
-            "count.max",
-            f"count range larger than the sites (got max {cand.count.max}, "
-            f"expected at most {len(cand.sites)} sites)",
+        errs.append(
+            src.error(
+                "count.max",
+                f"count range larger than the sites (got max {cand.count.max}, "
+                f"expected at most {len(cand.sites)} sites)",
+            )
         )
     for key in ("radius", "thickness", "standoff"):
         rng = getattr(cand.sizes, key)
         if rng is not None and rng.lo_m > rng.hi_m:
-            raise src.error(
-                f"sizes.{key}.min", f"empty range (got min {rng.lo_m:g} m > max {rng.hi_m:g} m)"
+            errs.append(
+                src.error(
+                    f"sizes.{key}.min", f"empty range (got min {rng.lo_m:g} m > max {rng.hi_m:g} m)"
+                )
             )
     if cand.sizes.thickness.hi_m >= cand.sizes.radius.lo_m:
-        raise src.error(
-            "sizes.thickness.max",
-            "thickness range reaches the radius range (expected thickness < radius)",
+        errs.append(
+            src.error(
+                "sizes.thickness.max",
+                "thickness range reaches the radius range (expected thickness < radius)",
+            )
         )
-    mesh_path = _check(cand, src, path)
+    try:
+        mesh_path = _check(cand, src, path)
+    except InputError as exc:
+        errs.append(exc)
+        mesh_path = None
+    raise_all(sorted_errors(errs))
     return LoadedCandidates(
-        candidates=cand, path=path, sha256=file_sha256(path), source=source, mesh_path=mesh_path
+        candidates=cand, path=path, sha256=sha256, source=source, mesh_path=mesh_path
     )
 
 
-def candidates_json_schema() -> dict:
+def candidates_json_schema() -> dict[str, Any]:
     """JSON Schema of the candidates file (YAML key names)."""
     schema = Candidates.model_json_schema(by_alias=True, mode="validation")
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
