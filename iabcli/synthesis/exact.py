@@ -105,12 +105,23 @@ def _cached(key, factory):
     return obj
 
 
-def pressures_for_forces(actuators, standoff_m, forces_n, p_lo, p_hi, iters: int = 60):
-    """Invert ``F_i(P, s_i) = f_i`` for each IAB by bisection on ``[p_lo, p_hi]`` (n,) [Pa]."""
+def pressures_for_forces(
+    actuators, standoff_m, forces_n, p_lo, p_hi, iters: int = 60, tol_rel: float = 1e-10
+):
+    """Invert ``F_i(P, s_i) = f_i`` for each IAB by bisection on ``[p_lo, p_hi]`` (n,) [Pa].
+
+    Returns the upper end of the final bracket (``F_i(P) ≥ f_i``). The bisection stops once
+    every bracket is narrower than ``tol_rel · p_hi`` (about 33 halvings instead of ``iters``:
+    the force model is the cost of the size synthesis, and 1e-10 of the range is far below the
+    1e-4 W equilibrium tolerance the result is checked with).
+    """
     f = np.asarray(forces_n, dtype=float)
     lo = np.full(f.shape, float(p_lo))
     hi = np.full(f.shape, float(p_hi))
+    tol = tol_rel * max(abs(float(p_hi)), 1.0)
     for _ in range(iters):
+        if np.all(hi - lo <= tol):
+            break
         mid = 0.5 * (lo + hi)
         above = normal_forces_n(actuators, mid, standoff_m) >= f
         hi = np.where(above, mid, hi)
