@@ -1,14 +1,13 @@
-"""The analysis of one layout (``iab analyze``): :func:`analyze_layout` and its frozen result.
+"""The analysis of one layout (``iab analyze``): :func:`analyze_mechanism` and its frozen result.
 
-:func:`analyze_layout` takes a layout file (or a built :class:`~iabcli.mechanism.Mechanism`) and
-returns a :class:`LayoutAnalysis`; :meth:`LayoutAnalysis.as_record` is the one place the JSON
+:func:`analyze_mechanism` takes a built :class:`~iabcli.mechanism.Mechanism` and returns a
+:class:`LayoutAnalysis` (``iabcli.workflow.analyze_layout`` does the same from a file); :meth:`LayoutAnalysis.as_record` is the one place the JSON
 record that ``iab analyze --json`` prints and the report's ``metrics.json`` stores is assembled.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -20,7 +19,6 @@ from .mechanism import Mechanism
 __all__ = [
     "LayoutAnalysis",
     "TradeoffPoint",
-    "analyze_layout",
     "analyze_mechanism",
     "hold_tradeoff",
 ]
@@ -95,21 +93,6 @@ def analyze_mechanism(mech: Mechanism, loaded: Any = None, verify: bool = True) 
         verify=verify,
     )
     return LayoutAnalysis(mechanism=mech, grasp=grasp, loaded=loaded)
-
-
-def analyze_layout(source: str | Path | Mechanism | None = None) -> LayoutAnalysis:
-    """The full analysis of a layout file, a built mechanism, or (``None``) the bundled default.
-
-    Bad input in a file raises :class:`~iabcli.errors.InputError` naming its line.
-    """
-    if isinstance(source, Mechanism):
-        return analyze_mechanism(source)
-    from .bundled import default_layout
-    from .layout import load_layout
-    from .layout.model import build_mechanism
-
-    loaded = load_layout(Path(source) if source is not None else default_layout())
-    return analyze_mechanism(build_mechanism(loaded), loaded)
 
 
 @dataclass(frozen=True)

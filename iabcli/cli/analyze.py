@@ -21,7 +21,7 @@ def analyze(
 ) -> None:
     """Contacts, grasp matrix, force closure, operating point, manipulability, internal forces,
     wrench capacity and workspace of a layout."""
-    from ..analysis import analyze_layout
+    from ..workflow import analyze_layout
 
     record = analyze_layout(layout).as_record()
     if json_out:
@@ -171,10 +171,11 @@ def manipulability_report(
     force: bool = FORCE_OPTION,
 ) -> None:
     """Write a self-contained report (index.html, report.md, metrics.json, PNG figures)."""
-    from ..analysis import analyze_layout, hold_tradeoff
+    from ..analysis import hold_tradeoff
     from ..layout.model import build_head
     from ..report.manipulability_report import build_report
     from ..report.writer import check_report_dir, write_report
+    from ..workflow import analyze_layout
     from ._app import to_json
 
     if out is not None:

@@ -90,7 +90,7 @@ def synth(
     """
     from ..report.writer import check_report_dir
     from ..synthesis import make_executor
-    from ..synthesis.workflow import synthesize_candidates
+    from ..workflow import synthesize_candidates
 
     if workers is not None and workers < 1:
         raise InputError(f"must be at least 1 (got {workers})", key="--workers")

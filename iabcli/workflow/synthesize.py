@@ -1,5 +1,6 @@
 """``iab synth`` as one library call: :func:`synthesize_candidates` reads a candidates file,
-builds the :class:`~.problem.SynthesisProblem`, runs :func:`~.run.synthesize` and returns a
+builds the :class:`~iabcli.synthesis.problem.SynthesisProblem`, runs
+:func:`~iabcli.synthesis.run.synthesize` and returns a
 frozen :class:`SynthesisRun` holding the result, the ranked layouts' YAML and the JSON record.
 
 This module is the boundary between the candidates file and the numeric core: it imports the
@@ -16,9 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from .clinical import ClinicalRanking, rank_designs, sized_mechanism
-from .problem import Requirements, SiteModelError, SynthesisProblem
-from .run import SynthesisResult, layout_metrics, synthesize
+from ..synthesis.clinical import ClinicalRanking, rank_designs, sized_mechanism
+from ..synthesis.problem import Requirements, SiteModelError, SynthesisProblem
+from ..synthesis.run import SynthesisResult, layout_metrics, synthesize
 
 __all__ = ["SynthesisRun", "problem_from_candidates", "synthesize_candidates"]
 
@@ -26,7 +27,7 @@ DOF_INDEX = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
 
 
 def problem_from_candidates(loaded: Any) -> SynthesisProblem:
-    """The :class:`~.problem.SynthesisProblem` of a validated candidates file."""
+    """The :class:`~iabcli.synthesis.problem.SynthesisProblem` of a validated candidates file."""
     from ..layout.model import build_site_mechanism
 
     c = loaded.candidates

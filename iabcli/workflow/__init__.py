@@ -1,0 +1,18 @@
+"""The workflow layer: one library call per command that reads files (the boundary), on top of the
+pure numeric core. The CLI parses options, makes one of these calls and prints; every call
+returns a frozen result with ``as_record()``.
+
+- :func:`analyze_layout` — ``iab analyze`` / ``iab manipulability report``
+- :func:`synthesize_candidates` — ``iab synth``
+
+The other commands' calls live beside their concepts where they take loaded objects only
+(``iabcli.control.runs``, ``iabcli.mechanics.inflation``, ``iabcli.mechanics.calibration``,
+``iabcli.rig.runner``).
+"""
+
+from __future__ import annotations
+
+from .analyze import analyze_layout
+from .synthesize import SynthesisRun, problem_from_candidates, synthesize_candidates
+
+__all__ = ["SynthesisRun", "analyze_layout", "problem_from_candidates", "synthesize_candidates"]
