@@ -86,7 +86,7 @@ def test_contact_rates_match_rigid_motion_of_two_spheres():
         v, w = fa.frame @ v_loc, fa.frame @ w_loc
         p = ra * d  # contact point (world)
 
-        def pose(t):
+        def pose(t, w=w, rot=rot, p=p, v=v, centre=centre):  # bound now: used this iteration
             r_t = Rotation.from_rotvec(w * t).as_matrix() @ rot
             # exact rigid motion with twist (v, ω) at the contact: the material point at p
             # translates with v while B rotates about it

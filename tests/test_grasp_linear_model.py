@@ -2,6 +2,9 @@
 
 import os
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np
@@ -150,10 +153,6 @@ def test_manipulation_map_is_unit_consistent():
     ).manipulation
     np.testing.assert_allclose(m_mm[:3], 1e3 * m_si[:3], rtol=1e-8)
     np.testing.assert_allclose(m_mm[3:], m_si[3:], rtol=1e-8)
-
-
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 
 @settings(derandomize=True, max_examples=40, deadline=None)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import re
 
-import pytest
 from conftest import MECHANISMS
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st

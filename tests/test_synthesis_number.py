@@ -48,7 +48,7 @@ def _brute_force(prob):
             s, acts = m.standoff_m[sub], [m.actuators[i] for i in sub]
             p = np.full(k, prob.pressure_pa)
 
-            def ev(meth):
+            def ev(meth, acts=acts, p=p, s=s):  # bound now: used this iteration
                 return np.array(
                     [getattr(a, meth)(pi, si) for a, pi, si in zip(acts, p, s, strict=False)]
                 )
