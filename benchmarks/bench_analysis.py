@@ -74,7 +74,7 @@ def actuator(kind: str):
         except ImportError:
             kind = "analytic"
         else:
-            # Yeoh set for Dragon Skin 10 published with SOROTOKI (DESIGN.md "Material").
+            # Yeoh set for Dragon Skin 10 published with SOROTOKI (docs/model/mechanics.md, materials).
             energy = make_energy("yeoh", {"c10": 0.036e6, "c20": 2.5e2, "c30": 2.3e1})
             t0 = time.perf_counter()
             act = tabulated_actuator(energy, 0.0275, 0.0025)

@@ -1,7 +1,7 @@
 """Size synthesis: each IAB's disc radius, wall thickness and (optionally) standoff within the
 allowed ranges, optimising the objective subject to the requirements (scipy, seeded).
 
-Sizes enter through the actuator model. Membrane theory (DESIGN.md, "Membrane model") makes the
+Sizes enter through the actuator model. Membrane theory (docs/architecture.md, "Modelling decisions": membrane) makes the
 response of a disc of radius ``a`` and thickness ``H`` of a material of modulus ``μ`` a function
 of dimensionless groups only: with ``p̂ = P a/(μ H)`` and ``ŝ = s/a``,
 
