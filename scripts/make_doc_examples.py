@@ -26,6 +26,7 @@ exits 1 naming every stale block; ``--fast`` skips the ``slow`` examples.
 from __future__ import annotations
 
 import argparse
+import difflib
 import os
 import re
 import shlex
@@ -157,6 +158,10 @@ def process(path: Path, *, check: bool, fast: bool, cache_dir: Path) -> list[str
             new = render(example, cache_dir)
             if new != old:
                 stale.append(f"{path.relative_to(ROOT)}:{i + 1}: {example.commands[0]}")
+                if check:
+                    # CI shows what changed, so a timing-dependent line can be masked.
+                    diff = difflib.unified_diff(old, new, "docs", "now", lineterm="", n=0)
+                    print("\n".join(diff), file=sys.stderr)
         out.extend(new)
         out.append(CLOSE)
         i = end + 1
