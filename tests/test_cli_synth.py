@@ -62,9 +62,10 @@ def _candidates(tmp_path, names=TEN, name="ten", **changes) -> Path:
 def test_json_report_and_layout_files(tmp_path):
     cand = _candidates(tmp_path)
     out = tmp_path / "rep"
-    res = runner.invoke(
-        app, ["synth", str(cand), "-j", "1", "-o", str(out), "--json", "--size-top", "1", "-q"]
-    )
+    # a small size-synthesis budget: the sized layout's files, not the optimum, are tested here
+    # (tests/test_synthesis_size.py tests the optimiser)
+    args = ["-j", "1", "-o", str(out), "--json", "--size-top", "1", "--size-evaluations", "12"]
+    res = runner.invoke(app, ["synth", str(cand), *args, "-q"])
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)
     for key in ("types", "min_iabs", "certificate", "best", "evaluated", "elapsed_s"):
@@ -187,6 +188,9 @@ def test_bad_options_and_files(tmp_path):
     res = runner.invoke(app, ["synth", str(cand), "--size-top", "-1"])
     assert res.exit_code == 2
     assert res.stderr.strip() == "--size-top: must not be negative (got -1)"
+    res = runner.invoke(app, ["synth", str(cand), "--size-evaluations", "0"])
+    assert res.exit_code == 2
+    assert res.stderr.strip() == "--size-evaluations: must be at least 1 (got 0)"
     text = cand.read_text().replace("region: chin", "region: elbow", 1)
     bad = tmp_path / "bad.yaml"
     bad.write_text(text)

@@ -80,6 +80,9 @@ def synth(
     size_top: int | None = typer.Option(
         None, "--size-top", help="size-synthesise the best N layouts (default: 3; 0 = none)"
     ),
+    size_evaluations: int = typer.Option(
+        400, "--size-evaluations", help="size-synthesis objective evaluations per start"
+    ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
     force: bool = FORCE_OPTION,
 ) -> None:
@@ -96,6 +99,8 @@ def synth(
         raise InputError(f"must be at least 1 (got {workers})", key="--workers")
     if size_top is not None and size_top < 0:
         raise InputError(f"must not be negative (got {size_top})", key="--size-top")
+    if size_evaluations < 1:
+        raise InputError(f"must be at least 1 (got {size_evaluations})", key="--size-evaluations")
     if output is not None:
         check_report_dir(output, force=force)  # refuse before minutes of work, not after
     try:
@@ -104,8 +109,9 @@ def synth(
         raise RuntimeFault(f"cannot reach the Dask scheduler at {dask}: {exc}") from None
     try:
         with _Bar(not quiet) as bar:
+            top = 3 if size_top is None else size_top
             run = synthesize_candidates(
-                candidates, executor, bar, 3 if size_top is None else size_top, seed, output
+                candidates, executor, bar, top, seed, output, size_evaluations=size_evaluations
             )
     finally:
         executor.close()

@@ -204,6 +204,7 @@ def synthesize_candidates(
     seed: int = 0,
     out_dir: str | Path | None = None,
     judge: bool = True,
+    size_evaluations: int = 400,
 ) -> SynthesisRun:
     """Type, number and size synthesis of a candidates file (default: the bundled set).
 
@@ -221,6 +222,8 @@ def synthesize_candidates(
         The report folder the record names (default ``reports/synth-<name>``).
     judge : bool
         Judge and rank the written designs by the clinical requirements (:mod:`.clinical`).
+    size_evaluations : int
+        Size-synthesis objective evaluations per optimiser start (fewer: faster, coarser sizes).
 
     Raises
     ------
@@ -237,7 +240,14 @@ def synthesize_candidates(
         loaded = load_candidates(Path(source) if source is not None else default_candidates())
     problem = problem_from_candidates(loaded)
     try:
-        result = synthesize(problem, executor, progress, size_top=size_top, seed=seed)
+        result = synthesize(
+            problem,
+            executor,
+            progress,
+            size_top=size_top,
+            seed=seed,
+            size_evaluations=size_evaluations,
+        )
     except SiteModelError as exc:
         # the site's IAB cannot be modelled over the pressure range at its standoff
         raise loaded.error(f"sites[{exc.index}].mount", str(exc)) from None
