@@ -1,4 +1,9 @@
-"""Shared test set-up: headless plotting, one actuator-table cache per run, bundled paths."""
+"""Shared test set-up: headless plotting, one actuator-table cache per run, bundled paths.
+
+The suite runs on pytest-xdist workers by default (``addopts`` in pyproject.toml: ``-n auto
+--dist loadfile``, so a module's fixtures are computed once, on one worker); ``-n 0`` runs it
+in one process. Everything here must hold in both cases.
+"""
 
 from __future__ import annotations
 
@@ -9,12 +14,19 @@ import tempfile
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-# One fresh actuator-table cache for the whole run (pytest-xdist workers and the `iab`
-# subprocesses the tests start inherit it): tables are solved once per run, never read from a
-# developer's own cache, and removed by the process that made the folder.
-if "IAB_CACHE_DIR" not in os.environ:
+# One fresh actuator-table cache for the whole run, shared by the pytest-xdist workers and the
+# `iab` subprocesses the tests start (they inherit the environment): a table is solved once per
+# run, never read from or written to a developer's own cache (even one named by an exported
+# IAB_CACHE_DIR), and removed by the process that made the folder. The marker variable tells a
+# worker that the controller already made the run's folder.
+_RUN_CACHE_MARKER = "IAB_TEST_RUN_CACHE"
+if os.environ.get(_RUN_CACHE_MARKER) and os.environ.get("IAB_CACHE_DIR") == os.environ.get(
+    _RUN_CACHE_MARKER
+):
+    pass  # a worker of this run: use the controller's folder
+else:
     _cache = tempfile.mkdtemp(prefix="iab-test-cache-")
-    os.environ["IAB_CACHE_DIR"] = _cache
+    os.environ["IAB_CACHE_DIR"] = os.environ[_RUN_CACHE_MARKER] = _cache
     atexit.register(shutil.rmtree, _cache, True)
 
 from pathlib import Path

@@ -37,13 +37,17 @@ TEN = [
 ]
 
 
-@pytest.fixture(autouse=True)
-def analytic_actuators(monkeypatch):
+def _analytic(monkeypatch):
     import iabcli.layout.model as model
 
     monkeypatch.setattr(
         model, "make_actuator", lambda t, m, *a, **k: AnalyticDomeActuator(disc_radius_m=t.radius_m)
     )
+
+
+@pytest.fixture(autouse=True)
+def analytic_actuators(monkeypatch):
+    _analytic(monkeypatch)
 
 
 def _candidates(tmp_path, names=TEN, name="ten", **changes) -> Path:
@@ -59,15 +63,26 @@ def _candidates(tmp_path, names=TEN, name="ten", **changes) -> Path:
     return path
 
 
-def test_json_report_and_layout_files(tmp_path):
-    cand = _candidates(tmp_path)
-    out = tmp_path / "rep"
-    # a small size-synthesis budget: the sized layout's files, not the optimum, are tested here
-    # (tests/test_synthesis_size.py tests the optimiser)
-    args = ["-j", "1", "-o", str(out), "--json", "--size-top", "1", "--size-evaluations", "12"]
-    res = runner.invoke(app, ["synth", str(cand), *args, "-q"])
+# a small size-synthesis budget: the sized layout's files, not the optimum, are tested here
+# (tests/test_synthesis_size.py tests the optimiser)
+JSON_ARGS = ["--json", "-q", "--size-top", "1", "--size-evaluations", "12"]
+
+
+@pytest.fixture(scope="module")
+def json_run(tmp_path_factory):
+    """``iab synth TEN -j 1 --json`` run once: (candidates file, report folder, stdout)."""
+    tmp = tmp_path_factory.mktemp("synth")
+    cand, out = _candidates(tmp), tmp / "rep"
+    with pytest.MonkeyPatch.context() as mp:
+        _analytic(mp)
+        res = runner.invoke(app, ["synth", str(cand), "-j", "1", "-o", str(out), *JSON_ARGS])
     assert res.exit_code == 0, res.output
-    doc = json.loads(res.stdout)
+    return cand, out, res.stdout
+
+
+def test_json_report_and_layout_files(json_run):
+    _cand, out, stdout = json_run
+    doc = json.loads(stdout)
     for key in ("types", "min_iabs", "certificate", "best", "evaluated", "elapsed_s"):
         assert key in doc
     assert doc["min_iabs"] == 6
@@ -222,12 +237,10 @@ def test_site_outside_the_actuator_model_names_its_line(tmp_path, monkeypatch):
     assert not (tmp_path / "x").exists()
 
 
-def test_dask_option_gives_the_same_answer(tmp_path):
+def test_dask_option_gives_the_same_answer(tmp_path, json_run):
     distributed = pytest.importorskip("distributed")
-    cand = _candidates(tmp_path)
-    args = [str(cand), "--json", "-q", "--size-top", "0"]
-    local = runner.invoke(app, ["synth", *args, "-j", "1", "-o", str(tmp_path / "a")])
-    assert local.exit_code == 0, local.output
+    cand, _out, local_stdout = json_run  # the same command in-process (-j 1)
+    args = [str(cand), *JSON_ARGS]
     with distributed.LocalCluster(
         n_workers=2,
         threads_per_worker=1,
@@ -240,7 +253,7 @@ def test_dask_option_gives_the_same_answer(tmp_path):
             app, ["synth", *args, "--dask", cluster.scheduler_address, "-o", str(tmp_path / "b")]
         )
     assert res.exit_code == 0, res.output
-    a, b = json.loads(local.stdout), json.loads(res.stdout)
+    a, b = json.loads(local_stdout), json.loads(res.stdout)
     assert b["executor"].startswith("Dask cluster at tcp://127.0.0.1:")
     assert a["min_iabs"] == b["min_iabs"] and a["certificate"] == b["certificate"]
     assert [x["sites"] for x in a["best"]] == [x["sites"] for x in b["best"]]

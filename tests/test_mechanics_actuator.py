@@ -32,11 +32,11 @@ def energy(request):
 
 
 @pytest.fixture(scope="module")
-def table(energy, tmp_path_factory):
-    # the on-disk table cache goes to a private folder (tests never touch the user's cache)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("IAB_CACHE_DIR", str(tmp_path_factory.mktemp("cache")))
-        return tabulated_actuator(energy, A, H, DEFAULT_RING_C4_PA)
+def table(energy):
+    # through the run's own table cache (tests/conftest.py; never the user's): the default
+    # material's table is the one `iab analyze` of the bundled layouts solves, so it is solved
+    # once per run (a loaded table evaluates bit-identically: test_mechanics_table_cache.py)
+    return tabulated_actuator(energy, A, H, DEFAULT_RING_C4_PA)
 
 
 @pytest.fixture(scope="module")

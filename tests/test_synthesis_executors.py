@@ -35,9 +35,9 @@ NAMES = [
 ]
 
 
-def _problem(mass_kg=5.0):
+def _problem(mass_kg=5.0, names=NAMES):
     ids = head24_sites()[0]
-    prob = ellipsoid_problem([ids.index(x) for x in NAMES], count=(6, 7), keep=4)
+    prob = ellipsoid_problem([ids.index(x) for x in names], count=(6, 7), keep=4)
     return replace(prob, sites=replace(prob.sites, head_mass_kg=mass_kg))
 
 
@@ -65,9 +65,12 @@ def small_chunks(monkeypatch):
 
 def test_serial_process_and_dask_agree(small_chunks):
     distributed = pytest.importorskip("distributed")
-    prob = _problem(mass_kg=62.0)  # few layouts hold such a head: cheap certification passes
+    # few layouts hold such a head: cheap certification passes; twelve sites (1,716 subsets in
+    # 18 chunks of 97) still take every phase (screening, exact checks, certifying) at 6 IABs
+    prob = _problem(mass_kg=62.0, names=NAMES[:12])
     seen = []
     ref = number_synthesis(prob, SerialExecutor(), progress=lambda *a: seen.append(a))
+    assert ref.min_iabs == 6 and len(ref.layouts) == 4  # a real answer to agree on
     assert any(label.endswith("screening") for label, _, _ in seen)
     assert any(label.endswith("certifying") for label, _, _ in seen)
     assert seen[-1][1] <= seen[-1][2]
