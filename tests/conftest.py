@@ -11,6 +11,9 @@ import atexit
 import os
 import shutil
 import tempfile
+from pathlib import Path
+
+import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -20,18 +23,11 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 # IAB_CACHE_DIR), and removed by the process that made the folder. The marker variable tells a
 # worker that the controller already made the run's folder.
 _RUN_CACHE_MARKER = "IAB_TEST_RUN_CACHE"
-if os.environ.get(_RUN_CACHE_MARKER) and os.environ.get("IAB_CACHE_DIR") == os.environ.get(
-    _RUN_CACHE_MARKER
-):
-    pass  # a worker of this run: use the controller's folder
-else:
+_inherited = os.environ.get(_RUN_CACHE_MARKER)
+if not _inherited or os.environ.get("IAB_CACHE_DIR") != _inherited:
     _cache = tempfile.mkdtemp(prefix="iab-test-cache-")
     os.environ["IAB_CACHE_DIR"] = os.environ[_RUN_CACHE_MARKER] = _cache
     atexit.register(shutil.rmtree, _cache, True)
-
-from pathlib import Path
-
-import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 MECHANISMS = REPO / "mechanisms"
