@@ -32,6 +32,7 @@ __all__ = [
     "SimulationRun",
     "plan_schedule_file",
     "simulate_run",
+    "skin_limit_pa",
 ]
 
 
@@ -47,23 +48,41 @@ class SimulationMode(StrEnum):
 #: bench_patient_motion measured it better than 0.15 and 0.5 there).
 CORRECTION_RATE_PER_S = 4.5
 
-#: Sustained skin-pressure limit the reports compare with [Pa]: ischaemia is expected above
-#: about 50 mmHg (docs/references.md, "Tissue and contact pressure").
-SKIN_PRESSURE_LIMIT_PA = 6.7e3
+def skin_limit_pa(mechanism: Mechanism) -> float:
+    """The sustained skin-pressure limit of a layout [Pa]: its requirements' (the bundled
+    defaults, :data:`~iabcli.grasp.requirements.DEFAULT_REQUIREMENTS`, without a block); the one
+    source the schedule QP, the reports and the plots use (docs/requirements.md)."""
+    from ..grasp.requirements import DEFAULT_REQUIREMENTS
+
+    req = mechanism.requirements if mechanism.requirements is not None else DEFAULT_REQUIREMENTS
+    return float(req.skin_pressure_max_pa)
 
 
 def skin_pressure_record(plant: ContactPlant, pressures_pa, normal_force_n) -> dict:
-    """Peak skin pressure per contact [kPa] over a history ((N, n) each) and the limit."""
+    """Peak skin pressure per contact [kPa] over a history ((N, n) each) and the layout's limit.
+
+    ``within_limit`` compares the peak with the limit itself (a hold harsher than the limit is
+    reported as above it, although the schedule keeps such a contact at its hold)."""
     from ..grasp.skin import skin_pressure_pa
 
     skin = skin_pressure_pa(plant.mechanism, pressures_pa, normal_force_n)
     peak = np.max(np.atleast_2d(skin), axis=0) / 1e3
+    limit_kpa = skin_limit_pa(plant.mechanism) / 1e3
     return {
         "peak_kpa": dict(zip(plant.ids, peak.tolist(), strict=True)),
         "max_kpa": float(peak.max()),
-        "limit_kpa": SKIN_PRESSURE_LIMIT_PA / 1e3,
-        "within_limit": bool(peak.max() <= SKIN_PRESSURE_LIMIT_PA / 1e3),
+        "limit_kpa": limit_kpa,
+        "within_limit": bool(peak.max() <= limit_kpa * (1 + 1e-9)),
     }
+
+
+def with_skin_limit(options: ScheduleOptions, mechanism: Mechanism) -> ScheduleOptions:
+    """``options`` with the layout's skin-pressure limit where they set none."""
+    if options.skin_pressure_max_pa is not None:
+        return options
+    from dataclasses import replace
+
+    return replace(options, skin_pressure_max_pa=skin_limit_pa(mechanism))
 
 
 class NoOverlapError(IabError, ValueError):
@@ -235,7 +254,8 @@ def plan_schedule_file(
     ----------
     mechanism : Mechanism
     t_traj, pose_traj : (N,), (N, 6) target trajectory [s; m, rad]
-    options : ScheduleOptions
+    options : ScheduleOptions (without a skin-pressure limit of its own: the layout's, see
+        :func:`skin_limit_pa`)
     source : provenance strings for the record
     progress : callable(done, total), optional
     pneumatics : the layout's pneumatics (only its series tissue stiffness matters here)
@@ -248,7 +268,8 @@ def plan_schedule_file(
         The solver failed or the model left the actuator model's domain.
     """
     plant = _plant(with_tissue(mechanism, pneumatics))
-    res = plan_schedule(plant, t_traj, pose_traj, options, progress=progress)
+    opts = with_skin_limit(options, mechanism)
+    res = plan_schedule(plant, t_traj, pose_traj, opts, progress=progress)
     return ScheduleRun(plant, res, dict(source or {}))
 
 
@@ -558,7 +579,7 @@ def simulate_run(
             plant,
             target[0],
             target[1],
-            settings.schedule_options(),
+            with_skin_limit(settings.schedule_options(), mechanism),
             settings.tracker,
             settings.gain,
             true_plant=settings.true_plant(plant),

@@ -18,6 +18,8 @@ and the plant's tangent manipulation map ``M_k = −(∂w/∂u)⁻¹ ∂w/∂P``
                F_n,i(k+1) ≥ F_min − σ W_h                           normal-force floor
                c_jᵀ f_t,i(k+1) ≤ μ(1 − m) cos(π/N_f) F_n,i(k+1) + σ W_h  (N_f-facet inner pyramid)
                |m_n,i(k+1)| ≤ γ_i (1 − m) F_n,i(k+1) + σ W_h          (soft finger)
+               z_i ≤ max(p_skin, P_op,i)                             skin pressure of an IAB
+               F_n,j(k+1) ≤ max(p_skin A_j, F_n,j(P_op)) + σ W_h       skin pressure of a support
                σ ≥ 0
 
 with every contact quantity linearised about ``(ū_k, P_k)`` through ``M_k`` (the plant's analytic
@@ -26,6 +28,16 @@ derivatives, :meth:`~iabcli.control.plant.ContactPlant.linearise`). The variable
 the QP is well conditioned for OSQP. Only numbers change from step to step (``P``, ``q``, ``A``,
 ``l``, ``u`` with a fixed sparsity), so the OSQP workspace is set up once and every solve starts
 from the previous solution.
+
+The skin-pressure limit ``p_skin`` (the layout's requirements, docs/requirements.md) bounds what
+every contact presses on the skin (:mod:`iabcli.grasp.skin`): an IAB's skin pressure is its gauge
+pressure, so its command is capped (the modelled pressure, a convex combination of commands below
+the cap, stays below it too); a passive support's is ``F_n / A``, its normal force follows the pose
+through the same linear model as the cone rows. A contact whose hold already presses harder than
+the limit (the gentlest hold the physics allows is harsher; the analysis verdict reports it) may
+not press harder than at the hold: the schedule never lowers a pressure below its floor to meet the
+limit, which would drop the head. This is the trusted workspace's convention
+(:func:`iabcli.grasp.trusted_workspace.reachable_box`), so the two agree on what is reachable.
 
 Unreachable targets are never clipped silently: each step records the model's pose error
 against its target (mm, deg) and which constraints were active.
@@ -65,12 +77,14 @@ LIMIT_RATE = 2
 LIMIT_FORCE_FLOOR = 4
 LIMIT_FRICTION = 8
 LIMIT_TORSION = 16
+LIMIT_SKIN = 32
 LIMIT_NAMES = {
     LIMIT_PRESSURE: "pressure limit",
     LIMIT_RATE: "pressure-rate limit",
     LIMIT_FORCE_FLOOR: "normal-force floor",
     LIMIT_FRICTION: "friction cone",
     LIMIT_TORSION: "torsional friction",
+    LIMIT_SKIN: "skin-pressure limit",
 }
 
 
@@ -100,6 +114,8 @@ class ScheduleOptions:
         order in the pose and pressure changes) while the model's pressures moved less than
         ``relinearise_pa`` and its pose less than ``relinearise_m`` since (0: evaluate the plant
         every step, the schedule's default; the closed loop, corrected by measurements, reuses)
+    skin_pressure_max_pa : sustained skin-pressure limit p_skin every row keeps [Pa] (module
+        docs); None: no limit (the workflows pass the layout's requirements)
     """
 
     rate_hz: float = 100.0
@@ -116,6 +132,7 @@ class ScheduleOptions:
     newton_tolerance_m: float = 20e-6
     relinearise_pa: float = 0.0
     relinearise_m: float = 0.0
+    skin_pressure_max_pa: float | None = None
 
 
 @dataclass(frozen=True)
@@ -217,7 +234,10 @@ class ScheduleController:
         # contact rows per IAB: floor, facets, ±torsion
         self.rows_per = 1 + nf + (2 if torsion else 0)
         self.nf, self.torsion = nf, torsion
-        m = n + 1 + n * self.rows_per
+        self.skin_cap_pa, self.skin_supports, self.skin_force_cap_n = _skin_caps(
+            plant, options.skin_pressure_max_pa
+        )
+        m = n + 1 + n * self.rows_per + self.skin_supports.size
         self.m = m
         # per IAB: rows (floor, facets, ±torsion) acting on (f_x, f_y, F_n, m_n)
         cmap = np.zeros((n, self.rows_per, 4))
@@ -348,13 +368,13 @@ class ScheduleController:
         q = np.zeros(n + 1)
         q[:n] = 2 * (-at.T @ bt - ws * xprev + wr * a * creg)
         q[n] = self.opt.slack_linear_weight
-        # box: pressure and rate limits on z
+        # box: pressure, skin-pressure and rate limits on z
         lo_p = np.full(n, self.plant.p_min_pa)
         hi_p = np.full(n, self.plant.p_max_pa)
         lo_r = self.command - self.rate_step
         hi_r = self.command + self.rate_step
         lo = np.maximum(lo_p, lo_r)
-        hi = np.minimum(hi_p, hi_r)
+        hi = np.minimum(np.minimum(hi_p, self.skin_cap_pa), hi_r)
         lo = np.minimum(lo, hi)  # a command outside the limits: step back towards them
         # a passive support has no pressure input: its "command" stays where it is
         passive = ~self.plant.actuated_mask
@@ -376,14 +396,19 @@ class ScheduleController:
         bound = (self.row_offset[None, :] - (self.row_map @ phi0[:, :, None])[:, :, 0]).reshape(
             n * self.rows_per
         ) / wn
+        # supports' skin pressure: F_n,j ≤ cap_j + σ W (F_n through the same linear model)
+        sup = self.skin_supports
+        block = np.vstack([block, e[sup, 2, :] / wn])
+        bound = np.concatenate([bound, (self.skin_force_cap_n - phi0[sup, 2]) / wn])
         amat = np.zeros((self.m, n + 1))
         amat[idx, idx] = 1.0
         amat[n, n] = 1.0
         amat[n + 1 :, :n] = block
         amat[n + 1 :, n] = -1.0
-        lower = np.concatenate([(lo - self.p_op) / s, [0.0], np.full(n * self.rows_per, -np.inf)])
+        lower = np.concatenate([(lo - self.p_op) / s, [0.0], np.full(bound.size, -np.inf)])
         upper = np.concatenate([(hi - self.p_op) / s, [np.inf], bound])
         info = {"lin": lin, "lo": lo, "hi": hi, "lo_p": lo_p, "hi_p": hi_p, "man": man, "dp0": dp0}
+        info |= {"hi_r": hi_r}
         return StepData(h, q, amat, lower, upper), info
 
     def step(self, target_pose) -> StepResult:
@@ -453,20 +478,22 @@ class ScheduleController:
         tol = 1e-6 * s
         mask = 0
         at_lo, at_hi = z <= info["lo"] + tol, z >= info["hi"] - tol
+        hi = info["hi"]
         if np.any(
-            (at_lo & (info["lo"] <= info["lo_p"] + tol))
-            | (at_hi & (info["hi"] >= info["hi_p"] - tol))
+            (at_lo & (info["lo"] <= info["lo_p"] + tol)) | (at_hi & (info["hi_p"] <= hi + tol))
         ):
             mask |= LIMIT_PRESSURE
-        if np.any(
-            (at_lo & (info["lo"] > info["lo_p"] + tol))
-            | (at_hi & (info["hi"] < info["hi_p"] - tol))
-        ):
+        rate_hi = at_hi & (hi < info["hi_p"] - tol) & (info["hi_r"] <= hi + tol)
+        if np.any((at_lo & (info["lo"] > info["lo_p"] + tol)) | rate_hi):
             mask |= LIMIT_RATE
+        if np.any(at_hi & (self.skin_cap_pa <= hi + tol)):
+            mask |= LIMIT_SKIN
         # contact rows: active when the dual is non-negligible or the row is at its bound
         arow = data.constraints[n + 1 :] @ x
         act = (arow >= data.upper[n + 1 :] - 1e-6) | (np.abs(duals[n + 1 :]) > 1e-6)
-        act = act.reshape(n, self.rows_per)
+        if np.any(act[n * self.rows_per :]):
+            mask |= LIMIT_SKIN
+        act = act[: n * self.rows_per].reshape(n, self.rows_per)
         if np.any(act[:, 0]):
             mask |= LIMIT_FORCE_FLOOR
         if self.nf and np.any(act[:, 1 : 1 + self.nf]):
@@ -476,6 +503,24 @@ class ScheduleController:
         self.command = z
         self.pressures = self.pressures + a * (z - self.pressures)
         return (z, predicted, model_pose, self.pressures.copy(), slack, mask, solve_time, 0.0)
+
+
+def _skin_caps(plant: ContactPlant, limit_pa: float | None):
+    """The skin-pressure limit as bounds (module docs): per IAB the command cap (n,) [Pa] (inf
+    for supports and without a limit), the supports it bounds (indices) and their normal-force
+    caps [N]. A contact pressing harder than the limit at the hold is capped at its hold."""
+    n, act = plant.n, plant.actuated_mask
+    none = np.zeros(0, dtype=int)
+    if limit_pa is None:
+        return np.full(n, np.inf), none, np.zeros(0)
+    p_op = plant.operating_pressures_pa
+    cap = np.where(act, np.maximum(float(limit_pa), p_op), np.inf)
+    area = np.asarray(plant.mechanism.support_area_m2, dtype=float)
+    sup = np.flatnonzero(~act) if area.size else none
+    if not sup.size:
+        return cap, none, np.zeros(0)
+    f_op = plant.contact_state(np.zeros(6), p_op).normal_n[sup]
+    return cap, sup, np.maximum(float(limit_pa) * area[sup], f_op)
 
 
 def _carried(lin, du, dp):

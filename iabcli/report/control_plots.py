@@ -182,7 +182,7 @@ def simulation_figure(run, title: str = "") -> Figure:
     """:func:`tracking_figure` of a simulated run (:class:`~iabcli.control.runs.SimulationRun`):
     pose against target, error against the tolerance band with beam-hold intervals shaded,
     pressures against their limits, skin pressure against its limit."""
-    from ..control.runs import SKIN_PRESSURE_LIMIT_PA
+    from ..control.runs import skin_limit_pa
     from ..grasp.skin import skin_pressure_pa
 
     sim, plant = run.simulation, run.plant
@@ -204,7 +204,7 @@ def simulation_figure(run, title: str = "") -> Figure:
         title=title,
         beam_on=None if cl is None else cl.beam_on,
         skin_pressure_pa=skin,
-        skin_limit_pa=SKIN_PRESSURE_LIMIT_PA,
+        skin_limit_pa=skin_limit_pa(plant.mechanism),
     )
 
 
