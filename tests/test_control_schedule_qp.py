@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ from iabcli.control.plant import build_plant
 from iabcli.control.schedule_qp import (
     LIMIT_FORCE_FLOOR,
     LIMIT_RATE,
+    LIMIT_SKIN,
     ScheduleController,
     ScheduleOptions,
     interpolate_pose,
@@ -89,6 +91,79 @@ def test_pressure_limit_is_reported_not_clipped_silently(plant):
     assert "pressure limit" in last.limited_by
     assert last.t_end_s == res.t_s[-1] and last.max_error_mm > 0.5
     assert np.isclose(res.error_mm[-1], pose_error(res.model_pose[-1], target)[0][0])
+
+
+def test_skin_limit_caps_every_iab_command_and_is_reported(plant):
+    """An IAB's skin pressure is its gauge pressure. With the floor 5 kPa below the softest hold
+    (the head cannot be moved by loosening alone) a 3 mm anterior correction is reached; with a
+    skin limit 1 kPa above the hardest hold it is refused, that limit among the reasons, and no
+    command or modelled pressure exceeds the limit."""
+    op = plant.operating_pressures_pa
+    mech = replace(plant.mechanism, p_min_pa=float(op.min()) - 5e3)
+    narrow = replace(plant, mechanism=mech)
+    target = np.r_[0, 0, 3e-3, 0, 0, 0]
+    t, pose = np.array([0.0, 1.0, 1.8]), np.vstack([np.zeros(6), target, target])
+    free = plan_schedule(narrow, t, pose)
+    limit = float(op.max()) + 1e3
+    assert free.unreachable == () and free.commands_pa.max() > limit + 5e3
+    res = plan_schedule(narrow, t, pose, ScheduleOptions(skin_pressure_max_pa=limit))
+    assert res.commands_pa.max() <= limit + 1e-6 and res.model_pressures_pa.max() <= limit + 1e-6
+    assert res.unreachable and res.unreachable[-1].t_end_s == res.t_s[-1]
+    assert "skin-pressure limit" in res.unreachable[-1].limited_by
+    assert res.error_mm[-1] > 0.5
+    assert np.any(res.limits & LIMIT_SKIN)
+
+
+def test_skin_limit_never_presses_a_contact_harder_than_its_hold_when_the_hold_exceeds_it(plant):
+    """A limit below the hold caps each IAB at its hold pressure (it is never dropped below its
+    floor to meet the limit, which would let the head fall)."""
+    op = plant.operating_pressures_pa
+    opts = ScheduleOptions(skin_pressure_max_pa=0.5 * float(op.min()))
+    res = plan_schedule(plant, *_hold(np.r_[0, 0, 1e-3, 0, 0, 0], 1.0), opts)
+    assert np.all(res.commands_pa <= op[None, :] + 1e-6)
+    assert res.commands_pa.min() >= plant.p_min_pa
+
+
+@pytest.fixture(scope="module")
+def headrest_plant():
+    from iabcli.control.runs import _plant
+    from iabcli.layout import load_layout
+    from iabcli.layout.model import build_mechanism
+
+    layout = Path(__file__).resolve().parents[1] / "mechanisms" / "headrest-8iab.yaml"
+    return _plant(build_mechanism(load_layout(layout)))
+
+
+def test_a_supports_skin_pressure_is_its_force_over_its_area_and_is_limited(headrest_plant):
+    """The headrest (80 cm², 45 N at the hold: 5.6 kPa) takes more load when the head moves down
+    0.6 mm; a 6.2 kPa limit keeps its F_n/A at or below 6.2 kPa (the row follows the pose through
+    the linear model; the headrest is a linear spring, so to rounding) and refuses the move for
+    that reason; at 7 kPa it is reached."""
+    plant = headrest_plant
+    sup = int(np.flatnonzero(~plant.actuated_mask)[0])
+    area = float(plant.mechanism.support_area_m2[sup])
+    target = np.r_[0, 0, -0.6e-3, 0, 0, 0]
+    t, pose = np.array([0.0, 0.2, 1.2, 2.0]), np.vstack([np.zeros((2, 6)), target, target])
+    res = plan_schedule(plant, t, pose, ScheduleOptions(skin_pressure_max_pa=6.2e3))
+    fn = plant.contact_states(res.model_pose, res.model_pressures_pa).normal_n[:, sup]
+    assert fn.max() / area <= 6.2e3 * (1 + 1e-6) and fn.max() / area > 6.1e3
+    assert res.unreachable and "skin-pressure limit" in res.unreachable[-1].limited_by
+    assert res.slack_n.max() < 1e-6
+    ok = plan_schedule(plant, t, pose, ScheduleOptions(skin_pressure_max_pa=7e3))
+    assert ok.unreachable == ()
+    fn = plant.contact_states(ok.model_pose, ok.model_pressures_pa).normal_n[:, sup]
+    assert 6.2e3 < fn.max() / area <= 7e3
+
+
+def test_osqp_step_with_skin_rows_matches_cvxpy(headrest_plant):
+    ctrl = ScheduleController(headrest_plant, ScheduleOptions(skin_pressure_max_pa=6.0e3))
+    assert ctrl.skin_supports.size == 1
+    data, _ = ctrl.step_data(np.r_[0.2e-3, 0, -0.5e-3, 0.002, 0, 0])
+    x = solve_step_cvxpy(data)
+    res = ctrl.step(np.r_[0.2e-3, 0, -0.5e-3, 0.002, 0, 0])
+    act = headrest_plant.actuated_mask
+    z_ref = ctrl.p_op + ctrl.p_scale * x[: headrest_plant.n]
+    assert np.allclose(res.command_pa[act], z_ref[act], rtol=0, atol=1e-3 * ctrl.p_scale)
 
 
 def test_normal_force_floor_holds_up_to_the_linearisation_error(plant):
