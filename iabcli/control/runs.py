@@ -48,6 +48,7 @@ class SimulationMode(StrEnum):
 #: bench_patient_motion measured it better than 0.15 and 0.5 there).
 CORRECTION_RATE_PER_S = 4.5
 
+
 def skin_limit_pa(mechanism: Mechanism) -> float:
     """The sustained skin-pressure limit of a layout [Pa]: its requirements' (the bundled
     defaults, :data:`~iabcli.grasp.requirements.DEFAULT_REQUIREMENTS`, without a block); the one
