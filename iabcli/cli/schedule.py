@@ -19,6 +19,11 @@ def _source(loaded, **paths) -> dict:
     return rec | {k: (None if v is None else str(v)) for k, v in paths.items()}
 
 
+def _target(traj) -> tuple:
+    """``((t_s, pose), path)`` of a loaded trajectory; ``(None, None)`` without one."""
+    return (None, None) if traj is None else ((traj.t_s, traj.pose), traj.path)
+
+
 @app.command()
 def schedule(
     layout: Path = o.LAYOUT,
@@ -120,17 +125,14 @@ def simulate(
     mech = build_mechanism(loaded)
     settings = o.closed_loop_settings(sched, opts) if closed_loop else None
     mode = SimulationMode.CLOSED_LOOP if closed_loop else SimulationMode.OPEN_LOOP
-    src = _source(loaded, schedule=schedule_file, trajectory=None if traj is None else traj.path)
-    target = None if traj is None else (traj.t_s, traj.pose)
+    target, tpath = _target(traj)
+    src = _source(loaded, schedule=schedule_file, trajectory=tpath)
     kw = {"schedule": o.schedule_table(sched, mech.ids), "target": target, "settings": settings}
     kw |= {"source": src, "pneumatics": o.pneumatics(loaded, first_order_valves)}
     kw |= {k: opts[k] for k in ("damping_ratio", "tolerance_mm", "tolerance_deg")}
-    run = o.execute(
-        loaded,
-        str(mode).replace("-", " "),
-        json_out,
-        f"{'closed-loop ' * closed_loop}simulation",
-        lambda bar: simulate_run(mech, mode, progress=bar, **kw),
-        None if traj is None else traj.path,
-    )
+
+    def call(progress):
+        return simulate_run(mech, mode, progress=progress, **kw)
+
+    run = o.execute(loaded, mode.label, json_out, mode.task, call, tpath)
     o.emit(run, plot, json_out, lambda: simulation_figure(run, f"{mode} simulation of {mech.name}"))

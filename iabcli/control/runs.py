@@ -42,6 +42,16 @@ class SimulationMode(StrEnum):
     OPEN_LOOP = "open-loop"
     CLOSED_LOOP = "closed-loop"
 
+    @property
+    def label(self) -> str:
+        """``open loop`` / ``closed loop``: the progress bar's label."""
+        return str(self).replace("-", " ")
+
+    @property
+    def task(self) -> str:
+        """What a failure message names: ``simulation`` / ``closed-loop simulation``."""
+        return "closed-loop simulation" if self is SimulationMode.CLOSED_LOOP else "simulation"
+
 
 #: Default correction rate κ·f_tracker of the disturbance estimate [1/s] (κ = 0.15 on a 30 Hz
 #: tracker, the former default; on a 15 Hz tracker κ = 0.3 keeps the same time constant, and
