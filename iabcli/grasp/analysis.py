@@ -26,6 +26,7 @@ from .actuators import (
 )
 from .closure import ClosureResult, force_closure
 from .contact_model import ContactModel
+from .hold_stiffness import StiffenedHold, stiffened_hold
 from .internal import InternalForces, internal_forces
 from .linear_model import TANGENTIAL_RATIO, TORSION_FACTOR, LinearModel, linear_model
 from .manipulability import (
@@ -48,7 +49,13 @@ from .matrix import (
     grasp_null_space,
     plucker_lines,
 )
-from .operating import OperatingPoint, gravity_wrench, nonlinear_statics, operating_point
+from .operating import (
+    HoldObjective,
+    OperatingPoint,
+    gravity_wrench,
+    nonlinear_statics,
+    operating_point,
+)
 from .requirements import ClinicalRequirements, Verdict, judge, pose_gravity_wrenches
 from .trusted_workspace import BoxReach, BoxVerification, reachable_box, verify_box
 from .workspace import DEFAULT_CORRECTION_BOX, Workspace, workspace
@@ -120,6 +127,10 @@ class GraspAnalysis:
     verification : BoxVerification or None
         Its vertices checked on the nonlinear contact model.
     verdict : Verdict or None
+    stiffened : StiffenedHold or None
+        How the hold meets the holding-stiffness floor (:mod:`.hold_stiffness`): the gentlest
+        hold, or the gentlest with the IAB floor raised for it; ``None`` without requirements or
+        for the mid-range hold.
     """
 
     model: str
@@ -148,6 +159,7 @@ class GraspAnalysis:
     reach: BoxReach | None = None
     verification: BoxVerification | None = None
     verdict: Verdict | None = None
+    stiffened: StiffenedHold | None = None
 
     def as_record(self, ids: Sequence[str] | None = None) -> dict[str, Any]:
         """Plain-Python (JSON-ready) record with the keys of issue 2 item 6 / issue 4 item 8.
@@ -288,6 +300,17 @@ class GraspAnalysis:
                 "axis_minus_mm_or_deg": both(r.axis_minus),
                 "axis_plus_mm_or_deg": both(r.axis_plus),
                 "fraction_without": {k: _fl(v) for k, v in r.relaxed.items()},
+            }
+        st = self.stiffened
+        if st is not None:
+            out["hold"] = {
+                "floor_raised": bool(st.raised),
+                "floor_kpa": np.round(st.floor_pa / 1e3, 6).tolist(),
+                "stiffness_attainable": bool(st.attainable),
+                "gentlest_translation_mm": _fl(st.gentlest_translation_m * 1e3),
+                "gentlest_rotation_deg": _fl(np.degrees(st.gentlest_rotation_rad)),
+                "firmest_translation_mm": _fl(st.firmest_translation_m * 1e3),
+                "firmest_rotation_deg": _fl(np.degrees(st.firmest_rotation_rad)),
             }
         v = self.verification
         if v is not None:
@@ -431,6 +454,36 @@ def analyze_contacts(
         c, r, s, model, mu, gamma_m, actuators, p_lo, p_hi, head_mass_kg, com_m, cone_margin,
         **hold,
     )  # fmt: skip
+    stiffened = None
+    if requirements is not None and HoldObjective(requirements.objective) != (
+        HoldObjective.MID_RANGE
+    ):
+        stiffened = stiffened_hold(
+            requirements,
+            op,
+            lambda floor: operating_point(
+                c,
+                r,
+                s,
+                model,
+                mu,
+                gamma_m,
+                actuators,
+                floor,
+                p_hi,
+                head_mass_kg,
+                com_m,
+                cone_margin,
+                **hold,
+            ),
+            lambda o: _linear_at(
+                o, g, model, actuators, s, r, axes, length, tangential_ratio, torsion_factor
+            ),
+            p_lo,
+            p_hi,
+            act,
+        )
+        op = stiffened.operating
     gam = op.gamma_m if gamma_m is None else np.broadcast_to(np.asarray(gamma_m, float), (n,))
     closure = force_closure(
         g, model, mu, gam if model == ContactModel.SOFT_FINGER else None, length
@@ -445,10 +498,9 @@ def analyze_contacts(
     unc: tuple[str, ...] = ()
     if op.feasible or (linearise_when_infeasible and np.all(np.isfinite(op.pressures_pa))):
         p = op.pressures_pa
-        kn = normal_contact_stiffness(normal_stiffnesses_n_per_m(actuators, p, s), r[:, :, 2], axes)
-        gain = force_gains_n_per_pa(actuators, p, s)
-        rad = contact_radii_m(actuators, p, s)
-        lin = linear_model(g, model, kn, gain, rad, length, tangential_ratio, torsion_factor)
+        lin = _linear_at(
+            op, g, model, actuators, s, r, axes, length, tangential_ratio, torsion_factor
+        )
         man = manipulability(lin.manipulation, scale, length)
         fel = force_ellipsoid(lin.blocked_wrench_map, scale)
         unc = uncontrollable_dofs(lin.manipulation, scale, length)
@@ -460,7 +512,7 @@ def analyze_contacts(
     if requirements is not None:
         extra = _judged(
             requirements, op, lin, c, r, s, axes, actuators, model, mu, gam, p_lo, p_hi,
-            head_mass_kg, com_m, act, ids, verify,
+            head_mass_kg, com_m, act, ids, verify, stiffened,
         )  # fmt: skip
     return GraspAnalysis(
         model,
@@ -508,6 +560,7 @@ def _judged(
     act: BoolArray,
     ids: Sequence[str] | None,
     verify: bool = True,
+    stiffened: StiffenedHold | None = None,
 ) -> dict[str, Any]:
     """Trusted reach, its nonlinear verification and the verdict (see :func:`analyze_contacts`)."""
     reach = verification = None
@@ -529,8 +582,34 @@ def _judged(
             act,  # type: ignore[arg-type]
             op.pressures_pa,
         )  # fmt: skip
-    verdict = judge(req, op, lin, reach, verification, mass, ids)
-    return {"requirements": req, "reach": reach, "verification": verification, "verdict": verdict}
+    verdict = judge(req, op, lin, reach, verification, mass, ids, stiffened)
+    return {
+        "requirements": req,
+        "reach": reach,
+        "verification": verification,
+        "verdict": verdict,
+        "stiffened": stiffened,
+    }
+
+
+def _linear_at(
+    op: OperatingPoint,
+    g: FloatArray,
+    model: str,
+    actuators: Sequence[ActuatorModel],
+    s: FloatArray,
+    r: FloatArray,
+    axes: ArrayLike | None,
+    length: float,
+    tangential_ratio: float,
+    torsion_factor: float,
+) -> LinearModel:
+    """The linear compliant model at the hold ``op`` (its pressures and standoffs)."""
+    p = op.pressures_pa
+    kn = normal_contact_stiffness(normal_stiffnesses_n_per_m(actuators, p, s), r[:, :, 2], axes)
+    gain = force_gains_n_per_pa(actuators, p, s)
+    rad = contact_radii_m(actuators, p, s)
+    return linear_model(g, model, kn, gain, rad, length, tangential_ratio, torsion_factor)
 
 
 def _fl(x: Any) -> float | None:

@@ -265,6 +265,7 @@ def judge(
     verification: Any,
     head_mass_kg: float,
     ids: Any = None,
+    stiffened: Any = None,
 ) -> Verdict:
     """The verdict of one hold against ``req``.
 
@@ -279,6 +280,9 @@ def judge(
     verification : BoxVerification or None
     head_mass_kg : float
     ids : sequence of str, optional
+    stiffened : StiffenedHold, optional
+        How the hold met the holding-stiffness floor (:mod:`.hold_stiffness`): named in the
+        stiffness rows (a raised floor, or the firmest admissible hold's stiffness).
 
     Returns
     -------
@@ -330,7 +334,7 @@ def judge(
         )
     )
     rows.append(_box_row(reach, verification))
-    rows += _stiffness_rows(req, lin)
+    rows += _stiffness_rows(req, lin, stiffened)
     return Verdict(tuple(rows))
 
 
@@ -352,7 +356,7 @@ def _box_row(reach: Any, verification: Any) -> VerdictRow:
     return VerdictRow(name, frac, 1.0, "of the box", False, ok, limited)
 
 
-def _stiffness_rows(req: ClinicalRequirements, lin: Any) -> list[VerdictRow]:
+def _stiffness_rows(req: ClinicalRequirements, lin: Any, stiffened: Any = None) -> list[VerdictRow]:
     dist = f"under {req.disturbance_force_n:g} N / {req.disturbance_moment_nm:g} N·m"
     if lin is None or lin.stiffness_rank < 6:
         why = "no hold" if lin is None else "the head is not held elastically in every direction"
@@ -362,6 +366,8 @@ def _stiffness_rows(req: ClinicalRequirements, lin: Any) -> list[VerdictRow]:
             lin.head_compliance, req.disturbance_force_n, req.disturbance_moment_nm
         )
         why = ""
+    if not why and stiffened is not None:
+        why = _stiffening_note(stiffened)
     return [
         VerdictRow(
             f"holding stiffness: translation {dist}",
@@ -382,3 +388,24 @@ def _stiffness_rows(req: ClinicalRequirements, lin: Any) -> list[VerdictRow]:
             why or "head compliance (contact stiffness at the hold)",
         ),
     ]
+
+
+def _stiffening_note(st: Any) -> str:
+    """What the stiffness search did, for the stiffness rows' "limited by"."""
+    base = "head compliance (contact stiffness at the hold)"
+    if st.raised:
+        floor = float(np.max(st.floor_pa)) / 1e3
+        return (
+            f"{base}; IAB floor raised to {floor:.2f} kPa for it (the gentlest hold: "
+            f"{st.gentlest_translation_m * 1e3:.3g} mm / "
+            f"{math.degrees(st.gentlest_rotation_rad):.3g} deg)"
+        )
+    if not st.attainable:
+        if math.isinf(st.firmest_translation_m):
+            return f"{base}; no firmer hold within the skin-pressure limit"
+        return (
+            f"{base}; even the firmest hold within the skin-pressure limit gives "
+            f"{st.firmest_translation_m * 1e3:.3g} mm / "
+            f"{math.degrees(st.firmest_rotation_rad):.3g} deg"
+        )
+    return base
