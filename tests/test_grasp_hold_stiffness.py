@@ -172,3 +172,21 @@ def test_mid_range_hold_is_not_searched():
     g = analyze_contacts(pts, fr, s, "soft-finger", 0.5, None, acts, 20e3, 100e3, 5.0,
                          requirements=req, verify=False)  # fmt: skip
     assert g.stiffened is None
+
+
+def test_the_stiffened_hold_is_still_gentler_than_the_mid_range_hold(headrest):
+    from iabcli.grasp.operating import operating_point
+
+    mech, grasp = headrest
+    act = mech.actuated_mask
+    mid = operating_point(
+        mech.points_m, mech.frames, mech.standoff_m, mech.contact_model, mech.friction,
+        mech.torsional_friction_m, mech.actuators, np.where(act, mech.p_min_pa, 0.0),
+        np.where(act, mech.p_max_pa, 0.0), mech.head_mass_kg, mech.head_com_m,
+        objective=HoldObjective.MID_RANGE,
+        skin_area_m2=np.where(act, np.nan, mech.support_area_m2),
+    )  # fmt: skip
+    assert mid.feasible
+    op = grasp.operating
+    assert np.max(op.skin_pressure_pa) <= np.max(mid.skin_pressure_pa)
+    assert op.squeeze_n <= mid.squeeze_n
