@@ -120,13 +120,13 @@ def table(rows: list[dict]) -> str:
     lines = [head]
     for r in rows:
         lines.append(
-            f"| {r['label']} | {r['peak_skin_kpa']:.1f} | {r['squeeze']:.2f} | {r['box']:.3g} "
+            f"| {r['label']} | {r['peak_skin_kpa']:.1f} | {r['squeeze']:.2f} | {r['box']:.2g} "
             f"| {r['verified']} | {r['axis']} | {r['limited']} |"
         )
     best = max(rows, key=lambda r: r["box"] if r.get("verified_ok") else -1.0)
     lines.append("")
     lines.append(
-        f"Best verified joint box: {best['box']:.3g} of the box, ±{best['box_mm']:.2g} mm / "
+        f"Best verified joint box: {best['box']:.2g} of the box, ±{best['box_mm']:.2g} mm / "
         f"±{best['box_deg']:.2g}° in all six axes at once ({best['label']})."
     )
     return "\n".join(lines)
