@@ -12,7 +12,7 @@ from iabcli.control.coupled import CoupledHead
 from iabcli.control.mpc import DelayMpc
 from iabcli.control.plant import build_plant
 from iabcli.control.pneumatics import PneumaticParameters
-from iabcli.control.schedule_qp import ScheduleOptions
+from iabcli.control.schedule_qp import LIMIT_SKIN, ScheduleOptions
 from iabcli.control.simulate import tracking_metrics
 
 
@@ -59,3 +59,26 @@ def test_mpc_corrects_a_step_through_the_line_at_least_as_well_as_the_qp(plant):
     assert mpc.fraction_within >= qp.fraction_within - 0.01
     assert mpc.rms_error_mm <= 1.1 * qp.rms_error_mm
     assert mpc.fraction_within > 0.8
+
+
+def test_mpc_keeps_every_command_within_the_skin_pressure_cap(plant):
+    """The MPC caps each IAB's command like the schedule QP: at the skin limit, or at its hold
+    where the hold already presses harder (here the limit sits 1 kPa above the softest hold)."""
+    op = plant.operating_pressures_pa
+    limit = float(op.min()) + 1e3
+    mpc = DelayMpc(
+        plant, PneumaticParameters(), ScheduleOptions(rate_hz=50.0, skin_pressure_max_pa=limit)
+    )
+    cap = np.maximum(limit, op)
+    target = np.r_[0.0, 0.0, 1.5e-3, 0.0, 0.0, 0.0]  # needs more than the cap allows
+    free = DelayMpc(plant, PneumaticParameters(), ScheduleOptions(rate_hz=50.0))
+    worst, free_worst, skin = -np.inf, -np.inf, False
+    for _ in range(60):
+        r = mpc.step(np.tile(target, (mpc.h, 1)))
+        worst = max(worst, float(np.max(r.command_pa - cap)))
+        skin |= bool(r.limits & LIMIT_SKIN)
+        free_worst = max(
+            free_worst, float(np.max(free.step(np.tile(target, (mpc.h, 1))).command_pa - cap))
+        )
+    assert worst <= 1e-6 and skin
+    assert free_worst > 1e3  # without the limit the same target asks for more

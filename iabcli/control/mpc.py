@@ -37,6 +37,7 @@ from .pneumatics import PneumaticParameters
 from .schedule_qp import (
     LIMIT_PRESSURE,
     LIMIT_RATE,
+    LIMIT_SKIN,
     OSQP_SETTINGS,
     ScheduleController,
     ScheduleOptions,
@@ -185,7 +186,9 @@ class DelayMpc:
         first[:m] = xlast
         q = 2 * big.T @ const - 2 * ws * diff.T @ first
         lo_box = np.tile((self.plant.p_min_pa - self.p_op[idx]) / s, hz)
-        hi_box = np.tile((self.plant.p_max_pa - self.p_op[idx]) / s, hz)
+        # the skin-pressure cap of each IAB (the schedule QP's: docs/control.md)
+        hi_abs = np.minimum(self.plant.p_max_pa, self.quasi.skin_cap_pa[idx])
+        hi_box = np.tile((hi_abs - self.p_op[idx]) / s, hz)
         r = self.rate_step / s
         lo_d = np.full(nv, -r)
         hi_d = np.full(nv, r)
@@ -210,12 +213,14 @@ class DelayMpc:
             raise ControlFault(f"MPC QP failed ({res.info.status})")
         self._x_prev = x
         z = self.command.copy()
-        z[idx] = np.clip(self.p_op[idx] + s * x[:m], self.plant.p_min_pa, self.plant.p_max_pa)
+        z[idx] = np.clip(self.p_op[idx] + s * x[:m], self.plant.p_min_pa, hi_abs)
         mask = 0
         if np.any(
             (z[idx] <= self.plant.p_min_pa + 1e-6 * s) | (z[idx] >= self.plant.p_max_pa - 1e-6 * s)
         ):
             mask |= LIMIT_PRESSURE
+        if np.any((z[idx] >= hi_abs - 1e-6 * s) & (hi_abs < self.plant.p_max_pa)):
+            mask |= LIMIT_SKIN
         if np.any(np.abs(z[idx] - zlast) >= self.rate_step - 1e-6 * s):
             mask |= LIMIT_RATE
         # advance the chain model with the command sent
