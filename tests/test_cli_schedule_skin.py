@@ -86,3 +86,30 @@ def test_without_a_block_the_limit_is_the_bundled_default(tmp_path, mechanisms, 
     assert np.all(kpa <= hold_kpa[None, :] + 1e-3)
     assert not rec["reachable"]
     assert any("skin-pressure limit" in s["limited_by"] for s in rec["unreachable"])
+
+
+def test_simulate_reports_against_the_layouts_limit(tmp_path, mechanisms, trajectory):
+    """``iab simulate`` (open loop, text and JSON) compares with the layout's limit, not a
+    constant of its own; its closed-loop controller keeps every command within it."""
+    from iabcli.control.closed_loop import TrackerModel
+    from iabcli.control.runs import ClosedLoopSettings, SimulationMode, simulate_run
+    from iabcli.layout import load_layout
+    from iabcli.layout.model import build_mechanism
+
+    layout = _layout(tmp_path, mechanisms, 66.0)
+    _schedule(tmp_path, layout, trajectory)
+    sched = tmp_path / f"{layout.stem}.csv"
+    res = runner.invoke(app, ["simulate", str(layout), str(sched), "--json"])
+    assert res.exit_code == 0, res.output
+    sk = json.loads(res.output)["skin_pressure"]
+    assert sk["limit_kpa"] == 66.0 and np.isclose(sk["max_kpa"], 66.0, atol=1.0)
+    text = runner.invoke(app, ["simulate", str(layout), str(sched)]).output
+    assert f"skin pressure: max {sk['max_kpa']:.1f} kPa (limit 66.0 kPa)" in text
+    mech = build_mechanism(load_layout(layout))
+    settings = ClosedLoopSettings(tracker=TrackerModel(rate_hz=30.0, latency_s=0.05))
+    t = np.array([0.0, 0.2, 1.2])
+    pose = np.zeros((3, 6))
+    pose[2, 2] = 1e-3
+    run = simulate_run(mech, SimulationMode.CLOSED_LOOP, target=(t, pose), settings=settings)
+    assert run.simulation.commands_pa.max() <= 66e3 + 1e-3
+    assert run.as_record()["skin_pressure"]["limit_kpa"] == 66.0
