@@ -29,6 +29,7 @@ from scipy.optimize import linprog
 
 from iabcli.analysis import analyze_mechanism
 from iabcli.cli._schedule_options import pneumatics, schedule_table
+from iabcli.control.plant import build_plant
 from iabcli.control.runs import SimulationMode, plan_schedule_file, simulate_run
 from iabcli.control.schedule_qp import pose_error
 from iabcli.layout import load_layout
@@ -137,6 +138,14 @@ def visit(tmp_path, loaded, mech, targets, name):
     sched_miss = np.column_stack([res.error_mm[k_sched], res.error_deg[k_sched]])
     sim_miss = np.column_stack(pose_error(sim.pose[k_sim], targets))
     return sched_miss, sim_miss, res
+
+
+def test_the_schedule_starts_from_the_hold_the_claim_is_made_at(claim):
+    """The premise: the layout's requirements ask for the hold the plant of ``iab schedule`` and
+    ``iab simulate`` is built at (mid-range, cone margin 0.3)."""
+    _, mech, grasp = claim
+    plant = build_plant(mech)
+    assert np.allclose(plant.operating_pressures_pa, grasp.operating.pressures_pa, rtol=1e-6)
 
 
 def test_the_claimed_fraction_is_the_shortest_vertex_reach(claim):
