@@ -198,6 +198,18 @@ def test_bad_options_and_files(tmp_path):
     assert not (tmp_path / "reports").exists()
 
 
+def test_a_bad_file_is_one_line_before_any_progress(tmp_path):
+    # without -q the progress display is on: the file is read and refused before it opens, so
+    # stderr holds exactly the one located line (no blank line of an empty display before it)
+    bad = _candidates(tmp_path, name="bad", keep=-1)
+    line = next(i for i, s in enumerate(bad.read_text().splitlines(), 1) if s.startswith("keep:"))
+    res = runner.invoke(app, ["synth", str(bad), "-o", str(tmp_path / "out")])
+    assert res.exit_code == 2
+    assert res.stdout == ""
+    assert res.stderr == f"{bad}:{line}: keep: out of range (got -1, expected >= 1)\n"
+    assert not (tmp_path / "out").exists()
+
+
 def test_site_outside_the_actuator_model_names_its_line(tmp_path, monkeypatch):
     import iabcli.layout.model as model
 

@@ -218,38 +218,6 @@ def closed_loop_settings(sched, opts: dict):
     )
 
 
-class Progress:
-    """A rich bar on stderr while the core reports progress (only on a terminal)."""
-
-    def __init__(self, label: str, enabled: bool):
-        self.enabled, self.label, self.bar = enabled, label, None
-
-    def __enter__(self):
-        if self.enabled:
-            from rich.console import Console
-            from rich.progress import BarColumn, TextColumn, TimeRemainingColumn
-            from rich.progress import Progress as Bar
-
-            self.bar = Bar(
-                TextColumn(self.label),
-                BarColumn(),
-                TimeRemainingColumn(),
-                console=Console(stderr=True),
-                transient=True,
-            )
-            self.bar.start()
-            self.task = self.bar.add_task(self.label, total=1.0)
-        return self
-
-    def __call__(self, done, total):
-        if self.bar is not None and total:
-            self.bar.update(self.task, completed=float(done) / float(total))
-
-    def __exit__(self, *exc):
-        if self.bar is not None:
-            self.bar.stop()
-
-
 def controllable(loaded, call):
     """Run ``call()``; a layout that holds no head becomes an input error at its ``iabs`` key."""
     from ..control.plant import PlantError
@@ -272,8 +240,17 @@ def execute(loaded, label: str, quiet: bool, fail: str, call, trajectory_path=No
     import sys
 
     from ..control.runs import NoOverlapError
+    from .progress import ProgressDisplay
 
-    with Progress(label, sys.stderr.isatty() and not quiet) as bar:
+    columns = ("{task.description}", "bar", "remaining")
+    enabled = sys.stderr.isatty() and not quiet
+    with ProgressDisplay(columns, enabled=enabled, transient=True) as display:
+        display.update(label, 0.0, 1.0)
+
+        def bar(done: float, total: float) -> None:
+            if total:
+                display.update(label, float(done) / float(total), 1.0)
+
         try:
             return controllable(loaded, lambda: call(bar))
         except NoOverlapError as exc:

@@ -17,48 +17,8 @@ from ._app import app, print_json, to_json
 from ._options_common import FORCE_OPTION
 
 
-class _Bar:
-    """A rich progress bar on stderr with one line per phase (label) and an ETA."""
-
-    def __init__(self, enabled: bool):
-        self.enabled = enabled
-        self.tasks: dict = {}
-        self.progress = None
-
-    def __enter__(self):
-        if self.enabled:
-            from rich.console import Console
-            from rich.progress import (
-                BarColumn,
-                MofNCompleteColumn,
-                Progress,
-                TextColumn,
-                TimeElapsedColumn,
-                TimeRemainingColumn,
-            )
-
-            self.progress = Progress(
-                TextColumn("{task.description:<26}"),
-                BarColumn(),
-                MofNCompleteColumn(),
-                TimeElapsedColumn(),
-                TextColumn("ETA"),
-                TimeRemainingColumn(),
-                console=Console(stderr=True),
-            )
-            self.progress.__enter__()
-        return self
-
-    def __call__(self, label: str, done: int, total: int) -> None:
-        if self.progress is None:
-            return
-        if label not in self.tasks:
-            self.tasks[label] = self.progress.add_task(label, total=max(total, 1))
-        self.progress.update(self.tasks[label], completed=done, total=max(total, 1))
-
-    def __exit__(self, *exc):
-        if self.progress is not None:
-            self.progress.__exit__(*exc)
+#: The columns of the synthesis progress: one line per phase, with its count and an ETA.
+SYNTH_COLUMNS = ("{task.description:<26}", "bar", "count", "elapsed", "ETA", "remaining")
 
 
 @app.command()
@@ -88,9 +48,12 @@ def synth(
     Writes the report folder (index.html, report.md, metrics.json, figures) and the ranked
     layouts as YAML files (layouts/*.yaml) that `iab analyze` loads unchanged.
     """
+    from ..bundled import default_candidates
+    from ..layout.candidates import load_candidates
     from ..report.writer import check_report_dir
     from ..synthesis import make_executor
     from ..workflow import synthesize_candidates
+    from .progress import ProgressDisplay
 
     if workers is not None and workers < 1:
         raise InputError(f"must be at least 1 (got {workers})", key="--workers")
@@ -98,14 +61,21 @@ def synth(
         raise InputError(f"must not be negative (got {size_top})", key="--size-top")
     if output is not None:
         check_report_dir(output, force=force)  # refuse before minutes of work, not after
+    # read and validate the file before any progress is shown: a bad file is one line on stderr
+    loaded = load_candidates(candidates if candidates is not None else default_candidates())
     try:
         executor = make_executor(workers, dask)
     except (OSError, TimeoutError, RuntimeError) as exc:
         raise RuntimeFault(f"cannot reach the Dask scheduler at {dask}: {exc}") from None
     try:
-        with _Bar(not quiet) as bar:
+        with ProgressDisplay(SYNTH_COLUMNS, enabled=not quiet) as bar:
             run = synthesize_candidates(
-                candidates, executor, bar, 3 if size_top is None else size_top, seed, output
+                loaded,
+                executor,
+                lambda label, done, total: bar.update(label, done, max(total, 1)),
+                3 if size_top is None else size_top,
+                seed,
+                output,
             )
     finally:
         executor.close()
