@@ -16,7 +16,6 @@ from ..errors import InputError, RuntimeFault
 from ._app import app, print_json, to_json
 from ._options_common import FORCE_OPTION
 
-
 #: The columns of the synthesis progress: one line per phase, with its count and an ETA.
 SYNTH_COLUMNS = ("{task.description:<26}", "bar", "count", "elapsed", "ETA", "remaining")
 
