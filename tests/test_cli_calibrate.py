@@ -136,7 +136,7 @@ def test_missing_file_and_bad_options(tmp_path, mechanisms):
         "--model: unknown model 'gent' (expected one of neo-hookean, mooney-rivlin, yeoh, ogden)"
     )
     r = runner.invoke(app, ["calibrate", bench, "--type", "t", "--thickness", "-1 mm"])
-    assert r.exit_code == 2 and r.stderr.strip() == "--thickness: must be positive (got -1 mm)"
+    assert r.exit_code == 2 and r.stderr.strip() == "--thickness: expected a value > 0 (got -1 mm)"
 
 
 # ---------------------------------------------------------------------------- tensile mode
@@ -281,7 +281,7 @@ def test_tensile_mooney_rivlin_is_reported_invalid_and_nothing_is_written(tmp_pa
             "--terms: only for --model ogden (got --model yeoh)",
         ),
         (["--tensile", "{d}", "--terms", "4"], "--terms: must be 1 to 3 (got 4)"),
-        (["--tensile", "{d}", "--max-strain", "-1"], "--max-strain: must be positive (got -1)"),
+        (["--tensile", "{d}", "--max-strain", "-1"], "--max-strain: expected a value > 0 (got -1)"),
         (
             ["--tensile", "{d}", "--max-strain", "0.05"],
             "{d}: 1 points up to stretch 1.05 cannot "

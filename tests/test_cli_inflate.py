@@ -196,7 +196,7 @@ def test_membrane_with_standoff_json(tmp_path):
     [
         (
             ["--material", "dragon-skin-10", "--pressure", "3 psi", "--thickness", "-2 mm"],
-            "--thickness: must be positive (got -2 mm)",
+            "--thickness: expected a value > 0 (got -2 mm)",
         ),
         (
             ["--c10", "36e3", "--ring-c4", "0", "--pressure", "3 psi"],

@@ -117,3 +117,59 @@ def test_every_package_declares_all(init):
         if isinstance(t, ast.Name)
     ]
     assert "__all__" in names, f"{init.relative_to(PACKAGE.parent)} has no __all__"
+
+
+# -- the CLI is a thin shell: modules <= 200 lines, command functions <= 60 lines --------------
+
+CLI_DIR = PACKAGE / "cli"
+MAX_CLI_MODULE_LINES = 200
+MAX_COMMAND_LINES = 60
+# Command functions another branch is shortening today (the check runs on them; a pass is fine).
+BEING_SHORTENED = {"schedule.py::simulate"}
+
+
+def _command_functions() -> list[tuple[str, int]]:
+    """``(module::function, lines from def to its last line)`` of every function decorated
+    ``@<typer app>.command(...)`` or ``@<typer app>.callback(...)`` in the CLI."""
+    out = []
+    for path in sorted(CLI_DIR.glob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                continue
+            for deco in node.decorator_list:
+                func = deco.func if isinstance(deco, ast.Call) else deco
+                if isinstance(func, ast.Attribute) and func.attr in ("command", "callback"):
+                    assert node.end_lineno is not None
+                    out.append((f"{path.name}::{node.name}", node.end_lineno - node.lineno + 1))
+    return out
+
+
+def test_the_size_check_sees_every_command():
+    names = {name for name, _ in _command_functions()}
+    # guards against the check passing vacuously (a decorator spelled another way)
+    assert {"analyze.py::analyze", "synth.py::synth", "rig.py::serve"} <= names
+    assert len(names) >= 12
+
+
+@pytest.mark.parametrize(
+    "name,lines",
+    [
+        pytest.param(
+            *item,
+            marks=pytest.mark.xfail(reason="shortened on the simulate branch", strict=False),
+        )
+        if item[0] in BEING_SHORTENED
+        else item
+        for item in _command_functions()
+    ],
+    ids=lambda v: v if isinstance(v, str) else "",
+)
+def test_command_functions_are_short(name, lines):
+    assert lines <= MAX_COMMAND_LINES, f"{name} is {lines} lines (at most {MAX_COMMAND_LINES})"
+
+
+@pytest.mark.parametrize("path", sorted(CLI_DIR.glob("*.py")), ids=lambda p: p.name)
+def test_cli_modules_are_short(path):
+    lines = len(path.read_text(encoding="utf-8").splitlines())
+    assert lines <= MAX_CLI_MODULE_LINES, f"cli/{path.name} is {lines} lines"

@@ -10,7 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from iabcli.errors import InputError
-from iabcli.layout.tensile import PSI_PA, read_tensile_csv
+from iabcli.layout.tensile import read_tensile_csv
+from iabcli.units import PSI_PA
 
 DATA = Path(__file__).parent / "data" / "materials"
 

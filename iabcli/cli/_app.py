@@ -14,7 +14,7 @@ import json
 import os
 import sys
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 import typer
 from typer.core import TyperGroup
@@ -24,75 +24,8 @@ try:  # recent typer vendors click as typer._click
 except ImportError:  # pragma: no cover - older typer runs on click itself
     from click.exceptions import ClickException, UsageError  # type: ignore[assignment]
 
-from ..errors import EXIT_INPUT, EXIT_RUNTIME, IabError, InputError
-
-DEBUG_ENV = "IAB_DEBUG"
-_MAX_MESSAGE = 300
-
-
-def _one_line(text: object) -> str:
-    """``text`` on one line, shortened: messages from libraries may span many."""
-    line = " ".join(str(text).split())
-    return line if len(line) <= _MAX_MESSAGE else line[: _MAX_MESSAGE - 3] + "..."
-
-
-def _solver_failure(exc: BaseException) -> str | None:
-    """What failed, for exceptions of the numerical libraries and our numerics; else ``None``.
-
-    Modules are looked up in ``sys.modules`` rather than imported: an exception of a library
-    that was never imported cannot be one of its exceptions, and ``iab --help`` stays fast.
-    """
-    cvxpy_error = getattr(sys.modules.get("cvxpy.error"), "SolverError", None)
-    if cvxpy_error is not None and isinstance(exc, cvxpy_error):
-        return "the convex solver failed"
-    np_linalg = sys.modules.get("numpy.linalg")
-    if np_linalg is not None and isinstance(exc, np_linalg.LinAlgError):
-        return "a linear-algebra step failed"
-    sp_arpack = sys.modules.get("scipy.sparse.linalg")
-    arpack_error = getattr(sp_arpack, "ArpackNoConvergence", None)
-    if arpack_error is not None and isinstance(exc, arpack_error):
-        return "an eigenvalue solver did not converge"
-    if isinstance(exc, RecursionError | NotImplementedError):
-        return None
-    module = type(exc).__module__ or ""
-    if module.split(".")[0] in ("scipy", "cvxpy", "numpy", "osqp", "ecos", "clarabel", "scs"):
-        return "a numerical solver failed"
-    if isinstance(exc, RuntimeError | ArithmeticError):
-        return "a numerical step failed"
-    return None
-
-
-def _fail(message: str, code: int) -> NoReturn:
-    typer.echo(message, err=True)
-    raise typer.Exit(code)
-
-
-def _command_path(root: Any, args: list[str]) -> str:
-    """``iab inflate membrane`` from the words of a command line that name (sub)commands."""
-    words, cmd = [root.name or "iab"], root
-    for arg in args:
-        sub = getattr(cmd, "commands", {}).get(arg)
-        if sub is None:
-            break
-        words.append(arg)
-        cmd = sub
-    return " ".join(words)
-
-
-def _usage_error(exc: UsageError, root: Any = None, args: list[str] | None = None) -> NoReturn:
-    """A usage error as one line and a pointer to ``--help`` (click prints usage text).
-
-    A group called without a command shows its help, as click does (not an error line).
-    """
-    if type(exc).__name__ == "NoArgsIsHelpError":
-        raise exc
-    if exc.ctx is not None:
-        path = exc.ctx.command_path
-    elif root is not None:  # some parser errors carry no context: find it from the words
-        path = _command_path(root, args or [])
-    else:
-        path = "iab"
-    _fail(f"{path}: {_one_line(exc.format_message())} (see '{path} --help')", EXIT_INPUT)
+from ..errors import EXIT_RUNTIME, IabError, InputError
+from ._failures import DEBUG_ENV, fail, one_line, solver_failure, usage_error
 
 
 class IabGroup(TyperGroup):
@@ -112,7 +45,7 @@ class IabGroup(TyperGroup):
         try:
             return super().parse_args(ctx, args)
         except UsageError as exc:
-            _usage_error(exc, self, [])
+            usage_error(exc, self, [])
 
     def invoke(self, ctx: Any) -> Any:
         try:
@@ -120,23 +53,23 @@ class IabGroup(TyperGroup):
         except (typer.Exit, typer.Abort):
             raise
         except UsageError as exc:
-            _usage_error(exc, self, ctx.meta.get("iab.args", []))
+            usage_error(exc, self, ctx.meta.get("iab.args", []))
         except ClickException:
             raise
         except InputError as exc:
-            _fail("\n".join(exc.lines()), exc.exit_code)
+            fail("\n".join(exc.lines()), exc.exit_code)
         except IabError as exc:
-            _fail("\n".join(f"iab: {line}" for line in exc.lines()), exc.exit_code)
+            fail("\n".join(f"iab: {line}" for line in exc.lines()), exc.exit_code)
         except Exception as exc:
             if os.environ.get(DEBUG_ENV):
                 raise
-            what = _solver_failure(exc)
-            detail = _one_line(exc) or type(exc).__name__
+            what = solver_failure(exc)
+            detail = one_line(exc) or type(exc).__name__
             if what is not None:
-                _fail(f"iab: {what}: {detail}", EXIT_RUNTIME)
+                fail(f"iab: {what}: {detail}", EXIT_RUNTIME)
             if isinstance(exc, MemoryError):
-                _fail("iab: out of memory", EXIT_RUNTIME)
-            _fail(
+                fail("iab: out of memory", EXIT_RUNTIME)
+            fail(
                 f"iab: internal error: {type(exc).__name__}: {detail} "
                 f"(set {DEBUG_ENV}=1 for the traceback)",
                 EXIT_RUNTIME,

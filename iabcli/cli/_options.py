@@ -80,11 +80,13 @@ def quantity(value: str, kind: str, option: str) -> float:
     return out
 
 
-def positive_quantity(value: str, kind: str, option: str) -> float:
-    """The option's value in SI, refused unless positive."""
+def positive_quantity(value: str, kind: str, option: str, *, allow_zero: bool = False) -> float:
+    """The option's value in SI, refused unless > 0 (>= 0 with ``allow_zero``)."""
     out = quantity(value, kind, option)
-    if not out > 0.0:
-        raise InputError(f"must be positive (got {value})", key=option)
+    if not (out >= 0.0 if allow_zero else out > 0.0):
+        raise InputError(
+            f"expected a value {'>=' if allow_zero else '>'} 0 (got {value})", key=option
+        )
     return out
 
 

@@ -6,10 +6,9 @@ from pathlib import Path
 
 import typer
 
+from ..units import PSI_PA
 from ._app import app, print_json
 from ._options_common import FORCE_OPTION
-
-PSI_PA = 6894.757293168361
 
 
 @app.command()

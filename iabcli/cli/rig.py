@@ -6,17 +6,19 @@ A thin shell: options are parsed here and named in errors; the work is
 
 from __future__ import annotations
 
-import math
 import signal
 import sys
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
 from ..errors import InputError
-from ._app import app, option_quantity, print_json
+from ._app import app, print_json
+from ._options import positive_quantity as _q
 
 rig_app = typer.Typer(
     help="The valve rig: a simulated rig speaking protocol v2 (docs/rig-protocol.md).",
@@ -25,18 +27,6 @@ rig_app = typer.Typer(
 app.add_typer(rig_app, name="rig")
 
 KEY_HELP = "shared rig key (default $XDG_CONFIG_HOME/iab/rig.key, else ~/.config/iab/rig.key)"
-
-
-def _q(value: str | None, kind: str, option: str, *, positive: bool = True) -> float:
-    """An option's quantity in SI units, > 0 (or >= 0 with ``positive=False``)."""
-    v = option_quantity(value, kind, option)
-    ok = v is not None and math.isfinite(v) and (v > 0 if positive else v >= 0)
-    if not ok:
-        raise InputError(
-            f"expected a value {'>' if positive else '>='} 0 (got {value})", key=option
-        )
-    assert v is not None
-    return v
 
 
 def _faults(texts: list[str], option: str) -> tuple[Any, ...]:
@@ -74,6 +64,44 @@ JsonO = Annotated[bool, _O("--json", help="print the URL as JSON")]
 FirmwareO = Annotated[
     bool, _O("--firmware", help="serve the reference firmware (firmware/) on a pty instead")
 ]
+
+
+def rig_settings(
+    channels: int, limit: str, watchdog: str, time_constant: str, noise: str, seed: int
+) -> dict[str, Any]:
+    """The settings shared by the simulated rig and the reference firmware, from their options
+    (SI; the limit in integer Pa, the watchdog in integer ms)."""
+    return {
+        "channels": channels,
+        "limit_pa": round(_q(limit, "pressure", "--limit")),
+        "watchdog_ms": round(1000 * _q(watchdog, "time", "--watchdog")),
+        "time_constant_s": _q(time_constant, "time", "--time-constant"),
+        "noise_pa": _q(noise, "pressure", "--noise", allow_zero=True),
+        "seed": seed,
+    }
+
+
+@contextmanager
+def config_errors(channel_words: str) -> Iterator[None]:
+    """A rig configuration's ``ValueError`` as an input error at ``--channels`` (its message
+    contains ``channel_words``) or else at ``--fault``."""
+    try:
+        yield
+    except ValueError as exc:
+        key = "--channels" if channel_words in str(exc) else "--fault"
+        raise InputError(str(exc), key=key) from None
+
+
+@contextmanager
+def until_signalled() -> Iterator[threading.Event]:
+    """An event set by SIGINT or SIGTERM while the block runs; the old handlers come back after."""
+    done = threading.Event()
+    old = {s: signal.signal(s, lambda *_: done.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield done
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
 def _announce(info: Any, cfg: Any, json_out: bool) -> None:
@@ -121,39 +149,23 @@ def serve(
     if not (0 <= port <= 65535):
         raise InputError(f"expected a port in 0..65535 (got {port})", key="--port")
     faults = _faults(fault, "--fault")
-    try:
-        cfg = SimRigConfig(
-            channels=channels,
-            limit_pa=round(_q(limit, "pressure", "--limit")),
-            watchdog_ms=round(1000 * _q(watchdog, "time", "--watchdog")),
-            time_constant_s=_q(time_constant, "time", "--time-constant"),
-            noise_pa=_q(noise, "pressure", "--noise", positive=False),
-            seed=seed,
-            faults=faults,
-        )
-    except InputError:
-        raise
-    except ValueError as exc:
-        raise InputError(
-            str(exc), key="--channels" if "channel" in str(exc) else "--fault"
-        ) from None
-    done = threading.Event()
-    old = {s: signal.signal(s, lambda *_: done.set()) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        serve_rig(
-            cfg,
-            key_file,
-            host=host,
-            port=port,
-            on_ready=lambda info: _announce(info, cfg, json_out),
-            on_event=lambda e: _stderr(format_event(e)),
-            stop=done,
-        )
-    except InputError as exc:
-        raise exc.located(key="--key-file") from None
-    except OSError as exc:
-        raise InputError(f"cannot listen on {host}:{port} ({exc.strerror})", key="--port") from None
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
+    settings = rig_settings(channels, limit, watchdog, time_constant, noise, seed)
+    with config_errors("channel"):
+        cfg = SimRigConfig(**settings, faults=faults)
+    with until_signalled() as done:
+        try:
+            serve_rig(
+                cfg,
+                key_file,
+                host=host,
+                port=port,
+                on_ready=lambda info: _announce(info, cfg, json_out),
+                on_event=lambda e: _stderr(format_event(e)),
+                stop=done,
+            )
+        except InputError as exc:
+            raise exc.located(key="--key-file") from None
+        except OSError as exc:
+            msg = f"cannot listen on {host}:{port} ({exc.strerror})"
+            raise InputError(msg, key="--port") from None
     _stderr("stopped")

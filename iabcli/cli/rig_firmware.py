@@ -7,9 +7,7 @@ Thin shells: the work is :func:`iabfw_host.ptyrig.serve` (the firmware's own con
 from __future__ import annotations
 
 import math
-import signal
 import sys
-import threading
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -17,7 +15,8 @@ import typer
 
 from ..errors import InputError, RuntimeFault
 from ._app import print_json
-from .rig import KEY_HELP, _q, _stderr, rig_app
+from ._options import positive_quantity as _q
+from .rig import KEY_HELP, _stderr, config_errors, rig_app, rig_settings, until_signalled
 
 FIRMWARE_DIR = Path(__file__).resolve().parents[2] / "firmware"
 
@@ -52,21 +51,9 @@ def serve_firmware(
     if host != "127.0.0.1" or port != 0:
         raise InputError("--firmware serves on a pty, not on TCP", key="--host/--port")
     ptyrig = firmware_host()
-    try:
-        cfg = ptyrig.PtyRigConfig(
-            channels=channels,
-            limit_pa=round(_q(limit, "pressure", "--limit")),
-            watchdog_ms=round(1000 * _q(watchdog, "time", "--watchdog")),
-            time_constant_s=_q(time_constant, "time", "--time-constant"),
-            noise_pa=_q(noise, "pressure", "--noise", positive=False),
-            seed=seed,
-            faults=tuple(ptyrig.parse_fault(f) for f in faults),
-        )
-    except InputError:
-        raise
-    except ValueError as exc:
-        key = "--channels" if "channels must" in str(exc) else "--fault"
-        raise InputError(str(exc), key=key) from None
+    settings = rig_settings(channels, limit, watchdog, time_constant, noise, seed)
+    with config_errors("channels must"):
+        cfg = ptyrig.PtyRigConfig(**settings, faults=tuple(ptyrig.parse_fault(f) for f in faults))
 
     def ready(info: Any) -> None:
         print_json(info.as_record()) if json_out else print(info.path, flush=True)
@@ -78,21 +65,17 @@ def serve_firmware(
             f"({info.key_file}), faults: {', '.join(info.faults) or 'none'}"
         )
 
-    done = threading.Event()
-    old = {s: signal.signal(s, lambda *_: done.set()) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        ptyrig.serve(
-            cfg,
-            key_file,
-            on_ready=ready,
-            on_event=lambda e: _stderr(ptyrig.format_event(e)),
-            stop=done,
-        )
-    except InputError as exc:
-        raise exc.located(key="--key-file") from None
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
+    with until_signalled() as done:
+        try:
+            ptyrig.serve(
+                cfg,
+                key_file,
+                on_ready=ready,
+                on_event=lambda e: _stderr(ptyrig.format_event(e)),
+                stop=done,
+            )
+        except InputError as exc:
+            raise exc.located(key="--key-file") from None
     _stderr("stopped")
 
 
@@ -130,7 +113,7 @@ def probe(
     from ..rig.keyfile import load_key
     from ..rig.probe import probe_rig
 
-    threshold = _q(vent_threshold, "pressure", "--vent-threshold", positive=False)
+    threshold = _q(vent_threshold, "pressure", "--vent-threshold", allow_zero=True)
     timeout_s = _q(vent_timeout, "time", "--vent-timeout")
     try:
         key = load_key(key_file)

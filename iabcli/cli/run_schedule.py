@@ -135,7 +135,7 @@ def run_schedule_cmd(
     options = R.RunOptions(
         tolerance_pa=_q(tolerance, "pressure", "--tolerance"),
         hold_tolerance_pa=hold_tol,
-        settle_s=_q(settle, "time", "--settle", positive=False),
+        settle_s=_q(settle, "time", "--settle", allow_zero=True),
         reply_timeout_s=_q(reply_timeout, "time", "--reply-timeout"),
         retries=retries,
         max_frame_errors=max_crc_errors,

@@ -47,25 +47,11 @@ def synth(
     Writes the report folder (index.html, report.md, metrics.json, figures) and the ranked
     layouts as YAML files (layouts/*.yaml) that `iab analyze` loads unchanged.
     """
-    from ..bundled import default_candidates
-    from ..layout.candidates import load_candidates
-    from ..report.writer import check_report_dir
-    from ..synthesis import make_executor
     from ..workflow import synthesize_candidates
     from .progress import ProgressDisplay
 
-    if workers is not None and workers < 1:
-        raise InputError(f"must be at least 1 (got {workers})", key="--workers")
-    if size_top is not None and size_top < 0:
-        raise InputError(f"must not be negative (got {size_top})", key="--size-top")
-    if output is not None:
-        check_report_dir(output, force=force)  # refuse before minutes of work, not after
-    # read and validate the file before any progress is shown: a bad file is one line on stderr
-    loaded = load_candidates(candidates if candidates is not None else default_candidates())
-    try:
-        executor = make_executor(workers, dask)
-    except (OSError, TimeoutError, RuntimeError) as exc:
-        raise RuntimeFault(f"cannot reach the Dask scheduler at {dask}: {exc}") from None
+    loaded = _checked_input(candidates, workers, size_top, output, force)
+    executor = _executor(workers, dask)
     try:
         with ProgressDisplay(SYNTH_COLUMNS, enabled=not quiet) as bar:
             run = synthesize_candidates(
@@ -83,6 +69,31 @@ def synth(
         print_json(doc)
         return
     _print_summary(run.result, doc, run.out_dir)
+
+
+def _checked_input(candidates, workers, size_top, output, force):
+    """The options checked and the candidates file read and validated: all before minutes of
+    work, and before the progress display opens (a bad file is one line on stderr)."""
+    from ..bundled import default_candidates
+    from ..layout.candidates import load_candidates
+    from ..report.writer import check_report_dir
+
+    if workers is not None and workers < 1:
+        raise InputError(f"must be at least 1 (got {workers})", key="--workers")
+    if size_top is not None and size_top < 0:
+        raise InputError(f"must not be negative (got {size_top})", key="--size-top")
+    if output is not None:
+        check_report_dir(output, force=force)
+    return load_candidates(candidates if candidates is not None else default_candidates())
+
+
+def _executor(workers, dask):
+    from ..synthesis import make_executor
+
+    try:
+        return make_executor(workers, dask)
+    except (OSError, TimeoutError, RuntimeError) as exc:
+        raise RuntimeFault(f"cannot reach the Dask scheduler at {dask}: {exc}") from None
 
 
 def _write_report(run, force: bool = False) -> dict:

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..units import PSI_PA
 from .kinds import expect_kind, sniff_csv
 from .textfile import InputKind, csv_cells, decode_text, read_input_bytes
 
@@ -39,8 +40,6 @@ __all__ = [
     "TensileCurve",
     "read_tensile_csv",
 ]
-
-PSI_PA = 6894.757293168361
 
 #: Plain-CSV strain columns: name -> (scale, offset) with ``stretch = offset + scale * value``.
 STRAIN_COLUMNS = {

@@ -6,8 +6,6 @@ be made from threads and never open windows.
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 from matplotlib.figure import Figure
 
@@ -206,10 +204,3 @@ def simulation_figure(run, title: str = "") -> Figure:
         skin_pressure_pa=skin,
         skin_limit_pa=SKIN_PRESSURE_LIMIT_PA,
     )
-
-
-def png_bytes(fig: Figure) -> bytes:
-    """The figure as PNG bytes (write them with :func:`iabcli.fileio.atomic_write_bytes`)."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    return buf.getvalue()

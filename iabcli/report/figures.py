@@ -295,8 +295,9 @@ def workspace(reach_neg: np.ndarray, reach_pos: np.ndarray, box: np.ndarray, tit
     return fig
 
 
-def save_png(fig: Figure) -> bytes:
-    """PNG bytes of a figure (the caller writes them atomically)."""
+def png_bytes(fig: Figure) -> bytes:
+    """The figure as PNG bytes (the caller writes them atomically,
+    :func:`iabcli.fileio.atomic_write_bytes`)."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     return buf.getvalue()

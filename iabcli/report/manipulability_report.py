@@ -8,10 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..units import PSI_PA
 from . import figures
 from .writer import Figure, Report, Section, Table
-
-PSI_PA = 6894.757293168361
 
 
 def head_surface(head) -> tuple[np.ndarray, np.ndarray]:
@@ -116,7 +115,7 @@ def _tradeoff_section(name: str, tradeoff) -> Section | None:
     )
     fig = Figure(
         "tradeoff.png",
-        figures.save_png(figures.tradeoff(sq, box, skin, f"{name}: gentleness against authority")),
+        figures.png_bytes(figures.tradeoff(sq, box, skin, f"{name}: gentleness against authority")),
         "Squeeze against the reachable box fraction (skin limit lifted; the labels give each "
         "hold's peak skin pressure).",
     )
@@ -166,7 +165,7 @@ def build_report(result, record: dict, head, metrics_json: str, tradeoff=()) -> 
     verts, faces = head_surface(head)
     fig_layout = Figure(
         "layout-3d.png",
-        figures.save_png(
+        figures.png_bytes(
             figures.layout_3d(
                 verts,
                 faces,
@@ -230,7 +229,7 @@ def build_report(result, record: dict, head, metrics_json: str, tradeoff=()) -> 
         op_figs.append(
             Figure(
                 "pressures.png",
-                figures.save_png(
+                figures.png_bytes(
                     figures.pressures(
                         ids,
                         p_kpa,
@@ -252,7 +251,7 @@ def build_report(result, record: dict, head, metrics_json: str, tradeoff=()) -> 
         op_figs.append(
             Figure(
                 "contact-forces.png",
-                figures.save_png(figures.contact_forces(ids, fn, util, f"{name}: contact forces")),
+                figures.png_bytes(figures.contact_forces(ids, fn, util, f"{name}: contact forces")),
                 "Normal force of each IAB and its friction-cone utilisation (1 = on the point of slipping).",
             )
         )
@@ -291,7 +290,7 @@ def build_report(result, record: dict, head, metrics_json: str, tradeoff=()) -> 
         figs = (
             Figure(
                 "ellipsoids-3d.png",
-                figures.save_png(
+                figures.png_bytes(
                     figures.ellipsoids_3d(
                         t_mm, t_axes, r_deg, r_axes, f"{name}: manipulability ellipsoids"
                     )
@@ -301,7 +300,7 @@ def build_report(result, record: dict, head, metrics_json: str, tradeoff=()) -> 
             ),
             Figure(
                 "ellipsoids-planes.png",
-                figures.save_png(
+                figures.png_bytes(
                     figures.ellipsoid_planes(
                         t_mm, t_axes, r_deg, r_axes, f"{name}: ellipsoids in the anatomical planes"
                     )
@@ -310,7 +309,7 @@ def build_report(result, record: dict, head, metrics_json: str, tradeoff=()) -> 
             ),
             Figure(
                 "singular-values.png",
-                figures.save_png(
+                figures.png_bytes(
                     figures.singular_values(t_mm, r_deg, f"{name}: principal semi-axes")
                 ),
                 "Principal semi-axes of the translational and rotational ellipsoids.",
@@ -382,7 +381,7 @@ def build_report(result, record: dict, head, metrics_json: str, tradeoff=()) -> 
             (
                 Figure(
                     "wrench-capacity.png",
-                    figures.save_png(
+                    figures.png_bytes(
                         figures.wrench_capacity(
                             list(w["directions"]),
                             np.asarray(w["capacity"], float),
@@ -421,7 +420,7 @@ def build_report(result, record: dict, head, metrics_json: str, tradeoff=()) -> 
                 (
                     Figure(
                         "workspace.png",
-                        figures.save_png(
+                        figures.png_bytes(
                             figures.workspace(
                                 reach[1::2],
                                 reach[0::2],

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .figures import _new, layout_3d, save_png
+from .figures import _new, layout_3d, png_bytes
 from .writer import Figure, Report, Section, Table
 
 OBJECTIVE_WORDS = {
@@ -302,7 +302,7 @@ def synthesis_report(
                         ),
                     ),
                 ),
-                (Figure("pareto.png", save_png(fig), "Quality vs number of IABs"),),
+                (Figure("pareto.png", png_bytes(fig), "Quality vs number of IABs"),),
             )
         )
 
@@ -339,7 +339,7 @@ def synthesis_report(
             figs.append(
                 Figure(
                     f"layout-rank{b['rank']}.png",
-                    save_png(fig),
+                    png_bytes(fig),
                     f"Rank {b['rank']} layout: mounts, contact points and push directions",
                 )
             )
