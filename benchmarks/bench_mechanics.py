@@ -6,7 +6,7 @@
 2. 100,000 tabulated actuator force evaluations at random (P, s): one vectorised call vs a
    per-item loop over the same table.
 3. The actuator table of the paper's IAB: loaded from the on-disk cache (a fresh temporary
-   store, :mod:`iabcli.mechanics.table_cache`) vs solved, with the largest difference of the
+   store, :mod:`iabcli.cache`) vs solved, with the largest difference of the
    two tables' forces (0 expected: the cache is exact).
 
 Each baseline is timed on a subsample and extrapolated per item. Run:
@@ -81,8 +81,8 @@ def bench_actuator(rng):
 def bench_table_cache(rng):
     import tempfile
 
+    from iabcli.cache import DiskTableStore
     from iabcli.mechanics.actuator import TabulatedActuator
-    from iabcli.mechanics.table_cache import DiskTableStore
 
     e = material_energy("dragon-skin-10")
     with tempfile.TemporaryDirectory() as tmp:

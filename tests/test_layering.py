@@ -17,7 +17,7 @@ CORE = ("geometry", "mechanics", "grasp", "synthesis", "control", "mechanism.py"
 # Libraries that do terminal, file-format, plotting or hardware I/O.
 IO_LIBRARIES = {"typer", "click", "yaml", "matplotlib", "serial", "rich", "pint", "pydantic"}
 # Layers above the core.
-BOUNDARY_LAYERS = {"cli", "layout", "report", "rig"}
+BOUNDARY_LAYERS = {"cache", "cli", "layout", "report", "rig", "workflow"}
 # Built-ins that do I/O.
 IO_CALLS = {"open", "print", "input"}
 
@@ -71,6 +71,61 @@ def _violations(path: Path) -> list[str]:
         ):
             bad.append(f"{path.relative_to(PACKAGE)}:{node.lineno}: calls {node.func.id}()")
     return bad
+
+
+# The file system: modules and calls that read, write or find files. The numeric core below
+# FILE_FREE touches none of them (the actuator-table cache reaches it only as a store object
+# installed by the boundary, iabcli/cache/); geometry/ reads head meshes and synthesis/ sizes
+# its worker pool, so the check covers the packages that have no reason to.
+FILE_FREE = ("mechanics", "grasp", "control", "mechanism.py", "analysis.py")
+FILE_MODULES = {"os", "pathlib", "tempfile", "shutil", "zipfile", "glob", "platformdirs", "io"}
+FILE_MODULES |= {"importlib.metadata", "importlib.resources", "pickle", "sqlite3"}
+# methods that only ever touch files, and numpy's file functions (``np.load``, ``np.savez``)
+FILE_METHODS = {"read_bytes", "read_text", "write_bytes", "write_text", "mkdir", "unlink"}
+FILE_METHODS |= {"rmtree", "mkstemp", "fdopen", "iterdir", "glob"}
+NUMPY_FILE_CALLS = {"load", "save", "savez", "savez_compressed", "loadtxt", "savetxt"}
+NUMPY_FILE_CALLS |= {"genfromtxt", "fromfile", "memmap"}
+
+
+def _file_system_uses(path: Path) -> list[str]:
+    rel = path.relative_to(PACKAGE)
+    bad = [
+        f"{rel}:{line}: imports {name}"
+        for line, name in _imports(path)
+        if name in FILE_MODULES or name.split(".")[0] in FILE_MODULES - {"importlib"}
+    ]
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute):
+            owner = node.func.value
+            on_numpy = isinstance(owner, ast.Name) and owner.id in ("np", "numpy")
+            if node.func.attr in FILE_METHODS or (on_numpy and node.func.attr in NUMPY_FILE_CALLS):
+                bad.append(f"{rel}:{node.lineno}: calls .{node.func.attr}()")
+    return bad
+
+
+@pytest.mark.parametrize(
+    "path",
+    [f for part in FILE_FREE for f in _modules(part)],
+    ids=lambda p: str(p.relative_to(PACKAGE)),
+)
+def test_core_touches_no_file_system(path):
+    assert _file_system_uses(path) == []
+
+
+def test_the_file_system_check_catches_the_old_cache(tmp_path):
+    fake = PACKAGE / "mechanics" / "_file_probe.py"
+    assert not fake.exists()
+    text = "import os\nfrom pathlib import Path\nimport numpy as np\nnp.savez('x', a=1)\n"
+    fake.write_text(text, encoding="utf-8")
+    try:
+        found = _file_system_uses(fake)
+    finally:
+        fake.unlink()
+    assert found == [
+        "mechanics/_file_probe.py:1: imports os",
+        "mechanics/_file_probe.py:2: imports pathlib",
+        "mechanics/_file_probe.py:4: calls .savez()",
+    ]
 
 
 def test_core_files_exist():

@@ -1,169 +1,75 @@
-"""On-disk cache of actuator tables: identical results, corrupt entries rebuilt, concurrent
-writers, keys that change with the parameters and the code version."""
+"""``iabcli.mechanics.table_cache``: the pure seam of the actuator-table cache: exact keys, the
+in-memory store, and the store every build asks for (none until the boundary installs one)."""
 
 from __future__ import annotations
-
-import subprocess
-import sys
-import textwrap
 
 import numpy as np
 import pytest
 
-from iabcli.mechanics import table_cache
-from iabcli.mechanics.actuator import TabulatedActuator
+from iabcli.mechanics import actuator, table_cache
 from iabcli.mechanics.energies import make_energy
-from iabcli.mechanics.table_cache import DiskTableStore, cache_directory, table_key
-from iabcli.units import PSI_PA
-
-A, H = 0.0275, 0.0025
-ENERGY = make_energy("yeoh", {"c10": 3.6e4, "c20": 250.0, "c30": 23.0})
-SMALL = {"n_pressure": 6, "n_standoff": 16}
-P = np.geomspace(1.0, 15.0, 9) * PSI_PA
+from iabcli.mechanics.table_cache import MemoryTableStore, active_store, install_store, table_key
 
 
-def _build(store):
-    return TabulatedActuator.build(ENERGY, A, H, 1.0e6, store=store, **SMALL)
-
-
-def _evaluate(t):
-    h = t.apex_height_m(P)
-    s = np.outer(h, np.linspace(0.7, 1.1, 7))
-    pp = np.broadcast_to(P[:, None], s.shape)
-    return np.stack(
-        [
-            t.normal_force_n(pp, s),
-            t.force_gain_n_per_pa(pp, s),
-            t.normal_stiffness_n_per_m(pp, s),
-            t.volume_m3(pp, s),
-            t.gas_volume(pp, s).dvolume_dpressure_m3_per_pa,
-        ]
-    )
-
-
-@pytest.fixture(scope="module")
-def solved(tmp_path_factory):
-    """One table solved with a store (the only real solve of this file): (table, folder)."""
-    folder = tmp_path_factory.mktemp("tables")
-    return _build(DiskTableStore(folder)), folder
-
-
-@pytest.fixture
-def store(solved, tmp_path):
-    """A private copy of the store holding the solved table."""
-    (src,) = solved[1].glob("*.npz")
-    (tmp_path / src.name).write_bytes(src.read_bytes())
-    return DiskTableStore(tmp_path)
-
-
-@pytest.fixture
-def counted_solve(monkeypatch, solved):
-    """Replace the grid solve by the stored arrays of the solved table, counting calls."""
-    from iabcli.mechanics import actuator
-
-    (src,) = solved[1].glob("*.npz")
-    arrays = DiskTableStore(solved[1]).load(src.stem)
-    calls = []
-
-    def solve(*a, **k):
-        calls.append(1)
-        return arrays
-
-    monkeypatch.setattr(actuator, "_solve_table", solve)
-    return calls
-
-
-def test_cached_table_is_identical_to_a_fresh_one(solved, store, counted_solve):
-    fresh = solved[0]
-    again = _build(store)  # loads
-    assert counted_solve == []  # nothing solved
-    assert np.array_equal(_evaluate(again), _evaluate(fresh))
-    assert again.u_min == fresh.u_min and again.p_max_pa == fresh.p_max_pa
-    assert again.equilibrium_rel_error == fresh.equilibrium_rel_error
-    for k, v in fresh.grid.items():
-        assert np.array_equal(again.grid[k], v), k
-
-
-@pytest.mark.parametrize("garbage", [b"", b"not a zip file", b"PK\x03\x04 truncated"])
-def test_corrupt_entry_is_ignored(store, garbage):
-    (path,) = store.folder.glob("*.npz")
-    path.write_bytes(garbage)
-    assert store.load(path.stem) is None
-
-
-def test_corrupt_entry_is_rebuilt(solved, store, counted_solve):
-    (path,) = store.folder.glob("*.npz")
-    path.write_bytes(path.read_bytes()[:100])  # truncated by a crash
-    t = _build(store)
-    assert counted_solve == [1]
-    assert np.array_equal(_evaluate(t), _evaluate(solved[0]))
-    assert store.load(path.stem) is not None  # rewritten with a valid entry
-    _build(store)
-    assert counted_solve == [1]  # and used from then on
-
-
-def test_entry_missing_arrays_is_rebuilt(store, counted_solve):
-    (path,) = store.folder.glob("*.npz")
-    store.save(path.stem, {"force": np.zeros(3)})
-    _build(store)
-    assert counted_solve == [1]
-
-
-def test_two_processes_writing_concurrently_leave_a_valid_entry(tmp_path):
-    script = textwrap.dedent(
-        f"""
-        import numpy as np
-        from iabcli.mechanics.table_cache import DiskTableStore
-        store = DiskTableStore({str(tmp_path)!r})
-        rng = np.random.default_rng(0)
-        arrays = {{"a": rng.normal(size=20000), "b": np.arange(5.0)}}
-        for _ in range(40):
-            store.save("k" * 64, arrays)
-        """
-    )
-    procs = [subprocess.Popen([sys.executable, "-c", script]) for _ in range(2)]
-    assert all(p.wait(timeout=120) == 0 for p in procs)
-    got = DiskTableStore(tmp_path).load("k" * 64)
-    rng = np.random.default_rng(0)
-    assert got is not None and np.array_equal(got["a"], rng.normal(size=20000))
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["k" * 64 + ".npz"]  # no temp files
-
-
-def test_unwritable_cache_costs_only_the_speed(tmp_path):
-    blocker = tmp_path / "file"
-    blocker.write_text("x")
-    store = DiskTableStore(blocker / "tables")  # a folder under a regular file: cannot exist
-    store.save("k", {"a": np.zeros(2)})
-    assert store.load("k") is None
-    assert blocker.read_text() == "x"
-
-
-def test_key_depends_on_parameters_package_and_format(monkeypatch):
+def test_key_depends_on_exact_parameters_and_format(monkeypatch):
     base = {"radius_m": 0.0275, "head_radius_m": float("inf")}
     k = table_key(base)
-    assert k == table_key(dict(base)) and len(k) == 64
+    assert k == table_key(dict(reversed(list(base.items())))) and len(k) == 64  # order-free
     assert table_key({**base, "radius_m": 0.0275 * (1 + 1e-15)}) != k  # exact floats
+    assert table_key({**base, "extra": 1}) != k
     monkeypatch.setattr(table_cache, "TABLE_FORMAT_VERSION", table_cache.TABLE_FORMAT_VERSION + 1)
     assert table_key(base) != k
     monkeypatch.undo()
-    monkeypatch.setattr(table_cache, "_package_version", lambda: "999")
-    assert table_key(base) != k
-    monkeypatch.undo()
     assert table_key(base) == k
-    monkeypatch.setattr(table_cache, "_source_digest", lambda: "edited solver")
-    assert table_key(base) != k  # edited table code never reads an old table
 
 
-def test_cache_directory_honours_the_environment(monkeypatch, tmp_path):
-    monkeypatch.setenv("IAB_CACHE_DIR", str(tmp_path))
-    assert cache_directory() == tmp_path
-    assert isinstance(table_cache.default_store(), DiskTableStore)
-    monkeypatch.setenv("IAB_CACHE_DIR", "off")
-    assert cache_directory() is None and table_cache.default_store() is None
-    monkeypatch.delenv("IAB_CACHE_DIR")
-    import platformdirs
+def test_memory_store_keeps_copies():
+    store = MemoryTableStore()
+    assert store.load("k") is None and len(store) == 0
+    arrays = {"a": np.arange(3.0)}
+    store.save("k", arrays)
+    arrays["a"][0] = 99.0  # the caller's array changes: the stored one does not
+    got = store.load("k")
+    assert got is not None and np.array_equal(got["a"], [0.0, 1.0, 2.0])
+    got["a"][1] = -1.0  # nor does a loaded copy change the store
+    again = store.load("k")
+    assert again is not None and np.array_equal(again["a"], [0.0, 1.0, 2.0])
+    assert len(store) == 1
 
-    assert (
-        cache_directory()
-        == __import__("pathlib").Path(platformdirs.user_cache_dir("iab")) / "tables"
-    )
+
+@pytest.fixture
+def no_provider(monkeypatch):
+    monkeypatch.setattr(table_cache, "_provider", None)  # restored after the test
+
+
+def test_no_store_until_one_is_installed(no_provider):
+    assert active_store() is None
+    store = MemoryTableStore()
+    install_store(lambda: store)
+    assert active_store() is store
+    install_store(None)
+    assert active_store() is None
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_builds_ask_the_installed_store_first(no_provider, monkeypatch):
+    # a table build looks its key up in the installed store before it solves anything
+    asked = []
+
+    class Recording(MemoryTableStore):
+        def load(self, key):
+            asked.append(key)
+            return None
+
+    def solve(*a, **k):
+        raise _Stop
+
+    install_store(Recording)
+    monkeypatch.setattr(actuator, "_solve_table", solve)
+    energy = make_energy("neo-hookean", {"mu": 7.2e4})
+    with pytest.raises(_Stop):
+        actuator.tabulated_actuator.__wrapped__(energy, 0.0275, 0.0025)
+    assert len(asked) == 1 and len(asked[0]) == 64

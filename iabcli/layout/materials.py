@@ -129,8 +129,10 @@ def actuator_for_type(
         ``True``: the solved :class:`~iabcli.mechanics.actuator.MembraneActuator`; else the cached
         :class:`~iabcli.mechanics.actuator.TabulatedActuator`.
     """
+    from ..cache import install_default_store
     from ..mechanics.actuator import DEFAULT_PRESSURE_RANGE_PA, MembraneActuator, tabulated_actuator
 
+    install_default_store()  # tables built from files are kept on disk across runs
     energy = energy_of(material)
     if full:
         return MembraneActuator(

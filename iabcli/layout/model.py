@@ -62,9 +62,11 @@ def make_actuator(iab_type, material, p_max_pa: float | None = None):
 
     The table covers the mechanics default range, widened to the layout's maximum pressure.
     """
+    from ..cache import install_default_store
     from ..mechanics.actuator import DEFAULT_PRESSURE_RANGE_PA, tabulated_actuator
     from .materials import energy_of
 
+    install_default_store()  # tables built from files are kept on disk across runs
     lo, hi = DEFAULT_PRESSURE_RANGE_PA
     if p_max_pa is not None and p_max_pa > hi:
         hi = 1.05 * p_max_pa

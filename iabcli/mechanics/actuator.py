@@ -35,7 +35,7 @@ from .energies import ArrayIn, StrainEnergy
 from .errors import InflationDomainError, SolverError
 from .membrane import DEFAULT_RING_CORE_FRACTION, ClampedMembrane, ContactState, GasVolume
 from .numerics import FloatArray
-from .table_cache import TableStore, default_store, table_key
+from .table_cache import TableStore, active_store, table_key
 
 __all__ = [
     "DEFAULT_PRESSURE_RANGE_PA",
@@ -546,7 +546,8 @@ def tabulated_actuator(
     head_radius_m: float = math.inf,
 ) -> TabulatedActuator:
     """Cached :meth:`TabulatedActuator.build` (one table per IAB type and head radius): in
-    memory for the process, on disk across runs (:func:`.table_cache.default_store`)."""
+    memory for the process, and in the store the boundary installed
+    (:func:`.table_cache.active_store`; on disk across runs for the CLI, :mod:`iabcli.cache`)."""
     return TabulatedActuator.build(
         energy,
         radius_m,
@@ -554,7 +555,7 @@ def tabulated_actuator(
         ring_c4_pa,
         pressure_range_pa=(float(pressure_range_pa[0]), float(pressure_range_pa[1])),
         head_radius_m=head_radius_m,
-        store=default_store(),
+        store=active_store(),
     )
 
 
