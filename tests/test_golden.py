@@ -1,51 +1,13 @@
-"""Behaviour unchanged: the bundled example commands print what tests/golden/ recorded.
-
-Each ``tests/golden/mechanics/<name>.json`` (written by ``scripts/record_golden.py``) holds the argv, the
-exit code, stderr and the JSON on stdout of one command. The command runs again here from the
-repository root and its JSON must match: same keys, lengths, strings and booleans, numbers
-within the recorded ``rtol``/``atol`` (``|a - b| <= atol + rtol |b|``).
-"""
+"""Behaviour unchanged (mechanics): ``iab inflate`` and ``iab calibrate`` on bundled inputs print
+what tests/golden/mechanics/ recorded (the shared harness: tests/golden_harness.py, which also
+regenerates the records)."""
 
 from __future__ import annotations
 
-import json
-import math
-from pathlib import Path
-
 import pytest
-from typer.testing import CliRunner
+from golden_harness import cases, differences, mismatches
 
-from iabcli.cli import app
-
-REPO = Path(__file__).resolve().parent.parent
-GOLDEN = sorted((REPO / "tests" / "golden" / "mechanics").glob("*.json"))
-
-
-def mismatches(got, want, rtol: float, atol: float, path: str = "$") -> list[str]:
-    """Every difference between two JSON values (empty when they agree within tolerance)."""
-    if isinstance(want, bool) or want is None or isinstance(want, str):
-        return [] if got == want and type(got) is type(want) else [f"{path}: {got!r} != {want!r}"]
-    if isinstance(want, (int, float)):
-        if isinstance(got, bool) or not isinstance(got, (int, float)):
-            return [f"{path}: {got!r} is not a number (expected {want!r})"]
-        if isinstance(want, int) and isinstance(got, int):
-            return [] if got == want else [f"{path}: {got} != {want}"]
-        ok = math.isclose(got, want, rel_tol=rtol, abs_tol=atol)
-        return [] if ok else [f"{path}: {got!r} != {want!r} (rtol {rtol:g}, atol {atol:g})"]
-    if isinstance(want, list):
-        if not isinstance(got, list) or len(got) != len(want):
-            return [f"{path}: {got!r} != {want!r}"]
-        return [
-            m
-            for i, (g, w) in enumerate(zip(got, want, strict=True))
-            for m in mismatches(g, w, rtol, atol, f"{path}[{i}]")
-        ]
-    if isinstance(want, dict):
-        if not isinstance(got, dict) or list(got) != list(want):
-            keys = list(got) if isinstance(got, dict) else got
-            return [f"{path}: keys {keys!r} != {list(want)!r}"]
-        return [m for k in want for m in mismatches(got[k], want[k], rtol, atol, f"{path}.{k}")]
-    raise TypeError(f"{path}: unexpected JSON value {want!r}")
+CASES = cases("mechanics")
 
 
 def test_comparison_detects_differences():
@@ -55,19 +17,20 @@ def test_comparison_detects_differences():
     assert mismatches([1, 2], [1, 2, 3], 1e-9, 0.0)
     assert mismatches({"a": True}, {"a": 1}, 1e-9, 0.0)
     assert mismatches({"a": None}, {"a": 0.0}, 1e-9, 0.0)
+    assert mismatches({"a": 2}, {"a": 3}, 1.0, 1.0)  # integers are counts: exact
 
 
-def test_golden_files_exist():
-    assert len(GOLDEN) >= 10
+def test_every_recorded_file_is_a_case():
+    recorded = sorted(p.stem for p in CASES[0].path.parent.glob("*.json"))
+    assert recorded == sorted(c.name for c in CASES) and len(CASES) >= 10
 
 
-@pytest.mark.parametrize("path", GOLDEN, ids=[p.stem for p in GOLDEN])
-def test_command_output_matches_golden(path, monkeypatch, tmp_path):
-    rec = json.loads(path.read_text())
-    monkeypatch.chdir(REPO)
-    monkeypatch.setenv("IAB_CACHE_DIR", str(tmp_path / "cache"))
-    r = CliRunner().invoke(app, rec["argv"])
-    assert r.exit_code == rec["exit_code"], r.stderr
-    assert r.stderr.strip() == rec["stderr"]
-    diff = mismatches(json.loads(r.stdout), rec["json"], rec["rtol"], rec["atol"])
+@pytest.fixture(autouse=True)
+def _cache_dir(tmp_path_factory, monkeypatch):
+    monkeypatch.setenv("IAB_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "iab-cache"))
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def test_command_output_matches_golden(case, tmp_path):
+    diff = differences(case, tmp_path)
     assert not diff, "\n".join(diff[:20])
