@@ -5,10 +5,11 @@ Layout: the bundled paper-8iab.yaml (8 IABs) with its real actuator model when i
 its real contacts with the analytic dome actuator (printed). Trajectory: the bundled
 drift-breathing.csv at 100 Hz.
 
-Ours runs first, alone (clean timings): it updates the persistent OSQP workspace and solves
-warm; the QP data of every step are kept. The baseline then builds a fresh ``cvxpy.Problem``
-from the very same data and solves it (OSQP through cvxpy, the same solver, so the ratio is the
-price of rebuilding and cold-starting). Both
+Ours runs first, alone (clean timings): the library call of ``iab schedule``,
+:func:`iabcli.control.runs.plan_schedule_file`, which updates the persistent OSQP workspace and
+solves warm; the QP data of every step are kept as it runs (outside its timed regions). The
+baseline then builds a fresh ``cvxpy.Problem`` from the very same data and solves it (OSQP
+through cvxpy, the same solver, so the ratio is the price of rebuilding and cold-starting). Both
 solutions are compared. Also printed: the whole controller step (relinearisation of the
 non-linear plant + QP update + solve), which is what a 1 kHz loop must fit in.
 
@@ -29,9 +30,11 @@ sys.path.insert(0, str(REPO))
 
 
 def paper_mechanism():
-    """(mechanism, description): the real paper-8iab build, else its contacts + analytic domes."""
+    """(mechanism, description): the real paper-8iab build, else its contacts + analytic domes
+    (the layout reader's own build, with the analytic dome in place of the membrane table)."""
     from iabcli.control.plant import build_plant
     from iabcli.errors import IabError
+    from iabcli.grasp.actuators import AnalyticDomeActuator
     from iabcli.layout import load_layout
     from iabcli.layout import model as lm
 
@@ -39,47 +42,42 @@ def paper_mechanism():
     try:
         mech = lm.build_mechanism(loaded)
         build_plant(mech)
-        return loaded, mech, "paper-8iab (membrane actuator model)"
+        return mech, "paper-8iab (membrane actuator model)"
     except (ImportError, ValueError, RuntimeError, IabError) as exc:  # the membrane is optional
-        from iabcli.grasp.actuators import AnalyticDomeActuator
-        from iabcli.mechanism import Mechanism
-
-        head = lm.build_head(loaded)
-        con = lm.build_contacts(loaded, head)
-        ids, mounts, axes = lm.iab_arrays(loaded)
-        L = loaded.layout
-        n = len(ids)
-        radius = np.array([L.iab_types[i.type].radius_m for i in L.iabs])
-        thick = np.array([L.iab_types[i.type].thickness_m for i in L.iabs])
-        acts = tuple(AnalyticDomeActuator(disc_radius_m=float(r)) for r in radius)
-        mech = Mechanism(
-            name=L.name,
-            ids=tuple(ids),
-            mounts_m=mounts,
-            axes=axes,
-            points_m=con.points_m,
-            frames=con.frames,
-            standoff_m=con.standoff_m,
-            curvatures_per_m=np.column_stack([con.k1, con.k2]),
-            actuators=acts,
-            disc_radius_m=radius,
-            thickness_m=thick,
-            contact_model=L.contact.model,
-            friction=L.contact.friction,
-            torsional_friction_m=L.contact.torsional_friction_m,
-            p_min_pa=L.pressure.min_pa,
-            p_max_pa=L.pressure.max_pa,
-            max_rate_pa_s=L.pressure.max_rate_pa_s,
-            time_constant_s=L.pressure.time_constant_s,
-            head_mass_kg=L.head.mass_kg,
-            head_inertia_kg_m2=head.inertia_tensor(L.head.mass_kg),
-            head_com_m=head.centre_of_volume_m,
-            correction_box=np.zeros(6),
-            valves=np.array([i.valve for i in L.iabs]),
-            iab_density_kg_m3=np.full(n, 1070.0),
-        )
         why = str(exc).splitlines()[0][:90]
-        return loaded, mech, f"paper-8iab contacts + analytic dome actuator (membrane model: {why})"
+    real = lm.make_actuator
+    lm.make_actuator = lambda t, m, *a, **k: AnalyticDomeActuator(disc_radius_m=t.radius_m)
+    try:
+        mech = lm.build_mechanism(loaded)
+    finally:
+        lm.make_actuator = real
+    return mech, f"paper-8iab contacts + analytic dome actuator (membrane model: {why})"
+
+
+class _KeepStepData:
+    """Keep the QP data of every controller step while the library plans (the copy is taken
+    after ``step`` returns, outside the step's own solve and step timings)."""
+
+    def __init__(self):
+        from iabcli.control import schedule_qp
+
+        self.module, self.step = schedule_qp, schedule_qp.ScheduleController.step
+        self.datas, self.controller = [], None
+
+    def __enter__(self):
+        keep = self
+
+        def step(ctrl, target):
+            r = keep.step(ctrl, target)
+            keep.controller = ctrl
+            keep.datas.append(ctrl.last_data)
+            return r
+
+        self.module.ScheduleController.step = step
+        return self
+
+    def __exit__(self, *exc):
+        self.module.ScheduleController.step = self.step
 
 
 def main(argv=None) -> None:
@@ -90,37 +88,27 @@ def main(argv=None) -> None:
     )
     args = ap.parse_args(argv)
 
-    from iabcli.control.plant import build_plant
-    from iabcli.control.schedule_qp import (
-        ScheduleController,
-        ScheduleOptions,
-        interpolate_pose,
-        schedule_times,
-        solve_step_cvxpy,
-    )
+    from iabcli.control.runs import plan_schedule_file
+    from iabcli.control.schedule_qp import ScheduleOptions, solve_step_cvxpy
     from iabcli.layout.trajectory import load_trajectory
 
-    _loaded, mech, what = paper_mechanism()
-    plant = build_plant(mech)
+    mech, what = paper_mechanism()
     traj = load_trajectory(REPO / "mechanisms" / "trajectories" / "drift-breathing.csv")
     keep = traj.t_s <= args.seconds
     opts = ScheduleOptions()
-    ctrl = ScheduleController(plant, opts)
-    ts = schedule_times(traj.t_s[keep], opts.rate_hz)
-    targets = interpolate_pose(traj.t_s[keep], traj.pose[keep], ts + ctrl.dt)
-    # pass 1: ours alone (clean timings); the QP data of every step are kept for the baseline
-    solve, step, datas, commands = [], [], [], []
-    for target in targets:
-        r = ctrl.step(target)
-        solve.append(r.solve_time_s)
-        step.append(r.step_time_s)
-        datas.append(ctrl.last_data)
-        commands.append(r.command_pa)
+    # pass 1: ours alone (clean timings), the QP data of every step kept for the baseline
+    with _KeepStepData() as kept:
+        t0 = time.perf_counter()
+        run = plan_schedule_file(mech, traj.t_s[keep], traj.pose[keep], opts)
+        wall_s = time.perf_counter() - t0
+    res, plant, ctrl = run.result, run.plant, kept.controller
+    ts, solve, step, commands = res.t_s, res.solve_time_s, res.step_time_s, res.commands_pa
+    assert len(kept.datas) == ts.size  # one QP per schedule row
     # pass 2: the baseline rebuilds and solves the very same QPs with cvxpy
     base, diff = [], []
-    for k in range(0, len(datas), args.baseline_every):
+    for k in range(0, len(kept.datas), args.baseline_every):
         t0 = time.perf_counter()
-        x = solve_step_cvxpy(datas[k], solver="OSQP")
+        x = solve_step_cvxpy(kept.datas[k], solver="OSQP")
         base.append(time.perf_counter() - t0)
         z_ref = np.clip(ctrl.p_op + ctrl.p_scale * x[: plant.n], plant.p_min_pa, plant.p_max_pa)
         diff.append(np.max(np.abs(commands[k] - z_ref)))
@@ -130,6 +118,7 @@ def main(argv=None) -> None:
         f"({args.seconds:g} s of drift-breathing)"
     )
     print(f"QP size: {plant.n + 1} variables, {ctrl.m} constraints")
+    print(f"ours     plan_schedule_file (iab schedule's library call): {wall_s:.2f} s wall")
     print(
         f"ours     warm-started OSQP solve     median {np.median(solve):.4f} ms  p99 {np.percentile(solve, 99):.4f} ms  max {solve.max():.3f} ms"
     )
