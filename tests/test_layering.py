@@ -17,7 +17,7 @@ CORE = ("geometry", "mechanics", "grasp", "synthesis", "control", "mechanism.py"
 # Libraries that do terminal, file-format, plotting or hardware I/O.
 IO_LIBRARIES = {"typer", "click", "yaml", "matplotlib", "serial", "rich", "pint", "pydantic"}
 # Layers above the core.
-BOUNDARY_LAYERS = {"cli", "layout", "report", "rig"}
+BOUNDARY_LAYERS = {"cache", "cli", "layout", "report", "rig", "workflow"}
 # Built-ins that do I/O.
 IO_CALLS = {"open", "print", "input"}
 
@@ -73,6 +73,61 @@ def _violations(path: Path) -> list[str]:
     return bad
 
 
+# The file system: modules and calls that read, write or find files. The numeric core below
+# FILE_FREE touches none of them (the actuator-table cache reaches it only as a store object
+# installed by the boundary, iabcli/cache/); geometry/ reads head meshes and synthesis/ sizes
+# its worker pool, so the check covers the packages that have no reason to.
+FILE_FREE = ("mechanics", "grasp", "control", "mechanism.py", "analysis.py")
+FILE_MODULES = {"os", "pathlib", "tempfile", "shutil", "zipfile", "glob", "platformdirs", "io"}
+FILE_MODULES |= {"importlib.metadata", "importlib.resources", "pickle", "sqlite3"}
+# methods that only ever touch files, and numpy's file functions (``np.load``, ``np.savez``)
+FILE_METHODS = {"read_bytes", "read_text", "write_bytes", "write_text", "mkdir", "unlink"}
+FILE_METHODS |= {"rmtree", "mkstemp", "fdopen", "iterdir", "glob"}
+NUMPY_FILE_CALLS = {"load", "save", "savez", "savez_compressed", "loadtxt", "savetxt"}
+NUMPY_FILE_CALLS |= {"genfromtxt", "fromfile", "memmap"}
+
+
+def _file_system_uses(path: Path) -> list[str]:
+    rel = path.relative_to(PACKAGE)
+    bad = [
+        f"{rel}:{line}: imports {name}"
+        for line, name in _imports(path)
+        if name in FILE_MODULES or name.split(".")[0] in FILE_MODULES - {"importlib"}
+    ]
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute):
+            owner = node.func.value
+            on_numpy = isinstance(owner, ast.Name) and owner.id in ("np", "numpy")
+            if node.func.attr in FILE_METHODS or (on_numpy and node.func.attr in NUMPY_FILE_CALLS):
+                bad.append(f"{rel}:{node.lineno}: calls .{node.func.attr}()")
+    return bad
+
+
+@pytest.mark.parametrize(
+    "path",
+    [f for part in FILE_FREE for f in _modules(part)],
+    ids=lambda p: str(p.relative_to(PACKAGE)),
+)
+def test_core_touches_no_file_system(path):
+    assert _file_system_uses(path) == []
+
+
+def test_the_file_system_check_catches_the_old_cache(tmp_path):
+    fake = PACKAGE / "mechanics" / "_file_probe.py"
+    assert not fake.exists()
+    text = "import os\nfrom pathlib import Path\nimport numpy as np\nnp.savez('x', a=1)\n"
+    fake.write_text(text, encoding="utf-8")
+    try:
+        found = _file_system_uses(fake)
+    finally:
+        fake.unlink()
+    assert found == [
+        "mechanics/_file_probe.py:1: imports os",
+        "mechanics/_file_probe.py:2: imports pathlib",
+        "mechanics/_file_probe.py:4: calls .savez()",
+    ]
+
+
 def test_core_files_exist():
     # guards against the check passing vacuously after a rename
     assert len(_core_files()) > 20
@@ -117,3 +172,59 @@ def test_every_package_declares_all(init):
         if isinstance(t, ast.Name)
     ]
     assert "__all__" in names, f"{init.relative_to(PACKAGE.parent)} has no __all__"
+
+
+# -- the CLI is a thin shell: modules <= 200 lines, command functions <= 60 lines --------------
+
+CLI_DIR = PACKAGE / "cli"
+MAX_CLI_MODULE_LINES = 200
+MAX_COMMAND_LINES = 60
+# Command functions another branch is shortening today (the check runs on them; a pass is fine).
+BEING_SHORTENED = {"schedule.py::simulate"}
+
+
+def _command_functions() -> list[tuple[str, int]]:
+    """``(module::function, lines from def to its last line)`` of every function decorated
+    ``@<typer app>.command(...)`` or ``@<typer app>.callback(...)`` in the CLI."""
+    out = []
+    for path in sorted(CLI_DIR.glob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                continue
+            for deco in node.decorator_list:
+                func = deco.func if isinstance(deco, ast.Call) else deco
+                if isinstance(func, ast.Attribute) and func.attr in ("command", "callback"):
+                    assert node.end_lineno is not None
+                    out.append((f"{path.name}::{node.name}", node.end_lineno - node.lineno + 1))
+    return out
+
+
+def test_the_size_check_sees_every_command():
+    names = {name for name, _ in _command_functions()}
+    # guards against the check passing vacuously (a decorator spelled another way)
+    assert {"analyze.py::analyze", "synth.py::synth", "rig.py::serve"} <= names
+    assert len(names) >= 12
+
+
+@pytest.mark.parametrize(
+    "name,lines",
+    [
+        pytest.param(
+            *item,
+            marks=pytest.mark.xfail(reason="shortened on the simulate branch", strict=False),
+        )
+        if item[0] in BEING_SHORTENED
+        else item
+        for item in _command_functions()
+    ],
+    ids=lambda v: v if isinstance(v, str) else "",
+)
+def test_command_functions_are_short(name, lines):
+    assert lines <= MAX_COMMAND_LINES, f"{name} is {lines} lines (at most {MAX_COMMAND_LINES})"
+
+
+@pytest.mark.parametrize("path", sorted(CLI_DIR.glob("*.py")), ids=lambda p: p.name)
+def test_cli_modules_are_short(path):
+    lines = len(path.read_text(encoding="utf-8").splitlines())
+    assert lines <= MAX_CLI_MODULE_LINES, f"cli/{path.name} is {lines} lines"
