@@ -597,7 +597,7 @@ def test_sigkill_of_the_host_vents_the_rig_within_150_ms_on_the_closed_link(long
     assert not [e for _, e in events if e.startswith("vent WATCHDOG")]
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
 def test_sigterm_or_ctrl_c_of_the_host_vents_and_exits_3(long_files, sig):
     tmp, layout, sched = long_files
     rig, server = serve(tmp)
@@ -679,6 +679,22 @@ def test_rig_serve_creates_the_key_prints_its_url_and_serves(tmp_path):
     assert re.search(r"\] vent LINK link 1 closed by the peer", text) and text.strip().endswith(
         "stopped"
     )
+
+
+@pytest.mark.parametrize("sig", [signal.SIGHUP, signal.SIGINT])
+def test_rig_serve_stops_cleanly_on_hangup_or_ctrl_c(tmp_path, sig):
+    env = {**os.environ, "XDG_CONFIG_HOME": str(tmp_path / "cfg")}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "iabcli", "rig", "serve", "--channels", "2"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+    )  # fmt: skip
+    try:
+        assert proc.stdout.readline().decode().startswith("socket://127.0.0.1:")
+    finally:
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=10)
+    assert proc.returncode == 0, err
+    assert err.decode().strip().endswith("stopped")
 
 
 def test_progress_display_draws_on_a_console():

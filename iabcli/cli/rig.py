@@ -94,9 +94,11 @@ def config_errors(channel_words: str) -> Iterator[None]:
 
 @contextmanager
 def until_signalled() -> Iterator[threading.Event]:
-    """An event set by SIGINT or SIGTERM while the block runs; the old handlers come back after."""
+    """An event set by SIGINT, SIGTERM or SIGHUP (the terminal closing) while the block runs; the
+    old handlers come back after."""
     done = threading.Event()
-    old = {s: signal.signal(s, lambda *_: done.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    sigs = [getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)]
+    old = {s: signal.signal(s, lambda *_: done.set()) for s in sigs}
     try:
         yield done
     finally:
@@ -136,7 +138,8 @@ def serve(
     firmware: FirmwareO = False,
 ) -> None:
     """Serve a simulated valve rig on TCP. Prints its URL (socket://HOST:PORT) on stdout, then
-    logs links, sessions, vents (cause, UTC time) and faults on stderr until Ctrl-C or SIGTERM.
+    logs links, sessions, vents (cause, UTC time) and faults on stderr until Ctrl-C, SIGTERM or
+    SIGHUP.
     With --firmware: the reference firmware's own code on a pty; prints /dev/pts/N."""
     if firmware:
         from .rig_firmware import serve_firmware

@@ -124,7 +124,7 @@ def run_schedule_cmd(
 
     Everything is checked before a frame is sent (hash, channels, limits, ramps, time, key, log
     space); the authenticated session carries the layout's limits, which the rig enforces too.
-    On any fault, Ctrl-C or SIGTERM all channels are vented; exit code 3.
+    On any fault, Ctrl-C, SIGTERM or SIGHUP all channels are vented; exit code 3.
     """
     from ..rig import runner as R
 
