@@ -179,8 +179,6 @@ def test_every_package_declares_all(init):
 CLI_DIR = PACKAGE / "cli"
 MAX_CLI_MODULE_LINES = 200
 MAX_COMMAND_LINES = 60
-# Command functions another branch is shortening today (the check runs on them; a pass is fine).
-BEING_SHORTENED = {"schedule.py::simulate"}
 
 
 def _command_functions() -> list[tuple[str, int]]:
@@ -209,15 +207,7 @@ def test_the_size_check_sees_every_command():
 
 @pytest.mark.parametrize(
     "name,lines",
-    [
-        pytest.param(
-            *item,
-            marks=pytest.mark.xfail(reason="shortened on the simulate branch", strict=False),
-        )
-        if item[0] in BEING_SHORTENED
-        else item
-        for item in _command_functions()
-    ],
+    _command_functions(),
     ids=lambda v: v if isinstance(v, str) else "",
 )
 def test_command_functions_are_short(name, lines):
