@@ -124,7 +124,7 @@ def run_schedule_cmd(
 
     Everything is checked before a frame is sent (hash, channels, limits, ramps, time, key, log
     space); the authenticated session carries the layout's limits, which the rig enforces too.
-    On any fault, Ctrl-C or SIGTERM all channels are vented; exit code 3.
+    On any fault, Ctrl-C, SIGTERM or SIGHUP all channels are vented; exit code 3.
     """
     from ..rig import runner as R
 
@@ -135,7 +135,7 @@ def run_schedule_cmd(
     options = R.RunOptions(
         tolerance_pa=_q(tolerance, "pressure", "--tolerance"),
         hold_tolerance_pa=hold_tol,
-        settle_s=_q(settle, "time", "--settle", positive=False),
+        settle_s=_q(settle, "time", "--settle", allow_zero=True),
         reply_timeout_s=_q(reply_timeout, "time", "--reply-timeout"),
         retries=retries,
         max_frame_errors=max_crc_errors,

@@ -16,49 +16,8 @@ from ..errors import InputError, RuntimeFault
 from ._app import app, print_json, to_json
 from ._options_common import FORCE_OPTION
 
-
-class _Bar:
-    """A rich progress bar on stderr with one line per phase (label) and an ETA."""
-
-    def __init__(self, enabled: bool):
-        self.enabled = enabled
-        self.tasks: dict = {}
-        self.progress = None
-
-    def __enter__(self):
-        if self.enabled:
-            from rich.console import Console
-            from rich.progress import (
-                BarColumn,
-                MofNCompleteColumn,
-                Progress,
-                TextColumn,
-                TimeElapsedColumn,
-                TimeRemainingColumn,
-            )
-
-            self.progress = Progress(
-                TextColumn("{task.description:<26}"),
-                BarColumn(),
-                MofNCompleteColumn(),
-                TimeElapsedColumn(),
-                TextColumn("ETA"),
-                TimeRemainingColumn(),
-                console=Console(stderr=True),
-            )
-            self.progress.__enter__()
-        return self
-
-    def __call__(self, label: str, done: int, total: int) -> None:
-        if self.progress is None:
-            return
-        if label not in self.tasks:
-            self.tasks[label] = self.progress.add_task(label, total=max(total, 1))
-        self.progress.update(self.tasks[label], completed=done, total=max(total, 1))
-
-    def __exit__(self, *exc):
-        if self.progress is not None:
-            self.progress.__exit__(*exc)
+#: The columns of the synthesis progress: one line per phase, with its count and an ETA.
+SYNTH_COLUMNS = ("{task.description:<26}", "bar", "count", "elapsed", "ETA", "remaining")
 
 
 @app.command()
@@ -91,27 +50,21 @@ def synth(
     Writes the report folder (index.html, report.md, metrics.json, figures) and the ranked
     layouts as YAML files (layouts/*.yaml) that `iab analyze` loads unchanged.
     """
-    from ..report.writer import check_report_dir
-    from ..synthesis import make_executor
     from ..workflow import synthesize_candidates
+    from .progress import ProgressDisplay
 
-    if workers is not None and workers < 1:
-        raise InputError(f"must be at least 1 (got {workers})", key="--workers")
-    if size_top is not None and size_top < 0:
-        raise InputError(f"must not be negative (got {size_top})", key="--size-top")
-    if size_evaluations < 1:
-        raise InputError(f"must be at least 1 (got {size_evaluations})", key="--size-evaluations")
-    if output is not None:
-        check_report_dir(output, force=force)  # refuse before minutes of work, not after
+    loaded = _checked_input(candidates, workers, size_top, size_evaluations, output, force)
+    executor = _executor(workers, dask)
     try:
-        executor = make_executor(workers, dask)
-    except (OSError, TimeoutError, RuntimeError) as exc:
-        raise RuntimeFault(f"cannot reach the Dask scheduler at {dask}: {exc}") from None
-    try:
-        with _Bar(not quiet) as bar:
-            top = 3 if size_top is None else size_top
+        with ProgressDisplay(SYNTH_COLUMNS, enabled=not quiet) as bar:
             run = synthesize_candidates(
-                candidates, executor, bar, top, seed, output, size_evaluations=size_evaluations
+                loaded,
+                executor,
+                lambda label, done, total: bar.update(label, done, max(total, 1)),
+                3 if size_top is None else size_top,
+                seed,
+                output,
+                size_evaluations=size_evaluations,
             )
     finally:
         executor.close()
@@ -120,6 +73,33 @@ def synth(
         print_json(doc)
         return
     _print_summary(run.result, doc, run.out_dir)
+
+
+def _checked_input(candidates, workers, size_top, size_evaluations, output, force):
+    """The options checked and the candidates file read and validated: all before minutes of
+    work, and before the progress display opens (a bad file is one line on stderr)."""
+    from ..bundled import default_candidates
+    from ..layout.candidates import load_candidates
+    from ..report.writer import check_report_dir
+
+    if workers is not None and workers < 1:
+        raise InputError(f"must be at least 1 (got {workers})", key="--workers")
+    if size_top is not None and size_top < 0:
+        raise InputError(f"must not be negative (got {size_top})", key="--size-top")
+    if size_evaluations < 1:
+        raise InputError(f"must be at least 1 (got {size_evaluations})", key="--size-evaluations")
+    if output is not None:
+        check_report_dir(output, force=force)
+    return load_candidates(candidates if candidates is not None else default_candidates())
+
+
+def _executor(workers, dask):
+    from ..synthesis import make_executor
+
+    try:
+        return make_executor(workers, dask)
+    except (OSError, TimeoutError, RuntimeError) as exc:
+        raise RuntimeFault(f"cannot reach the Dask scheduler at {dask}: {exc}") from None
 
 
 def _write_report(run, force: bool = False) -> dict:
