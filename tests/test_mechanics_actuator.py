@@ -35,7 +35,10 @@ def energy(request):
 def table(energy):
     # through the run's own table cache (tests/conftest.py; never the user's): the default
     # material's table is the one `iab analyze` of the bundled layouts solves, so it is solved
-    # once per run (a loaded table evaluates bit-identically: test_mechanics_table_cache.py)
+    # once per run (a loaded table evaluates bit-identically: tests/test_cache_table_store.py)
+    from iabcli.cache import install_default_store
+
+    install_default_store()  # as every layout-built table does ($IAB_CACHE_DIR: the run's)
     return tabulated_actuator(energy, A, H, DEFAULT_RING_C4_PA)
 
 
