@@ -41,22 +41,29 @@ def load_raw(path: Path) -> trimesh.Trimesh:
     return trimesh.load(str(path), file_type="stl", process=False)
 
 
-def test_committed_mesh_is_the_generated_one(tmp_path):
-    out = tmp_path / "fresh.stl"
+@pytest.fixture(scope="module")
+def fresh_stl(tmp_path_factory) -> Path:
+    """The mesh generated in this process, as the STL the script writes (generated once)."""
+    out = tmp_path_factory.mktemp("mesh") / "fresh.stl"
     out.write_bytes(head_like_mesh().export(file_type="stl"))
+    return out
+
+
+def test_committed_mesh_is_the_generated_one(fresh_stl):
+    assert same_mesh(load_raw(fresh_stl), load_raw(HEAD_MESH))
+
+
+def test_script_regenerates_the_mesh_deterministically(tmp_path, fresh_stl):
+    out = tmp_path / "a.stl"
+    subprocess.run(
+        [sys.executable, str(REPO / "scripts" / "make_head_mesh.py"), "--out", str(out)],
+        check=True,
+        capture_output=True,
+    )
+    # two independent generations (the script's process and this one): same machine, byte for
+    # byte
+    assert out.read_bytes() == fresh_stl.read_bytes()
     assert same_mesh(load_raw(out), load_raw(HEAD_MESH))
-
-
-def test_script_regenerates_the_mesh_deterministically(tmp_path):
-    outs = [tmp_path / "a.stl", tmp_path / "b.stl"]
-    for out in outs:
-        subprocess.run(
-            [sys.executable, str(REPO / "scripts" / "make_head_mesh.py"), "--out", str(out)],
-            check=True,
-            capture_output=True,
-        )
-    assert outs[0].read_bytes() == outs[1].read_bytes()  # same machine: byte for byte
-    assert same_mesh(load_raw(outs[0]), load_raw(HEAD_MESH))
 
 
 def test_bundled_mesh_is_small_closed_and_head_sized():
