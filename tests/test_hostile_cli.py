@@ -156,11 +156,14 @@ def test_analyze_solver_failure_is_one_line(monkeypatch, failure):
     """A solver failing inside a real command (the build is skipped: only the mapping matters)."""
     import iabcli.analysis
     import iabcli.layout.model
+    import iabcli.workflow.analyze  # imported before the patch: it binds the real function
 
     def fail(*args, **kwargs):
         raise failure()
 
     monkeypatch.setattr(iabcli.layout.model, "build_mechanism", lambda loaded: None)
+    # patched where the command looks it up (and at its source); both restored after the test
+    monkeypatch.setattr(iabcli.workflow.analyze, "analyze_mechanism", fail)
     monkeypatch.setattr(iabcli.analysis, "analyze_mechanism", fail)
     res = runner.invoke(app, ["analyze", "--json"])
     assert res.exit_code == 1
