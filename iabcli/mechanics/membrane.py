@@ -329,7 +329,25 @@ def _psi_edge(khead: FloatArray, r_edge: FloatArray) -> FloatArray:
     return out
 
 
+def _interval_blocks(n: int, d: int, row0: int, col0: int) -> tuple[IntArray, IntArray]:
+    """Row and column indices, flattened in ``(interval, row, column)`` order, of the left
+    ``d x d`` blocks of ``n`` trapezoid intervals: interval ``j`` fills rows ``row0 + d j + i``
+    and columns ``col0 + d j + k`` (the right blocks sit ``d`` columns further).
+
+    One fancy-index add per block kind replaces a Python loop over the intervals (the loop
+    dominated a contact solve); every entry is still written exactly once, so the assembled
+    matrix is bit-identical."""
+    j = np.arange(n)[:, None, None]
+    i = np.arange(d)[None, :, None]
+    k = np.arange(d)[None, None, :]
+    rows = np.broadcast_to(row0 + d * j + i, (n, d, d)).ravel()
+    cols = np.broadcast_to(col0 + d * j + k, (n, d, d)).ravel()
+    return rows, cols
+
+
 # ---------------------------------------------------------------------------- the membrane
+
+
 @dataclass(frozen=True)
 class ClampedMembrane:
     """A flat clamped disc membrane with optional hoop-ring reinforcement.
@@ -754,11 +772,9 @@ class ClampedMembrane:
         f0 = 2 * nc
         # contact intervals
         kl, kr = trapezoid_blocks(hk, JK)
-        for j in range(nc - 1):
-            r0 = 1 + 2 * j
-            for i in range(2):
-                put(np.full(2, r0 + i), 2 * j + np.arange(2), kl[:, j, i, :])
-                put(np.full(2, r0 + i), 2 * (j + 1) + np.arange(2), kr[:, j, i, :])
+        rows, cols = _interval_blocks(nc - 1, 2, 1, 0)
+        put(rows, cols, kl.reshape(b, -1))
+        put(rows, cols + 2, kr.reshape(b, -1))
         # junction rows
         r = 2 * nc - 1
         cl = 2 * (nc - 1)
@@ -778,11 +794,9 @@ class ClampedMembrane:
         #  the Jacobian: Newton then converges linearly there, the residual stays exact)
         # free intervals
         fl, fr = trapezoid_blocks(hf, JF)
-        for j in range(nf - 1):
-            r0 = 2 * nc + 2 + 3 * j
-            for i in range(3):
-                put(np.full(3, r0 + i), f0 + 3 * j + np.arange(3), fl[:, j, i, :])
-                put(np.full(3, r0 + i), f0 + 3 * (j + 1) + np.arange(3), fr[:, j, i, :])
+        rows, cols = _interval_blocks(nf - 1, 3, 2 * nc + 2, f0)
+        put(rows, cols, fl.reshape(b, -1))
+        put(rows, cols + 3, fr.reshape(b, -1))
         put(np.array([m - 1]), np.array([m - 2]), np.ones((b, 1)))
         return ab
 
