@@ -68,3 +68,28 @@ def test_time_bounds():
     for text in ("1e999999999", "nan", "inf", "x", f"{MAX_TIME_US + 1}e-6"):
         with pytest.raises(InputError):
             parse_time_us(text)
+
+
+def test_known_factors_are_pints_own_conversions():
+    # the fast path is exact: every tabulated factor is what pint computes for that unit
+    from iabcli.layout.units import KNOWN_FACTORS, registry
+
+    for (unit, si), factor in KNOWN_FACTORS.items():
+        want = float(registry().Quantity(1.0, unit).to(si).magnitude)
+        assert factor == want, (unit, si, factor, want)
+    assert len(KNOWN_FACTORS) >= 30
+
+
+def test_a_file_of_common_units_never_imports_pint():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from iabcli.layout.units import parse_quantity\n"
+        "v = [parse_quantity(t, k) for t, k in [('2.75 cm', 'length'), ('15 psi', 'pressure'),"
+        " ('3 deg', 'angle'), ('50 ms', 'time'), ('1070 kg/m^3', 'density')]]\n"
+        "print('pint' in sys.modules, v)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.startswith("False ")

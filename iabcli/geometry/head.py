@@ -24,14 +24,18 @@ import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
-import scipy.spatial
-import trimesh
 from numpy.typing import ArrayLike, NDArray
 
 from .arrays import BoolArray, FloatArray, IntArray
+
+if TYPE_CHECKING:
+    import trimesh
+
+# trimesh and scipy.spatial are imported by the mesh head only: an ellipsoid head (most layouts)
+# never pays for them.
 
 __all__ = [
     "DEFAULT_HEAD_CENTRE_M",
@@ -473,6 +477,8 @@ class MeshHead(HeadModel):
         curvature_radius_m: float | None = None,
     ) -> None:
         label = "mesh"
+        import trimesh
+
         if isinstance(source, trimesh.Trimesh):
             mesh = source.copy()
         elif isinstance(source, (str, os.PathLike)):
@@ -517,7 +523,9 @@ class MeshHead(HeadModel):
         self._faces = np.asarray(mesh.faces, dtype=np.int64)
         self._tri = self._vertices[self._faces]  # (F, 3, 3)
         self._vertex_normals = np.asarray(mesh.vertex_normals, dtype=float)
-        self._kdtree = scipy.spatial.cKDTree(self._vertices)
+        from scipy.spatial import cKDTree
+
+        self._kdtree = cKDTree(self._vertices)
         self.mean_edge_length_m = float(np.mean(mesh.edges_unique_length))
         if curvature_radius_m is None:
             curvature_radius_m = 3.0 * self.mean_edge_length_m
@@ -571,7 +579,9 @@ class MeshHead(HeadModel):
         return hit, t_best, p, n
 
     def _interpolated_normals(self, p: FloatArray, faces: IntArray) -> FloatArray:
-        bary = trimesh.triangles.points_to_barycentric(self._tri[faces], p)
+        from trimesh.triangles import points_to_barycentric
+
+        bary = points_to_barycentric(self._tri[faces], p)
         bary = np.clip(bary, 0.0, 1.0)
         bary /= np.sum(bary, axis=1, keepdims=True)
         vn = self._vertex_normals[self._faces[faces]]  # (n, 3, 3)
@@ -631,7 +641,9 @@ class MeshHead(HeadModel):
             Index of the face holding each nearest point.
         """
         p, _ = _as_points(points_m, "points_m")
-        closest, dist, face = trimesh.proximity.closest_point(self.mesh, p)
+        from trimesh.proximity import closest_point
+
+        closest, dist, face = closest_point(self.mesh, p)
         return np.asarray(closest, float), np.asarray(dist, float), np.asarray(face, np.int64)
 
     def _normals(self, p: FloatArray) -> FloatArray:

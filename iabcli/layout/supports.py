@@ -25,7 +25,6 @@ from dataclasses import replace
 from typing import Annotated, Any, Literal
 
 import numpy as np
-import pint
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, WithJsonSchema, model_validator
 
 from .units import parse_quantity, registry
@@ -63,6 +62,8 @@ def _area(value: Any) -> float:
     if isinstance(value, int | float) and not isinstance(value, bool):
         out = float(value)
     elif isinstance(value, str):
+        import pint  # only a support with an area needs it (pint costs ~0.3 s to set up)
+
         try:
             out = float(registry().Quantity(value).to("m**2").magnitude)
         except (pint.PintError, ValueError, TypeError, AttributeError, AssertionError):

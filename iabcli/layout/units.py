@@ -10,10 +10,12 @@ import decimal
 import math
 import re
 from functools import lru_cache
-
-import pint
+from typing import TYPE_CHECKING
 
 from ..errors import InputError
+
+if TYPE_CHECKING:
+    import pint
 
 # kind -> (SI unit string, human name of the dimension)
 KINDS: dict[str, tuple[str, str]] = {
@@ -46,7 +48,59 @@ _QUANTITY_RE = re.compile(
 
 @lru_cache(maxsize=1)
 def registry() -> pint.UnitRegistry[float]:
+    import pint
+
     return pint.UnitRegistry(autoconvert_offset_to_baseunit=True)
+
+
+#: ``(unit, SI unit) -> factor`` of the units files and options spell most, exactly as pint
+#: converts them (tests/test_layout_units.py checks every entry against pint): a file that uses
+#: only these never imports pint nor builds its registry (about 0.3 s of every ``iab`` run).
+KNOWN_FACTORS: dict[tuple[str, str], float] = {
+    ("m", "m"): 1.0,
+    ("cm", "m"): 0.01,
+    ("mm", "m"): 0.001,
+    ("um", "m"): 1e-06,
+    ("µm", "m"): 1e-06,
+    ("in", "m"): 0.0254,
+    ("Pa", "Pa"): 1.0,
+    ("kPa", "Pa"): 1000.0,
+    ("MPa", "Pa"): 1000000.0,
+    ("GPa", "Pa"): 1000000000.0,
+    ("bar", "Pa"): 100000.0,
+    ("mbar", "Pa"): 100.0,
+    ("psi", "Pa"): 6894.7572931683635,
+    ("Pa/s", "Pa/s"): 1.0,
+    ("kPa/s", "Pa/s"): 1000.0,
+    ("psi/s", "Pa/s"): 6894.7572931683635,
+    ("rad", "rad"): 1.0,
+    ("deg", "rad"): 0.017453292519943295,
+    ("degree", "rad"): 0.017453292519943295,
+    ("°", "rad"): 0.017453292519943295,
+    ("mrad", "rad"): 0.001,
+    ("kg", "kg"): 1.0,
+    ("g", "kg"): 0.001,
+    ("s", "s"): 1.0,
+    ("ms", "s"): 0.001,
+    ("us", "s"): 1e-06,
+    ("µs", "s"): 1e-06,
+    ("min", "s"): 60.0,
+    ("Hz", "Hz"): 1.0,
+    ("kHz", "Hz"): 1000.0,
+    ("N", "N"): 1.0,
+    ("kN", "N"): 1000.0,
+    ("mN", "N"): 0.001,
+    ("N*m", "N*m"): 1.0,
+    ("N*mm", "N*m"): 0.001,
+    ("N/m", "N/m"): 1.0,
+    ("kN/m", "N/m"): 1000.0,
+    ("N/mm", "N/m"): 1000.0,
+    ("kg/m^3", "kg/m**3"): 1.0,
+    ("kg/m**3", "kg/m**3"): 1.0,
+    ("kg*m^2", "kg*m**2"): 1.0,
+    ("kg*m**2", "kg*m**2"): 1.0,
+    ("%", "dimensionless"): 0.01,
+}
 
 
 def parse_quantity(value: object, kind: str) -> float:
@@ -112,7 +166,7 @@ def _parse_text(value: str, si: str, human: str) -> float:
             f"cannot read {value!r} as {human} (unknown unit {m['unit']!r}; expected units "
             f"convertible to {si or 'a plain number'})"
         ) from None
-    except pint.DimensionalityError:
+    except _WrongDimension:
         raise InputError(
             f"{value!r} is not {human} (expected units convertible to {si or 'a plain number'})"
         ) from None
@@ -123,12 +177,22 @@ class _UnknownUnit(Exception):
     pass
 
 
+class _WrongDimension(Exception):
+    pass
+
+
 @lru_cache(maxsize=512)
 def _unit_factor(unit: str, si: str) -> float:
     """SI value of one ``unit`` (cached: pint is slow, and a file repeats a few units).
 
     Every unit of :data:`KINDS` converts by a factor (no offset units such as degC are kinds).
+    The common units come from :data:`KNOWN_FACTORS`; the rest, and every error, from pint.
     """
+    known = KNOWN_FACTORS.get((unit, si))
+    if known is not None:
+        return known
+    import pint
+
     try:
         # pint evaluates unit expressions; only a plain unit product reaches it (see _QUANTITY_RE)
         q = registry().Quantity(1.0, unit)
@@ -137,7 +201,7 @@ def _unit_factor(unit: str, si: str) -> float:
     try:
         return float(q.to(si).magnitude)
     except pint.DimensionalityError:
-        raise
+        raise _WrongDimension(unit) from None
     except Exception:  # noqa: BLE001 - as above: pint's conversion errors share no base
         raise _UnknownUnit(unit) from None
 
