@@ -34,3 +34,15 @@ def _cache_dir(tmp_path_factory, monkeypatch):
 def test_command_output_matches_golden(case, tmp_path):
     diff = differences(case, tmp_path)
     assert not diff, "\n".join(diff[:20])
+
+
+@pytest.mark.parametrize("name", ["inflate-sphere-ds10-pressure", "schedule-step"])
+def test_recording_an_unchanged_case_rewrites_its_file_byte_for_byte(name, tmp_path, monkeypatch):
+    # the one recorder keeps each area's file format (record with argv, or sorted plain JSON)
+    import golden_harness
+
+    case = golden_harness.CASES[name]
+    recorded = case.path.read_bytes()
+    monkeypatch.setattr(golden_harness, "GOLDEN", tmp_path / "golden")
+    (tmp_path / "run").mkdir()
+    assert golden_harness.record(case, tmp_path / "run").read_bytes() == recorded
