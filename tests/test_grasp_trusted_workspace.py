@@ -86,3 +86,25 @@ def test_an_unconstrained_lp_matches_the_first_versions_workspace():
     )
     ws = workspace(m, p0, 20e3, 100e3, box)
     assert r.fraction == pytest.approx(ws.box_scale, rel=1e-6)
+
+
+def test_one_blocked_lp_gives_each_directions_own_reach():
+    """The twelve single-axis reaches come from one LP with independent blocks; each equals the
+    reach of its own LP."""
+    from iabcli.grasp.contact_model import ContactModel
+    from iabcli.grasp.trusted_workspace import _Lp
+
+    rng = np.random.default_rng(7)
+    n = 8
+    m = rng.normal(size=(6, n)) * 1e-7
+    f_int = rng.normal(size=(n * 4, n)) * 1e-4
+    f0 = np.tile([0.0, 0.0, 5.0, 0.0], n)
+    gam = np.full(n, 0.01)
+    dirs = np.zeros((6, 12))
+    dirs[np.arange(12) // 2, np.arange(12)] = np.where(np.arange(12) % 2 == 0, 1.0, -1.0)
+    bounded = _Lp(m, f_int, f0, ContactModel.SOFT_FINGER, 0.5, gam, np.full(n, -5e3),
+                  np.full(n, 5e3), 0.1)  # fmt: skip
+    each = bounded.max_scale_each(dirs)
+    one = np.array([bounded.max_scale(dirs[:, j : j + 1])[0] for j in range(12)])
+    np.testing.assert_allclose(each, one, rtol=1e-6, atol=1e-12)
+    assert np.all(np.isfinite(each)) and np.all(each > 0)

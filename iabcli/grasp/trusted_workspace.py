@@ -172,6 +172,55 @@ class _Lp:
         # + 0.0: a zero reach is reported as 0, not −0
         return max(float(x[-1]) / tn, 0.0) + 0.0, x[:-1].reshape(k, n) * self.d[None, :]
 
+    def max_scale_each(self, targets: FloatArray) -> FloatArray:
+        """For every column ``v_k`` separately, the largest ``s_k`` with ``M ΔP_k = s_k v_k`` and
+        all constraints (``inf`` where unbounded).
+
+        One LP with independent blocks: the objective ``Σ s_k`` separates, so its optimum
+        maximises every ``s_k`` (a dozen separate solves cost a dozen solver start-ups). Each
+        ``s_k`` is capped at :data:`UNBOUNDED` (in units of its normalised target) so one
+        unbounded direction cannot make the whole LP unbounded; a scale at the cap is reported
+        as ``inf``.
+        """
+        n, k = self.n, targets.shape[1]
+        md = self.m * self.d[None, :]
+        rs = np.max(np.abs(md), axis=1)
+        rs = np.where(rs > 0, 1.0 / np.where(rs > 0, rs, 1.0), 1.0)
+        ts = targets * rs[:, None]
+        tn = np.max(np.abs(ts), axis=0)
+        tn = np.where(tn > 0, tn, 1.0)
+        blocks_eq = [
+            sp_hstack([csr_matrix(md * rs[:, None]), csr_matrix(-(ts[:, j] / tn[j])[:, None])])
+            for j in range(k)
+        ]
+        a_ub_one = sp_hstack([csr_matrix(self.a_ub), csr_matrix((self.a_ub.shape[0], 1))])
+        c = np.zeros(k * (n + 1))
+        c[n :: n + 1] = -1.0
+        bounds = [
+            b
+            for _ in range(k)
+            for b in [(self.dp_lo[j] / self.d[j], self.dp_hi[j] / self.d[j]) for j in range(n)]
+            + [(0.0, UNBOUNDED)]
+        ]
+        res = linprog(
+            c,
+            A_ub=block_diag([a_ub_one] * k).tocsr(),
+            b_ub=np.tile(self.b_ub, k),
+            A_eq=block_diag(blocks_eq).tocsr(),
+            b_eq=np.zeros(6 * k),
+            bounds=bounds,
+            method="highs",
+        )
+        if res.status != 0:
+            # a block infeasible makes the whole LP so: fall back to one solve per direction
+            return np.array([self.max_scale(targets[:, j : j + 1])[0] for j in range(k)])
+        sk = np.asarray(res.x)[n :: n + 1]
+        out = np.where(sk >= UNBOUNDED * (1 - 1e-9), math.inf, np.maximum(sk, 0.0) / tn)
+        return out + 0.0
+
+
+#: Cap of a normalised single-direction scale in :meth:`_Lp.max_scale_each` (1e6 × the target).
+UNBOUNDED = 1e6
 
 #: Reach scales below this are the interior-point solver's noise (a box of 1e-14 × the asked one).
 SCALE_TOL = 1e-9
@@ -262,11 +311,9 @@ def reachable_box(
     verts = np.unique(np.where(pick == 1, plus[:, None], -minus[:, None]).T, axis=0).T
     frac, dp = full.max_scale(verts)
     frac = _snap(frac)
-    axis = np.zeros(12)
-    for k in range(12):
-        e = np.zeros((6, 1))
-        e[k // 2, 0] = 1.0 if k % 2 == 0 else -1.0
-        axis[k] = _snap(full.max_scale(e)[0])
+    axes = np.zeros((6, 12))
+    axes[np.arange(12) // 2, np.arange(12)] = np.where(np.arange(12) % 2 == 0, 1.0, -1.0)
+    axis = np.array([_snap(float(v)) for v in full.max_scale_each(axes)])
     relaxed = {
         "friction cones": _snap(lp((lo, hi), cones=False).max_scale(verts)[0]),
         "skin-pressure limit": _snap(lp(_bounds(p0, p_lo, p_hi, act, None)).max_scale(verts)[0]),
