@@ -1,8 +1,9 @@
 """Shared test set-up: headless plotting, one actuator-table cache per run, bundled paths.
 
 The suite runs on pytest-xdist workers by default (``addopts`` in pyproject.toml: ``-n auto
---dist loadfile``, so a module's fixtures are computed once, on one worker); ``-n 0`` runs it
-in one process. Everything here must hold in both cases.
+--dist loadfile``: whole files per worker, so a module's fixtures are computed once; ``auto`` is
+one worker per core plus one, below); ``-n 0`` runs it in one process. Everything here must
+hold in both cases.
 """
 
 from __future__ import annotations
@@ -28,6 +29,21 @@ if not _inherited or os.environ.get("IAB_CACHE_DIR") != _inherited:
     _cache = tempfile.mkdtemp(prefix="iab-test-cache-")
     os.environ["IAB_CACHE_DIR"] = os.environ[_RUN_CACHE_MARKER] = _cache
     atexit.register(shutil.rmtree, _cache, True)
+
+
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
+    """``-n auto``: one worker per usable core plus one. The rig and firmware tests spend
+    about 40 s of a run waiting on real timers and subprocesses (watchdogs, link losses, signal
+    delivery); the extra worker computes meanwhile. ``PYTEST_XDIST_AUTO_NUM_WORKERS`` still
+    decides when set (pytest-xdist's own hook reads it)."""
+    if os.environ.get("PYTEST_XDIST_AUTO_NUM_WORKERS"):
+        return None  # pytest-xdist's own hook reads it
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        cores = os.cpu_count() or 1
+    return cores + 1
+
 
 REPO = Path(__file__).resolve().parent.parent
 MECHANISMS = REPO / "mechanisms"
