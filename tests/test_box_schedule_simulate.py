@@ -12,8 +12,9 @@ every translation axis, far above the schedule's 0.1 mm tolerance. The test
   plans the schedule the way ``iab schedule`` does, writes and reads back the schedule CSV,
   replays it on the nonlinear plant (contacts, valves, tubing, the domes' gas)
   the way ``iab simulate`` does, and requires the head to settle at every target within
-  0.1 mm / 0.1°, in the schedule's model and in the simulation (measured: at most 0.007 mm /
-  0.025°, at the limiting vertex, where the schedule's own 10 % cone margin binds);
+  0.1 mm / 0.1°, in the schedule's model and in the simulation (measured: at most 0.015 mm /
+  0.030° in the simulation; the largest at the limiting vertex, where the schedule's own 10 %
+  cone margin, which the workspace does not keep, binds);
 - sends the head to ``1.2 s`` times the limiting vertex and requires the schedule to report it
   unreachable or the simulation to miss it (measured: 0.03 mm / 0.12° off, the friction cones).
 """
@@ -21,6 +22,7 @@ every translation axis, far above the schedule's 0.1 mm tolerance. The test
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -40,7 +42,7 @@ from iabcli.layout.trajectory import load_trajectory, write_trajectory
 LAYOUT = Path(__file__).parent / "data" / "box-check-8iab.yaml"
 SEED = 13
 #: Per target: ramp from rest, hold (the last row is checked), ramp back, rest [s].
-RAMP_S, HOLD_S, REST_S = 0.3, 0.4, 0.1
+RAMP_S, HOLD_S, BACK_S, REST_S = 0.3, 0.4, 0.2, 0.05
 TOL_MM, TOL_DEG = 0.1, 0.1
 FACETS = 8
 
@@ -110,14 +112,10 @@ def visit(tmp_path, loaded, mech, targets, name):
     t, pose, ends = [0.0], [np.zeros(6)], []
     for v in targets:
         t0 = t[-1]
-        t += [
-            t0 + RAMP_S,
-            t0 + RAMP_S + HOLD_S,
-            t0 + 2 * RAMP_S + HOLD_S,
-            t0 + 2 * RAMP_S + HOLD_S + REST_S,
-        ]
+        hold_end = t0 + RAMP_S + HOLD_S
+        t += [t0 + RAMP_S, hold_end, hold_end + BACK_S, hold_end + BACK_S + REST_S]
         pose += [v, v, np.zeros(6), np.zeros(6)]
-        ends.append(t0 + RAMP_S + HOLD_S)
+        ends.append(hold_end)
     write_trajectory(tmp_path / f"{name}.csv", np.round(t, 6), np.array(pose))
     traj = load_trajectory(tmp_path / f"{name}.csv")
     run = plan_schedule_file(mech, traj.t_s, traj.pose, pneumatics=pneumatics(loaded, False))
@@ -173,3 +171,24 @@ def test_every_claimed_vertex_is_reached_and_a_box_20_percent_larger_is_not(clai
     end = RAMP_S + HOLD_S
     (span,) = [u for u in res.unreachable if u.t_start_s <= end <= u.t_end_s + 1e-9]
     assert "friction cone" in span.limited_by
+
+
+def test_with_the_skin_limit_binding_the_schedule_and_the_claim_agree(claim, tmp_path):
+    """The same layout with the skin limit at 70 kPa, just above its 64 kPa hold: the claim
+    (about 0.15 of the box) is now limited by the skin-pressure limit, which caps every IAB in
+    the schedule QP the way it caps them in the workspace. The limiting vertex and 4 random
+    ones are reached within the tolerance, with no command above the limit."""
+    loaded, mech, _ = claim
+    mech = replace(mech, requirements=replace(mech.requirements, skin_pressure_max_pa=70e3))
+    grasp = analyze_mechanism(mech, loaded, verify=False).grasp
+    reach = grasp.reach
+    assert reach.limited_by.startswith("skin-pressure limit") and reach.fraction > 0.1
+    limits = vertex_limits(grasp, mech)
+    assert math.isclose(reach.fraction, limits.min(), rel_tol=1e-5)
+    pick = np.random.default_rng(SEED).choice(reach.vertices.shape[1], size=4, replace=False)
+    chosen = np.r_[int(np.argmin(limits)), pick]
+    targets = reach.fraction * reach.vertices[:, chosen].T
+    sched_miss, sim_miss, res = visit(tmp_path, loaded, mech, targets, "skin")
+    assert np.all(sched_miss <= [TOL_MM, TOL_DEG]), sched_miss
+    assert np.all(sim_miss <= [TOL_MM, TOL_DEG]), sim_miss
+    assert res.commands_pa.max() <= 70e3 + 1e-6
