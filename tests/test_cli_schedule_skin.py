@@ -68,6 +68,18 @@ def test_a_correction_that_needs_more_than_the_skin_limit_is_reported_with_that_
     assert rec["skin_pressure"]["max_kpa"] <= 66.0 + 1e-6 and rec["skin_pressure"]["within_limit"]
 
 
+def test_schedule_text_reports_the_skin_pressure_against_the_limit(
+    tmp_path, mechanisms, trajectory
+):
+    layout = _layout(tmp_path, mechanisms, 66.0)
+    out = tmp_path / "text.csv"
+    res = runner.invoke(app, ["schedule", str(layout), str(trajectory), "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    rec, _ = _schedule(tmp_path, layout, trajectory)
+    line = f"  skin pressure: max {rec['skin_pressure']['max_kpa']:.1f} kPa (limit 66.0 kPa)"
+    assert line in res.output.splitlines()
+
+
 def test_with_the_limit_raised_the_same_correction_is_reached(tmp_path, mechanisms, trajectory):
     rec, kpa = _schedule(tmp_path, _layout(tmp_path, mechanisms, 90.0), trajectory)
     assert rec["reachable"], rec["unreachable"]

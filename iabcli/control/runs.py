@@ -87,6 +87,14 @@ def skin_pressure_record(plant: ContactPlant, pressures_pa, normal_force_n) -> d
     }
 
 
+def skin_pressure_line(record: Mapping) -> str:
+    """The text line of a :func:`skin_pressure_record` (``iab schedule`` and ``iab simulate``)."""
+    return (
+        f"  skin pressure: max {record['max_kpa']:.1f} kPa (limit {record['limit_kpa']:.1f} kPa)"
+        + ("" if record["within_limit"] else "  ABOVE LIMIT")
+    )
+
+
 def with_skin_limit(options: ScheduleOptions, mechanism: Mechanism) -> ScheduleOptions:
     """``options`` with the layout's skin-pressure limit where they set none."""
     if options.skin_pressure_max_pa is not None:
@@ -231,6 +239,7 @@ class ScheduleRun:
             f"p90 {me['p90_mm']:.3f} mm / {me['p90_deg']:.3f} deg",
             f"  QP: median {rec['qp']['median_solve_ms']:.3f} ms solve, "
             f"{rec['qp']['median_step_ms']:.3f} ms per step",
+            skin_pressure_line(rec["skin_pressure"]),
         ]
         if not res.unreachable:
             return [*out, f"  every target reached within {tol_mm:g} mm / {tol_deg:g} deg"]
@@ -514,11 +523,7 @@ class SimulationRun:
                 f"  beam gate: held {100 * tr['beam_hold_fraction']:.1f}% of the time; beam on "
                 + ("never" if within is None else f"{100 * within:.1f}% within tolerance")
             )
-        sk = rec["skin_pressure"]
-        out.append(
-            f"  skin pressure: max {sk['max_kpa']:.1f} kPa (limit {sk['limit_kpa']:.1f} kPa)"
-            + ("" if sk["within_limit"] else "  ABOVE LIMIT")
-        )
+        out.append(skin_pressure_line(rec["skin_pressure"]))
         if closed:
             c = rec["closed_loop"]
             out.append(
