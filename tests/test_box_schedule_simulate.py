@@ -16,7 +16,11 @@ every translation axis, far above the schedule's 0.1 mm tolerance. The test
   0.030° in the simulation; the largest at the limiting vertex, where the schedule's own 10 %
   cone margin, which the workspace does not keep, binds);
 - sends the head to ``1.2 s`` times the limiting vertex and requires the schedule to report it
-  unreachable or the simulation to miss it (measured: 0.03 mm / 0.12° off, the friction cones).
+  unreachable or the simulation to miss it (measured: 0.03 mm / 0.12° off, the friction cones);
+- repeats the claimed part with the skin limit at 70 kPa, where it, not the cones, limits the
+  claim (s ≈ 0.15): the schedule QP's skin cap and the workspace's agree (measured: at most
+  0.001 mm / 0.002° off). Beyond that claim the miss grows too slowly to cross the tolerance at
+  1.2 s (0.03°), so the 1.2 s check is made on the cone-limited claim only.
 """
 
 from __future__ import annotations
