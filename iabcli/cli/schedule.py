@@ -69,7 +69,7 @@ def schedule(
         ),
     )
     res = run.result
-    write_schedule(output, mech.name, loaded.sha256, res.t_s, run.plant.ids, res.commands_pa)
+    write_schedule(output, mech.name, loaded.sha256, res.t_s, *run.schedule_columns())
     from ..report.control_plots import schedule_figure
 
     o.emit(run, plot, json_out, lambda: schedule_figure(run, traj.t_s, traj.pose))
@@ -108,7 +108,7 @@ def simulate(
     A rigid head on the IABs' contacts, fed through regulators, tubing (the layout's pneumatics:
     section) and the domes' gas. Errors against --trajectory; closed loop: the beam gate too."""
     opts = dict(locals())
-    from ..control.runs import SimulationMode, simulate_run
+    from ..control.runs import SimulationMode, iab_ids, simulate_run
     from ..fileio import check_output_file
     from ..layout import load_layout
     from ..layout.model import build_mechanism
@@ -127,12 +127,12 @@ def simulate(
     mode = SimulationMode.CLOSED_LOOP if closed_loop else SimulationMode.OPEN_LOOP
     target, tpath = _target(traj)
     src = _source(loaded, schedule=schedule_file, trajectory=tpath)
-    kw = {"schedule": o.schedule_table(sched, mech.ids), "target": target, "settings": settings}
-    kw |= {"source": src, "pneumatics": o.pneumatics(loaded, first_order_valves)}
+    kw = {"schedule": o.schedule_table(sched, iab_ids(mech)), "target": target, "source": src}
+    kw |= {"pneumatics": o.pneumatics(loaded, first_order_valves)}
     kw |= {k: opts[k] for k in ("damping_ratio", "tolerance_mm", "tolerance_deg")}
 
     def call(progress):
-        return simulate_run(mech, mode, progress=progress, **kw)
+        return simulate_run(mech, mode, progress=progress, settings=settings, **kw)
 
     run = o.execute(loaded, mode.label, json_out, mode.task, call, tpath)
     o.emit(run, plot, json_out, lambda: simulation_figure(run, f"{mode} simulation of {mech.name}"))

@@ -30,6 +30,7 @@ __all__ = [
     "ScheduleRun",
     "SimulationMode",
     "SimulationRun",
+    "iab_ids",
     "plan_schedule_file",
     "simulate_run",
     "skin_limit_pa",
@@ -57,6 +58,11 @@ class SimulationMode(StrEnum):
 #: tracker, the former default; on a 15 Hz tracker κ = 0.3 keeps the same time constant, and
 #: bench_patient_motion measured it better than 0.15 and 0.5 there).
 CORRECTION_RATE_PER_S = 4.5
+
+
+def iab_ids(mechanism: Mechanism) -> tuple[str, ...]:
+    """Ids of the pressure-driven contacts (the IABs, the columns of a schedule), in order."""
+    return tuple(i for i, a in zip(mechanism.ids, mechanism.actuated_mask, strict=True) if a)
 
 
 def skin_limit_pa(mechanism: Mechanism) -> float:
@@ -168,6 +174,12 @@ class ScheduleRun:
     def tolerance_deg(self) -> float:
         return float(np.degrees(self.result.options.report_angle_rad))
 
+    def schedule_columns(self) -> tuple[tuple[str, ...], np.ndarray]:
+        """The schedule file's columns: the IABs' ids and commands (N, k) [Pa] (a passive
+        support has no valve, so no column)."""
+        act = self.plant.actuated_mask
+        return iab_ids(self.plant.mechanism), self.result.commands_pa[:, act]
+
     def missed_rows(self) -> np.ndarray:
         """Indices of the rows whose model pose misses the target by more than the tolerance."""
         res = self.result
@@ -187,9 +199,9 @@ class ScheduleRun:
             "operating_pressures_kpa": dict(
                 zip(plant.ids, (plant.operating_pressures_pa / 1e3).tolist(), strict=True)
             ),
-            "pressure_range_kpa": [
-                float(res.commands_pa.min() / 1e3),
-                float(res.commands_pa.max() / 1e3),
+            "pressure_range_kpa": [  # the IABs' (a passive support has no pressure)
+                float(res.commands_pa[:, plant.actuated_mask].min() / 1e3),
+                float(res.commands_pa[:, plant.actuated_mask].max() / 1e3),
             ],
             "limits_kpa": [plant.p_min_pa / 1e3, plant.p_max_pa / 1e3],
             "model_error": {
@@ -228,10 +240,11 @@ class ScheduleRun:
         """The text report of ``iab schedule``."""
         rec, res, plant = self.as_record(), self.result, self.plant
         tol_mm, tol_deg = self.tolerance_mm, self.tolerance_deg
+        n_iab = len(iab_ids(plant.mechanism))
         lo, hi = rec["pressure_range_kpa"]
         me = rec["model_error"]
         out = [
-            f"wrote {rec.get('schedule')}: {rec['rows']} rows x {plant.n} IABs at "
+            f"wrote {rec.get('schedule')}: {rec['rows']} rows x {n_iab} IABs at "
             f"{rec['rate_hz']:g} Hz over {rec['duration_s']:g} s for layout {rec.get('layout')!r}",
             f"  pressures {lo:.2f}–{hi:.2f} kPa "
             f"(limits {plant.p_min_pa / 1e3:.4g}–{plant.p_max_pa / 1e3:.4g} kPa)",
@@ -480,8 +493,8 @@ class SimulationRun:
                 "max_cone_utilisation": float(np.max(sim.cone_utilisation)),
                 "contact_lost": bool(np.any(sim.normal_force_n <= 0)),
                 "pressure_range_kpa": [
-                    float(sim.pressures_pa.min() / 1e3),
-                    float(sim.pressures_pa.max() / 1e3),
+                    float(sim.pressures_pa[:, plant.actuated_mask].min() / 1e3),
+                    float(sim.pressures_pa[:, plant.actuated_mask].max() / 1e3),
                 ],
                 "skin_pressure": skin_pressure_record(plant, sim.pressures_pa, sim.normal_force_n),
                 "tracking": self.tracking_record(),
@@ -555,7 +568,8 @@ def simulate_run(
     ----------
     mechanism : Mechanism
     mode : SimulationMode
-    schedule : (t (N,) [s], pressures (N, n) [Pa] in the mechanism's IAB order), open loop
+    schedule : (t (N,) [s], pressures (N, n) [Pa] in the mechanism's contact order, or (N, k)
+        for its k IABs only, :func:`iab_ids`: passive supports take no input), open loop
     target : (t (M,) [s], pose (M, 6) [m, rad]), required in closed loop
     settings : ClosedLoopSettings, closed loop
     damping_ratio : ζ of the slowest head mode
@@ -612,7 +626,13 @@ def simulate_run(
     else:
         if schedule is None:
             raise ValueError("open loop needs a schedule")
-        sim = simulate_commands(plant, schedule[0], schedule[1], pneu, progress=progress)
+        commands = np.asarray(schedule[1], dtype=float)
+        act = plant.actuated_mask
+        if commands.shape[-1] == int(act.sum()) < plant.n:  # IAB columns only: supports idle
+            full = np.tile(plant.operating_pressures_pa, (commands.shape[0], 1))
+            full[:, act] = commands
+            commands = full
+        sim = simulate_commands(plant, schedule[0], commands, pneu, progress=progress)
     cpu = time.process_time() - cpu0
     metrics = None
     if target is not None:
