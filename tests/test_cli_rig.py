@@ -391,14 +391,15 @@ def test_unreachable_rig_exits_1_nothing_sent(files):
     tmp, layout, sched = files
     import socket
 
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    r = invoke(
-        "run-schedule", sched, "--layout", layout.path, "--rig", f"socket://127.0.0.1:{port}",
-        "--key-file", tmp / "rig.key", "--log", tmp / "run.jsonl",
-    )  # fmt: skip
+    # a port bound but not listening refuses connections, and holding it keeps another test
+    # (another pytest-xdist worker) from starting a server there meanwhile
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+        r = invoke(
+            "run-schedule", sched, "--layout", layout.path, "--rig", f"socket://127.0.0.1:{port}",
+            "--key-file", tmp / "rig.key", "--log", tmp / "run.jsonl",
+        )  # fmt: skip
     assert r.exit_code == 1 and "(nothing was sent)" in r.stderr
 
 

@@ -71,12 +71,11 @@ def test_unknown_scheme_is_an_input_error():
 
 
 def test_unreachable_rig_is_a_link_error():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()  # nothing listens there now
-    with pytest.raises(LinkError) as exc:
-        open_transport(f"socket://127.0.0.1:{port}")
+    # bound but not listening: connections are refused, and no other test (another xdist
+    # worker) can start a server on the port meanwhile
+    with socket.socket() as s, pytest.raises(LinkError) as exc:
+        s.bind(("127.0.0.1", 0))
+        open_transport(f"socket://127.0.0.1:{s.getsockname()[1]}")
     assert isinstance(exc.value, RigError)
     with pytest.raises(LinkError):
         open_transport("/dev/nonexistent-iab-tty")
