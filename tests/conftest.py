@@ -31,6 +31,7 @@ if not _inherited or os.environ.get("IAB_CACHE_DIR") != _inherited:
     atexit.register(shutil.rmtree, _cache, True)
 
 
+@pytest.hookimpl(optionalhook=True)  # a pytest-xdist hook: unknown when xdist is not loaded
 def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
     """``-n auto``: one worker per usable core plus one. The rig and firmware tests spend
     about 40 s of a run waiting on real timers and subprocesses (watchdogs, link losses, signal
