@@ -108,3 +108,38 @@ def test_one_blocked_lp_gives_each_directions_own_reach():
     one = np.array([bounded.max_scale(dirs[:, j : j + 1])[0] for j in range(12)])
     np.testing.assert_allclose(each, one, rtol=1e-6, atol=1e-12)
     assert np.all(np.isfinite(each)) and np.all(each > 0)
+
+
+def test_a_passive_supports_skin_limit_bounds_its_force_at_every_claimed_vertex():
+    """A 20 kPa skin limit leaves the bladders room; a headrest area that puts its own cap
+    (limit × area) 0.05 % above its hold force makes that cap bind: without the support's row
+    the LP's vertices overload it, with the row every vertex keeps it within the cap (checked on
+    the LP's pressures through the internal-force map) and the claim shrinks."""
+    from pathlib import Path
+
+    from iabcli.workflow import analyze_layout
+
+    a = analyze_layout(Path(__file__).resolve().parents[1] / "mechanisms" / "headrest-8iab.yaml")
+    g, mech = a.grasp, a.mechanism
+    op, lin, req = g.operating, g.linear, g.requirements
+    act = mech.actuated_mask
+    (k,) = np.flatnonzero(~act)
+    fn0 = op.normal_forces_n[k]
+    skin = 20e3
+    area = np.where(act, np.nan, 1.0005 * fn0 / skin)
+    args = (
+        lin.manipulation, lin.internal_force_map, op.contact_forces, mech.contact_model,
+        mech.friction, op.gamma_m, op.pressures_pa, g.pressure_min_pa, g.pressure_max_pa,
+        req.box_minus, req.box_plus, act, skin, req.min_normal_force_n,
+    )  # fmt: skip
+
+    def support_load(reach):
+        dp = reach.pressures_pa - op.pressures_pa[None, :]
+        fn = fn0 + lin.internal_force_map.reshape(mech.n, 4, mech.n)[k, 2] @ dp.T
+        return float(np.max(fn) / (skin * area[k]))
+
+    capped = reachable_box(*args, support_area_m2=area)
+    free = reachable_box(*args)
+    assert support_load(free) > 1.0 + 1e-4  # the row matters here
+    assert support_load(capped) <= 1.0 + 1e-6
+    assert 0 < capped.fraction < free.fraction

@@ -512,7 +512,7 @@ def analyze_contacts(
     if requirements is not None:
         extra = _judged(
             requirements, op, lin, c, r, s, axes, actuators, model, mu, gam, p_lo, p_hi,
-            head_mass_kg, com_m, act, ids, verify, stiffened,
+            head_mass_kg, com_m, act, ids, verify, stiffened, area,
         )  # fmt: skip
     return GraspAnalysis(
         model,
@@ -561,6 +561,7 @@ def _judged(
     ids: Sequence[str] | None,
     verify: bool = True,
     stiffened: StiffenedHold | None = None,
+    area: FloatArray | None = None,
 ) -> dict[str, Any]:
     """Trusted reach, its nonlinear verification and the verdict (see :func:`analyze_contacts`)."""
     reach = verification = None
@@ -571,7 +572,7 @@ def _judged(
             lin.manipulation, lin.internal_force_map, op.contact_forces, model, mu, gam,
             op.pressures_pa, p_lo, p_hi, req.box_minus, req.box_plus,
             act,  # type: ignore[arg-type]
-            req.skin_pressure_max_pa, req.min_normal_force_n,
+            req.skin_pressure_max_pa, req.min_normal_force_n, area,
         )  # fmt: skip
         statics = nonlinear_statics(
             c, r, s, actuators, model, op.contact_forces, lin.stiffness_diag, mass, com, axes

@@ -5,10 +5,12 @@ correction box whose every vertex the valves reach from the operating point, in 
 with every constraint a hold needs:
 
 - pressures within their limits, and for an IAB at most the skin-pressure limit (its gauge
-  pressure is its skin pressure); passive supports have no pressure input;
-- the friction cones (an inscribed 8-facet pyramid) and torsion limits on the contact forces
-  after the move, ``f = f₀ + F_int ΔP`` (``F_int`` the internal-force map: the head's wrench
-  balance is unchanged by the move), and the normal-force floor;
+  pressure is its skin pressure); passive supports have no pressure input, and their normal
+  force stays at most the skin limit × their area;
+- the friction cones (an inscribed 8-facet pyramid) and torsion limits (less an optional reserve,
+  :data:`CORRECTION_CONE_MARGIN`) on the contact forces after the move,
+  ``f = f₀ + F_int ΔP`` (``F_int`` the internal-force map: the head's wrench balance is
+  unchanged by the move), and the normal-force floor;
 - the rate limit only sets how fast a correction is reached, not whether (steady state).
 
 :func:`verify_box` then checks every vertex on the nonlinear contact model
@@ -40,6 +42,12 @@ FloatArray = NDArray[np.float64]
 FACETS = 8
 #: Weight of the pull towards the linear model's pressures in the nonlinear search.
 REGULARISE = 1e-3
+#: Share of μ and γ a correction keeps in reserve in the claim: none, the friction limit itself.
+#: The schedule QP keeps 10 % (``ScheduleOptions.cone_margin``) and still lands every claimed
+#: vertex within its 0.1 mm / 0.1° tolerance (tests/test_box_schedule_simulate.py); with the same
+#: 10 % here the claim was 8 % smaller, yet ``iab schedule`` + ``iab simulate`` then reached 1.2 ×
+#: it within the tolerance, so the full cone is the tighter claim of the two.
+CORRECTION_CONE_MARGIN = 0.0
 #: Schedule tolerance a vertex must be reached within (m, rad).
 POSE_TOLERANCE = (1e-4, math.radians(0.1))
 
@@ -94,11 +102,22 @@ class _Lp:
         dp_hi: FloatArray,
         fmin_n: float,
         cones: bool = True,
+        fmax_n: FloatArray | None = None,
     ):
         self.m, self.n = m, m.shape[1]
         self.dp_lo, self.dp_hi = dp_lo, dp_hi
         self.d = np.maximum(np.maximum(np.abs(dp_lo), np.abs(dp_hi)), 1.0)
         self.a_ub, self.b_ub = self._cone_rows(f_int, f0, model, mu, gamma_m, fmin_n, cones)
+        if fmax_n is not None:
+            # a passive support's skin limit: its normal force at most limit × area
+            cap = np.asarray(fmax_n, dtype=float)
+            rows = np.flatnonzero(np.isfinite(cap))
+            if rows.size:
+                mc, ni = model.dim, model.normal_index
+                fi = f_int.reshape(self.n, mc, self.n)[rows, ni, :] * self.d[None, :]
+                f0n = f0.reshape(self.n, mc)[rows, ni]
+                self.a_ub = np.vstack([self.a_ub, fi])
+                self.b_ub = np.concatenate([self.b_ub, np.maximum(cap[rows], f0n) - f0n])
 
     def _cone_rows(
         self,
@@ -261,6 +280,8 @@ def reachable_box(
     actuated: FloatArray | None = None,
     skin_max_pa: float | None = None,
     min_normal_force_n: float = 0.1,
+    support_area_m2: FloatArray | None = None,
+    cone_margin: float = CORRECTION_CONE_MARGIN,
 ) -> BoxReach:
     """Largest reachable fraction of the box ``[−box_minus, box_plus]`` (see module notes).
 
@@ -283,8 +304,13 @@ def reachable_box(
     actuated : (n,) bool, optional
         False for passive supports (no pressure input).
     skin_max_pa : float, optional
-        Skin-pressure limit [Pa]: caps the IABs' gauge pressures.
+        Skin-pressure limit [Pa]: caps the IABs' gauge pressures and, with
+        ``support_area_m2``, each passive support's normal force at limit × area.
     min_normal_force_n : float
+    support_area_m2 : (n,), optional
+        Contact area of each passive support (NaN for an IAB) [m²].
+    cone_margin : float
+        Share of μ and γ kept in reserve after the move (the schedule's margin).
 
     Returns
     -------
@@ -299,11 +325,17 @@ def reachable_box(
     p_hi = np.broadcast_to(np.asarray(p_max_pa, float), (n,))
     lo, hi = _bounds(p0, p_lo, p_hi, act, skin_max_pa)
     f0 = np.asarray(contact_forces, dtype=float).reshape(-1)
-    gam = np.broadcast_to(np.asarray(gamma_m, float), (n,))
+    gam = np.broadcast_to(np.asarray(gamma_m, float), (n,)) * (1.0 - cone_margin)
+    mu = mu * (1.0 - cone_margin)
 
-    def lp(bounds: tuple[FloatArray, FloatArray], cones: bool = True) -> _Lp:
+    fmax = None
+    if skin_max_pa is not None and support_area_m2 is not None:
+        area = np.broadcast_to(np.asarray(support_area_m2, float), (n,))
+        fmax = np.where(~act & np.isfinite(area), skin_max_pa * np.nan_to_num(area), np.inf)
+
+    def lp(bounds: tuple[FloatArray, FloatArray], cones: bool = True, skin: bool = True) -> _Lp:
         return _Lp(m, internal_force_map, f0, mdl, mu, gam, bounds[0] - p0, bounds[1] - p0,
-                   min_normal_force_n, cones)  # fmt: skip
+                   min_normal_force_n, cones, fmax if skin else None)  # fmt: skip
 
     full = lp((lo, hi))
     minus, plus = np.asarray(box_minus, float), np.asarray(box_plus, float)
@@ -316,7 +348,9 @@ def reachable_box(
     axis = np.array([_snap(float(v)) for v in full.max_scale_each(axes)])
     relaxed = {
         "friction cones": _snap(lp((lo, hi), cones=False).max_scale(verts)[0]),
-        "skin-pressure limit": _snap(lp(_bounds(p0, p_lo, p_hi, act, None)).max_scale(verts)[0]),
+        "skin-pressure limit": _snap(
+            lp(_bounds(p0, p_lo, p_hi, act, None), skin=False).max_scale(verts)[0]
+        ),
     }
     name, best = max(relaxed.items(), key=lambda kv: kv[1])
     limited = name if best > frac * (1 + 1e-6) + 1e-12 else "pressure limits"
@@ -386,6 +420,7 @@ def verify_box(
     actuated: FloatArray | None = None,
     operating_pressures_pa: FloatArray | None = None,
     stop_on_failure: bool = False,
+    cone_margin: float = CORRECTION_CONE_MARGIN,
 ) -> BoxVerification:
     """Check every vertex of ``fraction × vertices`` on the nonlinear model (module notes).
 
@@ -401,7 +436,7 @@ def verify_box(
     p_min_pa, p_max_pa : (n,)
         Limits the pressures must stay in (skin limit already applied) [Pa].
     mu : float
-        Friction coefficient (utilisation ≤ 1 is required).
+        Friction coefficient (utilisation ≤ 1 − ``cone_margin`` is required).
     actuated : (n,) bool, optional
         Passive supports keep their (ignored) pressure.
     operating_pressures_pa : (n,), optional
@@ -409,6 +444,8 @@ def verify_box(
     stop_on_failure : bool
         Stop at the first vertex not reached (enough to refute a claim); the vertices after it
         are reported not reached (unchecked, so never claimed).
+    cone_margin : float
+        Share of μ kept in reserve at every vertex (the schedule's margin).
 
     Returns
     -------
@@ -473,6 +510,8 @@ def verify_box(
             continue
         err[j] = [np.linalg.norm(got[:3] - u[:3]), np.linalg.norm(got[3:] - u[3:])]
         reached[j] = bool(
-            util[j] <= 1.0 and err[j, 0] <= POSE_TOLERANCE[0] and err[j, 1] <= POSE_TOLERANCE[1]
+            util[j] <= 1.0 - cone_margin + 1e-9
+            and err[j, 0] <= POSE_TOLERANCE[0]
+            and err[j, 1] <= POSE_TOLERANCE[1]
         )
     return BoxVerification(float(fraction), targets, reached, press, err, util)
