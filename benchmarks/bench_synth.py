@@ -16,7 +16,8 @@ Measured in the same run:
 2. the straightforward loop on a random sample of layouts: per layout build G, K, S and M with
    the grasp core, its manipulability, and build and solve one cvxpy gravity-hold problem.
 
-Per-layout times and the speed-up are printed; the sample's verdicts are compared with ours.
+Per-layout times and the speed-up are printed; the sample's verdicts are compared with ours. The
+speed-up that is judged (>= 1000x) is the one-core run's: the loop runs on one core too.
 
 Run:  python benchmarks/bench_synth.py [--sample N] [--workers N] [--membrane]
 """
@@ -214,14 +215,16 @@ def main() -> None:
         f"(projected {naive_dt * total / 60:.1f} min for all {total:,})"
     )
     print(f"verdicts on the sample agree: {agree}/{len(subs)}")
+    serial_dt = runs["ours, 1 core"][0] / total
+    speedup = naive_dt / serial_dt
     print(
-        f"per-layout speed-up: {naive_dt / ours_dt:.0f}x (all cores), "
-        f"{naive_dt / (runs['ours, 1 core'][0] / total):.0f}x (1 core)"
+        f"per-layout speed-up: {speedup:.0f}x (1 core, as the loop runs), "
+        f"{naive_dt / ours_dt:.0f}x (all cores)"
     )
     print(
         f"total for {total:,} layouts: {base[0]:.2f} s (limit 60 s) -> "
-        f"{'PASS' if base[0] <= 60 else 'FAIL'}; speed-up >= 100x -> "
-        f"{'PASS' if naive_dt / ours_dt >= 100 else 'FAIL'}"
+        f"{'PASS' if base[0] <= 60 else 'FAIL'}; speed-up on 1 core >= 1000x -> "
+        f"{'PASS' if speedup >= 1000 else 'FAIL'}"
     )
 
 

@@ -117,3 +117,31 @@ def test_peak_pressure_bound_is_monotone_in_the_layout():
     lb = peak_pressure_lower_bound(prob, t, subs)
     finite = lb[np.isfinite(lb)]
     assert np.all(finite >= t.p_min_pa) and np.all(finite <= t.p_max_pa)
+
+
+def test_compliance_is_the_pseudo_inverse_with_its_cut():
+    # well-conditioned, rank-deficient (rank 4) and ill-conditioned (1e-12) PSD matrices in one
+    # batch: the fast inverse path and the eigh path must both give the eigenvalue-cut pinv
+    from iabcli.synthesis.screening import _compliance
+
+    rng = np.random.default_rng(7)
+    q = np.linalg.qr(rng.normal(size=(3, 6, 6)))[0]
+    lam = np.array([[1.0, 2, 3, 4, 5, 6], [0, 0, 1, 2, 3, 4], [1e-12, 1, 2, 3, 4, 5]])
+    hs = np.einsum("lij,lj,lkj->lik", q, lam, q)
+    comp, rank = _compliance(hs)
+    for j in range(3):
+        w, u = np.linalg.eigh(hs[j])
+        keep = w > 1e-10 * w[-1]
+        ref = (u[:, keep] / w[keep]) @ u[:, keep].T
+        np.testing.assert_allclose(comp[j], ref, rtol=1e-8, atol=1e-10 * np.abs(ref).max())
+        assert rank[j] == keep.sum()
+    assert list(rank) == [6, 4, 5]
+
+
+def test_gather_sum_equals_the_fancy_index_sum():
+    from iabcli.synthesis.screening import gather_sum
+
+    rng = np.random.default_rng(3)
+    table = rng.normal(size=(10, 6, 6))
+    idx = _random_subsets(10, 4, 25)
+    np.testing.assert_allclose(gather_sum(table, idx), table[idx].sum(axis=1), rtol=1e-13)

@@ -105,6 +105,25 @@ def _cached(key, factory):
     return obj
 
 
+def _grouped_forces(actuators, pressure_pa: np.ndarray, standoff_m: np.ndarray) -> np.ndarray:
+    """``normal_forces_n`` of 1-D inputs (k,) with one call per distinct actuator object.
+
+    The sites of a number-synthesis layout usually share one force model, so the bisection
+    below evaluates it once per step instead of once per IAB (the per-call overhead of a
+    tabulated model is most of its cost at these sizes).
+    """
+    groups: dict[int, list[int]] = {}
+    for i, a in enumerate(actuators):
+        groups.setdefault(id(a), []).append(i)
+    if len(groups) == len(actuators):
+        return normal_forces_n(actuators, pressure_pa, standoff_m)
+    out = np.empty(pressure_pa.shape)
+    for members in groups.values():
+        j = np.asarray(members)
+        out[j] = actuators[members[0]].normal_force_n(pressure_pa[j], standoff_m[j])
+    return out
+
+
 def pressures_for_forces(
     actuators, standoff_m, forces_n, p_lo, p_hi, iters: int = 60, tol_rel: float = 1e-10
 ):
@@ -119,11 +138,16 @@ def pressures_for_forces(
     lo = np.full(f.shape, float(p_lo))
     hi = np.full(f.shape, float(p_hi))
     tol = tol_rel * max(abs(float(p_hi)), 1.0)
+    s = np.broadcast_to(np.asarray(standoff_m, dtype=float), f.shape)
+    grouped = f.ndim == 1
     for _ in range(iters):
         if np.all(hi - lo <= tol):
             break
         mid = 0.5 * (lo + hi)
-        above = normal_forces_n(actuators, mid, standoff_m) >= f
+        force = (
+            _grouped_forces(actuators, mid, s) if grouped else normal_forces_n(actuators, mid, s)
+        )
+        above = force >= f
         hi = np.where(above, mid, hi)
         lo = np.where(above, lo, mid)
     return hi

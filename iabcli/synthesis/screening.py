@@ -99,20 +99,66 @@ def _twist_scale(length):
     return d
 
 
+def gather_sum(table: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``Σ_j table[idx[:, j]]`` (L, …) accumulated one column at a time.
+
+    Equal to ``table[idx].sum(axis=1)`` without its (L, k, …) temporary: for 16,384 layouts of
+    8 sites the hold supports alone would be a 67 MB array, and its memory traffic cost more
+    than the arithmetic.
+    """
+    out = table[idx[:, 0]].copy()
+    for j in range(1, idx.shape[1]):
+        out += table[idx[:, j]]
+    return out
+
+
+#: Largest ``‖H‖_F ‖H⁻¹‖_F`` for which the plain inverse stands for the pseudo-inverse: it bounds
+#: the condition number from above, so below it every eigenvalue exceeds 1e-10 of the largest
+#: (the pseudo-inverse's cut) and ``H⁺ = H⁻¹``.
+_INVERSE_COND = 1e10
+
+
+def _compliance(hs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pseudo-inverse (L, 6, 6) of symmetric PSD ``hs``, eigenvalues below 1e-10 of the largest
+    dropped (as :func:`iabcli.grasp.linear_model.head_compliance`), and the number kept (L,).
+
+    A batched LU inverse costs a quarter of a batched ``eigh``; it is used for every matrix whose
+    Frobenius condition bound proves that no eigenvalue would be dropped, and ``eigh`` for the
+    rest (the near-singular head stiffnesses of layouts that cannot fix the head).
+    """
+    out = np.empty_like(hs)
+    rank = np.full(hs.shape[0], hs.shape[1])
+    slow = np.ones(hs.shape[0], dtype=bool)
+    try:
+        inv = np.linalg.inv(hs)
+    except np.linalg.LinAlgError:  # an exactly singular matrix in the batch: all by eigh
+        inv = None
+    if inv is not None:
+        cond = np.linalg.norm(hs, axis=(1, 2)) * np.linalg.norm(inv, axis=(1, 2))
+        fast = np.isfinite(cond) & (cond < _INVERSE_COND)
+        out[fast] = inv[fast]
+        slow = ~fast
+    if np.any(slow):
+        lam, u = np.linalg.eigh(hs[slow])
+        keep = lam > 1e-10 * lam[:, -1:]
+        w = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
+        out[slow] = (u * w[:, None, :]) @ np.swapaxes(u, 1, 2)
+        rank[slow] = keep.sum(axis=1)
+    return out, rank
+
+
 def manipulation_maps(tables: SiteTables, subsets: np.ndarray):
     """``M`` (L, 6, k) [m/Pa; rad/Pa], the head stiffness rank (L,) and the length (L,) [m]."""
     idx = np.asarray(subsets)
-    h = tables.h_blocks[idx].sum(axis=1)
+    h = gather_sum(tables.h_blocks, idx)
     gs = np.swapaxes(tables.b_cols[idx], 1, 2)  # (L, 6, k)
     length = np.sqrt(tables.r2_m2[idx].mean(axis=1))
     d = _twist_scale(length)
     hs = d[:, :, None] * h * d[:, None, :]
-    lam, u = np.linalg.eigh(hs)
-    keep = lam > 1e-10 * lam[:, -1:]
-    inv = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
-    comp = (u * inv[:, None, :]) @ np.swapaxes(u, 1, 2)
-    comp = d[:, :, None] * comp * d[:, None, :]
-    return comp @ gs, keep.sum(axis=1), length
+    comp, rank = _compliance(hs)
+    # M = D Hs⁺ D GS: scale the (6, k) product's rows rather than the 6 × 6 compliance
+    m = d[:, :, None] * (comp @ (d[:, :, None] * gs))
+    return m, rank, length
 
 
 def _sv_from_gram(a):
@@ -219,7 +265,7 @@ def screen(problem: SynthesisProblem, tables: SiteTables, subsets: np.ndarray) -
     weight = float(np.linalg.norm(tables.wg[:3]))
     tol = 1e-9 * (weight + 1.0)
     if req.needs_gravity:
-        total = tables.hold_support[idx].sum(axis=1)  # (L, U)
+        total = gather_sum(tables.hold_support, idx)  # (L, U)
         fail(np.all(total >= tables.hold_rhs[None, :] - tol, axis=1), HOLD_BOUND)
     if req.needs_closure:
         reach = tables.closure_kappa[idx].max(axis=1)
