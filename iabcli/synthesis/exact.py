@@ -26,10 +26,11 @@ from dataclasses import dataclass, field
 import cvxpy as cp
 import numpy as np
 
-from ..grasp.actuators import contact_radii_m, normal_forces_n
+from ..grasp.actuators import normal_forces_n
 from ..grasp.closure import ClosureProblem
 from ..grasp.matrix import grasp_matrix
 from ..grasp.workspace import workspace
+from .batched import evaluate_grouped
 from .problem import SiteTables, SynthesisProblem
 from .screening import (
     CLOSURE_EXACT,
@@ -105,25 +106,6 @@ def _cached(key, factory):
     return obj
 
 
-def _grouped_forces(actuators, pressure_pa: np.ndarray, standoff_m: np.ndarray) -> np.ndarray:
-    """``normal_forces_n`` of 1-D inputs (k,) with one call per distinct actuator object.
-
-    The sites of a number-synthesis layout usually share one force model, so the bisection
-    below evaluates it once per step instead of once per IAB (the per-call overhead of a
-    tabulated model is most of its cost at these sizes).
-    """
-    groups: dict[int, list[int]] = {}
-    for i, a in enumerate(actuators):
-        groups.setdefault(id(a), []).append(i)
-    if len(groups) == len(actuators):
-        return normal_forces_n(actuators, pressure_pa, standoff_m)
-    out = np.empty(pressure_pa.shape)
-    for members in groups.values():
-        j = np.asarray(members)
-        out[j] = actuators[members[0]].normal_force_n(pressure_pa[j], standoff_m[j])
-    return out
-
-
 def pressures_for_forces(
     actuators, standoff_m, forces_n, p_lo, p_hi, iters: int = 60, tol_rel: float = 1e-10
 ):
@@ -145,7 +127,9 @@ def pressures_for_forces(
             break
         mid = 0.5 * (lo + hi)
         force = (
-            _grouped_forces(actuators, mid, s) if grouped else normal_forces_n(actuators, mid, s)
+            evaluate_grouped(actuators, "normal_force_n", mid, s)
+            if grouped
+            else normal_forces_n(actuators, mid, s)
         )
         above = force >= f
         hi = np.where(above, mid, hi)
@@ -198,12 +182,16 @@ def hold_exact(
     hp = _cached(("hold", k, tables.model), lambda: HoldProblem(k, tables.model, mc))
     g = tables.g_blocks[idx].transpose(1, 0, 2).reshape(6, k * mc)
     p_hi = tables.p_max_pa if p_cap_pa is None else min(float(p_cap_pa), tables.p_max_pa)
-    f_hi = tables.f_hi_n[idx] if p_cap_pa is None else normal_forces_n(acts, np.full(k, p_hi), s)
+    f_hi = (
+        tables.f_hi_n[idx]
+        if p_cap_pa is None
+        else evaluate_grouped(acts, "normal_force_n", p_hi, s)
+    )
     f_lo = tables.f_lo_n[idx]
     nan = np.full(k, np.nan)
     if np.any(f_hi < f_lo - 1e-12):
         return HoldResult(False, nan, np.zeros((k, mc)), "socp-relaxation")
-    centre = np.clip(normal_forces_n(acts, np.full(k, tables.pressure_pa), s), f_lo, f_hi)
+    centre = np.clip(evaluate_grouped(acts, "normal_force_n", tables.pressure_pa, s), f_lo, f_hi)
     mu = np.full(k, (1 - req.cone_margin) * m.friction)
     weight = float(np.linalg.norm(tables.wg[:3]))
     fixed_gamma = m.torsional_friction_m is not None or mc != 4
@@ -211,7 +199,7 @@ def hold_exact(
     def gamma_at(p):
         if m.torsional_friction_m is not None:
             return np.full(k, float(m.torsional_friction_m))
-        return 2.0 * m.friction * contact_radii_m(acts, p, s) / 3.0
+        return 2.0 * m.friction * evaluate_grouped(acts, "contact_radius_m", p, s) / 3.0
 
     rho = req.cone_margin
     length = float(np.sqrt(np.mean(tables.r2_m2[idx])))
@@ -221,7 +209,7 @@ def hold_exact(
         """Pressures of a solution, if it really holds the head (else None)."""
         fn = f[:, 2] if mc > 1 else f[:, 0]
         p = pressures_for_forces(acts, s, np.clip(fn, f_lo, f_hi), tables.p_min_pa, p_hi)
-        true = normal_forces_n(acts, p, s)
+        true = evaluate_grouped(acts, "normal_force_n", p, s)
         chk = f.copy()
         chk[:, 2 if mc > 1 else 0] = true
         res = g @ chk.reshape(-1) + tables.wg

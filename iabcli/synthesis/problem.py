@@ -21,18 +21,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..grasp.actuators import (
-    contact_radii_m,
-    force_gains_n_per_pa,
-    normal_forces_n,
-    normal_stiffnesses_n_per_m,
-)
 from ..grasp.analysis import normal_contact_stiffness
 from ..grasp.contact_model import ContactModel
 from ..grasp.linear_model import contact_stiffness
 from ..grasp.matrix import contact_dim, grasp_matrix, normal_index
 from ..grasp.operating import gravity_wrench
 from ..mechanism import Mechanism
+from .batched import evaluate_grouped
 
 DOF_NAMES = ("x", "y", "z", "rx", "ry", "rz")
 HOLD_MODES = ("closure", "gravity", "both", "none")
@@ -357,13 +352,13 @@ class SiteModelError(ValueError):
         super().__init__(f"site {site_id!r}: {message}")
 
 
-def _evaluate_sites(ids, acts, fn, p, s):
+def _evaluate_sites(ids, acts, method, p, s):
     try:
-        return fn(acts, p, s)
+        return evaluate_grouped(acts, method, p, s)
     except ValueError:
         for i, a in enumerate(acts):  # find the first site that fails and say why
             try:
-                fn([a], p[i : i + 1], s[i : i + 1])
+                evaluate_grouped([a], method, p[i : i + 1], s[i : i + 1])
             except ValueError as exc:
                 raise SiteModelError(
                     i,
@@ -399,28 +394,28 @@ def site_tables(problem: SynthesisProblem, actuators=None, standoff_m=None) -> S
     p = np.full(n, problem.pressure_pa)
     # k_n along the normal from −∂F/∂s along the axis, as the grasp analysis does
     kn = normal_contact_stiffness(
-        _evaluate_sites(m.ids, acts, normal_stiffnesses_n_per_m, p, s),
+        _evaluate_sites(m.ids, acts, "normal_stiffness_n_per_m", p, s),
         np.asarray(m.frames)[:, :, 2],
         m.axes,
     )
-    gain = _evaluate_sites(m.ids, acts, force_gains_n_per_pa, p, s)
-    cpatch = _evaluate_sites(m.ids, acts, contact_radii_m, p, s)
+    gain = _evaluate_sites(m.ids, acts, "force_gain_n_per_pa", p, s)
+    cpatch = _evaluate_sites(m.ids, acts, "contact_radius_m", p, s)
     pts = np.asarray(m.points_m, dtype=float)
     frames = np.asarray(m.frames, dtype=float)
     g = grasp_matrix(pts[:, None, :], frames[:, None, :, :], model)  # (n, 6, mc)
     k = contact_stiffness(kn[:, None], cpatch[:, None], model).reshape(n, mc)
     h = np.einsum("nik,nk,njk->nij", g, k, g)
     b = g[:, :, ni] * gain[:, None]
-    f_lo = _evaluate_sites(m.ids, acts, normal_forces_n, np.full(n, m.p_min_pa), s)
-    f_hi = _evaluate_sites(m.ids, acts, normal_forces_n, np.full(n, m.p_max_pa), s)
+    f_lo = _evaluate_sites(m.ids, acts, "normal_force_n", np.full(n, m.p_min_pa), s)
+    f_hi = _evaluate_sites(m.ids, acts, "normal_force_n", np.full(n, m.p_max_pa), s)
     fmin = req.min_normal_force_n
     reaches = f_hi >= fmin
     f_lo_eff = np.maximum(f_lo, fmin)
     gam_lo = _torsion_lengths(
-        m, _evaluate_sites(m.ids, acts, contact_radii_m, np.full(n, m.p_min_pa), s)
+        m, _evaluate_sites(m.ids, acts, "contact_radius_m", np.full(n, m.p_min_pa), s)
     )
     gam_hi = _torsion_lengths(
-        m, _evaluate_sites(m.ids, acts, contact_radii_m, np.full(n, m.p_max_pa), s)
+        m, _evaluate_sites(m.ids, acts, "contact_radius_m", np.full(n, m.p_max_pa), s)
     )
     gam_design = _torsion_lengths(m, cpatch)
     normals = frames[:, :, 2]

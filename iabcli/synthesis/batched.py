@@ -1,0 +1,78 @@
+"""One force-model call per distinct table for the ``k`` IABs of a layout.
+
+:mod:`iabcli.grasp.actuators` calls each IAB's model on its own. In synthesis the ``k`` IABs of a
+layout usually share one table — the same object at every site in number synthesis, one base
+table under :class:`~.size_synthesis.ScaledActuator` in size synthesis — and a tabulated model's
+per-call overhead is most of its cost at these sizes (the size synthesis evaluates the models
+tens of thousands of times). :func:`evaluate_grouped` groups the IABs by table, maps each
+scaled IAB's arguments to its base (membrane similarity, :mod:`.size_synthesis`), calls the
+table once per group and applies the similarity factors. The values are those of the per-IAB
+calls, element by element (the same arithmetic).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["METHODS", "evaluate_grouped"]
+
+#: The actuator methods and their similarity factors ``(a/a₀, H/H₀) ↦ factor``.
+METHODS = {
+    "normal_force_n": lambda ra, rh: ra * rh,
+    "force_gain_n_per_pa": lambda ra, rh: ra * ra,
+    "normal_stiffness_n_per_m": lambda ra, rh: rh,
+    "contact_radius_m": lambda ra, rh: ra,
+}
+
+
+def evaluate_grouped(
+    actuators: Sequence[Any], method: str, pressure_pa: Any, standoff_m: Any
+) -> np.ndarray:
+    """``method`` of every IAB at its own pressure and standoff.
+
+    Parameters
+    ----------
+    actuators : sequence of k actuator models
+    method : str
+        One of :data:`METHODS`.
+    pressure_pa, standoff_m : array_like, broadcast to (k,)
+        [Pa], [m].
+
+    Returns
+    -------
+    ndarray (k,)
+        In the method's unit (N, N/Pa, N/m or m).
+
+    Raises
+    ------
+    ValueError
+        Any IAB's model outside its domain (the caller finds which).
+    """
+    from .size_synthesis import ScaledActuator
+
+    k = len(actuators)
+    p = np.broadcast_to(np.asarray(pressure_pa, dtype=float), (k,))
+    s = np.broadcast_to(np.asarray(standoff_m, dtype=float), (k,))
+    factor = METHODS[method]
+    groups: dict[tuple[int, float, float], list[int]] = {}
+    for i, a in enumerate(actuators):
+        if isinstance(a, ScaledActuator):
+            key = (id(a.base), a.base_radius_m, a.base_thickness_m)
+        else:
+            key = (id(a), 0.0, 0.0)
+        groups.setdefault(key, []).append(i)
+    out = np.empty(k)
+    for members in groups.values():
+        j = np.asarray(members)
+        first = actuators[members[0]]
+        if isinstance(first, ScaledActuator):
+            ra = np.array([actuators[i].radius_m for i in members]) / first.base_radius_m
+            rh = np.array([actuators[i].thickness_m for i in members]) / first.base_thickness_m
+            base = getattr(first.base, method)(p[j] * ra / rh, s[j] / ra)
+            out[j] = factor(ra, rh) * np.asarray(base, float)
+        else:
+            out[j] = np.asarray(getattr(first, method)(p[j], s[j]), float)
+    return out
