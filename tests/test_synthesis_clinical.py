@@ -64,12 +64,20 @@ def test_sizes_on_their_bounds_are_named():
     from types import SimpleNamespace
 
     problem = SimpleNamespace(
-        radius_range_m=(0.0225, 0.035), thickness_range_m=(0.002, 0.003), standoff_range_m=None
+        radius_range_m=(0.0225, 0.035),
+        thickness_range_m=(0.002, 0.003),
+        standoff_range_m=None,
+        ring_c4_range_pa=None,
+        pressure_min_range_pa=None,
+        pressure_max_range_pa=None,
     )
     sized = SimpleNamespace(
         radius_m=np.array([0.035, 0.0349, 0.03]),
         thickness_m=np.array([0.0025, 0.002, 0.0025]),
         standoff_m=np.array([0.01, 0.01, 0.01]),
+        ring_c4_pa=None,
+        p_min_pa=None,
+        p_max_pa=None,
     )
     notes = bound_notes(problem, [sized])
     assert notes == [
@@ -77,3 +85,35 @@ def test_sizes_on_their_bounds_are_named():
         "rank 1 sized: 1 of 3 thicknesses on the lower bound 2 mm",
     ]
     assert pytest.approx(0.0349) == sized.radius_m[1]
+
+
+def test_ring_stiffness_and_pressure_range_on_their_bounds_are_named():
+    from types import SimpleNamespace
+
+    problem = SimpleNamespace(
+        radius_range_m=(0.0225, 0.035),
+        thickness_range_m=(0.002, 0.003),
+        standoff_range_m=None,
+        ring_c4_range_pa=(0.7e6, 2.0e6),
+        pressure_min_range_pa=(1000.0, 20684.0),
+        pressure_max_range_pa=(60e3, 103.4e3),
+    )
+
+    def sized(c4, p_lo, p_hi):
+        return SimpleNamespace(
+            radius_m=np.array([0.03]),
+            thickness_m=np.array([0.0025]),
+            standoff_m=np.array([0.01]),
+            ring_c4_pa=np.array([c4]),
+            p_min_pa=p_lo,
+            p_max_pa=p_hi,
+        )
+
+    # 1 % of the range (of log C4 for the ring stiffness) counts as on the bound
+    notes = bound_notes(problem, [sized(1.99e6, 1100.0, 80e3), sized(1.2e6, 5e3, 103.4e3)])
+    assert notes == [
+        "rank 1 sized: ring stiffness C4 on the upper bound 2 MPa",
+        "rank 1 sized: pressure floor on the lower bound 1 kPa",
+        "rank 2 sized: pressure ceiling on the upper bound 103 kPa",
+    ]
+    assert bound_notes(problem, [sized(1.2e6, 5e3, 80e3)]) == []

@@ -7,7 +7,7 @@ from test_synthesis_problem import ellipsoid_problem, head24_sites
 
 from iabcli.grasp.actuators import AnalyticDomeActuator
 from iabcli.synthesis import ScaledActuator, scaled_actuator, size_synthesis
-from iabcli.synthesis.size_synthesis import _SizeObjective
+from iabcli.synthesis.size_synthesis import _Design, _SizeObjective
 
 SIX = [
     "occiput-low-L",
@@ -63,8 +63,9 @@ def test_size_synthesis_is_reproducible_feasible_and_no_worse():
     assert np.all((a.thickness_m >= lo - 1e-12) & (a.thickness_m <= hi + 1e-12))
     assert np.all((a.standoff_m >= 0.008 - 1e-12) & (a.standoff_m <= 0.014 + 1e-12))
     # the chosen sizes meet every requirement when evaluated afresh
+    m = prob.sites
     ok, score, metrics = _SizeObjective(prob, range(6)).evaluate(
-        a.radius_m, a.thickness_m, a.standoff_m
+        _Design(a.radius_m, a.thickness_m, a.standoff_m, None, m.p_min_pa, m.p_max_pa)
     )
     assert ok and np.isclose(score, a.score_after)
     assert "hold_pressures_kpa" in metrics

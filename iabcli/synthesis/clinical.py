@@ -21,7 +21,7 @@ import numpy as np
 from ..grasp.requirements import ClinicalRequirements, Verdict
 from ..mechanism import Mechanism
 from .problem import SynthesisProblem
-from .size_synthesis import SizedLayout, scaled_actuator
+from .size_synthesis import SizedLayout, design_actuators
 
 __all__ = ["ClinicalEntry", "ClinicalRanking", "rank_designs", "sized_mechanism"]
 
@@ -113,16 +113,11 @@ class ClinicalRanking:
 
 
 def sized_mechanism(problem: SynthesisProblem, sized: SizedLayout) -> Mechanism:
-    """The mechanism of a size-synthesised layout: scaled actuators, chosen standoffs."""
+    """The mechanism of a size-synthesised layout: scaled (and ring-interpolated) actuators,
+    chosen standoffs and, when chosen, the regulator's pressure range."""
     idx = np.asarray(sized.sites, dtype=int)
     sub = problem.sites.subset(idx)
-    acts = tuple(
-        scaled_actuator(b, r0, h0, r, h)
-        for b, r0, h0, r, h in zip(
-            sub.actuators, sub.disc_radius_m, sub.thickness_m, sized.radius_m, sized.thickness_m,
-            strict=True,
-        )
-    )  # fmt: skip
+    acts = design_actuators(problem, idx, sized.radius_m, sized.thickness_m, sized.ring_c4_pa)
     return replace(
         sub,
         actuators=acts,
@@ -130,6 +125,8 @@ def sized_mechanism(problem: SynthesisProblem, sized: SizedLayout) -> Mechanism:
         thickness_m=np.asarray(sized.thickness_m, float),
         standoff_m=np.asarray(sized.standoff_m, float),
         mounts_m=sub.points_m - np.asarray(sized.standoff_m)[:, None] * sub.axes,
+        p_min_pa=sub.p_min_pa if sized.p_min_pa is None else float(sized.p_min_pa),
+        p_max_pa=sub.p_max_pa if sized.p_max_pa is None else float(sized.p_max_pa),
     )
 
 
@@ -185,29 +182,54 @@ def _relaxations(best: ClinicalEntry, req: ClinicalRequirements, p_min_pa: float
     return out
 
 
+def _bound_note(label: str, what: str, count: str, side: str, bound: str) -> str:
+    return f"{label}: {count}{what} on the {side} bound {bound}"
+
+
 def bound_notes(problem: SynthesisProblem, sized: Sequence[SizedLayout]) -> list[str]:
-    """Sizes that sit on their synthesis bounds (the optimum may lie beyond them)."""
+    """Design variables that sit on their synthesis bounds (the optimum may lie beyond them):
+    radii, thicknesses, standoffs (per IAB), the ring stiffness and the pressure floor and
+    ceiling (per layout)."""
     notes = []
-    ranges = {"radius": problem.radius_range_m, "thickness": problem.thickness_range_m}
+    per_iab = {"radius": problem.radius_range_m, "thickness": problem.thickness_range_m}
     if problem.standoff_range_m is not None:
-        ranges["standoff"] = problem.standoff_range_m
+        per_iab["standoff"] = problem.standoff_range_m
     plural = {"radius": "radii", "thickness": "thicknesses", "standoff": "standoffs"}
     for k, s in enumerate(sized, 1):
+        label = f"rank {k} sized"
         values = {"radius": s.radius_m, "thickness": s.thickness_m, "standoff": s.standoff_m}
-        for name, (lo, hi) in ranges.items():
+        for name, (lo, hi) in per_iab.items():
             v = np.asarray(values[name], float)
             tol = BOUND_TOL * (hi - lo)
             at_hi, at_lo = int(np.sum(v >= hi - tol)), int(np.sum(v <= lo + tol))
             if at_hi:
                 notes.append(
-                    f"rank {k} sized: {at_hi} of {v.size} {plural[name]} on the upper bound "
-                    f"{hi * 1e3:.3g} mm"
-                )
+                    _bound_note(label, plural[name], f"{at_hi} of {v.size} ", "upper",
+                                f"{hi * 1e3:.3g} mm")
+                )  # fmt: skip
             if at_lo:
                 notes.append(
-                    f"rank {k} sized: {at_lo} of {v.size} {plural[name]} on the lower bound "
-                    f"{lo * 1e3:.3g} mm"
-                )
+                    _bound_note(label, plural[name], f"{at_lo} of {v.size} ", "lower",
+                                f"{lo * 1e3:.3g} mm")
+                )  # fmt: skip
+        scalars = []
+        if problem.ring_c4_range_pa is not None and s.ring_c4_pa is not None:
+            # log-spaced variable: the tolerance is 1 % of the range in log C4
+            lo, hi = (math.log(v) for v in problem.ring_c4_range_pa)
+            scalars.append(("ring stiffness C4", math.log(float(s.ring_c4_pa[0])), lo, hi,
+                            lambda v: f"{math.exp(v) / 1e6:.3g} MPa"))  # fmt: skip
+        for name, rng, val in (
+            ("pressure floor", problem.pressure_min_range_pa, s.p_min_pa),
+            ("pressure ceiling", problem.pressure_max_range_pa, s.p_max_pa),
+        ):
+            if rng is not None and val is not None:
+                scalars.append((name, float(val), rng[0], rng[1], lambda v: f"{v / 1e3:.3g} kPa"))
+        for name, v, lo, hi, fmt in scalars:
+            tol = BOUND_TOL * (hi - lo)
+            if v >= hi - tol:
+                notes.append(_bound_note(label, name, "", "upper", fmt(hi)))
+            elif v <= lo + tol:
+                notes.append(_bound_note(label, name, "", "lower", fmt(lo)))
     return notes
 
 

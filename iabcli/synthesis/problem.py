@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -132,6 +133,17 @@ class SynthesisProblem:
         Size-synthesis ranges of the disc radius and the wall thickness [m].
     standoff_range_m : (float, float) or None
         Standoff range [m] if sites may move along their axes.
+    ring_c4_range_pa : (float, float) or None
+        Ring-stiffness range [Pa] if size synthesis chooses it (one value for the layout: one
+        fabric mesh for every IAB); needs ``ring_family``.
+    pressure_min_range_pa, pressure_max_range_pa : (float, float) or None
+        Ranges [Pa] of the regulator's pressure floor / ceiling if size synthesis chooses them
+        (the same for every IAB); need ``ring_family`` (its tables reach low pressures).
+    ring_family : RingFamily or None
+        Actuator tables of the sites' material at several ring stiffnesses
+        (:mod:`.ring_stiffness`), over a pressure range covering every size in the ranges.
+    site_ring_c4_pa : ndarray (n,) or None
+        Each site's nominal ring stiffness [Pa] (with ``ring_family``).
     design_pressure_pa : float or None
         Linearisation pressure of every IAB (default: mid-range).
     name : str
@@ -150,6 +162,11 @@ class SynthesisProblem:
     standoff_range_m: tuple[float, float] | None = None
     design_pressure_pa: float | None = None
     name: str = "candidates"
+    ring_c4_range_pa: tuple[float, float] | None = None
+    pressure_min_range_pa: tuple[float, float] | None = None
+    pressure_max_range_pa: tuple[float, float] | None = None
+    ring_family: Any = None
+    site_ring_c4_pa: np.ndarray | None = None
 
     def __post_init__(self):
         n = self.sites.n
@@ -168,10 +185,31 @@ class SynthesisProblem:
             raise ValueError(f"need 1 <= count_min <= count_max <= {n}")
         if self.objective not in OBJECTIVES:
             raise ValueError(f"objective must be one of {OBJECTIVES}")
+        for name in ("ring_c4_range_pa", "pressure_min_range_pa", "pressure_max_range_pa"):
+            rng = getattr(self, name)
+            if rng is not None and not (0 < rng[0] <= rng[1]):
+                raise ValueError(f"{name} must satisfy 0 < min <= max, got {rng}")
+        if self.sizes_ring_or_pressure and (
+            self.ring_family is None or self.site_ring_c4_pa is None
+        ):
+            raise ValueError("sizing the ring stiffness or the pressure range needs ring_family")
+        if self.site_ring_c4_pa is not None:
+            c4 = np.asarray(self.site_ring_c4_pa, dtype=float)
+            if c4.shape != (n,):
+                raise ValueError("one nominal ring stiffness per site")
+            object.__setattr__(self, "site_ring_c4_pa", c4)
 
     @property
     def n(self) -> int:
         return self.sites.n
+
+    @property
+    def sizes_ring_or_pressure(self) -> bool:
+        """Whether size synthesis chooses the ring stiffness or the pressure range."""
+        return any(
+            r is not None
+            for r in (self.ring_c4_range_pa, self.pressure_min_range_pa, self.pressure_max_range_pa)
+        )
 
     def restricted(self, keep) -> SynthesisProblem:
         """The same problem on the sites ``keep`` only (a site whose partner is dropped becomes
@@ -185,6 +223,7 @@ class SynthesisProblem:
             self,
             sites=self.sites.subset(idx),
             regions=tuple(self.regions[i] for i in idx),
+            site_ring_c4_pa=None if self.site_ring_c4_pa is None else self.site_ring_c4_pa[idx],
             mirror=mirror,
             count_min=min(self.count_min, idx.size),
             count_max=min(self.count_max, idx.size),

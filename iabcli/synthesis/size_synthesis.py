@@ -20,6 +20,7 @@ it is accepted, so the returned sizes meet every requirement. Same seed, same an
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -93,6 +94,11 @@ class SizedLayout:
         Screening and exact metrics at the chosen sizes.
     evaluations : int
     seed : int
+    ring_c4_pa : ndarray (k,) or None
+        Ring stiffness of each IAB [Pa] when the problem has a ring family (chosen, one value
+        for the layout, if the problem sizes it; else each site's nominal).
+    p_min_pa, p_max_pa : float or None
+        The regulator's pressure range [Pa] when chosen (else the sites' own).
     """
 
     sites: tuple[int, ...]
@@ -104,6 +110,46 @@ class SizedLayout:
     metrics: dict = field(default_factory=dict)
     evaluations: int = 0
     seed: int = 0
+    ring_c4_pa: np.ndarray | None = None
+    p_min_pa: float | None = None
+    p_max_pa: float | None = None
+
+
+@dataclass(frozen=True)
+class _Design:
+    """One point of the design space (sizes of the ``k`` IABs and the layout-wide values)."""
+
+    radius_m: np.ndarray
+    thickness_m: np.ndarray
+    standoff_m: np.ndarray
+    ring_c4_pa: np.ndarray | None
+    p_min_pa: float
+    p_max_pa: float
+
+
+def design_actuators(problem: SynthesisProblem, subset, radius_m, thickness_m, ring_c4_pa=None):
+    """The actuator models of the IABs ``subset`` at the given sizes (and ring stiffnesses, with
+    the problem's ring family): similarity scaling of each site's own table, or of the family's
+    table at each ring stiffness (one interpolated table per distinct value, shared)."""
+    idx = np.asarray(subset, dtype=int)
+    sub = problem.sites.subset(idx)
+    if ring_c4_pa is None or problem.ring_family is None:
+        return tuple(
+            scaled_actuator(b, r0, h0, r, h)
+            for b, r0, h0, r, h in zip(
+                sub.actuators, sub.disc_radius_m, sub.thickness_m, radius_m, thickness_m,
+                strict=True,
+            )
+        )  # fmt: skip
+    fam = problem.ring_family
+    bases: dict[float, object] = {}
+    out = []
+    for r, h, c4 in zip(radius_m, thickness_m, ring_c4_pa, strict=True):
+        base = bases.get(float(c4))
+        if base is None:
+            base = bases[float(c4)] = fam.at(float(c4))
+        out.append(ScaledActuator(base, fam.radius_m, fam.thickness_m, float(r), float(h)))
+    return tuple(out)
 
 
 class _SizeObjective:
@@ -118,45 +164,97 @@ class _SizeObjective:
             mirror=np.arange(k),
             count_min=1,
             count_max=k,
+            site_ring_c4_pa=(
+                None if problem.site_ring_c4_pa is None else problem.site_ring_c4_pa[self.idx]
+            ),
         )
-        self.base = sub.actuators
+        self.full_problem = problem
         self.r0, self.h0, self.s0 = sub.disc_radius_m, sub.thickness_m, sub.standoff_m
-        self.ranges = [problem.radius_range_m, problem.thickness_range_m]
-        standoff_range = problem.standoff_range_m
-        self.sized_standoff = standoff_range is not None
-        if standoff_range is not None:
-            self.ranges.append(standoff_range)
+        self.c40 = self.problem.site_ring_c4_pa if problem.ring_family is not None else None
+        self.p0 = (float(sub.p_min_pa), float(sub.p_max_pa))
+        # blocks of the unit-cube vector: per-IAB (k values) then layout-wide (one value)
+        self.blocks: list[tuple[str, int, tuple[float, float]]] = [
+            ("radius", k, problem.radius_range_m),
+            ("thickness", k, problem.thickness_range_m),
+        ]
+        if problem.standoff_range_m is not None:
+            self.blocks.append(("standoff", k, problem.standoff_range_m))
+        if problem.ring_c4_range_pa is not None:
+            lo, hi = problem.ring_c4_range_pa
+            self.blocks.append(("ring_c4", 1, (math.log(lo), math.log(hi))))  # log-spaced
+        if problem.pressure_min_range_pa is not None:
+            self.blocks.append(("pressure_min", 1, problem.pressure_min_range_pa))
+        if problem.pressure_max_range_pa is not None:
+            self.blocks.append(("pressure_max", 1, problem.pressure_max_range_pa))
         self.k = k
+        self.dim = sum(n for _, n, _ in self.blocks)
         self.evaluations = 0
 
-    def sizes(self, x):
-        x = np.clip(np.asarray(x, float).reshape(len(self.ranges), self.k), 0.0, 1.0)
-        vals = [lo + xi * (hi - lo) for xi, (lo, hi) in zip(x, self.ranges, strict=False)]
-        r, h = vals[0], vals[1]
-        s = vals[2] if self.sized_standoff else self.s0
-        return r, h, s
+    @property
+    def ranges(self):
+        return [rng for _, _, rng in self.blocks]
 
-    def x_of(self, r, h, s):
-        vals = [r, h] + ([s] if self.sized_standoff else [])
-        x = [
-            (v - lo) / max(hi - lo, 1e-300) for v, (lo, hi) in zip(vals, self.ranges, strict=False)
-        ]
-        return np.clip(np.concatenate(x), 0.0, 1.0)
+    def nominal(self) -> _Design:
+        return _Design(self.r0, self.h0, self.s0, self.c40, *self.p0)
 
-    def evaluate(self, r, h, s, full: bool = True):
-        """(feasible, score, metrics) of the layout with sizes r, h, s.
+    def design(self, x) -> _Design:
+        x = np.clip(np.asarray(x, float), 0.0, 1.0)
+        vals: dict[str, np.ndarray] = {}
+        pos = 0
+        for name, n, (lo, hi) in self.blocks:
+            vals[name] = lo + x[pos : pos + n] * (hi - lo)
+            pos += n
+        c4 = self.c40
+        if "ring_c4" in vals:
+            c4 = np.full(self.k, float(np.exp(vals["ring_c4"][0])))
+        return _Design(
+            vals["radius"],
+            vals["thickness"],
+            vals.get("standoff", self.s0),
+            c4,
+            float(vals["pressure_min"][0]) if "pressure_min" in vals else self.p0[0],
+            float(vals["pressure_max"][0]) if "pressure_max" in vals else self.p0[1],
+        )
+
+    def x_of(self, d: _Design):
+        parts = []
+        for name, _n, (lo, hi) in self.blocks:
+            v = {
+                "radius": d.radius_m,
+                "thickness": d.thickness_m,
+                "standoff": d.standoff_m,
+                "ring_c4": None if d.ring_c4_pa is None else np.log(d.ring_c4_pa[:1]),
+                "pressure_min": np.array([d.p_min_pa]),
+                "pressure_max": np.array([d.p_max_pa]),
+            }[name]
+            v = np.asarray(v, float)
+            parts.append(np.clip((v - lo) / max(hi - lo, 1e-300), 0.0, 1.0))
+        return np.concatenate(parts)
+
+    def clipped(self, d: _Design) -> _Design:
+        """The design moved into the ranges (a start point)."""
+        return self.design(self.x_of(d))
+
+    def evaluate(self, d: _Design, full: bool = True):
+        """(feasible, score, metrics) of the layout with design ``d``.
 
         ``full=False`` (inside the optimiser) runs the screening tests and the exact gravity
         hold only; closure and the workspace LP — the costly exact tests — are run on the
         points the optimiser returns (``full=True``) before they are accepted.
         """
         self.evaluations += 1
-        acts = tuple(
-            scaled_actuator(b, r0, h0, ri, hi)
-            for b, r0, h0, ri, hi in zip(self.base, self.r0, self.h0, r, h, strict=False)
+        if not d.p_min_pa < d.p_max_pa:
+            return False, float("-inf"), {}
+        acts = design_actuators(
+            self.problem, np.arange(self.k), d.radius_m, d.thickness_m, d.ring_c4_pa
         )
-        t = site_tables(self.problem, actuators=acts, standoff_m=s)
-        sc = screen(self.problem, t, np.arange(self.k)[None, :])
+        problem = self.problem
+        if (d.p_min_pa, d.p_max_pa) != self.p0:
+            problem = replace(
+                problem, sites=replace(problem.sites, p_min_pa=d.p_min_pa, p_max_pa=d.p_max_pa)
+            )
+        t = site_tables(problem, actuators=acts, standoff_m=d.standoff_m)
+        sc = screen(problem, t, np.arange(self.k)[None, :])
         base = {
             "sigma_min": float(sc.sigma_min[0]),
             "isotropy": float(sc.isotropy[0]),
@@ -166,21 +264,18 @@ class _SizeObjective:
         }
         if sc.status[0] != SURVIVOR:
             return False, float("-inf"), base
-        problem = self.problem if full else self._cheap
+        if not full:
+            req = problem.requirements
+            hold = "gravity" if req.needs_gravity else "none"
+            problem = replace(problem, requirements=replace(req, hold=hold, workspace=False))
         # exact tests on the sized actuators: the sub-problem's sites carry the nominal models
-        ex = evaluate_exact(problem, t, np.arange(self.k), float(sc.score[0]), acts, s)
+        ex = evaluate_exact(problem, t, np.arange(self.k), float(sc.score[0]), acts, d.standoff_m)
         base.update(ex.metrics)
         return ex.status == FEASIBLE, float(ex.score), base
 
-    @property
-    def _cheap(self):
-        req = self.problem.requirements
-        hold = "gravity" if req.needs_gravity else "none"
-        return replace(self.problem, requirements=replace(req, hold=hold, workspace=False))
-
     def __call__(self, x):
         try:
-            feasible, score, _ = self.evaluate(*self.sizes(x), full=False)
+            feasible, score, _ = self.evaluate(self.design(x), full=False)
         except ValueError:  # sizes that take the actuator model outside its domain
             return 1e6
         return -score if feasible and np.isfinite(score) else 1e6
@@ -209,16 +304,16 @@ def size_synthesis(
         The best feasible sizes found (the nominal ones if nothing better is feasible).
     """
     obj = _SizeObjective(problem, subset)
-    r0 = np.clip(obj.r0, *problem.radius_range_m)
-    h0 = np.clip(obj.h0, *problem.thickness_range_m)
-    s0 = obj.s0 if problem.standoff_range_m is None else np.clip(obj.s0, *problem.standoff_range_m)
-    ok0, score0, m0 = obj.evaluate(obj.r0, obj.h0, obj.s0)
+    nominal = obj.nominal()
+    try:
+        ok0, score0, m0 = obj.evaluate(nominal)
+    except ValueError:  # the nominal sizes outside the (family's) tables
+        ok0, score0, m0 = False, float("-inf"), {}
     rng = np.random.default_rng(seed)
-    d = len(obj.ranges) * obj.k
-    x_starts = [obj.x_of(r0, h0, s0)] + [
-        rng.uniform(0.0, 1.0, d) for _ in range(max(starts, 1) - 1)
+    x_starts = [obj.x_of(nominal)] + [
+        rng.uniform(0.0, 1.0, obj.dim) for _ in range(max(starts, 1) - 1)
     ]
-    best = (score0 if ok0 else float("-inf"), obj.r0, obj.h0, obj.s0, m0)
+    best = (score0 if ok0 else float("-inf"), nominal, m0)
     # the peak-pressure objective is a bisection of hold problems: a quarter of the budget
     budget = int(max_evaluations) // (4 if problem.objective == "peak_pressure" else 1)
     for x0 in x_starts:
@@ -226,25 +321,28 @@ def size_synthesis(
             obj,
             x0,
             method="Powell",
-            bounds=[(0.0, 1.0)] * d,
+            bounds=[(0.0, 1.0)] * obj.dim,
             options={"maxfev": max(budget, 10), "xtol": 1e-3, "ftol": 1e-7},
         )
-        r, h, s = obj.sizes(res.x)
+        d = obj.design(res.x)
         try:
-            ok, score, metrics = obj.evaluate(r, h, s)
+            ok, score, metrics = obj.evaluate(d)
         except ValueError:
             continue
         if ok and score > best[0] + 1e-15:
-            best = (score, r, h, s, metrics)
-    score, r, h, s, metrics = best
+            best = (score, d, metrics)
+    score, d, metrics = best
     return SizedLayout(
         tuple(int(i) for i in obj.idx),
-        np.asarray(r, float),
-        np.asarray(h, float),
-        np.asarray(s, float),
+        np.asarray(d.radius_m, float),
+        np.asarray(d.thickness_m, float),
+        np.asarray(d.standoff_m, float),
         float(score0) if ok0 else float("-inf"),
         float(score),
         metrics,
         obj.evaluations,
         int(seed),
+        None if d.ring_c4_pa is None else np.asarray(d.ring_c4_pa, float),
+        float(d.p_min_pa) if problem.pressure_min_range_pa is not None else None,
+        float(d.p_max_pa) if problem.pressure_max_range_pa is not None else None,
     )
