@@ -147,6 +147,8 @@ count:
 sizes:
   radius: {min: 2.25 cm, max: 3.5 cm}
   thickness: {min: 2.0 mm, max: 3.0 mm}
+  ring_c4: {min: 0.7 MPa, max: 1.4 MPa}
+  pressure_min: {min: 1 kPa, max: 3 psi}
 requirements:
   dofs: [x, y, z, rx, ry, rz]
   hold: gravity
@@ -263,6 +265,15 @@ requirements:
 """
 
 
+#: In the candidate set the headrest is optional and its stiffness and area are bounded
+#: (docs/synthesis.md, "Bundled design space").
+HEADREST_BOUNDS = """\
+    optional: true
+    stiffness_range: {min: 5 kN/m, max: 20 kN/m}
+    area_range: {min: 60 cm^2, max: 120 cm^2}
+"""
+
+
 def write_headrest(root):
     """The paper's eight sites with a headrest and a 1 psi pressure floor (below the skin limit)."""
     path = root / "headrest-8iab.yaml"
@@ -285,7 +296,7 @@ def write_headrest(root):
     )
     head, tail = text.split("count:\n", 1)
     tail = tail.replace("requirements:\n", "requirements:\n  skin_pressure_max: 10 kPa\n")
-    support = HEADREST[: HEADREST.index("requirements:")]
+    support = HEADREST[: HEADREST.index("requirements:")] + HEADREST_BOUNDS
     cand.write_text(head + support + "count:\n" + tail)
 
 

@@ -7,7 +7,12 @@ A candidates file has the sections of a layout that every synthesised layout sha
   (the id of its partner across the mid-sagittal plane, or absent for a site on that plane), and
   the IAB ``types`` allowed there (default: all);
 - ``count``: the range of IAB numbers to consider;
-- ``sizes``: the disc radius / thickness ranges size synthesis may choose within;
+- ``sizes``: the ranges size synthesis may choose within: disc radius, wall thickness,
+  standoff, ring stiffness ``ring_c4`` and the regulator's pressure floor / ceiling
+  (``pressure_min`` / ``pressure_max``; values with units);
+- ``supports``: passive supports as in a layout, each optionally ``optional: true`` (designs
+  are judged with and without it) and with ``stiffness_range`` / ``area_range`` bounds the
+  synthesis may choose within;
 - ``requirements``: the DOFs to control, whether the head must be held (force closure and/or
   static feasibility under gravity), the minimum quality, and the correction box;
 - ``objective``: what synthesis ranks layouts by.
@@ -15,12 +20,13 @@ A candidates file has the sections of a layout that every synthesised layout sha
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import BeforeValidator, Field, WithJsonSchema, model_validator
 
 from ..errors import InputError, raise_all, sorted_errors
 from .requirements import RequirementsBlock
@@ -34,7 +40,9 @@ from .schema import (
     Quality,
     _Strict,
 )
+from .supports import SupportSpec
 from .textfile import InputKind
+from .units import KINDS, parse_quantity
 from .validation import validate_model
 from .yamlsource import SourceMap
 
@@ -80,6 +88,75 @@ class Range(_Strict):
     hi_m: Length = Field(alias="max")
 
 
+def _with_units(kind: str, example: str) -> BeforeValidator:
+    """A positive quantity that must carry its units (``"1 kPa"``, not ``1000``): a bare number
+    in a pressure or stiffness bound is too easily meant in psi or kPa."""
+    human = KINDS[kind][1]
+
+    def parse(value: Any) -> float:
+        if not isinstance(value, str) or _is_bare_number(value):
+            raise ValueError(f"needs units (got {value!r}, expected {human} such as {example!r})")
+        out = parse_quantity(value, kind)
+        if not (math.isfinite(out) and out > 0):
+            raise ValueError(f"must be positive (got {value!r}, expected {human} > 0)")
+        return out
+
+    return BeforeValidator(parse)
+
+
+def _is_bare_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _units_schema(kind: str) -> WithJsonSchema:
+    return WithJsonSchema({"type": "string", "description": f"{KINDS[kind][1]} with units"})
+
+
+# Field types spelled as aliases so mypy can read them.
+PressureWithUnits = Annotated[
+    float, _with_units("pressure", "1 kPa"), _units_schema("pressure")
+]  # fmt: skip
+StiffnessWithUnits = Annotated[
+    float, _with_units("stiffness", "10 kN/m"), _units_schema("stiffness")
+]  # fmt: skip
+
+
+def _area_with_units(value: Any) -> float:
+    if not isinstance(value, str) or _is_bare_number(value):
+        raise ValueError(f"needs units (got {value!r}, expected an area such as '60 cm^2')")
+    from .supports import _area
+
+    return _area(value)
+
+
+AreaWithUnits = Annotated[
+    float,
+    BeforeValidator(_area_with_units),
+    WithJsonSchema({"type": "string", "description": "area with units"}),
+]
+
+
+class PressureRange(_Strict):
+    """A closed interval [lo, hi] of a pressure (or modulus), with units."""
+
+    lo_pa: PressureWithUnits = Field(alias="min")
+    hi_pa: PressureWithUnits = Field(alias="max")
+
+
+class StiffnessRange(_Strict):
+    lo_n_per_m: StiffnessWithUnits = Field(alias="min")
+    hi_n_per_m: StiffnessWithUnits = Field(alias="max")
+
+
+class AreaRange(_Strict):
+    lo_m2: AreaWithUnits = Field(alias="min")
+    hi_m2: AreaWithUnits = Field(alias="max")
+
+
 class Sizes(_Strict):
     """Ranges size synthesis may choose within (defaults: the paper's 2.75 +- 0.5 cm etc.)."""
 
@@ -88,6 +165,35 @@ class Sizes(_Strict):
     standoff: Range | None = Field(
         None, description="standoff range, if sites may move along their axis"
     )
+    ring_c4: PressureRange | None = Field(
+        None,
+        description="ring (fabric mesh) stiffness C4 range, one value per design; absent: each "
+        "IAB type's own",
+    )
+    pressure_min: PressureRange | None = Field(
+        None, description="range of the regulator's pressure floor; absent: pressure.min"
+    )
+    pressure_max: PressureRange | None = Field(
+        None, description="range of the regulator's pressure ceiling; absent: pressure.max"
+    )
+
+
+class CandidateSupport(SupportSpec):
+    """A passive support a design may use: optionally optional, optionally with bounds."""
+
+    optional: bool = Field(False, description="judge designs with and without this support")
+    stiffness_range: StiffnessRange | None = Field(
+        None, description="stiffness bounds the synthesis may choose within (linear supports)"
+    )
+    area_range: AreaRange | None = Field(
+        None, description="contact-area bounds the synthesis may choose within"
+    )
+
+    @model_validator(mode="after")
+    def _bounded_linear(self) -> CandidateSupport:
+        if self.stiffness_range is not None and self.force_indentation is not None:
+            raise ValueError("stiffness_range needs a linear stiffness, not force_indentation")
+        return self
 
 
 class MinQuality(_Strict):
@@ -121,6 +227,10 @@ class Candidates(MechanismSections):
     """A candidates file: the sections a layout has, with candidate sites instead of IABs."""
 
     sites: list[Site] = Field(min_length=1)
+    supports: list[CandidateSupport] = Field(  # type: ignore[assignment]
+        default_factory=list,
+        description="passive supports: headrest, cushion (optional, bounded: synthesis chooses)",
+    )
     count: CountRange
     sizes: Sizes = Field(default_factory=lambda: Sizes.model_validate({}))
     requirements: Requirements = Field(default_factory=lambda: Requirements.model_validate({}))
@@ -274,6 +384,30 @@ def load_candidates(path: str | Path) -> LoadedCandidates:
                     f"sizes.{key}.min", f"empty range (got min {rng.lo_m:g} m > max {rng.hi_m:g} m)"
                 )
             )
+    for key in ("ring_c4", "pressure_min", "pressure_max"):
+        prng = getattr(cand.sizes, key)
+        if prng is not None and prng.lo_pa > prng.hi_pa:
+            errs.append(
+                src.error(
+                    f"sizes.{key}.min",
+                    f"empty range (got min {prng.lo_pa:g} Pa > max {prng.hi_pa:g} Pa)",
+                )
+            )
+    errs.extend(_pressure_range_errors(cand, src))
+    for i, sup in enumerate(cand.supports):
+        for key, lo, hi, unit in (
+            ("stiffness_range", "lo_n_per_m", "hi_n_per_m", "N/m"),
+            ("area_range", "lo_m2", "hi_m2", "m^2"),
+        ):
+            brng = getattr(sup, key)
+            if brng is not None and getattr(brng, lo) > getattr(brng, hi):
+                errs.append(
+                    src.error(
+                        f"supports[{i}].{key}.min",
+                        f"empty range (got min {getattr(brng, lo):g} {unit} > max "
+                        f"{getattr(brng, hi):g} {unit})",
+                    )
+                )
     if cand.sizes.thickness.hi_m >= cand.sizes.radius.lo_m:
         errs.append(
             src.error(
@@ -292,6 +426,31 @@ def load_candidates(path: str | Path) -> LoadedCandidates:
     )
 
 
+def _pressure_range_errors(cand: Candidates, src: SourceMap) -> list[InputError]:
+    """The pressure floor's range must stay below the ceiling's (or ``pressure.max``), and the
+    ceiling's above the floor's (or ``pressure.min``)."""
+    sz, errs = cand.sizes, []
+    floor_lo = sz.pressure_min.lo_pa if sz.pressure_min else cand.pressure.min_pa
+    ceiling_hi = sz.pressure_max.hi_pa if sz.pressure_max else cand.pressure.max_pa
+    if sz.pressure_min is not None and sz.pressure_min.lo_pa >= ceiling_hi:
+        errs.append(
+            src.error(
+                "sizes.pressure_min.min",
+                f"floor range starts at or above the highest ceiling (got {sz.pressure_min.lo_pa:g}"
+                f" Pa >= {ceiling_hi:g} Pa)",
+            )
+        )
+    if sz.pressure_max is not None and sz.pressure_max.hi_pa <= floor_lo:
+        errs.append(
+            src.error(
+                "sizes.pressure_max.max",
+                f"ceiling range ends at or below the lowest floor (got {sz.pressure_max.hi_pa:g}"
+                f" Pa <= {floor_lo:g} Pa)",
+            )
+        )
+    return errs
+
+
 def candidates_json_schema() -> dict[str, Any]:
     """JSON Schema of the candidates file (YAML key names)."""
     schema = Candidates.model_json_schema(by_alias=True, mode="validation")
@@ -302,6 +461,7 @@ def candidates_json_schema() -> dict[str, Any]:
 
 __all__ = [
     "REGIONS",
+    "CandidateSupport",
     "Candidates",
     "LoadedCandidates",
     "Site",

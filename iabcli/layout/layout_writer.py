@@ -37,7 +37,11 @@ def _iab_entries(c: Any, sites: Any, sized: Any, standoff_m: Any, types: dict) -
                 "radius": _mm(sized.radius_m[j]),
                 "thickness": f"{sized.thickness_m[j] * 1e3:.4f} mm",
                 "material": base.material,
-                "ring_c4": float(base.ring_c4_pa),
+                "ring_c4": float(
+                    base.ring_c4_pa
+                    if getattr(sized, "ring_c4_pa", None) is None
+                    else sized.ring_c4_pa[j]
+                ),
             }
             # standoff s -> mount moved along the axis (towards the head for a smaller standoff)
             delta = float(standoff_m[j] - sized.standoff_m[j])
@@ -72,8 +76,8 @@ def layout_yaml(
     sites : sequence of int
         Site positions in the candidates file.
     sized : SizedLayout, optional
-        Gives each IAB its own type with the chosen radius and thickness, and moves its mount
-        along its axis to the chosen standoff.
+        Gives each IAB its own type with the chosen radius, thickness and ring stiffness, moves
+        its mount along its axis to the chosen standoff, and sets a chosen pressure range.
     description : str
     standoff_m : (len(sites),) array, optional
         The sites' standoffs at their file mounts (needed with ``sized``), m.
@@ -96,6 +100,11 @@ def layout_yaml(
     out["iab_types"] = types
     for key in ("contact", "pressure", "correction_box"):
         out[key] = _section(getattr(c, key))
+    # a pressure floor / ceiling chosen by size synthesis replaces the file's (bare SI numbers)
+    for key, attr in (("min", "p_min_pa"), ("max", "p_max_pa")):
+        value = getattr(sized, attr, None) if sized is not None else None
+        if value is not None:
+            out["pressure"][key] = float(value)
     out["iabs"] = iabs
     header = (
         f"# Layout synthesised by `iab synth` from {Path(loaded.path).name} "

@@ -26,8 +26,118 @@ __all__ = ["SynthesisRun", "problem_from_candidates", "synthesize_candidates"]
 DOF_INDEX = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
 
 
-def problem_from_candidates(loaded: Any) -> SynthesisProblem:
-    """The :class:`~iabcli.synthesis.problem.SynthesisProblem` of a validated candidates file."""
+#: Largest ratio between neighbouring ring stiffnesses of the family's tables (the
+#: interpolation's tested accuracy holds at this spacing: docs/synthesis.md).
+RING_NODE_RATIO = math.sqrt(2.0)
+#: Share of the softest-ring free-inflation limit the tables may reach (the membrane balloons
+#: there, and a table cannot be built past it).
+BALLOON_SHARE = 0.97
+
+
+def _free_top_pa(energy: Any, radius_m: float, thickness_m: float, c4_pa: float) -> float:
+    """Highest pressure the free membrane is solved to before it balloons or snaps [Pa]
+    (a membrane solve of a few seconds, memoised in the actuator-table store)."""
+    from ..mechanics.membrane import ClampedMembrane
+    from ..mechanics.table_cache import default_store, table_key
+
+    store = default_store()
+    key = table_key(
+        {"what": "free-inflation-top", "energy": repr(energy), "radius_m": radius_m,
+         "thickness_m": thickness_m, "ring_c4_pa": c4_pa}
+    )  # fmt: skip
+    got = store.load(key) if store is not None else None
+    if got is not None and "top_pa" in got:
+        return float(got["top_pa"][0])
+    mem = ClampedMembrane(energy.with_fibre(c4_pa, math.pi / 2), radius_m, thickness_m)
+    lim = mem.limit_point
+    top = float(mem.free_branch.pressure_pa[-1])
+    if lim is not None:
+        top = min(top, float(lim.pressure_pa))
+    if store is not None:
+        store.save(key, {"top_pa": np.array([top])})
+    return top
+
+
+def ring_family(
+    loaded: Any, progress: Callable[[str, int, int], None] | None = None
+) -> tuple[Any, np.ndarray] | None:
+    """The actuator tables size synthesis needs when it chooses the ring stiffness or the
+    pressure range (:class:`~iabcli.synthesis.ring_stiffness.RingFamily`) and each site's
+    nominal ring stiffness; ``None`` when it chooses neither.
+
+    Tables: the first IAB type's size and material, at log-spaced ring stiffnesses no more than
+    :data:`RING_NODE_RATIO` apart over ``sizes.ring_c4`` (else at the types' own values), over
+    the pressures that every radius, thickness and pressure bound maps to by similarity (up to
+    the softest ring's ballooning limit). Built through the cached table machinery.
+    """
+    from ..layout.materials import energy_of
+    from ..layout.model import resolve_material
+    from ..mechanics.actuator import TabulatedActuator
+    from ..mechanics.errors import InflationDomainError
+    from ..mechanics.table_cache import default_store
+    from ..synthesis.ring_stiffness import RingFamily
+
+    c = loaded.candidates
+    sz = c.sizes
+    if sz.ring_c4 is None and sz.pressure_min is None and sz.pressure_max is None:
+        return None
+    key = next(f"sizes.{k}" for k in ("ring_c4", "pressure_min", "pressure_max") if getattr(sz, k))
+    materials = sorted({t.material for t in c.iab_types.values()})
+    if len(materials) > 1:
+        raise loaded.error(
+            key, f"needs one material for every IAB type (got {', '.join(materials)})"
+        )
+    first = next(iter(c.iab_types))
+    site_types = [s.types[0] if s.types else first for s in c.sites]
+    site_c4 = np.array([c.iab_types[t].ring_c4_pa for t in site_types], dtype=float)
+    if sz.ring_c4 is not None:
+        lo, hi = sz.ring_c4.lo_pa, sz.ring_c4.hi_pa
+        n = 1 if hi <= lo else max(2, math.ceil(math.log(hi / lo) / math.log(RING_NODE_RATIO)) + 1)
+        nodes = [float(v) for v in np.geomspace(lo, hi, n)]
+    else:
+        nodes = sorted({float(v) for v in site_c4})
+        if nodes[0] <= 0:
+            raise loaded.error(key, "needs ring-reinforced IAB types (ring_c4 > 0)")
+    ref = c.iab_types[first]
+    energy = energy_of(resolve_material(c.materials, ref.material))
+    radii = [sz.radius.lo_m, sz.radius.hi_m, *(t.radius_m for t in c.iab_types.values())]
+    walls = [sz.thickness.lo_m, sz.thickness.hi_m, *(t.thickness_m for t in c.iab_types.values())]
+    p_floor = min(
+        sz.pressure_min.lo_pa if sz.pressure_min else c.pressure.min_pa, c.pressure.min_pa
+    )
+    p_ceiling = max(
+        sz.pressure_max.hi_pa if sz.pressure_max else c.pressure.max_pa, c.pressure.max_pa
+    )
+    # similarity maps (P, a, H) to the reference table's P a H_ref / (a_ref H)
+    p_lo = 0.9 * p_floor * (min(radii) / ref.radius_m) / (max(walls) / ref.thickness_m)
+    p_hi = 1.05 * p_ceiling * (max(radii) / ref.radius_m) / (min(walls) / ref.thickness_m)
+    tables = []
+    for j, c4 in enumerate(nodes):
+        top = BALLOON_SHARE * _free_top_pa(energy, ref.radius_m, ref.thickness_m, c4)
+        try:
+            tables.append(
+                TabulatedActuator.build(
+                    energy, ref.radius_m, ref.thickness_m, c4,
+                    pressure_range_pa=(p_lo, min(p_hi, top)), n_pressure=32,
+                    store=default_store(),
+                )
+            )  # fmt: skip
+        except (InflationDomainError, ValueError) as exc:
+            raise loaded.error(
+                key, f"no actuator table at ring stiffness {c4 / 1e6:.3g} MPa: {exc}"
+            ) from None
+        if progress:
+            progress("ring-stiffness tables", j + 1, len(nodes))
+    family = RingFamily(tuple(nodes), tuple(tables), float(ref.radius_m), float(ref.thickness_m))
+    return family, site_c4
+
+
+def problem_from_candidates(
+    loaded: Any, progress: Callable[[str, int, int], None] | None = None
+) -> SynthesisProblem:
+    """The :class:`~iabcli.synthesis.problem.SynthesisProblem` of a validated candidates file
+    (with the ring-stiffness tables when size synthesis chooses the ring stiffness or the
+    pressure range)."""
     from ..layout.model import build_site_mechanism
 
     c = loaded.candidates
@@ -51,6 +161,7 @@ def problem_from_candidates(loaded: Any) -> SynthesisProblem:
         correction_box=half,
     )
     sz = c.sizes
+    fam = ring_family(loaded, progress)
     return SynthesisProblem(
         sites=sites,
         regions=tuple(s.region for s in c.sites),
@@ -64,6 +175,15 @@ def problem_from_candidates(loaded: Any) -> SynthesisProblem:
         thickness_range_m=(sz.thickness.lo_m, sz.thickness.hi_m),
         standoff_range_m=(sz.standoff.lo_m, sz.standoff.hi_m) if sz.standoff else None,
         name=c.name,
+        ring_c4_range_pa=(sz.ring_c4.lo_pa, sz.ring_c4.hi_pa) if sz.ring_c4 else None,
+        pressure_min_range_pa=(
+            (sz.pressure_min.lo_pa, sz.pressure_min.hi_pa) if sz.pressure_min else None
+        ),
+        pressure_max_range_pa=(
+            (sz.pressure_max.lo_pa, sz.pressure_max.hi_pa) if sz.pressure_max else None
+        ),
+        ring_family=None if fam is None else fam[0],
+        site_ring_c4_pa=None if fam is None else fam[1],
     )
 
 
@@ -120,6 +240,11 @@ class SynthesisRun:
                     "radius_mm": (s.radius_m * 1e3).round(3).tolist(),
                     "thickness_mm": (s.thickness_m * 1e3).round(4).tolist(),
                     "standoff_mm": (s.standoff_m * 1e3).round(3).tolist(),
+                    "ring_c4_mpa": (
+                        None if s.ring_c4_pa is None else (s.ring_c4_pa / 1e6).round(4).tolist()
+                    ),
+                    "pressure_min_kpa": None if s.p_min_pa is None else round(s.p_min_pa / 1e3, 3),
+                    "pressure_max_kpa": None if s.p_max_pa is None else round(s.p_max_pa / 1e3, 3),
                     "score_before": s.score_before,
                     "score_after": s.score_after,
                     "metrics": s.metrics,
@@ -235,7 +360,7 @@ def synthesize_candidates(
         from ..bundled import default_candidates
 
         loaded = load_candidates(Path(source) if source is not None else default_candidates())
-    problem = problem_from_candidates(loaded)
+    problem = problem_from_candidates(loaded, progress)
     try:
         result = synthesize(problem, executor, progress, size_top=size_top, seed=seed)
     except SiteModelError as exc:

@@ -37,12 +37,17 @@ supports:
     area: 80 cm^2
     stiffness: 10 kN/m
     indentation: 4.5 mm
+    optional: true
+    stiffness_range: {min: 5 kN/m, max: 20 kN/m}
+    area_range: {min: 60 cm^2, max: 120 cm^2}
 count:
   min: 6
   max: 10
 sizes:
   radius: {min: 2.25 cm, max: 3.5 cm}
   thickness: {min: 2.0 mm, max: 3.0 mm}
+  ring_c4: {min: 0.7 MPa, max: 1.4 MPa}
+  pressure_min: {min: 1 kPa, max: 3 psi}
 requirements:
   skin_pressure_max: 10 kPa
   dofs: [x, y, z, rx, ry, rz]
