@@ -239,26 +239,36 @@ def rank_designs(
     with_supports: Callable[[Mechanism], Mechanism] | None = None,
     sized: Sequence[SizedLayout] = (),
     progress: Callable[[str, int, int], None] | None = None,
+    refine: Callable[[str], Sequence[tuple[str, tuple[int, ...], Mechanism]]] | None = None,
 ) -> ClinicalRanking:
     """Judge ``designs`` (label, sites, mechanism) by their requirements and rank them.
 
-    ``with_supports`` adds the candidate set's passive supports to each design; the best design
-    is then verified on the nonlinear contact model.
+    ``with_supports`` adds the candidate set's passive supports to each design. ``refine``
+    returns, for the best design's label, further designs derived from it (its supports'
+    stiffness and area within their bounds), which are judged and ranked with the rest. The best
+    design is then verified on the nonlinear contact model.
     """
     add = with_supports or (lambda m: m)
+    todo = [(lab, sites, add(m)) for lab, sites, m in designs]
     entries = []
-    for j, (label, sites, mech) in enumerate(designs):
-        entries.append(_entry(label, sites, add(mech), verify=False))
+    for j, (label, sites, mech) in enumerate(todo):
+        entries.append(_entry(label, sites, mech, verify=False))
         if progress:
-            progress("requirements", j + 1, len(designs) + 1)
+            progress("requirements", j + 1, len(todo) + 1)
     entries.sort(key=lambda e: e.key(), reverse=True)
+    if refine is not None:
+        extra = list(refine(entries[0].label))
+        for j, (label, sites, mech) in enumerate(extra):
+            entries.append(_entry(label, sites, mech, verify=False))
+            if progress:
+                progress("supports sized", j + 1, len(extra))
+        todo += extra
+        entries.sort(key=lambda e: e.key(), reverse=True)
     best_label = entries[0].label
-    best_mech = next(m for lab, _, m in designs if lab == best_label)
-    entries[0] = _entry(best_label, entries[0].sites, add(best_mech), verify=True)
+    best_mech = next(m for lab, _, m in todo if lab == best_label)
+    entries[0] = _entry(best_label, entries[0].sites, best_mech, verify=True)
     if progress:
         progress("requirements", len(designs) + 1, len(designs) + 1)
-    req = add(best_mech).requirements or ClinicalRequirements()
-    relax = (
-        [] if entries[0].verdict.passed else _relaxations(entries[0], req, problem.sites.p_min_pa)
-    )
+    req = best_mech.requirements or ClinicalRequirements()
+    relax = [] if entries[0].verdict.passed else _relaxations(entries[0], req, best_mech.p_min_pa)
     return ClinicalRanking(tuple(entries), tuple(relax), tuple(bound_notes(problem, sized)))

@@ -31,7 +31,62 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["RingFamily", "RingInterpolatedActuator"]
+__all__ = ["PressureBandedActuator", "RingFamily", "RingInterpolatedActuator"]
+
+
+@dataclass(frozen=True)
+class PressureBandedActuator:
+    """Tables of one IAB over adjoining pressure bands: ``tables[i]`` serves pressures in
+    ``[splits[i-1], splits[i])`` (the first from its own minimum, the last to its maximum).
+
+    A table has one deepest indentation ratio ``s/h`` for all its pressures, set by its most
+    restrictive row: the rows of a few kPa (a barely inflated dome) and those close to
+    ballooning (a dome whose contact force stops growing early) would otherwise forbid the
+    standoffs the working range needs. Each band keeps its own. All tables solve the same
+    membrane, so they agree at a split to the tables' accuracy.
+    """
+
+    tables: tuple[Any, ...]
+    splits: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        if len(self.splits) != len(self.tables) - 1 or list(self.splits) != sorted(self.splits):
+            raise ValueError("one ascending split between neighbouring tables")
+
+    @property
+    def p_min_pa(self) -> float:
+        return float(self.tables[0].p_min_pa)
+
+    @property
+    def p_max_pa(self) -> float:
+        return float(self.tables[-1].p_max_pa)
+
+    def _call(self, method: str, pressure_pa: Any, *rest: Any) -> np.ndarray:
+        arrays = np.broadcast_arrays(
+            np.asarray(pressure_pa, float), *(np.asarray(r, float) for r in rest)
+        )
+        band = np.searchsorted(np.asarray(self.splits, float), arrays[0], side="right")
+        out = np.empty(arrays[0].shape)
+        for i, table in enumerate(self.tables):
+            mask = band == i
+            if np.any(mask):
+                out[mask] = getattr(table, method)(*(a[mask] for a in arrays))
+        return out
+
+    def apex_height_m(self, pressure_pa: Any) -> np.ndarray:
+        return self._call("apex_height_m", pressure_pa)
+
+    def normal_force_n(self, pressure_pa: Any, standoff_m: Any) -> np.ndarray:
+        return self._call("normal_force_n", pressure_pa, standoff_m)
+
+    def force_gain_n_per_pa(self, pressure_pa: Any, standoff_m: Any) -> np.ndarray:
+        return self._call("force_gain_n_per_pa", pressure_pa, standoff_m)
+
+    def normal_stiffness_n_per_m(self, pressure_pa: Any, standoff_m: Any) -> np.ndarray:
+        return self._call("normal_stiffness_n_per_m", pressure_pa, standoff_m)
+
+    def contact_radius_m(self, pressure_pa: Any, standoff_m: Any) -> np.ndarray:
+        return self._call("contact_radius_m", pressure_pa, standoff_m)
 
 
 @dataclass(frozen=True)

@@ -9,9 +9,10 @@ layout readers and writers lazily, inside the functions.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +33,12 @@ RING_NODE_RATIO = math.sqrt(2.0)
 #: Share of the softest-ring free-inflation limit the tables may reach (the membrane balloons
 #: there, and a table cannot be built past it).
 BALLOON_SHARE = 0.97
+#: Highest table pressure as a multiple of the highest ceiling (at the reference size). A table
+#: reaching further towards ballooning has its deepest indentation (one ratio s/h for the whole
+#: table) raised above the standoffs the sites use: with C4 = 0.7 MPa a table to 155 kPa
+#: cannot represent a 10 mm standoff at mid-range pressure. Sizes whose similarity-mapped
+#: pressure lies beyond it are outside the model's domain and count as infeasible.
+TABLE_PRESSURE_SPAN = 1.35
 
 
 def _free_top_pa(energy: Any, radius_m: float, thickness_m: float, c4_pa: float) -> float:
@@ -72,10 +79,10 @@ def ring_family(
     """
     from ..layout.materials import energy_of
     from ..layout.model import resolve_material
-    from ..mechanics.actuator import TabulatedActuator
+    from ..mechanics.actuator import DEFAULT_PRESSURE_RANGE_PA, TabulatedActuator
     from ..mechanics.errors import InflationDomainError
     from ..mechanics.table_cache import default_store
-    from ..synthesis.ring_stiffness import RingFamily
+    from ..synthesis.ring_stiffness import PressureBandedActuator, RingFamily
 
     c = loaded.candidates
     sz = c.sizes
@@ -112,20 +119,32 @@ def ring_family(
     p_lo = 0.9 * p_floor * (min(radii) / ref.radius_m) / (max(walls) / ref.thickness_m)
     p_hi = 1.05 * p_ceiling * (max(radii) / ref.radius_m) / (min(walls) / ref.thickness_m)
     tables = []
+    # bands: below the types' tables (the pressure floor), the types' own range (the same
+    # tables as the sites', a cache hit at their ring stiffness), and above it
+    d_lo, d_hi = DEFAULT_PRESSURE_RANGE_PA
     for j, c4 in enumerate(nodes):
         top = BALLOON_SHARE * _free_top_pa(energy, ref.radius_m, ref.thickness_m, c4)
+        hi = min(p_hi, TABLE_PRESSURE_SPAN * p_ceiling, top)
+        bands, splits = [(d_lo, min(d_hi, hi))], []
+        if p_lo < d_lo:
+            bands.insert(0, (p_lo, 1.02 * d_lo))
+            splits.append(d_lo)
+        if hi > 1.01 * d_hi:
+            bands.append((0.98 * d_hi, hi))
+            splits.append(d_hi)
         try:
-            tables.append(
+            built = tuple(
                 TabulatedActuator.build(
-                    energy, ref.radius_m, ref.thickness_m, c4,
-                    pressure_range_pa=(p_lo, min(p_hi, top)), n_pressure=32,
+                    energy, ref.radius_m, ref.thickness_m, c4, pressure_range_pa=band,
                     store=default_store(),
                 )
+                for band in bands
             )  # fmt: skip
         except (InflationDomainError, ValueError) as exc:
             raise loaded.error(
                 key, f"no actuator table at ring stiffness {c4 / 1e6:.3g} MPa: {exc}"
             ) from None
+        tables.append(built[0] if len(built) == 1 else PressureBandedActuator(built, tuple(splits)))
         if progress:
             progress("ring-stiffness tables", j + 1, len(nodes))
     family = RingFamily(tuple(nodes), tuple(tables), float(ref.radius_m), float(ref.thickness_m))
@@ -371,11 +390,65 @@ def synthesize_candidates(
     return SynthesisRun(loaded, result, out, _layout_files(loaded, result), clinical)
 
 
+def _support_variants(supports: list[Any]) -> list[tuple[str, list[Any]]]:
+    """(label suffix, supports) of every choice of the optional supports (all kept ones at their
+    nominal size): 2^m variants for m optional supports."""
+    optional = [s for s in supports if getattr(s, "optional", False)]
+    if not supports:
+        return [("", [])]
+    out = []
+    for mask in itertools.product((True, False), repeat=len(optional)):
+        chosen = {s.id for s, keep in zip(optional, mask, strict=True) if keep}
+        kept = [s for s in supports if not getattr(s, "optional", False) or s.id in chosen]
+        words = [f"+ {s.id}" if s.id in chosen else f"no {s.id}" for s in optional]
+        out.append((" " + ", ".join(words) if words else "", kept))
+    return out
+
+
+def _bounded_values(lo: float, hi: float) -> list[float]:
+    return [lo] if hi <= lo else [lo, math.sqrt(lo * hi), hi]
+
+
+def _support_grid(supports: list[Any]) -> list[tuple[str, list[Any], list[str]]]:
+    """Every support with bounds at each of {min, geometric mid, max} of its stiffness and area
+    (label suffix, supports, what sits on a bound)."""
+    axes = []  # (support index, field, values, unit label, bounds)
+    for i, s in enumerate(supports):
+        if getattr(s, "stiffness_range", None) is not None:
+            r = s.stiffness_range
+            axes.append((i, "stiffness", _bounded_values(r.lo_n_per_m, r.hi_n_per_m), r))
+        if getattr(s, "area_range", None) is not None:
+            r = s.area_range
+            axes.append((i, "area", _bounded_values(r.lo_m2, r.hi_m2), r))
+    if not axes:
+        return []
+    out = []
+    for combo in itertools.product(*(values for _, _, values, _ in axes)):
+        specs = list(supports)
+        words, notes = [], []
+        for (i, what, values, _r), v in zip(axes, combo, strict=True):
+            sup = specs[i]
+            if what == "stiffness":
+                specs[i] = sup.model_copy(update={"stiffness_n_per_m": v})
+                words.append(f"{sup.id} {v / 1e3:.3g} kN/m")
+            else:
+                specs[i] = sup.model_copy(update={"area_m2": v, "radius_m": None})
+                words.append(f"{sup.id} {v * 1e4:.3g} cm²")
+            if len(values) > 1 and v in (values[0], values[-1]):
+                side = "lower" if v == values[0] else "upper"
+                unit = f"{v / 1e3:.3g} kN/m" if what == "stiffness" else f"{v * 1e4:.3g} cm²"
+                notes.append(f"{sup.id} {what} on the {side} bound {unit}")
+        out.append((" (" + ", ".join(words) + ")", specs, notes))
+    return out
+
+
 def judge_designs(
     loaded: Any, result: SynthesisResult, progress: Callable[[str, int, int], None] | None = None
 ) -> ClinicalRanking | None:
     """Every design the synthesis wrote (ranked, sized, best per count), with the candidate
-    set's passive supports, judged and ranked by the clinical requirements."""
+    set's passive supports — with and without each optional one — judged and ranked by the
+    clinical requirements; the best design's bounded supports are then sized within their
+    bounds (each of min, geometric mid, max) and judged too."""
     from ..geometry.head import EllipsoidHead, MeshHead
     from ..layout.supports import with_supports
 
@@ -397,8 +470,21 @@ def judge_designs(
         if c.head.shape == "ellipsoid"
         else MeshHead(loaded.mesh_path, scale=c.head.mesh_scale)
     )
+    judged, bases = [], {}
+    for label, sites, mech in designs:
+        for suffix, specs in _support_variants(list(c.supports)):
+            judged.append((label + suffix, sites, with_supports(mech, specs, head, loaded.source)))
+            bases[label + suffix] = (sites, mech, specs)
+    grid_notes: dict[str, list[str]] = {}
 
-    def add(mech: Any) -> Any:
-        return with_supports(mech, c.supports, head, loaded.source)
+    def refine(best: str) -> list[tuple[str, tuple[int, ...], Any]]:
+        sites, mech, specs = bases[best]
+        out = []
+        for suffix, chosen, notes in _support_grid(specs):
+            out.append((best + suffix, sites, with_supports(mech, chosen, head, loaded.source)))
+            grid_notes[best + suffix] = notes
+        return out
 
-    return rank_designs(problem, designs, add, result.sized, progress)
+    ranking = rank_designs(problem, judged, None, result.sized, progress, refine)
+    notes = [f"{ranking.best.label}: {n}" for n in grid_notes.get(ranking.best.label, [])]
+    return replace(ranking, bound_notes=ranking.bound_notes + tuple(notes))

@@ -35,7 +35,7 @@ count:
 sizes:
   radius: {min: 2.25 cm, max: 3.5 cm}
   thickness: {min: 2.0 mm, max: 3.0 mm}
-  ring_c4: {min: 0.7 MPa, max: 1.4 MPa}
+  ring_c4: {min: 1.0 MPa, max: 2.0 MPa}
   pressure_min: {min: 1 kPa, max: 3 psi}
 requirements:
   dofs: [x, y, z, rx, ry, rz]
