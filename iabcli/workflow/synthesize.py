@@ -66,7 +66,7 @@ def _free_top_pa(energy: Any, radius_m: float, thickness_m: float, c4_pa: float)
 
 
 def ring_family(
-    loaded: Any, progress: Callable[[str, int, int], None] | None = None
+    loaded: Any, sites: Any = None, progress: Callable[[str, int, int], None] | None = None
 ) -> tuple[Any, np.ndarray] | None:
     """The actuator tables size synthesis needs when it chooses the ring stiffness or the
     pressure range (:class:`~iabcli.synthesis.ring_stiffness.RingFamily`) and each site's
@@ -76,6 +76,10 @@ def ring_family(
     :data:`RING_NODE_RATIO` apart over ``sizes.ring_c4`` (else at the types' own values), over
     the pressures that every radius, thickness and pressure bound maps to by similarity (up to
     the softest ring's ballooning limit). Built through the cached table machinery.
+
+    When the sites' force models (``sites``, the site mechanism) are not membrane tables — a
+    closed-form stand-in has no ring stiffness — the family is the sites' own first model at
+    its type's ring stiffness: the pressure range is still sized, the ring stiffness is not.
     """
     from ..layout.materials import energy_of
     from ..layout.model import resolve_material
@@ -101,11 +105,17 @@ def ring_family(
         lo, hi = sz.ring_c4.lo_pa, sz.ring_c4.hi_pa
         n = 1 if hi <= lo else max(2, math.ceil(math.log(hi / lo) / math.log(RING_NODE_RATIO)) + 1)
         nodes = [float(v) for v in np.geomspace(lo, hi, n)]
+        if n == 1:  # a range of one value fixes every IAB's ring stiffness at it
+            site_c4 = np.full(len(c.sites), float(lo))
     else:
         nodes = sorted({float(v) for v in site_c4})
         if nodes[0] <= 0:
             raise loaded.error(key, "needs ring-reinforced IAB types (ring_c4 > 0)")
     ref = c.iab_types[first]
+    if sites is not None and not all(isinstance(a, TabulatedActuator) for a in sites.actuators):
+        c4 = float(ref.ring_c4_pa)
+        fam = RingFamily((c4,), (sites.actuators[0],), float(ref.radius_m), float(ref.thickness_m))
+        return fam, np.full(len(c.sites), c4)
     energy = energy_of(resolve_material(c.materials, ref.material))
     radii = [sz.radius.lo_m, sz.radius.hi_m, *(t.radius_m for t in c.iab_types.values())]
     walls = [sz.thickness.lo_m, sz.thickness.hi_m, *(t.thickness_m for t in c.iab_types.values())]
@@ -152,11 +162,11 @@ def ring_family(
 
 
 def problem_from_candidates(
-    loaded: Any, progress: Callable[[str, int, int], None] | None = None
+    loaded: Any, progress: Callable[[str, int, int], None] | None = None, sizing: bool = True
 ) -> SynthesisProblem:
     """The :class:`~iabcli.synthesis.problem.SynthesisProblem` of a validated candidates file
     (with the ring-stiffness tables when size synthesis chooses the ring stiffness or the
-    pressure range)."""
+    pressure range; ``sizing=False``: no size synthesis will run, so neither is chosen)."""
     from ..layout.model import build_site_mechanism
 
     c = loaded.candidates
@@ -180,7 +190,7 @@ def problem_from_candidates(
         correction_box=half,
     )
     sz = c.sizes
-    fam = ring_family(loaded, progress)
+    fam = ring_family(loaded, sites, progress) if sizing else None
     return SynthesisProblem(
         sites=sites,
         regions=tuple(s.region for s in c.sites),
@@ -194,12 +204,16 @@ def problem_from_candidates(
         thickness_range_m=(sz.thickness.lo_m, sz.thickness.hi_m),
         standoff_range_m=(sz.standoff.lo_m, sz.standoff.hi_m) if sz.standoff else None,
         name=c.name,
-        ring_c4_range_pa=(sz.ring_c4.lo_pa, sz.ring_c4.hi_pa) if sz.ring_c4 else None,
+        ring_c4_range_pa=(
+            (sz.ring_c4.lo_pa, sz.ring_c4.hi_pa)
+            if sz.ring_c4 and fam is not None and len(fam[0].c4_pa) > 1
+            else None
+        ),
         pressure_min_range_pa=(
-            (sz.pressure_min.lo_pa, sz.pressure_min.hi_pa) if sz.pressure_min else None
+            (sz.pressure_min.lo_pa, sz.pressure_min.hi_pa) if sz.pressure_min and fam else None
         ),
         pressure_max_range_pa=(
-            (sz.pressure_max.lo_pa, sz.pressure_max.hi_pa) if sz.pressure_max else None
+            (sz.pressure_max.lo_pa, sz.pressure_max.hi_pa) if sz.pressure_max and fam else None
         ),
         ring_family=None if fam is None else fam[0],
         site_ring_c4_pa=None if fam is None else fam[1],
@@ -379,7 +393,7 @@ def synthesize_candidates(
         from ..bundled import default_candidates
 
         loaded = load_candidates(Path(source) if source is not None else default_candidates())
-    problem = problem_from_candidates(loaded, progress)
+    problem = problem_from_candidates(loaded, progress, sizing=size_top > 0)
     try:
         result = synthesize(problem, executor, progress, size_top=size_top, seed=seed)
     except SiteModelError as exc:
