@@ -27,13 +27,13 @@ def tables():
     from iabcli.layout.materials import energy_of
     from iabcli.layout.model import resolve_material
     from iabcli.mechanics.actuator import TabulatedActuator
-    from iabcli.mechanics.table_cache import default_store
+    from iabcli.mechanics.table_cache import active_store
 
     energy = energy_of(resolve_material({}, "dragon-skin-10"))
     return {
         c4: TabulatedActuator.build(
             energy, 0.0275, 0.0025, c4, pressure_range_pa=(5e3, 104e3),
-            n_pressure=12, n_contact=16, n_standoff=24, store=default_store(),
+            n_pressure=12, n_contact=16, n_standoff=24, store=active_store(),
         )
         for c4 in (C4_LO, C4_MID, C4_HI)
     }  # fmt: skip

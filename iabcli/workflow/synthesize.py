@@ -45,9 +45,9 @@ def _free_top_pa(energy: Any, radius_m: float, thickness_m: float, c4_pa: float)
     """Highest pressure the free membrane is solved to before it balloons or snaps [Pa]
     (a membrane solve of a few seconds, memoised in the actuator-table store)."""
     from ..mechanics.membrane import ClampedMembrane
-    from ..mechanics.table_cache import default_store, table_key
+    from ..mechanics.table_cache import active_store, table_key
 
-    store = default_store()
+    store = active_store()
     key = table_key(
         {"what": "free-inflation-top", "energy": repr(energy), "radius_m": radius_m,
          "thickness_m": thickness_m, "ring_c4_pa": c4_pa}
@@ -85,7 +85,7 @@ def ring_family(
     from ..layout.model import resolve_material
     from ..mechanics.actuator import DEFAULT_PRESSURE_RANGE_PA, TabulatedActuator
     from ..mechanics.errors import InflationDomainError
-    from ..mechanics.table_cache import default_store
+    from ..mechanics.table_cache import active_store
     from ..synthesis.ring_stiffness import PressureBandedActuator, RingFamily
 
     c = loaded.candidates
@@ -146,7 +146,7 @@ def ring_family(
             built = tuple(
                 TabulatedActuator.build(
                     energy, ref.radius_m, ref.thickness_m, c4, pressure_range_pa=band,
-                    store=default_store(),
+                    store=active_store(),
                 )
                 for band in bands
             )  # fmt: skip
