@@ -239,13 +239,13 @@ def rank_designs(
     with_supports: Callable[[Mechanism], Mechanism] | None = None,
     sized: Sequence[SizedLayout] = (),
     progress: Callable[[str, int, int], None] | None = None,
-    refine: Callable[[str], Sequence[tuple[str, tuple[int, ...], Mechanism]]] | None = None,
+    refine: Callable[[list[str]], Sequence[tuple[str, tuple[int, ...], Mechanism]]] | None = None,
 ) -> ClinicalRanking:
     """Judge ``designs`` (label, sites, mechanism) by their requirements and rank them.
 
     ``with_supports`` adds the candidate set's passive supports to each design. ``refine``
-    returns, for the best design's label, further designs derived from it (its supports'
-    stiffness and area within their bounds), which are judged and ranked with the rest. The best
+    returns, given the labels best first, further designs derived from them (the best one's
+    supports at their stiffness and area bounds), which are judged and ranked with the rest. The best
     design is then verified on the nonlinear contact model.
     """
     add = with_supports or (lambda m: m)
@@ -257,7 +257,7 @@ def rank_designs(
             progress("requirements", j + 1, len(todo) + 1)
     entries.sort(key=lambda e: e.key(), reverse=True)
     if refine is not None:
-        extra = list(refine(entries[0].label))
+        extra = list(refine([e.label for e in entries]))
         for j, (label, sites, mech) in enumerate(extra):
             entries.append(_entry(label, sites, mech, verify=False))
             if progress:

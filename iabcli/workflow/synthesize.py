@@ -461,8 +461,8 @@ def judge_designs(
 ) -> ClinicalRanking | None:
     """Every design the synthesis wrote (ranked, sized, best per count), with the candidate
     set's passive supports — with and without each optional one — judged and ranked by the
-    clinical requirements; the best design's bounded supports are then sized within their
-    bounds (each of min, geometric mid, max) and judged too."""
+    clinical requirements; the bounded supports of the best design that keeps them are then
+    sized within their bounds (each of min, geometric mid, max) and judged too."""
     from ..geometry.head import EllipsoidHead, MeshHead
     from ..layout.supports import with_supports
 
@@ -491,7 +491,11 @@ def judge_designs(
             bases[label + suffix] = (sites, mech, specs)
     grid_notes: dict[str, list[str]] = {}
 
-    def refine(best: str) -> list[tuple[str, tuple[int, ...], Any]]:
+    def refine(labels: list[str]) -> list[tuple[str, tuple[int, ...], Any]]:
+        # the best design that keeps a bounded support (the best may do without it)
+        best = next((lab for lab in labels if _support_grid(bases[lab][2])), None)
+        if best is None:
+            return []
         sites, mech, specs = bases[best]
         out = []
         for suffix, chosen, notes in _support_grid(specs):
