@@ -69,3 +69,89 @@ def test_size_synthesis_is_reproducible_feasible_and_no_worse():
     )
     assert ok and np.isclose(score, a.score_after)
     assert "hold_pressures_kpa" in metrics
+
+
+class _DomeTable(AnalyticDomeActuator):
+    """The analytic dome with the table interface the ring interpolation needs."""
+
+    p_min_pa = 100.0
+    p_max_pa = 400e3
+
+    def apex_height_m(self, pressure_pa):
+        p = np.asarray(pressure_pa, float)
+        return self.max_height_m * (1.0 - np.exp(-p / self.height_pressure_pa))
+
+
+def _family_problem(**ranges):
+    from iabcli.synthesis import RingFamily
+
+    # softer rings: a taller dome (as the membrane tables show)
+    fam = RingFamily(
+        (1.0e6, 2.0e6), (_DomeTable(max_height_m=0.034), _DomeTable(max_height_m=0.03)),
+        0.0275, 0.0025,
+    )  # fmt: skip
+    ids = head24_sites()[0]
+    sel = [ids.index(x) for x in SIX]
+    base = ellipsoid_problem(sel)
+    return ellipsoid_problem(
+        sel, ring_family=fam, site_ring_c4_pa=np.full(len(sel), 1.0e6),
+        actuators=[fam.tables[0]] * len(sel), **ranges,
+    ), base  # fmt: skip
+
+
+def test_ring_stiffness_and_pressure_floor_are_chosen_within_their_ranges():
+    prob, _ = _family_problem(ring_c4_range_pa=(1.0e6, 2.0e6), pressure_min_range_pa=(2e3, 20e3))
+    a = size_synthesis(prob, range(6), seed=3, starts=2, max_evaluations=80)
+    b = size_synthesis(prob, range(6), seed=3, starts=2, max_evaluations=80)
+    np.testing.assert_array_equal(a.ring_c4_pa, b.ring_c4_pa)
+    assert a.p_min_pa == b.p_min_pa and a.p_max_pa is None
+    assert np.all(a.ring_c4_pa == a.ring_c4_pa[0])  # one fabric for the layout
+    assert 1.0e6 <= a.ring_c4_pa[0] <= 2.0e6 and 2e3 <= a.p_min_pa <= 20e3
+    assert a.score_after >= a.score_before
+    # evaluated afresh (interpolated tables, the chosen floor) the design meets the requirements
+    ok, score, _ = _SizeObjective(prob, range(6)).evaluate(
+        _Design(a.radius_m, a.thickness_m, a.standoff_m, a.ring_c4_pa, a.p_min_pa, 103421.0)
+    )
+    assert ok and np.isclose(score, a.score_after)
+
+
+def test_sized_mechanism_carries_the_chosen_floor_and_interpolated_tables():
+    from iabcli.synthesis.clinical import sized_mechanism
+    from iabcli.synthesis.ring_stiffness import RingInterpolatedActuator
+
+    prob, _ = _family_problem(ring_c4_range_pa=(1.0e6, 2.0e6), pressure_min_range_pa=(2e3, 20e3))
+    sized = size_synthesis(prob, range(6), seed=1, starts=1, max_evaluations=30)
+    sized = type(sized)(**{**sized.__dict__, "ring_c4_pa": np.full(6, 1.5e6), "p_min_pa": 5e3})
+    mech = sized_mechanism(prob, sized)
+    assert mech.p_min_pa == 5e3 and mech.p_max_pa == prob.sites.p_max_pa
+    assert all(isinstance(a.base, RingInterpolatedActuator) for a in mech.actuators)
+    assert len({id(a.base) for a in mech.actuators}) == 1  # one interpolated table, shared
+
+
+def test_sizing_the_ring_or_pressure_needs_a_family():
+    import pytest
+
+    with pytest.raises(ValueError, match="needs ring_family"):
+        ellipsoid_problem(pressure_min_range_pa=(2e3, 20e3))
+    with pytest.raises(ValueError, match="0 < min <= max"):
+        _family_problem(ring_c4_range_pa=(2.0e6, 1.0e6))
+
+
+def test_grouped_evaluation_equals_the_per_iab_calls():
+    from iabcli.grasp.actuators import normal_forces_n
+    from iabcli.synthesis.batched import METHODS, evaluate_grouped
+
+    base, other = AnalyticDomeActuator(), AnalyticDomeActuator(max_height_m=0.028)
+    acts = [
+        scaled_actuator(base, 0.0275, 0.0025, 0.03, 0.0022),
+        other,
+        scaled_actuator(base, 0.0275, 0.0025, 0.025, 0.0029),
+        other,
+    ]
+    p, s = np.array([30e3, 50e3, 70e3, 90e3]), np.array([0.011, 0.012, 0.010, 0.013])
+    for meth in METHODS:
+        want = [getattr(a, meth)(p[i], s[i]) for i, a in enumerate(acts)]
+        np.testing.assert_allclose(evaluate_grouped(acts, meth, p, s), want, rtol=1e-14)
+    np.testing.assert_array_equal(
+        evaluate_grouped(acts, "normal_force_n", p, s), normal_forces_n(acts, p, s)
+    )

@@ -28,6 +28,7 @@ from .problem import (
     site_tables,
     sites_mechanism,
 )
+from .ring_stiffness import PressureBandedActuator, RingFamily, RingInterpolatedActuator
 from .run import SynthesisResult, layout_metrics, synthesize
 from .screening import STATUS_NAMES, Screen, screen
 from .size_synthesis import ScaledActuator, SizedLayout, scaled_actuator, size_synthesis
@@ -43,8 +44,11 @@ __all__ = [
     "DaskExecutor",
     "Layout",
     "NumberSynthesis",
+    "PressureBandedActuator",
     "ProcessExecutor",
     "Requirements",
+    "RingFamily",
+    "RingInterpolatedActuator",
     "ScaledActuator",
     "Screen",
     "SerialExecutor",

@@ -224,11 +224,11 @@ def bound_notes(problem: SynthesisProblem, sized: Sequence[SizedLayout]) -> list
         ):
             if rng is not None and val is not None:
                 scalars.append((name, float(val), rng[0], rng[1], lambda v: f"{v / 1e3:.3g} kPa"))
-        for name, v, lo, hi, fmt in scalars:
+        for name, x, lo, hi, fmt in scalars:
             tol = BOUND_TOL * (hi - lo)
-            if v >= hi - tol:
+            if x >= hi - tol:
                 notes.append(_bound_note(label, name, "", "upper", fmt(hi)))
-            elif v <= lo + tol:
+            elif x <= lo + tol:
                 notes.append(_bound_note(label, name, "", "lower", fmt(lo)))
     return notes
 

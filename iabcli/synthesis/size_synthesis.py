@@ -205,8 +205,9 @@ class _SizeObjective:
             vals[name] = lo + x[pos : pos + n] * (hi - lo)
             pos += n
         c4 = self.c40
-        if "ring_c4" in vals:
-            c4 = np.full(self.k, float(np.exp(vals["ring_c4"][0])))
+        if "ring_c4" in vals:  # exp(ln C4) clipped: the bounds exactly, not to rounding
+            lo, hi = self.full_problem.ring_c4_range_pa  # type: ignore[misc]
+            c4 = np.full(self.k, float(np.clip(np.exp(vals["ring_c4"][0]), lo, hi)))
         return _Design(
             vals["radius"],
             vals["thickness"],
