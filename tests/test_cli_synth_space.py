@@ -24,32 +24,15 @@ from iabcli.grasp.actuators import AnalyticDomeActuator
 
 runner = CliRunner()
 BUNDLED = Path(__file__).resolve().parent.parent / "mechanisms" / "candidates"
-TEN = [
-    "occiput-low-L",
-    "occiput-low-R",
-    "forehead-L",
-    "forehead-R",
-    "temple-high-L",
-    "temple-high-R",
-    "chin-L",
-    "chin-R",
-    "neck-high-L",
-    "neck-high-R",
-]
-
-
-@pytest.fixture(autouse=True)
-def analytic_actuators(monkeypatch):
-    import iabcli.layout.model as model
-
-    monkeypatch.setattr(
-        model, "make_actuator", lambda t, m, *a, **k: AnalyticDomeActuator(disc_radius_m=t.radius_m)
-    )
+#: Ten sites: left/right pairs of five regions.
+TEN = [f"{r}-{side}" for r in ("occiput-low", "forehead", "temple-high", "chin", "neck-high")
+       for side in "LR"]  # fmt: skip
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    """One synth run of ten head-24-headrest sites (6 IABs, the rank-1 layout sized)."""
+    """One synth run of ten head-24-headrest sites (6 IABs, the rank-1 layout sized), with the
+    analytic dome as the IAB force model (as test_cli_synth.py)."""
     import iabcli.layout.model as model
 
     tmp = tmp_path_factory.mktemp("space")

@@ -67,6 +67,15 @@ BAD = [
 ]
 
 
+def _check(tmp_path: Path, text: str):
+    """``iab check`` of ``text``: (path, result), the exit code asserted to be 2."""
+    path = tmp_path / "c.yaml"
+    path.write_text(text)
+    result = runner.invoke(app, ["check", str(path)])
+    assert result.exit_code == 2, result.output
+    return path, result
+
+
 def _line(text: str, marker: str) -> int:
     return next(i for i, line in enumerate(text.splitlines(), 1) if marker in line)
 
@@ -75,10 +84,7 @@ def _line(text: str, marker: str) -> int:
 def test_bad_design_space_values(tmp_path, old, new, message):
     assert old in BASE
     text = BASE.replace(old, new, 1)
-    path = tmp_path / "c.yaml"
-    path.write_text(text)
-    result = runner.invoke(app, ["check", str(path)])
-    assert result.exit_code == 2, result.output
+    path, result = _check(tmp_path, text)
     marker = new.split("\n")[-1].strip()  # the line the error must name
     assert result.stderr == f"{path}:{_line(text, marker)}: {message}\n"
     assert result.stdout == ""
@@ -102,10 +108,7 @@ def test_stiffness_bounds_need_a_linear_support(tmp_path):
     text = BASE.replace(
         "    stiffness: 10 kN/m\n", "    force_indentation: [[2 mm, 8 N], [5 mm, 30 N]]\n"
     )
-    path = tmp_path / "c.yaml"
-    path.write_text(text)
-    result = runner.invoke(app, ["check", str(path)])
-    assert result.exit_code == 2
+    _, result = _check(tmp_path, text)
     assert result.stderr.endswith(
         "supports[0]: stiffness_range needs a linear stiffness, not force_indentation\n"
     )

@@ -29,7 +29,7 @@ import numpy as np
 from pydantic import BeforeValidator, Field, WithJsonSchema, model_validator
 
 from ..errors import InputError, raise_all, sorted_errors
-from .requirements import RequirementsBlock
+from .requirements import RequirementsBlock, _is_bare_number
 from .schema import (
     NAME_PATTERN,
     Count,
@@ -102,14 +102,6 @@ def _with_units(kind: str, example: str) -> BeforeValidator:
         return out
 
     return BeforeValidator(parse)
-
-
-def _is_bare_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def _units_schema(kind: str) -> WithJsonSchema:
