@@ -58,6 +58,13 @@ def test_relaxations_name_the_value_that_would_pass():
     assert out[1].startswith("a correction box 0.5 × the asked one (±1.5 mm / ±1 deg")
     none = _relaxations(_entry("y", 5.0, 0.0), req, 5e3)
     assert none[0].startswith("no correction is reachable from this hold (friction cones)")
+    # a floor below the limit: the hold itself needs the pressure, and the floor is not blamed
+    low = _relaxations(e, req, 1.0e3)
+    assert low[0].startswith(
+        "a skin-pressure limit of 22 kPa (asked 10); the floor (1 kPa) is below the limit, so "
+        "the hold itself needs the pressure ("
+    )
+    assert low[0].endswith("more or larger IABs under the head, or a support carrying its weight")
 
 
 def test_sizes_on_their_bounds_are_named():

@@ -154,11 +154,19 @@ def _entry(label: str, sites: tuple[int, ...], mech: Mechanism, verify: bool) ->
 def _relaxations(best: ClinicalEntry, req: ClinicalRequirements, p_min_pa: float) -> list[str]:
     out = []
     for r in best.verdict.failing:
-        if r.requirement == "sustained skin pressure":
+        if r.requirement == "sustained skin pressure" and p_min_pa / 1e3 >= r.limit:
             out.append(
                 f"a skin-pressure limit of {r.value:.3g} kPa (asked {r.limit:.3g}); an IAB presses "
                 f"the skin with its gauge pressure, so its floor ({p_min_pa / 1e3:.3g} kPa) must "
                 f"stay below the limit"
+            )
+        elif r.requirement == "sustained skin pressure":
+            # the floor is below the limit: the hold itself needs the pressure
+            out.append(
+                f"a skin-pressure limit of {r.value:.3g} kPa (asked {r.limit:.3g}); the floor "
+                f"({p_min_pa / 1e3:.3g} kPa) is below the limit, so the hold itself needs the "
+                f"pressure ({r.limited_by}): more or larger IABs under the head, or a support "
+                f"carrying its weight"
             )
         elif r.requirement.startswith("squeeze"):
             out.append(f"a squeeze limit of {r.value:.3g} × the weight (asked {r.limit:.3g})")
