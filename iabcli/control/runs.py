@@ -30,6 +30,7 @@ __all__ = [
     "ScheduleRun",
     "SimulationMode",
     "SimulationRun",
+    "iab_ids",
     "plan_schedule_file",
     "simulate_run",
     "skin_limit_pa",
@@ -59,6 +60,11 @@ class SimulationMode(StrEnum):
 CORRECTION_RATE_PER_S = 4.5
 
 
+def iab_ids(mechanism: Mechanism) -> tuple[str, ...]:
+    """Ids of the pressure-driven contacts (the IABs, the columns of a schedule), in order."""
+    return tuple(i for i, a in zip(mechanism.ids, mechanism.actuated_mask, strict=True) if a)
+
+
 def skin_limit_pa(mechanism: Mechanism) -> float:
     """The sustained skin-pressure limit of a layout [Pa]: its requirements' (the bundled
     defaults, :data:`~iabcli.grasp.requirements.DEFAULT_REQUIREMENTS`, without a block); the one
@@ -85,6 +91,14 @@ def skin_pressure_record(plant: ContactPlant, pressures_pa, normal_force_n) -> d
         "limit_kpa": limit_kpa,
         "within_limit": bool(peak.max() <= limit_kpa * (1 + 1e-9)),
     }
+
+
+def skin_pressure_line(record: Mapping) -> str:
+    """The text line of a :func:`skin_pressure_record` (``iab schedule`` and ``iab simulate``)."""
+    return (
+        f"  skin pressure: max {record['max_kpa']:.1f} kPa (limit {record['limit_kpa']:.1f} kPa)"
+        + ("" if record["within_limit"] else "  ABOVE LIMIT")
+    )
 
 
 def with_skin_limit(options: ScheduleOptions, mechanism: Mechanism) -> ScheduleOptions:
@@ -160,6 +174,12 @@ class ScheduleRun:
     def tolerance_deg(self) -> float:
         return float(np.degrees(self.result.options.report_angle_rad))
 
+    def schedule_columns(self) -> tuple[tuple[str, ...], np.ndarray]:
+        """The schedule file's columns: the IABs' ids and commands (N, k) [Pa] (a passive
+        support has no valve, so no column)."""
+        act = self.plant.actuated_mask
+        return iab_ids(self.plant.mechanism), self.result.commands_pa[:, act]
+
     def missed_rows(self) -> np.ndarray:
         """Indices of the rows whose model pose misses the target by more than the tolerance."""
         res = self.result
@@ -179,9 +199,9 @@ class ScheduleRun:
             "operating_pressures_kpa": dict(
                 zip(plant.ids, (plant.operating_pressures_pa / 1e3).tolist(), strict=True)
             ),
-            "pressure_range_kpa": [
-                float(res.commands_pa.min() / 1e3),
-                float(res.commands_pa.max() / 1e3),
+            "pressure_range_kpa": [  # the IABs' (a passive support has no pressure)
+                float(res.commands_pa[:, plant.actuated_mask].min() / 1e3),
+                float(res.commands_pa[:, plant.actuated_mask].max() / 1e3),
             ],
             "limits_kpa": [plant.p_min_pa / 1e3, plant.p_max_pa / 1e3],
             "model_error": {
@@ -220,10 +240,11 @@ class ScheduleRun:
         """The text report of ``iab schedule``."""
         rec, res, plant = self.as_record(), self.result, self.plant
         tol_mm, tol_deg = self.tolerance_mm, self.tolerance_deg
+        n_iab = len(iab_ids(plant.mechanism))
         lo, hi = rec["pressure_range_kpa"]
         me = rec["model_error"]
         out = [
-            f"wrote {rec.get('schedule')}: {rec['rows']} rows x {plant.n} IABs at "
+            f"wrote {rec.get('schedule')}: {rec['rows']} rows x {n_iab} IABs at "
             f"{rec['rate_hz']:g} Hz over {rec['duration_s']:g} s for layout {rec.get('layout')!r}",
             f"  pressures {lo:.2f}–{hi:.2f} kPa "
             f"(limits {plant.p_min_pa / 1e3:.4g}–{plant.p_max_pa / 1e3:.4g} kPa)",
@@ -231,6 +252,7 @@ class ScheduleRun:
             f"p90 {me['p90_mm']:.3f} mm / {me['p90_deg']:.3f} deg",
             f"  QP: median {rec['qp']['median_solve_ms']:.3f} ms solve, "
             f"{rec['qp']['median_step_ms']:.3f} ms per step",
+            skin_pressure_line(rec["skin_pressure"]),
         ]
         if not res.unreachable:
             return [*out, f"  every target reached within {tol_mm:g} mm / {tol_deg:g} deg"]
@@ -471,8 +493,8 @@ class SimulationRun:
                 "max_cone_utilisation": float(np.max(sim.cone_utilisation)),
                 "contact_lost": bool(np.any(sim.normal_force_n <= 0)),
                 "pressure_range_kpa": [
-                    float(sim.pressures_pa.min() / 1e3),
-                    float(sim.pressures_pa.max() / 1e3),
+                    float(sim.pressures_pa[:, plant.actuated_mask].min() / 1e3),
+                    float(sim.pressures_pa[:, plant.actuated_mask].max() / 1e3),
                 ],
                 "skin_pressure": skin_pressure_record(plant, sim.pressures_pa, sim.normal_force_n),
                 "tracking": self.tracking_record(),
@@ -514,11 +536,7 @@ class SimulationRun:
                 f"  beam gate: held {100 * tr['beam_hold_fraction']:.1f}% of the time; beam on "
                 + ("never" if within is None else f"{100 * within:.1f}% within tolerance")
             )
-        sk = rec["skin_pressure"]
-        out.append(
-            f"  skin pressure: max {sk['max_kpa']:.1f} kPa (limit {sk['limit_kpa']:.1f} kPa)"
-            + ("" if sk["within_limit"] else "  ABOVE LIMIT")
-        )
+        out.append(skin_pressure_line(rec["skin_pressure"]))
         if closed:
             c = rec["closed_loop"]
             out.append(
@@ -550,7 +568,8 @@ def simulate_run(
     ----------
     mechanism : Mechanism
     mode : SimulationMode
-    schedule : (t (N,) [s], pressures (N, n) [Pa] in the mechanism's IAB order), open loop
+    schedule : (t (N,) [s], pressures (N, n) [Pa] in the mechanism's contact order, or (N, k)
+        for its k IABs only, :func:`iab_ids`: passive supports take no input), open loop
     target : (t (M,) [s], pose (M, 6) [m, rad]), required in closed loop
     settings : ClosedLoopSettings, closed loop
     damping_ratio : ζ of the slowest head mode
@@ -607,7 +626,13 @@ def simulate_run(
     else:
         if schedule is None:
             raise ValueError("open loop needs a schedule")
-        sim = simulate_commands(plant, schedule[0], schedule[1], pneu, progress=progress)
+        commands = np.asarray(schedule[1], dtype=float)
+        act = plant.actuated_mask
+        if commands.shape[-1] == int(act.sum()) < plant.n:  # IAB columns only: supports idle
+            full = np.tile(plant.operating_pressures_pa, (commands.shape[0], 1))
+            full[:, act] = commands
+            commands = full
+        sim = simulate_commands(plant, schedule[0], commands, pneu, progress=progress)
     cpu = time.process_time() - cpu0
     metrics = None
     if target is not None:
