@@ -21,7 +21,7 @@ import numpy as np
 from ..grasp.requirements import ClinicalRequirements, Verdict
 from ..mechanism import Mechanism
 from .problem import SynthesisProblem
-from .size_synthesis import SizedLayout, scaled_actuator
+from .size_synthesis import SizedLayout, design_actuators
 
 __all__ = ["ClinicalEntry", "ClinicalRanking", "rank_designs", "sized_mechanism"]
 
@@ -113,16 +113,11 @@ class ClinicalRanking:
 
 
 def sized_mechanism(problem: SynthesisProblem, sized: SizedLayout) -> Mechanism:
-    """The mechanism of a size-synthesised layout: scaled actuators, chosen standoffs."""
+    """The mechanism of a size-synthesised layout: scaled (and ring-interpolated) actuators,
+    chosen standoffs and, when chosen, the regulator's pressure range."""
     idx = np.asarray(sized.sites, dtype=int)
     sub = problem.sites.subset(idx)
-    acts = tuple(
-        scaled_actuator(b, r0, h0, r, h)
-        for b, r0, h0, r, h in zip(
-            sub.actuators, sub.disc_radius_m, sub.thickness_m, sized.radius_m, sized.thickness_m,
-            strict=True,
-        )
-    )  # fmt: skip
+    acts = design_actuators(problem, idx, sized.radius_m, sized.thickness_m, sized.ring_c4_pa)
     return replace(
         sub,
         actuators=acts,
@@ -130,6 +125,8 @@ def sized_mechanism(problem: SynthesisProblem, sized: SizedLayout) -> Mechanism:
         thickness_m=np.asarray(sized.thickness_m, float),
         standoff_m=np.asarray(sized.standoff_m, float),
         mounts_m=sub.points_m - np.asarray(sized.standoff_m)[:, None] * sub.axes,
+        p_min_pa=sub.p_min_pa if sized.p_min_pa is None else float(sized.p_min_pa),
+        p_max_pa=sub.p_max_pa if sized.p_max_pa is None else float(sized.p_max_pa),
     )
 
 
@@ -157,11 +154,19 @@ def _entry(label: str, sites: tuple[int, ...], mech: Mechanism, verify: bool) ->
 def _relaxations(best: ClinicalEntry, req: ClinicalRequirements, p_min_pa: float) -> list[str]:
     out = []
     for r in best.verdict.failing:
-        if r.requirement == "sustained skin pressure":
+        if r.requirement == "sustained skin pressure" and p_min_pa / 1e3 >= r.limit:
             out.append(
                 f"a skin-pressure limit of {r.value:.3g} kPa (asked {r.limit:.3g}); an IAB presses "
                 f"the skin with its gauge pressure, so its floor ({p_min_pa / 1e3:.3g} kPa) must "
                 f"stay below the limit"
+            )
+        elif r.requirement == "sustained skin pressure":
+            # the floor is below the limit: the hold itself needs the pressure
+            out.append(
+                f"a skin-pressure limit of {r.value:.3g} kPa (asked {r.limit:.3g}); the floor "
+                f"({p_min_pa / 1e3:.3g} kPa) is below the limit, so the hold itself needs the "
+                f"pressure ({r.limited_by}): more or larger IABs under the head, or a support "
+                f"carrying its weight"
             )
         elif r.requirement.startswith("squeeze"):
             out.append(f"a squeeze limit of {r.value:.3g} × the weight (asked {r.limit:.3g})")
@@ -185,29 +190,54 @@ def _relaxations(best: ClinicalEntry, req: ClinicalRequirements, p_min_pa: float
     return out
 
 
+def _bound_note(label: str, what: str, count: str, side: str, bound: str) -> str:
+    return f"{label}: {count}{what} on the {side} bound {bound}"
+
+
 def bound_notes(problem: SynthesisProblem, sized: Sequence[SizedLayout]) -> list[str]:
-    """Sizes that sit on their synthesis bounds (the optimum may lie beyond them)."""
+    """Design variables that sit on their synthesis bounds (the optimum may lie beyond them):
+    radii, thicknesses, standoffs (per IAB), the ring stiffness and the pressure floor and
+    ceiling (per layout)."""
     notes = []
-    ranges = {"radius": problem.radius_range_m, "thickness": problem.thickness_range_m}
+    per_iab = {"radius": problem.radius_range_m, "thickness": problem.thickness_range_m}
     if problem.standoff_range_m is not None:
-        ranges["standoff"] = problem.standoff_range_m
+        per_iab["standoff"] = problem.standoff_range_m
     plural = {"radius": "radii", "thickness": "thicknesses", "standoff": "standoffs"}
     for k, s in enumerate(sized, 1):
+        label = f"rank {k} sized"
         values = {"radius": s.radius_m, "thickness": s.thickness_m, "standoff": s.standoff_m}
-        for name, (lo, hi) in ranges.items():
+        for name, (lo, hi) in per_iab.items():
             v = np.asarray(values[name], float)
             tol = BOUND_TOL * (hi - lo)
             at_hi, at_lo = int(np.sum(v >= hi - tol)), int(np.sum(v <= lo + tol))
             if at_hi:
                 notes.append(
-                    f"rank {k} sized: {at_hi} of {v.size} {plural[name]} on the upper bound "
-                    f"{hi * 1e3:.3g} mm"
-                )
+                    _bound_note(label, plural[name], f"{at_hi} of {v.size} ", "upper",
+                                f"{hi * 1e3:.3g} mm")
+                )  # fmt: skip
             if at_lo:
                 notes.append(
-                    f"rank {k} sized: {at_lo} of {v.size} {plural[name]} on the lower bound "
-                    f"{lo * 1e3:.3g} mm"
-                )
+                    _bound_note(label, plural[name], f"{at_lo} of {v.size} ", "lower",
+                                f"{lo * 1e3:.3g} mm")
+                )  # fmt: skip
+        scalars = []
+        if problem.ring_c4_range_pa is not None and s.ring_c4_pa is not None:
+            # log-spaced variable: the tolerance is 1 % of the range in log C4
+            lo, hi = (math.log(v) for v in problem.ring_c4_range_pa)
+            scalars.append(("ring stiffness C4", math.log(float(s.ring_c4_pa[0])), lo, hi,
+                            lambda v: f"{math.exp(v) / 1e6:.3g} MPa"))  # fmt: skip
+        for name, rng, val in (
+            ("pressure floor", problem.pressure_min_range_pa, s.p_min_pa),
+            ("pressure ceiling", problem.pressure_max_range_pa, s.p_max_pa),
+        ):
+            if rng is not None and val is not None:
+                scalars.append((name, float(val), rng[0], rng[1], lambda v: f"{v / 1e3:.3g} kPa"))
+        for name, x, lo, hi, fmt in scalars:
+            tol = BOUND_TOL * (hi - lo)
+            if x >= hi - tol:
+                notes.append(_bound_note(label, name, "", "upper", fmt(hi)))
+            elif x <= lo + tol:
+                notes.append(_bound_note(label, name, "", "lower", fmt(lo)))
     return notes
 
 
@@ -217,26 +247,36 @@ def rank_designs(
     with_supports: Callable[[Mechanism], Mechanism] | None = None,
     sized: Sequence[SizedLayout] = (),
     progress: Callable[[str, int, int], None] | None = None,
+    refine: Callable[[list[str]], Sequence[tuple[str, tuple[int, ...], Mechanism]]] | None = None,
 ) -> ClinicalRanking:
     """Judge ``designs`` (label, sites, mechanism) by their requirements and rank them.
 
-    ``with_supports`` adds the candidate set's passive supports to each design; the best design
-    is then verified on the nonlinear contact model.
+    ``with_supports`` adds the candidate set's passive supports to each design. ``refine``
+    returns, given the labels best first, further designs derived from them (the best one's
+    supports at their stiffness and area bounds), which are judged and ranked with the rest. The best
+    design is then verified on the nonlinear contact model.
     """
     add = with_supports or (lambda m: m)
+    todo = [(lab, sites, add(m)) for lab, sites, m in designs]
     entries = []
-    for j, (label, sites, mech) in enumerate(designs):
-        entries.append(_entry(label, sites, add(mech), verify=False))
+    for j, (label, sites, mech) in enumerate(todo):
+        entries.append(_entry(label, sites, mech, verify=False))
         if progress:
-            progress("requirements", j + 1, len(designs) + 1)
+            progress("requirements", j + 1, len(todo) + 1)
     entries.sort(key=lambda e: e.key(), reverse=True)
+    if refine is not None:
+        extra = list(refine([e.label for e in entries]))
+        for j, (label, sites, mech) in enumerate(extra):
+            entries.append(_entry(label, sites, mech, verify=False))
+            if progress:
+                progress("supports sized", j + 1, len(extra))
+        todo += extra
+        entries.sort(key=lambda e: e.key(), reverse=True)
     best_label = entries[0].label
-    best_mech = next(m for lab, _, m in designs if lab == best_label)
-    entries[0] = _entry(best_label, entries[0].sites, add(best_mech), verify=True)
+    best_mech = next(m for lab, _, m in todo if lab == best_label)
+    entries[0] = _entry(best_label, entries[0].sites, best_mech, verify=True)
     if progress:
         progress("requirements", len(designs) + 1, len(designs) + 1)
-    req = add(best_mech).requirements or ClinicalRequirements()
-    relax = (
-        [] if entries[0].verdict.passed else _relaxations(entries[0], req, problem.sites.p_min_pa)
-    )
+    req = best_mech.requirements or ClinicalRequirements()
+    relax = [] if entries[0].verdict.passed else _relaxations(entries[0], req, best_mech.p_min_pa)
     return ClinicalRanking(tuple(entries), tuple(relax), tuple(bound_notes(problem, sized)))

@@ -18,21 +18,17 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from ..grasp.actuators import (
-    contact_radii_m,
-    force_gains_n_per_pa,
-    normal_forces_n,
-    normal_stiffnesses_n_per_m,
-)
 from ..grasp.analysis import normal_contact_stiffness
 from ..grasp.contact_model import ContactModel
 from ..grasp.linear_model import contact_stiffness
 from ..grasp.matrix import contact_dim, grasp_matrix, normal_index
 from ..grasp.operating import gravity_wrench
 from ..mechanism import Mechanism
+from .batched import evaluate_grouped
 
 DOF_NAMES = ("x", "y", "z", "rx", "ry", "rz")
 HOLD_MODES = ("closure", "gravity", "both", "none")
@@ -137,6 +133,17 @@ class SynthesisProblem:
         Size-synthesis ranges of the disc radius and the wall thickness [m].
     standoff_range_m : (float, float) or None
         Standoff range [m] if sites may move along their axes.
+    ring_c4_range_pa : (float, float) or None
+        Ring-stiffness range [Pa] if size synthesis chooses it (one value for the layout: one
+        fabric mesh for every IAB); needs ``ring_family``.
+    pressure_min_range_pa, pressure_max_range_pa : (float, float) or None
+        Ranges [Pa] of the regulator's pressure floor / ceiling if size synthesis chooses them
+        (the same for every IAB); need ``ring_family`` (its tables reach low pressures).
+    ring_family : RingFamily or None
+        Actuator tables of the sites' material at several ring stiffnesses
+        (:mod:`.ring_stiffness`), over a pressure range covering every size in the ranges.
+    site_ring_c4_pa : ndarray (n,) or None
+        Each site's nominal ring stiffness [Pa] (with ``ring_family``).
     design_pressure_pa : float or None
         Linearisation pressure of every IAB (default: mid-range).
     name : str
@@ -155,6 +162,11 @@ class SynthesisProblem:
     standoff_range_m: tuple[float, float] | None = None
     design_pressure_pa: float | None = None
     name: str = "candidates"
+    ring_c4_range_pa: tuple[float, float] | None = None
+    pressure_min_range_pa: tuple[float, float] | None = None
+    pressure_max_range_pa: tuple[float, float] | None = None
+    ring_family: Any = None
+    site_ring_c4_pa: np.ndarray | None = None
 
     def __post_init__(self):
         n = self.sites.n
@@ -173,10 +185,31 @@ class SynthesisProblem:
             raise ValueError(f"need 1 <= count_min <= count_max <= {n}")
         if self.objective not in OBJECTIVES:
             raise ValueError(f"objective must be one of {OBJECTIVES}")
+        for name in ("ring_c4_range_pa", "pressure_min_range_pa", "pressure_max_range_pa"):
+            rng = getattr(self, name)
+            if rng is not None and not (0 < rng[0] <= rng[1]):
+                raise ValueError(f"{name} must satisfy 0 < min <= max, got {rng}")
+        if self.sizes_ring_or_pressure and (
+            self.ring_family is None or self.site_ring_c4_pa is None
+        ):
+            raise ValueError("sizing the ring stiffness or the pressure range needs ring_family")
+        if self.site_ring_c4_pa is not None:
+            c4 = np.asarray(self.site_ring_c4_pa, dtype=float)
+            if c4.shape != (n,):
+                raise ValueError("one nominal ring stiffness per site")
+            object.__setattr__(self, "site_ring_c4_pa", c4)
 
     @property
     def n(self) -> int:
         return self.sites.n
+
+    @property
+    def sizes_ring_or_pressure(self) -> bool:
+        """Whether size synthesis chooses the ring stiffness or the pressure range."""
+        return any(
+            r is not None
+            for r in (self.ring_c4_range_pa, self.pressure_min_range_pa, self.pressure_max_range_pa)
+        )
 
     def restricted(self, keep) -> SynthesisProblem:
         """The same problem on the sites ``keep`` only (a site whose partner is dropped becomes
@@ -190,6 +223,7 @@ class SynthesisProblem:
             self,
             sites=self.sites.subset(idx),
             regions=tuple(self.regions[i] for i in idx),
+            site_ring_c4_pa=None if self.site_ring_c4_pa is None else self.site_ring_c4_pa[idx],
             mirror=mirror,
             count_min=min(self.count_min, idx.size),
             count_max=min(self.count_max, idx.size),
@@ -357,13 +391,13 @@ class SiteModelError(ValueError):
         super().__init__(f"site {site_id!r}: {message}")
 
 
-def _evaluate_sites(ids, acts, fn, p, s):
+def _evaluate_sites(ids, acts, method, p, s):
     try:
-        return fn(acts, p, s)
+        return evaluate_grouped(acts, method, p, s)
     except ValueError:
         for i, a in enumerate(acts):  # find the first site that fails and say why
             try:
-                fn([a], p[i : i + 1], s[i : i + 1])
+                evaluate_grouped([a], method, p[i : i + 1], s[i : i + 1])
             except ValueError as exc:
                 raise SiteModelError(
                     i,
@@ -399,28 +433,28 @@ def site_tables(problem: SynthesisProblem, actuators=None, standoff_m=None) -> S
     p = np.full(n, problem.pressure_pa)
     # k_n along the normal from −∂F/∂s along the axis, as the grasp analysis does
     kn = normal_contact_stiffness(
-        _evaluate_sites(m.ids, acts, normal_stiffnesses_n_per_m, p, s),
+        _evaluate_sites(m.ids, acts, "normal_stiffness_n_per_m", p, s),
         np.asarray(m.frames)[:, :, 2],
         m.axes,
     )
-    gain = _evaluate_sites(m.ids, acts, force_gains_n_per_pa, p, s)
-    cpatch = _evaluate_sites(m.ids, acts, contact_radii_m, p, s)
+    gain = _evaluate_sites(m.ids, acts, "force_gain_n_per_pa", p, s)
+    cpatch = _evaluate_sites(m.ids, acts, "contact_radius_m", p, s)
     pts = np.asarray(m.points_m, dtype=float)
     frames = np.asarray(m.frames, dtype=float)
     g = grasp_matrix(pts[:, None, :], frames[:, None, :, :], model)  # (n, 6, mc)
     k = contact_stiffness(kn[:, None], cpatch[:, None], model).reshape(n, mc)
     h = np.einsum("nik,nk,njk->nij", g, k, g)
     b = g[:, :, ni] * gain[:, None]
-    f_lo = _evaluate_sites(m.ids, acts, normal_forces_n, np.full(n, m.p_min_pa), s)
-    f_hi = _evaluate_sites(m.ids, acts, normal_forces_n, np.full(n, m.p_max_pa), s)
+    f_lo = _evaluate_sites(m.ids, acts, "normal_force_n", np.full(n, m.p_min_pa), s)
+    f_hi = _evaluate_sites(m.ids, acts, "normal_force_n", np.full(n, m.p_max_pa), s)
     fmin = req.min_normal_force_n
     reaches = f_hi >= fmin
     f_lo_eff = np.maximum(f_lo, fmin)
     gam_lo = _torsion_lengths(
-        m, _evaluate_sites(m.ids, acts, contact_radii_m, np.full(n, m.p_min_pa), s)
+        m, _evaluate_sites(m.ids, acts, "contact_radius_m", np.full(n, m.p_min_pa), s)
     )
     gam_hi = _torsion_lengths(
-        m, _evaluate_sites(m.ids, acts, contact_radii_m, np.full(n, m.p_max_pa), s)
+        m, _evaluate_sites(m.ids, acts, "contact_radius_m", np.full(n, m.p_max_pa), s)
     )
     gam_design = _torsion_lengths(m, cpatch)
     normals = frames[:, :, 2]
