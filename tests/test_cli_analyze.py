@@ -183,3 +183,20 @@ def test_infeasible_operating_point_names_the_iab(tmp_path):
     assert d["manipulability"] is None
     text = runner.invoke(app, ["analyze", str(path)]).stdout
     assert "operating point: INFEASIBLE — IAB(s) 'chin-R' cannot keep a normal force" in text
+
+
+def test_a_hold_stiffened_for_the_stiffness_floor_says_so_with_the_records_floor():
+    path = str(MECHANISMS / "headrest-8iab.yaml")
+    text = runner.invoke(app, ["analyze", path])
+    rec = json.loads(runner.invoke(app, ["analyze", path, "--json"]).stdout)
+    assert text.exit_code == 0, text.output
+    hold = rec["requirements"]["hold"]
+    assert hold["floor_raised"] and hold["stiffness_attainable"]
+    floor = max(hold["floor_kpa"])
+    iabs = [c["id"] for c in rec["contacts"] if c["kind"] == "iab"]
+    held = min(rec["operating_point"]["pressures_kpa"][i] for i in iabs)
+    assert held == pytest.approx(floor, rel=1e-3)  # the hold sits on its raised floor
+    assert (
+        "operating point (peak skin pressure, IAB floor raised to "
+        f"{floor:.2f} kPa for the holding stiffness; holds the 5 kg head):"
+    ) in text.stdout

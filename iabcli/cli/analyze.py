@@ -62,6 +62,9 @@ def _hold(rec: dict) -> list[str]:
     if not op["feasible"]:
         return ["", f"operating point: INFEASIBLE — {op['reason']}"]
     how = op.get("objective", "mid-range").replace("-", " ")
+    hold = rec.get("requirements", {}).get("hold", {})
+    if hold.get("floor_raised"):
+        how += f", IAB floor raised to {max(hold['floor_kpa']):.2f} kPa for the holding stiffness"
     lines = [
         "",
         f"operating point ({how}; holds the {rec['limits']['head_mass_kg']:g} kg head):",
