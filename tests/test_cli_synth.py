@@ -90,6 +90,16 @@ def test_json_report_and_layout_files(tmp_path):
     ):
         assert heading in md
     assert json.loads((out / "metrics.json").read_text())["min_iabs"] == 6
+    # the size-synthesis table shows the sized ring stiffness and pressure range of the record
+    sized_rec = doc["best"][0]["sized"]
+    assert "| ring C4, MPa | pressure range, kPa |" in md
+    lo, hi = sized_rec["pressure_min_kpa"], sized_rec["pressure_max_kpa"]
+    want = (
+        ("as set" if lo is None else f"{lo:.2f}")
+        + " – "
+        + ("as set" if hi is None else f"{hi:.1f}")
+    )
+    assert want in md
 
     # the ranked layouts load unchanged as layouts, with the chosen sites and sizes
     from iabcli.layout import load_layout

@@ -371,12 +371,14 @@ def synthesis_report(
         )
     sized = [b for b in doc["best"] if "sized" in b]
     if sized:
-        rows = tuple(
+        sized_rows = tuple(
             (
                 str(b["rank"]),
                 ", ".join(f"{v:.1f}" for v in b["sized"]["radius_mm"]),
                 ", ".join(f"{v:.2f}" for v in b["sized"]["thickness_mm"]),
                 ", ".join(f"{v:.1f}" for v in b["sized"]["standoff_mm"]),
+                _ring_text(b["sized"].get("ring_c4_mpa")),
+                _range_text(b["sized"].get("pressure_min_kpa"), b["sized"].get("pressure_max_kpa")),
                 objective_text(problem.objective, b["sized"]["score_before"]),
                 objective_text(problem.objective, b["sized"]["score_after"]),
                 str(b["sized"]["evaluations"]),
@@ -398,8 +400,10 @@ def synthesis_report(
                         if problem.standoff_range_m
                         else ""
                     )
-                    + "; actuator models of other sizes by membrane similarity; seeded Powell search; "
-                    "every accepted point meets all requirements.",
+                    + "; actuator models of other sizes by membrane similarity, of other ring "
+                    "stiffnesses by interpolation between solved tables; seeded Powell search; "
+                    "every accepted point passes the exact closure and hold tests afresh (the "
+                    "clinical verdict is judged on top, in the table above).",
                 ),
                 (
                     Table(
@@ -408,12 +412,14 @@ def synthesis_report(
                             "radius, mm",
                             "thickness, mm",
                             "standoff, mm",
+                            "ring C4, MPa",
+                            "pressure range, kPa",
                             "objective before",
                             "objective after",
                             "evaluations",
                             "file",
                         ),
-                        rows,
+                        sized_rows,
                     ),
                 ),
             )
@@ -425,6 +431,21 @@ def synthesis_report(
         metrics_json,
         dict(extra_files),
     )
+
+
+def _ring_text(c4_mpa: float | list[float] | None) -> str:
+    """The sized ring stiffness (one value per design, or per IAB); "as set" when not sized."""
+    if c4_mpa is None:
+        return "as set"
+    vals = c4_mpa if isinstance(c4_mpa, list) else [c4_mpa]
+    return ", ".join(sorted({f"{float(v):.2f}" for v in vals}))
+
+
+def _range_text(lo_kpa: float | None, hi_kpa: float | None) -> str:
+    """The sized regulator range; "as set" for an end that was not a design variable."""
+    lo = "as set" if lo_kpa is None else f"{float(lo_kpa):.2f}"
+    hi = "as set" if hi_kpa is None else f"{float(hi_kpa):.1f}"
+    return f"{lo} – {hi}"
 
 
 def _rel(path: str) -> str:
