@@ -331,7 +331,9 @@ def reachable_box(
     fmax = None
     if skin_max_pa is not None and support_area_m2 is not None:
         area = np.broadcast_to(np.asarray(support_area_m2, float), (n,))
-        fmax = np.where(~act & np.isfinite(area), skin_max_pa * np.nan_to_num(area), np.inf)
+        has = ~act & np.isfinite(area)
+        fmax = np.full(n, np.inf)
+        fmax[has] = skin_max_pa * area[has]
 
     def lp(bounds: tuple[FloatArray, FloatArray], cones: bool = True, skin: bool = True) -> _Lp:
         return _Lp(m, internal_force_map, f0, mdl, mu, gam, bounds[0] - p0, bounds[1] - p0,
