@@ -185,11 +185,27 @@ def test_infeasible_operating_point_names_the_iab(tmp_path):
     assert "operating point: INFEASIBLE — IAB(s) 'chin-R' cannot keep a normal force" in text
 
 
-def test_a_hold_stiffened_for_the_stiffness_floor_says_so_with_the_records_floor():
+def test_a_hold_stiffened_for_the_stiffness_floor_says_so_with_the_records_floor(monkeypatch):
+    import sys
+
+    from iabcli.cli._app import to_json
+
+    # One `iab analyze` run (the text one) feeds both checks: the record the command formats is
+    # captured on its way to the formatter and read back through the JSON `--json` prints.
+    module = sys.modules["iabcli.cli.analyze"]
+    formatted: list[dict] = []
+
+    def capture(record: dict) -> str:
+        formatted.append(record)
+        return module_summary_text(record)
+
+    module_summary_text = module.summary_text
+    monkeypatch.setattr(module, "summary_text", capture)
     path = str(MECHANISMS / "headrest-8iab.yaml")
     text = runner.invoke(app, ["analyze", path])
-    rec = json.loads(runner.invoke(app, ["analyze", path, "--json"]).stdout)
     assert text.exit_code == 0, text.output
+    assert len(formatted) == 1
+    rec = json.loads(to_json(formatted[0]))
     hold = rec["requirements"]["hold"]
     assert hold["floor_raised"] and hold["stiffness_attainable"]
     floor = max(hold["floor_kpa"])

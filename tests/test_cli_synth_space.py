@@ -8,8 +8,10 @@ is fixed (a closed-form stand-in has none), the pressure range is still sized.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+from collections.abc import Iterator
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -29,12 +31,23 @@ TEN = [f"{r}-{side}" for r in ("occiput-low", "forehead", "temple-high", "chin",
        for side in "LR"]  # fmt: skip
 
 
+@contextlib.contextmanager
+def analytic_dome() -> Iterator[None]:
+    """The analytic dome as the IAB force model of every layout built meanwhile."""
+    import iabcli.layout.model as model
+
+    saved = model.make_actuator
+    model.make_actuator = lambda t, m, *a, **k: AnalyticDomeActuator(disc_radius_m=t.radius_m)
+    try:
+        yield
+    finally:
+        model.make_actuator = saved
+
+
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     """One synth run of ten head-24-headrest sites (6 IABs, the rank-1 layout sized), with the
     analytic dome as the IAB force model (as test_cli_synth.py)."""
-    import iabcli.layout.model as model
-
     tmp = tmp_path_factory.mktemp("space")
     d = yaml.safe_load((BUNDLED / "head-24-headrest.yaml").read_text())
     d["name"] = "space"
@@ -44,14 +57,10 @@ def run(tmp_path_factory):
     del d["supports"][0]["area_range"]  # stiffness bounds only: three sized variants
     path = tmp / "space.yaml"
     path.write_text(yaml.safe_dump(d, sort_keys=False))
-    saved = model.make_actuator
-    model.make_actuator = lambda t, m, *a, **k: AnalyticDomeActuator(disc_radius_m=t.radius_m)
-    try:
-        out = tmp / "rep"
-        args = ["synth", str(path), "--json", "-j", "1", "-q", "--size-top", "1", "-o", str(out)]
+    out = tmp / "rep"
+    args = ["synth", str(path), "--json", "-j", "1", "-q", "--size-top", "1", "-o", str(out)]
+    with analytic_dome():
         result = runner.invoke(app, args)
-    finally:
-        model.make_actuator = saved
     assert result.exit_code == 0, result.output
     return json.loads(result.stdout), out
 
@@ -67,7 +76,8 @@ def test_pressure_floor_is_chosen_within_the_regulator_bounds(run):
     lay = yaml.safe_load(text[text.index("\n") + 1 :])
     assert lay["pressure"]["min"] == pytest.approx(sized["pressure_min_kpa"] * 1e3, abs=1.0)
     assert {t["ring_c4"] for n, t in lay["iab_types"].items() if n.endswith("-sized")} == {1e6}
-    result = runner.invoke(app, ["check", sized["file"]])
+    with analytic_dome():  # as the run: no membrane tables for a closed-form stand-in
+        result = runner.invoke(app, ["check", sized["file"]])
     assert result.exit_code == 0, result.output
 
 
