@@ -59,6 +59,10 @@ def run(tmp_path_factory):
     path.write_text(yaml.safe_dump(d, sort_keys=False))
     out = tmp / "rep"
     args = ["synth", str(path), "--json", "-j", "1", "-q", "--size-top", "1", "-o", str(out)]
+    # 250 evaluations per start reach the default (400) budget's sized design: the floor and
+    # the 5 kN/m headrest both on their lower bounds, so both bound notes are checked present
+    # (150 leave the floor inside its range, 40 drop the headrest: only absences checked).
+    args += ["--size-evaluations", "250"]
     with analytic_dome():
         result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
