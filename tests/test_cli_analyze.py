@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 from conftest import MECHANISMS
-from typer.testing import CliRunner
+from typer.testing import CliRunner, Result
 
 from iabcli.cli import app
 
@@ -167,7 +167,7 @@ def test_bad_layout_exit_2_no_report(tmp_path):
     assert not out.exists()
 
 
-def test_infeasible_operating_point_names_the_iab(tmp_path):
+def test_infeasible_operating_point_names_the_iab(tmp_path, monkeypatch):
     """An IAB too far from the head to touch within the pressure limits makes holding infeasible."""
     lines = (MECHANISMS / "paper-8iab.yaml").read_text().splitlines()
     i = next(k for k, line in enumerate(lines) if "id: chin-R" in line)
@@ -175,37 +175,39 @@ def test_infeasible_operating_point_names_the_iab(tmp_path):
     lines[i + 2] = "    mount: [-150 mm, -150 mm, 100 mm]"
     path = tmp_path / "far.yaml"
     path.write_text("\n".join(lines) + "\n")
-    result = runner.invoke(app, ["analyze", str(path), "--json"])
-    assert result.exit_code == 0, result.output
-    d = json.loads(result.stdout)
+    result, d = analyze_text_and_record(monkeypatch, path)
     assert d["operating_point"]["feasible"] is False
     assert "IAB(s) 'chin-R' cannot keep a normal force" in d["operating_point"]["reason"]
     assert d["manipulability"] is None
-    text = runner.invoke(app, ["analyze", str(path)]).stdout
+    text = result.stdout
     assert "operating point: INFEASIBLE — IAB(s) 'chin-R' cannot keep a normal force" in text
 
 
-def test_a_hold_stiffened_for_the_stiffness_floor_says_so_with_the_records_floor(monkeypatch):
+def analyze_text_and_record(monkeypatch, path) -> tuple[Result, dict]:
+    """One text ``iab analyze`` run feeding two checks: its result, and the record the command
+    formatted, captured on its way to the formatter and read back through the JSON that
+    ``--json`` prints."""
     import sys
 
     from iabcli.cli._app import to_json
 
-    # One `iab analyze` run (the text one) feeds both checks: the record the command formats is
-    # captured on its way to the formatter and read back through the JSON `--json` prints.
     module = sys.modules["iabcli.cli.analyze"]
     formatted: list[dict] = []
+    summary_text = module.summary_text
 
     def capture(record: dict) -> str:
         formatted.append(record)
-        return module_summary_text(record)
+        return summary_text(record)
 
-    module_summary_text = module.summary_text
     monkeypatch.setattr(module, "summary_text", capture)
-    path = str(MECHANISMS / "headrest-8iab.yaml")
-    text = runner.invoke(app, ["analyze", path])
+    text = runner.invoke(app, ["analyze", str(path)])
     assert text.exit_code == 0, text.output
     assert len(formatted) == 1
-    rec = json.loads(to_json(formatted[0]))
+    return text, json.loads(to_json(formatted[0]))
+
+
+def test_a_hold_stiffened_for_the_stiffness_floor_says_so_with_the_records_floor(monkeypatch):
+    text, rec = analyze_text_and_record(monkeypatch, MECHANISMS / "headrest-8iab.yaml")
     hold = rec["requirements"]["hold"]
     assert hold["floor_raised"] and hold["stiffness_attainable"]
     floor = max(hold["floor_kpa"])
