@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 from typing import Any
 
@@ -238,23 +238,29 @@ def _utilisation(f: np.ndarray, model: str, mu: np.ndarray, gamma: np.ndarray) -
     return np.where(f[:, 2] > 0, u, np.inf)
 
 
-def _scp(
-    prob: _OperatingProblem,
-    g: Any,
-    model: Any,
-    actuators: Any,
-    standoff_m: Any,
-    mu: Any,
-    gamma_m: Any,
-    p_lo: Any,
-    p_hi: Any,
-    p_mid: Any,
-    p_scale: Any,
-    rho: Any,
-    fmin: Any,
-    wg: Any,
-    max_iter: Any,
-) -> tuple[np.ndarray, Any, str, int]:
+@dataclass(frozen=True)
+class _ScpSetup:
+    """What one sequential-convex solve of the hold needs besides the sub-problem (the
+    diagnosis re-runs it with one requirement relaxed: ``dataclasses.replace``)."""
+
+    actuators: Sequence[ActuatorModel]
+    standoff_m: np.ndarray
+    mu: np.ndarray
+    gamma_m: np.ndarray | None
+    p_lo: np.ndarray
+    p_hi: np.ndarray
+    p_mid: np.ndarray
+    p_scale: np.ndarray
+    rho: float
+    fmin: np.ndarray
+    wg: np.ndarray
+    max_iter: int
+
+
+def _scp(prob: _OperatingProblem, setup: _ScpSetup) -> tuple[np.ndarray, Any, str, int]:
+    actuators, standoff_m, mu, gamma_m = setup.actuators, setup.standoff_m, setup.mu, setup.gamma_m
+    p_lo, p_hi, p_mid, p_scale = setup.p_lo, setup.p_hi, setup.p_mid, setup.p_scale
+    rho, fmin, wg, max_iter = setup.rho, setup.fmin, setup.wg, setup.max_iter
     n = prob.n
     p = np.clip(p_mid, p_lo, p_hi)
     trust = 0.5 * (p_hi - p_lo) + 1e-9
@@ -383,23 +389,11 @@ def operating_point(
     area = None if skin_area_m2 is None else np.asarray(skin_area_m2, dtype=float)
     prob = _OperatingProblem(g, model, weight, p_mid, p_scale, len(wgs), objective, area, p_lo)
     gam_in = None if gamma_m is None else np.broadcast_to(np.asarray(gamma_m, float), (n,))
-    p, gam, status, it = _scp(
-        prob,
-        g,
-        model,
-        actuators,
-        s,
-        mu_v,
-        gam_in,
-        p_lo,
-        p_hi,
-        p_mid,
-        p_scale,
-        cone_margin,
-        fmin,
-        wgs,
-        max_iter,
-    )
+    setup = _ScpSetup(
+        actuators, s, mu_v, gam_in, p_lo, p_hi, p_mid, p_scale, cone_margin, fmin,
+        wgs, max_iter,
+    )  # fmt: skip
+    p, gam, status, it = _scp(prob, setup)
     fn_true = normal_forces_n(actuators, p, s)
     mc, ni = contact_dim(model), normal_index(model)
     if prob.f.value is None:
@@ -436,29 +430,8 @@ def operating_point(
     feasible = ok_eq and ok_contact and ok_cone
     reason = ""
     if not feasible:
-        reason = _diagnose(
-            prob,
-            g,
-            model,
-            actuators,
-            s,
-            mu_v,
-            gam_in,
-            p_lo,
-            p_hi,
-            p_mid,
-            p_scale,
-            cone_margin,
-            fmin,
-            wgs,
-            max_iter,
-            resids[int(np.argmax(np.abs(resids).max(axis=1)))],
-            fn_true,
-            min_normal_force_n,
-            ok_eq,
-            ok_contact,
-            ids,
-        )
+        worst = resids[int(np.argmax(np.abs(resids).max(axis=1)))]
+        reason = _diagnose(prob, setup, worst, fn_true, min_normal_force_n, ok_eq, ok_contact, ids)
         # restore the sub-problem to the reported point
     margin = float(1.0 - np.max(util)) if util.size else float("nan")
     return OperatingPoint(
@@ -481,27 +454,15 @@ def operating_point(
 
 def _diagnose(
     prob: _OperatingProblem,
-    g: Any,
-    model: Any,
-    actuators: Any,
-    s: Any,
-    mu: Any,
-    gam_in: Any,
-    p_lo: Any,
-    p_hi: Any,
-    p_mid: Any,
-    p_scale: Any,
-    rho: Any,
-    fmin: Any,
-    wg: Any,
-    max_iter: Any,
-    resid: Any,
-    fn_true: Any,
-    fmin_value: Any,
-    ok_eq: Any,
-    ok_contact: Any,
+    setup: _ScpSetup,
+    resid: np.ndarray,
+    fn_true: np.ndarray,
+    fmin_value: float,
+    ok_eq: bool,
+    ok_contact: bool,
     ids: Any = None,
 ) -> str:
+    rho, wg, p_lo, p_hi = setup.rho, setup.wg, setup.p_lo, setup.p_hi
     parts = []
     if not ok_contact:
         low = np.flatnonzero(fn_true < fmin_value * (1 - 1e-3))
@@ -520,44 +481,13 @@ def _diagnose(
     # Which relaxation would help? Re-run the SCP with a looser requirement each time.
     hints = []
     if rho > 0:
-        _scp(
-            prob,
-            g,
-            model,
-            actuators,
-            s,
-            mu,
-            gam_in,
-            p_lo,
-            p_hi,
-            p_mid,
-            p_scale,
-            0.0,
-            fmin,
-            wg,
-            max_iter,
-        )
+        _scp(prob, replace(setup, rho=0.0))
         if _slack_free(prob, wg):
             hints.append(f"holding is possible only with a cone margin below the required {rho:g}")
     if not hints:
         try:
-            p, _gam, _, _ = _scp(
-                prob,
-                g,
-                model,
-                actuators,
-                s,
-                mu,
-                gam_in,
-                np.zeros_like(p_lo),
-                4.0 * p_hi,
-                p_mid,
-                p_scale,
-                rho,
-                fmin,
-                wg,
-                max_iter,
-            )
+            relaxed = replace(setup, p_lo=np.zeros_like(p_lo), p_hi=4.0 * p_hi)
+            p, _gam, _, _ = _scp(prob, relaxed)
             relaxed_ok = _slack_free(prob, wg)
         except ValueError:
             # the actuator model refuses pressures outside its tabulated domain
