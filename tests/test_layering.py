@@ -112,15 +112,21 @@ def test_core_touches_no_file_system(path):
     assert _file_system_uses(path) == []
 
 
-def test_the_file_system_check_catches_the_old_cache(tmp_path):
-    fake = PACKAGE / "mechanics" / "_file_probe.py"
+def _probe(relpath: str, text: str, check):
+    """What ``check`` finds in a throw-away module ``relpath`` of the package holding ``text``
+    (the checkers must be able to fail)."""
+    fake = PACKAGE / relpath
     assert not fake.exists()
-    text = "import os\nfrom pathlib import Path\nimport numpy as np\nnp.savez('x', a=1)\n"
     fake.write_text(text, encoding="utf-8")
     try:
-        found = _file_system_uses(fake)
+        return check(fake)
     finally:
         fake.unlink()
+
+
+def test_the_file_system_check_catches_the_old_cache():
+    text = "import os\nfrom pathlib import Path\nimport numpy as np\nnp.savez('x', a=1)\n"
+    found = _probe("mechanics/_file_probe.py", text, _file_system_uses)
     assert found == [
         "mechanics/_file_probe.py:1: imports os",
         "mechanics/_file_probe.py:2: imports pathlib",
@@ -138,16 +144,10 @@ def test_core_imports_no_io_and_no_boundary_layer(path):
     assert _violations(path) == []
 
 
-def test_the_check_catches_a_violation(tmp_path):
-    # the checker itself must be able to fail: a core-like module that imports yaml and the CLI
-    fake = PACKAGE / "grasp" / "_layering_probe.py"
-    assert not fake.exists()
+def test_the_check_catches_a_violation():
+    # a core-like module that imports yaml and the CLI and prints
     text = "import yaml\nfrom ..cli import app\nfrom . import matrix\nprint('x')\n"
-    fake.write_text(text, encoding="utf-8")
-    try:
-        found = _violations(fake)
-    finally:
-        fake.unlink()
+    found = _probe("grasp/_layering_probe.py", text, _violations)
     assert found == [
         "grasp/_layering_probe.py:1: imports yaml",
         "grasp/_layering_probe.py:2: imports iabcli.cli",
