@@ -104,7 +104,7 @@ def sphere_plant_and_statics():
     """Operating point, contact plant and the grasp core's non-linear statics of the spherical-head
     fixture: the two independent equilibrium models the control tests compare."""
     from iabcli.control.plant import build_plant
-    from iabcli.grasp.actuators import evaluate
+    from iabcli.grasp.actuators import contact_radii_m, normal_stiffnesses_n_per_m
     from iabcli.grasp.linear_model import contact_stiffness
     from iabcli.grasp.operating import nonlinear_statics, operating_point
 
@@ -125,8 +125,8 @@ def sphere_plant_and_statics():
         min_normal_force_n=0.1,
     )
     plant = build_plant(mech, op)
-    kn = evaluate(mech.actuators, "normal_stiffness_n_per_m", op.pressures_pa, mech.standoff_m)
-    c = evaluate(mech.actuators, "contact_radius_m", op.pressures_pa, mech.standoff_m)
+    kn = normal_stiffnesses_n_per_m(mech.actuators, op.pressures_pa, mech.standoff_m)
+    c = contact_radii_m(mech.actuators, op.pressures_pa, mech.standoff_m)
     ns = nonlinear_statics(
         mech.points_m,
         mech.frames,

@@ -17,7 +17,7 @@ from iabcli.control.plant import (
     with_damping,
     with_force_error,
 )
-from iabcli.grasp.actuators import evaluate
+from iabcli.grasp.actuators import contact_radii_m, force_gains_n_per_pa, normal_stiffnesses_n_per_m
 from iabcli.grasp.linear_model import linear_model
 from iabcli.grasp.matrix import grasp_matrix
 
@@ -89,9 +89,9 @@ def test_linearisation_is_the_grasp_cores_compliant_model():
     mech = ellipsoid_mechanism(sphere=True)
     p = build_plant(mech)
     op = p.operating_pressures_pa
-    kn = evaluate(mech.actuators, "normal_stiffness_n_per_m", op, mech.standoff_m)
-    c = evaluate(mech.actuators, "contact_radius_m", op, mech.standoff_m)
-    gain = evaluate(mech.actuators, "force_gain_n_per_pa", op, mech.standoff_m)
+    kn = normal_stiffnesses_n_per_m(mech.actuators, op, mech.standoff_m)
+    c = contact_radii_m(mech.actuators, op, mech.standoff_m)
+    gain = force_gains_n_per_pa(mech.actuators, op, mech.standoff_m)
     g = grasp_matrix(mech.points_m, mech.frames, mech.contact_model)
     lm = linear_model(g, mech.contact_model, kn, gain, c, 0.09)
     lin = p.linearise(np.zeros(6), op)

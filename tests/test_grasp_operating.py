@@ -8,7 +8,13 @@ import numpy as np
 import pytest
 from test_grasp_fixtures import ellipsoid_contacts, paper_like_ellipsoid
 
-from iabcli.grasp.actuators import AnalyticDomeActuator, evaluate
+from iabcli.grasp.actuators import (
+    AnalyticDomeActuator,
+    contact_radii_m,
+    force_gains_n_per_pa,
+    normal_forces_n,
+    normal_stiffnesses_n_per_m,
+)
 from iabcli.grasp.linear_model import linear_model
 from iabcli.grasp.matrix import characteristic_length_m, grasp_matrix
 from iabcli.grasp.operating import GRAVITY_M_S2, gravity_wrench, nonlinear_statics, operating_point
@@ -39,9 +45,7 @@ def test_paper_like_layout_holds_a_5_kg_head_within_3_to_15_psi(paper_op):
     assert op.feasible, op.reason
     assert np.all(op.pressures_pa >= P_MIN - 1e-6) and np.all(op.pressures_pa <= P_MAX + 1e-6)
     # exact (non-linearised) normal forces, in equilibrium with the weight
-    np.testing.assert_allclose(
-        op.normal_forces_n, evaluate(acts, "normal_force_n", op.pressures_pa, s)
-    )
+    np.testing.assert_allclose(op.normal_forces_n, normal_forces_n(acts, op.pressures_pa, s))
     g = grasp_matrix(pts, fr, "soft-finger")
     np.testing.assert_allclose(
         g @ op.contact_forces.reshape(-1) + gravity_wrench(5.0), 0, atol=1e-3
@@ -49,7 +53,7 @@ def test_paper_like_layout_holds_a_5_kg_head_within_3_to_15_psi(paper_op):
     assert np.max(op.cone_utilisation) <= 0.8 + 1e-4
     assert op.cone_margin == pytest.approx(1 - np.max(op.cone_utilisation))
     np.testing.assert_allclose(
-        op.gamma_m, 2 * 0.5 * evaluate(acts, "contact_radius_m", op.pressures_pa, s) / 3, rtol=1e-6
+        op.gamma_m, 2 * 0.5 * contact_radii_m(acts, op.pressures_pa, s) / 3, rtol=1e-6
     )
 
 
@@ -100,9 +104,9 @@ def test_manipulation_map_matches_finite_differences_of_the_nonlinear_equilibriu
     lm = linear_model(
         g,
         "soft-finger",
-        evaluate(acts, "normal_stiffness_n_per_m", p, s),
-        evaluate(acts, "force_gain_n_per_pa", p, s),
-        evaluate(acts, "contact_radius_m", p, s),
+        normal_stiffnesses_n_per_m(acts, p, s),
+        force_gains_n_per_pa(acts, p, s),
+        contact_radii_m(acts, p, s),
         length,
     )
     ns = nonlinear_statics(
@@ -139,16 +143,14 @@ def test_oblique_iab_axes_scale_the_normal_stiffness_consistently(paper_op):
     p = op.pressures_pa
     g = grasp_matrix(pts, fr, "soft-finger")
     length = float(characteristic_length_m(pts))
-    kn = normal_contact_stiffness(
-        evaluate(acts, "normal_stiffness_n_per_m", p, s), fr[:, :, 2], axes
-    )
-    np.testing.assert_allclose(kn, evaluate(acts, "normal_stiffness_n_per_m", p, s) / np.cos(tilt))
+    kn = normal_contact_stiffness(normal_stiffnesses_n_per_m(acts, p, s), fr[:, :, 2], axes)
+    np.testing.assert_allclose(kn, normal_stiffnesses_n_per_m(acts, p, s) / np.cos(tilt))
     lm = linear_model(
         g,
         "soft-finger",
         kn,
-        evaluate(acts, "force_gain_n_per_pa", p, s),
-        evaluate(acts, "contact_radius_m", p, s),
+        force_gains_n_per_pa(acts, p, s),
+        contact_radii_m(acts, p, s),
         length,
     )
     ns = nonlinear_statics(
