@@ -128,22 +128,14 @@ def build_plan(
     for j, (iid, ch) in enumerate(zip(schedule.ids, cols, strict=False)):
         v = np.rint(schedule.pressures_pa[:, j])
         wire[:, ch] = np.clip(v, lo, hi).astype(np.int64)  # rounding never crosses a limit
+        # Rows were clipped to the layout's range, which the schema already keeps within what a
+        # frame can carry (pressure.max <= 999 999 Pa); the rig's own limit is what remains.
         bad = np.nonzero(wire[:, ch] > limits[ch])[0]
         if bad.size:
             r = int(bad[0])
             raise InputError(
                 f"row {r + 1}: pressure above the rig's limit for channel {ch} (got "
                 f"{wire[r, ch] / 1000:.4g} kPa, expected <= {limits[ch] / 1000:.4g} kPa)",
-                file=file,
-                line=schedule.lines[r],
-                key=iid,
-            )
-        bad = np.nonzero(wire[:, ch] > P.MAX_PRESSURE_PA)[0]
-        if bad.size:
-            r = int(bad[0])
-            raise InputError(
-                f"row {r + 1}: pressure beyond what the protocol carries (got "
-                f"{wire[r, ch] / 1000:.4g} kPa)",
                 file=file,
                 line=schedule.lines[r],
                 key=iid,
