@@ -83,6 +83,18 @@ def write_sched(tmp_path: Path, loaded, t, p, *, filename="schedule.csv", ids=ID
 KEY = bytes(range(32))  # the spec's published test key
 
 
+def wait_for(pred, timeout_s=3.0, poll_s=0.005):
+    """True as soon as ``pred()`` holds, polling until ``timeout_s`` (then its last value)."""
+    import time
+
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(poll_s)
+    return pred()
+
+
 class FakeClock:
     """A clock that advances only when slept on (and by 2 us per look, as a real one does)."""
 

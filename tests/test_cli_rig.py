@@ -17,7 +17,7 @@ from datetime import datetime
 from pathlib import Path
 
 import pytest
-from rig_fixtures import frame_body, ramp_schedule, write_layout, write_sched
+from rig_fixtures import frame_body, ramp_schedule, wait_for, write_layout, write_sched
 from typer.testing import CliRunner
 
 from iabcli.cli import app
@@ -72,15 +72,6 @@ def run_on(server, tmp, layout, sched, *extra, log="run.jsonl"):
         "run-schedule", sched, "--layout", layout.path, "--rig", server.url,
         "--key-file", tmp / "rig.key", "--log", tmp / log, *extra,
     )  # fmt: skip
-
-
-def wait_for(pred, timeout_s=3.0):
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if pred():
-            return True
-        time.sleep(0.01)
-    return pred()
 
 
 def test_clean_run_on_the_in_process_rig(files):

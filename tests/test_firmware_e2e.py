@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
-from rig_fixtures import frame_body, ramp_schedule, write_layout, write_sched
+from rig_fixtures import frame_body, ramp_schedule, wait_for, write_layout, write_sched
 from test_cli_rig import FAULTS
 from typer.testing import CliRunner
 
@@ -64,15 +64,6 @@ def session_commands(log):
 def received(rig):
     lines = [raw.decode().strip() for raw in rig.received]
     return [ln for ln in lines if frame_body(ln.encode())[1] not in ("HELLO", "AUTH")]
-
-
-def wait_for(pred, timeout_s=3.0):
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if pred():
-            return True
-        time.sleep(0.01)
-    return pred()
 
 
 def vent_reasons(rig):

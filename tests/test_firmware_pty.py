@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 import serial
+from rig_fixtures import wait_for
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.append(str(REPO / "firmware"))
@@ -88,15 +89,6 @@ def status(words):
 def rig_with(*faults, **cfg):
     cfg.setdefault("channels", 3)
     return PtyRig(KEY, PtyRigConfig(faults=tuple(parse_fault(f) for f in faults), **cfg)).start()
-
-
-def wait_for(pred, timeout_s=3.0):
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if pred():
-            return True
-        time.sleep(0.005)
-    return pred()
 
 
 def vents(rig):
