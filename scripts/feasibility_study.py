@@ -32,14 +32,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from iabcli.grasp.analysis import analyze_contacts  # noqa: E402
+from iabcli.analysis import analyze_mechanism  # noqa: E402
 from iabcli.grasp.requirements import DEFAULT_REQUIREMENTS  # noqa: E402
 from iabcli.layout import load_layout  # noqa: E402
 from iabcli.layout.model import build_mechanism  # noqa: E402
+from iabcli.units import PSI_PA  # noqa: E402
 
 DOC = ROOT / "docs" / "requirements.md"
 BEGIN, END = "<!-- feasibility:begin -->", "<!-- feasibility:end -->"
-PSI_PA = 6894.757293168
 
 #: (label, layout, dome radius [mm], floor [kPa], max [kPa], skin limit [kPa] or None = none)
 CASES = [
@@ -78,14 +78,7 @@ def evaluate(case: tuple) -> dict:
         mech = build_mechanism(load_layout(path))
     req = mech.requirements if mech.requirements is not None else DEFAULT_REQUIREMENTS
     req = replace(req, skin_pressure_max_pa=np.inf if skin_kpa is None else skin_kpa * 1e3)
-    act = mech.actuated_mask
-    g = analyze_contacts(
-        mech.points_m, mech.frames, mech.standoff_m, mech.contact_model, mech.friction,
-        mech.torsional_friction_m, mech.actuators, np.where(act, mech.p_min_pa, 0.0),
-        np.where(act, mech.p_max_pa, 0.0), mech.head_mass_kg, correction_box=mech.correction_box,
-        com_m=mech.head_com_m, axes=mech.axes, ids=mech.ids, requirements=req, actuated=act,
-        support_area_m2=mech.support_area_m2 if mech.support_area_m2.size else None,
-    )  # fmt: skip
+    g = analyze_mechanism(replace(mech, requirements=req)).grasp
     op, reach, ver = g.operating, g.reach, g.verification
     row = {"label": label, "feasible": bool(op.feasible)}
     row["peak_skin_kpa"] = float(np.max(op.skin_pressure_pa)) / 1e3

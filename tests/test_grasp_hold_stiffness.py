@@ -127,6 +127,7 @@ def test_headrest_hold_is_raised_until_the_stiffness_floor_holds(headrest):
     mech, grasp = headrest
     st = grasp.stiffened
     assert st is not None and st.operating is grasp.operating
+    assert st.linear is grasp.linear  # the search's linear model is the analysis's, not rebuilt
     req = grasp.requirements
     # the gentlest hold (bladders near their 1 psi floor) lets 5 N move the head > 1 mm
     assert st.gentlest_translation_m > req.max_translation_m

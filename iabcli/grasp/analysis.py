@@ -498,8 +498,12 @@ def analyze_contacts(
     unc: tuple[str, ...] = ()
     if op.feasible or (linearise_when_infeasible and np.all(np.isfinite(op.pressures_pa))):
         p = op.pressures_pa
-        lin = _linear_at(
-            op, g, model, actuators, s, r, axes, length, tangential_ratio, torsion_factor
+        lin = (
+            stiffened.linear
+            if stiffened is not None and stiffened.linear is not None
+            else _linear_at(
+                op, g, model, actuators, s, r, axes, length, tangential_ratio, torsion_factor
+            )
         )
         man = manipulability(lin.manipulation, scale, length)
         fel = force_ellipsoid(lin.blocked_wrench_map, scale)

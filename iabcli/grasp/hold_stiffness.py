@@ -60,6 +60,9 @@ class StiffenedHold:
         The same for the gentlest hold (before any raise) [m, rad].
     firmest_translation_m, firmest_rotation_rad : float
         The same for the firmest admissible hold (``a = 1``; ``inf`` if there is none) [m, rad].
+    linear : LinearModel or None
+        The linear model at ``operating`` (``None`` when it is infeasible), so callers need not
+        build it again.
     """
 
     operating: OperatingPoint
@@ -72,6 +75,7 @@ class StiffenedHold:
     gentlest_rotation_rad: float
     firmest_translation_m: float
     firmest_rotation_rad: float
+    linear: LinearModel | None = None
 
 
 def hold_displacements(
@@ -124,35 +128,36 @@ def stiffened_hold(
     def meets(t: float, r: float) -> bool:
         return t <= req.max_translation_m and r <= req.max_rotation_rad
 
-    def measure(op: OperatingPoint) -> tuple[float, float]:
-        return hold_displacements(req, op, linearise(op) if op.feasible else None)
+    def measure(op: OperatingPoint) -> tuple[tuple[float, float], LinearModel | None]:
+        lin = linearise(op) if op.feasible else None
+        return hold_displacements(req, op, lin), lin
 
-    t0, r0 = measure(gentlest)
+    (t0, r0), lin0 = measure(gentlest)
 
     def result(
-        op: OperatingPoint, floor: FloatArray, raised: bool, ok: bool, tr: tuple[float, float],
-        firm: tuple[float, float],
+        op: OperatingPoint, lin: LinearModel | None, floor: FloatArray, raised: bool, ok: bool,
+        tr: tuple[float, float], firm: tuple[float, float],
     ) -> StiffenedHold:  # fmt: skip
-        return StiffenedHold(op, floor, raised, ok, tr[0], tr[1], t0, r0, firm[0], firm[1])
+        return StiffenedHold(op, floor, raised, ok, tr[0], tr[1], t0, r0, firm[0], firm[1], lin)
 
     if meets(t0, r0):
-        return result(gentlest, lo, False, True, (t0, r0), (t0, r0))
+        return result(gentlest, lin0, lo, False, True, (t0, r0), (t0, r0))
     cap = np.minimum(np.asarray(p_max_pa, dtype=float), req.skin_pressure_max_pa)
     room = np.where(act, np.maximum(cap - lo, 0.0), 0.0)
     if not np.any(room > 0):
-        return result(gentlest, lo, False, False, (t0, r0), (math.inf, math.inf))
+        return result(gentlest, lin0, lo, False, False, (t0, r0), (math.inf, math.inf))
     firmest = solve(lo + room)
-    firm = measure(firmest)
+    firm, lin_firm = measure(firmest)
     if not meets(*firm):
-        return result(gentlest, lo, False, False, (t0, r0), firm)
+        return result(gentlest, lin0, lo, False, False, (t0, r0), firm)
     a_lo, a_hi = 0.0, 1.0
-    best, best_tr = firmest, firm
+    best, best_tr, best_lin = firmest, firm, lin_firm
     for _ in range(steps):
         a = 0.5 * (a_lo + a_hi)
         op = solve(lo + a * room)
-        tr = measure(op)
+        tr, lin = measure(op)
         if meets(*tr):
-            a_hi, best, best_tr = a, op, tr
+            a_hi, best, best_tr, best_lin = a, op, tr, lin
         else:
             a_lo = a
-    return result(best, lo + a_hi * room, True, True, best_tr, firm)
+    return result(best, best_lin, lo + a_hi * room, True, True, best_tr, firm)

@@ -7,11 +7,17 @@ with every constraint a hold needs:
 - pressures within their limits, and for an IAB at most the skin-pressure limit (its gauge
   pressure is its skin pressure); passive supports have no pressure input, and their normal
   force stays at most the skin limit × their area;
-- the friction cones (an inscribed 8-facet pyramid) and torsion limits (less an optional reserve,
-  :data:`CORRECTION_CONE_MARGIN`) on the contact forces after the move,
+- the friction cones (an inscribed 8-facet pyramid) and torsion limits, in full (see below), on
+  the contact forces after the move,
   ``f = f₀ + F_int ΔP`` (``F_int`` the internal-force map: the head's wrench balance is
   unchanged by the move), and the normal-force floor;
 - the rate limit only sets how fast a correction is reached, not whether (steady state).
+
+The claim keeps no friction in reserve. The schedule QP keeps 10 % (``ScheduleOptions.
+cone_margin``) and still lands every claimed vertex within its 0.1 mm / 0.1° tolerance
+(tests/test_box_schedule_simulate.py); a claim with the same 10 % reserve came out smaller, yet
+``iab schedule`` + ``iab simulate`` reached 1.2 × it within the tolerance, so the full cone is the
+tighter claim of the two.
 
 :func:`verify_box` then checks every vertex on the nonlinear contact model
 (:class:`~iabcli.grasp.operating.NonlinearStatics`, the equilibrium the simulator uses): it
@@ -42,12 +48,6 @@ FloatArray = NDArray[np.float64]
 FACETS = 8
 #: Weight of the pull towards the linear model's pressures in the nonlinear search.
 REGULARISE = 1e-3
-#: Share of μ and γ a correction keeps in reserve in the claim: none, the friction limit itself.
-#: The schedule QP keeps 10 % (``ScheduleOptions.cone_margin``) and still lands every claimed
-#: vertex within its 0.1 mm / 0.1° tolerance (tests/test_box_schedule_simulate.py); with the same
-#: 10 % here the claim was 8 % smaller, yet ``iab schedule`` + ``iab simulate`` then reached 1.2 ×
-#: it within the tolerance, so the full cone is the tighter claim of the two.
-CORRECTION_CONE_MARGIN = 0.0
 #: Schedule tolerance a vertex must be reached within (m, rad).
 POSE_TOLERANCE = (1e-4, math.radians(0.1))
 
@@ -281,7 +281,6 @@ def reachable_box(
     skin_max_pa: float | None = None,
     min_normal_force_n: float = 0.1,
     support_area_m2: FloatArray | None = None,
-    cone_margin: float = CORRECTION_CONE_MARGIN,
 ) -> BoxReach:
     """Largest reachable fraction of the box ``[−box_minus, box_plus]`` (see module notes).
 
@@ -309,8 +308,6 @@ def reachable_box(
     min_normal_force_n : float
     support_area_m2 : (n,), optional
         Contact area of each passive support (NaN for an IAB) [m²].
-    cone_margin : float
-        Share of μ and γ kept in reserve after the move (the schedule's margin).
 
     Returns
     -------
@@ -325,8 +322,7 @@ def reachable_box(
     p_hi = np.broadcast_to(np.asarray(p_max_pa, float), (n,))
     lo, hi = _bounds(p0, p_lo, p_hi, act, skin_max_pa)
     f0 = np.asarray(contact_forces, dtype=float).reshape(-1)
-    gam = np.broadcast_to(np.asarray(gamma_m, float), (n,)) * (1.0 - cone_margin)
-    mu = mu * (1.0 - cone_margin)
+    gam = np.broadcast_to(np.asarray(gamma_m, float), (n,))
 
     fmax = None
     if skin_max_pa is not None and support_area_m2 is not None:
@@ -422,7 +418,6 @@ def verify_box(
     actuated: FloatArray | None = None,
     operating_pressures_pa: FloatArray | None = None,
     stop_on_failure: bool = False,
-    cone_margin: float = CORRECTION_CONE_MARGIN,
 ) -> BoxVerification:
     """Check every vertex of ``fraction × vertices`` on the nonlinear model (module notes).
 
@@ -438,7 +433,7 @@ def verify_box(
     p_min_pa, p_max_pa : (n,)
         Limits the pressures must stay in (skin limit already applied) [Pa].
     mu : float
-        Friction coefficient (utilisation ≤ 1 − ``cone_margin`` is required).
+        Friction coefficient (utilisation ≤ 1 is required).
     actuated : (n,) bool, optional
         Passive supports keep their (ignored) pressure.
     operating_pressures_pa : (n,), optional
@@ -446,8 +441,6 @@ def verify_box(
     stop_on_failure : bool
         Stop at the first vertex not reached (enough to refute a claim); the vertices after it
         are reported not reached (unchecked, so never claimed).
-    cone_margin : float
-        Share of μ kept in reserve at every vertex (the schedule's margin).
 
     Returns
     -------
@@ -512,8 +505,6 @@ def verify_box(
             continue
         err[j] = [np.linalg.norm(got[:3] - u[:3]), np.linalg.norm(got[3:] - u[3:])]
         reached[j] = bool(
-            util[j] <= 1.0 - cone_margin + 1e-9
-            and err[j, 0] <= POSE_TOLERANCE[0]
-            and err[j, 1] <= POSE_TOLERANCE[1]
+            util[j] <= 1.0 and err[j, 0] <= POSE_TOLERANCE[0] and err[j, 1] <= POSE_TOLERANCE[1]
         )
     return BoxVerification(float(fraction), targets, reached, press, err, util)
