@@ -120,19 +120,17 @@ def hold_tradeoff(mech: Mechanism, levels: int = 4) -> tuple[TradeoffPoint, ...]
     from .grasp.trusted_workspace import reachable_box
 
     base = mech.requirements if mech.requirements is not None else DEFAULT_REQUIREMENTS
-    req = _replace(base, skin_pressure_max_pa=_np.inf)
+    # The curve is the raised floor alone: no skin limit (it is the other axis) and no
+    # holding-stiffness search, which would raise the floor again on its own.
+    req = _replace(
+        base, skin_pressure_max_pa=_np.inf, max_translation_m=_np.inf, max_rotation_rad=_np.inf
+    )
     act = mech.actuated_mask
     out = []
     for a in _np.linspace(0.0, 1.0, levels):
         floor = mech.p_min_pa + a * 0.5 * (mech.p_max_pa - mech.p_min_pa)
-        g = analyze_contacts(
-            mech.points_m, mech.frames, mech.standoff_m, mech.contact_model, mech.friction,
-            mech.torsional_friction_m, mech.actuators, _np.where(act, floor, 0.0), mech.p_max_pa,
-            mech.head_mass_kg, correction_box=mech.correction_box, com_m=mech.head_com_m,
-            axes=mech.axes, ids=mech.ids, requirements=req, actuated=act,
-            support_area_m2=mech.support_area_m2 if mech.support_area_m2.size else None,
-            verify=False,
-        )  # fmt: skip
+        held = _replace(mech, p_min_pa=floor, requirements=req)
+        g = analyze_mechanism(held, verify=False).grasp
         op = g.operating
         if not op.feasible or g.linear is None:
             continue
