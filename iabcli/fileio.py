@@ -1,7 +1,11 @@
 """Atomic output: every file ``iab`` writes appears whole or not at all (temp file + rename).
 
 An output path must be a regular file or nothing: a folder, a FIFO or a device there is refused
-(exit 2) rather than replaced; a failure to write is a one-line runtime fault (exit 1).
+(exit 2) rather than replaced; a failure to write is a one-line runtime fault (exit 1). A
+command's outputs are checked together before any work (:func:`check_output_files`): an output
+that is one of the command's inputs, or two outputs on one file, are refused, so ``-o`` given
+the trajectory's own path never replaces the trajectory. An output path that is a symbolic link
+is written through: the file it points to is replaced and the link kept.
 """
 
 from __future__ import annotations
@@ -10,11 +14,12 @@ import contextlib
 import os
 import stat
 import tempfile
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from .errors import InputError, RuntimeFault
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "check_output_file"]
+__all__ = ["atomic_write_bytes", "atomic_write_text", "check_output_file", "check_output_files"]
 
 
 def check_output_file(path: str | os.PathLike[str]) -> Path:
@@ -47,6 +52,58 @@ def check_output_file(path: str | os.PathLike[str]) -> Path:
     return path
 
 
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one does not exist (yet): the same path once links are resolved
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
+def check_output_files(
+    outputs: Mapping[str, str | os.PathLike[str] | None],
+    inputs: Iterable[str | os.PathLike[str] | None] = (),
+) -> None:
+    """Refuse a command's output paths before it does any work.
+
+    Parameters
+    ----------
+    outputs
+        Option name (``"--output"``, ``"--plot"``) -> path, or ``None`` when not given.
+    inputs
+        The files the command reads (``None`` entries are skipped).
+
+    Raises
+    ------
+    InputError
+        An output is not a file path (:func:`check_output_file`), is one of the inputs (writing
+        it would replace the input), or is the same file as another output.
+    """
+    given = [Path(p) for p in inputs if p is not None]
+    seen: dict[str, Path] = {}
+    for option, raw in outputs.items():
+        if raw is None:
+            continue
+        try:
+            path = check_output_file(raw)
+        except InputError as exc:
+            raise exc.located(key=option) from None
+        for other, earlier in seen.items():
+            if _same_file(path, earlier):
+                raise InputError(
+                    f"is also given as {other} (expected a different file for each output)",
+                    file=str(path),
+                    key=option,
+                )
+        if any(_same_file(path, p) for p in given):
+            raise InputError(
+                "is also an input of this command: writing it would replace that input "
+                "(choose another output path)",
+                file=str(path),
+                key=option,
+            )
+        seen[option] = path
+
+
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     """Write ``data`` to ``path`` via a temporary file in the same folder and an atomic rename.
 
@@ -57,6 +114,8 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     RuntimeFault
         The file system refused the write (permissions, a full disk).
     """
+    if os.path.islink(path):
+        path = Path(os.path.realpath(path))  # write through the user's link, keep the link
     path = check_output_file(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)

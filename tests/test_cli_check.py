@@ -12,7 +12,7 @@ from iabcli.cli import app
 runner = CliRunner()
 LAYOUT = MECHANISMS / "paper-8iab.yaml"
 BUNDLED = [
-    (LAYOUT, "layout", "layout 'paper-8iab': 8 IABs on a ellipsoid head"),
+    (LAYOUT, "layout", "layout 'paper-8iab': 8 IABs on an ellipsoid head"),
     (MECHANISMS / "candidates" / "head-24.yaml", "candidates", "candidates 'head-24'"),
     (MECHANISMS / "trajectories" / "step.csv", "trajectory", "trajectory: 201 poses over 4 s"),
     (MECHANISMS / "schedules" / "paper-8iab-sway.csv", "schedule", "schedule for 'paper-8iab'"),

@@ -208,7 +208,7 @@ CASES = [
         _sub("id: chin-R", "id: chin R!"),
         ("id: chin R!", 1),
         "iabs[7].id",
-        "invalid name (got 'chin R!', expected letters, digits and _ . + - starting with a letter or digit)",
+        "invalid name (got 'chin R!', expected at most 64 letters, digits and _ . + - starting with a letter or digit)",
     ),
     (
         "valve-not-integer",

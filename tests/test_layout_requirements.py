@@ -48,7 +48,7 @@ CASES = [
     (
         "requirements:\n  correction_box:\n    y: [-1 mm, 2 mm]\n",
         2,
-        "requirements.correction_box.y: must not be negative (got '-1 mm')",
+        "requirements.correction_box.y: must not be negative (got '-1 mm', expected a length >= 0)",
     ),
     (
         "requirements:\n  poses:\n    - {name: tilt, couch_pitch: 40 deg}\n",

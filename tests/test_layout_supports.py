@@ -65,7 +65,7 @@ def test_headrest_layout_builds_a_passive_contact():
         (
             "    stiffness: -1 kN/m\n    indentation: 4 mm\n",
             5,
-            "supports[0].stiffness: must be positive (got '-1 kN/m')",
+            "supports[0].stiffness: must be positive (got '-1 kN/m', expected a stiffness > 0)",
         ),
     ],
 )

@@ -119,11 +119,14 @@ def one_of(options: dict[str, object]) -> str:
     return given[0]
 
 
-def check_outputs(out: Path | None = None, plot: Path | None = None) -> None:
-    """Refuse output paths that cannot be written, before any work is done."""
-    for p, opt in ((out, "--output"), (plot, "--plot")):
-        if p is not None and p.exists() and p.is_dir():
-            raise InputError("is a directory (expected a file path)", key=opt)
+def check_outputs(
+    out: Path | None = None, plot: Path | None = None, inputs: tuple[Path | None, ...] = ()
+) -> None:
+    """Refuse output paths that cannot be written, before any work is done: not a file path,
+    one of the command's ``inputs``, or both outputs on one file (``fileio.check_output_files``)."""
+    from ..fileio import check_output_files
+
+    check_output_files({"--output": out, "--plot": plot}, inputs)
     if plot is not None and plot.suffix.lower() not in _PLOT_FORMATS:
         raise InputError(
             f"unsupported plot format {plot.suffix!r} (expected .png, .pdf or .svg)", key="--plot"

@@ -11,7 +11,7 @@ import typer
 
 from ..errors import InputError, RuntimeFault
 from ._app import option_quantity
-from ._schedule_options import positive, quantity, rate_hz
+from ._schedule_options import check_steps, positive, quantity, rate_hz
 
 __all__ = [
     "closed_loop_settings",
@@ -42,8 +42,10 @@ def schedule_table(sched, ids):
     return sched.t_s, sched.pressures_pa[:, [sched.ids.index(i) for i in ids]]
 
 
-def closed_loop_settings(sched, opts: dict):
-    """Closed-loop settings from the options (the control rate defaults to the schedule's)."""
+def closed_loop_settings(sched, opts: dict, traj=None):
+    """Closed-loop settings from the options (the control rate defaults to the schedule's);
+    a run longer than :data:`MAX_STEPS` control steps (``traj``, or the patient motion, plus the
+    lead-in) is refused."""
     import numpy as np
 
     from ..control.closed_loop import TrackerModel
@@ -63,12 +65,14 @@ def closed_loop_settings(sched, opts: dict):
         seed=int(opts["seed"]),
     )
     lead_s = quantity(opts["lead_in"], "time", "--lead-in")
-    motion = None
+    pm = None
     if opts["patient_motion"] is not None:
         from ..layout.trajectory import load_trajectory
 
         pm = load_trajectory(opts["patient_motion"])
-        motion = (pm.t_s, pm.pose)
+    timed = traj if traj is not None else pm
+    if timed is not None:
+        check_steps(timed.t_s, control_hz, timed.path, lead_s)
     return ClosedLoopSettings(
         control_hz,
         tracker,
@@ -79,7 +83,7 @@ def closed_loop_settings(sched, opts: dict):
         damping_error=opts["damping_error"],
         friction_error=opts["friction_error"],
         hysteresis_pa=quantity(opts["hysteresis"], "pressure", "--hysteresis"),
-        patient_motion=motion,
+        patient_motion=None if pm is None else (pm.t_s, pm.pose),
         model_seed=int(opts["seed"]),
         controller=opts["controller"],
     )

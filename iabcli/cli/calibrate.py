@@ -97,7 +97,7 @@ def _bench(
         )
     if c4 < 0:
         raise InputError(f"must not be negative (got {ring_c4})", key="--ring-c4")
-    o.check_outputs(out, plot)
+    o.check_outputs(out, plot, (bench,))
     data = read_bench_csv(bench)
     digest = hashlib.sha256(Path(bench).read_bytes()).hexdigest()
     try:
@@ -149,7 +149,7 @@ def _tensile(
     entry = name if name is not None else f"{stem}-{model}{many}"
     o.name_ok(entry, "material", "--name")
     rho = o.positive_quantity(density, "density", "--density")
-    o.check_outputs(out, plot)
+    o.check_outputs(out, plot, (path,))
     curve = read_tensile_csv(path)
     try:
         cal = calibrate_tensile(

@@ -44,18 +44,18 @@ def schedule(
     model cannot reach are reported with how far off they are; nothing is clipped silently.
     """
     from ..control.runs import plan_schedule_file
-    from ..fileio import check_output_file
+    from ..fileio import check_output_files
     from ..layout import load_layout
     from ..layout.model import build_mechanism
     from ..layout.schedule import write_schedule
     from ..layout.trajectory import load_trajectory
 
     opts = o.schedule_options(rate, position_tolerance, angle_tolerance)
-    for out_path in (output, plot):  # refuse a folder in the way before the work, not after
-        if out_path is not None:
-            check_output_file(out_path)
+    # before the work: no folder in the way, no input overwritten, no two outputs on one file
+    check_output_files({"--output": output, "--plot": plot}, (layout, trajectory))
     loaded = load_layout(layout)
     traj = load_trajectory(trajectory)
+    o.check_steps(traj.t_s, opts.rate_hz, traj.path)
     mech = build_mechanism(loaded)
     src = _source(loaded, trajectory=traj.path, schedule=output)
     pneu = o.pneumatics(loaded, False)
@@ -109,7 +109,7 @@ def simulate(
     section) and the domes' gas. Errors against --trajectory; closed loop: the beam gate too."""
     opts = dict(locals())
     from ..control.runs import SimulationMode, iab_ids, simulate_run
-    from ..fileio import check_output_file
+    from ..fileio import check_output_files
     from ..layout import load_layout
     from ..layout.model import build_mechanism
     from ..layout.schedule import read_schedule
@@ -117,13 +117,12 @@ def simulate(
     from ..report.control_plots import simulation_figure
 
     o.check_simulate(opts)
-    if plot is not None:
-        check_output_file(plot)  # refuse a folder in the way before the work, not after
+    check_output_files({"--plot": plot}, (layout, schedule_file, trajectory, patient_motion))
     loaded = load_layout(layout)
     sched = read_schedule(schedule_file, loaded) if schedule_file is not None else None
     traj = load_trajectory(trajectory) if trajectory is not None else None
     mech = build_mechanism(loaded)
-    settings = o.closed_loop_settings(sched, opts) if closed_loop else None
+    settings = o.closed_loop_settings(sched, opts, traj) if closed_loop else None
     mode = SimulationMode.CLOSED_LOOP if closed_loop else SimulationMode.OPEN_LOOP
     target, tpath = _target(traj)
     src = _source(loaded, schedule=schedule_file, trajectory=tpath)

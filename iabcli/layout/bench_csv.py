@@ -38,6 +38,14 @@ BENCH_COLUMNS: dict[str, tuple[str, float]] = {
     "force_n": ("force", 1.0),
 }
 _COLUMNS = BENCH_COLUMNS
+#: Largest value of each quantity (SI, and in words): a bench test of one IAB, not a value no
+#: fit can use (1e300 kPa). Pressures stop where the valve protocol does.
+_BENCH_MAX = {
+    "pressure": (999_999.0, "999.999 kPa"),
+    "height": (1.0, "1 m"),
+    "standoff": (1.0, "1 m"),
+    "force": (1e4, "10 kN"),
+}
 
 
 def read_bench_csv(path: str | os.PathLike[str]) -> BenchData:
@@ -132,6 +140,13 @@ def read_bench_csv(path: str | os.PathLike[str]) -> BenchData:
                 raise InputError(f"must be positive (got {cell})", file=file, line=no, key=name)
             if kind == "force" and v < 0:
                 raise InputError(f"must not be negative (got {cell})", file=file, line=no, key=name)
+            if abs(v * scale) > _BENCH_MAX[kind][0]:
+                raise InputError(
+                    f"out of range (got {cell}, expected at most {_BENCH_MAX[kind][1]})",
+                    file=file,
+                    line=no,
+                    key=name,
+                )
             vals[kind] = v * scale
         pcol = next(c for c in header if _COLUMNS[c][0] == "pressure")
         if math.isnan(vals["pressure"]):

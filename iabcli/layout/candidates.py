@@ -20,7 +20,6 @@ A candidates file has the sections of a layout that every synthesised layout sha
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -31,6 +30,7 @@ from pydantic import BeforeValidator, Field, WithJsonSchema, model_validator
 from ..errors import InputError, raise_all, sorted_errors
 from .requirements import RequirementsBlock, _is_bare_number
 from .schema import (
+    MODULUS_MAX_PA,
     NAME_PATTERN,
     Count,
     Direction,
@@ -42,7 +42,7 @@ from .schema import (
 )
 from .supports import SupportSpec
 from .textfile import InputKind
-from .units import KINDS, parse_quantity
+from .units import KINDS, bounded_quantity
 from .validation import validate_model
 from .yamlsource import SourceMap
 
@@ -88,6 +88,11 @@ class Range(_Strict):
     hi_m: Length = Field(alias="max")
 
 
+#: Upper ends of the design-space bounds (SI), as the layout schema's: a modulus, a support's
+#: stiffness and its contact area.
+_UNITS_MAX = {"pressure": MODULUS_MAX_PA, "stiffness": 1e9, "area": 1.0}
+
+
 def _with_units(kind: str, example: str) -> BeforeValidator:
     """A positive quantity that must carry its units (``"1 kPa"``, not ``1000``): a bare number
     in a pressure or stiffness bound is too easily meant in psi or kPa."""
@@ -96,10 +101,7 @@ def _with_units(kind: str, example: str) -> BeforeValidator:
     def parse(value: Any) -> float:
         if not isinstance(value, str) or _is_bare_number(value):
             raise ValueError(f"needs units (got {value!r}, expected {human} such as {example!r})")
-        out = parse_quantity(value, kind)
-        if not (math.isfinite(out) and out > 0):
-            raise ValueError(f"must be positive (got {value!r}, expected {human} > 0)")
-        return out
+        return bounded_quantity(value, kind, positive=True, upper=_UNITS_MAX[kind])
 
     return BeforeValidator(parse)
 
@@ -115,21 +117,9 @@ PressureWithUnits = Annotated[
 StiffnessWithUnits = Annotated[
     float, _with_units("stiffness", "10 kN/m"), _units_schema("stiffness")
 ]  # fmt: skip
-
-
-def _area_with_units(value: Any) -> float:
-    if not isinstance(value, str) or _is_bare_number(value):
-        raise ValueError(f"needs units (got {value!r}, expected an area such as '60 cm^2')")
-    from .supports import _area
-
-    return _area(value)
-
-
 AreaWithUnits = Annotated[
-    float,
-    BeforeValidator(_area_with_units),
-    WithJsonSchema({"type": "string", "description": "area with units"}),
-]
+    float, _with_units("area", "60 cm^2"), _units_schema("area")
+]  # fmt: skip
 
 
 class PressureRange(_Strict):
@@ -173,7 +163,9 @@ class Sizes(_Strict):
 class CandidateSupport(SupportSpec):
     """A passive support a design may use: optionally optional, optionally with bounds."""
 
-    optional: bool = Field(False, description="judge designs with and without this support")
+    optional: bool = Field(
+        False, strict=True, description="judge designs with and without this support"
+    )
     stiffness_range: StiffnessRange | None = Field(
         None, description="stiffness bounds the synthesis may choose within (linear supports)"
     )
@@ -212,7 +204,9 @@ class Requirements(RequirementsBlock):
         "limits, both, or neither",
     )
     min_quality: MinQuality = Field(default_factory=MinQuality)
-    workspace: bool = Field(False, description="require the correction box to be reachable")
+    workspace: bool = Field(
+        False, strict=True, description="require the correction box to be reachable"
+    )
 
 
 class Candidates(MechanismSections):

@@ -35,8 +35,13 @@ class CheckResult:
         return {"file": str(self.path), "ok": True, "kind": str(self.kind), "summary": self.summary}
 
 
-def detect_kind(path: Path) -> InputKind:
-    """A file's kind from its extension and its top-level keys (YAML) or header (CSV)."""
+def detect_kind(path: Path, *, with_layout: bool = False) -> InputKind:
+    """A file's kind from its extension and its top-level keys (YAML) or header (CSV).
+
+    A CSV whose kind cannot be told (an empty file, a missing header) is taken as a schedule
+    when ``with_layout`` (``iab check --layout``: schedules are what a layout is given for), so
+    check refuses it with the line ``iab run-schedule`` gives; else as a trajectory.
+    """
     from .yamlsource import load_yaml
 
     suffix = path.suffix.lower()
@@ -49,7 +54,8 @@ def detect_kind(path: Path) -> InputKind:
         text = read_input_text(path, InputKind.SCHEDULE, "a CSV file")
         found = sniff_csv(text)
         if found is None and (not text.strip() or text.lstrip().lower().startswith("t")):
-            found = InputKind.TRAJECTORY  # its reader names what the header lacks
+            # its reader names what the header lacks
+            found = InputKind.SCHEDULE if with_layout else InputKind.TRAJECTORY
         if found is None:
             raise InputError(
                 "cannot tell what kind of CSV this is (expected a schedule starting "
@@ -79,6 +85,14 @@ def detect_kind(path: Path) -> InputKind:
     )
 
 
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+
+
+def _article(word: str) -> str:
+    return ("an " if word[:1] in "aeiou" else "a ") + word
+
+
 def _check_layout(path: Path) -> str:
     from .loader import load_layout
     from .model import build_mechanism
@@ -87,7 +101,7 @@ def _check_layout(path: Path) -> str:
     mech = build_mechanism(loaded)
     L = loaded.layout
     return (
-        f"layout {L.name!r}: {len(L.iabs)} IABs on a {L.head.shape} head, "
+        f"layout {L.name!r}: {_count(len(L.iabs), 'IAB')} on {_article(L.head.shape)} head, "
         f"standoffs {1000 * mech.standoff_m.min():.1f}-{1000 * mech.standoff_m.max():.1f} mm"
     )
 
@@ -96,7 +110,7 @@ def _check_bench(path: Path) -> str:
     from .bench_csv import read_bench_csv
 
     data = read_bench_csv(path)
-    return f"bench CSV: {len(data.pressure_pa)} rows"
+    return f"bench CSV: {_count(len(data.pressure_pa), 'row')}"
 
 
 def check_file(
@@ -110,7 +124,7 @@ def check_file(
         Every problem found, as ``FILE:LINE: key: message`` lines.
     """
     path = Path(path)
-    kind = kind or detect_kind(path)
+    kind = kind or detect_kind(path, with_layout=layout_path is not None)
     if kind == InputKind.LAYOUT:
         return CheckResult(path, kind, _check_layout(path))
     if kind == InputKind.CANDIDATES:
@@ -125,7 +139,9 @@ def check_file(
 
         traj = load_trajectory(path)
         return CheckResult(
-            path, kind, f"trajectory: {len(traj.t_s)} poses over {traj.t_s[-1] - traj.t_s[0]:g} s"
+            path,
+            kind,
+            f"trajectory: {_count(len(traj.t_s), 'pose')} over {traj.t_s[-1] - traj.t_s[0]:g} s",
         )
     if kind == InputKind.SCHEDULE:
         from .schedule import check_schedule_file
@@ -135,7 +151,7 @@ def check_file(
         from .tensile import read_tensile_csv
 
         curve = read_tensile_csv(path)
-        return CheckResult(path, kind, f"tensile curve: {len(curve.stretch)} points")
+        return CheckResult(path, kind, f"tensile curve: {_count(len(curve.stretch), 'point')}")
     if kind == InputKind.BENCH_CSV:
         return CheckResult(path, kind, _check_bench(path))
     raise InputError(

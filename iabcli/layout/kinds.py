@@ -7,6 +7,7 @@ line and header (CSV); a file they cannot place is left to the reader of the exp
 
 from __future__ import annotations
 
+import csv
 from typing import Any
 
 from ..errors import InputError
@@ -39,7 +40,11 @@ def _header(text: str) -> tuple[str | None, list[str]]:
         if line.startswith("#"):
             continue
         sep = ";" if line.count(";") > line.count(",") else ","
-        return first, [c.strip().lower() for c in line.split(sep)]
+        try:  # the readers parse the header as CSV (quoted cells too), so the sniffer does
+            cells = next(csv.reader([line], delimiter=sep), [])
+        except csv.Error:
+            cells = line.split(sep)
+        return first, [c.strip().lower() for c in cells]
     return first, []
 
 

@@ -201,6 +201,19 @@ def _check_iabs(layout: MechanismSections, src: SourceMap, errs: list[InputError
                 )
             )
         seen_valves.setdefault(iab.valve, iab.id)
+    seen_supports: dict[str, int] = {}
+    for j, sup in enumerate(layout.supports):
+        # a support is a contact like an IAB, and results name contacts by id
+        if sup.id in seen_ids:
+            first = f"iabs[{seen_ids[sup.id]}]"
+        elif sup.id in seen_supports:
+            first = f"supports[{seen_supports[sup.id]}]"
+        else:
+            seen_supports[sup.id] = j
+            continue
+        errs.append(
+            src.error(f"supports[{j}].id", f"duplicate contact id {sup.id!r} (first at {first})")
+        )
 
 
 def _check_material(name: str, m: Material, src: SourceMap, errs: list[InputError]) -> None:

@@ -85,6 +85,7 @@ def _mechanism_from(
     name, ids, mounts, axes, contacts, types, type_names, file_like, head_model, valves, source
 ):
     from ..grasp.contact_model import ContactModel
+    from ..mechanics.errors import SolverError
     from ..mechanics.sphere import InflationDomainError
     from ..mechanism import Mechanism
 
@@ -95,7 +96,9 @@ def _mechanism_from(
         materials[tname] = resolve_material(file_like.materials, t.material)
         try:
             cache[tname] = make_actuator(t, materials[tname], file_like.pressure.max_pa)
-        except InflationDomainError as exc:
+        except (InflationDomainError, SolverError) as exc:
+            # the type's own values (a material far too soft for its rings): name the type, so
+            # check and every command refuse the file alike, at the type's line (exit 2)
             raise source.error(f"iab_types.{tname}", f"IAB type {tname!r}: {exc}") from None
     box = file_like.correction_box
     return Mechanism(

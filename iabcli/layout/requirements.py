@@ -46,7 +46,8 @@ from pydantic import (
     model_validator,
 )
 
-from .units import KINDS, parse_quantity
+from .units import KINDS, bounded_quantity, parse_quantity
+from .validation import NAME_PATTERN
 
 __all__ = [
     "NAMED_POSES",
@@ -65,19 +66,27 @@ class _Strict(BaseModel):
     )
 
 
+#: Largest value of each kind a requirement may name (SI): generous for any head manipulator
+#: (a 100 kg head weighs 981 N); their job is to refuse values no solver can use (1e300 N).
+REQUIREMENT_MAX = {
+    "force": 1e4,
+    "moment": 1e3,
+    "length": 1.0,
+    "angle": math.pi,
+    "pressure": 999_999.0,  # the widest pressure the valve protocol carries
+    "dimensionless": 1e3,
+}
+
+
 def _quantity_parser(
     kind: str, *, positive: bool = False, nonnegative: bool = False
 ) -> BeforeValidator:
-    """A quantity in SI (units optional, bare numbers SI), refused when not positive / negative."""
-    _si, human = KINDS[kind]
+    """A quantity in SI (units optional, bare numbers SI) within its :data:`REQUIREMENT_MAX`."""
 
     def parse(value: Any) -> float:
-        out = parse_quantity(value, kind)
-        if positive and not out > 0:
-            raise ValueError(f"must be positive (got {value!r}, expected {human} > 0)")
-        if nonnegative and out < 0:
-            raise ValueError(f"must not be negative (got {value!r}, expected {human} >= 0)")
-        return out
+        return bounded_quantity(
+            value, kind, positive=positive, nonnegative=nonnegative, upper=REQUIREMENT_MAX[kind]
+        )
 
     return BeforeValidator(parse)
 
@@ -118,6 +127,8 @@ PositiveNumber = Annotated[
 #: Poses that may be named without angles.
 NAMED_POSES = {"supine": (0.0, 0.0)}
 MAX_TILT_DEG = 30.0
+#: Most poses one hold must keep: each is a full operating-point solve.
+MAX_POSES = 16
 
 
 def _pair_parser(kind: str) -> BeforeValidator:
@@ -128,10 +139,7 @@ def _pair_parser(kind: str) -> BeforeValidator:
         if not isinstance(value, str) or _is_bare_number(value):
             example = "'3 mm'" if kind == "length" else "'2 deg'"
             raise ValueError(f"needs units (got {value!r}, expected {human} such as {example})")
-        out = parse_quantity(value, kind)
-        if out < 0:
-            raise ValueError(f"must not be negative (got {value!r})")
-        return out
+        return bounded_quantity(value, kind, nonnegative=True, upper=REQUIREMENT_MAX[kind])
 
     def parse(value: Any) -> tuple[float, float]:
         if isinstance(value, list | tuple):
@@ -214,7 +222,7 @@ Tilt = Annotated[
 class PoseSpec(_Strict):
     """A head pose to hold: a couch tilt."""
 
-    name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
+    name: str = Field(pattern=NAME_PATTERN)
     couch_pitch_rad: Tilt = Field(
         default=0.0, alias="couch_pitch", description="about x, head end up > 0"
     )
@@ -271,7 +279,9 @@ class RequirementsBlock(_Strict):
     correction_box: BoxSpec | None = Field(
         default=None, description="required corrections (default ±3 mm / ±2 deg on every axis)"
     )
-    poses: list[Pose] = Field(default_factory=lambda: [PoseSpec(name="supine")], min_length=1)
+    poses: list[Pose] = Field(
+        default_factory=lambda: [PoseSpec(name="supine")], min_length=1, max_length=MAX_POSES
+    )
     skin_pressure_max_pa: PositivePressure = Field(
         default=10e3, alias="skin_pressure_max", description="sustained skin pressure limit"
     )

@@ -335,7 +335,8 @@ def check_schedule_file(path: str | Path, layout_path: str | Path | None = None)
         else "not checked against a layout (pass --layout)"
     )
     return (
-        f"schedule for {s.layout_name!r}: {len(s.t_s)} rows x {len(s.ids)} IABs over "
+        f"schedule for {s.layout_name!r}: {len(s.t_s)} row{'s' * (len(s.t_s) != 1)} x "
+        f"{len(s.ids)} IAB{'s' * (len(s.ids) != 1)} over "
         f"{s.duration_s:g} s, peak {peak / 1000:.4g} kPa; {where}"
     )
 

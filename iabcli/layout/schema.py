@@ -23,10 +23,9 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, WithJsonSche
 from ..control.pneumatics import PneumaticParameters
 from ..rig import protocol
 from .requirements import RequirementsBlock
-from .supports import SupportSpec
-from .units import KINDS, parse_quantity
-
-NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$"
+from .supports import MAX_SUPPORTS, SupportSpec
+from .units import KINDS, bounded_quantity
+from .validation import NAME_PATTERN
 
 # Physical ranges (SI). Generous for any real head manipulator; their job is to refuse values no
 # solver can use (1e308 kg, 1e12 psi) with a line naming the key, not a traceback later.
@@ -43,35 +42,6 @@ ANGLE_MAX_RAD = math.pi
 VALVE_MAX = protocol.MAX_CHANNELS - 1  # the highest channel protocol v1 addresses
 
 
-def _g(x: float) -> str:
-    return f"{x:g}"
-
-
-def _range_check(
-    out: float,
-    value: Any,
-    kind: str,
-    *,
-    positive: bool,
-    nonnegative: bool,
-    upper: float | None,
-    magnitude: float | None,
-) -> float:
-    si, human = KINDS[kind]
-    unit = f" {si}" if si else ""
-    if positive and not out > 0:
-        raise ValueError(f"must be positive (got {value!r}, expected {human} > 0)")
-    if nonnegative and out < 0:
-        raise ValueError(f"must not be negative (got {value!r}, expected {human} >= 0)")
-    if upper is not None and out > upper:
-        raise ValueError(f"out of range (got {value!r}, expected {human} <= {_g(upper)}{unit})")
-    if magnitude is not None and abs(out) > magnitude:
-        raise ValueError(
-            f"out of range (got {value!r}, expected {human} within +-{_g(magnitude)}{unit})"
-        )
-    return out
-
-
 def _quantity(
     kind: str,
     *,
@@ -83,8 +53,7 @@ def _quantity(
     si, human = KINDS[kind]
 
     def parse(value: Any) -> float:
-        return _range_check(
-            parse_quantity(value, kind),
+        return bounded_quantity(
             value,
             kind,
             positive=positive,
@@ -107,17 +76,7 @@ def _parse_items(
     out = []
     for i, v in enumerate(values):
         try:
-            out.append(
-                _range_check(
-                    parse_quantity(v, kind),
-                    v,
-                    kind,
-                    positive=False,
-                    nonnegative=False,
-                    upper=None,
-                    magnitude=magnitude,
-                )
-            )
+            out.append(bounded_quantity(v, kind, magnitude=magnitude))
         except ValueError as exc:
             raise ValueError(f"{label} {i}: {exc}") from None
     return out
@@ -358,7 +317,9 @@ class MechanismSections(_Strict):
         description="what the clinic needs (docs/requirements.md)",
     )
     supports: list[SupportSpec] = Field(
-        default_factory=list, description="passive supports: headrest, cushion"
+        default_factory=list,
+        max_length=MAX_SUPPORTS,
+        description="passive supports: headrest, cushion",
     )
 
 
@@ -397,11 +358,13 @@ class PneumaticsSection(_Strict):
     supply_pa: NonNegativePressure = Field(
         _DEFAULT.supply_pa, alias="supply", description="regulator supply pressure (gauge)"
     )
+    # strict: a YAML true is not 1 L/min, nor a quoted '5' a number (as for valves)
     regulator_flow_l_min: float = Field(
         _DEFAULT.regulator_flow_m3_s * 60e3,
         gt=0,
         le=10_000,  # beyond any proportional regulator; also refuses inf
         allow_inf_nan=False,
+        strict=True,
         description="largest standard (ANR) volume flow of a regulator, L/min",
     )
     polytropic_index: float = Field(
@@ -409,13 +372,16 @@ class PneumaticsSection(_Strict):
         ge=1.0,
         le=1.67,
         allow_inf_nan=False,
+        strict=True,
         description="n of the gas (1.4 adiabatic)",
     )
     gas_stiffness: bool = Field(
-        _DEFAULT.gas_stiffness, description="the domes' gas volume follows their motion"
+        _DEFAULT.gas_stiffness,
+        strict=True,
+        description="the domes' gas volume follows their motion",
     )
     line_segments: int = Field(
-        _DEFAULT.segments, ge=1, le=12, description="lumped sections of the line model"
+        _DEFAULT.segments, ge=1, le=12, strict=True, description="lumped sections of the line model"
     )
     tissue_stiffness_n_per_m: Stiffness | None = Field(
         None, alias="tissue_stiffness", description="scalp tissue in series with each contact"

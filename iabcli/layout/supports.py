@@ -27,7 +27,8 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, WithJsonSchema, model_validator
 
-from .units import parse_quantity, registry
+from .units import bounded_quantity
+from .validation import NAME_PATTERN
 
 __all__ = ["SupportSpec", "with_supports"]
 
@@ -39,12 +40,16 @@ class _Strict(BaseModel):
     )
 
 
+#: Largest value of each kind a support may carry (SI): their job is to refuse what no solver can
+#: use (a 1e300 N/m cushion) with a line naming the key. Supports and table rows are few.
+SUPPORT_MAX = {"length": 1.0, "area": 1.0, "stiffness": 1e9, "force": 1e4, "dimensionless": 1e6}
+MAX_SUPPORTS = 16
+MAX_TABLE_ROWS = 1000
+
+
 def _positive_parser(kind: str) -> BeforeValidator:
     def parse(value: Any) -> float:
-        out = parse_quantity(value, kind)
-        if not out > 0:
-            raise ValueError(f"must be positive (got {value!r})")
-        return out
+        return bounded_quantity(value, kind, positive=True, upper=SUPPORT_MAX[kind])
 
     return BeforeValidator(parse)
 
@@ -56,31 +61,19 @@ def _positive_schema(kind: str) -> WithJsonSchema:
 # Field types spelled as aliases (not built by a call in the annotation) so mypy can read them.
 PositiveLength = Annotated[float, _positive_parser("length"), _positive_schema("length")]
 PositiveStiffness = Annotated[float, _positive_parser("stiffness"), _positive_schema("stiffness")]
-
-
-def _area(value: Any) -> float:
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        out = float(value)
-    elif isinstance(value, str):
-        import pint  # only a support with an area needs it (pint costs ~0.3 s to set up)
-
-        try:
-            out = float(registry().Quantity(value).to("m**2").magnitude)
-        except (pint.PintError, ValueError, TypeError, AttributeError, AssertionError):
-            raise ValueError(
-                f"cannot read {value!r} as an area (expected e.g. '60 cm^2')"
-            ) from None
-    else:
-        raise ValueError(f"expected an area, got {value!r}")
-    if not (math.isfinite(out) and out > 0):
-        raise ValueError(f"must be a positive area (got {value!r})")
-    return out
+PositiveArea = Annotated[float, _positive_parser("area"), _positive_schema("area")]
 
 
 def _vector(value: Any, kind: str) -> tuple[float, float, float]:
     if not isinstance(value, list | tuple) or len(value) != 3:
         raise ValueError(f"expected a list of 3 values, got {value!r}")
-    return tuple(parse_quantity(v, kind) for v in value)  # type: ignore[return-value]
+    out = []
+    for i, v in enumerate(value):
+        try:
+            out.append(bounded_quantity(v, kind, magnitude=SUPPORT_MAX[kind]))
+        except ValueError as exc:
+            raise ValueError(f"component {i}: {exc}") from None
+    return (out[0], out[1], out[2])
 
 
 def _direction(value: Any) -> tuple[float, float, float]:
@@ -94,11 +87,21 @@ def _direction(value: Any) -> tuple[float, float, float]:
 def _table(value: Any) -> tuple[tuple[float, float], ...]:
     if not isinstance(value, list | tuple) or not value:
         raise ValueError("expected a list of [indentation, force] pairs")
+    if len(value) > MAX_TABLE_ROWS:
+        raise ValueError(f"too many rows (got {len(value)}, expected at most {MAX_TABLE_ROWS})")
     rows = []
     for i, row in enumerate(value):
         if not isinstance(row, list | tuple) or len(row) != 2:
             raise ValueError(f"row {i}: expected [indentation, force], got {row!r}")
-        rows.append((parse_quantity(row[0], "length"), parse_quantity(row[1], "force")))
+        try:
+            rows.append(
+                (
+                    bounded_quantity(row[0], "length", upper=SUPPORT_MAX["length"]),
+                    bounded_quantity(row[1], "force", upper=SUPPORT_MAX["force"]),
+                )
+            )
+        except ValueError as exc:
+            raise ValueError(f"row {i}: {exc}") from None
     x = [r[0] for r in rows]
     f = [r[1] for r in rows]
     if x[0] <= 0 or any(b <= a for a, b in itertools.pairwise(x)):
@@ -118,7 +121,7 @@ def _json(kind: str) -> dict[str, Any]:
 class SupportSpec(_Strict):
     """One passive support: where it touches, how big, how stiff, how deep the head sinks in."""
 
-    id: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
+    id: str = Field(pattern=NAME_PATTERN)
     kind: Literal["headrest", "cushion"] = "headrest"
     mount_m: Annotated[
         tuple[float, float, float],
@@ -128,9 +131,7 @@ class SupportSpec(_Strict):
     axis: Annotated[
         tuple[float, float, float], BeforeValidator(_direction), WithJsonSchema(_json("direction"))
     ]
-    area_m2: Annotated[float, BeforeValidator(_area), WithJsonSchema(_json("an area"))] | None = (
-        Field(None, alias="area")
-    )
+    area_m2: PositiveArea | None = Field(None, alias="area")
     radius_m: PositiveLength | None = Field(None, alias="radius")
     stiffness_n_per_m: PositiveStiffness | None = Field(None, alias="stiffness")
     force_indentation: (

@@ -92,6 +92,20 @@ class TensileCurve:
     columns: tuple[str, ...] = ()
 
 
+#: Largest stretch and |nominal stress| [Pa] a tensile curve may carry: beyond any elastomer
+#: (a 100x stretch, 10 GPa), and where a least-squares fit stops being finite arithmetic.
+STRETCH_MAX = 100.0
+STRESS_MAX_PA = 1e10
+
+
+def _in_range(value: float, limit: float, what: str, cell: str, file: str, no: int, key: str):
+    if abs(value) > limit:
+        raise InputError(
+            f"out of range (got {cell.strip()}, expected {what})", file=file, line=no, key=key
+        )
+    return value
+
+
 def _number(cell: str, file: str, no: int, key: str) -> float:
     text = cell.strip()
     if text == "":
@@ -208,8 +222,14 @@ def _read_srmd(
                 key=SRMD_STRAIN_COLUMN,
             )
         s = _number(cells[idx[SRMD_STRESS_COLUMN]], file, no, SRMD_STRESS_COLUMN)
-        lam.append(1.0 + strain)
-        stress.append(s * 1e6)
+        key = SRMD_STRAIN_COLUMN
+        lam.append(
+            _in_range(1.0 + strain, STRETCH_MAX, "a strain <= 99", cells[idx[key]], file, no, key)
+        )
+        key = SRMD_STRESS_COLUMN
+        stress.append(
+            _in_range(s * 1e6, STRESS_MAX_PA, "|stress| <= 1e4 MPa", cells[idx[key]], file, no, key)
+        )
         nos.append(no)
     if header_no is None:
         raise InputError(
@@ -297,8 +317,13 @@ def _read_plain(
                 key=sname,
             )
         p = _number(cells[i_stress], file, no, pname)
-        lam.append(stretch)
-        stress.append(p * STRESS_COLUMNS[pname])
+        lam.append(
+            _in_range(stretch, STRETCH_MAX, "a stretch <= 100", cells[i_strain], file, no, sname)
+        )
+        pa = p * STRESS_COLUMNS[pname]
+        stress.append(
+            _in_range(pa, STRESS_MAX_PA, "|stress| <= 10 GPa", cells[i_stress], file, no, pname)
+        )
         nos.append(no)
     if not lam:
         raise InputError("no data rows after the header", file=file, line=header_no, key="header")

@@ -20,6 +20,7 @@ if TYPE_CHECKING:
 # kind -> (SI unit string, human name of the dimension)
 KINDS: dict[str, tuple[str, str]] = {
     "length": ("m", "a length"),
+    "area": ("m**2", "an area"),
     "pressure": ("Pa", "a pressure"),
     "pressure_rate": ("Pa/s", "a pressure rate"),
     "angle": ("rad", "an angle"),
@@ -63,6 +64,12 @@ KNOWN_FACTORS: dict[tuple[str, str], float] = {
     ("um", "m"): 1e-06,
     ("µm", "m"): 1e-06,
     ("in", "m"): 0.0254,
+    ("m^2", "m**2"): 1.0,
+    ("m**2", "m**2"): 1.0,
+    ("cm^2", "m**2"): 1e-04,
+    ("cm**2", "m**2"): 1e-04,
+    ("mm^2", "m**2"): 1e-06,
+    ("mm**2", "m**2"): 1e-06,
     ("Pa", "Pa"): 1.0,
     ("kPa", "Pa"): 1000.0,
     ("MPa", "Pa"): 1000000.0,
@@ -141,6 +148,57 @@ def parse_quantity(value: object, kind: str) -> float:
     if not math.isfinite(out):
         raise InputError(f"expected a finite value, got {value!r}")
     return out
+
+
+def check_range(
+    out: float,
+    value: object,
+    kind: str,
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+    upper: float | None = None,
+    magnitude: float | None = None,
+) -> float:
+    """``out`` (``value`` in SI) if it lies in the given range, else a ``ValueError`` saying how.
+
+    The schema's physical ranges (``iabcli.layout.schema``), the requirements and the supports
+    all refuse through this one function, so their messages read alike.
+    """
+    si, human = KINDS[kind]
+    unit = f" {si}" if si else ""
+    if positive and not out > 0:
+        raise ValueError(f"must be positive (got {value!r}, expected {human} > 0)")
+    if nonnegative and out < 0:
+        raise ValueError(f"must not be negative (got {value!r}, expected {human} >= 0)")
+    if upper is not None and out > upper:
+        raise ValueError(f"out of range (got {value!r}, expected {human} <= {upper:g}{unit})")
+    if magnitude is not None and abs(out) > magnitude:
+        raise ValueError(
+            f"out of range (got {value!r}, expected {human} within +-{magnitude:g}{unit})"
+        )
+    return out
+
+
+def bounded_quantity(
+    value: object,
+    kind: str,
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+    upper: float | None = None,
+    magnitude: float | None = None,
+) -> float:
+    """:func:`parse_quantity` then :func:`check_range`."""
+    return check_range(
+        parse_quantity(value, kind),
+        value,
+        kind,
+        positive=positive,
+        nonnegative=nonnegative,
+        upper=upper,
+        magnitude=magnitude,
+    )
 
 
 def _parse_text(value: str, si: str, human: str) -> float:

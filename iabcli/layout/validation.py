@@ -11,7 +11,12 @@ from pydantic import BaseModel, ValidationError
 from ..errors import InputError, InputErrors
 from .yamlsource import key_path
 
-__all__ = ["validate_model", "validation_errors"]
+#: Names and ids (layouts, IABs, supports, poses, sites): they become CSV columns, report labels
+#: and file names, so they are short and plain.
+NAME_MAX_CHARS = 64
+NAME_PATTERN = rf"^[A-Za-z0-9][A-Za-z0-9_.+-]{{0,{NAME_MAX_CHARS - 1}}}$"
+
+__all__ = ["NAME_MAX_CHARS", "NAME_PATTERN", "validate_model", "validation_errors"]
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -98,7 +103,7 @@ def _message(err: dict[str, Any], root: type[BaseModel]) -> str:
         return f"too many items (got {ctx.get('actual_length')}, expected at most {ctx.get('max_length')})"
     if kind == "string_pattern_mismatch":
         return (
-            f"invalid name (got {_short(got)}, expected letters, digits and _ . + - "
+            f"invalid name (got {_short(got)}, expected at most {NAME_MAX_CHARS} letters, digits and _ . + - "
             f"starting with a letter or digit)"
         )
     if kind in ("greater_than_equal", "less_than_equal", "greater_than", "less_than"):

@@ -69,6 +69,8 @@ class _Frame:
     nodes_at_start: int
     height: int = 1
     key: str | None = None
+    merging: bool = False  # the pending value is a merge key's (``<<: *base``)
+    merges: list[tuple[dict[str, Any], int]] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -117,6 +119,8 @@ class _Builder:
         top = self.stack[-1]
         if isinstance(top.value, list):
             return (*top.parts, len(top.value))
+        if top.merging:
+            return (*top.parts, "<<")
         assert top.key is not None
         return (*top.parts, top.key)
 
@@ -129,7 +133,9 @@ class _Builder:
             return
         top = self.stack[-1]
         top.height = max(top.height, height + 1)
-        if isinstance(top.value, list):
+        if top.merging:
+            self._merge_value(top, value, line)
+        elif isinstance(top.value, list):
             top.value.append(value)
         else:
             assert top.key is not None
@@ -141,6 +147,7 @@ class _Builder:
             bool(self.stack)
             and isinstance(self.stack[-1].value, dict)
             and self.stack[-1].key is None
+            and not self.stack[-1].merging
         )
 
     def _set_key(self, event: Any, line: int) -> None:
@@ -154,12 +161,28 @@ class _Builder:
             )
         key = event.value
         assert isinstance(top.value, dict)
+        if key == "<<" and not event.style and event.implicit[0]:
+            top.merging = True  # a YAML merge key (plain '<<'; a quoted '<<' is a plain key)
+            return
         if key in top.value:
             raise InputError(
                 f"duplicate key {key!r}", file=self.file, line=line, key=key_path((*top.parts, key))
             )
         top.key = key
         self.lines[key_path((*top.parts, key))] = line
+
+    def _merge_value(self, top: _Frame, value: Any, line: int) -> None:
+        """Keep the mapping(s) of ``<<: *base`` (or ``<<: [*a, *b]``) to merge when ``top`` closes."""
+        top.merging = False
+        sources = value if isinstance(value, list) else [value]
+        if not sources or not all(isinstance(v, dict) for v in sources):
+            raise InputError(
+                "a merge key '<<' needs a mapping or a list of mappings (e.g. <<: *base)",
+                file=self.file,
+                line=line,
+                key=key_path((*top.parts, "<<")),
+            )
+        top.merges.extend((v, line) for v in sources)
 
     def _open(self, event: Any, container: dict[str, Any] | list[Any], line: int) -> None:
         if event.tag not in (
@@ -178,6 +201,21 @@ class _Builder:
 
     def _close(self, line: int) -> None:
         frame = self.stack.pop()
+        if frame.merging:  # '<<' with no value
+            raise InputError(
+                "a merge key '<<' needs a mapping (e.g. <<: *base)",
+                file=self.file,
+                line=line,
+                key=key_path((*frame.parts, "<<")),
+            )
+        if frame.merges:
+            # YAML merge: the mapping's own keys win, then earlier merged mappings over later ones
+            assert isinstance(frame.value, dict)
+            for source, at in frame.merges:
+                for k, v in source.items():
+                    if k not in frame.value:
+                        frame.value[k] = v
+                        self.lines.setdefault(key_path((*frame.parts, k)), at)
         if frame.anchor is not None:
             self.anchors[frame.anchor] = _Anchored(
                 frame.value, self.nodes - frame.nodes_at_start, frame.height

@@ -22,6 +22,7 @@ import html
 import json
 import os
 import shutil
+import stat
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -274,19 +275,52 @@ def _write_new(files: dict[str, bytes], out_dir: Path) -> bool:
     return True
 
 
+def _check_target(out_dir: Path, name: str) -> None:
+    """Refuse a report file's place when something other than a file (or nothing) is there.
+
+    A symbolic link is refused too: writing through it would replace a file outside the report
+    folder, and replacing it would delete a link iab did not make. A folder on the way to the
+    file (``layouts/``) must be a real folder of the report.
+    """
+    from ..layout.textfile import describe_non_regular
+
+    target = out_dir / name
+    for part in [*reversed(target.relative_to(out_dir).parents[:-1]), Path(name)]:
+        path = out_dir / part
+        try:
+            st = path.lstat()
+        except FileNotFoundError:
+            return
+        except OSError as exc:
+            raise InputError(f"cannot use this path ({exc.strerror})", file=str(path)) from None
+        leaf = path == target
+        if stat.S_ISLNK(st.st_mode):
+            raise InputError(
+                f"is a symbolic link where the report writes {name} (expected a file or "
+                f"nothing; remove the link or choose another folder)",
+                file=str(path),
+            )
+        if leaf and not stat.S_ISREG(st.st_mode):
+            raise InputError(
+                f"is {describe_non_regular(st.st_mode)} where the report writes {name} "
+                f"(expected a file or nothing)",
+                file=str(path),
+            )
+        if not leaf and not stat.S_ISDIR(st.st_mode):
+            raise InputError(
+                f"is not a folder where the report writes {name} (expected a folder or nothing)",
+                file=str(path),
+            )
+
+
 def _write_into(files: dict[str, bytes], out_dir: Path) -> None:
     """Replace the report's own files one by one, each atomically; leave every other file."""
     old = _marker(out_dir) or {}
     old_files = old.get("files", [])
+    for name in files:  # every target checked before the first is written: all or nothing
+        _check_target(out_dir, name)
     for name, data in files.items():
-        target = out_dir / name
-        if target.exists() and not target.is_file():
-            raise InputError(
-                f"is {'a folder' if target.is_dir() else 'not a regular file'} where the report "
-                f"writes {name} (expected a file or nothing)",
-                file=str(target),
-            )
-        atomic_write_bytes(target, data)
+        atomic_write_bytes(out_dir / name, data)
     for name in old_files if isinstance(old_files, list) else []:
         if not isinstance(name, str) or name in files:
             continue
