@@ -2,8 +2,9 @@
 one-line refusal (or the listed lines), with the file and key named, exit code 2, no traceback,
 in bounded time and memory.
 
-The corpus is generated into a temporary folder. Its cases run in two worker processes (in
-parallel), each under RLIMIT_AS = 1.5 GB and a per-case alarm; a few cases also run as real
+The corpus is generated into a temporary folder. Its cases run in-process (typer's CliRunner) in
+one worker process under RLIMIT_AS = 1.5 GB and a per-case alarm (one worker: the cases take
+about 5 s of CPU, less than a second worker's imports would add); a few cases also run as real
 ``iab`` processes with the same limits. The corpus runs once per test session (one test checks
 every case and lists all failures), so it costs the same under pytest-xdist.
 """
@@ -23,7 +24,7 @@ from conftest import REPO
 
 SCRIPT = REPO / "scripts" / "make_hostile_corpus.py"
 MEMORY_LIMIT = 1536 * (1 << 20)
-WORKERS = 2
+WORKERS = 1
 CASE_TIMEOUT_S = 30.0
 
 
@@ -59,7 +60,7 @@ def corpus_run(tmp_path_factory):
     cases = corpus.make_corpus(root)
     manifest = root / "manifest.json"
     manifest.write_text(json.dumps({"root": str(root), "cases": [asdict(c) for c in cases]}))
-    # alternate cases between workers so the slow ones (analyze imports) are shared
+    # (with more workers, cases alternate between them so the slow ones are shared)
     procs = []
     for w in range(WORKERS):
         only = ",".join(str(i) for i in range(w, len(cases), WORKERS))
@@ -122,7 +123,7 @@ def _failures(case, res) -> list[str]:
 def test_every_case_is_refused_with_its_line(corpus_run):
     """One test for the whole corpus (run once, in two limited workers), every failure listed."""
     _root, cases, results = corpus_run
-    assert len(cases) >= 70
+    assert len(cases) >= 150
     assert set(results) == set(cases)
     failures = {name: _failures(cases[name], results[name]) for name in cases}
     failures = {k: v for k, v in failures.items() if v}
@@ -131,7 +132,9 @@ def test_every_case_is_refused_with_its_line(corpus_run):
     assert slowest < CASE_TIMEOUT_S
 
 
-REAL = ["fifo-layout", "dev-zero-analyze", "alias-bomb-analyze", "20MB-layout-analyze"]
+# check reads every input through the same bounded reader as the commands and imports no solver
+# (0.2 s a process); one analyze case proves the command path is bounded as a real process too
+REAL = ["fifo-layout", "dev-zero", "alias-bomb-analyze", "20MB-layout", "merge-key-bomb"]
 
 
 def test_real_processes(corpus_run):

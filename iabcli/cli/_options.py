@@ -80,13 +80,22 @@ def quantity(value: str, kind: str, option: str) -> float:
     return out
 
 
+#: Largest option value per kind, as the layout schema's ranges (``iabcli.layout.schema``): a
+#: 1e308 m disc is refused here, not left to overflow in the solver.
+_OPTION_MAX = {"length": (1.0, "1 m"), "density": (25_000.0, "25000 kg/m^3")}
+
+
 def positive_quantity(value: str, kind: str, option: str, *, allow_zero: bool = False) -> float:
-    """The option's value in SI, refused unless > 0 (>= 0 with ``allow_zero``)."""
+    """The option's value in SI, refused unless > 0 (>= 0 with ``allow_zero``) and within the
+    schema's range for its kind."""
     out = quantity(value, kind, option)
     if not (out >= 0.0 if allow_zero else out > 0.0):
         raise InputError(
             f"expected a value {'>=' if allow_zero else '>'} 0 (got {value})", key=option
         )
+    upper, words = _OPTION_MAX.get(kind, (None, ""))
+    if upper is not None and out > upper:
+        raise InputError(f"out of range (got {value}, expected at most {words})", key=option)
     return out
 
 

@@ -126,8 +126,17 @@ def check_steps(
         )
 
 
-def quantity(text: str, kind: str, option: str) -> float:
-    return nonneg(option_quantity(text, kind, option), option)
+def quantity(text: str, kind: str, option: str, upper: float | None = None) -> float:
+    """``text`` in SI, >= 0 and at most ``upper`` (SI) when given; errors name ``option``."""
+    value = nonneg(option_quantity(text, kind, option), option)
+    if upper is not None and value > upper:
+        from ..layout.units import KINDS
+
+        unit = KINDS[kind][0]
+        raise InputError(
+            f"out of range (got {text}, expected at most {upper:g} {unit})", key=option
+        )
+    return value
 
 
 def check_simulate(opts: dict) -> None:

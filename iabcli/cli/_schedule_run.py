@@ -57,11 +57,13 @@ def closed_loop_settings(sched, opts: dict, traj=None):
         control_hz = 1.0 / float(np.median(np.diff(sched.t_s)))
     else:
         control_hz = 50.0
+    if opts["seed"] < 0:
+        raise InputError(f"must not be negative (got {opts['seed']})", key="--seed")
     tracker = TrackerModel(
         rate_hz=rate_hz(opts["tracker_rate"], "--tracker-rate"),
-        latency_s=quantity(opts["tracker_latency"], "time", "--tracker-latency"),
-        noise_m=quantity(opts["tracker_noise"], "length", "--tracker-noise"),
-        noise_rad=quantity(opts["tracker_angle_noise"], "angle", "--tracker-angle-noise"),
+        latency_s=quantity(opts["tracker_latency"], "time", "--tracker-latency", 10.0),
+        noise_m=quantity(opts["tracker_noise"], "length", "--tracker-noise", 1.0),
+        noise_rad=quantity(opts["tracker_angle_noise"], "angle", "--tracker-angle-noise", 3.2),
         seed=int(opts["seed"]),
     )
     lead_s = quantity(opts["lead_in"], "time", "--lead-in")
@@ -82,7 +84,7 @@ def closed_loop_settings(sched, opts: dict, traj=None):
         gain_error_sd=opts["gain_error_sd"],
         damping_error=opts["damping_error"],
         friction_error=opts["friction_error"],
-        hysteresis_pa=quantity(opts["hysteresis"], "pressure", "--hysteresis"),
+        hysteresis_pa=quantity(opts["hysteresis"], "pressure", "--hysteresis", 999_999.0),
         patient_motion=None if pm is None else (pm.t_s, pm.pose),
         model_seed=int(opts["seed"]),
         controller=opts["controller"],

@@ -75,6 +75,10 @@ def synth(
     _print_summary(run.result, doc, run.out_dir)
 
 
+MAX_WORKERS = 256
+MAX_EVALUATIONS = 100_000
+
+
 def _checked_input(candidates, workers, size_top, size_evaluations, output, force):
     """The options checked and the candidates file read and validated: all before minutes of
     work, and before the progress display opens (a bad file is one line on stderr)."""
@@ -82,12 +86,15 @@ def _checked_input(candidates, workers, size_top, size_evaluations, output, forc
     from ..layout.candidates import load_candidates
     from ..report.writer import check_report_dir
 
-    if workers is not None and workers < 1:
-        raise InputError(f"must be at least 1 (got {workers})", key="--workers")
+    # bounded: -j 100000 would start a hundred thousand processes
+    if workers is not None and not 1 <= workers <= MAX_WORKERS:
+        raise InputError(f"must be 1 to {MAX_WORKERS} (got {workers})", key="--workers")
     if size_top is not None and size_top < 0:
         raise InputError(f"must not be negative (got {size_top})", key="--size-top")
-    if size_evaluations < 1:
-        raise InputError(f"must be at least 1 (got {size_evaluations})", key="--size-evaluations")
+    if not 1 <= size_evaluations <= MAX_EVALUATIONS:
+        raise InputError(
+            f"must be 1 to {MAX_EVALUATIONS:,} (got {size_evaluations})", key="--size-evaluations"
+        )
     if output is not None:
         check_report_dir(output, force=force)
     return load_candidates(candidates if candidates is not None else default_candidates())
@@ -98,6 +105,8 @@ def _executor(workers, dask):
 
     try:
         return make_executor(workers, dask)
+    except ValueError as exc:  # an address dask cannot parse ('garbage', no port)
+        raise InputError(f"{exc} (expected tcp://HOST:PORT)", key="--dask") from None
     except (OSError, TimeoutError, RuntimeError) as exc:
         raise RuntimeFault(f"cannot reach the Dask scheduler at {dask}: {exc}") from None
 

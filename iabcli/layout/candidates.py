@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BeforeValidator, Field, WithJsonSchema, model_validator
+from pydantic import BeforeValidator, Field, WithJsonSchema, field_validator, model_validator
 
 from ..errors import InputError, raise_all, sorted_errors
 from .requirements import RequirementsBlock, _is_bare_number
@@ -40,7 +40,7 @@ from .schema import (
     Quality,
     _Strict,
 )
-from .supports import SupportSpec
+from .supports import MAX_SUPPORTS, SupportSpec
 from .textfile import InputKind
 from .units import KINDS, bounded_quantity
 from .validation import validate_model
@@ -196,7 +196,9 @@ class Requirements(RequirementsBlock):
     synthesis screens by."""
 
     dofs: list[Literal["x", "y", "z", "rx", "ry", "rz"]] = Field(
-        default_factory=lambda: list(DOF_NAMES), description="DOFs the layout must control"
+        default_factory=lambda: list(DOF_NAMES),
+        min_length=1,
+        description="DOFs the layout must control (each once)",
     )
     hold: Literal["closure", "gravity", "both", "none"] = Field(
         "gravity",
@@ -208,6 +210,14 @@ class Requirements(RequirementsBlock):
         False, strict=True, description="require the correction box to be reachable"
     )
 
+    @field_validator("dofs")
+    @classmethod
+    def _dofs_once(cls, dofs: list[Dof]) -> list[Dof]:
+        twice = sorted({d for d in dofs if dofs.count(d) > 1})
+        if twice:
+            raise ValueError(f"lists {', '.join(twice)} more than once (expected each DOF once)")
+        return dofs
+
 
 class Candidates(MechanismSections):
     """A candidates file: the sections a layout has, with candidate sites instead of IABs."""
@@ -215,6 +225,7 @@ class Candidates(MechanismSections):
     sites: list[Site] = Field(min_length=1)
     supports: list[CandidateSupport] = Field(  # type: ignore[assignment]
         default_factory=list,
+        max_length=MAX_SUPPORTS,
         description="passive supports: headrest, cushion (optional, bounded: synthesis chooses)",
     )
     count: CountRange

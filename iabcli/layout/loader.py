@@ -154,6 +154,8 @@ def _check_head(
         mesh_path = None
         if head.mesh_path is None:
             errs.append(src.error("head", "missing required key mesh (for shape: mesh)"))
+        elif not head.mesh_path:
+            errs.append(src.error("head.mesh", "empty mesh path (expected a mesh file's path)"))
         else:
             mesh_path = (path.parent / head.mesh_path).resolve()
             problem = _check_mesh(mesh_path, head.mesh_path, src)
