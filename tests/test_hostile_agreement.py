@@ -177,6 +177,51 @@ def test_check_agrees_with_the_analyze_path(tmp_path, text):
         assert result.stderr.splitlines() == built
 
 
+# the sections with their own ranges (supports, requirements, pneumatics), each value drawn from
+# plausible, out-of-range, wrong-unit and wrong-type spellings
+SECTION_VALUES = {
+    "area": ["80 cm^2", "1 m^2", "2 m^2", "80 cm", "9**9 m^2", "-1 cm^2", "true", "0.008"],
+    "stiffness": ["10 kN/m", "1e300 N/m", "10 kN", "0", "x"],
+    "indentation": ["4.5 mm", "2 m", "-1 mm", ".nan", "4.5 kPa"],
+    "skin": ["10 kPa", "1e300 kPa", "10 kPa/s", "0", "true"],
+    "squeeze": ["3", "1e308", ".inf", "-1", "3 m"],
+    "force": ["0.1 N", "10 kN", "1e300 N", "0 N", "5 N*m"],
+    "length": ["5 m", "0 m", "2 m", "1e300 m", "5"],
+    "segments": ["4", "true", "2.0", "'3'", "13", "0"],
+    "gas": ["true", "false", "1", "'yes'"],
+}
+SECTIONS = {
+    "supports": "supports:\n  - id: headrest\n    mount: [0 mm, 0 mm, -110 mm]\n"
+    "    axis: [0, 0, 1]\n    area: {area}\n    stiffness: {stiffness}\n"
+    "    indentation: {indentation}\n",
+    "requirements": "requirements:\n  skin_pressure_max: {skin}\n  squeeze_max: {squeeze}\n"
+    "  holding: {{min_normal_force: {force}}}\n",
+    "pneumatics": "pneumatics:\n  line_length: {length}\n  line_segments: {segments}\n"
+    "  gas_stiffness: {gas}\n",
+}
+
+
+@st.composite
+def layouts_with_sections(draw):
+    name = draw(st.sampled_from(sorted(SECTIONS)))
+    # the first spelling is valid: drawn half the time, so a section is often valid as a whole
+    values = {
+        k: draw(st.one_of(st.just(v[0]), st.sampled_from(v))) for k, v in SECTION_VALUES.items()
+    }
+    return BASE.replace("iabs:\n", SECTIONS[name].format(**values) + "iabs:\n", 1)
+
+
+@settings(
+    max_examples=30,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+@given(text=layouts_with_sections())
+def test_check_agrees_with_the_analyze_path_on_sections(tmp_path, text):
+    test_check_agrees_with_the_analyze_path.hypothesis.inner_test(tmp_path, text)
+
+
 def _analyze_refusal(path) -> tuple[int, str]:
     result = runner.invoke(app, ["analyze", "--json", str(path)])
     return result.exit_code, result.stderr

@@ -81,3 +81,42 @@ def test_refusals(tmp_path, text, line, message):
     assert message in exc.value.message
     if line is not None:
         assert exc.value.line == line
+
+
+def test_merge_keys_follow_yaml(tmp_path):
+    """``<<: *base`` merges the mapping; the mapping's own keys win, earlier merges over later
+    ones; a quoted '<<' is a plain key; merged keys get the line of their '<<'."""
+    text = (
+        "a: &base {p: 1, q: 2}\n"
+        "b:\n  <<: *base\n  q: 3\n"
+        "c:\n  <<: [*base, {q: 9, r: 4}]\n"
+        "d: {'<<': 5}\n"
+    )
+    _, (data, src) = _load(tmp_path, text)
+    assert data["b"] == {"p": 1, "q": 3}
+    assert data["c"] == {"p": 1, "q": 2, "r": 4}
+    assert data["d"] == {"<<": 5}
+    assert src.line_of("b.p") == 3 and src.line_of("b.q") == 4
+    assert src.line_of("c.r") == 6
+
+
+def test_merge_bomb_is_bounded(tmp_path):
+    lines = ["b0: &b0 {k0: [x, x, x, x, x, x, x, x, x]}"]
+    lines += [
+        f"b{i}: &b{i} {{<<: *b{i - 1}, k{i}: [" + ", ".join([f"*b{i - 1}"] * 9) + "]}"
+        for i in range(1, 10)
+    ]
+    path = tmp_path / "bomb.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError, match="too many values"):
+        load_yaml(path)
+
+
+@pytest.mark.parametrize(
+    "text", ["a:\n  <<: 5\n", "a:\n  <<:\n", "x: &x [1]\na:\n  <<: *x\n", "a: {<<: [1, 2]}\n"]
+)
+def test_merge_of_a_non_mapping_is_refused(tmp_path, text):
+    path = tmp_path / "f.yaml"
+    path.write_text(text)
+    with pytest.raises(InputError, match=r"a\.<<: a merge key '<<' needs a mapping"):
+        load_yaml(path)

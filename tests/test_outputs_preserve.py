@@ -124,3 +124,49 @@ def test_report_over_a_file_is_refused(tmp_path):
     )
     assert f.read_text() == "keep me"
     assert sorted(os.listdir(tmp_path)) == ["afile"]
+
+
+def _inputs_on_outputs(tmp_path, traj, sched):
+    """(argv, the input file the output names) of commands whose output is one of their inputs
+    or another of their outputs."""
+    bench = tmp_path / "bench.csv"
+    bench.write_bytes(BENCH.read_bytes())
+    layout = tmp_path / "layout.yaml"
+    layout.write_bytes(LAYOUT.read_bytes())
+    plot = tmp_path / "s.csv"
+    return [
+        (["schedule", str(layout), str(traj), "-o", str(traj)], traj),
+        (["schedule", str(layout), str(traj), "-o", str(layout)], layout),
+        (["schedule", str(layout), str(traj), "-o", str(plot), "--plot", str(plot)], plot),
+        (["simulate", str(layout), str(sched), "--plot", str(sched)], sched),
+        (["calibrate", str(bench), "--type", "t", "-o", str(bench)], bench),
+        (["calibrate", str(bench), "--type", "t", "--plot", str(bench)], bench),
+    ]
+
+
+@pytest.mark.parametrize("case", range(6))
+def test_an_output_never_replaces_an_input(tmp_path, small_inputs, case):
+    traj, sched = small_inputs
+    argv, victim = _inputs_on_outputs(tmp_path, traj, sched)[case]
+    if not victim.exists():
+        victim.write_text("an earlier output the user keeps")
+    before = victim.read_bytes()
+    res = runner.invoke(app, argv)
+    assert res.exit_code == 2, res.output
+    assert res.stderr.startswith(f"{victim}: --"), res.stderr
+    assert "is also" in res.stderr and len(res.stderr.splitlines()) == 1
+    assert victim.read_bytes() == before
+
+
+def test_an_output_through_a_symlink_keeps_the_link(tmp_path, small_inputs):
+    """A symbolic link named as the output is written through (the file it points to is the
+    output, replaced atomically as any output file); the user's link stays."""
+    traj, _ = small_inputs
+    target = tmp_path / "old-schedule.csv"
+    target.write_text("old")
+    link = tmp_path / "latest.csv"
+    link.symlink_to(target)
+    res = runner.invoke(app, ["schedule", str(LAYOUT), str(traj), "-o", str(link)])
+    assert res.exit_code == 0, res.output
+    assert link.is_symlink() and os.readlink(link) == str(target)
+    assert target.read_text().startswith("# layout: paper-8iab sha256:")

@@ -152,3 +152,20 @@ def test_atomic_write_refuses_a_folder_and_a_fifo(tmp_path):
     atomic_write_text(tmp_path / "f.txt", "a")
     atomic_write_text(tmp_path / "f.txt", "b")
     assert (tmp_path / "f.txt").read_text() == "b"
+
+
+def test_a_symlink_in_a_report_folder_is_refused_before_any_write(tmp_path):
+    """Writing through the link would replace a file outside the folder; replacing the link
+    would delete what iab did not make: refused, and no report file changes (all or nothing)."""
+    out = tmp_path / "r"
+    write_report(_report(title="first"), out)
+    outside = tmp_path / "thesis.txt"
+    outside.write_text("my thesis")
+    (out / "report.md").unlink()
+    (out / "report.md").symlink_to(outside)
+    before = (out / "index.html").read_bytes()
+    with pytest.raises(InputError, match="is a symbolic link where the report writes report.md"):
+        write_report(_report(title="second"), out)
+    assert outside.read_text() == "my thesis"
+    assert (out / "report.md").is_symlink()
+    assert (out / "index.html").read_bytes() == before
