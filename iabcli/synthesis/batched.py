@@ -2,7 +2,8 @@
 
 :mod:`iabcli.grasp.actuators` calls each IAB's model on its own. In synthesis the ``k`` IABs of a
 layout usually share one table — the same object at every site in number synthesis, one base
-table under :class:`~.size_synthesis.ScaledActuator` in size synthesis — and a tabulated model's
+table under :class:`~.size_synthesis.ScaledActuator` in size synthesis, equal closed-form
+models — and a tabulated model's
 per-call overhead is most of its cost at these sizes (the size synthesis evaluates the models
 tens of thousands of times). :func:`evaluate_grouped` groups the IABs by table, maps each
 scaled IAB's arguments to its base (membrane similarity, :mod:`.size_synthesis`), calls the
@@ -51,16 +52,22 @@ def evaluate_grouped(
     ValueError
         Any IAB's model outside its domain (the caller finds which).
     """
+    from ..grasp.actuators import AnalyticDomeActuator
     from .size_synthesis import ScaledActuator
 
     k = len(actuators)
     p = np.broadcast_to(np.asarray(pressure_pa, dtype=float), (k,))
     s = np.broadcast_to(np.asarray(standoff_m, dtype=float), (k,))
     factor = METHODS[method]
-    groups: dict[tuple[int, float, float], list[int]] = {}
+    groups: dict[tuple[object, float, float], list[int]] = {}
     for i, a in enumerate(actuators):
+        key: tuple[object, float, float]
         if isinstance(a, ScaledActuator):
             key = (id(a.base), a.base_radius_m, a.base_thickness_m)
+        elif isinstance(a, AnalyticDomeActuator):
+            # closed-form models are grouped by value (a frozen dataclass of four floats):
+            # equal models built per site are one call
+            key = (a, 0.0, 0.0)
         else:
             key = (id(a), 0.0, 0.0)
         groups.setdefault(key, []).append(i)

@@ -1,0 +1,33 @@
+"""evaluate_grouped: one model call per distinct table or closed-form model, the same values as
+the per-IAB calls (element by element)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from iabcli.grasp.actuators import AnalyticDomeActuator
+from iabcli.synthesis.batched import METHODS, evaluate_grouped
+
+
+@pytest.mark.parametrize("method", sorted(METHODS))
+def test_equal_closed_form_models_are_one_call_with_the_per_iab_values(method, monkeypatch):
+    # six sites with models equal by value (separate objects, as a layout builds them), two of
+    # a different size
+    acts = [AnalyticDomeActuator() for _ in range(4)]
+    acts += [AnalyticDomeActuator(disc_radius_m=0.03) for _ in range(2)]
+    rng = np.random.default_rng(3)
+    p = rng.uniform(5e3, 100e3, 6)
+    s = rng.uniform(0.005, 0.02, 6)
+    per_iab = np.array([float(getattr(a, method)(p[i], s[i])) for i, a in enumerate(acts)])
+    calls = []
+    original = getattr(AnalyticDomeActuator, method)
+
+    def counted(self, pressure_pa, standoff_m):
+        calls.append(np.size(pressure_pa))
+        return original(self, pressure_pa, standoff_m)
+
+    monkeypatch.setattr(AnalyticDomeActuator, method, counted)
+    got = evaluate_grouped(acts, method, p, s)
+    np.testing.assert_array_equal(got, per_iab)
+    assert sorted(calls) == [2, 4]  # one call per distinct model
