@@ -105,3 +105,50 @@ def test_typed_evaluators_take_leading_batch_axes():
             np.testing.assert_allclose(evaluate(acts, name, p[0], s), out[0], rtol=1e-14)
     with pytest.raises(ValueError, match="last axis of 2 contacts"):
         normal_forces_n(acts, np.ones(3), np.ones(3))
+
+
+@pytest.mark.parametrize("batch", [(), (3,)])
+def test_contacts_sharing_a_model_are_one_call_with_the_per_contact_values(batch, monkeypatch):
+    from iabcli.grasp.actuators import (
+        contact_radii_m,
+        force_gains_n_per_pa,
+        normal_stiffnesses_n_per_m,
+    )
+
+    # six contacts: three equal domes (separate objects), a larger one twice (one object), and
+    # a subclass instance (unequal to the plain dome: a group of its own)
+    big = AnalyticDomeActuator(disc_radius_m=0.035)
+    acts = [AnalyticDomeActuator() for _ in range(3)] + [big, big, _Limited()]
+    rng = np.random.default_rng(11)
+    p = rng.uniform(10e3, 60e3, (*batch, 6))
+    s = rng.uniform(0.012, 0.02, (*batch, 6))
+    for fn, name in (
+        (normal_forces_n, "normal_force_n"),
+        (force_gains_n_per_pa, "force_gain_n_per_pa"),
+        (normal_stiffnesses_n_per_m, "normal_stiffness_n_per_m"),
+        (contact_radii_m, "contact_radius_m"),
+    ):
+        want = np.stack(
+            [np.asarray(getattr(a, name)(p[..., i], s[..., i])) for i, a in enumerate(acts)], -1
+        )
+        calls = []
+        original = getattr(AnalyticDomeActuator, name)
+
+        def counted(self, pressure_pa, standoff_m, original=original, calls=calls):
+            calls.append(np.shape(pressure_pa))
+            return original(self, pressure_pa, standoff_m)
+
+        with monkeypatch.context() as m:
+            m.setattr(AnalyticDomeActuator, name, counted)
+            got = fn(acts, p, s)
+        np.testing.assert_array_equal(got, want)  # the same arithmetic, element by element
+        # the equal domes and the shared object are one call each
+        assert (*batch, 3) in calls and (*batch, 2) in calls
+
+
+def test_a_shared_model_outside_its_domain_raises_the_per_contact_error():
+    # one contact of a shared group outside the model's domain: the grouped call fails, and
+    # the per-contact calls raise the same error as before the grouping
+    lim = _Limited()
+    with pytest.raises(ValueError, match="outside the tabulated domain"):
+        normal_forces_n([lim, lim], [10e3, 2e5], [0.012, 0.012])

@@ -16,7 +16,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -36,12 +36,41 @@ class ActuatorModel(Protocol):
     def contact_radius_m(self, pressure_pa: Any, standoff_m: Any) -> Any: ...
 
 
+def _shared_calls(actuators: Sequence[ActuatorModel]) -> list[tuple[ActuatorModel, list[int]]]:
+    """The contacts grouped by model, for models that evaluate element by element.
+
+    A model whose class sets ``evaluates_elementwise`` (every output element depends only on the
+    same input element: the tabulated membrane, the analytic dome) serves all its contacts in
+    one vectorised call, with the values of the per-contact calls. Tabulated models are grouped
+    by object (one table per IAB type), frozen closed-form models by value; any other model
+    (e.g. one that iterates over its whole input) is called per contact.
+    """
+    groups: dict[object, tuple[ActuatorModel, list[int]]] = {}
+    for i, a in enumerate(actuators):
+        key: object = ("contact", i)
+        if getattr(type(a), "evaluates_elementwise", False):
+            key = ("value", a) if isinstance(a, AnalyticDomeActuator) else ("object", id(a))
+        groups.setdefault(key, (a, []))[1].append(i)
+    return list(groups.values())
+
+
 def _each(
     actuators: Sequence[ActuatorModel], method: str, pressure_pa: ArrayLike, standoff_m: ArrayLike
 ) -> FloatArray:
     p, s = np.broadcast_arrays(np.asarray(pressure_pa, float), np.asarray(standoff_m, float))
     if p.shape[-1:] != (len(actuators),):
         raise ValueError(f"expected a last axis of {len(actuators)} contacts, got shape {p.shape}")
+    groups = _shared_calls(actuators)
+    if len(groups) < len(actuators):
+        out = np.empty(p.shape)
+        try:
+            for a, members in groups:
+                j = np.asarray(members)
+                val = np.asarray(getattr(a, method)(p[..., j], s[..., j]), float)
+                out[..., j] = np.broadcast_to(val, (*p.shape[:-1], j.size))
+            return out
+        except ValueError:
+            pass  # outside a model's domain: the per-contact calls below raise the same error
     cols = [
         np.broadcast_to(np.asarray(getattr(a, method)(p[..., i], s[..., i]), float), p.shape[:-1])
         for i, a in enumerate(actuators)
@@ -142,6 +171,8 @@ class AnalyticDomeActuator:
     max_height_m: float = 0.03
     height_pressure_pa: float = 40e3
     overlap_scale_m: float = 0.004
+    #: closed forms, element by element: contacts sharing an equal model are one call
+    evaluates_elementwise: ClassVar[bool] = True
 
     def _parts(
         self, p: Any, s: Any

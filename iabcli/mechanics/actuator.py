@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
+from typing import ClassVar
 
 import numpy as np
 from scipy import interpolate
@@ -147,6 +148,10 @@ class TabulatedActuator:
         Largest disagreement, over the solved grid, between the force on the head and the
         clamp's reaction, relative to ``P pi a^2`` (a discretisation check of the solutions).
     """
+
+    #: Every output element depends only on the same element of the inputs (spline lookups),
+    #: so the grasp core evaluates all contacts that share this table in one call.
+    evaluates_elementwise: ClassVar[bool] = True
 
     membrane: ClampedMembrane
     head_radius_m: float
