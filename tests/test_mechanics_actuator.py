@@ -96,13 +96,14 @@ def test_documented_accuracy_against_the_full_solution(table, full):
     p = np.array([15.0, 16.0, 12.5, 6.0, 2.2, 0.5, 3.0]) * PSI
     u = np.array([0.05, table.u_min + 0.01, 0.3, 0.6, 0.15, 0.9, 0.97])
     s = u * table.apex_height_m(p)
-    # one batch of full solves: the points and their central-difference neighbours (the same
-    # relative steps as MembraneActuator.force_gain_n_per_pa / normal_stiffness_n_per_m)
+    # one batch of full solves: the points and their forward-difference neighbours (relative
+    # steps 1e-4: the truncation error, about 1e-4 of the derivative, is 250 times below the
+    # 2.5 % / 3 % tolerances; central differences would cost two more solves per point)
     dp, ds = 1e-4 * p, 1e-4 * s
-    ref = full.solve(np.stack([p, p + dp, p - dp, p, p]), np.stack([s, s, s, s + ds, s - ds]))
+    ref = full.solve(np.stack([p, p + dp, p]), np.stack([s, s, s + ds]))
     fb = ref.normal_force_n
-    gain_ref = (fb[1] - fb[2]) / (2 * dp)
-    k_ref = -(fb[3] - fb[4]) / (2 * ds)
+    gain_ref = (fb[1] - fb[0]) / dp
+    k_ref = -(fb[2] - fb[0]) / ds
     assert np.all(ref.in_contact)
     f_tab = table.normal_force_n(p, s)
     f_ref = fb[0]

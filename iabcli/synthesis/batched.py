@@ -63,10 +63,11 @@ def evaluate_grouped(
     for i, a in enumerate(actuators):
         key: tuple[object, float, float]
         if isinstance(a, ScaledActuator):
-            key = (id(a.base), a.base_radius_m, a.base_thickness_m)
+            base = a.base if isinstance(a.base, AnalyticDomeActuator) else id(a.base)
+            key = (base, a.base_radius_m, a.base_thickness_m)
         elif isinstance(a, AnalyticDomeActuator):
-            # closed-form models are grouped by value (a frozen dataclass of four floats):
-            # equal models built per site are one call
+            # closed-form models (also as a scaled IAB's base) are grouped by value (a frozen
+            # dataclass of four floats): equal models built per site are one call
             key = (a, 0.0, 0.0)
         else:
             key = (id(a), 0.0, 0.0)
