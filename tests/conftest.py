@@ -18,6 +18,15 @@ import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
+# One BLAS (OpenMP) thread per process, set before numpy is first imported (nothing imports it
+# before this file, in the controller or in a worker): the suite already runs one process per
+# core (pytest-xdist), and the library's matrices are small (6 to a few hundred rows), where
+# extra BLAS threads only spin and take CPU from the other workers (about 12 % of the suite's
+# CPU time on 2 cores). The `iab` subprocesses the tests start inherit it. A value the
+# developer exported is kept.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 # One fresh actuator-table cache for the whole run, shared by the pytest-xdist workers and the
 # `iab` subprocesses the tests start (they inherit the environment): a table is solved once per
 # run, never read from or written to a developer's own cache (even one named by an exported
