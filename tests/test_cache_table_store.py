@@ -200,3 +200,61 @@ def test_layout_readers_install_the_disk_store(monkeypatch):
     iab = SimpleNamespace(radius_m=0.0275, thickness_m=0.0025, ring_c4_pa=1.0e6)
     actuator_for_type(iab, library_material("dragon-skin-10"), full=True)  # solves nothing yet
     assert table_cache._provider is default_store
+
+
+def test_builds_started_together_solve_a_table_once(tmp_path, solved):
+    # two processes build the same table in an empty store at the same moment: the second
+    # waits for the first one's lock and loads its entry (one solve, both tables identical)
+    script = textwrap.dedent(
+        f"""
+        import sys, time
+        import numpy as np
+        from iabcli.cache.table_store import DiskTableStore
+        from iabcli.mechanics import actuator
+        from iabcli.mechanics.actuator import TabulatedActuator
+        from iabcli.mechanics.energies import make_energy
+
+        solved = DiskTableStore({str(solved[1])!r})
+        (key,) = [p.stem for p in solved.folder.glob("*.npz")]
+        arrays = solved.load(key)
+
+        def slow_solve(*a, **k):  # a solve that takes long enough to overlap
+            print("solved", flush=True)
+            time.sleep(1.0)
+            return arrays
+
+        actuator._solve_table = slow_solve
+        start = float(sys.argv[1])
+        while time.time() < start:
+            time.sleep(0.001)
+        t = TabulatedActuator.build(
+            make_energy("yeoh", {{"c10": 3.6e4, "c20": 250.0, "c30": 23.0}}),
+            {A}, {H}, 1.0e6, store=DiskTableStore({str(tmp_path)!r}),
+            n_pressure={SMALL["n_pressure"]}, n_standoff={SMALL["n_standoff"]},
+        )
+        print(repr(float(t.normal_force_n(5e4, 0.5 * float(t.apex_height_m(5e4))))))
+        """
+    )
+    import time
+
+    start = str(time.time() + 2.0)  # both past their imports
+    procs = [
+        subprocess.Popen([sys.executable, "-c", script, start], stdout=subprocess.PIPE, text=True)
+        for _ in range(2)
+    ]
+    outs = [p.communicate(timeout=120)[0].split() for p in procs]
+    assert all(p.returncode == 0 for p in procs)
+    assert sum(o.count("solved") for o in outs) == 1  # one solve between them
+    assert outs[0][-1] == outs[1][-1]  # the same table
+
+
+def test_a_store_without_a_lock_builds_without_waiting(store, counted_solve):
+    # the in-memory store has no build_lock: builds go ahead (the lock is a store's option)
+    from iabcli.mechanics.table_cache import MemoryTableStore, build_lock
+
+    with build_lock(MemoryTableStore(), "k"), build_lock(None, "k"):
+        pass
+    with store.build_lock("k"):  # the disk store's lock is exclusive but re-acquirable
+        pass
+    with store.build_lock("k"):
+        pass

@@ -56,7 +56,8 @@ class _Stop(Exception):
 
 
 def test_builds_ask_the_installed_store_first(no_provider, monkeypatch):
-    # a table build looks its key up in the installed store before it solves anything
+    # a table build looks its key up in the installed store before it solves anything: once,
+    # and again under the store's build lock (another process may have solved it meanwhile)
     asked = []
 
     class Recording(MemoryTableStore):
@@ -72,4 +73,4 @@ def test_builds_ask_the_installed_store_first(no_provider, monkeypatch):
     energy = make_energy("neo-hookean", {"mu": 7.2e4})
     with pytest.raises(_Stop):
         actuator.tabulated_actuator.__wrapped__(energy, 0.0275, 0.0025)
-    assert len(asked) == 1 and len(asked[0]) == 64
+    assert len(asked) == 2 and asked[0] == asked[1] and len(asked[0]) == 64

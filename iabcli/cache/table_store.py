@@ -10,17 +10,21 @@ old code solved, even before the package version changes.
 
 Safety: entries are written to a unique temporary file in the same folder and moved into place
 with an atomic ``os.replace``, so concurrent runs never see a partial entry (the last writer
-wins; both wrote the same table). An entry that cannot be read or has the wrong contents is
+wins; both wrote the same table). A build holds an exclusive ``flock`` on ``.<key>.lock`` in the
+folder (POSIX; elsewhere, or where the lock file cannot be made, builds just do not wait), so
+runs started together solve a table once and the others load it; the kernel releases the lock
+of a process that dies. An entry that cannot be read or has the wrong contents is
 ignored and rebuilt; a cache folder that cannot be written only costs the speed-up.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import tempfile
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -113,6 +117,26 @@ class DiskTableStore:
         except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):
             return None  # unreadable or corrupt: the caller rebuilds and overwrites it
         return out
+
+    @contextlib.contextmanager
+    def build_lock(self, key: str) -> Iterator[None]:
+        """Exclusive lock for solving ``key`` (module docs); a no-op where it cannot be had."""
+        try:
+            import fcntl
+        except ImportError:  # not POSIX: concurrent builds solve the table each
+            yield
+            return
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.folder / f".{key}.lock", os.O_RDWR | os.O_CREAT, 0o600)
+        except OSError:
+            yield  # cannot write the cache: run without it (and without waiting)
+            return
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            yield
+        finally:
+            os.close(fd)  # releases the lock
 
     def save(self, key: str, arrays: Mapping[str, NDArray[np.float64]]) -> None:
         import numpy as np

@@ -36,7 +36,7 @@ from .energies import ArrayIn, StrainEnergy
 from .errors import InflationDomainError, SolverError
 from .membrane import DEFAULT_RING_CORE_FRACTION, ClampedMembrane, ContactState, GasVolume
 from .numerics import FloatArray
-from .table_cache import TableStore, active_store, table_key
+from .table_cache import TableStore, active_store, build_lock, table_key
 
 __all__ = [
     "DEFAULT_PRESSURE_RANGE_PA",
@@ -237,18 +237,22 @@ class TabulatedActuator:
         )
         arrays = store.load(key) if store is not None else None
         if arrays is None or not _complete(arrays):
-            arrays = _solve_table(
-                mem,
-                p_lo,
-                p_hi,
-                head_radius_m,
-                n_pressure,
-                n_contact,
-                contact_fraction_max,
-                n_standoff,
-            )
-            if store is not None:
-                store.save(key, arrays)
+            with build_lock(store, key):
+                # another process may have solved it while this one waited for the lock
+                arrays = store.load(key) if store is not None else None
+                if arrays is None or not _complete(arrays):
+                    arrays = _solve_table(
+                        mem,
+                        p_lo,
+                        p_hi,
+                        head_radius_m,
+                        n_pressure,
+                        n_contact,
+                        contact_fraction_max,
+                        n_standoff,
+                    )
+                    if store is not None:
+                        store.save(key, arrays)
         return cls._from_arrays(mem, float(head_radius_m), arrays)
 
     @classmethod

@@ -19,6 +19,7 @@ installed, :func:`active_store` is ``None`` and every table is solved.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 from collections.abc import Callable, Mapping
@@ -36,6 +37,7 @@ __all__ = [
     "StoreProvider",
     "TableStore",
     "active_store",
+    "build_lock",
     "install_store",
     "table_key",
 ]
@@ -51,6 +53,21 @@ class TableStore(Protocol):
     def load(self, key: str) -> Arrays | None: ...
 
     def save(self, key: str, arrays: Mapping[str, NDArray[np.float64]]) -> None: ...
+
+
+def build_lock(store: TableStore | None, key: str) -> contextlib.AbstractContextManager[object]:
+    """Held while ``key`` is solved and saved, so that one builder at a time solves a table.
+
+    A store may offer ``build_lock(key)`` (the on-disk store locks across processes: runs
+    started together wait for the first one's table instead of each solving it); otherwise,
+    and without a store, this is a no-op. A builder that got the lock loads the entry again
+    before solving: it may have been written meanwhile.
+    """
+    lock = getattr(store, "build_lock", None)
+    if lock is None:
+        return contextlib.nullcontext()
+    out: contextlib.AbstractContextManager[object] = lock(key)
+    return out
 
 
 #: A function returning the store to use now (or ``None``: solve every table).
