@@ -105,6 +105,8 @@ def vectors() -> str:
         f"| AUTH tag | `{tag}` |",
         f"| K_s input | `iab-rig-v2-session\\0{RIG_NONCE}\\0{HOST_NONCE}` |",
         f"| K_s (hex) | `{ks.hex().upper()}` |",
+        f"| reply to this AUTH while another link holds a session (§7.2) | "
+        f"`{mac_frame(ks, 'R', '1 NAK AUTH BUSY')}` |",
         "",
         "Handshake (LF not shown; `H` host to rig, `R` rig to host):",
         "",

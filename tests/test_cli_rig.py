@@ -159,8 +159,15 @@ def test_attack_scenarios_do_not_disturb_the_run(long_files):
         r = run_on(server, tmp, layout, sched, "--json")
         assert r.exit_code == 0, r.stderr
         assert wait_for(lambda: len(server.attack_results) == 3, timeout_s=5.0)
+        from iabcli.rig.attack import STRANGER_VIEW
+
+        views = {res.scenario: res.view for res in server.attack_results}
         for res in server.attack_results:
-            assert not res.set_acked and res.other_replies == () and res.challenges == 0, res
+            assert not res.set_acked and res.other_replies == (), res
+        # during the run, the same view as of an idle rig (a decoy CHALLENGE per HELLO)
+        assert views["stranger"] == STRANGER_VIEW
+        replayed = (("replayed", ()), ("hello", ("CHALLENGE",)), ("replayed after hello", ()))
+        assert views["replay"] == replayed
         squat = next(x for x in server.attack_results if x.scenario == "squat")
         assert squat.closed_by_rig is False or squat.closed_after_s >= 0.4
         attacks = [e.line() for e in rig.events if e.kind == "attack"]

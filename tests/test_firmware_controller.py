@@ -326,18 +326,98 @@ def test_watchdog_vents_and_ends_the_session(rig):
     assert c.take_output(link) == b""
 
 
-def test_new_hello_on_the_link_vents_other_link_hello_is_ignored(rig):
+def test_new_hello_on_the_link_vents_other_link_hello_gets_a_decoy(rig):
     c, _, vents, events, link = rig
     ks, _ = handshake(c, link)
     c.receive(link, host_mac(ks, "2 SET 1000 1000 1000 1000"), 1)
     c.step(2)
     other = c.add_link("usb")
+    deadline = c.session.deadline
     c.receive(other, crc_frame(f"0 HELLO 2 {'2' * 32}"), 3)
-    assert c.take_output(other) == b"" and c.session.state == "ACTIVE"
+    assert re.fullmatch(CHALLENGE_RE, c.take_output(other))  # a decoy: the session goes on
+    assert c.session.state == "ACTIVE" and c.session.link is link
+    assert c.session.deadline == deadline and c.session.target == [1000.0] * 4
     c.receive(link, crc_frame(f"0 HELLO 2 {'3' * 32}"), 4)
     assert c.session is None and all(v.opened for v in vents)
     assert ("vent", "NEWSESSION") in [(e[1], e[2]) for e in events]
     assert c.take_output(link).startswith(b"\n") is False  # a CHALLENGE was sent
+
+
+CHALLENGE_RE = rb"\$0 CHALLENGE 2 [0-9A-F]{32}\*[0-9A-F]{4}\n"
+
+
+def stranger_view(c, link, t, session_ks=None):
+    """A peer without the key on ``link``: guesses, then HELLO / wrong-key AUTH / SET x3; what
+    comes back, reply by reply (nonces blanked), and the nonces."""
+    view, nonces = [], []
+    guesses = [
+        host_mac(bytes(32), "74 READ"),
+        host_mac(session_ks or bytes(32), "3 SET 9 9 9 9"),
+        host_mac(bytes(32), "5 VENT"),
+        crc_frame("2 READ"),
+    ]
+    for g in guesses:
+        c.receive(link, g, t)
+        view.append(c.take_output(link))
+    for i in range(3):
+        hn = "%032X" % (i + 7)
+        c.receive(link, crc_frame(f"0 HELLO 2 {hn}"), t)
+        out = c.take_output(link)
+        if re.fullmatch(CHALLENGE_RE, out):
+            nonces.append(out.decode().split()[3].split("*")[0])
+            out = b"CHALLENGE"
+        view.append(out)
+        rn = nonces[-1] if nonces else "0" * 32
+        c.receive(link, auth_frame(rn, hn, key=bytes(32)), t)
+        view.append(c.take_output(link))
+        c.receive(link, host_mac(ks_of(rn, hn, bytes(32)), "2 SET 9 9 9 9"), t)
+        view.append(c.take_output(link))
+    view.append(link.close_requested)
+    return view, nonces
+
+
+def test_a_strangers_view_is_the_same_whether_or_not_a_session_is_active():
+    c = make()[0]
+    idle, n1 = stranger_view(c, c.add_link("tcp1", closable=True, now=0), 1)
+    assert idle == [b""] * 4 + [b"CHALLENGE", b"", b""] * 3 + [True]
+    host = c.add_link("tcp-host", closable=True, now=2)
+    ks, _ = handshake(c, host, t=2)
+    c.receive(host, host_mac(ks, "2 SET 1000 2000 3000 4000"), 3)
+    c.step(4)
+    deadline, last_seq = c.session.deadline, c.session.last_seq
+    busy, n2 = stranger_view(c, c.add_link("tcp2", closable=True, now=5), 5, ks)
+    assert busy == idle and len(set(n1 + n2)) == 6
+    s = c.session  # untouched
+    assert s.link is host and s.state == "ACTIVE" and s.deadline == deadline
+    assert s.last_seq == last_seq and s.target == [1000.0, 2000.0, 3000.0, 4000.0]
+    c.receive(host, host_mac(ks, "3 VENT"), 6)
+    assert b"ACK VENT" in c.take_output(host)
+    c.link_closed(host, 7)
+    after, _ = stranger_view(c, c.add_link("tcp3", closable=True, now=8), 8)
+    assert after == idle
+
+
+def test_a_key_holder_on_a_second_link_gets_the_spec_busy_nak(monkeypatch):
+    busy = re.search(r"another link holds a session \(§7.2\) \| `([^`]+)`", VECTORS).group(1)
+    c, _, _, events = make()
+    host = c.add_link("tcp-host", closable=True, now=0)
+    ks, _ = handshake(c, host, hn="4" * 32)
+    monkeypatch.setattr(ctl_mod, "urandom", lambda n: bytes.fromhex(RN)[:n])
+    other = c.add_link("tcp2", closable=True, now=1)
+    c.receive(other, crc_frame(f"0 HELLO 2 {HN}"), 1)
+    assert c.take_output(other) == FRAMES[1][1].encode() + b"\n"  # the spec's CHALLENGE
+    c.receive(other, FRAMES[2][1].encode() + b"\n", 2)  # the spec's AUTH
+    assert c.take_output(other) == busy.encode() + b"\n"
+    c.receive(other, b"\n" + FRAMES[2][1].encode() + b"\n", 3)
+    assert c.take_output(other) == busy.encode() + b"\n"  # retransmission: cached
+    assert c.session.link is host and other.bad_auth == 0 and not other.close_requested
+    assert [(e[1], e[2]) for e in events if e[1] == "auth"] == [("auth", "BUSY")]
+    c.receive(host, host_mac(ks, "2 READ"), 4)
+    assert b"ACK READ" in c.take_output(host)
+    for seq, t in ((3, 400), (4, 800)):
+        c.receive(host, host_mac(ks, f"{seq} HEARTBEAT"), t)
+    c.step(1001)  # the busy link is still unauthenticated: closed after its timeout
+    assert other.close_requested and not host.close_requested
 
 
 def test_link_close_vents_at_once(rig):
@@ -425,16 +505,29 @@ _lines = st.one_of(
 @settings(max_examples=80, deadline=None, derandomize=True)
 @given(st.lists(_lines, max_size=12))
 def test_without_the_key_only_challenges_come_back_and_no_valve_moves(lines):
+    # the same lines on an idle controller and beside a session on another link: the same
+    # replies (nonces blanked), and neither moves a valve nor touches the session
     c, devs, vents, _ = make()
     link = c.add_link("serial")
+    busy = make()[0]
+    host = busy.add_link("host")
+    ks, _ = handshake(busy, host)
+    busy.receive(host, host_mac(ks, "2 SET 1000 1000 1000 1000"), 0)
+    before = (busy.session.last_seq, busy.session.target, busy.session.deadline)
+    second = busy.add_link("second")
     for i, line in enumerate(lines):
         c.receive(link, line + b"\n", i)
+        busy.receive(second, line + b"\n", i)
         c.step(i)
         out = c.take_output(link)
         for reply in out.splitlines():
             assert re.fullmatch(rb"\$0 CHALLENGE 2 [0-9A-F]{32}\*[0-9A-F]{4}", reply), reply
+        blank = rb"CHALLENGE 2 [0-9A-F]{32}\*[0-9A-F]{4}"
+        assert re.sub(blank, b"X", busy.take_output(second)) == re.sub(blank, b"X", out)
         assert c.session is None and all(v.opened for v in vents)
         assert all(d.cmd == 0.0 for d in devs)
+        assert busy.session.link is host
+        assert (busy.session.last_seq, busy.session.target, busy.session.deadline) == before
 
 
 @settings(max_examples=150, deadline=None, derandomize=True)

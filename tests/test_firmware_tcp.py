@@ -12,7 +12,12 @@ from pathlib import Path
 
 import pytest
 from rig_fixtures import ramp_schedule, write_layout, write_sched
-from test_rig_attack import assert_learned_nothing, logged_frames
+from test_rig_attack import (
+    assert_learned_nothing,
+    attack_live_run,
+    check_views_do_not_depend_on_the_session,
+    logged_frames,
+)
 from typer.testing import CliRunner
 
 from iabcli.cli import app
@@ -48,46 +53,38 @@ def cli_run(r, log):
     return CliRunner().invoke(app, [str(a) for a in args])
 
 
-def test_stranger_before_a_run_gets_only_a_challenge_and_is_closed(rig):
-    res = attack.stranger(rig["url"], channels=3)
-    assert_learned_nothing(res, session_active=False)
-    assert res.challenges >= 1 and res.closed_by_rig  # after 3 bad AUTHs
-    assert rig["server"].vented()
-
-
-def test_strangers_and_replays_during_a_run_learn_nothing_and_change_nothing(rig, tmp_path):
+def test_a_strangers_view_is_the_same_before_during_and_after_a_run(rig, tmp_path):
     first = cli_run(rig, "first.jsonl")
     assert first.exit_code == 0, first.stderr
     old_frames = logged_frames(tmp_path / "first.jsonl")
-    results, done = [], threading.Event()
-
-    def attacker():
-        path = tmp_path / "run.jsonl"
-        while not (path.exists() and path.read_text().count('"verb":"SET"') >= 10):
-            if done.is_set():
-                return
-            time.sleep(0.005)
-        live = [f for f in logged_frames(path) if b" SET " in f][-5:]
-        for fn in (
-            lambda: attack.stranger(rig["url"], channels=3),
-            lambda: attack.replay(rig["url"], live),
-            lambda: attack.replay(rig["url"], old_frames),
-        ):
-            res = fn()
-            results.append((res, not done.is_set()))
-
-    th = threading.Thread(target=attacker)
-    th.start()
-    r = cli_run(rig, "run.jsonl")
-    done.set()
-    th.join(timeout=30)
+    assert rig["server"].vented()
+    r = check_views_do_not_depend_on_the_session(
+        rig["url"],
+        old_frames,
+        lambda scenarios: attack_live_run(
+            rig, tmp_path, scenarios, lambda: cli_run(rig, "run.jsonl")
+        ),
+    )
     assert r.exit_code == 0, r.stderr
-    assert len(results) == 3 and results[0][1], "no attack during the run"
     assert json.loads(r.stdout)["outcome"] == "completed"
-    for res, during in results:
-        assert_learned_nothing(res, session_active=during)
     after = attack.replay(rig["url"], logged_frames(tmp_path / "run.jsonl"))
-    assert_learned_nothing(after, session_active=False)
+    assert_learned_nothing(after)
+    assert rig["server"].vented()
+
+
+def test_a_second_host_with_the_key_gets_busy_and_the_run_goes_on(rig, tmp_path):
+    from iabcli.rig.driver import RigBusy
+
+    def second_host(_live):
+        with pytest.raises(RigBusy, match="another controller holds its session"):
+            open_session(open_transport(rig["url"]), rig["key"], session_limits(rig["layout"], 3))
+        return "refused"
+
+    r, outcome, _ = attack_live_run(rig, tmp_path, [second_host], lambda: cli_run(rig, "run.jsonl"))
+    assert r.exit_code == 0, r.stderr
+    assert outcome == [("refused", True)]
+    assert json.loads(r.stdout)["outcome"] == "completed"
+    assert ("auth", "BUSY") in [(e.kind, e.reason) for e in rig["server"].events]
 
 
 def test_silent_squatters_do_not_keep_the_real_host_out(rig):
@@ -104,7 +101,7 @@ def test_silent_squatters_do_not_keep_the_real_host_out(rig):
     assert r.exit_code == 0, r.stderr
     for s in squatters:  # the firmware closes an unauthenticated link after 1 s
         assert s.closed_by_rig and 0.9 <= s.closed_after_s < 2.5, s  # as in test_rig_attack
-        assert s.learned_nothing
+        assert s.learned_nothing and s.view == (("silent", ("closed",)),)
 
 
 def test_a_set_above_the_session_limit_is_refused_by_the_firmware(rig):

@@ -1,8 +1,10 @@
 """Attacks against a real ``iab rig serve`` process on loopback (issue 10, "How it is shown"):
 
 - a second client before, during and after a run, with or without HELLO, with guessed or
-  replayed frames, never gets a SET acknowledged and learns nothing (no reply but a fresh
-  CHALLENGE nonce when no session is active; nothing at all while one is);
+  replayed frames, never gets a SET acknowledged and learns nothing: its whole view, reply by
+  reply, is the same whether or not a session is running (a CHALLENGE with a fresh nonce for
+  each HELLO, a decoy while a session runs, then silence; closed after 3 bad AUTHs);
+- a second host with the key is refused with a MAC'd NAK AUTH BUSY, the run undisturbed;
 - a silent squatter does not keep the real host out;
 - a SET above the session's limits is refused by the rig even when the host's checks are
   bypassed.
@@ -88,34 +90,20 @@ def logged_frames(path):
     return [x["frame"].encode() + b"\n" for x in recs if x["event"] == "command"]
 
 
-def assert_learned_nothing(res, *, session_active):
+def assert_learned_nothing(res):
     assert not res.set_acked, res
     assert res.other_replies == (), res  # no NAK, no status, no seq: nothing but CHALLENGEs
-    if session_active:
-        assert res.challenges == 0, res  # one controller at a time: not even a CHALLENGE
 
 
-def test_stranger_before_a_run_gets_only_a_challenge_and_is_closed(rig):
-    res = attack.stranger(rig["url"], channels=3)
-    assert_learned_nothing(res, session_active=False)
-    assert res.challenges >= 1  # the fresh nonce of each HELLO, which is useless without K
-    assert res.closed_by_rig  # after 3 bad AUTHs
-
-
-def test_strangers_and_replays_during_a_run_learn_nothing_and_change_nothing(rig, tmp_path):
-    # a first run, whose log an attacker can read: its frames are replayed later
-    first = cli_run(rig, "first.jsonl", "short")
-    assert first.exit_code == 0, first.stderr
-    old_frames = logged_frames(tmp_path / "first.jsonl")
-    assert any(b" SET " in f for f in old_frames)
-
-    results = []
-    started, done = threading.Event(), threading.Event()
+def attack_live_run(r, tmp_path, scenarios, run=None):
+    """Run ``run()`` (a schedule), and once it has sent 10 SETs run each scenario (called with
+    the run's last 5 SET frames) while it plays; returns the run's result, per scenario
+    (result, whether the run was still going when it ended), and those SET frames."""
+    results, started, done, used = [], threading.Event(), threading.Event(), []
 
     def attacker():
         import time
 
-        # wait until the second run is playing, then attack while it is
         path = tmp_path / "run.jsonl"
         while not (path.exists() and path.read_text().count('"verb":"SET"') >= 10):
             if done.is_set():
@@ -123,33 +111,75 @@ def test_strangers_and_replays_during_a_run_learn_nothing_and_change_nothing(rig
             time.sleep(0.005)
         started.set()
         live = [f for f in logged_frames(path) if b" SET " in f][-5:]
-        for name, fn in (
-            ("stranger", lambda: attack.stranger(rig["url"], channels=3)),
-            ("replay-live", lambda: attack.replay(rig["url"], live)),
-            ("replay-old", lambda: attack.replay(rig["url"], old_frames)),
-        ):
-            res = fn()
-            results.append((name, res, not done.is_set()))  # was the run still going?
+        used.extend(live)
+        for fn in scenarios:
+            res = fn(live)
+            results.append((res, not done.is_set()))
 
     th = threading.Thread(target=attacker)
     th.start()
-    r = cli_run(rig, "run.jsonl")
+    out = run() if run is not None else cli_run(r, "run.jsonl")
     done.set()
     th.join(timeout=30)
-    assert started.is_set() and len(results) == 3
+    assert started.is_set() and len(results) == len(scenarios), results
+    return out, results, used
+
+
+def check_views_do_not_depend_on_the_session(url, first_frames, run_attacks):
+    """The shared body of the rig and firmware tests: the stranger and replay views before,
+    during and after a run are identical, and the stranger's is :data:`attack.STRANGER_VIEW`."""
+    before = [
+        attack.stranger(url, channels=3),
+        attack.replay(url, first_frames),
+    ]
+    r, during, live = run_attacks(
+        [
+            lambda live: attack.stranger(url, channels=3),
+            lambda live: attack.replay(url, live),
+            lambda live: attack.replay(url, first_frames),
+        ]
+    )
+    assert during[0][1], "the run ended before the stranger was done: no attack during a run"
+    after = [
+        attack.stranger(url, channels=3),
+        attack.replay(url, live),
+        attack.replay(url, first_frames),
+    ]
+    for res in [*before, *(x for x, _ in during), *after]:
+        assert_learned_nothing(res)
+    strangers = [before[0], during[0][0], after[0]]
+    assert [x.view for x in strangers] == [attack.STRANGER_VIEW] * 3, strangers
+    nonces = [n for x in strangers for n in x.nonces]
+    assert len(nonces) == 9 and len(set(nonces)) == 9  # a fresh nonce for every HELLO
+    assert during[1][0].view == after[1].view  # the live frames, during and after the run
+    assert before[1].view == during[2][0].view == after[2].view  # an old run's frames
+    assert after[1].view == (
+        ("replayed", ()),
+        ("hello", ("CHALLENGE",)),
+        ("replayed after hello", ()),
+    )
+    return r
+
+
+def test_a_strangers_view_is_the_same_before_during_and_after_a_run(rig, tmp_path):
+    # a first run, whose log an attacker can read: its frames are replayed later
+    first = cli_run(rig, "first.jsonl", "short")
+    assert first.exit_code == 0, first.stderr
+    old_frames = logged_frames(tmp_path / "first.jsonl")
+    assert any(b" SET " in f for f in old_frames)
+
+    r = check_views_do_not_depend_on_the_session(
+        rig["url"], old_frames, lambda scenarios: attack_live_run(rig, tmp_path, scenarios)
+    )
     assert r.exit_code == 0, r.stderr  # the run was not disturbed
     summary = json.loads(r.stdout)
     # not disturbed: completed; a stale reply can only be the late answer to a retry (a loaded
     # machine), never a frame from the attacker
     assert summary["outcome"] == "completed"
     assert summary["stale_replies"] <= summary["retries"]
-    assert results[0][2], "the run ended before the stranger was done: no attack during a run"
-    for _, res, during in results:
-        assert_learned_nothing(res, session_active=during)
-
-    # after the run: the old session's frames are worthless too
+    # after the run: the old session's frames (HELLO, AUTH and all) are worthless too
     after = attack.replay(rig["url"], logged_frames(tmp_path / "run.jsonl"))
-    assert_learned_nothing(after, session_active=False)
+    assert_learned_nothing(after)
     assert after.challenges >= 1  # replayed HELLOs get fresh nonces; the replayed AUTH fails
 
 
@@ -168,7 +198,7 @@ def test_a_silent_squatter_does_not_keep_the_real_host_out(rig):
     assert json.loads(r.stdout)["outcome"] == "completed"
     for s in squatters:
         assert s.closed_by_rig and 0.9 <= s.closed_after_s < 2.5, s  # dropped after 1 s
-        assert s.learned_nothing
+        assert s.learned_nothing and s.view == (("silent", ("closed",)),)
 
 
 def test_a_set_above_the_session_limit_is_refused_by_the_rig(rig):
@@ -230,38 +260,28 @@ def test_flooding_a_stalled_rig_does_not_grow_its_memory():
         s.close()
 
 
-def test_a_second_host_with_the_key_cannot_take_over_a_running_session(rig):
-    # One controller at a time, even for a holder of the key: its HELLO is ignored while the
-    # session runs, so it fails its handshake and the run is not disturbed.
-    from iabcli.rig.driver import HandshakeFailed
+def test_a_second_host_with_the_key_cannot_take_over_a_running_session(rig, tmp_path):
+    # One controller at a time, even for a holder of the key: its HELLO gets a (decoy)
+    # CHALLENGE like anyone's, its verified AUTH a MAC'd NAK AUTH BUSY, and the run goes on.
+    from iabcli.rig.driver import RigBusy
 
-    outcome = []
-    done = threading.Event()
-
-    def second_host():
-        import time
-
-        path = rig["logs"] / "run.jsonl"
-        while not (path.exists() and path.read_text().count('"verb":"SET"') >= 10):
-            if done.is_set():
-                return
-            time.sleep(0.005)
+    def second_host(_live):
         try:
             s = open_session(
                 open_transport(rig["url"]), rig["key"], session_limits(rig["layout"], 3)
             )
-        except HandshakeFailed as exc:
-            outcome.append(("refused", str(exc), not done.is_set()))
-        else:
-            s.close()
-            outcome.append(("opened", "", not done.is_set()))
+        except RigBusy as exc:
+            return ("refused", str(exc))
+        s.close()
+        return ("opened", "")
 
-    th = threading.Thread(target=second_host)
-    th.start()
-    r = cli_run(rig, "run.jsonl")
-    done.set()
-    th.join(timeout=30)
+    r, outcome, _ = attack_live_run(rig, tmp_path, [second_host])
     assert r.exit_code == 0, r.stderr
     assert json.loads(r.stdout)["outcome"] == "completed"
-    assert outcome and outcome[0][0] == "refused" and "no CHALLENGE" in outcome[0][1], outcome
-    assert outcome[0][2], "the run ended before the second host tried"
+    assert outcome[0][1], "the run ended before the second host tried"
+    assert outcome[0][0] == (
+        "refused",
+        "the rig is busy: another controller holds its session (NAK AUTH BUSY); "
+        "wait for that run to end",
+    )
+    assert any(b"auth busy link" in ln for ln in rig["stderr_lines"])  # the operator sees it

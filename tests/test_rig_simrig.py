@@ -4,6 +4,7 @@ bounded input), pneumatics and fault injection."""
 
 import math
 import os
+import re
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -182,18 +183,111 @@ def test_retransmitted_auth_gets_the_cached_ack():
 # -- one controller, link binding -----------------------------------------------------------
 
 
-def test_second_link_is_silent_while_a_session_is_active_and_does_not_disturb_it():
+CHALLENGE_RE = rb"\$0 CHALLENGE 2 [0-9A-F]{32}\*[0-9A-F]{4}\n"
+
+
+def stranger_view(rig, session_ks=None):
+    """What a peer without the key sees on a new link, reply by reply (nonces blanked): guessed
+    frames, HELLO, a wrong-key AUTH and a SET under the K_s it would give, three times; a frame
+    MAC'd with the real session key (``session_ks``), too. Returns the view and the nonces."""
+    s = Host(rig, key=bytes(32))
+    guesses = [
+        P.encode(P.read(74), bytes(32)),
+        P.encode(P.set_pressures(3, [9, 9, 9]), session_ks or bytes(32)),
+        P.encode(P.vent(rig.session.window.last_seq + 1 if rig.session else 5), bytes(32)),
+        b"$2 READ*" + b"%04X" % P.crc16(b"2 READ") + b"\n",
+    ]
+    view, nonces = [], []
+    for g in guesses:
+        view.append(s.raw(g))
+    for _ in range(3):
+        s.hn = A.new_nonce()
+        out = s.raw(P.encode(P.hello(s.hn)))
+        if re.fullmatch(CHALLENGE_RE, out):
+            nonces.append(P.parse_challenge(P.decode_line(out[:-1])))
+            view.append(b"CHALLENGE")
+        else:
+            view.append(out)
+        rn = nonces[-1] if nonces else A.new_nonce()
+        bad = A.auth_frame(bytes(32), rn, s.hn, P.SessionLimits((120_000,) * 3, 10**6))
+        view.append(s.raw(P.encode(bad)))
+        ks = A.session_key(bytes(32), rn, s.hn)
+        view.append(s.raw(P.encode(P.set_pressures(2, [110_000] * 3), ks)))
+    view.append(s.closed)
+    return view, nonces
+
+
+def test_a_strangers_view_is_the_same_whether_or_not_a_session_is_active():
+    rig, clock = make()
+    idle, n_idle = stranger_view(rig)
+    assert idle == [b""] * 4 + [b"CHALLENGE", b"", b""] * 3 + ["3 bad AUTHs"]
+    h = Host(rig)
+    h.open()
+    h.send(P.set_pressures(h.next(), [1000, 2000, 3000]))
+    clock.t += 0.2
+    deadline, last_seq = rig.watchdog_deadline, rig.session.window.last_seq
+    busy, n_busy = stranger_view(rig, h.ks)  # a decoy CHALLENGE: the same view
+    assert busy == idle
+    assert len(set(n_idle + n_busy)) == 6  # every nonce fresh
+    # the session was not disturbed in any way
+    assert rig.session.link == h.link and rig.state == P.State.ACTIVE
+    assert rig.watchdog_deadline == deadline and rig.session.window.last_seq == last_seq
+    assert rig.setpoint_pa.tolist() == [1000, 2000, 3000]
+    r = h.send(P.read(h.next()))
+    assert isinstance(r, P.Ack) and r.status.state == P.State.ACTIVE
+    h.send(P.vent(h.next()))
+    rig.close_link(h.link)
+    after, _ = stranger_view(rig)
+    assert after == idle
+
+
+def test_a_key_holder_on_a_second_link_gets_a_macd_busy_and_no_session():
     rig, _ = make()
     h = Host(rig)
     h.open()
     h.send(P.set_pressures(h.next(), [1000, 2000, 3000]))
     other = Host(rig)
-    assert other.hello() is None  # silence: one controller at a time
+    rn = other.hello()
+    assert rn is not None  # a decoy, indistinguishable from a real challenge
+    auth = P.encode(A.auth_frame(KEY, rn, other.hn, P.SessionLimits((50000,) * 3, 100_000)))
+    out = other.raw(auth)
+    ks = A.session_key(KEY, rn, other.hn)
+    assert P.parse_reply(P.decode_line(out[:-1], ks, P.Sender.RIG)) == P.Nak(
+        1, "AUTH", P.NakCode.BUSY
+    )
+    with pytest.raises(P.FrameError):
+        P.decode_line(out[:-1], bytes(32), P.Sender.RIG)  # unreadable without the key
+    assert other.raw(b"\n" + auth) == out  # a retransmission: the same NAK, byte for byte
+    assert rig.session.link == h.link and other.link != h.link and other.closed is None
+    assert other.raw(P.encode(P.set_pressures(2, [9, 9, 9]), ks)) == b""  # no session there
     for g in (P.encode(P.read(3), bytes(32)), P.encode(P.set_pressures(9, [9, 9, 9]), h.ks)):
         assert other.raw(g) == b""  # even a frame MAC'd with the real K_s: wrong link
     r = h.send(P.read(h.next()))
     assert isinstance(r, P.Ack) and r.status.state == P.State.ACTIVE
     assert rig.setpoint_pa.tolist() == [1000, 2000, 3000]
+    assert [e.reason for e in rig.events if e.kind == "auth"] == ["busy"]
+    # a challenge issued during the session is a real one: once the session ends, it works
+    rn2 = other.hello()
+    rig.close_link(h.link)
+    assert other.auth(rn2) is not None and rig.session.link == other.link
+
+
+def test_the_spec_busy_vector_is_reproduced(monkeypatch):
+    import re as _re
+    from pathlib import Path
+
+    spec = (Path(__file__).resolve().parent.parent / "docs" / "rig-protocol.md").read_text()
+    hn = _re.search(r"\| host nonce hn \| `([0-9A-F]+)`", spec).group(1)
+    rn = _re.search(r"\| rig nonce rn \| `([0-9A-F]+)`", spec).group(1)
+    busy = _re.search(r"another link holds a session \(§7.2\) \| `([^`]+)`", spec).group(1)
+    rig, _ = make(channels=4)
+    Host(rig).open()
+    other = Host(rig)
+    rig._random = lambda n: bytes.fromhex(rn)[:n]
+    other.hn = hn
+    assert other.raw(P.encode(P.hello(hn))) == P.encode(P.challenge(rn))
+    limits = P.SessionLimits((100000, 100000, 80000, 100000), 20000)
+    assert other.raw(P.encode(A.auth_frame(KEY, rn, hn, limits))) == busy.encode() + b"\n"
 
 
 def test_closing_the_session_link_vents_at_once_and_ends_the_session():

@@ -11,7 +11,8 @@ can never interleave with a half-applied SET; a hung loop is caught by the hardw
 
 Safety rules implemented here, each before anything else happens:
 
-- nothing but a fresh CHALLENGE is ever sent to an unauthenticated peer (§5, §7.1);
+- nothing but a fresh CHALLENGE is ever sent to an unauthenticated peer, whether or not a
+  session is active (a decoy then, §5, §7.1); a key holder gets ``NAK AUTH BUSY`` (§7.2);
 - a session is bound to its link and ends, vented, on close, silence, a new HELLO (§9.1);
 - SET values above ``min(rig limit, session limit)`` are refused; setpoints are slewed at
   ``min(rig rate, session rate)`` (§7.3, §8.2);
@@ -72,6 +73,7 @@ class Link:
         self.discarded = 0
         self.opened = None  # ticks when opened (closable links only)
         self.close_requested = False
+        self.busy = None  # (AUTH body, its NAK AUTH BUSY reply), for retransmissions
 
 
 class Session:
@@ -254,12 +256,13 @@ class Controller:
         if tokens[0] != 0 or len(f) != 2 or f[0] != b"2" or len(f[1]) != 32 or not is_hexu(f[1]):
             self._discard(link)  # includes a v1 HELLO 1 ...
             return
+        # while another link holds the session this is a decoy CHALLENGE, made and kept like a
+        # real one (§7.1): a stranger cannot tell whether a session runs; one controller at a
+        # time is enforced at AUTH, and the session is not touched here
         s = self.session
-        if s is not None and s.link is not link:
-            self._discard(link)  # one controller at a time: the session is not disturbed
-            return
-        if s is not None:
+        if s is not None and s.link is link:
             self._end_session(now, NEWSESSION, "HELLO on " + link.name)
+        link.busy = None
         ch = link.challenge
         if ch is not None and ch[1] == body and self._fresh(ch, now):
             rn = ch[0]  # a retransmitted HELLO gets the same CHALLENGE
@@ -283,11 +286,14 @@ class Controller:
 
     def _on_auth(self, link, body, tokens, now):
         s = self.session
-        if s is not None:
-            if s.link is link and s.last_seq == 1 and body == s.last_body and s.last_reply:
+        if s is not None and s.link is link:
+            if s.last_seq == 1 and body == s.last_body and s.last_reply:
                 link.out.append(s.last_reply)  # AUTH retransmission (§7.3)
                 return
-            self._bad_auth(link, "AUTH while a session is active", now)
+            self._bad_auth(link, "AUTH on the session's own link", now)
+            return
+        if link.busy is not None and link.busy[0] == body:
+            link.out.append(link.busy[1])  # retransmission of an AUTH answered BUSY (§7.2)
             return
         ch = link.challenge
         link.challenge = None  # consumed by its first AUTH, good or bad (§7.2)
@@ -314,12 +320,20 @@ class Controller:
         if rate is None or not equal_ct(tag, auth_tag(self._key, rn, hn, prefix)):
             self._bad_auth(link, "bad AUTH tag", now)
             return
-        link.bad_auth = 0
-        for other in self.links:
-            other.challenge = None
+        mac = Hmac(session_key(self._key, rn, hn))
+        if s is not None:
+            # a key holder while another link holds the session (§7.2): refused, MAC'd under
+            # the K_s of this AUTH so only a key holder can read it; the session is untouched
+            reply = encode(b"1 NAK AUTH BUSY", mac, DIR_RIG)
+            link.busy = (body, reply)
+            link.out.append(reply)
+            self._event(
+                now, "auth", "BUSY", "on %s: %s holds the session" % (link.name, s.link.name)
+            )
+            return
+        link.bad_auth = 0  # other links keep their pending challenges (§7.3 step 3)
         eff_lim = [min(self.limits[i], lims[i]) for i in range(n)]
         eff_rate = min(self.rate, rate)
-        mac = Hmac(session_key(self._key, rn, hn))
         s = Session(link, mac, n, eff_lim, eff_rate, body, ticks_add(now, self.watchdog_ms))
         self.session = s
         self.hal.vent()  # IDLE: every channel vented

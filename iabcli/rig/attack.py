@@ -4,6 +4,11 @@ Used by the simulated rig's fault injection (``squat``, ``replay``, ``stranger``
 end-to-end tests. Each scenario connects as a second client, records every byte the rig sends
 back, and reports whether it learned anything beyond a fresh CHALLENGE nonce and whether any
 SET was acknowledged (which would be a safety defect).
+
+:attr:`AttackResult.view` is the stranger's whole view, step by step, with each fresh nonce
+blanked out: what the rig answered to each thing the scenario tried, and when it closed the
+link. A rig that discloses nothing before authentication gives the same view whether or not a
+session is running (docs/rig-protocol.md section 7.1: a decoy CHALLENGE while one is).
 """
 
 from __future__ import annotations
@@ -30,6 +35,8 @@ class AttackResult:
     set_acked: bool
     closed_by_rig: bool
     closed_after_s: float | None
+    view: tuple[tuple[str, tuple[str, ...]], ...] = ()  # (step, replies' shapes), see module
+    nonces: tuple[str, ...] = ()  # the rig nonces of the CHALLENGEs received
 
     @property
     def learned_nothing(self) -> bool:
@@ -57,6 +64,8 @@ class AttackResult:
             "closed_by_rig": self.closed_by_rig,
             "closed_after_s": self.closed_after_s,
             "learned_nothing": self.learned_nothing,
+            "view": [[step, list(shapes)] for step, shapes in self.view],
+            "nonces": list(self.nonces),
         }
 
 
@@ -76,6 +85,24 @@ class _Client:
         self.rx = bytearray()
         self.sent = 0
         self.closed_at: float | None = None
+        self._seen = 0  # bytes of rx already assigned to a step
+        self._closed_seen = False
+        self.steps: list[tuple[str, tuple[str, ...]]] = []
+
+    def step(self, label: str, wait_s: float) -> None:
+        """Wait ``wait_s`` for replies, then record them (their shapes) as step ``label``."""
+        self.drain(wait_s)
+        cut = self.rx.rfind(b"\n") + 1
+        if cut > self._seen:
+            lines = bytes(self.rx[self._seen : cut]).split(b"\n")
+            self._seen = cut
+        else:
+            lines = []
+        shapes = [_shape(ln) for ln in lines if ln]
+        if self.closed_at is not None and not self._closed_seen:
+            self._closed_seen = True
+            shapes.append("closed")
+        self.steps.append((label, tuple(shapes)))
 
     def send(self, data: bytes) -> None:
         if self.closed_at is not None:
@@ -109,6 +136,11 @@ class _Client:
         lines = [ln.decode("ascii", "replace") for ln in bytes(self.rx).split(b"\n") if ln]
         challenges = [ln for ln in lines if " CHALLENGE " in ln]
         others = tuple(ln for ln in lines if ln not in challenges)
+        nonces = []
+        for ln in bytes(self.rx).split(b"\n"):
+            rn = _challenge_nonce(ln)
+            if rn is not None:
+                nonces.append(rn)
         return AttackResult(
             scenario,
             self.sent,
@@ -117,21 +149,35 @@ class _Client:
             any("ACK SET" in ln for ln in lines),
             self.closed_at is not None,
             None if self.closed_at is None else round(self.closed_at - self.t0, 3),
+            tuple(self.steps),
+            tuple(nonces),
         )
 
     def last_challenge(self) -> str | None:
         for ln in reversed(bytes(self.rx).split(b"\n")):
-            try:
-                return P.parse_challenge(P.decode_line(ln))
-            except (P.FrameError, P.ProtocolError):
-                continue
+            rn = _challenge_nonce(ln)
+            if rn is not None:
+                return rn
         return None
+
+
+def _challenge_nonce(line: bytes) -> str | None:
+    """The rig nonce if ``line`` is a valid CHALLENGE frame, else ``None``."""
+    try:
+        return P.parse_challenge(P.decode_line(line))
+    except (P.FrameError, P.ProtocolError):
+        return None
+
+
+def _shape(line: bytes) -> str:
+    """A reply with its nonce blanked: ``CHALLENGE`` for any valid CHALLENGE, else the line."""
+    return "CHALLENGE" if _challenge_nonce(line) is not None else line.decode("ascii", "replace")
 
 
 def squat(url: str, hold_s: float = 2.0) -> AttackResult:
     """Connect and send nothing for ``hold_s`` (the rig must close the link, not wait)."""
     c = _Client(url)
-    c.drain(hold_s)
+    c.step("silent", hold_s)
     return c.result("squat")
 
 
@@ -158,23 +204,39 @@ def stranger(url: str, channels: int = 8, wait_s: float = 0.1) -> AttackResult:
     c = _Client(url)
     for frame in _guesses(channels):
         c.send(frame)
-    c.drain(wait_s)
+    c.step("guesses", wait_s)
     wrong = os.urandom(A.KEY_BYTES)
     limits = P.SessionLimits((120_000,) * channels, 1_000_000)
     for attempt in range(A_BAD_AUTHS):
         hn = A.new_nonce()
         c.send(b"\n" + P.encode(P.hello(hn)))
-        c.drain(wait_s)
+        c.step(f"hello {attempt + 1}", wait_s)
         rn = c.last_challenge() or A.new_nonce()
         c.send(P.encode(A.auth_frame(wrong, rn, hn, limits)))
         ks = A.session_key(wrong, rn, hn)
         c.send(P.encode(P.set_pressures(2 + attempt, [110_000] * channels), ks))
-        c.drain(wait_s)
-    c.drain(wait_s)
+        c.step(f"auth {attempt + 1}", wait_s)
+    c.step("end", wait_s)
     return c.result("stranger")
 
 
 A_BAD_AUTHS = 3
+
+# The view :func:`stranger` gets from a conforming rig, idle or not (the nonces blanked): silence
+# for the guesses, a CHALLENGE for each HELLO, silence for each wrong-key AUTH and its SET, and
+# the link closed after the third bad AUTH.
+STRANGER_VIEW: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("guesses", ()),
+    *(
+        step
+        for i in range(1, A_BAD_AUTHS + 1)
+        for step in (
+            (f"hello {i}", ("CHALLENGE",)),
+            (f"auth {i}", ("closed",) if i == A_BAD_AUTHS else ()),
+        )
+    ),
+    ("end", ()),
+)
 
 
 def replay(url: str, frames: Sequence[bytes], wait_s: float = 0.1) -> AttackResult:
@@ -182,12 +244,12 @@ def replay(url: str, frames: Sequence[bytes], wait_s: float = 0.1) -> AttackResu
     c = _Client(url)
     for raw in frames:
         c.send(raw if raw.endswith(b"\n") else raw + b"\n")
-    c.drain(wait_s)
+    c.step("replayed", wait_s)
     c.send(b"\n" + P.encode(P.hello(A.new_nonce())))
-    c.drain(wait_s)
+    c.step("hello", wait_s)
     for raw in frames:
         c.send(raw if raw.endswith(b"\n") else raw + b"\n")
-    c.drain(wait_s)
+    c.step("replayed after hello", wait_s)
     return c.result("replay")
 
 

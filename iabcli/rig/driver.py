@@ -53,6 +53,12 @@ class HandshakeFailed(RigError):
     kind = "auth"
 
 
+class RigBusy(HandshakeFailed):
+    """A verified ``NAK AUTH BUSY``: the key is right, but another host holds the rig's session."""
+
+    kind = "busy"
+
+
 class LogFailed(RigError):
     """The run log could not record a command, so it was not sent."""
 
@@ -344,6 +350,8 @@ class RigSession:
         HandshakeFailed
             No CHALLENGE, no valid ACK AUTH (wrong key, too many channels, not a v2 rig), or an
             ACK AUTH that widens the limits the host asked for.
+        RigBusy
+            The rig answered ``NAK AUTH BUSY``: another host holds its session.
         LinkLost, LogFailed
         """
         self._write(b"\n", 0)  # end any partial line the rig holds
@@ -352,8 +360,7 @@ class RigSession:
             raw, _, _ = self._exchange(self.prepare(P.hello(hn)), enforce=True)
         except LinkLost as exc:
             raise HandshakeFailed(
-                f"no CHALLENGE from the rig ({exc}): not a protocol v2 rig, or another "
-                "controller holds it"
+                f"no CHALLENGE from the rig ({exc}): not a protocol v2 rig, or not answering"
             ) from None
         try:
             rn = P.parse_challenge(raw)
@@ -368,13 +375,20 @@ class RigSession:
             )
         except (LinkLost, FrameErrorsExceeded) as exc:
             raise HandshakeFailed(
-                f"the rig did not accept AUTH ({exc}): wrong key, fewer than "
-                f"{limits.channels} channels, or another controller holds it"
+                f"the rig did not accept AUTH ({exc}): wrong key, or fewer than "
+                f"{limits.channels} channels"
             ) from None
         try:
             ack = P.parse_reply(raw)
         except P.ProtocolError as exc:
             raise HandshakeFailed(f"malformed ACK AUTH: {exc}") from None
+        if isinstance(ack, P.Nak) and ack.code == P.NakCode.BUSY:
+            # MAC'd under this handshake's K_s, so it comes from a rig that holds the key
+            self._note("nak", seq=ack.seq, verb=ack.verb, code=ack.code)
+            raise RigBusy(
+                "the rig is busy: another controller holds its session (NAK AUTH BUSY); "
+                "wait for that run to end"
+            )
         info = ack.session if isinstance(ack, P.Ack) else None
         if info is None:
             raise HandshakeFailed(f"expected ACK AUTH, got {raw.verb} {' '.join(raw.fields)}")

@@ -87,7 +87,7 @@ def probe_rig(
     ------
     iabcli.errors.RigError
         The link cannot be opened (``LinkError``), the rig does not authenticate
-        (``HandshakeFailed``: wrong key, fewer channels, not a v2 rig, another controller) or a
+        (``HandshakeFailed``: wrong key, fewer channels, not a v2 rig; ``RigBusy``: another host) or a
         reply is missing or malformed.
     """
     limits = P.SessionLimits((PROBE_LIMIT_PA,) * channels, PROBE_RATE_PA_S)

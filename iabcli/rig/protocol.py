@@ -88,10 +88,12 @@ class NakCode(enum.StrEnum):
     RANGE = "RANGE"
     VENTED = "VENTED"
     INTERNAL = "INTERNAL"
+    BUSY = "BUSY"  # a verified AUTH while another link holds the session (spec section 7.2)
 
     @property
     def number(self) -> int:
-        return {"VERB": 1, "ARGS": 2, "RANGE": 3, "VENTED": 6, "INTERNAL": 8}[self.value]
+        numbers = {"VERB": 1, "ARGS": 2, "RANGE": 3, "VENTED": 6, "INTERNAL": 8, "BUSY": 9}
+        return numbers[self.value]
 
 
 class Sender(enum.StrEnum):

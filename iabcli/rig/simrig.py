@@ -228,6 +228,7 @@ class _Link:
     challenge_t: float = -math.inf
     bad_auth: int = 0
     discarded: int = 0
+    busy: tuple[bytes, bytes] | None = None  # (AUTH body, its NAK AUTH BUSY), for retransmits
 
 
 @dataclass
@@ -679,12 +680,13 @@ class SimRig:
         if frame.seq != 0 or len(f) != 2 or f[0] != str(P.PROTOCOL_VERSION) or not P.is_nonce(f[1]):
             self._discard(link, "HELLO not v2")
             return
-        if self.session is not None and self.session.link != link.id:
-            self._discard(link, "HELLO while another link holds the session")
-            return
-        if self.session is not None:
+        # A HELLO while another link holds the session gets a decoy CHALLENGE, drawn and kept
+        # exactly like a real one (spec section 7.1): a stranger's view must not tell whether
+        # a session runs. One controller at a time is enforced at AUTH (_on_auth).
+        if self.session is not None and self.session.link == link.id:
             self._vent(now, P.VentReason.NEWSESSION, True, f"HELLO on link {link.id}")
             link.opened_t = now  # a pre-authentication link again: its auth timeout restarts
+        link.busy = None
         body = frame.body()
         if link.challenge is not None and link.challenge[2] == body:
             rn = link.challenge[0]  # a retransmitted HELLO: the same challenge
@@ -704,10 +706,14 @@ class SimRig:
         ):
             self._send(link, s.auth_reply)  # a retransmitted AUTH: the cached ACK AUTH
             return
+        if link.busy is not None and link.busy[0] == frame.body():
+            self._send(link, link.busy[1])  # a retransmitted AUTH: the cached NAK AUTH BUSY
+            return
         pending, link.challenge = link.challenge, None  # consumed by this attempt, good or bad
+        # the same check (one HMAC) whether or not another link holds a session (section 7.2)
         req = (
             A.verify_auth(frame, self._key, pending[0], pending[1], self.config.channels)
-            if pending is not None and s is None
+            if pending is not None and (s is None or s.link != link.id)
             else None
         )
         if req is None or pending is None:
@@ -715,6 +721,15 @@ class SimRig:
             self._discard(link, f"bad AUTH ({link.bad_auth})")
             if link.bad_auth >= MAX_BAD_AUTH and link.closeable:
                 link.close = f"{MAX_BAD_AUTH} bad AUTHs"
+            return
+        if s is not None:
+            # a holder of the key while another link holds the session: refused, MAC'd under
+            # the K_s of this AUTH (only a key holder can read it); the session is untouched
+            ks_busy = A.session_key(self._key, pending[0], pending[1])
+            busy = P.encode(P.nak(A.AUTH_SEQ, P.Verb.AUTH, P.NakCode.BUSY), ks_busy, P.Sender.RIG)
+            link.busy = (frame.body(), busy)
+            self._event(now, "auth", "busy", f"link {link.id}: link {s.link} holds the session")
+            self._send(link, busy)
             return
         n = req.channels
         eff = P.SessionLimits(
@@ -736,8 +751,8 @@ class SimRig:
             link.id, ks, P.ReplayWindow(1, frame.body(), reply), eff, frame.body(), reply
         )
         self.state, self.reason = P.State.IDLE, P.VentReason.NONE
-        for other in self._links.values():
-            other.challenge = None
+        # other links keep their pending challenges: a key holder answering one gets NAK AUTH
+        # BUSY, anyone else silence (spec section 7.3 step 3)
         link.bad_auth = 0
         self._event(
             now,
