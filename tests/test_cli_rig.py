@@ -385,6 +385,36 @@ def test_wrong_key_is_a_handshake_failure_and_no_set_is_sent(files):
         server.stop()
 
 
+def test_a_busy_rig_is_one_line_for_run_schedule_and_probe(files):
+    from iabcli.rig.driver import open_session
+    from iabcli.rig.keyfile import load_key
+    from iabcli.rig.transport import open_transport
+
+    tmp, layout, sched = files
+    rig, server = serve(tmp, watchdog_ms=5000)
+    holder = open_session(
+        open_transport(server.url), load_key(tmp / "rig.key"), P.SessionLimits((50_000,) * 3, 10**5)
+    )
+    try:
+        holder.set([20_000, 20_000, 20_000])
+        busy = "the rig is busy: another controller holds its session (NAK AUTH BUSY)"
+        r = run_on(server, tmp, layout, sched)
+        assert r.exit_code == 3
+        assert r.stderr.count("\n") == 1 and r.stderr.startswith(f"iab: {busy}"), r.stderr
+        assert "no SET was sent" in r.stderr
+        r = invoke("rig", "probe", server.url, "--channels", 3, "--key-file", tmp / "rig.key")
+        assert r.exit_code == 1 and r.stdout == ""  # a probe that fails is a runtime failure
+        assert r.stderr == f"iab: probe of {server.url} failed: {busy}; wait for that run to end\n"
+        # the holder's session went on untouched
+        assert rig.session.link is not None and rig.state == P.State.ACTIVE
+        assert holder.read().status.state == P.State.ACTIVE
+        assert [e.reason for e in rig.events if e.kind == "auth"] == ["busy", "busy"]
+        holder.vent()
+    finally:
+        holder.close()
+        server.stop()
+
+
 def test_unreachable_rig_exits_1_nothing_sent(files):
     tmp, layout, sched = files
     import socket
