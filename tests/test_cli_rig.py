@@ -484,6 +484,7 @@ def test_a_full_disk_before_the_run_is_refused_exit_2(files, small_disk, monkeyp
             r.stderr,
         )
         assert server.connections == 0  # nothing was sent
+        assert not log.exists()  # and the refused log is not left behind to block a re-run
     finally:
         server.stop()
 
@@ -538,8 +539,8 @@ def test_log_fills_mid_run_vents_exits_3_and_reports_every_unlogged_frame(
         )
         assert final[0].endswith("all channels vented (vent confirmed)")
         assert unlogged and all(" VENT*" in f for f in unlogged)
-        lines = log.read_text().split("\n")
-        logged = [json.loads(x)["frame"] for x in lines[:-1] if x and '"event":"command"' in x]
+        # the log holds whole records only (a record the disk could not take is cut off)
+        logged = [x["frame"] for x in read_runlog(log) if x["event"] == "command"]
         # nothing sent goes unrecorded: every frame the rig received is in the log or on stderr
         assert set(received(rig)) <= set(logged) | set(unlogged)
         assert received(rig)[-len(unlogged) :] == unlogged

@@ -81,6 +81,10 @@ def test_open_run_log_refuses_too_little_free_space(tmp_path):
 
     with pytest.raises(LogFileError, match=r"not enough free space for the run log"):
         open_run_log(tmp_path / "r.jsonl", {}, min_free_bytes=1 << 62)
+    assert not (tmp_path / "r.jsonl").exists()  # the refused log is not left behind
+    assert [r["event"] for r in read_runlog(open_run_log(tmp_path / "r.jsonl", {}).path)] == [
+        "start"
+    ]  # so the same --log works once there is room
 
 
 def test_open_run_log_refuses_a_log_that_cannot_take_its_first_record(tmp_path, monkeypatch):
@@ -96,6 +100,46 @@ def test_open_run_log_refuses_a_log_that_cannot_take_its_first_record(tmp_path, 
         f"{tmp_path / 'r.jsonl'}: cannot write the run log (No space left on device); "
         "nothing was sent"
     )
+    assert not (tmp_path / "r.jsonl").exists()
+
+
+def test_discard_leaves_a_file_that_replaced_the_log_alone(tmp_path):
+    log = RunLog(tmp_path / "r.jsonl")
+    (tmp_path / "r.jsonl").unlink()
+    (tmp_path / "r.jsonl").write_text("the user's\n")
+    log.discard()
+    assert (tmp_path / "r.jsonl").read_text() == "the user's\n"
+
+
+def test_a_record_the_disk_cannot_take_is_cut_off_and_the_log_stays_readable(tmp_path):
+    import errno
+
+    log = RunLog(tmp_path / "r.jsonl")
+    log.write("start", sync=True)
+
+    class Full:  # the file system takes 10 bytes of the next record, then is full
+        def __init__(self, fh):
+            self.fh, self.left = fh, 10
+
+        def write(self, data):
+            if self.left == 0:
+                raise OSError(errno.ENOSPC, "No space left on device")
+            n = self.fh.write(bytes(data[: self.left]))
+            self.left -= n
+            return n
+
+        def fileno(self):
+            return self.fh.fileno()
+
+    real = log._fh
+    log._fh = Full(real)
+    with pytest.raises(OSError, match="No space"):
+        log.write("command", frame="$2 SET 1 2 3*00")
+    log._fh = real
+    assert [r["event"] for r in read_runlog(tmp_path / "r.jsonl")] == ["start"]
+    log.write("summary", sync=True)  # room again: the log goes on from the last whole record
+    log.close()
+    assert [r["event"] for r in read_runlog(tmp_path / "r.jsonl")] == ["start", "summary"]
 
 
 def test_close_never_raises(tmp_path):

@@ -98,10 +98,13 @@ class RunLog:
         self.count = 0
         self.records: list[dict[str, Any]] | None = [] if (keep or path is None) else None
         self._fh: BinaryIO | None = None
+        self._size = 0  # bytes of complete records in the file
         if self.path is not None:
             try:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
-                self._fh = open(self.path, "xb")  # noqa: SIM115 - open for the whole run
+                # unbuffered: a record is on its way to the disk when write() returns, and a
+                # failed one can be cut off again (see write)
+                self._fh = open(self.path, "xb", buffering=0)  # noqa: SIM115 - whole run
             except FileExistsError:
                 raise LogFileError(
                     "log file exists (expected a new file: run logs are never overwritten)",
@@ -127,10 +130,21 @@ class RunLog:
         if self.records is not None:
             self.records.append(rec)
         if self._fh is not None:
-            self._fh.write(json.dumps(rec, separators=(",", ":"), allow_nan=False).encode() + b"\n")
-            self._fh.flush()
-            if sync:
-                os.fsync(self._fh.fileno())
+            data = json.dumps(rec, separators=(",", ":"), allow_nan=False).encode() + b"\n"
+            try:
+                view = memoryview(data)
+                while view:  # a raw write may be short (the disk filling up)
+                    view = view[self._fh.write(view) or 0 :]
+                if sync:
+                    os.fsync(self._fh.fileno())
+            except OSError:
+                # a full disk mid-record: cut the partial record off again, so the log stays a
+                # sequence of complete records (readable by read_runlog), then report
+                with contextlib.suppress(OSError, ValueError):
+                    os.ftruncate(self._fh.fileno(), self._size)
+                    os.lseek(self._fh.fileno(), self._size, os.SEEK_SET)
+                raise
+            self._size += len(data)
         return rec
 
     def sync(self) -> None:
@@ -147,6 +161,21 @@ class RunLog:
                 os.fsync(fh.fileno())
             with contextlib.suppress(OSError, ValueError):
                 fh.close()
+
+    def discard(self) -> None:
+        """Close and remove the file this log created (a log refused before the run, so that
+        the same ``--log`` works once the cause is fixed); a file that is no longer the one it
+        created (replaced underneath) is left alone."""
+        fh, self._fh = self._fh, None
+        if fh is None or self.path is None:
+            return
+        with contextlib.suppress(OSError, ValueError):
+            ours = os.fstat(fh.fileno())
+            there = os.lstat(self.path)
+            if (ours.st_dev, ours.st_ino) == (there.st_dev, there.st_ino):
+                self.path.unlink()
+        with contextlib.suppress(OSError, ValueError):
+            fh.close()
 
     def __enter__(self) -> RunLog:
         return self
@@ -180,10 +209,10 @@ def open_run_log(
             )
         log.write("start", sync=True, **header)
     except InputError:
-        log.close()
+        log.discard()  # created by this call and refused: not left behind
         raise
     except OSError as exc:
-        log.close()
+        log.discard()
         raise LogFileError(
             f"cannot write the run log ({exc.strerror or exc}); nothing was sent",
             file=str(log.path),
