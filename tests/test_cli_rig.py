@@ -17,7 +17,14 @@ from datetime import datetime
 from pathlib import Path
 
 import pytest
-from rig_fixtures import frame_body, ramp_schedule, wait_for, write_layout, write_sched
+from rig_fixtures import (
+    IabProcess,
+    frame_body,
+    ramp_schedule,
+    wait_for,
+    write_layout,
+    write_sched,
+)
 from typer.testing import CliRunner
 
 from iabcli.cli import app
@@ -555,11 +562,12 @@ def test_log_fills_mid_run_vents_exits_3_and_reports_every_unlogged_frame(
 
 
 def _host(tmp, layout, sched, url, log):
+    """``iab run-schedule`` as a real process (forked from a preloaded server: no start-up)."""
     args = [
-        sys.executable, "-m", "iabcli", "run-schedule", str(sched), "--layout", str(layout.path),
-        "--rig", url, "--key-file", str(tmp / "rig.key"), "--log", str(log),
+        "run-schedule", sched, "--layout", layout.path, "--rig", url,
+        "--key-file", tmp / "rig.key", "--log", log,
     ]  # fmt: skip
-    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp)
+    return IabProcess(args, tmp, cwd=tmp, name="host")
 
 
 def _wait_for_sets(log, n, proc, timeout_s=30.0):
@@ -568,24 +576,15 @@ def _wait_for_sets(log, n, proc, timeout_s=30.0):
         if log.exists() and log.read_text().count('"verb":"SET"') >= n:
             return
         if proc.poll() is not None:
-            pytest.fail(f"host ended early: {proc.stderr.read().decode()}")
+            pytest.fail(f"host ended early: {proc.stderr_now().decode()}")
         time.sleep(0.005)
     pytest.fail("host never started playing")
 
 
 def rig_serve(tmp, *args):
-    cmd = [
-        sys.executable,
-        "-m",
-        "iabcli",
-        "rig",
-        "serve",
-        "--key-file",
-        str(tmp / "rig.key"),
-        *args,
-    ]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    return proc, proc.stdout.readline().decode().strip()
+    """``iab rig serve`` as a real process; returns it and the URL it printed first."""
+    proc = IabProcess(["rig", "serve", "--key-file", tmp / "rig.key", *args], tmp, name="rig")
+    return proc, proc.readline().decode().strip()
 
 
 def rig_events(err):
@@ -686,19 +685,25 @@ def test_rig_serve_creates_the_key_prints_its_url_and_serves(tmp_path):
     from iabcli.rig.keyfile import load_key
     from iabcli.rig.transport import open_transport
 
-    env = {**os.environ, "XDG_CONFIG_HOME": str(tmp_path / "cfg")}
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "iabcli", "rig", "serve", "--channels", "4", "--watchdog", "250 ms"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
-    )  # fmt: skip
+    env = {"XDG_CONFIG_HOME": str(tmp_path / "cfg")}
+    args = ["rig", "serve", "--channels", "4", "--watchdog", "250 ms"]
+    proc = IabProcess(args, tmp_path, env=env)
     try:
-        url = proc.stdout.readline().decode().strip()
+        url = proc.readline().decode().strip()
         assert url.startswith("socket://127.0.0.1:")
         path = tmp_path / "cfg" / "iab" / "rig.key"
         assert (path.stat().st_mode & 0o777) == 0o600  # created at the default path, 0600
+        assert (path.parent.stat().st_mode & 0o777) == 0o700
         s = open_session(open_transport(url), load_key(path), P.SessionLimits((1000,) * 4, 1000))
         assert (s.info.channels, s.info.watchdog_ms) == (4, 250)
         s.close()
+        # the default path is shared: run-schedule with no --key-file finds the same key
+        layout = write_layout(tmp_path)
+        t, p = ramp_schedule(duration_s=0.1)
+        sched = write_sched(tmp_path, layout, t, p)
+        args = ["run-schedule", sched, "--layout", layout.path, "--rig", url, "--json"]
+        r = CliRunner().invoke(app, [str(a) for a in args], env=env)
+        assert r.exit_code == 0 and json.loads(r.stdout)["outcome"] == "completed", r.stderr
         time.sleep(0.1)
     finally:
         proc.send_signal(signal.SIGTERM)
@@ -713,13 +718,10 @@ def test_rig_serve_creates_the_key_prints_its_url_and_serves(tmp_path):
 
 @pytest.mark.parametrize("sig", [signal.SIGHUP, signal.SIGINT])
 def test_rig_serve_stops_cleanly_on_hangup_or_ctrl_c(tmp_path, sig):
-    env = {**os.environ, "XDG_CONFIG_HOME": str(tmp_path / "cfg")}
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "iabcli", "rig", "serve", "--channels", "2"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
-    )  # fmt: skip
+    env = {"XDG_CONFIG_HOME": str(tmp_path / "cfg")}
+    proc = IabProcess(["rig", "serve", "--channels", "2"], tmp_path, env=env)
     try:
-        assert proc.stdout.readline().decode().startswith("socket://127.0.0.1:")
+        assert proc.readline().decode().startswith("socket://127.0.0.1:")
     finally:
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=10)

@@ -9,13 +9,12 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import json
 import signal
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
-from rig_fixtures import frame_body, ramp_schedule, wait_for, write_layout, write_sched
+from rig_fixtures import IabProcess, frame_body, ramp_schedule, wait_for, write_layout, write_sched
 from test_cli_rig import FAULTS
 from typer.testing import CliRunner
 
@@ -152,15 +151,12 @@ def test_sigkill_of_the_host_vents_on_the_hang_up(tmp_path):
     rig = firmware(tmp_path, watchdog_ms=1000)
     log = tmp_path / "run.jsonl"
     try:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "iabcli", "run-schedule", str(sched), "--layout",
-             str(layout.path), "--rig", rig.path, "--key-file", str(tmp_path / "rig.key"),
-             "--log", str(log)],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path,
-        )  # fmt: skip
+        args = ["run-schedule", sched, "--layout", layout.path, "--rig", rig.path,
+                "--key-file", tmp_path / "rig.key", "--log", log]  # fmt: skip
+        proc = IabProcess(args, tmp_path, cwd=tmp_path, name="host")  # real, forked: no start-up
         end = time.monotonic() + 30
         while not (log.exists() and log.read_text().count('"verb":"SET"') >= 40):
-            assert proc.poll() is None and time.monotonic() < end, proc.stderr.read()
+            assert proc.poll() is None and time.monotonic() < end, proc.stderr_now()
             time.sleep(0.01)
         assert not rig.vented()
         t_kill = time.monotonic()
@@ -176,13 +172,12 @@ def test_sigkill_of_the_host_vents_on_the_hang_up(tmp_path):
 @pytest.mark.parametrize("fault", ["sensor:20:2"])  # the clean run is covered in-process above
 def test_rig_serve_firmware_process(files, fault):
     tmp, layout, sched = files
-    args = [sys.executable, "-m", "iabcli", "rig", "serve", "--firmware", "--watchdog", "300 ms",
-            "--key-file", str(tmp / "rig.key")]  # fmt: skip
+    args = ["rig", "serve", "--firmware", "--watchdog", "300 ms", "--key-file", tmp / "rig.key"]
     if fault:
         args += ["--fault", fault]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = IabProcess(args, tmp, name="rig")
     try:
-        path = proc.stdout.readline().decode().strip()
+        path = proc.readline().decode().strip()
         assert path.startswith("/dev/pts/"), path
         r = invoke(
             "run-schedule", sched, "--layout", layout.path, "--rig", path,

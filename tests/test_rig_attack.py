@@ -16,12 +16,10 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import json
 import signal
-import subprocess
-import sys
 import threading
 
 import pytest
-from rig_fixtures import ramp_schedule, write_layout, write_sched
+from rig_fixtures import IabProcess, ramp_schedule, write_layout, write_sched
 
 from iabcli.rig import attack
 from iabcli.rig import protocol as P
@@ -45,31 +43,34 @@ def rig_process(tmp_path_factory):
     sched = write_sched(tmp, layout, t, p)
     t, p = ramp_schedule(duration_s=0.3, slope_kpa_s=(5.0, -2.0, 10.0))
     short = write_sched(tmp, layout, t, p, filename="short.csv")  # when no attack must overlap
-    cmd = [sys.executable, "-m", "iabcli", "rig", "serve", "--limit", "120 kPa"]
-    proc = subprocess.Popen(
-        [*cmd, "--watchdog", "2 s", "--key-file", str(tmp / "rig.key")],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-    )
-    url = proc.stdout.readline().decode().strip()
+    args = [
+        "rig",
+        "serve",
+        "--limit",
+        "120 kPa",
+        "--watchdog",
+        "2 s",
+        "--key-file",
+        tmp / "rig.key",
+    ]
+    proc = IabProcess(args, tmp, name="rig")
+    url = proc.readline().decode().strip()
     assert url.startswith("socket://127.0.0.1:")
-    lines = []
-    reader = threading.Thread(
-        target=lambda: lines.extend(iter(proc.stderr.readline, b"")), daemon=True
-    )
-    reader.start()
+
+    def lines():
+        return proc.stderr_now().splitlines(keepends=True)
+
     state = {"url": url, "key": key, "tmp": tmp, "layout": layout, "sched": sched, "short": short}
     yield state, lines
     proc.send_signal(signal.SIGTERM)
     proc.wait(timeout=10)
-    reader.join(timeout=5)
-    assert lines[-1].strip() == b"stopped", lines[-5:]
+    assert lines()[-1].strip() == b"stopped", lines()[-5:]
 
 
 @pytest.fixture
 def rig(rig_process, tmp_path):
     state, lines = rig_process
-    return {**state, "logs": tmp_path, "stderr_lines": lines}
+    return {**state, "logs": tmp_path, "stderr_lines": lines}  # lines(): its stderr so far
 
 
 def cli_run(r, log, sched="sched"):
@@ -228,12 +229,12 @@ def test_a_half_closed_link_vents_the_rig_at_once(rig):
         open_transport(rig["url"]), rig["key"], P.SessionLimits((50_000,) * 3, 100_000)
     )
     s.set([20_000, 20_000, 20_000])
-    seen = len(rig["stderr_lines"])
+    seen = len(rig["stderr_lines"]())
     t_fin = time.time()
     s.transport._ser._socket.shutdown(socket.SHUT_WR)  # FIN: end of input, socket still open
     time.sleep(0.3)
     s.close()
-    err = b"".join(rig["stderr_lines"][seen:]).decode()
+    err = b"".join(rig["stderr_lines"]()[seen:]).decode()
     vents = re.findall(r"^\[(\S+)Z\] (vent \S+)", err, flags=re.M)
     assert vents and vents[0][1] == "vent LINK", err
     t_vent = datetime.fromisoformat(vents[0][0] + "+00:00").timestamp()
@@ -284,4 +285,4 @@ def test_a_second_host_with_the_key_cannot_take_over_a_running_session(rig, tmp_
         "the rig is busy: another controller holds its session (NAK AUTH BUSY); "
         "wait for that run to end",
     )
-    assert any(b"auth busy link" in ln for ln in rig["stderr_lines"])  # the operator sees it
+    assert any(b"auth busy link" in ln for ln in rig["stderr_lines"]())  # the operator sees it

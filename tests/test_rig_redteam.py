@@ -11,11 +11,8 @@ import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-import resource
 import signal
 import socket
-import subprocess
-import sys
 import threading
 import time
 
@@ -24,6 +21,7 @@ from rig_fixtures import (
     KEY,
     DirectLink,
     FakeClock,
+    IabProcess,
     frame_body,
     ramp_schedule,
     write_layout,
@@ -49,19 +47,10 @@ def _serve_process(tmp_path, *args, nofile=None):
     """A real ``iab rig serve`` (optionally with a small RLIMIT_NOFILE) and its URL."""
     create_key(tmp_path / "rig.key")
 
-    def limit():
-        if nofile is not None:
-            resource.setrlimit(resource.RLIMIT_NOFILE, (nofile, nofile))
-
-    cmd = [sys.executable, "-m", "iabcli", "rig", "serve", "--key-file", str(tmp_path / "rig.key")]
-    proc = subprocess.Popen(
-        [*cmd, *args],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        preexec_fn=limit,  # noqa: PLW1509
-    )
-    url = proc.stdout.readline().decode().strip()
-    assert url.startswith("socket://127.0.0.1:"), proc.stderr.read().decode()
+    args = ["rig", "serve", "--key-file", tmp_path / "rig.key", *args]
+    proc = IabProcess(args, tmp_path, name="rig", nofile=nofile)
+    url = proc.readline().decode().strip()
+    assert url.startswith("socket://127.0.0.1:"), proc.stderr_now().decode()
     return proc, url
 
 
@@ -365,14 +354,13 @@ def test_sighup_of_the_host_and_signals_during_its_vent_still_vent_and_exit_3(tm
     with serving(SimRigConfig(channels=8), rig_key) as server:
         log = tmp_path / "run.jsonl"
         args = [
-            sys.executable, "-m", "iabcli", "run-schedule", str(sched), "--layout",
-            str(layout.path), "--rig", server.url, "--key-file", str(tmp_path / "rig.key"),
-            "--log", str(log),
+            "run-schedule", sched, "--layout", layout.path, "--rig", server.url,
+            "--key-file", tmp_path / "rig.key", "--log", log,
         ]  # fmt: skip
-        proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        proc = IabProcess(args, tmp_path, name="host")  # a real process, forked: no start-up
         end = time.monotonic() + 30
         while not (log.exists() and log.read_text().count('"verb":"SET"') >= 30):
-            assert proc.poll() is None and time.monotonic() < end, proc.stderr.read().decode()
+            assert proc.poll() is None and time.monotonic() < end, proc.stderr_now().decode()
             time.sleep(0.005)
         proc.send_signal(signal.SIGHUP)
         while "VENT" not in log.read_text() and proc.poll() is None:
