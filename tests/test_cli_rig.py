@@ -348,6 +348,17 @@ def test_existing_log_is_never_overwritten(files):
         == f"{log}: --log: log file exists (expected a new file: run logs are never overwritten)"
     )
     assert log.read_text() == "precious\n"
+    # a log that cannot be created (its folder is a file): exit 2 before the rig is touched
+    _rig, server = serve(tmp)
+    try:
+        bad = log / "run.jsonl"
+        r = run_on(server, tmp, layout, sched, log=bad)
+        assert r.exit_code == 2 and r.stderr == (
+            f"{bad}: --log: cannot create log file (a part of its folder path is not a folder)\n"
+        )
+        assert server.connections == 0 and log.read_text() == "precious\n"
+    finally:
+        server.stop()
 
 
 def test_missing_or_open_key_file_is_refused_before_anything(files):
@@ -716,16 +727,25 @@ def test_rig_serve_creates_the_key_prints_its_url_and_serves(tmp_path):
     )
 
 
-@pytest.mark.parametrize("sig", [signal.SIGHUP, signal.SIGINT])
-def test_rig_serve_stops_cleanly_on_hangup_or_ctrl_c(tmp_path, sig):
+@pytest.mark.parametrize(("sig", "host"), [(signal.SIGHUP, None), (signal.SIGINT, "127.0.0.2")])
+def test_rig_serve_stops_cleanly_on_hangup_or_ctrl_c(tmp_path, sig, host):
+    # loopback by default; any other address (here 127.0.0.2, which is not 127.0.0.1, ::1 or
+    # localhost) is served with a warning
     env = {"XDG_CONFIG_HOME": str(tmp_path / "cfg")}
-    proc = IabProcess(["rig", "serve", "--channels", "2"], tmp_path, env=env)
+    args = ["rig", "serve", "--channels", "2", *(["--host", host] if host else [])]
+    proc = IabProcess(args, tmp_path, env=env)
     try:
-        assert proc.readline().decode().startswith("socket://127.0.0.1:")
+        url = proc.readline().decode().strip()
+        assert url.startswith(f"socket://{host or '127.0.0.1'}:")
     finally:
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=10)
     assert proc.returncode == 0, err
+    warning = (
+        f"WARNING: listening on {url}, not loopback: anyone who can reach it can attempt to "
+        "authenticate"
+    )
+    assert (err.decode().splitlines()[0] == warning) == (host is not None), err
     assert err.decode().strip().endswith("stopped")
 
 

@@ -219,9 +219,11 @@ def test_a_set_above_the_session_limit_is_refused_by_the_rig(rig):
         s.close()
 
 
-def test_a_half_closed_link_vents_the_rig_at_once(rig):
+@pytest.mark.parametrize("how", ["half-close", "reset"])
+def test_a_half_closed_or_reset_link_vents_the_rig_at_once(rig, how):
     import re
     import socket
+    import struct
     import time
     from datetime import datetime
 
@@ -230,15 +232,21 @@ def test_a_half_closed_link_vents_the_rig_at_once(rig):
     )
     s.set([20_000, 20_000, 20_000])
     seen = len(rig["stderr_lines"]())
-    t_fin = time.time()
-    s.transport._ser._socket.shutdown(socket.SHUT_WR)  # FIN: end of input, socket still open
+    sock = s.transport._ser._socket
+    t_cut = time.time()
+    if how == "half-close":
+        sock.shutdown(socket.SHUT_WR)  # FIN: end of input, socket still open
+    else:  # an error on the link: the connection is reset (RST, SO_LINGER 0)
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        sock.close()
     time.sleep(0.3)
     s.close()
     err = b"".join(rig["stderr_lines"]()[seen:]).decode()
-    vents = re.findall(r"^\[(\S+)Z\] (vent \S+)", err, flags=re.M)
-    assert vents and vents[0][1] == "vent LINK", err
+    vents = re.findall(r"^\[(\S+)Z\] (vent \S+ .*)$", err, flags=re.M)
+    assert vents and vents[0][1].startswith("vent LINK "), err
+    assert ("end of input" in vents[0][1]) == (how == "half-close"), vents
     t_vent = datetime.fromisoformat(vents[0][0] + "+00:00").timestamp()
-    assert -0.005 <= t_vent - t_fin <= 0.150
+    assert -0.005 <= t_vent - t_cut <= 0.150
 
 
 def test_flooding_a_stalled_rig_does_not_grow_its_memory():

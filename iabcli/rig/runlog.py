@@ -102,6 +102,15 @@ class RunLog:
         if self.path is not None:
             try:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                # FileExistsError here: something that is not a folder is in the log's way
+                why = (
+                    "a part of its folder path is not a folder"
+                    if isinstance(exc, FileExistsError)
+                    else exc.strerror
+                )
+                raise LogFileError(f"cannot create log file ({why})", file=str(self.path)) from None
+            try:
                 # unbuffered: a record is on its way to the disk when write() returns, and a
                 # failed one can be cut off again (see write)
                 self._fh = open(self.path, "xb", buffering=0)  # noqa: SIM115 - whole run
