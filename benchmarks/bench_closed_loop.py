@@ -124,7 +124,7 @@ def main(argv=None) -> None:
     from iabcli.control.runs import ClosedLoopSettings
     from iabcli.layout.trajectory import load_trajectory
 
-    _, mech, what = paper_mechanism()
+    mech, what = paper_mechanism()
     plant = build_plant(mech)
     traj = load_trajectory(REPO / "mechanisms" / "trajectories" / "drift-breathing.csv")
     print(f"layout: {what}; trajectory drift-breathing")

@@ -66,7 +66,7 @@ def main(argv=None) -> None:
     from iabcli.control.runs import ClosedLoopSettings
     from iabcli.layout.trajectory import load_trajectory
 
-    _, mech, what = paper_mechanism()
+    mech, what = paper_mechanism()
     plant = build_plant(mech)
     tracker = TrackerModel(rate_hz=15.0, latency_s=0.150)
     settings = ClosedLoopSettings(rate_hz=50.0, tracker=tracker, gain_error_sd=0.2, lead_in_s=2.0)

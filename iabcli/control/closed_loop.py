@@ -136,6 +136,14 @@ class Controller(StrEnum):
     MPC = "mpc"  # the receding-horizon MPC over the pneumatic chain (iabcli.control.mpc)
 
 
+def _model_at(ts, model_pose, count: int, t: float) -> np.ndarray:
+    """The model pose (6,) at time ``t`` interpolated in the first ``count`` steps (held beyond
+    them): :func:`interpolate_pose` on the bracketing steps only (the history grows each step)."""
+    j = int(np.searchsorted(ts[:count], t))
+    lo, hi = max(j - 2, 0), min(j + 2, count)
+    return interpolate_pose(ts[lo:hi], model_pose[lo:hi], [t])[0]
+
+
 def beam_gate(
     measurement_t_s, measurements, latency_s, t_traj, pose_traj, t_out, gate_mm, gate_deg
 ) -> np.ndarray:
@@ -249,12 +257,11 @@ def simulate_closed_loop(
     nt = ts.size
     cmds = np.zeros((nt, plant.n))
     dist = np.zeros((nt, 6))
-    merr_mm, merr_deg = np.zeros(nt), np.zeros(nt)
     limits = np.zeros(nt, dtype=int)
     solve_t, step_t = np.zeros(nt), np.zeros(nt)
-    # the controller's model pose history (for û(t_j)), and the delivered measurements
-    model_t: list[float] = []
-    model_pose: list[np.ndarray] = []
+    targets_now = interpolate_pose(t_traj, pose_traj, ts)
+    # the controller's model pose at each step (for û(t_j)), and the delivered measurements
+    model_pose = np.zeros((nt, 6))
     meas_t: list[float] = []
     meas: list[np.ndarray] = []
     pending: list[tuple[float, float, np.ndarray]] = []  # (deliver at, sampled at, value)
@@ -265,19 +272,15 @@ def simulate_closed_loop(
         # deliver the measurements that have arrived by t_k
         while pending and pending[0][0] <= tk + 1e-12:
             _, tj, yj = pending.pop(0)
-            if model_t:
-                uhat = interpolate_pose(np.array(model_t), np.array(model_pose), [tj])[0]
-                b = b + feedback_gain * ((yj - uhat) - b)
+            if k:
+                b = b + feedback_gain * ((yj - _model_at(ts, model_pose, k, tj)) - b)
         dist[k] = b
-        model_t.append(tk)
         if isinstance(ctrl, DelayMpc):
             ahead = tk + dt * np.arange(1, ctrl.h + 1)
             r = ctrl.step(interpolate_pose(t_traj, pose_traj, ahead) - b)
         else:
             r = ctrl.step(targets_next[k] - b)
-        model_pose.append(r.model_pose)
-        err = pose_error(r.model_pose, interpolate_pose(t_traj, pose_traj, [tk])[0] - b)
-        merr_mm[k], merr_deg[k] = err[0][0], err[1][0]
+        model_pose[k] = r.model_pose
         cmds[k], limits[k] = r.command_pa, r.limits
         solve_t[k], step_t[k] = r.solve_time_s, r.step_time_s
         t1 = float(ts[k + 1]) if k + 1 < nt else t_end
@@ -292,6 +295,8 @@ def simulate_closed_loop(
             j_meas += 1
         if progress is not None and (k % 25 == 0 or k == nt - 1):
             progress(t1 - ts[0], t_end - ts[0])
+    # the model's miss of its corrected target at every step (one batched evaluation)
+    merr_mm, merr_deg = pose_error(model_pose, targets_now - dist)
     sim = true_head.result(ts, cmds)
     beam_on = beam_gate(
         meas_t, meas, tracker.latency_s, t_traj, pose_traj, sim.t_s, gate_mm, gate_deg

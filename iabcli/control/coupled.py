@@ -24,6 +24,7 @@ first order in ``h``. ``J`` is the analytic linearisation of the coupled plant (
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 
 import numpy as np
@@ -223,12 +224,14 @@ class CoupledHead:
             p[self.idx] = self.play
         return p
 
-    def standoff_rate(self, y) -> np.ndarray:
-        """``ṡ`` (n,) of every contact [m/s] (the dome's axis-wise approach rate)."""
-        u, xi = self.dyn.split(y)
-        rot = _rotation_matrix(u[3:])
+    def standoff_rate(self, y, rotation=None) -> np.ndarray:
+        """``ṡ`` (n,) of every contact [m/s] (the dome's axis-wise approach rate); ``rotation``:
+        ``R(θ)`` of ``y`` when the caller has it."""
+        rot = _rotation_matrix(y[3:6]) if rotation is None else rotation
+        w = y[9:12]
+        v = y[6:9] - _cross(w, rot @ self.dyn.com)  # the twist of HeadDynamics.split
         ro = self.plant.rolling_centres_m @ rot.T
-        vel = xi[:3][None, :] + _cross(xi[3:][None, :], ro)
+        vel = v[None, :] + _cross(w[None, :], ro)
         return np.sum(vel * self.plant.normals, axis=1) / self.plant.axis_cos
 
     # -- right-hand side -----------------------------------------------------------------------
@@ -238,14 +241,15 @@ class CoupledHead:
         m = self.m
         out = np.empty(self.dim)
         y = x[:12]
-        out[:12] = self.dyn.rhs(t, y, self._force_pressures(x), external_wrench)
+        rot = _rotation_matrix(y[3:6])  # once for the head and the domes' volume rates
+        out[:12] = self.dyn.rhs(t, y, self._force_pressures(x), external_wrench, rot)
         target = np.clip(np.asarray(command_pa, float)[self.idx], 0.0, self.params.supply_pa)
         pr = x[12 : 12 + m]
         rate = np.clip((target - pr) / self.tau, -self.rate_limit, self.rate_limit)
         pn = self.a_pn @ x[12:]
         pn[:m] = rate
         if self.nseg and self.params.gas_stiffness:
-            pn += self.flow_in @ (self.gain * self.standoff_rate(y)[self.idx])
+            pn += self.flow_in @ (self.gain * self.standoff_rate(y, rot)[self.idx])
         out[12:] = pn
         return out
 
@@ -402,7 +406,7 @@ class ExponentialHead:
             self.commands.append(np.asarray(command_pa, float).copy())
 
     def pose_at(self, t: float) -> np.ndarray:
-        k = int(np.searchsorted(self.t_out, t, side="right")) - 1
+        k = bisect.bisect_right(self.t_out, t) - 1  # = np.searchsorted(side="right") on a list
         k = min(max(k, 0), len(self.t_out) - 2) if len(self.t_out) > 1 else 0
         if len(self.t_out) == 1:
             return self.head.dyn.split(self.states[0][:12])[0]
@@ -416,10 +420,10 @@ class ExponentialHead:
         x = np.array(self.states)
         n, m = self.truth.n, len(t_out)
         pose, twist = np.zeros((m, 6)), np.zeros((m, 6))
-        pres = np.zeros((m, n))
         for i in range(m):
             pose[i], twist[i] = self.head.dyn.split(x[i, :12])
-            pres[i] = self.head.pressures(x[i])
+        pres = np.tile(self.truth.operating_pressures_pa, (m, 1))
+        pres[:, self.head.idx] = x[:, self.head.bladder_rows]
         fn, util = contact_loads(self.truth, pose, pres)
         evals = self.head.rhs_evaluations
         return SimulationResult(t_out, pose, twist, pres, np.array(self.commands), fn, util, evals)

@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -139,16 +140,21 @@ def left_jacobian_inverse(theta: np.ndarray) -> np.ndarray:
     return _I3 - 0.5 * k + c * (k @ k)
 
 
+_NEXT = [1, 2, 0]
+_PREV = [2, 0, 1]
+
+
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (..., 3) arrays (np.cross is slow on tiny arrays)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    c0 = a1 * b2 - a2 * b1
-    out = np.empty((*np.shape(c0), 3))
-    out[..., 0] = c0
-    out[..., 1] = a2 * b0 - a0 * b2
-    out[..., 2] = a0 * b1 - a1 * b0
-    return out
+    """Row-wise cross product of (..., 3) arrays (np.cross is slow on tiny arrays).
+
+    ``c_k = a_{k+1} b_{k+2} − a_{k+2} b_{k+1}`` (the same products and difference per component
+    as np.cross, so bit-for-bit the same result); one (3,) pair in plain floats (the hot path of
+    the simulator's right-hand side)."""
+    if a.ndim == 1 and b.ndim == 1:
+        a0, a1, a2 = a.tolist()
+        b0, b1, b2 = b.tolist()
+        return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+    return a[..., _NEXT] * b[..., _PREV] - a[..., _PREV] * b[..., _NEXT]
 
 
 def _vee_skew_part(r: np.ndarray) -> np.ndarray:
@@ -379,11 +385,14 @@ class ContactPlant:
     def n(self) -> int:
         return len(self.ids)
 
-    @property
+    @cached_property
     def normals(self) -> np.ndarray:
-        return self.frames[:, :, 2]
+        """(n, 3) inward contact normals ``n_i`` (computed once per plant; read-only)."""
+        out = self.frames[:, :, 2]  # a view, as before (the same memory layout in products)
+        out.flags.writeable = False
+        return out
 
-    @property
+    @cached_property
     def length_m(self) -> float:
         """Characteristic length (RMS contact distance from the head origin) [m]."""
         return float(np.sqrt(np.mean(np.sum(self.points_m**2, axis=1))))
@@ -423,10 +432,10 @@ class ContactPlant:
         return out
 
     # -- forces --------------------------------------------------------------------------------
-    def _kinematics(self, u):
+    def _kinematics(self, u, rot=None):
         u = np.asarray(u, dtype=float)
         d, th = u[:3], u[3:6]
-        rot = _rotation_matrix(th)
+        rot = _rotation_matrix(th) if rot is None else rot
         r = self.points_m @ rot.T  # R c_i
         delta = r + d - self.points_m
         ro = self.rolling_centres_m @ rot.T  # R o_i
@@ -485,7 +494,7 @@ class ContactPlant:
         dt = delta - np.sum(delta * nrm, axis=1)[:, None] * nrm
         return self.tangential_preload_n - self.tangential_stiffness_n_per_m[:, None] * dt
 
-    def wrench(self, u, pressures_pa, twist=None) -> np.ndarray:
+    def wrench(self, u, pressures_pa, twist=None, rotation=None) -> np.ndarray:
         """Net wrench on the head ``(f [N]; m [N·m])`` about the nominal head origin.
 
         Parameters
@@ -494,12 +503,13 @@ class ContactPlant:
         pressures_pa : (n,) actual IAB pressures [Pa]
         twist : (6,) optional ``(v [m/s]; ω [rad/s])`` — velocity of the head origin point and
             spatial angular velocity; adds the dampers' forces.
+        rotation : (3, 3) optional ``R(θ)`` when the caller has it already
         """
-        return self._forces(u, pressures_pa, twist)[0]
+        return self._forces(u, pressures_pa, twist, rotation)[0]
 
-    def _forces(self, u, pressures_pa, twist=None):
+    def _forces(self, u, pressures_pa, twist=None, rotation=None):
         p = np.asarray(pressures_pa, dtype=float)
-        d, th, rot, r, delta, s1, ro = self._kinematics(u)
+        d, th, rot, r, delta, s1, ro = self._kinematics(u, rotation)
         nrm = self.normals
         fn = self.actuators_eval.normal_force_n(p, s1)
         fnv = fn[:, None] * nrm  # acts at o_i'
@@ -547,6 +557,18 @@ class ContactPlant:
             mn,
         )
 
+    @cached_property
+    def _linearise_constants(self):
+        """Pose-independent pieces of :meth:`linearise` (computed once per plant): ``n nᵀ``,
+        the tangential stiffness matrices, the ``[I, 0]`` template of ``L``, ``n̂`` and ``(m g)^``."""
+        nrm = self.normals
+        nn = nrm[:, :, None] * nrm[:, None, :]
+        kmat_t = self.tangential_stiffness_n_per_m[:, None, None] * (np.eye(3)[None] - nn)
+        lmat0 = np.zeros((self.n, 3, 6))
+        lmat0[:, :, :3] = np.eye(3)
+        fg = self.head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
+        return nn, kmat_t, lmat0, skew(nrm), skew(fg)
+
     def linearise(self, u, pressures_pa) -> PlantLinearisation:
         """Wrench, its analytic derivatives and the contact-force derivatives at ``(u, P)``."""
         p = np.asarray(pressures_pa, dtype=float)
@@ -556,12 +578,10 @@ class ContactPlant:
         kn = self.actuators_eval.normal_stiffness_n_per_m(p, s1)
         # a passive support's force model ignores pressure: no pressure input there
         gain = np.where(self.actuated_mask, self.actuators_eval.force_gain_n_per_pa(p, s1), 0.0)
-        nn = nrm[:, :, None] * nrm[:, None, :]
+        nn, kmat_t, lmat0, skew_nrm, skew_fg = self._linearise_constants
         kmat_n = (kn / self.axis_cos)[:, None, None] * nn
-        kmat_t = self.tangential_stiffness_n_per_m[:, None, None] * (np.eye(3)[None] - nn)
         # L = [I, −r̂]: displacement of a head point r per world-frame perturbation (δd; δφ)
-        lmat = np.zeros((n, 3, 6))
-        lmat[:, :, :3] = np.eye(3)
+        lmat = lmat0.copy()
         lmat[:, :, 3:] = -skew(r)
         lmat_o = lmat.copy()
         lmat_o[:, :, 3:] = -skew(ro)
@@ -573,7 +593,7 @@ class ContactPlant:
         ktau = self.torsional_stiffness_nm_per_rad
         # torsional moment τ_i = mn_i ∇φ_i;  ∂τ/∂φ = −k_τ ∇φ ∇φᵀ + mn (−n eᵀ − ½ Rᵀ n̂)
         dtau = -ktau[:, None, None] * gphi[:, :, None] * gphi[:, None, :] + mn[:, None, None] * (
-            -nrm[:, :, None] * e[None, None, :] - 0.5 * (rot.T @ skew(nrm))
+            -nrm[:, :, None] * e[None, None, :] - 0.5 * (rot.T @ skew_nrm)
         )
         jac = np.zeros((6, 6))
         jac[:3] = df.sum(axis=0)
@@ -581,8 +601,8 @@ class ContactPlant:
         jac[3:, 3:] += dtau.sum(axis=0)
         fg = self.head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
         rc = rot @ self.head_com_m
-        jac[3:, :3] += -skew(fg)
-        jac[3:, 3:] += skew(fg) @ skew(rc)
+        jac[3:, :3] += -skew_fg
+        jac[3:, 3:] += skew_fg @ skew(rc)
         # world perturbation -> rotation-vector coordinates
         jl = left_jacobian(th)
         dw_du = jac.copy()

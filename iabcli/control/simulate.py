@@ -125,13 +125,15 @@ class HeadDynamics:
         v = y[6:9] - _cross(w, rot @ self.com)
         return u, np.concatenate([v, w])
 
-    def rhs(self, t, y, pressures_pa, external_wrench=None):
+    def rhs(self, t, y, pressures_pa, external_wrench=None, rotation=None):
         """``ẏ`` (12,) at state ``y`` under IAB pressures (n,) and an optional external wrench
-        ``(f [N]; m [N·m])`` about the head origin (the patient's own push)."""
-        u, xi = self.split(y)
-        rot = _rotation_matrix(u[3:])
+        ``(f [N]; m [N·m])`` about the head origin (the patient's own push); ``rotation`` is
+        ``R(θ)`` (3, 3) of the state when the caller has it."""
+        u = y[:6]
+        rot = _rotation_matrix(u[3:]) if rotation is None else rotation
         w = y[9:12]
-        wrench = self.plant.wrench(u, pressures_pa, xi)
+        xi = np.concatenate([y[6:9] - _cross(w, rot @ self.com), w])  # = split(y)[1]
+        wrench = self.plant.wrench(u, pressures_pa, xi, rot)
         if external_wrench is not None:
             wrench = wrench + external_wrench
         f = wrench[:3]
