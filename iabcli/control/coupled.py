@@ -418,7 +418,7 @@ class ExponentialHead:
     def result(self, ts, cmds) -> SimulationResult:
         t_out = np.array(self.t_out)
         x = np.array(self.states)
-        n, m = self.truth.n, len(t_out)
+        m = len(t_out)
         pose, twist = np.zeros((m, 6)), np.zeros((m, 6))
         for i in range(m):
             pose[i], twist[i] = self.head.dyn.split(x[i, :12])

@@ -599,7 +599,6 @@ class ContactPlant:
         jac[:3] = df.sum(axis=0)
         jac[3:] = dm.sum(axis=0)
         jac[3:, 3:] += dtau.sum(axis=0)
-        fg = self.head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
         rc = rot @ self.head_com_m
         jac[3:, :3] += -skew_fg
         jac[3:, 3:] += skew_fg @ skew(rc)
