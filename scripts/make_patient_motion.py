@@ -6,9 +6,9 @@ held (the simulator turns it into the patient's wrench on the held head). Axes: 
 y superior, z anterior; rotations about them. Figures: docs/references.md ("Intrafraction head
 motion") and docs/pneumatics.md ("Patient motion").
 
-- drift.csv: 60 s of slow settling and drift: 0.6 mm posterior sag into the headrest with a
-  30 s time constant (the first minutes of a fraction) plus 0.05 mm/min superior drift and
-  0.1 deg/min of nodding.
+- drift.csv: a 20 min fraction of slow drift at 0.05 mm/min (0.03 mm/min superior, 0.04 mm/min
+  posterior: 1.0 mm at the end) with 0.015 deg/min of nodding (0.3 deg), sampled at 1 Hz (the
+  motion is linear: the trajectory's linear interpolation is exact).
 - breathing.csv: 60 s of breathing-coupled nodding at 0.25 Hz (15 breaths/min): 0.2 deg about x
   and 0.15 mm along z, with a slow 5 % breath-to-breath amplitude change.
 - swallow.csv: 20 s; a swallow at t = 8 s: a 2.5 mm superior and 1 mm anterior bump with a
@@ -53,18 +53,21 @@ def main() -> None:
     out = Path(__file__).resolve().parent.parent / "mechanisms" / "patient-motion"
     out.mkdir(parents=True, exist_ok=True)
 
-    t = np.arange(0.0, 60.0 + 1e-9, 1 / RATE_HZ)
+    t = np.arange(0.0, 20 * 60.0 + 1e-9, 1.0)
+    minutes = t / 60.0
     pose = np.zeros((t.size, 6))
-    pose[:, 2] = -0.6e-3 * (1.0 - np.exp(-t / 30.0))
-    pose[:, 1] = 0.05e-3 * t / 60.0
-    pose[:, 3] = np.radians(0.1) * t / 60.0
+    pose[:, 1] = 0.03e-3 * minutes  # superior
+    pose[:, 2] = -0.04e-3 * minutes  # posterior: |(0.03, 0.04)| = 0.05 mm/min
+    pose[:, 3] = np.radians(0.015) * minutes
     write_trajectory(
         out / "drift.csv",
         t,
         pose,
-        "patient motion: 0.6 mm posterior settling (tau 30 s) + 0.05 mm/min superior drift "
-        "+ 0.1 deg/min nod",
+        "patient motion: 20 min drift at 0.05 mm/min (0.03 superior, 0.04 posterior; 1 mm at "
+        "the end) + 0.015 deg/min nod",
     )
+
+    t = np.arange(0.0, 60.0 + 1e-9, 1 / RATE_HZ)
 
     write_trajectory(
         out / "breathing.csv",

@@ -117,7 +117,9 @@ def test_observer_removes_a_constant_unknown_offset_to_the_tracker_noise(plant):
 def test_a_cough_triggers_a_beam_hold_within_the_latency_plus_one_step(plant):
     """A fast 5 mm excursion: the beam gate (0.5 mm / 0.5° on the delivered measurements) holds
     the beam no later than the tracker latency plus one tracker sample plus one control step
-    after the true error first leaves the tolerance."""
+    after the true error first leaves the tolerance; with the pressure gate (the domes' gas
+    compressed by the push) no later than one control step after it, with no alarm before."""
+    from iabcli.control.closed_loop import PressureGate, beam_gate
     from iabcli.control.pneumatics import PneumaticParameters
 
     t = np.linspace(0.0, 3.0, 301)
@@ -137,14 +139,38 @@ def test_a_cough_triggers_a_beam_hold_within_the_latency_plus_one_step(plant):
         0.15,
         pneumatics=PneumaticParameters(),
         patient_motion=(t, motion),
+        pressure_gate=PressureGate(),
     )
     sim = cl.simulation
     e_mm = 1e3 * np.linalg.norm(sim.pose[:, :3], axis=1)
     e_deg = np.degrees(np.linalg.norm(sim.pose[:, 3:], axis=1))
     out = (e_mm > 0.5) | (e_deg > 0.5)
+    # the gate on the tracker alone (the pressure gate does not act on the loop: same run)
+    on = beam_gate(
+        cl.measurement_t_s,
+        cl.measurements,
+        tr.latency_s,
+        [0.0, 3.0],
+        np.zeros((2, 6)),
+        sim.t_s,
+        0.5,
+        0.5,
+    )
     before = (sim.t_s > 0.5) & (sim.t_s < 1.5)
-    assert cl.beam_on[before].all() and not out[before].any()
+    assert on[before].all() and cl.beam_on[before].all() and not out[before].any()
     t_out = sim.t_s[np.flatnonzero(out & (sim.t_s >= 1.5))[0]]
-    t_hold = sim.t_s[np.flatnonzero(~cl.beam_on & (sim.t_s >= 1.5))[0]]
+    t_hold = sim.t_s[np.flatnonzero(~on & (sim.t_s >= 1.5))[0]]
     assert tr.latency_s - 0.02 <= t_hold - t_out <= tr.latency_s + 1 / tr.rate_hz + 1 / rate
+    # the pressure alarm: residuals of the quiet part within a few noise widths, then the push
+    t_p = sim.t_s[np.flatnonzero(~cl.beam_on & (sim.t_s >= 1.5))[0]]
+    assert t_p - t_out <= 1 / rate + 1e-9
+    quiet = (cl.command_t_s > 0.1) & (cl.command_t_s < 1.5)
+    assert cl.pressure_residual_pa[quiet].max() < 5 * PressureGate().noise_pa
+    assert cl.pressure_alarm_t_s.min() >= 1.5 and cl.pressure_residual_pa.max() > 1.5e3
+    # held until a measurement sampled after the last alarm is delivered
+    last = cl.pressure_alarm_t_s.max()
+    assert not cl.beam_on[(sim.t_s >= last) & (sim.t_s < last + tr.latency_s)].any()
+    late = sim.t_s >= last + tr.latency_s + 1 / tr.rate_hz + 1e-9
+    assert np.array_equal(cl.beam_on[late], on[late])  # then the tracker's gate alone
+    assert not (cl.beam_on & ~on).any()  # the pressure gate only ever adds holds
     assert 1e3 * np.abs(sim.pose[:, 1:3]).max() > 2.0  # the excursion happened

@@ -52,6 +52,12 @@ HYST = typer.Option("0 kPa", "--hysteresis", help="closed loop: bladder pressure
 CONTROLLER = typer.Option(
     "qp", "--controller", help="closed loop: qp (per-step QP) or mpc (MPC over the line's delay)"
 )
+P_GATE = typer.Option(
+    "1.5 kPa",
+    "--pressure-gate",
+    help="closed loop: also hold the beam when a bladder pressure leaves its prediction by this "
+    "(0: the tracker alone)",
+)
 FIRST_ORDER = typer.Option(
     False, "--first-order-valves", help="no tubing and no gas: the valves' first-order lag only"
 )

@@ -46,7 +46,7 @@ def closed_loop_settings(sched, opts: dict):
     """Closed-loop settings from the options (the control rate defaults to the schedule's)."""
     import numpy as np
 
-    from ..control.closed_loop import TrackerModel
+    from ..control.closed_loop import PressureGate, TrackerModel
     from ..control.runs import ClosedLoopSettings
 
     if opts["rate"] is not None:
@@ -63,6 +63,7 @@ def closed_loop_settings(sched, opts: dict):
         seed=int(opts["seed"]),
     )
     lead_s = quantity(opts["lead_in"], "time", "--lead-in")
+    gate_pa = quantity(opts["pressure_gate"], "pressure", "--pressure-gate")
     motion = None
     if opts["patient_motion"] is not None:
         from ..layout.trajectory import load_trajectory
@@ -82,6 +83,7 @@ def closed_loop_settings(sched, opts: dict):
         patient_motion=motion,
         model_seed=int(opts["seed"]),
         controller=opts["controller"],
+        pressure_gate=PressureGate(threshold_pa=gate_pa) if gate_pa > 0 else None,
     )
 
 

@@ -102,6 +102,7 @@ def simulate(
     hysteresis: str = o.HYST,
     first_order_valves: bool = o.FIRST_ORDER,
     controller: str = o.CONTROLLER,
+    pressure_gate: str = o.P_GATE,
 ) -> None:
     """Time-domain prediction of the head's motion under a schedule, or in closed loop.
 

@@ -69,6 +69,29 @@ class TrackerModel:
 
 
 @dataclass(frozen=True)
+class PressureGate:
+    """A beam interlock on the bladder pressures: a fast push by the patient (a cough) compresses
+    the domes' gas long before the tracker can report it (docs/pneumatics.md, "Beam gate").
+
+    Each bladder's pressure is measured at the dome (a transducer there or on a sensing tap;
+    sampled at the control rate, white noise ``noise_pa``) and compared with what the
+    controller's own commands predict through the linear chain
+    (:class:`~iabcli.control.coupled.LinearChain`); where any residual exceeds ``threshold_pa``
+    the beam is held at once, and stays held until the tracker delivers a measurement sampled
+    after the last alarm that is within the gate's tolerances.
+
+    Attributes
+    ----------
+    threshold_pa : alarm threshold on the residual [Pa] (default 1.5 kPa; the residual of
+        breathing and drift stays below 0.5 kPa on paper-8iab, a cough's reaches 3.5 kPa)
+    noise_pa : standard deviation of the pressure measurement [Pa] (default 50 Pa)
+    """
+
+    threshold_pa: float = 1.5e3
+    noise_pa: float = 50.0
+
+
+@dataclass(frozen=True)
 class ClosedLoopResult:
     """A closed-loop run.
 
@@ -90,6 +113,10 @@ class ClosedLoopResult:
         delivered measurement is within the gate tolerances of its target)
     gate_mm, gate_deg : the gate's tolerances
     integrator : "exponential" (the coupled plant, fixed step) or "rk45" (the reference)
+    pressure_gate : PressureGate or None (the beam gated on the tracker alone)
+    pressure_residual_pa : (K,) largest |measured − predicted| bladder pressure at each step
+        [Pa] (None without a pressure gate)
+    pressure_alarm_t_s : (A,) the steps whose residual exceeded the threshold [s]
     """
 
     simulation: SimulationResult
@@ -109,6 +136,9 @@ class ClosedLoopResult:
     gate_mm: float = 0.5
     gate_deg: float = 0.5
     integrator: str = "rk45"
+    pressure_gate: PressureGate | None = None
+    pressure_residual_pa: np.ndarray | None = None
+    pressure_alarm_t_s: np.ndarray | None = None
 
     def limited_by(self) -> tuple[str, ...]:
         return limit_names(int(np.bitwise_or.reduce(self.limits)) if self.limits.size else 0)
@@ -145,19 +175,53 @@ def _model_at(ts, model_pose, count: int, t: float) -> np.ndarray:
 
 
 def beam_gate(
-    measurement_t_s, measurements, latency_s, t_traj, pose_traj, t_out, gate_mm, gate_deg
+    measurement_t_s,
+    measurements,
+    latency_s,
+    t_traj,
+    pose_traj,
+    t_out,
+    gate_mm,
+    gate_deg,
+    alarm_t_s=None,
 ) -> np.ndarray:
     """The beam gate (N,) bool at times ``t_out``: on while the latest measurement delivered
     (sampled at ``t_j``, delivered ``latency_s`` later) is within ``gate_mm`` and ``gate_deg`` of
-    the target at ``t_j``; held before the first delivery."""
+    the target at ``t_j``; held before the first delivery. With pressure alarms at times
+    ``alarm_t_s`` (:class:`PressureGate`) also held from each alarm until a measurement sampled
+    after it is delivered."""
     tj = np.asarray(measurement_t_s, float)
+    t_out = np.asarray(t_out, float)
     if tj.size == 0:
-        return np.zeros(np.size(t_out), bool)
+        return np.zeros(t_out.size, bool)
     target = interpolate_pose(np.asarray(t_traj, float), np.asarray(pose_traj, float), tj)
     e_mm, e_deg = pose_error(np.asarray(measurements, float).reshape(-1, 6), target)
     ok = (e_mm <= gate_mm) & (e_deg <= gate_deg)
-    k = np.searchsorted(tj + latency_s, np.asarray(t_out, float) + 1e-12, side="right") - 1
-    return np.where(k >= 0, ok[np.maximum(k, 0)], False)
+    k = np.searchsorted(tj + latency_s, t_out + 1e-12, side="right") - 1
+    on = np.where(k >= 0, ok[np.maximum(k, 0)], False)
+    alarms = np.sort(np.asarray([] if alarm_t_s is None else alarm_t_s, float))
+    if alarms.size:
+        ia = np.searchsorted(alarms, t_out + 1e-12, side="right") - 1
+        last_alarm = np.where(ia >= 0, alarms[np.maximum(ia, 0)], -np.inf)
+        sampled = np.where(k >= 0, tj[np.maximum(k, 0)], -np.inf)
+        on &= sampled > last_alarm + 1e-12
+    return on
+
+
+def pressure_alarms(
+    sim: SimulationResult, chain, step_rows: np.ndarray, gate: PressureGate, rng
+) -> tuple[np.ndarray, np.ndarray]:
+    """Residuals (K,) [Pa] and alarm flags (K,) of the :class:`PressureGate` at the control
+    steps: the true bladder pressures at output rows ``step_rows`` (plus measurement noise)
+    against the linear chain (``chain``, discretised at the output step) run on the commands in
+    force over each output step."""
+    pred = np.vstack(
+        [chain.initial[chain.out_rows][None, :], chain.bladder_pressures(sim.commands_pa[1:])]
+    )
+    true = sim.pressures_pa[:, chain.idx]
+    meas = true[step_rows] + rng.normal(0.0, gate.noise_pa, (step_rows.size, chain.idx.size))
+    resid = np.max(np.abs(meas - pred[step_rows]), axis=1)
+    return resid, resid > gate.threshold_pa
 
 
 def simulate_closed_loop(
@@ -180,6 +244,7 @@ def simulate_closed_loop(
     gate_deg: float = 0.5,
     integrator: Integrator = Integrator.EXPONENTIAL,
     controller: Controller = Controller.QP,
+    pressure_gate: PressureGate | None = None,
 ) -> ClosedLoopResult:
     """Run the schedule QP in closed loop on the simulated head with a simulated tracker.
 
@@ -216,6 +281,8 @@ def simulate_closed_loop(
     controller : Controller
         QP (the per-step schedule QP) or MPC (:class:`~iabcli.control.mpc.DelayMpc` over the
         chain ``pneumatics``, which it knows).
+    pressure_gate : PressureGate, optional
+        Also hold the beam on the bladder pressures (EXPONENTIAL only).
     """
     t_traj = np.asarray(t_traj, float)
     pose_traj = np.asarray(pose_traj, float)
@@ -240,8 +307,10 @@ def simulate_closed_loop(
     )
     true_head: _Rk45Head | ExponentialHead
     if Integrator(integrator) is Integrator.RK45:
-        if patient_motion is not None or hysteresis_pa > 0:
-            raise ValueError("the RK45 reference has no patient motion and no hysteresis")
+        if patient_motion is not None or hysteresis_pa > 0 or pressure_gate is not None:
+            raise ValueError(
+                "the RK45 reference has no patient motion, no hysteresis and no pressure gate"
+            )
         true_head = _Rk45Head(truth, rtol, output_rate_hz, ts[0])
     else:
         true_head = ExponentialHead(
@@ -298,8 +367,17 @@ def simulate_closed_loop(
     # the model's miss of its corrected target at every step (one batched evaluation)
     merr_mm, merr_deg = pose_error(model_pose, targets_now - dist)
     sim = true_head.result(ts, cmds)
+    resid = alarm_t = None
+    if pressure_gate is not None and isinstance(true_head, ExponentialHead):
+        from .coupled import LinearChain
+
+        chain = LinearChain.of(plant, pneumatics or PneumaticParameters.first_order(), true_head.h)
+        rows = true_head.nsub * np.arange(nt)  # the output rows at the control steps
+        gate_rng = np.random.default_rng([tracker.seed, 1])  # a stream of its own
+        resid, alarm = pressure_alarms(sim, chain, rows, pressure_gate, gate_rng)
+        alarm_t = ts[alarm]
     beam_on = beam_gate(
-        meas_t, meas, tracker.latency_s, t_traj, pose_traj, sim.t_s, gate_mm, gate_deg
+        meas_t, meas, tracker.latency_s, t_traj, pose_traj, sim.t_s, gate_mm, gate_deg, alarm_t
     )
     return ClosedLoopResult(
         sim,
@@ -319,6 +397,9 @@ def simulate_closed_loop(
         float(gate_mm),
         float(gate_deg),
         str(Integrator(integrator)),
+        pressure_gate,
+        resid,
+        alarm_t,
     )
 
 

@@ -39,6 +39,7 @@ from .simulate import HeadDynamics, SimulationResult, contact_loads
 __all__ = [
     "CoupledHead",
     "ExponentialHead",
+    "LinearChain",
     "bladder_gas",
     "coupled_modes_hz",
     "patient_wrench",
@@ -337,6 +338,62 @@ class CoupledHead:
             pb = xn[self.bladder_rows]
             self.play = np.clip(self.play, pb - half, pb + half)
         return xn
+
+
+@dataclass(frozen=True)
+class LinearChain:
+    """The valve channels' linear chain — regulator lag and lumped lines, without the gas
+    coupling and the regulator's flow limit — discretised exactly at a step ``Δt`` with the
+    command held (zero-order hold): ``s' = Φ s + Γ z`` (``z`` the actuated channels' commands).
+
+    What the MPC predicts with and the pressure alarm compares the measured bladder pressures
+    against. Build with :meth:`of`.
+
+    Attributes
+    ----------
+    phi : (S, S) Φ
+    gam : (S, m) Γ
+    out_rows : (m,) rows of the bladder pressures in the chain state
+    idx : (m,) the actuated contacts
+    initial : (S,) settled at the operating pressures
+    """
+
+    phi: np.ndarray
+    gam: np.ndarray
+    out_rows: np.ndarray
+    idx: np.ndarray
+    initial: np.ndarray
+
+    @classmethod
+    def of(cls, plant: ContactPlant, params: PneumaticParameters, dt: float) -> LinearChain:
+        """The chain of ``plant``'s channels with pneumatics ``params`` at step ``dt`` [s]."""
+        chain = CoupledHead(plant, params, dt)
+        m = chain.m
+        a = chain.a_pn.copy()
+        b = np.zeros((a.shape[0], m))
+        b[:m, :m] = np.eye(m) / chain.tau
+        aug = np.zeros((a.shape[0] + m, a.shape[0] + m))
+        aug[: a.shape[0], : a.shape[0]] = a * dt
+        aug[: a.shape[0], a.shape[0] :] = b * dt
+        e = expm(aug)
+        return cls(
+            e[: a.shape[0], : a.shape[0]],
+            e[: a.shape[0], a.shape[0] :],
+            chain.bladder_rows - 12,
+            chain.idx,
+            chain.initial_state()[12:],
+        )
+
+    def bladder_pressures(self, commands_pa) -> np.ndarray:
+        """Bladder pressures (N, m) [Pa] after each of the commands (N, n) [Pa], each held one
+        step, from the settled initial state."""
+        z = np.asarray(commands_pa, float)[:, self.idx]
+        s = self.initial.copy()
+        out = np.empty(z.shape)
+        for i in range(z.shape[0]):
+            s = self.phi @ s + self.gam @ z[i]
+            out[i] = s[self.out_rows]
+        return out
 
 
 def patient_wrench(plant: ContactPlant, t_s, pose, t_eval):

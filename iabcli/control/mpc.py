@@ -30,7 +30,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg import expm
 
 from .plant import ContactPlant, ControlFault
 from .pneumatics import PneumaticParameters
@@ -84,26 +83,19 @@ class DelayMpc:
     ):
         import osqp
 
-        from .coupled import CoupledHead
+        from .coupled import LinearChain
 
         self.plant, self.opt, self.mpc = plant, options, mpc
         self.dt = 1.0 / float(options.rate_hz)
         self.quasi = ScheduleController(plant, options)  # Newton updates of ū, M
-        chain = CoupledHead(plant, params, self.dt)
+        chain = LinearChain.of(plant, params, self.dt)
         self.idx = chain.idx
         n, m, hz = plant.n, chain.idx.size, int(mpc.horizon)
         self.n, self.m, self.h = n, m, hz
         # the linear chain (regulator without its flow limit) discretised exactly at Δt with
         # the command held (zero-order hold): s' = Φ s + Γ z
-        a = chain.a_pn.copy()
-        b = np.zeros((a.shape[0], m))
-        b[:m, :m] = np.eye(m) / chain.tau
-        aug = np.zeros((a.shape[0] + m, a.shape[0] + m))
-        aug[: a.shape[0], : a.shape[0]] = a * self.dt
-        aug[: a.shape[0], a.shape[0] :] = b * self.dt
-        e = expm(aug)
-        self.phi, self.gam = e[: a.shape[0], : a.shape[0]], e[: a.shape[0], a.shape[0] :]
-        self.out_rows = chain.bladder_rows - 12  # bladder pressures within the chain state
+        self.phi, self.gam = chain.phi, chain.gam
+        self.out_rows = chain.out_rows  # bladder pressures within the chain state
         # impulse responses of a unit command step held one period, per channel: h_d (hz, m)
         self.resp = np.zeros((hz, m))
         s = self.gam.copy()
@@ -118,7 +110,7 @@ class DelayMpc:
         self.w = np.concatenate(
             [np.full(3, 1.0 / options.position_scale_m), np.full(3, 1.0 / options.angle_scale_rad)]
         )
-        self.state = chain.initial_state()[12:]
+        self.state = chain.initial.copy()
         self.command = p_op.copy()
         nv = hz * m
         # constraints: boxes (identity) and first differences (z_j − z_{j−1})

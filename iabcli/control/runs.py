@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import IabError
 from ..mechanism import Mechanism
-from .closed_loop import ClosedLoopResult, TrackerModel
+from .closed_loop import ClosedLoopResult, PressureGate, TrackerModel
 from .plant import ContactPlant, PlantError, build_plant
 from .pneumatics import PneumaticParameters
 from .schedule_qp import ScheduleOptions, ScheduleResult, limit_names, plan_schedule
@@ -325,6 +325,7 @@ class ClosedLoopSettings:
     patient_motion : (t (M,), pose (M, 6)) the head's own motion, or None
     model_seed : seed of the per-IAB errors
     controller : "qp" (the per-step schedule QP) or "mpc" (the MPC over the pneumatic chain)
+    pressure_gate : also hold the beam on the bladder pressures (PressureGate), or None
     """
 
     rate_hz: float = 50.0
@@ -339,6 +340,7 @@ class ClosedLoopSettings:
     patient_motion: tuple | None = None
     model_seed: int = 0
     controller: str = "qp"
+    pressure_gate: PressureGate | None = None
 
     @property
     def gain(self) -> float:
@@ -460,6 +462,9 @@ class SimulationRun:
                 "integrator": cl.integrator,
                 "controller": str(st.controller),
             }
+            if st.pressure_gate is not None and cl.pressure_alarm_t_s is not None:
+                rec["closed_loop"]["pressure_gate_kpa"] = st.pressure_gate.threshold_pa / 1e3
+                rec["closed_loop"]["pressure_alarm_steps"] = int(cl.pressure_alarm_t_s.size)
         pn = self.pneumatics
         from .coupled import coupled_modes_hz
 
@@ -548,6 +553,17 @@ class SimulationRun:
         return out
 
 
+def _one_blas_thread():
+    """A context limiting BLAS to one thread (threadpoolctl; a no-op without it)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - an install without the optional package
+        from contextlib import nullcontext
+
+        return nullcontext()
+    return threadpool_limits(1)
+
+
 def simulate_run(
     mechanism: Mechanism,
     mode: SimulationMode,
@@ -595,45 +611,48 @@ def simulate_run(
     pneu = PneumaticParameters() if pneumatics is None else pneumatics
     plant = _plant(with_tissue(mechanism, pneu), damping_ratio)
     cl = None
-    cpu0 = time.process_time()
-    if mode is SimulationMode.CLOSED_LOOP:
-        from .closed_loop import Controller, simulate_closed_loop
+    # BLAS threads only spin on the simulator's small (6 to 100) matrices: one thread
+    with _one_blas_thread():
+        cpu0 = time.process_time()
+        if mode is SimulationMode.CLOSED_LOOP:
+            from .closed_loop import Controller, simulate_closed_loop
 
-        if settings is None or (target is None and settings.patient_motion is None):
-            raise ValueError("closed loop needs a target trajectory or patient motion")
-        if target is None:  # hold the operating point's pose while the patient moves
-            assert settings.patient_motion is not None
-            t_pm = np.asarray(settings.patient_motion[0], dtype=float)
-            target = (np.array([t_pm[0], t_pm[-1]]), np.zeros((2, 6)))
-        cl = simulate_closed_loop(
-            plant,
-            target[0],
-            target[1],
-            with_skin_limit(settings.schedule_options(), mechanism),
-            settings.tracker,
-            settings.gain,
-            true_plant=settings.true_plant(plant),
-            progress=progress,
-            lead_in_s=settings.lead_in_s,
-            pneumatics=pneu,
-            patient_motion=settings.patient_motion,
-            hysteresis_pa=settings.hysteresis_pa,
-            gate_mm=tolerance_mm,
-            gate_deg=tolerance_deg,
-            controller=Controller(settings.controller),
-        )
-        sim = cl.simulation
-    else:
-        if schedule is None:
-            raise ValueError("open loop needs a schedule")
-        commands = np.asarray(schedule[1], dtype=float)
-        act = plant.actuated_mask
-        if commands.shape[-1] == int(act.sum()) < plant.n:  # IAB columns only: supports idle
-            full = np.tile(plant.operating_pressures_pa, (commands.shape[0], 1))
-            full[:, act] = commands
-            commands = full
-        sim = simulate_commands(plant, schedule[0], commands, pneu, progress=progress)
-    cpu = time.process_time() - cpu0
+            if settings is None or (target is None and settings.patient_motion is None):
+                raise ValueError("closed loop needs a target trajectory or patient motion")
+            if target is None:  # hold the operating point's pose while the patient moves
+                assert settings.patient_motion is not None
+                t_pm = np.asarray(settings.patient_motion[0], dtype=float)
+                target = (np.array([t_pm[0], t_pm[-1]]), np.zeros((2, 6)))
+            cl = simulate_closed_loop(
+                plant,
+                target[0],
+                target[1],
+                with_skin_limit(settings.schedule_options(), mechanism),
+                settings.tracker,
+                settings.gain,
+                true_plant=settings.true_plant(plant),
+                progress=progress,
+                lead_in_s=settings.lead_in_s,
+                pneumatics=pneu,
+                patient_motion=settings.patient_motion,
+                hysteresis_pa=settings.hysteresis_pa,
+                gate_mm=tolerance_mm,
+                gate_deg=tolerance_deg,
+                controller=Controller(settings.controller),
+                pressure_gate=settings.pressure_gate,
+            )
+            sim = cl.simulation
+        else:
+            if schedule is None:
+                raise ValueError("open loop needs a schedule")
+            commands = np.asarray(schedule[1], dtype=float)
+            act = plant.actuated_mask
+            if commands.shape[-1] == int(act.sum()) < plant.n:  # IAB columns only: supports idle
+                full = np.tile(plant.operating_pressures_pa, (commands.shape[0], 1))
+                full[:, act] = commands
+                commands = full
+            sim = simulate_commands(plant, schedule[0], commands, pneu, progress=progress)
+        cpu = time.process_time() - cpu0
     metrics = None
     if target is not None:
         t_traj, pose_traj = np.asarray(target[0], float), np.asarray(target[1], float)
