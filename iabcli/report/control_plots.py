@@ -29,9 +29,11 @@ def tracking_figure(
     beam_on=None,
     skin_pressure_pa=None,
     skin_limit_pa: float | None = None,
+    pose_label: str = "predicted",
+    alarm_t_s=None,
 ) -> Figure:
-    """Four panels: translation and rotation (predicted solid, target dashed), tracking error
-    against the tolerances, and the IAB pressures against their limits.
+    """Four panels: translation and rotation (``pose_label`` solid, target dashed), tracking
+    error against the tolerances, and the IAB pressures against their limits.
 
     Parameters
     ----------
@@ -47,6 +49,8 @@ def tracking_figure(
     beam_on : (N,) bool, optional — the beam gate; hold intervals are shaded on every panel
     skin_pressure_pa : (N, n) optional skin pressure per contact (a fifth panel, with
         ``skin_limit_pa``)
+    pose_label : what the solid pose lines are ("predicted" by a model, "simulated")
+    alarm_t_s : (A,) optional pressure-alarm times (ticks on the pressure panel)
     """
     t = np.asarray(t_s, float)
     pose = np.asarray(pose, float)
@@ -58,9 +62,9 @@ def tracking_figure(
         tt = np.asarray(target_t_s, float)
         tp = np.asarray(target_pose, float)
     for j in range(3):
-        axs[0].plot(t, 1e3 * pose[:, j], color=_COLOURS[j], label=f"{_AXES[j]} predicted")
+        axs[0].plot(t, 1e3 * pose[:, j], color=_COLOURS[j], label=f"{_AXES[j]} {pose_label}")
         axs[1].plot(
-            t, np.degrees(pose[:, 3 + j]), color=_COLOURS[j], label=f"r{_AXES[j]} predicted"
+            t, np.degrees(pose[:, 3 + j]), color=_COLOURS[j], label=f"r{_AXES[j]} {pose_label}"
         )
         if have_target:
             axs[0].plot(
@@ -76,28 +80,38 @@ def tracking_figure(
             )
     axs[0].set_ylabel("translation (mm)")
     axs[1].set_ylabel("rotation (deg)")
-    axs[0].legend(ncol=3, fontsize=7, loc="best")
-    axs[1].legend(ncol=3, fontsize=7, loc="best")
+    legends = {0: 3, 1: 3, 2: 1, 3: 5, 4: 5}  # panel: legend columns (drawn last)
     if have_target:
         from ..control.simulate import tracking_errors
 
         e_mm, e_deg = tracking_errors(t, pose, tt, tp)
         axs[2].plot(t, e_mm, color="tab:purple", label="translation error (mm)")
         axs[2].plot(t, e_deg, color="tab:orange", label="rotation error (deg)")
-        axs[2].axhspan(0.0, min(tolerance_mm, tolerance_deg), color="tab:green", alpha=0.08)
-        axs[2].axhline(
-            tolerance_mm,
-            color="tab:purple",
-            ls=":",
-            lw=1,
-            label=f"{tolerance_mm:g} mm / {tolerance_deg:g}° tolerance",
+        axs[2].axhspan(
+            0.0,
+            min(tolerance_mm, tolerance_deg),
+            color="tab:green",
+            alpha=0.08,
+            label="within both tolerances",
         )
         if tolerance_deg != tolerance_mm:
-            axs[2].axhline(tolerance_deg, color="tab:orange", ls=":", lw=1)
+            axs[2].axhline(
+                tolerance_mm, color="tab:purple", ls=":", lw=1, label=f"{tolerance_mm:g} mm"
+            )
+            axs[2].axhline(
+                tolerance_deg, color="tab:orange", ls=":", lw=1, label=f"{tolerance_deg:g}°"
+            )
+        else:
+            axs[2].axhline(
+                tolerance_mm,
+                color="tab:purple",
+                ls=":",
+                lw=1,
+                label=f"{tolerance_mm:g} mm / {tolerance_deg:g}° tolerance",
+            )
         axs[2].set_ylabel("error (mm, deg)")
         axs[2].set_yscale("symlog", linthresh=0.01)
         axs[2].set_ylim(bottom=0.0)
-        axs[2].legend(fontsize=7, loc="best")
     else:
         axs[2].plot(
             t,
@@ -112,7 +126,6 @@ def tracking_figure(
             label="|rotation| (deg)",
         )
         axs[2].set_ylabel("motion (mm, deg)")
-        axs[2].legend(fontsize=7, loc="best")
     p = np.asarray(pressures_pa, float) / 1e3
     cmap = [f"C{k % 10}" for k in range(p.shape[1])]
     for k in range(p.shape[1]):
@@ -122,23 +135,33 @@ def tracking_figure(
                 t, np.asarray(commands_pa, float)[:, k] / 1e3, color=cmap[k], lw=0.6, ls=":"
             )
     axs[3].axhline(p_min_pa / 1e3, color="k", ls="--", lw=1)
-    axs[3].axhline(p_max_pa / 1e3, color="k", ls="--", lw=1, label="limits")
-    axs[3].set_ylabel("pressure (kPa)")
-    axs[3].legend(ncol=5, fontsize=7, loc="best")
+    axs[3].axhline(p_max_pa / 1e3, color="k", ls="--", lw=1, label="pressure limits")
+    if commands_pa is not None:
+        axs[3].plot([], [], color="0.3", lw=0.6, ls=":", label="commands")
+    if alarm_t_s is not None and np.size(alarm_t_s):
+        axs[3].plot(
+            np.asarray(alarm_t_s, float),
+            np.full(np.size(alarm_t_s), p_max_pa / 1e3),
+            "|",
+            color="tab:red",
+            ms=8,
+            label="pressure alarm",
+        )
+    axs[3].set_ylabel("bladder pressure (kPa)")
     if skin_pressure_pa is not None:
         sk = np.asarray(skin_pressure_pa, float) / 1e3
         for k in range(sk.shape[1]):
             axs[4].plot(t, sk[:, k], color=cmap[k], lw=1.0, label=str(ids[k]))
         if skin_limit_pa is not None:
-            axs[4].axhline(skin_limit_pa / 1e3, color="tab:red", ls="--", lw=1, label="limit")
+            axs[4].axhline(skin_limit_pa / 1e3, color="tab:red", ls="--", lw=1, label="skin limit")
         axs[4].set_ylabel("skin pressure (kPa)")
         axs[4].set_ylim(bottom=0.0)
-        axs[4].legend(ncol=5, fontsize=7, loc="best")
     axs[-1].set_xlabel("time (s)")
     if beam_on is not None:
         _shade_holds(axs, t, np.asarray(beam_on, bool))
-    for ax in axs:
+    for k, ax in enumerate(axs):
         ax.grid(True, alpha=0.3)
+        ax.legend(ncol=legends[k], fontsize=7, loc="best")
     if title:
         fig.suptitle(title)
     return fig
@@ -153,7 +176,7 @@ def _shade_holds(axs, t, beam_on) -> None:
     for k, (a, b) in enumerate(zip(edges[::2], edges[1::2], strict=True)):
         t0, t1 = t[a], t[min(b, t.size - 1)]
         for ax in axs:
-            ax.axvspan(t0, t1, color="0.5", alpha=0.2, lw=0, label="beam hold" if k == 0 else None)
+            ax.axvspan(t0, t1, color="0.5", alpha=0.2, lw=0, label="beam held" if k == 0 else None)
 
 
 def schedule_figure(run, target_t_s, target_pose) -> Figure:
@@ -173,6 +196,7 @@ def schedule_figure(run, target_t_s, target_pose) -> Figure:
         run.tolerance_mm,
         run.tolerance_deg,
         title=f"schedule for {plant.mechanism.name}: model pose vs target",
+        pose_label="model",
     )
 
 
@@ -203,4 +227,6 @@ def simulation_figure(run, title: str = "") -> Figure:
         beam_on=None if cl is None else cl.beam_on,
         skin_pressure_pa=skin,
         skin_limit_pa=skin_limit_pa(plant.mechanism),
+        pose_label="simulated",
+        alarm_t_s=None if cl is None else cl.pressure_alarm_t_s,
     )
