@@ -1,18 +1,18 @@
 """Closed loop against the patient's own motion: the issue's table.
 
-For paper-8iab with the defaults (5 m line, 4 mm bore; 15 Hz tracker, 150 ms latency, 0.1 mm /
-0.05 deg noise; ±20 % per-IAB force-gain errors, seed 0; 50 Hz control; 2 s lead-in to settle the
-gain errors; feedback gain 0.3 = 4.5/s at 15 Hz), on each bundled patient-motion file
-(mechanisms/patient-motion/): the fraction of
-beam-on time within 0.5 mm / 0.5 deg and within 0.4 mm / 0.2 deg (the beam gated on the
-delivered measurements at the same tolerance), the beam-hold fraction, and the largest error
-(all of the time, and while the beam is on at each tolerance), for the per-step QP and for the
-MPC over the chain's delay as ``iab simulate`` runs them (the layout's skin-pressure limit caps
-the commands; paper-8iab's hold already exceeds it, so no IAB may press harder than at the hold)
-and the QP without that cap ("nocap"), each with the beam gated on the tracker alone and ("+P") also on the
-bladder pressures (:class:`~iabcli.control.closed_loop.PressureGate`, 1.5 kPa; the gate does not
-act on the loop, so both come from one run). Baseline in the same run: the same head with the
-pressures held at the operating point (feedback off), gated the same way.
+For paper-8iab with the defaults (5 m line, 4 mm bore; 15 Hz tracker, 150 ms latency, 0.1 mm / 0.05
+deg noise; ±20 % per-IAB force-gain errors, seed 0; 50 Hz control; 2 s lead-in to settle the gain
+errors; feedback gain 0.3 = 4.5/s at 15 Hz), on each bundled patient-motion file
+(mechanisms/patient-motion/): the fraction of beam-on time within 0.5 mm / 0.5 deg and within 0.4
+mm / 0.2 deg (the beam gated on the delivered measurements at the same tolerance), the beam-hold
+fraction, and the largest error (all of the time, and while the beam is on at each tolerance), for
+the per-step QP and for the MPC over the chain's delay as ``iab simulate`` runs them (the layout's
+skin-pressure limit caps the commands; paper-8iab's hold already exceeds it, so no IAB may press
+harder than at the hold) and the QP without that cap ("nocap"), each with the beam gated on the
+tracker alone and ("+P") also on the bladder pressures
+(:class:`~iabcli.control.closed_loop.PressureGate`, 1.5 kPa; the gate does not act on the loop, so
+both come from one run; "P res": its largest residual over the file). Baseline in the same run: the
+same head with the pressures held at the operating point (feedback off), gated the same way.
 
 Run:  python benchmarks/bench_patient_motion.py [--files cough swallow ...]  (drift: 20 min)
 """
@@ -84,7 +84,7 @@ def main(argv=None) -> None:
     )
     header = (
         f"{'file':<10} {'controller':<11} {'on&<=0.5/0.5':>12} {'hold':>6} {'on&<=0.4/0.2':>12} "
-        f"{'hold':>6} {'max mm':>7} {'max deg':>7} {'on max .5':>9} {'on max .4':>9} {'CPU s':>6}"
+        f"{'hold':>6} {'max mm':>7} {'max deg':>7} {'on max .5':>9} {'on max .4':>9} {'P res kPa':>9} {'CPU s':>6}"
     )
     print(header)
     for name in args.files:
@@ -114,6 +114,9 @@ def main(argv=None) -> None:
                     pressure_gate=PressureGate(),
                 )
             cpu = time.process_time() - t0
+            # the pressure gate's largest residual over the file's span [kPa]
+            steps = cl.command_t_s >= t_hold[0] - 1e-9
+            resid = float(cl.pressure_residual_pa[steps].max()) / 1e3
             # the gate does not act on the loop: both policies from the same run
             for gate, pressure in (("", False), ("+P", True)):
                 a = _figures(cl, t_hold, pose_hold, *TOLERANCES[0], pressure)
@@ -121,7 +124,7 @@ def main(argv=None) -> None:
                 print(
                     f"{name:<10} {label + gate:<11} {100 * a[0]:11.2f}% {100 * a[1]:5.1f}% "
                     f"{100 * b[0]:11.2f}% {100 * b[1]:5.1f}% {a[2]:7.3f} {a[3]:7.3f} "
-                    f"{a[4]:9.3f} {b[4]:9.3f} {cpu:6.1f}"
+                    f"{a[4]:9.3f} {b[4]:9.3f} {resid:9.2f} {cpu:6.1f}"
                 )
 
 

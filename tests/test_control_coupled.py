@@ -105,3 +105,87 @@ def test_closed_valves_trap_gas_and_stiffen_the_contacts_by_n_p_a2_over_v(plant)
     assert np.allclose(settled, want, rtol=0, atol=0.02 * np.abs(want).max())
     held = np.linalg.solve(k_open, wext)
     assert np.linalg.norm(held[:3]) > 3 * np.linalg.norm(want[:3])
+
+
+def test_regulator_follows_its_lag_clamped_to_the_supply_and_limited_by_its_flow(plant):
+    """ṗ_r = clip((clip(z, 0, p_supply) − p_r)/τ, ±n P_atm Q_max/V_down), V_down the dome's gas
+    plus the line's (docs/pneumatics.md), evaluated on the right-hand side directly."""
+    params = PneumaticParameters(supply_pa=80e3, regulator_flow_m3_s=5e-3 / 60.0)
+    head = CoupledHead(plant, params, 0.01)
+    x = head.initial_state()
+    m, tau = head.m, plant.time_constant_s
+    pr = x[12 : 12 + m]
+    vol, _ = bladder_gas(plant, plant.operating_pressures_pa)
+    v_down = vol[head.idx] + np.pi * (0.5 * params.line_bore_m) ** 2 * params.line_length_m
+    limit = params.polytropic_index * ATMOSPHERE_PA * params.regulator_flow_m3_s / v_down
+    z = plant.operating_pressures_pa.copy()
+    z[head.idx] = pr + 1.0  # a small step: the lag alone
+    assert np.allclose(head.rhs(0.0, x, z)[12 : 12 + m], 1.0 / tau, rtol=1e-12)
+    z[head.idx] = pr + 1e4  # a large one: the flow limit
+    assert np.allclose(head.rhs(0.0, x, z)[12 : 12 + m], limit, rtol=1e-12)
+    assert np.all(1e4 / tau > limit)  # (the limit binds there)
+    z[head.idx] = pr - 1e4
+    assert np.allclose(head.rhs(0.0, x, z)[12 : 12 + m], -limit, rtol=1e-12)
+    # a command above the supply aims at the supply; below zero gauge at zero
+    xs = x.copy()
+    xs[12 : 12 + m] = params.supply_pa - 2.0
+    z[head.idx] = 5 * params.supply_pa
+    assert np.allclose(head.rhs(0.0, xs, z)[12 : 12 + m], 2.0 / tau, rtol=1e-9)
+    xs[12 : 12 + m] = 1.0
+    z[head.idx] = -1e4
+    assert np.allclose(head.rhs(0.0, xs, z)[12 : 12 + m], -1.0 / tau, rtol=1e-9)
+
+
+def test_bladder_hysteresis_is_a_play_of_its_width(plant):
+    """The pressure the dome's force follows stays within ±H/2 of the bladder's and moves only
+    when pushed by it (a backlash): up by 3 kPa with H = 4 kPa leaves it H/2 below the highest
+    bladder pressure reached; back down by 1 kPa leaves it where it was."""
+    width = 4e3
+    head = CoupledHead(plant, PneumaticParameters(), 0.01, hysteresis_pa=width)
+    x = head.initial_state()
+    p0 = x[head.bladder_rows].copy()
+    z = plant.operating_pressures_pa.copy()
+    z[head.idx] = p0 + 3e3
+    peak = p0.copy()
+    for k in range(100):  # settle at the higher command (the line overshoots a little)
+        x = head.step(0.01 * k, x, z)
+        peak = np.maximum(peak, x[head.bladder_rows])
+    pb = x[head.bladder_rows]
+    assert np.allclose(pb, p0 + 3e3, atol=20.0)
+    assert np.all(peak - pb < 0.5 * width)  # the overshoot came back inside the band
+    assert np.allclose(head.play, peak - 0.5 * width, rtol=0, atol=1e-6)
+    assert np.allclose(head._force_pressures(x)[head.idx], head.play)
+    play = head.play.copy()
+    z[head.idx] = p0 + 2e3
+    for k in range(100):
+        x = head.step(1.0 + 0.01 * k, x, z)
+    assert np.allclose(x[head.bladder_rows], p0 + 2e3, atol=20.0)
+    assert np.array_equal(head.play, play)  # inside the band: the force does not move
+
+
+def test_dome_gas_comes_from_the_actuator_models_gas_volume(plant):
+    """bladder_gas takes V and dV/dP from an actuator's gas_volume(P, s) where it has one (the
+    membrane model), else the rigid paraboloid V = π a² s / 2 filling the standoff."""
+    from dataclasses import dataclass, replace
+    from types import SimpleNamespace
+
+    p, s = plant.operating_pressures_pa, plant.standoff_m
+    vol, dvdp = bladder_gas(plant, p)
+    radius = np.asarray(plant.mechanism.disc_radius_m, float)
+    assert np.allclose(vol, 0.5 * np.pi * radius**2 * s) and np.all(dvdp == 0)
+
+    @dataclass(frozen=True)
+    class WithGas:
+        inner: object  # (not "base": bladder_gas unwraps a force-scaled model's base)
+
+        def gas_volume(self, pressure_pa, standoff_m):
+            pp, ss = np.asarray(pressure_pa, float), np.asarray(standoff_m, float)
+            return SimpleNamespace(
+                volume_m3=1e-6 * (20.0 + pp / 1e4 + 1e3 * ss),
+                dvolume_dpressure_m3_per_pa=1e-10 * (1.0 + ss),
+            )
+
+    mech = replace(plant.mechanism, actuators=tuple(WithGas(a) for a in plant.actuators))
+    vol2, dvdp2 = bladder_gas(replace(plant, mechanism=mech), p)
+    assert np.allclose(vol2, 1e-6 * (20.0 + p / 1e4 + 1e3 * s), rtol=1e-12)
+    assert np.allclose(dvdp2, 1e-10 * (1.0 + s), rtol=1e-12)
