@@ -375,10 +375,12 @@ class ContactPlant:
         """First-order lag of a valve [s]."""
         return float(self.mechanism.time_constant_s)
 
-    @property
+    @cached_property
     def actuated_mask(self) -> np.ndarray:
-        """(n,) bool: contacts with a pressure input (False: passive supports)."""
-        return self.mechanism.actuated_mask
+        """(n,) bool: contacts with a pressure input (False: passive supports; read-only)."""
+        out = np.array(self.mechanism.actuated_mask, dtype=bool)
+        out.flags.writeable = False
+        return out
 
     # -- derived quantities --------------------------------------------------------------------
     @property

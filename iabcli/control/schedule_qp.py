@@ -280,6 +280,14 @@ class ScheduleController:
                 self._blank().lower,
                 self._blank().upper,
             )
+        # the step's constant parts (read each step, never written)
+        self._lo_p = np.full(n, plant.p_min_pa)
+        self._hi_p = np.full(n, plant.p_max_pa)
+        self._passive = ~plant.actuated_mask
+        self._amat0 = np.zeros((m, n + 1))
+        self._amat0[np.arange(n), np.arange(n)] = 1.0
+        self._amat0[n, n] = 1.0
+        self._amat0[n + 1 :, n] = -1.0
         p0 = self.p_op if initial_pressures_pa is None else np.asarray(initial_pressures_pa, float)
         self.reset(p0)
 
@@ -369,16 +377,16 @@ class ScheduleController:
         q[:n] = 2 * (-at.T @ bt - ws * xprev + wr * a * creg)
         q[n] = self.opt.slack_linear_weight
         # box: pressure, skin-pressure and rate limits on z
-        lo_p = np.full(n, self.plant.p_min_pa)
-        hi_p = np.full(n, self.plant.p_max_pa)
+        lo_p, hi_p = self._lo_p, self._hi_p
         lo_r = self.command - self.rate_step
         hi_r = self.command + self.rate_step
         lo = np.maximum(lo_p, lo_r)
         hi = np.minimum(np.minimum(hi_p, self.skin_cap_pa), hi_r)
         lo = np.minimum(lo, hi)  # a command outside the limits: step back towards them
         # a passive support has no pressure input: its "command" stays where it is
-        passive = ~self.plant.actuated_mask
-        lo[passive] = hi[passive] = self.command[passive]
+        passive = self._passive
+        if passive.any():
+            lo[passive] = hi[passive] = self.command[passive]
         # contact components at the next step: φ = φ0 + E x
         dcu = lin.dcontact_du  # (n, 4, 6)
         con = lin.contact
@@ -398,13 +406,11 @@ class ScheduleController:
         ) / wn
         # supports' skin pressure: F_n,j ≤ cap_j + σ W (F_n through the same linear model)
         sup = self.skin_supports
-        block = np.vstack([block, e[sup, 2, :] / wn])
-        bound = np.concatenate([bound, (self.skin_force_cap_n - phi0[sup, 2]) / wn])
-        amat = np.zeros((self.m, n + 1))
-        amat[idx, idx] = 1.0
-        amat[n, n] = 1.0
+        if sup.size:
+            block = np.vstack([block, e[sup, 2, :] / wn])
+            bound = np.concatenate([bound, (self.skin_force_cap_n - phi0[sup, 2]) / wn])
+        amat = self._amat0.copy()  # boxes (identity), σ ≥ 0, the σ column of the contact rows
         amat[n + 1 :, :n] = block
-        amat[n + 1 :, n] = -1.0
         lower = np.concatenate([(lo - self.p_op) / s, [0.0], np.full(bound.size, -np.inf)])
         upper = np.concatenate([(hi - self.p_op) / s, [np.inf], bound])
         info = {"lin": lin, "lo": lo, "hi": hi, "lo_p": lo_p, "hi_p": hi_p, "man": man, "dp0": dp0}
