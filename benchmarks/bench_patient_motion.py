@@ -11,7 +11,8 @@ skin-pressure limit caps the commands; paper-8iab's hold already exceeds it, so 
 harder than at the hold) and the QP without that cap ("nocap"), each with the beam gated on the
 tracker alone and ("+P") also on the bladder pressures
 (:class:`~iabcli.control.closed_loop.PressureGate`, 1.5 kPa; the gate does not act on the loop, so
-both come from one run; "P res": its largest residual over the file). Baseline in the same run: the
+both come from one run; "P res": its largest residual over the file; "skin": the share of control
+steps the skin cap bound). Baseline in the same run: the
 same head with the pressures held at the operating point (feedback off), gated the same way.
 
 Run:  python benchmarks/bench_patient_motion.py [--files cough swallow ...]  (drift: 20 min)
@@ -69,6 +70,7 @@ def main(argv=None) -> None:
     from iabcli.control.plant import build_plant
     from iabcli.control.pneumatics import PneumaticParameters
     from iabcli.control.runs import ClosedLoopSettings, with_skin_limit
+    from iabcli.control.schedule_qp import LIMIT_SKIN
     from iabcli.layout.trajectory import load_trajectory
 
     mech, what = paper_mechanism()
@@ -84,7 +86,7 @@ def main(argv=None) -> None:
     )
     header = (
         f"{'file':<10} {'controller':<11} {'on&<=0.5/0.5':>12} {'hold':>6} {'on&<=0.4/0.2':>12} "
-        f"{'hold':>6} {'max mm':>7} {'max deg':>7} {'on max .5':>9} {'on max .4':>9} {'P res kPa':>9} {'CPU s':>6}"
+        f"{'hold':>6} {'max mm':>7} {'max deg':>7} {'on max .5':>9} {'on max .4':>9} {'P res kPa':>9} {'skin':>6} {'CPU s':>6}"
     )
     print(header)
     for name in args.files:
@@ -114,9 +116,11 @@ def main(argv=None) -> None:
                     pressure_gate=PressureGate(),
                 )
             cpu = time.process_time() - t0
-            # the pressure gate's largest residual over the file's span [kPa]
+            # the pressure gate's largest residual over the file's span [kPa], and the share of
+            # steps whose commands the skin-pressure cap bound
             steps = cl.command_t_s >= t_hold[0] - 1e-9
             resid = float(cl.pressure_residual_pa[steps].max()) / 1e3
+            skin = float(np.mean(cl.limits[steps] & LIMIT_SKIN > 0))
             # the gate does not act on the loop: both policies from the same run
             for gate, pressure in (("", False), ("+P", True)):
                 a = _figures(cl, t_hold, pose_hold, *TOLERANCES[0], pressure)
@@ -124,7 +128,7 @@ def main(argv=None) -> None:
                 print(
                     f"{name:<10} {label + gate:<11} {100 * a[0]:11.2f}% {100 * a[1]:5.1f}% "
                     f"{100 * b[0]:11.2f}% {100 * b[1]:5.1f}% {a[2]:7.3f} {a[3]:7.3f} "
-                    f"{a[4]:9.3f} {b[4]:9.3f} {resid:9.2f} {cpu:6.1f}"
+                    f"{a[4]:9.3f} {b[4]:9.3f} {resid:9.2f} {100 * skin:5.0f}% {cpu:6.1f}"
                 )
 
 
