@@ -35,6 +35,11 @@ sys.path.insert(0, str(HERE.parent))
 
 from bench_schedule import REPO, paper_mechanism  # noqa: E402
 
+#: Largest pose difference of the two simulators on the short case (a 20th of the tracker
+#: noise; measured 0.6 um / 0.0002 deg).
+AGREE_M = 2e-6
+AGREE_RAD = np.radians(0.001)
+
 
 def _run(plant, t, pose, settings, **kw):
     from iabcli.control.closed_loop import simulate_closed_loop
@@ -141,11 +146,13 @@ def main(argv=None) -> None:
         _, cpu_was = _run(plant, t, pose, as_was, **as_was_opts)
         dev = np.abs(old.simulation.pose - new.simulation.pose)
         span = float(t[-1] - t[0])
+        agree = dev[:, :3].max() <= AGREE_M and dev[:, 3:].max() <= AGREE_RAD
         print(
             f"1. agreement over {span:g} s (first-order valves, 50 Hz control, 30 Hz tracker): "
             f"max |pose difference| {1e6 * dev[:, :3].max():.2f} um / "
-            f"{np.degrees(dev[:, 3:].max()):.5f} deg; within 0.5 mm & 0.5 deg: current "
-            f"{100 * _within(old, t, pose).fraction_within:.2f}%, new "
+            f"{np.degrees(dev[:, 3:].max()):.5f} deg (agree within {1e6 * AGREE_M:g} um / "
+            f"{np.degrees(AGREE_RAD):g} deg: {'yes' if agree else 'NO'}); within 0.5 mm & "
+            f"0.5 deg: current {100 * _within(old, t, pose).fraction_within:.2f}%, new "
             f"{100 * _within(new, t, pose).fraction_within:.2f}%"
         )
         print(
@@ -168,8 +175,11 @@ def main(argv=None) -> None:
             f"{simulated * cpu_old / span:.1f} s CPU = {span / cpu_old:.2f}x real time at 50 Hz, "
             f"{simulated * cpu_was / span:.1f} s at 100 Hz); "
             f"within 0.5 mm & 0.5 deg {100 * m5.fraction_within:.2f}%, 0.4 mm & 0.2 deg "
-            f"{100 * m4.fraction_within:.2f}%"
+            f"{100 * m4.fraction_within:.2f}%; >= 10x real time: "
+            f"{'yes' if simulated / cpu >= 10 else 'NO'}"
         )
+        if not agree:
+            raise SystemExit("the new simulator does not agree with the current one")
 
 
 if __name__ == "__main__":
