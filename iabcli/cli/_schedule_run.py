@@ -48,7 +48,7 @@ def closed_loop_settings(sched, opts: dict, traj=None):
     lead-in) is refused."""
     import numpy as np
 
-    from ..control.closed_loop import TrackerModel
+    from ..control.closed_loop import PressureGate, TrackerModel
     from ..control.runs import ClosedLoopSettings
 
     if opts["rate"] is not None:
@@ -65,6 +65,7 @@ def closed_loop_settings(sched, opts: dict, traj=None):
         seed=int(opts["seed"]),
     )
     lead_s = quantity(opts["lead_in"], "time", "--lead-in")
+    gate_pa = quantity(opts["pressure_gate"], "pressure", "--pressure-gate")
     pm = None
     if opts["patient_motion"] is not None:
         from ..layout.trajectory import load_trajectory
@@ -86,6 +87,7 @@ def closed_loop_settings(sched, opts: dict, traj=None):
         patient_motion=None if pm is None else (pm.t_s, pm.pose),
         model_seed=int(opts["seed"]),
         controller=opts["controller"],
+        pressure_gate=PressureGate(threshold_pa=gate_pa) if gate_pa > 0 else None,
     )
 
 

@@ -24,6 +24,7 @@ first order in ``h``. ``J`` is the analytic linearisation of the coupled plant (
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +39,7 @@ from .simulate import HeadDynamics, SimulationResult, contact_loads
 __all__ = [
     "CoupledHead",
     "ExponentialHead",
+    "LinearChain",
     "bladder_gas",
     "coupled_modes_hz",
     "patient_wrench",
@@ -223,12 +225,14 @@ class CoupledHead:
             p[self.idx] = self.play
         return p
 
-    def standoff_rate(self, y) -> np.ndarray:
-        """``ṡ`` (n,) of every contact [m/s] (the dome's axis-wise approach rate)."""
-        u, xi = self.dyn.split(y)
-        rot = _rotation_matrix(u[3:])
+    def standoff_rate(self, y, rotation=None) -> np.ndarray:
+        """``ṡ`` (n,) of every contact [m/s] (the dome's axis-wise approach rate); ``rotation``:
+        ``R(θ)`` of ``y`` when the caller has it."""
+        rot = _rotation_matrix(y[3:6]) if rotation is None else rotation
+        w = y[9:12]
+        v = y[6:9] - _cross(w, rot @ self.dyn.com)  # the twist of HeadDynamics.split
         ro = self.plant.rolling_centres_m @ rot.T
-        vel = xi[:3][None, :] + _cross(xi[3:][None, :], ro)
+        vel = v[None, :] + _cross(w[None, :], ro)
         return np.sum(vel * self.plant.normals, axis=1) / self.plant.axis_cos
 
     # -- right-hand side -----------------------------------------------------------------------
@@ -238,14 +242,15 @@ class CoupledHead:
         m = self.m
         out = np.empty(self.dim)
         y = x[:12]
-        out[:12] = self.dyn.rhs(t, y, self._force_pressures(x), external_wrench)
+        rot = _rotation_matrix(y[3:6])  # once for the head and the domes' volume rates
+        out[:12] = self.dyn.rhs(t, y, self._force_pressures(x), external_wrench, rot)
         target = np.clip(np.asarray(command_pa, float)[self.idx], 0.0, self.params.supply_pa)
         pr = x[12 : 12 + m]
         rate = np.clip((target - pr) / self.tau, -self.rate_limit, self.rate_limit)
         pn = self.a_pn @ x[12:]
         pn[:m] = rate
         if self.nseg and self.params.gas_stiffness:
-            pn += self.flow_in @ (self.gain * self.standoff_rate(y)[self.idx])
+            pn += self.flow_in @ (self.gain * self.standoff_rate(y, rot)[self.idx])
         out[12:] = pn
         return out
 
@@ -335,6 +340,62 @@ class CoupledHead:
         return xn
 
 
+@dataclass(frozen=True)
+class LinearChain:
+    """The valve channels' linear chain — regulator lag and lumped lines, without the gas
+    coupling and the regulator's flow limit — discretised exactly at a step ``Δt`` with the
+    command held (zero-order hold): ``s' = Φ s + Γ z`` (``z`` the actuated channels' commands).
+
+    What the MPC predicts with and the pressure alarm compares the measured bladder pressures
+    against. Build with :meth:`of`.
+
+    Attributes
+    ----------
+    phi : (S, S) Φ
+    gam : (S, m) Γ
+    out_rows : (m,) rows of the bladder pressures in the chain state
+    idx : (m,) the actuated contacts
+    initial : (S,) settled at the operating pressures
+    """
+
+    phi: np.ndarray
+    gam: np.ndarray
+    out_rows: np.ndarray
+    idx: np.ndarray
+    initial: np.ndarray
+
+    @classmethod
+    def of(cls, plant: ContactPlant, params: PneumaticParameters, dt: float) -> LinearChain:
+        """The chain of ``plant``'s channels with pneumatics ``params`` at step ``dt`` [s]."""
+        chain = CoupledHead(plant, params, dt)
+        m = chain.m
+        a = chain.a_pn.copy()
+        b = np.zeros((a.shape[0], m))
+        b[:m, :m] = np.eye(m) / chain.tau
+        aug = np.zeros((a.shape[0] + m, a.shape[0] + m))
+        aug[: a.shape[0], : a.shape[0]] = a * dt
+        aug[: a.shape[0], a.shape[0] :] = b * dt
+        e = expm(aug)
+        return cls(
+            e[: a.shape[0], : a.shape[0]],
+            e[: a.shape[0], a.shape[0] :],
+            chain.bladder_rows - 12,
+            chain.idx,
+            chain.initial_state()[12:],
+        )
+
+    def bladder_pressures(self, commands_pa) -> np.ndarray:
+        """Bladder pressures (N, m) [Pa] after each of the commands (N, n) [Pa], each held one
+        step, from the settled initial state."""
+        z = np.asarray(commands_pa, float)[:, self.idx]
+        s = self.initial.copy()
+        out = np.empty(z.shape)
+        for i in range(z.shape[0]):
+            s = self.phi @ s + self.gam @ z[i]
+            out[i] = s[self.out_rows]
+        return out
+
+
 def patient_wrench(plant: ContactPlant, t_s, pose, t_eval):
     """The wrench (K, 6) the patient must exert so that the head held at the operating pressures
     would move along ``pose(t)``: ``M ü − K u − D u̇`` with the plant's static stiffness
@@ -402,7 +463,7 @@ class ExponentialHead:
             self.commands.append(np.asarray(command_pa, float).copy())
 
     def pose_at(self, t: float) -> np.ndarray:
-        k = int(np.searchsorted(self.t_out, t, side="right")) - 1
+        k = bisect.bisect_right(self.t_out, t) - 1  # = np.searchsorted(side="right") on a list
         k = min(max(k, 0), len(self.t_out) - 2) if len(self.t_out) > 1 else 0
         if len(self.t_out) == 1:
             return self.head.dyn.split(self.states[0][:12])[0]
@@ -414,12 +475,12 @@ class ExponentialHead:
     def result(self, ts, cmds) -> SimulationResult:
         t_out = np.array(self.t_out)
         x = np.array(self.states)
-        n, m = self.truth.n, len(t_out)
+        m = len(t_out)
         pose, twist = np.zeros((m, 6)), np.zeros((m, 6))
-        pres = np.zeros((m, n))
         for i in range(m):
             pose[i], twist[i] = self.head.dyn.split(x[i, :12])
-            pres[i] = self.head.pressures(x[i])
+        pres = np.tile(self.truth.operating_pressures_pa, (m, 1))
+        pres[:, self.head.idx] = x[:, self.head.bladder_rows]
         fn, util = contact_loads(self.truth, pose, pres)
         evals = self.head.rhs_evaluations
         return SimulationResult(t_out, pose, twist, pres, np.array(self.commands), fn, util, evals)
