@@ -17,7 +17,14 @@ from datetime import datetime
 from pathlib import Path
 
 import pytest
-from rig_fixtures import frame_body, ramp_schedule, wait_for, write_layout, write_sched
+from rig_fixtures import (
+    IabProcess,
+    frame_body,
+    ramp_schedule,
+    wait_for,
+    write_layout,
+    write_sched,
+)
 from typer.testing import CliRunner
 
 from iabcli.cli import app
@@ -159,8 +166,15 @@ def test_attack_scenarios_do_not_disturb_the_run(long_files):
         r = run_on(server, tmp, layout, sched, "--json")
         assert r.exit_code == 0, r.stderr
         assert wait_for(lambda: len(server.attack_results) == 3, timeout_s=5.0)
+        from iabcli.rig.attack import STRANGER_VIEW
+
+        views = {res.scenario: res.view for res in server.attack_results}
         for res in server.attack_results:
-            assert not res.set_acked and res.other_replies == () and res.challenges == 0, res
+            assert not res.set_acked and res.other_replies == (), res
+        # during the run, the same view as of an idle rig (a decoy CHALLENGE per HELLO)
+        assert views["stranger"] == STRANGER_VIEW
+        replayed = (("replayed", ()), ("hello", ("CHALLENGE",)), ("replayed after hello", ()))
+        assert views["replay"] == replayed
         squat = next(x for x in server.attack_results if x.scenario == "squat")
         assert squat.closed_by_rig is False or squat.closed_after_s >= 0.4
         attacks = [e.line() for e in rig.events if e.kind == "attack"]
@@ -334,6 +348,17 @@ def test_existing_log_is_never_overwritten(files):
         == f"{log}: --log: log file exists (expected a new file: run logs are never overwritten)"
     )
     assert log.read_text() == "precious\n"
+    # a log that cannot be created (its folder is a file): exit 2 before the rig is touched
+    _rig, server = serve(tmp)
+    try:
+        bad = log / "run.jsonl"
+        r = run_on(server, tmp, layout, sched, log=bad)
+        assert r.exit_code == 2 and r.stderr == (
+            f"{bad}: --log: cannot create log file (a part of its folder path is not a folder)\n"
+        )
+        assert server.connections == 0 and log.read_text() == "precious\n"
+    finally:
+        server.stop()
 
 
 def test_missing_or_open_key_file_is_refused_before_anything(files):
@@ -375,6 +400,36 @@ def test_wrong_key_is_a_handshake_failure_and_no_set_is_sent(files):
         )
         assert len(rig.received) == 0 and rig.session is None
     finally:
+        server.stop()
+
+
+def test_a_busy_rig_is_one_line_for_run_schedule_and_probe(files):
+    from iabcli.rig.driver import open_session
+    from iabcli.rig.keyfile import load_key
+    from iabcli.rig.transport import open_transport
+
+    tmp, layout, sched = files
+    rig, server = serve(tmp, watchdog_ms=5000)
+    holder = open_session(
+        open_transport(server.url), load_key(tmp / "rig.key"), P.SessionLimits((50_000,) * 3, 10**5)
+    )
+    try:
+        holder.set([20_000, 20_000, 20_000])
+        busy = "the rig is busy: another controller holds its session (NAK AUTH BUSY)"
+        r = run_on(server, tmp, layout, sched)
+        assert r.exit_code == 3
+        assert r.stderr.count("\n") == 1 and r.stderr.startswith(f"iab: {busy}"), r.stderr
+        assert "no SET was sent" in r.stderr
+        r = invoke("rig", "probe", server.url, "--channels", 3, "--key-file", tmp / "rig.key")
+        assert r.exit_code == 1 and r.stdout == ""  # a probe that fails is a runtime failure
+        assert r.stderr == f"iab: probe of {server.url} failed: {busy}; wait for that run to end\n"
+        # the holder's session went on untouched
+        assert rig.session.link is not None and rig.state == P.State.ACTIVE
+        assert holder.read().status.state == P.State.ACTIVE
+        assert [e.reason for e in rig.events if e.kind == "auth"] == ["busy", "busy"]
+        holder.vent()
+    finally:
+        holder.close()
         server.stop()
 
 
@@ -447,6 +502,7 @@ def test_a_full_disk_before_the_run_is_refused_exit_2(files, small_disk, monkeyp
             r.stderr,
         )
         assert server.connections == 0  # nothing was sent
+        assert not log.exists()  # and the refused log is not left behind to block a re-run
     finally:
         server.stop()
 
@@ -501,8 +557,8 @@ def test_log_fills_mid_run_vents_exits_3_and_reports_every_unlogged_frame(
         )
         assert final[0].endswith("all channels vented (vent confirmed)")
         assert unlogged and all(" VENT*" in f for f in unlogged)
-        lines = log.read_text().split("\n")
-        logged = [json.loads(x)["frame"] for x in lines[:-1] if x and '"event":"command"' in x]
+        # the log holds whole records only (a record the disk could not take is cut off)
+        logged = [x["frame"] for x in read_runlog(log) if x["event"] == "command"]
         # nothing sent goes unrecorded: every frame the rig received is in the log or on stderr
         assert set(received(rig)) <= set(logged) | set(unlogged)
         assert received(rig)[-len(unlogged) :] == unlogged
@@ -517,11 +573,12 @@ def test_log_fills_mid_run_vents_exits_3_and_reports_every_unlogged_frame(
 
 
 def _host(tmp, layout, sched, url, log):
+    """``iab run-schedule`` as a real process (forked from a preloaded server: no start-up)."""
     args = [
-        sys.executable, "-m", "iabcli", "run-schedule", str(sched), "--layout", str(layout.path),
-        "--rig", url, "--key-file", str(tmp / "rig.key"), "--log", str(log),
+        "run-schedule", sched, "--layout", layout.path, "--rig", url,
+        "--key-file", tmp / "rig.key", "--log", log,
     ]  # fmt: skip
-    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp)
+    return IabProcess(args, tmp, cwd=tmp, name="host")
 
 
 def _wait_for_sets(log, n, proc, timeout_s=30.0):
@@ -530,24 +587,15 @@ def _wait_for_sets(log, n, proc, timeout_s=30.0):
         if log.exists() and log.read_text().count('"verb":"SET"') >= n:
             return
         if proc.poll() is not None:
-            pytest.fail(f"host ended early: {proc.stderr.read().decode()}")
+            pytest.fail(f"host ended early: {proc.stderr_now().decode()}")
         time.sleep(0.005)
     pytest.fail("host never started playing")
 
 
 def rig_serve(tmp, *args):
-    cmd = [
-        sys.executable,
-        "-m",
-        "iabcli",
-        "rig",
-        "serve",
-        "--key-file",
-        str(tmp / "rig.key"),
-        *args,
-    ]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    return proc, proc.stdout.readline().decode().strip()
+    """``iab rig serve`` as a real process; returns it and the URL it printed first."""
+    proc = IabProcess(["rig", "serve", "--key-file", tmp / "rig.key", *args], tmp, name="rig")
+    return proc, proc.readline().decode().strip()
 
 
 def rig_events(err):
@@ -648,19 +696,25 @@ def test_rig_serve_creates_the_key_prints_its_url_and_serves(tmp_path):
     from iabcli.rig.keyfile import load_key
     from iabcli.rig.transport import open_transport
 
-    env = {**os.environ, "XDG_CONFIG_HOME": str(tmp_path / "cfg")}
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "iabcli", "rig", "serve", "--channels", "4", "--watchdog", "250 ms"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
-    )  # fmt: skip
+    env = {"XDG_CONFIG_HOME": str(tmp_path / "cfg")}
+    args = ["rig", "serve", "--channels", "4", "--watchdog", "250 ms"]
+    proc = IabProcess(args, tmp_path, env=env)
     try:
-        url = proc.stdout.readline().decode().strip()
+        url = proc.readline().decode().strip()
         assert url.startswith("socket://127.0.0.1:")
         path = tmp_path / "cfg" / "iab" / "rig.key"
         assert (path.stat().st_mode & 0o777) == 0o600  # created at the default path, 0600
+        assert (path.parent.stat().st_mode & 0o777) == 0o700
         s = open_session(open_transport(url), load_key(path), P.SessionLimits((1000,) * 4, 1000))
         assert (s.info.channels, s.info.watchdog_ms) == (4, 250)
         s.close()
+        # the default path is shared: run-schedule with no --key-file finds the same key
+        layout = write_layout(tmp_path)
+        t, p = ramp_schedule(duration_s=0.1)
+        sched = write_sched(tmp_path, layout, t, p)
+        args = ["run-schedule", sched, "--layout", layout.path, "--rig", url, "--json"]
+        r = CliRunner().invoke(app, [str(a) for a in args], env=env)
+        assert r.exit_code == 0 and json.loads(r.stdout)["outcome"] == "completed", r.stderr
         time.sleep(0.1)
     finally:
         proc.send_signal(signal.SIGTERM)
@@ -673,19 +727,25 @@ def test_rig_serve_creates_the_key_prints_its_url_and_serves(tmp_path):
     )
 
 
-@pytest.mark.parametrize("sig", [signal.SIGHUP, signal.SIGINT])
-def test_rig_serve_stops_cleanly_on_hangup_or_ctrl_c(tmp_path, sig):
-    env = {**os.environ, "XDG_CONFIG_HOME": str(tmp_path / "cfg")}
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "iabcli", "rig", "serve", "--channels", "2"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
-    )  # fmt: skip
+@pytest.mark.parametrize(("sig", "host"), [(signal.SIGHUP, None), (signal.SIGINT, "127.0.0.2")])
+def test_rig_serve_stops_cleanly_on_hangup_or_ctrl_c(tmp_path, sig, host):
+    # loopback by default; any other address (here 127.0.0.2, which is not 127.0.0.1, ::1 or
+    # localhost) is served with a warning
+    env = {"XDG_CONFIG_HOME": str(tmp_path / "cfg")}
+    args = ["rig", "serve", "--channels", "2", *(["--host", host] if host else [])]
+    proc = IabProcess(args, tmp_path, env=env)
     try:
-        assert proc.stdout.readline().decode().startswith("socket://127.0.0.1:")
+        url = proc.readline().decode().strip()
+        assert url.startswith(f"socket://{host or '127.0.0.1'}:")
     finally:
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=10)
     assert proc.returncode == 0, err
+    warning = (
+        f"WARNING: listening on {url}, not loopback: anyone who can reach it can attempt to "
+        "authenticate"
+    )
+    assert (err.decode().splitlines()[0] == warning) == (host is not None), err
     assert err.decode().strip().endswith("stopped")
 
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
+from typing import ClassVar
 
 import numpy as np
 from scipy import interpolate
@@ -35,7 +36,7 @@ from .energies import ArrayIn, StrainEnergy
 from .errors import InflationDomainError, SolverError
 from .membrane import DEFAULT_RING_CORE_FRACTION, ClampedMembrane, ContactState, GasVolume
 from .numerics import FloatArray
-from .table_cache import TableStore, active_store, table_key
+from .table_cache import TableStore, active_store, build_lock, table_key
 
 __all__ = [
     "DEFAULT_PRESSURE_RANGE_PA",
@@ -148,6 +149,10 @@ class TabulatedActuator:
         clamp's reaction, relative to ``P pi a^2`` (a discretisation check of the solutions).
     """
 
+    #: Every output element depends only on the same element of the inputs (spline lookups),
+    #: so the grasp core evaluates all contacts that share this table in one call.
+    evaluates_elementwise: ClassVar[bool] = True
+
     membrane: ClampedMembrane
     head_radius_m: float
     p_min_pa: float
@@ -232,18 +237,22 @@ class TabulatedActuator:
         )
         arrays = store.load(key) if store is not None else None
         if arrays is None or not _complete(arrays):
-            arrays = _solve_table(
-                mem,
-                p_lo,
-                p_hi,
-                head_radius_m,
-                n_pressure,
-                n_contact,
-                contact_fraction_max,
-                n_standoff,
-            )
-            if store is not None:
-                store.save(key, arrays)
+            with build_lock(store, key):
+                # another process may have solved it while this one waited for the lock
+                arrays = store.load(key) if store is not None else None
+                if arrays is None or not _complete(arrays):
+                    arrays = _solve_table(
+                        mem,
+                        p_lo,
+                        p_hi,
+                        head_radius_m,
+                        n_pressure,
+                        n_contact,
+                        contact_fraction_max,
+                        n_standoff,
+                    )
+                    if store is not None:
+                        store.save(key, arrays)
         return cls._from_arrays(mem, float(head_radius_m), arrays)
 
     @classmethod
