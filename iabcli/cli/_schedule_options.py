@@ -110,28 +110,6 @@ def rate_hz(text: str, option: str = "--rate") -> float:
     return positive(option_quantity(text, "frequency", option), option, "a rate", 10000.0)
 
 
-#: Most rows (steps) a planned schedule or closed-loop run may have: a trajectory of a few rows
-#: spanning a day must not make ``iab schedule`` plan a hundred million QPs. It matches what the
-#: schedule reader takes (a 1,000,000-row schedule is about 30 MB).
-MAX_STEPS = 1_000_000
-
-
-def check_steps(
-    t_s, rate: float, file: object, lead_s: float = 0.0, option: str = "--rate"
-) -> None:
-    """Refuse a run of more than :data:`MAX_STEPS` rows: ``t_s`` (a trajectory's times, s)
-    spanned at ``rate`` Hz after ``lead_s`` s; the error names the trajectory's ``t_s``."""
-    span = float(t_s[-1] - t_s[0]) + lead_s
-    steps = span * rate
-    if steps > MAX_STEPS:
-        raise InputError(
-            f"too long a run (got {span:g} s at {rate:g} Hz = {steps:,.0f} rows, expected at "
-            f"most {MAX_STEPS:,}; shorten the trajectory or lower {option})",
-            file=str(file),
-            key="t_s",
-        )
-
-
 def quantity(text: str, kind: str, option: str, upper: float | None = None) -> float:
     """``text`` in SI, >= 0 and at most ``upper`` (SI) when given; errors name ``option``."""
     value = nonneg(option_quantity(text, kind, option), option)
@@ -196,6 +174,7 @@ def check_simulate(opts: dict) -> None:
 # What the two commands do with the parsed options (the settings, the run, the output); kept
 # apart so each module stays short, and named here so cli/schedule.py needs one import.
 from ._schedule_run import (  # noqa: E402, F401 - re-exported, after the checks it uses
+    check_steps,
     closed_loop_settings,
     controllable,
     emit,

@@ -11,7 +11,7 @@ import typer
 
 from ..errors import InputError, RuntimeFault
 from ._app import option_quantity
-from ._schedule_options import check_steps, positive, quantity, rate_hz
+from ._schedule_options import positive, quantity, rate_hz
 
 __all__ = [
     "closed_loop_settings",
@@ -40,6 +40,28 @@ def schedule_table(sched, ids):
     if sched is None:
         return None
     return sched.t_s, sched.pressures_pa[:, [sched.ids.index(i) for i in ids]]
+
+
+#: Most rows (steps) a planned schedule or closed-loop run may have: a trajectory of a few rows
+#: spanning a day must not make ``iab schedule`` plan a hundred million QPs. It matches what the
+#: schedule reader takes (a 1,000,000-row schedule is about 30 MB).
+MAX_STEPS = 1_000_000
+
+
+def check_steps(
+    t_s, rate: float, file: object, lead_s: float = 0.0, option: str = "--rate"
+) -> None:
+    """Refuse a run of more than :data:`MAX_STEPS` rows: ``t_s`` (a trajectory's times, s)
+    spanned at ``rate`` Hz after ``lead_s`` s; the error names the trajectory's ``t_s``."""
+    span = float(t_s[-1] - t_s[0]) + lead_s
+    steps = span * rate
+    if steps > MAX_STEPS:
+        raise InputError(
+            f"too long a run (got {span:g} s at {rate:g} Hz = {steps:,.0f} rows, expected at "
+            f"most {MAX_STEPS:,}; shorten the trajectory or lower {option})",
+            file=str(file),
+            key="t_s",
+        )
 
 
 def closed_loop_settings(sched, opts: dict, traj=None):
