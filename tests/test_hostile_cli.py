@@ -211,3 +211,27 @@ def test_a_group_without_a_command_shows_its_help(argv):
 def test_shell_completion_is_offered():
     res = runner.invoke(app, ["--help"])
     assert "--install-completion" in res.stdout and "--show-completion" in res.stdout
+
+
+@pytest.mark.parametrize(
+    ("name", "text", "argv", "line"),
+    [
+        # a tensile curve with no stretch to speak of: the least-squares normal matrix is singular
+        (
+            "flat.csv",
+            "stretch,nominal_stress_kpa\n1,0\n1.0000001,1e-300\n1.0000002,0\n",
+            ["calibrate", "--tensile", "{file}", "--model", "neo-hookean"],
+            "iab: a linear-algebra step failed: Singular matrix",
+        ),
+    ],
+    ids=["tensile-fit-singular"],
+)
+def test_solvers_driven_to_failure_end_in_one_line(tmp_path, name, text, argv, line):
+    """Real inputs that drive a solver to failure (no monkeypatching): one line, exit 1."""
+    path = tmp_path / name
+    path.write_text(text)
+    res = runner.invoke(app, [a.replace("{file}", str(path)) for a in argv])
+    assert res.exit_code == 1, res.output
+    assert res.exception is None or isinstance(res.exception, SystemExit)
+    assert len(res.stderr.splitlines()) == 1 and res.stderr.startswith(line), res.stderr
+    assert res.stdout == ""

@@ -132,9 +132,10 @@ def test_every_case_is_refused_with_its_line(corpus_run):
     assert slowest < CASE_TIMEOUT_S
 
 
-# check reads every input through the same bounded reader as the commands and imports no solver
-# (0.2 s a process); one analyze case proves the command path is bounded as a real process too
-REAL = ["fifo-layout", "dev-zero", "alias-bomb-analyze", "20MB-layout", "merge-key-bomb"]
+# a FIFO (would block), an alias bomb (memory), a 20 MB file (size cap), through check: it reads
+# every input through the commands' bounded reader and imports no solver (0.2 s a process); the
+# commands' own paths run in the limited worker above
+REAL = ["fifo-layout", "alias-bomb", "20MB-layout"]
 
 
 def test_real_processes(corpus_run):
