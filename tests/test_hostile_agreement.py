@@ -147,6 +147,16 @@ def mutated_layouts(draw):
     return "".join(lines)
 
 
+def _seeded(examples: int):
+    """Derandomised hypothesis settings of these tests (``examples`` drawn inputs)."""
+    return settings(
+        max_examples=examples,
+        deadline=None,
+        derandomize=True,
+        suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+    )
+
+
 def _build_lines(path) -> list[str] | None:
     """What the analyze path says: None if it loads and builds, else its error lines."""
     try:
@@ -156,12 +166,7 @@ def _build_lines(path) -> list[str] | None:
     return None
 
 
-@settings(
-    max_examples=60,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
-)
+@_seeded(60)
 @given(text=mutated_layouts())
 def test_check_agrees_with_the_analyze_path(tmp_path, text):
     path = tmp_path / "layout.yaml"
@@ -211,12 +216,7 @@ def layouts_with_sections(draw):
     return BASE.replace("iabs:\n", SECTIONS[name].format(**values) + "iabs:\n", 1)
 
 
-@settings(
-    max_examples=30,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
-)
+@_seeded(30)
 @given(text=layouts_with_sections())
 def test_check_agrees_with_the_analyze_path_on_sections(tmp_path, text):
     test_check_agrees_with_the_analyze_path.hypothesis.inner_test(tmp_path, text)
@@ -279,12 +279,7 @@ def schedules(draw):
     return bom + "\n".join([header, "t_s," + ",".join(cols), *rows]) + "\n"
 
 
-@settings(
-    max_examples=60,
-    deadline=None,
-    derandomize=True,
-    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
-)
+@_seeded(60)
 @given(text=schedules())
 def test_check_agrees_with_run_schedule(tmp_path, text):
     path = tmp_path / "s.csv"

@@ -164,7 +164,7 @@ def test_a_symlink_in_a_report_folder_is_refused_before_any_write(tmp_path):
     (out / "report.md").unlink()
     (out / "report.md").symlink_to(outside)
     before = (out / "index.html").read_bytes()
-    with pytest.raises(InputError, match="is a symbolic link where the report writes report.md"):
+    with pytest.raises(InputError, match=r"is a symbolic link where the report writes report\.md"):
         write_report(_report(title="second"), out)
     assert outside.read_text() == "my thesis"
     assert (out / "report.md").is_symlink()

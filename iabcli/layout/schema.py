@@ -42,25 +42,13 @@ ANGLE_MAX_RAD = math.pi
 VALVE_MAX = protocol.MAX_CHANNELS - 1  # the highest channel protocol v1 addresses
 
 
-def _quantity(
-    kind: str,
-    *,
-    positive: bool = False,
-    nonnegative: bool = False,
-    upper: float | None = None,
-    magnitude: float | None = None,
-) -> Any:
+def _quantity(kind: str, **bounds: Any) -> Any:
+    """The annotated float type of a quantity of ``kind`` within ``bounds`` (``positive``,
+    ``nonnegative``, ``upper``, ``magnitude``: see :func:`~iabcli.layout.units.check_range`)."""
     si, human = KINDS[kind]
 
     def parse(value: Any) -> float:
-        return bounded_quantity(
-            value,
-            kind,
-            positive=positive,
-            nonnegative=nonnegative,
-            upper=upper,
-            magnitude=magnitude,
-        )
+        return bounded_quantity(value, kind, **bounds)
 
     schema = {
         "anyOf": [{"type": "number"}, {"type": "string"}],
@@ -131,10 +119,8 @@ def _scalar_or_list(kind: str, magnitude: float) -> Any:
     return Annotated[Any, BeforeValidator(parse), WithJsonSchema(schema)]
 
 
-def _finite_number(
-    *, positive: bool = False, nonnegative: bool = False, upper: float | None = None
-) -> Any:
-    return _quantity("dimensionless", positive=positive, nonnegative=nonnegative, upper=upper)
+def _finite_number(**bounds: Any) -> Any:
+    return _quantity("dimensionless", **bounds)
 
 
 # The quantity types. mypy sees the plain Python types; pydantic sees the annotated parsers

@@ -10,7 +10,7 @@ import decimal
 import math
 import re
 from functools import lru_cache
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
 
@@ -180,25 +180,10 @@ def check_range(
     return out
 
 
-def bounded_quantity(
-    value: object,
-    kind: str,
-    *,
-    positive: bool = False,
-    nonnegative: bool = False,
-    upper: float | None = None,
-    magnitude: float | None = None,
-) -> float:
-    """:func:`parse_quantity` then :func:`check_range`."""
-    return check_range(
-        parse_quantity(value, kind),
-        value,
-        kind,
-        positive=positive,
-        nonnegative=nonnegative,
-        upper=upper,
-        magnitude=magnitude,
-    )
+def bounded_quantity(value: object, kind: str, **bounds: Any) -> float:
+    """:func:`parse_quantity`, then :func:`check_range` with ``bounds`` (``positive``,
+    ``nonnegative``, ``upper``, ``magnitude``)."""
+    return check_range(parse_quantity(value, kind), value, kind, **bounds)
 
 
 def _parse_text(value: str, si: str, human: str) -> float:
