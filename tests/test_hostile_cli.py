@@ -8,6 +8,7 @@ import re
 import numpy as np
 import pytest
 import typer
+from conftest import REPO
 from typer.testing import CliRunner
 
 from iabcli import __version__
@@ -235,3 +236,17 @@ def test_solvers_driven_to_failure_end_in_one_line(tmp_path, name, text, argv, l
     assert res.exception is None or isinstance(res.exception, SystemExit)
     assert len(res.stderr.splitlines()) == 1 and res.stderr.startswith(line), res.stderr
     assert res.stdout == ""
+
+
+@pytest.mark.parametrize("command", ["check", "analyze"])
+def test_a_file_name_with_a_newline_or_an_escape_is_one_line(tmp_path, command):
+    """A newline or a terminal escape in a file name is shown escaped: still one plain line."""
+    path = tmp_path / "bad\nname\x1b[31m.yaml"
+    layout = (REPO / "mechanisms" / "paper-8iab.yaml").read_text()
+    path.write_text(layout.replace("mass: 5 kg", "mass: 0 kg"))
+    res = runner.invoke(app, [command, str(path)])
+    assert res.exit_code == 2
+    shown = str(path).replace("\n", "\\n").replace("\x1b", "\\x1b")
+    assert (
+        res.stderr == f"{shown}:9: head.mass: must be positive (got '0 kg', expected a mass > 0)\n"
+    )

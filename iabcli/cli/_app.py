@@ -25,7 +25,7 @@ except ImportError:  # pragma: no cover - older typer runs on click itself
     from click.exceptions import ClickException, UsageError  # type: ignore[assignment]
 
 from ..errors import EXIT_RUNTIME, IabError, InputError
-from ._failures import DEBUG_ENV, fail, one_line, solver_failure, usage_error
+from ._failures import DEBUG_ENV, fail, one_line, printable, solver_failure, usage_error
 
 
 class IabGroup(TyperGroup):
@@ -57,9 +57,9 @@ class IabGroup(TyperGroup):
         except ClickException:
             raise
         except InputError as exc:
-            fail("\n".join(exc.lines()), exc.exit_code)
+            fail("\n".join(map(printable, exc.lines())), exc.exit_code)
         except IabError as exc:
-            fail("\n".join(f"iab: {line}" for line in exc.lines()), exc.exit_code)
+            fail("\n".join(f"iab: {printable(line)}" for line in exc.lines()), exc.exit_code)
         except Exception as exc:
             if os.environ.get(DEBUG_ENV):
                 raise

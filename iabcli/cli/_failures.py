@@ -5,6 +5,7 @@ Imports no numerical library: a library's exception types are looked up in ``sys
 
 from __future__ import annotations
 
+import re
 import sys
 from typing import Any, NoReturn
 
@@ -17,10 +18,20 @@ except ImportError:  # pragma: no cover - older typer runs on click itself
 
 from ..errors import EXIT_INPUT
 
-__all__ = ["DEBUG_ENV", "fail", "one_line", "solver_failure", "usage_error"]
+__all__ = ["DEBUG_ENV", "fail", "one_line", "printable", "solver_failure", "usage_error"]
 
 DEBUG_ENV = "IAB_DEBUG"
 _MAX_MESSAGE = 300
+
+
+# control characters (a newline or an escape sequence in a file name) and Unicode line breaks
+_CONTROL = re.compile("[\x00-\x08\x0a-\x1f\x7f-\x9f\u2028\u2029]")
+
+
+def printable(line: str) -> str:
+    """``line`` with control characters escaped (``\\n``, ``\\x1b``): a file named with a
+    newline or a terminal escape still gives one plain line."""
+    return _CONTROL.sub(lambda m: repr(m.group())[1:-1], line)
 
 
 def one_line(text: object) -> str:

@@ -8,6 +8,7 @@ import typer
 
 from ..errors import InputError
 from ._app import app, print_json
+from ._failures import printable
 
 
 @app.command()
@@ -32,7 +33,7 @@ def check(
             res = check_file(path, layout_path=layout)
         except InputError as exc:
             failed = True
-            lines = exc.lines()
+            lines = [printable(line) for line in exc.lines()]
             typer.echo("\n".join(lines), err=True)
             results.append(
                 {"file": str(path), "ok": False, "error": exc.one_line(), "errors": lines}
@@ -40,7 +41,7 @@ def check(
             continue
         results.append(res.as_record())
         if not json_out:
-            typer.echo(f"{path}: ok ({res.summary})")
+            typer.echo(printable(f"{path}: ok ({res.summary})"))
     if json_out:
         print_json(results)
     if failed:
