@@ -213,6 +213,11 @@ CANDIDATE_MUTATIONS: list[tuple] = [
     ("optional-1", "optional: true", "optional: 1", "supports[0].optional",
      r"expected true or false, got 1"),
     ("keep-a-million", "keep: 5", "keep: 1000000", "keep", r"out of range"),
+    ("60-sites-to-screen", "sites:\n", "sites:\n" + "".join(
+        f"  - {{id: v{i}, region: vertex, mount: [0 mm, {i} mm, 120 mm], axis: [0, 0, -1]}}\n"
+        for i in range(36)),
+     "count", r"too many layouts to screen \(6 to 10 IABs of 60 sites: 9\.32e\+10 subsets",
+     "check", 1, "count:"),
 ]
 # fmt: on
 
@@ -228,7 +233,8 @@ def _mutation_cases(root: Path, base: str, rows: list[tuple], prefix: str = "") 
         text = _replace(base, old, new)
         path = root / f"{prefix}{name}.yaml"
         path.write_text(text)
-        line = text[: text.index(marker, text.index(new))].count("\n") + 1
+        at = text.find(marker, text.index(new))  # in or after the new text, else before it
+        line = text[: at if at >= 0 else text.index(marker)].count("\n") + 1
         where = re.escape(f"{path}:{line}")
         cases.append(
             Case(

@@ -20,6 +20,7 @@ A candidates file has the sections of a layout that every synthesised layout sha
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -62,6 +63,9 @@ REGIONS = (
 Dof = Literal["x", "y", "z", "rx", "ry", "rz"]
 #: Most candidate sites a file may list (synthesis enumerates subsets of them).
 MAX_SITES = 256
+#: Most subsets number synthesis may screen: about 5x the bundled head-24 set (6 to 10 of 24
+#: sites, 4.5 million subsets, about 100 s on two cores).
+MAX_SUBSETS = 25_000_000
 DOF_NAMES: tuple[Dof, ...] = ("x", "y", "z", "rx", "ry", "rz")
 
 
@@ -373,6 +377,20 @@ def load_candidates(path: str | Path) -> LoadedCandidates:
                 f"expected at most {len(cand.sites)} sites)",
             )
         )
+    else:
+        subsets = sum(
+            math.comb(len(cand.sites), k) for k in range(cand.count.min, cand.count.max + 1)
+        )
+        if subsets > MAX_SUBSETS:
+            # number synthesis screens every subset: bound the work a file can ask for
+            errs.append(
+                src.error(
+                    "count",
+                    f"too many layouts to screen ({cand.count.min} to {cand.count.max} IABs of "
+                    f"{len(cand.sites)} sites: {subsets:.3g} subsets, expected at most "
+                    f"{MAX_SUBSETS:,}; narrow the count range or list fewer sites)",
+                )
+            )
     for key in ("radius", "thickness", "standoff"):
         rng = getattr(cand.sizes, key)
         if rng is not None and rng.lo_m > rng.hi_m:
