@@ -519,6 +519,9 @@ TRAJECTORY_ROWS: list[tuple] = [
      None),
     ("trajectory-time-not-increasing", _TRAJ_HEAD + "0" + _ZERO + "1" + _ZERO + "0.5" + _ZERO,
      "check {file}", "t_s", r"time not increasing \(got 0.5 after 1\)", 4),
+    ("trajectory-rows-0.1us-apart", _TRAJ_HEAD + "0" + _ZERO + "0.0000001" + _ZERO, "check {file}",
+     "t_s", r"time not increasing \(got 0.0000001 after 0\) \(times are compared to the "
+     r"microsecond\)", 3),
     ("trajectory-missing-column", "t_s,x_mm,y_mm,z_mm,rx_deg,ry_deg\n0,0,0,0,0,0\n", "check {file}",
      "header", r"missing column\(s\) rz", 1),
     ("trajectory-duplicate-column", "t_s,x_mm,x_mm,z_mm,rx_deg,ry_deg,rz_deg\n0" + _ZERO,

@@ -145,9 +145,13 @@ def load_trajectory(path: str | Path) -> Trajectory:
             _check_range(v * factor, axis, raw, file, lineno, names[col])
             values.append(v * factor)
         if times_us and t_us <= times_us[-1]:
+            before = times_us[-1] / 1e6 / header[0][1]
+            # times are whole microseconds: a later time less than 1 us on is the same time
+            same = (
+                " (times are compared to the microsecond)" if float(fields[t_col]) > before else ""
+            )
             raise InputError(
-                f"time not increasing (got {fields[t_col].strip()} after "
-                f"{times_us[-1] / 1e6 / header[0][1]:g})",
+                f"time not increasing (got {fields[t_col].strip()} after {before:g}){same}",
                 file=file,
                 line=lineno,
                 key=names[t_col],
