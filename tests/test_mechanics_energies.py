@@ -105,6 +105,28 @@ def test_fast_membrane_path_equals_generic_chain_rule(l1, l2, w, angle):
         assert abs(float(f) - float(s)) <= 1e-12 * scale
 
 
+@settings(derandomize=True, max_examples=40, deadline=None)
+@given(
+    st.lists(st.floats(0.6, 3.0), min_size=1, max_size=6),
+    st.floats(0.6, 3.0),
+    st.sampled_from([0.0, 1e6]),
+    st.sampled_from([0.0, 0.4, math.pi / 2]),
+    st.sampled_from([1.0, 0.3]),
+)
+def test_ogden_membrane_path_is_the_chain_rule_bit_for_bit(l1, l2, c4, angle, w):
+    # the fast Ogden path must give exactly the chain rule's bits (solved tables, goldens and
+    # the ties they break depend on them); one and two terms, with and without rings
+    for params in ({"mu": [3.4767e4], "alpha": [2.8584]},
+                   {"mu": [3.0e4, -800.0], "alpha": [2.5, -2.0]}):  # fmt: skip
+        e = make_energy("ogden", params, c4_pa=c4, fibre_angle_rad=angle)
+        a = np.array(l1)
+        b = np.full(a.shape, l2)
+        fast = e.membrane_derivatives(a, b, w)
+        slow = e._membrane_chain_rule(a, b, w)
+        for f, s in zip(fast, slow, strict=True):
+            assert np.array_equal(f, s)
+
+
 @pytest.mark.parametrize(
     "model,params,mu",
     [

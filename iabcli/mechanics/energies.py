@@ -259,7 +259,13 @@ class StrainEnergy:
         b = np.asarray(l2, dtype=float)
         if self.model != "ogden":
             return self._membrane_invariant(a, b, fibre_scale)
-        l1, l2 = a, b
+        return self._membrane_ogden(a, b, fibre_scale)
+
+    def _membrane_chain_rule(
+        self, l1: FloatArray, l2: FloatArray, fibre_scale: ArrayIn = 1.0
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        # The generic chain rule through W(l1, l2, l3 = 1/(l1 l2)): the reference of the fast
+        # paths (_membrane_ogden must equal it bit for bit, _membrane_invariant to rounding).
         l3 = 1.0 / (l1 * l2)
         (w1, w2, w3), (w11, w22, w33, w12, w13, w23) = self.partials(l1, l2, l3, fibre_scale)
         a1 = -l3 / l1  # d l3 / d l1
@@ -269,6 +275,52 @@ class StrainEnergy:
         m11 = w11 + 2.0 * w13 * a1 + w33 * a1 * a1 + w3 * 2.0 * l3 / (l1 * l1)
         m22 = w22 + 2.0 * w23 * a2 + w33 * a2 * a2 + w3 * 2.0 * l3 / (l2 * l2)
         m12 = w12 + w13 * a2 + w23 * a1 + w33 * a1 * a2 + w3 * l3 / (l1 * l2)
+        return m1, m2, m11, m12, m22
+
+    def _membrane_ogden(
+        self, l1: FloatArray, l2: FloatArray, fibre_scale: ArrayIn
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        # Bit for bit the chain rule through partials() (_membrane_chain_rule): the same
+        # operations in the same order, without the zero arrays it starts from and without the
+        # terms that are exactly zero for an Ogden matrix (W_13 = W_23 = 0, and W_12 = 0 without
+        # fibres; adding +-0 to a number leaves it unchanged). The membrane solvers call this in
+        # their innermost loop on small arrays, where each array operation costs more than its
+        # arithmetic; bit-identical, so solved tables, and the results built on them, are
+        # unchanged.
+        l3 = 1.0 / (l1 * l2)
+        l1, l2, l3 = np.broadcast_arrays(l1, l2, l3)
+        w1: Any = None
+        for m, a in zip(self.ogden_mu, self.ogden_alpha, strict=False):
+            t1 = m * l1 ** (a - 1.0)
+            t2 = m * l2 ** (a - 1.0)
+            t3 = m * l3 ** (a - 1.0)
+            c = m * (a - 1.0)
+            t11 = c * l1 ** (a - 2.0)
+            t22 = c * l2 ** (a - 2.0)
+            t33 = c * l3 ** (a - 2.0)
+            if w1 is None:
+                w1, w2, w3, w11, w22, w33 = t1, t2, t3, t11, t22, t33
+            else:
+                w1, w2, w3 = w1 + t1, w2 + t2, w3 + t3
+                w11, w22, w33 = w11 + t11, w22 + t22, w33 + t33
+        w12: Any = None
+        if self.c4_pa:
+            f0, f1 = self.fibre_weights
+            i4 = f0 * l1**2 + f1 * l2**2
+            h1, h2 = self._fibre(i4, fibre_scale)
+            w1 = w1 + 2.0 * h1 * f0 * l1
+            w11 = w11 + 4.0 * h2 * f0**2 * l1**2 + 2.0 * h1 * f0
+            w2 = w2 + 2.0 * h1 * f1 * l2
+            w22 = w22 + 4.0 * h2 * f1**2 * l2**2 + 2.0 * h1 * f1
+            w12 = 4.0 * h2 * f0 * f1 * l1 * l2
+        a1 = -l3 / l1  # d l3 / d l1
+        a2 = -l3 / l2
+        m1 = w1 + w3 * a1
+        m2 = w2 + w3 * a2
+        m11 = w11 + w33 * a1 * a1 + w3 * 2.0 * l3 / (l1 * l1)
+        m22 = w22 + w33 * a2 * a2 + w3 * 2.0 * l3 / (l2 * l2)
+        m12 = w33 * a1 * a2 if w12 is None else w12 + w33 * a1 * a2
+        m12 = m12 + w3 * l3 / (l1 * l2)
         return m1, m2, m11, m12, m22
 
     def _membrane_invariant(
