@@ -36,13 +36,31 @@ def test_command_output_matches_golden(case, tmp_path):
     assert not diff, "\n".join(diff[:20])
 
 
-@pytest.mark.parametrize("name", ["inflate-sphere-ds10-pressure", "schedule-step"])
-def test_recording_an_unchanged_case_rewrites_its_file_byte_for_byte(name, tmp_path, monkeypatch):
-    # the one recorder keeps each area's file format (record with argv, or sorted plain JSON)
+def test_recording_an_unchanged_case_rewrites_its_file_byte_for_byte(tmp_path, monkeypatch):
+    # the one recorder keeps the mechanics area's record format (argv, exit code, stderr,
+    # tolerances and the JSON), from a real run: this case is cheap and bit-stable
     import golden_harness
 
-    case = golden_harness.CASES[name]
+    case = golden_harness.CASES["inflate-sphere-ds10-pressure"]
     recorded = case.path.read_bytes()
     monkeypatch.setattr(golden_harness, "GOLDEN", tmp_path / "golden")
     (tmp_path / "run").mkdir()
     assert golden_harness.record(case, tmp_path / "run").read_bytes() == recorded
+
+
+@pytest.mark.parametrize("name", ["analyze-paper-8iab", "schedule-step"])
+def test_recorder_writes_each_areas_format_byte_for_byte(name, tmp_path, monkeypatch):
+    # the grasp (normalised JSON) and control (normalised, keys sorted) formats: the command's
+    # output is the recorded document (its run is compared by test_golden_grasp/_control within
+    # tolerance; its last digits depend on the BLAS build), so only normalising and writing
+    # are under test here
+    import json
+
+    import golden_harness
+
+    case = golden_harness.CASES[name]
+    recorded = case.path.read_bytes()
+    printed = json.dumps(json.loads(recorded))  # the command would print at least these keys
+    monkeypatch.setattr(golden_harness, "run_cli", lambda argv: (case.exit_code, printed, ""))
+    monkeypatch.setattr(golden_harness, "GOLDEN", tmp_path / "golden")
+    assert golden_harness.record(case, tmp_path).read_bytes() == recorded
