@@ -86,15 +86,17 @@ def _checked_input(candidates, workers, size_top, size_evaluations, output, forc
     from ..layout.candidates import load_candidates
     from ..report.writer import check_report_dir
 
-    # bounded: -j 100000 would start a hundred thousand processes
-    if workers is not None and not 1 <= workers <= MAX_WORKERS:
-        raise InputError(f"must be 1 to {MAX_WORKERS} (got {workers})", key="--workers")
+    # bounded above too: -j 100000 would start a hundred thousand processes
+    for value, most, option in (
+        (workers, MAX_WORKERS, "--workers"),
+        (size_evaluations, MAX_EVALUATIONS, "--size-evaluations"),
+    ):
+        if value is not None and value < 1:
+            raise InputError(f"must be at least 1 (got {value})", key=option)
+        if value is not None and value > most:
+            raise InputError(f"must be at most {most:,} (got {value})", key=option)
     if size_top is not None and size_top < 0:
         raise InputError(f"must not be negative (got {size_top})", key="--size-top")
-    if not 1 <= size_evaluations <= MAX_EVALUATIONS:
-        raise InputError(
-            f"must be 1 to {MAX_EVALUATIONS:,} (got {size_evaluations})", key="--size-evaluations"
-        )
     if output is not None:
         check_report_dir(output, force=force)
     return load_candidates(candidates if candidates is not None else default_candidates())
