@@ -107,7 +107,7 @@ LAYOUT_MUTATIONS: list[tuple] = [
     ("ring-negative", "ring_c4: 1.0 MPa", "ring_c4: -1 MPa", "iab_types.dome-275.ring_c4",
      r"must not be negative"),
     ("name-too-long", "name: paper-8iab", "name: " + "n" * 200, "name",
-     r"invalid name \(got 'nnn.*expected at most 64 letters"),
+     r"invalid name \(got 'nnn.*expected at most 100 letters"),
     ("id-too-long", "id: neck-L", "id: " + "x" * 100_000, "iabs[0].id",
      r"invalid name \(got 'xxx.*expected at most 64 letters"),
     ("type-collocation-fails", "iab_types:\n",
@@ -213,6 +213,9 @@ CANDIDATE_MUTATIONS: list[tuple] = [
     ("optional-1", "optional: true", "optional: 1", "supports[0].optional",
      r"expected true or false, got 1"),
     ("keep-a-million", "keep: 5", "keep: 1000000", "keep", r"out of range"),
+    # a candidate set's name stays short enough for the layout names synthesis derives from it
+    ("name-65-chars", "name: head-24-headrest", "name: " + "c" * 65, "name",
+     r"invalid name \(got 'ccc.*expected at most 64 letters"),
     ("60-sites-to-screen", "sites:\n", "sites:\n" + "".join(
         f"  - {{id: v{i}, region: vertex, mount: [0 mm, {i} mm, 120 mm], axis: [0, 0, -1]}}\n"
         for i in range(36)),

@@ -25,7 +25,7 @@ from ..rig import protocol
 from .requirements import RequirementsBlock
 from .supports import MAX_SUPPORTS, SupportSpec
 from .units import KINDS, bounded_quantity
-from .validation import NAME_PATTERN
+from .validation import LAYOUT_NAME_PATTERN, NAME_PATTERN
 
 # Physical ranges (SI). Generous for any real head manipulator; their job is to refuse values no
 # solver can use (1e308 kg, 1e12 psi) with a line naming the key, not a traceback later.
@@ -311,6 +311,8 @@ class MechanismSections(_Strict):
 
 class Layout(MechanismSections):
     """A layout file: the shared sections plus the IABs."""
+
+    name: str = Field(pattern=LAYOUT_NAME_PATTERN)  # synthesis adds '-<n>iab-rank<r>-sized'
 
     iabs: list[Iab] = Field(min_length=1)
     pneumatics: PneumaticsSection | None = None  # valve-to-IAB chain (layout/pneumatics.py)

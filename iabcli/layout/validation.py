@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+import re
 import typing
 from typing import Any, Protocol, TypeVar
 
@@ -11,12 +12,29 @@ from pydantic import BaseModel, ValidationError
 from ..errors import InputError, InputErrors
 from .yamlsource import key_path
 
-#: Names and ids (layouts, IABs, supports, poses, sites): they become CSV columns, report labels
-#: and file names, so they are short and plain.
+#: Names and ids (candidate sets, IABs, supports, poses, sites): they become CSV columns, report
+#: labels and file names, so they are short and plain. A layout's name may be longer: synthesis
+#: names the layouts it writes ``<candidate set>-<n>iab-rank<r>-sized``.
 NAME_MAX_CHARS = 64
-NAME_PATTERN = rf"^[A-Za-z0-9][A-Za-z0-9_.+-]{{0,{NAME_MAX_CHARS - 1}}}$"
+LAYOUT_NAME_MAX_CHARS = 100
 
-__all__ = ["NAME_MAX_CHARS", "NAME_PATTERN", "validate_model", "validation_errors"]
+
+def name_pattern(most: int) -> str:
+    """The pattern of a plain name of at most ``most`` characters."""
+    return rf"^[A-Za-z0-9][A-Za-z0-9_.+-]{{0,{most - 1}}}$"
+
+
+NAME_PATTERN = name_pattern(NAME_MAX_CHARS)
+LAYOUT_NAME_PATTERN = name_pattern(LAYOUT_NAME_MAX_CHARS)
+
+__all__ = [
+    "LAYOUT_NAME_PATTERN",
+    "NAME_MAX_CHARS",
+    "NAME_PATTERN",
+    "name_pattern",
+    "validate_model",
+    "validation_errors",
+]
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -102,10 +120,13 @@ def _message(err: dict[str, Any], root: type[BaseModel]) -> str:
         ctx = err.get("ctx", {})
         return f"too many items (got {ctx.get('actual_length')}, expected at most {ctx.get('max_length')})"
     if kind == "string_pattern_mismatch":
+        most = re.search(r"\{0,(\d+)\}", str(err.get("ctx", {}).get("pattern", "")))
+        limit = f"at most {int(most.group(1)) + 1} " if most else ""
         return (
-            f"invalid name (got {_short(got)}, expected at most {NAME_MAX_CHARS} letters, digits and _ . + - "
+            f"invalid name (got {_short(got)}, expected {limit}letters, digits and _ . + - "
             f"starting with a letter or digit)"
         )
+
     if kind in ("greater_than_equal", "less_than_equal", "greater_than", "less_than"):
         ctx = err.get("ctx", {})
         bound = {
