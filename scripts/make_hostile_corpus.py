@@ -671,6 +671,18 @@ def _csv_cases(root: Path) -> list[Case]:
             good,
             "this is a schedule, not a bench CSV",
         ),
+        (
+            "schedule-as-layout",
+            ["analyze", "{root}/good-schedule.csv"],
+            good,
+            "this is a schedule, not a layout",
+        ),
+        (
+            "bench-as-candidates",
+            ["synth", "-q", "{root}/bench.csv"],
+            bench,
+            "this is a bench CSV, not a candidate set",
+        ),
     ):
         cases.append(Case(name, argv, 2, re.escape(f"{path}:1: {what}"), [str(path)]))
     huge = root / "huge-cell.csv"

@@ -297,6 +297,14 @@ def _build(text: str, file: str) -> tuple[Any, dict[str, int]]:
     return builder.root, builder.lines
 
 
+def _refuse_csv(text: str, kind: InputKind, file: str) -> None:
+    """Refuse a schedule, trajectory or bench CSV given as a layout or candidate set."""
+    if kind in (InputKind.LAYOUT, InputKind.CANDIDATES):
+        from .kinds import expect_kind, sniff_csv
+
+        expect_kind(sniff_csv(text), kind, file)
+
+
 def load_yaml(
     path: str | Path, *, text: str | None = None, kind: InputKind = InputKind.LAYOUT
 ) -> tuple[dict[str, Any], SourceMap]:
@@ -315,7 +323,13 @@ def load_yaml(
     file = str(path)
     if text is None:
         text = read_input_text(path, kind)
-    data, lines = _build(text, file)
+    try:
+        data, lines = _build(text, file)
+    except InputError:
+        _refuse_csv(text, kind, file)  # a CSV given where YAML goes is named as what it is
+        raise
+    if not isinstance(data, dict):
+        _refuse_csv(text, kind, file)
     if data is None:
         raise InputError("empty document (expected a YAML mapping)", file=file, line=1)
     if not isinstance(data, dict):
