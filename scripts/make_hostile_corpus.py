@@ -388,12 +388,12 @@ def _layout_cases(root: Path) -> list[Case]:
     (root / "mesh-is-a-folder.stl").mkdir()
     os.mkfifo(root / "mesh-fifo.stl")
     with (root / "mesh-huge.stl").open("wb") as fh:
-        fh.truncate(300 * MiB)
+        fh.truncate(40 * MiB)  # a binary STL of 840,000 triangles: about 800 MB to load
     ellipsoid = "  shape: ellipsoid\n  semi_axes: [7.5 cm, 10.0 cm, 9.5 cm]\n"
     for name, regex in (
         ("mesh-is-a-folder", r"mesh path is a folder, not a file"),
         ("mesh-fifo", r"mesh path is a named pipe \(FIFO\), not a file"),
-        ("mesh-huge", r"mesh file too large \(got 300.0 MiB"),
+        ("mesh-huge", r"mesh file too large \(got 40.0 MiB, expected at most 32 MiB\)"),
     ):
         text = _replace(base, ellipsoid, f"  shape: mesh\n  mesh: {name}.stl\n")
         bad(name, text, regex, _layout_line(text, "mesh: "), key="head.mesh")

@@ -81,7 +81,9 @@ SIZE_CAPS: dict[InputKind, int] = {
     InputKind.SCHEDULE: 64 * _MiB,
     InputKind.BENCH_CSV: 16 * _MiB,
     InputKind.TENSILE_CSV: 16 * _MiB,
-    InputKind.MESH: 256 * _MiB,
+    # trimesh takes about 1 KB of memory a triangle while it loads and checks a mesh: 32 MiB is a
+    # binary STL of 670,000 triangles (about 650 MB), far more than a head scan needs
+    InputKind.MESH: 32 * _MiB,
     InputKind.TEXT: 16 * _MiB,
 }
 
