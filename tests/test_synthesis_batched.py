@@ -31,3 +31,27 @@ def test_equal_closed_form_models_are_one_call_with_the_per_iab_values(method, m
     got = evaluate_grouped(acts, method, p, s)
     np.testing.assert_array_equal(got, per_iab)
     assert sorted(calls) == [2, 4]  # one call per distinct model
+
+
+def test_grouped_models_built_once_give_evaluate_grouped_bit_for_bit():
+    from iabcli.synthesis.batched import GroupedModels
+    from iabcli.synthesis.exact import pressures_for_forces
+    from iabcli.synthesis.size_synthesis import ScaledActuator
+
+    base = AnalyticDomeActuator()
+    acts = [
+        ScaledActuator(AnalyticDomeActuator(), 0.0275, 0.0025, r, h)
+        for r, h in ((0.0275, 0.0025), (0.03, 0.0025), (0.025, 0.003))
+    ] + [base, AnalyticDomeActuator(disc_radius_m=0.03)]
+    rng = np.random.default_rng(5)
+    p, s = rng.uniform(5e3, 90e3, 5), rng.uniform(0.008, 0.02, 5)
+    models = GroupedModels(acts)
+    assert len(models.groups) == 3  # the scaled IABs share one base call; two plain domes
+    for method in sorted(METHODS):
+        np.testing.assert_array_equal(
+            models.evaluate(method, p, s), evaluate_grouped(acts, method, p, s)
+        )
+    f = 0.7 * evaluate_grouped(acts, "normal_force_n", p, s)
+    np.testing.assert_array_equal(
+        pressures_for_forces(models, s, f, 1e3, 1e5), pressures_for_forces(acts, s, f, 1e3, 1e5)
+    )

@@ -14,11 +14,12 @@ calls, element by element (the same arithmetic).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["METHODS", "evaluate_grouped"]
+__all__ = ["METHODS", "GroupedModels", "evaluate_grouped"]
 
 #: The actuator methods and their similarity factors ``(a/a₀, H/H₀) ↦ factor``.
 METHODS = {
@@ -27,6 +28,67 @@ METHODS = {
     "normal_stiffness_n_per_m": lambda ra, rh: rh,
     "contact_radius_m": lambda ra, rh: ra,
 }
+
+
+@dataclass(frozen=True)
+class _Group:
+    members: np.ndarray  # (g,) indices into the layout's IABs
+    model: Any  # the model called (a scaled IAB's base)
+    ra: np.ndarray | None  # (g,) a / a0 of scaled IABs (None: not scaled)
+    rh: np.ndarray | None  # (g,) H / H0
+
+
+class GroupedModels:
+    """The IABs of one layout grouped by table (see the module docs), for repeated calls.
+
+    ``GroupedModels(actuators).evaluate(method, p, s)`` is :func:`evaluate_grouped`; building
+    the groups once serves the bisections that call the same IABs tens of times.
+    """
+
+    def __init__(self, actuators: Sequence[Any]) -> None:
+        from ..grasp.actuators import AnalyticDomeActuator
+        from .size_synthesis import ScaledActuator
+
+        self.k = len(actuators)
+        groups: dict[tuple[object, float, float], list[int]] = {}
+        for i, a in enumerate(actuators):
+            key: tuple[object, float, float]
+            if isinstance(a, ScaledActuator):
+                base = a.base if isinstance(a.base, AnalyticDomeActuator) else id(a.base)
+                key = (base, a.base_radius_m, a.base_thickness_m)
+            elif isinstance(a, AnalyticDomeActuator):
+                # closed-form models (also as a scaled IAB's base) are grouped by value (a
+                # frozen dataclass of four floats): equal models built per site are one call
+                key = (a, 0.0, 0.0)
+            else:
+                key = (id(a), 0.0, 0.0)
+            groups.setdefault(key, []).append(i)
+        self.groups: list[_Group] = []
+        for members in groups.values():
+            first = actuators[members[0]]
+            if isinstance(first, ScaledActuator):
+                ra = np.array([actuators[i].radius_m for i in members]) / first.base_radius_m
+                rh = np.array([actuators[i].thickness_m for i in members]) / first.base_thickness_m
+                self.groups.append(_Group(np.asarray(members), first.base, ra, rh))
+            else:
+                self.groups.append(_Group(np.asarray(members), first, None, None))
+
+    def evaluate(self, method: str, pressure_pa: Any, standoff_m: Any) -> np.ndarray:
+        """As :func:`evaluate_grouped` for these IABs."""
+        k = self.k
+        p = np.broadcast_to(np.asarray(pressure_pa, dtype=float), (k,))
+        s = np.broadcast_to(np.asarray(standoff_m, dtype=float), (k,))
+        factor = METHODS[method]
+        out = np.empty(k)
+        for g in self.groups:
+            j = g.members
+            if g.ra is not None and g.rh is not None:
+                ra, rh = g.ra, g.rh
+                base = getattr(g.model, method)(p[j] * ra / rh, s[j] / ra)
+                out[j] = factor(ra, rh) * np.asarray(base, float)
+            else:
+                out[j] = np.asarray(getattr(g.model, method)(p[j], s[j]), float)
+        return out
 
 
 def evaluate_grouped(
@@ -52,35 +114,4 @@ def evaluate_grouped(
     ValueError
         Any IAB's model outside its domain (the caller finds which).
     """
-    from ..grasp.actuators import AnalyticDomeActuator
-    from .size_synthesis import ScaledActuator
-
-    k = len(actuators)
-    p = np.broadcast_to(np.asarray(pressure_pa, dtype=float), (k,))
-    s = np.broadcast_to(np.asarray(standoff_m, dtype=float), (k,))
-    factor = METHODS[method]
-    groups: dict[tuple[object, float, float], list[int]] = {}
-    for i, a in enumerate(actuators):
-        key: tuple[object, float, float]
-        if isinstance(a, ScaledActuator):
-            base = a.base if isinstance(a.base, AnalyticDomeActuator) else id(a.base)
-            key = (base, a.base_radius_m, a.base_thickness_m)
-        elif isinstance(a, AnalyticDomeActuator):
-            # closed-form models (also as a scaled IAB's base) are grouped by value (a frozen
-            # dataclass of four floats): equal models built per site are one call
-            key = (a, 0.0, 0.0)
-        else:
-            key = (id(a), 0.0, 0.0)
-        groups.setdefault(key, []).append(i)
-    out = np.empty(k)
-    for members in groups.values():
-        j = np.asarray(members)
-        first = actuators[members[0]]
-        if isinstance(first, ScaledActuator):
-            ra = np.array([actuators[i].radius_m for i in members]) / first.base_radius_m
-            rh = np.array([actuators[i].thickness_m for i in members]) / first.base_thickness_m
-            base = getattr(first.base, method)(p[j] * ra / rh, s[j] / ra)
-            out[j] = factor(ra, rh) * np.asarray(base, float)
-        else:
-            out[j] = np.asarray(getattr(first, method)(p[j], s[j]), float)
-    return out
+    return GroupedModels(actuators).evaluate(method, pressure_pa, standoff_m)

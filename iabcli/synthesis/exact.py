@@ -30,7 +30,7 @@ from ..grasp.actuators import normal_forces_n
 from ..grasp.closure import ClosureProblem
 from ..grasp.matrix import grasp_matrix
 from ..grasp.workspace import workspace
-from .batched import evaluate_grouped
+from .batched import GroupedModels
 from .problem import SiteTables, SynthesisProblem
 from .screening import (
     CLOSURE_EXACT,
@@ -111,6 +111,8 @@ def pressures_for_forces(
 ):
     """Invert ``F_i(P, s_i) = f_i`` for each IAB by bisection on ``[p_lo, p_hi]`` (n,) [Pa].
 
+    ``actuators``: the IABs' models (a sequence, or their :class:`~.batched.GroupedModels`).
+
     Returns the upper end of the final bracket (``F_i(P) ≥ f_i``). The bisection stops once
     every bracket is narrower than ``tol_rel · p_hi`` (about 33 halvings instead of ``iters``:
     the force model is the cost of the size synthesis, and 1e-10 of the range is far below the
@@ -121,14 +123,18 @@ def pressures_for_forces(
     hi = np.full(f.shape, float(p_hi))
     tol = tol_rel * max(abs(float(p_hi)), 1.0)
     s = np.broadcast_to(np.asarray(standoff_m, dtype=float), f.shape)
-    grouped = f.ndim == 1
+    grouped: GroupedModels | None = None
+    if isinstance(actuators, GroupedModels):
+        grouped = actuators
+    elif f.ndim == 1:
+        grouped = GroupedModels(actuators)  # the groups built once for every halving
     for _ in range(iters):
         if np.all(hi - lo <= tol):
             break
         mid = 0.5 * (lo + hi)
         force = (
-            evaluate_grouped(actuators, "normal_force_n", mid, s)
-            if grouped
+            grouped.evaluate("normal_force_n", mid, s)
+            if grouped is not None
             else normal_forces_n(actuators, mid, s)
         )
         above = force >= f
@@ -179,19 +185,16 @@ def hold_exact(
     k, mc = idx.size, tables.mc
     acts = tuple((m.actuators if actuators is None else actuators)[i] for i in idx)
     s = (m.standoff_m if standoff_m is None else np.asarray(standoff_m))[idx]
+    models = GroupedModels(acts)  # one grouping for the many force-model calls below
     hp = _cached(("hold", k, tables.model), lambda: HoldProblem(k, tables.model, mc))
     g = tables.g_blocks[idx].transpose(1, 0, 2).reshape(6, k * mc)
     p_hi = tables.p_max_pa if p_cap_pa is None else min(float(p_cap_pa), tables.p_max_pa)
-    f_hi = (
-        tables.f_hi_n[idx]
-        if p_cap_pa is None
-        else evaluate_grouped(acts, "normal_force_n", p_hi, s)
-    )
+    f_hi = tables.f_hi_n[idx] if p_cap_pa is None else models.evaluate("normal_force_n", p_hi, s)
     f_lo = tables.f_lo_n[idx]
     nan = np.full(k, np.nan)
     if np.any(f_hi < f_lo - 1e-12):
         return HoldResult(False, nan, np.zeros((k, mc)), "socp-relaxation")
-    centre = np.clip(evaluate_grouped(acts, "normal_force_n", tables.pressure_pa, s), f_lo, f_hi)
+    centre = np.clip(models.evaluate("normal_force_n", tables.pressure_pa, s), f_lo, f_hi)
     mu = np.full(k, (1 - req.cone_margin) * m.friction)
     weight = float(np.linalg.norm(tables.wg[:3]))
     fixed_gamma = m.torsional_friction_m is not None or mc != 4
@@ -199,7 +202,7 @@ def hold_exact(
     def gamma_at(p):
         if m.torsional_friction_m is not None:
             return np.full(k, float(m.torsional_friction_m))
-        return 2.0 * m.friction * evaluate_grouped(acts, "contact_radius_m", p, s) / 3.0
+        return 2.0 * m.friction * models.evaluate("contact_radius_m", p, s) / 3.0
 
     rho = req.cone_margin
     length = float(np.sqrt(np.mean(tables.r2_m2[idx])))
@@ -208,8 +211,8 @@ def hold_exact(
     def verified(f):
         """Pressures of a solution, if it really holds the head (else None)."""
         fn = f[:, 2] if mc > 1 else f[:, 0]
-        p = pressures_for_forces(acts, s, np.clip(fn, f_lo, f_hi), tables.p_min_pa, p_hi)
-        true = evaluate_grouped(acts, "normal_force_n", p, s)
+        p = pressures_for_forces(models, s, np.clip(fn, f_lo, f_hi), tables.p_min_pa, p_hi)
+        true = models.evaluate("normal_force_n", p, s)
         chk = f.copy()
         chk[:, 2 if mc > 1 else 0] = true
         res = g @ chk.reshape(-1) + tables.wg
@@ -242,7 +245,7 @@ def hold_exact(
         if fixed_gamma:
             break
         fn = f[:, 2]
-        p = pressures_for_forces(acts, s, np.clip(fn, f_lo, f_hi), tables.p_min_pa, p_hi)
+        p = pressures_for_forces(models, s, np.clip(fn, f_lo, f_hi), tables.p_min_pa, p_hi)
         status, f = hp.solve(
             g, tables.wg, f_lo, f_hi, centre, mu, (1 - rho) * gamma_at(p) * (1 - 1e-6), weight
         )
