@@ -537,8 +537,11 @@ class SimulationRun:
         tr = rec["tracking"]
         if tr is not None and "beam_hold_fraction" in tr:
             within = tr["beam_on_fraction_within"]
+            alarms = rec.get("closed_loop", {}).get("pressure_alarm_steps")
             out.append(
-                f"  beam gate: held {100 * tr['beam_hold_fraction']:.1f}% of the time; beam on "
+                f"  beam gate: held {100 * tr['beam_hold_fraction']:.1f}% of the time"
+                + ("" if alarms is None else f" (pressure alarms at {alarms} steps)")
+                + "; beam on "
                 + ("never" if within is None else f"{100 * within:.1f}% within tolerance")
             )
         out.append(skin_pressure_line(rec["skin_pressure"]))
