@@ -540,7 +540,7 @@ class SimulationRun:
             alarms = rec.get("closed_loop", {}).get("pressure_alarm_steps")
             out.append(
                 f"  beam gate: held {100 * tr['beam_hold_fraction']:.1f}% of the time"
-                + ("" if alarms is None else f" (pressure alarms at {alarms} steps)")
+                + ("" if alarms is None else f" (pressure alarm at {alarms} step(s))")
                 + "; beam on "
                 + ("never" if within is None else f"{100 * within:.1f}% within tolerance")
             )
