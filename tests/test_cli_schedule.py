@@ -137,11 +137,14 @@ def test_simulate_open_and_closed_loop(files):
         "2",
         "--tracker-rate",
         "50 Hz",
+        "--pressure-gate",
+        "0 kPa",
     )
     assert r.exit_code == 0, r.stderr
     rec = json.loads(r.stdout)
     assert rec["mode"] == "closed-loop" and rec["closed_loop"]["tracker_rate_hz"] == 50.0
     assert rec["closed_loop"]["tracker_noise_mm"] == pytest.approx(0.1)
+    assert "pressure_gate_kpa" not in rec["closed_loop"]  # 0: the tracker's gate alone
     assert rec["tracking"]["max_error_mm"] < 1.0
 
 
@@ -256,6 +259,12 @@ def test_simulate_argument_errors(files):
     )
     r = _run("simulate", layout, tmp / "missing.csv")
     assert r.exit_code == 2 and r.stderr.strip() == f"{tmp / 'missing.csv'}: file not found"
+    r = _run("simulate", layout, "--trajectory", traj, "--closed-loop", "--pressure-gate", "2 mm")
+    assert r.exit_code == 2 and r.stderr.strip() == (
+        "--pressure-gate: '2 mm' is not a pressure (expected units convertible to Pa)"
+    )
+    r = _run("simulate", layout, "--trajectory", traj, "--closed-loop", "--pressure-gate", "-1kPa")
+    assert r.exit_code == 2 and r.stderr.strip() == "--pressure-gate: must be >= 0 (got -1000.0)"
 
 
 def test_schedule_columns_may_come_in_any_order(files):
@@ -337,6 +346,9 @@ def test_closed_loop_patient_motion_reports_the_beam_gate(files):
     assert 0.0 <= tr["beam_on_fraction_within"] <= 1.0
     assert rec["closed_loop"]["patient_motion"] is True
     assert rec["closed_loop"]["gain_error_sd"] == 0.1
+    # the pressure gate is on by default: its threshold and alarm count are in the record
+    assert rec["closed_loop"]["pressure_gate_kpa"] == 1.5
+    assert rec["closed_loop"]["pressure_alarm_steps"] >= 0
     assert len(rec["closed_loop"]["force_factors"]) == 8
     assert rec["pneumatics"]["line_length_m"] == 5.0
     skin = rec["skin_pressure"]
