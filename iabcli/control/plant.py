@@ -188,6 +188,12 @@ class ActuatorEvaluator:
         self.groups = [(objs[k], np.array(v, dtype=int)) for k, v in groups.items()]
         self.n = len(actuators)
         self.scaled = bool(np.any(self.factor != 1.0))
+        # one model for every contact, in order: called on the arrays as they are (no gather)
+        self.single = (
+            self.groups[0][0]
+            if len(self.groups) == 1 and np.array_equal(self.groups[0][1], np.arange(self.n))
+            else None
+        )
 
     def _each(self, pick, pressure_pa, standoff_m, scale: bool = True) -> np.ndarray:
         p, s = np.asarray(pressure_pa, float), np.asarray(standoff_m, float)
@@ -201,6 +207,9 @@ class ActuatorEvaluator:
             if scale and self.scaled:
                 out2 = out2 * self.factor
             return out2.reshape(shape)
+        if self.single is not None:
+            out = np.array(pick(self.single)(p, s), dtype=float).reshape(-1)
+            return out * self.factor if scale and self.scaled else out
         out = np.empty(self.n)
         for act, idx in self.groups:
             out[idx] = np.asarray(pick(act)(p[idx], s[idx]), dtype=float).reshape(-1)
@@ -534,7 +543,7 @@ class ContactPlant:
             ftv = ftv - beta * self.tangential_stiffness_n_per_m[:, None] * vt
             mn = mn - beta * self.torsional_stiffness_nm_per_rad * (gphi @ w)
         opt, cpt = ro + d, r + d
-        fg = self.head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
+        fg = self._gravity_n
         com = rot @ self.head_com_m + d
         force = fnv.sum(axis=0) + ftv.sum(axis=0) + fg
         moment = (
@@ -559,6 +568,11 @@ class ContactPlant:
             gphi,
             mn,
         )
+
+    @cached_property
+    def _gravity_n(self) -> np.ndarray:
+        """The head's weight ``m g`` (3,) [N] (computed once per plant)."""
+        return self.head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
 
     @cached_property
     def _linearise_constants(self):
