@@ -9,11 +9,12 @@ Pure numeric: numpy / scipy / osqp / cvxpy; SI units; no file or terminal I/O.
 from .closed_loop import (
     ClosedLoopResult,
     Integrator,
+    PressureGate,
     TrackerModel,
     beam_gate,
     simulate_closed_loop,
 )
-from .coupled import CoupledHead, bladder_gas, patient_wrench, simulate_commands
+from .coupled import CoupledHead, LinearChain, bladder_gas, patient_wrench, simulate_commands
 from .plant import (
     ContactPlant,
     ControlFault,
@@ -61,9 +62,11 @@ __all__ = [
     "CoupledHead",
     "HeadDynamics",
     "Integrator",
+    "LinearChain",
     "PlantError",
     "PneumaticLine",
     "PneumaticParameters",
+    "PressureGate",
     "PressureHistory",
     "ScheduleController",
     "ScheduleOptions",
