@@ -78,12 +78,10 @@ def test_solve_bvp_agrees(nh, reinforced):
 def test_hencky_constant_and_small_deflection_limit(nh):
     # Hencky (1915): w0 = 0.653 a (P a / E h)^(1/3) for nu = 0.3
     assert foppl_hencky_apex(1.0, 1.0, 1.0, 1.0, 0.3) == pytest.approx(0.653, abs=1e-3)
-    errs = []
-    for lam in (1.0005, 1.001, 1.002):
-        st = nh.state_from_pole_stretch(np.array([lam]))
-        p = float(st.pressure_pa[0])
-        w = foppl_hencky_apex(p, A, H, 3 * 7.2e4, 0.5)  # incompressible: E = 3 mu, nu = 1/2
-        errs.append(abs(float(st.apex_height_m[0]) / w - 1))
+    st = nh.state_from_pole_stretch(np.array([1.0005, 1.001, 1.002]))  # one batch
+    # incompressible: E = 3 mu, nu = 1/2
+    w = np.array([foppl_hencky_apex(float(p), A, H, 3 * 7.2e4, 0.5) for p in st.pressure_pa])
+    errs = list(np.abs(st.apex_height_m / w - 1))
     assert errs[0] < 1e-3
     assert errs[0] < errs[1] < errs[2]  # converges as the strain vanishes
 
