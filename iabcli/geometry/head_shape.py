@@ -117,8 +117,12 @@ def head_like_mesh(frequency: int = 14) -> trimesh.Trimesh:
     directions, faces = geodesic_sphere(frequency)
     r_max, step = 0.30, 0.00025
     radii = np.arange(1, round(r_max / step) + 1) * step  # (s,)
-    field = _head_field(directions[:, None, :] * radii[None, :, None])  # (n, s)
-    inside = field < 0.0
+    # the field on the (n, s) samples, a block of directions at a time: the same values (every
+    # operation is element-wise or reduces the last axis), from arrays that fit the CPU cache
+    inside = np.empty((len(directions), radii.size), dtype=bool)
+    for i in range(0, len(directions), 64):
+        block = directions[i : i + 64, None, :] * radii[None, :, None]
+        inside[i : i + 64] = _head_field(block) < 0.0
     if not np.all(inside[:, 0]) or np.any(inside[:, -1]):
         raise RuntimeError("head shape parts must contain the origin and fit within 0.3 m")
     last_inside = inside.shape[1] - 1 - np.argmax(inside[:, ::-1], axis=1)
