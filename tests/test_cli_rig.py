@@ -136,12 +136,19 @@ FAULTS = {
 }
 
 
+def fault_options(fault):
+    """A tight readback check where the readback is what must catch the fault (a stuck or
+    surging regulator); the defaults elsewhere, so that a loaded machine delaying the rig's
+    plant is not taken for the fault under test."""
+    return ["--tolerance", "2 kPa", "--settle", "0.2 s"] if FAULTS[fault][0] == "readback" else []
+
+
 @pytest.mark.parametrize("fault", list(FAULTS))
 def test_every_injected_fault_vents_and_exits_3(files, fault):
     tmp, layout, sched = files
     rig, server = serve(tmp, fault, limit_pa=120_000)
     try:
-        r = run_on(server, tmp, layout, sched, "--tolerance", "2 kPa", "--settle", "0.2 s")
+        r = run_on(server, tmp, layout, sched, *fault_options(fault))
         assert r.exit_code == 3, (r.stdout, r.stderr)
         assert r.stderr.startswith("iab: ") and FAULTS[fault][1] in r.stderr, r.stderr
         recs = read_runlog(tmp / "run.jsonl")

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 from rig_fixtures import IabProcess, frame_body, ramp_schedule, wait_for, write_layout, write_sched
-from test_cli_rig import FAULTS
+from test_cli_rig import FAULTS, fault_options
 from typer.testing import CliRunner
 
 from iabcli.cli import app
@@ -92,7 +92,7 @@ def test_every_injected_fault_vents_and_exits_3(files, fault):
     tmp, layout, sched = files
     rig = firmware(tmp, fault, limit_pa=120_000)
     try:
-        r = run_on(rig, tmp, layout, sched, "--tolerance", "2 kPa", "--settle", "0.2 s")
+        r = run_on(rig, tmp, layout, sched, *fault_options(fault))
         assert r.exit_code == 3, (r.stdout, r.stderr)
         assert r.stderr.startswith("iab: ") and FAULTS[fault][1] in r.stderr, r.stderr
         recs = read_runlog(tmp / "run.jsonl")
@@ -182,7 +182,7 @@ def test_rig_serve_firmware_process(files, fault):
         r = invoke(
             "run-schedule", sched, "--layout", layout.path, "--rig", path,
             "--key-file", tmp / "rig.key", "--log", tmp / "run.jsonl",
-            "--tolerance", "2 kPa", "--settle", "0.2 s",
+            *fault_options(fault),
         )  # fmt: skip
         assert r.exit_code == (3 if fault else 0), (r.stdout, r.stderr)
         recs = read_runlog(tmp / "run.jsonl")
