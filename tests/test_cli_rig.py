@@ -549,7 +549,9 @@ def test_log_fills_mid_run_vents_exits_3_and_reports_every_unlogged_frame(
 
         monkeypatch.setattr(RunLog, "write", write)
     try:
-        r = run_on(server, tmp, layout, sched, log=log)
+        # a loose readback check: the fault under test is the log's, and a loaded machine that
+        # delays the in-process rig's plant must not be taken for a tracking fault first
+        r = run_on(server, tmp, layout, sched, "--tolerance", "30 kPa", log=log)
         stop.set()
         assert r.exit_code == 3, (r.stdout, r.stderr)
         err = r.stderr.strip().splitlines()
