@@ -803,3 +803,23 @@ def test_realtime_priority_is_restored_or_refused_with_a_warning():
         else:
             assert os.sched_getscheduler(0) == os.SCHED_FIFO
     assert (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority) == before
+
+
+def test_the_serve_stop_event_can_be_set_from_a_signal_handler_mid_wait():
+    from iabcli.cli.rig import SignalEvent
+
+    ev = SignalEvent()
+    # a handler runs in the main thread, possibly while that thread is inside wait() holding
+    # the event's lock: setting must not need the lock (threading.Event.set would deadlock)
+    with ev._cond:
+        ev.set()
+    assert ev.is_set() and ev.wait(0.0) and ev.wait()
+    ev = SignalEvent()
+    old = signal.signal(signal.SIGALRM, lambda *_: ev.set())
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.05)
+        assert ev.wait(30.0)  # woken by the handler, not by the timeout
+        assert not SignalEvent().wait(0.01)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)

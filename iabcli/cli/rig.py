@@ -9,6 +9,7 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -92,11 +93,33 @@ def config_errors(channel_words: str) -> Iterator[None]:
         raise InputError(str(exc), key=key) from None
 
 
+class SignalEvent(threading.Event):
+    """An event a signal handler may set. ``Event.set`` takes the event's lock, which the main
+    thread (where handlers run) may hold, interrupted inside ``wait``: a deadlock that left
+    ``rig serve`` running after SIGHUP. Here ``set`` only flips a flag and ``wait`` polls."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._flag = False
+
+    def set(self) -> None:
+        self._flag = True
+
+    def is_set(self) -> bool:
+        return self._flag
+
+    def wait(self, timeout: float | None = None) -> bool:
+        end = None if timeout is None else time.monotonic() + timeout
+        while not self._flag and (end is None or time.monotonic() < end):
+            time.sleep(0.02 if end is None else max(0.0, min(0.02, end - time.monotonic())))
+        return self._flag
+
+
 @contextmanager
 def until_signalled() -> Iterator[threading.Event]:
     """An event set by SIGINT, SIGTERM or SIGHUP (the terminal closing) while the block runs; the
     old handlers come back after."""
-    done = threading.Event()
+    done = SignalEvent()
     sigs = [getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)]
     old = {s: signal.signal(s, lambda *_: done.set()) for s in sigs}
     try:
