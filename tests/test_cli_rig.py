@@ -136,12 +136,19 @@ FAULTS = {
 }
 
 
+def fault_options(fault):
+    """A tight readback check where the readback is what must catch the fault (a stuck or
+    surging regulator); the defaults elsewhere, so that a loaded machine delaying the rig's
+    plant is not taken for the fault under test."""
+    return ["--tolerance", "2 kPa", "--settle", "0.2 s"] if FAULTS[fault][0] == "readback" else []
+
+
 @pytest.mark.parametrize("fault", list(FAULTS))
 def test_every_injected_fault_vents_and_exits_3(files, fault):
     tmp, layout, sched = files
     rig, server = serve(tmp, fault, limit_pa=120_000)
     try:
-        r = run_on(server, tmp, layout, sched, "--tolerance", "2 kPa", "--settle", "0.2 s")
+        r = run_on(server, tmp, layout, sched, *fault_options(fault))
         assert r.exit_code == 3, (r.stdout, r.stderr)
         assert r.stderr.startswith("iab: ") and FAULTS[fault][1] in r.stderr, r.stderr
         recs = read_runlog(tmp / "run.jsonl")
@@ -542,7 +549,9 @@ def test_log_fills_mid_run_vents_exits_3_and_reports_every_unlogged_frame(
 
         monkeypatch.setattr(RunLog, "write", write)
     try:
-        r = run_on(server, tmp, layout, sched, log=log)
+        # a loose readback check: the fault under test is the log's, and a loaded machine that
+        # delays the in-process rig's plant must not be taken for a tracking fault first
+        r = run_on(server, tmp, layout, sched, "--tolerance", "30 kPa", log=log)
         stop.set()
         assert r.exit_code == 3, (r.stdout, r.stderr)
         err = r.stderr.strip().splitlines()
@@ -794,3 +803,23 @@ def test_realtime_priority_is_restored_or_refused_with_a_warning():
         else:
             assert os.sched_getscheduler(0) == os.SCHED_FIFO
     assert (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority) == before
+
+
+def test_the_serve_stop_event_can_be_set_from_a_signal_handler_mid_wait():
+    from iabcli.cli.rig import SignalEvent
+
+    ev = SignalEvent()
+    # a handler runs in the main thread, possibly while that thread is inside wait() holding
+    # the event's lock: setting must not need the lock (threading.Event.set would deadlock)
+    with ev._cond:
+        ev.set()
+    assert ev.is_set() and ev.wait(0.0) and ev.wait()
+    ev = SignalEvent()
+    old = signal.signal(signal.SIGALRM, lambda *_: ev.set())
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.05)
+        assert ev.wait(30.0)  # woken by the handler, not by the timeout
+        assert not SignalEvent().wait(0.01)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
