@@ -792,6 +792,43 @@ def test_rig_serve_refuses_bad_options(tmp_path):
     )
 
 
+@pytest.mark.parametrize("firmware", [False, True])
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        # a watchdog that never fires in practice would let a silent host hold the pressures
+        (
+            ["--watchdog", "1e9 s"],
+            "--watchdog: expected 20 ms to 2 s (got 1e9 s): the rig vents after this long "
+            "without a command",
+        ),
+        (
+            ["--watchdog", "5 ms"],
+            "--watchdog: expected 20 ms to 2 s (got 5 ms): the rig vents after this long "
+            "without a command",
+        ),
+        (
+            ["--limit", "1e12 psi"],
+            "--limit: at most 999999 Pa, the largest pressure the protocol carries (got 1e12 psi)",
+        ),
+        (["--seed", "-1"], "--seed: expected a non-negative integer (got -1)"),
+    ],
+)
+def test_rig_serve_bounds_its_settings_before_serving(args, message, firmware):
+    r = invoke("rig", "serve", *(["--firmware"] if firmware else []), *args)
+    assert r.exit_code == 2 and r.stderr.strip() == message and r.stdout == ""
+
+
+def test_rig_serve_names_the_option_a_serving_error_is_about(tmp_path):
+    r = invoke("rig", "serve", "--port", "0", "--key-file", tmp_path)  # a folder
+    assert r.exit_code == 2
+    assert r.stderr.strip() == "--key-file: cannot use the key file (Is a directory)"
+    r = invoke("rig", "serve", "--port", "0", "--host", "no-such-host.invalid")
+    assert r.exit_code == 2 and r.stderr.startswith(
+        "--host: cannot resolve the host 'no-such-host.invalid' ("
+    )
+
+
 def test_realtime_priority_is_restored_or_refused_with_a_warning():
     from iabcli.rig.runner import realtime_priority
 

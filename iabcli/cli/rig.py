@@ -6,12 +6,7 @@ A thin shell: options are parsed here and named in errors; the work is
 
 from __future__ import annotations
 
-import signal
 import sys
-import threading
-import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -19,7 +14,13 @@ import typer
 
 from ..errors import InputError
 from ._app import app, print_json
-from ._options import positive_quantity as _q
+from ._rig_settings import (  # noqa: F401 - re-exported for rig_firmware and the tests
+    SignalEvent,
+    config_errors,
+    listen_error,
+    rig_settings,
+    until_signalled,
+)
 
 rig_app = typer.Typer(
     help="The valve rig: a simulated rig speaking protocol v2 (docs/rig-protocol.md).",
@@ -65,68 +66,6 @@ JsonO = Annotated[bool, _O("--json", help="print the URL as JSON")]
 FirmwareO = Annotated[
     bool, _O("--firmware", help="serve the reference firmware (firmware/) on a pty instead")
 ]
-
-
-def rig_settings(
-    channels: int, limit: str, watchdog: str, time_constant: str, noise: str, seed: int
-) -> dict[str, Any]:
-    """The settings shared by the simulated rig and the reference firmware, from their options
-    (SI; the limit in integer Pa, the watchdog in integer ms)."""
-    return {
-        "channels": channels,
-        "limit_pa": round(_q(limit, "pressure", "--limit")),
-        "watchdog_ms": round(1000 * _q(watchdog, "time", "--watchdog")),
-        "time_constant_s": _q(time_constant, "time", "--time-constant"),
-        "noise_pa": _q(noise, "pressure", "--noise", allow_zero=True),
-        "seed": seed,
-    }
-
-
-@contextmanager
-def config_errors(channel_words: str) -> Iterator[None]:
-    """A rig configuration's ``ValueError`` as an input error at ``--channels`` (its message
-    contains ``channel_words``) or else at ``--fault``."""
-    try:
-        yield
-    except ValueError as exc:
-        key = "--channels" if channel_words in str(exc) else "--fault"
-        raise InputError(str(exc), key=key) from None
-
-
-class SignalEvent(threading.Event):
-    """An event a signal handler may set. ``Event.set`` takes the event's lock, which the main
-    thread (where handlers run) may hold, interrupted inside ``wait``: a deadlock that left
-    ``rig serve`` running after SIGHUP. Here ``set`` only flips a flag and ``wait`` polls."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self._flag = False
-
-    def set(self) -> None:
-        self._flag = True
-
-    def is_set(self) -> bool:
-        return self._flag
-
-    def wait(self, timeout: float | None = None) -> bool:
-        end = None if timeout is None else time.monotonic() + timeout
-        while not self._flag and (end is None or time.monotonic() < end):
-            time.sleep(0.02 if end is None else max(0.0, min(0.02, end - time.monotonic())))
-        return self._flag
-
-
-@contextmanager
-def until_signalled() -> Iterator[threading.Event]:
-    """An event set by SIGINT, SIGTERM or SIGHUP (the terminal closing) while the block runs; the
-    old handlers come back after."""
-    done = SignalEvent()
-    sigs = [getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n)]
-    old = {s: signal.signal(s, lambda *_: done.set()) for s in sigs}
-    try:
-        yield done
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
 
 
 def _announce(info: Any, cfg: Any, json_out: bool) -> None:
@@ -192,6 +131,5 @@ def serve(
         except InputError as exc:
             raise exc.located(key="--key-file") from None
         except OSError as exc:
-            msg = f"cannot listen on {host}:{port} ({exc.strerror})"
-            raise InputError(msg, key="--port") from None
+            raise listen_error(exc, host, port) from None
     _stderr("stopped")

@@ -11,7 +11,8 @@ import typer
 
 from ..errors import InputError, RigFault
 from ._app import app, print_json
-from .rig import KEY_HELP, _faults, _q, _stderr
+from ._options import positive_quantity as _q
+from .rig import KEY_HELP, _faults, _stderr
 
 _O = typer.Option
 Sched = Annotated[
