@@ -39,6 +39,26 @@ def test_conventions_doc_states_the_code_bounds():
     assert f"at most {MAX_NODES:,} values" in doc
     assert f"at most {MAX_DEPTH} levels" in doc
     assert f"at most {InputErrors.MAX_SHOWN}, then a count line" in doc
+    # the work bounds
+    from iabcli.cli._schedule_run import MAX_STEPS
+    from iabcli.cli.synth import MAX_EVALUATIONS, MAX_WORKERS
+    from iabcli.layout.candidates import MAX_SITES, MAX_SUBSETS
+    from iabcli.layout.requirements import MAX_POSES
+    from iabcli.layout.supports import MAX_SUPPORTS
+    from iabcli.layout.validation import LAYOUT_NAME_MAX_CHARS, NAME_MAX_CHARS
+
+    text = " ".join(doc.split())  # the paragraph's line breaks folded
+    for phrase in (
+        f"candidate sets at most {NAME_MAX_CHARS} characters",
+        f"layout names at most {LAYOUT_NAME_MAX_CHARS}",
+        f"at most {MAX_POSES} poses and {MAX_SUPPORTS} passive supports",
+        f"at most {MAX_SITES} sites",
+        f"at most {MAX_SUBSETS:,} subsets",
+        f"at most {MAX_STEPS:,} steps",
+        f"at most {MAX_WORKERS} workers",
+        f"at most {MAX_EVALUATIONS:,}",
+    ):
+        assert phrase in text, phrase
 
 
 def test_reader_refuses_what_is_not_a_regular_file(tmp_path):
