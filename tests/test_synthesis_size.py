@@ -156,3 +156,19 @@ def test_grouped_evaluation_equals_the_per_iab_calls():
     np.testing.assert_array_equal(
         evaluate_grouped(acts, "normal_force_n", p, s), normal_forces_n(acts, p, s)
     )
+
+
+def test_a_point_the_optimiser_asks_for_again_is_answered_from_its_first_evaluation():
+    ids = head24_sites()[0]
+    prob = ellipsoid_problem([ids.index(x) for x in SIX], standoff_range_m=(0.008, 0.014))
+    obj = _SizeObjective(prob, range(6))
+    fresh = _SizeObjective(prob, range(6))
+    x = obj.x_of(obj.nominal())
+    y = np.clip(x + 0.1, 0.0, 1.0)
+    calls = []
+    original = obj.evaluate
+    obj.evaluate = lambda d, full=True: calls.append(1) or original(d, full)  # type: ignore
+    values = [obj(x), obj(y), obj(x.copy()), obj(y)]
+    assert len(calls) == 2  # one evaluation per distinct point
+    assert obj.evaluations == 4  # every request counts, as the optimiser made it
+    assert values == [fresh(x), fresh(y), fresh(x), fresh(y)]  # the values of fresh evaluations

@@ -189,6 +189,9 @@ class _SizeObjective:
         self.k = k
         self.dim = sum(n for _, n, _ in self.blocks)
         self.evaluations = 0
+        # the optimiser's values by point: Powell's line searches ask for about a quarter of
+        # their points again, and the objective is a pure function of the point
+        self._values: dict[bytes, float] = {}
 
     @property
     def ranges(self):
@@ -275,11 +278,17 @@ class _SizeObjective:
         return ex.status == FEASIBLE, float(ex.score), base
 
     def __call__(self, x):
+        key = np.asarray(x, dtype=float).tobytes()
+        if key in self._values:
+            self.evaluations += 1  # counted as an evaluation the optimiser asked for
+            return self._values[key]
         try:
             feasible, score, _ = self.evaluate(self.design(x), full=False)
+            value = -score if feasible and np.isfinite(score) else 1e6
         except ValueError:  # sizes that take the actuator model outside its domain
-            return 1e6
-        return -score if feasible and np.isfinite(score) else 1e6
+            value = 1e6
+        self._values[key] = value
+        return value
 
 
 def size_synthesis(
