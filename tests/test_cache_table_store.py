@@ -248,13 +248,28 @@ def test_builds_started_together_solve_a_table_once(tmp_path, solved):
     assert outs[0][-1] == outs[1][-1]  # the same table
 
 
-def test_a_store_without_a_lock_builds_without_waiting(store, counted_solve):
-    # the in-memory store has no build_lock: builds go ahead (the lock is a store's option)
+def test_the_build_lock_is_exclusive_and_released_and_optional(tmp_path):
+    import contextlib
+    import fcntl
+    import os
+
     from iabcli.mechanics.table_cache import MemoryTableStore, build_lock
 
-    with build_lock(MemoryTableStore(), "k"), build_lock(None, "k"):
-        pass
-    with store.build_lock("k"):  # the disk store's lock is exclusive but re-acquirable
-        pass
-    with store.build_lock("k"):
-        pass
+    # a store without build_lock (and no store): builds do not wait
+    assert isinstance(build_lock(MemoryTableStore(), "k"), contextlib.nullcontext)
+    assert isinstance(build_lock(None, "k"), contextlib.nullcontext)
+    store = DiskTableStore(tmp_path)
+
+    def try_lock() -> bool:  # another open file description, as another process has
+        fd = os.open(tmp_path / ".k.lock", os.O_RDWR)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return True
+        except BlockingIOError:
+            return False
+        finally:
+            os.close(fd)
+
+    with build_lock(store, "k"):
+        assert not try_lock()  # held: another builder waits
+    assert try_lock()  # released at the end of the block

@@ -179,3 +179,17 @@ def test_iab_modal_masses_against_quadrature():
     # thin-shell limit: the whole hemisphere's mass moves with the apex
     thin = sphere_shell_modal_mass_kg(rho, 0.02, 0.02001, 0.02)
     assert np.isclose(thin, rho * 2 * np.pi * 0.02**2 * 1e-5, rtol=1e-3)
+
+
+def test_every_control_export_loads_lazily_as_its_modules_object():
+    import importlib
+
+    import iabcli.control as control
+
+    # the public names (a literal list, as the linter wants) are exactly the lazy ones
+    assert sorted(control.__all__) == sorted(control._EXPORTS)
+    for name in control.__all__:
+        module = importlib.import_module(f"iabcli.control.{control._EXPORTS[name]}")
+        assert getattr(control, name) is getattr(module, name), name
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        _ = control.nothing

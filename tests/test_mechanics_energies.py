@@ -90,16 +90,7 @@ def test_fast_membrane_path_equals_generic_chain_rule(l1, l2, w, angle):
         else e
     )
     fast = e._membrane_invariant(np.array(l1), np.array(l2), w)
-    l3 = 1.0 / (l1 * l2)
-    (w1, w2, w3), (w11, w22, w33, w12, w13, w23) = e.partials(l1, l2, l3, w)
-    a1, a2 = -l3 / l1, -l3 / l2
-    slow = (
-        w1 + w3 * a1,
-        w2 + w3 * a2,
-        w11 + 2 * w13 * a1 + w33 * a1 * a1 + w3 * 2 * l3 / l1**2,
-        w12 + w13 * a2 + w23 * a1 + w33 * a1 * a2 + w3 * l3 / (l1 * l2),
-        w22 + 2 * w23 * a2 + w33 * a2 * a2 + w3 * 2 * l3 / l2**2,
-    )
+    slow = e._membrane_chain_rule(np.array(l1), np.array(l2), w)
     scale = max(abs(float(s)) for s in slow)
     for f, s in zip(fast, slow, strict=False):
         assert abs(float(f) - float(s)) <= 1e-12 * scale

@@ -14,8 +14,7 @@ from typing import Any
 from ..errors import InputError
 from ._options import positive_quantity as _q
 
-#: the protocol's widest pressure field (6 digits, Pa) and the watchdog's bounds (ms)
-MAX_FIELD_PA = 999_999
+#: the watchdog's bounds (ms)
 WATCHDOG_MS = (20, 2000)
 
 
@@ -24,10 +23,13 @@ def rig_settings(
 ) -> dict[str, Any]:
     """The settings shared by the simulated rig and the reference firmware, from their options
     (SI; the limit in integer Pa, the watchdog in integer ms)."""
+    from ..rig.protocol import MAX_PRESSURE_PA
+
     limit_pa = round(_q(limit, "pressure", "--limit"))
-    if limit_pa > MAX_FIELD_PA:
+    if limit_pa > MAX_PRESSURE_PA:
         raise InputError(
-            f"at most {MAX_FIELD_PA} Pa, the largest pressure the protocol carries (got {limit})",
+            f"at most {MAX_PRESSURE_PA} Pa, the largest pressure the protocol carries "
+            f"(got {limit})",
             key="--limit",
         )
     watchdog_ms = round(1000 * _q(watchdog, "time", "--watchdog"))
