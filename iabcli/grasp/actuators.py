@@ -49,9 +49,16 @@ def _shared_calls(actuators: Sequence[ActuatorModel]) -> list[tuple[ActuatorMode
     for i, a in enumerate(actuators):
         key: object = ("contact", i)
         if getattr(type(a), "evaluates_elementwise", False):
-            key = ("value", a) if isinstance(a, AnalyticDomeActuator) else ("object", id(a))
+            key = shared_model_key(a)
         groups.setdefault(key, (a, []))[1].append(i)
     return list(groups.values())
+
+
+def shared_model_key(model: object) -> object:
+    """The key under which IABs share one vectorised call of their model: a frozen closed-form
+    model (a few floats) by value, so that equal models built per site are one call; any other
+    model (a table) by object."""
+    return ("value", model) if isinstance(model, AnalyticDomeActuator) else ("object", id(model))
 
 
 def _each(

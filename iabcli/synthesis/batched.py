@@ -46,22 +46,17 @@ class GroupedModels:
     """
 
     def __init__(self, actuators: Sequence[Any]) -> None:
-        from ..grasp.actuators import AnalyticDomeActuator
+        from ..grasp.actuators import shared_model_key
         from .size_synthesis import ScaledActuator
 
         self.k = len(actuators)
         groups: dict[tuple[object, float, float], list[int]] = {}
         for i, a in enumerate(actuators):
             key: tuple[object, float, float]
-            if isinstance(a, ScaledActuator):
-                base = a.base if isinstance(a.base, AnalyticDomeActuator) else id(a.base)
-                key = (base, a.base_radius_m, a.base_thickness_m)
-            elif isinstance(a, AnalyticDomeActuator):
-                # closed-form models (also as a scaled IAB's base) are grouped by value (a
-                # frozen dataclass of four floats): equal models built per site are one call
-                key = (a, 0.0, 0.0)
+            if isinstance(a, ScaledActuator):  # a scaled IAB shares its base model's call
+                key = (shared_model_key(a.base), a.base_radius_m, a.base_thickness_m)
             else:
-                key = (id(a), 0.0, 0.0)
+                key = (shared_model_key(a), 0.0, 0.0)
             groups.setdefault(key, []).append(i)
         self.groups: list[_Group] = []
         for members in groups.values():
