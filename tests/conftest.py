@@ -40,6 +40,36 @@ if not _inherited or os.environ.get("IAB_CACHE_DIR") != _inherited:
     atexit.register(shutil.rmtree, _cache, True)
 
 
+def _build_the_cli_command_once() -> None:
+    """typer's ``CliRunner.invoke`` rebuilds the whole click command tree from the Typer app on
+    every call (``typer.main.get_command``: every command's signature inspected and its string
+    annotations evaluated): about 8 ms a call, some 640 calls a run, 5 s of the suite's CPU. The
+    tree of ``iabcli.cli.app`` is the same on every call (its commands and callbacks never change
+    in a run; a callback looks its module's names up when it runs, so monkeypatching still
+    works), so each process builds it once. Any other app (test_hostile_cli builds its own) is
+    built per call as before; a typer without this seam is left as it is."""
+    import typer.testing
+
+    build = getattr(typer.testing, "_get_command", None)
+    if build is None:
+        return
+    from iabcli.cli import app
+
+    built: dict[str, object] = {}
+
+    def get_command(typer_app):  # type: ignore[no-untyped-def]
+        if typer_app is not app:
+            return build(typer_app)
+        if "app" not in built:
+            built["app"] = build(app)
+        return built["app"]
+
+    typer.testing._get_command = get_command
+
+
+_build_the_cli_command_once()
+
+
 @pytest.hookimpl(optionalhook=True)  # a pytest-xdist hook: unknown when xdist is not loaded
 def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
     """``-n auto``: one worker per usable core plus one. The rig and firmware tests spend
