@@ -13,17 +13,16 @@ pressure). The torsional friction length ``γ_i = 2μc(P_i)/3`` grows with the p
 with ``γ(P_max)`` is a relaxation (infeasible ⇒ no hold), and a solution whose pressures
 ``P_i = F_i⁻¹(f_n,i)`` satisfy ``|m_n,i| ≤ (1 − ρ) γ(P_i) f_n,i`` is a hold. Between the two the
 fixed point ``γ ← γ(P)`` is iterated, then the sequential convex program of
-:func:`iabcli.grasp.operating_point` decides. The problems are cvxpy Parameters (DPP) built once
-per process and subset size and re-solved.
+:func:`iabcli.grasp.operating_point` decides. The hold SOCP (:mod:`.hold_socp`) is built once per
+thread and subset size and re-solved: Clarabel receives the conic data cvxpy would build for the
+program, filled in by numpy, with bit-identical results at a fraction of cvxpy's cost.
 """
 
 from __future__ import annotations
 
 import threading
-import warnings
 from dataclasses import dataclass, field
 
-import cvxpy as cp
 import numpy as np
 
 from ..grasp.actuators import normal_forces_n
@@ -31,6 +30,7 @@ from ..grasp.closure import ClosureProblem
 from ..grasp.matrix import grasp_matrix
 from ..grasp.workspace import workspace
 from .batched import GroupedModels
+from .hold_socp import HoldProblem
 from .problem import SiteTables, SynthesisProblem
 from .screening import (
     CLOSURE_EXACT,
@@ -44,54 +44,6 @@ from .screening import (
 # Solver objects hold Parameter values between set-up and solve, so each thread (Dask workers
 # may be threads) has its own.
 _LOCAL = threading.local()
-
-
-class HoldProblem:
-    """Reusable gravity-hold SOCP for ``k`` contacts of one contact model (see module docs)."""
-
-    def __init__(self, k: int, model: str, mc: int):
-        self.k, self.mc = k, mc
-        ni = 2 if mc > 1 else 0
-        self.g = cp.Parameter((6, k * mc))
-        self.wg = cp.Parameter(6)
-        self.lo = cp.Parameter(k)
-        self.hi = cp.Parameter(k)
-        self.centre_scaled = cp.Parameter(k)  # centre / span (keeps the problem DPP)
-        self.inv_span = cp.Parameter(k, nonneg=True)
-        self.mu = cp.Parameter(k, nonneg=True)
-        self.gamma = cp.Parameter(k, nonneg=True)
-        self.tan_weight = cp.Parameter(nonneg=True)
-        self.f = cp.Variable((k, mc))
-        fn = self.f[:, ni]
-        cons = [
-            self.g @ cp.reshape(self.f, (k * mc,), order="C") + self.wg == 0,
-            fn >= self.lo,
-            fn <= self.hi,
-        ]
-        obj = cp.sum_squares(cp.multiply(self.inv_span, fn) - self.centre_scaled)
-        if mc > 1:
-            cons.append(cp.SOC(cp.multiply(self.mu, fn), self.f[:, 0:2].T, axis=0))
-            obj = obj + self.tan_weight * cp.sum_squares(self.f[:, 0:2])
-        if mc == 4:
-            cons.append(cp.abs(self.f[:, 3]) <= cp.multiply(self.gamma, fn))
-        self.problem = cp.Problem(cp.Minimize(obj), cons)
-
-    def solve(self, g, wg, lo, hi, centre, mu, gamma, weight_n):
-        self.g.value, self.wg.value = g, wg
-        self.lo.value, self.hi.value = lo, np.maximum(hi, lo)
-        self.inv_span.value = 1.0 / np.maximum(hi - lo, 1e-6)
-        self.centre_scaled.value = centre * self.inv_span.value
-        self.mu.value, self.gamma.value = mu, gamma
-        self.tan_weight.value = 1e-2 / max(weight_n, 1e-9) ** 2
-        try:
-            with warnings.catch_warnings():  # inaccurate solutions are verified by the caller
-                warnings.simplefilter("ignore", UserWarning)
-                self.problem.solve(solver="CLARABEL")
-        except cp.error.SolverError:
-            return "solver-error", None
-        if self.problem.status in ("optimal", "optimal_inaccurate") and self.f.value is not None:
-            return self.problem.status, np.array(self.f.value)
-        return self.problem.status, None
 
 
 def _cached(key, factory):

@@ -1,0 +1,210 @@
+"""Small conic programs handed to Clarabel directly, in exactly the form cvxpy hands them over.
+
+The exact tests re-solve a few small DPP problems thousands of times; for them cvxpy's per-solve
+work (parameter validation, scipy sparse products, unpacking the solution) costs several times
+what Clarabel itself does. A :class:`ConicProgram` keeps the fixed sparsity of ``P`` and ``A``
+and, for every stored entry, the one parameter value it is (times ``±1`` or ``2``, as cvxpy's
+canonicalisation maps it); each solve only gathers the values. What reaches Clarabel is what
+cvxpy's CLARABEL interface (``cvxpy/reductions/solvers/conic_solvers/clarabel_conif.py``, cvxpy
+1.9) passes — so the solutions are bit-identical to solving the cvxpy problem:
+
+- ``min ½ xᵀPx + qᵀx  s.t.  A x + s = b,  s ∈ K`` with cvxpy's variable order (its auxiliary
+  variables included), its constraint rows and signs, ``A`` and ``P`` (upper triangle) in
+  canonical CSC, explicit zeros kept (the pattern does not depend on the values);
+- the cones in cvxpy's order: one zero cone, one nonnegative cone, the second-order cones;
+- Clarabel's default settings with ``verbose`` off;
+- one solver per problem, re-used through ``update`` while Clarabel allows data updates (it
+  keeps the first solve's equilibration, so results depend on the first data, as with cvxpy);
+- cvxpy's names for Clarabel's statuses (:data:`STATUS_MAP`).
+
+Each stored value is computed as ``-(0 + c·p)`` (``A``) or ``0 + c·p`` (``b``, ``P``), the sum a
+scipy sparse matrix–vector product forms, so even the signs of zeros agree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..geometry.arrays import FloatArray, IntArray
+
+#: cvxpy's status for each Clarabel status (``CLARABEL.STATUS_MAP`` of cvxpy 1.9); anything else
+#: is a solver error.
+STATUS_MAP: dict[str, str] = {
+    "Solved": "optimal",
+    "PrimalInfeasible": "infeasible",
+    "DualInfeasible": "unbounded",
+    "AlmostSolved": "optimal_inaccurate",
+    "AlmostPrimalInfeasible": "infeasible_inaccurate",
+    "AlmostDualInfeasible": "unbounded_inaccurate",
+    "MaxIterations": "user_limit",
+    "MaxTime": "user_limit",
+    "NumericalError": "solver_error",
+    "InsufficientProgress": "solver_error",
+    "Unsolved": "solver_error",
+}
+#: Statuses that come with a primal solution (cvxpy's ``SOLUTION_PRESENT``).
+SOLUTION_PRESENT = frozenset({"optimal", "optimal_inaccurate", "user_limit"})
+SOLVER_ERROR = "solver_error"
+
+#: cvxpy accepts a nonnegative Parameter value this far below zero (``GENERAL_PROJECTION_TOL``).
+NONNEG_TOL = 1e-10
+
+#: Parameter-vector slots every layout has: the constant 1 and a structural 0.
+ONE, ZERO = 0, 1
+
+
+def check_values(values: FloatArray, nonneg: slice) -> None:
+    """Raise ``ValueError`` where cvxpy would refuse the Parameter values: a NaN anywhere, or a
+    value below ``-NONNEG_TOL`` in the ``nonneg`` slots."""
+    seg = values[nonneg]
+    if np.isnan(values).any() or (seg.size and seg.min() < -NONNEG_TOL):
+        raise ValueError("Parameter value must be real (and nonnegative where declared so).")
+
+
+@dataclass(frozen=True)
+class Entries:
+    """Stored entries of a sparse matrix as triplets: row, column, source slot, coefficient.
+
+    The value of an entry is ``coefficient · values[source]`` (``values``: the program's parameter
+    vector, :data:`ONE` and :data:`ZERO` included).
+    """
+
+    rows: IntArray
+    cols: IntArray
+    src: IntArray
+    coef: FloatArray
+
+    @staticmethod
+    def of(triplets: list[tuple[int, int, int, float]]) -> Entries:
+        """Entries from a list of ``(row, col, src, coef)``."""
+        arr = np.array(triplets, dtype=float).reshape(-1, 4)
+        i = arr[:, :3].astype(np.int64)
+        return Entries(i[:, 0], i[:, 1], i[:, 2], arr[:, 3])
+
+
+def _csc(e: Entries, shape: tuple[int, int]) -> tuple[IntArray, IntArray, IntArray, FloatArray]:
+    """Canonical CSC order (columns, then rows ascending) of ``e``: indptr, indices, src, coef."""
+    order = np.lexsort((e.rows, e.cols))
+    cols = e.cols[order]
+    if np.any((np.diff(cols) == 0) & (np.diff(e.rows[order]) == 0)):
+        raise ValueError("duplicate matrix entry")
+    indptr = np.zeros(shape[1] + 1, dtype=np.int64)
+    np.add.at(indptr, cols + 1, 1)
+    return np.cumsum(indptr), e.rows[order], e.src[order], e.coef[order]
+
+
+class ConicProgram:
+    """A Clarabel problem of fixed structure whose data are gathered from a parameter vector.
+
+    Parameters
+    ----------
+    n : int
+        Number of variables.
+    a : Entries
+        Entries of cvxpy's ``A`` before its sign flip (``s = A x + b`` in the cone).
+    b : list of (row, src, coef)
+        Nonzero-structure entries of ``b`` (the others are 0).
+    p : Entries
+        Entries of the upper triangle of ``P``.
+    zero, nonneg : int
+        Sizes of the zero and nonnegative cones (rows in that order, then the SOCs).
+    soc : list of int
+        Sizes of the second-order cones.
+    """
+
+    def __init__(
+        self,
+        n: int,
+        a: Entries,
+        b: list[tuple[int, int, float]],
+        p: Entries,
+        zero: int,
+        nonneg: int,
+        soc: list[int],
+    ) -> None:
+        m = zero + nonneg + sum(soc)
+        self.n, self.m = n, m
+        self.dims = (zero, nonneg, tuple(soc))
+        self._a_ptr, self._a_idx, self._a_src, self._a_coef = _csc(a, (m, n))
+        self._p_ptr, self._p_idx, self._p_src, self._p_coef = _csc(p, (n, n))
+        self._b_src = np.full(m, ZERO, dtype=np.int64)
+        self._b_coef = np.ones(m)
+        for row, src, coef in b:
+            self._b_src[row], self._b_coef[row] = src, coef
+        self._q = np.zeros(n)
+        self._solver: Any = None
+
+    def data(self, values: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The stored values of ``P``, ``A`` and the vector ``b`` for ``values``."""
+        a = self._a_coef * values[self._a_src]
+        a += 0.0
+        np.negative(a, out=a)
+        b = self._b_coef * values[self._b_src]
+        b += 0.0
+        p = self._p_coef * values[self._p_src]
+        p += 0.0
+        return p, a, b
+
+    def matrices(self, values: FloatArray) -> tuple[Any, FloatArray, Any, FloatArray]:
+        """``P``, ``q``, ``A``, ``b`` as Clarabel receives them (scipy CSC arrays)."""
+        import scipy.sparse as sp
+
+        p, a, b = self.data(values)
+        pm = sp.csc_array((p, self._p_idx, self._p_ptr), shape=(self.n, self.n))
+        am = sp.csc_array((a, self._a_idx, self._a_ptr), shape=(self.m, self.n))
+        return pm, self._q, am, b
+
+    def _new_solver(self, values: FloatArray) -> Any:
+        import clarabel
+
+        zero, nonneg, soc = self.dims
+        cones: list[Any] = []
+        if zero > 0:
+            cones.append(clarabel.ZeroConeT(zero))
+        if nonneg > 0:
+            cones.append(clarabel.NonnegativeConeT(nonneg))
+        cones.extend(clarabel.SecondOrderConeT(d) for d in soc)
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        pm, q, am, b = self.matrices(values)
+        return clarabel.DefaultSolver(pm, q, am, b, cones, settings)
+
+    def solve(self, values: ArrayLike) -> tuple[str, FloatArray | None]:
+        """Solve for the parameter vector ``values``; cvxpy's status and ``x`` (None unless a
+        solution is present)."""
+        vals = np.asarray(values, dtype=float)
+        solver = self._solver
+        if solver is not None and solver.is_data_update_allowed():
+            settings = solver.get_settings()
+            settings.verbose = False
+            p, a, b = self.data(vals)
+            try:  # the same update cvxpy makes (values only: the pattern is fixed)
+                solver.update(P=p, q=self._q, A=a, b=b, settings=settings)
+            except Exception:  # noqa: BLE001 — cvxpy then builds a new solver, so do we
+                solver = None
+        else:
+            solver = None
+        if solver is None:
+            solver = self._solver = self._new_solver(vals)
+        sol = solver.solve()
+        status = STATUS_MAP.get(str(sol.status), SOLVER_ERROR)
+        if status in SOLUTION_PRESENT:
+            return status, np.asarray(sol.x, dtype=float)
+        return status, None
+
+
+__all__ = [
+    "NONNEG_TOL",
+    "ONE",
+    "SOLUTION_PRESENT",
+    "SOLVER_ERROR",
+    "STATUS_MAP",
+    "ZERO",
+    "ConicProgram",
+    "Entries",
+    "check_values",
+]

@@ -1,0 +1,251 @@
+"""The gravity-hold SOCP of the exact tests (:mod:`.exact`), solved by Clarabel directly.
+
+The program (docs/synthesis.md, "Exact tests"), for ``k`` contacts of ``m_c`` force components
+(1 frictionless, 3 hard finger, 4 soft finger; ``n = 2`` is the normal component, ``0`` when
+``m_c = 1``):
+
+    min  Σ_i (f_n,i / s_i − c_i / s_i)²  +  w_t Σ_i ‖f_t,i‖²
+    s.t. G f + w_g = 0,   lo_i ≤ f_n,i ≤ hi_i,
+         ‖f_t,i‖ ≤ μ_i f_n,i   (m_c > 1),    |m_n,i| ≤ γ_i f_n,i   (m_c = 4).
+
+:class:`CvxpyHoldProblem` states it in cvxpy (DPP Parameters): it is the reference.
+:class:`HoldProblem` hands Clarabel the conic data cvxpy 1.9 builds for it (variable order, rows,
+signs, cones, settings: see :mod:`iabcli.grasp.conic`), built by a gather from the parameter
+values, so the two return bit-identical forces and the same status (tests/test_synthesis_exact.py
+checks both on seeded instances) at a fraction of cvxpy's per-solve cost.
+
+cvxpy's conic form of the program (``s = A x + b`` in the cone; ``x`` = ``t`` (k) — the
+residuals of the first sum of squares —, ``u`` (2k, if ``m_c > 1``) — copies of ``f_t`` for the
+second —, ``f`` (k·m_c, column-major), ``a`` (k, if ``m_c = 4``) — the bound on ``|m_n|``):
+
+    zero cone:  t_i − s_i⁻¹ f_n,i + c_i/s_i;   u − f_t;   −G f − w_g
+    nonneg:     f_n,i − lo_i;   hi_i − f_n,i;   a_i − m_n,i;   a_i + m_n,i;   γ_i f_n,i − a_i
+    SOC_i:      (μ_i f_n,i, f_x,i, f_y,i)
+    P = diag(2·1_k, 2 w_t·1_2k, 0),   q = 0.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from ..grasp.conic import ONE, ConicProgram, Entries, check_values
+
+
+def _normal_index(mc: int) -> int:
+    return 2 if mc > 1 else 0
+
+
+def hold_program(k: int, mc: int) -> tuple[ConicProgram, dict[str, slice]]:
+    """The conic program of :class:`HoldProblem` and its parameter-vector layout.
+
+    Returns the program and, for each parameter (``g`` column-major, ``wg``, ``lo``, ``hi``,
+    ``centre_scaled``, ``inv_span``, ``mu``, ``gamma``, ``tan_weight``), its slots; the
+    nonnegative ones are contiguous (``"nonneg"``).
+    """
+    nf = k * mc
+    sizes = [
+        ("g", 6 * nf),
+        ("wg", 6),
+        ("lo", k),
+        ("hi", k),
+        ("centre_scaled", k),
+        ("inv_span", k),
+        ("mu", k),
+        ("gamma", k),
+        ("tan_weight", 1),
+    ]
+    slots: dict[str, slice] = {}
+    start = 2  # after ONE and ZERO
+    for name, size in sizes:
+        slots[name] = slice(start, start + size)
+        start += size
+    slots["nonneg"] = slice(slots["inv_span"].start, start)
+    slots["all"] = slice(0, start)
+
+    def par(name: str, i: int) -> int:
+        return int(slots[name].start) + i
+
+    ni = _normal_index(mc)
+    nu = 2 * k if mc > 1 else 0
+    off_f = k + nu
+    off_a = off_f + nf
+    n = off_a + (k if mc == 4 else 0)
+
+    def fcol(i: int, j: int) -> int:  # cvxpy stores the (k, mc) variable column-major
+        return off_f + i + k * j
+
+    a: list[tuple[int, int, int, float]] = []
+    b: list[tuple[int, int, float]] = []
+    row = 0
+    for i in range(k):  # t_i = s_i⁻¹ f_n,i − c_i/s_i
+        a += [(row, i, ONE, 1.0), (row, fcol(i, ni), par("inv_span", i), -1.0)]
+        b.append((row, par("centre_scaled", i), 1.0))
+        row += 1
+    for m in range(nu):  # u = f_t (column-major over (k, 2))
+        i, j = m % k, m // k
+        a += [(row, k + m, ONE, 1.0), (row, fcol(i, j), ONE, -1.0)]
+        row += 1
+    for r in range(6):  # G f + w_g = 0, G's columns in the row-major order of f
+        for i in range(k):
+            for j in range(mc):
+                a.append((row, fcol(i, j), par("g", r + 6 * (i * mc + j)), -1.0))
+        b.append((row, par("wg", r), -1.0))
+        row += 1
+    zero = row
+    for i in range(k):
+        a.append((row, fcol(i, ni), ONE, 1.0))
+        b.append((row, par("lo", i), -1.0))
+        row += 1
+    for i in range(k):
+        a.append((row, fcol(i, ni), ONE, -1.0))
+        b.append((row, par("hi", i), 1.0))
+        row += 1
+    if mc == 4:
+        for sign in (-1.0, 1.0):  # a_i ∓ m_n,i ≥ 0
+            for i in range(k):
+                a += [(row, fcol(i, 3), ONE, sign), (row, off_a + i, ONE, 1.0)]
+                row += 1
+        for i in range(k):  # γ_i f_n,i − a_i ≥ 0
+            a += [(row, fcol(i, ni), par("gamma", i), 1.0), (row, off_a + i, ONE, -1.0)]
+            row += 1
+    nonneg = row - zero
+    soc: list[int] = []
+    if mc > 1:
+        for i in range(k):
+            a += [
+                (row, fcol(i, ni), par("mu", i), 1.0),
+                (row + 1, fcol(i, 0), ONE, 1.0),
+                (row + 2, fcol(i, 1), ONE, 1.0),
+            ]
+            row += 3
+            soc.append(3)
+    p = [(i, i, ONE, 2.0) for i in range(k)]
+    p += [(k + m, k + m, par("tan_weight", 0), 2.0) for m in range(nu)]
+    return ConicProgram(n, Entries.of(a), b, Entries.of(p), zero, nonneg, soc), slots
+
+
+def _values(
+    g, wg, lo, hi, centre, mu, gamma, weight_n
+) -> tuple[dict[str, np.ndarray | float], np.ndarray]:
+    """The Parameter values :class:`CvxpyHoldProblem` assigns (name → value), computed once."""
+    inv_span = 1.0 / np.maximum(hi - lo, 1e-6)
+    vals: dict[str, np.ndarray | float] = {
+        "g": g,
+        "wg": wg,
+        "lo": lo,
+        "hi": np.maximum(hi, lo),
+        "inv_span": inv_span,
+        "centre_scaled": centre * inv_span,
+        "mu": mu,
+        "gamma": gamma,
+        "tan_weight": 1e-2 / max(weight_n, 1e-9) ** 2,
+    }
+    return vals, inv_span
+
+
+class HoldProblem:
+    """Reusable gravity-hold SOCP for ``k`` contacts of one contact model (see module docs).
+
+    ``solve(g (6, k·m_c), wg (6,), lo (k,), hi (k,), centre (k,), mu (k,), gamma (k,),
+    weight_n)`` returns ``(status, forces (k, m_c) or None)`` with cvxpy's status names, or
+    ``("solver-error", None)``; forces in contact frames [N, N·m].
+    """
+
+    def __init__(self, k: int, model: str, mc: int):
+        self.k, self.mc = k, mc
+        self.program, self._slots = hold_program(k, mc)
+        self._values = np.zeros(self._slots["all"].stop)
+        self._values[ONE] = 1.0
+        self._shapes = {
+            "g": (6, k * mc),
+            "wg": (6,),
+            "lo": (k,),
+            "hi": (k,),
+            "centre_scaled": (k,),
+            "inv_span": (k,),
+            "mu": (k,),
+            "gamma": (k,),
+            "tan_weight": (),
+        }
+
+    def parameter_vector(self, g, wg, lo, hi, centre, mu, gamma, weight_n) -> np.ndarray:
+        """The parameter vector (validated as cvxpy validates Parameter values)."""
+        vals, _ = _values(g, wg, lo, hi, centre, mu, gamma, weight_n)
+        out = self._values.copy()
+        for name, value in vals.items():
+            arr = np.asarray(value, dtype=float)
+            if arr.shape != self._shapes[name]:
+                raise ValueError(f"Invalid dimensions {arr.shape} for Parameter value.")
+            out[self._slots[name]] = arr.reshape(-1, order="F")
+        check_values(out, self._slots["nonneg"])
+        return out
+
+    def solve(self, g, wg, lo, hi, centre, mu, gamma, weight_n):
+        values = self.parameter_vector(g, wg, lo, hi, centre, mu, gamma, weight_n)
+        status, x = self.program.solve(values)
+        if status == "solver_error":  # cvxpy raises SolverError: the callers' "solver-error"
+            return "solver-error", None
+        if status in ("optimal", "optimal_inaccurate") and x is not None:
+            off = self.k + (2 * self.k if self.mc > 1 else 0)
+            f = x[off : off + self.k * self.mc].reshape((self.k, self.mc), order="F")
+            return status, np.array(f)
+        return status, None
+
+
+class CvxpyHoldProblem:
+    """The same SOCP stated in cvxpy (DPP Parameters, solved by Clarabel through cvxpy): the
+    reference :class:`HoldProblem` reproduces."""
+
+    def __init__(self, k: int, model: str, mc: int):
+        import cvxpy as cp
+
+        self.k, self.mc = k, mc
+        ni = _normal_index(mc)
+        self.g = cp.Parameter((6, k * mc))
+        self.wg = cp.Parameter(6)
+        self.lo = cp.Parameter(k)
+        self.hi = cp.Parameter(k)
+        self.centre_scaled = cp.Parameter(k)  # centre / span (keeps the problem DPP)
+        self.inv_span = cp.Parameter(k, nonneg=True)
+        self.mu = cp.Parameter(k, nonneg=True)
+        self.gamma = cp.Parameter(k, nonneg=True)
+        self.tan_weight = cp.Parameter(nonneg=True)
+        self.f = cp.Variable((k, mc))
+        fn = self.f[:, ni]
+        cons = [
+            self.g @ cp.reshape(self.f, (k * mc,), order="C") + self.wg == 0,
+            fn >= self.lo,
+            fn <= self.hi,
+        ]
+        obj = cp.sum_squares(cp.multiply(self.inv_span, fn) - self.centre_scaled)
+        if mc > 1:
+            cons.append(cp.SOC(cp.multiply(self.mu, fn), self.f[:, 0:2].T, axis=0))
+            obj = obj + self.tan_weight * cp.sum_squares(self.f[:, 0:2])
+        if mc == 4:
+            cons.append(cp.abs(self.f[:, 3]) <= cp.multiply(self.gamma, fn))
+        self.problem = cp.Problem(cp.Minimize(obj), cons)
+
+    def set_values(self, g, wg, lo, hi, centre, mu, gamma, weight_n) -> None:
+        """Assign the Parameters (as :meth:`solve` does)."""
+        vals, _ = _values(g, wg, lo, hi, centre, mu, gamma, weight_n)
+        for name, value in vals.items():
+            getattr(self, name).value = value
+
+    def solve(self, g, wg, lo, hi, centre, mu, gamma, weight_n):
+        import cvxpy as cp
+
+        self.set_values(g, wg, lo, hi, centre, mu, gamma, weight_n)
+        try:
+            with warnings.catch_warnings():  # inaccurate solutions are verified by the caller
+                warnings.simplefilter("ignore", UserWarning)
+                self.problem.solve(solver="CLARABEL")
+        except cp.error.SolverError:
+            return "solver-error", None
+        if self.problem.status in ("optimal", "optimal_inaccurate") and self.f.value is not None:
+            return self.problem.status, np.array(self.f.value)
+        return self.problem.status, None
+
+
+__all__ = ["CvxpyHoldProblem", "HoldProblem", "hold_program"]
