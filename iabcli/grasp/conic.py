@@ -97,6 +97,15 @@ def _csc(e: Entries, shape: tuple[int, int]) -> tuple[IntArray, IntArray, IntArr
     return np.cumsum(indptr), e.rows[order], e.src[order], e.coef[order]
 
 
+def _dense(size: int, entries: list[tuple[int, int, float]]) -> tuple[IntArray, FloatArray]:
+    """Source slots and coefficients of a dense vector (:data:`ZERO` where no entry is)."""
+    src = np.full(size, ZERO, dtype=np.int64)
+    coef = np.ones(size)
+    for i, s, c in entries:
+        src[i], coef[i] = s, c
+    return src, coef
+
+
 class ConicProgram:
     """A Clarabel problem of fixed structure whose data are gathered from a parameter vector.
 
@@ -114,6 +123,8 @@ class ConicProgram:
         Sizes of the zero and nonnegative cones (rows in that order, then the SOCs).
     soc : list of int
         Sizes of the second-order cones.
+    q : list of (index, src, coef), optional
+        Nonzero-structure entries of ``q`` (default: ``q = 0``).
     """
 
     def __init__(
@@ -125,21 +136,19 @@ class ConicProgram:
         zero: int,
         nonneg: int,
         soc: list[int],
+        q: list[tuple[int, int, float]] | None = None,
     ) -> None:
         m = zero + nonneg + sum(soc)
         self.n, self.m = n, m
         self.dims = (zero, nonneg, tuple(soc))
         self._a_ptr, self._a_idx, self._a_src, self._a_coef = _csc(a, (m, n))
         self._p_ptr, self._p_idx, self._p_src, self._p_coef = _csc(p, (n, n))
-        self._b_src = np.full(m, ZERO, dtype=np.int64)
-        self._b_coef = np.ones(m)
-        for row, src, coef in b:
-            self._b_src[row], self._b_coef[row] = src, coef
-        self._q = np.zeros(n)
+        self._b_src, self._b_coef = _dense(m, b)
+        self._q_src, self._q_coef = _dense(n, q or [])
         self._solver: Any = None
 
-    def data(self, values: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """The stored values of ``P``, ``A`` and the vector ``b`` for ``values``."""
+    def data(self, values: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The stored values of ``P`` and ``A`` and the vectors ``q``, ``b`` for ``values``."""
         a = self._a_coef * values[self._a_src]
         a += 0.0
         np.negative(a, out=a)
@@ -147,16 +156,18 @@ class ConicProgram:
         b += 0.0
         p = self._p_coef * values[self._p_src]
         p += 0.0
-        return p, a, b
+        q = self._q_coef * values[self._q_src]
+        q += 0.0
+        return p, q, a, b
 
     def matrices(self, values: FloatArray) -> tuple[Any, FloatArray, Any, FloatArray]:
         """``P``, ``q``, ``A``, ``b`` as Clarabel receives them (scipy CSC arrays)."""
         import scipy.sparse as sp
 
-        p, a, b = self.data(values)
+        p, q, a, b = self.data(values)
         pm = sp.csc_array((p, self._p_idx, self._p_ptr), shape=(self.n, self.n))
         am = sp.csc_array((a, self._a_idx, self._a_ptr), shape=(self.m, self.n))
-        return pm, self._q, am, b
+        return pm, q, am, b
 
     def _new_solver(self, values: FloatArray) -> Any:
         import clarabel
@@ -181,9 +192,9 @@ class ConicProgram:
         if solver is not None and solver.is_data_update_allowed():
             settings = solver.get_settings()
             settings.verbose = False
-            p, a, b = self.data(vals)
+            p, q, a, b = self.data(vals)
             try:  # the same update cvxpy makes (values only: the pattern is fixed)
-                solver.update(P=p, q=self._q, A=a, b=b, settings=settings)
+                solver.update(P=p, q=q, A=a, b=b, settings=settings)
             except Exception:  # noqa: BLE001 — cvxpy then builds a new solver, so do we
                 solver = None
         else:
