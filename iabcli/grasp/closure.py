@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..geometry.arrays import BoolArray, FloatArray, IntArray
+from .conic import ONE, SOLVER_ERROR, SOLVER_ERROR_MESSAGE, ConicProgram, Rows, check_values
 from .matrix import check_model, contact_dim, grasp_rank
 
 #: Margins at or below this count as "on the cone boundary" (not closure).
@@ -55,11 +56,62 @@ class ClosureResult:
     status: str
 
 
-class ClosureProblem:
-    """Reusable cvxpy SOCP for the closure margin of ``n_contacts`` contacts of one model.
+def closure_program(n: int, mc: int) -> tuple[ConicProgram, dict[str, slice]]:
+    """The conic data cvxpy 1.9 builds for the closure SOCP of :class:`ClosureProblem` (see
+    :mod:`.conic`), and the parameter-vector slots of ``g`` (column-major), ``mu``, ``gamma``.
 
-    The problem is built once with :class:`cvxpy.Parameter` s for ``G``, ``μ`` and ``γ`` (it is
-    DPP, so re-solving only re-canonicalises the data) — synthesis calls :meth:`solve` many times.
+    Variables ``x = (t, f (column-major), a)`` (``a_i ≥ |m_n,i|``, soft finger); rows
+    ``−G f = 0``, ``n − Σ f_n = 0``; ``f_n,i − t ≥ 0``, ``t + 1 ≥ 0``, the torsion bounds on
+    ``f_n − t``; the SOCs ``(μ_i (f_n,i − t), f_x,i, f_y,i)``; ``q = −e_t``.
+    """
+    ni = normal_index_of(mc)
+    slots = {"g": slice(2, 2 + 6 * n * mc)}
+    slots["mu"] = slice(slots["g"].stop, slots["g"].stop + n)
+    slots["gamma"] = slice(slots["mu"].stop, slots["mu"].stop + n)
+    slots["nonneg"] = slice(slots["mu"].start, slots["gamma"].stop)
+    slots["all"] = slice(0, slots["gamma"].stop)
+
+    def fcol(i: int, j: int) -> int:  # cvxpy stores the (n, mc) variable column-major
+        return 1 + i + n * j
+
+    g0, mu0, gam0 = slots["g"].start, slots["mu"].start, slots["gamma"].start
+    rows = Rows()
+    for r in range(6):
+        rows.add(
+            [(fcol(i, j), g0 + r + 6 * (i * mc + j), -1.0) for i in range(n) for j in range(mc)]
+        )
+    rows.add([(fcol(i, ni), ONE, -1.0) for i in range(n)], (ONE, float(n)))
+    rows.close()
+    for i in range(n):
+        rows.add([(0, ONE, -1.0), (fcol(i, ni), ONE, 1.0)])
+    rows.add([(0, ONE, 1.0)], (ONE, 1.0))
+    normal = [[(fcol(i, ni), 1.0), (0, -1.0)] for i in range(n)]
+    off_a = 1 + n * mc
+    if mc == 4:
+        rows.torsion_bounds(
+            normal, [fcol(i, 3) for i in range(n)], [off_a + i for i in range(n)],
+            [gam0 + i for i in range(n)],
+        )  # fmt: skip
+    rows.close()
+    if mc > 1:
+        tangent = [(fcol(i, 0), fcol(i, 1)) for i in range(n)]
+        rows.friction_cones(normal, tangent, [mu0 + i for i in range(n)])
+    return rows.program(off_a + (n if mc == 4 else 0), q=[(0, ONE, -1.0)]), slots
+
+
+def normal_index_of(mc: int) -> int:
+    """Index of the normal force among a contact's ``mc`` components."""
+    return 2 if mc > 1 else 0
+
+
+class ClosureProblem:
+    """Reusable SOCP for the closure margin of ``n_contacts`` contacts of one model.
+
+    Stated in cvxpy with :class:`cvxpy.Parameter` s for ``G``, ``μ`` and ``γ`` (DPP). With
+    Clarabel (the default) the conic data cvxpy would build are gathered directly
+    (:func:`closure_program`, :mod:`.conic`: bit-identical results without cvxpy's per-solve
+    cost) — synthesis calls :meth:`solve` many times; ``via_cvxpy=True`` or another solver solves
+    the cvxpy statement.
 
     Parameters
     ----------
@@ -68,13 +120,26 @@ class ClosureProblem:
         Contact model.
     solver : str
         cvxpy solver name (default CLARABEL).
+    via_cvxpy : bool
+        Solve through cvxpy even with Clarabel (the reference of the direct path).
     """
 
-    def __init__(self, n_contacts: int, model: str, solver: str = "CLARABEL") -> None:
+    def __init__(
+        self, n_contacts: int, model: str, solver: str = "CLARABEL", via_cvxpy: bool = False
+    ) -> None:
         self.model = check_model(model)
         self.n = int(n_contacts)
         self.mc = contact_dim(model)
         self.solver = solver
+        self.direct = solver == "CLARABEL" and not via_cvxpy
+        if self.direct:
+            self.program, self._slots = closure_program(self.n, self.mc)
+            self._values = np.zeros(self._slots["all"].stop)
+            self._values[ONE] = 1.0
+        else:
+            self._build_cvxpy()
+
+    def _build_cvxpy(self) -> None:
         n, mc = self.n, self.mc
         self.g = cp.Parameter((6, n * mc), name="G")
         self.mu = cp.Parameter(n, nonneg=True, name="mu")
@@ -93,6 +158,38 @@ class ClosureProblem:
         if mc == 4:
             cons.append(cp.abs(self.f[:, 3]) <= cp.multiply(self.gamma, fn - self.t))
         self.problem = cp.Problem(cp.Maximize(self.t), cons)
+
+    def _solve_direct(
+        self, g: FloatArray, mu: FloatArray, gamma: FloatArray
+    ) -> tuple[str, float, FloatArray | None]:
+        """Status, ``t`` and ``f`` (n·m_c,) from the direct conic program."""
+        if g.shape != (6, self.n * self.mc):
+            raise ValueError(f"Invalid dimensions {g.shape} for Parameter value.")
+        values = self._values.copy()
+        values[self._slots["g"]] = g.reshape(-1, order="F")
+        values[self._slots["mu"]] = mu
+        values[self._slots["gamma"]] = gamma
+        check_values(values, self._slots["nonneg"])
+        status, x = self.program.solve(values)
+        if x is None:
+            return status, float("nan"), None
+        f = x[1 : 1 + self.n * self.mc].reshape((self.n, self.mc), order="F")
+        return status, float(x[0]), np.asarray(f).reshape(-1)
+
+    def _solve_cvxpy(
+        self, g: FloatArray, mu: FloatArray, gamma: FloatArray
+    ) -> tuple[str, float, FloatArray | None]:
+        self.g.value = g
+        self.mu.value = mu
+        self.gamma.value = gamma
+        try:
+            self.problem.solve(solver=self.solver)
+        except cp.error.SolverError as exc:
+            return f"solver-error: {exc}", float("nan"), None
+        status = str(self.problem.status)
+        if status in ("optimal", "optimal_inaccurate"):
+            return status, float(self.t.value), np.asarray(self.f.value).reshape(-1)
+        return status, float("nan"), None
 
     def solve(
         self,
@@ -126,23 +223,19 @@ class ClosureProblem:
             return ClosureResult(
                 False, float("nan"), rank, np.zeros(self.n * self.mc), "rank-deficient"
             )
-        self.g.value = gf
-        self.mu.value = np.broadcast_to(np.asarray(mu, dtype=float), (self.n,)).copy()
+        mu_v = np.broadcast_to(np.asarray(mu, dtype=float), (self.n,)).copy()
         gam = 0.0 if gamma_m is None else gamma_m
         if self.mc == 4 and gamma_m is None:
             raise ValueError("soft-finger closure needs gamma_m")
-        self.gamma.value = np.broadcast_to(np.asarray(gam, dtype=float), (self.n,)).copy()
-        try:
-            self.problem.solve(solver=self.solver)
-        except cp.error.SolverError as exc:  # numerical trouble is reported, not raised
-            return ClosureResult(
-                False, float("nan"), rank, np.zeros(self.n * self.mc), f"solver-error: {exc}"
-            )
-        status = self.problem.status
-        if status in ("optimal", "optimal_inaccurate"):
-            t = float(self.t.value)
-            f = np.asarray(self.f.value).reshape(-1)
+        gam_v = np.broadcast_to(np.asarray(gam, dtype=float), (self.n,)).copy()
+        solve = self._solve_direct if self.direct else self._solve_cvxpy
+        status, t, f = solve(gf, mu_v, gam_v)
+        if status == SOLVER_ERROR:  # cvxpy raises: reported, not raised, in cvxpy's words
+            status = f"solver-error: {SOLVER_ERROR_MESSAGE}"
+        if f is not None and status in ("optimal", "optimal_inaccurate"):
             return ClosureResult(t > CLOSURE_TOL, t, rank, f, status)
+        if status.startswith("solver-error"):
+            return ClosureResult(False, float("nan"), rank, np.zeros(self.n * self.mc), status)
         return ClosureResult(False, float("-inf"), rank, np.zeros(self.n * self.mc), status)
 
 

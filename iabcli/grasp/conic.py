@@ -49,6 +49,10 @@ STATUS_MAP: dict[str, str] = {
 #: Statuses that come with a primal solution (cvxpy's ``SOLUTION_PRESENT``).
 SOLUTION_PRESENT = frozenset({"optimal", "optimal_inaccurate", "user_limit"})
 SOLVER_ERROR = "solver_error"
+#: The message of the ``SolverError`` cvxpy raises for :data:`SOLVER_ERROR`.
+SOLVER_ERROR_MESSAGE = (
+    "Solver 'CLARABEL' failed. Try another solver, or solve with verbose=True for more information."
+)
 
 #: cvxpy accepts a nonnegative Parameter value this far below zero (``GENERAL_PROJECTION_TOL``).
 NONNEG_TOL = 1e-10
@@ -104,6 +108,74 @@ def _dense(size: int, entries: list[tuple[int, int, float]]) -> tuple[IntArray, 
     for i, s, c in entries:
         src[i], coef[i] = s, c
     return src, coef
+
+
+#: One term of a row: (column, source slot, coefficient).
+Term = tuple[int, int, float]
+
+
+class Rows:
+    """Builder of a program's rows in cvxpy's order (zero cone, nonnegative cone, SOCs).
+
+    ``add(terms, rhs)`` appends the row ``s = Σ coef·values[src]·x[col] + rhs``; the ``size``
+    attributes count the rows of each cone as :meth:`close` marks them.
+    """
+
+    def __init__(self) -> None:
+        self.a: list[tuple[int, int, int, float]] = []
+        self.b: list[tuple[int, int, float]] = []
+        self.row = 0
+        self.marks: list[int] = []
+        self.soc: list[int] = []
+
+    def add(self, terms: list[Term], rhs: tuple[int, float] | None = None) -> None:
+        """Append one row."""
+        self.a += [(self.row, col, src, coef) for col, src, coef in terms]
+        if rhs is not None:
+            self.b.append((self.row, rhs[0], rhs[1]))
+        self.row += 1
+
+    def close(self) -> None:
+        """End the zero-cone rows (first call), then the nonnegative ones (second call)."""
+        self.marks.append(self.row)
+
+    def friction_cones(
+        self,
+        normal: list[list[tuple[int, float]]],
+        tangent: list[tuple[int, int]],
+        mu: list[int],
+    ) -> None:
+        """The SOCs ``(μ_i·normal_i, f_x,i, f_y,i)`` of the frictional contact models
+        (``normal_i``: (column, coefficient) terms; ``mu``: slots of ``μ_i``)."""
+        for terms, (cx, cy), src in zip(normal, tangent, mu, strict=True):
+            self.add([(col, src, coef) for col, coef in terms])
+            self.add([(cx, ONE, 1.0)])
+            self.add([(cy, ONE, 1.0)])
+            self.soc.append(3)
+
+    def torsion_bounds(
+        self,
+        normal: list[list[tuple[int, float]]],
+        moment: list[int],
+        aux: list[int],
+        gamma: list[int],
+    ) -> None:
+        """cvxpy's rows of ``|m_n,i| ≤ γ_i·normal_i`` (soft finger), with the auxiliary
+        ``a_i ≥ |m_n,i|``: ``a − m_n ≥ 0``, ``a + m_n ≥ 0``, ``γ·normal − a ≥ 0``."""
+        for sign in (-1.0, 1.0):
+            for m, ai in zip(moment, aux, strict=True):
+                self.add([(m, ONE, sign), (ai, ONE, 1.0)])
+        for terms, ai, src in zip(normal, aux, gamma, strict=True):
+            self.add([(col, src, coef) for col, coef in terms] + [(ai, ONE, -1.0)])
+
+    def program(
+        self, n: int, p: Entries | None = None, q: list[tuple[int, int, float]] | None = None
+    ) -> ConicProgram:
+        """The program of these rows (``P = 0`` unless given)."""
+        zero, nonneg = self.marks[0], self.marks[1] - self.marks[0]
+        return ConicProgram(
+            n, Entries.of(self.a), self.b, p or Entries.of([]), zero, nonneg, self.soc, q
+        )
 
 
 class ConicProgram:
@@ -213,9 +285,12 @@ __all__ = [
     "ONE",
     "SOLUTION_PRESENT",
     "SOLVER_ERROR",
+    "SOLVER_ERROR_MESSAGE",
     "STATUS_MAP",
     "ZERO",
     "ConicProgram",
     "Entries",
+    "Rows",
+    "Term",
     "check_values",
 ]

@@ -10,7 +10,8 @@ direction ``d`` (a unit force [N] or a unit moment [N·m] about the head origin)
 
 ``F_i`` is monotone in ``P`` at fixed standoff, so the pressure box maps to the normal-force box
 exactly (no linearisation). The problem is built once with the direction as a Parameter and
-re-solved for the 12 directions. Infeasible (the head cannot even be held): capacity 0.
+re-solved for the 12 directions, by handing Clarabel the conic data cvxpy builds for it
+(:mod:`.conic`). Infeasible (the head cannot even be held): capacity 0.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..geometry.arrays import FloatArray
+from .conic import ONE, SOLVER_ERROR, SOLVER_ERROR_MESSAGE, ConicProgram, Rows, check_values
 from .matrix import WRENCH_NAMES, contact_dim, normal_index
 
 #: The 12 directions: +x, −x, +y, −y, +z, −z forces, then the same moments.
@@ -59,13 +61,85 @@ class WrenchCapacity:
     status: tuple[str, ...]
 
 
-class WrenchCapacityProblem:
-    """Reusable LP/SOCP for the capacity along a direction (Parameters: direction, bounds)."""
+_PARAMETERS = ("d", "wg", "flo", "fhi", "mu", "gamma")
 
-    def __init__(self, g: FloatArray, model: str) -> None:
+
+def wrench_program(g: FloatArray, mc: int) -> tuple[ConicProgram, dict[str, slice]]:
+    """The conic data cvxpy 1.9 builds for :class:`WrenchCapacityProblem` with the constant
+    ``G`` (see :mod:`.conic`), and the parameter-vector slots (``g`` holds ``G``'s entries).
+
+    Variables ``x = (λ, f (column-major), a)`` (``a_i ≥ |m_n,i|``, soft finger); rows
+    ``−λ d − G f − w_g = 0`` (cvxpy stores only ``G``'s nonzero entries); ``f_n − lo ≥ 0``,
+    ``hi − f_n ≥ 0``, ``λ ≥ 0``, the torsion bounds; the SOCs ``(μ_i f_n,i, f_x,i, f_y,i)``;
+    ``q = −e_λ``.
+    """
+    n = int(g.shape[1]) // mc
+    ni = 2 if mc > 1 else 0
+    sizes = {"g": 6 * n * mc, "d": 6, "wg": 6, "flo": n, "fhi": n, "mu": n, "gamma": n}
+    slots: dict[str, slice] = {}
+    start = 2  # after ONE and ZERO
+    for name, size in sizes.items():
+        slots[name] = slice(start, start + size)
+        start += size
+    slots["params"] = slice(slots["d"].start, start)
+    slots["nonneg"] = slice(slots["mu"].start - slots["d"].start, start - slots["d"].start)
+    slots["all"] = slice(0, start)
+
+    def par(name: str, i: int) -> int:
+        return int(slots[name].start) + i
+
+    def fcol(i: int, j: int) -> int:  # cvxpy stores the (n, mc) variable column-major
+        return 1 + i + n * j
+
+    rows = Rows()
+    for r in range(6):
+        terms = [(0, par("d", r), -1.0)]
+        terms += [
+            (fcol(i, j), par("g", r + 6 * (i * mc + j)), -1.0)
+            for i in range(n)
+            for j in range(mc)
+            if g[r, i * mc + j] != 0.0
+        ]
+        rows.add(terms, (par("wg", r), -1.0))
+    rows.close()
+    for i in range(n):
+        rows.add([(fcol(i, ni), ONE, 1.0)], (par("flo", i), -1.0))
+    for i in range(n):
+        rows.add([(fcol(i, ni), ONE, -1.0)], (par("fhi", i), 1.0))
+    rows.add([(0, ONE, 1.0)])
+    normal = [[(fcol(i, ni), 1.0)] for i in range(n)]
+    off_a = 1 + n * mc
+    if mc == 4:
+        aux = [off_a + i for i in range(n)]
+        gamma = [par("gamma", i) for i in range(n)]
+        rows.torsion_bounds(normal, [fcol(i, 3) for i in range(n)], aux, gamma)
+    rows.close()
+    if mc > 1:
+        tangent = [(fcol(i, 0), fcol(i, 1)) for i in range(n)]
+        rows.friction_cones(normal, tangent, [par("mu", i) for i in range(n)])
+    return rows.program(off_a + (n if mc == 4 else 0), q=[(0, ONE, -1.0)]), slots
+
+
+class WrenchCapacityProblem:
+    """Reusable LP/SOCP for the capacity along a direction (Parameters: direction, bounds).
+
+    Stated in cvxpy; solved by handing Clarabel the conic data cvxpy would build
+    (:func:`wrench_program`, :mod:`.conic`: bit-identical results without cvxpy's per-solve
+    cost) unless ``via_cvxpy`` (the reference).
+    """
+
+    def __init__(self, g: FloatArray, model: str, via_cvxpy: bool = False) -> None:
         mc, ni = contact_dim(model), normal_index(model)
         n = g.shape[1] // mc
         self.n, self.mc = n, mc
+        self.direct = not via_cvxpy
+        if self.direct:
+            gf = np.asarray(g, dtype=float)
+            self.program, self._slots = wrench_program(gf, mc)
+            self._values = np.zeros(self._slots["all"].stop)
+            self._values[ONE] = 1.0
+            self._values[self._slots["g"]] = gf.reshape(-1, order="F")
+            return
         self.d = cp.Parameter(6)
         self.wg = cp.Parameter(6)
         self.flo = cp.Parameter(n)
@@ -87,6 +161,20 @@ class WrenchCapacityProblem:
             cons.append(cp.abs(self.f[:, 3]) <= cp.multiply(self.gamma, fn))
         self.problem = cp.Problem(cp.Maximize(self.lam), cons)
 
+    def _solve_direct(self, values: dict[str, FloatArray]) -> tuple[float, str]:
+        vals = self._values.copy()
+        for name, v in values.items():
+            if v.shape != (self._slots[name].stop - self._slots[name].start,):
+                raise ValueError(f"Invalid dimensions {v.shape} for Parameter value.")
+            vals[self._slots[name]] = v
+        check_values(vals[self._slots["params"]], self._slots["nonneg"])
+        status, x = self.program.solve(vals)
+        if status == SOLVER_ERROR:  # cvxpy raises: reported, not raised, in cvxpy's words
+            return 0.0, f"solver-error: {SOLVER_ERROR_MESSAGE}"
+        if x is not None and status in ("optimal", "optimal_inaccurate"):
+            return max(float(x[0]), 0.0), status
+        return 0.0, status
+
     def solve(
         self,
         direction: ArrayLike,
@@ -96,14 +184,20 @@ class WrenchCapacityProblem:
         mu: ArrayLike,
         gamma_m: ArrayLike | None,
     ) -> tuple[float, str]:
-        self.d.value = np.asarray(direction, float)
-        self.wg.value = np.asarray(wg, float)
-        self.flo.value = np.asarray(f_lo, float)
-        self.fhi.value = np.asarray(f_hi, float)
-        self.mu.value = np.broadcast_to(np.asarray(mu, float), (self.n,)).copy()
-        self.gamma.value = np.broadcast_to(
-            np.asarray(0.0 if gamma_m is None else gamma_m, float), (self.n,)
-        ).copy()
+        values = {
+            "d": np.asarray(direction, float),
+            "wg": np.asarray(wg, float),
+            "flo": np.asarray(f_lo, float),
+            "fhi": np.asarray(f_hi, float),
+            "mu": np.broadcast_to(np.asarray(mu, float), (self.n,)).copy(),
+            "gamma": np.broadcast_to(
+                np.asarray(0.0 if gamma_m is None else gamma_m, float), (self.n,)
+            ).copy(),
+        }
+        if self.direct:
+            return self._solve_direct(values)
+        for name in _PARAMETERS:
+            getattr(self, name).value = values[name]
         try:
             self.problem.solve(solver="CLARABEL")
         except cp.error.SolverError as exc:

@@ -30,7 +30,7 @@ import warnings
 
 import numpy as np
 
-from ..grasp.conic import ONE, ConicProgram, Entries, check_values
+from ..grasp.conic import ONE, ConicProgram, Entries, Rows, check_values
 
 
 def _normal_index(mc: int) -> int:
@@ -76,54 +76,36 @@ def hold_program(k: int, mc: int) -> tuple[ConicProgram, dict[str, slice]]:
     def fcol(i: int, j: int) -> int:  # cvxpy stores the (k, mc) variable column-major
         return off_f + i + k * j
 
-    a: list[tuple[int, int, int, float]] = []
-    b: list[tuple[int, int, float]] = []
-    row = 0
+    rows = Rows()
+    normal = [[(fcol(i, ni), 1.0)] for i in range(k)]
     for i in range(k):  # t_i = s_i⁻¹ f_n,i − c_i/s_i
-        a += [(row, i, ONE, 1.0), (row, fcol(i, ni), par("inv_span", i), -1.0)]
-        b.append((row, par("centre_scaled", i), 1.0))
-        row += 1
+        rows.add(
+            [(i, ONE, 1.0), (fcol(i, ni), par("inv_span", i), -1.0)], (par("centre_scaled", i), 1.0)
+        )
     for m in range(nu):  # u = f_t (column-major over (k, 2))
-        i, j = m % k, m // k
-        a += [(row, k + m, ONE, 1.0), (row, fcol(i, j), ONE, -1.0)]
-        row += 1
+        rows.add([(k + m, ONE, 1.0), (fcol(m % k, m // k), ONE, -1.0)])
     for r in range(6):  # G f + w_g = 0, G's columns in the row-major order of f
-        for i in range(k):
-            for j in range(mc):
-                a.append((row, fcol(i, j), par("g", r + 6 * (i * mc + j)), -1.0))
-        b.append((row, par("wg", r), -1.0))
-        row += 1
-    zero = row
+        g_terms = [
+            (fcol(i, j), par("g", r + 6 * (i * mc + j)), -1.0) for i in range(k) for j in range(mc)
+        ]
+        rows.add(g_terms, (par("wg", r), -1.0))
+    rows.close()
     for i in range(k):
-        a.append((row, fcol(i, ni), ONE, 1.0))
-        b.append((row, par("lo", i), -1.0))
-        row += 1
+        rows.add([(fcol(i, ni), ONE, 1.0)], (par("lo", i), -1.0))
     for i in range(k):
-        a.append((row, fcol(i, ni), ONE, -1.0))
-        b.append((row, par("hi", i), 1.0))
-        row += 1
+        rows.add([(fcol(i, ni), ONE, -1.0)], (par("hi", i), 1.0))
     if mc == 4:
-        for sign in (-1.0, 1.0):  # a_i ∓ m_n,i ≥ 0
-            for i in range(k):
-                a += [(row, fcol(i, 3), ONE, sign), (row, off_a + i, ONE, 1.0)]
-                row += 1
-        for i in range(k):  # γ_i f_n,i − a_i ≥ 0
-            a += [(row, fcol(i, ni), par("gamma", i), 1.0), (row, off_a + i, ONE, -1.0)]
-            row += 1
-    nonneg = row - zero
-    soc: list[int] = []
+        gamma = [par("gamma", i) for i in range(k)]
+        rows.torsion_bounds(
+            normal, [fcol(i, 3) for i in range(k)], [off_a + i for i in range(k)], gamma
+        )
+    rows.close()
     if mc > 1:
-        for i in range(k):
-            a += [
-                (row, fcol(i, ni), par("mu", i), 1.0),
-                (row + 1, fcol(i, 0), ONE, 1.0),
-                (row + 2, fcol(i, 1), ONE, 1.0),
-            ]
-            row += 3
-            soc.append(3)
+        tangent = [(fcol(i, 0), fcol(i, 1)) for i in range(k)]
+        rows.friction_cones(normal, tangent, [par("mu", i) for i in range(k)])
     p = [(i, i, ONE, 2.0) for i in range(k)]
     p += [(k + m, k + m, par("tan_weight", 0), 2.0) for m in range(nu)]
-    return ConicProgram(n, Entries.of(a), b, Entries.of(p), zero, nonneg, soc), slots
+    return rows.program(n, Entries.of(p)), slots
 
 
 def _values(
