@@ -6,6 +6,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np
 import pytest
+from conic_reference import assert_data_equal, bits
 from test_grasp_fixtures import paper_like_ellipsoid, sphere_contacts
 
 from iabcli.grasp.closure import ClosureProblem, force_closure, screen_closure
@@ -100,3 +101,56 @@ def test_batched_screen_matches_one_by_one():
         one = force_closure(gs[k], "point-with-friction", 0.6)
         assert scr.rank_g[k] == one.rank_g
         assert scr.force_closure[k] == one.force_closure
+
+
+MODELS = ("frictionless", "point-with-friction", "soft-finger")
+
+
+def _grasps(rng, n, model, count):
+    """Random sphere grasps; some rank-deficient, some not closure."""
+    for _ in range(count):
+        pts, fr = sphere_contacts(rng.normal(size=(n, 3)), R)
+        yield grasp_matrix(pts, fr, model), rng.uniform(0.2, 0.8, n), rng.uniform(0, 0.01, n)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_direct_conic_data_are_cvxpys_bit_for_bit(model):
+    rng = np.random.default_rng(7)
+    for n in (2, 3, 6, 12):
+        mine, ref = ClosureProblem(n, model), ClosureProblem(n, model, via_cvxpy=True)
+        for g, mu, gam in _grasps(rng, n, model, 2):
+            ref.g.value, ref.mu.value, ref.gamma.value = g, mu, gam
+            values = mine._values.copy()
+            values[mine._slots["g"]] = g.reshape(-1, order="F")
+            values[mine._slots["mu"]], values[mine._slots["gamma"]] = mu, gam
+            assert_data_equal(ref.problem, mine.program, values)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_direct_solves_equal_cvxpys_bit_for_bit_and_agree_within_tolerance(model):
+    # whole sequences on one problem each (Clarabel's solver is re-used through update)
+    rng = np.random.default_rng(8)
+    statuses = set()
+    for n in (3, 6, 10):
+        mine, ref = ClosureProblem(n, model), ClosureProblem(n, model, via_cvxpy=True)
+        for g, mu, gam in _grasps(rng, n, model, 5):
+            a, b = ref.solve(g, mu, gam), mine.solve(g, mu, gam)
+            assert (a.status, a.rank_g, a.force_closure) == (b.status, b.rank_g, b.force_closure)
+            assert np.array_equal(bits([a.margin]), bits([b.margin]))
+            assert np.array_equal(bits(a.internal_force), bits(b.internal_force))
+            # what any cvxpy version must meet: the same margin within the solver's tolerance
+            if np.isfinite(a.margin):
+                assert b.margin == pytest.approx(a.margin, abs=1e-6)
+            statuses.add(a.status)
+    assert "optimal" in statuses
+
+
+def test_direct_path_refuses_what_cvxpy_refuses():
+    rng = np.random.default_rng(9)
+    g, mu, gam = next(_grasps(rng, 6, "soft-finger", 1))
+    for via in (False, True):
+        prob = ClosureProblem(6, "soft-finger", via_cvxpy=via)
+        with pytest.raises(ValueError):
+            prob.solve(g, -mu, gam)
+        with pytest.raises(ValueError):
+            prob.solve(g, mu, gam - 1.0)

@@ -6,11 +6,12 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np
 import pytest
+from conic_reference import assert_data_equal, bits
 from test_grasp_fixtures import sphere_contacts
 
 from iabcli.grasp.matrix import grasp_matrix
 from iabcli.grasp.operating import GRAVITY_M_S2, gravity_wrench
-from iabcli.grasp.wrench import DIRECTION_NAMES, wrench_capacity
+from iabcli.grasp.wrench import DIRECTION_NAMES, WrenchCapacityProblem, wrench_capacity
 
 R = 0.09
 AXES6 = np.vstack([np.eye(3), -np.eye(3)])
@@ -77,3 +78,55 @@ def test_a_head_that_cannot_be_held_has_zero_capacity():
     )
     np.testing.assert_allclose(cap.capacity, 0.0)
     assert all(s == "infeasible" for s in cap.status)
+
+
+def _layouts(rng):
+    """Contact layouts of every model: axis contacts (G with many exact zeros) and random ones;
+    some cannot hold the head (zero capacity)."""
+    for model in ("frictionless", "point-with-friction", "soft-finger"):
+        for n in (3, 6, 9):
+            axis = n == 6
+            pts, fr = sphere_contacts(AXES6 if axis else rng.normal(size=(n, 3)), R)
+            lo = rng.uniform(1.0, 5.0, n)
+            hi = lo + rng.uniform(0.0, 50.0, n)
+            hi[0] = lo[0]  # a fixed normal force
+            yield (
+                model,
+                grasp_matrix(pts, fr, model),
+                lo,
+                hi,
+                rng.uniform(0.2, 0.8, n),
+                (rng.uniform(0.0, 0.01, n)),
+            )
+
+
+def _directions():
+    for k in range(12):
+        d = np.zeros(6)
+        d[k // 2] = 1.0 if k % 2 == 0 else -1.0
+        yield d
+
+
+def test_direct_program_equals_cvxpy_bit_for_bit_and_within_tolerance():
+    rng = np.random.default_rng(4)
+    wg = gravity_wrench(4.0)
+    statuses = set()
+    for model, g, lo, hi, mu, gam in _layouts(rng):
+        mine = WrenchCapacityProblem(g, model)
+        ref = WrenchCapacityProblem(g, model, via_cvxpy=True)
+        for d in _directions():
+            values = mine._values.copy()
+            for name, v in (("d", d), ("wg", wg), ("flo", lo), ("fhi", hi), ("mu", mu)):
+                values[mine._slots[name]] = v
+                getattr(ref, name).value = v
+            values[mine._slots["gamma"]] = ref.gamma.value = gam
+            assert_data_equal(ref.problem, mine.program, values)
+            (c1, s1), (c2, s2) = (
+                ref.solve(d, wg, lo, hi, mu, gam),
+                mine.solve(d, wg, lo, hi, mu, gam),
+            )
+            assert s1 == s2 and np.array_equal(bits([c1]), bits([c2]))
+            # what any cvxpy version must meet: the capacity within the solver's tolerance
+            assert c2 == pytest.approx(c1, rel=1e-6, abs=1e-6)
+            statuses.add(s1)
+    assert {"optimal", "infeasible"} <= statuses

@@ -17,7 +17,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-import scipy.sparse as sp
+from conic_reference import assert_data_equal, bits
 from test_synthesis_exact import _six
 
 import iabcli.synthesis.exact as exact
@@ -25,10 +25,6 @@ from iabcli.synthesis import site_tables
 from iabcli.synthesis.hold_socp import CvxpyHoldProblem, HoldProblem
 
 MODELS = {1: "frictionless", 3: "point-with-friction", 4: "soft-finger"}
-
-
-def _bits(a) -> np.ndarray:
-    return np.ascontiguousarray(a, dtype=float).view(np.uint64)
 
 
 def _instance(rng, k, mc, feasible=True, flat=False):
@@ -63,7 +59,7 @@ def _same(a, b) -> bool:
     (s1, f1), (s2, f2) = a, b
     if s1 != s2 or (f1 is None) != (f2 is None):
         return False
-    return f1 is None or (np.array_equal(_bits(f1), _bits(f2)) and f1.shape == f2.shape)
+    return f1 is None or (np.array_equal(bits(f1), bits(f2)) and f1.shape == f2.shape)
 
 
 @pytest.mark.parametrize("mc", [1, 3, 4])
@@ -76,18 +72,7 @@ def test_conic_data_are_cvxpys_bit_for_bit(mc):
             if trial == 2:
                 args[1][0] = 0.0  # a zero parameter keeps its stored entry (fixed pattern)
             ref.set_values(*args)
-            data, _, _ = ref.problem.get_problem_data("CLARABEL")
-            p_ref = sp.triu(data["P"]).tocsc()  # what cvxpy's interface hands Clarabel
-            p, q, a, b = mine.program.matrices(mine.parameter_vector(*args))
-            for m_ref, m in ((p_ref, p), (data["A"], a)):
-                assert m.shape == m_ref.shape
-                assert np.array_equal(m.indptr, m_ref.indptr)
-                assert np.array_equal(m.indices, m_ref.indices)
-                assert np.array_equal(_bits(m.data), _bits(m_ref.data))
-            assert np.array_equal(_bits(b), _bits(data["b"]))
-            assert np.array_equal(_bits(q), _bits(data["c"]))
-            dims = data["dims"]
-            assert mine.program.dims == (dims.zero, dims.nonneg, tuple(dims.soc))
+            assert_data_equal(ref.problem, mine.program, mine.parameter_vector(*args))
 
 
 @pytest.mark.parametrize("mc", [1, 3, 4])
