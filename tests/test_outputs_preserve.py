@@ -5,6 +5,7 @@ report, the report's files added beside it.
 
 from __future__ import annotations
 
+import json
 import os
 
 import pytest
@@ -105,12 +106,25 @@ def test_user_folder_survives(tmp_path, small_inputs, name):
     )
 
 
-def test_report_with_force_adds_beside_the_users_file(tmp_path):
+def test_report_with_force_adds_beside_the_users_file(tmp_path, monkeypatch):
+    # where the report goes, not what it says (its content: tests/test_cli_analyze.py): the
+    # command's own path from its options to the writer is real, the hold trade-off and the
+    # figures (3 s of CPU) are left out of the report it writes
+    import iabcli.analysis
+    import iabcli.report.manipulability_report as manipulability_report
+    from iabcli.report.writer import Report, Section
+
+    def small_report(result, record, head, metrics_json, curve):
+        return Report(result.mechanism.name, "s", (Section("h", paragraphs=("p",)),), metrics_json)
+
+    monkeypatch.setattr(iabcli.analysis, "hold_tradeoff", lambda mechanism: None)
+    monkeypatch.setattr(manipulability_report, "build_report", small_report)
     d = _user_folder(tmp_path)
     res = runner.invoke(app, ["manipulability", "report", str(LAYOUT), "-o", str(d), "--force"])
     assert res.exit_code == 0, res.output
     assert (d / "thesis.txt").read_text() == "my thesis"
     assert (d / "index.html").is_file() and (d / ".iab-report").is_file()
+    assert json.loads((d / "metrics.json").read_text())["layout"] == "paper-8iab"  # analysed
     # (rewriting a marked folder keeps the user's file too: tests/test_outputs_report_dir.py)
 
 
