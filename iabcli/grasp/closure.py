@@ -76,10 +76,7 @@ def closure_program(n: int, mc: int) -> tuple[ConicProgram, dict[str, slice]]:
 
     g0, mu0, gam0 = slots["g"].start, slots["mu"].start, slots["gamma"].start
     rows = Rows()
-    for r in range(6):
-        rows.add(
-            [(fcol(i, j), g0 + r + 6 * (i * mc + j), -1.0) for i in range(n) for j in range(mc)]
-        )
+    rows.grasp_rows(fcol, n, mc, g0)  # G f = 0
     rows.add([(fcol(i, ni), ONE, -1.0) for i in range(n)], (ONE, float(n)))
     rows.close()
     for i in range(n):

@@ -23,6 +23,7 @@ scipy sparse matrix–vector product forms, so even the signs of zeros agree.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -138,6 +139,38 @@ class Rows:
     def close(self) -> None:
         """End the zero-cone rows (first call), then the nonnegative ones (second call)."""
         self.marks.append(self.row)
+
+    def grasp_rows(
+        self,
+        fcol: Callable[[int, int], int],
+        k: int,
+        mc: int,
+        g_start: int,
+        extra: list[list[Term]] | None = None,
+        rhs: list[tuple[int, float]] | None = None,
+        constant: FloatArray | None = None,
+    ) -> None:
+        """The six rows ``−G f (+ extra_r) (+ rhs_r)`` of an equilibrium ``G f + … = 0``.
+
+        ``G`` (6, k·m_c) multiplies the row-major flattening of ``f`` (column ``fcol(i, j)``);
+        its entries sit column-major at ``g_start``. A ``constant`` ``G`` (not a Parameter)
+        stores only its nonzero entries, as cvxpy does.
+        """
+        for r in range(6):
+            terms = list(extra[r]) if extra else []
+            for i in range(k):
+                for j in range(mc):
+                    if constant is None or constant[r, i * mc + j] != 0.0:
+                        terms.append((fcol(i, j), g_start + r + 6 * (i * mc + j), -1.0))
+            self.add(terms, rhs[r] if rhs else None)
+
+    def normal_bounds(self, normal: list[int], lo: list[int], hi: list[int]) -> None:
+        """``lo_i ≤ f_n,i ≤ hi_i`` as cvxpy writes it: every ``f_n − lo ≥ 0``, then every
+        ``hi − f_n ≥ 0`` (``normal``: columns of ``f_n``; ``lo``, ``hi``: slots)."""
+        for col, src in zip(normal, lo, strict=True):
+            self.add([(col, ONE, 1.0)], (src, -1.0))
+        for col, src in zip(normal, hi, strict=True):
+            self.add([(col, ONE, -1.0)], (src, 1.0))
 
     def friction_cones(
         self,

@@ -92,20 +92,12 @@ def wrench_program(g: FloatArray, mc: int) -> tuple[ConicProgram, dict[str, slic
         return 1 + i + n * j
 
     rows = Rows()
-    for r in range(6):
-        terms = [(0, par("d", r), -1.0)]
-        terms += [
-            (fcol(i, j), par("g", r + 6 * (i * mc + j)), -1.0)
-            for i in range(n)
-            for j in range(mc)
-            if g[r, i * mc + j] != 0.0
-        ]
-        rows.add(terms, (par("wg", r), -1.0))
+    lam_d = [[(0, par("d", r), -1.0)] for r in range(6)]
+    wg = [(par("wg", r), -1.0) for r in range(6)]
+    rows.grasp_rows(fcol, n, mc, slots["g"].start, lam_d, wg, constant=g)
     rows.close()
-    for i in range(n):
-        rows.add([(fcol(i, ni), ONE, 1.0)], (par("flo", i), -1.0))
-    for i in range(n):
-        rows.add([(fcol(i, ni), ONE, -1.0)], (par("fhi", i), 1.0))
+    fn = [fcol(i, ni) for i in range(n)]
+    rows.normal_bounds(fn, [par("flo", i) for i in range(n)], [par("fhi", i) for i in range(n)])
     rows.add([(0, ONE, 1.0)])
     normal = [[(fcol(i, ni), 1.0)] for i in range(n)]
     off_a = 1 + n * mc

@@ -84,16 +84,11 @@ def hold_program(k: int, mc: int) -> tuple[ConicProgram, dict[str, slice]]:
         )
     for m in range(nu):  # u = f_t (column-major over (k, 2))
         rows.add([(k + m, ONE, 1.0), (fcol(m % k, m // k), ONE, -1.0)])
-    for r in range(6):  # G f + w_g = 0, G's columns in the row-major order of f
-        g_terms = [
-            (fcol(i, j), par("g", r + 6 * (i * mc + j)), -1.0) for i in range(k) for j in range(mc)
-        ]
-        rows.add(g_terms, (par("wg", r), -1.0))
+    wg = [(par("wg", r), -1.0) for r in range(6)]
+    rows.grasp_rows(fcol, k, mc, slots["g"].start, rhs=wg)  # G f + w_g = 0
     rows.close()
-    for i in range(k):
-        rows.add([(fcol(i, ni), ONE, 1.0)], (par("lo", i), -1.0))
-    for i in range(k):
-        rows.add([(fcol(i, ni), ONE, -1.0)], (par("hi", i), 1.0))
+    fn = [fcol(i, ni) for i in range(k)]
+    rows.normal_bounds(fn, [par("lo", i) for i in range(k)], [par("hi", i) for i in range(k)])
     if mc == 4:
         gamma = [par("gamma", i) for i in range(k)]
         rows.torsion_bounds(
