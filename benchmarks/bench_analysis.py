@@ -1,7 +1,8 @@
 """Benchmark the grasp analysis.
 
 1. The full analysis (:func:`iabcli.grasp.analyze_contacts`) of one 8-IAB paper-like layout,
-   and the force-closure SOCP re-solved from one built problem vs built afresh each time.
+   and the force-closure SOCP re-solved from one built problem: the direct Clarabel program
+   (what the library runs) against the same problem stated in cvxpy (Parameters, DPP).
 2. Batched manipulability of 10,000 random 8-IAB layouts (G, K, S, M, ellipsoids, kinematic
    measures in one numpy call per stage) against a per-layout Python loop over the same
    functions, in the same run; the results are compared and the speed-up printed.
@@ -18,7 +19,7 @@ import numpy as np
 
 from iabcli.grasp import analyze_contacts
 from iabcli.grasp.actuators import AnalyticDomeActuator
-from iabcli.grasp.closure import ClosureProblem, force_closure
+from iabcli.grasp.closure import ClosureProblem
 from iabcli.grasp.linear_model import contact_stiffness, manipulation_map_from_gains
 from iabcli.grasp.manipulability import kinematic_manipulability, manipulability
 from iabcli.grasp.matrix import characteristic_length_m, grasp_matrix, plucker_lines
@@ -111,23 +112,22 @@ def main() -> None:
         f"  rotational [deg] {np.round(man.rotational_semi_axes_deg, 2)}"
     )
 
-    # closure SOCP: one Parameter-ised problem re-solved vs a fresh cvxpy build per layout
+    # closure SOCP re-solved from one built problem: the direct Clarabel program against the
+    # same problem stated in cvxpy (its reference; bit-identical results, tests/test_grasp_closure.py)
     g = grasp_matrix(pts, fr, "soft-finger")
-    n_cl = 100
-    prob = ClosureProblem(8, "soft-finger")
-    prob.solve(g, 0.5, 0.01)
-    t0 = time.perf_counter()
-    for _ in range(n_cl):
+    n_cl = 200
+    timings = {}
+    for name, via_cvxpy in (("direct", False), ("cvxpy", True)):
+        prob = ClosureProblem(8, "soft-finger", via_cvxpy=via_cvxpy)
         prob.solve(g, 0.5, 0.01)
-    t_re = (time.perf_counter() - t0) / n_cl
-    t0 = time.perf_counter()
-    for _ in range(n_cl):
-        force_closure(g, "soft-finger", 0.5, 0.01)
-    t_fresh = (time.perf_counter() - t0) / n_cl
-    print("force-closure SOCP (8 soft fingers):")
+        t0 = time.perf_counter()
+        for _ in range(n_cl):
+            prob.solve(g, 0.5, 0.01)
+        timings[name] = (time.perf_counter() - t0) / n_cl
+    print("force-closure SOCP (8 soft fingers), re-solve of a built problem:")
     print(
-        f"  re-solve of a built problem {1e3 * t_re:.2f} ms, fresh build + solve "
-        f"{1e3 * t_fresh:.2f} ms, ratio {t_fresh / t_re:.1f}x"
+        f"  direct Clarabel {1e3 * timings['direct']:.2f} ms, cvxpy {1e3 * timings['cvxpy']:.2f} ms, "
+        f"ratio {timings['cvxpy'] / timings['direct']:.1f}x"
     )
 
     rng = np.random.default_rng(0)
