@@ -193,3 +193,93 @@ def test_every_control_export_loads_lazily_as_its_modules_object():
         assert getattr(control, name) is getattr(module, name), name
     with pytest.raises(AttributeError, match="no attribute 'nothing'"):
         _ = control.nothing
+
+
+def _same_bits(got, want) -> bool:
+    """The same shape and bytes (signed zeros included), not merely close."""
+    g, w = np.asarray(got), np.asarray(want)
+    return g.dtype == w.dtype and g.shape == w.shape and g.tobytes() == w.tobytes()
+
+
+class _NoCombined:
+    """A model with only the protocol's three force methods (the evaluator falls back)."""
+
+    def __init__(self, dome):
+        self.dome = dome
+
+    def normal_force_n(self, p, s):
+        return self.dome.normal_force_n(p, s)
+
+    def normal_stiffness_n_per_m(self, p, s):
+        return self.dome.normal_stiffness_n_per_m(p, s)
+
+    def force_gain_n_per_pa(self, p, s):
+        return self.dome.force_gain_n_per_pa(p, s)
+
+
+def test_combined_actuator_evaluation_is_the_three_calls_bit_for_bit(plant):
+    from iabcli.control.plant import ActuatorEvaluator, ScaledActuator
+    from iabcli.grasp.actuators import AnalyticDomeActuator, PassiveSupport
+
+    dome, big = AnalyticDomeActuator(), AnalyticDomeActuator(disc_radius_m=0.035)
+    support = PassiveSupport(0.02, (0.002, 0.005), (4.0, 34.0), 0.05)
+    mixed = [dome, big, ScaledActuator(dome, 1.3), support, _NoCombined(big), dome]
+    evaluators = {
+        "one model": plant.actuators_eval,
+        "scaled per IAB": with_force_error(plant, np.linspace(0.8, 1.2, plant.n)).actuators_eval,
+        "groups": ActuatorEvaluator(mixed),
+    }
+    rng = np.random.default_rng(5)
+    for name, ev in evaluators.items():
+        for k in (1, 3):  # one state of every IAB, and K = 3 poses' worth
+            p = rng.uniform(2e4, 8e4, k * ev.n)
+            s = rng.uniform(0.008, 0.02, k * ev.n)
+            f, kn, g = ev.force_stiffness_gain(p, s)
+            assert _same_bits(f, ev.normal_force_n(p, s)), name
+            assert _same_bits(kn, ev.normal_stiffness_n_per_m(p, s)), name
+            assert _same_bits(g, ev.force_gain_n_per_pa(p, s)), name
+    scaled = ScaledActuator(big, 0.7)
+    p, s = rng.uniform(2e4, 8e4, 4), rng.uniform(0.008, 0.02, 4)
+    for got, want in zip(
+        scaled.force_stiffness_gain(p, s),
+        (
+            scaled.normal_force_n(p, s),
+            scaled.normal_stiffness_n_per_m(p, s),
+            scaled.force_gain_n_per_pa(p, s),
+        ),
+        strict=True,
+    ):
+        assert _same_bits(got, want)
+
+
+def test_hot_path_helpers_build_the_same_arrays_as_the_general_ones():
+    from iabcli.control.plant import _rotation_and_left_jacobian, _skew_rows, _vee_skew_part
+    from iabcli.grasp.matrix import skew
+
+    rng = np.random.default_rng(9)
+    v = rng.normal(size=(8, 3))
+    v[0] = 0.0  # zeros keep their sign
+    v[1, 1] = -0.0
+    assert _same_bits(_skew_rows(v), skew(v))
+    assert np.array_equal(np.signbit(_skew_rows(v)), np.signbit(skew(v)))
+    # the rotation and its left Jacobian together, on each side of both series thresholds
+    for size in (0.0, 1e-12, 5e-9, 2e-8, 5e-7, 3e-6, 1e-3, 0.4, 2.5):
+        th = size * rng.normal(size=3) / np.sqrt(3)
+        rot, jl = _rotation_and_left_jacobian(th)
+        assert _same_bits(rot, _rotation_matrix(th)) and _same_bits(jl, left_jacobian(th))
+        r = rot
+        want = 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+        assert _same_bits(_vee_skew_part(r), want)
+
+
+def test_linearisation_template_writes_l_as_before(plant):
+    from iabcli.grasp.matrix import skew
+
+    nrm_rows = np.random.default_rng(2).normal(size=(plant.n, 3))
+    lmat0 = plant._linearise_constants[2]
+    want = np.zeros((plant.n, 3, 6))
+    want[:, :, :3] = np.eye(3)
+    want[:, :, 3:] = -skew(nrm_rows)
+    got = plant._lmat(lmat0, nrm_rows)
+    assert _same_bits(got, want) and np.array_equal(np.signbit(got), np.signbit(want))
+    assert got.flags.c_contiguous  # the same memory layout in the products that follow

@@ -100,3 +100,18 @@ def test_series_tissue_solves_the_implicit_contact_and_softens_it_in_series():
     assert act.normal_stiffness_n_per_m(p, s) == pytest.approx(kn * k / (kn + k), rel=1e-6)
     assert act.normal_stiffness_n_per_m(p, s) == pytest.approx(k_fd, rel=1e-4)
     assert act.force_gain_n_per_pa(p, s) == pytest.approx(g_fd, rel=1e-4)
+
+
+def test_series_tissue_combined_evaluation_is_its_three_methods_bit_for_bit():
+    from iabcli.control.pneumatics import TissueCompliantActuator
+    from iabcli.grasp.actuators import AnalyticDomeActuator
+
+    act = TissueCompliantActuator(AnalyticDomeActuator(), 8e3)
+    p, s = np.array([30e3, 60e3, 90e3]), np.array([0.012, 0.016, 0.03])
+    f, k, g = act.force_stiffness_gain(p, s)
+    for got, want in (
+        (f, act.normal_force_n(p, s)),
+        (k, act.normal_stiffness_n_per_m(p, s)),
+        (g, act.force_gain_n_per_pa(p, s)),
+    ):
+        assert got.shape == want.shape and got.tobytes() == want.tobytes()

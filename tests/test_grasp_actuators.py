@@ -7,7 +7,12 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np
 import pytest
 
-from iabcli.grasp.actuators import AnalyticDomeActuator, normal_forces_n
+from iabcli.grasp.actuators import (
+    AnalyticDomeActuator,
+    PassiveSupport,
+    force_stiffness_gain,
+    normal_forces_n,
+)
 
 
 def test_analytic_derivatives_match_finite_differences():
@@ -152,3 +157,51 @@ def test_a_shared_model_outside_its_domain_raises_the_per_contact_error():
     lim = _Limited()
     with pytest.raises(ValueError, match="outside the tabulated domain"):
         normal_forces_n([lim, lim], [10e3, 2e5], [0.012, 0.012])
+
+
+def _same_bits(got, want) -> bool:
+    g, w = np.asarray(got), np.asarray(want)
+    return g.dtype == w.dtype and g.shape == w.shape and g.tobytes() == w.tobytes()
+
+
+class _ThreeMethodsOnly:
+    """A model with the protocol's methods only (no combined evaluation)."""
+
+    def __init__(self):
+        self.dome = AnalyticDomeActuator(disc_radius_m=0.03)
+
+    def normal_force_n(self, pressure_pa, standoff_m):
+        return self.dome.normal_force_n(pressure_pa, standoff_m)
+
+    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
+        return self.dome.normal_stiffness_n_per_m(pressure_pa, standoff_m)
+
+    def force_gain_n_per_pa(self, pressure_pa, standoff_m):
+        return self.dome.force_gain_n_per_pa(pressure_pa, standoff_m)
+
+
+@pytest.mark.parametrize(
+    "model",
+    [
+        AnalyticDomeActuator(),
+        AnalyticDomeActuator(disc_radius_m=0.035, overlap_scale_m=0.002),
+        PassiveSupport(0.02, (0.002, 0.005), (4.0, 34.0), 0.05),
+        _ThreeMethodsOnly(),
+    ],
+    ids=["dome", "dome-2", "support", "no-combined-method"],
+)
+def test_combined_evaluation_is_the_three_methods_bit_for_bit(model):
+    rng = np.random.default_rng(3)
+    for p, s in (
+        (4e4, 0.014),
+        (rng.uniform(1e4, 9e4, 7), rng.uniform(0.005, 0.03, 7)),
+        (rng.uniform(1e4, 9e4, (3, 1)), rng.uniform(0.005, 0.03, 5)),
+        (np.zeros(0), np.zeros(0)),
+    ):
+        f, k, g = force_stiffness_gain(model, p, s)
+        assert _same_bits(f, model.normal_force_n(p, s))
+        assert _same_bits(k, model.normal_stiffness_n_per_m(p, s))
+        assert _same_bits(g, model.force_gain_n_per_pa(p, s))
+        if hasattr(model, "force_stiffness_gain"):  # the helper calls the model's own
+            for a, b in zip(model.force_stiffness_gain(p, s), (f, k, g), strict=True):
+                assert _same_bits(a, b)

@@ -175,3 +175,53 @@ def test_tabulated_gas_volume_matches_finite_differences_of_the_table(table):
         np.testing.assert_allclose(g.volume_m3, table.volume_m3(p, s), rtol=1e-14)
     assert np.all(table.gas_volume(p, 0.8 * h).in_contact)
     assert not np.any(table.gas_volume(p, 2.0 * h).in_contact)
+
+
+def _same_bits(got, want) -> bool:
+    """The same type, shape and bytes (signed zeros included), not merely close."""
+    g, w = np.asarray(got), np.asarray(want)
+    return type(got) is type(want) and g.shape == w.shape and g.tobytes() == w.tobytes()
+
+
+def test_combined_evaluation_is_the_three_methods_bit_for_bit(table):
+    h = table.apex_height_m(np.array([3.0, 9.0, 15.0]) * PSI)
+    cases = [
+        (9 * PSI, 0.8 * h[1]),  # scalars, in contact
+        (np.array([3.0, 9.0, 15.0]) * PSI, np.array([0.9, 0.75, 0.8]) * h),  # all in contact
+        (np.array([3.0, 9.0, 15.0]) * PSI, np.array([0.9, 1.2, 0.8]) * h),  # one not touching
+        (np.array([3.0, 9.0, 15.0])[:, None] * PSI, np.array([0.01, 0.02, 0.03, 0.2])),
+        (np.array([3.0, 9.0, 15.0]) * PSI, 0.2),  # nothing touching
+        (np.zeros(0), np.zeros(0)),
+    ]
+    for p, s in cases:
+        f, k, g = table.force_stiffness_gain(p, s)
+        assert _same_bits(f, table.normal_force_n(p, s))
+        assert _same_bits(k, table.normal_stiffness_n_per_m(p, s))
+        assert _same_bits(g, table.force_gain_n_per_pa(p, s))
+
+
+def test_every_evaluation_refuses_the_same_states_with_the_same_message(table):
+    # the in-domain fast path must not change which error a state outside the domain gets
+    bad = [
+        (20 * PSI, 0.02, "outside the actuator table"),
+        (np.array([9 * PSI, np.nan]), 0.02, "pressure must be finite"),
+        (np.array([9 * PSI, -1.0]), 0.02, "outside the actuator table"),
+        (9 * PSI, np.array([0.02, np.nan]), "standoff must be finite"),
+        (9 * PSI, np.array([0.02, np.inf]), "standoff must be finite"),
+        (9 * PSI, -np.inf, "standoff must be finite"),
+        (15 * PSI, np.array([0.02, 1e-4]), "below the table's deepest indentation"),
+    ]
+    methods = (
+        table.normal_force_n,
+        table.normal_stiffness_n_per_m,
+        table.force_gain_n_per_pa,
+        table.contact_radius_m,
+        table.force_stiffness_gain,
+    )
+    for p, s, msg in bad:
+        seen = set()
+        for method in methods:
+            with pytest.raises(ActuatorDomainError, match=msg) as err:
+                method(p, s)
+            seen.add(str(err.value))
+        assert len(seen) == 1, seen

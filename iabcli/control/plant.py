@@ -49,6 +49,7 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import IabError, RuntimeFault
+from ..grasp.actuators import force_stiffness_gain
 from ..grasp.linear_model import contact_stiffness
 from ..grasp.matrix import contact_dim, skew
 from ..grasp.operating import GRAVITY_DIRECTION, GRAVITY_M_S2, OperatingPoint, operating_point
@@ -121,6 +122,23 @@ def _rotation_matrix(theta: np.ndarray) -> np.ndarray:
     return _I3 + (np.sin(a) / a) * k + ((1.0 - np.cos(a)) / (a * a)) * (k @ k)
 
 
+def _rotation_and_left_jacobian(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(exp(θ̂), J_l(θ))`` sharing ``|θ|``, ``θ̂``, ``θ̂²``, ``sin`` and ``cos``: each the same
+    array as :func:`_rotation_matrix` and :func:`left_jacobian` (the same operations)."""
+    a = math.sqrt(float(np.dot(theta, theta)))
+    k = _skew3(theta)
+    kk = k @ k
+    if a < 1e-6:
+        jl = _I3 + 0.5 * k + kk / 6.0
+        if a < 1e-8:
+            return _I3 + k + 0.5 * k @ k, jl  # (0.5 k) k, as _rotation_matrix has it
+        sin_a, cos_a = np.sin(a), np.cos(a)
+    else:
+        sin_a, cos_a = np.sin(a), np.cos(a)
+        jl = _I3 + ((1.0 - cos_a) / (a * a)) * k + ((a - sin_a) / (a**3)) * kk
+    return _I3 + (sin_a / a) * k + ((1.0 - cos_a) / (a * a)) * kk, jl
+
+
 def left_jacobian(theta: np.ndarray) -> np.ndarray:
     """SO(3) left Jacobian ``J_l(θ)``: spatial angular velocity ``ω = J_l(θ) θ̇``."""
     a = math.sqrt(float(np.dot(theta, theta)))  # = np.linalg.norm, bit for bit
@@ -158,9 +176,32 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a.take(_NEXT, -1) * b.take(_PREV, -1) - a.take(_PREV, -1) * b.take(_NEXT, -1)
 
 
+#: ``e(R)``'s entries as differences of flat (C-order) entries of R: R21 − R12, R02 − R20, R10 − R01.
+_VEE_PLUS = np.array([7, 2, 3])
+_VEE_MINUS = np.array([5, 6, 1])
+
+
 def _vee_skew_part(r: np.ndarray) -> np.ndarray:
-    """``e(R) = ½ vee(R − Rᵀ)`` (= sin|θ| θ/|θ|)."""
-    return 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    """``e(R) = ½ vee(R − Rᵀ)`` (= sin|θ| θ/|θ|); the same differences as element by element."""
+    flat = r.ravel()
+    return 0.5 * (flat.take(_VEE_PLUS) - flat.take(_VEE_MINUS))
+
+
+#: ``v̂``'s six non-zero entries: flat (C-order) positions in the 3×3, the component of v each
+#: holds and its sign (``v̂ = [[0, −z, y], [z, 0, −x], [−y, x, 0]]``).
+_SKEW_AT = np.array([1, 2, 3, 5, 6, 7])
+_SKEW_OF = np.array([2, 1, 2, 0, 1, 0])
+_SKEW_SIGN = np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0])
+#: The same entries' flat positions in the (3, 6) block ``[I, −v̂]`` of ``L`` (row-major).
+_LMAT_AT = np.array([4, 5, 9, 11, 15, 16])
+
+
+def _skew_rows(v: np.ndarray) -> np.ndarray:
+    """``v̂`` of (n, 3) rows -> (n, 3, 3): the array :func:`iabcli.grasp.matrix.skew` builds
+    (a sign flip is exact), in one gather instead of six strided writes."""
+    out = np.zeros((v.shape[0], 9))
+    out[:, _SKEW_AT] = v.take(_SKEW_OF, axis=1) * _SKEW_SIGN
+    return out.reshape(-1, 3, 3)
 
 
 class ActuatorEvaluator:
@@ -196,24 +237,35 @@ class ActuatorEvaluator:
         )
 
     def _each(self, pick, pressure_pa, standoff_m, scale: bool = True) -> np.ndarray:
+        return self._apply(lambda a, p, s: (pick(a)(p, s),), pressure_pa, standoff_m, scale)[0]
+
+    def _apply(self, call, pressure_pa, standoff_m, scale: bool = True) -> tuple:
+        """``call(model, p, s)`` (a tuple of arrays) per model group, gathered to the IABs'
+        order, each array times the force factors (``scale``)."""
         p, s = np.asarray(pressure_pa, float), np.asarray(standoff_m, float)
+        factor = self.factor if scale and self.scaled else None
         if p.size != self.n:  # (K n,): K poses' worth, IAB-major within each
             shape = p.shape
             p2, s2 = p.reshape(-1, self.n), s.reshape(-1, self.n)
-            out2 = np.empty_like(p2)
+            outs2: list[np.ndarray] = []
             for act, idx in self.groups:
-                val = pick(act)(p2[:, idx].ravel(), s2[:, idx].ravel())
-                out2[:, idx] = np.asarray(val, dtype=float).reshape(-1, idx.size)
-            if scale and self.scaled:
-                out2 = out2 * self.factor
-            return out2.reshape(shape)
+                vals = call(act, p2[:, idx].ravel(), s2[:, idx].ravel())
+                if not outs2:
+                    outs2 = [np.empty_like(p2) for _ in vals]
+                for out2, val in zip(outs2, vals, strict=True):
+                    out2[:, idx] = np.asarray(val, dtype=float).reshape(-1, idx.size)
+            return tuple((o if factor is None else o * factor).reshape(shape) for o in outs2)
         if self.single is not None:
-            out = np.array(pick(self.single)(p, s), dtype=float).reshape(-1)
-            return out * self.factor if scale and self.scaled else out
-        out = np.empty(self.n)
+            outs = [np.array(v, dtype=float).reshape(-1) for v in call(self.single, p, s)]
+            return tuple(outs if factor is None else (o * factor for o in outs))
+        outs = []
         for act, idx in self.groups:
-            out[idx] = np.asarray(pick(act)(p[idx], s[idx]), dtype=float).reshape(-1)
-        return out * self.factor if scale and self.scaled else out
+            vals = call(act, p[idx], s[idx])
+            if not outs:
+                outs = [np.empty(self.n) for _ in vals]
+            for out, val in zip(outs, vals, strict=True):
+                out[idx] = np.asarray(val, dtype=float).reshape(-1)
+        return tuple(outs if factor is None else (o * factor for o in outs))
 
     def normal_force_n(self, pressure_pa, standoff_m) -> np.ndarray:
         """Normal forces F_i(P_i, s_i) (n,) [N]."""
@@ -226,6 +278,15 @@ class ActuatorEvaluator:
     def normal_stiffness_n_per_m(self, pressure_pa, standoff_m) -> np.ndarray:
         """−∂F_i/∂s_i (n,) [N/m]."""
         return self._each(lambda a: a.normal_stiffness_n_per_m, pressure_pa, standoff_m)
+
+    def force_stiffness_gain(
+        self, pressure_pa, standoff_m
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`normal_force_n`, :meth:`normal_stiffness_n_per_m` and
+        :meth:`force_gain_n_per_pa` at once (n,) each, bit for bit their values: one combined
+        call per model group (:func:`iabcli.grasp.actuators.force_stiffness_gain`)."""
+        f, k, g = self._apply(force_stiffness_gain, pressure_pa, standoff_m)
+        return f, k, g
 
     def contact_radius_m(self, pressure_pa, standoff_m) -> np.ndarray:
         """Contact patch radii (n,) [m]."""
@@ -452,10 +513,7 @@ class ContactPlant:
         delta = r + d - self.points_m
         ro = self.rolling_centres_m @ rot.T  # R o_i
         nrm = self.normals
-        s1 = (
-            self.standoff_m
-            + np.sum(nrm * (ro + d - self.rolling_centres_m), axis=1) / self.axis_cos
-        )
+        s1 = self.standoff_m + (nrm * (ro + d - self.rolling_centres_m)).sum(axis=1) / self.axis_cos
         return d, th, rot, r, delta, s1, ro
 
     def contact_state(self, u, pressures_pa) -> ContactState:
@@ -503,7 +561,7 @@ class ContactPlant:
 
     def _tangential(self, delta):
         nrm = self.normals
-        dt = delta - np.sum(delta * nrm, axis=1)[:, None] * nrm
+        dt = delta - (delta * nrm).sum(axis=1)[:, None] * nrm
         return self.tangential_preload_n - self.tangential_stiffness_n_per_m[:, None] * dt
 
     def wrench(self, u, pressures_pa, twist=None, rotation=None) -> np.ndarray:
@@ -521,14 +579,19 @@ class ContactPlant:
 
     def _forces(self, u, pressures_pa, twist=None, rotation=None):
         p = np.asarray(pressures_pa, dtype=float)
-        d, th, rot, r, delta, s1, ro = self._kinematics(u, rotation)
+        kin = self._kinematics(u, rotation)
+        return self._assemble(kin, self.actuators_eval.normal_force_n(p, kin[5]), twist)
+
+    def _assemble(self, kin, fn, twist=None):
+        """The wrench and its parts from the kinematics (:meth:`_kinematics`) and the normal
+        forces ``fn`` (n,) at its standoffs."""
+        d, th, rot, r, delta, s1, ro = kin
         nrm = self.normals
-        fn = self.actuators_eval.normal_force_n(p, s1)
         fnv = fn[:, None] * nrm  # acts at o_i'
         ftv = self._tangential(delta)  # acts at c_i'
         e = _vee_skew_part(rot)
         phi = nrm @ e
-        gphi = 0.5 * (np.trace(rot) * nrm - nrm @ rot)  # rows: ½(tr R I − Rᵀ) n_i
+        gphi = 0.5 * (rot.trace() * nrm - nrm @ rot)  # rows: ½(tr R I − Rᵀ) n_i
         mn = self.torsional_preload_nm - self.torsional_stiffness_nm_per_rad * phi
         if twist is not None and self.damping_beta_s > 0:
             v, w = np.asarray(twist[:3], float), np.asarray(twist[3:6], float)
@@ -577,36 +640,53 @@ class ContactPlant:
     @cached_property
     def _linearise_constants(self):
         """Pose-independent pieces of :meth:`linearise` (computed once per plant): ``n nᵀ``,
-        the tangential stiffness matrices, the ``[I, 0]`` template of ``L``, ``n̂`` and ``(m g)^``."""
+        the tangential stiffness matrices, the template of ``L = [I, −r̂]`` (the −0.0 diagonal
+        of ``−r̂`` included), ``n̂``, ``(m g)^`` and the frames' ``(x, y)ᵀ`` (a view, as before)."""
         nrm = self.normals
         nn = nrm[:, :, None] * nrm[:, None, :]
         kmat_t = self.tangential_stiffness_n_per_m[:, None, None] * (np.eye(3)[None] - nn)
         lmat0 = np.zeros((self.n, 3, 6))
         lmat0[:, :, :3] = np.eye(3)
+        lmat0[:, :, 3:] = -np.zeros((3, 3))
         fg = self.head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
-        return nn, kmat_t, lmat0, skew(nrm), skew(fg)
+        xy_t = np.swapaxes(self.frames[:, :, :2], 1, 2)
+        return nn, kmat_t, lmat0, skew(nrm), skew(fg), xy_t
+
+    def _lmat(self, lmat0: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``L = [I, −v̂]`` (n, 3, 6) for rows ``v`` (n, 3): the array ``lmat0`` with
+        ``−skew(v)`` written into its right block."""
+        out = lmat0.copy()
+        out.reshape(self.n, 18)[:, _LMAT_AT] = v.take(_SKEW_OF, axis=1) * -_SKEW_SIGN
+        return out
 
     def linearise(self, u, pressures_pa) -> PlantLinearisation:
         """Wrench, its analytic derivatives and the contact-force derivatives at ``(u, P)``."""
         p = np.asarray(pressures_pa, dtype=float)
-        w, (d, th, rot, r, _delta, s1, ro, fn, fnv, ftv, e, _phi, gphi, mn) = self._forces(u, p)
+        u = np.asarray(u, dtype=float)
+        th = u[3:6]
+        rot, jl = _rotation_and_left_jacobian(th)
+        kin = self._kinematics(u, rot)
+        # force, stiffness and gain at the same states in one call per model
+        fn, kn, gain = self.actuators_eval.force_stiffness_gain(p, kin[5])
+        w, parts = self._assemble(kin, fn)
+        d, _th, rot, r, _delta, s1, ro, fn, fnv, ftv, e, _phi, gphi, mn = parts
         n = self.n
         nrm = self.normals
-        kn = self.actuators_eval.normal_stiffness_n_per_m(p, s1)
         # a passive support's force model ignores pressure: no pressure input there
-        gain = np.where(self.actuated_mask, self.actuators_eval.force_gain_n_per_pa(p, s1), 0.0)
-        nn, kmat_t, lmat0, skew_nrm, skew_fg = self._linearise_constants
-        kmat_n = (kn / self.axis_cos)[:, None, None] * nn
+        gain = np.where(self.actuated_mask, gain, 0.0)
+        nn, kmat_t, lmat0, skew_nrm, skew_fg, xy_t = self._linearise_constants
+        kn_axial = kn / self.axis_cos
+        kmat_n = kn_axial[:, None, None] * nn
         # L = [I, −r̂]: displacement of a head point r per world-frame perturbation (δd; δφ)
-        lmat = lmat0.copy()
-        lmat[:, :, 3:] = -skew(r)
-        lmat_o = lmat.copy()
-        lmat_o[:, :, 3:] = -skew(ro)
+        lmat = self._lmat(lmat0, r)
+        lmat_o = self._lmat(lmat0, ro)
         dfn = -(kmat_n @ lmat_o)  # (n, 3, 6)
         dft = -(kmat_t @ lmat)
         df = dfn + dft
         opt, cpt = ro + d, r + d
-        dm = (skew(opt) @ dfn - skew(fnv) @ lmat_o) + (skew(cpt) @ dft - skew(ftv) @ lmat)
+        dm = (_skew_rows(opt) @ dfn - _skew_rows(fnv) @ lmat_o) + (
+            _skew_rows(cpt) @ dft - _skew_rows(ftv) @ lmat
+        )
         ktau = self.torsional_stiffness_nm_per_rad
         # torsional moment τ_i = mn_i ∇φ_i;  ∂τ/∂φ = −k_τ ∇φ ∇φᵀ + mn (−n eᵀ − ½ Rᵀ n̂)
         dtau = -ktau[:, None, None] * gphi[:, :, None] * gphi[:, None, :] + mn[:, None, None] * (
@@ -618,9 +698,8 @@ class ContactPlant:
         jac[3:, 3:] += dtau.sum(axis=0)
         rc = rot @ self.head_com_m
         jac[3:, :3] += -skew_fg
-        jac[3:, 3:] += skew_fg @ skew(rc)
-        # world perturbation -> rotation-vector coordinates
-        jl = left_jacobian(th)
+        jac[3:, 3:] += skew_fg @ _skew3(rc)
+        # world perturbation -> rotation-vector coordinates (jl = left_jacobian(th), above)
         dw_du = jac.copy()
         dw_du[:, 3:] = jac[:, 3:] @ jl
         dw_dp = np.zeros((6, n))
@@ -630,8 +709,8 @@ class ContactPlant:
         xy = self.frames[:, :, :2]
         tang = np.einsum("nij,ni->nj", xy, ftv)
         dcon = np.zeros((n, 4, 6))
-        dcon[:, 0:2, :] = np.swapaxes(xy, 1, 2) @ dft  # x·δf (x ⊥ n)
-        dcon[:, 2, :] = -(kn / self.axis_cos)[:, None] * (nrm[:, None, :] @ lmat_o)[:, 0, :]
+        dcon[:, 0:2, :] = xy_t @ dft  # x·δf (x ⊥ n)
+        dcon[:, 2, :] = -kn_axial[:, None] * (nrm[:, None, :] @ lmat_o)[:, 0, :]
         dcon[:, 3, 3:] = -ktau[:, None] * gphi
         dcon[:, :, 3:] = dcon[:, :, 3:] @ jl
         dconp = np.zeros((n, 4))
@@ -857,6 +936,11 @@ class ScaledActuator:
 
     def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
         return self.factor * np.asarray(self.base.normal_stiffness_n_per_m(pressure_pa, standoff_m))
+
+    def force_stiffness_gain(self, pressure_pa, standoff_m):
+        """The three scaled values from the base model's combined evaluation."""
+        f, k, g = force_stiffness_gain(self.base, pressure_pa, standoff_m)
+        return self.factor * np.asarray(f), self.factor * np.asarray(k), self.factor * np.asarray(g)
 
     def contact_radius_m(self, pressure_pa, standoff_m):
         return self.base.contact_radius_m(pressure_pa, standoff_m)

@@ -308,6 +308,17 @@ class TissueCompliantActuator:
         k = self.tissue_stiffness_n_per_m
         return g * k / (kn + k)
 
+    def force_stiffness_gain(self, pressure_pa, standoff_m):
+        """The three methods' values from one series solve (and the base model's combined
+        evaluation at the dome's standoff)."""
+        from ..grasp.actuators import force_stiffness_gain
+
+        f, s_dome = self._solve(pressure_pa, standoff_m)
+        _f_dome, kn, g = force_stiffness_gain(self.base, pressure_pa, s_dome)
+        kn, g = np.asarray(kn, float), np.asarray(g, float)
+        k = self.tissue_stiffness_n_per_m
+        return f, kn * k / (kn + k), g * k / (kn + k)
+
     def contact_radius_m(self, pressure_pa, standoff_m):
         _, s_dome = self._solve(pressure_pa, standoff_m)
         return self.base.contact_radius_m(pressure_pa, s_dome)

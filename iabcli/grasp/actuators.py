@@ -3,7 +3,9 @@
 The grasp core needs, per IAB and at pressure ``P`` [Pa] and standoff ``s`` [m] (distance from
 the IAB mount to the head along its axis), the normal contact force and its derivatives. Any
 object with the four vectorised methods of :class:`ActuatorModel` serves (the tabulated membrane
-model of :mod:`iabcli.mechanics.actuator` does).
+model of :mod:`iabcli.mechanics.actuator` does). A model may add ``force_stiffness_gain``, the
+force, stiffness and gain at once with the three methods' values (:func:`force_stiffness_gain`
+calls it where it exists: the control core's linearisation needs all three at the same states).
 
 :class:`AnalyticDomeActuator` is a closed-form stand-in used by tests and benchmarks when the
 membrane model is not wanted: the patch area grows smoothly with the overlap between the free
@@ -34,6 +36,34 @@ class ActuatorModel(Protocol):
     def normal_stiffness_n_per_m(self, pressure_pa: Any, standoff_m: Any) -> Any: ...
 
     def contact_radius_m(self, pressure_pa: Any, standoff_m: Any) -> Any: ...
+
+
+def force_stiffness_gain(
+    model: ActuatorModel, pressure_pa: Any, standoff_m: Any
+) -> tuple[Any, Any, Any]:
+    """``(F, k_n, ∂F/∂P)`` of one model at the same states: the model's own combined
+    evaluation (``force_stiffness_gain``, which shares the work of the three and gives their
+    values bit for bit) where it has one, else its three methods.
+
+    Parameters
+    ----------
+    model : ActuatorModel
+    pressure_pa, standoff_m : array_like, broadcast together [Pa], [m]
+
+    Returns
+    -------
+    force_n, stiffness_n_per_m, gain_n_per_pa : :meth:`ActuatorModel.normal_force_n`,
+        :meth:`~ActuatorModel.normal_stiffness_n_per_m`, :meth:`~ActuatorModel.force_gain_n_per_pa`
+    """
+    combined = getattr(model, "force_stiffness_gain", None)
+    if combined is not None:
+        out: tuple[Any, Any, Any] = combined(pressure_pa, standoff_m)
+        return out
+    return (
+        model.normal_force_n(pressure_pa, standoff_m),
+        model.normal_stiffness_n_per_m(pressure_pa, standoff_m),
+        model.force_gain_n_per_pa(pressure_pa, standoff_m),
+    )
 
 
 def _shared_calls(actuators: Sequence[ActuatorModel]) -> list[tuple[ActuatorModel, list[int]]]:
@@ -211,6 +241,17 @@ class AnalyticDomeActuator:
         _, _, _, phi, _, a0 = self._parts(pressure_pa, standoff_m)
         return np.sqrt(a0 * phi / np.pi)
 
+    def force_stiffness_gain(
+        self, pressure_pa: Any, standoff_m: Any
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The three methods' values from one evaluation of the closed forms."""
+        p, _, dh, phi, dphi, a0 = self._parts(pressure_pa, standoff_m)
+        return (
+            p * a0 * phi,
+            p * a0 * dphi / self.overlap_scale_m,
+            a0 * phi + p * a0 * dphi * dh / self.overlap_scale_m,
+        )
+
 
 def _evaluates(act: ActuatorModel, p: float, s: float) -> bool:
     try:
@@ -329,4 +370,17 @@ class PassiveSupport:
     def contact_radius_m(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
         return np.full(
             np.broadcast_shapes(np.shape(pressure_pa), np.shape(standoff_m)), self.radius_m
+        )
+
+    def force_stiffness_gain(
+        self, pressure_pa: Any, standoff_m: Any
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The three methods' values from one evaluation of the curve (the gain is 0)."""
+        p = np.asarray(pressure_pa, dtype=float)
+        force, slope = self._curve(standoff_m)
+        shape = np.broadcast_shapes(p.shape, np.shape(standoff_m))
+        return (
+            np.broadcast_to(force, shape).copy(),
+            np.broadcast_to(slope, shape).copy(),
+            np.zeros(np.broadcast_shapes(np.shape(pressure_pa), np.shape(standoff_m))),
         )

@@ -286,9 +286,19 @@ class TabulatedActuator:
     def _prep(
         self, pressure_pa: ArrayIn, standoff_m: ArrayIn
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-        p, s = np.broadcast_arrays(
-            np.asarray(pressure_pa, dtype=float), np.asarray(standoff_m, dtype=float)
-        )
+        p = np.asarray(pressure_pa, dtype=float)
+        s = np.asarray(standoff_m, dtype=float)
+        if p.shape != s.shape:  # (broadcast_arrays returns equal-shaped inputs as they are)
+            p, s = np.broadcast_arrays(p, s)
+        # The hot path (the control loop evaluates a few contacts ~1e5 times): four reductions
+        # decide that everything is inside the domain (a NaN fails every comparison); anything
+        # else takes the checks below, which raise the precise error in their order.
+        if p.size and self.p_min_pa <= p.min() and p.max() <= self.p_max_pa:
+            lp = np.log(p)
+            h = np.exp(self._h(lp))  # finite and positive: u is finite where s is
+            u = s / h
+            if u.min() >= self.u_min and u.max() < math.inf:
+                return p, s, lp, h, u
         _check_pressure(p, self.p_min_pa, self.p_max_pa)
         if not np.all(np.isfinite(s)):
             raise ActuatorDomainError("standoff must be finite")
@@ -304,6 +314,11 @@ class TabulatedActuator:
             )
         return p, s, lp, h, u
 
+    @cached_property
+    def _force_scale_n(self) -> float:
+        """The membrane's force scale ``mu H a`` (N), read once (the same float every time)."""
+        return float(self.membrane.force_scale_n)
+
     def _ev(
         self,
         spline: interpolate.RectBivariateSpline,
@@ -313,8 +328,11 @@ class TabulatedActuator:
         dy: int = 0,
     ) -> FloatArray:
         inside = u < 1.0
+        if u.size and inside.all():  # every contact touching (the usual case): no gather, scatter
+            full: FloatArray = spline.ev(lp, u, dx=dx, dy=dy)
+            return full
         out = np.zeros(u.shape)
-        if np.any(inside):
+        if inside.any():
             out[inside] = spline.ev(lp[inside], u[inside], dx=dx, dy=dy)
         return out
 
@@ -351,7 +369,7 @@ class TabulatedActuator:
     def normal_force_n(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> FloatArray:
         """Normal force on the head (N), 0 before touching; broadcast over both inputs."""
         _p, _s, lp, _h, u = self._prep(pressure_pa, standoff_m)
-        return self._ev(self._force, lp, u) * self.membrane.force_scale_n
+        return self._ev(self._force, lp, u) * self._force_scale_n
 
     def contact_radius_m(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> FloatArray:
         """Deformed contact-patch radius ``c`` (m), 0 before touching."""
@@ -397,7 +415,7 @@ class TabulatedActuator:
     def normal_stiffness_n_per_m(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> FloatArray:
         """``k_n = -dF_n/ds`` at fixed pressure (N/m), 0 before touching."""
         _p, _s, lp, h, u = self._prep(pressure_pa, standoff_m)
-        return -self._ev(self._force, lp, u, dy=1) / h * self.membrane.force_scale_n
+        return -self._ev(self._force, lp, u, dy=1) / h * self._force_scale_n
 
     def force_gain_n_per_pa(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> FloatArray:
         """``dF_n/dP`` at fixed standoff (N/Pa), 0 before touching."""
@@ -406,8 +424,39 @@ class TabulatedActuator:
         f_u = self._ev(self._force, lp, u, dy=1)
         dlnh = self._h(lp, 1)
         # F(ln P, u = s/h(P)):  dF/dP = (F_lnP - F_u u dlnh/dlnP) / P
-        out: FloatArray = (f_lp - f_u * u * dlnh) / p * self.membrane.force_scale_n
+        out: FloatArray = (f_lp - f_u * u * dlnh) / p * self._force_scale_n
         return out
+
+    def force_stiffness_gain(
+        self, pressure_pa: ArrayIn, standoff_m: ArrayIn
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`normal_force_n`, :meth:`normal_stiffness_n_per_m` and
+        :meth:`force_gain_n_per_pa` at once, bit for bit the three calls' values.
+
+        One domain check and apex-height spline for the three, and the ``∂F/∂u`` spline shared
+        by the stiffness and the gain (the schedule QP's linearisation needs all three at the
+        same states every step).
+
+        Returns
+        -------
+        force_n, stiffness_n_per_m, gain_n_per_pa : arrays of the broadcast shape
+        """
+        p, _s, lp, h, u = self._prep(pressure_pa, standoff_m)
+        inside = u < 1.0
+        spline = self._force
+        if u.size and inside.all():  # as in _ev: every contact touching
+            f, f_u, f_lp = spline.ev(lp, u), spline.ev(lp, u, dy=1), spline.ev(lp, u, dx=1)
+        else:
+            f, f_u, f_lp = np.zeros(u.shape), np.zeros(u.shape), np.zeros(u.shape)
+            if inside.any():
+                li, ui = lp[inside], u[inside]
+                f[inside] = spline.ev(li, ui)
+                f_u[inside] = spline.ev(li, ui, dy=1)
+                f_lp[inside] = spline.ev(li, ui, dx=1)
+        fs = self._force_scale_n
+        # the three methods' expressions, operation for operation
+        gain: FloatArray = (f_lp - f_u * u * self._h(lp, 1)) / p * fs
+        return f * fs, -f_u / h * fs, gain
 
     def contact_state(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> ContactState:
         """All tabulated quantities at once (pole stretch and patch fraction interpolated)."""
@@ -639,3 +688,14 @@ class MembraneActuator:
         f = self.normal_force_n(np.stack([p, p]), np.stack([s + d, s - d]))
         out: FloatArray = -(f[0] - f[1]) / (2.0 * d)
         return out
+
+    def force_stiffness_gain(
+        self, pressure_pa: ArrayIn, standoff_m: ArrayIn
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Force, stiffness and force gain (the three methods' values; every evaluation solves,
+        so nothing is shared)."""
+        return (
+            self.normal_force_n(pressure_pa, standoff_m),
+            self.normal_stiffness_n_per_m(pressure_pa, standoff_m),
+            self.force_gain_n_per_pa(pressure_pa, standoff_m),
+        )
