@@ -284,6 +284,11 @@ class ScheduleController:
         self._lo_p = np.full(n, plant.p_min_pa)
         self._hi_p = np.full(n, plant.p_max_pa)
         self._passive = ~plant.actuated_mask
+        self._any_passive = bool(self._passive.any())
+        self._diag = np.arange(n)
+        self._a_flat = self._a_rows * (n + 1) + self._a_cols  # into a C-ordered (m, n + 1)
+        self._lower0 = np.concatenate([np.zeros(n + 1), np.full(m - n - 1, -np.inf)])
+        self._reg_eye: tuple[float, np.ndarray] | None = None
         self._amat0 = np.zeros((m, n + 1))
         self._amat0[np.arange(n), np.arange(n)] = 1.0
         self._amat0[n, n] = 1.0
@@ -347,9 +352,11 @@ class ScheduleController:
         lin = self._linearisation()
         for _ in range(4):
             step = -np.linalg.solve(lin.dw_du, lin.wrench)
-            big = max(np.max(np.abs(step[:3])) / 5e-3, np.max(np.abs(step[3:])) / 0.05, 1.0)
+            mag = np.abs(step)
+            move_m, turn_rad = mag[:3].max(), mag[3:].max()
+            big = max(move_m / 5e-3, turn_rad / 0.05, 1.0)
             self.pose = self.pose + step / big
-            size = np.max(np.abs(step[:3])) + plant.length_m * np.max(np.abs(step[3:]))
+            size = move_m + plant.length_m * turn_rad
             if size <= self.opt.newton_tolerance_m and big == 1.0:
                 # the Jacobians at the old pose serve; the contact state moves to first order
                 return lin, step
@@ -371,7 +378,7 @@ class ScheduleController:
         xprev = (self.command - self.p_op) / s
         creg = (1 - a) * (self.pressures - self.p_op) / s
         h = np.zeros((n + 1, n + 1))
-        h[:n, :n] = 2 * (at.T @ at) + 2 * (ws + wr * a * a) * np.eye(n)
+        h[:n, :n] = 2 * (at.T @ at) + self._regularisation(2 * (ws + wr * a * a))
         h[n, n] = 2 * self.opt.slack_weight
         q = np.zeros(n + 1)
         q[:n] = 2 * (-at.T @ bt - ws * xprev + wr * a * creg)
@@ -385,16 +392,19 @@ class ScheduleController:
         lo = np.minimum(lo, hi)  # a command outside the limits: step back towards them
         # a passive support has no pressure input: its "command" stays where it is
         passive = self._passive
-        if passive.any():
+        if self._any_passive:
             lo[passive] = hi[passive] = self.command[passive]
         # contact components at the next step: φ = φ0 + E x
         dcu = lin.dcontact_du  # (n, 4, 6)
         con = lin.contact
-        phi_bar = np.column_stack([con.tangential_n, con.normal_n, con.torsion_nm])
+        phi_bar = np.empty((n, 4))  # the columns (f_x, f_y, F_n, m_n), as column_stack has them
+        phi_bar[:, :2] = con.tangential_n
+        phi_bar[:, 2] = con.normal_n
+        phi_bar[:, 3] = con.torsion_nm
         if correction is not None:
             phi_bar = phi_bar + dcu @ correction
         dphi_dz = a * (dcu @ man)  # (n, 4, n)
-        idx = np.arange(n)
+        idx = self._diag
         dphi_dz[idx, :, idx] += a * lin.dcontact_dp
         e = dphi_dz * s
         phi0 = phi_bar + dphi_dz @ dp0
@@ -411,11 +421,21 @@ class ScheduleController:
             bound = np.concatenate([bound, (self.skin_force_cap_n - phi0[sup, 2]) / wn])
         amat = self._amat0.copy()  # boxes (identity), σ ≥ 0, the σ column of the contact rows
         amat[n + 1 :, :n] = block
-        lower = np.concatenate([(lo - self.p_op) / s, [0.0], np.full(bound.size, -np.inf)])
-        upper = np.concatenate([(hi - self.p_op) / s, [np.inf], bound])
+        lower = self._lower0.copy()  # (boxes, 0 for σ, −inf for the contact rows)
+        lower[:n] = (lo - self.p_op) / s
+        upper = np.empty(self.m)
+        upper[:n] = (hi - self.p_op) / s
+        upper[n] = np.inf
+        upper[n + 1 :] = bound
         info = {"lin": lin, "lo": lo, "hi": hi, "lo_p": lo_p, "hi_p": hi_p, "man": man, "dp0": dp0}
         info |= {"hi_r": hi_r}
         return StepData(h, q, amat, lower, upper), info
+
+    def _regularisation(self, coef: float) -> np.ndarray:
+        """``coef · I`` (n, n), kept while the coefficient stays the same (read, never written)."""
+        if self._reg_eye is None or self._reg_eye[0] != coef:
+            self._reg_eye = (coef, coef * np.eye(self.n))
+        return self._reg_eye[1]
 
     def step(self, target_pose) -> StepResult:
         """Solve the step towards ``target_pose`` (6,) and advance the model by one period."""
@@ -426,19 +446,21 @@ class ScheduleController:
         if self.whiten:
             chol = np.linalg.cholesky(data.hessian)
             inv_t = np.linalg.inv(chol).T  # L⁻ᵀ
-            hy = np.eye(n1)
+            hy = None  # I: only the set-up passes it
         else:
             chol = inv_t = np.eye(n1)
             hy = data.hessian
         ay = data.constraints @ inv_t
         if not self._setup_done:
-            self._setup(hy, inv_t.T @ data.linear, ay, data.lower, data.upper)
+            self._setup(
+                np.eye(n1) if hy is None else hy, inv_t.T @ data.linear, ay, data.lower, data.upper
+            )
         elif self.whiten:
             self.solver.update(
                 q=inv_t.T @ data.linear,
                 l=data.lower,
                 u=data.upper,
-                Ax=ay[self._a_rows, self._a_cols],
+                Ax=ay.take(self._a_flat),  # = ay[rows, cols] (ay is C-ordered)
             )
         else:
             self.solver.update(
@@ -455,7 +477,7 @@ class ScheduleController:
         res = self.solver.solve(raise_error=False)
         status = str(res.info.status)
         y = np.asarray(res.x, dtype=float)
-        if y.size != self.n + 1 or not np.all(np.isfinite(y)):
+        if y.size != self.n + 1 or not np.isfinite(y).all():
             raise ControlFault(f"schedule QP failed ({status})")
         x = inv_t @ y
         self._x_prev, self._y_prev = x, np.asarray(res.y, dtype=float)
@@ -485,26 +507,26 @@ class ScheduleController:
         mask = 0
         at_lo, at_hi = z <= info["lo"] + tol, z >= info["hi"] - tol
         hi = info["hi"]
-        if np.any(
+        if (
             (at_lo & (info["lo"] <= info["lo_p"] + tol)) | (at_hi & (info["hi_p"] <= hi + tol))
-        ):
+        ).any():
             mask |= LIMIT_PRESSURE
         rate_hi = at_hi & (hi < info["hi_p"] - tol) & (info["hi_r"] <= hi + tol)
-        if np.any((at_lo & (info["lo"] > info["lo_p"] + tol)) | rate_hi):
+        if ((at_lo & (info["lo"] > info["lo_p"] + tol)) | rate_hi).any():
             mask |= LIMIT_RATE
-        if np.any(at_hi & (self.skin_cap_pa <= hi + tol)):
+        if (at_hi & (self.skin_cap_pa <= hi + tol)).any():
             mask |= LIMIT_SKIN
         # contact rows: active when the dual is non-negligible or the row is at its bound
         arow = data.constraints[n + 1 :] @ x
         act = (arow >= data.upper[n + 1 :] - 1e-6) | (np.abs(duals[n + 1 :]) > 1e-6)
-        if np.any(act[n * self.rows_per :]):
+        if act[n * self.rows_per :].any():
             mask |= LIMIT_SKIN
         act = act[: n * self.rows_per].reshape(n, self.rows_per)
-        if np.any(act[:, 0]):
+        if act[:, 0].any():
             mask |= LIMIT_FORCE_FLOOR
-        if self.nf and np.any(act[:, 1 : 1 + self.nf]):
+        if self.nf and act[:, 1 : 1 + self.nf].any():
             mask |= LIMIT_FRICTION
-        if self.torsion and np.any(act[:, 1 + self.nf :]):
+        if self.torsion and act[:, 1 + self.nf :].any():
             mask |= LIMIT_TORSION
         self.command = z
         self.pressures = self.pressures + a * (z - self.pressures)
