@@ -283,3 +283,50 @@ def test_linearisation_template_writes_l_as_before(plant):
     got = plant._lmat(lmat0, nrm_rows)
     assert _same_bits(got, want) and np.array_equal(np.signbit(got), np.signbit(want))
     assert got.flags.c_contiguous  # the same memory layout in the products that follow
+
+
+def test_a_layouts_operating_point_is_solved_once_per_process(monkeypatch):
+    from collections import OrderedDict
+
+    import iabcli.control.plant as plant_module
+
+    monkeypatch.setattr(plant_module, "_OPERATING_MEMO", OrderedDict())
+    solves = []
+    real = plant_module.operating_point
+
+    def counted(*args, **kwargs):
+        solves.append(kwargs["cone_margin"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(plant_module, "operating_point", counted)
+    first = build_plant(ellipsoid_mechanism())
+    n_first = len(solves)
+    assert n_first >= 1
+    # the same layout built again (new objects, equal values): no new solve, the same plant
+    again = build_plant(ellipsoid_mechanism())
+    assert len(solves) == n_first
+    for name in ("operating_pressures_pa", "tangential_preload_n", "torsional_preload_nm"):
+        assert _same_bits(getattr(again, name), getattr(first, name))
+    assert again.damping_beta_s == first.damping_beta_s
+    # each plant has its own arrays (the memo hands out copies)
+    assert not np.shares_memory(again.operating_pressures_pa, first.operating_pressures_pa)
+    # any change of an input is a new solve: a value, a mass of the same magnitude, a model
+    build_plant(ellipsoid_mechanism(standoff_m=0.0125))
+    n_changed = len(solves)
+    assert n_changed > n_first
+    build_plant(replace(ellipsoid_mechanism(), head_mass_kg=np.nextafter(5.0, 6.0)))
+    assert len(solves) > n_changed
+
+
+def test_memo_keys_tell_apart_what_could_change_a_result():
+    from iabcli.control.plant import _memo_key
+    from iabcli.grasp.actuators import AnalyticDomeActuator
+
+    assert _memo_key(0.0) != _memo_key(-0.0)
+    assert _memo_key(np.zeros(3)) != _memo_key(np.zeros((3, 1)))
+    assert _memo_key(np.zeros(3)) != _memo_key(np.zeros(3, dtype=np.float32))
+    assert _memo_key("soft-finger") == _memo_key("soft-finger")
+    assert _memo_key(AnalyticDomeActuator()) == _memo_key(AnalyticDomeActuator())
+    assert _memo_key(AnalyticDomeActuator()) != _memo_key(AnalyticDomeActuator(disc_radius_m=0.03))
+    table = object()  # a model keyed by identity (a table): only the same object matches
+    assert _memo_key(table) == _memo_key(table) != _memo_key(object())

@@ -42,9 +42,12 @@ It adds inertia, not weight (the dome hangs from its mount).
 
 from __future__ import annotations
 
+import copy
 import math
-from dataclasses import dataclass, field, replace
-from functools import cached_property
+import struct
+from collections import OrderedDict
+from dataclasses import dataclass, field, fields, replace
+from functools import cache, cached_property
 
 import numpy as np
 
@@ -454,8 +457,9 @@ class ContactPlant:
         return out
 
     # -- derived quantities --------------------------------------------------------------------
-    @property
+    @cached_property
     def n(self) -> int:
+        """Number of contacts (computed once per plant)."""
         return len(self.ids)
 
     @cached_property
@@ -562,7 +566,23 @@ class ContactPlant:
     def _tangential(self, delta):
         nrm = self.normals
         dt = delta - (delta * nrm).sum(axis=1)[:, None] * nrm
-        return self.tangential_preload_n - self.tangential_stiffness_n_per_m[:, None] * dt
+        return self.tangential_preload_n - self._kt_column * dt
+
+    @cached_property
+    def _kt_column(self) -> np.ndarray:
+        """``k_t`` as a column (n, 1) (computed once per plant)."""
+        return self.tangential_stiffness_n_per_m[:, None]
+
+    @cached_property
+    def _damper_gains(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The dampers' per-IAB factors (computed once per plant, the same products as written
+        out): ``k_n,op/(n·a)``, ``β k_t`` (n, 1) and ``β k_τ``."""
+        beta = self.damping_beta_s
+        return (
+            self.normal_stiffness_op_n_per_m / self.axis_cos,
+            beta * self.tangential_stiffness_n_per_m[:, None],
+            beta * self.torsional_stiffness_nm_per_rad,
+        )
 
     def wrench(self, u, pressures_pa, twist=None, rotation=None) -> np.ndarray:
         """Net wrench on the head ``(f [N]; m [N·m])`` about the nominal head origin.
@@ -597,14 +617,13 @@ class ContactPlant:
             v, w = np.asarray(twist[:3], float), np.asarray(twist[3:6], float)
             # n·(ω × (o − c)) = 0: the normal approach speed is the same at o_i and c_i
             vel = v[None, :] + _cross(w[None, :], r)
-            vn = np.sum(vel * nrm, axis=1)
+            vn = (vel * nrm).sum(axis=1)
             beta = self.damping_beta_s
-            fnv = (
-                fnv - beta * (self.normal_stiffness_op_n_per_m / self.axis_cos * vn)[:, None] * nrm
-            )
+            kn_axial, beta_kt, beta_ktau = self._damper_gains
+            fnv = fnv - beta * (kn_axial * vn)[:, None] * nrm
             vt = vel - vn[:, None] * nrm
-            ftv = ftv - beta * self.tangential_stiffness_n_per_m[:, None] * vt
-            mn = mn - beta * self.torsional_stiffness_nm_per_rad * (gphi @ w)
+            ftv = ftv - beta_kt * vt
+            mn = mn - beta_ktau * (gphi @ w)
         opt, cpt = ro + d, r + d
         fg = self._gravity_n
         com = rot @ self.head_com_m + d
@@ -785,6 +804,60 @@ class ContactPlant:
 #: Cone margins tried, in order, for the controller's operating point (the first feasible wins).
 OPERATING_CONE_MARGINS = (0.3, 0.2, 0.1)
 
+#: Operating points solved in this process, by their inputs (least recently used first). The
+#: solve is a pure function of them and costs ~0.1 s, and every ``iab schedule`` / ``simulate``
+#: run of a layout (the workflows, the tests) builds the same layout's plant again.
+_OPERATING_MEMO: OrderedDict[tuple, tuple[tuple, OperatingPoint]] = OrderedDict()
+_OPERATING_MEMO_SIZE = 16
+
+
+@cache
+def _value_keyed() -> tuple[type, ...]:
+    """The actuator models keyed by their fields (frozen closed forms and wrappers: equal
+    fields, equal forces); any other object (a table) by identity."""
+    from ..grasp.actuators import AnalyticDomeActuator, PassiveSupport
+    from .pneumatics import TissueCompliantActuator
+
+    return (AnalyticDomeActuator, PassiveSupport, ScaledActuator, TissueCompliantActuator)
+
+
+def _memo_key(value: object) -> object:
+    """A hashable key equal only for inputs that give the same result bit for bit: arrays by
+    dtype, shape and bytes, floats by their bits (−0.0 ≠ 0.0), value-keyed models by type and
+    fields, anything else by identity (the memo keeps the object alive, so its id stays its)."""
+    if isinstance(value, np.ndarray):
+        return ("array", value.dtype.str, value.shape, value.tobytes())
+    if isinstance(value, np.generic):
+        return ("scalar", value.dtype.str, value.tobytes())
+    if isinstance(value, float):
+        return ("float", struct.pack("<d", value))
+    if value is None or isinstance(value, (bool, int, str)):
+        return (type(value).__qualname__, value)
+    if isinstance(value, (tuple, list)):
+        return (type(value).__qualname__, tuple(_memo_key(v) for v in value))
+    if type(value) in _value_keyed():
+        return (
+            type(value).__qualname__,
+            tuple(_memo_key(getattr(value, f.name)) for f in fields(value)),
+        )
+    return ("object", id(value))
+
+
+def _memo_operating_point(*args, **kwargs) -> OperatingPoint:
+    """:func:`~iabcli.grasp.operating.operating_point` of these arguments, solved once per
+    process (a copy of the first solution: bit for bit the values a new solve gives)."""
+    key = _memo_key((args, tuple(sorted(kwargs.items()))))
+    hit = _OPERATING_MEMO.get(key)
+    if hit is None:
+        result = operating_point(*args, **kwargs)
+        # the arguments stay referenced with the result: no object keyed by id is freed
+        _OPERATING_MEMO[key] = hit = ((args, kwargs), copy.deepcopy(result))
+        while len(_OPERATING_MEMO) > _OPERATING_MEMO_SIZE:
+            _OPERATING_MEMO.popitem(last=False)
+    else:
+        _OPERATING_MEMO.move_to_end(key)
+    return copy.deepcopy(hit[1])
+
 
 def build_plant(
     mechanism,
@@ -823,7 +896,7 @@ def build_plant(
     if operating is None:
         margins = OPERATING_CONE_MARGINS if cone_margin is None else (cone_margin,)
         for margin in margins:
-            operating = operating_point(
+            operating = _memo_operating_point(
                 mech.points_m,
                 mech.frames,
                 mech.standoff_m,
