@@ -605,7 +605,7 @@ class ContactPlant:
     def _assemble(self, kin, fn, twist=None):
         """The wrench and its parts from the kinematics (:meth:`_kinematics`) and the normal
         forces ``fn`` (n,) at its standoffs."""
-        d, th, rot, r, delta, s1, ro = kin
+        d, _th, rot, r, delta, s1, ro = kin
         nrm = self.normals
         fnv = fn[:, None] * nrm  # acts at o_i'
         ftv = self._tangential(delta)  # acts at c_i'
@@ -626,7 +626,8 @@ class ContactPlant:
             mn = mn - beta_ktau * (gphi @ w)
         opt, cpt = ro + d, r + d
         fg = self._gravity_n
-        com = rot @ self.head_com_m + d
+        rc = rot @ self.head_com_m
+        com = rc + d
         force = fnv.sum(axis=0) + ftv.sum(axis=0) + fg
         moment = (
             _cross(opt, fnv).sum(axis=0)
@@ -634,22 +635,8 @@ class ContactPlant:
             + (mn[:, None] * gphi).sum(axis=0)
             + _cross(com, fg)
         )
-        return np.concatenate([force, moment]), (
-            d,
-            th,
-            rot,
-            r,
-            delta,
-            s1,
-            ro,
-            fn,
-            fnv,
-            ftv,
-            e,
-            phi,
-            gphi,
-            mn,
-        )
+        # the parts the linearisation reuses (o_i', c_i', R c_com: the same arrays)
+        return np.concatenate([force, moment]), (r, s1, ro, opt, cpt, rc, fnv, ftv, e, gphi, mn)
 
     @cached_property
     def _gravity_n(self) -> np.ndarray:
@@ -660,7 +647,8 @@ class ContactPlant:
     def _linearise_constants(self):
         """Pose-independent pieces of :meth:`linearise` (computed once per plant): ``n nᵀ``,
         the tangential stiffness matrices, the template of ``L = [I, −r̂]`` (the −0.0 diagonal
-        of ``−r̂`` included), ``n̂``, ``(m g)^`` and the frames' ``(x, y)ᵀ`` (a view, as before)."""
+        of ``−r̂`` included), ``n̂``, ``(m g)^``, the frames' ``(x, y)`` and ``(x, y)ᵀ`` (views,
+        as before) and negated constants."""
         nrm = self.normals
         nn = nrm[:, :, None] * nrm[:, None, :]
         kmat_t = self.tangential_stiffness_n_per_m[:, None, None] * (np.eye(3)[None] - nn)
@@ -668,8 +656,17 @@ class ContactPlant:
         lmat0[:, :, :3] = np.eye(3)
         lmat0[:, :, 3:] = -np.zeros((3, 3))
         fg = self.head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
-        xy_t = np.swapaxes(self.frames[:, :, :2], 1, 2)
-        return nn, kmat_t, lmat0, skew(nrm), skew(fg), xy_t
+        xy = self.frames[:, :, :2]
+        skew_fg = skew(fg)
+        ktau = self.torsional_stiffness_nm_per_rad
+        # the negated constants of the products (a sign flip is exact)
+        neg = {
+            "ktau": -ktau[:, None, None],
+            "ktau_col": -ktau[:, None],
+            "nrm": -nrm[:, :, None],
+            "skew_fg": -skew_fg,
+        }
+        return nn, kmat_t, lmat0, skew(nrm), skew_fg, xy, np.swapaxes(xy, 1, 2), neg
 
     def _lmat(self, lmat0: np.ndarray, v: np.ndarray) -> np.ndarray:
         """``L = [I, −v̂]`` (n, 3, 6) for rows ``v`` (n, 3): the array ``lmat0`` with
@@ -687,13 +684,12 @@ class ContactPlant:
         kin = self._kinematics(u, rot)
         # force, stiffness and gain at the same states in one call per model
         fn, kn, gain = self.actuators_eval.force_stiffness_gain(p, kin[5])
-        w, parts = self._assemble(kin, fn)
-        d, _th, rot, r, _delta, s1, ro, fn, fnv, ftv, e, _phi, gphi, mn = parts
+        w, (r, s1, ro, opt, cpt, rc, fnv, ftv, e, gphi, mn) = self._assemble(kin, fn)
         n = self.n
         nrm = self.normals
         # a passive support's force model ignores pressure: no pressure input there
         gain = np.where(self.actuated_mask, gain, 0.0)
-        nn, kmat_t, lmat0, skew_nrm, skew_fg, xy_t = self._linearise_constants
+        nn, kmat_t, lmat0, skew_nrm, skew_fg, xy, xy_t, neg = self._linearise_constants
         kn_axial = kn / self.axis_cos
         kmat_n = kn_axial[:, None, None] * nn
         # L = [I, −r̂]: displacement of a head point r per world-frame perturbation (δd; δφ)
@@ -702,21 +698,18 @@ class ContactPlant:
         dfn = -(kmat_n @ lmat_o)  # (n, 3, 6)
         dft = -(kmat_t @ lmat)
         df = dfn + dft
-        opt, cpt = ro + d, r + d
         dm = (_skew_rows(opt) @ dfn - _skew_rows(fnv) @ lmat_o) + (
             _skew_rows(cpt) @ dft - _skew_rows(ftv) @ lmat
         )
-        ktau = self.torsional_stiffness_nm_per_rad
         # torsional moment τ_i = mn_i ∇φ_i;  ∂τ/∂φ = −k_τ ∇φ ∇φᵀ + mn (−n eᵀ − ½ Rᵀ n̂)
-        dtau = -ktau[:, None, None] * gphi[:, :, None] * gphi[:, None, :] + mn[:, None, None] * (
-            -nrm[:, :, None] * e[None, None, :] - 0.5 * (rot.T @ skew_nrm)
+        dtau = neg["ktau"] * gphi[:, :, None] * gphi[:, None, :] + mn[:, None, None] * (
+            neg["nrm"] * e[None, None, :] - 0.5 * (rot.T @ skew_nrm)
         )
         jac = np.zeros((6, 6))
         jac[:3] = df.sum(axis=0)
         jac[3:] = dm.sum(axis=0)
         jac[3:, 3:] += dtau.sum(axis=0)
-        rc = rot @ self.head_com_m
-        jac[3:, :3] += -skew_fg
+        jac[3:, :3] += neg["skew_fg"]
         jac[3:, 3:] += skew_fg @ _skew3(rc)
         # world perturbation -> rotation-vector coordinates (jl = left_jacobian(th), above)
         dw_du = jac.copy()
@@ -725,12 +718,11 @@ class ContactPlant:
         dw_dp[:3] = (gain[:, None] * nrm).T
         dw_dp[3:] = (gain[:, None] * _cross(opt, nrm)).T
         # contact components (f_x, f_y, F_n, m_n) and their derivatives
-        xy = self.frames[:, :, :2]
         tang = np.einsum("nij,ni->nj", xy, ftv)
         dcon = np.zeros((n, 4, 6))
         dcon[:, 0:2, :] = xy_t @ dft  # x·δf (x ⊥ n)
         dcon[:, 2, :] = -kn_axial[:, None] * (nrm[:, None, :] @ lmat_o)[:, 0, :]
-        dcon[:, 3, 3:] = -ktau[:, None] * gphi
+        dcon[:, 3, 3:] = neg["ktau_col"] * gphi
         dcon[:, :, 3:] = dcon[:, :, 3:] @ jl
         dconp = np.zeros((n, 4))
         dconp[:, 2] = gain
