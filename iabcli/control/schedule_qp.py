@@ -285,7 +285,8 @@ class ScheduleController:
         self._hi_p = np.full(n, plant.p_max_pa)
         self._passive = ~plant.actuated_mask
         self._any_passive = bool(self._passive.any())
-        self._diag = np.arange(n)
+        # flat positions of the entries [i, c, i] of a C-ordered (n, 4, n): an IAB's own pressure
+        self._own = (np.arange(n)[:, None] * (4 * n + 1) + np.arange(4)[None, :] * n).ravel()
         self._a_flat = self._a_rows * (n + 1) + self._a_cols  # into a C-ordered (m, n + 1)
         self._lower0 = np.concatenate([np.zeros(n + 1), np.full(m - n - 1, -np.inf)])
         self._reg_eye: tuple[float, np.ndarray] | None = None
@@ -404,8 +405,8 @@ class ScheduleController:
         if correction is not None:
             phi_bar = phi_bar + dcu @ correction
         dphi_dz = a * (dcu @ man)  # (n, 4, n)
-        idx = self._diag
-        dphi_dz[idx, :, idx] += a * lin.dcontact_dp
+        own = dphi_dz.reshape(-1)  # a view: dphi_dz[i, :, i] += a dcontact_dp[i], entry by entry
+        own[self._own] += (a * lin.dcontact_dp).ravel()
         e = dphi_dz * s
         phi0 = phi_bar + dphi_dz @ dp0
         # all contact rows at once: C_i (f_x, f_y, F_n, m_n) ≤ offset + σ W, rows IAB by IAB
