@@ -132,12 +132,13 @@ class HeadDynamics:
         u = y[:6]
         rot = _rotation_matrix(u[3:]) if rotation is None else rotation
         w = y[9:12]
-        xi = np.concatenate([y[6:9] - _cross(w, rot @ self.com), w])  # = split(y)[1]
+        rc = rot @ self.com
+        xi = np.concatenate([y[6:9] - _cross(w, rc), w])  # = split(y)[1]
         wrench = self.plant.wrench(u, pressures_pa, xi, rot)
         if external_wrench is not None:
             wrench = wrench + external_wrench
         f = wrench[:3]
-        pc = rot @ self.com + u[:3]
+        pc = rc + u[:3]
         mc = wrench[3:] - _cross(pc, f)
         iw = rot @ self.inertia @ rot.T
         # Ĩ_w⁻¹ = R Ĩ⁻¹ Rᵀ: two products instead of a 3×3 solve (the hot path)
