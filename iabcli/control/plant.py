@@ -46,7 +46,7 @@ import copy
 import math
 import struct
 from collections import OrderedDict
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields, is_dataclass, replace
 from functools import cache, cached_property
 
 import numpy as np
@@ -799,7 +799,7 @@ OPERATING_CONE_MARGINS = (0.3, 0.2, 0.1)
 #: Operating points solved in this process, by their inputs (least recently used first). The
 #: solve is a pure function of them and costs ~0.1 s, and every ``iab schedule`` / ``simulate``
 #: run of a layout (the workflows, the tests) builds the same layout's plant again.
-_OPERATING_MEMO: OrderedDict[tuple, tuple[tuple, OperatingPoint]] = OrderedDict()
+_OPERATING_MEMO: OrderedDict[object, tuple[tuple, OperatingPoint]] = OrderedDict()
 _OPERATING_MEMO_SIZE = 16
 
 
@@ -828,6 +828,7 @@ def _memo_key(value: object) -> object:
     if isinstance(value, (tuple, list)):
         return (type(value).__qualname__, tuple(_memo_key(v) for v in value))
     if type(value) in _value_keyed():
+        assert is_dataclass(value)
         return (
             type(value).__qualname__,
             tuple(_memo_key(getattr(value, f.name)) for f in fields(value)),

@@ -468,7 +468,7 @@ class ScheduleController:
                 q=data.linear,
                 l=data.lower,
                 u=data.upper,
-                Px=hy[self._h_rows, self._h_cols],
+                Px=data.hessian[self._h_rows, self._h_cols],
                 Ax=ay[self._a_rows, self._a_cols],
             )
         if self._x_prev is not None:
