@@ -153,3 +153,20 @@ def test_fixture_frames_are_orthonormal_and_inward():
 def test_fixture_mean_curvature_of_a_sphere():
     pts = np.array([[0.09, 0, 0], [0, 0, -0.09]])
     assert np.allclose(mean_curvature(pts, [0.09] * 3), 1 / 0.09)
+
+
+class ThreeMethodsOnly:
+    """An actuator model with the protocol's three force methods only (no combined
+    ``force_stiffness_gain``): the evaluators must fall back to the three calls."""
+
+    def __init__(self, model=None):
+        self.model = AnalyticDomeActuator(disc_radius_m=0.03) if model is None else model
+
+    def normal_force_n(self, pressure_pa, standoff_m):
+        return self.model.normal_force_n(pressure_pa, standoff_m)
+
+    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
+        return self.model.normal_stiffness_n_per_m(pressure_pa, standoff_m)
+
+    def force_gain_n_per_pa(self, pressure_pa, standoff_m):
+        return self.model.force_gain_n_per_pa(pressure_pa, standoff_m)

@@ -6,7 +6,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from test_control_fixtures import ellipsoid_mechanism, sphere_plant_and_statics
+from test_control_fixtures import (
+    ThreeMethodsOnly,
+    ellipsoid_mechanism,
+    sphere_plant_and_statics,
+)
 
 from iabcli.control.plant import (
     PlantError,
@@ -201,29 +205,13 @@ def _same_bits(got, want) -> bool:
     return g.dtype == w.dtype and g.shape == w.shape and g.tobytes() == w.tobytes()
 
 
-class _NoCombined:
-    """A model with only the protocol's three force methods (the evaluator falls back)."""
-
-    def __init__(self, dome):
-        self.dome = dome
-
-    def normal_force_n(self, p, s):
-        return self.dome.normal_force_n(p, s)
-
-    def normal_stiffness_n_per_m(self, p, s):
-        return self.dome.normal_stiffness_n_per_m(p, s)
-
-    def force_gain_n_per_pa(self, p, s):
-        return self.dome.force_gain_n_per_pa(p, s)
-
-
 def test_combined_actuator_evaluation_is_the_three_calls_bit_for_bit(plant):
     from iabcli.control.plant import ActuatorEvaluator, ScaledActuator
     from iabcli.grasp.actuators import AnalyticDomeActuator, PassiveSupport
 
     dome, big = AnalyticDomeActuator(), AnalyticDomeActuator(disc_radius_m=0.035)
     support = PassiveSupport(0.02, (0.002, 0.005), (4.0, 34.0), 0.05)
-    mixed = [dome, big, ScaledActuator(dome, 1.3), support, _NoCombined(big), dome]
+    mixed = [dome, big, ScaledActuator(dome, 1.3), support, ThreeMethodsOnly(big), dome]
     evaluators = {
         "one model": plant.actuators_eval,
         "scaled per IAB": with_force_error(plant, np.linspace(0.8, 1.2, plant.n)).actuators_eval,

@@ -6,6 +6,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np
 import pytest
+from test_control_fixtures import ThreeMethodsOnly
 
 from iabcli.grasp.actuators import (
     AnalyticDomeActuator,
@@ -164,29 +165,13 @@ def _same_bits(got, want) -> bool:
     return g.dtype == w.dtype and g.shape == w.shape and g.tobytes() == w.tobytes()
 
 
-class _ThreeMethodsOnly:
-    """A model with the protocol's methods only (no combined evaluation)."""
-
-    def __init__(self):
-        self.dome = AnalyticDomeActuator(disc_radius_m=0.03)
-
-    def normal_force_n(self, pressure_pa, standoff_m):
-        return self.dome.normal_force_n(pressure_pa, standoff_m)
-
-    def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
-        return self.dome.normal_stiffness_n_per_m(pressure_pa, standoff_m)
-
-    def force_gain_n_per_pa(self, pressure_pa, standoff_m):
-        return self.dome.force_gain_n_per_pa(pressure_pa, standoff_m)
-
-
 @pytest.mark.parametrize(
     "model",
     [
         AnalyticDomeActuator(),
         AnalyticDomeActuator(disc_radius_m=0.035, overlap_scale_m=0.002),
         PassiveSupport(0.02, (0.002, 0.005), (4.0, 34.0), 0.05),
-        _ThreeMethodsOnly(),
+        ThreeMethodsOnly(),
     ],
     ids=["dome", "dome-2", "support", "no-combined-method"],
 )
