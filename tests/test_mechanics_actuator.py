@@ -190,6 +190,7 @@ def test_combined_evaluation_is_the_three_methods_bit_for_bit(table):
         (np.array([3.0, 9.0, 15.0]) * PSI, np.array([0.9, 0.75, 0.8]) * h),  # all in contact
         (np.array([3.0, 9.0, 15.0]) * PSI, np.array([0.9, 1.2, 0.8]) * h),  # one not touching
         (np.array([3.0, 9.0, 15.0])[:, None] * PSI, np.array([0.01, 0.02, 0.03, 0.2])),
+        (np.array([9.0, 15.0])[:, None] * PSI, np.array([0.5, 0.6, 0.7]) * h[1]),  # 2-D, touching
         (np.array([3.0, 9.0, 15.0]) * PSI, 0.2),  # nothing touching
         (np.zeros(0), np.zeros(0)),
     ]
@@ -225,3 +226,23 @@ def test_every_evaluation_refuses_the_same_states_with_the_same_message(table):
                 method(p, s)
             seen.add(str(err.value))
         assert len(seen) == 1, seen
+
+
+def test_all_touching_states_evaluate_as_in_a_mixed_batch(table):
+    # every state touching takes the direct spline call, a batch with a free state the masked
+    # gather/scatter: the touching states' values are the same bits either way
+    p = np.array([3.0, 6.0, 9.0, 12.0, 15.0]) * PSI
+    s = np.array([0.9, 0.8, 0.7, 0.6, 0.5]) * table.apex_height_m(p)
+    p_mixed, s_mixed = np.append(p, 9 * PSI), np.append(s, 0.2)
+    for method in (
+        table.normal_force_n,
+        table.normal_stiffness_n_per_m,
+        table.force_gain_n_per_pa,
+        table.contact_radius_m,
+    ):
+        alone, mixed = method(p, s), method(p_mixed, s_mixed)
+        assert mixed[-1] == 0.0 and alone.tobytes() == mixed[:-1].tobytes()
+    for alone, mixed in zip(
+        table.force_stiffness_gain(p, s), table.force_stiffness_gain(p_mixed, s_mixed), strict=True
+    ):
+        assert alone.tobytes() == mixed[:-1].tobytes()

@@ -797,7 +797,7 @@ class ContactPlant:
 OPERATING_CONE_MARGINS = (0.3, 0.2, 0.1)
 
 #: Operating points solved in this process, by their inputs (least recently used first). The
-#: solve is a pure function of them and costs ~0.1 s, and every ``iab schedule`` / ``simulate``
+#: solve is a pure function of them (0.04 s for paper-8iab), and every ``iab schedule`` / ``simulate``
 #: run of a layout (the workflows, the tests) builds the same layout's plant again.
 _OPERATING_MEMO: OrderedDict[object, tuple[tuple, OperatingPoint]] = OrderedDict()
 _OPERATING_MEMO_SIZE = 16
