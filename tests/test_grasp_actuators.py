@@ -30,6 +30,20 @@ def test_analytic_derivatives_match_finite_differences():
     )
 
 
+def test_the_force_alone_is_the_closed_forms_force_bit_for_bit():
+    # normal_force_n skips the derivatives' terms; its value is the shared closed forms' value
+    rng = np.random.default_rng(3)
+    for a in (AnalyticDomeActuator(), AnalyticDomeActuator(0.04, 0.02, 25e3, 0.003)):
+        p = rng.uniform(0.0, 1.5e5, (7, 5))
+        s = rng.uniform(-0.01, 0.05, (7, 5))
+        pp, _h, _dh, phi, _dphi, a0 = a._parts(p, s)
+        for got in (a.normal_force_n(p, s), a.force_stiffness_gain(p, s)[0]):
+            assert got.tobytes() == (pp * a0 * phi).tobytes()
+        assert np.float64(a.normal_force_n(3e4, 0.01)).tobytes() == (
+            a.normal_force_n(np.array([3e4]), np.array([0.01]))[0].tobytes()
+        )
+
+
 def test_force_rises_with_pressure_and_falls_with_standoff():
     a = AnalyticDomeActuator()
     p = np.linspace(1e3, 1.5e5, 50)

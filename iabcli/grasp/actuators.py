@@ -226,8 +226,14 @@ class AnalyticDomeActuator:
         return p, h, dh, phi, dphi, area0
 
     def normal_force_n(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
-        p, _, _, phi, _, a0 = self._parts(pressure_pa, standoff_m)
-        return p * a0 * phi
+        # the force alone, by the same operations as _parts (bit for bit: tests), without the
+        # derivatives' exponential and tanh: the hold bisections call it tens of times a layout
+        p = np.asarray(pressure_pa, dtype=float)
+        s = np.asarray(standoff_m, dtype=float)
+        h = self.max_height_m * (1.0 - np.exp(-p / self.height_pressure_pa))
+        sp = _softplus((h - s) / self.overlap_scale_m)
+        out: FloatArray = p * (np.pi * self.disc_radius_m**2) * (sp / (1.0 + sp))
+        return out
 
     def force_gain_n_per_pa(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
         p, _, dh, phi, dphi, a0 = self._parts(pressure_pa, standoff_m)
