@@ -71,8 +71,13 @@ class GroupedModels:
     def evaluate(self, method: str, pressure_pa: Any, standoff_m: Any) -> np.ndarray:
         """As :func:`evaluate_grouped` for these IABs."""
         k = self.k
-        p = np.broadcast_to(np.asarray(pressure_pa, dtype=float), (k,))
-        s = np.broadcast_to(np.asarray(standoff_m, dtype=float), (k,))
+        p = np.asarray(pressure_pa, dtype=float)
+        s = np.asarray(standoff_m, dtype=float)
+        # (the bisections pass (k,) arrays tens of times a layout: broadcast only what is not)
+        if p.shape != (k,):
+            p = np.broadcast_to(p, (k,))
+        if s.shape != (k,):
+            s = np.broadcast_to(s, (k,))
         factor = METHODS[method]
         out = np.empty(k)
         for g in self.groups:
