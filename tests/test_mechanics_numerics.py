@@ -15,8 +15,11 @@ from iabcli.mechanics.numerics import (
     illinois,
     illinois_candidate,
     illinois_update,
+    lapack_band_index,
+    lapack_banded,
     rk4_march,
     rk4_step,
+    solve_banded_lapack,
     trapezoid_blocks,
     trapezoid_defects,
 )
@@ -126,35 +129,42 @@ def test_illinois_update_halves_the_kept_end_after_two_same_side_replacements():
 
 
 # ----------------------------------------------------------------------------------- collocation
+def _bvp_index(n):
+    # the pole row, the intervals' left then right 2 x 2 blocks (row 1 + 2 j + i, columns 2 j + k
+    # and 2 j + 2 + k), the last row
+    m = 2 * n
+    j, i, k = np.meshgrid(np.arange(n - 1), np.arange(2), np.arange(2), indexing="ij")
+    rows = np.concatenate([[0], (1 + 2 * j + i).ravel(), (1 + 2 * j + i).ravel(), [m - 1]])
+    cols = np.concatenate([[0], (2 * j + k).ravel(), (2 * j + 2 + k).ravel(), [m - 2]])
+    return lapack_band_index(m, (2, 2), rows, cols)
+
+
 def _bvp(n, rhs, jac, bc_left, bc_right, guess):
     """Trapezoidal collocation of (y, v)' = (v, rhs(y)) with y(0), y(1) fixed, by banded Newton."""
     x = np.linspace(0.0, 1.0, n)[None, :]
     m = 2 * n
 
-    def residual(z, with_jac):
-        Y = z.reshape(1, n, 2)
-        f = np.stack([Y[..., 1], rhs(Y[..., 0])], axis=-1)
-        d = trapezoid_defects(Y, f, x)
-        R = np.concatenate(
-            [Y[:, 0, :1] - bc_left, d.reshape(1, -1), Y[:, -1, :1] - bc_right], axis=1
-        )
-        J = np.zeros((1, n, 2, 2))
-        J[..., 0, 1] = 1.0
-        J[..., 1, 0] = jac(Y[..., 0])
-        return R, J
+    index = _bvp_index(n)
 
-    def banded(J):
-        lo, up = 2, 2
-        ab = np.zeros((1, lo + up + 1, m))
+    def residual(z, rows):
+        Y = z.reshape(-1, n, 2)
+        f = np.stack([Y[..., 1], rhs(Y[..., 0])], axis=-1)
+        d = trapezoid_defects(Y, f, np.broadcast_to(x, (Y.shape[0], n)))
+        R = np.concatenate(
+            [Y[:, 0, :1] - bc_left, d.reshape(Y.shape[0], -1), Y[:, -1, :1] - bc_right], axis=1
+        )
+        return R, (Y[..., 0],)
+
+    def banded(z, rows, state):
+        (y,) = state
+        J = np.zeros((y.shape[0], n, 2, 2))
+        J[..., 0, 1] = 1.0
+        J[..., 1, 0] = jac(y)
         left, right = trapezoid_blocks(np.diff(x, axis=1), J)
-        banded_put(ab, up, np.array([0]), np.array([0]), np.ones((1, 1)))
-        for j in range(n - 1):
-            for i in range(2):
-                r = 1 + 2 * j + i
-                banded_put(ab, up, np.full(2, r), 2 * j + np.arange(2), left[:, j, i, :])
-                banded_put(ab, up, np.full(2, r), 2 * j + 2 + np.arange(2), right[:, j, i, :])
-        banded_put(ab, up, np.array([m - 1]), np.array([m - 2]), np.ones((1, 1)))
-        return ab
+        b = y.shape[0]
+        one = np.ones((b, 1))
+        vals = np.concatenate([one, left.reshape(b, -1), right.reshape(b, -1), one], axis=1)
+        return lapack_banded(b, m, (2, 2), index, vals)
 
     z0 = np.stack([guess(x[0]), np.zeros(n)], axis=-1).reshape(1, -1)
     z, norm = damped_newton_banded(
@@ -187,6 +197,253 @@ def test_nonlinear_bvp_newton_converges_to_closed_form():
     assert norm < 1e-12
     np.testing.assert_allclose(Y[:, 0], 4.0 / (1.0 + x) ** 2, rtol=2e-4)
     np.testing.assert_allclose(Y[:, 1], -8.0 / (1.0 + x) ** 3, rtol=2e-3)
+
+
+# ----------------------------------------------------------------------------------- banded solves
+def _random_banded(rng, m, bands, scale=None):
+    """A diagonally dominant banded matrix in scipy's solve_banded storage (zeros off the band)."""
+    lo, up = bands
+    ab = rng.normal(size=(lo + up + 1, m))
+    ab[up] += 4.0 * np.sign(ab[up]) + 0.0
+    for r in range(up):  # entries above the matrix's first row / below its last are unused
+        ab[r, : up - r] = 0.0
+    for r in range(up + 1, lo + up + 1):
+        ab[r, m - (r - up) :] = 0.0
+    if scale is not None:  # rows scaled: a[i, j] *= scale[i]
+        i = np.arange(m)[None, :] + np.arange(lo + up + 1)[:, None] - up
+        ab *= scale[np.clip(i, 0, m - 1)]
+    return ab
+
+
+def _lapack_of(ab, bands):
+    lo, _up = bands
+    out = np.zeros((ab.shape[0] + lo, ab.shape[1]), order="F")
+    out[lo:] = ab
+    return out
+
+
+def _outcome(fn):
+    try:
+        return fn()
+    except np.linalg.LinAlgError as exc:
+        return ("LinAlgError", str(exc))
+    except ValueError as exc:
+        return ("ValueError", type(exc).__name__)
+
+
+def _same(a, b):
+    if isinstance(a, tuple) or isinstance(b, tuple):
+        return a == b
+    return a.shape == b.shape and np.array_equal(a.view(np.uint64), b.view(np.uint64))
+
+
+@pytest.mark.parametrize("bands", [(5, 5), (2, 1), (0, 3), (3, 0)])
+def test_direct_lapack_banded_solve_is_solve_banded_bit_for_bit(bands):
+    from scipy.linalg import solve_banded
+
+    rng = np.random.default_rng(11)
+    cases = [
+        _random_banded(rng, 60, bands),
+        # rows scaled over 24 decades: badly conditioned, still pivots the same way
+        _random_banded(rng, 60, bands, 10.0 ** np.linspace(-12, 12, 60)),
+        # a near-singular matrix (one tiny diagonal entry, no dominance)
+        _random_banded(rng, 30, bands) * np.where(np.arange(30) == 7, 1e-14, 1.0),
+    ]
+    for ab in cases:
+        b = rng.normal(size=ab.shape[1])
+        b0 = b.copy()
+        ref = solve_banded(bands, ab, b, check_finite=False)
+        got = solve_banded_lapack(bands, _lapack_of(ab, bands), b)
+        assert _same(got, ref)
+        assert np.array_equal(b, b0)  # the right-hand side is not overwritten
+
+
+def test_direct_lapack_banded_solve_errors_and_special_cases_match_solve_banded():
+    from scipy.linalg import solve_banded
+
+    rng = np.random.default_rng(5)
+    bands = (5, 5)
+    sing = _random_banded(rng, 40, bands)
+    sing[:, 12] = 0.0  # a zero column: exactly singular
+    nan = _random_banded(rng, 40, bands)
+    nan[5, 3] = np.nan
+    inf = _random_banded(rng, 40, bands)
+    inf[5, 20] = np.inf
+    b = rng.normal(size=40)
+    for ab in (sing, nan, inf):
+        ref = _outcome(lambda ab=ab: solve_banded(bands, ab, b, check_finite=False))
+        got = _outcome(lambda ab=ab: solve_banded_lapack(bands, _lapack_of(ab, bands), b))
+        assert isinstance(ref, tuple) == isinstance(got, tuple)
+        if isinstance(ref, tuple):
+            assert got == ref == ("LinAlgError", "singular matrix")
+        else:
+            assert got.shape == ref.shape and np.array_equal(got, ref, equal_nan=True)
+    # the cases solve_banded answers with other routines are handed to it
+    for bb, ab in (((1, 1), _random_banded(rng, 25, (1, 1))), ((2, 2), rng.normal(size=(5, 1)))):
+        rhs = rng.normal(size=ab.shape[1])
+        assert _same(
+            solve_banded_lapack(bb, _lapack_of(ab, bb), rhs),
+            solve_banded(bb, ab, rhs, check_finite=False),
+        )
+    # shapes that do not fit
+    with pytest.raises(ValueError, match="does not fit"):
+        solve_banded_lapack(bands, np.zeros((15, 40)), b)
+    with pytest.raises(ValueError, match="does not fit"):
+        solve_banded_lapack(bands, np.zeros((16, 40)), b[:39])
+
+
+def test_lapack_band_storage_is_solve_banded_storage_shifted_by_the_lower_bandwidth():
+    rng = np.random.default_rng(2)
+    m, bands = 12, (2, 3)
+    rows, cols = np.nonzero(np.abs(np.subtract.outer(np.arange(m), np.arange(m))) <= 2)
+    keep = (cols - rows <= 3) & (rows - cols <= 2)
+    rows, cols = rows[keep], cols[keep]
+    vals = rng.normal(size=(3, rows.size))
+    vals[0, 4] = -0.0
+    ab = np.zeros((3, 6, m))
+    banded_put(ab, 3, rows, cols, vals)
+    got = lapack_banded(3, m, bands, lapack_band_index(m, bands, rows, cols), vals)
+    assert got.shape == (3, 8, m) and np.all(got[:, :2] == 0.0)
+    assert np.array_equal(got[:, 2:].view(np.uint64), ab.view(np.uint64))  # also 0 + (-0)
+    assert all(got[i].flags.f_contiguous for i in range(3))
+    with pytest.raises(ValueError, match="outside the band"):
+        lapack_band_index(m, bands, np.array([5]), np.array([9]))
+    with pytest.raises(ValueError, match="outside the band"):
+        lapack_band_index(m, bands, np.array([12]), np.array([12]))
+
+
+# ----------------------------------------------------------------------------------- Newton
+class _Arctan:
+    """A batch of banded systems ``s atan(z_i) + a (z_{i-1} + z_{i+1}) + a/2 z_{i-2} - 0.3 a
+    z_{i+2} - c_i = 0`` (per-member ``s``, ``a``, ``c``): full Newton steps overshoot from far,
+    so the line search halves; a member with ``s = a = 0`` has a singular Jacobian."""
+
+    bands = (2, 2)
+
+    def __init__(self):
+        rng = np.random.default_rng(3)
+        b, m = 7, 40
+        self.m = m
+        self.s = np.array([1.0, 1.0, 0.0, 1.0, 1.0, 2.0, 1.0])[:, None]
+        self.a = rng.uniform(0.02, 0.08, (b, 1))
+        self.a[2] = 0.0
+        self.c = rng.uniform(-0.8, 0.8, (b, m))
+        self.z0 = rng.uniform(-1.0, 1.0, (b, m)) * np.array([1, 1, 0, 3, 1, 1, 8])[:, None]
+        self.c[1] = 0.0
+        self.rows_evaluated = 0
+        self.c[1] = self.residual(self.z0[1:2], np.array([1]))[0][0]  # member 1 starts solved
+        self.rows_evaluated = 0
+
+    def residual(self, z, rows):
+        self.rows_evaluated += rows.size
+        a, s = self.a[rows], self.s[rows]
+        R = s * np.arctan(z)
+        R[:, 1:] += a * z[:, :-1]
+        R[:, 2:] += 0.5 * a * z[:, :-2]
+        R[:, :-1] += a * z[:, 1:]
+        R[:, :-2] -= 0.3 * a * z[:, 2:]
+        return R - self.c[rows], (1.0 / (1.0 + z * z),)
+
+    def entries(self, rows, state):
+        (d,) = state
+        a, s = self.a[rows], self.s[rows]
+        m, k = self.m, rows.size
+        i = np.arange(m)
+        r = np.concatenate([i, i[1:], i[2:], i[:-1], i[:-2]])
+        c = np.concatenate([i, i[:-1], i[:-2], i[1:], i[2:]])
+        ones = np.ones((k, m))
+        vals = np.concatenate(
+            [
+                s * d,
+                (a * ones)[:, 1:],
+                (0.5 * a * ones)[:, 2:],
+                (a * ones)[:, 1:],
+                -(0.3 * a * ones)[:, 2:],
+            ],
+            axis=1,
+        )
+        return r, c, vals
+
+    def feasible(self, z):
+        return np.all(z > -30.0, axis=1)
+
+
+def _reference_newton(p, z, tol, maxit, halvings=12):
+    """The whole-batch damped Newton loop (every member evaluated at every trial, the residual
+    recomputed after each step, scipy's solve_banded): the reference the row-wise loop must equal."""
+    from scipy.linalg import solve_banded
+
+    rows = np.arange(z.shape[0])
+    lo, up = p.bands
+    z = z.copy()
+    R, st = p.residual(z, rows)
+    norm = np.max(np.abs(R), axis=1)
+    conv = norm < tol
+    for _ in range(maxit):
+        if np.all(conv):
+            break
+        r, c, vals = p.entries(rows, st)
+        ab = np.zeros((z.shape[0], lo + up + 1, p.m))
+        banded_put(ab, up, r, c, vals)
+        step = np.zeros_like(R)
+        for i in np.nonzero(~conv)[0]:
+            try:
+                step[i] = solve_banded(p.bands, ab[i], R[i], check_finite=False)
+            except (np.linalg.LinAlgError, ValueError):
+                step[i] = np.nan
+        step = np.where(np.isfinite(step), step, 0.0)
+        t = np.where(conv, 0.0, 1.0)
+        for _ls in range(halvings):
+            zt = z - t[:, None] * step
+            with np.errstate(all="ignore"):
+                Rn, _ = p.residual(zt, rows)
+            nn = np.max(np.abs(Rn), axis=1)
+            ok = np.isfinite(nn) & (nn < norm) & p.feasible(zt)
+            ok |= conv
+            if np.all(ok):
+                break
+            t = np.where(ok, t, 0.5 * t)
+        accept = ok & ~conv
+        z = np.where(accept[:, None], zt, z)
+        R, st = p.residual(z, rows)
+        norm = np.max(np.abs(R), axis=1)
+        conv = norm < tol
+        if not np.any(accept):
+            break
+    return z, norm
+
+
+@pytest.mark.parametrize("maxit", [3, 40])
+def test_row_wise_newton_equals_the_whole_batch_loop_bit_for_bit(maxit):
+    # members: ordinary, solved from the start, singular (retired at once), far starts
+    # (halvings, then stalls); the row-wise loop evaluates fewer rows and gives the same bits
+    p_ref, p_new = _Arctan(), _Arctan()
+    z_ref, n_ref = _reference_newton(p_ref, p_ref.z0, 1e-12, maxit)
+
+    def jacobian(z, rows, state):
+        r, c, vals = p_new.entries(rows, state)
+        return lapack_banded(
+            rows.size, p_new.m, p_new.bands, lapack_band_index(p_new.m, p_new.bands, r, c), vals
+        )
+
+    z_new, n_new = damped_newton_banded(
+        p_new.residual,
+        jacobian,
+        p_new.z0,
+        p_new.bands,
+        feasible=p_new.feasible,
+        tol=1e-12,
+        maxit=maxit,
+    )
+    assert np.array_equal(z_new.view(np.uint64), z_ref.view(np.uint64))
+    assert np.array_equal(n_new.view(np.uint64), n_ref.view(np.uint64))
+    if maxit == 40:
+        conv = n_ref < 1e-12
+        # solved from the start, singular, four solved; the two far starts stall (the line
+        # search fails: they are retired, as the whole-batch loop would repeat the same step)
+        assert conv[1] and not conv[2] and np.sum(conv) == 4 and not (conv[3] or conv[6])
+        assert np.array_equal(z_new[2], p_new.z0[2])  # a singular member never moves
+    assert p_new.rows_evaluated < p_ref.rows_evaluated
 
 
 # ----------------------------------------------------------------------------------- continuation

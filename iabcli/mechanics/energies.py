@@ -34,6 +34,8 @@ from .errors import MechanicsError
 FloatArray = NDArray[np.float64]
 #: Numeric input: an array (any real dtype) or a scalar.
 ArrayIn = NDArray[Any] | float
+#: Per-stretch terms of :meth:`StrainEnergy.membrane_kernel` (opaque, model-specific).
+StretchTerms = tuple[FloatArray, ...]
 
 __all__ = [
     "CHECK_MAX_STRETCH",
@@ -260,6 +262,158 @@ class StrainEnergy:
         if self.model != "ogden":
             return self._membrane_invariant(a, b, fibre_scale)
         return self._membrane_ogden(a, b, fibre_scale)
+
+    def membrane_kernel(
+        self,
+        l1: FloatArray,
+        l2: FloatArray,
+        fibre_scale: ArrayIn = 1.0,
+        terms1: tuple[FloatArray, ...] | None = None,
+        terms2: tuple[FloatArray, ...] | None = None,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, StretchTerms, StretchTerms]:
+        """``(Wm_1, Wm_2, Wm_11, Wm_12)`` of :meth:`membrane_derivatives`, bit for bit, and the
+        per-stretch terms they were built from, for solvers that vary one stretch at a time.
+
+        Parameters
+        ----------
+        l1, l2 : ndarray
+            Meridional and hoop stretch, one shape (float arrays).
+        fibre_scale : array_like
+            Local multiplier of the fibre term, broadcast with the stretches.
+        terms1, terms2
+            The terms this method returned for the same ``l1`` (resp. ``l2``) array, to reuse
+            (``None``: compute them). Only valid for the identical stretch values and fibre
+            scale.
+
+        Returns
+        -------
+        (Wm_1, Wm_2, Wm_11, Wm_12, terms1, terms2)
+            Derivatives in Pa (``Wm_22`` is not formed), and the terms of ``l1`` and ``l2``.
+
+        Notes
+        -----
+        The same operations in the same order as :meth:`membrane_derivatives` (so the same bits),
+        minus ``Wm_22`` and the powers only it needs. A finite-difference Jacobian perturbs one
+        stretch at a time; the other stretch's powers (the costly part of an Ogden energy, two
+        fractional powers per stretch and term) are then reused instead of recomputed.
+        """
+        if self.model == "ogden":
+            return self._kernel_ogden(l1, l2, fibre_scale, terms1, terms2)
+        return self._kernel_invariant(l1, l2, fibre_scale, terms1, terms2)
+
+    def _ogden_terms(self, lam: FloatArray, second: bool) -> StretchTerms:
+        # per Ogden term: mu_p lam^(a_p - 1) and, if `second`, mu_p (a_p - 1) lam^(a_p - 2)
+        # (as _membrane_ogden forms them); then lam^2 and its fibre-weighted part
+        out: list[FloatArray] = []
+        for m, a in zip(self.ogden_mu, self.ogden_alpha, strict=False):
+            out.append(m * lam ** (a - 1.0))
+            if second:
+                out.append(m * (a - 1.0) * lam ** (a - 2.0))
+        return tuple(out)
+
+    def _kernel_ogden(
+        self,
+        l1: FloatArray,
+        l2: FloatArray,
+        fibre_scale: ArrayIn,
+        terms1: StretchTerms | None,
+        terms2: StretchTerms | None,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, StretchTerms, StretchTerms]:
+        # _membrane_ogden without Wm_22 (and W_22, which only it needs), reusing stretch terms
+        fib = bool(self.c4_pa)
+        f0, f1 = self.fibre_weights
+        if terms1 is None:
+            terms1 = self._ogden_terms(l1, True)
+            if fib:
+                terms1 = (*terms1, f0 * l1**2, l1**2)
+        if terms2 is None:
+            terms2 = self._ogden_terms(l2, False)
+            if fib:
+                terms2 = (*terms2, f1 * l2**2)
+        l12 = l1 * l2
+        l3 = 1.0 / l12
+        w1: Any = None
+        for k, (m, a) in enumerate(zip(self.ogden_mu, self.ogden_alpha, strict=False)):
+            t1, t11, t2 = terms1[2 * k], terms1[2 * k + 1], terms2[k]
+            t3 = m * l3 ** (a - 1.0)
+            t33 = m * (a - 1.0) * l3 ** (a - 2.0)
+            if w1 is None:
+                w1, w2, w3, w11, w33 = t1, t2, t3, t11, t33
+            else:
+                w1, w2, w3 = w1 + t1, w2 + t2, w3 + t3
+                w11, w33 = w11 + t11, w33 + t33
+        w12: Any = None
+        if fib:
+            i4 = terms1[-2] + terms2[-1]
+            h1, h2 = self._fibre(i4, fibre_scale)
+            g1 = 2.0 * h1
+            g0 = g1 * f0
+            q2 = 4.0 * h2
+            w1 = w1 + g0 * l1
+            w11 = w11 + q2 * f0**2 * terms1[-1] + g0
+            w2 = w2 + g1 * f1 * l2
+            w12 = q2 * f0 * f1 * l1 * l2
+        n3 = -l3
+        a1 = n3 / l1
+        a2 = n3 / l2
+        m1 = w1 + w3 * a1
+        m2 = w2 + w3 * a2
+        m11 = w11 + w33 * a1 * a1 + w3 * 2.0 * l3 / (l1 * l1)
+        m12 = w33 * a1 * a2 if w12 is None else w12 + w33 * a1 * a2
+        m12 = m12 + w3 * l3 / l12
+        return m1, m2, m11, m12, terms1, terms2
+
+    def _kernel_invariant(
+        self,
+        l1: FloatArray,
+        l2: FloatArray,
+        fibre_scale: ArrayIn,
+        terms1: StretchTerms | None,
+        terms2: StretchTerms | None,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, StretchTerms, StretchTerms]:
+        # _membrane_invariant without Wm_22, reusing 1/l and l^2 of an unchanged stretch
+        c, s = self.fibre_weights
+        if terms1 is None:
+            terms1 = (1.0 / l1, l1 * l1, c * l1 * l1)
+        if terms2 is None:
+            terms2 = (1.0 / l2, l2 * l2, s * l2 * l2)
+        i1, sq1, c1 = terms1
+        i2, sq2, c2 = terms2
+        q = (i1 * i2) ** 2  # l3^2
+        qa, qb = q * i1, q * i2
+        d1 = 2.0 * (l1 - qa)  # dI1/dl1
+        d2 = 2.0 * (l2 - qb)
+        a1, a2, a3 = self.c1_terms
+        f1: FloatArray | float
+        f2: FloatArray | float
+        if a2 or a3:
+            x = sq1 + sq2 + q - 3.0
+            f1 = a1 + x * (2.0 * a2 + 3.0 * a3 * x)
+            f2 = 2.0 * a2 + 6.0 * a3 * x
+        else:
+            f1, f2 = a1, 0.0
+        m1 = f1 * d1
+        m2 = f1 * d2
+        m11 = f2 * d1 * d1 + f1 * (2.0 + 6.0 * qa * i1)
+        m12 = f2 * d1 * d2 + f1 * 4.0 * q * i1 * i2
+        c01 = self.c2_terms
+        if c01:
+            l12 = l1 * l2
+            m1 = m1 + c01 * 2.0 * (l12 * l2 - i1**3)
+            m2 = m2 + c01 * 2.0 * (l12 * l1 - i2**3)
+            m11 = m11 + c01 * (6.0 * i1**4 + 2.0 * l2 * l2)
+            m12 = m12 + c01 * 4.0 * l12
+        if self.c4_pa:
+            i4 = c1 + c2
+            h1, h2 = self._fibre(i4, fibre_scale)
+            if c:
+                m1 = m1 + 2.0 * h1 * c * l1
+                m11 = m11 + 4.0 * h2 * c * c * l1 * l1 + 2.0 * h1 * c
+            if s:
+                m2 = m2 + 2.0 * h1 * s * l2
+            if c and s:
+                m12 = m12 + 4.0 * h2 * c * s * l1 * l2
+        return m1, m2, m11, m12, terms1, terms2
 
     def _membrane_chain_rule(
         self, l1: FloatArray, l2: FloatArray, fibre_scale: ArrayIn = 1.0

@@ -45,26 +45,26 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..units import PSI_PA
-from .energies import StrainEnergy
+from .energies import StrainEnergy, StretchTerms
 from .errors import InflationDomainError, SolverError
 from .numerics import (
     FloatArray,
-    banded_put,
     damped_newton_banded,
     geometric_continuation,
     illinois,
     illinois_candidate,
     illinois_update,
+    lapack_band_index,
+    lapack_banded,
     rk4_march,
     trapezoid_blocks,
-    trapezoid_defects,
 )
 from .sphere import LimitPoint
 
@@ -343,6 +343,39 @@ def _interval_blocks(n: int, d: int, row0: int, col0: int) -> tuple[IntArray, In
     rows = np.broadcast_to(row0 + d * j + i, (n, d, d)).ravel()
     cols = np.broadcast_to(col0 + d * j + k, (n, d, d)).ravel()
     return rows, cols
+
+
+@lru_cache(maxsize=16)
+def _jacobian_index(nc: int, nf: int) -> IntArray:
+    """Storage positions (:func:`.numerics.lapack_band_index`) of the collocation Jacobian's
+    entries for ``nc`` contact and ``nf`` free nodes, in the order
+    :meth:`ClampedMembrane._colloc_jacobian` lists their values: the pole row, the contact
+    intervals' left then right blocks, the three junction rows, the free intervals' left then
+    right blocks, the rim row."""
+    m = 2 * nc + 3 * nf
+    f0, r, cl = 2 * nc, 2 * nc - 1, 2 * (nc - 1)
+    rk, ck = _interval_blocks(nc - 1, 2, 1, 0)
+    rf, cf = _interval_blocks(nf - 1, 3, 2 * nc + 2, f0)
+
+    def cat(*parts: ArrayLike) -> IntArray:
+        out: IntArray = np.concatenate([np.asarray(p, dtype=np.intp) for p in parts])
+        return out
+
+    rows = cat([0, 0], rk, rk, [r, r, r], [r + 1] * 4, [r + 2], rf, rf, [m - 1])
+    cols = cat(
+        [0, 1],
+        ck,
+        ck + 2,
+        [f0, cl, f0 + 1],
+        [f0 + 1, cl + 1, cl, f0],
+        [f0 + 2],
+        cf,
+        cf + 3,
+        [m - 2],
+    )
+    out = lapack_band_index(m, _BANDS, rows, cols)
+    out.flags.writeable = False
+    return out
 
 
 # ---------------------------------------------------------------------------- the membrane
@@ -667,33 +700,29 @@ class ClampedMembrane:
         return u, _Shot(**merged)
 
     # ---------------------------------------------------------------- batch collocation (global)
-    def _jac3(
-        self, x: FloatArray, l1: FloatArray, l2: FloatArray, psi: FloatArray, pbar: FloatArray
-    ) -> tuple[tuple[FloatArray, ...], FloatArray]:
-        f0 = self.free_rhs(x, l1, l2, psi, pbar)
-        jac = np.empty((*l1.shape, 3, 3))
-        for k in range(3):
-            d = 1e-7 * (1.0 if k == 2 else np.maximum(np.abs((l1, l2)[k]), 1.0))
-            args = [l1, l2, psi]
-            args[k] = args[k] + d
-            fk = self.free_rhs(x, args[0], args[1], args[2], pbar)
-            for i in range(3):
-                jac[..., i, k] = (fk[i] - f0[i]) / d
-        return f0, jac
+    # The collocation residual and its finite-difference Jacobian are formed with the operations
+    # free_rhs / contact_rhs use, in the same order (so the same bits), but only the parts the
+    # Newton iteration needs: no drop and volume rates, no Wm_22, the mesh and its fibre
+    # density once per solve, and for each perturbed unknown only what it changes (the other
+    # stretch's powers, the meridian angle's cosine and sine, or the whole strain energy when
+    # only the angle moves).
+    @cached_property
+    def _inv_mu(self) -> float:
+        return 1.0 / self.mu_pa
 
-    def _jac2(
-        self, x: FloatArray, l1: FloatArray, l2: FloatArray, khead: FloatArray
-    ) -> tuple[tuple[FloatArray, ...], FloatArray]:
-        f0 = self.contact_rhs(x, l1, l2, khead)
-        jac = np.empty((*l1.shape, 2, 2))
-        for k in range(2):
-            d = 1e-7 * np.maximum(np.abs((l1, l2)[k]), 1.0)
-            args = [l1, l2]
-            args[k] = args[k] + d
-            fk = self.contact_rhs(x, args[0], args[1], khead)
-            for i in range(2):
-                jac[..., i, k] = (fk[i] - f0[i]) / d
-        return f0, jac
+    def _kernel(
+        self,
+        l1: FloatArray,
+        l2: FloatArray,
+        w: FloatArray,
+        t1: StretchTerms | None = None,
+        t2: StretchTerms | None = None,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, StretchTerms, StretchTerms]:
+        """``_derivs``' first four outputs (bit for bit) from the fibre density ``w``, with the
+        stretch terms (:meth:`StrainEnergy.membrane_kernel`)."""
+        m1, m2, m11, m12, t1, t2 = self.energy.membrane_kernel(l1, l2, w, t1, t2)
+        inv = self._inv_mu
+        return m1 * inv, m2 * inv, m11 * inv, m12 * inv, t1, t2
 
     @cached_property
     def _tc(self) -> FloatArray:
@@ -710,95 +739,150 @@ class ClampedMembrane:
         xk = _EPS + (np.maximum(xc, _EPS) - _EPS)[:, None] * self._tc
         return contact, xk, xf
 
-    def _residual(
+    def _colloc_mesh(self, xc: FloatArray, khead: FloatArray) -> tuple[NDArray[Any], ...]:
+        """Per-member constants of a collocation solve: ``(contact, xk, xf, wk, wf, hk, hf,
+        hk/2, hf/2, -khead xk)`` (fibre densities ``w`` as ``_derivs`` forms them)."""
+        contact, xk, xf = self._meshes(xc)
+        if self.energy.c4_pa:
+            wk, wf = self.fibre_density(xk), self.fibre_density(xf)
+        else:  # no fibre term: the density is never used
+            wk, wf = np.ones_like(xk), np.ones_like(xf)
+        hk, hf = np.diff(xk, axis=1), np.diff(xf, axis=1)
+        return contact, xk, xf, wk, wf, hk, hf, 0.5 * hk, 0.5 * hf, -khead[:, None] * xk
+
+    def _colloc_residual(
         self,
         pbar: FloatArray,
         xc: FloatArray,
         khead: FloatArray,
+        mesh: tuple[NDArray[Any], ...],
         C: FloatArray,
         F: FloatArray,
-        with_jac: bool,
-    ) -> tuple[FloatArray, Any]:
-        """Trapezoidal collocation residuals (and banded Jacobian blocks) for a batch."""
-        contact, xk, xf = self._meshes(xc)
-        b = pbar.size
-        if with_jac:
-            fF, JF = self._jac3(xf, F[..., 0], F[..., 1], F[..., 2], pbar[:, None])
-            fK, JK = self._jac2(xk, C[..., 0], C[..., 1], khead[:, None])
-        else:
-            fF = self.free_rhs(xf, F[..., 0], F[..., 1], F[..., 2], pbar[:, None])
-            fK = self.contact_rhs(xk, C[..., 0], C[..., 1], khead[:, None])
-        rF = trapezoid_defects(F, np.stack(fF[:3], axis=-1), xf)
-        rK = trapezoid_defects(C, np.stack(fK[:2], axis=-1), xk)
-        m1, m2, _, _, _ = self._derivs(F[:, 0, 0], F[:, 0, 1], xf[:, 0])
-        psi_series = pbar * F[:, 0, 0] * F[:, 0, 1] * _EPS / (m1 + m2)
+    ) -> tuple[FloatArray, tuple[NDArray[Any], ...], int]:
+        """Trapezoidal collocation residuals of a batch, the state its Jacobian starts from, and
+        the number of stretch terms per stretch in that state.
+
+        Unknown order: C nodes (l1, l2) ..., F nodes (l1, l2, psi) ...; equation order: pole,
+        contact intervals, junction (3), free intervals, rim. Free-only problems keep the
+        contact unknowns as slack copies of the pole state."""
+        contact, xk, xf, wk, wf, _hk, _hf, hhk, hhf, nkx = mesh
+        b, nc, nf = C.shape[0], C.shape[1], F.shape[1]
+        l1, l2, psi = F[..., 0], F[..., 1], F[..., 2]
+        m1, m2, m11, m12, t1, t2 = self._kernel(l1, l2, wf)
+        c, s = np.cos(psi), np.sin(psi)
+        dl2 = (l1 * c - l2) / xf
+        dl1 = ((m2 * c - m1) / xf - m12 * dl2) / m11
+        pl = pbar[:, None] * l1 * l2
+        dpsi = (pl - m2 * s / xf) / m1
+        q1, q2 = C[..., 0], C[..., 1]
+        n1, n2, n11, n12, u1, u2 = self._kernel(q1, q2, wk)
+        sk = nkx * q2
+        ck = np.sqrt(np.maximum(1.0 - sk * sk, 0.0))
+        el2 = (q1 * ck - q2) / xk
+        el1 = ((n2 * ck - n1) / xk - n12 * el2) / n11
+        R = np.empty((b, 2 * nc + 3 * nf))
+        R[:, 0] = q1[:, 0] - q2[:, 0]
+        for i, (y, f) in enumerate(((q1, el1), (q2, el2))):
+            R[:, 1 + i : 2 * nc - 1 : 2] = y[:, 1:] - y[:, :-1] - hhk * (f[:, 1:] + f[:, :-1])
+        psi_series = pl[:, 0] * _EPS / (m1[:, 0] + m2[:, 0])
         psi_edge = np.arcsin(np.clip(-khead * xc * C[:, -1, 1], -1.0, 1.0))
-        # free-only problems keep the contact unknowns as slack copies of the pole state
-        bc_pole = C[:, 0, 0] - C[:, 0, 1]
-        j1 = np.where(contact, F[:, 0, 0] - C[:, -1, 0], F[:, 0, 0] - F[:, 0, 1])
-        j2 = np.where(contact, F[:, 0, 1] - C[:, -1, 1], C[:, -1, 0] - F[:, 0, 0])
-        j3 = np.where(contact, F[:, 0, 2] - psi_edge, F[:, 0, 2] - psi_series)
-        rim = F[:, -1, 1] - 1.0
-        # unknown order: C nodes (l1, l2) ..., F nodes (l1, l2, psi) ...
-        # equation order: pole, contact intervals, junction (3), free intervals, rim
-        R = np.concatenate(
+        R[:, 2 * nc - 1] = np.where(contact, F[:, 0, 0] - C[:, -1, 0], F[:, 0, 0] - F[:, 0, 1])
+        R[:, 2 * nc] = np.where(contact, F[:, 0, 1] - C[:, -1, 1], C[:, -1, 0] - F[:, 0, 0])
+        R[:, 2 * nc + 1] = np.where(contact, F[:, 0, 2] - psi_edge, F[:, 0, 2] - psi_series)
+        for i, (y, f) in enumerate(((l1, dl1), (l2, dl2), (psi, dpsi))):
+            R[:, 2 * nc + 2 + i : -1 : 3] = y[:, 1:] - y[:, :-1] - hhf * (f[:, 1:] + f[:, :-1])
+        R[:, -1] = F[:, -1, 1] - 1.0
+        state = (dl1, dl2, dpsi, m1, m2, m11, m12, c, s, pl, el1, el2, ck, *t1, *u1, *t2, *u2)
+        return R, state, len(t1)
+
+    def _colloc_jacobian(
+        self,
+        pbar: FloatArray,
+        mesh: tuple[NDArray[Any], ...],
+        C: FloatArray,
+        F: FloatArray,
+        state: tuple[NDArray[Any], ...],
+        n_terms: int,
+    ) -> FloatArray:
+        """Banded Jacobian (LAPACK storage) of :meth:`_colloc_residual` by forward differences
+        (steps ``1e-7 max(|l|, 1)`` for stretches, ``1e-7`` for the angle), from its state."""
+        contact, xk, xf, wk, wf, hk, hf, _hhk, _hhf, nkx = mesh
+        dl1, dl2, dpsi, m1, m2, m11, m12, c, s, pl, el1, el2, ck = state[:13]
+        t1 = state[13 : 13 + n_terms]
+        u1 = state[13 + n_terms : 13 + 2 * n_terms]
+        n2 = (len(state) - 13 - 2 * n_terms) // 2
+        t2 = state[13 + 2 * n_terms : 13 + 2 * n_terms + n2]
+        u2 = state[13 + 2 * n_terms + n2 :]
+        b, nc, nf = C.shape[0], C.shape[1], F.shape[1]
+        l1, l2, psi = F[..., 0], F[..., 1], F[..., 2]
+        pcol = pbar[:, None]
+        JF = np.empty((b, nf, 3, 3))
+        # meridional stretch
+        d = 1e-7 * np.maximum(np.abs(l1), 1.0)
+        a = l1 + d
+        p1, p2, p11, p12, _, _ = self._kernel(a, l2, wf, None, t2)
+        e2 = (a * c - l2) / xf
+        JF[..., 0, 0] = (((p2 * c - p1) / xf - p12 * e2) / p11 - dl1) / d
+        JF[..., 1, 0] = (e2 - dl2) / d
+        JF[..., 2, 0] = ((pcol * a * l2 - p2 * s / xf) / p1 - dpsi) / d
+        # hoop stretch
+        d = 1e-7 * np.maximum(np.abs(l2), 1.0)
+        a = l2 + d
+        p1, p2, p11, p12, _, _ = self._kernel(l1, a, wf, t1, None)
+        e2 = (l1 * c - a) / xf
+        JF[..., 0, 1] = (((p2 * c - p1) / xf - p12 * e2) / p11 - dl1) / d
+        JF[..., 1, 1] = (e2 - dl2) / d
+        JF[..., 2, 1] = ((pcol * l1 * a - p2 * s / xf) / p1 - dpsi) / d
+        # meridian angle (the strain energy does not change)
+        h = 1e-7 * 1.0
+        a = psi + h
+        ca, sa = np.cos(a), np.sin(a)
+        e2 = (l1 * ca - l2) / xf
+        JF[..., 0, 2] = (((m2 * ca - m1) / xf - m12 * e2) / m11 - dl1) / h
+        JF[..., 1, 2] = (e2 - dl2) / h
+        JF[..., 2, 2] = ((pl - m2 * sa / xf) / m1 - dpsi) / h
+        q1, q2 = C[..., 0], C[..., 1]
+        JK = np.empty((b, nc, 2, 2))
+        d = 1e-7 * np.maximum(np.abs(q1), 1.0)
+        a = q1 + d
+        p1, p2, p11, p12, _, _ = self._kernel(a, q2, wk, None, u2)
+        e2 = (a * ck - q2) / xk
+        JK[..., 0, 0] = (((p2 * ck - p1) / xk - p12 * e2) / p11 - el1) / d
+        JK[..., 1, 0] = (e2 - el2) / d
+        d = 1e-7 * np.maximum(np.abs(q2), 1.0)
+        a = q2 + d
+        p1, p2, p11, p12, _, _ = self._kernel(q1, a, wk, u1, None)
+        sa = nkx * a
+        ca = np.sqrt(np.maximum(1.0 - sa * sa, 0.0))
+        e2 = (q1 * ca - a) / xk
+        JK[..., 0, 1] = (((p2 * ca - p1) / xk - p12 * e2) / p11 - el1) / d
+        JK[..., 1, 1] = (e2 - el2) / d
+        # assembly: every entry is written once, as 0 + value (as the former per-block adds)
+        kl, kr = trapezoid_blocks(hk, JK)
+        fl, fr = trapezoid_blocks(hf, JF)
+        ones = np.ones((b, 1))
+        cn = np.where(contact, 1.0, 0.0)[:, None]
+        vals = np.concatenate(
             [
-                bc_pole[:, None],
-                rK.reshape(b, -1),
-                np.stack([j1, j2, j3], axis=1),
-                rF.reshape(b, -1),
-                rim[:, None],
+                ones,
+                -ones,
+                kl.reshape(b, -1),
+                kr.reshape(b, -1),
+                ones,
+                -cn,
+                -(1 - cn),
+                cn,
+                -cn,
+                1 - cn,
+                -(1 - cn),
+                ones,
+                fl.reshape(b, -1),
+                fr.reshape(b, -1),
+                ones,
             ],
             axis=1,
         )
-        if not with_jac:
-            return R, (fF, fK, xf, xk, contact)
-        return R, (JF, JK, np.diff(xf, axis=1), np.diff(xk, axis=1), contact)
-
-    def _banded(self, parts: Any) -> FloatArray:
-        JF, JK, hf, hk, contact = parts
-        b, nc = JK.shape[:2]
-        nf = JF.shape[1]
-        m = 2 * nc + 3 * nf
-        lo, up = _BANDS
-        ab = np.zeros((b, lo + up + 1, m))
-
-        def put(rows: IntArray, cols: IntArray, vals: FloatArray) -> None:
-            banded_put(ab, up, rows, cols, vals)
-
-        # pole row 0
-        ones = np.ones(b)
-        put(np.array([0, 0]), np.array([0, 1]), np.stack([ones, -ones], axis=1))
-        f0 = 2 * nc
-        # contact intervals
-        kl, kr = trapezoid_blocks(hk, JK)
-        rows, cols = _interval_blocks(nc - 1, 2, 1, 0)
-        put(rows, cols, kl.reshape(b, -1))
-        put(rows, cols + 2, kr.reshape(b, -1))
-        # junction rows
-        r = 2 * nc - 1
-        cl = 2 * (nc - 1)
-        cn = np.where(contact, 1.0, 0.0)
-        put(
-            np.array([r, r, r]),
-            np.array([f0, cl, f0 + 1]),
-            np.stack([ones, -cn, -(1 - cn)], axis=1),
-        )
-        put(
-            np.array([r + 1, r + 1, r + 1, r + 1]),
-            np.array([f0 + 1, cl + 1, cl, f0]),
-            np.stack([cn, -cn, 1 - cn, -(1 - cn)], axis=1),
-        )
-        put(np.array([r + 2]), np.array([f0 + 2]), np.ones((b, 1)))
-        # (the small dependence of the pole series / psi_edge on the stretches is left out of
-        #  the Jacobian: Newton then converges linearly there, the residual stays exact)
-        # free intervals
-        fl, fr = trapezoid_blocks(hf, JF)
-        rows, cols = _interval_blocks(nf - 1, 3, 2 * nc + 2, f0)
-        put(rows, cols, fl.reshape(b, -1))
-        put(rows, cols + 3, fr.reshape(b, -1))
-        put(np.array([m - 1]), np.array([m - 2]), np.ones((b, 1)))
-        return ab
+        return lapack_banded(b, 2 * nc + 3 * nf, _BANDS, _jacobian_index(nc, nf), vals)
 
     def _collocate(
         self,
@@ -813,13 +897,28 @@ class ClampedMembrane:
         """Damped Newton on the collocation equations for a batch, from the guess ``(C, F)``."""
         pb, xcf, kh = _f(pbar), _f(xc), _f(khead)
         b, nc, nf = pb.size, C.shape[1], F.shape[1]
+        mesh = self._colloc_mesh(xcf, kh)
+        n_terms = [0]
+
+        def rows_of(rows: IntArray) -> tuple[FloatArray, FloatArray, FloatArray, Any]:
+            if rows.size == b:  # rows are sorted and distinct: all of them
+                return pb, xcf, kh, mesh
+            return pb[rows], xcf[rows], kh[rows], tuple(v[rows] for v in mesh)
 
         def unpack(z: FloatArray) -> tuple[FloatArray, FloatArray]:
-            return z[:, : 2 * nc].reshape(b, nc, 2), z[:, 2 * nc :].reshape(b, nf, 3)
+            k = z.shape[0]
+            return z[:, : 2 * nc].reshape(k, nc, 2), z[:, 2 * nc :].reshape(k, nf, 3)
 
-        def residual(z: FloatArray, with_jac: bool) -> tuple[FloatArray, Any]:
+        def residual(z: FloatArray, rows: IntArray) -> tuple[FloatArray, tuple[NDArray[Any], ...]]:
             zc, zf = unpack(z)
-            return self._residual(pb, xcf, kh, zc, zf, with_jac)
+            p, x, k, me = rows_of(rows)
+            R, state, n_terms[0] = self._colloc_residual(p, x, k, me, zc, zf)
+            return R, state
+
+        def jacobian(z: FloatArray, rows: IntArray, state: tuple[NDArray[Any], ...]) -> FloatArray:
+            zc, zf = unpack(z)
+            p, _x, _k, me = rows_of(rows)
+            return self._colloc_jacobian(p, me, zc, zf, state, n_terms[0])
 
         def feasible(z: FloatArray) -> BoolArray:
             zc, zf = unpack(z)
@@ -830,7 +929,7 @@ class ClampedMembrane:
 
         z0 = np.concatenate([C.reshape(b, -1), F.reshape(b, -1)], axis=1)
         z, norm = damped_newton_banded(
-            residual, self._banded, z0, _BANDS, feasible=feasible, tol=tol, maxit=maxit
+            residual, jacobian, z0, _BANDS, feasible=feasible, tol=tol, maxit=maxit
         )
         zc, zf = unpack(z)
         return zc, zf, norm
@@ -838,7 +937,9 @@ class ClampedMembrane:
     def _outputs(
         self, pbar: FloatArray, xc: FloatArray, khead: FloatArray, C: FloatArray, F: FloatArray
     ) -> _Solved:
-        _, (fF, fK, xf, xk, contact) = self._residual(pbar, xc, khead, C, F, False)
+        contact, xk, xf = self._meshes(xc)
+        fF = self.free_rhs(xf, F[..., 0], F[..., 1], F[..., 2], pbar[:, None])
+        fK = self.contact_rhs(xk, C[..., 0], C[..., 1], khead[:, None])
         hf = np.diff(xf, axis=1)
         hk = np.diff(xk, axis=1)
 

@@ -6,8 +6,9 @@
 - :func:`illinois_candidate`, :func:`illinois_update`, :func:`illinois` -- the Illinois variant of
   regula falsi on a batch of brackets (each member its own bracket, converged members retired).
 - :func:`trapezoid_defects`, :func:`trapezoid_blocks`, :func:`banded_put`,
-  :func:`damped_newton_banded` -- trapezoidal collocation of first-order systems and a damped
-  Newton iteration on banded Jacobians (``scipy.linalg.solve_banded``), batched.
+  :func:`lapack_band_index`, :func:`lapack_banded`, :func:`solve_banded_lapack`, :func:`damped_newton_banded` --
+  trapezoidal collocation of first-order systems and a damped Newton iteration on banded
+  Jacobians (LAPACK ``gbsv``), batched.
 - :func:`geometric_continuation` -- natural-parameter continuation with geometric steps, halved
   where the corrector fails, that reports a fold (limit point) when the step collapses.
 
@@ -31,8 +32,11 @@ __all__ = [
     "illinois",
     "illinois_candidate",
     "illinois_update",
+    "lapack_band_index",
+    "lapack_banded",
     "rk4_march",
     "rk4_step",
+    "solve_banded_lapack",
     "trapezoid_blocks",
     "trapezoid_defects",
 ]
@@ -246,13 +250,113 @@ def banded_put(
     ab: FloatArray, upper: int, rows: NDArray[np.intp], cols: NDArray[np.intp], vals: FloatArray
 ) -> None:
     """Add ``vals`` (shape ``(B, k)``) at matrix entries ``(rows, cols)`` of banded storage
-    ``ab`` (shape ``(B, lower + upper + 1, m)``, ``scipy.linalg.solve_banded`` layout)."""
+    ``ab`` whose main diagonal is row ``upper``: ``ab[:, upper + i - j, j] += a[i, j]``.
+
+    ``upper`` is the upper bandwidth for ``scipy.linalg.solve_banded`` storage ``(B, lower +
+    upper + 1, m)`` and ``lower + upper`` for LAPACK's ``gbsv`` storage
+    (:func:`lapack_banded`)."""
     ab[:, upper + rows - cols, cols] += vals
 
 
+def lapack_band_index(
+    m: int, bands: tuple[int, int], rows: NDArray[np.intp], cols: NDArray[np.intp]
+) -> NDArray[np.intp]:
+    """Positions of matrix entries ``(rows, cols)`` (each within the band) in one member's LAPACK
+    ``gbsv`` band storage of an ``m x m`` matrix, flattened in memory order (see
+    :func:`lapack_banded`)."""
+    lower, upper = bands
+    n_rows = 2 * lower + upper + 1
+    r = lower + upper + np.asarray(rows) - np.asarray(cols)
+    if np.any(r < lower) or np.any(r >= n_rows) or np.any(np.asarray(cols) >= m):
+        raise ValueError(f"entries outside the band {bands} of an {m} x {m} matrix")
+    out: NDArray[np.intp] = (np.asarray(cols) * n_rows + r).astype(np.intp)
+    return out
+
+
+def lapack_banded(
+    batch: int, m: int, bands: tuple[int, int], index: NDArray[np.intp], vals: FloatArray
+) -> FloatArray:
+    """LAPACK ``gbsv`` band storage of a batch of ``m x m`` matrices, shape
+    ``(batch, 2 lower + upper + 1, m)``.
+
+    ``index`` (shape ``(k,)``, from :func:`lapack_band_index`, each position once) and ``vals``
+    (shape ``(batch, k)``) give the nonzero entries; the rest is zero. Entry ``a[i, j]`` of a
+    member lives at ``[lower + upper + i - j, j]`` (``scipy.linalg.solve_banded`` storage shifted
+    down by ``lower`` rows: the first ``lower`` rows are the workspace of the factorisation's
+    fill-in). Each member's matrix is Fortran-contiguous, so :func:`solve_banded_lapack` hands
+    it to LAPACK without a copy. Values are stored as ``0.0 + v`` (as adding into zeros does).
+    """
+    lower, upper = bands
+    n_rows = 2 * lower + upper + 1
+    flat = np.zeros((batch, m * n_rows))
+    flat[:, index] += vals
+    out: FloatArray = flat.reshape(batch, m, n_rows).transpose(0, 2, 1)
+    return out
+
+
+def solve_banded_lapack(bands: tuple[int, int], ab: FloatArray, b: FloatArray) -> FloatArray:
+    """Solve ``a x = b`` for one banded matrix in LAPACK ``gbsv`` storage (destroys ``ab``).
+
+    Parameters
+    ----------
+    bands
+        ``(lower, upper)`` bandwidths.
+    ab : ndarray, shape (2 lower + upper + 1, m)
+        The matrix as :func:`lapack_banded` lays it out (rows ``0 .. lower - 1`` are
+        workspace, their contents ignored); overwritten by its LU factors.
+    b : ndarray, shape (m,)
+        Right-hand side (not modified).
+
+    Returns
+    -------
+    ndarray, shape (m,)
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        The matrix is exactly singular (``"singular matrix"``).
+    ValueError
+        Shapes that do not fit, or LAPACK reports an illegal argument.
+
+    Notes
+    -----
+    The LAPACK routine ``dgbsv`` (partial pivoting; Anderson et al., *LAPACK Users' Guide*,
+    sec. 2.4.2) that ``scipy.linalg.solve_banded(bands, ab[lower:], b, check_finite=False)`` calls
+    for ``m > 1`` and ``bands != (1, 1)``, on the same numbers, so the solution is bit-identical
+    to it; this skips that wrapper's per-call validation, array conversion and copy into the
+    workspace layout, which cost more than the solve for the collocation's small systems.
+    Those two special cases are handed to ``solve_banded`` itself (it uses other routines).
+    """
+    lower, upper = bands
+    m = b.shape[0]
+    if ab.ndim != 2 or b.ndim != 1 or ab.shape != (2 * lower + upper + 1, m):
+        raise ValueError(
+            f"banded storage of shape {ab.shape} does not fit bands {bands} and a right-hand "
+            f"side of shape {b.shape}"
+        )
+    if m == 1 or lower == upper == 1:
+        from scipy.linalg import solve_banded
+
+        x0: FloatArray = solve_banded(bands, ab[lower:], b, check_finite=False)
+        return x0
+    from scipy.linalg.lapack import dgbsv
+
+    _lu, _piv, x, info = dgbsv(lower, upper, ab, b, overwrite_ab=True, overwrite_b=False)
+    if info > 0:
+        raise np.linalg.LinAlgError("singular matrix")
+    if info < 0:
+        raise ValueError(f"illegal value in {-info}-th argument of internal gbsv")
+    out: FloatArray = x
+    return out
+
+
+def _rows(state: tuple[NDArray[Any], ...], sel: NDArray[Any]) -> tuple[NDArray[Any], ...]:
+    return tuple(a[sel] for a in state)
+
+
 def damped_newton_banded(
-    residual: Callable[[FloatArray, bool], tuple[FloatArray, S]],
-    jacobian: Callable[[S], FloatArray],
+    residual: Callable[[FloatArray, NDArray[np.intp]], tuple[FloatArray, tuple[NDArray[Any], ...]]],
+    jacobian: Callable[[FloatArray, NDArray[np.intp], tuple[NDArray[Any], ...]], FloatArray],
     z: FloatArray,
     bands: tuple[int, int],
     *,
@@ -266,16 +370,20 @@ def damped_newton_banded(
     Parameters
     ----------
     residual
-        ``residual(z, with_jac) -> (R, parts)``, ``R`` shape ``(B, m)``; ``parts`` is passed to
-        ``jacobian`` when ``with_jac``.
+        ``residual(z, rows) -> (R, state)`` for the members ``rows`` (indices into the batch,
+        shape ``(k,)``) at ``z`` (shape ``(k, m)``): ``R`` shape ``(k, m)`` and ``state`` a tuple
+        of arrays with leading axis ``k`` (e.g. the right-hand sides at ``z``), handed, rows
+        selected, to ``jacobian``.
     jacobian
-        ``jacobian(parts) -> ab``, banded storage ``(B, lower + upper + 1, m)``.
+        ``jacobian(z, rows, state) -> ab``: the Jacobians at ``z`` of the members ``rows`` in
+        LAPACK band storage ``(k, 2 lower + upper + 1, m)`` (:func:`lapack_banded`);
+        overwritten by the solve.
     z : ndarray, shape (B, m)
         Starting guesses.
     bands
         ``(lower, upper)`` bandwidths.
     feasible
-        Mask ``(B,)`` of trial points allowed (e.g. positive stretches).
+        Mask ``(k,)`` of trial points allowed (e.g. positive stretches).
     tol
         Convergence when ``max |R| < tol``.
 
@@ -286,45 +394,76 @@ def damped_newton_banded(
 
     Notes
     -----
-    Each step solves ``J dz = R`` and backtracks ``z - t dz`` with ``t`` halved (up to
-    ``halvings`` times) until ``max |R|`` decreases at a feasible point; members that cannot
-    improve stop. Singular or non-finite steps count as zero steps.
-    """
-    from scipy.linalg import solve_banded
+    Each step solves ``J dz = R`` (:func:`solve_banded_lapack`) and backtracks ``z - t dz`` with
+    ``t`` halved (up to ``halvings`` times) until ``max |R|`` decreases at a feasible point;
+    members that cannot improve stop. Singular or non-finite steps count as zero steps.
 
+    The members are independent, and ``residual``, ``jacobian`` and ``feasible`` must treat
+    each row on its own (elementwise array arithmetic): then evaluating only the rows still in
+    play gives every member the iterates it would get in a whole-batch loop, bit for bit. So
+    only unconverged members are evaluated, a trial point is not evaluated again once a member
+    has accepted its step length, the residual of an accepted trial point is the new residual
+    (not recomputed), the Jacobian is formed only for members that go on, and a member whose
+    line search fails is retired at once (its next step would be the same one, failing again).
+    """
     z = z.copy()
-    R, parts = residual(z, True)
+    b = z.shape[0]
+    everyone = np.arange(b)
+    R, state = residual(z, everyone)
     norm = np.max(np.abs(R), axis=1)
-    conv = norm < tol
+    go = ~(norm < tol)
+    act = everyone[go]  # members still iterating
+    state = _rows(state, go)
     for _ in range(maxit):
-        if np.all(conv):
+        if not act.size:
             break
-        ab = jacobian(parts)
-        step = np.zeros_like(R)
-        for i in np.nonzero(~conv)[0]:
+        ab = jacobian(z[act], act, state)
+        za, na = z[act], norm[act]
+        k = act.size
+        step = np.zeros((k, z.shape[1]))
+        Ra = R[act]
+        for i in range(k):
             try:
-                step[i] = solve_banded(bands, ab[i], R[i], check_finite=False)
+                step[i] = solve_banded_lapack(bands, ab[i], Ra[i])
             except (np.linalg.LinAlgError, ValueError):
                 step[i] = np.nan
         step = np.where(np.isfinite(step), step, 0.0)
-        t = np.where(conv, 0.0, 1.0)
+        t = np.ones(k)
+        pend = np.arange(k)  # members whose line search goes on
+        done_i: list[NDArray[np.intp]] = []
+        done_z: list[FloatArray] = []
+        done_R: list[FloatArray] = []
+        done_n: list[FloatArray] = []
+        done_s: list[tuple[NDArray[Any], ...]] = []
         for _ls in range(halvings):
-            zt = z - t[:, None] * step
+            zt = za[pend] - t[pend, None] * step[pend]
             with np.errstate(all="ignore"):
-                Rn, _ = residual(zt, False)
+                Rn, st = residual(zt, act[pend])
             nn = np.max(np.abs(Rn), axis=1)
-            ok = np.isfinite(nn) & (nn < norm) & feasible(zt)
-            ok |= conv
-            if np.all(ok):
+            ok = np.isfinite(nn) & (nn < na[pend]) & feasible(zt)
+            if np.any(ok):
+                done_i.append(pend[ok])
+                done_z.append(zt[ok])
+                done_R.append(Rn[ok])
+                done_n.append(nn[ok])
+                done_s.append(_rows(st, ok))
+            pend = pend[~ok]
+            if not pend.size:
                 break
-            t = np.where(ok, t, 0.5 * t)
-        accept = ok & ~conv
-        z = np.where(accept[:, None], zt, z)
-        R, parts = residual(z, True)
-        norm = np.max(np.abs(R), axis=1)
-        conv = norm < tol
-        if not np.any(accept):
+            t[pend] = 0.5 * t[pend]
+        if not done_i:
             break
+        acc = np.concatenate(done_i)
+        order = np.argsort(acc)
+        acc = acc[order]
+        rows = act[acc]
+        z[rows] = np.concatenate(done_z)[order]
+        R[rows] = np.concatenate(done_R)[order]
+        norm[rows] = np.concatenate(done_n)[order]
+        state = tuple(np.concatenate(parts)[order] for parts in zip(*done_s, strict=True))
+        go = ~(norm[rows] < tol)
+        act = rows[go]
+        state = _rows(state, go)
     return z, norm
 
 
