@@ -297,9 +297,13 @@ class StrainEnergy:
         stretch at a time; the other stretch's powers (the costly part of an Ogden energy, two
         fractional powers per stretch and term) are then reused instead of recomputed.
         """
+        # as membrane_derivatives: float arrays (0-d for scalars), so that every fractional
+        # power is numpy's array power (a numpy scalar's power may round differently)
+        a = np.asarray(l1, dtype=float)
+        b = np.asarray(l2, dtype=float)
         if self.model == "ogden":
-            return self._kernel_ogden(l1, l2, fibre_scale, terms1, terms2)
-        return self._kernel_invariant(l1, l2, fibre_scale, terms1, terms2)
+            return self._kernel_ogden(a, b, fibre_scale, terms1, terms2)
+        return self._kernel_invariant(a, b, fibre_scale, terms1, terms2)
 
     def _ogden_terms(self, lam: FloatArray, second: bool) -> StretchTerms:
         # per Ogden term: mu_p lam^(a_p - 1) and, if `second`, mu_p (a_p - 1) lam^(a_p - 2)
@@ -331,7 +335,7 @@ class StrainEnergy:
             if fib:
                 terms2 = (*terms2, f1 * l2**2)
         l12 = l1 * l2
-        l3 = 1.0 / l12
+        l3 = np.asarray(1.0 / l12)  # an array, as _membrane_ogden's broadcast makes it
         w1: Any = None
         for k, (m, a) in enumerate(zip(self.ogden_mu, self.ogden_alpha, strict=False)):
             t1, t11, t2 = terms1[2 * k], terms1[2 * k + 1], terms2[k]

@@ -477,7 +477,8 @@ class ClampedMembrane:
         ``x = rho/a``, ``pbar = P a/(mu H)``; ``drop`` is the height below the pole and
         ``volume`` in ``a^3`` (module docstring).
         """
-        m1, m2, m11, m12, _ = self._derivs(l1, l2, x)
+        w = self.fibre_density(x) if self.energy.c4_pa else 1.0
+        m1, m2, m11, m12, _, _ = self._kernel(l1, l2, w)  # _derivs' values, without Wm_22
         c, s = np.cos(psi), np.sin(psi)
         dl2 = (l1 * c - l2) / x
         dl1 = ((m2 * c - m1) / x - m12 * dl2) / m11
@@ -491,7 +492,8 @@ class ClampedMembrane:
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Dimensionless contact-part right-hand side ``d(l1, l2, drop, volume)/dx`` (the
         meridian follows a sphere of curvature ``khead = a/R``; 0 = plane)."""
-        m1, m2, m11, m12, _ = self._derivs(l1, l2, x)
+        w = self.fibre_density(x) if self.energy.c4_pa else 1.0
+        m1, m2, m11, m12, _, _ = self._kernel(l1, l2, w)  # _derivs' values, without Wm_22
         s = -khead * x * l2
         c = np.sqrt(np.maximum(1.0 - s * s, 0.0))
         dl2 = (l1 * c - l2) / x
@@ -714,7 +716,7 @@ class ClampedMembrane:
         self,
         l1: FloatArray,
         l2: FloatArray,
-        w: FloatArray,
+        w: FloatArray | float,
         t1: StretchTerms | None = None,
         t2: StretchTerms | None = None,
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, StretchTerms, StretchTerms]:

@@ -66,12 +66,16 @@ def rk4_step(f: Rhs, x: FloatArray, h: FloatArray, y: State) -> State:
     ``y + h/6 (k1 + 2 k2 + 2 k3 + k4)`` with the stages at ``x, x + h/2, x + h/2, x + h``
     (Hairer, Nørsett & Wanner, *Solving ODEs I*, Table 1.2); global error ``O(h^4)``.
     """
+    # (h/2, x + h/2 and h/6 formed once: the same numbers as forming them per use)
+    hh = 0.5 * h
+    xm = x + hh
     k1 = f(x, y)
-    k2 = f(x + 0.5 * h, tuple(yy + 0.5 * h * kk for yy, kk in zip(y, k1, strict=True)))
-    k3 = f(x + 0.5 * h, tuple(yy + 0.5 * h * kk for yy, kk in zip(y, k2, strict=True)))
+    k2 = f(xm, tuple(yy + hh * kk for yy, kk in zip(y, k1, strict=True)))
+    k3 = f(xm, tuple(yy + hh * kk for yy, kk in zip(y, k2, strict=True)))
     k4 = f(x + h, tuple(yy + h * kk for yy, kk in zip(y, k3, strict=True)))
+    h6 = h / 6.0
     return tuple(
-        yy + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+        yy + h6 * (a1 + 2 * a2 + 2 * a3 + a4)
         for yy, a1, a2, a3, a4 in zip(y, k1, k2, k3, k4, strict=True)
     )
 
@@ -289,7 +293,9 @@ def lapack_banded(
     lower, upper = bands
     n_rows = 2 * lower + upper + 1
     flat = np.zeros((batch, m * n_rows))
-    flat[:, index] += vals
+    # `+ 0.0` makes a -0.0 entry +0.0, as adding into zeros does; an assignment by index is
+    # several times faster than an add by index
+    flat[:, index] = vals + 0.0
     out: FloatArray = flat.reshape(batch, m, n_rows).transpose(0, 2, 1)
     return out
 
