@@ -118,6 +118,38 @@ def test_ogden_membrane_path_is_the_chain_rule_bit_for_bit(l1, l2, c4, angle, w)
             assert np.array_equal(f, s)
 
 
+_KERNEL_ENERGIES = [
+    ("ogden", {"mu": [3.4767e4], "alpha": [2.8584]}),
+    ("ogden", {"mu": [3.0e4, -800.0], "alpha": [2.5, -2.0]}),
+    ("yeoh", {"c10": 3.6e4, "c20": 250.0, "c30": 23.0}),
+    ("mooney-rivlin", {"c10": 3.0e4, "c01": 5.0e3}),
+    ("neo-hookean", {"mu": 7.2e4}),
+]
+
+
+@pytest.mark.parametrize("model,params", _KERNEL_ENERGIES)
+@pytest.mark.parametrize("c4,angle", [(0.0, math.pi / 2), (1e6, math.pi / 2), (3e5, 0.4)])
+def test_membrane_kernel_is_membrane_derivatives_bit_for_bit(model, params, c4, angle):
+    # the collocation solver's kernel must give exactly membrane_derivatives' first four
+    # outputs, also when it reuses the terms of the stretch a finite difference leaves unchanged
+    # and for 0-d and scalar inputs (numpy's scalar power may round unlike its array power)
+    e = make_energy(model, params, c4_pa=c4, fibre_angle_rad=angle)
+    rng = np.random.default_rng(4)
+    l1, l2 = rng.uniform(0.6, 3.0, (2, 5, 17))
+    w = rng.uniform(0.0, 1.0, (5, 17))
+
+    def same(got, ref):
+        assert all(np.array_equal(g, r) for g, r in zip(got[:4], ref[:4], strict=True))
+
+    k = e.membrane_kernel(l1, l2, w)
+    same(k, e.membrane_derivatives(l1, l2, w))
+    d1, d2 = 1e-7 * np.maximum(l1, 1.0), 1e-7 * np.maximum(l2, 1.0)
+    same(e.membrane_kernel(l1 + d1, l2, w, None, k[5]), e.membrane_derivatives(l1 + d1, l2, w))
+    same(e.membrane_kernel(l1, l2 + d2, w, k[4], None), e.membrane_derivatives(l1, l2 + d2, w))
+    for a, b in ((np.array(1.37), np.array(0.93)), (np.float64(1.37), np.float64(0.93))):
+        same(e.membrane_kernel(a, b, 0.7), e.membrane_derivatives(a, b, 0.7))
+
+
 @pytest.mark.parametrize(
     "model,params,mu",
     [

@@ -228,3 +228,134 @@ def test_interval_blocks_are_the_per_interval_loop(n, d, row0, col0):
     ]
     assert list(zip(rows.tolist(), cols.tolist(), strict=True)) == want
     assert len(set(want)) == len(want)  # each entry once: the assembly is bit-identical
+
+
+# ----------------------------------------------------------------------------------- collocation
+def _rhs_reference(m, x, l1, l2, psi, pbar, khead):
+    # the free and contact right-hand sides written out from _derivs (membrane_derivatives)
+    m1, m2, m11, m12, _ = m._derivs(l1, l2, x)
+    if psi is None:
+        s = -khead * x * l2
+        c = np.sqrt(np.maximum(1.0 - s * s, 0.0))
+    else:
+        c, s = np.cos(psi), np.sin(psi)
+    dl2 = (l1 * c - l2) / x
+    dl1 = ((m2 * c - m1) / x - m12 * dl2) / m11
+    if psi is None:
+        return dl1, dl2, l1 * s, np.pi * (x * l2) ** 2 * l1 * s
+    dpsi = (pbar * l1 * l2 - m2 * s / x) / m1
+    return dl1, dl2, dpsi, l1 * s, np.pi * (x * l2) ** 2 * l1 * s
+
+
+def _collocation_reference(m, pbar, xc, kh, C, F):
+    """Residual and banded Jacobian (solve_banded storage) of the collocation equations,
+    assembled block by block from the right-hand sides (forward differences, steps 1e-7
+    max(|l|, 1) and 1e-7 for the angle): what the solver's fused kernels must equal."""
+    from iabcli.mechanics.membrane import _EPS
+    from iabcli.mechanics.numerics import banded_put, trapezoid_blocks, trapezoid_defects
+
+    contact, xk, xf = m._meshes(xc)
+    b, nc, nf = pbar.size, C.shape[1], F.shape[1]
+    pcol, kcol = pbar[:, None], kh[:, None]
+    fF = _rhs_reference(m, xf, F[..., 0], F[..., 1], F[..., 2], pcol, None)
+    fK = _rhs_reference(m, xk, C[..., 0], C[..., 1], None, None, kcol)
+    rF = trapezoid_defects(F, np.stack(fF[:3], axis=-1), xf)
+    rK = trapezoid_defects(C, np.stack(fK[:2], axis=-1), xk)
+    m1, m2, _, _, _ = m._derivs(F[:, 0, 0], F[:, 0, 1], xf[:, 0])
+    psi_series = pbar * F[:, 0, 0] * F[:, 0, 1] * _EPS / (m1 + m2)
+    psi_edge = np.arcsin(np.clip(-kh * xc * C[:, -1, 1], -1.0, 1.0))
+    j1 = np.where(contact, F[:, 0, 0] - C[:, -1, 0], F[:, 0, 0] - F[:, 0, 1])
+    j2 = np.where(contact, F[:, 0, 1] - C[:, -1, 1], C[:, -1, 0] - F[:, 0, 0])
+    j3 = np.where(contact, F[:, 0, 2] - psi_edge, F[:, 0, 2] - psi_series)
+    R = np.concatenate(
+        [
+            (C[:, 0, 0] - C[:, 0, 1])[:, None],
+            rK.reshape(b, -1),
+            np.stack([j1, j2, j3], axis=1),
+            rF.reshape(b, -1),
+            (F[:, -1, 1] - 1.0)[:, None],
+        ],
+        axis=1,
+    )
+
+    def jac(x, Y, free):
+        n = 3 if free else 2
+        f0 = _rhs_reference(m, x, Y[..., 0], Y[..., 1], Y[..., 2] if free else None, pcol, kcol)
+        J = np.empty((*Y.shape[:2], n, n))
+        for j in range(n):
+            d = 1e-7 * (1.0 if j == 2 else np.maximum(np.abs(Y[..., j]), 1.0))
+            Z = [Y[..., i] for i in range(n)]
+            Z[j] = Z[j] + d
+            fk = _rhs_reference(m, x, Z[0], Z[1], Z[2] if free else None, pcol, kcol)
+            for i in range(n):
+                J[..., i, j] = (fk[i] - f0[i]) / d
+        return J
+
+    JF, JK = jac(xf, F, True), jac(xk, C, False)
+    mm = 2 * nc + 3 * nf
+    ab = np.zeros((b, 11, mm))
+    put = lambda r, c, v: banded_put(ab, 5, np.asarray(r), np.asarray(c), v)  # noqa: E731
+    ones = np.ones(b)
+    put([0, 0], [0, 1], np.stack([ones, -ones], axis=1))
+    kl, kr = trapezoid_blocks(np.diff(xk, axis=1), JK)
+    fl, fr = trapezoid_blocks(np.diff(xf, axis=1), JF)
+    f0, r, cl = 2 * nc, 2 * nc - 1, 2 * (nc - 1)
+    cn = np.where(contact, 1.0, 0.0)
+    for j in range(nc - 1):
+        for i in range(2):
+            put([1 + 2 * j + i] * 2, [2 * j, 2 * j + 1], kl[:, j, i])
+            put([1 + 2 * j + i] * 2, [2 * j + 2, 2 * j + 3], kr[:, j, i])
+    put([r] * 3, [f0, cl, f0 + 1], np.stack([ones, -cn, -(1 - cn)], axis=1))
+    put([r + 1] * 4, [f0 + 1, cl + 1, cl, f0], np.stack([cn, -cn, 1 - cn, -(1 - cn)], axis=1))
+    put([r + 2], [f0 + 2], np.ones((b, 1)))
+    for j in range(nf - 1):
+        for i in range(3):
+            rr = [2 * nc + 2 + 3 * j + i] * 3
+            put(rr, f0 + 3 * j + np.arange(3), fl[:, j, i])
+            put(rr, f0 + 3 * j + 3 + np.arange(3), fr[:, j, i])
+    put([mm - 1], [mm - 2], np.ones((b, 1)))
+    return R, ab, fF, fK
+
+
+@pytest.mark.parametrize("which", ["reinforced", "ogden", "mooney"])
+def test_fused_collocation_kernels_equal_the_block_by_block_equations_bit_for_bit(
+    which, reinforced
+):
+    # a free member, a patch on a plane, a patch on a sphere, from a guess off the solution
+    from iabcli.layout.materials import material_energy
+
+    m = {
+        "reinforced": reinforced,
+        "ogden": ClampedMembrane(material_energy("dragon-skin-10").with_fibre(1e6), A, H),
+        "mooney": ClampedMembrane(make_energy("mooney-rivlin", {"c10": 3e4, "c01": 4e3}), A, H),
+    }[which]
+    pb = np.array([1.0, 2.0, 2.5]) * PSI / m.pressure_scale_pa
+    C0, F0, _ = m.solve_free(pb)
+    xc, kh = np.array([0.0, 0.3, 0.5]), np.array([0.0, 0.0, 0.4])
+    C, F = m._transfer(m._profile_at(np.zeros(3), C0, F0), xc, kh)
+    F = F * (1.0 + 1e-3 * np.sin(np.arange(F.size)).reshape(F.shape))
+    R_ref, ab_ref, fF, fK = _collocation_reference(m, pb, xc, kh, C, F)
+    mesh = m._colloc_mesh(xc, kh)
+    R, state, n_terms = m._colloc_residual(pb, xc, kh, mesh, C, F)
+    ab = m._colloc_jacobian(pb, mesh, C, F, state, n_terms)
+    assert np.array_equal(R, R_ref)
+    assert np.all(ab[:, :5] == 0.0) and np.array_equal(
+        ab[:, 5:].view(np.uint64), ab_ref.view(np.uint64)
+    )
+    # the public right-hand sides (energy kernel without Wm_22) are the same numbers
+    _, xk, xf = m._meshes(xc)
+    for got, ref in zip(
+        m.free_rhs(xf, F[..., 0], F[..., 1], F[..., 2], pb[:, None]), fF, strict=True
+    ):
+        assert np.array_equal(got, ref)
+    for got, ref in zip(m.contact_rhs(xk, C[..., 0], C[..., 1], kh[:, None]), fK, strict=True):
+        assert np.array_equal(got, ref)
+    # a subset of the members gives their rows of the whole batch, bit for bit
+    rows = np.array([0, 2])
+    Rs, st_s, _ = m._colloc_residual(
+        pb[rows], xc[rows], kh[rows], tuple(v[rows] for v in mesh), C[rows], F[rows]
+    )
+    abs_ = m._colloc_jacobian(
+        pb[rows], tuple(v[rows] for v in mesh), C[rows], F[rows], st_s, n_terms
+    )
+    assert np.array_equal(Rs, R[rows]) and np.array_equal(abs_, ab[rows])
