@@ -375,23 +375,33 @@ class StrainEnergy:
         terms1: StretchTerms | None,
         terms2: StretchTerms | None,
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, StretchTerms, StretchTerms]:
-        # _membrane_invariant without Wm_22, reusing 1/l and l^2 of an unchanged stretch
+        # _membrane_invariant without Wm_22, reusing 1/l, l^2 (Yeoh terms) and the fibre-weighted
+        # l^2 (fibres) of an unchanged stretch: terms (1/l, [l^2], [w l^2])
         c, s = self.fibre_weights
+        a1, a2, a3 = self.c1_terms
+        higher, fib = bool(a2 or a3), bool(self.c4_pa)
+
+        def terms(lam: FloatArray, weight: float) -> StretchTerms:
+            out = [1.0 / lam]
+            if higher:
+                out.append(lam * lam)
+            if fib:
+                out.append(weight * lam * lam)
+            return tuple(out)
+
         if terms1 is None:
-            terms1 = (1.0 / l1, l1 * l1, c * l1 * l1)
+            terms1 = terms(l1, c)
         if terms2 is None:
-            terms2 = (1.0 / l2, l2 * l2, s * l2 * l2)
-        i1, sq1, c1 = terms1
-        i2, sq2, c2 = terms2
+            terms2 = terms(l2, s)
+        i1, i2 = terms1[0], terms2[0]
         q = (i1 * i2) ** 2  # l3^2
         qa, qb = q * i1, q * i2
         d1 = 2.0 * (l1 - qa)  # dI1/dl1
         d2 = 2.0 * (l2 - qb)
-        a1, a2, a3 = self.c1_terms
         f1: FloatArray | float
         f2: FloatArray | float
-        if a2 or a3:
-            x = sq1 + sq2 + q - 3.0
+        if higher:
+            x = terms1[1] + terms2[1] + q - 3.0
             f1 = a1 + x * (2.0 * a2 + 3.0 * a3 * x)
             f2 = 2.0 * a2 + 6.0 * a3 * x
         else:
@@ -407,8 +417,8 @@ class StrainEnergy:
             m2 = m2 + c01 * 2.0 * (l12 * l1 - i2**3)
             m11 = m11 + c01 * (6.0 * i1**4 + 2.0 * l2 * l2)
             m12 = m12 + c01 * 4.0 * l12
-        if self.c4_pa:
-            i4 = c1 + c2
+        if fib:
+            i4 = terms1[-1] + terms2[-1]
             h1, h2 = self._fibre(i4, fibre_scale)
             if c:
                 m1 = m1 + 2.0 * h1 * c * l1
