@@ -356,7 +356,10 @@ def solve_banded_lapack(bands: tuple[int, int], ab: FloatArray, b: FloatArray) -
     return out
 
 
-def _rows(state: tuple[NDArray[Any], ...], sel: NDArray[Any]) -> tuple[NDArray[Any], ...]:
+def _rows(state: tuple[NDArray[Any], ...], sel: BoolArray) -> tuple[NDArray[Any], ...]:
+    """The rows ``sel`` (a mask) of every array of ``state`` (``state`` itself for all rows)."""
+    if sel.all():
+        return state
     return tuple(a[sel] for a in state)
 
 
@@ -442,7 +445,10 @@ def damped_newton_banded(
         done_n: list[FloatArray] = []
         done_s: list[tuple[NDArray[Any], ...]] = []
         for _ls in range(halvings):
-            zt = za[pend] - t[pend, None] * step[pend]
+            if pend.size == k:  # (the same numbers as indexing all rows)
+                zt = za - t[:, None] * step
+            else:
+                zt = za[pend] - t[pend, None] * step[pend]
             with np.errstate(all="ignore"):
                 Rn, st = residual(zt, act[pend])
             nn = np.max(np.abs(Rn), axis=1)
@@ -459,14 +465,17 @@ def damped_newton_banded(
             t[pend] = 0.5 * t[pend]
         if not done_i:
             break
-        acc = np.concatenate(done_i)
-        order = np.argsort(acc)
-        acc = acc[order]
-        rows = act[acc]
-        z[rows] = np.concatenate(done_z)[order]
-        R[rows] = np.concatenate(done_R)[order]
-        norm[rows] = np.concatenate(done_n)[order]
-        state = tuple(np.concatenate(parts)[order] for parts in zip(*done_s, strict=True))
+        if len(done_i) == 1:  # all accepted at one step length (rows already in order)
+            rows = act[done_i[0]]
+            z[rows], R[rows], norm[rows] = done_z[0], done_R[0], done_n[0]
+            state = done_s[0]
+        else:
+            order = np.argsort(np.concatenate(done_i))
+            rows = act[np.concatenate(done_i)[order]]
+            z[rows] = np.concatenate(done_z)[order]
+            R[rows] = np.concatenate(done_R)[order]
+            norm[rows] = np.concatenate(done_n)[order]
+            state = tuple(np.concatenate(parts)[order] for parts in zip(*done_s, strict=True))
         go = ~(norm[rows] < tol)
         act = rows[go]
         state = _rows(state, go)
