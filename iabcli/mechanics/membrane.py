@@ -742,15 +742,15 @@ class ClampedMembrane:
         return contact, xk, xf
 
     def _colloc_mesh(self, xc: FloatArray, khead: FloatArray) -> tuple[NDArray[Any], ...]:
-        """Per-member constants of a collocation solve: ``(contact, xk, xf, wk, wf, hk, hf,
-        hk/2, hf/2, -khead xk)`` (fibre densities ``w`` as ``_derivs`` forms them)."""
+        """Per-member constants of a collocation solve: ``(contact, xk, xf, w, hk, hf, hk/2,
+        hf/2, -khead xk)``, ``w`` the fibre density (as ``_derivs`` forms it) at the free nodes
+        followed by the contact nodes (the energy is evaluated on both in one call)."""
         contact, xk, xf = self._meshes(xc)
-        if self.energy.c4_pa:
-            wk, wf = self.fibre_density(xk), self.fibre_density(xf)
-        else:  # no fibre term: the density is never used
-            wk, wf = np.ones_like(xk), np.ones_like(xf)
+        x = np.concatenate([xf, xk], axis=1)
+        # without a fibre term the density is never used
+        w = self.fibre_density(x) if self.energy.c4_pa else np.ones_like(x)
         hk, hf = np.diff(xk, axis=1), np.diff(xf, axis=1)
-        return contact, xk, xf, wk, wf, hk, hf, 0.5 * hk, 0.5 * hf, -khead[:, None] * xk
+        return contact, xk, xf, w, hk, hf, 0.5 * hk, 0.5 * hf, -khead[:, None] * xk
 
     def _colloc_residual(
         self,
@@ -767,17 +767,21 @@ class ClampedMembrane:
         Unknown order: C nodes (l1, l2) ..., F nodes (l1, l2, psi) ...; equation order: pole,
         contact intervals, junction (3), free intervals, rim. Free-only problems keep the
         contact unknowns as slack copies of the pole state."""
-        contact, xk, xf, wk, wf, _hk, _hf, hhk, hhf, nkx = mesh
+        contact, xk, xf, w, _hk, _hf, hhk, hhf, nkx = mesh
         b, nc, nf = C.shape[0], C.shape[1], F.shape[1]
-        l1, l2, psi = F[..., 0], F[..., 1], F[..., 2]
-        m1, m2, m11, m12, t1, t2 = self._kernel(l1, l2, wf)
+        # stretches of the free nodes, then the contact nodes
+        L1 = np.concatenate([F[..., 0], C[..., 0]], axis=1)
+        L2 = np.concatenate([F[..., 1], C[..., 1]], axis=1)
+        M1, M2, M11, M12, t1, t2 = self._kernel(L1, L2, w)
+        l1, l2, psi = L1[:, :nf], L2[:, :nf], F[..., 2]
+        m1, m2, m11, m12 = M1[:, :nf], M2[:, :nf], M11[:, :nf], M12[:, :nf]
         c, s = np.cos(psi), np.sin(psi)
         dl2 = (l1 * c - l2) / xf
         dl1 = ((m2 * c - m1) / xf - m12 * dl2) / m11
         pl = pbar[:, None] * l1 * l2
         dpsi = (pl - m2 * s / xf) / m1
-        q1, q2 = C[..., 0], C[..., 1]
-        n1, n2, n11, n12, u1, u2 = self._kernel(q1, q2, wk)
+        q1, q2 = L1[:, nf:], L2[:, nf:]
+        n1, n2, n11, n12 = M1[:, nf:], M2[:, nf:], M11[:, nf:], M12[:, nf:]
         sk = nkx * q2
         ck = np.sqrt(np.maximum(1.0 - sk * sk, 0.0))
         el2 = (q1 * ck - q2) / xk
@@ -794,7 +798,7 @@ class ClampedMembrane:
         for i, (y, f) in enumerate(((l1, dl1), (l2, dl2), (psi, dpsi))):
             R[:, 2 * nc + 2 + i : -1 : 3] = y[:, 1:] - y[:, :-1] - hhf * (f[:, 1:] + f[:, :-1])
         R[:, -1] = F[:, -1, 1] - 1.0
-        state = (dl1, dl2, dpsi, m1, m2, m11, m12, c, s, pl, el1, el2, ck, *t1, *u1, *t2, *u2)
+        state = (dl1, dl2, dpsi, M1, M2, M11, M12, c, s, pl, el1, el2, ck, L1, L2, *t1, *t2)
         return R, state, len(t1)
 
     def _colloc_jacobian(
@@ -808,34 +812,48 @@ class ClampedMembrane:
     ) -> FloatArray:
         """Banded Jacobian (LAPACK storage) of :meth:`_colloc_residual` by forward differences
         (steps ``1e-7 max(|l|, 1)`` for stretches, ``1e-7`` for the angle), from its state."""
-        contact, xk, xf, wk, wf, hk, hf, _hhk, _hhf, nkx = mesh
-        dl1, dl2, dpsi, m1, m2, m11, m12, c, s, pl, el1, el2, ck = state[:13]
-        t1 = state[13 : 13 + n_terms]
-        u1 = state[13 + n_terms : 13 + 2 * n_terms]
-        n2 = (len(state) - 13 - 2 * n_terms) // 2
-        t2 = state[13 + 2 * n_terms : 13 + 2 * n_terms + n2]
-        u2 = state[13 + 2 * n_terms + n2 :]
+        contact, xk, xf, w, hk, hf, _hhk, _hhf, nkx = mesh
+        dl1, dl2, dpsi, M1, M2, M11, M12, c, s, pl, el1, el2, ck, L1, L2 = state[:15]
+        t1, t2 = state[15 : 15 + n_terms], state[15 + n_terms :]
         b, nc, nf = C.shape[0], C.shape[1], F.shape[1]
-        l1, l2, psi = F[..., 0], F[..., 1], F[..., 2]
         pcol = pbar[:, None]
         JF = np.empty((b, nf, 3, 3))
-        # meridional stretch
-        d = 1e-7 * np.maximum(np.abs(l1), 1.0)
-        a = l1 + d
-        p1, p2, p11, p12, _, _ = self._kernel(a, l2, wf, None, t2)
+        JK = np.empty((b, nc, 2, 2))
+        l1, l2, psi, q1, q2 = L1[:, :nf], L2[:, :nf], F[..., 2], L1[:, nf:], L2[:, nf:]
+        # meridional stretch (free and contact nodes in one energy evaluation)
+        D = 1e-7 * np.maximum(np.abs(L1), 1.0)
+        A = L1 + D
+        P1, P2, P11, P12, _, _ = self._kernel(A, L2, w, None, t2)
+        a, d = A[:, :nf], D[:, :nf]
+        p1, p2, p11, p12 = P1[:, :nf], P2[:, :nf], P11[:, :nf], P12[:, :nf]
         e2 = (a * c - l2) / xf
         JF[..., 0, 0] = (((p2 * c - p1) / xf - p12 * e2) / p11 - dl1) / d
         JF[..., 1, 0] = (e2 - dl2) / d
         JF[..., 2, 0] = ((pcol * a * l2 - p2 * s / xf) / p1 - dpsi) / d
+        a, d = A[:, nf:], D[:, nf:]
+        p1, p2, p11, p12 = P1[:, nf:], P2[:, nf:], P11[:, nf:], P12[:, nf:]
+        e2 = (a * ck - q2) / xk
+        JK[..., 0, 0] = (((p2 * ck - p1) / xk - p12 * e2) / p11 - el1) / d
+        JK[..., 1, 0] = (e2 - el2) / d
         # hoop stretch
-        d = 1e-7 * np.maximum(np.abs(l2), 1.0)
-        a = l2 + d
-        p1, p2, p11, p12, _, _ = self._kernel(l1, a, wf, t1, None)
+        D = 1e-7 * np.maximum(np.abs(L2), 1.0)
+        A = L2 + D
+        P1, P2, P11, P12, _, _ = self._kernel(L1, A, w, t1, None)
+        a, d = A[:, :nf], D[:, :nf]
+        p1, p2, p11, p12 = P1[:, :nf], P2[:, :nf], P11[:, :nf], P12[:, :nf]
         e2 = (l1 * c - a) / xf
         JF[..., 0, 1] = (((p2 * c - p1) / xf - p12 * e2) / p11 - dl1) / d
         JF[..., 1, 1] = (e2 - dl2) / d
         JF[..., 2, 1] = ((pcol * l1 * a - p2 * s / xf) / p1 - dpsi) / d
+        a, d = A[:, nf:], D[:, nf:]
+        p1, p2, p11, p12 = P1[:, nf:], P2[:, nf:], P11[:, nf:], P12[:, nf:]
+        sa = nkx * a
+        ca = np.sqrt(np.maximum(1.0 - sa * sa, 0.0))
+        e2 = (q1 * ca - a) / xk
+        JK[..., 0, 1] = (((p2 * ca - p1) / xk - p12 * e2) / p11 - el1) / d
+        JK[..., 1, 1] = (e2 - el2) / d
         # meridian angle (the strain energy does not change)
+        m1, m2, m11, m12 = M1[:, :nf], M2[:, :nf], M11[:, :nf], M12[:, :nf]
         h = 1e-7 * 1.0
         a = psi + h
         ca, sa = np.cos(a), np.sin(a)
@@ -843,22 +861,6 @@ class ClampedMembrane:
         JF[..., 0, 2] = (((m2 * ca - m1) / xf - m12 * e2) / m11 - dl1) / h
         JF[..., 1, 2] = (e2 - dl2) / h
         JF[..., 2, 2] = ((pl - m2 * sa / xf) / m1 - dpsi) / h
-        q1, q2 = C[..., 0], C[..., 1]
-        JK = np.empty((b, nc, 2, 2))
-        d = 1e-7 * np.maximum(np.abs(q1), 1.0)
-        a = q1 + d
-        p1, p2, p11, p12, _, _ = self._kernel(a, q2, wk, None, u2)
-        e2 = (a * ck - q2) / xk
-        JK[..., 0, 0] = (((p2 * ck - p1) / xk - p12 * e2) / p11 - el1) / d
-        JK[..., 1, 0] = (e2 - el2) / d
-        d = 1e-7 * np.maximum(np.abs(q2), 1.0)
-        a = q2 + d
-        p1, p2, p11, p12, _, _ = self._kernel(q1, a, wk, u1, None)
-        sa = nkx * a
-        ca = np.sqrt(np.maximum(1.0 - sa * sa, 0.0))
-        e2 = (q1 * ca - a) / xk
-        JK[..., 0, 1] = (((p2 * ca - p1) / xk - p12 * e2) / p11 - el1) / d
-        JK[..., 1, 1] = (e2 - el2) / d
         # assembly: every entry is written once, as 0 + value (as the former per-block adds)
         kl, kr = trapezoid_blocks(hk, JK)
         fl, fr = trapezoid_blocks(hf, JF)
