@@ -66,18 +66,22 @@ def rk4_step(f: Rhs, x: FloatArray, h: FloatArray, y: State) -> State:
     ``y + h/6 (k1 + 2 k2 + 2 k3 + k4)`` with the stages at ``x, x + h/2, x + h/2, x + h``
     (Hairer, Nørsett & Wanner, *Solving ODEs I*, Table 1.2); global error ``O(h^4)``.
     """
-    # (h/2, x + h/2 and h/6 formed once: the same numbers as forming them per use)
+    return tuple(_rk4_stacked(f, x, h, np.array(y, dtype=float)))
+
+
+def _rk4_stacked(f: Rhs, x: FloatArray, h: FloatArray, y: FloatArray) -> FloatArray:
+    # rk4_step on the components stacked as rows of one array (d, B): each stage's update is
+    # one array operation for all components instead of one per component, on the same
+    # numbers; h/2, x + h/2 and h/6 are formed once (the same numbers as forming them per use)
+    # (np.array of the equal-shape components: np.stack's result, without its Python overhead)
     hh = 0.5 * h
     xm = x + hh
-    k1 = f(x, y)
-    k2 = f(xm, tuple(yy + hh * kk for yy, kk in zip(y, k1, strict=True)))
-    k3 = f(xm, tuple(yy + hh * kk for yy, kk in zip(y, k2, strict=True)))
-    k4 = f(x + h, tuple(yy + h * kk for yy, kk in zip(y, k3, strict=True)))
-    h6 = h / 6.0
-    return tuple(
-        yy + h6 * (a1 + 2 * a2 + 2 * a3 + a4)
-        for yy, a1, a2, a3, a4 in zip(y, k1, k2, k3, k4, strict=True)
-    )
+    k1 = np.array(f(x, tuple(y)))
+    k2 = np.array(f(xm, tuple(y + hh * k1)))
+    k3 = np.array(f(xm, tuple(y + hh * k2)))
+    k4 = np.array(f(x + h, tuple(y + h * k3)))
+    out: FloatArray = y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return out
 
 
 def rk4_march(
@@ -116,17 +120,20 @@ def rk4_march(
         The end states and the updated ``alive`` mask.
     """
     sel = np.ones(alive.shape, dtype=bool) if mask is None else mask
+    if len(dead) != len(y):
+        raise ValueError(f"{len(dead)} dead values for {len(y)} state components")
+    reset = [(i, d) for i, d in enumerate(dead) if d is not None]
+    ys = np.array(y, dtype=float)  # components as rows (the same numbers; one operation each)
     for k in range(nodes.size - 1):
         xa = x0 + span * nodes[k]
         h = span * (nodes[k + 1] - nodes[k])
-        upd = rk4_step(f, xa, h, y)
+        upd = _rk4_stacked(f, xa, h, ys)
         ok = sel & alive
-        y = tuple(np.where(ok, u, yy) for u, yy in zip(upd, y, strict=True))
-        alive = alive & ~(ok & ~healthy(y))
-        y = tuple(
-            yy if d is None else np.where(alive, yy, d) for yy, d in zip(y, dead, strict=True)
-        )
-    return y, alive
+        ys = np.where(ok, upd, ys)
+        alive = alive & ~(ok & ~healthy(tuple(ys)))
+        for i, d in reset:
+            ys[i] = np.where(alive, ys[i], d)
+    return tuple(ys), alive
 
 
 # ----------------------------------------------------------------------------------- root finding
