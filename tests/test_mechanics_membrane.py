@@ -217,19 +217,6 @@ def test_contact_gas_volume_is_continuous_at_touch_and_smaller_when_pressed(rein
     )
 
 
-@pytest.mark.parametrize(("n", "d", "row0", "col0"), [(1, 2, 1, 0), (5, 2, 1, 0), (7, 3, 12, 10)])
-def test_interval_blocks_are_the_per_interval_loop(n, d, row0, col0):
-    # the vectorised block indices of the collocation Jacobian against the loop they replace
-    from iabcli.mechanics.membrane import _interval_blocks
-
-    rows, cols = _interval_blocks(n, d, row0, col0)
-    want = [
-        (row0 + d * j + i, col0 + d * j + k) for j in range(n) for i in range(d) for k in range(d)
-    ]
-    assert list(zip(rows.tolist(), cols.tolist(), strict=True)) == want
-    assert len(set(want)) == len(want)  # each entry once: the assembly is bit-identical
-
-
 # ----------------------------------------------------------------------------------- collocation
 def _rhs_reference(m, x, l1, l2, psi, pbar, khead):
     # the free and contact right-hand sides written out from _derivs (membrane_derivatives)

@@ -15,7 +15,10 @@ from iabcli.mechanics.numerics import (
     illinois,
     illinois_candidate,
     illinois_update,
+    lapack_band_blocks,
     lapack_band_index,
+    lapack_band_matrix,
+    lapack_band_zeros,
     lapack_banded,
     rk4_march,
     rk4_step,
@@ -310,6 +313,41 @@ def test_lapack_band_storage_is_solve_banded_storage_shifted_by_the_lower_bandwi
         lapack_band_index(m, bands, np.array([5]), np.array([9]))
     with pytest.raises(ValueError, match="outside the band"):
         lapack_band_index(m, bands, np.array([12]), np.array([12]))
+
+
+@pytest.mark.parametrize(("n", "d", "row0", "col0"), [(1, 2, 1, 0), (5, 2, 1, 2), (7, 3, 12, 10)])
+def test_band_block_views_are_the_per_entry_positions(n, d, row0, col0):
+    # each view element is the storage position lapack_band_index gives its matrix entry, and
+    # trapezoid_blocks written through the views store what adding into zeros stores
+    m, bands = 40, (5, 5)
+    flat = lapack_band_zeros(2, m, bands)
+    flat[:] = np.arange(flat.size, dtype=float).reshape(flat.shape) % flat.shape[1]
+    view = lapack_band_blocks(flat, m, bands, row0, col0, n, d)
+    j, i, k = np.meshgrid(np.arange(n), np.arange(d), np.arange(d), indexing="ij")
+    want = lapack_band_index(m, bands, (row0 + d * j + i).ravel(), (col0 + d * j + k).ravel())
+    assert view.shape == (2, n, d, d)
+    assert np.array_equal(view[1].ravel(), want.astype(float))
+    rng = np.random.default_rng(8)
+    J = rng.normal(size=(2, n + 1, d, d))
+    J[0, 0, 0, 1] = 0.0  # -0 - h/2 * 0 = -0: stored as +0
+    h = rng.uniform(0.1, 0.2, (2, n))
+    left, right = trapezoid_blocks(h, J)
+    assert np.signbit(left[0, 0, 0, 1])  # the -0 the storage must not keep
+    rows, cols = (row0 + d * j + i).ravel(), (col0 + d * j + k).ravel()
+    for which in range(2):
+        flat = lapack_band_zeros(2, m, bands)
+        spare = np.empty((2, n, d, d))
+        views = lapack_band_blocks(flat, m, bands, row0, col0, n, d)
+        trapezoid_blocks(h, J, out=(views, spare) if which == 0 else (spare, views))
+        ab = np.zeros((2, 11, m))
+        banded_put(ab, 5, rows, cols, (left, right)[which].reshape(2, -1))
+        got = lapack_band_matrix(flat, m, bands)
+        assert np.array_equal(got[:, 5:].view(np.uint64), ab.view(np.uint64))
+        assert np.all(got[:, :5] == 0.0)
+    with pytest.raises(ValueError, match="outside"):
+        lapack_band_blocks(flat, m, bands, 0, 8, 2, 3)  # beyond the upper band
+    with pytest.raises(ValueError, match="outside"):
+        lapack_band_blocks(flat, m, bands, 30, 30, 4, 3)  # beyond the last row
 
 
 # ----------------------------------------------------------------------------------- Newton

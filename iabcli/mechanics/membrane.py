@@ -61,8 +61,10 @@ from .numerics import (
     illinois,
     illinois_candidate,
     illinois_update,
+    lapack_band_blocks,
     lapack_band_index,
-    lapack_banded,
+    lapack_band_matrix,
+    lapack_band_zeros,
     rk4_march,
     trapezoid_blocks,
 )
@@ -329,50 +331,16 @@ def _psi_edge(khead: FloatArray, r_edge: FloatArray) -> FloatArray:
     return out
 
 
-def _interval_blocks(n: int, d: int, row0: int, col0: int) -> tuple[IntArray, IntArray]:
-    """Row and column indices, flattened in ``(interval, row, column)`` order, of the left
-    ``d x d`` blocks of ``n`` trapezoid intervals: interval ``j`` fills rows ``row0 + d j + i``
-    and columns ``col0 + d j + k`` (the right blocks sit ``d`` columns further).
-
-    One fancy-index add per block kind replaces a Python loop over the intervals (the loop
-    dominated a contact solve); every entry is still written exactly once, so the assembled
-    matrix is bit-identical."""
-    j = np.arange(n)[:, None, None]
-    i = np.arange(d)[None, :, None]
-    k = np.arange(d)[None, None, :]
-    rows = np.broadcast_to(row0 + d * j + i, (n, d, d)).ravel()
-    cols = np.broadcast_to(col0 + d * j + k, (n, d, d)).ravel()
-    return rows, cols
-
-
 @lru_cache(maxsize=16)
 def _jacobian_index(nc: int, nf: int) -> IntArray:
     """Storage positions (:func:`.numerics.lapack_band_index`) of the collocation Jacobian's
-    entries for ``nc`` contact and ``nf`` free nodes, in the order
-    :meth:`ClampedMembrane._colloc_jacobian` lists their values: the pole row, the contact
-    intervals' left then right blocks, the three junction rows, the free intervals' left then
-    right blocks, the rim row."""
+    single entries for ``nc`` contact and ``nf`` free nodes, in the order
+    :meth:`ClampedMembrane._colloc_jacobian` lists their values: the pole row, the three
+    junction rows, the rim row (the interval blocks are written through strided views)."""
     m = 2 * nc + 3 * nf
     f0, r, cl = 2 * nc, 2 * nc - 1, 2 * (nc - 1)
-    rk, ck = _interval_blocks(nc - 1, 2, 1, 0)
-    rf, cf = _interval_blocks(nf - 1, 3, 2 * nc + 2, f0)
-
-    def cat(*parts: ArrayLike) -> IntArray:
-        out: IntArray = np.concatenate([np.asarray(p, dtype=np.intp) for p in parts])
-        return out
-
-    rows = cat([0, 0], rk, rk, [r, r, r], [r + 1] * 4, [r + 2], rf, rf, [m - 1])
-    cols = cat(
-        [0, 1],
-        ck,
-        ck + 2,
-        [f0, cl, f0 + 1],
-        [f0 + 1, cl + 1, cl, f0],
-        [f0 + 2],
-        cf,
-        cf + 3,
-        [m - 2],
-    )
+    rows = np.array([0, 0, r, r, r, r + 1, r + 1, r + 1, r + 1, r + 2, m - 1])
+    cols = np.array([0, 1, f0, cl, f0 + 1, f0 + 1, cl + 1, cl, f0, f0 + 2, m - 2])
     out = lapack_band_index(m, _BANDS, rows, cols)
     out.flags.writeable = False
     return out
@@ -861,32 +829,24 @@ class ClampedMembrane:
         JF[..., 0, 2] = (((m2 * ca - m1) / xf - m12 * e2) / m11 - dl1) / h
         JF[..., 1, 2] = (e2 - dl2) / h
         JF[..., 2, 2] = ((pl - m2 * sa / xf) / m1 - dpsi) / h
-        # assembly: every entry is written once, as 0 + value (as the former per-block adds)
-        kl, kr = trapezoid_blocks(hk, JK)
-        fl, fr = trapezoid_blocks(hf, JF)
+        # assembly: every entry is written once, as 0 + value (as the former per-block adds);
+        # the interval blocks through strided views of the storage, one operation per kind
+        m = 2 * nc + 3 * nf
+        flat = lapack_band_zeros(b, m, _BANDS)
+
+        def blocks(row0: int, col0: int, n: int, d: int) -> FloatArray:
+            return lapack_band_blocks(flat, m, _BANDS, row0, col0, n, d)
+
+        trapezoid_blocks(hk, JK, out=(blocks(1, 0, nc - 1, 2), blocks(1, 2, nc - 1, 2)))
+        r0, f0 = 2 * nc + 2, 2 * nc
+        trapezoid_blocks(hf, JF, out=(blocks(r0, f0, nf - 1, 3), blocks(r0, f0 + 3, nf - 1, 3)))
         ones = np.ones((b, 1))
         cn = np.where(contact, 1.0, 0.0)[:, None]
         vals = np.concatenate(
-            [
-                ones,
-                -ones,
-                kl.reshape(b, -1),
-                kr.reshape(b, -1),
-                ones,
-                -cn,
-                -(1 - cn),
-                cn,
-                -cn,
-                1 - cn,
-                -(1 - cn),
-                ones,
-                fl.reshape(b, -1),
-                fr.reshape(b, -1),
-                ones,
-            ],
-            axis=1,
+            [ones, -ones, ones, -cn, -(1 - cn), cn, -cn, 1 - cn, -(1 - cn), ones, ones], axis=1
         )
-        return lapack_banded(b, 2 * nc + 3 * nf, _BANDS, _jacobian_index(nc, nf), vals)
+        flat[:, _jacobian_index(nc, nf)] = vals + 0.0
+        return lapack_band_matrix(flat, m, _BANDS)
 
     def _collocate(
         self,

@@ -6,8 +6,8 @@
 - :func:`illinois_candidate`, :func:`illinois_update`, :func:`illinois` -- the Illinois variant of
   regula falsi on a batch of brackets (each member its own bracket, converged members retired).
 - :func:`trapezoid_defects`, :func:`trapezoid_blocks`, :func:`banded_put`,
-  :func:`lapack_band_index`, :func:`lapack_banded`, :func:`solve_banded_lapack`, :func:`damped_newton_banded` --
-  trapezoidal collocation of first-order systems and a damped Newton iteration on banded
+  :func:`lapack_band_zeros` (and its helpers), :func:`solve_banded_lapack`,
+  :func:`damped_newton_banded` -- trapezoidal collocation of first-order systems and a damped Newton iteration on banded
   Jacobians (LAPACK ``gbsv``), batched.
 - :func:`geometric_continuation` -- natural-parameter continuation with geometric steps, halved
   where the corrector fails, that reports a fold (limit point) when the step collapses.
@@ -32,7 +32,10 @@ __all__ = [
     "illinois",
     "illinois_candidate",
     "illinois_update",
+    "lapack_band_blocks",
     "lapack_band_index",
+    "lapack_band_matrix",
+    "lapack_band_zeros",
     "lapack_banded",
     "rk4_march",
     "rk4_step",
@@ -246,15 +249,26 @@ def trapezoid_defects(y: FloatArray, fy: FloatArray, x: FloatArray) -> FloatArra
     return out
 
 
-def trapezoid_blocks(h: FloatArray, jac: FloatArray) -> tuple[FloatArray, FloatArray]:
+def trapezoid_blocks(
+    h: FloatArray, jac: FloatArray, out: tuple[FloatArray, FloatArray] | None = None
+) -> tuple[FloatArray, FloatArray]:
     """Jacobian blocks of :func:`trapezoid_defects` per interval.
 
     ``h`` shape ``(B, n - 1)``, ``jac = df/dy`` shape ``(B, n, d, d)``; returns the blocks
-    ``(-I - h/2 J_j, I - h/2 J_{j+1})``, each ``(B, n - 1, d, d)``.
+    ``(-I - h/2 J_j, I - h/2 J_{j+1})``, each ``(B, n - 1, d, d)``. With ``out`` (two writable
+    arrays of that shape, e.g. :func:`lapack_band_blocks` views of zeroed storage) the blocks are
+    written there as ``0 + value`` (what adding them into zeros stores) and ``out`` is returned.
     """
     eye = np.eye(jac.shape[-1])
     hh = 0.5 * h[..., None, None]
-    return -eye - hh * jac[:, :-1], eye - hh * jac[:, 1:]
+    if out is None:
+        return -eye - hh * jac[:, :-1], eye - hh * jac[:, 1:]
+    left, right = out
+    np.subtract(-eye, hh * jac[:, :-1], out=left)
+    np.add(left, 0.0, out=left)
+    np.subtract(eye, hh * jac[:, 1:], out=right)
+    np.add(right, 0.0, out=right)
+    return left, right
 
 
 def banded_put(
@@ -284,27 +298,75 @@ def lapack_band_index(
     return out
 
 
+def lapack_band_zeros(batch: int, m: int, bands: tuple[int, int]) -> FloatArray:
+    """Zeroed LAPACK ``gbsv`` band storage of a batch of ``m x m`` matrices, flattened per
+    member in memory order: shape ``(batch, m (2 lower + upper + 1))``.
+
+    Entry ``a[i, j]`` of a member lives at position ``j (2 lower + upper + 1) + lower + upper +
+    i - j`` (:func:`lapack_band_index`; fill it directly, through :func:`lapack_band_blocks`
+    views, or with :func:`lapack_banded`); :func:`lapack_band_matrix` views it as matrices.
+    """
+    lower, upper = bands
+    out: FloatArray = np.zeros((batch, m * (2 * lower + upper + 1)))
+    return out
+
+
+def lapack_band_matrix(flat: FloatArray, m: int, bands: tuple[int, int]) -> FloatArray:
+    """The storage of :func:`lapack_band_zeros` as matrices ``(batch, 2 lower + upper + 1, m)``
+    (a view): ``[b, lower + upper + i - j, j]`` is ``a[i, j]`` of member ``b``
+    (``scipy.linalg.solve_banded`` storage shifted down by ``lower`` rows: the first ``lower``
+    rows are the workspace of the factorisation's fill-in). Each member's matrix is
+    Fortran-contiguous, so :func:`solve_banded_lapack` hands it to LAPACK without a copy."""
+    lower, upper = bands
+    n_rows = 2 * lower + upper + 1
+    out: FloatArray = flat.reshape(flat.shape[0], m, n_rows).transpose(0, 2, 1)
+    return out
+
+
+def lapack_band_blocks(
+    flat: FloatArray, m: int, bands: tuple[int, int], row0: int, col0: int, n: int, d: int
+) -> FloatArray:
+    """A writable view ``(batch, n, d, d)`` of ``n`` diagonal-stepping ``d x d`` blocks in
+    :func:`lapack_band_zeros` storage: block ``j`` entry ``(i, k)`` is matrix entry
+    ``(row0 + d j + i, col0 + d j + k)`` (collocation interval blocks).
+
+    The storage position ``(col0 + d j + k) r + lower + upper + row0 - col0 + i - k`` (``r``
+    rows of band storage) is linear in ``(j, i, k)``, so one strided view covers all blocks and
+    one array operation fills them."""
+    lower, upper = bands
+    n_rows = 2 * lower + upper + 1
+    if n < 1:
+        return np.zeros((flat.shape[0], 0, d, d))
+    # the extreme entries (first and last block, both off-diagonal corners) must be in the band
+    j, e = d * (n - 1), d - 1
+    rows = np.array([row0 + e, row0, row0 + j + e, row0 + j])
+    cols = np.array([col0, col0 + e, col0 + j, col0 + j + e])
+    if np.any(rows >= m) or np.any(rows < 0) or np.any(cols < 0):
+        raise ValueError(f"blocks outside an {m} x {m} matrix")
+    first = int(lapack_band_index(m, bands, rows, cols)[0]) - e  # entry (row0, col0)
+    item = flat.itemsize
+    out: FloatArray = np.lib.stride_tricks.as_strided(
+        flat[:, first:],
+        shape=(flat.shape[0], n, d, d),
+        strides=(flat.strides[0], d * n_rows * item, item, (n_rows - 1) * item),
+        writeable=True,
+    )
+    return out
+
+
 def lapack_banded(
     batch: int, m: int, bands: tuple[int, int], index: NDArray[np.intp], vals: FloatArray
 ) -> FloatArray:
-    """LAPACK ``gbsv`` band storage of a batch of ``m x m`` matrices, shape
-    ``(batch, 2 lower + upper + 1, m)``.
+    """LAPACK ``gbsv`` band storage (:func:`lapack_band_matrix`) of a batch of ``m x m``
+    matrices whose nonzero entries are ``vals`` (shape ``(batch, k)``) at the positions
+    ``index`` (shape ``(k,)``, from :func:`lapack_band_index`, each position once).
 
-    ``index`` (shape ``(k,)``, from :func:`lapack_band_index`, each position once) and ``vals``
-    (shape ``(batch, k)``) give the nonzero entries; the rest is zero. Entry ``a[i, j]`` of a
-    member lives at ``[lower + upper + i - j, j]`` (``scipy.linalg.solve_banded`` storage shifted
-    down by ``lower`` rows: the first ``lower`` rows are the workspace of the factorisation's
-    fill-in). Each member's matrix is Fortran-contiguous, so :func:`solve_banded_lapack` hands
-    it to LAPACK without a copy. Values are stored as ``0.0 + v`` (as adding into zeros does).
-    """
-    lower, upper = bands
-    n_rows = 2 * lower + upper + 1
-    flat = np.zeros((batch, m * n_rows))
+    Values are stored as ``0.0 + v`` (as adding into zeros does)."""
+    flat = lapack_band_zeros(batch, m, bands)
     # `+ 0.0` makes a -0.0 entry +0.0, as adding into zeros does; an assignment by index is
     # several times faster than an add by index
     flat[:, index] = vals + 0.0
-    out: FloatArray = flat.reshape(batch, m, n_rows).transpose(0, 2, 1)
-    return out
+    return lapack_band_matrix(flat, m, bands)
 
 
 def solve_banded_lapack(bands: tuple[int, int], ab: FloatArray, b: FloatArray) -> FloatArray:
