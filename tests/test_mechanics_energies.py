@@ -89,7 +89,7 @@ def test_fast_membrane_path_equals_generic_chain_rule(l1, l2, w, angle):
         if l1 > 2.5
         else e
     )
-    fast = e._membrane_invariant(np.array(l1), np.array(l2), w)
+    fast = e.membrane_derivatives(np.array(l1), np.array(l2), w)
     slow = e._membrane_chain_rule(np.array(l1), np.array(l2), w)
     scale = max(abs(float(s)) for s in slow)
     for f, s in zip(fast, slow, strict=False):

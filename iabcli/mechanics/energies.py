@@ -257,11 +257,11 @@ class StrainEnergy:
             ``(Wm_1, Wm_2, Wm_11, Wm_12, Wm_22)`` in Pa. The Cauchy tensions of a membrane of
             reference thickness ``H`` are ``t1 = H Wm_1 / l2`` and ``t2 = H Wm_2 / l1`` (N/m).
         """
-        a = np.asarray(l1, dtype=float)
-        b = np.asarray(l2, dtype=float)
-        if self.model != "ogden":
-            return self._membrane_invariant(a, b, fibre_scale)
-        return self._membrane_ogden(a, b, fibre_scale)
+        a, b = np.broadcast_arrays(np.asarray(l1, dtype=float), np.asarray(l2, dtype=float))
+        kernel = self._kernel_ogden if self.model == "ogden" else self._kernel_invariant
+        m1, m2, m11, m12, m22, _, _ = kernel(a, b, fibre_scale, None, None, True)
+        assert m22 is not None
+        return m1, m2, m11, m12, m22
 
     def membrane_kernel(
         self,
@@ -301,18 +301,21 @@ class StrainEnergy:
         # power is numpy's array power (a numpy scalar's power may round differently)
         a = np.asarray(l1, dtype=float)
         b = np.asarray(l2, dtype=float)
-        if self.model == "ogden":
-            return self._kernel_ogden(a, b, fibre_scale, terms1, terms2)
-        return self._kernel_invariant(a, b, fibre_scale, terms1, terms2)
+        kernel = self._kernel_ogden if self.model == "ogden" else self._kernel_invariant
+        m1, m2, m11, m12, _, t1, t2 = kernel(a, b, fibre_scale, terms1, terms2, False)
+        return m1, m2, m11, m12, t1, t2
 
-    def _ogden_terms(self, lam: FloatArray, second: bool) -> StretchTerms:
-        # per Ogden term: mu_p lam^(a_p - 1) and, if `second`, mu_p (a_p - 1) lam^(a_p - 2)
-        # (as _membrane_ogden forms them); then lam^2 and its fibre-weighted part
+    def _ogden_terms(self, lam: FloatArray, second: bool, weight: float) -> StretchTerms:
+        # per Ogden term mu_p lam^(a_p - 1) and, if `second`, mu_p (a_p - 1) lam^(a_p - 2); with
+        # fibres then the fibre-weighted lam^2 and lam^2
         out: list[FloatArray] = []
         for m, a in zip(self.ogden_mu, self.ogden_alpha, strict=False):
             out.append(m * lam ** (a - 1.0))
             if second:
                 out.append(m * (a - 1.0) * lam ** (a - 2.0))
+        if self.c4_pa:
+            sq = lam**2
+            out += [weight * sq, sq]
         return tuple(out)
 
     def _kernel_ogden(
@@ -322,33 +325,48 @@ class StrainEnergy:
         fibre_scale: ArrayIn,
         terms1: StretchTerms | None,
         terms2: StretchTerms | None,
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, StretchTerms, StretchTerms]:
-        # _membrane_ogden without Wm_22 (and W_22, which only it needs), reusing stretch terms
+        hoop: bool,
+    ) -> tuple[
+        FloatArray,
+        FloatArray,
+        FloatArray,
+        FloatArray,
+        FloatArray | None,
+        StretchTerms,
+        StretchTerms,
+    ]:
+        # The chain rule through partials() (_membrane_chain_rule) bit for bit: the same
+        # operations in the same order, without the zero arrays it starts from and without the
+        # terms that are exactly zero for an Ogden matrix (W_13 = W_23 = 0, and W_12 = 0 without
+        # fibres; adding +-0 to a number leaves it unchanged), and Wm_22 (with W_22, which only
+        # it needs) only when `hoop`. The membrane solvers call this in their innermost loop on
+        # small arrays, where each array operation costs more than its arithmetic; terms of an
+        # unchanged stretch are reused (membrane_kernel).
         fib = bool(self.c4_pa)
         f0, f1 = self.fibre_weights
         if terms1 is None:
-            terms1 = self._ogden_terms(l1, True)
-            if fib:
-                terms1 = (*terms1, f0 * l1**2, l1**2)
+            terms1 = self._ogden_terms(l1, True, f0)
         if terms2 is None:
-            terms2 = self._ogden_terms(l2, False)
-            if fib:
-                terms2 = (*terms2, f1 * l2**2)
+            terms2 = self._ogden_terms(l2, hoop, f1)
         l12 = l1 * l2
-        l3 = np.asarray(1.0 / l12)  # an array, as _membrane_ogden's broadcast makes it
+        l3 = np.asarray(1.0 / l12)  # an array (a numpy scalar's power may round differently)
+        step2 = 2 if hoop else 1
         w1: Any = None
+        w22: Any = None
         for k, (m, a) in enumerate(zip(self.ogden_mu, self.ogden_alpha, strict=False)):
-            t1, t11, t2 = terms1[2 * k], terms1[2 * k + 1], terms2[k]
+            t1, t11, t2 = terms1[2 * k], terms1[2 * k + 1], terms2[step2 * k]
+            t22: Any = terms2[2 * k + 1] if hoop else None
             t3 = m * l3 ** (a - 1.0)
             t33 = m * (a - 1.0) * l3 ** (a - 2.0)
             if w1 is None:
-                w1, w2, w3, w11, w33 = t1, t2, t3, t11, t33
+                w1, w2, w3, w11, w22, w33 = t1, t2, t3, t11, t22, t33
             else:
                 w1, w2, w3 = w1 + t1, w2 + t2, w3 + t3
                 w11, w33 = w11 + t11, w33 + t33
+                w22 = None if t22 is None else w22 + t22
         w12: Any = None
         if fib:
-            i4 = terms1[-2] + terms2[-1]
+            i4 = terms1[-2] + terms2[-2]
             h1, h2 = self._fibre(i4, fibre_scale)
             g1 = 2.0 * h1
             g0 = g1 * f0
@@ -356,6 +374,8 @@ class StrainEnergy:
             w1 = w1 + g0 * l1
             w11 = w11 + q2 * f0**2 * terms1[-1] + g0
             w2 = w2 + g1 * f1 * l2
+            if hoop:
+                w22 = w22 + q2 * f1**2 * terms2[-1] + g1 * f1
             w12 = q2 * f0 * f1 * l1 * l2
         n3 = -l3
         a1 = n3 / l1
@@ -363,9 +383,10 @@ class StrainEnergy:
         m1 = w1 + w3 * a1
         m2 = w2 + w3 * a2
         m11 = w11 + w33 * a1 * a1 + w3 * 2.0 * l3 / (l1 * l1)
+        m22 = w22 + w33 * a2 * a2 + w3 * 2.0 * l3 / (l2 * l2) if hoop else None
         m12 = w33 * a1 * a2 if w12 is None else w12 + w33 * a1 * a2
         m12 = m12 + w3 * l3 / l12
-        return m1, m2, m11, m12, terms1, terms2
+        return m1, m2, m11, m12, m22, terms1, terms2
 
     def _kernel_invariant(
         self,
@@ -374,9 +395,20 @@ class StrainEnergy:
         fibre_scale: ArrayIn,
         terms1: StretchTerms | None,
         terms2: StretchTerms | None,
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, StretchTerms, StretchTerms]:
-        # _membrane_invariant without Wm_22, reusing 1/l, l^2 (Yeoh terms) and the fibre-weighted
-        # l^2 (fibres) of an unchanged stretch: terms (1/l, [l^2], [w l^2])
+        hoop: bool,
+    ) -> tuple[
+        FloatArray,
+        FloatArray,
+        FloatArray,
+        FloatArray,
+        FloatArray | None,
+        StretchTerms,
+        StretchTerms,
+    ]:
+        # The same result as the generic chain rule, written in (l1, l2) directly (the membrane
+        # solvers call this in their inner loop, so fewer array operations matter); Wm_22 only
+        # when `hoop`; reusing 1/l, l^2 (Yeoh terms) and the fibre-weighted l^2 (fibres) of an
+        # unchanged stretch: terms (1/l, [l^2], [w l^2])
         c, s = self.fibre_weights
         a1, a2, a3 = self.c1_terms
         higher, fib = bool(a2 or a3), bool(self.c4_pa)
@@ -409,6 +441,7 @@ class StrainEnergy:
         m1 = f1 * d1
         m2 = f1 * d2
         m11 = f2 * d1 * d1 + f1 * (2.0 + 6.0 * qa * i1)
+        m22 = f2 * d2 * d2 + f1 * (2.0 + 6.0 * qb * i2) if hoop else None
         m12 = f2 * d1 * d2 + f1 * 4.0 * q * i1 * i2
         c01 = self.c2_terms
         if c01:
@@ -416,6 +449,8 @@ class StrainEnergy:
             m1 = m1 + c01 * 2.0 * (l12 * l2 - i1**3)
             m2 = m2 + c01 * 2.0 * (l12 * l1 - i2**3)
             m11 = m11 + c01 * (6.0 * i1**4 + 2.0 * l2 * l2)
+            if m22 is not None:
+                m22 = m22 + c01 * (6.0 * i2**4 + 2.0 * l1 * l1)
             m12 = m12 + c01 * 4.0 * l12
         if fib:
             i4 = terms1[-1] + terms2[-1]
@@ -425,15 +460,17 @@ class StrainEnergy:
                 m11 = m11 + 4.0 * h2 * c * c * l1 * l1 + 2.0 * h1 * c
             if s:
                 m2 = m2 + 2.0 * h1 * s * l2
+                if m22 is not None:
+                    m22 = m22 + 4.0 * h2 * s * s * l2 * l2 + 2.0 * h1 * s
             if c and s:
                 m12 = m12 + 4.0 * h2 * c * s * l1 * l2
-        return m1, m2, m11, m12, terms1, terms2
+        return m1, m2, m11, m12, m22, terms1, terms2
 
     def _membrane_chain_rule(
         self, l1: FloatArray, l2: FloatArray, fibre_scale: ArrayIn = 1.0
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         # The generic chain rule through W(l1, l2, l3 = 1/(l1 l2)): the reference of the fast
-        # paths (_membrane_ogden must equal it bit for bit, _membrane_invariant to rounding).
+        # paths (the Ogden kernel must equal it bit for bit, the invariant kernel to rounding).
         l3 = 1.0 / (l1 * l2)
         (w1, w2, w3), (w11, w22, w33, w12, w13, w23) = self.partials(l1, l2, l3, fibre_scale)
         a1 = -l3 / l1  # d l3 / d l1
@@ -443,99 +480,6 @@ class StrainEnergy:
         m11 = w11 + 2.0 * w13 * a1 + w33 * a1 * a1 + w3 * 2.0 * l3 / (l1 * l1)
         m22 = w22 + 2.0 * w23 * a2 + w33 * a2 * a2 + w3 * 2.0 * l3 / (l2 * l2)
         m12 = w12 + w13 * a2 + w23 * a1 + w33 * a1 * a2 + w3 * l3 / (l1 * l2)
-        return m1, m2, m11, m12, m22
-
-    def _membrane_ogden(
-        self, l1: FloatArray, l2: FloatArray, fibre_scale: ArrayIn
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-        # Bit for bit the chain rule through partials() (_membrane_chain_rule): the same
-        # operations in the same order, without the zero arrays it starts from and without the
-        # terms that are exactly zero for an Ogden matrix (W_13 = W_23 = 0, and W_12 = 0 without
-        # fibres; adding +-0 to a number leaves it unchanged). The membrane solvers call this in
-        # their innermost loop on small arrays, where each array operation costs more than its
-        # arithmetic; bit-identical, so solved tables, and the results built on them, are
-        # unchanged.
-        l3 = 1.0 / (l1 * l2)
-        l1, l2, l3 = np.broadcast_arrays(l1, l2, l3)
-        w1: Any = None
-        for m, a in zip(self.ogden_mu, self.ogden_alpha, strict=False):
-            t1 = m * l1 ** (a - 1.0)
-            t2 = m * l2 ** (a - 1.0)
-            t3 = m * l3 ** (a - 1.0)
-            c = m * (a - 1.0)
-            t11 = c * l1 ** (a - 2.0)
-            t22 = c * l2 ** (a - 2.0)
-            t33 = c * l3 ** (a - 2.0)
-            if w1 is None:
-                w1, w2, w3, w11, w22, w33 = t1, t2, t3, t11, t22, t33
-            else:
-                w1, w2, w3 = w1 + t1, w2 + t2, w3 + t3
-                w11, w22, w33 = w11 + t11, w22 + t22, w33 + t33
-        w12: Any = None
-        if self.c4_pa:
-            f0, f1 = self.fibre_weights
-            i4 = f0 * l1**2 + f1 * l2**2
-            h1, h2 = self._fibre(i4, fibre_scale)
-            w1 = w1 + 2.0 * h1 * f0 * l1
-            w11 = w11 + 4.0 * h2 * f0**2 * l1**2 + 2.0 * h1 * f0
-            w2 = w2 + 2.0 * h1 * f1 * l2
-            w22 = w22 + 4.0 * h2 * f1**2 * l2**2 + 2.0 * h1 * f1
-            w12 = 4.0 * h2 * f0 * f1 * l1 * l2
-        a1 = -l3 / l1  # d l3 / d l1
-        a2 = -l3 / l2
-        m1 = w1 + w3 * a1
-        m2 = w2 + w3 * a2
-        m11 = w11 + w33 * a1 * a1 + w3 * 2.0 * l3 / (l1 * l1)
-        m22 = w22 + w33 * a2 * a2 + w3 * 2.0 * l3 / (l2 * l2)
-        m12 = w33 * a1 * a2 if w12 is None else w12 + w33 * a1 * a2
-        m12 = m12 + w3 * l3 / (l1 * l2)
-        return m1, m2, m11, m12, m22
-
-    def _membrane_invariant(
-        self, l1: FloatArray, l2: FloatArray, fibre_scale: ArrayIn
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-        # Same result as the generic chain rule, written in (l1, l2) directly: the membrane
-        # solvers call this in their inner loop, so fewer array operations matter.
-        i1 = 1.0 / l1
-        i2 = 1.0 / l2
-        q = (i1 * i2) ** 2  # l3^2
-        qa, qb = q * i1, q * i2
-        d1 = 2.0 * (l1 - qa)  # dI1/dl1
-        d2 = 2.0 * (l2 - qb)
-        a1, a2, a3 = self.c1_terms
-        f1: FloatArray | float
-        f2: FloatArray | float
-        if a2 or a3:
-            x = l1 * l1 + l2 * l2 + q - 3.0
-            f1 = a1 + x * (2.0 * a2 + 3.0 * a3 * x)
-            f2 = 2.0 * a2 + 6.0 * a3 * x
-        else:
-            f1, f2 = a1, 0.0
-        m1 = f1 * d1
-        m2 = f1 * d2
-        m11 = f2 * d1 * d1 + f1 * (2.0 + 6.0 * qa * i1)
-        m22 = f2 * d2 * d2 + f1 * (2.0 + 6.0 * qb * i2)
-        m12 = f2 * d1 * d2 + f1 * 4.0 * q * i1 * i2
-        c01 = self.c2_terms
-        if c01:
-            l12 = l1 * l2
-            m1 = m1 + c01 * 2.0 * (l12 * l2 - i1**3)
-            m2 = m2 + c01 * 2.0 * (l12 * l1 - i2**3)
-            m11 = m11 + c01 * (6.0 * i1**4 + 2.0 * l2 * l2)
-            m22 = m22 + c01 * (6.0 * i2**4 + 2.0 * l1 * l1)
-            m12 = m12 + c01 * 4.0 * l12
-        if self.c4_pa:
-            c, s = self.fibre_weights
-            i4 = c * l1 * l1 + s * l2 * l2
-            h1, h2 = self._fibre(i4, fibre_scale)
-            if c:
-                m1 = m1 + 2.0 * h1 * c * l1
-                m11 = m11 + 4.0 * h2 * c * c * l1 * l1 + 2.0 * h1 * c
-            if s:
-                m2 = m2 + 2.0 * h1 * s * l2
-                m22 = m22 + 4.0 * h2 * s * s * l2 * l2 + 2.0 * h1 * s
-            if c and s:
-                m12 = m12 + 4.0 * h2 * c * s * l1 * l2
         return m1, m2, m11, m12, m22
 
     # ---------------------------------------------------------------- sphere (equibiaxial)
