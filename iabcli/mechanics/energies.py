@@ -36,6 +36,10 @@ FloatArray = NDArray[np.float64]
 ArrayIn = NDArray[Any] | float
 #: Per-stretch terms of :meth:`StrainEnergy.membrane_kernel` (opaque, model-specific).
 StretchTerms = tuple[FloatArray, ...]
+#: ``(Wm_1, Wm_2, Wm_11, Wm_12, Wm_22 or None, terms of l1, terms of l2)`` of the model kernels.
+_KernelOut = tuple[
+    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray | None, StretchTerms, StretchTerms
+]
 
 __all__ = [
     "CHECK_MAX_STRETCH",
@@ -326,15 +330,7 @@ class StrainEnergy:
         terms1: StretchTerms | None,
         terms2: StretchTerms | None,
         hoop: bool,
-    ) -> tuple[
-        FloatArray,
-        FloatArray,
-        FloatArray,
-        FloatArray,
-        FloatArray | None,
-        StretchTerms,
-        StretchTerms,
-    ]:
+    ) -> _KernelOut:
         # The chain rule through partials() (_membrane_chain_rule) bit for bit: the same
         # operations in the same order, without the zero arrays it starts from and without the
         # terms that are exactly zero for an Ogden matrix (W_13 = W_23 = 0, and W_12 = 0 without
@@ -396,15 +392,7 @@ class StrainEnergy:
         terms1: StretchTerms | None,
         terms2: StretchTerms | None,
         hoop: bool,
-    ) -> tuple[
-        FloatArray,
-        FloatArray,
-        FloatArray,
-        FloatArray,
-        FloatArray | None,
-        StretchTerms,
-        StretchTerms,
-    ]:
+    ) -> _KernelOut:
         # The same result as the generic chain rule, written in (l1, l2) directly (the membrane
         # solvers call this in their inner loop, so fewer array operations matter); Wm_22 only
         # when `hoop`; reusing 1/l, l^2 (Yeoh terms) and the fibre-weighted l^2 (fibres) of an
