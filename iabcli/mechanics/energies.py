@@ -36,7 +36,9 @@ FloatArray = NDArray[np.float64]
 ArrayIn = NDArray[Any] | float
 #: Per-stretch terms of :meth:`StrainEnergy.membrane_kernel` (opaque, model-specific).
 StretchTerms = tuple[FloatArray, ...]
-#: ``(Wm_1, Wm_2, Wm_11, Wm_12, Wm_22 or None, terms of l1, terms of l2)`` of the model kernels.
+#: Terms of ``l1`` and ``l2`` to reuse (``None``: compute them), and the model kernels' result
+#: ``(Wm_1, Wm_2, Wm_11, Wm_12, Wm_22 or None, terms of l1, terms of l2)``.
+_Terms = tuple[StretchTerms | None, StretchTerms | None]
 _KernelOut = tuple[
     FloatArray, FloatArray, FloatArray, FloatArray, FloatArray | None, StretchTerms, StretchTerms
 ]
@@ -263,7 +265,7 @@ class StrainEnergy:
         """
         a, b = np.broadcast_arrays(np.asarray(l1, dtype=float), np.asarray(l2, dtype=float))
         kernel = self._kernel_ogden if self.model == "ogden" else self._kernel_invariant
-        m1, m2, m11, m12, m22, _, _ = kernel(a, b, fibre_scale, None, None, True)
+        m1, m2, m11, m12, m22, _, _ = kernel(a, b, fibre_scale, (None, None), True)
         assert m22 is not None
         return m1, m2, m11, m12, m22
 
@@ -306,7 +308,7 @@ class StrainEnergy:
         a = np.asarray(l1, dtype=float)
         b = np.asarray(l2, dtype=float)
         kernel = self._kernel_ogden if self.model == "ogden" else self._kernel_invariant
-        m1, m2, m11, m12, _, t1, t2 = kernel(a, b, fibre_scale, terms1, terms2, False)
+        m1, m2, m11, m12, _, t1, t2 = kernel(a, b, fibre_scale, (terms1, terms2), False)
         return m1, m2, m11, m12, t1, t2
 
     def _ogden_terms(self, lam: FloatArray, second: bool, weight: float) -> StretchTerms:
@@ -323,14 +325,9 @@ class StrainEnergy:
         return tuple(out)
 
     def _kernel_ogden(
-        self,
-        l1: FloatArray,
-        l2: FloatArray,
-        fibre_scale: ArrayIn,
-        terms1: StretchTerms | None,
-        terms2: StretchTerms | None,
-        hoop: bool,
+        self, l1: FloatArray, l2: FloatArray, fibre_scale: ArrayIn, terms: _Terms, hoop: bool
     ) -> _KernelOut:
+        terms1, terms2 = terms
         # The chain rule through partials() (_membrane_chain_rule) bit for bit: the same
         # operations in the same order, without the zero arrays it starts from and without the
         # terms that are exactly zero for an Ogden matrix (W_13 = W_23 = 0, and W_12 = 0 without
@@ -385,14 +382,9 @@ class StrainEnergy:
         return m1, m2, m11, m12, m22, terms1, terms2
 
     def _kernel_invariant(
-        self,
-        l1: FloatArray,
-        l2: FloatArray,
-        fibre_scale: ArrayIn,
-        terms1: StretchTerms | None,
-        terms2: StretchTerms | None,
-        hoop: bool,
+        self, l1: FloatArray, l2: FloatArray, fibre_scale: ArrayIn, terms: _Terms, hoop: bool
     ) -> _KernelOut:
+        terms1, terms2 = terms
         # The same result as the generic chain rule, written in (l1, l2) directly (the membrane
         # solvers call this in their inner loop, so fewer array operations matter); Wm_22 only
         # when `hoop`; reusing 1/l, l^2 (Yeoh terms) and the fibre-weighted l^2 (fibres) of an
@@ -401,7 +393,7 @@ class StrainEnergy:
         a1, a2, a3 = self.c1_terms
         higher, fib = bool(a2 or a3), bool(self.c4_pa)
 
-        def terms(lam: FloatArray, weight: float) -> StretchTerms:
+        def make(lam: FloatArray, weight: float) -> StretchTerms:
             out = [1.0 / lam]
             if higher:
                 out.append(lam * lam)
@@ -410,9 +402,9 @@ class StrainEnergy:
             return tuple(out)
 
         if terms1 is None:
-            terms1 = terms(l1, c)
+            terms1 = make(l1, c)
         if terms2 is None:
-            terms2 = terms(l2, s)
+            terms2 = make(l2, s)
         i1, i2 = terms1[0], terms2[0]
         q = (i1 * i2) ** 2  # l3^2
         qa, qb = q * i1, q * i2
