@@ -19,6 +19,7 @@ finding) or arrays ``(B, n, d)`` (collocation: ``n`` nodes, ``d`` components).
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from functools import lru_cache
 from typing import Any, TypeVar
 
 import numpy as np
@@ -263,11 +264,11 @@ def trapezoid_blocks(
     hh = 0.5 * h[..., None, None]
     if out is None:
         return -eye - hh * jac[:, :-1], eye - hh * jac[:, 1:]
+    # 0 + (-I - P) is (0 - I) - P bit for bit: the only -0 of -I - P is -0 - (+0) off the
+    # diagonal, which (0 - I) - P makes +0 as adding into zeros does (and I - P has no -0)
     left, right = out
-    np.subtract(-eye, hh * jac[:, :-1], out=left)
-    np.add(left, 0.0, out=left)
+    np.subtract(0.0 - eye, hh * jac[:, :-1], out=left)
     np.subtract(eye, hh * jac[:, 1:], out=right)
-    np.add(right, 0.0, out=right)
     return left, right
 
 
@@ -333,17 +334,10 @@ def lapack_band_blocks(
     The storage position ``(col0 + d j + k) r + lower + upper + row0 - col0 + i - k`` (``r``
     rows of band storage) is linear in ``(j, i, k)``, so one strided view covers all blocks and
     one array operation fills them."""
-    lower, upper = bands
-    n_rows = 2 * lower + upper + 1
+    n_rows = 2 * bands[0] + bands[1] + 1
     if n < 1:
         return np.zeros((flat.shape[0], 0, d, d))
-    # the extreme entries (first and last block, both off-diagonal corners) must be in the band
-    j, e = d * (n - 1), d - 1
-    rows = np.array([row0 + e, row0, row0 + j + e, row0 + j])
-    cols = np.array([col0, col0 + e, col0 + j, col0 + j + e])
-    if np.any(rows >= m) or np.any(rows < 0) or np.any(cols < 0):
-        raise ValueError(f"blocks outside an {m} x {m} matrix")
-    first = int(lapack_band_index(m, bands, rows, cols)[0]) - e  # entry (row0, col0)
+    first = _block_start(m, bands, row0, col0, n, d)
     item = flat.itemsize
     out: FloatArray = np.lib.stride_tricks.as_strided(
         flat[:, first:],
@@ -352,6 +346,18 @@ def lapack_band_blocks(
         writeable=True,
     )
     return out
+
+
+@lru_cache(maxsize=64)
+def _block_start(m: int, bands: tuple[int, int], row0: int, col0: int, n: int, d: int) -> int:
+    """Storage position of entry ``(row0, col0)`` of :func:`lapack_band_blocks`, after checking
+    that the extreme entries (first and last block, both off-diagonal corners) are in the band."""
+    j, e = d * (n - 1), d - 1
+    rows = np.array([row0 + e, row0, row0 + j + e, row0 + j])
+    cols = np.array([col0, col0 + e, col0 + j, col0 + j + e])
+    if np.any(rows >= m) or np.any(rows < 0) or np.any(cols < 0):
+        raise ValueError(f"blocks outside an {m} x {m} matrix")
+    return int(lapack_band_index(m, bands, rows, cols)[0]) - e
 
 
 def lapack_banded(
