@@ -266,10 +266,12 @@ def trapezoid_blocks(
         return -eye - hh * jac[:, :-1], eye - hh * jac[:, 1:]
     # 0 + (-I - P) is (0 - I) - P bit for bit: the only -0 of -I - P is -0 - (+0) off the
     # diagonal, which (0 - I) - P makes +0 as adding into zeros does (and I - P has no -0)
-    left, right = out
-    np.subtract(0.0 - eye, hh * jac[:, :-1], out=left)
-    np.subtract(eye, hh * jac[:, 1:], out=right)
-    return left, right
+    # (formed contiguously, then copied: faster than writing a strided `out` operand directly)
+    for dst, e, part in ((out[0], 0.0 - eye, jac[:, :-1]), (out[1], eye, jac[:, 1:])):
+        vals = hh * part
+        np.subtract(e, vals, out=vals)
+        np.copyto(dst, vals)
+    return out
 
 
 def banded_put(
