@@ -6,7 +6,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from test_control_fixtures import ellipsoid_mechanism, sphere_plant_and_statics
+from test_control_fixtures import (
+    ThreeMethodsOnly,
+    ellipsoid_mechanism,
+    sphere_plant_and_statics,
+)
 
 from iabcli.control.plant import (
     PlantError,
@@ -193,3 +197,124 @@ def test_every_control_export_loads_lazily_as_its_modules_object():
         assert getattr(control, name) is getattr(module, name), name
     with pytest.raises(AttributeError, match="no attribute 'nothing'"):
         _ = control.nothing
+
+
+def _same_bits(got, want) -> bool:
+    """The same shape and bytes (signed zeros included), not merely close."""
+    g, w = np.asarray(got), np.asarray(want)
+    return g.dtype == w.dtype and g.shape == w.shape and g.tobytes() == w.tobytes()
+
+
+def test_combined_actuator_evaluation_is_the_three_calls_bit_for_bit(plant):
+    from iabcli.control.plant import ActuatorEvaluator, ScaledActuator
+    from iabcli.grasp.actuators import AnalyticDomeActuator, PassiveSupport
+
+    dome, big = AnalyticDomeActuator(), AnalyticDomeActuator(disc_radius_m=0.035)
+    support = PassiveSupport(0.02, (0.002, 0.005), (4.0, 34.0), 0.05)
+    mixed = [dome, big, ScaledActuator(dome, 1.3), support, ThreeMethodsOnly(big), dome]
+    evaluators = {
+        "one model": plant.actuators_eval,
+        "scaled per IAB": with_force_error(plant, np.linspace(0.8, 1.2, plant.n)).actuators_eval,
+        "groups": ActuatorEvaluator(mixed),
+    }
+    rng = np.random.default_rng(5)
+    for name, ev in evaluators.items():
+        for k in (1, 3):  # one state of every IAB, and K = 3 poses' worth
+            p = rng.uniform(2e4, 8e4, k * ev.n)
+            s = rng.uniform(0.008, 0.02, k * ev.n)
+            f, kn, g = ev.force_stiffness_gain(p, s)
+            assert _same_bits(f, ev.normal_force_n(p, s)), name
+            assert _same_bits(kn, ev.normal_stiffness_n_per_m(p, s)), name
+            assert _same_bits(g, ev.force_gain_n_per_pa(p, s)), name
+    scaled = ScaledActuator(big, 0.7)
+    p, s = rng.uniform(2e4, 8e4, 4), rng.uniform(0.008, 0.02, 4)
+    for got, want in zip(
+        scaled.force_stiffness_gain(p, s),
+        (
+            scaled.normal_force_n(p, s),
+            scaled.normal_stiffness_n_per_m(p, s),
+            scaled.force_gain_n_per_pa(p, s),
+        ),
+        strict=True,
+    ):
+        assert _same_bits(got, want)
+
+
+def test_hot_path_helpers_build_the_same_arrays_as_the_general_ones():
+    from iabcli.control.plant import _rotation_and_left_jacobian, _skew_rows, _vee_skew_part
+    from iabcli.grasp.matrix import skew
+
+    rng = np.random.default_rng(9)
+    v = rng.normal(size=(8, 3))
+    v[0] = 0.0  # zeros keep their sign
+    v[1, 1] = -0.0
+    assert _same_bits(_skew_rows(v), skew(v))
+    assert np.array_equal(np.signbit(_skew_rows(v)), np.signbit(skew(v)))
+    # the rotation and its left Jacobian together, on each side of both series thresholds
+    for size in (0.0, 1e-12, 5e-9, 2e-8, 5e-7, 3e-6, 1e-3, 0.4, 2.5):
+        th = size * rng.normal(size=3) / np.sqrt(3)
+        rot, jl = _rotation_and_left_jacobian(th)
+        assert _same_bits(rot, _rotation_matrix(th)) and _same_bits(jl, left_jacobian(th))
+        r = rot
+        want = 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+        assert _same_bits(_vee_skew_part(r), want)
+
+
+def test_linearisation_template_writes_l_as_before(plant):
+    from iabcli.grasp.matrix import skew
+
+    nrm_rows = np.random.default_rng(2).normal(size=(plant.n, 3))
+    lmat0 = plant._linearise_constants[2]
+    want = np.zeros((plant.n, 3, 6))
+    want[:, :, :3] = np.eye(3)
+    want[:, :, 3:] = -skew(nrm_rows)
+    got = plant._lmat(lmat0, nrm_rows)
+    assert _same_bits(got, want) and np.array_equal(np.signbit(got), np.signbit(want))
+    assert got.flags.c_contiguous  # the same memory layout in the products that follow
+
+
+def test_a_layouts_operating_point_is_solved_once_per_process(monkeypatch):
+    from collections import OrderedDict
+
+    import iabcli.control.plant as plant_module
+
+    monkeypatch.setattr(plant_module, "_OPERATING_MEMO", OrderedDict())
+    solves = []
+    real = plant_module.operating_point
+
+    def counted(*args, **kwargs):
+        solves.append(kwargs["cone_margin"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(plant_module, "operating_point", counted)
+    first = build_plant(ellipsoid_mechanism())
+    n_first = len(solves)
+    assert n_first >= 1
+    # the same layout built again (new objects, equal values): no new solve, the same plant
+    again = build_plant(ellipsoid_mechanism())
+    assert len(solves) == n_first
+    for name in ("operating_pressures_pa", "tangential_preload_n", "torsional_preload_nm"):
+        assert _same_bits(getattr(again, name), getattr(first, name))
+    assert again.damping_beta_s == first.damping_beta_s
+    # each plant has its own arrays (the memo hands out copies)
+    assert not np.shares_memory(again.operating_pressures_pa, first.operating_pressures_pa)
+    # any change of an input is a new solve: a value, a mass of the same magnitude, a model
+    build_plant(ellipsoid_mechanism(standoff_m=0.0125))
+    n_changed = len(solves)
+    assert n_changed > n_first
+    build_plant(replace(ellipsoid_mechanism(), head_mass_kg=np.nextafter(5.0, 6.0)))
+    assert len(solves) > n_changed
+
+
+def test_memo_keys_tell_apart_what_could_change_a_result():
+    from iabcli.control.plant import _memo_key
+    from iabcli.grasp.actuators import AnalyticDomeActuator
+
+    assert _memo_key(0.0) != _memo_key(-0.0)
+    assert _memo_key(np.zeros(3)) != _memo_key(np.zeros((3, 1)))
+    assert _memo_key(np.zeros(3)) != _memo_key(np.zeros(3, dtype=np.float32))
+    assert _memo_key("soft-finger") == _memo_key("soft-finger")
+    assert _memo_key(AnalyticDomeActuator()) == _memo_key(AnalyticDomeActuator())
+    assert _memo_key(AnalyticDomeActuator()) != _memo_key(AnalyticDomeActuator(disc_radius_m=0.03))
+    table = object()  # a model keyed by identity (a table): only the same object matches
+    assert _memo_key(table) == _memo_key(table) != _memo_key(object())
