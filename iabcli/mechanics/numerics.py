@@ -7,8 +7,8 @@
   regula falsi on a batch of brackets (each member its own bracket, converged members retired).
 - :func:`trapezoid_defects`, :func:`trapezoid_blocks`, :func:`banded_put`,
   :func:`lapack_band_zeros` (and its helpers), :func:`solve_banded_lapack`,
-  :func:`damped_newton_banded` -- trapezoidal collocation of first-order systems and a damped Newton iteration on banded
-  Jacobians (LAPACK ``gbsv``), batched.
+  :func:`damped_newton_banded` -- trapezoidal collocation of first-order systems and a damped
+  Newton iteration on banded Jacobians (LAPACK ``gbsv``), batched.
 - :func:`geometric_continuation` -- natural-parameter continuation with geometric steps, halved
   where the corrector fails, that reports a fold (limit point) when the step collapses.
 
