@@ -45,26 +45,28 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..units import PSI_PA
-from .energies import StrainEnergy
+from .energies import StrainEnergy, StretchTerms
 from .errors import InflationDomainError, SolverError
 from .numerics import (
     FloatArray,
-    banded_put,
     damped_newton_banded,
     geometric_continuation,
     illinois,
     illinois_candidate,
     illinois_update,
+    lapack_band_blocks,
+    lapack_band_index,
+    lapack_band_matrix,
+    lapack_band_zeros,
     rk4_march,
     trapezoid_blocks,
-    trapezoid_defects,
 )
 from .sphere import LimitPoint
 
@@ -329,20 +331,19 @@ def _psi_edge(khead: FloatArray, r_edge: FloatArray) -> FloatArray:
     return out
 
 
-def _interval_blocks(n: int, d: int, row0: int, col0: int) -> tuple[IntArray, IntArray]:
-    """Row and column indices, flattened in ``(interval, row, column)`` order, of the left
-    ``d x d`` blocks of ``n`` trapezoid intervals: interval ``j`` fills rows ``row0 + d j + i``
-    and columns ``col0 + d j + k`` (the right blocks sit ``d`` columns further).
-
-    One fancy-index add per block kind replaces a Python loop over the intervals (the loop
-    dominated a contact solve); every entry is still written exactly once, so the assembled
-    matrix is bit-identical."""
-    j = np.arange(n)[:, None, None]
-    i = np.arange(d)[None, :, None]
-    k = np.arange(d)[None, None, :]
-    rows = np.broadcast_to(row0 + d * j + i, (n, d, d)).ravel()
-    cols = np.broadcast_to(col0 + d * j + k, (n, d, d)).ravel()
-    return rows, cols
+@lru_cache(maxsize=16)
+def _jacobian_index(nc: int, nf: int) -> IntArray:
+    """Storage positions (:func:`.numerics.lapack_band_index`) of the collocation Jacobian's
+    single entries for ``nc`` contact and ``nf`` free nodes, in the order
+    :meth:`ClampedMembrane._colloc_jacobian` lists their values: the pole row, the three
+    junction rows, the rim row (the interval blocks are written through strided views)."""
+    m = 2 * nc + 3 * nf
+    f0, r, cl = 2 * nc, 2 * nc - 1, 2 * (nc - 1)
+    rows = np.array([0, 0, r, r, r, r + 1, r + 1, r + 1, r + 1, r + 2, m - 1])
+    cols = np.array([0, 1, f0, cl, f0 + 1, f0 + 1, cl + 1, cl, f0, f0 + 2, m - 2])
+    out = lapack_band_index(m, _BANDS, rows, cols)
+    out.flags.writeable = False
+    return out
 
 
 # ---------------------------------------------------------------------------- the membrane
@@ -444,7 +445,8 @@ class ClampedMembrane:
         ``x = rho/a``, ``pbar = P a/(mu H)``; ``drop`` is the height below the pole and
         ``volume`` in ``a^3`` (module docstring).
         """
-        m1, m2, m11, m12, _ = self._derivs(l1, l2, x)
+        w = self.fibre_density(x) if self.energy.c4_pa else 1.0
+        m1, m2, m11, m12, _, _ = self._kernel(l1, l2, w)  # _derivs' values, without Wm_22
         c, s = np.cos(psi), np.sin(psi)
         dl2 = (l1 * c - l2) / x
         dl1 = ((m2 * c - m1) / x - m12 * dl2) / m11
@@ -458,7 +460,8 @@ class ClampedMembrane:
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Dimensionless contact-part right-hand side ``d(l1, l2, drop, volume)/dx`` (the
         meridian follows a sphere of curvature ``khead = a/R``; 0 = plane)."""
-        m1, m2, m11, m12, _ = self._derivs(l1, l2, x)
+        w = self.fibre_density(x) if self.energy.c4_pa else 1.0
+        m1, m2, m11, m12, _, _ = self._kernel(l1, l2, w)  # _derivs' values, without Wm_22
         s = -khead * x * l2
         c = np.sqrt(np.maximum(1.0 - s * s, 0.0))
         dl2 = (l1 * c - l2) / x
@@ -667,33 +670,29 @@ class ClampedMembrane:
         return u, _Shot(**merged)
 
     # ---------------------------------------------------------------- batch collocation (global)
-    def _jac3(
-        self, x: FloatArray, l1: FloatArray, l2: FloatArray, psi: FloatArray, pbar: FloatArray
-    ) -> tuple[tuple[FloatArray, ...], FloatArray]:
-        f0 = self.free_rhs(x, l1, l2, psi, pbar)
-        jac = np.empty((*l1.shape, 3, 3))
-        for k in range(3):
-            d = 1e-7 * (1.0 if k == 2 else np.maximum(np.abs((l1, l2)[k]), 1.0))
-            args = [l1, l2, psi]
-            args[k] = args[k] + d
-            fk = self.free_rhs(x, args[0], args[1], args[2], pbar)
-            for i in range(3):
-                jac[..., i, k] = (fk[i] - f0[i]) / d
-        return f0, jac
+    # The collocation residual and its finite-difference Jacobian are formed with the operations
+    # free_rhs / contact_rhs use, in the same order (so the same bits), but only the parts the
+    # Newton iteration needs: no drop and volume rates, no Wm_22, the mesh and its fibre
+    # density once per solve, and for each perturbed unknown only what it changes (the other
+    # stretch's powers, the meridian angle's cosine and sine, or the whole strain energy when
+    # only the angle moves).
+    @cached_property
+    def _inv_mu(self) -> float:
+        return 1.0 / self.mu_pa
 
-    def _jac2(
-        self, x: FloatArray, l1: FloatArray, l2: FloatArray, khead: FloatArray
-    ) -> tuple[tuple[FloatArray, ...], FloatArray]:
-        f0 = self.contact_rhs(x, l1, l2, khead)
-        jac = np.empty((*l1.shape, 2, 2))
-        for k in range(2):
-            d = 1e-7 * np.maximum(np.abs((l1, l2)[k]), 1.0)
-            args = [l1, l2]
-            args[k] = args[k] + d
-            fk = self.contact_rhs(x, args[0], args[1], khead)
-            for i in range(2):
-                jac[..., i, k] = (fk[i] - f0[i]) / d
-        return f0, jac
+    def _kernel(
+        self,
+        l1: FloatArray,
+        l2: FloatArray,
+        w: FloatArray | float,
+        t1: StretchTerms | None = None,
+        t2: StretchTerms | None = None,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, StretchTerms, StretchTerms]:
+        """``_derivs``' first four outputs (bit for bit) from the fibre density ``w``, with the
+        stretch terms (:meth:`StrainEnergy.membrane_kernel`)."""
+        m1, m2, m11, m12, t1, t2 = self.energy.membrane_kernel(l1, l2, w, t1, t2)
+        inv = self._inv_mu
+        return m1 * inv, m2 * inv, m11 * inv, m12 * inv, t1, t2
 
     @cached_property
     def _tc(self) -> FloatArray:
@@ -710,95 +709,144 @@ class ClampedMembrane:
         xk = _EPS + (np.maximum(xc, _EPS) - _EPS)[:, None] * self._tc
         return contact, xk, xf
 
-    def _residual(
+    def _colloc_mesh(self, xc: FloatArray, khead: FloatArray) -> tuple[NDArray[Any], ...]:
+        """Per-member constants of a collocation solve: ``(contact, xk, xf, w, hk, hf, hk/2,
+        hf/2, -khead xk)``, ``w`` the fibre density (as ``_derivs`` forms it) at the free nodes
+        followed by the contact nodes (the energy is evaluated on both in one call)."""
+        contact, xk, xf = self._meshes(xc)
+        x = np.concatenate([xf, xk], axis=1)
+        # without a fibre term the density is never used
+        w = self.fibre_density(x) if self.energy.c4_pa else np.ones_like(x)
+        hk, hf = np.diff(xk, axis=1), np.diff(xf, axis=1)
+        return contact, xk, xf, w, hk, hf, 0.5 * hk, 0.5 * hf, -khead[:, None] * xk
+
+    def _colloc_residual(
         self,
         pbar: FloatArray,
         xc: FloatArray,
         khead: FloatArray,
+        mesh: tuple[NDArray[Any], ...],
         C: FloatArray,
         F: FloatArray,
-        with_jac: bool,
-    ) -> tuple[FloatArray, Any]:
-        """Trapezoidal collocation residuals (and banded Jacobian blocks) for a batch."""
-        contact, xk, xf = self._meshes(xc)
-        b = pbar.size
-        if with_jac:
-            fF, JF = self._jac3(xf, F[..., 0], F[..., 1], F[..., 2], pbar[:, None])
-            fK, JK = self._jac2(xk, C[..., 0], C[..., 1], khead[:, None])
-        else:
-            fF = self.free_rhs(xf, F[..., 0], F[..., 1], F[..., 2], pbar[:, None])
-            fK = self.contact_rhs(xk, C[..., 0], C[..., 1], khead[:, None])
-        rF = trapezoid_defects(F, np.stack(fF[:3], axis=-1), xf)
-        rK = trapezoid_defects(C, np.stack(fK[:2], axis=-1), xk)
-        m1, m2, _, _, _ = self._derivs(F[:, 0, 0], F[:, 0, 1], xf[:, 0])
-        psi_series = pbar * F[:, 0, 0] * F[:, 0, 1] * _EPS / (m1 + m2)
+    ) -> tuple[FloatArray, tuple[NDArray[Any], ...], int]:
+        """Trapezoidal collocation residuals of a batch, the state its Jacobian starts from, and
+        the number of stretch terms per stretch in that state.
+
+        Unknown order: C nodes (l1, l2) ..., F nodes (l1, l2, psi) ...; equation order: pole,
+        contact intervals, junction (3), free intervals, rim. Free-only problems keep the
+        contact unknowns as slack copies of the pole state."""
+        contact, xk, xf, w, _hk, _hf, hhk, hhf, nkx = mesh
+        b, nc, nf = C.shape[0], C.shape[1], F.shape[1]
+        # stretches of the free nodes, then the contact nodes
+        L1 = np.concatenate([F[..., 0], C[..., 0]], axis=1)
+        L2 = np.concatenate([F[..., 1], C[..., 1]], axis=1)
+        M1, M2, M11, M12, t1, t2 = self._kernel(L1, L2, w)
+        l1, l2, psi = L1[:, :nf], L2[:, :nf], F[..., 2]
+        m1, m2, m11, m12 = M1[:, :nf], M2[:, :nf], M11[:, :nf], M12[:, :nf]
+        c, s = np.cos(psi), np.sin(psi)
+        dl2 = (l1 * c - l2) / xf
+        dl1 = ((m2 * c - m1) / xf - m12 * dl2) / m11
+        pl = pbar[:, None] * l1 * l2
+        dpsi = (pl - m2 * s / xf) / m1
+        q1, q2 = L1[:, nf:], L2[:, nf:]
+        n1, n2, n11, n12 = M1[:, nf:], M2[:, nf:], M11[:, nf:], M12[:, nf:]
+        sk = nkx * q2
+        ck = np.sqrt(np.maximum(1.0 - sk * sk, 0.0))
+        el2 = (q1 * ck - q2) / xk
+        el1 = ((n2 * ck - n1) / xk - n12 * el2) / n11
+        R = np.empty((b, 2 * nc + 3 * nf))
+        R[:, 0] = q1[:, 0] - q2[:, 0]
+        for i, (y, f) in enumerate(((q1, el1), (q2, el2))):
+            R[:, 1 + i : 2 * nc - 1 : 2] = y[:, 1:] - y[:, :-1] - hhk * (f[:, 1:] + f[:, :-1])
+        psi_series = pl[:, 0] * _EPS / (m1[:, 0] + m2[:, 0])
         psi_edge = np.arcsin(np.clip(-khead * xc * C[:, -1, 1], -1.0, 1.0))
-        # free-only problems keep the contact unknowns as slack copies of the pole state
-        bc_pole = C[:, 0, 0] - C[:, 0, 1]
-        j1 = np.where(contact, F[:, 0, 0] - C[:, -1, 0], F[:, 0, 0] - F[:, 0, 1])
-        j2 = np.where(contact, F[:, 0, 1] - C[:, -1, 1], C[:, -1, 0] - F[:, 0, 0])
-        j3 = np.where(contact, F[:, 0, 2] - psi_edge, F[:, 0, 2] - psi_series)
-        rim = F[:, -1, 1] - 1.0
-        # unknown order: C nodes (l1, l2) ..., F nodes (l1, l2, psi) ...
-        # equation order: pole, contact intervals, junction (3), free intervals, rim
-        R = np.concatenate(
-            [
-                bc_pole[:, None],
-                rK.reshape(b, -1),
-                np.stack([j1, j2, j3], axis=1),
-                rF.reshape(b, -1),
-                rim[:, None],
-            ],
-            axis=1,
-        )
-        if not with_jac:
-            return R, (fF, fK, xf, xk, contact)
-        return R, (JF, JK, np.diff(xf, axis=1), np.diff(xk, axis=1), contact)
+        R[:, 2 * nc - 1] = np.where(contact, F[:, 0, 0] - C[:, -1, 0], F[:, 0, 0] - F[:, 0, 1])
+        R[:, 2 * nc] = np.where(contact, F[:, 0, 1] - C[:, -1, 1], C[:, -1, 0] - F[:, 0, 0])
+        R[:, 2 * nc + 1] = np.where(contact, F[:, 0, 2] - psi_edge, F[:, 0, 2] - psi_series)
+        for i, (y, f) in enumerate(((l1, dl1), (l2, dl2), (psi, dpsi))):
+            R[:, 2 * nc + 2 + i : -1 : 3] = y[:, 1:] - y[:, :-1] - hhf * (f[:, 1:] + f[:, :-1])
+        R[:, -1] = F[:, -1, 1] - 1.0
+        state = (dl1, dl2, dpsi, M1, M2, M11, M12, c, s, pl, el1, el2, ck, L1, L2, *t1, *t2)
+        return R, state, len(t1)
 
-    def _banded(self, parts: Any) -> FloatArray:
-        JF, JK, hf, hk, contact = parts
-        b, nc = JK.shape[:2]
-        nf = JF.shape[1]
+    def _colloc_jacobian(
+        self,
+        pbar: FloatArray,
+        mesh: tuple[NDArray[Any], ...],
+        C: FloatArray,
+        F: FloatArray,
+        state: tuple[NDArray[Any], ...],
+        n_terms: int,
+    ) -> FloatArray:
+        """Banded Jacobian (LAPACK storage) of :meth:`_colloc_residual` by forward differences
+        (steps ``1e-7 max(|l|, 1)`` for stretches, ``1e-7`` for the angle), from its state."""
+        contact, xk, xf, w, hk, hf, _hhk, _hhf, nkx = mesh
+        dl1, dl2, dpsi, M1, M2, M11, M12, c, s, pl, el1, el2, ck, L1, L2 = state[:15]
+        t1, t2 = state[15 : 15 + n_terms], state[15 + n_terms :]
+        b, nc, nf = C.shape[0], C.shape[1], F.shape[1]
+        pcol = pbar[:, None]
+        JF = np.empty((b, nf, 3, 3))
+        JK = np.empty((b, nc, 2, 2))
+        l1, l2, psi, q1, q2 = L1[:, :nf], L2[:, :nf], F[..., 2], L1[:, nf:], L2[:, nf:]
+        # meridional stretch (free and contact nodes in one energy evaluation)
+        D = 1e-7 * np.maximum(np.abs(L1), 1.0)
+        A = L1 + D
+        P1, P2, P11, P12, _, _ = self._kernel(A, L2, w, None, t2)
+        a, d = A[:, :nf], D[:, :nf]
+        p1, p2, p11, p12 = P1[:, :nf], P2[:, :nf], P11[:, :nf], P12[:, :nf]
+        e2 = (a * c - l2) / xf
+        JF[..., 0, 0] = (((p2 * c - p1) / xf - p12 * e2) / p11 - dl1) / d
+        JF[..., 1, 0] = (e2 - dl2) / d
+        JF[..., 2, 0] = ((pcol * a * l2 - p2 * s / xf) / p1 - dpsi) / d
+        a, d = A[:, nf:], D[:, nf:]
+        p1, p2, p11, p12 = P1[:, nf:], P2[:, nf:], P11[:, nf:], P12[:, nf:]
+        e2 = (a * ck - q2) / xk
+        JK[..., 0, 0] = (((p2 * ck - p1) / xk - p12 * e2) / p11 - el1) / d
+        JK[..., 1, 0] = (e2 - el2) / d
+        # hoop stretch
+        D = 1e-7 * np.maximum(np.abs(L2), 1.0)
+        A = L2 + D
+        P1, P2, P11, P12, _, _ = self._kernel(L1, A, w, t1, None)
+        a, d = A[:, :nf], D[:, :nf]
+        p1, p2, p11, p12 = P1[:, :nf], P2[:, :nf], P11[:, :nf], P12[:, :nf]
+        e2 = (l1 * c - a) / xf
+        JF[..., 0, 1] = (((p2 * c - p1) / xf - p12 * e2) / p11 - dl1) / d
+        JF[..., 1, 1] = (e2 - dl2) / d
+        JF[..., 2, 1] = ((pcol * l1 * a - p2 * s / xf) / p1 - dpsi) / d
+        a, d = A[:, nf:], D[:, nf:]
+        p1, p2, p11, p12 = P1[:, nf:], P2[:, nf:], P11[:, nf:], P12[:, nf:]
+        sa = nkx * a
+        ca = np.sqrt(np.maximum(1.0 - sa * sa, 0.0))
+        e2 = (q1 * ca - a) / xk
+        JK[..., 0, 1] = (((p2 * ca - p1) / xk - p12 * e2) / p11 - el1) / d
+        JK[..., 1, 1] = (e2 - el2) / d
+        # meridian angle (the strain energy does not change)
+        m1, m2, m11, m12 = M1[:, :nf], M2[:, :nf], M11[:, :nf], M12[:, :nf]
+        h = 1e-7 * 1.0
+        a = psi + h
+        ca, sa = np.cos(a), np.sin(a)
+        e2 = (l1 * ca - l2) / xf
+        JF[..., 0, 2] = (((m2 * ca - m1) / xf - m12 * e2) / m11 - dl1) / h
+        JF[..., 1, 2] = (e2 - dl2) / h
+        JF[..., 2, 2] = ((pl - m2 * sa / xf) / m1 - dpsi) / h
+        # assembly: every entry is written once, as 0 + value (as the former per-block adds);
+        # the interval blocks through strided views of the storage, one operation per kind
         m = 2 * nc + 3 * nf
-        lo, up = _BANDS
-        ab = np.zeros((b, lo + up + 1, m))
+        flat = lapack_band_zeros(b, m, _BANDS)
 
-        def put(rows: IntArray, cols: IntArray, vals: FloatArray) -> None:
-            banded_put(ab, up, rows, cols, vals)
+        def blocks(row0: int, col0: int, n: int, d: int) -> FloatArray:
+            return lapack_band_blocks(flat, m, _BANDS, row0, col0, n, d)
 
-        # pole row 0
-        ones = np.ones(b)
-        put(np.array([0, 0]), np.array([0, 1]), np.stack([ones, -ones], axis=1))
-        f0 = 2 * nc
-        # contact intervals
-        kl, kr = trapezoid_blocks(hk, JK)
-        rows, cols = _interval_blocks(nc - 1, 2, 1, 0)
-        put(rows, cols, kl.reshape(b, -1))
-        put(rows, cols + 2, kr.reshape(b, -1))
-        # junction rows
-        r = 2 * nc - 1
-        cl = 2 * (nc - 1)
-        cn = np.where(contact, 1.0, 0.0)
-        put(
-            np.array([r, r, r]),
-            np.array([f0, cl, f0 + 1]),
-            np.stack([ones, -cn, -(1 - cn)], axis=1),
+        trapezoid_blocks(hk, JK, out=(blocks(1, 0, nc - 1, 2), blocks(1, 2, nc - 1, 2)))
+        r0, f0 = 2 * nc + 2, 2 * nc
+        trapezoid_blocks(hf, JF, out=(blocks(r0, f0, nf - 1, 3), blocks(r0, f0 + 3, nf - 1, 3)))
+        ones = np.ones((b, 1))
+        cn = np.where(contact, 1.0, 0.0)[:, None]
+        vals = np.concatenate(
+            [ones, -ones, ones, -cn, -(1 - cn), cn, -cn, 1 - cn, -(1 - cn), ones, ones], axis=1
         )
-        put(
-            np.array([r + 1, r + 1, r + 1, r + 1]),
-            np.array([f0 + 1, cl + 1, cl, f0]),
-            np.stack([cn, -cn, 1 - cn, -(1 - cn)], axis=1),
-        )
-        put(np.array([r + 2]), np.array([f0 + 2]), np.ones((b, 1)))
-        # (the small dependence of the pole series / psi_edge on the stretches is left out of
-        #  the Jacobian: Newton then converges linearly there, the residual stays exact)
-        # free intervals
-        fl, fr = trapezoid_blocks(hf, JF)
-        rows, cols = _interval_blocks(nf - 1, 3, 2 * nc + 2, f0)
-        put(rows, cols, fl.reshape(b, -1))
-        put(rows, cols + 3, fr.reshape(b, -1))
-        put(np.array([m - 1]), np.array([m - 2]), np.ones((b, 1)))
-        return ab
+        flat[:, _jacobian_index(nc, nf)] = vals + 0.0
+        return lapack_band_matrix(flat, m, _BANDS)
 
     def _collocate(
         self,
@@ -813,13 +861,28 @@ class ClampedMembrane:
         """Damped Newton on the collocation equations for a batch, from the guess ``(C, F)``."""
         pb, xcf, kh = _f(pbar), _f(xc), _f(khead)
         b, nc, nf = pb.size, C.shape[1], F.shape[1]
+        mesh = self._colloc_mesh(xcf, kh)
+        n_terms = [0]
+
+        def rows_of(rows: IntArray) -> tuple[FloatArray, FloatArray, FloatArray, Any]:
+            if rows.size == b:  # rows are sorted and distinct: all of them
+                return pb, xcf, kh, mesh
+            return pb[rows], xcf[rows], kh[rows], tuple(v[rows] for v in mesh)
 
         def unpack(z: FloatArray) -> tuple[FloatArray, FloatArray]:
-            return z[:, : 2 * nc].reshape(b, nc, 2), z[:, 2 * nc :].reshape(b, nf, 3)
+            k = z.shape[0]
+            return z[:, : 2 * nc].reshape(k, nc, 2), z[:, 2 * nc :].reshape(k, nf, 3)
 
-        def residual(z: FloatArray, with_jac: bool) -> tuple[FloatArray, Any]:
+        def residual(z: FloatArray, rows: IntArray) -> tuple[FloatArray, tuple[NDArray[Any], ...]]:
             zc, zf = unpack(z)
-            return self._residual(pb, xcf, kh, zc, zf, with_jac)
+            p, x, k, me = rows_of(rows)
+            R, state, n_terms[0] = self._colloc_residual(p, x, k, me, zc, zf)
+            return R, state
+
+        def jacobian(z: FloatArray, rows: IntArray, state: tuple[NDArray[Any], ...]) -> FloatArray:
+            zc, zf = unpack(z)
+            p, _x, _k, me = rows_of(rows)
+            return self._colloc_jacobian(p, me, zc, zf, state, n_terms[0])
 
         def feasible(z: FloatArray) -> BoolArray:
             zc, zf = unpack(z)
@@ -830,7 +893,7 @@ class ClampedMembrane:
 
         z0 = np.concatenate([C.reshape(b, -1), F.reshape(b, -1)], axis=1)
         z, norm = damped_newton_banded(
-            residual, self._banded, z0, _BANDS, feasible=feasible, tol=tol, maxit=maxit
+            residual, jacobian, z0, _BANDS, feasible=feasible, tol=tol, maxit=maxit
         )
         zc, zf = unpack(z)
         return zc, zf, norm
@@ -838,7 +901,9 @@ class ClampedMembrane:
     def _outputs(
         self, pbar: FloatArray, xc: FloatArray, khead: FloatArray, C: FloatArray, F: FloatArray
     ) -> _Solved:
-        _, (fF, fK, xf, xk, contact) = self._residual(pbar, xc, khead, C, F, False)
+        contact, xk, xf = self._meshes(xc)
+        fF = self.free_rhs(xf, F[..., 0], F[..., 1], F[..., 2], pbar[:, None])
+        fK = self.contact_rhs(xk, C[..., 0], C[..., 1], khead[:, None])
         hf = np.diff(xf, axis=1)
         hk = np.diff(xk, axis=1)
 

@@ -6,8 +6,9 @@
 - :func:`illinois_candidate`, :func:`illinois_update`, :func:`illinois` -- the Illinois variant of
   regula falsi on a batch of brackets (each member its own bracket, converged members retired).
 - :func:`trapezoid_defects`, :func:`trapezoid_blocks`, :func:`banded_put`,
+  :func:`lapack_band_zeros` (and its helpers), :func:`solve_banded_lapack`,
   :func:`damped_newton_banded` -- trapezoidal collocation of first-order systems and a damped
-  Newton iteration on banded Jacobians (``scipy.linalg.solve_banded``), batched.
+  Newton iteration on banded Jacobians (LAPACK ``gbsv``), batched.
 - :func:`geometric_continuation` -- natural-parameter continuation with geometric steps, halved
   where the corrector fails, that reports a fold (limit point) when the step collapses.
 
@@ -18,6 +19,7 @@ finding) or arrays ``(B, n, d)`` (collocation: ``n`` nodes, ``d`` components).
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from functools import lru_cache
 from typing import Any, TypeVar
 
 import numpy as np
@@ -31,8 +33,14 @@ __all__ = [
     "illinois",
     "illinois_candidate",
     "illinois_update",
+    "lapack_band_blocks",
+    "lapack_band_index",
+    "lapack_band_matrix",
+    "lapack_band_zeros",
+    "lapack_banded",
     "rk4_march",
     "rk4_step",
+    "solve_banded_lapack",
     "trapezoid_blocks",
     "trapezoid_defects",
 ]
@@ -62,14 +70,22 @@ def rk4_step(f: Rhs, x: FloatArray, h: FloatArray, y: State) -> State:
     ``y + h/6 (k1 + 2 k2 + 2 k3 + k4)`` with the stages at ``x, x + h/2, x + h/2, x + h``
     (Hairer, Nørsett & Wanner, *Solving ODEs I*, Table 1.2); global error ``O(h^4)``.
     """
-    k1 = f(x, y)
-    k2 = f(x + 0.5 * h, tuple(yy + 0.5 * h * kk for yy, kk in zip(y, k1, strict=True)))
-    k3 = f(x + 0.5 * h, tuple(yy + 0.5 * h * kk for yy, kk in zip(y, k2, strict=True)))
-    k4 = f(x + h, tuple(yy + h * kk for yy, kk in zip(y, k3, strict=True)))
-    return tuple(
-        yy + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-        for yy, a1, a2, a3, a4 in zip(y, k1, k2, k3, k4, strict=True)
-    )
+    return tuple(_rk4_stacked(f, x, h, np.array(y, dtype=float)))
+
+
+def _rk4_stacked(f: Rhs, x: FloatArray, h: FloatArray, y: FloatArray) -> FloatArray:
+    # rk4_step on the components stacked as rows of one array (d, B): each stage's update is
+    # one array operation for all components instead of one per component, on the same
+    # numbers; h/2, x + h/2 and h/6 are formed once (the same numbers as forming them per use)
+    # (np.array of the equal-shape components: np.stack's result, without its Python overhead)
+    hh = 0.5 * h
+    xm = x + hh
+    k1 = np.array(f(x, tuple(y)))
+    k2 = np.array(f(xm, tuple(y + hh * k1)))
+    k3 = np.array(f(xm, tuple(y + hh * k2)))
+    k4 = np.array(f(x + h, tuple(y + h * k3)))
+    out: FloatArray = y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return out
 
 
 def rk4_march(
@@ -108,17 +124,20 @@ def rk4_march(
         The end states and the updated ``alive`` mask.
     """
     sel = np.ones(alive.shape, dtype=bool) if mask is None else mask
+    if len(dead) != len(y):
+        raise ValueError(f"{len(dead)} dead values for {len(y)} state components")
+    reset = [(i, d) for i, d in enumerate(dead) if d is not None]
+    ys = np.array(y, dtype=float)  # components as rows (the same numbers; one operation each)
     for k in range(nodes.size - 1):
         xa = x0 + span * nodes[k]
         h = span * (nodes[k + 1] - nodes[k])
-        upd = rk4_step(f, xa, h, y)
+        upd = _rk4_stacked(f, xa, h, ys)
         ok = sel & alive
-        y = tuple(np.where(ok, u, yy) for u, yy in zip(upd, y, strict=True))
-        alive = alive & ~(ok & ~healthy(y))
-        y = tuple(
-            yy if d is None else np.where(alive, yy, d) for yy, d in zip(y, dead, strict=True)
-        )
-    return y, alive
+        ys = np.where(ok, upd, ys)
+        alive = alive & ~(ok & ~healthy(tuple(ys)))
+        for i, d in reset:
+            ys[i] = np.where(alive, ys[i], d)
+    return tuple(ys), alive
 
 
 # ----------------------------------------------------------------------------------- root finding
@@ -231,28 +250,199 @@ def trapezoid_defects(y: FloatArray, fy: FloatArray, x: FloatArray) -> FloatArra
     return out
 
 
-def trapezoid_blocks(h: FloatArray, jac: FloatArray) -> tuple[FloatArray, FloatArray]:
+def trapezoid_blocks(
+    h: FloatArray, jac: FloatArray, out: tuple[FloatArray, FloatArray] | None = None
+) -> tuple[FloatArray, FloatArray]:
     """Jacobian blocks of :func:`trapezoid_defects` per interval.
 
     ``h`` shape ``(B, n - 1)``, ``jac = df/dy`` shape ``(B, n, d, d)``; returns the blocks
-    ``(-I - h/2 J_j, I - h/2 J_{j+1})``, each ``(B, n - 1, d, d)``.
+    ``(-I - h/2 J_j, I - h/2 J_{j+1})``, each ``(B, n - 1, d, d)``. With ``out`` (two writable
+    arrays of that shape, e.g. :func:`lapack_band_blocks` views of zeroed storage) the blocks are
+    written there as ``0 + value`` (what adding them into zeros stores) and ``out`` is returned.
     """
     eye = np.eye(jac.shape[-1])
     hh = 0.5 * h[..., None, None]
-    return -eye - hh * jac[:, :-1], eye - hh * jac[:, 1:]
+    if out is None:
+        return -eye - hh * jac[:, :-1], eye - hh * jac[:, 1:]
+    # 0 + (-I - P) is (0 - I) - P bit for bit: the only -0 of -I - P is -0 - (+0) off the
+    # diagonal, which (0 - I) - P makes +0 as adding into zeros does (and I - P has no -0)
+    # (formed contiguously, then copied: faster than writing a strided `out` operand directly)
+    for dst, e, part in ((out[0], 0.0 - eye, jac[:, :-1]), (out[1], eye, jac[:, 1:])):
+        vals = hh * part
+        np.subtract(e, vals, out=vals)
+        np.copyto(dst, vals)
+    return out
 
 
 def banded_put(
     ab: FloatArray, upper: int, rows: NDArray[np.intp], cols: NDArray[np.intp], vals: FloatArray
 ) -> None:
     """Add ``vals`` (shape ``(B, k)``) at matrix entries ``(rows, cols)`` of banded storage
-    ``ab`` (shape ``(B, lower + upper + 1, m)``, ``scipy.linalg.solve_banded`` layout)."""
+    ``ab`` whose main diagonal is row ``upper``: ``ab[:, upper + i - j, j] += a[i, j]``.
+
+    ``upper`` is the upper bandwidth for ``scipy.linalg.solve_banded`` storage ``(B, lower +
+    upper + 1, m)`` and ``lower + upper`` for LAPACK's ``gbsv`` storage
+    (:func:`lapack_banded`)."""
     ab[:, upper + rows - cols, cols] += vals
 
 
+def lapack_band_index(
+    m: int, bands: tuple[int, int], rows: NDArray[np.intp], cols: NDArray[np.intp]
+) -> NDArray[np.intp]:
+    """Positions of matrix entries ``(rows, cols)`` (each within the band) in one member's LAPACK
+    ``gbsv`` band storage of an ``m x m`` matrix, flattened in memory order (see
+    :func:`lapack_banded`)."""
+    lower, upper = bands
+    n_rows = 2 * lower + upper + 1
+    r = lower + upper + np.asarray(rows) - np.asarray(cols)
+    if np.any(r < lower) or np.any(r >= n_rows) or np.any(np.asarray(cols) >= m):
+        raise ValueError(f"entries outside the band {bands} of an {m} x {m} matrix")
+    out: NDArray[np.intp] = (np.asarray(cols) * n_rows + r).astype(np.intp)
+    return out
+
+
+def lapack_band_zeros(batch: int, m: int, bands: tuple[int, int]) -> FloatArray:
+    """Zeroed LAPACK ``gbsv`` band storage of a batch of ``m x m`` matrices, flattened per
+    member in memory order: shape ``(batch, m (2 lower + upper + 1))``.
+
+    Entry ``a[i, j]`` of a member lives at position ``j (2 lower + upper + 1) + lower + upper +
+    i - j`` (:func:`lapack_band_index`; fill it directly, through :func:`lapack_band_blocks`
+    views, or with :func:`lapack_banded`); :func:`lapack_band_matrix` views it as matrices.
+    """
+    lower, upper = bands
+    out: FloatArray = np.zeros((batch, m * (2 * lower + upper + 1)))
+    return out
+
+
+def lapack_band_matrix(flat: FloatArray, m: int, bands: tuple[int, int]) -> FloatArray:
+    """The storage of :func:`lapack_band_zeros` as matrices ``(batch, 2 lower + upper + 1, m)``
+    (a view): ``[b, lower + upper + i - j, j]`` is ``a[i, j]`` of member ``b``
+    (``scipy.linalg.solve_banded`` storage shifted down by ``lower`` rows: the first ``lower``
+    rows are the workspace of the factorisation's fill-in). Each member's matrix is
+    Fortran-contiguous, so :func:`solve_banded_lapack` hands it to LAPACK without a copy."""
+    lower, upper = bands
+    n_rows = 2 * lower + upper + 1
+    out: FloatArray = flat.reshape(flat.shape[0], m, n_rows).transpose(0, 2, 1)
+    return out
+
+
+def lapack_band_blocks(
+    flat: FloatArray, m: int, bands: tuple[int, int], row0: int, col0: int, n: int, d: int
+) -> FloatArray:
+    """A writable view ``(batch, n, d, d)`` of ``n`` diagonal-stepping ``d x d`` blocks in
+    :func:`lapack_band_zeros` storage: block ``j`` entry ``(i, k)`` is matrix entry
+    ``(row0 + d j + i, col0 + d j + k)`` (collocation interval blocks).
+
+    The storage position ``(col0 + d j + k) r + lower + upper + row0 - col0 + i - k`` (``r``
+    rows of band storage) is linear in ``(j, i, k)``, so one strided view covers all blocks and
+    one array operation fills them."""
+    n_rows = 2 * bands[0] + bands[1] + 1
+    if n < 1:
+        return np.zeros((flat.shape[0], 0, d, d))
+    first = _block_start(m, bands, row0, col0, n, d)
+    item = flat.itemsize
+    out: FloatArray = np.lib.stride_tricks.as_strided(
+        flat[:, first:],
+        shape=(flat.shape[0], n, d, d),
+        strides=(flat.strides[0], d * n_rows * item, item, (n_rows - 1) * item),
+        writeable=True,
+    )
+    return out
+
+
+@lru_cache(maxsize=64)
+def _block_start(m: int, bands: tuple[int, int], row0: int, col0: int, n: int, d: int) -> int:
+    """Storage position of entry ``(row0, col0)`` of :func:`lapack_band_blocks`, after checking
+    that the extreme entries (first and last block, both off-diagonal corners) are in the band."""
+    j, e = d * (n - 1), d - 1
+    rows = np.array([row0 + e, row0, row0 + j + e, row0 + j])
+    cols = np.array([col0, col0 + e, col0 + j, col0 + j + e])
+    if np.any(rows >= m) or np.any(rows < 0) or np.any(cols < 0):
+        raise ValueError(f"blocks outside an {m} x {m} matrix")
+    return int(lapack_band_index(m, bands, rows, cols)[0]) - e
+
+
+def lapack_banded(
+    batch: int, m: int, bands: tuple[int, int], index: NDArray[np.intp], vals: FloatArray
+) -> FloatArray:
+    """LAPACK ``gbsv`` band storage (:func:`lapack_band_matrix`) of a batch of ``m x m``
+    matrices whose nonzero entries are ``vals`` (shape ``(batch, k)``) at the positions
+    ``index`` (shape ``(k,)``, from :func:`lapack_band_index`, each position once).
+
+    Values are stored as ``0.0 + v`` (as adding into zeros does)."""
+    flat = lapack_band_zeros(batch, m, bands)
+    # `+ 0.0` makes a -0.0 entry +0.0, as adding into zeros does; an assignment by index is
+    # several times faster than an add by index
+    flat[:, index] = vals + 0.0
+    return lapack_band_matrix(flat, m, bands)
+
+
+def solve_banded_lapack(bands: tuple[int, int], ab: FloatArray, b: FloatArray) -> FloatArray:
+    """Solve ``a x = b`` for one banded matrix in LAPACK ``gbsv`` storage (destroys ``ab``).
+
+    Parameters
+    ----------
+    bands
+        ``(lower, upper)`` bandwidths.
+    ab : ndarray, shape (2 lower + upper + 1, m)
+        The matrix as :func:`lapack_banded` lays it out (rows ``0 .. lower - 1`` are
+        workspace, their contents ignored); overwritten by its LU factors.
+    b : ndarray, shape (m,)
+        Right-hand side (not modified).
+
+    Returns
+    -------
+    ndarray, shape (m,)
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        The matrix is exactly singular (``"singular matrix"``).
+    ValueError
+        Shapes that do not fit, or LAPACK reports an illegal argument.
+
+    Notes
+    -----
+    The LAPACK routine ``dgbsv`` (partial pivoting; Anderson et al., *LAPACK Users' Guide*,
+    sec. 2.4.2) that ``scipy.linalg.solve_banded(bands, ab[lower:], b, check_finite=False)`` calls
+    for ``m > 1`` and ``bands != (1, 1)``, on the same numbers, so the solution is bit-identical
+    to it; this skips that wrapper's per-call validation, array conversion and copy into the
+    workspace layout, which cost more than the solve for the collocation's small systems.
+    Those two special cases are handed to ``solve_banded`` itself (it uses other routines).
+    """
+    lower, upper = bands
+    m = b.shape[0]
+    if ab.ndim != 2 or b.ndim != 1 or ab.shape != (2 * lower + upper + 1, m):
+        raise ValueError(
+            f"banded storage of shape {ab.shape} does not fit bands {bands} and a right-hand "
+            f"side of shape {b.shape}"
+        )
+    if m == 1 or lower == upper == 1:
+        from scipy.linalg import solve_banded
+
+        x0: FloatArray = solve_banded(bands, ab[lower:], b, check_finite=False)
+        return x0
+    from scipy.linalg.lapack import dgbsv
+
+    _lu, _piv, x, info = dgbsv(lower, upper, ab, b, overwrite_ab=True, overwrite_b=False)
+    if info > 0:
+        raise np.linalg.LinAlgError("singular matrix")
+    if info < 0:
+        raise ValueError(f"illegal value in {-info}-th argument of internal gbsv")
+    out: FloatArray = x
+    return out
+
+
+def _rows(state: tuple[NDArray[Any], ...], sel: BoolArray) -> tuple[NDArray[Any], ...]:
+    """The rows ``sel`` (a mask) of every array of ``state`` (``state`` itself for all rows)."""
+    if sel.all():
+        return state
+    return tuple(a[sel] for a in state)
+
+
 def damped_newton_banded(
-    residual: Callable[[FloatArray, bool], tuple[FloatArray, S]],
-    jacobian: Callable[[S], FloatArray],
+    residual: Callable[[FloatArray, NDArray[np.intp]], tuple[FloatArray, tuple[NDArray[Any], ...]]],
+    jacobian: Callable[[FloatArray, NDArray[np.intp], tuple[NDArray[Any], ...]], FloatArray],
     z: FloatArray,
     bands: tuple[int, int],
     *,
@@ -266,16 +456,20 @@ def damped_newton_banded(
     Parameters
     ----------
     residual
-        ``residual(z, with_jac) -> (R, parts)``, ``R`` shape ``(B, m)``; ``parts`` is passed to
-        ``jacobian`` when ``with_jac``.
+        ``residual(z, rows) -> (R, state)`` for the members ``rows`` (indices into the batch,
+        shape ``(k,)``) at ``z`` (shape ``(k, m)``): ``R`` shape ``(k, m)`` and ``state`` a tuple
+        of arrays with leading axis ``k`` (e.g. the right-hand sides at ``z``), handed, rows
+        selected, to ``jacobian``.
     jacobian
-        ``jacobian(parts) -> ab``, banded storage ``(B, lower + upper + 1, m)``.
+        ``jacobian(z, rows, state) -> ab``: the Jacobians at ``z`` of the members ``rows`` in
+        LAPACK band storage ``(k, 2 lower + upper + 1, m)`` (:func:`lapack_banded`);
+        overwritten by the solve.
     z : ndarray, shape (B, m)
         Starting guesses.
     bands
         ``(lower, upper)`` bandwidths.
     feasible
-        Mask ``(B,)`` of trial points allowed (e.g. positive stretches).
+        Mask ``(k,)`` of trial points allowed (e.g. positive stretches).
     tol
         Convergence when ``max |R| < tol``.
 
@@ -286,45 +480,82 @@ def damped_newton_banded(
 
     Notes
     -----
-    Each step solves ``J dz = R`` and backtracks ``z - t dz`` with ``t`` halved (up to
-    ``halvings`` times) until ``max |R|`` decreases at a feasible point; members that cannot
-    improve stop. Singular or non-finite steps count as zero steps.
-    """
-    from scipy.linalg import solve_banded
+    Each step solves ``J dz = R`` (:func:`solve_banded_lapack`) and backtracks ``z - t dz`` with
+    ``t`` halved (up to ``halvings`` times) until ``max |R|`` decreases at a feasible point;
+    members that cannot improve stop. Singular or non-finite steps count as zero steps.
 
+    The members are independent, and ``residual``, ``jacobian`` and ``feasible`` must treat
+    each row on its own (elementwise array arithmetic): then evaluating only the rows still in
+    play gives every member the iterates it would get in a whole-batch loop, bit for bit. So
+    only unconverged members are evaluated, a trial point is not evaluated again once a member
+    has accepted its step length, the residual of an accepted trial point is the new residual
+    (not recomputed), the Jacobian is formed only for members that go on, and a member whose
+    line search fails is retired at once (its next step would be the same one, failing again).
+    """
     z = z.copy()
-    R, parts = residual(z, True)
+    b = z.shape[0]
+    everyone = np.arange(b)
+    R, state = residual(z, everyone)
     norm = np.max(np.abs(R), axis=1)
-    conv = norm < tol
+    go = ~(norm < tol)
+    act = everyone[go]  # members still iterating
+    state = _rows(state, go)
     for _ in range(maxit):
-        if np.all(conv):
+        if not act.size:
             break
-        ab = jacobian(parts)
-        step = np.zeros_like(R)
-        for i in np.nonzero(~conv)[0]:
+        ab = jacobian(z[act], act, state)
+        za, na = z[act], norm[act]
+        k = act.size
+        step = np.zeros((k, z.shape[1]))
+        Ra = R[act]
+        for i in range(k):
             try:
-                step[i] = solve_banded(bands, ab[i], R[i], check_finite=False)
+                step[i] = solve_banded_lapack(bands, ab[i], Ra[i])
             except (np.linalg.LinAlgError, ValueError):
                 step[i] = np.nan
         step = np.where(np.isfinite(step), step, 0.0)
-        t = np.where(conv, 0.0, 1.0)
+        t = np.ones(k)
+        pend = np.arange(k)  # members whose line search goes on
+        done_i: list[NDArray[np.intp]] = []
+        done_z: list[FloatArray] = []
+        done_R: list[FloatArray] = []
+        done_n: list[FloatArray] = []
+        done_s: list[tuple[NDArray[Any], ...]] = []
         for _ls in range(halvings):
-            zt = z - t[:, None] * step
+            if pend.size == k:  # (the same numbers as indexing all rows)
+                zt = za - t[:, None] * step
+            else:
+                zt = za[pend] - t[pend, None] * step[pend]
             with np.errstate(all="ignore"):
-                Rn, _ = residual(zt, False)
+                Rn, st = residual(zt, act[pend])
             nn = np.max(np.abs(Rn), axis=1)
-            ok = np.isfinite(nn) & (nn < norm) & feasible(zt)
-            ok |= conv
-            if np.all(ok):
+            ok = np.isfinite(nn) & (nn < na[pend]) & feasible(zt)
+            if np.any(ok):
+                done_i.append(pend[ok])
+                done_z.append(zt[ok])
+                done_R.append(Rn[ok])
+                done_n.append(nn[ok])
+                done_s.append(_rows(st, ok))
+            pend = pend[~ok]
+            if not pend.size:
                 break
-            t = np.where(ok, t, 0.5 * t)
-        accept = ok & ~conv
-        z = np.where(accept[:, None], zt, z)
-        R, parts = residual(z, True)
-        norm = np.max(np.abs(R), axis=1)
-        conv = norm < tol
-        if not np.any(accept):
+            t[pend] = 0.5 * t[pend]
+        if not done_i:
             break
+        if len(done_i) == 1:  # all accepted at one step length (rows already in order)
+            rows = act[done_i[0]]
+            z[rows], R[rows], norm[rows] = done_z[0], done_R[0], done_n[0]
+            state = done_s[0]
+        else:
+            order = np.argsort(np.concatenate(done_i))
+            rows = act[np.concatenate(done_i)[order]]
+            z[rows] = np.concatenate(done_z)[order]
+            R[rows] = np.concatenate(done_R)[order]
+            norm[rows] = np.concatenate(done_n)[order]
+            state = tuple(np.concatenate(parts)[order] for parts in zip(*done_s, strict=True))
+        go = ~(norm[rows] < tol)
+        act = rows[go]
+        state = _rows(state, go)
     return z, norm
 
 
