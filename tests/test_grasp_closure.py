@@ -10,7 +10,7 @@ from conic_reference import assert_data_equal, bits
 from test_grasp_fixtures import paper_like_ellipsoid, sphere_contacts
 
 from iabcli.grasp.closure import ClosureProblem, force_closure, screen_closure
-from iabcli.grasp.matrix import grasp_matrix
+from iabcli.grasp.matrix import contact_dim, grasp_matrix
 
 R = 0.09
 
@@ -113,6 +113,20 @@ def _grasps(rng, n, model, count):
         yield grasp_matrix(pts, fr, model), rng.uniform(0.2, 0.8, n), rng.uniform(0, 0.01, n)
 
 
+def _assert_closure_feasible(g, mu, gam, model, res, tol=1e-6):
+    """The margin's internal force satisfies the closure SOCP's constraints (module docs)."""
+    mc = contact_dim(model)
+    f = res.internal_force.reshape(-1, mc)
+    fn, t = f[:, 2 if mc > 1 else 0], res.margin
+    assert np.abs(g @ res.internal_force).max() <= tol
+    assert abs(fn.sum() - f.shape[0]) <= tol and t >= -1.0 - tol
+    assert np.all(fn - t >= -tol)
+    if mc > 1:
+        assert np.all(np.linalg.norm(f[:, :2], axis=1) <= mu * (fn - t) + tol)
+    if mc == 4:
+        assert np.all(np.abs(f[:, 3]) <= gam * (fn - t) + tol)
+
+
 @pytest.mark.parametrize("model", MODELS)
 def test_direct_conic_data_are_cvxpys_bit_for_bit(model):
     rng = np.random.default_rng(7)
@@ -120,9 +134,7 @@ def test_direct_conic_data_are_cvxpys_bit_for_bit(model):
         mine, ref = ClosureProblem(n, model), ClosureProblem(n, model, via_cvxpy=True)
         for g, mu, gam in _grasps(rng, n, model, 2):
             ref.g.value, ref.mu.value, ref.gamma.value = g, mu, gam
-            values = mine._values.copy()
-            values[mine._slots["g"]] = g.reshape(-1, order="F")
-            values[mine._slots["mu"]], values[mine._slots["gamma"]] = mu, gam
+            values = mine.layout.vector({"g": g, "mu": mu, "gamma": gam})
             assert_data_equal(ref.problem, mine.program, values)
 
 
@@ -138,9 +150,8 @@ def test_direct_solves_equal_cvxpys_bit_for_bit_and_agree_within_tolerance(model
             assert (a.status, a.rank_g, a.force_closure) == (b.status, b.rank_g, b.force_closure)
             assert np.array_equal(bits([a.margin]), bits([b.margin]))
             assert np.array_equal(bits(a.internal_force), bits(b.internal_force))
-            # what any cvxpy version must meet: the same margin within the solver's tolerance
-            if np.isfinite(a.margin):
-                assert b.margin == pytest.approx(a.margin, abs=1e-6)
+            if np.isfinite(b.margin):  # what any cvxpy version must meet: a feasible force
+                _assert_closure_feasible(g, mu, gam, model, b)
             statuses.add(a.status)
     assert "optimal" in statuses
 

@@ -115,18 +115,15 @@ def test_direct_program_equals_cvxpy_bit_for_bit_and_within_tolerance():
         mine = WrenchCapacityProblem(g, model)
         ref = WrenchCapacityProblem(g, model, via_cvxpy=True)
         for d in _directions():
-            values = mine._values.copy()
-            for name, v in (("d", d), ("wg", wg), ("flo", lo), ("fhi", hi), ("mu", mu)):
-                values[mine._slots[name]] = v
+            named = {"d": d, "wg": wg, "flo": lo, "fhi": hi, "mu": mu, "gamma": gam}
+            for name, v in named.items():
                 getattr(ref, name).value = v
-            values[mine._slots["gamma"]] = ref.gamma.value = gam
-            assert_data_equal(ref.problem, mine.program, values)
+            assert_data_equal(ref.problem, mine.program, mine.layout.vector(named))
             (c1, s1), (c2, s2) = (
                 ref.solve(d, wg, lo, hi, mu, gam),
                 mine.solve(d, wg, lo, hi, mu, gam),
             )
+            # (the capacities themselves are checked against hand-derived values above)
             assert s1 == s2 and np.array_equal(bits([c1]), bits([c2]))
-            # what any cvxpy version must meet: the capacity within the solver's tolerance
-            assert c2 == pytest.approx(c1, rel=1e-6, abs=1e-6)
             statuses.add(s1)
     assert {"optimal", "infeasible"} <= statuses

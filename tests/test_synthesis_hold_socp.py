@@ -66,7 +66,7 @@ def _same(a, b) -> bool:
 def test_conic_data_are_cvxpys_bit_for_bit(mc):
     rng = np.random.default_rng(10 + mc)
     for k in (1, 2, 3, 5, 8, 12):
-        mine, ref = HoldProblem(k, MODELS[mc], mc), CvxpyHoldProblem(k, MODELS[mc], mc)
+        mine, ref = HoldProblem(k, MODELS[mc]), CvxpyHoldProblem(k, MODELS[mc])
         for trial in range(3):
             args = _instance(rng, k, mc, feasible=trial != 1, flat=trial == 2)
             if trial == 2:
@@ -82,7 +82,7 @@ def test_solve_sequences_equal_cvxpys_bit_for_bit(mc):
     rng = np.random.default_rng(20 + mc)
     statuses = set()
     for k in (1, 3, 6, 12):
-        mine, ref = HoldProblem(k, MODELS[mc], mc), CvxpyHoldProblem(k, MODELS[mc], mc)
+        mine, ref = HoldProblem(k, MODELS[mc]), CvxpyHoldProblem(k, MODELS[mc])
         for trial in range(6):
             args = _instance(rng, k, mc, feasible=trial % 3 != 1, flat=trial % 3 == 2)
             a, b = ref.solve(*args), mine.solve(*args)
@@ -96,7 +96,7 @@ def test_solutions_agree_within_tolerance_and_satisfy_the_program(mc):
     rng = np.random.default_rng(30 + mc)
     ni = 2 if mc > 1 else 0
     for k in (2, 4, 7):
-        mine, ref = HoldProblem(k, MODELS[mc], mc), CvxpyHoldProblem(k, MODELS[mc], mc)
+        mine, ref = HoldProblem(k, MODELS[mc]), CvxpyHoldProblem(k, MODELS[mc])
         for trial in range(4):
             args = _instance(rng, k, mc, feasible=trial != 3, flat=trial == 2)
             (s1, f1), (s2, f2) = ref.solve(*args), mine.solve(*args)
@@ -150,14 +150,14 @@ def test_the_calls_hold_exact_makes_give_cvxpys_results(mc, monkeypatch):
         assert len(calls) > 20 and "optimal" in statuses
     refs: dict[int, CvxpyHoldProblem] = {}
     for k, args, out in calls:
-        ref = refs.setdefault(k, CvxpyHoldProblem(k, MODELS[mc], mc))
+        ref = refs.setdefault(k, CvxpyHoldProblem(k, MODELS[mc]))
         assert _same(ref.solve(*args), out)
 
 
 def test_refuses_what_cvxpy_refuses():
     rng = np.random.default_rng(5)
     g, wg, lo, hi, centre, mu, gamma, w = _instance(rng, 3, 4)
-    hp, ref = HoldProblem(3, "soft-finger", 4), CvxpyHoldProblem(3, "soft-finger", 4)
+    hp, ref = HoldProblem(3, "soft-finger"), CvxpyHoldProblem(3, "soft-finger")
     for bad in (
         (g, wg, lo, hi, centre, -mu, gamma, w),  # negative friction coefficient
         (g, wg, lo, hi, centre, mu, gamma - 1.0, w),

@@ -24,8 +24,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..geometry.arrays import BoolArray, FloatArray, IntArray
-from .conic import ONE, SOLVER_ERROR, SOLVER_ERROR_MESSAGE, ConicProgram, Rows, check_values
-from .matrix import check_model, contact_dim, grasp_rank
+from .conic import ONE, SOLVER_ERROR, SOLVER_ERROR_MESSAGE, ConicProgram, Layout, Rows
+from .matrix import check_model, contact_dim, grasp_rank, normal_index
 
 #: Margins at or below this count as "on the cone boundary" (not closure).
 CLOSURE_TOL = 1e-7
@@ -56,27 +56,23 @@ class ClosureResult:
     status: str
 
 
-def closure_program(n: int, mc: int) -> tuple[ConicProgram, dict[str, slice]]:
+def closure_program(n: int, model: str) -> tuple[ConicProgram, Layout]:
     """The conic data cvxpy 1.9 builds for the closure SOCP of :class:`ClosureProblem` (see
-    :mod:`.conic`), and the parameter-vector slots of ``g`` (column-major), ``mu``, ``gamma``.
+    :mod:`.conic`), and the parameter-vector layout of ``g`` (column-major), ``mu``, ``gamma``.
 
     Variables ``x = (t, f (column-major), a)`` (``a_i ≥ |m_n,i|``, soft finger); rows
     ``−G f = 0``, ``n − Σ f_n = 0``; ``f_n,i − t ≥ 0``, ``t + 1 ≥ 0``, the torsion bounds on
     ``f_n − t``; the SOCs ``(μ_i (f_n,i − t), f_x,i, f_y,i)``; ``q = −e_t``.
     """
-    ni = normal_index_of(mc)
-    slots = {"g": slice(2, 2 + 6 * n * mc)}
-    slots["mu"] = slice(slots["g"].stop, slots["g"].stop + n)
-    slots["gamma"] = slice(slots["mu"].stop, slots["mu"].stop + n)
-    slots["nonneg"] = slice(slots["mu"].start, slots["gamma"].stop)
-    slots["all"] = slice(0, slots["gamma"].stop)
+    mc, ni = contact_dim(model), normal_index(model)
+    layout = Layout({"g": (6, n * mc), "mu": (n,), "gamma": (n,)}, nonneg=("mu", "gamma"))
+    par = layout.slot
 
     def fcol(i: int, j: int) -> int:  # cvxpy stores the (n, mc) variable column-major
         return 1 + i + n * j
 
-    g0, mu0, gam0 = slots["g"].start, slots["mu"].start, slots["gamma"].start
     rows = Rows()
-    rows.grasp_rows(fcol, n, mc, g0)  # G f = 0
+    rows.grasp_rows(fcol, n, mc, par("g"))  # G f = 0
     rows.add([(fcol(i, ni), ONE, -1.0) for i in range(n)], (ONE, float(n)))
     rows.close()
     for i in range(n):
@@ -87,18 +83,13 @@ def closure_program(n: int, mc: int) -> tuple[ConicProgram, dict[str, slice]]:
     if mc == 4:
         rows.torsion_bounds(
             normal, [fcol(i, 3) for i in range(n)], [off_a + i for i in range(n)],
-            [gam0 + i for i in range(n)],
+            [par("gamma", i) for i in range(n)],
         )  # fmt: skip
     rows.close()
     if mc > 1:
         tangent = [(fcol(i, 0), fcol(i, 1)) for i in range(n)]
-        rows.friction_cones(normal, tangent, [mu0 + i for i in range(n)])
-    return rows.program(off_a + (n if mc == 4 else 0), q=[(0, ONE, -1.0)]), slots
-
-
-def normal_index_of(mc: int) -> int:
-    """Index of the normal force among a contact's ``mc`` components."""
-    return 2 if mc > 1 else 0
+        rows.friction_cones(normal, tangent, [par("mu", i) for i in range(n)])
+    return rows.program(off_a + (n if mc == 4 else 0), q=[(0, ONE, -1.0)]), layout
 
 
 class ClosureProblem:
@@ -130,9 +121,7 @@ class ClosureProblem:
         self.solver = solver
         self.direct = solver == "CLARABEL" and not via_cvxpy
         if self.direct:
-            self.program, self._slots = closure_program(self.n, self.mc)
-            self._values = np.zeros(self._slots["all"].stop)
-            self._values[ONE] = 1.0
+            self.program, self.layout = closure_program(self.n, model)
         else:
             self._build_cvxpy()
 
@@ -143,7 +132,7 @@ class ClosureProblem:
         self.gamma = cp.Parameter(n, nonneg=True, name="gamma")
         self.f = cp.Variable((n, mc), name="f")
         self.t = cp.Variable(name="t")
-        fn = self.f[:, 2] if mc > 1 else self.f[:, 0]
+        fn = self.f[:, self.model.normal_index]
         cons = [
             self.g @ cp.reshape(self.f, (n * mc,), order="C") == 0,
             cp.sum(fn) == n,
@@ -160,14 +149,7 @@ class ClosureProblem:
         self, g: FloatArray, mu: FloatArray, gamma: FloatArray
     ) -> tuple[str, float, FloatArray | None]:
         """Status, ``t`` and ``f`` (n·m_c,) from the direct conic program."""
-        if g.shape != (6, self.n * self.mc):
-            raise ValueError(f"Invalid dimensions {g.shape} for Parameter value.")
-        values = self._values.copy()
-        values[self._slots["g"]] = g.reshape(-1, order="F")
-        values[self._slots["mu"]] = mu
-        values[self._slots["gamma"]] = gamma
-        check_values(values, self._slots["nonneg"])
-        status, x = self.program.solve(values)
+        status, x = self.program.solve(self.layout.vector({"g": g, "mu": mu, "gamma": gamma}))
         if x is None:
             return status, float("nan"), None
         f = x[1 : 1 + self.n * self.mc].reshape((self.n, self.mc), order="F")

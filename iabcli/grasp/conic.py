@@ -23,7 +23,7 @@ scipy sparse matrix–vector product forms, so even the signs of zeros agree.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -109,6 +109,70 @@ def _dense(size: int, entries: list[tuple[int, int, float]]) -> tuple[IntArray, 
     for i, s, c in entries:
         src[i], coef[i] = s, c
     return src, coef
+
+
+class Layout:
+    """The parameter vector of a program: :data:`ONE`, :data:`ZERO`, then one slot range per
+    named value, in the given order (arrays flattened column-major, as cvxpy stores them).
+
+    Parameters
+    ----------
+    shapes : dict of name → shape
+        The values' shapes, in slot order.
+    nonneg : tuple of str
+        Names declared nonnegative (consecutive in ``shapes``).
+    constant : tuple of str
+        Names of constants (leading in ``shapes``): fixed by :meth:`set_constant`, not checked
+        as Parameter values are.
+    """
+
+    def __init__(
+        self,
+        shapes: dict[str, tuple[int, ...]],
+        nonneg: tuple[str, ...] = (),
+        constant: tuple[str, ...] = (),
+    ) -> None:
+        names = list(shapes)
+        if list(constant) != names[: len(constant)]:
+            raise ValueError("constants must lead the layout")
+        self.shapes = shapes
+        self.slots: dict[str, slice] = {}
+        start = 2  # after ONE and ZERO
+        for name, shape in shapes.items():
+            size = int(np.prod(shape, dtype=np.int64))
+            self.slots[name] = slice(start, start + size)
+            start += size
+        self.size = start
+        self.base = np.zeros(start)
+        self.base[ONE] = 1.0
+        # the Parameters' range (what cvxpy validates), and the nonnegative ones within it
+        first = self.slots[names[len(constant)]].start if len(constant) < len(names) else start
+        self._checked = slice(first, start)
+        lo = self.slots[nonneg[0]].start if nonneg else first
+        hi = self.slots[nonneg[-1]].stop if nonneg else first
+        if nonneg and hi - lo != sum(self.slots[m].stop - self.slots[m].start for m in nonneg):
+            raise ValueError("nonnegative values must be consecutive")
+        self._nonneg = slice(lo - first, hi - first)
+
+    def slot(self, name: str, i: int = 0) -> int:
+        """The slot of entry ``i`` (flat, column-major) of ``name``."""
+        return int(self.slots[name].start) + i
+
+    def set_constant(self, name: str, value: ArrayLike) -> None:
+        """Fix a constant's entries in :attr:`base`."""
+        self.base[self.slots[name]] = np.asarray(value, dtype=float).reshape(-1, order="F")
+
+    def vector(self, values: Mapping[str, ArrayLike]) -> FloatArray:
+        """The parameter vector for ``values`` (name → value; the others as in :attr:`base`),
+        validated as cvxpy validates Parameter values (shape, NaN, sign)."""
+        out = self.base.copy()
+        for name, value in values.items():
+            arr = np.asarray(value, dtype=float)
+            if arr.shape != self.shapes[name]:
+                raise ValueError(f"Invalid dimensions {arr.shape} for Parameter value.")
+            out[self.slots[name]] = arr.reshape(-1, order="F")
+        check_values(out[self._checked], self._nonneg)
+        return out
 
 
 #: One term of a row: (column, source slot, coefficient).
@@ -323,6 +387,7 @@ __all__ = [
     "ZERO",
     "ConicProgram",
     "Entries",
+    "Layout",
     "Rows",
     "Term",
     "check_values",

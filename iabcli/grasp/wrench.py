@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..geometry.arrays import FloatArray
-from .conic import ONE, SOLVER_ERROR, SOLVER_ERROR_MESSAGE, ConicProgram, Rows, check_values
+from .conic import ONE, SOLVER_ERROR, SOLVER_ERROR_MESSAGE, ConicProgram, Layout, Rows
 from .matrix import WRENCH_NAMES, contact_dim, normal_index
 
 #: The 12 directions: +x, −x, +y, −y, +z, −z forces, then the same moments.
@@ -61,32 +61,21 @@ class WrenchCapacity:
     status: tuple[str, ...]
 
 
-_PARAMETERS = ("d", "wg", "flo", "fhi", "mu", "gamma")
-
-
-def wrench_program(g: FloatArray, mc: int) -> tuple[ConicProgram, dict[str, slice]]:
+def wrench_program(g: FloatArray, model: str) -> tuple[ConicProgram, Layout]:
     """The conic data cvxpy 1.9 builds for :class:`WrenchCapacityProblem` with the constant
-    ``G`` (see :mod:`.conic`), and the parameter-vector slots (``g`` holds ``G``'s entries).
+    ``G`` (see :mod:`.conic`), and the parameter-vector layout (its constant ``g`` set to ``G``).
 
     Variables ``x = (λ, f (column-major), a)`` (``a_i ≥ |m_n,i|``, soft finger); rows
     ``−λ d − G f − w_g = 0`` (cvxpy stores only ``G``'s nonzero entries); ``f_n − lo ≥ 0``,
     ``hi − f_n ≥ 0``, ``λ ≥ 0``, the torsion bounds; the SOCs ``(μ_i f_n,i, f_x,i, f_y,i)``;
     ``q = −e_λ``.
     """
+    mc, ni = contact_dim(model), normal_index(model)
     n = int(g.shape[1]) // mc
-    ni = 2 if mc > 1 else 0
-    sizes = {"g": 6 * n * mc, "d": 6, "wg": 6, "flo": n, "fhi": n, "mu": n, "gamma": n}
-    slots: dict[str, slice] = {}
-    start = 2  # after ONE and ZERO
-    for name, size in sizes.items():
-        slots[name] = slice(start, start + size)
-        start += size
-    slots["params"] = slice(slots["d"].start, start)
-    slots["nonneg"] = slice(slots["mu"].start - slots["d"].start, start - slots["d"].start)
-    slots["all"] = slice(0, start)
-
-    def par(name: str, i: int) -> int:
-        return int(slots[name].start) + i
+    shapes = {"g": (6, n * mc), "d": (6,), "wg": (6,), "flo": (n,), "fhi": (n,)}
+    layout = Layout(shapes | {"mu": (n,), "gamma": (n,)}, ("mu", "gamma"), constant=("g",))
+    layout.set_constant("g", g)
+    par = layout.slot
 
     def fcol(i: int, j: int) -> int:  # cvxpy stores the (n, mc) variable column-major
         return 1 + i + n * j
@@ -94,7 +83,7 @@ def wrench_program(g: FloatArray, mc: int) -> tuple[ConicProgram, dict[str, slic
     rows = Rows()
     lam_d = [[(0, par("d", r), -1.0)] for r in range(6)]
     wg = [(par("wg", r), -1.0) for r in range(6)]
-    rows.grasp_rows(fcol, n, mc, slots["g"].start, lam_d, wg, constant=g)
+    rows.grasp_rows(fcol, n, mc, par("g"), lam_d, wg, constant=g)
     rows.close()
     fn = [fcol(i, ni) for i in range(n)]
     rows.normal_bounds(fn, [par("flo", i) for i in range(n)], [par("fhi", i) for i in range(n)])
@@ -109,7 +98,7 @@ def wrench_program(g: FloatArray, mc: int) -> tuple[ConicProgram, dict[str, slic
     if mc > 1:
         tangent = [(fcol(i, 0), fcol(i, 1)) for i in range(n)]
         rows.friction_cones(normal, tangent, [par("mu", i) for i in range(n)])
-    return rows.program(off_a + (n if mc == 4 else 0), q=[(0, ONE, -1.0)]), slots
+    return rows.program(off_a + (n if mc == 4 else 0), q=[(0, ONE, -1.0)]), layout
 
 
 class WrenchCapacityProblem:
@@ -126,11 +115,7 @@ class WrenchCapacityProblem:
         self.n, self.mc = n, mc
         self.direct = not via_cvxpy
         if self.direct:
-            gf = np.asarray(g, dtype=float)
-            self.program, self._slots = wrench_program(gf, mc)
-            self._values = np.zeros(self._slots["all"].stop)
-            self._values[ONE] = 1.0
-            self._values[self._slots["g"]] = gf.reshape(-1, order="F")
+            self.program, self.layout = wrench_program(np.asarray(g, dtype=float), model)
             return
         self.d = cp.Parameter(6)
         self.wg = cp.Parameter(6)
@@ -154,13 +139,7 @@ class WrenchCapacityProblem:
         self.problem = cp.Problem(cp.Maximize(self.lam), cons)
 
     def _solve_direct(self, values: dict[str, FloatArray]) -> tuple[float, str]:
-        vals = self._values.copy()
-        for name, v in values.items():
-            if v.shape != (self._slots[name].stop - self._slots[name].start,):
-                raise ValueError(f"Invalid dimensions {v.shape} for Parameter value.")
-            vals[self._slots[name]] = v
-        check_values(vals[self._slots["params"]], self._slots["nonneg"])
-        status, x = self.program.solve(vals)
+        status, x = self.program.solve(self.layout.vector(values))
         if status == SOLVER_ERROR:  # cvxpy raises: reported, not raised, in cvxpy's words
             return 0.0, f"solver-error: {SOLVER_ERROR_MESSAGE}"
         if x is not None and status in ("optimal", "optimal_inaccurate"):
@@ -188,8 +167,8 @@ class WrenchCapacityProblem:
         }
         if self.direct:
             return self._solve_direct(values)
-        for name in _PARAMETERS:
-            getattr(self, name).value = values[name]
+        for name, value in values.items():
+            getattr(self, name).value = value
         try:
             self.problem.solve(solver="CLARABEL")
         except cp.error.SolverError as exc:

@@ -138,7 +138,7 @@ def hold_exact(
     acts = tuple((m.actuators if actuators is None else actuators)[i] for i in idx)
     s = (m.standoff_m if standoff_m is None else np.asarray(standoff_m))[idx]
     models = GroupedModels(acts)  # one grouping for the many force-model calls below
-    hp = _cached(("hold", k, tables.model), lambda: HoldProblem(k, tables.model, mc))
+    hp = _cached(("hold", k, tables.model), lambda: HoldProblem(k, tables.model))
     g = tables.g_blocks[idx].transpose(1, 0, 2).reshape(6, k * mc)
     p_hi = tables.p_max_pa if p_cap_pa is None else min(float(p_cap_pa), tables.p_max_pa)
     f_hi = tables.f_hi_n[idx] if p_cap_pa is None else models.evaluate("normal_force_n", p_hi, s)

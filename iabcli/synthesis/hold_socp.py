@@ -11,8 +11,9 @@ The program (docs/synthesis.md, "Exact tests"), for ``k`` contacts of ``m_c`` fo
 :class:`CvxpyHoldProblem` states it in cvxpy (DPP Parameters): it is the reference.
 :class:`HoldProblem` hands Clarabel the conic data cvxpy 1.9 builds for it (variable order, rows,
 signs, cones, settings: see :mod:`iabcli.grasp.conic`), built by a gather from the parameter
-values, so the two return bit-identical forces and the same status (tests/test_synthesis_exact.py
-checks both on seeded instances) at a fraction of cvxpy's per-solve cost.
+values, so the two return bit-identical forces and the same status
+(tests/test_synthesis_hold_socp.py checks both on seeded instances) at a fraction of cvxpy's
+per-solve cost.
 
 cvxpy's conic form of the program (``s = A x + b`` in the cone; ``x`` = ``t`` (k) — the
 residuals of the first sum of squares —, ``u`` (2k, if ``m_c > 1``) — copies of ``f_t`` for the
@@ -30,44 +31,31 @@ import warnings
 
 import numpy as np
 
-from ..grasp.conic import ONE, ConicProgram, Entries, Rows, check_values
+from ..grasp.conic import ONE, SOLVER_ERROR, ConicProgram, Entries, Layout, Rows
+from ..grasp.matrix import contact_dim, normal_index
 
 
-def _normal_index(mc: int) -> int:
-    return 2 if mc > 1 else 0
-
-
-def hold_program(k: int, mc: int) -> tuple[ConicProgram, dict[str, slice]]:
-    """The conic program of :class:`HoldProblem` and its parameter-vector layout.
-
-    Returns the program and, for each parameter (``g`` column-major, ``wg``, ``lo``, ``hi``,
-    ``centre_scaled``, ``inv_span``, ``mu``, ``gamma``, ``tan_weight``), its slots; the
-    nonnegative ones are contiguous (``"nonneg"``).
-    """
+def hold_program(k: int, model: str) -> tuple[ConicProgram, Layout]:
+    """The conic program of :class:`HoldProblem` and its parameter-vector layout (``g``
+    column-major, ``wg``, ``lo``, ``hi``, ``centre_scaled``, ``inv_span``, ``mu``, ``gamma``,
+    ``tan_weight``; the last four nonnegative)."""
+    mc, ni = contact_dim(model), normal_index(model)
     nf = k * mc
-    sizes = [
-        ("g", 6 * nf),
-        ("wg", 6),
-        ("lo", k),
-        ("hi", k),
-        ("centre_scaled", k),
-        ("inv_span", k),
-        ("mu", k),
-        ("gamma", k),
-        ("tan_weight", 1),
-    ]
-    slots: dict[str, slice] = {}
-    start = 2  # after ONE and ZERO
-    for name, size in sizes:
-        slots[name] = slice(start, start + size)
-        start += size
-    slots["nonneg"] = slice(slots["inv_span"].start, start)
-    slots["all"] = slice(0, start)
-
-    def par(name: str, i: int) -> int:
-        return int(slots[name].start) + i
-
-    ni = _normal_index(mc)
+    layout = Layout(
+        {
+            "g": (6, nf),
+            "wg": (6,),
+            "lo": (k,),
+            "hi": (k,),
+            "centre_scaled": (k,),
+            "inv_span": (k,),
+            "mu": (k,),
+            "gamma": (k,),
+            "tan_weight": (),
+        },
+        nonneg=("inv_span", "mu", "gamma", "tan_weight"),
+    )
+    par = layout.slot
     nu = 2 * k if mc > 1 else 0
     off_f = k + nu
     off_a = off_f + nf
@@ -85,7 +73,7 @@ def hold_program(k: int, mc: int) -> tuple[ConicProgram, dict[str, slice]]:
     for m in range(nu):  # u = f_t (column-major over (k, 2))
         rows.add([(k + m, ONE, 1.0), (fcol(m % k, m // k), ONE, -1.0)])
     wg = [(par("wg", r), -1.0) for r in range(6)]
-    rows.grasp_rows(fcol, k, mc, slots["g"].start, rhs=wg)  # G f + w_g = 0
+    rows.grasp_rows(fcol, k, mc, par("g"), rhs=wg)  # G f + w_g = 0
     rows.close()
     fn = [fcol(i, ni) for i in range(k)]
     rows.normal_bounds(fn, [par("lo", i) for i in range(k)], [par("hi", i) for i in range(k)])
@@ -99,16 +87,14 @@ def hold_program(k: int, mc: int) -> tuple[ConicProgram, dict[str, slice]]:
         tangent = [(fcol(i, 0), fcol(i, 1)) for i in range(k)]
         rows.friction_cones(normal, tangent, [par("mu", i) for i in range(k)])
     p = [(i, i, ONE, 2.0) for i in range(k)]
-    p += [(k + m, k + m, par("tan_weight", 0), 2.0) for m in range(nu)]
-    return rows.program(n, Entries.of(p)), slots
+    p += [(k + m, k + m, par("tan_weight"), 2.0) for m in range(nu)]
+    return rows.program(n, Entries.of(p)), layout
 
 
-def _values(
-    g, wg, lo, hi, centre, mu, gamma, weight_n
-) -> tuple[dict[str, np.ndarray | float], np.ndarray]:
+def _values(g, wg, lo, hi, centre, mu, gamma, weight_n) -> dict[str, np.ndarray | float]:
     """The Parameter values :class:`CvxpyHoldProblem` assigns (name → value), computed once."""
     inv_span = 1.0 / np.maximum(hi - lo, 1e-6)
-    vals: dict[str, np.ndarray | float] = {
+    return {
         "g": g,
         "wg": wg,
         "lo": lo,
@@ -119,7 +105,6 @@ def _values(
         "gamma": gamma,
         "tan_weight": 1e-2 / max(weight_n, 1e-9) ** 2,
     }
-    return vals, inv_span
 
 
 class HoldProblem:
@@ -130,39 +115,18 @@ class HoldProblem:
     ``("solver-error", None)``; forces in contact frames [N, N·m].
     """
 
-    def __init__(self, k: int, model: str, mc: int):
-        self.k, self.mc = k, mc
-        self.program, self._slots = hold_program(k, mc)
-        self._values = np.zeros(self._slots["all"].stop)
-        self._values[ONE] = 1.0
-        self._shapes = {
-            "g": (6, k * mc),
-            "wg": (6,),
-            "lo": (k,),
-            "hi": (k,),
-            "centre_scaled": (k,),
-            "inv_span": (k,),
-            "mu": (k,),
-            "gamma": (k,),
-            "tan_weight": (),
-        }
+    def __init__(self, k: int, model: str):
+        self.k, self.mc = k, contact_dim(model)
+        self.program, self.layout = hold_program(k, model)
 
     def parameter_vector(self, g, wg, lo, hi, centre, mu, gamma, weight_n) -> np.ndarray:
         """The parameter vector (validated as cvxpy validates Parameter values)."""
-        vals, _ = _values(g, wg, lo, hi, centre, mu, gamma, weight_n)
-        out = self._values.copy()
-        for name, value in vals.items():
-            arr = np.asarray(value, dtype=float)
-            if arr.shape != self._shapes[name]:
-                raise ValueError(f"Invalid dimensions {arr.shape} for Parameter value.")
-            out[self._slots[name]] = arr.reshape(-1, order="F")
-        check_values(out, self._slots["nonneg"])
-        return out
+        return self.layout.vector(_values(g, wg, lo, hi, centre, mu, gamma, weight_n))
 
     def solve(self, g, wg, lo, hi, centre, mu, gamma, weight_n):
         values = self.parameter_vector(g, wg, lo, hi, centre, mu, gamma, weight_n)
         status, x = self.program.solve(values)
-        if status == "solver_error":  # cvxpy raises SolverError: the callers' "solver-error"
+        if status == SOLVER_ERROR:  # cvxpy raises SolverError: the callers' "solver-error"
             return "solver-error", None
         if status in ("optimal", "optimal_inaccurate") and x is not None:
             off = self.k + (2 * self.k if self.mc > 1 else 0)
@@ -175,11 +139,12 @@ class CvxpyHoldProblem:
     """The same SOCP stated in cvxpy (DPP Parameters, solved by Clarabel through cvxpy): the
     reference :class:`HoldProblem` reproduces."""
 
-    def __init__(self, k: int, model: str, mc: int):
+    def __init__(self, k: int, model: str):
         import cvxpy as cp
 
+        mc = contact_dim(model)
         self.k, self.mc = k, mc
-        ni = _normal_index(mc)
+        ni = normal_index(model)
         self.g = cp.Parameter((6, k * mc))
         self.wg = cp.Parameter(6)
         self.lo = cp.Parameter(k)
@@ -206,8 +171,7 @@ class CvxpyHoldProblem:
 
     def set_values(self, g, wg, lo, hi, centre, mu, gamma, weight_n) -> None:
         """Assign the Parameters (as :meth:`solve` does)."""
-        vals, _ = _values(g, wg, lo, hi, centre, mu, gamma, weight_n)
-        for name, value in vals.items():
+        for name, value in _values(g, wg, lo, hi, centre, mu, gamma, weight_n).items():
             getattr(self, name).value = value
 
     def solve(self, g, wg, lo, hi, centre, mu, gamma, weight_n):
