@@ -1,8 +1,9 @@
 """Benchmark the grasp analysis.
 
 1. The full analysis (:func:`iabcli.grasp.analyze_contacts`) of one 8-IAB paper-like layout,
-   and the force-closure SOCP re-solved from one built problem: the direct Clarabel program
-   (what the library runs) against the same problem stated in cvxpy (Parameters, DPP).
+   and the closure, wrench-capacity and gravity-hold SOCPs re-solved from one built problem:
+   the direct Clarabel program (what the library runs) against the same problem stated in
+   cvxpy (Parameters, DPP), CPU time in the same process, results compared bit for bit.
 2. Batched manipulability of 10,000 random 8-IAB layouts (G, K, S, M, ellipsoids, kinematic
    measures in one numpy call per stage) against a per-layout Python loop over the same
    functions, in the same run; the results are compared and the speed-up printed.
@@ -84,6 +85,53 @@ def actuator(kind: str):
     return AnalyticDomeActuator(), 0.012, (3 * PSI, 15 * PSI), "analytic dome actuator"
 
 
+def _per_solve_cpu(solve, via: bool, reps: int):
+    """CPU seconds per call of ``solve(via)`` (after one warm-up call) and its last result."""
+    out = solve(via)
+    t0 = time.process_time()
+    for _ in range(reps):
+        out = solve(via)
+    return (time.process_time() - t0) / reps, out
+
+
+def conic_programs(g, reps: int = 200) -> None:
+    """The closure, wrench-capacity and gravity-hold programs of the 8 soft fingers re-solved
+    from one built problem: the direct Clarabel program (:mod:`iabcli.grasp.conic`, what the
+    library runs) against the same problem stated in cvxpy (its reference), in one process;
+    the results must be equal bit for bit."""
+    from iabcli.grasp.operating import gravity_wrench
+    from iabcli.grasp.wrench import WrenchCapacityProblem
+    from iabcli.synthesis.hold_socp import CvxpyHoldProblem, HoldProblem
+
+    wg = gravity_wrench(5.0)
+    lo, hi, d = np.full(8, 2.0), np.full(8, 60.0), np.eye(6)[2]
+    hold = (g, wg, lo, hi, np.full(8, 20.0), np.full(8, 0.5), np.full(8, 0.01), 49.0)
+    vias = (False, True)
+    closure = {via: ClosureProblem(8, "soft-finger", via_cvxpy=via) for via in vias}
+    wrench = {via: WrenchCapacityProblem(g, "soft-finger", via_cvxpy=via) for via in vias}
+    holds = {False: HoldProblem(8, "soft-finger"), True: CvxpyHoldProblem(8, "soft-finger")}
+
+    def closure_solve(via):
+        r = closure[via].solve(g, 0.5, 0.01)
+        return r.status, r.internal_force
+
+    cases = {  # each: (status, solution) for the direct (False) or the cvxpy (True) path
+        "closure SOCP": closure_solve,
+        "wrench capacity SOCP (+z)": lambda via: wrench[via].solve(d, wg, lo, hi, 0.5, 0.01)[::-1],
+        "gravity-hold SOCP": lambda via: holds[via].solve(*hold),
+    }
+    print("conic programs (8 soft fingers), CPU per re-solve of a built problem:")
+    for name, solve in cases.items():
+        t_direct, (status, x_direct) = _per_solve_cpu(solve, False, reps)
+        t_cvxpy, (status_cvxpy, x_cvxpy) = _per_solve_cpu(solve, True, reps)
+        same = status == status_cvxpy and np.array_equal(x_direct, x_cvxpy)
+        print(
+            f"  {name:<26} {status}: direct Clarabel {1e3 * t_direct:.2f} ms, cvxpy "
+            f"{1e3 * t_cvxpy:.2f} ms, ratio {t_cvxpy / t_direct:.1f}x, bit-identical: "
+            f"{'yes' if same else 'NO'}"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--layouts", type=int, default=10_000)
@@ -112,23 +160,7 @@ def main() -> None:
         f"  rotational [deg] {np.round(man.rotational_semi_axes_deg, 2)}"
     )
 
-    # closure SOCP re-solved from one built problem: the direct Clarabel program against the
-    # same problem stated in cvxpy (its reference; bit-identical results, tests/test_grasp_closure.py)
-    g = grasp_matrix(pts, fr, "soft-finger")
-    n_cl = 200
-    timings = {}
-    for name, via_cvxpy in (("direct", False), ("cvxpy", True)):
-        prob = ClosureProblem(8, "soft-finger", via_cvxpy=via_cvxpy)
-        prob.solve(g, 0.5, 0.01)
-        t0 = time.perf_counter()
-        for _ in range(n_cl):
-            prob.solve(g, 0.5, 0.01)
-        timings[name] = (time.perf_counter() - t0) / n_cl
-    print("force-closure SOCP (8 soft fingers), re-solve of a built problem:")
-    print(
-        f"  direct Clarabel {1e3 * timings['direct']:.2f} ms, cvxpy {1e3 * timings['cvxpy']:.2f} ms, "
-        f"ratio {timings['cvxpy'] / timings['direct']:.1f}x"
-    )
+    conic_programs(grasp_matrix(pts, fr, "soft-finger"))
 
     rng = np.random.default_rng(0)
     n_lay = args.layouts
