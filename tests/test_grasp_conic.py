@@ -1,4 +1,5 @@
-"""Direct Clarabel programs: hand-solved problems, cvxpy's status names, the gathered data."""
+"""Direct Clarabel programs: hand-solved problems, cvxpy's status names, the gathered data, the
+parameter-vector layout."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from iabcli.grasp.conic import (
     ZERO,
     ConicProgram,
     Entries,
+    Layout,
     check_values,
 )
 
@@ -95,3 +97,29 @@ def test_values_cvxpy_refuses_are_refused():
     for bad in ([1.0, 0.0, np.nan, 1.0], [1.0, 0.0, 1.0, -1e-9]):
         with pytest.raises(ValueError):
             check_values(np.array(bad), slice(3, 4))
+
+
+def test_a_layout_places_values_column_major_after_one_and_zero():
+    lay = Layout({"c": (2,), "g": (2, 3), "w": ()}, nonneg=("w",), constant=("c",))
+    assert [lay.slots[n] for n in ("c", "g", "w")] == [slice(2, 4), slice(4, 10), slice(10, 11)]
+    assert lay.slot("g", 1) == 5 and lay.size == 11
+    lay.set_constant("c", [-7.0, np.nan])  # constants are not Parameters: not checked
+    g = np.arange(6.0).reshape(2, 3)
+    v = lay.vector({"g": g, "w": 0.5})
+    assert v[:3].tolist() == [1.0, 0.0, -7.0] and np.isnan(v[3])
+    assert v[4:10].tolist() == [0.0, 3.0, 1.0, 4.0, 2.0, 5.0] and v[10] == 0.5
+    assert lay.base[4:].tolist() == [0.0] * 7  # the base is not written by vector
+    for bad in ({"g": g.T}, {"w": [0.5]}):  # cvxpy's shape check: no broadcasting
+        with pytest.raises(ValueError, match="Invalid dimensions"):
+            lay.vector(bad)
+    for bad in ({"w": -1e-9}, {"g": np.full((2, 3), np.nan)}):  # sign, NaN of Parameters
+        with pytest.raises(ValueError):
+            lay.vector(bad)
+    assert lay.vector({"g": -g, "w": -1e-11})[10] == -1e-11  # within cvxpy's tolerance
+
+
+def test_a_layout_refuses_scattered_nonnegative_values_and_trailing_constants():
+    with pytest.raises(ValueError, match="consecutive"):
+        Layout({"a": (1,), "b": (2,), "c": (1,)}, nonneg=("a", "c"))
+    with pytest.raises(ValueError, match="lead"):
+        Layout({"a": (1,), "b": (2,)}, constant=("b",))
