@@ -79,17 +79,8 @@ def closure_program(n: int, model: str) -> tuple[ConicProgram, Layout]:
         rows.add([(0, ONE, -1.0), (fcol(i, ni), ONE, 1.0)])
     rows.add([(0, ONE, 1.0)], (ONE, 1.0))
     normal = [[(fcol(i, ni), 1.0), (0, -1.0)] for i in range(n)]
-    off_a = 1 + n * mc
-    if mc == 4:
-        rows.torsion_bounds(
-            normal, [fcol(i, 3) for i in range(n)], [off_a + i for i in range(n)],
-            [par("gamma", i) for i in range(n)],
-        )  # fmt: skip
-    rows.close()
-    if mc > 1:
-        tangent = [(fcol(i, 0), fcol(i, 1)) for i in range(n)]
-        rows.friction_cones(normal, tangent, [par("mu", i) for i in range(n)])
-    return rows.program(off_a + (n if mc == 4 else 0), q=[(0, ONE, -1.0)]), layout
+    nvar = rows.contact_cones(fcol, n, mc, normal, 1 + n * mc, par("gamma"), par("mu"))
+    return rows.program(nvar, q=[(0, ONE, -1.0)]), layout
 
 
 class ClosureProblem:

@@ -265,6 +265,33 @@ class Rows:
         for terms, ai, src in zip(normal, aux, gamma, strict=True):
             self.add([(col, src, coef) for col, coef in terms] + [(ai, ONE, -1.0)])
 
+    def contact_cones(
+        self,
+        fcol: Callable[[int, int], int],
+        k: int,
+        mc: int,
+        normal: list[list[tuple[int, float]]],
+        aux: int,
+        gamma: int,
+        mu: int,
+    ) -> int:
+        """The contact programs' last rows: the torsion bounds (soft finger, auxiliaries at
+        columns ``aux + i``), the end of the nonnegative cone, the friction cones (``m_c > 1``).
+
+        ``normal``: (column, coefficient) terms of each contact's cone axis; ``gamma``, ``mu``:
+        the first of the ``k`` consecutive slots of ``γ_i``, ``μ_i``. Returns the number of
+        variables (cvxpy's auxiliaries come last).
+        """
+        if mc == 4:
+            moment = [fcol(i, 3) for i in range(k)]
+            gammas = [gamma + i for i in range(k)]
+            self.torsion_bounds(normal, moment, [aux + i for i in range(k)], gammas)
+        self.close()
+        if mc > 1:
+            tangent = [(fcol(i, 0), fcol(i, 1)) for i in range(k)]
+            self.friction_cones(normal, tangent, [mu + i for i in range(k)])
+        return aux + (k if mc == 4 else 0)
+
     def program(
         self, n: int, p: Entries | None = None, q: list[tuple[int, int, float]] | None = None
     ) -> ConicProgram:

@@ -72,8 +72,19 @@ def wrench_program(g: FloatArray, model: str) -> tuple[ConicProgram, Layout]:
     """
     mc, ni = contact_dim(model), normal_index(model)
     n = int(g.shape[1]) // mc
-    shapes = {"g": (6, n * mc), "d": (6,), "wg": (6,), "flo": (n,), "fhi": (n,)}
-    layout = Layout(shapes | {"mu": (n,), "gamma": (n,)}, ("mu", "gamma"), constant=("g",))
+    layout = Layout(
+        {
+            "g": (6, n * mc),
+            "d": (6,),
+            "wg": (6,),
+            "flo": (n,),
+            "fhi": (n,),
+            "mu": (n,),
+            "gamma": (n,),
+        },
+        nonneg=("mu", "gamma"),
+        constant=("g",),
+    )
     layout.set_constant("g", g)
     par = layout.slot
 
@@ -89,16 +100,8 @@ def wrench_program(g: FloatArray, model: str) -> tuple[ConicProgram, Layout]:
     rows.normal_bounds(fn, [par("flo", i) for i in range(n)], [par("fhi", i) for i in range(n)])
     rows.add([(0, ONE, 1.0)])
     normal = [[(fcol(i, ni), 1.0)] for i in range(n)]
-    off_a = 1 + n * mc
-    if mc == 4:
-        aux = [off_a + i for i in range(n)]
-        gamma = [par("gamma", i) for i in range(n)]
-        rows.torsion_bounds(normal, [fcol(i, 3) for i in range(n)], aux, gamma)
-    rows.close()
-    if mc > 1:
-        tangent = [(fcol(i, 0), fcol(i, 1)) for i in range(n)]
-        rows.friction_cones(normal, tangent, [par("mu", i) for i in range(n)])
-    return rows.program(off_a + (n if mc == 4 else 0), q=[(0, ONE, -1.0)]), layout
+    nvar = rows.contact_cones(fcol, n, mc, normal, 1 + n * mc, par("gamma"), par("mu"))
+    return rows.program(nvar, q=[(0, ONE, -1.0)]), layout
 
 
 class WrenchCapacityProblem:

@@ -58,8 +58,6 @@ def hold_program(k: int, model: str) -> tuple[ConicProgram, Layout]:
     par = layout.slot
     nu = 2 * k if mc > 1 else 0
     off_f = k + nu
-    off_a = off_f + nf
-    n = off_a + (k if mc == 4 else 0)
 
     def fcol(i: int, j: int) -> int:  # cvxpy stores the (k, mc) variable column-major
         return off_f + i + k * j
@@ -77,15 +75,7 @@ def hold_program(k: int, model: str) -> tuple[ConicProgram, Layout]:
     rows.close()
     fn = [fcol(i, ni) for i in range(k)]
     rows.normal_bounds(fn, [par("lo", i) for i in range(k)], [par("hi", i) for i in range(k)])
-    if mc == 4:
-        gamma = [par("gamma", i) for i in range(k)]
-        rows.torsion_bounds(
-            normal, [fcol(i, 3) for i in range(k)], [off_a + i for i in range(k)], gamma
-        )
-    rows.close()
-    if mc > 1:
-        tangent = [(fcol(i, 0), fcol(i, 1)) for i in range(k)]
-        rows.friction_cones(normal, tangent, [par("mu", i) for i in range(k)])
+    n = rows.contact_cones(fcol, k, mc, normal, off_f + nf, par("gamma"), par("mu"))
     p = [(i, i, ONE, 2.0) for i in range(k)]
     p += [(k + m, k + m, par("tan_weight"), 2.0) for m in range(nu)]
     return rows.program(n, Entries.of(p)), layout
