@@ -44,7 +44,7 @@ def _build_the_cli_command_once() -> None:
     """typer's ``CliRunner.invoke`` rebuilds the whole click command tree from the Typer app on
     every call (``typer.main.get_command``: every command's signature inspected and its string
     annotations evaluated): about 8 ms a call, some 640 calls a run (building it once took the
-    suite from 186 s to 176 s of CPU on 2 cores, with what the rebuilt trees left to collect). The
+    suite from 186 s to 176 s of CPU on 2 cores, the garbage of the rebuilt trees included). The
     tree of ``iabcli.cli.app`` is the same on every call (its commands and callbacks never change
     in a run; a callback looks its module's names up when it runs, so monkeypatching still
     works), so each process builds it once. Any other app (test_hostile_cli builds its own) is
