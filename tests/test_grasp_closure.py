@@ -10,7 +10,7 @@ from conic_reference import assert_data_equal, bits
 from test_grasp_fixtures import paper_like_ellipsoid, sphere_contacts
 
 from iabcli.grasp.closure import ClosureProblem, force_closure, screen_closure
-from iabcli.grasp.matrix import contact_dim, grasp_matrix
+from iabcli.grasp.matrix import contact_dim, grasp_matrix, normal_index
 
 R = 0.09
 
@@ -117,7 +117,7 @@ def _assert_closure_feasible(g, mu, gam, model, res, tol=1e-6):
     """The margin's internal force satisfies the closure SOCP's constraints (module docs)."""
     mc = contact_dim(model)
     f = res.internal_force.reshape(-1, mc)
-    fn, t = f[:, 2 if mc > 1 else 0], res.margin
+    fn, t = f[:, normal_index(model)], res.margin
     assert np.abs(g @ res.internal_force).max() <= tol
     assert abs(fn.sum() - f.shape[0]) <= tol and t >= -1.0 - tol
     assert np.all(fn - t >= -tol)

@@ -11,7 +11,12 @@ from test_grasp_fixtures import sphere_contacts
 
 from iabcli.grasp.matrix import grasp_matrix
 from iabcli.grasp.operating import GRAVITY_M_S2, gravity_wrench
-from iabcli.grasp.wrench import DIRECTION_NAMES, WrenchCapacityProblem, wrench_capacity
+from iabcli.grasp.wrench import (
+    DIRECTION_NAMES,
+    DIRECTIONS,
+    WrenchCapacityProblem,
+    wrench_capacity,
+)
 
 R = 0.09
 AXES6 = np.vstack([np.eye(3), -np.eye(3)])
@@ -100,13 +105,6 @@ def _layouts(rng):
             )
 
 
-def _directions():
-    for k in range(12):
-        d = np.zeros(6)
-        d[k // 2] = 1.0 if k % 2 == 0 else -1.0
-        yield d
-
-
 def test_direct_program_equals_cvxpy_bit_for_bit_and_within_tolerance():
     rng = np.random.default_rng(4)
     wg = gravity_wrench(4.0)
@@ -114,7 +112,7 @@ def test_direct_program_equals_cvxpy_bit_for_bit_and_within_tolerance():
     for model, g, lo, hi, mu, gam in _layouts(rng):
         mine = WrenchCapacityProblem(g, model)
         ref = WrenchCapacityProblem(g, model, via_cvxpy=True)
-        for d in _directions():
+        for d in DIRECTIONS:
             named = {"d": d, "wg": wg, "flo": lo, "fhi": hi, "mu": mu, "gamma": gam}
             for name, v in named.items():
                 getattr(ref, name).value = v
@@ -127,3 +125,9 @@ def test_direct_program_equals_cvxpy_bit_for_bit_and_within_tolerance():
             assert s1 == s2 and np.array_equal(bits([c1]), bits([c2]))
             statuses.add(s1)
     assert {"optimal", "infeasible"} <= statuses
+
+
+def test_the_directions_are_the_named_unit_wrenches():
+    assert np.array_equal(DIRECTIONS, np.kron(np.eye(6), [[1.0], [-1.0]]))
+    assert DIRECTION_NAMES[2].startswith("+") and "y" in DIRECTION_NAMES[2]
+    assert DIRECTION_NAMES[11].startswith("−") and "moment" in DIRECTION_NAMES[11]

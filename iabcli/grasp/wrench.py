@@ -28,6 +28,10 @@ from .matrix import WRENCH_NAMES, contact_dim, normal_index
 
 #: The 12 directions: +x, −x, +y, −y, +z, −z forces, then the same moments.
 DIRECTION_NAMES = tuple(f"{sign}{name}" for name in WRENCH_NAMES for sign in ("+", "−"))
+#: The 12 unit wrenches in that order, one per row (12, 6).
+DIRECTIONS = np.zeros((12, 6))
+DIRECTIONS[np.arange(12), np.arange(12) // 2] = np.tile([1.0, -1.0], 6)
+DIRECTIONS.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -215,9 +219,7 @@ def wrench_capacity(
     hi = np.maximum(normal_force_min_n, normal_force_max_n)
     cap = np.zeros(12)
     status = []
-    for k in range(12):
-        d = np.zeros(6)
-        d[k // 2] = 1.0 if k % 2 == 0 else -1.0
+    for k, d in enumerate(DIRECTIONS):
         cap[k], st = prob.solve(d, gravity_wrench, lo, hi, mu, gamma_m)
         status.append(st)
     weight = float(np.linalg.norm(gravity_wrench[:3]))
