@@ -165,3 +165,5 @@ def test_direct_path_refuses_what_cvxpy_refuses():
             prob.solve(g, -mu, gam)
         with pytest.raises(ValueError):
             prob.solve(g, mu, gam - 1.0)
+        with pytest.raises(ValueError, match="contains NaN or Inf"):  # cvxpy's data check
+            prob.solve(g, np.inf, gam)

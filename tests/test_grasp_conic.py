@@ -123,3 +123,14 @@ def test_a_layout_refuses_scattered_nonnegative_values_and_trailing_constants():
         Layout({"a": (1,), "b": (2,), "c": (1,)}, nonneg=("a", "c"))
     with pytest.raises(ValueError, match="lead"):
         Layout({"a": (1,), "b": (2,)}, constant=("b",))
+
+
+def test_data_are_validated_as_cvxpy_validates_them():
+    prog = _projection(0.0)
+    with pytest.raises(ValueError, match="contains NaN or Inf"):  # q = (−2c, 0) infinite
+        prog.solve([1.0, 0.0, np.inf, 1.0])
+    with pytest.raises(ValueError, match=r"contains NaN\. "):  # b: the bound
+        prog.solve([1.0, 0.0, 0.4, np.nan])
+    status, x = prog.solve([1.0, 0.0, 0.4, np.inf])  # an infinite bound is no bound
+    assert status == "optimal"
+    np.testing.assert_allclose(x, [0.4, 0.0], atol=1e-7)

@@ -163,8 +163,21 @@ def test_refuses_what_cvxpy_refuses():
         (g, wg, lo, hi, centre, mu, gamma - 1.0, w),
         (g, np.full(6, np.nan), lo, hi, centre, mu, gamma, w),
         (g[:, :6], wg, lo, hi, centre, mu, gamma, w),  # wrong shape
+        (g, wg, lo, hi, centre, np.full(3, np.inf), gamma, w),  # an infinity in A
     ):
         with pytest.raises(ValueError):
             ref.solve(*bad)
         with pytest.raises(ValueError):
             hp.solve(*bad)
+
+
+def test_an_infinite_bound_is_accepted_as_by_cvxpy():
+    # infinities are allowed in b (hi = inf: no upper bound, the span's scaling 1/inf = 0)
+    rng = np.random.default_rng(6)
+    for mc in (1, 3, 4):
+        args = list(_instance(rng, 3, mc))
+        args[3] = args[3].copy()
+        args[3][1] = np.inf
+        mine, ref = HoldProblem(3, MODELS[mc]), CvxpyHoldProblem(3, MODELS[mc])
+        out = mine.solve(*args)
+        assert _same(ref.solve(*args), out) and out[0] == "optimal"

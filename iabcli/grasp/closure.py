@@ -141,6 +141,8 @@ class ClosureProblem:
     ) -> tuple[str, float, FloatArray | None]:
         """Status, ``t`` and ``f`` (n·m_c,) from the direct conic program."""
         status, x = self.program.solve(self.layout.vector({"g": g, "mu": mu, "gamma": gamma}))
+        if status == SOLVER_ERROR:  # cvxpy raises: reported, not raised, in cvxpy's words
+            status = f"solver-error: {SOLVER_ERROR_MESSAGE}"
         if x is None:
             return status, float("nan"), None
         f = x[1 : 1 + self.n * self.mc].reshape((self.n, self.mc), order="F")
@@ -200,8 +202,6 @@ class ClosureProblem:
         gam_v = np.broadcast_to(np.asarray(gam, dtype=float), (self.n,)).copy()
         solve = self._solve_direct if self.direct else self._solve_cvxpy
         status, t, f = solve(gf, mu_v, gam_v)
-        if status == SOLVER_ERROR:  # cvxpy raises: reported, not raised, in cvxpy's words
-            status = f"solver-error: {SOLVER_ERROR_MESSAGE}"
         if f is not None and status in ("optimal", "optimal_inaccurate"):
             return ClosureResult(t > CLOSURE_TOL, t, rank, f, status)
         if status.startswith("solver-error"):

@@ -15,7 +15,9 @@ cvxpy's CLARABEL interface (``cvxpy/reductions/solvers/conic_solvers/clarabel_co
 - Clarabel's default settings with ``verbose`` off;
 - one solver per problem, re-used through ``update`` while Clarabel allows data updates (it
   keeps the first solve's equilibration, so results depend on the first data, as with cvxpy);
-- cvxpy's names for Clarabel's statuses (:data:`STATUS_MAP`).
+- cvxpy's names for Clarabel's statuses (:data:`STATUS_MAP`);
+- cvxpy's refusals: Parameter values (:func:`check_values`, :class:`Layout`) and data with a
+  NaN, or an infinity outside ``b`` (:meth:`ConicProgram.data`).
 
 Each stored value is computed as ``-(0 + c·p)`` (``A``) or ``0 + c·p`` (``b``, ``P``), the sum a
 scipy sparse matrix–vector product forms, so even the signs of zeros agree.
@@ -354,6 +356,16 @@ class ConicProgram:
         p += 0.0
         q = self._q_coef * values[self._q_src]
         q += 0.0
+        # cvxpy validates the data it hands over (solving_chain._validate_problem_data): P, q
+        # and A finite, b free of NaN (an infinite bound is allowed)
+        if not (np.isfinite(a).all() and np.isfinite(p).all() and np.isfinite(q).all()):
+            raise ValueError(
+                "Problem data contains NaN or Inf. Check your parameter values and constants."
+            )
+        if np.isnan(b).any():
+            raise ValueError(
+                "Problem data contains NaN. Check your parameter values and constants."
+            )
         return p, q, a, b
 
     def matrices(self, values: FloatArray) -> tuple[Any, FloatArray, Any, FloatArray]:
