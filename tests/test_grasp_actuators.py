@@ -30,15 +30,30 @@ def test_analytic_derivatives_match_finite_differences():
     )
 
 
-def test_the_force_alone_is_the_closed_forms_force_bit_for_bit():
-    # normal_force_n skips the derivatives' terms; its value is the shared closed forms' value
+def test_every_method_is_the_closed_forms_bit_for_bit():
+    # the force alone skips the derivatives' terms, the derivatives share the force's pieces:
+    # each method's value is the closed forms written out in full (the class docstring's)
     rng = np.random.default_rng(3)
     for a in (AnalyticDomeActuator(), AnalyticDomeActuator(0.04, 0.02, 25e3, 0.003)):
         p = rng.uniform(0.0, 1.5e5, (7, 5))
         s = rng.uniform(-0.01, 0.05, (7, 5))
-        pp, _h, _dh, phi, _dphi, a0 = a._parts(p, s)
+        h = a.max_height_m * (1.0 - np.exp(-p / a.height_pressure_pa))
+        dh = a.max_height_m * np.exp(-p / a.height_pressure_pa) / a.height_pressure_pa
+        x = (h - s) / a.overlap_scale_m
+        sp = np.logaddexp(0.0, x)
+        phi = sp / (1.0 + sp)
+        dphi = 0.5 * (1.0 + np.tanh(0.5 * x)) / (1.0 + sp) ** 2
+        a0 = np.pi * a.disc_radius_m**2
+        force = p * a0 * phi
+        stiffness = p * a0 * dphi / a.overlap_scale_m
+        gain = a0 * phi + p * a0 * dphi * dh / a.overlap_scale_m
         for got in (a.normal_force_n(p, s), a.force_stiffness_gain(p, s)[0]):
-            assert got.tobytes() == (pp * a0 * phi).tobytes()
+            assert got.tobytes() == force.tobytes()
+        for got in (a.normal_stiffness_n_per_m(p, s), a.force_stiffness_gain(p, s)[1]):
+            assert got.tobytes() == stiffness.tobytes()
+        for got in (a.force_gain_n_per_pa(p, s), a.force_stiffness_gain(p, s)[2]):
+            assert got.tobytes() == gain.tobytes()
+        assert a.contact_radius_m(p, s).tobytes() == np.sqrt(a0 * phi / np.pi).tobytes()
         assert np.float64(a.normal_force_n(3e4, 0.01)).tobytes() == (
             a.normal_force_n(np.array([3e4]), np.array([0.01]))[0].tobytes()
         )

@@ -211,47 +211,54 @@ class AnalyticDomeActuator:
     #: closed forms, element by element: contacts sharing an equal model are one call
     evaluates_elementwise: ClassVar[bool] = True
 
-    def _parts(
+    @property
+    def _area0_m2(self) -> float:
+        """The disc's area ``π a²``."""
+        return np.pi * self.disc_radius_m**2
+
+    def _force_parts(
         self, p: Any, s: Any
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, float]:
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``(P, exp(−P/P_h), x, sp(x), φ)``: what the force needs (the hold bisections call the
+        force alone tens of times a layout)."""
         p = np.asarray(p, dtype=float)
         s = np.asarray(s, dtype=float)
-        h = self.max_height_m * (1.0 - np.exp(-p / self.height_pressure_pa))
-        dh = self.max_height_m * np.exp(-p / self.height_pressure_pa) / self.height_pressure_pa
-        x = (h - s) / self.overlap_scale_m
+        e = np.exp(-p / self.height_pressure_pa)
+        x = (self.max_height_m * (1.0 - e) - s) / self.overlap_scale_m
         sp = _softplus(x)
-        phi = sp / (1.0 + sp)
+        return p, e, x, sp, sp / (1.0 + sp)
+
+    def _parts(self, p: Any, s: Any) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``(P, dh/dP, φ, dφ/dx)``: :meth:`_force_parts` and the derivatives."""
+        p, e, x, sp, phi = self._force_parts(p, s)
+        dh = self.max_height_m * e / self.height_pressure_pa
         dphi = _sigmoid(x) / (1.0 + sp) ** 2
-        area0 = np.pi * self.disc_radius_m**2
-        return p, h, dh, phi, dphi, area0
+        return p, dh, phi, dphi
 
     def normal_force_n(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
-        # the force alone, by the same operations as _parts (bit for bit: tests), without the
-        # derivatives' exponential and tanh: the hold bisections call it tens of times a layout
-        p = np.asarray(pressure_pa, dtype=float)
-        s = np.asarray(standoff_m, dtype=float)
-        h = self.max_height_m * (1.0 - np.exp(-p / self.height_pressure_pa))
-        sp = _softplus((h - s) / self.overlap_scale_m)
-        out: FloatArray = p * (np.pi * self.disc_radius_m**2) * (sp / (1.0 + sp))
+        p, _, _, _, phi = self._force_parts(pressure_pa, standoff_m)
+        out: FloatArray = p * self._area0_m2 * phi
         return out
 
     def force_gain_n_per_pa(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
-        p, _, dh, phi, dphi, a0 = self._parts(pressure_pa, standoff_m)
+        p, dh, phi, dphi = self._parts(pressure_pa, standoff_m)
+        a0 = self._area0_m2
         return a0 * phi + p * a0 * dphi * dh / self.overlap_scale_m
 
     def normal_stiffness_n_per_m(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
-        p, _, _, _, dphi, a0 = self._parts(pressure_pa, standoff_m)
-        return p * a0 * dphi / self.overlap_scale_m
+        p, _, _, dphi = self._parts(pressure_pa, standoff_m)
+        return p * self._area0_m2 * dphi / self.overlap_scale_m
 
     def contact_radius_m(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
-        _, _, _, phi, _, a0 = self._parts(pressure_pa, standoff_m)
-        return np.sqrt(a0 * phi / np.pi)
+        phi = self._force_parts(pressure_pa, standoff_m)[4]
+        return np.sqrt(self._area0_m2 * phi / np.pi)
 
     def force_stiffness_gain(
         self, pressure_pa: Any, standoff_m: Any
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """The three methods' values from one evaluation of the closed forms."""
-        p, _, dh, phi, dphi, a0 = self._parts(pressure_pa, standoff_m)
+        p, dh, phi, dphi = self._parts(pressure_pa, standoff_m)
+        a0 = self._area0_m2
         return (
             p * a0 * phi,
             p * a0 * dphi / self.overlap_scale_m,
@@ -388,5 +395,5 @@ class PassiveSupport:
         return (
             np.broadcast_to(force, shape).copy(),
             np.broadcast_to(slope, shape).copy(),
-            np.zeros(np.broadcast_shapes(np.shape(pressure_pa), np.shape(standoff_m))),
+            np.zeros(shape),
         )
