@@ -327,13 +327,33 @@ class TabulatedActuator:
         dx: int = 0,
         dy: int = 0,
     ) -> FloatArray:
+        return self._evs(spline, lp, u, ((dx, dy),))[0]
+
+    def _evs(
+        self,
+        spline: interpolate.RectBivariateSpline,
+        lp: FloatArray,
+        u: FloatArray,
+        orders: tuple[tuple[int, int], ...],
+    ) -> list[FloatArray]:
+        """The spline's derivatives of the given ``(dx, dy)`` orders where touching (``u < 1``),
+        0 elsewhere; the mask and the gather done once for all of them."""
         inside = u < 1.0
         if u.size and inside.all():  # every contact touching (the usual case): no gather, scatter
-            full: FloatArray = spline.ev(lp, u, dx=dx, dy=dy)
-            return full
-        out = np.zeros(u.shape)
+            return [spline.ev(lp, u, dx=dx, dy=dy) for dx, dy in orders]
+        outs = [np.zeros(u.shape) for _ in orders]
         if inside.any():
-            out[inside] = spline.ev(lp[inside], u[inside], dx=dx, dy=dy)
+            li, ui = lp[inside], u[inside]
+            for out, (dx, dy) in zip(outs, orders, strict=True):
+                out[inside] = spline.ev(li, ui, dx=dx, dy=dy)
+        return outs
+
+    def _gain(
+        self, p: FloatArray, lp: FloatArray, u: FloatArray, f_lp: FloatArray, f_u: FloatArray
+    ) -> FloatArray:
+        """``dF/dP`` from the force spline's derivatives ``F_lnP``, ``F_u``:
+        ``F(ln P, u = s/h(P))``, ``dF/dP = (F_lnP − F_u u dln h/dln P) / P``."""
+        out: FloatArray = (f_lp - f_u * u * self._h(lp, 1)) / p * self._force_scale_n
         return out
 
     # ------------------------------------------------------------------ the actuator interface
@@ -420,12 +440,8 @@ class TabulatedActuator:
     def force_gain_n_per_pa(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> FloatArray:
         """``dF_n/dP`` at fixed standoff (N/Pa), 0 before touching."""
         p, _s, lp, _h, u = self._prep(pressure_pa, standoff_m)
-        f_lp = self._ev(self._force, lp, u, dx=1)
-        f_u = self._ev(self._force, lp, u, dy=1)
-        dlnh = self._h(lp, 1)
-        # F(ln P, u = s/h(P)):  dF/dP = (F_lnP - F_u u dlnh/dlnP) / P
-        out: FloatArray = (f_lp - f_u * u * dlnh) / p * self._force_scale_n
-        return out
+        f_lp, f_u = self._evs(self._force, lp, u, ((1, 0), (0, 1)))
+        return self._gain(p, lp, u, f_lp, f_u)
 
     def force_stiffness_gain(
         self, pressure_pa: ArrayIn, standoff_m: ArrayIn
@@ -442,21 +458,10 @@ class TabulatedActuator:
         force_n, stiffness_n_per_m, gain_n_per_pa : arrays of the broadcast shape
         """
         p, _s, lp, h, u = self._prep(pressure_pa, standoff_m)
-        inside = u < 1.0
-        spline = self._force
-        if u.size and inside.all():  # as in _ev: every contact touching
-            f, f_u, f_lp = spline.ev(lp, u), spline.ev(lp, u, dy=1), spline.ev(lp, u, dx=1)
-        else:
-            f, f_u, f_lp = np.zeros(u.shape), np.zeros(u.shape), np.zeros(u.shape)
-            if inside.any():
-                li, ui = lp[inside], u[inside]
-                f[inside] = spline.ev(li, ui)
-                f_u[inside] = spline.ev(li, ui, dy=1)
-                f_lp[inside] = spline.ev(li, ui, dx=1)
+        f, f_u, f_lp = self._evs(self._force, lp, u, ((0, 0), (0, 1), (1, 0)))
         fs = self._force_scale_n
         # the three methods' expressions, operation for operation
-        gain: FloatArray = (f_lp - f_u * u * self._h(lp, 1)) / p * fs
-        return f * fs, -f_u / h * fs, gain
+        return f * fs, -f_u / h * fs, self._gain(p, lp, u, f_lp, f_u)
 
     def contact_state(self, pressure_pa: ArrayIn, standoff_m: ArrayIn) -> ContactState:
         """All tabulated quantities at once (pole stretch and patch fraction interpolated)."""
@@ -688,14 +693,3 @@ class MembraneActuator:
         f = self.normal_force_n(np.stack([p, p]), np.stack([s + d, s - d]))
         out: FloatArray = -(f[0] - f[1]) / (2.0 * d)
         return out
-
-    def force_stiffness_gain(
-        self, pressure_pa: ArrayIn, standoff_m: ArrayIn
-    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Force, stiffness and force gain (the three methods' values; every evaluation solves,
-        so nothing is shared)."""
-        return (
-            self.normal_force_n(pressure_pa, standoff_m),
-            self.normal_stiffness_n_per_m(pressure_pa, standoff_m),
-            self.force_gain_n_per_pa(pressure_pa, standoff_m),
-        )
