@@ -48,6 +48,7 @@ import struct
 from collections import OrderedDict
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from functools import cache, cached_property
+from typing import NamedTuple
 
 import numpy as np
 
@@ -205,6 +206,23 @@ def _skew_rows(v: np.ndarray) -> np.ndarray:
     out = np.zeros((v.shape[0], 9))
     out[:, _SKEW_AT] = v.take(_SKEW_OF, axis=1) * _SKEW_SIGN
     return out.reshape(-1, 3, 3)
+
+
+class _LineariseConstants(NamedTuple):
+    """The pose-independent pieces of :meth:`ContactPlant.linearise` (arrays of one plant)."""
+
+    nn: np.ndarray  # (n, 3, 3) n nᵀ
+    kmat_t: np.ndarray  # (n, 3, 3) tangential stiffness matrices k_t (I − n nᵀ)
+    lmat0: np.ndarray  # (n, 3, 6) template of L = [I, −r̂] (the −0.0 diagonal of −r̂ included)
+    skew_nrm: np.ndarray  # (n, 3, 3) n̂
+    skew_fg: np.ndarray  # (3, 3) (m g)^
+    xy: np.ndarray  # (n, 3, 2) the frames' (x, y) (a view, as before)
+    xy_t: np.ndarray  # (n, 2, 3) (x, y)ᵀ (a view)
+    # the negated constants of the products (a sign flip is exact)
+    neg_ktau: np.ndarray  # (n, 1, 1)
+    neg_ktau_col: np.ndarray  # (n, 1)
+    neg_nrm: np.ndarray  # (n, 3, 1)
+    neg_skew_fg: np.ndarray  # (3, 3)
 
 
 class ActuatorEvaluator:
@@ -580,7 +598,7 @@ class ContactPlant:
         beta = self.damping_beta_s
         return (
             self.normal_stiffness_op_n_per_m / self.axis_cos,
-            beta * self.tangential_stiffness_n_per_m[:, None],
+            beta * self._kt_column,
             beta * self.torsional_stiffness_nm_per_rad,
         )
 
@@ -644,29 +662,29 @@ class ContactPlant:
         return self.head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
 
     @cached_property
-    def _linearise_constants(self):
-        """Pose-independent pieces of :meth:`linearise` (computed once per plant): ``n nᵀ``,
-        the tangential stiffness matrices, the template of ``L = [I, −r̂]`` (the −0.0 diagonal
-        of ``−r̂`` included), ``n̂``, ``(m g)^``, the frames' ``(x, y)`` and ``(x, y)ᵀ`` (views,
-        as before) and negated constants."""
+    def _linearise_constants(self) -> _LineariseConstants:
+        """The pose-independent pieces of :meth:`linearise` (computed once per plant)."""
         nrm = self.normals
         nn = nrm[:, :, None] * nrm[:, None, :]
-        kmat_t = self.tangential_stiffness_n_per_m[:, None, None] * (np.eye(3)[None] - nn)
         lmat0 = np.zeros((self.n, 3, 6))
         lmat0[:, :, :3] = np.eye(3)
         lmat0[:, :, 3:] = -np.zeros((3, 3))
-        fg = self.head_mass_kg * GRAVITY_M_S2 * GRAVITY_DIRECTION
         xy = self.frames[:, :, :2]
-        skew_fg = skew(fg)
+        skew_fg = skew(self._gravity_n)
         ktau = self.torsional_stiffness_nm_per_rad
-        # the negated constants of the products (a sign flip is exact)
-        neg = {
-            "ktau": -ktau[:, None, None],
-            "ktau_col": -ktau[:, None],
-            "nrm": -nrm[:, :, None],
-            "skew_fg": -skew_fg,
-        }
-        return nn, kmat_t, lmat0, skew(nrm), skew_fg, xy, np.swapaxes(xy, 1, 2), neg
+        return _LineariseConstants(
+            nn=nn,
+            kmat_t=self.tangential_stiffness_n_per_m[:, None, None] * (np.eye(3)[None] - nn),
+            lmat0=lmat0,
+            skew_nrm=skew(nrm),
+            skew_fg=skew_fg,
+            xy=xy,
+            xy_t=np.swapaxes(xy, 1, 2),
+            neg_ktau=-ktau[:, None, None],
+            neg_ktau_col=-ktau[:, None],
+            neg_nrm=-nrm[:, :, None],
+            neg_skew_fg=-skew_fg,
+        )
 
     def _lmat(self, lmat0: np.ndarray, v: np.ndarray) -> np.ndarray:
         """``L = [I, −v̂]`` (n, 3, 6) for rows ``v`` (n, 3): the array ``lmat0`` with
@@ -689,28 +707,28 @@ class ContactPlant:
         nrm = self.normals
         # a passive support's force model ignores pressure: no pressure input there
         gain = np.where(self.actuated_mask, gain, 0.0)
-        nn, kmat_t, lmat0, skew_nrm, skew_fg, xy, xy_t, neg = self._linearise_constants
+        c = self._linearise_constants
         kn_axial = kn / self.axis_cos
-        kmat_n = kn_axial[:, None, None] * nn
+        kmat_n = kn_axial[:, None, None] * c.nn
         # L = [I, −r̂]: displacement of a head point r per world-frame perturbation (δd; δφ)
-        lmat = self._lmat(lmat0, r)
-        lmat_o = self._lmat(lmat0, ro)
+        lmat = self._lmat(c.lmat0, r)
+        lmat_o = self._lmat(c.lmat0, ro)
         dfn = -(kmat_n @ lmat_o)  # (n, 3, 6)
-        dft = -(kmat_t @ lmat)
+        dft = -(c.kmat_t @ lmat)
         df = dfn + dft
         dm = (_skew_rows(opt) @ dfn - _skew_rows(fnv) @ lmat_o) + (
             _skew_rows(cpt) @ dft - _skew_rows(ftv) @ lmat
         )
         # torsional moment τ_i = mn_i ∇φ_i;  ∂τ/∂φ = −k_τ ∇φ ∇φᵀ + mn (−n eᵀ − ½ Rᵀ n̂)
-        dtau = neg["ktau"] * gphi[:, :, None] * gphi[:, None, :] + mn[:, None, None] * (
-            neg["nrm"] * e[None, None, :] - 0.5 * (rot.T @ skew_nrm)
+        dtau = c.neg_ktau * gphi[:, :, None] * gphi[:, None, :] + mn[:, None, None] * (
+            c.neg_nrm * e[None, None, :] - 0.5 * (rot.T @ c.skew_nrm)
         )
         jac = np.zeros((6, 6))
         jac[:3] = df.sum(axis=0)
         jac[3:] = dm.sum(axis=0)
         jac[3:, 3:] += dtau.sum(axis=0)
-        jac[3:, :3] += neg["skew_fg"]
-        jac[3:, 3:] += skew_fg @ _skew3(rc)
+        jac[3:, :3] += c.neg_skew_fg
+        jac[3:, 3:] += c.skew_fg @ _skew3(rc)
         # world perturbation -> rotation-vector coordinates (jl = left_jacobian(th), above)
         dw_du = jac.copy()
         dw_du[:, 3:] = jac[:, 3:] @ jl
@@ -718,11 +736,11 @@ class ContactPlant:
         dw_dp[:3] = (gain[:, None] * nrm).T
         dw_dp[3:] = (gain[:, None] * _cross(opt, nrm)).T
         # contact components (f_x, f_y, F_n, m_n) and their derivatives
-        tang = np.einsum("nij,ni->nj", xy, ftv)
+        tang = np.einsum("nij,ni->nj", c.xy, ftv)
         dcon = np.zeros((n, 4, 6))
-        dcon[:, 0:2, :] = xy_t @ dft  # x·δf (x ⊥ n)
+        dcon[:, 0:2, :] = c.xy_t @ dft  # x·δf (x ⊥ n)
         dcon[:, 2, :] = -kn_axial[:, None] * (nrm[:, None, :] @ lmat_o)[:, 0, :]
-        dcon[:, 3, 3:] = neg["ktau_col"] * gphi
+        dcon[:, 3, 3:] = c.neg_ktau_col * gphi
         dcon[:, :, 3:] = dcon[:, :, 3:] @ jl
         dconp = np.zeros((n, 4))
         dconp[:, 2] = gain
