@@ -229,10 +229,9 @@ class CoupledHead:
         """``ṡ`` (n,) of every contact [m/s] (the dome's axis-wise approach rate); ``rotation``:
         ``R(θ)`` of ``y`` when the caller has it."""
         rot = _rotation_matrix(y[3:6]) if rotation is None else rotation
-        w = y[9:12]
-        v = y[6:9] - _cross(w, rot @ self.dyn.com)  # the twist of HeadDynamics.split
+        _, xi = self.dyn.split(y, rot)
         ro = self.plant.rolling_centres_m @ rot.T
-        vel = v[None, :] + _cross(w[None, :], ro)
+        vel = xi[None, :3] + _cross(xi[None, 3:], ro)
         return np.sum(vel * self.plant.normals, axis=1) / self.plant.axis_cos
 
     # -- right-hand side -----------------------------------------------------------------------

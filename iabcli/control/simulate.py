@@ -117,13 +117,18 @@ class HeadDynamics:
         vc = xi[:3] + np.cross(xi[3:], rot @ self.com)
         return np.concatenate([u, vc, xi[3:]])
 
-    def split(self, y):
-        """Pose (6,) and twist (6,) of the head origin from a state (12,)."""
+    def split(self, y, rotation=None):
+        """Pose (6,) and twist (6,) of the head origin from a state (12,); ``rotation`` is
+        ``R(θ)`` (3, 3) of the state when the caller has it."""
         u = y[:6]
-        rot = _rotation_matrix(u[3:])
+        rot = _rotation_matrix(u[3:]) if rotation is None else rotation
+        return u, self._twist(y, rot @ self.com)
+
+    def _twist(self, y, rc):
+        """The head origin's twist ``(v_com − ω × R c_com; ω)`` (6,) of a state (12,), with
+        ``R c_com`` (3,) [m] given."""
         w = y[9:12]
-        v = y[6:9] - _cross(w, rot @ self.com)
-        return u, np.concatenate([v, w])
+        return np.concatenate([y[6:9] - _cross(w, rc), w])
 
     def rhs(self, t, y, pressures_pa, external_wrench=None, rotation=None):
         """``ẏ`` (12,) at state ``y`` under IAB pressures (n,) and an optional external wrench
@@ -133,7 +138,7 @@ class HeadDynamics:
         rot = _rotation_matrix(u[3:]) if rotation is None else rotation
         w = y[9:12]
         rc = rot @ self.com
-        xi = np.concatenate([y[6:9] - _cross(w, rc), w])  # = split(y)[1]
+        xi = self._twist(y, rc)  # = split(y)[1], R c_com kept for the moment below
         wrench = self.plant.wrench(u, pressures_pa, xi, rot)
         if external_wrench is not None:
             wrench = wrench + external_wrench
