@@ -48,9 +48,14 @@ def test_grouped_models_built_once_give_evaluate_grouped_bit_for_bit():
     models = GroupedModels(acts)
     assert len(models.groups) == 3  # the scaled IABs share one base call; two plain domes
     for method in sorted(METHODS):
-        np.testing.assert_array_equal(
-            models.evaluate(method, p, s), evaluate_grouped(acts, method, p, s)
-        )
+        # each IAB's own model, one state at a time (the scaled ones map their own arguments)
+        per_iab = np.array([float(getattr(a, method)(p[i], s[i])) for i, a in enumerate(acts)])
+        got = models.evaluate(method, p, s)
+        assert got.tobytes() == per_iab.tobytes(), method
+        # one value for every IAB is broadcast, a (k,) array taken as it is
+        one = np.array([float(getattr(a, method)(p[0], s[i])) for i, a in enumerate(acts)])
+        assert models.evaluate(method, p[0], s).tobytes() == one.tobytes(), method
+        assert evaluate_grouped(acts, method, p, s).tobytes() == got.tobytes(), method
     f = 0.7 * evaluate_grouped(acts, "normal_force_n", p, s)
     np.testing.assert_array_equal(
         pressures_for_forces(models, s, f, 1e3, 1e5), pressures_for_forces(acts, s, f, 1e3, 1e5)

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.optimize import minimize
 
+from .batched import METHODS
 from .exact import evaluate_exact
 from .problem import SynthesisProblem, site_tables
 from .screening import FEASIBLE, SURVIVOR, screen
@@ -48,21 +49,23 @@ class ScaledActuator:
         rh = self.thickness_m / self.base_thickness_m
         return np.asarray(p, float) * ra / rh, np.asarray(s, float) / ra, ra, rh
 
-    def normal_force_n(self, pressure_pa, standoff_m):
+    def _call(self, method: str, pressure_pa, standoff_m):
+        """The base model's ``method`` at the mapped arguments times its similarity factor (the
+        factors of :data:`~.batched.METHODS`, which the grouped evaluation applies too)."""
         p0, s0, ra, rh = self._args(pressure_pa, standoff_m)
-        return ra * rh * self.base.normal_force_n(p0, s0)
+        return METHODS[method](ra, rh) * getattr(self.base, method)(p0, s0)
+
+    def normal_force_n(self, pressure_pa, standoff_m):
+        return self._call("normal_force_n", pressure_pa, standoff_m)
 
     def force_gain_n_per_pa(self, pressure_pa, standoff_m):
-        p0, s0, ra, _ = self._args(pressure_pa, standoff_m)
-        return ra * ra * self.base.force_gain_n_per_pa(p0, s0)
+        return self._call("force_gain_n_per_pa", pressure_pa, standoff_m)
 
     def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
-        p0, s0, _, rh = self._args(pressure_pa, standoff_m)
-        return rh * self.base.normal_stiffness_n_per_m(p0, s0)
+        return self._call("normal_stiffness_n_per_m", pressure_pa, standoff_m)
 
     def contact_radius_m(self, pressure_pa, standoff_m):
-        p0, s0, ra, _ = self._args(pressure_pa, standoff_m)
-        return ra * self.base.contact_radius_m(p0, s0)
+        return self._call("contact_radius_m", pressure_pa, standoff_m)
 
 
 def scaled_actuator(base, base_radius_m, base_thickness_m, radius_m, thickness_m):
