@@ -295,18 +295,21 @@ class TissueCompliantActuator:
     def normal_force_n(self, pressure_pa, standoff_m):
         return self._solve(pressure_pa, standoff_m)[0]
 
+    def _in_series(self, x, kn):
+        """``x k/(k_n + k)``: the dome's stiffness or gain ``x`` through the tissue in series."""
+        k = self.tissue_stiffness_n_per_m
+        return x * k / (kn + k)
+
     def normal_stiffness_n_per_m(self, pressure_pa, standoff_m):
         _, s_dome = self._solve(pressure_pa, standoff_m)
         kn = np.asarray(self.base.normal_stiffness_n_per_m(pressure_pa, s_dome), float)
-        k = self.tissue_stiffness_n_per_m
-        return kn * k / (kn + k)
+        return self._in_series(kn, kn)
 
     def force_gain_n_per_pa(self, pressure_pa, standoff_m):
         _, s_dome = self._solve(pressure_pa, standoff_m)
         kn = np.asarray(self.base.normal_stiffness_n_per_m(pressure_pa, s_dome), float)
         g = np.asarray(self.base.force_gain_n_per_pa(pressure_pa, s_dome), float)
-        k = self.tissue_stiffness_n_per_m
-        return g * k / (kn + k)
+        return self._in_series(g, kn)
 
     def force_stiffness_gain(self, pressure_pa, standoff_m):
         """The three methods' values from one series solve (and the base model's combined
@@ -316,8 +319,7 @@ class TissueCompliantActuator:
         f, s_dome = self._solve(pressure_pa, standoff_m)
         _f_dome, kn, g = force_stiffness_gain(self.base, pressure_pa, s_dome)
         kn, g = np.asarray(kn, float), np.asarray(g, float)
-        k = self.tissue_stiffness_n_per_m
-        return f, kn * k / (kn + k), g * k / (kn + k)
+        return f, self._in_series(kn, kn), self._in_series(g, kn)
 
     def contact_radius_m(self, pressure_pa, standoff_m):
         _, s_dome = self._solve(pressure_pa, standoff_m)
