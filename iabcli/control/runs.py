@@ -556,17 +556,6 @@ class SimulationRun:
         return out
 
 
-def _one_blas_thread():
-    """A context limiting BLAS to one thread (threadpoolctl; a no-op without it)."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - an install without the optional package
-        from contextlib import nullcontext
-
-        return nullcontext()
-    return threadpool_limits(1)
-
-
 def simulate_run(
     mechanism: Mechanism,
     mode: SimulationMode,
@@ -614,8 +603,10 @@ def simulate_run(
     pneu = PneumaticParameters() if pneumatics is None else pneumatics
     plant = _plant(with_tissue(mechanism, pneu), damping_ratio)
     cl = None
+    from threadpoolctl import threadpool_limits  # (a dependency: pyproject.toml)
+
     # BLAS threads only spin on the simulator's small (6 to 100) matrices: one thread
-    with _one_blas_thread():
+    with threadpool_limits(1):
         cpu0 = time.process_time()
         if mode is SimulationMode.CLOSED_LOOP:
             from .closed_loop import Controller, simulate_closed_loop
