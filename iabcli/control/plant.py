@@ -250,12 +250,9 @@ class ActuatorEvaluator:
         self.groups = [(objs[k], np.array(v, dtype=int)) for k, v in groups.items()]
         self.n = len(actuators)
         self.scaled = bool(np.any(self.factor != 1.0))
-        # one model for every contact, in order: called on the arrays as they are (no gather)
-        self.single = (
-            self.groups[0][0]
-            if len(self.groups) == 1 and np.array_equal(self.groups[0][1], np.arange(self.n))
-            else None
-        )
+        # one model for every contact (its group is then every IAB, in order): called on the
+        # arrays as they are (no gather)
+        self.single = self.groups[0][0] if len(self.groups) == 1 else None
 
     def _each(self, pick, pressure_pa, standoff_m, scale: bool = True) -> np.ndarray:
         return self._apply(lambda a, p, s: (pick(a)(p, s),), pressure_pa, standoff_m, scale)[0]

@@ -235,19 +235,32 @@ class AnalyticDomeActuator:
         dphi = _sigmoid(x) / (1.0 + sp) ** 2
         return p, dh, phi, dphi
 
-    def normal_force_n(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
-        p, _, _, _, phi = self._force_parts(pressure_pa, standoff_m)
+    def _force(self, p: FloatArray, phi: FloatArray) -> FloatArray:
+        """``F_n = P π a² φ``."""
         out: FloatArray = p * self._area0_m2 * phi
         return out
 
-    def force_gain_n_per_pa(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
-        p, dh, phi, dphi = self._parts(pressure_pa, standoff_m)
+    def _stiffness(self, p: FloatArray, dphi: FloatArray) -> FloatArray:
+        """``k_n = −∂F_n/∂s = P π a² φ'(x) / δ_c``."""
+        out: FloatArray = p * self._area0_m2 * dphi / self.overlap_scale_m
+        return out
+
+    def _gain(self, p: FloatArray, dh: FloatArray, phi: FloatArray, dphi: FloatArray) -> FloatArray:
+        """``∂F_n/∂P = π a² φ + P π a² φ'(x) h'(P) / δ_c``."""
         a0 = self._area0_m2
-        return a0 * phi + p * a0 * dphi * dh / self.overlap_scale_m
+        out: FloatArray = a0 * phi + p * a0 * dphi * dh / self.overlap_scale_m
+        return out
+
+    def normal_force_n(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
+        p, _, _, _, phi = self._force_parts(pressure_pa, standoff_m)
+        return self._force(p, phi)
+
+    def force_gain_n_per_pa(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
+        return self._gain(*self._parts(pressure_pa, standoff_m))
 
     def normal_stiffness_n_per_m(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
         p, _, _, dphi = self._parts(pressure_pa, standoff_m)
-        return p * self._area0_m2 * dphi / self.overlap_scale_m
+        return self._stiffness(p, dphi)
 
     def contact_radius_m(self, pressure_pa: Any, standoff_m: Any) -> FloatArray:
         phi = self._force_parts(pressure_pa, standoff_m)[4]
@@ -258,12 +271,7 @@ class AnalyticDomeActuator:
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """The three methods' values from one evaluation of the closed forms."""
         p, dh, phi, dphi = self._parts(pressure_pa, standoff_m)
-        a0 = self._area0_m2
-        return (
-            p * a0 * phi,
-            p * a0 * dphi / self.overlap_scale_m,
-            a0 * phi + p * a0 * dphi * dh / self.overlap_scale_m,
-        )
+        return self._force(p, phi), self._stiffness(p, dphi), self._gain(p, dh, phi, dphi)
 
 
 def _evaluates(act: ActuatorModel, p: float, s: float) -> bool:
