@@ -272,13 +272,13 @@ class ScheduleController:
         # neutral); measured faster than equilibrating on the first step's data (lazy_setup).
         self.solver = osqp.OSQP()
         self._setup_done = False
-        if not self.lazy_setup:
+        if not self.lazy_setup:  # placeholders of the fixed structure, values set every step
             self._setup(
                 np.eye(n + 1),
                 np.zeros(n + 1),
                 np.ones((m, n + 1)),
-                self._blank().lower,
-                self._blank().upper,
+                np.concatenate([-np.ones(n), [0.0], np.full(m - n - 1, -np.inf)]),
+                np.concatenate([np.ones(n), [np.inf], np.zeros(m - n - 1)]),
             )
         # the step's constant parts (read each step, never written)
         self._lo_p = np.full(n, plant.p_min_pa)
@@ -319,18 +319,6 @@ class ScheduleController:
             **OSQP_SETTINGS,
         )
         self._setup_done = True
-
-    def _blank(self) -> StepData:
-        n, m = self.n, self.m
-        h = np.eye(n + 1)
-        a = np.zeros((m, n + 1))
-        a[np.arange(n), np.arange(n)] = 1.0
-        a[n, n] = 1.0
-        a[n + 1 :, :n] = 1.0  # placeholders: the structure, values set every step
-        a[n + 1 :, n] = -1.0
-        lo = np.concatenate([-np.ones(n), [0.0], np.full(m - n - 1, -np.inf)])
-        hi = np.concatenate([np.ones(n), [np.inf], np.zeros(m - n - 1)])
-        return StepData(h, np.zeros(n + 1), a, lo, hi)
 
     # -- one step ------------------------------------------------------------------------------
     def _linearisation(self):
