@@ -331,6 +331,44 @@ def _psi_edge(khead: FloatArray, r_edge: FloatArray) -> FloatArray:
     return out
 
 
+def _stretch_rates(
+    x: FloatArray,
+    l1: FloatArray,
+    l2: FloatArray,
+    c: FloatArray,
+    m1: FloatArray,
+    m2: FloatArray,
+    m11: FloatArray,
+    m12: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """``(dl1/dx, dl2/dx)`` of the membrane equilibrium (module docstring) at nodes ``x`` from the
+    meridian angle's cosine ``c`` and the energy derivatives ``Wm_1, Wm_2, Wm_11, Wm_12 / mu``.
+
+    Every right-hand side and finite-difference column of the free and contact parts goes
+    through here, so they are formed by the same operations (the same bits)."""
+    dl2 = (l1 * c - l2) / x
+    dl1 = ((m2 * c - m1) / x - m12 * dl2) / m11
+    return dl1, dl2
+
+
+def _free_rates(
+    x: FloatArray,
+    l1: FloatArray,
+    l2: FloatArray,
+    c: FloatArray,
+    s: FloatArray,
+    pl: FloatArray,
+    m1: FloatArray,
+    m2: FloatArray,
+    m11: FloatArray,
+    m12: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``d(l1, l2, psi)/dx`` of the free part: :func:`_stretch_rates` and the meridian angle's
+    rate, from its sine ``s`` and ``pl = pbar l1 l2``."""
+    dl1, dl2 = _stretch_rates(x, l1, l2, c, m1, m2, m11, m12)
+    return dl1, dl2, (pl - m2 * s / x) / m1
+
+
 @lru_cache(maxsize=16)
 def _jacobian_index(nc: int, nf: int) -> IntArray:
     """Storage positions (:func:`.numerics.lapack_band_index`) of the collocation Jacobian's
@@ -448,9 +486,7 @@ class ClampedMembrane:
         w = self.fibre_density(x) if self.energy.c4_pa else 1.0
         m1, m2, m11, m12, _, _ = self._kernel(l1, l2, w)  # _derivs' values, without Wm_22
         c, s = np.cos(psi), np.sin(psi)
-        dl2 = (l1 * c - l2) / x
-        dl1 = ((m2 * c - m1) / x - m12 * dl2) / m11
-        dpsi = (pbar * l1 * l2 - m2 * s / x) / m1
+        dl1, dl2, dpsi = _free_rates(x, l1, l2, c, s, pbar * l1 * l2, m1, m2, m11, m12)
         dz = l1 * s  # drop below the pole
         dv = np.pi * (x * l2) ** 2 * l1 * s
         return dl1, dl2, dpsi, dz, dv
@@ -464,8 +500,7 @@ class ClampedMembrane:
         m1, m2, m11, m12, _, _ = self._kernel(l1, l2, w)  # _derivs' values, without Wm_22
         s = -khead * x * l2
         c = np.sqrt(np.maximum(1.0 - s * s, 0.0))
-        dl2 = (l1 * c - l2) / x
-        dl1 = ((m2 * c - m1) / x - m12 * dl2) / m11
+        dl1, dl2 = _stretch_rates(x, l1, l2, c, m1, m2, m11, m12)
         dz = l1 * s
         dv = np.pi * (x * l2) ** 2 * l1 * s
         return dl1, dl2, dz, dv
@@ -744,16 +779,13 @@ class ClampedMembrane:
         l1, l2, psi = L1[:, :nf], L2[:, :nf], F[..., 2]
         m1, m2, m11, m12 = M1[:, :nf], M2[:, :nf], M11[:, :nf], M12[:, :nf]
         c, s = np.cos(psi), np.sin(psi)
-        dl2 = (l1 * c - l2) / xf
-        dl1 = ((m2 * c - m1) / xf - m12 * dl2) / m11
         pl = pbar[:, None] * l1 * l2
-        dpsi = (pl - m2 * s / xf) / m1
+        dl1, dl2, dpsi = _free_rates(xf, l1, l2, c, s, pl, m1, m2, m11, m12)
         q1, q2 = L1[:, nf:], L2[:, nf:]
         n1, n2, n11, n12 = M1[:, nf:], M2[:, nf:], M11[:, nf:], M12[:, nf:]
         sk = nkx * q2
         ck = np.sqrt(np.maximum(1.0 - sk * sk, 0.0))
-        el2 = (q1 * ck - q2) / xk
-        el1 = ((n2 * ck - n1) / xk - n12 * el2) / n11
+        el1, el2 = _stretch_rates(xk, q1, q2, ck, n1, n2, n11, n12)
         R = np.empty((b, 2 * nc + 3 * nf))
         R[:, 0] = q1[:, 0] - q2[:, 0]
         for i, (y, f) in enumerate(((q1, el1), (q2, el2))):
@@ -788,47 +820,36 @@ class ClampedMembrane:
         JF = np.empty((b, nf, 3, 3))
         JK = np.empty((b, nc, 2, 2))
         l1, l2, psi, q1, q2 = L1[:, :nf], L2[:, :nf], F[..., 2], L1[:, nf:], L2[:, nf:]
-        # meridional stretch (free and contact nodes in one energy evaluation)
-        D = 1e-7 * np.maximum(np.abs(L1), 1.0)
-        A = L1 + D
-        P1, P2, P11, P12, _, _ = self._kernel(A, L2, w, None, t2)
-        a, d = A[:, :nf], D[:, :nf]
-        p1, p2, p11, p12 = P1[:, :nf], P2[:, :nf], P11[:, :nf], P12[:, :nf]
-        e2 = (a * c - l2) / xf
-        JF[..., 0, 0] = (((p2 * c - p1) / xf - p12 * e2) / p11 - dl1) / d
-        JF[..., 1, 0] = (e2 - dl2) / d
-        JF[..., 2, 0] = ((pcol * a * l2 - p2 * s / xf) / p1 - dpsi) / d
-        a, d = A[:, nf:], D[:, nf:]
-        p1, p2, p11, p12 = P1[:, nf:], P2[:, nf:], P11[:, nf:], P12[:, nf:]
-        e2 = (a * ck - q2) / xk
-        JK[..., 0, 0] = (((p2 * ck - p1) / xk - p12 * e2) / p11 - el1) / d
-        JK[..., 1, 0] = (e2 - el2) / d
-        # hoop stretch
-        D = 1e-7 * np.maximum(np.abs(L2), 1.0)
-        A = L2 + D
-        P1, P2, P11, P12, _, _ = self._kernel(L1, A, w, t1, None)
-        a, d = A[:, :nf], D[:, :nf]
-        p1, p2, p11, p12 = P1[:, :nf], P2[:, :nf], P11[:, :nf], P12[:, :nf]
-        e2 = (l1 * c - a) / xf
-        JF[..., 0, 1] = (((p2 * c - p1) / xf - p12 * e2) / p11 - dl1) / d
-        JF[..., 1, 1] = (e2 - dl2) / d
-        JF[..., 2, 1] = ((pcol * l1 * a - p2 * s / xf) / p1 - dpsi) / d
-        a, d = A[:, nf:], D[:, nf:]
-        p1, p2, p11, p12 = P1[:, nf:], P2[:, nf:], P11[:, nf:], P12[:, nf:]
-        sa = nkx * a
-        ca = np.sqrt(np.maximum(1.0 - sa * sa, 0.0))
-        e2 = (q1 * ca - a) / xk
-        JK[..., 0, 1] = (((p2 * ca - p1) / xk - p12 * e2) / p11 - el1) / d
-        JK[..., 1, 1] = (e2 - el2) / d
+        free0, contact0 = (dl1, dl2, dpsi), (el1, el2)
+
+        def column(J: FloatArray, k: int, rates: tuple[FloatArray, ...], base: Any, d: Any) -> None:
+            for i, (new, old) in enumerate(zip(rates, base, strict=True)):
+                J[..., i, k] = (new - old) / d
+
+        # the stretches (free and contact nodes in one energy evaluation; the other stretch's
+        # terms reused)
+        for k, L in enumerate((L1, L2)):
+            D = 1e-7 * np.maximum(np.abs(L), 1.0)
+            A = L + D
+            P = self._kernel(A, L2, w, None, t2) if k == 0 else self._kernel(L1, A, w, t1, None)
+            a, d = A[:, :nf], D[:, :nf]
+            u1, u2 = (a, l2) if k == 0 else (l1, a)
+            p1, p2, p11, p12 = (v[:, :nf] for v in P[:4])
+            column(JF, k, _free_rates(xf, u1, u2, c, s, pcol * u1 * u2, p1, p2, p11, p12), free0, d)
+            a, d = A[:, nf:], D[:, nf:]
+            u1, u2 = (a, q2) if k == 0 else (q1, a)
+            if k == 0:
+                cu = ck
+            else:
+                su = nkx * a
+                cu = np.sqrt(np.maximum(1.0 - su * su, 0.0))
+            p1, p2, p11, p12 = (v[:, nf:] for v in P[:4])
+            column(JK, k, _stretch_rates(xk, u1, u2, cu, p1, p2, p11, p12), contact0, d)
         # meridian angle (the strain energy does not change)
         m1, m2, m11, m12 = M1[:, :nf], M2[:, :nf], M11[:, :nf], M12[:, :nf]
         h = 1e-7 * 1.0
         a = psi + h
-        ca, sa = np.cos(a), np.sin(a)
-        e2 = (l1 * ca - l2) / xf
-        JF[..., 0, 2] = (((m2 * ca - m1) / xf - m12 * e2) / m11 - dl1) / h
-        JF[..., 1, 2] = (e2 - dl2) / h
-        JF[..., 2, 2] = ((pl - m2 * sa / xf) / m1 - dpsi) / h
+        column(JF, 2, _free_rates(xf, l1, l2, np.cos(a), np.sin(a), pl, m1, m2, m11, m12), free0, h)
         # assembly: every entry is written once, as 0 + value (as the former per-block adds);
         # the interval blocks through strided views of the storage, one operation per kind
         m = 2 * nc + 3 * nf
