@@ -239,7 +239,7 @@ def _collocation_reference(m, pbar, xc, kh, C, F):
     assembled block by block from the right-hand sides (forward differences, steps 1e-7
     max(|l|, 1) and 1e-7 for the angle): what the solver's fused kernels must equal."""
     from iabcli.mechanics.membrane import _EPS
-    from iabcli.mechanics.numerics import banded_put, trapezoid_blocks, trapezoid_defects
+    from iabcli.mechanics.numerics import trapezoid_blocks, trapezoid_defects
 
     contact, xk, xf = m._meshes(xc)
     b, nc, nf = pbar.size, C.shape[1], F.shape[1]
@@ -281,7 +281,11 @@ def _collocation_reference(m, pbar, xc, kh, C, F):
     JF, JK = jac(xf, F, True), jac(xk, C, False)
     mm = 2 * nc + 3 * nf
     ab = np.zeros((b, 11, mm))
-    put = lambda r, c, v: banded_put(ab, 5, np.asarray(r), np.asarray(c), v)  # noqa: E731
+
+    def put(r, c, v):  # adds into scipy.linalg.solve_banded storage (main diagonal row 5)
+        r, c = np.asarray(r), np.asarray(c)
+        ab[:, 5 + r - c, c] += v
+
     ones = np.ones(b)
     put([0, 0], [0, 1], np.stack([ones, -ones], axis=1))
     kl, kr = trapezoid_blocks(np.diff(xk, axis=1), JK)

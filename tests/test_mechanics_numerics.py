@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from iabcli.mechanics.numerics import (
-    banded_put,
     damped_newton_banded,
     geometric_continuation,
     illinois,
@@ -19,7 +18,6 @@ from iabcli.mechanics.numerics import (
     lapack_band_index,
     lapack_band_matrix,
     lapack_band_zeros,
-    lapack_banded,
     rk4_march,
     rk4_step,
     solve_banded_lapack,
@@ -132,6 +130,20 @@ def test_illinois_update_halves_the_kept_end_after_two_same_side_replacements():
 
 
 # ----------------------------------------------------------------------------------- collocation
+def _scipy_put(ab, upper, rows, cols, vals):
+    """Add ``vals`` (``(B, k)``) at entries ``(rows, cols)`` of ``scipy.linalg.solve_banded``
+    storage ``ab`` (main diagonal in row ``upper``): the layout the LAPACK storage is checked
+    against."""
+    ab[:, upper + rows - cols, cols] += vals
+
+
+def _lapack_from_entries(batch, m, bands, index, vals):
+    # LAPACK storage filled as the membrane solver fills it: zeros, entries stored as 0 + v
+    flat = lapack_band_zeros(batch, m, bands)
+    flat[:, index] = vals + 0.0
+    return lapack_band_matrix(flat, m, bands)
+
+
 def _bvp_index(n):
     # the pole row, the intervals' left then right 2 x 2 blocks (row 1 + 2 j + i, columns 2 j + k
     # and 2 j + 2 + k), the last row
@@ -167,7 +179,7 @@ def _bvp(n, rhs, jac, bc_left, bc_right, guess):
         b = y.shape[0]
         one = np.ones((b, 1))
         vals = np.concatenate([one, left.reshape(b, -1), right.reshape(b, -1), one], axis=1)
-        return lapack_banded(b, m, (2, 2), index, vals)
+        return _lapack_from_entries(b, m, (2, 2), index, vals)
 
     z0 = np.stack([guess(x[0]), np.zeros(n)], axis=-1).reshape(1, -1)
     z, norm = damped_newton_banded(
@@ -304,8 +316,8 @@ def test_lapack_band_storage_is_solve_banded_storage_shifted_by_the_lower_bandwi
     vals = rng.normal(size=(3, rows.size))
     vals[0, 4] = -0.0
     ab = np.zeros((3, 6, m))
-    banded_put(ab, 3, rows, cols, vals)
-    got = lapack_banded(3, m, bands, lapack_band_index(m, bands, rows, cols), vals)
+    _scipy_put(ab, 3, rows, cols, vals)
+    got = _lapack_from_entries(3, m, bands, lapack_band_index(m, bands, rows, cols), vals)
     assert got.shape == (3, 8, m) and np.all(got[:, :2] == 0.0)
     assert np.array_equal(got[:, 2:].view(np.uint64), ab.view(np.uint64))  # also 0 + (-0)
     assert all(got[i].flags.f_contiguous for i in range(3))
@@ -340,7 +352,7 @@ def test_band_block_views_are_the_per_entry_positions(n, d, row0, col0):
         views = lapack_band_blocks(flat, m, bands, row0, col0, n, d)
         trapezoid_blocks(h, J, out=(views, spare) if which == 0 else (spare, views))
         ab = np.zeros((2, 11, m))
-        banded_put(ab, 5, rows, cols, (left, right)[which].reshape(2, -1))
+        _scipy_put(ab, 5, rows, cols, (left, right)[which].reshape(2, -1))
         got = lapack_band_matrix(flat, m, bands)
         assert np.array_equal(got[:, 5:].view(np.uint64), ab.view(np.uint64))
         assert np.all(got[:, :5] == 0.0)
@@ -422,7 +434,7 @@ def _reference_newton(p, z, tol, maxit, halvings=12):
             break
         r, c, vals = p.entries(rows, st)
         ab = np.zeros((z.shape[0], lo + up + 1, p.m))
-        banded_put(ab, up, r, c, vals)
+        _scipy_put(ab, up, r, c, vals)
         step = np.zeros_like(R)
         for i in np.nonzero(~conv)[0]:
             try:
@@ -460,7 +472,7 @@ def test_row_wise_newton_equals_the_whole_batch_loop_bit_for_bit(maxit):
 
     def jacobian(z, rows, state):
         r, c, vals = p_new.entries(rows, state)
-        return lapack_banded(
+        return _lapack_from_entries(
             rows.size, p_new.m, p_new.bands, lapack_band_index(p_new.m, p_new.bands, r, c), vals
         )
 

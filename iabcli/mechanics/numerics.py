@@ -5,8 +5,8 @@
   retires members whose state leaves the admissible region.
 - :func:`illinois_candidate`, :func:`illinois_update`, :func:`illinois` -- the Illinois variant of
   regula falsi on a batch of brackets (each member its own bracket, converged members retired).
-- :func:`trapezoid_defects`, :func:`trapezoid_blocks`, :func:`banded_put`,
-  :func:`lapack_band_zeros` (and its helpers), :func:`solve_banded_lapack`,
+- :func:`trapezoid_defects`, :func:`trapezoid_blocks`, :func:`lapack_band_zeros` (and its
+  helpers), :func:`solve_banded_lapack`,
   :func:`damped_newton_banded` -- trapezoidal collocation of first-order systems and a damped
   Newton iteration on banded Jacobians (LAPACK ``gbsv``), batched.
 - :func:`geometric_continuation` -- natural-parameter continuation with geometric steps, halved
@@ -27,7 +27,6 @@ from numpy.typing import NDArray
 
 __all__ = [
     "FloatArray",
-    "banded_put",
     "damped_newton_banded",
     "geometric_continuation",
     "illinois",
@@ -37,7 +36,6 @@ __all__ = [
     "lapack_band_index",
     "lapack_band_matrix",
     "lapack_band_zeros",
-    "lapack_banded",
     "rk4_march",
     "rk4_step",
     "solve_banded_lapack",
@@ -274,24 +272,12 @@ def trapezoid_blocks(
     return out
 
 
-def banded_put(
-    ab: FloatArray, upper: int, rows: NDArray[np.intp], cols: NDArray[np.intp], vals: FloatArray
-) -> None:
-    """Add ``vals`` (shape ``(B, k)``) at matrix entries ``(rows, cols)`` of banded storage
-    ``ab`` whose main diagonal is row ``upper``: ``ab[:, upper + i - j, j] += a[i, j]``.
-
-    ``upper`` is the upper bandwidth for ``scipy.linalg.solve_banded`` storage ``(B, lower +
-    upper + 1, m)`` and ``lower + upper`` for LAPACK's ``gbsv`` storage
-    (:func:`lapack_banded`)."""
-    ab[:, upper + rows - cols, cols] += vals
-
-
 def lapack_band_index(
     m: int, bands: tuple[int, int], rows: NDArray[np.intp], cols: NDArray[np.intp]
 ) -> NDArray[np.intp]:
     """Positions of matrix entries ``(rows, cols)`` (each within the band) in one member's LAPACK
     ``gbsv`` band storage of an ``m x m`` matrix, flattened in memory order (see
-    :func:`lapack_banded`)."""
+    :func:`lapack_band_zeros`)."""
     lower, upper = bands
     n_rows = 2 * lower + upper + 1
     r = lower + upper + np.asarray(rows) - np.asarray(cols)
@@ -306,8 +292,9 @@ def lapack_band_zeros(batch: int, m: int, bands: tuple[int, int]) -> FloatArray:
     member in memory order: shape ``(batch, m (2 lower + upper + 1))``.
 
     Entry ``a[i, j]`` of a member lives at position ``j (2 lower + upper + 1) + lower + upper +
-    i - j`` (:func:`lapack_band_index`; fill it directly, through :func:`lapack_band_blocks`
-    views, or with :func:`lapack_banded`); :func:`lapack_band_matrix` views it as matrices.
+    i - j`` (:func:`lapack_band_index`; fill it directly or through :func:`lapack_band_blocks`
+    views, storing ``0.0 + v`` where adding into zeros is meant: it makes -0 +0);
+    :func:`lapack_band_matrix` views it as matrices.
     """
     lower, upper = bands
     out: FloatArray = np.zeros((batch, m * (2 * lower + upper + 1)))
@@ -362,21 +349,6 @@ def _block_start(m: int, bands: tuple[int, int], row0: int, col0: int, n: int, d
     return int(lapack_band_index(m, bands, rows, cols)[0]) - e
 
 
-def lapack_banded(
-    batch: int, m: int, bands: tuple[int, int], index: NDArray[np.intp], vals: FloatArray
-) -> FloatArray:
-    """LAPACK ``gbsv`` band storage (:func:`lapack_band_matrix`) of a batch of ``m x m``
-    matrices whose nonzero entries are ``vals`` (shape ``(batch, k)``) at the positions
-    ``index`` (shape ``(k,)``, from :func:`lapack_band_index`, each position once).
-
-    Values are stored as ``0.0 + v`` (as adding into zeros does)."""
-    flat = lapack_band_zeros(batch, m, bands)
-    # `+ 0.0` makes a -0.0 entry +0.0, as adding into zeros does; an assignment by index is
-    # several times faster than an add by index
-    flat[:, index] = vals + 0.0
-    return lapack_band_matrix(flat, m, bands)
-
-
 def solve_banded_lapack(bands: tuple[int, int], ab: FloatArray, b: FloatArray) -> FloatArray:
     """Solve ``a x = b`` for one banded matrix in LAPACK ``gbsv`` storage (destroys ``ab``).
 
@@ -385,7 +357,7 @@ def solve_banded_lapack(bands: tuple[int, int], ab: FloatArray, b: FloatArray) -
     bands
         ``(lower, upper)`` bandwidths.
     ab : ndarray, shape (2 lower + upper + 1, m)
-        The matrix as :func:`lapack_banded` lays it out (rows ``0 .. lower - 1`` are
+        The matrix as :func:`lapack_band_matrix` lays it out (rows ``0 .. lower - 1`` are
         workspace, their contents ignored); overwritten by its LU factors.
     b : ndarray, shape (m,)
         Right-hand side (not modified).
@@ -462,7 +434,7 @@ def damped_newton_banded(
         selected, to ``jacobian``.
     jacobian
         ``jacobian(z, rows, state) -> ab``: the Jacobians at ``z`` of the members ``rows`` in
-        LAPACK band storage ``(k, 2 lower + upper + 1, m)`` (:func:`lapack_banded`);
+        LAPACK band storage ``(k, 2 lower + upper + 1, m)`` (:func:`lapack_band_matrix`);
         overwritten by the solve.
     z : ndarray, shape (B, m)
         Starting guesses.
