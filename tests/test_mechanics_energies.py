@@ -78,6 +78,22 @@ def test_membrane_and_sphere_derivatives(model, params):
     )
 
 
+def _chain_rule(e, l1, l2, fibre_scale):
+    """(Wm_1, Wm_2, Wm_11, Wm_12, Wm_22) by the generic chain rule through W(l1, l2, l3 = 1/(l1
+    l2)) and ``partials``: the reference of the fast paths (the Ogden kernel must equal it bit
+    for bit, the invariant kernel to rounding)."""
+    l3 = 1.0 / (l1 * l2)
+    (w1, w2, w3), (w11, w22, w33, w12, w13, w23) = e.partials(l1, l2, l3, fibre_scale)
+    a1 = -l3 / l1  # d l3 / d l1
+    a2 = -l3 / l2
+    m1 = w1 + w3 * a1
+    m2 = w2 + w3 * a2
+    m11 = w11 + 2.0 * w13 * a1 + w33 * a1 * a1 + w3 * 2.0 * l3 / (l1 * l1)
+    m22 = w22 + 2.0 * w23 * a2 + w33 * a2 * a2 + w3 * 2.0 * l3 / (l2 * l2)
+    m12 = w12 + w13 * a2 + w23 * a1 + w33 * a1 * a2 + w3 * l3 / (l1 * l2)
+    return m1, m2, m11, m12, m22
+
+
 @settings(derandomize=True, max_examples=60, deadline=None)
 @given(st.floats(0.6, 3.0), st.floats(0.6, 3.0), st.floats(0.0, 1.0), st.floats(0.0, math.pi))
 def test_fast_membrane_path_equals_generic_chain_rule(l1, l2, w, angle):
@@ -90,7 +106,7 @@ def test_fast_membrane_path_equals_generic_chain_rule(l1, l2, w, angle):
         else e
     )
     fast = e.membrane_derivatives(np.array(l1), np.array(l2), w)
-    slow = e._membrane_chain_rule(np.array(l1), np.array(l2), w)
+    slow = _chain_rule(e, np.array(l1), np.array(l2), w)
     scale = max(abs(float(s)) for s in slow)
     for f, s in zip(fast, slow, strict=False):
         assert abs(float(f) - float(s)) <= 1e-12 * scale
@@ -113,7 +129,7 @@ def test_ogden_membrane_path_is_the_chain_rule_bit_for_bit(l1, l2, c4, angle, w)
         a = np.array(l1)
         b = np.full(a.shape, l2)
         fast = e.membrane_derivatives(a, b, w)
-        slow = e._membrane_chain_rule(a, b, w)
+        slow = _chain_rule(e, a, b, w)
         for f, s in zip(fast, slow, strict=True):
             assert np.array_equal(f, s)
 

@@ -328,8 +328,9 @@ class StrainEnergy:
         self, l1: FloatArray, l2: FloatArray, fibre_scale: ArrayIn, terms: _Terms, hoop: bool
     ) -> _KernelOut:
         terms1, terms2 = terms
-        # The chain rule through partials() (_membrane_chain_rule) bit for bit: the same
-        # operations in the same order, without the zero arrays it starts from and without the
+        # The generic chain rule through partials() of W(l1, l2, 1/(l1 l2)) (the tests' reference)
+        # bit for bit: the same operations in the same order, without the zero arrays it starts
+        # from and without the
         # terms that are exactly zero for an Ogden matrix (W_13 = W_23 = 0, and W_12 = 0 without
         # fibres; adding +-0 to a number leaves it unchanged), and Wm_22 (with W_22, which only
         # it needs) only when `hoop`. The membrane solvers call this in their innermost loop on
@@ -445,22 +446,6 @@ class StrainEnergy:
             if c and s:
                 m12 = m12 + 4.0 * h2 * c * s * l1 * l2
         return m1, m2, m11, m12, m22, terms1, terms2
-
-    def _membrane_chain_rule(
-        self, l1: FloatArray, l2: FloatArray, fibre_scale: ArrayIn = 1.0
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-        # The generic chain rule through W(l1, l2, l3 = 1/(l1 l2)): the reference of the fast
-        # paths (the Ogden kernel must equal it bit for bit, the invariant kernel to rounding).
-        l3 = 1.0 / (l1 * l2)
-        (w1, w2, w3), (w11, w22, w33, w12, w13, w23) = self.partials(l1, l2, l3, fibre_scale)
-        a1 = -l3 / l1  # d l3 / d l1
-        a2 = -l3 / l2
-        m1 = w1 + w3 * a1
-        m2 = w2 + w3 * a2
-        m11 = w11 + 2.0 * w13 * a1 + w33 * a1 * a1 + w3 * 2.0 * l3 / (l1 * l1)
-        m22 = w22 + 2.0 * w23 * a2 + w33 * a2 * a2 + w3 * 2.0 * l3 / (l2 * l2)
-        m12 = w12 + w13 * a2 + w23 * a1 + w33 * a1 * a2 + w3 * l3 / (l1 * l2)
-        return m1, m2, m11, m12, m22
 
     # ---------------------------------------------------------------- sphere (equibiaxial)
     def sphere_tension(self, lam: ArrayIn) -> FloatArray:
