@@ -461,12 +461,15 @@ class ClampedMembrane:
         out: FloatArray = -np.expm1(-((_f(x) / self.ring_core_fraction) ** 2))
         return out
 
+    def _fibre_scale(self, x: FloatArray) -> FloatArray | float:
+        # the energy's fibre multiplier at x: the ring density (never used without rings)
+        return self.fibre_density(x) if self.energy.c4_pa else 1.0
+
     def _derivs(
         self, l1: FloatArray, l2: FloatArray, x: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-        w = self.fibre_density(x) if self.energy.c4_pa else 1.0
-        m = self.energy.membrane_derivatives(l1, l2, w)
-        inv = 1.0 / self.mu_pa
+        m = self.energy.membrane_derivatives(l1, l2, self._fibre_scale(x))
+        inv = self._inv_mu
         return (m[0] * inv, m[1] * inv, m[2] * inv, m[3] * inv, m[4] * inv)
 
     # ---------------------------------------------------------------- the ODE right-hand sides
@@ -483,8 +486,8 @@ class ClampedMembrane:
         ``x = rho/a``, ``pbar = P a/(mu H)``; ``drop`` is the height below the pole and
         ``volume`` in ``a^3`` (module docstring).
         """
-        w = self.fibre_density(x) if self.energy.c4_pa else 1.0
-        m1, m2, m11, m12, _, _ = self._kernel(l1, l2, w)  # _derivs' values, without Wm_22
+        # _derivs' values, without Wm_22
+        m1, m2, m11, m12, _, _ = self._kernel(l1, l2, self._fibre_scale(x))
         c, s = np.cos(psi), np.sin(psi)
         dl1, dl2, dpsi = _free_rates(x, l1, l2, c, s, pbar * l1 * l2, m1, m2, m11, m12)
         dz = l1 * s  # drop below the pole
@@ -496,8 +499,8 @@ class ClampedMembrane:
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Dimensionless contact-part right-hand side ``d(l1, l2, drop, volume)/dx`` (the
         meridian follows a sphere of curvature ``khead = a/R``; 0 = plane)."""
-        w = self.fibre_density(x) if self.energy.c4_pa else 1.0
-        m1, m2, m11, m12, _, _ = self._kernel(l1, l2, w)  # _derivs' values, without Wm_22
+        # _derivs' values, without Wm_22
+        m1, m2, m11, m12, _, _ = self._kernel(l1, l2, self._fibre_scale(x))
         s = -khead * x * l2
         c = np.sqrt(np.maximum(1.0 - s * s, 0.0))
         dl1, dl2 = _stretch_rates(x, l1, l2, c, m1, m2, m11, m12)
