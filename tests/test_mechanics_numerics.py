@@ -59,6 +59,27 @@ def test_rk4_step_single_step_matches_taylor_to_fifth_order():
     assert y[0] == pytest.approx(taylor4, rel=1e-15)
 
 
+def test_stacked_rk4_step_is_the_per_component_formula_bit_for_bit():
+    # the stages formed on the components stacked as rows: the textbook per-component updates'
+    # numbers (a coupled nonlinear pair, per-member steps)
+    def f(x, y):
+        return (np.sin(x * y[1]) - y[0] ** 2, y[0] * np.exp(-x) + 0.3 * y[1])
+
+    rng = np.random.default_rng(5)
+    x, h = rng.uniform(0.0, 2.0, 9), rng.uniform(0.01, 0.3, 9)
+    y = tuple(rng.uniform(-1.0, 1.0, (2, 9)))
+    k1 = f(x, y)
+    k2 = f(x + 0.5 * h, tuple(a + 0.5 * h * k for a, k in zip(y, k1, strict=True)))
+    k3 = f(x + 0.5 * h, tuple(a + 0.5 * h * k for a, k in zip(y, k2, strict=True)))
+    k4 = f(x + h, tuple(a + h * k for a, k in zip(y, k3, strict=True)))
+    want = [
+        a + h / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
+        for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4, strict=True)
+    ]
+    got = rk4_step(f, x, h, y)
+    assert len(got) == 2 and all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
+
+
 def test_rk4_march_batch_members_own_grids_and_retirement():
     # members on [0, 1], [0, 2] and a masked-out member; y' = y retired once y > 3
     x0 = np.zeros(3)
@@ -78,6 +99,11 @@ def test_rk4_march_batch_members_own_grids_and_retirement():
     assert y[0] == pytest.approx(math.e, rel=1e-9) and alive[0]
     assert not alive[1] and y[1] == -1.0  # e^2 > 3: retired, set to the dead value
     assert alive[2] and y[2] == 1.0  # masked: untouched
+    with pytest.raises(ValueError, match="2 dead values for 1 state components"):
+        rk4_march(
+            _exp_rhs(1.0), (np.ones(3),), x0, span, np.linspace(0, 1, 3), np.ones(3, dtype=bool),
+            healthy=lambda y: y[0] < 3.0, dead=(-1.0, None),
+        )  # fmt: skip
 
 
 # ----------------------------------------------------------------------------------- Illinois
