@@ -33,7 +33,6 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-PSI = 6894.757293168361
 A, H = 0.0275, 0.0025
 _MEMBRANE = ["inflate", "membrane", "--radius", "2.75 cm", "--thickness", "2.5 mm"]
 _DS10 = ("--material", "dragon-skin-10")
@@ -68,6 +67,7 @@ def _solves(out: dict[str, np.ndarray]) -> None:
     from iabcli.mechanics.actuator import DEFAULT_RING_C4_PA, MembraneActuator, TabulatedActuator
     from iabcli.mechanics.membrane import ClampedMembrane
     from iabcli.mechanics.table_cache import MemoryTableStore
+    from iabcli.units import PSI_PA as PSI
 
     for name in ("dragon-skin-10", "dragon-skin-10-sorotoki"):
         e = material_energy(name)
@@ -105,6 +105,7 @@ def _shooting_and_kernels(out: dict[str, np.ndarray]) -> None:
     from iabcli.mechanics.calibration import BenchData, predict_bench
     from iabcli.mechanics.energies import make_energy
     from iabcli.mechanics.membrane import ClampedMembrane
+    from iabcli.units import PSI_PA as PSI
 
     for name, e in (
         ("ogden", material_energy("dragon-skin-10").with_fibre(3e5)),
