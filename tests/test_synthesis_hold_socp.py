@@ -66,7 +66,7 @@ def _same(a, b) -> bool:
 def test_conic_data_are_cvxpys_bit_for_bit(mc):
     rng = np.random.default_rng(10 + mc)
     for k in (1, 2, 3, 5, 8, 12):
-        mine, ref = HoldProblem(k, MODELS[mc], mc), CvxpyHoldProblem(k, MODELS[mc], mc)
+        mine, ref = HoldProblem(k, MODELS[mc]), CvxpyHoldProblem(k, MODELS[mc])
         for trial in range(3):
             args = _instance(rng, k, mc, feasible=trial != 1, flat=trial == 2)
             if trial == 2:
@@ -82,7 +82,7 @@ def test_solve_sequences_equal_cvxpys_bit_for_bit(mc):
     rng = np.random.default_rng(20 + mc)
     statuses = set()
     for k in (1, 3, 6, 12):
-        mine, ref = HoldProblem(k, MODELS[mc], mc), CvxpyHoldProblem(k, MODELS[mc], mc)
+        mine, ref = HoldProblem(k, MODELS[mc]), CvxpyHoldProblem(k, MODELS[mc])
         for trial in range(6):
             args = _instance(rng, k, mc, feasible=trial % 3 != 1, flat=trial % 3 == 2)
             a, b = ref.solve(*args), mine.solve(*args)
@@ -96,7 +96,7 @@ def test_solutions_agree_within_tolerance_and_satisfy_the_program(mc):
     rng = np.random.default_rng(30 + mc)
     ni = 2 if mc > 1 else 0
     for k in (2, 4, 7):
-        mine, ref = HoldProblem(k, MODELS[mc], mc), CvxpyHoldProblem(k, MODELS[mc], mc)
+        mine, ref = HoldProblem(k, MODELS[mc]), CvxpyHoldProblem(k, MODELS[mc])
         for trial in range(4):
             args = _instance(rng, k, mc, feasible=trial != 3, flat=trial == 2)
             (s1, f1), (s2, f2) = ref.solve(*args), mine.solve(*args)
@@ -150,21 +150,34 @@ def test_the_calls_hold_exact_makes_give_cvxpys_results(mc, monkeypatch):
         assert len(calls) > 20 and "optimal" in statuses
     refs: dict[int, CvxpyHoldProblem] = {}
     for k, args, out in calls:
-        ref = refs.setdefault(k, CvxpyHoldProblem(k, MODELS[mc], mc))
+        ref = refs.setdefault(k, CvxpyHoldProblem(k, MODELS[mc]))
         assert _same(ref.solve(*args), out)
 
 
 def test_refuses_what_cvxpy_refuses():
     rng = np.random.default_rng(5)
     g, wg, lo, hi, centre, mu, gamma, w = _instance(rng, 3, 4)
-    hp, ref = HoldProblem(3, "soft-finger", 4), CvxpyHoldProblem(3, "soft-finger", 4)
+    hp, ref = HoldProblem(3, "soft-finger"), CvxpyHoldProblem(3, "soft-finger")
     for bad in (
         (g, wg, lo, hi, centre, -mu, gamma, w),  # negative friction coefficient
         (g, wg, lo, hi, centre, mu, gamma - 1.0, w),
         (g, np.full(6, np.nan), lo, hi, centre, mu, gamma, w),
         (g[:, :6], wg, lo, hi, centre, mu, gamma, w),  # wrong shape
+        (g, wg, lo, hi, centre, np.full(3, np.inf), gamma, w),  # an infinity in A
     ):
         with pytest.raises(ValueError):
             ref.solve(*bad)
         with pytest.raises(ValueError):
             hp.solve(*bad)
+
+
+def test_an_infinite_bound_is_accepted_as_by_cvxpy():
+    # infinities are allowed in b (hi = inf: no upper bound, the span's scaling 1/inf = 0)
+    rng = np.random.default_rng(6)
+    for mc in (1, 3, 4):
+        args = list(_instance(rng, 3, mc))
+        args[3] = args[3].copy()
+        args[3][1] = np.inf
+        mine, ref = HoldProblem(3, MODELS[mc]), CvxpyHoldProblem(3, MODELS[mc])
+        out = mine.solve(*args)
+        assert _same(ref.solve(*args), out) and out[0] == "optimal"

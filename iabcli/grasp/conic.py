@@ -15,7 +15,9 @@ cvxpy's CLARABEL interface (``cvxpy/reductions/solvers/conic_solvers/clarabel_co
 - Clarabel's default settings with ``verbose`` off;
 - one solver per problem, re-used through ``update`` while Clarabel allows data updates (it
   keeps the first solve's equilibration, so results depend on the first data, as with cvxpy);
-- cvxpy's names for Clarabel's statuses (:data:`STATUS_MAP`).
+- cvxpy's names for Clarabel's statuses (:data:`STATUS_MAP`);
+- cvxpy's refusals: Parameter values (:func:`check_values`, :class:`Layout`) and data with a
+  NaN, or an infinity outside ``b`` (:meth:`ConicProgram.data`).
 
 Each stored value is computed as ``-(0 + c·p)`` (``A``) or ``0 + c·p`` (``b``, ``P``), the sum a
 scipy sparse matrix–vector product forms, so even the signs of zeros agree.
@@ -23,7 +25,7 @@ scipy sparse matrix–vector product forms, so even the signs of zeros agree.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -109,6 +111,70 @@ def _dense(size: int, entries: list[tuple[int, int, float]]) -> tuple[IntArray, 
     for i, s, c in entries:
         src[i], coef[i] = s, c
     return src, coef
+
+
+class Layout:
+    """The parameter vector of a program: :data:`ONE`, :data:`ZERO`, then one slot range per
+    named value, in the given order (arrays flattened column-major, as cvxpy stores them).
+
+    Parameters
+    ----------
+    shapes : dict of name → shape
+        The values' shapes, in slot order.
+    nonneg : tuple of str
+        Names declared nonnegative (consecutive in ``shapes``).
+    constant : tuple of str
+        Names of constants (leading in ``shapes``): fixed by :meth:`set_constant`, not checked
+        as Parameter values are.
+    """
+
+    def __init__(
+        self,
+        shapes: dict[str, tuple[int, ...]],
+        nonneg: tuple[str, ...] = (),
+        constant: tuple[str, ...] = (),
+    ) -> None:
+        names = list(shapes)
+        if list(constant) != names[: len(constant)]:
+            raise ValueError("constants must lead the layout")
+        self.shapes = shapes
+        self.slots: dict[str, slice] = {}
+        start = 2  # after ONE and ZERO
+        for name, shape in shapes.items():
+            size = int(np.prod(shape, dtype=np.int64))
+            self.slots[name] = slice(start, start + size)
+            start += size
+        self.size = start
+        self.base = np.zeros(start)
+        self.base[ONE] = 1.0
+        # the Parameters' range (what cvxpy validates), and the nonnegative ones within it
+        first = self.slots[names[len(constant)]].start if len(constant) < len(names) else start
+        self._checked = slice(first, start)
+        lo = self.slots[nonneg[0]].start if nonneg else first
+        hi = self.slots[nonneg[-1]].stop if nonneg else first
+        if nonneg and hi - lo != sum(self.slots[m].stop - self.slots[m].start for m in nonneg):
+            raise ValueError("nonnegative values must be consecutive")
+        self._nonneg = slice(lo - first, hi - first)
+
+    def slot(self, name: str, i: int = 0) -> int:
+        """The slot of entry ``i`` (flat, column-major) of ``name``."""
+        return int(self.slots[name].start) + i
+
+    def set_constant(self, name: str, value: ArrayLike) -> None:
+        """Fix a constant's entries in :attr:`base`."""
+        self.base[self.slots[name]] = np.asarray(value, dtype=float).reshape(-1, order="F")
+
+    def vector(self, values: Mapping[str, ArrayLike]) -> FloatArray:
+        """The parameter vector for ``values`` (name → value; the others as in :attr:`base`),
+        validated as cvxpy validates Parameter values (shape, NaN, sign)."""
+        out = self.base.copy()
+        for name, value in values.items():
+            arr = np.asarray(value, dtype=float)
+            if arr.shape != self.shapes[name]:
+                raise ValueError(f"Invalid dimensions {arr.shape} for Parameter value.")
+            out[self.slots[name]] = arr.reshape(-1, order="F")
+        check_values(out[self._checked], self._nonneg)
+        return out
 
 
 #: One term of a row: (column, source slot, coefficient).
@@ -201,6 +267,33 @@ class Rows:
         for terms, ai, src in zip(normal, aux, gamma, strict=True):
             self.add([(col, src, coef) for col, coef in terms] + [(ai, ONE, -1.0)])
 
+    def contact_cones(
+        self,
+        fcol: Callable[[int, int], int],
+        k: int,
+        mc: int,
+        normal: list[list[tuple[int, float]]],
+        aux: int,
+        gamma: int,
+        mu: int,
+    ) -> int:
+        """The contact programs' last rows: the torsion bounds (soft finger, auxiliaries at
+        columns ``aux + i``), the end of the nonnegative cone, the friction cones (``m_c > 1``).
+
+        ``normal``: (column, coefficient) terms of each contact's cone axis; ``gamma``, ``mu``:
+        the first of the ``k`` consecutive slots of ``γ_i``, ``μ_i``. Returns the number of
+        variables (cvxpy's auxiliaries come last).
+        """
+        if mc == 4:
+            moment = [fcol(i, 3) for i in range(k)]
+            gammas = [gamma + i for i in range(k)]
+            self.torsion_bounds(normal, moment, [aux + i for i in range(k)], gammas)
+        self.close()
+        if mc > 1:
+            tangent = [(fcol(i, 0), fcol(i, 1)) for i in range(k)]
+            self.friction_cones(normal, tangent, [mu + i for i in range(k)])
+        return aux + (k if mc == 4 else 0)
+
     def program(
         self, n: int, p: Entries | None = None, q: list[tuple[int, int, float]] | None = None
     ) -> ConicProgram:
@@ -263,6 +356,16 @@ class ConicProgram:
         p += 0.0
         q = self._q_coef * values[self._q_src]
         q += 0.0
+        # cvxpy validates the data it hands over (solving_chain._validate_problem_data): P, q
+        # and A finite, b free of NaN (an infinite bound is allowed)
+        if not (np.isfinite(a).all() and np.isfinite(p).all() and np.isfinite(q).all()):
+            raise ValueError(
+                "Problem data contains NaN or Inf. Check your parameter values and constants."
+            )
+        if np.isnan(b).any():
+            raise ValueError(
+                "Problem data contains NaN. Check your parameter values and constants."
+            )
         return p, q, a, b
 
     def matrices(self, values: FloatArray) -> tuple[Any, FloatArray, Any, FloatArray]:
@@ -323,6 +426,7 @@ __all__ = [
     "ZERO",
     "ConicProgram",
     "Entries",
+    "Layout",
     "Rows",
     "Term",
     "check_values",
