@@ -435,7 +435,8 @@ def damped_newton_banded(
     jacobian
         ``jacobian(z, rows, state) -> ab``: the Jacobians at ``z`` of the members ``rows`` in
         LAPACK band storage ``(k, 2 lower + upper + 1, m)`` (:func:`lapack_band_matrix`);
-        overwritten by the solve.
+        overwritten by the solve. Neither callback may modify ``z`` (the line search starts
+        from the array the Jacobian was formed at).
     z : ndarray, shape (B, m)
         Starting guesses.
     bands
@@ -475,8 +476,8 @@ def damped_newton_banded(
     for _ in range(maxit):
         if not act.size:
             break
-        ab = jacobian(z[act], act, state)
         za, na = z[act], norm[act]
+        ab = jacobian(za, act, state)
         k = act.size
         step = np.zeros((k, z.shape[1]))
         Ra = R[act]
