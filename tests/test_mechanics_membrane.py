@@ -344,9 +344,7 @@ def test_fused_collocation_kernels_equal_the_block_by_block_equations_bit_for_bi
     # a subset of the members gives their rows of the whole batch, bit for bit
     rows = np.array([0, 2])
     Rs, st_s, _ = m._colloc_residual(
-        pb[rows], xc[rows], kh[rows], tuple(v[rows] for v in mesh), C[rows], F[rows]
+        pb[rows], xc[rows], kh[rows], mesh.rows(rows), C[rows], F[rows]
     )
-    abs_ = m._colloc_jacobian(
-        pb[rows], tuple(v[rows] for v in mesh), C[rows], F[rows], st_s, n_terms
-    )
+    abs_ = m._colloc_jacobian(pb[rows], mesh.rows(rows), C[rows], F[rows], st_s, n_terms)
     assert np.array_equal(Rs, R[rows]) and np.array_equal(abs_, ab[rows])

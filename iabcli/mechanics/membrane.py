@@ -46,7 +46,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
 from functools import cached_property, lru_cache
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -319,6 +319,25 @@ class _Solved:
     contact_radius: FloatArray
     lam0: FloatArray
     residual: FloatArray
+
+
+class _CollocMesh(NamedTuple):
+    """Per-member constants of a collocation solve (leading axis: the members; ``nc`` contact
+    and ``nf`` free nodes)."""
+
+    contact: BoolArray  # (B,) a contact part exists
+    xk: FloatArray  # (B, nc) contact nodes
+    xf: FloatArray  # (B, nf) free nodes
+    w: FloatArray  # (B, nf + nc) fibre multiplier at the free, then the contact nodes
+    hk: FloatArray  # (B, nc - 1) contact intervals
+    hf: FloatArray  # (B, nf - 1) free intervals
+    hhk: FloatArray  # hk / 2
+    hhf: FloatArray  # hf / 2
+    nkx: FloatArray  # (B, nc) -khead xk
+
+    def rows(self, sel: IntArray) -> _CollocMesh:
+        """The members ``sel``."""
+        return _CollocMesh._make(v[sel] for v in self)
 
 
 #: Collocation profile on one merged abscissa: ``(x, l1, l2, psi)``, each shape ``(B, n)``.
@@ -747,23 +766,23 @@ class ClampedMembrane:
         xk = _EPS + (np.maximum(xc, _EPS) - _EPS)[:, None] * self._tc
         return contact, xk, xf
 
-    def _colloc_mesh(self, xc: FloatArray, khead: FloatArray) -> tuple[NDArray[Any], ...]:
-        """Per-member constants of a collocation solve: ``(contact, xk, xf, w, hk, hf, hk/2,
-        hf/2, -khead xk)``, ``w`` the fibre density (as ``_derivs`` forms it) at the free nodes
-        followed by the contact nodes (the energy is evaluated on both in one call)."""
+    def _colloc_mesh(self, xc: FloatArray, khead: FloatArray) -> _CollocMesh:
+        """Per-member constants of a collocation solve; ``w`` is the fibre density (as
+        ``_derivs`` forms it) at the free nodes followed by the contact nodes (the energy is
+        evaluated on both in one call)."""
         contact, xk, xf = self._meshes(xc)
         x = np.concatenate([xf, xk], axis=1)
         # without a fibre term the density is never used
         w = self.fibre_density(x) if self.energy.c4_pa else np.ones_like(x)
         hk, hf = np.diff(xk, axis=1), np.diff(xf, axis=1)
-        return contact, xk, xf, w, hk, hf, 0.5 * hk, 0.5 * hf, -khead[:, None] * xk
+        return _CollocMesh(contact, xk, xf, w, hk, hf, 0.5 * hk, 0.5 * hf, -khead[:, None] * xk)
 
     def _colloc_residual(
         self,
         pbar: FloatArray,
         xc: FloatArray,
         khead: FloatArray,
-        mesh: tuple[NDArray[Any], ...],
+        mesh: _CollocMesh,
         C: FloatArray,
         F: FloatArray,
     ) -> tuple[FloatArray, tuple[NDArray[Any], ...], int]:
@@ -807,7 +826,7 @@ class ClampedMembrane:
     def _colloc_jacobian(
         self,
         pbar: FloatArray,
-        mesh: tuple[NDArray[Any], ...],
+        mesh: _CollocMesh,
         C: FloatArray,
         F: FloatArray,
         state: tuple[NDArray[Any], ...],
@@ -888,10 +907,10 @@ class ClampedMembrane:
         mesh = self._colloc_mesh(xcf, kh)
         n_terms = [0]
 
-        def rows_of(rows: IntArray) -> tuple[FloatArray, FloatArray, FloatArray, Any]:
+        def rows_of(rows: IntArray) -> tuple[FloatArray, FloatArray, FloatArray, _CollocMesh]:
             if rows.size == b:  # rows are sorted and distinct: all of them
                 return pb, xcf, kh, mesh
-            return pb[rows], xcf[rows], kh[rows], tuple(v[rows] for v in mesh)
+            return pb[rows], xcf[rows], kh[rows], mesh.rows(rows)
 
         def unpack(z: FloatArray) -> tuple[FloatArray, FloatArray]:
             k = z.shape[0]
