@@ -787,7 +787,8 @@ class ClampedMembrane:
         F: FloatArray,
     ) -> tuple[FloatArray, tuple[NDArray[Any], ...], int]:
         """Trapezoidal collocation residuals of a batch, the state its Jacobian starts from, and
-        the number of stretch terms per stretch in that state.
+        the number of meridional-stretch terms that state starts with (the hoop stretch's
+        follow; the two counts differ for an Ogden energy).
 
         Unknown order: C nodes (l1, l2) ..., F nodes (l1, l2, psi) ...; equation order: pole,
         contact intervals, junction (3), free intervals, rim. Free-only problems keep the
@@ -820,7 +821,7 @@ class ClampedMembrane:
         for i, (y, f) in enumerate(((l1, dl1), (l2, dl2), (psi, dpsi))):
             R[:, 2 * nc + 2 + i : -1 : 3] = y[:, 1:] - y[:, :-1] - hhf * (f[:, 1:] + f[:, :-1])
         R[:, -1] = F[:, -1, 1] - 1.0
-        state = (dl1, dl2, dpsi, M1, M2, M11, M12, c, s, pl, el1, el2, ck, L1, L2, *t1, *t2)
+        state = (*t1, *t2, dl1, dl2, dpsi, M1, M2, M11, M12, c, s, pl, el1, el2, ck, L1, L2)
         return R, state, len(t1)
 
     def _colloc_jacobian(
@@ -835,8 +836,8 @@ class ClampedMembrane:
         """Banded Jacobian (LAPACK storage) of :meth:`_colloc_residual` by forward differences
         (steps ``1e-7 max(|l|, 1)`` for stretches, ``1e-7`` for the angle), from its state."""
         contact, xk, xf, w, hk, hf, _hhk, _hhf, nkx = mesh
-        dl1, dl2, dpsi, M1, M2, M11, M12, c, s, pl, el1, el2, ck, L1, L2 = state[:15]
-        t1, t2 = state[15 : 15 + n_terms], state[15 + n_terms :]
+        *terms, dl1, dl2, dpsi, M1, M2, M11, M12, c, s, pl, el1, el2, ck, L1, L2 = state
+        t1, t2 = tuple(terms[:n_terms]), tuple(terms[n_terms:])
         b, nc, nf = C.shape[0], C.shape[1], F.shape[1]
         pcol = pbar[:, None]
         JF = np.empty((b, nf, 3, 3))
