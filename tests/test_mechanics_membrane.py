@@ -239,7 +239,7 @@ def _collocation_reference(m, pbar, xc, kh, C, F):
     assembled block by block from the right-hand sides (forward differences, steps 1e-7
     max(|l|, 1) and 1e-7 for the angle): what the solver's fused kernels must equal."""
     from iabcli.mechanics.membrane import _EPS
-    from iabcli.mechanics.numerics import banded_put, trapezoid_blocks, trapezoid_defects
+    from iabcli.mechanics.numerics import trapezoid_blocks, trapezoid_defects
 
     contact, xk, xf = m._meshes(xc)
     b, nc, nf = pbar.size, C.shape[1], F.shape[1]
@@ -281,7 +281,11 @@ def _collocation_reference(m, pbar, xc, kh, C, F):
     JF, JK = jac(xf, F, True), jac(xk, C, False)
     mm = 2 * nc + 3 * nf
     ab = np.zeros((b, 11, mm))
-    put = lambda r, c, v: banded_put(ab, 5, np.asarray(r), np.asarray(c), v)  # noqa: E731
+
+    def put(r, c, v):  # adds into scipy.linalg.solve_banded storage (main diagonal row 5)
+        r, c = np.asarray(r), np.asarray(c)
+        ab[:, 5 + r - c, c] += v
+
     ones = np.ones(b)
     put([0, 0], [0, 1], np.stack([ones, -ones], axis=1))
     kl, kr = trapezoid_blocks(np.diff(xk, axis=1), JK)
@@ -340,9 +344,7 @@ def test_fused_collocation_kernels_equal_the_block_by_block_equations_bit_for_bi
     # a subset of the members gives their rows of the whole batch, bit for bit
     rows = np.array([0, 2])
     Rs, st_s, _ = m._colloc_residual(
-        pb[rows], xc[rows], kh[rows], tuple(v[rows] for v in mesh), C[rows], F[rows]
+        pb[rows], xc[rows], kh[rows], mesh.rows(rows), C[rows], F[rows]
     )
-    abs_ = m._colloc_jacobian(
-        pb[rows], tuple(v[rows] for v in mesh), C[rows], F[rows], st_s, n_terms
-    )
+    abs_ = m._colloc_jacobian(pb[rows], mesh.rows(rows), C[rows], F[rows], st_s, n_terms)
     assert np.array_equal(Rs, R[rows]) and np.array_equal(abs_, ab[rows])
